@@ -12,11 +12,15 @@ BUILD   := build
 
 setup: $(STAMP)
 
+# quiet set-up: pip's and setuptools' chatter goes to a log, shown only when the install fails
 $(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
-	touch $(STAMP)
+	@echo "setting up $(VENV) (log: $(VENV)/install.log)"
+	@$(PYTHON) -m venv $(VENV)
+	@$(PY) -m pip install --quiet --upgrade pip > $(VENV)/install.log 2>&1 \
+		|| { cat $(VENV)/install.log; exit 1; }
+	@$(PY) -m pip install --quiet -e '.[dev]' >> $(VENV)/install.log 2>&1 \
+		|| { cat $(VENV)/install.log; exit 1; }
+	@touch $(STAMP)
 
 ## main job: regenerate the C controller for the bundled default parameters
 generate: $(STAMP)
@@ -24,11 +28,11 @@ generate: $(STAMP)
 
 ## the whole test suite (Python, SIL through ctypes, pure-C golden-vector runner)
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check model codegen tests benchmarks tools firmware_c/tools docs
-	$(VENV)/bin/ruff format --check model codegen tests benchmarks tools firmware_c/tools docs
+	$(VENV)/bin/ruff check model codegen tests benchmarks tools firmware_c docs params scenarios data
+	$(VENV)/bin/ruff format --check model codegen tests benchmarks tools firmware_c docs params scenarios data
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step

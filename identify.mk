@@ -7,7 +7,7 @@ DATA ?= data/example_rig
 .PHONY: reidentify example-data
 
 reidentify: $(STAMP)
-	$(PY) -m codegen.reidentify $(DATA)
+	$(PY) -m pamgen.reidentify $(DATA)
 
 example-data: $(STAMP)
 	$(PY) tools/make_example_data.py --out data/example_rig

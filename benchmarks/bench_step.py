@@ -15,11 +15,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from codegen.cbuild import compile_c, compiler
-from codegen.cmd_generate import generate
-from model.controller_step import COORDS
-from model.reference import ReferenceController
-from model.valve_inverse import flow_coordinate
+from pamgen.cbuild import compile_c, compiler
+from pamgen.cmd_generate import generate
+from pamgen.model.controller_step import COORDS
+from pamgen.model.reference import ReferenceController
+from pamgen.model.valve_inverse import flow_coordinate
 from tests.sil_support import PARAMS_FILE, recorded_trajectory, reference_controller
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -162,8 +162,8 @@ def main() -> None:
 
 def closed_loop() -> None:
     """Real-time factor of the fig5 closed loop in C (best of 5 runs of the 6 s scenario)."""
-    from codegen.scenario import load_scenario
-    from codegen.simulate import run_c
+    from pamgen.scenario import load_scenario
+    from pamgen.simulate import run_c
 
     sc = load_scenario("fig5")
     best = min(run_c(sc).wall_time_s for _ in range(5))

@@ -1,7 +1,8 @@
 """Compile generated C and call it from Python through ctypes (software-in-the-loop).
 
 The generated structs contain only ``<prefix>_real`` members, so each is passed as a flat real
-array in the layout of :mod:`model.signals`, :mod:`model.gains` and :mod:`model.parameters`.
+array in the layout of :mod:`pamgen.model.signals`, :mod:`pamgen.model.gains` and
+:mod:`pamgen.model.parameters`.
 """
 
 from __future__ import annotations
@@ -14,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from model import signals as sg
-from model.gains import gain_size
-from model.parameters import runtime_fields
+from pamgen.model import signals as sg
+from pamgen.model.gains import gain_size
+from pamgen.model.parameters import runtime_fields
 
 #: the warning set every generated file must pass in both precisions
 STRICT_FLAGS = (

@@ -12,16 +12,16 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from codegen.errors import InputError
-from codegen.scenario import ScenarioError
-from model.param_io import ParameterError, ParameterWarning
+from pamgen.errors import InputError
+from pamgen.model.param_io import ParameterError, ParameterWarning
+from pamgen.scenario import ScenarioError
 
 #: subcommand name -> module that provides ``add_arguments(parser)`` and ``run(args) -> int``
 SUBCOMMANDS: dict[str, str] = {
-    "gains": "codegen.cmd_gains",
-    "generate": "codegen.cmd_generate",
-    "simulate": "codegen.cmd_simulate",
-    "identify": "codegen.cmd_identify",
+    "gains": "pamgen.cmd_gains",
+    "generate": "pamgen.cmd_generate",
+    "simulate": "pamgen.cmd_simulate",
+    "identify": "pamgen.cmd_identify",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2

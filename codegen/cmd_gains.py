@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from model.param_io import load_params
+from pamgen.model.param_io import load_params
 
 HELP = "print the analytically derived gains"
 
@@ -36,7 +36,7 @@ def gains_report(params_path: str) -> dict[str, object]:
         vel_gain, sample_period_s.
     """
     params = load_params(params_path)
-    from model.gains import numeric_gains  # heavy (CasADi, SymPy): only for a valid file
+    from pamgen.model.gains import numeric_gains  # heavy (CasADi, SymPy): only for a valid file
 
     g = numeric_gains(params)
     c = params.controller
@@ -57,7 +57,7 @@ def gains_report(params_path: str) -> dict[str, object]:
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen gains``."""
     rep = gains_report(args.params)
-    from model.gains import GAIN_FIELDS
+    from pamgen.model.gains import GAIN_FIELDS
 
     if args.json:
         print(json.dumps(rep, indent=2))

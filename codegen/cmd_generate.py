@@ -16,11 +16,11 @@ import tempfile
 from importlib import metadata
 from pathlib import Path
 
-from codegen.errors import InputError
-from model.param_io import load_params
+from pamgen.errors import InputError
+from pamgen.model.param_io import load_params
+from pamgen.resources import logical_name, package_dir, pamgen_dir
 
 HELP = "generate the controller C code for a parameter file"
-ROOT = Path(__file__).resolve().parent.parent
 #: packages whose versions can change the generated output
 VERSIONED_PACKAGES = ("pamgen", "casadi", "sympy", "numpy", "jinja2")
 #: source folders that the generated output does not depend on (excluded from the digests)
@@ -107,10 +107,12 @@ def _sha256(data: bytes) -> str:
 
 
 def source_digest(folder: str) -> str:
-    """SHA-256 over the generation sources of one package folder (sorted paths and contents).
+    """SHA-256 over the generation sources of one package folder (sorted names and contents).
 
-    Folders in :data:`NOT_GENERATION_INPUTS` (identification, simulation harness) are excluded:
-    they do not change the generated files.
+    Files are named by their place in the repository layout (``model/plant.py``,
+    ``codegen/emit.py``), so the digest is the same from the repository and from an installed
+    wheel.  Folders in :data:`NOT_GENERATION_INPUTS` (identification, simulation harness) are
+    excluded: they do not change the generated files.
 
     Parameters
     ----------
@@ -122,22 +124,23 @@ def source_digest(folder: str) -> str:
     str
         Hex digest.
     """
+    if folder == "model":
+        base, members = package_dir("pamgen.model"), "**/*"
+    elif folder == "codegen":
+        base, members = pamgen_dir(), "*"
+    else:
+        raise ValueError(f"unknown source folder {folder!r}")
+    files = list(base.glob(members))
+    if folder == "codegen":  # the package itself: its modules and templates, no subpackages
+        files += list((base / "templates").glob("*"))
     h = hashlib.sha256()
-    base = ROOT / folder
-    for f in sorted(base.rglob("*")):
-        rel = f.relative_to(ROOT).as_posix()
-        if rel.startswith(NOT_GENERATION_INPUTS):
+    for f in sorted(files, key=lambda f: f.relative_to(base).as_posix()):
+        rel = f"{folder}/{f.relative_to(base).as_posix()}"
+        if rel.startswith(NOT_GENERATION_INPUTS) or "__pycache__" in f.parts:
             continue
-        if f.is_file() and f.suffix in (".py", ".jinja") and "__pycache__" not in f.parts:
-            h.update(f.relative_to(ROOT).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+        if f.is_file() and f.suffix in (".py", ".jinja"):
+            h.update(rel.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
-
-
-def _display_name(path: Path) -> str:
-    try:
-        return path.resolve().relative_to(ROOT).as_posix()
-    except ValueError:
-        return path.name
 
 
 def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") -> dict[str, str]:
@@ -167,13 +170,13 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
     params_path, out = Path(params_path), Path(out_dir).resolve()
     params = load_params(params_path)
     check_output_dir(out)
-    from codegen.emit import render_sources  # heavy (CasADi, SymPy): only for a valid file
+    from pamgen.emit import render_sources  # heavy (CasADi, SymPy): only for a valid file
 
-    files = render_sources(params, _display_name(params_path), prefix)
+    files = render_sources(params, logical_name(params_path), prefix)
     digests = {name: _sha256(text.encode()) for name, text in sorted(files.items())}
     manifest = {
         "generator": "pamgen generate",
-        "params_file": _display_name(params_path),
+        "params_file": logical_name(params_path),
         "params_sha256": _sha256(params_path.read_bytes()),
         "model_source_sha256": source_digest("model"),
         "codegen_source_sha256": source_digest("codegen"),

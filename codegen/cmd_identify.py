@@ -19,13 +19,13 @@ import tempfile
 import tomllib
 from pathlib import Path
 
-from codegen.toml_out import dump_params
-from model.identify import Identification, IdentificationError, identify_dir
-from model.param_io import load_params, params_from_dict
+from pamgen.model.identify import Identification, IdentificationError, identify_dir
+from pamgen.model.param_io import load_params, params_from_dict
+from pamgen.resources import logical_name, reference_params_file
+from pamgen.toml_out import dump_params
 
 HELP = "identify A(z), V(z), the valve map and friction from measurement files"
-ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_BASE = ROOT / "params" / "reference_rig.toml"
+DEFAULT_BASE = reference_params_file()
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -72,11 +72,8 @@ def write_atomic(path: str | Path, text: str) -> None:
 
 
 def _shown(path: Path) -> str:
-    """A path relative to the repository when it lies inside it (no machine-specific prefix)."""
-    try:
-        return path.resolve().relative_to(ROOT).as_posix()
-    except ValueError:
-        return str(path)
+    """A path free of machine-specific prefixes (see :func:`pamgen.resources.logical_name`)."""
+    return logical_name(path)
 
 
 def _header(ident: Identification, base_path: Path) -> str:
@@ -129,7 +126,7 @@ def identify_to_file(
             out, "the parameter file does not read back to the identified values"
         )
     if report_dir is not None:
-        from model.identify.report import write_report
+        from pamgen.model.identify.report import write_report
 
         write_report(ident, report_dir)
     write_atomic(out, text)

@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from codegen.scenario import load_scenario
+from pamgen.scenario import load_scenario
 
 HELP = "simulate a scenario (fig5, fig6, fig5_mismatch) with the generated C in the loop"
 
@@ -38,8 +38,8 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
         The metrics written to ``metrics.json``: those of the "on" run at the top level, each
         run's under its name, and for on/off scenarios ``peak_error_ratio_on_off``.
     """
-    from codegen.sim_report import metrics, plot_disturbance, plot_tracking, write_csv
-    from codegen.simulate import run_c
+    from pamgen.sim_report import metrics, plot_disturbance, plot_tracking, write_csv
+    from pamgen.simulate import run_c
 
     sc = load_scenario(scenario)
     out = Path(out_dir)

@@ -1,7 +1,7 @@
 """Render the generated C sources from the symbolic kernels (Jinja2 templates, StrictUndefined).
 
-Templates hold file structure only; every expression comes from :mod:`codegen.printer`, every
-name from :class:`codegen.kernels.Naming`, every number from the model.  No timestamps: the
+Templates hold file structure only; every expression comes from :mod:`pamgen.printer`, every
+name from :class:`pamgen.kernels.Naming`, every number from the model.  No timestamps: the
 output is a pure function of the parameter file, the model sources and the tool versions.
 """
 
@@ -12,7 +12,7 @@ from types import SimpleNamespace
 import jinja2
 import numpy as np
 
-from codegen.kernels import (
+from pamgen.kernels import (
     CArg,
     KernelSpec,
     Naming,
@@ -24,14 +24,14 @@ from codegen.kernels import (
     scalar_out,
     signal_arg,
 )
-from codegen.printer import MATH_MACROS, c_literal
-from model import signals as sg
-from model.controller_step import COORDS, build_kernels
-from model.gains import GAIN_FIELDS
-from model.parameters import RigParams, flatten, runtime_fields
-from model.plant import PLANT_STATES, build_plant_rhs
-from model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_plan
-from model.truth_plant import build_truth_step
+from pamgen.model import signals as sg
+from pamgen.model.controller_step import COORDS, build_kernels
+from pamgen.model.gains import GAIN_FIELDS
+from pamgen.model.parameters import RigParams, flatten, runtime_fields
+from pamgen.model.plant import PLANT_STATES, build_plant_rhs
+from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_plan
+from pamgen.model.truth_plant import build_truth_step
+from pamgen.printer import MATH_MACROS, c_literal
 
 BANNER_SOURCE = "pamgen (model/, codegen/) from {params_name}"
 #: macros types.h.jinja defines as selections rather than as libm functions
@@ -40,7 +40,7 @@ SELECT_MACROS = ("SIGN", "FMIN", "FMAX")
 
 def _env() -> jinja2.Environment:
     return jinja2.Environment(
-        loader=jinja2.PackageLoader("codegen", "templates"),
+        loader=jinja2.PackageLoader("pamgen", "templates"),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,

@@ -2,8 +2,8 @@
 
 This is the codegen *configuration*: for every kernel it names the C function, its arguments
 and, for each nonzero of each CasADi input/output, the C expression it binds to.  The struct
-field names come from the same layouts the math uses (:mod:`model.parameters`,
-:mod:`model.gains`, :mod:`model.signals`).
+field names come from the same layouts the math uses (:mod:`pamgen.model.parameters`,
+:mod:`pamgen.model.gains`, :mod:`pamgen.model.signals`).
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from codegen.printer import PrintedKernel, print_kernel
-from model import signals as sg
-from model.gains import GAIN_FIELDS
-from model.parameters import runtime_fields
+from pamgen.model import signals as sg
+from pamgen.model.gains import GAIN_FIELDS
+from pamgen.model.parameters import runtime_fields
+from pamgen.printer import PrintedKernel, print_kernel
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ def scalar_out(nm: Naming, name: str) -> CArg:
 
 
 def emit_kernel(spec: KernelSpec, nm: Naming) -> EmittedKernel:
-    """Print one kernel through :func:`codegen.printer.print_kernel`.
+    """Print one kernel through :func:`pamgen.printer.print_kernel`.
 
     Parameters
     ----------

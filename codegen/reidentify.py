@@ -2,9 +2,9 @@
 
 Stages, each timed:
 
-1. **identify** the data directory (:func:`model.identify.identify_dir`), write the parameter
+1. **identify** the data directory (:func:`pamgen.model.identify.identify_dir`), write the parameter
    file and the fit report;
-2. **generate** the C controller from it (:func:`codegen.cmd_generate.generate`);
+2. **generate** the C controller from it (:func:`pamgen.cmd_generate.generate`);
 3. **SIL**: compile the generated C (double) and compare its kernels with the Python reference
    controller of the same parameters on seeded random points (relative 1e-12, as
    ``tests/test_sil_kernels.py``);
@@ -20,9 +20,9 @@ Everything is written into a staging directory; only when every stage passed it 
 ``--out`` (default ``out/reidentify/<data dir name>``) as a whole.  On any failure nothing
 is overwritten and the exit code is 1 (2 for unusable data or parameter files).
 
-Layout: the SIL and fig5 checks are in :mod:`codegen.reidentify_checks`, the two-file
-scenario in :mod:`codegen.reidentify_scenario`, the summary text in
-:mod:`model.identify.summary`; this module runs the pipeline and re-exports the checks and
+Layout: the SIL and fig5 checks are in :mod:`pamgen.reidentify_checks`, the two-file
+scenario in :mod:`pamgen.reidentify_scenario`, the summary text in
+:mod:`pamgen.model.identify.summary`; this module runs the pipeline and re-exports the checks and
 the scenario.
 """
 
@@ -40,9 +40,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from codegen.cmd_generate import replace_dir
-from codegen.reidentify_checks import (
-    BUILD,
+from pamgen.cmd_generate import replace_dir
+from pamgen.model.identify.io import IdentificationError, IdentificationWarning
+from pamgen.model.param_io import ParameterError, load_params
+from pamgen.model.parameters import RigParams
+from pamgen.reidentify_checks import (
     FIG5_BOUNDS,
     SIL_POINTS,
     SIL_REL,
@@ -51,14 +53,10 @@ from codegen.reidentify_checks import (
     fig5_check,
     sil_check,
 )
-from codegen.reidentify_scenario import TwoRigScenario, two_rig_scenario
-from codegen.scenario import ROOT
-from model.identify.io import IdentificationError, IdentificationWarning
-from model.param_io import ParameterError, load_params
-from model.parameters import RigParams
+from pamgen.reidentify_scenario import TwoRigScenario, two_rig_scenario
+from pamgen.resources import reference_params_file
 
 __all__ = [
-    "BUILD",
     "DEFAULT_BASE",
     "FIG5_BOUNDS",
     "SIL_POINTS",
@@ -73,7 +71,7 @@ __all__ = [
     "two_rig_scenario",
 ]
 
-DEFAULT_BASE = ROOT / "params" / "reference_rig.toml"
+DEFAULT_BASE = reference_params_file()
 
 
 @dataclass(frozen=True)
@@ -151,15 +149,13 @@ def reidentify(
     ReidentifyError
         A failed stage; ``out_dir`` is left as it was.
     """
-    from codegen.cmd_generate import generate
-    from codegen.cmd_identify import identify_to_file
-    from codegen.sim_report import plot_tracking
-    from model.identify.summary import reidentify_summary
+    from pamgen.cmd_generate import generate
+    from pamgen.cmd_identify import identify_to_file
+    from pamgen.model.identify.summary import reidentify_summary
+    from pamgen.sim_report import plot_tracking
 
     data, base_path = Path(data_dir), Path(base_path)
-    out = (
-        Path(out_dir) if out_dir is not None else ROOT / "out" / "reidentify" / data.resolve().name
-    )
+    out = Path(out_dir) if out_dir is not None else Path("out") / "reidentify" / data.resolve().name
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.stage-", dir=out.parent))
     timer = _Timer()

@@ -3,7 +3,7 @@
 SIL compares the compiled generated C with the Python reference controller of the same
 parameters; fig5 runs the generated controller in closed loop against the true rig.
 
-:mod:`codegen.reidentify` runs them as stages of its pipeline and re-exports everything here.
+:mod:`pamgen.reidentify` runs them as stages of its pipeline and re-exports everything here.
 """
 
 from __future__ import annotations
@@ -13,11 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from codegen.reidentify_scenario import two_rig_scenario
-from codegen.scenario import ROOT
-from model.parameters import RigParams
+from pamgen.model.parameters import RigParams
+from pamgen.reidentify_scenario import two_rig_scenario
+from pamgen.resources import cache_dir
 
-BUILD = ROOT / "build" / "reidentify"
 #: closed-loop bounds of the fig5 check (those of tests/test_closed_loop.py)
 FIG5_BOUNDS = {"max_dynamic_error_m": 1.0e-3, "static_error_m": 10.0e-6}
 #: seeded random points per SIL kernel check
@@ -71,9 +70,9 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     ReidentifyError
         At the first value outside the tolerance.
     """
-    from model.parameters import flatten
-    from model.plant import build_plant_rhs
-    from model.reference import ReferenceController, table_lookup
+    from pamgen.model.parameters import flatten
+    from pamgen.model.plant import build_plant_rhs
+    from pamgen.model.reference import ReferenceController, table_lookup
 
     rng = np.random.default_rng(seed)
     rc = ReferenceController(params)
@@ -147,11 +146,13 @@ def _build_sil(gen: Path, box: dict[str, Any]) -> None:
     """Compile the generated C for the SIL check (runs in a worker thread: no CasADi here)."""
     import hashlib
 
-    from codegen.cbuild import build_generated
+    from pamgen.cbuild import build_generated
 
     try:
         h = hashlib.sha256(b"".join(f.read_bytes() for f in sorted(gen.glob("*.[ch]"))))
-        box["cc"] = build_generated(gen, BUILD / f"sil-{h.hexdigest()[:16]}", "double")
+        box["cc"] = build_generated(
+            gen, cache_dir("reidentify") / f"sil-{h.hexdigest()[:16]}", "double"
+        )
     except Exception as exc:  # noqa: BLE001 - handed to the main thread
         box["error"] = exc
 
@@ -175,16 +176,16 @@ def fig5_check(
     Returns
     -------
     dict
-        ``{"new": metrics, "old": metrics}`` (:func:`codegen.sim_report.metrics`) and the
-        runs as ``new_result``, ``old_result`` (:class:`codegen.simulate.SimResult`).
+        ``{"new": metrics, "old": metrics}`` (:func:`pamgen.sim_report.metrics`) and the
+        runs as ``new_result``, ``old_result`` (:class:`pamgen.simulate.SimResult`).
 
     Raises
     ------
     ReidentifyError
         If the new controller breaks a bound of :data:`FIG5_BOUNDS` or faults.
     """
-    from codegen.sim_report import metrics
-    from codegen.simulate import run_c
+    from pamgen.sim_report import metrics
+    from pamgen.simulate import run_c
 
     out: dict[str, Any] = {}
     for tag, ctrl, gen in (("new", params_path, generated), ("old", base_path, None)):

@@ -1,8 +1,8 @@
 """The two-file scenario of re-identification: truth and controller from different files.
 
 :func:`two_rig_scenario` simulates the rig of one parameter file under a controller generated
-from another; the fig5 check (:mod:`codegen.reidentify_checks`) and
-``tools/make_example_data.py`` use it.  :mod:`codegen.reidentify` re-exports it.
+from another; the fig5 check (:mod:`pamgen.reidentify_checks`) and
+``tools/make_example_data.py`` use it.  :mod:`pamgen.reidentify` re-exports it.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from codegen.scenario import Scenario, load_scenario
-from model.param_io import load_params
-from model.parameters import RigParams
+from pamgen.model.param_io import load_params
+from pamgen.model.parameters import RigParams
+from pamgen.scenario import Scenario, load_scenario
 
 
 @dataclass(frozen=True)

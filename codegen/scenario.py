@@ -13,11 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from model.param_io import Violation, load_params
-from model.parameters import RigParams
-
-ROOT = Path(__file__).resolve().parent.parent
-SCENARIO_DIR = ROOT / "scenarios"
+from pamgen.model.param_io import Violation, load_params
+from pamgen.model.parameters import RigParams
+from pamgen.resources import scenario_dir
 
 _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
     "scenario": {
@@ -101,7 +99,7 @@ class Scenario:
 
     def controller_params(self) -> RigParams:
         """The controller's (possibly wrong) model of the rig."""
-        from model.truth_plant import scaled_params
+        from pamgen.model.truth_plant import scaled_params
 
         m = self.mismatch
         return scaled_params(
@@ -163,9 +161,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """
     path = Path(name_or_path)
     if not path.suffix:
-        path = SCENARIO_DIR / f"{path}.toml"
+        path = scenario_dir() / f"{path}.toml"
     if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
+        known = ", ".join(sorted(p.stem for p in scenario_dir().glob("*.toml")))
         raise ScenarioError(str(path), [Violation("<file>", f"no such scenario (known: {known})")])
     try:
         data = tomllib.loads(path.read_text())

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.simulate import COLUMNS, SimResult
-from model.signals import STATUS_BITS
+from pamgen.model.signals import STATUS_BITS
+from pamgen.simulate import COLUMNS, SimResult
 
 SATURATED_BIT = dict((n, b) for n, b, _ in STATUS_BITS)["VALVE_SATURATED"]
 #: the static error is taken over this final window, s

@@ -3,7 +3,8 @@
 :func:`run_c` compiles ``codegen/csim/sim_loop.c`` with the generated sources of the
 scenario's controller parameters (the checked-in ``generated/`` when they are the reference
 rig's, a fresh generation otherwise) and runs it; :func:`run_python` runs the same closed loop
-with the Python reference controller and :class:`model.truth_plant.TruthPlant`.  Both return a
+with the Python reference controller and :class:`pamgen.model.truth_plant.TruthPlant`.  Both return
+a
 :class:`SimResult` with the same columns, so they can be compared sample by sample.
 """
 
@@ -11,25 +12,26 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import os
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from codegen.cbuild import compile_c
-from codegen.cmd_generate import generate, source_digest
-from codegen.scenario import ROOT, Scenario
-from model import signals as sg
-from model.gains import gains_function, split_gains
-from model.parameters import RigParams, flatten
-from model.reference import ReferenceController
-from model.trajectory import KinematicLimits, eval_plan, plan_move
-from model.truth_plant import TruthConfig, TruthPlant, equilibrium_state, pressure_noise
+from pamgen.cbuild import compile_c
+from pamgen.cmd_generate import generate, source_digest
+from pamgen.model import signals as sg
+from pamgen.model.gains import gains_function, split_gains
+from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.reference import ReferenceController
+from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
+from pamgen.model.truth_plant import TruthConfig, TruthPlant, equilibrium_state, pressure_noise
+from pamgen.resources import cache_dir
+from pamgen.scenario import Scenario
 
 SIM_SOURCE = Path(__file__).resolve().parent / "csim" / "sim_loop.c"
-BUILD = ROOT / "build" / "sim"
-REFERENCE_PARAMS = ROOT / "params" / "reference_rig.toml"
 COLUMNS = (
     "t_s",
     "z_m",
@@ -88,23 +90,19 @@ class SimResult:
 
 
 def _generated_dir(params: RigParams, scenario: Scenario) -> Path:
-    """Generated sources for the controller parameters (checked-in ones if unchanged)."""
-    from model.param_io import load_params
-
-    if params == load_params(REFERENCE_PARAMS):
-        return ROOT / "generated"
-    tmp = BUILD / "params.toml"
-    BUILD.mkdir(parents=True, exist_ok=True)
-    from codegen.toml_out import dump_params
+    """Generated sources for the controller parameters, cached per parameters and generator."""
+    from pamgen.toml_out import dump_params
 
     text = dump_params(params)
     # the cache key covers the generator too: a changed model or template regenerates
     key = text + source_digest("model") + source_digest("codegen")
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
-    out = BUILD / f"gen-{digest}"
-    if not out.is_dir():
-        tmp.write_text(text)
-        generate(tmp, out)
+    out = cache_dir("sim") / f"gen-{digest}"
+    if not (out / "MANIFEST.json").is_file():
+        with tempfile.TemporaryDirectory(dir=cache_dir("sim")) as tmp:
+            prm = Path(tmp) / "params.toml"
+            prm.write_text(text)
+            generate(prm, out)
     return out
 
 
@@ -112,9 +110,11 @@ def _library(gen: Path) -> ctypes.CDLL:
     h = hashlib.sha256(SIM_SOURCE.read_bytes())
     for f in sorted(gen.glob("*.[ch]")):
         h.update(f.read_bytes())
-    lib = BUILD / f"libsim-{h.hexdigest()[:16]}.so"
+    lib = cache_dir("sim") / f"libsim-{h.hexdigest()[:16]}.so"
     if not lib.exists():
-        compile_c([SIM_SOURCE, *sorted(gen.glob("*.c"))], lib, "double", include=[gen])
+        tmp = lib.with_name(f".{lib.name}.{os.getpid()}")
+        compile_c([SIM_SOURCE, *sorted(gen.glob("*.c"))], tmp, "double", include=[gen])
+        os.replace(tmp, lib)  # concurrent runs never load a half-written library
     dll = ctypes.CDLL(str(lib))
     dll.pam_sim_run.restype = ctypes.c_int
     dll.pam_sim_ncol.restype = ctypes.c_int

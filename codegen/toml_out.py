@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from model.parameters import SECTIONS, RigParams
+from pamgen.model.parameters import SECTIONS, RigParams
 
 
 def _fmt(v: object) -> str:
@@ -30,7 +30,7 @@ def dump_params(params: RigParams, header: str = "") -> str:
     Returns
     -------
     str
-        TOML that :func:`model.param_io.load_params` reads back to an equal set.
+        TOML that :func:`pamgen.model.param_io.load_params` reads back to an equal set.
     """
     lines = [f"# {h}" if h else "#" for h in header.splitlines()]
     for sec, cls in SECTIONS.items():

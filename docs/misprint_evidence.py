@@ -21,9 +21,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from model.gains import numeric_gains  # noqa: E402
-from model.param_io import load_params  # noqa: E402
-from model.valve_flow import critical_pressure_ratio  # noqa: E402
+from pamgen.model.gains import numeric_gains  # noqa: E402
+from pamgen.model.param_io import load_params  # noqa: E402
+from pamgen.model.valve_flow import critical_pressure_ratio  # noqa: E402
 
 
 def fmt(x: complex | float) -> str:
@@ -208,10 +208,10 @@ def hold_disturbance_estimate(
     """
     import casadi as ca
 
-    from model.muscle import piston_area
-    from model.plant import plant_rhs
-    from model.reference import ReferenceController
-    from model.symbols import numeric_view
+    from pamgen.model.muscle import piston_area
+    from pamgen.model.plant import plant_rhs
+    from pamgen.model.reference import ReferenceController
+    from pamgen.model.symbols import numeric_view
 
     plant_prm = prm.replace(load__mass_kg=m_plant)
     rc = ReferenceController(prm.replace(load__mass_kg=m_ctrl))

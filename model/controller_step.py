@@ -9,7 +9,8 @@ One sample is ``ctrl_update`` -> table lookup -> ``ctrl_output``:
 * the bilinear lookup of the inverse valve table (data, not an expression: done by the caller);
 * ``ctrl_output(prm, u_table, status)``: voltage limits, fault override, final status.
 
-The same kernels are evaluated by the Python reference (:mod:`model.reference`) and printed to C
+The same kernels are evaluated by the Python reference (:mod:`pamgen.model.reference`) and printed
+to C
 (:mod:`codegen`).  Generation-time data (the table grid) is baked in as constants.
 """
 
@@ -20,13 +21,13 @@ from typing import Any
 
 import casadi as ca
 
-from model import signals as sg
-from model.force_control import desired_pressure, inverse_flow, pressure_rate_command
-from model.gains import gain_size, gains_function, split_gains
-from model.muscle import piston_area
-from model.parameters import RigParams, runtime_fields
-from model.symbols import build_view, casadi_param_vector
-from model.valve_inverse import ValveTable, build_valve_table, flow_coordinate
+from pamgen.model import signals as sg
+from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
+from pamgen.model.gains import gain_size, gains_function, split_gains
+from pamgen.model.muscle import piston_area
+from pamgen.model.parameters import RigParams, runtime_fields
+from pamgen.model.symbols import build_view, casadi_param_vector
+from pamgen.model.valve_inverse import ValveTable, build_valve_table, flow_coordinate
 
 #: |x| above this counts as non-finite (well inside float range, far beyond any physical value)
 FINITE_LIMIT = 1.0e30
@@ -231,5 +232,5 @@ def build_kernels(params: RigParams) -> ControllerKernels:
 
 
 def param_view_of(vec: Any) -> Any:
-    """View of a flat parameter vector (numpy or SX) in the :mod:`model.symbols` layout."""
+    """View of a flat parameter vector (numpy or SX) in the :mod:`pamgen.model.symbols` layout."""
     return build_view([vec[i] for i in range(len(runtime_fields()))])

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from model.muscle import muscle_volume, muscle_volume_slope, piston_area, piston_area_slope
+from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area, piston_area_slope
 
 
 def desired_pressure(F_d: Any, z: Any, prm: Any) -> Any:

@@ -1,8 +1,8 @@
 """Controller gains as functions of the parameters: the analytic design made numeric.
 
 :data:`GAIN_FIELDS` is the single definition of the gain vector (and of the C ``pam_gains_t``
-struct).  :func:`gain_expressions` evaluates the SymPy design of :mod:`model.outer_loop` and
-:mod:`model.velocity_estimator` on a parameter view and discretises the disturbance observer
+struct).  :func:`gain_expressions` evaluates the SymPy design of :mod:`pamgen.model.outer_loop` and
+:mod:`pamgen.model.velocity_estimator` on a parameter view and discretises the disturbance observer
 exactly (zero-order hold) in closed form:
 
     Phi   = exp(F Ts) = I + expm1(O1 Ts) I + r2 (F - O1 I)            (Putzer, 2x2)
@@ -21,9 +21,9 @@ from typing import Any
 import casadi as ca
 import sympy as sp
 
-from model import outer_loop as ol
-from model import velocity_estimator as ve
-from model.symbols import sympy_to_casadi
+from pamgen.model import outer_loop as ol
+from pamgen.model import velocity_estimator as ve
+from pamgen.model.symbols import sympy_to_casadi
 
 #: below this |x| sinhc uses its Taylor polynomial 1 + x^2/6 (error < x^4/120)
 _SINHC_SERIES_BELOW = 1.0e-4
@@ -173,7 +173,7 @@ def gains_function() -> ca.Function:
     casadi.Function
         Flat gains in :data:`GAIN_FIELDS` order.
     """
-    from model.symbols import casadi_param_vector
+    from pamgen.model.symbols import casadi_param_vector
 
     vec, prm = casadi_param_vector()
     return ca.Function(
@@ -199,7 +199,7 @@ def numeric_gains(params: Any) -> dict[str, list[float]]:
     dict
         :data:`GAIN_FIELDS` name to list of float.
     """
-    from model.parameters import flatten
+    from pamgen.model.parameters import flatten
 
     vec = [float(x) for x in gains_function()(flatten(params)).full().ravel()]
     return split_gains(vec)

@@ -10,7 +10,7 @@ The checks run on a *partial* parameter set too: a rule whose inputs failed the 
 checks (missing key, wrong type, non-finite value) is skipped, every other rule still runs, so one
 pass reports everything that can be said about a file.
 
-The rules themselves live in :mod:`model.param_rules` (one module per section); this module
+The rules themselves live in :mod:`pamgen.model.param_rules` (one module per section); this module
 runs them and renders the reference table.  :class:`Rule`, :data:`RULES`, :data:`ERROR` and
 :data:`WARNING` are re-exported here.
 """
@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from model.param_rules import ERROR, RULES, WARNING, Rule
-from model.param_rules.base import _UnavailableError
-from model.parameters import SECTIONS, RigParams
+from pamgen.model.param_rules import ERROR, RULES, WARNING, Rule
+from pamgen.model.param_rules.base import _UnavailableError
+from pamgen.model.parameters import SECTIONS, RigParams
 
 __all__ = [
     "ERROR",
@@ -83,7 +83,7 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
         Broken rules that make the set unusable, and questionable choices, in rule order.
 
     """
-    from model.param_io import Violation
+    from pamgen.model.param_io import Violation
 
     view = _View(_sections_of(p))
     errs: list = []

@@ -1,7 +1,7 @@
 """Load a rig parameter file (TOML) into :class:`~model.parameters.RigParams`, validating it.
 
 Structural problems (syntax, missing or unknown keys, wrong types or lengths) and physical ones
-(see :mod:`model.param_checks`) are collected, not raised one at a time: the user sees every
+(see :mod:`pamgen.model.param_checks`) are collected, not raised one at a time: the user sees every
 violation of a file at once, each naming its key and the rule it broke.
 """
 
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from model.parameters import SECTIONS, RigParams
+from pamgen.model.parameters import SECTIONS, RigParams
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,7 @@ def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigPara
         With one :class:`Violation` per broken rule.
 
     """
-    from model.param_checks import physical_violations
+    from pamgen.model.param_checks import physical_violations
 
     values, errs = structural_violations(data)
     phys_errs, warns = physical_violations(values)

@@ -1,7 +1,7 @@
 """The rig's parameter set: one typed definition used by the loader, the symbols and the C struct.
 
 Every field carries its unit and meaning in ``metadata``; the TOML file, the CasADi/SymPy
-symbols (:mod:`model.symbols`) and the generated ``pam_params_t`` struct are all built from
+symbols (:mod:`pamgen.model.symbols`) and the generated ``pam_params_t`` struct are all built from
 :func:`scalar_fields`, so a parameter is declared exactly once.
 """
 

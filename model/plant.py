@@ -11,9 +11,9 @@ from typing import Any
 
 import casadi as ca
 
-from model.friction import friction_force
-from model.muscle import muscle_force, muscle_volume, muscle_volume_slope
-from model.valve_flow import valve_mass_flow
+from pamgen.model.friction import friction_force
+from pamgen.model.muscle import muscle_force, muscle_volume, muscle_volume_slope
+from pamgen.model.valve_flow import valve_mass_flow
 
 #: plant state names, units: absolute pressure, position, velocity
 PLANT_STATES = (("p", "Pa"), ("z", "m"), ("zdot", "m/s"))
@@ -68,7 +68,7 @@ def build_plant_rhs() -> ca.Function:
     casadi.Function
         SX function (one work slot per instruction, as the C printer requires).
     """
-    from model.symbols import casadi_param_vector
+    from pamgen.model.symbols import casadi_param_vector
 
     vec, prm = casadi_param_vector()
     x = ca.SX.sym("x", len(PLANT_STATES))

@@ -1,7 +1,7 @@
 """Python reference controller: the oracle the generated C is checked against.
 
 One :meth:`ReferenceController.step` per sample evaluates the symbolic kernels of
-:mod:`model.controller_step` (CasADi's own evaluator) and the bilinear lookup of the inverse
+:mod:`pamgen.model.controller_step` (CasADi's own evaluator) and the bilinear lookup of the inverse
 valve table, exactly the sequence the generated ``pam_ctrl_step`` runs.
 """
 
@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model import signals as sg
-from model.controller_step import ControllerKernels, build_kernels
-from model.parameters import RigParams, flatten
-from model.valve_inverse import ValveTable
+from pamgen.model import signals as sg
+from pamgen.model.controller_step import ControllerKernels, build_kernels
+from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.valve_inverse import ValveTable
 
 
 @dataclass(frozen=True)
@@ -26,11 +26,11 @@ class StepResult:
     voltage_V : float
         Valve set-point voltage, V.
     state : numpy.ndarray
-        New controller state (:data:`model.signals.STATE` layout).
+        New controller state (:data:`pamgen.model.signals.STATE` layout).
     diag : numpy.ndarray
-        Diagnostics (:data:`model.signals.DIAG` layout).
+        Diagnostics (:data:`pamgen.model.signals.DIAG` layout).
     status : int
-        Status bits (:data:`model.signals.STATUS_BITS`).
+        Status bits (:data:`pamgen.model.signals.STATUS_BITS`).
     """
 
     voltage_V: float
@@ -73,7 +73,7 @@ class ReferenceController:
     params : RigParams
         Parameter set; gains are derived from it unless ``gains`` is given.
     gains : numpy.ndarray, optional
-        Override of the gain vector (:data:`model.gains.GAIN_FIELDS` layout).
+        Override of the gain vector (:data:`pamgen.model.gains.GAIN_FIELDS` layout).
     kernels : ControllerKernels, optional
         Prebuilt kernels (saves the build time when several controllers share a rig).
     """
@@ -106,7 +106,7 @@ class ReferenceController:
         Returns
         -------
         numpy.ndarray
-            State in the :data:`model.signals.STATE` layout.
+            State in the :data:`pamgen.model.signals.STATE` layout.
         """
         return np.asarray(self.kernels.init(self.prm, self.gains, meas, ref), float).ravel()
 

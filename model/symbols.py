@@ -1,4 +1,4 @@
-"""Symbolic views of the parameter set, built from :func:`model.parameters.runtime_fields`.
+"""Symbolic views of the parameter set, built from :func:`pamgen.model.parameters.runtime_fields`.
 
 A *view* gives attribute access ``view.load.mass_kg`` or ``view.muscle.area_coeffs[2]`` to
 whatever stands behind each parameter: a CasADi ``SX`` element (for the code-generated graphs),
@@ -15,7 +15,7 @@ from typing import Any
 import casadi as ca
 import sympy as sp
 
-from model.parameters import RigParams, ScalarField, flatten, runtime_fields
+from pamgen.model.parameters import RigParams, ScalarField, flatten, runtime_fields
 
 
 def build_view(items: Sequence[Any], fields: Sequence[ScalarField] | None = None) -> Any:
@@ -24,7 +24,7 @@ def build_view(items: Sequence[Any], fields: Sequence[ScalarField] | None = None
     Parameters
     ----------
     items : sequence
-        One entry per field of :func:`model.parameters.runtime_fields`, same order.
+        One entry per field of :func:`pamgen.model.parameters.runtime_fields`, same order.
     fields : sequence of ScalarField, optional
         The field list; defaults to :func:`runtime_fields`.
 

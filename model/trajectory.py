@@ -353,7 +353,7 @@ class TrajectorySamples:
 
     @property
     def ref(self) -> np.ndarray:
-        """(N, 4) array ``[z_d, zdot_d, zddot_d, zdddot_d]`` (:data:`model.signals.REF`)."""
+        """(N, 4) array ``[z_d, zdot_d, zddot_d, zdddot_d]`` (:data:`pamgen.model.signals.REF`)."""
         return np.column_stack([self.z, self.zdot, self.zddot, self.zdddot])
 
     @property

@@ -1,6 +1,6 @@
 """The simulated rig ("truth"), distinct from the controller's model.
 
-It integrates eq. (15) (:mod:`model.plant`: valve with dead zone and shifted zero, volume,
+It integrates eq. (15) (:mod:`pamgen.model.plant`: valve with dead zone and shifted zero, volume,
 friction, muscle force) with its own parameter set, plus imperfections the controller's model
 does not have:
 
@@ -21,9 +21,9 @@ same graph can be printed to C for a closed loop in C:
 
 :class:`TruthPlant` wraps them for Python simulation.
 
-Layout: the symbolic functions are in :mod:`model.truth_symbolic`, the helpers that set up a
+Layout: the symbolic functions are in :mod:`pamgen.model.truth_symbolic`, the helpers that set up a
 run (:func:`equilibrium_state`, :func:`pressure_noise`, :func:`scaled_params`) in
-:mod:`model.truth_setup`; this module holds the simulator and re-exports both.
+:mod:`pamgen.model.truth_setup`; this module holds the simulator and re-exports both.
 """
 
 from __future__ import annotations
@@ -34,15 +34,15 @@ from typing import Literal
 
 import numpy as np
 
-from model.parameters import RigParams, flatten
-from model.truth_setup import (
+from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.truth_setup import (
     MISMATCH_FIG5,
     equilibrium_pressure,
     equilibrium_state,
     pressure_noise,
     scaled_params,
 )
-from model.truth_symbolic import (
+from pamgen.model.truth_symbolic import (
     TRUTH_STATES,
     TruthPlantError,
     build_truth_measure,
@@ -157,7 +157,7 @@ class TruthSample:
 
     @property
     def meas(self) -> np.ndarray:
-        """``[z, p]`` in the :data:`model.signals.MEAS` layout."""
+        """``[z, p]`` in the :data:`pamgen.model.signals.MEAS` layout."""
         return np.array([self.z_meas_m, self.p_meas_Pa])
 
 

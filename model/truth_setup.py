@@ -1,16 +1,16 @@
 """Setting up a truth-plant run: rest state, pressure-noise samples, model-mismatch parameters.
 
-:mod:`model.truth_plant` (the public entry point) re-exports everything here.
+:mod:`pamgen.model.truth_plant` (the public entry point) re-exports everything here.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from model.muscle import piston_area
-from model.parameters import RigParams
-from model.symbols import numeric_view
-from model.truth_symbolic import TruthPlantError
+from pamgen.model.muscle import piston_area
+from pamgen.model.parameters import RigParams
+from pamgen.model.symbols import numeric_view
+from pamgen.model.truth_symbolic import TruthPlantError
 
 #: the paper's Fig. 5 mismatch: the controller's model is wrong by these factors
 MISMATCH_FIG5: dict[str, float] = {

@@ -1,6 +1,7 @@
 """Symbolic truth plant: the CasADi SX functions that integrate and measure the simulated rig.
 
-The right-hand side is eq. (15) (:mod:`model.plant`) at the spool voltage plus the first-order
+The right-hand side is eq. (15) (:mod:`pamgen.model.plant`) at the spool voltage plus the
+first-order
 spool lag; the functions are built with ``live_variables`` off so the same graph can be printed
 to C for a closed loop in C:
 
@@ -9,7 +10,7 @@ to C for a closed loop in C:
   (``n = 1``: one classical RK4 step of length ``Ts``, the kernel for a C loop of substeps);
 * ``truth_measure(x, noise_p, resolution) -> [z_meas, p_meas]``.
 
-:mod:`model.truth_plant` (the public entry point) re-exports everything here.
+:mod:`pamgen.model.truth_plant` (the public entry point) re-exports everything here.
 """
 
 from __future__ import annotations
@@ -18,9 +19,9 @@ from functools import cache
 
 import casadi as ca
 
-from model.plant import pressure_rate, trolley_acceleration
-from model.symbols import casadi_param_vector
-from model.valve_flow import valve_mass_flow
+from pamgen.model.plant import pressure_rate, trolley_acceleration
+from pamgen.model.symbols import casadi_param_vector
+from pamgen.model.valve_flow import valve_mass_flow
 
 #: truth state names and units
 TRUTH_STATES: tuple[tuple[str, str], ...] = (
@@ -45,7 +46,7 @@ def truth_rhs_expr(x: ca.SX, u_cmd: ca.SX, prm: object, mass: ca.SX, tau: ca.SX)
     u_cmd : casadi.SX
         Commanded valve voltage, V (saturated to the valve's range here).
     prm : SimpleNamespace
-        Parameter view (:mod:`model.symbols`).
+        Parameter view (:mod:`pamgen.model.symbols`).
     mass : casadi.SX
         Moving mass, kg (overrides ``prm.load.mass_kg``).
     tau : casadi.SX
@@ -95,7 +96,7 @@ def build_truth_rhs() -> ca.Function:
     Returns
     -------
     casadi.Function
-        SX function; ``prm`` in the :func:`model.parameters.runtime_fields` layout.
+        SX function; ``prm`` in the :func:`pamgen.model.parameters.runtime_fields` layout.
 
     """
     x, u, prm_vec, prm, mass, tau = _symbols()

@@ -81,7 +81,7 @@ def valve_mass_flow(p: Any, U: Any, prm: Any) -> Any:
     U : casadi.SX
         Valve set-point voltage, V.
     prm : SimpleNamespace
-        Parameter view (:mod:`model.symbols`).
+        Parameter view (:mod:`pamgen.model.symbols`).
 
     Returns
     -------

@@ -28,9 +28,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from model.parameters import RigParams
-from model.symbols import numeric_view
-from model.valve_flow import valve_mass_flow
+from pamgen.model.parameters import RigParams
+from pamgen.model.symbols import numeric_view
+from pamgen.model.valve_flow import valve_mass_flow
 
 #: the first table row sits this fraction of (ps - p0) above ambient: at p0 itself no air can
 #: leave, so that row would be saturated at the lowest voltage for every outflow and the

@@ -3,7 +3,8 @@
 The random sets are drawn with explicit seeds (``numpy.random.default_rng``) from the reference
 rig by changing the design quantities the derivations depend on: mass, viscous friction, Kp,
 the tracking and observer poles (distinct, repeated and nearly repeated) and the sample period.
-Every set is checked against the physical rules of :mod:`model.param_checks` so that only valid
+Every set is checked against the physical rules of :mod:`pamgen.model.param_checks` so that only
+valid
 sets are used.
 """
 
@@ -15,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from model.gains import gains_function, split_gains
-from model.param_io import load_params
-from model.parameters import RigParams, flatten
+from pamgen.model.gains import gains_function, split_gains
+from pamgen.model.param_io import load_params
+from pamgen.model.parameters import RigParams, flatten
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE_TOML = REPO / "params" / "reference_rig.toml"
@@ -62,9 +63,10 @@ def draw_params(base: RigParams, spec: DrawSpec) -> RigParams:
     Returns
     -------
     RigParams
-        The drawn set; it passes :func:`model.param_checks.physical_violations` without errors.
+        The drawn set; it passes :func:`pamgen.model.param_checks.physical_violations` without
+        errors.
     """
-    from model.param_checks import physical_violations
+    from pamgen.model.param_checks import physical_violations
 
     rng = np.random.default_rng(spec.seed)
     mass = rng.uniform(30.0, 120.0)

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.cbuild import GeneratedController, build_generated
-from model.param_io import load_params
-from model.parameters import RigParams, flatten
-from model.reference import ReferenceController
+from pamgen.cbuild import GeneratedController, build_generated
+from pamgen.model.param_io import load_params
+from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.reference import ReferenceController
 
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"

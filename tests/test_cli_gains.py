@@ -18,7 +18,7 @@ REFERENCE = REPO / "params" / "reference_rig.toml"
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "codegen.cli", *args],
+        [sys.executable, "-m", "pamgen.cli", *args],
         cwd=REPO,
         capture_output=True,
         text=True,

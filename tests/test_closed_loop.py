@@ -13,9 +13,9 @@ from functools import cache
 import numpy as np
 import pytest
 
-from codegen.scenario import ScenarioError, load_scenario
-from codegen.sim_report import metrics
-from codegen.simulate import run_c, run_python
+from pamgen.scenario import ScenarioError, load_scenario
+from pamgen.sim_report import metrics
+from pamgen.simulate import run_c, run_python
 from tests.sil_support import ROOT
 
 G = 9.81
@@ -72,7 +72,7 @@ def test_c_loop_equals_python_loop():
 
     p = run_python(replace(sc, duration_s=n * 1e-3)).data
     cols = {"z_m": 1e-9, "p_Pa": 1e-3, "valve_V": 1e-6}
-    from codegen.simulate import COLUMNS
+    from pamgen.simulate import COLUMNS
 
     for name, tol in cols.items():
         j = COLUMNS.index(name)
@@ -81,7 +81,7 @@ def test_c_loop_equals_python_loop():
 
 def test_simulate_cli_writes_outputs(tmp_path):
     res = subprocess.run(
-        [sys.executable, "-m", "codegen.cli", "simulate", "fig6", "--out", str(tmp_path)],
+        [sys.executable, "-m", "pamgen.cli", "simulate", "fig6", "--out", str(tmp_path)],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -112,7 +112,7 @@ def test_simulate_cli_writes_outputs(tmp_path):
 
 def test_unknown_scenario_exit_2(tmp_path):
     res = subprocess.run(
-        [sys.executable, "-m", "codegen.cli", "simulate", "fig99", "--out", str(tmp_path)],
+        [sys.executable, "-m", "pamgen.cli", "simulate", "fig99", "--out", str(tmp_path)],
         capture_output=True,
         text=True,
         cwd=ROOT,

@@ -13,8 +13,8 @@ import pytest
 import scipy.linalg as sla
 from scipy.signal import cont2discrete
 
-from model import signals as sg
-from model.parameters import RigParams
+from pamgen.model import signals as sg
+from pamgen.model.parameters import RigParams
 
 # --------------------------------------------------------------------------- observer (eq. 31)
 
@@ -151,7 +151,7 @@ def test_velocity_estimator_gain_matches_ackermann(all_param_sets, gains_of):
 
 def run_estimator_kernel(params: RigParams, err, n: int, zdot_d: float = 0.0):
     """Feed z = z_d + e(t) through the controller kernel; return times, e'(t) estimates."""
-    from model.reference import ReferenceController
+    from pamgen.model.reference import ReferenceController
 
     rc = ReferenceController(params)
     Ts = params.controller.sample_period_s

@@ -5,19 +5,14 @@ counter, and the libm sensitivity that the PIL tolerance is based on."""
 from __future__ import annotations
 
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 
-from codegen.cbuild import STRICT_FLAGS
+from pamgen.cbuild import STRICT_FLAGS
+from pamgen.firmware.tools import fwtools, pil
 from tests.sil_support import PRECISIONS, ROOT
-
-sys.path.insert(0, str(ROOT / "firmware_c" / "tools"))
-
-import fwtools  # noqa: E402
-import pil  # noqa: E402
 
 
 @pytest.fixture(scope="module")

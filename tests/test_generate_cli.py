@@ -30,7 +30,7 @@ EXPECTED = {
 
 def _pamgen(*args):
     return subprocess.run(
-        [sys.executable, "-m", "codegen.cli", *args],
+        [sys.executable, "-m", "pamgen.cli", *args],
         capture_output=True,
         text=True,
         cwd=ROOT,

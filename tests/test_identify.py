@@ -19,15 +19,15 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as npoly
 
-from codegen import cmd_identify
-from model.identify import IdentificationError, IdentificationWarning, identify_dir
-from model.identify.area import identify_area, read_area
-from model.identify.fit import require_shape
-from model.identify.friction import identify_friction, read_friction
-from model.identify.io import read_csv
-from model.identify.valve import flow_model, identify_valve
-from model.identify.volume import identify_volume
-from model.param_io import load_params
+from pamgen import cmd_identify
+from pamgen.model.identify import IdentificationError, IdentificationWarning, identify_dir
+from pamgen.model.identify.area import identify_area, read_area
+from pamgen.model.identify.fit import require_shape
+from pamgen.model.identify.friction import identify_friction, read_friction
+from pamgen.model.identify.io import read_csv
+from pamgen.model.identify.valve import flow_model, identify_valve
+from pamgen.model.identify.volume import identify_volume
+from pamgen.model.param_io import load_params
 from tests.sil_support import PARAMS_FILE, ROOT
 
 DATA = ROOT / "data" / "example_rig"
@@ -100,8 +100,8 @@ def test_non_identified_values_carried_from_base():
 def test_valve_fit_uses_the_model_of_valve_flow():
     import casadi as ca
 
-    from model.symbols import numeric_view
-    from model.valve_flow import valve_mass_flow
+    from pamgen.model.symbols import numeric_view
+    from pamgen.model.valve_flow import valve_mass_flow
 
     t = truth()
     p = np.array([1.1e5, 3e5, 7.9e5, 2e5])
@@ -122,7 +122,7 @@ def test_valve_fit_uses_the_model_of_valve_flow():
 
 def test_reidentify_end_to_end(tmp_path):
     """identify -> generate -> SIL -> fig5 against the TRUE rig, results replace --out."""
-    from codegen.reidentify import FIG5_BOUNDS, reidentify
+    from pamgen.reidentify import FIG5_BOUNDS, reidentify
 
     out = tmp_path / "result"
     out.mkdir()
@@ -153,7 +153,7 @@ def test_reidentify_end_to_end(tmp_path):
 
 
 def test_reidentify_failure_overwrites_nothing(tmp_path, monkeypatch):
-    from codegen import reidentify as ri
+    from pamgen import reidentify as ri
 
     out = tmp_path / "result"
     out.mkdir()
@@ -169,7 +169,7 @@ def test_reidentify_failure_overwrites_nothing(tmp_path, monkeypatch):
 
 
 def test_sil_check_detects_wrong_parameters():
-    from codegen.reidentify import ReidentifyError, sil_check
+    from pamgen.reidentify import ReidentifyError, sil_check
     from tests.sil_support import c_controller
 
     cc = c_controller("double")  # generated from the reference rig
@@ -420,7 +420,7 @@ def test_atomic_write_failure_keeps_file(tmp_path, monkeypatch):
 
 
 def test_energy_balance_warning(tmp_path):
-    from model.identify.pipeline import _work_balance
+    from pamgen.model.identify.pipeline import _work_balance
 
     p = truth().replace(muscle__volume_coeffs=(1.5e-3, 5.0e-3, 0.0, 0.0))  # dV/dz < A at z_min
     files = {"area": tmp_path / "area.csv", "volume": tmp_path / "volume.csv"}

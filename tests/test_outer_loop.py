@@ -1,13 +1,14 @@
 """Outer loop (eq. 24-37): the derived gains checked against independent numerical evidence.
 
 The reduced model is written down here numerically from its physics, *not* taken from
-:mod:`model.outer_loop`:
+:mod:`pamgen.model.outer_loop`:
 
 * force loop, eq. (22)/(28):  dF_m/dt = Kp (u + F_dis - F_m)
 * reduced Newton, eq. (24):   m zddot = F_m - f_v zdot
 * constant disturbance (29):  dF_dis/dt = 0
 
-and the gains (from the CasADi/SymPy pipeline, :func:`model.gains.gains_function`) are judged by
+and the gains (from the CasADi/SymPy pipeline, :func:`pamgen.model.gains.gains_function`) are
+judged by
 eigenvalues, by ``scipy.signal.place_poles`` and by evaluating the closed-loop transfer function
 at complex frequencies.  The paper's printed formulas for K1, H2 and H4 are shown *not* to place
 the poles (docs/misprints.md).
@@ -21,7 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import place_poles
 
-from model.parameters import RigParams
+from pamgen.model.parameters import RigParams
 
 # ----------------------------------------------------------------------------- numeric models
 
@@ -372,7 +373,7 @@ def test_paper_misprints_are_not_in_the_sympy_design(which):
     """The symbolic design itself does not contain the printed (wrong) expressions."""
     import sympy as sp
 
-    from model import outer_loop as ol
+    from pamgen.model import outer_loop as ol
 
     d = ol.outer_loop_design()
     if which == "K1":

@@ -27,9 +27,9 @@ from typing import Any
 
 import pytest
 
-from model import param_checks
-from model.param_io import ParameterError, ParameterWarning, load_params, params_from_dict
-from model.parameters import SECTIONS
+from pamgen.model import param_checks
+from pamgen.model.param_io import ParameterError, ParameterWarning, load_params, params_from_dict
+from pamgen.model.parameters import SECTIONS
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "params" / "reference_rig.toml"
@@ -569,7 +569,7 @@ def write_mutation(mutate: Mutation, tmp: Path) -> Path:
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "codegen.cli", *args],
+        [sys.executable, "-m", "pamgen.cli", *args],
         cwd=REPO,
         capture_output=True,
         text=True,

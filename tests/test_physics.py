@@ -12,18 +12,18 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from model.force_control import (
+from pamgen.model.force_control import (
     desired_pressure,
     feedforward_pressure_rate,
     inverse_flow,
     pressure_rate_command,
 )
-from model.muscle import muscle_force, piston_area
-from model.parameters import RigParams
-from model.plant import plant_rhs, pressure_rate
-from model.symbols import numeric_view
-from model.valve_flow import critical_pressure_ratio, saint_venant_psi
-from model.valve_inverse import forward_flow_function
+from pamgen.model.muscle import muscle_force, piston_area
+from pamgen.model.parameters import RigParams
+from pamgen.model.plant import plant_rhs, pressure_rate
+from pamgen.model.symbols import numeric_view
+from pamgen.model.valve_flow import critical_pressure_ratio, saint_venant_psi
+from pamgen.model.valve_inverse import forward_flow_function
 
 # --------------------------------------------------------------------------- independent physics
 

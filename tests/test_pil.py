@@ -8,18 +8,13 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 
 import pytest
 
-from codegen.cbuild import STRICT_FLAGS
+from pamgen.cbuild import STRICT_FLAGS
+from pamgen.firmware.tools import fwtools, pil
 from tests.golden import write_golden
 from tests.sil_support import BUILD, ROOT
-
-sys.path.insert(0, str(ROOT / "firmware_c" / "tools"))
-
-import fwtools  # noqa: E402
-import pil  # noqa: E402
 
 _MISSING = fwtools.cross_toolchain_missing()
 if _MISSING and os.environ.get("PAMGEN_REQUIRE_PIL") == "1":  # .ci/run: PIL is mandatory

@@ -8,8 +8,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.cbuild import compile_c
-from codegen.printer import PrinterError, c_literal, print_kernel
+from pamgen.cbuild import compile_c
+from pamgen.printer import PrinterError, c_literal, print_kernel
 
 
 def _build(tmp_path, fn, inplace=None, name="k"):

@@ -11,11 +11,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from model import signals as sg
-from model.muscle import piston_area
-from model.plant import plant_rhs
-from model.reference import ReferenceController
-from model.symbols import numeric_view
+from pamgen.model import signals as sg
+from pamgen.model.muscle import piston_area
+from pamgen.model.plant import plant_rhs
+from pamgen.model.reference import ReferenceController
+from pamgen.model.symbols import numeric_view
 
 ENCODER_STEP_M = 1.0e-6  # quantisation of the position measurement
 

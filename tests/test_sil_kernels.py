@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model import signals as sg
-from model.gains import split_gains
-from model.plant import PLANT_STATES
-from model.reference import table_lookup
+from pamgen.model import signals as sg
+from pamgen.model.gains import split_gains
+from pamgen.model.plant import PLANT_STATES
+from pamgen.model.reference import table_lookup
 from tests.sil_support import (
     PRECISIONS,
     assert_double_close,
@@ -131,7 +131,9 @@ def test_valve_lookup_and_output_kernel(precision):
 def _random_prm(rng, n):
     base = prm_vector()
     out = np.tile(base, (n, 1))
-    names = [f.c_ref for f in __import__("model.parameters", fromlist=["x"]).runtime_fields()]
+    names = [
+        f.c_ref for f in __import__("pamgen.model.parameters", fromlist=["x"]).runtime_fields()
+    ]
 
     def col(name):
         return names.index(name)
@@ -182,7 +184,7 @@ def test_default_gains_equal_gain_function(precision):
 
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_plant_rhs_kernel(precision):
-    from model.plant import build_plant_rhs
+    from pamgen.model.plant import build_plant_rhs
 
     rng = np.random.default_rng(3)
     c = reference_params().controller

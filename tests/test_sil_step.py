@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model import signals as sg
+from pamgen.model import signals as sg
 from tests.sil_support import (
     EPS_F,
     PRECISIONS,

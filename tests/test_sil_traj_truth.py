@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model.trajectory import build_traj_eval, build_traj_plan
-from model.truth_plant import build_truth_step
+from pamgen.model.trajectory import build_traj_eval, build_traj_plan
+from pamgen.model.truth_plant import build_truth_step
 from tests.sil_support import (
     PRECISIONS,
     assert_double_close,

@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from model.trajectory import (
+from pamgen.model.trajectory import (
     ACC_PEAK,
     JERK_PEAK,
     PLAN_FIELDS,

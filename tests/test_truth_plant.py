@@ -9,12 +9,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from model.muscle import piston_area
-from model.param_io import load_params
-from model.parameters import RigParams, flatten
-from model.plant import plant_rhs
-from model.symbols import casadi_param_vector, numeric_view
-from model.truth_plant import (
+from pamgen.model.muscle import piston_area
+from pamgen.model.param_io import load_params
+from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.plant import plant_rhs
+from pamgen.model.symbols import casadi_param_vector, numeric_view
+from pamgen.model.truth_plant import (
     MISMATCH_FIG5,
     TruthConfig,
     TruthPlant,

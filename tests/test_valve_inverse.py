@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model.valve_inverse import (
+from pamgen.model.valve_inverse import (
     build_valve_table,
     flow_coordinate,
     flow_of_coordinate,
@@ -45,7 +45,7 @@ def test_table_grid(ref_params, table_setup):
     g, tb = ref_params.gas, ref_params.table
     assert tab.shape == (tb.pressure_points, tb.flow_points)
     # the first row sits LOW_PRESSURE_MARGIN of the range above ambient (no outflow at p0)
-    from model.valve_inverse import LOW_PRESSURE_MARGIN
+    from pamgen.model.valve_inverse import LOW_PRESSURE_MARGIN
 
     p_first = g.ambient_pressure_Pa + LOW_PRESSURE_MARGIN * (
         g.supply_pressure_Pa - g.ambient_pressure_Pa

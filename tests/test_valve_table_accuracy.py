@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model.reference import table_lookup
-from model.valve_inverse import build_valve_table, flow_coordinate, forward_flow_function
+from pamgen.model.reference import table_lookup
+from pamgen.model.valve_inverse import build_valve_table, flow_coordinate, forward_flow_function
 from tests.sil_support import reference_params
 
 N = 6000

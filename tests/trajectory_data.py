@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from model.plant import plant_rhs
-from model.reference import ReferenceController
-from model.symbols import numeric_view
+from pamgen.model.plant import plant_rhs
+from pamgen.model.reference import ReferenceController
+from pamgen.model.symbols import numeric_view
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ def record(rc: ReferenceController, n_steps: int = 1500, seed: int = 5) -> Traje
     t = np.arange(n_steps) * Ts
     ref = septic_move(t, 0.1, 0.8, 0.300, 0.250).T
     rng = np.random.default_rng(seed)
-    from model.truth_plant import equilibrium_state
+    from pamgen.model.truth_plant import equilibrium_state
 
     xs = equilibrium_state(p, 0.300)[:3]  # at rest, holding the load
     meas = np.zeros((n_steps, 2))

@@ -6,7 +6,7 @@ experiment of ``docs/identification.md`` is simulated with the truth plant and t
 ``model.truth_plant`` (encoder 1 um rounded, pressure noise 200 Pa standard deviation), seeded:
 
 * ``area.csv``: slow pressure ramps up and down at loads 30..120 kg, open-loop valve voltage just
-  beyond the true dead zone, :class:`model.truth_plant.TruthPlant`, logged at 100 Hz;
+  beyond the true dead zone, :class:`pamgen.model.truth_plant.TruthPlant`, logged at 100 Hz;
 * ``volume.csv``: V(z) at 35 positions, volume measurement noise 3 mL, positions 1 um;
 * ``valve.csv``: a 10 L rigid isothermal vessel filled from ambient / emptied from near supply
   by the true valve (with its 3 ms spool lag) at 12 set-point voltages, logged at 200 Hz;
@@ -29,15 +29,16 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from codegen.reidentify import two_rig_scenario
-from codegen.simulate import REFERENCE_PARAMS, run_c
-from codegen.toml_out import dump_params
-from model.param_io import load_params
-from model.parameters import RigParams
-from model.symbols import numeric_view
-from model.trajectory import KinematicLimits, plan_field, plan_move
-from model.truth_plant import TruthConfig, TruthPlant, equilibrium_state
-from model.valve_flow import valve_mass_flow
+from pamgen.model.param_io import load_params
+from pamgen.model.parameters import RigParams
+from pamgen.model.symbols import numeric_view
+from pamgen.model.trajectory import KinematicLimits, plan_field, plan_move
+from pamgen.model.truth_plant import TruthConfig, TruthPlant, equilibrium_state
+from pamgen.model.valve_flow import valve_mass_flow
+from pamgen.reidentify import two_rig_scenario
+from pamgen.resources import reference_params_file
+from pamgen.simulate import run_c
+from pamgen.toml_out import dump_params
 
 ROOT = Path(__file__).resolve().parent.parent
 #: the true rig: these values differ from the reference rig's
@@ -67,7 +68,7 @@ FRICTION_Z = (0.04, 0.285)
 
 def true_params() -> RigParams:
     """The true rig's parameter set."""
-    return load_params(REFERENCE_PARAMS).replace(**TRUE_CHANGES)
+    return load_params(reference_params_file()).replace(**TRUE_CHANGES)
 
 
 def _write(
@@ -184,7 +185,7 @@ def friction_rows(truth_path: Path, seed: int) -> list[tuple[float, ...]]:
             sc = two_rig_scenario(
                 "fig5",
                 truth_path,
-                REFERENCE_PARAMS,
+                reference_params_file(),
                 name=f"friction{run}",
                 duration_s=round(dur, 3),
                 move={
@@ -206,7 +207,7 @@ def friction_rows(truth_path: Path, seed: int) -> list[tuple[float, ...]]:
 
 def load_scenario_truth() -> dict[str, object]:
     """Sensor and integration settings of the fig5 scenario (encoder 1 um, 200 Pa)."""
-    from codegen.scenario import load_scenario
+    from pamgen.scenario import load_scenario
 
     return dict(load_scenario("fig5").truth)
 
@@ -252,7 +253,7 @@ def _fmt(v: float | tuple[float, ...]) -> str:
 
 
 def _readme(truth: RigParams) -> str:
-    ref = load_params(REFERENCE_PARAMS)
+    ref = load_params(reference_params_file())
     lines = []
     for dotted in TRUE_CHANGES:
         sec, key = dotted.split("__")

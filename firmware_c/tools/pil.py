@@ -32,9 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from fwtools import (  # noqa: E402
+from .fwtools import (
     CSV_COLUMNS,
     FW_BUILD,
     ROOT,

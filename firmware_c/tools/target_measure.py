@@ -9,15 +9,12 @@ from __future__ import annotations
 
 import re
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from fwtools import run_qemu  # noqa: E402
+from .fwtools import run_qemu
 
 #: controller objects (generated); pam_plant is the simulated rig, not part of the controller
 CONTROLLER_OBJS = ("pam_controller", "pam_params", "pam_gains", "pam_traj")

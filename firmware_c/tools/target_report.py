@@ -33,12 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import stack_usage  # noqa: E402
-from fwtools import FW_BUILD, closure, read_elf, run_qemu  # noqa: E402
-from target_format import format_report  # noqa: E402
-from target_measure import (  # noqa: E402
+from . import stack_usage
+from .fwtools import FW_BUILD, closure, read_elf, run_qemu
+from .target_format import format_report
+from .target_measure import (
     CONTROLLER_OBJS,
     LIB_CALLS,
     SIM_OBJS,

@@ -7,8 +7,8 @@ directory and assembles a complete, validated parameter set.  File format and ex
 ``docs/identification.md``.
 """
 
-from model.identify.io import IdentificationError, IdentificationWarning
-from model.identify.pipeline import EXPERIMENTS, Identification, identify_dir
+from pamgen.model.identify.io import IdentificationError, IdentificationWarning
+from pamgen.model.identify.pipeline import EXPERIMENTS, Identification, identify_dir
 
 __all__ = [
     "EXPERIMENTS",

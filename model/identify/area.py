@@ -26,8 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
-from model.identify.fit import FitStats, check_coverage, edge_mask, polyfit, require_shape, smooth
-from model.identify.io import (
+from pamgen.model.identify.fit import (
+    FitStats,
+    check_coverage,
+    edge_mask,
+    polyfit,
+    require_shape,
+    smooth,
+)
+from pamgen.model.identify.io import (
     IdentificationError,
     Table,
     check_range,
@@ -36,7 +43,7 @@ from model.identify.io import (
     runs,
     warn,
 )
-from model.parameters import Gas, Load
+from pamgen.model.parameters import Gas, Load
 
 COLUMNS = ("run", "t_s", "z_m", "p_Pa", "load_kg")
 #: local fit length for zdot, zddot and the pressure, s

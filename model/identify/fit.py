@@ -14,7 +14,7 @@ from numpy.polynomial import Polynomial
 from numpy.polynomial import polynomial as npoly
 from scipy.signal import savgol_filter
 
-from model.identify.io import IdentificationError
+from pamgen.model.identify.io import IdentificationError
 
 #: the data may stop this short of either end of the operating range, m
 COVERAGE_TOL_M = 5.0e-3

@@ -9,7 +9,7 @@ During the constant-velocity part of a move eq. (8) with eq. (12) gives the fric
 
     y = (p - p0) A(z) - m_s (g + zddot) = f_c tanh(zdot / eps) + f_v zdot + d(z),
 
-with A(z) from the area fit (:mod:`model.identify.area`).  ``d(z) = d_0 + d_1 z + d_2 z^2``
+with A(z) from the area fit (:mod:`pamgen.model.identify.area`).  ``d(z) = d_0 + d_1 z + d_2 z^2``
 absorbs what is left of the area fit's error, ``(p - p0) dA(z)``: it is the same moving up and
 down, while friction changes sign with the motion, so f_c is set by the up/down difference and
 f_v by its growth with speed.  Linear least squares over every cruising sample (``|zddot|``
@@ -26,10 +26,10 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from model.identify.area import read_area
-from model.identify.fit import FitStats, edge_mask, fit_stats, smooth
-from model.identify.io import IdentificationError, Table, constant_per_run, runs, warn
-from model.parameters import Gas, Load
+from pamgen.model.identify.area import read_area
+from pamgen.model.identify.fit import FitStats, edge_mask, fit_stats, smooth
+from pamgen.model.identify.io import IdentificationError, Table, constant_per_run, runs, warn
+from pamgen.model.parameters import Gas, Load
 
 #: local fit length for zdot, zddot and the pressure, s
 WINDOW_S = 0.1

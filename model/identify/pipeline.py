@@ -11,7 +11,7 @@ at its own zero (the reference rig does); otherwise it is kept.
 Area and friction depend on each other (eq. 13 needs f_c, the friction moves need A(z)): the
 area is fitted with the base friction, the friction with that area, and so on; two rounds
 settle it (the friction fit does not depend on the area's level, see
-:mod:`model.identify.friction`).
+:mod:`pamgen.model.identify.friction`).
 """
 
 from __future__ import annotations
@@ -24,13 +24,13 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from model.identify.area import AreaFit, identify_area, read_area
-from model.identify.friction import FrictionFit, identify_friction, read_friction
-from model.identify.io import IdentificationError, warn
-from model.identify.valve import ValveFit, identify_valve
-from model.identify.volume import VolumeFit, identify_volume
-from model.param_io import ParameterError, params_from_dict, params_to_dict
-from model.parameters import RigParams
+from pamgen.model.identify.area import AreaFit, identify_area, read_area
+from pamgen.model.identify.friction import FrictionFit, identify_friction, read_friction
+from pamgen.model.identify.io import IdentificationError, warn
+from pamgen.model.identify.valve import ValveFit, identify_valve
+from pamgen.model.identify.volume import VolumeFit, identify_volume
+from pamgen.model.param_io import ParameterError, params_from_dict, params_to_dict
+from pamgen.model.parameters import RigParams
 
 #: experiment name -> file in the data directory (friction is optional)
 EXPERIMENTS: dict[str, str] = {

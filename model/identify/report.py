@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from model.identify.pipeline import Identification
-from model.identify.valve import flow_model
+from pamgen.model.identify.pipeline import Identification
+from pamgen.model.identify.valve import flow_model
 
 #: at most this many points per scatter plot (evenly thinned)
 _MAX_POINTS = 4000
@@ -34,7 +34,7 @@ def report_dict(ident: Identification) -> dict[str, Any]:
     Parameters
     ----------
     ident : Identification
-        The result of :func:`model.identify.identify_dir`.
+        The result of :func:`pamgen.model.identify.identify_dir`.
 
     Returns
     -------

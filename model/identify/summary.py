@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from model.gains import GAIN_FIELDS, gains_function, split_gains
-from model.parameters import RigParams, flatten
+from pamgen.model.gains import GAIN_FIELDS, gains_function, split_gains
+from pamgen.model.parameters import RigParams, flatten
 
 #: identified scalar keys (section, key, unit)
 SCALARS: tuple[tuple[str, str, str], ...] = (

@@ -9,7 +9,7 @@ taken as **isothermal** (a rigid metal vessel whose wall holds the gas at room t
     mdot = V_vessel / (R T) * dp/dt.
 
 ``dp/dt`` comes from a Savitzky-Golay fit of the logged pressure.  The parametric valve model of
-:func:`model.valve_flow.valve_mass_flow` (Saint-Venant flow through the area
+:func:`pamgen.model.valve_flow.valve_mass_flow` (Saint-Venant flow through the area
 ``c * u_eff(U)``, ``u_eff`` zero in the dead zone ``|U - u_0| <= h``) is then fitted to the
 measured flows: a linear estimate (per run the flow divided by its pressure function is
 ``c (U - u_0 - h)`` filling and ``c (U - u_0 + h)`` emptying) started a nonlinear least-squares
@@ -26,8 +26,8 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
-from model.identify.fit import FitStats, edge_mask, fit_stats, smooth
-from model.identify.io import (
+from pamgen.model.identify.fit import FitStats, edge_mask, fit_stats, smooth
+from pamgen.model.identify.io import (
     IdentificationError,
     Table,
     check_range,
@@ -36,8 +36,8 @@ from model.identify.io import (
     runs,
     warn,
 )
-from model.parameters import Gas
-from model.valve_flow import valve_mass_flow
+from pamgen.model.parameters import Gas
+from pamgen.model.valve_flow import valve_mass_flow
 
 COLUMNS = ("run", "t_s", "U_V", "p_Pa", "V_vessel_m3")
 #: length of the local fit for dp/dt, s

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from model.identify.fit import FitStats, check_coverage, polyfit, require_shape
-from model.identify.io import IdentificationError, check_range, read_csv
+from pamgen.model.identify.fit import FitStats, check_coverage, polyfit, require_shape
+from pamgen.model.identify.io import IdentificationError, check_range, read_csv
 
 COLUMNS = ("z_m", "V_m3")
 #: a cubic has 4 coefficients: at least twice as many points

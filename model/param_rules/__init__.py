@@ -2,14 +2,14 @@
 
 Importing this package registers every rule in :data:`RULES`, section by section in the order of
 :data:`SECTION_MODULES` (the order of the messages and of the documentation).  The engine that
-runs them is :mod:`model.param_checks`.
+runs them is :mod:`pamgen.model.param_checks`.
 """
 
 from __future__ import annotations
 
 import importlib
 
-from model.param_rules.base import ERROR, RULES, WARNING, Rule
+from pamgen.model.param_rules.base import ERROR, RULES, WARNING, Rule
 
 __all__ = ["ERROR", "RULES", "SECTION_MODULES", "WARNING", "Rule"]
 

@@ -1,7 +1,7 @@
 """Building blocks of the physical rules: :class:`Rule`, the registry :data:`RULES`, helpers.
 
-A section module (:mod:`model.param_rules.gas` ...) registers its rules with :func:`_rule`,
-:func:`_range_rule` or :func:`_sign_rule` when imported; :mod:`model.param_rules` imports the
+A section module (:mod:`pamgen.model.param_rules.gas` ...) registers its rules with :func:`_rule`,
+:func:`_range_rule` or :func:`_sign_rule` when imported; :mod:`pamgen.model.param_rules` imports the
 sections in a fixed order, which is the order of :data:`RULES`.  A check raises
 :class:`_UnavailableError` when it needs a value that failed the structural checks.
 """

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from model.param_rules.base import WARNING, _fmt, _rule, _sign_rule
+from pamgen.model.param_rules.base import WARNING, _fmt, _rule, _sign_rule
 
 #: Kp*Ts above this: the continuous force-loop design no longer describes the sampled loop
 _DESIGN_RATE_TS = 0.2

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from model.param_rules.base import _fmt, _range_rule, _rule
+from pamgen.model.param_rules.base import _fmt, _range_rule, _rule
 
 #: heaviest plausible supply: beyond industrial compressed air and any fluidic muscle, Pa
 _SUPPLY_MAX_PA = 2.0e6

@@ -6,7 +6,7 @@ from typing import Any
 
 from numpy.polynomial import polynomial as npoly
 
-from model.param_rules.base import (
+from pamgen.model.param_rules.base import (
     WARNING,
     _operating_range,
     _range_rule,

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from model.param_rules.base import WARNING, _extrema, _operating_range, _rule
+from pamgen.model.param_rules.base import WARNING, _extrema, _operating_range, _rule
 
 
 @_rule("muscle.volume_coeffs", "V(z) must be > 0 on [controller.z_min_m, controller.z_max_m]")

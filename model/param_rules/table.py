@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from model.param_rules.base import _rule
+from pamgen.model.param_rules.base import _rule
 
 
 @_rule("table.pressure_points", "must lie in [4, 257]")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from model.param_rules.base import WARNING, _fmt, _rule, _sign_rule
+from pamgen.model.param_rules.base import WARNING, _fmt, _rule, _sign_rule
 
 _sign_rule("valve.area_gain_m2_per_V", "must be > 0", lambda x: x > 0)
 _sign_rule("valve.deadzone_halfwidth_V", "must be >= 0", lambda x: x >= 0)

@@ -1,0 +1,1 @@
+"""Bundled identification datasets (package data; see pamgen.resources)."""

@@ -1,0 +1,1 @@
+"""Firmware tools: processor-in-the-loop, target report, stack analysis."""

@@ -1,0 +1,1 @@
+"""Bundled rig parameter files (package data; see pamgen.resources)."""

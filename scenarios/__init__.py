@@ -1,0 +1,1 @@
+"""Bundled closed-loop scenarios (package data; see pamgen.resources)."""
