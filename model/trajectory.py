@@ -1,23 +1,19 @@
-"""Point-to-point reference planner under velocity, acceleration and jerk limits.
+"""Time-optimal jerk-limited reference planner: plan vector layout, C-facing functions, helpers.
 
-The velocity rises from 0 to a cruise value ``v_c`` along the quintic *smootherstep*
-``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` over ``T_a``, cruises for ``T_c >= 0`` and falls
-back to 0 symmetrically.  ``s'`` and ``s''`` vanish at both ends of a ramp, so position,
-velocity, acceleration *and jerk* are continuous everywhere (the jerk feed-forward of eq. 34 has
-no jumps).  Peaks of one ramp: ``|a| = 1.875 v_c / T_a`` (at tau = 1/2) and
-``|j| = (10/sqrt(3)) v_c / T_a^2`` (at tau = 1/2 -+ 1/(2 sqrt 3)).
+A plan is a piecewise-cubic position with piecewise-constant jerk: up to two *brake* segments
+(Ruckig's brake, for a start state outside the limits) and the seven segments of the main
+profile (:mod:`pamgen.model.traj_profile`).  Segment ``k`` starts at time ``t_k`` (since the
+plan's start) in the state ``(z_k, v_k, a_k)`` and has constant jerk ``j_k``.
 
-Both steps are CasADi SX functions built from the ops the C printer supports (arithmetic,
-``sqrt``, constant powers, ``fmin``/``fmax``, ``fabs``, ``sign``, comparisons, logic,
-``if_else``), with ``live_variables`` off, so they can be generated to C (``pam_traj``):
+CasADi SX functions (``live_variables`` off, printable by ``pamgen.printer``):
 
-* :func:`build_traj_plan`: ``traj_plan(z0, z1, v_max, a_max, j_max) -> plan``,
-  the :data:`PLAN_FIELDS` vector;
-* :func:`build_traj_eval`: ``traj_eval(plan, t) -> [z, zdot, zddot, zdddot]`` for any ``t``
-  (``t`` relative to the start of the move; at rest at ``z0`` before, at ``z1`` after).
+* :func:`build_traj_replan`: ``traj_replan(z0, v0, a0, z1, v_max, a_max, j_max) -> plan``;
+* :func:`build_traj_plan`: ``traj_plan(z0, z1, v_max, a_max, j_max) -> plan`` (from rest);
+* :func:`build_traj_eval`: ``traj_eval(plan, t) -> [z, zdot, zddot, zdddot]``.
 
-The numpy helpers :func:`plan_move` and :func:`sample_move` validate the limits and raise
-:class:`TrajectoryError`.  Derivation and choices: ``docs/trajectory.md``.
+Numeric helpers (:func:`plan_move`, :func:`replan_move`, :func:`eval_plan`,
+:func:`sample_move`) validate their inputs and raise :class:`TrajectoryError`.  Derivation:
+``docs/trajectory.md``.
 """
 
 from __future__ import annotations
@@ -30,27 +26,33 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-#: layout of the plan vector returned by ``traj_plan`` (name, unit, meaning)
-PLAN_FIELDS: tuple[tuple[str, str, str], ...] = (
-    ("z0", "m", "start position"),
-    ("z1", "m", "end position (equals z0 when the plan is invalid)"),
-    ("v_c", "m/s", "cruise speed (unsigned)"),
-    ("T_a", "s", "duration of each velocity ramp"),
-    ("T_c", "s", "duration of the cruise"),
-    ("T_total", "s", "duration of the move, 2 T_a + T_c"),
-    ("valid", "1", "1 if inputs finite and limits > 0, else 0 (hold z0, or 0 if z0 is bad)"),
+from pamgen.model import traj_profile as tp
+
+#: segments of a plan: two brake segments, then the seven of the main profile
+N_SEG = 9
+SEG_NAMES = ("brake_jerk", "brake_flat") + tuple(f"main{k}" for k in range(1, 8))
+_SEG_FIELDS = (("t", "s", "start time"), ("z", "m", "start position"),
+               ("v", "m/s", "start velocity"), ("a", "m/s^2", "start acceleration"),
+               ("j", "m/s^3", "jerk"))  # fmt: skip
+
+#: layout of the plan vector (name, unit, meaning)
+PLAN_FIELDS: tuple[tuple[str, str, str], ...] = tuple(
+    (f"{f}{k}", unit, f"segment {k} ({SEG_NAMES[k]}): {doc}")
+    for k in range(N_SEG)
+    for f, unit, doc in _SEG_FIELDS
+) + (
+    ("z1", "m", "end position (the held position when the plan is invalid)"),
+    ("T_total", "s", "duration of the plan; at rest at z1 from then on"),
+    ("valid", "1", "1 if the inputs were finite and the limits in range, else 0 (hold)"),
 )
 PLAN_SIZE = len(PLAN_FIELDS)
+_IDX = {name: i for i, (name, _, _) in enumerate(PLAN_FIELDS)}
 
-#: peak of s'(tau), a_peak = ACC_PEAK * v_c / T_a
-ACC_PEAK = 1.875
-#: peak of |s''(tau)|, j_peak = JERK_PEAK * v_c / T_a^2
-JERK_PEAK = 10.0 / math.sqrt(3.0)
-#: |x| above this counts as non-finite in the symbolic plan
-FINITE_LIMIT = 1.0e30
-#: floor of denominators (s or m/s) so that a zero-length move never divides by zero
-#: (a normal number in single precision too, so a float build of the C keeps it nonzero)
-TINY = 1.0e-30
+#: |x| above this counts as non-finite (positions, velocities, accelerations)
+FINITE_LIMIT = 1.0e4
+#: accepted range of every limit (m/s, m/s^2, m/s^3): outside it (denormal, absurd) the plan
+#: is invalid and holds; chosen so that no intermediate of a float plan overflows
+LIMIT_RANGE = (1.0e-4, 1.0e4)
 
 
 class TrajectoryError(ValueError):
@@ -64,16 +66,16 @@ class KinematicLimits:
     Parameters
     ----------
     v_max : float
-        Velocity limit, m/s (> 0).
+        Velocity limit, m/s.
     a_max : float
-        Acceleration limit, m/s^2 (> 0).
+        Acceleration limit, m/s^2.
     j_max : float
-        Jerk limit, m/s^3 (> 0).
+        Jerk limit, m/s^3.
 
     Raises
     ------
     TrajectoryError
-        Naming the first limit that is not finite and positive.
+        Naming the first limit that is not finite and within :data:`LIMIT_RANGE`.
 
     """
 
@@ -83,16 +85,19 @@ class KinematicLimits:
 
     def __post_init__(self) -> None:
         for name in ("v_max", "a_max", "j_max"):
-            _check_positive(name, getattr(self, name))
+            _check_limit(name, getattr(self, name))
 
 
-def _check_positive(name: str, value: Any) -> None:
+def _check_limit(name: str, value: Any) -> None:
     try:
         v = float(value)
     except (TypeError, ValueError) as exc:
         raise TrajectoryError(f"{name} must be a number, got {value!r}") from exc
+    lo, hi = LIMIT_RANGE
     if not (math.isfinite(v) and v > 0.0):
         raise TrajectoryError(f"{name} must be finite and > 0, got {value!r}")
+    if not lo <= v <= hi:
+        raise TrajectoryError(f"{name} must lie in [{lo:g}, {hi:g}], got {value!r}")
 
 
 def _check_finite(name: str, value: Any) -> float:
@@ -100,8 +105,8 @@ def _check_finite(name: str, value: Any) -> float:
         v = float(value)
     except (TypeError, ValueError) as exc:
         raise TrajectoryError(f"{name} must be a number, got {value!r}") from exc
-    if not math.isfinite(v):
-        raise TrajectoryError(f"{name} must be finite, got {value!r}")
+    if not (math.isfinite(v) and abs(v) <= FINITE_LIMIT):
+        raise TrajectoryError(f"{name} must be finite with |{name}| <= {FINITE_LIMIT:g}, got {value!r}")
     return v
 
 
@@ -115,97 +120,150 @@ def _as_limits(limits: KinematicLimits | tuple[float, float, float]) -> Kinemati
     return KinematicLimits(v, a, j)
 
 
-def _horner(coeffs: tuple[float, ...], x: Any) -> Any:
-    """sum_i coeffs[i] x^i."""
-    acc: Any = coeffs[-1]
-    for c in reversed(coeffs[:-1]):
-        acc = acc * x + c
-    return acc
+def _brake(v0: Any, a0: Any, vmax: Any, amax: Any, j: Any) -> tuple[Any, Any, Any]:
+    """Ruckig's position brake (``BrakeProfile::get_position_brake_trajectory``).
 
-
-# the ramp shape and its integral/derivatives, ascending coefficients in tau
-_S_INT = (0.0, 0.0, 0.0, 0.0, 2.5, -3.0, 1.0)  # S(tau) = int_0^tau s, S(1) = 1/2
-_S = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)  # s(tau)
-_S_D1 = (0.0, 0.0, 30.0, -60.0, 30.0)  # s'(tau) = 30 tau^2 (1 - tau)^2
-_S_D2 = (0.0, 60.0, -180.0, 120.0)  # s''(tau) = 60 tau (1 - tau)(1 - 2 tau)
-
-
-def ramp_shape(tau: Any) -> tuple[Any, Any, Any, Any]:
-    """Smootherstep ramp: ``(S, s, s', s'')`` at ``tau`` in [0, 1].
-
-    Parameters
-    ----------
-    tau : float, numpy.ndarray or casadi.SX
-        Normalised time of the ramp.
-
-    Returns
-    -------
-    tuple
-        ``S = int_0^tau s``, ``s``, ``ds/dtau``, ``d2s/dtau2``.
-
+    Returns ``(s, t_jerk, t_flat)``: jerk ``-s j`` for ``t_jerk``, then constant acceleration
+    for ``t_flat`` (``s = 0``: no brake).
     """
-    return (_horner(_S_INT, tau), _horner(_S, tau), _horner(_S_D1, tau), _horner(_S_D2, tau))
+
+    def va0(v: Any, a: Any, jj: Any) -> Any:  # velocity once a is driven to 0 at jerk -jj
+        return v + a * a / (2.0 * jj)
+
+    c1 = a0 > amax
+    c2 = a0 < -amax
+    c3 = ca.logic_or(
+        ca.logic_and(v0 > vmax, va0(v0, a0, -j) > -vmax),
+        ca.logic_and(a0 > 0.0, va0(v0, a0, j) > vmax),
+    )
+    c4 = ca.logic_or(
+        ca.logic_and(v0 < -vmax, va0(v0, a0, j) < vmax),
+        ca.logic_and(a0 < 0.0, va0(v0, a0, -j) < -vmax),
+    )
+    pos = ca.logic_or(c1, ca.logic_and(ca.logic_not(c2), c3))
+    neg = ca.logic_and(ca.logic_not(pos), ca.logic_or(c2, c4))
+    s = ca.if_else(pos, 1.0, ca.if_else(neg, -1.0, 0.0))
+    sv, sa = ca.if_else(neg, -v0, v0), ca.if_else(neg, -a0, a0)  # positive-violation frame
+
+    def v_at(t: Any) -> Any:  # velocity after t at jerk -j
+        return sv + t * (sa - 0.5 * j * t)
+
+    # velocity brake: jerk -j to -A (then hold -A) or until v is back at the limit
+    t_to_a_min = (sa + amax) / j
+    t_to_v_max = sa / j + ca.sqrt(tp._pos(sa * sa + 2.0 * j * (sv - vmax))) / j
+    t_to_v_min = sa / j + ca.sqrt(tp._pos(0.5 * sa * sa + j * (sv + vmax))) / j
+    t_min_v = ca.fmin(t_to_v_max, t_to_v_min)
+    v_amin = v_at(t_to_a_min)
+    hold = t_to_a_min < t_min_v
+    vb_t0 = ca.if_else(hold, t_to_a_min, tp._pos(t_min_v))
+    vb_t1 = ca.if_else(
+        hold,
+        tp._pos(ca.fmin((v_amin - vmax) / amax, -amax / (2.0 * j) + (v_amin + vmax) / amax)),
+        0.0,
+    )
+    # acceleration brake: jerk -j down to A; hold A while the velocity is below -V
+    t_to_a_max = (sa - amax) / j
+    v_amax = v_at(t_to_a_max)
+    to_vel = v_at(sa / j) > vmax
+    low = v_amax < -vmax
+    ab_t1 = ca.if_else(
+        low,
+        tp._pos(ca.fmin(-(v_amax + vmax) / amax, -amax / (2.0 * j) - (v_amax - vmax) / amax)),
+        0.0,
+    )
+    # acceleration brake in the mirrored frame (Ruckig: a0 > A, or a0 < -A mirrored), unless
+    # the velocity would exceed V on the way to a = 0 (then the velocity brake)
+    acc_case = ca.logic_and(sa > amax, ca.logic_not(to_vel))
+    t_jerk = ca.if_else(acc_case, t_to_a_max, vb_t0)
+    t_flat = ca.if_else(acc_case, ab_t1, vb_t1)
+    active = s != 0.0
+    return s, ca.if_else(active, t_jerk, 0.0), ca.if_else(active, t_flat, 0.0)
 
 
-def plan_expressions(z0: Any, z1: Any, v_max: Any, a_max: Any, j_max: Any) -> list[Any]:
-    """Build the plan (:data:`PLAN_FIELDS`) as symbolic expressions of the inputs.
+def _advance(z: Any, v: Any, a: Any, jerk: Any, t: Any) -> tuple[Any, Any, Any]:
+    return (
+        z + t * (v + t * (0.5 * a + t * jerk / 6.0)),
+        v + t * (a + 0.5 * jerk * t),
+        a + jerk * t,
+    )
 
-    The cruise speed is ``v_c = min(v_max, sqrt(D a_max / 1.875),
-    (D^2 j_max / (10/sqrt 3))^(1/3))``: the two roots solve ``v_c T_a(v_c) = D`` in the
-    acceleration- and jerk-limited regimes of ``T_a(v) = max(1.875 v / a_max,
-    sqrt((10/sqrt 3) v / j_max))``; the smaller one is the root of the max.  When ``v_max`` is
-    the smallest the move has a cruise ``T_c = D / v_c - T_a >= 0``.
+
+def replan_expressions(
+    z0: Any, v0: Any, a0: Any, z1: Any, v_max: Any, a_max: Any, j_max: Any
+) -> list[Any]:
+    """The plan (:data:`PLAN_FIELDS`) from the state ``(z0, v0, a0)`` to rest at ``z1``.
 
     Parameters
     ----------
-    z0, z1 : casadi.SX
-        Start and end position, m.
+    z0, v0, a0 : casadi.SX
+        Current position (m), velocity (m/s) and acceleration (m/s^2).
+    z1 : casadi.SX
+        Target position, m.
     v_max, a_max, j_max : casadi.SX
-        Kinematic limits, m/s, m/s^2, m/s^3.
+        Limits (m/s, m/s^2, m/s^3).
 
     Returns
     -------
     list of casadi.SX
-        One expression per :data:`PLAN_FIELDS` entry.
+        One expression per :data:`PLAN_FIELDS` entry.  Invalid inputs give ``valid = 0`` and a
+        plan that holds ``z0`` at rest (0 if ``z0`` itself is not finite).
 
     """
 
     def finite(x: Any) -> Any:
         return ca.fabs(x) <= FINITE_LIMIT
 
-    valid = ca.logic_and(
-        ca.logic_and(
-            ca.logic_and(finite(z0), finite(z1)), ca.logic_and(finite(v_max), finite(a_max))
-        ),
-        ca.logic_and(
-            ca.logic_and(finite(j_max), v_max > 0.0), ca.logic_and(a_max > 0.0, j_max > 0.0)
-        ),
-    )
-    z0s = ca.if_else(finite(z0), z0, 0.0)
-    z1s = ca.if_else(valid, z1, z0s)
+    def in_range(x: Any) -> Any:
+        return ca.logic_and(x >= LIMIT_RANGE[0], x <= LIMIT_RANGE[1])
+
+    valid = finite(z0)
+    for c in (finite(v0), finite(a0), finite(z1), in_range(v_max), in_range(a_max),
+              in_range(j_max)):  # fmt: skip
+        valid = ca.logic_and(valid, c)
+    zs = ca.if_else(finite(z0), z0, 0.0)
+    z1s = ca.if_else(valid, z1, zs)
+    vs, as_ = ca.if_else(valid, v0, 0.0), ca.if_else(valid, a0, 0.0)
     vm = ca.if_else(valid, v_max, 1.0)
     am = ca.if_else(valid, a_max, 1.0)
     jm = ca.if_else(valid, j_max, 1.0)
-    k_a = ACC_PEAK / am  # T_a = k_a v in the acceleration-limited regime
-    k_j = JERK_PEAK / jm  # T_a = sqrt(k_j v) in the jerk-limited regime
-    dist = ca.fabs(z1s - z0s)
-    v_acc = ca.sqrt(dist / k_a)
-    v_jerk = (dist * dist / k_j) ** (1.0 / 3.0)
-    v_c = ca.fmin(vm, ca.fmin(v_acc, v_jerk))
-    t_a = ca.fmax(k_a * v_c, ca.sqrt(k_j * v_c))
-    t_c = ca.fmax(dist / ca.fmax(v_c, TINY) - t_a, 0.0)
-    return [z0s, z1s, v_c, t_a, t_c, 2.0 * t_a + t_c, ca.if_else(valid, 1.0, 0.0)]
+
+    s_b, tb1, tb2 = _brake(vs, as_, vm, am, jm)
+    jb = -s_b * jm
+    z_b1, v_b1, a_b1 = _advance(zs, vs, as_, jb, tb1)
+    z_b, v_b, a_b = _advance(z_b1, v_b1, a_b1, 0.0, tb2)
+    # the brake's exact end acceleration (+-A when it holds a limit) and the clamp to the limits
+    a_b = ca.fmin(ca.fmax(a_b, -am), am)
+    dist = z1s - z_b
+    d_stop = tp.signed_stop_distance(v_b, a_b, jm, am)
+    sigma = ca.if_else(dist >= d_stop, 1.0, -1.0)
+    main = tp.solve_family(sigma * v_b, sigma * a_b, sigma * dist, jm, am, vm)
+
+    durations = [tb1, tb2, *main.t]
+    jerks = [jb, 0.0, *(sigma * jm * js for js in main.jerk_sign)]
+    out: list[Any] = []
+    t, z, v, a = 0.0, zs, vs, as_
+    for k in range(N_SEG):
+        if k == 2:  # the main profile starts from the clamped brake end
+            z, v, a = z_b, v_b, a_b
+        out += [t, z, v, a, jerks[k]]
+        z, v, a = _advance(z, v, a, jerks[k], durations[k])
+        t = t + durations[k]
+    return out + [z1s, t, ca.if_else(valid, 1.0, 0.0)]
 
 
 def eval_expressions(plan: Any, t: Any) -> list[Any]:
-    """Evaluate ``[z, zdot, zddot, zdddot]`` of a plan at time ``t`` since the move's start.
+    """``[z, zdot, zddot, zdddot]`` of a plan at time ``t`` since its start.
+
+    Before ``t = 0`` the plan's start state with zero jerk, from ``T_total`` on rest at ``z1``;
+    a NaN or infinite ``t`` gives NaN in all four (the controller then reports
+    ``FAULT_REF``).
 
     Parameters
     ----------
     plan : casadi.SX
         Plan vector (:data:`PLAN_FIELDS`).
     t : casadi.SX
-        Time since the start of the move, s (any sign).
+        Time since the plan's start, s.
 
     Returns
     -------
@@ -213,58 +271,47 @@ def eval_expressions(plan: Any, t: Any) -> list[Any]:
         Position (m), velocity (m/s), acceleration (m/s^2), jerk (m/s^3).
 
     """
-    z0, z1, v_c, t_a, t_c, t_total = (plan[i] for i in range(6))
-    sgn = ca.sign(z1 - z0)
-    ta_safe = ca.fmax(t_a, TINY)
-    v = sgn * v_c
-    acc_scale = v / ta_safe
-    jerk_scale = acc_scale / ta_safe
-    # accelerating ramp, anchored at z0
-    S1, s1, d1, dd1 = ramp_shape(t / ta_safe)
-    ramp_up = [z0 + v * t_a * S1, v * s1, acc_scale * d1, jerk_scale * dd1]
-    # cruise, anchored at the end of the first ramp
-    cruise = [z0 + v * (0.5 * t_a + (t - t_a)), v, 0.0, 0.0]
-    # decelerating ramp: time-reversed first ramp, anchored at z1 (exact end position)
-    S2, s2, d2, dd2 = ramp_shape((t_total - t) / ta_safe)
-    ramp_down = [z1 - v * t_a * S2, v * s2, -acc_scale * d2, jerk_scale * dd2]
-    before = [z0, 0.0, 0.0, 0.0]
-    after = [z1, 0.0, 0.0, 0.0]
-    out = []
-    for k in range(4):
-        e = ca.if_else(t < t_total, ramp_down[k], after[k])
-        e = ca.if_else(t < t_a + t_c, cruise[k], e)
-        e = ca.if_else(t < t_a, ramp_up[k], e)
-        out.append(ca.if_else(t <= 0.0, before[k], e))
-    return out
+
+    def seg(k: int) -> list[Any]:
+        return [plan[_IDX[f"{f}{k}"]] for f, _, _ in _SEG_FIELDS]
+
+    sel = seg(0)[:4] + [0.0]  # before the start: the start state, no jerk
+    sel[0] = 0.0
+    for k in range(N_SEG):
+        c = t >= plan[_IDX[f"t{k}"]]
+        sel = [ca.if_else(c, x, y) for x, y in zip(seg(k), sel, strict=True)]
+    c = t >= plan[_IDX["T_total"]]
+    sel = [ca.if_else(c, x, y) for x, y in zip([plan[_IDX["T_total"]], plan[_IDX["z1"]], 0.0, 0.0, 0.0], sel, strict=True)]
+    t_k, z, v, a, jerk = sel
+    tau = ca.fmax(t - t_k, 0.0)
+    poison = (t - 0.5 * t) - 0.5 * t  # 0 for a finite t, NaN otherwise
+    zz, vv, aa = _advance(z, v, a, jerk, tau)
+    return [zz + poison, vv + poison, aa + poison, jerk + poison]
+
+
+@cache
+def build_traj_replan() -> ca.Function:
+    """CasADi function ``traj_replan(z0, v0, a0, z1, v_max, a_max, j_max) -> plan``."""
+    names = ["z0", "v0", "a0", "z1", "v_max", "a_max", "j_max"]
+    syms = [ca.SX.sym(n) for n in names]
+    plan = ca.vertcat(*replan_expressions(*syms))
+    return ca.Function("traj_replan", syms, [plan], names, ["plan"], {"live_variables": False})
 
 
 @cache
 def build_traj_plan() -> ca.Function:
-    """CasADi function ``traj_plan(z0, z1, v_max, a_max, j_max) -> plan``.
-
-    Returns
-    -------
-    casadi.Function
-        SX function, ``live_variables`` off; ``plan`` has :data:`PLAN_SIZE` entries.  Invalid
-        inputs give ``valid = 0`` and a plan that holds ``z0`` (no exception in C).
-
-    """
+    """CasADi function ``traj_plan(z0, z1, v_max, a_max, j_max) -> plan`` (from rest)."""
     names = ["z0", "z1", "v_max", "a_max", "j_max"]
-    syms = [ca.SX.sym(n) for n in names]
-    plan = ca.vertcat(*plan_expressions(*syms))
-    return ca.Function("traj_plan", syms, [plan], names, ["plan"], {"live_variables": False})
+    z0, z1, v, a, j = (ca.SX.sym(n) for n in names)
+    plan = ca.vertcat(*replan_expressions(z0, 0.0, 0.0, z1, v, a, j))
+    return ca.Function(
+        "traj_plan", [z0, z1, v, a, j], [plan], names, ["plan"], {"live_variables": False}
+    )
 
 
 @cache
 def build_traj_eval() -> ca.Function:
-    """CasADi function ``traj_eval(plan, t) -> ref`` with ``ref = [z, zdot, zddot, zdddot]``.
-
-    Returns
-    -------
-    casadi.Function
-        SX function, ``live_variables`` off, valid for any ``t`` (relative to the move start).
-
-    """
+    """CasADi function ``traj_eval(plan, t) -> ref`` with ``ref = [z, zdot, zddot, zdddot]``."""
     plan = ca.SX.sym("plan", PLAN_SIZE)
     t = ca.SX.sym("t")
     ref = ca.vertcat(*eval_expressions(plan, t))
@@ -273,10 +320,46 @@ def build_traj_eval() -> ca.Function:
     )
 
 
+def replan_move(
+    z0: float,
+    v0: float,
+    a0: float,
+    z1: float,
+    limits: KinematicLimits | tuple[float, float, float],
+) -> np.ndarray:
+    """Plan from the state ``(z0, v0, a0)`` to rest at ``z1`` (validated ``traj_replan``).
+
+    Parameters
+    ----------
+    z0, v0, a0 : float
+        Current position (m), velocity (m/s) and acceleration (m/s^2); any values (a state
+        outside the limits is braked first).
+    z1 : float
+        Target position, m.
+    limits : KinematicLimits or (v_max, a_max, j_max)
+        Kinematic limits.
+
+    Returns
+    -------
+    numpy.ndarray
+        Plan vector, :data:`PLAN_FIELDS` layout.
+
+    Raises
+    ------
+    TrajectoryError
+        For a non-finite state or target, or a limit outside :data:`LIMIT_RANGE`.
+
+    """
+    st = [_check_finite(n, x) for n, x in (("z0", z0), ("v0", v0), ("a0", a0), ("z1", z1))]
+    lim = _as_limits(limits)
+    out = build_traj_replan()(*st, lim.v_max, lim.a_max, lim.j_max)
+    return np.asarray(out, float).ravel()
+
+
 def plan_move(
     z0: float, z1: float, limits: KinematicLimits | tuple[float, float, float]
 ) -> np.ndarray:
-    """Plan one move numerically (validated wrapper of ``traj_plan``).
+    """Plan a rest-to-rest move ``z0 -> z1`` (validated ``traj_plan``).
 
     Parameters
     ----------
@@ -293,7 +376,7 @@ def plan_move(
     Raises
     ------
     TrajectoryError
-        For a non-finite position or a limit that is not finite and positive.
+        For a non-finite position or a limit outside :data:`LIMIT_RANGE`.
 
     """
     z0f, z1f = _check_finite("z0", z0), _check_finite("z1", z1)
@@ -304,8 +387,13 @@ def plan_move(
 
 def plan_field(plan: np.ndarray, name: str) -> float:
     """Value of the :data:`PLAN_FIELDS` entry ``name`` of a numeric plan."""
-    names = [f[0] for f in PLAN_FIELDS]
-    return float(plan[names.index(name)])
+    return float(plan[_IDX[name]])
+
+
+def segment_durations(plan: np.ndarray) -> np.ndarray:
+    """Durations (s) of the :data:`N_SEG` segments of a numeric plan."""
+    starts = np.array([plan[_IDX[f"t{k}"]] for k in range(N_SEG)] + [plan[_IDX["T_total"]]])
+    return np.diff(starts)
 
 
 def eval_plan(plan: np.ndarray, t: np.ndarray | float) -> np.ndarray:
@@ -314,9 +402,9 @@ def eval_plan(plan: np.ndarray, t: np.ndarray | float) -> np.ndarray:
     Parameters
     ----------
     plan : numpy.ndarray
-        Plan vector from :func:`plan_move`.
+        Plan vector from :func:`plan_move` or :func:`replan_move`.
     t : array_like
-        Times since the start of the move, s.
+        Times since the start of the plan, s.
 
     Returns
     -------
