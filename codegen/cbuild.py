@@ -18,6 +18,7 @@ import numpy as np
 from pamgen.model import signals as sg
 from pamgen.model.gains import gain_size
 from pamgen.model.parameters import runtime_fields
+from pamgen.model.trajectory import PLAN_SIZE
 
 #: the warning set every generated file must pass in both precisions
 STRICT_FLAGS = (
@@ -134,6 +135,7 @@ class GeneratedController:
         r = self.real
         self._fn("truth_rk4_step", None, [ptr, r, ptr, r, r, r, ptr])
         self._fn("traj_plan", None, [r, r, r, r, r, ptr])
+        self._fn("traj_replan", None, [ptr, r, r, r, r, ptr])
         self._fn("traj_eval", None, [ptr, r, ptr])
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> None:
@@ -234,8 +236,16 @@ class GeneratedController:
 
     def traj_plan(self, z0: float, z1: float, v: float, a: float, j: float) -> np.ndarray:
         """``<prefix>_traj_plan``; returns the plan vector."""
-        plan = self.buf(7)
+        plan = self.buf(PLAN_SIZE)
         self._c_traj_plan(z0, z1, v, a, j, self._p(plan))
+        return plan.astype(float)
+
+    def traj_replan(
+        self, now: Sequence[float], z1: float, v: float, a: float, j: float
+    ) -> np.ndarray:
+        """``<prefix>_traj_replan`` from ``now = [z, zdot, zddot, zdddot]``; returns the plan."""
+        ref, plan = self.buf(now), self.buf(PLAN_SIZE)
+        self._c_traj_replan(self._p(ref), z1, v, a, j, self._p(plan))
         return plan.astype(float)
 
     def traj_eval(self, plan: Sequence[float], t: float) -> np.ndarray:

@@ -29,7 +29,12 @@ from pamgen.model.controller_step import COORDS, build_kernels
 from pamgen.model.gains import GAIN_FIELDS
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
-from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_plan
+from pamgen.model.trajectory import (
+    PLAN_FIELDS,
+    build_traj_eval,
+    build_traj_plan,
+    build_traj_replan,
+)
 from pamgen.model.truth_plant import build_truth_step
 from pamgen.printer import MATH_MACROS, c_literal
 
@@ -126,18 +131,32 @@ def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec],
         ),
         "traj_plan": KernelSpec(
             "traj_plan",
-            "Plan a rest-to-rest move z0 -> z1 [m] under v_max [m/s], a_max "
-            "[m/s^2], j_max [m/s^3] (model.trajectory); plan = ["
-            + ", ".join(f"{n} ({u})" for n, u, _ in PLAN_FIELDS)
-            + "].",
+            "Time-optimal rest-to-rest plan z0 -> z1 [m] under v_max [m/s], a_max "
+            "[m/s^2], j_max [m/s^3] (model.trajectory); limits outside [1e-4, 1e4] or "
+            "non-finite inputs give plan[PAM_PLAN_VALID] = 0 and a plan that holds z0.",
             build_traj_plan(),
             [scalar_in(nm, n) for n in ("z0_m", "z1_m", "v_max", "a_max", "j_max")],
             [array_arg(nm, "plan", len(PLAN_FIELDS), False)],
         ),
+        "traj_replan": KernelSpec(
+            "traj_replan",
+            "Time-optimal plan from the state of the reference sample *now (position, "
+            "velocity, acceleration; any values: a state outside the limits is first braked "
+            "as fast as j_max allows) to rest at z1 [m]; limits and validity as traj_plan "
+            "(an invalid plan holds now->z_m at rest).",
+            build_traj_replan(),
+            [
+                signal_arg(nm, "ref", sg.REF, "now", True),
+                *(scalar_in(nm, n) for n in ("z1_m", "v_max", "a_max", "j_max")),
+            ],
+            [array_arg(nm, "plan", len(PLAN_FIELDS), False)],
+        ),
         "traj_eval": KernelSpec(
             "traj_eval",
-            "Reference (position .. jerk) of a plan at time t [s] since the move's "
-            "start; at rest before and after the move.",
+            "Reference (position .. jerk) of a plan at time t [s] since the plan's "
+            "start: the start state (zero jerk) before t = 0, rest at z1 from "
+            "plan[PAM_PLAN_T_TOTAL] on; a NaN or infinite t gives NaN in all four "
+            "(pam_ctrl_step then reports PAM_STATUS_FAULT_REF).",
             build_traj_eval(),
             [array_arg(nm, "plan", len(PLAN_FIELDS), True), scalar_in(nm, "t_s")],
             [signal_arg(nm, "ref", sg.REF, "ref", False)],

@@ -37,7 +37,7 @@ _SEG_FIELDS = (("t", "s", "start time"), ("z", "m", "start position"),
 
 #: layout of the plan vector (name, unit, meaning)
 PLAN_FIELDS: tuple[tuple[str, str, str], ...] = tuple(
-    (f"{f}{k}", unit, f"segment {k} ({SEG_NAMES[k]}): {doc}")
+    (f"s{k}_{f}", unit, f"segment {k} ({SEG_NAMES[k]}): {doc}")
     for k in range(N_SEG)
     for f, unit, doc in _SEG_FIELDS
 ) + (
@@ -273,12 +273,12 @@ def eval_expressions(plan: Any, t: Any) -> list[Any]:
     """
 
     def seg(k: int) -> list[Any]:
-        return [plan[_IDX[f"{f}{k}"]] for f, _, _ in _SEG_FIELDS]
+        return [plan[_IDX[f"s{k}_{f}"]] for f, _, _ in _SEG_FIELDS]
 
     sel = seg(0)[:4] + [0.0]  # before the start: the start state, no jerk
     sel[0] = 0.0
     for k in range(N_SEG):
-        c = t >= plan[_IDX[f"t{k}"]]
+        c = t >= plan[_IDX[f"s{k}_t"]]
         sel = [ca.if_else(c, x, y) for x, y in zip(seg(k), sel, strict=True)]
     c = t >= plan[_IDX["T_total"]]
     sel = [ca.if_else(c, x, y) for x, y in zip([plan[_IDX["T_total"]], plan[_IDX["z1"]], 0.0, 0.0, 0.0], sel, strict=True)]
@@ -291,11 +291,19 @@ def eval_expressions(plan: Any, t: Any) -> list[Any]:
 
 @cache
 def build_traj_replan() -> ca.Function:
-    """CasADi function ``traj_replan(z0, v0, a0, z1, v_max, a_max, j_max) -> plan``."""
-    names = ["z0", "v0", "a0", "z1", "v_max", "a_max", "j_max"]
-    syms = [ca.SX.sym(n) for n in names]
-    plan = ca.vertcat(*replan_expressions(*syms))
-    return ca.Function("traj_replan", syms, [plan], names, ["plan"], {"live_variables": False})
+    """CasADi function ``traj_replan(now, z1, v_max, a_max, j_max) -> plan``.
+
+    ``now = [z, zdot, zddot, zdddot]`` is a reference sample (``signals.REF`` layout; the jerk
+    is not used): the plan starts from its position, velocity and acceleration.
+    """
+    now = ca.SX.sym("now", 4)
+    names = ["z1", "v_max", "a_max", "j_max"]
+    z1, v, a, j = (ca.SX.sym(n) for n in names)
+    plan = ca.vertcat(*replan_expressions(now[0], now[1], now[2], z1, v, a, j))
+    return ca.Function(
+        "traj_replan", [now, z1, v, a, j], [plan], ["now", *names], ["plan"],
+        {"live_variables": False},
+    )
 
 
 @cache
@@ -352,7 +360,8 @@ def replan_move(
     """
     st = [_check_finite(n, x) for n, x in (("z0", z0), ("v0", v0), ("a0", a0), ("z1", z1))]
     lim = _as_limits(limits)
-    out = build_traj_replan()(*st, lim.v_max, lim.a_max, lim.j_max)
+    now = np.array([st[0], st[1], st[2], 0.0])
+    out = build_traj_replan()(now, st[3], lim.v_max, lim.a_max, lim.j_max)
     return np.asarray(out, float).ravel()
 
 
@@ -392,7 +401,7 @@ def plan_field(plan: np.ndarray, name: str) -> float:
 
 def segment_durations(plan: np.ndarray) -> np.ndarray:
     """Durations (s) of the :data:`N_SEG` segments of a numeric plan."""
-    starts = np.array([plan[_IDX[f"t{k}"]] for k in range(N_SEG)] + [plan[_IDX["T_total"]]])
+    starts = np.array([plan[_IDX[f"s{k}_t"]] for k in range(N_SEG)] + [plan[_IDX["T_total"]]])
     return np.diff(starts)
 
 
