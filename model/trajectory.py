@@ -100,13 +100,24 @@ def _check_limit(name: str, value: Any) -> None:
         raise TrajectoryError(f"{name} must lie in [{lo:g}, {hi:g}], got {value!r}")
 
 
+def _check_positive(name: str, value: Any) -> None:
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"{name} must be a number, got {value!r}") from exc
+    if not (math.isfinite(v) and v > 0.0):
+        raise TrajectoryError(f"{name} must be finite and > 0, got {value!r}")
+
+
 def _check_finite(name: str, value: Any) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError) as exc:
         raise TrajectoryError(f"{name} must be a number, got {value!r}") from exc
     if not (math.isfinite(v) and abs(v) <= FINITE_LIMIT):
-        raise TrajectoryError(f"{name} must be finite with |{name}| <= {FINITE_LIMIT:g}, got {value!r}")
+        raise TrajectoryError(
+            f"{name} must be finite with |{name}| <= {FINITE_LIMIT:g}, got {value!r}"
+        )
     return v
 
 
@@ -281,7 +292,10 @@ def eval_expressions(plan: Any, t: Any) -> list[Any]:
         c = t >= plan[_IDX[f"s{k}_t"]]
         sel = [ca.if_else(c, x, y) for x, y in zip(seg(k), sel, strict=True)]
     c = t >= plan[_IDX["T_total"]]
-    sel = [ca.if_else(c, x, y) for x, y in zip([plan[_IDX["T_total"]], plan[_IDX["z1"]], 0.0, 0.0, 0.0], sel, strict=True)]
+    sel = [
+        ca.if_else(c, x, y)
+        for x, y in zip([plan[_IDX["T_total"]], plan[_IDX["z1"]], 0.0, 0.0, 0.0], sel, strict=True)
+    ]
     t_k, z, v, a, jerk = sel
     tau = ca.fmax(t - t_k, 0.0)
     poison = (t - 0.5 * t) - 0.5 * t  # 0 for a finite t, NaN otherwise
@@ -301,7 +315,11 @@ def build_traj_replan() -> ca.Function:
     z1, v, a, j = (ca.SX.sym(n) for n in names)
     plan = ca.vertcat(*replan_expressions(now[0], now[1], now[2], z1, v, a, j))
     return ca.Function(
-        "traj_replan", [now, z1, v, a, j], [plan], ["now", *names], ["plan"],
+        "traj_replan",
+        [now, z1, v, a, j],
+        [plan],
+        ["now", *names],
+        ["plan"],
         {"live_variables": False},
     )
 
