@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pamgen.model.trajectory import build_traj_eval, build_traj_plan
+from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_replan
 from pamgen.model.truth_plant import build_truth_step
+from tests import traj_cases
 from tests.sil_support import (
+    EPS_F,
     PRECISIONS,
     assert_double_close,
     assert_float_close,
@@ -17,31 +19,56 @@ from tests.sil_support import (
 )
 
 N = 10_000
+#: float ulps of a plan's own magnitudes allowed per entry (see _row_tolerance)
+ROW_ULPS = 1024.0
 
 
 def _f32(a):
     return np.asarray(a, np.float32).astype(float)
 
 
-def _plans(rng, n):
-    z0, z1 = rng.uniform(0.02, 0.305, n), rng.uniform(0.02, 0.305, n)
-    z1[: n // 20] = z0[: n // 20]  # zero-length moves
-    lim = np.column_stack(
-        [rng.uniform(0.02, 0.5, n), rng.uniform(0.1, 3, n), rng.uniform(1, 50, n)]
-    )
-    return np.column_stack([z0, z1, lim])
+def _replan_args(n):
+    """Half rest-to-rest (zero jerk, a fifth zero-length), half from moving states."""
+    x = np.vstack([traj_cases.cases(123, n // 2, False), traj_cases.cases(124, n - n // 2, True)])
+    x[: n // 20, 3] = x[: n // 20, 0]
+    return x
+
+
+def _row_tolerance(plan):
+    """ROW_ULPS float unit roundoffs of the largest time, position, velocity... *of each plan*.
+
+    A plan's entries come from sums of terms as large as its own excursion: a start far
+    outside the limits with a small jerk limit brakes for minutes and overshoots by km, and
+    its float plan is then exact only to a few ulps of those magnitudes (docs/trajectory.md).
+    """
+    kinds = [f[0].split("_")[-1] for f in PLAN_FIELDS[:-3]] + ["z", "t", "valid"]
+    out = np.zeros_like(plan)
+    for kind in set(kinds):
+        cols = [i for i, k in enumerate(kinds) if k == kind]
+        if kind == "z":
+            mag = np.max(np.abs(plan[:, cols] - plan[:, [-3]]), axis=1) + np.abs(plan[:, -3])
+        else:
+            mag = np.max(np.abs(plan[:, cols]), axis=1)
+        out[:, cols] = ROW_ULPS * EPS_F * mag[:, None]
+    return out
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_traj_plan_and_eval(precision):
-    rng = np.random.default_rng(123)
-    args = _plans(rng, N)
+def test_traj_replan_and_eval(precision):
+    x = _replan_args(N)
     cc = c_controller(precision)
-    plan_c = np.array([cc.traj_plan(*a) for a in args])
-    fp = build_traj_plan().map(N)
-    plan_p = np.asarray(fp(*[args[:, i][None, :] for i in range(5)])).T
-    names = [f"plan[{i}]" for i in range(plan_p.shape[1])]
-    t = rng.uniform(-0.5, 1.2, N) * plan_p[:, 5] + rng.uniform(-0.1, 0.1, N)
+    now = np.column_stack([x[:, :3], np.zeros(N)])
+    plan_c = np.array([cc.traj_replan(now[i], *x[i, 3:]) for i in range(N)])
+    fp = build_traj_replan().map(N)
+
+    def py(xx):
+        nw = np.column_stack([xx[:, :3], np.zeros(len(xx))])
+        return np.asarray(fp(nw.T, *(xx[:, i][None, :] for i in range(3, 7)))).T
+
+    plan_p = py(x)
+    names = [f[0] for f in PLAN_FIELDS]
+    rng = np.random.default_rng(5)
+    t = rng.uniform(-0.1, 1.1, N) * plan_p[:, -2]
     fe = build_traj_eval().map(N)
     ref_p = np.asarray(fe(plan_p.T, t[None, :])).T
     ref_c = np.array([cc.traj_eval(plan_p[i], t[i]) for i in range(N)])
@@ -50,10 +77,29 @@ def test_traj_plan_and_eval(precision):
         assert_double_close(plan_c, plan_p, names)
         assert_double_close(ref_c, ref_p, rnames)
     else:
-        plan_q = np.asarray(fp(*[_f32(args[:, i])[None, :] for i in range(5)])).T
-        assert_float_close(plan_c, plan_p, float_tolerance(plan_p, plan_q), names)
+        plan_q = py(_f32(x))
+        tol = float_tolerance(plan_p, plan_q) + _row_tolerance(plan_p)
+        # rows whose excursion dwarfs the workspace (a start far outside the limits braked
+        # with a small jerk limit: tens of metres and minutes) are ill-conditioned in float:
+        # only checked to be finite and valid (docs/trajectory.md, "Precision")
+        wild = _row_tolerance(plan_p)[:, -3] > ROW_ULPS * EPS_F * 10.0
+        assert wild.mean() < 0.08
+        assert np.isfinite(plan_c[wild]).all() and (plan_c[wild, -1] == 1.0).all()
+        assert_float_close(plan_c[~wild], plan_p[~wild], tol[~wild], names)
         ref_q = np.asarray(fe(_f32(plan_p).T, _f32(t)[None, :])).T
         assert_float_close(ref_c, ref_p, float_tolerance(ref_p, ref_q), rnames)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_traj_plan_is_replan_from_rest(precision):
+    cc = c_controller(precision)
+    for z0, z1, v, a, j in [(0.3, 0.05, 0.15, 0.5, 5.0), (0.1, 0.1003, 1.0, 2.0, 3.0)]:
+        np.testing.assert_array_equal(
+            cc.traj_plan(z0, z1, v, a, j), cc.traj_replan([z0, 0, 0, 0], z1, v, a, j)
+        )
+    bad = cc.traj_plan(0.3, 0.05, 0.15, 0.5, 1e-310)
+    assert bad[-1] == 0.0 and bad[-2] == 0.0 and np.isfinite(bad).all()
+    assert np.isnan(cc.traj_eval(cc.traj_plan(0.3, 0.05, 0.15, 0.5, 5.0), float("nan"))).all()
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
