@@ -32,6 +32,7 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
         "v_max_m_per_s": (float, ">0"),
         "a_max_m_per_s2": (float, ">0"),
         "j_max_m_per_s3": (float, ">0"),
+        "retarget": (list, "retarget"),
     },
     "truth": {
         "spool_tau_s": (float, ">0"),
@@ -76,7 +77,9 @@ class Scenario:
     runs : tuple of str
         ``"on"`` (full controller) and/or ``"off"`` (outer loop off, static compensation only).
     move : dict
-        ``z0_m, z1_m, t_start_s, v_max_m_per_s, a_max_m_per_s2, j_max_m_per_s3``.
+        ``z0_m, z1_m, t_start_s, v_max_m_per_s, a_max_m_per_s2, j_max_m_per_s3`` and
+        ``retarget``: ``(time_s, target_m)`` pairs (empty by default); at each time the
+        reference is re-planned from its current state to the new target.
     truth : dict
         Imperfections: ``spool_tau_s, encoder_resolution_m, pressure_noise_Pa, seed,
         substeps`` and optionally ``mass_step_time_s, mass_step_kg``.
@@ -89,7 +92,7 @@ class Scenario:
     params_path: Path
     duration_s: float
     runs: tuple[str, ...]
-    move: dict[str, float]
+    move: dict[str, Any]
     truth: dict[str, Any]
     mismatch: dict[str, float]
 
@@ -136,9 +139,38 @@ def _check(sec: str, key: str, raw: Any, kind: type, rule: str, errs: list[Viola
         errs.append(Violation(name, "must be > 0"))
     if rule == ">=0" and not raw >= 0:
         errs.append(Violation(name, "must be >= 0"))
+    if rule == "retarget":
+        return _check_retarget(name, raw, errs)
     if rule == "on/off" and (not raw or any(r not in ("on", "off") for r in raw)):
         errs.append(Violation(name, 'must be a non-empty list of "on" and/or "off"'))
     return raw
+
+
+#: most re-targets a scenario may list (the C harness keeps them in a fixed array)
+MAX_RETARGET = 8
+
+
+def _check_retarget(name: str, raw: list[Any], errs: list[Violation]) -> list[tuple[float, float]]:
+    """``[[t_s, z_m], ...]``: finite pairs, times strictly increasing, at most MAX_RETARGET."""
+    out: list[tuple[float, float]] = []
+    for i, item in enumerate(raw):
+        ok = (
+            isinstance(item, list)
+            and len(item) == 2
+            and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                for x in item
+            )
+        )
+        if not ok:
+            errs.append(Violation(f"{name}[{i}]", "must be a pair [time_s, target_m] of numbers"))
+            return []
+        out.append((float(item[0]), float(item[1])))
+    if len(out) > MAX_RETARGET:
+        errs.append(Violation(name, f"at most {MAX_RETARGET} re-targets"))
+    if any(b[0] <= a[0] for a, b in zip(out, out[1:], strict=False)):
+        errs.append(Violation(name, "times must be strictly increasing"))
+    return out
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -185,6 +217,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 errs.append(Violation(f"{sec}.{key}", "unknown key"))
         for key, (kind, rule) in keys.items():
             if key not in raw:
+                if rule == "retarget":
+                    vals[sec][key] = []
+                    continue
                 if rule == "opt" or sec == "controller_mismatch":
                     vals[sec][key] = 1.0 if sec == "controller_mismatch" else None
                     continue
@@ -197,6 +232,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             errs.append(
                 Violation("truth.mass_step_kg", "mass_step_time_s and mass_step_kg go together")
             )
+        rt = vals["move"]["retarget"]
+        if rt and rt[0][0] < vals["move"]["t_start_s"]:
+            errs.append(Violation("move.retarget", "times must be >= move.t_start_s"))
         params_path = (path.parent / vals["scenario"]["params"]).resolve()
         if not params_path.is_file():
             errs.append(Violation("scenario.params", f"no such parameter file {params_path}"))

@@ -26,10 +26,10 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import gains_function, split_gains
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.reference import ReferenceController
-from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
+from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
 from pamgen.model.truth_plant import TruthConfig, TruthPlant, equilibrium_state, pressure_noise
 from pamgen.resources import cache_dir
-from pamgen.scenario import Scenario
+from pamgen.scenario import MAX_RETARGET, Scenario
 
 SIM_SOURCE = Path(__file__).resolve().parent / "csim" / "sim_loop.c"
 COLUMNS = (
@@ -66,7 +66,13 @@ class _Config(ctypes.Structure):
             "mass_step_t_s",
             "mass_after_kg",
         )
-    ] + [("substeps", ctypes.c_int), ("control_on", ctypes.c_int)]
+    ] + [
+        ("substeps", ctypes.c_int),
+        ("control_on", ctypes.c_int),
+        ("n_retarget", ctypes.c_int),
+        ("retarget_t_s", ctypes.c_double * MAX_RETARGET),
+        ("retarget_z_m", ctypes.c_double * MAX_RETARGET),
+    ]
 
 
 @dataclass(frozen=True)
@@ -169,6 +175,9 @@ def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = No
         0.0 if tr["mass_step_kg"] is None else tr["mass_step_kg"],
         tr["substeps"],
         int(control_on),
+        len(mv["retarget"]),
+        (ctypes.c_double * MAX_RETARGET)(*[t for t, _ in mv["retarget"]]),
+        (ctypes.c_double * MAX_RETARGET)(*[z for _, z in mv["retarget"]]),
     )
     c_prm = np.asarray(flatten(ctrl), float)
     gains = np.asarray(gains_function()(c_prm), float).ravel()
@@ -229,11 +238,9 @@ def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
             mass_step=step,
         ),
     )
-    plan = plan_move(
-        mv["z0_m"],
-        mv["z1_m"],
-        KinematicLimits(mv["v_max_m_per_s"], mv["a_max_m_per_s2"], mv["j_max_m_per_s3"]),
-    )
+    lim = KinematicLimits(mv["v_max_m_per_s"], mv["a_max_m_per_s2"], mv["j_max_m_per_s3"])
+    plan = plan_move(mv["z0_m"], mv["z1_m"], lim)
+    t_plan, retargets = mv["t_start_s"], list(mv["retarget"])
     Ts = ctrl.controller.sample_period_s
     rec = np.zeros((sc.n_steps, len(COLUMNS)))
     t0 = time.perf_counter()
@@ -241,7 +248,11 @@ def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
     state = None
     for k in range(sc.n_steps):
         t = k * Ts
-        ref = eval_plan(plan, t - mv["t_start_s"]).ravel()
+        if retargets and t >= retargets[0][0] - 1e-9:  # re-plan from the reference now
+            now = eval_plan(plan, t - t_plan).ravel()
+            plan = replan_move(now[0], now[1], now[2], retargets.pop(0)[1], lim)
+            t_plan = t
+        ref = eval_plan(plan, t - t_plan).ravel()
         meas = sample.meas.copy()
         if not control_on:
             meas[0] = ref[0]

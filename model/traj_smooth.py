@@ -1,4 +1,9 @@
-"""Point-to-point reference planner under velocity, acceleration and jerk limits.
+"""The previous planner (smootherstep ramps, rest to rest), kept as the jerk-continuous reference.
+
+Used by ``tools/planner_evidence.py`` to compare the jerk steps of the time-optimal planner
+(:mod:`pamgen.model.trajectory`) with this profile; not generated to C.
+
+Point-to-point reference planner under velocity, acceleration and jerk limits.
 
 The velocity rises from 0 to a cruise value ``v_c`` along the quintic *smootherstep*
 ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` over ``T_a``, cruises for ``T_c >= 0`` and falls
@@ -108,6 +113,8 @@ def _check_finite(name: str, value: Any) -> float:
 def _as_limits(limits: KinematicLimits | tuple[float, float, float]) -> KinematicLimits:
     if isinstance(limits, KinematicLimits):
         return limits
+    if hasattr(limits, "v_max"):  # e.g. pamgen.model.trajectory.KinematicLimits
+        return KinematicLimits(limits.v_max, limits.a_max, limits.j_max)
     try:
         v, a, j = limits
     except (TypeError, ValueError) as exc:

@@ -14,6 +14,9 @@
 #include "pam_plant.h"
 #include "pam_traj.h"
 
+/** Most re-targets of one run (codegen/scenario.py MAX_RETARGET). */
+#define PAM_SIM_MAX_RETARGET 8
+
 /** Scenario settings (all SI). */
 typedef struct {
     double sample_period_s;
@@ -22,6 +25,9 @@ typedef struct {
     double truth_mass_kg, mass_step_t_s, mass_after_kg; /* mass_step_t_s < 0: no step */
     int substeps;
     int control_on; /* 0: outer loop off, pressure held at the static compensation */
+    int n_retarget; /* re-targets: at retarget_t_s[i] re-plan from the reference to retarget_z_m[i] */
+    double retarget_t_s[PAM_SIM_MAX_RETARGET];
+    double retarget_z_m[PAM_SIM_MAX_RETARGET];
 } pam_sim_config_t;
 
 /** Columns of one record row. */
@@ -49,7 +55,8 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
     pam_real x[4], xn[4];
     pam_state_t st;
     pam_gains_t g = *gains;
-    int k, i, s, faults = 0;
+    int k, i, s, faults = 0, next_rt = 0;
+    double t_plan = cfg->t_move_s; /* start time of the current plan */
     const double Ts = cfg->sample_period_s;
     const pam_real h = (pam_real)(Ts / (double)cfg->substeps);
 
@@ -75,7 +82,16 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
         double mass;
         y.z_m = (pam_real)(q * floor((double)x[1] / q + 0.5));
         y.p_Pa = x[0] + (pam_real)noise_Pa[k];
-        pam_traj_eval(plan, (pam_real)(t - cfg->t_move_s), &r);
+        if (next_rt < cfg->n_retarget && next_rt < PAM_SIM_MAX_RETARGET
+            && t >= cfg->retarget_t_s[next_rt] - 1e-9) {
+            /* re-plan from the reference's state now to the new target */
+            pam_traj_eval(plan, (pam_real)(t - t_plan), &r);
+            pam_traj_replan(&r, (pam_real)cfg->retarget_z_m[next_rt], (pam_real)cfg->v_max,
+                            (pam_real)cfg->a_max, (pam_real)cfg->j_max, plan);
+            t_plan = t;
+            ++next_rt;
+        }
+        pam_traj_eval(plan, (pam_real)(t - t_plan), &r);
         row[PAM_SIM_ZMEAS] = (double)y.z_m;
         row[PAM_SIM_PMEAS] = (double)y.p_Pa;
         if (!cfg->control_on) {

@@ -1,0 +1,59 @@
+"""Evidence for docs/trajectory.md: jerk steps of the time-optimal planner in the fig5 loop.
+
+Runs the fig5 scenario's Python closed loop twice, with the time-optimal planner and with the
+previous smootherstep profile (``pamgen.model.traj_smooth``), and prints the move time, the jerk
+feed-forward V3 z'''_d, the valve command and the tracking error of both.
+
+usage: python -m tools.planner_evidence
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pamgen import simulate
+from pamgen.model import traj_smooth
+from pamgen.model import trajectory as tj
+from pamgen.model.gains import gains_function, split_gains
+from pamgen.model.parameters import flatten
+from pamgen.scenario import load_scenario
+
+
+def _summary(name: str, res: simulate.SimResult, t_move: float, v3: float, t0: float) -> None:
+    t, u = res.col("t_s"), res.col("valve_V")
+    jerk = res.col("zdddot_ref_m_per_s3")
+    err = res.col("z_m") - res.col("z_ref_m")
+    du = np.diff(u)
+    mv = (t >= t0) & (t <= t0 + t_move + 0.5)
+    print(
+        f"{name:12s} T_move={t_move:.4f} s  max|V3*jerk|={v3 * np.abs(jerk).max():.3f} N  "
+        f"max|dV3j|={v3 * np.abs(np.diff(jerk)).max():.3f} N/sample  "
+        f"max|du|={np.abs(du[mv[1:]]).max() * 1e3:.2f} mV/sample  "
+        f"rms(du)={np.sqrt(np.mean(du[mv[1:]] ** 2)) * 1e3:.3f} mV  "
+        f"max|e|={np.abs(err[mv]).max() * 1e3:.3f} mm  "
+        f"max|u|={np.abs(u[mv]).max():.3f} V"
+    )
+
+
+def main() -> None:
+    sc = load_scenario("fig5")
+    mv = sc.move
+    g = split_gains(np.asarray(gains_function()(flatten(sc.controller_params())), float).ravel())
+    v3 = float(np.asarray(g["V"]).ravel()[3])
+    lim = tj.KinematicLimits(mv["v_max_m_per_s"], mv["a_max_m_per_s2"], mv["j_max_m_per_s3"])
+    new = simulate.run_python(sc)
+    t_new = tj.plan_field(tj.plan_move(mv["z0_m"], mv["z1_m"], lim), "T_total")
+    saved = simulate.plan_move, simulate.eval_plan
+    try:
+        simulate.plan_move, simulate.eval_plan = traj_smooth.plan_move, traj_smooth.eval_plan
+        old = simulate.run_python(sc)
+    finally:
+        simulate.plan_move, simulate.eval_plan = saved
+    t_old = traj_smooth.plan_field(traj_smooth.plan_move(mv["z0_m"], mv["z1_m"], lim), "T_total")
+    print(f"V3 = {v3:.4f} N s^3/m")
+    _summary("smootherstep", old, t_old, v3, mv["t_start_s"])
+    _summary("time-optimal", new, t_new, v3, mv["t_start_s"])
+
+
+if __name__ == "__main__":
+    main()
