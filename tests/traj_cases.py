@@ -6,7 +6,7 @@ from functools import cache
 
 import numpy as np
 
-from pamgen.model import trajectory as T
+from pamgen.model import trajectory as tj
 
 N_CASES = 10_000
 SEG = ["t", "z", "v", "a", "j"]
@@ -38,14 +38,14 @@ def plans(x: np.ndarray) -> np.ndarray:
     """``traj_replan`` on every row at once (CasADi map), one plan per row."""
     n = len(x)
     now = np.vstack([x[:, 0], x[:, 1], x[:, 2], np.zeros(n)])
-    f = T.build_traj_replan().map(n)
+    f = tj.build_traj_replan().map(n)
     return np.asarray(f(now, *(x[:, i][None, :] for i in range(3, 7)))).T
 
 
 def segments(p: np.ndarray) -> dict[str, np.ndarray]:
     """Per-segment arrays (n, N_SEG): start t, z, v, a, jerk and duration ``d``."""
-    out = {f: p[:, [T._IDX[f"s{k}_{f}"] for k in range(T.N_SEG)]] for f in SEG}
-    ends = np.column_stack([out["t"][:, 1:], p[:, T._IDX["T_total"]]])
+    out = {f: p[:, [tj._IDX[f"s{k}_{f}"] for k in range(tj.N_SEG)]] for f in SEG}
+    ends = np.column_stack([out["t"][:, 1:], p[:, tj._IDX["T_total"]]])
     out["d"] = ends - out["t"]
     return out
 

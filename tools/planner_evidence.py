@@ -36,6 +36,7 @@ def _summary(name: str, res: simulate.SimResult, t_move: float, v3: float, t0: f
 
 
 def main() -> None:
+    """Run both loops and print the comparison."""
     sc = load_scenario("fig5")
     mv = sc.move
     g = split_gains(np.asarray(gains_function()(flatten(sc.controller_params())), float).ravel())

@@ -88,7 +88,11 @@ def format_report(r: dict) -> str:
     )
     out.append(
         f"  pam_traj_eval (planner, once per tick): min {ins['traj_min']:.0f}  median "
-        f"{ins['traj_median']:.0f}  max {ins['traj_max']:.0f}"
+        f"{ins['traj_median']:.0f}  max {ins['traj_max']:.0f} (aim <= 250)\n"
+        f"  pam_traj_replan (per move or re-target), worst of its bench cases: "
+        f"{ins['plan_max']:.0f} (aim <= 3000; "
+        + ", ".join(f"{k} {v:.0f}" for k, v in ins["plan_cases"].items())
+        + ")"
     )
     v = ins["validation"]
     if v:

@@ -63,9 +63,34 @@ def parse_bench(text: str) -> dict[str, object]:
             parts = ln.split()
             kv = dict(x.split("=") for x in parts[2:])
             micro[parts[1]] = (int(kv["reps"]), int(kv["counts"]))
+    plans = {}
+    for ln in lines:
+        if ln.startswith("plan ") or ln.startswith("plan_empty "):
+            parts = ln.split()
+            name = "<empty>" if parts[0] == "plan_empty" else parts[1]
+            kv = dict(x.split("=") for x in parts[1 if name == "<empty>" else 2 :])
+            plans[name] = (int(kv["reps"]), int(kv["counts"]))
     ticks = np.array([[int(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("tick ")])
     summary = next(ln for ln in lines if ln.startswith("summary "))
-    return {"hdr": hdr, "sizes": sizes, "micro": micro, "ticks": ticks, "summary": summary}
+    return {
+        "hdr": hdr,
+        "sizes": sizes,
+        "micro": micro,
+        "plans": plans,
+        "ticks": ticks,
+        "summary": summary,
+    }
+
+
+def plan_instructions(bench: dict, body_empty: int) -> dict[str, float]:
+    """Instructions per ``pam_traj_replan`` call for each bench case."""
+    ipc = bench["hdr"]["instr_per_count"]
+    er, ec = bench["plans"]["<empty>"]
+    return {
+        k: (c - ec * r / er) * ipc / r + body_empty
+        for k, (r, c) in bench["plans"].items()
+        if k != "<empty>"
+    }
 
 
 def instructions(bench: dict, body_step: int, body_traj: int) -> tuple[np.ndarray, np.ndarray]:

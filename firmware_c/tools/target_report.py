@@ -47,6 +47,7 @@ from .target_measure import (
     lib_call_sites,
     object_sizes,
     parse_bench,
+    plan_instructions,
     trace_profile,
 )
 
@@ -73,6 +74,9 @@ __all__ = [
 ]
 
 AIM_INSTR = 1000
+#: aims of issue 12: per pam_traj_eval (every tick) and per pam_traj_replan (per move)
+AIM_TRAJ_INSTR = 250
+AIM_PLAN_INSTR = 3000
 AIM_STACK_B = 256
 AIM_FLASH_B = 16 * 1024
 CPU_HZ = 168e6
@@ -114,6 +118,7 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
     body_step = len(funcs["empty_step"].insns)
     body_traj = len(funcs["empty_traj"].insns)
     step, traj = instructions(bench, body_step, body_traj)
+    plan_cost = plan_instructions(bench, len(funcs["empty_replan"].insns))
     reps = bench["hdr"]["reps"]
     resolution = bench["hdr"]["instr_per_count"] / reps
 
@@ -189,6 +194,8 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
             "traj_min": float(traj.min()),
             "traj_median": float(np.median(traj)),
             "traj_max": float(traj.max()),
+            "plan_cases": plan_cost,
+            "plan_max": max(plan_cost.values()),
             "library_per_call": per_call,
             "library_call_sites": sites,
             "library_cost": lib_cost,

@@ -37,6 +37,7 @@
 #define REPS 40u
 #define REPS_EMPTY 4000u
 #define REPS_MICRO 4000u
+#define REPS_PLAN 20u
 
 typedef unsigned int (*step_fn)(const pam_params_t *, const pam_gains_t *, pam_state_t *,
                                 const pam_meas_t *, const pam_ref_t *, pam_output_t *);
@@ -61,6 +62,46 @@ static void empty_traj(const pam_real *plan, pam_real t, pam_ref_t *ref)
     (void)plan;
     (void)t;
     (void)ref;
+}
+
+typedef void (*replan_fn)(const pam_ref_t *, pam_real, pam_real, pam_real, pam_real, pam_real *);
+
+static void empty_replan(const pam_ref_t *now, pam_real z1, pam_real v, pam_real a, pam_real j,
+                         pam_real *plan)
+{
+    (void)now;
+    (void)z1;
+    (void)v;
+    (void)a;
+    (void)j;
+    (void)plan;
+}
+
+static replan_fn volatile replan_ptr;
+
+/* one re-plan case: reference state now, target, limits (the fig5 limits unless stated) */
+typedef struct {
+    const char *name;
+    pam_real z, v, a, z1, vmax, amax, jmax;
+} plan_case_t;
+
+__attribute__((noinline)) static uint32_t time_replan(replan_fn fn, const plan_case_t *c,
+                                                      uint32_t reps)
+{
+    pam_real plan[PAM_N_PLAN];
+    pam_ref_t now;
+    uint32_t r, t0, t1;
+    now.z_m = c->z;
+    now.zdot_m_per_s = c->v;
+    now.zddot_m_per_s2 = c->a;
+    now.zdddot_m_per_s3 = PAM_R(0.0);
+    replan_ptr = fn;
+    t0 = SYST_CVR;
+    for (r = 0u; r < reps; ++r) {
+        replan_ptr(&now, c->z1, c->vmax, c->amax, c->jmax, plan);
+    }
+    t1 = SYST_CVR;
+    return (t0 - t1) & SYST_MAX;
 }
 
 static step_fn volatile step_ptr;
@@ -170,6 +211,26 @@ int main(int argc, char **argv)
            (unsigned)sizeof(pam_ref_t), (unsigned)sizeof(pam_output_t),
            (unsigned)sizeof(pam_params_t), (unsigned)sizeof(pam_gains_t),
            (unsigned)sizeof(pam_fw_t));
+    {
+        /* re-plan cases: rest to rest (fig5, short), from a moving reference, and from states
+         * outside the limits (brake first) */
+        static const plan_case_t cases[] = {
+            {"fig5", PAM_R(0.3), PAM_R(0.0), PAM_R(0.0), PAM_R(0.05), PAM_R(0.15), PAM_R(0.5), PAM_R(5.0)},
+            {"short", PAM_R(0.2), PAM_R(0.0), PAM_R(0.0), PAM_R(0.2001), PAM_R(0.15), PAM_R(0.5), PAM_R(5.0)},
+            {"retarget", PAM_R(0.22), PAM_R(-0.15), PAM_R(0.0), PAM_R(0.2), PAM_R(0.15), PAM_R(0.5), PAM_R(5.0)},
+            {"overshoot", PAM_R(0.1), PAM_R(0.12), PAM_R(0.4), PAM_R(0.11), PAM_R(0.15), PAM_R(0.5), PAM_R(5.0)},
+            {"brake_v", PAM_R(0.1), PAM_R(0.3), PAM_R(0.2), PAM_R(0.3), PAM_R(0.15), PAM_R(0.5), PAM_R(5.0)},
+            {"brake_a", PAM_R(0.1), PAM_R(0.05), PAM_R(0.9), PAM_R(0.0), PAM_R(0.15), PAM_R(0.5), PAM_R(5.0)},
+            {"invalid", PAM_R(0.1), PAM_R(0.0), PAM_R(0.0), PAM_R(0.2), PAM_R(0.15), PAM_R(0.5), PAM_R(0.0)},
+        };
+        const plan_case_t *c0 = &cases[0];
+        printf("plan_empty reps=%u counts=%lu\n", REPS_PLAN,
+               (unsigned long)time_replan(empty_replan, c0, REPS_PLAN));
+        for (i = 0u; i < sizeof cases / sizeof cases[0]; ++i) {
+            printf("plan %s reps=%u counts=%lu\n", cases[i].name, REPS_PLAN,
+                   (unsigned long)time_replan(pam_traj_replan, &cases[i], REPS_PLAN));
+        }
+    }
     for (i = 0u; i < sizeof micro / sizeof micro[0]; ++i) {
         printf("micro %s reps=%u counts=%lu\n", micro[i].name, REPS_MICRO,
                (unsigned long)time_micro(micro[i].fn));
