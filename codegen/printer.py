@@ -10,6 +10,12 @@ instruction order: an input is read where it is first needed and an output is st
 it is final, which keeps few values live (small stack frames on the target).  An output that
 is declared to alias an input (``inplace``, e.g. the state updated in place) is stored only
 after that input's nonzero has been read.
+
+Logic is printed as logic (:mod:`pamgen.printer_analysis`): comparisons and their
+combinations are ``const bool`` flags joined with ``!``, ``&&`` and ``||``; CasADi's
+``if_else(c, a, b)`` (``if_else_zero(c, a) + if_else_zero(!c, b)`` in the graph) is one select
+``c ? a : b``; a flag enters arithmetic only through ``(f ? 1 : 0)``; ``floor`` of a value
+clamped to a small non-negative range is an integer conversion instead of a libm call.
 """
 
 from __future__ import annotations
@@ -18,6 +24,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
+
+from pamgen.printer_analysis import BOOL, Analysis, analyse, arity
 
 
 class PrinterError(Exception):
@@ -149,97 +157,130 @@ def print_kernel(
             raise PrinterError(
                 f"{fn.name()}: output {i} has {fn.nnz_out(i)} nonzeros, {len(names)} bindings given"
             )
-    n = fn.n_instructions()
-    ops = [fn.instruction_id(k) for k in range(n)]
-    ins = [list(fn.instruction_input(k)) for k in range(n)]
-    outs = [list(fn.instruction_output(k)) for k in range(n)]
+    an = analyse(fn)
+    ops, ins, outs = an.ops, an.args, an.outs
+    n = len(ops)
     written = [outs[k][0] for k in range(n) if ops[k] != ca.OP_OUTPUT]
     if len(written) != len(set(written)):
         raise PrinterError(
             f"{fn.name()}: work slots are reused; build the function with "
             "{'live_variables': False} (one slot per instruction)"
         )
-
-    # how often each work slot is read, to drop unused loads and constants
-    uses: dict[int, int] = {}
-    for k in range(n):
-        if ops[k] not in (ca.OP_INPUT, ca.OP_CONST):
-            for w in ins[k][: 1 if _arity(ops[k]) == 1 else 2]:
-                uses[w] = uses.get(w, 0) + 1
-
-    def ref(w: int) -> str:
-        return f"w{w}"
-
-    lit = {}  # slot -> literal (constants are inlined)
+    ex = _Exprs(an, prefix, real)
     lines: list[str] = []
     used: set[int] = set()
     inplace = inplace or {}
     # nonzeros of aliased inputs that will be read, and stores waiting for such a read
     pending_reads = {
-        (ins[k][0], ins[k][1]) for k in range(n) if ops[k] == ca.OP_INPUT and uses.get(outs[k][0])
+        (ins[k][0], ins[k][1]) for k in range(n) if ops[k] == ca.OP_INPUT and outs[k][0] in an.live
     }
     deferred: dict[tuple[int, int], list[str]] = {}
     n_ops = 0
     for k in range(n):
         op, a, o = ops[k], ins[k], outs[k]
         if op == ca.OP_CONST:
-            lit[o[0]] = c_literal(fn.instruction_constant(k), prefix)
             continue
         if op == ca.OP_INPUT:
-            if uses.get(o[0]):
+            if o[0] in an.live:
                 used.add(a[0])
-                lines.append(f"const {real} {ref(o[0])} = {inputs[a[0]][a[1]]};")
+                lines.append(f"const {real} w{o[0]} = {inputs[a[0]][a[1]]};")
                 pending_reads.discard((a[0], a[1]))
                 lines += deferred.pop((a[0], a[1]), [])
             continue
         if op == ca.OP_OUTPUT:
-            store = f"{outputs[o[0]][o[1]]} = {lit.get(a[0], ref(a[0]))};"
+            store = f"{outputs[o[0]][o[1]]} = {ex.real(a[0])};"
             alias = (inplace[o[0]], o[1]) if o[0] in inplace else None
             if alias in pending_reads:
                 deferred.setdefault(alias, []).append(store)
             else:
                 lines.append(store)
             continue
-        args = [lit.get(w, ref(w)) for w in a[: _arity(op)]]
-        lines.append(f"const {real} {ref(o[0])} = {_expr(op, args, prefix)};")
+        if o[0] not in an.live:
+            continue
+        ctype = "bool" if an.kind[o[0]] == BOOL else real
+        lines.append(f"const {ctype} w{o[0]} = {ex.expr(k)};")
         n_ops += 1
     if deferred:
         raise PrinterError(f"{fn.name()}: stores waiting for reads that never came")
     return PrintedKernel(lines, n_ops, frozenset(used))
 
 
-def _arity(op: int) -> int:
-    if op in _BINARY_INFIX or op in _BINARY_MATH or op in _COMPARE:
-        return 2
-    if op in (ca.OP_AND, ca.OP_OR, ca.OP_IF_ELSE_ZERO):
-        return 2
-    return 1
+class _Exprs:
+    """C text of operands and instructions, given the analysis (types, selects, ranges)."""
+
+    def __init__(self, an: Analysis, prefix: str, real: str) -> None:
+        self.an, self.P, self.real_t = an, prefix, real
+        self.zero, self.one = f"{prefix}_R(0.0)", f"{prefix}_R(1.0)"
+
+    def is_bool(self, w: int) -> bool:
+        return w not in self.an.const and self.an.kind.get(w) == BOOL
+
+    def real(self, w: int) -> str:
+        """Operand ``w`` as a real (a flag becomes 1 or 0)."""
+        if w in self.an.const:
+            return c_literal(self.an.const[w], self.P)
+        if self.is_bool(w):
+            return f"(w{w} ? {self.one} : {self.zero})"
+        return f"w{w}"
+
+    def cond(self, w: int) -> str:
+        """Operand ``w`` as a condition (a real is true when non-zero, as in CasADi)."""
+        if self.is_bool(w):
+            return f"w{w}"
+        return f"({self.real(w)} != {self.zero})"
+
+    def expr(self, k: int) -> str:
+        an = self.an
+        op, w = an.ops[k], an.outs[k][0]
+        args = an.args[k][: arity(op)]
+        if w in an.select:
+            c, x, y = an.select[w]
+            if an.kind[w] == BOOL:
+                return f"{self.cond(c)} ? w{x} : w{y}"
+            return f"{self.cond(c)} ? {self.real(x)} : {self.real(y)}"
+        if op in _COMPARE:
+            return f"{self.real(args[0])} {_COMPARE[op]} {self.real(args[1])}"
+        if op == ca.OP_NOT:
+            a0 = args[0]
+            return f"!w{a0}" if self.is_bool(a0) else f"{self.real(a0)} == {self.zero}"
+        if op in (ca.OP_AND, ca.OP_OR) or (op == ca.OP_MUL and an.kind[w] == BOOL):
+            join = "||" if op == ca.OP_OR else "&&"
+            return f"{self.cond(args[0])} {join} {self.cond(args[1])}"
+        if op == ca.OP_IF_ELSE_ZERO:
+            if an.kind[w] == BOOL:
+                return f"{self.cond(args[0])} && w{args[1]}"
+            return f"{self.cond(args[0])} ? {self.real(args[1])} : {self.zero}"
+        if op == ca.OP_MUL:
+            flag = [x for x in args if self.is_bool(x)]
+            other = [x for x in args if x in an.const]
+            if len(flag) == 1 and len(other) == 1:  # c * flag: exactly c or a signed zero
+                c = an.const[other[0]]
+                return f"w{flag[0]} ? {c_literal(c, self.P)} : {c_literal(0.0 * c, self.P)}"
+        if op == ca.OP_TWICE and self.is_bool(args[0]):
+            return f"w{args[0]} ? {self.P}_R(2.0) : {self.zero}"
+        if op == ca.OP_ASSIGN and an.kind[w] == BOOL:
+            return f"w{args[0]}"
+        if op == ca.OP_FLOOR and an.floor_is_cast(args[0]):
+            # value known to lie in [0, 2^24] and not NaN: truncation is floor, exactly
+            return f"({self.real_t})(int)w{args[0]}"
+        return _expr(op, [self.real(x) for x in args], self.P)
 
 
 def _expr(op: int, a: list[str], prefix: str) -> str:
-    zero, one = f"{prefix}_R(0.0)", f"{prefix}_R(1.0)"
+    one = f"{prefix}_R(1.0)"
     if op in _BINARY_INFIX:
         return f"{a[0]} {_BINARY_INFIX[op]} {a[1]}"
     if op in _UNARY_MATH:
         return f"{prefix}_{_UNARY_MATH[op]}({a[0]})"
     if op in _BINARY_MATH:
         return f"{prefix}_{_BINARY_MATH[op]}({a[0]}, {a[1]})"
-    if op in _COMPARE:
-        return f"({a[0]} {_COMPARE[op]} {a[1]}) ? {one} : {zero}"
     simple = {
         ca.OP_NEG: f"-{a[0]}",
         ca.OP_SQ: f"{a[0]} * {a[0]}",
         ca.OP_TWICE: f"{a[0]} + {a[0]}",
         ca.OP_INV: f"{one} / {a[0]}",
         ca.OP_ASSIGN: a[0],
-        ca.OP_NOT: f"({a[0]} == {zero}) ? {one} : {zero}",
     }
     if op in simple:
         return simple[op]
-    if op == ca.OP_AND:
-        return f"({a[0]} != {zero} && {a[1]} != {zero}) ? {one} : {zero}"
-    if op == ca.OP_OR:
-        return f"({a[0]} != {zero} || {a[1]} != {zero}) ? {one} : {zero}"
-    if op == ca.OP_IF_ELSE_ZERO:
-        return f"({a[0]} != {zero}) ? {a[1]} : {zero}"
     raise PrinterError(f"unsupported CasADi operation code {op}")

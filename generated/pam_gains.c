@@ -15,7 +15,7 @@ const pam_gains_t pam_default_gains = {
     {PAM_R(0.5934303402594009), PAM_R(175.4097044472822), PAM_R(17410.58649632659)}, /* vel_gain [1, 1/s, 1/s^2] */
 };
 
-/* Gains of eq. (27), (33), (37) and the exactly discretised observer, from the parameters. (155 operations) */
+/* Gains of eq. (27), (33), (37) and the exactly discretised observer, from the parameters. (149 operations) */
 void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
 {
     const pam_real w1 = prm->controller_tracking_poles_per_s[0];
@@ -110,20 +110,14 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w83 = PAM_R(0.5) * w82;
     const pam_real w84 = w83 * w73;
     const pam_real w85 = PAM_FABS(w84);
-    const pam_real w87 = (w85 < PAM_R(0.0001)) ? PAM_R(1.0) : PAM_R(0.0);
+    const bool w87 = w85 < PAM_R(0.0001);
     const pam_real w88 = w84 * w84;
     const pam_real w90 = w88 / PAM_R(6.0);
     const pam_real w91 = PAM_R(1.0) + w90;
-    const pam_real w92 = (w87 != PAM_R(0.0)) ? w91 : PAM_R(0.0);
-    const pam_real w93 = (w87 == PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w94 = (w87 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w95 = (w87 == PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w96 = (w95 != PAM_R(0.0)) ? w84 : PAM_R(0.0);
-    const pam_real w97 = w94 + w96;
+    const pam_real w97 = w87 ? PAM_R(1.0) : w84;
     const pam_real w98 = PAM_SINH(w97);
     const pam_real w99 = w98 / w97;
-    const pam_real w100 = (w93 != PAM_R(0.0)) ? w99 : PAM_R(0.0);
-    const pam_real w101 = w92 + w100;
+    const pam_real w101 = w87 ? w91 : w99;
     const pam_real w102 = w81 * w101;
     const pam_real w103 = w102 * w63;
     const pam_real w104 = w75 - w103;

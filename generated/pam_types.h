@@ -8,6 +8,7 @@
 #define PAM_TYPES_H
 
 #include <math.h>
+#include <stdbool.h> /* the flags of the generated kernels are bool */
 
 /*
  * Precision is chosen at compile time: define PAM_USE_FLOAT for single precision

@@ -1,4 +1,4 @@
-"""The SX -> C printer on small graphs: operations, literals, in-place outputs."""
+"""The SX -> C printer on small graphs: operations, literals, in-place outputs, logic."""
 
 from __future__ import annotations
 
@@ -11,8 +11,15 @@ import pytest
 from pamgen.cbuild import compile_c
 from pamgen.printer import PrinterError, c_literal, print_kernel
 
+HEADER = (
+    "#include <math.h>\n#include <stdbool.h>\n#define PAM_R(x) x\n#define PAM_TANH tanh\n"
+    "#define PAM_SQRT sqrt\n#define PAM_FLOOR floor\n#define PAM_EXP exp\n#define PAM_FABS fabs\n"
+    "#define PAM_FMAX(a, b) ((a) > (b) ? (a) : (b))\n"
+    "#define PAM_FMIN(a, b) ((a) < (b) ? (a) : (b))\n"
+)
 
-def _build(tmp_path, fn, inplace=None, name="k"):
+
+def _source(fn, name, inplace=None):
     n_in, n_out = fn.nnz_in(0), fn.nnz_out(0)
     pk = print_kernel(
         fn,
@@ -22,17 +29,28 @@ def _build(tmp_path, fn, inplace=None, name="k"):
         "double",
         inplace,
     )
-    src = tmp_path / f"{name}.c"
-    src.write_text(
-        "#include <math.h>\n#define PAM_R(x) x\n#define PAM_TANH tanh\n#define PAM_SQRT sqrt\n"
-        "#define PAM_FMAX(a, b) ((a) > (b) ? (a) : (b))\n"
-        f"void {name}(const double *x, double *y);\n"
-        f"void {name}(const double *x, double *y)\n{{\n" + "\n".join(pk.lines) + "\n}\n"
-    )
-    lib = ctypes.CDLL(str(compile_c([src], tmp_path / f"lib{name}.so", "double")))
-    f = getattr(lib, name)
+    body = "\n".join(pk.lines)
+    text = f"void {name}(const double *x, double *y);\nvoid {name}(const double *x, double *y)\n"
+    return text + f"{{\n(void)x;\n{body}\n}}\n", pk
+
+
+def _compile(tmp_path, sources, tag):
+    src = tmp_path / f"{tag}.c"
+    src.write_text(HEADER + "".join(sources))
+    return ctypes.CDLL(str(compile_c([src], tmp_path / f"lib{tag}.so", "double")))
+
+
+def _build(tmp_path, fn, inplace=None, name="k"):
+    text, pk = _source(fn, name, inplace)
+    f = getattr(_compile(tmp_path, [text], name), name)
     f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     return f, pk
+
+
+def _call(f, x, n_out):
+    x, y = np.ascontiguousarray(x, float), np.zeros(n_out)
+    f(x.ctypes.data, y.ctypes.data)
+    return y
 
 
 def test_inplace_output_waits_for_its_input(tmp_path):
@@ -89,3 +107,139 @@ def test_reused_work_slots_are_refused():
     fn = ca.Function("r", [x], [ca.vertcat(x[0] * x[1] + 5.0, ca.sin(x[0]) * 22.0)])
     with pytest.raises(PrinterError, match="live_variables"):
         print_kernel(fn, [["a", "b"]], [["y0", "y1"]], "PAM", "double")
+
+
+def test_logic_is_printed_as_bool_flags(tmp_path):
+    x = ca.SX.sym("x", 3)
+    fin = [ca.fabs(x[i]) <= 1e30 for i in range(3)]
+    ok = fin[0] * fin[1] * fin[2]  # CasADi's way of writing a && b && c
+    bad = ca.logic_or(ca.logic_not(ok), x[0] > x[1])
+    fn = ca.Function(
+        "flags", [x], [ca.vertcat(2.0 * bad + 4.0 * ok, ca.if_else(bad, -1.5, x[2]))], _LV
+    )
+    f, pk = _build(tmp_path, fn, name="flags")
+    text = "\n".join(pk.lines)
+    assert "const bool" in text and "&&" in text and "||" in text
+    assert "? PAM_R(1.0) : PAM_R(0.0)" not in text.replace("w", "")  # no flag made real ...
+    assert " * " not in text  # ... and no product of flags
+    rng = np.random.default_rng(5)
+    for row in _special_rows(rng, 3, 300):
+        got = _call(f, row, 2)
+        want = np.asarray(fn(row)).ravel()
+        assert np.array_equal(got, want, equal_nan=True), row
+
+
+def test_if_else_is_one_select(tmp_path):
+    x = ca.SX.sym("x", 3)
+    fn = ca.Function("sel", [x], [ca.if_else(x[0] < x[1], x[1] * 3.0, x[2] - 1.0)], _LV)
+    f, pk = _build(tmp_path, fn, name="sel")
+    selects = [ln for ln in pk.lines if "?" in ln]
+    assert len(selects) == 1 and "PAM_R(0.0)" not in selects[0]  # c ? a : b, no half-selects
+    assert not any("!" in ln or " + " in ln for ln in pk.lines)
+    rng = np.random.default_rng(6)
+    for row in _special_rows(rng, 3, 200):
+        assert np.array_equal(_call(f, row, 1), np.asarray(fn(row)).ravel(), equal_nan=True)
+
+
+def _smax(a, b):
+    return a if a > b else b  # <P>_FMAX: compare-and-select
+
+
+def _smin(a, b):
+    return a if a < b else b
+
+
+def test_floor_of_a_clamped_value_is_a_conversion(tmp_path):
+    x = ca.SX.sym("x", 1)
+    v = x[0]
+    cast = [  # provably in [0, 16] and not NaN (a NaN first operand of fmin yields 16)
+        ca.floor(ca.fmin(ca.fmax(v, 0.0), 16.0)),
+        ca.floor(ca.fmin(ca.fmax(0.0, v), 16.0)),
+    ]
+    kept = [  # NaN passes (twice) / no upper bound below 2^24 / no lower bound
+        ca.floor(ca.fmax(0.0, v)),
+        ca.floor(ca.fmin(16.0, ca.fmax(0.0, v))),
+        ca.floor(ca.fmin(ca.fmax(v, 0.0), 1e9)),
+        ca.floor(ca.fmin(v, 16.0)),
+    ]
+    fn = ca.Function("fl", [x], [ca.vertcat(*cast, *kept)], _LV)
+    f, pk = _build(tmp_path, fn, name="fl")
+    text = "\n".join(pk.lines)
+    assert text.count("(double)(int)") == 2 and text.count("PAM_FLOOR(") == 4
+    rng = np.random.default_rng(7)
+    vals = np.concatenate(
+        [rng.uniform(-5, 25, 400), np.arange(-2, 18, 0.25), [np.nan, np.inf, -np.inf, 1e12]]
+    )
+    for val in vals:
+        want = np.floor(
+            [
+                _smin(_smax(val, 0.0), 16.0),
+                _smin(_smax(0.0, val), 16.0),
+                _smax(0.0, val),
+                _smin(16.0, _smax(0.0, val)),
+                _smin(_smax(val, 0.0), 1e9),
+                _smin(val, 16.0),
+            ]
+        )
+        assert np.array_equal(_call(f, [val], 6), want, equal_nan=True), val
+
+
+#: operations of the random graphs: (arity, builder)
+_RANDOM_OPS = (
+    (2, lambda a, b: a + b),
+    (2, lambda a, b: a * b),
+    (2, lambda a, b: a - b),
+    (2, lambda a, b: a < b),
+    (2, lambda a, b: a <= b),
+    (2, lambda a, b: a == b),
+    (2, lambda a, b: ca.logic_and(a, b)),
+    (2, lambda a, b: ca.logic_or(a, b)),
+    (1, ca.logic_not),
+    (1, lambda a: ca.fabs(a) <= 1e30),
+    (2, lambda c, a: ca.if_else(c, a, 0.0)),
+    (1, lambda a: ca.fmax(a, -1.0)),
+    (1, lambda a: ca.fmin(a, 0.5)),
+    (1, lambda a: 2.0 * a),
+    (1, lambda a: -3.0 * a),
+    (1, lambda a: ca.floor(ca.fmin(ca.fmax(a, 0.0), 9.0))),
+)
+
+
+def _random_graph(rng, x, n_nodes):
+    nodes = [x[i] for i in range(x.numel())]
+    for _ in range(n_nodes):
+        if rng.uniform() < 0.25:  # if_else of two earlier nodes
+            c, a, b = (nodes[i] for i in rng.integers(0, len(nodes), 3))
+            nodes.append(ca.if_else(c, a, b))
+            continue
+        ar, op = _RANDOM_OPS[rng.integers(0, len(_RANDOM_OPS))]
+        nodes.append(op(*(nodes[i] for i in rng.integers(0, len(nodes), ar))))
+    return ca.vertcat(*nodes[-4:])
+
+
+def _special_rows(rng, n, count):
+    """Rows mixing ordinary values, 0/1 (flags), signed zeros, infinities and NaN."""
+    pool = np.array([0.0, -0.0, 1.0, -1.0, 2.5, np.inf, -np.inf, np.nan, 0.5, 7.0])
+    rows = rng.choice(pool, (count, n))
+    mix = rng.uniform(size=(count, n)) < 0.4
+    rows[mix] = rng.normal(0, 3, mix.sum())
+    return rows
+
+
+def test_random_logic_graphs_match_casadi(tmp_path):
+    """Any mix of logic, selects, clamps and arithmetic prints to C that CasADi agrees with."""
+    rng = np.random.default_rng(20261216)
+    x = ca.SX.sym("x", 4)
+    fns = [ca.Function(f"g{i}", [x], [_random_graph(rng, x, 18)], _LV) for i in range(40)]
+    lib = _compile(tmp_path, [_source(fn, fn.name())[0] for fn in fns], "random")
+    rows = _special_rows(rng, 4, 150)
+    for fn in fns:
+        f = getattr(lib, fn.name())
+        f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        want = np.asarray(fn.map(len(rows))(rows.T)).T
+        got = np.array([_call(f, r, 4) for r in rows])
+        bad = ~((got == want) | (np.isnan(got) & np.isnan(want)))
+        assert not bad.any(), (fn.name(), rows[bad.any(axis=1)][:3])
+
+
+_LV = {"live_variables": False}
