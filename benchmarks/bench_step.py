@@ -1,13 +1,27 @@
-"""make bench: ns per controller step — generated C (double, float), CasADi baseline, Python.
+"""make bench: cost of one controller step: generated C against CasADi's own code generation.
 
-The CasADi baseline is the same step (ctrl_update -> linear interpolant of the same inverse
-valve table -> ctrl_output) as ONE casadi.Function exported with Function.generate and
-compiled with the same flags.  Every variant replays the same recorded input sequence with the
-state carried across steps.
+Variants, all the same step (ctrl_update -> bilinear lookup of the inverse valve table ->
+ctrl_output) on the same recorded input sequence with the state carried across steps, built
+into ONE executable (``bench_step.c``) with the same optimisation flags and timed interleaved:
+
+* ``bench_pam_double`` / ``bench_pam_float``: the generated ``pam_ctrl_step`` (the float one is
+  a second copy generated with ``--prefix pamf`` and compiled with ``PAMF_USE_FLOAT``);
+* ``bench_casadi_sx`` (**the fair baseline**): ``casadi.CodeGenerator`` over the law's SX
+  kernels exactly as the model writes them (``ctrl_update``, ``ctrl_output``: the functions
+  pamgen prints) joined by the same bilinear lookup as ``pam_valve_lookup``.  It is what a
+  user gets from CasADi alone, so the ratio measures everything pamgen adds;
+* ``bench_casadi_mx``: the earlier baseline, one MX function with CasADi's default linear
+  interpolant (grid scan, its own clamping, argument copies): not like-for-like, kept labelled.
+
+Figures: ns per step (ROUNDS interleaved rounds of BLOCK steps: min and median) and executed
+x86 instructions per step (callgrind, by difference of two run lengths: the stable figure).
+Writes ``out/bench/bench.json``.
 """
 
 from __future__ import annotations
 
+import json
+import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -15,16 +29,31 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from pamgen.cbuild import compile_c, compiler
+from pamgen.cbuild import STRICT_FLAGS, compiler
 from pamgen.cmd_generate import generate
-from pamgen.model.controller_step import COORDS
+from pamgen.model import signals as sg
 from pamgen.model.reference import ReferenceController
 from pamgen.model.valve_inverse import flow_coordinate
 from tests.sil_support import PARAMS_FILE, recorded_trajectory, reference_controller
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build" / "bench"
-N_STEPS = 2_000_000
+OUT = ROOT / "out" / "bench"
+HERE = Path(__file__).resolve().parent
+#: steps per timed block, interleaved rounds
+BLOCK, ROUNDS = 200_000, 15
+#: optimisation flags of every variant (warning flags do not change the code)
+OPT = ("-O2", "-std=c99")
+VARIANTS = {
+    "bench_pam_double": "generated C, double",
+    "bench_pam_float": "generated C, float",
+    "bench_casadi_sx": "CasADi CodeGenerator on the law's SX kernels + same lookup (fair)",
+    "bench_casadi_mx": "CasADi MX Function, default interpolant (not like-for-like)",
+}
+
+
+def _c_array(values: np.ndarray) -> str:
+    return ", ".join(repr(float(v)) for v in np.asarray(values, float).ravel())
 
 
 def _inputs_file(path: Path) -> Path:
@@ -34,7 +63,38 @@ def _inputs_file(path: Path) -> Path:
     return path
 
 
-def _baseline(rc: ReferenceController, out: Path) -> Path:
+def _first_state(rc: ReferenceController) -> np.ndarray:
+    tr = recorded_trajectory()
+    ref0 = np.array([tr.ref[0][0], 0.0, 0.0, 0.0])
+    return np.asarray(rc.init_state(tr.meas[0], ref0), float)
+
+
+def casadi_sx_baseline(rc: ReferenceController, out: Path) -> None:
+    """CodeGenerator over the law's SX kernels (``law.c``, ``law.h``) and its data header."""
+    k = rc.kernels
+    fns = (k.init, k.update, k.output)
+    cg = ca.CodeGenerator("law.c", {"with_header": True})
+    for f in fns:
+        cg.add(f)
+    cg.generate(str(out) + "/")
+    tab = k.table
+    rows, cols = tab.shape
+    table = ",\n".join("    {" + _c_array(r) + "}" for r in tab.voltage_V)
+    (out / "law_data.h").write_text(
+        "/* law_data.h: parameters, gains and inverse valve table of the fair baseline */\n"
+        f"#define LAW_N_STATE {len(sg.STATE)}\n#define LAW_N_DIAG {len(sg.DIAG)}\n"
+        f"#define LAW_SZ_ARG {max(f.sz_arg() for f in fns)}\n"
+        f"#define LAW_SZ_RES {max(f.sz_res() for f in fns)}\n"
+        f"#define LAW_SZ_IW {max(f.sz_iw() for f in fns)}\n"
+        f"#define LAW_SZ_W {max(f.sz_w() for f in fns)}\n"
+        f"static const casadi_real law_prm[] = {{{_c_array(rc.prm)}}};\n"
+        f"static const casadi_real law_gains[] = {{{_c_array(rc.gains)}}};\n"
+        f"static const casadi_real law_table[{rows}][{cols}] = {{\n{table}\n}};\n"
+    )
+
+
+def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
+    """The whole step as one MX function with CasADi's linear interpolant (``baseline.c``)."""
     k = rc.kernels
     tab = k.table
     rows, cols = tab.shape
@@ -42,49 +102,90 @@ def _baseline(rc: ReferenceController, out: Path) -> Path:
     s_grid = -1.0 + tab.s_step * np.arange(cols)
     lut = ca.interpolant("valve_lut", "linear", [p_grid, s_grid], tab.voltage_V.ravel(order="F"))
     prm, gains = ca.MX.sym("prm", len(rc.prm)), ca.MX.sym("gains", len(rc.gains))
-    st, y, r = ca.MX.sym("state", 5), ca.MX.sym("meas", 2), ca.MX.sym("ref", 4)
+    st = ca.MX.sym("state", len(sg.STATE))
+    y, r = ca.MX.sym("meas", len(sg.MEAS)), ca.MX.sym("ref", len(sg.REF))
     _co, st_next, diag, status = k.update(prm, gains, st, y, r)
     p_c = ca.fmin(ca.fmax(y[1], p_grid[0]), p_grid[-1])
     s_c = ca.fmin(ca.fmax(flow_coordinate(diag[4], tab.mdot_max_kg_per_s, tab.knee), -1), 1)
-    u_tab = lut(ca.vertcat(p_c, s_c))
-    u, stat = k.output(prm, u_tab, status)
+    u, stat = k.output(prm, lut(ca.vertcat(p_c, s_c)), status)
     f = ca.Function("baseline_step", [prm, gains, st, y, r], [u, st_next, stat])
     cg = ca.CodeGenerator("baseline.c")
     cg.add(f)
     cg.generate(str(out) + "/")
-    defaults = (
-        f"#define BASE_N_PRM {len(rc.prm)}\n#define BASE_N_GAINS {len(rc.gains)}\n"
+    (out / "baseline_data.h").write_text(
+        "/* baseline_data.h: sizes and data of the MX baseline */\n"
+        "#ifndef casadi_real\n#define casadi_real double\n#endif\n"
+        "#ifndef casadi_int\n#define casadi_int long long int\n#endif\n"
+        f"#define BASE_N_STATE {len(sg.STATE)}\n"
         f"#define BASELINE_SZ_ARG {f.sz_arg()}\n#define BASELINE_SZ_RES {f.sz_res()}\n"
         f"#define BASELINE_SZ_IW {f.sz_iw()}\n#define BASELINE_SZ_W {f.sz_w()}\n"
-        '#include "baseline.c"\n'
-        "static void base_defaults(casadi_real *p, casadi_real *g, casadi_real *s) {\n"
-        + "".join(f"  p[{i}] = {float(v)!r};\n" for i, v in enumerate(rc.prm))
-        + "".join(f"  g[{i}] = {float(v)!r};\n" for i, v in enumerate(rc.gains))
-        + "".join(f"  s[{i}] = 0.0;\n" for i in range(5))
-        + "}\n"
+        f"static const casadi_real base_prm[] = {{{_c_array(rc.prm)}}};\n"
+        f"static const casadi_real base_gains[] = {{{_c_array(rc.gains)}}};\n"
+        f"static const casadi_real base_state0[] = {{{_c_array(_first_state(rc))}}};\n"
     )
-    (out / "baseline.h").write_text(defaults)
-    assert len(COORDS) == 4
-    return out
 
 
-def _instructions_per_step(exe: Path, inputs: Path) -> float | None:
+def build(rc: ReferenceController) -> Path:
+    """Generate both copies and both baselines; compile everything into one executable."""
+    BUILD.mkdir(parents=True, exist_ok=True)
+    gen, genf, cas = BUILD / "gen_pam", BUILD / "gen_pamf", BUILD / "casadi"
+    generate(PARAMS_FILE, gen)
+    generate(PARAMS_FILE, genf, prefix="pamf")
+    cas.mkdir(exist_ok=True)
+    casadi_sx_baseline(rc, cas)
+    casadi_mx_baseline(rc, cas)
+    cc, objs = compiler(), []
+
+    def obj(src: Path, name: str, *flags: str) -> None:
+        o = BUILD / "obj" / f"{name}.o"
+        o.parent.mkdir(exist_ok=True)
+        cmd = [cc, *OPT, f"-I{HERE}", *flags, "-c", str(src), "-o", str(o)]
+        subprocess.run(cmd, check=True)
+        objs.append(o)
+
+    strict = tuple(f for f in STRICT_FLAGS if f != "-std=c99")
+    for f in sorted(gen.glob("*.c")):
+        obj(f, f"pam_{f.stem}", *strict)
+    for f in sorted(genf.glob("*.c")):
+        obj(f, f"pamf_{f.stem}", *strict, "-DPAMF_USE_FLOAT")
+    obj(HERE / "bench_pam.c", "v_pam", f"-I{gen}", "-DBP=pam", "-DBP_VARIANT=bench_pam_double",
+        '-DBP_HEADER="pam_controller.h"')  # fmt: skip
+    obj(HERE / "bench_pam.c", "v_pamf", f"-I{genf}", "-DBP=pamf", "-DPAMF_USE_FLOAT",
+        "-DBP_VARIANT=bench_pam_float", '-DBP_HEADER="pamf_controller.h"')  # fmt: skip
+    obj(cas / "law.c", "law")
+    obj(HERE / "bench_casadi_sx.c", "v_casadi_sx", f"-I{cas}")
+    obj(cas / "baseline.c", "baseline")
+    obj(HERE / "bench_casadi_mx.c", "v_casadi_mx", f"-I{cas}")
+    obj(HERE / "bench_list.c", "list")
+    obj(HERE / "bench_step.c", "main")
+    exe = BUILD / "bench_step"
+    subprocess.run([cc, *[str(o) for o in objs], "-o", str(exe), "-lm"], check=True)
+    return exe
+
+
+def timings(exe: Path, inputs: Path) -> tuple[dict[str, list[float]], dict[str, float]]:
+    """ns per step of every variant over the interleaved rounds, and each one's checksum."""
+    res = subprocess.run(
+        [str(exe), str(inputs), str(BLOCK), str(ROUNDS)], capture_output=True, text=True, check=True
+    )
+    ns: dict[str, list[float]] = {}
+    checksum: dict[str, float] = {}
+    for line in res.stdout.splitlines():
+        _, name, _round, val, cs = line.split()
+        ns.setdefault(name, []).append(float(val))
+        checksum[name] = float(cs)
+    return ns, checksum
+
+
+def instructions_per_step(exe: Path, inputs: Path, variant: str) -> float | None:
     """Executed x86 instructions per step (callgrind; deterministic, independent of load)."""
-    import shutil
-
     if shutil.which("valgrind") is None:
         return None
     counts = []
     for steps in (20_000, 40_000):
+        cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", str(exe)]
         res = subprocess.run(
-            [
-                "valgrind",
-                "--tool=callgrind",
-                "--callgrind-out-file=/dev/null",
-                str(exe),
-                str(inputs),
-                str(steps),
-            ],
+            [*cmd, str(inputs), str(steps), "1", variant],
             capture_output=True,
             text=True,
             check=True,
@@ -94,83 +195,88 @@ def _instructions_per_step(exe: Path, inputs: Path) -> float | None:
     return (counts[1] - counts[0]) / 20_000
 
 
-def _run(exe: Path, inputs: Path, steps: int = N_STEPS) -> float:
-    res = subprocess.run(
-        [str(exe), str(inputs), str(steps)], capture_output=True, text=True, check=True
-    )
-    return float(res.stdout.split()[1])
-
-
-def main() -> None:
-    """Build every variant, run it, print ns per step and ratios."""
-    BUILD.mkdir(parents=True, exist_ok=True)
-    gen = BUILD / "generated"
-    generate(PARAMS_FILE, gen)
-    inputs = _inputs_file(BUILD / "inputs.txt")
-    src = ROOT / "benchmarks" / "bench_step.c"
-    results, instr = {}, {}
-    for prec in ("double", "float"):
-        exe = compile_c(
-            [src, *sorted(gen.glob("*.c"))],
-            BUILD / f"bench_{prec}",
-            prec,
-            shared=False,
-            include=[gen],
-        )
-        results[f"generated C ({prec})"] = min(_run(exe, inputs) for _ in range(3))
-        instr[f"generated C ({prec})"] = _instructions_per_step(exe, inputs)
-    rc = reference_controller()
-    base_dir = _baseline(rc, BUILD / "casadi")
-    exe = BUILD / "bench_casadi"
-    subprocess.run(
-        [
-            compiler(),
-            "-O2",
-            "-std=c99",
-            "-DBENCH_CASADI",
-            f"-I{base_dir}",
-            str(src),
-            "-o",
-            str(exe),
-            "-lm",
-        ],
-        check=True,
-    )
-    results["CasADi Function.generate baseline (double)"] = min(_run(exe, inputs) for _ in range(3))
-    instr["CasADi Function.generate baseline (double)"] = _instructions_per_step(exe, inputs)
+def python_step_ns(rc: ReferenceController, n: int = 1000) -> float:
+    """Wall ns per step of the Python reference (CasADi function calls)."""
     tr = recorded_trajectory()
     ref = ReferenceController(rc.params, kernels=rc.kernels)
     st = ref.init_state(tr.meas[0], tr.ref[0])
-    n = 1000
     t0 = time.perf_counter()
     for k in range(n):
         st = ref.step(st, tr.meas[k], tr.ref[k]).state
-    results["Python reference step"] = (time.perf_counter() - t0) / n * 1e9
-    base = results["generated C (double)"]
-    print(f"controller step, {N_STEPS} steps per C run (best of 3), host {compiler()}")
-    for name, ns in results.items():
-        ir = instr.get(name)
-        irs = f"   {ir:8.0f} instructions/step (callgrind)" if ir else ""
-        print(f"  {name:44s} {ns:12.1f} ns/step   {ns / base:8.2f} x generated double{irs}")
-    aim = "met" if base <= 100 else "MISSED"
-    print(
-        f"aim <= 100 ns/step (double): {aim}; "
-        f"generated/CasADi = {base / results['CasADi Function.generate baseline (double)']:.2f}"
-    )
-    closed_loop()
+    return (time.perf_counter() - t0) / n * 1e9
 
 
-def closed_loop() -> None:
+def closed_loop() -> dict[str, float]:
     """Real-time factor of the fig5 closed loop in C (best of 5 runs of the 6 s scenario)."""
     from pamgen.scenario import load_scenario
     from pamgen.simulate import run_c
 
     sc = load_scenario("fig5")
     best = min(run_c(sc).wall_time_s for _ in range(5))
-    print(
-        f"closed loop fig5 ({sc.duration_s:g} s simulated, 1 kHz control, 10 RK4 substeps): "
-        f"{best * 1e3:.1f} ms wall, real-time factor {sc.duration_s / best:.0f}"
+    return {"simulated_s": sc.duration_s, "wall_s": best, "realtime_factor": sc.duration_s / best}
+
+
+def main() -> None:
+    """Build, time, count; print the table and write out/bench/bench.json."""
+    rc = reference_controller()
+    exe = build(rc)
+    inputs = _inputs_file(BUILD / "inputs.txt")
+    ns, checksum = timings(exe, inputs)
+    instr = {v: instructions_per_step(exe, inputs, v) for v in VARIANTS}
+    # the baseline must compute the same step: same valve voltages up to rounding
+    rel = abs(checksum["bench_casadi_sx"] - checksum["bench_pam_double"]) / abs(
+        checksum["bench_pam_double"]
     )
+    if not rel < 1e-9:
+        raise RuntimeError(f"fair baseline and generated step disagree (relative {rel:.3g})")
+    med = {v: float(np.median(x)) for v, x in ns.items()}
+    mins = {v: float(np.min(x)) for v, x in ns.items()}
+    py_ns = python_step_ns(rc)
+    loop = closed_loop()
+    fair, gen_d = "bench_casadi_sx", "bench_pam_double"
+    report = {
+        "step_ns_double": med[gen_d],
+        "step_ns_float": med["bench_pam_float"],
+        "step_instr_double": instr[gen_d],
+        "step_instr_float": instr["bench_pam_float"],
+        "cg_baseline_ns": med[fair],
+        "cg_baseline_instr": instr[fair],
+        "ratio_time": med[gen_d] / med[fair],
+        "ratio_instr": (instr[gen_d] / instr[fair]) if instr[fair] and instr[gen_d] else None,
+        "mx_baseline_ns": med["bench_casadi_mx"],
+        "mx_baseline_instr": instr["bench_casadi_mx"],
+        "ns_min": mins,
+        "ns_median": med,
+        "ns_rounds": ns,
+        "instr": instr,
+        "labels": VARIANTS,
+        "checksum_relative_difference_fair_vs_generated": rel,
+        "block_steps": BLOCK,
+        "rounds": ROUNDS,
+        "compiler": compiler(),
+        "flags": list(OPT),
+        "python_reference_step_ns": py_ns,
+        "closed_loop_fig5": loop,
+    }
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "bench.json").write_text(json.dumps(report, indent=1) + "\n")
+    print(f"controller step, host {compiler()} {' '.join(OPT)}; {ROUNDS} interleaved rounds of")
+    print(f"{BLOCK} steps (ns: min / median); instructions: callgrind, per step")
+    for v, label in VARIANTS.items():
+        ir = instr[v]
+        irs = f"{ir:7.0f} instr" if ir else "   (no valgrind)"
+        print(f"  {label:68s} {mins[v]:7.1f} / {med[v]:7.1f} ns  {irs}")
+    if report["ratio_instr"] is not None:
+        print(
+            f"generated double / fair CasADi baseline: {report['ratio_instr']:.2f}x instructions, "
+            f"{report['ratio_time']:.2f}x time (median)"
+        )
+    print(f"Python reference step: {py_ns / 1e3:.0f} us")
+    print(
+        f"closed loop fig5 ({loop['simulated_s']:g} s simulated, 1 kHz control): "
+        f"{loop['wall_s'] * 1e3:.1f} ms wall, real-time factor {loop['realtime_factor']:.0f}"
+    )
+    print(f"(figures written to {OUT / 'bench.json'})")
 
 
 if __name__ == "__main__":

@@ -21,6 +21,9 @@ VDIV/VSQRT, and for a conservative 2 cycles per instruction.
 Layout: the measurement primitives are in ``target_measure.py``, the text rendering in
 ``target_format.py``; this script combines them and re-exports both.
 
+Figures are written as JSON to ``build/firmware/target_report.json`` and
+``out/target/report.json`` (or only to ``--json FILE``).
+
 usage: target_report.py [--build build/firmware] [--ticks N] [--json FILE] [--no-trace]
 """
 
@@ -34,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from . import stack_usage
-from .fwtools import FW_BUILD, closure, read_elf, run_qemu
+from .fwtools import FW_BUILD, ROOT, closure, read_elf, run_qemu
 from .target_format import format_report
 from .target_measure import (
     CONTROLLER_OBJS,
@@ -73,6 +76,8 @@ __all__ = [
     "trace_profile",
 ]
 
+#: the report's JSON besides build/firmware/target_report.json (make target-report)
+REPORT_JSON = ROOT / "out" / "target" / "report.json"
 AIM_INSTR = 1000
 #: aims of issue 12: per pam_traj_eval (every tick) and per pam_traj_replan (per move)
 AIM_TRAJ_INSTR = 250
@@ -226,14 +231,17 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build", type=Path, default=FW_BUILD)
     ap.add_argument("--ticks", type=int, default=None, help="measure the first N samples only")
-    ap.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
+    ap.add_argument("--json", type=Path, default=None, help="write the JSON to FILE only")
     ap.add_argument("--no-trace", action="store_true", help="skip the exec-trace validation")
     a = ap.parse_args(argv)
     rep = build_report(a.build, a.ticks, not a.no_trace)
     print(format_report(rep))
-    out = a.json or a.build / "target_report.json"
-    out.write_text(json.dumps(rep, indent=1, default=str) + "\n")
-    print(f"\n(figures written to {out})")
+    text = json.dumps(rep, indent=1, default=str) + "\n"
+    outs = [a.json] if a.json else [a.build / "target_report.json", REPORT_JSON]
+    for out in outs:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+    print(f"\n(figures written to {', '.join(str(o) for o in outs)})")
     return 0
 
 

@@ -1,0 +1,77 @@
+/*
+ * bench_casadi_sx.c: the fair baseline. casadi.CodeGenerator output for the law's SX kernels
+ * exactly as the model writes them (ctrl_init, ctrl_update, ctrl_output: law.c, law.h), joined
+ * by the same bilinear lookup as the generated pam_valve_lookup over the same table
+ * (law_data.h, written by benchmarks/bench_step.py). What a user gets from CasADi alone.
+ */
+#include "bench_variants.h"
+#include "law.h"
+#include "law_data.h"
+
+static casadi_real st[2][LAW_N_STATE]; /* double buffer: ctrl_update reads one, writes the other */
+static int cur;
+static casadi_real w_up[LAW_SZ_W + 1], w_out[LAW_SZ_W + 1];
+static casadi_int iw[LAW_SZ_IW + 1];
+
+static casadi_real lookup(const casadi_real coords[4])
+{
+    const int i = (int)coords[0];
+    const int j = (int)coords[2];
+    const casadi_real *lo = law_table[i];
+    const casadi_real *hi = law_table[i + 1];
+    const casadi_real top = lo[j] + coords[3] * (lo[j + 1] - lo[j]);
+    const casadi_real bot = hi[j] + coords[3] * (hi[j + 1] - hi[j]);
+    return top + coords[1] * (bot - top);
+}
+
+static void init(const double in[6])
+{
+    casadi_real y[2], r[4];
+    const casadi_real *arg[LAW_SZ_ARG];
+    casadi_real *res[LAW_SZ_RES];
+    y[0] = in[0];
+    y[1] = in[1];
+    r[0] = in[2];
+    r[1] = r[2] = r[3] = 0.0;
+    arg[0] = law_prm;
+    arg[1] = law_gains;
+    arg[2] = y;
+    arg[3] = r;
+    res[0] = st[0];
+    cur = 0;
+    ctrl_init(arg, res, iw, w_up, 0);
+}
+
+static double step(const double in[6])
+{
+    casadi_real y[2], r[4], coords[4], diag[LAW_N_DIAG], status, u_table, u, status_out;
+    const casadi_real *arg[LAW_SZ_ARG];
+    casadi_real *res[LAW_SZ_RES];
+    y[0] = in[0];
+    y[1] = in[1];
+    r[0] = in[2];
+    r[1] = in[3];
+    r[2] = in[4];
+    r[3] = in[5];
+    arg[0] = law_prm;
+    arg[1] = law_gains;
+    arg[2] = st[cur];
+    arg[3] = y;
+    arg[4] = r;
+    res[0] = coords;
+    res[1] = st[1 - cur];
+    res[2] = diag;
+    res[3] = &status;
+    ctrl_update(arg, res, iw, w_up, 0);
+    u_table = lookup(coords);
+    arg[0] = law_prm;
+    arg[1] = &u_table;
+    arg[2] = &status;
+    res[0] = &u;
+    res[1] = &status_out;
+    ctrl_output(arg, res, iw, w_out, 0);
+    cur = 1 - cur;
+    return u;
+}
+
+const bench_variant_t bench_casadi_sx = {"bench_casadi_sx", init, step};
