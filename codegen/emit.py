@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import casadi as ca
 import jinja2
 import numpy as np
 
+from pamgen.hoist import hoist
 from pamgen.kernels import (
     CArg,
     KernelSpec,
@@ -35,7 +37,12 @@ from pamgen.model.trajectory import (
     build_traj_plan,
     build_traj_replan,
 )
-from pamgen.model.truth_plant import build_truth_step
+from pamgen.model.truth_plant import (
+    build_truth_dp54_step,
+    build_truth_rhs,
+    build_truth_sample_start,
+    build_truth_step,
+)
 from pamgen.printer import MATH_MACROS, c_literal
 
 BANNER_SOURCE = "pamgen (model/, codegen/) from {params_name}"
@@ -54,8 +61,23 @@ def _env() -> jinja2.Environment:
     )
 
 
+def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
+    """The SX function ``fn`` with its inputs in ``order`` (the C API puts ``prm`` first)."""
+    syms = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    return ca.Function(
+        fn.name(),
+        [syms[i] for i in order],
+        fn.call(syms),
+        [fn.name_in(i) for i in order],
+        fn.name_out(),
+        {"live_variables": False},
+    )
+
+
 def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec], object]:
     k = build_kernels(params)
+    # the truth's parameter-only work (prm, mass, tau) runs once, not at every step
+    dp54 = hoist(build_truth_dp54_step(), (0, 4, 5), 1, "truth_dp54_derived")
     gains_out = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     gains_in = CArg(f"const {nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     specs = {
@@ -128,6 +150,70 @@ def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec],
                 scalar_in(nm, "h_s"),
             ],
             [array_arg(nm, "x_next", 4, False)],
+        ),
+        "truth_rhs": KernelSpec(
+            "truth_rhs",
+            "Right-hand side of the simulated rig: eq. (15) at the spool voltage plus the "
+            "first-order spool lag; x = [p (Pa), z (m), zdot (m/s), u_spool (V)], mass in kg, "
+            "tau_spool in s (model.truth_plant).",
+            _reordered(build_truth_rhs(), (2, 0, 1, 3, 4)),
+            [
+                params_arg(nm),
+                array_arg(nm, "x", 4, True),
+                scalar_in(nm, "u_cmd_V"),
+                scalar_in(nm, "mass_kg"),
+                scalar_in(nm, "tau_spool_s"),
+            ],
+            [array_arg(nm, "xdot", 4, False)],
+        ),
+        "truth_dp54_derived": KernelSpec(
+            "truth_dp54_derived",
+            "Derived constants of pam_truth_dp54_step for one parameter set, mass_kg and "
+            "tau_spool_s (exponents, the critical pressure ratio, flow coefficients): compute "
+            "once, again whenever one of them changes.",
+            dp54.init,
+            [params_arg(nm), scalar_in(nm, "mass_kg"), scalar_in(nm, "tau_spool_s")],
+            [array_arg(nm, "derived", dp54.n_derived, False)],
+        ),
+        "truth_dp54": KernelSpec(
+            "truth_dp54_step",
+            "One Dormand-Prince 5(4) step of length h_s of the simulated rig (model."
+            "truth_symbolic.build_truth_dp54_step; derived from pam_truth_dp54_derived with the "
+            "same prm, mass_kg, tau_spool_s): k1 = dx/dt at x (first same as last: the k_next "
+            "of the previous step while the inputs are held), x_next the 5th-order solution, "
+            "k_next = dx/dt at x_next, x_err the embedded error estimate.",
+            dp54.step,
+            [
+                params_arg(nm),
+                array_arg(nm, "derived", dp54.n_derived, True),
+                array_arg(nm, "x", 4, True),
+                array_arg(nm, "k1", 4, True),
+                scalar_in(nm, "u_cmd_V"),
+                scalar_in(nm, "mass_kg"),
+                scalar_in(nm, "tau_spool_s"),
+                scalar_in(nm, "h_s"),
+            ],
+            [
+                array_arg(nm, "x_next", 4, False),
+                array_arg(nm, "k_next", 4, False),
+                array_arg(nm, "x_err", 4, False),
+            ],
+        ),
+        "truth_sample_start": KernelSpec(
+            "truth_sample_start",
+            "Before integrating a period of dt_s with u_cmd_V held (model.truth_symbolic."
+            "build_truth_sample_start): events = the times in (0, dt_s) at which the spool "
+            "crosses the edges of the valve's dead zone (dt_s if it does not), increasing; "
+            "spool_rate = du_spool/dt at x for the new command [V/s].",
+            build_truth_sample_start(),
+            [
+                params_arg(nm),
+                array_arg(nm, "x", 4, True),
+                scalar_in(nm, "u_cmd_V"),
+                scalar_in(nm, "tau_spool_s"),
+                scalar_in(nm, "dt_s"),
+            ],
+            [array_arg(nm, "events", 2, False), scalar_out(nm, "spool_rate")],
         ),
         "traj_plan": KernelSpec(
             "traj_plan",
@@ -244,6 +330,7 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         "sample_period_us": round(params.controller.sample_period_s * 1e6),
         "coords": COORDS,
         "plan_fields": PLAN_FIELDS,
+        "n_truth_derived": len(specs["truth_dp54_derived"].outputs[0].bindings),
     }
     env = _env()
     files = {}

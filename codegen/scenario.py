@@ -39,7 +39,9 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
         "encoder_resolution_m": (float, ">0"),
         "pressure_noise_Pa": (float, ">=0"),
         "seed": (int, ">=0"),
-        "substeps": (int, ">0"),
+        "integrator": (str, "integrator"),
+        "rtol": (float, "rtol"),
+        "substeps": (int, ">0 opt"),
         "mass_step_time_s": (float, "opt"),
         "mass_step_kg": (float, "opt"),
     },
@@ -81,8 +83,11 @@ class Scenario:
         ``retarget``: ``(time_s, target_m)`` pairs (empty by default); at each time the
         reference is re-planned from its current state to the new target.
     truth : dict
-        Imperfections: ``spool_tau_s, encoder_resolution_m, pressure_noise_Pa, seed,
-        substeps`` and optionally ``mass_step_time_s, mass_step_kg``.
+        Imperfections: ``spool_tau_s, encoder_resolution_m, pressure_noise_Pa, seed``,
+        optionally ``mass_step_time_s, mass_step_kg``, and the integration:
+        ``integrator`` (``"dp54"``: adaptive Dormand-Prince 5(4) with tolerance ``rtol``, the
+        default; ``"rk4"``: ``substeps`` fixed RK4 steps per sample), see
+        :data:`TRUTH_DEFAULTS`.
     mismatch : dict
         Factors applied to the controller's model: ``mass, area, coulomb, viscous, deadzone``.
     """
@@ -141,10 +146,19 @@ def _check(sec: str, key: str, raw: Any, kind: type, rule: str, errs: list[Viola
         errs.append(Violation(name, "must be >= 0"))
     if rule == "retarget":
         return _check_retarget(name, raw, errs)
+    if rule == ">0 opt" and not raw > 0:
+        errs.append(Violation(name, "must be > 0"))
+    if rule == "integrator" and raw not in ("dp54", "rk4"):
+        errs.append(Violation(name, 'must be "dp54" (adaptive) or "rk4" (fixed substeps)'))
+    if rule == "rtol" and not 1e-14 <= raw <= 1e-3:
+        errs.append(Violation(name, "must be in [1e-14, 1e-3]"))
     if rule == "on/off" and (not raw or any(r not in ("on", "off") for r in raw)):
         errs.append(Violation(name, 'must be a non-empty list of "on" and/or "off"'))
     return raw
 
+
+#: defaults of the optional [truth] integration keys (pamgen.model.truth_integrator)
+TRUTH_DEFAULTS: dict[str, Any] = {"integrator": "dp54", "rtol": 1.0e-8, "substeps": 10}
 
 #: most re-targets a scenario may list (the C harness keeps them in a fixed array)
 MAX_RETARGET = 8
@@ -219,6 +233,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             if key not in raw:
                 if rule == "retarget":
                     vals[sec][key] = []
+                    continue
+                if sec == "truth" and key in TRUTH_DEFAULTS:
+                    vals[sec][key] = TRUTH_DEFAULTS[key]
                     continue
                 if rule == "opt" or sec == "controller_mismatch":
                     vals[sec][key] = 1.0 if sec == "controller_mismatch" else None

@@ -15,7 +15,7 @@ import hashlib
 import os
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,11 +23,8 @@ import numpy as np
 from pamgen.cbuild import compile_c
 from pamgen.cmd_generate import generate, source_digest
 from pamgen.model import signals as sg
-from pamgen.model.gains import gains_function, split_gains
 from pamgen.model.parameters import RigParams, flatten
-from pamgen.model.reference import ReferenceController
-from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
-from pamgen.model.truth_plant import TruthConfig, TruthPlant, equilibrium_state, pressure_noise
+from pamgen.model.truth_setup import equilibrium_state, pressure_noise
 from pamgen.resources import cache_dir
 from pamgen.scenario import MAX_RETARGET, Scenario
 
@@ -72,6 +69,11 @@ class _Config(ctypes.Structure):
         ("n_retarget", ctypes.c_int),
         ("retarget_t_s", ctypes.c_double * MAX_RETARGET),
         ("retarget_z_m", ctypes.c_double * MAX_RETARGET),
+        ("integrator", ctypes.c_int),
+        ("rtol", ctypes.c_double),
+        ("n_steps", ctypes.c_double),
+        ("n_rejected", ctypes.c_double),
+        ("n_rhs", ctypes.c_double),
     ]
 
 
@@ -85,10 +87,14 @@ class SimResult:
         (n_steps, len(COLUMNS)).
     wall_time_s : float
         Wall time of the simulation loop alone, s.
+    integrator : dict
+        Counters of the truth integration (``steps``, ``rejected``, ``rhs`` evaluations; the
+        C loop with the adaptive integrator only, else empty).
     """
 
     data: np.ndarray
     wall_time_s: float
+    integrator: dict[str, float] = field(default_factory=dict)
 
     def col(self, name: str) -> np.ndarray:
         """One signal by its :data:`COLUMNS` name."""
@@ -136,8 +142,34 @@ def _noise(sc: Scenario) -> np.ndarray:
     return pressure_noise(sc.n_steps, tr["pressure_noise_Pa"], tr["seed"])
 
 
-def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = None) -> SimResult:
-    """Run the scenario with the generated C controller in one C loop.
+@dataclass(frozen=True)
+class SimInputs:
+    """Everything ``pam_sim_run`` is called with (see ``codegen/csim/sim_loop.c``).
+
+    Attributes
+    ----------
+    generated : Path
+        Generated sources of the controller parameters.
+    ctrl_prm, truth_prm : numpy.ndarray
+        Flat parameters of the controller's model and of the simulated rig.
+    config : ctypes.Structure
+        ``pam_sim_config_t``.
+    x0, noise : numpy.ndarray
+        Initial truth state; pressure noise per sample, Pa.
+    """
+
+    generated: Path
+    ctrl_prm: np.ndarray
+    truth_prm: np.ndarray
+    config: ctypes.Structure
+    x0: np.ndarray
+    noise: np.ndarray
+
+
+def sim_inputs(
+    sc: Scenario, control_on: bool = True, generated_dir: Path | None = None
+) -> SimInputs:
+    """Prepare the inputs of one C run of the scenario (generating the sources if needed).
 
     Parameters
     ----------
@@ -146,19 +178,15 @@ def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = No
     control_on : bool
         False runs the outer loop off (static compensation only).
     generated_dir : Path, optional
-        Sources already generated from ``sc.controller_params()`` (skips the generation);
-        by default they are found or generated as described in the module docstring.
+        Sources already generated from ``sc.controller_params()``.
 
     Returns
     -------
-    SimResult
-        Recorded signals and the loop's wall time.
+    SimInputs
+        The arguments of ``pam_sim_run``.
     """
     ctrl, truth = sc.controller_params(), sc.truth_params()
     gen = _generated_dir(ctrl, sc) if generated_dir is None else Path(generated_dir)
-    dll = _library(gen)
-    if dll.pam_sim_ncol() != len(COLUMNS):
-        raise RuntimeError("sim_loop.c and codegen.simulate disagree on the columns")
     mv, tr = sc.move, sc.truth
     cfg = _Config(
         ctrl.controller.sample_period_s,
@@ -178,28 +206,66 @@ def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = No
         len(mv["retarget"]),
         (ctypes.c_double * MAX_RETARGET)(*[t for t, _ in mv["retarget"]]),
         (ctypes.c_double * MAX_RETARGET)(*[z for _, z in mv["retarget"]]),
+        1 if tr["integrator"] == "dp54" else 0,
+        tr["rtol"],
+        0.0,
+        0.0,
+        0.0,
     )
-    c_prm = np.asarray(flatten(ctrl), float)
-    gains = np.asarray(gains_function()(c_prm), float).ravel()
-    t_prm = np.asarray(flatten(truth), float)
-    x0, noise = _initial_state(sc), _noise(sc)
+    return SimInputs(
+        gen,
+        np.asarray(flatten(ctrl), float),
+        np.asarray(flatten(truth), float),
+        cfg,
+        _initial_state(sc),
+        _noise(sc),
+    )
+
+
+def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = None) -> SimResult:
+    """Run the scenario with the generated C controller in one C loop.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    control_on : bool
+        False runs the outer loop off (static compensation only).
+    generated_dir : Path, optional
+        Sources already generated from ``sc.controller_params()`` (skips the generation);
+        by default they are found or generated as described in the module docstring.
+
+    Returns
+    -------
+    SimResult
+        Recorded signals, the loop's wall time and the integrator's counters.
+    """
+    si = sim_inputs(sc, control_on, generated_dir)
+    dll = _library(si.generated)
+    if dll.pam_sim_ncol() != len(COLUMNS):
+        raise RuntimeError("sim_loop.c and codegen.simulate disagree on the columns")
+    cfg = si.config
     rec = np.zeros((sc.n_steps, len(COLUMNS)))
 
     def p(a: np.ndarray) -> int:
         return a.ctypes.data
 
     t0 = time.perf_counter()
-    dll.pam_sim_run(
-        ctypes.c_void_p(p(c_prm)),
-        ctypes.c_void_p(p(gains)),
-        ctypes.c_void_p(p(t_prm)),
+    faults = dll.pam_sim_run(
+        ctypes.c_void_p(p(si.ctrl_prm)),
+        None,  # the generated default gains: those of the controller parameters
+        ctypes.c_void_p(p(si.truth_prm)),
         ctypes.byref(cfg),
-        ctypes.c_void_p(p(x0)),
-        ctypes.c_void_p(p(noise)),
+        ctypes.c_void_p(p(si.x0)),
+        ctypes.c_void_p(p(si.noise)),
         ctypes.c_int(sc.n_steps),
         ctypes.c_void_p(p(rec)),
     )
-    return SimResult(rec, time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    if faults < 0:
+        raise RuntimeError(f"{sc.name}: the truth integration failed (step size collapsed)")
+    counts = {"steps": cfg.n_steps, "rejected": cfg.n_rejected, "rhs": cfg.n_rhs}
+    return SimResult(rec, wall, counts if sc.truth["integrator"] == "dp54" else {})
 
 
 def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
@@ -217,6 +283,11 @@ def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
     SimResult
         Recorded signals (same columns as :func:`run_c`).
     """
+    from pamgen.model.gains import split_gains
+    from pamgen.model.reference import ReferenceController
+    from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
+    from pamgen.model.truth_plant import TruthConfig, TruthPlant
+
     ctrl, truth = sc.controller_params(), sc.truth_params()
     rc = ReferenceController(ctrl)
     if not control_on:
@@ -234,6 +305,8 @@ def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
             encoder_resolution_m=tr["encoder_resolution_m"],
             pressure_noise_Pa=tr["pressure_noise_Pa"],
             seed=tr["seed"],
+            integrator=tr["integrator"],
+            rtol=tr["rtol"],
             substeps=tr["substeps"],
             mass_step=step,
         ),

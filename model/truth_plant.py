@@ -9,7 +9,9 @@ does not have:
 * the moving mass is a run-time input (a step of the payload, Fig. 6);
 * encoder quantisation (1 um, rounded to the nearest count by default, see
   ``docs/trajectory.md``) and additive Gaussian pressure-sensor noise (200 Pa, seeded);
-* fixed-step RK4, ``substeps`` steps per control period (10 per 1 ms by default).
+* adaptive Dormand-Prince 5(4) over each control period (``integrator = "dp54"``, relative
+  tolerance ``rtol``, :mod:`pamgen.model.truth_integrator`; the default), or fixed-step RK4
+  with ``substeps`` steps per control period (``integrator = "rk4"``).
 
 The integration and the measurement are CasADi SX functions (``live_variables`` off) so the
 same graph can be printed to C for a closed loop in C:
@@ -17,6 +19,8 @@ same graph can be printed to C for a closed loop in C:
 * ``truth_rhs(x, u_cmd, prm, mass, tau_spool) -> xdot`` with ``x = [p, z, zdot, u_spool]``;
 * ``truth_step(x, u_cmd, prm, mass, tau_spool, Ts) -> x_next``, ``n`` RK4 steps of ``Ts/n``
   (``n = 1``: one classical RK4 step of length ``Ts``, the kernel for a C loop of substeps);
+* ``truth_dp54_step(prm, x, k1, u_cmd, mass, tau_spool, h) -> (x_next, k_next, x_err)``, one
+  Dormand-Prince 5(4) step with its error estimate;
 * ``truth_measure(x, noise_p, resolution) -> [z_meas, p_meas]``.
 
 :class:`TruthPlant` wraps them for Python simulation.
@@ -35,6 +39,7 @@ from typing import Literal
 import numpy as np
 
 from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.truth_integrator import DEFAULT_RTOL, DP54Integrator
 from pamgen.model.truth_setup import (
     MISMATCH_FIG5,
     equilibrium_pressure,
@@ -45,8 +50,10 @@ from pamgen.model.truth_setup import (
 from pamgen.model.truth_symbolic import (
     TRUTH_STATES,
     TruthPlantError,
+    build_truth_dp54_step,
     build_truth_measure,
     build_truth_rhs,
+    build_truth_sample_start,
     build_truth_step,
     truth_rhs_expr,
 )
@@ -59,8 +66,10 @@ __all__ = [
     "TruthPlant",
     "TruthPlantError",
     "TruthSample",
+    "build_truth_dp54_step",
     "build_truth_measure",
     "build_truth_rhs",
+    "build_truth_sample_start",
     "build_truth_step",
     "equilibrium_pressure",
     "equilibrium_state",
@@ -90,8 +99,13 @@ class TruthConfig:
         Standard deviation of the additive pressure noise, Pa (>= 0).
     seed : int
         Seed of the noise generator (``numpy.random.default_rng``).
+    integrator : {"dp54", "rk4"}
+        ``dp54``: adaptive Dormand-Prince 5(4) with tolerance ``rtol``; ``rk4``: ``substeps``
+        fixed RK4 steps per control period.
+    rtol : float
+        Relative tolerance of ``dp54`` (in (0, 1)).
     substeps : int
-        RK4 steps per control period (>= 1).
+        RK4 steps per control period (>= 1), for ``rk4``.
     mass_step : tuple of float, optional
         ``(t_step_s, new_mass_kg)``: the moving mass changes at ``t_step_s``.
 
@@ -102,6 +116,8 @@ class TruthConfig:
     quantisation: Literal["round", "floor"] = "round"
     pressure_noise_Pa: float = 200.0
     seed: int = 0
+    integrator: Literal["dp54", "rk4"] = "dp54"
+    rtol: float = DEFAULT_RTOL
     substeps: int = 10
     mass_step: tuple[float, float] | None = None
 
@@ -120,6 +136,10 @@ class TruthConfig:
             raise TruthPlantError(
                 f"quantisation must be 'round' or 'floor', got {self.quantisation!r}"
             )
+        if self.integrator not in ("dp54", "rk4"):
+            raise TruthPlantError(f"integrator must be 'dp54' or 'rk4', got {self.integrator!r}")
+        if not (math.isfinite(self.rtol) and 0.0 < self.rtol < 1.0):
+            raise TruthPlantError(f"rtol must be in (0, 1), got {self.rtol!r}")
         if not isinstance(self.substeps, int) or self.substeps < 1:
             raise TruthPlantError(f"substeps must be an integer >= 1, got {self.substeps!r}")
         if self.mass_step is not None:
@@ -162,7 +182,7 @@ class TruthSample:
 
 
 class TruthPlant:
-    """Python simulation of the rig: RK4 over each control period, then a measurement.
+    """Python simulation of the rig: integration over each control period, then a measurement.
 
     Parameters
     ----------
@@ -178,6 +198,7 @@ class TruthPlant:
         self.config = config or TruthConfig()
         self.prm = np.asarray(flatten(params), float)
         self._step = build_truth_step(self.config.substeps)
+        self._dp54 = DP54Integrator(self.prm, self.config.rtol)
         self._measure = build_truth_measure(self.config.quantisation)
         self._rhs = build_truth_rhs()
         self._x = np.zeros(len(TRUTH_STATES))
@@ -229,6 +250,7 @@ class TruthPlant:
         if x.size != len(TRUTH_STATES) or not np.all(np.isfinite(x)):
             raise TruthPlantError(f"x0 must be 3 or 4 finite values, got {x0!r}")
         self._x, self._t = x, float(t0)
+        self._dp54.reset()
         self._mass = self.mass_at(self._t)
         self._rng = np.random.default_rng(self.config.seed)
         return self._sample()
@@ -265,8 +287,12 @@ class TruthPlant:
         if not math.isfinite(u):
             raise TruthPlantError(f"u_cmd must be finite, got {u_cmd!r}")
         self._mass = self.mass_at(self._t + 0.5 * Ts)
-        out = self._step(self._x, u, self.prm, self._mass, self.config.spool_tau_s, Ts)
-        self._x = np.asarray(out, float).ravel()
+        tau = self.config.spool_tau_s
+        if self.config.integrator == "dp54":
+            self._x = self._dp54.advance(self._x, u, self._mass, tau, Ts)
+        else:
+            out = self._step(self._x, u, self.prm, self._mass, tau, Ts)
+            self._x = np.asarray(out, float).ravel()
         self._t += Ts
         return self._sample()
 

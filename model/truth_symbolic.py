@@ -7,8 +7,21 @@ to C for a closed loop in C:
 
 * ``truth_rhs(x, u_cmd, prm, mass, tau_spool) -> xdot`` with ``x = [p, z, zdot, u_spool]``;
 * ``truth_step(x, u_cmd, prm, mass, tau_spool, Ts) -> x_next``, ``n`` RK4 steps of ``Ts/n``
-  (``n = 1``: one classical RK4 step of length ``Ts``, the kernel for a C loop of substeps);
+  (``n = 1``: one classical RK4 step of length ``Ts``, the kernel of the firmware's simulated
+  rig, ``firmware_c/hal/hal_sim.c``);
+* ``truth_dp54_step(prm, x, k1, u_cmd, mass, tau_spool, h) -> (x_next, k_next, x_err)``: one
+  Dormand-Prince 5(4) step of ``p, z, zdot`` with the spool exact (first-same-as-last: ``k1``
+  is the right-hand side at ``x``, ``k_next`` the one at ``x_next``), ``x_err`` the embedded
+  error estimate; the step-size control around it is :mod:`pamgen.model.truth_integrator`
+  (Python) and ``codegen/csim/sim_loop.c`` (C), the same algorithm;
+* ``truth_sample_start(prm, x, u_cmd, tau_spool, dt) -> (events, spool_rate)``: where the
+  spool crosses the dead-zone edges within a period, and the command's part of the first
+  stage;
 * ``truth_measure(x, noise_p, resolution) -> [z_meas, p_meas]``.
+
+Every graph goes through ``casadi.cse``: the parameter-only subexpressions that each
+right-hand-side evaluation rebuilds (critical pressure ratio, exponents, flow coefficients) are
+computed once per call.
 
 :mod:`pamgen.model.truth_plant` (the public entry point) re-exports everything here.
 """
@@ -59,15 +72,24 @@ def truth_rhs_expr(x: ca.SX, u_cmd: ca.SX, prm: object, mass: ca.SX, tau: ca.SX)
 
     """
     p, z, zdot, u_s = x[0], x[1], x[2], x[3]
-    v = prm.valve
-    u_sat = ca.fmin(ca.fmax(u_cmd, v.voltage_min_V), v.voltage_max_V)
     mdot = valve_mass_flow(p, u_s, prm)
     return ca.vertcat(
         pressure_rate(p, z, zdot, mdot, prm),
         zdot,
         trolley_acceleration(p, z, zdot, prm, mass),
-        (u_sat - u_s) / tau,
+        spool_rate(x, u_cmd, prm, tau),
     )
+
+
+def spool_target(u_cmd: ca.SX, prm: object) -> ca.SX:
+    """The command saturated to the valve's range, V: where the spool settles."""
+    v = prm.valve
+    return ca.fmin(ca.fmax(u_cmd, v.voltage_min_V), v.voltage_max_V)
+
+
+def spool_rate(x: ca.SX, u_cmd: ca.SX, prm: object, tau: ca.SX) -> ca.SX:
+    """du_spool/dt = (sat(u_cmd) - u_spool) / tau, V/s: the only place the command enters."""
+    return (spool_target(u_cmd, prm) - x[3]) / tau
 
 
 def _symbols() -> tuple[ca.SX, ca.SX, ca.SX, object, ca.SX, ca.SX]:
@@ -103,7 +125,7 @@ def build_truth_rhs() -> ca.Function:
     return ca.Function(
         "truth_rhs",
         [x, u, prm_vec, mass, tau],
-        [truth_rhs_expr(x, u, prm, mass, tau)],
+        [ca.cse(truth_rhs_expr(x, u, prm, mass, tau))],
         _IN,
         ["xdot"],
         _OPTS,
@@ -134,8 +156,129 @@ def build_truth_step(substeps: int = 10) -> ca.Function:
     xn = x
     for _ in range(substeps):
         xn = _rk4(xn, u, prm, mass, tau, h)
+    xn = ca.cse(xn)
     return ca.Function(
         "truth_step", [x, u, prm_vec, mass, tau, ts], [xn], [*_IN, "Ts"], ["x_next"], _OPTS
+    )
+
+
+#: Dormand-Prince 5(4) tableau (Hairer, Norsett, Wanner, Solving ODEs I, table 5.2)
+DP_A: tuple[tuple[float, ...], ...] = (
+    (),
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+#: 5th-order weights (the last row of DP_A, FSAL) minus the embedded 4th-order weights
+DP_E: tuple[float, ...] = (
+    71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40,
+)  # fmt: skip
+
+
+#: stage times of DP_A as fractions of the step
+DP_C: tuple[float, ...] = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
+
+
+def spool_exact(u0: ca.SX, u_cmd: ca.SX, prm: object, tau: ca.SX, t: ca.SX) -> ca.SX:
+    """Spool voltage ``t`` seconds after ``u0`` with the command held, V (exact solution).
+
+    :func:`spool_rate` is linear with a constant target, so
+    ``u_s(t) = u0 + (u_t - u0) (1 - exp(-t / tau))``, written with ``expm1`` (no cancellation
+    for short steps).
+    """
+    return u0 - (spool_target(u_cmd, prm) - u0) * ca.expm1(-t / tau)
+
+
+@cache
+def build_truth_dp54_step() -> ca.Function:
+    """CasADi function of one Dormand-Prince 5(4) step of the truth plant.
+
+    ``truth_dp54_step(prm, x, k1, u_cmd, mass, tau_spool, h) -> (x_next, k_next, x_err)``:
+    ``k1`` is the right-hand side at ``x`` (first same as last: the ``k_next`` of the previous
+    step while the inputs are held), ``x_next`` the 5th-order solution after ``h`` seconds,
+    ``k_next`` the right-hand side there, ``x_err`` the difference to the embedded 4th-order
+    solution (the local error estimate of the step-size control).
+
+    The spool, linear with its target held (:func:`spool_rate`), takes its exact value
+    (:func:`spool_exact`) at every stage and at the step's end, so its error estimate is 0 and
+    the step size follows the pressure and the motion; the Runge-Kutta stages integrate
+    ``p, z, zdot``.
+
+    Returns
+    -------
+    casadi.Function
+        SX function (``casadi.cse`` applied).
+
+    """
+    x, u, prm_vec, prm, mass, tau = _symbols()
+    k1, h = ca.SX.sym("k1", len(TRUTH_STATES)), ca.SX.sym("h")
+    ks = [k1]
+    for row, c in zip(DP_A[1:], DP_C[1:], strict=True):
+        inc = h * sum((a * k for a, k in zip(row, ks, strict=False) if a != 0.0), ca.SX(0))
+        xs = ca.vertcat(x[:3] + inc[:3], spool_exact(x[3], u, prm, tau, c * h))
+        ks.append(truth_rhs_expr(xs, u, prm, mass, tau))
+    x_next = xs  # the last stage is evaluated at the 5th-order solution (FSAL)
+    err = h * sum((e * k for e, k in zip(DP_E, ks, strict=True) if e != 0.0), ca.SX(0))
+    err = ca.vertcat(err[:3], 0.0)  # the spool is exact
+    outs = ca.cse([x_next, ks[-1], err])
+    return ca.Function(
+        "truth_dp54_step",
+        [prm_vec, x, k1, u, mass, tau, h],
+        outs,
+        ["prm", "x", "k1", "u_cmd", "mass", "tau_spool", "h"],
+        ["x_next", "k_next", "x_err"],
+        _OPTS,
+    )
+
+
+@cache
+def build_truth_sample_start() -> ca.Function:
+    """What the integration of one held-command period needs before its first step.
+
+    ``truth_sample_start(prm, x, u_cmd, tau_spool, dt) -> (events, spool_rate)``:
+
+    * ``events``: the two times in ``(0, dt)``, increasing, at which the spool crosses an edge
+      of the valve's dead zone (``zero_shift_V -+ deadzone_halfwidth_V``: kinks of the flow,
+      where no error estimate of a one-step method holds), ``dt`` for an edge it does not
+      cross.  With the command held the spool follows ``u_s(t) = u_t + (u_s0 - u_t)
+      exp(-t / tau)`` exactly, so the crossing of edge ``e`` is at
+      ``tau ln((u_s0 - u_t) / (e - u_t))``; the integrator ends a step there.
+    * ``spool_rate``: the last component of the right-hand side at ``x`` for the new command
+      (:func:`spool_rate`, the same operations as in :func:`build_truth_rhs`).  Nothing else
+      of the right-hand side depends on the command, so the first stage of the period is the
+      last stage of the previous one with this component replaced (the builder checks the
+      dependence).
+
+    Returns
+    -------
+    casadi.Function
+        SX function.
+
+    """
+    x, u, prm_vec, prm, mass, tau = _symbols()
+    dt = ca.SX.sym("dt")
+    rhs = truth_rhs_expr(x, u, prm, mass, tau)
+    if ca.depends_on(rhs[:3], u):
+        raise TruthPlantError("the truth's right-hand side depends on the command beyond the spool")
+    v = prm.valve
+    us0, ut = x[3], spool_target(u, prm)
+    times = []
+    for edge in (v.zero_shift_V - v.deadzone_halfwidth_V, v.zero_shift_V + v.deadzone_halfwidth_V):
+        crosses = (us0 - edge) * (ut - edge) < 0.0
+        ratio = ca.if_else(crosses, (us0 - ut) / (edge - ut), 1.0)  # > 1 when crossing
+        t = tau * ca.log(ratio)
+        times.append(ca.if_else(ca.logic_and(crosses, t < dt), t, dt))
+    events = ca.vertcat(ca.fmin(times[0], times[1]), ca.fmax(times[0], times[1]))
+    return ca.Function(
+        "truth_sample_start",
+        [prm_vec, x, u, tau, dt],
+        [events, spool_rate(x, u, prm, tau)],
+        ["prm", "x", "u_cmd", "tau_spool", "dt"],
+        ["events", "spool_rate"],
+        _OPTS,
     )
 
 

@@ -35,6 +35,10 @@ def saint_venant_psi(ratio: Any, eta: Any, R: Any, T: Any) -> Any:
     ``mdot = a * p_up * psi(p_down / p_up)``. For r <= b* the flow is choked and psi takes its
     maximum; r >= 1 gives no flow.
 
+    The bracket of eq. (5), ``r^(2/eta) - r^((eta+1)/eta)``, is evaluated as ``u (u - r)`` with
+    ``u = r^(1/eta)``: the same value (``r^((eta+1)/eta) = u^2 r^((eta-1)/eta) = u r``) with
+    one power instead of two (:func:`psi_from_root`).
+
     Parameters
     ----------
     ratio : casadi.SX or float
@@ -47,9 +51,18 @@ def saint_venant_psi(ratio: Any, eta: Any, R: Any, T: Any) -> Any:
     casadi.SX
         psi in kg/(N s) = s/m.
     """
-    r = ca.fmin(ca.fmax(ratio, critical_pressure_ratio(eta)), 1.0)
-    inner = r ** (2.0 / eta) - r ** ((eta + 1.0) / eta)
-    return ca.sqrt(2.0 * eta / (R * T * (eta - 1.0)) * ca.fmax(inner, 0.0))
+    b = critical_pressure_ratio(eta)
+    r = ca.fmin(ca.fmax(ratio, b), 1.0)
+    return psi_from_root(r, r ** (1.0 / eta), eta, R, T)
+
+
+def psi_from_root(r: Any, u: Any, eta: Any, R: Any, T: Any) -> Any:
+    """Psi of eq. (5) from the clamped ratio ``r`` in ``[b*, 1]`` and ``u = r^(1/eta)``, s/m.
+
+    ``psi = sqrt(2 eta / (R T (eta - 1)) * u (u - r))``; the bracket is clipped at 0 against
+    rounding at ``r = 1``.
+    """
+    return ca.sqrt(2.0 * eta / (R * T * (eta - 1.0)) * ca.fmax(u * (u - r), 0.0))
 
 
 def effective_voltage(U: Any, zero_shift: Any, halfwidth: Any) -> Any:
@@ -89,14 +102,24 @@ def valve_mass_flow(p: Any, U: Any, prm: Any) -> Any:
         Positive into the muscle (from supply), negative out of it (to ambient), kg/s.
     """
     g, v = prm.gas, prm.valve
+    eta = g.heat_capacity_ratio
     ue = effective_voltage(U, v.zero_shift_V, v.deadzone_halfwidth_V)
     area = v.area_gain_m2_per_V * ue
-    psi_in = saint_venant_psi(
-        p / g.supply_pressure_Pa, g.heat_capacity_ratio, g.R_J_per_kgK, g.supply_T_K
-    )
-    psi_out = saint_venant_psi(
-        g.ambient_pressure_Pa / p, g.heat_capacity_ratio, g.R_J_per_kgK, g.T_K
-    )
+    # one power for both directions: q = (p/ps)^(1/eta), and (p0/p)^(1/eta) = (p0/ps)^(1/eta)/q;
+    # pow is monotonic, so clamping r to [b*, 1] clamps its root to [b*^(1/eta), 1]
+    inv_eta = 1.0 / eta
+    b = critical_pressure_ratio(eta)
+    u_lo = b**inv_eta
+    q = (p / g.supply_pressure_Pa) ** inv_eta
+    c0 = (g.ambient_pressure_Pa / g.supply_pressure_Pa) ** inv_eta
+
+    def clamp(x: Any, lo: Any) -> Any:
+        return ca.fmin(ca.fmax(x, lo), 1.0)
+
+    r_in, u_in = clamp(p / g.supply_pressure_Pa, b), clamp(q, u_lo)
+    r_out, u_out = clamp(g.ambient_pressure_Pa / p, b), clamp(c0 / q, u_lo)
+    psi_in = psi_from_root(r_in, u_in, eta, g.R_J_per_kgK, g.supply_T_K)
+    psi_out = psi_from_root(r_out, u_out, eta, g.R_J_per_kgK, g.T_K)
     inflow = ca.fmax(area, 0.0) * g.supply_pressure_Pa * psi_in
     outflow = ca.fmin(area, 0.0) * p * psi_out
     return inflow + outflow

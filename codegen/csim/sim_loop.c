@@ -1,13 +1,16 @@
 /*
  * sim_loop.c: closed-loop simulation of the rig in one C loop (pamgen simulate).
  *
- * The generated controller (pam_ctrl_step), planner (pam_traj_eval) and truth-plant step
- * (pam_truth_rk4_step: eq. 15 plus valve-spool lag) run at the control rate; the plant is
- * integrated with cfg->substeps RK4 steps per sample, the encoder is rounded to
- * cfg->encoder_res_m and the caller's pressure noise sequence is added.  Hand-written
- * harness (not generated): it only sequences generated functions.
+ * The generated controller (pam_ctrl_step) and planner (pam_traj_eval) run at the control
+ * rate; the truth plant (eq. 15 plus valve-spool lag) is integrated over each sample with the
+ * command held, either adaptively (cfg->integrator == 1: the generated Dormand-Prince 5(4)
+ * step pam_truth_dp54_step under the step-size control of pam_sim_advance, the same algorithm
+ * as pamgen.model.truth_integrator) or with cfg->substeps fixed RK4 steps (pam_truth_rk4_step);
+ * the encoder is rounded to cfg->encoder_res_m and the caller's pressure noise sequence is
+ * added.  Hand-written harness (not generated): it sequences generated functions.
  */
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "pam_controller.h"
@@ -28,7 +31,120 @@ typedef struct {
     int n_retarget; /* re-targets: at retarget_t_s[i] re-plan from the reference to retarget_z_m[i] */
     double retarget_t_s[PAM_SIM_MAX_RETARGET];
     double retarget_z_m[PAM_SIM_MAX_RETARGET];
+    int integrator; /* 0: substeps fixed RK4 steps per sample; 1: adaptive DP5(4) with rtol */
+    double rtol;
+    double n_steps, n_rejected, n_rhs; /* out: integrator counters over the run */
 } pam_sim_config_t;
+
+/* state scales of the absolute tolerance rtol * scale (pamgen.model.truth_integrator) */
+static const double pam_sim_scale[4] = {1.0e5, 0.1, 0.1, 1.0};
+/* (0.9 / 5)^5: 0.9 err^-1/5 >= 5 for every err at or below (truth_integrator.ERR_GROW) */
+#define PAM_SIM_ERR_GROW 1.8895679999999997e-04
+#define PAM_SIM_MAX_STEPS 10000 /* per sample (truth_integrator.MAX_STEPS_PER_PERIOD) */
+
+static double pam_sim_clamp(double x, double lo, double hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
+/* integration state carried from sample to sample */
+typedef struct {
+    pam_real derived[PAM_N_TRUTH_DERIVED]; /* of pam_truth_dp54_step for derived_mass */
+    double derived_mass;
+    pam_real k[4];  /* right-hand side at the state of the last period's end */
+    double k_mass;  /* mass it was evaluated with; < 0: none */
+    double h;       /* proposed step, s; <= 0: none */
+} pam_sim_integ_t;
+
+/* Adaptive steps over dt seconds with no kink inside (pamgen.model.truth_integrator._span). */
+static int pam_sim_span(const pam_params_t *truth, pam_sim_integ_t *it, pam_real x[4],
+                        pam_real k1[4], pam_real u, pam_real mass, pam_real tau, double dt,
+                        pam_sim_config_t *cfg)
+{
+    pam_real x5[4], k7[4], e[4];
+    const double rtol = cfg->rtol;
+    double t = 0.0, h = (it->h > 0.0 && it->h < dt) ? it->h : dt;
+    int i, n = 0;
+    while (t < dt) {
+        const int last = t + 1.01 * h >= dt;
+        const double hh = last ? dt - t : h;
+        double acc = 0.0, err;
+        pam_truth_dp54_step(truth, it->derived, x, k1, u, mass, tau, (pam_real)hh, x5, k7, e);
+        cfg->n_rhs += 6.0;
+        for (i = 0; i < 4; ++i) {
+            const double ax = fabs((double)x[i]), ay = fabs((double)x5[i]);
+            const double sc = rtol * pam_sim_scale[i] + rtol * (ax > ay ? ax : ay);
+            acc += ((double)e[i] / sc) * ((double)e[i] / sc);
+        }
+        err = sqrt(acc / 4.0);
+        if (!isfinite(err)) {
+            err = 1.0e10;
+        }
+        if (err <= 1.0) {
+            /* below PAM_SIM_ERR_GROW the factor is the upper clamp 5: no pow needed */
+            const double fac = err <= PAM_SIM_ERR_GROW
+                                   ? 5.0
+                                   : pam_sim_clamp(0.9 * pow(err, -0.2), 0.2, 5.0);
+            t = last ? dt : t + hh;
+            for (i = 0; i < 4; ++i) {
+                x[i] = x5[i];
+                k1[i] = k7[i];
+            }
+            cfg->n_steps += 1.0;
+            if (!last || hh >= h) {
+                h = hh * fac;
+            }
+        } else {
+            h = hh * pam_sim_clamp(0.9 * pow(err, -0.2), 0.1, 0.9);
+            cfg->n_rejected += 1.0;
+        }
+        if (++n > PAM_SIM_MAX_STEPS) {
+            return -1;
+        }
+    }
+    it->h = h;
+    return 0;
+}
+
+/*
+ * Advance the truth dt seconds with u held (pamgen.model.truth_integrator.DP54Integrator.advance,
+ * line by line): split at the spool's dead-zone crossings, FSAL across periods while the mass
+ * is unchanged. Returns 0, or -1 if the step size collapsed.
+ */
+static int pam_sim_advance(const pam_params_t *truth, pam_sim_integ_t *it, pam_real x[4],
+                           pam_real u, pam_real mass, pam_real tau, double dt,
+                           pam_sim_config_t *cfg)
+{
+    pam_real k1[4], events[2], rate;
+    double t0 = 0.0, ends[3];
+    int i, j;
+    if ((double)mass != it->derived_mass) {
+        pam_truth_dp54_derived(truth, mass, tau, it->derived);
+        it->derived_mass = (double)mass;
+    }
+    pam_truth_sample_start(truth, x, u, tau, (pam_real)dt, events, &rate);
+    if (it->k_mass >= 0.0 && (double)mass == it->k_mass) {
+        for (i = 0; i < 4; ++i) k1[i] = it->k[i];
+        k1[3] = rate;
+    } else {
+        pam_truth_rhs(truth, x, u, mass, tau, k1);
+        cfg->n_rhs += 1.0;
+    }
+    ends[0] = (double)events[0];
+    ends[1] = (double)events[1];
+    ends[2] = dt;
+    for (j = 0; j < 3; ++j) {
+        if (ends[j] > t0) {
+            if (pam_sim_span(truth, it, x, k1, u, mass, tau, ends[j] - t0, cfg) != 0) {
+                return -1;
+            }
+            t0 = ends[j];
+        }
+    }
+    for (i = 0; i < 4; ++i) it->k[i] = k1[i];
+    it->k_mass = (double)mass;
+    return 0;
+}
 
 /** Columns of one record row. */
 enum {
@@ -39,7 +155,7 @@ enum {
 
 int pam_sim_ncol(void);
 int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_params_t *truth,
-                const pam_sim_config_t *cfg, const double x0[4], const double *noise_Pa,
+                pam_sim_config_t *cfg, const double x0[4], const double *noise_Pa,
                 int n_steps, double *rec);
 
 int pam_sim_ncol(void) { return PAM_SIM_NCOL; }
@@ -47,18 +163,20 @@ int pam_sim_ncol(void) { return PAM_SIM_NCOL; }
 /* pam_output_t holds only pam_real members: valve_V then the diagnostics */
 typedef char pam_sim_layout_check[(sizeof(pam_output_t) == (1 + PAM_N_DIAG) * sizeof(pam_real)) ? 1 : -1];
 
+/* returns the number of samples with a FAULT status, or -1 if the truth integration failed */
 int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_params_t *truth,
-                const pam_sim_config_t *cfg, const double x0[4], const double *noise_Pa,
+                pam_sim_config_t *cfg, const double x0[4], const double *noise_Pa,
                 int n_steps, double *rec)
 {
     pam_real plan[PAM_N_PLAN];
     pam_real x[4], xn[4];
     pam_state_t st;
-    pam_gains_t g = *gains;
+    pam_gains_t g = gains != NULL ? *gains : pam_default_gains; /* NULL: the generated ones */
     int k, i, s, faults = 0, next_rt = 0;
     double t_plan = cfg->t_move_s; /* start time of the current plan */
     const double Ts = cfg->sample_period_s;
     const pam_real h = (pam_real)(Ts / (double)cfg->substeps);
+    pam_sim_integ_t integ;
 
     if (!cfg->control_on) {
         /* outer loop off: no feedback, feed-forward or observer; only the inner loop with the
@@ -68,6 +186,9 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
         for (i = 0; i < 2; ++i) g.H[i] = (pam_real)0;
         for (i = 0; i < 4; ++i) { g.obs_phi[i] = (pam_real)0; g.obs_gamma[i] = (pam_real)0; }
     }
+    integ.derived_mass = -1.0;
+    integ.k_mass = -1.0;
+    integ.h = 0.0;
     pam_traj_plan((pam_real)cfg->z0_m, (pam_real)cfg->z1_m, (pam_real)cfg->v_max,
                   (pam_real)cfg->a_max, (pam_real)cfg->j_max, plan);
     for (i = 0; i < 4; ++i) x[i] = (pam_real)x0[i];
@@ -124,6 +245,13 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
         }
         mass = (cfg->mass_step_t_s >= 0.0 && t + 0.5 * Ts >= cfg->mass_step_t_s - 1e-9)
                    ? cfg->mass_after_kg : cfg->truth_mass_kg;
+        if (cfg->integrator == 1) {
+            if (pam_sim_advance(truth, &integ, x, out.valve_V, (pam_real)mass,
+                                (pam_real)cfg->spool_tau_s, Ts, cfg) != 0) {
+                return -1;
+            }
+            continue;
+        }
         for (s = 0; s < cfg->substeps; ++s) {
             pam_truth_rk4_step(x, out.valve_V, truth, (pam_real)mass, (pam_real)cfg->spool_tau_s,
                                h, xn);

@@ -1,0 +1,133 @@
+"""Closed-loop simulation speed and truth accuracy (part of ``make bench``).
+
+* speed: ``pam_sim_run`` (``codegen/csim/sim_loop.c``: the generated controller, planner and
+  truth plant in one C loop) for each scenario, built outside Python (``bench_sim.c``) with
+  the same flags as ``pamgen simulate``; wall time (best of REPS) and executed instructions
+  (callgrind) per simulated second; for the adaptive Dormand-Prince 5(4) truth and for the
+  fixed RK4 with 10 substeps it replaced;
+* accuracy: per-sample error of the truth integration against scipy's DOP853 at rtol 1e-10
+  (:mod:`pamgen.model.truth_accuracy`) over every sample of fig5, for both integrators.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from pamgen.cbuild import compile_c
+from pamgen.model.truth_accuracy import sample_errors
+from pamgen.scenario import Scenario, load_scenario
+from pamgen.simulate import SIM_SOURCE, run_c, sim_inputs
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build" / "bench" / "sim"
+HERE = Path(__file__).resolve().parent
+REPS = 7
+STATES = ("p_Pa", "z_m", "zdot_m_per_s", "u_spool_V")
+
+
+def _with(sc: Scenario, integrator: str) -> Scenario:
+    return replace(sc, truth={**sc.truth, "integrator": integrator, "substeps": 10})
+
+
+def _input_file(sc: Scenario, path: Path) -> Path:
+    si = sim_inputs(sc)
+    head = np.array([len(si.ctrl_prm), sc.n_steps], dtype=np.int32).tobytes()
+    body = b"".join(a.astype(float).tobytes() for a in (si.ctrl_prm, si.truth_prm, si.x0))
+    path.write_bytes(head + body + si.noise.astype(float).tobytes() + bytes(si.config))
+    return path
+
+
+def _executable(gen: Path) -> Path:
+    exe = BUILD / f"bench_sim-{gen.name}"
+    if not exe.exists():
+        compile_c([HERE / "bench_sim.c", SIM_SOURCE, *sorted(gen.glob("*.c"))], exe, "double",
+                  shared=False, include=[gen])  # fmt: skip
+    return exe
+
+
+def _instructions(exe: Path, inp: Path) -> float | None:
+    if shutil.which("valgrind") is None:
+        return None
+    counts = []
+    for reps in (1, 2):
+        cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", str(exe)]
+        res = subprocess.run(
+            [*cmd, str(inp), str(reps)], capture_output=True, text=True, check=True
+        )
+        counts.append(
+            int(next(ln for ln in res.stderr.splitlines() if "Collected" in ln).split()[-1])
+        )
+    return float(counts[1] - counts[0])
+
+
+def speed(name: str) -> dict[str, dict[str, float]]:
+    """Wall time and instructions of one scenario's C loop, per integrator."""
+    out = {}
+    BUILD.mkdir(parents=True, exist_ok=True)
+    for integ in ("dp54", "rk4"):
+        sc = _with(load_scenario(name), integ)
+        inp = _input_file(sc, BUILD / f"{name}-{integ}.bin")
+        exe = _executable(sim_inputs(sc).generated)
+        best = min(run_c(sc).wall_time_s for _ in range(REPS))
+        ins = _instructions(exe, inp)
+        out[integ] = {
+            "wall_s": best,
+            "realtime_factor": sc.duration_s / best,
+            "instructions_per_simulated_s": ins / sc.duration_s if ins else None,
+        }
+    return out
+
+
+def accuracy(name: str = "fig5", every: int = 1) -> dict[str, dict[str, list[float]]]:
+    """Per-sample integration errors (max and 99th percentile per state) over a scenario."""
+    out = {}
+    for integ in ("dp54", "rk4"):
+        sc = _with(load_scenario(name), integ)
+        res = run_c(sc)
+        x = np.column_stack([res.col(c) for c in ("p_Pa", "z_m", "zdot_m_per_s", "u_spool_V")])
+        mass = np.full(len(x), sc.truth_params().load.mass_kg)
+        if sc.truth["mass_step_time_s"] is not None:
+            t = res.col("t_s") + 0.5 * sc.truth_params().controller.sample_period_s
+            mass[t >= sc.truth["mass_step_time_s"] - 1e-9] = sc.truth["mass_step_kg"]
+        e = sample_errors(
+            sim_inputs(sc).truth_prm, x, res.col("valve_V"), mass, sc.truth["spool_tau_s"],
+            sc.truth_params().controller.sample_period_s, np.arange(0, len(x) - 1, every),
+        )  # fmt: skip
+        out[integ] = {
+            "max": e.max_abs.tolist(),
+            "p99": np.percentile(e.abs_err, 99, axis=0).tolist(),
+            "steps": res.integrator.get("steps", 10.0 * len(x)),
+        }
+    return out
+
+
+def main() -> dict[str, object]:
+    """Print and return the figures."""
+    rep: dict[str, object] = {}
+    print("closed-loop C simulation (pam_sim_run), best of", REPS)
+    for name in ("fig5", "fig6"):
+        sp = speed(name)
+        rep[f"speed_{name}"] = sp
+        for integ, v in sp.items():
+            ins = v["instructions_per_simulated_s"]
+            ins_s = f", {ins / 1e6:.1f} M instructions per simulated s" if ins else ""
+            print(f"  {name} {integ:5s}: {v['wall_s'] * 1e3:6.1f} ms, real-time factor "
+                  f"{v['realtime_factor']:6.0f}{ins_s}")  # fmt: skip
+    acc = accuracy("fig5")
+    rep["accuracy_fig5"] = acc
+    print("truth per-sample error vs DOP853 rtol 1e-10, fig5, every sample (max / p99):")
+    for integ, v in acc.items():
+        cells = ", ".join(
+            f"{s} {m:.1e} / {q:.1e}" for s, m, q in zip(STATES, v["max"], v["p99"], strict=True)
+        )
+        print(f"  {integ:5s}: {cells}")
+    return rep
+
+
+if __name__ == "__main__":
+    main()
