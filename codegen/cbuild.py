@@ -134,6 +134,10 @@ class GeneratedController:
         self._fn("plant_rhs", None, [ptr, ptr, self.real, ptr])
         r = self.real
         self._fn("truth_rk4_step", None, [ptr, r, ptr, r, r, r, ptr])
+        self._fn("truth_rhs", None, [ptr, ptr, r, r, r, ptr])
+        self._fn("truth_dp54_derived", None, [ptr, r, r, ptr])
+        self._fn("truth_dp54_step", None, [ptr, ptr, ptr, ptr, r, r, r, r, ptr, ptr, ptr])
+        self._fn("truth_sample_start", None, [ptr, ptr, r, r, r, ptr, ptr])
         self._fn("traj_plan", None, [r, r, r, r, r, ptr])
         self._fn("traj_replan", None, [ptr, r, r, r, r, ptr])
         self._fn("traj_eval", None, [ptr, r, ptr])
@@ -233,6 +237,35 @@ class GeneratedController:
         xx, p, xn = self.buf(x), self.buf(prm), self.buf(4)
         self._c_truth_rk4_step(self._p(xx), u, self._p(p), mass, tau, h, self._p(xn))
         return xn.astype(float)
+
+    def truth_dp54(
+        self,
+        prm: np.ndarray,
+        x: Sequence[float],
+        k1: Sequence[float],
+        u: float,
+        mass: float,
+        tau: float,
+        h: float,
+        n_derived: int,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``<prefix>_truth_dp54_derived`` then ``_step``; returns (x_next, k_next, x_err)."""
+        p, d = self.buf(prm), self.buf(n_derived)
+        self._c_truth_dp54_derived(self._p(p), mass, tau, self._p(d))
+        xx, kk, xn, kn, e = self.buf(x), self.buf(k1), self.buf(4), self.buf(4), self.buf(4)
+        self._c_truth_dp54_step(
+            self._p(p), self._p(d), self._p(xx), self._p(kk), u, mass, tau, h,
+            self._p(xn), self._p(kn), self._p(e),
+        )  # fmt: skip
+        return xn.astype(float), kn.astype(float), e.astype(float)
+
+    def truth_sample_start(
+        self, prm: np.ndarray, x: Sequence[float], u: float, tau: float, dt: float
+    ) -> tuple[np.ndarray, float]:
+        """``<prefix>_truth_sample_start``; returns (events, spool_rate)."""
+        p, xx, ev, rate = self.buf(prm), self.buf(x), self.buf(2), self.buf(1)
+        self._c_truth_sample_start(self._p(p), self._p(xx), u, tau, dt, self._p(ev), self._p(rate))
+        return ev.astype(float), float(rate[0])
 
     def traj_plan(self, z0: float, z1: float, v: float, a: float, j: float) -> np.ndarray:
         """``<prefix>_traj_plan``; returns the plan vector."""

@@ -137,3 +137,54 @@ def test_truth_rk4_step(precision):
             )
         ).T
         assert_float_close(x_c, x_p, float_tolerance(x_p, x_q), names)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_truth_dp54_step_and_sample_start(precision):
+    """The hoisted generated DP5(4) step and the period start against their SX functions."""
+    from pamgen.hoist import hoist
+    from pamgen.model.truth_plant import build_truth_dp54_step, build_truth_sample_start
+
+    rng = np.random.default_rng(654)
+    n = 2000
+    x = np.column_stack(
+        [
+            rng.uniform(1.1e5, 7.9e5, n),
+            rng.uniform(0.02, 0.305, n),
+            rng.uniform(-0.4, 0.4, n),
+            rng.uniform(-5, 5, n),
+        ]
+    )
+    k1 = rng.normal(0, 1, (n, 4)) * [1e6, 0.3, 5.0, 1e3]
+    u, mass = rng.uniform(-6, 6, n), rng.uniform(30, 120, n)
+    tau, h = rng.uniform(1e-3, 5e-3, n), rng.uniform(1e-5, 1e-3, n)
+    prm = prm_vector()
+    cc = c_controller(precision)
+    fn = build_truth_dp54_step()
+    nd = hoist(fn, (0, 4, 5), 1, "d").n_derived
+    got = [cc.truth_dp54(prm, x[i], k1[i], u[i], mass[i], tau[i], h[i], nd) for i in range(n)]
+    c_all = np.array([np.concatenate(g) for g in got])
+    want = fn.map(n)(prm, x.T, k1.T, u[None, :], mass[None, :], tau[None, :], h[None, :])
+    p_all = np.vstack([np.asarray(w) for w in want]).T
+    st = build_truth_sample_start()
+    ev_c = np.array(
+        [np.append(*cc.truth_sample_start(prm, x[i], u[i], tau[i], 1e-3)) for i in range(n)]
+    )
+    ev_p = np.vstack([np.asarray(w) for w in st.map(n)(prm, x.T, u[None, :], tau[None, :], 1e-3)]).T
+    assert (ev_p[:, 0] < 1e-3).mean() > 0.05, "the sample should cross dead-zone edges"
+    names = [f"{o}_{s}" for o in ("x", "k", "err") for s in ("p", "z", "zdot", "u_spool")]
+    if precision == "double":
+        assert_double_close(c_all, p_all, names)
+        assert_double_close(ev_c, ev_p, ["event0", "event1", "spool_rate"])
+    else:
+        q = fn.map(n)(
+            _f32(prm), _f32(x).T, _f32(k1).T, _f32(u)[None, :], _f32(mass)[None, :],
+            _f32(tau)[None, :], _f32(h)[None, :],
+        )  # fmt: skip
+        q_all = np.vstack([np.asarray(w) for w in q]).T
+        tol = float_tolerance(p_all, q_all)
+        # the error estimate is a difference of two solutions: its float rounding is that of
+        # the stage combination h sum(E_i k_i), not of its own (small) magnitude
+        kmag = np.abs(k1) + np.abs(p_all[:, 4:8])
+        tol[:, 8:] = np.maximum(tol[:, 8:], 64 * EPS_F * h[:, None] * kmag)
+        assert_float_close(c_all, p_all, tol, names)

@@ -223,6 +223,8 @@ def test_config_and_input_validation(rig: RigParams) -> None:
         dict(pressure_noise_Pa=math.nan),
         dict(quantisation="ceil"),
         dict(substeps=0),
+        dict(integrator="euler"),
+        dict(rtol=0.0),
         dict(mass_step=(2.0, -1.0)),
     ]
     for kw in bad:
