@@ -16,9 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.model import signals as sg
-from pamgen.model.gains import gain_size
 from pamgen.model.parameters import runtime_fields
-from pamgen.model.trajectory import PLAN_SIZE
 
 #: the warning set every generated file must pass in both precisions
 STRICT_FLAGS = (
@@ -122,6 +120,8 @@ class GeneratedController:
         self.real = ctypes.c_float if precision == "float" else ctypes.c_double
         self.dtype = np.float32 if precision == "float" else np.float64
         self.prefix = prefix
+        from pamgen.model.gains import gain_size  # CasADi, SymPy: only for SIL bindings
+
         self.n_prm = len(runtime_fields())
         self.n_gains = gain_size()
         ptr = ctypes.c_void_p
@@ -141,6 +141,12 @@ class GeneratedController:
         self._fn("traj_plan", None, [r, r, r, r, r, ptr])
         self._fn("traj_replan", None, [ptr, r, r, r, r, ptr])
         self._fn("traj_eval", None, [ptr, r, ptr])
+
+    @staticmethod
+    def _plan_size() -> int:
+        from pamgen.model.trajectory import PLAN_SIZE
+
+        return PLAN_SIZE
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> None:
         f = getattr(self.lib, f"{self.prefix}_{name}")
@@ -269,7 +275,7 @@ class GeneratedController:
 
     def traj_plan(self, z0: float, z1: float, v: float, a: float, j: float) -> np.ndarray:
         """``<prefix>_traj_plan``; returns the plan vector."""
-        plan = self.buf(PLAN_SIZE)
+        plan = self.buf(self._plan_size())
         self._c_traj_plan(z0, z1, v, a, j, self._p(plan))
         return plan.astype(float)
 
@@ -277,7 +283,7 @@ class GeneratedController:
         self, now: Sequence[float], z1: float, v: float, a: float, j: float
     ) -> np.ndarray:
         """``<prefix>_traj_replan`` from ``now = [z, zdot, zddot, zdddot]``; returns the plan."""
-        ref, plan = self.buf(now), self.buf(PLAN_SIZE)
+        ref, plan = self.buf(now), self.buf(self._plan_size())
         self._c_traj_replan(self._p(ref), z1, v, a, j, self._p(plan))
         return plan.astype(float)
 

@@ -18,11 +18,15 @@ import sys
 import tempfile
 import tomllib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from pamgen.model.identify import Identification, IdentificationError, identify_dir
+from pamgen.model.identify.io import IdentificationError
 from pamgen.model.param_io import load_params, params_from_dict
 from pamgen.resources import logical_name, reference_params_file
 from pamgen.toml_out import dump_params
+
+if TYPE_CHECKING:  # the pipeline (SciPy) is imported when a command runs, not at registration
+    from pamgen.model.identify import Identification
 
 HELP = "identify A(z), V(z), the valve map and friction from measurement files"
 DEFAULT_BASE = reference_params_file()
@@ -117,6 +121,8 @@ def identify_to_file(
     ParameterError
         An invalid base file (nothing is written).
     """
+    from pamgen.model.identify import identify_dir
+
     base_path = Path(base_path)
     ident = identify_dir(data_dir, load_params(base_path))
     text = dump_params(ident.params, _header(ident, base_path))

@@ -20,9 +20,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen simulate``."""
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name or TOML file")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--no-plots", action="store_true", help="write the CSV files and metrics.json only"
+    )
 
 
-def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
+def simulate(scenario: str, out_dir: str | Path, plots: bool = True) -> dict[str, object]:
     """Run every run of a scenario and write CSV, PNG and metrics.json.
 
     Parameters
@@ -31,6 +34,8 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
         Name or path.
     out_dir : str or Path
         Output directory (created).
+    plots : bool
+        Write the PNG figures (the slowest part: Matplotlib).
 
     Returns
     -------
@@ -54,7 +59,7 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
         write_csv(res, out / f"{sc.name}_{run}.csv")
     report: dict[str, object] = dict(all_metrics.get("on", next(iter(all_metrics.values()))))
     report.update({"scenario": sc.name, "description": sc.description, "runs": all_metrics})
-    if "on" in results:
+    if plots and "on" in results:
         plot_tracking(
             results["on"],
             out / f"{sc.name}.png",
@@ -62,12 +67,13 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
             truth.gas.ambient_pressure_Pa,
         )
     if {"on", "off"} <= set(results):
-        plot_disturbance(
-            results["off"],
-            results["on"],
-            out / f"{sc.name}_disturbance.png",
-            f"{sc.name}: {sc.description}",
-        )
+        if plots:
+            plot_disturbance(
+                results["off"],
+                results["on"],
+                out / f"{sc.name}_disturbance.png",
+                f"{sc.name}: {sc.description}",
+            )
         report["peak_error_ratio_on_off"] = (
             all_metrics["on"]["max_error_m"] / all_metrics["off"]["max_error_m"]
         )
@@ -77,7 +83,7 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
-    rep = simulate(args.scenario, args.out)
+    rep = simulate(args.scenario, args.out, plots=not args.no_plots)
     keys = (
         "max_dynamic_error_m",
         "static_error_m",

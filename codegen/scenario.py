@@ -7,6 +7,7 @@ the same file with the model-mismatch factors of ``[controller_mismatch]`` appli
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -53,6 +54,11 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
         "deadzone": (float, ">=0"),
     },
 }
+
+
+@functools.lru_cache(maxsize=8)
+def _load_params_cached(path: Path, _mtime_ns: int, _size: int) -> RigParams:
+    return load_params(path)  # RigParams is frozen: one instance may be shared
 
 
 class ScenarioError(ValueError):
@@ -102,8 +108,9 @@ class Scenario:
     mismatch: dict[str, float]
 
     def truth_params(self) -> RigParams:
-        """Parameters of the simulated rig."""
-        return load_params(self.params_path)
+        """Parameters of the simulated rig (read and validated once per file version)."""
+        st = self.params_path.stat()
+        return _load_params_cached(self.params_path, st.st_mtime_ns, st.st_size)
 
     def controller_params(self) -> RigParams:
         """The controller's (possibly wrong) model of the rig."""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -52,22 +51,29 @@ def metrics(res: SimResult, sample_period_s: float, duration_s: float) -> dict[s
 
 
 def write_csv(res: SimResult, path: Path) -> None:
-    """All recorded signals, one row per sample, header with units in the names."""
+    """All recorded signals, one row per sample, header with units in the names.
+
+    The format of :mod:`csv`'s default dialect (comma, CRLF), each value as ``%.9g``; written
+    with one format string per row (the csv module's per-value calls dominated the command).
+    """
+    row = ",".join(["%.9g"] * res.data.shape[1])
+    lines = [",".join(COLUMNS), *(row % tuple(r) for r in res.data.tolist())]
     with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(COLUMNS)
-        for row in res.data:
-            w.writerow([f"{v:.9g}" for v in row])
+        fh.write("\r\n".join(lines) + "\r\n")
 
 
 def _axes(n: int, title: str):  # noqa: ANN202 - matplotlib types
-    import matplotlib
+    # a bare Figure (no pyplot: no GUI backend machinery, no global figure registry); PNG via
+    # the Agg canvas that Figure.savefig picks for the file type
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(n, 1, figsize=(7.0, 2.3 * n), sharex=True)
+    fig = Figure(figsize=(7.0, 2.3 * n))
+    ax = fig.subplots(n, 1, sharex=True)
     fig.suptitle(title)
+    # fixed margins for this layout (tight_layout measures every text: ~0.4 s per figure)
+    fig.subplots_adjust(
+        left=0.11, right=0.97, top=1.0 - 0.5 / (2.3 * n), bottom=0.45 / (2.3 * n), hspace=0.12
+    )
     return fig, ax
 
 
@@ -86,7 +92,6 @@ def plot_tracking(res: SimResult, path: Path, title: str, p0_Pa: float) -> None:
     ax[2].set_xlabel("time [s]")
     for a in ax:
         a.grid(True, alpha=0.3)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
 
 
@@ -103,5 +108,4 @@ def plot_disturbance(off: SimResult, on: SimResult, path: Path, title: str) -> N
     ax[2].set_xlabel("time [s]")
     for a in ax:
         a.grid(True, alpha=0.3)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)

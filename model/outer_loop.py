@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import sympy as sp
 
@@ -75,11 +76,21 @@ def _match(lhs: sp.Expr, rhs: sp.Expr, unknowns: list[sp.Symbol]) -> dict[sp.Sym
 def outer_loop_design() -> OuterLoopDesign:
     """Derive the reduced model, state feedback, feed-forward and observer gains.
 
+    The derivation does not depend on the rig; its result is cached on disk, keyed on this
+    module's source and the SymPy version (:mod:`pamgen.model.derivation_cache`).
+
     Returns
     -------
     OuterLoopDesign
         All matrices and gains as SymPy expressions.
     """
+    from pamgen.model.derivation_cache import cached
+
+    return cached("outer_loop_design", [Path(__file__)], derive_outer_loop_design)
+
+
+def derive_outer_loop_design() -> OuterLoopDesign:
+    """The derivation behind :func:`outer_loop_design` (always computed, never cached)."""
     # reduced model, eq. (25): F_m' = Kp (u - F_m), z' = zdot, m zdot' = F_m - fv zdot
     A = sp.Matrix([[-Kp, 0, 0], [0, 0, 1], [1 / m, 0, -fv / m]])
     B = sp.Matrix([Kp, 0, 0])

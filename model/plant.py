@@ -6,11 +6,11 @@ the constant 3), and viscous friction opposes the motion (printed as +f_v zdot).
 
 from __future__ import annotations
 
-from functools import cache
 from typing import Any
 
 import casadi as ca
 
+from pamgen.model.derivation_cache import disk_cached
 from pamgen.model.friction import friction_force
 from pamgen.model.muscle import muscle_force, muscle_volume, muscle_volume_slope
 from pamgen.model.valve_flow import valve_mass_flow
@@ -59,7 +59,7 @@ def plant_rhs(x: Any, U: Any, prm: Any) -> ca.SX:
     )
 
 
-@cache
+@disk_cached
 def build_plant_rhs() -> ca.Function:
     """CasADi function ``plant_rhs(prm, x, u) -> xdot`` over the flat parameter vector.
 

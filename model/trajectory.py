@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from pamgen.model import traj_profile as tp
+from pamgen.model.derivation_cache import disk_cached
 
 #: segments of a plan: two brake segments, then the seven of the main profile
 N_SEG = 9
@@ -303,7 +303,7 @@ def eval_expressions(plan: Any, t: Any) -> list[Any]:
     return [zz + poison, vv + poison, aa + poison, jerk + poison]
 
 
-@cache
+@disk_cached
 def build_traj_replan() -> ca.Function:
     """CasADi function ``traj_replan(now, z1, v_max, a_max, j_max) -> plan``.
 
@@ -324,7 +324,7 @@ def build_traj_replan() -> ca.Function:
     )
 
 
-@cache
+@disk_cached
 def build_traj_plan() -> ca.Function:
     """CasADi function ``traj_plan(z0, z1, v_max, a_max, j_max) -> plan`` (from rest)."""
     names = ["z0", "z1", "v_max", "a_max", "j_max"]
@@ -335,7 +335,7 @@ def build_traj_plan() -> ca.Function:
     )
 
 
-@cache
+@disk_cached
 def build_traj_eval() -> ca.Function:
     """CasADi function ``traj_eval(plan, t) -> ref`` with ``ref = [z, zdot, zddot, zdddot]``."""
     plan = ca.SX.sym("plan", PLAN_SIZE)

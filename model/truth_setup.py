@@ -10,7 +10,11 @@ import numpy as np
 from pamgen.model.muscle import piston_area
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import numeric_view
-from pamgen.model.truth_symbolic import TruthPlantError
+
+
+class TruthPlantError(ValueError):
+    """Invalid truth-plant configuration, state or operating point."""
+
 
 #: the paper's Fig. 5 mismatch: the controller's model is wrong by these factors
 MISMATCH_FIG5: dict[str, float] = {

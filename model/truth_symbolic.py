@@ -28,12 +28,12 @@ computed once per call.
 
 from __future__ import annotations
 
-from functools import cache
-
 import casadi as ca
 
+from pamgen.model.derivation_cache import disk_cached
 from pamgen.model.plant import pressure_rate, trolley_acceleration
 from pamgen.model.symbols import casadi_param_vector
+from pamgen.model.truth_setup import TruthPlantError
 from pamgen.model.valve_flow import valve_mass_flow
 
 #: truth state names and units
@@ -43,10 +43,6 @@ TRUTH_STATES: tuple[tuple[str, str], ...] = (
     ("zdot", "m/s"),
     ("u_spool", "V"),
 )
-
-
-class TruthPlantError(ValueError):
-    """Invalid truth-plant configuration, state or operating point."""
 
 
 def truth_rhs_expr(x: ca.SX, u_cmd: ca.SX, prm: object, mass: ca.SX, tau: ca.SX) -> ca.SX:
@@ -111,7 +107,7 @@ _IN = ["x", "u_cmd", "prm", "mass", "tau_spool"]
 _OPTS = {"live_variables": False}
 
 
-@cache
+@disk_cached
 def build_truth_rhs() -> ca.Function:
     """CasADi function ``truth_rhs(x, u_cmd, prm, mass, tau_spool) -> xdot``.
 
@@ -132,7 +128,7 @@ def build_truth_rhs() -> ca.Function:
     )
 
 
-@cache
+@disk_cached
 def build_truth_step(substeps: int = 10) -> ca.Function:
     """CasADi function ``truth_step(x, u_cmd, prm, mass, tau_spool, Ts) -> x_next``.
 
@@ -192,7 +188,7 @@ def spool_exact(u0: ca.SX, u_cmd: ca.SX, prm: object, tau: ca.SX, t: ca.SX) -> c
     return u0 - (spool_target(u_cmd, prm) - u0) * ca.expm1(-t / tau)
 
 
-@cache
+@disk_cached
 def build_truth_dp54_step() -> ca.Function:
     """CasADi function of one Dormand-Prince 5(4) step of the truth plant.
 
@@ -234,7 +230,7 @@ def build_truth_dp54_step() -> ca.Function:
     )
 
 
-@cache
+@disk_cached
 def build_truth_sample_start() -> ca.Function:
     """What the integration of one held-command period needs before its first step.
 
@@ -282,7 +278,7 @@ def build_truth_sample_start() -> ca.Function:
     )
 
 
-@cache
+@disk_cached
 def build_truth_measure(quantisation: str = "round") -> ca.Function:
     """CasADi function ``truth_measure(x, noise_p, resolution) -> [z_meas, p_meas]``.
 

@@ -115,9 +115,14 @@ def forward_flow_function(params: RigParams) -> Callable[[np.ndarray, np.ndarray
     p, u = ca.SX.sym("p"), ca.SX.sym("U")
     f = ca.Function("phi", [p, u], [valve_mass_flow(p, u, numeric_view(params))])
 
+    maps: dict[int, ca.Function] = {}  # one map per size: a call on row vectors rebuilds it
+
     def phi(pp: np.ndarray, uu: np.ndarray) -> np.ndarray:
         pp, uu = np.broadcast_arrays(np.asarray(pp, float), np.asarray(uu, float))
-        out = f(pp.ravel()[None, :], uu.ravel()[None, :])
+        n = pp.size
+        if n not in maps:
+            maps[n] = f.map(n)
+        out = maps[n](pp.ravel()[None, :], uu.ravel()[None, :])
         return np.asarray(out).reshape(pp.shape)
 
     return phi

@@ -16,6 +16,7 @@ coefficient matching (SymPy), see :func:`velocity_estimator_gain`.
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 
 import sympy as sp
 
@@ -44,11 +45,20 @@ def velocity_model_transition(T: sp.Expr = Ts) -> sp.Matrix:
 def velocity_estimator_gain() -> sp.Matrix:
     """Correction gain L placing all eigenvalues of (I - L c) Phi at zeta.
 
+    Cached on disk like :func:`pamgen.model.outer_loop.outer_loop_design`.
+
     Returns
     -------
     sympy.Matrix
         3x1 gain in terms of ``zeta`` (discrete pole, 1) and ``T_s`` (s); units 1, 1/s, 1/s^2.
     """
+    from pamgen.model.derivation_cache import cached
+
+    return cached("velocity_estimator_gain", [Path(__file__)], derive_velocity_estimator_gain)
+
+
+def derive_velocity_estimator_gain() -> sp.Matrix:
+    """The derivation behind :func:`velocity_estimator_gain` (never cached)."""
     phi = velocity_model_transition()
     ls = sp.symbols("L1:4")
     L = sp.Matrix(ls)

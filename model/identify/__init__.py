@@ -7,8 +7,21 @@ directory and assembles a complete, validated parameter set.  File format and ex
 ``docs/identification.md``.
 """
 
+from typing import Any
+
 from pamgen.model.identify.io import IdentificationError, IdentificationWarning
-from pamgen.model.identify.pipeline import EXPERIMENTS, Identification, identify_dir
+
+_PIPELINE = ("EXPERIMENTS", "Identification", "identify_dir")
+
+
+def __getattr__(name: str) -> Any:
+    """The pipeline (SciPy) is imported on first use, not with the package."""
+    if name in _PIPELINE:
+        from pamgen.model.identify import pipeline
+
+        return getattr(pipeline, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "EXPERIMENTS",

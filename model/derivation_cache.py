@@ -1,0 +1,154 @@
+"""On-disk cache of the rig-independent symbolic derivations (SymPy results, CasADi functions).
+
+The analytic design (coefficient matching in :mod:`pamgen.model.outer_loop` and
+:mod:`pamgen.model.velocity_estimator`) does not depend on the rig: it is the same for every
+parameter file, and SymPy takes about a second for it.  :func:`cached` stores such a result in
+``pamgen.resources.cache_dir("derivations")`` under a key that covers everything it can
+depend on: the source files of the modules that compute it, the versions of the libraries that
+represent it, and the Python version.  A changed source gives a new key (a fresh derivation);
+stale entries are never read.
+
+Concurrency: an entry is written to a temporary file in the same directory and renamed into
+place (atomic on POSIX), so a reader sees a whole entry or none; two processes deriving at the
+same time both write complete, identical results.  An unreadable entry (truncated by a crash,
+another library version's pickle) is derived again and replaced.  ``PAMGEN_NO_DERIVATION_CACHE``
+set to a non-empty value disables the cache (always derive).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import pickle
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+#: set (non-empty) to bypass the cache
+DISABLE_ENV = "PAMGEN_NO_DERIVATION_CACHE"
+
+
+def _key(name: str, sources: Sequence[Path], packages: Sequence[str]) -> str:
+    h = hashlib.sha256(name.encode() + b"\0")
+    for src in sources:
+        h.update(Path(src).name.encode() + b"\0" + Path(src).read_bytes() + b"\0")
+    for pkg in packages:
+        h.update(f"{pkg}={metadata.version(pkg)}\0".encode())
+    h.update(sys.version.encode())
+    return h.hexdigest()[:24]
+
+
+def cached(
+    name: str,
+    sources: Sequence[Path],
+    build: Callable[[], T],
+    packages: Sequence[str] = ("sympy",),
+    dump: Callable[[T], bytes] = pickle.dumps,
+    load: Callable[[bytes], T] = pickle.loads,
+) -> T:
+    """Return ``build()``, from the on-disk cache when an entry for the same inputs exists.
+
+    Parameters
+    ----------
+    name : str
+        Name of the result (part of the key and of the file name).
+    sources : sequence of Path
+        Files whose contents determine the result (the deriving modules).
+    build : callable
+        Computes the result.
+    packages : sequence of str
+        Distributions whose versions are part of the key.
+    dump, load : callable
+        Serialisation (pickle by default; e.g. CasADi's ``Function.serialize``).
+
+    Returns
+    -------
+    object
+        The result.
+    """
+    if os.environ.get(DISABLE_ENV):
+        return build()
+    from pamgen.resources import cache_dir
+
+    folder = cache_dir("derivations")
+    path = folder / f"{name}-{_key(name, sources, packages)}.bin"
+    try:
+        return load(path.read_bytes())
+    except FileNotFoundError:
+        pass
+    except Exception:  # noqa: BLE001 - any unreadable entry is derived again and replaced
+        pass
+    result = build()
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}-", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(dump(result))
+        os.replace(tmp, path)
+    except OSError:  # a read-only cache is not an error: the result is still returned
+        Path(tmp).unlink(missing_ok=True)
+    return result
+
+
+@functools.lru_cache(maxsize=1)
+def model_sources() -> tuple[Path, ...]:
+    """Every source file of :mod:`pamgen.model` (sorted): what a symbolic function depends on."""
+    base = Path(__file__).resolve().parent
+    return tuple(sorted(p for p in base.rglob("*.py") if "__pycache__" not in p.parts))
+
+
+def _serialize(fn: Any) -> bytes:
+    return fn.serialize().encode()
+
+
+def _deserialize(data: bytes) -> Any:
+    import casadi as ca
+
+    return ca.Function.deserialize(data.decode())
+
+
+def cached_function(name: str, build: Callable[[], Any]) -> Any:
+    """A rig-independent CasADi function, built once and then read back from the disk cache.
+
+    The key covers every source file of :mod:`pamgen.model` and the CasADi version; the
+    function is stored with ``casadi.Function.serialize``, which keeps its instruction list
+    exactly (the printed C and the Python evaluation are the same as from a fresh build).
+
+    Parameters
+    ----------
+    name : str
+        Name of the entry.
+    build : callable
+        Returns the ``casadi.Function``.
+
+    Returns
+    -------
+    casadi.Function
+        The function.
+    """
+    return cached(name, model_sources(), build, ("casadi",), _serialize, _deserialize)
+
+
+def disk_cached(build: Callable[..., Any]) -> Callable[..., Any]:
+    """Decorator: :func:`cached_function` for a builder of hashable arguments (memoised too).
+
+    The entry's name is the builder's name and its arguments, e.g. ``build_truth_step-10``.
+    """
+
+    @functools.cache
+    @functools.wraps(build)
+    def wrapper(*args: Any) -> Any:
+        name = build.__name__ + "".join(f"-{a}" for a in args)
+        return cached_function(name, lambda: build(*args))
+
+    return wrapper
+
+
+def module_file(module: Any) -> Path:
+    """Source file of an imported module (for :func:`cached`'s ``sources``)."""
+    return Path(module.__file__)
