@@ -1,6 +1,7 @@
 """Closed-loop scenario files (``scenarios/*.toml``): the move, the truth rig and its imperfections.
 
-The *truth* is the rig of the scenario's parameter file.  The *controller* is generated from
+The *truth* is the rig of the scenario's parameter file, simulated by the model-consistent truth
+plant or by the independent plant (:mod:`pamgen.scenario_truth`).  The *controller* is generated from
 the same file with the model-mismatch factors of ``[controller_mismatch]`` applied (e.g. mass
 +5 %), so a mismatch scenario tests robustness against a wrongly identified model.
 """
@@ -16,6 +17,7 @@ from typing import Any
 from pamgen.model.param_io import Violation, load_params
 from pamgen.model.parameters import RigParams
 from pamgen.resources import scenario_dir
+from pamgen.scenario_truth import validate_truth
 
 _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
     "scenario": {
@@ -32,15 +34,6 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
         "v_max_m_per_s": (float, ">0"),
         "a_max_m_per_s2": (float, ">0"),
         "j_max_m_per_s3": (float, ">0"),
-    },
-    "truth": {
-        "spool_tau_s": (float, ">0"),
-        "encoder_resolution_m": (float, ">0"),
-        "pressure_noise_Pa": (float, ">=0"),
-        "seed": (int, ">=0"),
-        "substeps": (int, ">0"),
-        "mass_step_time_s": (float, "opt"),
-        "mass_step_kg": (float, "opt"),
     },
     "controller_mismatch": {
         "mass": (float, ">0"),
@@ -78,8 +71,11 @@ class Scenario:
     move : dict
         ``z0_m, z1_m, t_start_s, v_max_m_per_s, a_max_m_per_s2, j_max_m_per_s3``.
     truth : dict
-        Imperfections: ``spool_tau_s, encoder_resolution_m, pressure_noise_Pa, seed,
-        substeps`` and optionally ``mass_step_time_s, mass_step_kg``.
+        ``model`` (``"consistent"`` or ``"independent"``), imperfections ``spool_tau_s,
+        encoder_resolution_m, pressure_noise_Pa, seed, substeps``, optionally
+        ``mass_step_time_s, mass_step_kg`` (else ``None``), and ``effects``: the independent
+        plant's effect tables with defaults filled in (``None`` for the consistent truth);
+        see :mod:`pamgen.scenario_truth`.
     mismatch : dict
         Factors applied to the controller's model: ``mass, area, coulomb, viscous, deadzone``.
     """
@@ -172,8 +168,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     errs: list[Violation] = []
     vals: dict[str, dict[str, Any]] = {}
     for sec in data:
-        if sec not in _SCHEMA:
+        if sec not in _SCHEMA and sec != "truth":
             errs.append(Violation(sec, "unknown section"))
+    truth = validate_truth(data.get("truth"), errs)
     for sec, keys in _SCHEMA.items():
         raw = data.get(sec, {} if sec == "controller_mismatch" else None)
         if not isinstance(raw, dict):
@@ -192,11 +189,6 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 continue
             vals[sec][key] = _check(sec, key, raw[key], kind, rule, errs)
     if not errs:
-        tr = vals["truth"]
-        if (tr["mass_step_time_s"] is None) != (tr["mass_step_kg"] is None):
-            errs.append(
-                Violation("truth.mass_step_kg", "mass_step_time_s and mass_step_kg go together")
-            )
         params_path = (path.parent / vals["scenario"]["params"]).resolve()
         if not params_path.is_file():
             errs.append(Violation("scenario.params", f"no such parameter file {params_path}"))
@@ -210,6 +202,6 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         sc["duration_s"],
         tuple(sc["runs"]),
         vals["move"],
-        vals["truth"],
+        truth,
         vals["controller_mismatch"],
     )

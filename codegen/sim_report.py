@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.model.signals import STATUS_BITS
-from pamgen.simulate import COLUMNS, SimResult
+from pamgen.simulate import SimResult
 
 SATURATED_BIT = dict((n, b) for n, b, _ in STATUS_BITS)["VALVE_SATURATED"]
 #: the static error is taken over this final window, s
@@ -55,7 +55,7 @@ def write_csv(res: SimResult, path: Path) -> None:
     """All recorded signals, one row per sample, header with units in the names."""
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(COLUMNS)
+        w.writerow(res.columns)
         for row in res.data:
             w.writerow([f"{v:.9g}" for v in row])
 

@@ -76,17 +76,24 @@ class SimResult:
     Attributes
     ----------
     data : numpy.ndarray
-        (n_steps, len(COLUMNS)).
+        (n_steps, len(columns)).
     wall_time_s : float
         Wall time of the simulation loop alone, s.
+    columns : tuple of str
+        Column names: :data:`COLUMNS`, for the independent plant followed by its own.
+    plant_status : int
+        0, or the independent plant's error (left its physical domain: the run stops there
+        and ``data`` holds the samples up to it).
     """
 
     data: np.ndarray
     wall_time_s: float
+    columns: tuple[str, ...] = COLUMNS
+    plant_status: int = 0
 
     def col(self, name: str) -> np.ndarray:
-        """One signal by its :data:`COLUMNS` name."""
-        return self.data[:, COLUMNS.index(name)]
+        """One signal by its column name."""
+        return self.data[:, self.columns.index(name)]
 
 
 def _generated_dir(params: RigParams, scenario: Scenario) -> Path:

@@ -1,0 +1,124 @@
+"""The ``[truth]`` section of a scenario file: which truth plant, its imperfections, its effects.
+
+``model = "consistent"`` (the default) is the model-consistent truth of
+:mod:`pamgen.model.truth_plant` (the controller's own equations plus lag, noise and
+quantisation; the C-vs-Python reference).  ``model = "independent"`` is the independent plant of
+:mod:`pamgen.rig`, whose structural effects are set in sub-tables (``[truth.hysteresis]``,
+``[truth.valve]``, ...; schema: :data:`pamgen.rig.effects.EFFECT_KEYS`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from pamgen.model.param_io import Violation
+from pamgen.rig.effects import TABLES, EffectError, validate_effects
+
+MODELS = ("consistent", "independent")
+
+#: key -> (type, rule); rule "opt" keys may be absent
+_BASE: dict[str, tuple[type, str]] = {
+    "model": (str, "opt"),
+    "spool_tau_s": (float, ">0"),
+    "encoder_resolution_m": (float, ">0"),
+    "pressure_noise_Pa": (float, ">=0"),
+    "seed": (int, ">=0"),
+    "substeps": (int, "opt>0"),
+    "mass_step_time_s": (float, "opt"),
+    "mass_step_kg": (float, "opt>0"),
+}
+DEFAULT_SUBSTEPS = 10
+
+
+def _value(name: str, raw: Any, kind: type, rule: str, errs: list[Violation]) -> Any:
+    if kind is float:
+        if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
+            errs.append(Violation(name, "must be a finite number"))
+            return None
+        raw = float(raw)
+    elif kind is int:
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            errs.append(Violation(name, "must be an integer"))
+            return None
+    elif not isinstance(raw, kind):
+        errs.append(Violation(name, f"must be a {kind.__name__}"))
+        return None
+    core = rule.removeprefix("opt")
+    if core == ">0" and not raw > 0:
+        errs.append(Violation(name, "must be > 0"))
+    if core == ">=0" and not raw >= 0:
+        errs.append(Violation(name, "must be >= 0"))
+    return raw
+
+
+def validate_truth(raw: Any, errs: list[Violation]) -> dict[str, Any] | None:
+    """Validate a ``[truth]`` table; append every problem to ``errs``.
+
+    Parameters
+    ----------
+    raw : Any
+        The table as read from TOML.
+    errs : list of Violation
+        Problems found are appended (each names its key, e.g. ``truth.hysteresis.fraction``).
+
+    Returns
+    -------
+    dict or None
+        The base keys (absent optional ones as ``None``, ``substeps`` defaulted), ``model``
+        and ``effects`` (every effect table with defaults for ``independent``, ``None`` for
+        ``consistent``); ``None`` if the section is missing.
+    """
+    if not isinstance(raw, dict):
+        errs.append(Violation("truth", "missing section"))
+        return None
+    out: dict[str, Any] = {}
+    tables = {k: v for k, v in raw.items() if isinstance(v, dict)}
+    for key, val in raw.items():
+        if key in tables:
+            continue
+        if key not in _BASE:
+            errs.append(Violation(f"truth.{key}", "unknown key"))
+    for key, (kind, rule) in _BASE.items():
+        if key not in raw or key in tables:
+            if key in tables:
+                errs.append(Violation(f"truth.{key}", "must be a value, not a table"))
+            elif not rule.startswith("opt"):
+                errs.append(Violation(f"truth.{key}", "missing key"))
+            out[key] = None
+            continue
+        out[key] = _value(f"truth.{key}", raw[key], kind, rule, errs)
+    model = out.pop("model") or "consistent"
+    if model not in MODELS:
+        errs.append(Violation("truth.model", 'must be "consistent" or "independent"'))
+    out["model"] = model
+    if (out["mass_step_time_s"] is None) != (out["mass_step_kg"] is None):
+        errs.append(Violation("truth.mass_step_kg", "mass_step_time_s and mass_step_kg go together"))
+    if model == "independent":
+        if out["substeps"] is not None:
+            errs.append(
+                Violation("truth.substeps", 'only for truth.model = "consistent" (RK4 substeps)')
+            )
+        try:
+            out["effects"] = validate_effects(tables)
+        except EffectError as exc:
+            errs.extend(Violation(n, r) for n, r in exc.problems)
+            out["effects"] = None
+        eff = out["effects"]
+        if eff is not None and eff["valve"]["flow"] == "iso6358":
+            if not eff["valve"]["laminar_ratio"] > eff["valve"]["critical_ratio"]:
+                errs.append(
+                    Violation("truth.valve.laminar_ratio", "must be > truth.valve.critical_ratio")
+                )
+    else:
+        for name in tables:
+            why = (
+                'only with truth.model = "independent"'
+                if name in TABLES
+                else "unknown table (effects need truth.model = \"independent\")"
+            )
+            errs.append(Violation(f"truth.{name}", why))
+        out["effects"] = None
+    if out["substeps"] is None:
+        out["substeps"] = DEFAULT_SUBSTEPS
+    return out
