@@ -31,8 +31,8 @@ test: $(STAMP)
 	$(PY) -m pytest -q -n auto
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check model codegen tests benchmarks tools firmware_c docs params scenarios data
-	$(VENV)/bin/ruff format --check model codegen tests benchmarks tools firmware_c docs params scenarios data
+	$(VENV)/bin/ruff check model codegen rig tests benchmarks tools firmware_c docs params scenarios data
+	$(VENV)/bin/ruff format --check model codegen rig tests benchmarks tools firmware_c docs params scenarios data
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step

@@ -74,7 +74,7 @@ def validate_truth(raw: Any, errs: list[Violation]) -> dict[str, Any] | None:
         return None
     out: dict[str, Any] = {}
     tables = {k: v for k, v in raw.items() if isinstance(v, dict)}
-    for key, val in raw.items():
+    for key in raw:
         if key in tables:
             continue
         if key not in _BASE:
@@ -93,7 +93,9 @@ def validate_truth(raw: Any, errs: list[Violation]) -> dict[str, Any] | None:
         errs.append(Violation("truth.model", 'must be "consistent" or "independent"'))
     out["model"] = model
     if (out["mass_step_time_s"] is None) != (out["mass_step_kg"] is None):
-        errs.append(Violation("truth.mass_step_kg", "mass_step_time_s and mass_step_kg go together"))
+        errs.append(
+            Violation("truth.mass_step_kg", "mass_step_time_s and mass_step_kg go together")
+        )
     if model == "independent":
         if out["substeps"] is not None:
             errs.append(
@@ -115,7 +117,7 @@ def validate_truth(raw: Any, errs: list[Violation]) -> dict[str, Any] | None:
             why = (
                 'only with truth.model = "independent"'
                 if name in TABLES
-                else "unknown table (effects need truth.model = \"independent\")"
+                else 'unknown table (effects need truth.model = "independent")'
             )
             errs.append(Violation(f"truth.{name}", why))
         out["effects"] = None

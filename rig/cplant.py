@@ -89,8 +89,9 @@ class CPlant:
         """
         xx = np.array(x, float)
         it = _Integ()
-        self.dll.pam_rig_integ_init(ctypes.c_double(0.25 * dt if h0 is None else h0),
-                                    ctypes.byref(it))
+        self.dll.pam_rig_integ_init(
+            ctypes.c_double(0.25 * dt if h0 is None else h0), ctypes.byref(it)
+        )
         rc = self.dll.pam_rig_advance(
             _ptr(self.rig), _ptr(xx), float(u_cmd), float(mass), float(dt), ctypes.byref(it)
         )
@@ -100,8 +101,9 @@ class CPlant:
         """``pam_rig_measure``."""
         xx = np.ascontiguousarray(x, float)
         z, p = ctypes.c_double(), ctypes.c_double()
-        self.dll.pam_rig_measure(_ptr(self.rig), _ptr(xx), float(noise_Pa), ctypes.byref(z),
-                                 ctypes.byref(p))
+        self.dll.pam_rig_measure(
+            _ptr(self.rig), _ptr(xx), float(noise_Pa), ctypes.byref(z), ctypes.byref(p)
+        )
         return z.value, p.value
 
     def rest_state(self, z0: float, mass: float | None = None) -> np.ndarray:

@@ -60,49 +60,129 @@ EFFECT_KEYS: tuple[EffectKey, ...] = (
     _k("scale", "viscous", 1.0, ">=0", "1", "factor on the viscous friction f_v"),
     _k("scale", "deadzone", 1.0, ">=0", "1", "factor on the dead-zone half-width"),
     # A(z) shape error
-    _k("area_shape", "amplitude", 0.0, "[0,1)", "1",
-       "relative amplitude of the sinusoidal A(z) shape error (0: off)"),
-    _k("area_shape", "cycles", 1.5, ">0", "1",
-       "periods of the shape error over the operating range [z_min, z_max]"),
+    _k(
+        "area_shape",
+        "amplitude",
+        0.0,
+        "[0,1)",
+        "1",
+        "relative amplitude of the sinusoidal A(z) shape error (0: off)",
+    ),
+    _k(
+        "area_shape",
+        "cycles",
+        1.5,
+        ">0",
+        "1",
+        "periods of the shape error over the operating range [z_min, z_max]",
+    ),
     _k("area_shape", "phase_rad", 0.0, "any", "rad", "phase of the shape error at z_min"),
     # muscle hysteresis (Dahl)
-    _k("hysteresis", "fraction", 0.0, "[0,1)", "1",
-       "alpha: the force lost contracting / gained extending, share of F_m (0: off)"),
-    _k("hysteresis", "displacement_m", 5.0e-4, ">0", "m",
-       "delta: travel over which the hysteresis state reverses (Dahl length)"),
+    _k(
+        "hysteresis",
+        "fraction",
+        0.0,
+        "[0,1)",
+        "1",
+        "alpha: the force lost contracting / gained extending, share of F_m (0: off)",
+    ),
+    _k(
+        "hysteresis",
+        "displacement_m",
+        5.0e-4,
+        ">0",
+        "m",
+        "delta: travel over which the hysteresis state reverses (Dahl length)",
+    ),
     # valve
-    _k("valve", "flow", "saint-venant", "saint-venant|iso6358", "",
-       "orifice law: Saint-Venant (eq. 5, choked at b*) or ISO 6358 (C, b, ellipse)"),
+    _k(
+        "valve",
+        "flow",
+        "saint-venant",
+        "saint-venant|iso6358",
+        "",
+        "orifice law: Saint-Venant (eq. 5, choked at b*) or ISO 6358 (C, b, ellipse)",
+    ),
     _k("valve", "critical_ratio", 0.3, "(0,1)", "1", "ISO 6358 critical pressure ratio b"),
-    _k("valve", "sonic_conductance_m3_per_sPa_per_V", 0.0, ">=0", "m^3/(s Pa V)",
-       "ISO 6358 sonic conductance per volt of opening (0: the value whose choked flow equals "
-       "Saint-Venant's at the same opening, at T0)"),
-    _k("valve", "leak_area_m2", 0.0, ">=0", "m^2",
-       "closed-centre leakage: orifice area to supply and to exhaust, always open (0: off)"),
-    _k("valve", "spool", "first-order", "first-order|second-order", "",
-       "spool dynamics: first-order lag (truth.spool_tau_s) or second order (f_n, zeta)"),
-    _k("valve", "spool_frequency_Hz", 100.0, ">0", "Hz", "natural frequency of the 2nd-order spool"),
+    _k(
+        "valve",
+        "sonic_conductance_m3_per_sPa_per_V",
+        0.0,
+        ">=0",
+        "m^3/(s Pa V)",
+        "ISO 6358 sonic conductance per volt of opening (0: the value whose choked flow equals "
+        "Saint-Venant's at the same opening, at T0)",
+    ),
+    _k(
+        "valve",
+        "leak_area_m2",
+        0.0,
+        ">=0",
+        "m^2",
+        "closed-centre leakage: orifice area to supply and to exhaust, always open (0: off)",
+    ),
+    _k(
+        "valve",
+        "spool",
+        "first-order",
+        "first-order|second-order",
+        "",
+        "spool dynamics: first-order lag (truth.spool_tau_s) or second order (f_n, zeta)",
+    ),
+    _k(
+        "valve", "spool_frequency_Hz", 100.0, ">0", "Hz", "natural frequency of the 2nd-order spool"
+    ),
     _k("valve", "spool_damping", 0.7, ">0", "1", "damping ratio of the 2nd-order spool"),
-    _k("valve", "laminar_ratio", 0.999, "(0,1)", "1",
-       "above this pressure ratio the flow is linear in the pressure drop (no sqrt singularity)"),
+    _k(
+        "valve",
+        "laminar_ratio",
+        0.999,
+        "(0,1)",
+        "1",
+        "above this pressure ratio the flow is linear in the pressure drop (no sqrt singularity)",
+    ),
     # computation / transport delay
-    _k("delay", "samples", 0, "int 0..8", "1",
-       "samples by which the valve sees the command late (1: computation delay)"),
+    _k(
+        "delay",
+        "samples",
+        0,
+        "int 0..8",
+        "1",
+        "samples by which the valve sees the command late (1: computation delay)",
+    ),
     # pressure sensor
     _k("pressure_sensor", "offset_Pa", 0.0, "any", "Pa", "constant offset of the pressure reading"),
     _k("pressure_sensor", "tau_s", 0.0, ">=0", "s", "first-order lag of the sensor (0: off)"),
     # friction
-    _k("friction", "model", "tanh", "tanh|stribeck", "",
-       "bearing friction: eq. 9 (tanh Coulomb) or Stribeck (static > Coulomb)"),
+    _k(
+        "friction",
+        "model",
+        "tanh",
+        "tanh|stribeck",
+        "",
+        "bearing friction: eq. 9 (tanh Coulomb) or Stribeck (static > Coulomb)",
+    ),
     _k("friction", "static_N", 15.0, ">=0", "N", "Stribeck static (break-away) friction F_s"),
     _k("friction", "stribeck_velocity_m_per_s", 0.01, ">0", "m/s", "Stribeck velocity v_s"),
     # integrator
-    _k("integrator", "rtol", 1.0e-7, "(0,1)", "1", "relative tolerance of the embedded RK5(4)"),
-    _k("integrator", "atol_scale", 1.0, ">0", "1",
-       "factor on the absolute tolerances (1e-3 Pa, 1e-10 m, 1e-8 m/s, 1e-7 V, ...)"),
+    _k("integrator", "rtol", 1.0e-9, "(0,1)", "1", "relative tolerance of the embedded RK5(4)"),
+    _k(
+        "integrator",
+        "atol_scale",
+        1.0,
+        ">0",
+        "1",
+        "factor on the absolute tolerances (1e-4 Pa, 1e-11 m, 1e-9 m/s, 1e-8 V, ...)",
+    ),
     # encoder (the resolution is truth.encoder_resolution_m)
-    _k("encoder", "quantisation", "round", "round|floor", "",
-       "round: nearest count; floor: the count below (an incremental counter moving up)"),
+    _k(
+        "encoder",
+        "quantisation",
+        "round",
+        "round|floor",
+        "",
+        "round: nearest count; floor: the count below (an incremental counter moving up)",
+    ),
 )
 
 TABLES: tuple[str, ...] = tuple(dict.fromkeys(k.table for k in EFFECT_KEYS))
@@ -168,7 +248,9 @@ def validate_effects(tables: dict[str, Any], where: str = "truth") -> dict[str, 
     out: dict[str, dict[str, Any]] = {t: {} for t in TABLES}
     for table, raw in tables.items():
         if table not in TABLES:
-            problems.append((f"{where}.{table}", "unknown table (known: " + ", ".join(TABLES) + ")"))
+            problems.append(
+                (f"{where}.{table}", "unknown table (known: " + ", ".join(TABLES) + ")")
+            )
             continue
         if not isinstance(raw, dict):
             problems.append((f"{where}.{table}", "must be a table"))

@@ -66,8 +66,15 @@ def rig_vector(sc: Scenario, scale: dict[str, float] | None = None) -> RigVector
 
 def record_state(res: SimResult, k: int) -> np.ndarray:
     """The full plant state at the start of sample ``k`` of a :data:`RIG_COLUMNS` record."""
-    names = ("p_Pa", "z_m", "zdot_m_per_s", "u_spool_V", "spool_rate_V_per_s", "hys_state",
-             "p_sensor_state_Pa")
+    names = (
+        "p_Pa",
+        "z_m",
+        "zdot_m_per_s",
+        "u_spool_V",
+        "spool_rate_V_per_s",
+        "hys_state",
+        "p_sensor_state_Pa",
+    )
     return np.array([res.data[k, res.columns.index(n)] for n in names])
 
 

@@ -99,7 +99,7 @@ STATES: tuple[tuple[str, str], ...] = (
 )
 N_STATES = len(STATES)
 #: absolute tolerances of the states (times atol_scale)
-ATOL: tuple[float, ...] = (1e-3, 1e-10, 1e-8, 1e-7, 1e-4, 1e-8, 1e-3)
+ATOL: tuple[float, ...] = (1e-4, 1e-11, 1e-9, 1e-8, 1e-5, 1e-9, 1e-4)
 
 #: ISO 8778 standard reference atmosphere (used by ISO 6358)
 RHO0_KG_PER_M3, T0_K = 1.185, 293.15

@@ -15,7 +15,7 @@ from pamgen.rig.params import ATOL, RigVector
 from pamgen.rig.physics import RigPhysics
 
 #: tolerances of the reference: rtol, and the factor on :data:`pamgen.rig.params.ATOL`
-REF_RTOL, REF_ATOL_FACTOR = 1e-11, 1e-3
+REF_RTOL, REF_ATOL_FACTOR = 1e-12, 1e-2
 
 
 class ReferencePlant:

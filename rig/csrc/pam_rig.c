@@ -83,13 +83,13 @@ void pam_rig_prepare(const pam_rig_params_t *prm, pam_rig_t *rig)
     rig->inv_delta = 1.0 / prm->hys_delta;
     rig->inv_sens_tau = prm->sens_tau > 0.0 ? 1.0 / prm->sens_tau : 0.0;
     rig->RT = prm->R * prm->T;
-    rig->atol[0] = 1e-3 * s;  /* p, Pa */
-    rig->atol[1] = 1e-10 * s; /* z, m */
-    rig->atol[2] = 1e-8 * s;  /* zdot, m/s */
-    rig->atol[3] = 1e-7 * s;  /* spool, V */
-    rig->atol[4] = 1e-4 * s;  /* spool rate, V/s */
-    rig->atol[5] = 1e-8 * s;  /* hysteresis, 1 */
-    rig->atol[6] = 1e-3 * s;  /* sensor pressure, Pa */
+    rig->atol[0] = 1e-4 * s;  /* p, Pa */
+    rig->atol[1] = 1e-11 * s; /* z, m */
+    rig->atol[2] = 1e-9 * s;  /* zdot, m/s */
+    rig->atol[3] = 1e-8 * s;  /* spool, V */
+    rig->atol[4] = 1e-5 * s;  /* spool rate, V/s */
+    rig->atol[5] = 1e-9 * s;  /* hysteresis, 1 */
+    rig->atol[6] = 1e-4 * s;  /* sensor pressure, Pa */
 }
 
 /* mass flow into the muscle through area [m^2] from a reservoir at p_res [Pa] */
