@@ -2,8 +2,9 @@
 
 The *truth* is the rig of the scenario's parameter file, simulated by the model-consistent
 truth plant or by the independent plant (:mod:`pamgen.scenario_truth`).  The *controller* is
-generated from the same file with the model-mismatch factors of ``[controller_mismatch]`` applied (e.g. mass
-+5 %), so a mismatch scenario tests robustness against a wrongly identified model.
+generated from the same file with the model-mismatch factors of ``[controller_mismatch]``
+applied (e.g. mass +5 %), so a mismatch scenario tests robustness against a wrongly identified
+model.
 """
 
 from __future__ import annotations
