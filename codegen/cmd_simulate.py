@@ -1,8 +1,11 @@
 """Simulate a closed-loop scenario: the generated C controller against the truth plant.
 
-SCENARIO is a name under scenarios/ (fig5, fig6, fig5_mismatch) or a path to a scenario TOML.
-Writes, per run (control on, and off where the scenario asks for it), a CSV of every signal,
-and PNG plots laid out like the paper's figures plus metrics.json into --out.
+SCENARIO is a name under scenarios/ (fig5, fig6, fig5_mismatch, realistic) or a path to a
+scenario TOML; its [truth] selects the truth plant (consistent or independent) and its effects.
+Every run (control on, and off where the scenario asks for it) is simulated with --seeds noise
+seeds and once without pressure noise; the printed errors are the scenario seed's, the median
+and the max over the seeds, and the noise-free run's.  Writes a CSV of every signal and PNG
+plots laid out like the paper's figures (the scenario seed's run) plus metrics.json into --out.
 """
 
 from __future__ import annotations
@@ -13,17 +16,32 @@ from pathlib import Path
 
 from pamgen.scenario import load_scenario
 
-HELP = "simulate a scenario (fig5, fig6, fig5_mismatch) with the generated C in the loop"
+HELP = "simulate a scenario (fig5, fig6, fig5_mismatch, realistic) with the generated C in the loop"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen simulate``."""
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name or TOML file")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=DEFAULT_SEEDS,
+        metavar="N",
+        help=f"noise seeds per run: the scenario's seed and the next N-1 (default {DEFAULT_SEEDS})",
+    )
 
 
-def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
+DEFAULT_SEEDS = 5
+
+
+def simulate(scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS) -> dict[str, object]:
     """Run every run of a scenario and write CSV, PNG and metrics.json.
+
+    Each run (outer loop on, and off where the scenario asks) is simulated with ``n_seeds``
+    noise seeds (the scenario's ``truth.seed`` and the following ones) and once without
+    pressure noise.  The CSV and plots show the scenario's own seed, which ``truth.seed``
+    reproduces exactly.
 
     Parameters
     ----------
@@ -31,29 +49,61 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
         Name or path.
     out_dir : str or Path
         Output directory (created).
+    n_seeds : int
+        Noise seeds per run (>= 1).
 
     Returns
     -------
     dict
-        The metrics written to ``metrics.json``: those of the "on" run at the top level, each
-        run's under its name, and for on/off scenarios ``peak_error_ratio_on_off``.
-    """
-    from pamgen.sim_report import metrics, plot_disturbance, plot_tracking, write_csv
-    from pamgen.simulate import run_c
+        The metrics written to ``metrics.json``: those of the "on" run with the scenario's
+        seed at the top level; ``over_seeds`` (median and max over the seeds) and
+        ``noise_free``; each run's under ``runs``; for on/off scenarios
+        ``peak_error_ratio_on_off``.
 
+    Raises
+    ------
+    InputError
+        For ``n_seeds`` < 1.
+    """
+    from pamgen.errors import InputError
+    from pamgen.sim_report import metrics, plot_disturbance, plot_tracking, seed_summary, write_csv
+    from pamgen.sim_runs import ScenarioRunner
+
+    if n_seeds < 1:
+        raise InputError(f"--seeds must be >= 1, got {n_seeds}")
     sc = load_scenario(scenario)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     truth = sc.truth_params()
     ts = truth.controller.sample_period_s
+    runner = ScenarioRunner(sc)
+    seeds = [sc.truth["seed"] + i for i in range(n_seeds)]
     results, all_metrics = {}, {}
     for run in sc.runs:
-        res = run_c(sc, control_on=(run == "on"))
-        results[run] = res
-        all_metrics[run] = metrics(res, ts, sc.duration_s)
-        write_csv(res, out / f"{sc.name}_{run}.csv")
+        on = run == "on"
+        per_seed = []
+        for s in seeds:
+            res = runner.run(control_on=on, seed=s)
+            per_seed.append(metrics(res, ts, sc.duration_s))
+            if s == seeds[0]:
+                results[run] = res
+                write_csv(res, out / f"{sc.name}_{run}.csv")
+        quiet = metrics(runner.run(control_on=on, noise=False), ts, sc.duration_s)
+        all_metrics[run] = {
+            **per_seed[0],
+            "seeds": seeds,
+            "over_seeds": seed_summary(per_seed),
+            "noise_free": quiet,
+        }
     report: dict[str, object] = dict(all_metrics.get("on", next(iter(all_metrics.values()))))
-    report.update({"scenario": sc.name, "description": sc.description, "runs": all_metrics})
+    report.update(
+        {
+            "scenario": sc.name,
+            "description": sc.description,
+            "truth_model": sc.truth["model"],
+            "runs": all_metrics,
+        }
+    )
     if "on" in results:
         plot_tracking(
             results["on"],
@@ -75,19 +125,46 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
     return report
 
 
+#: (key, label, unit factor, unit) of the printed table
+_TABLE = (
+    ("max_error_m", "whole-run max |e|", 1e3, "mm"),
+    ("max_dynamic_error_m", "dynamic max |e| (moving)", 1e3, "mm"),
+    ("static_error_m", "static max |e| (last 1 s)", 1e6, "um"),
+    ("rms_error_m", "rms e", 1e3, "mm"),
+    ("fdis_final_N", "F_dis final", 1.0, "N"),
+)
+
+
+def format_report(rep: dict[str, object]) -> str:
+    """The printed summary: per run, the scenario seed, median and max over seeds, noise-free."""
+    lines = [f"{rep['scenario']} (truth: {rep['truth_model']})"]
+    runs = rep["runs"]
+    assert isinstance(runs, dict)
+    for name, m in runs.items():
+        seeds = m["seeds"]
+        lines.append(
+            f"  run {name}: seeds {seeds[0]}..{seeds[-1]} ({len(seeds)}), diverged "
+            f"{m['over_seeds']['max']['diverged']}, unsettled (static > 1 mm) "
+            f"{m['over_seeds']['max']['unsettled']}, realtime factor {m['realtime_factor']:.0f}"
+        )
+        lines.append(
+            f"    {'':28s}{'seed ' + str(seeds[0]):>12s}{'median':>12s}{'max':>12s}"
+            f"{'noise-free':>12s}"
+        )
+        for key, label, f, unit in _TABLE:
+            vals = (m[key], m["over_seeds"]["median"][key], m["over_seeds"]["max"][key])
+            vals += (m["noise_free"][key],)
+            lines.append(
+                f"    {label + ' [' + unit + ']':28s}" + "".join(f"{v * f:12.4g}" for v in vals)
+            )
+    if "peak_error_ratio_on_off" in rep:
+        lines.append(f"  peak error on/off = {rep['peak_error_ratio_on_off']:.4g}")
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
-    rep = simulate(args.scenario, args.out)
-    keys = (
-        "max_dynamic_error_m",
-        "static_error_m",
-        "rms_error_m",
-        "fdis_final_N",
-        "valve_saturated_fraction",
-        "realtime_factor",
-    )
-    print(f"{rep['scenario']}: " + ", ".join(f"{k} = {rep[k]:.4g}" for k in keys))
-    if "peak_error_ratio_on_off" in rep:
-        print(f"peak error on/off = {rep['peak_error_ratio_on_off']:.4g}")
+    rep = simulate(args.scenario, args.out, args.seeds)
+    print(format_report(rep))
     print(f"wrote {args.out}")
     return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,8 @@ from pamgen.simulate import SimResult
 SATURATED_BIT = dict((n, b) for n, b, _ in STATUS_BITS)["VALVE_SATURATED"]
 #: the static error is taken over this final window, s
 STATIC_WINDOW_S = 1.0
+#: a run whose static error exceeds this did not settle, m
+SETTLED_STATIC_M = 1.0e-3
 
 
 def metrics(res: SimResult, sample_period_s: float, duration_s: float) -> dict[str, float]:
@@ -30,25 +33,73 @@ def metrics(res: SimResult, sample_period_s: float, duration_s: float) -> dict[s
     Returns
     -------
     dict
-        ``max_dynamic_error_m`` (max |e| while the reference moves; over the whole run when it
-        never moves), ``static_error_m`` (max |e| over the last second), ``rms_error_m``,
-        ``max_error_m``, ``fdis_final_N``, ``valve_saturated_fraction``, ``fault_steps``,
+        ``max_error_m`` (whole run: max |e| before, during and after the move),
+        ``max_dynamic_error_m`` (max |e| while the reference moves; the whole run when it
+        never moves), ``static_error_m`` (max |e| over the last :data:`STATIC_WINDOW_S`),
+        ``rms_error_m``, ``fdis_final_N``, ``valve_saturated_fraction``, ``fault_steps``,
+        ``diverged`` (1 if the plant left its physical domain or a value is not finite, else
+        0), ``settled`` (1 if the static error is within :data:`SETTLED_STATIC_M`, else 0),
         ``realtime_factor`` (simulated over wall time of the loop).
     """
     e = res.col("z_m") - res.col("z_ref_m")
     moving = res.col("zdot_ref_m_per_s") != 0.0
     n_static = int(round(STATIC_WINDOW_S / sample_period_s))
     status = res.col("status").astype(int)
+    expected = int(round(duration_s / sample_period_s))
+    static = float(np.max(np.abs(e[-n_static:]))) if e.size else math.inf
+    finite = bool(np.all(np.isfinite(res.data)))
+    diverged = res.plant_status != 0 or len(e) < expected or not finite
     return {
-        "max_dynamic_error_m": float(np.max(np.abs(e[moving] if moving.any() else e))),
-        "static_error_m": float(np.max(np.abs(e[-n_static:]))),
-        "rms_error_m": float(np.sqrt(np.mean(e**2))),
-        "max_error_m": float(np.max(np.abs(e))),
-        "fdis_final_N": float(res.col("dist_est_N")[-1]),
+        "max_error_m": float(np.max(np.abs(e))) if e.size else math.inf,
+        "max_dynamic_error_m": float(np.max(np.abs(e[moving] if moving.any() else e)))
+        if e.size
+        else math.inf,
+        "static_error_m": static,
+        "rms_error_m": float(np.sqrt(np.mean(e**2))) if e.size else math.inf,
+        "fdis_final_N": float(res.col("dist_est_N")[-1]) if e.size else math.nan,
         "valve_saturated_fraction": float(np.mean((status & SATURATED_BIT) != 0)),
         "fault_steps": int(np.sum(status >= 4)),
+        "diverged": int(diverged),
+        "settled": int(not diverged and static <= SETTLED_STATIC_M),
         "realtime_factor": float(duration_s / max(res.wall_time_s, 1e-9)),
     }
+
+
+#: metrics summarised over noise seeds (median and max)
+SEED_KEYS: tuple[str, ...] = (
+    "max_error_m",
+    "max_dynamic_error_m",
+    "static_error_m",
+    "rms_error_m",
+    "fdis_final_N",
+)
+
+
+def seed_summary(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+    """Median and max of :data:`SEED_KEYS` over runs that differ only in the noise seed.
+
+    Parameters
+    ----------
+    runs : list of dict
+        :func:`metrics` of each run.
+
+    Returns
+    -------
+    dict
+        ``{"median": {...}, "max": {...}}`` (for ``fdis_final_N`` "max" is the largest
+        magnitude, sign kept), plus the counts ``diverged`` and ``unsettled`` in both.
+    """
+    med: dict[str, float] = {}
+    mx: dict[str, float] = {}
+    for k in SEED_KEYS:
+        v = np.array([r[k] for r in runs], float)
+        med[k] = float(np.median(v))
+        mx[k] = float(v[np.argmax(np.abs(v))]) if k == "fdis_final_N" else float(np.max(v))
+    n_div = sum(int(r["diverged"]) for r in runs)
+    n_uns = sum(1 - int(r["settled"]) for r in runs)
+    med["diverged"] = mx["diverged"] = n_div
+    med["unsettled"] = mx["unsettled"] = n_uns
+    return {"median": med, "max": mx}
 
 
 def write_csv(res: SimResult, path: Path) -> None:

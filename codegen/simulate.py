@@ -128,6 +128,14 @@ def _library(gen: Path) -> ctypes.CDLL:
     return dll
 
 
+def _require_consistent(sc: Scenario) -> None:
+    if sc.truth["model"] != "consistent":
+        raise ValueError(
+            f"scenario {sc.name} has truth.model = {sc.truth['model']!r}: run it with "
+            "pamgen.sim_runs.ScenarioRunner or pamgen.rig.run_closed_loop"
+        )
+
+
 def _initial_state(sc: Scenario) -> np.ndarray:
     return equilibrium_state(sc.truth_params(), sc.move["z0_m"])
 
@@ -155,6 +163,7 @@ def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = No
     SimResult
         Recorded signals and the loop's wall time.
     """
+    _require_consistent(sc)
     ctrl, truth = sc.controller_params(), sc.truth_params()
     gen = _generated_dir(ctrl, sc) if generated_dir is None else Path(generated_dir)
     dll = _library(gen)
@@ -215,6 +224,7 @@ def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
     SimResult
         Recorded signals (same columns as :func:`run_c`).
     """
+    _require_consistent(sc)
     ctrl, truth = sc.controller_params(), sc.truth_params()
     rc = ReferenceController(ctrl)
     if not control_on:

@@ -15,6 +15,7 @@ import pytest
 
 from pamgen.scenario import ScenarioError, load_scenario
 from pamgen.sim_report import metrics
+from pamgen.sim_runs import ScenarioRunner
 from pamgen.simulate import run_c, run_python
 from tests.sil_support import ROOT
 
@@ -24,7 +25,7 @@ G = 9.81
 @cache
 def _metrics(name, on=True):
     sc = load_scenario(name)
-    res = run_c(sc, control_on=on)
+    res = ScenarioRunner(sc).run(control_on=on)  # the scenario's truth plant
     return metrics(res, 1e-3, sc.duration_s), res
 
 

@@ -1,0 +1,61 @@
+"""Run a scenario with either truth plant, for any noise seed (``pamgen simulate``).
+
+``truth.model = "consistent"`` runs :func:`pamgen.simulate.run_c` (the model-consistent truth,
+``codegen/csim/sim_loop.c``); ``"independent"`` runs :class:`pamgen.rig.loop.LoopRunner` (the
+independent plant, ``rig/csrc/rig_loop.c``).  Both use the generated C controller.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pamgen.scenario import Scenario
+from pamgen.simulate import SimResult, run_c
+
+
+class ScenarioRunner:
+    """Closed-loop runs of one scenario that differ in noise seed and outer loop on/off.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    """
+
+    def __init__(self, sc: Scenario) -> None:
+        self.sc = sc
+        self.independent = sc.truth["model"] == "independent"
+        if self.independent:
+            from pamgen.rig.loop import LoopRunner, rig_vector
+
+            self._loop = LoopRunner.for_scenario(sc)
+            self._rig = rig_vector(sc)
+
+    def run(
+        self, control_on: bool = True, seed: int | None = None, noise: bool = True
+    ) -> SimResult:
+        """One run.
+
+        Parameters
+        ----------
+        control_on : bool
+            False: outer loop off.
+        seed : int, optional
+            Noise seed (default: the scenario's).
+        noise : bool
+            False: no pressure noise (every other imperfection stays).
+
+        Returns
+        -------
+        SimResult
+            The record.
+        """
+        tr = self.sc.truth
+        s = tr["seed"] if seed is None else int(seed)
+        sigma = tr["pressure_noise_Pa"] if noise else 0.0
+        if self.independent:
+            from pamgen.rig.loop import pressure_noise
+
+            return self._loop.run(self._rig, pressure_noise(self.sc.n_steps, sigma, s), control_on)
+        truth = {**tr, "seed": s, "pressure_noise_Pa": sigma}
+        return run_c(dataclasses.replace(self.sc, truth=truth), control_on=control_on)
