@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, str] = {
     "generate": "pamgen.cmd_generate",
     "simulate": "pamgen.cmd_simulate",
     "identify": "pamgen.cmd_identify",
+    "robustness": "pamgen.cmd_robustness",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2

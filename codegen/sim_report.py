@@ -118,13 +118,13 @@ def _axes(n: int, title: str):  # noqa: ANN202 - matplotlib types
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(n, 1, figsize=(7.0, 2.3 * n), sharex=True)
-    fig.suptitle(title)
-    return fig, ax
+    fig.suptitle(title, fontsize=10)
+    return fig, ax, plt
 
 
-def plot_tracking(res: SimResult, path: Path, title: str, p0_Pa: float) -> None:
+def plot_tracking(res: SimResult, path: Path, title: str, p0_Pa: float, dpi: int = 110) -> None:
     """Paper Fig. 5 layout: desired and actual position, tracking error, relative pressure."""
-    fig, ax = _axes(3, title)
+    fig, ax, plt = _axes(3, title)
     t = res.col("t_s")
     ax[0].plot(t, res.col("z_ref_m") * 1e3, "--", label="desired $z_d$")
     ax[0].plot(t, res.col("z_m") * 1e3, label="actual $z$")
@@ -138,12 +138,13 @@ def plot_tracking(res: SimResult, path: Path, title: str, p0_Pa: float) -> None:
     for a in ax:
         a.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
 
 
 def plot_disturbance(off: SimResult, on: SimResult, path: Path, title: str) -> None:
     """Paper Fig. 6 layout: position with control off, on, and the estimated disturbance."""
-    fig, ax = _axes(3, title)
+    fig, ax, plt = _axes(3, title)
     for a, res, label in ((ax[0], off, "control off"), (ax[1], on, "control on")):
         a.plot(res.col("t_s"), res.col("z_ref_m") * 1e3, "--", label="desired")
         a.plot(res.col("t_s"), res.col("z_m") * 1e3, label=label)
@@ -156,3 +157,4 @@ def plot_disturbance(off: SimResult, on: SimResult, path: Path, title: str) -> N
         a.grid(True, alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)

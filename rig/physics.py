@@ -24,10 +24,11 @@ Everything is scalar ``math`` code: readable, and fast enough for
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 
-from pamgen.rig.params import RigVector
+from pamgen.rig.params import NAMES, RigVector
 
 
 class RigPhysics:
@@ -40,8 +41,10 @@ class RigPhysics:
     """
 
     def __init__(self, rig: RigVector) -> None:
-        self.rig = rig
-        r = rig
+        # plain attributes (a namespace of floats) for speed under solve_ivp
+        self.rig = SimpleNamespace(**{n: float(v) for n, v in zip(NAMES, rig.values, strict=True)})
+        self.vector = rig
+        r = self.rig
         self.b = [r.b0, r.b1, r.b2, r.b3]
         self.c = [r.c0, r.c1, r.c2, r.c3, r.c4, r.c5]
         eta = r.eta

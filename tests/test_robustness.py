@@ -1,0 +1,112 @@
+"""pamgen robustness: a small run (8 plants, 2 workers), its outputs, exact replay, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from pamgen.cli import main
+from pamgen.rig.physics import RigPhysics
+from pamgen.rig.robustness import (
+    FACTORS,
+    Spread,
+    SpreadError,
+    draw_factors,
+    load_spread,
+    plant_effects,
+    run_robustness,
+)
+from pamgen.rig.robustness_report import write_outputs
+from pamgen.scenario import load_scenario
+from pamgen.sim_report import metrics
+from pamgen.sim_runs import ScenarioRunner
+
+N = 8
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rob")
+    # a static bound of 2 um makes some plants fail, so failing files are written
+    spread = Spread(dict.fromkeys(FACTORS, 0.1), {"hysteresis": {"fraction": 0.03}})
+    run = run_robustness(
+        "fig5",
+        N,
+        spread=spread,
+        workers=2,
+        seed=7,
+        bounds={"dynamic_m": 2e-3, "static_m": 2e-6},
+        progress=False,
+    )
+    return out, run, write_outputs(run, out)
+
+
+def test_summary_and_csv(result):
+    out, run, summary = result
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n"] == N and s["feasible"] + s["infeasible"] == N
+    for key in ("dynamic_m", "whole_run_m", "static_m"):
+        e = s["errors"]["all"][key]
+        assert e["median"] <= e["p95"] <= e["max"]
+    rows = list(csv.DictReader((out / "plants.csv").open()))
+    assert len(rows) == N
+    passed = [int(r["passed"]) for r in rows]
+    assert s["pass_fraction"] == pytest.approx(sum(passed) / N)
+    for r in rows:  # the pass verdict follows the bounds
+        ok = float(r["dynamic_error_m"]) <= 2e-3 and float(r["static_error_m"]) <= 2e-6
+        assert int(r["passed"]) == int(ok and not int(r["diverged"]))
+    for name in ("histogram.png", "worst_dynamic.png", "worst_static.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the draws: seeded, independent of the workers, inside the spread
+    f = draw_factors(N, run.spread, 7)
+    assert np.all(np.abs(f - 1) <= 0.1)
+    got = np.array([[float(r[f"f_{k}"]) for k in FACTORS] for r in rows])
+    np.testing.assert_allclose(got, f, rtol=1e-8)
+
+
+def test_envelope_verdict_from_the_hold_pressure(result):
+    """Independent evidence: a plant whose hold at 300 mm needs more than pressure_max is
+    outside the envelope (the check also covers the move, so the converse need not hold)."""
+    _, run, _ = result
+    ctx = run.context
+    from pamgen.rig.params import build_rig
+
+    for r in run.rows:
+        f = np.array([r[f"f_{k}"] for k in FACTORS])
+        rig = build_rig(ctx.rig_file, ctx.truth, plant_effects(ctx.effects, f))
+        ph = RigPhysics(rig)
+        hold = rig.p0 + rig.mass * rig.g / ph.area(0.3) / (1 - rig.hys_alpha)
+        assert r["p_required_max_Pa"] >= hold * (1 - 1e-12)
+        if hold > ctx.pressure_max_Pa:
+            assert not r["feasible"]
+
+
+def test_failing_plant_replays_exactly(result):
+    out, run, summary = result
+    files = sorted((out / "failing").glob("*.toml"))
+    assert len(files) == summary["failing_files"] == N - sum(r["passed"] for r in run.rows)
+    assert files, "the tight static bound should fail some plant"
+    f = files[0]
+    row = next(r for r in run.rows if f.stem.endswith(f"{r['plant']:04d}"))
+    sc = load_scenario(f)
+    m = metrics(ScenarioRunner(sc).run(), 1e-3, sc.duration_s)
+    assert m["max_dynamic_error_m"] == row["dynamic_error_m"]
+    assert m["static_error_m"] == row["static_error_m"]
+    assert m["fdis_final_N"] == row["fdis_final_N"]
+
+
+def test_bad_spread_file_exit_2(tmp_path, capsys):
+    bad = tmp_path / "spread.toml"
+    bad.write_text('[spread]\nmass = 1.5\nweight = 0.1\n[truth.hysteresis]\nfraction = "a"\n')
+    with pytest.raises(SpreadError) as exc:
+        load_spread(bad)
+    for key in ("spread.mass", "spread.weight", "truth.hysteresis.fraction"):
+        assert key in str(exc.value)
+    assert (
+        main(["robustness", "fig5", "--n", "2", "--spread", str(bad), "--out", str(tmp_path)]) == 2
+    )
+    assert "spread.mass" in capsys.readouterr().err
+    assert main(["robustness", "fig5", "--n", "0", "--out", str(tmp_path)]) == 2
