@@ -8,7 +8,7 @@ PARAMS  ?= params/reference_rig.toml
 OUT     ?= generated
 BUILD   := build
 
-.PHONY: setup generate test lint bench clean
+.PHONY: setup generate test lint bench bench-accuracy clean
 
 setup: $(STAMP)
 
@@ -36,6 +36,12 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step
+	$(PY) -m benchmarks.bench_robustness
+	$(PY) -m benchmarks.bench_effects
+
+## C plant integrator vs scipy over the whole fig5 loop (minutes)
+bench-accuracy: $(STAMP)
+	$(PY) -m benchmarks.bench_rig_accuracy
 
 clean:
 	rm -rf $(BUILD) .pytest_cache

@@ -12,11 +12,29 @@ mass flow that pressure trajectory needs is within what the fully opened valve d
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from pamgen.rig.physics import RigPhysics
+
+
+def dahl_state(t: np.ndarray, zdot: np.ndarray, delta: float, h0: float = 0.0) -> np.ndarray:
+    """Hysteresis state along a velocity profile: exact Dahl steps for piecewise-constant zdot.
+
+    ``dh/dt = (zdot - |zdot| h)/delta`` with ``zdot`` held over each interval gives
+    ``h -> s + (h - s) exp(-|zdot| dt / delta)``, ``s = sign(zdot)``.
+    """
+    out = [h0]
+    h = h0
+    for k in range(1, t.size):
+        v = float(zdot[k - 1])
+        if v != 0.0:
+            s = 1.0 if v > 0.0 else -1.0
+            h = s + (h - s) * math.exp(-abs(v) * float(t[k] - t[k - 1]) / delta)
+        out.append(h)
+    return np.array(out)
 
 
 @dataclass(frozen=True)
@@ -47,8 +65,9 @@ def envelope_check(
 ) -> EnvelopeResult:
     """Check a plan against one plant.
 
-    Force: ``F_m (1 - alpha) = m (zddot + g) + F_f(zdot)`` (the hysteresis taken at its worst,
-    contracting); pressure ``p = p0 + F_m / A(z)``; flow
+    Force: ``F_m (1 - alpha h) = m (zddot + g) + F_f(zdot)`` with the hysteresis state ``h``
+    driven along the plan by its Dahl law from ``h = 0`` (the simulation's rest state);
+    pressure ``p = p0 + F_m / A(z)``; flow
     ``mdot = V/(chi R T) dp/dt + p V'(z) zdot/(R T)`` (eq. 3 solved for mdot) against the
     valve fully open to supply (filling) or exhaust (venting) at that pressure.
 
@@ -75,7 +94,8 @@ def envelope_check(
     z, zd, zdd = ref[:, 0], ref[:, 1], ref[:, 2]
     fric = np.array([physics.friction(v) if v != 0.0 else 0.0 for v in zd])
     area = np.array([physics.area(zz) for zz in z])
-    force = (m * (zdd + r.g) + fric) / (1.0 - r.hys_alpha)
+    hys = dahl_state(t, zd, r.hys_delta) if r.hys_alpha > 0.0 else 0.0
+    force = (m * (zdd + r.g) + fric) / (1.0 - r.hys_alpha * hys)
     with np.errstate(divide="ignore", invalid="ignore"):
         p = np.where(area > 0.0, r.p0 + force / area, np.inf)
     p_max = float(np.max(p))
