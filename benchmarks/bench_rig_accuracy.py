@@ -35,9 +35,23 @@ def main() -> None:
         got = np.array([record_state(res, k) for k in range(n + 1)])
         d = np.max(np.abs(ref - got), axis=0)
         print(
-            f"{label}: scipy {wall:.0f} s; max |C - scipy| over {n} samples: "
+            f"{label}: scipy {wall:.0f} s; open-loop drift, max |C - scipy| over {n} samples: "
             f"z {d[1]:.2e} m, zdot {d[2]:.2e} m/s, p {d[0]:.2e} Pa, spool {d[3]:.2e} V, "
             f"hysteresis {d[5]:.2e}, sensor {d[6]:.2e} Pa"
+        )
+        # local error: one sample from the C state, every 10th sample
+        plant = ReferencePlant(rig)
+        u = res.col("valve_applied_V")
+        loc = np.max(
+            [
+                np.abs(plant.advance(got[k], u[k], rig.mass, 1e-3) - got[k + 1])
+                for k in range(0, n, 10)
+            ],
+            axis=0,
+        )
+        print(
+            f"  local (one-sample) error: z {loc[1]:.2e} m, zdot {loc[2]:.2e} m/s, "
+            f"p {loc[0]:.2e} Pa, spool {loc[3]:.2e} V, hysteresis {loc[5]:.2e}"
         )
 
 

@@ -64,7 +64,8 @@ def format_summary(s: dict[str, object]) -> str:
     pf = s["pass_fraction_feasible"]
     lines = [
         f"{s['scenario']}: {s['n']} plants (draw seed {s['seed']}), {s['workers']} workers, "
-        f"{s['wall_s']:.1f} s wall ({s['plants_per_s']:.1f} plants/s)",
+        f"{s['wall_s']:.1f} s wall ({s['plants_per_s']:.1f} plants/s), "
+        f"{s['cpu_s']:.1f} s CPU in the workers",
         f"  bounds: dynamic <= {s['bounds']['dynamic_m'] * 1e3:g} mm, "  # type: ignore[index]
         f"static <= {s['bounds']['static_m'] * 1e6:g} um",  # type: ignore[index]
         f"  pass: {100 * s['pass_fraction']:.1f} % of all, "  # type: ignore[operator]

@@ -284,5 +284,6 @@ def effects_markdown() -> str:
     rows = ["| key | default | rule | unit | meaning |", "|---|---|---|---|---|"]
     for k in EFFECT_KEYS:
         default = f'"{k.default}"' if isinstance(k.default, str) else f"{k.default:g}"
-        rows.append(f"| `{k.name}` | {default} | {k.rule} | {k.unit} | {k.doc} |")
+        rule = k.rule.replace("|", " or ")
+        rows.append(f"| `{k.name}` | {default} | {rule} | {k.unit} | {k.doc} |")
     return "\n".join(rows)

@@ -169,6 +169,7 @@ def run_plant(ctx: _Context, i: int, factors: np.ndarray, noise_seed: int) -> di
     """Simulate plant ``i`` and check its envelope; one CSV row."""
     from pamgen.sim_report import metrics
 
+    cpu0 = time.process_time()
     eff = plant_effects(ctx.effects, factors)
     rig = build_rig(ctx.rig_file, ctx.truth, eff)
     sigma = ctx.truth["pressure_noise_Pa"]
@@ -205,7 +206,8 @@ def run_plant(ctx: _Context, i: int, factors: np.ndarray, noise_seed: int) -> di
         "left_domain": int(left),
         "diverged": int(diverged),
         "passed": int(ok),
-        "wall_s": res.wall_time_s,
+        "loop_wall_s": res.wall_time_s,
+        "cpu_s": time.process_time() - cpu0,
     }
 
 
@@ -339,7 +341,9 @@ def summarise(run: RobustnessRun) -> dict[str, Any]:
     """The ``summary.json`` content.
 
     Error statistics are over the plants whose run completed (``left_domain`` plants are
-    counted, not averaged), for all plants and for those inside the envelope.
+    counted, not averaged), for all plants and for those inside the envelope.  ``wall_s`` is
+    the pool's wall time; ``cpu_s`` the CPU time the plants took in the workers (simulation,
+    metrics, envelope), independent of the machine's load.
     """
     rows = run.rows
     n = len(rows)
@@ -376,4 +380,5 @@ def summarise(run: RobustnessRun) -> dict[str, Any]:
         "workers": run.workers,
         "wall_s": run.wall_s,
         "plants_per_s": n / run.wall_s if run.wall_s > 0 else None,
+        "cpu_s": sum(r["cpu_s"] for r in rows),
     }

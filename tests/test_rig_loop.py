@@ -129,3 +129,9 @@ def test_truth_model_rules(tmp_path):
     sc = load_scenario(_scenario(tmp_path, BASE_TRUTH + "[truth.hysteresis]\nfraction = 0.03\n"))
     assert sc.truth["effects"]["hysteresis"]["fraction"] == 0.03
     assert sc.truth["effects"]["valve"]["flow"] == "saint-venant"  # default
+
+
+def test_docs_list_every_effect_with_its_default():
+    from pamgen.rig.effects import effects_markdown
+
+    assert effects_markdown() in (ROOT / "docs" / "simulation.md").read_text()
