@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.model import signals as sg
-from pamgen.model.gains import gain_size
 from pamgen.model.parameters import runtime_fields
 
 #: the warning set every generated file must pass in both precisions
@@ -122,6 +121,8 @@ class GeneratedController:
         self.dtype = np.float32 if precision == "float" else np.float64
         self.prefix = prefix
         self.n_prm = len(runtime_fields())
+        from pamgen.model.gains import gain_size  # SymPy: only when a controller is bound
+
         self.n_gains = gain_size()
         ptr = ctypes.c_void_p
         self._fn("gains_compute", None, [ptr, ptr])

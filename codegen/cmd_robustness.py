@@ -49,6 +49,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="M",
         help=f"pass bound on the static error, m ({DEFAULT_BOUNDS['static_m']:g})",
     )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a dask.distributed scheduler (e.g. tcp://host:8786; extra pamgen[dist])",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -98,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         bounds={"dynamic_m": args.max_dynamic, "static_m": args.max_static},
         progress=not args.quiet,
+        scheduler=args.scheduler,
     )
     summary = write_outputs(res, args.out)
     print(format_summary(summary))

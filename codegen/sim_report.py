@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.model.signals import STATUS_BITS
-from pamgen.simulate import SimResult
+from pamgen.sim_result import SimResult
 
 SATURATED_BIT = dict((n, b) for n, b, _ in STATUS_BITS)["VALVE_SATURATED"]
 #: the static error is taken over this final window, s

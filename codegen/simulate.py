@@ -15,14 +15,12 @@ import hashlib
 import os
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from pamgen.cbuild import compile_c
 from pamgen.cmd_generate import generate, source_digest
-from pamgen.model import signals as sg
 from pamgen.model.gains import gains_function, split_gains
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.reference import ReferenceController
@@ -30,23 +28,10 @@ from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
 from pamgen.model.truth_plant import TruthConfig, TruthPlant, equilibrium_state, pressure_noise
 from pamgen.resources import cache_dir
 from pamgen.scenario import Scenario
+from pamgen.sim_result import COLUMNS, SimResult
 
 SIM_SOURCE = Path(__file__).resolve().parent / "csim" / "sim_loop.c"
-COLUMNS = (
-    "t_s",
-    "z_m",
-    "zdot_m_per_s",
-    "p_Pa",
-    "u_spool_V",
-    "z_meas_m",
-    "p_meas_Pa",
-    "z_ref_m",
-    "zdot_ref_m_per_s",
-    "zddot_ref_m_per_s2",
-    "zdddot_ref_m_per_s3",
-    "valve_V",
-    "status",
-) + tuple(d.name for d in sg.DIAG)
+__all__ = ["COLUMNS", "SimResult", "run_c", "run_python"]
 
 
 class _Config(ctypes.Structure):
@@ -67,33 +52,6 @@ class _Config(ctypes.Structure):
             "mass_after_kg",
         )
     ] + [("substeps", ctypes.c_int), ("control_on", ctypes.c_int)]
-
-
-@dataclass(frozen=True)
-class SimResult:
-    """Recorded signals of one closed-loop run (one row per control sample).
-
-    Attributes
-    ----------
-    data : numpy.ndarray
-        (n_steps, len(columns)).
-    wall_time_s : float
-        Wall time of the simulation loop alone, s.
-    columns : tuple of str
-        Column names: :data:`COLUMNS`, for the independent plant followed by its own.
-    plant_status : int
-        0, or the independent plant's error (left its physical domain: the run stops there
-        and ``data`` holds the samples up to it).
-    """
-
-    data: np.ndarray
-    wall_time_s: float
-    columns: tuple[str, ...] = COLUMNS
-    plant_status: int = 0
-
-    def col(self, name: str) -> np.ndarray:
-        """One signal by its column name."""
-        return self.data[:, self.columns.index(name)]
 
 
 def _generated_dir(params: RigParams, scenario: Scenario) -> Path:

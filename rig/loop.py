@@ -20,7 +20,7 @@ from pamgen.rig.cplant import loop_library
 from pamgen.rig.params import N_STATES, RigVector, build_rig, read_rig_file
 from pamgen.rig.physics import RigPhysics
 from pamgen.scenario import Scenario
-from pamgen.simulate import COLUMNS, SimResult
+from pamgen.sim_result import COLUMNS, SimResult
 
 #: the loop's record: the consistent loop's columns, then the plant's own
 RIG_COLUMNS: tuple[str, ...] = COLUMNS + (

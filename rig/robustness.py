@@ -139,6 +139,7 @@ class _Context:
     pressure_max_Pa: float
     duration_s: float
     bounds: dict[str, float]
+    library_blob: bytes = b""
 
 
 _CTX: _Context | None = None
@@ -216,6 +217,54 @@ def _run_chunk(jobs: list[tuple[int, np.ndarray, int]]) -> list[dict[str, Any]]:
     return [run_plant(_CTX, i, f, s) for i, f, s in jobs]
 
 
+def _run_chunk_remote(ctx: _Context, jobs: list[tuple[int, np.ndarray, int]]) -> list[dict]:
+    """Run a chunk as a dask task.
+
+    The loop library travels with the context: a worker on another host of the same platform
+    writes it to its own cache.
+    """
+    import dataclasses
+
+    from pamgen.resources import cache_dir
+
+    lib = Path(ctx.runner.library)
+    if not lib.exists():
+        lib = cache_dir("rig") / lib.name
+        if not lib.exists():
+            tmp = lib.with_name(f".{lib.name}.{os.getpid()}")
+            tmp.write_bytes(ctx.library_blob)
+            os.replace(tmp, lib)
+        ctx = dataclasses.replace(ctx, runner=dataclasses.replace(ctx.runner, library=str(lib)))
+    return [run_plant(ctx, i, f, s) for i, f, s in jobs]
+
+
+def _run_dask(
+    address: str, ctx: _Context, chunks: list[list[tuple[int, np.ndarray, int]]], bar: Any
+) -> list[dict[str, Any]]:
+    """Run the chunks on a dask.distributed scheduler (optional extra ``pamgen[dist]``)."""
+    import dataclasses
+
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError as exc:
+        raise InputError("--scheduler needs dask.distributed: pip install 'pamgen[dist]'") from exc
+    blob = dataclasses.replace(ctx, library_blob=Path(ctx.runner.library).read_bytes())
+    rows: list[dict[str, Any]] = []
+    try:
+        client = Client(address, timeout=30)
+    except OSError as exc:
+        raise InputError(f"--scheduler {address}: cannot connect ({exc})") from exc
+    with client:
+        remote_ctx = client.scatter(blob, broadcast=True)
+        futures = [client.submit(_run_chunk_remote, remote_ctx, c, pure=False) for c in chunks]
+        for fut in dask_completed(futures):
+            got = fut.result()
+            rows.extend(got)
+            bar.update(len(got))
+    return rows
+
+
 def make_context(sc: Scenario, spread: Spread, bounds: dict[str, float]) -> _Context:
     """Prepare the loop, the plant file and the envelope plan of a scenario."""
     from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
@@ -263,6 +312,7 @@ def run_robustness(
     seed: int = 0,
     bounds: dict[str, float] | None = None,
     progress: bool = True,
+    scheduler: str | None = None,
 ) -> RobustnessRun:
     """Draw and simulate ``n`` plants.
 
@@ -282,6 +332,9 @@ def run_robustness(
         ``dynamic_m`` and ``static_m`` pass bounds (default :data:`DEFAULT_BOUNDS`).
     progress : bool
         Show a progress bar (``tqdm``, on stderr).
+    scheduler : str, optional
+        Address of a dask.distributed scheduler: run the plants there instead of in a local
+        process pool (``workers`` is then ignored).
 
     Returns
     -------
@@ -295,6 +348,7 @@ def run_robustness(
     """
     from tqdm import tqdm
 
+    tqdm.monitor_interval = 0  # no monitor thread: the pool forks its workers after the bar
     if n < 1:
         raise InputError(f"--n must be >= 1, got {n}")
     w = os.cpu_count() or 1 if workers is None else workers
@@ -308,7 +362,11 @@ def run_robustness(
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     bar = tqdm(total=n, unit="plant", disable=not progress, desc=sc.name)
-    if w == 1:
+    if scheduler is not None:
+        chunk = max(1, min(25, math.ceil(n / 32)))
+        chunks = [jobs[k : k + chunk] for k in range(0, n, chunk)]
+        rows = _run_dask(scheduler, ctx, chunks, bar)
+    elif w == 1:
         for job in jobs:
             rows.append(run_plant(ctx, *job))
             bar.update(1)

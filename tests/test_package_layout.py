@@ -17,9 +17,10 @@ CODE_PACKAGES = (
     "pamgen.model",
     "pamgen.model.identify",
     "pamgen.model.param_rules",
+    "pamgen.rig",
     "pamgen.firmware.tools",
 )
-FOLDER_NAMES = ("model", "codegen", "firmware_c")
+FOLDER_NAMES = ("model", "codegen", "firmware_c", "rig")
 
 
 def _modules() -> list[str]:

@@ -315,3 +315,31 @@ def test_effect_schema_names_the_bad_key():
     msg = str(exc.value)
     for key in ("hysteresis.fraction", "hysteresis.bogus", "valve.flow", "truth.x"):
         assert key in msg
+
+
+def test_the_plant_does_not_import_the_controllers_model():
+    """The plant modules load only the parameter file's validation from pamgen.model."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import pamgen.rig.physics, pamgen.rig.params, pamgen.rig.reference\n"
+        "import pamgen.rig.cplant, pamgen.rig.envelope\n"
+        "from pamgen.rig.params import read_rig_file\n"
+        "from pamgen.resources import reference_params_file\n"
+        "read_rig_file(reference_params_file())\n"
+        "print(' '.join(sorted(m for m in sys.modules if m.startswith('pamgen.model'))))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd="/")
+    assert res.returncode == 0, res.stderr
+    loaded = set(res.stdout.split())
+    allowed = {
+        "pamgen.model",
+        "pamgen.model.param_io",
+        "pamgen.model.param_checks",
+        "pamgen.model.parameters",
+        "pamgen.model.signals",
+    }
+    extra = {m for m in loaded - allowed if not m.startswith("pamgen.model.param_rules")}
+    assert not extra, extra  # e.g. muscle, valve_flow, friction, plant, gains

@@ -78,8 +78,11 @@ def test_envelope_verdict_from_the_hold_pressure(result):
         f = np.array([r[f"f_{k}"] for k in FACTORS])
         rig = build_rig(ctx.rig_file, ctx.truth, plant_effects(ctx.effects, f))
         ph = RigPhysics(rig)
-        hold = rig.p0 + rig.mass * rig.g / ph.area(0.3) / (1 - rig.hys_alpha)
-        assert r["p_required_max_Pa"] >= hold * (1 - 1e-12)
+        # the holds: at 300 mm at rest (hysteresis state 0), at 50 mm after the move down
+        # (state -1 after 250 mm of travel: the muscle delivers (1 + alpha) F_m)
+        hold = rig.p0 + rig.mass * rig.g / ph.area(0.3)
+        end = rig.p0 + rig.mass * rig.g / (ph.area(0.05) * (1 + rig.hys_alpha))
+        assert r["p_required_max_Pa"] >= max(hold, end) * (1 - 1e-9)
         if hold > ctx.pressure_max_Pa:
             assert not r["feasible"]
 
