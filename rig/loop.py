@@ -19,7 +19,7 @@ import numpy as np
 from pamgen.rig.cplant import loop_library
 from pamgen.rig.params import N_STATES, RigVector, build_rig, read_rig_file
 from pamgen.rig.physics import RigPhysics
-from pamgen.scenario import Scenario
+from pamgen.scenario import MAX_RETARGET, Scenario
 from pamgen.sim_result import COLUMNS, SimResult
 
 #: the loop's record: the consistent loop's columns, then the plant's own
@@ -36,7 +36,12 @@ class _LoopConfig(ctypes.Structure):
     _fields_ = [
         (n, ctypes.c_double)
         for n in ("sample_period_s", "z0_m", "z1_m", "t_move_s", "v_max", "a_max", "j_max")
-    ] + [("control_on", ctypes.c_int)]
+    ] + [
+        ("control_on", ctypes.c_int),
+        ("n_retarget", ctypes.c_int),
+        ("retarget_t_s", ctypes.c_double * MAX_RETARGET),
+        ("retarget_z_m", ctypes.c_double * MAX_RETARGET),
+    ]
 
 
 def rig_vector(sc: Scenario, scale: dict[str, float] | None = None) -> RigVector:
@@ -104,7 +109,7 @@ class LoopRunner:
     ctrl_params, gains : numpy.ndarray
         The controller's flat parameter and gain vectors.
     move : dict
-        The scenario's ``[move]``.
+        The scenario's ``[move]`` (re-targets included).
     sample_period_s : float
         Control period, s.
     n_steps : int
@@ -175,6 +180,9 @@ class LoopRunner:
             mv["a_max_m_per_s2"],
             mv["j_max_m_per_s3"],
             int(control_on),
+            len(mv.get("retarget", ())),
+            (ctypes.c_double * MAX_RETARGET)(*[t for t, _ in mv.get("retarget", ())]),
+            (ctypes.c_double * MAX_RETARGET)(*[z for _, z in mv.get("retarget", ())]),
         )
         x = RigPhysics(rig).rest_state(mv["z0_m"]) if x0 is None else np.asarray(x0, float)
         if x.shape != (N_STATES,):

@@ -265,26 +265,40 @@ def _run_dask(
     return rows
 
 
+def reference_samples(sc: Scenario, t: np.ndarray) -> np.ndarray:
+    """The reference (z, zdot, zddot, zdddot) the loop feeds the controller at times ``t``.
+
+    The scenario's move, re-planned from the reference's state at every re-target, as in
+    ``rig_loop.c`` and :func:`pamgen.simulate.run_python`.
+    """
+    from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
+
+    mv = sc.move
+    lim = KinematicLimits(mv["v_max_m_per_s"], mv["a_max_m_per_s2"], mv["j_max_m_per_s3"])
+    plan, t_plan = plan_move(mv["z0_m"], mv["z1_m"], lim), mv["t_start_s"]
+    ref = eval_plan(plan, t - t_plan)
+    for t_rt, z_rt in mv.get("retarget", ()):
+        k = int(np.searchsorted(t, t_rt - 1e-9))
+        if k >= t.size:
+            break
+        now = ref[k]
+        plan, t_plan = replan_move(now[0], now[1], now[2], z_rt, lim), t[k]
+        ref[k:] = eval_plan(plan, t[k:] - t_plan)
+    return ref
+
+
 def make_context(sc: Scenario, spread: Spread, bounds: dict[str, float]) -> _Context:
     """Prepare the loop, the plant file and the envelope plan of a scenario."""
-    from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
-
     runner = LoopRunner.for_scenario(sc)
-    mv = sc.move
     t = np.arange(sc.n_steps) * runner.sample_period_s
-    plan = plan_move(
-        mv["z0_m"],
-        mv["z1_m"],
-        KinematicLimits(mv["v_max_m_per_s"], mv["a_max_m_per_s2"], mv["j_max_m_per_s3"]),
-    )
-    t_env = t[::ENVELOPE_STRIDE]
+    ref = reference_samples(sc, t)
     return _Context(
         runner,
         read_rig_file(sc.params_path),
         dict(sc.truth),
         merged_effects(sc, spread),
-        t_env,
-        eval_plan(plan, t_env - mv["t_start_s"]),
+        t[::ENVELOPE_STRIDE],
+        ref[::ENVELOPE_STRIDE],
         sc.truth_params().controller.pressure_max_Pa,
         sc.duration_s,
         dict(bounds),

@@ -64,7 +64,12 @@ def plant_scenario_text(
         f"runs = {_toml_value(list(sc.runs))}",
         "",
         "[move]",
-        *(f"{k} = {_toml_value(float(v))}" for k, v in sc.move.items()),
+        *(
+            f"{k} = {_toml_value([[float(a), float(b)] for a, b in v])}"
+            if k == "retarget"
+            else f"{k} = {_toml_value(float(v))}"
+            for k, v in sc.move.items()
+        ),
         "",
         "[truth]",
         'model = "independent"',

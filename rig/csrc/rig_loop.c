@@ -12,11 +12,16 @@
 #include "pam_rig.h"
 #include "pam_traj.h"
 
+#define RL_MAX_RETARGET 8 /* codegen/scenario.py MAX_RETARGET */
+
 /** Scenario settings of the loop (SI). */
 typedef struct {
     double sample_period_s;
     double z0_m, z1_m, t_move_s, v_max, a_max, j_max;
     int control_on; /* 0: outer loop off, pressure held at the static compensation */
+    int n_retarget; /* at retarget_t_s[i] re-plan from the reference's state to retarget_z_m[i] */
+    double retarget_t_s[RL_MAX_RETARGET];
+    double retarget_z_m[RL_MAX_RETARGET];
 } pam_rig_loop_config_t;
 
 /** Columns of one record row: those of pamgen.simulate.COLUMNS, then the rig's own. */
@@ -53,7 +58,8 @@ int pam_rig_loop_run(const pam_params_t *ctrl, const pam_gains_t *gains,
     pam_state_t st;
     pam_gains_t g = *gains;
     const double Ts = cfg->sample_period_s;
-    int k, i, delay;
+    int k, i, delay, next_rt = 0;
+    double t_plan = cfg->t_move_s; /* start time of the current plan */
 
     pam_rig_prepare(truth, &rig);
     pam_rig_integ_init(0.25 * Ts, &integ);
@@ -82,7 +88,15 @@ int pam_rig_loop_run(const pam_params_t *ctrl, const pam_gains_t *gains,
         pam_rig_measure(&rig, x, noise_Pa[k], &zm, &pmeas);
         y.z_m = (pam_real)zm;
         y.p_Pa = (pam_real)pmeas;
-        pam_traj_eval(plan, (pam_real)(t - cfg->t_move_s), &r);
+        if (next_rt < cfg->n_retarget && next_rt < RL_MAX_RETARGET &&
+            t >= cfg->retarget_t_s[next_rt] - 1e-9) {
+            pam_traj_eval(plan, (pam_real)(t - t_plan), &r);
+            pam_traj_replan(&r, (pam_real)cfg->retarget_z_m[next_rt], (pam_real)cfg->v_max,
+                            (pam_real)cfg->a_max, (pam_real)cfg->j_max, plan);
+            t_plan = t;
+            ++next_rt;
+        }
+        pam_traj_eval(plan, (pam_real)(t - t_plan), &r);
         row[RL_ZMEAS] = zm;
         row[RL_PMEAS] = pmeas;
         if (!cfg->control_on) {
