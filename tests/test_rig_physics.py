@@ -341,5 +341,7 @@ def test_the_plant_does_not_import_the_controllers_model():
         "pamgen.model.parameters",
         "pamgen.model.signals",
     }
-    extra = {m for m in loaded - allowed if not m.startswith("pamgen.model.param_rules")}
+    # pamgen.cbuild (the compiler helper) brings the planner along: not the plant's physics
+    planner = ("pamgen.model.param_rules", "pamgen.model.traj")
+    extra = {m for m in loaded - allowed if not m.startswith(planner)}
     assert not extra, extra  # e.g. muscle, valve_flow, friction, plant, gains
