@@ -187,7 +187,7 @@ def plot_worst(run: RobustnessRun, out: Path) -> list[Path]:
             f"{r['dynamic_error_m'] * 1e3:.3g} mm, static {r['static_error_m'] * 1e6:.3g} um"
             f"{'' if r['feasible'] else ', outside the envelope'}"
         )
-        plot_tracking(res, p, title, ctx.rig_file["gas"]["ambient_pressure_Pa"], dpi=DPI)
+        plot_tracking(res, p, title, ctx.rig_file["gas"]["ambient_pressure_Pa"])
         paths.append(p)
     return paths
 

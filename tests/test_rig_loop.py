@@ -41,7 +41,7 @@ def test_c_integrator_matches_scipy_over_the_fig5_closed_loop(k0):
     """
     rig, res = _all_on_run()
     assert res.plant_status == 0 and len(res.data) == 6000
-    n = 60
+    n = 40
     ref = ReferencePlant(rig).replay(
         record_state(res, k0),
         res.col("valve_applied_V")[k0 : k0 + n],

@@ -44,8 +44,14 @@ def result(tmp_path_factory):
     return out, run, write_outputs(run, out)
 
 
-def test_summary_and_csv(result):
-    out, run, summary = result
+def test_small_run(result):
+    """One run (the fixture costs seconds; under xdist each test would repeat it)."""
+    _summary_and_csv(*result)
+    _envelope_verdict_from_the_hold_pressure(*result)
+    _failing_plant_replays_exactly(*result)
+
+
+def _summary_and_csv(out, run, summary):
     s = json.loads((out / "summary.json").read_text())
     assert s["n"] == N and s["feasible"] + s["infeasible"] == N
     for key in ("dynamic_m", "whole_run_m", "static_m"):
@@ -67,10 +73,9 @@ def test_summary_and_csv(result):
     np.testing.assert_allclose(got, f, rtol=1e-8)
 
 
-def test_envelope_verdict_from_the_hold_pressure(result):
+def _envelope_verdict_from_the_hold_pressure(out, run, summary):
     """Independent evidence: a plant whose hold at 300 mm needs more than pressure_max is
     outside the envelope (the check also covers the move, so the converse need not hold)."""
-    _, run, _ = result
     ctx = run.context
     from pamgen.rig.params import build_rig
 
@@ -87,8 +92,7 @@ def test_envelope_verdict_from_the_hold_pressure(result):
             assert not r["feasible"]
 
 
-def test_failing_plant_replays_exactly(result):
-    out, run, summary = result
+def _failing_plant_replays_exactly(out, run, summary):
     files = sorted((out / "failing").glob("*.toml"))
     assert len(files) == summary["failing_files"] == N - sum(r["passed"] for r in run.rows)
     assert files, "the tight static bound should fail some plant"
