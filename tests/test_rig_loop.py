@@ -135,3 +135,13 @@ def test_docs_list_every_effect_with_its_default():
     from pamgen.rig.effects import effects_markdown
 
     assert effects_markdown() in (ROOT / "docs" / "simulation.md").read_text()
+
+
+def test_rig_loop_follows_retargets_like_the_consistent_loop():
+    sc = load_scenario("fig5_retarget")
+    assert sc.move["retarget"]
+    cons = run_c(sc)
+    ind = LoopRunner.for_scenario(sc).run(rig_vector(sc), pressure_noise(sc.n_steps, 0.0, 1))
+    for col in ("z_ref_m", "zdot_ref_m_per_s", "zddot_ref_m_per_s2"):
+        np.testing.assert_array_equal(ind.col(col), cons.col(col))
+    assert abs(ind.col("z_m")[-1] - sc.move["retarget"][-1][1]) < 20e-6
