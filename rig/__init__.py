@@ -2,5 +2,33 @@
 
 It shares no code with the controller's model (:mod:`pamgen.model`): the physics are written
 again from the paper and the literature, with structural effects the controller does not know
-(``docs/simulation.md``).
+(``docs/simulation.md``).  Entry points (imported on first use):
+
+* :func:`run_closed_loop` (:mod:`pamgen.rig.loop`): a scenario with the generated C controller
+  against the independent plant;
+* :func:`run_robustness` (:mod:`pamgen.rig.robustness`): ``pamgen robustness``;
+* :class:`RigPhysics` (:mod:`pamgen.rig.physics`), :class:`ReferencePlant`
+  (:mod:`pamgen.rig.reference`), :class:`CPlant` (:mod:`pamgen.rig.cplant`).
 """
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import Any
+
+_EXPORTS = {
+    "run_closed_loop": "pamgen.rig.loop",
+    "LoopRunner": "pamgen.rig.loop",
+    "rig_vector": "pamgen.rig.loop",
+    "run_robustness": "pamgen.rig.robustness",
+    "RigPhysics": "pamgen.rig.physics",
+    "ReferencePlant": "pamgen.rig.reference",
+    "CPlant": "pamgen.rig.cplant",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'pamgen.rig' has no attribute {name!r}")
