@@ -123,6 +123,7 @@ class GeneratedController:
         from pamgen.model.gains import gain_size  # CasADi, SymPy: only for SIL bindings
 
         self.n_prm = len(runtime_fields())
+
         self.n_gains = gain_size()
         ptr = ctypes.c_void_p
         self._fn("gains_compute", None, [ptr, ptr])

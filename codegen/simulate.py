@@ -15,35 +15,21 @@ import hashlib
 import os
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from pamgen.cbuild import compile_c
 from pamgen.cmd_generate import generate, source_digest
-from pamgen.model import signals as sg
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.truth_setup import equilibrium_state, pressure_noise
 from pamgen.resources import cache_dir
 from pamgen.scenario import MAX_RETARGET, Scenario
+from pamgen.sim_result import COLUMNS, SimResult
 
 SIM_SOURCE = Path(__file__).resolve().parent / "csim" / "sim_loop.c"
-COLUMNS = (
-    "t_s",
-    "z_m",
-    "zdot_m_per_s",
-    "p_Pa",
-    "u_spool_V",
-    "z_meas_m",
-    "p_meas_Pa",
-    "z_ref_m",
-    "zdot_ref_m_per_s",
-    "zddot_ref_m_per_s2",
-    "zdddot_ref_m_per_s3",
-    "valve_V",
-    "status",
-) + tuple(d.name for d in sg.DIAG)
+__all__ = ["COLUMNS", "SimResult", "run_c", "run_python"]
 
 
 class _Config(ctypes.Structure):
@@ -77,30 +63,6 @@ class _Config(ctypes.Structure):
     ]
 
 
-@dataclass(frozen=True)
-class SimResult:
-    """Recorded signals of one closed-loop run (one row per control sample).
-
-    Attributes
-    ----------
-    data : numpy.ndarray
-        (n_steps, len(COLUMNS)).
-    wall_time_s : float
-        Wall time of the simulation loop alone, s.
-    integrator : dict
-        Counters of the truth integration (``steps``, ``rejected``, ``rhs`` evaluations; the
-        C loop with the adaptive integrator only, else empty).
-    """
-
-    data: np.ndarray
-    wall_time_s: float
-    integrator: dict[str, float] = field(default_factory=dict)
-
-    def col(self, name: str) -> np.ndarray:
-        """One signal by its :data:`COLUMNS` name."""
-        return self.data[:, COLUMNS.index(name)]
-
-
 def _generated_dir(params: RigParams, scenario: Scenario) -> Path:
     """Generated sources for the controller parameters, cached per parameters and generator."""
     from pamgen.toml_out import dump_params
@@ -131,6 +93,14 @@ def _library(gen: Path) -> ctypes.CDLL:
     dll.pam_sim_run.restype = ctypes.c_int
     dll.pam_sim_ncol.restype = ctypes.c_int
     return dll
+
+
+def _require_consistent(sc: Scenario) -> None:
+    if sc.truth["model"] != "consistent":
+        raise ValueError(
+            f"scenario {sc.name} has truth.model = {sc.truth['model']!r}: run it with "
+            "pamgen.sim_runs.ScenarioRunner or pamgen.rig.run_closed_loop"
+        )
 
 
 def _initial_state(sc: Scenario) -> np.ndarray:
@@ -185,6 +155,7 @@ def sim_inputs(
     SimInputs
         The arguments of ``pam_sim_run``.
     """
+    _require_consistent(sc)
     ctrl, truth = sc.controller_params(), sc.truth_params()
     gen = _generated_dir(ctrl, sc) if generated_dir is None else Path(generated_dir)
     mv, tr = sc.move, sc.truth
@@ -265,7 +236,7 @@ def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = No
     if faults < 0:
         raise RuntimeError(f"{sc.name}: the truth integration failed (step size collapsed)")
     counts = {"steps": cfg.n_steps, "rejected": cfg.n_rejected, "rhs": cfg.n_rhs}
-    return SimResult(rec, wall, counts if sc.truth["integrator"] == "dp54" else {})
+    return SimResult(rec, wall, integrator=counts if sc.truth["integrator"] == "dp54" else {})
 
 
 def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
@@ -288,6 +259,7 @@ def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
     from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
     from pamgen.model.truth_plant import TruthConfig, TruthPlant
 
+    _require_consistent(sc)
     ctrl, truth = sc.controller_params(), sc.truth_params()
     rc = ReferenceController(ctrl)
     if not control_on:
