@@ -8,6 +8,7 @@ atomically: on any error (an invalid parameter file included) nothing in it chan
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import json
 import os
@@ -106,6 +107,7 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+@functools.lru_cache(maxsize=4)
 def source_digest(folder: str) -> str:
     """SHA-256 over the generation sources of one package folder (sorted names and contents).
 
@@ -118,6 +120,8 @@ def source_digest(folder: str) -> str:
     ----------
     folder : str
         ``model`` or ``codegen``.
+
+    Computed once per process (the installed sources do not change while it runs).
 
     Returns
     -------

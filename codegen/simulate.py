@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pamgen.cbuild import compile_c
+from pamgen.cbuild import compile_shared_cached
 from pamgen.cmd_generate import generate, source_digest
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.truth_setup import equilibrium_state, pressure_noise
@@ -87,7 +87,8 @@ def _library(gen: Path) -> ctypes.CDLL:
     lib = cache_dir("sim") / f"libsim-{h.hexdigest()[:16]}.so"
     if not lib.exists():
         tmp = lib.with_name(f".{lib.name}.{os.getpid()}")
-        compile_c([SIM_SOURCE, *sorted(gen.glob("*.c"))], tmp, "double", include=[gen])
+        srcs = [SIM_SOURCE, *sorted(gen.glob("*.c"))]
+        compile_shared_cached(srcs, tmp, "double", [gen], cache_dir("obj"))
         os.replace(tmp, lib)  # concurrent runs never load a half-written library
     dll = ctypes.CDLL(str(lib))
     dll.pam_sim_run.restype = ctypes.c_int
