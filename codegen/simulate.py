@@ -89,8 +89,19 @@ class SimResult:
         return self.data[:, COLUMNS.index(name)]
 
 
-def _generated_dir(params: RigParams, scenario: Scenario) -> Path:
-    """Generated sources for the controller parameters, cached per parameters and generator."""
+def generated_dir_for(params: RigParams) -> Path:
+    """Generated sources for a controller parameter set, cached per parameters and generator.
+
+    Parameters
+    ----------
+    params : RigParams
+        Controller parameters.
+
+    Returns
+    -------
+    Path
+        Directory written by ``pamgen generate`` (in :func:`pamgen.resources.cache_dir`).
+    """
     from pamgen.toml_out import dump_params
 
     text = dump_params(params)
@@ -149,7 +160,7 @@ def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = No
         Recorded signals and the loop's wall time.
     """
     ctrl, truth = sc.controller_params(), sc.truth_params()
-    gen = _generated_dir(ctrl, sc) if generated_dir is None else Path(generated_dir)
+    gen = generated_dir_for(ctrl) if generated_dir is None else Path(generated_dir)
     dll = _library(gen)
     if dll.pam_sim_ncol() != len(COLUMNS):
         raise RuntimeError("sim_loop.c and codegen.simulate disagree on the columns")

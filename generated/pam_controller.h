@@ -13,7 +13,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 5
+#define PAM_N_STATE 8
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -23,19 +23,25 @@ extern "C" {
 #define PAM_STATUS_VALVE_SATURATED 1u /**< the valve command is at a voltage limit */
 #define PAM_STATUS_PRESSURE_LIMITED 2u /**< the desired pressure was clipped to [pressure_min, pressure_max] */
 #define PAM_STATUS_FAULT_MEAS_NONFINITE 4u /**< a measurement is NaN or infinite */
-#define PAM_STATUS_FAULT_MEAS_RANGE 8u /**< a measurement is outside its valid range */
-#define PAM_STATUS_FAULT_REF 16u /**< the reference is non-finite or outside the operating range */
-#define PAM_STATUS_FAULT_STATE 32u /**< the controller state is non-finite: call pam_ctrl_init again */
+#define PAM_STATUS_FAULT_MEAS_RANGE 8u /**< the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
+#define PAM_STATUS_FAULT_REF 16u /**< the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
+#define PAM_STATUS_STATE_RESET 32u /**< the state was non-finite or not initialised and was re-initialised */
+#define PAM_STATUS_Z_IMPLAUSIBLE 64u /**< the position sample broke the physics bound: its prediction was used */
+#define PAM_STATUS_P_IMPLAUSIBLE 128u /**< the pressure sample broke the physics bound: its prediction was used */
+#define PAM_STATUS_RANGE_RETURN 256u /**< the position is outside [z_min, z_max]: a bounded flow returns it into the range */
 /** Any of these bits: the safe voltage was commanded and the state was held. */
-#define PAM_STATUS_FAULT_MASK 60u
+#define PAM_STATUS_FAULT_MASK 28u
 
 /** Controller state, owned by the caller, carried from sample to sample. */
 typedef struct {
     pam_real rho_dis_N; /**< observer state rho_1 (eq. 31); F_dis_hat = rho_1 + H2 zdot_hat [N] */
     pam_real rho_force_N; /**< observer state rho_2 (eq. 31); F_m_hat = rho_2 + H4 zdot_hat [N] */
-    pam_real err_m; /**< estimated tracking error e = z - z_d [m] */
-    pam_real err_rate_m_per_s; /**< estimated tracking-error rate [m/s] */
-    pam_real err_accel_m_per_s2; /**< estimated tracking-error acceleration [m/s^2] */
+    pam_real z_hat_m; /**< estimated position [m] */
+    pam_real zdot_hat_m_per_s; /**< estimated velocity [m/s] */
+    pam_real zddot_hat_m_per_s2; /**< estimated acceleration [m/s^2] */
+    pam_real p_pred_Pa; /**< predicted pressure of the next sample, absolute [Pa] */
+    pam_real z_age; /**< samples since the last plausible position (-1: not initialised, re-initialise) [1] */
+    pam_real p_age; /**< samples since the last plausible pressure [1] */
 
 } pam_state_t;
 
@@ -62,7 +68,7 @@ typedef struct {
     pam_real force_des_N; /**< desired muscle force F_d = F_md + F_com [N] */
     pam_real pressure_des_Pa; /**< desired pressure p_d after limiting, absolute [Pa] */
     pam_real pressure_rate_cmd_Pa_per_s; /**< pressure-rate command nu (eq. 19) [Pa/s] */
-    pam_real mass_flow_des_kg_per_s; /**< desired mass flow (eq. 20) [kg/s] */
+    pam_real mass_flow_des_kg_per_s; /**< desired mass flow (eq. 20, or the range return) [kg/s] */
     pam_real force_est_N; /**< estimated muscle force F_m_hat (reduced, eq. 32) [N] */
     pam_real dist_est_N; /**< estimated disturbance force F_dis_hat (eq. 32) [N] */
     pam_real vel_est_m_per_s; /**< estimated velocity zdot_hat [m/s] */
@@ -81,8 +87,8 @@ void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains, pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_output_t *out);
 
 /* The symbolic kernels the step is made of, exported for verification (SIL tests). */
-void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains, const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_real coords[4], pam_state_t *state_next, pam_output_t *out, pam_real *status);
-void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in, pam_real *valve_V, pam_real *status_out);
+void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains, const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_real coords[4], pam_state_t *state_next, pam_output_t *out, pam_real *status, pam_real *fault);
+void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in, pam_real fault_in, pam_real *valve_V, pam_real *status_out);
 /** Bilinear interpolation of pam_valve_table_V at coords = [row, row fraction, column, column fraction]. */
 pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS]);
 

@@ -14,7 +14,7 @@ extern "C" {
 #endif
 
 /** Number of real scalars in pam_gains_t. */
-#define PAM_N_GAINS 20
+#define PAM_N_GAINS 24
 
 /** Gains of the cascaded controller (derived analytically, model/outer_loop.py). */
 typedef struct {
@@ -24,6 +24,7 @@ typedef struct {
     pam_real obs_phi[4]; /**< discrete observer transition exp(F Ts) [1 (row-major)] */
     pam_real obs_gamma[4]; /**< discrete observer input matrix, columns [u (N), zdot (m/s)] [1, N s/m (row-major)] */
     pam_real vel_gain[3]; /**< velocity estimator correction gain L [1, 1/s, 1/s^2] */
+    pam_real plaus[4]; /**< plausibility bounds [accel_m_per_s2, velocity_m_per_s, jerk_m_per_s3, mass_flow_kg_per_s] (model.envelope) [m/s^2, m/s, m/s^3, kg/s] */
 } pam_gains_t;
 
 /** Gains of pam_default_params, computed at generation time. */

@@ -28,6 +28,8 @@ const pam_params_t pam_default_params = {
     PAM_R(0.3), /* valve_deadzone_halfwidth_V [V] */
     PAM_R(0.01), /* valve_blend_width_V [V] */
     PAM_R(0.12), /* valve_safe_voltage_V [V] */
+    PAM_R(1e-06), /* sensors_encoder_resolution_m [m] */
+    PAM_R(200.0), /* sensors_pressure_noise_Pa [Pa] */
     PAM_R(0.001), /* controller_sample_period_s [s] */
     PAM_R(150.0), /* controller_force_loop_gain_per_s [1/s] */
     {(-PAM_R(20.0)), (-PAM_R(25.0)), (-PAM_R(30.0))}, /* controller_tracking_poles_per_s [1/s] */
@@ -39,6 +41,7 @@ const pam_params_t pam_default_params = {
     PAM_R(101325.0), /* controller_pressure_min_Pa [Pa] */
     PAM_R(751325.0), /* controller_pressure_max_Pa [Pa] */
     PAM_R(1000000.0), /* controller_pressure_valid_max_Pa [Pa] */
+    PAM_R(0.02), /* controller_range_return_speed_m_per_s [m/s] */
 };
 
 const pam_real pam_valve_table_V[PAM_VALVE_TABLE_ROWS][PAM_VALVE_TABLE_COLS] = {

@@ -14,7 +14,7 @@ extern "C" {
 #endif
 
 /** Number of real scalars in pam_params_t. */
-#define PAM_N_PARAMS 43
+#define PAM_N_PARAMS 46
 /** Rows (pressure) and columns (flow) of the inverse valve table. */
 #define PAM_VALVE_TABLE_ROWS 17
 #define PAM_VALVE_TABLE_COLS 33
@@ -44,6 +44,8 @@ typedef struct {
     pam_real valve_deadzone_halfwidth_V; /**< half-width of the dead zone [V] */
     pam_real valve_blend_width_V; /**< straight-line widening of the dead zone in the inverse [V] */
     pam_real valve_safe_voltage_V; /**< voltage commanded on a fault [V] */
+    pam_real sensors_encoder_resolution_m; /**< position encoder count [m] */
+    pam_real sensors_pressure_noise_Pa; /**< standard deviation of the pressure reading's noise [Pa] */
     pam_real controller_sample_period_s; /**< sample period Ts [s] */
     pam_real controller_force_loop_gain_per_s; /**< force-loop gain Kp (eq. 19) [1/s] */
     pam_real controller_tracking_poles_per_s[3]; /**< poles P0..P2 of the tracking loop [1/s] */
@@ -55,6 +57,7 @@ typedef struct {
     pam_real controller_pressure_min_Pa; /**< lowest desired pressure, absolute [Pa] */
     pam_real controller_pressure_max_Pa; /**< highest desired pressure, absolute [Pa] */
     pam_real controller_pressure_valid_max_Pa; /**< pressure reading above this is a fault, absolute [Pa] */
+    pam_real controller_range_return_speed_m_per_s; /**< speed of the return into the operating range after leaving it (0: hold) [m/s] */
 } pam_params_t;
 
 /** The parameter file this code was generated from. */

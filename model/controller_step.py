@@ -2,16 +2,22 @@
 
 One sample is ``ctrl_update`` -> table lookup -> ``ctrl_output``:
 
-* ``ctrl_update(prm, gains, state, meas, ref)``: input checks, velocity estimate, observer
-  output (eq. 32), state feedback + feed-forward (eq. 26, 34), weight/friction compensation,
-  inverse force (eq. 21) with pressure limits, pressure-rate law (eq. 19), inverse flow (eq. 20),
-  observer update (eq. 31, discretised), and the coordinates of the inverse valve table.
+* ``ctrl_update(prm, gains, state, meas, ref)``: re-initialisation of a lost state, input and
+  plausibility checks, position/velocity estimate, disturbance observer output (eq. 32, with
+  the muscle force measured), state feedback + feed-forward (eq. 26, 34), weight/friction
+  compensation, inverse force (eq. 21) with pressure limits, pressure-rate law (eq. 19), inverse
+  flow (eq. 20) or the bounded return into the operating range, observer update (eq. 31,
+  discretised), pressure prediction, and the coordinates of the inverse valve table;
 * the bilinear lookup of the inverse valve table (data, not an expression: done by the caller);
 * ``ctrl_output(prm, u_table, status)``: voltage limits, fault override, final status.
 
-The same kernels are evaluated by the Python reference (:mod:`pamgen.model.reference`) and printed
-to C
-(:mod:`codegen`).  Generation-time data (the table grid) is baked in as constants.
+Anti-windup (docs/derivations.md, "Anti-windup"): the observer is driven by the force command
+the actuator can deliver, back-calculated through the inner loop from the flow the valve can
+pass at the measured pressure and from the pressure limits; without saturation it is the
+command itself, so the linear design of eq. (22)-(33) is unchanged.
+
+The same kernels are evaluated by the Python reference (:mod:`pamgen.model.reference`) and
+printed to C (:mod:`pamgen`).  Generation-time data (the table grid) is baked in as constants.
 """
 
 from __future__ import annotations
@@ -22,11 +28,13 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model import signals as sg
+from pamgen.model.envelope import pressure_rate_bound, recovery_speed
 from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
 from pamgen.model.gains import gain_size, gains_function, split_gains
-from pamgen.model.muscle import piston_area
+from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.symbols import build_view, casadi_param_vector
+from pamgen.model.valve_flow import valve_mass_flow
 from pamgen.model.valve_inverse import ValveTable, build_valve_table, flow_coordinate
 
 #: |x| above this counts as non-finite (well inside float range, far beyond any physical value)
@@ -35,6 +43,17 @@ FINITE_LIMIT = 1.0e30
 SATURATION_TOL_V = 1.0e-6
 #: table coordinate outputs of ctrl_update
 COORDS = ("p_row", "p_frac", "s_col", "s_frac")
+#: a position sample may miss its prediction by this many encoder counts beyond the physics
+ENCODER_COUNTS_MARGIN = 2.0
+#: a pressure sample may miss its prediction by this many noise standard deviations beyond it
+PRESSURE_SIGMA_MARGIN = 6.0
+#: the age counters saturate here (samples): the bounds are wide open long before
+AGE_MAX = 1.0e6
+#: ``z_age`` of a state that holds no measurement yet (ctrl_init without finite sensors)
+UNINITIALISED = -1.0
+
+
+_IDX = {s.name: i for i, s in enumerate(sg.STATE)}
 
 
 @dataclass(frozen=True)
@@ -61,6 +80,13 @@ def _finite(x: Any) -> Any:
     return ca.fabs(x) <= FINITE_LIMIT
 
 
+def _all(flags: list[Any]) -> Any:
+    out = flags[0]
+    for f in flags[1:]:
+        out = ca.logic_and(out, f)
+    return out
+
+
 def _compensation_force(prm: Any, zdot_d: Any) -> Any:
     """F_com = m g + f_c tanh(zdot_d / eps_c): weight and Coulomb friction of the reference."""
     ld = prm.load
@@ -69,7 +95,14 @@ def _compensation_force(prm: Any, zdot_d: Any) -> Any:
     )
 
 
-def _table_coords(p: Any, mdot: Any, prm: Any, tab: ValveTable) -> list[Any]:
+def measured_force(p: Any, z: Any, zdot_d: Any, prm: Any) -> Any:
+    """Muscle force beyond the compensation, measured through eq. (12): (p - p0) A(z) - F_com, N."""
+    return (p - prm.gas.ambient_pressure_Pa) * piston_area(z, prm) - _compensation_force(
+        prm, zdot_d
+    )
+
+
+def _table_coords(p: Any, mdot: Any, tab: ValveTable) -> list[Any]:
     rows, cols = tab.shape
     x_p = ca.fmin(ca.fmax((p - tab.p_min_Pa) / tab.p_step_Pa, 0.0), rows - 1.0)
     s = flow_coordinate(mdot, tab.mdot_max_kg_per_s, tab.knee)
@@ -80,104 +113,234 @@ def _table_coords(p: Any, mdot: Any, prm: Any, tab: ValveTable) -> list[Any]:
     return [i_p, x_p - i_p, i_s, x_s - i_s]
 
 
-def _update(prm: Any, gains: Any, st: Any, y: Any, r: Any, tab: ValveTable) -> dict[str, Any]:
+def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str) -> list[Any]:
+    """State that starts the estimators at a measurement (STATE layout).
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view.
+    g : dict
+        Gains split by :func:`pamgen.model.gains.split_gains`.
+    y, r : casadi.SX
+        Measurement ``[z, p]`` and reference (its velocity and acceleration start the
+        estimate; a non-finite reference counts as rest).
+    prior : {"model", "residual"}
+        ``model``: the disturbance estimate starts at 0 and the force estimate at the
+        measured force (the model is trusted: the hand-over of ``ctrl_init``, where the load
+        may be off its equilibrium); ``residual``: the force estimate starts at the force the
+        reference motion needs and the disturbance at its difference to the measured force
+        (bumpless re-initialisation inside a running loop, whose load was in closed loop until
+        the state was lost: the first command keeps the pressure it measures).
+
+    Returns
+    -------
+    list of casadi.SX
+        The state; with a non-finite measurement the neutral state marked not initialised
+        (``z_age = -1``), which the first finite sample re-initialises.
+    """
+    z, p = y[0], y[1]
+    ref_ok = _all([_finite(r[i]) for i in range(len(sg.REF))])
+    v0 = ca.if_else(ref_ok, r[1], 0.0)
+    a0 = ca.if_else(ref_ok, r[2], 0.0)
+    H2, H4 = g["H"]
+    f_meas = measured_force(p, z, v0, prm)
+    if prior == "model":
+        f_dis, f_m = 0.0, f_meas
+    elif prior == "residual":
+        ld = prm.load
+        f_m = ld.mass_kg * a0 + ld.viscous_friction_Ns_per_m * v0
+        f_dis = f_m - f_meas
+    else:
+        raise ValueError(f"prior must be 'model' or 'residual', got {prior!r}")
+    state = [f_dis - H2 * v0, f_m - H4 * v0, z, v0, a0, p, 0.0, 0.0]
+    ok = _all([_finite(z), _finite(p), *[_finite(x) for x in state]])
+    neutral = [0.0] * len(state)
+    neutral[_IDX["z_age"]] = UNINITIALISED
+    return [ca.if_else(ok, x, n) for x, n in zip(state, neutral, strict=True)]
+
+
+def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -> dict[str, Any]:
     """Symbolic body of ctrl_update; returns named outputs."""
     g = split_gains(gains)
-    c = prm.controller
+    c, gas, sen = prm.controller, prm.gas, prm.sensors
+    T = c.sample_period_s
+    a_pl, v_pl, j_pl, mdot_pl = g["plaus"]
     z, p = y[0], y[1]
     zd, zd1, zd2, zd3 = r[0], r[1], r[2], r[3]
-    # --- input checks (comparisons with NaN are false, so NaN fails every range test)
-    nonfinite = ca.logic_not(_finite(z) * _finite(p))
-    out_of_range = ca.logic_not(
-        (z >= c.z_min_m) * (z <= c.z_max_m) * (p > 0) * (p <= c.pressure_valid_max_Pa)
+
+    # --- a lost state (non-finite, or never initialised) is re-initialised from this sample
+    state_ok = _all([_finite(st_in[i]) for i in range(len(sg.STATE))])
+    reset = ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0)
+    fresh = initial_state(prm, g, y, r, "residual")
+    st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(len(sg.STATE))]
+    rho0, rho1, zh, zh1, zh2, p_pred, z_age, p_age = st
+
+    # --- input checks (comparisons with NaN are false, so NaN fails every test)
+    meas_finite = ca.logic_and(_finite(z), _finite(p))
+    ref_ok = _all(
+        [
+            zd >= c.z_min_m,
+            zd <= c.z_max_m,
+            ca.fabs(zd1) <= v_pl,
+            ca.fabs(zd2) <= a_pl,
+            ca.fabs(zd3) <= j_pl,
+        ]
     )
-    ref_ok = (zd >= c.z_min_m) * (zd <= c.z_max_m) * _finite(zd1) * _finite(zd2) * _finite(zd3)
-    state_ok = _finite(st[0])
-    for i in range(1, len(sg.STATE)):
-        state_ok = state_ok * _finite(st[i])
-    fault = ca.logic_or(
-        ca.logic_or(ca.logic_or(nonfinite, out_of_range), ca.logic_not(ref_ok)),
-        ca.logic_not(state_ok),
-    )
-    # --- velocity estimate: current-form observer of the tracking error (model.velocity_estimator)
-    T = c.sample_period_s
-    xb0 = st[2] + T * st[3] + 0.5 * T * T * st[4]
-    xb1 = st[3] + T * st[4]
-    xb2 = st[4]
-    innov = (z - zd) - xb0
+
+    # --- position estimate: prediction with the reference jerk as input (model z''' = zd''')
+    jerk = ca.if_else(ref_ok, zd3, 0.0)
+    zb0 = zh + T * zh1 + (T * T / 2.0) * zh2 + (T * T * T / 6.0) * jerk
+    zb1 = zh1 + T * zh2 + (T * T / 2.0) * jerk
+    zb2 = zh2 + T * jerk
+    innov = z - zb0
+    # plausibility: nothing accelerates faster than the rig can (model.envelope)
+    span_z = T * (z_age + 1.0)
+    z_bound = a_pl * span_z * span_z + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
+    z_ok = ca.logic_and(meas_finite, ca.fabs(innov) <= z_bound)
     L = g["vel_gain"]
-    xe = [xb0 + L[0] * innov, xb1 + L[1] * innov, xb2 + L[2] * innov]
-    zdot_hat = zd1 + xe[1]
+    gain_on = ca.if_else(z_ok, 1.0, 0.0)
+    zh_n = [zb0 + gain_on * L[0] * innov, zb1 + gain_on * L[1] * innov, zb2 + gain_on * L[2] * innov]
+    z_used = ca.if_else(z_ok, z, zb0)
+    zdot_hat = zh_n[1]
+
+    # plausibility of the pressure: nothing changes it faster than the valve's full flow
+    p_bound = (p_age + 1.0) * T * pressure_rate_bound(
+        z_used, prm, mdot_pl
+    ) + PRESSURE_SIGMA_MARGIN * sen.pressure_noise_Pa
+    p_ok = ca.logic_and(meas_finite, ca.fabs(p - p_pred) <= p_bound)
+    p_used = ca.if_else(p_ok, p, p_pred)
+
+    # --- operating range of the values used
+    z_in = ca.logic_and(z_used >= c.z_min_m, z_used <= c.z_max_m)
+    p_valid = ca.logic_and(p_used > 0.0, p_used <= c.pressure_valid_max_Pa)
+    returning = c.range_return_speed_m_per_s > 0.0
+    nonfinite = ca.logic_not(meas_finite)
+    range_fault = ca.logic_and(
+        meas_finite,
+        ca.logic_or(ca.logic_not(p_valid), ca.logic_and(ca.logic_not(z_in), ca.logic_not(returning))),
+    )
+    ref_fault = ca.logic_not(ref_ok)
+    fault = ca.logic_or(ca.logic_or(nonfinite, range_fault), ref_fault)
+    range_return = _all([ca.logic_not(fault), ca.logic_not(z_in)])
+
     # --- disturbance observer output, eq. (32)
     H2, H4 = g["H"]
-    F_dis = st[0] + H2 * zdot_hat
-    F_m = st[1] + H4 * zdot_hat
-    # --- state feedback and feed-forward, eq. (26)-(27), (34); disturbance compensation
+    F_dis = rho0 + H2 * zdot_hat
+    F_m = rho1 + H4 * zdot_hat
+    # --- state feedback and feed-forward, eq. (26)-(27), (34); disturbance compensation.
+    # Large errors: the position feedback saturates at e_lim, so the loop closes the error at
+    # the recovery speed v_r = K2 e_lim / K3 (model.envelope.recovery_speed), which the
+    # valve can stop; below e_lim the law is the linear one
     K, V = g["K"], g["V"]
+    rt = gas.R_J_per_kgK * gas.T_K
+    p_valve = ca.fmin(ca.fmax(p_used, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
+    mdot_in = valve_mass_flow(p_valve, prm.valve.voltage_max_V, prm)
+    mdot_out = valve_mass_flow(p_valve, prm.valve.voltage_min_V, prm)
+    # stopping a return from above (e > 0, moving down) raises the force: the inflow limits
+    # it; from below, the outflow
+    e_raw = z_used - zd
+    stop_flow = ca.if_else(e_raw > 0.0, mdot_in, -mdot_out)
+    e_lim = recovery_speed(z_used, prm, stop_flow) * K[2] / K[1]
+    e_sat = ca.fmin(ca.fmax(e_raw, -e_lim), e_lim)
     F_ff = V[0] * zd + V[1] * zd1 + V[2] * zd2 + V[3] * zd3
-    F_md = F_ff - (K[0] * F_m + K[1] * z + K[2] * zdot_hat) - F_dis
+    F_md = (
+        F_ff - K[1] * e_sat - (K[0] * F_m + K[1] * zd + K[2] * zdot_hat) - F_dis
+    )
     F_com = _compensation_force(prm, zd1)
     F_d = F_md + F_com
     # --- inverse force with pressure limits, eq. (21)
-    p_raw = desired_pressure(F_d, z, prm)
+    p_raw = desired_pressure(F_d, z_used, prm)
     p_d = ca.fmin(ca.fmax(p_raw, c.pressure_min_Pa), c.pressure_max_Pa)
     limited = ca.logic_or(p_raw < c.pressure_min_Pa, p_raw > c.pressure_max_Pa)
-    # the observer is driven by the force command that the limited pressure can deliver
-    u_eff = (p_d - prm.gas.ambient_pressure_Pa) * piston_area(z, prm) - F_com
     # --- pressure-rate law and inverse flow, eq. (19)-(20)
-    nu = pressure_rate_command(p, p_d, z, zdot_hat, prm)
-    mdot = inverse_flow(nu, p, z, zdot_hat, prm)
+    nu = pressure_rate_command(p_used, p_d, z_used, zdot_hat, prm)
+    mdot_ctrl = inverse_flow(nu, p_used, z_used, zdot_hat, prm)
+    # --- anti-windup: the force command the actuator can deliver (back-calculation).  The
+    # valve passes at most its full in/outflow at the measured pressure (eq. 6); inverting
+    # eq. (20) and (19) for that flow gives the pressure rate and the desired pressure that
+    # the unsaturated inner loop would have turned into it, and eq. (21) the force command
+    mdot_sat = ca.fmin(ca.fmax(mdot_ctrl, mdot_out), mdot_in)
+    vol, vol_slope = muscle_volume(z_used, prm), muscle_volume_slope(z_used, prm)
+    nu_sat = (mdot_sat - vol_slope * zdot_hat * p_used / rt) * gas.polytropic_exponent * rt / vol
+    p_eff = p_d + (nu_sat - nu) / c.force_loop_gain_per_s
+    u_eff = measured_force(p_eff, z_used, zd1, prm)
+    # --- bounded return into the operating range: the flow that, at constant pressure, moves
+    # the trolley toward the range at the return speed (eq. 3 with p' = 0), never beyond the
+    # pressure limits
+    z_edge = ca.fmin(ca.fmax(z_used, c.z_min_m), c.z_max_m)
+    v_ret = c.range_return_speed_m_per_s * ca.if_else(z_used > c.z_max_m, -1.0, 1.0)
+    mdot_ret = p_used * muscle_volume_slope(z_edge, prm) * v_ret / rt
+    stop = ca.logic_or(
+        ca.logic_and(mdot_ret > 0.0, p_used >= c.pressure_max_Pa),
+        ca.logic_and(mdot_ret < 0.0, p_used <= c.pressure_min_Pa),
+    )
+    mdot_ret = ca.if_else(stop, 0.0, mdot_ret)
+    mdot = ca.if_else(range_return, mdot_ret, mdot_ctrl)
+
     # --- observer update, eq. (31) discretised (model.gains.observer_discretisation)
     ph, gm = g["obs_phi"], g["obs_gamma"]
-    rho0 = ph[0] * st[0] + ph[1] * st[1] + gm[0] * u_eff + gm[1] * zdot_hat
-    rho1 = ph[2] * st[0] + ph[3] * st[1] + gm[2] * u_eff + gm[3] * zdot_hat
-    new_state = [rho0, rho1, *xe]
-    diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]
-    coords = _table_coords(p, mdot, prm, tab)
-
-    def guard(x: Any, fallback: Any = 0.0) -> Any:
-        return ca.if_else(fault, fallback, x)
-
-    status = (
-        2.0 * limited
-        + 4.0 * nonfinite
-        + 8.0 * ca.logic_and(out_of_range, ca.logic_not(nonfinite))
-        + 16.0 * ca.logic_not(ref_ok)
-        + 32.0 * ca.logic_not(state_ok)
+    rho0_n = ph[0] * rho0 + ph[1] * rho1 + gm[0] * u_eff + gm[1] * zdot_hat
+    rho1_n = ph[2] * rho0 + ph[3] * rho1 + gm[2] * u_eff + gm[3] * zdot_hat
+    # --- pressure prediction for the next sample: eq. (3) with the flow the valve can pass
+    # (none on a fault: the safe voltage holds the air)
+    flow = ca.if_else(fault, 0.0, ca.fmin(ca.fmax(mdot, mdot_out), mdot_in))
+    pdot = gas.polytropic_exponent / vol * (rt * flow - p_used * vol_slope * zdot_hat)
+    # the observer models the closed force loop: it holds while that loop is not closed
+    hold_obs = ca.logic_or(fault, range_return)
+    p_next = ca.fmin(
+        ca.fmax(p_used + T * pdot, gas.ambient_pressure_Pa), gas.supply_pressure_Pa
     )
+
+    def age(ok: Any, a: Any) -> Any:
+        return ca.if_else(ok, 0.0, ca.fmin(a + 1.0, AGE_MAX))
+
+    new_state = [
+        ca.if_else(hold_obs, rho0, rho0_n),
+        ca.if_else(hold_obs, rho1, rho1_n),
+        *zh_n,
+        p_next,
+        age(z_ok, z_age),
+        age(p_ok, p_age),
+    ]
+    diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]
+    coords = _table_coords(p_used, mdot, tab)
+
+    def guard(x: Any) -> Any:
+        return ca.if_else(fault, 0.0, x)
+
+    bits = {
+        "PRESSURE_LIMITED": ca.logic_and(limited, ca.logic_not(ca.logic_or(fault, range_return))),
+        "FAULT_MEAS_NONFINITE": nonfinite,
+        "FAULT_MEAS_RANGE": range_fault,
+        "FAULT_REF": ref_fault,
+        "STATE_RESET": reset,
+        "Z_IMPLAUSIBLE": ca.logic_and(meas_finite, ca.logic_not(z_ok)),
+        "P_IMPLAUSIBLE": ca.logic_and(meas_finite, ca.logic_not(p_ok)),
+        "RANGE_RETURN": range_return,
+    }
+    status = sum(float(sg.status_bit(name)) * flag for name, flag in bits.items())
+    # a state that could not be re-initialised (no finite measurement) stays marked as such
+    keep = ca.logic_and(nonfinite, reset)
     return {
         "coords": ca.vertcat(*[guard(x) for x in coords]),
-        "state": ca.vertcat(*[guard(x, st[i]) for i, x in enumerate(new_state)]),
+        "state": ca.vertcat(*[ca.if_else(keep, fresh[i], x) for i, x in enumerate(new_state)]),
         "diag": ca.vertcat(*[guard(x) for x in diag]),
-        "status": ca.if_else(fault, status - 2.0 * limited, status),
+        "status": status,
+        "fault": fault,
     }
 
 
-def _output(prm: Any, u_tab: Any, status: Any) -> tuple[Any, Any]:
+def _output(prm: Any, u_tab: Any, status: Any, fault: Any) -> tuple[Any, Any]:
+    """Voltage limits; on a fault the safe voltage; the saturation bit."""
     v = prm.valve
     u = ca.fmin(ca.fmax(u_tab, v.voltage_min_V), v.voltage_max_V)
     sat = ca.logic_or(
         u >= v.voltage_max_V - SATURATION_TOL_V, u <= v.voltage_min_V + SATURATION_TOL_V
     )
-    fault = status >= 4.0
-    return ca.if_else(fault, v.safe_voltage_V, u), ca.if_else(fault, status, status + sat)
-
-
-def _init(prm: Any, gains: Any, y: Any, r: Any) -> Any:
-    """State that starts the observer at the measured force and the reference velocity.
-
-    With a non-finite measurement or reference (e.g. a sensor not ready at boot) the state is
-    the finite neutral one (all zero) instead: a NaN must never enter the observer, where it
-    would stay.
-    """
-    g = split_gains(gains)
-    H2, H4 = g["H"]
-    z, p = y[0], y[1]
-    F_m0 = (p - prm.gas.ambient_pressure_Pa) * piston_area(z, prm) - _compensation_force(prm, r[1])
-    ok = _finite(z) * _finite(p) * _finite(r[0]) * _finite(r[1])
-    state = [-H2 * r[1], F_m0 - H4 * r[1], z - r[0], 0.0, 0.0]
-    good = ok * _finite(state[0]) * _finite(state[1]) * _finite(state[2])
-    return ca.vertcat(*[ca.if_else(good, x, 0.0) for x in state])
+    on = fault != 0.0
+    bit = float(sg.status_bit("VALVE_SATURATED"))
+    return ca.if_else(on, v.safe_voltage_V, u), ca.if_else(on, status, status + bit * sat)
 
 
 def build_kernels(params: RigParams) -> ControllerKernels:
@@ -204,25 +367,25 @@ def build_kernels(params: RigParams) -> ControllerKernels:
     update = ca.Function(
         "ctrl_update",
         [prm_vec, gains, st, y, r],
-        [up["coords"], up["state"], up["diag"], up["status"]],
+        [up["coords"], up["state"], up["diag"], up["status"], up["fault"]],
         ["prm", "gains", "state", "meas", "ref"],
-        ["coords", "state_next", "diag", "status"],
+        ["coords", "state_next", "diag", "status", "fault"],
         opts,
     )
-    u_tab, status = ca.SX.sym("u_table"), ca.SX.sym("status")
-    u, st_out = _output(prm, u_tab, status)
+    u_tab, status, fault = ca.SX.sym("u_table"), ca.SX.sym("status"), ca.SX.sym("fault")
+    u, st_out = _output(prm, u_tab, status, fault)
     output = ca.Function(
         "ctrl_output",
-        [prm_vec, u_tab, status],
+        [prm_vec, u_tab, status, fault],
         [u, st_out],
-        ["prm", "u_table", "status"],
+        ["prm", "u_table", "status", "fault"],
         ["u", "status_out"],
         opts,
     )
     init = ca.Function(
         "ctrl_init",
         [prm_vec, gains, y, r],
-        [_init(prm, gains, y, r)],
+        [ca.vertcat(*initial_state(prm, split_gains(gains), y, r, "model"))],
         ["prm", "gains", "meas", "ref"],
         ["state"],
         opts,

@@ -23,6 +23,7 @@ import sympy as sp
 
 from pamgen.model import outer_loop as ol
 from pamgen.model import velocity_estimator as ve
+from pamgen.model.envelope import BOUND_NAMES, plausibility_bounds
 from pamgen.model.symbols import sympy_to_casadi
 
 #: below this |x| sinhc uses its Taylor polynomial 1 + x^2/6 (error < x^4/120)
@@ -51,6 +52,12 @@ GAIN_FIELDS: tuple[GainField, ...] = (
         "discrete observer input matrix, columns [u (N), zdot (m/s)]",
     ),
     GainField("vel_gain", 3, "1, 1/s, 1/s^2", "velocity estimator correction gain L"),
+    GainField(
+        "plaus",
+        len(BOUND_NAMES),
+        ", ".join(u for _, u in BOUND_NAMES),
+        "plausibility bounds [" + ", ".join(n for n, _ in BOUND_NAMES) + "] (model.envelope)",
+    ),
 )
 
 
@@ -146,7 +153,7 @@ def gain_expressions(prm: Any) -> list[Any]:
     Returns
     -------
     list of casadi.SX
-        K, V, H, obs_phi, obs_gamma, vel_gain.
+        K, V, H, obs_phi, obs_gamma, vel_gain, plaus.
     """
     d = ol.outer_loop_design()
     K = [_to_ca(d.K[0, i], prm) for i in range(3)]
@@ -160,6 +167,7 @@ def gain_expressions(prm: Any) -> list[Any]:
     q_v = -ca.expm1(prm.controller.velocity_observer_pole_per_s * T)
     L = [sympy_to_casadi(sp.horner(Lq[i], q), [q, ve.Ts], [q_v, T]) for i in range(3)]
     flat = [*K, *V, *H, *phi[0], *phi[1], *gamma[0], *gamma[1], *L]
+    flat += plausibility_bounds(prm).as_list()
     if len(flat) != gain_size():
         raise RuntimeError("gain layout and GAIN_FIELDS disagree")
     return flat

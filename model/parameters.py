@@ -63,6 +63,14 @@ class Valve:
 
 
 @dataclass(frozen=True)
+class Sensors:
+    """Resolution and noise of the position encoder and the pressure sensor."""
+
+    encoder_resolution_m: float = _p("position encoder count", "m")
+    pressure_noise_Pa: float = _p("standard deviation of the pressure reading's noise", "Pa")
+
+
+@dataclass(frozen=True)
 class Controller:
     """Design values of the cascaded controller and its fixed-rate loop."""
 
@@ -77,6 +85,9 @@ class Controller:
     pressure_min_Pa: float = _p("lowest desired pressure, absolute", "Pa")
     pressure_max_Pa: float = _p("highest desired pressure, absolute", "Pa")
     pressure_valid_max_Pa: float = _p("pressure reading above this is a fault, absolute", "Pa")
+    range_return_speed_m_per_s: float = _p(
+        "speed of the return into the operating range after leaving it (0: hold)", "m/s"
+    )
 
 
 @dataclass(frozen=True)
@@ -95,6 +106,7 @@ class RigParams:
     muscle: Muscle
     load: Load
     valve: Valve
+    sensors: Sensors
     controller: Controller
     table: Table
 
@@ -123,6 +135,7 @@ SECTIONS: dict[str, type] = {
     "muscle": Muscle,
     "load": Load,
     "valve": Valve,
+    "sensors": Sensors,
     "controller": Controller,
     "table": Table,
 }

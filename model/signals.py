@@ -1,7 +1,8 @@
 """Signal layouts of the controller step: one definition for the math, the C structs and tests.
 
 Each layout is a tuple of ``(name, unit, doc)``; the generated C structs use the names as field
-names, so ``state.rho_dis_N`` in Python is ``st->rho_dis_N`` in C.
+names, so ``state.rho_dis_N`` in Python is ``st->rho_dis_N`` in C.  The status bits are defined
+once here and used by the math (:mod:`pamgen.model.controller_step`), the C header and the tests.
 """
 
 from __future__ import annotations
@@ -21,9 +22,16 @@ class Signal(NamedTuple):
 STATE: tuple[Signal, ...] = (
     Signal("rho_dis_N", "N", "observer state rho_1 (eq. 31); F_dis_hat = rho_1 + H2 zdot_hat"),
     Signal("rho_force_N", "N", "observer state rho_2 (eq. 31); F_m_hat = rho_2 + H4 zdot_hat"),
-    Signal("err_m", "m", "estimated tracking error e = z - z_d"),
-    Signal("err_rate_m_per_s", "m/s", "estimated tracking-error rate"),
-    Signal("err_accel_m_per_s2", "m/s^2", "estimated tracking-error acceleration"),
+    Signal("z_hat_m", "m", "estimated position"),
+    Signal("zdot_hat_m_per_s", "m/s", "estimated velocity"),
+    Signal("zddot_hat_m_per_s2", "m/s^2", "estimated acceleration"),
+    Signal("p_pred_Pa", "Pa", "predicted pressure of the next sample, absolute"),
+    Signal(
+        "z_age",
+        "1",
+        "samples since the last plausible position (-1: not initialised, re-initialise)",
+    ),
+    Signal("p_age", "1", "samples since the last plausible pressure"),
 )
 
 #: measurements of one sample
@@ -46,22 +54,55 @@ DIAG: tuple[Signal, ...] = (
     Signal("force_des_N", "N", "desired muscle force F_d = F_md + F_com"),
     Signal("pressure_des_Pa", "Pa", "desired pressure p_d after limiting, absolute"),
     Signal("pressure_rate_cmd_Pa_per_s", "Pa/s", "pressure-rate command nu (eq. 19)"),
-    Signal("mass_flow_des_kg_per_s", "kg/s", "desired mass flow (eq. 20)"),
+    Signal("mass_flow_des_kg_per_s", "kg/s", "desired mass flow (eq. 20, or the range return)"),
     Signal("force_est_N", "N", "estimated muscle force F_m_hat (reduced, eq. 32)"),
     Signal("dist_est_N", "N", "estimated disturbance force F_dis_hat (eq. 32)"),
     Signal("vel_est_m_per_s", "m/s", "estimated velocity zdot_hat"),
 )
 
-#: status bits; a step with any FAULT bit commands the safe voltage and holds its state
+#: status bits: (name, value, meaning).  A FAULT bit commands the safe voltage for that sample;
+#: no bit latches (see the state machine in the generated controller header)
 STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     ("VALVE_SATURATED", 1, "the valve command is at a voltage limit"),
     ("PRESSURE_LIMITED", 2, "the desired pressure was clipped to [pressure_min, pressure_max]"),
     ("FAULT_MEAS_NONFINITE", 4, "a measurement is NaN or infinite"),
-    ("FAULT_MEAS_RANGE", 8, "a measurement is outside its valid range"),
-    ("FAULT_REF", 16, "the reference is non-finite or outside the operating range"),
-    ("FAULT_STATE", 32, "the controller state is non-finite: call pam_ctrl_init again"),
+    (
+        "FAULT_MEAS_RANGE",
+        8,
+        "the pressure is outside (0, pressure_valid_max], or the position outside "
+        "[z_min, z_max] with the return disabled (range_return_speed 0: hold)",
+    ),
+    (
+        "FAULT_REF",
+        16,
+        "the reference is non-finite, outside [z_min, z_max] or beyond the rig's "
+        "kinematic bounds",
+    ),
+    ("STATE_RESET", 32, "the state was non-finite or not initialised and was re-initialised"),
+    ("Z_IMPLAUSIBLE", 64, "the position sample broke the physics bound: its prediction was used"),
+    ("P_IMPLAUSIBLE", 128, "the pressure sample broke the physics bound: its prediction was used"),
+    (
+        "RANGE_RETURN",
+        256,
+        "the position is outside [z_min, z_max]: a bounded flow returns it into the range",
+    ),
 )
-FAULT_MASK = 4 | 8 | 16 | 32
+
+
+def status_bit(name: str) -> int:
+    """Value of the status bit ``name`` (one of :data:`STATUS_BITS`)."""
+    for n, bit, _ in STATUS_BITS:
+        if n == name:
+            return bit
+    raise KeyError(name)
+
+
+#: any of these bits: the safe voltage was commanded
+FAULT_MASK = status_bit("FAULT_MEAS_NONFINITE") | status_bit("FAULT_MEAS_RANGE") | status_bit(
+    "FAULT_REF"
+)
+#: any of these bits: the controller is not tracking the reference
+NOT_TRACKING_MASK = FAULT_MASK | status_bit("RANGE_RETURN")
 
 
 def index(layout: tuple[Signal, ...], name: str) -> int:

@@ -14,7 +14,7 @@ from pamgen.model.param_rules.base import ERROR, RULES, WARNING, Rule
 __all__ = ["ERROR", "RULES", "SECTION_MODULES", "WARNING", "Rule"]
 
 #: rule modules in registration order, which is the order of :data:`RULES`
-SECTION_MODULES = ("gas", "muscle", "load", "valve", "controller", "table")
+SECTION_MODULES = ("gas", "muscle", "load", "valve", "sensors", "controller", "table")
 
 for _name in SECTION_MODULES:
     importlib.import_module(f"{__name__}.{_name}")

@@ -147,3 +147,20 @@ def _pvalid(p: Any) -> str | None:
 def _pvalid_supply(p: Any) -> str | None:
     v, ps = p.controller.pressure_valid_max_Pa, p.gas.supply_pressure_Pa
     return None if v >= ps else f"got {_fmt(v)} Pa < ps = {_fmt(ps)} Pa"
+
+
+_sign_rule(
+    "controller.range_return_speed_m_per_s",
+    "must be >= 0 (0 selects hold: the safe voltage outside the operating range)",
+    lambda x: x >= 0,
+)
+
+
+@_rule(
+    "controller.range_return_speed_m_per_s",
+    "should be a slow return, <= 0.1 m/s: it is commanded open-loop outside the model's range",
+    WARNING,
+)
+def _return_slow(p: Any) -> str | None:
+    v = p.controller.range_return_speed_m_per_s
+    return None if v <= 0.1 else f"got {_fmt(v)} m/s"

@@ -1,0 +1,240 @@
+"""The rig's envelope: what the rig can physically do at most, and which moves it can follow.
+
+Two kinds of limit, both written once here and used by the controller, the planner check, the
+simulator and the robustness study:
+
+* **Plausibility bounds** (:func:`plausibility_bounds`): what no real sample can exceed, with
+  generous margins, so that a real motion is never rejected but a glitch is.  They bound the
+  acceleration (the full supply pressure on the largest piston area, acting on a load of half
+  the model's mass, plus gravity), the velocity (that acceleration over the whole stroke), the
+  jerk (the fastest force change with the valve fully open) and the pressure rate (the valve's
+  full flow into the smallest volume).  The controller checks each measurement against its own
+  prediction with them (:mod:`pamgen.model.controller_step`) and each reference sample too.
+* **Feasibility of a move** (:func:`move_requirements`): the pressure needed to hold and
+  accelerate the load at every point of a reference (within ``pressure_max``), and the mass
+  flow this pressure history needs (within the valve's capacity at that pressure).
+
+Polynomial extrema over the operating range are taken on a fixed grid of
+:data:`GRID_POINTS` points (an unrolled, data-independent evaluation that prints to C); the
+margins below absorb the grid error (the parameter rules check the exact extrema).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+from pamgen.model.muscle import (
+    muscle_volume,
+    muscle_volume_slope,
+    piston_area,
+    piston_area_slope,
+)
+from pamgen.model.valve_flow import valve_mass_flow
+
+#: points of the grid over [z_min, z_max] on which A(z), V(z) and V'(z) are bounded
+GRID_POINTS = 9
+#: the plausibility bounds hold for loads down to this fraction of the model's mass
+LOAD_MARGIN = 0.5
+#: factor on the polynomial bounds (grid error, identification error)
+POLY_MARGIN = 2.0
+#: factor on the valve's modelled full flow (a valve up to this much stronger than identified)
+FLOW_MARGIN = 1.5
+#: fraction of the valve's capacity a feasible move may use (the rest is control authority)
+FLOW_USE = 0.8
+#: fraction of the valve's slowest force rate the end of a large-error recovery may need
+RECOVERY_FORCE_RATE_USE = 0.5
+
+
+@dataclass(frozen=True)
+class PlausibilityBounds:
+    """Upper bounds of what the rig can do (symbolic or numeric).
+
+    Attributes
+    ----------
+    accel_m_per_s2 : Any
+        Largest possible |z''|, m/s^2.
+    velocity_m_per_s : Any
+        Largest possible |z'|, m/s.
+    jerk_m_per_s3 : Any
+        Largest possible |z'''|, m/s^3.
+    mass_flow_kg_per_s : Any
+        Largest possible |mdot| through the valve, kg/s.
+    """
+
+    accel_m_per_s2: Any
+    velocity_m_per_s: Any
+    jerk_m_per_s3: Any
+    mass_flow_kg_per_s: Any
+
+    def as_list(self) -> list[Any]:
+        """The bounds in :data:`BOUND_NAMES` order."""
+        return [self.accel_m_per_s2, self.velocity_m_per_s, self.jerk_m_per_s3,
+                self.mass_flow_kg_per_s]
+
+
+#: names and units of :class:`PlausibilityBounds`, in order (the gain vector's ``plaus`` block)
+BOUND_NAMES: tuple[tuple[str, str], ...] = (
+    ("accel_m_per_s2", "m/s^2"),
+    ("velocity_m_per_s", "m/s"),
+    ("jerk_m_per_s3", "m/s^3"),
+    ("mass_flow_kg_per_s", "kg/s"),
+)
+
+
+def _grid(prm: Any) -> list[Any]:
+    lo, hi = prm.controller.z_min_m, prm.controller.z_max_m
+    return [lo + (hi - lo) * (i / (GRID_POINTS - 1)) for i in range(GRID_POINTS)]
+
+
+def _max_abs(values: list[Any]) -> Any:
+    out = ca.fabs(values[0])
+    for v in values[1:]:
+        out = ca.fmax(out, ca.fabs(v))
+    return out
+
+
+def valve_capacity(prm: Any) -> Any:
+    """Largest |mdot| the modelled valve passes anywhere in [p0, ps], kg/s.
+
+    Inflow is largest at the lowest muscle pressure (choked from the supply), outflow at the
+    highest (choked to ambient); both with the valve fully open.
+    """
+    g, v = prm.gas, prm.valve
+    inflow = valve_mass_flow(g.ambient_pressure_Pa, v.voltage_max_V, prm)
+    outflow = valve_mass_flow(g.supply_pressure_Pa, v.voltage_min_V, prm)
+    return ca.fmax(ca.fabs(inflow), ca.fabs(outflow))
+
+
+def plausibility_bounds(prm: Any) -> PlausibilityBounds:
+    """Bounds of what the rig can physically do, from its parameters (CasADi expressions).
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view (:mod:`pamgen.model.symbols`).
+
+    Returns
+    -------
+    PlausibilityBounds
+        Acceleration, velocity, jerk and mass-flow bounds.
+    """
+    g, ld = prm.gas, prm.load
+    zs = _grid(prm)
+    area_hi = POLY_MARGIN * _max_abs([piston_area(z, prm) for z in zs])
+    vol_lo = ca.fmin(*[muscle_volume(z, prm) for z in zs[:2]])
+    for z in zs[2:]:
+        vol_lo = ca.fmin(vol_lo, muscle_volume(z, prm))
+    vol_lo = vol_lo / POLY_MARGIN
+    m_lo = LOAD_MARGIN * ld.mass_kg
+    dp = g.supply_pressure_Pa - g.ambient_pressure_Pa
+    accel = dp * area_hi / m_lo + ld.gravity_m_per_s2 + ld.coulomb_friction_N / m_lo
+    stroke = prm.controller.z_max_m - prm.controller.z_min_m
+    velocity = ca.sqrt(2.0 * accel * stroke)
+    mdot = FLOW_MARGIN * valve_capacity(prm)
+    pdot = g.polytropic_exponent * g.R_J_per_kgK * g.T_K * mdot / vol_lo
+    jerk = pdot * area_hi / m_lo
+    return PlausibilityBounds(accel, velocity, jerk, mdot)
+
+
+def recovery_speed(z: Any, prm: Any, mdot_capacity: Any) -> Any:
+    """Speed at which the controller closes a large position error at position ``z``, m/s.
+
+    Beyond the error limit the position feedback is saturated, so the loop closes the error at
+    a constant speed v_r.  Entering the linear zone it must stop that motion at the tracking
+    loop's rate |P| (the slowest tracking pole): a force change of about m v_r |P| within
+    1/|P|, i.e. a force rate m v_r |P|^2.  v_r is chosen so that this rate is
+    :data:`RECOVERY_FORCE_RATE_USE` of the force rate the valve's flow produces at ``z``
+    (A(z) chi R T mdot / V(z)), so a valve weaker than identified by that factor still stops
+    the motion without saturating.
+
+    Parameters
+    ----------
+    z : casadi.SX
+        Position, m.
+    prm : SimpleNamespace
+        Parameter view.
+    mdot_capacity : casadi.SX
+        The valve's full flow at the present pressure (the smaller of in- and outflow), kg/s.
+
+    Returns
+    -------
+    casadi.SX
+        v_r, m/s.
+    """
+    g = prm.gas
+    force_rate = (
+        piston_area(z, prm)
+        * g.polytropic_exponent
+        * g.R_J_per_kgK
+        * g.T_K
+        * mdot_capacity
+        / muscle_volume(z, prm)
+    )
+    poles = prm.controller.tracking_poles_per_s
+    slowest = ca.fmin(ca.fmin(ca.fabs(poles[0]), ca.fabs(poles[1])), ca.fabs(poles[2]))
+    return RECOVERY_FORCE_RATE_USE * force_rate / (prm.load.mass_kg * slowest * slowest)
+
+
+def pressure_rate_bound(z: Any, prm: Any, mdot_bound: Any) -> Any:
+    """Largest |dp/dt| the flow alone can cause at position ``z``: chi R T mdot / V(z), Pa/s.
+
+    The compression term -chi p V' zdot / V is not included: the controller's pressure
+    prediction carries it (it knows the velocity).
+    """
+    g = prm.gas
+    return g.polytropic_exponent * g.R_J_per_kgK * g.T_K * mdot_bound / muscle_volume(z, prm)
+
+
+def move_requirements(
+    z: Any, zdot: Any, zddot: Any, zdddot: Any, prm: Any, mass: Any = None
+) -> tuple[Any, Any, Any, Any]:
+    """Pressure and mass flow a reference sample needs, and the valve's limits there.
+
+    From eq. (8), (9), (12) with the reference as the motion:
+    ``p_req = p0 + (m (g + z'') + F_f(z')) / A(z)``, and from eq. (3) with eq. (7):
+    ``mdot_req = (V p_req' / chi + V' z' p_req) / (R T)``, where ``p_req'`` follows from the
+    jerk (chain rule through A(z) and the friction).
+
+    Parameters
+    ----------
+    z, zdot, zddot, zdddot : casadi.SX or float
+        Reference position (m) and its derivatives (m/s, m/s^2, m/s^3).
+    prm : SimpleNamespace
+        Parameter view.
+    mass : casadi.SX or float, optional
+        Moving mass, kg; defaults to the parameter.
+
+    Returns
+    -------
+    p_req : Any
+        Pressure that produces the reference motion, Pa (absolute).
+    mdot_req : Any
+        Mass flow that produces that pressure history, kg/s.
+    mdot_in_max, mdot_out_max : Any
+        The valve's full inflow (>= 0) and full outflow (<= 0) at ``p_req``, kg/s.
+    """
+    g, ld, v = prm.gas, prm.load, prm.valve
+    m = ld.mass_kg if mass is None else mass
+    eps = ld.friction_tanh_velocity_m_per_s
+    th = ca.tanh(zdot / eps)
+    friction = ld.coulomb_friction_N * th + ld.viscous_friction_Ns_per_m * zdot
+    friction_rate = (
+        ld.coulomb_friction_N * (1.0 - th * th) / eps + ld.viscous_friction_Ns_per_m
+    ) * zddot
+    force = m * (ld.gravity_m_per_s2 + zddot) + friction
+    force_rate = m * zdddot + friction_rate
+    area = piston_area(z, prm)
+    p_req = g.ambient_pressure_Pa + force / area
+    pdot_req = (force_rate * area - force * piston_area_slope(z, prm) * zdot) / (area * area)
+    rt = g.R_J_per_kgK * g.T_K
+    mdot_req = (
+        muscle_volume(z, prm) * pdot_req / g.polytropic_exponent
+        + muscle_volume_slope(z, prm) * zdot * p_req
+    ) / rt
+    p_valve = ca.fmin(ca.fmax(p_req, g.ambient_pressure_Pa), g.supply_pressure_Pa)
+    m_in = valve_mass_flow(p_valve, v.voltage_max_V, prm)
+    m_out = valve_mass_flow(p_valve, v.voltage_min_V, prm)
+    return p_req, mdot_req, m_in, m_out
