@@ -128,8 +128,9 @@ class GeneratedController:
         self._fn("gains_compute", None, [ptr, ptr])
         self._fn("ctrl_init", None, [ptr, ptr, ptr, ptr, ptr])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
-        self._fn("kernel_ctrl_update", None, [ptr] * 10)
-        self._fn("kernel_ctrl_output", None, [ptr, self.real, self.real, self.real, ptr, ptr])
+        self._fn("kernel_ctrl_update", None, [ptr] * 11)
+        r = self.real
+        self._fn("kernel_ctrl_output", None, [ptr, r, r, r, r, ptr, ptr])
         self._fn("valve_lookup", self.real, [ptr])
         self._fn("plant_rhs", None, [ptr, ptr, self.real, ptr])
         r = self.real
@@ -197,33 +198,31 @@ class GeneratedController:
         state: np.ndarray,
         meas: Sequence[float],
         ref: Sequence[float],
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
-        """``<prefix>_kernel_ctrl_update``; returns (coords, state, diag, status, fault)."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
+        """``<prefix>_kernel_ctrl_update``: (coords, state, diag, status, direct, u_direct)."""
         p, g, s, y, r = (self.buf(x) for x in (prm, gains, state, meas, ref))
-        coords, st, out, status, fault = (
-            self.buf(4),
-            self.buf(len(sg.STATE)),
-            self.buf(1 + len(sg.DIAG)),
-            self.buf(1),
-            self.buf(1),
-        )
+        coords, st, out = self.buf(4), self.buf(len(sg.STATE)), self.buf(1 + len(sg.DIAG))
+        status, direct, u_direct = self.buf(1), self.buf(1), self.buf(1)
         self._c_kernel_ctrl_update(
-            *(self._p(a) for a in (p, g, s, y, r, coords, st, out, status, fault))
+            *(self._p(a) for a in (p, g, s, y, r, coords, st, out, status, direct, u_direct))
         )
         return (
             coords.astype(float),
             st.astype(float),
             out[1:].astype(float),
             float(status[0]),
-            float(fault[0]),
+            float(direct[0]),
+            float(u_direct[0]),
         )
 
     def output(
-        self, prm: np.ndarray, u_table: float, status: float, fault: float
+        self, prm: np.ndarray, u_table: float, status: float, direct: float, u_direct: float
     ) -> tuple[float, float]:
         """``<prefix>_kernel_ctrl_output``; returns (voltage, status)."""
         p, u, s = self.buf(prm), self.buf(1), self.buf(1)
-        self._c_kernel_ctrl_output(self._p(p), u_table, status, fault, self._p(u), self._p(s))
+        self._c_kernel_ctrl_output(
+            self._p(p), u_table, status, direct, u_direct, self._p(u), self._p(s)
+        )
         return float(u[0]), float(s[0])
 
     def lookup(self, coords: Sequence[float]) -> float:

@@ -197,8 +197,9 @@ class EventLoop:
         noise, poison = arr(p_noise_Pa, 0.0), arr(poison_state, 0.0)
         keep = (ref, mass, zoff, pov, noise, poison)
         inputs = _Inputs(*(a.ctypes.data for a in keep))
-        cfg = _Config(self.params.controller.sample_period_s, spool_tau_s, encoder_res_m,
-                      substeps, n)
+        cfg = _Config(
+            self.params.controller.sample_period_s, spool_tau_s, encoder_res_m, substeps, n
+        )
         t_prm = np.asarray(flatten(truth), float)
         x = np.ascontiguousarray(x0, float)
         rec = np.zeros((n, len(COLUMNS)))

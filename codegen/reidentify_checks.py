@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from pamgen.model import signals as sg
 from pamgen.model.parameters import RigParams
 from pamgen.reidentify_scenario import two_rig_scenario
 from pamgen.resources import cache_dir
@@ -93,10 +94,15 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
         [zd, rng.uniform(-0.3, 0.3, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)]
     )
     st = np.array([rc.init_state(y[i], r[i]) for i in range(n)])
-    st += rng.normal(0, [200.0, 400.0, 1e-5, 1e-2, 0.1], (n, 5))
+    # perturb the observer and the estimate (not the age counters: their values are discrete)
+    spread = {"rho_dis_N": 200.0, "rho_force_N": 400.0, "z_err_hat_m": 1e-5}
+    spread |= {"zdot_hat_m_per_s": 1e-2, "zddot_hat_m_per_s2": 0.1, "p_pred_Pa": 500.0}
+    sigma = [spread.get(s.name, 0.0) for s in sg.STATE]
+    st += rng.normal(0, sigma, st.shape)
     py = rc.kernels.update.map(n)(prm, gains, st.T, y.T, r.T)
     cu = [cc.update(prm, gains, st[i], y[i], r[i]) for i in range(n)]
-    for k, name in enumerate(("update.coords", "update.state", "update.diag", "update.status")):
+    names = ("coords", "state", "diag", "status", "direct", "u_direct")
+    for k, name in enumerate(f"update.{x}" for x in names):
         a = np.array([np.atleast_1d(row[k]) for row in cu])
         b = np.asarray(py[k], float).T
         if k == 0:  # (row, fraction) pairs: compare row + fraction (a fraction may round to 1)
@@ -118,11 +124,12 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
         np.array([[table_lookup(tab, x)] for x in co]),
     )
     u = rng.uniform(-8.0, 8.0, n)
-    s_in = rng.choice([0.0, 1.0, 2.0, 4.0, 8.0], n)
-    u_p, s_p = rc.kernels.output.map(n)(prm, u[None, :], s_in[None, :])
+    s_in = rng.choice([0.0, 2.0, 4.0, 8.0, 64.0], n)
+    d_in, ud = rng.choice([0.0, 1.0], n), rng.uniform(-8.0, 8.0, n)
+    u_p, s_p = rc.kernels.output.map(n)(prm, *(a[None, :] for a in (u, s_in, d_in, ud)))
     out["output"] = _compare(
         "output",
-        np.array([cc.output(prm, a, b) for a, b in zip(u, s_in, strict=True)]),
+        np.array([cc.output(prm, *x) for x in zip(u, s_in, d_in, ud, strict=True)]),
         np.column_stack([np.asarray(u_p).ravel(), np.asarray(s_p).ravel()]),
     )
     x = np.column_stack(

@@ -13,7 +13,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 8
+#define PAM_N_STATE 9
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -36,9 +36,10 @@ extern "C" {
 typedef struct {
     pam_real rho_dis_N; /**< observer state rho_1 (eq. 31); F_dis_hat = rho_1 + H2 zdot_hat [N] */
     pam_real rho_force_N; /**< observer state rho_2 (eq. 31); F_m_hat = rho_2 + H4 zdot_hat [N] */
-    pam_real z_hat_m; /**< estimated position [m] */
+    pam_real z_err_hat_m; /**< estimated position minus the reference position of the same sample [m] */
     pam_real zdot_hat_m_per_s; /**< estimated velocity [m/s] */
     pam_real zddot_hat_m_per_s2; /**< estimated acceleration [m/s^2] */
+    pam_real z_ref_prev_m; /**< reference position of the previous sample [m] */
     pam_real p_pred_Pa; /**< predicted pressure of the next sample, absolute [Pa] */
     pam_real z_age; /**< samples since the last plausible position (-1: not initialised, re-initialise) [1] */
     pam_real p_age; /**< samples since the last plausible pressure [1] */
@@ -87,8 +88,8 @@ void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains, pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_output_t *out);
 
 /* The symbolic kernels the step is made of, exported for verification (SIL tests). */
-void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains, const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_real coords[4], pam_state_t *state_next, pam_output_t *out, pam_real *status, pam_real *fault);
-void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in, pam_real fault_in, pam_real *valve_V, pam_real *status_out);
+void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains, const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_real coords[4], pam_state_t *state_next, pam_output_t *out, pam_real *status, pam_real *direct, pam_real *u_direct);
+void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in, pam_real direct, pam_real u_direct, pam_real *valve_V, pam_real *status_out);
 /** Bilinear interpolation of pam_valve_table_V at coords = [row, row fraction, column, column fraction]. */
 pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS]);
 

@@ -9,7 +9,9 @@ One sample is ``ctrl_update`` -> table lookup -> ``ctrl_output``:
   flow (eq. 20) or the bounded return into the operating range, observer update (eq. 31,
   discretised), pressure prediction, and the coordinates of the inverse valve table;
 * the bilinear lookup of the inverse valve table (data, not an expression: done by the caller);
-* ``ctrl_output(prm, u_table, status)``: voltage limits, fault override, final status.
+* ``ctrl_output(prm, u_table, status, direct, u_direct)``: the table voltage, or a voltage
+  the update chose directly (the safe voltage on a fault, the return voltage outside the
+  range); voltage limits; final status.
 
 Anti-windup (docs/derivations.md, "Anti-windup"): the observer is driven by the force command
 the actuator can deliver, back-calculated through the inner loop from the flow the valve can
@@ -153,7 +155,8 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
         f_dis = f_m - f_meas
     else:
         raise ValueError(f"prior must be 'model' or 'residual', got {prior!r}")
-    state = [f_dis - H2 * v0, f_m - H4 * v0, z, v0, a0, p, 0.0, 0.0]
+    z_ref = ca.if_else(ref_ok, r[0], z)
+    state = [f_dis - H2 * v0, f_m - H4 * v0, z - z_ref, v0, a0, z_ref, p, 0.0, 0.0]
     ok = _all([_finite(z), _finite(p), *[_finite(x) for x in state]])
     neutral = [0.0] * len(state)
     neutral[_IDX["z_age"]] = UNINITIALISED
@@ -174,7 +177,7 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     reset = ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0)
     fresh = initial_state(prm, g, y, r, "residual")
     st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(len(sg.STATE))]
-    rho0, rho1, zh, zh1, zh2, p_pred, z_age, p_age = st
+    rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age = st
 
     # --- input checks (comparisons with NaN are false, so NaN fails every test)
     meas_finite = ca.logic_and(_finite(z), _finite(p))
@@ -188,20 +191,24 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
         ]
     )
 
-    # --- position estimate: prediction with the reference jerk as input (model z''' = zd''')
+    # --- position estimate (model.velocity_estimator): the triple integrator with the
+    # reference jerk as input (z''' = zd'''), held relative to the reference position so that
+    # float keeps micrometres (z - zd and zd_prev - zd are exact: Sterbenz); the reference's
+    # velocity never enters it, so a reference that jumps does not kick the estimate
+    zd_u = ca.if_else(ref_ok, zd, zd_prev)
     jerk = ca.if_else(ref_ok, zd3, 0.0)
-    zb0 = zh + T * zh1 + (T * T / 2.0) * zh2 + (T * T * T / 6.0) * jerk
+    eb = eh + (zd_prev - zd_u) + T * zh1 + (T * T / 2.0) * zh2 + (T * T * T / 6.0) * jerk
     zb1 = zh1 + T * zh2 + (T * T / 2.0) * jerk
     zb2 = zh2 + T * jerk
-    innov = z - zb0
+    innov = (z - zd_u) - eb
     # plausibility: nothing accelerates faster than the rig can (model.envelope)
     span_z = T * (z_age + 1.0)
     z_bound = a_pl * span_z * span_z + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
     z_ok = ca.logic_and(meas_finite, ca.fabs(innov) <= z_bound)
     L = g["vel_gain"]
     gain_on = ca.if_else(z_ok, 1.0, 0.0)
-    zh_n = [zb0 + gain_on * L[0] * innov, zb1 + gain_on * L[1] * innov, zb2 + gain_on * L[2] * innov]
-    z_used = ca.if_else(z_ok, z, zb0)
+    zh_n = [eb + gain_on * L[0] * innov, zb1 + gain_on * L[1] * innov, zb2 + gain_on * L[2] * innov]
+    z_used = ca.if_else(z_ok, z, zd_u + eb)
     zdot_hat = zh_n[1]
 
     # plausibility of the pressure: nothing changes it faster than the valve's full flow
@@ -218,7 +225,9 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     nonfinite = ca.logic_not(meas_finite)
     range_fault = ca.logic_and(
         meas_finite,
-        ca.logic_or(ca.logic_not(p_valid), ca.logic_and(ca.logic_not(z_in), ca.logic_not(returning))),
+        ca.logic_or(
+            ca.logic_not(p_valid), ca.logic_and(ca.logic_not(z_in), ca.logic_not(returning))
+        ),
     )
     ref_fault = ca.logic_not(ref_ok)
     fault = ca.logic_or(ca.logic_or(nonfinite, range_fault), ref_fault)
@@ -229,9 +238,9 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     F_dis = rho0 + H2 * zdot_hat
     F_m = rho1 + H4 * zdot_hat
     # --- state feedback and feed-forward, eq. (26)-(27), (34); disturbance compensation.
-    # Large errors: the position feedback saturates at e_lim, so the loop closes the error at
-    # the recovery speed v_r = K2 e_lim / K3 (model.envelope.recovery_speed), which the
-    # valve can stop; below e_lim the law is the linear one
+    # Large errors: the position feedback force K2 e saturates at K3 v_r, so the loop closes
+    # the error at the recovery speed v_r (model.envelope.recovery_speed), which the valve
+    # can stop; below that the law is the linear one
     K, V = g["K"], g["V"]
     rt = gas.R_J_per_kgK * gas.T_K
     p_valve = ca.fmin(ca.fmax(p_used, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
@@ -241,12 +250,10 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     # it; from below, the outflow
     e_raw = z_used - zd
     stop_flow = ca.if_else(e_raw > 0.0, mdot_in, -mdot_out)
-    e_lim = recovery_speed(z_used, prm, stop_flow) * K[2] / K[1]
-    e_sat = ca.fmin(ca.fmax(e_raw, -e_lim), e_lim)
+    f_lim = ca.fabs(K[2]) * recovery_speed(z_used, prm, stop_flow)
+    f_pos = ca.fmin(ca.fmax(K[1] * e_raw, -f_lim), f_lim)
     F_ff = V[0] * zd + V[1] * zd1 + V[2] * zd2 + V[3] * zd3
-    F_md = (
-        F_ff - K[1] * e_sat - (K[0] * F_m + K[1] * zd + K[2] * zdot_hat) - F_dis
-    )
+    F_md = F_ff - (K[0] * F_m + f_pos + K[1] * zd + K[2] * zdot_hat) - F_dis
     F_com = _compensation_force(prm, zd1)
     F_d = F_md + F_com
     # --- inverse force with pressure limits, eq. (21)
@@ -277,6 +284,22 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     )
     mdot_ret = ca.if_else(stop, 0.0, mdot_ret)
     mdot = ca.if_else(range_return, mdot_ret, mdot_ctrl)
+    # its voltage, from the exact inverse of eq. (4)-(5) beyond the dead zone: the opening is
+    # linear in U there, so U = edge + mdot (U_limit - edge) / mdot(U_limit) at this pressure
+    v = prm.valve
+    edge_in = v.zero_shift_V + v.deadzone_halfwidth_V
+    edge_out = v.zero_shift_V - v.deadzone_halfwidth_V
+    u_ret = ca.if_else(
+        mdot_ret > 0.0,
+        edge_in + mdot_ret * (v.voltage_max_V - edge_in) / mdot_in,
+        ca.if_else(
+            mdot_ret < 0.0,
+            edge_out + mdot_ret * (v.voltage_min_V - edge_out) / mdot_out,
+            v.safe_voltage_V,
+        ),
+    )
+    direct = ca.logic_or(fault, range_return)
+    u_direct = ca.if_else(fault, v.safe_voltage_V, u_ret)
 
     # --- observer update, eq. (31) discretised (model.gains.observer_discretisation)
     ph, gm = g["obs_phi"], g["obs_gamma"]
@@ -288,9 +311,7 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     pdot = gas.polytropic_exponent / vol * (rt * flow - p_used * vol_slope * zdot_hat)
     # the observer models the closed force loop: it holds while that loop is not closed
     hold_obs = ca.logic_or(fault, range_return)
-    p_next = ca.fmin(
-        ca.fmax(p_used + T * pdot, gas.ambient_pressure_Pa), gas.supply_pressure_Pa
-    )
+    p_next = ca.fmin(ca.fmax(p_used + T * pdot, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
 
     def age(ok: Any, a: Any) -> Any:
         return ca.if_else(ok, 0.0, ca.fmin(a + 1.0, AGE_MAX))
@@ -299,6 +320,7 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
         ca.if_else(hold_obs, rho0, rho0_n),
         ca.if_else(hold_obs, rho1, rho1_n),
         *zh_n,
+        zd_u,
         p_next,
         age(z_ok, z_age),
         age(p_ok, p_age),
@@ -327,20 +349,21 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
         "state": ca.vertcat(*[ca.if_else(keep, fresh[i], x) for i, x in enumerate(new_state)]),
         "diag": ca.vertcat(*[guard(x) for x in diag]),
         "status": status,
-        "fault": fault,
+        "direct": direct,
+        "u_direct": u_direct,
     }
 
 
-def _output(prm: Any, u_tab: Any, status: Any, fault: Any) -> tuple[Any, Any]:
-    """Voltage limits; on a fault the safe voltage; the saturation bit."""
+def _output(prm: Any, u_tab: Any, status: Any, direct: Any, u_direct: Any) -> tuple[Any, Any]:
+    """The table's voltage or the directly chosen one, within the limits; the saturation bit."""
     v = prm.valve
-    u = ca.fmin(ca.fmax(u_tab, v.voltage_min_V), v.voltage_max_V)
+    u = ca.if_else(direct != 0.0, u_direct, u_tab)
+    u = ca.fmin(ca.fmax(u, v.voltage_min_V), v.voltage_max_V)
     sat = ca.logic_or(
         u >= v.voltage_max_V - SATURATION_TOL_V, u <= v.voltage_min_V + SATURATION_TOL_V
     )
-    on = fault != 0.0
     bit = float(sg.status_bit("VALVE_SATURATED"))
-    return ca.if_else(on, v.safe_voltage_V, u), ca.if_else(on, status, status + bit * sat)
+    return u, status + bit * sat
 
 
 def build_kernels(params: RigParams) -> ControllerKernels:
@@ -367,18 +390,19 @@ def build_kernels(params: RigParams) -> ControllerKernels:
     update = ca.Function(
         "ctrl_update",
         [prm_vec, gains, st, y, r],
-        [up["coords"], up["state"], up["diag"], up["status"], up["fault"]],
+        [up["coords"], up["state"], up["diag"], up["status"], up["direct"], up["u_direct"]],
         ["prm", "gains", "state", "meas", "ref"],
-        ["coords", "state_next", "diag", "status", "fault"],
+        ["coords", "state_next", "diag", "status", "direct", "u_direct"],
         opts,
     )
-    u_tab, status, fault = ca.SX.sym("u_table"), ca.SX.sym("status"), ca.SX.sym("fault")
-    u, st_out = _output(prm, u_tab, status, fault)
+    u_tab, status = ca.SX.sym("u_table"), ca.SX.sym("status")
+    direct, u_direct = ca.SX.sym("direct"), ca.SX.sym("u_direct")
+    u, st_out = _output(prm, u_tab, status, direct, u_direct)
     output = ca.Function(
         "ctrl_output",
-        [prm_vec, u_tab, status, fault],
+        [prm_vec, u_tab, status, direct, u_direct],
         [u, st_out],
-        ["prm", "u_table", "status", "fault"],
+        ["prm", "u_table", "status", "direct", "u_direct"],
         ["u", "status_out"],
         opts,
     )

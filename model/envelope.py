@@ -71,8 +71,12 @@ class PlausibilityBounds:
 
     def as_list(self) -> list[Any]:
         """The bounds in :data:`BOUND_NAMES` order."""
-        return [self.accel_m_per_s2, self.velocity_m_per_s, self.jerk_m_per_s3,
-                self.mass_flow_kg_per_s]
+        return [
+            self.accel_m_per_s2,
+            self.velocity_m_per_s,
+            self.jerk_m_per_s3,
+            self.mass_flow_kg_per_s,
+        ]
 
 
 #: names and units of :class:`PlausibilityBounds`, in order (the gain vector's ``plaus`` block)

@@ -127,12 +127,14 @@ class ReferenceController:
         StepResult
             Voltage, new state, diagnostics and status.
         """
-        coords, st, diag, status, fault = self.kernels.update(
+        coords, st, diag, status, direct, u_direct = self.kernels.update(
             self.prm, self.gains, state, np.asarray(meas, float), np.asarray(ref, float)
         )
         coords = np.asarray(coords, float).ravel()
         u_tab = table_lookup(self.kernels.table, coords)
-        u, stat = self.kernels.output(self.prm, u_tab, float(status), float(fault))
+        u, stat = self.kernels.output(
+            self.prm, u_tab, float(status), float(direct), float(u_direct)
+        )
         return StepResult(
             float(u),
             np.asarray(st, float).ravel(),

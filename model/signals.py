@@ -22,9 +22,14 @@ class Signal(NamedTuple):
 STATE: tuple[Signal, ...] = (
     Signal("rho_dis_N", "N", "observer state rho_1 (eq. 31); F_dis_hat = rho_1 + H2 zdot_hat"),
     Signal("rho_force_N", "N", "observer state rho_2 (eq. 31); F_m_hat = rho_2 + H4 zdot_hat"),
-    Signal("z_hat_m", "m", "estimated position"),
+    Signal(
+        "z_err_hat_m",
+        "m",
+        "estimated position minus the reference position of the same sample",
+    ),
     Signal("zdot_hat_m_per_s", "m/s", "estimated velocity"),
     Signal("zddot_hat_m_per_s2", "m/s^2", "estimated acceleration"),
+    Signal("z_ref_prev_m", "m", "reference position of the previous sample"),
     Signal("p_pred_Pa", "Pa", "predicted pressure of the next sample, absolute"),
     Signal(
         "z_age",
@@ -75,8 +80,7 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     (
         "FAULT_REF",
         16,
-        "the reference is non-finite, outside [z_min, z_max] or beyond the rig's "
-        "kinematic bounds",
+        "the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds",
     ),
     ("STATE_RESET", 32, "the state was non-finite or not initialised and was re-initialised"),
     ("Z_IMPLAUSIBLE", 64, "the position sample broke the physics bound: its prediction was used"),
@@ -98,8 +102,8 @@ def status_bit(name: str) -> int:
 
 
 #: any of these bits: the safe voltage was commanded
-FAULT_MASK = status_bit("FAULT_MEAS_NONFINITE") | status_bit("FAULT_MEAS_RANGE") | status_bit(
-    "FAULT_REF"
+FAULT_MASK = (
+    status_bit("FAULT_MEAS_NONFINITE") | status_bit("FAULT_MEAS_RANGE") | status_bit("FAULT_REF")
 )
 #: any of these bits: the controller is not tracking the reference
 NOT_TRACKING_MASK = FAULT_MASK | status_bit("RANGE_RETURN")

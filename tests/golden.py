@@ -3,12 +3,12 @@
 Format (text, one record per line, numbers in %.17g, '#' starts a comment line):
 
     pamgen-golden 1
-    columns valve_V rho_dis_N rho_force_N err_m err_rate_m_per_s err_accel_m_per_s2
+    columns valve_V <the state fields of pamgen.model.signals.STATE>
     n_steps N
     tol_double REL ABS_1 .. ABS_6          tolerance |c - e| <= REL |e| + ABS_col
     tol_float  REL ABS_1 .. ABS_6
-    init  z p zd zd1 zd2 zd3  s1 .. s5     first measurement/reference, expected init state
-    step  z p zd zd1 zd2 zd3  u status s1 .. s5     (N lines)
+    init  z p zd zd1 zd2 zd3  s1 .. sN     first measurement/reference, expected init state
+    step  z p zd zd1 zd2 zd3  u status s1 .. sN     (N lines)
 
 The vectors are for the generated default parameters and gains (pam_default_params/gains).
 """
@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pamgen.model import signals as sg
 from tests.sil_support import (
     EPS_F,
     REL_D,
@@ -28,7 +29,7 @@ from tests.sil_support import (
     scale_of,
 )
 
-COLUMNS = ("valve_V", "rho_dis_N", "rho_force_N", "err_m", "err_rate_m_per_s", "err_accel_m_per_s2")
+COLUMNS = ("valve_V", *(s.name for s in sg.STATE))
 
 
 def write_golden(path: Path) -> Path:
@@ -38,7 +39,7 @@ def write_golden(path: Path) -> Path:
     tol_f = float_trajectory_tolerance(expected, np.column_stack([uq, sq]))[0]
     tol_d = REL_D * scale_of(expected)
     # init state: rho_force cancels two ~900 N terms (tests/test_sil_step.py)
-    tol_f = np.maximum(tol_f, 64 * EPS_F * 1000.0 * (np.arange(6) == 2))
+    tol_f = np.maximum(tol_f, 64 * EPS_F * 1000.0 * (np.arange(len(COLUMNS)) == 2))
 
     def fmt(a):
         return " ".join(f"{float(x):.17g}" for x in np.atleast_1d(a))

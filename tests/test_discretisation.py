@@ -156,13 +156,15 @@ def run_estimator_kernel(params: RigParams, err, n: int, zdot_d: float = 0.0):
     rc = ReferenceController(params)
     Ts = params.controller.sample_period_s
     z_d0 = 0.15
-    st = np.zeros(len(sg.STATE))
+    st = None
     out = []
     for k in range(n):
         t = k * Ts
         zd = z_d0 + zdot_d * t
         ref = np.array([zd, zdot_d, 0.0, 0.0])
         meas = np.array([zd + err(t), 4.0e5])
+        if st is None:  # the estimate starts at the first sample, at the reference's rates
+            st = rc.init_state(meas, ref)
         r = rc.step(st, meas, ref)
         assert r.status & sg.FAULT_MASK == 0
         st = r.state

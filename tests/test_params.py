@@ -342,6 +342,24 @@ CASES: tuple[Case, ...] = (
         mutate=setv("controller.velocity_observer_pole_per_s", 300.0),
     ),
     Case(
+        "encoder-resolution-not-positive",
+        "sensors.encoder_resolution_m",
+        "must be > 0",
+        mutate=setv("sensors.encoder_resolution_m", 0.0),
+    ),
+    Case(
+        "pressure-noise-negative",
+        "sensors.pressure_noise_Pa",
+        "must be >= 0",
+        mutate=setv("sensors.pressure_noise_Pa", -1.0),
+    ),
+    Case(
+        "return-speed-negative",
+        "controller.range_return_speed_m_per_s",
+        "must be >= 0",
+        mutate=setv("controller.range_return_speed_m_per_s", -0.01),
+    ),
+    Case(
         "sample-period-not-positive",
         "controller.sample_period_s",
         "must be > 0",
@@ -501,6 +519,24 @@ WARN_CASES: tuple[WarnCase, ...] = (
         "controller.velocity_observer_pole_per_s",
         "amplify encoder quantisation",
         setv("controller.velocity_observer_pole_per_s", -2000.0),
+    ),
+    WarnCase(
+        "return-fast",
+        "controller.range_return_speed_m_per_s",
+        "should be a slow return",
+        setv("controller.range_return_speed_m_per_s", 0.5),
+    ),
+    WarnCase(
+        "encoder-coarse",
+        "sensors.encoder_resolution_m",
+        "should be below 1/100 of the operating range",
+        setv("sensors.encoder_resolution_m", 0.01),
+    ),
+    WarnCase(
+        "pressure-noisy",
+        "sensors.pressure_noise_Pa",
+        "should be below 1/20 of the pressure range",
+        setv("sensors.pressure_noise_Pa", 5.0e4),
     ),
     WarnCase(
         "sample-period-coarse",
@@ -732,7 +768,7 @@ def test_parameter_doc_generated_block_is_current():
     m = re.search(r"<!-- BEGIN GENERATED[^\n]*-->\n(.*?)<!-- END GENERATED -->", doc, re.S)
     assert m, "generated block markers missing"
     assert m.group(1).strip() == param_checks.schema_markdown().strip(), (
-        "docs/parameter-file.md is stale: regenerate with `python -m model.param_checks`"
+        "docs/parameter-file.md is stale: regenerate with `python -m pamgen.model.param_checks`"
     )
 
 

@@ -115,32 +115,112 @@ def settled_state(rc, ref):
         ((0.15, np.nan), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
         ((np.inf, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
         ((0.15, -np.inf), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
-        ((0.15, 2.0e6), (0.15, 0, 0, 0), "FAULT_MEAS_RANGE"),
-        ((0.5, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_RANGE"),
         ((0.15, 3.0e5), (0.15, np.nan, 0, 0), "FAULT_REF"),
         ((0.15, 3.0e5), (0.9, 0, 0, 0), "FAULT_REF"),
+        ((0.15, 3.0e5), (0.15, 7e27, 0, 0), "FAULT_REF"),
+        ((0.15, 3.0e5), (0.15, 0, 1e4, 0), "FAULT_REF"),
+        ((0.15, 3.0e5), (0.15, 0, 0, 1e5), "FAULT_REF"),
     ],
 )
-def test_fault_gives_safe_voltage_and_keeps_state(ref_params, controller, meas, ref, bit):
-    bits = {name: val for name, val, _ in sg.STATUS_BITS}
+def test_fault_gives_safe_voltage_and_holds_the_observer(ref_params, controller, meas, ref, bit):
     good_ref = np.array([0.15, 0.0, 0.0, 0.0])
     st = settled_state(controller, good_ref)
     r = controller.step(st, np.array(meas, float), np.array(ref, float))
-    assert r.status & bits[bit]
+    assert r.status & sg.status_bit(bit)
     assert r.status & sg.FAULT_MASK
     assert r.voltage_V == ref_params.valve.safe_voltage_V
-    np.testing.assert_array_equal(r.state, st)
+    rho = [sg.index(sg.STATE, n) for n in ("rho_dis_N", "rho_force_N")]
+    np.testing.assert_array_equal(r.state[rho], st[rho])
+    assert np.all(np.isfinite(r.state))
     assert np.all(r.diag == 0.0)
-    # and the controller resumes from the kept state on the next good sample
+    # and the controller resumes by itself on the next good sample
     r2 = controller.step(r.state, np.array([0.15, 3.0e5]), good_ref)
     assert r2.status & sg.FAULT_MASK == 0
     assert np.all(np.isfinite(r2.state)) and np.isfinite(r2.voltage_V)
 
 
+@pytest.mark.parametrize(
+    ("meas", "bit"),
+    [
+        ((0.5, 3.0e5), "Z_IMPLAUSIBLE"),
+        ((0.1505, 3.0e5), "Z_IMPLAUSIBLE"),
+        ((0.15, 2.0e6), "P_IMPLAUSIBLE"),
+        ((0.15, 3.5e5), "P_IMPLAUSIBLE"),
+    ],
+)
+def test_implausible_sample_is_replaced_by_its_prediction(ref_params, controller, meas, bit):
+    """A jump no rig can make (0.1 mm in 1 ms needs > 200 m/s^2; 50 kPa in 1 ms more than the
+    valve's full flow): flagged, predicted, and control goes on without a fault."""
+    good_ref = np.array([0.15, 0.0, 0.0, 0.0])
+    st = settled_state(controller, good_ref)
+    r = controller.step(st, np.array(meas, float), good_ref)
+    assert r.status & sg.status_bit(bit)
+    assert not r.status & sg.FAULT_MASK
+    # the sample was replaced by its prediction: the same command as a sample that equals it
+    if bit == "P_IMPLAUSIBLE":
+        pred = np.array([meas[0], st[sg.index(sg.STATE, "p_pred_Pa")]])
+    else:
+        cs = reference_kernel_prediction(controller, st, good_ref)
+        pred = np.array([cs, meas[1]])
+    r_pred = controller.step(st, pred, good_ref)
+    assert r.voltage_V == pytest.approx(r_pred.voltage_V, abs=1e-9)
+    assert r.diag == pytest.approx(r_pred.diag, rel=1e-9, abs=1e-9)
+
+
+def reference_kernel_prediction(rc, st, ref):
+    """Position the estimator predicts for the next sample (constant reference)."""
+    T = rc.params.controller.sample_period_s
+    i = sg.index(sg.STATE, "z_err_hat_m")
+    e, v, a = st[i], st[i + 1], st[i + 2]
+    return ref[0] + e + T * v + T * T / 2 * a
+
+
+def _near_top(controller, z):
+    """State settled just inside z_max (reference at z)."""
+    return settled_state(controller, np.array([z, 0.0, 0.0, 0.0]))
+
+
+def test_leaving_the_range_starts_the_bounded_return(ref_params):
+    rc = ReferenceController(ref_params)
+    c = ref_params.controller
+    z_in, z_out = c.z_max_m - 5e-5, c.z_max_m + 5e-5
+    ref = np.array([z_in, 0.0, 0.0, 0.0])
+    st = _near_top(rc, z_in)
+    r = rc.step(st, np.array([z_out, 3.0e5]), ref)
+    assert r.status & sg.status_bit("RANGE_RETURN")
+    assert not r.status & sg.FAULT_MASK
+    # above the range: vent, with the flow that lowers the trolley at the return speed
+    v = ref_params.valve
+    assert r.voltage_V < v.zero_shift_V - v.deadzone_halfwidth_V
+    mdot = r.diagnostic("mass_flow_des_kg_per_s")
+    prm = numeric_view(ref_params)
+    from pamgen.model.muscle import muscle_volume_slope
+
+    g = ref_params.gas
+    want = -3.0e5 * float(muscle_volume_slope(c.z_max_m, prm)) * c.range_return_speed_m_per_s
+    assert mdot == pytest.approx(want / (g.R_J_per_kgK * g.T_K), rel=1e-6)
+    # "hold" (return speed 0) instead: a range fault with the safe voltage
+    hold = ref_params.replace(controller__range_return_speed_m_per_s=0.0)
+    rh = ReferenceController(hold)
+    r = rh.step(_near_top(rh, z_in), np.array([z_out, 3.0e5]), ref)
+    assert r.status & sg.status_bit("FAULT_MEAS_RANGE")
+    assert r.voltage_V == v.safe_voltage_V
+
+
+def test_pressure_beyond_the_valid_range_is_a_fault(ref_params, controller):
+    st = settled_state(controller, np.array([0.15, 0.0, 0.0, 0.0]))
+    c = ref_params.controller
+    st[sg.index(sg.STATE, "p_pred_Pa")] = c.pressure_valid_max_Pa - 200.0
+    r = controller.step(
+        st, np.array([0.15, c.pressure_valid_max_Pa + 200.0]), np.array([0.15, 0, 0, 0])
+    )
+    assert r.status & sg.status_bit("FAULT_MEAS_RANGE")
+    assert r.voltage_V == ref_params.valve.safe_voltage_V
+
+
 @pytest.mark.parametrize(("z", "p", "limit"), [(0.05, 2.0e5, "max"), (0.25, 6.0e5, "min")])
 def test_large_demand_saturates_at_the_voltage_limits(ref_params, controller, z, p, limit):
     """100 mm below the reference: fill hard; 100 mm above it: exhaust hard."""
-    bits = {name: val for name, val, _ in sg.STATUS_BITS}
     v = ref_params.valve
     ref = np.array([0.15, 0.0, 0.0, 0.0])
     meas = np.array([z, p])
@@ -148,5 +228,5 @@ def test_large_demand_saturates_at_the_voltage_limits(ref_params, controller, z,
     r = controller.step(st, meas, ref)
     want = v.voltage_max_V if limit == "max" else v.voltage_min_V
     assert r.voltage_V == pytest.approx(want, abs=1e-9)
-    assert r.status & bits["VALVE_SATURATED"]
+    assert r.status & sg.status_bit("VALVE_SATURATED")
     assert r.status & sg.FAULT_MASK == 0

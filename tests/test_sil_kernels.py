@@ -32,9 +32,10 @@ def _f32(a):
 
 
 def _update_inputs(rng, n):
-    """Random points of the operating envelope with consistent estimator states: the error
-    estimate is near the measured error and rho = x_hat - H zdot_hat (eq. 32) for plausible
-    force and disturbance estimates."""
+    """Random points of the operating envelope with consistent estimator states: the position
+    estimate is near the measurement, rho = x_hat - H zdot_hat (eq. 32) for plausible force
+    and disturbance estimates, the pressure prediction near the measurement; and a tenth of
+    the samples implausible (position or pressure off its prediction)."""
     c = reference_params().controller
     h2, h4 = split_gains(reference_controller().gains)["H"]
     zd = rng.uniform(c.z_min_m + 2e-3, c.z_max_m - 2e-3, n)
@@ -43,25 +44,44 @@ def _update_inputs(rng, n):
     r = np.column_stack(
         [zd, rng.uniform(-0.3, 0.3, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)]
     )
-    err = np.column_stack(
-        [e + rng.normal(0, 2e-5, n), rng.uniform(-1e-2, 1e-2, n), rng.uniform(-0.1, 0.1, n)]
-    )
-    v = r[:, 1] + err[:, 1]
+    v = r[:, 1] + rng.uniform(-1e-2, 1e-2, n)
+    est = np.column_stack([e + rng.normal(0, 2e-5, n), v, r[:, 2] + rng.uniform(-0.1, 0.1, n)])
+    zd_prev = zd - r[:, 1] * 1e-3
+    est[:, 0] += zd - zd_prev  # the error estimate is relative to the previous reference
+    p_pred = y[:, 1] + rng.normal(0, 500.0, n)
+    off = rng.uniform(0, 1, n) < 0.1
+    p_pred[off] += rng.choice([-1, 1], off.sum()) * rng.uniform(1e4, 1e5, off.sum())
+    est[off[::-1], 0] += 5e-3
+    age = rng.integers(0, 3, (n, 2)).astype(float)
     st = np.column_stack(
-        [rng.uniform(-200, 200, n) - h2 * v, rng.uniform(-400, 400, n) - h4 * v, err]
+        [
+            rng.uniform(-200, 200, n) - h2 * v,
+            rng.uniform(-400, 400, n) - h4 * v,
+            est,
+            zd_prev,
+            p_pred,
+            age,
+        ]
     )
     return st, y, r
 
 
 def _py_update(prm, gains, st, y, r):
     f = reference_controller().kernels.update.map(len(st))
-    co, s, d, stat = f(prm, gains, st.T, y.T, r.T)
-    return (np.asarray(co).T, np.asarray(s).T, np.asarray(d).T, np.asarray(stat).ravel())
+    co, s, d, stat, direct, u_direct = f(prm, gains, st.T, y.T, r.T)
+    return (
+        np.asarray(co).T,
+        np.asarray(s).T,
+        np.asarray(d).T,
+        np.asarray(stat).ravel(),
+        np.asarray(direct).ravel(),
+        np.asarray(u_direct).ravel(),
+    )
 
 
 def _c_update(cc, prm, gains, st, y, r):
     rows = [cc.update(prm, gains, st[i], y[i], r[i]) for i in range(len(st))]
-    return tuple(np.array([row[k] for row in rows]) for k in range(4))
+    return tuple(np.array([row[k] for row in rows]) for k in range(6))
 
 
 def _coord_xy(co):
@@ -74,22 +94,45 @@ def test_ctrl_update_kernel(precision):
     st, y, r = _update_inputs(rng, N)
     prm, gains = prm_vector(), reference_controller().gains
     cc = c_controller(precision)
-    co_c, s_c, d_c, stat_c = _c_update(cc, prm, gains, st, y, r)
-    co_p, s_p, d_p, stat_p = _py_update(prm, gains, st, y, r)
+    co_c, s_c, d_c, stat_c, dir_c, ud_c = _c_update(cc, prm, gains, st, y, r)
+    co_p, s_p, d_p, stat_p, dir_p, ud_p = _py_update(prm, gains, st, y, r)
     names = ["p_coord", "s_coord"] + [s.name for s in sg.STATE] + [d.name for d in sg.DIAG]
-    c_all = np.column_stack([_coord_xy(co_c), s_c, d_c])
-    p_all = np.column_stack([_coord_xy(co_p), s_p, d_p])
-    assert np.unique(stat_p).size >= 2, "the sample should exercise pressure limiting"
+    names += ["u_direct"]
+    c_all = np.column_stack([_coord_xy(co_c), s_c, d_c, ud_c])
+    p_all = np.column_stack([_coord_xy(co_p), s_p, d_p, ud_p])
+    assert np.unique(stat_p).size >= 4, "the sample should exercise limits and plausibility"
+    for bit in ("PRESSURE_LIMITED", "Z_IMPLAUSIBLE", "P_IMPLAUSIBLE"):
+        assert np.any(stat_p.astype(int) & sg.status_bit(bit)), bit
     if precision == "double":
         assert_double_close(c_all, p_all, names)
         assert np.array_equal(stat_c, stat_p)
+        assert np.array_equal(dir_c, dir_p)
         assert np.array_equal(co_c[:, [0, 2]], co_p[:, [0, 2]])
     else:
-        co_q, s_q, d_q, stat_q = _py_update(_f32(prm), _f32(gains), _f32(st), _f32(y), _f32(r))
-        q_all = np.column_stack([_coord_xy(co_q), s_q, d_q])
+        co_q, s_q, d_q, stat_q, _, ud_q = _py_update(
+            _f32(prm), _f32(gains), _f32(st), _f32(y), _f32(r)
+        )
+        q_all = np.column_stack([_coord_xy(co_q), s_q, d_q, ud_q])
+        # an implausible position is replaced by its prediction zd + e_hat, which the float
+        # build rounds to float (one ulp of zd): that rounding enters like an input's
+        st_u = _f32(st)
+        i_e = sg.index(sg.STATE, "z_err_hat_m")
+        st_u[:, i_e] += np.spacing(np.abs(r[:, 0]).astype(np.float32)).astype(float)
+        co_u, s_u, d_u, _, _, ud_u = _py_update(_f32(prm), _f32(gains), st_u, _f32(y), _f32(r))
+        u_all = np.column_stack([_coord_xy(co_u), s_u, d_u, ud_u])
         same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
         assert same.mean() > 0.999
-        tol = float_tolerance(p_all, q_all)
+        tol = np.maximum(float_tolerance(p_all, q_all), float_tolerance(p_all, u_all))
+        # the column coordinate is steep near zero flow: its tolerance is the flow's, carried
+        # through the slope of the flow coordinate ds/dmdot (model.valve_inverse)
+        tab = reference_controller().kernels.table
+        j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
+        md = np.abs(p_all[:, j_m])
+        norm = np.sqrt(1 + tab.knee**2) - tab.knee
+        slope = 1.0 / (
+            2 * tab.mdot_max_kg_per_s * norm * np.sqrt(md / tab.mdot_max_kg_per_s + tab.knee**2)
+        )
+        tol[:, 1] = np.maximum(tol[:, 1], slope / tab.s_step * tol[:, j_m])
         assert_float_close(c_all[same], p_all[same], tol[same], names)
         assert np.array_equal(stat_c[same], stat_p[same])
 
@@ -117,10 +160,15 @@ def test_valve_lookup_and_output_kernel(precision):
         assert np.max(np.abs(u_c - u_p)) <= 8 * 5.0 * 6e-8 * 4
     prm = prm_vector()
     u_in = rng.uniform(-8, 8, N)
-    st_in = rng.choice([0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 18.0], N)
-    out_c = np.array([cc.output(prm, u, s) for u, s in zip(u_in, st_in, strict=True)])
+    st_in = rng.choice([0.0, 2.0, 4.0, 8.0, 16.0, 18.0, 64.0, 256.0], N)
+    dr_in = rng.choice([0.0, 1.0], N)
+    ud_in = rng.uniform(-8, 8, N)
+    out_c = np.array([cc.output(prm, *x) for x in zip(u_in, st_in, dr_in, ud_in, strict=True)])
     f = reference_controller().kernels.output.map(N)
-    u_p, s_p = (np.asarray(x).ravel() for x in f(prm, u_in[None, :], st_in[None, :]))
+    u_p, s_p = (
+        np.asarray(x).ravel()
+        for x in f(prm, u_in[None, :], st_in[None, :], dr_in[None, :], ud_in[None, :])
+    )
     if precision == "double":
         assert_double_close(out_c[:, :1], u_p[:, None], ["valve_V"])
     else:

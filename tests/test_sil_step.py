@@ -31,8 +31,8 @@ def _c_replay(precision):
     st = cc.init(prm, gains, tr.meas[0], tr.ref[0])
     u, s, d, stat = (
         np.zeros(len(tr.meas)),
-        np.zeros((len(tr.meas), 5)),
-        np.zeros((len(tr.meas), 8)),
+        np.zeros((len(tr.meas), len(sg.STATE))),
+        np.zeros((len(tr.meas), len(sg.DIAG))),
         np.zeros(len(tr.meas), int),
     )
     for k in range(len(tr.meas)):
@@ -69,8 +69,11 @@ def test_init_matches_reference(precision):
     else:
         # rho_force = (p - p0) A(z) - m g - H4 zdot_d cancels two ~900 N terms: 64 roundings of
         # the weight bound the float error
+        # (and the pressure prediction is the measured pressure, rounded to float)
         p = reference_controller().params
-        atol = 64 * EPS_F * p.load.mass_kg * p.load.gravity_m_per_s2
+        atol = np.maximum(
+            64 * EPS_F * p.load.mass_kg * p.load.gravity_m_per_s2, 2 * EPS_F * np.abs(tr.state0)
+        )
         assert np.all(np.abs(st - tr.state0) <= atol)
 
 
@@ -80,7 +83,8 @@ BAD_VALUES = [np.nan, np.inf, -np.inf, 1e300, -1e300, 1e31, -5.0, 0.0, 10.0]
 @pytest.mark.filterwarnings("ignore:overflow encountered in cast")  # 1e300 -> float inf
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_bad_inputs_give_fault_and_safe_voltage(precision):
-    """Non-finite or out-of-range inputs: FAULT status, the safe voltage, state unchanged."""
+    """Bad inputs: a FAULT with the safe voltage, or an implausible sample replaced by its
+    prediction; the state stays finite and the observer holds on a fault."""
     cc = c_controller(precision)
     prm, gains = prm_vector(), reference_controller().gains
     safe = reference_controller().params.valve.safe_voltage_V
@@ -101,15 +105,19 @@ def test_bad_inputs_give_fault_and_safe_voltage(precision):
         assert np.isfinite(u) and prm is not None
         assert -5.0 <= u <= 5.0
         assert np.all(np.isfinite(st)) and np.all(np.isfinite(d)), (trial, y, r)
+        rho = [sg.index(sg.STATE, n) for n in ("rho_dis_N", "rho_force_N")]
         if status & sg.FAULT_MASK:
             n_fault += 1
             assert u == pytest.approx(safe, abs=1e-6)
-            assert np.array_equal(st, np.asarray(st0, cc.dtype).astype(float))
+            assert np.array_equal(st[rho], np.asarray(st0, cc.dtype).astype(float)[rho])
             assert np.all(d == 0)
         else:
-            # only finite, in-range derivative references may pass the checks
+            # only finite references pass; a measurement outside its range passes only as an
+            # implausible sample, replaced by its prediction
             assert np.all(np.isfinite(r)) and np.all(np.isfinite(y))
-    assert n_fault > 300
+            implausible = sg.status_bit("Z_IMPLAUSIBLE") | sg.status_bit("P_IMPLAUSIBLE")
+            assert (y[0] == good_y[0] and y[1] == good_y[1]) or status & implausible
+    assert n_fault > 200
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -131,15 +139,18 @@ def test_nan_at_init_does_not_poison_the_state(precision):
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_non_finite_state_is_a_fault(precision):
+def test_non_finite_state_is_reinitialised(precision):
+    """A corrupted state never latches: the same sample re-initialises it and controls."""
     cc = c_controller(precision)
     prm, gains = prm_vector(), reference_controller().gains
     tr = recorded_trajectory()
-    safe = reference_controller().params.valve.safe_voltage_V
-    for i in range(5):
+    for i in range(len(sg.STATE)):
         st = np.array(tr.state[100], float)
         st[i] = np.nan
         u, st_out, d, status = cc.step(prm, gains, st, tr.meas[101], tr.ref[101])
-        assert status & 32, i  # FAULT_STATE
-        assert u == pytest.approx(safe, abs=1e-6)
-        assert np.all(d == 0)
+        assert status & sg.status_bit("STATE_RESET"), i
+        assert not status & sg.FAULT_MASK, i
+        assert -5.0 <= u <= 5.0 and np.all(np.isfinite(st_out)) and np.all(np.isfinite(d))
+        for k in range(102, 160):  # and it goes on controlling
+            u, st_out, d, status = cc.step(prm, gains, st_out, tr.meas[k], tr.ref[k])
+            assert not status & (sg.FAULT_MASK | sg.status_bit("STATE_RESET")), (i, k)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from pamgen.model import signals as sg
 from pamgen.model.plant import plant_rhs
 from pamgen.model.reference import ReferenceController
 from pamgen.model.symbols import numeric_view
@@ -58,8 +59,8 @@ def record(rc: ReferenceController, n_steps: int = 1500, seed: int = 5) -> Traje
     meas = np.zeros((n_steps, 2))
     out_u, out_s, out_d, out_st = (
         np.zeros(n_steps),
-        np.zeros((n_steps, 5)),
-        np.zeros((n_steps, 8)),
+        np.zeros((n_steps, len(sg.STATE))),
+        np.zeros((n_steps, len(sg.DIAG))),
         np.zeros(n_steps, int),
     )
     state = None
@@ -89,7 +90,7 @@ def replay(rc: ReferenceController, traj: Trajectory, prm=None, gains=None, cast
     if gains is not None:
         rc.gains = cast(gains)
     st = rc.init_state(cast(traj.meas[0]), cast(traj.ref[0]))
-    u, s = np.zeros(len(traj.meas)), np.zeros((len(traj.meas), 5))
+    u, s = np.zeros(len(traj.meas)), np.zeros((len(traj.meas), len(sg.STATE)))
     for k in range(len(traj.meas)):
         res = rc.step(st, cast(traj.meas[k]), cast(traj.ref[k]))
         st = res.state

@@ -15,7 +15,10 @@
 
 #include "pam_controller.h"
 
-#define GOLDEN_NCOL 6
+#define GOLDEN_NCOL (1 + PAM_N_STATE) /* valve_V, then the state fields in struct order */
+
+/* pam_state_t holds only pam_real members, in the order of the state layout */
+typedef char golden_state_layout_check[(sizeof(pam_state_t) == PAM_N_STATE * sizeof(pam_real)) ? 1 : -1];
 
 typedef struct {
     double rel;
@@ -58,13 +61,14 @@ static void to_inputs(const double in[6], pam_meas_t *y, pam_ref_t *r)
     r->zdddot_m_per_s3 = (pam_real)in[5];
 }
 
-static void state_values(const pam_state_t *s, double out[5])
+static void state_values(const pam_state_t *s, double out[PAM_N_STATE])
 {
-    out[0] = (double)s->rho_dis_N;
-    out[1] = (double)s->rho_force_N;
-    out[2] = (double)s->err_m;
-    out[3] = (double)s->err_rate_m_per_s;
-    out[4] = (double)s->err_accel_m_per_s2;
+    pam_real flat[PAM_N_STATE];
+    int i;
+    memcpy(flat, s, sizeof flat);
+    for (i = 0; i < PAM_N_STATE; ++i) {
+        out[i] = (double)flat[i];
+    }
 }
 
 static int within(double got, double want, const golden_tol_t *t, int col)
@@ -81,7 +85,7 @@ int main(int argc, char **argv)
     int version = 0, n = 0, k, i, passed = 0, failed = 0;
     golden_tol_t tol_d, tol_f;
     const golden_tol_t *tol;
-    double in[6], exp_state[5], got[5];
+    double in[6], exp_state[PAM_N_STATE], got[PAM_N_STATE];
     pam_meas_t y;
     pam_ref_t r;
     pam_state_t st;
@@ -122,7 +126,7 @@ int main(int argc, char **argv)
     tol = (sizeof(pam_real) == sizeof(float)) ? &tol_f : &tol_d;
 
     if (fscanf(f, "%31s", key) != 1 || strcmp(key, "init") != 0 || !read_doubles(f, in, 6) ||
-        !read_doubles(f, exp_state, 5)) {
+        !read_doubles(f, exp_state, PAM_N_STATE)) {
         fprintf(stderr, "golden: bad init record\n");
         fclose(f);
         return 2;
@@ -130,7 +134,7 @@ int main(int argc, char **argv)
     to_inputs(in, &y, &r);
     pam_ctrl_init(&pam_default_params, &pam_default_gains, &y, &r, &st);
     state_values(&st, got);
-    for (i = 0; i < 5; ++i) {
+    for (i = 0; i < PAM_N_STATE; ++i) {
         if (!within(got[i], exp_state[i], tol, i + 1)) {
             printf("golden: init state[%d] = %.9g, expected %.9g\n", i, got[i], exp_state[i]);
             ++failed;
@@ -143,7 +147,7 @@ int main(int argc, char **argv)
         int ok = 1;
         if (fscanf(f, "%31s", key) != 1 || strcmp(key, "step") != 0 || !read_doubles(f, in, 6) ||
             !read_doubles(f, &exp_u, 1) || !read_doubles(f, &exp_status, 1) ||
-            !read_doubles(f, exp_state, 5)) {
+            !read_doubles(f, exp_state, PAM_N_STATE)) {
             fprintf(stderr, "golden: bad step record %d\n", k);
             fclose(f);
             return 2;
@@ -154,7 +158,7 @@ int main(int argc, char **argv)
         if (!within((double)out.valve_V, exp_u, tol, 0) || (double)status != exp_status) {
             ok = 0;
         }
-        for (i = 0; i < 5; ++i) {
+        for (i = 0; i < PAM_N_STATE; ++i) {
             if (!within(got[i], exp_state[i], tol, i + 1)) {
                 ok = 0;
             }
