@@ -138,6 +138,8 @@ class GeneratedController:
         self._fn("traj_plan", None, [r, r, r, r, r, ptr])
         self._fn("traj_replan", None, [ptr, r, r, r, r, ptr])
         self._fn("traj_eval", None, [ptr, r, ptr])
+        self._fn("kernel_move_margin", None, [ptr, ptr, r, ptr])
+        self._fn("traj_check", ctypes.c_int, [ptr, ptr, ptr])
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> None:
         f = getattr(self.lib, f"{self.prefix}_{name}")
@@ -257,6 +259,18 @@ class GeneratedController:
         ref, plan = self.buf(now), self.buf(PLAN_SIZE)
         self._c_traj_replan(self._p(ref), z1, v, a, j, self._p(plan))
         return plan.astype(float)
+
+    def move_margin(self, prm: np.ndarray, ref: Sequence[float], speed: float) -> float:
+        """``<prefix>_kernel_move_margin``."""
+        p, rr, m = self.buf(prm), self.buf(ref), self.buf(1)
+        self._c_kernel_move_margin(self._p(p), self._p(rr), speed, self._p(m))
+        return float(m[0])
+
+    def traj_check(self, prm: np.ndarray, plan: Sequence[float]) -> tuple[int, np.ndarray]:
+        """``<prefix>_traj_check``; returns (code, [slowdown, margin, t_worst_s])."""
+        p, pl, res = self.buf(prm), self.buf(plan), self.buf(3)
+        code = self._c_traj_check(self._p(p), self._p(pl), self._p(res))
+        return int(code), res.astype(float)
 
     def traj_eval(self, plan: Sequence[float], t: float) -> np.ndarray:
         """``<prefix>_traj_eval``; returns [z, zdot, zddot, zdddot]."""

@@ -42,6 +42,12 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
     from pamgen.simulate import run_c
 
     sc = load_scenario(scenario)
+    from pamgen.scenario import ScenarioError
+    from pamgen.scenario_envelope import envelope_violations
+
+    bad = envelope_violations(sc.move, sc.truth_params())
+    if bad:
+        raise ScenarioError(scenario, bad)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     truth = sc.truth_params()

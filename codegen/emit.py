@@ -27,6 +27,15 @@ from pamgen.kernels import (
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS, build_kernels
 from pamgen.model.gains import GAIN_FIELDS
+from pamgen.model.move_check import (
+    CHECK_POINTS,
+    CHECK_STEPS,
+    FITS,
+    INVALID,
+    NEVER,
+    SLOWER,
+    build_move_margin,
+)
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
 from pamgen.model.trajectory import (
@@ -170,6 +179,15 @@ def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec],
             [array_arg(nm, "plan", len(PLAN_FIELDS), True), scalar_in(nm, "t_s")],
             [signal_arg(nm, "ref", sg.REF, "ref", False)],
         ),
+        "move_margin": KernelSpec(
+            "kernel_move_margin",
+            "How far a reference sample, travelled at the time-scale factor speed (its "
+            "velocity, acceleration and jerk scaled by speed, speed^2, speed^3), lies outside "
+            "the rig's envelope: <= 0 inside (model.envelope.move_margin).",
+            build_move_margin(),
+            [params_arg(nm), signal_arg(nm, "ref", sg.REF, "ref", True), scalar_in(nm, "speed")],
+            [scalar_out(nm, "margin")],
+        ),
     }
     return specs, k
 
@@ -241,6 +259,8 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         "diag": sg.DIAG,
         "status_bits": sg.STATUS_BITS,
         "fault_mask": sg.FAULT_MASK,
+        "not_tracking_mask": sg.NOT_TRACKING_MASK,
+        "state_machine": sg.STATE_MACHINE_DOC.splitlines(),
         "plant_states": PLANT_STATES,
         "kernels": SimpleNamespace(**emitted),
         "table_rows": tab.shape[0],
@@ -253,6 +273,17 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         "sample_period_us": round(params.controller.sample_period_s * 1e6),
         "coords": COORDS,
         "plan_fields": PLAN_FIELDS,
+        "check": {
+            "points": CHECK_POINTS,
+            "steps": CHECK_STEPS,
+            "codes": [
+                ("FITS", FITS, "the plan fits the envelope as it is"),
+                ("SLOWER", SLOWER, "it fits when stretched in time by result->slowdown"),
+                ("NEVER", NEVER, "no speed fits: the load cannot be held along its path"),
+                ("INVALID", INVALID, "the plan is invalid (plan[PAM_PLAN_VALID] = 0)"),
+            ],
+            "n_seg": sum(1 for n, _, _ in PLAN_FIELDS if n.endswith("_t")),
+        },
     }
     env = _env()
     files = {}

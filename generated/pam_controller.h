@@ -29,8 +29,37 @@ extern "C" {
 #define PAM_STATUS_Z_IMPLAUSIBLE 64u /**< the position sample broke the physics bound: its prediction was used */
 #define PAM_STATUS_P_IMPLAUSIBLE 128u /**< the pressure sample broke the physics bound: its prediction was used */
 #define PAM_STATUS_RANGE_RETURN 256u /**< the position is outside [z_min, z_max]: a bounded flow returns it into the range */
-/** Any of these bits: the safe voltage was commanded and the state was held. */
+/** Any of these bits: the safe voltage was commanded and the observer held. */
 #define PAM_STATUS_FAULT_MASK 28u
+/** Any of these bits: the controller was not tracking the reference in this sample. */
+#define PAM_STATUS_NOT_TRACKING_MASK 284u
+
+/*
+ * The controller's states (pam_ctrl_step's status bits).
+ * Every sample is one of these; no state latches, no call is needed to leave one:
+ *
+ * TRACKING        the closed loop (eq. 19-34). PRESSURE_LIMITED and VALVE_SATURATED may be set:
+ *                 the observer is then driven by the force the valve and the pressure limits
+ *                 let the actuator deliver (back-calculation), so nothing winds up. Errors
+ *                 beyond the recovery zone are closed at the recovery speed the valve can stop.
+ *   + Z_IMPLAUSIBLE / P_IMPLAUSIBLE
+ *                 a sample broke the physics bound (the rig cannot accelerate, or change its
+ *                 pressure, that fast): its prediction replaces it and tracking goes on. The
+ *                 bound widens with every replaced sample, so a lasting jump is accepted.
+ *   + STATE_RESET the state was non-finite (or never initialised): it was re-initialised from
+ *                 this sample, bumplessly (the force estimate starts at the force the
+ *                 reference needs, the disturbance at its difference to the measured force).
+ * RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the model does not
+ *                 hold. The commanded flow moves the trolley back at range_return_speed (vent
+ *                 above, fill below, never beyond the pressure limits); the observer holds. Back
+ *                 in the range, tracking resumes.
+ * FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
+ *                 outside (0, pressure_valid_max] or, with range_return_speed 0 ("hold"), a
+ *                 position outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
+ *                 outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
+ *                 voltage is commanded and the observer holds; the estimators keep predicting,
+ *                 so the first sane sample resumes tracking.
+ */
 
 /** Controller state, owned by the caller, carried from sample to sample. */
 typedef struct {
@@ -76,14 +105,19 @@ typedef struct {
 
 } pam_output_t;
 
-/** Initialise the state from the first measurement and reference (observer at rest). */
+/**
+ * Initialise the state at a hand-over: from the first measurement and reference, with the
+ * model trusted (disturbance estimate 0, force estimate the measured force). Any in-range
+ * state converges, at rest with any pressure between ambient and supply or moving; a
+ * non-finite measurement gives a state that the first finite sample initialises.
+ */
 void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_meas_t *meas, const pam_ref_t *ref, pam_state_t *state);
 
 /**
  * One controller sample: call once per sample period (PAM_SAMPLE_PERIOD_US us).
- * Updates *state in place, writes *out, returns the status bits (PAM_STATUS_*).
- * Non-finite or out-of-range inputs never produce a non-finite or out-of-limit command:
- * a FAULT bit is set, the safe voltage is commanded and the state is kept.
+ * Updates *state in place, writes *out, returns the status bits (PAM_STATUS_*, see the
+ * states above). No input, however bad, produces a non-finite or out-of-limit command or a
+ * non-finite state.
  */
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains, pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_output_t *out);
 

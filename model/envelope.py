@@ -242,3 +242,44 @@ def move_requirements(
     m_in = valve_mass_flow(p_valve, v.voltage_max_V, prm)
     m_out = valve_mass_flow(p_valve, v.voltage_min_V, prm)
     return p_req, mdot_req, m_in, m_out
+
+
+def move_margin(ref: Any, speed: Any, prm: Any, mass: Any = None) -> Any:
+    """How far one reference sample, replayed at ``speed``, is outside the envelope (<= 0: in).
+
+    The sample's derivatives are scaled as by a time stretch of 1/``speed``: velocity by s,
+    acceleration by s^2, jerk by s^3 (the same path, travelled slower).  The margin is the
+    largest of four normalised violations:
+
+    * the pressure it needs above ``pressure_max`` (per pressure range),
+    * below ``pressure_min`` (the muscle cannot push),
+    * the mass flow it needs beyond :data:`FLOW_USE` of the valve's full inflow, or
+    * of its full outflow at that pressure (per full flow).
+
+    Parameters
+    ----------
+    ref : sequence
+        ``[z, zdot, zddot, zdddot]`` of the reference sample.
+    speed : casadi.SX or float
+        Time-scale factor s in (0, 1]: 1 the plan as it is.
+    prm : SimpleNamespace
+        Parameter view.
+    mass : casadi.SX or float, optional
+        Moving mass, kg; defaults to the parameter.
+
+    Returns
+    -------
+    casadi.SX
+        The margin, 1 (<= 0: the sample fits).
+    """
+    c = prm.controller
+    s = speed
+    p_req, mdot_req, m_in, m_out = move_requirements(
+        ref[0], s * ref[1], s * s * ref[2], s * s * s * ref[3], prm, mass
+    )
+    span = c.pressure_max_Pa - c.pressure_min_Pa
+    cap = ca.fmax(ca.fmax(m_in, -m_out), 1e-12)
+    return ca.fmax(
+        ca.fmax((p_req - c.pressure_max_Pa) / span, (c.pressure_min_Pa - p_req) / span),
+        ca.fmax((mdot_req - FLOW_USE * m_in) / cap, (FLOW_USE * m_out - mdot_req) / cap),
+    )

@@ -93,6 +93,34 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
 )
 
 
+#: the controller's state machine, for the generated header and the docs (one text)
+STATE_MACHINE_DOC = """\
+Every sample is one of these; no state latches, no call is needed to leave one:
+
+TRACKING        the closed loop (eq. 19-34). PRESSURE_LIMITED and VALVE_SATURATED may be set:
+                the observer is then driven by the force the valve and the pressure limits
+                let the actuator deliver (back-calculation), so nothing winds up. Errors
+                beyond the recovery zone are closed at the recovery speed the valve can stop.
+  + Z_IMPLAUSIBLE / P_IMPLAUSIBLE
+                a sample broke the physics bound (the rig cannot accelerate, or change its
+                pressure, that fast): its prediction replaces it and tracking goes on. The
+                bound widens with every replaced sample, so a lasting jump is accepted.
+  + STATE_RESET the state was non-finite (or never initialised): it was re-initialised from
+                this sample, bumplessly (the force estimate starts at the force the
+                reference needs, the disturbance at its difference to the measured force).
+RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the model does not
+                hold. The commanded flow moves the trolley back at range_return_speed (vent
+                above, fill below, never beyond the pressure limits); the observer holds. Back
+                in the range, tracking resumes.
+FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
+                outside (0, pressure_valid_max] or, with range_return_speed 0 ("hold"), a
+                position outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
+                outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
+                voltage is commanded and the observer holds; the estimators keep predicting,
+                so the first sane sample resumes tracking.\
+"""
+
+
 def status_bit(name: str) -> int:
     """Value of the status bit ``name`` (one of :data:`STATUS_BITS`)."""
     for n, bit, _ in STATUS_BITS:

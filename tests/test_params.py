@@ -521,6 +521,12 @@ WARN_CASES: tuple[WarnCase, ...] = (
         setv("controller.velocity_observer_pole_per_s", -2000.0),
     ),
     WarnCase(
+        "quantisation-amplified",
+        "controller.observer_poles_per_s",
+        "one encoder count should move the force command",
+        setv("sensors.encoder_resolution_m", 2.0e-4),
+    ),
+    WarnCase(
         "return-fast",
         "controller.range_return_speed_m_per_s",
         "should be a slow return",

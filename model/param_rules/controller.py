@@ -164,3 +164,29 @@ _sign_rule(
 def _return_slow(p: Any) -> str | None:
     v = p.controller.range_return_speed_m_per_s
     return None if v <= 0.1 else f"got {_fmt(v)} m/s"
+
+
+#: one encoder count may move the force command by at most this fraction of the weight
+_COUNT_FORCE_SHARE = 0.10
+
+
+@_rule(
+    "controller.observer_poles_per_s",
+    f"one encoder count should move the force command by less than "
+    f"{_COUNT_FORCE_SHARE:.0%} of the weight: the observer's and the feedback's gains on the "
+    "velocity estimate (H2 + K3 + K1 H4) times its response to one count (L2 q) amplify the "
+    "encoder's quantisation into valve chatter",
+    WARNING,
+)
+def _quantisation_noise(p: Any) -> str | None:
+    from pamgen.model.gains import numeric_gains  # the design itself (lazy: SymPy, CasADi)
+
+    try:
+        g = numeric_gains(p)
+    except (ArithmeticError, ValueError, RuntimeError):
+        return None  # other rules report why the design fails
+    K, H, L = g["K"], g["H"], g["vel_gain"]
+    per_count = abs(H[0] + K[2] + K[0] * H[1]) * L[1] * p.sensors.encoder_resolution_m
+    weight = p.load.mass_kg * p.load.gravity_m_per_s2
+    share = per_count / weight
+    return None if share <= _COUNT_FORCE_SHARE else f"{per_count:.3g} N per count ({share:.1%})"
