@@ -15,14 +15,12 @@ import hashlib
 import os
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from pamgen.cbuild import compile_c
 from pamgen.cmd_generate import generate, source_digest
-from pamgen.model import signals as sg
 from pamgen.model.gains import gains_function, split_gains
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.reference import ReferenceController
@@ -30,23 +28,10 @@ from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, repla
 from pamgen.model.truth_plant import TruthConfig, TruthPlant, equilibrium_state, pressure_noise
 from pamgen.resources import cache_dir
 from pamgen.scenario import MAX_RETARGET, Scenario
+from pamgen.sim_result import COLUMNS, SimResult
 
 SIM_SOURCE = Path(__file__).resolve().parent / "csim" / "sim_loop.c"
-COLUMNS = (
-    "t_s",
-    "z_m",
-    "zdot_m_per_s",
-    "p_Pa",
-    "u_spool_V",
-    "z_meas_m",
-    "p_meas_Pa",
-    "z_ref_m",
-    "zdot_ref_m_per_s",
-    "zddot_ref_m_per_s2",
-    "zdddot_ref_m_per_s3",
-    "valve_V",
-    "status",
-) + tuple(d.name for d in sg.DIAG)
+__all__ = ["COLUMNS", "SimResult", "run_c", "run_python"]
 
 
 class _Config(ctypes.Structure):
@@ -73,26 +58,6 @@ class _Config(ctypes.Structure):
         ("retarget_t_s", ctypes.c_double * MAX_RETARGET),
         ("retarget_z_m", ctypes.c_double * MAX_RETARGET),
     ]
-
-
-@dataclass(frozen=True)
-class SimResult:
-    """Recorded signals of one closed-loop run (one row per control sample).
-
-    Attributes
-    ----------
-    data : numpy.ndarray
-        (n_steps, len(COLUMNS)).
-    wall_time_s : float
-        Wall time of the simulation loop alone, s.
-    """
-
-    data: np.ndarray
-    wall_time_s: float
-
-    def col(self, name: str) -> np.ndarray:
-        """One signal by its :data:`COLUMNS` name."""
-        return self.data[:, COLUMNS.index(name)]
 
 
 def generated_dir_for(params: RigParams) -> Path:
@@ -138,6 +103,14 @@ def _library(gen: Path) -> ctypes.CDLL:
     return dll
 
 
+def _require_consistent(sc: Scenario) -> None:
+    if sc.truth["model"] != "consistent":
+        raise ValueError(
+            f"scenario {sc.name} has truth.model = {sc.truth['model']!r}: run it with "
+            "pamgen.sim_runs.ScenarioRunner or pamgen.rig.run_closed_loop"
+        )
+
+
 def _initial_state(sc: Scenario) -> np.ndarray:
     return equilibrium_state(sc.truth_params(), sc.move["z0_m"])
 
@@ -165,6 +138,7 @@ def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = No
     SimResult
         Recorded signals and the loop's wall time.
     """
+    _require_consistent(sc)
     ctrl, truth = sc.controller_params(), sc.truth_params()
     gen = generated_dir_for(ctrl) if generated_dir is None else Path(generated_dir)
     dll = _library(gen)
@@ -228,6 +202,7 @@ def run_python(sc: Scenario, control_on: bool = True) -> SimResult:
     SimResult
         Recorded signals (same columns as :func:`run_c`).
     """
+    _require_consistent(sc)
     ctrl, truth = sc.controller_params(), sc.truth_params()
     rc = ReferenceController(ctrl)
     if not control_on:
