@@ -188,5 +188,7 @@ def _quantisation_noise(p: Any) -> str | None:
     K, H, L = g["K"], g["H"], g["vel_gain"]
     per_count = abs(H[0] + K[2] + K[0] * H[1]) * L[1] * p.sensors.encoder_resolution_m
     weight = p.load.mass_kg * p.load.gravity_m_per_s2
+    if not (weight > 0 and per_count == per_count):
+        return None  # reported by the load rules
     share = per_count / weight
     return None if share <= _COUNT_FORCE_SHARE else f"{per_count:.3g} N per count ({share:.1%})"
