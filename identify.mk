@@ -1,5 +1,5 @@
 ## Re-identification (issue 5, docs/identification.md). Included from the Makefile.
-##   make reidentify DATA=DIR   identify -> generate -> SIL check -> fig5 check -> summary;
+##   make reidentify DATA=DIR   pamgen reidentify DIR: identify -> generate -> SIL check -> fig5 check -> summary;
 ##                              results in out/reidentify/<DIR name>, replaced only on success
 ##   make example-data          regenerate the synthetic dataset data/example_rig (about 30 s)
 DATA ?= data/example_rig
@@ -7,7 +7,7 @@ DATA ?= data/example_rig
 .PHONY: reidentify example-data
 
 reidentify: $(STAMP)
-	$(PY) -m pamgen.reidentify $(DATA)
+	$(PAMGEN) reidentify $(DATA)
 
 example-data: $(STAMP)
 	$(PY) tools/make_example_data.py --out data/example_rig

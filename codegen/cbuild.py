@@ -15,21 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
+from pamgen.cflags import STRICT_FLAGS
 from pamgen.model import signals as sg
 from pamgen.model.gains import gain_size
 from pamgen.model.parameters import runtime_fields
 
-#: the warning set every generated file must pass in both precisions
-STRICT_FLAGS = (
-    "-std=c99",
-    "-Wall",
-    "-Wextra",
-    "-Wpedantic",
-    "-Wconversion",
-    "-Wdouble-promotion",
-    "-Wshadow",
-    "-Werror",
-)
+__all__ = ["STRICT_FLAGS", "BuildError", "GeneratedController", "build_generated", "compile_c"]
 
 
 class BuildError(RuntimeError):

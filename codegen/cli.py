@@ -2,6 +2,8 @@
 
 Exit codes: 0 success, 2 invalid input (parameter file, arguments), 1 any other failure.
 Each subcommand lives in its own module and registers itself through :data:`SUBCOMMANDS`.
+Registering imports only those modules, which keep CasADi, SymPy, SciPy, NumPy and
+Matplotlib out of their top level: ``pamgen --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -12,19 +14,28 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from pamgen.errors import InputError
-from pamgen.model.param_io import ParameterError, ParameterWarning
-from pamgen.scenario import ScenarioError
+from pamgen.cli_options import add_quiet
 
-#: subcommand name -> module that provides ``add_arguments(parser)`` and ``run(args) -> int``
+#: subcommand name -> module that provides ``HELP``, ``add_arguments(parser)``, ``run(args)``
+#: and optionally ``EPILOG``
 SUBCOMMANDS: dict[str, str] = {
     "gains": "pamgen.cmd_gains",
     "generate": "pamgen.cmd_generate",
     "simulate": "pamgen.cmd_simulate",
     "identify": "pamgen.cmd_identify",
+    "reidentify": "pamgen.cmd_reidentify",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
+
+
+def version_text() -> str:
+    """``pamgen X.Y.Z (generated C API M.N)``."""
+    from importlib import metadata
+
+    from pamgen.api_version import api_version_string
+
+    return f"pamgen {metadata.version('pamgen')} (generated C API {api_version_string()})"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,13 +49,21 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pamgen",
         description="Pneumatic-muscle controller toolchain: derive gains from a rig parameter "
-        "file, generate verified C, simulate the closed loop.",
+        "file, generate verified C, simulate the closed loop, identify a rig from measurements.",
     )
+    parser.add_argument("--version", action="version", version=version_text())
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, modname in SUBCOMMANDS.items():
         mod = importlib.import_module(modname)
-        p = sub.add_parser(name, help=mod.HELP, description=mod.__doc__)
+        p = sub.add_parser(
+            name,
+            help=mod.HELP,
+            description=mod.__doc__,
+            epilog=getattr(mod, "EPILOG", None),
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         mod.add_arguments(p)
+        add_quiet(p)
         p.set_defaults(_module=mod)
     return parser
 
@@ -60,20 +79,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Process exit code.
+        Process exit code (also for ``--help``, ``--version`` and usage errors, which argparse
+        reports by raising ``SystemExit``).
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
-    warnings.simplefilter("default", ParameterWarning)
-    warnings.showwarning = lambda msg, *a, **k: print(f"warning: {msg}", file=sys.stderr)
     try:
-        return int(args._module.run(args))
-    except ParameterError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_INVALID
-    except (InputError, ScenarioError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_INVALID
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else EXIT_INVALID
+    from pamgen.errors import InputError
+    from pamgen.model.param_io import ParameterError, ParameterWarning
+    from pamgen.resources import use_cache_dir
+    from pamgen.scenario import ScenarioError
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", ParameterWarning)
+        warnings.showwarning = lambda msg, *a, **k: print(f"warning: {msg}", file=sys.stderr)
+        try:
+            with use_cache_dir(getattr(args, "build_dir", None)):
+                return int(args._module.run(args))
+        except (ParameterError, InputError, ScenarioError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_INVALID
 
 
 if __name__ == "__main__":

@@ -11,23 +11,32 @@ import argparse
 import json
 
 from pamgen.model.param_io import load_params
+from pamgen.progress import StepFn, noop
+from pamgen.resources import reference_params_file
 
 HELP = "print the analytically derived gains"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen gains``."""
-    p.add_argument("--params", required=True, metavar="FILE", help="rig parameter file (TOML)")
+    p.add_argument(
+        "--params",
+        default=str(reference_params_file()),
+        metavar="FILE",
+        help="rig parameter file (TOML; default: the bundled params/reference_rig.toml)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
 
 
-def gains_report(params_path: str) -> dict[str, object]:
+def gains_report(params_path: str, step: StepFn = noop) -> dict[str, object]:
     """Gains and design poles of a parameter file as a JSON-ready mapping.
 
     Parameters
     ----------
     params_path : str
         Parameter file.
+    step : callable, optional
+        Progress callback (two steps).
 
     Returns
     -------
@@ -35,7 +44,9 @@ def gains_report(params_path: str) -> dict[str, object]:
         Keys K, V, H, poles, observer_poles, velocity_observer_pole, obs_phi, obs_gamma,
         vel_gain, sample_period_s.
     """
+    step("read the parameter file")
     params = load_params(params_path)
+    step("derive the gains (SymPy, CasADi)")
     from pamgen.model.gains import numeric_gains  # heavy (CasADi, SymPy): only for a valid file
 
     g = numeric_gains(params)
@@ -56,7 +67,10 @@ def gains_report(params_path: str) -> dict[str, object]:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen gains``."""
-    rep = gains_report(args.params)
+    from pamgen.progress import Progress
+
+    with Progress("gains", 2, args.quiet) as bar:
+        rep = gains_report(args.params, bar.step)
     from pamgen.model.gains import GAIN_FIELDS
 
     if args.json:

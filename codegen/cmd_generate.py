@@ -1,8 +1,8 @@
 """Generate the fixed-rate controller C sources for a rig parameter file.
 
-Writes <prefix>_types.h, <prefix>_params.h/.c, <prefix>_gains.h/.c, <prefix>_controller.h/.c,
-<prefix>_plant.h/.c and MANIFEST.json into the output directory.  The directory is replaced
-atomically: on any error (an invalid parameter file included) nothing in it changes.
+Writes the C sources, the build files (CMake, Make), an example loop and MANIFEST.json into the
+output directory (the files are listed below).  The directory is replaced atomically: on any
+error (an invalid parameter file included) nothing in it changes.
 """
 
 from __future__ import annotations
@@ -16,13 +16,19 @@ import tempfile
 from importlib import metadata
 from pathlib import Path
 
+from pamgen.api_version import api_version_string
 from pamgen.errors import InputError
 from pamgen.model.param_io import load_params
-from pamgen.resources import logical_name, package_dir, pamgen_dir
+from pamgen.outputs import help_listing
+from pamgen.progress import StepFn, noop
+from pamgen.resources import logical_name, package_dir, pamgen_dir, reference_params_file
 
-HELP = "generate the controller C code for a parameter file"
+HELP = "generate the controller C code, build files and an example for a parameter file"
+EPILOG = "files written into --out (prefix pam):\n" + help_listing("pam")
 #: packages whose versions can change the generated output
 VERSIONED_PACKAGES = ("pamgen", "casadi", "sympy", "numpy", "jinja2")
+#: progress steps of :func:`generate`
+GENERATE_STEPS = 6
 #: source folders that the generated output does not depend on (excluded from the digests)
 NOT_GENERATION_INPUTS = (
     "model/identify",
@@ -32,6 +38,8 @@ NOT_GENERATION_INPUTS = (
     "codegen/scenario.py",
     "codegen/cmd_simulate.py",
     "codegen/cmd_identify.py",
+    "codegen/cmd_reidentify.py",
+    "codegen/progress.py",
     "codegen/reidentify.py",
     "codegen/reidentify_checks.py",
     "codegen/reidentify_scenario.py",
@@ -41,7 +49,12 @@ NOT_GENERATION_INPUTS = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen generate``."""
-    p.add_argument("--params", required=True, metavar="FILE", help="rig parameter file (TOML)")
+    p.add_argument(
+        "--params",
+        default=str(reference_params_file()),
+        metavar="FILE",
+        help="rig parameter file (TOML; default: the bundled params/reference_rig.toml)",
+    )
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (replaced)")
     p.add_argument(
         "--prefix",
@@ -82,7 +95,7 @@ def check_output_dir(out: Path) -> None:
         return
     if not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a directory")
-    entries = {p.name for p in out.iterdir()}
+    entries = {p.relative_to(out).as_posix() for p in out.rglob("*") if not p.is_dir()}
     if not entries:
         return
     try:
@@ -143,7 +156,9 @@ def source_digest(folder: str) -> str:
     return h.hexdigest()
 
 
-def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") -> dict[str, str]:
+def generate(
+    params_path: str | Path, out_dir: str | Path, prefix: str = "pam", step: StepFn = noop
+) -> dict[str, str]:
     """Validate, render and atomically replace ``out_dir`` with the generated sources.
 
     Parameters
@@ -154,11 +169,13 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
         Output directory; created or replaced as a whole.
     prefix : str
         C symbol prefix.
+    step : callable, optional
+        Progress callback, called :data:`GENERATE_STEPS` times.
 
     Returns
     -------
     dict
-        File name to SHA-256 of every written file.
+        Path (relative to ``out_dir``) to SHA-256 of every written file but the manifest.
 
     Raises
     ------
@@ -168,11 +185,12 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
         If ``out_dir`` holds files pamgen did not write (nothing is written).
     """
     params_path, out = Path(params_path), Path(out_dir).resolve()
+    step("read the parameter file")
     params = load_params(params_path)
     check_output_dir(out)
     from pamgen.emit import render_sources  # heavy (CasADi, SymPy): only for a valid file
 
-    files = render_sources(params, logical_name(params_path), prefix)
+    files = render_sources(params, logical_name(params_path), prefix, step)
     digests = {name: _sha256(text.encode()) for name, text in sorted(files.items())}
     manifest = {
         "generator": "pamgen generate",
@@ -181,6 +199,7 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
         "model_source_sha256": source_digest("model"),
         "codegen_source_sha256": source_digest("codegen"),
         "versions": {pkg: metadata.version(pkg) for pkg in VERSIONED_PACKAGES},
+        "api_version": api_version_string(),
         "precision": f"compile-time: double by default, float with -D{prefix.upper()}_USE_FLOAT",
         "prefix": prefix,
         "sample_period_s": params.controller.sample_period_s,
@@ -192,9 +211,12 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
     umask = os.umask(0)
     os.umask(umask)
     tmp.chmod(0o777 & ~umask)  # mkdtemp makes 0700; the output gets the user's usual mode
+    step("write the files")
     try:
         for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8", newline="\n")
+            dest = tmp / name
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            dest.write_text(text, encoding="utf-8", newline="\n")
         replace_dir(tmp, out)
     finally:
         if tmp.exists():
@@ -227,6 +249,9 @@ def replace_dir(new: Path, out: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen generate``."""
-    digests = generate(args.params, args.out, args.prefix)
+    from pamgen.progress import Progress
+
+    with Progress("generate", GENERATE_STEPS, args.quiet) as bar:
+        digests = generate(args.params, args.out, args.prefix, bar.step)
     print(f"wrote {len(digests) + 1} files to {args.out}")
     return 0

@@ -18,14 +18,20 @@ import sys
 import tempfile
 import tomllib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from pamgen.model.identify import Identification, IdentificationError, identify_dir
 from pamgen.model.param_io import load_params, params_from_dict
+from pamgen.progress import StepFn, noop
 from pamgen.resources import logical_name, reference_params_file
 from pamgen.toml_out import dump_params
 
+if TYPE_CHECKING:  # the identification imports SciPy: only when it runs
+    from pamgen.model.identify import Identification
+
 HELP = "identify A(z), V(z), the valve map and friction from measurement files"
 DEFAULT_BASE = reference_params_file()
+#: progress steps of :func:`identify_to_file` with a report (identify_dir's 4, report, write)
+IDENTIFY_TO_FILE_STEPS = 6
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -91,6 +97,7 @@ def identify_to_file(
     out: str | Path,
     base_path: str | Path = DEFAULT_BASE,
     report_dir: str | Path | None = None,
+    step: StepFn = noop,
 ) -> Identification:
     """Identify a data directory and write the parameter file (and the report).
 
@@ -104,6 +111,9 @@ def identify_to_file(
         Base parameter file.
     report_dir : str or Path, optional
         Report directory.
+    step : callable, optional
+        Progress callback, called :data:`IDENTIFY_TO_FILE_STEPS` times (one fewer without a
+        report).
 
     Returns
     -------
@@ -117,8 +127,10 @@ def identify_to_file(
     ParameterError
         An invalid base file (nothing is written).
     """
+    from pamgen.model.identify import IdentificationError, identify_dir
+
     base_path = Path(base_path)
-    ident = identify_dir(data_dir, load_params(base_path))
+    ident = identify_dir(data_dir, load_params(base_path), step)
     text = dump_params(ident.params, _header(ident, base_path))
     written = params_from_dict(tomllib.loads(text), str(out))  # the text as it will be read
     if written != ident.params:
@@ -128,15 +140,22 @@ def identify_to_file(
     if report_dir is not None:
         from pamgen.model.identify.report import write_report
 
+        step("report and plots")
         write_report(ident, report_dir)
+    step(f"write {Path(out).name}")
     write_atomic(out, text)
     return ident
 
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen identify``."""
+    from pamgen.model.identify import IdentificationError
+    from pamgen.progress import Progress
+
+    steps = IDENTIFY_TO_FILE_STEPS - (args.report is None)
     try:
-        ident = identify_to_file(args.data_dir, args.out, args.base, args.report)
+        with Progress("identify", steps, args.quiet) as bar:
+            ident = identify_to_file(args.data_dir, args.out, args.base, args.report, bar.step)
     except IdentificationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -11,6 +11,8 @@ import argparse
 import json
 from pathlib import Path
 
+from pamgen.cli_options import add_build_dir
+from pamgen.progress import Progress, StepFn, noop
 from pamgen.scenario import load_scenario
 
 HELP = "simulate a scenario (fig5, fig6, fig5_mismatch) with the generated C in the loop"
@@ -20,9 +22,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen simulate``."""
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name or TOML file")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_build_dir(p)
 
 
-def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
+def simulate(scenario: str, out_dir: str | Path, step: StepFn = noop) -> dict[str, object]:
     """Run every run of a scenario and write CSV, PNG and metrics.json.
 
     Parameters
@@ -31,6 +34,8 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
         Name or path.
     out_dir : str or Path
         Output directory (created).
+    step : callable, optional
+        Progress callback, called once per run and once for the plots.
 
     Returns
     -------
@@ -48,12 +53,14 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
     ts = truth.controller.sample_period_s
     results, all_metrics = {}, {}
     for run in sc.runs:
+        step(f"closed loop, control {run}")
         res = run_c(sc, control_on=(run == "on"))
         results[run] = res
         all_metrics[run] = metrics(res, ts, sc.duration_s)
         write_csv(res, out / f"{sc.name}_{run}.csv")
     report: dict[str, object] = dict(all_metrics.get("on", next(iter(all_metrics.values()))))
     report.update({"scenario": sc.name, "description": sc.description, "runs": all_metrics})
+    step("plots")
     if "on" in results:
         plot_tracking(
             results["on"],
@@ -77,7 +84,8 @@ def simulate(scenario: str, out_dir: str | Path) -> dict[str, object]:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
-    rep = simulate(args.scenario, args.out)
+    with Progress("simulate", len(load_scenario(args.scenario).runs) + 1, args.quiet) as bar:
+        rep = simulate(args.scenario, args.out, bar.step)
     keys = (
         "max_dynamic_error_m",
         "static_error_m",

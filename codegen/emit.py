@@ -12,6 +12,9 @@ from types import SimpleNamespace
 import jinja2
 import numpy as np
 
+from pamgen.api_version import API_VERSION, api_version_string
+from pamgen.cflags import C_STANDARD, STRICT_FLAGS, WARNING_FLAGS
+from pamgen.example import DEMO, reactions
 from pamgen.kernels import (
     CArg,
     KernelSpec,
@@ -31,7 +34,9 @@ from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
 from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_plan
 from pamgen.model.truth_plant import build_truth_step
+from pamgen.outputs import OUTPUT_FILES, files_of
 from pamgen.printer import MATH_MACROS, c_literal
+from pamgen.progress import StepFn, noop
 
 BANNER_SOURCE = "pamgen (model/, codegen/) from {params_name}"
 #: macros types.h.jinja defines as selections rather than as libm functions
@@ -49,8 +54,16 @@ def _env() -> jinja2.Environment:
     )
 
 
-def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec], object]:
+#: progress steps of :func:`render_sources`
+RENDER_STEPS = 4
+
+
+def _kernel_specs(
+    params: RigParams, nm: Naming, step: StepFn = noop
+) -> tuple[dict[str, KernelSpec], object]:
+    step("derive the controller (SymPy, CasADi)")
     k = build_kernels(params)
+    step("plant and planner kernels")
     gains_out = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     gains_in = CArg(f"const {nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     specs = {
@@ -169,8 +182,10 @@ def _initializer(values: list[float], lengths: list[int], prefix: str) -> list[s
     return out
 
 
-def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> dict[str, str]:
-    """Render every generated C file.
+def render_sources(
+    params: RigParams, params_name: str, prefix: str = "pam", step: StepFn = noop
+) -> dict[str, str]:
+    """Render every generated file but the manifest (:data:`pamgen.outputs.OUTPUT_FILES`).
 
     Parameters
     ----------
@@ -180,14 +195,17 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         Name of the parameter file for the banner (a relative path, no timestamp).
     prefix : str
         Lower-case prefix of every C symbol and file name.
+    step : callable, optional
+        Progress callback, called :data:`RENDER_STEPS` times.
 
     Returns
     -------
     dict
-        File name to contents.
+        Output path (relative to the output directory) to contents.
     """
     nm = Naming(prefix)
-    specs, k = _kernel_specs(params, nm)
+    specs, k = _kernel_specs(params, nm, step)
+    step("print the C kernels")
     emitted = {key: emit_kernel(spec, nm) for key, spec in specs.items()}
     prm_vals = flatten(params)
     pfields = _struct_fields_params()
@@ -211,7 +229,8 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         "meas": sg.MEAS,
         "ref": sg.REF,
         "diag": sg.DIAG,
-        "status_bits": sg.STATUS_BITS,
+        # the model's texts name the C functions with the default prefix
+        "status_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.STATUS_BITS],
         "fault_mask": sg.FAULT_MASK,
         "plant_states": PLANT_STATES,
         "kernels": SimpleNamespace(**emitted),
@@ -226,11 +245,36 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         "coords": COORDS,
         "plan_fields": PLAN_FIELDS,
     }
+    ctx.update(_build_context(prefix))
+    ctx["reactions"] = [{**r, "doc": _prefixed(str(r["doc"]), prefix)} for r in reactions(prefix)]
+    ctx["demo"] = {
+        k: (str(v) if isinstance(v, int) else c_literal(v, nm.P)) for k, v in DEMO.items()
+    }
+    step("render the files")
     env = _env()
-    files = {}
-    for tmpl in sorted(env.list_templates(extensions=["jinja"])):
-        if tmpl.startswith("_"):
-            continue
-        out_name = f"{prefix}_{tmpl.removesuffix('.jinja')}"
-        files[out_name] = env.get_template(tmpl).render(ctx)
-    return files
+    return {
+        f.path(prefix): env.get_template(f.template).render(ctx)
+        for f in OUTPUT_FILES
+        if f.template is not None
+    }
+
+
+def _prefixed(text: str, prefix: str) -> str:
+    """A model text that names C symbols (``pam_ctrl_init``) with the prefix of this run."""
+    return text.replace("pam_", f"{prefix}_").replace("PAM_", f"{prefix.upper()}_")
+
+
+def _build_context(prefix: str) -> dict[str, object]:
+    """File lists, flags and the API version for the build files, the example and the banners."""
+    return {
+        "api_version": api_version_string(),
+        "api_major": API_VERSION[0],
+        "api_minor": API_VERSION[1],
+        "headers": files_of("header", prefix),
+        "controller_sources": files_of("library", prefix),
+        "plant_sources": files_of("plant", prefix),
+        "example_sources": files_of("example", prefix),
+        "c_standard": C_STANDARD,
+        "warning_flags": WARNING_FLAGS,
+        "strict_flags": STRICT_FLAGS,
+    }

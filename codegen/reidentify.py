@@ -1,4 +1,4 @@
-"""Re-identification pipeline (``make reidentify DATA=DIR``): data to verified C in one command.
+"""Re-identification pipeline (``pamgen reidentify DATA``): data to verified C in one command.
 
 Stages, each timed:
 
@@ -28,22 +28,21 @@ the scenario.
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import sys
 import tempfile
 import threading
 import time
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from pamgen.cmd_generate import replace_dir
-from pamgen.model.identify.io import IdentificationError, IdentificationWarning
+from pamgen.model.identify.io import IdentificationError
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
+from pamgen.progress import StepFn, noop
 from pamgen.reidentify_checks import (
     FIG5_BOUNDS,
     SIL_POINTS,
@@ -72,6 +71,8 @@ __all__ = [
 ]
 
 DEFAULT_BASE = reference_params_file()
+#: progress steps of :func:`reidentify` (one per timed stage)
+REIDENTIFY_STEPS = 5
 
 
 @dataclass(frozen=True)
@@ -106,10 +107,12 @@ class ReidentifyResult:
 class _Timer:
     """Wall time of each stage, in order."""
 
-    def __init__(self) -> None:
+    def __init__(self, step: StepFn = noop) -> None:
         self.stages: list[tuple[str, float]] = []
+        self.step = step
 
     def run(self, name: str, fn: Callable[[], Any]) -> Any:
+        self.step(name)
         t0 = time.perf_counter()
         try:
             return fn()
@@ -122,7 +125,10 @@ class _Timer:
 
 
 def reidentify(
-    data_dir: str | Path, out_dir: str | Path | None = None, base_path: str | Path = DEFAULT_BASE
+    data_dir: str | Path,
+    out_dir: str | Path | None = None,
+    base_path: str | Path = DEFAULT_BASE,
+    step: StepFn = noop,
 ) -> ReidentifyResult:
     """Run identify -> generate -> SIL -> fig5 -> summary; replace ``out_dir`` on success.
 
@@ -136,6 +142,8 @@ def reidentify(
         ``generated/``, ``report/``, ``fig5.png``, ``summary.md``.
     base_path : str or Path
         The base (old) parameter file.
+    step : callable, optional
+        Progress callback, called :data:`REIDENTIFY_STEPS` times.
 
     Returns
     -------
@@ -158,7 +166,7 @@ def reidentify(
     out = Path(out_dir) if out_dir is not None else Path("out") / "reidentify" / data.resolve().name
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.stage-", dir=out.parent))
-    timer = _Timer()
+    timer = _Timer(step)
     try:
         params = stage / "params.toml"
         ident = timer.run(
@@ -215,36 +223,10 @@ def reidentify(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line of ``python -m codegen.reidentify`` (``make reidentify DATA=DIR``)."""
-    ap = argparse.ArgumentParser(
-        prog="python -m codegen.reidentify", description=__doc__.splitlines()[0]
-    )
-    ap.add_argument("data_dir", metavar="DATA_DIR", help="directory of measurement files")
-    ap.add_argument(
-        "--out", metavar="DIR", help="result directory (default out/reidentify/<DATA_DIR name>)"
-    )
-    ap.add_argument(
-        "--base",
-        default=str(DEFAULT_BASE),
-        metavar="PARAMS",
-        help="old parameter file (default params/reference_rig.toml)",
-    )
-    args = ap.parse_args(argv)
-    warnings.simplefilter("always", IdentificationWarning)
-    warnings.showwarning = lambda msg, *a, **k: print(f"warning: {msg}", file=sys.stderr)
-    t0 = time.perf_counter()
-    try:
-        res = reidentify(args.data_dir, args.out, args.base)
-    except (IdentificationError, ParameterError) as exc:
-        print(f"error: {exc}\nnothing was overwritten", file=sys.stderr)
-        return 2
-    except ReidentifyError as exc:
-        print(f"error: {exc}\nnothing was overwritten", file=sys.stderr)
-        return 1
-    print(res.summary)
-    print(f"results in {res.out_dir}")
-    print(f"wall time in reidentify(): {time.perf_counter() - t0:.2f} s")
-    return 0
+    """``python -m pamgen.reidentify ARGS``: the same as ``pamgen reidentify ARGS``."""
+    from pamgen.cli import main as cli_main
+
+    return cli_main(["reidentify", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

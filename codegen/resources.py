@@ -14,11 +14,16 @@ Repository layout -> import name (``pyproject.toml``, ``[tool.setuptools.package
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from importlib import resources
 from pathlib import Path
 
-#: environment variable that overrides the cache directory (``--build-dir`` sets it too)
+#: environment variable that overrides the cache directory
 CACHE_ENV = "PAMGEN_CACHE_DIR"
+#: the directory of ``--build-dir`` while a command runs (see :func:`use_cache_dir`)
+_CACHE_OVERRIDE: ContextVar[Path | None] = ContextVar("pamgen_cache_override", default=None)
 
 
 def package_dir(package: str) -> Path:
@@ -70,6 +75,7 @@ def pamgen_dir() -> Path:
 def cache_dir(sub: str = "") -> Path:
     """Per-user cache directory for build products, created on demand.
 
+    The ``--build-dir`` of the running command (:func:`use_cache_dir`) if given, else
     ``$PAMGEN_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/pamgen``, else ``~/.cache/pamgen``.
 
     Parameters
@@ -82,7 +88,7 @@ def cache_dir(sub: str = "") -> Path:
     Path
         The directory (exists on return).
     """
-    base = os.environ.get(CACHE_ENV)
+    base = _CACHE_OVERRIDE.get() or os.environ.get(CACHE_ENV)
     if base:
         root = Path(base)
     else:
@@ -91,6 +97,29 @@ def cache_dir(sub: str = "") -> Path:
     out = root / sub if sub else root
     out.mkdir(parents=True, exist_ok=True)
     return out
+
+
+@contextmanager
+def use_cache_dir(path: str | Path | None) -> Iterator[None]:
+    """Send every :func:`cache_dir` to ``path`` inside the ``with`` block (``--build-dir``).
+
+    Parameters
+    ----------
+    path : str or Path or None
+        The directory (created on first use); ``None`` changes nothing.
+
+    Yields
+    ------
+    None
+    """
+    if path is None:
+        yield
+        return
+    token = _CACHE_OVERRIDE.set(Path(path).resolve())
+    try:
+        yield
+    finally:
+        _CACHE_OVERRIDE.reset(token)
 
 
 def logical_name(path: Path) -> str:

@@ -1,15 +1,15 @@
-"""`pamgen generate`: output set, exit codes, atomic replacement on bad input."""
+"""`pamgen generate`: output set, exit codes, atomic replacement on bad input (in-process CLI)."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import shutil
-import subprocess
-import sys
 
 import pytest
 
+from pamgen.outputs import OUTPUT_FILES, help_listing
+from tests.cli_support import run_pamgen
 from tests.sil_support import GENERATED, PARAMS_FILE, ROOT
 
 EXPECTED = {
@@ -24,32 +24,51 @@ EXPECTED = {
     "pam_plant.c",
     "pam_traj.h",
     "pam_traj.c",
+    "CMakeLists.txt",
+    "pam_sources.mk",
+    "examples/main.c",
     "MANIFEST.json",
 }
 
 
 def _pamgen(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "pamgen.cli", *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        check=False,
-    )
+    return run_pamgen(*args, cwd=ROOT)
+
+
+def _files(d):
+    """Every file below ``d`` by its relative path."""
+    return {p.relative_to(d).as_posix() for p in d.rglob("*") if p.is_file()}
 
 
 def _digest_tree(d):
-    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(d.iterdir())}
+    return {n: hashlib.sha256((d / n).read_bytes()).hexdigest() for n in sorted(_files(d))}
 
 
 def test_generated_set_and_manifest():
-    assert {p.name for p in GENERATED.iterdir()} >= EXPECTED
+    assert _files(GENERATED) == EXPECTED
     man = json.loads((GENERATED / "MANIFEST.json").read_text())
+    assert set(man["files"]) | {"MANIFEST.json"} == EXPECTED
     assert man["params_sha256"] == hashlib.sha256(PARAMS_FILE.read_bytes()).hexdigest()
     assert man["sample_period_s"] == 1e-3
     for name, digest in man["files"].items():
         assert hashlib.sha256((GENERATED / name).read_bytes()).hexdigest() == digest, name
     assert set(man["versions"]) >= {"casadi", "sympy", "numpy", "jinja2", "pamgen"}
+    assert man["api_version"] == "1.0"
+
+
+def test_help_lists_every_written_file():
+    res = _pamgen("generate", "--help")
+    assert res.returncode == 0
+    for name in EXPECTED:
+        assert f"\n  {name} " in res.stdout, name
+    assert help_listing("pam") in res.stdout
+    assert {f.path("pam") for f in OUTPUT_FILES} == EXPECTED
+
+
+def test_params_default_to_the_bundled_reference_rig(tmp_path):
+    res = _pamgen("generate", "--out", tmp_path / "g")
+    assert res.returncode == 0, res.stderr
+    assert _digest_tree(tmp_path / "g") == _digest_tree(GENERATED)
 
 
 @pytest.mark.parametrize(
@@ -94,10 +113,12 @@ def test_generate_replaces_its_own_stale_files(tmp_path):
     (out / "pam_old_module.c").write_text("int pam_old;\n")
     res = _pamgen("generate", "--params", str(PARAMS_FILE), "--out", str(out))
     assert res.returncode == 0, res.stderr
-    assert {p.name for p in out.iterdir()} == EXPECTED
+    assert _files(out) == EXPECTED
 
 
-@pytest.mark.parametrize("setup", ["foreign-file", "no-manifest", "regular-file"])
+@pytest.mark.parametrize(
+    "setup", ["foreign-file", "no-manifest", "regular-file", "foreign-file-in-subdir"]
+)
 def test_generate_refuses_to_destroy_user_files(tmp_path, setup):
     out = tmp_path / "src"
     if setup == "regular-file":
@@ -105,14 +126,17 @@ def test_generate_refuses_to_destroy_user_files(tmp_path, setup):
     elif setup == "no-manifest":
         out.mkdir()
         (out / "main.c").write_text("int main(void) { return 0; }\n")
-    else:
+    elif setup == "foreign-file":
         shutil.copytree(GENERATED, out)
         (out / "main.c").write_text("int main(void) { return 0; }\n")
-    before = {p.name: p.read_bytes() for p in out.iterdir()} if out.is_dir() else out.read_bytes()
+    else:  # a user's file next to the generated example
+        shutil.copytree(GENERATED, out)
+        (out / "examples" / "board.c").write_text("int board;\n")
+    before = _digest_tree(out) if out.is_dir() else out.read_bytes()
     res = _pamgen("generate", "--params", str(PARAMS_FILE), "--out", str(out))
     assert res.returncode == 2, res.stderr
     assert "--out" in res.stderr and "Traceback" not in res.stderr
-    after = {p.name: p.read_bytes() for p in out.iterdir()} if out.is_dir() else out.read_bytes()
+    after = _digest_tree(out) if out.is_dir() else out.read_bytes()
     assert after == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["src"]
 
@@ -138,7 +162,8 @@ def test_prefix_is_configurable(tmp_path):
     out = tmp_path / "gen"
     res = _pamgen("generate", "--params", str(PARAMS_FILE), "--out", str(out), "--prefix", "rig")
     assert res.returncode == 0, res.stderr
-    names = {p.name for p in out.iterdir()}
-    assert "rig_controller.c" in names
-    text = (out / "rig_controller.c").read_text()
-    assert "pam_" not in text and "PAM_" not in text
+    names = _files(out)
+    assert {"rig_controller.c", "rig_sources.mk", "CMakeLists.txt", "examples/main.c"} <= names
+    for name in names:
+        text = (out / name).read_text()
+        assert "pam_" not in text and "PAM_" not in text, name

@@ -10,11 +10,16 @@ from tests.sil_support import GENERATED, PARAMS_FILE
 UPDATE_CMD = "make generate   (pamgen generate --params params/reference_rig.toml --out generated)"
 
 
+def _tree(d):
+    """Every file below ``d`` (the build files and examples/ included) by its relative path."""
+    return {p.relative_to(d).as_posix(): p.read_bytes() for p in d.rglob("*") if p.is_file()}
+
+
 def test_generated_matches_regeneration(tmp_path):
     out = tmp_path / "generated"
     generate(PARAMS_FILE, out)
-    fresh = {p.name: p.read_bytes() for p in out.iterdir()}
-    committed = {p.name: p.read_bytes() for p in GENERATED.iterdir() if p.is_file()}
+    fresh = _tree(out)
+    committed = _tree(GENERATED)
     problems = []
     for name in sorted(set(fresh) | set(committed)):
         if name not in committed:
@@ -41,12 +46,11 @@ def test_regeneration_is_byte_identical(tmp_path):
     da = generate(PARAMS_FILE, a)
     db = generate(PARAMS_FILE, b)
     assert da == db
-    for p in a.iterdir():
-        assert p.read_bytes() == (b / p.name).read_bytes()
+    assert _tree(a) == _tree(b)
 
 
 def test_banner_and_no_timestamp():
-    for p in GENERATED.glob("*.[ch]"):
+    for p in [*GENERATED.glob("*.[ch]"), *GENERATED.glob("examples/*.c"), *GENERATED.glob("*.mk")]:
         text = p.read_text()
         assert (
             "Generated — do not edit" in text.splitlines()[5]
@@ -55,3 +59,13 @@ def test_banner_and_no_timestamp():
         assert "params/reference_rig.toml" in text[:400]
         for word in ("2026", "2025", "UTC", "date"):
             assert word not in text[:400], (p.name, word)
+    cmake = (GENERATED / "CMakeLists.txt").read_text()
+    assert "Generated — do not edit" in cmake[:400] and "params/reference_rig.toml" in cmake[:400]
+
+
+def test_no_install_or_machine_paths_in_the_output():
+    """Banners and MANIFEST name files by their repository layout, never by where pamgen runs."""
+    for name, data in _tree(GENERATED).items():
+        text = data.decode()
+        for needle in ("site-packages", "/work/", "/tmp/", "/home/", "/root/", ".venv"):
+            assert needle not in text, (name, needle)

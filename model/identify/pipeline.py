@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -187,7 +188,17 @@ def assemble(
     return base.replace(**changes)
 
 
-def identify_dir(data_dir: str | Path, base: RigParams) -> Identification:
+#: progress steps of :func:`identify_dir`
+IDENTIFY_STEPS = 4
+
+
+def _noop(label: str) -> None:
+    """No progress."""
+
+
+def identify_dir(
+    data_dir: str | Path, base: RigParams, step: Callable[[str], None] = _noop
+) -> Identification:
     """Identify every experiment of a data directory.
 
     Parameters
@@ -198,6 +209,8 @@ def identify_dir(data_dir: str | Path, base: RigParams) -> Identification:
     base : RigParams
         Where the values that are not identified come from; its operating range is where the
         fits must be valid.
+    step : callable, optional
+        Progress callback, called :data:`IDENTIFY_STEPS` times.
 
     Returns
     -------
@@ -215,9 +228,13 @@ def identify_dir(data_dir: str | Path, base: RigParams) -> Identification:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         z_range = (base.controller.z_min_m, base.controller.z_max_m)
+        step("volume V(z)")
         volume = identify_volume(files["volume"], z_range)
+        step("valve flow map")
         valve = identify_valve(files["valve"], base.gas)
+        step("area A(z) and friction")
         area, fric = _area_and_friction(files, base, z_range)
+        step("assemble and check")
         if fric is None:
             warn(d, "no friction.csv: f_c and f_v carried over from the base parameters")
         params = assemble(base, area, volume, valve, fric)

@@ -1,0 +1,23 @@
+"""The C language level and the strict warning set every generated file must pass.
+
+Used by the SIL builds (:mod:`pamgen.cbuild`) and printed into the generated build files
+(``CMakeLists.txt``, ``<prefix>_sources.mk``), so a user's build can check exactly what the
+project checks.  Flags of GCC and Clang.
+"""
+
+from __future__ import annotations
+
+#: the C standard of the generated code
+C_STANDARD = 99
+#: warnings, as errors, for the float and the double build
+WARNING_FLAGS: tuple[str, ...] = (
+    "-Wall",
+    "-Wextra",
+    "-Wpedantic",
+    "-Wconversion",
+    "-Wdouble-promotion",
+    "-Wshadow",
+    "-Werror",
+)
+#: the whole strict set: language level and warnings
+STRICT_FLAGS: tuple[str, ...] = (f"-std=c{C_STANDARD}", *WARNING_FLAGS)

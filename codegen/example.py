@@ -1,0 +1,130 @@
+"""Content of the generated ``examples/main.c``: the demonstration run and the status reactions.
+
+The template (``example_main.c.jinja``) holds the loop's structure; the numbers of the
+demonstration (where the trolley rests, where it moves, how fast the start-up ramp fills the
+muscle) and what the loop does on each status bit are here, so that a new status bit of
+:data:`pamgen.model.signals.STATUS_BITS` needs a decision (``tests/test_example_build.py``
+checks that every bit has one).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pamgen.model.signals import FAULT_MASK, STATUS_BITS
+
+
+@dataclass(frozen=True)
+class Reaction:
+    """What the example loop does when one status bit is set.
+
+    Attributes
+    ----------
+    bit : str
+        Name in :data:`pamgen.model.signals.STATUS_BITS`.
+    advice : str
+        What the bit means for an application and what it should do (a C comment).
+    statement : str
+        The example's C statement (``{p}`` is the prefix).
+    """
+
+    bit: str
+    advice: str
+    statement: str
+
+
+REACTIONS: tuple[Reaction, ...] = (
+    Reaction(
+        "VALVE_SATURATED",
+        "the command is at a valve voltage limit: the move asks for more flow than the valve "
+        "gives. Now and then harmless; persistently: plan slower moves (v_max, a_max).",
+        "++app->n_saturated;",
+    ),
+    Reaction(
+        "PRESSURE_LIMITED",
+        "the desired pressure was clipped to [pressure_min, pressure_max]: the load or the move "
+        "needs a pressure outside the range. Persistently: lighter load or slower moves.",
+        "++app->n_pressure_limited;",
+    ),
+    Reaction(
+        "FAULT_MEAS_NONFINITE",
+        "a sensor reading is NaN or infinite: the step commanded the safe voltage (the muscle "
+        "holds its air) and kept its state. Stop and report; after the repair start again "
+        "with the start-up hand-over.",
+        "app->phase = APP_STOPPED;",
+    ),
+    Reaction(
+        "FAULT_MEAS_RANGE",
+        "position or pressure outside its valid range: safe voltage commanded. Stop; the rig "
+        "comes back into the range only through the start-up hand-over (never by resuming).",
+        "app->phase = APP_STOPPED;",
+    ),
+    Reaction(
+        "FAULT_REF",
+        "the reference is non-finite or outside the operating range (a bad planner input): "
+        "safe voltage commanded. Plan a hold at the measured position instead.",
+        "app_hold_here(app, meas);",
+    ),
+    Reaction(
+        "FAULT_STATE",
+        "the controller state is non-finite: initialise it again from the current sample.",
+        "{p}_ctrl_init(app->prm, app->gains, meas, &app->ref, &app->state);",
+    ),
+)
+
+#: reaction to a bit without an entry above: stop on a fault bit, count otherwise
+DEFAULT_FAULT = "app->phase = APP_STOPPED;"
+DEFAULT_INFO = "++app->n_other;"
+
+#: the demonstration run, SI units: the trolley rests on a support at ``rest_z_m`` with the
+#: muscle vented, the start-up ramp fills it to the equilibrium pressure of that position at
+#: ``ramp_rate_Pa_per_s`` (done within ``ramp_tol_Pa`` for ``ramp_settle_s``), then the
+#: controller holds ``hold_s`` and moves to ``target_z_m``; the run passes when the final
+#: error is below ``final_tol_m`` and no fault bit was set.
+DEMO: dict[str, float | int] = {
+    "rest_z_m": 0.10,
+    "target_z_m": 0.25,
+    "v_max_m_per_s": 0.15,
+    "a_max_m_per_s2": 0.5,
+    "j_max_m_per_s3": 5.0,
+    "ramp_rate_Pa_per_s": 2.0e5,
+    "ramp_gain_V_per_Pa": 2.0e-5,
+    "ramp_tol_Pa": 2.0e3,
+    "ramp_settle_s": 0.05,
+    "ramp_timeout_s": 10.0,
+    "hold_s": 0.5,
+    "settle_s": 1.5,
+    "final_tol_m": 1.0e-4,
+    "spool_tau_s": 0.003,
+    "substeps": 10,
+}
+
+
+def reactions(prefix: str) -> list[dict[str, object]]:
+    """One entry per status bit, in bit order, for the template.
+
+    Parameters
+    ----------
+    prefix : str
+        C prefix.
+
+    Returns
+    -------
+    list of dict
+        ``name``, ``doc``, ``advice``, ``statement`` of each bit of
+        :data:`pamgen.model.signals.STATUS_BITS`.
+    """
+    known = {r.bit: r for r in REACTIONS}
+    out = []
+    for name, bit, doc in STATUS_BITS:
+        r = known.get(name)
+        if r is None:
+            fault = bool(bit & FAULT_MASK)
+            advice = "no specific reaction: " + ("stop (a fault)" if fault else "count it")
+            statement = DEFAULT_FAULT if fault else DEFAULT_INFO
+        else:
+            advice, statement = r.advice, r.statement
+        out.append(
+            {"name": name, "doc": doc, "advice": advice, "statement": statement.format(p=prefix)}
+        )
+    return out
