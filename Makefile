@@ -7,20 +7,33 @@ STAMP   := $(VENV)/.installed
 PARAMS  ?= params/reference_rig.toml
 OUT     ?= generated
 BUILD   := build
+# extras to install (pyproject.toml [project.optional-dependencies]), comma-separated
+EXTRAS  ?= dev
+# exact versions of every package (ranges live in pyproject.toml): the set the tests and
+# generated/MANIFEST.json are made with
+CONSTRAINTS := constraints.txt
 
-.PHONY: setup generate test lint bench clean
+.PHONY: setup generate test lint bench clean constraints
 
 setup: $(STAMP)
 
 # quiet set-up: pip's and setuptools' chatter goes to a log, shown only when the install fails
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(CONSTRAINTS)
 	@echo "setting up $(VENV) (log: $(VENV)/install.log)"
 	@$(PYTHON) -m venv $(VENV)
-	@$(PY) -m pip install --quiet --upgrade pip > $(VENV)/install.log 2>&1 \
+	@$(PY) -m pip install --quiet -c $(CONSTRAINTS) --upgrade pip > $(VENV)/install.log 2>&1 \
 		|| { cat $(VENV)/install.log; exit 1; }
-	@$(PY) -m pip install --quiet -e '.[dev]' >> $(VENV)/install.log 2>&1 \
+	@$(PY) -m pip install --quiet -c $(CONSTRAINTS) -e '.[$(EXTRAS)]' >> $(VENV)/install.log 2>&1 \
 		|| { cat $(VENV)/install.log; exit 1; }
 	@touch $(STAMP)
+
+## re-pin constraints.txt from the current environment (after changing a range in pyproject.toml
+## or upgrading a package in .venv); then `make generate`: MANIFEST.json records the versions
+constraints:
+	@{ echo "# Exact versions pamgen is tested with; ranges are in pyproject.toml."; \
+	   echo "# Used as: pip install -c constraints.txt -e '.[dev]' (make setup, .ci/run)."; \
+	   echo "# Regenerate with: make constraints"; \
+	   $(PY) -m pip freeze --all --exclude-editable | grep -iv '^pamgen=='; } > $(CONSTRAINTS)
 
 ## main job: regenerate the C controller for the bundled default parameters
 generate: $(STAMP)
@@ -28,7 +41,7 @@ generate: $(STAMP)
 
 ## the whole test suite (Python, SIL through ctypes, pure-C golden-vector runner)
 test: $(STAMP)
-	$(PY) -m pytest -q -n auto
+	$(PY) -m pytest -q -n auto --dist loadgroup
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check model codegen tests benchmarks tools firmware_c docs params scenarios data

@@ -88,6 +88,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else EXIT_INVALID
     from pamgen.errors import InputError
+    from pamgen.extras import MissingExtraError
     from pamgen.model.param_io import ParameterError, ParameterWarning
     from pamgen.resources import use_cache_dir
     from pamgen.scenario import ScenarioError
@@ -101,6 +102,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (ParameterError, InputError, ScenarioError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_INVALID
+        except MissingExtraError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_FAILURE
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ exactly (zero-order hold) in closed form:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -165,8 +166,9 @@ def gain_expressions(prm: Any) -> list[Any]:
     return flat
 
 
+@cache
 def gains_function() -> ca.Function:
-    """CasADi function ``gains(prm) -> gains`` over the flat parameter vector.
+    """CasADi function ``gains(prm) -> gains`` over the flat parameter vector (built once).
 
     Returns
     -------
