@@ -126,6 +126,7 @@ class GeneratedController:
         self._fn("truth_rk4_step", None, [ptr, r, ptr, r, r, r, ptr])
         self._fn("traj_plan", None, [r, r, r, r, r, ptr])
         self._fn("traj_eval", None, [ptr, r, ptr])
+        self._fn("equilibrium_pressure", r, [ptr, r, r])
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> None:
         f = getattr(self.lib, f"{self.prefix}_{name}")
@@ -228,6 +229,11 @@ class GeneratedController:
         plan = self.buf(7)
         self._c_traj_plan(z0, z1, v, a, j, self._p(plan))
         return plan.astype(float)
+
+    def equilibrium_pressure(self, prm: np.ndarray, z: float, mass: float) -> float:
+        """``<prefix>_equilibrium_pressure``; absolute pressure, Pa."""
+        p = self.buf(prm)
+        return float(self._c_equilibrium_pressure(self._p(p), z, mass))
 
     def traj_eval(self, plan: Sequence[float], t: float) -> np.ndarray:
         """``<prefix>_traj_eval``; returns [z, zdot, zddot, zdddot]."""

@@ -49,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=str(DEFAULT_BASE),
         metavar="PARAMS",
         help="parameter file the non-identified values come from "
-        "(default: params/reference_rig.toml)",
+        "(default: the bundled params/reference_rig.toml)",
     )
 
 

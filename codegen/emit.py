@@ -31,7 +31,7 @@ from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS, build_kernels
 from pamgen.model.gains import GAIN_FIELDS
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
-from pamgen.model.plant import PLANT_STATES, build_plant_rhs
+from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
 from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_plan
 from pamgen.model.truth_plant import build_truth_step
 from pamgen.outputs import OUTPUT_FILES, files_of
@@ -112,6 +112,14 @@ def _kernel_specs(
                 signal_arg(nm, "ref", sg.REF, "ref", True),
             ],
             [signal_arg(nm, "state", sg.STATE, "state", False)],
+        ),
+        "equilibrium": KernelSpec(
+            "kernel_equilibrium_pressure",
+            "Absolute pressure p_Pa [Pa] that holds mass_kg [kg] at rest at z_m [m]: "
+            "p0 + m g / A(z) (eq. 8 at rest, eq. 12).",
+            build_equilibrium_pressure(),
+            [params_arg(nm), scalar_in(nm, "z_m"), scalar_in(nm, "mass_kg")],
+            [scalar_out(nm, "p_Pa")],
         ),
         "plant": KernelSpec(
             "plant_rhs",

@@ -453,6 +453,42 @@ void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real 
     *status_out = w23;
 }
 
+/* Absolute pressure p_Pa [Pa] that holds mass_kg [kg] at rest at z_m [m]: p0 + m g / A(z) (eq. 8 at rest, eq. 12). (13 operations) */
+void pam_kernel_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg, pam_real *p_Pa)
+{
+    const pam_real w0 = prm->gas_ambient_pressure_Pa;
+    const pam_real w1 = mass_kg;
+    const pam_real w2 = prm->load_gravity_m_per_s2;
+    const pam_real w3 = w1 * w2;
+    const pam_real w4 = prm->muscle_area_coeffs[5];
+    const pam_real w5 = z_m;
+    const pam_real w6 = w4 * w5;
+    const pam_real w7 = prm->muscle_area_coeffs[4];
+    const pam_real w8 = w6 + w7;
+    const pam_real w9 = w8 * w5;
+    const pam_real w10 = prm->muscle_area_coeffs[3];
+    const pam_real w11 = w9 + w10;
+    const pam_real w12 = w11 * w5;
+    const pam_real w13 = prm->muscle_area_coeffs[2];
+    const pam_real w14 = w12 + w13;
+    const pam_real w15 = w14 * w5;
+    const pam_real w16 = prm->muscle_area_coeffs[1];
+    const pam_real w17 = w15 + w16;
+    const pam_real w18 = w17 * w5;
+    const pam_real w19 = prm->muscle_area_coeffs[0];
+    const pam_real w20 = w18 + w19;
+    const pam_real w21 = w3 / w20;
+    const pam_real w22 = w0 + w21;
+    *p_Pa = w22;
+}
+
+pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg)
+{
+    pam_real p_Pa;
+    pam_kernel_equilibrium_pressure(prm, z_m, mass_kg, &p_Pa);
+    return p_Pa;
+}
+
 pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS])
 {
     const int i = (int)coords[0];

@@ -80,9 +80,17 @@ void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_
  */
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains, pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_output_t *out);
 
+/**
+ * Absolute pressure [Pa] that holds mass_kg [kg] at rest at z_m [m]: p0 + m g / A(z).
+ * The target of a start-up ramp before pam_ctrl_init (see examples/main.c). Meaningful on
+ * the operating range, where A(z) > 0.
+ */
+pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg);
+
 /* The symbolic kernels the step is made of, exported for verification (SIL tests). */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains, const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_real coords[4], pam_state_t *state_next, pam_output_t *out, pam_real *status);
 void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in, pam_real *valve_V, pam_real *status_out);
+void pam_kernel_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg, pam_real *p_Pa);
 /** Bilinear interpolation of pam_valve_table_V at coords = [row, row fraction, column, column fraction]. */
 pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS]);
 

@@ -12,7 +12,7 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model.friction import friction_force
-from pamgen.model.muscle import muscle_force, muscle_volume, muscle_volume_slope
+from pamgen.model.muscle import muscle_force, muscle_volume, muscle_volume_slope, piston_area
 from pamgen.model.valve_flow import valve_mass_flow
 
 #: plant state names, units: absolute pressure, position, velocity
@@ -79,5 +79,38 @@ def build_plant_rhs() -> ca.Function:
         [plant_rhs(x, u, prm)],
         ["prm", "x", "u"],
         ["xdot"],
+        {"live_variables": False},
+    )
+
+
+def equilibrium_pressure_expr(z: Any, mass: Any, prm: Any) -> Any:
+    """Absolute pressure that holds ``mass`` at rest at ``z``: eq. (8) with zdot = zddot = 0.
+
+    At rest the friction of eq. (9) vanishes, so F_m = (p - p0) A(z) = m g (eq. 12):
+    p = p0 + m g / A(z), Pa.  Valid where A(z) > 0 (the parameter file's rule on the operating
+    range).
+    """
+    return prm.gas.ambient_pressure_Pa + mass * prm.load.gravity_m_per_s2 / piston_area(z, prm)
+
+
+@cache
+def build_equilibrium_pressure() -> ca.Function:
+    """CasADi function ``equilibrium_pressure(prm, z, mass) -> p`` over the flat parameters.
+
+    Returns
+    -------
+    casadi.Function
+        SX function: the start-up target of a hand-over (``<prefix>_equilibrium_pressure``).
+    """
+    from pamgen.model.symbols import casadi_param_vector
+
+    vec, prm = casadi_param_vector()
+    z, m = ca.SX.sym("z"), ca.SX.sym("m")
+    return ca.Function(
+        "equilibrium_pressure",
+        [vec, z, m],
+        [equilibrium_pressure_expr(z, m, prm)],
+        ["prm", "z", "m"],
+        ["p"],
         {"live_variables": False},
     )

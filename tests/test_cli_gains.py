@@ -1,30 +1,30 @@
-"""``pamgen gains`` and ``pamgen --help`` through the real command line (subprocesses)."""
+"""``pamgen gains``, ``--help`` and ``--version``: in-process through ``pamgen.cli.main``, plus
+real subprocess runs of the console script (start-up, lazy imports)."""
 
 from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 import tomllib
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.cli_support import run_pamgen
+
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "params" / "reference_rig.toml"
+#: what registering the subcommands must not import (``pamgen --help`` stays fast)
+HEAVY = ("casadi", "sympy", "scipy", "numpy", "matplotlib", "jinja2", "tqdm")
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "pamgen.cli", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
+def run_cli(*args: str):
+    return run_pamgen(*args, cwd=REPO)
 
 
 @pytest.fixture(scope="module")
@@ -111,21 +111,80 @@ def test_gains_help_explains_itself():
     assert res.returncode == 0
     out = " ".join(res.stdout.split())
     assert out.startswith("usage: pamgen gains")
-    for text in ("--params FILE", "rig parameter file (TOML)", "--json", "JSON", "eq. 27"):
+    for text in ("--params FILE", "rig parameter file (TOML", "--json", "JSON", "eq. 27"):
         assert text in out, text
 
 
-def test_gains_without_params_is_a_usage_error():
-    res = run_cli("gains")
-    assert res.returncode == 2
-    assert "--params" in res.stderr
+def test_gains_without_params_uses_the_bundled_reference_rig(tmp_path, gains_json):
+    res = run_pamgen("gains", "--json", cwd=tmp_path)  # not the repository: the bundled file
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout) == gains_json
 
 
-def test_console_script_runs():
+def test_every_params_option_defaults_to_the_bundled_file():
+    from pamgen.resources import reference_params_file
+
+    for cmd, opt in (
+        ("gains", "--params"),
+        ("generate", "--params"),
+        ("identify", "--base"),
+        ("reidentify", "--base"),
+    ):
+        out = " ".join(run_cli(cmd, "--help").stdout.split())
+        assert f"{opt} " in out and "default: the bundled params/reference_rig.toml" in out, cmd
+    assert reference_params_file().samefile(REFERENCE)
+
+
+def test_version():
+    res = run_cli("--version")
+    assert res.returncode == 0
+    from pamgen.api_version import api_version_string
+
+    assert res.stdout.strip() == (
+        f"pamgen {metadata.version('pamgen')} (generated C API {api_version_string()})"
+    )
+
+
+def test_no_command_is_a_usage_error():
+    res = run_cli()
+    assert res.returncode == 2 and "COMMAND" in res.stderr
+
+
+def test_every_subcommand_is_listed():
+    out = run_cli("--help").stdout
+    for cmd in ("gains", "generate", "simulate", "identify", "reidentify"):
+        assert re.search(rf"^    {cmd}\s", out, re.M), cmd
+
+
+def _console_script() -> Path:
     exe = Path(sys.executable).with_name("pamgen")
     if not exe.exists():
         pytest.skip("pamgen console script not installed next to this interpreter")
+    return exe
+
+
+def test_console_script_runs():
     res = subprocess.run(
-        [str(exe), "--help"], capture_output=True, text=True, timeout=120, check=False
+        [str(_console_script()), "--help"], capture_output=True, text=True, timeout=120, check=False
     )
     assert res.returncode == 0 and res.stdout.startswith("usage: pamgen")
+
+
+def test_registering_the_subcommands_imports_nothing_heavy():
+    """``pamgen --help`` must not pay for CasADi/SymPy/SciPy/NumPy/Matplotlib (<= 0.3 s)."""
+    code = (
+        "import sys\n"
+        "from pamgen.cli import build_parser\n"
+        "p = build_parser()\n"
+        "for a in (['--help'], ['generate', '--help'], ['reidentify', '--help']):\n"
+        "    try:\n"
+        "        p.parse_args(a)\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        f"print(sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r}))\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "[]"

@@ -6,8 +6,6 @@ Regression bounds of the scenarios, C loop against the Python reference loop, th
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from functools import cache
 
 import numpy as np
@@ -16,6 +14,7 @@ import pytest
 from pamgen.scenario import ScenarioError, load_scenario
 from pamgen.sim_report import metrics
 from pamgen.simulate import run_c, run_python
+from tests.cli_support import run_pamgen
 from tests.sil_support import ROOT
 
 G = 9.81
@@ -80,13 +79,7 @@ def test_c_loop_equals_python_loop():
 
 
 def test_simulate_cli_writes_outputs(tmp_path):
-    res = subprocess.run(
-        [sys.executable, "-m", "pamgen.cli", "simulate", "fig6", "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        check=False,
-    )
+    res = run_pamgen("simulate", "fig6", "--out", tmp_path, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     names = {p.name for p in tmp_path.iterdir()}
     assert {
@@ -111,13 +104,7 @@ def test_simulate_cli_writes_outputs(tmp_path):
 
 
 def test_unknown_scenario_exit_2(tmp_path):
-    res = subprocess.run(
-        [sys.executable, "-m", "pamgen.cli", "simulate", "fig99", "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        check=False,
-    )
+    res = run_pamgen("simulate", "fig99", "--out", tmp_path, cwd=ROOT)
     assert res.returncode == 2
     assert "no such scenario" in res.stderr and "fig5" in res.stderr
 

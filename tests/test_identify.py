@@ -8,7 +8,6 @@ zero and dead-zone half-width 2 mV, f_c 0.5 N, f_v 2 N s/m.
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import shutil
 import warnings
@@ -28,6 +27,7 @@ from pamgen.model.identify.io import read_csv
 from pamgen.model.identify.valve import flow_model, identify_valve
 from pamgen.model.identify.volume import identify_volume
 from pamgen.model.param_io import load_params
+from tests.cli_support import run_pamgen
 from tests.sil_support import PARAMS_FILE, ROOT
 
 DATA = ROOT / "data" / "example_rig"
@@ -178,15 +178,10 @@ def test_sil_check_detects_wrong_parameters():
         sil_check(cc, identified().params, n=200)
 
 
-def _cli(*argv):
-    p = argparse.ArgumentParser()
-    cmd_identify.add_arguments(p)
-    return cmd_identify.run(p.parse_args([str(a) for a in argv]))
-
-
-def test_cli_writes_params_and_report(tmp_path, capsys):
+def test_cli_writes_params_and_report(tmp_path):
     out, rep = tmp_path / "p" / "rig.toml", tmp_path / "report"
-    assert _cli(DATA, "--out", out, "--report", rep, "--base", PARAMS_FILE) == 0
+    res = run_pamgen("identify", DATA, "--out", out, "--report", rep, "--base", PARAMS_FILE)
+    assert res.returncode == 0, res.stderr
     assert load_params(out) == identified().params
     assert "Identified by `pamgen identify`" in out.read_text()
     for png in ("area.png", "volume.png", "valve.png", "friction.png"):
@@ -197,17 +192,18 @@ def test_cli_writes_params_and_report(tmp_path, capsys):
     assert set(r["fits"]) == {"area", "volume", "valve", "friction"}
     assert all(f["r2"] > 0.999 for f in r["fits"].values())
     assert "R^2" in (rep / "report.md").read_text()
-    assert "valve.zero_shift_V" in capsys.readouterr().out
+    assert "valve.zero_shift_V" in res.stdout
 
 
-def test_cli_failure_leaves_existing_file(tmp_path, capsys):
+def test_cli_failure_leaves_existing_file(tmp_path):
     data = tmp_path / "data"
     shutil.copytree(DATA, data)
     (data / "volume.csv").write_text("z_m,V_m3\n0.1,0.002\n")
     out = tmp_path / "rig.toml"
     out.write_text("previous\n")
-    assert _cli(data, "--out", out) == 2
-    err = capsys.readouterr().err
+    res = run_pamgen("identify", data, "--out", out)
+    assert res.returncode == 2
+    err = res.stderr
     assert "volume.csv" in err and "too few points" in err
     assert out.read_text() == "previous\n"
     assert {p.name for p in tmp_path.iterdir()} == {"data", "rig.toml"}  # no temp file left

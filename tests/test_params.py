@@ -1,26 +1,23 @@
-"""Parameter-file validation through the real ``pamgen`` command line.
+"""Parameter-file validation through the ``pamgen`` command line.
 
 Every bad file is the reference rig (``params/reference_rig.toml``) with one mutation, parsed
 with :mod:`tomllib`, changed, and written back with the tiny TOML writer below (or raw text /
-bytes for files that must not parse).  Each one is run through ``python -m codegen.cli gains
---params FILE`` in a subprocess; the test asserts exit code 2 and that stderr names the
-offending key and the rule.  The subprocesses of a group of cases are started together (one
-module-scoped pool), so the suite costs about one CLI start-up per CPU, not one per case.
+bytes for files that must not parse).  Each one is run through ``pamgen gains --params FILE``
+(in-process, :func:`tests.cli_support.run_pamgen`: the same ``pamgen.cli.main`` as the console
+script, without an interpreter start-up per case); the test asserts exit code 2 and that stderr
+names the offending key and the rule.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
-import os
 import re
-import subprocess
-import sys
 import tomllib
 import warnings
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +27,7 @@ import pytest
 from pamgen.model import param_checks
 from pamgen.model.param_io import ParameterError, ParameterWarning, load_params, params_from_dict
 from pamgen.model.parameters import SECTIONS
+from tests.cli_support import CliResult, run_pamgen
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "params" / "reference_rig.toml"
@@ -567,21 +565,14 @@ def write_mutation(mutate: Mutation, tmp: Path) -> Path:
     return f
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "pamgen.cli", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
+def run_cli(*args: str) -> CliResult:
+    return run_pamgen(*args, cwd=REPO)
 
 
-# ------------------------------------------------------------------ concurrent CLI runner
+# ------------------------------------------------------------------------------- CLI runner
 @pytest.fixture(scope="module")
-def cli_runs(tmp_path_factory: pytest.TempPathFactory):
-    """Start one ``pamgen gains --params FILE`` per case at once; ``cli_runs[id]`` waits."""
+def cli_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Callable[[], CliResult]]:
+    """``cli_runs[id]()`` runs ``pamgen gains --params FILE`` on the file of case ``id``."""
     jobs: dict[str, Path] = {}
     for case in CASES:
         jobs[f"bad/{case.id}"] = write_case(case, tmp_path_factory.mktemp(case.id))
@@ -589,12 +580,10 @@ def cli_runs(tmp_path_factory: pytest.TempPathFactory):
         jobs[f"warn/{wc.id}"] = write_mutation(wc.mutate, tmp_path_factory.mktemp(wc.id))
     jobs["multi"] = write_mutation(MULTI_MUTATION, tmp_path_factory.mktemp("multi"))
     jobs["reference"] = REFERENCE
-    with ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 2)) as pool:
-        futures: dict[str, Future] = {
-            name: pool.submit(run_cli, "gains", "--params", str(path))
-            for name, path in jobs.items()
-        }
-        yield {name: fut.result for name, fut in futures.items()}
+    return {
+        name: functools.partial(run_cli, "gains", "--params", str(path))
+        for name, path in jobs.items()
+    }
 
 
 def assert_names(stderr: str, key: str, rule: str) -> None:
