@@ -13,7 +13,7 @@ EXTRAS  ?= dev
 # generated/MANIFEST.json are made with
 CONSTRAINTS := constraints.txt
 
-.PHONY: setup generate test lint bench clean constraints
+.PHONY: setup generate test lint bench clean constraints figures
 
 setup: $(STAMP)
 
@@ -42,6 +42,12 @@ generate: $(STAMP)
 ## the whole test suite (Python, SIL through ctypes, pure-C golden-vector runner)
 test: $(STAMP)
 	$(PY) -m pytest -q -n auto --dist loadgroup
+
+## the README's figures in docs/img, named as `pamgen simulate` writes them
+figures: $(STAMP)
+	$(PAMGEN) simulate fig5 --out $(BUILD)/figures/fig5 -q
+	$(PAMGEN) simulate fig6 --out $(BUILD)/figures/fig6 -q
+	cp $(BUILD)/figures/fig5/fig5.png $(BUILD)/figures/fig6/fig6_disturbance.png docs/img/
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check model codegen tests benchmarks tools firmware_c docs params scenarios data

@@ -1,4 +1,4 @@
-"""Metrics, CSV and paper-style plots of closed-loop runs."""
+"""Metrics and CSV of closed-loop runs; the paper-style plots are in :mod:`pamgen.sim_plots`."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.model.signals import STATUS_BITS
+from pamgen.sim_plots import DPI, plot_disturbance, plot_tracking  # re-exported: the plots
 from pamgen.simulate import COLUMNS, SimResult
 
 SATURATED_BIT = dict((n, b) for n, b, _ in STATUS_BITS)["VALVE_SATURATED"]
@@ -60,48 +61,4 @@ def write_csv(res: SimResult, path: Path) -> None:
             w.writerow([f"{v:.9g}" for v in row])
 
 
-def _axes(n: int, title: str):  # noqa: ANN202 - matplotlib types
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(n, 1, figsize=(7.0, 2.3 * n), sharex=True)
-    fig.suptitle(title)
-    return fig, ax
-
-
-def plot_tracking(res: SimResult, path: Path, title: str, p0_Pa: float) -> None:
-    """Paper Fig. 5 layout: desired and actual position, tracking error, relative pressure."""
-    fig, ax = _axes(3, title)
-    t = res.col("t_s")
-    ax[0].plot(t, res.col("z_ref_m") * 1e3, "--", label="desired $z_d$")
-    ax[0].plot(t, res.col("z_m") * 1e3, label="actual $z$")
-    ax[0].set_ylabel("position [mm]")
-    ax[0].legend(loc="best")
-    ax[1].plot(t, (res.col("z_m") - res.col("z_ref_m")) * 1e3)
-    ax[1].set_ylabel("error $z - z_d$ [mm]")
-    ax[2].plot(t, (res.col("p_Pa") - p0_Pa) * 1e-5)
-    ax[2].set_ylabel("rel. pressure [bar]")
-    ax[2].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-
-
-def plot_disturbance(off: SimResult, on: SimResult, path: Path, title: str) -> None:
-    """Paper Fig. 6 layout: position with control off, on, and the estimated disturbance."""
-    fig, ax = _axes(3, title)
-    for a, res, label in ((ax[0], off, "control off"), (ax[1], on, "control on")):
-        a.plot(res.col("t_s"), res.col("z_ref_m") * 1e3, "--", label="desired")
-        a.plot(res.col("t_s"), res.col("z_m") * 1e3, label=label)
-        a.set_ylabel("position [mm]")
-        a.legend(loc="best")
-    ax[2].plot(on.col("t_s"), on.col("dist_est_N"))
-    ax[2].set_ylabel(r"$\hat F_{dis}$ [N]")
-    ax[2].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+__all__ = ["DPI", "metrics", "plot_disturbance", "plot_tracking", "write_csv"]

@@ -18,6 +18,8 @@ from pamgen.model.identify.valve import flow_model
 
 #: at most this many points per scatter plot (evenly thinned)
 _MAX_POINTS = 4000
+#: resolution of every report figure, dots per inch
+DPI = 150
 
 
 def _thin(n: int) -> slice:
@@ -136,8 +138,15 @@ def _figure(title: str):  # noqa: ANN202 - matplotlib types
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # constrained layout: the colour bar's room is taken from the whole column, so the shared
+    # x-axes of the two panels stay aligned
     fig, ax = plt.subplots(
-        2, 1, figsize=(7.0, 6.0), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+        2,
+        1,
+        figsize=(7.0, 6.0),
+        sharex=True,
+        gridspec_kw={"height_ratios": [3, 1]},
+        layout="constrained",
     )
     fig.suptitle(title)
     return fig, ax
@@ -146,10 +155,9 @@ def _figure(title: str):  # noqa: ANN202 - matplotlib types
 def _save(fig: Any, path: Path) -> None:
     import matplotlib.pyplot as plt
 
-    for a in fig.axes:
+    for a in fig.axes[:2]:  # the panels, not a colour bar
         a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
@@ -158,7 +166,7 @@ def _plot_area(ident: Identification, path: Path) -> None:
     fig, ax = _figure(f"A(z), eq. 13/14: {a.source.name}")
     s = _thin(a.z_m.size)
     sc = ax[0].scatter(a.z_m[s], a.A_m2[s] * 1e3, c=a.load_kg[s], s=2, cmap="viridis")
-    fig.colorbar(sc, ax=ax[0], label="load [kg]")
+    fig.colorbar(sc, ax=list(ax), label="load [kg]", aspect=40)
     zz = np.linspace(a.z_m.min(), a.z_m.max(), 200)
     ax[0].plot(zz, npoly.polyval(zz, a.coeffs) * 1e3, "r", label="5th-order fit")
     ax[0].set_ylabel("A [1e-3 m^2]")
@@ -184,8 +192,18 @@ def _plot_volume(ident: Identification, path: Path) -> None:
 
 
 def _plot_valve(ident: Identification, path: Path) -> None:
+    """Valve fit: every run coloured by its set-point voltage, residuals below.
+
+    A colour map rather than the colour cycle: there are more runs than the cycle has colours.
+    """
+    import matplotlib as mpl
+
     vv = ident.valve
     fig, ax = _figure(f"phi(p, U), eq. 6: {vv.source.name}")
+    volts = [r.U_V for r in vv.runs]
+    lim = max(abs(min(volts)), abs(max(volts)))
+    norm = mpl.colors.Normalize(vmin=-lim, vmax=lim)
+    cmap = mpl.colormaps["viridis"]  # no pale centre: small voltages stay visible
     for r in vv.runs:
         s = _thin(r.p_Pa.size * len(vv.runs))
         model = np.asarray(
@@ -198,19 +216,19 @@ def _plot_valve(ident: Identification, path: Path) -> None:
             ),
             float,
         ).ravel()
-        line = ax[0].plot(r.p_Pa[s] * 1e-5, r.mdot_kg_per_s[s] * 1e3, ".", ms=1)[0]
-        ax[0].plot(
-            r.p_Pa * 1e-5, model * 1e3, "-", color=line.get_color(), lw=1, label=f"{r.U_V:g} V"
-        )
+        color = cmap(norm(r.U_V))
+        ax[0].plot(r.p_Pa[s] * 1e-5, r.mdot_kg_per_s[s] * 1e3, ".", ms=1, color=color)
+        ax[0].plot(r.p_Pa * 1e-5, model * 1e3, "-", color=color, lw=1)
         ax[1].plot(
-            r.p_Pa[s] * 1e-5,
-            (r.mdot_kg_per_s[s] - model[s]) * 1e3,
-            ".",
-            ms=1,
-            color=line.get_color(),
+            r.p_Pa[s] * 1e-5, (r.mdot_kg_per_s[s] - model[s]) * 1e3, ".", ms=1, color=color
         )
+    fig.colorbar(
+        mpl.cm.ScalarMappable(norm=norm, cmap=cmap),
+        ax=list(ax),
+        label="set-point voltage U [V] (dots: data, lines: fit)",
+        aspect=40,
+    )
     ax[0].set_ylabel("mass flow [g/s]")
-    ax[0].legend(fontsize=6, ncol=4)
     ax[1].set_ylabel("residual [g/s]")
     ax[1].set_xlabel("p [bar abs]")
     _save(fig, path)
