@@ -219,9 +219,7 @@ def _plot_valve(ident: Identification, path: Path) -> None:
         color = cmap(norm(r.U_V))
         ax[0].plot(r.p_Pa[s] * 1e-5, r.mdot_kg_per_s[s] * 1e3, ".", ms=1, color=color)
         ax[0].plot(r.p_Pa * 1e-5, model * 1e3, "-", color=color, lw=1)
-        ax[1].plot(
-            r.p_Pa[s] * 1e-5, (r.mdot_kg_per_s[s] - model[s]) * 1e3, ".", ms=1, color=color
-        )
+        ax[1].plot(r.p_Pa[s] * 1e-5, (r.mdot_kg_per_s[s] - model[s]) * 1e3, ".", ms=1, color=color)
     fig.colorbar(
         mpl.cm.ScalarMappable(norm=norm, cmap=cmap),
         ax=list(ax),
