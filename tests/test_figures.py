@@ -16,6 +16,8 @@ from pamgen.simulate import run_c
 from tests.sil_support import ROOT
 
 MIN_DPI = 150
+#: the identification of the example data is shared with tests/test_identify.py
+pytestmark = pytest.mark.xdist_group("identification")
 
 
 @cache
@@ -120,12 +122,6 @@ def test_valve_series_have_distinct_colours(monkeypatch, ident, tmp_path):
 
     colours = {tuple(np.round(mc.to_rgba(ln.get_color()), 4)) for ln in fits}
     assert len(colours) == len({r.U_V for r in ident.valve.runs})
-
-
-def test_report_figures_resolution(ident, tmp_path):
-    report.write_report(ident, tmp_path)
-    for name in ("area.png", "volume.png", "valve.png", "friction.png"):
-        assert _dpi(tmp_path / name) >= MIN_DPI - 0.5, name
 
 
 def test_doc_images_exist_and_are_named_as_simulate_writes_them():

@@ -11,6 +11,9 @@ from pamgen.cbuild import compile_c
 from tests.golden import write_golden
 from tests.sil_support import BUILD, GENERATED, PRECISIONS, ROOT
 
+#: one worker for the recorded trajectory (tests.sil_support.recorded_trajectory, ~4 s)
+pytestmark = pytest.mark.xdist_group("recorded_trajectory")
+
 RUNNER = ROOT / "firmware_c" / "test" / "golden_runner.c"
 
 

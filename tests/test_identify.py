@@ -30,6 +30,10 @@ from pamgen.model.param_io import load_params
 from tests.cli_support import run_pamgen
 from tests.sil_support import PARAMS_FILE, ROOT
 
+#: one worker for the identification of the example data (identified(), shared with
+#: tests/test_figures.py)
+pytestmark = pytest.mark.xdist_group("identification")
+
 DATA = ROOT / "data" / "example_rig"
 TOL = {
     "A": 1e-3,
@@ -159,10 +163,15 @@ def test_reidentify_failure_overwrites_nothing(tmp_path, monkeypatch):
     out.mkdir()
     (out / "keep.txt").write_text("previous result")
 
-    def boom(*a, **k):
-        raise ri.ReidentifyError("fig5 closed-loop check failed: injected")
+    from pamgen import cmd_generate
 
-    monkeypatch.setattr(ri, "fig5_check", boom)
+    real_generate = cmd_generate.generate
+
+    def generate_then_fail(*a, **k):  # the parameters, report and C are staged, then a failure
+        real_generate(*a, **k)
+        raise ri.ReidentifyError("generate failed: injected")
+
+    monkeypatch.setattr(cmd_generate, "generate", generate_then_fail)
     assert ri.main([str(DATA), "--out", str(out)]) == 1
     assert [p.name for p in out.iterdir()] == ["keep.txt"]
     assert not [p for p in tmp_path.iterdir() if p.name != "result"]
@@ -184,8 +193,11 @@ def test_cli_writes_params_and_report(tmp_path):
     assert res.returncode == 0, res.stderr
     assert load_params(out) == identified().params
     assert "Identified by `pamgen identify`" in out.read_text()
+    from PIL import Image
+
     for png in ("area.png", "volume.png", "valve.png", "friction.png"):
         assert (rep / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert Image.open(rep / png).info["dpi"][0] >= 149.5, png  # 150 dpi
     import json
 
     r = json.loads((rep / "report.json").read_text())

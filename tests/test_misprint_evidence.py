@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "docs" / "misprint_evidence.py"
+#: both tests on one worker: the evidence (~8 s) is computed once
+pytestmark = pytest.mark.xdist_group("misprint_evidence")
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +26,14 @@ def ev(evidence_module):
     return evidence_module.evidence(str(SCRIPT.parents[1] / "params" / "reference_rig.toml"))
 
 
-def test_script_prints_every_section(evidence_module, capsys):
-    assert evidence_module.main([str(SCRIPT.parents[1] / "params" / "reference_rig.toml")]) == 0
+def test_script_prints_every_section(evidence_module, ev, capsys, monkeypatch):
+    path = str(SCRIPT.parents[1] / "params" / "reference_rig.toml")
+    asked = []
+    # the printing is under test here; the numbers are the ones test_evidence_supports_the_claims
+    # checks (the same function of the same file, computed once)
+    monkeypatch.setattr(evidence_module, "evidence", lambda p: asked.append(p) or ev)
+    assert evidence_module.main([path]) == 0
+    assert asked == [path]
     out = capsys.readouterr().out
     for head in (
         "eq. 5",

@@ -23,6 +23,9 @@ from tests.sil_support import (
     reference_controller,
 )
 
+#: one worker for the recorded trajectory (tests.sil_support.recorded_trajectory, ~4 s)
+pytestmark = pytest.mark.xdist_group("recorded_trajectory")
+
 
 def _c_replay(precision):
     cc = c_controller(precision)

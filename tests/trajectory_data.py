@@ -49,6 +49,17 @@ def record(rc: ReferenceController, n_steps: int = 1500, seed: int = 5) -> Traje
     Ts = p.controller.sample_period_s
     x, u = ca.SX.sym("x", 3), ca.SX.sym("u")
     f = ca.Function("f", [x, u], [plant_rhs(x, u, numeric_view(p))])
+    # one CasADi call per sample: 10 classical RK4 substeps of h, inlined (the Python <-> CasADi
+    # crossing, not the arithmetic, is what a call costs)
+    h = Ts / 10
+    xk = x
+    for _ in range(10):
+        k1 = f(xk, u)
+        k2 = f(xk + h / 2 * k1, u)
+        k3 = f(xk + h / 2 * k2, u)
+        k4 = f(xk + h * k3, u)
+        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    sample = ca.Function("sample", [x, u], [xk])
     t = np.arange(n_steps) * Ts
     ref = septic_move(t, 0.1, 0.8, 0.300, 0.250).T
     rng = np.random.default_rng(seed)
@@ -63,7 +74,6 @@ def record(rc: ReferenceController, n_steps: int = 1500, seed: int = 5) -> Traje
         np.zeros(n_steps, int),
     )
     state = None
-    h = Ts / 10
     for k in range(n_steps):
         meas[k] = [np.round(xs[1] / 1e-6) * 1e-6, xs[0] + rng.normal(0, 200.0)]
         if state is None:
@@ -72,12 +82,7 @@ def record(rc: ReferenceController, n_steps: int = 1500, seed: int = 5) -> Traje
         res = rc.step(state, meas[k], ref[k])
         state = res.state
         out_u[k], out_s[k], out_d[k], out_st[k] = res.voltage_V, res.state, res.diag, res.status
-        for _ in range(10):
-            k1 = np.asarray(f(xs, res.voltage_V)).ravel()
-            k2 = np.asarray(f(xs + h / 2 * k1, res.voltage_V)).ravel()
-            k3 = np.asarray(f(xs + h / 2 * k2, res.voltage_V)).ravel()
-            k4 = np.asarray(f(xs + h * k3, res.voltage_V)).ravel()
-            xs = xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xs = np.asarray(sample(xs, res.voltage_V), float).ravel()
     return Trajectory(meas, ref, out_u, out_s, out_d, out_st, state0)
 
 
