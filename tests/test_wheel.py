@@ -114,7 +114,10 @@ def runs(venv: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, obje
     before = _tree(site)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PAMGEN_", "XDG_"))}
     env.update(HOME=str(home), PAMGEN_CACHE_DIR=str(cache), PYTHONDONTWRITEBYTECODE="1")
-    env["MPLCONFIGDIR"] = str(tmp_path_factory.mktemp("mpl"))  # matplotlib's own font cache
+    # matplotlib's own font cache: the warm one of this process (not pamgen's to write)
+    import matplotlib
+
+    env["MPLCONFIGDIR"] = matplotlib.get_cachedir()
     commands = {
         "gains": ["gains", "--json"],
         "generate": ["generate", "--out", "gen"],
