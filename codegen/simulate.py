@@ -28,10 +28,10 @@ from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.reference import ReferenceController
 from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
 from pamgen.model.truth_plant import TruthConfig, TruthPlant, equilibrium_state, pressure_noise
-from pamgen.resources import cache_dir
+from pamgen.resources import cache_dir, pamgen_dir
 from pamgen.scenario import Scenario
 
-SIM_SOURCE = Path(__file__).resolve().parent / "csim" / "sim_loop.c"
+SIM_SOURCE = pamgen_dir() / "csim" / "sim_loop.c"
 COLUMNS = (
     "t_s",
     "z_m",
