@@ -38,6 +38,23 @@ def version_text() -> str:
     return f"pamgen {metadata.version('pamgen')} (generated C API {api_version_string()})"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the versions are looked up only when asked for (keeps ``--help`` fast)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS) -> None:
+        super().__init__(
+            option_strings,
+            dest,
+            nargs=0,
+            default=argparse.SUPPRESS,
+            help="print the versions of pamgen and of the generated C API and exit",
+        )
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object) -> None:
+        print(version_text())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Create the argument parser with every subcommand.
 
@@ -51,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Pneumatic-muscle controller toolchain: derive gains from a rig parameter "
         "file, generate verified C, simulate the closed loop, identify a rig from measurements.",
     )
-    parser.add_argument("--version", action="version", version=version_text())
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, modname in SUBCOMMANDS.items():
         mod = importlib.import_module(modname)
