@@ -7,6 +7,7 @@ output is a pure function of the parameter file, the model sources and the tool 
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import jinja2
@@ -233,7 +234,11 @@ def render_sources(
     nm = Naming(prefix)
     specs, k = _kernel_specs(params, nm, step)
     step("print the C kernels")
-    emitted = {key: emit_kernel(spec, nm) for key, spec in specs.items()}
+    # the model's and the specs' texts name C symbols with the default prefix
+    emitted = {
+        key: emit_kernel(dataclasses.replace(spec, doc=_prefixed(spec.doc, prefix)), nm)
+        for key, spec in specs.items()
+    }
     prm_vals = flatten(params)
     pfields = _struct_fields_params()
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
