@@ -20,6 +20,7 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import gain_size
 from pamgen.model.parameters import runtime_fields
 from pamgen.model.trajectory import PLAN_SIZE
+from pamgen.objcache import CompileError, cached_object
 
 __all__ = ["STRICT_FLAGS", "BuildError", "GeneratedController", "build_generated", "compile_c"]
 
@@ -48,7 +49,10 @@ def compile_c(
     opt: str = "-O2",
     prefix: str = "pam",
 ) -> Path:
-    """Compile C sources with the strict warning set.
+    """Compile C sources with the strict warning set and link them.
+
+    Objects come from :mod:`pamgen.objcache`: a source compiled before with the same flags,
+    compiler and headers is not compiled again.
 
     Parameters
     ----------
@@ -59,11 +63,12 @@ def compile_c(
     precision : {"double", "float"}
         ``float`` defines ``<PREFIX>_USE_FLOAT``.
     shared : bool
-        Build a shared library (``-shared -fPIC``) instead of an executable.
+        Build a shared library (``-shared``) instead of an executable (objects are always
+        position independent).
     include : sequence of Path
         Include directories.
     extra : sequence of str
-        Further compiler arguments.
+        Further compile flags.
     opt : str
         Optimisation flag.
     prefix : str
@@ -81,13 +86,15 @@ def compile_c(
     """
     if precision not in ("double", "float"):
         raise ValueError(f"precision must be 'double' or 'float', got {precision!r}")
-    cmd = [compiler(), *STRICT_FLAGS, opt]
+    cc = compiler()
+    flags = [*STRICT_FLAGS, opt, "-fPIC", *extra]
     if precision == "float":
-        cmd.append(f"-D{prefix.upper()}_USE_FLOAT")
-    if shared:
-        cmd += ["-shared", "-fPIC"]
-    cmd += [f"-I{d}" for d in include]
-    cmd += [str(s) for s in sources] + ["-o", str(output), *extra, "-lm"]
+        flags.append(f"-D{prefix.upper()}_USE_FLOAT")
+    try:  # every object once per content and flags (pamgen.objcache), then one link
+        objects = [cached_object(cc, flags, Path(s), list(include)) for s in sources]
+    except CompileError as exc:
+        raise BuildError(str(exc)) from None
+    cmd = [cc, *(["-shared"] if shared else []), *map(str, objects), "-o", str(output), "-lm"]
     output.parent.mkdir(parents=True, exist_ok=True)
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:

@@ -44,6 +44,11 @@ NOT_GENERATION_INPUTS = (
     "codegen/reidentify_checks.py",
     "codegen/reidentify_scenario.py",
     "codegen/cbuild.py",
+    "codegen/objcache.py",
+    "codegen/sim_plots.py",
+    "codegen/api_surface.py",
+    "codegen/extras.py",
+    "codegen/cli_options.py",
 )
 
 

@@ -1,5 +1,10 @@
 """Drop-in C: a copy of generated/ builds with its CMakeLists.txt and with pam_sources.mk, in
-double and float under the strict warning set, and the example loop runs and converges."""
+double and float under the strict warning set, and the example loop runs and converges.
+
+The builds here test the build files, so they compile without optimisation (the planner's
+6,000 lines take 2.4 s at -O2, 0.7 s at -O0); the strict -O2 builds of every generated file, in
+both precisions, are in tests/test_c_contract.py.
+"""
 
 from __future__ import annotations
 
@@ -57,7 +62,7 @@ def test_cmake_standalone_double_strict(vendor: Path, tmp_path: Path):
     build = tmp_path / "build"
     _run(
         [cmake, "-S", str(vendor), "-B", str(build), "-DPAM_STRICT_WARNINGS=ON"]
-        + ["-DCMAKE_EXPORT_COMPILE_COMMANDS=ON", "-DCMAKE_BUILD_TYPE=Release"]
+        + ["-DCMAKE_EXPORT_COMPILE_COMMANDS=ON"]
     )
     _run([cmake, "--build", str(build), "-j", "2"])
     commands = json.loads((build / "compile_commands.json").read_text())
@@ -116,7 +121,7 @@ def test_make_fragment_strict(vendor: Path, tmp_path: Path, use_float: int):
     proj.mkdir()
     (proj / "Makefile").write_text(
         "include ../third_party/pamctl/pam_sources.mk\n"
-        "CFLAGS += $(PAM_STRICT_CFLAGS) -O2\n"
+        "CFLAGS += $(PAM_STRICT_CFLAGS) -O0\n"
         "CPPFLAGS += $(PAM_CPPFLAGS)\n"
         "example: $(PAM_EXAMPLE_SRC) $(PAM_CONTROLLER_SRC) $(PAM_PLANT_SRC)\n"
         "\t$(CC) $(CPPFLAGS) $(CFLAGS) $^ -o $@ $(PAM_LDLIBS)\n"
