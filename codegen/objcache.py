@@ -3,8 +3,8 @@
 The simulation harness, the SIL bindings and the tests compile the same generated sources
 again and again (the planner alone is ~6,000 lines); an object is reused when everything that
 can change it is the same: the compiler and its version, the flags, the source and every header
-of the include directories and of the source's own directory.  Writes are atomic (a temporary
-file and ``os.replace``), so parallel runs share the cache safely.
+of the include directories and of the source's own directory.  Writes are atomic (a unique
+temporary file and ``os.replace``), so parallel runs and threads share the cache safely.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import os
 import subprocess
+import tempfile
 from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
@@ -68,7 +69,9 @@ def cached_object(
     obj = cache_dir("obj") / f"{source.stem}-{_key(cc, flags, source, include)}.o"
     if obj.is_file():
         return obj
-    tmp = obj.with_name(f".{obj.name}.{os.getpid()}")
+    fd, name = tempfile.mkstemp(prefix=f".{obj.stem}.", suffix=".o", dir=obj.parent)
+    os.close(fd)  # unique per process and thread: concurrent builds of one source never collide
+    tmp = Path(name)
     cmd = [cc, *flags, *(f"-I{d}" for d in include), "-c", str(source), "-o", str(tmp)]
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
