@@ -13,7 +13,7 @@ EXTRAS  ?= dev
 # generated/MANIFEST.json are made with
 CONSTRAINTS := constraints.txt
 
-.PHONY: setup generate test lint bench clean constraints figures
+.PHONY: setup generate test lint bench bench-accuracy clean constraints figures
 
 setup: $(STAMP)
 
@@ -50,11 +50,17 @@ figures: $(STAMP)
 	cp $(BUILD)/figures/fig5/fig5.png $(BUILD)/figures/fig6/fig6_disturbance.png docs/img/
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check model codegen tests benchmarks tools firmware_c docs params scenarios data
-	$(VENV)/bin/ruff format --check model codegen tests benchmarks tools firmware_c docs params scenarios data
+	$(VENV)/bin/ruff check model codegen rig tests benchmarks tools firmware_c docs params scenarios data
+	$(VENV)/bin/ruff format --check model codegen rig tests benchmarks tools firmware_c docs params scenarios data
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step
+	$(PY) -m benchmarks.bench_robustness
+	$(PY) -m benchmarks.bench_effects
+
+## C plant integrator vs scipy over the whole fig5 loop (minutes)
+bench-accuracy: $(STAMP)
+	$(PY) -m benchmarks.bench_rig_accuracy
 
 clean:
 	rm -rf $(BUILD) .pytest_cache

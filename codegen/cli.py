@@ -24,6 +24,7 @@ SUBCOMMANDS: dict[str, str] = {
     "simulate": "pamgen.cmd_simulate",
     "identify": "pamgen.cmd_identify",
     "reidentify": "pamgen.cmd_reidentify",
+    "robustness": "pamgen.cmd_robustness",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2

@@ -1,8 +1,10 @@
 """Closed-loop scenario files (``scenarios/*.toml``): the move, the truth rig and its imperfections.
 
-The *truth* is the rig of the scenario's parameter file.  The *controller* is generated from
-the same file with the model-mismatch factors of ``[controller_mismatch]`` applied (e.g. mass
-+5 %), so a mismatch scenario tests robustness against a wrongly identified model.
+The *truth* is the rig of the scenario's parameter file, simulated by the model-consistent
+truth plant or by the independent plant (:mod:`pamgen.scenario_truth`).  The *controller* is
+generated from the same file with the model-mismatch factors of ``[controller_mismatch]``
+applied (e.g. mass +5 %), so a mismatch scenario tests robustness against a wrongly identified
+model.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any
 from pamgen.model.param_io import Violation, load_params
 from pamgen.model.parameters import RigParams
 from pamgen.resources import scenario_dir
+from pamgen.scenario_truth import validate_truth
 
 _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
     "scenario": {
@@ -33,15 +36,6 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
         "a_max_m_per_s2": (float, ">0"),
         "j_max_m_per_s3": (float, ">0"),
         "retarget": (list, "retarget"),
-    },
-    "truth": {
-        "spool_tau_s": (float, ">0"),
-        "encoder_resolution_m": (float, ">0"),
-        "pressure_noise_Pa": (float, ">=0"),
-        "seed": (int, ">=0"),
-        "substeps": (int, ">0"),
-        "mass_step_time_s": (float, "opt"),
-        "mass_step_kg": (float, "opt"),
     },
     "controller_mismatch": {
         "mass": (float, ">0"),
@@ -81,8 +75,11 @@ class Scenario:
         ``retarget``: ``(time_s, target_m)`` pairs (empty by default); at each time the
         reference is re-planned from its current state to the new target.
     truth : dict
-        Imperfections: ``spool_tau_s, encoder_resolution_m, pressure_noise_Pa, seed,
-        substeps`` and optionally ``mass_step_time_s, mass_step_kg``.
+        ``model`` (``"consistent"`` or ``"independent"``), imperfections ``spool_tau_s,
+        encoder_resolution_m, pressure_noise_Pa, seed, substeps``, optionally
+        ``mass_step_time_s, mass_step_kg`` (else ``None``), and ``effects``: the independent
+        plant's effect tables with defaults filled in (``None`` for the consistent truth);
+        see :mod:`pamgen.scenario_truth`.
     mismatch : dict
         Factors applied to the controller's model: ``mass, area, coulomb, viscous, deadzone``.
     """
@@ -204,8 +201,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     errs: list[Violation] = []
     vals: dict[str, dict[str, Any]] = {}
     for sec in data:
-        if sec not in _SCHEMA:
+        if sec not in _SCHEMA and sec != "truth":
             errs.append(Violation(sec, "unknown section"))
+    truth = validate_truth(data.get("truth"), errs)
     for sec, keys in _SCHEMA.items():
         raw = data.get(sec, {} if sec == "controller_mismatch" else None)
         if not isinstance(raw, dict):
@@ -227,11 +225,6 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 continue
             vals[sec][key] = _check(sec, key, raw[key], kind, rule, errs)
     if not errs:
-        tr = vals["truth"]
-        if (tr["mass_step_time_s"] is None) != (tr["mass_step_kg"] is None):
-            errs.append(
-                Violation("truth.mass_step_kg", "mass_step_time_s and mass_step_kg go together")
-            )
         rt = vals["move"]["retarget"]
         if rt and rt[0][0] < vals["move"]["t_start_s"]:
             errs.append(Violation("move.retarget", "times must be >= move.t_start_s"))
@@ -248,6 +241,6 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         sc["duration_s"],
         tuple(sc["runs"]),
         vals["move"],
-        vals["truth"],
+        truth,
         vals["controller_mismatch"],
     )

@@ -12,7 +12,7 @@ import textwrap
 from pathlib import Path
 from typing import Any
 
-from pamgen.simulate import SimResult
+from pamgen.sim_result import SimResult
 
 #: resolution of every saved figure, dots per inch
 DPI = 150

@@ -136,6 +136,8 @@ def test_doc_images_exist_and_are_named_as_simulate_writes_them():
     for toml in (ROOT / "scenarios").glob("*.toml"):
         sc = load_scenario(toml.stem)
         simulate_names |= {f"{sc.name}.png", f"{sc.name}_disturbance.png"}
+        # `pamgen robustness SC` writes histogram.png; the docs keep it as robustness_SC.png
+        simulate_names.add(f"robustness_{sc.name}.png")
     for name in names:
         assert (ROOT / "docs" / "img" / name).is_file(), name
         assert name in simulate_names, f"docs/img/{name} is not a name pamgen simulate writes"

@@ -30,7 +30,16 @@ from tests.sil_support import GENERATED, ROOT
 pytestmark = pytest.mark.xdist_group("wheel")
 
 #: what the wheel is built from (the repository folders of the package, pyproject.toml, README)
-SOURCES = ("pyproject.toml", "README.md", "codegen", "model", "firmware_c", "params", "scenarios")
+SOURCES = (
+    "pyproject.toml",
+    "README.md",
+    "codegen",
+    "model",
+    "rig",
+    "firmware_c",
+    "params",
+    "scenarios",
+)
 DATA = ROOT / "data" / "example_rig"
 
 
