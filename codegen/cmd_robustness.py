@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from pamgen.rig.robustness import DEFAULT_BOUNDS
+from pamgen.rig.bounds import DEFAULT_BOUNDS  # light: the heavy modules load in run()
 
 HELP = "robustness: the nominal controller against N drawn truth plants (C loop, process pool)"
 
@@ -54,7 +54,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="ADDRESS",
         help="run on a dask.distributed scheduler (e.g. tcp://host:8786; extra pamgen[dist])",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def format_summary(s: dict[str, object]) -> str:

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from pamgen.errors import InputError
+from pamgen.rig.bounds import DEFAULT_BOUNDS  # re-exported
 from pamgen.rig.effects import EffectError, validate_effects
 from pamgen.rig.envelope import envelope_check
 from pamgen.rig.loop import LoopRunner, pressure_noise
@@ -42,8 +43,6 @@ FACTORS: tuple[str, ...] = (
     "deadzone",
 )
 DEFAULT_SPREAD = 0.10
-#: pass bounds: dynamic and static error, m
-DEFAULT_BOUNDS: dict[str, float] = {"dynamic_m": 2.0e-3, "static_m": 20.0e-6}
 #: the envelope is checked on every ENVELOPE_STRIDE-th sample of the plan
 ENVELOPE_STRIDE = 10
 

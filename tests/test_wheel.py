@@ -133,6 +133,7 @@ def runs(venv: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, obje
         "simulate": ["simulate", "fig5", "--out", "sim", "--build-dir", str(build_dir)],
         "identify": ["identify", str(DATA), "--out", "rig.toml"],
         "reidentify": ["reidentify", str(DATA), "--out", "reid"],
+        "robustness": ["robustness", "fig5", "--n", "2", "--workers", "1", "--out", "rob"],
     }
 
     def start(args: list[str]) -> subprocess.Popen[str]:
@@ -178,6 +179,7 @@ def test_wheel_has_one_top_level_name_and_the_package_data(wheel: Path):
         "pamgen/templates/CMakeLists.txt.jinja",
         "pamgen/templates/example_main.c.jinja",
         "pamgen/csim/sim_loop.c",
+        "pamgen/rig/csrc/pam_rig.c",
         "pamgen/firmware/app/loop.c",
         "pamgen/example_data/example_rig/area.csv",
     ):
@@ -186,7 +188,8 @@ def test_wheel_has_one_top_level_name_and_the_package_data(wheel: Path):
 
 
 @pytest.mark.parametrize(
-    "name", ["version", "help", "gains", "generate", "simulate", "identify", "reidentify"]
+    "name",
+    ["version", "help", "gains", "generate", "simulate", "identify", "reidentify", "robustness"],
 )
 def test_every_subcommand_runs_from_the_wheel(runs, name):
     code, out, err = runs["results"][name]
@@ -210,7 +213,8 @@ def test_outputs_of_each_subcommand(runs):
     ).is_file()
     assert (cwd / "reid" / "generated" / "MANIFEST.json").is_file()
     # nothing else was written into the working directory
-    assert {p.name for p in cwd.iterdir()} == {"gen", "sim", "rig.toml", "reid"}
+    assert json.loads((cwd / "rob" / "summary.json").read_text())
+    assert {p.name for p in cwd.iterdir()} == {"gen", "sim", "rig.toml", "reid", "rob"}
 
 
 def test_generate_from_the_wheel_is_byte_identical_to_generated(runs):
