@@ -15,21 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from pamgen.cflags import STRICT_FLAGS
 from pamgen.model import signals as sg
 from pamgen.model.parameters import runtime_fields
 from pamgen.model.trajectory import PLAN_SIZE
+from pamgen.objcache import CompileError, cached_object
 
-#: the warning set every generated file must pass in both precisions
-STRICT_FLAGS = (
-    "-std=c99",
-    "-Wall",
-    "-Wextra",
-    "-Wpedantic",
-    "-Wconversion",
-    "-Wdouble-promotion",
-    "-Wshadow",
-    "-Werror",
-)
+__all__ = ["STRICT_FLAGS", "BuildError", "GeneratedController", "build_generated", "compile_c"]
 
 
 class BuildError(RuntimeError):
@@ -56,7 +48,10 @@ def compile_c(
     opt: str = "-O2",
     prefix: str = "pam",
 ) -> Path:
-    """Compile C sources with the strict warning set.
+    """Compile C sources with the strict warning set and link them.
+
+    Objects come from :mod:`pamgen.objcache`: a source compiled before with the same flags,
+    compiler and headers is not compiled again.
 
     Parameters
     ----------
@@ -67,11 +62,12 @@ def compile_c(
     precision : {"double", "float"}
         ``float`` defines ``<PREFIX>_USE_FLOAT``.
     shared : bool
-        Build a shared library (``-shared -fPIC``) instead of an executable.
+        Build a shared library (``-shared``) instead of an executable (objects are always
+        position independent).
     include : sequence of Path
         Include directories.
     extra : sequence of str
-        Further compiler arguments.
+        Further compile flags.
     opt : str
         Optimisation flag.
     prefix : str
@@ -89,13 +85,15 @@ def compile_c(
     """
     if precision not in ("double", "float"):
         raise ValueError(f"precision must be 'double' or 'float', got {precision!r}")
-    cmd = [compiler(), *STRICT_FLAGS, opt]
+    cc = compiler()
+    flags = [*STRICT_FLAGS, opt, "-fPIC", *extra]
     if precision == "float":
-        cmd.append(f"-D{prefix.upper()}_USE_FLOAT")
-    if shared:
-        cmd += ["-shared", "-fPIC"]
-    cmd += [f"-I{d}" for d in include]
-    cmd += [str(s) for s in sources] + ["-o", str(output), *extra, "-lm"]
+        flags.append(f"-D{prefix.upper()}_USE_FLOAT")
+    try:  # every object once per content and flags (pamgen.objcache), then one link
+        objects = [cached_object(cc, flags, Path(s), list(include)) for s in sources]
+    except CompileError as exc:
+        raise BuildError(str(exc)) from None
+    cmd = [cc, *(["-shared"] if shared else []), *map(str, objects), "-o", str(output), "-lm"]
     output.parent.mkdir(parents=True, exist_ok=True)
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
@@ -141,6 +139,7 @@ class GeneratedController:
         self._fn("traj_eval", None, [ptr, r, ptr])
         self._fn("kernel_move_margin", None, [ptr, ptr, r, ptr])
         self._fn("traj_check", ctypes.c_int, [ptr, ptr, ptr])
+        self._fn("equilibrium_pressure", r, [ptr, r, r])
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> None:
         f = getattr(self.lib, f"{self.prefix}_{name}")
@@ -252,6 +251,11 @@ class GeneratedController:
         plan = self.buf(PLAN_SIZE)
         self._c_traj_plan(z0, z1, v, a, j, self._p(plan))
         return plan.astype(float)
+
+    def equilibrium_pressure(self, prm: np.ndarray, z: float, mass: float) -> float:
+        """``<prefix>_equilibrium_pressure``; absolute pressure, Pa."""
+        p = self.buf(prm)
+        return float(self._c_equilibrium_pressure(self._p(p), z, mass))
 
     def traj_replan(
         self, now: Sequence[float], z1: float, v: float, a: float, j: float

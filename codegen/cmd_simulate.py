@@ -14,6 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
+from pamgen.cli_options import add_build_dir
+from pamgen.progress import Progress, StepFn, noop
 from pamgen.scenario import load_scenario
 
 HELP = "simulate a scenario (fig5, fig6, fig5_mismatch, realistic) with the generated C in the loop"
@@ -23,6 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen simulate``."""
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name or TOML file")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_build_dir(p)
     p.add_argument(
         "--seeds",
         type=int,
@@ -35,7 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 DEFAULT_SEEDS = 5
 
 
-def simulate(scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS) -> dict[str, object]:
+def simulate(
+    scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS, step: StepFn = noop
+) -> dict[str, object]:
     """Run every run of a scenario and write CSV, PNG and metrics.json.
 
     Each run (outer loop on, and off where the scenario asks) is simulated with ``n_seeds``
@@ -51,6 +56,8 @@ def simulate(scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS) -
         Output directory (created).
     n_seeds : int
         Noise seeds per run (>= 1).
+    step : callable, optional
+        Progress callback, called :func:`simulate_steps` times.
 
     Returns
     -------
@@ -89,11 +96,13 @@ def simulate(scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS) -
         on = run == "on"
         per_seed = []
         for s in seeds:
+            step(f"control {run}, seed {s}")
             res = runner.run(control_on=on, seed=s)
             per_seed.append(metrics(res, ts, sc.duration_s))
             if s == seeds[0]:
                 results[run] = res
                 write_csv(res, out / f"{sc.name}_{run}.csv")
+        step(f"control {run}, noise-free")
         quiet = metrics(runner.run(control_on=on, noise=False), ts, sc.duration_s)
         all_metrics[run] = {
             **per_seed[0],
@@ -110,6 +119,7 @@ def simulate(scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS) -
             "runs": all_metrics,
         }
     )
+    step("plots")
     if "on" in results:
         plot_tracking(
             results["on"],
@@ -129,6 +139,11 @@ def simulate(scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS) -
         )
     (out / "metrics.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
     return report
+
+
+def simulate_steps(scenario: str, n_seeds: int = DEFAULT_SEEDS) -> int:
+    """Progress steps of :func:`simulate`: per run, each seed and the noise-free run; the plots."""
+    return len(load_scenario(scenario).runs) * (max(n_seeds, 1) + 1) + 1
 
 
 #: (key, label, unit factor, unit) of the printed table
@@ -170,7 +185,8 @@ def format_report(rep: dict[str, object]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
-    rep = simulate(args.scenario, args.out, args.seeds)
+    with Progress("simulate", simulate_steps(args.scenario, args.seeds), args.quiet) as bar:
+        rep = simulate(args.scenario, args.out, args.seeds, bar.step)
     print(format_report(rep))
     print(f"wrote {args.out}")
     return 0

@@ -26,11 +26,11 @@ from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.reference import ReferenceController
 from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
 from pamgen.model.truth_plant import TruthConfig, TruthPlant, equilibrium_state, pressure_noise
-from pamgen.resources import cache_dir
+from pamgen.resources import cache_dir, pamgen_dir
 from pamgen.scenario import MAX_RETARGET, Scenario
 from pamgen.sim_result import COLUMNS, SimResult
 
-SIM_SOURCE = Path(__file__).resolve().parent / "csim" / "sim_loop.c"
+SIM_SOURCE = pamgen_dir() / "csim" / "sim_loop.c"
 __all__ = ["COLUMNS", "SimResult", "run_c", "run_python"]
 
 

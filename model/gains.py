@@ -176,7 +176,7 @@ def gain_expressions(prm: Any) -> list[Any]:
 
 @cache
 def gains_function() -> ca.Function:
-    """CasADi function ``gains(prm) -> gains`` over the flat parameter vector.
+    """CasADi function ``gains(prm) -> gains`` over the flat parameter vector (built once).
 
     Returns
     -------
