@@ -52,7 +52,7 @@ REACTIONS: tuple[Reaction, ...] = (
         "a sensor reading is NaN or infinite: this sample commanded the safe voltage (the "
         "muscle holds its air); the controller resumes by itself with the next sane sample. "
         "Count it; stop only when it lasts (a broken sensor).",
-        "if (++app->n_sensor_faults > 100u) { app->phase = APP_STOPPED; }",
+        "if (++app->n_sensor_faults > 100u) {{ app->phase = APP_STOPPED; }}",
     ),
     Reaction(
         "FAULT_MEAS_RANGE",

@@ -32,8 +32,8 @@
 #include "pam_plant.h"
 #include "pam_traj.h"
 
-#if PAM_API_VERSION_MAJOR != 1
-#error "this example was written for version 1 of the generated controller API"
+#if PAM_API_VERSION_MAJOR != 2
+#error "this example was written for version 2 of the generated controller API"
 #endif
 
 /* ---- the demonstration run (pamgen.example.DEMO), SI units ---- */
@@ -120,7 +120,7 @@ typedef struct {
     pam_ref_t ref;
     pam_output_t out;
     pam_real max_err_m;      /* largest |z - z_d| in the run phase [m] */
-    uint32_t n_faults, n_saturated, n_pressure_limited, n_other;
+    uint32_t n_faults, n_saturated, n_pressure_limited, n_sensor_faults, n_other;
 } app_t;
 
 static pam_real app_clamp(pam_real v, pam_real lo, pam_real hi)
@@ -157,6 +157,7 @@ static void app_init(app_t *app, const pam_params_t *prm, const pam_gains_t *gai
     app->n_faults = 0u;
     app->n_saturated = 0u;
     app->n_pressure_limited = 0u;
+    app->n_sensor_faults = 0u;
     app->n_other = 0u;
 }
 
@@ -208,7 +209,7 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
         }
         switch (bit) {
         case PAM_STATUS_VALVE_SATURATED: /* the valve command is at a voltage limit */
-            /* the command is at a valve voltage limit: the move asks for more flow than the valve gives. Now and then harmless; persistently: plan slower moves (v_max, a_max). */
+            /* the command is at a valve voltage limit: the move asks for more flow than the valve gives. Nothing winds up (the observer sees what the valve delivers), but persistently it means the plan is outside the rig's envelope: check it with pam_traj_check. */
             ++app->n_saturated;
             break;
         case PAM_STATUS_PRESSURE_LIMITED: /* the desired pressure was clipped to [pressure_min, pressure_max] */
@@ -216,31 +217,31 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
             ++app->n_pressure_limited;
             break;
         case PAM_STATUS_FAULT_MEAS_NONFINITE: /* a measurement is NaN or infinite */
-            /* a sensor reading is NaN or infinite: the step commanded the safe voltage (the muscle holds its air) and kept its state. Stop and report; after the repair start again with the start-up hand-over. */
-            app->phase = APP_STOPPED;
+            /* a sensor reading is NaN or infinite: this sample commanded the safe voltage (the muscle holds its air); the controller resumes by itself with the next sane sample. Count it; stop only when it lasts (a broken sensor). */
+            if (++app->n_sensor_faults > 100u) { app->phase = APP_STOPPED; }
             break;
         case PAM_STATUS_FAULT_MEAS_RANGE: /* the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
-            /* position or pressure outside its valid range: safe voltage commanded. Stop; the rig comes back into the range only through the start-up hand-over (never by resuming). */
+            /* the pressure is outside its valid range (a sensor fault), or the position left the operating range with the return disabled (range_return_speed 0: hold): safe voltage. Stop and decide; by default the controller returns into the range by itself (RANGE_RETURN) and this bit is only a pressure-sensor fault. */
             app->phase = APP_STOPPED;
             break;
         case PAM_STATUS_FAULT_REF: /* the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
-            /* the reference is non-finite or outside the operating range (a bad planner input): safe voltage commanded. Plan a hold at the measured position instead. */
+            /* the reference is non-finite, outside the operating range or beyond the rig's kinematic bounds (a bad planner input): safe voltage for this sample. Plan a hold at the measured position instead. */
             app_hold_here(app, meas);
             break;
         case PAM_STATUS_STATE_RESET: /* the state was non-finite or not initialised and was re-initialised */
-            /* no specific reaction: count it */
+            /* the controller state was non-finite (memory corruption) or not initialised, and the step re-initialised it from this sample, bumplessly: nothing to do; log it. */
             ++app->n_other;
             break;
         case PAM_STATUS_Z_IMPLAUSIBLE: /* the position sample broke the physics bound: its prediction was used */
-            /* no specific reaction: count it */
+            /* the encoder sample jumped further than the rig can move in one period: the controller used its prediction instead and keeps tracking. Log it; many in a row mean a faulty encoder or cable. */
             ++app->n_other;
             break;
         case PAM_STATUS_P_IMPLAUSIBLE: /* the pressure sample broke the physics bound: its prediction was used */
-            /* no specific reaction: count it */
+            /* the pressure sample changed faster than the valve can change it: the controller used its prediction instead and keeps tracking. Log it; many in a row mean a faulty pressure sensor. */
             ++app->n_other;
             break;
         case PAM_STATUS_RANGE_RETURN: /* the position is outside [z_min, z_max]: a bounded flow returns it into the range */
-            /* no specific reaction: count it */
+            /* the trolley is outside [z_min, z_max]: the controller does not track, it returns the trolley into the range at range_return_speed (vent above, fill below) and then tracks again. The reference should not ask for anything there meanwhile. */
             ++app->n_other;
             break;
         default: /* a bit this example does not know: stop on a fault, else count */
