@@ -14,6 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
+from pamgen.cli_options import add_build_dir
+from pamgen.progress import Progress, StepFn, noop
 from pamgen.scenario import load_scenario
 
 HELP = "simulate a scenario (fig5, fig6, fig5_mismatch, realistic) with the generated C in the loop"
@@ -23,6 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen simulate``."""
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name or TOML file")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_build_dir(p)
     p.add_argument(
         "--seeds",
         type=int,
@@ -39,7 +42,11 @@ DEFAULT_SEEDS = 5
 
 
 def simulate(
-    scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS, plots: bool = True
+    scenario: str,
+    out_dir: str | Path,
+    n_seeds: int = DEFAULT_SEEDS,
+    step: StepFn = noop,
+    plots: bool = True,
 ) -> dict[str, object]:
     """Run every run of a scenario and write CSV, PNG and metrics.json.
 
@@ -56,6 +63,8 @@ def simulate(
         Output directory (created).
     n_seeds : int
         Noise seeds per run (>= 1).
+    step : callable, optional
+        Progress callback, called :func:`simulate_steps` times.
     plots : bool
         Write the PNG figures (the slowest part: Matplotlib).
 
@@ -79,6 +88,12 @@ def simulate(
     if n_seeds < 1:
         raise InputError(f"--seeds must be >= 1, got {n_seeds}")
     sc = load_scenario(scenario)
+    from pamgen.scenario import ScenarioError
+    from pamgen.scenario_envelope import envelope_violations
+
+    bad = envelope_violations(sc.move, sc.truth_params())
+    if bad:
+        raise ScenarioError(scenario, bad)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     truth = sc.truth_params()
@@ -90,11 +105,13 @@ def simulate(
         on = run == "on"
         per_seed = []
         for s in seeds:
+            step(f"control {run}, seed {s}")
             res = runner.run(control_on=on, seed=s)
             per_seed.append(metrics(res, ts, sc.duration_s))
             if s == seeds[0]:
                 results[run] = res
                 write_csv(res, out / f"{sc.name}_{run}.csv")
+        step(f"control {run}, noise-free")
         quiet = metrics(runner.run(control_on=on, noise=False), ts, sc.duration_s)
         all_metrics[run] = {
             **per_seed[0],
@@ -111,6 +128,7 @@ def simulate(
             "runs": all_metrics,
         }
     )
+    step("plots")
     if plots and "on" in results:
         plot_tracking(
             results["on"],
@@ -131,6 +149,11 @@ def simulate(
         )
     (out / "metrics.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
     return report
+
+
+def simulate_steps(scenario: str, n_seeds: int = DEFAULT_SEEDS) -> int:
+    """Progress steps of :func:`simulate`: per run, each seed and the noise-free run; the plots."""
+    return len(load_scenario(scenario).runs) * (max(n_seeds, 1) + 1) + 1
 
 
 #: (key, label, unit factor, unit) of the printed table
@@ -172,7 +195,8 @@ def format_report(rep: dict[str, object]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
-    rep = simulate(args.scenario, args.out, args.seeds, plots=not args.no_plots)
+    with Progress("simulate", simulate_steps(args.scenario, args.seeds), args.quiet) as bar:
+        rep = simulate(args.scenario, args.out, args.seeds, bar.step, plots=not args.no_plots)
     print(format_report(rep))
     print(f"wrote {args.out}")
     return 0

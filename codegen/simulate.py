@@ -20,15 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-from pamgen.cbuild import compile_shared_cached
+from pamgen.cbuild import compile_c
 from pamgen.cmd_generate import generate, source_digest
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.truth_setup import equilibrium_state, pressure_noise
-from pamgen.resources import cache_dir
+from pamgen.resources import cache_dir, pamgen_dir
 from pamgen.scenario import MAX_RETARGET, Scenario
 from pamgen.sim_result import COLUMNS, SimResult
 
-SIM_SOURCE = Path(__file__).resolve().parent / "csim" / "sim_loop.c"
+SIM_SOURCE = pamgen_dir() / "csim" / "sim_loop.c"
 __all__ = ["COLUMNS", "SimResult", "run_c", "run_python"]
 
 
@@ -63,8 +63,19 @@ class _Config(ctypes.Structure):
     ]
 
 
-def _generated_dir(params: RigParams, scenario: Scenario) -> Path:
-    """Generated sources for the controller parameters, cached per parameters and generator."""
+def generated_dir_for(params: RigParams) -> Path:
+    """Generated sources for a controller parameter set, cached per parameters and generator.
+
+    Parameters
+    ----------
+    params : RigParams
+        Controller parameters.
+
+    Returns
+    -------
+    Path
+        Directory written by ``pamgen generate`` (in :func:`pamgen.resources.cache_dir`).
+    """
     from pamgen.toml_out import dump_params
 
     text = dump_params(params)
@@ -87,8 +98,7 @@ def _library(gen: Path) -> ctypes.CDLL:
     lib = cache_dir("sim") / f"libsim-{h.hexdigest()[:16]}.so"
     if not lib.exists():
         tmp = lib.with_name(f".{lib.name}.{os.getpid()}")
-        srcs = [SIM_SOURCE, *sorted(gen.glob("*.c"))]
-        compile_shared_cached(srcs, tmp, "double", [gen], cache_dir("obj"))
+        compile_c([SIM_SOURCE, *sorted(gen.glob("*.c"))], tmp, "double", include=[gen])
         os.replace(tmp, lib)  # concurrent runs never load a half-written library
     dll = ctypes.CDLL(str(lib))
     dll.pam_sim_run.restype = ctypes.c_int
@@ -158,7 +168,7 @@ def sim_inputs(
     """
     _require_consistent(sc)
     ctrl, truth = sc.controller_params(), sc.truth_params()
-    gen = _generated_dir(ctrl, sc) if generated_dir is None else Path(generated_dir)
+    gen = generated_dir_for(ctrl) if generated_dir is None else Path(generated_dir)
     mv, tr = sc.move, sc.truth
     cfg = _Config(
         ctrl.controller.sample_period_s,

@@ -128,10 +128,10 @@ class LoopRunner:
         """Prepare the loop of a scenario (generates the controller if needed)."""
         from pamgen.model.gains import gains_function
         from pamgen.model.parameters import flatten
-        from pamgen.simulate import _generated_dir
+        from pamgen.simulate import generated_dir_for
 
         ctrl = sc.controller_params()
-        gen = _generated_dir(ctrl, sc) if generated_dir is None else Path(generated_dir)
+        gen = generated_dir_for(ctrl) if generated_dir is None else Path(generated_dir)
         c_prm = np.asarray(flatten(ctrl), float)
         gains = np.asarray(gains_function()(c_prm), float).ravel()
         return cls(

@@ -1,26 +1,23 @@
-"""Parameter-file validation through the real ``pamgen`` command line.
+"""Parameter-file validation through the ``pamgen`` command line.
 
 Every bad file is the reference rig (``params/reference_rig.toml``) with one mutation, parsed
 with :mod:`tomllib`, changed, and written back with the tiny TOML writer below (or raw text /
-bytes for files that must not parse).  Each one is run through ``python -m codegen.cli gains
---params FILE`` in a subprocess; the test asserts exit code 2 and that stderr names the
-offending key and the rule.  The subprocesses of a group of cases are started together (one
-module-scoped pool), so the suite costs about one CLI start-up per CPU, not one per case.
+bytes for files that must not parse).  Each one is run through ``pamgen gains --params FILE``
+(in-process, :func:`tests.cli_support.run_pamgen`: the same ``pamgen.cli.main`` as the console
+script, without an interpreter start-up per case); the test asserts exit code 2 and that stderr
+names the offending key and the rule.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
-import os
 import re
-import subprocess
-import sys
 import tomllib
 import warnings
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +27,7 @@ import pytest
 from pamgen.model import param_checks
 from pamgen.model.param_io import ParameterError, ParameterWarning, load_params, params_from_dict
 from pamgen.model.parameters import SECTIONS
+from tests.cli_support import CliResult, run_pamgen
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "params" / "reference_rig.toml"
@@ -342,6 +340,24 @@ CASES: tuple[Case, ...] = (
         mutate=setv("controller.velocity_observer_pole_per_s", 300.0),
     ),
     Case(
+        "encoder-resolution-not-positive",
+        "sensors.encoder_resolution_m",
+        "must be > 0",
+        mutate=setv("sensors.encoder_resolution_m", 0.0),
+    ),
+    Case(
+        "pressure-noise-negative",
+        "sensors.pressure_noise_Pa",
+        "must be >= 0",
+        mutate=setv("sensors.pressure_noise_Pa", -1.0),
+    ),
+    Case(
+        "return-speed-negative",
+        "controller.range_return_speed_m_per_s",
+        "must be >= 0",
+        mutate=setv("controller.range_return_speed_m_per_s", -0.01),
+    ),
+    Case(
         "sample-period-not-positive",
         "controller.sample_period_s",
         "must be > 0",
@@ -503,6 +519,30 @@ WARN_CASES: tuple[WarnCase, ...] = (
         setv("controller.velocity_observer_pole_per_s", -2000.0),
     ),
     WarnCase(
+        "quantisation-amplified",
+        "controller.observer_poles_per_s",
+        "one encoder count should move the force command",
+        setv("sensors.encoder_resolution_m", 2.0e-4),
+    ),
+    WarnCase(
+        "return-fast",
+        "controller.range_return_speed_m_per_s",
+        "should be a slow return",
+        setv("controller.range_return_speed_m_per_s", 0.5),
+    ),
+    WarnCase(
+        "encoder-coarse",
+        "sensors.encoder_resolution_m",
+        "should be below 1/100 of the operating range",
+        setv("sensors.encoder_resolution_m", 0.01),
+    ),
+    WarnCase(
+        "pressure-noisy",
+        "sensors.pressure_noise_Pa",
+        "should be below 1/20 of the pressure range",
+        setv("sensors.pressure_noise_Pa", 5.0e4),
+    ),
+    WarnCase(
         "sample-period-coarse",
         "controller.sample_period_s",
         "should resolve the fastest continuous design rate",
@@ -567,21 +607,14 @@ def write_mutation(mutate: Mutation, tmp: Path) -> Path:
     return f
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "pamgen.cli", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
+def run_cli(*args: str) -> CliResult:
+    return run_pamgen(*args, cwd=REPO)
 
 
-# ------------------------------------------------------------------ concurrent CLI runner
+# ------------------------------------------------------------------------------- CLI runner
 @pytest.fixture(scope="module")
-def cli_runs(tmp_path_factory: pytest.TempPathFactory):
-    """Start one ``pamgen gains --params FILE`` per case at once; ``cli_runs[id]`` waits."""
+def cli_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Callable[[], CliResult]]:
+    """``cli_runs[id]()`` runs ``pamgen gains --params FILE`` on the file of case ``id``."""
     jobs: dict[str, Path] = {}
     for case in CASES:
         jobs[f"bad/{case.id}"] = write_case(case, tmp_path_factory.mktemp(case.id))
@@ -589,12 +622,10 @@ def cli_runs(tmp_path_factory: pytest.TempPathFactory):
         jobs[f"warn/{wc.id}"] = write_mutation(wc.mutate, tmp_path_factory.mktemp(wc.id))
     jobs["multi"] = write_mutation(MULTI_MUTATION, tmp_path_factory.mktemp("multi"))
     jobs["reference"] = REFERENCE
-    with ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 2)) as pool:
-        futures: dict[str, Future] = {
-            name: pool.submit(run_cli, "gains", "--params", str(path))
-            for name, path in jobs.items()
-        }
-        yield {name: fut.result for name, fut in futures.items()}
+    return {
+        name: functools.partial(run_cli, "gains", "--params", str(path))
+        for name, path in jobs.items()
+    }
 
 
 def assert_names(stderr: str, key: str, rule: str) -> None:
@@ -732,7 +763,7 @@ def test_parameter_doc_generated_block_is_current():
     m = re.search(r"<!-- BEGIN GENERATED[^\n]*-->\n(.*?)<!-- END GENERATED -->", doc, re.S)
     assert m, "generated block markers missing"
     assert m.group(1).strip() == param_checks.schema_markdown().strip(), (
-        "docs/parameter-file.md is stale: regenerate with `python -m model.param_checks`"
+        "docs/parameter-file.md is stale: regenerate with `python -m pamgen.model.param_checks`"
     )
 
 

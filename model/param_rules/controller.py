@@ -147,3 +147,48 @@ def _pvalid(p: Any) -> str | None:
 def _pvalid_supply(p: Any) -> str | None:
     v, ps = p.controller.pressure_valid_max_Pa, p.gas.supply_pressure_Pa
     return None if v >= ps else f"got {_fmt(v)} Pa < ps = {_fmt(ps)} Pa"
+
+
+_sign_rule(
+    "controller.range_return_speed_m_per_s",
+    "must be >= 0 (0 selects hold: the safe voltage outside the operating range)",
+    lambda x: x >= 0,
+)
+
+
+@_rule(
+    "controller.range_return_speed_m_per_s",
+    "should be a slow return, <= 0.1 m/s: it is commanded open-loop outside the model's range",
+    WARNING,
+)
+def _return_slow(p: Any) -> str | None:
+    v = p.controller.range_return_speed_m_per_s
+    return None if v <= 0.1 else f"got {_fmt(v)} m/s"
+
+
+#: one encoder count may move the force command by at most this fraction of the weight
+_COUNT_FORCE_SHARE = 0.10
+
+
+@_rule(
+    "controller.observer_poles_per_s",
+    f"one encoder count should move the force command by less than "
+    f"{_COUNT_FORCE_SHARE:.0%} of the weight: the observer's and the feedback's gains on the "
+    "velocity estimate (H2 + K3 + K1 H4) times its response to one count (L2 q) amplify the "
+    "encoder's quantisation into valve chatter",
+    WARNING,
+)
+def _quantisation_noise(p: Any) -> str | None:
+    from pamgen.model.gains import numeric_gains  # the design itself (lazy: SymPy, CasADi)
+
+    try:
+        g = numeric_gains(p)
+    except (ArithmeticError, ValueError, RuntimeError):
+        return None  # other rules report why the design fails
+    K, H, L = g["K"], g["H"], g["vel_gain"]
+    per_count = abs(H[0] + K[2] + K[0] * H[1]) * L[1] * p.sensors.encoder_resolution_m
+    weight = p.load.mass_kg * p.load.gravity_m_per_s2
+    if not (weight > 0 and per_count == per_count):
+        return None  # reported by the load rules
+    share = per_count / weight
+    return None if share <= _COUNT_FORCE_SHARE else f"{per_count:.3g} N per count ({share:.1%})"
