@@ -24,8 +24,6 @@ _BASE: dict[str, tuple[type, str]] = {
     "encoder_resolution_m": (float, ">0"),
     "pressure_noise_Pa": (float, ">=0"),
     "seed": (int, ">=0"),
-    "integrator": (str, "opt"),
-    "rtol": (float, "opt>0"),
     "substeps": (int, "opt>0"),
     "mass_step_time_s": (float, "opt"),
     "mass_step_kg": (float, "opt>0"),
@@ -72,8 +70,9 @@ def validate_truth(raw: Any, errs: list[Violation]) -> dict[str, Any] | None:
     Returns
     -------
     dict or None
-        The base keys (absent optional ones as ``None``; ``substeps``, ``integrator`` and
-        ``rtol`` defaulted), ``model``
+        The base keys (absent optional ones as ``None``, ``substeps`` defaulted), ``model``,
+        for the consistent truth ``integrator`` and ``rtol`` (``[truth.integrator]`` ``method``
+        and ``rtol``, defaulted; ``None`` for the independent plant), ``model``
         and ``effects`` (every effect table with defaults for ``independent``, ``None`` for
         ``consistent``); ``None`` if the section is missing.
     """
@@ -104,14 +103,12 @@ def validate_truth(raw: Any, errs: list[Violation]) -> dict[str, Any] | None:
         errs.append(
             Violation("truth.mass_step_kg", "mass_step_time_s and mass_step_kg go together")
         )
+    out["integrator"], out["rtol"] = None, None  # the consistent truth's, below
     if model == "independent":
-        for key in ("substeps", "integrator", "rtol"):
-            if out[key] is not None:
-                errs.append(
-                    Violation(
-                        f"truth.{key}", 'only for truth.model = "consistent" (its integration)'
-                    )
-                )
+        if out["substeps"] is not None:
+            errs.append(
+                Violation("truth.substeps", 'only for truth.model = "consistent" (RK4 substeps)')
+            )
         try:
             out["effects"] = validate_effects(tables)
         except EffectError as exc:
@@ -124,6 +121,9 @@ def validate_truth(raw: Any, errs: list[Violation]) -> dict[str, Any] | None:
                     Violation("truth.valve.laminar_ratio", "must be > truth.valve.critical_ratio")
                 )
     else:
+        integ = tables.pop("integrator", None)
+        if integ is not None:
+            _consistent_integrator(integ, out, errs)
         for name in tables:
             why = (
                 'only with truth.model = "independent"'
@@ -132,16 +132,33 @@ def validate_truth(raw: Any, errs: list[Violation]) -> dict[str, Any] | None:
             )
             errs.append(Violation(f"truth.{name}", why))
         out["effects"] = None
-    if out["integrator"] is not None and out["integrator"] not in INTEGRATORS:
-        errs.append(
-            Violation("truth.integrator", 'must be "dp54" (adaptive) or "rk4" (fixed substeps)')
-        )
-    if out["rtol"] is not None and not RTOL_RANGE[0] <= out["rtol"] <= RTOL_RANGE[1]:
-        errs.append(Violation("truth.rtol", f"must be in [{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g}]"))
     if out["substeps"] is None:
         out["substeps"] = DEFAULT_SUBSTEPS
-    if out["integrator"] is None:
-        out["integrator"] = DEFAULT_INTEGRATOR
-    if out["rtol"] is None:
-        out["rtol"] = DEFAULT_RTOL
+    if model == "consistent":
+        out["integrator"] = out["integrator"] or DEFAULT_INTEGRATOR
+        out["rtol"] = out["rtol"] or DEFAULT_RTOL
     return out
+
+
+def _consistent_integrator(
+    table: dict[str, Any], out: dict[str, Any], errs: list[Violation]
+) -> None:
+    """``[truth.integrator]`` of the consistent truth: ``method`` and ``rtol`` (both optional).
+
+    The same table as the independent plant's (whose keys are ``rtol`` and ``atol_scale``):
+    ``method = "dp54"`` (adaptive Dormand-Prince 5(4), the default) or ``"rk4"`` (``substeps``
+    fixed steps per sample), ``rtol`` the tolerance of ``dp54``.
+    """
+    for key in table:
+        if key not in ("method", "rtol"):
+            errs.append(Violation(f"truth.integrator.{key}", "unknown key (method, rtol)"))
+    method = table.get("method", DEFAULT_INTEGRATOR)
+    if method not in INTEGRATORS:
+        errs.append(
+            Violation("truth.integrator.method", 'must be "dp54" (adaptive) or "rk4" (substeps)')
+        )
+    rtol = table.get("rtol", DEFAULT_RTOL)
+    lo, hi = RTOL_RANGE
+    if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not lo <= rtol <= hi:
+        errs.append(Violation("truth.integrator.rtol", f"must be a number in [{lo:g}, {hi:g}]"))
+    out["integrator"], out["rtol"] = method, float(rtol) if isinstance(rtol, int | float) else None

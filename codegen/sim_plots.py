@@ -21,11 +21,13 @@ TITLE_WIDTH = 88
 
 
 def _figure(n: int, title: str) -> tuple[Any, Any, Any]:
-    # a bare Figure: no pyplot (its backend machinery and global figure registry cost import
-    # time and need closing); savefig renders a PNG through the Agg canvas
+    # a bare Figure on an Agg canvas: no pyplot (its backend selection and global figure
+    # registry cost import time, and its figures need closing)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7.0, 1.9 * n + 0.6), layout="constrained")
+    FigureCanvasAgg(fig)  # attaches itself: draw() and the renderer without pyplot
     ax = fig.subplots(n, 1, sharex=True)
     fig.suptitle(textwrap.fill(title, TITLE_WIDTH), fontsize=10)
     return fig, ax, None

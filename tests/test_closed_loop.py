@@ -117,9 +117,10 @@ def test_unknown_scenario_exit_2(tmp_path):
         (("v_max_m_per_s = 0.15", 'v_max_m_per_s = "fast"'), "move.v_max_m_per_s"),
         (("seed = 1", "seed = 1\nbogus = 3"), "truth.bogus"),
         (('runs = ["on"]', 'runs = ["maybe"]'), "scenario.runs"),
-        (('integrator = "dp54"', 'integrator = "euler"'), "truth.integrator"),
-        (('integrator = "dp54"', 'integrator = "dp54"\nrtol = 0.5'), "truth.rtol"),
-        (('integrator = "dp54"', 'integrator = "rk4"\nsubsteps = 0'), "truth.substeps"),
+        (('method = "dp54"', 'method = "euler"'), "truth.integrator.method"),
+        (("rtol = 1.0e-8", "rtol = 0.5"), "truth.integrator.rtol"),
+        (("rtol = 1.0e-8", "rtol = 1.0e-8\nsteps = 3"), "truth.integrator.steps"),
+        (("seed = 1", "seed = 1\nsubsteps = 0"), "truth.substeps"),
     ],
 )
 def test_bad_scenario_names_key(tmp_path, edit, key):
