@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from pamgen.cli_options import add_build_dir
@@ -80,11 +81,13 @@ def simulate(
         raise InputError(f"--seeds must be >= 1, got {n_seeds}")
     sc = load_scenario(scenario)
     from pamgen.scenario import ScenarioError
-    from pamgen.scenario_envelope import envelope_violations
+    from pamgen.scenario_envelope import envelope_violations, simulated_rig
 
-    bad = envelope_violations(sc.move, sc.truth_params())
-    if bad:
+    bad = envelope_violations(sc.move, simulated_rig(sc))
+    if bad and not sc.outside_envelope:
         raise ScenarioError(scenario, bad)
+    for v in bad:  # allowed by the scenario: say so
+        print(f"warning: {v} (scenario.outside_envelope = true)", file=sys.stderr)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     truth = sc.truth_params()

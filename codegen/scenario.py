@@ -27,6 +27,7 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
         "params": (str, "path"),
         "duration_s": (float, ">0"),
         "runs": (list, "on/off"),
+        "outside_envelope": (bool, "flag"),
     },
     "move": {
         "z0_m": (float, ""),
@@ -82,6 +83,9 @@ class Scenario:
         see :mod:`pamgen.scenario_truth`.
     mismatch : dict
         Factors applied to the controller's model: ``mass, area, coulomb, viscous, deadzone``.
+    outside_envelope : bool
+        The move may lie outside the rig's envelope (``pamgen simulate`` warns instead of
+        refusing it): set by the failing-plant files of ``pamgen robustness``.
     """
 
     name: str
@@ -92,6 +96,7 @@ class Scenario:
     move: dict[str, Any]
     truth: dict[str, Any]
     mismatch: dict[str, float]
+    outside_envelope: bool = False
 
     def truth_params(self) -> RigParams:
         """Parameters of the simulated rig."""
@@ -218,6 +223,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 if rule == "retarget":
                     vals[sec][key] = []
                     continue
+                if rule == "flag":
+                    vals[sec][key] = False
+                    continue
                 if rule == "opt" or sec == "controller_mismatch":
                     vals[sec][key] = 1.0 if sec == "controller_mismatch" else None
                     continue
@@ -243,4 +251,5 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         vals["move"],
         truth,
         vals["controller_mismatch"],
+        bool(sc["outside_envelope"]),
     )

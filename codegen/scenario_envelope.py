@@ -14,6 +14,48 @@ from pamgen.model.move_check import FITS, MoveCheck, check_move
 from pamgen.model.param_io import Violation
 from pamgen.model.parameters import RigParams
 from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
+from pamgen.scenario import Scenario
+
+#: the ``[truth.scale]`` factors of an independent truth, as they scale the model's parameters
+SCALE_KEYS = ("mass", "area", "volume", "valve_gain", "coulomb", "viscous", "deadzone")
+
+
+def scaled_rig(base: RigParams, scale: dict[str, float]) -> RigParams:
+    """A rig with the ``[truth.scale]`` factors applied, in the model's parameter structure.
+
+    The independent plant's structural effects (hysteresis, ISO 6358 flow, the A(z) shape
+    error) are not part of the envelope: it is the one definition of
+    :mod:`pamgen.model.envelope`, evaluated on the scaled values.
+
+    Parameters
+    ----------
+    base : RigParams
+        The rig file's parameters.
+    scale : dict
+        Factors by :data:`SCALE_KEYS` name (missing ones are 1).
+
+    Returns
+    -------
+    RigParams
+        The scaled copy.
+    """
+    f = {k: float(scale.get(k, 1.0)) for k in SCALE_KEYS}
+    mu, ld, va = base.muscle, base.load, base.valve
+    return base.replace(
+        load__mass_kg=ld.mass_kg * f["mass"],
+        muscle__area_coeffs=tuple(c * f["area"] for c in mu.area_coeffs),
+        muscle__volume_coeffs=tuple(c * f["volume"] for c in mu.volume_coeffs),
+        valve__area_gain_m2_per_V=va.area_gain_m2_per_V * f["valve_gain"],
+        load__coulomb_friction_N=ld.coulomb_friction_N * f["coulomb"],
+        load__viscous_friction_Ns_per_m=ld.viscous_friction_Ns_per_m * f["viscous"],
+        valve__deadzone_halfwidth_V=va.deadzone_halfwidth_V * f["deadzone"],
+    )
+
+
+def simulated_rig(sc: Scenario) -> RigParams:
+    """The parameters of the rig a scenario simulates (its ``[truth.scale]`` applied)."""
+    eff = sc.truth.get("effects") if sc.truth else None
+    return scaled_rig(sc.truth_params(), (eff or {}).get("scale", {}))
 
 
 def scenario_plans(move: dict) -> list[tuple[float, np.ndarray]]:

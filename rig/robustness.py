@@ -5,8 +5,8 @@ Plant ``i`` is the scenario's independent plant (its ``[truth]`` effects, plus t
 (``s`` = 10 % by default; ``numpy.random.default_rng(seed)``, one row of draws per plant, so
 the draws do not depend on the number of workers) and the pressure-noise seed
 ``truth.seed + i``.  The controller stays the scenario's.  Each plant runs the generated C loop
-(:class:`pamgen.rig.loop.LoopRunner`) in a process pool and is checked against the envelope
-(:func:`pamgen.rig.envelope.envelope_check`).
+(:class:`pamgen.rig.loop.LoopRunner`) in a process pool and is checked against the rig's
+envelope, the one definition of :mod:`pamgen.model.envelope` (:func:`plant_envelope`).
 """
 
 from __future__ import annotations
@@ -24,12 +24,11 @@ from typing import Any
 import numpy as np
 
 from pamgen.errors import InputError
+from pamgen.model.parameters import RigParams
 from pamgen.rig.bounds import DEFAULT_BOUNDS  # re-exported
 from pamgen.rig.effects import EffectError, validate_effects
-from pamgen.rig.envelope import envelope_check
 from pamgen.rig.loop import LoopRunner, pressure_noise
 from pamgen.rig.params import build_rig, read_rig_file
-from pamgen.rig.physics import RigPhysics
 from pamgen.scenario import Scenario, load_scenario
 
 #: the drawn factors (keys of ``[truth.scale]``)
@@ -43,8 +42,6 @@ FACTORS: tuple[str, ...] = (
     "deadzone",
 )
 DEFAULT_SPREAD = 0.10
-#: the envelope is checked on every ENVELOPE_STRIDE-th sample of the plan
-ENVELOPE_STRIDE = 10
 
 
 class SpreadError(InputError):
@@ -133,9 +130,10 @@ class _Context:
     rig_file: dict[str, Any]
     truth: dict[str, Any]
     effects: dict[str, dict[str, Any]]
-    t_env: np.ndarray
-    ref_env: np.ndarray
-    pressure_max_Pa: float
+    base_params: RigParams
+    plans: list[np.ndarray]
+    masses: tuple[float, ...]
+    scale: np.ndarray
     duration_s: float
     bounds: dict[str, float]
     library_blob: bytes = b""
@@ -157,12 +155,42 @@ def plant_effects(effects: dict[str, dict[str, Any]], factors: np.ndarray) -> di
     return eff
 
 
-def _masses(ctx: _Context, mass: float, t: np.ndarray) -> np.ndarray:
-    tr = ctx.truth
-    if tr.get("mass_step_time_s") is None:
-        return np.full(t.shape, mass)
-    after = float(tr["mass_step_kg"]) * mass / float(ctx.rig_file["load"]["mass_kg"])
-    return np.where(t >= tr["mass_step_time_s"], after, mass)
+def drawn_params(base: RigParams, factors: np.ndarray) -> RigParams:
+    """The drawn plant as a parameter set of the model's structure (for the envelope)."""
+    from pamgen.scenario_envelope import scaled_rig
+
+    return scaled_rig(base, dict(zip(FACTORS, (float(x) for x in factors), strict=True)))
+
+
+def plant_envelope(ctx: _Context, factors: np.ndarray) -> tuple[bool, float, float]:
+    """Check the scenario's move against the drawn plant's envelope.
+
+    Every plan of the move (:func:`pamgen.scenario_envelope.scenario_plans`) is checked with
+    :func:`pamgen.model.move_check.check_move` for every mass the plant carries.
+
+    Returns
+    -------
+    feasible : bool
+        Every plan fits.
+    margin : float
+        The largest margin (<= 0 inside), 1.
+    slowdown : float
+        The largest time stretch that would fit (inf: none does), 1.
+    """
+    from pamgen.model.move_check import FITS, check_move
+
+    base = drawn_params(ctx.base_params, factors * ctx.scale)
+    scale = base.load.mass_kg / ctx.base_params.load.mass_kg
+    results = [
+        check_move(base.replace(load__mass_kg=m * scale), plan)
+        for m in ctx.masses
+        for plan in ctx.plans
+    ]
+    return (
+        all(r.verdict == FITS for r in results),
+        max(r.margin for r in results),
+        max(r.slowdown for r in results),
+    )
 
 
 def run_plant(ctx: _Context, i: int, factors: np.ndarray, noise_seed: int) -> dict[str, Any]:
@@ -175,13 +203,7 @@ def run_plant(ctx: _Context, i: int, factors: np.ndarray, noise_seed: int) -> di
     sigma = ctx.truth["pressure_noise_Pa"]
     res = ctx.runner.run(rig, pressure_noise(ctx.runner.n_steps, sigma, noise_seed))
     m = metrics(res, ctx.runner.sample_period_s, ctx.duration_s)
-    env = envelope_check(
-        RigPhysics(rig),
-        ctx.t_env,
-        ctx.ref_env,
-        ctx.pressure_max_Pa,
-        _masses(ctx, rig.mass, ctx.t_env),
-    )
+    feasible, margin, slowdown = plant_envelope(ctx, factors)
     left = bool(m["diverged"])
     diverged = left or not m["settled"]
     ok = (
@@ -193,9 +215,9 @@ def run_plant(ctx: _Context, i: int, factors: np.ndarray, noise_seed: int) -> di
         "plant": i,
         **{f"f_{n}": float(f) for n, f in zip(FACTORS, factors, strict=True)},
         "noise_seed": noise_seed,
-        "feasible": int(env.feasible),
-        "p_required_max_Pa": env.p_required_max_Pa,
-        "flow_use": env.flow_use,
+        "feasible": int(feasible),
+        "envelope_margin": margin,
+        "slowdown": slowdown,
         "dynamic_error_m": m["max_dynamic_error_m"],
         "whole_run_error_m": m["max_error_m"],
         "static_error_m": m["static_error_m"],
@@ -288,17 +310,22 @@ def reference_samples(sc: Scenario, t: np.ndarray) -> np.ndarray:
 
 def make_context(sc: Scenario, spread: Spread, bounds: dict[str, float]) -> _Context:
     """Prepare the loop, the plant file and the envelope plan of a scenario."""
+    from pamgen.scenario_envelope import scenario_plans
+
     runner = LoopRunner.for_scenario(sc)
-    t = np.arange(sc.n_steps) * runner.sample_period_s
-    ref = reference_samples(sc, t)
+    base = sc.truth_params()
+    masses = [base.load.mass_kg]
+    if sc.truth.get("mass_step_time_s") is not None:
+        masses.append(float(sc.truth["mass_step_kg"]))
     return _Context(
         runner,
         read_rig_file(sc.params_path),
         dict(sc.truth),
         merged_effects(sc, spread),
-        t[::ENVELOPE_STRIDE],
-        ref[::ENVELOPE_STRIDE],
-        sc.truth_params().controller.pressure_max_Pa,
+        base,
+        [plan for _, plan in scenario_plans(sc.move)],
+        tuple(masses),
+        np.array([float(merged_effects(sc, spread)["scale"][k]) for k in FACTORS]),
         sc.duration_s,
         dict(bounds),
     )

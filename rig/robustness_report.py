@@ -32,7 +32,12 @@ def _toml_value(v: Any) -> str:
 
 
 def plant_scenario_text(
-    sc: Scenario, name: str, description: str, truth: dict[str, Any], effects: dict[str, Any]
+    sc: Scenario,
+    name: str,
+    description: str,
+    truth: dict[str, Any],
+    effects: dict[str, Any],
+    outside: bool = False,
 ) -> str:
     """A complete scenario file: ``pamgen simulate`` on it replays the plant exactly.
 
@@ -46,6 +51,9 @@ def plant_scenario_text(
         Base ``[truth]`` keys (``seed`` is the plant's noise seed).
     effects : dict
         Every effect table, every key (the drawn factors in ``scale``).
+    outside : bool
+        The plant is outside the rig's envelope: the file says so (``outside_envelope``), so
+        that ``pamgen simulate`` replays it instead of refusing it.
 
     Returns
     -------
@@ -62,6 +70,7 @@ def plant_scenario_text(
         f"params = {_toml_value(str(sc.params_path))}",
         f"duration_s = {_toml_value(sc.duration_s)}",
         f"runs = {_toml_value(list(sc.runs))}",
+        *(["outside_envelope = true"] if outside else []),
         "",
         "[move]",
         *(
@@ -106,7 +115,7 @@ def write_failing(run: RobustnessRun, out: Path) -> list[Path]:
         )
         truth = {**run.context.truth, "seed": r["noise_seed"]}
         p = d / f"{name}.toml"
-        p.write_text(plant_scenario_text(run.scenario, name, desc, truth, eff))
+        p.write_text(plant_scenario_text(run.scenario, name, desc, truth, eff, not r["feasible"]))
         paths.append(p)
     return paths
 

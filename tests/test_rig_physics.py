@@ -325,7 +325,7 @@ def test_the_plant_does_not_import_the_controllers_model():
     code = (
         "import sys\n"
         "import pamgen.rig.physics, pamgen.rig.params, pamgen.rig.reference\n"
-        "import pamgen.rig.cplant, pamgen.rig.envelope\n"
+        "import pamgen.rig.cplant\n"
         "from pamgen.rig.params import read_rig_file\n"
         "from pamgen.resources import reference_params_file\n"
         "read_rig_file(reference_params_file())\n"

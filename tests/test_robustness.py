@@ -9,14 +9,12 @@ import numpy as np
 import pytest
 
 from pamgen.cli import main
-from pamgen.rig.physics import RigPhysics
 from pamgen.rig.robustness import (
     FACTORS,
     Spread,
     SpreadError,
     draw_factors,
     load_spread,
-    plant_effects,
     run_robustness,
 )
 from pamgen.rig.robustness_report import write_outputs
@@ -74,22 +72,22 @@ def _summary_and_csv(out, run, summary):
 
 
 def _envelope_verdict_from_the_hold_pressure(out, run, summary):
-    """Independent evidence: a plant whose hold at 300 mm needs more than pressure_max is
-    outside the envelope (the check also covers the move, so the converse need not hold)."""
-    ctx = run.context
-    from pamgen.rig.params import build_rig
+    """Independent evidence: a plant whose hold at 300 mm (the start of fig5) needs more than
+    pressure_max, by eq. (8)/(12) with the drawn mass and area, is outside the envelope, and
+    one that holds with margin and moves like the nominal rig is inside."""
+    from pamgen.rig.robustness import drawn_params
 
+    ctx = run.context
+    c = ctx.base_params.controller
     for r in run.rows:
         f = np.array([r[f"f_{k}"] for k in FACTORS])
-        rig = build_rig(ctx.rig_file, ctx.truth, plant_effects(ctx.effects, f))
-        ph = RigPhysics(rig)
-        # the holds: at 300 mm at rest (hysteresis state 0), at 50 mm after the move down
-        # (state -1 after 250 mm of travel: the muscle delivers (1 + alpha) F_m)
-        hold = rig.p0 + rig.mass * rig.g / ph.area(0.3)
-        end = rig.p0 + rig.mass * rig.g / (ph.area(0.05) * (1 + rig.hys_alpha))
-        assert r["p_required_max_Pa"] >= max(hold, end) * (1 - 1e-9)
-        if hold > ctx.pressure_max_Pa:
-            assert not r["feasible"]
+        p = drawn_params(ctx.base_params, f)
+        a300 = sum(ci * 0.3**i for i, ci in enumerate(p.muscle.area_coeffs))
+        hold = p.gas.ambient_pressure_Pa + p.load.mass_kg * p.load.gravity_m_per_s2 / a300
+        if hold > c.pressure_max_Pa:
+            assert not r["feasible"] and r["envelope_margin"] > 0
+        if r["feasible"]:
+            assert r["envelope_margin"] <= 0 and r["slowdown"] == 1.0
 
 
 def _failing_plant_replays_exactly(out, run, summary):

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from pamgen.model.param_rules.base import WARNING, _fmt, _rule, _sign_rule
 
 #: Kp*Ts above this: the continuous force-loop design no longer describes the sampled loop
@@ -179,16 +181,29 @@ _COUNT_FORCE_SHARE = 0.10
     WARNING,
 )
 def _quantisation_noise(p: Any) -> str | None:
-    from pamgen.model.gains import numeric_gains  # the design itself (lazy: SymPy, CasADi)
-
+    # the gains in closed form (numpy; the loader must not pull in the SymPy design): K by
+    # coefficient matching of det(sI - A + B K) (affine in K), H of eq. (33) as derived
+    # (H2 = m O1 O2 / Kp, H4 = -m (Kp + O1 + O2)), L2 of the velocity estimator
+    c, ld = p.controller, p.load
+    m, fv, kp = ld.mass_kg, ld.viscous_friction_Ns_per_m, c.force_loop_gain_per_s
+    if not (m > 0 and kp > 0 and c.sample_period_s > 0):
+        return None  # reported by the sign rules
+    A = np.array([[-kp, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0 / m, 0.0, -fv / m]])
+    B = np.array([[kp], [0.0], [0.0]])
+    base = np.poly(A)
+    cols = [np.poly(A - B @ np.eye(3)[[i]]) - base for i in range(3)]
+    want = np.real(np.poly(np.array(c.tracking_poles_per_s, float)))
     try:
-        g = numeric_gains(p)
-    except (ArithmeticError, ValueError, RuntimeError):
-        return None  # other rules report why the design fails
-    K, H, L = g["K"], g["H"], g["vel_gain"]
-    per_count = abs(H[0] + K[2] + K[0] * H[1]) * L[1] * p.sensors.encoder_resolution_m
-    weight = p.load.mass_kg * p.load.gravity_m_per_s2
-    if not (weight > 0 and per_count == per_count):
-        return None  # reported by the load rules
+        K = np.linalg.solve(np.array(cols).T[1:], (want - base)[1:])
+    except np.linalg.LinAlgError:
+        return None
+    o1, o2 = c.observer_poles_per_s
+    h2, h4 = m * o1 * o2 / kp, -m * (kp + o1 + o2)
+    q = -np.expm1(c.velocity_observer_pole_per_s * c.sample_period_s)
+    l2 = 3.0 * q * q * (2.0 - q) / (2.0 * c.sample_period_s)
+    per_count = abs(h2 + K[2] + K[0] * h4) * l2 * p.sensors.encoder_resolution_m
+    weight = m * ld.gravity_m_per_s2
+    if not (weight > 0 and np.isfinite(per_count)):
+        return None
     share = per_count / weight
     return None if share <= _COUNT_FORCE_SHARE else f"{per_count:.3g} N per count ({share:.1%})"
