@@ -113,7 +113,9 @@ class GeneratedController:
         C symbol prefix.
     """
 
-    def __init__(self, library: Path, precision: str, prefix: str = "pam") -> None:
+    def __init__(
+        self, library: Path, precision: str, prefix: str = "pam", n_derived: int = 0
+    ) -> None:
         self.lib = ctypes.CDLL(str(library))
         self.real = ctypes.c_float if precision == "float" else ctypes.c_double
         self.dtype = np.float32 if precision == "float" else np.float64
@@ -122,8 +124,10 @@ class GeneratedController:
         from pamgen.model.gains import gain_size  # SymPy: only when a controller is bound
 
         self.n_gains = gain_size()
+        self.n_derived = n_derived  # pam_gains_t.derived[], after the gains
         ptr = ctypes.c_void_p
         self._fn("gains_compute", None, [ptr, ptr])
+        self._fn("gains_derive", None, [ptr, ptr])
         self._fn("ctrl_init", None, [ptr, ptr, ptr, ptr, ptr])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
         self._fn("kernel_ctrl_update", None, [ptr] * 11)
@@ -171,17 +175,24 @@ class GeneratedController:
         return a.ctypes.data
 
     def gains(self, prm: Sequence[float]) -> np.ndarray:
-        """``<prefix>_gains_compute`` on a flat parameter vector."""
-        p, g = self.buf(prm), self.buf(self.n_gains)
+        """``<prefix>_gains_compute`` on a flat parameter vector; returns the gains."""
+        p, g = self.buf(prm), self.buf(self.n_gains + self.n_derived)
         self._c_gains_compute(self._p(p), self._p(g))
-        return g.astype(float)
+        return g[: self.n_gains].astype(float)
+
+    def gains_struct(self, prm: Sequence[float], gains: Sequence[float]) -> np.ndarray:
+        """A whole ``<prefix>_gains_t``: the gains, then ``<prefix>_gains_derive``'s constants."""
+        p, g = self.buf(prm), self.buf(self.n_gains + self.n_derived)
+        g[: self.n_gains] = np.asarray(gains, dtype=self.dtype)[: self.n_gains]
+        self._c_gains_derive(self._p(p), self._p(g))
+        return g
 
     def init(
         self, prm: np.ndarray, gains: np.ndarray, meas: Sequence[float], ref: Sequence[float]
     ) -> np.ndarray:
         """``<prefix>_ctrl_init``; returns the state."""
         st = self.buf(len(sg.STATE))
-        p, g, y, r = self.buf(prm), self.buf(gains), self.buf(meas), self.buf(ref)
+        p, g, y, r = self.buf(prm), self.gains_struct(prm, gains), self.buf(meas), self.buf(ref)
         self._c_ctrl_init(self._p(p), self._p(g), self._p(y), self._p(r), self._p(st))
         return st.astype(float)
 
@@ -196,7 +207,7 @@ class GeneratedController:
         """``<prefix>_ctrl_step``; returns (voltage, new state, diagnostics, status)."""
         st = self.buf(state).copy()
         out = self.buf(1 + len(sg.DIAG))
-        p, g, y, r = self.buf(prm), self.buf(gains), self.buf(meas), self.buf(ref)
+        p, g, y, r = self.buf(prm), self.gains_struct(prm, gains), self.buf(meas), self.buf(ref)
         status = self._c_ctrl_step(
             self._p(p), self._p(g), self._p(st), self._p(y), self._p(r), self._p(out)
         )
@@ -211,7 +222,8 @@ class GeneratedController:
         ref: Sequence[float],
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
         """``<prefix>_kernel_ctrl_update``: (coords, state, diag, status, direct, u_direct)."""
-        p, g, s, y, r = (self.buf(x) for x in (prm, gains, state, meas, ref))
+        p, s, y, r = (self.buf(x) for x in (prm, state, meas, ref))
+        g = self.gains_struct(prm, gains)
         coords, st, out = self.buf(4), self.buf(len(sg.STATE)), self.buf(1 + len(sg.DIAG))
         status, direct, u_direct = self.buf(1), self.buf(1), self.buf(1)
         self._c_kernel_ctrl_update(
@@ -350,4 +362,7 @@ def build_generated(
         include=[src],
         prefix=prefix,
     )
-    return GeneratedController(lib, precision, prefix)
+    macro = f"#define {prefix.upper()}_N_DERIVED "
+    header = (src / f"{prefix}_gains.h").read_text()
+    n_derived = int(next(ln for ln in header.splitlines() if ln.startswith(macro)).split()[-1])
+    return GeneratedController(lib, precision, prefix, n_derived)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from types import SimpleNamespace
+from typing import Any
 
 import casadi as ca
 import jinja2
@@ -17,7 +18,7 @@ import numpy as np
 from pamgen.api_version import API_VERSION, api_version_string
 from pamgen.cflags import C_STANDARD, STRICT_FLAGS, WARNING_FLAGS
 from pamgen.example import DEMO, reactions
-from pamgen.hoist import hoist
+from pamgen.hoist import Hoisted, hoist
 from pamgen.kernels import (
     CArg,
     KernelSpec,
@@ -76,6 +77,35 @@ def _env() -> jinja2.Environment:
     )
 
 
+def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
+    """The controller step split into derived constants and the per-sample rest.
+
+    Parameters
+    ----------
+    k : ControllerKernels
+        The symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
+
+    Returns
+    -------
+    hoisted : Hoisted
+        ``ctrl_update`` with the work on ``prm`` and ``gains`` alone moved into
+        ``hoisted.init(prm, gains) -> derived`` (:func:`pamgen.hoist.hoist`: the same
+        operations, so the same values as ``ctrl_update``).
+    derive : casadi.Function
+        ``gains_derive(prm, gains) -> derived``.
+    gains_all : casadi.Function
+        ``gains_compute(prm) -> (gains, derived)``.
+    """
+    upd = hoist(k.update, (0, 1), 2, "gains_derive")
+    prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
+    g = k.gains(prm)
+    gains_all = ca.Function(
+        "gains_compute", [prm], [g, upd.init(prm, g)], ["prm"], ["gains", "derived"],
+        {"live_variables": False},
+    )  # fmt: skip
+    return upd, upd.init, gains_all
+
+
 def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
     """The SX function ``fn`` with its inputs in ``order`` (the C API puts ``prm`` first)."""
     syms = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
@@ -103,22 +133,37 @@ def _kernel_specs(
     dp54 = hoist(build_truth_dp54_step(), (0, 4, 5), 1, "truth_dp54_derived")
     gains_out = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     gains_in = CArg(f"const {nm.t('gains')} *gains", "gains", gains_bindings("gains"))
+    gains_io = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
+    upd, derive, gains_all = derived_constants(k)
+    derived = CArg("", "gains", [f"gains->derived[{i}]" for i in range(upd.n_derived)])
     specs = {
         "gains": KernelSpec(
             "gains_compute",
-            "Gains of eq. (27), (33), (37) and the exactly "
-            "discretised observer, from the parameters.",
-            k.gains,
+            "Gains of eq. (27), (33), (37), the exactly discretised observer and the "
+            "plausibility bounds from the parameters, and the derived constants of the step "
+            "(gains->derived, as pam_gains_derive).",
+            gains_all,
             [params_arg(nm)],
-            [gains_out],
+            [gains_out, derived],
+        ),
+        "derive": KernelSpec(
+            "gains_derive",
+            "The derived constants of pam_kernel_ctrl_update (gains->derived): everything "
+            "the step computes from the parameters and the gains alone. Call after changing "
+            "a gain or a parameter by hand; pam_gains_compute calls it.",
+            derive,
+            [params_arg(nm), gains_io],
+            [derived],
         ),
         "update": KernelSpec(
             "kernel_ctrl_update",
-            "Controller sample up to the inverse valve table (model.controller_step.ctrl_update).",
-            k.update,
+            "Controller sample up to the inverse valve table (model.controller_step.ctrl_update; "
+            "the parameter-only work read from gains->derived).",
+            upd.step,
             [
                 params_arg(nm),
                 gains_in,
+                derived,
                 signal_arg(nm, "state", sg.STATE, "state", True),
                 signal_arg(nm, "meas", sg.MEAS, "meas", True),
                 signal_arg(nm, "ref", sg.REF, "ref", True),
@@ -131,7 +176,7 @@ def _kernel_specs(
                 scalar_out(nm, "direct"),
                 scalar_out(nm, "u_direct"),
             ],
-            inplace={1: 2},
+            inplace={1: 3},
         ),  # state_next may be the state itself
         "output": KernelSpec(
             "kernel_ctrl_output",
@@ -355,6 +400,7 @@ def render_sources(
     prm_vals = flatten(params)
     pfields = _struct_fields_params()
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
+    derived_vals = np.asarray(specs["derive"].fn(prm_vals, gains), float).ravel().tolist()
     tab = k.table
     ctx = {
         "p": nm.p,
@@ -369,7 +415,10 @@ def render_sources(
         "param_fields": pfields,
         "param_init": _initializer(prm_vals, [int(f["len"]) for f in pfields], nm.P),
         "gain_fields": GAIN_FIELDS,
-        "gain_init": _initializer(gains, [g.length for g in GAIN_FIELDS], nm.P),
+        "gain_init": _initializer(
+            gains + derived_vals, [g.length for g in GAIN_FIELDS] + [len(derived_vals)], nm.P
+        ),
+        "n_derived": len(derived_vals),
         "state": sg.STATE,
         "meas": sg.MEAS,
         "ref": sg.REF,

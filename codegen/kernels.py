@@ -25,7 +25,8 @@ class CArg:
     Attributes
     ----------
     decl : str
-        C declaration, e.g. ``const pam_params_t *prm``.
+        C declaration, e.g. ``const pam_params_t *prm``; empty for values reached through
+        another argument (``gains->derived[i]``), which add no parameter.
     name : str
         Argument name (for ``(void)name;`` when unused).
     bindings : list of str
@@ -136,6 +137,8 @@ def emit_kernel(spec: KernelSpec, nm: Naming) -> EmittedKernel:
         spec.inplace,
     )
     args = spec.inputs + spec.outputs
-    unused = [a.name for i, a in enumerate(spec.inputs) if i not in printed.used_inputs]
-    sig = f"void {nm.p}_{spec.c_name}({', '.join(a.decl for a in args)})"
+    # an argument without a declaration is bound through another one's pointer (the derived
+    # constants live in the gains struct): no parameter of its own
+    unused = [a.name for i, a in enumerate(spec.inputs) if i not in printed.used_inputs and a.decl]
+    sig = f"void {nm.p}_{spec.c_name}({', '.join(a.decl for a in args if a.decl)})"
     return EmittedKernel(spec.c_name, spec.doc, sig, unused, printed.lines, printed.n_ops)

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from pamgen.printer_analysis import BOOL, Analysis, analyse, arity
+from pamgen.printer_regions import Region, find_regions
 
 
 class PrinterError(Exception):
@@ -117,6 +118,7 @@ def print_kernel(
     prefix: str,
     real: str,
     inplace: dict[int, int] | None = None,
+    guard_regions: bool = True,
 ) -> PrintedKernel:
     """Print the instructions of an SX function as C statements.
 
@@ -134,6 +136,9 @@ def print_kernel(
         C name of the real type (``pam_real``).
     inplace : dict of int to int, optional
         Output index -> input index it may alias (same layout, nonzero by nonzero).
+    guard_regions : bool
+        Compute work that only a select's rarely true branch needs inside ``if`` blocks
+        (:mod:`pamgen.printer_regions`); the values are the same either way.
 
     Returns
     -------
@@ -176,9 +181,35 @@ def print_kernel(
     }
     deferred: dict[tuple[int, int], list[str]] = {}
     n_ops = 0
+    regions = find_regions(an) if guard_regions else []
+    in_region = {k for r in regions for k in r.members}
+    blocks: dict[int, list[Region]] = {}
+    for r in regions:
+        blocks.setdefault(r.after, []).append(r)
+
+    def emit_blocks(after: int) -> int:
+        count = 0
+        for r in blocks.get(after, []):
+            for w in r.exports:
+                is_b = an.kind[w] == BOOL
+                lines.append(f"{'bool' if is_b else real} w{w} = {'false' if is_b else ex.zero};")
+            lines.append(f"if ({ex.cond(r.cond)}) {{")
+            for m in sorted(r.members):
+                w = outs[m][0]
+                ctype = "bool" if an.kind[w] == BOOL else real
+                head = f"w{w} =" if w in r.exports else f"const {ctype} w{w} ="
+                lines.append(f"    {head} {ex.expr(m)};")
+                count += 1
+            lines.append("}")
+        return count
+
+    n_ops += emit_blocks(-1)
     for k in range(n):
         op, a, o = ops[k], ins[k], outs[k]
+        if k in in_region:
+            continue
         if op == ca.OP_CONST:
+            n_ops += emit_blocks(k)
             continue
         if op == ca.OP_INPUT:
             if o[0] in an.live:
@@ -186,6 +217,7 @@ def print_kernel(
                 lines.append(f"const {real} w{o[0]} = {inputs[a[0]][a[1]]};")
                 pending_reads.discard((a[0], a[1]))
                 lines += deferred.pop((a[0], a[1]), [])
+            n_ops += emit_blocks(k)
             continue
         if op == ca.OP_OUTPUT:
             store = f"{outputs[o[0]][o[1]]} = {ex.real(a[0])};"
@@ -194,12 +226,13 @@ def print_kernel(
                 deferred.setdefault(alias, []).append(store)
             else:
                 lines.append(store)
+            n_ops += emit_blocks(k)
             continue
-        if o[0] not in an.live:
-            continue
-        ctype = "bool" if an.kind[o[0]] == BOOL else real
-        lines.append(f"const {ctype} w{o[0]} = {ex.expr(k)};")
-        n_ops += 1
+        if o[0] in an.live:
+            ctype = "bool" if an.kind[o[0]] == BOOL else real
+            lines.append(f"const {ctype} w{o[0]} = {ex.expr(k)};")
+            n_ops += 1
+        n_ops += emit_blocks(k)
     if deferred:
         raise PrinterError(f"{fn.name()}: stores waiting for reads that never came")
     return PrintedKernel(lines, n_ops, frozenset(used))

@@ -13,10 +13,16 @@
 extern "C" {
 #endif
 
-/** Number of real scalars in pam_gains_t. */
+/** Number of gains in pam_gains_t (the fields before derived[]). */
 #define PAM_N_GAINS 24
+/** Number of derived constants in pam_gains_t.derived. */
+#define PAM_N_DERIVED 30
 
-/** Gains of the cascaded controller (derived analytically, model/outer_loop.py). */
+/**
+ * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
+ * constants the step derives from them and the parameters (filled by pam_gains_compute or
+ * pam_gains_derive: recompute after changing a gain or a parameter).
+ */
 typedef struct {
     pam_real K[3]; /**< state feedback [K1 K2 K3] on [F_m z zdot] (eq. 27) [1, N/m, N s/m] */
     pam_real V[4]; /**< feed-forward [V0..V3] (eq. 34, 37) [N/m, N s/m, N s^2/m, N s^3/m] */
@@ -25,6 +31,7 @@ typedef struct {
     pam_real obs_gamma[4]; /**< discrete observer input matrix, columns [u (N), zdot (m/s)] [1, N s/m (row-major)] */
     pam_real vel_gain[3]; /**< velocity estimator correction gain L [1, 1/s, 1/s^2] */
     pam_real plaus[4]; /**< plausibility bounds [accel_m_per_s2, velocity_m_per_s, jerk_m_per_s3, mass_flow_kg_per_s] (model.envelope) [m/s^2, m/s, m/s^3, kg/s] */
+    pam_real derived[PAM_N_DERIVED]; /**< parameter-only work of pam_kernel_ctrl_update [mixed units] */
 } pam_gains_t;
 
 /** Gains of pam_default_params, computed at generation time. */
@@ -32,9 +39,15 @@ extern const pam_gains_t pam_default_gains;
 
 /**
  * Compute the gains from a parameter set (retune for a new mass or new poles without
- * regenerating). Writes every field of *gains.
+ * regenerating). Writes every field of *gains, derived[] included.
  */
 void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
+
+/**
+ * The derived constants of pam_kernel_ctrl_update (gains->derived): everything the step computes from the parameters and the gains alone. Call after changing a gain or a parameter by hand; pam_gains_compute calls it.
+ * Writes gains->derived only.
+ */
+void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);
 
 #ifdef __cplusplus
 }

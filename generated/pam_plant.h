@@ -26,13 +26,13 @@ void pam_truth_rk4_step(const pam_real x[4], pam_real u_cmd_V, const pam_params_
 void pam_truth_rhs(const pam_params_t *prm, const pam_real x[4], pam_real u_cmd_V, pam_real mass_kg, pam_real tau_spool_s, pam_real xdot[4]);
 
 /** Number of derived constants of pam_truth_dp54_step. */
-#define PAM_N_TRUTH_DERIVED 10
+#define PAM_N_TRUTH_DERIVED 9
 
 /** Derived constants of pam_truth_dp54_step for one parameter set, mass_kg and tau_spool_s (exponents, the critical pressure ratio, flow coefficients): compute once, again whenever one of them changes. */
-void pam_truth_dp54_derived(const pam_params_t *prm, pam_real mass_kg, pam_real tau_spool_s, pam_real derived[10]);
+void pam_truth_dp54_derived(const pam_params_t *prm, pam_real mass_kg, pam_real tau_spool_s, pam_real derived[9]);
 
 /** One Dormand-Prince 5(4) step of length h_s of the simulated rig (model.truth_symbolic.build_truth_dp54_step; derived from pam_truth_dp54_derived with the same prm, mass_kg, tau_spool_s): k1 = dx/dt at x (first same as last: the k_next of the previous step while the inputs are held), x_next the 5th-order solution, k_next = dx/dt at x_next, x_err the embedded error estimate. No output may alias an input. */
-void pam_truth_dp54_step(const pam_params_t *prm, const pam_real derived[10], const pam_real x[4], const pam_real k1[4], pam_real u_cmd_V, pam_real mass_kg, pam_real tau_spool_s, pam_real h_s, pam_real x_next[4], pam_real k_next[4], pam_real x_err[4]);
+void pam_truth_dp54_step(const pam_params_t *prm, const pam_real derived[9], const pam_real x[4], const pam_real k1[4], pam_real u_cmd_V, pam_real mass_kg, pam_real tau_spool_s, pam_real h_s, pam_real x_next[4], pam_real k_next[4], pam_real x_err[4]);
 
 /** Before integrating a period of dt_s with u_cmd_V held (model.truth_symbolic.build_truth_sample_start): events = the times in (0, dt_s) at which the spool crosses the edges of the valve's dead zone (dt_s if it does not), increasing; spool_rate = du_spool/dt at x for the new command [V/s]. */
 void pam_truth_sample_start(const pam_params_t *prm, const pam_real x[4], pam_real u_cmd_V, pam_real tau_spool_s, pam_real dt_s, pam_real events[2], pam_real *spool_rate);

@@ -31,6 +31,7 @@ import casadi as ca
 
 from pamgen.model import signals as sg
 from pamgen.model.envelope import pressure_rate_bound, recovery_speed
+from pamgen.model.fastmath import tanh_rational
 from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
 from pamgen.model.gains import gain_size, gains_function, split_gains
 from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area
@@ -90,9 +91,13 @@ def _all(flags: list[Any]) -> Any:
 
 
 def _compensation_force(prm: Any, zdot_d: Any) -> Any:
-    """F_com = m g + f_c tanh(zdot_d / eps_c): weight and Coulomb friction of the reference."""
+    """F_com = m g + f_c tanh(zdot_d / eps_c): weight and Coulomb friction of the reference.
+
+    tanh is the rational form of :mod:`pamgen.model.fastmath` (relative error <= 2.1e-8:
+    2e-7 N of the 10 N friction), a tenth of ``tanhf``'s cost on the target.
+    """
     ld = prm.load
-    return ld.mass_kg * ld.gravity_m_per_s2 + ld.coulomb_friction_N * ca.tanh(
+    return ld.mass_kg * ld.gravity_m_per_s2 + ld.coulomb_friction_N * tanh_rational(
         zdot_d / prm.controller.friction_comp_velocity_m_per_s
     )
 
@@ -387,10 +392,15 @@ def build_kernels(params: RigParams) -> ControllerKernels:
     r = ca.SX.sym("ref", len(sg.REF))
     opts = {"live_variables": False}
     up = _update(prm, gains, st, y, r, tab)
+    # casadi.cse merges the subexpressions the equations build twice (the valve's flow at
+    # both voltage limits shares its pressure terms, the compensation force appears in the
+    # command and in the back-calculation): the same operations on the same operands, so the
+    # same values, computed once
+    names = ("coords", "state", "diag", "status", "direct", "u_direct")
     update = ca.Function(
         "ctrl_update",
         [prm_vec, gains, st, y, r],
-        [up["coords"], up["state"], up["diag"], up["status"], up["direct"], up["u_direct"]],
+        ca.cse([up[n] for n in names]),
         ["prm", "gains", "state", "meas", "ref"],
         ["coords", "state_next", "diag", "status", "direct", "u_direct"],
         opts,
@@ -401,7 +411,7 @@ def build_kernels(params: RigParams) -> ControllerKernels:
     output = ca.Function(
         "ctrl_output",
         [prm_vec, u_tab, status, direct, u_direct],
-        [u, st_out],
+        ca.cse([u, st_out]),
         ["prm", "u_table", "status", "direct", "u_direct"],
         ["u", "status_out"],
         opts,
@@ -409,7 +419,7 @@ def build_kernels(params: RigParams) -> ControllerKernels:
     init = ca.Function(
         "ctrl_init",
         [prm_vec, gains, y, r],
-        [ca.vertcat(*initial_state(prm, split_gains(gains), y, r, "model"))],
+        [ca.cse(ca.vertcat(*initial_state(prm, split_gains(gains), y, r, "model")))],
         ["prm", "gains", "meas", "ref"],
         ["state"],
         opts,

@@ -105,12 +105,14 @@ def valve_mass_flow(p: Any, U: Any, prm: Any) -> Any:
     eta = g.heat_capacity_ratio
     ue = effective_voltage(U, v.zero_shift_V, v.deadzone_halfwidth_V)
     area = v.area_gain_m2_per_V * ue
-    # one power for both directions: q = (p/ps)^(1/eta), and (p0/p)^(1/eta) = (p0/ps)^(1/eta)/q;
+    # one root for both directions: q = (p/ps)^(1/eta), and (p0/p)^(1/eta) = (p0/ps)^(1/eta)/q;
     # pow is monotonic, so clamping r to [b*, 1] clamps its root to [b*^(1/eta), 1]
     inv_eta = 1.0 / eta
     b = critical_pressure_ratio(eta)
     u_lo = b**inv_eta
-    q = (p / g.supply_pressure_Pa) ** inv_eta
+    # exp(log(.)/eta), not pow: the same value to an ulp or two, and far cheaper on a target
+    # without a fast powf (newlib's costs ~230 instructions on the Cortex-M4F, expf + logf ~80)
+    q = ca.exp(ca.log(p / g.supply_pressure_Pa) * inv_eta)
     c0 = (g.ambient_pressure_Pa / g.supply_pressure_Pa) ** inv_eta
 
     def clamp(x: Any, lo: Any) -> Any:

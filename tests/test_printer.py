@@ -243,3 +243,46 @@ def test_random_logic_graphs_match_casadi(tmp_path):
 
 
 _LV = {"live_variables": False}
+
+
+def _long_branch(x, n=20):
+    acc = x
+    for i in range(n):
+        acc = ca.sin(acc) * 1.5 + x * (i + 1)
+    return acc
+
+
+def test_work_of_a_rare_branch_is_guarded(tmp_path):
+    """The operations only a select's true branch needs run inside ``if (c)``; same values."""
+    x = ca.SX.sym("x", 3)
+    c = ca.fabs(x[0]) > 1e30  # "rare" (any condition works; the printer does not guess)
+    rare = _long_branch(x[1])
+    both = ca.logic_and(x[2] > 0, c)  # implies c: may read the guarded value too
+    shared = _long_branch(x[2])  # used in two places: stays outside
+    outs = ca.vertcat(
+        ca.if_else(c, rare, x[2]),
+        ca.if_else(both, rare * 2.0, shared),
+        ca.if_else(c, shared, 0.0) + shared,
+    )
+    fn = ca.Function("guard", [x], [outs], _LV)
+    src = tmp_path / "guard.c"
+    text, pk = _source(fn, "guard")
+    src.write_text(
+        HEADER.replace("#define PAM_FABS fabs\n", "#define PAM_FABS fabs\n#define PAM_SIN sin\n")
+        + text
+    )
+    lib = ctypes.CDLL(str(compile_c([src], tmp_path / "libguard.so", "double")))
+    f = lib.guard
+    f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    blocks = [ln for ln in pk.lines if ln.startswith("if (")]
+    assert len(blocks) == 1
+    inside = pk.lines[pk.lines.index(blocks[0]) + 1 :]
+    inside = inside[: inside.index("}")]
+    assert sum("PAM_SIN" in ln for ln in inside) == 20  # the rare branch, and only it
+    assert sum("PAM_SIN" in ln for ln in pk.lines) == 40
+    rng = np.random.default_rng(9)
+    rows = _special_rows(rng, 3, 200)
+    rows[::3, 0] = 1e31  # the branch taken
+    for row in rows:
+        want = np.asarray(fn(row)).ravel()
+        assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row

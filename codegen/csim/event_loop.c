@@ -58,10 +58,13 @@ void pam_ev_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
 {
     pam_real x[4], xn[4];
     pam_state_t st;
+    pam_gains_t g; /* the caller's PAM_N_GAINS gains; the derived constants are computed here */
     int k, i, s;
     const double Ts = cfg->sample_period_s;
     const pam_real h = (pam_real)(Ts / (double)cfg->substeps);
 
+    memcpy(&g, gains, PAM_N_GAINS * sizeof(pam_real));
+    pam_gains_derive(ctrl, &g);
     for (i = 0; i < 4; ++i) x[i] = (pam_real)x0[i];
     for (k = 0; k < cfg->n_steps; ++k) {
         double *row = rec + (long)k * PAM_EV_NCOL;
@@ -79,14 +82,14 @@ void pam_ev_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
         r.zddot_m_per_s2 = (pam_real)rk[2];
         r.zdddot_m_per_s3 = (pam_real)rk[3];
         if (k == 0) {
-            pam_ctrl_init(ctrl, gains, &y, &r, &st);
+            pam_ctrl_init(ctrl, &g, &y, &r, &st);
         }
         if (in->poison_state[k] != 0.0) {
             pam_real flat[PAM_N_STATE];
             for (i = 0; i < PAM_N_STATE; ++i) flat[i] = (pam_real)NAN;
             memcpy(&st, flat, sizeof st);
         }
-        status = pam_ctrl_step(ctrl, gains, &st, &y, &r, &out);
+        status = pam_ctrl_step(ctrl, &g, &st, &y, &r, &out);
         row[PAM_EV_T] = (double)k * Ts;
         row[PAM_EV_Z] = (double)x[1];
         row[PAM_EV_ZDOT] = (double)x[2];

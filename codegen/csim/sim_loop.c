@@ -160,6 +160,9 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
 
 int pam_sim_ncol(void) { return PAM_SIM_NCOL; }
 
+/* pam_gains_t: the PAM_N_GAINS gains, then the derived constants, all pam_real */
+typedef char pam_sim_gains_check[(sizeof(pam_gains_t) == (PAM_N_GAINS + PAM_N_DERIVED) * sizeof(pam_real)) ? 1 : -1];
+
 /* pam_output_t holds only pam_real members: valve_V then the diagnostics */
 typedef char pam_sim_layout_check[(sizeof(pam_output_t) == (1 + PAM_N_DIAG) * sizeof(pam_real)) ? 1 : -1];
 
@@ -171,13 +174,17 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
     pam_real plan[PAM_N_PLAN];
     pam_real x[4], xn[4];
     pam_state_t st;
-    pam_gains_t g = gains != NULL ? *gains : pam_default_gains; /* NULL: the generated ones */
+    pam_gains_t g = pam_default_gains; /* gains NULL: the generated ones */
     int k, i, s, faults = 0, next_rt = 0;
     double t_plan = cfg->t_move_s; /* start time of the current plan */
     const double Ts = cfg->sample_period_s;
     const pam_real h = (pam_real)(Ts / (double)cfg->substeps);
     pam_sim_integ_t integ;
 
+    if (gains != NULL) { /* the caller's PAM_N_GAINS gains; the derived constants follow */
+        memcpy(&g, gains, PAM_N_GAINS * sizeof(pam_real));
+        pam_gains_derive(ctrl, &g);
+    }
     if (!cfg->control_on) {
         /* outer loop off: no feedback, feed-forward or observer; only the inner loop with the
          * static compensation remains (gains of the velocity estimator are irrelevant) */
@@ -185,6 +192,7 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
         for (i = 0; i < 4; ++i) g.V[i] = (pam_real)0;
         for (i = 0; i < 2; ++i) g.H[i] = (pam_real)0;
         for (i = 0; i < 4; ++i) { g.obs_phi[i] = (pam_real)0; g.obs_gamma[i] = (pam_real)0; }
+        pam_gains_derive(ctrl, &g); /* the step's derived constants follow the changed gains */
     }
     integ.derived_mass = -1.0;
     integ.k_mass = -1.0;

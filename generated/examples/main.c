@@ -32,8 +32,8 @@
 #include "pam_plant.h"
 #include "pam_traj.h"
 
-#if PAM_API_VERSION_MAJOR != 2
-#error "this example was written for version 2 of the generated controller API"
+#if PAM_API_VERSION_MAJOR != 3
+#error "this example was written for version 3 of the generated controller API"
 #endif
 
 /* ---- the demonstration run (pamgen.example.DEMO), SI units ---- */

@@ -56,7 +56,7 @@ int pam_rig_loop_run(const pam_params_t *ctrl, const pam_gains_t *gains,
     pam_real plan[PAM_N_PLAN];
     double x[PAM_RIG_NX], ubuf[RL_MAX_DELAY + 1];
     pam_state_t st;
-    pam_gains_t g = *gains;
+    pam_gains_t g;
     const double Ts = cfg->sample_period_s;
     int k, i, delay, next_rt = 0;
     double t_plan = cfg->t_move_s; /* start time of the current plan */
@@ -66,12 +66,15 @@ int pam_rig_loop_run(const pam_params_t *ctrl, const pam_gains_t *gains,
     delay = (int)truth->delay;
     delay = delay < 0 ? 0 : (delay > RL_MAX_DELAY ? RL_MAX_DELAY : delay);
     for (i = 0; i <= RL_MAX_DELAY; ++i) ubuf[i] = truth->u_zero;
+    /* gains: the PAM_N_GAINS gains of the caller; the derived constants are computed here */
+    memcpy(&g, gains, PAM_N_GAINS * sizeof(pam_real));
     if (!cfg->control_on) {
         for (i = 0; i < 3; ++i) g.K[i] = (pam_real)0;
         for (i = 0; i < 4; ++i) g.V[i] = (pam_real)0;
         for (i = 0; i < 2; ++i) g.H[i] = (pam_real)0;
         for (i = 0; i < 4; ++i) { g.obs_phi[i] = (pam_real)0; g.obs_gamma[i] = (pam_real)0; }
     }
+    pam_gains_derive(ctrl, &g);
     pam_traj_plan((pam_real)cfg->z0_m, (pam_real)cfg->z1_m, (pam_real)cfg->v_max,
                   (pam_real)cfg->a_max, (pam_real)cfg->j_max, plan);
     for (i = 0; i < PAM_RIG_NX; ++i) x[i] = x0[i];

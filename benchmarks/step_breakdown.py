@@ -1,0 +1,136 @@
+"""Where the controller step's operations come from (``python -m benchmarks.step_breakdown``).
+
+Every model function that ``model.controller_step._update`` calls is wrapped for one build of
+the kernels: a call's cost is the number of operations it adds to the graph that depend on the
+sample's inputs (state, measurement, reference), i.e. what stays in the step after hoisting
+(parameter- and gain-only work moves to ``pam_gains_derive``).  Costs are inclusive (a call
+inside another counts in both) and counted before ``casadi.cse`` merges repeated work, so the
+table shows what each equation asks for; the last lines give the printed step's operation
+count and its measured M4F cost for scale.  Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import collections
+from collections.abc import Callable
+from typing import Any
+
+import casadi as ca
+
+from pamgen.model import controller_step as cs
+from pamgen.model.param_io import load_params
+from pamgen.resources import reference_params_file
+
+#: the model functions of the step, by the module attribute _update reaches them through
+WRAPPED = (
+    "initial_state",
+    "valve_mass_flow",
+    "recovery_speed",
+    "pressure_rate_bound",
+    "desired_pressure",
+    "pressure_rate_command",
+    "inverse_flow",
+    "measured_force",
+    "muscle_volume",
+    "muscle_volume_slope",
+    "tanh_rational",
+    "_table_coords",
+    "_compensation_force",
+)
+
+
+def _varying_ops(exprs: list[Any], varying: list[Any]) -> set[int]:
+    """Operation nodes of ``exprs`` that depend on a ``varying`` symbol (by node identity)."""
+    allsyms = ca.symvar(ca.vertcat(*exprs)) if exprs else []
+    fn = ca.Function("c", allsyms, [ca.vertcat(*exprs)], {"live_variables": False})
+    vset = {str(v) for v in varying}
+    n = fn.n_instructions()
+    dep: dict[int, bool] = {}
+    nodes: set[int] = set()
+    for k in range(n):
+        op, a, o = fn.instruction_id(k), fn.instruction_input(k), fn.instruction_output(k)
+        if op == ca.OP_OUTPUT:
+            continue
+        if op == ca.OP_CONST:
+            dep[o[0]] = False
+        elif op == ca.OP_INPUT:
+            dep[o[0]] = str(allsyms[a[0]]) in vset
+        else:
+            ar = 1 if op in _UNARY else 2
+            d = any(dep.get(w, False) for w in a[:ar])
+            dep[o[0]] = d
+            if d:
+                nodes.add(k)
+    return nodes
+
+
+_UNARY = {
+    ca.OP_NEG, ca.OP_SQ, ca.OP_TWICE, ca.OP_INV, ca.OP_ASSIGN, ca.OP_NOT, ca.OP_SQRT,
+    ca.OP_FABS, ca.OP_FLOOR, ca.OP_SIGN, ca.OP_EXP, ca.OP_LOG, ca.OP_TANH, ca.OP_EXPM1,
+}  # fmt: skip
+
+
+def breakdown() -> tuple[dict[str, list[int]], int]:
+    """(name -> costs of its calls, operations of the whole update) for the reference rig."""
+    params = load_params(reference_params_file())
+    costs: dict[str, list[int]] = collections.defaultdict(list)
+    varying: list[Any] = []
+    originals: dict[str, Callable[..., Any]] = {}
+
+    def wrap(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def counted(*args: Any, **kw: Any) -> Any:
+            res = fn(*args, **kw)
+            flat_in = [a for a in args if isinstance(a, ca.SX)]
+            outs = res if isinstance(res, list | tuple) else [res]
+            flat_out = [o for o in outs if isinstance(o, ca.SX)]
+            if varying and flat_out:
+                before = len(_varying_ops(flat_in, varying)) if flat_in else 0
+                after = len(_varying_ops(flat_in + flat_out, varying))
+                costs[name].append(after - before)
+            return res
+
+        return counted
+
+    real_sym = ca.SX.sym
+
+    def sym(name: str, *a: Any) -> Any:  # the step's varying inputs, as build_kernels makes them
+        s = real_sym(name, *a)
+        if name in ("state", "meas", "ref"):
+            varying.extend(s[i] for i in range(s.numel()))
+        return s
+
+    for name in WRAPPED:
+        originals[name] = getattr(cs, name)
+        setattr(cs, name, wrap(name, originals[name]))
+    ca.SX.sym = staticmethod(sym)  # type: ignore[method-assign]
+    try:
+        k = cs.build_kernels(params)
+    finally:
+        ca.SX.sym = staticmethod(real_sym)  # type: ignore[method-assign]
+        for name, fn in originals.items():
+            setattr(cs, name, fn)
+    from pamgen.emit import derived_constants
+    from pamgen.printer_analysis import analyse
+
+    an = analyse(derived_constants(k)[0].step)
+    total = sum(
+        1
+        for j in range(len(an.ops))
+        if an.ops[j] not in (ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT) and an.outs[j][0] in an.live
+    )
+    return costs, total
+
+
+def main() -> None:
+    """Print the table."""
+    costs, total = breakdown()
+    print("| model function (called from ctrl_update) | calls | ops per call | ops |")
+    print("|---|---|---|---|")
+    for name, c in sorted(costs.items(), key=lambda kv: -sum(kv[1])):
+        per = "/".join(str(x) for x in c)
+        print(f"| `{name}` | {len(c)} | {per} | {sum(c)} |")
+    print(f"\nprinted step after cse and hoisting: {total} operations")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,197 @@
+"""Guarded regions: work that only a rarely taken branch of a select needs, computed only then.
+
+An SX graph has no branches: ``if_else(c, a, b)`` evaluates ``a`` and ``b`` and selects.  When
+the operations behind ``a`` are many and needed by nothing else (the controller's
+re-initialisation of a lost state: a hundred operations, every sample, for a value used once in
+a million samples), :func:`find_regions` groups them into a *region* guarded by ``c``, which the
+printer emits as
+
+    pam_real w57 = PAM_R(0.0);      <- the region's values the selects read, declared first
+    if (c) {
+        const pam_real w40 = ...;   <- the region, in CasADi's order
+        w57 = ...;
+    }
+    ... c ? w57 : w12 ...           <- the selects, where they were
+
+Correctness: a node is in the region only if every use of it is inside the region or is the
+taken-when-true operand of a select (or ``if_else_zero``) whose condition *implies* ``c``
+(``c`` itself, or an ``&&`` with ``c`` as a factor).  When ``c`` is false no such select takes
+that operand, so the region's values are never read; when ``c`` is true they are computed by the
+same operations as without the region, so every output is the same value either way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from pamgen.printer_analysis import BOOL, Analysis, arity
+
+#: smallest region worth a branch (operations)
+MIN_REGION_OPS = 12
+
+
+@dataclass(frozen=True)
+class Region:
+    """Instructions computed only when a condition holds.
+
+    Attributes
+    ----------
+    cond : int
+        Work slot of the condition.
+    members : frozenset of int
+        Instruction indices in the region.
+    exports : tuple of int
+        Slots of the region read outside it (by the selects), declared before the block.
+    after : int
+        Instruction index after which the block is emitted (its last outside dependency).
+    """
+
+    cond: int
+    members: frozenset[int]
+    exports: tuple[int, ...]
+    after: int
+
+
+def _operands(an: Analysis, k: int) -> list[int]:
+    w = an.outs[k][0]
+    if w in an.select:
+        return list(an.select[w])
+    return an.args[k][: arity(an.ops[k])]
+
+
+def _implies(an: Analysis, producer: dict[int, int], d: int, c: int, depth: int = 0) -> bool:
+    """True if the condition slot ``d`` can only be true when ``c`` is.
+
+    That is: ``d`` is ``c``, or an ``&&`` with such a factor.
+    """
+    if d == c:
+        return True
+    k = producer.get(d)
+    if k is None or depth > 8:
+        return False
+    op = an.ops[k]
+    is_and = op == ca.OP_AND or (op == ca.OP_MUL and an.kind.get(d) == BOOL)
+    return is_and and any(_implies(an, producer, x, c, depth + 1) for x in an.args[k][:2])
+
+
+def find_regions(an: Analysis) -> list[Region]:
+    """Disjoint guarded regions of an analysed function (largest first).
+
+    Parameters
+    ----------
+    an : Analysis
+        :func:`pamgen.printer_analysis.analyse` of the function.
+
+    Returns
+    -------
+    list of Region
+        Regions of at least MIN_REGION_OPS operations whose block can be placed before the
+        first outside use of their values.
+    """
+    n = len(an.ops)
+    producer: dict[int, int] = {}
+    for k in range(n):
+        if an.ops[k] != ca.OP_OUTPUT:
+            producer[an.outs[k][0]] = k
+    live = [
+        k
+        for k in range(n)
+        if an.ops[k] not in (ca.OP_INPUT, ca.OP_CONST, ca.OP_OUTPUT) and an.outs[k][0] in an.live
+    ]
+    users: dict[int, list[tuple[int, int]]] = {}  # slot -> (user instruction, operand position)
+    for k in live:
+        for pos, w in enumerate(_operands(an, k)):
+            users.setdefault(w, []).append((k, pos))
+    for k in range(n):
+        if an.ops[k] == ca.OP_OUTPUT:
+            users.setdefault(an.args[k][0], []).append((k, -1))
+
+    # selects and their taken-when-true operand: (instruction, condition slot, operand slot)
+    guarded: list[tuple[int, int, int]] = []
+    for k in live:
+        w = an.outs[k][0]
+        if w in an.select:
+            c, x, _ = an.select[w]
+            guarded.append((k, c, x))
+        elif an.ops[k] == ca.OP_IF_ELSE_ZERO:
+            guarded.append((k, an.args[k][0], an.args[k][1]))
+    conditions = sorted({c for _, c, _ in guarded})
+    live_set = set(live)
+    taken: set[int] = set()
+    regions: list[Region] = []
+    candidates = []
+    for c in conditions:
+        sel = {(k, x) for k, d, x in guarded if _implies(an, producer, d, c)}
+        roots = {x for _, x in sel if x in producer and producer[x] in live_set}
+        # the cone of the roots (computed operations only)
+        cone: set[int] = set()
+        stack = [producer[x] for x in roots]
+        while stack:
+            k = stack.pop()
+            if k in cone or an.ops[k] in (ca.OP_INPUT, ca.OP_CONST):
+                continue
+            cone.add(k)
+            stack.extend(producer[w] for w in _operands(an, k) if w in producer)
+        sel_pos = {(k, 1) for k, _ in sel}  # the true operand is operand 1 of both forms
+        # shrink to the nodes whose every use is inside the region or a guarded operand
+        changed = True
+        while changed:
+            changed = False
+            for k in sorted(cone):
+                w = an.outs[k][0]
+                for u, pos in users.get(w, []):
+                    if u in cone:
+                        continue
+                    if (u, pos) in sel_pos and _true_operand(an, u) == w:
+                        continue
+                    cone.discard(k)
+                    changed = True
+                    break
+        # the condition itself must be computed outside
+        if c in producer:
+            cone.discard(producer[c])
+        candidates.append((len(cone), c, frozenset(cone)))
+    for _size, c, cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
+        members = cone - taken
+        if len(members) < MIN_REGION_OPS or members != cone:
+            continue
+        region = _place(an, producer, users, c, members)
+        if region is not None:
+            regions.append(region)
+            taken |= members
+    return regions
+
+
+def _true_operand(an: Analysis, k: int) -> int:
+    w = an.outs[k][0]
+    if w in an.select:
+        return an.select[w][1]
+    return an.args[k][1]
+
+
+def _place(
+    an: Analysis,
+    producer: dict[int, int],
+    users: dict[int, list[tuple[int, int]]],
+    c: int,
+    members: frozenset[int],
+) -> Region | None:
+    """Where the block goes: after every outside dependency, before every outside use."""
+    deps = [producer[c]] if c in producer else []
+    exports: set[int] = set()
+    first_use = len(an.ops)
+    for k in members:
+        for w in _operands(an, k):
+            if w in producer and producer[w] not in members and w not in an.const:
+                deps.append(producer[w])
+        w = an.outs[k][0]
+        for u, _ in users.get(w, []):
+            if u not in members:
+                exports.add(w)
+                first_use = min(first_use, u)
+    after = max(deps) if deps else -1
+    if after >= first_use or not exports:
+        return None
+    return Region(c, members, tuple(sorted(exports)), after)
