@@ -44,7 +44,8 @@ static void init(const double in[6])
 
 static double step(const double in[6])
 {
-    casadi_real y[2], r[4], coords[4], diag[LAW_N_DIAG], status, u_table, u, status_out;
+    casadi_real y[2], r[4], coords[4], diag[LAW_N_DIAG], status, direct, u_direct, u_table, u,
+        status_out;
     const casadi_real *arg[LAW_SZ_ARG];
     casadi_real *res[LAW_SZ_RES];
     y[0] = in[0];
@@ -62,11 +63,15 @@ static double step(const double in[6])
     res[1] = st[1 - cur];
     res[2] = diag;
     res[3] = &status;
+    res[4] = &direct;
+    res[5] = &u_direct;
     ctrl_update(arg, res, iw, w_up, 0);
     u_table = lookup(coords);
     arg[0] = law_prm;
     arg[1] = &u_table;
     arg[2] = &status;
+    arg[3] = &direct;
+    arg[4] = &u_direct;
     res[0] = &u;
     res[1] = &status_out;
     ctrl_output(arg, res, iw, w_out, 0);

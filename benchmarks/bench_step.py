@@ -32,6 +32,7 @@ import numpy as np
 from pamgen.cbuild import STRICT_FLAGS, compiler
 from pamgen.cmd_generate import generate
 from pamgen.model import signals as sg
+from pamgen.model.controller_step import build_kernels
 from pamgen.model.reference import ReferenceController
 from pamgen.model.valve_inverse import flow_coordinate
 from tests.sil_support import PARAMS_FILE, recorded_trajectory, reference_controller
@@ -70,8 +71,12 @@ def _first_state(rc: ReferenceController) -> np.ndarray:
 
 
 def casadi_sx_baseline(rc: ReferenceController, out: Path) -> None:
-    """CodeGenerator over the law's SX kernels (``law.c``, ``law.h``) and its data header."""
-    k = rc.kernels
+    """CodeGenerator over the law's SX kernels (``law.c``, ``law.h``) and its data header.
+
+    The kernels exactly as the equations build them: without the ``casadi.cse`` that
+    ``build_kernels`` applies by default (an optimisation pamgen adds).
+    """
+    k = build_kernels(rc.params, merge_repeated=False)
     fns = (k.init, k.update, k.output)
     cg = ca.CodeGenerator("law.c", {"with_header": True})
     for f in fns:
@@ -104,10 +109,10 @@ def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
     prm, gains = ca.MX.sym("prm", len(rc.prm)), ca.MX.sym("gains", len(rc.gains))
     st = ca.MX.sym("state", len(sg.STATE))
     y, r = ca.MX.sym("meas", len(sg.MEAS)), ca.MX.sym("ref", len(sg.REF))
-    _co, st_next, diag, status = k.update(prm, gains, st, y, r)
+    _co, st_next, diag, status, direct, u_direct = k.update(prm, gains, st, y, r)
     p_c = ca.fmin(ca.fmax(y[1], p_grid[0]), p_grid[-1])
     s_c = ca.fmin(ca.fmax(flow_coordinate(diag[4], tab.mdot_max_kg_per_s, tab.knee), -1), 1)
-    u, stat = k.output(prm, lut(ca.vertcat(p_c, s_c)), status)
+    u, stat = k.output(prm, lut(ca.vertcat(p_c, s_c)), status, direct, u_direct)
     f = ca.Function("baseline_step", [prm, gains, st, y, r], [u, st_next, stat])
     cg = ca.CodeGenerator("baseline.c")
     cg.add(f)

@@ -76,20 +76,36 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
     costs: dict[str, list[int]] = collections.defaultdict(list)
     varying: list[Any] = []
     originals: dict[str, Callable[..., Any]] = {}
+    depth = [0, 0]  # [inside _update, nesting of wrapped calls]
 
     def wrap(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def counted(*args: Any, **kw: Any) -> Any:
-            res = fn(*args, **kw)
+            depth[1] += 1
+            try:
+                res = fn(*args, **kw)
+            finally:
+                depth[1] -= 1
             flat_in = [a for a in args if isinstance(a, ca.SX)]
             outs = res if isinstance(res, list | tuple) else [res]
             flat_out = [o for o in outs if isinstance(o, ca.SX)]
-            if varying and flat_out:
+            if depth[0] and varying and flat_out:
                 before = len(_varying_ops(flat_in, varying)) if flat_in else 0
                 after = len(_varying_ops(flat_in + flat_out, varying))
                 costs[name].append(after - before)
+                if depth[1] == 0:
+                    costs["(top level)"].append(after - before)
             return res
 
         return counted
+
+    real_update = cs._update
+
+    def update(*args: Any, **kw: Any) -> Any:
+        depth[0] = 1
+        try:
+            return real_update(*args, **kw)
+        finally:
+            depth[0] = 0
 
     real_sym = ca.SX.sym
 
@@ -103,10 +119,12 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
         originals[name] = getattr(cs, name)
         setattr(cs, name, wrap(name, originals[name]))
     ca.SX.sym = staticmethod(sym)  # type: ignore[method-assign]
+    cs._update = update
     try:
         k = cs.build_kernels(params)
     finally:
         ca.SX.sym = staticmethod(real_sym)  # type: ignore[method-assign]
+        cs._update = real_update
         for name, fn in originals.items():
             setattr(cs, name, fn)
     from pamgen.emit import derived_constants
@@ -124,12 +142,17 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
 def main() -> None:
     """Print the table."""
     costs, total = breakdown()
+    top = sum(costs.pop("(top level)", []))
     print("| model function (called from ctrl_update) | calls | ops per call | ops |")
     print("|---|---|---|---|")
     for name, c in sorted(costs.items(), key=lambda kv: -sum(kv[1])):
         per = "/".join(str(x) for x in c)
         print(f"| `{name}` | {len(c)} | {per} | {sum(c)} |")
-    print(f"\nprinted step after cse and hoisting: {total} operations")
+    print(
+        f"\nthese functions (outermost calls): {top} operations as written; the step's own "
+        f"expressions (checks, estimator, law, observer, selects) and the merging of repeated "
+        f"work by casadi.cse make up the rest: the printed step has {total} operations"
+    )
 
 
 if __name__ == "__main__":

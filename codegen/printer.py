@@ -119,6 +119,7 @@ def print_kernel(
     real: str,
     inplace: dict[int, int] | None = None,
     guard_regions: bool = True,
+    inline_reads: bool = True,
 ) -> PrintedKernel:
     """Print the instructions of an SX function as C statements.
 
@@ -139,6 +140,8 @@ def print_kernel(
     guard_regions : bool
         Compute work that only a select's rarely true branch needs inside ``if`` blocks
         (:mod:`pamgen.printer_regions`); the values are the same either way.
+    inline_reads : bool
+        Read inputs at each use (``prm->x`` in the expression) rather than into a local.
 
     Returns
     -------
@@ -175,6 +178,12 @@ def print_kernel(
     lines: list[str] = []
     used: set[int] = set()
     inplace = inplace or {}
+    # inputs read from memory at each use instead of held in a local (the compiler reloads a
+    # value rather than spilling it); never an input an output may alias (its stores wait
+    # for its reads)
+    inline_inputs = (
+        {i for i in range(len(inputs)) if i not in set(inplace.values())} if inline_reads else set()
+    )
     # nonzeros of aliased inputs that will be read, and stores waiting for such a read
     pending_reads = {
         (ins[k][0], ins[k][1]) for k in range(n) if ops[k] == ca.OP_INPUT and outs[k][0] in an.live
@@ -214,7 +223,10 @@ def print_kernel(
         if op == ca.OP_INPUT:
             if o[0] in an.live:
                 used.add(a[0])
-                lines.append(f"const {real} w{o[0]} = {inputs[a[0]][a[1]]};")
+                if a[0] in inline_inputs:
+                    ex.inline[o[0]] = inputs[a[0]][a[1]]  # read at every use
+                else:
+                    lines.append(f"const {real} w{o[0]} = {inputs[a[0]][a[1]]};")
                 pending_reads.discard((a[0], a[1]))
                 lines += deferred.pop((a[0], a[1]), [])
             n_ops += emit_blocks(k)
@@ -244,6 +256,7 @@ class _Exprs:
     def __init__(self, an: Analysis, prefix: str, real: str) -> None:
         self.an, self.P, self.real_t = an, prefix, real
         self.zero, self.one = f"{prefix}_R(0.0)", f"{prefix}_R(1.0)"
+        self.inline: dict[int, str] = {}  # input slot -> its C rvalue, read where used
 
     def is_bool(self, w: int) -> bool:
         return w not in self.an.const and self.an.kind.get(w) == BOOL
@@ -254,7 +267,7 @@ class _Exprs:
             return c_literal(self.an.const[w], self.P)
         if self.is_bool(w):
             return f"(w{w} ? {self.one} : {self.zero})"
-        return f"w{w}"
+        return self.inline.get(w, f"w{w}")
 
     def cond(self, w: int) -> str:
         """Operand ``w`` as a condition (a real is true when non-zero, as in CasADi)."""
@@ -295,7 +308,7 @@ class _Exprs:
             return f"w{args[0]}"
         if op == ca.OP_FLOOR and an.floor_is_cast(args[0]):
             # value known to lie in [0, 2^24] and not NaN: truncation is floor, exactly
-            return f"({self.real_t})(int)w{args[0]}"
+            return f"({self.real_t})(int){self.real(args[0])}"
         return _expr(op, [self.real(x) for x in args], self.P)
 
 

@@ -122,33 +122,34 @@ def find_regions(an: Analysis) -> list[Region]:
     taken: set[int] = set()
     regions: list[Region] = []
     candidates = []
+    operands = {k: _operands(an, k) for k in live}
+    n_uses = {w: len(us) for w, us in users.items()}
     for c in conditions:
-        sel = {(k, x) for k, d, x in guarded if _implies(an, producer, d, c)}
-        roots = {x for _, x in sel if x in producer and producer[x] in live_set}
-        # the cone of the roots (computed operations only)
+        # a node joins the region when every use of it is by a member or is the true operand
+        # of a select whose condition implies c (counted up from those operands; each node's
+        # count completes once, so this is linear in the region)
+        joined: dict[int, int] = {}
         cone: set[int] = set()
-        stack = [producer[x] for x in roots]
+        stack: list[int] = []
+        for _k, d, x in guarded:
+            m = producer.get(x)
+            if m is None or m not in live_set or not _implies(an, producer, d, c):
+                continue
+            joined[x] = joined.get(x, 0) + 1
+            if joined[x] == n_uses.get(x, 0):
+                stack.append(m)
         while stack:
             k = stack.pop()
-            if k in cone or an.ops[k] in (ca.OP_INPUT, ca.OP_CONST):
+            if k in cone:
                 continue
             cone.add(k)
-            stack.extend(producer[w] for w in _operands(an, k) if w in producer)
-        sel_pos = {(k, 1) for k, _ in sel}  # the true operand is operand 1 of both forms
-        # shrink to the nodes whose every use is inside the region or a guarded operand
-        changed = True
-        while changed:
-            changed = False
-            for k in sorted(cone):
-                w = an.outs[k][0]
-                for u, pos in users.get(w, []):
-                    if u in cone:
-                        continue
-                    if (u, pos) in sel_pos and _true_operand(an, u) == w:
-                        continue
-                    cone.discard(k)
-                    changed = True
-                    break
+            for w in operands[k]:
+                m = producer.get(w)
+                if m is None or m not in live_set:
+                    continue
+                joined[w] = joined.get(w, 0) + 1
+                if joined[w] == n_uses.get(w, 0):
+                    stack.append(m)
         # the condition itself must be computed outside
         if c in producer:
             cone.discard(producer[c])

@@ -26,10 +26,22 @@ def _figure(n: int, title: str) -> tuple[Any, Any, Any]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.0, 1.9 * n + 0.6), layout="constrained")
+    height = 1.9 * n + 0.6
+    text = textwrap.fill(title, TITLE_WIDTH)
+    lines = text.count("\n") + 1
+    fig = Figure(figsize=(7.0, height))
     FigureCanvasAgg(fig)  # attaches itself: draw() and the renderer without pyplot
     ax = fig.subplots(n, 1, sharex=True)
-    fig.suptitle(textwrap.fill(title, TITLE_WIDTH), fontsize=10)
+    fig.suptitle(text, fontsize=10, y=1.0 - 0.08 / height, va="top")
+    # fixed margins in inches (a constrained layout measures every text: half the figure's
+    # cost); room for the wrapped title, the y labels and the shared time axis
+    fig.subplots_adjust(
+        left=0.85 / 7.0,
+        right=1.0 - 0.15 / 7.0,
+        top=1.0 - (0.2 + 0.18 * lines) / height,
+        bottom=0.5 / height,
+        hspace=0.12,
+    )
     return fig, ax, None
 
 

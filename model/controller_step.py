@@ -371,13 +371,16 @@ def _output(prm: Any, u_tab: Any, status: Any, direct: Any, u_direct: Any) -> tu
     return u, status + bit * sat
 
 
-def build_kernels(params: RigParams) -> ControllerKernels:
+def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerKernels:
     """Build all controller kernels for one parameter set (its table and grid).
 
     Parameters
     ----------
     params : RigParams
         Parameters; only the valve table is baked in, everything else stays a symbolic input.
+    merge_repeated : bool
+        Apply ``casadi.cse`` (the same values; ``False`` gives the graphs exactly as the
+        equations build them, for the benchmark's CasADi baseline).
 
     Returns
     -------
@@ -397,10 +400,11 @@ def build_kernels(params: RigParams) -> ControllerKernels:
     # command and in the back-calculation): the same operations on the same operands, so the
     # same values, computed once
     names = ("coords", "state", "diag", "status", "direct", "u_direct")
+    merge = ca.cse if merge_repeated else (lambda x: x)
     update = ca.Function(
         "ctrl_update",
         [prm_vec, gains, st, y, r],
-        ca.cse([up[n] for n in names]),
+        merge([up[n] for n in names]),
         ["prm", "gains", "state", "meas", "ref"],
         ["coords", "state_next", "diag", "status", "direct", "u_direct"],
         opts,
@@ -411,7 +415,7 @@ def build_kernels(params: RigParams) -> ControllerKernels:
     output = ca.Function(
         "ctrl_output",
         [prm_vec, u_tab, status, direct, u_direct],
-        ca.cse([u, st_out]),
+        merge([u, st_out]),
         ["prm", "u_table", "status", "direct", "u_direct"],
         ["u", "status_out"],
         opts,
@@ -419,7 +423,7 @@ def build_kernels(params: RigParams) -> ControllerKernels:
     init = ca.Function(
         "ctrl_init",
         [prm_vec, gains, y, r],
-        [ca.cse(ca.vertcat(*initial_state(prm, split_gains(gains), y, r, "model")))],
+        [merge(ca.vertcat(*initial_state(prm, split_gains(gains), y, r, "model")))],
         ["prm", "gains", "meas", "ref"],
         ["state"],
         opts,

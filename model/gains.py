@@ -16,16 +16,16 @@ exactly (zero-order hold) in closed form:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
-import sympy as sp
 
-from pamgen.model import outer_loop as ol
-from pamgen.model import velocity_estimator as ve
+from pamgen.model.derivation_cache import disk_cached
 from pamgen.model.envelope import BOUND_NAMES, plausibility_bounds
 from pamgen.model.symbols import sympy_to_casadi
+
+if TYPE_CHECKING:  # SymPy (the analytic design) is imported where the gains are derived
+    import sympy as sp
 
 #: below this |x| sinhc uses its Taylor polynomial 1 + x^2/6 (error < x^4/120)
 _SINHC_SERIES_BELOW = 1.0e-4
@@ -107,6 +107,8 @@ def _design_values(prm: Any) -> list[Any]:
 
 
 def _to_ca(expr: sp.Expr, prm: Any) -> Any:
+    from pamgen.model import outer_loop as ol
+
     return sympy_to_casadi(expr, ol.design_symbols(), _design_values(prm))
 
 
@@ -123,6 +125,8 @@ def observer_discretisation(prm: Any) -> tuple[list[list[Any]], list[list[Any]]]
     phi, gamma : list of list of casadi.SX
         2x2 transition matrix and 2x2 input matrix (columns: u in N, zdot in m/s).
     """
+    from pamgen.model import outer_loop as ol
+
     d = ol.outer_loop_design()
     T = prm.controller.sample_period_s
     o1, o2 = prm.controller.observer_poles_per_s
@@ -156,6 +160,11 @@ def gain_expressions(prm: Any) -> list[Any]:
     list of casadi.SX
         K, V, H, obs_phi, obs_gamma, vel_gain, plaus.
     """
+    import sympy as sp
+
+    from pamgen.model import outer_loop as ol
+    from pamgen.model import velocity_estimator as ve
+
     d = ol.outer_loop_design()
     K = [_to_ca(d.K[0, i], prm) for i in range(3)]
     V = [_to_ca(d.V[0, i], prm) for i in range(4)]
@@ -174,9 +183,12 @@ def gain_expressions(prm: Any) -> list[Any]:
     return flat
 
 
-@cache
+@disk_cached
 def gains_function() -> ca.Function:
-    """CasADi function ``gains(prm) -> gains`` over the flat parameter vector (built once).
+    """CasADi function ``gains(prm) -> gains`` over the flat parameter vector.
+
+    Built once per model source (the SymPy design takes a second): then read from the disk
+    cache (:mod:`pamgen.model.derivation_cache`), without importing SymPy.
 
     Returns
     -------
