@@ -28,6 +28,18 @@ def _strip_comment(line: str) -> str:
     return re.sub(r"/\*.*?\*/", "", line).strip()
 
 
+def _logical_lines(text: str) -> list[str]:
+    """Lines of ``text`` without comments, a declaration wrapped over lines joined into one."""
+    text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+    lines: list[str] = []
+    for raw in text.splitlines():
+        if lines and lines[-1].count("(") > lines[-1].count(")"):
+            lines[-1] += " " + raw.strip()
+        else:
+            lines.append(raw)
+    return lines
+
+
 def header_surface(text: str, name: str) -> list[str]:
     """API lines of one header.
 
@@ -45,7 +57,7 @@ def header_surface(text: str, name: str) -> list[str]:
     """
     out: list[str] = []
     in_struct, members = False, []
-    for raw in text.splitlines():
+    for raw in _logical_lines(text):
         line = raw.strip()
         if line.startswith("#define"):
             m = _DEFINE.match(line)

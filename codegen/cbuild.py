@@ -136,7 +136,7 @@ class GeneratedController:
         self._fn("valve_lookup", self.real, [ptr])
         self._fn("plant_rhs", None, [ptr, ptr, self.real, ptr])
         r = self.real
-        self._fn("truth_rk4_step", None, [ptr, r, ptr, r, r, r, ptr])
+        self._fn("truth_rk4_step", None, [ptr, ptr, r, r, r, r, ptr])
         self._fn("truth_rhs", None, [ptr, ptr, r, r, r, ptr])
         self._fn("truth_dp54_derived", None, [ptr, r, r, ptr])
         self._fn("truth_dp54_step", None, [ptr, ptr, ptr, ptr, r, r, r, r, ptr, ptr, ptr])
@@ -264,7 +264,7 @@ class GeneratedController:
     ) -> np.ndarray:
         """``<prefix>_truth_rk4_step``; returns the next truth state."""
         xx, p, xn = self.buf(x), self.buf(prm), self.buf(4)
-        self._c_truth_rk4_step(self._p(xx), u, self._p(p), mass, tau, h, self._p(xn))
+        self._c_truth_rk4_step(self._p(p), self._p(xx), u, mass, tau, h, self._p(xn))
         return xn.astype(float)
 
     def truth_dp54(

@@ -9,57 +9,27 @@ from __future__ import annotations
 
 import dataclasses
 from types import SimpleNamespace
-from typing import Any
 
-import casadi as ca
 import jinja2
 import numpy as np
 
 from pamgen.api_version import API_VERSION, api_version_string
 from pamgen.cflags import C_STANDARD, STRICT_FLAGS, WARNING_FLAGS
 from pamgen.example import DEMO, reactions
-from pamgen.hoist import Hoisted, hoist
-from pamgen.kernels import (
-    CArg,
-    KernelSpec,
-    Naming,
-    array_arg,
-    emit_kernel,
-    gains_bindings,
-    params_arg,
-    scalar_in,
-    scalar_out,
-    signal_arg,
-)
+from pamgen.kernels import C_COLUMNS, Naming, emit_kernel
 from pamgen.model import signals as sg
-from pamgen.model.controller_step import COORDS, build_kernels
+from pamgen.model.controller_step import COORDS
 from pamgen.model.gains import GAIN_FIELDS
-from pamgen.model.move_check import (
-    CHECK_POINTS,
-    CHECK_STEPS,
-    FITS,
-    INVALID,
-    NEVER,
-    SLOWER,
-    build_move_margin,
-)
+from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NEVER, SLOWER
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
-from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
-from pamgen.model.trajectory import (
-    PLAN_FIELDS,
-    build_traj_eval,
-    build_traj_plan,
-    build_traj_replan,
-)
-from pamgen.model.truth_plant import (
-    build_truth_dp54_step,
-    build_truth_rhs,
-    build_truth_sample_start,
-    build_truth_step,
-)
+from pamgen.model.plant import PLANT_STATES
+from pamgen.model.trajectory import PLAN_FIELDS
+from pamgen.model.truth_plant import TRUTH_STATES
 from pamgen.outputs import OUTPUT_FILES, files_of
 from pamgen.printer import MATH_MACROS, c_literal
 from pamgen.progress import StepFn, noop
+from pamgen.runtime_c import runtime_source
+from pamgen.specs import N_SPOOL_EVENTS, kernel_specs, runtime_specs
 
 BANNER_SOURCE = "pamgen (model/, codegen/) from {params_name}"
 #: macros types.h.jinja defines as selections rather than as libm functions
@@ -75,274 +45,6 @@ def _env() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
-
-
-def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
-    """The controller step split into derived constants and the per-sample rest.
-
-    Parameters
-    ----------
-    k : ControllerKernels
-        The symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
-
-    Returns
-    -------
-    hoisted : Hoisted
-        ``ctrl_update`` with the work on ``prm`` and ``gains`` alone moved into
-        ``hoisted.init(prm, gains) -> derived`` (:func:`pamgen.hoist.hoist`: the same
-        operations, so the same values as ``ctrl_update``).
-    derive : casadi.Function
-        ``gains_derive(prm, gains) -> derived``.
-    gains_all : casadi.Function
-        ``gains_compute(prm) -> (gains, derived)``.
-    """
-    upd = hoist(k.update, (0, 1), 2, "gains_derive")
-    prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
-    g = k.gains(prm)
-    gains_all = ca.Function(
-        "gains_compute", [prm], [g, upd.init(prm, g)], ["prm"], ["gains", "derived"],
-        {"live_variables": False},
-    )  # fmt: skip
-    return upd, upd.init, gains_all
-
-
-def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
-    """The SX function ``fn`` with its inputs in ``order`` (the C API puts ``prm`` first)."""
-    syms = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
-    return ca.Function(
-        fn.name(),
-        [syms[i] for i in order],
-        fn.call(syms),
-        [fn.name_in(i) for i in order],
-        fn.name_out(),
-        {"live_variables": False},
-    )
-
-
-#: progress steps of :func:`render_sources`
-RENDER_STEPS = 4
-
-
-def _kernel_specs(
-    params: RigParams, nm: Naming, step: StepFn = noop
-) -> tuple[dict[str, KernelSpec], object]:
-    step("derive the controller (SymPy, CasADi)")
-    k = build_kernels(params)
-    step("plant and planner kernels")
-    # the truth's parameter-only work (prm, mass, tau) runs once, not at every step
-    dp54 = hoist(build_truth_dp54_step(), (0, 4, 5), 1, "truth_dp54_derived")
-    gains_out = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
-    gains_in = CArg(f"const {nm.t('gains')} *gains", "gains", gains_bindings("gains"))
-    gains_io = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
-    upd, derive, gains_all = derived_constants(k)
-    derived = CArg("", "gains", [f"gains->derived[{i}]" for i in range(upd.n_derived)])
-    specs = {
-        "gains": KernelSpec(
-            "gains_compute",
-            "Gains of eq. (27), (33), (37), the exactly discretised observer and the "
-            "plausibility bounds from the parameters, and the derived constants of the step "
-            "(gains->derived, as pam_gains_derive).",
-            gains_all,
-            [params_arg(nm)],
-            [gains_out, derived],
-        ),
-        "derive": KernelSpec(
-            "gains_derive",
-            "The derived constants of pam_kernel_ctrl_update (gains->derived): everything "
-            "the step computes from the parameters and the gains alone. Call after changing "
-            "a gain or a parameter by hand; pam_gains_compute calls it.",
-            derive,
-            [params_arg(nm), gains_io],
-            [derived],
-        ),
-        "update": KernelSpec(
-            "kernel_ctrl_update",
-            "Controller sample up to the inverse valve table (model.controller_step.ctrl_update; "
-            "the parameter-only work read from gains->derived).",
-            upd.step,
-            [
-                params_arg(nm),
-                gains_in,
-                derived,
-                signal_arg(nm, "state", sg.STATE, "state", True),
-                signal_arg(nm, "meas", sg.MEAS, "meas", True),
-                signal_arg(nm, "ref", sg.REF, "ref", True),
-            ],
-            [
-                array_arg(nm, "coords", len(COORDS), False),
-                signal_arg(nm, "state", sg.STATE, "state_next", False),
-                signal_arg(nm, "output", sg.DIAG, "out", False),
-                scalar_out(nm, "status"),
-                scalar_out(nm, "direct"),
-                scalar_out(nm, "u_direct"),
-            ],
-            inplace={1: 3},
-        ),  # state_next may be the state itself
-        "output": KernelSpec(
-            "kernel_ctrl_output",
-            "Table or direct voltage, voltage limits and final status "
-            "(model.controller_step.ctrl_output).",
-            k.output,
-            [
-                params_arg(nm),
-                scalar_in(nm, "u_table"),
-                scalar_in(nm, "status_in"),
-                scalar_in(nm, "direct"),
-                scalar_in(nm, "u_direct"),
-            ],
-            [scalar_out(nm, "valve_V"), scalar_out(nm, "status_out")],
-        ),
-        "init": KernelSpec(
-            "ctrl_init",
-            "Initial controller state from the first measurement and reference.",
-            k.init,
-            [
-                params_arg(nm),
-                gains_in,
-                signal_arg(nm, "meas", sg.MEAS, "meas", True),
-                signal_arg(nm, "ref", sg.REF, "ref", True),
-            ],
-            [signal_arg(nm, "state", sg.STATE, "state", False)],
-        ),
-        "equilibrium": KernelSpec(
-            "kernel_equilibrium_pressure",
-            "Absolute pressure p_Pa [Pa] that holds mass_kg [kg] at rest at z_m [m]: "
-            "p0 + m g / A(z) (eq. 8 at rest, eq. 12).",
-            build_equilibrium_pressure(),
-            [params_arg(nm), scalar_in(nm, "z_m"), scalar_in(nm, "mass_kg")],
-            [scalar_out(nm, "p_Pa")],
-        ),
-        "plant": KernelSpec(
-            "plant_rhs",
-            "Plant right-hand side, eq. (15) with valve (eq. 6), volume (eq. 7), "
-            "friction (eq. 9) and force (eq. 14); x = [p (Pa), z (m), zdot (m/s)].",
-            build_plant_rhs(),
-            [params_arg(nm), array_arg(nm, "x", 3, True), scalar_in(nm, "u_V")],
-            [array_arg(nm, "dx", 3, False)],
-        ),
-        "truth_step": KernelSpec(
-            "truth_rk4_step",
-            "One classical RK4 step of length h of the simulated rig: eq. (15) "
-            "plus a first-order valve-spool lag; x = [p (Pa), z (m), zdot (m/s), u_spool (V)], "
-            "mass in kg, tau_spool in s (model.truth_plant).",
-            build_truth_step(1),
-            [
-                array_arg(nm, "x", 4, True),
-                scalar_in(nm, "u_cmd_V"),
-                params_arg(nm),
-                scalar_in(nm, "mass_kg"),
-                scalar_in(nm, "tau_spool_s"),
-                scalar_in(nm, "h_s"),
-            ],
-            [array_arg(nm, "x_next", 4, False)],
-        ),
-        "truth_rhs": KernelSpec(
-            "truth_rhs",
-            "Right-hand side of the simulated rig: eq. (15) at the spool voltage plus the "
-            "first-order spool lag; x = [p (Pa), z (m), zdot (m/s), u_spool (V)], mass in kg, "
-            "tau_spool in s (model.truth_plant).",
-            _reordered(build_truth_rhs(), (2, 0, 1, 3, 4)),
-            [
-                params_arg(nm),
-                array_arg(nm, "x", 4, True),
-                scalar_in(nm, "u_cmd_V"),
-                scalar_in(nm, "mass_kg"),
-                scalar_in(nm, "tau_spool_s"),
-            ],
-            [array_arg(nm, "xdot", 4, False)],
-        ),
-        "truth_dp54_derived": KernelSpec(
-            "truth_dp54_derived",
-            "Derived constants of pam_truth_dp54_step for one parameter set, mass_kg and "
-            "tau_spool_s (exponents, the critical pressure ratio, flow coefficients): compute "
-            "once, again whenever one of them changes.",
-            dp54.init,
-            [params_arg(nm), scalar_in(nm, "mass_kg"), scalar_in(nm, "tau_spool_s")],
-            [array_arg(nm, "derived", dp54.n_derived, False)],
-        ),
-        "truth_dp54": KernelSpec(
-            "truth_dp54_step",
-            "One Dormand-Prince 5(4) step of length h_s of the simulated rig (model."
-            "truth_symbolic.build_truth_dp54_step; derived from pam_truth_dp54_derived with the "
-            "same prm, mass_kg, tau_spool_s): k1 = dx/dt at x (first same as last: the k_next "
-            "of the previous step while the inputs are held), x_next the 5th-order solution, "
-            "k_next = dx/dt at x_next, x_err the embedded error estimate.",
-            dp54.step,
-            [
-                params_arg(nm),
-                array_arg(nm, "derived", dp54.n_derived, True),
-                array_arg(nm, "x", 4, True),
-                array_arg(nm, "k1", 4, True),
-                scalar_in(nm, "u_cmd_V"),
-                scalar_in(nm, "mass_kg"),
-                scalar_in(nm, "tau_spool_s"),
-                scalar_in(nm, "h_s"),
-            ],
-            [
-                array_arg(nm, "x_next", 4, False),
-                array_arg(nm, "k_next", 4, False),
-                array_arg(nm, "x_err", 4, False),
-            ],
-        ),
-        "truth_sample_start": KernelSpec(
-            "truth_sample_start",
-            "Before integrating a period of dt_s with u_cmd_V held (model.truth_symbolic."
-            "build_truth_sample_start): events = the times in (0, dt_s) at which the spool "
-            "crosses the edges of the valve's dead zone (dt_s if it does not), increasing; "
-            "spool_rate = du_spool/dt at x for the new command [V/s].",
-            build_truth_sample_start(),
-            [
-                params_arg(nm),
-                array_arg(nm, "x", 4, True),
-                scalar_in(nm, "u_cmd_V"),
-                scalar_in(nm, "tau_spool_s"),
-                scalar_in(nm, "dt_s"),
-            ],
-            [array_arg(nm, "events", 2, False), scalar_out(nm, "spool_rate")],
-        ),
-        "traj_plan": KernelSpec(
-            "traj_plan",
-            "Time-optimal rest-to-rest plan z0 -> z1 [m] under v_max [m/s], a_max "
-            "[m/s^2], j_max [m/s^3] (model.trajectory); limits outside [1e-4, 1e4] or "
-            "non-finite inputs give plan[PAM_PLAN_VALID] = 0 and a plan that holds z0.",
-            build_traj_plan(),
-            [scalar_in(nm, n) for n in ("z0_m", "z1_m", "v_max", "a_max", "j_max")],
-            [array_arg(nm, "plan", len(PLAN_FIELDS), False)],
-        ),
-        "traj_replan": KernelSpec(
-            "traj_replan",
-            "Time-optimal plan from the state of the reference sample *now (position, "
-            "velocity, acceleration; any values: a state outside the limits is first braked "
-            "as fast as j_max allows) to rest at z1 [m]; limits and validity as traj_plan "
-            "(an invalid plan holds now->z_m at rest).",
-            build_traj_replan(),
-            [
-                signal_arg(nm, "ref", sg.REF, "now", True),
-                *(scalar_in(nm, n) for n in ("z1_m", "v_max", "a_max", "j_max")),
-            ],
-            [array_arg(nm, "plan", len(PLAN_FIELDS), False)],
-        ),
-        "traj_eval": KernelSpec(
-            "traj_eval",
-            "Reference (position .. jerk) of a plan at time t [s] since the plan's "
-            "start: the start state (zero jerk) before t = 0, rest at z1 from "
-            "plan[PAM_PLAN_T_TOTAL] on; a NaN or infinite t gives NaN in all four "
-            "(pam_ctrl_step then reports PAM_STATUS_FAULT_REF).",
-            build_traj_eval(),
-            [array_arg(nm, "plan", len(PLAN_FIELDS), True), scalar_in(nm, "t_s")],
-            [signal_arg(nm, "ref", sg.REF, "ref", False)],
-        ),
-        "move_margin": KernelSpec(
-            "kernel_move_margin",
-            "How far a reference sample, travelled at the time-scale factor speed (its "
-            "velocity, acceleration and jerk scaled by speed, speed^2, speed^3), lies outside "
-            "the rig's envelope: <= 0 inside (model.envelope.move_margin).",
-            build_move_margin(),
-            [params_arg(nm), signal_arg(nm, "ref", sg.REF, "ref", True), scalar_in(nm, "speed")],
-            [scalar_out(nm, "margin")],
-        ),
-    }
-    return specs, k
 
 
 def _struct_fields_params() -> list[dict[str, object]]:
@@ -390,12 +92,19 @@ def render_sources(
         Output path (relative to the output directory) to contents.
     """
     nm = Naming(prefix)
-    specs, k = _kernel_specs(params, nm, step)
+    specs, k = kernel_specs(params, nm, step)
     step("print the C kernels")
     # the model's and the specs' texts name C symbols with the default prefix
     emitted = {
         key: emit_kernel(dataclasses.replace(spec, doc=_prefixed(spec.doc, prefix)), nm)
         for key, spec in specs.items()
+    }
+    fns = runtime_specs(nm)
+    runtime = {
+        key: SimpleNamespace(
+            signature=fn.signature(nm), doc_lines=[_prefixed(x, prefix) for x in fn.doc_lines()]
+        )
+        for key, fn in fns.items()
     }
     prm_vals = flatten(params)
     pfields = _struct_fields_params()
@@ -430,6 +139,10 @@ def render_sources(
         "state_machine": sg.STATE_MACHINE_DOC.splitlines(),
         "plant_states": PLANT_STATES,
         "kernels": SimpleNamespace(**emitted),
+        "runtime": SimpleNamespace(**runtime),
+        "runtime_controller": runtime_source("controller_runtime.c", nm, fns),
+        "truth_states": TRUTH_STATES,
+        "n_spool_events": N_SPOOL_EVENTS,
         "table_rows": tab.shape[0],
         "table_cols": tab.shape[1],
         "table": [[c_literal(v, nm.P) for v in row] for row in tab.voltage_V.tolist()],
@@ -461,10 +174,32 @@ def render_sources(
     step("render the files")
     env = _env()
     return {
-        f.path(prefix): env.get_template(f.template).render(ctx)
+        f.path(prefix): _check_columns(
+            f.path(prefix), env.get_template(f.template).render({**ctx, "template": f.template})
+        )
         for f in OUTPUT_FILES
         if f.template is not None
     }
+
+
+#: whether :func:`render_sources` refuses lines over :data:`pamgen.kernels.C_COLUMNS`
+ENFORCE_COLUMNS = False
+
+
+class LayoutError(Exception):
+    """A generated line is longer than :data:`pamgen.kernels.C_COLUMNS`."""
+
+
+def _check_columns(path: str, text: str) -> str:
+    """``text`` unchanged, or a :class:`LayoutError` naming the first line over the limit."""
+    if not path.endswith((".c", ".h")) or not ENFORCE_COLUMNS:
+        return text
+    for i, line in enumerate(text.splitlines(), 1):
+        if len(line) > C_COLUMNS:
+            raise LayoutError(
+                f"{path}:{i}: {len(line)} columns, at most {C_COLUMNS} allowed: {line[:60]}..."
+            )
+    return text
 
 
 def _prefixed(text: str, prefix: str) -> str:

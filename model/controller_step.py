@@ -168,8 +168,8 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
     return [ca.if_else(ok, x, n) for x, n in zip(state, neutral, strict=True)]
 
 
-def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -> dict[str, Any]:
-    """Symbolic body of ctrl_update; returns named outputs."""
+def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -> dict[str, Any]:
+    """Symbolic body of ctrl_update, equation by equation; returns named outputs."""
     g = split_gains(gains)
     c, gas, sen = prm.controller, prm.gas, prm.sensors
     T = c.sample_period_s
@@ -394,7 +394,7 @@ def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerK
     y = ca.SX.sym("meas", len(sg.MEAS))
     r = ca.SX.sym("ref", len(sg.REF))
     opts = {"live_variables": False}
-    up = _update(prm, gains, st, y, r, tab)
+    up = sample_step(prm, gains, st, y, r, tab)
     # casadi.cse merges the subexpressions the equations build twice (the valve's flow at
     # both voltage limits shares its pressure terms, the compensation force appears in the
     # command and in the back-calculation): the same operations on the same operands, so the

@@ -108,7 +108,7 @@ void pam_ev_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
             for (i = 0; i < PAM_N_STATE; ++i) row[PAM_EV_STATE0 + i] = (double)sflat[i];
         }
         for (s = 0; s < cfg->substeps; ++s) {
-            pam_truth_rk4_step(x, out.valve_V, truth, (pam_real)in->mass_kg[k],
+            pam_truth_rk4_step(truth, x, out.valve_V, (pam_real)in->mass_kg[k],
                                (pam_real)cfg->spool_tau_s, h, xn);
             for (i = 0; i < 4; ++i) x[i] = xn[i];
         }

@@ -261,7 +261,7 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
             continue;
         }
         for (s = 0; s < cfg->substeps; ++s) {
-            pam_truth_rk4_step(x, out.valve_V, truth, (pam_real)mass, (pam_real)cfg->spool_tau_s,
+            pam_truth_rk4_step(truth, x, out.valve_V, (pam_real)mass, (pam_real)cfg->spool_tau_s,
                                h, xn);
             for (i = 0; i < 4; ++i) x[i] = xn[i];
         }

@@ -59,7 +59,7 @@ void hal_valve_write(pam_real volts)
     int k, i;
     sim_u_cmd_V = volts;
     for (k = 0; k < PAM_HAL_SIM_SUBSTEPS; ++k) {
-        pam_truth_rk4_step(sim_x, sim_u_cmd_V, sim_prm, sim_mass_kg, PAM_HAL_SIM_SPOOL_TAU_S, h,
+        pam_truth_rk4_step(sim_prm, sim_x, sim_u_cmd_V, sim_mass_kg, PAM_HAL_SIM_SPOOL_TAU_S, h,
                            next);
         for (i = 0; i < 4; ++i) {
             sim_x[i] = next[i];

@@ -1,0 +1,530 @@
+"""The kernel specifications: which symbolic function becomes which C function, with what arguments.
+
+One source for every C prototype of the generated API: the kernels' signatures and their
+per-argument documentation come from the :class:`pamgen.kernels.KernelSpec` built here, and
+the hand-written runtime functions' (``codegen/runtime/``) from :func:`runtime_specs`; the
+headers print them, the runtime C files are checked against them at generation.
+
+**Argument order (the one convention of the C API, docs/generated_api.md):** constants first
+(``prm``, then ``gains`` or ``derived``), then the inputs of the sample (the state carried
+from sample to sample, the measurement, the reference, arrays, scalars by value: the order
+in which the equations consume them), then the outputs, each written through a pointer.  An
+argument updated in place (``state`` of ``pam_ctrl_step``) stands at its input position.
+Functions without parameters (the planner) start with their inputs.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+
+from pamgen.hoist import Hoisted, hoist
+from pamgen.kernels import (
+    CArg,
+    KernelSpec,
+    Naming,
+    RuntimeFn,
+    array_arg,
+    gains_arg,
+    params_arg,
+    scalar_in,
+    scalar_out,
+    signal_arg,
+)
+from pamgen.model import controller_step as cs
+from pamgen.model import signals as sg
+from pamgen.model.controller_step import COORDS, build_kernels
+from pamgen.model.gains import gains_function
+from pamgen.model.move_check import build_move_margin
+from pamgen.model.parameters import RigParams
+from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
+from pamgen.model.trajectory import (
+    PLAN_FIELDS,
+    build_traj_eval,
+    build_traj_plan,
+    build_traj_replan,
+)
+from pamgen.model.truth_plant import (
+    TRUTH_STATES,
+    build_truth_dp54_step,
+    build_truth_rhs,
+    build_truth_sample_start,
+    build_truth_step,
+)
+from pamgen.progress import StepFn, noop
+
+#: array sizes of the C API: macro suffix -> number of values (the headers define the macros
+#: from the same numbers, the signatures declare the arrays with the macros)
+N_SPOOL_EVENTS = 2
+
+
+def _src(fn: Any) -> str:
+    """``module.function`` of a model function, without the package name."""
+    return f"{fn.__module__.removeprefix('pamgen.')}.{fn.__qualname__}"
+
+
+def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
+    """The controller step split into derived constants and the per-sample rest.
+
+    Parameters
+    ----------
+    k : ControllerKernels
+        The symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
+
+    Returns
+    -------
+    hoisted : Hoisted
+        ``ctrl_update`` with the work on ``prm`` and ``gains`` alone moved into
+        ``hoisted.init(prm, gains) -> derived`` (:func:`pamgen.hoist.hoist`: the same
+        operations, so the same values as ``ctrl_update``).
+    derive : casadi.Function
+        ``gains_derive(prm, gains) -> derived``.
+    gains_all : casadi.Function
+        ``gains_compute(prm) -> (gains, derived)``.
+    """
+    upd = hoist(k.update, (0, 1), 2, "gains_derive")
+    prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
+    g = k.gains(prm)
+    gains_all = ca.Function(
+        "gains_compute", [prm], [g, upd.init(prm, g)], ["prm"], ["gains", "derived"],
+        {"live_variables": False},
+    )  # fmt: skip
+    return upd, upd.init, gains_all
+
+
+def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
+    """The SX function ``fn`` with its inputs in ``order`` (the C API puts ``prm`` first)."""
+    syms = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    return ca.Function(
+        fn.name(),
+        [syms[i] for i in order],
+        fn.call(syms),
+        [fn.name_in(i) for i in order],
+        fn.name_out(),
+        {"live_variables": False},
+    )
+
+
+def _state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
+    return signal_arg(nm, "state", sg.STATE, name, const, doc)
+
+
+def _meas(nm: Naming) -> CArg:
+    doc = "measurement of this sample (z [m], p [Pa])"
+    return signal_arg(nm, "meas", sg.MEAS, "meas", True, doc)
+
+
+def _ref(nm: Naming, name: str = "ref", const: bool = True, doc: str = "") -> CArg:
+    text = doc or "reference of this sample: z_d [m] and its derivatives up to jerk (planner)"
+    return signal_arg(nm, "ref", sg.REF, name, const, text)
+
+
+def _truth_x(nm: Naming, name: str, const: bool, what: str) -> CArg:
+    units = ", ".join(f"{n} [{u}]" for n, u in TRUTH_STATES)
+    return array_arg(nm, name, "N_TRUTH_STATES", len(TRUTH_STATES), const, f"{what}: {units}")
+
+
+def _scalars(nm: Naming) -> dict[str, CArg]:
+    return {
+        "u_cmd_V": scalar_in(nm, "u_cmd_V", "valve command held over the step [V]"),
+        "mass_kg": scalar_in(nm, "mass_kg", "moving mass of the simulated rig [kg]"),
+        "tau_spool_s": scalar_in(nm, "tau_spool_s", "time constant of the valve-spool lag [s]"),
+        "h_s": scalar_in(nm, "h_s", "step length [s]"),
+    }
+
+
+def _plan(nm: Naming, const: bool, doc: str) -> CArg:
+    return array_arg(nm, "plan", "N_PLAN", len(PLAN_FIELDS), const, doc)
+
+
+def kernel_specs(
+    params: RigParams, nm: Naming, step: StepFn = noop
+) -> tuple[dict[str, KernelSpec], object]:
+    """Every generated kernel: its symbolic function, C name, arguments and their documentation.
+
+    Parameters
+    ----------
+    params : RigParams
+        Validated parameter set (the valve table is baked into the controller's kernels).
+    nm : Naming
+        Prefix-derived names.
+    step : callable, optional
+        Progress callback, called twice.
+
+    Returns
+    -------
+    specs : dict of str to KernelSpec
+        Key (the templates' ``kernels.<key>``) to spec.
+    kernels : ControllerKernels
+        The controller's symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
+    """
+    step("derive the controller (SymPy, CasADi)")
+    k = build_kernels(params)
+    step("plant and planner kernels")
+    # the truth's parameter-only work (prm, mass, tau) runs once, not at every step
+    dp54 = hoist(build_truth_dp54_step(), (0, 4, 5), 1, "truth_dp54_derived")
+    P = nm.P
+    gains_out = gains_arg(nm, False, "gains written: every field, derived[] included")
+    gains_in = gains_arg(
+        nm, True, f"gains and derived constants ({nm.p}_gains_compute or {nm.p}_gains_derive)"
+    )
+    gains_io = gains_arg(nm, False, "gains read; derived[] written")
+    upd, derive, gains_all = derived_constants(k)
+    derived = CArg("", "gains", [f"gains->derived[{i}]" for i in range(upd.n_derived)])
+    sc = _scalars(nm)
+    x_in = _truth_x(nm, "x", True, "state of the simulated rig")
+    specs = {
+        "gains": KernelSpec(
+            "gains_compute",
+            "Gains of eq. (27), (33), (37), the exactly discretised observer and the "
+            "plausibility bounds from the parameters, and the derived constants of the step "
+            "(gains->derived, as pam_gains_derive).",
+            gains_all,
+            [params_arg(nm)],
+            [gains_out, derived],
+            source=_src(gains_function),
+        ),
+        "derive": KernelSpec(
+            "gains_derive",
+            "The derived constants of pam_kernel_ctrl_update (gains->derived): everything "
+            "the step computes from the parameters and the gains alone. Call after changing "
+            "a gain or a parameter by hand; pam_gains_compute calls it.",
+            derive,
+            [params_arg(nm), gains_io],
+            [derived],
+            source="hoist.hoist of " + _src(cs.sample_step),
+        ),
+        "update": KernelSpec(
+            "kernel_ctrl_update",
+            "Controller sample up to the inverse valve table (the parameter-only work read "
+            "from gains->derived): one headed section per equation, named results as in the "
+            "model.",
+            upd.step,
+            [
+                params_arg(nm),
+                gains_in,
+                derived,
+                _state(nm, "state", True, "controller state of the previous sample"),
+                _meas(nm),
+                _ref(nm),
+            ],
+            [
+                array_arg(
+                    nm,
+                    "coords",
+                    "N_COORDS",
+                    len(COORDS),
+                    False,
+                    "coordinates of the inverse valve table: "
+                    + ", ".join(COORDS)
+                    + " (row and column index, fractions in [0, 1])",
+                ),
+                _state(nm, "state_next", False, "state of the next sample (may be state)"),
+                signal_arg(nm, "output", sg.DIAG, "out", False, "diagnostics (zero on a fault)"),
+                scalar_out(nm, "status", "status bits of the update (PAM_STATUS_*), as a real"),
+                scalar_out(nm, "direct", "1: use u_direct, not the table (fault, range return)"),
+                scalar_out(nm, "u_direct", "the directly chosen voltage [V]"),
+            ],
+            inplace={1: 3},
+            source=_src(cs.sample_step),
+        ),  # state_next may be the state itself
+        "output": KernelSpec(
+            "kernel_ctrl_output",
+            "Table or direct voltage, voltage limits and final status.",
+            k.output,
+            [
+                params_arg(nm),
+                scalar_in(nm, "u_table", "voltage of the inverse valve table [V]"),
+                scalar_in(nm, "status_in", "status bits of pam_kernel_ctrl_update"),
+                scalar_in(nm, "direct", "1: use u_direct (pam_kernel_ctrl_update)"),
+                scalar_in(nm, "u_direct", "the directly chosen voltage [V]"),
+            ],
+            [
+                scalar_out(nm, "valve_V", "valve set-point voltage within its limits [V]"),
+                scalar_out(nm, "status_out", "final status bits, VALVE_SATURATED included"),
+            ],
+            source=_src(cs._output),
+        ),
+        "init": KernelSpec(
+            "ctrl_init",
+            "Initialise the state at a hand-over: from the first measurement and reference, "
+            "with the model trusted (disturbance estimate 0, force estimate the measured "
+            "force). Any in-range state converges, at rest with any pressure between ambient "
+            "and supply or moving; a non-finite measurement gives a state that the first "
+            "finite sample initialises.",
+            k.init,
+            [
+                params_arg(nm),
+                gains_in,
+                _meas(nm),
+                _ref(nm),
+            ],
+            [_state(nm, "state", False, "the initial state (z_age -1 without finite sensors)")],
+            source=_src(cs.initial_state),
+        ),
+        "equilibrium": KernelSpec(
+            "kernel_equilibrium_pressure",
+            "Absolute pressure p_Pa [Pa] that holds mass_kg [kg] at rest at z_m [m]: "
+            "p0 + m g / A(z) (eq. 8 at rest, eq. 12).",
+            build_equilibrium_pressure(),
+            [
+                params_arg(nm),
+                scalar_in(nm, "z_m", "position [m]"),
+                scalar_in(nm, "mass_kg", "load [kg]"),
+            ],
+            [scalar_out(nm, "p_Pa", "the holding pressure, absolute [Pa]")],
+            source=_src(build_equilibrium_pressure),
+        ),
+        "plant": KernelSpec(
+            "plant_rhs",
+            "Plant right-hand side, eq. (15) with valve (eq. 6), volume (eq. 7), "
+            "friction (eq. 9) and force (eq. 14); dx must not alias x.",
+            build_plant_rhs(),
+            [
+                params_arg(nm),
+                array_arg(
+                    nm,
+                    "x",
+                    "N_PLANT_STATES",
+                    len(PLANT_STATES),
+                    True,
+                    "plant state: " + ", ".join(f"{n} [{u}]" for n, u in PLANT_STATES),
+                ),
+                scalar_in(nm, "u_V", "valve voltage [V]"),
+            ],
+            [
+                array_arg(
+                    nm,
+                    "dx",
+                    "N_PLANT_STATES",
+                    len(PLANT_STATES),
+                    False,
+                    "dx/dt, per second of each state",
+                )
+            ],
+            source=_src(build_plant_rhs),
+        ),
+        "truth_step": KernelSpec(
+            "truth_rk4_step",
+            "One classical RK4 step of length h of the simulated rig: eq. (15) "
+            "plus a first-order valve-spool lag. x_next must not alias x.",
+            _reordered(build_truth_step(1), (2, 0, 1, 3, 4, 5)),
+            [params_arg(nm), x_in, sc["u_cmd_V"], sc["mass_kg"], sc["tau_spool_s"], sc["h_s"]],
+            [_truth_x(nm, "x_next", False, "state after the step")],
+            source=_src(build_truth_step),
+        ),
+        "truth_rhs": KernelSpec(
+            "truth_rhs",
+            "Right-hand side of the simulated rig: eq. (15) at the spool voltage plus the "
+            "first-order spool lag. xdot must not alias x.",
+            _reordered(build_truth_rhs(), (2, 0, 1, 3, 4)),
+            [params_arg(nm), x_in, sc["u_cmd_V"], sc["mass_kg"], sc["tau_spool_s"]],
+            [_truth_x(nm, "xdot", False, "dx/dt, per second of each state")],
+            source=_src(build_truth_rhs),
+        ),
+        "truth_dp54_derived": KernelSpec(
+            "truth_dp54_derived",
+            "Derived constants of pam_truth_dp54_step for one parameter set, mass_kg and "
+            "tau_spool_s (exponents, the critical pressure ratio, flow coefficients): compute "
+            "once, again whenever one of them changes.",
+            dp54.init,
+            [params_arg(nm), sc["mass_kg"], sc["tau_spool_s"]],
+            [
+                array_arg(
+                    nm,
+                    "derived",
+                    "N_TRUTH_DERIVED",
+                    dp54.n_derived,
+                    False,
+                    "the derived constants [mixed units]",
+                )
+            ],
+            source="hoist.hoist of " + _src(build_truth_dp54_step),
+        ),
+        "truth_dp54": KernelSpec(
+            "truth_dp54_step",
+            "One Dormand-Prince 5(4) step of length h_s of the simulated rig (derived from "
+            "pam_truth_dp54_derived with the same prm, mass_kg, tau_spool_s): first same as "
+            "last, x_next the 5th-order solution, x_err the embedded error estimate. No output "
+            "may alias an input.",
+            dp54.step,
+            [
+                params_arg(nm),
+                array_arg(
+                    nm,
+                    "derived",
+                    "N_TRUTH_DERIVED",
+                    dp54.n_derived,
+                    True,
+                    "pam_truth_dp54_derived of prm, mass_kg, tau_spool_s",
+                ),
+                x_in,
+                _truth_x(nm, "k1", True, "dx/dt at x (the k_next of the previous step)"),
+                sc["u_cmd_V"],
+                sc["mass_kg"],
+                sc["tau_spool_s"],
+                sc["h_s"],
+            ],
+            [
+                _truth_x(nm, "x_next", False, "5th-order solution"),
+                _truth_x(nm, "k_next", False, "dx/dt at x_next, per second"),
+                _truth_x(nm, "x_err", False, "embedded error estimate"),
+            ],
+            source=_src(build_truth_dp54_step),
+        ),
+        "truth_sample_start": KernelSpec(
+            "truth_sample_start",
+            "Before integrating a period of dt_s with u_cmd_V held: the times at which the "
+            "spool crosses the edges of the valve's dead zone, and the spool rate.",
+            build_truth_sample_start(),
+            [
+                params_arg(nm),
+                x_in,
+                sc["u_cmd_V"],
+                sc["tau_spool_s"],
+                scalar_in(nm, "dt_s", "sample period [s]"),
+            ],
+            [
+                array_arg(
+                    nm,
+                    "events",
+                    "N_SPOOL_EVENTS",
+                    N_SPOOL_EVENTS,
+                    False,
+                    "times in (0, dt_s) of the dead-zone crossings, increasing (dt_s: none) [s]",
+                ),
+                scalar_out(nm, "spool_rate", "du_spool/dt at x for the new command [V/s]"),
+            ],
+            source=_src(build_truth_sample_start),
+        ),
+        "traj_plan": KernelSpec(
+            "traj_plan",
+            "Time-optimal rest-to-rest plan z0 -> z1; limits outside [1e-4, 1e4] or "
+            "non-finite inputs give plan[PAM_PLAN_VALID] = 0 and a plan that holds z0.",
+            build_traj_plan(),
+            [
+                scalar_in(nm, "z0_m", "start position [m]"),
+                scalar_in(nm, "z1_m", "end position [m]"),
+                scalar_in(nm, "v_max", "velocity limit [m/s]"),
+                scalar_in(nm, "a_max", "acceleration limit [m/s^2]"),
+                scalar_in(nm, "j_max", "jerk limit [m/s^3]"),
+            ],
+            [_plan(nm, False, f"the plan ({P}_PLAN_* indices, model.trajectory.PLAN_FIELDS)")],
+            source=_src(build_traj_plan),
+        ),
+        "traj_replan": KernelSpec(
+            "traj_replan",
+            "Time-optimal plan from the state of the reference sample *now (any values: a "
+            "state outside the limits is first braked as fast as j_max allows) to rest at z1; "
+            "limits and validity as traj_plan (an invalid plan holds now->z_m at rest).",
+            build_traj_replan(),
+            [
+                _ref(nm, "now", True, "the reference sample to start from"),
+                scalar_in(nm, "z1_m", "end position [m]"),
+                scalar_in(nm, "v_max", "velocity limit [m/s]"),
+                scalar_in(nm, "a_max", "acceleration limit [m/s^2]"),
+                scalar_in(nm, "j_max", "jerk limit [m/s^3]"),
+            ],
+            [_plan(nm, False, f"the plan ({P}_PLAN_* indices)")],
+            source=_src(build_traj_replan),
+        ),
+        "traj_eval": KernelSpec(
+            "traj_eval",
+            "Reference (position .. jerk) of a plan at time t since the plan's start: the "
+            "start state (zero jerk) before t = 0, rest at z1 from plan[PAM_PLAN_T_TOTAL] on; a "
+            "NaN or infinite t gives NaN in all four (pam_ctrl_step then reports "
+            "PAM_STATUS_FAULT_REF).",
+            build_traj_eval(),
+            [
+                _plan(nm, True, "a plan of pam_traj_plan or pam_traj_replan"),
+                scalar_in(nm, "t_s", "time since the plan's start [s]"),
+            ],
+            [_ref(nm, "ref", False, "the reference sample at t_s")],
+            source=_src(build_traj_eval),
+        ),
+        "move_margin": KernelSpec(
+            "kernel_move_margin",
+            "How far a reference sample, travelled at the time-scale factor speed (its "
+            "velocity, acceleration and jerk scaled by speed, speed^2, speed^3), lies outside "
+            "the rig's envelope: <= 0 inside.",
+            build_move_margin(),
+            [
+                params_arg(nm),
+                _ref(nm, "ref", True, "the reference sample"),
+                scalar_in(nm, "speed", "time-scale factor [1]"),
+            ],
+            [scalar_out(nm, "margin", "distance outside the envelope, <= 0 inside [1]")],
+            source=_src(build_move_margin),
+        ),
+    }
+    return specs, k
+
+
+def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
+    """The hand-written runtime functions of ``<prefix>_controller.c`` (codegen/runtime/).
+
+    Parameters
+    ----------
+    nm : Naming
+        Prefix-derived names.
+
+    Returns
+    -------
+    dict of str to RuntimeFn
+        C name (without prefix) to its prototype and documentation.
+    """
+    real = nm.real
+    prm = params_arg(nm)
+    gains = gains_arg(nm, True, f"gains and derived constants ({nm.p}_gains_compute)")
+    return {
+        "ctrl_step": RuntimeFn(
+            "ctrl_step",
+            "unsigned int",
+            [
+                ("in", prm),
+                ("in", gains),
+                ("in,out", _state(nm, "state", False, "controller state, updated in place")),
+                ("in", _meas(nm)),
+                ("in", _ref(nm)),
+                ("out", signal_arg(nm, "output", sg.DIAG, "out", False, "valve_V and diagnostics")),
+            ],
+            f"One controller sample: call once per sample period ({nm.P}_SAMPLE_PERIOD_US us). "
+            "Updates *state in place, writes *out. No input, however bad, produces a "
+            "non-finite or out-of-limit command or a non-finite state. "
+            f"{nm.p}_kernel_ctrl_update, {nm.p}_valve_lookup, {nm.p}_kernel_ctrl_output.",
+            f"the status bits ({nm.P}_STATUS_*, see the states above)",
+        ),
+        "equilibrium_pressure": RuntimeFn(
+            "equilibrium_pressure",
+            real,
+            [
+                ("in", prm),
+                ("in", scalar_in(nm, "z_m", "position [m]")),
+                ("in", scalar_in(nm, "mass_kg", "load [kg]")),
+            ],
+            "Absolute pressure that holds mass_kg at rest at z_m: p0 + m g / A(z). The target "
+            f"of a start-up ramp before {nm.p}_ctrl_init (see examples/main.c). Meaningful on "
+            "the operating range, where A(z) > 0.",
+            "the pressure [Pa], absolute",
+        ),
+        "valve_lookup": RuntimeFn(
+            "valve_lookup",
+            real,
+            [
+                (
+                    "in",
+                    array_arg(
+                        nm,
+                        "coords",
+                        "N_COORDS",
+                        len(COORDS),
+                        True,
+                        "table coordinates: " + ", ".join(COORDS),
+                    ),
+                ),
+            ],
+            f"Bilinear interpolation of {nm.p}_valve_table_V at coords.",
+            "the valve voltage [V]",
+        ),
+    }
