@@ -127,8 +127,8 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
         cs._update = real_update
         for name, fn in originals.items():
             setattr(cs, name, fn)
-    from pamgen.emit import derived_constants
     from pamgen.printer_analysis import analyse
+    from pamgen.specs import derived_constants
 
     an = analyse(derived_constants(k)[0].step)
     total = sum(

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pamgen.model.signals import STATUS_BITS
+from pamgen.model.signals import FAULT_MASK, STATUS_BITS
 from pamgen.sim_plots import DPI, plot_disturbance, plot_tracking  # re-exported: the plots
 from pamgen.sim_result import SimResult
 
@@ -58,7 +58,7 @@ def metrics(res: SimResult, sample_period_s: float, duration_s: float) -> dict[s
         "rms_error_m": float(np.sqrt(np.mean(e**2))) if e.size else math.inf,
         "fdis_final_N": float(res.col("dist_est_N")[-1]) if e.size else math.nan,
         "valve_saturated_fraction": float(np.mean((status & SATURATED_BIT) != 0)),
-        "fault_steps": int(np.sum(status >= 4)),
+        "fault_steps": int(np.sum((status & FAULT_MASK) != 0)),
         "diverged": int(diverged),
         "settled": int(not diverged and static <= SETTLED_STATIC_M),
         "realtime_factor": float(duration_s / max(res.wall_time_s, 1e-9)),
