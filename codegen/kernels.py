@@ -58,6 +58,8 @@ class KernelSpec:
     inputs: list[CArg]
     outputs: list[CArg]
     inplace: dict[int, int] | None = None
+    trace: tuple[tuple[str, str], ...] = ()
+    """``(section, name)`` of the first outputs of ``fn`` (:func:`pamgen.printer.print_kernel`)."""
     source: str = ""
     """The model function that builds ``fn`` (``module.function``), named in the C comment."""
 
@@ -275,13 +277,15 @@ def emit_kernel(spec: KernelSpec, nm: Naming) -> EmittedKernel:
     EmittedKernel
         Signature, unused arguments and body lines.
     """
+    n_tr = len(spec.trace)
     printed: PrintedKernel = print_kernel(
         spec.fn,
         [a.bindings for a in spec.inputs],
-        [a.bindings for a in spec.outputs],
+        [[""]] * n_tr + [a.bindings for a in spec.outputs],
         nm.P,
         nm.real,
-        spec.inplace,
+        {o + n_tr: i for o, i in (spec.inplace or {}).items()},
+        trace=spec.trace,
     )
     args = spec.inputs + spec.outputs
     # an argument without a declaration is bound through another one's pointer (the derived

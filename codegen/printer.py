@@ -120,6 +120,7 @@ def print_kernel(
     inplace: dict[int, int] | None = None,
     guard_regions: bool = True,
     inline_reads: bool = True,
+    trace: Sequence[tuple[str, str]] = (),
 ) -> PrintedKernel:
     """Print the instructions of an SX function as C statements.
 
@@ -142,6 +143,12 @@ def print_kernel(
         (:mod:`pamgen.printer_regions`); the values are the same either way.
     inline_reads : bool
         Read inputs at each use (``prm->x`` in the expression) rather than into a local.
+    trace : sequence of (str, str)
+        ``(section, name)`` of the first ``len(trace)`` outputs of ``fn``: not stored, but
+        the value each one reads is printed as a local of that name, and the instructions
+        before it (CasADi's depth-first order: what it needs that no earlier one did) under
+        a ``/* --- section --- */`` header (:mod:`pamgen.model.trace`). Their bindings in
+        ``outputs`` are ignored.
 
     Returns
     -------
@@ -158,12 +165,21 @@ def print_kernel(
     for i, names in enumerate(inputs):
         if len(names) != fn.nnz_in(i):
             raise PrinterError(
-                f"{fn.name()}: input {i} has {fn.nnz_in(i)} nonzeros, {len(names)} bindings given"
+                f"{fn.name()}: input {i} ({fn.name_in(i)}) has {fn.nnz_in(i)} nonzeros, "
+                f"{len(names)} bindings given"
             )
     for i, names in enumerate(outputs):
+        if i < len(trace):
+            if fn.nnz_out(i) != 1:
+                raise PrinterError(
+                    f"{fn.name()}: traced output {trace[i][1]!r} must be a scalar, "
+                    f"has {fn.nnz_out(i)} nonzeros"
+                )
+            continue
         if len(names) != fn.nnz_out(i):
             raise PrinterError(
-                f"{fn.name()}: output {i} has {fn.nnz_out(i)} nonzeros, {len(names)} bindings given"
+                f"{fn.name()}: output {i} ({fn.name_out(i)}) has {fn.nnz_out(i)} nonzeros, "
+                f"{len(names)} bindings given"
             )
     an = analyse(fn)
     ops, ins, outs = an.ops, an.args, an.outs
@@ -176,6 +192,15 @@ def print_kernel(
         )
     ex = _Exprs(an, prefix, real)
     lines: list[str] = []
+    sections = _trace_sections(an, trace, ex)
+    heading = [""]
+
+    def section(k: int) -> None:
+        """The header of instruction ``k``'s section, before its first printed line."""
+        title = sections.get(k, heading[0])
+        if title != heading[0]:
+            lines.append(f"/* --- {title} --- */")
+            heading[0] = title
     used: set[int] = set()
     inplace = inplace or {}
     # inputs read from memory at each use instead of held in a local (the compiler reloads a
@@ -201,12 +226,12 @@ def print_kernel(
         for r in blocks.get(after, []):
             for w in r.exports:
                 is_b = an.kind[w] == BOOL
-                lines.append(f"{'bool' if is_b else real} w{w} = {'false' if is_b else ex.zero};")
+                lines.append(f"{'bool' if is_b else real} {ex.v(w)} = {'false' if is_b else ex.zero};")
             lines.append(f"if ({ex.cond(r.cond)}) {{")
             for m in sorted(r.members):
                 w = outs[m][0]
                 ctype = "bool" if an.kind[w] == BOOL else real
-                head = f"w{w} =" if w in r.exports else f"const {ctype} w{w} ="
+                head = f"{ex.v(w)} =" if w in r.exports else f"const {ctype} {ex.v(w)} ="
                 lines.append(f"    {head} {ex.expr(m)};")
                 count += 1
             lines.append("}")
@@ -226,9 +251,12 @@ def print_kernel(
                 if a[0] in inline_inputs:
                     ex.inline[o[0]] = inputs[a[0]][a[1]]  # read at every use
                 else:
-                    lines.append(f"const {real} w{o[0]} = {inputs[a[0]][a[1]]};")
+                    lines.append(f"const {real} {ex.v(o[0])} = {inputs[a[0]][a[1]]};")
                 pending_reads.discard((a[0], a[1]))
                 lines += deferred.pop((a[0], a[1]), [])
+            n_ops += emit_blocks(k)
+            continue
+        if op == ca.OP_OUTPUT and o[0] < len(trace):
             n_ops += emit_blocks(k)
             continue
         if op == ca.OP_OUTPUT:
@@ -242,12 +270,40 @@ def print_kernel(
             continue
         if o[0] in an.live:
             ctype = "bool" if an.kind[o[0]] == BOOL else real
-            lines.append(f"const {ctype} w{o[0]} = {ex.expr(k)};")
+            section(k)
+            lines.append(f"const {ctype} {ex.v(o[0])} = {ex.expr(k)};")
             n_ops += 1
         n_ops += emit_blocks(k)
     if deferred:
         raise PrinterError(f"{fn.name()}: stores waiting for reads that never came")
     return PrintedKernel(lines, n_ops, frozenset(used))
+
+
+#: the section of the work after the last traced value (stores of the outputs)
+OUTPUTS_SECTION = "Outputs"
+
+
+def _trace_sections(
+    an: Analysis, trace: Sequence[tuple[str, str]], ex: _Exprs
+) -> dict[int, str]:
+    """Section title per instruction, and the traced names of their slots into ``ex.names``."""
+    if not trace:
+        return {}
+    sections: dict[int, str] = {}
+    inputs = {an.outs[k][0] for k, op in enumerate(an.ops) if op == ca.OP_INPUT}
+    cur = 0
+    for k, op in enumerate(an.ops):
+        sections[k] = trace[cur][0] if cur < len(trace) else OUTPUTS_SECTION
+        if op == ca.OP_OUTPUT and an.outs[k][0] < len(trace):
+            w, name = an.args[k][0], trace[an.outs[k][0]][1]
+            if name in ex.names.values():
+                raise PrinterError(f"traced name {name!r} is given twice")
+            # a constant or an input keeps its literal or its read; a slot named twice (two
+            # names for one value) keeps the first
+            if w not in an.const and w not in inputs and w not in ex.names:
+                ex.names[w] = name
+            cur = an.outs[k][0] + 1
+    return sections
 
 
 class _Exprs:
@@ -257,6 +313,11 @@ class _Exprs:
         self.an, self.P, self.real_t = an, prefix, real
         self.zero, self.one = f"{prefix}_R(0.0)", f"{prefix}_R(1.0)"
         self.inline: dict[int, str] = {}  # input slot -> its C rvalue, read where used
+        self.names: dict[int, str] = {}  # work slot -> its name from the model (model.trace)
+
+    def v(self, w: int) -> str:
+        """C name of work slot ``w``: the model's name, or ``w<slot>``."""
+        return self.names.get(w, f"w{w}")
 
     def is_bool(self, w: int) -> bool:
         return w not in self.an.const and self.an.kind.get(w) == BOOL
@@ -266,13 +327,13 @@ class _Exprs:
         if w in self.an.const:
             return c_literal(self.an.const[w], self.P)
         if self.is_bool(w):
-            return f"(w{w} ? {self.one} : {self.zero})"
-        return self.inline.get(w, f"w{w}")
+            return f"({self.v(w)} ? {self.one} : {self.zero})"
+        return self.inline.get(w, self.v(w))
 
     def cond(self, w: int) -> str:
         """Operand ``w`` as a condition (a real is true when non-zero, as in CasADi)."""
         if self.is_bool(w):
-            return f"w{w}"
+            return self.v(w)
         return f"({self.real(w)} != {self.zero})"
 
     def expr(self, k: int) -> str:
@@ -282,30 +343,30 @@ class _Exprs:
         if w in an.select:
             c, x, y = an.select[w]
             if an.kind[w] == BOOL:
-                return f"{self.cond(c)} ? w{x} : w{y}"
+                return f"{self.cond(c)} ? {self.v(x)} : {self.v(y)}"
             return f"{self.cond(c)} ? {self.real(x)} : {self.real(y)}"
         if op in _COMPARE:
             return f"{self.real(args[0])} {_COMPARE[op]} {self.real(args[1])}"
         if op == ca.OP_NOT:
             a0 = args[0]
-            return f"!w{a0}" if self.is_bool(a0) else f"{self.real(a0)} == {self.zero}"
+            return f"!{self.v(a0)}" if self.is_bool(a0) else f"{self.real(a0)} == {self.zero}"
         if op in (ca.OP_AND, ca.OP_OR) or (op == ca.OP_MUL and an.kind[w] == BOOL):
             join = "||" if op == ca.OP_OR else "&&"
             return f"{self.cond(args[0])} {join} {self.cond(args[1])}"
         if op == ca.OP_IF_ELSE_ZERO:
             if an.kind[w] == BOOL:
-                return f"{self.cond(args[0])} && w{args[1]}"
+                return f"{self.cond(args[0])} && {self.v(args[1])}"
             return f"{self.cond(args[0])} ? {self.real(args[1])} : {self.zero}"
         if op == ca.OP_MUL:
             flag = [x for x in args if self.is_bool(x)]
             other = [x for x in args if x in an.const]
             if len(flag) == 1 and len(other) == 1:  # c * flag: exactly c or a signed zero
                 c = an.const[other[0]]
-                return f"w{flag[0]} ? {c_literal(c, self.P)} : {c_literal(0.0 * c, self.P)}"
+                return f"{self.v(flag[0])} ? {c_literal(c, self.P)} : {c_literal(0.0 * c, self.P)}"
         if op == ca.OP_TWICE and self.is_bool(args[0]):
-            return f"w{args[0]} ? {self.P}_R(2.0) : {self.zero}"
+            return f"{self.v(args[0])} ? {self.P}_R(2.0) : {self.zero}"
         if op == ca.OP_ASSIGN and an.kind[w] == BOOL:
-            return f"w{args[0]}"
+            return self.v(args[0])
         if op == ca.OP_FLOOR and an.floor_is_cast(args[0]):
             # value known to lie in [0, 2^24] and not NaN: truncation is floor, exactly
             return f"({self.real_t})(int){self.real(args[0])}"

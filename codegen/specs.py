@@ -83,7 +83,7 @@ def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
     gains_all : casadi.Function
         ``gains_compute(prm) -> (gains, derived)``.
     """
-    upd = hoist(k.update, (0, 1), 2, "gains_derive")
+    upd = hoist(k.update_traced, (0, 1), 2, "gains_derive")
     prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
     g = k.gains(prm)
     gains_all = ca.Function(
@@ -227,6 +227,7 @@ def kernel_specs(
                 scalar_out(nm, "u_direct", "the directly chosen voltage [V]"),
             ],
             inplace={1: 3},
+            trace=k.update_trace,
             source=_src(cs.sample_step),
         ),  # state_next may be the state itself
         "output": KernelSpec(

@@ -37,6 +37,7 @@ from pamgen.model.gains import gain_size, gains_function, split_gains
 from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.symbols import build_view, casadi_param_vector
+from pamgen.model.trace import Trace
 from pamgen.model.valve_flow import valve_mass_flow
 from pamgen.model.valve_inverse import ValveTable, build_valve_table, flow_coordinate
 
@@ -70,6 +71,11 @@ class ControllerKernels:
         ``gains(prm) -> gains``.
     table : ValveTable
         Inverse valve table built at generation time.
+    update_traced : casadi.Function
+        ``update`` with the named intermediates of :func:`sample_step` as extra outputs
+        *before* its own (the same expressions; what the C is printed from).
+    update_trace : list of (str, str)
+        ``(section, name)`` of each extra output of ``update_traced``.
     """
 
     update: ca.Function
@@ -77,6 +83,8 @@ class ControllerKernels:
     init: ca.Function
     gains: ca.Function
     table: ValveTable
+    update_traced: ca.Function | None = None
+    update_trace: tuple[tuple[str, str], ...] = ()
 
 
 def _finite(x: Any) -> Any:
@@ -168,8 +176,16 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
     return [ca.if_else(ok, x, n) for x, n in zip(state, neutral, strict=True)]
 
 
-def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -> dict[str, Any]:
-    """Symbolic body of ctrl_update, equation by equation; returns named outputs."""
+def sample_step(
+    prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable, tr: Trace | None = None
+) -> dict[str, Any]:
+    """Symbolic body of ctrl_update, equation by equation; returns named outputs.
+
+    ``tr`` records the sections and the named intermediates that the generated C shows
+    (:mod:`pamgen.model.trace`); the expressions are the same with or without it.
+    """
+    tr = tr if tr is not None else Trace()
+    nm = tr.name
     g = split_gains(gains)
     c, gas, sen = prm.controller, prm.gas, prm.sensors
     T = c.sample_period_s
@@ -178,14 +194,16 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
     zd, zd1, zd2, zd3 = r[0], r[1], r[2], r[3]
 
     # --- a lost state (non-finite, or never initialised) is re-initialised from this sample
+    tr.section("Checks: a lost state is re-initialised from this sample (as ctrl_init)")
     state_ok = _all([_finite(st_in[i]) for i in range(len(sg.STATE))])
-    reset = ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0)
+    reset = nm("state_reset", ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0))
     fresh = initial_state(prm, g, y, r, "residual")
     st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(len(sg.STATE))]
     rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age = st
+    tr.section("Checks: measurement and reference (comparisons with NaN are false)")
 
     # --- input checks (comparisons with NaN are false, so NaN fails every test)
-    meas_finite = ca.logic_and(_finite(z), _finite(p))
+    meas_finite = nm("meas_finite", ca.logic_and(_finite(z), _finite(p)))
     ref_ok = _all(
         [
             zd >= c.z_min_m,
@@ -195,6 +213,8 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
             ca.fabs(zd3) <= j_pl,
         ]
     )
+    ref_ok = nm("ref_ok", ref_ok)
+    tr.section("Velocity estimate: triple integrator driven by the reference jerk, z plausibility")
 
     # --- position estimate (model.velocity_estimator): the triple integrator with the
     # reference jerk as input (z''' = zd'''), held relative to the reference position so that
@@ -205,23 +225,25 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
     eb = eh + (zd_prev - zd_u) + T * zh1 + (T * T / 2.0) * zh2 + (T * T * T / 6.0) * jerk
     zb1 = zh1 + T * zh2 + (T * T / 2.0) * jerk
     zb2 = zh2 + T * jerk
-    innov = (z - zd_u) - eb
+    innov = nm("innov_m", (z - zd_u) - eb)
     # plausibility: nothing accelerates faster than the rig can (model.envelope)
     span_z = T * (z_age + 1.0)
     z_bound = a_pl * span_z * span_z + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
-    z_ok = ca.logic_and(meas_finite, ca.fabs(innov) <= z_bound)
+    z_ok = nm("z_ok", ca.logic_and(meas_finite, ca.fabs(innov) <= z_bound))
     L = g["vel_gain"]
     gain_on = ca.if_else(z_ok, 1.0, 0.0)
     zh_n = [eb + gain_on * L[0] * innov, zb1 + gain_on * L[1] * innov, zb2 + gain_on * L[2] * innov]
-    z_used = ca.if_else(z_ok, z, zd_u + eb)
-    zdot_hat = zh_n[1]
+    z_used = nm("z_used_m", ca.if_else(z_ok, z, zd_u + eb))
+    zdot_hat = nm("zdot_hat_m_per_s", zh_n[1])
+    tr.section("Pressure plausibility: no flow changes the pressure faster than the valve's")
 
     # plausibility of the pressure: nothing changes it faster than the valve's full flow
     p_bound = (p_age + 1.0) * T * pressure_rate_bound(
         z_used, prm, mdot_pl
     ) + PRESSURE_SIGMA_MARGIN * sen.pressure_noise_Pa
-    p_ok = ca.logic_and(meas_finite, ca.fabs(p - p_pred) <= p_bound)
-    p_used = ca.if_else(p_ok, p, p_pred)
+    p_ok = nm("p_ok", ca.logic_and(meas_finite, ca.fabs(p - p_pred) <= p_bound))
+    p_used = nm("p_used_Pa", ca.if_else(p_ok, p, p_pred))
+    tr.section("Checks: operating range of the values used, faults")
 
     # --- operating range of the values used
     z_in = ca.logic_and(z_used >= c.z_min_m, z_used <= c.z_max_m)
@@ -235,13 +257,15 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
         ),
     )
     ref_fault = ca.logic_not(ref_ok)
-    fault = ca.logic_or(ca.logic_or(nonfinite, range_fault), ref_fault)
-    range_return = _all([ca.logic_not(fault), ca.logic_not(z_in)])
+    fault = nm("fault", ca.logic_or(ca.logic_or(nonfinite, range_fault), ref_fault))
+    range_return = nm("range_return", _all([ca.logic_not(fault), ca.logic_not(z_in)]))
 
     # --- disturbance observer output, eq. (32)
+    tr.section("Disturbance observer output, eq. (32)")
     H2, H4 = g["H"]
-    F_dis = rho0 + H2 * zdot_hat
-    F_m = rho1 + H4 * zdot_hat
+    F_dis = nm("F_dis_hat_N", rho0 + H2 * zdot_hat)
+    F_m = nm("F_m_hat_N", rho1 + H4 * zdot_hat)
+    tr.section("State feedback and feed-forward, eq. (26)-(27), (34)")
     # --- state feedback and feed-forward, eq. (26)-(27), (34); disturbance compensation.
     # Large errors: the position feedback force K2 e saturates at K3 v_r, so the loop closes
     # the error at the recovery speed v_r (model.envelope.recovery_speed), which the valve
@@ -256,18 +280,23 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
     e_raw = z_used - zd
     stop_flow = ca.if_else(e_raw > 0.0, mdot_in, -mdot_out)
     f_lim = ca.fabs(K[2]) * recovery_speed(z_used, prm, stop_flow)
-    f_pos = ca.fmin(ca.fmax(K[1] * e_raw, -f_lim), f_lim)
-    F_ff = V[0] * zd + V[1] * zd1 + V[2] * zd2 + V[3] * zd3
-    F_md = F_ff - (K[0] * F_m + f_pos + K[1] * zd + K[2] * zdot_hat) - F_dis
-    F_com = _compensation_force(prm, zd1)
-    F_d = F_md + F_com
+    f_pos = nm("F_pos_N", ca.fmin(ca.fmax(K[1] * e_raw, -f_lim), f_lim))
+    F_ff = nm("F_ff_N", V[0] * zd + V[1] * zd1 + V[2] * zd2 + V[3] * zd3)
+    F_md = nm("F_md_N", F_ff - (K[0] * F_m + f_pos + K[1] * zd + K[2] * zdot_hat) - F_dis)
+    tr.section("Compensation of weight and Coulomb friction: F_d = F_md + F_com")
+    F_com = nm("F_com_N", _compensation_force(prm, zd1))
+    F_d = nm("F_d_N", F_md + F_com)
     # --- inverse force with pressure limits, eq. (21)
+    tr.section("Inverse force with pressure limits, eq. (21)")
     p_raw = desired_pressure(F_d, z_used, prm)
-    p_d = ca.fmin(ca.fmax(p_raw, c.pressure_min_Pa), c.pressure_max_Pa)
+    p_d = nm("p_d_Pa", ca.fmin(ca.fmax(p_raw, c.pressure_min_Pa), c.pressure_max_Pa))
     limited = ca.logic_or(p_raw < c.pressure_min_Pa, p_raw > c.pressure_max_Pa)
     # --- pressure-rate law and inverse flow, eq. (19)-(20)
-    nu = pressure_rate_command(p_used, p_d, z_used, zdot_hat, prm)
-    mdot_ctrl = inverse_flow(nu, p_used, z_used, zdot_hat, prm)
+    tr.section("Pressure-rate law, eq. (19)")
+    nu = nm("nu_Pa_per_s", pressure_rate_command(p_used, p_d, z_used, zdot_hat, prm))
+    tr.section("Inverse flow, eq. (20)")
+    mdot_ctrl = nm("mdot_ctrl_kg_per_s", inverse_flow(nu, p_used, z_used, zdot_hat, prm))
+    tr.section("Anti-windup: the force command the actuator can deliver (back-calculation)")
     # --- anti-windup: the force command the actuator can deliver (back-calculation).  The
     # valve passes at most its full in/outflow at the measured pressure (eq. 6); inverting
     # eq. (20) and (19) for that flow gives the pressure rate and the desired pressure that
@@ -276,7 +305,8 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
     vol, vol_slope = muscle_volume(z_used, prm), muscle_volume_slope(z_used, prm)
     nu_sat = (mdot_sat - vol_slope * zdot_hat * p_used / rt) * gas.polytropic_exponent * rt / vol
     p_eff = p_d + (nu_sat - nu) / c.force_loop_gain_per_s
-    u_eff = measured_force(p_eff, z_used, zd1, prm)
+    u_eff = nm("F_eff_N", measured_force(p_eff, z_used, zd1, prm))
+    tr.section("Bounded return into the operating range; the flow and the direct voltage")
     # --- bounded return into the operating range: the flow that, at constant pressure, moves
     # the trolley toward the range at the return speed (eq. 3 with p' = 0), never beyond the
     # pressure limits
@@ -288,7 +318,7 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
         ca.logic_and(mdot_ret < 0.0, p_used <= c.pressure_min_Pa),
     )
     mdot_ret = ca.if_else(stop, 0.0, mdot_ret)
-    mdot = ca.if_else(range_return, mdot_ret, mdot_ctrl)
+    mdot = nm("mdot_kg_per_s", ca.if_else(range_return, mdot_ret, mdot_ctrl))
     # its voltage, from the exact inverse of eq. (4)-(5) beyond the dead zone: the opening is
     # linear in U there, so U = edge + mdot (U_limit - edge) / mdot(U_limit) at this pressure
     v = prm.valve
@@ -304,12 +334,13 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
         ),
     )
     direct = ca.logic_or(fault, range_return)
-    u_direct = ca.if_else(fault, v.safe_voltage_V, u_ret)
+    u_direct = nm("u_direct_V", ca.if_else(fault, v.safe_voltage_V, u_ret))
 
     # --- observer update, eq. (31) discretised (model.gains.observer_discretisation)
+    tr.section("Observer update, eq. (31), discretised; pressure prediction, eq. (3)")
     ph, gm = g["obs_phi"], g["obs_gamma"]
-    rho0_n = ph[0] * rho0 + ph[1] * rho1 + gm[0] * u_eff + gm[1] * zdot_hat
-    rho1_n = ph[2] * rho0 + ph[3] * rho1 + gm[2] * u_eff + gm[3] * zdot_hat
+    rho0_n = nm("rho_dis_next_N", ph[0] * rho0 + ph[1] * rho1 + gm[0] * u_eff + gm[1] * zdot_hat)
+    rho1_n = nm("rho_force_next_N", ph[2] * rho0 + ph[3] * rho1 + gm[2] * u_eff + gm[3] * zdot_hat)
     # --- pressure prediction for the next sample: eq. (3) with the flow the valve can pass
     # (none on a fault: the safe voltage holds the air)
     flow = ca.if_else(fault, 0.0, ca.fmin(ca.fmax(mdot, mdot_out), mdot_in))
@@ -317,6 +348,7 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
     # the observer models the closed force loop: it holds while that loop is not closed
     hold_obs = ca.logic_or(fault, range_return)
     p_next = ca.fmin(ca.fmax(p_used + T * pdot, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
+    p_next = nm("p_next_Pa", p_next)
 
     def age(ok: Any, a: Any) -> Any:
         return ca.if_else(ok, 0.0, ca.fmin(a + 1.0, AGE_MAX))
@@ -331,7 +363,9 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
         age(p_ok, p_age),
     ]
     diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]
-    coords = _table_coords(p_used, mdot, tab)
+    tr.section("Coordinates of the inverse valve table (row, fraction, column, fraction)")
+    coords = [nm(n, x) for n, x in zip(COORDS, _table_coords(p_used, mdot, tab), strict=True)]
+    tr.section("Status bits (model.signals.STATUS_BITS) and the outputs")
 
     def guard(x: Any) -> Any:
         return ca.if_else(fault, 0.0, x)
@@ -346,7 +380,7 @@ def sample_step(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTabl
         "P_IMPLAUSIBLE": ca.logic_and(meas_finite, ca.logic_not(p_ok)),
         "RANGE_RETURN": range_return,
     }
-    status = sum(float(sg.status_bit(name)) * flag for name, flag in bits.items())
+    status = nm("status_bits", sum(float(sg.status_bit(n)) * flag for n, flag in bits.items()))
     # a state that could not be re-initialised (no finite measurement) stays marked as such
     keep = ca.logic_and(nonfinite, reset)
     return {
@@ -394,7 +428,8 @@ def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerK
     y = ca.SX.sym("meas", len(sg.MEAS))
     r = ca.SX.sym("ref", len(sg.REF))
     opts = {"live_variables": False}
-    up = sample_step(prm, gains, st, y, r, tab)
+    tr = Trace()
+    up = sample_step(prm, gains, st, y, r, tab, tr)
     # casadi.cse merges the subexpressions the equations build twice (the valve's flow at
     # both voltage limits shares its pressure terms, the compensation force appears in the
     # command and in the back-calculation): the same operations on the same operands, so the
@@ -407,6 +442,18 @@ def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerK
         merge([up[n] for n in names]),
         ["prm", "gains", "state", "meas", "ref"],
         ["coords", "state_next", "diag", "status", "direct", "u_direct"],
+        opts,
+    )
+    # the same expressions with the named intermediates first: CasADi sorts depth-first,
+    # output by output, so the instructions come section by section (pamgen.model.trace)
+    n_tr = len(tr.items)
+    merged = merge([*tr.outputs(), *(up[n] for n in names)])
+    traced = ca.Function(
+        "ctrl_update",
+        [prm_vec, gains, st, y, r],
+        merged,
+        ["prm", "gains", "state", "meas", "ref"],
+        [*(f"trace_{i}" for i in range(n_tr)), *update.name_out()],
         opts,
     )
     u_tab, status = ca.SX.sym("u_table"), ca.SX.sym("status")
@@ -429,7 +476,7 @@ def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerK
         opts,
     )
     gfun = gains_function()
-    return ControllerKernels(update, output, init, gfun, tab)
+    return ControllerKernels(update, output, init, gfun, tab, traced, tuple(tr.labels()))
 
 
 def param_view_of(vec: Any) -> Any:
