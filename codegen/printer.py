@@ -201,6 +201,7 @@ def print_kernel(
         if title != heading[0]:
             lines.append(f"/* --- {title} --- */")
             heading[0] = title
+
     used: set[int] = set()
     inplace = inplace or {}
     # inputs read from memory at each use instead of held in a local (the compiler reloads a
@@ -226,7 +227,9 @@ def print_kernel(
         for r in blocks.get(after, []):
             for w in r.exports:
                 is_b = an.kind[w] == BOOL
-                lines.append(f"{'bool' if is_b else real} {ex.v(w)} = {'false' if is_b else ex.zero};")
+                lines.append(
+                    f"{'bool' if is_b else real} {ex.v(w)} = {'false' if is_b else ex.zero};"
+                )
             lines.append(f"if ({ex.cond(r.cond)}) {{")
             for m in sorted(r.members):
                 w = outs[m][0]
@@ -283,9 +286,7 @@ def print_kernel(
 OUTPUTS_SECTION = "Outputs"
 
 
-def _trace_sections(
-    an: Analysis, trace: Sequence[tuple[str, str]], ex: _Exprs
-) -> dict[int, str]:
+def _trace_sections(an: Analysis, trace: Sequence[tuple[str, str]], ex: _Exprs) -> dict[int, str]:
     """Section title per instruction, and the traced names of their slots into ``ex.names``."""
     if not trace:
         return {}

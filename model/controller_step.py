@@ -194,9 +194,9 @@ def sample_step(
     zd, zd1, zd2, zd3 = r[0], r[1], r[2], r[3]
 
     # --- a lost state (non-finite, or never initialised) is re-initialised from this sample
-    tr.section("Checks: a lost state is re-initialised from this sample (as ctrl_init)")
+
     state_ok = _all([_finite(st_in[i]) for i in range(len(sg.STATE))])
-    reset = nm("state_reset", ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0))
+    reset = ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0)
     fresh = initial_state(prm, g, y, r, "residual")
     st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(len(sg.STATE))]
     rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age = st
@@ -214,6 +214,10 @@ def sample_step(
         ]
     )
     ref_ok = nm("ref_ok", ref_ok)
+    tr.section("State of this sample: re-initialised from the sample if it was lost (ctrl_init)")
+    eh = nm("z_err_hat_m", eh)
+    zh1 = nm("zdot_hat_prev_m_per_s", zh1)
+    zh2 = nm("zddot_hat_prev_m_per_s2", zh2)
     tr.section("Velocity estimate: triple integrator driven by the reference jerk, z plausibility")
 
     # --- position estimate (model.velocity_estimator): the triple integrator with the
@@ -236,6 +240,7 @@ def sample_step(
     z_used = nm("z_used_m", ca.if_else(z_ok, z, zd_u + eb))
     zdot_hat = nm("zdot_hat_m_per_s", zh_n[1])
     tr.section("Pressure plausibility: no flow changes the pressure faster than the valve's")
+    nm("V_m3", muscle_volume(z_used, prm))  # eq. (7), shared by every later section
 
     # plausibility of the pressure: nothing changes it faster than the valve's full flow
     p_bound = (p_age + 1.0) * T * pressure_rate_bound(
@@ -266,6 +271,7 @@ def sample_step(
     F_dis = nm("F_dis_hat_N", rho0 + H2 * zdot_hat)
     F_m = nm("F_m_hat_N", rho1 + H4 * zdot_hat)
     tr.section("State feedback and feed-forward, eq. (26)-(27), (34)")
+    nm("A_m2", piston_area(z_used, prm))  # eq. (12), shared by every later section
     # --- state feedback and feed-forward, eq. (26)-(27), (34); disturbance compensation.
     # Large errors: the position feedback force K2 e saturates at K3 v_r, so the loop closes
     # the error at the recovery speed v_r (model.envelope.recovery_speed), which the valve
@@ -380,7 +386,7 @@ def sample_step(
         "P_IMPLAUSIBLE": ca.logic_and(meas_finite, ca.logic_not(p_ok)),
         "RANGE_RETURN": range_return,
     }
-    status = nm("status_bits", sum(float(sg.status_bit(n)) * flag for n, flag in bits.items()))
+    status = sum(float(sg.status_bit(n)) * flag for n, flag in bits.items())
     # a state that could not be re-initialised (no finite measurement) stays marked as such
     keep = ca.logic_and(nonfinite, reset)
     return {
