@@ -13,7 +13,7 @@ EXTRAS  ?= dev
 # generated/MANIFEST.json are made with
 CONSTRAINTS := constraints.txt
 
-.PHONY: setup generate test lint bench bench-accuracy clean constraints figures
+.PHONY: setup generate test lint bench bench-sim bench-accuracy clean constraints figures
 
 setup: $(STAMP)
 
@@ -57,6 +57,10 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step
 	$(PY) -m benchmarks.bench_robustness
 	$(PY) -m benchmarks.bench_effects
+
+## closed-loop C simulation: speed (DP5(4) and RK4 truth) and truth accuracy vs DOP853 (minutes)
+bench-sim: $(STAMP)
+	$(PY) -m benchmarks.bench_sim
 
 ## C plant integrator vs scipy over the whole fig5 loop (minutes)
 bench-accuracy: $(STAMP)
