@@ -181,7 +181,7 @@ def print_kernel(
                 f"{fn.name()}: output {i} ({fn.name_out(i)}) has {fn.nnz_out(i)} nonzeros, "
                 f"{len(names)} bindings given"
             )
-    an = analyse(fn)
+    an = analyse(fn, len(trace))
     ops, ins, outs = an.ops, an.args, an.outs
     n = len(ops)
     written = [outs[k][0] for k in range(n) if ops[k] != ca.OP_OUTPUT]
@@ -299,9 +299,9 @@ def _trace_sections(an: Analysis, trace: Sequence[tuple[str, str]], ex: _Exprs) 
             w, name = an.args[k][0], trace[an.outs[k][0]][1]
             if name in ex.names.values():
                 raise PrinterError(f"traced name {name!r} is given twice")
-            # a constant or an input keeps its literal or its read; a slot named twice (two
-            # names for one value) keeps the first
-            if w not in an.const and w not in inputs and w not in ex.names:
+            # a constant or an input keeps its literal or its read, a value no output needs is
+            # not printed at all; a slot named twice (two names for one value) keeps the first
+            if w in an.live and w not in an.const and w not in inputs and w not in ex.names:
                 ex.names[w] = name
             cur = an.outs[k][0] + 1
     return sections

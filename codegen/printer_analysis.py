@@ -94,7 +94,9 @@ class Analysis:
     ranges : dict of int to Range
         Known value range (only where narrower than :data:`UNKNOWN`).
     live : set of int
-        Slots whose value is read by a live instruction or an output.
+        Slots whose value is read by a live instruction or an output (not a trace output).
+    n_trace : int
+        Number of leading outputs that only name values.
     """
 
     ops: list[int]
@@ -105,6 +107,7 @@ class Analysis:
     select: dict[int, tuple[int, int, int]] = field(default_factory=dict)
     ranges: dict[int, Range] = field(default_factory=dict)
     live: set[int] = field(default_factory=set)
+    n_trace: int = 0
 
     def range_of(self, w: int) -> Range:
         """Range of slot ``w`` (a constant's is the point)."""
@@ -156,13 +159,16 @@ def _range(a: Analysis, op: int, args: list[int]) -> Range:
     return Range(lo, hi, rb.nan)
 
 
-def analyse(fn: ca.Function) -> Analysis:
+def analyse(fn: ca.Function, n_trace: int = 0) -> Analysis:
     """Type, fuse, range and liveness analysis of an SX function's instructions.
 
     Parameters
     ----------
     fn : casadi.Function
         SX function with one work slot per instruction.
+    n_trace : int
+        Number of leading outputs that only name values (:mod:`pamgen.model.trace`): they
+        make nothing live and use nothing.
 
     Returns
     -------
@@ -175,6 +181,7 @@ def analyse(fn: ca.Function) -> Analysis:
         [list(fn.instruction_input(k)) for k in range(n)],
         [list(fn.instruction_output(k)) for k in range(n)],
     )
+    a.n_trace = n_trace
     producer: dict[int, int] = {}
     for k in range(n):
         op, args, o = a.ops[k], a.args[k], a.outs[k]
@@ -215,7 +222,8 @@ def analyse(fn: ca.Function) -> Analysis:
     for k in reversed(range(n)):
         op, args, o = a.ops[k], a.args[k], a.outs[k]
         if op == ca.OP_OUTPUT:
-            a.live.add(args[0])
+            if o[0] >= n_trace:
+                a.live.add(args[0])
             continue
         if op in (ca.OP_INPUT, ca.OP_CONST) or o[0] not in a.live:
             continue

@@ -105,7 +105,7 @@ def find_regions(an: Analysis) -> list[Region]:
         for pos, w in enumerate(_operands(an, k)):
             users.setdefault(w, []).append((k, pos))
     for k in range(n):
-        if an.ops[k] == ca.OP_OUTPUT:
+        if an.ops[k] == ca.OP_OUTPUT and an.outs[k][0] >= an.n_trace:  # a trace output uses nothing
             users.setdefault(an.args[k][0], []).append((k, -1))
 
     # selects and their taken-when-true operand: (instruction, condition slot, operand slot)
