@@ -15,8 +15,9 @@ import numpy as np
 
 from pamgen.api_version import API_VERSION, api_version_string
 from pamgen.cflags import C_STANDARD, STRICT_FLAGS, WARNING_FLAGS
+from pamgen.cformat import check_columns, format_c
 from pamgen.example import DEMO, reactions
-from pamgen.kernels import C_COLUMNS, Naming, emit_kernel
+from pamgen.kernels import Naming, emit_kernel
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS
 from pamgen.model.gains import GAIN_FIELDS
@@ -174,7 +175,7 @@ def render_sources(
     step("render the files")
     env = _env()
     return {
-        f.path(prefix): _check_columns(
+        f.path(prefix): _laid_out(
             f.path(prefix), env.get_template(f.template).render({**ctx, "template": f.template})
         )
         for f in OUTPUT_FILES
@@ -182,24 +183,11 @@ def render_sources(
     }
 
 
-#: whether :func:`render_sources` refuses lines over :data:`pamgen.kernels.C_COLUMNS`
-ENFORCE_COLUMNS = False
-
-
-class LayoutError(Exception):
-    """A generated line is longer than :data:`pamgen.kernels.C_COLUMNS`."""
-
-
-def _check_columns(path: str, text: str) -> str:
-    """``text`` unchanged, or a :class:`LayoutError` naming the first line over the limit."""
-    if not path.endswith((".c", ".h")) or not ENFORCE_COLUMNS:
+def _laid_out(path: str, text: str) -> str:
+    """A generated C file wrapped at 100 columns (:mod:`pamgen.cformat`), checked."""
+    if not path.endswith((".c", ".h")):
         return text
-    for i, line in enumerate(text.splitlines(), 1):
-        if len(line) > C_COLUMNS:
-            raise LayoutError(
-                f"{path}:{i}: {len(line)} columns, at most {C_COLUMNS} allowed: {line[:60]}..."
-            )
-    return text
+    return check_columns(path, format_c(text))
 
 
 def _prefixed(text: str, prefix: str) -> str:

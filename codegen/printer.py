@@ -195,11 +195,13 @@ def print_kernel(
     sections = _trace_sections(an, trace, ex)
     heading = [""]
 
-    def section(k: int) -> None:
-        """The header of instruction ``k``'s section, before its first printed line."""
+    def section(k: int, indent: str = "") -> None:
+        """The header of instruction ``k``'s section, before its first printed line (inside
+        an ``if`` block too: a guarded value keeps the section it belongs to).
+        """
         title = sections.get(k, heading[0])
         if title != heading[0]:
-            lines.append(f"/* --- {title} --- */")
+            lines.append(f"{indent}/* --- {title} --- */")
             heading[0] = title
 
     used: set[int] = set()
@@ -232,6 +234,7 @@ def print_kernel(
                 )
             lines.append(f"if ({ex.cond(r.cond)}) {{")
             for m in sorted(r.members):
+                section(m, "    ")
                 w = outs[m][0]
                 ctype = "bool" if an.kind[w] == BOOL else real
                 head = f"{ex.v(w)} =" if w in r.exports else f"const {ctype} {ex.v(w)} ="

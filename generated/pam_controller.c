@@ -164,7 +164,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             pam_output_t *out, pam_real *status, pam_real *direct,
                             pam_real *u_direct)
 {
-    /* --- Checks: measurement and reference (comparisons with NaN are false) --- */
+    /* --- Checks: measurement and reference (a comparison with NaN is false) --- */
     const pam_real w1 = PAM_FABS(meas->z_m);
     const bool w3 = w1 <= PAM_R(1e+30);
     const pam_real w5 = PAM_FABS(meas->p_Pa);
@@ -183,7 +183,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w27 = w25 <= gains->plaus[2];
     const bool ref_ok = w23 && w27;
     const pam_real w29 = state->rho_dis_N;
-    /* --- State of this sample: re-initialised from the sample if it was lost (ctrl_init) --- */
+    /* --- State of this sample (re-initialised as ctrl_init if it was lost) --- */
     const pam_real w30 = PAM_FABS(w29);
     const bool w31 = w30 <= PAM_R(1e+30);
     const pam_real w32 = state->rho_force_N;
@@ -314,18 +314,22 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w178 = w177 ? w161 : PAM_R(0.0);
         w183 = w177 ? w103 : PAM_R(0.0);
         w187 = w177 ? w168 : PAM_R(0.0);
+        /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
         w193 = w177 ? w160 : PAM_R(0.0);
         const bool w214 = !w177;
         w216 = w214 ? (-PAM_R(1.0)) : PAM_R(0.0);
+        /* --- Pressure plausibility: bounded by the valve's full flow --- */
         w252 = w177 ? meas->p_Pa : PAM_R(0.0);
+        /* --- Disturbance observer output, eq. (32) --- */
         w290 = w177 ? w146 : PAM_R(0.0);
         w296 = w177 ? w153 : PAM_R(0.0);
     }
+    /* --- State of this sample (re-initialised as ctrl_init if it was lost) --- */
     const bool w180 = !w67;
     const pam_real z_err_hat_m = w67 ? w178 : w36;
     const pam_real zdot_hat_prev_m_per_s = w67 ? w183 : w40;
     const pam_real zddot_hat_prev_m_per_s2 = w67 ? w187 : w44;
-    /* --- Velocity estimate: triple integrator driven by the reference jerk, z plausibility --- */
+    /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
     const bool w192 = !ref_ok;
     const pam_real w196 = w67 ? w193 : w48;
     const pam_real w198 = ref_ok ? ref->z_m : w196;
@@ -360,7 +364,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w239 = gains->vel_gain[1] * innov_m;
     const pam_real w240 = z_ok ? w239 : PAM_R(0.0);
     const pam_real zdot_hat_m_per_s = w237 + w240;
-    /* --- Pressure plausibility: no flow changes the pressure faster than the valve's --- */
+    /* --- Pressure plausibility: bounded by the valve's full flow --- */
     const pam_real w243 = prm->muscle_volume_coeffs[3] * z_used_m;
     const pam_real w245 = w243 + prm->muscle_volume_coeffs[2];
     const pam_real w246 = w245 * z_used_m;
@@ -538,7 +542,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w465 = w464 * p_used_Pa;
     const pam_real w467 = w465 / gains->derived[13];
     const pam_real mdot_ctrl_kg_per_s = w457 + w467;
-    /* --- Anti-windup: the force command the actuator can deliver (back-calculation) --- */
+    /* --- Anti-windup: the force the actuator can deliver (back-calculation) --- */
     const pam_real w469 = PAM_FMAX(mdot_ctrl_kg_per_s, w370);
     const pam_real w470 = PAM_FMIN(w469, w362);
     const pam_real w471 = w470 - w467;
@@ -551,7 +555,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w478 = w477 - prm->gas_ambient_pressure_Pa;
     const pam_real w479 = w478 * A_m2;
     const pam_real F_eff_N = w479 - F_com_N;
-    /* --- Bounded return into the operating range; the flow and the direct voltage --- */
+    /* --- Bounded return into the operating range; flow and direct voltage --- */
     const pam_real w481 = PAM_FMAX(z_used_m, prm->controller_z_min_m);
     const pam_real w482 = PAM_FMIN(w481, prm->controller_z_max_m);
     const pam_real w483 = gains->derived[24] * w482;
@@ -581,9 +585,11 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     pam_real s_frac = PAM_R(0.0);
     if (w288) {
         mdot_kg_per_s = range_return ? w505 : mdot_ctrl_kg_per_s;
+        /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
         const pam_real w559 = PAM_FMAX(mdot_kg_per_s, w370);
         const pam_real w560 = PAM_FMIN(w559, w362);
         w561 = gains->derived[13] * w560;
+        /* --- Coordinates of the inverse valve table --- */
         const pam_real w572 = p_used_Pa - PAM_R(136325.0);
         const pam_real w574 = w572 / PAM_R(41562.5);
         const pam_real w575 = PAM_FMAX(w574, PAM_R(0.0));
@@ -609,6 +615,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         s_col = PAM_FMIN(w602, PAM_R(31.0));
         s_frac = w601 - s_col;
     }
+    /* --- Bounded return into the operating range; flow and direct voltage --- */
     const bool w512 = PAM_R(0.0) < w505;
     const pam_real w515 = w496 * gains->derived[27];
     const pam_real w516 = w504 ? w515 : PAM_R(0.0);

@@ -22,14 +22,24 @@ extern "C" {
 
 /* Status bits returned by pam_ctrl_step. */
 #define PAM_STATUS_VALVE_SATURATED 1u /**< the valve command is at a voltage limit */
-#define PAM_STATUS_PRESSURE_LIMITED 2u /**< the desired pressure was clipped to [pressure_min, pressure_max] */
+/** the desired pressure was clipped to [pressure_min, pressure_max] */
+#define PAM_STATUS_PRESSURE_LIMITED 2u
 #define PAM_STATUS_FAULT_MEAS_NONFINITE 4u /**< a measurement is NaN or infinite */
-#define PAM_STATUS_FAULT_MEAS_RANGE 8u /**< the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
-#define PAM_STATUS_FAULT_REF 16u /**< the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
-#define PAM_STATUS_STATE_RESET 32u /**< the state was non-finite or not initialised and was re-initialised */
-#define PAM_STATUS_Z_IMPLAUSIBLE 64u /**< the position sample broke the physics bound: its prediction was used */
-#define PAM_STATUS_P_IMPLAUSIBLE 128u /**< the pressure sample broke the physics bound: its prediction was used */
-#define PAM_STATUS_RANGE_RETURN 256u /**< the position is outside [z_min, z_max]: a bounded flow returns it into the range */
+/**
+ * the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the
+ * return disabled (range_return_speed 0: hold)
+ */
+#define PAM_STATUS_FAULT_MEAS_RANGE 8u
+/** the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
+#define PAM_STATUS_FAULT_REF 16u
+/** the state was non-finite or not initialised and was re-initialised */
+#define PAM_STATUS_STATE_RESET 32u
+/** the position sample broke the physics bound: its prediction was used */
+#define PAM_STATUS_Z_IMPLAUSIBLE 64u
+/** the pressure sample broke the physics bound: its prediction was used */
+#define PAM_STATUS_P_IMPLAUSIBLE 128u
+/** the position is outside [z_min, z_max]: a bounded flow returns it into the range */
+#define PAM_STATUS_RANGE_RETURN 256u
 /** Any of these bits: the safe voltage was commanded and the observer held. */
 #define PAM_STATUS_FAULT_MASK 28u
 /** Any of these bits: the controller was not tracking the reference in this sample. */

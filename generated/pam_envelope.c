@@ -234,7 +234,8 @@ void pam_kernel_move_margin(const pam_params_t *prm, const pam_ref_t *ref, pam_r
 }
 
 /* Largest margin over the check's sample times at one time-scale factor; its time in *t_worst. */
-static pam_real pam_plan_margin(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN], pam_real speed, pam_real *t_worst)
+static pam_real pam_plan_margin(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN], pam_real
+    speed, pam_real *t_worst)
 {
     const pam_real total = plan[PAM_PLAN_T_TOTAL];
     pam_real worst = PAM_R(-1.0e30);
@@ -248,7 +249,8 @@ static pam_real pam_plan_margin(const pam_params_t *prm, const pam_real plan[PAM
             t = total * (pam_real)k / (pam_real)(PAM_TRAJ_CHECK_POINTS - 1);
         } else {
             const int seg = k - PAM_TRAJ_CHECK_POINTS;
-            t = PAM_FMIN(PAM_FMAX(plan[PAM_PLAN_S0_T + seg * (PAM_PLAN_S1_T - PAM_PLAN_S0_T)], PAM_R(0.0)), total);
+            t = PAM_FMIN(PAM_FMAX(plan[PAM_PLAN_S0_T + seg * (PAM_PLAN_S1_T - PAM_PLAN_S0_T)],
+                PAM_R(0.0)), total);
         }
         pam_traj_eval(plan, t, &ref);
         pam_kernel_move_margin(prm, &ref, speed, &margin);
@@ -260,7 +262,8 @@ static pam_real pam_plan_margin(const pam_params_t *prm, const pam_real plan[PAM
     return worst;
 }
 
-int pam_traj_check(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN], pam_traj_check_t *result)
+int pam_traj_check(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN], pam_traj_check_t
+    *result)
 {
     pam_real lo = PAM_R(0.0);
     pam_real hi = PAM_R(1.0);

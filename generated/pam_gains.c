@@ -11,14 +11,30 @@
 #include "pam_gains.h"
 
 const pam_gains_t pam_default_gains = {
-    {(-PAM_R(0.5022222222222222)), PAM_R(9000.0), PAM_R(1095.0666666666666)}, /* K [1, N/m, N s/m] */
+    /* K [1, N/m, N s/m] */
+    {(-PAM_R(0.5022222222222222)), PAM_R(9000.0), PAM_R(1095.0666666666666)},
     {PAM_R(9000.0), PAM_R(1110.0), PAM_R(45.0), PAM_R(0.6)}, /* V [N/m, N s/m, N s^2/m, N s^3/m] */
     {PAM_R(4800.0), PAM_R(2700.0)}, /* H [N s/m, N s/m] */
-    {PAM_R(0.9962320597893406), (-PAM_R(0.04874380893513657)), PAM_R(0.13709196263007162), PAM_R(0.8317217046332548)}, /* obs_phi [1 (row-major)] */
-    {(-PAM_R(0.003767940210659367)), (-PAM_R(148.11904466165979)), PAM_R(0.13709196263007162), PAM_R(204.62561311623165)}, /* obs_gamma [1, N s/m (row-major)] */
-    {PAM_R(0.5934303402594009), PAM_R(175.4097044472822), PAM_R(17410.58649632659)}, /* vel_gain [1, 1/s, 1/s^2] */
-    {PAM_R(209.180292736), PAM_R(10.91937575411342), PAM_R(2249.713740678756), PAM_R(0.06153893930003666)}, /* plaus [m/s^2, m/s, m/s^3, kg/s] */
-    {PAM_R(882.9000000000001), PAM_R(5e-07), PAM_R(1.6666666666666669e-10), PAM_R(2e-06), PAM_R(6524.993820415752), PAM_R(1200.0), PAM_R(0.0), PAM_R(1095.0666666666666), PAM_R(16.51530825), PAM_R(8.318374845475941e-05), PAM_R(0.5282817877171742), PAM_R(0.633938145260609), PAM_R(0.0), PAM_R(84151.05269999999), PAM_R(8.318374845475941e-05), PAM_R(0.2282998663696635), PAM_R(0.0), (-PAM_R(2.169e-05)), PAM_R(36000.0), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)), PAM_R(106030.32640199998), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(0.42), PAM_R(4.58), (-PAM_R(0.18)), (-PAM_R(4.82))}, /* derived */
+    /* obs_phi [1 (row-major)] */
+    {PAM_R(0.9962320597893406), (-PAM_R(0.04874380893513657)), PAM_R(0.13709196263007162),
+        PAM_R(0.8317217046332548)},
+    /* obs_gamma [1, N s/m (row-major)] */
+    {(-PAM_R(0.003767940210659367)), (-PAM_R(148.11904466165979)), PAM_R(0.13709196263007162),
+        PAM_R(204.62561311623165)},
+    /* vel_gain [1, 1/s, 1/s^2] */
+    {PAM_R(0.5934303402594009), PAM_R(175.4097044472822), PAM_R(17410.58649632659)},
+    /* plaus [m/s^2, m/s, m/s^3, kg/s] */
+    {PAM_R(209.180292736), PAM_R(10.91937575411342), PAM_R(2249.713740678756),
+        PAM_R(0.06153893930003666)},
+    /* derived */
+    {PAM_R(882.9000000000001), PAM_R(5e-07), PAM_R(1.6666666666666669e-10), PAM_R(2e-06),
+        PAM_R(6524.993820415752), PAM_R(1200.0), PAM_R(0.0), PAM_R(1095.0666666666666),
+        PAM_R(16.51530825), PAM_R(8.318374845475941e-05), PAM_R(0.5282817877171742),
+        PAM_R(0.633938145260609), PAM_R(0.0), PAM_R(84151.05269999999),
+        PAM_R(8.318374845475941e-05), PAM_R(0.2282998663696635), PAM_R(0.0), (-PAM_R(2.169e-05)),
+        PAM_R(36000.0), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)),
+        PAM_R(106030.32640199998), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(0.42),
+        PAM_R(4.58), (-PAM_R(0.18)), (-PAM_R(4.82))},
 };
 
 /**
@@ -33,40 +49,50 @@ const pam_gains_t pam_default_gains = {
  */
 void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
 {
-    const pam_real w3 = prm->controller_tracking_poles_per_s[0] / prm->controller_force_loop_gain_per_s;
+    const pam_real w3 = prm->controller_tracking_poles_per_s[0] /
+        prm->controller_force_loop_gain_per_s;
     const pam_real w4 = (-PAM_R(1.0)) - w3;
-    const pam_real w6 = prm->controller_tracking_poles_per_s[1] / prm->controller_force_loop_gain_per_s;
+    const pam_real w6 = prm->controller_tracking_poles_per_s[1] /
+        prm->controller_force_loop_gain_per_s;
     const pam_real w7 = w4 - w6;
-    const pam_real w9 = prm->controller_tracking_poles_per_s[2] / prm->controller_force_loop_gain_per_s;
+    const pam_real w9 = prm->controller_tracking_poles_per_s[2] /
+        prm->controller_force_loop_gain_per_s;
     const pam_real w10 = w7 - w9;
     const pam_real w13 = prm->controller_force_loop_gain_per_s * prm->load_mass_kg;
     const pam_real w14 = prm->load_viscous_friction_Ns_per_m / w13;
     const pam_real w15 = w10 - w14;
     gains->K[0] = w15;
-    const pam_real w16 = prm->controller_tracking_poles_per_s[0] * prm->controller_tracking_poles_per_s[1];
+    const pam_real w16 = prm->controller_tracking_poles_per_s[0] *
+        prm->controller_tracking_poles_per_s[1];
     const pam_real w17 = w16 * prm->controller_tracking_poles_per_s[2];
     const pam_real w18 = w17 * prm->load_mass_kg;
     const pam_real w19 = w18 / prm->controller_force_loop_gain_per_s;
     const pam_real w20 = -w19;
     gains->K[1] = w20;
-    const pam_real w21 = prm->controller_tracking_poles_per_s[0] * prm->controller_tracking_poles_per_s[1];
+    const pam_real w21 = prm->controller_tracking_poles_per_s[0] *
+        prm->controller_tracking_poles_per_s[1];
     const pam_real w22 = prm->load_mass_kg * prm->load_mass_kg;
     const pam_real w23 = w21 * w22;
-    const pam_real w24 = prm->controller_tracking_poles_per_s[0] * prm->controller_tracking_poles_per_s[2];
+    const pam_real w24 = prm->controller_tracking_poles_per_s[0] *
+        prm->controller_tracking_poles_per_s[2];
     const pam_real w25 = prm->load_mass_kg * prm->load_mass_kg;
     const pam_real w26 = w24 * w25;
     const pam_real w27 = w23 + w26;
-    const pam_real w28 = prm->controller_tracking_poles_per_s[0] * prm->load_viscous_friction_Ns_per_m;
+    const pam_real w28 = prm->controller_tracking_poles_per_s[0] *
+        prm->load_viscous_friction_Ns_per_m;
     const pam_real w29 = w28 * prm->load_mass_kg;
     const pam_real w30 = w27 + w29;
-    const pam_real w31 = prm->controller_tracking_poles_per_s[1] * prm->controller_tracking_poles_per_s[2];
+    const pam_real w31 = prm->controller_tracking_poles_per_s[1] *
+        prm->controller_tracking_poles_per_s[2];
     const pam_real w32 = prm->load_mass_kg * prm->load_mass_kg;
     const pam_real w33 = w31 * w32;
     const pam_real w34 = w30 + w33;
-    const pam_real w35 = prm->controller_tracking_poles_per_s[1] * prm->load_viscous_friction_Ns_per_m;
+    const pam_real w35 = prm->controller_tracking_poles_per_s[1] *
+        prm->load_viscous_friction_Ns_per_m;
     const pam_real w36 = w35 * prm->load_mass_kg;
     const pam_real w37 = w34 + w36;
-    const pam_real w38 = prm->controller_tracking_poles_per_s[2] * prm->load_viscous_friction_Ns_per_m;
+    const pam_real w38 = prm->controller_tracking_poles_per_s[2] *
+        prm->load_viscous_friction_Ns_per_m;
     const pam_real w39 = w38 * prm->load_mass_kg;
     const pam_real w40 = w37 + w39;
     const pam_real w41 = prm->load_viscous_friction_Ns_per_m * prm->load_viscous_friction_Ns_per_m;
@@ -74,21 +100,26 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w43 = prm->controller_force_loop_gain_per_s * prm->load_mass_kg;
     const pam_real w44 = w42 / w43;
     gains->K[2] = w44;
-    const pam_real w45 = prm->controller_tracking_poles_per_s[0] * prm->controller_tracking_poles_per_s[1];
+    const pam_real w45 = prm->controller_tracking_poles_per_s[0] *
+        prm->controller_tracking_poles_per_s[1];
     const pam_real w46 = w45 * prm->controller_tracking_poles_per_s[2];
     const pam_real w47 = w46 * prm->load_mass_kg;
     const pam_real w48 = w47 / prm->controller_force_loop_gain_per_s;
     const pam_real w49 = -w48;
     gains->V[0] = w49;
-    const pam_real w50 = prm->controller_tracking_poles_per_s[0] * prm->controller_tracking_poles_per_s[1];
-    const pam_real w51 = prm->controller_tracking_poles_per_s[0] * prm->controller_tracking_poles_per_s[2];
+    const pam_real w50 = prm->controller_tracking_poles_per_s[0] *
+        prm->controller_tracking_poles_per_s[1];
+    const pam_real w51 = prm->controller_tracking_poles_per_s[0] *
+        prm->controller_tracking_poles_per_s[2];
     const pam_real w52 = w50 + w51;
-    const pam_real w53 = prm->controller_tracking_poles_per_s[1] * prm->controller_tracking_poles_per_s[2];
+    const pam_real w53 = prm->controller_tracking_poles_per_s[1] *
+        prm->controller_tracking_poles_per_s[2];
     const pam_real w54 = w52 + w53;
     const pam_real w55 = prm->load_mass_kg * w54;
     const pam_real w56 = w55 / prm->controller_force_loop_gain_per_s;
     gains->V[1] = w56;
-    const pam_real w57 = prm->controller_tracking_poles_per_s[0] + prm->controller_tracking_poles_per_s[1];
+    const pam_real w57 = prm->controller_tracking_poles_per_s[0] +
+        prm->controller_tracking_poles_per_s[1];
     const pam_real w58 = w57 + prm->controller_tracking_poles_per_s[2];
     const pam_real w59 = prm->load_mass_kg * w58;
     const pam_real w60 = w59 / prm->controller_force_loop_gain_per_s;
@@ -96,23 +127,27 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     gains->V[2] = w61;
     const pam_real w62 = prm->load_mass_kg / prm->controller_force_loop_gain_per_s;
     gains->V[3] = w62;
-    const pam_real w65 = prm->controller_observer_poles_per_s[0] * prm->controller_observer_poles_per_s[1];
+    const pam_real w65 = prm->controller_observer_poles_per_s[0] *
+        prm->controller_observer_poles_per_s[1];
     const pam_real w66 = w65 * prm->load_mass_kg;
     const pam_real w67 = w66 / prm->controller_force_loop_gain_per_s;
     gains->H[0] = w67;
-    const pam_real w68 = prm->controller_force_loop_gain_per_s + prm->controller_observer_poles_per_s[0];
+    const pam_real w68 = prm->controller_force_loop_gain_per_s +
+        prm->controller_observer_poles_per_s[0];
     const pam_real w69 = w68 + prm->controller_observer_poles_per_s[1];
     const pam_real w70 = prm->load_mass_kg * w69;
     const pam_real w71 = -w70;
     gains->H[1] = w71;
     const pam_real w74 = prm->controller_observer_poles_per_s[0] * prm->controller_sample_period_s;
     const pam_real w75 = PAM_EXPM1(w74);
-    const pam_real w77 = prm->controller_observer_poles_per_s[0] + prm->controller_observer_poles_per_s[1];
+    const pam_real w77 = prm->controller_observer_poles_per_s[0] +
+        prm->controller_observer_poles_per_s[1];
     const pam_real w78 = PAM_R(0.5) * w77;
     const pam_real w79 = w78 * prm->controller_sample_period_s;
     const pam_real w80 = PAM_EXP(w79);
     const pam_real w81 = prm->controller_sample_period_s * w80;
-    const pam_real w82 = prm->controller_observer_poles_per_s[0] - prm->controller_observer_poles_per_s[1];
+    const pam_real w82 = prm->controller_observer_poles_per_s[0] -
+        prm->controller_observer_poles_per_s[1];
     const pam_real w83 = PAM_R(0.5) * w82;
     const pam_real w84 = w83 * prm->controller_sample_period_s;
     const pam_real w85 = PAM_FABS(w84);
@@ -129,7 +164,8 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w104 = w75 - w103;
     const pam_real w105 = PAM_R(1.0) + w104;
     gains->obs_phi[0] = w105;
-    const pam_real w106 = prm->controller_observer_poles_per_s[0] * prm->controller_observer_poles_per_s[1];
+    const pam_real w106 = prm->controller_observer_poles_per_s[0] *
+        prm->controller_observer_poles_per_s[1];
     const pam_real w107 = w106 / prm->controller_force_loop_gain_per_s;
     const pam_real w108 = w102 * w107;
     const pam_real w109 = -w108;
@@ -141,7 +177,8 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w113 = PAM_R(1.0) + w112;
     gains->obs_phi[3] = w113;
     const pam_real w114 = w112 / prm->controller_force_loop_gain_per_s;
-    const pam_real w115 = prm->controller_observer_poles_per_s[0] + prm->controller_observer_poles_per_s[1];
+    const pam_real w115 = prm->controller_observer_poles_per_s[0] +
+        prm->controller_observer_poles_per_s[1];
     const pam_real w116 = w115 / w106;
     const pam_real w117 = w116 * w108;
     const pam_real w118 = w114 - w117;
@@ -149,23 +186,29 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     gains->obs_gamma[0] = w119;
     const pam_real w120 = w116 * w104;
     const pam_real w121 = w120 + w102;
-    const pam_real w122 = prm->controller_observer_poles_per_s[0] * prm->controller_observer_poles_per_s[1];
-    const pam_real w123 = prm->controller_force_loop_gain_per_s + prm->controller_observer_poles_per_s[0];
+    const pam_real w122 = prm->controller_observer_poles_per_s[0] *
+        prm->controller_observer_poles_per_s[1];
+    const pam_real w123 = prm->controller_force_loop_gain_per_s +
+        prm->controller_observer_poles_per_s[0];
     const pam_real w124 = w123 + prm->controller_observer_poles_per_s[1];
     const pam_real w125 = prm->load_mass_kg * w124;
     const pam_real w126 = prm->load_viscous_friction_Ns_per_m + w125;
     const pam_real w127 = w122 * w126;
     const pam_real w128 = w127 / prm->controller_force_loop_gain_per_s;
     const pam_real w129 = w121 * w128;
-    const pam_real w130 = prm->controller_observer_poles_per_s[0] * prm->controller_observer_poles_per_s[1];
+    const pam_real w130 = prm->controller_observer_poles_per_s[0] *
+        prm->controller_observer_poles_per_s[1];
     const pam_real w131 = w130 * prm->load_mass_kg;
-    const pam_real w132 = prm->controller_force_loop_gain_per_s + prm->controller_observer_poles_per_s[0];
+    const pam_real w132 = prm->controller_force_loop_gain_per_s +
+        prm->controller_observer_poles_per_s[0];
     const pam_real w133 = w132 + prm->controller_observer_poles_per_s[1];
     const pam_real w134 = prm->load_viscous_friction_Ns_per_m * w133;
     const pam_real w135 = w131 - w134;
-    const pam_real w136 = prm->controller_observer_poles_per_s[0] + prm->controller_observer_poles_per_s[1];
+    const pam_real w136 = prm->controller_observer_poles_per_s[0] +
+        prm->controller_observer_poles_per_s[1];
     const pam_real w137 = prm->load_mass_kg * w136;
-    const pam_real w138 = prm->controller_force_loop_gain_per_s + prm->controller_observer_poles_per_s[0];
+    const pam_real w138 = prm->controller_force_loop_gain_per_s +
+        prm->controller_observer_poles_per_s[0];
     const pam_real w139 = w138 + prm->controller_observer_poles_per_s[1];
     const pam_real w140 = w137 * w139;
     const pam_real w141 = w135 - w140;
@@ -181,7 +224,8 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w149 = w148 * w128;
     const pam_real w150 = w147 - w149;
     gains->obs_gamma[3] = w150;
-    const pam_real w152 = prm->controller_velocity_observer_pole_per_s * prm->controller_sample_period_s;
+    const pam_real w152 = prm->controller_velocity_observer_pole_per_s *
+        prm->controller_sample_period_s;
     const pam_real w153 = PAM_EXPM1(w152);
     const pam_real w155 = w153 + PAM_R(3.0);
     const pam_real w156 = w153 * w155;

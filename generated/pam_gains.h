@@ -29,10 +29,16 @@ typedef struct {
     pam_real V[4]; /**< feed-forward [V0..V3] (eq. 34, 37) [N/m, N s/m, N s^2/m, N s^3/m] */
     pam_real H[2]; /**< observer gains [H2 H4] (eq. 33); H1 = H3 = 0 [N s/m, N s/m] */
     pam_real obs_phi[4]; /**< discrete observer transition exp(F Ts) [1 (row-major)] */
-    pam_real obs_gamma[4]; /**< discrete observer input matrix, columns [u (N), zdot (m/s)] [1, N s/m (row-major)] */
+    /** discrete observer input matrix, columns [u (N), zdot (m/s)] [1, N s/m (row-major)] */
+    pam_real obs_gamma[4];
     pam_real vel_gain[3]; /**< velocity estimator correction gain L [1, 1/s, 1/s^2] */
-    pam_real plaus[4]; /**< plausibility bounds [accel_m_per_s2, velocity_m_per_s, jerk_m_per_s3, mass_flow_kg_per_s] (model.envelope) [m/s^2, m/s, m/s^3, kg/s] */
-    pam_real derived[PAM_N_DERIVED]; /**< parameter-only work of pam_kernel_ctrl_update [mixed units] */
+    /**
+     * plausibility bounds [accel_m_per_s2, velocity_m_per_s, jerk_m_per_s3, mass_flow_kg_per_s]
+     * (model.envelope) [m/s^2, m/s, m/s^3, kg/s]
+     */
+    pam_real plaus[4];
+    /** parameter-only work of pam_kernel_ctrl_update [mixed units] */
+    pam_real derived[PAM_N_DERIVED];
 } pam_gains_t;
 
 /** Gains of pam_default_params, computed at generation time. */

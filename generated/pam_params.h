@@ -37,7 +37,8 @@ typedef struct {
     pam_real load_gravity_m_per_s2; /**< gravitational acceleration g [m/s^2] */
     pam_real load_coulomb_friction_N; /**< Coulomb friction f_c (eq. 9) [N] */
     pam_real load_viscous_friction_Ns_per_m; /**< viscous friction f_v (eq. 9) [N s/m] */
-    pam_real load_friction_tanh_velocity_m_per_s; /**< epsilon in tanh(zdot/epsilon) (eq. 9) [m/s] */
+    /** epsilon in tanh(zdot/epsilon) (eq. 9) [m/s] */
+    pam_real load_friction_tanh_velocity_m_per_s;
     pam_real valve_area_gain_m2_per_V; /**< opening area per volt c (eq. 4) [m^2/V] */
     pam_real valve_voltage_min_V; /**< lowest set-point voltage [V] */
     pam_real valve_voltage_max_V; /**< highest set-point voltage [V] */
@@ -46,19 +47,24 @@ typedef struct {
     pam_real valve_blend_width_V; /**< straight-line widening of the dead zone in the inverse [V] */
     pam_real valve_safe_voltage_V; /**< voltage commanded on a fault [V] */
     pam_real sensors_encoder_resolution_m; /**< position encoder count [m] */
-    pam_real sensors_pressure_noise_Pa; /**< standard deviation of the pressure reading's noise [Pa] */
+    /** standard deviation of the pressure reading's noise [Pa] */
+    pam_real sensors_pressure_noise_Pa;
     pam_real controller_sample_period_s; /**< sample period Ts [s] */
     pam_real controller_force_loop_gain_per_s; /**< force-loop gain Kp (eq. 19) [1/s] */
     pam_real controller_tracking_poles_per_s[3]; /**< poles P0..P2 of the tracking loop [1/s] */
     pam_real controller_observer_poles_per_s[2]; /**< poles O1, O2 of the observer [1/s] */
-    pam_real controller_velocity_observer_pole_per_s; /**< triple pole of the velocity estimator [1/s] */
-    pam_real controller_friction_comp_velocity_m_per_s; /**< velocity scale of the Coulomb compensation [m/s] */
+    /** triple pole of the velocity estimator [1/s] */
+    pam_real controller_velocity_observer_pole_per_s;
+    /** velocity scale of the Coulomb compensation [m/s] */
+    pam_real controller_friction_comp_velocity_m_per_s;
     pam_real controller_z_min_m; /**< lower end of the operating range [m] */
     pam_real controller_z_max_m; /**< upper end of the operating range [m] */
     pam_real controller_pressure_min_Pa; /**< lowest desired pressure, absolute [Pa] */
     pam_real controller_pressure_max_Pa; /**< highest desired pressure, absolute [Pa] */
-    pam_real controller_pressure_valid_max_Pa; /**< pressure reading above this is a fault, absolute [Pa] */
-    pam_real controller_range_return_speed_m_per_s; /**< speed of the return into the operating range after leaving it (0: hold) [m/s] */
+    /** pressure reading above this is a fault, absolute [Pa] */
+    pam_real controller_pressure_valid_max_Pa;
+    /** speed of the return into the operating range after leaving it (0: hold) [m/s] */
+    pam_real controller_range_return_speed_m_per_s;
 } pam_params_t;
 
 /** The parameter file this code was generated from. */

@@ -1520,7 +1520,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     if (w1551) {
         const bool w1594 = PAM_R(0.0) <= w1547;
         const bool w1595 = w1547 <= PAM_R(0.0);
-        const pam_real w1596 = (w1594 ? PAM_R(1.0) : PAM_R(0.0)) + (w1595 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w1596 = (w1594 ? PAM_R(1.0) : PAM_R(0.0)) + (w1595 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w1597 = (w1594 ? PAM_R(1.0) : PAM_R(0.0)) / w1596;
         const pam_real w1599 = w1555 * w1555;
         const pam_real w1600 = PAM_R(0.16666666666666666) * w1599;
@@ -1749,7 +1750,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     if (w1796) {
         const bool w1839 = PAM_R(0.0) <= w1792;
         const bool w1840 = w1792 <= PAM_R(0.0);
-        const pam_real w1841 = (w1839 ? PAM_R(1.0) : PAM_R(0.0)) + (w1840 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w1841 = (w1839 ? PAM_R(1.0) : PAM_R(0.0)) + (w1840 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w1842 = (w1839 ? PAM_R(1.0) : PAM_R(0.0)) / w1841;
         const pam_real w1843 = w1800 * w1800;
         const pam_real w1844 = PAM_R(0.16666666666666666) * w1843;
@@ -1978,7 +1980,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     if (w2040) {
         const bool w2083 = PAM_R(0.0) <= w2036;
         const bool w2084 = w2036 <= PAM_R(0.0);
-        const pam_real w2085 = (w2083 ? PAM_R(1.0) : PAM_R(0.0)) + (w2084 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w2085 = (w2083 ? PAM_R(1.0) : PAM_R(0.0)) + (w2084 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w2086 = (w2083 ? PAM_R(1.0) : PAM_R(0.0)) / w2085;
         const pam_real w2087 = w2044 * w2044;
         const pam_real w2088 = PAM_R(0.16666666666666666) * w2087;
@@ -2207,7 +2210,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     if (w2284) {
         const bool w2327 = PAM_R(0.0) <= w2280;
         const bool w2328 = w2280 <= PAM_R(0.0);
-        const pam_real w2329 = (w2327 ? PAM_R(1.0) : PAM_R(0.0)) + (w2328 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w2329 = (w2327 ? PAM_R(1.0) : PAM_R(0.0)) + (w2328 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w2330 = (w2327 ? PAM_R(1.0) : PAM_R(0.0)) / w2329;
         const pam_real w2331 = w2288 * w2288;
         const pam_real w2332 = PAM_R(0.16666666666666666) * w2331;
@@ -2436,7 +2440,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     if (w2528) {
         const bool w2571 = PAM_R(0.0) <= w2524;
         const bool w2572 = w2524 <= PAM_R(0.0);
-        const pam_real w2573 = (w2571 ? PAM_R(1.0) : PAM_R(0.0)) + (w2572 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w2573 = (w2571 ? PAM_R(1.0) : PAM_R(0.0)) + (w2572 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w2574 = (w2571 ? PAM_R(1.0) : PAM_R(0.0)) / w2573;
         const pam_real w2575 = w2532 * w2532;
         const pam_real w2576 = PAM_R(0.16666666666666666) * w2575;
@@ -4353,7 +4358,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     if (w1623) {
         const bool w1666 = PAM_R(0.0) <= w1619;
         const bool w1667 = w1619 <= PAM_R(0.0);
-        const pam_real w1668 = (w1666 ? PAM_R(1.0) : PAM_R(0.0)) + (w1667 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w1668 = (w1666 ? PAM_R(1.0) : PAM_R(0.0)) + (w1667 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w1669 = (w1666 ? PAM_R(1.0) : PAM_R(0.0)) / w1668;
         const pam_real w1671 = w1627 * w1627;
         const pam_real w1672 = PAM_R(0.16666666666666666) * w1671;
@@ -4582,7 +4588,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     if (w1868) {
         const bool w1911 = PAM_R(0.0) <= w1864;
         const bool w1912 = w1864 <= PAM_R(0.0);
-        const pam_real w1913 = (w1911 ? PAM_R(1.0) : PAM_R(0.0)) + (w1912 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w1913 = (w1911 ? PAM_R(1.0) : PAM_R(0.0)) + (w1912 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w1914 = (w1911 ? PAM_R(1.0) : PAM_R(0.0)) / w1913;
         const pam_real w1915 = w1872 * w1872;
         const pam_real w1916 = PAM_R(0.16666666666666666) * w1915;
@@ -4811,7 +4818,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     if (w2112) {
         const bool w2155 = PAM_R(0.0) <= w2108;
         const bool w2156 = w2108 <= PAM_R(0.0);
-        const pam_real w2157 = (w2155 ? PAM_R(1.0) : PAM_R(0.0)) + (w2156 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w2157 = (w2155 ? PAM_R(1.0) : PAM_R(0.0)) + (w2156 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w2158 = (w2155 ? PAM_R(1.0) : PAM_R(0.0)) / w2157;
         const pam_real w2159 = w2116 * w2116;
         const pam_real w2160 = PAM_R(0.16666666666666666) * w2159;
@@ -5040,7 +5048,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     if (w2356) {
         const bool w2399 = PAM_R(0.0) <= w2352;
         const bool w2400 = w2352 <= PAM_R(0.0);
-        const pam_real w2401 = (w2399 ? PAM_R(1.0) : PAM_R(0.0)) + (w2400 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w2401 = (w2399 ? PAM_R(1.0) : PAM_R(0.0)) + (w2400 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w2402 = (w2399 ? PAM_R(1.0) : PAM_R(0.0)) / w2401;
         const pam_real w2403 = w2360 * w2360;
         const pam_real w2404 = PAM_R(0.16666666666666666) * w2403;
@@ -5269,7 +5278,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     if (w2600) {
         const bool w2643 = PAM_R(0.0) <= w2596;
         const bool w2644 = w2596 <= PAM_R(0.0);
-        const pam_real w2645 = (w2643 ? PAM_R(1.0) : PAM_R(0.0)) + (w2644 ? PAM_R(1.0) : PAM_R(0.0));
+        const pam_real w2645 = (w2643 ? PAM_R(1.0) : PAM_R(0.0)) + (w2644 ? PAM_R(1.0) :
+            PAM_R(0.0));
         const pam_real w2646 = (w2643 ? PAM_R(1.0) : PAM_R(0.0)) / w2645;
         const pam_real w2647 = w2604 * w2604;
         const pam_real w2648 = PAM_R(0.16666666666666666) * w2647;

@@ -63,7 +63,8 @@ extern "C" {
 #define PAM_PLAN_S8_J 44 /**< segment 8 (main7): jerk [m/s^3] */
 #define PAM_PLAN_Z1 45 /**< end position (the held position when the plan is invalid) [m] */
 #define PAM_PLAN_T_TOTAL 46 /**< duration of the plan; at rest at z1 from then on [s] */
-#define PAM_PLAN_VALID 47 /**< 1 if the inputs were finite and the limits in range, else 0 (hold) [1] */
+/** 1 if the inputs were finite and the limits in range, else 0 (hold) [1] */
+#define PAM_PLAN_VALID 47
 
 /**
  * Time-optimal rest-to-rest plan z0 -> z1; limits outside [1e-4, 1e4] or non-finite inputs give

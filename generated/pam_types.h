@@ -89,6 +89,7 @@ typedef double pam_real;
 #define PAM_FMAX(a, b) ((a) > (b) ? (a) : (b))
 
 /* sign(x) in {-1, 0, 1} as a real, as CasADi's sign */
-#define PAM_SIGN(x) ((x) > PAM_R(0.0) ? PAM_R(1.0) : ((x) < PAM_R(0.0) ? (-PAM_R(1.0)) : PAM_R(0.0)))
+#define PAM_SIGN(x) \
+    ((x) > PAM_R(0.0) ? PAM_R(1.0) : ((x) < PAM_R(0.0) ? (-PAM_R(1.0)) : PAM_R(0.0)))
 
 #endif /* PAM_TYPES_H */

@@ -200,7 +200,7 @@ def sample_step(
     fresh = initial_state(prm, g, y, r, "residual")
     st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(len(sg.STATE))]
     rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age = st
-    tr.section("Checks: measurement and reference (comparisons with NaN are false)")
+    tr.section("Checks: measurement and reference (a comparison with NaN is false)")
 
     # --- input checks (comparisons with NaN are false, so NaN fails every test)
     meas_finite = nm("meas_finite", ca.logic_and(_finite(z), _finite(p)))
@@ -214,11 +214,11 @@ def sample_step(
         ]
     )
     ref_ok = nm("ref_ok", ref_ok)
-    tr.section("State of this sample: re-initialised from the sample if it was lost (ctrl_init)")
+    tr.section("State of this sample (re-initialised as ctrl_init if it was lost)")
     eh = nm("z_err_hat_m", eh)
     zh1 = nm("zdot_hat_prev_m_per_s", zh1)
     zh2 = nm("zddot_hat_prev_m_per_s2", zh2)
-    tr.section("Velocity estimate: triple integrator driven by the reference jerk, z plausibility")
+    tr.section("Velocity estimate: triple integrator on the reference jerk; z plausibility")
 
     # --- position estimate (model.velocity_estimator): the triple integrator with the
     # reference jerk as input (z''' = zd'''), held relative to the reference position so that
@@ -239,7 +239,7 @@ def sample_step(
     zh_n = [eb + gain_on * L[0] * innov, zb1 + gain_on * L[1] * innov, zb2 + gain_on * L[2] * innov]
     z_used = nm("z_used_m", ca.if_else(z_ok, z, zd_u + eb))
     zdot_hat = nm("zdot_hat_m_per_s", zh_n[1])
-    tr.section("Pressure plausibility: no flow changes the pressure faster than the valve's")
+    tr.section("Pressure plausibility: bounded by the valve's full flow")
     nm("V_m3", muscle_volume(z_used, prm))  # eq. (7), shared by every later section
 
     # plausibility of the pressure: nothing changes it faster than the valve's full flow
@@ -302,7 +302,7 @@ def sample_step(
     nu = nm("nu_Pa_per_s", pressure_rate_command(p_used, p_d, z_used, zdot_hat, prm))
     tr.section("Inverse flow, eq. (20)")
     mdot_ctrl = nm("mdot_ctrl_kg_per_s", inverse_flow(nu, p_used, z_used, zdot_hat, prm))
-    tr.section("Anti-windup: the force command the actuator can deliver (back-calculation)")
+    tr.section("Anti-windup: the force the actuator can deliver (back-calculation)")
     # --- anti-windup: the force command the actuator can deliver (back-calculation).  The
     # valve passes at most its full in/outflow at the measured pressure (eq. 6); inverting
     # eq. (20) and (19) for that flow gives the pressure rate and the desired pressure that
@@ -312,7 +312,7 @@ def sample_step(
     nu_sat = (mdot_sat - vol_slope * zdot_hat * p_used / rt) * gas.polytropic_exponent * rt / vol
     p_eff = p_d + (nu_sat - nu) / c.force_loop_gain_per_s
     u_eff = nm("F_eff_N", measured_force(p_eff, z_used, zd1, prm))
-    tr.section("Bounded return into the operating range; the flow and the direct voltage")
+    tr.section("Bounded return into the operating range; flow and direct voltage")
     # --- bounded return into the operating range: the flow that, at constant pressure, moves
     # the trolley toward the range at the return speed (eq. 3 with p' = 0), never beyond the
     # pressure limits
@@ -369,9 +369,8 @@ def sample_step(
         age(p_ok, p_age),
     ]
     diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]
-    tr.section("Coordinates of the inverse valve table (row, fraction, column, fraction)")
+    tr.section("Coordinates of the inverse valve table")
     coords = [nm(n, x) for n, x in zip(COORDS, _table_coords(p_used, mdot, tab), strict=True)]
-    tr.section("Status bits (model.signals.STATUS_BITS) and the outputs")
 
     def guard(x: Any) -> Any:
         return ca.if_else(fault, 0.0, x)

@@ -17,6 +17,9 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
+#: longest section title: ``        /* --- title --- */`` fits 100 columns inside an ``if`` block
+MAX_TITLE = 78
+
 
 class TraceError(ValueError):
     """A traced name is not a C identifier, is used twice, or a section is empty."""
@@ -48,6 +51,11 @@ class Trace:
             raise TraceError(f"trace name {c_name!r}: must be a C identifier other than w<digits>")
         if any(n.name == c_name for n in self.items):
             raise TraceError(f"trace name {c_name!r} is used twice")
+        if len(self._section) > MAX_TITLE:
+            raise TraceError(
+                f"section title {self._section!r}: {len(self._section)} characters, at most "
+                f"{MAX_TITLE} (a header inside an if block must fit 100 columns)"
+            )
         if not self._section:
             raise TraceError(f"trace name {c_name!r} outside a section")
         self.items.append(Named(self._section, c_name, expr))

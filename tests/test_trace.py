@@ -148,7 +148,8 @@ def test_controller_kernel_has_every_section_of_the_paper():
         assert any(want in h for h in heads), want
     for name in ("F_ff_N", "F_md_N", "F_d_N", "p_d_Pa", "nu_Pa_per_s", "mdot_kg_per_s",
                  "zdot_hat_m_per_s", "F_dis_hat_N"):  # fmt: skip
-        assert re.search(rf"\bconst pam_real {name} = ", body), name
+        # a value computed in a guarded block is declared before it (not const)
+        assert re.search(rf"\b(?:const )?pam_real {name} = ", body), name
 
 
 def test_traced_and_plain_update_agree():

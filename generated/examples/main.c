@@ -170,7 +170,8 @@ static pam_real app_startup_valve(app_t *app, const pam_meas_t *meas)
     const pam_real dp = EX_RAMP_RATE * prm->controller_sample_period_s;
     const pam_real d = app->p_hold_Pa - app->p_ramp_Pa;
     pam_real e, edge;
-    app->p_ramp_Pa = (PAM_FABS(d) <= dp) ? app->p_hold_Pa : app->p_ramp_Pa + (d > PAM_R(0.0) ? dp : -dp);
+    app->p_ramp_Pa = (PAM_FABS(d) <= dp) ? app->p_hold_Pa
+                                         : app->p_ramp_Pa + (d > PAM_R(0.0) ? dp : -dp);
     e = app->p_ramp_Pa - meas->p_Pa;
     edge = e > PAM_R(0.0) ? prm->valve_deadzone_halfwidth_V : -prm->valve_deadzone_halfwidth_V;
     return app_clamp(prm->valve_zero_shift_V + edge + EX_RAMP_GAIN * e, prm->valve_voltage_min_V,
@@ -210,39 +211,81 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
         }
         switch (bit) {
         case PAM_STATUS_VALVE_SATURATED: /* the valve command is at a voltage limit */
-            /* the command is at a valve voltage limit: the move asks for more flow than the valve gives. Nothing winds up (the observer sees what the valve delivers), but persistently it means the plan is outside the rig's envelope: check it with pam_traj_check. */
+            /*
+             * the command is at a valve voltage limit: the move asks for more flow than the valve
+             * gives. Nothing winds up (the observer sees what the valve delivers), but persistently
+             * it means the plan is outside the rig's envelope: check it with pam_traj_check.
+             */
             ++app->n_saturated;
             break;
-        case PAM_STATUS_PRESSURE_LIMITED: /* the desired pressure was clipped to [pressure_min, pressure_max] */
-            /* the desired pressure was clipped to [pressure_min, pressure_max]: the load or the move needs a pressure outside the range. Persistently: lighter load or slower moves. */
+        case PAM_STATUS_PRESSURE_LIMITED: /* the desired pressure was clipped to [pressure_min,
+            pressure_max] */
+            /*
+             * the desired pressure was clipped to [pressure_min, pressure_max]: the load or the
+             * move needs a pressure outside the range. Persistently: lighter load or slower moves.
+             */
             ++app->n_pressure_limited;
             break;
         case PAM_STATUS_FAULT_MEAS_NONFINITE: /* a measurement is NaN or infinite */
-            /* a sensor reading is NaN or infinite: this sample commanded the safe voltage (the muscle holds its air); the controller resumes by itself with the next sane sample. Count it; stop only when it lasts (a broken sensor). */
+            /*
+             * a sensor reading is NaN or infinite: this sample commanded the safe voltage (the
+             * muscle holds its air); the controller resumes by itself with the next sane sample.
+             * Count it; stop only when it lasts (a broken sensor).
+             */
             if (++app->n_sensor_faults > 100u) { app->phase = APP_STOPPED; }
             break;
-        case PAM_STATUS_FAULT_MEAS_RANGE: /* the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
-            /* the pressure is outside its valid range (a sensor fault), or the position left the operating range with the return disabled (range_return_speed 0: hold): safe voltage. Stop and decide; by default the controller returns into the range by itself (RANGE_RETURN) and this bit is only a pressure-sensor fault. */
+        case PAM_STATUS_FAULT_MEAS_RANGE: /* the pressure is outside (0, pressure_valid_max], or the
+            position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
+            /*
+             * the pressure is outside its valid range (a sensor fault), or the position left the
+             * operating range with the return disabled (range_return_speed 0: hold): safe voltage.
+             * Stop and decide; by default the controller returns into the range by itself
+             * (RANGE_RETURN) and this bit is only a pressure-sensor fault.
+             */
             app->phase = APP_STOPPED;
             break;
-        case PAM_STATUS_FAULT_REF: /* the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
-            /* the reference is non-finite, outside the operating range or beyond the rig's kinematic bounds (a bad planner input): safe voltage for this sample. Plan a hold at the measured position instead. */
+        case PAM_STATUS_FAULT_REF: /* the reference is non-finite, outside [z_min, z_max] or beyond
+            the rig's kinematic bounds */
+            /*
+             * the reference is non-finite, outside the operating range or beyond the rig's
+             * kinematic bounds (a bad planner input): safe voltage for this sample. Plan a hold at
+             * the measured position instead.
+             */
             app_hold_here(app, meas);
             break;
-        case PAM_STATUS_STATE_RESET: /* the state was non-finite or not initialised and was re-initialised */
-            /* the controller state was non-finite (memory corruption) or not initialised, and the step re-initialised it from this sample, bumplessly: nothing to do; log it. */
+        case PAM_STATUS_STATE_RESET: /* the state was non-finite or not initialised and was
+            re-initialised */
+            /*
+             * the controller state was non-finite (memory corruption) or not initialised, and the
+             * step re-initialised it from this sample, bumplessly: nothing to do; log it.
+             */
             ++app->n_other;
             break;
-        case PAM_STATUS_Z_IMPLAUSIBLE: /* the position sample broke the physics bound: its prediction was used */
-            /* the encoder sample jumped further than the rig can move in one period: the controller used its prediction instead and keeps tracking. Log it; many in a row mean a faulty encoder or cable. */
+        case PAM_STATUS_Z_IMPLAUSIBLE: /* the position sample broke the physics bound: its
+            prediction was used */
+            /*
+             * the encoder sample jumped further than the rig can move in one period: the controller
+             * used its prediction instead and keeps tracking. Log it; many in a row mean a faulty
+             * encoder or cable.
+             */
             ++app->n_other;
             break;
-        case PAM_STATUS_P_IMPLAUSIBLE: /* the pressure sample broke the physics bound: its prediction was used */
-            /* the pressure sample changed faster than the valve can change it: the controller used its prediction instead and keeps tracking. Log it; many in a row mean a faulty pressure sensor. */
+        case PAM_STATUS_P_IMPLAUSIBLE: /* the pressure sample broke the physics bound: its
+            prediction was used */
+            /*
+             * the pressure sample changed faster than the valve can change it: the controller used
+             * its prediction instead and keeps tracking. Log it; many in a row mean a faulty
+             * pressure sensor.
+             */
             ++app->n_other;
             break;
-        case PAM_STATUS_RANGE_RETURN: /* the position is outside [z_min, z_max]: a bounded flow returns it into the range */
-            /* the trolley is outside [z_min, z_max]: the controller does not track, it returns the trolley into the range at range_return_speed (vent above, fill below) and then tracks again. The reference should not ask for anything there meanwhile. */
+        case PAM_STATUS_RANGE_RETURN: /* the position is outside [z_min, z_max]: a bounded flow
+            returns it into the range */
+            /*
+             * the trolley is outside [z_min, z_max]: the controller does not track, it returns the
+             * trolley into the range at range_return_speed (vent above, fill below) and then tracks
+             * again. The reference should not ask for anything there meanwhile.
+             */
             ++app->n_other;
             break;
         default: /* a bit this example does not know: stop on a fault, else count */
