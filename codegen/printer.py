@@ -196,9 +196,7 @@ def print_kernel(
     heading = [""]
 
     def section(k: int, indent: str = "") -> None:
-        """The header of instruction ``k``'s section, before its first printed line (inside
-        an ``if`` block too: a guarded value keeps the section it belongs to).
-        """
+        """Print the header of ``k``'s section before its first line (in ``if`` blocks too)."""
         title = sections.get(k, heading[0])
         if title != heading[0]:
             lines.append(f"{indent}/* --- {title} --- */")
