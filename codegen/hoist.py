@@ -91,7 +91,10 @@ def hoist(
         raise HoistError(f"{fn.name()} is not an SX function")
     fixed_set = set(fixed)
     if not fixed_set <= set(range(fn.n_in())) or not 0 <= position <= fn.n_in():
-        raise HoistError(f"{fn.name()}: fixed inputs {sorted(fixed_set)} or position {position}")
+        raise HoistError(
+            f"{fn.name()}: fixed inputs must be among 0..{fn.n_in() - 1} and the position in "
+            f"0..{fn.n_in()}, got fixed {sorted(fixed_set)} and position {position}"
+        )
     n = fn.n_instructions()
     ops = [fn.instruction_id(k) for k in range(n)]
     args = [list(fn.instruction_input(k)) for k in range(n)]

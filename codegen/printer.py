@@ -162,6 +162,12 @@ def print_kernel(
     """
     if not fn.is_a("SXFunction"):
         raise PrinterError(f"{fn.name()} is not an SX function")
+    if len(inputs) != fn.n_in() or len(outputs) != fn.n_out():
+        raise PrinterError(
+            f"{fn.name()}: {fn.n_in()} inputs and {fn.n_out()} outputs "
+            f"({', '.join(fn.name_in())}; {', '.join(fn.name_out())}), bindings given for "
+            f"{len(inputs)} and {len(outputs)}"
+        )
     for i, names in enumerate(inputs):
         if len(names) != fn.nnz_in(i):
             raise PrinterError(
@@ -279,7 +285,8 @@ def print_kernel(
             n_ops += 1
         n_ops += emit_blocks(k)
     if deferred:
-        raise PrinterError(f"{fn.name()}: stores waiting for reads that never came")
+        waiting = ", ".join(f"{fn.name_in(i)}[{j}]" for i, j in sorted(deferred))
+        raise PrinterError(f"{fn.name()}: stores wait for reads of {waiting} that never came")
     return PrintedKernel(lines, n_ops, frozenset(used))
 
 

@@ -286,3 +286,16 @@ def test_work_of_a_rare_branch_is_guarded(tmp_path):
     for row in rows:
         want = np.asarray(fn(row)).ravel()
         assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row
+
+
+def test_binding_errors_name_the_input_and_both_counts():
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u_V")
+    fn = ca.Function("f", [x, u], [x * u], ["x", "u_V"], ["dx"], {"live_variables": False})
+    with pytest.raises(PrinterError, match=r"input 1 \(u_V\) has 1 nonzeros, 2 bindings given"):
+        print_kernel(fn, [["a", "b"], ["c", "d"]], [["y0", "y1"]], "PAM", "double")
+    with pytest.raises(PrinterError, match=r"output 0 \(dx\) has 2 nonzeros, 3 bindings given"):
+        print_kernel(fn, [["a", "b"], ["c"]], [["y0", "y1", "y2"]], "PAM", "double")
+    with pytest.raises(
+        PrinterError, match=r"2 inputs and 1 outputs \(x, u_V; dx\), bindings given for 1 and 1"
+    ):
+        print_kernel(fn, [["a", "b"]], [["y0", "y1"]], "PAM", "double")
