@@ -5,12 +5,13 @@ per-argument documentation come from the :class:`pamgen.kernels.KernelSpec` buil
 the hand-written runtime functions' (``codegen/runtime/``) from :func:`runtime_specs`; the
 headers print them, the runtime C files are checked against them at generation.
 
-**Argument order (the one convention of the C API, docs/codegen.md, "One source for every fact"):** constants first
-(``prm``, then ``gains`` or ``derived``), then the inputs of the sample (the state carried
-from sample to sample, the measurement, the reference, arrays, scalars by value: the order
-in which the equations consume them), then the outputs, each written through a pointer.  An
-argument updated in place (``state`` of ``pam_ctrl_step``) stands at its input position.
-Functions without parameters (the planner) start with their inputs.
+**Argument order** (the one convention of the C API; docs/codegen.md, "One source for every
+fact"): constants first (``prm``, then ``gains`` or ``derived``), then the inputs of the
+sample (the state carried from sample to sample, the measurement, the reference, arrays,
+scalars by value: the order in which the equations consume them), then the outputs, each
+written through a pointer.  An argument updated in place (``state`` of ``pam_ctrl_step``)
+stands at its input position.  Functions without parameters (the planner) start with their
+inputs.
 """
 
 from __future__ import annotations

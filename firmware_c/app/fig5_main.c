@@ -53,7 +53,7 @@ static int app_tick(void *ctx)
     app_t *a = (app_t *)ctx;
     pam_fw_t *fw = &a->fw;
     const uint64_t k = fw->tick;
-    pam_real x[4];
+    pam_real x[PAM_N_TRUTH_STATES];
     pam_real err;
 
     hal_sim_state(x); /* the truth the sensors sample at this tick */

@@ -15,7 +15,7 @@
 #include "hal_sim.h"
 
 static const pam_params_t *sim_prm;
-static pam_real sim_x[4];
+static pam_real sim_x[PAM_N_TRUTH_STATES];
 static pam_real sim_mass_kg;
 static pam_real sim_u_cmd_V;
 
@@ -33,10 +33,10 @@ void hal_sim_reset(const pam_params_t *prm, pam_real z0_m, pam_real mass_kg)
     sim_u_cmd_V = prm->valve_safe_voltage_V;
 }
 
-void hal_sim_state(pam_real x[4])
+void hal_sim_state(pam_real x[PAM_N_TRUTH_STATES])
 {
     int i;
-    for (i = 0; i < 4; ++i) {
+    for (i = 0; i < PAM_N_TRUTH_STATES; ++i) {
         x[i] = sim_x[i];
     }
 }
@@ -55,13 +55,13 @@ pam_real hal_pressure_read(void)
 void hal_valve_write(pam_real volts)
 {
     const pam_real h = sim_prm->controller_sample_period_s / (pam_real)PAM_HAL_SIM_SUBSTEPS;
-    pam_real next[4];
+    pam_real next[PAM_N_TRUTH_STATES];
     int k, i;
     sim_u_cmd_V = volts;
     for (k = 0; k < PAM_HAL_SIM_SUBSTEPS; ++k) {
         pam_truth_rk4_step(sim_prm, sim_x, sim_u_cmd_V, sim_mass_kg, PAM_HAL_SIM_SPOOL_TAU_S, h,
                            next);
-        for (i = 0; i < 4; ++i) {
+        for (i = 0; i < PAM_N_TRUTH_STATES; ++i) {
             sim_x[i] = next[i];
         }
     }

@@ -24,7 +24,7 @@ extern "C" {
 void hal_sim_reset(const pam_params_t *prm, pam_real z0_m, pam_real mass_kg);
 
 /** True rig state x = [p (Pa), z (m), zdot (m/s), u_spool (V)]. */
-void hal_sim_state(pam_real x[4]);
+void hal_sim_state(pam_real x[PAM_N_TRUTH_STATES]);
 
 #ifdef __cplusplus
 }

@@ -56,7 +56,7 @@
 
 /* ---- stub board: the simulated rig (replace by the drivers of yours) ---- */
 typedef struct {
-    pam_real x[4];      /* p [Pa], z [m], zdot [m/s], valve spool [V] */
+    pam_real x[PAM_N_TRUTH_STATES]; /* p [Pa], z [m], zdot [m/s], valve spool [V] */
     pam_real valve_V;   /* valve command, held until the next write [V] */
     pam_real mass_kg;   /* moving mass [kg] */
     int brake;           /* 1: the brake holds the trolley where it is */
@@ -88,12 +88,12 @@ static void board_set_brake(board_t *b, int on) { b->brake = on; }
 static void board_advance(board_t *b, const pam_params_t *prm)
 {
     const pam_real h = prm->controller_sample_period_s / (pam_real)EX_SUBSTEPS;
-    pam_real xn[4];
+    pam_real xn[PAM_N_TRUTH_STATES];
     int i, k;
     for (i = 0; i < EX_SUBSTEPS; ++i) {
         const pam_real z_held = b->x[1];
         pam_truth_rk4_step(prm, b->x, b->valve_V, b->mass_kg, EX_SPOOL_TAU_S, h, xn);
-        for (k = 0; k < 4; ++k) {
+        for (k = 0; k < PAM_N_TRUTH_STATES; ++k) {
             b->x[k] = xn[k];
         }
         if (b->brake) { /* the brake takes whatever force: the trolley stays */
