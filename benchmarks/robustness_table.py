@@ -44,6 +44,17 @@ def _events(P):
                     T_EV,
                 )
             )
+    for z, d, dur in ((0.15, 5, 20), (0.12, 7, 45), (0.20, -5, 57), (0.18, 20, 13), (0.2, -16, 14)):
+        zo = np.zeros(N)
+        zo[1000 : 1000 + dur] = d * 1e-3
+        out.append(
+            (
+                "encoder glitch lasting 13..57 ms, 5..20 mm (5 cases)",
+                f"{d} mm {dur} ms at {z}",
+                {"z": z, "z_offset_m": zo},
+                T_EV + dur * 1e-3,
+            )
+        )
     ref = hold(0.15, N)
     ref[1000, 1] = 2.0
     out.append(("reference velocity sample 2 m/s", "", {"ref": ref}, T_EV))

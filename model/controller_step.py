@@ -89,6 +89,13 @@ def _all(flags: list[Any]) -> Any:
     return out
 
 
+def _any(flags: list[Any]) -> Any:
+    out = flags[0]
+    for f in flags[1:]:
+        out = ca.logic_or(out, f)
+    return out
+
+
 def _compensation_force(prm: Any, zdot_d: Any) -> Any:
     """F_com = m g + f_c tanh(zdot_d / eps_c): weight and Coulomb friction of the reference."""
     ld = prm.load
@@ -205,18 +212,38 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     span_z = T * (z_age + 1.0)
     z_bound = a_pl * span_z * span_z + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
     z_ok = ca.logic_and(meas_finite, ca.fabs(innov) <= z_bound)
+    # once the bound spans the whole operating range, the rig could be anywhere in it: the
+    # prediction no longer constrains the sample, so the estimate re-acquires it (a lasting
+    # glitch that was accepted is left behind, not predicted forever)
+    z_reacq = _all([meas_finite, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
+    # a sample accepted after predicted ones moves the position estimate to it and keeps the
+    # predicted motion: the correction gain, designed for the noise of consecutive samples,
+    # would turn a jump that the widened bound lets through into a velocity kick
+    z_jump = ca.logic_and(z_ok, z_age > 0.0)
     L = g["vel_gain"]
-    gain_on = ca.if_else(z_ok, 1.0, 0.0)
-    zh_n = [eb + gain_on * L[0] * innov, zb1 + gain_on * L[1] * innov, zb2 + gain_on * L[2] * innov]
-    z_used = ca.if_else(z_ok, z, zd_u + eb)
+    gain_on = ca.if_else(ca.logic_and(z_ok, ca.logic_not(z_jump)), 1.0, 0.0)
+    zh_c = [eb + gain_on * L[0] * innov, zb1 + gain_on * L[1] * innov, zb2 + gain_on * L[2] * innov]
+    zh_c[0] = ca.if_else(z_jump, z - zd_u, zh_c[0])
+    # the estimate stays within what the rig can do (projection onto the velocity and
+    # acceleration bounds; inactive in any motion the rig performs)
+    zh_c[1] = ca.fmin(ca.fmax(zh_c[1], -v_pl), v_pl)
+    zh_c[2] = ca.fmin(ca.fmax(zh_c[2], -a_pl), a_pl)
+    # re-acquired: the motion starts at the reference's, as in a state reset
+    zh_r = [z - zd_u, ca.if_else(ref_ok, zd1, 0.0), ca.if_else(ref_ok, zd2, 0.0)]
+    zh_n = [ca.if_else(z_reacq, a, b) for a, b in zip(zh_r, zh_c, strict=True)]
+    z_used = ca.if_else(ca.logic_or(z_ok, z_reacq), z, zd_u + eb)
     zdot_hat = zh_n[1]
 
     # plausibility of the pressure: nothing changes it faster than the valve's full flow
+    # (the volume at a position inside the range, where V(z) holds)
+    z_vol = ca.fmin(ca.fmax(z_used, c.z_min_m), c.z_max_m)
     p_bound = (p_age + 1.0) * T * pressure_rate_bound(
-        z_used, prm, mdot_pl
+        z_vol, prm, mdot_pl
     ) + PRESSURE_SIGMA_MARGIN * sen.pressure_noise_Pa
     p_ok = ca.logic_and(meas_finite, ca.fabs(p - p_pred) <= p_bound)
-    p_used = ca.if_else(p_ok, p, p_pred)
+    # likewise, once the bound spans every valid reading, the sample is re-acquired
+    p_reacq = _all([meas_finite, ca.logic_not(p_ok), p_bound >= c.pressure_valid_max_Pa])
+    p_used = ca.if_else(ca.logic_or(p_ok, p_reacq), p, p_pred)
 
     # --- operating range of the values used
     z_in = ca.logic_and(z_used >= c.z_min_m, z_used <= c.z_max_m)
@@ -322,8 +349,8 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
         *zh_n,
         zd_u,
         p_next,
-        age(z_ok, z_age),
-        age(p_ok, p_age),
+        age(ca.logic_or(z_ok, z_reacq), z_age),
+        age(ca.logic_or(p_ok, p_reacq), p_age),
     ]
     diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]
     coords = _table_coords(p_used, mdot, tab)
@@ -336,9 +363,9 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
         "FAULT_MEAS_NONFINITE": nonfinite,
         "FAULT_MEAS_RANGE": range_fault,
         "FAULT_REF": ref_fault,
-        "STATE_RESET": reset,
-        "Z_IMPLAUSIBLE": ca.logic_and(meas_finite, ca.logic_not(z_ok)),
-        "P_IMPLAUSIBLE": ca.logic_and(meas_finite, ca.logic_not(p_ok)),
+        "STATE_RESET": _any([reset, z_reacq, p_reacq]),
+        "Z_IMPLAUSIBLE": _all([meas_finite, ca.logic_not(z_ok), ca.logic_not(z_reacq)]),
+        "P_IMPLAUSIBLE": _all([meas_finite, ca.logic_not(p_ok), ca.logic_not(p_reacq)]),
         "RANGE_RETURN": range_return,
     }
     status = sum(float(sg.status_bit(name)) * flag for name, flag in bits.items())

@@ -71,6 +71,31 @@ def test_encoder_glitches_of_1_to_150_mm(loop):
         _check(r, k * 1e-3 + 3e-3, f"glitch {d * 1e3:.1f} mm at z = {z:.3f}")
 
 
+def test_encoder_glitches_lasting_4_to_100_ms(loop):
+    """A lasting glitch is let through once the physics bound has widened to it; when it ends,
+    the position is re-acquired within 0.1 s (the bound spans the range after
+    sqrt((z_max - z_min) / a_max) = 34 ms) and the loop settles."""
+    rng, P, zs = _draws(911, 12)
+    implausible = sg.status_bit("Z_IMPLAUSIBLE")
+    for i, z in enumerate(zs):
+        d = float(rng.choice([-1, 1]) * np.exp(rng.uniform(np.log(1e-3), np.log(0.15))))
+        dur = int(np.exp(rng.uniform(np.log(4), np.log(100))))
+        zo = np.zeros(N)
+        k = int(T_EVENT * 1e3)
+        zo[k : k + dur] = d
+        r = loop.run(
+            P,
+            equilibrium_state(P, z),
+            hold(z, N),
+            z_offset_m=zo,
+            p_noise_Pa=pressure_noise(N, 200.0, i),
+        )
+        label = f"glitch {d * 1e3:.1f} mm for {dur} ms at z = {z:.3f}"
+        t_end = (k + dur) * 1e-3
+        assert not np.any(r.status[r.t > t_end + 0.1] & implausible), label
+        _check(r, t_end, label)
+
+
 def test_reference_velocity_spikes_of_half_to_ten_m_per_s(loop):
     rng, P, zs = _draws(902, 8)
     for i, z in enumerate(zs):
