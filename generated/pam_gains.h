@@ -16,7 +16,7 @@ extern "C" {
 /** Number of gains in pam_gains_t (the fields before derived[]). */
 #define PAM_N_GAINS 24
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 30
+#define PAM_N_DERIVED 33
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
