@@ -32,7 +32,7 @@ extern "C" {
 #define PAM_STATUS_FAULT_MEAS_RANGE 8u
 /** the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
 #define PAM_STATUS_FAULT_REF 16u
-/** the state was non-finite or not initialised and was re-initialised */
+/** the state, or an estimate that lost its sensor, was re-initialised */
 #define PAM_STATUS_STATE_RESET 32u
 /** the position sample broke the physics bound: its prediction was used */
 #define PAM_STATUS_Z_IMPLAUSIBLE 64u
@@ -56,10 +56,14 @@ extern "C" {
  *   + Z_IMPLAUSIBLE / P_IMPLAUSIBLE
  *                 a sample broke the physics bound (the rig cannot accelerate, or change its
  *                 pressure, that fast): its prediction replaces it and tracking goes on. The
- *                 bound widens with every replaced sample, so a lasting jump is accepted.
+ *                 bound widens with every replaced sample, so a lasting jump is accepted; the
+ *                 estimate never leaves the rig's velocity and acceleration bounds.
  *   + STATE_RESET the state was non-finite (or never initialised): it was re-initialised from
  *                 this sample, bumplessly (the force estimate starts at the force the
  *                 reference needs, the disturbance at its difference to the measured force).
+ *                 Also set when a bound has widened to the whole range (position: z_max -
+ *                 z_min; pressure: pressure_valid_max) without a plausible sample: that
+ *                 estimate re-acquires the measurement.
  * RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the model does not
  *                 hold. The commanded flow moves the trolley back at range_return_speed (vent
  *                 above, fill below, never beyond the pressure limits); the observer holds. Back
@@ -184,7 +188,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (503 operations).
+ * Generated from model.controller_step.sample_step (537 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

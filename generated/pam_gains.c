@@ -28,13 +28,13 @@ const pam_gains_t pam_default_gains = {
         PAM_R(0.06153893930003666)},
     /* derived */
     {PAM_R(882.9000000000001), PAM_R(5e-07), PAM_R(1.6666666666666669e-10), PAM_R(2e-06),
-        PAM_R(6524.993820415752), PAM_R(1200.0), PAM_R(0.0), PAM_R(1095.0666666666666),
-        PAM_R(16.51530825), PAM_R(8.318374845475941e-05), PAM_R(0.5282817877171742),
-        PAM_R(0.633938145260609), PAM_R(0.0), PAM_R(84151.05269999999),
+        PAM_R(0.285), (-PAM_R(10.91937575411342)), PAM_R(6524.993820415752), PAM_R(1200.0),
+        PAM_R(0.0), PAM_R(1095.0666666666666), PAM_R(16.51530825), PAM_R(8.318374845475941e-05),
+        PAM_R(0.5282817877171742), PAM_R(0.633938145260609), PAM_R(0.0), PAM_R(84151.05269999999),
         PAM_R(8.318374845475941e-05), PAM_R(0.2282998663696635), PAM_R(0.0), (-PAM_R(2.169e-05)),
         PAM_R(36000.0), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)),
         PAM_R(106030.32640199998), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(0.42),
-        PAM_R(4.58), (-PAM_R(0.18)), (-PAM_R(4.82))},
+        PAM_R(4.58), (-PAM_R(0.18)), (-PAM_R(4.82)), (-PAM_R(209.180292736))},
 };
 
 /**
@@ -45,7 +45,7 @@ const pam_gains_t pam_default_gains = {
  *     parameter file)
  * @param[out] gains pam_gains_t: gains written: every field, derived[] included
  *
- * Generated from model.gains.gains_function (538 operations).
+ * Generated from model.gains.gains_function (541 operations).
  */
 void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
 {
@@ -582,93 +582,99 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     gains->derived[2] = w533;
     const pam_real w535 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
     gains->derived[3] = w535;
-    const pam_real w536 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
-    const pam_real w537 = w536 * prm->gas_T_K;
-    const pam_real w538 = w537 * w457;
-    gains->derived[4] = w538;
-    const pam_real w540 = PAM_R(6.0) * prm->sensors_pressure_noise_Pa;
-    gains->derived[5] = w540;
-    const bool w542 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
-    const bool w543 = !w542;
-    gains->derived[6] = (w543 ? PAM_R(1.0) : PAM_R(0.0));
-    const pam_real w544 = PAM_FABS(w44);
-    gains->derived[7] = w544;
-    const pam_real w545 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
-    const pam_real w546 = w545 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w547 = PAM_FMAX(w546, PAM_R(0.0));
-    const pam_real w548 = w545 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w549 = PAM_FMIN(w548, PAM_R(0.0));
-    const pam_real w550 = w547 + w549;
-    const pam_real w551 = prm->valve_area_gain_m2_per_V * w550;
-    const pam_real w552 = PAM_FMAX(w551, PAM_R(0.0));
-    const pam_real w553 = w552 * prm->gas_supply_pressure_Pa;
-    gains->derived[8] = w553;
-    const pam_real w554 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w555 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w556 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w557 = w555 * w556;
-    const pam_real w558 = w554 / w557;
-    gains->derived[9] = w558;
-    const pam_real w559 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w560 = PAM_R(2.0) / w559;
-    const pam_real w561 = prm->gas_heat_capacity_ratio / w556;
-    const pam_real w562 = PAM_POW(w560, w561);
-    gains->derived[10] = w562;
-    const pam_real w563 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w536 = prm->controller_z_max_m - prm->controller_z_min_m;
+    gains->derived[4] = w536;
+    const pam_real w537 = -w329;
+    gains->derived[5] = w537;
+    const pam_real w538 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
+    const pam_real w539 = w538 * prm->gas_T_K;
+    const pam_real w540 = w539 * w457;
+    gains->derived[6] = w540;
+    const pam_real w542 = PAM_R(6.0) * prm->sensors_pressure_noise_Pa;
+    gains->derived[7] = w542;
+    const bool w544 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
+    const bool w545 = !w544;
+    gains->derived[8] = (w545 ? PAM_R(1.0) : PAM_R(0.0));
+    const pam_real w546 = PAM_FABS(w44);
+    gains->derived[9] = w546;
+    const pam_real w547 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w548 = w547 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w549 = PAM_FMAX(w548, PAM_R(0.0));
+    const pam_real w550 = w547 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w551 = PAM_FMIN(w550, PAM_R(0.0));
+    const pam_real w552 = w549 + w551;
+    const pam_real w553 = prm->valve_area_gain_m2_per_V * w552;
+    const pam_real w554 = PAM_FMAX(w553, PAM_R(0.0));
+    const pam_real w555 = w554 * prm->gas_supply_pressure_Pa;
+    gains->derived[10] = w555;
+    const pam_real w556 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w557 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w558 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w559 = w557 * w558;
+    const pam_real w560 = w556 / w559;
+    gains->derived[11] = w560;
+    const pam_real w561 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w562 = PAM_R(2.0) / w561;
+    const pam_real w563 = prm->gas_heat_capacity_ratio / w558;
     const pam_real w564 = PAM_POW(w562, w563);
-    gains->derived[11] = w564;
-    const pam_real w565 = PAM_FMIN(w551, PAM_R(0.0));
-    gains->derived[12] = w565;
-    const pam_real w566 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    gains->derived[12] = w564;
+    const pam_real w565 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w566 = PAM_POW(w564, w565);
     gains->derived[13] = w566;
-    const pam_real w567 = w566 * w556;
-    const pam_real w568 = w554 / w567;
-    gains->derived[14] = w568;
-    const pam_real w569 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
-    const pam_real w570 = PAM_POW(w569, w563);
-    gains->derived[15] = w570;
-    const pam_real w571 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
-    const pam_real w572 = w571 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w573 = PAM_FMAX(w572, PAM_R(0.0));
-    const pam_real w574 = w571 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w575 = PAM_FMIN(w574, PAM_R(0.0));
-    const pam_real w576 = w573 + w575;
-    const pam_real w577 = prm->valve_area_gain_m2_per_V * w576;
-    const pam_real w578 = PAM_FMAX(w577, PAM_R(0.0));
-    const pam_real w579 = w578 * prm->gas_supply_pressure_Pa;
-    gains->derived[16] = w579;
-    const pam_real w580 = PAM_FMIN(w577, PAM_R(0.0));
-    gains->derived[17] = w580;
-    const pam_real w581 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
-    const pam_real w582 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
-    const pam_real w583 = PAM_FMIN(w581, w582);
-    const pam_real w584 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const pam_real w567 = PAM_FMIN(w553, PAM_R(0.0));
+    gains->derived[14] = w567;
+    const pam_real w568 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    gains->derived[15] = w568;
+    const pam_real w569 = w568 * w558;
+    const pam_real w570 = w556 / w569;
+    gains->derived[16] = w570;
+    const pam_real w571 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
+    const pam_real w572 = PAM_POW(w571, w565);
+    gains->derived[17] = w572;
+    const pam_real w573 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w574 = w573 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w575 = PAM_FMAX(w574, PAM_R(0.0));
+    const pam_real w576 = w573 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w577 = PAM_FMIN(w576, PAM_R(0.0));
+    const pam_real w578 = w575 + w577;
+    const pam_real w579 = prm->valve_area_gain_m2_per_V * w578;
+    const pam_real w580 = PAM_FMAX(w579, PAM_R(0.0));
+    const pam_real w581 = w580 * prm->gas_supply_pressure_Pa;
+    gains->derived[18] = w581;
+    const pam_real w582 = PAM_FMIN(w579, PAM_R(0.0));
+    gains->derived[19] = w582;
+    const pam_real w583 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
+    const pam_real w584 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
     const pam_real w585 = PAM_FMIN(w583, w584);
-    const pam_real w586 = prm->load_mass_kg * w585;
-    const pam_real w587 = w586 * w585;
-    gains->derived[18] = w587;
-    const pam_real w589 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[19] = w589;
-    const pam_real w591 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[20] = w591;
-    const pam_real w592 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[21] = w592;
-    const pam_real w593 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    const pam_real w586 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const pam_real w587 = PAM_FMIN(w585, w586);
+    const pam_real w588 = prm->load_mass_kg * w587;
+    const pam_real w589 = w588 * w587;
+    gains->derived[20] = w589;
+    const pam_real w591 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[21] = w591;
+    const pam_real w593 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
     gains->derived[22] = w593;
-    const pam_real w594 = prm->gas_polytropic_exponent * w566;
+    const pam_real w594 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
     gains->derived[23] = w594;
-    const pam_real w595 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    const pam_real w595 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
     gains->derived[24] = w595;
-    const pam_real w596 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    const pam_real w596 = prm->gas_polytropic_exponent * w568;
     gains->derived[25] = w596;
-    const pam_real w597 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
+    const pam_real w597 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
     gains->derived[26] = w597;
-    const pam_real w598 = prm->valve_voltage_max_V - w597;
+    const pam_real w598 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
     gains->derived[27] = w598;
-    const pam_real w599 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
+    const pam_real w599 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
     gains->derived[28] = w599;
-    const pam_real w600 = prm->valve_voltage_min_V - w599;
+    const pam_real w600 = prm->valve_voltage_max_V - w599;
     gains->derived[29] = w600;
+    const pam_real w601 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
+    gains->derived[30] = w601;
+    const pam_real w602 = prm->valve_voltage_min_V - w601;
+    gains->derived[31] = w602;
+    const pam_real w603 = -w325;
+    gains->derived[32] = w603;
 }
 
 /**
@@ -680,7 +686,7 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (67 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step (70 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
@@ -694,91 +700,97 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     gains->derived[2] = w9;
     const pam_real w11 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
     gains->derived[3] = w11;
-    const pam_real w14 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
-    const pam_real w16 = w14 * prm->gas_T_K;
-    const pam_real w18 = w16 * gains->plaus[3];
-    gains->derived[4] = w18;
-    const pam_real w20 = PAM_R(6.0) * prm->sensors_pressure_noise_Pa;
-    gains->derived[5] = w20;
-    const bool w23 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
-    const bool w24 = !w23;
-    gains->derived[6] = (w24 ? PAM_R(1.0) : PAM_R(0.0));
-    const pam_real w26 = PAM_FABS(gains->K[2]);
-    gains->derived[7] = w26;
-    const pam_real w30 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
-    const pam_real w32 = w30 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w33 = PAM_FMAX(w32, PAM_R(0.0));
-    const pam_real w34 = w30 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w35 = PAM_FMIN(w34, PAM_R(0.0));
-    const pam_real w36 = w33 + w35;
-    const pam_real w37 = prm->valve_area_gain_m2_per_V * w36;
+    const pam_real w14 = prm->controller_z_max_m - prm->controller_z_min_m;
+    gains->derived[4] = w14;
+    const pam_real w16 = -gains->plaus[1];
+    gains->derived[5] = w16;
+    const pam_real w19 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
+    const pam_real w21 = w19 * prm->gas_T_K;
+    const pam_real w23 = w21 * gains->plaus[3];
+    gains->derived[6] = w23;
+    const pam_real w25 = PAM_R(6.0) * prm->sensors_pressure_noise_Pa;
+    gains->derived[7] = w25;
+    const bool w28 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
+    const bool w29 = !w28;
+    gains->derived[8] = (w29 ? PAM_R(1.0) : PAM_R(0.0));
+    const pam_real w31 = PAM_FABS(gains->K[2]);
+    gains->derived[9] = w31;
+    const pam_real w35 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w37 = w35 - prm->valve_deadzone_halfwidth_V;
     const pam_real w38 = PAM_FMAX(w37, PAM_R(0.0));
-    const pam_real w40 = w38 * prm->gas_supply_pressure_Pa;
-    gains->derived[8] = w40;
-    const pam_real w42 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w44 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w46 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w47 = w44 * w46;
-    const pam_real w48 = w42 / w47;
-    gains->derived[9] = w48;
-    const pam_real w49 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w50 = PAM_R(2.0) / w49;
-    const pam_real w51 = prm->gas_heat_capacity_ratio / w46;
-    const pam_real w52 = PAM_POW(w50, w51);
-    gains->derived[10] = w52;
-    const pam_real w53 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
-    const pam_real w54 = PAM_POW(w52, w53);
-    gains->derived[11] = w54;
-    const pam_real w55 = PAM_FMIN(w37, PAM_R(0.0));
-    gains->derived[12] = w55;
-    const pam_real w56 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    gains->derived[13] = w56;
-    const pam_real w57 = w56 * w46;
-    const pam_real w58 = w42 / w57;
-    gains->derived[14] = w58;
-    const pam_real w60 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
-    const pam_real w61 = PAM_POW(w60, w53);
+    const pam_real w39 = w35 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w40 = PAM_FMIN(w39, PAM_R(0.0));
+    const pam_real w41 = w38 + w40;
+    const pam_real w42 = prm->valve_area_gain_m2_per_V * w41;
+    const pam_real w43 = PAM_FMAX(w42, PAM_R(0.0));
+    const pam_real w45 = w43 * prm->gas_supply_pressure_Pa;
+    gains->derived[10] = w45;
+    const pam_real w47 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w49 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w51 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w52 = w49 * w51;
+    const pam_real w53 = w47 / w52;
+    gains->derived[11] = w53;
+    const pam_real w54 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w55 = PAM_R(2.0) / w54;
+    const pam_real w56 = prm->gas_heat_capacity_ratio / w51;
+    const pam_real w57 = PAM_POW(w55, w56);
+    gains->derived[12] = w57;
+    const pam_real w58 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w59 = PAM_POW(w57, w58);
+    gains->derived[13] = w59;
+    const pam_real w60 = PAM_FMIN(w42, PAM_R(0.0));
+    gains->derived[14] = w60;
+    const pam_real w61 = prm->gas_R_J_per_kgK * prm->gas_T_K;
     gains->derived[15] = w61;
-    const pam_real w63 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
-    const pam_real w64 = w63 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w65 = PAM_FMAX(w64, PAM_R(0.0));
-    const pam_real w66 = w63 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w67 = PAM_FMIN(w66, PAM_R(0.0));
-    const pam_real w68 = w65 + w67;
-    const pam_real w69 = prm->valve_area_gain_m2_per_V * w68;
+    const pam_real w62 = w61 * w51;
+    const pam_real w63 = w47 / w62;
+    gains->derived[16] = w63;
+    const pam_real w65 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
+    const pam_real w66 = PAM_POW(w65, w58);
+    gains->derived[17] = w66;
+    const pam_real w68 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w69 = w68 - prm->valve_deadzone_halfwidth_V;
     const pam_real w70 = PAM_FMAX(w69, PAM_R(0.0));
-    const pam_real w71 = w70 * prm->gas_supply_pressure_Pa;
-    gains->derived[16] = w71;
-    const pam_real w72 = PAM_FMIN(w69, PAM_R(0.0));
-    gains->derived[17] = w72;
-    const pam_real w74 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
-    const pam_real w76 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
-    const pam_real w77 = PAM_FMIN(w74, w76);
-    const pam_real w79 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
-    const pam_real w80 = PAM_FMIN(w77, w79);
-    const pam_real w81 = prm->load_mass_kg * w80;
-    const pam_real w82 = w81 * w80;
-    gains->derived[18] = w82;
-    const pam_real w85 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[19] = w85;
-    const pam_real w88 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[20] = w88;
-    const pam_real w91 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[21] = w91;
-    const pam_real w93 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    const pam_real w71 = w68 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w72 = PAM_FMIN(w71, PAM_R(0.0));
+    const pam_real w73 = w70 + w72;
+    const pam_real w74 = prm->valve_area_gain_m2_per_V * w73;
+    const pam_real w75 = PAM_FMAX(w74, PAM_R(0.0));
+    const pam_real w76 = w75 * prm->gas_supply_pressure_Pa;
+    gains->derived[18] = w76;
+    const pam_real w77 = PAM_FMIN(w74, PAM_R(0.0));
+    gains->derived[19] = w77;
+    const pam_real w79 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
+    const pam_real w81 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
+    const pam_real w82 = PAM_FMIN(w79, w81);
+    const pam_real w84 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const pam_real w85 = PAM_FMIN(w82, w84);
+    const pam_real w86 = prm->load_mass_kg * w85;
+    const pam_real w87 = w86 * w85;
+    gains->derived[20] = w87;
+    const pam_real w90 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[21] = w90;
+    const pam_real w93 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
     gains->derived[22] = w93;
-    const pam_real w94 = prm->gas_polytropic_exponent * w56;
-    gains->derived[23] = w94;
-    const pam_real w96 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
-    gains->derived[24] = w96;
-    const pam_real w98 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[25] = w98;
-    const pam_real w99 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
-    gains->derived[26] = w99;
-    const pam_real w100 = prm->valve_voltage_max_V - w99;
-    gains->derived[27] = w100;
-    const pam_real w101 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
-    gains->derived[28] = w101;
-    const pam_real w102 = prm->valve_voltage_min_V - w101;
-    gains->derived[29] = w102;
+    const pam_real w96 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    gains->derived[23] = w96;
+    const pam_real w98 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    gains->derived[24] = w98;
+    const pam_real w99 = prm->gas_polytropic_exponent * w61;
+    gains->derived[25] = w99;
+    const pam_real w101 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[26] = w101;
+    const pam_real w103 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[27] = w103;
+    const pam_real w104 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
+    gains->derived[28] = w104;
+    const pam_real w105 = prm->valve_voltage_max_V - w104;
+    gains->derived[29] = w105;
+    const pam_real w106 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
+    gains->derived[30] = w106;
+    const pam_real w107 = prm->valve_voltage_min_V - w106;
+    gains->derived[31] = w107;
+    const pam_real w109 = -gains->plaus[0];
+    gains->derived[32] = w109;
 }

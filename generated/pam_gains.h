@@ -17,7 +17,7 @@ extern "C" {
 /** Number of gains in pam_gains_t (the fields before derived[]). */
 #define PAM_N_GAINS 24
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 30
+#define PAM_N_DERIVED 33
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
@@ -53,7 +53,7 @@ extern const pam_gains_t pam_default_gains;
  *     parameter file)
  * @param[out] gains pam_gains_t: gains written: every field, derived[] included
  *
- * Generated from model.gains.gains_function (538 operations).
+ * Generated from model.gains.gains_function (541 operations).
  */
 void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
 
@@ -66,7 +66,7 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (67 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step (70 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);
 

@@ -253,7 +253,7 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
              */
             app_hold_here(app, meas);
             break;
-        case PAM_STATUS_STATE_RESET: /* the state was non-finite or not initialised and was
+        case PAM_STATUS_STATE_RESET: /* the state, or an estimate that lost its sensor, was
             re-initialised */
             /*
              * the controller state was non-finite (memory corruption) or not initialised, and the
