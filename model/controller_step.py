@@ -221,10 +221,6 @@ def sample_step(
         ]
     )
     ref_ok = nm("ref_ok", ref_ok)
-    tr.section("State of this sample (re-initialised as ctrl_init if it was lost)")
-    eh = nm("z_err_hat_m", eh)
-    zh1 = nm("zdot_hat_prev_m_per_s", zh1)
-    zh2 = nm("zddot_hat_prev_m_per_s2", zh2)
     tr.section("Velocity estimate: triple integrator on the reference jerk; z plausibility")
 
     # --- position estimate (model.velocity_estimator): the triple integrator with the
