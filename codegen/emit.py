@@ -100,6 +100,11 @@ def render_sources(
         key: emit_kernel(dataclasses.replace(spec, doc=_prefixed(spec.doc, prefix)), nm)
         for key, spec in specs.items()
     }
+    # the argument docs name C symbols with the default prefix too
+    emitted = {
+        key: dataclasses.replace(ek, doc_lines=tuple(_prefixed(x, prefix) for x in ek.doc_lines))
+        for key, ek in emitted.items()
+    }
     fns = runtime_specs(nm)
     runtime = {
         key: SimpleNamespace(
