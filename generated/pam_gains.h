@@ -14,9 +14,9 @@ extern "C" {
 #endif
 
 /** Number of gains in pam_gains_t (the fields before derived[]). */
-#define PAM_N_GAINS 24
+#define PAM_N_GAINS 25
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 33
+#define PAM_N_DERIVED 35
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
@@ -31,6 +31,7 @@ typedef struct {
     pam_real obs_gamma[4]; /**< discrete observer input matrix, columns [u (N), zdot (m/s)] [1, N s/m (row-major)] */
     pam_real vel_gain[3]; /**< velocity estimator correction gain L [1, 1/s, 1/s^2] */
     pam_real plaus[4]; /**< plausibility bounds [accel_m_per_s2, velocity_m_per_s, jerk_m_per_s3, mass_flow_kg_per_s] (model.envelope) [m/s^2, m/s, m/s^3, kg/s] */
+    pam_real vel_pred_err[1]; /**< largest prior-prediction error of the velocity estimator for any motion within the jerk bound: 2 j_max (Ts / (1 - zeta))^3 (model.velocity_estimator) [m] */
     pam_real derived[PAM_N_DERIVED]; /**< parameter-only work of pam_kernel_ctrl_update [mixed units] */
 } pam_gains_t;
 

@@ -214,20 +214,27 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     zb2 = zh2 + T * jerk
     innov = (z - zd_u) - eb
     # plausibility: nothing accelerates faster than the rig can (model.envelope)
+    # plus the estimator's own worst-case prediction error for any motion within the jerk
+    # bound (model.velocity_estimator.prediction_error_gain): a sample that the estimator's lag
+    # can explain is never rejected
     span_z = T * (z_age + 1.0)
-    z_bound = a_pl * span_z * span_z + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
+    z_base = g["vel_pred_err"][0] + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
+    z_bound = a_pl * span_z * span_z + z_base
     z_ok = ca.logic_and(meas_finite, ca.fabs(innov) <= z_bound)
     # once the bound spans the whole operating range, the rig could be anywhere in it: the
     # prediction no longer constrains the sample, so the estimate re-acquires it (a lasting
     # glitch that was accepted is left behind, not predicted forever)
     z_reacq = _all([meas_finite, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
-    # a sample accepted after predicted ones moves the position estimate to it and keeps the
-    # predicted motion: the correction gain, designed for the noise of consecutive samples,
-    # would turn a jump that the widened bound lets through into a velocity kick
+    # a sample accepted after predicted ones moves the position estimate to it; the motion is
+    # corrected by at most what a one-sample innovation within the bound would correct: the
+    # gain, designed for consecutive samples, would turn a jump that the widened bound lets
+    # through into a velocity kick
     z_jump = ca.logic_and(z_ok, z_age > 0.0)
     L = g["vel_gain"]
-    gain_on = ca.if_else(ca.logic_and(z_ok, ca.logic_not(z_jump)), 1.0, 0.0)
-    zh_c = [eb + gain_on * L[0] * innov, zb1 + gain_on * L[1] * innov, zb2 + gain_on * L[2] * innov]
+    b1 = a_pl * T * T + z_base
+    inn_c = ca.if_else(z_jump, ca.fmin(ca.fmax(innov, -b1), b1), innov)
+    gain_on = ca.if_else(z_ok, 1.0, 0.0)
+    zh_c = [eb + gain_on * L[0] * inn_c, zb1 + gain_on * L[1] * inn_c, zb2 + gain_on * L[2] * inn_c]
     zh_c[0] = ca.if_else(z_jump, z - zd_u, zh_c[0])
     # the estimate stays within what the rig can do (projection onto the velocity and
     # acceleration bounds; inactive in any motion the rig performs)

@@ -59,6 +59,13 @@ GAIN_FIELDS: tuple[GainField, ...] = (
         ", ".join(u for _, u in BOUND_NAMES),
         "plausibility bounds [" + ", ".join(n for n, _ in BOUND_NAMES) + "] (model.envelope)",
     ),
+    GainField(
+        "vel_pred_err",
+        1,
+        "m",
+        "largest prior-prediction error of the velocity estimator for any motion within the"
+        " jerk bound: 2 j_max (Ts / (1 - zeta))^3 (model.velocity_estimator)",
+    ),
 )
 
 
@@ -158,7 +165,7 @@ def gain_expressions(prm: Any) -> list[Any]:
     Returns
     -------
     list of casadi.SX
-        K, V, H, obs_phi, obs_gamma, vel_gain, plaus.
+        K, V, H, obs_phi, obs_gamma, vel_gain, plaus, vel_pred_err.
     """
     import sympy as sp
 
@@ -177,7 +184,11 @@ def gain_expressions(prm: Any) -> list[Any]:
     q_v = -ca.expm1(prm.controller.velocity_observer_pole_per_s * T)
     L = [sympy_to_casadi(sp.horner(Lq[i], q), [q, ve.Ts], [q_v, T]) for i in range(3)]
     flat = [*K, *V, *H, *phi[0], *phi[1], *gamma[0], *gamma[1], *L]
-    flat += plausibility_bounds(prm).as_list()
+    bounds = plausibility_bounds(prm)
+    flat += bounds.as_list()
+    # the true jerk and the reference's (which the estimator assumes) each within j_max
+    s_q = sp.factor(ve.prediction_error_gain().subs(ve.zeta, 1 - q))
+    flat.append(2.0 * bounds.jerk_m_per_s3 * sympy_to_casadi(s_q, [q, ve.Ts], [q_v, T]))
     if len(flat) != gain_size():
         raise RuntimeError("gain layout and GAIN_FIELDS disagree")
     return flat

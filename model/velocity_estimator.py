@@ -69,3 +69,35 @@ def derive_velocity_estimator_gain() -> sp.Matrix:
     if len(sol) != 1:
         raise ArithmeticError("velocity estimator gain is not unique")
     return sp.simplify(L.subs(sol[0]))
+
+
+@lru_cache(maxsize=1)
+def prediction_error_gain() -> sp.Expr:
+    """Worst-case innovation of the estimator per unit of unmodelled jerk, s^3.
+
+    The estimator takes the reference's jerk as e's third derivative; a true jerk that differs
+    by w(t) makes the prior prediction miss the sample.  The innovation's response to w is, for
+    the triple real eigenvalue zeta, non-negative at every sample, so its l1 norm (the largest
+    innovation any |w| <= 1 can cause) is its DC gain c Phi (I - A)^-1 B + c Gamma, with
+    A = (I - L c) Phi, B = (I - L c) Gamma, Gamma = [T^3/6, T^2/2, T].  It simplifies to
+    (T_s / (1 - zeta))^3, which tends to the continuous observer's 1/|lambda|^3.
+
+    Returns
+    -------
+    sympy.Expr
+        In ``zeta`` (1) and ``T_s`` (s).
+    """
+    from pamgen.model.derivation_cache import cached
+
+    return cached("prediction_error_gain", [Path(__file__)], derive_prediction_error_gain)
+
+
+def derive_prediction_error_gain() -> sp.Expr:
+    """The derivation behind :func:`prediction_error_gain` (never cached)."""
+    phi = velocity_model_transition()
+    L = velocity_estimator_gain()
+    c = sp.Matrix([[1, 0, 0]])
+    gamma = sp.Matrix([Ts**3 / 6, Ts**2 / 2, Ts])
+    a = (sp.eye(3) - L * c) * phi
+    b = (sp.eye(3) - L * c) * gamma
+    return sp.factor(sp.simplify((c * phi * (sp.eye(3) - a).inv() * b + c * gamma)[0]))

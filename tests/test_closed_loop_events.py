@@ -217,3 +217,24 @@ def test_saturating_plants(loop, plant):
             p_noise_Pa=pressure_noise(N, 200.0, i),
         )
         _check(r, 2.5, f"{plant} at z = {z:.3f}")
+
+
+@pytest.mark.parametrize("Ts", [0.4e-3, 2.0e-3])
+def test_hand_over_flags_no_sample_of_a_genuine_motion(Ts):
+    """A hand-over far off equilibrium moves the trolley fast, but within the rig's physics:
+    the plausibility bound includes the estimator's own worst-case prediction error, so no
+    genuine sample is rejected, at any sample rate (at 0.4 ms the bound without it was 30 um
+    and the falling trolley's samples were rejected, which left a limit cycle)."""
+    P = reference_params().replace(controller__sample_period_s=Ts)
+    lp = EventLoop(P)
+    n = int(3.5 / Ts)
+    rng = np.random.default_rng(912)
+    g = P.gas
+    for i, z in enumerate(rng.uniform(0.08, 0.25, 4)):
+        x0 = equilibrium_state(P, float(z))
+        sign = 1.0 if i % 2 else -1.0
+        x0[0] = float(np.clip(x0[0] + sign * rng.uniform(1e5, 2e5), g.ambient_pressure_Pa, 7e5))
+        r = lp.run(P, x0, hold(float(z), n), p_noise_Pa=pressure_noise(n, 200.0, i))
+        label = f"Ts {Ts * 1e3:g} ms, hand-over {x0[0] - equilibrium_pressure(P, z):+.0f} Pa"
+        assert not np.any(r.status & sg.status_bit("Z_IMPLAUSIBLE")), label
+        _check(r, 0.0, label, settle=2.5)

@@ -202,3 +202,26 @@ def test_velocity_estimator_cubic_error_has_the_predicted_constant_bias(ref_para
     assert abs((j * t * t / 2 - h[-1, 1]) - bias[1]) < 1e-10
     # and the bias is small: the rate error is 8.7 um/s for 0.3 m/s^3 (reference rig)
     assert abs(bias[1]) < 1e-4
+
+
+def test_prediction_error_bound_is_the_l1_norm_of_the_innovation_response(all_param_sets, gains_of):
+    """vel_pred_err = 2 j_max ||h||_1, h the innovation's response to one unit of unmodelled
+    jerk, simulated here from the recursion (not the closed form (Ts / (1 - zeta))^3); h is
+    non-negative, so no jerk history within j_max makes the prediction miss by more."""
+    c = np.array([[1.0, 0.0, 0.0]])
+    for params in all_param_sets:
+        Ts = params.controller.sample_period_s
+        g = gains_of(params)
+        L = g["vel_gain"].reshape(3, 1)
+        Phi = triple_integrator(Ts)
+        G = np.array([[Ts**3 / 6], [Ts**2 / 2], [Ts]])
+        A, B = (np.eye(3) - L @ c) @ Phi, (np.eye(3) - L @ c) @ G
+        x = B.copy()  # the estimate's error after the impulse's own sample
+        h = [(c @ G).item()]
+        for _ in range(int(60.0 / (abs(params.controller.velocity_observer_pole_per_s) * Ts))):
+            h.append((c @ Phi @ x).item())
+            x = A @ x
+        h = np.array(h)
+        assert h.min() >= -1e-12 * h.max()
+        j_max = g["plaus"][2]
+        np.testing.assert_allclose(g["vel_pred_err"][0], 2.0 * j_max * h.sum(), rtol=1e-9)
