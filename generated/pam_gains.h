@@ -15,9 +15,9 @@ extern "C" {
 #endif
 
 /** Number of gains in pam_gains_t (the fields before derived[]). */
-#define PAM_N_GAINS 24
+#define PAM_N_GAINS 25
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 33
+#define PAM_N_DERIVED 35
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
@@ -37,6 +37,11 @@ typedef struct {
      * (model.envelope) [m/s^2, m/s, m/s^3, kg/s]
      */
     pam_real plaus[4];
+    /**
+     * largest prior-prediction error of the velocity estimator for any motion within the jerk
+     * bound: 2 j_max (Ts / (1 - zeta))^3 (model.velocity_estimator) [m]
+     */
+    pam_real vel_pred_err[1];
     /** parameter-only work of pam_kernel_ctrl_update [mixed units] */
     pam_real derived[PAM_N_DERIVED];
 } pam_gains_t;
@@ -53,7 +58,7 @@ extern const pam_gains_t pam_default_gains;
  *     parameter file)
  * @param[out] gains pam_gains_t: gains written: every field, derived[] included
  *
- * Generated from model.gains.gains_function (541 operations).
+ * Generated from model.gains.gains_function (554 operations).
  */
 void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
 
@@ -66,7 +71,7 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (70 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step (75 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);
 
