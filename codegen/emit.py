@@ -30,7 +30,7 @@ from pamgen.outputs import OUTPUT_FILES, files_of
 from pamgen.printer import MATH_MACROS, c_literal
 from pamgen.progress import StepFn, noop
 from pamgen.runtime_c import runtime_source
-from pamgen.specs import N_SPOOL_EVENTS, kernel_specs, runtime_specs
+from pamgen.specs import N_SPOOL_EVENTS, envelope_runtime_specs, kernel_specs, runtime_specs
 
 BANNER_SOURCE = "pamgen (model/, codegen/) from {params_name}"
 #: macros types.h.jinja defines as selections rather than as libm functions
@@ -106,11 +106,12 @@ def render_sources(
         for key, ek in emitted.items()
     }
     fns = runtime_specs(nm)
+    env_fns = envelope_runtime_specs(nm)
     runtime = {
         key: SimpleNamespace(
             signature=fn.signature(nm), doc_lines=[_prefixed(x, prefix) for x in fn.doc_lines()]
         )
-        for key, fn in fns.items()
+        for key, fn in {**fns, **env_fns}.items()
     }
     prm_vals = flatten(params)
     pfields = _struct_fields_params()
@@ -147,6 +148,7 @@ def render_sources(
         "kernels": SimpleNamespace(**emitted),
         "runtime": SimpleNamespace(**runtime),
         "runtime_controller": runtime_source("controller_runtime.c", nm, fns),
+        "runtime_envelope": runtime_source("envelope_runtime.c", nm, env_fns),
         "truth_states": TRUTH_STATES,
         "n_spool_events": N_SPOOL_EVENTS,
         "table_rows": tab.shape[0],

@@ -530,3 +530,46 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             "the valve voltage [V]",
         ),
     }
+
+
+def envelope_runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
+    """The hand-written runtime function of ``<prefix>_envelope.c`` (codegen/runtime/).
+
+    Parameters
+    ----------
+    nm : Naming
+        Prefix-derived names.
+
+    Returns
+    -------
+    dict of str to RuntimeFn
+        C name (without prefix) to its prototype and documentation.
+    """
+    result = CArg(
+        f"{nm.t('traj_check')} *result",
+        "result",
+        [],
+        "the verdict: slowdown [1], margin [1], t_worst_s [s]",
+        nm.t("traj_check"),
+    )
+    return {
+        "traj_check": RuntimeFn(
+            "traj_check",
+            "int",
+            [
+                ("in", params_arg(nm)),
+                ("in", _plan(nm, True, f"the plan ({nm.p}_traj_plan or {nm.p}_traj_replan)")),
+                ("out", result),
+            ],
+            "Check a plan against the rig's envelope (docs/derivations.md, \"The rig's "
+            f'envelope"): at {nm.P}_TRAJ_CHECK_POINTS uniform times and the segment starts, '
+            "the pressure that holds and accelerates the load must lie in [pressure_min, "
+            "pressure_max] and the mass flow that pressure history needs within the valve's "
+            "full flow (a fraction of it: the rest is control authority). If it does not, the "
+            f"time-scale factor is bisected {nm.P}_TRAJ_CHECK_STEPS times. Runs once per plan, "
+            f"not per sample: about (1 + {nm.P}_TRAJ_CHECK_STEPS) x ({nm.P}_TRAJ_CHECK_POINTS "
+            f"+ {nm.P}_TRAJ_CHECK_SEGMENTS) evaluations of the plan and the margin "
+            f"({nm.p}_traj_eval, {nm.p}_kernel_move_margin).",
+            f"{nm.P}_TRAJ_FITS, _SLOWER, _NEVER or _INVALID",
+        ),
+    }

@@ -6,6 +6,7 @@
  * Template: codegen/templates/envelope.c.jinja
  * Model functions:
  *   model.move_check.build_move_margin
+ *   codegen/runtime/envelope_runtime.c (hand-written runtime)
  */
 #include "pam_envelope.h"
 
@@ -233,15 +234,17 @@ void pam_kernel_move_margin(const pam_params_t *prm, const pam_ref_t *ref, pam_r
     *margin = w247;
 }
 
+/* Runtime (codegen/runtime/envelope_runtime.c, prefix substituted) */
 /* Largest margin over the check's sample times at one time-scale factor; its time in *t_worst. */
-static pam_real pam_plan_margin(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN], pam_real
-    speed, pam_real *t_worst)
+static pam_real pam_plan_margin(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN],
+                                pam_real speed, pam_real *t_worst)
 {
     const pam_real total = plan[PAM_PLAN_T_TOTAL];
+    const int stride = PAM_PLAN_S1_T - PAM_PLAN_S0_T;
     pam_real worst = PAM_R(-1.0e30);
     int k;
     *t_worst = PAM_R(0.0);
-    for (k = 0; k < PAM_TRAJ_CHECK_POINTS + 9; ++k) {
+    for (k = 0; k < PAM_TRAJ_CHECK_POINTS + PAM_TRAJ_CHECK_SEGMENTS; ++k) {
         pam_ref_t ref;
         pam_real t;
         pam_real margin;
@@ -249,8 +252,7 @@ static pam_real pam_plan_margin(const pam_params_t *prm, const pam_real plan[PAM
             t = total * (pam_real)k / (pam_real)(PAM_TRAJ_CHECK_POINTS - 1);
         } else {
             const int seg = k - PAM_TRAJ_CHECK_POINTS;
-            t = PAM_FMIN(PAM_FMAX(plan[PAM_PLAN_S0_T + seg * (PAM_PLAN_S1_T - PAM_PLAN_S0_T)],
-                PAM_R(0.0)), total);
+            t = PAM_FMIN(PAM_FMAX(plan[PAM_PLAN_S0_T + seg * stride], PAM_R(0.0)), total);
         }
         pam_traj_eval(plan, t, &ref);
         pam_kernel_move_margin(prm, &ref, speed, &margin);
@@ -262,8 +264,8 @@ static pam_real pam_plan_margin(const pam_params_t *prm, const pam_real plan[PAM
     return worst;
 }
 
-int pam_traj_check(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN], pam_traj_check_t
-    *result)
+int pam_traj_check(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN],
+                   pam_traj_check_t *result)
 {
     pam_real lo = PAM_R(0.0);
     pam_real hi = PAM_R(1.0);

@@ -17,6 +17,8 @@ extern "C" {
 
 /** Uniform sample times of a plan (its segment starts are added). */
 #define PAM_TRAJ_CHECK_POINTS 128
+/** Segment starts of a plan, checked besides the uniform times. */
+#define PAM_TRAJ_CHECK_SEGMENTS 9
 /** Bisection steps on the time-scale factor: the slowdown is resolved to 2^-12. */
 #define PAM_TRAJ_CHECK_STEPS 12
 
@@ -55,14 +57,21 @@ void pam_kernel_move_margin(const pam_params_t *prm, const pam_ref_t *ref, pam_r
 /**
  * Check a plan against the rig's envelope (docs/derivations.md, "The rig's envelope"): at
  * PAM_TRAJ_CHECK_POINTS uniform times and the segment starts, the pressure that holds and
- * accelerates the load must lie in [pressure_min, pressure_max] and the mass flow that
- * pressure history needs within the valve's full flow (a fraction of it: the rest is control
- * authority). If it does not, the time-scale factor is bisected PAM_TRAJ_CHECK_STEPS times.
- * Runs once per plan, not per sample: about (1 + 12) x (128 + 9)
- * evaluations of the plan and the margin. Returns PAM_TRAJ_FITS, _SLOWER, _NEVER or _INVALID.
+ * accelerates the load must lie in [pressure_min, pressure_max] and the mass flow that pressure
+ * history needs within the valve's full flow (a fraction of it: the rest is control authority). If
+ * it does not, the time-scale factor is bisected PAM_TRAJ_CHECK_STEPS times. Runs once per plan,
+ * not per sample: about (1 + PAM_TRAJ_CHECK_STEPS) x (PAM_TRAJ_CHECK_POINTS +
+ * PAM_TRAJ_CHECK_SEGMENTS) evaluations of the plan and the margin (pam_traj_eval,
+ * pam_kernel_move_margin).
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] plan [PAM_N_PLAN]: the plan (pam_traj_plan or pam_traj_replan)
+ * @param[out] result pam_traj_check_t: the verdict: slowdown [1], margin [1], t_worst_s [s]
+ * @return PAM_TRAJ_FITS, _SLOWER, _NEVER or _INVALID
  */
-int pam_traj_check(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN], pam_traj_check_t
-    *result);
+int pam_traj_check(const pam_params_t *prm, const pam_real plan[PAM_N_PLAN],
+                   pam_traj_check_t *result);
 
 #ifdef __cplusplus
 }

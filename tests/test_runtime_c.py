@@ -115,3 +115,47 @@ def test_a_runtime_definition_other_than_its_spec_is_refused_by_name():
         match=r"valve_lookup must be defined as .*coords\[3\].*found .*PAM_N_COORDS",
     ):
         runtime_source("controller_runtime.c", nm, {"valve_lookup": wrong})
+
+
+ENV_RUNTIME = Path(str(resources.files("pamgen.runtime").joinpath("envelope_runtime.c")))
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_traj_check_runtime_alone_against_a_hand_computed_slowdown(precision, tmp_path):
+    """envelope_runtime.c with the generated planner and a stub margin (|zdot| speed / v_lim -
+    1): a plan whose peak speed V exceeds v_lim fits when slowed by V / v_lim, which the check
+    finds by its bisection to 2^-PAM_TRAJ_CHECK_STEPS; within v_lim it fits as planned."""
+    out = tmp_path / "libenv.so"
+    compile_c([ENV_RUNTIME, ROOT / "tests" / "envelope_stubs.c", GEN / "pam_traj.c"], out,
+              precision, include=[GEN])  # fmt: skip
+    so = ctypes.CDLL(str(out))
+    dt = np.float32 if precision == "float" else np.float64
+    real = ctypes.c_float if precision == "float" else ctypes.c_double
+    so.pam_traj_plan.argtypes = [real] * 5 + [ctypes.c_void_p]
+    so.pam_traj_check.argtypes = [ctypes.c_void_p] * 3
+    n_plan = int(GEN.joinpath("pam_traj.h").read_text().split("#define PAM_N_PLAN ")[1].split()[0])
+    steps = int(
+        GEN.joinpath("pam_envelope.h")
+        .read_text()
+        .split("#define PAM_TRAJ_CHECK_STEPS ")[1]
+        .split()[0]
+    )
+    plan = np.zeros(n_plan, dtype=dt)
+    res = np.zeros(3, dtype=dt)
+    so.pam_traj_plan(0.05, 0.30, 0.2, 0.5, 5.0, plan.ctypes.data)  # cruise at 0.2 m/s
+    limit = ctypes.c_double.in_dll(so, "stub_v_limit")
+    for v_lim in (0.25, 0.2 * 1.001, 0.15, 0.08, 0.031):
+        limit.value = v_lim
+        code = so.pam_traj_check(None, plan.ctypes.data, res.ctypes.data)
+        if v_lim >= 0.2:
+            assert code == 0 and res[0] == 1.0  # FITS, as planned
+            assert res[1] == pytest.approx(
+                0.2 / v_lim - 1.0, abs=1e-6 if dt is np.float64 else 1e-5
+            )
+        else:
+            assert code == 1  # SLOWER
+            want = 0.2 / v_lim
+            # the bisected factor 1/slowdown lies within one final step of the exact v_lim/0.2
+            assert abs(1.0 / res[0] - 1.0 / want) <= 2.0**-steps + 1e-6
+    plan[:] = 0.0  # not valid
+    assert so.pam_traj_check(None, plan.ctypes.data, res.ctypes.data) == 3  # INVALID
