@@ -124,7 +124,8 @@ class GeneratedController:
         self.n_prm = len(runtime_fields())
         self.n_gains = gain_size()
         ptr = ctypes.c_void_p
-        self._fn("gains_compute", None, [ptr, ptr])
+        self._fn("gains_compute", ctypes.c_uint, [ptr, ptr])
+        self._fn("kernel_gains", None, [ptr, ptr, ptr])
         self._fn("ctrl_init", None, [ptr, ptr, ptr, ptr, ptr])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
         self._fn("kernel_ctrl_update", None, [ptr] * 9)
@@ -157,10 +158,17 @@ class GeneratedController:
         return a.ctypes.data
 
     def gains(self, prm: Sequence[float]) -> np.ndarray:
-        """``<prefix>_gains_compute`` on a flat parameter vector."""
+        """``<prefix>_gains_compute`` on a flat parameter vector (the status is not returned).
+
+        Use :meth:`gains_status` where the status matters.
+        """
+        return self.gains_status(prm)[0]
+
+    def gains_status(self, prm: Sequence[float]) -> tuple[np.ndarray, int]:
+        """``<prefix>_gains_compute``: the gains and the returned status bits."""
         p, g = self.buf(prm), self.buf(self.n_gains)
-        self._c_gains_compute(self._p(p), self._p(g))
-        return g.astype(float)
+        status = self._c_gains_compute(self._p(p), self._p(g))
+        return g.astype(float), int(status)
 
     def init(
         self, prm: np.ndarray, gains: np.ndarray, meas: Sequence[float], ref: Sequence[float]

@@ -34,11 +34,16 @@ def gains_report(params_path: str) -> dict[str, object]:
     dict
         Keys K, V, H, poles, observer_poles, velocity_observer_pole, obs_phi, obs_gamma,
         vel_gain, sample_period_s.
+
+    Raises
+    ------
+    ParameterError
+        An invalid file, or gains that are not finite or not representable in single precision.
     """
     params = load_params(params_path)
-    from pamgen.model.gains import numeric_gains  # heavy (CasADi, SymPy): only for a valid file
+    from pamgen.model.gain_checks import checked_gains  # heavy (CasADi): only for a valid file
 
-    g = numeric_gains(params)
+    g = checked_gains(params, str(params_path))
     c = params.controller
     return {
         "K": g["K"],
@@ -60,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from pamgen.model.gains import GAIN_FIELDS
 
     if args.json:
-        print(json.dumps(rep, indent=2))
+        print(json.dumps(rep, indent=2, allow_nan=False))  # checked_gains: all finite
         return 0
     for f in GAIN_FIELDS:
         vals = rep[f.name] if f.name in rep else None

@@ -2,7 +2,9 @@
 
 Writes <prefix>_types.h, <prefix>_params.h/.c, <prefix>_gains.h/.c, <prefix>_controller.h/.c,
 <prefix>_plant.h/.c and MANIFEST.json into the output directory.  The directory is replaced
-atomically: on any error (an invalid parameter file included) nothing in it changes.
+as one transaction (:mod:`pamgen.outdir`): on any error (an invalid parameter file included)
+nothing in it changes, a file pamgen did not write is never deleted, and the switch to the new
+output is one atomic rename.
 """
 
 from __future__ import annotations
@@ -10,14 +12,13 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
-import shutil
-import tempfile
+import sys
 from importlib import metadata
 from pathlib import Path
 
 from pamgen.errors import InputError
-from pamgen.model.param_io import load_params
+from pamgen.model.param_io import parse_params, read_limited
+from pamgen.outdir import check_replaceable, discard_staging, os_error, publish, staging_dir
 from pamgen.resources import logical_name, package_dir, pamgen_dir
 
 HELP = "generate the controller C code for a parameter file"
@@ -61,12 +62,18 @@ def _prefix(text: str) -> str:
     return text
 
 
+#: the ``generator`` of MANIFEST.json that marks a directory ``generate`` may replace
+GENERATOR = "pamgen generate"
+
+
 def check_output_dir(out: Path) -> None:
     """Refuse an --out that is not pamgen's to replace.
 
     An absent or empty directory, or one holding exactly the files of a previous
-    ``pamgen generate`` (as listed in its MANIFEST.json), may be replaced; anything else would
-    lose the user's files.
+    ``pamgen generate`` (as listed, with their SHA-256, in its MANIFEST.json), may be replaced;
+    anything else (a file pamgen did not write, a generated file edited since, a read-only
+    directory) would lose the user's work.  :func:`generate` checks once before it renders and
+    again, under a lock, when it switches (:mod:`pamgen.outdir`).
 
     Parameters
     ----------
@@ -75,31 +82,10 @@ def check_output_dir(out: Path) -> None:
 
     Raises
     ------
-    InputError
-        Naming --out and the rule.
+    OutputError
+        Naming --out and the rule (an :class:`~pamgen.errors.InputError`: exit code 2).
     """
-    if not out.exists():
-        return
-    if not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a directory")
-    entries = {p.name for p in out.iterdir()}
-    if not entries:
-        return
-    try:
-        man = json.loads((out / "MANIFEST.json").read_text(encoding="utf-8"))
-        known = set(man["files"]) | {"MANIFEST.json"}
-        ours = man.get("generator") == "pamgen generate"
-    except (OSError, ValueError, KeyError, TypeError):
-        raise InputError(
-            f"--out {out}: not empty and not written by pamgen generate (no "
-            "readable MANIFEST.json); refusing to replace it"
-        ) from None
-    foreign = sorted(entries - known)
-    if not ours or foreign:
-        raise InputError(
-            f"--out {out}: holds files pamgen did not write ({', '.join(foreign)}); "
-            "refusing to replace it"
-        )
+    check_replaceable(out, (GENERATOR,), "pamgen generate")
 
 
 def _sha256(data: bytes) -> str:
@@ -164,11 +150,13 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
     ------
     ParameterError
         If the parameter file is invalid (nothing is written).
-    InputError
-        If ``out_dir`` holds files pamgen did not write (nothing is written).
+    OutputError
+        If ``out_dir`` holds files pamgen did not write or edited files, is read-only, or an
+        operating-system error prevents writing (nothing is replaced).
     """
-    params_path, out = Path(params_path), Path(out_dir).resolve()
-    params = load_params(params_path)
+    params_path, out = Path(params_path), _out_path(out_dir)
+    raw = read_limited(params_path)  # read once: the digest is of the bytes validated
+    params = parse_params(raw, str(params_path))
     check_output_dir(out)
     from pamgen.emit import render_sources  # heavy (CasADi, SymPy): only for a valid file
 
@@ -177,7 +165,7 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
     manifest = {
         "generator": "pamgen generate",
         "params_file": logical_name(params_path),
-        "params_sha256": _sha256(params_path.read_bytes()),
+        "params_sha256": _sha256(raw),
         "model_source_sha256": source_digest("model"),
         "codegen_source_sha256": source_digest("codegen"),
         "versions": {pkg: metadata.version(pkg) for pkg in VERSIONED_PACKAGES},
@@ -186,43 +174,53 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
         "sample_period_s": params.controller.sample_period_s,
         "files": digests,
     }
-    files["MANIFEST.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o777 & ~umask)  # mkdtemp makes 0700; the output gets the user's usual mode
+    manifest_text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+    tmp = staging_dir(out, GENERATOR)
     try:
-        for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8", newline="\n")
-        replace_dir(tmp, out)
+        try:  # the manifest first: after a crash it tells the next run what is pamgen's
+            (tmp / "MANIFEST.json").write_text(manifest_text, encoding="utf-8", newline="\n")
+            for name, text in files.items():
+                (tmp / name).write_text(text, encoding="utf-8", newline="\n")
+        except OSError as exc:
+            raise os_error(out, exc, "write the new output next to it") from exc
+        for note in publish(tmp, out, (GENERATOR,), "pamgen generate"):
+            print(f"note: {note}", file=sys.stderr)
     finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
+        discard_staging(tmp)
     return digests
 
 
-def replace_dir(new: Path, out: Path) -> None:
-    """Replace directory ``out`` by ``new`` with two renames, restoring ``out`` on failure.
+def replace_dir(new: Path, out: Path, generators: tuple[str, ...] = (GENERATOR,)) -> list[str]:
+    """Replace directory ``out`` by the complete staging directory ``new`` (atomic switch).
+
+    Kept for the callers of the former two-rename version; see :func:`pamgen.outdir.publish`.
 
     Parameters
     ----------
     new : Path
-        Complete new directory (on the same file system).
+        Staging directory from :func:`pamgen.outdir.staging_dir`, with its MANIFEST.json.
     out : Path
         Directory to replace (created if absent).
+    generators : tuple of str
+        Generators whose outputs may be replaced.
+
+    Returns
+    -------
+    list of str
+        Notes about recovered leftovers of interrupted runs.
     """
-    if not out.exists():
-        os.replace(new, out)
-        return
-    old = out.with_name(f".{out.name}.old-{os.getpid()}")
-    os.replace(out, old)
+    return publish(new, out, generators, " or ".join(generators))
+
+
+def _out_path(out_dir: str | Path) -> Path:
+    """Absolute --out (symbolic links resolved), refusing names the OS cannot hold."""
     try:
-        os.replace(new, out)
-    except OSError:
-        os.replace(old, out)
-        raise
-    shutil.rmtree(old)
+        out = Path(out_dir).resolve()
+    except (OSError, RuntimeError) as exc:
+        raise InputError(f"--out {out_dir}: cannot be resolved: {exc}") from exc
+    if not out.name or out == out.parent:
+        raise InputError(f"--out {out_dir}: must name a directory below an existing one")
+    return out
 
 
 def run(args: argparse.Namespace) -> int:

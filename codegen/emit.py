@@ -26,7 +26,9 @@ from pamgen.kernels import (
 )
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS, build_kernels
-from pamgen.model.gains import GAIN_FIELDS
+from pamgen.model.gain_checks import gain_violations, table_violations
+from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS, gains_status_function
+from pamgen.model.param_io import ParameterError
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
 from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_plan
@@ -55,12 +57,13 @@ def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec],
     gains_in = CArg(f"const {nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     specs = {
         "gains": KernelSpec(
-            "gains_compute",
+            "kernel_gains",
             "Gains of eq. (27), (33), (37) and the exactly "
-            "discretised observer, from the parameters.",
-            k.gains,
+            "discretised observer, from the parameters, and whether the design parameters obey "
+            "their sign rules (model.gains.gains_status_function).",
+            gains_status_function(),
             [params_arg(nm)],
-            [gains_out],
+            [gains_out, scalar_out(nm, "design_ok")],
         ),
         "update": KernelSpec(
             "kernel_ctrl_update",
@@ -185,14 +188,23 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
     -------
     dict
         File name to contents.
+
+    Raises
+    ------
+    ParameterError
+        If a gain or a constant of the valve table is not finite or not representable in
+        single precision (:mod:`pamgen.model.gain_checks`), naming the parameters it comes from.
     """
     nm = Naming(prefix)
     specs, k = _kernel_specs(params, nm)
-    emitted = {key: emit_kernel(spec, nm) for key, spec in specs.items()}
     prm_vals = flatten(params)
-    pfields = _struct_fields_params()
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
     tab = k.table
+    errs = gain_violations(gains) + table_violations(tab)
+    if errs:  # before printing: a non-finite constant must be the user's error, not a crash
+        raise ParameterError(params_name, errs)
+    emitted = {key: emit_kernel(spec, nm) for key, spec in specs.items()}
+    pfields = _struct_fields_params()
     ctx = {
         "p": nm.p,
         "P": nm.P,
@@ -207,6 +219,12 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         "param_init": _initializer(prm_vals, [int(f["len"]) for f in pfields], nm.P),
         "gain_fields": GAIN_FIELDS,
         "gain_init": _initializer(gains, [g.length for g in GAIN_FIELDS], nm.P),
+        "gain_status_bits": GAIN_STATUS_BITS,
+        "gain_checks": [
+            (f"gains->{g.name}[{j}]", f"{nm.P}_GAINS_BAD_{g.name.upper()}")
+            for g in GAIN_FIELDS
+            for j in range(g.length)
+        ],
         "state": sg.STATE,
         "meas": sg.MEAS,
         "ref": sg.REF,

@@ -29,9 +29,8 @@ the scenario.
 from __future__ import annotations
 
 import argparse
-import shutil
+import json
 import sys
-import tempfile
 import threading
 import time
 import warnings
@@ -40,10 +39,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pamgen.cmd_generate import replace_dir
 from pamgen.model.identify.io import IdentificationError, IdentificationWarning
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
+from pamgen.outdir import (
+    MANIFEST,
+    OutputError,
+    check_replaceable,
+    discard_staging,
+    os_error,
+    publish,
+    sha256_file,
+    staging_dir,
+)
 from pamgen.reidentify_checks import (
     FIG5_BOUNDS,
     SIL_POINTS,
@@ -72,6 +80,35 @@ __all__ = [
 ]
 
 DEFAULT_BASE = reference_params_file()
+#: the ``generator`` of the result directory's MANIFEST.json (what may be replaced)
+GENERATOR = "pamgen reidentify"
+
+
+def write_manifest(stage: Path) -> None:
+    """List every file of a complete staging directory, with its SHA-256, in MANIFEST.json.
+
+    Parameters
+    ----------
+    stage : Path
+        The staging directory (its staging mark is not listed).
+
+    Raises
+    ------
+    OutputError
+        If the manifest cannot be written.
+    """
+    from pamgen.outdir import STAGING_MARK
+
+    files = {
+        f.relative_to(stage).as_posix(): sha256_file(f)
+        for f in sorted(stage.rglob("*"))
+        if f.is_file() and f.name != STAGING_MARK and f.relative_to(stage).as_posix() != MANIFEST
+    }
+    man = {"generator": GENERATOR, "files": files}
+    try:
+        (stage / MANIFEST).write_text(json.dumps(man, indent=2, sort_keys=True) + "\n")
+    except OSError as exc:
+        raise os_error(stage, exc, "write its manifest") from exc
 
 
 @dataclass(frozen=True)
@@ -114,7 +151,9 @@ class _Timer:
         try:
             return fn()
         except Exception as exc:
-            if isinstance(exc, ReidentifyError | ParameterError | IdentificationError):
+            if isinstance(
+                exc, ReidentifyError | ParameterError | IdentificationError | OutputError
+            ):
                 raise
             raise ReidentifyError(f"stage '{name}' failed: {type(exc).__name__}: {exc}") from exc
         finally:
@@ -156,8 +195,9 @@ def reidentify(
 
     data, base_path = Path(data_dir), Path(base_path)
     out = Path(out_dir) if out_dir is not None else Path("out") / "reidentify" / data.resolve().name
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.stage-", dir=out.parent))
+    out = out.resolve()
+    check_replaceable(out, (GENERATOR,), "make reidentify")  # fail before the work
+    stage = staging_dir(out, GENERATOR)
     timer = _Timer()
     try:
         params = stage / "params.toml"
@@ -205,10 +245,10 @@ def reidentify(
             FIG5_BOUNDS,
         )
         (stage / "summary.md").write_text(text)
-        replace_dir(stage, out)
+        write_manifest(stage)
+        publish(stage, out, (GENERATOR,), "make reidentify")
     finally:
-        if stage.exists():
-            shutil.rmtree(stage)
+        discard_staging(stage)
     return ReidentifyResult(
         text, ident.params, ident.base, {k: fig5[k] for k in ("new", "old")}, sil, timer.stages, out
     )
@@ -235,7 +275,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     t0 = time.perf_counter()
     try:
         res = reidentify(args.data_dir, args.out, args.base)
-    except (IdentificationError, ParameterError) as exc:
+    except (IdentificationError, ParameterError, OutputError) as exc:
         print(f"error: {exc}\nnothing was overwritten", file=sys.stderr)
         return 2
     except ReidentifyError as exc:

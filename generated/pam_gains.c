@@ -15,8 +15,8 @@ const pam_gains_t pam_default_gains = {
     {PAM_R(0.5934303402594009), PAM_R(175.4097044472822), PAM_R(17410.58649632659)}, /* vel_gain [1, 1/s, 1/s^2] */
 };
 
-/* Gains of eq. (27), (33), (37) and the exactly discretised observer, from the parameters. (155 operations) */
-void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
+/* Gains of eq. (27), (33), (37) and the exactly discretised observer, from the parameters, and whether the design parameters obey their sign rules (model.gains.gains_status_function). (177 operations) */
+void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *design_ok)
 {
     const pam_real w1 = prm->controller_tracking_poles_per_s[0];
     const pam_real w2 = prm->controller_force_loop_gain_per_s;
@@ -203,4 +203,56 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w170 = w168 / w169;
     const pam_real w171 = -w170;
     gains->vel_gain[2] = w171;
+    const pam_real w173 = (PAM_R(0.0) < w12) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w174 = (PAM_R(0.0) <= w11) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w175 = (w173 != PAM_R(0.0) && w174 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w176 = (PAM_R(0.0) < w2) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w177 = (w175 != PAM_R(0.0) && w176 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w178 = (PAM_R(0.0) < w73) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w179 = (w177 != PAM_R(0.0) && w178 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w180 = w2 * w73;
+    const pam_real w181 = (w180 < PAM_R(1.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w182 = (w179 != PAM_R(0.0) && w181 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w183 = (w1 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w184 = (w182 != PAM_R(0.0) && w183 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w185 = (w5 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w186 = (w184 != PAM_R(0.0) && w185 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w187 = (w8 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w188 = (w186 != PAM_R(0.0) && w187 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w189 = (w63 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w190 = (w188 != PAM_R(0.0) && w189 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w191 = (w64 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w192 = (w190 != PAM_R(0.0) && w191 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w193 = (w151 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w194 = (w192 != PAM_R(0.0) && w193 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    *design_ok = w194;
+}
+
+unsigned int pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
+{
+    pam_real design_ok;
+    unsigned int status;
+    pam_kernel_gains(prm, gains, &design_ok);
+    status = (design_ok != PAM_R(0.0)) ? 0u : PAM_GAINS_BAD_DESIGN;
+    status |= PAM_GAIN_USABLE(gains->K[0]) ? 0u : PAM_GAINS_BAD_K;
+    status |= PAM_GAIN_USABLE(gains->K[1]) ? 0u : PAM_GAINS_BAD_K;
+    status |= PAM_GAIN_USABLE(gains->K[2]) ? 0u : PAM_GAINS_BAD_K;
+    status |= PAM_GAIN_USABLE(gains->V[0]) ? 0u : PAM_GAINS_BAD_V;
+    status |= PAM_GAIN_USABLE(gains->V[1]) ? 0u : PAM_GAINS_BAD_V;
+    status |= PAM_GAIN_USABLE(gains->V[2]) ? 0u : PAM_GAINS_BAD_V;
+    status |= PAM_GAIN_USABLE(gains->V[3]) ? 0u : PAM_GAINS_BAD_V;
+    status |= PAM_GAIN_USABLE(gains->H[0]) ? 0u : PAM_GAINS_BAD_H;
+    status |= PAM_GAIN_USABLE(gains->H[1]) ? 0u : PAM_GAINS_BAD_H;
+    status |= PAM_GAIN_USABLE(gains->obs_phi[0]) ? 0u : PAM_GAINS_BAD_OBS_PHI;
+    status |= PAM_GAIN_USABLE(gains->obs_phi[1]) ? 0u : PAM_GAINS_BAD_OBS_PHI;
+    status |= PAM_GAIN_USABLE(gains->obs_phi[2]) ? 0u : PAM_GAINS_BAD_OBS_PHI;
+    status |= PAM_GAIN_USABLE(gains->obs_phi[3]) ? 0u : PAM_GAINS_BAD_OBS_PHI;
+    status |= PAM_GAIN_USABLE(gains->obs_gamma[0]) ? 0u : PAM_GAINS_BAD_OBS_GAMMA;
+    status |= PAM_GAIN_USABLE(gains->obs_gamma[1]) ? 0u : PAM_GAINS_BAD_OBS_GAMMA;
+    status |= PAM_GAIN_USABLE(gains->obs_gamma[2]) ? 0u : PAM_GAINS_BAD_OBS_GAMMA;
+    status |= PAM_GAIN_USABLE(gains->obs_gamma[3]) ? 0u : PAM_GAINS_BAD_OBS_GAMMA;
+    status |= PAM_GAIN_USABLE(gains->vel_gain[0]) ? 0u : PAM_GAINS_BAD_VEL_GAIN;
+    status |= PAM_GAIN_USABLE(gains->vel_gain[1]) ? 0u : PAM_GAINS_BAD_VEL_GAIN;
+    status |= PAM_GAIN_USABLE(gains->vel_gain[2]) ? 0u : PAM_GAINS_BAD_VEL_GAIN;
+    return status;
 }

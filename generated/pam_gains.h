@@ -29,11 +29,33 @@ typedef struct {
 /** Gains of pam_default_params, computed at generation time. */
 extern const pam_gains_t pam_default_gains;
 
+/* Status bits of pam_gains_compute (0: the gains are usable). */
+#define PAM_GAINS_BAD_DESIGN 1u /**< a design parameter breaks its sign rule (m, Kp, Ts > 0, f_v >= 0, Kp Ts < 1, every pole < 0) or is NaN */
+#define PAM_GAINS_BAD_K 2u /**< a gain of K is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_V 4u /**< a gain of V is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_H 8u /**< a gain of H is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_OBS_PHI 16u /**< a gain of obs_phi is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_OBS_GAMMA 32u /**< a gain of obs_gamma is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_VEL_GAIN 64u /**< a gain of vel_gain is not finite or not a normal number of the real type */
+
+/** 1 when x is 0 or a finite, normal (not subnormal) number of pam_real, else 0. */
+#define PAM_GAIN_USABLE(x) \
+    ((x) == PAM_R(0.0) || (PAM_FABS(x) >= PAM_REAL_MIN && PAM_FABS(x) <= PAM_REAL_MAX))
+
 /**
  * Compute the gains from a parameter set (retune for a new mass or new poles without
- * regenerating). Writes every field of *gains.
+ * regenerating). Writes every field of *gains and returns a status: 0 when every gain is
+ * usable, else the PAM_GAINS_* bits of what is not: a design parameter breaking its sign
+ * rule (or NaN), or a block with a gain that is not finite or not a normal number in this
+ * precision (in the float build a gain beyond FLT_MAX or below FLT_MIN counts). Never use
+ * gains with a non-zero status: keep the previous ones (or pam_default_gains). The rules
+ * of the parameter file (docs/parameter-file.md) are not all checked here: validate a
+ * parameter set with `pamgen gains --params FILE` before you rely on it.
  */
-void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
+unsigned int pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
+
+/* The symbolic kernel gains_compute is made of, exported for verification (SIL tests). */
+void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *design_ok);
 
 #ifdef __cplusplus
 }

@@ -7,6 +7,7 @@
 #ifndef PAM_TYPES_H
 #define PAM_TYPES_H
 
+#include <float.h>
 #include <math.h>
 
 /*
@@ -16,6 +17,8 @@
 #ifdef PAM_USE_FLOAT
 typedef float pam_real;
 #define PAM_R(x) x##F
+#define PAM_REAL_MIN FLT_MIN /**< smallest positive normal pam_real */
+#define PAM_REAL_MAX FLT_MAX /**< largest finite pam_real */
 #define PAM_ACOS acosf
 #define PAM_ASIN asinf
 #define PAM_ATAN atanf
@@ -41,6 +44,8 @@ typedef float pam_real;
 #else
 typedef double pam_real;
 #define PAM_R(x) x
+#define PAM_REAL_MIN DBL_MIN /**< smallest positive normal pam_real */
+#define PAM_REAL_MAX DBL_MAX /**< largest finite pam_real */
 #define PAM_ACOS acos
 #define PAM_ASIN asin
 #define PAM_ATAN atan

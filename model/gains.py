@@ -54,6 +54,25 @@ GAIN_FIELDS: tuple[GainField, ...] = (
 )
 
 
+#: status bits of the C ``<prefix>_gains_compute``: (name, bit, meaning); 0 means usable gains
+GAIN_STATUS_BITS: tuple[tuple[str, int, str], ...] = (
+    (
+        "BAD_DESIGN",
+        1,
+        "a design parameter breaks its sign rule (m, Kp, Ts > 0, f_v >= 0, Kp Ts < 1, "
+        "every pole < 0) or is NaN",
+    ),
+    *(
+        (
+            f"BAD_{g.name.upper()}",
+            2 << i,
+            f"a gain of {g.name} is not finite or not a normal number of the real type",
+        )
+        for i, g in enumerate(GAIN_FIELDS)
+    ),
+)
+
+
 def gain_size() -> int:
     """Total number of scalars in the gain vector."""
     return sum(g.length for g in GAIN_FIELDS)
@@ -182,6 +201,61 @@ def gains_function() -> ca.Function:
         [ca.vertcat(*gain_expressions(prm))],
         ["prm"],
         ["gains"],
+        {"live_variables": False},
+    )
+
+
+def design_valid(prm: Any) -> Any:
+    """1 when the design parameters the gains are computed from obey their sign rules, else 0.
+
+    The rules of :mod:`pamgen.model.param_rules` that the gain formulas rest on: m > 0,
+    f_v >= 0, Kp > 0, Ts > 0, Kp Ts < 1 (eq. 19 sampled) and every tracking, observer and
+    velocity-estimator pole < 0.  A NaN anywhere makes it 0 (every comparison is false).
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view with CasADi elements.
+
+    Returns
+    -------
+    casadi.SX
+        1 or 0.
+    """
+    c, ld = prm.controller, prm.load
+    conds = [
+        ld.mass_kg > 0,
+        ld.viscous_friction_Ns_per_m >= 0,
+        c.force_loop_gain_per_s > 0,
+        c.sample_period_s > 0,
+        c.force_loop_gain_per_s * c.sample_period_s < 1,
+        *(x < 0 for x in c.tracking_poles_per_s),
+        *(x < 0 for x in c.observer_poles_per_s),
+        c.velocity_observer_pole_per_s < 0,
+    ]
+    ok = conds[0]
+    for x in conds[1:]:
+        ok = ca.logic_and(ok, x)
+    return ok
+
+
+def gains_status_function() -> ca.Function:
+    """CasADi function ``gains(prm) -> (gains, design_ok)`` of the C ``gains_compute`` kernel.
+
+    Returns
+    -------
+    casadi.Function
+        Flat gains in :data:`GAIN_FIELDS` order and :func:`design_valid`.
+    """
+    from pamgen.model.symbols import casadi_param_vector
+
+    vec, prm = casadi_param_vector()
+    return ca.Function(
+        "gains_status",
+        [vec],
+        [ca.vertcat(*gain_expressions(prm)), design_valid(prm)],
+        ["prm"],
+        ["gains", "design_ok"],
         {"live_variables": False},
     )
 

@@ -88,6 +88,7 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
     view = _View(_sections_of(p))
     errs: list = []
     warns: list = []
+    secondary: list = []
     for r in RULES:
         try:
             with np.errstate(all="ignore"):
@@ -95,8 +96,10 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
         except _UnavailableError:
             continue  # inputs unavailable: the structural violation is reported instead
         if evidence is not None:
-            out = errs if r.severity == ERROR else warns
+            out = secondary if r.secondary else errs if r.severity == ERROR else warns
             out.append(Violation(r.key, f"{r.text} ({evidence})"))
+    blamed = {v.key for v in errs}
+    errs += [v for v in secondary if v.key not in blamed]
     return errs, warns
 
 
@@ -144,7 +147,8 @@ def schema_markdown() -> str:
             md = f.metadata
             n = md["length"]
             typ = "integer" if md["integer"] else f"array of {n} numbers" if n else "number"
-            ordered = sorted(rules_for(f"{sec}.{f.name}"), key=lambda r: r.severity != ERROR)
+            own = [r for r in rules_for(f"{sec}.{f.name}") if not r.secondary]  # precision: prose
+            ordered = sorted(own, key=lambda r: r.severity != ERROR)
             rules = "<br>".join(
                 ("*warning:* " if r.severity == WARNING else "") + r.text for r in ordered
             )

@@ -11,6 +11,8 @@ import dataclasses
 import datetime
 import difflib
 import math
+import os
+import stat
 import tomllib
 import warnings
 from collections.abc import Mapping
@@ -62,8 +64,25 @@ _TOML_TYPES: dict[type, str] = {
 }
 
 
+#: largest parameter file read, bytes (the reference rig is about 4 kB)
+MAX_FILE_BYTES = 1 << 20
+#: deepest nesting of arrays and inline tables accepted (a parameter file needs 1)
+MAX_NESTING = 16
+#: largest magnitude of an integer parameter (the table sizes are at most 257)
+_MAX_INTEGER = 2**31 - 1
+
+
 def _toml_type(x: Any) -> str:
     return _TOML_TYPES.get(type(x), type(x).__name__)
+
+
+def _int_text(x: int) -> str:
+    """An integer for a message: in full when short, else by its number of digits."""
+    digits = len(str(abs(x))) if abs(x) < 10**60 else None
+    if digits is not None and digits <= 20:
+        return str(x)
+    n = digits if digits is not None else int(math.log10(abs(x))) + 1
+    return f"an integer of about {n} digits"
 
 
 def _number(key: str, raw: Any, errs: list[Violation]) -> float | None:
@@ -74,7 +93,8 @@ def _number(key: str, raw: Any, errs: list[Violation]) -> float | None:
     try:
         val = float(raw)
     except OverflowError:
-        val = math.inf
+        errs.append(Violation(key, f"must be finite in double precision, got {_int_text(raw)}"))
+        return None
     if not math.isfinite(val):
         errs.append(Violation(key, f"must be finite, got {raw!r}"))
         return None
@@ -86,6 +106,9 @@ def _convert(key: str, raw: Any, md: Mapping[str, Any], errs: list[Violation]) -
     if md["integer"]:
         if not isinstance(raw, int) or isinstance(raw, bool):
             errs.append(Violation(key, f"must be an integer, got {_toml_type(raw)}"))
+            return None
+        if abs(raw) > _MAX_INTEGER:
+            errs.append(Violation(key, f"must be a 32-bit integer, got {_int_text(raw)}"))
             return None
         return int(raw)
     if md["length"]:
@@ -227,19 +250,155 @@ def load_params(path: str | Path) -> RigParams:
 
     """
     p = Path(path)
+    return parse_params(read_limited(p), str(p))
+
+
+def parse_params(raw: bytes, source: str) -> RigParams:
+    """Validate the bytes of a parameter file (as read by :func:`read_limited`).
+
+    Parameters
+    ----------
+    raw : bytes
+        File contents.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    RigParams
+        The validated parameters.
+
+    Raises
+    ------
+    ParameterError
+        If the bytes are not UTF-8 TOML, nest too deeply, or break any rule.
+    """
+    p = source
     try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        why = exc.strerror or str(exc)
-        raise ParameterError(str(p), [Violation("<file>", f"cannot be read: {why}")]) from exc
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         rule = f"is not UTF-8 text (byte {exc.start}), so not TOML"
-        raise ParameterError(str(p), [Violation("<file>", rule)]) from exc
+        raise ParameterError(p, [Violation("<file>", rule)]) from exc
+    deep = _too_deep(text, MAX_NESTING)
+    if deep is not None:
+        rule = f"nests arrays or inline tables more than {MAX_NESTING} deep (line {deep})"
+        raise ParameterError(p, [Violation("<file>", rule)])
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(str(p), [Violation("<file>", f"is not valid TOML: {exc}")]) from exc
-    return params_from_dict(data, str(p))
+        raise ParameterError(p, [Violation("<file>", f"is not valid TOML: {exc}")]) from exc
+    except (ValueError, RecursionError, MemoryError) as exc:  # e.g. a 5000-digit integer
+        why = str(exc).split(";")[0] or type(exc).__name__
+        raise ParameterError(p, [Violation("<file>", f"is not usable TOML: {why}")]) from exc
+    return params_from_dict(data, p)
+
+
+def read_limited(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """Read a regular file of at most ``limit`` bytes, refusing anything else without blocking.
+
+    The file is opened non-blocking (a FIFO without a writer does not hang the open) and checked
+    with ``fstat`` before a byte is read: a FIFO, a device (``/dev/zero``), a socket or a
+    directory is refused, and so is a file larger than ``limit`` (also one that grows while it
+    is read).
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    limit : int
+        Largest size accepted, bytes.
+
+    Returns
+    -------
+    bytes
+        Its contents.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``<file>`` and the reason.
+    """
+
+    def fail(rule: str) -> ParameterError:
+        return ParameterError(str(path), [Violation("<file>", rule)])
+
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise fail(f"cannot be read: {exc.strerror or exc}") from exc
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise fail(f"cannot be read: is {_file_kind(st.st_mode)}, not a regular file")
+        if st.st_size > limit:
+            raise fail(
+                f"is {st.st_size} bytes, larger than the {limit} bytes a parameter file may be"
+            )
+        chunks, total = [], 0
+        while total <= limit:
+            chunk = os.read(fd, min(65536, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+        if total > limit:
+            raise fail(f"grew beyond {limit} bytes while it was read")
+        return b"".join(chunks)
+    except OSError as exc:
+        raise fail(f"cannot be read: {exc.strerror or exc}") from exc
+    finally:
+        os.close(fd)
+
+
+def _file_kind(mode: int) -> str:
+    kinds = (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    return next((name for test, name in kinds if test(mode)), "not a regular file")
+
+
+def _too_deep(text: str, limit: int) -> int | None:
+    """Line where array/inline-table nesting first exceeds ``limit`` (outside strings), or None.
+
+    A small scanner of TOML's lexical structure: comments, basic and literal strings (single-
+    and multi-line, with escapes in basic strings); table headers count like arrays.  It runs
+    before the parser so that a file nested thousands deep is refused with its line instead of
+    exhausting the parser's recursion.
+    """
+    depth, line, i, n = 0, 1, 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == "\n":
+            line += 1
+        elif ch == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        elif ch in "\"'":
+            quote = ch * 3 if text.startswith(ch * 3, i) else ch
+            j = i + len(quote)
+            while j < n and not text.startswith(quote, j):
+                if text[j] == "\\" and ch == '"':
+                    j += 1
+                elif text[j] == "\n":
+                    line += 1
+                    if len(quote) == 1:
+                        break  # unterminated single-line string: the parser reports it
+                j += 1
+            i = j + len(quote)
+            continue
+        elif ch in "[{":
+            depth += 1
+            if depth > limit:
+                return line
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+        i += 1
+    return None
 
 
 def params_to_dict(params: RigParams) -> dict[str, dict[str, Any]]:

@@ -89,9 +89,10 @@ def test_generate_replaces_its_own_stale_files(tmp_path):
     out = tmp_path / "gen"
     shutil.copytree(GENERATED, out)
     man = json.loads((out / "MANIFEST.json").read_text())
-    man["files"]["pam_old_module.c"] = "0" * 64  # a file an older pamgen wrote
+    old = "int pam_old;\n"  # a file an older pamgen wrote (listed with its digest)
+    man["files"]["pam_old_module.c"] = hashlib.sha256(old.encode()).hexdigest()
     (out / "MANIFEST.json").write_text(json.dumps(man))
-    (out / "pam_old_module.c").write_text("int pam_old;\n")
+    (out / "pam_old_module.c").write_text(old)
     res = _pamgen("generate", "--params", str(PARAMS_FILE), "--out", str(out))
     assert res.returncode == 0, res.stderr
     assert {p.name for p in out.iterdir()} == EXPECTED

@@ -455,6 +455,232 @@ CASES: tuple[Case, ...] = (
 )
 
 
+#: plausible magnitudes, float representability and the rules of issue 13, checked in-process
+#: (no CLI start-up per case); each names the key and a fragment of the rule it must break
+MAGNITUDE_CASES: tuple[tuple[str, str, str, Mutation], ...] = (
+    ("mass-tiny", "load.mass_kg", "0.01 <= x <= 10000 kg", setv("load.mass_kg", 1e-300)),
+    (
+        "gravity-huge",
+        "load.gravity_m_per_s2",
+        "0.1 <= x <= 30",
+        setv("load.gravity_m_per_s2", 100.0),
+    ),
+    (
+        "coulomb-huge",
+        "load.coulomb_friction_N",
+        "0 <= x <= 100000 N",
+        setv("load.coulomb_friction_N", 1e300),
+    ),
+    (
+        "coulomb-unliftable",
+        "load.coulomb_friction_N",
+        "m g + f_c <=",
+        setv("load.coulomb_friction_N", 4000.0),
+    ),
+    (
+        "viscous-huge",
+        "load.viscous_friction_Ns_per_m",
+        "<= 100000 N s/m",
+        setv("load.viscous_friction_Ns_per_m", 1e6),
+    ),
+    (
+        "epsilon-tiny",
+        "load.friction_tanh_velocity_m_per_s",
+        "1e-06 <= x <= 0.1",
+        setv("load.friction_tanh_velocity_m_per_s", 1e-300),
+    ),
+    (
+        "area-gain-huge",
+        "valve.area_gain_m2_per_V",
+        "1e-09 <= x <= 0.0001",
+        setv("valve.area_gain_m2_per_V", 1.0),
+    ),
+    (
+        "voltage-min-mV",
+        "valve.voltage_min_V",
+        "0 <= |x| <= 100 V",
+        setv("valve.voltage_min_V", -1000.0),
+    ),
+    (
+        "voltage-max-mV",
+        "valve.voltage_max_V",
+        "0 <= |x| <= 100 V",
+        setv("valve.voltage_max_V", 5000.0),
+    ),
+    ("blend-tiny", "valve.blend_width_V", "0.0001 <= x <= 10 V", setv("valve.blend_width_V", 1e-6)),
+    (
+        "sample-period-tiny",
+        "controller.sample_period_s",
+        "1e-05 <= x <= 0.1 s",
+        setv("controller.sample_period_s", 1e-300),
+    ),
+    (
+        "kp-tiny",
+        "controller.force_loop_gain_per_s",
+        "1 <= x <= 10000",
+        setv("controller.force_loop_gain_per_s", 0.5),
+    ),
+    (
+        "tracking-pole-huge",
+        "controller.tracking_poles_per_s",
+        "0.01 <= |x| <= 10000",
+        setv("controller.tracking_poles_per_s[0]", -1e5),
+    ),
+    (
+        "observer-pole-slow",
+        "controller.observer_poles_per_s",
+        "0.01 <= |x| <= 1e+06",
+        setv("controller.observer_poles_per_s[0]", -0.001),
+    ),
+    (
+        "observer-pole-unsampled",
+        "controller.observer_poles_per_s",
+        "|pole| * Ts <= 10",
+        setv("controller.observer_poles_per_s", [-2e6, -100.0]),
+    ),
+    (
+        "velocity-pole-slow",
+        "controller.velocity_observer_pole_per_s",
+        "0.01 <= |x| <= 1e+06",
+        setv("controller.velocity_observer_pole_per_s", -0.001),
+    ),
+    (
+        "velocity-pole-unsampled",
+        "controller.velocity_observer_pole_per_s",
+        "|pole| * Ts <= 10",
+        setv("controller.velocity_observer_pole_per_s", -2e4),
+    ),
+    (
+        "friction-comp-huge",
+        "controller.friction_comp_velocity_m_per_s",
+        "1e-06 <= x <= 1 m/s",
+        setv("controller.friction_comp_velocity_m_per_s", 10.0),
+    ),
+    ("z-max-in-mm", "controller.z_max_m", "0 <= x <= 5 m", setv("controller.z_max_m", 50.0)),
+    (
+        "range-narrow",
+        "controller.z_max_m",
+        "by at least 0.001 m",
+        seq(setv("controller.z_min_m", 0.3), setv("controller.z_max_m", 0.3005)),
+    ),
+    (
+        "pressure-valid-huge",
+        "controller.pressure_valid_max_Pa",
+        "0 <= x <= 1e+07 Pa",
+        setv("controller.pressure_valid_max_Pa", 1e8),
+    ),
+    (
+        "volume-in-litres",
+        "muscle.volume_coeffs",
+        "1e-06 .. 0.1 m^3",
+        setv("muscle.volume_coeffs", [2.0, 0.0, 0.0, 0.0]),
+    ),
+    (
+        "volume-ill-conditioned",
+        "muscle.volume_coeffs",
+        "well conditioned",
+        setv("muscle.volume_coeffs", [0.1, -0.1 / 0.3051, 0.0, 0.0]),
+    ),
+    (
+        "area-huge",
+        "muscle.area_coeffs",
+        "1e-06 .. 0.1 m^2",
+        setv("muscle.area_coeffs", [1.0, -0.1, 0.0, 0.0, 0.0, 0.0]),
+    ),
+    (
+        "area-ill-conditioned",
+        "muscle.area_coeffs",
+        "well conditioned",
+        setv("muscle.area_coeffs", [0.05, -0.05 / 0.3051, 0.0, 0.0, 0.0, 0.0]),
+    ),
+    (
+        "area-subnormal-coefficient",
+        "muscle.area_coeffs",
+        "normal single-precision",
+        setv("muscle.area_coeffs[5]", 5e-324),
+    ),
+    (
+        "volume-all-1e308",
+        "muscle.volume_coeffs",
+        "V(z) must be plausible",
+        setv("muscle.volume_coeffs", [1e308] * 4),
+    ),
+    (
+        "zero-shift-tiny",
+        "valve.zero_shift_V",
+        "normal single-precision",
+        setv("valve.zero_shift_V", 1e-300),
+    ),
+    (
+        "deadzone-tiny",
+        "valve.deadzone_halfwidth_V",
+        "normal single-precision",
+        setv("valve.deadzone_halfwidth_V", 1e-300),
+    ),
+    (
+        "z-min-tiny",
+        "controller.z_min_m",
+        "normal single-precision",
+        setv("controller.z_min_m", 1e-300),
+    ),
+    (
+        "safe-voltage-float-subnormal",
+        "valve.safe_voltage_V",
+        "normal single-precision",
+        seq(setv("valve.zero_shift_V", 0.0), setv("valve.safe_voltage_V", 1e-40)),
+    ),
+)
+
+
+@pytest.mark.parametrize(
+    "cid,key,rule,mutate", MAGNITUDE_CASES, ids=[c[0] for c in MAGNITUDE_CASES]
+)
+def test_magnitude_and_precision_rules(cid, key, rule, mutate):
+    data = copy.deepcopy(reference_data())
+    mutate(data)
+    errors, _ = violations_of(data)
+    assert any(e.startswith(f"{key}: ") and rule in e for e in errors), errors
+    assert len(errors) == len(set(errors))
+
+
+def test_precision_rule_is_secondary():
+    """A value out of its plausible range is reported once (range), not also as float-unsafe."""
+    data = copy.deepcopy(reference_data())
+    setv("load.mass_kg", 5e-324)(data)
+    errors, _ = violations_of(data)
+    assert [e for e in errors if e.startswith("load.mass_kg: ")] == [
+        e for e in errors if e.startswith("load.mass_kg: must be plausible")
+    ]
+    assert len([e for e in errors if e.startswith("load.mass_kg: ")]) == 1
+
+
+def test_precision_rule_fires_for_every_real_field():
+    """Checked rule by rule (the secondary rule is hidden by any other error on the key)."""
+    from pamgen.model.param_checks import _View
+    from pamgen.model.param_io import load_params as _load
+    from pamgen.model.parameters import flatten
+
+    ref = _load(REFERENCE)
+    prec = [r for r in param_checks.RULES if r.secondary]
+    assert {r.key for r in prec} == {
+        f"{s}.{f}"
+        for s, c in SECTIONS.items()
+        for f, fd in c.__dataclass_fields__.items()
+        if not fd.metadata["integer"]
+    }
+    assert flatten(ref)
+    for r in prec:
+        sec, name = r.key.split(".")
+        vals = {s: dict(vars(getattr(ref, s))) for s in SECTIONS}
+        old = vals[sec][name]
+        vals[sec][name] = tuple([1e-300] * len(old)) if isinstance(old, tuple) else 1e-300
+        assert r.check(_View(vals)) is not None, r.key
+        vals[sec][name] = tuple([3.5e38] * len(old)) if isinstance(old, tuple) else 3.5e38
+        assert r.check(_View(vals)) is not None, r.key
+        vals[sec][name] = old
+        assert r.check(_View(vals)) is None, r.key
+
+
 @dataclass(frozen=True)
 class WarnCase:
     """A usable but questionable file: exit 0, the gains, and the warning on stderr."""
@@ -666,7 +892,8 @@ def violations_of(data: dict[str, Any]) -> tuple[list[str], list[str]]:
 def test_every_physical_rule_is_exercised():
     """Each rule of model.param_checks fires for at least one of the cases above."""
     fired: set[str] = set()
-    for mutate in [c.mutate for c in CASES if c.mutate] + [w.mutate for w in WARN_CASES]:
+    mutations = [c.mutate for c in CASES if c.mutate] + [w.mutate for w in WARN_CASES]
+    for mutate in mutations + [m[3] for m in MAGNITUDE_CASES]:
         data = copy.deepcopy(reference_data())
         mutate(data)
         errors, warns = violations_of(data)
@@ -674,7 +901,8 @@ def test_every_physical_rule_is_exercised():
     missing = [
         f"{r.key}: {r.text}"
         for r in param_checks.RULES
-        if not any(m.startswith(f"{r.key}: {r.text} (") for m in fired)
+        if not r.secondary  # test_precision_rule_fires_for_every_real_field
+        and not any(m.startswith(f"{r.key}: {r.text} (") for m in fired)
     ]
     assert not missing, "rules never exercised:\n" + "\n".join(missing)
 

@@ -13,8 +13,9 @@ from pamgen.model.param_rules.base import ERROR, RULES, WARNING, Rule
 
 __all__ = ["ERROR", "RULES", "SECTION_MODULES", "WARNING", "Rule"]
 
-#: rule modules in registration order, which is the order of :data:`RULES`
-SECTION_MODULES = ("gas", "muscle", "load", "valve", "controller", "table")
+#: rule modules in registration order, which is the order of :data:`RULES` (``precision``:
+#: the single-precision rule of every real value)
+SECTION_MODULES = ("gas", "muscle", "load", "valve", "controller", "table", "precision")
 
 for _name in SECTION_MODULES:
     importlib.import_module(f"{__name__}.{_name}")

@@ -4,14 +4,94 @@ from __future__ import annotations
 
 from typing import Any
 
-from pamgen.model.param_rules.base import WARNING, _fmt, _rule, _sign_rule
+from pamgen.model.param_rules.base import WARNING, _fmt, _magnitude_rule, _rule, _sign_rule
 
 #: Kp*Ts above this: the continuous force-loop design no longer describes the sampled loop
 _DESIGN_RATE_TS = 0.2
+#: |pole| * Ts above this: the pole is beyond what the sampling can represent
+#: (e^(pole Ts) < 5e-5, a one-sample deadbeat) and the discretisation loses its accuracy
+_POLE_TS_MAX = 10.0
+#: the stroke of a fluidic muscle is at most about 25 % of its length, the longest are 9 m
+_Z_MAX_M = 5.0
+#: shortest operating range: a thousand counts of a 1 um encoder
+_RANGE_MIN_M = 1.0e-3
+#: a sensor-fault threshold above 100 bar absolute would flag nothing
+_PRESSURE_VALID_MAX_PA = 1.0e7
 
 
 _sign_rule("controller.sample_period_s", "must be > 0", lambda x: x > 0)
+_magnitude_rule(
+    "controller.sample_period_s",
+    1.0e-5,
+    0.1,
+    "s",
+    "a real-time loop between 100 kHz and 10 Hz: the pneumatics (3 ms spool lag, pressure "
+    "dynamics of ms) need at least 10 Hz, and no controller sample fits into 10 us",
+)
 _sign_rule("controller.force_loop_gain_per_s", "Kp must be > 0 (eq. 19)", lambda x: x > 0)
+_magnitude_rule(
+    "controller.force_loop_gain_per_s",
+    1.0,
+    1.0e4,
+    "1/s",
+    "the pressure loop's bandwidth: below 1/s it is no inner loop (the gains grow as 1/Kp), "
+    "above 1e4/s faster than any valve spool",
+)
+_magnitude_rule(
+    "controller.tracking_poles_per_s",
+    0.01,
+    1.0e4,
+    "1/s",
+    "a tracking loop between a 100 s time constant and faster than any pneumatic actuator",
+    applies=lambda x: x < 0,
+    absolute=True,
+)
+_magnitude_rule(
+    "controller.observer_poles_per_s",
+    0.01,
+    1.0e6,
+    "1/s",
+    "an observer time constant between 100 s and 1 us",
+    applies=lambda x: x < 0,
+    absolute=True,
+)
+
+
+@_rule(
+    "controller.observer_poles_per_s",
+    f"every pole must satisfy |pole| * Ts <= {_POLE_TS_MAX:g}: a faster pole is beyond what "
+    "the sampling represents (e^(pole Ts) < 5e-5) and its exact discretisation loses accuracy",
+)
+def _observer_sampled(p: Any) -> str | None:
+    c = p.controller
+    if not c.sample_period_s > 0:
+        return None
+    bad = [x for x in c.observer_poles_per_s if x < 0 and -x * c.sample_period_s > _POLE_TS_MAX]
+    return None if not bad else f"|pole| * Ts = {-min(bad) * c.sample_period_s:.4g}"
+
+
+@_rule(
+    "controller.velocity_observer_pole_per_s",
+    f"must satisfy |pole| * Ts <= {_POLE_TS_MAX:g}: a faster pole is beyond what the sampling "
+    "represents",
+)
+def _velocity_sampled(p: Any) -> str | None:
+    c = p.controller
+    lam, ts = c.velocity_observer_pole_per_s, c.sample_period_s
+    if not (lam < 0 and ts > 0):
+        return None
+    return None if -lam * ts <= _POLE_TS_MAX else f"|pole| * Ts = {-lam * ts:.4g}"
+
+
+_magnitude_rule(
+    "controller.velocity_observer_pole_per_s",
+    0.01,
+    1.0e6,
+    "1/s",
+    "an estimator time constant between 100 s and 1 us",
+    applies=lambda x: x < 0,
+    absolute=True,
+)
 
 
 @_rule(
@@ -100,9 +180,36 @@ def _velocity_quantisation(p: Any) -> str | None:
 
 
 _sign_rule("controller.friction_comp_velocity_m_per_s", "must be > 0", lambda x: x > 0)
+_magnitude_rule(
+    "controller.friction_comp_velocity_m_per_s",
+    1.0e-6,
+    1.0,
+    "m/s",
+    "the velocity that smooths the Coulomb compensation's sign (below 1 um/s a jump)",
+)
 _sign_rule(
     "controller.z_min_m", "must be >= 0 (z = 0 is the fully deflated muscle)", lambda x: x >= 0
 )
+_magnitude_rule(
+    "controller.z_max_m",
+    0.0,
+    _Z_MAX_M,
+    "m",
+    "a fluidic muscle contracts by at most about 25 % of its length (the longest are 9 m); "
+    "a larger number is mm, not m",
+)
+
+
+@_rule(
+    "controller.z_max_m",
+    f"must exceed controller.z_min_m by at least {_RANGE_MIN_M:g} m (a thousand counts of a "
+    "1 um encoder)",
+)
+def _range_width(p: Any) -> str | None:
+    lo, hi = p.controller.z_min_m, p.controller.z_max_m
+    if not hi > lo:
+        return None  # reported by the ordering rule
+    return None if hi - lo >= _RANGE_MIN_M else f"range {hi - lo:.4g} m"
 
 
 @_rule("controller.z_max_m", "must exceed controller.z_min_m")
@@ -136,6 +243,16 @@ def _pmax_below_supply(p: Any) -> str | None:
 def _pvalid(p: Any) -> str | None:
     v, hi = p.controller.pressure_valid_max_Pa, p.controller.pressure_max_Pa
     return None if v > hi else f"got {_fmt(v)} Pa <= {_fmt(hi)} Pa"
+
+
+_magnitude_rule(
+    "controller.pressure_valid_max_Pa",
+    0.0,
+    _PRESSURE_VALID_MAX_PA,
+    "Pa",
+    "a sensor-fault threshold above 100 bar absolute would flag nothing (bar or kPa for Pa?)",
+    applies=lambda x: True,
+)
 
 
 @_rule(

@@ -4,11 +4,40 @@ from __future__ import annotations
 
 from typing import Any
 
-from pamgen.model.param_rules.base import WARNING, _fmt, _rule, _sign_rule
+from pamgen.model.param_rules.base import WARNING, _fmt, _magnitude_rule, _rule, _sign_rule
+
+#: set-point inputs of proportional valves are +-10 V, 0..10 V or a current loop; +-100 V
+#: bounds any of them (a larger number is a unit mistake, mV for V)
+_VOLTAGE_MAX_V = 100.0
 
 _sign_rule("valve.area_gain_m2_per_V", "must be > 0", lambda x: x > 0)
+_magnitude_rule(
+    "valve.area_gain_m2_per_V",
+    1.0e-9,
+    1.0e-4,
+    "m^2/V",
+    "a proportional valve's opening per volt, from 0.001 mm^2/V (a micro valve) to "
+    "100 mm^2/V (an 11 mm orifice per volt)",
+)
+for _key in ("valve.voltage_min_V", "valve.voltage_max_V"):
+    _magnitude_rule(
+        _key,
+        0.0,
+        _VOLTAGE_MAX_V,
+        "V",
+        "a valve set-point voltage (+-10 V or 0..10 V inputs; larger numbers are mV, not V)",
+        applies=lambda x: True,
+        absolute=True,
+    )
 _sign_rule("valve.deadzone_halfwidth_V", "must be >= 0", lambda x: x >= 0)
 _sign_rule("valve.blend_width_V", "must be > 0", lambda x: x > 0)
+_magnitude_rule(
+    "valve.blend_width_V",
+    1.0e-4,
+    10.0,
+    "V",
+    "below 0.1 mV (one step of a 16-bit DAC over 10 V) the bridge over the dead zone is a jump",
+)
 
 
 @_rule("valve.voltage_max_V", "must exceed valve.voltage_min_V")

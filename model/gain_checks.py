@@ -1,0 +1,171 @@
+"""Checks of what is *computed* from a valid parameter file: the gains and the valve table.
+
+The parameter rules (:mod:`pamgen.model.param_checks`) bound every input; these checks make sure
+that what the generator derives from them is usable in both builds of the C code: every gain and
+every baked-in table constant finite and zero or a normal single-precision number (see
+:mod:`pamgen.model.param_rules.precision`).  A violation names the derived quantity and the
+parameters it is computed from (its symbolic dependencies), so the user knows what to change.
+They run after the parameter rules, in ``pamgen gains`` and ``pamgen generate``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from pamgen.model.param_io import ParameterError, Violation
+from pamgen.model.param_rules.precision import FLT_MAX, FLT_MIN, float_normal
+from pamgen.model.parameters import RigParams, runtime_fields
+
+RULE = (
+    f"must be finite and 0 or a normal single-precision number "
+    f"({FLT_MIN:.6g} <= |x| <= {FLT_MAX:.6g}) for the float build"
+)
+
+
+def gain_names() -> list[str]:
+    """``K[0]``, ``K[1]``, ... in :data:`pamgen.model.gains.GAIN_FIELDS` order."""
+    from pamgen.model.gains import GAIN_FIELDS
+
+    return [f"{g.name}[{j}]" for g in GAIN_FIELDS for j in range(g.length)]
+
+
+@functools.lru_cache(maxsize=1)
+def gain_dependencies() -> tuple[tuple[str, ...], ...]:
+    """For every gain, the parameter keys (``section.key``) its expression depends on.
+
+    Returns
+    -------
+    tuple of tuple of str
+        One entry per gain, keys in parameter-file order.
+    """
+    import casadi as ca
+
+    from pamgen.model.gains import gain_expressions
+    from pamgen.model.symbols import casadi_param_vector
+
+    vec, prm = casadi_param_vector()
+    fields = runtime_fields()
+    exprs = gain_expressions(prm)
+    sparsity = ca.jacobian_sparsity(ca.vertcat(*exprs), vec)
+    deps: list[tuple[str, ...]] = []
+    for i in range(len(exprs)):
+        cols = {c for r, c in zip(*sparsity.get_triplet(), strict=True) if r == i}
+        keys: list[str] = []
+        for j, sf in enumerate(fields):
+            k = f"{sf.section}.{sf.key}"
+            if j in cols and k not in keys:
+                keys.append(k)
+        deps.append(tuple(keys))
+    return tuple(deps)
+
+
+def _evidence(x: float) -> str:
+    if not math.isfinite(x):
+        return f"got {x!r}"
+    return f"got {x:.6g}"
+
+
+def gain_violations(gains: Sequence[float]) -> list[Violation]:
+    """Violations of the gain vector: one per non-finite or float-unrepresentable gain.
+
+    Parameters
+    ----------
+    gains : sequence of float
+        Flat gains in :data:`pamgen.model.gains.GAIN_FIELDS` order (double precision).
+
+    Returns
+    -------
+    list of Violation
+        Keyed ``gains.<name>[i]``; the rule names the parameters the gain is computed from.
+    """
+    out = []
+    for name, deps, g in zip(gain_names(), gain_dependencies(), gains, strict=True):
+        if not (math.isfinite(g) and float_normal(g)):
+            rule = f"{RULE}; it is computed from {', '.join(deps)} ({_evidence(g)})"
+            out.append(Violation(f"gains.{name}", rule))
+    return out
+
+
+def checked_gains(params: RigParams, source: str = "<params>") -> dict[str, list[float]]:
+    """The gains of a parameter set, refusing any that the C builds could not use.
+
+    Parameters
+    ----------
+    params : RigParams
+        A parameter set that passed the parameter rules.
+    source : str
+        Name of the parameter file, for the message.
+
+    Returns
+    -------
+    dict
+        :data:`pamgen.model.gains.GAIN_FIELDS` name to list of float.
+
+    Raises
+    ------
+    ParameterError
+        One violation per unusable gain.
+    """
+    from pamgen.model.gains import numeric_gains
+    from pamgen.model.gains import split_gains as _split
+
+    g = numeric_gains(params)
+    flat = [x for name in g for x in g[name]]
+    errs = gain_violations(flat)
+    if errs:
+        raise ParameterError(source, errs)
+    return _split(flat)
+
+
+#: what the inverse valve table is computed from (model.valve_inverse.build_valve_table)
+TABLE_INPUTS = (
+    "gas.*",
+    "valve.area_gain_m2_per_V",
+    "valve.voltage_min_V",
+    "valve.voltage_max_V",
+    "valve.zero_shift_V",
+    "valve.deadzone_halfwidth_V",
+    "valve.blend_width_V",
+    "table.*",
+)
+
+
+def table_violations(table: Any) -> list[Violation]:
+    """Violations of the inverse valve table built at generation time.
+
+    Parameters
+    ----------
+    table : ValveTable
+        :func:`pamgen.model.valve_inverse.build_valve_table` of a valid parameter set.
+
+    Returns
+    -------
+    list of Violation
+        Keyed ``table.<quantity>``; the grid steps and the flow scale must also be > 0.
+    """
+    import numpy as np
+
+    why = f"it is computed from {', '.join(TABLE_INPUTS)}"
+    out = []
+    grid = {
+        "p_min_Pa": table.p_min_Pa,
+        "p_step_Pa": table.p_step_Pa,
+        "mdot_max_kg_per_s": table.mdot_max_kg_per_s,
+        "knee": table.knee,
+        "knee_squared": table.knee * table.knee,
+        "s_step": table.s_step,
+    }
+    for name, x in grid.items():
+        if not (math.isfinite(x) and float_normal(x) and x > 0):
+            rule = f"must be > 0 and {RULE.removeprefix('must be ')}; {why} ({_evidence(x)})"
+            out.append(Violation(f"table.{name}", rule))
+    v = np.asarray(table.voltage_V, float)
+    bad = ~np.isfinite(v) | ~np.vectorize(float_normal)(v)
+    if bad.any():
+        i, j = (int(k[0]) for k in np.nonzero(bad))
+        rule = f"{RULE}; {why} (got {v[i, j]!r} at row {i}, column {j})"
+        out.append(Violation("table.voltage_V", rule))
+    return out
