@@ -148,6 +148,10 @@ def run(args: argparse.Namespace) -> int:
         f"area: {a.n_used} samples, loads {', '.join(f'{x:g}' for x in a.loads_kg)} kg, "
         f"{a.n_below_p0} with p <= p0 excluded, R^2 = {a.stats.r2:.6f}"
     )
+    if a.offset_Pa is not None:
+        print(
+            f"pressure at zero force (sensor offset): {a.offset_Pa:+.0f} +- {a.offset_se_Pa:.0f} Pa"
+        )
     print(f"wrote {args.out}" + (f" and the report in {args.report}" if args.report else ""))
     if ident.notes:
         print(f"{len(ident.notes)} warning(s), see above")

@@ -196,6 +196,28 @@ def classify(res: CliResult) -> tuple[str, str]:
     return "usable", "gains finite"
 
 
+#: smallest normal single-precision number
+_FLT_MIN = 1.1754943508222875e-38
+
+
+def subnormal_float_literals(out: Path) -> list[str]:
+    """Literals ``<P>_R(x)`` of the generated files that the float build holds as subnormals.
+
+    (A literal that becomes exactly zero or overflows is a compiler error under ``-Werror``;
+    a subnormal one compiles silently and loses its precision.)
+    """
+    import re
+
+    lit = re.compile(r"[A-Z][A-Z0-9_]*_R\(([0-9.eE+-]+)\)")
+    bad = []
+    for f in sorted(out.glob("*.[ch]")):
+        for m in lit.finditer(f.read_text(encoding="utf-8")):
+            x = abs(float(m.group(1)))
+            if 0.0 < x < _FLT_MIN:
+                bad.append(f"{f.name}: {m.group(1)}")
+    return bad
+
+
 def check_generation(params: Path, work: Path, timeout: float = 120.0) -> tuple[str, str]:
     """``generate`` + strict compile in both precisions + a closed-loop smoke run.
 
@@ -211,6 +233,9 @@ def check_generation(params: Path, work: Path, timeout: float = 120.0) -> tuple[
     kind, why = classify(res) if res.code != 0 else ("ok", "")
     if kind != "ok":
         return kind, f"generate: {why}"
+    tiny = subnormal_float_literals(out)
+    if tiny:
+        return "silent", f"literal(s) subnormal in the float build: {', '.join(tiny[:3])}"
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         return "usable", "generated (no C compiler to check further)"

@@ -152,19 +152,43 @@ def test_reidentify_end_to_end(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
 
 
+def _previous_result(out: Path) -> Path:
+    """A directory as an earlier ``make reidentify`` left it (files listed in its manifest)."""
+    import hashlib
+    import json
+
+    out.mkdir()
+    (out / "summary.md").write_text("previous result")
+    digest = hashlib.sha256(b"previous result").hexdigest()
+    man = {"generator": "pamgen reidentify", "files": {"summary.md": digest}}
+    (out / "MANIFEST.json").write_text(json.dumps(man))
+    return out
+
+
 def test_reidentify_failure_overwrites_nothing(tmp_path, monkeypatch):
     from pamgen import reidentify as ri
 
-    out = tmp_path / "result"
-    out.mkdir()
-    (out / "keep.txt").write_text("previous result")
+    out = _previous_result(tmp_path / "result")
 
     def boom(*a, **k):
         raise ri.ReidentifyError("fig5 closed-loop check failed: injected")
 
     monkeypatch.setattr(ri, "fig5_check", boom)
     assert ri.main([str(DATA), "--out", str(out)]) == 1
-    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["MANIFEST.json", "summary.md"]
+    assert (out / "summary.md").read_text() == "previous result"
+    assert not [p for p in tmp_path.iterdir() if p.name != "result"]
+
+
+def test_reidentify_refuses_an_out_with_foreign_files(tmp_path, capsys):
+    from pamgen import reidentify as ri
+
+    out = _previous_result(tmp_path / "result")
+    (out / "my-notes.txt").write_text("mine")
+    assert ri.main([str(DATA), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "my-notes.txt" in err and "refusing" in err
+    assert (out / "my-notes.txt").read_text() == "mine"
     assert not [p for p in tmp_path.iterdir() if p.name != "result"]
 
 
@@ -426,3 +450,75 @@ def test_energy_balance_warning(tmp_path):
     files = {"area": tmp_path / "area.csv", "volume": tmp_path / "volume.csv"}
     with pytest.warns(IdentificationWarning, match=r"area.csv and .*volume.csv: dV/dz = 0\.7"):
         _work_balance(files, p)
+
+
+# ------------------------------------------------- pressures that cannot be right (issue 13)
+def _area_with_pressure(tmp_path, f):
+    def edit(rows):
+        out = []
+        for ln in rows:
+            c = ln.split(",")
+            c[3] = f"{f(float(c[3])):.1f}"
+            out.append(",".join(c))
+        return out
+
+    return _area_subset(tmp_path, lambda c: True, edit)
+
+
+def _fit_area(path):
+    return identify_area(read_area(path), base().gas, base().load, (14.0, 45.0), Z_RANGE)
+
+
+def test_clean_data_show_no_pressure_offset():
+    fit = _fit_area(DATA / "area.csv")
+    assert fit.offset_Pa is not None
+    assert abs(fit.offset_Pa) < 100.0  # the synthetic sensor has none (200 Pa noise)
+    assert fit.offset_se_Pa < 50.0
+
+
+def test_relative_pressure_is_an_error(tmp_path):
+    p0 = base().gas.ambient_pressure_Pa
+    f = _area_with_pressure(tmp_path, lambda p: p - p0)
+    with pytest.raises(IdentificationError, match=r"area.csv: pressures look relative \(gauge\)"):
+        _fit_area(f)
+
+
+@pytest.mark.parametrize("offset", [20e3, -8e3])
+def test_pressure_offset_beyond_the_bound_is_refused(tmp_path, offset):
+    f = _area_with_pressure(tmp_path, lambda p: p + offset)
+    with pytest.raises(IdentificationError, match="pressure-sensor offset") as exc:
+        _fit_area(f)
+    reported = float(str(exc.value).split("reads ")[1].split(" ")[0]) * 1e3
+    assert reported == pytest.approx(offset, abs=0.05 * abs(offset))
+    assert "beyond the 5 kPa" in str(exc.value)
+
+
+def test_small_pressure_offset_is_estimated_and_warned(tmp_path):
+    f = _area_with_pressure(tmp_path, lambda p: p + 2.0e3)
+    with pytest.warns(IdentificationWarning, match="pressure-sensor offset"):
+        fit = _fit_area(f)
+    assert fit.offset_Pa == pytest.approx(2.0e3, abs=100.0)
+
+
+def test_single_nan_cell_drops_the_row_with_a_warning(tmp_path):
+    """The docs promise: rows with a missing/NaN cell are dropped with a warning."""
+
+    def edit(rows):
+        c = rows[5000].split(",")
+        c[3] = "nan"
+        rows[5000] = ",".join(c)
+        c = rows[12000].split(",")
+        c[2] = ""
+        rows[12000] = ",".join(c)
+        return rows
+
+    f = _area_subset(tmp_path, lambda c: True, edit)
+    with pytest.warns(IdentificationWarning) as rec:
+        fit = _fit_area(f)
+    texts = [str(w.message) for w in rec]
+    assert any("2 row(s) with a missing, NaN or infinite value dropped" in t for t in texts), texts
+    assert any("split into 2 pieces" in t for t in texts), texts
+    clean = _fit_area(DATA / "area.csv")
+    z = np.linspace(*Z_RANGE, 50)
+    rel = np.abs(npoly.polyval(z, fit.coeffs) / npoly.polyval(z, clean.coeffs) - 1.0)
+    assert rel.max() < 1e-3  # two dropped samples (and 4 x 0.3 s of cut edges) change ~nothing

@@ -56,6 +56,16 @@ STANDSTILL_EPS = 3.0
 MIN_LOADS, MIN_LOAD_SPAN_KG = 3, 30.0
 #: fewest usable samples over all loads (6 coefficients)
 MIN_POINTS = 60
+#: pressure-sensor offset at zero force beyond which the data are refused, Pa: 0.5 % of a
+#: 10-bar sensor's full scale (a typical total error band); it biases every sample's area by
+#: -offset / (p - p0), about 2 % at the median pressure of the paper's loads
+OFFSET_MAX_PA = 5.0e3
+#: offset beyond which a warning is given, Pa (0.1 % of 10 bar)
+OFFSET_WARN_PA = 1.0e3
+#: an offset counts only when it exceeds this many standard errors
+OFFSET_SIGNIFICANCE = 4.0
+#: position bins of the zero-force regression; fewest bins with two or more loads
+OFFSET_BINS, OFFSET_MIN_BINS = 20, 5
 
 
 @dataclass(frozen=True)
@@ -78,6 +88,9 @@ class AreaFit:
         The file.
     notes : list of str
         Warnings issued.
+    offset_Pa, offset_se_Pa : float or None
+        Pressure at zero force (the sensor offset, :func:`pressure_offset`) and its standard
+        error, Pa; None when the data do not allow the estimate.
     """
 
     coeffs: tuple[float, ...]
@@ -92,6 +105,114 @@ class AreaFit:
     zdot_m_per_s: np.ndarray
     source: Path
     notes: list[str] = field(default_factory=list)
+    offset_Pa: float | None = None
+    offset_se_Pa: float | None = None
+
+
+def pressure_offset(
+    z: np.ndarray, force: np.ndarray, dp: np.ndarray, loads: np.ndarray
+) -> tuple[float, float] | None:
+    """Pressure reading at zero force: the intercept of ``p - p0`` regressed on the load force.
+
+    With F = (p - p0) A(z) (eq. 12), at one position ``p - p0 = F / A(z)``: proportional to
+    the force held, through zero.  A sensor that reads ``delta`` too high gives
+    ``p - p0 = delta + F / A(z)``, relative (gauge) pressures give ``delta = -p0``.  In each of
+    :data:`OFFSET_BINS` position bins (quantiles of z) ``p - p0`` is regressed on F across the
+    loads, with a slope quadratic in z inside the bin (A changes across it); the intercepts of
+    the bins are averaged with their inverse variances.  The standard error comes from the
+    scatter between the bins.
+
+    Parameters
+    ----------
+    z, force, dp, loads : numpy.ndarray
+        Position (m), force held ``m (g + zddot) + friction`` (N), smoothed ``p - p0`` (Pa) and
+        load (kg) of every moving sample, whatever its pressure.
+
+    Returns
+    -------
+    tuple of float or None
+        ``(delta, standard error)`` in Pa, or None with fewer than :data:`OFFSET_MIN_BINS` bins
+        holding two or more loads.
+    """
+    if z.size < 10 * OFFSET_BINS:
+        return None
+    edges = np.quantile(z, np.linspace(0.0, 1.0, OFFSET_BINS + 1))
+    est, var = [], []
+    for k in range(OFFSET_BINS):
+        sel = (z >= edges[k]) & (z <= edges[k + 1])
+        if sel.sum() < 10 or np.unique(np.round(loads[sel], 6)).size < 2:
+            continue
+        dz = z[sel] - 0.5 * (edges[k] + edges[k + 1])
+        f = force[sel]
+        x = np.column_stack([np.ones_like(f), f, f * dz, f * dz * dz])
+        sol, *_ = np.linalg.lstsq(x, dp[sel], rcond=None)
+        r = dp[sel] - x @ sol
+        s2 = float(r @ r) / max(1, sel.sum() - 4)
+        try:
+            v = float(np.linalg.inv(x.T @ x)[0, 0]) * s2
+        except np.linalg.LinAlgError:
+            continue
+        if np.isfinite(v) and v > 0:
+            est.append(float(sol[0]))
+            var.append(v)
+    if len(est) < OFFSET_MIN_BINS:
+        return None
+    e, w = np.array(est), 1.0 / np.array(var)
+    delta = float(np.sum(e * w) / np.sum(w))
+    se = float(max(np.std(e, ddof=1) / np.sqrt(e.size), np.sqrt(1.0 / np.sum(w))))
+    return delta, se
+
+
+def check_offset(source: Path, est: tuple[float, float] | None, p0: float, dp_typ: float) -> str:
+    """Refuse relative pressures and a visible sensor offset; return a warning text or "".
+
+    Parameters
+    ----------
+    source : Path
+        The file (named in the error).
+    est : tuple of float or None
+        :func:`pressure_offset`.
+    p0 : float
+        Ambient pressure, Pa.
+    dp_typ : float
+        Median ``p - p0`` of the data, Pa (for the area bias in the message).
+
+    Returns
+    -------
+    str
+        A warning text for a small but significant offset, else "".
+
+    Raises
+    ------
+    IdentificationError
+        Relative (gauge) pressures, or an offset beyond :data:`OFFSET_MAX_PA`.
+    """
+    if est is None:
+        return ""
+    delta, se = est
+    if abs(delta) <= OFFSET_SIGNIFICANCE * se:
+        return ""
+    told = f"at zero force the pressure reads {delta / 1e3:+.2f} +- {se / 1e3:.2f} kPa above p0"
+    if delta < -0.5 * p0:
+        raise IdentificationError(
+            source,
+            f"pressures look relative (gauge), not absolute: {told}, i.e. about -p0 = "
+            f"{-p0 / 1e3:.1f} kPa. p_Pa must be absolute: add the ambient pressure",
+        )
+    bias = abs(delta) / max(dp_typ, 1.0) * 100.0
+    what = (
+        f"a pressure-sensor offset: {told} (the force balance F = (p - p0) A(z) passes "
+        f"through zero); it biases A(z) by about {bias:.1f} % at the median pressure"
+    )
+    if abs(delta) > OFFSET_MAX_PA:
+        raise IdentificationError(
+            source,
+            f"{what}, beyond the {OFFSET_MAX_PA / 1e3:g} kPa accepted: zero the sensor "
+            "(or subtract the offset) and export again",
+        )
+    if abs(delta) > OFFSET_WARN_PA:
+        return f"{what}; accepted (at most {OFFSET_MAX_PA / 1e3:g} kPa)"
+    return ""
 
 
 def read_area(path: str | Path) -> Table:
@@ -146,31 +267,46 @@ def identify_area(
     """
     p0, g, eps = gas.ambient_pressure_Pa, load.gravity_m_per_s2, load.friction_tanh_velocity_m_per_s
     fc, fv = friction
+    segments = runs(tab)  # may split runs at dropped rows (a note)
     notes = list(tab.notes)
     zs, As, ms, vs, dps = [], [], [], [], []
+    moving: list[list[np.ndarray]] = [[], [], [], []]  # z, force, p - p0, load: all pressures
     n_low = n_slow = 0
     dirs: set[int] = set()
-    for ix in runs(tab):
+    for ix in segments:
         m = constant_per_run(tab, ix, "load_kg")
         t, z, p = tab["t_s"][ix], tab["z_m"][ix], tab["p_Pa"][ix]
         try:
             z_s, v, a = smooth(t, z, WINDOW_S)
             p_s, _, _ = smooth(t, p, WINDOW_S)
         except ValueError as exc:
+            if ix[0] in tab.fragments:  # a piece of a run split at a dropped row: too short
+                notes.append(warn(tab.path, f"{exc}: a piece of run {tab['run'][ix[0]]:g} skipped"))
+                continue
             raise IdentificationError(tab.path, f"run {tab['run'][ix[0]]:g}: {exc}") from None
         keep = edge_mask(t.size, t, SKIP_S, SKIP_S)
+        f_hold = m * (g + a) + fc * np.tanh(v / eps) + fv * v
+        go = keep & (np.abs(v) >= STANDSTILL_EPS * eps)
+        for lst, arr in zip(moving, (z_s, f_hold, p_s - p0, np.full(t.size, m)), strict=True):
+            lst.append(arr[go])
         low = keep & (p <= p0)
         slow = keep & ~low & (np.abs(v) < STANDSTILL_EPS * eps)
         n_low += int(low.sum())
         n_slow += int(slow.sum())
         keep &= ~low & ~slow
         dirs |= set(np.sign(v[keep]).astype(int).tolist())
-        f_hold = m * (g + a) + fc * np.tanh(v / eps) + fv * v
         zs.append(z_s[keep])
         As.append(f_hold[keep] / (p_s[keep] - p0))
         ms.append(np.full(int(keep.sum()), m))
         vs.append(v[keep])
         dps.append(p_s[keep] - p0)
+    if not zs:
+        raise IdentificationError(tab.path, "too few points: no run long enough to smooth")
+    mz, mf, mdp, mload = (np.concatenate(x) for x in moving)
+    offset = pressure_offset(mz, mf, mdp, mload)
+    note = check_offset(tab.path, offset, p0, float(np.median(mdp)) if mdp.size else 1.0)
+    if note:
+        notes.append(warn(tab.path, note))
     z, A, mm, v, dp = (np.concatenate(x) for x in (zs, As, ms, vs, dps))
     if n_low:
         notes.append(
@@ -202,4 +338,19 @@ def identify_area(
     w = dp / np.median(dp)  # 1/sigma of each sample's area, up to a constant
     coeffs, stats = polyfit(z, A, 5, w)
     require_shape(tab.path, "A(z)", coeffs, *z_range, positive=True, slope=-1)
-    return AreaFit(coeffs, stats, loads, int(z.size), n_low, n_slow, z, A, mm, v, tab.path, notes)
+    return AreaFit(
+        coeffs,
+        stats,
+        loads,
+        int(z.size),
+        n_low,
+        n_slow,
+        z,
+        A,
+        mm,
+        v,
+        tab.path,
+        notes,
+        None if offset is None else offset[0],
+        None if offset is None else offset[1],
+    )

@@ -108,6 +108,11 @@ def _cruise_samples(
             z, v, a = smooth(t, tab["z_m"][ix], WINDOW_S)
             p, _, _ = smooth(t, tab["p_Pa"][ix], WINDOW_S)
         except ValueError as exc:
+            if ix[0] in tab.fragments:  # a piece of a run split at a dropped row: too short
+                tab.notes.append(
+                    warn(tab.path, f"{exc}: a piece of run {tab['run'][ix[0]]:g} skipped")
+                )
+                continue
             raise IdentificationError(tab.path, f"run {tab['run'][ix[0]]:g}: {exc}") from None
         keep = (
             edge_mask(t.size, t, WINDOW_S, WINDOW_S)

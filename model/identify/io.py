@@ -74,6 +74,9 @@ class Table:
         Rows dropped for a missing or non-finite value.
     notes : list of str
         Warnings issued while reading.
+    fragments : set of int
+        First row index of every piece of a run that :func:`runs` split at a gap (a dropped
+        row): a piece too short to smooth may be skipped, a whole run may not.
     """
 
     path: Path
@@ -81,6 +84,7 @@ class Table:
     line_numbers: np.ndarray
     n_dropped: int = 0
     notes: list[str] = field(default_factory=list)
+    fragments: set[int] = field(default_factory=set)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """One column by its header name."""
@@ -244,7 +248,10 @@ def runs(table: Table, col: str = "run") -> list[np.ndarray]:
     Returns
     -------
     list of numpy.ndarray
-        Index arrays, each sorted by time when a ``t_s`` column exists.
+        Index arrays, each sorted by time when a ``t_s`` column exists.  A run with a gap in
+        time where rows were dropped (a missing or NaN cell, as the format allows) is split
+        into its uniformly sampled pieces, with a warning; the pieces are recorded in
+        ``table.fragments``.
 
     Raises
     ------
@@ -256,16 +263,38 @@ def runs(table: Table, col: str = "run") -> list[np.ndarray]:
     out = []
     for k in sorted(first):
         ix = np.flatnonzero(r == r[k])
-        if "t_s" in table.columns:
-            t = table["t_s"][ix]
-            if np.any(np.diff(t) <= 0):
-                j = ix[int(np.argmax(np.diff(t) <= 0)) + 1]
-                raise IdentificationError(
+        if "t_s" not in table.columns:
+            out.append(ix)
+            continue
+        t = table["t_s"][ix]
+        if np.any(np.diff(t) <= 0):
+            j = ix[int(np.argmax(np.diff(t) <= 0)) + 1]
+            raise IdentificationError(
+                table.path,
+                f"run {r[k]:g}: time t_s does not increase at line {table.line_numbers[j]}",
+            )
+        pieces = _split_at_gaps(table, ix) if table.n_dropped and ix.size > 2 else [ix]
+        if len(pieces) > 1:
+            lines = ", ".join(str(table.line_numbers[p[0]]) for p in pieces[1:4])
+            more = ", ..." if len(pieces) > 4 else ""
+            table.notes.append(
+                warn(
                     table.path,
-                    f"run {r[k]:g}: time t_s does not increase at line {table.line_numbers[j]}",
+                    f"run {r[k]:g} split into {len(pieces)} pieces where dropped rows leave a "
+                    f"gap in time (pieces start at lines {lines}{more})",
                 )
-        out.append(ix)
+            )
+            table.fragments.update(int(p[0]) for p in pieces)
+        out += pieces
     return out
+
+
+def _split_at_gaps(table: Table, ix: np.ndarray) -> list[np.ndarray]:
+    """Pieces of one run between gaps of more than 1.5 sampling intervals."""
+    dt = np.diff(table["t_s"][ix])
+    step = float(np.median(dt))
+    cut = np.flatnonzero(dt > 1.5 * step) + 1
+    return [p for p in np.split(ix, cut) if p.size]
 
 
 def constant_per_run(table: Table, ix: np.ndarray, col: str, rel: float = 1e-9) -> float:

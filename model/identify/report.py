@@ -54,6 +54,8 @@ def report_dict(ident: Identification) -> dict[str, Any]:
             "loads_kg": list(a.loads_kg),
             "excluded_p_le_p0": a.n_below_p0,
             "excluded_standstill": a.n_standstill,
+            "pressure_offset_Pa": a.offset_Pa,
+            "pressure_offset_stderr_Pa": a.offset_se_Pa,
         },
         "volume": {"file": str(v.source), **v.stats.as_dict(), "unit": "m^3"},
         "valve": {
@@ -84,6 +86,16 @@ def report_dict(ident: Identification) -> dict[str, Any]:
         "fits": fits,
         "warnings": list(ident.notes),
     }
+
+
+def _offset_line(a: dict[str, Any]) -> str:
+    off, se = a.get("pressure_offset_Pa"), a.get("pressure_offset_stderr_Pa")
+    if off is None:
+        return "Pressure at zero force (sensor offset): not estimable from these data."
+    return (
+        f"Pressure at zero force (sensor offset, docs/identification.md): {off:+.0f} +- "
+        f"{se:.0f} Pa."
+    )
 
 
 def _markdown(rep: dict[str, Any]) -> str:
@@ -121,6 +133,8 @@ def _markdown(rep: dict[str, Any]) -> str:
         f"Area: loads {', '.join(f'{x:g}' for x in a['loads_kg'])} kg; "
         f"{a['excluded_p_le_p0']} sample(s) with p <= p0 excluded (eq. 13), "
         f"{a['excluded_standstill']} near standstill excluded.",
+        "",
+        _offset_line(a),
         "",
         "## Warnings",
         "",

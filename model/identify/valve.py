@@ -230,10 +230,17 @@ def identify_valve(path: str | Path, gas: Gas) -> ValveFit:
         tab, "p_Pa", 1.0e4, 2.0e6, "pressures must be absolute, in Pa (not bar, not relative)"
     )
     check_range(tab, "V_vessel_m3", 1.0e-5, 1.0, "the vessel volume must be in m^3")
+    segments = runs(tab)  # may split runs at dropped rows (a note)
     notes = list(tab.notes)
     rv, ks, gs = [], [], []
-    for ix in runs(tab):
-        k, r, g = _measure_run(tab, ix, gas)
+    for ix in segments:
+        try:
+            k, r, g = _measure_run(tab, ix, gas)
+        except IdentificationError as exc:
+            if ix[0] not in tab.fragments:
+                raise
+            notes.append(warn(tab.path, f"a piece of a split run skipped: {exc.problem}"))
+            continue
         rv.append(r)
         ks.append(k)
         gs.append(g)
