@@ -384,9 +384,11 @@ def mutate_randomly(data: dict[str, Any], rng: random.Random, n: int) -> None:
         elif what < 0.85:
             _safe_set(data, sec, key, idx, copy.deepcopy(rng.choice(_ATOMS)))
         elif what < 0.92:
-            data.get(sec, {}).pop(key, None)
+            if isinstance(data.get(sec), dict):
+                data[sec].pop(key, None)
         elif what < 0.96:
-            data.setdefault(sec, {})[key + "_typo"] = 1.0
+            if isinstance(data.get(sec), dict):
+                data[sec][key + "_typo"] = 1.0
         else:
             data[rng.choice(list(data))] = rng.choice((1.0, "x", [1, 2]))
 

@@ -176,7 +176,9 @@ def test_crash_between_renames_is_recovered(tmp_path, capsys, hook, monkeypatch)
 
 
 @pytest.mark.parametrize("step", ["checked-stale", "unmarked", "exchanged"])
-def test_crash_at_any_step_leaves_an_output_and_is_cleaned(tmp_path, capsys, hook, monkeypatch, step):
+def test_crash_at_any_step_leaves_an_output_and_is_cleaned(
+    tmp_path, capsys, hook, monkeypatch, step
+):
     out = tmp_path / "gen"
     assert generate(out, capsys)[0] == 0
 
