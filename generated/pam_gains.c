@@ -15,7 +15,7 @@ const pam_gains_t pam_default_gains = {
     {PAM_R(0.5934303402594009), PAM_R(175.4097044472822), PAM_R(17410.58649632659)}, /* vel_gain [1, 1/s, 1/s^2] */
 };
 
-/* Gains of eq. (27), (33), (37) and the exactly discretised observer, from the parameters, and whether the design parameters obey their sign rules (model.gains.gains_status_function). (177 operations) */
+/* Gains of eq. (27), (33), (37) and the exactly discretised observer, from the parameters, and whether the design parameters obey their sign rules (model.gains.gains_status_function). (207 operations) */
 void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *design_ok)
 {
     const pam_real w1 = prm->controller_tracking_poles_per_s[0];
@@ -203,29 +203,59 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
     const pam_real w170 = w168 / w169;
     const pam_real w171 = -w170;
     gains->vel_gain[2] = w171;
-    const pam_real w173 = (PAM_R(0.0) < w12) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w174 = (PAM_R(0.0) <= w11) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w175 = (w173 != PAM_R(0.0) && w174 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w176 = (PAM_R(0.0) < w2) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w177 = (w175 != PAM_R(0.0) && w176 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w178 = (PAM_R(0.0) < w73) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w179 = (w177 != PAM_R(0.0) && w178 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w180 = w2 * w73;
-    const pam_real w181 = (w180 < PAM_R(1.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w182 = (w179 != PAM_R(0.0) && w181 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w183 = (w1 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w184 = (w182 != PAM_R(0.0) && w183 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w185 = (w5 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w186 = (w184 != PAM_R(0.0) && w185 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w187 = (w8 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w188 = (w186 != PAM_R(0.0) && w187 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w189 = (w63 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w190 = (w188 != PAM_R(0.0) && w189 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w191 = (w64 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w192 = (w190 != PAM_R(0.0) && w191 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w193 = (w151 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    const pam_real w194 = (w192 != PAM_R(0.0) && w193 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
-    *design_ok = w194;
+    const pam_real w172 = PAM_FABS(w12);
+    const pam_real w174 = (w172 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w175 = PAM_FABS(w11);
+    const pam_real w176 = (w175 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w177 = (w174 != PAM_R(0.0) && w176 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w178 = PAM_FABS(w2);
+    const pam_real w179 = (w178 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w180 = (w177 != PAM_R(0.0) && w179 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w181 = PAM_FABS(w73);
+    const pam_real w182 = (w181 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w183 = (w180 != PAM_R(0.0) && w182 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w184 = PAM_FABS(w1);
+    const pam_real w185 = (w184 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w186 = (w183 != PAM_R(0.0) && w185 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w187 = PAM_FABS(w5);
+    const pam_real w188 = (w187 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w189 = (w186 != PAM_R(0.0) && w188 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w190 = PAM_FABS(w8);
+    const pam_real w191 = (w190 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w192 = (w189 != PAM_R(0.0) && w191 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w193 = PAM_FABS(w63);
+    const pam_real w194 = (w193 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w195 = (w192 != PAM_R(0.0) && w194 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w196 = PAM_FABS(w64);
+    const pam_real w197 = (w196 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w198 = (w195 != PAM_R(0.0) && w197 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w199 = PAM_FABS(w151);
+    const pam_real w200 = (w199 < PAM_R(1e+30)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w201 = (w198 != PAM_R(0.0) && w200 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w203 = (PAM_R(0.0) < w12) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w204 = (w201 != PAM_R(0.0) && w203 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w205 = (PAM_R(0.0) <= w11) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w206 = (w204 != PAM_R(0.0) && w205 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w207 = (PAM_R(0.0) < w2) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w208 = (w206 != PAM_R(0.0) && w207 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w209 = (PAM_R(0.0) < w73) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w210 = (w208 != PAM_R(0.0) && w209 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w211 = w2 * w73;
+    const pam_real w212 = (w211 < PAM_R(1.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w213 = (w210 != PAM_R(0.0) && w212 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w214 = (w1 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w215 = (w213 != PAM_R(0.0) && w214 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w216 = (w5 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w217 = (w215 != PAM_R(0.0) && w216 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w218 = (w8 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w219 = (w217 != PAM_R(0.0) && w218 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w220 = (w63 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w221 = (w219 != PAM_R(0.0) && w220 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w222 = (w64 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w223 = (w221 != PAM_R(0.0) && w222 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w224 = (w151 < PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    const pam_real w225 = (w223 != PAM_R(0.0) && w224 != PAM_R(0.0)) ? PAM_R(1.0) : PAM_R(0.0);
+    *design_ok = w225;
 }
 
 unsigned int pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)

@@ -30,7 +30,7 @@ typedef struct {
 extern const pam_gains_t pam_default_gains;
 
 /* Status bits of pam_gains_compute (0: the gains are usable). */
-#define PAM_GAINS_BAD_DESIGN 1u /**< a design parameter breaks its sign rule (m, Kp, Ts > 0, f_v >= 0, Kp Ts < 1, every pole < 0) or is NaN */
+#define PAM_GAINS_BAD_DESIGN 1u /**< a design parameter breaks its sign rule (m, Kp, Ts > 0, f_v >= 0, Kp Ts < 1, every pole < 0) or is not finite (NaN, |x| >= 1e30) */
 #define PAM_GAINS_BAD_K 2u /**< a gain of K is not finite or not a normal number of the real type */
 #define PAM_GAINS_BAD_V 4u /**< a gain of V is not finite or not a normal number of the real type */
 #define PAM_GAINS_BAD_H 8u /**< a gain of H is not finite or not a normal number of the real type */

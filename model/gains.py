@@ -54,13 +54,16 @@ GAIN_FIELDS: tuple[GainField, ...] = (
 )
 
 
+#: a design parameter at or beyond this magnitude counts as non-finite (in both precisions)
+DESIGN_FINITE_LIMIT = 1.0e30
+
 #: status bits of the C ``<prefix>_gains_compute``: (name, bit, meaning); 0 means usable gains
 GAIN_STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     (
         "BAD_DESIGN",
         1,
         "a design parameter breaks its sign rule (m, Kp, Ts > 0, f_v >= 0, Kp Ts < 1, "
-        "every pole < 0) or is NaN",
+        "every pole < 0) or is not finite (NaN, |x| >= 1e30)",
     ),
     *(
         (
@@ -210,7 +213,9 @@ def design_valid(prm: Any) -> Any:
 
     The rules of :mod:`pamgen.model.param_rules` that the gain formulas rest on: m > 0,
     f_v >= 0, Kp > 0, Ts > 0, Kp Ts < 1 (eq. 19 sampled) and every tracking, observer and
-    velocity-estimator pole < 0.  A NaN anywhere makes it 0 (every comparison is false).
+    velocity-estimator pole < 0, each of them finite (``|x| <`` :data:`DESIGN_FINITE_LIMIT`:
+    an infinite pole can give finite, meaningless gains).  A NaN anywhere makes it 0 (every
+    comparison is false).
 
     Parameters
     ----------
@@ -223,7 +228,17 @@ def design_valid(prm: Any) -> Any:
         1 or 0.
     """
     c, ld = prm.controller, prm.load
+    design = [
+        ld.mass_kg,
+        ld.viscous_friction_Ns_per_m,
+        c.force_loop_gain_per_s,
+        c.sample_period_s,
+        *c.tracking_poles_per_s,
+        *c.observer_poles_per_s,
+        c.velocity_observer_pole_per_s,
+    ]
     conds = [
+        *(ca.fabs(x) < DESIGN_FINITE_LIMIT for x in design),
         ld.mass_kg > 0,
         ld.viscous_friction_Ns_per_m >= 0,
         c.force_loop_gain_per_s > 0,

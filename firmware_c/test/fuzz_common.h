@@ -147,12 +147,21 @@ static int fz_design_ok(const pam_params_t *p)
     int ok = p->load_mass_kg > PAM_R(0.0) && p->load_viscous_friction_Ns_per_m >= PAM_R(0.0) &&
              kp > PAM_R(0.0) && ts > PAM_R(0.0) && kp * ts < PAM_R(1.0) &&
              p->controller_velocity_observer_pole_per_s < PAM_R(0.0);
+    const pam_real design[10] = {
+        p->load_mass_kg, p->load_viscous_friction_Ns_per_m, kp, ts,
+        p->controller_tracking_poles_per_s[0], p->controller_tracking_poles_per_s[1],
+        p->controller_tracking_poles_per_s[2], p->controller_observer_poles_per_s[0],
+        p->controller_observer_poles_per_s[1], p->controller_velocity_observer_pole_per_s,
+    };
     int i;
     for (i = 0; i < 3; ++i) {
         ok = ok && p->controller_tracking_poles_per_s[i] < PAM_R(0.0);
     }
     for (i = 0; i < 2; ++i) {
         ok = ok && p->controller_observer_poles_per_s[i] < PAM_R(0.0);
+    }
+    for (i = 0; i < 10; ++i) { /* finite: |x| < 1e30 (model.gains.DESIGN_FINITE_LIMIT) */
+        ok = ok && fabs((double)design[i]) < 1e30;
     }
     return ok;
 }
