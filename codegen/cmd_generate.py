@@ -37,6 +37,7 @@ NOT_GENERATION_INPUTS = (
     "codegen/reidentify_checks.py",
     "codegen/reidentify_scenario.py",
     "codegen/cbuild.py",
+    "codegen/outdir.py",
 )
 
 

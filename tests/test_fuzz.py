@@ -138,7 +138,7 @@ def test_libfuzzer(tmp_path, precision):
     cov = re.findall(r"cov: (\d+) ft: (\d+)", res.stderr)
     print(
         f"\nlibFuzzer ({precision}, {wall:.1f} s): {done.group(0) if done else '?'}, "
-        f"corpus {len(list(corpus.iterdir()))} inputs, {cov.group(0) if cov else ''}"
+        f"corpus {len(list(corpus.iterdir()))} inputs, coverage (cov, ft) {cov[-1] if cov else '?'}"
     )
     assert res.returncode == 0, res.stderr[-3000:]
     assert done and int(done.group(1)) == FUZZ_RUNS

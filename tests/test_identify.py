@@ -124,9 +124,7 @@ def test_reidentify_end_to_end(tmp_path):
     """identify -> generate -> SIL -> fig5 against the TRUE rig, results replace --out."""
     from pamgen.reidentify import FIG5_BOUNDS, reidentify
 
-    out = tmp_path / "result"
-    out.mkdir()
-    (out / "stale.txt").write_text("old run")
+    out = _previous_result(tmp_path / "result")  # an earlier run's result: replaced
     res = reidentify(DATA, out)
     new = res.fig5["new"]
     assert new["max_dynamic_error_m"] <= 1e-3 and new["static_error_m"] <= 10e-6
@@ -135,7 +133,12 @@ def test_reidentify_end_to_end(tmp_path):
     assert max(res.sil.values()) <= 1.0 and len(res.sil) >= 8
     names = {p.name for p in out.iterdir()}
     assert {"params.toml", "generated", "report", "summary.md", "fig5.png"} <= names
-    assert "stale.txt" not in names  # the directory is replaced as a whole
+    assert "previous result" not in (out / "summary.md").read_text()  # replaced as a whole
+    import json
+
+    listed = json.loads((out / "MANIFEST.json").read_text())["files"]
+    on_disk = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
+    assert set(listed) == on_disk - {"MANIFEST.json"}
     assert load_params(out / "params.toml") == res.params == identified().params
     assert (out / "generated" / "pam_controller.c").is_file()
     text = (out / "summary.md").read_text()
