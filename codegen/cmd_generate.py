@@ -51,6 +51,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=_prefix,
         help="prefix of every C symbol and file, a lower-case C identifier (default: pam)",
     )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace generated files of --out even if they were edited since (or its "
+        "MANIFEST.json was merged by git); files it did not write are still never deleted",
+    )
 
 
 def _prefix(text: str) -> str:
@@ -67,7 +73,7 @@ def _prefix(text: str) -> str:
 GENERATOR = "pamgen generate"
 
 
-def check_output_dir(out: Path) -> None:
+def check_output_dir(out: Path, force: bool = False) -> None:
     """Refuse an --out that is not pamgen's to replace.
 
     An absent or empty directory, or one holding exactly the files of a previous
@@ -80,13 +86,15 @@ def check_output_dir(out: Path) -> None:
     ----------
     out : Path
         The output directory.
+    force : bool
+        Accept edited generated files (``--force``).
 
     Raises
     ------
     OutputError
         Naming --out and the rule (an :class:`~pamgen.errors.InputError`: exit code 2).
     """
-    check_replaceable(out, (GENERATOR,), "pamgen generate")
+    check_replaceable(out, (GENERATOR,), "pamgen generate", force)
 
 
 def _sha256(data: bytes) -> str:
@@ -130,7 +138,9 @@ def source_digest(folder: str) -> str:
     return h.hexdigest()
 
 
-def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") -> dict[str, str]:
+def generate(
+    params_path: str | Path, out_dir: str | Path, prefix: str = "pam", force: bool = False
+) -> dict[str, str]:
     """Validate, render and atomically replace ``out_dir`` with the generated sources.
 
     Parameters
@@ -141,6 +151,9 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
         Output directory; created or replaced as a whole.
     prefix : str
         C symbol prefix.
+    force : bool
+        Replace generated files even if edited since (``--force``); files not listed in the
+        output's MANIFEST.json are never deleted.
 
     Returns
     -------
@@ -158,7 +171,7 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
     params_path, out = Path(params_path), _out_path(out_dir)
     raw = read_limited(params_path)  # read once: the digest is of the bytes validated
     params = parse_params(raw, str(params_path))
-    check_output_dir(out)
+    check_output_dir(out, force)
     from pamgen.emit import render_sources  # heavy (CasADi, SymPy): only for a valid file
 
     files = render_sources(params, logical_name(params_path), prefix)
@@ -184,7 +197,7 @@ def generate(params_path: str | Path, out_dir: str | Path, prefix: str = "pam") 
                 (tmp / name).write_text(text, encoding="utf-8", newline="\n")
         except OSError as exc:
             raise os_error(out, exc, "write the new output next to it") from exc
-        for note in publish(tmp, out, (GENERATOR,), "pamgen generate"):
+        for note in publish(tmp, out, (GENERATOR,), "pamgen generate", force):
             print(f"note: {note}", file=sys.stderr)
     finally:
         discard_staging(tmp)
@@ -226,6 +239,6 @@ def _out_path(out_dir: str | Path) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen generate``."""
-    digests = generate(args.params, args.out, args.prefix)
+    digests = generate(args.params, args.out, args.prefix, args.force)
     print(f"wrote {len(digests) + 1} files to {args.out}")
     return 0

@@ -114,7 +114,7 @@ def _walk(d: Path) -> Iterator[tuple[str, os.stat_result]]:
             yield p.relative_to(d).as_posix(), os.lstat(p)
 
 
-def foreign_entries(d: Path, files: dict[str, str]) -> list[str]:
+def foreign_entries(d: Path, files: dict[str, str], verify: bool = True) -> list[str]:
     """Entries of ``d`` that are not pamgen's according to its manifest ``files``.
 
     Parameters
@@ -123,6 +123,8 @@ def foreign_entries(d: Path, files: dict[str, str]) -> list[str]:
         The directory.
     files : dict
         Relative path -> SHA-256 of every file pamgen wrote (MANIFEST.json itself is implied).
+    verify : bool
+        Also compare the digests (False: a listed file counts as pamgen's even if edited).
 
     Returns
     -------
@@ -142,7 +144,7 @@ def foreign_entries(d: Path, files: dict[str, str]) -> list[str]:
             continue
         elif rel not in files:
             out.append(rel)
-        elif sha256_file(d / rel) != files[rel]:
+        elif verify and sha256_file(d / rel) != files[rel]:
             out.append(f"{rel} (modified since pamgen wrote it)")
     return sorted(out)
 
@@ -160,7 +162,7 @@ def _protected(d: Path) -> list[str]:
     return out
 
 
-def check_replaceable(out: Path, generators: Sequence[str], what: str) -> None:
+def check_replaceable(out: Path, generators: Sequence[str], what: str, force: bool = False) -> None:
     """Refuse an output that is not pamgen's to replace.
 
     Parameters
@@ -171,6 +173,9 @@ def check_replaceable(out: Path, generators: Sequence[str], what: str) -> None:
         Values of ``generator`` in MANIFEST.json that mark a replaceable directory.
     what : str
         The command, for the message (``pamgen generate``).
+    force : bool
+        Accept listed files whose digest differs (edited generated files, or a manifest
+        merged by git); unlisted files are still refused.
 
     Raises
     ------
@@ -190,11 +195,13 @@ def check_replaceable(out: Path, generators: Sequence[str], what: str) -> None:
                     f"--out {out}: not empty and not written by {what} (no readable "
                     f"{MANIFEST}); refusing to replace it"
                 )
-            foreign = foreign_entries(out, files)
+            foreign = foreign_entries(out, files, verify=not force)
             if foreign:
+                edited = any("(modified" in f for f in foreign)
+                hint = " (--force replaces edited generated files)" if edited else ""
                 raise OutputError(
                     f"--out {out}: holds files {what} did not write ({', '.join(foreign[:10])}"
-                    f"{', ...' if len(foreign) > 10 else ''}); refusing to replace it"
+                    f"{', ...' if len(foreign) > 10 else ''}); refusing to replace it{hint}"
                 )
         prot = _protected(out)
         if prot:
@@ -462,7 +469,9 @@ def _default_mode(new: Path) -> None:
 _step_hook: Callable[[str], None] = lambda step: None  # noqa: E731
 
 
-def publish(new: Path, out: Path, generators: Sequence[str], what: str) -> list[str]:
+def publish(
+    new: Path, out: Path, generators: Sequence[str], what: str, force: bool = False
+) -> list[str]:
     """Replace ``out`` by the complete staging directory ``new`` in one atomic step.
 
     Parameters
@@ -475,6 +484,8 @@ def publish(new: Path, out: Path, generators: Sequence[str], what: str) -> list[
         Generators whose outputs may be replaced.
     what : str
         The command, for messages.
+    force : bool
+        Replace listed files even if edited (:func:`check_replaceable`).
 
     Returns
     -------
@@ -493,7 +504,7 @@ def publish(new: Path, out: Path, generators: Sequence[str], what: str) -> list[
         with parent_lock(out):
             notes = recover_stale(out, generators)
             _step_hook("checked-stale")
-            check_replaceable(out, generators, what)
+            check_replaceable(out, generators, what, force)
             if os.path.lexists(out):
                 _copy_modes(out, new)
             else:
@@ -505,8 +516,8 @@ def publish(new: Path, out: Path, generators: Sequence[str], what: str) -> list[
                     rename_noreplace(new, out)
                     return notes
                 except FileExistsError:  # created meanwhile: check it like any output
-                    check_replaceable(out, generators, what)
-            _switch(new, out, generators, new_files, what)
+                    check_replaceable(out, generators, what, force)
+            _switch(new, out, generators, new_files, what, force)
             return notes
     except OSError as exc:
         raise os_error(out, exc, "replace it") from exc
@@ -515,7 +526,12 @@ def publish(new: Path, out: Path, generators: Sequence[str], what: str) -> list[
 
 
 def _switch(
-    new: Path, out: Path, generators: Sequence[str], new_files: dict[str, str], what: str
+    new: Path,
+    out: Path,
+    generators: Sequence[str],
+    new_files: dict[str, str],
+    what: str,
+    force: bool = False,
 ) -> None:
     """Exchange ``new`` and ``out``, verify the old output, remove it (or undo)."""
     if exchange(new, out):
@@ -528,14 +544,18 @@ def _switch(
         os.rename(new, out)
         _step_hook("renamed-new")
     files = read_manifest(displaced, generators)
-    foreign = foreign_entries(displaced, files) if files is not None else ["(no manifest)"]
+    foreign = (
+        foreign_entries(displaced, files, verify=not force)
+        if files is not None
+        else ["(no manifest)"]
+    )
     if foreign and os.listdir(displaced):
         _undo(new, out, displaced, new_files)
         raise OutputError(
             f"--out {out}: files appeared in it while {what} ran ({', '.join(foreign[:10])}); "
             "nothing was replaced"
         )
-    kept = remove_owned(displaced, files or {})
+    kept = remove_owned(displaced, files or {}, verify=not force)
     if kept:
         warnings.warn(
             f"kept {displaced}: files appeared in the old output while it was removed "

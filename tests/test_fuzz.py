@@ -3,7 +3,8 @@
 * ``firmware_c/test/fuzz_driver.c`` built with ASan + UBSan (``-fno-sanitize-recover``) in
   double and float: 1,000,000 controller steps per precision (600,000 in a closed loop with the
   generated truth plant and glitches, 400,000 on hostile inputs), 100,000 random parameter sets
-  through ``pam_gains_compute`` and 100,000 random plans.  Seeded: the same inputs every run.
+  through ``pam_gains_compute`` and 100,000 random plans (``pam_traj_plan`` and
+  ``pam_traj_replan``).  Seeded: the same inputs every run.
 * ``firmware_c/test/fuzz_target.c`` as a libFuzzer target (clang), a fixed number of
   executions (``-runs``) from a fixed seed, both precisions.
 * mutants (``-DFZ_MUTANT``) that break the code under test on purpose show that every check
@@ -105,6 +106,7 @@ def test_sanitizer_stress(tmp_path, precision):
     assert fig["violations"] == 0
     assert fig["gain_sets"] == STRESS[2] and 0 < fig["gains_bad"] < fig["gain_sets"]
     assert 0 < fig["faults"] < fig["steps"]  # both regimes were exercised
+    assert 0 < fig["plans_valid"] < fig["plans"]
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -147,15 +149,15 @@ def test_libfuzzer(tmp_path, precision):
 
 @pytest.mark.parametrize(
     "mutant,check",
-    [(1, "I1"), (2, "I3"), (3, "I4"), (4, "I6")],
-    ids=["valve", "bit", "state", "gains"],
+    [(1, "I1"), (2, "I3"), (3, "I4"), (4, "I6"), (5, "I7")],
+    ids=["valve", "bit", "state", "gains", "plan"],
 )
 def test_every_check_can_fail(tmp_path, mutant, check):
     exe = _build(
         tmp_path / "mutant", "fuzz_driver.c", "double", (f"-DFZ_MUTANT={mutant}",), _compiler()
     )
     res = subprocess.run(
-        [str(exe), "5", "20000", "20000", "2000", "0"],
+        [str(exe), "5", "20000", "20000", "2000", "2000"],
         capture_output=True,
         text=True,
         timeout=60,

@@ -13,13 +13,15 @@
  *   I5 a non-finite state entering a step is reported (some status bit);
  *   I6 pam_gains_compute: status 0 exactly when every gain is 0 or a finite normal number of
  *      pam_real and the design parameters obey their sign rules (checked by an independent
- *      re-implementation of the rules here); a bad block sets its bit.
+ *      re-implementation of the rules here); a bad block sets its bit;
+ *   I7 a plan marked valid (pam_traj_plan, pam_traj_replan) has only finite entries, and
+ *      evaluated at a finite time gives a finite reference.
  * FZ_MUTANT=1..4 (tests only) breaks the code under test on purpose, to show each check can
- * fail: 1 valve NaN on a fault, 2 fault bit dropped, 3 state poisoned, 4 gains status lost.
- * Soft findings (counted and printed, not failures; other issues own them):
- *   S1 a diagnostic output is non-finite while the step reports no fault (issue 9);
- *   S2 a plan marked valid has a non-finite entry, or a valid plan evaluated at a finite time
- *      gives a non-finite reference (issue 12).
+ * fail: 1 valve NaN on a fault, 2 fault bit dropped, 3 state poisoned, 4 gains status lost,
+ * 5 a valid plan's first entry poisoned.
+ * Soft finding (counted and printed, not a failure; the controller's plausibility bounds are
+ * issue 9's):
+ *   S1 a diagnostic output is non-finite while the step reports no fault.
  */
 #ifndef FUZZ_COMMON_H
 #define FUZZ_COMMON_H
@@ -45,9 +47,9 @@
 
 typedef struct {
     unsigned long long checks;
-    unsigned long long violations[7]; /* I1..I6 (index 0 unused) */
+    unsigned long long violations[8]; /* I1..I7 (index 0 unused) */
     unsigned long long soft_diag;     /* S1 */
-    unsigned long long soft_plan;     /* S2 */
+    unsigned long long plans_valid;   /* plans marked valid */
     unsigned long long faults;        /* steps with a FAULT bit */
     unsigned long long gains_bad;     /* random parameter sets with a non-zero gains status */
     int printed;
@@ -198,25 +200,35 @@ static void fz_check_gains(fz_stats_t *s, const pam_params_t *p)
     }
 }
 
-/* S2 for one plan and a few evaluation times. */
-static void fz_check_plan(fz_stats_t *s, const pam_real plan[PAM_N_PLAN], const pam_real *times,
-                          int n_times)
+/* I7 for one plan and a few evaluation times. */
+static void fz_check_plan(fz_stats_t *s, const pam_real plan_in[PAM_N_PLAN],
+                          const pam_real *times, int n_times)
 {
     int i;
+    pam_real plan[PAM_N_PLAN];
+    memcpy(plan, plan_in, sizeof plan);
 #ifdef PAM_PLAN_VALID
     const int valid = plan[PAM_PLAN_VALID] != PAM_R(0.0);
 #else
     const int valid = 1;
 #endif
+#if defined(FZ_MUTANT) && FZ_MUTANT == 5
+    if (valid) {
+        plan[0] = (pam_real)NAN;
+    }
+#endif
     s->checks += 1u;
+    s->plans_valid += (unsigned long long)valid;
     if (valid && !fz_all_finite(plan, PAM_N_PLAN)) {
-        s->soft_plan += 1u;
+        fz_violation(s, 7, "a valid plan with a non-finite entry", 0.0, 0.0);
     }
     for (i = 0; i < n_times; ++i) {
         pam_ref_t r;
         pam_traj_eval(plan, times[i], &r);
-        if (valid && fz_finite(times[i]) && !fz_all_finite((const pam_real *)&r, FZ_NREAL(pam_ref_t))) {
-            s->soft_plan += 1u;
+        if (valid && fz_finite(times[i]) &&
+            !fz_all_finite((const pam_real *)&r, FZ_NREAL(pam_ref_t))) {
+            fz_violation(s, 7, "a valid plan gives a non-finite reference at a finite time",
+                         (double)times[i], 0.0);
         }
     }
 }
@@ -225,7 +237,7 @@ static unsigned long long fz_hard_violations(const fz_stats_t *s)
 {
     unsigned long long n = 0u;
     int i;
-    for (i = 1; i < 7; ++i) {
+    for (i = 1; i < 8; ++i) {
         n += s->violations[i];
     }
     return n;

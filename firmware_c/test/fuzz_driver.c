@@ -13,7 +13,11 @@
  * N_RANDOM steps on random inputs from the same alphabet (no plant), the state carried along;
  * N_GAINS  random parameter sets (each field scaled by 10^U(-6,6), sign-flipped or replaced by
  *          a special value) through pam_gains_compute;
- * N_PLANS  random plans (limits and positions from the alphabet) evaluated at 8 times.
+ * N_PLANS  random plans (limits and positions from the alphabet) evaluated at 8 times, half of
+ *          them pam_traj_plan (rest to rest), half pam_traj_replan from a hostile current state.
+ *
+ * Half of the closed-loop episodes follow a sinusoid, half a planned move (pam_traj_plan between
+ * random positions under random plausible limits, re-targeted at random with pam_traj_replan).
  *
  * Prints one line "key=value ..." and exits 1 when a hard invariant was violated.
  */
@@ -94,6 +98,9 @@ static void closed_loop(rng_t *r, fz_stats_t *s, const pam_params_t *prm, const 
     const pam_real ts = prm->controller_sample_period_s;
     pam_real x[4], xn[4], zc = PAM_R(0.0), amp = PAM_R(0.0), w = PAM_R(0.0), mass = PAM_R(0.0);
     pam_real tau = PAM_R(0.003);
+    pam_real plan[PAM_N_PLAN];
+    long t_plan = 0;
+    int planned = 0;
     pam_state_t st;
     pam_output_t out;
     long k, t = 0;
@@ -116,12 +123,29 @@ static void closed_loop(rng_t *r, fz_stats_t *s, const pam_params_t *prm, const 
             x[3] = prm->valve_safe_voltage_V;
             t = 0;
             restart = 0;
+            planned = (rng_next(r) % 2u) == 0u;
+            if (planned) {
+                pam_traj_plan(x[1], uniform(r, zmin, zmax), uniform(r, PAM_R(0.02), PAM_R(0.5)),
+                              uniform(r, PAM_R(0.2), PAM_R(5.0)), uniform(r, PAM_R(5.0), PAM_R(500.0)),
+                              plan);
+                t_plan = 0;
+            }
         }
-        ph = w * (pam_real)t * ts;
-        ref.z_m = zc + amp * (pam_real)sin((double)ph);
-        ref.zdot_m_per_s = amp * w * (pam_real)cos((double)ph);
-        ref.zddot_m_per_s2 = -amp * w * w * (pam_real)sin((double)ph);
-        ref.zdddot_m_per_s3 = -amp * w * w * w * (pam_real)cos((double)ph);
+        if (planned) {
+            pam_traj_eval(plan, (pam_real)(t - t_plan) * ts, &ref);
+            if (rng_next(r) % 1500u == 0u) { /* re-target mid-move from the current reference */
+                pam_traj_replan(&ref, uniform(r, zmin, zmax), uniform(r, PAM_R(0.02), PAM_R(0.5)),
+                                uniform(r, PAM_R(0.2), PAM_R(5.0)),
+                                uniform(r, PAM_R(5.0), PAM_R(500.0)), plan);
+                t_plan = t;
+            }
+        } else {
+            ph = w * (pam_real)t * ts;
+            ref.z_m = zc + amp * (pam_real)sin((double)ph);
+            ref.zdot_m_per_s = amp * w * (pam_real)cos((double)ph);
+            ref.zddot_m_per_s2 = -amp * w * w * (pam_real)sin((double)ph);
+            ref.zdddot_m_per_s3 = -amp * w * w * w * (pam_real)cos((double)ph);
+        }
         y.z_m = x[1] + uniform(r, -PAM_R(1e-6), PAM_R(1e-6));
         y.p_Pa = x[0] + uniform(r, -PAM_R(200.0), PAM_R(200.0));
         if (t == 0) {
@@ -220,7 +244,16 @@ static void random_plans(rng_t *r, fz_stats_t *s, const pam_params_t *prm, long 
         const pam_real a = plausible ? uniform(r, PAM_R(0.1), PAM_R(10.0)) : special(r, PAM_R(0.0), PAM_R(10.0));
         const pam_real j = plausible ? uniform(r, PAM_R(1.0), PAM_R(1e3)) : special(r, PAM_R(0.0), PAM_R(1e3));
         int i;
-        pam_traj_plan(z0, z1, v, a, j, plan);
+        if (k % 2 == 0) {
+            pam_traj_plan(z0, z1, v, a, j, plan);
+        } else {
+            pam_ref_t now;
+            now.z_m = z0;
+            now.zdot_m_per_s = plausible ? uniform(r, -PAM_R(1.0), PAM_R(1.0)) : special(r, -PAM_R(1.0), PAM_R(1.0));
+            now.zddot_m_per_s2 = plausible ? uniform(r, -PAM_R(10.0), PAM_R(10.0)) : special(r, -PAM_R(10.0), PAM_R(10.0));
+            now.zdddot_m_per_s3 = special(r, -PAM_R(1e3), PAM_R(1e3));
+            pam_traj_replan(&now, z1, v, a, j, plan);
+        }
         for (i = 0; i < 8; ++i) {
             t[i] = (i < 5) ? uniform(r, -PAM_R(0.5), PAM_R(5.0)) : special(r, PAM_R(0.0), PAM_R(10.0));
         }
@@ -254,11 +287,11 @@ int main(int argc, char **argv)
     random_inputs(&r, &s, &pam_default_params, &g, n_random);
     random_gains(&r, &s, n_gains);
     random_plans(&r, &s, &pam_default_params, n_plans);
-    printf("steps=%ld faults=%llu gain_sets=%ld gains_bad=%llu plans=%ld checks=%llu "
-           "violations=%llu I1=%llu I2=%llu I3=%llu I4=%llu I5=%llu I6=%llu soft_diag=%llu "
-           "soft_plan=%llu\n",
-           n_loop + n_random, s.faults, n_gains, s.gains_bad, n_plans, s.checks,
+    printf("steps=%ld faults=%llu gain_sets=%ld gains_bad=%llu plans=%ld plans_valid=%llu "
+           "checks=%llu violations=%llu I1=%llu I2=%llu I3=%llu I4=%llu I5=%llu I6=%llu I7=%llu "
+           "soft_diag=%llu\n",
+           n_loop + n_random, s.faults, n_gains, s.gains_bad, n_plans, s.plans_valid, s.checks,
            fz_hard_violations(&s), s.violations[1], s.violations[2], s.violations[3],
-           s.violations[4], s.violations[5], s.violations[6], s.soft_diag, s.soft_plan);
+           s.violations[4], s.violations[5], s.violations[6], s.violations[7], s.soft_diag);
     return fz_hard_violations(&s) == 0u ? 0 : 1;
 }

@@ -9,7 +9,8 @@
  *   mode 1:    gains. The reals overwrite fields of the default parameter set (raw or as a
  *              factor 10^[-8, 8] of the default), the set goes through pam_gains_compute.
  *   mode 2:    planner. Records of a flags byte and five reals (z0, z1, v_max, a_max, j_max;
- *              raw or mapped into a plausible range) and four evaluation times.
+ *              raw or mapped into a plausible range) and four evaluation times; flag bit 6
+ *              replans from a current state (three more reals: velocity, acceleration, jerk).
  * The invariants of fuzz_common.h are checked after every call; a violation aborts (a crash
  * for libFuzzer). Build: clang -fsanitize=fuzzer,address,undefined (tests/test_fuzz.py).
  */
@@ -120,8 +121,18 @@ static void fuzz_planner(fz_in_t *in)
         for (i = 0; i < 4; ++i) {
             t[i] = real_from(in, flags & 32u, -PAM_R(1.0), PAM_R(10.0));
         }
-        pam_traj_plan(z0, z1, v, a, j, plan);
+        if (flags & 64u) {
+            pam_ref_t now;
+            now.z_m = z0;
+            now.zdot_m_per_s = real_from(in, flags & 128u, -PAM_R(1.0), PAM_R(1.0));
+            now.zddot_m_per_s2 = real_from(in, flags & 128u, -PAM_R(10.0), PAM_R(10.0));
+            now.zdddot_m_per_s3 = real_from(in, flags & 128u, -PAM_R(1e3), PAM_R(1e3));
+            pam_traj_replan(&now, z1, v, a, j, plan);
+        } else {
+            pam_traj_plan(z0, z1, v, a, j, plan);
+        }
         fz_check_plan(&stats, plan, t, 4);
+        fail_if_violated();
     }
 }
 
