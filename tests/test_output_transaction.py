@@ -401,3 +401,17 @@ def test_nested_outputs_are_removed_by_digest(tmp_path):
     outdir.publish(new, out, ("pamgen reidentify",), "test")
     assert digests(out).keys() == {"generated/a.c", "MANIFEST.json"}
     assert leftovers(tmp_path, out) == []
+
+
+def test_force_replaces_edited_files_but_never_foreign_ones(tmp_path, capsys):
+    out = tmp_path / "gen"
+    assert generate(out, capsys)[0] == 0
+    with open(out / "pam_gains.c", "a") as f:
+        f.write("/* merged by git */\n")
+    args = ["generate", "--params", str(PARAMS_FILE), "--out", str(out), "--force"]
+    assert main(args) == 0
+    assert not (out / "pam_gains.c").read_text().endswith("/* merged by git */\n")
+    (out / "mine.txt").write_text("mine")
+    assert main(args) == 2
+    assert "mine.txt" in capsys.readouterr().err
+    assert (out / "mine.txt").read_text() == "mine"
