@@ -116,6 +116,8 @@ def identify_to_file(
         Unusable data (nothing is written).
     ParameterError
         An invalid base file (nothing is written).
+    OutputError
+        The parameter file or the report cannot be written (an OS error; exit code 2).
     """
     base_path = Path(base_path)
     ident = identify_dir(data_dir, load_params(base_path))
@@ -125,11 +127,19 @@ def identify_to_file(
         raise IdentificationError(
             out, "the parameter file does not read back to the identified values"
         )
+    from pamgen.outdir import os_error
+
     if report_dir is not None:
         from pamgen.model.identify.report import write_report
 
-        write_report(ident, report_dir)
-    write_atomic(out, text)
+        try:
+            write_report(ident, report_dir)
+        except OSError as exc:
+            raise os_error(report_dir, exc, "write the report").with_flag("--report") from exc
+    try:
+        write_atomic(out, text)
+    except OSError as exc:
+        raise os_error(out, exc, "write the parameter file") from exc
     return ident
 
 

@@ -71,6 +71,11 @@ _UNSUPPORTED = {errno.ENOSYS, errno.EINVAL, getattr(errno, "EOPNOTSUPP", 95), er
 class OutputError(InputError):
     """An output directory that cannot be written or may not be replaced (exit code 2)."""
 
+    def with_flag(self, flag: str) -> OutputError:
+        """The same error naming another option than ``--out`` (e.g. ``--report``)."""
+        text = str(self)
+        return OutputError(flag + text[len("--out") :] if text.startswith("--out") else text)
+
 
 class OutputWarning(UserWarning):
     """Something left behind on purpose (a directory holding a file pamgen did not write)."""

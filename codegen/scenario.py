@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pamgen.model.param_io import Violation, load_params
+from pamgen.model.param_io import ParameterError, Violation, load_params, read_limited
 from pamgen.model.parameters import RigParams
 from pamgen.resources import scenario_dir
 
@@ -197,10 +197,20 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in scenario_dir().glob("*.toml")))
         raise ScenarioError(str(path), [Violation("<file>", f"no such scenario (known: {known})")])
-    try:
-        data = tomllib.loads(path.read_text())
+    try:  # the parameter file's limits: regular file, 1 MiB, UTF-8, nesting
+        raw = read_limited(path)
+        text = raw.decode("utf-8")
+        data = tomllib.loads(text)
+    except ParameterError as exc:
+        raise ScenarioError(str(path), exc.violations) from exc
+    except UnicodeDecodeError as exc:
+        rule = f"is not UTF-8 text (byte {exc.start}), so not TOML"
+        raise ScenarioError(str(path), [Violation("<file>", rule)]) from exc
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(str(path), [Violation("<file>", f"not valid TOML: {exc}")]) from exc
+    except (ValueError, RecursionError, MemoryError) as exc:
+        why = str(exc).split(";")[0] or type(exc).__name__
+        raise ScenarioError(str(path), [Violation("<file>", f"not usable TOML: {why}")]) from exc
     errs: list[Violation] = []
     vals: dict[str, dict[str, Any]] = {}
     for sec in data:

@@ -525,3 +525,18 @@ def test_single_nan_cell_drops_the_row_with_a_warning(tmp_path):
     z = np.linspace(*Z_RANGE, 50)
     rel = np.abs(npoly.polyval(z, fit.coeffs) / npoly.polyval(z, clean.coeffs) - 1.0)
     assert rel.max() < 1e-3  # two dropped samples (and 4 x 0.3 s of cut edges) change ~nothing
+
+
+@pytest.mark.parametrize(
+    "target",
+    ["/proc/pamgen-x/rig.toml", "/sys/pamgen-x/rig.toml", "DIR"],
+    ids=["proc", "sys", "dir"],
+)
+def test_cli_os_error_is_exit_2(tmp_path, capsys, monkeypatch, target):
+    from pamgen.cli import main
+
+    monkeypatch.setattr(cmd_identify, "identify_dir", lambda d, b: identified())
+    out = tmp_path if target == "DIR" else Path(target)  # a directory as --out
+    code = main(["identify", str(DATA), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error: --out ") and "Traceback" not in err, err
