@@ -15,22 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from pamgen.cflags import STRICT_FLAGS
 from pamgen.model import signals as sg
-from pamgen.model.gains import gain_size
 from pamgen.model.parameters import runtime_fields
 from pamgen.model.trajectory import PLAN_SIZE
+from pamgen.objcache import CompileError, cached_object
 
-#: the warning set every generated file must pass in both precisions
-STRICT_FLAGS = (
-    "-std=c99",
-    "-Wall",
-    "-Wextra",
-    "-Wpedantic",
-    "-Wconversion",
-    "-Wdouble-promotion",
-    "-Wshadow",
-    "-Werror",
-)
+__all__ = ["STRICT_FLAGS", "BuildError", "GeneratedController", "build_generated", "compile_c"]
 
 
 class BuildError(RuntimeError):
@@ -57,7 +48,10 @@ def compile_c(
     opt: str = "-O2",
     prefix: str = "pam",
 ) -> Path:
-    """Compile C sources with the strict warning set.
+    """Compile C sources with the strict warning set and link them.
+
+    Objects come from :mod:`pamgen.objcache`: a source compiled before with the same flags,
+    compiler and headers is not compiled again.
 
     Parameters
     ----------
@@ -68,11 +62,12 @@ def compile_c(
     precision : {"double", "float"}
         ``float`` defines ``<PREFIX>_USE_FLOAT``.
     shared : bool
-        Build a shared library (``-shared -fPIC``) instead of an executable.
+        Build a shared library (``-shared``) instead of an executable (objects are always
+        position independent).
     include : sequence of Path
         Include directories.
     extra : sequence of str
-        Further compiler arguments.
+        Further compile flags.
     opt : str
         Optimisation flag.
     prefix : str
@@ -90,13 +85,15 @@ def compile_c(
     """
     if precision not in ("double", "float"):
         raise ValueError(f"precision must be 'double' or 'float', got {precision!r}")
-    cmd = [compiler(), *STRICT_FLAGS, opt]
+    cc = compiler()
+    flags = [*STRICT_FLAGS, opt, "-fPIC", *extra]
     if precision == "float":
-        cmd.append(f"-D{prefix.upper()}_USE_FLOAT")
-    if shared:
-        cmd += ["-shared", "-fPIC"]
-    cmd += [f"-I{d}" for d in include]
-    cmd += [str(s) for s in sources] + ["-o", str(output), *extra, "-lm"]
+        flags.append(f"-D{prefix.upper()}_USE_FLOAT")
+    try:  # every object once per content and flags (pamgen.objcache), then one link
+        objects = [cached_object(cc, flags, Path(s), list(include)) for s in sources]
+    except CompileError as exc:
+        raise BuildError(str(exc)) from None
+    cmd = [cc, *(["-shared"] if shared else []), *map(str, objects), "-o", str(output), "-lm"]
     output.parent.mkdir(parents=True, exist_ok=True)
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
@@ -123,14 +120,17 @@ class GeneratedController:
         self.dtype = np.float32 if precision == "float" else np.float64
         self.prefix = prefix
         self.n_prm = len(runtime_fields())
+        from pamgen.model.gains import gain_size  # SymPy: only when a controller is bound
+
         self.n_gains = gain_size()
         ptr = ctypes.c_void_p
         self._fn("gains_compute", ctypes.c_uint, [ptr, ptr])
         self._fn("kernel_gains", None, [ptr, ptr, ptr])
         self._fn("ctrl_init", None, [ptr, ptr, ptr, ptr, ptr])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
-        self._fn("kernel_ctrl_update", None, [ptr] * 9)
-        self._fn("kernel_ctrl_output", None, [ptr, self.real, self.real, ptr, ptr])
+        self._fn("kernel_ctrl_update", None, [ptr] * 11)
+        r = self.real
+        self._fn("kernel_ctrl_output", None, [ptr, r, r, r, r, ptr, ptr])
         self._fn("valve_lookup", self.real, [ptr])
         self._fn("plant_rhs", None, [ptr, ptr, self.real, ptr])
         r = self.real
@@ -138,6 +138,9 @@ class GeneratedController:
         self._fn("traj_plan", None, [r, r, r, r, r, ptr])
         self._fn("traj_replan", None, [ptr, r, r, r, r, ptr])
         self._fn("traj_eval", None, [ptr, r, ptr])
+        self._fn("kernel_move_margin", None, [ptr, ptr, r, ptr])
+        self._fn("traj_check", ctypes.c_int, [ptr, ptr, ptr])
+        self._fn("equilibrium_pressure", r, [ptr, r, r])
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> None:
         f = getattr(self.lib, f"{self.prefix}_{name}")
@@ -205,22 +208,31 @@ class GeneratedController:
         state: np.ndarray,
         meas: Sequence[float],
         ref: Sequence[float],
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """``<prefix>_kernel_ctrl_update``; returns (coords, state, diag, status)."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
+        """``<prefix>_kernel_ctrl_update``: (coords, state, diag, status, direct, u_direct)."""
         p, g, s, y, r = (self.buf(x) for x in (prm, gains, state, meas, ref))
-        coords, st, out, status = (
-            self.buf(4),
-            self.buf(len(sg.STATE)),
-            self.buf(1 + len(sg.DIAG)),
-            self.buf(1),
+        coords, st, out = self.buf(4), self.buf(len(sg.STATE)), self.buf(1 + len(sg.DIAG))
+        status, direct, u_direct = self.buf(1), self.buf(1), self.buf(1)
+        self._c_kernel_ctrl_update(
+            *(self._p(a) for a in (p, g, s, y, r, coords, st, out, status, direct, u_direct))
         )
-        self._c_kernel_ctrl_update(*(self._p(a) for a in (p, g, s, y, r, coords, st, out, status)))
-        return coords.astype(float), st.astype(float), out[1:].astype(float), float(status[0])
+        return (
+            coords.astype(float),
+            st.astype(float),
+            out[1:].astype(float),
+            float(status[0]),
+            float(direct[0]),
+            float(u_direct[0]),
+        )
 
-    def output(self, prm: np.ndarray, u_table: float, status: float) -> tuple[float, float]:
+    def output(
+        self, prm: np.ndarray, u_table: float, status: float, direct: float, u_direct: float
+    ) -> tuple[float, float]:
         """``<prefix>_kernel_ctrl_output``; returns (voltage, status)."""
         p, u, s = self.buf(prm), self.buf(1), self.buf(1)
-        self._c_kernel_ctrl_output(self._p(p), u_table, status, self._p(u), self._p(s))
+        self._c_kernel_ctrl_output(
+            self._p(p), u_table, status, direct, u_direct, self._p(u), self._p(s)
+        )
         return float(u[0]), float(s[0])
 
     def lookup(self, coords: Sequence[float]) -> float:
@@ -248,6 +260,11 @@ class GeneratedController:
         self._c_traj_plan(z0, z1, v, a, j, self._p(plan))
         return plan.astype(float)
 
+    def equilibrium_pressure(self, prm: np.ndarray, z: float, mass: float) -> float:
+        """``<prefix>_equilibrium_pressure``; absolute pressure, Pa."""
+        p = self.buf(prm)
+        return float(self._c_equilibrium_pressure(self._p(p), z, mass))
+
     def traj_replan(
         self, now: Sequence[float], z1: float, v: float, a: float, j: float
     ) -> np.ndarray:
@@ -255,6 +272,18 @@ class GeneratedController:
         ref, plan = self.buf(now), self.buf(PLAN_SIZE)
         self._c_traj_replan(self._p(ref), z1, v, a, j, self._p(plan))
         return plan.astype(float)
+
+    def move_margin(self, prm: np.ndarray, ref: Sequence[float], speed: float) -> float:
+        """``<prefix>_kernel_move_margin``."""
+        p, rr, m = self.buf(prm), self.buf(ref), self.buf(1)
+        self._c_kernel_move_margin(self._p(p), self._p(rr), speed, self._p(m))
+        return float(m[0])
+
+    def traj_check(self, prm: np.ndarray, plan: Sequence[float]) -> tuple[int, np.ndarray]:
+        """``<prefix>_traj_check``; returns (code, [slowdown, margin, t_worst_s])."""
+        p, pl, res = self.buf(prm), self.buf(plan), self.buf(3)
+        code = self._c_traj_check(self._p(p), self._p(pl), self._p(res))
+        return int(code), res.astype(float)
 
     def traj_eval(self, plan: Sequence[float], t: float) -> np.ndarray:
         """``<prefix>_traj_eval``; returns [z, zdot, zddot, zdddot]."""

@@ -1,10 +1,10 @@
 """Generate the fixed-rate controller C sources for a rig parameter file.
 
-Writes <prefix>_types.h, <prefix>_params.h/.c, <prefix>_gains.h/.c, <prefix>_controller.h/.c,
-<prefix>_plant.h/.c and MANIFEST.json into the output directory.  The directory is replaced
-as one transaction (:mod:`pamgen.outdir`): on any error (an invalid parameter file included)
-nothing in it changes, a file pamgen did not write is never deleted, and the switch to the new
-output is one atomic rename.
+Writes the C sources, the build files (CMake, Make), an example loop and MANIFEST.json into the
+output directory (the files are listed below).  The directory is replaced as one transaction
+(:mod:`pamgen.outdir`): on any error (an invalid parameter file included) nothing in it
+changes, a file pamgen did not write is never deleted, and the switch to the new output is one
+atomic rename.
 """
 
 from __future__ import annotations
@@ -16,14 +16,20 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
+from pamgen.api_version import api_version_string
 from pamgen.errors import InputError
 from pamgen.model.param_io import parse_params, read_limited
 from pamgen.outdir import check_replaceable, discard_staging, os_error, publish, staging_dir
-from pamgen.resources import logical_name, package_dir, pamgen_dir
+from pamgen.outputs import help_listing
+from pamgen.progress import StepFn, noop
+from pamgen.resources import logical_name, package_dir, pamgen_dir, reference_params_file
 
-HELP = "generate the controller C code for a parameter file"
+HELP = "generate the controller C code, build files and an example for a parameter file"
+EPILOG = "files written into --out (prefix pam):\n" + help_listing("pam")
 #: packages whose versions can change the generated output
 VERSIONED_PACKAGES = ("pamgen", "casadi", "sympy", "numpy", "jinja2")
+#: progress steps of :func:`generate`
+GENERATE_STEPS = 6
 #: source folders that the generated output does not depend on (excluded from the digests)
 NOT_GENERATION_INPUTS = (
     "model/identify",
@@ -33,17 +39,29 @@ NOT_GENERATION_INPUTS = (
     "codegen/scenario.py",
     "codegen/cmd_simulate.py",
     "codegen/cmd_identify.py",
+    "codegen/cmd_reidentify.py",
+    "codegen/progress.py",
     "codegen/reidentify.py",
     "codegen/reidentify_checks.py",
     "codegen/reidentify_scenario.py",
     "codegen/cbuild.py",
+    "codegen/objcache.py",
+    "codegen/sim_plots.py",
+    "codegen/api_surface.py",
+    "codegen/extras.py",
+    "codegen/cli_options.py",
     "codegen/outdir.py",
 )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen generate``."""
-    p.add_argument("--params", required=True, metavar="FILE", help="rig parameter file (TOML)")
+    p.add_argument(
+        "--params",
+        default=str(reference_params_file()),
+        metavar="FILE",
+        help="rig parameter file (TOML; default: the bundled params/reference_rig.toml)",
+    )
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (replaced)")
     p.add_argument(
         "--prefix",
@@ -139,7 +157,11 @@ def source_digest(folder: str) -> str:
 
 
 def generate(
-    params_path: str | Path, out_dir: str | Path, prefix: str = "pam", force: bool = False
+    params_path: str | Path,
+    out_dir: str | Path,
+    prefix: str = "pam",
+    step: StepFn = noop,
+    force: bool = False,
 ) -> dict[str, str]:
     """Validate, render and atomically replace ``out_dir`` with the generated sources.
 
@@ -151,6 +173,8 @@ def generate(
         Output directory; created or replaced as a whole.
     prefix : str
         C symbol prefix.
+    step : callable, optional
+        Progress callback, called :data:`GENERATE_STEPS` times.
     force : bool
         Replace generated files even if edited since (``--force``); files not listed in the
         output's MANIFEST.json are never deleted.
@@ -158,7 +182,7 @@ def generate(
     Returns
     -------
     dict
-        File name to SHA-256 of every written file.
+        Path (relative to ``out_dir``) to SHA-256 of every written file but the manifest.
 
     Raises
     ------
@@ -169,12 +193,13 @@ def generate(
         operating-system error prevents writing (nothing is replaced).
     """
     params_path, out = Path(params_path), _out_path(out_dir)
+    step("read the parameter file")
     raw = read_limited(params_path)  # read once: the digest is of the bytes validated
     params = parse_params(raw, str(params_path))
     check_output_dir(out, force)
     from pamgen.emit import render_sources  # heavy (CasADi, SymPy): only for a valid file
 
-    files = render_sources(params, logical_name(params_path), prefix)
+    files = render_sources(params, logical_name(params_path), prefix, step)
     digests = {name: _sha256(text.encode()) for name, text in sorted(files.items())}
     manifest = {
         "generator": "pamgen generate",
@@ -183,6 +208,7 @@ def generate(
         "model_source_sha256": source_digest("model"),
         "codegen_source_sha256": source_digest("codegen"),
         "versions": {pkg: metadata.version(pkg) for pkg in VERSIONED_PACKAGES},
+        "api_version": api_version_string(),
         "precision": f"compile-time: double by default, float with -D{prefix.upper()}_USE_FLOAT",
         "prefix": prefix,
         "sample_period_s": params.controller.sample_period_s,
@@ -190,11 +216,14 @@ def generate(
     }
     manifest_text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     tmp = staging_dir(out, GENERATOR)
+    step("write the files")
     try:
         try:  # the manifest first: after a crash it tells the next run what is pamgen's
             (tmp / "MANIFEST.json").write_text(manifest_text, encoding="utf-8", newline="\n")
             for name, text in files.items():
-                (tmp / name).write_text(text, encoding="utf-8", newline="\n")
+                dest = tmp / name
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                dest.write_text(text, encoding="utf-8", newline="\n")
         except OSError as exc:
             raise os_error(out, exc, "write the new output next to it") from exc
         for note in publish(tmp, out, (GENERATOR,), "pamgen generate", force):
@@ -239,6 +268,9 @@ def _out_path(out_dir: str | Path) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen generate``."""
-    digests = generate(args.params, args.out, args.prefix, args.force)
+    from pamgen.progress import Progress
+
+    with Progress("generate", GENERATE_STEPS, args.quiet) as bar:
+        digests = generate(args.params, args.out, args.prefix, bar.step, args.force)
     print(f"wrote {len(digests) + 1} files to {args.out}")
     return 0

@@ -7,11 +7,15 @@ output is a pure function of the parameter file, the model sources and the tool 
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import jinja2
 import numpy as np
 
+from pamgen.api_version import API_VERSION, api_version_string
+from pamgen.cflags import C_STANDARD, STRICT_FLAGS, WARNING_FLAGS
+from pamgen.example import DEMO, reactions
 from pamgen.kernels import (
     CArg,
     KernelSpec,
@@ -28,9 +32,18 @@ from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS, build_kernels
 from pamgen.model.gain_checks import gain_violations, table_violations
 from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS, gains_status_function
+from pamgen.model.move_check import (
+    CHECK_POINTS,
+    CHECK_STEPS,
+    FITS,
+    INVALID,
+    NEVER,
+    SLOWER,
+    build_move_margin,
+)
 from pamgen.model.param_io import ParameterError
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
-from pamgen.model.plant import PLANT_STATES, build_plant_rhs
+from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
 from pamgen.model.trajectory import (
     PLAN_FIELDS,
     build_traj_eval,
@@ -38,7 +51,9 @@ from pamgen.model.trajectory import (
     build_traj_replan,
 )
 from pamgen.model.truth_plant import build_truth_step
+from pamgen.outputs import OUTPUT_FILES, files_of
 from pamgen.printer import MATH_MACROS, c_literal
+from pamgen.progress import StepFn, noop
 
 BANNER_SOURCE = "pamgen (model/, codegen/) from {params_name}"
 #: macros types.h.jinja defines as selections rather than as libm functions
@@ -56,8 +71,16 @@ def _env() -> jinja2.Environment:
     )
 
 
-def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec], object]:
+#: progress steps of :func:`render_sources`
+RENDER_STEPS = 4
+
+
+def _kernel_specs(
+    params: RigParams, nm: Naming, step: StepFn = noop
+) -> tuple[dict[str, KernelSpec], object]:
+    step("derive the controller (SymPy, CasADi)")
     k = build_kernels(params)
+    step("plant and planner kernels")
     gains_out = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     gains_in = CArg(f"const {nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     specs = {
@@ -86,14 +109,23 @@ def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec],
                 signal_arg(nm, "state", sg.STATE, "state_next", False),
                 signal_arg(nm, "output", sg.DIAG, "out", False),
                 scalar_out(nm, "status"),
+                scalar_out(nm, "direct"),
+                scalar_out(nm, "u_direct"),
             ],
             inplace={1: 2},
         ),  # state_next may be the state itself
         "output": KernelSpec(
             "kernel_ctrl_output",
-            "Voltage limits, fault override and final status (model.controller_step.ctrl_output).",
+            "Table or direct voltage, voltage limits and final status "
+            "(model.controller_step.ctrl_output).",
             k.output,
-            [params_arg(nm), scalar_in(nm, "u_table"), scalar_in(nm, "status_in")],
+            [
+                params_arg(nm),
+                scalar_in(nm, "u_table"),
+                scalar_in(nm, "status_in"),
+                scalar_in(nm, "direct"),
+                scalar_in(nm, "u_direct"),
+            ],
             [scalar_out(nm, "valve_V"), scalar_out(nm, "status_out")],
         ),
         "init": KernelSpec(
@@ -107,6 +139,14 @@ def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec],
                 signal_arg(nm, "ref", sg.REF, "ref", True),
             ],
             [signal_arg(nm, "state", sg.STATE, "state", False)],
+        ),
+        "equilibrium": KernelSpec(
+            "kernel_equilibrium_pressure",
+            "Absolute pressure p_Pa [Pa] that holds mass_kg [kg] at rest at z_m [m]: "
+            "p0 + m g / A(z) (eq. 8 at rest, eq. 12).",
+            build_equilibrium_pressure(),
+            [params_arg(nm), scalar_in(nm, "z_m"), scalar_in(nm, "mass_kg")],
+            [scalar_out(nm, "p_Pa")],
         ),
         "plant": KernelSpec(
             "plant_rhs",
@@ -164,6 +204,15 @@ def _kernel_specs(params: RigParams, nm: Naming) -> tuple[dict[str, KernelSpec],
             [array_arg(nm, "plan", len(PLAN_FIELDS), True), scalar_in(nm, "t_s")],
             [signal_arg(nm, "ref", sg.REF, "ref", False)],
         ),
+        "move_margin": KernelSpec(
+            "kernel_move_margin",
+            "How far a reference sample, travelled at the time-scale factor speed (its "
+            "velocity, acceleration and jerk scaled by speed, speed^2, speed^3), lies outside "
+            "the rig's envelope: <= 0 inside (model.envelope.move_margin).",
+            build_move_margin(),
+            [params_arg(nm), signal_arg(nm, "ref", sg.REF, "ref", True), scalar_in(nm, "speed")],
+            [scalar_out(nm, "margin")],
+        ),
     }
     return specs, k
 
@@ -191,8 +240,10 @@ def _initializer(values: list[float], lengths: list[int], prefix: str) -> list[s
     return out
 
 
-def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> dict[str, str]:
-    """Render every generated C file.
+def render_sources(
+    params: RigParams, params_name: str, prefix: str = "pam", step: StepFn = noop
+) -> dict[str, str]:
+    """Render every generated file but the manifest (:data:`pamgen.outputs.OUTPUT_FILES`).
 
     Parameters
     ----------
@@ -202,11 +253,13 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         Name of the parameter file for the banner (a relative path, no timestamp).
     prefix : str
         Lower-case prefix of every C symbol and file name.
+    step : callable, optional
+        Progress callback, called :data:`RENDER_STEPS` times.
 
     Returns
     -------
     dict
-        File name to contents.
+        Output path (relative to the output directory) to contents.
 
     Raises
     ------
@@ -215,15 +268,20 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         single precision (:mod:`pamgen.model.gain_checks`), naming the parameters it comes from.
     """
     nm = Naming(prefix)
-    specs, k = _kernel_specs(params, nm)
+    specs, k = _kernel_specs(params, nm, step)
     prm_vals = flatten(params)
+    pfields = _struct_fields_params()
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
     tab = k.table
     errs = gain_violations(gains) + table_violations(tab)
     if errs:  # before printing: a non-finite constant must be the user's error, not a crash
         raise ParameterError(params_name, errs)
-    emitted = {key: emit_kernel(spec, nm) for key, spec in specs.items()}
-    pfields = _struct_fields_params()
+    step("print the C kernels")
+    # the model's and the specs' texts name C symbols with the default prefix
+    emitted = {
+        key: emit_kernel(dataclasses.replace(spec, doc=_prefixed(spec.doc, prefix)), nm)
+        for key, spec in specs.items()
+    }
     ctx = {
         "p": nm.p,
         "P": nm.P,
@@ -248,8 +306,11 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         "meas": sg.MEAS,
         "ref": sg.REF,
         "diag": sg.DIAG,
-        "status_bits": sg.STATUS_BITS,
+        # the model's texts name the C functions with the default prefix
+        "status_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.STATUS_BITS],
         "fault_mask": sg.FAULT_MASK,
+        "not_tracking_mask": sg.NOT_TRACKING_MASK,
+        "state_machine": sg.STATE_MACHINE_DOC.splitlines(),
         "plant_states": PLANT_STATES,
         "kernels": SimpleNamespace(**emitted),
         "table_rows": tab.shape[0],
@@ -262,12 +323,48 @@ def render_sources(params: RigParams, params_name: str, prefix: str = "pam") -> 
         "sample_period_us": round(params.controller.sample_period_s * 1e6),
         "coords": COORDS,
         "plan_fields": PLAN_FIELDS,
+        "check": {
+            "points": CHECK_POINTS,
+            "steps": CHECK_STEPS,
+            "codes": [
+                ("FITS", FITS, "the plan fits the envelope as it is"),
+                ("SLOWER", SLOWER, "it fits when stretched in time by result->slowdown"),
+                ("NEVER", NEVER, "no speed fits: the load cannot be held along its path"),
+                ("INVALID", INVALID, "the plan is invalid (plan[PAM_PLAN_VALID] = 0)"),
+            ],
+            "n_seg": sum(1 for n, _, _ in PLAN_FIELDS if n.endswith("_t")),
+        },
     }
+    ctx.update(_build_context(prefix))
+    ctx["reactions"] = [{**r, "doc": _prefixed(str(r["doc"]), prefix)} for r in reactions(prefix)]
+    ctx["demo"] = {
+        k: (str(v) if isinstance(v, int) else c_literal(v, nm.P)) for k, v in DEMO.items()
+    }
+    step("render the files")
     env = _env()
-    files = {}
-    for tmpl in sorted(env.list_templates(extensions=["jinja"])):
-        if tmpl.startswith("_"):
-            continue
-        out_name = f"{prefix}_{tmpl.removesuffix('.jinja')}"
-        files[out_name] = env.get_template(tmpl).render(ctx)
-    return files
+    return {
+        f.path(prefix): env.get_template(f.template).render(ctx)
+        for f in OUTPUT_FILES
+        if f.template is not None
+    }
+
+
+def _prefixed(text: str, prefix: str) -> str:
+    """A model text that names C symbols (``pam_ctrl_init``) with the prefix of this run."""
+    return text.replace("pam_", f"{prefix}_").replace("PAM_", f"{prefix.upper()}_")
+
+
+def _build_context(prefix: str) -> dict[str, object]:
+    """File lists, flags and the API version for the build files, the example and the banners."""
+    return {
+        "api_version": api_version_string(),
+        "api_major": API_VERSION[0],
+        "api_minor": API_VERSION[1],
+        "headers": files_of("header", prefix),
+        "controller_sources": files_of("library", prefix),
+        "plant_sources": files_of("plant", prefix),
+        "example_sources": files_of("example", prefix),
+        "c_standard": C_STANDARD,
+        "warning_flags": WARNING_FLAGS,
+        "strict_flags": STRICT_FLAGS,
+    }

@@ -1,18 +1,22 @@
-"""Metrics, CSV and paper-style plots of closed-loop runs."""
+"""Metrics and CSV of closed-loop runs; the paper-style plots are in :mod:`pamgen.sim_plots`."""
 
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import numpy as np
 
 from pamgen.model.signals import STATUS_BITS
-from pamgen.simulate import COLUMNS, SimResult
+from pamgen.sim_plots import DPI, plot_disturbance, plot_tracking  # re-exported: the plots
+from pamgen.sim_result import SimResult
 
 SATURATED_BIT = dict((n, b) for n, b, _ in STATUS_BITS)["VALVE_SATURATED"]
 #: the static error is taken over this final window, s
 STATIC_WINDOW_S = 1.0
+#: a run whose static error exceeds this did not settle, m
+SETTLED_STATIC_M = 1.0e-3
 
 
 def metrics(res: SimResult, sample_period_s: float, duration_s: float) -> dict[str, float]:
@@ -30,78 +34,82 @@ def metrics(res: SimResult, sample_period_s: float, duration_s: float) -> dict[s
     Returns
     -------
     dict
-        ``max_dynamic_error_m`` (max |e| while the reference moves; over the whole run when it
-        never moves), ``static_error_m`` (max |e| over the last second), ``rms_error_m``,
-        ``max_error_m``, ``fdis_final_N``, ``valve_saturated_fraction``, ``fault_steps``,
+        ``max_error_m`` (whole run: max |e| before, during and after the move),
+        ``max_dynamic_error_m`` (max |e| while the reference moves; the whole run when it
+        never moves), ``static_error_m`` (max |e| over the last :data:`STATIC_WINDOW_S`),
+        ``rms_error_m``, ``fdis_final_N``, ``valve_saturated_fraction``, ``fault_steps``,
+        ``diverged`` (1 if the plant left its physical domain or a value is not finite, else
+        0), ``settled`` (1 if the static error is within :data:`SETTLED_STATIC_M`, else 0),
         ``realtime_factor`` (simulated over wall time of the loop).
     """
     e = res.col("z_m") - res.col("z_ref_m")
     moving = res.col("zdot_ref_m_per_s") != 0.0
     n_static = int(round(STATIC_WINDOW_S / sample_period_s))
     status = res.col("status").astype(int)
+    expected = int(round(duration_s / sample_period_s))
+    static = float(np.max(np.abs(e[-n_static:]))) if e.size else math.inf
+    finite = bool(np.all(np.isfinite(res.data)))
+    diverged = res.plant_status != 0 or len(e) < expected or not finite
     return {
-        "max_dynamic_error_m": float(np.max(np.abs(e[moving] if moving.any() else e))),
-        "static_error_m": float(np.max(np.abs(e[-n_static:]))),
-        "rms_error_m": float(np.sqrt(np.mean(e**2))),
-        "max_error_m": float(np.max(np.abs(e))),
-        "fdis_final_N": float(res.col("dist_est_N")[-1]),
+        "max_error_m": float(np.max(np.abs(e))) if e.size else math.inf,
+        "max_dynamic_error_m": float(np.max(np.abs(e[moving] if moving.any() else e)))
+        if e.size
+        else math.inf,
+        "static_error_m": static,
+        "rms_error_m": float(np.sqrt(np.mean(e**2))) if e.size else math.inf,
+        "fdis_final_N": float(res.col("dist_est_N")[-1]) if e.size else math.nan,
         "valve_saturated_fraction": float(np.mean((status & SATURATED_BIT) != 0)),
         "fault_steps": int(np.sum(status >= 4)),
+        "diverged": int(diverged),
+        "settled": int(not diverged and static <= SETTLED_STATIC_M),
         "realtime_factor": float(duration_s / max(res.wall_time_s, 1e-9)),
     }
+
+
+#: metrics summarised over noise seeds (median and max)
+SEED_KEYS: tuple[str, ...] = (
+    "max_error_m",
+    "max_dynamic_error_m",
+    "static_error_m",
+    "rms_error_m",
+    "fdis_final_N",
+)
+
+
+def seed_summary(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+    """Median and max of :data:`SEED_KEYS` over runs that differ only in the noise seed.
+
+    Parameters
+    ----------
+    runs : list of dict
+        :func:`metrics` of each run.
+
+    Returns
+    -------
+    dict
+        ``{"median": {...}, "max": {...}}`` (for ``fdis_final_N`` "max" is the largest
+        magnitude, sign kept), plus the counts ``diverged`` and ``unsettled`` in both.
+    """
+    med: dict[str, float] = {}
+    mx: dict[str, float] = {}
+    for k in SEED_KEYS:
+        v = np.array([r[k] for r in runs], float)
+        med[k] = float(np.median(v))
+        mx[k] = float(v[np.argmax(np.abs(v))]) if k == "fdis_final_N" else float(np.max(v))
+    n_div = sum(int(r["diverged"]) for r in runs)
+    n_uns = sum(1 - int(r["settled"]) for r in runs)
+    med["diverged"] = mx["diverged"] = n_div
+    med["unsettled"] = mx["unsettled"] = n_uns
+    return {"median": med, "max": mx}
 
 
 def write_csv(res: SimResult, path: Path) -> None:
     """All recorded signals, one row per sample, header with units in the names."""
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(COLUMNS)
+        w.writerow(res.columns)
         for row in res.data:
             w.writerow([f"{v:.9g}" for v in row])
 
 
-def _axes(n: int, title: str):  # noqa: ANN202 - matplotlib types
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(n, 1, figsize=(7.0, 2.3 * n), sharex=True)
-    fig.suptitle(title)
-    return fig, ax
-
-
-def plot_tracking(res: SimResult, path: Path, title: str, p0_Pa: float) -> None:
-    """Paper Fig. 5 layout: desired and actual position, tracking error, relative pressure."""
-    fig, ax = _axes(3, title)
-    t = res.col("t_s")
-    ax[0].plot(t, res.col("z_ref_m") * 1e3, "--", label="desired $z_d$")
-    ax[0].plot(t, res.col("z_m") * 1e3, label="actual $z$")
-    ax[0].set_ylabel("position [mm]")
-    ax[0].legend(loc="best")
-    ax[1].plot(t, (res.col("z_m") - res.col("z_ref_m")) * 1e3)
-    ax[1].set_ylabel("error $z - z_d$ [mm]")
-    ax[2].plot(t, (res.col("p_Pa") - p0_Pa) * 1e-5)
-    ax[2].set_ylabel("rel. pressure [bar]")
-    ax[2].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-
-
-def plot_disturbance(off: SimResult, on: SimResult, path: Path, title: str) -> None:
-    """Paper Fig. 6 layout: position with control off, on, and the estimated disturbance."""
-    fig, ax = _axes(3, title)
-    for a, res, label in ((ax[0], off, "control off"), (ax[1], on, "control on")):
-        a.plot(res.col("t_s"), res.col("z_ref_m") * 1e3, "--", label="desired")
-        a.plot(res.col("t_s"), res.col("z_m") * 1e3, label=label)
-        a.set_ylabel("position [mm]")
-        a.legend(loc="best")
-    ax[2].plot(on.col("t_s"), on.col("dist_est_N"))
-    ax[2].set_ylabel(r"$\hat F_{dis}$ [N]")
-    ax[2].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+__all__ = ["DPI", "metrics", "plot_disturbance", "plot_tracking", "seed_summary", "write_csv"]

@@ -13,7 +13,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 5
+#define PAM_N_STATE 9
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -23,19 +23,55 @@ extern "C" {
 #define PAM_STATUS_VALVE_SATURATED 1u /**< the valve command is at a voltage limit */
 #define PAM_STATUS_PRESSURE_LIMITED 2u /**< the desired pressure was clipped to [pressure_min, pressure_max] */
 #define PAM_STATUS_FAULT_MEAS_NONFINITE 4u /**< a measurement is NaN or infinite */
-#define PAM_STATUS_FAULT_MEAS_RANGE 8u /**< a measurement is outside its valid range */
-#define PAM_STATUS_FAULT_REF 16u /**< the reference is non-finite or outside the operating range */
-#define PAM_STATUS_FAULT_STATE 32u /**< the controller state is non-finite: call pam_ctrl_init again */
-/** Any of these bits: the safe voltage was commanded and the state was held. */
-#define PAM_STATUS_FAULT_MASK 60u
+#define PAM_STATUS_FAULT_MEAS_RANGE 8u /**< the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
+#define PAM_STATUS_FAULT_REF 16u /**< the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
+#define PAM_STATUS_STATE_RESET 32u /**< the state was non-finite or not initialised and was re-initialised */
+#define PAM_STATUS_Z_IMPLAUSIBLE 64u /**< the position sample broke the physics bound: its prediction was used */
+#define PAM_STATUS_P_IMPLAUSIBLE 128u /**< the pressure sample broke the physics bound: its prediction was used */
+#define PAM_STATUS_RANGE_RETURN 256u /**< the position is outside [z_min, z_max]: a bounded flow returns it into the range */
+/** Any of these bits: the safe voltage was commanded and the observer held. */
+#define PAM_STATUS_FAULT_MASK 28u
+/** Any of these bits: the controller was not tracking the reference in this sample. */
+#define PAM_STATUS_NOT_TRACKING_MASK 284u
+
+/*
+ * The controller's states (pam_ctrl_step's status bits).
+ * Every sample is one of these; no state latches, no call is needed to leave one:
+ *
+ * TRACKING        the closed loop (eq. 19-34). PRESSURE_LIMITED and VALVE_SATURATED may be set:
+ *                 the observer is then driven by the force the valve and the pressure limits
+ *                 let the actuator deliver (back-calculation), so nothing winds up. Errors
+ *                 beyond the recovery zone are closed at the recovery speed the valve can stop.
+ *   + Z_IMPLAUSIBLE / P_IMPLAUSIBLE
+ *                 a sample broke the physics bound (the rig cannot accelerate, or change its
+ *                 pressure, that fast): its prediction replaces it and tracking goes on. The
+ *                 bound widens with every replaced sample, so a lasting jump is accepted.
+ *   + STATE_RESET the state was non-finite (or never initialised): it was re-initialised from
+ *                 this sample, bumplessly (the force estimate starts at the force the
+ *                 reference needs, the disturbance at its difference to the measured force).
+ * RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the model does not
+ *                 hold. The commanded flow moves the trolley back at range_return_speed (vent
+ *                 above, fill below, never beyond the pressure limits); the observer holds. Back
+ *                 in the range, tracking resumes.
+ * FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
+ *                 outside (0, pressure_valid_max] or, with range_return_speed 0 ("hold"), a
+ *                 position outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
+ *                 outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
+ *                 voltage is commanded and the observer holds; the estimators keep predicting,
+ *                 so the first sane sample resumes tracking.
+ */
 
 /** Controller state, owned by the caller, carried from sample to sample. */
 typedef struct {
     pam_real rho_dis_N; /**< observer state rho_1 (eq. 31); F_dis_hat = rho_1 + H2 zdot_hat [N] */
     pam_real rho_force_N; /**< observer state rho_2 (eq. 31); F_m_hat = rho_2 + H4 zdot_hat [N] */
-    pam_real err_m; /**< estimated tracking error e = z - z_d [m] */
-    pam_real err_rate_m_per_s; /**< estimated tracking-error rate [m/s] */
-    pam_real err_accel_m_per_s2; /**< estimated tracking-error acceleration [m/s^2] */
+    pam_real z_err_hat_m; /**< estimated position minus the reference position of the same sample [m] */
+    pam_real zdot_hat_m_per_s; /**< estimated velocity [m/s] */
+    pam_real zddot_hat_m_per_s2; /**< estimated acceleration [m/s^2] */
+    pam_real z_ref_prev_m; /**< reference position of the previous sample [m] */
+    pam_real p_pred_Pa; /**< predicted pressure of the next sample, absolute [Pa] */
+    pam_real z_age; /**< samples since the last plausible position (-1: not initialised, re-initialise) [1] */
+    pam_real p_age; /**< samples since the last plausible pressure [1] */
 
 } pam_state_t;
 
@@ -62,27 +98,40 @@ typedef struct {
     pam_real force_des_N; /**< desired muscle force F_d = F_md + F_com [N] */
     pam_real pressure_des_Pa; /**< desired pressure p_d after limiting, absolute [Pa] */
     pam_real pressure_rate_cmd_Pa_per_s; /**< pressure-rate command nu (eq. 19) [Pa/s] */
-    pam_real mass_flow_des_kg_per_s; /**< desired mass flow (eq. 20) [kg/s] */
+    pam_real mass_flow_des_kg_per_s; /**< desired mass flow (eq. 20, or the range return) [kg/s] */
     pam_real force_est_N; /**< estimated muscle force F_m_hat (reduced, eq. 32) [N] */
     pam_real dist_est_N; /**< estimated disturbance force F_dis_hat (eq. 32) [N] */
     pam_real vel_est_m_per_s; /**< estimated velocity zdot_hat [m/s] */
 
 } pam_output_t;
 
-/** Initialise the state from the first measurement and reference (observer at rest). */
+/**
+ * Initialise the state at a hand-over: from the first measurement and reference, with the
+ * model trusted (disturbance estimate 0, force estimate the measured force). Any in-range
+ * state converges, at rest with any pressure between ambient and supply or moving; a
+ * non-finite measurement gives a state that the first finite sample initialises.
+ */
 void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_meas_t *meas, const pam_ref_t *ref, pam_state_t *state);
 
 /**
  * One controller sample: call once per sample period (PAM_SAMPLE_PERIOD_US us).
- * Updates *state in place, writes *out, returns the status bits (PAM_STATUS_*).
- * Non-finite or out-of-range inputs never produce a non-finite or out-of-limit command:
- * a FAULT bit is set, the safe voltage is commanded and the state is kept.
+ * Updates *state in place, writes *out, returns the status bits (PAM_STATUS_*, see the
+ * states above). No input, however bad, produces a non-finite or out-of-limit command or a
+ * non-finite state.
  */
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains, pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_output_t *out);
 
+/**
+ * Absolute pressure [Pa] that holds mass_kg [kg] at rest at z_m [m]: p0 + m g / A(z).
+ * The target of a start-up ramp before pam_ctrl_init (see examples/main.c). Meaningful on
+ * the operating range, where A(z) > 0.
+ */
+pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg);
+
 /* The symbolic kernels the step is made of, exported for verification (SIL tests). */
-void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains, const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_real coords[4], pam_state_t *state_next, pam_output_t *out, pam_real *status);
-void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in, pam_real *valve_V, pam_real *status_out);
+void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains, const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref, pam_real coords[4], pam_state_t *state_next, pam_output_t *out, pam_real *status, pam_real *direct, pam_real *u_direct);
+void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in, pam_real direct, pam_real u_direct, pam_real *valve_V, pam_real *status_out);
+void pam_kernel_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg, pam_real *p_Pa);
 /** Bilinear interpolation of pam_valve_table_V at coords = [row, row fraction, column, column fraction]. */
 pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS]);
 

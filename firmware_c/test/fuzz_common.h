@@ -191,6 +191,9 @@ static void fz_check_gains(fz_stats_t *s, const pam_params_t *p)
     FZ_BLOCK(obs_phi, PAM_GAINS_BAD_OBS_PHI)
     FZ_BLOCK(obs_gamma, PAM_GAINS_BAD_OBS_GAMMA)
     FZ_BLOCK(vel_gain, PAM_GAINS_BAD_VEL_GAIN)
+#ifdef PAM_GAINS_BAD_PLAUS
+    FZ_BLOCK(plaus, PAM_GAINS_BAD_PLAUS)
+#endif
 #undef FZ_BLOCK
     s->checks += 1u;
     s->gains_bad += (unsigned long long)(status != 0u);
