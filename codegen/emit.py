@@ -330,7 +330,11 @@ def render_sources(
                 ("FITS", FITS, "the plan fits the envelope as it is"),
                 ("SLOWER", SLOWER, "it fits when stretched in time by result->slowdown"),
                 ("NEVER", NEVER, "no speed fits: the load cannot be held along its path"),
-                ("INVALID", INVALID, "the plan is invalid (plan[PAM_PLAN_VALID] = 0)"),
+                (
+                    "INVALID",
+                    INVALID,
+                    _prefixed("the plan is invalid (plan[PAM_PLAN_VALID] = 0)", prefix),
+                ),
             ],
             "n_seg": sum(1 for n, _, _ in PLAN_FIELDS if n.endswith("_t")),
         },

@@ -8,6 +8,7 @@ import shutil
 
 import pytest
 
+from pamgen.api_version import api_version_string
 from pamgen.outputs import OUTPUT_FILES, help_listing
 from tests.cli_support import run_pamgen
 from tests.sil_support import GENERATED, PARAMS_FILE, ROOT
@@ -24,6 +25,8 @@ EXPECTED = {
     "pam_plant.c",
     "pam_traj.h",
     "pam_traj.c",
+    "pam_envelope.h",
+    "pam_envelope.c",
     "CMakeLists.txt",
     "pam_sources.mk",
     "examples/main.c",
@@ -53,7 +56,7 @@ def test_generated_set_and_manifest():
     for name, digest in man["files"].items():
         assert hashlib.sha256((GENERATED / name).read_bytes()).hexdigest() == digest, name
     assert set(man["versions"]) >= {"casadi", "sympy", "numpy", "jinja2", "pamgen"}
-    assert man["api_version"] == "1.0"
+    assert man["api_version"] == api_version_string()
 
 
 def test_help_lists_every_written_file():

@@ -78,10 +78,10 @@ def cached_rendering(monkeypatch):
 
     real = pamgen.emit.render_sources
 
-    def cached(params, name, prefix="pam"):
+    def cached(params, name, prefix="pam", *args, **kwargs):
         key = (repr(params), name, prefix)
         if key not in _RENDERED:
-            _RENDERED[key] = real(params, name, prefix)
+            _RENDERED[key] = real(params, name, prefix, *args, **kwargs)
         return dict(_RENDERED[key])
 
     monkeypatch.setattr(pamgen.emit, "render_sources", cached)

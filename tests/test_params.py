@@ -645,6 +645,24 @@ MAGNITUDE_CASES: tuple[tuple[str, str, str, Mutation], ...] = (
         "normal single-precision",
         seq(setv("valve.zero_shift_V", 0.0), setv("valve.safe_voltage_V", 1e-40)),
     ),
+    (
+        "encoder-in-mm",
+        "sensors.encoder_resolution_m",
+        "1e-09 <= x <= 0.01 m",
+        setv("sensors.encoder_resolution_m", 1.0),
+    ),
+    (
+        "pressure-noise-huge",
+        "sensors.pressure_noise_Pa",
+        "0 <= x <= 100000 Pa",
+        setv("sensors.pressure_noise_Pa", 1e6),
+    ),
+    (
+        "range-return-fast",
+        "controller.range_return_speed_m_per_s",
+        "0 <= x <= 1 m/s",
+        setv("controller.range_return_speed_m_per_s", 10.0),
+    ),
 )
 
 
