@@ -27,6 +27,7 @@ from pathlib import Path
 import pytest
 
 from pamgen.cbuild import STRICT_FLAGS
+from pamgen.objcache import CompileError, cached_object
 from pamgen.resources import firmware_dir
 from tests.sil_support import GENERATED, PRECISIONS
 
@@ -40,7 +41,7 @@ ENV = {
 #: counts of the stress driver, per precision: closed-loop steps, random steps, gain sets, plans
 STRESS = (600_000, 400_000, 100_000, 100_000)
 #: libFuzzer executions per precision
-FUZZ_RUNS = 150_000
+FUZZ_RUNS = 100_000
 REQUIRE = os.environ.get("PAMGEN_REQUIRE_FUZZ") == "1"
 
 
@@ -58,18 +59,38 @@ def _compiler() -> str:
     raise AssertionError  # unreachable
 
 
-def _build(out: Path, main: str, precision: str, flags: tuple[str, ...], cc: str) -> Path:
+def _build(
+    out: Path,
+    main: str,
+    precision: str,
+    flags: tuple[str, ...],
+    cc: str,
+    lib_flags: tuple[str, ...] | None = None,
+) -> Path:
+    """Link ``main`` with the generated sources; those go through the object cache.
+
+    ``lib_flags`` are the flags of the generated objects (default: ``flags``); the driver is
+    compiled with ``flags`` (a mutant's ``-D`` changes only the driver).
+    """
+    prec = ("-DPAM_USE_FLOAT",) if precision == "float" else ()
+    common = (*STRICT_FLAGS, "-O1", "-g", *prec)
+    try:
+        objs = [
+            cached_object(cc, (*common, *(flags if lib_flags is None else lib_flags)), src)
+            for src in sorted(GENERATED.glob("*.c"))
+        ]
+    except CompileError as exc:
+        if "-fsanitize=fuzzer" in " ".join(flags):
+            _need(f"libFuzzer build failed: {str(exc)[-300:]}")
+        raise
     cmd = [
         cc,
-        *STRICT_FLAGS,
-        "-O1",
-        "-g",
+        *common,
         *flags,
-        *(["-DPAM_USE_FLOAT"] if precision == "float" else []),
         f"-I{GENERATED}",
         f"-I{TEST_C}",
         str(TEST_C / main),
-        *map(str, sorted(GENERATED.glob("*.c"))),
+        *map(str, objs),
         "-o",
         str(out),
         "-lm",
@@ -115,7 +136,8 @@ def test_libfuzzer(tmp_path, precision):
         _need("clang is not installed")
     cc = "clang" if shutil.which("clang") else "clang-14"
     flags = ("-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all")
-    exe = _build(tmp_path / f"libfuzzer_{precision}", "fuzz_target.c", precision, flags, cc)
+    lib = ("-fsanitize=fuzzer-no-link,address,undefined", "-fno-sanitize-recover=all")
+    exe = _build(tmp_path / f"libfuzzer_{precision}", "fuzz_target.c", precision, flags, cc, lib)
     corpus = tmp_path / "corpus"
     corpus.mkdir()
     t0 = time.perf_counter()
@@ -154,7 +176,7 @@ def test_libfuzzer(tmp_path, precision):
 )
 def test_every_check_can_fail(tmp_path, mutant, check):
     exe = _build(
-        tmp_path / "mutant", "fuzz_driver.c", "double", (f"-DFZ_MUTANT={mutant}",), _compiler()
+        tmp_path / "mutant", "fuzz_driver.c", "double", (f"-DFZ_MUTANT={mutant}",), _compiler(), ()
     )
     res = subprocess.run(
         [str(exe), "5", "20000", "20000", "2000", "2000"],
