@@ -80,7 +80,9 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
     Returns
     -------
     errors, warnings : tuple of list of Violation
-        Broken rules that make the set unusable, and questionable choices, in rule order.
+        Broken rules that make the set unusable, and questionable choices, in rule order.  A
+        rule whose check raises an arithmetic error on extreme inputs is an error of its own
+        ("could not be evaluated") unless another error already refuses the set.
 
     """
     from pamgen.model.param_io import Violation
@@ -89,17 +91,25 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
     errs: list = []
     warns: list = []
     secondary: list = []
+    crashed: list = []
     for r in RULES:
         try:
             with np.errstate(all="ignore"):
                 evidence = r.check(view)
         except _UnavailableError:
             continue  # inputs unavailable: the structural violation is reported instead
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            # a rule that cannot evaluate extreme inputs: never a traceback, never a pass
+            why = f"could not be evaluated ({type(exc).__name__}: {exc})"
+            crashed.append(Violation(r.key, f"{r.text}: {why}"))
+            continue
         if evidence is not None:
             out = secondary if r.secondary else errs if r.severity == ERROR else warns
             out.append(Violation(r.key, f"{r.text} ({evidence})"))
     blamed = {v.key for v in errs}
     errs += [v for v in secondary if v.key not in blamed]
+    if not errs:  # the values behind a crash are usually reported by a magnitude rule already
+        errs += crashed
     return errs, warns
 
 

@@ -1018,3 +1018,21 @@ def test_reference_doc_mentions_every_key():
     for sec, cls in SECTIONS.items():
         for name in cls.__dataclass_fields__:
             assert f"`{name}`" in doc, f"{sec}.{name} has no rationale in reference-parameters.md"
+
+
+def test_a_rule_that_cannot_evaluate_is_an_error_not_a_traceback(monkeypatch):
+    from pamgen.model.param_rules.base import ERROR, Rule
+
+    def boom(p):
+        raise ZeroDivisionError("1 / 0")
+
+    rules = [*param_checks.RULES, Rule("load.mass_kg", "a fragile rule", ERROR, boom)]
+    monkeypatch.setattr(param_checks, "RULES", rules)
+    errors, _ = violations_of(copy.deepcopy(reference_data()))
+    assert errors == [
+        "load.mass_kg: a fragile rule: could not be evaluated (ZeroDivisionError: 1 / 0)"
+    ]
+    data = copy.deepcopy(reference_data())
+    setv("gas.T_K", 20.0)(data)  # another error refuses the file: the crash is not repeated
+    errors, _ = violations_of(data)
+    assert [e.split(":")[0] for e in errors] == ["gas.T_K"]
