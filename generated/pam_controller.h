@@ -25,7 +25,7 @@ extern "C" {
 #define PAM_STATUS_FAULT_MEAS_NONFINITE 4u /**< a measurement is NaN or infinite */
 #define PAM_STATUS_FAULT_MEAS_RANGE 8u /**< the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
 #define PAM_STATUS_FAULT_REF 16u /**< the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
-#define PAM_STATUS_STATE_RESET 32u /**< the state was non-finite or not initialised and was re-initialised */
+#define PAM_STATUS_STATE_RESET 32u /**< the state was non-finite, beyond the physics (100 x the rig's bounds) or not initialised and was re-initialised */
 #define PAM_STATUS_Z_IMPLAUSIBLE 64u /**< the position sample broke the physics bound: its prediction was used */
 #define PAM_STATUS_P_IMPLAUSIBLE 128u /**< the pressure sample broke the physics bound: its prediction was used */
 #define PAM_STATUS_RANGE_RETURN 256u /**< the position is outside [z_min, z_max]: a bounded flow returns it into the range */
@@ -46,9 +46,10 @@ extern "C" {
  *                 a sample broke the physics bound (the rig cannot accelerate, or change its
  *                 pressure, that fast): its prediction replaces it and tracking goes on. The
  *                 bound widens with every replaced sample, so a lasting jump is accepted.
- *   + STATE_RESET the state was non-finite (or never initialised): it was re-initialised from
- *                 this sample, bumplessly (the force estimate starts at the force the
- *                 reference needs, the disturbance at its difference to the measured force).
+ *   + STATE_RESET the state was non-finite, beyond 100 times what the rig can do, or never
+ *                 initialised: it was re-initialised from this sample, bumplessly (the force
+ *                 estimate starts at the force the reference needs, the disturbance at its
+ *                 difference to the measured force).
  * RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the model does not
  *                 hold. The commanded flow moves the trolley back at range_return_speed (vent
  *                 above, fill below, never beyond the pressure limits); the observer holds. Back

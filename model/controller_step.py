@@ -53,6 +53,9 @@ PRESSURE_SIGMA_MARGIN = 6.0
 AGE_MAX = 1.0e6
 #: ``z_age`` of a state that holds no measurement yet (ctrl_init without finite sensors)
 UNINITIALISED = -1.0
+#: a state this many times beyond what the rig can do (model.envelope) cannot come from the
+#: estimators: it is lost and re-initialised (a finite but corrupted state, e.g. 1e29 m/s)
+STATE_MARGIN = 100.0
 
 
 _IDX = {s.name: i for i, s in enumerate(sg.STATE)}
@@ -87,6 +90,54 @@ def _all(flags: list[Any]) -> Any:
     for f in flags[1:]:
         out = ca.logic_and(out, f)
     return out
+
+
+def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
+    """Whether every state variable is within :data:`STATE_MARGIN` times the rig's physics.
+
+    The bounds come from the plausibility bounds of :mod:`pamgen.model.envelope` (``g["plaus"]``)
+    and the parameters: forces within ``m a_max`` plus the observer offset ``H v_max``;
+    the position error and the reference within the stroke around the range; velocity and
+    acceleration within ``v_max``, ``a_max``; the pressure within the supply pressure; the ages
+    within ``[0, AGE_MAX]`` (``z_age = -1``: not initialised).  Every bound is multiplied by
+    :data:`STATE_MARGIN`.  NaN fails every comparison.
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view.
+    g : dict
+        Gains split by :func:`pamgen.model.gains.split_gains`.
+    st : list
+        The state (STATE layout).
+
+    Returns
+    -------
+    casadi.SX
+        1 if the state is plausible, else 0.
+    """
+    a_pl, v_pl = g["plaus"][0], g["plaus"][1]
+    H2, H4 = g["H"]
+    c, M = prm.controller, STATE_MARGIN
+    force = prm.load.mass_kg * a_pl
+    stroke = c.z_max_m - c.z_min_m
+    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age = st
+    return _all(
+        [
+            ca.fabs(rho0) <= M * (force + ca.fabs(H2) * v_pl),
+            ca.fabs(rho1) <= M * (force + ca.fabs(H4) * v_pl),
+            ca.fabs(eh) <= M * stroke,
+            ca.fabs(zh1) <= M * v_pl,
+            ca.fabs(zh2) <= M * a_pl,
+            ca.fabs(zd_prev - mid) <= M * stroke,
+            ca.fabs(p_pred) <= M * prm.gas.supply_pressure_Pa,
+            z_age >= UNINITIALISED,
+            z_age <= AGE_MAX,
+            p_age >= 0.0,
+            p_age <= AGE_MAX,
+        ]
+    )
 
 
 def _compensation_force(prm: Any, zdot_d: Any) -> Any:
@@ -126,7 +177,8 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
         Gains split by :func:`pamgen.model.gains.split_gains`.
     y, r : casadi.SX
         Measurement ``[z, p]`` and reference (its velocity and acceleration start the
-        estimate; a non-finite reference counts as rest).
+        estimate; a reference outside the range or the rig's kinematic bounds counts as rest
+        at the measured position).
     prior : {"model", "residual"}
         ``model``: the disturbance estimate starts at 0 and the force estimate at the
         measured force (the model is trusted: the hand-over of ``ctrl_init``, where the load
@@ -138,11 +190,22 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
     Returns
     -------
     list of casadi.SX
-        The state; with a non-finite measurement the neutral state marked not initialised
+        The state; with a non-finite measurement, or one that would start a state beyond
+        :func:`state_plausible`, the neutral state marked not initialised
         (``z_age = -1``), which the first finite sample re-initialises.
     """
     z, p = y[0], y[1]
-    ref_ok = _all([_finite(r[i]) for i in range(len(sg.REF))])
+    c = prm.controller
+    a_pl, v_pl, j_pl, _ = g["plaus"]
+    ref_ok = _all(
+        [
+            r[0] >= c.z_min_m,
+            r[0] <= c.z_max_m,
+            ca.fabs(r[1]) <= v_pl,
+            ca.fabs(r[2]) <= a_pl,
+            ca.fabs(r[3]) <= j_pl,
+        ]
+    )
     v0 = ca.if_else(ref_ok, r[1], 0.0)
     a0 = ca.if_else(ref_ok, r[2], 0.0)
     H2, H4 = g["H"]
@@ -157,7 +220,7 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
         raise ValueError(f"prior must be 'model' or 'residual', got {prior!r}")
     z_ref = ca.if_else(ref_ok, r[0], z)
     state = [f_dis - H2 * v0, f_m - H4 * v0, z - z_ref, v0, a0, z_ref, p, 0.0, 0.0]
-    ok = _all([_finite(z), _finite(p), *[_finite(x) for x in state]])
+    ok = _all([_finite(z), _finite(p), state_plausible(prm, g, state)])
     neutral = [0.0] * len(state)
     neutral[_IDX["z_age"]] = UNINITIALISED
     return [ca.if_else(ok, x, n) for x, n in zip(state, neutral, strict=True)]
@@ -173,7 +236,7 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     zd, zd1, zd2, zd3 = r[0], r[1], r[2], r[3]
 
     # --- a lost state (non-finite, or never initialised) is re-initialised from this sample
-    state_ok = _all([_finite(st_in[i]) for i in range(len(sg.STATE))])
+    state_ok = state_plausible(prm, g, [st_in[i] for i in range(len(sg.STATE))])
     reset = ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0)
     fresh = initial_state(prm, g, y, r, "residual")
     st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(len(sg.STATE))]

@@ -82,7 +82,12 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
         16,
         "the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds",
     ),
-    ("STATE_RESET", 32, "the state was non-finite or not initialised and was re-initialised"),
+    (
+        "STATE_RESET",
+        32,
+        "the state was non-finite, beyond the physics (100 x the rig's bounds) or not "
+        "initialised and was re-initialised",
+    ),
     ("Z_IMPLAUSIBLE", 64, "the position sample broke the physics bound: its prediction was used"),
     ("P_IMPLAUSIBLE", 128, "the pressure sample broke the physics bound: its prediction was used"),
     (
@@ -105,9 +110,10 @@ TRACKING        the closed loop (eq. 19-34). PRESSURE_LIMITED and VALVE_SATURATE
                 a sample broke the physics bound (the rig cannot accelerate, or change its
                 pressure, that fast): its prediction replaces it and tracking goes on. The
                 bound widens with every replaced sample, so a lasting jump is accepted.
-  + STATE_RESET the state was non-finite (or never initialised): it was re-initialised from
-                this sample, bumplessly (the force estimate starts at the force the
-                reference needs, the disturbance at its difference to the measured force).
+  + STATE_RESET the state was non-finite, beyond 100 times what the rig can do, or never
+                initialised: it was re-initialised from this sample, bumplessly (the force
+                estimate starts at the force the reference needs, the disturbance at its
+                difference to the measured force).
 RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the model does not
                 hold. The commanded flow moves the trolley back at range_return_speed (vent
                 above, fill below, never beyond the pressure limits); the observer holds. Back

@@ -171,8 +171,8 @@ def test_libfuzzer(tmp_path, precision):
 
 @pytest.mark.parametrize(
     "mutant,check",
-    [(1, "I1"), (2, "I3"), (3, "I4"), (4, "I6"), (5, "I7")],
-    ids=["valve", "bit", "state", "gains", "plan"],
+    [(1, "I1"), (2, "I3"), (3, "I4"), (4, "I6"), (5, "I7"), (6, "I8")],
+    ids=["valve", "bit", "state", "gains", "plan", "diag"],
 )
 def test_every_check_can_fail(tmp_path, mutant, check):
     exe = _build(

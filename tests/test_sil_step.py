@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from pamgen.model import signals as sg
+from pamgen.model.gains import split_gains
 from tests.sil_support import (
     EPS_F,
     PRECISIONS,
@@ -21,6 +22,7 @@ from tests.sil_support import (
     prm_vector,
     recorded_trajectory,
     reference_controller,
+    reference_params,
 )
 
 #: one worker for the recorded trajectory (tests.sil_support.recorded_trajectory, ~4 s)
@@ -139,6 +141,65 @@ def test_nan_at_init_does_not_poison_the_state(precision):
             assert status & sg.FAULT_MASK == 0, (bad, k, status)
         assert np.all(np.isfinite(st_c))
         assert -5.0 < u < 5.0
+
+
+def _physical_scale() -> np.ndarray:
+    """What the rig can do, per state variable (docs/derivations.md): forces m a_max + |H| v_max,
+    the stroke, v_max, a_max, the stroke (around the range's middle), the supply pressure."""
+    rig = reference_params()
+    g = split_gains(reference_controller().gains)
+    a_pl, v_pl = g["plaus"][0], g["plaus"][1]
+    force = rig.load.mass_kg * a_pl
+    stroke = rig.controller.z_max_m - rig.controller.z_min_m
+    return np.array(
+        [
+            force + abs(g["H"][0]) * v_pl,
+            force + abs(g["H"][1]) * v_pl,
+            stroke,
+            v_pl,
+            a_pl,
+            stroke,
+            rig.gas.supply_pressure_Pa,
+        ]
+    )
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_absurd_finite_state_is_reinitialised(precision):
+    """A finite state far beyond the physics (1e3 x what the rig can do, 1e29, an age beyond
+    1e6 samples) is lost: re-initialised, no fault, finite outputs, tracking goes on (issue 13:
+    a float state near 1e30 used to give infinite diagnostics without a fault bit).  The same
+    variable at 10 x the physics (inside the documented margin of 100) is kept, with finite
+    outputs."""
+    cc = c_controller(precision)
+    prm, gains = prm_vector(), reference_controller().gains
+    tr = recorded_trajectory()
+    scale = _physical_scale()
+    mid = 0.5 * (reference_params().controller.z_min_m + reference_params().controller.z_max_m)
+    reset_bit = sg.status_bit("STATE_RESET")
+    cases = []
+    for i, sc in enumerate(scale):
+        base = mid if sg.STATE[i].name == "z_ref_prev_m" else 0.0
+        for sign in (1.0, -1.0):
+            cases += [(i, base + sign * 1e3 * sc, True), (i, base + sign * 10.0 * sc, False)]
+        cases.append((i, 1e29, True))
+    n_age = len(scale)
+    cases += [(n_age, 1e7, True), (n_age + 1, 1e7, True), (n_age + 1, -1.0, True)]
+    for i, value, lost in cases:
+        st = np.array(tr.state[100], float)
+        st[i] = value
+        u, st_out, d, status = cc.step(prm, gains, st, tr.meas[101], tr.ref[101])
+        label = (sg.STATE[i].name, value)
+        assert bool(status & reset_bit) == lost, label
+        # a kept state may be one a sensor check then faults on (a predicted pressure of
+        # 10 x supply is not a valid pressure): the safe voltage, with finite outputs
+        assert not (lost and status & sg.FAULT_MASK), label
+        assert -5.0 <= u <= 5.0 and np.all(np.isfinite(st_out)) and np.all(np.isfinite(d)), label
+        if lost:
+            for k in range(102, 130):  # and it goes on controlling
+                u, st_out, d, status = cc.step(prm, gains, st_out, tr.meas[k], tr.ref[k])
+                assert not status & (sg.FAULT_MASK | reset_bit), (label, k)
+                assert np.all(np.isfinite(d)), (label, k)
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

@@ -15,13 +15,13 @@
  *      pam_real and the design parameters obey their sign rules (checked by an independent
  *      re-implementation of the rules here); a bad block sets its bit;
  *   I7 a plan marked valid (pam_traj_plan, pam_traj_replan) has only finite entries, and
- *      evaluated at a finite time gives a finite reference.
- * FZ_MUTANT=1..4 (tests only) breaks the code under test on purpose, to show each check can
+ *      evaluated at a finite time gives a finite reference;
+ *   I8 a step without a FAULT bit has finite outputs (valve command and every diagnostic):
+ *      a finite but absurd state (e.g. a velocity estimate of 1e30 m/s, which overflows float)
+ *      is beyond the physics bounds and re-initialised (STATE_RESET).
+ * FZ_MUTANT=1..6 (tests only) breaks the code under test on purpose, to show each check can
  * fail: 1 valve NaN on a fault, 2 fault bit dropped, 3 state poisoned, 4 gains status lost,
- * 5 a valid plan's first entry poisoned.
- * Soft finding (counted and printed, not a failure; the controller's plausibility bounds are
- * issue 9's):
- *   S1 a diagnostic output is non-finite while the step reports no fault.
+ * 5 a valid plan's first entry poisoned, 6 a diagnostic poisoned without a fault.
  */
 #ifndef FUZZ_COMMON_H
 #define FUZZ_COMMON_H
@@ -47,8 +47,7 @@
 
 typedef struct {
     unsigned long long checks;
-    unsigned long long violations[8]; /* I1..I7 (index 0 unused) */
-    unsigned long long soft_diag;     /* S1 */
+    unsigned long long violations[9]; /* I1..I8 (index 0 unused) */
     unsigned long long plans_valid;   /* plans marked valid */
     unsigned long long faults;        /* steps with a FAULT bit */
     unsigned long long gains_bad;     /* random parameter sets with a non-zero gains status */
@@ -110,7 +109,8 @@ static void fz_check_step(fz_stats_t *s, const pam_params_t *prm, const pam_meas
         fz_violation(s, 5, "a non-finite state entered the step unreported", 0.0, 0.0);
     }
     if (!fault && !fz_all_finite((const pam_real *)out, FZ_NREAL(pam_output_t))) {
-        s->soft_diag += 1u;
+        fz_violation(s, 8, "a step without a fault has a non-finite output", (double)status,
+                     0.0);
     }
 }
 
@@ -130,6 +130,10 @@ static unsigned int fz_step(fz_stats_t *s, const pam_params_t *prm, const pam_ga
 #elif defined(FZ_MUTANT) && FZ_MUTANT == 3
     if (!fz_finite(y->z_m)) {
         ((pam_real *)st)[0] = (pam_real)NAN;
+    }
+#elif defined(FZ_MUTANT) && FZ_MUTANT == 6
+    if (!(status & PAM_STATUS_FAULT_MASK)) {
+        ((pam_real *)out)[FZ_NREAL(pam_output_t) - 1] = (pam_real)INFINITY;
     }
 #endif
     fz_check_step(s, prm, y, r, was_finite, st, out, status);
@@ -240,7 +244,7 @@ static unsigned long long fz_hard_violations(const fz_stats_t *s)
 {
     unsigned long long n = 0u;
     int i;
-    for (i = 1; i < 8; ++i) {
+    for (i = 1; i < 9; ++i) {
         n += s->violations[i];
     }
     return n;

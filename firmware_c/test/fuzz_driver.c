@@ -289,9 +289,9 @@ int main(int argc, char **argv)
     random_plans(&r, &s, &pam_default_params, n_plans);
     printf("steps=%ld faults=%llu gain_sets=%ld gains_bad=%llu plans=%ld plans_valid=%llu "
            "checks=%llu violations=%llu I1=%llu I2=%llu I3=%llu I4=%llu I5=%llu I6=%llu I7=%llu "
-           "soft_diag=%llu\n",
+           "I8=%llu\n",
            n_loop + n_random, s.faults, n_gains, s.gains_bad, n_plans, s.plans_valid, s.checks,
            fz_hard_violations(&s), s.violations[1], s.violations[2], s.violations[3],
-           s.violations[4], s.violations[5], s.violations[6], s.violations[7], s.soft_diag);
+           s.violations[4], s.violations[5], s.violations[6], s.violations[7], s.violations[8]);
     return fz_hard_violations(&s) == 0u ? 0 : 1;
 }

@@ -228,7 +228,7 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
             /* the reference is non-finite, outside the operating range or beyond the rig's kinematic bounds (a bad planner input): safe voltage for this sample. Plan a hold at the measured position instead. */
             app_hold_here(app, meas);
             break;
-        case PAM_STATUS_STATE_RESET: /* the state was non-finite or not initialised and was re-initialised */
+        case PAM_STATUS_STATE_RESET: /* the state was non-finite, beyond the physics (100 x the rig's bounds) or not initialised and was re-initialised */
             /* the controller state was non-finite (memory corruption) or not initialised, and the step re-initialised it from this sample, bumplessly: nothing to do; log it. */
             ++app->n_other;
             break;
