@@ -255,15 +255,21 @@ def check_generation(params: Path, work: Path, timeout: float = 120.0) -> tuple[
             str(exe),
             "-lm",
         ]
-        comp = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=timeout)
+        try:
+            comp = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return "hang", f"{prec} build did not finish in {timeout:.0f} s"
         if comp.returncode != 0:
             first = next(
                 (ln for ln in comp.stderr.splitlines() if "error" in ln), comp.stderr[:160]
             )
             return "silent", f"{prec} build fails: {first.strip()[:160]}"
-        run = subprocess.run(
-            [str(exe)], capture_output=True, text=True, check=False, timeout=timeout
-        )
+        try:
+            run = subprocess.run(
+                [str(exe)], capture_output=True, text=True, check=False, timeout=timeout
+            )
+        except subprocess.TimeoutExpired:
+            return "hang", f"{prec} closed loop did not finish in {timeout:.0f} s"
         if run.returncode != 0:
             return "silent", f"{prec} closed loop: {run.stdout.strip()[:160]}"
     return "usable", "generated, both builds compile, closed-loop hold finite and within limits"

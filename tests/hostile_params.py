@@ -28,7 +28,9 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
-REFERENCE = REPO / "params" / "reference_rig.toml"
+#: the file every case mutates; PAMGEN_HOSTILE_BASE names another (an older pamgen's own
+#: reference file, whose schema that version reads: tools/hostile_report.py "before" figures)
+REFERENCE = Path(os.environ.get("PAMGEN_HOSTILE_BASE", REPO / "params" / "reference_rig.toml"))
 
 
 # ------------------------------------------------------------------------ tiny TOML writer

@@ -10,7 +10,9 @@ Usage::
     .venv/bin/python tools/hostile_report.py [--group G] [--json FILE]
 
 The catalogue and the checker only use the standard library and ``pamgen.cli``, so the same
-script measures an older pamgen when that one is first on ``PYTHONPATH``.
+script measures an older pamgen when that one is first on ``PYTHONPATH``; set
+``PAMGEN_HOSTILE_BASE`` to that version's ``params/reference_rig.toml``, so that the files are
+mutations of a file its schema accepts.
 """
 
 from __future__ import annotations
