@@ -110,7 +110,9 @@ typedef struct {
  * Initialise the state at a hand-over: from the first measurement and reference, with the
  * model trusted (disturbance estimate 0, force estimate the measured force). Any in-range
  * state converges, at rest with any pressure between ambient and supply or moving; a
- * non-finite measurement gives a state that the first finite sample initialises.
+ * non-finite measurement (or one that would start a state beyond the physics bounds) gives a
+ * state that the first finite sample initialises; a reference outside the range or beyond the
+ * rig's kinematic bounds counts as rest at the measured position.
  */
 void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_meas_t *meas, const pam_ref_t *ref, pam_state_t *state);
 
