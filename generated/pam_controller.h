@@ -23,7 +23,7 @@ extern "C" {
 #define PAM_STATUS_VALVE_SATURATED 1u /**< the valve command is at a voltage limit */
 #define PAM_STATUS_PRESSURE_LIMITED 2u /**< the desired pressure was clipped to [pressure_min, pressure_max] */
 #define PAM_STATUS_FAULT_MEAS_NONFINITE 4u /**< a measurement is NaN or infinite */
-#define PAM_STATUS_FAULT_MEAS_RANGE 8u /**< the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
+#define PAM_STATUS_FAULT_MEAS_RANGE 8u /**< the pressure is outside (0, pressure_valid_max], the position more than 100 strokes from the range, or outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
 #define PAM_STATUS_FAULT_REF 16u /**< the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
 #define PAM_STATUS_STATE_RESET 32u /**< the state (non-finite or beyond 100 x the rig's bounds), or an estimate that lost its sensor, was re-initialised */
 #define PAM_STATUS_Z_IMPLAUSIBLE 64u /**< the position sample broke the physics bound: its prediction was used */
@@ -59,8 +59,9 @@ extern "C" {
  *                 above, fill below, never beyond the pressure limits); the observer holds. Back
  *                 in the range, tracking resumes.
  * FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
- *                 outside (0, pressure_valid_max] or, with range_return_speed 0 ("hold"), a
- *                 position outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
+ *                 outside (0, pressure_valid_max], a position no rig can have (more than 100
+ *                 strokes from the range) or, with range_return_speed 0 ("hold"), a position
+ *                 outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
  *                 outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
  *                 voltage is commanded and the observer holds; the estimators keep predicting,
  *                 so the first sane sample resumes tracking.

@@ -274,11 +274,16 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     # plausibility: nothing accelerates faster than the rig can (model.envelope)
     span_z = T * (z_age + 1.0)
     z_bound = a_pl * span_z * span_z + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
-    z_ok = ca.logic_and(meas_finite, ca.fabs(innov) <= z_bound)
+    # a position more than STATE_MARGIN strokes from the range is no position of the rig (an
+    # encoder fault, a finite 1e29): never accepted nor re-acquired, a FAULT_MEAS_RANGE
+    z_possible = ca.fabs(z - 0.5 * (c.z_min_m + c.z_max_m)) <= STATE_MARGIN * (
+        c.z_max_m - c.z_min_m
+    )
+    z_ok = _all([meas_finite, z_possible, ca.fabs(innov) <= z_bound])
     # once the bound spans the whole operating range, the rig could be anywhere in it: the
     # prediction no longer constrains the sample, so the estimate re-acquires it (a lasting
     # glitch that was accepted is left behind, not predicted forever)
-    z_reacq = _all([meas_finite, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
+    z_reacq = _all([meas_finite, z_possible, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
     # a sample accepted after predicted ones moves the position estimate to it and keeps the
     # predicted motion: the correction gain, designed for the noise of consecutive samples,
     # would turn a jump that the widened bound lets through into a velocity kick
@@ -315,8 +320,12 @@ def _update(prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable) -
     nonfinite = ca.logic_not(meas_finite)
     range_fault = ca.logic_and(
         meas_finite,
-        ca.logic_or(
-            ca.logic_not(p_valid), ca.logic_and(ca.logic_not(z_in), ca.logic_not(returning))
+        _any(
+            [
+                ca.logic_not(p_valid),
+                ca.logic_not(z_possible),
+                ca.logic_and(ca.logic_not(z_in), ca.logic_not(returning)),
+            ]
         ),
     )
     ref_fault = ca.logic_not(ref_ok)

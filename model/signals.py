@@ -74,8 +74,9 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     (
         "FAULT_MEAS_RANGE",
         8,
-        "the pressure is outside (0, pressure_valid_max], or the position outside "
-        "[z_min, z_max] with the return disabled (range_return_speed 0: hold)",
+        "the pressure is outside (0, pressure_valid_max], the position more than 100 strokes "
+        "from the range, or outside [z_min, z_max] with the return disabled "
+        "(range_return_speed 0: hold)",
     ),
     (
         "FAULT_REF",
@@ -123,8 +124,9 @@ RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the 
                 above, fill below, never beyond the pressure limits); the observer holds. Back
                 in the range, tracking resumes.
 FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
-                outside (0, pressure_valid_max] or, with range_return_speed 0 ("hold"), a
-                position outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
+                outside (0, pressure_valid_max], a position no rig can have (more than 100
+                strokes from the range) or, with range_return_speed 0 ("hold"), a position
+                outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
                 outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
                 voltage is commanded and the observer holds; the estimators keep predicting,
                 so the first sane sample resumes tracking.\

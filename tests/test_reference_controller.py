@@ -120,6 +120,10 @@ def settled_state(rc, ref):
         ((0.15, 3.0e5), (0.15, 7e27, 0, 0), "FAULT_REF"),
         ((0.15, 3.0e5), (0.15, 0, 1e4, 0), "FAULT_REF"),
         ((0.15, 3.0e5), (0.15, 0, 0, 1e5), "FAULT_REF"),
+        # positions no rig can have (more than 100 strokes from the range; issue 13)
+        ((1e29, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_RANGE"),
+        ((-9.9e29, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_RANGE"),
+        ((0.1625 + 101 * 0.285, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_RANGE"),
     ],
 )
 def test_fault_gives_safe_voltage_and_holds_the_observer(ref_params, controller, meas, ref, bit):

@@ -203,6 +203,35 @@ def test_absurd_finite_state_is_reinitialised(precision):
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
+def test_impossible_position_is_a_fault_with_finite_outputs(precision):
+    """A finite position no rig can have (1e29 .. just under 1e30, which passes the
+    non-finite test, or 101 strokes away) is FAULT_MEAS_RANGE: the safe voltage, finite
+    outputs, never re-acquired into the state (issue 13: in float, re-acquiring 1e30 gave NaN
+    diagnostics without a fault).  A position just outside the range is returned, no fault."""
+    cc = c_controller(precision)
+    prm, gains = prm_vector(), reference_controller().gains
+    rig = reference_params()
+    tr = recorded_trajectory()
+    c = rig.controller
+    stroke, mid = c.z_max_m - c.z_min_m, 0.5 * (c.z_min_m + c.z_max_m)
+    real = np.float32 if precision == "float" else np.float64
+    safe = float(real(rig.valve.safe_voltage_V))
+    for z in (1e29, 9.9e29, -9.9e29, mid + 101.0 * stroke, mid - 101.0 * stroke):
+        st = np.array(tr.state[100], float)
+        for k in range(101, 141):  # long enough for the bound to widen to the whole range
+            meas = np.array([z, tr.meas[k][1]])
+            u, st, d, status = cc.step(prm, gains, st, meas, tr.ref[k])
+            assert status & sg.status_bit("FAULT_MEAS_RANGE"), (z, k)
+            assert u == safe, (z, k)
+            assert np.all(np.isfinite(st)) and np.all(np.isfinite(d)), (z, k)
+            assert abs(st[sg.index(sg.STATE, "z_err_hat_m")]) < stroke, (z, k)
+    st = np.array(tr.state[100], float)
+    meas = np.array([c.z_max_m + 0.01, tr.meas[101][1]])
+    _, _, d, status = cc.step(prm, gains, st, meas, tr.ref[101])
+    assert not status & sg.FAULT_MASK and np.all(np.isfinite(d))
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
 def test_non_finite_state_is_reinitialised(precision):
     """A corrupted state never latches: the same sample re-initialises it and controls."""
     cc = c_controller(precision)

@@ -220,7 +220,7 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
             /* a sensor reading is NaN or infinite: this sample commanded the safe voltage (the muscle holds its air); the controller resumes by itself with the next sane sample. Count it; stop only when it lasts (a broken sensor). */
             if (++app->n_sensor_faults > 100u) { app->phase = APP_STOPPED; }
             break;
-        case PAM_STATUS_FAULT_MEAS_RANGE: /* the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
+        case PAM_STATUS_FAULT_MEAS_RANGE: /* the pressure is outside (0, pressure_valid_max], the position more than 100 strokes from the range, or outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
             /* the pressure is outside its valid range (a sensor fault), or the position left the operating range with the return disabled (range_return_speed 0: hold): safe voltage. Stop and decide; by default the controller returns into the range by itself (RANGE_RETURN) and this bit is only a pressure-sensor fault. */
             app->phase = APP_STOPPED;
             break;
