@@ -10,6 +10,7 @@ atomic rename.
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import json
 import sys
@@ -119,6 +120,7 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+@functools.lru_cache(maxsize=4)
 def source_digest(folder: str) -> str:
     """SHA-256 over the generation sources of one package folder (sorted names and contents).
 
@@ -131,6 +133,8 @@ def source_digest(folder: str) -> str:
     ----------
     folder : str
         ``model`` or ``codegen``.
+
+    Computed once per process (the installed sources do not change while it runs).
 
     Returns
     -------

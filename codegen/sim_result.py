@@ -7,7 +7,7 @@ re-exports both.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -45,12 +45,16 @@ class SimResult:
     plant_status : int
         0, or the independent plant's error (left its physical domain: the run stops there
         and ``data`` holds the samples up to it).
+    integrator : dict
+        Counters of the consistent truth's adaptive integration in the C loop (``steps``,
+        ``rejected``, ``rhs`` evaluations); empty otherwise.
     """
 
     data: np.ndarray
     wall_time_s: float
     columns: tuple[str, ...] = COLUMNS
     plant_status: int = 0
+    integrator: dict[str, float] = field(default_factory=dict)
 
     def col(self, name: str) -> np.ndarray:
         """One signal by its column name."""

@@ -9,6 +9,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdbool.h> /* the flags of the generated kernels are bool */
 
 /*
  * Version of the generated C API (pamgen's CHANGELOG.md names every change): the minor
