@@ -176,8 +176,10 @@ class GeneratedController:
         return a.ctypes.data
 
     def gains(self, prm: Sequence[float]) -> np.ndarray:
-        """``<prefix>_gains_compute`` on a flat parameter vector; returns the gains (the status is
-        not returned: use :meth:`gains_status` where it matters)."""
+        """``<prefix>_gains_compute`` on a flat parameter vector; returns the gains.
+
+        The status is not returned: use :meth:`gains_status` where it matters.
+        """
         return self.gains_status(prm)[0]
 
     def gains_status(self, prm: Sequence[float]) -> tuple[np.ndarray, int]:
