@@ -14,6 +14,10 @@ from pamgen.cbuild import STRICT_FLAGS
 from pamgen.firmware.tools import fwtools, pil
 from tests.sil_support import PRECISIONS, ROOT
 
+#: one worker: each worker's `built` would run make on the same build/firmware binaries, and
+#: one rebuilding pamfw while another executes it fails (EACCES) after generated/ changed
+pytestmark = pytest.mark.xdist_group("firmware_host")
+
 
 @pytest.fixture(scope="module")
 def built():
