@@ -198,6 +198,9 @@ static void fz_check_gains(fz_stats_t *s, const pam_params_t *p)
 #ifdef PAM_GAINS_BAD_PLAUS
     FZ_BLOCK(plaus, PAM_GAINS_BAD_PLAUS)
 #endif
+#ifdef PAM_GAINS_BAD_VEL_PRED_ERR
+    FZ_BLOCK(vel_pred_err, PAM_GAINS_BAD_VEL_PRED_ERR)
+#endif
 #undef FZ_BLOCK
     s->checks += 1u;
     s->gains_bad += (unsigned long long)(status != 0u);
