@@ -126,7 +126,8 @@ class GeneratedController:
         self.n_gains = gain_size()
         self.n_derived = n_derived  # pam_gains_t.derived[], after the gains
         ptr = ctypes.c_void_p
-        self._fn("gains_compute", None, [ptr, ptr])
+        self._fn("gains_compute", ctypes.c_uint, [ptr, ptr])
+        self._fn("kernel_gains", None, [ptr, ptr, ptr])
         self._fn("gains_derive", None, [ptr, ptr])
         self._fn("ctrl_init", None, [ptr, ptr, ptr, ptr, ptr])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
@@ -175,10 +176,17 @@ class GeneratedController:
         return a.ctypes.data
 
     def gains(self, prm: Sequence[float]) -> np.ndarray:
-        """``<prefix>_gains_compute`` on a flat parameter vector; returns the gains."""
+        """``<prefix>_gains_compute`` on a flat parameter vector; returns the gains.
+
+        The status is not returned: use :meth:`gains_status` where it matters.
+        """
+        return self.gains_status(prm)[0]
+
+    def gains_status(self, prm: Sequence[float]) -> tuple[np.ndarray, int]:
+        """``<prefix>_gains_compute``: the gains and the returned status bits."""
         p, g = self.buf(prm), self.buf(self.n_gains + self.n_derived)
-        self._c_gains_compute(self._p(p), self._p(g))
-        return g[: self.n_gains].astype(float)
+        status = self._c_gains_compute(self._p(p), self._p(g))
+        return g[: self.n_gains].astype(float), int(status)
 
     def gains_struct(self, prm: Sequence[float], gains: Sequence[float]) -> np.ndarray:
         """A whole ``<prefix>_gains_t``: the gains, then ``<prefix>_gains_derive``'s constants."""

@@ -126,6 +126,8 @@ def identify_to_file(
         Unusable data (nothing is written).
     ParameterError
         An invalid base file (nothing is written).
+    OutputError
+        The parameter file or the report cannot be written (an OS error; exit code 2).
     """
     from pamgen.model.identify import IdentificationError, identify_dir
 
@@ -137,13 +139,21 @@ def identify_to_file(
         raise IdentificationError(
             out, "the parameter file does not read back to the identified values"
         )
+    from pamgen.outdir import os_error
+
     if report_dir is not None:
         from pamgen.model.identify.report import write_report
 
         step("report and plots")
-        write_report(ident, report_dir)
+        try:
+            write_report(ident, report_dir)
+        except OSError as exc:
+            raise os_error(report_dir, exc, "write the report").with_flag("--report") from exc
     step(f"write {Path(out).name}")
-    write_atomic(out, text)
+    try:
+        write_atomic(out, text)
+    except OSError as exc:
+        raise os_error(out, exc, "write the parameter file") from exc
     return ident
 
 
@@ -167,6 +177,10 @@ def run(args: argparse.Namespace) -> int:
         f"area: {a.n_used} samples, loads {', '.join(f'{x:g}' for x in a.loads_kg)} kg, "
         f"{a.n_below_p0} with p <= p0 excluded, R^2 = {a.stats.r2:.6f}"
     )
+    if a.offset_Pa is not None:
+        print(
+            f"pressure at zero force (sensor offset): {a.offset_Pa:+.0f} +- {a.offset_se_Pa:.0f} Pa"
+        )
     print(f"wrote {args.out}" + (f" and the report in {args.report}" if args.report else ""))
     if ident.notes:
         print(f"{len(ident.notes)} warning(s), see above")

@@ -28,9 +28,8 @@ the scenario.
 
 from __future__ import annotations
 
-import shutil
+import json
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -38,10 +37,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pamgen.cmd_generate import replace_dir
 from pamgen.model.identify.io import IdentificationError
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
+from pamgen.outdir import (
+    MANIFEST,
+    STAGING_MARK,
+    OutputError,
+    check_replaceable,
+    discard_staging,
+    os_error,
+    publish,
+    sha256_file,
+    staging_dir,
+)
 from pamgen.progress import StepFn, noop
 from pamgen.reidentify_checks import (
     FIG5_BOUNDS,
@@ -71,6 +80,35 @@ __all__ = [
 ]
 
 DEFAULT_BASE = reference_params_file()
+#: the ``generator`` of the result directory's MANIFEST.json (what may be replaced)
+GENERATOR = "pamgen reidentify"
+
+
+def write_manifest(stage: Path) -> None:
+    """List every file of a complete staging directory, with its SHA-256, in MANIFEST.json.
+
+    Parameters
+    ----------
+    stage : Path
+        The staging directory (its staging mark is not listed).
+
+    Raises
+    ------
+    OutputError
+        If the manifest cannot be written.
+    """
+    files = {
+        f.relative_to(stage).as_posix(): sha256_file(f)
+        for f in sorted(stage.rglob("*"))
+        if f.is_file() and f.name != STAGING_MARK and f.relative_to(stage).as_posix() != MANIFEST
+    }
+    man = {"generator": GENERATOR, "files": files}
+    try:
+        (stage / MANIFEST).write_text(json.dumps(man, indent=2, sort_keys=True) + "\n")
+    except OSError as exc:
+        raise os_error(stage, exc, "write its manifest") from exc
+
+
 #: progress steps of :func:`reidentify` (one per timed stage)
 REIDENTIFY_STEPS = 5
 
@@ -117,7 +155,9 @@ class _Timer:
         try:
             return fn()
         except Exception as exc:
-            if isinstance(exc, ReidentifyError | ParameterError | IdentificationError):
+            if isinstance(
+                exc, ReidentifyError | ParameterError | IdentificationError | OutputError
+            ):
                 raise
             raise ReidentifyError(f"stage '{name}' failed: {type(exc).__name__}: {exc}") from exc
         finally:
@@ -154,6 +194,9 @@ def reidentify(
     ------
     IdentificationError, ParameterError
         Unusable data or base file.
+    OutputError
+        An ``out_dir`` holding files reidentify did not write (refused before the work), or an
+        operating-system error writing it.
     ReidentifyError
         A failed stage; ``out_dir`` is left as it was.
     """
@@ -164,8 +207,9 @@ def reidentify(
 
     data, base_path = Path(data_dir), Path(base_path)
     out = Path(out_dir) if out_dir is not None else Path("out") / "reidentify" / data.resolve().name
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.stage-", dir=out.parent))
+    out = out.resolve()
+    check_replaceable(out, (GENERATOR,), "pamgen reidentify")  # fail before the work
+    stage = staging_dir(out, GENERATOR)
     timer = _Timer(step)
     try:
         params = stage / "params.toml"
@@ -213,10 +257,10 @@ def reidentify(
             FIG5_BOUNDS,
         )
         (stage / "summary.md").write_text(text)
-        replace_dir(stage, out)
+        write_manifest(stage)
+        publish(stage, out, (GENERATOR,), "pamgen reidentify")
     finally:
-        if stage.exists():
-            shutil.rmtree(stage)
+        discard_staging(stage)
     return ReidentifyResult(
         text, ident.params, ident.base, {k: fig5[k] for k in ("new", "old")}, sil, timer.stages, out
     )

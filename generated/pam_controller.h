@@ -26,13 +26,16 @@ extern "C" {
 #define PAM_STATUS_PRESSURE_LIMITED 2u
 #define PAM_STATUS_FAULT_MEAS_NONFINITE 4u /**< a measurement is NaN or infinite */
 /**
- * the pressure is outside (0, pressure_valid_max], or the position outside [z_min, z_max] with the
- * return disabled (range_return_speed 0: hold)
+ * the pressure is outside (0, pressure_valid_max], the position more than 100 strokes from the
+ * range, or outside [z_min, z_max] with the return disabled (range_return_speed 0: hold)
  */
 #define PAM_STATUS_FAULT_MEAS_RANGE 8u
 /** the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
 #define PAM_STATUS_FAULT_REF 16u
-/** the state, or an estimate that lost its sensor, was re-initialised */
+/**
+ * the state (non-finite or beyond 100 x the rig's bounds), or an estimate that lost its sensor, was
+ * re-initialised
+ */
 #define PAM_STATUS_STATE_RESET 32u
 /** the position sample broke the physics bound: its prediction was used */
 #define PAM_STATUS_Z_IMPLAUSIBLE 64u
@@ -58,9 +61,10 @@ extern "C" {
  *                 pressure, that fast): its prediction replaces it and tracking goes on. The
  *                 bound widens with every replaced sample, so a lasting jump is accepted; the
  *                 estimate never leaves the rig's velocity and acceleration bounds.
- *   + STATE_RESET the state was non-finite (or never initialised): it was re-initialised from
- *                 this sample, bumplessly (the force estimate starts at the force the
- *                 reference needs, the disturbance at its difference to the measured force).
+ *   + STATE_RESET the state was non-finite, beyond 100 times what the rig can do, or never
+ *                 initialised: it was re-initialised from this sample, bumplessly (the force
+ *                 estimate starts at the force the reference needs, the disturbance at its
+ *                 difference to the measured force).
  *                 Also set when a bound has widened to the whole range (position: z_max -
  *                 z_min; pressure: pressure_valid_max) without a plausible sample: that
  *                 estimate re-acquires the measurement.
@@ -69,8 +73,9 @@ extern "C" {
  *                 above, fill below, never beyond the pressure limits); the observer holds. Back
  *                 in the range, tracking resumes.
  * FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
- *                 outside (0, pressure_valid_max] or, with range_return_speed 0 ("hold"), a
- *                 position outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
+ *                 outside (0, pressure_valid_max], a position no rig can have (more than 100
+ *                 strokes from the range) or, with range_return_speed 0 ("hold"), a position
+ *                 outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
  *                 outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
  *                 voltage is commanded and the observer holds; the estimators keep predicting,
  *                 so the first sane sample resumes tracking.
@@ -122,7 +127,9 @@ typedef struct {
  * Initialise the state at a hand-over: from the first measurement and reference, with the model
  * trusted (disturbance estimate 0, force estimate the measured force). Any in-range state
  * converges, at rest with any pressure between ambient and supply or moving; a non-finite
- * measurement gives a state that the first finite sample initialises.
+ * measurement (or one that would start a state beyond the physics bounds) gives a state that the
+ * first finite sample initialises; a reference outside the range or beyond the rig's kinematic
+ * bounds counts as rest at the measured position.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -132,7 +139,7 @@ typedef struct {
  *     (planner)
  * @param[out] state pam_state_t: the initial state (z_age -1 without finite sensors)
  *
- * Generated from model.controller_step.initial_state (94 operations).
+ * Generated from model.controller_step.initial_state (115 operations).
  */
 void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_meas_t *meas,
                    const pam_ref_t *ref, pam_state_t *state);
@@ -188,7 +195,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (538 operations).
+ * Generated from model.controller_step.sample_step (542 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

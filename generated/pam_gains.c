@@ -5,8 +5,9 @@
  * Generated — do not edit. Regenerate with `make generate` (pamgen generate).
  * Template: codegen/templates/gains.c.jinja
  * Model functions:
- *   model.gains.gains_function
+ *   model.gains.gains_status_function
  *   hoist.hoist of model.controller_step.sample_step
+ *   codegen/runtime/gains_runtime.c (hand-written runtime)
  */
 #include "pam_gains.h"
 
@@ -28,8 +29,10 @@ const pam_gains_t pam_default_gains = {
         PAM_R(0.06153893930003666)},
     {PAM_R(0.0002584305521417578)}, /* vel_pred_err [m] */
     /* derived */
-    {PAM_R(882.9000000000001), PAM_R(5e-07), PAM_R(1.6666666666666669e-10),
-        PAM_R(0.0002604305521417578), PAM_R(0.285), PAM_R(0.00046961084487775784),
+    {PAM_R(7123922.996598441), PAM_R(4830854.088234624), PAM_R(0.285), PAM_R(28.499999999999996),
+        PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(0.1625), PAM_R(80132500.0),
+        PAM_R(882.9000000000001), PAM_R(5e-07), PAM_R(1.6666666666666669e-10),
+        PAM_R(0.0002604305521417578), PAM_R(0.00046961084487775784),
         (-PAM_R(0.00046961084487775784)), (-PAM_R(10.91937575411342)), PAM_R(6524.993820415752),
         PAM_R(1200.0), PAM_R(0.0), PAM_R(1095.0666666666666), PAM_R(16.51530825),
         PAM_R(8.318374845475941e-05), PAM_R(0.5282817877171742), PAM_R(0.633938145260609),
@@ -42,15 +45,17 @@ const pam_gains_t pam_default_gains = {
 
 /**
  * Gains of eq. (27), (33), (37), the exactly discretised observer and the plausibility bounds from
- * the parameters, and the derived constants of the step (gains->derived, as pam_gains_derive).
+ * the parameters, and whether the design parameters obey their sign rules (the kernel
+ * pam_gains_compute is made of).
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
- * @param[out] gains pam_gains_t: gains written: every field, derived[] included
+ * @param[out] gains pam_gains_t: gains written (derived[] not: pam_gains_derive)
+ * @param[out] design_ok scalar: 1 when the design parameters obey their rules [1]
  *
- * Generated from model.gains.gains_function (554 operations).
+ * Generated from model.gains.gains_status_function (531 operations).
  */
-void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
+void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *design_ok)
 {
     const pam_real w3 = prm->controller_tracking_poles_per_s[0] /
         prm->controller_force_loop_gain_per_s;
@@ -584,116 +589,59 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w535 = w529 * w534;
     const pam_real w536 = -w535;
     gains->vel_pred_err[0] = w536;
-    const pam_real w537 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
-    gains->derived[0] = w537;
-    const pam_real w538 = prm->controller_sample_period_s * prm->controller_sample_period_s;
-    const pam_real w539 = w538 / PAM_R(2.0);
-    gains->derived[1] = w539;
-    const pam_real w540 = w538 * prm->controller_sample_period_s;
-    const pam_real w541 = w540 / PAM_R(6.0);
-    gains->derived[2] = w541;
-    const pam_real w543 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
-    const pam_real w544 = w543 - w535;
-    gains->derived[3] = w544;
-    const pam_real w545 = prm->controller_z_max_m - prm->controller_z_min_m;
-    gains->derived[4] = w545;
-    const pam_real w546 = w325 * prm->controller_sample_period_s;
-    const pam_real w547 = w546 * prm->controller_sample_period_s;
-    const pam_real w548 = w547 + w544;
-    gains->derived[5] = w548;
-    const pam_real w549 = -w548;
-    gains->derived[6] = w549;
-    const pam_real w550 = -w329;
-    gains->derived[7] = w550;
-    const pam_real w551 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
-    const pam_real w552 = w551 * prm->gas_T_K;
-    const pam_real w553 = w552 * w457;
-    gains->derived[8] = w553;
-    const pam_real w555 = PAM_R(6.0) * prm->sensors_pressure_noise_Pa;
-    gains->derived[9] = w555;
-    const bool w557 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
-    const bool w558 = !w557;
-    gains->derived[10] = (w558 ? PAM_R(1.0) : PAM_R(0.0));
-    const pam_real w559 = PAM_FABS(w44);
-    gains->derived[11] = w559;
-    const pam_real w560 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
-    const pam_real w561 = w560 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w562 = PAM_FMAX(w561, PAM_R(0.0));
-    const pam_real w563 = w560 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w564 = PAM_FMIN(w563, PAM_R(0.0));
-    const pam_real w565 = w562 + w564;
-    const pam_real w566 = prm->valve_area_gain_m2_per_V * w565;
-    const pam_real w567 = PAM_FMAX(w566, PAM_R(0.0));
-    const pam_real w568 = w567 * prm->gas_supply_pressure_Pa;
-    gains->derived[12] = w568;
-    const pam_real w569 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w570 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w571 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w572 = w570 * w571;
-    const pam_real w573 = w569 / w572;
-    gains->derived[13] = w573;
-    const pam_real w574 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w575 = PAM_R(2.0) / w574;
-    const pam_real w576 = prm->gas_heat_capacity_ratio / w571;
-    const pam_real w577 = PAM_POW(w575, w576);
-    gains->derived[14] = w577;
-    const pam_real w578 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
-    const pam_real w579 = PAM_POW(w577, w578);
-    gains->derived[15] = w579;
-    const pam_real w580 = PAM_FMIN(w566, PAM_R(0.0));
-    gains->derived[16] = w580;
-    const pam_real w581 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    gains->derived[17] = w581;
-    const pam_real w582 = w581 * w571;
-    const pam_real w583 = w569 / w582;
-    gains->derived[18] = w583;
-    const pam_real w584 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
-    const pam_real w585 = PAM_POW(w584, w578);
-    gains->derived[19] = w585;
-    const pam_real w586 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
-    const pam_real w587 = w586 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w588 = PAM_FMAX(w587, PAM_R(0.0));
-    const pam_real w589 = w586 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w590 = PAM_FMIN(w589, PAM_R(0.0));
-    const pam_real w591 = w588 + w590;
-    const pam_real w592 = prm->valve_area_gain_m2_per_V * w591;
-    const pam_real w593 = PAM_FMAX(w592, PAM_R(0.0));
-    const pam_real w594 = w593 * prm->gas_supply_pressure_Pa;
-    gains->derived[20] = w594;
-    const pam_real w595 = PAM_FMIN(w592, PAM_R(0.0));
-    gains->derived[21] = w595;
-    const pam_real w596 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
-    const pam_real w597 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
-    const pam_real w598 = PAM_FMIN(w596, w597);
-    const pam_real w599 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
-    const pam_real w600 = PAM_FMIN(w598, w599);
-    const pam_real w601 = prm->load_mass_kg * w600;
-    const pam_real w602 = w601 * w600;
-    gains->derived[22] = w602;
-    const pam_real w604 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[23] = w604;
-    const pam_real w606 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[24] = w606;
-    const pam_real w607 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[25] = w607;
-    const pam_real w608 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
-    gains->derived[26] = w608;
-    const pam_real w609 = prm->gas_polytropic_exponent * w581;
-    gains->derived[27] = w609;
-    const pam_real w610 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
-    gains->derived[28] = w610;
-    const pam_real w611 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[29] = w611;
-    const pam_real w612 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
-    gains->derived[30] = w612;
-    const pam_real w613 = prm->valve_voltage_max_V - w612;
-    gains->derived[31] = w613;
-    const pam_real w614 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
-    gains->derived[32] = w614;
-    const pam_real w615 = prm->valve_voltage_min_V - w614;
-    gains->derived[33] = w615;
-    const pam_real w616 = -w325;
-    gains->derived[34] = w616;
+    const pam_real w537 = PAM_FABS(prm->load_mass_kg);
+    const bool w539 = w537 < PAM_R(1e+30);
+    const pam_real w540 = PAM_FABS(prm->load_viscous_friction_Ns_per_m);
+    const bool w541 = w540 < PAM_R(1e+30);
+    const bool w542 = w539 && w541;
+    const pam_real w543 = PAM_FABS(prm->controller_force_loop_gain_per_s);
+    const bool w544 = w543 < PAM_R(1e+30);
+    const bool w545 = w542 && w544;
+    const pam_real w546 = PAM_FABS(prm->controller_sample_period_s);
+    const bool w547 = w546 < PAM_R(1e+30);
+    const bool w548 = w545 && w547;
+    const pam_real w549 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
+    const bool w550 = w549 < PAM_R(1e+30);
+    const bool w551 = w548 && w550;
+    const pam_real w552 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
+    const bool w553 = w552 < PAM_R(1e+30);
+    const bool w554 = w551 && w553;
+    const pam_real w555 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const bool w556 = w555 < PAM_R(1e+30);
+    const bool w557 = w554 && w556;
+    const pam_real w558 = PAM_FABS(prm->controller_observer_poles_per_s[0]);
+    const bool w559 = w558 < PAM_R(1e+30);
+    const bool w560 = w557 && w559;
+    const pam_real w561 = PAM_FABS(prm->controller_observer_poles_per_s[1]);
+    const bool w562 = w561 < PAM_R(1e+30);
+    const bool w563 = w560 && w562;
+    const pam_real w564 = PAM_FABS(prm->controller_velocity_observer_pole_per_s);
+    const bool w565 = w564 < PAM_R(1e+30);
+    const bool w566 = w563 && w565;
+    const bool w567 = PAM_R(0.0) < prm->load_mass_kg;
+    const bool w568 = w566 && w567;
+    const bool w569 = PAM_R(0.0) <= prm->load_viscous_friction_Ns_per_m;
+    const bool w570 = w568 && w569;
+    const bool w571 = PAM_R(0.0) < prm->controller_force_loop_gain_per_s;
+    const bool w572 = w570 && w571;
+    const bool w573 = PAM_R(0.0) < prm->controller_sample_period_s;
+    const bool w574 = w572 && w573;
+    const pam_real w575 = prm->controller_force_loop_gain_per_s * prm->controller_sample_period_s;
+    const bool w576 = w575 < PAM_R(1.0);
+    const bool w577 = w574 && w576;
+    const bool w578 = prm->controller_tracking_poles_per_s[0] < PAM_R(0.0);
+    const bool w579 = w577 && w578;
+    const bool w580 = prm->controller_tracking_poles_per_s[1] < PAM_R(0.0);
+    const bool w581 = w579 && w580;
+    const bool w582 = prm->controller_tracking_poles_per_s[2] < PAM_R(0.0);
+    const bool w583 = w581 && w582;
+    const bool w584 = prm->controller_observer_poles_per_s[0] < PAM_R(0.0);
+    const bool w585 = w583 && w584;
+    const bool w586 = prm->controller_observer_poles_per_s[1] < PAM_R(0.0);
+    const bool w587 = w585 && w586;
+    const bool w588 = prm->controller_velocity_observer_pole_per_s < PAM_R(0.0);
+    const bool w589 = w587 && w588;
+    *design_ok = (w589 ? PAM_R(1.0) : PAM_R(0.0));
 }
 
 /**
@@ -705,118 +653,154 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (75 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step (90 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
-    const pam_real w2 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
-    gains->derived[0] = w2;
-    const pam_real w4 = prm->controller_sample_period_s * prm->controller_sample_period_s;
-    const pam_real w6 = w4 / PAM_R(2.0);
-    gains->derived[1] = w6;
-    const pam_real w7 = w4 * prm->controller_sample_period_s;
-    const pam_real w9 = w7 / PAM_R(6.0);
-    gains->derived[2] = w9;
-    const pam_real w12 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
-    const pam_real w13 = gains->vel_pred_err[0] + w12;
-    gains->derived[3] = w13;
-    const pam_real w16 = prm->controller_z_max_m - prm->controller_z_min_m;
-    gains->derived[4] = w16;
-    const pam_real w18 = gains->plaus[0] * prm->controller_sample_period_s;
-    const pam_real w19 = w18 * prm->controller_sample_period_s;
-    const pam_real w20 = w19 + w13;
+    const pam_real w3 = prm->load_mass_kg * gains->plaus[0];
+    const pam_real w5 = PAM_FABS(gains->H[0]);
+    const pam_real w7 = w5 * gains->plaus[1];
+    const pam_real w8 = w3 + w7;
+    const pam_real w9 = PAM_R(100.0) * w8;
+    gains->derived[0] = w9;
+    const pam_real w11 = PAM_FABS(gains->H[1]);
+    const pam_real w12 = w11 * gains->plaus[1];
+    const pam_real w13 = w3 + w12;
+    const pam_real w14 = PAM_R(100.0) * w13;
+    gains->derived[1] = w14;
+    const pam_real w17 = prm->controller_z_max_m - prm->controller_z_min_m;
+    gains->derived[2] = w17;
+    const pam_real w18 = PAM_R(100.0) * w17;
+    gains->derived[3] = w18;
+    const pam_real w19 = PAM_R(100.0) * gains->plaus[1];
+    gains->derived[4] = w19;
+    const pam_real w20 = PAM_R(100.0) * gains->plaus[0];
     gains->derived[5] = w20;
-    const pam_real w21 = -w20;
-    gains->derived[6] = w21;
-    const pam_real w23 = -gains->plaus[1];
-    gains->derived[7] = w23;
-    const pam_real w26 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
-    const pam_real w28 = w26 * prm->gas_T_K;
-    const pam_real w30 = w28 * gains->plaus[3];
-    gains->derived[8] = w30;
-    const pam_real w32 = PAM_R(6.0) * prm->sensors_pressure_noise_Pa;
-    gains->derived[9] = w32;
-    const bool w35 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
-    const bool w36 = !w35;
-    gains->derived[10] = (w36 ? PAM_R(1.0) : PAM_R(0.0));
-    const pam_real w38 = PAM_FABS(gains->K[2]);
+    const pam_real w22 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w23 = PAM_R(0.5) * w22;
+    gains->derived[6] = w23;
+    const pam_real w25 = PAM_R(100.0) * prm->gas_supply_pressure_Pa;
+    gains->derived[7] = w25;
+    const pam_real w27 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
+    gains->derived[8] = w27;
+    const pam_real w29 = prm->controller_sample_period_s * prm->controller_sample_period_s;
+    const pam_real w31 = w29 / PAM_R(2.0);
+    gains->derived[9] = w31;
+    const pam_real w32 = w29 * prm->controller_sample_period_s;
+    const pam_real w34 = w32 / PAM_R(6.0);
+    gains->derived[10] = w34;
+    const pam_real w37 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
+    const pam_real w38 = gains->vel_pred_err[0] + w37;
     gains->derived[11] = w38;
-    const pam_real w42 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
-    const pam_real w44 = w42 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w45 = PAM_FMAX(w44, PAM_R(0.0));
-    const pam_real w46 = w42 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w47 = PAM_FMIN(w46, PAM_R(0.0));
-    const pam_real w48 = w45 + w47;
-    const pam_real w49 = prm->valve_area_gain_m2_per_V * w48;
-    const pam_real w50 = PAM_FMAX(w49, PAM_R(0.0));
-    const pam_real w52 = w50 * prm->gas_supply_pressure_Pa;
-    gains->derived[12] = w52;
-    const pam_real w54 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w56 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w58 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w59 = w56 * w58;
-    const pam_real w60 = w54 / w59;
-    gains->derived[13] = w60;
-    const pam_real w61 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w62 = PAM_R(2.0) / w61;
-    const pam_real w63 = prm->gas_heat_capacity_ratio / w58;
-    const pam_real w64 = PAM_POW(w62, w63);
-    gains->derived[14] = w64;
-    const pam_real w65 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
-    const pam_real w66 = PAM_POW(w64, w65);
-    gains->derived[15] = w66;
-    const pam_real w67 = PAM_FMIN(w49, PAM_R(0.0));
-    gains->derived[16] = w67;
-    const pam_real w68 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    gains->derived[17] = w68;
-    const pam_real w69 = w68 * w58;
-    const pam_real w70 = w54 / w69;
-    gains->derived[18] = w70;
-    const pam_real w72 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
-    const pam_real w73 = PAM_POW(w72, w65);
-    gains->derived[19] = w73;
-    const pam_real w75 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
-    const pam_real w76 = w75 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w77 = PAM_FMAX(w76, PAM_R(0.0));
-    const pam_real w78 = w75 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w79 = PAM_FMIN(w78, PAM_R(0.0));
-    const pam_real w80 = w77 + w79;
-    const pam_real w81 = prm->valve_area_gain_m2_per_V * w80;
-    const pam_real w82 = PAM_FMAX(w81, PAM_R(0.0));
-    const pam_real w83 = w82 * prm->gas_supply_pressure_Pa;
-    gains->derived[20] = w83;
-    const pam_real w84 = PAM_FMIN(w81, PAM_R(0.0));
-    gains->derived[21] = w84;
-    const pam_real w86 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
-    const pam_real w88 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
-    const pam_real w89 = PAM_FMIN(w86, w88);
-    const pam_real w91 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
-    const pam_real w92 = PAM_FMIN(w89, w91);
-    const pam_real w93 = prm->load_mass_kg * w92;
-    const pam_real w94 = w93 * w92;
-    gains->derived[22] = w94;
-    const pam_real w97 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[23] = w97;
-    const pam_real w100 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[24] = w100;
-    const pam_real w103 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[25] = w103;
-    const pam_real w105 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
-    gains->derived[26] = w105;
-    const pam_real w106 = prm->gas_polytropic_exponent * w68;
-    gains->derived[27] = w106;
-    const pam_real w108 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
-    gains->derived[28] = w108;
-    const pam_real w110 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[29] = w110;
-    const pam_real w111 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
-    gains->derived[30] = w111;
-    const pam_real w112 = prm->valve_voltage_max_V - w111;
-    gains->derived[31] = w112;
-    const pam_real w113 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
-    gains->derived[32] = w113;
-    const pam_real w114 = prm->valve_voltage_min_V - w113;
-    gains->derived[33] = w114;
-    const pam_real w115 = -gains->plaus[0];
-    gains->derived[34] = w115;
+    const pam_real w39 = gains->plaus[0] * prm->controller_sample_period_s;
+    const pam_real w40 = w39 * prm->controller_sample_period_s;
+    const pam_real w41 = w40 + w38;
+    gains->derived[12] = w41;
+    const pam_real w42 = -w41;
+    gains->derived[13] = w42;
+    const pam_real w43 = -gains->plaus[1];
+    gains->derived[14] = w43;
+    const pam_real w46 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
+    const pam_real w48 = w46 * prm->gas_T_K;
+    const pam_real w50 = w48 * gains->plaus[3];
+    gains->derived[15] = w50;
+    const pam_real w52 = PAM_R(6.0) * prm->sensors_pressure_noise_Pa;
+    gains->derived[16] = w52;
+    const bool w55 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
+    const bool w56 = !w55;
+    gains->derived[17] = (w56 ? PAM_R(1.0) : PAM_R(0.0));
+    const pam_real w58 = PAM_FABS(gains->K[2]);
+    gains->derived[18] = w58;
+    const pam_real w62 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w64 = w62 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w65 = PAM_FMAX(w64, PAM_R(0.0));
+    const pam_real w66 = w62 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w67 = PAM_FMIN(w66, PAM_R(0.0));
+    const pam_real w68 = w65 + w67;
+    const pam_real w69 = prm->valve_area_gain_m2_per_V * w68;
+    const pam_real w70 = PAM_FMAX(w69, PAM_R(0.0));
+    const pam_real w71 = w70 * prm->gas_supply_pressure_Pa;
+    gains->derived[19] = w71;
+    const pam_real w73 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w75 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w77 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w78 = w75 * w77;
+    const pam_real w79 = w73 / w78;
+    gains->derived[20] = w79;
+    const pam_real w80 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w81 = PAM_R(2.0) / w80;
+    const pam_real w82 = prm->gas_heat_capacity_ratio / w77;
+    const pam_real w83 = PAM_POW(w81, w82);
+    gains->derived[21] = w83;
+    const pam_real w84 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w85 = PAM_POW(w83, w84);
+    gains->derived[22] = w85;
+    const pam_real w86 = PAM_FMIN(w69, PAM_R(0.0));
+    gains->derived[23] = w86;
+    const pam_real w87 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    gains->derived[24] = w87;
+    const pam_real w88 = w87 * w77;
+    const pam_real w89 = w73 / w88;
+    gains->derived[25] = w89;
+    const pam_real w91 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
+    const pam_real w92 = PAM_POW(w91, w84);
+    gains->derived[26] = w92;
+    const pam_real w94 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w95 = w94 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w96 = PAM_FMAX(w95, PAM_R(0.0));
+    const pam_real w97 = w94 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w98 = PAM_FMIN(w97, PAM_R(0.0));
+    const pam_real w99 = w96 + w98;
+    const pam_real w100 = prm->valve_area_gain_m2_per_V * w99;
+    const pam_real w101 = PAM_FMAX(w100, PAM_R(0.0));
+    const pam_real w102 = w101 * prm->gas_supply_pressure_Pa;
+    gains->derived[27] = w102;
+    const pam_real w103 = PAM_FMIN(w100, PAM_R(0.0));
+    gains->derived[28] = w103;
+    const pam_real w105 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
+    const pam_real w107 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
+    const pam_real w108 = PAM_FMIN(w105, w107);
+    const pam_real w110 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const pam_real w111 = PAM_FMIN(w108, w110);
+    const pam_real w112 = prm->load_mass_kg * w111;
+    const pam_real w113 = w112 * w111;
+    gains->derived[29] = w113;
+    const pam_real w116 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[30] = w116;
+    const pam_real w119 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    gains->derived[31] = w119;
+    const pam_real w122 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    gains->derived[32] = w122;
+    const pam_real w124 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    gains->derived[33] = w124;
+    const pam_real w125 = prm->gas_polytropic_exponent * w87;
+    gains->derived[34] = w125;
+    const pam_real w127 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[35] = w127;
+    const pam_real w129 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[36] = w129;
+    const pam_real w130 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
+    gains->derived[37] = w130;
+    const pam_real w131 = prm->valve_voltage_max_V - w130;
+    gains->derived[38] = w131;
+    const pam_real w132 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
+    gains->derived[39] = w132;
+    const pam_real w133 = prm->valve_voltage_min_V - w132;
+    gains->derived[40] = w133;
+    const pam_real w134 = -gains->plaus[0];
+    gains->derived[41] = w134;
+}
+
+/* Runtime (codegen/runtime/gains_runtime.c, prefix substituted) */
+unsigned int pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
+{
+    pam_real design_ok;
+    unsigned int status;
+    pam_kernel_gains(prm, gains, &design_ok);
+    pam_gains_derive(prm, gains);
+    status = (design_ok != PAM_R(0.0)) ? 0u : PAM_GAINS_BAD_DESIGN;
+#define PAM_CHECK_GAIN(field, bit) status |= PAM_GAIN_USABLE(gains->field) ? 0u : (bit);
+    PAM_GAIN_CHECKS(PAM_CHECK_GAIN)
+#undef PAM_CHECK_GAIN
+    return status;
 }

@@ -17,7 +17,7 @@ extern "C" {
 /** Number of gains in pam_gains_t (the fields before derived[]). */
 #define PAM_N_GAINS 25
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 35
+#define PAM_N_DERIVED 42
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
@@ -49,18 +49,88 @@ typedef struct {
 /** Gains of pam_default_params, computed at generation time. */
 extern const pam_gains_t pam_default_gains;
 
-/* Retune for a new mass or new poles without regenerating: */
+/* Status bits of pam_gains_compute (0: the gains are usable). */
 /**
- * Gains of eq. (27), (33), (37), the exactly discretised observer and the plausibility bounds from
- * the parameters, and the derived constants of the step (gains->derived, as pam_gains_derive).
+ * a design parameter breaks its sign rule (m, Kp, Ts > 0, f_v >= 0, Kp Ts < 1, every pole < 0) or
+ * is not finite (NaN, |x| >= 1e30)
+ */
+#define PAM_GAINS_BAD_DESIGN 1u
+#define PAM_GAINS_BAD_K 2u /**< a gain of K is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_V 4u /**< a gain of V is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_H 8u /**< a gain of H is not finite or not a normal number of the real type */
+/** a gain of obs_phi is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_OBS_PHI 16u
+/** a gain of obs_gamma is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_OBS_GAMMA 32u
+/** a gain of vel_gain is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_VEL_GAIN 64u
+/** a gain of plaus is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_PLAUS 128u
+/** a gain of vel_pred_err is not finite or not a normal number of the real type */
+#define PAM_GAINS_BAD_VEL_PRED_ERR 256u
+
+/** 1 when x is 0 or a finite, normal (not subnormal) number of pam_real, else 0. */
+#define PAM_GAIN_USABLE(x) \
+    ((x) == PAM_R(0.0) || (PAM_FABS(x) >= PAM_REAL_MIN && PAM_FABS(x) <= PAM_REAL_MAX))
+
+/** Every gain with the status bit of its block: X(field, bit) per gain. */
+#define PAM_GAIN_CHECKS(X) \
+    X(K[0], PAM_GAINS_BAD_K) \
+    X(K[1], PAM_GAINS_BAD_K) \
+    X(K[2], PAM_GAINS_BAD_K) \
+    X(V[0], PAM_GAINS_BAD_V) \
+    X(V[1], PAM_GAINS_BAD_V) \
+    X(V[2], PAM_GAINS_BAD_V) \
+    X(V[3], PAM_GAINS_BAD_V) \
+    X(H[0], PAM_GAINS_BAD_H) \
+    X(H[1], PAM_GAINS_BAD_H) \
+    X(obs_phi[0], PAM_GAINS_BAD_OBS_PHI) \
+    X(obs_phi[1], PAM_GAINS_BAD_OBS_PHI) \
+    X(obs_phi[2], PAM_GAINS_BAD_OBS_PHI) \
+    X(obs_phi[3], PAM_GAINS_BAD_OBS_PHI) \
+    X(obs_gamma[0], PAM_GAINS_BAD_OBS_GAMMA) \
+    X(obs_gamma[1], PAM_GAINS_BAD_OBS_GAMMA) \
+    X(obs_gamma[2], PAM_GAINS_BAD_OBS_GAMMA) \
+    X(obs_gamma[3], PAM_GAINS_BAD_OBS_GAMMA) \
+    X(vel_gain[0], PAM_GAINS_BAD_VEL_GAIN) \
+    X(vel_gain[1], PAM_GAINS_BAD_VEL_GAIN) \
+    X(vel_gain[2], PAM_GAINS_BAD_VEL_GAIN) \
+    X(plaus[0], PAM_GAINS_BAD_PLAUS) \
+    X(plaus[1], PAM_GAINS_BAD_PLAUS) \
+    X(plaus[2], PAM_GAINS_BAD_PLAUS) \
+    X(plaus[3], PAM_GAINS_BAD_PLAUS) \
+    X(vel_pred_err[0], PAM_GAINS_BAD_VEL_PRED_ERR)
+
+/**
+ * Compute the gains from a parameter set (retune for a new mass or new poles without regenerating):
+ * pam_kernel_gains, then pam_gains_derive. Never use gains with a non-zero status: keep the
+ * previous ones (or pam_default_gains). The rules of the parameter file (docs/parameter-file.md)
+ * are not all checked here: validate a parameter set with `pamgen gains --params FILE` before you
+ * rely on it.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
  * @param[out] gains pam_gains_t: gains written: every field, derived[] included
- *
- * Generated from model.gains.gains_function (554 operations).
+ * @return 0 when every gain is usable, else the PAM_GAINS_* bits of what is not: a design parameter
+ * breaking its sign rule (or NaN), or a block with a gain that is not finite or not a normal number
+ * in this precision (in the float build a gain beyond FLT_MAX or below FLT_MIN counts)
  */
-void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
+unsigned int pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
+
+/* The symbolic kernel pam_gains_compute is made of, exported for verification (SIL tests). */
+/**
+ * Gains of eq. (27), (33), (37), the exactly discretised observer and the plausibility bounds from
+ * the parameters, and whether the design parameters obey their sign rules (the kernel
+ * pam_gains_compute is made of).
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[out] gains pam_gains_t: gains written (derived[] not: pam_gains_derive)
+ * @param[out] design_ok scalar: 1 when the design parameters obey their rules [1]
+ *
+ * Generated from model.gains.gains_status_function (531 operations).
+ */
+void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *design_ok);
 
 /**
  * The derived constants of pam_kernel_ctrl_update (gains->derived): everything the step computes
@@ -71,7 +141,7 @@ void pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (75 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step (90 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);
 

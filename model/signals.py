@@ -74,15 +74,21 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     (
         "FAULT_MEAS_RANGE",
         8,
-        "the pressure is outside (0, pressure_valid_max], or the position outside "
-        "[z_min, z_max] with the return disabled (range_return_speed 0: hold)",
+        "the pressure is outside (0, pressure_valid_max], the position more than 100 strokes "
+        "from the range, or outside [z_min, z_max] with the return disabled "
+        "(range_return_speed 0: hold)",
     ),
     (
         "FAULT_REF",
         16,
         "the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds",
     ),
-    ("STATE_RESET", 32, "the state, or an estimate that lost its sensor, was re-initialised"),
+    (
+        "STATE_RESET",
+        32,
+        "the state (non-finite or beyond 100 x the rig's bounds), or an estimate that lost its "
+        "sensor, was re-initialised",
+    ),
     ("Z_IMPLAUSIBLE", 64, "the position sample broke the physics bound: its prediction was used"),
     ("P_IMPLAUSIBLE", 128, "the pressure sample broke the physics bound: its prediction was used"),
     (
@@ -106,9 +112,10 @@ TRACKING        the closed loop (eq. 19-34). PRESSURE_LIMITED and VALVE_SATURATE
                 pressure, that fast): its prediction replaces it and tracking goes on. The
                 bound widens with every replaced sample, so a lasting jump is accepted; the
                 estimate never leaves the rig's velocity and acceleration bounds.
-  + STATE_RESET the state was non-finite (or never initialised): it was re-initialised from
-                this sample, bumplessly (the force estimate starts at the force the
-                reference needs, the disturbance at its difference to the measured force).
+  + STATE_RESET the state was non-finite, beyond 100 times what the rig can do, or never
+                initialised: it was re-initialised from this sample, bumplessly (the force
+                estimate starts at the force the reference needs, the disturbance at its
+                difference to the measured force).
                 Also set when a bound has widened to the whole range (position: z_max -
                 z_min; pressure: pressure_valid_max) without a plausible sample: that
                 estimate re-acquires the measurement.
@@ -117,8 +124,9 @@ RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the 
                 above, fill below, never beyond the pressure limits); the observer holds. Back
                 in the range, tracking resumes.
 FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
-                outside (0, pressure_valid_max] or, with range_return_speed 0 ("hold"), a
-                position outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
+                outside (0, pressure_valid_max], a position no rig can have (more than 100
+                strokes from the range) or, with range_return_speed 0 ("hold"), a position
+                outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
                 outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
                 voltage is commanded and the observer holds; the estimators keep predicting,
                 so the first sane sample resumes tracking.\

@@ -159,3 +159,44 @@ def test_traj_check_runtime_alone_against_a_hand_computed_slowdown(precision, tm
             assert abs(1.0 / res[0] - 1.0 / want) <= 2.0**-steps + 1e-6
     plan[:] = 0.0  # not valid
     assert so.pam_traj_check(None, plan.ctypes.data, res.ctypes.data) == 3  # INVALID
+
+
+GAINS_RUNTIME = Path(str(resources.files("pamgen.runtime").joinpath("gains_runtime.c")))
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_gains_compute_runtime_alone_sets_the_bit_of_each_unusable_gain(precision, tmp_path):
+    """gains_runtime.c with stub kernels: a NaN, an infinite, a subnormal or (in float) a
+    beyond-FLT_MAX gain at any flat index sets exactly the bit of its block (model.gains
+    GAIN_FIELDS order, GAIN_STATUS_BITS), 0 and normal values none; design_ok = 0 sets
+    BAD_DESIGN; the derived constants are computed every time."""
+    from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
+
+    out = tmp_path / "libgains.so"
+    compile_c([GAINS_RUNTIME, ROOT / "tests" / "gains_stubs.c"], out, precision, include=[GEN])
+    so = ctypes.CDLL(str(out))
+    so.pam_gains_compute.restype = ctypes.c_uint
+    so.pam_gains_compute.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    bits = {name: bit for name, bit, _ in GAIN_STATUS_BITS}
+    block = [f"BAD_{g.name.upper()}" for g in GAIN_FIELDS for _ in range(g.length)]
+    buf = np.zeros(4096)
+    idx, val = (
+        ctypes.c_int.in_dll(so, "stub_bad_index"),
+        ctypes.c_double.in_dll(so, "stub_bad_value"),
+    )
+    tiny = 1e-310 if precision == "double" else 1e-40
+    bad = [float("nan"), float("inf"), -float("inf"), tiny]
+    if precision == "float":
+        bad.append(1e39)
+    rng = np.random.default_rng(1818)
+    for i in range(len(block)):
+        idx.value = i
+        val.value = float(rng.choice(bad))
+        assert so.pam_gains_compute(None, buf.ctypes.data) == bits[block[i]], (i, val.value)
+        for good in (0.0, -3.5e-7, 2.0e20):
+            val.value = good
+            assert so.pam_gains_compute(None, buf.ctypes.data) == 0, (i, good)
+    idx.value = -1
+    ctypes.c_double.in_dll(so, "stub_design_ok").value = 0.0
+    assert so.pam_gains_compute(None, buf.ctypes.data) == bits["BAD_DESIGN"]
+    assert ctypes.c_int.in_dll(so, "stub_derive_calls").value == 1 + 4 * len(block)

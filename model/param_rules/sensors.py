@@ -10,10 +10,26 @@ from __future__ import annotations
 
 from typing import Any
 
-from pamgen.model.param_rules.base import WARNING, _fmt, _rule, _sign_rule
+from pamgen.model.param_rules.base import WARNING, _fmt, _magnitude_rule, _rule, _sign_rule
 
 _sign_rule("sensors.encoder_resolution_m", "must be > 0", lambda x: x > 0)
+_magnitude_rule(
+    "sensors.encoder_resolution_m",
+    1.0e-9,
+    0.01,
+    "m",
+    "a position encoder's count, from 1 nm (interferometer) to 10 mm (a larger number is um "
+    "or mm, not m)",
+)
 _sign_rule("sensors.pressure_noise_Pa", "must be >= 0", lambda x: x >= 0)
+_magnitude_rule(
+    "sensors.pressure_noise_Pa",
+    0.0,
+    1.0e5,
+    "Pa",
+    "a pressure sensor's noise: 1 bar of noise is no sensor (mbar or kPa for Pa?)",
+    applies=lambda x: x >= 0,
+)
 
 
 @_rule(
