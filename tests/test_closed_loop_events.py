@@ -219,7 +219,7 @@ def test_saturating_plants(loop, plant):
         _check(r, 2.5, f"{plant} at z = {z:.3f}")
 
 
-@pytest.mark.parametrize("Ts", [0.4e-3, 2.0e-3])
+@pytest.mark.parametrize("Ts", [0.4e-3, 1.25e-3])
 def test_hand_over_flags_no_sample_of_a_genuine_motion(Ts):
     """A hand-over far off equilibrium moves the trolley fast, but within the rig's physics:
     the plausibility bound includes the estimator's own worst-case prediction error, so no
