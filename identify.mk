@@ -11,3 +11,8 @@ reidentify: $(STAMP)
 
 example-data: $(STAMP)
 	$(PY) tools/make_example_data.py --out data/example_rig
+
+## make imperfect-data: regenerate data/imperfect_rig from the independent plant (about 25 s)
+.PHONY: imperfect-data
+imperfect-data: $(STAMP)
+	$(PY) tools/make_imperfect_data.py --out data/imperfect_rig
