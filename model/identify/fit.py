@@ -269,3 +269,32 @@ def check_coverage(
             f"the data cover z = {z.min():.4f} .. {z.max():.4f} m, not the operating "
             f"range [{lo:g}, {hi:g}] m: {what} would be extrapolated",
         )
+
+
+#: travel after a reversal of the motion over which the samples are excluded, m: muscle
+#: hysteresis (and the friction's sign) settle within a fraction of a millimetre after a
+#: reversal (Dahl length 0.5 mm in the independent plant; typical measured values 0.1-1 mm)
+REVERSAL_TRAVEL_M = 2.0e-3
+
+
+def since_reversal(z: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Travel since the last change of the direction of motion, m (per sample).
+
+    Parameters
+    ----------
+    z, v : numpy.ndarray
+        Smoothed position (m) and velocity (m/s) of one run.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``|z - z(last sign change of v)|``; from the run's start before the first change.
+    """
+    s = np.sign(v)
+    out = np.empty_like(z)
+    z_ref = z[0]
+    for k in range(z.size):
+        if k and s[k] != s[k - 1] and s[k] != 0:
+            z_ref = z[k]
+        out[k] = abs(z[k] - z_ref)
+    return out

@@ -27,7 +27,14 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 
 from pamgen.model.identify.area import read_area
-from pamgen.model.identify.fit import FitStats, edge_mask, fit_stats, smooth
+from pamgen.model.identify.fit import (
+    REVERSAL_TRAVEL_M,
+    FitStats,
+    edge_mask,
+    fit_stats,
+    since_reversal,
+    smooth,
+)
 from pamgen.model.identify.io import IdentificationError, Table, constant_per_run, runs, warn
 from pamgen.model.parameters import Gas, Load
 
@@ -61,6 +68,8 @@ class FrictionFit:
         Force residuals, N.
     zdot_m_per_s, force_N : numpy.ndarray
         Cruising samples: velocity and friction force ``y - d(z)`` (for plots).
+    z_m, load_kg, residual_N : numpy.ndarray
+        Their position, load and fit residual (for the adequacy checks).
     source : Path
         The file.
     notes : list of str
@@ -77,6 +86,9 @@ class FrictionFit:
     force_N: np.ndarray
     source: Path
     notes: list[str] = field(default_factory=list)
+    z_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    load_kg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    residual_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def read_friction(path: str | Path) -> Table:
@@ -96,8 +108,13 @@ def read_friction(path: str | Path) -> Table:
 
 
 def _cruise_samples(
-    tab: Table, area: tuple[float, ...], gas: Gas, load: Load
-) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    tab: Table,
+    area: tuple[float, ...],
+    gas: Gas,
+    load: Load,
+    offset_Pa: float = 0.0,
+    hysteresis: float = 0.0,
+) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
     p0, g, eps = gas.ambient_pressure_Pa, load.gravity_m_per_s2, load.friction_tanh_velocity_m_per_s
     out: list[list[np.ndarray]] = [[], [], [], []]
     speeds = []
@@ -114,10 +131,13 @@ def _cruise_samples(
             & (np.abs(a) < CRUISE_ACCEL)
             & (np.abs(v) > MIN_SPEED_EPS * eps)
             & (p > p0)
+            & (since_reversal(z, v) >= REVERSAL_TRAVEL_M)
         )
         if keep.sum() < 10:
             continue
-        y = (p - p0) * npoly.polyval(z, area) - m * (g + a)
+        # eq. (8) with the sensor offset removed and the hysteresis share (issue 16)
+        f_m = (p - offset_Pa - p0) * npoly.polyval(z, area)
+        y = f_m * (1.0 - hysteresis * np.sign(v)) - m * (g + a)
         for lst, arr in zip(out, (z, v, y, np.full(t.size, m)), strict=True):
             lst.append(arr[keep])
         speeds.append(float(np.median(v[keep])))
@@ -127,8 +147,8 @@ def _cruise_samples(
             "no constant-velocity samples found (|zddot| < "
             f"{CRUISE_ACCEL} m/s^2, |zdot| > {MIN_SPEED_EPS} eps)",
         )
-    z, v, y, _ = (np.concatenate(x) for x in out)
-    return tab.path, z, v, y, np.array(speeds), list(tab.notes)
+    z, v, y, mm = (np.concatenate(x) for x in out)
+    return tab.path, z, v, y, mm, np.array(speeds), list(tab.notes)
 
 
 def _distinct(speeds: np.ndarray) -> list[float]:
@@ -140,7 +160,13 @@ def _distinct(speeds: np.ndarray) -> list[float]:
 
 
 def identify_friction(
-    tab: Table, area: tuple[float, ...], gas: Gas, load: Load, base: tuple[float, float]
+    tab: Table,
+    area: tuple[float, ...],
+    gas: Gas,
+    load: Load,
+    base: tuple[float, float],
+    offset_Pa: float = 0.0,
+    hysteresis: float = 0.0,
 ) -> FrictionFit:
     """Fit f_c and f_v (eq. 9) to constant-velocity moves where the data allow.
 
@@ -156,6 +182,11 @@ def identify_friction(
         Gives g and eps.
     base : tuple of float
         ``(f_c, f_v)`` of the base parameter file, kept where the data cannot tell.
+    offset_Pa : float
+        Pressure-sensor offset subtracted from every reading, Pa
+        (:mod:`pamgen.model.identify.effects`).
+    hysteresis : float
+        Share ``alpha`` of the muscle force lost moving up and gained moving down, 1.
 
     Returns
     -------
@@ -167,7 +198,9 @@ def identify_friction(
     IdentificationError
         Bad file, no cruising samples, a clearly negative coefficient.
     """
-    src, z, v, y, run_speeds, notes = _cruise_samples(tab, area, gas, load)
+    src, z, v, y, mm, run_speeds, notes = _cruise_samples(
+        tab, area, gas, load, offset_Pa, hysteresis
+    )
     if z.size < MIN_POINTS:
         raise IdentificationError(
             src,
@@ -239,4 +272,7 @@ def identify_friction(
         force,
         src,
         notes,
+        z,
+        mm,
+        rhs - X @ sol,
     )

@@ -25,7 +25,16 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from pamgen.model.identify.area import AreaFit, identify_area, read_area
+from pamgen.model.identify.adequacy import Finding
+from pamgen.model.identify.area import AreaFit, read_area
+from pamgen.model.identify.area_effects import EFFECT_SIGNIFICANCE, identify_area_effects
+from pamgen.model.identify.checks import (
+    AdequacyWarning,
+    area_findings,
+    friction_findings,
+    valve_findings,
+)
+from pamgen.model.identify.effects import ForceBalanceFit, RampSamples
 from pamgen.model.identify.friction import FrictionFit, identify_friction, read_friction
 from pamgen.model.identify.io import IdentificationError, warn
 from pamgen.model.identify.valve import ValveFit, identify_valve
@@ -65,6 +74,12 @@ class Identification:
         SHA-256 over the names and contents of the files used.
     notes : list of str
         Every warning issued.
+    effects : ForceBalanceFit or None
+        The ramps' force balance: pressure offset, hysteresis, Coulomb friction.
+    samples : RampSamples or None
+        The ramps' moving samples and the data's noise level.
+    findings : list of Finding
+        Every adequacy check (:mod:`pamgen.model.identify.checks`), passed or not.
     """
 
     params: RigParams
@@ -76,6 +91,37 @@ class Identification:
     data_dir: Path
     digest: str
     notes: list[str] = field(default_factory=list)
+    effects: ForceBalanceFit | None = None
+    samples: RampSamples | None = None
+    findings: list[Finding] = field(default_factory=list)
+
+    def effect_values(self) -> dict[str, float | str]:
+        """The estimated effects that the parameter file has no key for (``effects.*``).
+
+        Returns
+        -------
+        dict
+            Pressure offset (Pa), hysteresis share (1), the ramps' own Coulomb friction (N,
+            a cross-check of ``load.coulomb_friction_N``), the valve's flow law and, for ISO
+            6358, its critical ratio and sonic conductance per volt.
+        """
+        out: dict[str, float | str] = {}
+        e = self.effects
+        if e is not None:
+            out["effects.pressure_offset_Pa"] = e.offset_Pa
+            out["effects.hysteresis_fraction"] = e.hysteresis
+            out["effects.ramp_coulomb_friction_N"] = e.coulomb_N
+        out["effects.valve_flow"] = self.valve.flow
+        if self.valve.iso is not None and self.valve.flow == "iso6358":
+            out["effects.valve_critical_ratio"] = self.valve.iso.critical_ratio
+            out["effects.valve_sonic_conductance_m3_per_sPa_per_V"] = (
+                self.valve.iso.conductance_m3_per_sPa_per_V
+            )
+        return out
+
+    def failed_findings(self) -> list[Finding]:
+        """The adequacy checks that failed."""
+        return [f for f in self.findings if not f.ok]
 
     def identified_values(self) -> dict[str, float | tuple[float, ...]]:
         """Identified keys (``section.key``) and their values."""
@@ -87,6 +133,9 @@ class Identification:
             "valve.zero_shift_V": p.valve.zero_shift_V,
             "valve.deadzone_halfwidth_V": p.valve.deadzone_halfwidth_V,
         }
+        if self.friction is None and self.effects is not None:
+            if "coulomb" in self.effects.estimated:
+                out["load.coulomb_friction_N"] = p.load.coulomb_friction_N
         if self.friction is not None:
             if "coulomb" in self.friction.identified:
                 out["load.coulomb_friction_N"] = p.load.coulomb_friction_N
@@ -115,23 +164,47 @@ def _digest(files: dict[str, Path]) -> str:
 
 def _area_and_friction(
     files: dict[str, Path], base: RigParams, z_range: tuple[float, float]
-) -> tuple[AreaFit, FrictionFit | None]:
+) -> tuple[AreaFit, FrictionFit | None, ForceBalanceFit, RampSamples]:
+    """A(z) with offset, hysteresis and f_c from the ramps; f_c, f_v from the moves.
+
+    Rounds: the ramps' fit needs f_v (too slow to show it), the friction moves need A(z), the
+    offset and the hysteresis.  The final f_c is the moves' (eq. 9 at cruise); without
+    ``friction.csv`` it is the ramps' own estimate.
+    """
     tab = read_area(files["area"])
     fr = (base.load.coulomb_friction_N, base.load.viscous_friction_Ns_per_m)
-    if "friction" not in files:
-        return identify_area(tab, base.gas, base.load, fr, z_range), None
-    ftab = read_friction(files["friction"])
+    ftab = read_friction(files["friction"]) if "friction" in files else None
     with warnings.catch_warnings():  # the first rounds repeat the last round's warnings
         warnings.simplefilter("ignore")
-        area = identify_area(tab, base.gas, base.load, fr, z_range)
         for _ in range(ROUNDS - 1):
-            fric = identify_friction(ftab, area.coeffs, base.gas, base.load, fr)
-            area = identify_area(
-                tab, base.gas, base.load, (fric.coulomb_N, fric.viscous_Ns_per_m), z_range
-            )
-    fric = identify_friction(ftab, area.coeffs, base.gas, base.load, fr)
-    area = identify_area(tab, base.gas, base.load, (fric.coulomb_N, fric.viscous_Ns_per_m), z_range)
-    return area, fric
+            area, fb, _smp = identify_area_effects(tab, base.gas, base.load, fr, z_range)
+            if ftab is not None:
+                fric = identify_friction(
+                    ftab, area.coeffs, base.gas, base.load, fr, fb.offset_Pa, fb.hysteresis
+                )
+                fr = (fric.coulomb_N, fric.viscous_Ns_per_m)
+    area, fb, smp = identify_area_effects(tab, base.gas, base.load, fr, z_range)
+    if ftab is None:
+        return area, None, fb, smp
+    fric = identify_friction(
+        ftab, area.coeffs, base.gas, base.load, fr, fb.offset_Pa, fb.hysteresis
+    )
+    return area, fric, fb, smp
+
+
+def _effect_notes(d: Path, fb: ForceBalanceFit, fric: FrictionFit | None) -> None:
+    """Warn where the ramps' and the moves' Coulomb friction disagree (f_c is effective)."""
+    if fric is None or "coulomb" not in fric.identified or "coulomb" not in fb.estimated:
+        return
+    diff = fric.coulomb_N - fb.coulomb_N
+    se = float(np.hypot(fb.stderr.get("coulomb_N", 0.0), fric.stderr.get("coulomb", 0.0)))
+    if abs(diff) > max(EFFECT_SIGNIFICANCE * se, 0.15 * abs(fric.coulomb_N), 1.0):
+        warn(
+            d,
+            f"Coulomb friction differs between the slow ramps ({fb.coulomb_N:.3g} N) and the "
+            f"cruising moves ({fric.coulomb_N:.3g} N): friction depends on speed beyond eq. 9 "
+            "(Stribeck?) or hysteresis is not proportional to the force; f_c is effective",
+        )
 
 
 def _work_balance(files: dict[str, Path], params: RigParams) -> None:
@@ -150,7 +223,12 @@ def _work_balance(files: dict[str, Path], params: RigParams) -> None:
 
 
 def assemble(
-    base: RigParams, area: AreaFit, volume: VolumeFit, valve: ValveFit, friction: FrictionFit | None
+    base: RigParams,
+    area: AreaFit,
+    volume: VolumeFit,
+    valve: ValveFit,
+    friction: FrictionFit | None,
+    effects: ForceBalanceFit | None = None,
 ) -> RigParams:
     """Base parameters with the identified values substituted (not yet validated).
 
@@ -162,6 +240,8 @@ def assemble(
         The fits.
     friction : FrictionFit or None
         The friction fit, if any.
+    effects : ForceBalanceFit, optional
+        The ramps' fit: gives f_c when there is no friction fit.
 
     Returns
     -------
@@ -185,6 +265,8 @@ def assemble(
     if friction is not None:
         changes["load__coulomb_friction_N"] = friction.coulomb_N
         changes["load__viscous_friction_Ns_per_m"] = friction.viscous_Ns_per_m
+    elif effects is not None and "coulomb" in effects.estimated:
+        changes["load__coulomb_friction_N"] = max(0.0, effects.coulomb_N)
     return base.replace(**changes)
 
 
@@ -230,14 +312,18 @@ def identify_dir(
         z_range = (base.controller.z_min_m, base.controller.z_max_m)
         step("volume V(z)")
         volume = identify_volume(files["volume"], z_range)
-        step("valve flow map")
-        valve = identify_valve(files["valve"], base.gas)
-        step("area A(z) and friction")
-        area, fric = _area_and_friction(files, base, z_range)
+        step("area A(z), offset, hysteresis and friction")
+        area, fric, fb, smp = _area_and_friction(files, base, z_range)
+        step("valve flow map and shape")
+        valve = identify_valve(files["valve"], base.gas, fb.offset_Pa)
         step("assemble and check")
         if fric is None:
-            warn(d, "no friction.csv: f_c and f_v carried over from the base parameters")
-        params = assemble(base, area, volume, valve, fric)
+            warn(
+                d, "no friction.csv: f_v carried over from the base parameters, f_c from the ramps"
+            )
+        _effect_notes(d, fb, fric)
+        findings = _findings(files, base, fb, smp, fric, valve)
+        params = assemble(base, area, volume, valve, fric, fb)
         _work_balance(files, params)
         try:
             params = params_from_dict(params_to_dict(params), f"parameters identified from {d}")
@@ -249,4 +335,48 @@ def identify_dir(
     for w in caught:  # re-issue to the caller's filters, keep the text for the report
         warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     notes = [str(w.message) for w in caught]
-    return Identification(params, base, area, volume, valve, fric, d, _digest(files), notes)
+    return Identification(
+        params, base, area, volume, valve, fric, d, _digest(files), notes, fb, smp, findings
+    )
+
+
+def _findings(
+    files: dict[str, Path],
+    base: RigParams,
+    fb: ForceBalanceFit,
+    smp: RampSamples,
+    fric: FrictionFit | None,
+    valve: ValveFit,
+) -> list[Finding]:
+    """Run every adequacy check and warn (:class:`AdequacyWarning`) for each that fails."""
+    out = area_findings(fb, smp, _period(files["area"]))
+    if fric is not None:
+        out += friction_findings(
+            fric, fb.coeffs, smp.sigma_p_Pa, smp.sigma_z_m, _period(files["friction"])
+        )
+    out += valve_findings(valve, base.gas, _period(files["valve"]))
+    for f in out:
+        if not f.ok:
+            where = {"area": files["area"], "valve": files["valve"]}.get(
+                f.name.split(".")[0], files.get("friction", files["area"])
+            )
+            warnings.warn(f"{where}: [{f.name}] {f.message}", AdequacyWarning, stacklevel=2)
+    return out
+
+
+def _period(path: Path) -> float:
+    """Sample period of a measurement file's first run (its t_s column), s."""
+    t = []
+    with path.open(encoding="utf-8-sig") as fh:
+        head: list[str] | None = None
+        for line in fh:
+            if not line.strip() or line.startswith("#"):
+                continue
+            cells = [c.strip() for c in line.split(",")]
+            if head is None:
+                head = cells
+                continue
+            t.append(float(cells[head.index("t_s")]))
+            if len(t) >= 20:
+                break
+    return float(np.median(np.diff(t)))

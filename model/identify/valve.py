@@ -36,6 +36,13 @@ from pamgen.model.identify.io import (
     runs,
     warn,
 )
+from pamgen.model.identify.valve_shape import (
+    CHOOSE_ISO_RATIO,
+    IsoFit,
+    choked_equivalent_gain,
+    fit_iso,
+    iso_flow,
+)
 from pamgen.model.parameters import Gas
 from pamgen.model.valve_flow import valve_mass_flow
 
@@ -92,6 +99,20 @@ class ValveFit:
         The file.
     notes : list of str
         Warnings issued.
+    flow : str
+        Flow shape chosen by the data: ``"saint-venant"`` or ``"iso6358"``
+        (:mod:`pamgen.model.identify.valve_shape`).  With ``"iso6358"`` the three values above
+        are the ISO fit's zero and dead zone and its *effective* choked-equivalent area gain.
+    saint_venant : tuple of float
+        ``(c, u_0, h)`` of the Saint-Venant fit.
+    sv_rms_kg_per_s : float
+        Flow residual RMS of the Saint-Venant fit.
+    iso : IsoFit or None
+        The ISO 6358 fit.
+    offset_Pa : float
+        Pressure-sensor offset removed from the readings, Pa.
+    vessel_m3 : float
+        Vessel volume (median over the runs), m^3.
     """
 
     area_gain_m2_per_V: float
@@ -102,6 +123,12 @@ class ValveFit:
     runs: list[ValveRun]
     source: Path
     notes: list[str] = field(default_factory=list)
+    flow: str = "saint-venant"
+    saint_venant: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    sv_rms_kg_per_s: float = 0.0
+    iso: IsoFit | None = None
+    offset_Pa: float = 0.0
+    vessel_m3: float = 0.0
 
 
 def _gas_view(gas: Gas) -> SimpleNamespace:
@@ -205,7 +232,7 @@ def _linear_estimate(source: Path, rv: list[ValveRun], k: list[float]) -> np.nda
     return np.array([c, (a_in + a_out) / (2 * c), (a_in - a_out) / (2 * c)])
 
 
-def identify_valve(path: str | Path, gas: Gas) -> ValveFit:
+def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveFit:
     """Identify ``c``, the shifted zero and the dead zone from closed-vessel runs.
 
     Parameters
@@ -214,6 +241,8 @@ def identify_valve(path: str | Path, gas: Gas) -> ValveFit:
         ``valve.csv``.
     gas : Gas
         Gas constants, supply and ambient pressure (carried from the base parameters).
+    offset_Pa : float
+        Pressure-sensor offset subtracted from every reading, Pa (from the area ramps).
 
     Returns
     -------
@@ -230,6 +259,8 @@ def identify_valve(path: str | Path, gas: Gas) -> ValveFit:
         tab, "p_Pa", 1.0e4, 2.0e6, "pressures must be absolute, in Pa (not bar, not relative)"
     )
     check_range(tab, "V_vessel_m3", 1.0e-5, 1.0, "the vessel volume must be in m^3")
+    if offset_Pa:
+        tab.columns["p_Pa"] = tab["p_Pa"] - offset_Pa
     notes = list(tab.notes)
     rv, ks, gs = [], [], []
     for ix in runs(tab):
@@ -267,6 +298,24 @@ def identify_valve(path: str | Path, gas: Gas) -> ValveFit:
     cov = np.linalg.pinv(jac_phys.T @ jac_phys) * s2
     se = np.sqrt(np.abs(np.diag(cov)))
     y_fit = np.asarray(f(p[None, :], u[None, :], c, u0, h), float).ravel()
+    sv = (float(c), float(u0), float(h))
+    sv_rms = float(np.sqrt(np.mean((y - y_fit) ** 2)))
+    iso = fit_iso(gas, p, u, y, sv)
+    flow = "iso6358" if iso.rms_kg_per_s < CHOOSE_ISO_RATIO * sv_rms else "saint-venant"
+    if flow == "iso6358":
+        u0, h = iso.zero_shift_V, iso.deadzone_halfwidth_V
+        c = choked_equivalent_gain(gas, iso.conductance_m3_per_sPa_per_V)
+        rel = c / iso.conductance_m3_per_sPa_per_V
+        se = np.array(
+            [
+                iso.stderr["conductance_m3_per_sPa_per_V"] * rel,
+                iso.stderr["zero_shift_V"],
+                iso.stderr["deadzone_halfwidth_V"],
+            ]
+        )
+        y_fit = iso_flow(
+            gas, p, u, np.array([iso.conductance_m3_per_sPa_per_V, iso.critical_ratio, u0, h])
+        )
     for r in rv:
         inside = abs(r.U_V - u0) <= h
         if inside and r.direction:
@@ -298,4 +347,10 @@ def identify_valve(path: str | Path, gas: Gas) -> ValveFit:
         rv,
         tab.path,
         notes,
+        flow,
+        sv,
+        sv_rms,
+        iso,
+        float(offset_Pa),
+        float(np.median(tab["V_vessel_m3"])),
     )

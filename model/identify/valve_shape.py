@@ -1,0 +1,178 @@
+"""The valve's flow shape, chosen by the data: Saint-Venant (eq. 5) or ISO 6358 (issue 16).
+
+ISO 6358 describes a pneumatic component by its sonic conductance ``C`` and critical pressure
+ratio ``b``: ``mdot = C rho0 p_up sqrt(T0 / T_up) f(r)`` with ``f = 1`` for ``r <= b`` and the
+ellipse ``f = sqrt(1 - ((r - b)/(1 - b))^2)`` above (``rho0``, ``T0`` of the ISO 8778
+reference atmosphere).  For a proportional valve ``C = G u_e`` grows with the voltage beyond
+the dead zone ``u_e`` (:func:`pamgen.model.valve_flow.effective_voltage`), ``G`` in
+m^3/(s Pa V).  Saint-Venant's shape is the special case of an ideal nozzle, choked below
+``b* = 0.528``; real valves show ``b`` of 0.2 to 0.5.
+
+:func:`fit_iso` fits ``(G, b, u_0, h)`` to the vessel experiment's flows.  The controller's
+valve model is Saint-Venant: with an ISO valve its area gain is the **effective**
+choked-equivalent ``c = G rho0 sqrt(T0) / (sqrt(2 eta / (R (eta - 1))) psi*)``, the area whose
+choked Saint-Venant flow equals the valve's at every opening (:func:`choked_equivalent_gain`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from pamgen.model.parameters import Gas
+
+#: ISO 8778 reference atmosphere: density kg/m^3, temperature K
+RHO0_KG_PER_M3, T0_K = 1.185, 293.15
+#: ISO chosen over Saint-Venant when its flow residual RMS is below this share of SV's
+CHOOSE_ISO_RATIO = 0.8
+
+
+def iso_shape(r: np.ndarray, b: float) -> np.ndarray:
+    """ISO 6358 flow shape ``f(r)``: 1 below ``b``, the ellipse above, 0 at ``r >= 1``."""
+    x = np.clip((np.asarray(r, float) - b) / (1.0 - b), 0.0, 1.0)
+    return np.sqrt(1.0 - x * x)
+
+
+def effective_voltage(u: np.ndarray, u0: float, h: float) -> np.ndarray:
+    """Signed voltage beyond the dead zone, V (numpy twin of the model's)."""
+    du = np.asarray(u, float) - u0
+    return np.maximum(du - h, 0.0) + np.minimum(du + h, 0.0)
+
+
+def iso_flow(gas: Gas, p: np.ndarray, u: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Mass flow into the vessel/muscle of an ISO 6358 valve, kg/s.
+
+    Parameters
+    ----------
+    gas : Gas
+        Supply and ambient pressure, temperatures.
+    p : numpy.ndarray
+        Absolute pressure downstream of the supply port (the vessel or muscle), Pa.
+    u : numpy.ndarray
+        Set-point voltage, V.
+    theta : numpy.ndarray
+        ``(G, b, u0, h)``: conductance per volt m^3/(s Pa V), critical ratio, zero, half-width.
+
+    Returns
+    -------
+    numpy.ndarray
+        Positive filling, negative venting, kg/s.
+    """
+    G, b, u0, h = (float(x) for x in theta)
+    ue = effective_voltage(u, u0, h)
+    ps, p0 = gas.supply_pressure_Pa, gas.ambient_pressure_Pa
+    fill = G * np.maximum(ue, 0.0) * RHO0_KG_PER_M3 * np.sqrt(T0_K / gas.supply_T_K) * ps
+    vent = G * np.minimum(ue, 0.0) * RHO0_KG_PER_M3 * np.sqrt(T0_K / gas.T_K) * p
+    return fill * iso_shape(p / ps, b) + vent * iso_shape(p0 / np.maximum(p, p0), b)
+
+
+def choked_equivalent_gain(gas: Gas, G: float) -> float:
+    """Saint-Venant area gain whose choked flow equals the ISO valve's, m^2/V.
+
+    Parameters
+    ----------
+    gas : Gas
+        Gas constants.
+    G : float
+        ISO sonic conductance per volt, m^3/(s Pa V).
+
+    Returns
+    -------
+    float
+        ``c`` such that ``c psi_max(T) = G rho0 sqrt(T0 / T)`` (independent of T).
+    """
+    eta, R = gas.heat_capacity_ratio, gas.R_J_per_kgK
+    bstar = (2.0 / (eta + 1.0)) ** (eta / (eta - 1.0))
+    inner = bstar ** (2.0 / eta) - bstar ** ((eta + 1.0) / eta)
+    psi_sqrt_t = np.sqrt(2.0 * eta / (R * (eta - 1.0)) * inner)  # psi_max * sqrt(T)
+    return float(G * RHO0_KG_PER_M3 * np.sqrt(T0_K) / psi_sqrt_t)
+
+
+def conductance_from_gain(gas: Gas, c: float) -> float:
+    """Inverse of :func:`choked_equivalent_gain`, m^3/(s Pa V)."""
+    return c / choked_equivalent_gain(gas, 1.0)
+
+
+@dataclass(frozen=True)
+class IsoFit:
+    """ISO 6358 fit of the vessel experiment.
+
+    Attributes
+    ----------
+    conductance_m3_per_sPa_per_V, critical_ratio, zero_shift_V, deadzone_halfwidth_V : float
+        ``G``, ``b``, ``u_0``, ``h``.
+    stderr : dict of str to float
+        Their standard errors.
+    rms_kg_per_s : float
+        Flow residual RMS.
+    residual : numpy.ndarray
+        Flow residual of every sample, kg/s.
+    """
+
+    conductance_m3_per_sPa_per_V: float
+    critical_ratio: float
+    zero_shift_V: float
+    deadzone_halfwidth_V: float
+    stderr: dict[str, float]
+    rms_kg_per_s: float
+    residual: np.ndarray
+
+
+def fit_iso(
+    gas: Gas, p: np.ndarray, u: np.ndarray, y: np.ndarray, start: tuple[float, float, float]
+) -> IsoFit:
+    """Least-squares ISO 6358 fit of measured flows.
+
+    Parameters
+    ----------
+    gas : Gas
+        Gas constants.
+    p, u, y : numpy.ndarray
+        Pressure (Pa, offset removed), voltage (V), measured flow (kg/s) of every sample.
+    start : tuple of float
+        ``(c, u0, h)`` of the Saint-Venant fit (the start).
+
+    Returns
+    -------
+    IsoFit
+        The best of the starts ``b`` = 0.2, 0.35, 0.5.
+    """
+    G0 = conductance_from_gain(gas, start[0])
+    ys = float(np.std(y))
+    scale = np.array([G0, 1.0, 1.0, 1.0])
+
+    def resid(x: np.ndarray) -> np.ndarray:
+        return (iso_flow(gas, p, u, x * scale) - y) / ys
+
+    sols = [
+        least_squares(
+            resid,
+            np.array([1.0, b0, start[1], start[2]]),
+            bounds=([1e-3, 0.01, -10.0, 0.0], [1e3, 0.95, 10.0, 10.0]),
+            x_scale="jac",
+        )
+        for b0 in (0.2, 0.35, 0.5)
+    ]
+    best = min(sols, key=lambda s: float(s.cost))
+    theta = best.x * scale
+    r = best.fun * ys
+    jac = best.jac * ys / scale
+    cov = np.linalg.pinv(jac.T @ jac) * float(r @ r) / max(1, r.size - 4)
+    se = np.sqrt(np.abs(np.diag(cov)))
+    names = (
+        "conductance_m3_per_sPa_per_V",
+        "critical_ratio",
+        "zero_shift_V",
+        "deadzone_halfwidth_V",
+    )
+    return IsoFit(
+        float(theta[0]),
+        float(theta[1]),
+        float(theta[2]),
+        float(theta[3]),
+        {n: float(s) for n, s in zip(names, se, strict=True)},
+        float(np.sqrt(np.mean(r**2))),
+        r,
+    )
