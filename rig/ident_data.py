@@ -21,6 +21,7 @@ random draw is seeded.  ``tools/make_imperfect_data.py`` is the command line;
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,6 +66,9 @@ class Imperfections:
         Standard deviation of the pressure reading's noise, Pa.
     spool_tau_s : float
         First-order valve-spool lag, s.
+    area_shape_amplitude : float
+        Relative amplitude of a sinusoidal A(z) shape error (1.5 periods over the operating
+        range), 1 (0: off) -- an effect the identification does not estimate.
     """
 
     hysteresis_fraction: float = 0.0
@@ -74,6 +78,7 @@ class Imperfections:
     critical_ratio: float = 0.3
     pressure_noise_Pa: float = 200.0
     spool_tau_s: float = 0.003
+    area_shape_amplitude: float = 0.0
 
     def effect_tables(self) -> dict[str, dict[str, Any]]:
         """The plant's validated effect tables (:func:`pamgen.rig.effects.validate_effects`)."""
@@ -85,6 +90,7 @@ class Imperfections:
                 },
                 "pressure_sensor": {"offset_Pa": self.sensor_offset_Pa},
                 "valve": {"flow": self.flow, "critical_ratio": self.critical_ratio},
+                "area_shape": {"amplitude": self.area_shape_amplitude},
             }
         )
 
@@ -106,7 +112,7 @@ class Sizes:
     ramp_rate_Hz, valve_rate_Hz, friction_every : float, float, int
         Logging rates (the friction moves are logged every n-th control sample).
     friction_loads_kg : tuple of float
-        Loads of the constant-velocity moves (two or more separate hysteresis from friction).
+        Loads of the constant-velocity moves (empty: no ``friction.csv``, which is optional).
     friction_speeds_m_per_s : tuple of float
         Cruise speeds.
     """
@@ -162,42 +168,47 @@ def volume_rows(rig: RigVector, seed: int) -> list[tuple[float, float]]:
     return list(zip(z.tolist(), vol.tolist(), strict=True))
 
 
+#: RK4 step of the vessel's pressure, s (the fill's time constant is about a second)
+VESSEL_STEP_S = 2.5e-3
+
+
 def valve_rows(
     rig: RigVector, imp: Imperfections, sizes: Sizes, seed: int
 ) -> list[tuple[float, ...]]:
     """A rigid isothermal vessel filled from ambient or emptied from near supply.
 
-    ``dp/dt = R T / V mdot`` with the plant's valve law and its first-order spool, RK4 at
-    1 ms; the reading has the sensor's offset and noise.
+    ``dp/dt = R T / V mdot(p, s)`` with the plant's valve law (:meth:`RigPhysics.valve_flow`);
+    the spool follows its first-order lag exactly (``s = u + (s_0 - u) exp(-t / tau)``), the
+    pressure by RK4 at :data:`VESSEL_STEP_S` or finer.  The reading has the sensor's offset and
+    noise.  A run ends when the vessel is within 2 % of the supply (filling) or 3 % of ambient
+    (emptying), but lasts at least 2 s.
     """
     ph = RigPhysics(rig)
     rng = np.random.default_rng(seed)
     rt_v = rig.R * rig.T / VESSEL_M3
     tau = rig.spool_tau
     ts = 1.0 / sizes.valve_rate_Hz
-    sub = max(1, int(round(ts / 1e-3)))
+    sub = max(1, int(np.ceil(ts / VESSEL_STEP_S - 1e-9)))
     h = ts / sub
     n = int(round(12.0 / ts))
     rows: list[tuple[float, ...]] = []
-
-    def rhs(p: float, s: float, u: float) -> tuple[float, float]:
-        return rt_v * ph.valve_flow(p, s), (u - s) / tau
-
     for run, u in enumerate(VALVE_VOLTS, start=1):
         fill = u > rig.u_zero
-        p, s = (rig.p0 if fill else 0.97 * rig.ps), rig.u_zero
+        p, s0 = (rig.p0 if fill else 0.97 * rig.ps), rig.u_zero
         for k in range(n):
             noise = float(rng.normal(0.0, imp.pressure_noise_Pa))
             rows.append((run, k * ts, u, p + rig.sens_offset + noise, VESSEL_M3))
             if k >= int(2.0 / ts) and (p >= 0.98 * rig.ps if fill else p <= 1.03 * rig.p0):
                 break
-            for _ in range(sub):
-                k1 = rhs(p, s, u)
-                k2 = rhs(p + h / 2 * k1[0], s + h / 2 * k1[1], u)
-                k3 = rhs(p + h / 2 * k2[0], s + h / 2 * k2[1], u)
-                k4 = rhs(p + h * k3[0], s + h * k3[1], u)
-                p += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-                s += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+            for j in range(sub):
+                t0 = (k * sub + j) * h
+
+                sa, sm, sb = (u + (s0 - u) * math.exp(-t / tau) for t in (t0, t0 + 0.5 * h, t0 + h))
+                k1 = rt_v * ph.valve_flow(p, sa)
+                k2 = rt_v * ph.valve_flow(p + 0.5 * h * k1, sm)
+                k3 = rt_v * ph.valve_flow(p + 0.5 * h * k2, sm)
+                k4 = rt_v * ph.valve_flow(p + h * k3, sb)
+                p += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return rows
 
 
@@ -216,6 +227,7 @@ def friction_rows(
 
     rows: list[tuple[float, ...]] = []
     run = 0
+    runner: LoopRunner | None = None
     for m in sizes.friction_loads_kg:
         for speed in sizes.friction_speeds_m_per_s:
             for z0, z1 in (FRICTION_Z, FRICTION_Z[::-1]):
@@ -237,7 +249,9 @@ def friction_rows(
                         "j_max_m_per_s3": 5.0,
                     },
                 )
-                runner = LoopRunner.for_scenario(sc)
+                if runner is None:  # one controller build; each move only changes the plan
+                    runner = LoopRunner.for_scenario(sc)
+                runner.move, runner.n_steps = dict(sc.move), sc.n_steps
                 plant = rig.replace(mass=m, mass_after=m)
                 res = runner.run(plant, pressure_noise(sc.n_steps, noise_Pa, seed + run))
                 if res.plant_status:
@@ -364,15 +378,16 @@ def write_dataset(
         [f"area experiment, slow ramps ({src}); {sensors}"],
         MOTION_FMT,
     )
-    _write(
-        d / "friction.csv",
-        MOTION,
-        friction_rows(
-            rig, truth_file, Path(controller_file), sizes, seed + 200, imp.pressure_noise_Pa
-        ),
-        [f"friction experiment, closed-loop constant-velocity moves ({src}); {sensors}"],
-        MOTION_FMT,
-    )
+    if sizes.friction_loads_kg:  # optional experiment
+        _write(
+            d / "friction.csv",
+            MOTION,
+            friction_rows(
+                rig, truth_file, Path(controller_file), sizes, seed + 200, imp.pressure_noise_Pa
+            ),
+            [f"friction experiment, closed-loop constant-velocity moves ({src}); {sensors}"],
+            MOTION_FMT,
+        )
     if readme is not None:
         (d / "README.md").write_text(readme, encoding="utf-8")
     return eff
