@@ -7,7 +7,13 @@ friction.csv (constant-velocity moves, eq. 9).  The file written to --out is com
 identified A(z), V(z), valve area gain, shifted zero and dead zone, friction; every other value
 (gas, operating load, controller design) from --base.  It is validated before it is written and
 replaced atomically: on any error an existing --out is left unchanged.  --report DIR writes
-residuals, R^2 and a PNG of every fit against its data.
+residuals, R^2, the adequacy checks and a PNG of every fit against its data with its residuals.
+
+Every fit is checked against its data (issue 16): the residuals against the noise the data
+show, and for structure against position, pressure, load and direction; each failed check is a
+warning naming the likely effect.  The pressure-sensor offset, the muscle hysteresis and the
+valve's flow shape (Saint-Venant or ISO 6358) are estimated and reported.  --strict turns every
+warning into exit 2 (the parameter file is then not written; the report is).
 """
 
 from __future__ import annotations
@@ -45,6 +51,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--report", metavar="DIR", help="write the fit report (JSON, Markdown, PNG)")
     p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 2 on any warning (a failed adequacy check, dropped rows, ...); "
+        "the parameter file is then not written",
+    )
+    p.add_argument(
         "--base",
         default=str(DEFAULT_BASE),
         metavar="PARAMS",
@@ -77,6 +89,17 @@ def write_atomic(path: str | Path, text: str) -> None:
         raise
 
 
+class StrictError(Exception):
+    """``--strict`` and the identification warned: nothing was written."""
+
+    def __init__(self, out: str | Path, notes: list[str]) -> None:
+        self.notes = notes
+        super().__init__(
+            f"--strict: {len(notes)} warning(s), {Path(out).name} not written:\n  "
+            + "\n  ".join(notes)
+        )
+
+
 def _shown(path: Path) -> str:
     """A path free of machine-specific prefixes (see :func:`pamgen.resources.logical_name`)."""
     return logical_name(path)
@@ -98,6 +121,7 @@ def identify_to_file(
     base_path: str | Path = DEFAULT_BASE,
     report_dir: str | Path | None = None,
     step: StepFn = noop,
+    strict: bool = False,
 ) -> Identification:
     """Identify a data directory and write the parameter file (and the report).
 
@@ -114,6 +138,9 @@ def identify_to_file(
     step : callable, optional
         Progress callback, called :data:`IDENTIFY_TO_FILE_STEPS` times (one fewer without a
         report).
+    strict : bool
+        Refuse (raise :class:`StrictError`, nothing written but the report) when the
+        identification issued any warning.
 
     Returns
     -------
@@ -142,6 +169,8 @@ def identify_to_file(
 
         step("report and plots")
         write_report(ident, report_dir)
+    if strict and ident.notes:
+        raise StrictError(out, ident.notes)
     step(f"write {Path(out).name}")
     write_atomic(out, text)
     return ident
@@ -155,8 +184,10 @@ def run(args: argparse.Namespace) -> int:
     steps = IDENTIFY_TO_FILE_STEPS - (args.report is None)
     try:
         with Progress("identify", steps, args.quiet) as bar:
-            ident = identify_to_file(args.data_dir, args.out, args.base, args.report, bar.step)
-    except IdentificationError as exc:
+            ident = identify_to_file(
+                args.data_dir, args.out, args.base, args.report, bar.step, args.strict
+            )
+    except (IdentificationError, StrictError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for key, val in ident.identified_values().items():
@@ -166,6 +197,13 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"area: {a.n_used} samples, loads {', '.join(f'{x:g}' for x in a.loads_kg)} kg, "
         f"{a.n_below_p0} with p <= p0 excluded, R^2 = {a.stats.r2:.6f}"
+    )
+    for key, val in ident.effect_values().items():
+        print(f"{key:34s} {val:.6g}" if isinstance(val, float) else f"{key:34s} {val}")
+    failed = ident.failed_findings()
+    print(
+        f"adequacy checks: {len(ident.findings) - len(failed)} of {len(ident.findings)} passed"
+        + (f"; FAILED: {', '.join(f.name for f in failed)}" if failed else "")
     )
     print(f"wrote {args.out}" + (f" and the report in {args.report}" if args.report else ""))
     if ident.notes:

@@ -158,9 +158,10 @@ def fit_iso(
     best = min(sols, key=lambda s: float(s.cost))
     theta = best.x * scale
     r = best.fun * ys
-    jac = best.jac * ys / scale
-    cov = np.linalg.pinv(jac.T @ jac) * float(r @ r) / max(1, r.size - 4)
-    se = np.sqrt(np.abs(np.diag(cov)))
+    # covariance in the scaled (well-conditioned) variables, then back to physical units
+    s2 = float(best.fun @ best.fun) / max(1, r.size - 4)
+    cov = np.linalg.pinv(best.jac.T @ best.jac) * s2
+    se = np.sqrt(np.abs(np.diag(cov))) * scale
     names = (
         "conductance_m3_per_sPa_per_V",
         "critical_ratio",

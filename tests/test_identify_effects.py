@@ -1,0 +1,197 @@
+"""Issue 16: identification on independent-plant data with a real rig's effects.
+
+The truth is the independent plant :mod:`pamgen.rig` (not the controller's model), with the
+effects of :mod:`pamgen.rig.ident_data`; the true values are known.  The aims of the issue:
+A(z) within 0.5 % over the operating range, f_c 10 %, hysteresis 20 %, sensor offset 0.5 kPa,
+valve zero and dead zone 5 mV -- on the bundled imperfect dataset and on each effect alone;
+an effect the model does not contain is warned about by name.
+"""
+
+from __future__ import annotations
+
+import tomllib
+import warnings
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.polynomial import polynomial as npoly
+
+from pamgen.model.identify import identify_dir
+from pamgen.model.identify.adequacy import noise_level
+from pamgen.model.identify.area import read_area
+from pamgen.model.identify.checks import AdequacyWarning, area_findings
+from pamgen.model.identify.effects import fit_force_balance, ramp_samples
+from pamgen.model.identify.valve_shape import (
+    choked_equivalent_gain,
+    conductance_from_gain,
+    iso_flow,
+)
+from pamgen.model.param_io import load_params
+from pamgen.resources import cache_dir, example_data_dir, reference_params_file
+from pamgen.rig.ident_data import Imperfections, Sizes, truth_vector, write_dataset
+from pamgen.rig.physics import RigPhysics
+
+pytestmark = pytest.mark.xdist_group("identification")
+
+IMPERFECT = example_data_dir("imperfect_rig")
+TRUTH_FILE = example_data_dir() / "true_params.toml"
+AIMS = {"A": 5e-3, "fc": 0.10, "hys": 0.20, "offset_Pa": 500.0, "u0_V": 5e-3, "h_V": 5e-3}
+#: small experiments for the single-effect datasets (no friction moves: f_c from the ramps)
+SMALL = Sizes(
+    loads_kg=(30.0, 75.0, 120.0), ramp_rate_Hz=50.0, valve_rate_Hz=50.0, friction_loads_kg=()
+)
+SINGLE = {
+    "hysteresis": Imperfections(hysteresis_fraction=0.03),
+    "offset": Imperfections(sensor_offset_Pa=5000.0),
+    "iso6358": Imperfections(flow="iso6358", critical_ratio=0.3),
+}
+
+
+def _identify(d: Path):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ident = identify_dir(d, load_params(reference_params_file()))
+    return ident, [str(w.message) for w in caught]
+
+
+@cache
+def imperfect():
+    return _identify(IMPERFECT)
+
+
+@cache
+def single(name: str) -> Path:
+    d = cache_dir("test_ident_effects") / name
+    if not (d / "valve.csv").exists():
+        write_dataset(d, TRUTH_FILE, reference_params_file(), SINGLE_OR_EXTRA[name], SMALL)
+    return d
+
+
+SINGLE_OR_EXTRA = {**SINGLE, "area_shape": Imperfections(area_shape_amplitude=0.02)}
+
+
+def _check_aims(ident, d: Path) -> None:
+    tp = load_params(d / "true_params.toml")
+    eff = tomllib.loads((d / "true_effects.toml").read_text())["effects"]
+    p = ident.params
+    z = np.linspace(p.controller.z_min_m, p.controller.z_max_m, 401)
+    a_err = npoly.polyval(z, p.muscle.area_coeffs) / npoly.polyval(z, tp.muscle.area_coeffs) - 1
+    assert np.max(np.abs(a_err)) <= AIMS["A"]
+    fc = p.load.coulomb_friction_N
+    assert abs(fc / tp.load.coulomb_friction_N - 1) <= AIMS["fc"]
+    ev = ident.effect_values()
+    alpha = eff["hysteresis_fraction"]
+    if alpha:
+        assert abs(ev["effects.hysteresis_fraction"] / alpha - 1) <= AIMS["hys"]
+    else:  # no false hysteresis: within the bound the aim allows a 3 % one
+        assert abs(ev["effects.hysteresis_fraction"]) <= AIMS["hys"] * 0.03
+    assert abs(ev["effects.pressure_offset_Pa"] - eff["pressure_offset_Pa"]) <= AIMS["offset_Pa"]
+    assert abs(p.valve.zero_shift_V - tp.valve.zero_shift_V) <= AIMS["u0_V"]
+    assert abs(p.valve.deadzone_halfwidth_V - tp.valve.deadzone_halfwidth_V) <= AIMS["h_V"]
+    assert ev["effects.valve_flow"] == eff["flow"]
+    if eff["flow"] == "iso6358":
+        assert abs(ev["effects.valve_critical_ratio"] - eff["critical_ratio"]) <= 0.03
+
+
+def test_imperfect_dataset_meets_the_aims():
+    ident, notes = imperfect()
+    _check_aims(ident, IMPERFECT)
+    assert ident.failed_findings() == [], notes
+    assert len(ident.findings) >= 9  # area 5, friction 2, valve 2
+
+
+@pytest.mark.parametrize("name", sorted(SINGLE))
+def test_each_effect_alone_is_estimated(name):
+    ident, notes = _identify(single(name))
+    _check_aims(ident, single(name))
+    assert ident.failed_findings() == [], notes
+
+
+def test_unmodelled_area_shape_is_warned_by_name():
+    """A 2 % sinusoidal A(z) shape error (1.5 periods) is no polynomial: the position check."""
+    ident, notes = _identify(single("area_shape"))
+    failed = {f.name for f in ident.failed_findings()}
+    assert "area.position" in failed
+    assert any("[area.position]" in n and "A(z) has a shape" in n for n in notes)
+
+
+def test_checks_name_the_effect_when_it_is_not_estimated():
+    """Hysteresis data fitted without the hysteresis term: the direction check fires."""
+    d = single("hysteresis")
+    base = load_params(reference_params_file())
+    tab = read_area(d / "area.csv")
+    smp = ramp_samples(tab, base.gas.ambient_pressure_Pa, base.load.friction_tanh_velocity_m_per_s)
+    g, eps = base.load.gravity_m_per_s2, base.load.friction_tanh_velocity_m_per_s
+    dt = 1.0 / SMALL.ramp_rate_Hz
+    naive = fit_force_balance(smp, g, eps, 45.0, 14.0, ("coulomb",), 15)
+    found = {f.name: f for f in area_findings(naive, smp, dt)}
+    assert not found["area.direction"].ok
+    assert "hysteresis" in found["area.direction"].message
+    assert not found["area.size"].ok
+    full = fit_force_balance(smp, g, eps, 45.0, 14.0, ("offset", "hysteresis", "coulomb"), 15)
+    assert all(f.ok for f in area_findings(full, smp, dt))
+
+
+def test_strict_turns_warnings_into_exit_2(tmp_path, capsys):
+    from pamgen.cli import main
+
+    out = tmp_path / "rig.toml"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", AdequacyWarning)
+        rc = main(["identify", str(single("area_shape")), "--out", str(out), "--quiet", "--strict"])
+    assert rc == 2
+    assert not out.exists()
+    assert "area.position" in capsys.readouterr().err
+
+
+def test_noise_level_from_second_differences():
+    rng = np.random.default_rng(5)
+    t = np.arange(20000) * 0.01
+    slow = 2.0e5 + 3.0e4 * np.sin(0.3 * t) + 50.0 * t  # a ramp's slow content
+    for sigma in (50.0, 200.0, 800.0):
+        est = noise_level(slow + rng.normal(0.0, sigma, t.size))
+        assert abs(est / sigma - 1) < 0.03
+
+
+def test_iso_flow_matches_the_independent_plant():
+    """The identification's ISO 6358 law against the plant's own (rig/physics.py)."""
+    imp = Imperfections(flow="iso6358", critical_ratio=0.3)
+    rig = truth_vector(TRUTH_FILE, imp)
+    ph = RigPhysics(rig)
+    gas = load_params(TRUTH_FILE).gas
+    G = rig.iso_C
+    theta = np.array([G, 0.3, rig.u_zero, rig.u_half])
+    rng = np.random.default_rng(3)
+    p = rng.uniform(1.05 * rig.p0, 0.99 * rig.ps, 300)
+    u = rng.uniform(-5.0, 5.0, 300)
+    ours = iso_flow(gas, p, u, theta)
+    # the plant's spool position is the set point in steady state; laminar band above 0.999
+    theirs = np.array([ph.valve_flow(float(pp), float(uu)) for pp, uu in zip(p, u, strict=True)])
+    np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-12)
+    # the plant's default conductance is the one of Saint-Venant's choked flow
+    assert choked_equivalent_gain(gas, G) == pytest.approx(rig.valve_c, rel=1e-9)
+    assert conductance_from_gain(gas, rig.valve_c) == pytest.approx(G, rel=1e-9)
+
+
+def test_readme_names_every_effect_and_value():
+    text = (IMPERFECT / "README.md").read_text()
+    eff = tomllib.loads((IMPERFECT / "true_effects.toml").read_text())["effects"]
+    assert f"alpha = {eff['hysteresis_fraction']:g}" in text
+    assert f"{eff['pressure_offset_Pa']:+g} Pa" in text
+    assert f"critical ratio b = {eff['critical_ratio']:g}" in text
+    assert f"{eff['pressure_noise_Pa']:g} Pa" in text
+    assert "ISO 6358" in text and "hysteresis" in text
+
+
+def test_generator_is_reproducible(tmp_path):
+    """Same seed, same files (small sizes, one experiment each way)."""
+    sizes = Sizes(
+        loads_kg=(30.0, 120.0), ramp_rate_Hz=20.0, valve_rate_Hz=20.0, friction_loads_kg=()
+    )
+    imp = Imperfections(hysteresis_fraction=0.03, sensor_offset_Pa=5000.0)
+    for k in (1, 2):
+        write_dataset(tmp_path / f"d{k}", TRUTH_FILE, reference_params_file(), imp, sizes, seed=7)
+    for f in ("area.csv", "valve.csv", "volume.csv", "true_effects.toml"):
+        assert (tmp_path / "d1" / f).read_bytes() == (tmp_path / "d2" / f).read_bytes()
