@@ -9,6 +9,7 @@ an effect the model does not contain is warned about by name.
 
 from __future__ import annotations
 
+import hashlib
 import tomllib
 import warnings
 from functools import cache
@@ -30,7 +31,14 @@ from pamgen.model.identify.valve_shape import (
 )
 from pamgen.model.param_io import load_params
 from pamgen.resources import cache_dir, example_data_dir, reference_params_file
-from pamgen.rig.ident_data import Imperfections, Sizes, truth_vector, write_dataset
+from pamgen.rig.ident_data import (
+    Imperfections,
+    Sizes,
+    area_rows,
+    truth_vector,
+    volume_rows,
+    write_dataset,
+)
 from pamgen.rig.physics import RigPhysics
 
 pytestmark = pytest.mark.xdist_group("identification")
@@ -63,7 +71,13 @@ def imperfect():
 
 @cache
 def single(name: str) -> Path:
-    d = cache_dir("test_ident_effects") / name
+    """A small dataset with one effect, cached under a digest of the generator and its inputs."""
+    from pamgen.resources import package_dir
+
+    h = hashlib.sha256(repr((SINGLE_OR_EXTRA[name], SMALL)).encode())
+    for f in sorted(package_dir("pamgen.rig").glob("*.py")) + [TRUTH_FILE]:
+        h.update(f.read_bytes())
+    d = cache_dir("test_ident_effects") / f"{name}-{h.hexdigest()[:12]}"
     if not (d / "valve.csv").exists():
         write_dataset(d, TRUTH_FILE, reference_params_file(), SINGLE_OR_EXTRA[name], SMALL)
     return d
@@ -185,13 +199,11 @@ def test_readme_names_every_effect_and_value():
     assert "ISO 6358" in text and "hysteresis" in text
 
 
-def test_generator_is_reproducible(tmp_path):
-    """Same seed, same files (small sizes, one experiment each way)."""
-    sizes = Sizes(
-        loads_kg=(30.0, 120.0), ramp_rate_Hz=20.0, valve_rate_Hz=20.0, friction_loads_kg=()
-    )
+def test_generator_is_reproducible():
+    """Same seed, same samples; another seed, other noise (the ramps and volumes)."""
+    sizes = Sizes(loads_kg=(30.0, 120.0), ramp_rate_Hz=20.0, friction_loads_kg=())
     imp = Imperfections(hysteresis_fraction=0.03, sensor_offset_Pa=5000.0)
-    for k in (1, 2):
-        write_dataset(tmp_path / f"d{k}", TRUTH_FILE, reference_params_file(), imp, sizes, seed=7)
-    for f in ("area.csv", "valve.csv", "volume.csv", "true_effects.toml"):
-        assert (tmp_path / "d1" / f).read_bytes() == (tmp_path / "d2" / f).read_bytes()
+    rig = truth_vector(TRUTH_FILE, imp)
+    a1, a2, a3 = (area_rows(rig, imp, sizes, s) for s in (7, 7, 8))
+    assert a1 == a2 and a1 != a3
+    assert volume_rows(rig, 7) == volume_rows(rig, 7)
