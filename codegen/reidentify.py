@@ -4,16 +4,20 @@ Stages, each timed:
 
 1. **identify** the data directory (:func:`pamgen.model.identify.identify_dir`), write the parameter
    file and the fit report;
-2. **generate** the C controller from it (:func:`pamgen.cmd_generate.generate`);
-3. **SIL**: compile the generated C (double) and compare its kernels with the Python reference
+2. **held-out validation** (:mod:`pamgen.model.identify.holdout`): the fits predict data they
+   were not fitted to (ramps at unseen loads, valve runs at unseen voltages, friction at each
+   load alone); beyond the stated bounds the pipeline fails;
+3. **generate** the C controller from it (:func:`pamgen.cmd_generate.generate`);
+4. **SIL**: compile the generated C (double) and compare its kernels with the Python reference
    controller of the same parameters on seeded random points (relative 1e-12, as
    ``tests/test_sil_kernels.py``);
-4. **fig5**: closed loop of the paper's Fig. 5 move, the generated controller against the *true*
+5. **fig5** (a regression check, not a validation: the robust loop absorbs parameter error):
+   closed loop of the paper's Fig. 5 move, the generated controller against the *true*
    rig: ``DATA/true_params.toml`` when the data are synthetic, else the identified model itself
    (then the check only shows the controller works on its own model).  Bounds: dynamic error
    <= 1 mm, static <= 10 um, no fault.  The old controller (``--base``) runs the same loop for
    comparison;
-5. **summary**: old vs new parameters and gains, errors against the true rig when known, the
+6. **summary**: old vs new parameters and gains, errors against the true rig when known, the
    closed-loop metrics, the stage timings.
 
 Everything is written into a staging directory; only when every stage passed it replaces
@@ -34,7 +38,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -72,7 +76,7 @@ __all__ = [
 
 DEFAULT_BASE = reference_params_file()
 #: progress steps of :func:`reidentify` (one per timed stage)
-REIDENTIFY_STEPS = 5
+REIDENTIFY_STEPS = 6
 
 
 @dataclass(frozen=True)
@@ -93,6 +97,8 @@ class ReidentifyResult:
         Wall time of each stage, s.
     out_dir : Path
         Where the results are.
+    holdout : list of HoldoutResult
+        The held-out predictions.
     """
 
     summary: str
@@ -102,6 +108,7 @@ class ReidentifyResult:
     sil: dict[str, float]
     stages: list[tuple[str, float]]
     out_dir: Path
+    holdout: list[Any] = field(default_factory=list)
 
 
 class _Timer:
@@ -172,6 +179,7 @@ def reidentify(
         ident = timer.run(
             "identify", lambda: identify_to_file(data, params, base_path, stage / "report")
         )
+        held = timer.run("held-out validation", lambda: _holdout(ident))
         gen = stage / "generated"
         timer.run("generate", lambda: generate(params, gen))
         box: dict[str, Any] = {}
@@ -211,6 +219,7 @@ def reidentify(
             SIL_POINTS,
             timer.stages,
             FIG5_BOUNDS,
+            held,
         )
         (stage / "summary.md").write_text(text)
         replace_dir(stage, out)
@@ -218,8 +227,29 @@ def reidentify(
         if stage.exists():
             shutil.rmtree(stage)
     return ReidentifyResult(
-        text, ident.params, ident.base, {k: fig5[k] for k in ("new", "old")}, sil, timer.stages, out
+        text,
+        ident.params,
+        ident.base,
+        {k: fig5[k] for k in ("new", "old")},
+        sil,
+        timer.stages,
+        out,
+        held,
     )
+
+
+def _holdout(ident: Any) -> list[Any]:
+    """Run the held-out predictions; raise :class:`ReidentifyError` beyond their bounds."""
+    from pamgen.model.identify.holdout import holdout
+
+    res = holdout(ident)
+    bad = [r for r in res if not r.ok]
+    if bad:
+        raise ReidentifyError(
+            "held-out validation failed (the identified model does not predict data it was not "
+            "fitted to): " + "; ".join(f"{r.name} ({r.held_out}): {r.detail}" for r in bad)
+        )
+    return res
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -207,3 +207,29 @@ def test_generator_is_reproducible():
     a1, a2, a3 = (area_rows(rig, imp, sizes, s) for s in (7, 7, 8))
     assert a1 == a2 and a1 != a3
     assert volume_rows(rig, 7) == volume_rows(rig, 7)
+
+
+def test_holdout_predicts_unseen_loads_and_voltages():
+    from pamgen.model.identify.holdout import holdout
+
+    ident, _ = imperfect()
+    res = {r.name: r for r in holdout(ident)}
+    assert set(res) == {"area", "valve", "friction"}
+    assert all(r.ok for r in res.values()), res
+
+
+def test_holdout_fails_when_hysteresis_is_absorbed():
+    """Hysteresis left out of the model: f_c differs between the loads, the ramps' force
+    balance at an unseen load is biased -- the held-out tests fail, though the fit does not."""
+    import dataclasses
+
+    from pamgen.model.identify.holdout import area_holdout, friction_holdout
+
+    ident, _ = imperfect()
+    naive = dataclasses.replace(
+        ident,
+        effects=dataclasses.replace(ident.effects, hysteresis=0.0, estimated=("offset", "coulomb")),
+    )
+    fr = friction_holdout(naive)
+    assert not fr.ok and fr.error > 10.0  # about alpha * 60 kg * g = 18 N
+    assert not area_holdout(naive).ok

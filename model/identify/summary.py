@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
@@ -158,6 +159,7 @@ def reidentify_summary(
     sil_points: int,
     stages: Sequence[tuple[str, float]],
     bounds: Mapping[str, float],
+    holdout: Sequence[Any] = (),
 ) -> str:
     """The Markdown summary printed by ``make reidentify``.
 
@@ -179,6 +181,8 @@ def reidentify_summary(
         Stage wall times, s.
     bounds : mapping
         Closed-loop bounds (metric -> m).
+    holdout : sequence of HoldoutResult
+        Held-out predictions (:mod:`pamgen.model.identify.holdout`).
 
     Returns
     -------
@@ -221,8 +225,19 @@ def reidentify_summary(
     m_rows.append(
         ["fault_steps", str(fig5["old"]["fault_steps"]), str(fig5["new"]["fault_steps"]), "0"]
     )
+    if holdout:
+        lines += [
+            "## Held-out validation (fit on part of the data, predict the rest)",
+            "",
+            table(
+                ["experiment", "held out", "result", "prediction"],
+                [[h.name, h.held_out, "ok" if h.ok else "FAILED", h.detail] for h in holdout],
+            ),
+            "",
+        ]
     lines += [
-        f"## fig5 closed loop against {rig} (errors in um)",
+        f"## fig5 closed loop against {rig} (errors in um): a regression check, not a "
+        "validation (the robust loop absorbs parameter errors)",
         "",
         table(["metric", "old controller", "new controller", "bound"], m_rows),
         "",
