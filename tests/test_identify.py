@@ -152,7 +152,8 @@ def test_reidentify_end_to_end(tmp_path):
         "old controller",
     ):
         assert part in text
-    assert [s for s, _ in res.stages][:2] == ["identify", "generate"]
+    assert [s for s, _ in res.stages][:3] == ["identify", "held-out validation", "generate"]
+    assert "## Held-out validation" in text and "a regression check, not a validation" in text
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
 
 

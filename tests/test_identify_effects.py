@@ -233,3 +233,35 @@ def test_holdout_fails_when_hysteresis_is_absorbed():
     fr = friction_holdout(naive)
     assert not fr.ok and fr.error > 10.0  # about alpha * 60 kg * g = 18 N
     assert not area_holdout(naive).ok
+
+
+def _with_area_pressure(tmp_path, f):
+    """The example dataset with every area.csv pressure mapped by ``f``."""
+    d = tmp_path / "data"
+    d.mkdir()
+    for name in ("volume.csv", "valve.csv", "friction.csv"):
+        (d / name).write_bytes((example_data_dir() / name).read_bytes())
+    lines = (example_data_dir() / "area.csv").read_text().splitlines()
+    out = []
+    for ln in lines:
+        c = ln.split(",")
+        if ln.startswith("#") or not c[0].isdigit():
+            out.append(ln)
+            continue
+        c[3] = f"{f(float(c[3])):.1f}"
+        out.append(",".join(c))
+    (d / "area.csv").write_text("\n".join(out) + "\n")
+    return d
+
+
+@pytest.mark.parametrize(
+    ("shift", "match"),
+    [(-101325.0, r"pressures look relative \(gauge\)"), (30e3, r"beyond the 20 kPa accepted")],
+)
+def test_gauge_pressure_and_broken_sensor_are_refused(tmp_path, shift, match):
+    from pamgen.model.identify import IdentificationError
+
+    d = _with_area_pressure(tmp_path, lambda p: p + shift)
+    with pytest.raises(IdentificationError, match=match), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        identify_dir(d, load_params(reference_params_file()))

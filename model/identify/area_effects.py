@@ -32,6 +32,9 @@ from pamgen.model.parameters import Gas, Load
 
 #: an effect estimate counts as present beyond this many standard errors
 EFFECT_SIGNIFICANCE = 4.0
+#: a pressure-sensor offset beyond this is refused, Pa: 2 % of a 10-bar sensor's span is a
+#: broken or mis-zeroed sensor, not a calibration error (smaller ones are estimated and removed)
+OFFSET_REFUSE_PA = 20.0e3
 
 
 def _checks(tab: Table, smp: RampSamples, z_range: tuple[float, float], notes: list[str]) -> None:
@@ -54,6 +57,26 @@ def _checks(tab: Table, smp: RampSamples, z_range: tuple[float, float], notes: l
             warn(tab.path, f"{smp.n_low} sample(s) with p <= p0 excluded (eq. 13 needs p > p0)")
         )
     check_coverage(tab.path, smp.z, z_range, "A(z)")
+
+
+def _check_offset(tab: Table, fb: ForceBalanceFit, p0: float) -> None:
+    """Refuse relative (gauge) pressures and an offset beyond :data:`OFFSET_REFUSE_PA`."""
+    if "offset" not in fb.estimated:
+        return
+    d = fb.offset_Pa
+    told = f"at zero force the pressure reads {d / 1e3:+.2f} kPa above p0"
+    if d < -0.5 * p0:
+        raise IdentificationError(
+            tab.path,
+            f"pressures look relative (gauge), not absolute: {told}, i.e. about -p0 = "
+            f"{-p0 / 1e3:.1f} kPa. p_Pa must be absolute: add the ambient pressure",
+        )
+    if abs(d) > OFFSET_REFUSE_PA:
+        raise IdentificationError(
+            tab.path,
+            f"a pressure-sensor offset: {told}, beyond the {OFFSET_REFUSE_PA / 1e3:g} kPa "
+            "accepted (smaller offsets are estimated and removed): zero the sensor",
+        )
 
 
 def identify_area_effects(
@@ -125,6 +148,7 @@ def identify_area_effects(
                 "direction of z",
             )
         )
+    _check_offset(tab, fb, p0)
     require_shape(tab.path, "A(z)", fb.coeffs, *z_range, positive=True, slope=-1)
     A = fb.area_samples(smp)
     dp = smp.P - fb.offset_Pa
