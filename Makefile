@@ -57,6 +57,8 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step
 	$(PY) -m benchmarks.bench_robustness
 	$(PY) -m benchmarks.bench_effects
+	$(PY) -m benchmarks.bench_reidentify
+	$(PY) -m benchmarks.ident_effects_table
 
 ## C plant integrator vs scipy over the whole fig5 loop (minutes)
 bench-accuracy: $(STAMP)
