@@ -2,8 +2,8 @@
 
 Runs :func:`pamgen.reidentify.reidentify` in-process twice per dataset (the second run has warm
 build caches, as a user's repeated run) and prints the stage times, the total wall time and
-the CPU time (this process and its children: the compiler).  The machine's load average is printed too: on a shared machine the wall
-time is not the code's.
+the CPU time (this process and its children: the compiler).  The machine's load average is
+printed too: on a shared machine the wall time is not the code's.
 
 Usage: ``.venv/bin/python -m benchmarks.bench_reidentify``
 """
