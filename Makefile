@@ -13,7 +13,7 @@ EXTRAS  ?= dev
 # generated/MANIFEST.json are made with
 CONSTRAINTS := constraints.txt
 
-.PHONY: setup generate test lint bench bench-accuracy clean constraints figures
+.PHONY: setup generate test lint bench bench-sim bench-accuracy clean constraints figures
 
 setup: $(STAMP)
 
@@ -59,6 +59,10 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.bench_effects
 	$(PY) -m benchmarks.bench_reidentify
 	$(PY) -m benchmarks.ident_effects_table
+
+## closed-loop C simulation: speed (DP5(4) and RK4 truth) and truth accuracy vs DOP853 (minutes)
+bench-sim: $(STAMP)
+	$(PY) -m benchmarks.bench_sim
 
 ## C plant integrator vs scipy over the whole fig5 loop (minutes)
 bench-accuracy: $(STAMP)

@@ -18,7 +18,6 @@ import numpy as np
 from pamgen.cflags import STRICT_FLAGS
 from pamgen.model import signals as sg
 from pamgen.model.parameters import runtime_fields
-from pamgen.model.trajectory import PLAN_SIZE
 from pamgen.objcache import CompileError, cached_object
 
 __all__ = ["STRICT_FLAGS", "BuildError", "GeneratedController", "build_generated", "compile_c"]
@@ -114,7 +113,9 @@ class GeneratedController:
         C symbol prefix.
     """
 
-    def __init__(self, library: Path, precision: str, prefix: str = "pam") -> None:
+    def __init__(
+        self, library: Path, precision: str, prefix: str = "pam", n_derived: int = 0
+    ) -> None:
         self.lib = ctypes.CDLL(str(library))
         self.real = ctypes.c_float if precision == "float" else ctypes.c_double
         self.dtype = np.float32 if precision == "float" else np.float64
@@ -123,8 +124,10 @@ class GeneratedController:
         from pamgen.model.gains import gain_size  # SymPy: only when a controller is bound
 
         self.n_gains = gain_size()
+        self.n_derived = n_derived  # pam_gains_t.derived[], after the gains
         ptr = ctypes.c_void_p
         self._fn("gains_compute", None, [ptr, ptr])
+        self._fn("gains_derive", None, [ptr, ptr])
         self._fn("ctrl_init", None, [ptr, ptr, ptr, ptr, ptr])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
         self._fn("kernel_ctrl_update", None, [ptr] * 11)
@@ -134,12 +137,22 @@ class GeneratedController:
         self._fn("plant_rhs", None, [ptr, ptr, self.real, ptr])
         r = self.real
         self._fn("truth_rk4_step", None, [ptr, r, ptr, r, r, r, ptr])
+        self._fn("truth_rhs", None, [ptr, ptr, r, r, r, ptr])
+        self._fn("truth_dp54_derived", None, [ptr, r, r, ptr])
+        self._fn("truth_dp54_step", None, [ptr, ptr, ptr, ptr, r, r, r, r, ptr, ptr, ptr])
+        self._fn("truth_sample_start", None, [ptr, ptr, r, r, r, ptr, ptr])
         self._fn("traj_plan", None, [r, r, r, r, r, ptr])
         self._fn("traj_replan", None, [ptr, r, r, r, r, ptr])
         self._fn("traj_eval", None, [ptr, r, ptr])
         self._fn("kernel_move_margin", None, [ptr, ptr, r, ptr])
         self._fn("traj_check", ctypes.c_int, [ptr, ptr, ptr])
         self._fn("equilibrium_pressure", r, [ptr, r, r])
+
+    @staticmethod
+    def _plan_size() -> int:
+        from pamgen.model.trajectory import PLAN_SIZE  # CasADi: only for the planner bindings
+
+        return PLAN_SIZE
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> None:
         f = getattr(self.lib, f"{self.prefix}_{name}")
@@ -162,17 +175,24 @@ class GeneratedController:
         return a.ctypes.data
 
     def gains(self, prm: Sequence[float]) -> np.ndarray:
-        """``<prefix>_gains_compute`` on a flat parameter vector."""
-        p, g = self.buf(prm), self.buf(self.n_gains)
+        """``<prefix>_gains_compute`` on a flat parameter vector; returns the gains."""
+        p, g = self.buf(prm), self.buf(self.n_gains + self.n_derived)
         self._c_gains_compute(self._p(p), self._p(g))
-        return g.astype(float)
+        return g[: self.n_gains].astype(float)
+
+    def gains_struct(self, prm: Sequence[float], gains: Sequence[float]) -> np.ndarray:
+        """A whole ``<prefix>_gains_t``: the gains, then ``<prefix>_gains_derive``'s constants."""
+        p, g = self.buf(prm), self.buf(self.n_gains + self.n_derived)
+        g[: self.n_gains] = np.asarray(gains, dtype=self.dtype)[: self.n_gains]
+        self._c_gains_derive(self._p(p), self._p(g))
+        return g
 
     def init(
         self, prm: np.ndarray, gains: np.ndarray, meas: Sequence[float], ref: Sequence[float]
     ) -> np.ndarray:
         """``<prefix>_ctrl_init``; returns the state."""
         st = self.buf(len(sg.STATE))
-        p, g, y, r = self.buf(prm), self.buf(gains), self.buf(meas), self.buf(ref)
+        p, g, y, r = self.buf(prm), self.gains_struct(prm, gains), self.buf(meas), self.buf(ref)
         self._c_ctrl_init(self._p(p), self._p(g), self._p(y), self._p(r), self._p(st))
         return st.astype(float)
 
@@ -187,7 +207,7 @@ class GeneratedController:
         """``<prefix>_ctrl_step``; returns (voltage, new state, diagnostics, status)."""
         st = self.buf(state).copy()
         out = self.buf(1 + len(sg.DIAG))
-        p, g, y, r = self.buf(prm), self.buf(gains), self.buf(meas), self.buf(ref)
+        p, g, y, r = self.buf(prm), self.gains_struct(prm, gains), self.buf(meas), self.buf(ref)
         status = self._c_ctrl_step(
             self._p(p), self._p(g), self._p(st), self._p(y), self._p(r), self._p(out)
         )
@@ -202,7 +222,8 @@ class GeneratedController:
         ref: Sequence[float],
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
         """``<prefix>_kernel_ctrl_update``: (coords, state, diag, status, direct, u_direct)."""
-        p, g, s, y, r = (self.buf(x) for x in (prm, gains, state, meas, ref))
+        p, s, y, r = (self.buf(x) for x in (prm, state, meas, ref))
+        g = self.gains_struct(prm, gains)
         coords, st, out = self.buf(4), self.buf(len(sg.STATE)), self.buf(1 + len(sg.DIAG))
         status, direct, u_direct = self.buf(1), self.buf(1), self.buf(1)
         self._c_kernel_ctrl_update(
@@ -246,9 +267,38 @@ class GeneratedController:
         self._c_truth_rk4_step(self._p(xx), u, self._p(p), mass, tau, h, self._p(xn))
         return xn.astype(float)
 
+    def truth_dp54(
+        self,
+        prm: np.ndarray,
+        x: Sequence[float],
+        k1: Sequence[float],
+        u: float,
+        mass: float,
+        tau: float,
+        h: float,
+        n_derived: int,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``<prefix>_truth_dp54_derived`` then ``_step``; returns (x_next, k_next, x_err)."""
+        p, d = self.buf(prm), self.buf(n_derived)
+        self._c_truth_dp54_derived(self._p(p), mass, tau, self._p(d))
+        xx, kk, xn, kn, e = self.buf(x), self.buf(k1), self.buf(4), self.buf(4), self.buf(4)
+        self._c_truth_dp54_step(
+            self._p(p), self._p(d), self._p(xx), self._p(kk), u, mass, tau, h,
+            self._p(xn), self._p(kn), self._p(e),
+        )  # fmt: skip
+        return xn.astype(float), kn.astype(float), e.astype(float)
+
+    def truth_sample_start(
+        self, prm: np.ndarray, x: Sequence[float], u: float, tau: float, dt: float
+    ) -> tuple[np.ndarray, float]:
+        """``<prefix>_truth_sample_start``; returns (events, spool_rate)."""
+        p, xx, ev, rate = self.buf(prm), self.buf(x), self.buf(2), self.buf(1)
+        self._c_truth_sample_start(self._p(p), self._p(xx), u, tau, dt, self._p(ev), self._p(rate))
+        return ev.astype(float), float(rate[0])
+
     def traj_plan(self, z0: float, z1: float, v: float, a: float, j: float) -> np.ndarray:
         """``<prefix>_traj_plan``; returns the plan vector."""
-        plan = self.buf(PLAN_SIZE)
+        plan = self.buf(self._plan_size())
         self._c_traj_plan(z0, z1, v, a, j, self._p(plan))
         return plan.astype(float)
 
@@ -261,7 +311,7 @@ class GeneratedController:
         self, now: Sequence[float], z1: float, v: float, a: float, j: float
     ) -> np.ndarray:
         """``<prefix>_traj_replan`` from ``now = [z, zdot, zddot, zdddot]``; returns the plan."""
-        ref, plan = self.buf(now), self.buf(PLAN_SIZE)
+        ref, plan = self.buf(now), self.buf(self._plan_size())
         self._c_traj_replan(self._p(ref), z1, v, a, j, self._p(plan))
         return plan.astype(float)
 
@@ -312,4 +362,7 @@ def build_generated(
         include=[src],
         prefix=prefix,
     )
-    return GeneratedController(lib, precision, prefix)
+    macro = f"#define {prefix.upper()}_N_DERIVED "
+    header = (src / f"{prefix}_gains.h").read_text()
+    n_derived = int(next(ln for ln in header.splitlines() if ln.startswith(macro)).split()[-1])
+    return GeneratedController(lib, precision, prefix, n_derived)

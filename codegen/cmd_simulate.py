@@ -34,13 +34,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help=f"noise seeds per run: the scenario's seed and the next N-1 (default {DEFAULT_SEEDS})",
     )
+    p.add_argument(
+        "--no-plots", action="store_true", help="write the CSV files and metrics.json only"
+    )
 
 
 DEFAULT_SEEDS = 5
 
 
 def simulate(
-    scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS, step: StepFn = noop
+    scenario: str,
+    out_dir: str | Path,
+    n_seeds: int = DEFAULT_SEEDS,
+    step: StepFn = noop,
+    plots: bool = True,
 ) -> dict[str, object]:
     """Run every run of a scenario and write CSV, PNG and metrics.json.
 
@@ -59,6 +66,8 @@ def simulate(
         Noise seeds per run (>= 1).
     step : callable, optional
         Progress callback, called :func:`simulate_steps` times.
+    plots : bool
+        Write the PNG figures (the slowest part: Matplotlib).
 
     Returns
     -------
@@ -123,7 +132,7 @@ def simulate(
         }
     )
     step("plots")
-    if "on" in results:
+    if plots and "on" in results:
         plot_tracking(
             results["on"],
             out / f"{sc.name}.png",
@@ -131,12 +140,13 @@ def simulate(
             truth.gas.ambient_pressure_Pa,
         )
     if {"on", "off"} <= set(results):
-        plot_disturbance(
-            results["off"],
-            results["on"],
-            out / f"{sc.name}_disturbance.png",
-            f"{sc.name}: {sc.description}",
-        )
+        if plots:
+            plot_disturbance(
+                results["off"],
+                results["on"],
+                out / f"{sc.name}_disturbance.png",
+                f"{sc.name}: {sc.description}",
+            )
         report["peak_error_ratio_on_off"] = (
             all_metrics["on"]["max_error_m"] / all_metrics["off"]["max_error_m"]
         )
@@ -189,7 +199,7 @@ def format_report(rep: dict[str, object]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
     with Progress("simulate", simulate_steps(args.scenario, args.seeds), args.quiet) as bar:
-        rep = simulate(args.scenario, args.out, args.seeds, bar.step)
+        rep = simulate(args.scenario, args.out, args.seeds, bar.step, plots=not args.no_plots)
     print(format_report(rep))
     print(f"wrote {args.out}")
     return 0

@@ -9,6 +9,7 @@ model.
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -48,6 +49,11 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
 }
 
 
+@functools.lru_cache(maxsize=8)
+def _load_params_cached(path: Path, _mtime_ns: int, _size: int) -> RigParams:
+    return load_params(path)  # RigParams is frozen: one instance may be shared
+
+
 class ScenarioError(ValueError):
     """An unusable scenario file; ``violations`` names every offending key."""
 
@@ -77,8 +83,10 @@ class Scenario:
         reference is re-planned from its current state to the new target.
     truth : dict
         ``model`` (``"consistent"`` or ``"independent"``), imperfections ``spool_tau_s,
-        encoder_resolution_m, pressure_noise_Pa, seed, substeps``, optionally
-        ``mass_step_time_s, mass_step_kg`` (else ``None``), and ``effects``: the independent
+        encoder_resolution_m, pressure_noise_Pa, seed``, optionally ``mass_step_time_s,
+        mass_step_kg`` (else ``None``), the consistent truth's integration ``integrator``
+        (``"dp54"``: adaptive Dormand-Prince 5(4) with tolerance ``rtol``, the default;
+        ``"rk4"``: ``substeps`` fixed RK4 steps per sample), and ``effects``: the independent
         plant's effect tables with defaults filled in (``None`` for the consistent truth);
         see :mod:`pamgen.scenario_truth`.
     mismatch : dict
@@ -99,8 +107,9 @@ class Scenario:
     outside_envelope: bool = False
 
     def truth_params(self) -> RigParams:
-        """Parameters of the simulated rig."""
-        return load_params(self.params_path)
+        """Parameters of the simulated rig (read and validated once per file version)."""
+        st = self.params_path.stat()
+        return _load_params_cached(self.params_path, st.st_mtime_ns, st.st_size)
 
     def controller_params(self) -> RigParams:
         """The controller's (possibly wrong) model of the rig."""

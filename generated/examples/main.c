@@ -32,8 +32,8 @@
 #include "pam_plant.h"
 #include "pam_traj.h"
 
-#if PAM_API_VERSION_MAJOR != 2
-#error "this example was written for version 2 of the generated controller API"
+#if PAM_API_VERSION_MAJOR != 3
+#error "this example was written for version 3 of the generated controller API"
 #endif
 
 /* ---- the demonstration run (pamgen.example.DEMO), SI units ---- */
@@ -228,7 +228,7 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
             /* the reference is non-finite, outside the operating range or beyond the rig's kinematic bounds (a bad planner input): safe voltage for this sample. Plan a hold at the measured position instead. */
             app_hold_here(app, meas);
             break;
-        case PAM_STATUS_STATE_RESET: /* the state was non-finite or not initialised and was re-initialised */
+        case PAM_STATUS_STATE_RESET: /* the state, or an estimate that lost its sensor, was re-initialised */
             /* the controller state was non-finite (memory corruption) or not initialised, and the step re-initialised it from this sample, bumplessly: nothing to do; log it. */
             ++app->n_other;
             break;
