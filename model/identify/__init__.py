@@ -3,7 +3,11 @@
 One module per experiment of the paper's section 3: :mod:`~model.identify.area` (eq. 12-14),
 :mod:`~model.identify.volume` (eq. 7), :mod:`~model.identify.valve` (eq. 4-6, closed vessel),
 :mod:`~model.identify.friction` (eq. 9); :mod:`~model.identify.pipeline` runs them on a data
-directory and assembles a complete, validated parameter set.  File format and experiments:
+directory and assembles a complete, validated parameter set.  Issue 16: the ramps' force
+balance with sensor offset and hysteresis (:mod:`~model.identify.effects`,
+:mod:`~model.identify.area_effects`), the valve's flow shape (:mod:`~model.identify.valve_shape`),
+the adequacy checks (:mod:`~model.identify.adequacy`, :mod:`~model.identify.checks`) and the
+held-out validation (:mod:`~model.identify.holdout`).  File format and experiments:
 ``docs/identification.md``.
 """
 
