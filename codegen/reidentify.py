@@ -220,6 +220,8 @@ def reidentify(
             timer.stages,
             FIG5_BOUNDS,
             held,
+            ident.effect_values(),
+            ident.findings,
         )
         (stage / "summary.md").write_text(text)
         replace_dir(stage, out)

@@ -160,6 +160,8 @@ def reidentify_summary(
     stages: Sequence[tuple[str, float]],
     bounds: Mapping[str, float],
     holdout: Sequence[Any] = (),
+    effects: Mapping[str, float | str] | None = None,
+    checks: Sequence[Any] = (),
 ) -> str:
     """The Markdown summary printed by ``make reidentify``.
 
@@ -183,6 +185,10 @@ def reidentify_summary(
         Closed-loop bounds (metric -> m).
     holdout : sequence of HoldoutResult
         Held-out predictions (:mod:`pamgen.model.identify.holdout`).
+    effects : mapping, optional
+        Estimated effects (``Identification.effect_values``).
+    checks : sequence of Finding
+        Adequacy checks of the fits.
 
     Returns
     -------
@@ -225,6 +231,20 @@ def reidentify_summary(
     m_rows.append(
         ["fault_steps", str(fig5["old"]["fault_steps"]), str(fig5["new"]["fault_steps"]), "0"]
     )
+    if effects:
+        e_rows = [[k, f"{v:.6g}" if isinstance(v, float) else str(v)] for k, v in effects.items()]
+        lines += ["## Estimated effects", "", table(["effect", "value"], e_rows), ""]
+    if checks:
+        bad = [c for c in checks if not c.ok]
+        lines += [
+            f"Adequacy checks: {len(checks) - len(bad)} of {len(checks)} passed"
+            + (
+                "."
+                if not bad
+                else "; WARNINGS: " + "; ".join(f"{c.name}: {c.message}" for c in bad)
+            ),
+            "",
+        ]
     if holdout:
         lines += [
             "## Held-out validation (fit on part of the data, predict the rest)",
