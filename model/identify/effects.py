@@ -32,7 +32,7 @@ from numpy.polynomial import Polynomial
 from scipy.optimize import least_squares
 
 from pamgen.model.identify.fit import REVERSAL_TRAVEL_M, edge_mask, since_reversal, smooth
-from pamgen.model.identify.io import IdentificationError, Table, constant_per_run, runs
+from pamgen.model.identify.io import IdentificationError, Table, constant_per_run, runs, warn
 
 #: local fit length for zdot, zddot and the pressure, s (as in :mod:`.area`)
 WINDOW_S = 0.3
@@ -114,6 +114,9 @@ def ramp_samples(tab: Table, p0: float, eps: float) -> RampSamples:
             z_s, v, a = smooth(t, z, WINDOW_S)
             p_s, _, _ = smooth(t, p, WINDOW_S)
         except ValueError as exc:
+            if ix[0] in getattr(tab, "fragments", ()):  # a piece of a run split at a gap
+                warn(tab.path, f"{exc}: a piece of run {tab['run'][ix[0]]:g} skipped")
+                continue
             raise IdentificationError(tab.path, f"run {tab['run'][ix[0]]:g}: {exc}") from None
         dt = float(np.median(np.diff(t)))
         sig_p.append(noise_level(p))
@@ -128,6 +131,8 @@ def ramp_samples(tab: Table, p0: float, eps: float) -> RampSamples:
             out, (z_s, p_s - p0, np.full(t.size, m), a, v, tab["run"][ix]), strict=True
         ):
             lst.append(arr[keep])
+    if not out[0]:
+        raise IdentificationError(tab.path, "too few points: no run long enough to smooth")
     z, P, mm, a, v, rr = (np.concatenate(x) for x in out)
     gp, ga = smoothing_gains(WINDOW_S, dt)
     return RampSamples(
