@@ -50,7 +50,22 @@ def _edges(x: np.ndarray) -> np.ndarray:
 
 
 def area_findings(fb: ForceBalanceFit, smp: RampSamples, dt: float) -> list[Finding]:
-    """Checks of the ramps' force balance (size; structure against z, p, load, direction)."""
+    """Checks of the ramps' force balance (size; structure against z, p, load, direction).
+
+    Parameters
+    ----------
+    fb : ForceBalanceFit
+        The ramps' fit.
+    smp : RampSamples
+        Its samples and the data's noise level.
+    dt : float
+        Sample period of ``area.csv``, s.
+
+    Returns
+    -------
+    list of Finding
+        ``area.size``, ``area.position``, ``area.pressure``, ``area.load``, ``area.direction``.
+    """
     A = npoly.polyval(smp.z, fb.coeffs)
     noise = float(
         np.sqrt(
@@ -122,16 +137,40 @@ def area_findings(fb: ForceBalanceFit, smp: RampSamples, dt: float) -> list[Find
 
 
 def friction_findings(
-    fr: FrictionFit, coeffs: tuple[float, ...], sigma_p: float, sigma_z: float, dt: float
+    fr: FrictionFit,
+    coeffs: tuple[float, ...],
+    sigma_p: float,
+    sigma_z: float,
+    dt: float,
+    g: float,
 ) -> list[Finding]:
-    """Checks of the friction moves' fit (size; structure against direction and load)."""
+    """Checks of the friction moves' fit (size; structure against direction and load).
+
+    Parameters
+    ----------
+    fr : FrictionFit
+        The friction fit.
+    coeffs : tuple of float
+        A(z) (for the force noise).
+    sigma_p, sigma_z : float
+        Noise of the raw pressure (Pa) and position (m): the ramps' (the same sensors).
+    dt : float
+        Sample period of ``friction.csv``, s.
+    g : float
+        Gravity, m/s^2.
+
+    Returns
+    -------
+    list of Finding
+        ``friction.size``, ``friction.direction`` (none without cruising samples).
+    """
     if fr.residual_N.size == 0:
         return []
     g0 = derivative_gain(friction_mod.WINDOW_S, dt, 0)
     g2 = derivative_gain(friction_mod.WINDOW_S, dt, 2)
     A = npoly.polyval(fr.z_m, coeffs)
     noise = float(np.sqrt(np.mean((A * sigma_p * g0) ** 2 + (fr.load_kg * sigma_z * g2) ** 2)))
-    force_scale = fr.load_kg * 9.81
+    force_scale = fr.load_kg * g
     n_w = window_samples(friction_mod.WINDOW_S, dt)
     rms = float(np.sqrt(np.mean(fr.residual_N**2)))
     s = np.sign(fr.zdot_m_per_s)
@@ -157,7 +196,22 @@ def friction_findings(
 
 
 def valve_findings(vf: ValveFit, gas: Gas, dt: float) -> list[Finding]:
-    """Checks of the valve fit (size; structure against the pressure ratio per direction)."""
+    """Checks of the valve fit (size; structure against the pressure ratio per direction).
+
+    Parameters
+    ----------
+    vf : ValveFit
+        The valve fit (its runs carry the raw pressures and measured flows).
+    gas : Gas
+        Gas constants.
+    dt : float
+        Sample period of ``valve.csv``, s.
+
+    Returns
+    -------
+    list of Finding
+        ``valve.size``, ``valve.shape``.
+    """
     runs = [r for r in vf.runs if r.direction]
     p = np.concatenate([r.p_Pa for r in runs])
     u = np.concatenate([np.full(r.p_Pa.size, r.U_V) for r in runs])
@@ -200,7 +254,22 @@ def valve_findings(vf: ValveFit, gas: Gas, dt: float) -> list[Finding]:
 
 
 def valve_model_flow(vf: ValveFit, gas: Gas, p: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """The chosen valve model's flow at ``p``, ``u``, kg/s."""
+    """The chosen valve model's flow, kg/s.
+
+    Parameters
+    ----------
+    vf : ValveFit
+        The valve fit (Saint-Venant or ISO 6358).
+    gas : Gas
+        Gas constants.
+    p, u : numpy.ndarray
+        Pressure (Pa, offset removed) and set-point voltage (V).
+
+    Returns
+    -------
+    numpy.ndarray
+        Flow into the vessel, kg/s.
+    """
     from pamgen.model.identify.valve_shape import iso_flow
 
     if vf.flow == "iso6358" and vf.iso is not None:

@@ -352,7 +352,12 @@ def _findings(
     out = area_findings(fb, smp, _period(files["area"]))
     if fric is not None:
         out += friction_findings(
-            fric, fb.coeffs, smp.sigma_p_Pa, smp.sigma_z_m, _period(files["friction"])
+            fric,
+            fb.coeffs,
+            smp.sigma_p_Pa,
+            smp.sigma_z_m,
+            _period(files["friction"]),
+            base.load.gravity_m_per_s2,
         )
     out += valve_findings(valve, base.gas, _period(files["valve"]))
     for f in out:
