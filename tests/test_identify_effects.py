@@ -265,3 +265,18 @@ def test_gauge_pressure_and_broken_sensor_are_refused(tmp_path, shift, match):
     with pytest.raises(IdentificationError, match=match), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         identify_dir(d, load_params(reference_params_file()))
+
+
+def test_clean_data_show_no_effects():
+    """The project's own truth simulator (no offset, no hysteresis, Saint-Venant): none found."""
+    from tests.test_identify import identified
+
+    ident = identified()
+    ev = ident.effect_values()
+    assert ev["effects.valve_flow"] == "saint-venant"
+    assert abs(ev["effects.pressure_offset_Pa"]) < 100.0
+    assert abs(ev["effects.hysteresis_fraction"]) < 1e-3
+    assert ident.failed_findings() == []
+    assert ident.valve.iso is not None and ident.valve.iso.rms_kg_per_s > 0.8 * (
+        ident.valve.sv_rms_kg_per_s
+    )
