@@ -61,10 +61,10 @@ def header_surface(text: str, name: str) -> list[str]:
         line = raw.strip()
         if line.startswith("#define"):
             m = _DEFINE.match(line)
-            if m and not m.group(1).endswith("_H"):
+            if m and not (m.group(1).endswith("_H") and not m.group(3)):  # not an include guard
                 macro, args, value = m.groups()
                 shown = f"{macro}({args})" if args is not None else macro
-                if "_STATUS_" in macro or "API_VERSION" in macro:
+                if "_STATUS_" in macro or "_GAINS_BAD_" in macro or "API_VERSION" in macro:
                     shown += f" = {value}"  # values callers compare against
                 out.append(f"{name}: macro {shown}")
             continue

@@ -153,6 +153,8 @@ def identify_to_file(
         Unusable data (nothing is written).
     ParameterError
         An invalid base file (nothing is written).
+    OutputError
+        The parameter file or the report cannot be written (an OS error; exit code 2).
     """
     from pamgen.model.identify import IdentificationError, identify_dir
 
@@ -164,15 +166,23 @@ def identify_to_file(
         raise IdentificationError(
             out, "the parameter file does not read back to the identified values"
         )
+    from pamgen.outdir import os_error
+
     if report_dir is not None:
         from pamgen.model.identify.report import write_report
 
         step("report and plots")
-        write_report(ident, report_dir)
+        try:
+            write_report(ident, report_dir)
+        except OSError as exc:
+            raise os_error(report_dir, exc, "write the report").with_flag("--report") from exc
     if strict and ident.notes:
         raise StrictError(out, ident.notes)
     step(f"write {Path(out).name}")
-    write_atomic(out, text)
+    try:
+        write_atomic(out, text)
+    except OSError as exc:
+        raise os_error(out, exc, "write the parameter file") from exc
     return ident
 
 

@@ -168,5 +168,7 @@ def identify_area_effects(
         smp.v,
         tab.path,
         notes,
+        fb.offset_Pa if "offset" in est else None,
+        fb.stderr.get("offset_Pa"),
     )
     return area, fb, smp
