@@ -58,6 +58,8 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step
 	$(PY) -m benchmarks.bench_robustness
 	$(PY) -m benchmarks.bench_effects
+	$(PY) -m benchmarks.bench_reidentify
+	$(PY) -m benchmarks.ident_effects_table
 
 ## closed-loop C simulation: speed (DP5(4) and RK4 truth) and truth accuracy vs DOP853 (minutes)
 bench-sim: $(STAMP)

@@ -1,7 +1,9 @@
-"""Identification report: residuals, R^2, exclusions, warnings, and a PNG of every fit.
+"""Identification report: residuals, R^2, exclusions, effects, checks, and a PNG of every fit.
 
 ``report.json`` (machine-readable), ``report.md`` (the same for people) and ``area.png``,
-``volume.png``, ``valve.png``, ``friction.png`` (each fit against its data, residuals below).
+``volume.png``, ``valve.png``, ``friction.png`` (each fit against its data, residuals below)
+and ``residuals.png`` (the residuals the adequacy checks bin: against z, p - p0, load and
+direction, and the valve's against the pressure ratio).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 
 from pamgen.model.identify.pipeline import Identification
+from pamgen.model.identify.report_effects import effects_dict, plot_residuals
 from pamgen.model.identify.valve import flow_model
 
 #: at most this many points per scatter plot (evenly thinned)
@@ -80,11 +83,17 @@ def report_dict(ident: Identification) -> dict[str, Any]:
             "stderr": f.stderr,
             "speeds_m_per_s": list(f.speeds_m_per_s),
         }
+    fits["valve"]["flow"] = vv.flow
+    fits["valve"]["saint_venant_rms_kg_per_s"] = vv.sv_rms_kg_per_s
+    if vv.iso is not None:
+        fits["valve"]["iso6358_rms_kg_per_s"] = vv.iso.rms_kg_per_s
     return {
         "data_dir": str(ident.data_dir),
         "data_sha256": ident.digest,
         "identified": {k: _lists(x) for k, x in vals.items()},
         "base": base_vals,
+        "effects": effects_dict(ident),
+        "checks": [fd.as_dict() for fd in ident.findings],
         "fits": fits,
         "warnings": list(ident.notes),
     }
@@ -142,7 +151,38 @@ def _markdown(rep: dict[str, Any]) -> str:
         "",
     ]
     out += [f"* {w}" for w in rep["warnings"]] or ["none"]
-    out += ["", "Plots: `area.png`, `volume.png`, `valve.png`, `friction.png`.", ""]
+    out += [
+        "",
+        "## Effects",
+        "",
+        "| effect | value | std. error | kind | note |",
+        "|---|---|---|---|---|",
+    ]
+    for k, e in rep["effects"].items():
+        v = e["value"]
+        shown = f"{v:.6g}" if isinstance(v, float) else str(v)
+        se = e.get("stderr")
+        out.append(
+            f"| `{k}` | {shown} {e.get('unit', '')} | {'' if se is None else f'{se:.3g}'} | "
+            f"{e['kind']} | {e.get('note', '')} |"
+        )
+    out += [
+        "",
+        "## Adequacy checks",
+        "",
+        "| check | result | value | limit | finding |",
+        "|---|---|---|---|---|",
+    ]
+    for c in rep["checks"]:
+        out.append(
+            f"| `{c['name']}` | {'ok' if c['ok'] else '**WARNING**'} | {c['value']:.4g} | "
+            f"{c['threshold']:.4g} | {c['message']} |"
+        )
+    out += [
+        "",
+        "Plots: `area.png`, `volume.png`, `valve.png`, `friction.png`, `residuals.png`.",
+        "",
+    ]
     return "\n".join(out)
 
 
@@ -294,4 +334,5 @@ def write_report(ident: Identification, out_dir: str | Path) -> dict[str, Any]:
     _plot_volume(ident, out / "volume.png")
     _plot_valve(ident, out / "valve.png")
     _plot_friction(ident, out / "friction.png")
+    plot_residuals(ident, out / "residuals.png")
     return rep
