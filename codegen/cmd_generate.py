@@ -49,6 +49,8 @@ NOT_GENERATION_INPUTS = (
     "codegen/api_surface.py",
     "codegen/extras.py",
     "codegen/cli_options.py",
+    "codegen/cmd_verify.py",
+    "codegen/cmd_vectors.py",
 )
 
 
@@ -161,6 +163,62 @@ def source_digest(folder: str) -> str:
     return h.hexdigest()
 
 
+def render_all(
+    params_path: str | Path,
+    prefix: str = "pam",
+    step: StepFn = noop,
+    params_name: str | None = None,
+) -> dict[str, str]:
+    """Render every generated file, MANIFEST.json included, in memory.
+
+    Parameters
+    ----------
+    params_path : str or Path
+        Rig parameter file.
+    prefix : str
+        C symbol prefix.
+    step : callable, optional
+        Progress callback, called ``GENERATE_STEPS - 1`` times.
+    params_name : str, optional
+        Name of the parameter file in banners and the manifest; by default its
+        :func:`~pamgen.resources.logical_name` (``pamgen verify`` passes the manifest's, so a
+        check from another working directory compares like with like).
+
+    Returns
+    -------
+    dict
+        Relative path to text of every file.
+
+    Raises
+    ------
+    ParameterError
+        If the parameter file is invalid.
+    """
+    params_path = Path(params_path)
+    step("read the parameter file")
+    params = load_params(params_path)
+    from pamgen.emit import render_sources  # heavy (CasADi, SymPy): only for a valid file
+
+    name = params_name or logical_name(params_path)
+    files = render_sources(params, name, prefix, step)
+    digests = {n: _sha256(text.encode()) for n, text in sorted(files.items())}
+    manifest = {
+        "generator": "pamgen generate",
+        "params_file": name,
+        "params_sha256": _sha256(params_path.read_bytes()),
+        "model_source_sha256": source_digest("model"),
+        "codegen_source_sha256": source_digest("codegen"),
+        "versions": {pkg: metadata.version(pkg) for pkg in VERSIONED_PACKAGES},
+        "api_version": api_version_string(),
+        "precision": f"compile-time: double by default, float with -D{prefix.upper()}_USE_FLOAT",
+        "prefix": prefix,
+        "sample_period_s": params.controller.sample_period_s,
+        "files": digests,
+    }
+    files["MANIFEST.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+    return files
+
+
 def generate(
     params_path: str | Path, out_dir: str | Path, prefix: str = "pam", step: StepFn = noop
 ) -> dict[str, str]:
@@ -189,28 +247,11 @@ def generate(
     InputError
         If ``out_dir`` holds files pamgen did not write (nothing is written).
     """
-    params_path, out = Path(params_path), Path(out_dir).resolve()
-    step("read the parameter file")
-    params = load_params(params_path)
+    out = Path(out_dir).resolve()
+    load_params(params_path)  # a bad file is reported before --out is looked at
     check_output_dir(out)
-    from pamgen.emit import render_sources  # heavy (CasADi, SymPy): only for a valid file
-
-    files = render_sources(params, logical_name(params_path), prefix, step)
-    digests = {name: _sha256(text.encode()) for name, text in sorted(files.items())}
-    manifest = {
-        "generator": "pamgen generate",
-        "params_file": logical_name(params_path),
-        "params_sha256": _sha256(params_path.read_bytes()),
-        "model_source_sha256": source_digest("model"),
-        "codegen_source_sha256": source_digest("codegen"),
-        "versions": {pkg: metadata.version(pkg) for pkg in VERSIONED_PACKAGES},
-        "api_version": api_version_string(),
-        "precision": f"compile-time: double by default, float with -D{prefix.upper()}_USE_FLOAT",
-        "prefix": prefix,
-        "sample_period_s": params.controller.sample_period_s,
-        "files": digests,
-    }
-    files["MANIFEST.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+    files = render_all(params_path, prefix, step)
+    digests = json.loads(files["MANIFEST.json"])["files"]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
     umask = os.umask(0)

@@ -1,0 +1,292 @@
+"""Golden vectors: the Python reference's inputs and expected outputs of the whole step.
+
+Two parts, both for the rig's default parameters and gains (``<prefix>_default_params`` and
+``_gains``):
+
+- **trajectory**: ``init`` + ``step`` over the recorded closed-loop run
+  (:mod:`pamgen.verify.trajectory`), the state carried from sample to sample;
+- **cases**: single steps from a recorded state with non-finite and out-of-range inputs (NaN,
+  +-Inf, +-3e38, 1e31 and values outside the operating range in every measurement and
+  reference entry), a NaN or infinite entry in the state (re-initialised, ``STATE_RESET``), and
+  ``init`` from a NaN/Inf measurement.  A build that drops the NaN tests (``-ffast-math``)
+  fails these.
+
+Tolerances per precision (docs/verification.md): double ``1e-12 |e| + 1e-12 scale``; float the
+trajectory tolerance (:func:`pamgen.verify.tolerances.float_trajectory_tolerance`) on the
+trajectory and the pointwise :func:`~pamgen.verify.tolerances.float_tolerance` on the cases.
+Status words must match exactly.
+
+The text file of :func:`write_golden` (read by ``firmware_c/test/golden_runner.c``) carries
+the trajectory part; :mod:`pamgen.verify.vectors_c` writes both parts as a C header.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from pamgen.model import signals as sg
+from pamgen.model.parameters import RigParams
+from pamgen.model.reference import ReferenceController
+from pamgen.verify.tolerances import (
+    EPS_F,
+    REL_D,
+    f32,
+    float_tolerance,
+    float_trajectory_tolerance,
+    scale_of,
+)
+from pamgen.verify.trajectory import RoundedInputs, Trajectory, record, replay
+
+#: output columns of a step record: the valve voltage, then the state fields
+COLUMNS = ("valve_V", *(s.name for s in sg.STATE))
+#: input columns: the measurement, then the reference
+INPUTS = (*(f"meas.{s.name}" for s in sg.MEAS), *(f"ref.{s.name}" for s in sg.REF))
+#: the bad values of the cases (finite in float: 3e38 < FLT_MAX, 1e31 above the 1e30 bound)
+BAD_VALUES = (np.nan, np.inf, -np.inf, 3e38, -3e38, 1e31, -1e31, -5.0, 0.0, 10.0)
+#: sample of the recorded run whose state starts the cases (mid-move)
+CASE_SAMPLE = 500
+
+
+class Oracle:
+    """The Python reference for one rig: controller, recorded run, float-rounded replays.
+
+    Parameters
+    ----------
+    params : RigParams
+        The rig.
+    """
+
+    def __init__(self, params: RigParams) -> None:
+        self.params = params
+        self.rc = ReferenceController(params)
+        self.prm = self.rc.prm
+        self.gains = self.rc.gains
+
+    def fresh(self) -> ReferenceController:
+        """A new reference controller sharing the built kernels."""
+        return ReferenceController(self.params, self.gains, self.rc.kernels)
+
+    @cached_property
+    def trajectory(self) -> Trajectory:
+        """The recorded closed-loop run of the reference (1500 samples)."""
+        return record(self.fresh(), self.params)
+
+    @cached_property
+    def float_replay(self) -> tuple[np.ndarray, np.ndarray]:
+        """The reference replayed on the recorded inputs rounded to float."""
+        rc = self.fresh()
+        return replay(rc, self.trajectory, prm=rc.prm, gains=rc.gains, cast=f32)
+
+    @cached_property
+    def float_closed_loop(self) -> Trajectory:
+        """The closed loop of the reference seeing float-rounded inputs."""
+        return record(RoundedInputs(self.fresh()), self.params)
+
+    @cached_property
+    def golden(self) -> GoldenVectors:
+        """The golden vectors of this rig."""
+        return golden_vectors(self)
+
+
+@dataclass(frozen=True)
+class GoldenVectors:
+    """Inputs, expected outputs and tolerances of the whole step (module docstring).
+
+    Arrays: ``*_in`` rows are :data:`INPUTS` (6 values); outputs are :data:`COLUMNS`
+    (valve voltage and state); tolerances ``|c - e| <= rel |e| + abs``.
+    """
+
+    init_in: np.ndarray  # (6,)
+    init_state: np.ndarray  # (n_state,)
+    steps_in: np.ndarray  # (n, 6)
+    steps_out: np.ndarray  # (n, 1 + n_state)
+    steps_status: np.ndarray  # (n,) int
+    tol_rel_double: float
+    tol_abs_double: np.ndarray  # (1 + n_state,)
+    tol_abs_float: np.ndarray  # (1 + n_state,)
+    case_state: np.ndarray  # (m, n_state) state before the step
+    case_in: np.ndarray  # (m, 6)
+    case_out: np.ndarray  # (m, 1 + n_state)
+    case_status: np.ndarray  # (m,) int
+    case_tol_double: np.ndarray  # (m, 1 + n_state) absolute
+    case_tol_float: np.ndarray  # (m, 1 + n_state) absolute
+    init_case_in: np.ndarray  # (k, 6)
+    init_case_state: np.ndarray  # (k, n_state)
+    init_case_tol_double: np.ndarray  # (k, n_state)
+    init_case_tol_float: np.ndarray  # (k, n_state)
+    what: tuple[str, ...]  # (m,) description of each case
+    init_what: tuple[str, ...]  # (k,)
+
+
+def _case_inputs(tr: Trajectory) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """State, inputs and descriptions of the single-step cases."""
+    st0 = tr.state[CASE_SAMPLE]
+    good = np.concatenate([tr.meas[CASE_SAMPLE + 1], tr.ref[CASE_SAMPLE + 1]])
+    states, inputs, what = [], [], []
+    for j, name in enumerate(INPUTS):
+        for bad in BAD_VALUES:
+            x = good.copy()
+            x[j] = bad
+            states.append(st0)
+            inputs.append(x)
+            what.append(f"{name} = {bad!r}")
+    x = good.copy()
+    x[:2] = np.nan
+    states.append(st0)
+    inputs.append(x)
+    what.append("every measurement NaN")
+    for i, s in enumerate(sg.STATE):
+        for bad in (np.nan, np.inf):
+            st = np.array(st0, float)
+            st[i] = bad
+            states.append(st)
+            inputs.append(good)
+            what.append(f"state.{s.name} = {bad!r}")
+    return np.array(states), np.array(inputs), what
+
+
+def _run_cases(rc: ReferenceController, states: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    out = []
+    for st, x in zip(states, inputs, strict=True):
+        res = rc.step(st, x[:2], x[2:])
+        out.append([res.voltage_V, *res.state, res.status])
+    return np.array(out)
+
+
+def _init_case_inputs(tr: Trajectory) -> tuple[np.ndarray, list[str]]:
+    good = np.concatenate([tr.meas[0], tr.ref[0]])
+    rows, what = [], []
+    for j in range(2):
+        for bad in (np.nan, np.inf):
+            x = good.copy()
+            x[j] = bad
+            rows.append(x)
+            what.append(f"init with {INPUTS[j]} = {bad!r}")
+    return np.array(rows), what
+
+
+def _init_floor(params: RigParams, n: int) -> np.ndarray:
+    """Float floor of the state columns: ``rho_force`` cancels two ~m g terms at an init
+    (``(p - p0) A(z) - m g - H4 zdot_d``): 64 roundings of the weight."""
+    floor = np.zeros(n)
+    floor[sg.index(sg.STATE, "rho_force_N")] = (
+        64 * EPS_F * params.load.mass_kg * params.load.gravity_m_per_s2
+    )
+    return floor
+
+
+def golden_vectors(oracle: Oracle) -> GoldenVectors:
+    """Compute the golden vectors of a rig (module docstring).
+
+    Parameters
+    ----------
+    oracle : Oracle
+        The Python reference of the rig.
+
+    Returns
+    -------
+    GoldenVectors
+        Trajectory and cases with their tolerances.
+    """
+    tr = oracle.trajectory
+    n_state = len(sg.STATE)
+    expected = np.column_stack([tr.voltage, tr.state])
+    uq, sq = oracle.float_replay
+    tol_f = float_trajectory_tolerance(expected, np.column_stack([uq, sq]))[0].copy()
+    tol_f[1:] = np.maximum(tol_f[1:], _init_floor(oracle.params, n_state))
+    tol_d = REL_D * scale_of(expected)
+
+    states, inputs, what = _case_inputs(tr)
+    exact = _run_cases(oracle.fresh(), states, inputs)
+    rq = oracle.fresh()
+    rq.prm, rq.gains = f32(rq.prm), f32(rq.gains)
+    with np.errstate(over="ignore", invalid="ignore"):
+        pert = _run_cases(rq, f32(states), f32(inputs))
+    case_out = exact[:, :-1]
+    case_tol_f = float_tolerance(case_out, pert[:, :-1])
+    case_tol_f[:, 1:] = np.maximum(case_tol_f[:, 1:], _init_floor(oracle.params, n_state))
+    case_tol_d = REL_D * np.abs(case_out) + REL_D * scale_of(case_out)
+
+    init_in, init_what = _init_case_inputs(tr)
+    rc = oracle.fresh()
+    init_exact = np.array([rc.init_state(x[:2], x[2:]) for x in init_in])
+    init_pert = np.array([rq.init_state(f32(x[:2]), f32(x[2:])) for x in init_in])
+    init_tol_f = np.maximum(
+        float_tolerance(init_exact, init_pert), _init_floor(oracle.params, n_state)
+    )
+    init_tol_d = REL_D * np.abs(init_exact) + REL_D * scale_of(init_exact)
+    return GoldenVectors(
+        init_in=np.concatenate([tr.meas[0], tr.ref[0]]),
+        init_state=tr.state0,
+        steps_in=np.column_stack([tr.meas, tr.ref]),
+        steps_out=expected,
+        steps_status=tr.status.astype(int),
+        tol_rel_double=REL_D,
+        tol_abs_double=tol_d,
+        tol_abs_float=tol_f,
+        case_state=states,
+        case_in=inputs,
+        case_out=case_out,
+        case_status=exact[:, -1].astype(int),
+        case_tol_double=case_tol_d,
+        case_tol_float=case_tol_f,
+        init_case_in=init_in,
+        init_case_state=init_exact,
+        init_case_tol_double=init_tol_d,
+        init_case_tol_float=init_tol_f,
+        what=tuple(what),
+        init_what=tuple(init_what),
+    )
+
+
+def write_golden(vectors: GoldenVectors, path: Path) -> Path:
+    """Write the trajectory part as the text file of ``firmware_c/test/golden_runner.c``.
+
+    Format (text, one record per line, numbers in %.17g)::
+
+        pamgen-golden 1
+        columns valve_V <the state fields of pamgen.model.signals.STATE>
+        n_steps N
+        tol_double REL ABS_1 .. ABS_10         tolerance |c - e| <= REL |e| + ABS_col
+        tol_float  REL ABS_1 .. ABS_10
+        init  z p zd zd1 zd2 zd3  s1 .. sN     first measurement/reference, expected init state
+        step  z p zd zd1 zd2 zd3  u status s1 .. sN     (N lines)
+
+    Parameters
+    ----------
+    vectors : GoldenVectors
+        The vectors.
+    path : Path
+        File to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+
+    def fmt(a: object) -> str:
+        return " ".join(f"{float(x):.17g}" for x in np.atleast_1d(a))
+
+    v = vectors
+    lines = [
+        "pamgen-golden 1",
+        "columns " + " ".join(COLUMNS),
+        f"n_steps {len(v.steps_in)}",
+        f"tol_double {fmt(v.tol_rel_double)} {fmt(v.tol_abs_double)}",
+        f"tol_float 0 {fmt(v.tol_abs_float)}",
+        f"init {fmt(v.init_in)} {fmt(v.init_state)}",
+    ]
+    for k in range(len(v.steps_in)):
+        lines.append(
+            f"step {fmt(v.steps_in[k])} {fmt(v.steps_out[k, 0])} {int(v.steps_status[k])} "
+            f"{fmt(v.steps_out[k, 1:])}"
+        )
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+    return path
