@@ -90,15 +90,15 @@ def assert_float_close(c: np.ndarray, ref: np.ndarray, tol: np.ndarray, names: l
 
 @cache
 def recorded_trajectory():
-    from tests.trajectory_data import record
+    from pamgen.verify.trajectory import record
 
-    return record(ReferenceController(reference_params()))
+    return record(ReferenceController(reference_params()), reference_params())
 
 
 @cache
 def float_perturbed_replay():
     """Python reference replayed with every input rounded to float (see float_tolerance)."""
-    from tests.trajectory_data import replay
+    from pamgen.verify.trajectory import replay
 
     rc = ReferenceController(reference_params())
     return replay(

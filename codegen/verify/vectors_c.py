@@ -110,7 +110,7 @@ On the host (double, then float):
   add -D{PU}_USE_FLOAT for single precision.
 On a target: compile {P}_golden_runner.c with your firmware flags (without -D{PU}_GOLDEN_HOSTED)
 and call {P}_golden_run(your_putc); it returns the number of failed records and prints
-"golden: N passed, M failed". The arrays take about {kib} KiB of read-only memory.
+"N passed, M failed" as its last line. The arrays take about {kib} KiB of read-only memory.
 """
 
 
