@@ -43,6 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cc", help="host C compiler (default: $CC, else cc)")
     p.add_argument("--cflags", help="compile flags, one quoted string (default: $CFLAGS, else "
                    "pamgen's strict set -std=c99 -Wall ... -Werror -O2)")
+    p.add_argument("--points", type=int, default=10_000, metavar="N",
+                   help="seeded random points per kernel (default: 10000)")
     p.add_argument("--no-sil", dest="sil", action="store_false",
                    help="skip the SIL and closed-loop checks")
     add_build_dir(p)
@@ -67,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
         cflags=args.cflags,
         sil=args.sil,
         deviations=Path(args.deviations) if args.deviations else None,
+        points=args.points,
     )
     t0 = time.perf_counter()
     try:

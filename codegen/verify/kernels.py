@@ -415,7 +415,7 @@ def check_traj_plan(cc: GeneratedController, oracle: Oracle, precision: str) -> 
     return CheckResult(f"sil.{precision}.traj_plan", not problems, msg, {"cases": 4})
 
 
-def check_truth_rk4(
+def check_truth_rk4_step(
     cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 321
 ) -> CheckResult:
     """``<prefix>_truth_rk4_step``: one RK4 step of the truth plant with the spool lag."""
@@ -487,6 +487,6 @@ KERNEL_CHECKS: tuple[Callable[[GeneratedController, Oracle, str], CheckResult], 
     check_plant_rhs,
     check_traj_replan_eval,
     check_traj_plan,
-    check_truth_rk4,
+    check_truth_rk4_step,
     check_equilibrium_pressure,
 )

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import inspect
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from pamgen.verify.report import CheckResult, run_check
@@ -28,7 +29,8 @@ class VerifyOptions:
     build_dir: Path | None = None
     deviations: Path | None = None
     firmware: bool = True
-    extra: dict = field(default_factory=dict)
+    points: int = 10_000
+    oracle: object | None = None
 
 
 Report = Callable[[CheckResult], None]
@@ -48,6 +50,7 @@ def sil_checks(
     build_dir: Path,
     report: Report,
     closed_loop: bool = True,
+    points: int = 10_000,
 ) -> list[CheckResult]:
     """Build the directory with the toolchain in one precision and run every SIL check.
 
@@ -67,6 +70,8 @@ def sil_checks(
         Called with each result as it is done.
     closed_loop : bool
         Run the closed-loop check too.
+    points : int
+        Seeded random points per kernel (at most; a kernel with a smaller default keeps it).
 
     Returns
     -------
@@ -97,7 +102,9 @@ def sil_checks(
                     seconds=time.perf_counter() - t0))
     for fn in kernels.KERNEL_CHECKS:
         name = fn.__name__.removeprefix("check_")
-        add(run_check(f"sil.{precision}.{name}", lambda fn=fn: fn(cc, oracle, precision)))
+        n_default = inspect.signature(fn).parameters.get("n")
+        kw = {} if n_default is None else {"n": min(points, n_default.default)}
+        add(run_check(f"sil.{precision}.{name}", lambda fn=fn, kw=kw: fn(cc, oracle, precision, **kw)))
     vectors = oracle.golden
     got: dict = {}
 
@@ -154,15 +161,17 @@ def verify(opts: VerifyOptions, report: Report = print_result) -> list[CheckResu
 
     if opts.staleness:
         add(run_check("staleness.regeneration", lambda: check_staleness(gen, params_path)))
-    oracle = None
-    if opts.sil or opts.pil:
+    oracle = opts.oracle
+    if oracle is None and (opts.sil or opts.pil):
         from pamgen.verify.golden import Oracle
 
         oracle = Oracle(params)
     build_dir = opts.build_dir or cache_dir("verify")
     if opts.sil:
         for precision in opts.precisions:
-            results += sil_checks(gen, oracle, precision, tc, build_dir, report)
+            results += sil_checks(
+                gen, oracle, precision, tc, build_dir, report, points=opts.points
+            )
     if opts.pil:
         from pamgen.verify.pil import check_pil
 

@@ -192,6 +192,8 @@ def check_staleness(gen: GeneratedDir, params: Path, max_diff_lines: int = 80) -
         "api_version": str(new_man["api_version"]),
     }
     if problems:
+        # the cause first: a changed parameter file or another pamgen explains the file diffs
+        problems.sort(key=lambda p: not p.startswith("MANIFEST.json"))
         details = "\n".join([*problems, *diffs, f"regenerate with: {cmd}"])
         msg = f"{problems[0]}{f' (+{len(problems) - 1} more)' if len(problems) > 1 else ''}; regenerate with: {cmd}"
         return CheckResult("staleness.regeneration", False, msg, props, details)

@@ -26,7 +26,8 @@ def _merge(name: str, parts: dict[str, object], extra: dict | None = None) -> Ch
         props.update(cmp.properties(f"{label}."))
         ok = ok and cmp.ok
         msgs.append(f"{label}: {cmp.message}")
-    return CheckResult(name, ok, "; ".join(msgs) if not ok else msgs[0], props, "\n".join(msgs))
+    bad = [m for m, c in zip(msgs, parts.values(), strict=True) if not c.ok]
+    return CheckResult(name, ok, "; ".join(bad or msgs), props, "\n".join(msgs))
 
 
 def c_run_golden(

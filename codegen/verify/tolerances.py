@@ -166,7 +166,10 @@ def compare(
     ratio = err / np.maximum(tol, 1e-300)
     bad = ratio > 1.0
     i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-    worst = f"{names[j]} at point {i}: {label} {c[i, j]!r} vs Python {ref[i, j]!r} (tol {tol[i, j]:.3g})"
+    worst = (
+        f"{names[j]} at point {i}: {label} {float(c[i, j])!r} vs Python {float(ref[i, j])!r} "
+        f"(tol {tol[i, j]:.3g})"
+    )
     finite_err = err[np.isfinite(err)]
     res = Comparison(
         ok=not bad.any(),
