@@ -27,26 +27,52 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Register the options of ``pamgen verify``."""
     from pamgen.cli_options import add_build_dir
 
-    p.add_argument("--generated", required=True, metavar="DIR",
-                   help="directory written by pamgen generate")
-    p.add_argument("--params", metavar="FILE",
-                   help="its parameter file (default: the file its MANIFEST.json names)")
-    p.add_argument("--precision", choices=("double", "float", "both"), default="both",
-                   help="real type(s) of the SIL and closed-loop checks (default: both)")
-    p.add_argument("--pil", action="store_true",
-                   help="also run the golden vectors on the Cortex-M4F under QEMU")
-    p.add_argument("--static", action="store_true",
-                   help="also run cppcheck's MISRA C:2012 addon on DIR and pamgen's firmware_c")
-    p.add_argument("--deviations", metavar="FILE",
-                   help="MISRA deviations file (default: pamgen's docs/misra-deviations.md)")
+    p.add_argument(
+        "--generated", required=True, metavar="DIR", help="directory written by pamgen generate"
+    )
+    p.add_argument(
+        "--params",
+        metavar="FILE",
+        help="its parameter file (default: the file its MANIFEST.json names)",
+    )
+    p.add_argument(
+        "--precision",
+        choices=("double", "float", "both"),
+        default="both",
+        help="real type(s) of the SIL and closed-loop checks (default: both)",
+    )
+    p.add_argument(
+        "--pil",
+        action="store_true",
+        help="also run the golden vectors on the Cortex-M4F under QEMU",
+    )
+    p.add_argument(
+        "--static",
+        action="store_true",
+        help="also run cppcheck's MISRA C:2012 addon on DIR and pamgen's firmware_c",
+    )
+    p.add_argument(
+        "--deviations",
+        metavar="FILE",
+        help="MISRA deviations file (default: pamgen's docs/misra-deviations.md)",
+    )
     p.add_argument("--junit", metavar="FILE", help="write a JUnit XML report")
     p.add_argument("--cc", help="host C compiler (default: $CC, else cc)")
-    p.add_argument("--cflags", help="compile flags, one quoted string (default: $CFLAGS, else "
-                   "pamgen's strict set -std=c99 -Wall ... -Werror -O2)")
-    p.add_argument("--points", type=int, default=10_000, metavar="N",
-                   help="seeded random points per kernel (default: 10000)")
-    p.add_argument("--no-sil", dest="sil", action="store_false",
-                   help="skip the SIL and closed-loop checks")
+    p.add_argument(
+        "--cflags",
+        help="compile flags, one quoted string (default: $CFLAGS, else "
+        "pamgen's strict set -std=c99 -Wall ... -Werror -O2)",
+    )
+    p.add_argument(
+        "--points",
+        type=int,
+        default=10_000,
+        metavar="N",
+        help="seeded random points per kernel (default: 10000)",
+    )
+    p.add_argument(
+        "--no-sil", dest="sil", action="store_false", help="skip the SIL and closed-loop checks"
+    )
     add_build_dir(p)
 
 

@@ -109,7 +109,7 @@ def test_hand_edited_constant_is_caught(work):
     assert "pam_gains.c: differs from the regeneration" in res.stdout
     assert "pamgen generate --params" in res.stdout
     fail = ET.parse(junit).getroot().find("./testsuite/testcase/failure")
-    assert f"-" in fail.text and new in fail.text and old in fail.text  # the diff
+    assert "-" in fail.text and new in fail.text and old in fail.text  # the diff
 
 
 def test_parameter_file_changed_is_stale(work):
@@ -150,9 +150,13 @@ def test_bad_input_exit_2(work):
 
 
 def _runner(vdir, gen, exe, precision):
-    src = [vdir / "pam_golden_runner.c", *(gen / f"pam_{s}.c" for s in ("controller", "params", "gains"))]
-    return compile_c(src, exe, precision, shared=False, include=[gen, vdir],
-                     extra=["-DPAM_GOLDEN_HOSTED"])
+    src = [
+        vdir / "pam_golden_runner.c",
+        *(gen / f"pam_{s}.c" for s in ("controller", "params", "gains")),
+    ]
+    return compile_c(
+        src, exe, precision, shared=False, include=[gen, vdir], extra=["-DPAM_GOLDEN_HOSTED"]
+    )
 
 
 @pytest.fixture(scope="module")

@@ -170,8 +170,10 @@ def _init_case_inputs(tr: Trajectory) -> tuple[np.ndarray, list[str]]:
 
 
 def _init_floor(params: RigParams, n: int) -> np.ndarray:
-    """Float floor of the state columns: ``rho_force`` cancels two ~m g terms at an init
-    (``(p - p0) A(z) - m g - H4 zdot_d``): 64 roundings of the weight."""
+    """Float floor of the state columns: 64 roundings of the weight.
+
+    ``rho_force`` cancels two ~m g terms at an init (``(p - p0) A(z) - m g - H4 zdot_d``).
+    """
     floor = np.zeros(n)
     floor[sg.index(sg.STATE, "rho_force_N")] = (
         64 * EPS_F * params.load.mass_kg * params.load.gravity_m_per_s2

@@ -84,7 +84,14 @@ def update_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.
     return st, y, r
 
 
-def _py_update(oracle: Oracle, prm: np.ndarray, gains: np.ndarray, st, y, r) -> tuple:
+def _py_update(
+    oracle: Oracle,
+    prm: np.ndarray,
+    gains: np.ndarray,
+    st: np.ndarray,
+    y: np.ndarray,
+    r: np.ndarray,
+) -> tuple:
     f = oracle.rc.kernels.update.map(len(st))
     res = f(prm, gains, st.T, y.T, r.T)
     return tuple(np.asarray(x).T if k < 3 else np.asarray(x).ravel() for k, x in enumerate(res))
@@ -209,8 +216,11 @@ def check_ctrl_output(
 
 
 def random_params(oracle: Oracle, rng: np.random.Generator, n: int) -> np.ndarray:
-    """Parameter vectors around the rig's: mass, friction, loop gain, poles (some repeated
-    observer poles), sample periods of 0.5, 1 and 2 ms."""
+    """Parameter vectors around the rig's.
+
+    Mass, friction, loop gain, poles (some repeated observer poles), sample periods of 0.5, 1
+    and 2 ms.
+    """
     out = np.tile(oracle.prm, (n, 1))
     names = [f.c_ref for f in runtime_fields()]
 
@@ -399,8 +409,11 @@ def check_traj_replan_eval(
 
 
 def check_traj_plan(cc: GeneratedController, oracle: Oracle, precision: str) -> CheckResult:
-    """``<prefix>_traj_plan`` is the replan from rest; an invalid limit gives an invalid plan;
-    a NaN time evaluates to NaN."""
+    """``<prefix>_traj_plan``: the replan from rest, invalid limits, a NaN time.
+
+    The plan equals the replan from rest; an invalid limit gives an invalid plan; a NaN time
+    evaluates to NaN.
+    """
     problems = []
     for z0, z1, v, a, j in [(0.3, 0.05, 0.15, 0.5, 5.0), (0.1, 0.1003, 1.0, 2.0, 3.0)]:
         p1, p2 = cc.traj_plan(z0, z1, v, a, j), cc.traj_replan([z0, 0, 0, 0], z1, v, a, j)

@@ -58,11 +58,26 @@ def build_pil_image(gen: GeneratedDir, vdir: Path, out: Path) -> Path:
         *(gen.path / f"{p}_{s}.c" for s in STEP_SOURCES),
         port / "crt.c",
     ]
-    cflags = [*STRICT_FLAGS, "-O2", *M4_ARCH, f"-D{pu}_USE_FLOAT", f"-D{pu}_GOLDEN_HOSTED",
-              "-fno-math-errno", "-ffunction-sections", "-fdata-sections",
-              f"-I{gen.path}", f"-I{vdir}", f"-I{port}"]
-    ldflags = [*M4_ARCH, "--specs=rdimon.specs", "-nostartfiles", f"-T{port / 'mps2_an386.ld'}",
-               "-Wl,--gc-sections"]
+    cflags = [
+        *STRICT_FLAGS,
+        "-O2",
+        *M4_ARCH,
+        f"-D{pu}_USE_FLOAT",
+        f"-D{pu}_GOLDEN_HOSTED",
+        "-fno-math-errno",
+        "-ffunction-sections",
+        "-fdata-sections",
+        f"-I{gen.path}",
+        f"-I{vdir}",
+        f"-I{port}",
+    ]
+    ldflags = [
+        *M4_ARCH,
+        "--specs=rdimon.specs",
+        "-nostartfiles",
+        f"-T{port / 'mps2_an386.ld'}",
+        "-Wl,--gc-sections",
+    ]
     out.parent.mkdir(parents=True, exist_ok=True)
     objs = []
     for src in [*sources, port / "startup.S"]:
@@ -80,7 +95,9 @@ def build_pil_image(gen: GeneratedDir, vdir: Path, out: Path) -> Path:
     return out
 
 
-def check_pil(gen: GeneratedDir, oracle: object, build_dir: Path, timeout: float = 120.0) -> CheckResult:
+def check_pil(
+    gen: GeneratedDir, oracle: object, build_dir: Path, timeout: float = 120.0
+) -> CheckResult:
     """Run the golden vectors on the emulated Cortex-M4F (module docstring).
 
     Parameters

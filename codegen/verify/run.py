@@ -94,17 +94,35 @@ def sil_checks(
     except BuildError as exc:
         first = str(exc).splitlines()
         msg = next((ln for ln in first if "error" in ln), first[-1] if first else "")
-        add(CheckResult(f"sil.{precision}.build", False, f"does not compile: {msg}",
-                        {"cflags": " ".join(tc.cflags)}, str(exc), seconds=time.perf_counter() - t0))
+        add(
+            CheckResult(
+                f"sil.{precision}.build",
+                False,
+                f"does not compile: {msg}",
+                {"cflags": " ".join(tc.cflags)},
+                str(exc),
+                seconds=time.perf_counter() - t0,
+            )
+        )
         return results
-    add(CheckResult(f"sil.{precision}.build", True, tc.describe(),
-                    {"compiler": tc.version, "target": tc.target, "cflags": " ".join(tc.cflags)},
-                    seconds=time.perf_counter() - t0))
+    add(
+        CheckResult(
+            f"sil.{precision}.build",
+            True,
+            tc.describe(),
+            {"compiler": tc.version, "target": tc.target, "cflags": " ".join(tc.cflags)},
+            seconds=time.perf_counter() - t0,
+        )
+    )
     for fn in kernels.KERNEL_CHECKS:
         name = fn.__name__.removeprefix("check_")
         n_default = inspect.signature(fn).parameters.get("n")
         kw = {} if n_default is None else {"n": min(points, n_default.default)}
-        add(run_check(f"sil.{precision}.{name}", lambda fn=fn, kw=kw: fn(cc, oracle, precision, **kw)))
+        add(
+            run_check(
+                f"sil.{precision}.{name}", lambda fn=fn, kw=kw: fn(cc, oracle, precision, **kw)
+            )
+        )
     vectors = oracle.golden
     got: dict = {}
 
@@ -114,11 +132,18 @@ def sil_checks(
 
     add(run_check(f"sil.{precision}.step_trajectory", golden_run))
     if got:
-        add(run_check(f"sil.{precision}.step_nonfinite",
-                      lambda: steps.check_golden_nonfinite(cc, vectors, precision, got)))
+        add(
+            run_check(
+                f"sil.{precision}.step_nonfinite",
+                lambda: steps.check_golden_nonfinite(cc, vectors, precision, got),
+            )
+        )
     if closed_loop:
-        add(run_check(f"closed_loop.{precision}",
-                      lambda: steps.check_closed_loop(cc, oracle, precision)))
+        add(
+            run_check(
+                f"closed_loop.{precision}", lambda: steps.check_closed_loop(cc, oracle, precision)
+            )
+        )
     return results
 
 
@@ -169,9 +194,7 @@ def verify(opts: VerifyOptions, report: Report = print_result) -> list[CheckResu
     build_dir = opts.build_dir or cache_dir("verify")
     if opts.sil:
         for precision in opts.precisions:
-            results += sil_checks(
-                gen, oracle, precision, tc, build_dir, report, points=opts.points
-            )
+            results += sil_checks(gen, oracle, precision, tc, build_dir, report, points=opts.points)
     if opts.pil:
         from pamgen.verify.pil import check_pil
 

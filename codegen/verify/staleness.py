@@ -1,4 +1,4 @@
-"""Is a generated directory what this pamgen makes from its parameter file?
+"""Staleness: is a generated directory what this pamgen makes from its parameter file.
 
 Regenerates in memory (:func:`pamgen.cmd_generate.render_all`, with the parameter file named as
 the manifest names it, so the working directory does not matter) and compares every file byte
@@ -168,7 +168,9 @@ def check_staleness(gen: GeneratedDir, params: Path, max_diff_lines: int = 80) -
                     "since the code was generated"
                 )
             elif key != "files" or not problems:
-                problems.append(f"MANIFEST.json: {key} {old_man.get(key)!r} != {new_man.get(key)!r}")
+                problems.append(
+                    f"MANIFEST.json: {key} {old_man.get(key)!r} != {new_man.get(key)!r}"
+                )
     old_v, new_v = old_man.get("versions", {}), new_man["versions"]
     if old_v.get("pamgen") != new_v["pamgen"]:
         problems.append(
@@ -180,7 +182,9 @@ def check_staleness(gen: GeneratedDir, params: Path, max_diff_lines: int = 80) -
             if key == "versions":
                 for pkg in sorted(set(old_v) | set(new_v)):
                     if pkg != "pamgen" and old_v.get(pkg) != new_v.get(pkg):
-                        notes.append(f"{pkg}: generated with {old_v.get(pkg)}, here {new_v.get(pkg)}")
+                        notes.append(
+                            f"{pkg}: generated with {old_v.get(pkg)}, here {new_v.get(pkg)}"
+                        )
             else:
                 notes.append(f"{key} differs (pamgen's sources changed)")
     cmd = regenerate_command(gen, params)
@@ -195,7 +199,8 @@ def check_staleness(gen: GeneratedDir, params: Path, max_diff_lines: int = 80) -
         # the cause first: a changed parameter file or another pamgen explains the file diffs
         problems.sort(key=lambda p: not p.startswith("MANIFEST.json"))
         details = "\n".join([*problems, *diffs, f"regenerate with: {cmd}"])
-        msg = f"{problems[0]}{f' (+{len(problems) - 1} more)' if len(problems) > 1 else ''}; regenerate with: {cmd}"
+        more = f" (+{len(problems) - 1} more)" if len(problems) > 1 else ""
+        msg = f"{problems[0]}{more}; regenerate with: {cmd}"
         return CheckResult("staleness.regeneration", False, msg, props, details)
     msg = f"{len(fresh) - 1} files identical to the regeneration from {params}"
     if notes:

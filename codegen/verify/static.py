@@ -29,7 +29,9 @@ FIRMWARE_FOLDERS = ("app", "hal", "port/cortex_m4")
 #: cppcheck output line of the template below
 _LINE_RE = re.compile(r"^(?P<file>[^:]+):(?P<line>\d+):(?P<id>[^:]+):(?P<msg>.*)$")
 _TEMPLATE = "{file}:{line}:{id}:{message}"
-_ROW_RE = re.compile(r"^\|\s*(?P<rule>\d+\.\d+)\s*\|\s*`?(?P<where>[^|`]+?)`?\s*\|(?P<reason>.*)\|\s*$")
+_ROW_RE = re.compile(
+    r"^\|\s*(?P<rule>\d+\.\d+)\s*\|\s*`?(?P<where>[^|`]+?)`?\s*\|(?P<reason>.*)\|\s*$"
+)
 
 
 @dataclass(frozen=True)
@@ -56,7 +58,7 @@ class Deviation:
 
 
 def default_deviations() -> Path:
-    """pamgen's own deviations file (shipped in the package; ``docs/misra-deviations.md``)."""
+    """Pamgen's own deviations file (shipped in the package; ``docs/misra-deviations.md``)."""
     from importlib import resources
 
     return Path(str(resources.files("pamgen.verify").joinpath("misra-deviations.md")))
@@ -111,14 +113,22 @@ def addon_rules() -> list[str]:
     return []
 
 
-def _analyse(src: Path, where: str, includes: list[Path], build: Path, timeout: float) -> tuple[list[Finding], str]:
+def _analyse(
+    src: Path, where: str, includes: list[Path], build: Path, timeout: float
+) -> tuple[list[Finding], str]:
     """Run cppcheck with the MISRA addon on one file: its findings and any error text."""
     cache = build / where.replace("/", "_")
     cache.mkdir(parents=True, exist_ok=True)
     cmd = [
-        "cppcheck", "--addon=misra", "--std=c99", "--max-configs=1", "--quiet",
-        f"--cppcheck-build-dir={cache}", f"--template={_TEMPLATE}",
-        *(f"-I{i}" for i in includes), str(src),
+        "cppcheck",
+        "--addon=misra",
+        "--std=c99",
+        "--max-configs=1",
+        "--quiet",
+        f"--cppcheck-build-dir={cache}",
+        f"--template={_TEMPLATE}",
+        *(f"-I{i}" for i in includes),
+        str(src),
     ]
     try:
         res = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=timeout)
@@ -128,9 +138,19 @@ def _analyse(src: Path, where: str, includes: list[Path], build: Path, timeout: 
     for line in (res.stdout + res.stderr).splitlines():
         m = _LINE_RE.match(line)
         if m and m.group("id").startswith("misra-c2012-"):
-            found.append(Finding(m.group("id").removeprefix("misra-c2012-"), where,
-                                 int(m.group("line")), m.group("msg").strip()))
-    err = "" if res.returncode == 0 else f"{where}: cppcheck exit {res.returncode}: {res.stderr[-400:]}"
+            found.append(
+                Finding(
+                    m.group("id").removeprefix("misra-c2012-"),
+                    where,
+                    int(m.group("line")),
+                    m.group("msg").strip(),
+                )
+            )
+    err = (
+        ""
+        if res.returncode == 0
+        else f"{where}: cppcheck exit {res.returncode}: {res.stderr[-400:]}"
+    )
     return found, err
 
 
@@ -153,7 +173,7 @@ def check_static(
     timeout: float = 1800.0,
     files: list[tuple[Path, str]] | None = None,
 ) -> list[CheckResult]:
-    """cppcheck's MISRA addon on the generated C (and firmware_c), against the deviations.
+    """Cppcheck's MISRA addon on the generated C (and firmware_c), against the deviations.
 
     Parameters
     ----------
@@ -184,8 +204,14 @@ def check_static(
 
     version = cppcheck_version()
     if version is None:
-        return [CheckResult("static.cppcheck", True, "skipped: cppcheck is not installed "
-                            "(Debian: apt-get install cppcheck)", skipped=True)]
+        return [
+            CheckResult(
+                "static.cppcheck",
+                True,
+                "skipped: cppcheck is not installed (Debian: apt-get install cppcheck)",
+                skipped=True,
+            )
+        ]
     devs = read_deviations(deviations or default_deviations())
     rules = addon_rules()
     build = Path(build_dir or cache_dir("verify")) / "cppcheck"
@@ -200,8 +226,12 @@ def check_static(
         True,
         f"{version}, MISRA C:2012 addon implementing {len(rules)} rules, {len(files)} files, "
         f"{len(devs)} listed deviations",
-        {"cppcheck": version, "rules_checked": " ".join(rules), "files": len(files),
-         "deviations_listed": len(devs)},
+        {
+            "cppcheck": version,
+            "rules_checked": " ".join(rules),
+            "files": len(files),
+            "deviations_listed": len(devs),
+        },
         seconds=time.perf_counter() - t0,
     )
     results = [head]
@@ -223,10 +253,18 @@ def check_static(
         lines = [f"{f.where}:{f.line}: misra-c2012-{f.rule} {f.message}" for f in unlisted]
         ok = not unlisted and not errors
         if ok:
-            msg = (f"{len(found)} findings in {len(idx)} files, all listed deviations"
-                   if found else f"no findings in {len(idx)} files")
+            msg = (
+                f"{len(found)} findings in {len(idx)} files, all listed deviations"
+                if found
+                else f"no findings in {len(idx)} files"
+            )
         else:
-            msg = "; ".join(errors[:1] + [f"{len(unlisted)} findings not listed as deviations"
-                                          + (f", first {lines[0]}" if lines else "")])
+            msg = "; ".join(
+                errors[:1]
+                + [
+                    f"{len(unlisted)} findings not listed as deviations"
+                    + (f", first {lines[0]}" if lines else "")
+                ]
+            )
         results.append(CheckResult(f"static.{group}", ok, msg, props, "\n".join(errors + lines)))
     return results

@@ -181,7 +181,10 @@ def compare(
         message="",
     )
     if res.ok:
-        msg = f"{res.points} values, max error {res.max_abs_err:.3g}, max error/tol {res.max_ratio:.3g}"
+        msg = (
+            f"{res.points} values, max error {res.max_abs_err:.3g}, "
+            f"max error/tol {res.max_ratio:.3g}"
+        )
     else:
         msg = f"{res.n_outside} of {res.points} values outside tolerance; worst {worst}"
     return Comparison(**{**res.__dict__, "message": msg})

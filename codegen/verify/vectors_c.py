@@ -36,7 +36,13 @@ def _array(ctype: str, name: str, a: np.ndarray, fmt: object = _num) -> str:
     def body(x: np.ndarray, indent: str) -> str:
         if x.ndim == 1:
             return "{" + ", ".join(fmt(v) for v in x) + "}"
-        return "{\n" + ",\n".join(indent + "    " + body(row, indent + "    ") for row in x) + "\n" + indent + "}"
+        return (
+            "{\n"
+            + ",\n".join(indent + "    " + body(row, indent + "    ") for row in x)
+            + "\n"
+            + indent
+            + "}"
+        )
 
     return f"static const {ctype} {name}{dims} = {body(a, '')};\n"
 
@@ -49,11 +55,13 @@ def header_text(v: GoldenVectors, prefix: str = "pam") -> str:
     parts = [
         f"/*\n * {P}_golden_vectors.h: golden vectors of the generated controller step.\n"
         " *\n * Written by `pamgen vectors` from the Python reference (pamgen.verify.golden) for\n"
-        f" * {P}_default_params and {P}_default_gains. Do not edit. Checked by {P}_golden_runner.c.\n"
+        f" * {P}_default_params and {P}_default_gains. Do not edit.\n"
+        f" * Checked by {P}_golden_runner.c.\n"
         " * Records: the init state, the recorded trajectory (state carried), single-step cases\n"
         " * with non-finite/out-of-range inputs or state, init cases. Output columns: "
         + ", ".join(COLUMNS)
-        + ".\n * Tolerance: |c - e| <= rel |e| + abs (double: rel and abs below; float: abs).\n */\n",
+        + ".\n * Tolerance: |c - e| <= rel |e| + abs (double: rel and abs below; float: abs)."
+        "\n */\n",
         f"#ifndef {PU}_GOLDEN_VECTORS_H\n#define {PU}_GOLDEN_VECTORS_H\n\n#include <math.h>\n\n",
         f"#define {PU}_GV_N_IN 6\n#define {PU}_GV_N_STATE {n_state}\n",
         f"#define {PU}_GV_N_COL {1 + n_state}\n#define {PU}_GV_N_STEPS {len(v.steps_in)}UL\n",
@@ -88,7 +96,9 @@ def runner_text(prefix: str = "pam") -> str:
     """The text of ``<prefix>_golden_runner.c``."""
     src = resources.files("pamgen.verify").joinpath(RUNNER_TEMPLATE).read_text(encoding="utf-8")
     meas = [f"    y->{s.name} = ({prefix}_real)in[{i}];" for i, s in enumerate(sg.MEAS)]
-    ref = [f"    r->{s.name} = ({prefix}_real)in[{len(sg.MEAS) + i}];" for i, s in enumerate(sg.REF)]
+    ref = [
+        f"    r->{s.name} = ({prefix}_real)in[{len(sg.MEAS) + i}];" for i, s in enumerate(sg.REF)
+    ]
     names = ", ".join(f'"{c}"' for c in COLUMNS)
     return (
         src.replace("@TO_INPUTS@", "\n".join(meas + ref))
@@ -135,8 +145,17 @@ def write_vectors(v: GoldenVectors, out: Path, prefix: str = "pam") -> list[Path
     out.mkdir(parents=True, exist_ok=True)
     n_doubles = sum(
         np.asarray(a).size
-        for a in (v.steps_in, v.steps_out, v.case_state, v.case_in, v.case_out,
-                  v.case_tol_double, v.case_tol_float, v.init_case_in, v.init_case_state)
+        for a in (
+            v.steps_in,
+            v.steps_out,
+            v.case_state,
+            v.case_in,
+            v.case_out,
+            v.case_tol_double,
+            v.case_tol_float,
+            v.init_case_in,
+            v.init_case_state,
+        )
     )
     files = {
         f"{prefix}_golden_vectors.h": header_text(v, prefix),
