@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from pamgen.cli_options import add_build_dir
@@ -33,13 +34,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help=f"noise seeds per run: the scenario's seed and the next N-1 (default {DEFAULT_SEEDS})",
     )
+    p.add_argument(
+        "--no-plots", action="store_true", help="write the CSV files and metrics.json only"
+    )
 
 
 DEFAULT_SEEDS = 5
 
 
 def simulate(
-    scenario: str, out_dir: str | Path, n_seeds: int = DEFAULT_SEEDS, step: StepFn = noop
+    scenario: str,
+    out_dir: str | Path,
+    n_seeds: int = DEFAULT_SEEDS,
+    step: StepFn = noop,
+    plots: bool = True,
 ) -> dict[str, object]:
     """Run every run of a scenario and write CSV, PNG and metrics.json.
 
@@ -58,6 +66,8 @@ def simulate(
         Noise seeds per run (>= 1).
     step : callable, optional
         Progress callback, called :func:`simulate_steps` times.
+    plots : bool
+        Write the PNG figures (the slowest part: Matplotlib).
 
     Returns
     -------
@@ -80,11 +90,13 @@ def simulate(
         raise InputError(f"--seeds must be >= 1, got {n_seeds}")
     sc = load_scenario(scenario)
     from pamgen.scenario import ScenarioError
-    from pamgen.scenario_envelope import envelope_violations
+    from pamgen.scenario_envelope import envelope_violations, simulated_rig
 
-    bad = envelope_violations(sc.move, sc.truth_params())
-    if bad:
+    bad = envelope_violations(sc.move, simulated_rig(sc))
+    if bad and not sc.outside_envelope:
         raise ScenarioError(scenario, bad)
+    for v in bad:  # allowed by the scenario: say so
+        print(f"warning: {v} (scenario.outside_envelope = true)", file=sys.stderr)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     truth = sc.truth_params()
@@ -120,7 +132,7 @@ def simulate(
         }
     )
     step("plots")
-    if "on" in results:
+    if plots and "on" in results:
         plot_tracking(
             results["on"],
             out / f"{sc.name}.png",
@@ -128,12 +140,13 @@ def simulate(
             truth.gas.ambient_pressure_Pa,
         )
     if {"on", "off"} <= set(results):
-        plot_disturbance(
-            results["off"],
-            results["on"],
-            out / f"{sc.name}_disturbance.png",
-            f"{sc.name}: {sc.description}",
-        )
+        if plots:
+            plot_disturbance(
+                results["off"],
+                results["on"],
+                out / f"{sc.name}_disturbance.png",
+                f"{sc.name}: {sc.description}",
+            )
         report["peak_error_ratio_on_off"] = (
             all_metrics["on"]["max_error_m"] / all_metrics["off"]["max_error_m"]
         )
@@ -186,7 +199,7 @@ def format_report(rep: dict[str, object]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
     with Progress("simulate", simulate_steps(args.scenario, args.seeds), args.quiet) as bar:
-        rep = simulate(args.scenario, args.out, args.seeds, bar.step)
+        rep = simulate(args.scenario, args.out, args.seeds, bar.step, plots=not args.no_plots)
     print(format_report(rep))
     print(f"wrote {args.out}")
     return 0

@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import dataclasses
 from types import SimpleNamespace
+from typing import Any
 
+import casadi as ca
 import jinja2
 import numpy as np
 
 from pamgen.api_version import API_VERSION, api_version_string
 from pamgen.cflags import C_STANDARD, STRICT_FLAGS, WARNING_FLAGS
 from pamgen.example import DEMO, reactions
+from pamgen.hoist import Hoisted, hoist
 from pamgen.kernels import (
     CArg,
     KernelSpec,
@@ -48,7 +51,12 @@ from pamgen.model.trajectory import (
     build_traj_plan,
     build_traj_replan,
 )
-from pamgen.model.truth_plant import build_truth_step
+from pamgen.model.truth_plant import (
+    build_truth_dp54_step,
+    build_truth_rhs,
+    build_truth_sample_start,
+    build_truth_step,
+)
 from pamgen.outputs import OUTPUT_FILES, files_of
 from pamgen.printer import MATH_MACROS, c_literal
 from pamgen.progress import StepFn, noop
@@ -69,6 +77,48 @@ def _env() -> jinja2.Environment:
     )
 
 
+def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
+    """The controller step split into derived constants and the per-sample rest.
+
+    Parameters
+    ----------
+    k : ControllerKernels
+        The symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
+
+    Returns
+    -------
+    hoisted : Hoisted
+        ``ctrl_update`` with the work on ``prm`` and ``gains`` alone moved into
+        ``hoisted.init(prm, gains) -> derived`` (:func:`pamgen.hoist.hoist`: the same
+        operations, so the same values as ``ctrl_update``).
+    derive : casadi.Function
+        ``gains_derive(prm, gains) -> derived``.
+    gains_all : casadi.Function
+        ``gains_compute(prm) -> (gains, derived)``.
+    """
+    upd = hoist(k.update, (0, 1), 2, "gains_derive")
+    prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
+    g = k.gains(prm)
+    gains_all = ca.Function(
+        "gains_compute", [prm], [g, upd.init(prm, g)], ["prm"], ["gains", "derived"],
+        {"live_variables": False},
+    )  # fmt: skip
+    return upd, upd.init, gains_all
+
+
+def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
+    """The SX function ``fn`` with its inputs in ``order`` (the C API puts ``prm`` first)."""
+    syms = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    return ca.Function(
+        fn.name(),
+        [syms[i] for i in order],
+        fn.call(syms),
+        [fn.name_in(i) for i in order],
+        fn.name_out(),
+        {"live_variables": False},
+    )
+
+
 #: progress steps of :func:`render_sources`
 RENDER_STEPS = 4
 
@@ -79,24 +129,41 @@ def _kernel_specs(
     step("derive the controller (SymPy, CasADi)")
     k = build_kernels(params)
     step("plant and planner kernels")
+    # the truth's parameter-only work (prm, mass, tau) runs once, not at every step
+    dp54 = hoist(build_truth_dp54_step(), (0, 4, 5), 1, "truth_dp54_derived")
     gains_out = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
     gains_in = CArg(f"const {nm.t('gains')} *gains", "gains", gains_bindings("gains"))
+    gains_io = CArg(f"{nm.t('gains')} *gains", "gains", gains_bindings("gains"))
+    upd, derive, gains_all = derived_constants(k)
+    derived = CArg("", "gains", [f"gains->derived[{i}]" for i in range(upd.n_derived)])
     specs = {
         "gains": KernelSpec(
             "gains_compute",
-            "Gains of eq. (27), (33), (37) and the exactly "
-            "discretised observer, from the parameters.",
-            k.gains,
+            "Gains of eq. (27), (33), (37), the exactly discretised observer and the "
+            "plausibility bounds from the parameters, and the derived constants of the step "
+            "(gains->derived, as pam_gains_derive).",
+            gains_all,
             [params_arg(nm)],
-            [gains_out],
+            [gains_out, derived],
+        ),
+        "derive": KernelSpec(
+            "gains_derive",
+            "The derived constants of pam_kernel_ctrl_update (gains->derived): everything "
+            "the step computes from the parameters and the gains alone. Call after changing "
+            "a gain or a parameter by hand; pam_gains_compute calls it.",
+            derive,
+            [params_arg(nm), gains_io],
+            [derived],
         ),
         "update": KernelSpec(
             "kernel_ctrl_update",
-            "Controller sample up to the inverse valve table (model.controller_step.ctrl_update).",
-            k.update,
+            "Controller sample up to the inverse valve table (model.controller_step.ctrl_update; "
+            "the parameter-only work read from gains->derived).",
+            upd.step,
             [
                 params_arg(nm),
                 gains_in,
+                derived,
                 signal_arg(nm, "state", sg.STATE, "state", True),
                 signal_arg(nm, "meas", sg.MEAS, "meas", True),
                 signal_arg(nm, "ref", sg.REF, "ref", True),
@@ -109,7 +176,7 @@ def _kernel_specs(
                 scalar_out(nm, "direct"),
                 scalar_out(nm, "u_direct"),
             ],
-            inplace={1: 2},
+            inplace={1: 3},
         ),  # state_next may be the state itself
         "output": KernelSpec(
             "kernel_ctrl_output",
@@ -168,6 +235,70 @@ def _kernel_specs(
                 scalar_in(nm, "h_s"),
             ],
             [array_arg(nm, "x_next", 4, False)],
+        ),
+        "truth_rhs": KernelSpec(
+            "truth_rhs",
+            "Right-hand side of the simulated rig: eq. (15) at the spool voltage plus the "
+            "first-order spool lag; x = [p (Pa), z (m), zdot (m/s), u_spool (V)], mass in kg, "
+            "tau_spool in s (model.truth_plant).",
+            _reordered(build_truth_rhs(), (2, 0, 1, 3, 4)),
+            [
+                params_arg(nm),
+                array_arg(nm, "x", 4, True),
+                scalar_in(nm, "u_cmd_V"),
+                scalar_in(nm, "mass_kg"),
+                scalar_in(nm, "tau_spool_s"),
+            ],
+            [array_arg(nm, "xdot", 4, False)],
+        ),
+        "truth_dp54_derived": KernelSpec(
+            "truth_dp54_derived",
+            "Derived constants of pam_truth_dp54_step for one parameter set, mass_kg and "
+            "tau_spool_s (exponents, the critical pressure ratio, flow coefficients): compute "
+            "once, again whenever one of them changes.",
+            dp54.init,
+            [params_arg(nm), scalar_in(nm, "mass_kg"), scalar_in(nm, "tau_spool_s")],
+            [array_arg(nm, "derived", dp54.n_derived, False)],
+        ),
+        "truth_dp54": KernelSpec(
+            "truth_dp54_step",
+            "One Dormand-Prince 5(4) step of length h_s of the simulated rig (model."
+            "truth_symbolic.build_truth_dp54_step; derived from pam_truth_dp54_derived with the "
+            "same prm, mass_kg, tau_spool_s): k1 = dx/dt at x (first same as last: the k_next "
+            "of the previous step while the inputs are held), x_next the 5th-order solution, "
+            "k_next = dx/dt at x_next, x_err the embedded error estimate.",
+            dp54.step,
+            [
+                params_arg(nm),
+                array_arg(nm, "derived", dp54.n_derived, True),
+                array_arg(nm, "x", 4, True),
+                array_arg(nm, "k1", 4, True),
+                scalar_in(nm, "u_cmd_V"),
+                scalar_in(nm, "mass_kg"),
+                scalar_in(nm, "tau_spool_s"),
+                scalar_in(nm, "h_s"),
+            ],
+            [
+                array_arg(nm, "x_next", 4, False),
+                array_arg(nm, "k_next", 4, False),
+                array_arg(nm, "x_err", 4, False),
+            ],
+        ),
+        "truth_sample_start": KernelSpec(
+            "truth_sample_start",
+            "Before integrating a period of dt_s with u_cmd_V held (model.truth_symbolic."
+            "build_truth_sample_start): events = the times in (0, dt_s) at which the spool "
+            "crosses the edges of the valve's dead zone (dt_s if it does not), increasing; "
+            "spool_rate = du_spool/dt at x for the new command [V/s].",
+            build_truth_sample_start(),
+            [
+                params_arg(nm),
+                array_arg(nm, "x", 4, True),
+                scalar_in(nm, "u_cmd_V"),
+                scalar_in(nm, "tau_spool_s"),
+                scalar_in(nm, "dt_s"),
+            ],
+            [array_arg(nm, "events", 2, False), scalar_out(nm, "spool_rate")],
         ),
         "traj_plan": KernelSpec(
             "traj_plan",
@@ -269,6 +400,7 @@ def render_sources(
     prm_vals = flatten(params)
     pfields = _struct_fields_params()
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
+    derived_vals = np.asarray(specs["derive"].fn(prm_vals, gains), float).ravel().tolist()
     tab = k.table
     ctx = {
         "p": nm.p,
@@ -283,7 +415,10 @@ def render_sources(
         "param_fields": pfields,
         "param_init": _initializer(prm_vals, [int(f["len"]) for f in pfields], nm.P),
         "gain_fields": GAIN_FIELDS,
-        "gain_init": _initializer(gains, [g.length for g in GAIN_FIELDS], nm.P),
+        "gain_init": _initializer(
+            gains + derived_vals, [g.length for g in GAIN_FIELDS] + [len(derived_vals)], nm.P
+        ),
+        "n_derived": len(derived_vals),
         "state": sg.STATE,
         "meas": sg.MEAS,
         "ref": sg.REF,
@@ -305,6 +440,7 @@ def render_sources(
         "sample_period_us": round(params.controller.sample_period_s * 1e6),
         "coords": COORDS,
         "plan_fields": PLAN_FIELDS,
+        "n_truth_derived": len(specs["truth_dp54_derived"].outputs[0].bindings),
         "check": {
             "points": CHECK_POINTS,
             "steps": CHECK_STEPS,
@@ -312,7 +448,7 @@ def render_sources(
                 ("FITS", FITS, "the plan fits the envelope as it is"),
                 ("SLOWER", SLOWER, "it fits when stretched in time by result->slowdown"),
                 ("NEVER", NEVER, "no speed fits: the load cannot be held along its path"),
-                ("INVALID", INVALID, "the plan is invalid (plan[PAM_PLAN_VALID] = 0)"),
+                ("INVALID", INVALID, f"the plan is invalid (plan[{nm.P}_PLAN_VALID] = 0)"),
             ],
             "n_seg": sum(1 for n, _, _ in PLAN_FIELDS if n.endswith("_t")),
         },

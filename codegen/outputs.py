@@ -99,7 +99,7 @@ OUTPUT_FILES: tuple[OutputFile, ...] = (
         "plant.c.jinja",
         "{p}_plant.c",
         "plant",
-        "{p}_plant_rhs, {p}_truth_rk4_step (simulated rig, for host runs and examples)",
+        "{p}_plant_rhs and the simulated rig: {p}_truth_rk4_step, {p}_truth_dp54_step, ...",
     ),
     OutputFile(
         "CMakeLists.txt.jinja",

@@ -9,6 +9,7 @@ model.
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -27,6 +28,7 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
         "params": (str, "path"),
         "duration_s": (float, ">0"),
         "runs": (list, "on/off"),
+        "outside_envelope": (bool, "flag"),
     },
     "move": {
         "z0_m": (float, ""),
@@ -45,6 +47,11 @@ _SCHEMA: dict[str, dict[str, tuple[type, str]]] = {
         "deadzone": (float, ">=0"),
     },
 }
+
+
+@functools.lru_cache(maxsize=8)
+def _load_params_cached(path: Path, _mtime_ns: int, _size: int) -> RigParams:
+    return load_params(path)  # RigParams is frozen: one instance may be shared
 
 
 class ScenarioError(ValueError):
@@ -76,12 +83,17 @@ class Scenario:
         reference is re-planned from its current state to the new target.
     truth : dict
         ``model`` (``"consistent"`` or ``"independent"``), imperfections ``spool_tau_s,
-        encoder_resolution_m, pressure_noise_Pa, seed, substeps``, optionally
-        ``mass_step_time_s, mass_step_kg`` (else ``None``), and ``effects``: the independent
+        encoder_resolution_m, pressure_noise_Pa, seed``, optionally ``mass_step_time_s,
+        mass_step_kg`` (else ``None``), the consistent truth's integration ``integrator``
+        (``"dp54"``: adaptive Dormand-Prince 5(4) with tolerance ``rtol``, the default;
+        ``"rk4"``: ``substeps`` fixed RK4 steps per sample), and ``effects``: the independent
         plant's effect tables with defaults filled in (``None`` for the consistent truth);
         see :mod:`pamgen.scenario_truth`.
     mismatch : dict
         Factors applied to the controller's model: ``mass, area, coulomb, viscous, deadzone``.
+    outside_envelope : bool
+        The move may lie outside the rig's envelope (``pamgen simulate`` warns instead of
+        refusing it): set by the failing-plant files of ``pamgen robustness``.
     """
 
     name: str
@@ -92,10 +104,12 @@ class Scenario:
     move: dict[str, Any]
     truth: dict[str, Any]
     mismatch: dict[str, float]
+    outside_envelope: bool = False
 
     def truth_params(self) -> RigParams:
-        """Parameters of the simulated rig."""
-        return load_params(self.params_path)
+        """Parameters of the simulated rig (read and validated once per file version)."""
+        st = self.params_path.stat()
+        return _load_params_cached(self.params_path, st.st_mtime_ns, st.st_size)
 
     def controller_params(self) -> RigParams:
         """The controller's (possibly wrong) model of the rig."""
@@ -218,6 +232,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 if rule == "retarget":
                     vals[sec][key] = []
                     continue
+                if rule == "flag":
+                    vals[sec][key] = False
+                    continue
                 if rule == "opt" or sec == "controller_mismatch":
                     vals[sec][key] = 1.0 if sec == "controller_mismatch" else None
                     continue
@@ -243,4 +260,5 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         vals["move"],
         truth,
         vals["controller_mismatch"],
+        bool(sc["outside_envelope"]),
     )
