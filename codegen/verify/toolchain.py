@@ -146,8 +146,13 @@ def build_sil(
     res = subprocess.run(link, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise BuildError(f"{' '.join(link)}\n{res.stdout}{res.stderr}")
+    macro = f"#define {prefix.upper()}_N_DERIVED "
+    header = (src / f"{prefix}_gains.h").read_text(encoding="utf-8")
+    lines = [ln for ln in header.splitlines() if ln.startswith(macro)]
+    if not lines:
+        raise BuildError(f"{src / f'{prefix}_gains.h'} has no {macro.strip()} (C API < 3.0?)")
     try:
-        return GeneratedController(lib, precision, prefix)
+        return GeneratedController(lib, precision, prefix, int(lines[0].split()[-1]))
     except OSError as exc:  # built, but not loadable on this host
         raise VerifyInputError(
             f"the library built by {tc.cc} cannot be loaded on this host ({exc}); for a cross "
