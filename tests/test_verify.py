@@ -196,3 +196,34 @@ def test_manifest_names_no_install_path(work):
     man = json.loads((GENERATED / "MANIFEST.json").read_text())
     assert man["params_file"] == "params/reference_rig.toml"
     assert str(GENERATED.parent) not in json.dumps(man)
+
+
+@pytest.mark.skipif(shutil.which("cppcheck") is None, reason="cppcheck not installed")
+def test_static_check_fails_on_unlisted_findings_only(work):
+    """A file with two known MISRA C:2012 violations (7.1 octal constant, 15.1 goto): both are
+    found; unlisted they fail the check, listed (rule, where, reason) they pass."""
+    from pamgen.verify.static import addon_rules, check_static
+
+    src = work / "misra_probe.c"
+    src.write_text(
+        "int pam_probe(int a);\n"
+        "int pam_probe(int a)\n{\n    int x = 010;\n    if (a > 0) {\n        goto out;\n    }\n"
+        "    x = x + a;\nout:\n    return x;\n}\n"
+    )
+    files = [(src, "generated/misra_probe.c")]
+    none = work / "none.md"
+    none.write_text("# no deviations\n")
+    res = check_static(work, none, build_dir=work / "cpp", files=files)
+    assert res[0].name == "static.cppcheck" and "Cppcheck" in res[0].message
+    assert {"7.1", "15.1"} <= set(addon_rules())
+    group = res[1]
+    assert not group.passed and group.properties["unlisted"] == group.properties["findings"] == 2
+    assert "misra-c2012-7.1" in group.details and "misra-c2012-15.1" in group.details
+    listed = work / "listed.md"
+    listed.write_text(
+        "| rule | where | reason |\n|---|---|---|\n"
+        "| 7.1 | generated/misra_probe.c | probe |\n| 15.1 | generated/misra_* | probe |\n"
+    )
+    res = check_static(work, listed, build_dir=work / "cpp2", files=files)
+    assert res[1].passed, res[1].details
+    assert res[1].properties["deviated"] == 2

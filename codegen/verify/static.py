@@ -113,6 +113,19 @@ def addon_rules() -> list[str]:
     return []
 
 
+def _where(reported: Path, src: Path, where: str, gen_path: Path) -> str:
+    """Name of the file a finding is in (a header included by ``src`` is named itself)."""
+    rep = reported.resolve()
+    if rep == src.resolve():
+        return where
+    if rep.parent == Path(gen_path).resolve():
+        return f"generated/{rep.name}"
+    fw = firmware_dir().resolve()
+    if rep.is_relative_to(fw):
+        return f"firmware_c/{rep.relative_to(fw).as_posix()}"
+    return rep.as_posix()
+
+
 def _analyse(
     src: Path, where: str, includes: list[Path], build: Path, timeout: float
 ) -> tuple[list[Finding], str]:
@@ -141,9 +154,10 @@ def _analyse(
             found.append(
                 Finding(
                     m.group("id").removeprefix("misra-c2012-"),
-                    where,
+                    _where(Path(m.group("file")), src, where, includes[0]),
                     int(m.group("line")),
-                    m.group("msg").strip(),
+                    # without MISRA's (licensed) rule texts the addon prints a placeholder
+                    "" if "rule-texts" in m.group("msg") else m.group("msg").strip(),
                 )
             )
     err = (
@@ -235,11 +249,13 @@ def check_static(
         seconds=time.perf_counter() - t0,
     )
     results = [head]
+    unique = sorted({f for out in outs for f in out[0]}, key=lambda f: (f.where, f.line, f.rule))
     for group in ("generated", "firmware_c"):
+        # a header's finding is reported once, in the group of the header
         idx = [i for i, (_, w) in enumerate(files) if w.startswith(group + "/")]
         if not idx:
             continue
-        found = [f for i in idx for f in outs[i][0]]
+        found = [f for f in unique if f.where.startswith(group + "/")]
         errors = [outs[i][1] for i in idx if outs[i][1]]
         unlisted = [f for f in found if not any(d.covers(f) for d in devs)]
         by_rule = Counter(f.rule for f in found)
