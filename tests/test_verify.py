@@ -6,8 +6,8 @@ kernel checks run on 300 seeded points each here (10 000 in ``pamgen verify``).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
-import json
 import re
 import shutil
 import subprocess
@@ -192,10 +192,16 @@ def test_exported_runner_catches_an_edited_gain(oracle, work):
     assert m and int(m.group(2)) > 0, out.stdout
 
 
-def test_manifest_names_no_install_path(work):
-    man = json.loads((GENERATED / "MANIFEST.json").read_text())
-    assert man["params_file"] == "params/reference_rig.toml"
-    assert str(GENERATED.parent) not in json.dumps(man)
+def test_staleness_does_not_depend_on_paths(work):
+    """The same parameter file elsewhere, checked from another working directory: identical."""
+    gen = read_generated(_copy(work, "moved"))
+    other = work / "elsewhere" / "my_rig.toml"
+    other.parent.mkdir()
+    shutil.copy(PARAMS_FILE, other)
+    with contextlib.chdir(other.parent):
+        res = check_staleness(gen, other)
+    assert res.passed, res.details
+    assert res.properties["files_compared"] == len(gen.manifest["files"])
 
 
 @pytest.mark.skipif(shutil.which("cppcheck") is None, reason="cppcheck not installed")
