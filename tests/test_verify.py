@@ -23,7 +23,7 @@ from pamgen.verify.kernels import KERNEL_CHECKS
 from pamgen.verify.report import VerifyInputError, write_junit
 from pamgen.verify.run import VerifyOptions, verify
 from pamgen.verify.staleness import check_staleness, read_generated
-from pamgen.verify.toolchain import build_sil, resolve_toolchain
+from pamgen.verify.toolchain import build_sil, resolve_toolchain, subnormals_work
 from pamgen.verify.vectors_c import write_vectors
 from tests.cli_support import run_pamgen
 from tests.sil_support import GENERATED, PARAMS_FILE, reference_params
@@ -139,6 +139,8 @@ def test_fast_math_build_is_caught(oracle, work):
     assert v.case_status[k] & sg.FAULT_MASK  # Python: a NaN reference is a fault
     assert not got["case_status"][k] & sg.FAULT_MASK  # the fast-math C misses it
     assert "ref.zdot_m_per_s = nan" in res.details
+    # the library did not switch this process to flush-to-zero (crtfastmath.o not linked)
+    assert subnormals_work()
 
 
 def test_bad_input_exit_2(work):

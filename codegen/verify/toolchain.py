@@ -17,6 +17,8 @@ from pamgen.verify.report import VerifyInputError
 
 #: flags used when neither --cflags nor $CFLAGS is given: the project's strict set
 DEFAULT_CFLAGS: tuple[str, ...] = (*STRICT_FLAGS, "-O2")
+#: flags that make the linker add crtfastmath.o (flush-to-zero at load time)
+FAST_MATH_LINK_FLAGS = ("-ffast-math", "-Ofast", "-funsafe-math-optimizations")
 #: machine names of one architecture (``uname -m`` and compiler triples differ)
 _ARCH_ALIASES = {
     "amd64": "x86_64",
@@ -142,7 +144,10 @@ def build_sil(
         raise BuildError(str(exc)) from None
     lib = build_dir / f"lib{prefix}_verify_{precision}.so"
     lib.parent.mkdir(parents=True, exist_ok=True)
-    link = [tc.cc, "-shared", *tc.cflags, *map(str, objects), "-o", str(lib), "-lm"]
+    # the link must not add crtfastmath.o (-ffast-math, -Ofast, ...): it would set
+    # flush-to-zero for this whole process, the Python reference included
+    link_flags = [f for f in tc.cflags if f not in FAST_MATH_LINK_FLAGS]
+    link = [tc.cc, "-shared", *link_flags, *map(str, objects), "-o", str(lib), "-lm"]
     res = subprocess.run(link, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise BuildError(f"{' '.join(link)}\n{res.stdout}{res.stderr}")
@@ -152,7 +157,7 @@ def build_sil(
     if not lines:
         raise BuildError(f"{src / f'{prefix}_gains.h'} has no {macro.strip()} (C API < 3.0?)")
     try:
-        return GeneratedController(lib, precision, prefix, int(lines[0].split()[-1]))
+        cc = GeneratedController(lib, precision, prefix, int(lines[0].split()[-1]))
     except OSError as exc:  # built, but not loadable on this host
         raise VerifyInputError(
             f"the library built by {tc.cc} cannot be loaded on this host ({exc}); for a cross "
@@ -160,3 +165,17 @@ def build_sil(
         ) from None
     except AttributeError as exc:
         raise BuildError(f"the generated library lacks a function of the C API: {exc}") from None
+    if not subnormals_work():
+        raise VerifyInputError(
+            f"loading {lib} switched this process to flush-to-zero arithmetic (a constructor "
+            "set by the flags); the SIL checks cannot run next to the Python reference"
+        )
+    return cc
+
+
+def subnormals_work() -> bool:
+    """Whether this process still computes subnormal results (no flush-to-zero mode)."""
+    import numpy as np
+
+    tiny = np.float64(2.2250738585072014e-308)  # smallest normal double
+    return bool(tiny / np.float64(4.0) > 0.0)
