@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 
 from pamgen.cbuild import compile_c
@@ -127,18 +128,21 @@ def test_parameter_file_changed_is_stale(work):
 
 
 def test_fast_math_build_is_caught(oracle, work):
-    """-ffast-math (finite-math-only) folds the NaN tests away: the non-finite golden
-    vectors catch it, naming the case; the reference says that case sets a fault bit."""
+    """-ffast-math (finite-math-only) folds NaN tests away: the non-finite golden vectors catch
+    it. Evidence: cases where the Python reference raises a fault bit and the fast-math C does
+    not, every one of them a NaN input or state."""
     tc = resolve_toolchain(None, "-std=c99 -O2 -ffast-math")
     cc = build_sil(tc, GENERATED, work / "fastmath", "double", "pam")
     v = oracle.golden
     got = steps.c_run_golden(cc, v, oracle.prm, oracle.gains)
     res = steps.check_golden_nonfinite(cc, v, "double", got)
     assert not res.passed
-    k = v.what.index("ref.zdot_m_per_s = nan")
-    assert v.case_status[k] & sg.FAULT_MASK  # Python: a NaN reference is a fault
-    assert not got["case_status"][k] & sg.FAULT_MASK  # the fast-math C misses it
-    assert "ref.zdot_m_per_s = nan" in res.details
+    py_fault = (v.case_status & sg.FAULT_MASK) != 0
+    c_fault = (got["case_status"].astype(int) & sg.FAULT_MASK) != 0
+    missed = np.flatnonzero(py_fault & ~c_fault)
+    assert missed.size > 0
+    assert all("nan" in v.what[k].lower() for k in missed), [v.what[k] for k in missed]
+    assert "status C" in res.details and "= nan" in res.details
     # the library did not switch this process to flush-to-zero (crtfastmath.o not linked)
     assert subnormals_work()
 
