@@ -36,8 +36,9 @@ constraints:
 	   $(PY) -m pip freeze --all --exclude-editable | grep -iv '^pamgen=='; } > $(CONSTRAINTS)
 
 ## main job: regenerate the C controller for the bundled default parameters
+## (--force: generated/ is under git, so an edited or merged generated file is recoverable there)
 generate: $(STAMP)
-	$(PAMGEN) generate --params $(PARAMS) --out $(OUT)
+	$(PAMGEN) generate --params $(PARAMS) --out $(OUT) --force
 
 ## the whole test suite (Python, SIL through ctypes, pure-C golden-vector runner)
 test: $(STAMP)

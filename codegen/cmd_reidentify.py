@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
 
     from pamgen.model.identify.io import IdentificationError, IdentificationWarning
     from pamgen.model.param_io import ParameterError
+    from pamgen.outdir import OutputError
     from pamgen.progress import Progress
     from pamgen.reidentify import REIDENTIFY_STEPS, ReidentifyError, reidentify
 
@@ -49,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with Progress("reidentify", REIDENTIFY_STEPS, args.quiet) as bar:
             res = reidentify(args.data_dir, args.out, args.base, bar.step)
-    except (IdentificationError, ParameterError) as exc:
+    except (IdentificationError, ParameterError, OutputError) as exc:
         print(f"error: {exc}\nnothing was overwritten", file=sys.stderr)
         return 2
     except ReidentifyError as exc:

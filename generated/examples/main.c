@@ -234,8 +234,9 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
              */
             if (++app->n_sensor_faults > 100u) { app->phase = APP_STOPPED; }
             break;
-        case PAM_STATUS_FAULT_MEAS_RANGE: /* the pressure is outside (0, pressure_valid_max], or the
-            position outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
+        case PAM_STATUS_FAULT_MEAS_RANGE: /* the pressure is outside (0, pressure_valid_max], the
+            position more than 100 strokes from the range, or outside [z_min, z_max] with the return
+            disabled (range_return_speed 0: hold) */
             /*
              * the pressure is outside its valid range (a sensor fault), or the position left the
              * operating range with the return disabled (range_return_speed 0: hold): safe voltage.
@@ -253,8 +254,8 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
              */
             app_hold_here(app, meas);
             break;
-        case PAM_STATUS_STATE_RESET: /* the state, or an estimate that lost its sensor, was
-            re-initialised */
+        case PAM_STATUS_STATE_RESET: /* the state (non-finite or beyond 100 x the
+            rig's bounds), or an estimate that lost its sensor, was re-initialised */
             /*
              * the controller state was non-finite (memory corruption) or not initialised, and the
              * step re-initialised it from this sample, bumplessly: nothing to do; log it.
