@@ -25,6 +25,8 @@ SUBCOMMANDS: dict[str, str] = {
     "identify": "pamgen.cmd_identify",
     "reidentify": "pamgen.cmd_reidentify",
     "robustness": "pamgen.cmd_robustness",
+    "fmu": "pamgen.cmd_fmu",
+    "analyze": "pamgen.cmd_analyze",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
