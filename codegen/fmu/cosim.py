@@ -66,9 +66,13 @@ class FmuInstance:
         self.fmu.exitInitializationMode()
 
     def close(self) -> None:
-        """Terminate, free and delete the extracted files."""
+        """Terminate (unless the FMU is in its error mode), free, delete the extracted files."""
+        fmi1 = require("fmpy.fmi1", "fmu", "pamgen.fmu.cosim")
         try:
-            self.fmu.terminate()
+            try:
+                self.fmu.terminate()
+            except fmi1.FMICallException:
+                pass  # after an error only fmi2FreeInstance is allowed
             self.fmu.freeInstance()
         finally:
             shutil.rmtree(self._dir, ignore_errors=True)
@@ -128,7 +132,10 @@ def run_scenario(
         plant.start(
             0.0,
             {
-                **{f"x0.{nm}": float(v) for nm, v in zip(("p_Pa", "z_m", "zdot_m_per_s", "u_spool_V"), x0, strict=True)},
+                **{
+                    f"x0.{nm}": float(v)
+                    for nm, v in zip(("p_Pa", "z_m", "zdot_m_per_s", "u_spool_V"), x0, strict=True)
+                },
                 "truth.spool_tau_s": tr["spool_tau_s"],
                 "truth.encoder_resolution_m": tr["encoder_resolution_m"],
                 "truth.max_step_s": Ts / tr["substeps"],

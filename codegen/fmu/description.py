@@ -190,8 +190,12 @@ def render(
             **common,
             guid=guid,
             types=types,
-            real_members=[{"member": b.member, "size": b.size} for b in fv.blocks if b.type == "Real"],
-            int_members=[{"member": b.member, "size": b.size} for b in fv.blocks if b.type != "Real"],
+            real_members=[
+                {"member": b.member, "size": b.size} for b in fv.blocks if b.type == "Real"
+            ],
+            int_members=[
+                {"member": b.member, "size": b.size} for b in fv.blocks if b.type != "Real"
+            ],
         )
 
     h = hashlib.sha256()

@@ -86,9 +86,7 @@ def _parse(tokens: list[str], pos: int) -> tuple[list[int], int]:
 
 def _name(exponents: tuple[int, ...]) -> str:
     """Canonical name of an exponent vector (``m^-2``, ``1``) for substituted polynomial units."""
-    parts = [
-        b if e == 1 else f"{b}^{e}" for b, e in zip(BASE, exponents, strict=True) if e != 0
-    ]
+    parts = [b if e == 1 else f"{b}^{e}" for b, e in zip(BASE, exponents, strict=True) if e != 0]
     return " ".join(parts) or "1"
 
 

@@ -299,7 +299,12 @@ def plant_variables(params: RigParams) -> FmuVariables:
     cfg = TruthConfig()
     truth = (
         Variable(
-            "truth.spool_tau_s", "Real", "tunable", cfg.spool_tau_s, "s", "valve spool time constant"
+            "truth.spool_tau_s",
+            "Real",
+            "tunable",
+            cfg.spool_tau_s,
+            "s",
+            "valve spool time constant",
         ),
         Variable(
             "truth.encoder_resolution_m",
