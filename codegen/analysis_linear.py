@@ -1,0 +1,358 @@
+"""Linearisation of the sampled closed loop at an operating point (``pamgen analyze``).
+
+The loop is linearised from the same CasADi graphs the C is printed from:
+
+* the controller: ``ctrl_update`` -> the bilinear lookup of the inverse valve table (its
+  slope inside the operating point's cell) -> ``ctrl_output``
+  (:func:`pamgen.model.controller_step.build_kernels`), a discrete-time system from the
+  measurements ``[z, p]`` to the valve command;
+* the plant: the model-consistent truth, eq. (15) with the 3 ms valve-spool lag
+  (:mod:`pamgen.model.truth_symbolic`), integrated over one sample with the command held
+  (zero-order hold: the sample-and-hold of the fixed-rate loop) by the RK4 substeps of the
+  simulation;
+* optionally one sample of computation delay between the controller and the valve.
+
+An operating point is a steady motion at position z and velocity v (v = 0: at rest): the
+reference moves at v, the force balances the weight and the friction, the estimators are at
+their steady values, and the pressure follows the changing piston area (eq. 19 with p_d = p).
+The Jacobians are taken at that instant (frozen coefficients: the motion changes A(z) and
+V(z) slowly compared with the loop's dynamics).
+
+Dead zone: moving, the valve passes the flow the motion needs, beyond the dead zone and its
+bridge, where the table inverts the valve (the composition table∘valve has slope ~1). At rest
+the flow is zero, inside the dead zone, whose local slope is 0; there the valve is replaced by
+the secant of its bridge, (phi(U_hi) - phi(U_lo)) / (U_hi - U_lo), which the table's straight
+line inverts exactly (composition slope 1); :func:`bridge_describing_function` gives the gain
+an oscillation of a given amplitude actually sees (docs/analysis.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from pamgen.model import signals as sg
+from pamgen.model.controller_step import ControllerKernels, build_kernels, measured_force
+from pamgen.model.friction import friction_force
+from pamgen.model.gains import split_gains
+from pamgen.model.muscle import piston_area
+from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.plant import pressure_rate, trolley_acceleration
+from pamgen.model.reference import table_lookup
+from pamgen.model.symbols import numeric_view
+from pamgen.model.valve_flow import valve_mass_flow
+
+#: status bits that mean the operating point is not in the linear region
+NONLINEAR_BITS = (
+    sg.FAULT_MASK
+    | sg.status_bit("RANGE_RETURN")
+    | sg.status_bit("PRESSURE_LIMITED")
+    | sg.status_bit("VALVE_SATURATED")
+    | sg.status_bit("Z_IMPLAUSIBLE")
+    | sg.status_bit("P_IMPLAUSIBLE")
+    | sg.status_bit("STATE_RESET")
+)
+
+
+#: at rest: force offset that moves the desired flow off exactly zero (see operating_point), N
+REST_FORCE_OFFSET_N = 1.0e-9
+
+
+class AnalysisError(ValueError):
+    """An operating point outside the controller's linear region or the rig's range."""
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """What the linearised loop includes.
+
+    Attributes
+    ----------
+    spool_tau_s : float
+        Time constant of the valve-spool lag, s.
+    delay_samples : int
+        Samples of computation delay between the controller and the valve (0 or 1).
+    substeps : int
+        RK4 steps per sample of the plant's discretisation.
+    """
+
+    spool_tau_s: float = 3.0e-3
+    delay_samples: int = 1
+    substeps: int = 10
+
+
+@dataclass(frozen=True)
+class LinearLoop:
+    """The loop at one operating point, broken at the valve command.
+
+    Attributes
+    ----------
+    z_m, zdot_m_per_s : float
+        The operating point.
+    Ap, Bp, Cp : numpy.ndarray
+        Plant over one sample: x+ = Ap x + Bp u, y = Cp x (x = [p, z, zdot, u_spool],
+        y = [z, p], u = the valve command).
+    Ac, Bc, Cc, Dc : numpy.ndarray
+        Controller: s+ = Ac s + Bc y, u = Cc s + Dc y (s = the controller state, STATE layout).
+    sample_period_s : float
+        Ts, s.
+    delay_samples : int
+        Computation delay, samples.
+    valve_V : float
+        The valve command at the operating point, V.
+    at_rest : bool
+        True: the valve is the secant of its bridge (see module docstring).
+    """
+
+    z_m: float
+    zdot_m_per_s: float
+    Ap: np.ndarray
+    Bp: np.ndarray
+    Cp: np.ndarray
+    Ac: np.ndarray
+    Bc: np.ndarray
+    Cc: np.ndarray
+    Dc: np.ndarray
+    sample_period_s: float
+    delay_samples: int
+    valve_V: float
+    at_rest: bool
+
+    def open_loop(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C, D) of the loop transfer L = -(delay · controller · plant), from the valve
+        command injected at the break to the command returned by the controller (negative
+        feedback convention: the closed loop is 1 + L = 0)."""
+        nP, nC = self.Ap.shape[0], self.Ac.shape[0]
+        A = np.block([[self.Ap, np.zeros((nP, nC))], [self.Bc @ self.Cp, self.Ac]])
+        B = np.vstack([self.Bp, np.zeros((nC, 1))])
+        C = np.hstack([self.Dc @ self.Cp, self.Cc])
+        D = np.zeros((1, 1))
+        for _ in range(self.delay_samples):  # u_applied[k] = u_computed[k-1]
+            n = A.shape[0]
+            A = np.block([[A, np.zeros((n, 1))], [C, np.zeros((1, 1))]])
+            B = np.vstack([B, D])
+            C = np.hstack([np.zeros((1, n)), np.ones((1, 1))])
+            D = np.zeros((1, 1))
+        return A, B, -C, -D
+
+    def closed_loop_matrix(self) -> np.ndarray:
+        """State matrix of the closed loop (the break reconnected)."""
+        A, B, C, D = self.open_loop()
+        return A - B @ C / (1.0 + D[0, 0])
+
+
+def _plant_rhs(x: Any, u: Any, prm: Any, mass: Any, tau: Any, valve: Any) -> Any:
+    """Eq. (15) with the spool lag, as :func:`pamgen.model.truth_symbolic.truth_rhs_expr`,
+    with the valve model ``valve(p, u_spool)`` as a parameter (the secant at rest); with the
+    valve of eq. (6) it is the truth's right-hand side (``tests/test_analysis.py``)."""
+    p, z, zdot, u_s = x[0], x[1], x[2], x[3]
+    v = prm.valve
+    u_sat = ca.fmin(ca.fmax(u, v.voltage_min_V), v.voltage_max_V)
+    return ca.vertcat(
+        pressure_rate(p, z, zdot, valve(p, u_s), prm),
+        zdot,
+        trolley_acceleration(p, z, zdot, prm, mass),
+        (u_sat - u_s) / tau,
+    )
+
+
+def bridge_voltages(params: RigParams) -> tuple[float, float]:
+    """Ends of the inverse table's straight line across the dead zone, (U_lo, U_hi), V."""
+    v = params.valve
+    w = v.deadzone_halfwidth_V + v.blend_width_V
+    return v.zero_shift_V - w, v.zero_shift_V + w
+
+
+class Linearizer:
+    """Linearises the loop of one parameter set at operating points.
+
+    Parameters
+    ----------
+    params : RigParams
+        The rig (controller and plant: the loop as designed on its own model).
+    settings : LoopSettings, optional
+        Spool lag, computation delay, plant substeps.
+    kernels : ControllerKernels, optional
+        Prebuilt controller kernels of ``params``.
+    """
+
+    def __init__(
+        self,
+        params: RigParams,
+        settings: LoopSettings | None = None,
+        kernels: ControllerKernels | None = None,
+    ) -> None:
+        self.params = params
+        self.settings = settings or LoopSettings()
+        self.kernels = kernels or build_kernels(params)
+        self.prm = np.asarray(flatten(params), float)
+        self.gains = np.asarray(self.kernels.gains(self.prm), float).ravel()
+        self.view = numeric_view(params)
+        self.Ts = params.controller.sample_period_s
+
+    @cached_property
+    def _controller_jacobian(self) -> ca.Function:
+        st = ca.SX.sym("st", len(sg.STATE))
+        y = ca.SX.sym("y", len(sg.MEAS))
+        r = ca.SX.sym("r", len(sg.REF))
+        coords, st_n, _, status, direct, u_direct = self.kernels.update(
+            self.prm, self.gains, st, y, r
+        )
+        u_tab = ca.SX.sym("u_tab")
+        u, _ = self.kernels.output(self.prm, u_tab, status, direct, u_direct)
+        sy = ca.vertcat(st, y)
+        return ca.Function(
+            "ctrl_jac",
+            [st, y, r, u_tab],
+            [
+                coords,
+                st_n,
+                u,
+                ca.jacobian(st_n, sy),
+                ca.jacobian(coords, sy),
+                ca.jacobian(u, u_tab),
+                ca.jacobian(u, sy),
+                status,
+            ],
+        )
+
+    @cached_property
+    def _plant_jacobians(self) -> dict[bool, ca.Function]:
+        """One RK4 substep ``jac(x, u, u0) -> (x+, dx+/dx, dx+/du)``: moving (the truth's
+        right-hand side) and at rest (the valve replaced by its bridge secant through the
+        spool voltage u0); :meth:`_plant_step_jacobian` chains the substeps."""
+        x, u, u0 = ca.SX.sym("x", 4), ca.SX.sym("u"), ca.SX.sym("u0")
+        s, m = self.settings, self.params.load.mass_kg
+        lo, hi = bridge_voltages(self.params)
+        view = self.view
+
+        def secant(p: Any, us: Any) -> Any:
+            slope = (valve_mass_flow(p, hi, view) - valve_mass_flow(p, lo, view)) / (hi - lo)
+            return slope * (us - u0)
+
+        def real(p: Any, us: Any) -> Any:
+            return valve_mass_flow(p, us, view)
+
+        h = self.Ts / s.substeps
+        out = {}
+        for rest, valve in ((True, secant), (False, real)):
+            k1 = _plant_rhs(x, u, view, m, s.spool_tau_s, valve)
+            k2 = _plant_rhs(x + 0.5 * h * k1, u, view, m, s.spool_tau_s, valve)
+            k3 = _plant_rhs(x + 0.5 * h * k2, u, view, m, s.spool_tau_s, valve)
+            k4 = _plant_rhs(x + h * k3, u, view, m, s.spool_tau_s, valve)
+            xn = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            out[rest] = ca.Function(
+                "plant_jac", [x, u, u0], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)]
+            )
+        return out
+
+    def _plant_step_jacobian(
+        self, x: np.ndarray, u: float, at_rest: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Jacobians of the plant over one sample (the substeps chained), command held."""
+        f = self._plant_jacobians[at_rest]
+        A, B = np.eye(4), np.zeros((4, 1))
+        xi = np.asarray(x, float)
+        for _ in range(self.settings.substeps):
+            xn, Ai, Bi = (np.asarray(o, float) for o in f(xi, u, u))
+            A, B = Ai @ A, Ai @ B + Bi
+            xi = xn.ravel()
+        return A, B
+
+    def operating_point(self, z: float, v: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Plant state, controller state and reference of the steady motion at (z, v).
+
+        Returns
+        -------
+        x_plant : numpy.ndarray
+            ``[p, z, zdot, u_spool]`` (the spool still to be set to the command).
+        state : numpy.ndarray
+            Controller state (STATE layout).
+        ref : numpy.ndarray
+            ``[z, v, 0, 0]``.
+        """
+        prm, c = self.view, self.params.controller
+        if not c.z_min_m <= z <= c.z_max_m:
+            raise AnalysisError(f"operating point z = {z} m is outside [z_min, z_max]")
+        ld = self.params.load
+        area = float(piston_area(z, prm))
+        weight = ld.mass_kg * ld.gravity_m_per_s2
+        p = self.params.gas.ambient_pressure_Pa + (weight + float(friction_force(v, prm))) / area
+        g = split_gains(self.gains)
+        K, V, H = g["K"], g["V"], g["H"]
+        f_meas = float(measured_force(p, z, v, prm))
+        # the force command that holds p_d = p (eq. 21), hence nu = the feed-forward rate
+        f_dis = V[0] * z + V[1] * v - K[0] * f_meas - K[1] * z - K[2] * v - f_meas
+        if v == 0.0:
+            # at rest the desired flow is exactly 0, where the table's flow coordinate
+            # s = sign(mdot) (...) has a kink of CasADi's making (d|x|/dx = 0 at 0) but equal
+            # one-sided slopes: a force 1e-9 N off the balance (1e-13 kg/s) takes the slope
+            f_dis += REST_FORCE_OFFSET_N
+        state = np.zeros(len(sg.STATE))
+        idx = {s.name: i for i, s in enumerate(sg.STATE)}
+        state[idx["rho_dis_N"]] = f_dis - H[0] * v
+        state[idx["rho_force_N"]] = f_meas - H[1] * v
+        state[idx["zdot_hat_m_per_s"]] = v
+        state[idx["z_ref_prev_m"]] = z - v * self.Ts
+        state[idx["p_pred_Pa"]] = p
+        return np.array([p, z, v, 0.0]), state, np.array([z, v, 0.0, 0.0])
+
+    def linearize(self, z: float, v: float) -> LinearLoop:
+        """The loop at the steady motion (z, v), broken at the valve command.
+
+        Raises
+        ------
+        AnalysisError
+            When the point is outside the range or a limit of the controller is active there
+            (pressure limits, valve saturation, faults: the loop is not linear).
+        """
+        x, st, ref = self.operating_point(z, v)
+        y = np.array([x[1], x[0]])
+        coords = np.asarray(self.kernels.update(self.prm, self.gains, st, y, ref)[0]).ravel()
+        u_tab = table_lookup(self.kernels.table, coords)
+        out = self._controller_jacobian(st, y, ref, u_tab)
+        coords_n, _, u0_a, J_st, J_coords, du_dtab_a, J_u, status_a = (
+            np.asarray(o, float) for o in out
+        )
+        coords_n = coords_n.ravel()
+        u0, du_dtab, status = (a.item() for a in (u0_a, du_dtab_a, status_a))
+        bits = int(round(status)) | (sg.status_bit("VALVE_SATURATED") if du_dtab == 0.0 else 0)
+        if bits & NONLINEAR_BITS:
+            raise AnalysisError(
+                f"operating point z = {z} m, v = {v} m/s: the controller is not in its linear "
+                f"region there (status {bits})"
+            )
+        # slope of the bilinear table inside the cell of the operating point
+        i, fi, j, fj = int(coords_n[0]), coords_n[1], int(coords_n[2]), coords_n[3]
+        t = self.kernels.table.voltage_V
+        d_fi = (t[i + 1, j] + fj * (t[i + 1, j + 1] - t[i + 1, j])) - (
+            t[i, j] + fj * (t[i, j + 1] - t[i, j])
+        )
+        d_fj = (1.0 - fi) * (t[i, j + 1] - t[i, j]) + fi * (t[i + 1, j + 1] - t[i + 1, j])
+        du_dsy = du_dtab * (d_fi * J_coords[1] + d_fj * J_coords[3]) + J_u.ravel()
+        ns = len(sg.STATE)
+        at_rest = v == 0.0
+        x[3] = u0
+        Ap, Bp = self._plant_step_jacobian(x, u0, at_rest)
+        Cp = np.zeros((2, 4))
+        Cp[0, 1] = 1.0  # z
+        Cp[1, 0] = 1.0  # p
+        return LinearLoop(
+            z,
+            v,
+            Ap,
+            Bp,
+            Cp,
+            J_st[:, :ns],
+            J_st[:, ns:],
+            du_dsy[None, :ns],
+            du_dsy[None, ns:],
+            self.Ts,
+            self.settings.delay_samples,
+            u0,
+            at_rest,
+        )

@@ -1,0 +1,330 @@
+"""``pamgen analyze``: write margins.json, the Bode, Nyquist and pole PNGs, print a summary.
+
+:func:`analyze` runs :func:`pamgen.analysis.analyze_params` on a parameter file and writes
+into ``--out``:
+
+* ``margins.json``: per operating point the margins, crossovers and the closed-loop poles next
+  to the designed ones; the worst case of each margin and where; the dead-zone analysis at
+  rest; whether the stated bounds (:data:`pamgen.analysis.BOUNDS`) hold;
+* ``bode.png``, ``nyquist.png``, ``poles.png`` (:data:`pamgen.sim_plots.DPI` dots per inch).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pamgen.analysis import (
+    BOUNDS,
+    LoopSettings,
+    OperatingResult,
+    analyze_params,
+    bridge_describing_function,
+    bridge_flow,
+    frequency_response,
+    omega_grid,
+)
+from pamgen.progress import StepFn, noop
+
+#: the loop break, for margins.json and the docs
+LOOP_BREAK = (
+    "at the valve command: between the controller's output (after the computation delay) and "
+    "the valve spool, the plant's input; L = -(delay * controller * plant), 1 + L = 0"
+)
+#: progress steps of :func:`analyze`
+ANALYZE_STEPS = 3
+#: flow amplitudes of the describing function, as multiples of the bridge's end flow
+DF_AMPLITUDES = np.logspace(-2, 2, 161)
+
+
+def _c(z: complex) -> list[float]:
+    return [float(z.real), float(z.imag)]
+
+
+def _point_json(r: OperatingResult) -> dict[str, Any]:
+    base: dict[str, Any] = {"z_m": r.z_m, "zdot_m_per_s": r.zdot_m_per_s}
+    if r.skipped is not None or r.loop is None or r.margins is None:
+        return {**base, "skipped": r.skipped}
+    m = r.margins
+    return {
+        **base,
+        "at_rest": r.loop.at_rest,
+        "valve_V": r.loop.valve_V,
+        **{k: getattr(m, k) for k in m.__dataclass_fields__},
+        "max_pole_abs": float(np.max(np.abs(r.poles))),
+        "closed_loop_poles_z": [_c(z) for z in r.poles],
+        "designed_vs_closed_loop": [
+            {
+                "group": d["group"],
+                "designed_per_s": _c(d["designed_per_s"]),
+                "designed_z": _c(d["designed_z"]),
+                "closed_loop_z": _c(d["closed_loop_z"]),
+                "closed_loop_per_s": _c(d["closed_loop_per_s"]),
+                "distance_z": d["distance_z"],
+            }
+            for d in r.matched or []
+        ],
+    }
+
+
+def worst_case(points: list[dict[str, Any]]) -> dict[str, Any]:
+    """The smallest of each margin over the analysed points and where (None: no such margin)."""
+    out: dict[str, Any] = {}
+    keys = {
+        "gain_margin_dB": min,
+        "phase_margin_deg": min,
+        "delay_margin_s": min,
+        "gain_reduction_margin_dB": max,  # closest to 0 dB from below is the worst
+    }
+    for key, pick in keys.items():
+        have = [p for p in points if p.get(key) is not None]
+        if not have:
+            out[key] = None
+            continue
+        best = pick(have, key=lambda p: p[key])
+        out[key] = {"value": best[key], "z_m": best["z_m"], "zdot_m_per_s": best["zdot_m_per_s"]}
+    unstable = [p for p in points if "closed_loop_stable" in p and not p["closed_loop_stable"]]
+    out["unstable_points"] = [
+        {"z_m": p["z_m"], "zdot_m_per_s": p["zdot_m_per_s"]} for p in unstable
+    ]
+    return out
+
+
+def within_bounds(worst: dict[str, Any]) -> list[str]:
+    """The stated bounds the worst case breaks (empty: all hold)."""
+    broken = []
+    for key, bound in BOUNDS.items():
+        w = worst.get(key)
+        if w is None or w["value"] < bound:
+            broken.append(f"{key} {'n/a' if w is None else format(w['value'], '.1f')} < {bound:g}")
+    if worst.get("unstable_points"):
+        broken.append(f"closed loop unstable at {len(worst['unstable_points'])} point(s)")
+    return broken
+
+
+def dead_zone(params: Any, results: list[OperatingResult]) -> list[dict[str, Any]]:
+    """Describing-function check of the dead-zone bridge at every analysed rest point."""
+    from pamgen.model.valve_inverse import build_valve_table, forward_flow_function
+
+    out: list[dict[str, Any]] = []
+    rest = [r for r in results if r.loop is not None and r.loop.at_rest and r.margins is not None]
+    if not rest:
+        return out
+    tables = (build_valve_table(params), forward_flow_function(params))
+    for r in rest:
+        x_p = _rest_pressure(params, r.z_m)
+        lo, hi = bridge_flow(params, x_p)
+        scale = max(hi, -lo)
+        amps = DF_AMPLITUDES * scale
+        n = bridge_describing_function(params, x_p, amps, tables=tables)
+        m = r.margins
+        k_up = 10.0 ** (m.gain_margin_dB / 20.0) if m.gain_margin_dB is not None else math.inf
+        k_low = (
+            10.0 ** (m.gain_reduction_margin_dB / 20.0)
+            if m.gain_reduction_margin_dB is not None
+            else 0.0
+        )
+        i_max = int(np.argmax(n))
+        entry: dict[str, Any] = {
+            "z_m": r.z_m,
+            "p_Pa": x_p,
+            "bridge_flow_kg_per_s": [lo, hi],
+            "describing_function_max": float(n[i_max]),
+            "at_amplitude_kg_per_s": float(amps[i_max]),
+            "describing_function_min": float(n.min()),
+            "rest_loop_gain_factor_up": k_up,
+            "rest_loop_gain_factor_down": k_low,
+        }
+        below = np.nonzero(n < k_low)[0]
+        entry["large_limit_cycle_predicted"] = bool(n[i_max] >= k_up)
+        if below.size and k_low > 0:
+            last = below[-1]
+            entry["small_limit_cycle_amplitude_kg_per_s"] = float(
+                amps[min(last + 1, len(amps) - 1)]
+            )
+        else:
+            entry["small_limit_cycle_amplitude_kg_per_s"] = None
+        out.append(entry)
+    return out
+
+
+def _rest_pressure(params: Any, z: float) -> float:
+    from pamgen.model.truth_plant import equilibrium_pressure
+
+    return equilibrium_pressure(params, z)
+
+
+def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path]:
+    """Bode, Nyquist and pole-zero PNGs of every analysed point."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pamgen.sim_plots import DPI
+
+    done = [r for r in results if r.loop is not None]
+    if not done:
+        return []
+    Ts = done[0].loop.sample_period_s
+    omega = omega_grid(Ts)
+    vs = sorted({r.zdot_m_per_s for r in done})
+    cmap = plt.get_cmap("coolwarm")
+    colour = {v: cmap(0.5 if len(vs) == 1 else i / (len(vs) - 1)) for i, v in enumerate(vs)}
+    fig_b, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True, layout="constrained")
+    fig_n, ax_n = plt.subplots(figsize=(6.0, 6.0), layout="constrained")
+    for r in done:
+        lw = frequency_response(r.loop.open_loop(), Ts, omega)
+        c = colour[r.zdot_m_per_s]
+        ax_m.semilogx(omega, 20 * np.log10(np.abs(lw)), color=c, lw=0.7)
+        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(lw))), color=c, lw=0.7)
+        ax_n.plot(lw.real, lw.imag, color=c, lw=0.7)
+    for v in vs:
+        ax_m.plot([], [], color=colour[v], label=f"v = {v * 1e3:+.0f} mm/s")
+    ax_m.axhline(0.0, color="k", lw=0.6)
+    ax_m.set_ylim(-60, 80)
+    ax_m.set_ylabel("|L| [dB]")
+    ax_m.legend(fontsize=7, ncol=3)
+    ax_p.set_ylabel("phase of L [deg]")
+    ax_p.set_xlabel("frequency [rad/s]")
+    for a in (ax_m, ax_p):
+        a.grid(True, which="both", alpha=0.3)
+    fig_b.suptitle(f"{title}: loop transfer at the valve command, all operating points", fontsize=9)
+    t = np.linspace(0, 2 * np.pi, 400)
+    ax_n.plot(np.cos(t), np.sin(t), "k:", lw=0.6)
+    ax_n.plot([-1], [0], "r+", ms=12)
+    ax_n.set_xlim(-3, 1.5)
+    ax_n.set_ylim(-2.25, 2.25)
+    ax_n.set_aspect("equal")
+    ax_n.grid(True, alpha=0.3)
+    ax_n.set_xlabel("Re L")
+    ax_n.set_ylabel("Im L")
+    ax_n.set_title(f"{title}: Nyquist (near -1), colour = velocity", fontsize=9)
+    fig_p, ax_z = plt.subplots(figsize=(6.0, 6.0), layout="constrained")
+    ax_z.plot(np.cos(t), np.sin(t), "k:", lw=0.6)
+    for r in done:
+        ax_z.plot(r.poles.real, r.poles.imag, "x", color=colour[r.zdot_m_per_s], ms=4)
+    for d in done[0].matched or []:
+        ax_z.plot(d["designed_z"].real, d["designed_z"].imag, "ko", mfc="none", ms=7)
+    ax_z.plot([], [], "ko", mfc="none", label="designed (e^{p Ts})")
+    ax_z.plot([], [], "kx", label="closed loop")
+    ax_z.legend(fontsize=8)
+    ax_z.set_xlim(0.4, 1.05)
+    ax_z.set_ylim(-0.35, 0.35)
+    ax_z.set_aspect("equal")
+    ax_z.grid(True, alpha=0.3)
+    ax_z.set_title(f"{title}: closed-loop poles (z plane)", fontsize=9)
+    paths = [out / "bode.png", out / "nyquist.png", out / "poles.png"]
+    for fig, path in zip((fig_b, fig_n, fig_p), paths, strict=True):
+        fig.savefig(path, dpi=DPI)
+        plt.close(fig)
+    return paths
+
+
+def analysis_report(
+    params: Any,
+    params_name: str,
+    settings: LoopSettings | None = None,
+    points: list[tuple[float, float]] | None = None,
+) -> tuple[dict[str, Any], list[OperatingResult]]:
+    """The margins.json content and the per-point results (no files written)."""
+    settings = settings or LoopSettings()
+    results = analyze_params(params, settings, points)
+    pts = [_point_json(r) for r in results]
+    worst = worst_case(pts)
+    report = {
+        "params_file": params_name,
+        "sample_period_s": params.controller.sample_period_s,
+        "loop_break": LOOP_BREAK,
+        "settings": {
+            "spool_tau_s": settings.spool_tau_s,
+            "delay_samples": settings.delay_samples,
+            "substeps": settings.substeps,
+        },
+        "bounds": BOUNDS,
+        "worst": worst,
+        "bounds_broken": within_bounds(worst),
+        "dead_zone": dead_zone(params, results),
+        "operating_points": pts,
+    }
+    return report, results
+
+
+def summary_lines(report: dict[str, Any]) -> list[str]:
+    """Human-readable summary of a margins.json report."""
+
+    def f(x: Any, fmt: str) -> str:
+        return "-" if x is None else format(x, fmt)
+
+    lines = [
+        f"{'z [mm]':>7} {'v [mm/s]':>8} {'GM [dB]':>8} {'GRM [dB]':>8} {'PM [deg]':>8} "
+        f"{'wc [rad/s]':>10} {'DM [ms]':>8} stable"
+    ]
+    for p in report["operating_points"]:
+        head = f"{p['z_m'] * 1e3:7.1f} {p['zdot_m_per_s'] * 1e3:8.1f}"
+        if "skipped" in p:
+            lines.append(f"{head}  skipped: {p['skipped']}")
+            continue
+        dm = None if p["delay_margin_s"] is None else p["delay_margin_s"] * 1e3
+        lines.append(
+            f"{head} {f(p['gain_margin_dB'], '8.1f')} {f(p['gain_reduction_margin_dB'], '8.1f')} "
+            f"{f(p['phase_margin_deg'], '8.1f')} {f(p['gain_crossover_rad_per_s'], '10.1f')} "
+            f"{f(dm, '8.2f')} {'yes' if p['closed_loop_stable'] else 'NO'}"
+        )
+    w = report["worst"]
+    for key, unit in (
+        ("gain_margin_dB", "dB"),
+        ("phase_margin_deg", "deg"),
+        ("delay_margin_s", "s"),
+        ("gain_reduction_margin_dB", "dB"),
+    ):
+        if w.get(key):
+            lines.append(
+                f"worst {key}: {w[key]['value']:.4g} {unit} at z = {w[key]['z_m'] * 1e3:.1f} mm, "
+                f"v = {w[key]['zdot_m_per_s'] * 1e3:+.1f} mm/s"
+            )
+    broken = report["bounds_broken"]
+    lines.append(
+        "bounds (GM >= {gain_margin_dB:g} dB, PM >= {phase_margin_deg:g} deg): ".format(**BOUNDS)
+        + ("hold" if not broken else "BROKEN: " + "; ".join(broken))
+    )
+    return lines
+
+
+def analyze(params_path: str | Path, out_dir: str | Path, step: StepFn = noop) -> dict[str, Any]:
+    """``pamgen analyze``: linearise, write margins.json and the PNGs.
+
+    Parameters
+    ----------
+    params_path : str or Path
+        Rig parameter file.
+    out_dir : str or Path
+        Output directory (created).
+    step : callable, optional
+        Progress callback, called :data:`ANALYZE_STEPS` times.
+
+    Returns
+    -------
+    dict
+        The content of margins.json.
+    """
+    from pamgen.model.param_io import load_params
+    from pamgen.resources import logical_name
+
+    step("read the parameter file")
+    params = load_params(Path(params_path))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    step("linearise the loop at the operating points")
+    report, results = analysis_report(params, logical_name(Path(params_path)))
+    step("write margins.json and the plots")
+    text = json.dumps(report, indent=2) + "\n"
+    tmp = out / ".margins.json.tmp"
+    tmp.write_text(text)
+    tmp.replace(out / "margins.json")
+    plot_all(results, out, logical_name(Path(params_path)))
+    return report
