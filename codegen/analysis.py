@@ -29,8 +29,8 @@ import numpy as np
 
 from pamgen.analysis_linear import (
     AnalysisError,
-    LinearLoop,
     Linearizer,
+    LinearLoop,
     LoopSettings,
     bridge_voltages,
 )
@@ -54,7 +54,7 @@ BOUNDS = {"gain_margin_dB": 6.0, "phase_margin_deg": 30.0}
 #: positions of the grid across [z_min, z_max]
 GRID_POSITIONS = 6
 #: velocities of the grid as fractions of the fig5 move's velocity limit
-GRID_VELOCITY_FRACTIONS = (-1.0, -1.0 / 3.0, 0.0, 1.0 / 3.0, 1.0)
+GRID_VELOCITY_FRACTIONS = (-1.0, -1.0 / 3.0, -1.0 / 30.0, 0.0, 1.0 / 30.0, 1.0 / 3.0, 1.0)
 #: frequency grid: points per decade, lowest frequency (rad/s)
 OMEGA_PER_DECADE = 400
 OMEGA_MIN = 1.0e-2
@@ -206,8 +206,10 @@ def loop_margins(loop: LinearLoop, omega: np.ndarray | None = None) -> Margins:
 
 
 def designed_poles(params: RigParams) -> dict[str, list[complex]]:
-    """The designed continuous poles, 1/s: tracking (eq. 27), observer (eq. 33), velocity
-    estimator (its triple pole)."""
+    """The designed continuous poles, 1/s.
+
+    Tracking (eq. 27), observer (eq. 33), the velocity estimator's triple pole.
+    """
     c = params.controller
     return {
         "tracking": [complex(p) for p in c.tracking_poles_per_s],
@@ -274,8 +276,11 @@ class OperatingResult:
 
 
 def operating_grid(params: RigParams) -> list[tuple[float, float]]:
-    """(z, v) of the grid: :data:`GRID_POSITIONS` positions over [z_min, z_max] and
-    :data:`GRID_VELOCITY_FRACTIONS` of the fig5 move's velocity limit."""
+    """Operating points (z, v) of the grid.
+
+    :data:`GRID_POSITIONS` positions over [z_min, z_max] times
+    :data:`GRID_VELOCITY_FRACTIONS` of the fig5 move's velocity limit.
+    """
     from pamgen.fmu.variables import planner_defaults
 
     c = params.controller

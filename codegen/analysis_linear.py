@@ -28,6 +28,7 @@ an oscillation of a given amplitude actually sees (docs/analysis.md).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -78,11 +79,16 @@ class LoopSettings:
         Samples of computation delay between the controller and the valve (0 or 1).
     substeps : int
         RK4 steps per sample of the plant's discretisation.
+    inverse : {"table", "exact"}
+        ``table``: the controller's valve command has the slope of the generated inverse
+        table (what the C does); ``exact``: the slope of the exact inverse of the valve model
+        (the design's assumption: the composition table∘valve has slope 1).
     """
 
     spool_tau_s: float = 3.0e-3
     delay_samples: int = 1
     substeps: int = 10
+    inverse: str = "table"
 
 
 @dataclass(frozen=True)
@@ -106,6 +112,9 @@ class LinearLoop:
         The valve command at the operating point, V.
     at_rest : bool
         True: the valve is the secant of its bridge (see module docstring).
+    table_valve_gain : float
+        Slope of the composition valve(table(mdot)) at the operating point (1: the table
+        inverts the valve exactly there; its local error scales the inner loop's gain).
     """
 
     z_m: float
@@ -121,11 +130,14 @@ class LinearLoop:
     delay_samples: int
     valve_V: float
     at_rest: bool
+    table_valve_gain: float
 
     def open_loop(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B, C, D) of the loop transfer L = -(delay · controller · plant), from the valve
-        command injected at the break to the command returned by the controller (negative
-        feedback convention: the closed loop is 1 + L = 0)."""
+        """State space (A, B, C, D) of the loop transfer L = -(delay · controller · plant).
+
+        From the valve command injected at the break to the command returned by the
+        controller (negative feedback convention: the closed loop is 1 + L = 0).
+        """
         nP, nC = self.Ap.shape[0], self.Ac.shape[0]
         A = np.block([[self.Ap, np.zeros((nP, nC))], [self.Bc @ self.Cp, self.Ac]])
         B = np.vstack([self.Bp, np.zeros((nC, 1))])
@@ -146,9 +158,11 @@ class LinearLoop:
 
 
 def _plant_rhs(x: Any, u: Any, prm: Any, mass: Any, tau: Any, valve: Any) -> Any:
-    """Eq. (15) with the spool lag, as :func:`pamgen.model.truth_symbolic.truth_rhs_expr`,
-    with the valve model ``valve(p, u_spool)`` as a parameter (the secant at rest); with the
-    valve of eq. (6) it is the truth's right-hand side (``tests/test_analysis.py``)."""
+    """Eq. (15) with the spool lag, with the valve model ``valve(p, u_spool)`` a parameter.
+
+    As :func:`pamgen.model.truth_symbolic.truth_rhs_expr` (the secant at rest); with the
+    valve of eq. (6) it is the truth's right-hand side (``tests/test_analysis.py``).
+    """
     p, z, zdot, u_s = x[0], x[1], x[2], x[3]
     v = prm.valve
     u_sat = ca.fmin(ca.fmax(u, v.voltage_min_V), v.voltage_max_V)
@@ -222,9 +236,11 @@ class Linearizer:
 
     @cached_property
     def _plant_jacobians(self) -> dict[bool, ca.Function]:
-        """One RK4 substep ``jac(x, u, u0) -> (x+, dx+/dx, dx+/du)``: moving (the truth's
-        right-hand side) and at rest (the valve replaced by its bridge secant through the
-        spool voltage u0); :meth:`_plant_step_jacobian` chains the substeps."""
+        """One RK4 substep ``jac(x, u, u0) -> (x+, dx+/dx, dx+/du)`` per valve model.
+
+        Moving: the truth's right-hand side; at rest: the valve replaced by its bridge secant
+        through the spool voltage u0.  :meth:`_plant_step_jacobian` chains the substeps.
+        """
         x, u, u0 = ca.SX.sym("x", 4), ca.SX.sym("u"), ca.SX.sym("u0")
         s, m = self.settings, self.params.load.mass_kg
         lo, hi = bridge_voltages(self.params)
@@ -299,7 +315,45 @@ class Linearizer:
         state[idx["zdot_hat_m_per_s"]] = v
         state[idx["z_ref_prev_m"]] = z - v * self.Ts
         state[idx["p_pred_Pa"]] = p
-        return np.array([p, z, v, 0.0]), state, np.array([z, v, 0.0, 0.0])
+        x, r = np.array([p, z, v, 0.0]), np.array([z, v, 0.0, 0.0])
+        if v != 0.0:
+            # the table does not invert the valve exactly: in steady motion the observer's
+            # disturbance estimate makes up for it, so that the valve passes the flow the
+            # motion needs; find that estimate (the loop's own steady state)
+            state[idx["rho_dis_N"]] += self._table_offset(x, state, r)
+        return x, state, r
+
+    def _table_offset(self, x: np.ndarray, state: np.ndarray, ref: np.ndarray) -> float:
+        """Disturbance-estimate offset, N, at which the valve passes the flow the motion needs."""
+        from scipy.optimize import brentq
+
+        y = np.array([x[1], x[0]])
+        i_dis = sg.index(sg.STATE, "rho_dis_N")
+        need = self._desired_flow(state, y, ref)  # with p_d = p: the flow eq. (3) needs
+        phi = self._valve_function
+
+        def excess(offset: float) -> float:
+            st = state.copy()
+            st[i_dis] += offset
+            out = self.kernels.update(self.prm, self.gains, st, y, ref)
+            u = table_lookup(self.kernels.table, np.asarray(out[0]).ravel())
+            return float(phi(x[0], u)) - need
+
+        span = 0.05 * self.params.load.mass_kg * self.params.load.gravity_m_per_s2
+        lo, hi = -span, span
+        for _ in range(8):
+            if excess(lo) > 0.0 > excess(hi):
+                return float(brentq(excess, lo, hi, xtol=1e-9))
+            lo, hi = 2.0 * lo, 2.0 * hi
+        raise AnalysisError(
+            f"operating point z = {x[1]} m, v = {x[2]} m/s: no steady state in which the valve "
+            "passes the flow the motion needs"
+        )
+
+    @cached_property
+    def _valve_function(self) -> ca.Function:
+        p, u = ca.SX.sym("p"), ca.SX.sym("u")
+        return ca.Function("phi", [p, u], [valve_mass_flow(p, u, self.view)])
 
     def linearize(self, z: float, v: float) -> LinearLoop:
         """The loop at the steady motion (z, v), broken at the valve command.
@@ -336,6 +390,21 @@ class Linearizer:
         du_dsy = du_dtab * (d_fi * J_coords[1] + d_fj * J_coords[3]) + J_u.ravel()
         ns = len(sg.STATE)
         at_rest = v == 0.0
+        tab = self.kernels.table
+        p_used, mdot = float(x[0]), self._desired_flow(st, y, ref)
+        # the table's slope in the flow, and the valve's at the table's voltage
+        s_slope = _flow_coordinate_slope(mdot, tab.mdot_max_kg_per_s, tab.knee) / tab.s_step
+        phi_u, phi_p = self._valve_slopes(p_used, u0, at_rest)
+        gain = d_fj * s_slope * phi_u
+        if self.settings.inverse == "exact":
+            if at_rest:
+                raise AnalysisError("the exact inverse has no slope in the dead zone: use v != 0")
+            u0 = self._exact_voltage(p_used, mdot)
+            phi_u, phi_p = self._valve_slopes(p_used, u0, at_rest)
+            dm = J_coords[3] / s_slope  # d mdot / d (state, meas), from the flow coordinate
+            dp = J_coords[1] * tab.p_step_Pa  # d p_used / d (state, meas)
+            du_dsy = du_dtab * (dm - phi_p * dp) / phi_u + J_u.ravel()
+            gain = 1.0
         x[3] = u0
         Ap, Bp = self._plant_step_jacobian(x, u0, at_rest)
         Cp = np.zeros((2, 4))
@@ -355,4 +424,40 @@ class Linearizer:
             self.settings.delay_samples,
             u0,
             at_rest,
+            float(gain),
         )
+
+    def _desired_flow(self, st: np.ndarray, y: np.ndarray, ref: np.ndarray) -> float:
+        diag = np.asarray(self.kernels.update(self.prm, self.gains, st, y, ref)[2]).ravel()
+        return float(diag[sg.index(sg.DIAG, "mass_flow_des_kg_per_s")])
+
+    @cached_property
+    def _valve_slope_function(self) -> ca.Function:
+        p, u = ca.SX.sym("p"), ca.SX.sym("u")
+        lo, hi = bridge_voltages(self.params)
+        real = valve_mass_flow(p, u, self.view)
+        sec = (valve_mass_flow(p, hi, self.view) - valve_mass_flow(p, lo, self.view)) / (hi - lo)
+        return ca.Function(
+            "valve_slopes", [p, u], [ca.jacobian(real, u), ca.jacobian(real, p), sec]
+        )
+
+    def _valve_slopes(self, p: float, u: float, at_rest: bool) -> tuple[float, float]:
+        """(d phi/dU, d phi/dp) of the valve at (p, U); at rest dU is the bridge's secant."""
+        du, dp, sec = (float(o) for o in self._valve_slope_function(p, u))
+        return (sec, 0.0) if at_rest else (du, dp)
+
+    def _exact_voltage(self, p: float, mdot: float) -> float:
+        from pamgen.model.valve_inverse import forward_flow_function, invert_flow
+
+        v = self.params.valve
+        lo, hi = bridge_voltages(self.params)
+        phi = forward_flow_function(self.params)
+        return float(
+            invert_flow(phi, np.array(p), np.array(mdot), lo, hi, v.voltage_min_V, v.voltage_max_V)
+        )
+
+
+def _flow_coordinate_slope(mdot: float, mdot_max: float, knee: float) -> float:
+    """D s / d mdot of the table's flow coordinate (model.valve_inverse.flow_coordinate)."""
+    norm = math.sqrt(1.0 + knee * knee) - knee
+    return 1.0 / (2.0 * mdot_max * norm * math.sqrt(abs(mdot) / mdot_max + knee * knee))

@@ -54,6 +54,7 @@ def _point_json(r: OperatingResult) -> dict[str, Any]:
         **base,
         "at_rest": r.loop.at_rest,
         "valve_V": r.loop.valve_V,
+        "table_valve_gain": r.loop.table_valve_gain,
         **{k: getattr(m, k) for k in m.__dataclass_fields__},
         "max_pole_abs": float(np.max(np.abs(r.poles))),
         "closed_loop_poles_z": [_c(z) for z in r.poles],
@@ -74,19 +75,25 @@ def _point_json(r: OperatingResult) -> dict[str, Any]:
 def worst_case(points: list[dict[str, Any]]) -> dict[str, Any]:
     """The smallest of each margin over the analysed points and where (None: no such margin)."""
     out: dict[str, Any] = {}
-    keys = {
-        "gain_margin_dB": min,
-        "phase_margin_deg": min,
-        "delay_margin_s": min,
-        "gain_reduction_margin_dB": max,  # closest to 0 dB from below is the worst
+    keys = {  # margin: (which is worst, its crossover)
+        "gain_margin_dB": (min, "phase_crossover_rad_per_s"),
+        "phase_margin_deg": (min, "gain_crossover_rad_per_s"),
+        "delay_margin_s": (min, "gain_crossover_rad_per_s"),
+        # closest to 0 dB from below is the worst
+        "gain_reduction_margin_dB": (max, "reduction_crossover_rad_per_s"),
     }
-    for key, pick in keys.items():
+    for key, (pick, freq) in keys.items():
         have = [p for p in points if p.get(key) is not None]
         if not have:
             out[key] = None
             continue
         best = pick(have, key=lambda p: p[key])
-        out[key] = {"value": best[key], "z_m": best["z_m"], "zdot_m_per_s": best["zdot_m_per_s"]}
+        out[key] = {
+            "value": best[key],
+            "z_m": best["z_m"],
+            "zdot_m_per_s": best["zdot_m_per_s"],
+            freq: best[freq],
+        }
     unstable = [p for p in points if "closed_loop_stable" in p and not p["closed_loop_stable"]]
     out["unstable_points"] = [
         {"z_m": p["z_m"], "zdot_m_per_s": p["zdot_m_per_s"]} for p in unstable
@@ -262,7 +269,7 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
 
     lines = [
         f"{'z [mm]':>7} {'v [mm/s]':>8} {'GM [dB]':>8} {'GRM [dB]':>8} {'PM [deg]':>8} "
-        f"{'wc [rad/s]':>10} {'DM [ms]':>8} stable"
+        f"{'wc [rad/s]':>10} {'DM [ms]':>8} {'g_table':>7} stable"
     ]
     for p in report["operating_points"]:
         head = f"{p['z_m'] * 1e3:7.1f} {p['zdot_m_per_s'] * 1e3:8.1f}"
@@ -273,7 +280,8 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
         lines.append(
             f"{head} {f(p['gain_margin_dB'], '8.1f')} {f(p['gain_reduction_margin_dB'], '8.1f')} "
             f"{f(p['phase_margin_deg'], '8.1f')} {f(p['gain_crossover_rad_per_s'], '10.1f')} "
-            f"{f(dm, '8.2f')} {'yes' if p['closed_loop_stable'] else 'NO'}"
+            f"{f(dm, '8.2f')} {p['table_valve_gain']:7.2f} "
+            f"{'yes' if p['closed_loop_stable'] else 'NO'}"
         )
     w = report["worst"]
     for key, unit in (
@@ -295,7 +303,12 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
     return lines
 
 
-def analyze(params_path: str | Path, out_dir: str | Path, step: StepFn = noop) -> dict[str, Any]:
+def analyze(
+    params_path: str | Path,
+    out_dir: str | Path,
+    step: StepFn = noop,
+    points: list[tuple[float, float]] | None = None,
+) -> dict[str, Any]:
     """``pamgen analyze``: linearise, write margins.json and the PNGs.
 
     Parameters
@@ -306,6 +319,8 @@ def analyze(params_path: str | Path, out_dir: str | Path, step: StepFn = noop) -
         Output directory (created).
     step : callable, optional
         Progress callback, called :data:`ANALYZE_STEPS` times.
+    points : list of (float, float), optional
+        Operating points (z, v); default :func:`pamgen.analysis.operating_grid`.
 
     Returns
     -------
@@ -320,7 +335,7 @@ def analyze(params_path: str | Path, out_dir: str | Path, step: StepFn = noop) -
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     step("linearise the loop at the operating points")
-    report, results = analysis_report(params, logical_name(Path(params_path)))
+    report, results = analysis_report(params, logical_name(Path(params_path)), points=points)
     step("write margins.json and the plots")
     text = json.dumps(report, indent=2) + "\n"
     tmp = out / ".margins.json.tmp"

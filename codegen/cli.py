@@ -26,6 +26,7 @@ SUBCOMMANDS: dict[str, str] = {
     "reidentify": "pamgen.cmd_reidentify",
     "robustness": "pamgen.cmd_robustness",
     "fmu": "pamgen.cmd_fmu",
+    "analyze": "pamgen.cmd_analyze",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2

@@ -49,6 +49,10 @@ NOT_GENERATION_INPUTS = (
     "codegen/api_surface.py",
     "codegen/extras.py",
     "codegen/cli_options.py",
+    "codegen/cli.py",
+    "codegen/cmd_fmu.py",
+    "codegen/cmd_analyze.py",
+    "codegen/analysis",
 )
 
 

@@ -13,8 +13,13 @@ Stages, each timed:
    (then the check only shows the controller works on its own model).  Bounds: dynamic error
    <= 1 mm, static <= 10 um, no fault.  The old controller (``--base``) runs the same loop for
    comparison;
-5. **summary**: old vs new parameters and gains, errors against the true rig when known, the
-   closed-loop metrics, the stage timings.
+5. **margins**: the loop analysis of ``pamgen analyze`` on the identified rig
+   (:mod:`pamgen.analysis_report`; skipped with a note without the ``analyze`` extra): the
+   margins per operating point into ``analysis/``, and a warning in the summary and on stderr
+   when the worst case breaks the stated bounds (:data:`pamgen.analysis.BOUNDS`: gain margin
+   6 dB, phase margin 30 deg, a stable closed loop);
+6. **summary**: old vs new parameters and gains, errors against the true rig when known, the
+   closed-loop metrics, the margins, the stage timings.
 
 Everything is written into a staging directory; only when every stage passed it replaces
 ``--out`` (default ``out/reidentify/<data dir name>``) as a whole.  On any failure nothing
@@ -72,7 +77,7 @@ __all__ = [
 
 DEFAULT_BASE = reference_params_file()
 #: progress steps of :func:`reidentify` (one per timed stage)
-REIDENTIFY_STEPS = 5
+REIDENTIFY_STEPS = 6
 
 
 @dataclass(frozen=True)
@@ -93,6 +98,8 @@ class ReidentifyResult:
         Wall time of each stage, s.
     out_dir : Path
         Where the results are.
+    margins : dict or None
+        The loop analysis (margins.json content); None without the ``analyze`` extra.
     """
 
     summary: str
@@ -102,6 +109,7 @@ class ReidentifyResult:
     sil: dict[str, float]
     stages: list[tuple[str, float]]
     out_dir: Path
+    margins: dict[str, Any] | None = None
 
 
 class _Timer:
@@ -200,6 +208,9 @@ def reidentify(
                 ident.params.gas.ambient_pressure_Pa,
             ),
         )
+        margins = timer.run(
+            "margins (loop analysis)", lambda: _margins(ident.params, stage / "analysis")
+        )
         text = reidentify_summary(
             data,
             out,
@@ -212,14 +223,71 @@ def reidentify(
             timer.stages,
             FIG5_BOUNDS,
         )
+        text += _margins_section(margins)
         (stage / "summary.md").write_text(text)
         replace_dir(stage, out)
     finally:
         if stage.exists():
             shutil.rmtree(stage)
+    if margins is not None and margins["bounds_broken"]:
+        print(
+            "warning: the identified rig's loop margins break the bounds: "
+            + "; ".join(margins["bounds_broken"])
+            + f" (see {out / 'summary.md'})",
+            file=sys.stderr,
+        )
     return ReidentifyResult(
-        text, ident.params, ident.base, {k: fig5[k] for k in ("new", "old")}, sil, timer.stages, out
+        text,
+        ident.params,
+        ident.base,
+        {k: fig5[k] for k in ("new", "old")},
+        sil,
+        timer.stages,
+        out,
+        margins,
     )
+
+
+def _margins(params: RigParams, out: Path) -> dict[str, Any] | None:
+    """The loop analysis of the identified rig into ``out`` (None without the extra)."""
+    from pamgen.extras import MissingExtraError, require
+
+    try:
+        require("control", "analyze", "the margins stage of pamgen reidentify")
+    except MissingExtraError:
+        return None
+    import json
+
+    from pamgen.analysis_report import analysis_report, plot_all
+
+    out.mkdir(parents=True, exist_ok=True)
+    report, results = analysis_report(params, "params.toml (identified)")
+    (out / "margins.json").write_text(json.dumps(report, indent=2) + "\n")
+    plot_all(results, out, "identified rig")
+    return report
+
+
+def _margins_section(margins: dict[str, Any] | None) -> str:
+    """The summary's section on the loop margins."""
+    from pamgen.analysis import BOUNDS
+
+    lines = ["", "## Loop margins (pamgen analyze)", ""]
+    if margins is None:
+        lines.append("Not run: the analyze extra is not installed (pip install 'pamgen[analyze]').")
+        return "\n".join(lines) + "\n"
+    from pamgen.analysis_report import summary_lines
+
+    lines += ["```", *summary_lines(margins), "```", ""]
+    if margins["bounds_broken"]:
+        lines.append(
+            "**Warning:** the worst case breaks the bounds (gain margin >= "
+            f"{BOUNDS['gain_margin_dB']:g} dB, phase margin >= {BOUNDS['phase_margin_deg']:g} deg, "
+            "a stable closed loop): " + "; ".join(margins["bounds_broken"]) + ". "
+            "Details: analysis/margins.json, docs/analysis.md."
+        )
+    else:
+        lines.append("The margins hold the bounds at every analysed operating point.")
+    return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
