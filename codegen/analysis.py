@@ -346,7 +346,7 @@ def analyze_params(
 
 
 def bridge_describing_function(
-    params: RigParams, p_Pa: float, amplitudes: np.ndarray, n_theta: int = 720, tables: Any = None
+    params: RigParams, p_Pa: float, amplitudes: np.ndarray, n_theta: int = 128, tables: Any = None
 ) -> np.ndarray:
     """Describing function of the composition valve(table(mdot)) around zero flow.
 

@@ -38,7 +38,7 @@ LOOP_BREAK = (
 #: progress steps of :func:`analyze`
 ANALYZE_STEPS = 3
 #: flow amplitudes of the describing function, as multiples of the bridge's end flow
-DF_AMPLITUDES = np.logspace(-2, 2, 161)
+DF_AMPLITUDES = np.logspace(-2, 2, 41)
 
 
 def _c(z: complex) -> list[float]:
@@ -178,17 +178,19 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     if not done:
         return []
     Ts = done[0].loop.sample_period_s
-    omega = omega_grid(Ts)
+    omega = omega_grid(Ts)[::4]  # 100 points per decade are plenty for a plot
     vs = sorted({r.zdot_m_per_s for r in done})
     cmap = plt.get_cmap("coolwarm")
     colour = {v: cmap(0.5 if len(vs) == 1 else i / (len(vs) - 1)) for i, v in enumerate(vs)}
-    fig_b, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True, layout="constrained")
-    fig_n, ax_n = plt.subplots(figsize=(6.0, 6.0), layout="constrained")
+    fig_b, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
+    fig_n, ax_n = plt.subplots(figsize=(6.0, 6.0))
     for r in done:
         lw = frequency_response(r.loop.open_loop(), Ts, omega)
         c = colour[r.zdot_m_per_s]
         ax_m.semilogx(omega, 20 * np.log10(np.abs(lw)), color=c, lw=0.7)
-        ax_p.semilogx(omega, np.degrees(np.unwrap(np.angle(lw))), color=c, lw=0.7)
+        phase = np.degrees(np.unwrap(np.angle(lw)))
+        phase -= 360.0 * np.round(phase[np.argmin(np.abs(np.abs(lw) - 1.0))] / 360.0)
+        ax_p.semilogx(omega, phase, color=c, lw=0.7)
         ax_n.plot(lw.real, lw.imag, color=c, lw=0.7)
     for v in vs:
         ax_m.plot([], [], color=colour[v], label=f"v = {v * 1e3:+.0f} mm/s")
@@ -196,6 +198,8 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_m.set_ylim(-60, 80)
     ax_m.set_ylabel("|L| [dB]")
     ax_m.legend(fontsize=7, ncol=3)
+    ax_p.set_ylim(-450, 90)
+    ax_p.set_yticks(np.arange(-450, 91, 90))
     ax_p.set_ylabel("phase of L [deg]")
     ax_p.set_xlabel("frequency [rad/s]")
     for a in (ax_m, ax_p):
@@ -211,7 +215,7 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_n.set_xlabel("Re L")
     ax_n.set_ylabel("Im L")
     ax_n.set_title(f"{title}: Nyquist (near -1), colour = velocity", fontsize=9)
-    fig_p, ax_z = plt.subplots(figsize=(6.0, 6.0), layout="constrained")
+    fig_p, ax_z = plt.subplots(figsize=(6.0, 6.0))
     ax_z.plot(np.cos(t), np.sin(t), "k:", lw=0.6)
     for r in done:
         ax_z.plot(r.poles.real, r.poles.imag, "x", color=colour[r.zdot_m_per_s], ms=4)
@@ -227,6 +231,7 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_z.set_title(f"{title}: closed-loop poles (z plane)", fontsize=9)
     paths = [out / "bode.png", out / "nyquist.png", out / "poles.png"]
     for fig, path in zip((fig_b, fig_n, fig_p), paths, strict=True):
+        fig.tight_layout()
         fig.savefig(path, dpi=DPI)
         plt.close(fig)
     return paths

@@ -150,8 +150,11 @@ def test_reidentify_end_to_end(tmp_path):
         "## Stage wall times",
         "valve.zero_shift_V",
         "old controller",
+        "## Loop margins (pamgen analyze)",
+        "worst phase_margin_deg",
     ):
         assert part in text
+    assert res.margins is not None and (out / "analysis" / "margins.json").is_file()
     assert [s for s, _ in res.stages][:2] == ["identify", "generate"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
 

@@ -134,6 +134,8 @@ def runs(venv: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, obje
         "identify": ["identify", str(DATA), "--out", "rig.toml"],
         "reidentify": ["reidentify", str(DATA), "--out", "reid"],
         "robustness": ["robustness", "fig5", "--n", "2", "--workers", "1", "--out", "rob"],
+        "fmu": ["fmu", "--out", "ctrl.fmu"],
+        "analyze": ["analyze", "--out", "an"],
     }
 
     def start(args: list[str]) -> subprocess.Popen[str]:
@@ -179,6 +181,9 @@ def test_wheel_has_one_top_level_name_and_the_package_data(wheel: Path):
         "pamgen/templates/CMakeLists.txt.jinja",
         "pamgen/templates/example_main.c.jinja",
         "pamgen/csim/sim_loop.c",
+        "pamgen/csim/break_loop.c",
+        "pamgen/fmu/csrc/pamfmu_fmi2.c",
+        "pamgen/fmu/templates/modelDescription.xml.jinja",
         "pamgen/rig/csrc/pam_rig.c",
         "pamgen/firmware/app/loop.c",
         "pamgen/example_data/example_rig/area.csv",
@@ -189,7 +194,18 @@ def test_wheel_has_one_top_level_name_and_the_package_data(wheel: Path):
 
 @pytest.mark.parametrize(
     "name",
-    ["version", "help", "gains", "generate", "simulate", "identify", "reidentify", "robustness"],
+    [
+        "version",
+        "help",
+        "gains",
+        "generate",
+        "simulate",
+        "identify",
+        "reidentify",
+        "robustness",
+        "fmu",
+        "analyze",
+    ],
 )
 def test_every_subcommand_runs_from_the_wheel(runs, name):
     code, out, err = runs["results"][name]
@@ -214,7 +230,17 @@ def test_outputs_of_each_subcommand(runs):
     assert (cwd / "reid" / "generated" / "MANIFEST.json").is_file()
     # nothing else was written into the working directory
     assert json.loads((cwd / "rob" / "summary.json").read_text())
-    assert {p.name for p in cwd.iterdir()} == {"gen", "sim", "rig.toml", "reid", "rob"}
+    assert (cwd / "ctrl.fmu").is_file() and (cwd / "an" / "margins.json").is_file()
+    assert (cwd / "reid" / "analysis" / "margins.json").is_file()
+    assert {p.name for p in cwd.iterdir()} == {
+        "gen",
+        "sim",
+        "rig.toml",
+        "reid",
+        "rob",
+        "ctrl.fmu",
+        "an",
+    }
 
 
 def test_generate_from_the_wheel_is_byte_identical_to_generated(runs):
