@@ -33,7 +33,7 @@ from pamgen.analysis import (
 )
 from pamgen.analysis_linear import Linearizer, LoopSettings, _plant_rhs
 from pamgen.analysis_report import analyze
-from pamgen.analysis_sweep import sweep_loop_gain
+from pamgen.analysis_sweep import run_loop, sweep_loop_gain
 from pamgen.model.parameters import flatten
 from pamgen.model.reference import ReferenceController
 from pamgen.model.symbols import numeric_view
@@ -195,3 +195,33 @@ def test_analyze_writes_margins_and_plots(tmp_path):
     for name in ("bode.png", "nyquist.png", "poles.png"):
         with Image.open(tmp_path / name) as im:
             assert im.info["dpi"][0] >= 149
+
+
+def test_unstable_points_limit_cycle_in_the_nonlinear_c_loop(lin):
+    """Slow filling (+5 mm/s): the table's cell at the bridge's edge multiplies the loop gain
+    (``table_valve_gain``) and the linearised loop is unstable; the nonlinear C loop, without
+    any injection, oscillates there, at the frequency where the loop's phase is -180 deg (a
+    describing-function limit cycle: the saturating gain falls until the loop gain is 1).
+    Emptying at the same speed, where the analysis finds the loop stable, the command is
+    still."""
+    p = reference_params()
+    Ts = p.controller.sample_period_s
+    n, skip = 1200, 400  # 1.2 s; the first 0.4 s (initial transient) are not used
+    quiet = {}
+    for v in (0.005, -0.005):
+        loop = lin.linearize(0.134, v)
+        m = loop_margins(loop)
+        run = run_loop(p, 0.134, v, np.zeros(n), 0.8, generated_dir=GENERATED)
+        t, u = run.t_s[skip:], run.returned_V[skip:]
+        u = u - np.polyval(np.polyfit(t, u, 1), t)  # the slow drift along the motion
+        quiet[v] = np.ptp(u)
+        if not m.closed_loop_stable:
+            spec = np.abs(np.fft.rfft(u * np.hanning(len(u))))
+            w_peak = 2 * np.pi * np.fft.rfftfreq(len(u), Ts)[np.argmax(spec)]
+            # the describing function is a first-harmonic approximation (the cycle is no sine
+            # and its operating point drifts): 5 %; the spectrum's bins are 7.9 rad/s apart
+            assert abs(w_peak / m.reduction_crossover_rad_per_s - 1) < 0.05, w_peak
+    assert not loop_margins(lin.linearize(0.134, 0.005)).closed_loop_stable
+    assert loop_margins(lin.linearize(0.134, -0.005)).closed_loop_stable
+    assert quiet[0.005] > 0.02  # V peak to peak: a sustained oscillation
+    assert quiet[-0.005] < 1e-3 and quiet[-0.005] < quiet[0.005] / 100

@@ -9,6 +9,7 @@
  * harness (not generated): it only sequences generated functions.
  */
 #include "pam_controller.h"
+#include "pam_gains.h"
 #include "pam_plant.h"
 
 /** Settings of one run (all SI). */
@@ -20,20 +21,24 @@ typedef struct {
     int delay_samples;
 } pam_bl_config_t;
 
-void pam_bl_run(const pam_params_t *prm, const pam_gains_t *gains, const pam_bl_config_t *cfg,
+void pam_bl_run(const pam_params_t *prm, const pam_bl_config_t *cfg,
                 const double x0[4], const double *ref, const double *inject, double *returned,
                 double *plant_in, double *status_out);
 
-void pam_bl_run(const pam_params_t *prm, const pam_gains_t *gains, const pam_bl_config_t *cfg,
+void pam_bl_run(const pam_params_t *prm, const pam_bl_config_t *cfg,
                 const double x0[4], const double *ref, const double *inject, double *returned,
                 double *plant_in, double *status_out)
 {
     pam_real x[4], xn[4];
     pam_state_t st;
+    pam_gains_t g;
+    const pam_gains_t *gains = &g;
     pam_real u_prev = prm->valve_safe_voltage_V;
     int k, i, s;
     const pam_real h = (pam_real)(cfg->sample_period_s / (double)cfg->substeps);
 
+    /* the gains of prm (and whatever constants the generated step derives from them) */
+    pam_gains_compute(prm, &g);
     for (i = 0; i < 4; ++i) x[i] = (pam_real)x0[i];
     for (k = 0; k < cfg->n_steps; ++k) {
         const double *rk = ref + (long)k * PAM_N_REF;

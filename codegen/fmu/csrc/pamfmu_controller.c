@@ -77,12 +77,16 @@ void pamfmu_model_changed(pamfmu_data_t *d, int kind)
 
 void pamfmu_model_outputs(pamfmu_data_t *d) { (void)d; }
 
+/* every member of pam_gains_t (the gains and any constants derived from them) is pam_real */
+typedef char pamfmu_gains_layout[(sizeof(pam_gains_t) % sizeof(pam_real) == 0) ? 1 : -1];
+#define PAMFMU_N_GAIN_REALS (sizeof(pam_gains_t) / sizeof(pam_real))
+
 static int gains_ok(const pam_gains_t *g)
 {
-    pam_real flat[PAM_N_GAINS];
+    pam_real flat[PAMFMU_N_GAIN_REALS];
     int i;
     memcpy(flat, g, sizeof flat);
-    for (i = 0; i < PAM_N_GAINS; ++i) {
+    for (i = 0; i < (int)PAMFMU_N_GAIN_REALS; ++i) {
         if (!isfinite(flat[i])) {
             return 0;
         }
