@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from pamgen.analysis import (
+    BOUNDS,
     designed_poles,
     frequency_response,
     loop_margins,
@@ -39,6 +40,7 @@ from pamgen.model.reference import ReferenceController
 from pamgen.model.symbols import numeric_view
 from pamgen.model.truth_symbolic import build_truth_rhs, build_truth_step
 from pamgen.model.valve_flow import valve_mass_flow
+from pamgen.reidentify import _margins_section
 from tests.sil_support import GENERATED, PARAMS_FILE, reference_params
 
 #: moving operating points, one per direction, mid-stroke (beyond the table's first cell)
@@ -192,6 +194,17 @@ def test_analyze_writes_margins_and_plots(tmp_path):
     )
     assert ops[1]["at_rest"] and data["dead_zone"][0]["describing_function_min"] == 0.0
     assert len(ops[0]["designed_vs_closed_loop"]) == 8
+    # the bounds' verdict, recomputed from the points: the reidentify warning's input
+    moving = [o for o in ops if "phase_margin_deg" in o]
+    want = [k for k, b in BOUNDS.items() if min(o[k] for o in moving if o[k] is not None) < b]
+    unstable = [o for o in moving if not o["closed_loop_stable"]]
+    got = data["bounds_broken"]
+    assert [g.split()[0] for g in got if not g.startswith("closed")] == want
+    assert any(g.startswith("closed loop unstable") for g in got) == bool(unstable)
+    holds = dict(data, bounds_broken=[])
+    assert ("**Warning:**" in _margins_section(data)) == bool(got)
+    assert "**Warning:**" not in _margins_section(holds)
+    assert _margins_section(None).count("Not run") == 1
     for name in ("bode.png", "nyquist.png", "poles.png"):
         with Image.open(tmp_path / name) as im:
             assert im.info["dpi"][0] >= 149

@@ -124,7 +124,7 @@ def test_valve_fit_uses_the_model_of_valve_flow():
     np.testing.assert_allclose(got.ravel(), want, rtol=1e-14)
 
 
-def test_reidentify_end_to_end(tmp_path):
+def test_reidentify_end_to_end(tmp_path, capsys):
     """identify -> generate -> SIL -> fig5 against the TRUE rig, results replace --out."""
     from pamgen.reidentify import FIG5_BOUNDS, reidentify
 
@@ -155,6 +155,10 @@ def test_reidentify_end_to_end(tmp_path):
     ):
         assert part in text
     assert res.margins is not None and (out / "analysis" / "margins.json").is_file()
+    # the margins warning: in the summary and on stderr exactly when a bound is broken
+    broken = res.margins["bounds_broken"]
+    assert ("**Warning:**" in text) == bool(broken)
+    assert ("loop margins break the bounds" in capsys.readouterr().err) == bool(broken)
     assert [s for s, _ in res.stages][:2] == ["identify", "generate"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
 
