@@ -48,6 +48,8 @@ figures: $(STAMP)
 	$(PAMGEN) simulate fig5 --out $(BUILD)/figures/fig5 -q
 	$(PAMGEN) simulate fig6 --out $(BUILD)/figures/fig6 -q
 	cp $(BUILD)/figures/fig5/fig5.png $(BUILD)/figures/fig6/fig6_disturbance.png docs/img/
+	$(PAMGEN) analyze --out $(BUILD)/figures/analyze -q
+	cp $(BUILD)/figures/analyze/bode.png docs/img/analyze_bode.png
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check model codegen rig tests benchmarks tools firmware_c docs params scenarios data
