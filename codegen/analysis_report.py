@@ -167,12 +167,19 @@ def _rest_pressure(params: Any, z: float) -> float:
 
 def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path]:
     """Bode, Nyquist and pole-zero PNGs of every analysed point."""
+    # bare Figures on Agg canvases: no pyplot (its backend selection and figure registry cost
+    # import time), fixed margins instead of tight_layout (which lays out every text twice)
     import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     from pamgen.sim_plots import DPI
+
+    def figure(w: float, h: float, **adjust: float) -> Figure:
+        fig = Figure(figsize=(w, h))
+        FigureCanvasAgg(fig)
+        fig.subplots_adjust(**adjust)
+        return fig
 
     done = [r for r in results if r.loop is not None]
     if not done:
@@ -180,10 +187,12 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     Ts = done[0].loop.sample_period_s
     omega = omega_grid(Ts)[::4]  # 100 points per decade are plenty for a plot
     vs = sorted({r.zdot_m_per_s for r in done})
-    cmap = plt.get_cmap("coolwarm")
+    cmap = matplotlib.colormaps["coolwarm"]
     colour = {v: cmap(0.5 if len(vs) == 1 else i / (len(vs) - 1)) for i, v in enumerate(vs)}
-    fig_b, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
-    fig_n, ax_n = plt.subplots(figsize=(6.0, 6.0))
+    fig_b = figure(7.0, 6.0, left=0.11, right=0.97, bottom=0.09, top=0.92, hspace=0.12)
+    ax_m, ax_p = fig_b.subplots(2, 1, sharex=True)
+    fig_n = figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
+    ax_n = fig_n.subplots()
     for r in done:
         lw = frequency_response(r.loop.open_loop(), Ts, omega)
         c = colour[r.zdot_m_per_s]
@@ -215,7 +224,8 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_n.set_xlabel("Re L")
     ax_n.set_ylabel("Im L")
     ax_n.set_title(f"{title}: Nyquist (near -1), colour = velocity", fontsize=9)
-    fig_p, ax_z = plt.subplots(figsize=(6.0, 6.0))
+    fig_p = figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
+    ax_z = fig_p.subplots()
     ax_z.plot(np.cos(t), np.sin(t), "k:", lw=0.6)
     for r in done:
         ax_z.plot(r.poles.real, r.poles.imag, "x", color=colour[r.zdot_m_per_s], ms=4)
@@ -231,9 +241,7 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_z.set_title(f"{title}: closed-loop poles (z plane)", fontsize=9)
     paths = [out / "bode.png", out / "nyquist.png", out / "poles.png"]
     for fig, path in zip((fig_b, fig_n, fig_p), paths, strict=True):
-        fig.tight_layout()
         fig.savefig(path, dpi=DPI)
-        plt.close(fig)
     return paths
 
 
