@@ -21,22 +21,35 @@ TITLE_WIDTH = 88
 
 
 def _figure(n: int, title: str) -> tuple[Any, Any, Any]:
-    import matplotlib
+    # a bare Figure on an Agg canvas: no pyplot (its backend selection and global figure
+    # registry cost import time, and its figures need closing)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    height = 1.9 * n + 0.6
+    text = textwrap.fill(title, TITLE_WIDTH)
+    lines = text.count("\n") + 1
+    fig = Figure(figsize=(7.0, height))
+    FigureCanvasAgg(fig)  # attaches itself: draw() and the renderer without pyplot
+    ax = fig.subplots(n, 1, sharex=True)
+    fig.suptitle(text, fontsize=10, y=1.0 - 0.08 / height, va="top")
+    # fixed margins in inches (a constrained layout measures every text: half the figure's
+    # cost); room for the wrapped title, the y labels and the shared time axis
+    fig.subplots_adjust(
+        left=0.85 / 7.0,
+        right=1.0 - 0.15 / 7.0,
+        top=1.0 - (0.2 + 0.18 * lines) / height,
+        bottom=0.5 / height,
+        hspace=0.12,
+    )
+    return fig, ax, None
 
-    fig, ax = plt.subplots(n, 1, figsize=(7.0, 1.9 * n + 0.6), sharex=True, layout="constrained")
-    fig.suptitle(textwrap.fill(title, TITLE_WIDTH), fontsize=10)
-    return fig, ax, plt
 
-
-def _finish(fig: Any, ax: Any, plt: Any, path: Path, dpi: int) -> None:
+def _finish(fig: Any, ax: Any, _plt: Any, path: Path, dpi: int) -> None:
     for a in ax:
         a.grid(True, alpha=0.3)
     ax[-1].set_xlabel("time [s]")
     fig.savefig(path, dpi=dpi)
-    plt.close(fig)
 
 
 def _valve_panel(a: Any, res: SimResult, label: str | None = None, alpha: float = 1.0) -> None:

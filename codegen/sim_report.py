@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -104,12 +103,15 @@ def seed_summary(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
 
 
 def write_csv(res: SimResult, path: Path) -> None:
-    """All recorded signals, one row per sample, header with units in the names."""
+    """All recorded signals, one row per sample, header with units in the names.
+
+    The format of :mod:`csv`'s default dialect (comma, CRLF), each value as ``%.9g``; written
+    with one format string per row (the csv module's per-value calls dominated the command).
+    """
+    row = ",".join(["%.9g"] * res.data.shape[1])
+    lines = [",".join(res.columns), *(row % tuple(r) for r in res.data.tolist())]
     with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(res.columns)
-        for row in res.data:
-            w.writerow([f"{v:.9g}" for v in row])
+        fh.write("\r\n".join(lines) + "\r\n")
 
 
 __all__ = ["DPI", "metrics", "plot_disturbance", "plot_tracking", "seed_summary", "write_csv"]
