@@ -174,6 +174,25 @@ def test_coupled_fmus_reproduce_simulate_fig5(fmus, fig5_c):
     assert np.array_equal(fm.data, c.data)
 
 
+def test_coupled_fmus_with_the_rk4_plant_reproduce_simulate(fmus):
+    """The plant FMU's other integrator (truth.adaptive = false: RK4 with max_step_s) against
+    the C loop run with ``[truth.integrator] method = "rk4"``: bit for bit (the first 1.5 s of
+    fig5: the move and its end)."""
+    from dataclasses import replace
+
+    from pamgen.scenario import load_scenario
+    from pamgen.simulate import run_c
+
+    sc = load_scenario("fig5")
+    sc = replace(sc, duration_s=1.5, truth={**sc.truth, "integrator": "rk4"})
+    c = run_c(sc, generated_dir=GENERATED)
+    fm = run_scenario(*fmus, sc, reference=np.column_stack([c.col(k) for k in REF_COLS]))
+    assert np.array_equal(fm.data, c.data)
+    # and it is another integration than the adaptive one (not the same numbers by accident)
+    dp = run_c(replace(sc, truth={**sc.truth, "integrator": "dp54"}), generated_dir=GENERATED)
+    assert not np.array_equal(dp.col("p_Pa"), c.col("p_Pa"))
+
+
 def test_coupled_fmus_with_the_internal_planner_follow_fig5(fmus, fig5_c):
     sc, c = fig5_c
     fm = run_scenario(*fmus, sc)
@@ -315,3 +334,30 @@ def test_cli_fmu(tmp_path, capsys):
     assert main(["fmu", "--out", str(tmp_path / "p.zip"), "-q"]) == 2
     assert "--out" in capsys.readouterr().err
     assert not (tmp_path / "p.zip").exists()
+
+
+def test_adaptive_plant_state_restores_its_integrator(fmus):
+    """The plant's adaptive integrator carries its step size and last right-hand side from
+    doStep to doStep; an FMU state holds them: restored, the run repeats bit for bit."""
+    Ts = reference_params().controller.sample_period_s
+    inst = _instance(fmus[1], "plant")
+    names = ["p_Pa", "z_m", "zdot_m_per_s", "u_spool_V"]
+    u = 0.6 + 0.4 * np.sin(np.arange(40) * 0.3)  # across the dead zone's upper edge
+    try:
+
+        def run(k0, k1):
+            out = []
+            for k in range(k0, k1):
+                inst.fmu.setReal(inst.refs(["valve_V"]), [float(u[k])])
+                inst.fmu.doStep(currentCommunicationPoint=k * Ts, communicationStepSize=Ts)
+                out.append(inst.fmu.getReal(inst.refs(names)))
+            return out
+
+        run(0, 20)
+        state = inst.fmu.getFMUstate()
+        first = run(20, 40)
+        inst.fmu.setFMUstate(state)
+        assert run(20, 40) == first
+        inst.fmu.freeFMUstate(state)
+    finally:
+        inst.close()

@@ -139,8 +139,9 @@ def run_scenario(
                 "truth.spool_tau_s": tr["spool_tau_s"],
                 "truth.encoder_resolution_m": tr["encoder_resolution_m"],
                 "truth.max_step_s": Ts / tr["substeps"],
+                "truth.rtol": tr["rtol"],
             },
-            {},
+            {"truth.adaptive": tr["integrator"] == "dp54"},
         )
         rec = _loop(ctrl, plant, sc, noise, Ts, n, reference)
         t0 = rec.pop("t0")

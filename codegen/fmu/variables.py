@@ -261,16 +261,23 @@ def controller_variables(params: RigParams) -> FmuVariables:
 
 
 def plant_parameter_fields() -> list[int]:
-    """Indices of the runtime parameters the truth plant's right-hand side depends on.
+    """Indices of the runtime parameters the truth plant's integrators read.
 
-    Structural dependencies of the CasADi graph ``truth_rhs`` (what ``pam_truth_rk4_step``
-    is printed from) on its parameter vector: exactly the fields the plant reads.
+    Structural dependencies on the parameter vector of the CasADi graphs the plant's C is
+    printed from: ``truth_rhs`` (and so ``pam_truth_rk4_step``), ``truth_dp54_step`` and
+    ``truth_sample_start``: exactly the fields the plant reads.
     """
-    from pamgen.model.truth_symbolic import build_truth_rhs
+    from pamgen.model.truth_symbolic import (
+        build_truth_dp54_step,
+        build_truth_rhs,
+        build_truth_sample_start,
+    )
 
-    f = build_truth_rhs()
-    jac = f.sparsity_jac(f.index_in("prm"), f.index_out("xdot"))
-    return sorted(set(jac.get_col()))
+    used: set[int] = set()
+    for f in (build_truth_rhs(), build_truth_dp54_step(), build_truth_sample_start()):
+        for k in range(f.n_out()):
+            used |= set(f.sparsity_jac(f.index_in("prm"), k).get_col())
+    return sorted(used)
 
 
 def plant_variables(params: RigParams) -> FmuVariables:
@@ -289,7 +296,7 @@ def plant_variables(params: RigParams) -> FmuVariables:
         (the state, and the measurements ``z_meas_m``, ``p_meas_Pa``).
     """
     from pamgen.model.truth_plant import TruthConfig, equilibrium_state
-    from pamgen.scenario_truth import DEFAULT_SUBSTEPS
+    from pamgen.scenario_truth import DEFAULT_INTEGRATOR, DEFAULT_RTOL, DEFAULT_SUBSTEPS
 
     fields, values = runtime_fields(), flatten(params)
     used = plant_parameter_fields()
@@ -320,7 +327,16 @@ def plant_variables(params: RigParams) -> FmuVariables:
             "tunable",
             params.controller.sample_period_s / DEFAULT_SUBSTEPS,
             "s",
-            "longest RK4 step: doStep(h) takes ceil(h / max_step_s) equal steps",
+            "longest RK4 step (truth.adaptive = false): doStep(h) takes ceil(h / max_step_s) "
+            "equal steps",
+        ),
+        Variable(
+            "truth.rtol",
+            "Real",
+            "tunable",
+            DEFAULT_RTOL,
+            "1",
+            "relative tolerance of the adaptive integrator (truth.adaptive), in [1e-14, 1e-3]",
         ),
     )
     init = tuple(
@@ -366,5 +382,20 @@ def plant_variables(params: RigParams) -> FmuVariables:
             Block("in", inputs),
             Block("x", _signals(TRUTH_STATE, "", "output", None)),
             Block("meas", meas),
+            Block(
+                "adaptive",
+                (
+                    Variable(
+                        "truth.adaptive",
+                        "Boolean",
+                        "fixed",
+                        DEFAULT_INTEGRATOR == "dp54",
+                        "1",
+                        "true: each doStep integrates adaptively (Dormand-Prince 5(4), truth.rtol, "
+                        "steps split at the spool's dead-zone crossings: pamgen simulate's "
+                        "default); false: RK4 steps of at most truth.max_step_s",
+                    ),
+                ),
+            ),
         )
     )
