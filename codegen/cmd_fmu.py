@@ -31,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--plant",
         action="store_true",
-        help="export the model-consistent truth plant (pam_truth_rk4_step) instead",
+        help="export the model-consistent truth plant (adaptive DP5(4) or RK4) instead",
     )
     p.add_argument("--out", required=True, metavar="FILE.fmu", help="the FMU to write (replaced)")
     add_build_dir(p)

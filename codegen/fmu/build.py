@@ -79,8 +79,11 @@ def _description(kind: Kind, params_name: str, params: RigParams) -> str:
     if kind == "plant":
         return (
             f"pamgen model-consistent truth plant of {params_name}: eq. (15) with the valve-spool "
-            "lag (pam_truth_rk4_step), RK4 with at most truth.max_step_s per step; input valve_V, "
-            "outputs the state and the encoder and pressure readings"
+            "lag; each fmi2DoStep integrates with the inputs held, adaptively (truth.adaptive: the "
+            "Dormand-Prince 5(4) step pam_truth_dp54_step with pamgen simulate's step-size "
+            "control, truth.rtol) or with RK4 steps of at most truth.max_step_s "
+            "(pam_truth_rk4_step); inputs valve_V, mass_kg, p_noise_Pa, outputs the state and "
+            "the encoder and pressure readings"
         )
     rows, cols = params.table.pressure_points, params.table.flow_points
     return (
