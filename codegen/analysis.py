@@ -15,7 +15,7 @@ characterised by:
   given flow amplitude sees) against the rest loop's margins.
 
 The margins are found on the exact frequency response of the state space (:func:`loop_margins`:
-crossings on a dense grid, refined by bisection); ``tests/test_analysis.py`` checks them
+crossings on a dense grid, refined by Brent's method); ``tests/test_analysis.py`` checks them
 against python-control's ``stability_margins`` and a frequency sweep of the nonlinear C loop.
 """
 
@@ -129,17 +129,14 @@ def frequency_response(
     return (C[None, :, :] @ X)[:, 0, 0] + D[0, 0]
 
 
-def _refine(f: Any, a: float, b: float, steps: int = 50) -> float:
-    """Bisection for a sign change of f on [a, b] (in log frequency)."""
-    fa = f(a)
-    for _ in range(steps):
-        m = 0.5 * (a + b)
-        fm = f(m)
-        if (fm > 0) == (fa > 0):
-            a, fa = m, fm
-        else:
-            b = m
-    return 0.5 * (a + b)
+def _refine(f: Any, a: float, b: float) -> float:
+    """The root of f between a sign change on [a, b] (log frequency), Brent's method.
+
+    ``xtol`` 1e-13 in log frequency: a relative frequency error of 1e-13.
+    """
+    from scipy.optimize import brentq
+
+    return float(brentq(f, a, b, xtol=1e-13))
 
 
 def loop_margins(loop: LinearLoop, omega: np.ndarray | None = None) -> Margins:
@@ -147,7 +144,7 @@ def loop_margins(loop: LinearLoop, omega: np.ndarray | None = None) -> Margins:
 
     The gain crossovers (|L| = 1) and the phase crossovers (Im L = 0 with Re L < 0) are found
     as sign changes on a dense grid (:func:`omega_grid`, 400 points per decade) and refined by
-    bisection on the exact response; Nyquist itself (z = -1, where L is real) counts as a phase
+    Brent's method on the exact response; Nyquist itself (z = -1, where L is real) counts as a phase
     crossover when L(-1) < 0.
 
     Parameters
