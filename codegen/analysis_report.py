@@ -37,6 +37,8 @@ LOOP_BREAK = (
 )
 #: progress steps of :func:`analyze`
 ANALYZE_STEPS = 3
+#: the PNGs :func:`plot_all` writes
+PLOT_NAMES = ("bode.png", "nyquist.png", "poles.png")
 #: flow amplitudes of the describing function, as multiples of the bridge's end flow
 DF_AMPLITUDES = np.logspace(-2, 2, 41)
 
@@ -239,7 +241,7 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_z.set_aspect("equal")
     ax_z.grid(True, alpha=0.3)
     ax_z.set_title(f"{title}: closed-loop poles (z plane)", fontsize=9)
-    paths = [out / "bode.png", out / "nyquist.png", out / "poles.png"]
+    paths = [out / name for name in PLOT_NAMES]
     for fig, path in zip((fig_b, fig_n, fig_p), paths, strict=True):
         fig.savefig(path, dpi=DPI)
     return paths

@@ -125,7 +125,10 @@ def test_valve_series_have_distinct_colours(monkeypatch, ident, tmp_path):
 
 
 def test_doc_images_exist_and_are_named_as_simulate_writes_them():
-    """Every docs/img/*.png a page shows is there, and is named as `pamgen simulate` names it."""
+    """Every docs/img/*.png a page shows is there, and is named as `pamgen simulate` (or
+    robustness, analyze) names it."""
+    from pamgen.analysis_report import PLOT_NAMES
+
     pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
     shown = set()
     for page in pages:
@@ -138,6 +141,8 @@ def test_doc_images_exist_and_are_named_as_simulate_writes_them():
         simulate_names |= {f"{sc.name}.png", f"{sc.name}_disturbance.png"}
         # `pamgen robustness SC` writes histogram.png; the docs keep it as robustness_SC.png
         simulate_names.add(f"robustness_{sc.name}.png")
+    # `pamgen analyze` writes bode.png, ...; the docs keep them as analyze_bode.png, ...
+    simulate_names |= {f"analyze_{n}" for n in PLOT_NAMES}
     for name in names:
         assert (ROOT / "docs" / "img" / name).is_file(), name
         assert name in simulate_names, f"docs/img/{name} is not a name pamgen simulate writes"
