@@ -65,7 +65,7 @@ void pam_bl_run(const pam_params_t *prm, const pam_bl_config_t *cfg,
         returned[k] = (double)u_ret;
         plant_in[k] = (double)u_in;
         for (s = 0; s < cfg->substeps; ++s) {
-            pam_truth_rk4_step(x, u_in, prm, prm->load_mass_kg, (pam_real)cfg->spool_tau_s, h, xn);
+            pam_truth_rk4_step(prm, x, u_in, prm->load_mass_kg, (pam_real)cfg->spool_tau_s, h, xn);
             for (i = 0; i < 4; ++i) x[i] = xn[i];
         }
     }

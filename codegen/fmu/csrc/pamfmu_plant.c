@@ -232,7 +232,7 @@ int pamfmu_model_step(pamfmu_data_t *d, double t, double h, char msg[PAMFMU_MSG_
         n = n_real < 1.0 ? 1 : (long)n_real;
         hh = (pam_real)(h / (double)n);
         for (s = 0; s < n && h > 0.0; ++s) {
-            pam_truth_rk4_step(d->x, d->in[0], &d->prm, d->in[1], d->truth[0], hh, xn);
+            pam_truth_rk4_step(&d->prm, d->x, d->in[0], d->in[1], d->truth[0], hh, xn);
             memcpy(d->x, xn, sizeof xn);
         }
     }
