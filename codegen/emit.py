@@ -20,8 +20,10 @@ from pamgen.example import DEMO, reactions
 from pamgen.kernels import Naming, emit_kernel
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS
-from pamgen.model.gains import GAIN_FIELDS
+from pamgen.model.gain_checks import gain_violations, table_violations
+from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
 from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NEVER, SLOWER
+from pamgen.model.param_io import ParameterError
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES
 from pamgen.model.trajectory import PLAN_FIELDS
@@ -30,7 +32,13 @@ from pamgen.outputs import OUTPUT_FILES, files_of
 from pamgen.printer import MATH_MACROS, c_literal
 from pamgen.progress import StepFn, noop
 from pamgen.runtime_c import runtime_source
-from pamgen.specs import N_SPOOL_EVENTS, kernel_specs, runtime_specs
+from pamgen.specs import (
+    N_SPOOL_EVENTS,
+    envelope_runtime_specs,
+    gains_runtime_specs,
+    kernel_specs,
+    runtime_specs,
+)
 
 BANNER_SOURCE = "pamgen (model/, codegen/) from {params_name}"
 #: macros types.h.jinja defines as selections rather than as libm functions
@@ -91,9 +99,22 @@ def render_sources(
     -------
     dict
         Output path (relative to the output directory) to contents.
+
+    Raises
+    ------
+    ParameterError
+        If a gain or a constant of the valve table is not finite or not representable in
+        single precision (:mod:`pamgen.model.gain_checks`), naming the parameters it comes from.
     """
     nm = Naming(prefix)
     specs, k = kernel_specs(params, nm, step)
+    prm_vals = flatten(params)
+    pfields = _struct_fields_params()
+    gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
+    tab = k.table
+    errs = gain_violations(gains) + table_violations(tab)
+    if errs:  # before printing: a non-finite constant must be the user's error, not a crash
+        raise ParameterError(params_name, errs)
     step("print the C kernels")
     # the model's and the specs' texts name C symbols with the default prefix
     emitted = {
@@ -106,17 +127,15 @@ def render_sources(
         for key, ek in emitted.items()
     }
     fns = runtime_specs(nm)
+    env_fns = envelope_runtime_specs(nm)
+    gain_fns = gains_runtime_specs(nm)
     runtime = {
         key: SimpleNamespace(
             signature=fn.signature(nm), doc_lines=[_prefixed(x, prefix) for x in fn.doc_lines()]
         )
-        for key, fn in fns.items()
+        for key, fn in {**fns, **env_fns, **gain_fns}.items()
     }
-    prm_vals = flatten(params)
-    pfields = _struct_fields_params()
-    gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
     derived_vals = np.asarray(specs["derive"].fn(prm_vals, gains), float).ravel().tolist()
-    tab = k.table
     ctx = {
         "p": nm.p,
         "P": nm.P,
@@ -134,6 +153,12 @@ def render_sources(
             gains + derived_vals, [g.length for g in GAIN_FIELDS] + [len(derived_vals)], nm.P
         ),
         "n_derived": len(derived_vals),
+        "gain_status_bits": GAIN_STATUS_BITS,
+        "gain_checks": [
+            (f"{g.name}[{j}]", f"{nm.P}_GAINS_BAD_{g.name.upper()}")
+            for g in GAIN_FIELDS
+            for j in range(g.length)
+        ],
         "state": sg.STATE,
         "meas": sg.MEAS,
         "ref": sg.REF,
@@ -147,6 +172,8 @@ def render_sources(
         "kernels": SimpleNamespace(**emitted),
         "runtime": SimpleNamespace(**runtime),
         "runtime_controller": runtime_source("controller_runtime.c", nm, fns),
+        "runtime_envelope": runtime_source("envelope_runtime.c", nm, env_fns),
+        "runtime_gains": runtime_source("gains_runtime.c", nm, gain_fns),
         "truth_states": TRUTH_STATES,
         "n_spool_events": N_SPOOL_EVENTS,
         "table_rows": tab.shape[0],

@@ -36,7 +36,7 @@ from pamgen.kernels import (
 from pamgen.model import controller_step as cs
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS, build_kernels
-from pamgen.model.gains import gains_function
+from pamgen.model.gains import gains_status_function
 from pamgen.model.move_check import build_move_margin
 from pamgen.model.parameters import RigParams
 from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
@@ -166,25 +166,27 @@ def kernel_specs(
     # the truth's parameter-only work (prm, mass, tau) runs once, not at every step
     dp54 = hoist(build_truth_dp54_step(), (0, 4, 5), 1, "truth_dp54_derived")
     P = nm.P
-    gains_out = gains_arg(nm, False, "gains written: every field, derived[] included")
     gains_in = gains_arg(
         nm, True, f"gains and derived constants ({nm.p}_gains_compute or {nm.p}_gains_derive)"
     )
     gains_io = gains_arg(nm, False, "gains read; derived[] written")
-    upd, derive, gains_all = derived_constants(k)
+    upd, derive, _ = derived_constants(k)
     derived = CArg("", "gains", [f"gains->derived[{i}]" for i in range(upd.n_derived)])
     sc = _scalars(nm)
     x_in = _truth_x(nm, "x", True, "state of the simulated rig")
     specs = {
         "gains": KernelSpec(
-            "gains_compute",
+            "kernel_gains",
             "Gains of eq. (27), (33), (37), the exactly discretised observer and the "
-            "plausibility bounds from the parameters, and the derived constants of the step "
-            "(gains->derived, as pam_gains_derive).",
-            gains_all,
+            "plausibility bounds from the parameters, and whether the design parameters obey "
+            "their sign rules (the kernel pam_gains_compute is made of).",
+            gains_status_function(),
             [params_arg(nm)],
-            [gains_out, derived],
-            source=_src(gains_function),
+            [
+                gains_arg(nm, False, "gains written (derived[] not: pam_gains_derive)"),
+                scalar_out(nm, "design_ok", "1 when the design parameters obey their rules [1]"),
+            ],
+            source=_src(gains_status_function),
         ),
         "derive": KernelSpec(
             "gains_derive",
@@ -253,8 +255,10 @@ def kernel_specs(
             "Initialise the state at a hand-over: from the first measurement and reference, "
             "with the model trusted (disturbance estimate 0, force estimate the measured "
             "force). Any in-range state converges, at rest with any pressure between ambient "
-            "and supply or moving; a non-finite measurement gives a state that the first "
-            "finite sample initialises.",
+            "and supply or moving; a non-finite measurement (or one that would start a state "
+            "beyond the physics bounds) gives a state that the first finite sample "
+            "initialises; a reference outside the range or beyond the rig's kinematic bounds "
+            "counts as rest at the measured position.",
             k.init,
             [
                 params_arg(nm),
@@ -528,5 +532,82 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             ],
             f"Bilinear interpolation of {nm.p}_valve_table_V at coords.",
             "the valve voltage [V]",
+        ),
+    }
+
+
+def envelope_runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
+    """The hand-written runtime function of ``<prefix>_envelope.c`` (codegen/runtime/).
+
+    Parameters
+    ----------
+    nm : Naming
+        Prefix-derived names.
+
+    Returns
+    -------
+    dict of str to RuntimeFn
+        C name (without prefix) to its prototype and documentation.
+    """
+    result = CArg(
+        f"{nm.t('traj_check')} *result",
+        "result",
+        [],
+        "the verdict: slowdown [1], margin [1], t_worst_s [s]",
+        nm.t("traj_check"),
+    )
+    return {
+        "traj_check": RuntimeFn(
+            "traj_check",
+            "int",
+            [
+                ("in", params_arg(nm)),
+                ("in", _plan(nm, True, f"the plan ({nm.p}_traj_plan or {nm.p}_traj_replan)")),
+                ("out", result),
+            ],
+            "Check a plan against the rig's envelope (docs/derivations.md, \"The rig's "
+            f'envelope"): at {nm.P}_TRAJ_CHECK_POINTS uniform times and the segment starts, '
+            "the pressure that holds and accelerates the load must lie in [pressure_min, "
+            "pressure_max] and the mass flow that pressure history needs within the valve's "
+            "full flow (a fraction of it: the rest is control authority). If it does not, the "
+            f"time-scale factor is bisected {nm.P}_TRAJ_CHECK_STEPS times. Runs once per plan, "
+            f"not per sample: about (1 + {nm.P}_TRAJ_CHECK_STEPS) x ({nm.P}_TRAJ_CHECK_POINTS "
+            f"+ {nm.P}_TRAJ_CHECK_SEGMENTS) evaluations of the plan and the margin "
+            f"({nm.p}_traj_eval, {nm.p}_kernel_move_margin).",
+            f"{nm.P}_TRAJ_FITS, _SLOWER, _NEVER or _INVALID",
+        ),
+    }
+
+
+def gains_runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
+    """The hand-written runtime function of ``<prefix>_gains.c`` (codegen/runtime/).
+
+    Parameters
+    ----------
+    nm : Naming
+        Prefix-derived names.
+
+    Returns
+    -------
+    dict of str to RuntimeFn
+        C name (without prefix) to its prototype and documentation.
+    """
+    return {
+        "gains_compute": RuntimeFn(
+            "gains_compute",
+            "unsigned int",
+            [
+                ("in", params_arg(nm)),
+                ("out", gains_arg(nm, False, "gains written: every field, derived[] included")),
+            ],
+            "Compute the gains from a parameter set (retune for a new mass or new poles without "
+            f"regenerating): {nm.p}_kernel_gains, then {nm.p}_gains_derive. Never use gains "
+            f"with a non-zero status: keep the previous ones (or {nm.p}_default_gains). The "
+            "rules of the parameter file (docs/parameter-file.md) are not all checked here: "
+            "validate a parameter set with `pamgen gains --params FILE` before you rely on it.",
+            f"0 when every gain is usable, else the {nm.P}_GAINS_* bits of what is not: a design "
+            "parameter breaking its sign rule (or NaN), or a block with a gain that is not "
+            "finite or not a normal number in this precision (in the float build a gain beyond "
+            "FLT_MAX or below FLT_MIN counts)",
         ),
     }

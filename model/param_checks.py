@@ -80,7 +80,9 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
     Returns
     -------
     errors, warnings : tuple of list of Violation
-        Broken rules that make the set unusable, and questionable choices, in rule order.
+        Broken rules that make the set unusable, and questionable choices, in rule order.  A
+        rule whose check raises an arithmetic error on extreme inputs is an error of its own
+        ("could not be evaluated") unless another error already refuses the set.
 
     """
     from pamgen.model.param_io import Violation
@@ -88,15 +90,26 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
     view = _View(_sections_of(p))
     errs: list = []
     warns: list = []
+    secondary: list = []
+    crashed: list = []
     for r in RULES:
         try:
             with np.errstate(all="ignore"):
                 evidence = r.check(view)
         except _UnavailableError:
             continue  # inputs unavailable: the structural violation is reported instead
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            # a rule that cannot evaluate extreme inputs: never a traceback, never a pass
+            why = f"could not be evaluated ({type(exc).__name__}: {exc})"
+            crashed.append(Violation(r.key, f"{r.text}: {why}"))
+            continue
         if evidence is not None:
-            out = errs if r.severity == ERROR else warns
+            out = secondary if r.secondary else errs if r.severity == ERROR else warns
             out.append(Violation(r.key, f"{r.text} ({evidence})"))
+    blamed = {v.key for v in errs}
+    errs += [v for v in secondary if v.key not in blamed]
+    if not errs:  # the values behind a crash are usually reported by a magnitude rule already
+        errs += crashed
     return errs, warns
 
 
@@ -144,7 +157,8 @@ def schema_markdown() -> str:
             md = f.metadata
             n = md["length"]
             typ = "integer" if md["integer"] else f"array of {n} numbers" if n else "number"
-            ordered = sorted(rules_for(f"{sec}.{f.name}"), key=lambda r: r.severity != ERROR)
+            own = [r for r in rules_for(f"{sec}.{f.name}") if not r.secondary]  # precision: prose
+            ordered = sorted(own, key=lambda r: r.severity != ERROR)
             rules = "<br>".join(
                 ("*warning:* " if r.severity == WARNING else "") + r.text for r in ordered
             )

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from pamgen.model import signals as sg
+from pamgen.model.gains import split_gains
 from tests.sil_support import (
     EPS_F,
     PRECISIONS,
@@ -21,6 +22,7 @@ from tests.sil_support import (
     prm_vector,
     recorded_trajectory,
     reference_controller,
+    reference_params,
 )
 
 #: one worker for the recorded trajectory (tests.sil_support.recorded_trajectory, ~4 s)
@@ -139,6 +141,94 @@ def test_nan_at_init_does_not_poison_the_state(precision):
             assert status & sg.FAULT_MASK == 0, (bad, k, status)
         assert np.all(np.isfinite(st_c))
         assert -5.0 < u < 5.0
+
+
+def _physical_scale() -> np.ndarray:
+    """What the rig can do, per state variable (docs/derivations.md): forces m a_max + |H| v_max,
+    the stroke, v_max, a_max, the stroke (around the range's middle), the supply pressure."""
+    rig = reference_params()
+    g = split_gains(reference_controller().gains)
+    a_pl, v_pl = g["plaus"][0], g["plaus"][1]
+    force = rig.load.mass_kg * a_pl
+    stroke = rig.controller.z_max_m - rig.controller.z_min_m
+    return np.array(
+        [
+            force + abs(g["H"][0]) * v_pl,
+            force + abs(g["H"][1]) * v_pl,
+            stroke,
+            v_pl,
+            a_pl,
+            stroke,
+            rig.gas.supply_pressure_Pa,
+        ]
+    )
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_absurd_finite_state_is_reinitialised(precision):
+    """A finite state far beyond the physics (1e3 x what the rig can do, 1e29, an age beyond
+    1e6 samples) is lost: re-initialised, no fault, finite outputs, tracking goes on (issue 13:
+    a float state near 1e30 used to give infinite diagnostics without a fault bit).  The same
+    variable at 10 x the physics (inside the documented margin of 100) is kept, with finite
+    outputs."""
+    cc = c_controller(precision)
+    prm, gains = prm_vector(), reference_controller().gains
+    tr = recorded_trajectory()
+    scale = _physical_scale()
+    mid = 0.5 * (reference_params().controller.z_min_m + reference_params().controller.z_max_m)
+    reset_bit = sg.status_bit("STATE_RESET")
+    cases = []
+    for i, sc in enumerate(scale):
+        base = mid if sg.STATE[i].name == "z_ref_prev_m" else 0.0
+        for sign in (1.0, -1.0):
+            cases += [(i, base + sign * 1e3 * sc, True), (i, base + sign * 10.0 * sc, False)]
+        cases.append((i, 1e29, True))
+    n_age = len(scale)
+    cases += [(n_age, 1e7, True), (n_age + 1, 1e7, True), (n_age + 1, -1.0, True)]
+    for i, value, lost in cases:
+        st = np.array(tr.state[100], float)
+        st[i] = value
+        u, st_out, d, status = cc.step(prm, gains, st, tr.meas[101], tr.ref[101])
+        label = (sg.STATE[i].name, value)
+        assert bool(status & reset_bit) == lost, label
+        # a kept state may be one a sensor check then faults on (a predicted pressure of
+        # 10 x supply is not a valid pressure): the safe voltage, with finite outputs
+        assert not (lost and status & sg.FAULT_MASK), label
+        assert -5.0 <= u <= 5.0 and np.all(np.isfinite(st_out)) and np.all(np.isfinite(d)), label
+        if lost:
+            for k in range(102, 130):  # and it goes on controlling
+                u, st_out, d, status = cc.step(prm, gains, st_out, tr.meas[k], tr.ref[k])
+                assert not status & (sg.FAULT_MASK | reset_bit), (label, k)
+                assert np.all(np.isfinite(d)), (label, k)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_impossible_position_is_a_fault_with_finite_outputs(precision):
+    """A finite position no rig can have (1e29 .. just under 1e30, which passes the
+    non-finite test, or 101 strokes away) is FAULT_MEAS_RANGE: the safe voltage, finite
+    outputs, never re-acquired into the state (issue 13: in float, re-acquiring 1e30 gave NaN
+    diagnostics without a fault).  A position just outside the range is returned, no fault."""
+    cc = c_controller(precision)
+    prm, gains = prm_vector(), reference_controller().gains
+    rig = reference_params()
+    tr = recorded_trajectory()
+    c = rig.controller
+    stroke, mid = c.z_max_m - c.z_min_m, 0.5 * (c.z_min_m + c.z_max_m)
+    real = np.float32 if precision == "float" else np.float64
+    safe = float(real(rig.valve.safe_voltage_V))
+    for z in (1e29, 9.9e29, -9.9e29, mid + 101.0 * stroke, mid - 101.0 * stroke):
+        st = np.array(tr.state[100], float)
+        for k in range(101, 141):  # long enough for the bound to widen to the whole range
+            meas = np.array([z, tr.meas[k][1]])
+            u, st, d, status = cc.step(prm, gains, st, meas, tr.ref[k])
+            assert status & sg.status_bit("FAULT_MEAS_RANGE"), (z, k)
+            assert u == safe, (z, k)
+            assert np.all(np.isfinite(st)) and np.all(np.isfinite(d)), (z, k)
+            assert abs(st[sg.index(sg.STATE, "z_err_hat_m")]) < stroke, (z, k)
+    st = np.array(tr.state[100], float)
+    meas = np.array([c.z_max_m + 0.01, tr.meas[101][1]])
+    _, _, d, status = cc.step(prm, gains, st, meas, tr.ref[101])
+    assert not status & sg.FAULT_MASK and np.all(np.isfinite(d))
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
