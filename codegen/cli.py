@@ -27,6 +27,8 @@ SUBCOMMANDS: dict[str, str] = {
     "robustness": "pamgen.cmd_robustness",
     "verify": "pamgen.cmd_verify",
     "vectors": "pamgen.cmd_vectors",
+    "fmu": "pamgen.cmd_fmu",
+    "analyze": "pamgen.cmd_analyze",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2

@@ -53,6 +53,10 @@ NOT_GENERATION_INPUTS = (
     "codegen/cli_options.py",
     "codegen/cmd_verify.py",
     "codegen/cmd_vectors.py",
+    "codegen/cli.py",
+    "codegen/cmd_fmu.py",
+    "codegen/cmd_analyze.py",
+    "codegen/analysis",
     "codegen/outdir.py",
 )
 
