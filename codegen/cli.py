@@ -127,6 +127,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         except MissingExtraError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_FAILURE
+        except OSError as exc:
+            # a path the user gave cannot be read or written (a file where a directory must
+            # be, no permission, a full disk): their input, named, never a traceback
+            print(f"error: {_os_error_text(exc)}", file=sys.stderr)
+            return EXIT_INVALID
+
+
+def _os_error_text(exc: OSError) -> str:
+    """``strerror: filename`` of an OSError (its text when it names no file)."""
+    what = exc.strerror or str(exc)
+    names = [n for n in (exc.filename, exc.filename2) if n is not None]
+    return f"{what}: {' -> '.join(str(n) for n in names)}" if names else what
 
 
 if __name__ == "__main__":

@@ -171,3 +171,22 @@ def test_prefix_is_configurable(tmp_path):
     for name in names:
         text = (out / name).read_text()
         assert "pam_" not in text and "PAM_" not in text, name
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("simulate", "fig5", "--no-plots", "--out", "{f}/x"),
+        ("robustness", "fig5", "--n", "1", "--out", "{f}/x"),
+        ("vectors", "--generated", str(GENERATED), "--out", "{f}/x"),
+    ],
+    ids=lambda a: a[0],
+)
+def test_an_output_path_below_a_file_is_a_named_error_not_a_traceback(tmp_path, args):
+    """--out below an existing file: exit 2, one line naming the path, no traceback."""
+    f = tmp_path / "a_file"
+    f.write_text("user data\n")
+    res = run_pamgen(*(a.format(f=f) for a in args))
+    assert res.returncode == 2, res.stderr
+    assert str(f) in res.stderr and "Traceback" not in res.stderr
+    assert f.read_text() == "user data\n"
