@@ -8,8 +8,10 @@ array in the layout of :mod:`pamgen.model.signals`, :mod:`pamgen.model.gains` an
 from __future__ import annotations
 
 import ctypes
+import os
 import shutil
 import subprocess
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -92,11 +94,16 @@ def compile_c(
         objects = [cached_object(cc, flags, Path(s), list(include)) for s in sources]
     except CompileError as exc:
         raise BuildError(str(exc)) from None
-    cmd = [cc, *(["-shared"] if shared else []), *map(str, objects), "-o", str(output), "-lm"]
+    # linked under a name of this process and thread, then renamed: a process that loads
+    # ``output`` while another rebuilds it sees the old library or the new one, never half
+    tmp = output.with_name(f".{output.name}.{os.getpid()}.{threading.get_ident()}")
+    cmd = [cc, *(["-shared"] if shared else []), *map(str, objects), "-o", str(tmp), "-lm"]
     output.parent.mkdir(parents=True, exist_ok=True)
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
+        tmp.unlink(missing_ok=True)
         raise BuildError(f"{' '.join(cmd)}\n{res.stdout}{res.stderr}")
+    os.replace(tmp, output)
     return output
 
 

@@ -43,15 +43,14 @@ def gain_dependencies() -> tuple[tuple[str, ...], ...]:
     """
     import casadi as ca
 
-    from pamgen.model.gains import gain_expressions
-    from pamgen.model.symbols import casadi_param_vector
+    from pamgen.model.gains import gains_function
 
-    vec, prm = casadi_param_vector()
+    fn = gains_function()  # from the disk cache: no SymPy
+    vec = ca.SX.sym("prm", fn.size1_in(0))
     fields = runtime_fields()
-    exprs = gain_expressions(prm)
-    sparsity = ca.jacobian_sparsity(ca.vertcat(*exprs), vec)
+    sparsity = ca.jacobian_sparsity(fn(vec), vec)
     deps: list[tuple[str, ...]] = []
-    for i in range(len(exprs)):
+    for i in range(fn.size1_out(0)):
         cols = {c for r, c in zip(*sparsity.get_triplet(), strict=True) if r == i}
         keys: list[str] = []
         for j, sf in enumerate(fields):
@@ -82,8 +81,13 @@ def gain_violations(gains: Sequence[float]) -> list[Violation]:
         Keyed ``gains.<name>[i]``; the rule names the parameters the gain is computed from.
     """
     out = []
-    for name, deps, g in zip(gain_names(), gain_dependencies(), gains, strict=True):
+    names = gain_names()
+    if len(names) != len(gains):
+        raise ValueError(f"gains: expected {len(names)} values, got {len(gains)}")
+    for i, (name, g) in enumerate(zip(names, gains, strict=True)):
         if not (math.isfinite(g) and float_normal(g)):
+            # the dependencies only when a gain is bad: they need the gain graph
+            deps = gain_dependencies()[i]
             rule = f"{RULE}; it is computed from {', '.join(deps)} ({_evidence(g)})"
             out.append(Violation(f"gains.{name}", rule))
     return out

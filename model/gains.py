@@ -287,8 +287,11 @@ def design_valid(prm: Any) -> Any:
     return ok
 
 
+@disk_cached
 def gains_status_function() -> ca.Function:
     """CasADi function ``gains(prm) -> (gains, design_ok)`` of the C ``gains_compute`` kernel.
+
+    Built once per model source and then read from the disk cache, like :func:`gains_function`.
 
     Returns
     -------
