@@ -46,8 +46,13 @@ SELECT_MACROS = ("SIGN", "FMIN", "FMAX")
 
 
 def _env() -> jinja2.Environment:
+    from pamgen.resources import cache_dir
+
     return jinja2.Environment(
         loader=jinja2.PackageLoader("pamgen", "templates"),
+        # compiled templates are kept in the cache dir, keyed on each template's source (Jinja
+        # checks the checksum; written to a temporary file and renamed)
+        bytecode_cache=jinja2.FileSystemBytecodeCache(str(cache_dir("jinja"))),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
