@@ -377,7 +377,32 @@ def build_generated(
         include=[src],
         prefix=prefix,
     )
-    macro = f"#define {prefix.upper()}_N_DERIVED "
-    header = (src / f"{prefix}_gains.h").read_text()
-    n_derived = int(next(ln for ln in header.splitlines() if ln.startswith(macro)).split()[-1])
+    n_derived = header_macro(src / f"{prefix}_gains.h", f"{prefix.upper()}_N_DERIVED")
     return GeneratedController(lib, precision, prefix, n_derived)
+
+
+def header_macro(header: Path, name: str) -> int:
+    """The integer value of ``#define NAME value`` in a generated header.
+
+    Parameters
+    ----------
+    header : Path
+        The header file.
+    name : str
+        Macro name, prefix included.
+
+    Returns
+    -------
+    int
+        Its value.
+
+    Raises
+    ------
+    BuildError
+        When the header does not define it.
+    """
+    macro = f"#define {name} "
+    for ln in header.read_text(encoding="utf-8").splitlines():
+        if ln.startswith(macro):
+            return int(ln.split()[2].rstrip("uUlL"))
+    raise BuildError(f"{header} has no {macro.strip()}")

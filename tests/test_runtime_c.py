@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
 
-from pamgen.cbuild import compile_c
+from pamgen.cbuild import compile_c, header_macro
 from pamgen.kernels import CArg, Naming, RuntimeFn
 from pamgen.model import signals as sg
 from pamgen.runtime_c import RuntimeSourceError, prefixed, runtime_source
@@ -133,13 +133,8 @@ def test_traj_check_runtime_alone_against_a_hand_computed_slowdown(precision, tm
     real = ctypes.c_float if precision == "float" else ctypes.c_double
     so.pam_traj_plan.argtypes = [real] * 5 + [ctypes.c_void_p]
     so.pam_traj_check.argtypes = [ctypes.c_void_p] * 3
-    n_plan = int(GEN.joinpath("pam_traj.h").read_text().split("#define PAM_N_PLAN ")[1].split()[0])
-    steps = int(
-        GEN.joinpath("pam_envelope.h")
-        .read_text()
-        .split("#define PAM_TRAJ_CHECK_STEPS ")[1]
-        .split()[0]
-    )
+    n_plan = header_macro(GEN / "pam_traj.h", "PAM_N_PLAN")
+    steps = header_macro(GEN / "pam_envelope.h", "PAM_TRAJ_CHECK_STEPS")
     plan = np.zeros(n_plan, dtype=dt)
     res = np.zeros(3, dtype=dt)
     so.pam_traj_plan(0.05, 0.30, 0.2, 0.5, 5.0, plan.ctypes.data)  # cruise at 0.2 m/s

@@ -10,7 +10,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from pamgen.cbuild import BuildError, GeneratedController
+from pamgen.cbuild import BuildError, GeneratedController, header_macro
 from pamgen.cflags import STRICT_FLAGS
 from pamgen.objcache import CompileError, cached_object
 from pamgen.verify.report import VerifyInputError
@@ -151,13 +151,9 @@ def build_sil(
     res = subprocess.run(link, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise BuildError(f"{' '.join(link)}\n{res.stdout}{res.stderr}")
-    macro = f"#define {prefix.upper()}_N_DERIVED "
-    header = (src / f"{prefix}_gains.h").read_text(encoding="utf-8")
-    lines = [ln for ln in header.splitlines() if ln.startswith(macro)]
-    if not lines:
-        raise BuildError(f"{src / f'{prefix}_gains.h'} has no {macro.strip()} (C API < 3.0?)")
+    n_derived = header_macro(src / f"{prefix}_gains.h", f"{prefix.upper()}_N_DERIVED")
     try:
-        cc = GeneratedController(lib, precision, prefix, int(lines[0].split()[-1]))
+        cc = GeneratedController(lib, precision, prefix, n_derived)
     except OSError as exc:  # built, but not loadable on this host
         raise VerifyInputError(
             f"the library built by {tc.cc} cannot be loaded on this host ({exc}); for a cross "
