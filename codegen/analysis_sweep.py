@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,10 +42,8 @@ def _library(gen: Path) -> ctypes.CDLL:
         h.update(f.read_bytes())
     lib = resources.cache_dir("analysis") / f"libbreak-{h.hexdigest()[:16]}.so"
     if not lib.exists():
-        tmp = lib.with_name(f".{lib.name}.{os.getpid()}")
         sources = [SOURCE, gen / "pam_controller.c", gen / "pam_gains.c", gen / "pam_params.c"]
-        compile_c([*sources, gen / "pam_plant.c"], tmp, "double", include=[gen])
-        os.replace(tmp, lib)
+        compile_c([*sources, gen / "pam_plant.c"], lib, "double", include=[gen])
     return ctypes.CDLL(str(lib))
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -134,9 +133,7 @@ class EventLoop:
             h.update(f.read_bytes())
         lib = resources.cache_dir("events") / f"libevents-{h.hexdigest()[:16]}.so"
         if not lib.exists():
-            tmp = lib.with_name(f".{lib.name}.{os.getpid()}")
-            compile_c([SOURCE, *sorted(gen.glob("*.c"))], tmp, "double", include=[gen])
-            os.replace(tmp, lib)
+            compile_c([SOURCE, *sorted(gen.glob("*.c"))], lib, "double", include=[gen])
         self._dll = ctypes.CDLL(str(lib))
         if self._dll.pam_ev_ncol() != len(COLUMNS):
             raise RuntimeError("event_loop.c and pamgen.events disagree on the columns")

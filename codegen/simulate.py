@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
 import tempfile
 import time
 from dataclasses import dataclass
@@ -97,9 +96,9 @@ def _library(gen: Path) -> ctypes.CDLL:
         h.update(f.read_bytes())
     lib = cache_dir("sim") / f"libsim-{h.hexdigest()[:16]}.so"
     if not lib.exists():
-        tmp = lib.with_name(f".{lib.name}.{os.getpid()}")
-        compile_c([SIM_SOURCE, *sorted(gen.glob("*.c"))], tmp, "double", include=[gen])
-        os.replace(tmp, lib)  # concurrent runs never load a half-written library
+        # compile_c links under a private name and renames: concurrent runs never load a
+        # half-written library
+        compile_c([SIM_SOURCE, *sorted(gen.glob("*.c"))], lib, "double", include=[gen])
     dll = ctypes.CDLL(str(lib))
     dll.pam_sim_run.restype = ctypes.c_int
     dll.pam_sim_ncol.restype = ctypes.c_int

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
 from functools import cache
 from pathlib import Path
 
@@ -33,9 +32,7 @@ def _build(sources: list[Path], include: list[Path], stem: str) -> Path:
         h.update(f.read_bytes())
     lib = cache_dir("rig") / f"{stem}-{h.hexdigest()[:16]}.so"
     if not lib.exists():
-        tmp = lib.with_name(f".{lib.name}.{os.getpid()}")
-        compile_c(sources, tmp, "double", include=include, opt="-O2")
-        os.replace(tmp, lib)
+        compile_c(sources, lib, "double", include=include, opt="-O2")
     return lib
 
 
