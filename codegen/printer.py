@@ -12,9 +12,13 @@ is declared to alias an input (``inplace``, e.g. the state updated in place) is 
 after that input's nonzero has been read.
 
 Logic is printed as logic (:mod:`pamgen.printer_analysis`): comparisons and their
-combinations are ``const bool`` flags joined with ``!``, ``&&`` and ``||``; CasADi's
+combinations are ``const bool`` flags joined with ``!``, ``<P>_AND`` and ``<P>_OR``; CasADi's
 ``if_else(c, a, b)`` (``if_else_zero(c, a) + if_else_zero(!c, b)`` in the graph) is one select
-``c ? a : b``; a flag enters arithmetic only through ``(f ? 1 : 0)``; ``floor`` of a value
+``<P>_SELECT(c, a, b)``. Selects, ``&&`` and ``||`` are calls of static inline functions of
+``<prefix>_types.h`` (``c ? a : b``, ``a && b``, ``a || b`` of two computed values): the
+compiler inlines them, and a static analyser sees one call per operation instead of thousands
+of chained conditional evaluations (cppcheck's value-flow analysis of those does not finish); a
+flag enters arithmetic only through ``<P>_SELECT(f, 1, 0)``; ``floor`` of a value
 clamped to a small non-negative range is an integer conversion instead of a libm call.
 """
 
@@ -336,8 +340,12 @@ class _Exprs:
         if w in self.an.const:
             return c_literal(self.an.const[w], self.P)
         if self.is_bool(w):
-            return f"({self.v(w)} ? {self.one} : {self.zero})"
+            return self.select(self.v(w), self.one, self.zero)
         return self.inline.get(w, self.v(w))
+
+    def select(self, c: str, a: str, b: str) -> str:
+        """``c ? a : b`` of two computed values, as the call ``<P>_SELECT(c, a, b)``."""
+        return f"{self.P}_SELECT({c}, {a}, {b})"
 
     def cond(self, w: int) -> str:
         """Operand ``w`` as a condition (a real is true when non-zero, as in CasADi)."""
@@ -352,28 +360,30 @@ class _Exprs:
         if w in an.select:
             c, x, y = an.select[w]
             if an.kind[w] == BOOL:
-                return f"{self.cond(c)} ? {self.v(x)} : {self.v(y)}"
-            return f"{self.cond(c)} ? {self.real(x)} : {self.real(y)}"
+                return f"{self.P}_SELECT_FLAG({self.cond(c)}, {self.v(x)}, {self.v(y)})"
+            return self.select(self.cond(c), self.real(x), self.real(y))
         if op in _COMPARE:
             return f"{self.real(args[0])} {_COMPARE[op]} {self.real(args[1])}"
         if op == ca.OP_NOT:
             a0 = args[0]
             return f"!{self.v(a0)}" if self.is_bool(a0) else f"{self.real(a0)} == {self.zero}"
         if op in (ca.OP_AND, ca.OP_OR) or (op == ca.OP_MUL and an.kind[w] == BOOL):
-            join = "||" if op == ca.OP_OR else "&&"
-            return f"{self.cond(args[0])} {join} {self.cond(args[1])}"
+            join = "OR" if op == ca.OP_OR else "AND"
+            return f"{self.P}_{join}({self.cond(args[0])}, {self.cond(args[1])})"
         if op == ca.OP_IF_ELSE_ZERO:
             if an.kind[w] == BOOL:
-                return f"{self.cond(args[0])} && {self.v(args[1])}"
-            return f"{self.cond(args[0])} ? {self.real(args[1])} : {self.zero}"
+                return f"{self.P}_AND({self.cond(args[0])}, {self.v(args[1])})"
+            return self.select(self.cond(args[0]), self.real(args[1]), self.zero)
         if op == ca.OP_MUL:
             flag = [x for x in args if self.is_bool(x)]
             other = [x for x in args if x in an.const]
             if len(flag) == 1 and len(other) == 1:  # c * flag: exactly c or a signed zero
                 c = an.const[other[0]]
-                return f"{self.v(flag[0])} ? {c_literal(c, self.P)} : {c_literal(0.0 * c, self.P)}"
+                return self.select(
+                    self.v(flag[0]), c_literal(c, self.P), c_literal(0.0 * c, self.P)
+                )
         if op == ca.OP_TWICE and self.is_bool(args[0]):
-            return f"{self.v(args[0])} ? {self.P}_R(2.0) : {self.zero}"
+            return self.select(self.v(args[0]), f"{self.P}_R(2.0)", self.zero)
         if op == ca.OP_ASSIGN and an.kind[w] == BOOL:
             return self.v(args[0])
         if op == ca.OP_FLOOR and an.floor_is_cast(args[0]):

@@ -85,16 +85,67 @@ typedef double pam_real;
 #endif
 
 /*
- * min/max as compare-and-select: on a Cortex-M4F fminf/fmaxf are library calls (~30
- * instructions each). Equal to C's fmin/fmax whenever the second argument is not NaN (a NaN
- * first argument yields the second, as fmin/fmax do); the generated kernels mask every result
- * of a non-finite input with the fault flag.
+ * Selects and logic as functions: a select c ? a : b and a && b, a || b of two computed
+ * values (flags), min/max as
+ * compare-and-select (on a Cortex-M4F fminf/fmaxf are library calls, ~30 instructions each)
+ * and sign. Static inline functions rather than macros: each argument is evaluated once, and
+ * a static analyser sees one call per select instead of a chain of conditional expressions
+ * (cppcheck's value-flow analysis of thousands of chained ?: does not finish); the compiler
+ * inlines them, the code is the same. PAM_FMIN/PAM_FMAX equal C's fmin/fmax whenever
+ * the second argument is not NaN (a NaN first argument yields the second, as fmin/fmax do);
+ * the generated kernels mask every result of a non-finite input with the fault flag.
  */
-#define PAM_FMIN(a, b) ((a) < (b) ? (a) : (b))
-#define PAM_FMAX(a, b) ((a) > (b) ? (a) : (b))
-
-/* sign(x) in {-1, 0, 1} as a real, as CasADi's sign */
-#define PAM_SIGN(x) \
-    ((x) > PAM_R(0.0) ? PAM_R(1.0) : ((x) < PAM_R(0.0) ? (-PAM_R(1.0)) : PAM_R(0.0)))
+static inline pam_real pam_select(bool c, pam_real a, pam_real b);
+static inline pam_real pam_select(bool c, pam_real a, pam_real b)
+{
+    return c ? a : b;
+}
+static inline bool pam_select_flag(bool c, bool a, bool b);
+static inline bool pam_select_flag(bool c, bool a, bool b)
+{
+    return c ? a : b;
+}
+static inline bool pam_and(bool a, bool b);
+static inline bool pam_and(bool a, bool b)
+{
+    return a && b;
+}
+static inline bool pam_or(bool a, bool b);
+static inline bool pam_or(bool a, bool b)
+{
+    return a || b;
+}
+static inline pam_real pam_fmin(pam_real a, pam_real b);
+static inline pam_real pam_fmin(pam_real a, pam_real b)
+{
+    return (a < b) ? a : b;
+}
+static inline pam_real pam_fmax(pam_real a, pam_real b);
+static inline pam_real pam_fmax(pam_real a, pam_real b)
+{
+    return (a > b) ? a : b;
+}
+/* sign(x) in {-1, 0, 1} as a real, as CasADi's sign (NaN gives 0) */
+static inline pam_real pam_sign(pam_real x);
+static inline pam_real pam_sign(pam_real x)
+{
+    pam_real s = PAM_R(0.0);
+    if (x > PAM_R(0.0)) {
+        s = PAM_R(1.0);
+    } else if (x < PAM_R(0.0)) {
+        s = -PAM_R(1.0);
+    } else {
+        /* zero or NaN: 0 */
+    }
+    return s;
+}
+/* the names the kernels call, like the math macros above */
+#define PAM_SELECT pam_select
+#define PAM_SELECT_FLAG pam_select_flag
+#define PAM_AND pam_and
+#define PAM_OR pam_or
+#define PAM_FMIN pam_fmin
+#define PAM_FMAX pam_fmax
+#define PAM_SIGN pam_sign
 
 #endif /* PAM_TYPES_H */

@@ -14,8 +14,15 @@ from pamgen.printer import PrinterError, c_literal, print_kernel
 HEADER = (
     "#include <math.h>\n#include <stdbool.h>\n#define PAM_R(x) x\n#define PAM_TANH tanh\n"
     "#define PAM_SQRT sqrt\n#define PAM_FLOOR floor\n#define PAM_EXP exp\n#define PAM_FABS fabs\n"
-    "#define PAM_FMAX(a, b) ((a) > (b) ? (a) : (b))\n"
-    "#define PAM_FMIN(a, b) ((a) < (b) ? (a) : (b))\n"
+    # the selects of <prefix>_types.h (static inline functions)
+    "static inline double pam_select(bool c, double a, double b) { return c ? a : b; }\n"
+    "static inline double pam_fmax(double a, double b) { return (a > b) ? a : b; }\n"
+    "static inline double pam_fmin(double a, double b) { return (a < b) ? a : b; }\n"
+    "static inline bool pam_and(bool a, bool b) { return a && b; }\n"
+    "static inline bool pam_or(bool a, bool b) { return a || b; }\n"
+    "static inline bool pam_select_flag(bool c, bool a, bool b) { return c ? a : b; }\n"
+    "#define PAM_SELECT pam_select\n#define PAM_FMAX pam_fmax\n#define PAM_FMIN pam_fmin\n"
+    "#define PAM_AND pam_and\n#define PAM_OR pam_or\n#define PAM_SELECT_FLAG pam_select_flag\n"
 )
 
 
@@ -119,8 +126,8 @@ def test_logic_is_printed_as_bool_flags(tmp_path):
     )
     f, pk = _build(tmp_path, fn, name="flags")
     text = "\n".join(pk.lines)
-    assert "const bool" in text and "&&" in text and "||" in text
-    assert "? PAM_R(1.0) : PAM_R(0.0)" not in text.replace("w", "")  # no flag made real ...
+    assert "const bool" in text and "PAM_AND(" in text and "PAM_OR(" in text
+    assert "PAM_R(1.0), PAM_R(0.0))" not in text  # no flag made real ...
     assert " * " not in text  # ... and no product of flags
     rng = np.random.default_rng(5)
     for row in _special_rows(rng, 3, 300):
@@ -133,7 +140,7 @@ def test_if_else_is_one_select(tmp_path):
     x = ca.SX.sym("x", 3)
     fn = ca.Function("sel", [x], [ca.if_else(x[0] < x[1], x[1] * 3.0, x[2] - 1.0)], _LV)
     f, pk = _build(tmp_path, fn, name="sel")
-    selects = [ln for ln in pk.lines if "?" in ln]
+    selects = [ln for ln in pk.lines if "PAM_SELECT(" in ln]
     assert len(selects) == 1 and "PAM_R(0.0)" not in selects[0]  # c ? a : b, no half-selects
     assert not any("!" in ln or " + " in ln for ln in pk.lines)
     rng = np.random.default_rng(6)

@@ -24,6 +24,7 @@ from pamgen.verify.kernels import KERNEL_CHECKS
 from pamgen.verify.report import VerifyInputError, write_junit
 from pamgen.verify.run import VerifyOptions, verify
 from pamgen.verify.staleness import check_staleness, read_generated
+from pamgen.verify.static import cppcheck_exe
 from pamgen.verify.toolchain import build_sil, resolve_toolchain, subnormals_work
 from pamgen.verify.vectors_c import write_vectors
 from tests.cli_support import run_pamgen
@@ -210,7 +211,7 @@ def test_staleness_does_not_depend_on_paths(work):
     assert res.properties["files_compared"] == len(gen.manifest["files"])
 
 
-@pytest.mark.skipif(shutil.which("cppcheck") is None, reason="cppcheck not installed")
+@pytest.mark.skipif(cppcheck_exe() is None, reason="cppcheck not installed (the dev extra installs cppcheck-py)")
 def test_static_check_fails_on_unlisted_findings_only(work):
     """A file with two known MISRA C:2012 violations (7.1 octal constant, 15.1 goto): both are
     found; unlisted they fail the check, listed (rule, where, reason) they pass."""
@@ -229,13 +230,16 @@ def test_static_check_fails_on_unlisted_findings_only(work):
     assert res[0].name == "static.cppcheck" and "Cppcheck" in res[0].message
     assert {"7.1", "15.1"} <= set(addon_rules())
     group = res[1]
-    assert not group.passed and group.properties["unlisted"] == group.properties["findings"] == 2
+    # cppcheck >= 2.11 also finds 8.7 (external linkage, one translation unit)
+    assert not group.passed and group.properties["unlisted"] == group.properties["findings"]
     assert "misra-c2012-7.1" in group.details and "misra-c2012-15.1" in group.details
+    assert set(re.findall(r"misra-c2012-(\d+\.\d+)", group.details)) <= {"7.1", "8.7", "15.1"}
     listed = work / "listed.md"
     listed.write_text(
         "| rule | where | reason |\n|---|---|---|\n"
         "| 7.1 | generated/misra_probe.c | probe |\n| 15.1 | generated/misra_* | probe |\n"
+        "| 8.7 | generated/misra_probe.c | probe |\n"
     )
     res = check_static(work, listed, build_dir=work / "cpp2", files=files)
     assert res[1].passed, res[1].details
-    assert res[1].properties["deviated"] == 2
+    assert res[1].properties["deviated"] == res[1].properties["findings"] == group.properties["findings"]

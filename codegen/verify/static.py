@@ -1,8 +1,11 @@
 """``pamgen verify --static``: cppcheck's MISRA C:2012 addon on the generated C and firmware_c.
 
 Every ``.c`` of the generated directory and of the flashed firmware (``firmware_c/app``, ``hal``,
-``port``; not the host test helpers) is analysed by ``cppcheck --addon=misra`` (Debian package
-``cppcheck``; one configuration per file, the double build).  A finding passes only if it is
+``port``; not the host test helpers) is analysed by ``cppcheck --addon=misra --enable=style``
+(one configuration per file, the double build).  The cppcheck used is the one of the PyPI
+package ``cppcheck-py`` (installed with pamgen's ``dev`` and ``misra`` extras: cppcheck 2.22
+with its addons), else one on ``PATH`` (e.g. Debian's 2.10, whose value-flow analysis is far
+slower on the generated kernels).  A finding passes only if it is
 listed in the deviations file (``docs/misra-deviations.md``): a Markdown table whose rows are
 ``| rule | where | reason |``, ``rule`` like ``10.4`` and ``where`` a glob matched against
 ``generated/<file>`` or ``firmware_c/<path>``.  The addon checks only part of the rules and
@@ -88,18 +91,36 @@ def read_deviations(path: Path) -> list[Deviation]:
     return out
 
 
+def cppcheck_exe() -> Path | None:
+    """The cppcheck binary: the ``cppcheck-py`` package's, else ``cppcheck`` on ``PATH``."""
+    from importlib.util import find_spec
+
+    spec = find_spec("cppcheck")
+    if spec is not None and spec.submodule_search_locations:
+        for loc in spec.submodule_search_locations:
+            exe = Path(loc) / "data" / "cppcheck"
+            if exe.is_file():
+                return exe
+    found = shutil.which("cppcheck")
+    return Path(found) if found else None
+
+
 def cppcheck_version() -> str | None:
     """``cppcheck --version``, or None if cppcheck is not installed."""
-    exe = shutil.which("cppcheck")
+    exe = cppcheck_exe()
     if exe is None:
         return None
-    res = subprocess.run([exe, "--version"], capture_output=True, text=True, check=False)
+    res = subprocess.run([str(exe), "--version"], capture_output=True, text=True, check=False)
     return res.stdout.strip() or None
 
 
 def addon_rules() -> list[str]:
     """The MISRA C:2012 rules the installed addon implements (its ``misra_<a>_<b>`` checks)."""
-    exe = shutil.which("cppcheck")
+    exe = cppcheck_exe()
+    if exe is not None and (exe.parent / "addons" / "misra.py").is_file():
+        text = (exe.parent / "addons" / "misra.py").read_text(encoding="utf-8", errors="replace")
+        rules = {f"{a}.{b}" for a, b in re.findall(r"def misra_(\d+)_(\d+)\(", text)}
+        return sorted(rules, key=lambda r: tuple(int(x) for x in r.split(".")))
     roots = [Path(exe).resolve().parent.parent] if exe else []
     for root in roots:
         for cand in root.glob("lib/*/cppcheck/addons/misra.py"):
@@ -133,8 +154,10 @@ def _analyse(
     cache = build / where.replace("/", "_")
     cache.mkdir(parents=True, exist_ok=True)
     cmd = [
-        "cppcheck",
+        str(cppcheck_exe() or "cppcheck"),
         "--addon=misra",
+        # cppcheck >= 2.11 reports the addon's findings (severity style) only with style enabled
+        "--enable=style",
         "--std=c99",
         "--max-configs=1",
         "--quiet",
@@ -222,7 +245,8 @@ def check_static(
             CheckResult(
                 "static.cppcheck",
                 True,
-                "skipped: cppcheck is not installed (Debian: apt-get install cppcheck)",
+                "skipped: cppcheck is not installed (pip install 'pamgen[misra]', "
+                "i.e. the PyPI package cppcheck-py)",
                 skipped=True,
             )
         ]
