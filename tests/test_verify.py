@@ -211,7 +211,9 @@ def test_staleness_does_not_depend_on_paths(work):
     assert res.properties["files_compared"] == len(gen.manifest["files"])
 
 
-@pytest.mark.skipif(cppcheck_exe() is None, reason="cppcheck not installed (the dev extra installs cppcheck-py)")
+@pytest.mark.skipif(
+    cppcheck_exe() is None, reason="cppcheck not installed (the dev extra installs cppcheck-py)"
+)
 def test_static_check_fails_on_unlisted_findings_only(work):
     """A file with two known MISRA C:2012 violations (7.1 octal constant, 15.1 goto): both are
     found; unlisted they fail the check, listed (rule, where, reason) they pass."""
@@ -242,4 +244,8 @@ def test_static_check_fails_on_unlisted_findings_only(work):
     )
     res = check_static(work, listed, build_dir=work / "cpp2", files=files)
     assert res[1].passed, res[1].details
-    assert res[1].properties["deviated"] == res[1].properties["findings"] == group.properties["findings"]
+    assert (
+        res[1].properties["deviated"]
+        == res[1].properties["findings"]
+        == group.properties["findings"]
+    )
