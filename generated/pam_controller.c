@@ -881,9 +881,9 @@ pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS])
     const int j = (int)coords[2];
     const pam_real *lo = pam_valve_table_V[i];
     const pam_real *hi = pam_valve_table_V[i + 1];
-    const pam_real top = lo[j] + coords[3] * (lo[j + 1] - lo[j]);
-    const pam_real bot = hi[j] + coords[3] * (hi[j + 1] - hi[j]);
-    return top + coords[1] * (bot - top);
+    const pam_real top = lo[j] + (coords[3] * (lo[j + 1] - lo[j]));
+    const pam_real bot = hi[j] + (coords[3] * (hi[j + 1] - hi[j]));
+    return top + (coords[1] * (bot - top));
 }
 
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,

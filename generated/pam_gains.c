@@ -799,8 +799,9 @@ unsigned int pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains)
     pam_kernel_gains(prm, gains, &design_ok);
     pam_gains_derive(prm, gains);
     status = (design_ok != PAM_R(0.0)) ? 0u : PAM_GAINS_BAD_DESIGN;
-#define PAM_CHECK_GAIN(field, bit) status |= PAM_GAIN_USABLE(gains->field) ? 0u : (bit);
+    /* one check per gain (PAM_GAIN_CHECKS of the header lists them); the macro is defined for
+     * this function only but not #undef-ined (MISRA C:2012 20.5): the file ends here */
+#define PAM_CHECK_GAIN(field, bit) status |= (PAM_GAIN_USABLE(gains->field) ? 0u : (bit));
     PAM_GAIN_CHECKS(PAM_CHECK_GAIN)
-#undef PAM_CHECK_GAIN
     return status;
 }

@@ -257,8 +257,12 @@ def check_static(
     fw = firmware_dir()
     includes = [Path(gen_path), fw / "app", fw / "hal", fw / "port" / "cortex_m4"]
     t0 = time.perf_counter()
+    # the longest file first: it runs beside all the others (pam_traj.c is most of the time)
+    order = sorted(range(len(files)), key=lambda i: -Path(files[i][0]).stat().st_size)
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        outs = list(pool.map(lambda f: _analyse(f[0], f[1], includes, build, timeout), files))
+        done = pool.map(lambda i: _analyse(*files[i], includes, build, timeout), order)
+        by_index = dict(zip(order, done, strict=True))
+    outs = [by_index[i] for i in range(len(files))]
     head = CheckResult(
         "static.cppcheck",
         True,

@@ -89,7 +89,7 @@ static int parse_u32(const char *s, uint32_t *out)
 {
     char *end = NULL;
     unsigned long v = strtoul(s, &end, 10);
-    if (end == s || *end != '\0' || v > 0xFFFFFFFFul) {
+    if (end == s || *end != '\0' || v > 0xFFFFFFFFUL) {
         return 0;
     }
     *out = (uint32_t)v;
