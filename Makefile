@@ -13,7 +13,7 @@ EXTRAS  ?= dev
 # generated/MANIFEST.json are made with
 CONSTRAINTS := constraints.txt
 
-.PHONY: setup generate test lint bench bench-sim bench-accuracy clean constraints figures
+.PHONY: setup generate test lint bench bench-sim bench-accuracy clean constraints figures misra
 
 setup: $(STAMP)
 
@@ -62,6 +62,11 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.bench_effects
 	$(PY) -m benchmarks.bench_reidentify
 	$(PY) -m benchmarks.ident_effects_table
+
+## MISRA C:2012 (cppcheck 2.22's addon) on every generated .c and firmware_c, against
+## docs/misra-deviations.md (minutes: pam_traj.c; `make test` checks the small files)
+misra: $(STAMP)
+	$(PAMGEN) verify --generated $(OUT) --params $(PARAMS) --no-sil --static
 
 ## closed-loop C simulation: speed (DP5(4) and RK4 truth) and truth accuracy vs DOP853 (minutes)
 bench-sim: $(STAMP)

@@ -71,7 +71,8 @@ extern const pam_gains_t pam_default_gains;
 
 /** 1 when x is 0 or a finite, normal (not subnormal) number of pam_real, else 0. */
 #define PAM_GAIN_USABLE(x) \
-    ((x) == PAM_R(0.0) || (PAM_FABS(x) >= PAM_REAL_MIN && PAM_FABS(x) <= PAM_REAL_MAX))
+    (((x) == PAM_R(0.0)) || \
+     ((PAM_FABS(x) >= PAM_REAL_MIN) && (PAM_FABS(x) <= PAM_REAL_MAX)))
 
 /** Every gain with the status bit of its block: X(field, bit) per gain. */
 #define PAM_GAIN_CHECKS(X) \
