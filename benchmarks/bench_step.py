@@ -111,7 +111,7 @@ def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
     y, r = ca.MX.sym("meas", len(sg.MEAS)), ca.MX.sym("ref", len(sg.REF))
     _co, st_next, diag, status, direct, u_direct = k.update(prm, gains, st, y, r)
     p_c = ca.fmin(ca.fmax(y[1], p_grid[0]), p_grid[-1])
-    s_c = ca.fmin(ca.fmax(flow_coordinate(diag[4], tab.mdot_max_kg_per_s, tab.knee), -1), 1)
+    s_c = ca.fmin(ca.fmax(flow_coordinate(diag[4], tab.mdot_max_kg_per_s), -1), 1)
     u, stat = k.output(prm, lut(ca.vertcat(p_c, s_c)), status, direct, u_direct)
     f = ca.Function("baseline_step", [prm, gains, st, y, r], [u, st_next, stat])
     cg = ca.CodeGenerator("baseline.c")

@@ -345,11 +345,12 @@ def analyze_params(
 def bridge_describing_function(
     params: RigParams, p_Pa: float, amplitudes: np.ndarray, n_theta: int = 128, tables: Any = None
 ) -> np.ndarray:
-    """Describing function of the composition valve(table(mdot)) around zero flow.
+    """Describing function of the composition valve(crossing(table(mdot))) around zero flow.
 
     The fundamental's gain N(A) = (1/(pi A)) int_0^{2 pi} f(A sin t) sin t dt of
-    f(mdot) = phi(p, U_table(p, mdot)) (the actual table, bilinear, and the valve model):
-    N -> 0 for amplitudes inside the dead zone, N -> 1 far beyond the bridge.
+    f(mdot) = phi(p, X(E_table(p, mdot))) (the actual table, bilinear, the dead-zone crossing
+    and the valve model): N -> 0 for amplitudes inside the crossing's dead band, N -> 1 far
+    beyond the crossing band.
 
     Parameters
     ----------
@@ -371,7 +372,12 @@ def bridge_describing_function(
     """
     import casadi as ca
 
-    from pamgen.model.valve_inverse import build_valve_table, flow_coordinate, forward_flow_function
+    from pamgen.model.valve_inverse import (
+        build_valve_table,
+        crossing_voltage,
+        flow_coordinate,
+        forward_flow_function,
+    )
 
     tab, phi = tables or (build_valve_table(params), forward_flow_function(params))
     rows, cols = tab.shape
@@ -380,20 +386,23 @@ def bridge_describing_function(
     x_p = min(max((p_Pa - tab.p_min_Pa) / tab.p_step_Pa, 0.0), rows - 1.0)
     i = min(math.floor(x_p), rows - 2)
     fi = x_p - i
-    s = np.asarray(flow_coordinate(ca.DM(m), tab.mdot_max_kg_per_s, tab.knee), float)
+    s = np.asarray(flow_coordinate(ca.DM(m), tab.mdot_max_kg_per_s), float)
     x_s = np.clip((np.clip(s, -1.0, 1.0) + 1.0) / tab.s_step, 0.0, cols - 1.0)
     j = np.minimum(np.floor(x_s).astype(int), cols - 2)
     fj = x_s - j
     t = tab.voltage_V
     top = t[i, j] + fj * (t[i, j + 1] - t[i, j])
     bot = t[i + 1, j] + fj * (t[i + 1, j + 1] - t[i + 1, j])
-    u = top + fi * (bot - top)
+    v = params.valve
+    e = ca.DM(top + fi * (bot - top))
+    cross = crossing_voltage(e, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
+    u = np.asarray(cross, float).reshape(top.shape)
     f = phi(np.full(u.shape, p_Pa), u)
     return (f * np.sin(theta)).sum(axis=1) * (2.0 / n_theta) / amplitudes
 
 
 def bridge_flow(params: RigParams, p_Pa: float) -> tuple[float, float]:
-    """Flows at the ends of the table's bridge at pressure p, (mdot_lo < 0, mdot_hi > 0), kg/s."""
+    """Flows at the ends of the dead-zone crossing at pressure p, (mdot_lo < 0, mdot_hi > 0), kg/s."""
     from pamgen.model.valve_inverse import forward_flow_function
 
     phi = forward_flow_function(params)

@@ -19,16 +19,17 @@ The Jacobians are taken at that instant (frozen coefficients: the motion changes
 V(z) slowly compared with the loop's dynamics).
 
 Dead zone: moving, the valve passes the flow the motion needs, beyond the dead zone and its
-bridge, where the table inverts the valve (the composition table∘valve has slope ~1). At rest
-the flow is zero, inside the dead zone, whose local slope is 0; there the valve is replaced by
-the secant of its bridge, (phi(U_hi) - phi(U_lo)) / (U_hi - U_lo), which the table's straight
-line inverts exactly (composition slope 1); :func:`bridge_describing_function` gives the gain
-an oscillation of a given amplitude actually sees (docs/analysis.md).
+crossing band, where the table and the crossing invert the valve exactly (the composition
+table∘crossing∘valve has slope 1; g = 1.25 on the catch-up, :mod:`pamgen.model.valve_inverse`).
+At rest the flow is zero, inside the dead zone, whose local slope is 0; there the valve is
+replaced by the secant over the crossing band, (phi(U_hi) - phi(U_lo)) / (U_hi - U_lo), and the
+crossing by its own secant (U_hi - U_lo) / (2 b) (composition slope ~1);
+:func:`bridge_describing_function` gives the gain an oscillation of a given amplitude actually
+sees (docs/analysis.md).
 """
 
 from __future__ import annotations
 
-import math
 from functools import cached_property
 from typing import Any
 
@@ -72,7 +73,10 @@ def _plant_rhs(x: Any, u: Any, prm: Any, mass: Any, tau: Any, valve: Any) -> Any
 
 
 def bridge_voltages(params: RigParams) -> tuple[float, float]:
-    """Ends of the inverse table's straight line across the dead zone, (U_lo, U_hi), V."""
+    """Ends of the dead-zone crossing, (U_lo, U_hi): the voltages of effective voltage -+b, V.
+
+    Beyond them the inverse is exact (:func:`pamgen.model.valve_inverse.crossing_voltage`).
+    """
     v = params.valve
     w = v.deadzone_halfwidth_V + v.blend_width_V
     return v.zero_shift_V - w, v.zero_shift_V + w
@@ -290,17 +294,20 @@ class Linearizer:
         tab = self.kernels.table
         p_used, mdot = float(x[0]), self._desired_flow(st, y, ref)
         # the table's slope in the flow, and the valve's at the table's voltage
-        s_slope = _flow_coordinate_slope(mdot, tab.mdot_max_kg_per_s, tab.knee) / tab.s_step
+        s_slope = tab.flow_coordinate_slope
         phi_u, phi_p = self._valve_slopes(p_used, u0, at_rest)
-        gain = d_fj * s_slope * phi_u
-        if self.settings.inverse == "exact":
-            if at_rest:
-                raise AnalysisError("the exact inverse has no slope in the dead zone: use v != 0")
-            u0 = self._exact_voltage(p_used, mdot)
-            phi_u, phi_p = self._valve_slopes(p_used, u0, at_rest)
+        gain = du_dtab * d_fj * s_slope * phi_u
+        if self.settings.inverse == "exact" or at_rest:
+            # the inverse as exact: moving, at the exact voltage; at rest, across the crossing
+            # band, whose secant table∘crossing∘valve is 1 for an oscillation spanning it (the
+            # table and the crossing invert each flow direction exactly beyond the band; the
+            # describing function gives the gain of smaller oscillations)
+            if not at_rest:
+                u0 = self._exact_voltage(p_used, mdot)
+                phi_u, phi_p = self._valve_slopes(p_used, u0, at_rest)
             dm = J_coords[3] / s_slope  # d mdot / d (state, meas), from the flow coordinate
             dp = J_coords[1] * tab.p_step_Pa  # d p_used / d (state, meas)
-            du_dsy = du_dtab * (dm - phi_p * dp) / phi_u + J_u.ravel()
+            du_dsy = (dm - phi_p * dp) / phi_u + J_u.ravel()
             gain = 1.0
         x[3] = u0
         Ap, Bp = self._plant_step_jacobian(x, u0, at_rest)
@@ -344,17 +351,8 @@ class Linearizer:
         return (sec, 0.0) if at_rest else (du, dp)
 
     def _exact_voltage(self, p: float, mdot: float) -> float:
-        from pamgen.model.valve_inverse import forward_flow_function, invert_flow
+        from pamgen.model.valve_inverse import exact_voltage, forward_flow_function, invert_flow
 
-        v = self.params.valve
-        lo, hi = bridge_voltages(self.params)
         phi = forward_flow_function(self.params)
-        return float(
-            invert_flow(phi, np.array(p), np.array(mdot), lo, hi, v.voltage_min_V, v.voltage_max_V)
-        )
-
-
-def _flow_coordinate_slope(mdot: float, mdot_max: float, knee: float) -> float:
-    """D s / d mdot of the table's flow coordinate (model.valve_inverse.flow_coordinate)."""
-    norm = math.sqrt(1.0 + knee * knee) - knee
-    return 1.0 / (2.0 * mdot_max * norm * math.sqrt(abs(mdot) / mdot_max + knee * knee))
+        e = invert_flow(phi, self.params, np.array(p), np.array(mdot))
+        return float(exact_voltage(self.params, e))

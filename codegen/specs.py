@@ -235,11 +235,12 @@ def kernel_specs(
         ),  # state_next may be the state itself
         "output": KernelSpec(
             "kernel_ctrl_output",
-            "Table or direct voltage, voltage limits and final status.",
+            "The table's effective voltage carried across the dead zone (or the direct voltage), "
+            "voltage limits and final status.",
             k.output,
             [
                 params_arg(nm),
-                scalar_in(nm, "u_table", "voltage of the inverse valve table [V]"),
+                scalar_in(nm, "u_table", "effective voltage of the inverse valve table [V]"),
                 scalar_in(nm, "status_in", "status bits of pam_kernel_ctrl_update"),
                 scalar_in(nm, "direct", "1: use u_direct (pam_kernel_ctrl_update)"),
                 scalar_in(nm, "u_direct", "the directly chosen voltage [V]"),
@@ -531,7 +532,7 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
                 ),
             ],
             f"Bilinear interpolation of {nm.p}_valve_table_V at coords.",
-            "the valve voltage [V]",
+            f"the effective voltage beyond the dead zone [V] (input of {nm.p}_kernel_ctrl_output)",
         ),
     }
 

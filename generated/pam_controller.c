@@ -179,7 +179,7 @@ void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (542 operations).
+ * Generated from model.controller_step.sample_step (535 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -648,23 +648,16 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w623 = (pam_real)(int)w622;
         p_row = PAM_FMIN(w623, PAM_R(15.0));
         p_frac = w622 - p_row;
-        const pam_real w627 = PAM_SIGN(mdot_kg_per_s);
-        const pam_real w628 = PAM_FABS(mdot_kg_per_s);
-        const pam_real w630 = w628 / PAM_R(0.041025959533357775);
-        const pam_real w632 = w630 + PAM_R(0.0020746887966804992);
-        const pam_real w633 = PAM_SQRT(w632);
-        const pam_real w635 = w633 - PAM_R(0.04554875186742771);
-        const pam_real w636 = w627 * w635;
-        const pam_real w638 = w636 / PAM_R(0.9554880550466242);
-        const pam_real w639 = PAM_FMAX(w638, (-PAM_R(1.0)));
-        const pam_real w640 = PAM_FMIN(w639, PAM_R(1.0));
-        const pam_real w641 = w640 + PAM_R(1.0);
-        const pam_real w643 = w641 / PAM_R(0.0625);
-        const pam_real w644 = PAM_FMAX(w643, PAM_R(0.0));
-        const pam_real w646 = PAM_FMIN(w644, PAM_R(32.0));
-        const pam_real w647 = (pam_real)(int)w646;
-        s_col = PAM_FMIN(w647, PAM_R(31.0));
-        s_frac = w646 - s_col;
+        const pam_real w628 = PAM_R(24.37481076309527) * mdot_kg_per_s;
+        const pam_real w629 = PAM_FMAX(w628, (-PAM_R(1.0)));
+        const pam_real w630 = PAM_FMIN(w629, PAM_R(1.0));
+        const pam_real w631 = w630 + PAM_R(1.0);
+        const pam_real w633 = w631 / PAM_R(0.0625);
+        const pam_real w634 = PAM_FMAX(w633, PAM_R(0.0));
+        const pam_real w636 = PAM_FMIN(w634, PAM_R(32.0));
+        const pam_real w637 = (pam_real)(int)w636;
+        s_col = PAM_FMIN(w637, PAM_R(31.0));
+        s_frac = w636 - s_col;
     }
     /* --- Bounded return into the operating range; flow and direct voltage --- */
     const bool w557 = PAM_R(0.0) < w550;
@@ -706,132 +699,148 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w614 = PAM_FMAX(w613, prm->gas_ambient_pressure_Pa);
     const pam_real p_next_Pa = PAM_FMIN(w614, prm->gas_supply_pressure_Pa);
     /* --- Outputs --- */
-    const pam_real w651 = w329 ? p_row : PAM_R(0.0);
-    coords[0] = w651;
-    const pam_real w652 = w329 ? p_frac : PAM_R(0.0);
-    coords[1] = w652;
-    const pam_real w653 = w329 ? s_col : PAM_R(0.0);
-    coords[2] = w653;
-    const pam_real w654 = w329 ? s_frac : PAM_R(0.0);
-    coords[3] = w654;
-    const bool w655 = w312 && w81;
-    const bool w657 = !w655;
-    const bool w658 = fault || range_return;
-    const bool w660 = !w658;
-    const pam_real w662 = w658 ? w334 : rho_dis_next_N;
-    const pam_real w664 = w655 ? w331 : w662;
-    state_next->rho_dis_N = w664;
-    const pam_real w668 = w658 ? w340 : rho_force_next_N;
-    const pam_real w670 = w655 ? w337 : w668;
-    state_next->rho_force_N = w670;
-    const pam_real w675 = gains->vel_gain[0] * w265;
-    const pam_real w676 = z_ok ? w675 : PAM_R(0.0);
-    const pam_real w677 = w217 + w676;
-    const pam_real w679 = w257 ? w193 : w677;
-    const pam_real w681 = w241 ? w193 : w679;
-    const pam_real w683 = w655 ? w194 : w681;
-    state_next->z_err_hat_m = w683;
-    const pam_real w686 = w655 ? w201 : zdot_hat_m_per_s;
-    state_next->zdot_hat_m_per_s = w686;
-    const pam_real w689 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
-    const pam_real w690 = ref_ok ? w689 : PAM_R(0.0);
-    const pam_real w691 = w211 + w690;
-    const pam_real w693 = gains->vel_gain[2] * w265;
-    const pam_real w694 = z_ok ? w693 : PAM_R(0.0);
-    const pam_real w695 = w691 + w694;
-    const pam_real w697 = PAM_FMAX(w695, gains->derived[41]);
-    const pam_real w698 = PAM_FMIN(w697, gains->plaus[0]);
-    const pam_real w700 = w241 ? w171 : w698;
-    const pam_real w702 = w655 ? w208 : w700;
-    state_next->zddot_hat_m_per_s2 = w702;
-    const pam_real w705 = w655 ? w186 : w192;
-    state_next->z_ref_prev_m = w705;
-    const pam_real w708 = w655 ? w274 : p_next_Pa;
-    state_next->p_pred_Pa = w708;
-    const pam_real w710 = PAM_FMIN(w229, PAM_R(1000000.0));
-    const pam_real w711 = w244 ? w710 : PAM_R(0.0);
-    const pam_real w713 = w655 ? w225 : w711;
-    state_next->z_age = w713;
-    const pam_real w714 = PAM_FMIN(w281, PAM_R(1000000.0));
-    const pam_real w715 = w309 ? w714 : PAM_R(0.0);
-    const pam_real w716 = w657 ? w715 : PAM_R(0.0);
-    state_next->p_age = w716;
-    const pam_real w717 = w329 ? F_md_N : PAM_R(0.0);
-    out->force_cmd_N = w717;
-    const pam_real w718 = w329 ? F_d_N : PAM_R(0.0);
-    out->force_des_N = w718;
-    const pam_real w719 = w329 ? p_d_Pa : PAM_R(0.0);
-    out->pressure_des_Pa = w719;
-    const pam_real w720 = w329 ? nu_Pa_per_s : PAM_R(0.0);
-    out->pressure_rate_cmd_Pa_per_s = w720;
-    const pam_real w721 = w329 ? mdot_kg_per_s : PAM_R(0.0);
-    out->mass_flow_des_kg_per_s = w721;
-    const pam_real w722 = w329 ? F_m_hat_N : PAM_R(0.0);
-    out->force_est_N = w722;
-    const pam_real w723 = w329 ? F_dis_hat_N : PAM_R(0.0);
-    out->dist_est_N = w723;
-    const pam_real w724 = w329 ? zdot_hat_m_per_s : PAM_R(0.0);
-    out->vel_est_m_per_s = w724;
-    const bool w725 = w477 < prm->controller_pressure_min_Pa;
-    const bool w726 = prm->controller_pressure_max_Pa < w477;
-    const bool w727 = w725 || w726;
-    const bool w728 = w727 && w660;
-    const pam_real w729 = w728 ? PAM_R(2.0) : PAM_R(0.0);
-    const pam_real w731 = w312 ? PAM_R(4.0) : PAM_R(0.0);
-    const pam_real w732 = w729 + w731;
-    const pam_real w734 = w326 ? PAM_R(8.0) : PAM_R(0.0);
-    const pam_real w735 = w732 + w734;
-    const pam_real w736 = w30 ? PAM_R(16.0) : PAM_R(0.0);
-    const pam_real w737 = w735 + w736;
-    const bool w738 = w81 || w241;
-    const bool w739 = w738 || w306;
-    const pam_real w740 = w739 ? PAM_R(32.0) : PAM_R(0.0);
-    const pam_real w741 = w737 + w740;
-    const bool w743 = meas_finite && w237;
-    const bool w744 = w743 && w249;
-    const pam_real w745 = w744 ? PAM_R(64.0) : PAM_R(0.0);
-    const pam_real w746 = w741 + w745;
-    const bool w748 = !w306;
-    const bool w749 = w303 && w748;
-    const pam_real w750 = w749 ? PAM_R(128.0) : PAM_R(0.0);
-    const pam_real w751 = w746 + w750;
-    const pam_real w753 = range_return ? PAM_R(256.0) : PAM_R(0.0);
-    const pam_real w754 = w751 + w753;
-    *status = w754;
-    *direct = (w658 ? PAM_R(1.0) : PAM_R(0.0));
+    const pam_real w641 = w329 ? p_row : PAM_R(0.0);
+    coords[0] = w641;
+    const pam_real w642 = w329 ? p_frac : PAM_R(0.0);
+    coords[1] = w642;
+    const pam_real w643 = w329 ? s_col : PAM_R(0.0);
+    coords[2] = w643;
+    const pam_real w644 = w329 ? s_frac : PAM_R(0.0);
+    coords[3] = w644;
+    const bool w645 = w312 && w81;
+    const bool w647 = !w645;
+    const bool w648 = fault || range_return;
+    const bool w650 = !w648;
+    const pam_real w652 = w648 ? w334 : rho_dis_next_N;
+    const pam_real w654 = w645 ? w331 : w652;
+    state_next->rho_dis_N = w654;
+    const pam_real w658 = w648 ? w340 : rho_force_next_N;
+    const pam_real w660 = w645 ? w337 : w658;
+    state_next->rho_force_N = w660;
+    const pam_real w665 = gains->vel_gain[0] * w265;
+    const pam_real w666 = z_ok ? w665 : PAM_R(0.0);
+    const pam_real w667 = w217 + w666;
+    const pam_real w669 = w257 ? w193 : w667;
+    const pam_real w671 = w241 ? w193 : w669;
+    const pam_real w673 = w645 ? w194 : w671;
+    state_next->z_err_hat_m = w673;
+    const pam_real w676 = w645 ? w201 : zdot_hat_m_per_s;
+    state_next->zdot_hat_m_per_s = w676;
+    const pam_real w679 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
+    const pam_real w680 = ref_ok ? w679 : PAM_R(0.0);
+    const pam_real w681 = w211 + w680;
+    const pam_real w683 = gains->vel_gain[2] * w265;
+    const pam_real w684 = z_ok ? w683 : PAM_R(0.0);
+    const pam_real w685 = w681 + w684;
+    const pam_real w687 = PAM_FMAX(w685, gains->derived[41]);
+    const pam_real w688 = PAM_FMIN(w687, gains->plaus[0]);
+    const pam_real w690 = w241 ? w171 : w688;
+    const pam_real w692 = w645 ? w208 : w690;
+    state_next->zddot_hat_m_per_s2 = w692;
+    const pam_real w695 = w645 ? w186 : w192;
+    state_next->z_ref_prev_m = w695;
+    const pam_real w698 = w645 ? w274 : p_next_Pa;
+    state_next->p_pred_Pa = w698;
+    const pam_real w700 = PAM_FMIN(w229, PAM_R(1000000.0));
+    const pam_real w701 = w244 ? w700 : PAM_R(0.0);
+    const pam_real w703 = w645 ? w225 : w701;
+    state_next->z_age = w703;
+    const pam_real w704 = PAM_FMIN(w281, PAM_R(1000000.0));
+    const pam_real w705 = w309 ? w704 : PAM_R(0.0);
+    const pam_real w706 = w647 ? w705 : PAM_R(0.0);
+    state_next->p_age = w706;
+    const pam_real w707 = w329 ? F_md_N : PAM_R(0.0);
+    out->force_cmd_N = w707;
+    const pam_real w708 = w329 ? F_d_N : PAM_R(0.0);
+    out->force_des_N = w708;
+    const pam_real w709 = w329 ? p_d_Pa : PAM_R(0.0);
+    out->pressure_des_Pa = w709;
+    const pam_real w710 = w329 ? nu_Pa_per_s : PAM_R(0.0);
+    out->pressure_rate_cmd_Pa_per_s = w710;
+    const pam_real w711 = w329 ? mdot_kg_per_s : PAM_R(0.0);
+    out->mass_flow_des_kg_per_s = w711;
+    const pam_real w712 = w329 ? F_m_hat_N : PAM_R(0.0);
+    out->force_est_N = w712;
+    const pam_real w713 = w329 ? F_dis_hat_N : PAM_R(0.0);
+    out->dist_est_N = w713;
+    const pam_real w714 = w329 ? zdot_hat_m_per_s : PAM_R(0.0);
+    out->vel_est_m_per_s = w714;
+    const bool w715 = w477 < prm->controller_pressure_min_Pa;
+    const bool w716 = prm->controller_pressure_max_Pa < w477;
+    const bool w717 = w715 || w716;
+    const bool w718 = w717 && w650;
+    const pam_real w719 = w718 ? PAM_R(2.0) : PAM_R(0.0);
+    const pam_real w721 = w312 ? PAM_R(4.0) : PAM_R(0.0);
+    const pam_real w722 = w719 + w721;
+    const pam_real w724 = w326 ? PAM_R(8.0) : PAM_R(0.0);
+    const pam_real w725 = w722 + w724;
+    const pam_real w726 = w30 ? PAM_R(16.0) : PAM_R(0.0);
+    const pam_real w727 = w725 + w726;
+    const bool w728 = w81 || w241;
+    const bool w729 = w728 || w306;
+    const pam_real w730 = w729 ? PAM_R(32.0) : PAM_R(0.0);
+    const pam_real w731 = w727 + w730;
+    const bool w733 = meas_finite && w237;
+    const bool w734 = w733 && w249;
+    const pam_real w735 = w734 ? PAM_R(64.0) : PAM_R(0.0);
+    const pam_real w736 = w731 + w735;
+    const bool w738 = !w306;
+    const bool w739 = w303 && w738;
+    const pam_real w740 = w739 ? PAM_R(128.0) : PAM_R(0.0);
+    const pam_real w741 = w736 + w740;
+    const pam_real w743 = range_return ? PAM_R(256.0) : PAM_R(0.0);
+    const pam_real w744 = w741 + w743;
+    *status = w744;
+    *direct = (w648 ? PAM_R(1.0) : PAM_R(0.0));
     *u_direct = u_direct_V;
 }
 
 /**
- * Table or direct voltage, voltage limits and final status.
+ * The table's effective voltage carried across the dead zone (or the direct voltage), voltage
+ * limits and final status.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
- * @param[in] u_table scalar: voltage of the inverse valve table [V]
+ * @param[in] u_table scalar: effective voltage of the inverse valve table [V]
  * @param[in] status_in scalar: status bits of pam_kernel_ctrl_update
  * @param[in] direct scalar: 1: use u_direct (pam_kernel_ctrl_update)
  * @param[in] u_direct scalar: the directly chosen voltage [V]
  * @param[out] valve_V scalar: valve set-point voltage within its limits [V]
  * @param[out] status_out scalar: final status bits, VALVE_SATURATED included
  *
- * Generated from model.controller_step._output (10 operations).
+ * Generated from model.controller_step._output (25 operations).
  */
 void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in,
                             pam_real direct, pam_real u_direct, pam_real *valve_V,
                             pam_real *status_out)
 {
     const bool w2 = direct != PAM_R(0.0);
-    const pam_real w8 = w2 ? u_direct : u_table;
-    const pam_real w10 = PAM_FMAX(w8, prm->valve_voltage_min_V);
-    const pam_real w12 = PAM_FMIN(w10, prm->valve_voltage_max_V);
-    *valve_V = w12;
-    const pam_real w15 = prm->valve_voltage_max_V - PAM_R(1e-06);
-    const bool w16 = w15 <= w12;
-    const pam_real w17 = prm->valve_voltage_min_V + PAM_R(1e-06);
-    const bool w18 = w12 <= w17;
-    const bool w19 = w16 || w18;
-    const pam_real w20 = status_in + (w19 ? PAM_R(1.0) : PAM_R(0.0));
-    *status_out = w20;
+    const pam_real w11 = PAM_R(0.19999999999999996) * prm->valve_blend_width_V;
+    const pam_real w12 = -w11;
+    const pam_real w13 = PAM_FMAX(u_table, w12);
+    const pam_real w14 = PAM_FMIN(w13, w11);
+    const pam_real w15 = w14 / w11;
+    const pam_real w16 = prm->valve_deadzone_halfwidth_V * w15;
+    const pam_real w18 = -prm->valve_blend_width_V;
+    const pam_real w19 = PAM_FMAX(u_table, w18);
+    const pam_real w20 = PAM_FMIN(w19, prm->valve_blend_width_V);
+    const pam_real w21 = w20 - w14;
+    const pam_real w22 = PAM_R(1.25) * w21;
+    const pam_real w23 = w16 + w22;
+    const pam_real w24 = u_table - w20;
+    const pam_real w25 = w23 + w24;
+    const pam_real w26 = prm->valve_zero_shift_V + w25;
+    const pam_real w28 = w2 ? u_direct : w26;
+    const pam_real w30 = PAM_FMAX(w28, prm->valve_voltage_min_V);
+    const pam_real w32 = PAM_FMIN(w30, prm->valve_voltage_max_V);
+    *valve_V = w32;
+    const pam_real w35 = prm->valve_voltage_max_V - PAM_R(1e-06);
+    const bool w36 = w35 <= w32;
+    const pam_real w37 = prm->valve_voltage_min_V + PAM_R(1e-06);
+    const bool w38 = w32 <= w37;
+    const bool w39 = w36 || w38;
+    const pam_real w40 = status_in + (w39 ? PAM_R(1.0) : PAM_R(0.0));
+    *status_out = w40;
 }
 
 /**

@@ -195,7 +195,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (542 operations).
+ * Generated from model.controller_step.sample_step (535 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -204,18 +204,19 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             pam_real *u_direct);
 
 /**
- * Table or direct voltage, voltage limits and final status.
+ * The table's effective voltage carried across the dead zone (or the direct voltage), voltage
+ * limits and final status.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
- * @param[in] u_table scalar: voltage of the inverse valve table [V]
+ * @param[in] u_table scalar: effective voltage of the inverse valve table [V]
  * @param[in] status_in scalar: status bits of pam_kernel_ctrl_update
  * @param[in] direct scalar: 1: use u_direct (pam_kernel_ctrl_update)
  * @param[in] u_direct scalar: the directly chosen voltage [V]
  * @param[out] valve_V scalar: valve set-point voltage within its limits [V]
  * @param[out] status_out scalar: final status bits, VALVE_SATURATED included
  *
- * Generated from model.controller_step._output (10 operations).
+ * Generated from model.controller_step._output (25 operations).
  */
 void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in,
                             pam_real direct, pam_real u_direct, pam_real *valve_V,
@@ -240,7 +241,7 @@ void pam_kernel_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_
  * Bilinear interpolation of pam_valve_table_V at coords.
  *
  * @param[in] coords [PAM_N_COORDS]: table coordinates: p_row, p_frac, s_col, s_frac
- * @return the valve voltage [V]
+ * @return the effective voltage beyond the dead zone [V] (input of pam_kernel_ctrl_output)
  */
 pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS]);
 

@@ -71,10 +71,11 @@ typedef struct {
 extern const pam_params_t pam_default_params;
 
 /**
- * Inverse valve map U = phi^-1(p, mdot) [V], built at generation time: row i at pressure
- * p_min + i dp (p_min = p0 + 5 % (ps - p0)), column j at s_j = -1 + j ds of the flow coordinate
- * s(mdot) = sign(mdot) (sqrt(|mdot|/mdot_max + c^2) - c) / (sqrt(1 + c^2) - c)
+ * Inverse valve map as the effective voltage beyond the dead zone E(p, mdot) [V] that delivers
+ * mdot at p, built at generation time: row i at pressure p_min + i dp
+ * (p_min = p0 + 5 % (ps - p0)), column j at mdot_j = (-1 + j ds) mdot_max
  * (model/valve_inverse.py; grid constants baked into pam_kernel_ctrl_update).
+ * pam_kernel_ctrl_output carries E across the dead zone to the set-point voltage.
  * Regenerate after re-identifying the valve; the controller bakes the same grid.
  */
 extern const pam_real pam_valve_table_V[PAM_VALVE_TABLE_ROWS][PAM_VALVE_TABLE_COLS];

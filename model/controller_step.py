@@ -9,7 +9,8 @@ One sample is ``ctrl_update`` -> table lookup -> ``ctrl_output``:
   flow (eq. 20) or the bounded return into the operating range, observer update (eq. 31,
   discretised), pressure prediction, and the coordinates of the inverse valve table;
 * the bilinear lookup of the inverse valve table (data, not an expression: done by the caller);
-* ``ctrl_output(prm, u_table, status, direct, u_direct)``: the table voltage, or a voltage
+* ``ctrl_output(prm, u_table, status, direct, u_direct)``: the table's effective voltage
+  carried across the dead zone (:func:`pamgen.model.valve_inverse.crossing_voltage`), or a voltage
   the update chose directly (the safe voltage on a fault, the return voltage outside the
   range); voltage limits; final status.
 
@@ -39,7 +40,12 @@ from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.symbols import build_view, casadi_param_vector
 from pamgen.model.trace import Trace
 from pamgen.model.valve_flow import valve_mass_flow
-from pamgen.model.valve_inverse import ValveTable, build_valve_table, flow_coordinate
+from pamgen.model.valve_inverse import (
+    ValveTable,
+    build_valve_table,
+    crossing_voltage,
+    flow_coordinate,
+)
 
 #: |x| above this counts as non-finite (well inside float range, far beyond any physical value)
 FINITE_LIMIT = 1.0e30
@@ -178,7 +184,7 @@ def measured_force(p: Any, z: Any, zdot_d: Any, prm: Any) -> Any:
 def _table_coords(p: Any, mdot: Any, tab: ValveTable) -> list[Any]:
     rows, cols = tab.shape
     x_p = ca.fmin(ca.fmax((p - tab.p_min_Pa) / tab.p_step_Pa, 0.0), rows - 1.0)
-    s = flow_coordinate(mdot, tab.mdot_max_kg_per_s, tab.knee)
+    s = flow_coordinate(mdot, tab.mdot_max_kg_per_s)
     x_s = (ca.fmin(ca.fmax(s, -1.0), 1.0) + 1.0) / tab.s_step
     x_s = ca.fmin(ca.fmax(x_s, 0.0), cols - 1.0)
     i_p = ca.fmin(ca.floor(x_p), rows - 2.0)
@@ -500,9 +506,12 @@ def sample_step(
 
 
 def _output(prm: Any, u_tab: Any, status: Any, direct: Any, u_direct: Any) -> tuple[Any, Any]:
-    """The table's voltage or the directly chosen one, within the limits; the saturation bit."""
+    """The table's effective voltage across the dead zone, or the directly chosen voltage,
+    within the limits; the saturation bit.
+    """
     v = prm.valve
-    u = ca.if_else(direct != 0.0, u_direct, u_tab)
+    u_cross = crossing_voltage(u_tab, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
+    u = ca.if_else(direct != 0.0, u_direct, u_cross)
     u = ca.fmin(ca.fmax(u, v.voltage_min_V), v.voltage_max_V)
     sat = ca.logic_or(
         u >= v.voltage_max_V - SATURATION_TOL_V, u <= v.voltage_min_V + SATURATION_TOL_V

@@ -132,7 +132,6 @@ TABLE_INPUTS = (
     "valve.voltage_max_V",
     "valve.zero_shift_V",
     "valve.deadzone_halfwidth_V",
-    "valve.blend_width_V",
     "table.*",
 )
 
@@ -158,8 +157,6 @@ def table_violations(table: Any) -> list[Violation]:
         "p_min_Pa": table.p_min_Pa,
         "p_step_Pa": table.p_step_Pa,
         "mdot_max_kg_per_s": table.mdot_max_kg_per_s,
-        "knee": table.knee,
-        "knee_squared": table.knee * table.knee,
         "s_step": table.s_step,
     }
     for name, x in grid.items():

@@ -56,7 +56,7 @@ def table_lookup(tab: ValveTable, coords: np.ndarray) -> float:
     Returns
     -------
     float
-        Interpolated voltage, V.
+        Interpolated effective voltage beyond the dead zone, V.
     """
     i, fi, j, fj = int(coords[0]), float(coords[1]), int(coords[2]), float(coords[3])
     t = tab.voltage_V

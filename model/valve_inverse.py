@@ -1,26 +1,30 @@
-"""Inverse valve map U = phi^-1(p, mdot), computed numerically at generation time.
+"""Inverse valve map U = phi^-1(p, mdot): a numeric table of the effective voltage, and the
+analytic crossing of the dead zone.
 
-The forward map (eq. 6) is monotone non-decreasing in U with a flat dead zone around the shifted
-zero, so its plain inverse jumps at mdot = 0 from the lower to the upper dead-zone edge.  As in
-the paper, the dead zone is widened by a straight line: for flows between
-mdot_lo(p) = phi(p, U_lo) and mdot_hi(p) = phi(p, U_hi), with U_lo/U_hi the dead-zone edges moved
-out by ``blend_width_V``, U is the straight line from (mdot_lo, U_lo) to (mdot_hi, U_hi).
-Outside it, U solves phi(p, U) = mdot by bisection (clipped to the voltage range).
+The forward map (eq. 4-6) depends on U only through the effective voltage beyond the dead zone,
+U_eff = U - U0 - w for U > U0 + w, U - U0 + w for U < U0 - w and 0 inside (U0 the shifted
+zero, w the half-width).  Its plain inverse jumps at mdot = 0 across the dead zone.  The paper
+bridges it by a straight line (Sec. 4.1); with a narrow bridge that line ends where the real
+valve's flow rises steeply, and the composition table∘valve then has up to 8 times the design's
+loop gain at slow motion: the linearised loop is unstable at +5 mm/s (docs/analysis.md).
 
-Table coordinates: rows uniform in p on [p0 + 5 % (ps - p0), ps]; columns uniform in the flow
-coordinate
+Here the two parts are separate:
 
-    s(mdot) = sign(mdot) (sqrt(|mdot|/M + c^2) - c) / (sqrt(1 + c^2) - c)      on [-1, 1]
-
-(M = mdot_max).  It is linear for |mdot| << c^2 M and like sqrt(|mdot|/M) beyond, so the columns
-crowd around zero flow, where the dead zone and the static hold live, without the infinite
-slope of a plain square root (which would make U infinitely sensitive to mdot near zero).
-c^2 M is the flow at the end of the dead-zone bridge (generation-time constant).
+* **Table** (generation time): the effective voltage E(p, mdot) that delivers mdot at p,
+  solved by bisection and clipped to the voltage range.  Flow is proportional to U_eff in each
+  direction (a = c U_eff), so E is exactly linear in mdot on either side of zero: columns
+  uniform in the flow coordinate s = mdot / mdot_max interpolate it exactly, and the
+  composition table∘valve has slope 1 along each row.
+* **Crossing** (in the step, :func:`crossing_voltage`): U = U0 + X(E) with X odd,
+  X(E) = w E / e0 for |E| <= e0 (the dead zone crossed), w + g (|E| - e0) up to |E| = b
+  (catching up with slope g), w + |E| beyond (the exact inverse), where b = ``blend_width_V``,
+  g = :data:`CROSSING_CATCH_UP_GAIN` and e0 = b (1 - 1/g).  The voltage never jumps; the
+  composition's slope is 0 inside +-e0 (a flow dead band of c e0 per direction), g on the
+  catch-up and 1 beyond b, so the loop gain never exceeds g times the design's.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -40,9 +44,17 @@ LOW_PRESSURE_MARGIN = 0.05
 _BISECTION_STEPS = 60
 
 
+#: slope g of table∘valve on the crossing's catch-up (module docstring): the loop gain there is at
+#: most g times the design's (the gain margin of the moving loop is 13.5 dB = 4.7x on the
+#: reference rig, docs/analysis.md), and the dead zone is crossed within +-(1 - 1/g) of the blend
+#: width (0.2 of it for g = 1.25): a larger g crosses it more slowly in flow but brings the
+#: high-gain band back
+CROSSING_CATCH_UP_GAIN = 1.25
+
+
 @dataclass(frozen=True)
 class ValveTable:
-    """Inverse valve table and its grid.
+    """Table of the effective voltage E(p, mdot) and its grid.
 
     Attributes
     ----------
@@ -50,18 +62,16 @@ class ValveTable:
         First row pressure and row spacing, Pa.
     mdot_max_kg_per_s : float
         Flow at s = +-1, kg/s.
-    knee : float
-        c of the flow coordinate (see module docstring), 1.
     s_step : float
-        Column spacing in s, 1.
+        Column spacing in s = mdot / mdot_max, 1.
     voltage_V : numpy.ndarray
-        (pressure_points, flow_points) set-point voltages, V.
+        (pressure_points, flow_points) effective voltages beyond the dead zone, V
+        (:func:`crossing_voltage` turns one into the set-point voltage).
     """
 
     p_min_Pa: float
     p_step_Pa: float
     mdot_max_kg_per_s: float
-    knee: float
     s_step: float
     voltage_V: np.ndarray
 
@@ -70,9 +80,14 @@ class ValveTable:
         """(rows, columns)."""
         return self.voltage_V.shape  # type: ignore[return-value]
 
+    @property
+    def flow_coordinate_slope(self) -> float:
+        """Columns per kg/s: d(column index)/d mdot, s/kg."""
+        return 1.0 / (self.mdot_max_kg_per_s * self.s_step)
 
-def flow_coordinate(mdot: Any, mdot_max: float, knee: float) -> Any:
-    """Column coordinate s(mdot) of the table (CasADi expression or float), 1.
+
+def flow_coordinate(mdot: Any, mdot_max: float) -> Any:
+    """Column coordinate s = mdot / mdot_max of the table (CasADi expression or float), 1.
 
     Parameters
     ----------
@@ -80,23 +95,50 @@ def flow_coordinate(mdot: Any, mdot_max: float, knee: float) -> Any:
         Mass flow, kg/s.
     mdot_max : float
         Flow at s = 1, kg/s.
-    knee : float
-        c of the coordinate, 1.
 
     Returns
     -------
     casadi.SX or float
         s in [-1, 1] for |mdot| <= mdot_max.
     """
-    norm = math.sqrt(1.0 + knee * knee) - knee
-    return ca.sign(mdot) * (ca.sqrt(ca.fabs(mdot) / mdot_max + knee * knee) - knee) / norm
+    return mdot * (1.0 / mdot_max)
 
 
-def flow_of_coordinate(s_col: np.ndarray, mdot_max: float, knee: float) -> np.ndarray:
+def flow_of_coordinate(s_col: np.ndarray, mdot_max: float) -> np.ndarray:
     """Inverse of :func:`flow_coordinate` (numpy), kg/s."""
-    norm = math.sqrt(1.0 + knee * knee) - knee
-    a = np.abs(s_col) * norm + knee
-    return np.sign(s_col) * mdot_max * (a * a - knee * knee)
+    return np.asarray(s_col, float) * mdot_max
+
+
+def crossing_voltage(e_V: Any, zero_shift_V: Any, halfwidth_V: Any, blend_V: Any) -> Any:
+    """Set-point voltage U = U0 + X(E) for a desired effective voltage E, V.
+
+    X is the odd, continuous crossing of the module docstring: the dead zone is crossed
+    while |E| <= e0 = b (1 - 1/g), the exact inverse U0 +- w + E is met at |E| = b with slope g
+    in between (g = :data:`CROSSING_CATCH_UP_GAIN`).
+
+    Parameters
+    ----------
+    e_V : casadi.SX, casadi.DM or float
+        Desired effective voltage beyond the dead zone (the table's value), V.
+    zero_shift_V, halfwidth_V : casadi.SX or float
+        Centre U0 and half-width w of the dead zone, V.
+    blend_V : casadi.SX or float
+        b, the effective voltage from which on the crossing is the exact inverse, V.
+
+    Returns
+    -------
+    casadi.SX or casadi.DM
+        Set-point voltage (not clipped to the voltage range), V.
+    """
+    g = CROSSING_CATCH_UP_GAIN
+    e0 = blend_V * (1.0 - 1.0 / g)
+
+    def clip(x: Any, half: Any) -> Any:
+        return ca.fmin(ca.fmax(x, -half), half)
+
+    inner, band = clip(e_V, e0), clip(e_V, blend_V)
+    cross = halfwidth_V * (inner / e0) + g * (band - inner) + (e_V - band)
+    return zero_shift_V + cross
 
 
 def forward_flow_function(params: RigParams) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
@@ -128,53 +170,59 @@ def forward_flow_function(params: RigParams) -> Callable[[np.ndarray, np.ndarray
     return phi
 
 
+def effective_voltage_range(params: RigParams) -> tuple[float, float]:
+    """(E at the lowest, E at the highest set-point voltage), V."""
+    v = params.valve
+    return (
+        v.voltage_min_V - v.zero_shift_V + v.deadzone_halfwidth_V,
+        v.voltage_max_V - v.zero_shift_V - v.deadzone_halfwidth_V,
+    )
+
+
+def exact_voltage(params: RigParams, e_V: np.ndarray) -> np.ndarray:
+    """The set-point voltage whose effective voltage is E (the inverse without crossing), V."""
+    v = params.valve
+    e = np.asarray(e_V, float)
+    return v.zero_shift_V + e + np.sign(e) * v.deadzone_halfwidth_V
+
+
 def invert_flow(
     phi: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    params: RigParams,
     p: np.ndarray,
     mdot: np.ndarray,
-    u_lo: float,
-    u_hi: float,
-    u_min: float,
-    u_max: float,
 ) -> np.ndarray:
-    """Numerically invert a monotone valve map with the dead zone bridged by a straight line.
+    """Effective voltage E(p, mdot) that delivers mdot at p, clipped to the voltage range, V.
 
     Parameters
     ----------
     phi : callable
-        Forward map phi(p, U), non-decreasing in U, constant in [u_lo, u_hi].
+        Forward map phi(p, U) (:func:`forward_flow_function`).
+    params : RigParams
+        Parameter set (dead zone, voltage range).
     p, mdot : numpy.ndarray
         Pressures (Pa) and desired flows (kg/s), same shape.
-    u_lo, u_hi : float
-        Ends of the bridging line (dead-zone edges moved out by the blend width), V.
-    u_min, u_max : float
-        Voltage range, V.
 
     Returns
     -------
     numpy.ndarray
-        Set-point voltages, V.
+        E in [E(U_min), E(U_max)] (:func:`effective_voltage_range`); 0 at zero flow, V.
     """
     p, mdot = np.broadcast_arrays(np.asarray(p, float), np.asarray(mdot, float))
-    m_lo, m_hi = phi(p, np.full(p.shape, u_lo)), phi(p, np.full(p.shape, u_hi))
-    up = mdot > m_hi
-    down = mdot < m_lo
-    a = np.where(up, u_hi, u_min)
-    b = np.where(up, u_max, u_lo)
+    e_min, e_max = effective_voltage_range(params)
+    up = mdot > 0.0
+    a = np.where(up, 0.0, e_min)
+    b = np.where(up, e_max, 0.0)
     for _ in range(_BISECTION_STEPS):
         mid = 0.5 * (a + b)
-        below = phi(p, mid) < mdot
+        below = phi(p, exact_voltage(params, mid)) < mdot
         a = np.where(below, mid, a)
         b = np.where(below, b, mid)
-    solved = 0.5 * (a + b)
-    span = m_hi - m_lo
-    frac = np.divide(mdot - m_lo, span, out=np.full(p.shape, 0.5), where=span > 0)
-    line = u_lo + (u_hi - u_lo) * frac
-    return np.where(up | down, solved, line)
+    return np.where(mdot == 0.0, 0.0, 0.5 * (a + b))
 
 
 def build_valve_table(params: RigParams) -> ValveTable:
-    """Tabulate the inverse valve map on the generation-time grid.
+    """Tabulate the effective voltage E(p, mdot) on the generation-time grid.
 
     Parameters
     ----------
@@ -195,19 +243,12 @@ def build_valve_table(params: RigParams) -> ValveTable:
     m_in = float(phi(np.array(g.ambient_pressure_Pa), np.array(v.voltage_max_V)))
     m_out = -float(phi(np.array(g.supply_pressure_Pa), np.array(v.voltage_min_V)))
     mdot_max = max(m_in, m_out)
-    u_lo = v.zero_shift_V - v.deadzone_halfwidth_V - v.blend_width_V
-    u_hi = v.zero_shift_V + v.deadzone_halfwidth_V + v.blend_width_V
-    bridge = max(float(np.max(np.abs(phi(p_rows, np.full(p_rows.shape, u))))) for u in (u_lo, u_hi))
-    knee = math.sqrt(bridge / mdot_max)
     s_cols = np.linspace(-1.0, 1.0, tb.flow_points)
-    mdot_cols = flow_of_coordinate(s_cols, mdot_max, knee)
-    pp, mm = np.meshgrid(p_rows, mdot_cols, indexing="ij")
-    volts = invert_flow(phi, pp, mm, u_lo, u_hi, v.voltage_min_V, v.voltage_max_V)
+    pp, mm = np.meshgrid(p_rows, flow_of_coordinate(s_cols, mdot_max), indexing="ij")
     return ValveTable(
         float(p_rows[0]),
         float(p_rows[1] - p_rows[0]),
         mdot_max,
-        knee,
         float(s_cols[1] - s_cols[0]),
-        volts,
+        invert_flow(phi, params, pp, mm),
     )

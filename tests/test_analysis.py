@@ -210,31 +210,21 @@ def test_analyze_writes_margins_and_plots(tmp_path):
             assert im.info["dpi"][0] >= 149
 
 
-def test_unstable_points_limit_cycle_in_the_nonlinear_c_loop(lin):
-    """Slow filling (+5 mm/s): the table's cell at the bridge's edge multiplies the loop gain
-    (``table_valve_gain``) and the linearised loop is unstable; the nonlinear C loop, without
-    any injection, oscillates there, at the frequency where the loop's phase is -180 deg (a
-    describing-function limit cycle: the saturating gain falls until the loop gain is 1).
-    Emptying at the same speed, where the analysis finds the loop stable, the command is
-    still."""
+@pytest.mark.parametrize("z", [0.05, 0.25])
+def test_slow_motion_is_stable_and_the_nonlinear_c_loop_is_still(lin, z):
+    """Slow motion in either direction, where the flow lies just beyond the dead zone: the
+    linearised loop is stable with table∘crossing∘valve = 1 (the old straight bridge put up to
+    8x the loop gain there: unstable at +0.5..+10 mm/s, a 20-97 mV limit cycle in the C loop),
+    and the nonlinear C loop, without any injection, keeps its command still: what remains is
+    the encoder's quantisation through the feedback (below 2.2 mV peak to peak)."""
     p = reference_params()
-    Ts = p.controller.sample_period_s
     n, skip = 1200, 400  # 1.2 s; the first 0.4 s (initial transient) are not used
-    quiet = {}
-    for v in (0.005, -0.005):
-        loop = lin.linearize(0.134, v)
+    for v in (-0.005, -0.001, 0.0005, 0.002, 0.005):
+        loop = lin.linearize(z, v)
         m = loop_margins(loop)
-        run = run_loop(p, 0.134, v, np.zeros(n), 0.8, generated_dir=GENERATED)
+        assert m.closed_loop_stable and loop.table_valve_gain == pytest.approx(1.0, abs=0.02)
+        assert m.gain_margin_dB > BOUNDS["gain_margin_dB"]
+        run = run_loop(p, z, v, np.zeros(n), 0.8, generated_dir=GENERATED)
         t, u = run.t_s[skip:], run.returned_V[skip:]
         u = u - np.polyval(np.polyfit(t, u, 1), t)  # the slow drift along the motion
-        quiet[v] = np.ptp(u)
-        if not m.closed_loop_stable:
-            spec = np.abs(np.fft.rfft(u * np.hanning(len(u))))
-            w_peak = 2 * np.pi * np.fft.rfftfreq(len(u), Ts)[np.argmax(spec)]
-            # the describing function is a first-harmonic approximation (the cycle is no sine
-            # and its operating point drifts): 5 %; the spectrum's bins are 7.9 rad/s apart
-            assert abs(w_peak / m.reduction_crossover_rad_per_s - 1) < 0.05, w_peak
-    assert not loop_margins(lin.linearize(0.134, 0.005)).closed_loop_stable
-    assert loop_margins(lin.linearize(0.134, -0.005)).closed_loop_stable
-    assert quiet[0.005] > 0.02  # V peak to peak: a sustained oscillation
-    assert quiet[-0.005] < 1e-3 and quiet[-0.005] < quiet[0.005] / 100
+        assert np.ptp(u) < 5e-3, (z, v, np.ptp(u))

@@ -1,31 +1,42 @@
 """Accuracy of the interpolated inverse valve map between its nodes, over the envelope.
 
-The forward valve model evaluated at the interpolated voltage must deliver the demanded flow:
-for demands within 90 % of the valve's capacity and outside the dead-zone bridge, the median
-relative flow error stays below 2 % and the 95th percentile below 10 % in every pressure band
-from the lightest hold (30 kg at z_min, 1.47e5 Pa) to the highest desired pressure.
+The forward valve model evaluated at the interpolated effective voltage, carried across the dead
+zone by the crossing, must deliver the demanded flow: for demands within 90 % of the valve's
+capacity and beyond the crossing band (|E| > blend_width_V: every flow the exact inverse covers),
+the median relative flow error stays below 0.5 % and the 95th percentile below 10 % in every
+pressure band from the lightest hold (30 kg at z_min, 1.47e5 Pa) to the highest desired
+pressure.  Along a row the table is exact (E is linear in the flow); the error is the bilinear
+interpolation between rows of 1 / (flow per volt), largest at low pressure.
 """
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 
 from pamgen.model.reference import table_lookup
-from pamgen.model.valve_inverse import build_valve_table, flow_coordinate, forward_flow_function
+from pamgen.model.valve_inverse import (
+    build_valve_table,
+    crossing_voltage,
+    flow_coordinate,
+    forward_flow_function,
+)
 from tests.sil_support import reference_params
 
 N = 6000
 
 
-def _interpolated_voltage(tab, p, mdot):
+def _interpolated_voltage(tab, v, p, mdot):
     rows, cols = tab.shape
     xp = np.clip((p - tab.p_min_Pa) / tab.p_step_Pa, 0, rows - 1)
-    s = np.array([float(flow_coordinate(m, tab.mdot_max_kg_per_s, tab.knee)) for m in mdot])
+    s = np.array([float(flow_coordinate(m, tab.mdot_max_kg_per_s)) for m in mdot])
     xs = np.clip((np.clip(s, -1, 1) + 1) / tab.s_step, 0, cols - 1)
     ip, js = np.minimum(np.floor(xp), rows - 2), np.minimum(np.floor(xs), cols - 2)
     co = np.column_stack([ip, xp - ip, js, xs - js])
-    return np.array([table_lookup(tab, c) for c in co])
+    e = ca.DM(np.array([table_lookup(tab, c) for c in co]))
+    u = crossing_voltage(e, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
+    return np.asarray(u, float).ravel()
 
 
 @pytest.mark.parametrize("band", [(1.4e5, 1.6e5), (1.6e5, 3.0e5), (3.0e5, 7.5e5)])
@@ -41,9 +52,9 @@ def test_interpolated_inverse_delivers_the_demanded_flow(band):
     edge_lo = v.zero_shift_V - v.deadzone_halfwidth_V - v.blend_width_V
     edge_hi = v.zero_shift_V + v.deadzone_halfwidth_V + v.blend_width_V
     bridge_lo, bridge_hi = phi(p, np.full(N, edge_lo)), phi(p, np.full(N, edge_hi))
-    keep = (mdot > 2 * bridge_hi) | (mdot < 2 * bridge_lo)
-    assert keep.mean() > 0.8
-    u = _interpolated_voltage(tab, p[keep], mdot[keep])
+    keep = (mdot > bridge_hi) | (mdot < bridge_lo)
+    assert keep.mean() > 0.99
+    u = _interpolated_voltage(tab, v, p[keep], mdot[keep])
     rel = np.abs(phi(p[keep], u) - mdot[keep]) / np.abs(mdot[keep])
-    assert np.median(rel) < 0.02
+    assert np.median(rel) < 0.005
     assert np.percentile(rel, 95) < 0.10

@@ -144,16 +144,11 @@ def check_ctrl_update(
     u_all = np.column_stack([_coord_xy(co_u), s_u, d_u, ud_u])
     same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
     tol = np.maximum(float_tolerance(p_all, q_all), float_tolerance(p_all, u_all))
-    # the column coordinate is steep near zero flow: its tolerance is the flow's, carried
-    # through the slope of the flow coordinate ds/dmdot (model.valve_inverse)
+    # the column coordinate's tolerance is the flow's, carried through the table's columns per
+    # kg/s (model.valve_inverse)
     tab = oracle.rc.kernels.table
     j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
-    md = np.abs(p_all[:, j_m])
-    norm = np.sqrt(1 + tab.knee**2) - tab.knee
-    slope = 1.0 / (
-        2 * tab.mdot_max_kg_per_s * norm * np.sqrt(md / tab.mdot_max_kg_per_s + tab.knee**2)
-    )
-    tol[:, 1] = np.maximum(tol[:, 1], slope / tab.s_step * tol[:, j_m])
+    tol[:, 1] = np.maximum(tol[:, 1], tab.flow_coordinate_slope * tol[:, j_m])
     props["status_flips_from_input_rounding"] = int(np.sum(~same))
     parts = {
         "outputs": compare(c_all[same], p_all[same], tol[same], names, "C(float)"),
