@@ -402,7 +402,7 @@ def bridge_describing_function(
 
 
 def bridge_flow(params: RigParams, p_Pa: float) -> tuple[float, float]:
-    """Flows at the ends of the dead-zone crossing at pressure p, (mdot_lo < 0, mdot_hi > 0), kg/s."""
+    """Flows at the crossing band's ends at pressure p, (mdot_lo < 0, mdot_hi > 0), kg/s."""
     from pamgen.model.valve_inverse import forward_flow_function
 
     phi = forward_flow_function(params)

@@ -808,39 +808,44 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] valve_V scalar: valve set-point voltage within its limits [V]
  * @param[out] status_out scalar: final status bits, VALVE_SATURATED included
  *
- * Generated from model.controller_step._output (25 operations).
+ * Generated from model.controller_step._output (30 operations).
  */
 void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in,
                             pam_real direct, pam_real u_direct, pam_real *valve_V,
                             pam_real *status_out)
 {
     const bool w2 = direct != PAM_R(0.0);
-    const pam_real w11 = PAM_R(0.19999999999999996) * prm->valve_blend_width_V;
-    const pam_real w12 = -w11;
-    const pam_real w13 = PAM_FMAX(u_table, w12);
-    const pam_real w14 = PAM_FMIN(w13, w11);
-    const pam_real w15 = w14 / w11;
-    const pam_real w16 = prm->valve_deadzone_halfwidth_V * w15;
-    const pam_real w18 = -prm->valve_blend_width_V;
-    const pam_real w19 = PAM_FMAX(u_table, w18);
-    const pam_real w20 = PAM_FMIN(w19, prm->valve_blend_width_V);
-    const pam_real w21 = w20 - w14;
-    const pam_real w22 = PAM_R(1.25) * w21;
-    const pam_real w23 = w16 + w22;
-    const pam_real w24 = u_table - w20;
-    const pam_real w25 = w23 + w24;
-    const pam_real w26 = prm->valve_zero_shift_V + w25;
-    const pam_real w28 = w2 ? u_direct : w26;
-    const pam_real w30 = PAM_FMAX(w28, prm->valve_voltage_min_V);
-    const pam_real w32 = PAM_FMIN(w30, prm->valve_voltage_max_V);
-    *valve_V = w32;
-    const pam_real w35 = prm->valve_voltage_max_V - PAM_R(1e-06);
-    const bool w36 = w35 <= w32;
-    const pam_real w37 = prm->valve_voltage_min_V + PAM_R(1e-06);
-    const bool w38 = w32 <= w37;
-    const bool w39 = w36 || w38;
-    const pam_real w40 = status_in + (w39 ? PAM_R(1.0) : PAM_R(0.0));
-    *status_out = w40;
+    const pam_real w9 = PAM_FMAX(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
+    const pam_real w11 = PAM_R(0.2) * prm->valve_blend_width_V;
+    const pam_real w12 = w9 / w11;
+    const pam_real w14 = PAM_FMIN(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
+    const pam_real w15 = PAM_R(0.2) * w14;
+    const pam_real w16 = -w15;
+    const pam_real w17 = PAM_FMAX(u_table, w16);
+    const pam_real w18 = PAM_FMIN(w17, w15);
+    const pam_real w19 = w12 * w18;
+    const pam_real w20 = prm->valve_zero_shift_V + w19;
+    const pam_real w21 = prm->valve_blend_width_V - w15;
+    const pam_real w22 = prm->valve_blend_width_V / w21;
+    const pam_real w23 = -prm->valve_blend_width_V;
+    const pam_real w24 = PAM_FMAX(u_table, w23);
+    const pam_real w25 = PAM_FMIN(w24, prm->valve_blend_width_V);
+    const pam_real w26 = w25 - w18;
+    const pam_real w27 = w22 * w26;
+    const pam_real w28 = w20 + w27;
+    const pam_real w29 = u_table - w25;
+    const pam_real w30 = w28 + w29;
+    const pam_real w32 = w2 ? u_direct : w30;
+    const pam_real w34 = PAM_FMAX(w32, prm->valve_voltage_min_V);
+    const pam_real w36 = PAM_FMIN(w34, prm->valve_voltage_max_V);
+    *valve_V = w36;
+    const pam_real w39 = prm->valve_voltage_max_V - PAM_R(1e-06);
+    const bool w40 = w39 <= w36;
+    const pam_real w41 = prm->valve_voltage_min_V + PAM_R(1e-06);
+    const bool w42 = w36 <= w41;
+    const bool w43 = w40 || w42;
+    const pam_real w44 = status_in + (w43 ? PAM_R(1.0) : PAM_R(0.0));
+    *status_out = w44;
 }
 
 /**

@@ -44,7 +44,8 @@ typedef struct {
     pam_real valve_voltage_max_V; /**< highest set-point voltage [V] */
     pam_real valve_zero_shift_V; /**< centre of the dead zone (shifted zero) [V] */
     pam_real valve_deadzone_halfwidth_V; /**< half-width of the dead zone [V] */
-    pam_real valve_blend_width_V; /**< straight-line widening of the dead zone in the inverse [V] */
+    /** effective voltage from which on the inverse is exact (dead-zone crossing) [V] */
+    pam_real valve_blend_width_V;
     pam_real valve_safe_voltage_V; /**< voltage commanded on a fault [V] */
     pam_real sensors_encoder_resolution_m; /**< position encoder count [m] */
     /** standard deviation of the pressure reading's noise [Pa] */

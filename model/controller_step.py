@@ -506,8 +506,9 @@ def sample_step(
 
 
 def _output(prm: Any, u_tab: Any, status: Any, direct: Any, u_direct: Any) -> tuple[Any, Any]:
-    """The table's effective voltage across the dead zone, or the directly chosen voltage,
-    within the limits; the saturation bit.
+    """The set-point voltage within the limits, and the saturation bit.
+
+    The table's effective voltage carried across the dead zone, or the directly chosen voltage.
     """
     v = prm.valve
     u_cross = crossing_voltage(u_tab, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)

@@ -1,5 +1,4 @@
-"""Inverse valve map U = phi^-1(p, mdot): a numeric table of the effective voltage, and the
-analytic crossing of the dead zone.
+"""Inverse valve map U = phi^-1(p, mdot): an effective-voltage table and the dead-zone crossing.
 
 The forward map (eq. 4-6) depends on U only through the effective voltage beyond the dead zone,
 U_eff = U - U0 - w for U > U0 + w, U - U0 + w for U < U0 - w and 0 inside (U0 the shifted
@@ -18,7 +17,8 @@ Here the two parts are separate:
 * **Crossing** (in the step, :func:`crossing_voltage`): U = U0 + X(E) with X odd,
   X(E) = w E / e0 for |E| <= e0 (the dead zone crossed), w + g (|E| - e0) up to |E| = b
   (catching up with slope g), w + |E| beyond (the exact inverse), where b = ``blend_width_V``,
-  g = :data:`CROSSING_CATCH_UP_GAIN` and e0 = b (1 - 1/g).  The voltage never jumps; the
+  g = :data:`CROSSING_CATCH_UP_GAIN` and e0 = b (1 - 1/g) (for w < b: e0 = w (1 - 1/g) and
+  the catch-up slope b / (b - e0); w = 0: X(E) = E).  The voltage never jumps; the
   composition's slope is 0 inside +-e0 (a flow dead band of c e0 per direction), g on the
   catch-up and 1 beyond b, so the loop gain never exceeds g times the design's.
 """
@@ -114,7 +114,9 @@ def crossing_voltage(e_V: Any, zero_shift_V: Any, halfwidth_V: Any, blend_V: Any
 
     X is the odd, continuous crossing of the module docstring: the dead zone is crossed
     while |E| <= e0 = b (1 - 1/g), the exact inverse U0 +- w + E is met at |E| = b with slope g
-    in between (g = :data:`CROSSING_CATCH_UP_GAIN`).
+    in between (g = :data:`CROSSING_CATCH_UP_GAIN`).  A dead zone narrower than b (w < b) is
+    crossed within e0 = w (1 - 1/g), with the catch-up slope b / (b - e0) <= g; without a dead
+    zone (w = 0) X(E) = E.
 
     Parameters
     ----------
@@ -130,15 +132,18 @@ def crossing_voltage(e_V: Any, zero_shift_V: Any, halfwidth_V: Any, blend_V: Any
     casadi.SX or casadi.DM
         Set-point voltage (not clipped to the voltage range), V.
     """
-    g = CROSSING_CATCH_UP_GAIN
-    e0 = blend_V * (1.0 - 1.0 / g)
+    share = (CROSSING_CATCH_UP_GAIN - 1.0) / CROSSING_CATCH_UP_GAIN
+    # a dead zone narrower than b is crossed within share * w (none: X(E) = E); the slopes
+    # w / e0 and b / (b - e0) are written so that no w divides
+    e0 = share * ca.fmin(halfwidth_V, blend_V)
+    k_in = ca.fmax(halfwidth_V, blend_V) / (share * blend_V)
+    k_up = blend_V / (blend_V - e0)
 
     def clip(x: Any, half: Any) -> Any:
         return ca.fmin(ca.fmax(x, -half), half)
 
     inner, band = clip(e_V, e0), clip(e_V, blend_V)
-    cross = halfwidth_V * (inner / e0) + g * (band - inner) + (e_V - band)
-    return zero_shift_V + cross
+    return zero_shift_V + k_in * inner + k_up * (band - inner) + (e_V - band)
 
 
 def forward_flow_function(params: RigParams) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:

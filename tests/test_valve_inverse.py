@@ -10,6 +10,8 @@ docs/analysis.md).
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -105,15 +107,25 @@ def test_table_monotone_along_rows(table_setup):
     assert np.all(np.diff(tab.voltage_V, axis=1) >= 0.0)
 
 
-def test_crossing_follows_its_definition(ref_params):
+@pytest.mark.parametrize("halfwidth", [None, 0.004, 0.0])
+def test_crossing_follows_its_definition(ref_params, halfwidth):
+    """The reference rig's dead zone (w = 30 b), one narrower than b, and none (X(E) = E)."""
+    if halfwidth is not None:
+        valve = dataclasses.replace(ref_params.valve, deadzone_halfwidth_V=halfwidth)
+        ref_params = dataclasses.replace(ref_params, valve=valve)
     v = ref_params.valve
-    g, b, w, u0 = CROSSING_CATCH_UP_GAIN, v.blend_width_V, v.deadzone_halfwidth_V, v.zero_shift_V
-    e0 = b * (1 - 1 / g)
+    b, w, u0 = v.blend_width_V, v.deadzone_halfwidth_V, v.zero_shift_V
+    e0 = min(w, b) * (1 - 1 / CROSSING_CATCH_UP_GAIN)
+    g = b / (b - e0)
+    assert g <= CROSSING_CATCH_UP_GAIN * (1 + 1e-15)
     e = np.linspace(-5 * b, 5 * b, 20001)
     u = cross(ref_params, e)
+    if w == 0.0:
+        np.testing.assert_allclose(u - u0, e, atol=1e-16)
     # odd about the shifted zero, no jump, non-decreasing
     np.testing.assert_allclose(u - u0, -(cross(ref_params, -e) - u0), atol=1e-15)
-    assert np.all(np.diff(u) >= 0) and np.max(np.diff(u)) < 2 * w / e0 * (e[1] - e[0])
+    assert np.all(np.diff(u) >= 0)
+    assert np.max(np.diff(u)) <= max(w / e0 if e0 else 0, g, 1) * (e[1] - e[0]) * (1 + 1e-9)
     # beyond the band the exact inverse; inside +-e0 within the dead zone
     far = np.abs(e) >= b
     np.testing.assert_allclose(u[far], exact_voltage(ref_params, e[far]), atol=1e-14)

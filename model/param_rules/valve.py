@@ -36,7 +36,7 @@ _magnitude_rule(
     1.0e-4,
     10.0,
     "V",
-    "below 0.1 mV (one step of a 16-bit DAC over 10 V) the bridge over the dead zone is a jump",
+    "below 0.1 mV (one step of a 16-bit DAC over 10 V) the crossing of the dead zone is a jump",
 )
 
 
