@@ -58,7 +58,9 @@ class Valve:
     voltage_max_V: float = _p("highest set-point voltage", "V")
     zero_shift_V: float = _p("centre of the dead zone (shifted zero)", "V")
     deadzone_halfwidth_V: float = _p("half-width of the dead zone", "V")
-    blend_width_V: float = _p("effective voltage from which on the inverse is exact (dead-zone crossing)", "V")
+    blend_width_V: float = _p(
+        "effective voltage from which on the inverse is exact (dead-zone crossing)", "V"
+    )
     safe_voltage_V: float = _p("voltage commanded on a fault", "V")
 
 

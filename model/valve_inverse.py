@@ -146,6 +146,36 @@ def crossing_voltage(e_V: Any, zero_shift_V: Any, halfwidth_V: Any, blend_V: Any
     return zero_shift_V + k_in * inner + k_up * (band - inner) + (e_V - band)
 
 
+def crossing_inverse(u_V: np.ndarray, params: RigParams) -> np.ndarray:
+    """E = X^-1(U - U0): the effective voltage whose crossing is the set-point voltage U, V.
+
+    X is strictly increasing (slopes w / e0, b / (b - e0) and 1, all > 0), so every voltage
+    has one E: the verification measures the float error of the command in E, where it is
+    smooth, and carries it through the crossing (:mod:`pamgen.verify.golden`).
+
+    Parameters
+    ----------
+    u_V : numpy.ndarray
+        Set-point voltages, V.
+    params : RigParams
+        Parameter set (U0, w, b).
+
+    Returns
+    -------
+    numpy.ndarray
+        Effective voltages, V (:func:`crossing_voltage` of them gives ``u_V`` back).
+    """
+    v = params.valve
+    w, b = v.deadzone_halfwidth_V, v.blend_width_V
+    share = (CROSSING_CATCH_UP_GAIN - 1.0) / CROSSING_CATCH_UP_GAIN
+    e0 = share * min(w, b)
+    k_in, k_up = max(w, b) / (share * b), b / (b - e0)
+    d = np.asarray(u_V, float) - v.zero_shift_V
+    a = np.abs(d)
+    e = np.where(a <= w, a / k_in, np.where(a <= w + b, e0 + (a - w) / k_up, a - w))
+    return np.sign(d) * e
+
+
 def forward_flow_function(params: RigParams) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """Vectorised numeric phi(p, U) of the parametric valve model (eq. 5-6).
 

@@ -11,6 +11,7 @@ import pytest
 
 from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
+from pamgen.verify.golden import valve_tolerance_float
 from tests.sil_support import (
     EPS_F,
     PRECISIONS,
@@ -59,7 +60,8 @@ def test_step_trajectory_matches_reference(precision):
         assert np.array_equal(stat, tr.status)
     else:
         uq, sq = float_perturbed_replay()
-        tol = float_trajectory_tolerance(p_all, np.column_stack([uq, sq]))
+        tol = np.array(float_trajectory_tolerance(p_all, np.column_stack([uq, sq])))
+        tol[:, 0] = valve_tolerance_float(reference_params(), tr.voltage, uq)
         assert_float_close(c_all, p_all, tol, names)
         assert np.array_equal(stat, tr.status)
 

@@ -20,6 +20,7 @@ from pamgen.model.valve_inverse import (
     CROSSING_CATCH_UP_GAIN,
     LOW_PRESSURE_MARGIN,
     build_valve_table,
+    crossing_inverse,
     crossing_voltage,
     effective_voltage_range,
     exact_voltage,
@@ -168,3 +169,12 @@ def test_inverse_saturates_beyond_capacity(ref_params):
     e = invert_flow(phi, ref_params, p, cap_out * 1.5 - 1e-6)
     np.testing.assert_allclose(e, e_min, rtol=0, atol=1e-12)
     np.testing.assert_allclose(cross(ref_params, e), v.voltage_min_V, atol=1e-12)
+
+
+@pytest.mark.parametrize("halfwidth", [None, 0.004, 0.0])
+def test_crossing_inverse_gives_the_effective_voltage_back(ref_params, halfwidth):
+    if halfwidth is not None:
+        valve = dataclasses.replace(ref_params.valve, deadzone_halfwidth_V=halfwidth)
+        ref_params = dataclasses.replace(ref_params, valve=valve)
+    e = np.concatenate([np.linspace(-0.1, 0.1, 4001), [-4.0, 3.0]])
+    np.testing.assert_allclose(crossing_inverse(cross(ref_params, e), ref_params), e, atol=1e-14)

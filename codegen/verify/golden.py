@@ -13,7 +13,10 @@ Two parts, both for the rig's default parameters and gains (``<prefix>_default_p
 
 Tolerances per precision (docs/verification.md): double ``1e-12 |e| + 1e-12 scale``; float the
 trajectory tolerance (:func:`pamgen.verify.tolerances.float_trajectory_tolerance`) on the
-trajectory and the pointwise :func:`~pamgen.verify.tolerances.float_tolerance` on the cases.
+trajectory (for the valve voltage per sample, through the dead-zone crossing:
+:func:`valve_tolerance_float`) and the pointwise
+:func:`~pamgen.verify.tolerances.float_tolerance` on the cases, at the float rounding and both
+float neighbours of every input.
 Status words must match exactly.
 
 The text file of :func:`write_golden` (read by ``firmware_c/test/golden_runner.c``) carries
@@ -26,15 +29,18 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from pamgen.model import signals as sg
 from pamgen.model.parameters import RigParams
 from pamgen.model.reference import ReferenceController
+from pamgen.model.valve_inverse import crossing_inverse, crossing_voltage
 from pamgen.verify.tolerances import (
     EPS_F,
     REL_D,
     f32,
+    f32_neighbours,
     float_tolerance,
     float_trajectory_tolerance,
     scale_of,
@@ -107,7 +113,8 @@ class GoldenVectors:
     steps_status: np.ndarray  # (n,) int
     tol_rel_double: float
     tol_abs_double: np.ndarray  # (1 + n_state,)
-    tol_abs_float: np.ndarray  # (1 + n_state,)
+    tol_abs_float: np.ndarray  # (1 + n_state,); valve_V: the largest of steps_valve_tol_float
+    steps_valve_tol_float: np.ndarray  # (n,) float tolerance of each step's valve voltage
     case_state: np.ndarray  # (m, n_state) state before the step
     case_in: np.ndarray  # (m, 6)
     case_out: np.ndarray  # (m, 1 + n_state)
@@ -181,6 +188,42 @@ def _init_floor(params: RigParams, n: int) -> np.ndarray:
     return floor
 
 
+def valve_tolerance_float(params: RigParams, u: np.ndarray, u_q: np.ndarray) -> np.ndarray:
+    """Float tolerance of each sample's valve voltage, carried through the dead-zone crossing.
+
+    Parameters
+    ----------
+    params : RigParams
+        The rig (its dead zone and crossing).
+    u, u_q : numpy.ndarray
+        The reference's valve voltages along a trajectory, and the same replayed at
+        float-rounded inputs, V.
+
+    Returns
+    -------
+    numpy.ndarray
+        Tolerance per sample, V.
+
+    Notes
+    -----
+    The command is U = X(E) (:func:`pamgen.model.valve_inverse.crossing_voltage`), and X is
+    steep inside the dead zone (w / e0 = 150 V/V on the reference rig), where no flow follows
+    either voltage.  So the trajectory rule is applied to E = X^-1(U), which is smooth, and
+    each sample's tolerance is the image of [E - tol_E, E + tol_E] under X: the moving samples
+    keep the tight tolerance, the samples inside the dead zone get the crossing's slope.
+    """
+    v = params.valve
+    e, e_q = crossing_inverse(u, params), crossing_inverse(u_q, params)
+    tol_e = float(float_trajectory_tolerance(e[:, None], e_q[:, None])[0, 0])
+
+    def x(a: np.ndarray) -> np.ndarray:
+        out = crossing_voltage(ca.DM(a), v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
+        return np.asarray(out, float).reshape(a.shape)
+
+    reach = np.maximum(x(e + tol_e) - u, u - x(e - tol_e))
+    return reach + 64.0 * EPS_F * float(scale_of(u[:, None])[0])
+
+
 def golden_vectors(oracle: Oracle) -> GoldenVectors:
     """Compute the golden vectors of a rig (module docstring).
 
@@ -201,15 +244,22 @@ def golden_vectors(oracle: Oracle) -> GoldenVectors:
     tol_f = float_trajectory_tolerance(expected, np.column_stack([uq, sq]))[0].copy()
     tol_f[1:] = np.maximum(tol_f[1:], _init_floor(oracle.params, n_state))
     tol_d = REL_D * scale_of(expected)
+    valve_tol_f = valve_tolerance_float(oracle.params, expected[:, 0], uq)
+    tol_f[0] = float(np.max(valve_tol_f))
 
     states, inputs, what = _case_inputs(tr)
     exact = _run_cases(oracle.fresh(), states, inputs)
     rq = oracle.fresh()
     rq.prm, rq.gains = f32(rq.prm), f32(rq.gains)
-    with np.errstate(over="ignore", invalid="ignore"):
-        pert = _run_cases(rq, f32(states), f32(inputs))
     case_out = exact[:, :-1]
-    case_tol_f = float_tolerance(case_out, pert[:, :-1])
+    # the float rounding and both neighbours of every input (f32_neighbours)
+    lo_s, hi_s = f32_neighbours(states)
+    lo_i, hi_i = f32_neighbours(inputs)
+    case_tol_f = np.zeros_like(case_out)
+    for st_r, in_r in ((f32(states), f32(inputs)), (lo_s, lo_i), (hi_s, hi_i)):
+        with np.errstate(over="ignore", invalid="ignore"):
+            pert = _run_cases(rq, st_r, in_r)
+        case_tol_f = np.maximum(case_tol_f, float_tolerance(case_out, pert[:, :-1]))
     case_tol_f[:, 1:] = np.maximum(case_tol_f[:, 1:], _init_floor(oracle.params, n_state))
     case_tol_d = REL_D * np.abs(case_out) + REL_D * scale_of(case_out)
 
@@ -230,6 +280,7 @@ def golden_vectors(oracle: Oracle) -> GoldenVectors:
         tol_rel_double=REL_D,
         tol_abs_double=tol_d,
         tol_abs_float=tol_f,
+        steps_valve_tol_float=valve_tol_f,
         case_state=states,
         case_in=inputs,
         case_out=case_out,
@@ -250,13 +301,14 @@ def write_golden(vectors: GoldenVectors, path: Path) -> Path:
 
     Format (text, one record per line, numbers in %.17g)::
 
-        pamgen-golden 1
+        pamgen-golden 2
         columns valve_V <the state fields of pamgen.model.signals.STATE>
         n_steps N
         tol_double REL ABS_1 .. ABS_10         tolerance |c - e| <= REL |e| + ABS_col
-        tol_float  REL ABS_1 .. ABS_10
+        tol_float  REL ABS_1 .. ABS_10         (ABS_1: the largest of the steps' U_TOL_F)
         init  z p zd zd1 zd2 zd3  s1 .. sN     first measurement/reference, expected init state
-        step  z p zd zd1 zd2 zd3  u status s1 .. sN     (N lines)
+        step  z p zd zd1 zd2 zd3  u u_tol_f status s1 .. sN     (N lines; u_tol_f: the float
+                                               build's tolerance of this step's valve voltage)
 
     Parameters
     ----------
@@ -276,7 +328,7 @@ def write_golden(vectors: GoldenVectors, path: Path) -> Path:
 
     v = vectors
     lines = [
-        "pamgen-golden 1",
+        "pamgen-golden 2",
         "columns " + " ".join(COLUMNS),
         f"n_steps {len(v.steps_in)}",
         f"tol_double {fmt(v.tol_rel_double)} {fmt(v.tol_abs_double)}",
@@ -285,7 +337,8 @@ def write_golden(vectors: GoldenVectors, path: Path) -> Path:
     ]
     for k in range(len(v.steps_in)):
         lines.append(
-            f"step {fmt(v.steps_in[k])} {fmt(v.steps_out[k, 0])} {int(v.steps_status[k])} "
+            f"step {fmt(v.steps_in[k])} {fmt(v.steps_out[k, 0])} "
+            f"{fmt(v.steps_valve_tol_float[k])} {int(v.steps_status[k])} "
             f"{fmt(v.steps_out[k, 1:])}"
         )
     path = Path(path)

@@ -68,6 +68,9 @@ def check_golden_trajectory(
     """The recorded trajectory: init state, valve voltage and state of every sample, status."""
     abs_col = v.tol_abs_double if precision == "double" else v.tol_abs_float
     names = list(COLUMNS)
+    tol_steps = np.array(_tol(v, v.steps_out, abs_col, precision), float)
+    if precision == "float":  # the valve voltage per sample (golden._valve_tolerance_float)
+        tol_steps[:, 0] = v.steps_valve_tol_float
     parts = {
         "init": compare(
             got["init"][None],
@@ -75,15 +78,17 @@ def check_golden_trajectory(
             _tol(v, v.init_state, abs_col[1:], precision),
             names[1:],
         ),
-        "steps": compare(
-            got["steps"], v.steps_out, _tol(v, v.steps_out, abs_col, precision), names
-        ),
+        "steps": compare(got["steps"], v.steps_out, tol_steps, names),
         "status": compare_exact(got["status"], v.steps_status, "status"),
     }
     return _merge(
         f"sil.{precision}.step_trajectory",
         parts,
-        {"samples": len(v.steps_in), "valve_V.tol": float(abs_col[0])},
+        {
+            "samples": len(v.steps_in),
+            "valve_V.tol": float(np.max(tol_steps[:, 0])),
+            "valve_V.tol_median": float(np.median(tol_steps[:, 0])),
+        },
     )
 
 

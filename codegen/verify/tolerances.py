@@ -28,6 +28,20 @@ def f32(a: object) -> np.ndarray:
         return np.asarray(a, np.float32).astype(float)
 
 
+def f32_neighbours(a: object) -> tuple[np.ndarray, np.ndarray]:
+    """The float values one step below and above ``a`` rounded to float, as double.
+
+    Where one input happens to round almost exactly, the rounding's effect on an output is
+    near zero by luck; the neighbours bound what a rounding of up to one float step does.
+    """
+    x = np.asarray(f32(a), np.float32)
+    with np.errstate(over="ignore", invalid="ignore"):
+        down = np.nextafter(x, np.float32(-np.inf)).astype(float)
+        up = np.nextafter(x, np.float32(np.inf)).astype(float)
+    finite = np.isfinite(x)
+    return np.where(finite, down, x), np.where(finite, up, x)
+
+
 def scale_of(values: np.ndarray) -> np.ndarray:
     """Per-column scale: the largest finite magnitude of each output over the sample set."""
     v = np.abs(np.atleast_2d(np.asarray(values, float)))

@@ -70,6 +70,7 @@ def header_text(v: GoldenVectors, prefix: str = "pam") -> str:
         f"static const double {P}_gv_tol_rel_double = {_num(v.tol_rel_double)};\n",
         _array("double", f"{P}_gv_tol_abs_double", v.tol_abs_double),
         _array("double", f"{P}_gv_tol_abs_float", v.tol_abs_float),
+        _array("double", f"{P}_gv_steps_valve_tol_float", v.steps_valve_tol_float),
         _array("double", f"{P}_gv_init_in", v.init_in),
         _array("double", f"{P}_gv_init_state", v.init_state),
         _array("double", f"{P}_gv_steps_in", v.steps_in),

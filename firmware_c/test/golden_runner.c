@@ -101,8 +101,8 @@ int main(int argc, char **argv)
         return 2;
     }
     if (fscanf(f, "%31s %d", key, &version) != 2 || strcmp(key, "pamgen-golden") != 0 ||
-        version != 1) {
-        fprintf(stderr, "golden: %s is not a pamgen-golden 1 file\n", argv[1]);
+        version != 2) {
+        fprintf(stderr, "golden: %s is not a pamgen-golden 2 file\n", argv[1]);
         fclose(f);
         return 2;
     }
@@ -142,12 +142,13 @@ int main(int argc, char **argv)
     }
 
     for (k = 0; k < n; ++k) {
-        double exp_u, exp_status;
+        double exp_u, u_tol_f, exp_status;
+        golden_tol_t tol_k;
         unsigned int status;
         int ok = 1;
         if (fscanf(f, "%31s", key) != 1 || strcmp(key, "step") != 0 || !read_doubles(f, in, 6) ||
-            !read_doubles(f, &exp_u, 1) || !read_doubles(f, &exp_status, 1) ||
-            !read_doubles(f, exp_state, PAM_N_STATE)) {
+            !read_doubles(f, &exp_u, 1) || !read_doubles(f, &u_tol_f, 1) ||
+            !read_doubles(f, &exp_status, 1) || !read_doubles(f, exp_state, PAM_N_STATE)) {
             fprintf(stderr, "golden: bad step record %d\n", k);
             fclose(f);
             return 2;
@@ -155,7 +156,11 @@ int main(int argc, char **argv)
         to_inputs(in, &y, &r);
         status = pam_ctrl_step(&pam_default_params, &pam_default_gains, &st, &y, &r, &out);
         state_values(&st, got);
-        if (!within((double)out.valve_V, exp_u, tol, 0) || (double)status != exp_status) {
+        tol_k = *tol;
+        if (tol == &tol_f) {
+            tol_k.abs_col[0] = u_tol_f; /* the valve voltage's tolerance of this step */
+        }
+        if (!within((double)out.valve_V, exp_u, &tol_k, 0) || (double)status != exp_status) {
             ok = 0;
         }
         for (i = 0; i < PAM_N_STATE; ++i) {
