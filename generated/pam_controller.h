@@ -14,7 +14,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 9
+#define PAM_N_STATE 10
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -94,6 +94,11 @@ typedef struct {
     /** samples since the last plausible position (-1: not initialised, re-initialise) [1] */
     pam_real z_age;
     pam_real p_age; /**< samples since the last plausible pressure [1] */
+    /**
+     * direction state h of the muscle-force hysteresis in [-1, 1] (Dahl, driven by the reference
+     * velocity; +1 contracting) [1]
+     */
+    pam_real hys_dir;
 } pam_state_t;
 
 /** Measurements of one sample. */
@@ -139,7 +144,7 @@ typedef struct {
  *     (planner)
  * @param[out] state pam_state_t: the initial state (z_age -1 without finite sensors)
  *
- * Generated from model.controller_step.initial_state (115 operations).
+ * Generated from model.controller_step.initial_state (117 operations).
  */
 void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_meas_t *meas,
                    const pam_ref_t *ref, pam_state_t *state);
@@ -195,7 +200,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (542 operations).
+ * Generated from model.controller_step.sample_step (568 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

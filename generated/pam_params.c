@@ -20,6 +20,8 @@ const pam_params_t pam_default_params = {
     /* muscle_area_coeffs [m^(2-i)] */
     {PAM_R(0.00666667), (-PAM_R(0.0129811)), (-PAM_R(0.0146516)), PAM_R(0.0), PAM_R(0.004),
         (-PAM_R(0.006))},
+    PAM_R(0.0), /* muscle_hysteresis_fraction [1] */
+    PAM_R(0.0005), /* muscle_hysteresis_length_m [m] */
     PAM_R(90.0), /* load_mass_kg [kg] */
     PAM_R(9.81), /* load_gravity_m_per_s2 [m/s^2] */
     PAM_R(10.0), /* load_coulomb_friction_N [N] */
@@ -32,8 +34,10 @@ const pam_params_t pam_default_params = {
     PAM_R(0.3), /* valve_deadzone_halfwidth_V [V] */
     PAM_R(0.01), /* valve_blend_width_V [V] */
     PAM_R(0.12), /* valve_safe_voltage_V [V] */
+    PAM_R(0.528), /* valve_critical_ratio [1] */
     PAM_R(1e-06), /* sensors_encoder_resolution_m [m] */
     PAM_R(200.0), /* sensors_pressure_noise_Pa [Pa] */
+    PAM_R(0.0), /* sensors_pressure_offset_Pa [Pa] */
     PAM_R(0.001), /* controller_sample_period_s [s] */
     PAM_R(150.0), /* controller_force_loop_gain_per_s [1/s] */
     {(-PAM_R(20.0)), (-PAM_R(25.0)), (-PAM_R(30.0))}, /* controller_tracking_poles_per_s [1/s] */

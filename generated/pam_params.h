@@ -15,7 +15,7 @@ extern "C" {
 #endif
 
 /** Number of real scalars in pam_params_t. */
-#define PAM_N_PARAMS 46
+#define PAM_N_PARAMS 50
 /** Rows (pressure) and columns (flow) of the inverse valve table. */
 #define PAM_VALVE_TABLE_ROWS 17
 #define PAM_VALVE_TABLE_COLS 33
@@ -33,6 +33,13 @@ typedef struct {
     pam_real gas_supply_pressure_Pa; /**< supply pressure ps, absolute [Pa] */
     pam_real muscle_volume_coeffs[4]; /**< b_i of V(z) = sum b_i z^i (eq. 7) [m^(3-i)] */
     pam_real muscle_area_coeffs[6]; /**< c_i of A(z) = sum c_i z^i (eq. 14) [m^(2-i)] */
+    /**
+     * alpha: share of the muscle force lost contracting / gained extending, F_m = (p - p0) A(z) (1
+     * - alpha h) (0: no hysteresis) [1]
+     */
+    pam_real muscle_hysteresis_fraction;
+    /** delta: travel over which the direction state h reverses (Dahl length) [m] */
+    pam_real muscle_hysteresis_length_m;
     pam_real load_mass_kg; /**< total moving mass m_s [kg] */
     pam_real load_gravity_m_per_s2; /**< gravitational acceleration g [m/s^2] */
     pam_real load_coulomb_friction_N; /**< Coulomb friction f_c (eq. 9) [N] */
@@ -46,9 +53,13 @@ typedef struct {
     pam_real valve_deadzone_halfwidth_V; /**< half-width of the dead zone [V] */
     pam_real valve_blend_width_V; /**< straight-line widening of the dead zone in the inverse [V] */
     pam_real valve_safe_voltage_V; /**< voltage commanded on a fault [V] */
+    /** ISO 6358 critical pressure ratio b (used with flow_law = 1) [1] */
+    pam_real valve_critical_ratio;
     pam_real sensors_encoder_resolution_m; /**< position encoder count [m] */
     /** standard deviation of the pressure reading's noise [Pa] */
     pam_real sensors_pressure_noise_Pa;
+    /** constant offset of the pressure reading (reading = p + offset), subtracted from it [Pa] */
+    pam_real sensors_pressure_offset_Pa;
     pam_real controller_sample_period_s; /**< sample period Ts [s] */
     pam_real controller_force_loop_gain_per_s; /**< force-loop gain Kp (eq. 19) [1/s] */
     pam_real controller_tracking_poles_per_s[3]; /**< poles P0..P2 of the tracking loop [1/s] */

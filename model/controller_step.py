@@ -34,9 +34,10 @@ from pamgen.model.envelope import pressure_rate_bound, recovery_speed
 from pamgen.model.fastmath import tanh_rational
 from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
 from pamgen.model.gains import gain_size, gains_function, split_gains
+from pamgen.model.hysteresis import direction_next, hysteresis_factor
 from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area
 from pamgen.model.parameters import RigParams, runtime_fields
-from pamgen.model.symbols import build_view, casadi_param_vector
+from pamgen.model.symbols import build_view, casadi_param_vector, with_constants
 from pamgen.model.trace import Trace
 from pamgen.model.valve_flow import valve_mass_flow
 from pamgen.model.valve_inverse import ValveTable, build_valve_table, flow_coordinate
@@ -138,7 +139,7 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
     force = prm.load.mass_kg * a_pl
     stroke = c.z_max_m - c.z_min_m
     mid = 0.5 * (c.z_min_m + c.z_max_m)
-    rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age = st
+    rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age, h = st
     return _all(
         [
             ca.fabs(rho0) <= M * (force + ca.fabs(H2) * v_pl),
@@ -152,6 +153,7 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
             z_age <= AGE_MAX,
             p_age >= 0.0,
             p_age <= AGE_MAX,
+            ca.fabs(h) <= M,
         ]
     )
 
@@ -168,11 +170,24 @@ def _compensation_force(prm: Any, zdot_d: Any) -> Any:
     )
 
 
-def measured_force(p: Any, z: Any, zdot_d: Any, prm: Any) -> Any:
-    """Muscle force beyond the compensation, measured through eq. (12): (p - p0) A(z) - F_com, N."""
-    return (p - prm.gas.ambient_pressure_Pa) * piston_area(z, prm) - _compensation_force(
-        prm, zdot_d
-    )
+def measured_force(p: Any, z: Any, zdot_d: Any, prm: Any, h: Any = 0.0) -> Any:
+    """Muscle force beyond the compensation, measured through eq. (12): (p - p0) A(z) - F_com, N.
+
+    With the hysteresis direction state ``h`` (:mod:`pamgen.model.hysteresis`) the force the
+    muscle delivers, ``(p - p0) A(z) (1 - alpha h)`` (H1).
+    """
+    force = (p - prm.gas.ambient_pressure_Pa) * piston_area(z, prm)
+    if not (isinstance(h, float) and h == 0.0):
+        force = force * hysteresis_factor(h, prm)
+    return force - _compensation_force(prm, zdot_d)
+
+
+def corrected_pressure(p_read: Any, prm: Any) -> Any:
+    """The pressure reading minus the sensor's offset (``sensors.pressure_offset_Pa``), Pa.
+
+    Every later use (plausibility, the force loop, the observer) sees the corrected value.
+    """
+    return p_read - prm.sensors.pressure_offset_Pa
 
 
 def _table_coords(p: Any, mdot: Any, tab: ValveTable) -> list[Any]:
@@ -214,7 +229,7 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
         :func:`state_plausible`, the neutral state marked not initialised
         (``z_age = -1``), which the first finite sample re-initialises.
     """
-    z, p = y[0], y[1]
+    z, p = y[0], corrected_pressure(y[1], prm)
     c = prm.controller
     a_pl, v_pl, j_pl, _ = g["plaus"]
     ref_ok = _all(
@@ -239,7 +254,8 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
     else:
         raise ValueError(f"prior must be 'model' or 'residual', got {prior!r}")
     z_ref = ca.if_else(ref_ok, r[0], z)
-    state = [f_dis - H2 * v0, f_m - H4 * v0, z - z_ref, v0, a0, z_ref, p, 0.0, 0.0]
+    # the hysteresis direction starts unknown (0: the mean of the two branches)
+    state = [f_dis - H2 * v0, f_m - H4 * v0, z - z_ref, v0, a0, z_ref, p, 0.0, 0.0, 0.0]
     ok = _all([_finite(z), _finite(p), state_plausible(prm, g, state)])
     neutral = [0.0] * len(state)
     neutral[_IDX["z_age"]] = UNINITIALISED
@@ -260,7 +276,8 @@ def sample_step(
     c, gas, sen = prm.controller, prm.gas, prm.sensors
     T = c.sample_period_s
     a_pl, v_pl, j_pl, mdot_pl = g["plaus"]
-    z, p = y[0], y[1]
+    # the pressure reading minus the sensor's identified offset, before any check uses it
+    z, p = y[0], corrected_pressure(y[1], prm)
     zd, zd1, zd2, zd3 = r[0], r[1], r[2], r[3]
 
     # --- a lost state (non-finite, or never initialised) is re-initialised from this sample
@@ -268,7 +285,7 @@ def sample_step(
     reset = ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0)
     fresh = initial_state(prm, g, y, r, "residual")
     st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(len(sg.STATE))]
-    rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age = st
+    rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age, h = st
     tr.section("Checks: measurement and reference (a comparison with NaN is false)")
 
     # --- input checks (comparisons with NaN are false, so NaN fails every test)
@@ -392,14 +409,22 @@ def sample_step(
     tr.section("Compensation of weight and Coulomb friction: F_d = F_md + F_com")
     F_com = nm("F_com_N", _compensation_force(prm, zd1))
     F_d = nm("F_d_N", F_md + F_com)
-    # --- inverse force with pressure limits, eq. (21)
+    # --- hysteresis direction (model.hysteresis): Dahl's state driven by the reference
+    # velocity, exact over the sample (H3); it holds at rest and on a bad reference
+    tr.section("Hysteresis direction state, driven by the reference velocity (H3)")
+    h_next = nm(
+        "hys_dir_next",
+        direction_next(h, ca.if_else(ref_ok, zd1, 0.0), T, prm.muscle.hysteresis_length_m),
+    )
+    hdot = (h_next - h) / T
+    # --- inverse force with pressure limits, eq. (21) with the hysteresis (H4)
     tr.section("Inverse force with pressure limits, eq. (21)")
-    p_raw = desired_pressure(F_d, z_used, prm)
+    p_raw = desired_pressure(F_d, z_used, prm, h)
     p_d = nm("p_d_Pa", ca.fmin(ca.fmax(p_raw, c.pressure_min_Pa), c.pressure_max_Pa))
     limited = ca.logic_or(p_raw < c.pressure_min_Pa, p_raw > c.pressure_max_Pa)
     # --- pressure-rate law and inverse flow, eq. (19)-(20)
     tr.section("Pressure-rate law, eq. (19)")
-    nu = nm("nu_Pa_per_s", pressure_rate_command(p_used, p_d, z_used, zdot_hat, prm))
+    nu = nm("nu_Pa_per_s", pressure_rate_command(p_used, p_d, z_used, zdot_hat, prm, h, hdot))
     tr.section("Inverse flow, eq. (20)")
     nm("V_m3", muscle_volume(z_used, prm))  # eq. (7), shared by the later sections
     mdot_ctrl = nm("mdot_ctrl_kg_per_s", inverse_flow(nu, p_used, z_used, zdot_hat, prm))
@@ -412,7 +437,7 @@ def sample_step(
     vol, vol_slope = muscle_volume(z_used, prm), muscle_volume_slope(z_used, prm)
     nu_sat = (mdot_sat - vol_slope * zdot_hat * p_used / rt) * gas.polytropic_exponent * rt / vol
     p_eff = p_d + (nu_sat - nu) / c.force_loop_gain_per_s
-    u_eff = nm("F_eff_N", measured_force(p_eff, z_used, zd1, prm))
+    u_eff = nm("F_eff_N", measured_force(p_eff, z_used, zd1, prm, h))
     tr.section("Bounded return into the operating range; flow and direct voltage")
     # --- bounded return into the operating range: the flow that, at constant pressure, moves
     # the trolley toward the range at the return speed (eq. 3 with p' = 0), never beyond the
@@ -468,6 +493,7 @@ def sample_step(
         p_next,
         age(ca.logic_or(z_ok, z_reacq), z_age),
         age(ca.logic_or(p_ok, p_reacq), p_age),
+        h_next,
     ]
     diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]
     tr.section("Coordinates of the inverse valve table")
@@ -529,6 +555,7 @@ def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerK
     """
     tab = build_valve_table(params)
     prm_vec, prm = casadi_param_vector()
+    with_constants(prm, params)  # the valve's flow law (generation-time)
     gains = ca.SX.sym("gains", gain_size())
     st = ca.SX.sym("state", len(sg.STATE))
     y = ca.SX.sym("meas", len(sg.MEAS))

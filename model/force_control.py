@@ -10,17 +10,23 @@ closed force loop *exactly* the first-order element eq. (22) promises:
 
 so ``pdot_ff = -(p - p0) A'(z) zdot / A(z)`` — smooth signals only (pressure, model polynomials,
 estimated velocity).  Derivation and numeric check: docs/derivations.md.
+
+With the muscle-force hysteresis of :mod:`pamgen.model.hysteresis`, ``F_m = (p - p0) A(z)
+(1 - alpha h)``, the same requirement gives ``p_d = F_d / (A (1 - alpha h)) + p0`` and the extra
+feed-forward rate ``+ alpha (p - p0) hdot / (1 - alpha h)``; ``h = 0`` (the default) or
+``alpha = 0`` is the paper's law exactly.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from pamgen.model.hysteresis import hysteresis_factor
 from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area, piston_area_slope
 
 
-def desired_pressure(F_d: Any, z: Any, prm: Any) -> Any:
-    """Inverse muscle force p_d = F_d / A(z) + p0, eq. (21), Pa (absolute).
+def desired_pressure(F_d: Any, z: Any, prm: Any, h: Any = 0.0) -> Any:
+    """Inverse muscle force p_d = F_d / (A(z) (1 - alpha h)) + p0, eq. (21) with (H4), Pa.
 
     Parameters
     ----------
@@ -30,26 +36,41 @@ def desired_pressure(F_d: Any, z: Any, prm: Any) -> Any:
         Position, m.
     prm : SimpleNamespace
         Parameter view.
+    h : casadi.SX or float
+        Direction state of the hysteresis (:mod:`pamgen.model.hysteresis`); 0: none.
 
     Returns
     -------
     casadi.SX
         Desired absolute pressure, Pa.
     """
-    return F_d / piston_area(z, prm) + prm.gas.ambient_pressure_Pa
+    area = piston_area(z, prm)
+    if not (isinstance(h, float) and h == 0.0):
+        area = area * hysteresis_factor(h, prm)
+    return F_d / area + prm.gas.ambient_pressure_Pa
 
 
-def feedforward_pressure_rate(p: Any, z: Any, zdot: Any, prm: Any) -> Any:
-    """pdot_ff = -(p - p0) A'(z) zdot / A(z): keeps F_m = (p - p0) A(z) constant, Pa/s."""
-    return (
-        -(p - prm.gas.ambient_pressure_Pa) * piston_area_slope(z, prm) * zdot / piston_area(z, prm)
-    )
+def feedforward_pressure_rate(
+    p: Any, z: Any, zdot: Any, prm: Any, h: Any = 0.0, hdot: Any = 0.0
+) -> Any:
+    """Pressure rate that keeps F_m = (p - p0) A(z) (1 - alpha h) constant, Pa/s.
+
+    ``pdot_ff = -(p - p0) A'(z) zdot / A(z) + alpha (p - p0) hdot / (1 - alpha h)``; without
+    hysteresis (``h = hdot = 0``) the first term alone.
+    """
+    dp = p - prm.gas.ambient_pressure_Pa
+    out = -dp * piston_area_slope(z, prm) * zdot / piston_area(z, prm)
+    if isinstance(hdot, float) and hdot == 0.0:
+        return out
+    return out + prm.muscle.hysteresis_fraction * dp * hdot / hysteresis_factor(h, prm)
 
 
-def pressure_rate_command(p: Any, p_d: Any, z: Any, zdot: Any, prm: Any) -> Any:
+def pressure_rate_command(
+    p: Any, p_d: Any, z: Any, zdot: Any, prm: Any, h: Any = 0.0, hdot: Any = 0.0
+) -> Any:
     """External input nu = pdot_ff + Kp (p_d - p), eq. (18)-(19), Pa/s."""
     Kp = prm.controller.force_loop_gain_per_s
-    return feedforward_pressure_rate(p, z, zdot, prm) + Kp * (p_d - p)
+    return feedforward_pressure_rate(p, z, zdot, prm, h, hdot) + Kp * (p_d - p)
 
 
 def inverse_flow(nu: Any, p: Any, z: Any, zdot: Any, prm: Any) -> Any:

@@ -36,6 +36,14 @@ class Muscle:
 
     volume_coeffs: tuple[float, ...] = _p("b_i of V(z) = sum b_i z^i (eq. 7)", "m^(3-i)", 4)
     area_coeffs: tuple[float, ...] = _p("c_i of A(z) = sum c_i z^i (eq. 14)", "m^(2-i)", 6)
+    hysteresis_fraction: float = _p(
+        "alpha: share of the muscle force lost contracting / gained extending, "
+        "F_m = (p - p0) A(z) (1 - alpha h) (0: no hysteresis)",
+        "1",
+    )
+    hysteresis_length_m: float = _p(
+        "delta: travel over which the direction state h reverses (Dahl length)", "m"
+    )
 
 
 @dataclass(frozen=True)
@@ -60,6 +68,13 @@ class Valve:
     deadzone_halfwidth_V: float = _p("half-width of the dead zone", "V")
     blend_width_V: float = _p("straight-line widening of the dead zone in the inverse", "V")
     safe_voltage_V: float = _p("voltage commanded on a fault", "V")
+    flow_law: int = _p(
+        "orifice law: 0 Saint-Venant (eq. 5, choked below b*), 1 ISO 6358 (critical ratio b, "
+        "ellipse); area_gain_m2_per_V is then the choked-equivalent opening",
+        "1",
+        integer=True,
+    )
+    critical_ratio: float = _p("ISO 6358 critical pressure ratio b (used with flow_law = 1)", "1")
 
 
 @dataclass(frozen=True)
@@ -68,6 +83,9 @@ class Sensors:
 
     encoder_resolution_m: float = _p("position encoder count", "m")
     pressure_noise_Pa: float = _p("standard deviation of the pressure reading's noise", "Pa")
+    pressure_offset_Pa: float = _p(
+        "constant offset of the pressure reading (reading = p + offset), subtracted from it", "Pa"
+    )
 
 
 @dataclass(frozen=True)
@@ -174,7 +192,8 @@ def runtime_fields() -> list[ScalarField]:
     Returns
     -------
     list of ScalarField
-        The integer table sizes are excluded: they are generation-time constants.
+        The integer fields (table sizes, the valve's flow law) are excluded: they are
+        generation-time constants.
     """
     out: list[ScalarField] = []
     for sec, cls in SECTIONS.items():

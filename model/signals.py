@@ -37,6 +37,12 @@ STATE: tuple[Signal, ...] = (
         "samples since the last plausible position (-1: not initialised, re-initialise)",
     ),
     Signal("p_age", "1", "samples since the last plausible pressure"),
+    Signal(
+        "hys_dir",
+        "1",
+        "direction state h of the muscle-force hysteresis in [-1, 1] (Dahl, driven by the "
+        "reference velocity; +1 contracting)",
+    ),
 )
 
 #: measurements of one sample

@@ -93,7 +93,30 @@ def numeric_view(params: RigParams) -> Any:
     SimpleNamespace
         ``view.section.key`` access to floats.
     """
-    return build_view(flatten(params))
+    view = build_view(flatten(params))
+    return with_constants(view, params)
+
+
+def with_constants(view: Any, params: RigParams) -> Any:
+    """Attach the generation-time constants a view's equations need (``valve.flow_law``).
+
+    The integer parameters are not in the runtime vector (:func:`runtime_fields`); the valve's
+    orifice law selects which equation is built (:mod:`pamgen.model.valve_flow`).
+
+    Parameters
+    ----------
+    view : SimpleNamespace
+        A view from :func:`build_view` (symbolic or numeric).
+    params : RigParams
+        Where the constants come from.
+
+    Returns
+    -------
+    SimpleNamespace
+        The same view (modified in place).
+    """
+    view.valve.flow_law = int(params.valve.flow_law)
+    return view
 
 
 def sympy_to_casadi(expr: sp.Expr, symbols: Sequence[sp.Symbol], values: Sequence[ca.SX]) -> ca.SX:

@@ -4,6 +4,14 @@ Corrections to the printed eq. (5): the second exponent is (eta+1)/eta (printed 
 below the critical pressure ratio the flow is choked (constant psi), a branch the paper omits.
 Outflow (U below the dead zone) goes from the muscle to ambient, with the muscle temperature.
 See docs/misprints.md.
+
+The parameter ``valve.flow_law`` (a generation-time constant) selects the orifice law:
+:data:`SAINT_VENANT` (eq. 5) or :data:`ISO_6358`, the elliptic flow function of ISO 6358 with
+the critical ratio ``b`` (``valve.critical_ratio``).  For ISO 6358 ``valve.area_gain_m2_per_V``
+is the *choked-equivalent* opening: the area whose choked Saint-Venant flow equals the valve's,
+so ``mdot = c u_e p_up psi*(T_up) f(r)`` with ``psi*`` Saint-Venant's choked psi and
+``f(r) = sqrt(1 - ((r - b)/(1 - b))^2)`` above ``b``, 1 below (:func:`iso6358_shape`).  The
+identification (:mod:`pamgen.model.identify.valve_shape`) fits the same function.
 """
 
 from __future__ import annotations
@@ -11,6 +19,121 @@ from __future__ import annotations
 from typing import Any
 
 import casadi as ca
+import numpy as np
+
+#: ``valve.flow_law``: Saint-Venant (eq. 5, choked below b*)
+SAINT_VENANT = 0
+#: ``valve.flow_law``: ISO 6358 (critical ratio b, elliptic subsonic branch)
+ISO_6358 = 1
+
+
+def _symbolic(*xs: Any) -> bool:
+    """True if any argument is a CasADi expression (else numpy/float arithmetic is used)."""
+    return any(isinstance(x, ca.SX | ca.MX | ca.DM) for x in xs)
+
+
+def flow_law_of(prm: Any) -> int:
+    """The orifice law of a parameter view, ``valve.flow_law``.
+
+    :func:`pamgen.model.symbols.numeric_view` and the kernels' views carry it
+    (:func:`pamgen.model.symbols.with_constants`); a view without it is Saint-Venant.
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view.
+
+    Returns
+    -------
+    int
+        :data:`SAINT_VENANT` or :data:`ISO_6358`.
+    """
+    law = int(getattr(prm.valve, "flow_law", SAINT_VENANT))
+    if law not in (SAINT_VENANT, ISO_6358):
+        raise ValueError(f"valve.flow_law must be 0 or 1, got {law}")
+    return law
+
+
+def iso6358_shape(ratio: Any, b: Any) -> Any:
+    """ISO 6358 flow function ``f(r)``: 1 for ``r <= b``, ``sqrt(1 - x^2)`` above, 0 at ``r >= 1``.
+
+    ``x = (r - b)/(1 - b)`` clipped to [0, 1].  CasADi expressions give a CasADi expression,
+    numbers and arrays a numpy result (the identification's fits).
+
+    Parameters
+    ----------
+    ratio : casadi.SX, float or numpy.ndarray
+        Downstream over upstream absolute pressure, 1.
+    b : casadi.SX or float
+        Critical pressure ratio, 1.
+
+    Returns
+    -------
+    same kind as the inputs
+        ``f(r)`` in [0, 1].
+    """
+    if _symbolic(ratio, b):
+        x = ca.fmin(ca.fmax((ratio - b) / (1.0 - b), 0.0), 1.0)
+        return ca.sqrt(1.0 - x * x)
+    x = np.clip((np.asarray(ratio, float) - b) / (1.0 - b), 0.0, 1.0)
+    return np.sqrt(1.0 - x * x)
+
+
+def choked_psi(eta: Any, R: Any, T: Any) -> Any:
+    """Saint-Venant's psi at and below the critical ratio b* (its maximum), s/m.
+
+    Parameters
+    ----------
+    eta, R, T : casadi.SX or float
+        Specific heat ratio (1), gas constant (J/(kg K)), upstream temperature (K).
+
+    Returns
+    -------
+    same kind as the inputs
+        ``sqrt(2 eta/(R T (eta - 1)) (b*^(2/eta) - b*^((eta+1)/eta)))``.
+    """
+    b = critical_pressure_ratio(eta)
+    inner = 2.0 * eta / (R * T * (eta - 1.0)) * (b ** (2.0 / eta) - b ** ((eta + 1.0) / eta))
+    return ca.sqrt(inner) if _symbolic(eta, R, T) else float(np.sqrt(inner))
+
+
+def iso6358_mass_flow(p: Any, ue: Any, c: Any, b: Any, gas: Any) -> Any:
+    """Mass flow into the muscle (or vessel) through an ISO 6358 valve, kg/s.
+
+    ``mdot = c max(u_e, 0) ps psi*(T_s) f(p/ps) + c min(u_e, 0) p psi*(T) f(p0/p)``: the
+    choked flow is Saint-Venant's through the same opening, the subsonic branch the ellipse.
+
+    Parameters
+    ----------
+    p : casadi.SX, float or numpy.ndarray
+        Absolute pressure downstream of the supply port, Pa.
+    ue : same kind
+        Voltage beyond the dead zone (:func:`effective_voltage`), V.
+    c : casadi.SX or float
+        Choked-equivalent opening per volt, m^2/V.
+    b : casadi.SX or float
+        Critical pressure ratio, 1.
+    gas : object
+        ``heat_capacity_ratio``, ``R_J_per_kgK``, ``supply_T_K``, ``T_K``,
+        ``supply_pressure_Pa``, ``ambient_pressure_Pa``.
+
+    Returns
+    -------
+    same kind as ``p``
+        Positive filling, negative venting, kg/s.
+    """
+    eta, R = gas.heat_capacity_ratio, gas.R_J_per_kgK
+    ps, p0 = gas.supply_pressure_Pa, gas.ambient_pressure_Pa
+    k_in = c * ps * choked_psi(eta, R, gas.supply_T_K)
+    k_out = c * choked_psi(eta, R, gas.T_K)
+    if _symbolic(p, ue, c, b):
+        fill = ca.fmax(ue, 0.0) * k_in * iso6358_shape(p / ps, b)
+        vent = ca.fmin(ue, 0.0) * k_out * p * iso6358_shape(p0 / ca.fmax(p, p0), b)
+        return fill + vent
+    p, ue = np.asarray(p, float), np.asarray(ue, float)
+    fill = np.maximum(ue, 0.0) * k_in * iso6358_shape(p / ps, b)
+    vent = np.minimum(ue, 0.0) * k_out * p * iso6358_shape(p0 / np.maximum(p, p0), b)
+    return fill + vent
 
 
 def critical_pressure_ratio(eta: Any) -> Any:
@@ -85,7 +208,7 @@ def effective_voltage(U: Any, zero_shift: Any, halfwidth: Any) -> Any:
 
 
 def valve_mass_flow(p: Any, U: Any, prm: Any) -> Any:
-    """Mass flow into the muscle, eq. (6) mdot = phi(p, U), kg/s.
+    """Mass flow into the muscle, eq. (6) mdot = phi(p, U), kg/s, by the view's flow law.
 
     Parameters
     ----------
@@ -104,6 +227,8 @@ def valve_mass_flow(p: Any, U: Any, prm: Any) -> Any:
     g, v = prm.gas, prm.valve
     eta = g.heat_capacity_ratio
     ue = effective_voltage(U, v.zero_shift_V, v.deadzone_halfwidth_V)
+    if flow_law_of(prm) == ISO_6358:
+        return iso6358_mass_flow(p, ue, v.area_gain_m2_per_V, v.critical_ratio, g)
     area = v.area_gain_m2_per_V * ue
     # one root for both directions: q = (p/ps)^(1/eta), and (p0/p)^(1/eta) = (p0/ps)^(1/eta)/q;
     # pow is monotonic, so clamping r to [b*, 1] clamps its root to [b*^(1/eta), 1]

@@ -33,8 +33,8 @@
 #include "pam_plant.h"
 #include "pam_traj.h"
 
-#if PAM_API_VERSION_MAJOR != 4
-#error "this example was written for version 4 of the generated controller API"
+#if PAM_API_VERSION_MAJOR != 5
+#error "this example was written for version 5 of the generated controller API"
 #endif
 
 /* ---- the demonstration run (pamgen.example.DEMO), SI units ---- */

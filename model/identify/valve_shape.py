@@ -12,6 +12,9 @@ m^3/(s Pa V).  Saint-Venant's shape is the special case of an ideal nozzle, chok
 valve model is Saint-Venant: with an ISO valve its area gain is the **effective**
 choked-equivalent ``c = G rho0 sqrt(T0) / (sqrt(2 eta / (R (eta - 1))) psi*)``, the area whose
 choked Saint-Venant flow equals the valve's at every opening (:func:`choked_equivalent_gain`).
+The parameter file then says ``valve.flow_law = 1`` and ``valve.critical_ratio = b``, and the
+controller builds its inverse valve table from the same ISO function
+(:func:`pamgen.model.valve_flow.iso6358_mass_flow`, which :func:`iso_flow` calls).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from pamgen.model.parameters import Gas
+from pamgen.model.valve_flow import choked_psi, iso6358_mass_flow, iso6358_shape
 
 #: ISO 8778 reference atmosphere: density kg/m^3, temperature K
 RHO0_KG_PER_M3, T0_K = 1.185, 293.15
@@ -30,9 +34,11 @@ CHOOSE_ISO_RATIO = 0.8
 
 
 def iso_shape(r: np.ndarray, b: float) -> np.ndarray:
-    """ISO 6358 flow shape ``f(r)``: 1 below ``b``, the ellipse above, 0 at ``r >= 1``."""
-    x = np.clip((np.asarray(r, float) - b) / (1.0 - b), 0.0, 1.0)
-    return np.sqrt(1.0 - x * x)
+    """ISO 6358 flow shape ``f(r)``: 1 below ``b``, the ellipse above, 0 at ``r >= 1``.
+
+    The model's function (:func:`pamgen.model.valve_flow.iso6358_shape`), evaluated in numpy.
+    """
+    return np.asarray(iso6358_shape(np.asarray(r, float), b))
 
 
 def effective_voltage(u: np.ndarray, u0: float, h: float) -> np.ndarray:
@@ -62,10 +68,10 @@ def iso_flow(gas: Gas, p: np.ndarray, u: np.ndarray, theta: np.ndarray) -> np.nd
     """
     G, b, u0, h = (float(x) for x in theta)
     ue = effective_voltage(u, u0, h)
-    ps, p0 = gas.supply_pressure_Pa, gas.ambient_pressure_Pa
-    fill = G * np.maximum(ue, 0.0) * RHO0_KG_PER_M3 * np.sqrt(T0_K / gas.supply_T_K) * ps
-    vent = G * np.minimum(ue, 0.0) * RHO0_KG_PER_M3 * np.sqrt(T0_K / gas.T_K) * p
-    return fill * iso_shape(p / ps, b) + vent * iso_shape(p0 / np.maximum(p, p0), b)
+    # the controller's ISO flow (one function for the fit and the inverse valve table): the
+    # choked-equivalent opening c carries the conductance, c psi*(T) = G rho0 sqrt(T0 / T)
+    c = choked_equivalent_gain(gas, G)
+    return np.asarray(iso6358_mass_flow(np.asarray(p, float), ue, c, b, gas))
 
 
 def choked_equivalent_gain(gas: Gas, G: float) -> float:
@@ -83,10 +89,7 @@ def choked_equivalent_gain(gas: Gas, G: float) -> float:
     float
         ``c`` such that ``c psi_max(T) = G rho0 sqrt(T0 / T)`` (independent of T).
     """
-    eta, R = gas.heat_capacity_ratio, gas.R_J_per_kgK
-    bstar = (2.0 / (eta + 1.0)) ** (eta / (eta - 1.0))
-    inner = bstar ** (2.0 / eta) - bstar ** ((eta + 1.0) / eta)
-    psi_sqrt_t = np.sqrt(2.0 * eta / (R * (eta - 1.0)) * inner)  # psi_max * sqrt(T)
+    psi_sqrt_t = choked_psi(gas.heat_capacity_ratio, gas.R_J_per_kgK, 1.0)  # psi_max sqrt(T)
     return float(G * RHO0_KG_PER_M3 * np.sqrt(T0_K) / psi_sqrt_t)
 
 

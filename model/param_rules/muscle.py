@@ -7,7 +7,15 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from pamgen.model.param_rules.base import WARNING, _extrema, _operating_range, _rule
+from pamgen.model.param_rules.base import (
+    WARNING,
+    _extrema,
+    _magnitude_rule,
+    _operating_range,
+    _range_rule,
+    _rule,
+    _sign_rule,
+)
 
 
 @_rule("muscle.volume_coeffs", "V(z) must be > 0 on [controller.z_min_m, controller.z_max_m]")
@@ -115,3 +123,22 @@ def _volume_conditioned(p: Any) -> str | None:
 )
 def _area_conditioned(p: Any) -> str | None:
     return _condition(p.muscle.area_coeffs, *_operating_range(p)) or None
+
+
+_range_rule(
+    "muscle.hysteresis_fraction",
+    0.0,
+    0.5,
+    "1",
+    "the share of the muscle force lost to hysteresis (a few %); at 1 the muscle would "
+    "deliver nothing while contracting",
+)
+_sign_rule("muscle.hysteresis_length_m", "must be > 0", lambda x: x > 0)
+_magnitude_rule(
+    "muscle.hysteresis_length_m",
+    1.0e-6,
+    0.1,
+    "m",
+    "the travel over which the muscle's hysteresis reverses, from 1 um to 100 mm (a larger "
+    "number is mm, not m)",
+)

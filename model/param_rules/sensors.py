@@ -52,3 +52,26 @@ def _pressure_quiet(p: Any) -> str | None:
     s = p.sensors.pressure_noise_Pa
     span = p.controller.pressure_max_Pa - p.controller.pressure_min_Pa
     return None if s * 20.0 <= span else f"got {_fmt(s)} Pa for a {_fmt(span)} Pa range"
+
+
+_magnitude_rule(
+    "sensors.pressure_offset_Pa",
+    0.0,
+    1.0e5,
+    "Pa",
+    "a pressure sensor's zero offset: an offset of 1 bar or more is no calibrated sensor "
+    "(kPa or mbar for Pa?)",
+    applies=lambda x: True,
+    absolute=True,
+)
+
+
+@_rule(
+    "sensors.pressure_offset_Pa",
+    "should be below 1/10 of the pressure range [pressure_min_Pa, pressure_max_Pa]",
+    WARNING,
+)
+def _offset_small(p: Any) -> str | None:
+    d = abs(p.sensors.pressure_offset_Pa)
+    span = p.controller.pressure_max_Pa - p.controller.pressure_min_Pa
+    return None if d * 10.0 <= span else f"got {_fmt(d)} Pa for a {_fmt(span)} Pa range"

@@ -93,3 +93,18 @@ def _safe_in_deadzone(p: Any) -> str | None:
         return None  # reported as an error
     off = abs(v.safe_voltage_V - v.zero_shift_V)
     return None if off <= v.deadzone_halfwidth_V else f"{off:.4g} V from the shifted zero"
+
+
+@_rule("valve.flow_law", "must be 0 (Saint-Venant, eq. 5) or 1 (ISO 6358)")
+def _flow_law(p: Any) -> str | None:
+    n = p.valve.flow_law
+    return None if n in (0, 1) else f"got {n}"
+
+
+@_rule(
+    "valve.critical_ratio",
+    "must lie in (0, 1): the ISO 6358 pressure ratio below which the flow is choked",
+)
+def _critical_ratio(p: Any) -> str | None:
+    b = p.valve.critical_ratio
+    return None if 0.0 < b < 1.0 else f"got {_fmt(b)}"
