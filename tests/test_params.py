@@ -352,6 +352,48 @@ CASES: tuple[Case, ...] = (
         mutate=setv("sensors.pressure_noise_Pa", -1.0),
     ),
     Case(
+        "hysteresis-negative",
+        "muscle.hysteresis_fraction",
+        "must lie in [0, 0.5]",
+        mutate=setv("muscle.hysteresis_fraction", -0.01),
+    ),
+    Case(
+        "hysteresis-whole-force",
+        "muscle.hysteresis_fraction",
+        "must lie in [0, 0.5]",
+        mutate=setv("muscle.hysteresis_fraction", 1.0),
+    ),
+    Case(
+        "hysteresis-length-zero",
+        "muscle.hysteresis_length_m",
+        "must be > 0",
+        mutate=setv("muscle.hysteresis_length_m", 0.0),
+    ),
+    Case(
+        "flow-law-unknown",
+        "valve.flow_law",
+        "must be 0 (Saint-Venant, eq. 5) or 1 (ISO 6358)",
+        mutate=setv("valve.flow_law", 2),
+    ),
+    Case(
+        "flow-law-not-integer",
+        "valve.flow_law",
+        "must be an integer",
+        mutate=setv("valve.flow_law", 1.0),
+    ),
+    Case(
+        "critical-ratio-one",
+        "valve.critical_ratio",
+        "must lie in (0, 1)",
+        mutate=setv("valve.critical_ratio", 1.0),
+    ),
+    Case(
+        "critical-ratio-zero",
+        "valve.critical_ratio",
+        "must lie in (0, 1)",
+        mutate=setv("valve.critical_ratio", 0.0),
+    ),
+    Case(
         "return-speed-negative",
         "controller.range_return_speed_m_per_s",
         "must be >= 0",
@@ -658,6 +700,18 @@ MAGNITUDE_CASES: tuple[tuple[str, str, str, Mutation], ...] = (
         setv("sensors.pressure_noise_Pa", 1e6),
     ),
     (
+        "hysteresis-length-in-mm",
+        "muscle.hysteresis_length_m",
+        "1e-06 <= x <= 0.1 m",
+        setv("muscle.hysteresis_length_m", 0.5),
+    ),
+    (
+        "pressure-offset-in-bar-of-Pa",
+        "sensors.pressure_offset_Pa",
+        "0 <= |x| <= 100000 Pa",
+        setv("sensors.pressure_offset_Pa", -2.0e5),
+    ),
+    (
         "range-return-fast",
         "controller.range_return_speed_m_per_s",
         "0 <= x <= 1 m/s",
@@ -785,6 +839,12 @@ WARN_CASES: tuple[WarnCase, ...] = (
         "sensors.pressure_noise_Pa",
         "should be below 1/20 of the pressure range",
         setv("sensors.pressure_noise_Pa", 5.0e4),
+    ),
+    WarnCase(
+        "pressure-offset-large",
+        "sensors.pressure_offset_Pa",
+        "should be below 1/10 of the pressure range",
+        setv("sensors.pressure_offset_Pa", 7.0e4),
     ),
     WarnCase(
         "sample-period-coarse",
