@@ -1,9 +1,10 @@
 """Run every identification experiment of a data directory and assemble the parameter set.
 
 Physical values come from the fits: ``muscle.area_coeffs`` (area), ``muscle.volume_coeffs``
-(volume), ``valve.area_gain_m2_per_V``, ``valve.zero_shift_V``, ``valve.deadzone_halfwidth_V``
-(valve) and ``load.coulomb_friction_N``, ``load.viscous_friction_Ns_per_m`` (friction, where
-the data allow).  Everything else -- gas constants and pressures, the operating load, eps, the
+(volume), ``valve.area_gain_m2_per_V``, ``valve.zero_shift_V``, ``valve.deadzone_halfwidth_V``,
+``valve.flow_law``, ``valve.critical_ratio`` (valve) and ``load.coulomb_friction_N``,
+``load.viscous_friction_Ns_per_m`` (friction, where the data allow); the effects
+``sensors.pressure_offset_Pa`` and ``muscle.hysteresis_fraction`` (area ramps, issue 16).  Everything else -- gas constants and pressures, the operating load, eps, the
 voltage range, the controller's design values, the table sizes -- is carried over from the base
 parameter file.  ``valve.safe_voltage_V`` follows the identified zero when the base file had it
 at its own zero (the reference rig does); otherwise it is kept.
@@ -41,6 +42,7 @@ from pamgen.model.identify.valve import ValveFit, identify_valve
 from pamgen.model.identify.volume import VolumeFit, identify_volume
 from pamgen.model.param_io import ParameterError, params_from_dict, params_to_dict
 from pamgen.model.parameters import RigParams
+from pamgen.model.valve_flow import ISO_6358, SAINT_VENANT
 
 #: experiment name -> file in the data directory (friction is optional)
 EXPERIMENTS: dict[str, str] = {
@@ -96,7 +98,13 @@ class Identification:
     findings: list[Finding] = field(default_factory=list)
 
     def effect_values(self) -> dict[str, float | str]:
-        """The estimated effects that the parameter file has no key for (``effects.*``).
+        """The raw estimates of the effects (``effects.*``), as fitted.
+
+        The parameter file holds what the controller uses of them
+        (:meth:`identified_values`): ``sensors.pressure_offset_Pa``,
+        ``muscle.hysteresis_fraction`` (a negative estimate as 0), ``valve.flow_law`` and
+        ``valve.critical_ratio``.  The ramps' own Coulomb friction and the ISO conductance
+        have no key (``valve.area_gain_m2_per_V`` is its choked equivalent).
 
         Returns
         -------
@@ -132,7 +140,15 @@ class Identification:
             "valve.area_gain_m2_per_V": p.valve.area_gain_m2_per_V,
             "valve.zero_shift_V": p.valve.zero_shift_V,
             "valve.deadzone_halfwidth_V": p.valve.deadzone_halfwidth_V,
+            "valve.flow_law": p.valve.flow_law,
         }
+        if p.valve.flow_law == ISO_6358:
+            out["valve.critical_ratio"] = p.valve.critical_ratio
+        if self.effects is not None:
+            if "offset" in self.effects.estimated:
+                out["sensors.pressure_offset_Pa"] = p.sensors.pressure_offset_Pa
+            if "hysteresis" in self.effects.estimated:
+                out["muscle.hysteresis_fraction"] = p.muscle.hysteresis_fraction
         if self.friction is None and self.effects is not None:
             if "coulomb" in self.effects.estimated:
                 out["load.coulomb_friction_N"] = p.load.coulomb_friction_N
@@ -241,7 +257,9 @@ def assemble(
     friction : FrictionFit or None
         The friction fit, if any.
     effects : ForceBalanceFit, optional
-        The ramps' fit: gives f_c when there is no friction fit.
+        The ramps' fit: gives f_c when there is no friction fit, and the pressure offset and
+        the hysteresis share that A(z) was fitted with (the controller must use the same, or
+        its A(z) is off by them: a negative hysteresis estimate is written as 0).
 
     Returns
     -------
@@ -262,6 +280,16 @@ def assemble(
         "valve__deadzone_halfwidth_V": valve.deadzone_halfwidth_V,
         "valve__safe_voltage_V": safe,
     }
+    if valve.flow == "iso6358" and valve.iso is not None:
+        changes["valve__flow_law"] = ISO_6358
+        changes["valve__critical_ratio"] = valve.iso.critical_ratio
+    else:
+        changes["valve__flow_law"] = SAINT_VENANT
+    if effects is not None:
+        if "offset" in effects.estimated:
+            changes["sensors__pressure_offset_Pa"] = effects.offset_Pa
+        if "hysteresis" in effects.estimated:
+            changes["muscle__hysteresis_fraction"] = max(0.0, effects.hysteresis)
     if friction is not None:
         changes["load__coulomb_friction_N"] = friction.coulomb_N
         changes["load__viscous_friction_Ns_per_m"] = friction.viscous_Ns_per_m
