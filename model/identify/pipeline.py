@@ -4,7 +4,8 @@ Physical values come from the fits: ``muscle.area_coeffs`` (area), ``muscle.volu
 (volume), ``valve.area_gain_m2_per_V``, ``valve.zero_shift_V``, ``valve.deadzone_halfwidth_V``,
 ``valve.flow_law``, ``valve.critical_ratio`` (valve) and ``load.coulomb_friction_N``,
 ``load.viscous_friction_Ns_per_m`` (friction, where the data allow); the effects
-``sensors.pressure_offset_Pa`` and ``muscle.hysteresis_fraction`` (area ramps, issue 16).  Everything else -- gas constants and pressures, the operating load, eps, the
+``sensors.pressure_offset_Pa`` and ``muscle.hysteresis_fraction`` (area ramps, issue 16).
+Everything else -- gas constants and pressures, the operating load, eps, the
 voltage range, the controller's design values, the table sizes -- is carried over from the base
 parameter file.  ``valve.safe_voltage_V`` follows the identified zero when the base file had it
 at its own zero (the reference rig does); otherwise it is kept.
