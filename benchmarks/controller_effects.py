@@ -111,9 +111,7 @@ def main() -> int:
             for m in args.mass:
                 runs = [run_pair(eff, m, s, Path(tmp)) for s in range(1, args.seeds + 1)]
                 for tag in ("neutral", "effects"):
-                    cells = [
-                        f"{np.median([r[tag][k] for r in runs]) * f:.3g}" for k, f in keys
-                    ]
+                    cells = [f"{np.median([r[tag][k] for r in runs]) * f:.3g}" for k, f in keys]
                     print(f"| {name} | {m:g} kg | {tag} | " + " | ".join(cells) + " |")
     return 0
 

@@ -7,7 +7,6 @@ closed loop against the independent plant with the effects present.
 
 from __future__ import annotations
 
-import math
 from functools import cache
 
 import casadi as ca
@@ -136,7 +135,7 @@ def test_direction_state_is_the_exact_dahl_solution():
     for _ in range(40):
         h0, v, T = rng.uniform(-1, 1), rng.normal(0, 0.1), 10 ** rng.uniform(-4, -1)
         sol = solve_ivp(
-            lambda t, x: [(v - abs(v) * x[0]) / DELTA_M], (0, T), [h0], rtol=1e-11, atol=1e-13
+            lambda t, x, v=v: [(v - abs(v) * x[0]) / DELTA_M], (0, T), [h0], rtol=1e-11, atol=1e-13
         )
         got = float(direction_next(h0, v, T, DELTA_M))
         assert got == pytest.approx(sol.y[0, -1], abs=1e-8)
