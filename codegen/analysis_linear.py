@@ -197,7 +197,9 @@ class Linearizer:
         p = self.params.gas.ambient_pressure_Pa + (weight + float(friction_force(v, prm))) / area
         g = split_gains(self.gains)
         K, V, H = g["K"], g["V"], g["H"]
-        f_meas = float(measured_force(p, z, v, prm))
+        # in steady motion the hysteresis direction state has settled at the motion's sign
+        h = float(np.sign(v))
+        f_meas = float(measured_force(p, z, v, prm, h))
         # the force command that holds p_d = p (eq. 21), hence nu = the feed-forward rate
         f_dis = V[0] * z + V[1] * v - K[0] * f_meas - K[1] * z - K[2] * v - f_meas
         if v == 0.0:
@@ -212,6 +214,7 @@ class Linearizer:
         state[idx["zdot_hat_m_per_s"]] = v
         state[idx["z_ref_prev_m"]] = z - v * self.Ts
         state[idx["p_pred_Pa"]] = p
+        state[idx["hys_dir"]] = h
         x, r = np.array([p, z, v, 0.0]), np.array([z, v, 0.0, 0.0])
         if v != 0.0:
             # the table does not invert the valve exactly: in steady motion the observer's
@@ -220,11 +223,20 @@ class Linearizer:
             state[idx["rho_dis_N"]] += self._table_offset(x, state, r)
         return x, state, r
 
+    def reading(self, x: np.ndarray) -> np.ndarray:
+        """The controller's measurement ``[z, p + offset]`` of plant state ``x``.
+
+        The model's plant has no sensor offset of its own; the parameter file's
+        ``sensors.pressure_offset_Pa`` is the rig's, so its reading carries it (a constant:
+        the linearisation is the same).
+        """
+        return np.array([x[1], x[0] + self.params.sensors.pressure_offset_Pa])
+
     def _table_offset(self, x: np.ndarray, state: np.ndarray, ref: np.ndarray) -> float:
         """Disturbance-estimate offset, N, at which the valve passes the flow the motion needs."""
         from scipy.optimize import brentq
 
-        y = np.array([x[1], x[0]])
+        y = self.reading(x)
         i_dis = sg.index(sg.STATE, "rho_dis_N")
         need = self._desired_flow(state, y, ref)  # with p_d = p: the flow eq. (3) needs
         phi = self._valve_function
@@ -262,7 +274,7 @@ class Linearizer:
             (pressure limits, valve saturation, faults: the loop is not linear).
         """
         x, st, ref = self.operating_point(z, v)
-        y = np.array([x[1], x[0]])
+        y = self.reading(x)
         coords = np.asarray(self.kernels.update(self.prm, self.gains, st, y, ref)[0]).ravel()
         u_tab = table_lookup(self.kernels.table, coords)
         out = self._controller_jacobian(st, y, ref, u_tab)
@@ -303,6 +315,14 @@ class Linearizer:
             du_dsy = du_dtab * (dm - phi_p * dp) / phi_u + J_u.ravel()
             gain = 1.0
         x[3] = u0
+        # the hysteresis direction state is driven by the reference alone (model.hysteresis):
+        # no loop signal reaches it, so it is no mode of the loop (at rest its eigenvalue is
+        # exactly 1: it holds); the loop is analysed without it, the direction held
+        keep = [i for i in range(ns) if i != sg.index(sg.STATE, "hys_dir")]
+        J_st = np.vstack([J_st[keep]])
+        J_st = np.hstack([J_st[:, keep], J_st[:, ns:]])
+        du_dsy = np.concatenate([du_dsy[keep], du_dsy[ns:]])
+        ns = len(keep)
         Ap, Bp = self._plant_step_jacobian(x, u0, at_rest)
         Cp = np.zeros((2, 4))
         Cp[0, 1] = 1.0  # z

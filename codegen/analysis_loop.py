@@ -69,7 +69,8 @@ class LinearLoop:
         Plant over one sample: x+ = Ap x + Bp u, y = Cp x (x = [p, z, zdot, u_spool],
         y = [z, p], u = the valve command).
     Ac, Bc, Cc, Dc : numpy.ndarray
-        Controller: s+ = Ac s + Bc y, u = Cc s + Dc y (s = the controller state, STATE layout).
+        Controller: s+ = Ac s + Bc y, u = Cc s + Dc y (s = the controller state, STATE layout
+        without ``hys_dir``, which only the reference drives).
     sample_period_s : float
         Ts, s.
     delay_samples : int
