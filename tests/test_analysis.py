@@ -35,6 +35,7 @@ from pamgen.analysis import (
 from pamgen.analysis_linear import Linearizer, LoopSettings, _plant_rhs
 from pamgen.analysis_report import analyze
 from pamgen.analysis_sweep import run_loop, sweep_loop_gain
+from pamgen.model import signals as sg
 from pamgen.model.parameters import flatten
 from pamgen.model.reference import ReferenceController
 from pamgen.model.symbols import numeric_view
@@ -70,12 +71,21 @@ def test_closed_loop_jacobian_equals_finite_differences(lin):
     s0 = np.concatenate([x, st])
     # absolute steps small enough to stay inside one cell of the inverse table (the loop is
     # piecewise smooth), large enough for double round-off; the age counters do not enter
-    steps = np.array([0.1, 1e-8, 1e-7, 1e-6, 1e-4, 1e-4, 1e-9, 1e-7, 1e-6, 1e-9, 0.1, 0, 0])
-    J = np.zeros((13, 13))
+    steps = np.array([0.1, 1e-8, 1e-7, 1e-6, 1e-4, 1e-4, 1e-9, 1e-7, 1e-6, 1e-9, 0.1, 0, 0, 1e-6])
+    n = steps.size
+    J = np.zeros((n, n))
     for i in np.nonzero(steps)[0]:
-        d = np.zeros(13)
+        d = np.zeros(n)
         d[i] = steps[i]
         J[:, i] = (sample(s0 + d) - sample(s0 - d)) / (2 * d[i])
+    # the hysteresis direction state is driven by the reference alone: its row holds only its
+    # own exact Dahl factor, so it is no loop mode and the analysis leaves it out
+    ih = 4 + sg.index(sg.STATE, "hys_dir")
+    delta = p.muscle.hysteresis_length_m
+    assert J[ih, ih] == pytest.approx(np.exp(-abs(v) * p.controller.sample_period_s / delta))
+    assert np.max(np.abs(np.delete(J[ih], ih))) == 0.0
+    keep = [i for i in range(n) if i != ih]
+    J = J[np.ix_(keep, keep)]
     fd = np.sort_complex(np.linalg.eigvals(J))
     an = np.sort_complex(np.linalg.eigvals(loop.closed_loop_matrix()))
     np.testing.assert_allclose(fd, an, atol=2e-5)

@@ -61,6 +61,7 @@ def _update_inputs(rng, n):
             zd_prev,
             p_pred,
             age,
+            rng.uniform(-1.0, 1.0, n),  # hys_dir
         ]
     )
     return st, y, r

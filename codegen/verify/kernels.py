@@ -79,6 +79,7 @@ def update_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.
             zd_prev,
             p_pred,
             age,
+            rng.uniform(-1.0, 1.0, n),  # hys_dir
         ]
     )
     return st, y, r
