@@ -179,6 +179,16 @@ class _Timer:
             self.stages.append((name, time.perf_counter() - t0))
 
 
+def _true_effects(data: Path) -> Any:
+    """The effects a synthetic dataset was made with (``true_effects.toml``), or None."""
+    f = data / "true_effects.toml"
+    if not f.is_file():
+        return None
+    from pamgen.rig.ident_data import read_true_effects
+
+    return read_true_effects(f)
+
+
 def reidentify(
     data_dir: str | Path,
     out_dir: str | Path | None = None,
@@ -239,9 +249,10 @@ def reidentify(
         worker.start()  # the compiler runs while the closed loop is built and simulated
         truth_path = data / "true_params.toml"
         truth = truth_path if truth_path.is_file() else None
+        effects = _true_effects(data) if truth is not None else None
         fig5 = timer.run(
             "fig5 (C loop, new and old)",
-            lambda: fig5_check(truth or params, params, gen, base_path),
+            lambda: fig5_check(truth or params, params, gen, base_path, effects),
         )
 
         def sil_stage() -> dict[str, float]:

@@ -165,9 +165,17 @@ def _build_sil(gen: Path, box: dict[str, Any]) -> None:
 
 
 def fig5_check(
-    truth_path: Path, params_path: Path, generated: Path, base_path: Path
+    truth_path: Path,
+    params_path: Path,
+    generated: Path,
+    base_path: Path,
+    effects: Any = None,
 ) -> dict[str, Any]:
     """Fig. 5 closed loop against the true rig: the new controller, and the old for comparison.
+
+    With ``effects`` (:class:`pamgen.rig.ident_data.Imperfections`, a dataset's
+    ``true_effects.toml``) the true rig runs in the independent plant :mod:`pamgen.rig` with
+    those effects, as the dataset was made; otherwise in the project's own truth simulator.
 
     Parameters
     ----------
@@ -179,6 +187,8 @@ def fig5_check(
         C generated from ``params_path``.
     base_path : Path
         Base parameter file (the old controller).
+    effects : Imperfections, optional
+        The true rig's effects: run it in the independent plant with them.
 
     Returns
     -------
@@ -197,7 +207,15 @@ def fig5_check(
     out: dict[str, Any] = {}
     for tag, ctrl, gen in (("new", params_path, generated), ("old", base_path, None)):
         sc = two_rig_scenario("fig5", truth_path, ctrl, name=f"fig5_{tag}")
-        res = run_c(sc, generated_dir=gen)
+        if effects is None:
+            res = run_c(sc, generated_dir=gen)
+        else:
+            from pamgen.rig.ident_data import truth_vector
+            from pamgen.rig.loop import LoopRunner, pressure_noise
+
+            runner = LoopRunner.for_scenario(sc, generated_dir=gen)
+            noise = pressure_noise(sc.n_steps, effects.pressure_noise_Pa, sc.truth["seed"])
+            res = runner.run(truth_vector(truth_path, effects), noise)
         out[tag] = metrics(res, sc.controller_params().controller.sample_period_s, sc.duration_s)
         out[f"{tag}_result"] = res
     m = out["new"]

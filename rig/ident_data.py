@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import math
+import tomllib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -301,6 +302,32 @@ def true_effects(rig: RigVector, imp: Imperfections) -> dict[str, Any]:
         "encoder_resolution_m": ENCODER_M,
         "spool_tau_s": imp.spool_tau_s,
     }
+
+
+def read_true_effects(path: str | Path) -> Imperfections:
+    """The imperfections of a dataset's ``true_effects.toml`` (the inverse of :func:`true_effects`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (its ``[effects]`` table).
+
+    Returns
+    -------
+    Imperfections
+        The effects the dataset was made with (the plant's choked-equivalent conductance is
+        implied by ``flow``).
+    """
+    e = tomllib.loads(Path(path).read_text(encoding="utf-8"))["effects"]
+    return Imperfections(
+        hysteresis_fraction=float(e["hysteresis_fraction"]),
+        hysteresis_displacement_m=float(e["hysteresis_displacement_m"]),
+        sensor_offset_Pa=float(e["pressure_offset_Pa"]),
+        flow=str(e["flow"]),
+        critical_ratio=float(e["critical_ratio"]) if e["flow"] == "iso6358" else 0.3,
+        pressure_noise_Pa=float(e["pressure_noise_Pa"]),
+        spool_tau_s=float(e["spool_tau_s"]),
+    )
 
 
 def _toml_value(v: Any) -> str:

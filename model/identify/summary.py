@@ -200,6 +200,12 @@ def reidentify_summary(
     if truth is not None:
         head += ["true", "error"]
         lines += [f"True rig known: {data}/true_params.toml (synthetic data).", ""]
+        if (Path(data) / "true_effects.toml").is_file():
+            lines += [
+                f"Its effects are known too ({data}/true_effects.toml): the fig5 stage runs it "
+                "in the independent plant pamgen.rig with them, as the data were made.",
+                "",
+            ]
     lines += [
         "## Parameters",
         "",
