@@ -295,3 +295,25 @@ def test_iso_valve_inverse_delivers_the_commanded_flow_in_closed_loop():
     assert err_e < 0.3 * err_n, (err_n, err_e)
     assert e["max_dynamic_error_m"] <= n["max_dynamic_error_m"], (n, e)
     assert e["rms_error_m"] <= n["rms_error_m"], (n, e)
+
+
+def test_true_effects_file_reads_back_into_the_imperfections_it_was_written_from():
+    """reidentify's fig5 stage reads data/imperfect_rig/true_effects.toml: the writer of the
+    file (rig.ident_data.true_effects) gives the file's values back from what was read."""
+    import tomllib
+
+    from pamgen.rig.ident_data import read_true_effects, true_effects, truth_vector
+
+    f = example_data_dir("imperfect_rig") / "true_effects.toml"
+    imp = read_true_effects(f)
+    assert (imp.hysteresis_fraction, imp.sensor_offset_Pa, imp.flow, imp.critical_ratio) == (
+        ALPHA,
+        OFFSET_PA,
+        "iso6358",
+        B_ISO,
+    )
+    again = true_effects(truth_vector(TRUE_FILE, imp), imp)
+    want = tomllib.loads(f.read_text(encoding="utf-8"))["effects"]
+    assert again.keys() == want.keys()
+    for k, v in want.items():
+        assert again[k] == (pytest.approx(v, rel=1e-12) if isinstance(v, float) else v), k
