@@ -7,7 +7,7 @@ from the same true rig: *neutral* (offset 0, hysteresis 0, Saint-Venant: what th
 did before it used the effects) and *with effects* (the true effect values in the parameter
 file).  Prints static, RMS and maximum dynamic errors for each load and effect set.
 
-Usage: ``.venv/bin/python -m benchmarks.controller_effects [--mass 50 90] [--seeds 3]``
+Usage: ``.venv/bin/python -m benchmarks.controller_effects [--mass 50 90] [--seeds 8]``
 """
 
 from __future__ import annotations
@@ -101,7 +101,7 @@ def main() -> int:
     """Print the table."""
     ap = argparse.ArgumentParser()
     ap.add_argument("--mass", type=float, nargs="+", default=[50.0, 90.0])
-    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=8)
     args = ap.parse_args()
     keys = (("static_error_m", 1e6), ("rms_error_m", 1e6), ("max_dynamic_error_m", 1e6))
     print("| effect in the plant | load | controller | static (um) | RMS (um) | max dynamic (um) |")

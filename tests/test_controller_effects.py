@@ -248,8 +248,9 @@ def _closed_loop(
 def test_hysteresis_and_offset_compensation_improve_tracking_in_closed_loop():
     """The imperfect dataset's true rig at 50 kg with 3 % hysteresis and a +5 kPa offset in the
     independent plant, fig5: the controller told the effects tracks better than the neutral one
-    (the same generated code: both are runtime parameters).  Measured (seed 1): RMS 50 -> 27
-    um, max dynamic 243 -> 89 um (benchmarks/controller_effects.py)."""
+    (the same generated code: both are runtime parameters).  Measured (seed 1): RMS 50.5 ->
+    27.5 um, max dynamic 243 -> 89 um, static 1.4 -> 2.2 um (the static error is not
+    improved: it stays within the noise's 1-5 um, see benchmarks/controller_effects.py)."""
     truth = load_params(TRUE_FILE).replace(load__mass_kg=50.0)
     imp = {"hysteresis_fraction": ALPHA, "sensor_offset_Pa": OFFSET_PA}
     aware = truth.replace(
