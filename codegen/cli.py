@@ -60,8 +60,14 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """Create the argument parser with every subcommand.
+
+    Parameters
+    ----------
+    only : str, optional
+        Register just this subcommand (its module alone is imported): what :func:`main` does
+        when the first argument names one, so a command does not pay for the others' imports.
 
     Returns
     -------
@@ -76,6 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, modname in SUBCOMMANDS.items():
+        if only is not None and name != only:
+            continue
         mod = importlib.import_module(modname)
         p = sub.add_parser(
             name,
@@ -104,7 +112,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         Process exit code (also for ``--help``, ``--version`` and usage errors, which argparse
         reports by raising ``SystemExit``).
     """
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # the first argument naming a subcommand selects it (options of the top level come first)
+    parser = build_parser(argv[0] if argv and argv[0] in SUBCOMMANDS else None)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:

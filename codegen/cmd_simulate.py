@@ -16,8 +16,9 @@ import sys
 from pathlib import Path
 
 from pamgen.cli_options import add_build_dir
+from pamgen.plot_worker import PlotWorker
 from pamgen.progress import Progress, StepFn, noop
-from pamgen.scenario import load_scenario
+from pamgen.scenario import Scenario, load_scenario
 
 HELP = "simulate a scenario (fig5, fig6, fig5_mismatch, realistic) with the generated C in the loop"
 
@@ -83,22 +84,34 @@ def simulate(
         For ``n_seeds`` < 1.
     """
     from pamgen.errors import InputError
-    from pamgen.sim_report import metrics, plot_disturbance, plot_tracking, seed_summary, write_csv
-    from pamgen.sim_runs import ScenarioRunner
 
     if n_seeds < 1:
         raise InputError(f"--seeds must be >= 1, got {n_seeds}")
-    sc = load_scenario(scenario)
-    from pamgen.scenario import ScenarioError
-    from pamgen.scenario_envelope import envelope_violations, simulated_rig
+    # the plotting process imports Matplotlib while the scenario is checked and simulated
+    with PlotWorker(plots) as worker:
+        sc = load_scenario(scenario)
+        from pamgen.scenario import ScenarioError
+        from pamgen.scenario_envelope import envelope_violations, simulated_rig
 
-    bad = envelope_violations(sc.move, simulated_rig(sc))
-    if bad and not sc.outside_envelope:
-        raise ScenarioError(scenario, bad)
-    for v in bad:  # allowed by the scenario: say so
-        print(f"warning: {v} (scenario.outside_envelope = true)", file=sys.stderr)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+        bad = envelope_violations(sc.move, simulated_rig(sc))
+        if bad and not sc.outside_envelope:
+            raise ScenarioError(scenario, bad)
+        for v in bad:  # allowed by the scenario: say so
+            print(f"warning: {v} (scenario.outside_envelope = true)", file=sys.stderr)
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        report = _run_and_report(sc, out, n_seeds, step, plots, worker)
+    (out / "metrics.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    return report
+
+
+def _run_and_report(
+    sc: Scenario, out: Path, n_seeds: int, step: StepFn, plots: bool, worker: PlotWorker
+) -> dict[str, object]:
+    """The runs, CSVs and figures of :func:`simulate`; returns its metrics."""
+    from pamgen.sim_report import metrics, seed_summary, write_csv
+    from pamgen.sim_runs import ScenarioRunner
+
     truth = sc.truth_params()
     ts = truth.controller.sample_period_s
     runner = ScenarioRunner(sc)
@@ -132,25 +145,28 @@ def simulate(
         }
     )
     step("plots")
+    jobs: list[tuple[str, tuple[object, ...]]] = []
+    title = f"{sc.name}: {sc.description}"
     if plots and "on" in results:
-        plot_tracking(
-            results["on"],
-            out / f"{sc.name}.png",
-            f"{sc.name}: {sc.description}",
-            truth.gas.ambient_pressure_Pa,
+        jobs.append(
+            (
+                "plot_tracking",
+                (results["on"], out / f"{sc.name}.png", title, truth.gas.ambient_pressure_Pa),
+            )
         )
     if {"on", "off"} <= set(results):
         if plots:
-            plot_disturbance(
-                results["off"],
-                results["on"],
-                out / f"{sc.name}_disturbance.png",
-                f"{sc.name}: {sc.description}",
+            jobs.append(
+                (
+                    "plot_disturbance",
+                    (results["off"], results["on"], out / f"{sc.name}_disturbance.png", title),
+                )
             )
         report["peak_error_ratio_on_off"] = (
             all_metrics["on"]["max_error_m"] / all_metrics["off"]["max_error_m"]
         )
-    (out / "metrics.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    if plots:
+        worker.draw(jobs)
     return report
 
 

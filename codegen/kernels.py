@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from pamgen.kernel_cache import printed as print_cached
 from pamgen.model import signals as sg
 from pamgen.model.gains import GAIN_FIELDS
 from pamgen.model.parameters import runtime_fields
-from pamgen.printer import PrintedKernel, print_kernel
+from pamgen.printer import PrintedKernel
 
 #: column limit of the generated C (issue 18): signatures and doc comments wrap here
 C_COLUMNS = 100
@@ -278,7 +279,8 @@ def emit_kernel(spec: KernelSpec, nm: Naming) -> EmittedKernel:
         Signature, unused arguments and body lines.
     """
     n_tr = len(spec.trace)
-    printed: PrintedKernel = print_kernel(
+    # through the disk cache, keyed on everything the statements depend on
+    printed: PrintedKernel = print_cached(
         spec.fn,
         [a.bindings for a in spec.inputs],
         [[""]] * n_tr + [a.bindings for a in spec.outputs],

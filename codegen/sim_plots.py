@@ -3,7 +3,8 @@
 Every figure: one column of panels on shared time axes, the title wrapped to the figure's
 width, :data:`DPI` dots per inch, and a panel with the valve voltage (the control input).
 The tracking error is drawn in micrometres: at the paper's scale the desired and the actual
-position lie on top of each other.
+position lie on top of each other.  Labels are plain text (``z_d``, not ``$z_d$``): the first
+mathtext label builds Matplotlib's TeX parser, about 0.2 s of every command that draws.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def _finish(fig: Any, ax: Any, _plt: Any, path: Path, dpi: int) -> None:
 
 def _valve_panel(a: Any, res: SimResult, label: str | None = None, alpha: float = 1.0) -> None:
     a.plot(res.col("t_s"), res.col("valve_V"), lw=0.6, alpha=alpha, label=label)
-    a.set_ylabel("valve $U$ [V]")
+    a.set_ylabel("valve U [V]")
 
 
 def plot_tracking(res: SimResult, path: Path, title: str, p0_Pa: float, dpi: int = DPI) -> None:
@@ -78,13 +79,13 @@ def plot_tracking(res: SimResult, path: Path, title: str, p0_Pa: float, dpi: int
     """
     fig, ax, plt = _figure(4, title)
     t = res.col("t_s")
-    ax[0].plot(t, res.col("z_ref_m") * 1e3, "--", label="desired $z_d$")
-    ax[0].plot(t, res.col("z_m") * 1e3, lw=1.0, label="actual $z$")
+    ax[0].plot(t, res.col("z_ref_m") * 1e3, "--", label="desired z_d")
+    ax[0].plot(t, res.col("z_m") * 1e3, lw=1.0, label="actual z")
     ax[0].set_ylabel("position [mm]")
     ax[0].legend(loc="best")
     ax[1].plot(t, (res.col("z_m") - res.col("z_ref_m")) * 1e6, lw=0.8)
     ax[1].axhline(0.0, color="k", lw=0.5)
-    ax[1].set_ylabel(r"error $z - z_d$ [µm]")
+    ax[1].set_ylabel("error z − z_d [µm]")
     ax[2].plot(t, (res.col("p_Pa") - p0_Pa) * 1e-5)
     ax[2].set_ylabel("rel. pressure [bar]")
     _valve_panel(ax[3], res)
@@ -115,7 +116,7 @@ def plot_disturbance(off: SimResult, on: SimResult, path: Path, title: str, dpi:
         a.set_ylabel("position [mm]")
         a.legend(loc="best")
     ax[2].plot(on.col("t_s"), on.col("dist_est_N"))
-    ax[2].set_ylabel(r"$\hat F_{dis}$ [N]")
+    ax[2].set_ylabel("estimated F_dis [N]")
     _valve_panel(ax[3], off, "control off")
     _valve_panel(ax[3], on, "control on", alpha=0.75)
     ax[3].legend(loc="best")

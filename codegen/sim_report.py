@@ -75,6 +75,19 @@ SEED_KEYS: tuple[str, ...] = (
 )
 
 
+def median(v: np.ndarray) -> float:
+    """The median of a 1-D array, as :func:`numpy.median` computes it (NaN if any is NaN).
+
+    :func:`numpy.median` imports :mod:`numpy.ma` on its first call (60 ms of ``pamgen
+    simulate``); this sorts instead: the middle value, or the mean of the two middle values.
+    """
+    s = np.sort(np.asarray(v, float).ravel())
+    if s.size == 0 or np.isnan(s[-1]):  # np.sort puts NaNs last
+        return math.nan
+    n = s.size
+    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2.0)
+
+
 def seed_summary(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
     """Median and max of :data:`SEED_KEYS` over runs that differ only in the noise seed.
 
@@ -93,7 +106,7 @@ def seed_summary(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
     mx: dict[str, float] = {}
     for k in SEED_KEYS:
         v = np.array([r[k] for r in runs], float)
-        med[k] = float(np.median(v))
+        med[k] = median(v)
         mx[k] = float(v[np.argmax(np.abs(v))]) if k == "fdis_final_N" else float(np.max(v))
     n_div = sum(int(r["diverged"]) for r in runs)
     n_uns = sum(1 - int(r["settled"]) for r in runs)

@@ -34,13 +34,50 @@ T = TypeVar("T")
 DISABLE_ENV = "PAMGEN_NO_DERIVATION_CACHE"
 
 
-def _key(name: str, sources: Sequence[Path], packages: Sequence[str]) -> str:
-    h = hashlib.sha256(name.encode() + b"\0")
+@functools.cache
+def _file_digest(path: str, stamp: tuple[int, int, int, int]) -> bytes:
+    """SHA-256 of a file's name and bytes, memoised on its path and ``stamp``.
+
+    ``stamp`` is (inode, size, mtime, ctime in ns): a file edited or replaced while the process
+    runs gets a new stamp and so is read again.
+    """
+    p = Path(path)
+    return hashlib.sha256(p.name.encode() + b"\0" + p.read_bytes()).digest()
+
+
+def sources_digest(sources: Sequence[Path | str]) -> bytes:
+    """Digest of the names and contents of ``sources`` (each file memoised per process).
+
+    Parameters
+    ----------
+    sources : sequence of Path or str
+        Files, in the order they enter the digest.
+
+    Returns
+    -------
+    bytes
+        SHA-256 over the per-file digests.
+    """
+    h = hashlib.sha256()
     for src in sources:
-        h.update(Path(src).name.encode() + b"\0" + Path(src).read_bytes() + b"\0")
+        st = os.stat(src)
+        stamp = (st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+        h.update(_file_digest(os.fspath(src), stamp))
+    return h.digest()
+
+
+@functools.cache
+def _version(pkg: str) -> str:
+    return metadata.version(pkg)
+
+
+def _key(name: str, sources: Sequence[Path], packages: Sequence[str], salt: bytes = b"") -> str:
+    h = hashlib.sha256(name.encode() + b"\0")
+    h.update(sources_digest(sources))
     for pkg in packages:
-        h.update(f"{pkg}={metadata.version(pkg)}\0".encode())
+        h.update(f"{pkg}={_version(pkg)}\0".encode())
     h.update(sys.version.encode())
+    h.update(b"\0" + salt)
     return h.hexdigest()[:24]
 
 
@@ -51,6 +88,8 @@ def cached(
     packages: Sequence[str] = ("sympy",),
     dump: Callable[[T], bytes] = pickle.dumps,
     load: Callable[[bytes], T] = pickle.loads,
+    salt: bytes = b"",
+    sub: str = "derivations",
 ) -> T:
     """Return ``build()``, from the on-disk cache when an entry for the same inputs exists.
 
@@ -66,6 +105,10 @@ def cached(
         Distributions whose versions are part of the key.
     dump, load : callable
         Serialisation (pickle by default; e.g. CasADi's ``Function.serialize``).
+    salt : bytes, optional
+        Further inputs of ``build`` that are not source files (part of the key).
+    sub : str, optional
+        Sub-directory of the cache directory the entry is stored in.
 
     Returns
     -------
@@ -76,8 +119,8 @@ def cached(
         return build()
     from pamgen.resources import cache_dir
 
-    folder = cache_dir("derivations")
-    path = folder / f"{name}-{_key(name, sources, packages)}.bin"
+    folder = cache_dir(sub)
+    path = folder / f"{name}-{_key(name, sources, packages, salt)}.bin"
     try:
         return load(path.read_bytes())
     except FileNotFoundError:
