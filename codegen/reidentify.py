@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pamgen.background import Background
 from pamgen.model.identify.io import IdentificationError
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
@@ -119,7 +120,7 @@ def write_manifest(stage: Path) -> None:
 
 
 #: progress steps of :func:`reidentify` (one per timed stage)
-REIDENTIFY_STEPS = 6
+REIDENTIFY_STEPS = 8
 
 
 @dataclass(frozen=True)
@@ -226,11 +227,18 @@ def reidentify(
     check_replaceable(out, (GENERATOR,), "pamgen reidentify")  # fail before the work
     stage = staging_dir(out, GENERATOR)
     timer = _Timer(step)
+    report_bg: Background | None = None
+    margins_bg: Background | None = None
     try:
         params = stage / "params.toml"
-        ident = timer.run(
-            "identify", lambda: identify_to_file(data, params, base_path, stage / "report")
-        )
+        # the report is drawn below, while the margins run in a second process
+        ident = timer.run("identify", lambda: identify_to_file(data, params, base_path))
+        # the report and the loop analysis need only the identification: forked children
+        # draw and compute them while this process validates, generates, simulates and plots
+        # (Matplotlib imported first, once for all three)
+        _import_pyplot()
+        report_bg = Background(lambda: _report(ident, stage / "report"))
+        margins_bg = Background(lambda: _margins(ident.params, stage / "analysis"))
         held = timer.run("held-out validation", lambda: _holdout(ident))
         gen = stage / "generated"
         timer.run("generate", lambda: generate(params, gen))
@@ -260,9 +268,11 @@ def reidentify(
                 ident.params.gas.ambient_pressure_Pa,
             ),
         )
-        margins = timer.run(
-            "margins (loop analysis)", lambda: _margins(ident.params, stage / "analysis")
-        )
+        rbg, mbg = report_bg, margins_bg
+        timer.run(_bg_name("identification report", rbg), rbg.result)
+        report_bg = None
+        margins = timer.run(_bg_name("margins (loop analysis)", mbg), mbg.result)
+        margins_bg = None
         text = reidentify_summary(
             data,
             out,
@@ -283,6 +293,9 @@ def reidentify(
         write_manifest(stage)
         publish(stage, out, (GENERATOR,), "pamgen reidentify")
     finally:
+        for bg in (report_bg, margins_bg):  # a failed stage: stop the children first
+            if bg is not None:
+                bg.cancel()
         discard_staging(stage)
     if margins is not None and margins["bounds_broken"]:
         print(
@@ -316,6 +329,30 @@ def _holdout(ident: Any) -> list[Any]:
             "fitted to): " + "; ".join(f"{r.name} ({r.held_out}): {r.detail}" for r in bad)
         )
     return res
+
+
+def _bg_name(name: str, bg: Background) -> str:
+    """A stage's name in the timings: a forked one's time is the wait for it."""
+    return f"{name} (in parallel since identify; wait)" if bg.forked else name
+
+
+def _import_pyplot() -> None:
+    """Import Matplotlib's pyplot on the Agg backend (before forking: once for every child)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
+
+
+def _report(ident: Any, out: Path) -> None:
+    """The identification report (``pamgen identify --report``) into ``out``."""
+    from pamgen.model.identify.report import write_report
+    from pamgen.outdir import os_error
+
+    try:
+        write_report(ident, out)
+    except OSError as exc:
+        raise os_error(out, exc, "write the report") from exc
 
 
 def _margins(params: RigParams, out: Path) -> dict[str, Any] | None:

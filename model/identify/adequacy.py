@@ -21,7 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import savgol_coeffs
+
+from pamgen.model.identify.savgol import savgol_coeffs
 
 #: a residual RMS beyond this many times the noise the data show is a misfit
 SIZE_RATIO_MAX = 3.0

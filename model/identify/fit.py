@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import Polynomial
 from numpy.polynomial import polynomial as npoly
-from scipy.signal import savgol_filter
 
 from pamgen.model.identify.io import IdentificationError
+from pamgen.model.identify.savgol import savgol_filter
 
 #: the data may stop this short of either end of the operating range, m
 COVERAGE_TOL_M = 5.0e-3
@@ -214,7 +214,7 @@ def smooth(
     if x.size < n:
         raise ValueError(f"{x.size} samples, the window needs {n}")
     # "nearest" edges: the first and last n // 2 samples are not fits (callers cut them)
-    out = [savgol_filter(x, n, order, deriv=k, delta=dt, mode="nearest") for k in range(3)]
+    out = [savgol_filter(x, n, order, deriv=k, delta=dt) for k in range(3)]
     return out[0], out[1], out[2]
 
 
