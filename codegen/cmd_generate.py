@@ -14,7 +14,6 @@ import functools
 import hashlib
 import json
 import sys
-from importlib import metadata
 from pathlib import Path
 
 from pamgen.api_version import api_version_string
@@ -126,6 +125,13 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def _versions() -> dict[str, str]:
+    """Installed versions of :data:`VERSIONED_PACKAGES` (for the manifest)."""
+    from importlib import metadata  # here: 40 ms of import that simulate does not need
+
+    return {pkg: metadata.version(pkg) for pkg in VERSIONED_PACKAGES}
+
+
 @functools.lru_cache(maxsize=4)
 def source_digest(folder: str) -> str:
     """SHA-256 over the generation sources of one package folder (sorted names and contents).
@@ -212,7 +218,7 @@ def render_all(
         "params_sha256": _sha256(raw),
         "model_source_sha256": source_digest("model"),
         "codegen_source_sha256": source_digest("codegen"),
-        "versions": {pkg: metadata.version(pkg) for pkg in VERSIONED_PACKAGES},
+        "versions": _versions(),
         "api_version": api_version_string(),
         "precision": f"compile-time: double by default, float with -D{prefix.upper()}_USE_FLOAT",
         "prefix": prefix,
@@ -274,7 +280,7 @@ def generate(
         "params_sha256": _sha256(raw),
         "model_source_sha256": source_digest("model"),
         "codegen_source_sha256": source_digest("codegen"),
-        "versions": {pkg: metadata.version(pkg) for pkg in VERSIONED_PACKAGES},
+        "versions": _versions(),
         "api_version": api_version_string(),
         "precision": f"compile-time: double by default, float with -D{prefix.upper()}_USE_FLOAT",
         "prefix": prefix,

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 import pickle
-import subprocess
 import sys
 from types import TracebackType
 from typing import Any
@@ -55,8 +54,10 @@ class PlotWorker:
     """
 
     def __init__(self, enabled: bool = True) -> None:
-        self._proc: subprocess.Popen[bytes] | None = None
+        self._proc: Any = None  # subprocess.Popen
         if enabled and _two_cores() and not os.environ.get(IN_PROCESS_ENV):
+            import subprocess  # here: 20 ms of import that --no-plots does not need
+
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "pamgen.plot_worker"],
                 stdin=subprocess.PIPE,

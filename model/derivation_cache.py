@@ -24,7 +24,6 @@ import pickle
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
-from importlib import metadata
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -68,6 +67,17 @@ def sources_digest(sources: Sequence[Path | str]) -> bytes:
 
 @functools.cache
 def _version(pkg: str) -> str:
+    """The installed version of a distribution (its module's ``__version__`` when imported).
+
+    :mod:`importlib.metadata` costs 40 ms of import; CasADi, SymPy and NumPy carry their
+    distribution's version as ``__version__``.
+    """
+    mod = sys.modules.get(pkg)
+    version = getattr(mod, "__version__", None)
+    if isinstance(version, str):
+        return version
+    from importlib import metadata
+
     return metadata.version(pkg)
 
 
