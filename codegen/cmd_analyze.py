@@ -32,10 +32,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen analyze``."""
     from pamgen.analysis_report import ANALYZE_STEPS, analyze, summary_lines
-    from pamgen.extras import require
+    from pamgen.extras import require_installed
     from pamgen.progress import Progress
 
-    require("control", "analyze", "pamgen analyze")
+    require_installed("control", "analyze", "pamgen analyze")
     with Progress("analyze", ANALYZE_STEPS, args.quiet) as bar:
         report = analyze(args.params, args.out, bar.step)
     print("\n".join(summary_lines(report)))

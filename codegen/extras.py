@@ -9,6 +9,7 @@ and pinned in ``constraints.txt``; ``docs/install.md`` lists them.
 from __future__ import annotations
 
 import importlib
+import sys
 from types import ModuleType
 
 
@@ -45,3 +46,25 @@ def require(module: str, extra: str, feature: str) -> ModuleType:
             f"{feature} needs the optional package {module!r}, which is not installed: "
             f"pip install 'pamgen[{extra}]' (or, in the repository: make setup EXTRAS=dev,{extra})"
         ) from exc
+
+
+def require_installed(module: str, extra: str, feature: str) -> None:
+    """:func:`require` without importing: check that ``module`` is installed.
+
+    For a feature gated on an extra that does not import it on every run (python-control
+    imports :mod:`scipy.signal`, 1.5 s of CPU, and is needed only for
+    :func:`pamgen.analysis.state_space`).
+
+    Raises
+    ------
+    MissingExtraError
+        When the module is not installed; the message names the extra to install.
+    """
+    import importlib.util
+
+    if module in sys.modules or importlib.util.find_spec(module) is not None:
+        return
+    raise MissingExtraError(
+        f"{feature} needs the optional package {module!r}, which is not installed: "
+        f"pip install 'pamgen[{extra}]' (or, in the repository: make setup EXTRAS=dev,{extra})"
+    )

@@ -357,10 +357,10 @@ def _report(ident: Any, out: Path) -> None:
 
 def _margins(params: RigParams, out: Path) -> dict[str, Any] | None:
     """The loop analysis of the identified rig into ``out`` (None without the extra)."""
-    from pamgen.extras import MissingExtraError, require
+    from pamgen.extras import MissingExtraError, require_installed
 
     try:
-        require("control", "analyze", "the margins stage of pamgen reidentify")
+        require_installed("control", "analyze", "the margins stage of pamgen reidentify")
     except MissingExtraError:
         return None
     import json

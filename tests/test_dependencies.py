@@ -84,3 +84,20 @@ def test_missing_extra_names_what_to_install():
         require("pamgen_no_such_module", "fmu", "pamgen export-fmu")
     assert "pamgen export-fmu" in str(info.value)
     assert require("json", "dev", "x") is json
+
+
+def test_require_installed_checks_without_importing():
+    """The margins stage's gate: no import of python-control (it imports scipy.signal)."""
+    import sys
+
+    from pamgen.extras import require_installed
+
+    with pytest.raises(MissingExtraError, match=r"pip install 'pamgen\[analyze\]'"):
+        require_installed("pamgen_no_such_module", "analyze", "pamgen analyze")
+    require_installed("control", "analyze", "pamgen analyze")  # installed by the dev extra
+    code = "from pamgen.extras import require_installed as r; r('control', 'a', 'b'); import sys;"
+    code += "print('control' in sys.modules, 'scipy.signal' in sys.modules)"
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
