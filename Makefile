@@ -58,6 +58,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step
+	$(PY) -m benchmarks.bench_commands
 	$(PY) -m benchmarks.bench_robustness
 	$(PY) -m benchmarks.bench_effects
 	$(PY) -m benchmarks.bench_reidentify

@@ -1,0 +1,104 @@
+"""Command times of issue 14 (``make bench``): generate, simulate fig5, and the fig5 C loop.
+
+Each command runs ``REPS`` times as a user runs it (a fresh ``pamgen`` process, warm caches
+after one untimed run); printed are the smallest wall time and the smallest CPU time (user +
+system of the process and its children: the plotting process, the compiler).  On a shared
+machine the wall time is not the code's: the load average is printed with the figures, and
+for a single-process command on an idle machine the wall time is about the CPU time.
+
+The fig5 C loop: ``pam_sim_run`` over the 6 s scenario, in this process, ``LOOP_REPS`` times;
+the real-time factor is 6 s over the best wall time and over the best CPU time of the calling
+thread (the same loop, without the time other processes took from it).
+
+Usage: ``.venv/bin/python -m benchmarks.bench_commands``
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPS = 5
+LOOP_REPS = 20
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _time(cmd: list[str]) -> tuple[float, float]:
+    """Best wall and CPU time of ``cmd`` over :data:`REPS` runs (after one untimed run)."""
+    subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
+    walls, cpus = [], []
+    for _ in range(REPS):
+        c0, t0 = _children_cpu(), time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(_children_cpu() - c0)
+    return min(walls), min(cpus)
+
+
+def loop_factor() -> tuple[float, float]:
+    """Real-time factor of the fig5 C loop: by best wall time and by best thread CPU time."""
+    from pamgen import simulate as sm
+    from pamgen.scenario import load_scenario
+
+    sc = load_scenario("fig5")
+    si = sm.sim_inputs(sc)
+    dll = sm._library(si.generated)
+    rec = __import__("numpy").zeros((sc.n_steps, len(sm.COLUMNS)))
+    rec.fill(0.0)
+    walls, cpus = [], []
+    for _ in range(LOOP_REPS):
+        c0, t0 = time.thread_time(), time.perf_counter()
+        dll.pam_sim_run(
+            ctypes.c_void_p(si.ctrl_prm.ctypes.data),
+            None,
+            ctypes.c_void_p(si.truth_prm.ctypes.data),
+            ctypes.byref(si.config),
+            ctypes.c_void_p(si.x0.ctypes.data),
+            ctypes.c_void_p(si.noise.ctypes.data),
+            ctypes.c_int(sc.n_steps),
+            ctypes.c_void_p(rec.ctypes.data),
+        )
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.thread_time() - c0)
+    return sc.duration_s / min(walls), sc.duration_s / min(cpus)
+
+
+def main() -> int:
+    pamgen = str(Path(sys.executable).with_name("pamgen"))
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (best of {REPS})")
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = [
+            ("pamgen generate", [pamgen, "generate", "--out", f"{tmp}/gen", "--force"], 1.0),
+            (
+                "pamgen simulate fig5 --no-plots",
+                [pamgen, "simulate", "fig5", "--no-plots", "--out", f"{tmp}/s", "-q"],
+                0.5,
+            ),
+            ("pamgen simulate fig5", [pamgen, "simulate", "fig5", "--out", f"{tmp}/p", "-q"], 1.5),
+        ]
+        for name, cmd, aim in rows:
+            wall, cpu = _time(cmd)
+            print(f"{name:34s} wall {wall:5.2f} s  CPU {cpu:5.2f} s  (aim {aim} s)")
+        shutil.rmtree(tmp, ignore_errors=True)
+    by_wall, by_cpu = loop_factor()
+    print(
+        f"fig5 C loop real-time factor       {by_wall:5.0f} (best wall)  {by_cpu:5.0f} "
+        "(best thread CPU)  (aim 1000)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
