@@ -231,7 +231,6 @@ def reidentify(
     margins_bg: Background | None = None
     try:
         params = stage / "params.toml"
-        # the report is drawn below, while the margins run in a second process
         ident = timer.run("identify", lambda: identify_to_file(data, params, base_path))
         # the report and the loop analysis need only the identification: forked children
         # draw and compute them while this process validates, generates, simulates and plots
