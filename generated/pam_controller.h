@@ -14,7 +14,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 9
+#define PAM_N_STATE 10
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -94,6 +94,11 @@ typedef struct {
     /** samples since the last plausible position (-1: not initialised, re-initialise) [1] */
     pam_real z_age;
     pam_real p_age; /**< samples since the last plausible pressure [1] */
+    /**
+     * direction state h of the muscle-force hysteresis in [-1, 1] (Dahl, driven by the reference
+     * velocity; +1 contracting) [1]
+     */
+    pam_real hys_dir;
 } pam_state_t;
 
 /** Measurements of one sample. */
@@ -139,7 +144,7 @@ typedef struct {
  *     (planner)
  * @param[out] state pam_state_t: the initial state (z_age -1 without finite sensors)
  *
- * Generated from model.controller_step.initial_state (115 operations).
+ * Generated from model.controller_step.initial_state (117 operations).
  */
 void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_meas_t *meas,
                    const pam_ref_t *ref, pam_state_t *state);
@@ -195,7 +200,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (542 operations).
+ * Generated from model.controller_step.sample_step (561 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -204,18 +209,19 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             pam_real *u_direct);
 
 /**
- * Table or direct voltage, voltage limits and final status.
+ * The table's effective voltage carried across the dead zone (or the direct voltage), voltage
+ * limits and final status.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
- * @param[in] u_table scalar: voltage of the inverse valve table [V]
+ * @param[in] u_table scalar: effective voltage of the inverse valve table [V]
  * @param[in] status_in scalar: status bits of pam_kernel_ctrl_update
  * @param[in] direct scalar: 1: use u_direct (pam_kernel_ctrl_update)
  * @param[in] u_direct scalar: the directly chosen voltage [V]
  * @param[out] valve_V scalar: valve set-point voltage within its limits [V]
  * @param[out] status_out scalar: final status bits, VALVE_SATURATED included
  *
- * Generated from model.controller_step._output (10 operations).
+ * Generated from model.controller_step._output (30 operations).
  */
 void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in,
                             pam_real direct, pam_real u_direct, pam_real *valve_V,
@@ -240,7 +246,7 @@ void pam_kernel_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_
  * Bilinear interpolation of pam_valve_table_V at coords.
  *
  * @param[in] coords [PAM_N_COORDS]: table coordinates: p_row, p_frac, s_col, s_frac
- * @return the valve voltage [V]
+ * @return the effective voltage beyond the dead zone [V] (input of pam_kernel_ctrl_output)
  */
 pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS]);
 

@@ -15,7 +15,7 @@ extern "C" {
 #endif
 
 /** Number of real scalars in pam_params_t. */
-#define PAM_N_PARAMS 46
+#define PAM_N_PARAMS 50
 /** Rows (pressure) and columns (flow) of the inverse valve table. */
 #define PAM_VALVE_TABLE_ROWS 17
 #define PAM_VALVE_TABLE_COLS 33
@@ -33,6 +33,13 @@ typedef struct {
     pam_real gas_supply_pressure_Pa; /**< supply pressure ps, absolute [Pa] */
     pam_real muscle_volume_coeffs[4]; /**< b_i of V(z) = sum b_i z^i (eq. 7) [m^(3-i)] */
     pam_real muscle_area_coeffs[6]; /**< c_i of A(z) = sum c_i z^i (eq. 14) [m^(2-i)] */
+    /**
+     * alpha: share of the muscle force lost contracting / gained extending, F_m = (p - p0) A(z) (1
+     * - alpha h) (0: no hysteresis) [1]
+     */
+    pam_real muscle_hysteresis_fraction;
+    /** delta: travel over which the direction state h reverses (Dahl length) [m] */
+    pam_real muscle_hysteresis_length_m;
     pam_real load_mass_kg; /**< total moving mass m_s [kg] */
     pam_real load_gravity_m_per_s2; /**< gravitational acceleration g [m/s^2] */
     pam_real load_coulomb_friction_N; /**< Coulomb friction f_c (eq. 9) [N] */
@@ -44,11 +51,16 @@ typedef struct {
     pam_real valve_voltage_max_V; /**< highest set-point voltage [V] */
     pam_real valve_zero_shift_V; /**< centre of the dead zone (shifted zero) [V] */
     pam_real valve_deadzone_halfwidth_V; /**< half-width of the dead zone [V] */
-    pam_real valve_blend_width_V; /**< straight-line widening of the dead zone in the inverse [V] */
+    /** effective voltage from which on the inverse is exact (dead-zone crossing) [V] */
+    pam_real valve_blend_width_V;
     pam_real valve_safe_voltage_V; /**< voltage commanded on a fault [V] */
+    /** ISO 6358 critical pressure ratio b (used with flow_law = 1) [1] */
+    pam_real valve_critical_ratio;
     pam_real sensors_encoder_resolution_m; /**< position encoder count [m] */
     /** standard deviation of the pressure reading's noise [Pa] */
     pam_real sensors_pressure_noise_Pa;
+    /** constant offset of the pressure reading (reading = p + offset), subtracted from it [Pa] */
+    pam_real sensors_pressure_offset_Pa;
     pam_real controller_sample_period_s; /**< sample period Ts [s] */
     pam_real controller_force_loop_gain_per_s; /**< force-loop gain Kp (eq. 19) [1/s] */
     pam_real controller_tracking_poles_per_s[3]; /**< poles P0..P2 of the tracking loop [1/s] */
@@ -71,10 +83,11 @@ typedef struct {
 extern const pam_params_t pam_default_params;
 
 /**
- * Inverse valve map U = phi^-1(p, mdot) [V], built at generation time: row i at pressure
- * p_min + i dp (p_min = p0 + 5 % (ps - p0)), column j at s_j = -1 + j ds of the flow coordinate
- * s(mdot) = sign(mdot) (sqrt(|mdot|/mdot_max + c^2) - c) / (sqrt(1 + c^2) - c)
+ * Inverse valve map as the effective voltage beyond the dead zone E(p, mdot) [V] that delivers
+ * mdot at p, built at generation time: row i at pressure p_min + i dp
+ * (p_min = p0 + 5 % (ps - p0)), column j at mdot_j = (-1 + j ds) mdot_max
  * (model/valve_inverse.py; grid constants baked into pam_kernel_ctrl_update).
+ * pam_kernel_ctrl_output carries E across the dead zone to the set-point voltage.
  * Regenerate after re-identifying the valve; the controller bakes the same grid.
  */
 extern const pam_real pam_valve_table_V[PAM_VALVE_TABLE_ROWS][PAM_VALVE_TABLE_COLS];
