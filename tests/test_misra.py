@@ -18,7 +18,7 @@ from pamgen.verify.static import check_static, cppcheck_exe, default_deviations,
 from tests.sil_support import GENERATED
 
 #: small generated files (a few seconds each); the large ones are analysed by ``make misra``
-GENERATED_FILES = ("pam_params.c", "pam_envelope.c", "pam_plant.c")
+GENERATED_FILES = ("pam_params.c", "pam_envelope.c", "pam_plant.c", "pam_gains.c")
 FIRMWARE_FILES = ("app/loop.c", "hal/hal_sim.c")
 
 pytestmark = pytest.mark.xdist_group("misra")
