@@ -61,3 +61,15 @@ def test_deviation_rows_name_a_rule_a_file_and_a_reason():
     for d in devs:
         assert d.where.startswith(("generated/", "firmware_c/")), d
         assert len(d.reason.split()) >= 5, d
+
+
+def test_only_the_planner_is_analysed_with_reduced_value_flow():
+    """The planner (any prefix) gets the reduced check level; every other file the normal one,
+    and the report names the reduced files."""
+    from pamgen.verify.static import reduced_value_flow
+
+    assert reduced_value_flow("generated/pam_traj.c")
+    assert reduced_value_flow("generated/rig2_traj.c")
+    for other in GENERATED_FILES:
+        assert not reduced_value_flow(f"generated/{other}")
+    assert not reduced_value_flow("firmware_c/app/loop.c")

@@ -147,6 +147,24 @@ def _where(reported: Path, src: Path, where: str, gen_path: Path) -> str:
     return rep.as_posix()
 
 
+#: files analysed with cppcheck's reduced value flow (``where`` globs): the planner's one long
+#: function with its 41 guarded blocks, whose symbolic value flow at the normal level did not
+#: finish in 25 min; reduced (and its time limits) it takes 2.6 min.  The addon's rules are
+#: syntactic or use the symbol database; the ones that read values (2.2 dead code, 12.2 shift
+#: ranges, 14.3 invariant conditions) may miss a finding there (docs/misra-deviations.md)
+REDUCED_VALUE_FLOW = ("generated/*_traj.c",)
+_REDUCED_OPTIONS = (
+    "--check-level=reduced",
+    "--performance-valueflow-max-time=5",
+    "--performance-valueflow-max-if-count=5",
+)
+
+
+def reduced_value_flow(where: str) -> bool:
+    """Whether the file ``where`` is analysed with :data:`REDUCED_VALUE_FLOW`."""
+    return any(fnmatch.fnmatch(where, g) for g in REDUCED_VALUE_FLOW)
+
+
 def _analyse(
     src: Path, where: str, includes: list[Path], build: Path, timeout: float
 ) -> tuple[list[Finding], str]:
@@ -160,6 +178,7 @@ def _analyse(
         "--enable=style",
         "--std=c99",
         "--max-configs=1",
+        *(_REDUCED_OPTIONS if reduced_value_flow(where) else ()),
         "--quiet",
         f"--cppcheck-build-dir={cache}",
         f"--template={_TEMPLATE}",
@@ -272,6 +291,7 @@ def check_static(
             "cppcheck": version,
             "rules_checked": " ".join(rules),
             "files": len(files),
+            "reduced_value_flow": " ".join(w for _, w in files if reduced_value_flow(w)),
             "deviations_listed": len(devs),
         },
         seconds=time.perf_counter() - t0,
