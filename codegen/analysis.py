@@ -374,7 +374,7 @@ def bridge_describing_function(
 
     from pamgen.model.valve_inverse import (
         build_valve_table,
-        crossing_voltage,
+        crossing_of,
         flow_coordinate,
         forward_flow_function,
     )
@@ -393,10 +393,7 @@ def bridge_describing_function(
     t = tab.voltage_V
     top = t[i, j] + fj * (t[i, j + 1] - t[i, j])
     bot = t[i + 1, j] + fj * (t[i + 1, j + 1] - t[i + 1, j])
-    v = params.valve
-    e = ca.DM(top + fi * (bot - top))
-    cross = crossing_voltage(e, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
-    u = np.asarray(cross, float).reshape(top.shape)
+    u = crossing_of(top + fi * (bot - top), params)
     f = phi(np.full(u.shape, p_Pa), u)
     return (f * np.sin(theta)).sum(axis=1) * (2.0 / n_theta) / amplitudes
 

@@ -109,6 +109,19 @@ def flow_of_coordinate(s_col: np.ndarray, mdot_max: float) -> np.ndarray:
     return np.asarray(s_col, float) * mdot_max
 
 
+def _crossing_constants(halfwidth_V: Any, blend_V: Any) -> tuple[Any, Any, Any]:
+    """(e0, w / e0, b / (b - e0)) of the crossing: its dead band and its two slopes.
+
+    A dead zone narrower than b is crossed within share * w (none: X(E) = E); the slopes are
+    written so that no w divides.  CasADi expressions or floats (``ca.fmin`` of floats is a
+    float).
+    """
+    share = (CROSSING_CATCH_UP_GAIN - 1.0) / CROSSING_CATCH_UP_GAIN
+    e0 = share * ca.fmin(halfwidth_V, blend_V)
+    k_in = ca.fmax(halfwidth_V, blend_V) / (share * blend_V)
+    return e0, k_in, blend_V / (blend_V - e0)
+
+
 def crossing_voltage(e_V: Any, zero_shift_V: Any, halfwidth_V: Any, blend_V: Any) -> Any:
     """Set-point voltage U = U0 + X(E) for a desired effective voltage E, V.
 
@@ -132,18 +145,36 @@ def crossing_voltage(e_V: Any, zero_shift_V: Any, halfwidth_V: Any, blend_V: Any
     casadi.SX or casadi.DM
         Set-point voltage (not clipped to the voltage range), V.
     """
-    share = (CROSSING_CATCH_UP_GAIN - 1.0) / CROSSING_CATCH_UP_GAIN
-    # a dead zone narrower than b is crossed within share * w (none: X(E) = E); the slopes
-    # w / e0 and b / (b - e0) are written so that no w divides
-    e0 = share * ca.fmin(halfwidth_V, blend_V)
-    k_in = ca.fmax(halfwidth_V, blend_V) / (share * blend_V)
-    k_up = blend_V / (blend_V - e0)
+    e0, k_in, k_up = _crossing_constants(halfwidth_V, blend_V)
 
     def clip(x: Any, half: Any) -> Any:
         return ca.fmin(ca.fmax(x, -half), half)
 
     inner, band = clip(e_V, e0), clip(e_V, blend_V)
     return zero_shift_V + k_in * inner + k_up * (band - inner) + (e_V - band)
+
+
+def crossing_of(e_V: np.ndarray, params: RigParams) -> np.ndarray:
+    """:func:`crossing_voltage` evaluated on an array with ``params``' valve (numpy), V.
+
+    Parameters
+    ----------
+    e_V : numpy.ndarray
+        Effective voltages, V.
+    params : RigParams
+        Parameter set (U0, w, b).
+
+    Returns
+    -------
+    numpy.ndarray
+        Set-point voltages (not clipped to the voltage range), same shape, V.
+    """
+    v = params.valve
+    e = np.asarray(e_V, float)
+    out = crossing_voltage(
+        ca.DM(e.ravel()), v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V
+    )
+    return np.asarray(out, float).reshape(e.shape)
 
 
 def crossing_inverse(u_V: np.ndarray, params: RigParams) -> np.ndarray:
@@ -167,9 +198,7 @@ def crossing_inverse(u_V: np.ndarray, params: RigParams) -> np.ndarray:
     """
     v = params.valve
     w, b = v.deadzone_halfwidth_V, v.blend_width_V
-    share = (CROSSING_CATCH_UP_GAIN - 1.0) / CROSSING_CATCH_UP_GAIN
-    e0 = share * min(w, b)
-    k_in, k_up = max(w, b) / (share * b), b / (b - e0)
+    e0, k_in, k_up = _crossing_constants(w, b)
     d = np.asarray(u_V, float) - v.zero_shift_V
     a = np.abs(d)
     e = np.where(a <= w, a / k_in, np.where(a <= w + b, e0 + (a - w) / k_up, a - w))

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -21,7 +20,7 @@ from pamgen.model.valve_inverse import (
     LOW_PRESSURE_MARGIN,
     build_valve_table,
     crossing_inverse,
-    crossing_voltage,
+    crossing_of,
     effective_voltage_range,
     exact_voltage,
     flow_coordinate,
@@ -45,11 +44,7 @@ def table_setup(ref_params):
 
 
 def cross(params, e):
-    v = params.valve
-    out = crossing_voltage(
-        ca.DM(np.asarray(e, float)), v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V
-    )
-    return np.asarray(out, float).reshape(np.shape(e))
+    return crossing_of(e, params)
 
 
 def test_table_grid(ref_params, table_setup):

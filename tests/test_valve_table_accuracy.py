@@ -11,14 +11,13 @@ interpolation between rows of 1 / (flow per volt), largest at low pressure.
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 import pytest
 
 from pamgen.model.reference import table_lookup
 from pamgen.model.valve_inverse import (
     build_valve_table,
-    crossing_voltage,
+    crossing_of,
     flow_coordinate,
     forward_flow_function,
 )
@@ -27,16 +26,14 @@ from tests.sil_support import reference_params
 N = 6000
 
 
-def _interpolated_voltage(tab, v, p, mdot):
+def _interpolated_voltage(tab, params, p, mdot):
     rows, cols = tab.shape
     xp = np.clip((p - tab.p_min_Pa) / tab.p_step_Pa, 0, rows - 1)
     s = np.array([float(flow_coordinate(m, tab.mdot_max_kg_per_s)) for m in mdot])
     xs = np.clip((np.clip(s, -1, 1) + 1) / tab.s_step, 0, cols - 1)
     ip, js = np.minimum(np.floor(xp), rows - 2), np.minimum(np.floor(xs), cols - 2)
     co = np.column_stack([ip, xp - ip, js, xs - js])
-    e = ca.DM(np.array([table_lookup(tab, c) for c in co]))
-    u = crossing_voltage(e, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
-    return np.asarray(u, float).ravel()
+    return crossing_of(np.array([table_lookup(tab, c) for c in co]), params)
 
 
 @pytest.mark.parametrize("band", [(1.4e5, 1.6e5), (1.6e5, 3.0e5), (3.0e5, 7.5e5)])
@@ -54,7 +51,7 @@ def test_interpolated_inverse_delivers_the_demanded_flow(band):
     bridge_lo, bridge_hi = phi(p, np.full(N, edge_lo)), phi(p, np.full(N, edge_hi))
     keep = (mdot > bridge_hi) | (mdot < bridge_lo)
     assert keep.mean() > 0.99
-    u = _interpolated_voltage(tab, v, p[keep], mdot[keep])
+    u = _interpolated_voltage(tab, params, p[keep], mdot[keep])
     rel = np.abs(phi(p[keep], u) - mdot[keep]) / np.abs(mdot[keep])
     assert np.median(rel) < 0.005
     assert np.percentile(rel, 95) < 0.10

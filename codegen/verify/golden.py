@@ -29,13 +29,12 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from pamgen.model import signals as sg
 from pamgen.model.parameters import RigParams
 from pamgen.model.reference import ReferenceController
-from pamgen.model.valve_inverse import crossing_inverse, crossing_voltage
+from pamgen.model.valve_inverse import crossing_inverse, crossing_of
 from pamgen.verify.tolerances import (
     EPS_F,
     REL_D,
@@ -212,15 +211,9 @@ def valve_tolerance_float(params: RigParams, u: np.ndarray, u_q: np.ndarray) -> 
     each sample's tolerance is the image of [E - tol_E, E + tol_E] under X: the moving samples
     keep the tight tolerance, the samples inside the dead zone get the crossing's slope.
     """
-    v = params.valve
     e, e_q = crossing_inverse(u, params), crossing_inverse(u_q, params)
     tol_e = float(float_trajectory_tolerance(e[:, None], e_q[:, None])[0, 0])
-
-    def x(a: np.ndarray) -> np.ndarray:
-        out = crossing_voltage(ca.DM(a), v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
-        return np.asarray(out, float).reshape(a.shape)
-
-    reach = np.maximum(x(e + tol_e) - u, u - x(e - tol_e))
+    reach = np.maximum(crossing_of(e + tol_e, params) - u, u - crossing_of(e - tol_e, params))
     return reach + 64.0 * EPS_F * float(scale_of(u[:, None])[0])
 
 
