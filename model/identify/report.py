@@ -187,32 +187,23 @@ def _markdown(rep: dict[str, Any]) -> str:
 
 
 def _figure(title: str):  # noqa: ANN202 - matplotlib types
-    import matplotlib
+    from pamgen.figure_io import bare_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    # constrained layout: the colour bar's room is taken from the whole column, so the shared
+    # fixed margins in inches (a constrained layout measures every text three times: half
+    # of a figure's cost); a colour bar takes its room from both panels alike, so the shared
     # x-axes of the two panels stay aligned
-    fig, ax = plt.subplots(
-        2,
-        1,
-        figsize=(7.0, 6.0),
-        sharex=True,
-        gridspec_kw={"height_ratios": [3, 1]},
-        layout="constrained",
-    )
+    fig = bare_figure(7.0, 6.0, left=0.9, right=0.2, top=0.45, bottom=0.5, hspace=0.06)
+    ax = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     fig.suptitle(title)
     return fig, ax
 
 
 def _save(fig: Any, path: Path) -> None:
-    import matplotlib.pyplot as plt
+    from pamgen.figure_io import save_png
 
     for a in fig.axes[:2]:  # the panels, not a colour bar
         a.grid(True, alpha=0.3)
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def _plot_area(ident: Identification, path: Path) -> None:

@@ -111,15 +111,15 @@ def plot_residuals(ident: Identification, path: Path) -> None:
     path : Path
         PNG to write.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from pamgen.figure_io import bare_figure, save_png
     from pamgen.model.identify.checks import valve_model_flow
 
     e, smp = ident.effects, ident.samples
-    fig, ax = plt.subplots(2, 2, figsize=(10.0, 7.0), layout="constrained")
+    # fixed margins (pamgen.figure_io): room for each panel's labels and the title
+    fig = bare_figure(
+        10.0, 7.0, left=0.8, right=0.2, top=0.5, bottom=0.55, hspace=0.28, wspace=0.26
+    )
+    ax = fig.subplots(2, 2)
     fig.suptitle(f"residuals of the fits: {ident.data_dir}")
     if e is not None and smp is not None:
         rel = 100.0 * e.residual_N / e.held_N
@@ -150,5 +150,4 @@ def plot_residuals(ident: Identification, path: Path) -> None:
     ax[1, 1].set_ylabel(f"flow residual [% of run mean] ({vv.flow})")
     for a in ax.ravel():
         a.grid(True, alpha=0.3)
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    save_png(fig, path, DPI)
