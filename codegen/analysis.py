@@ -140,7 +140,7 @@ def _refine(f: Any, a: float, b: float) -> float:
 
 
 def loop_margins(loop: LinearLoop, omega: np.ndarray | None = None) -> Margins:
-    """Margins of the loop transfer L at the valve command.
+    """Margins of the loop transfer L at the valve command (:func:`margins_and_response`).
 
     The gain crossovers (|L| = 1) and the phase crossovers (Im L = 0 with Re L < 0) are found
     as sign changes on a dense grid (:func:`omega_grid`, 400 points per decade) and refined by
@@ -158,6 +158,28 @@ def loop_margins(loop: LinearLoop, omega: np.ndarray | None = None) -> Margins:
     -------
     Margins
         The margins; ``None`` where a crossing does not exist.
+    """
+    return margins_and_response(loop, omega)[0]
+
+
+def margins_and_response(
+    loop: LinearLoop, omega: np.ndarray | None = None
+) -> tuple[Margins, np.ndarray]:
+    """:func:`loop_margins` and L on the search grid (the plots draw every fourth point).
+
+    Parameters
+    ----------
+    loop : LinearLoop
+        The linearised loop.
+    omega : numpy.ndarray, optional
+        Search grid, rad/s.
+
+    Returns
+    -------
+    Margins
+        The margins; ``None`` where a crossing does not exist.
+    numpy.ndarray
+        L(e^{j omega Ts}) on the grid, complex.
     """
     abcd, Ts = loop.open_loop(), loop.sample_period_s
     w = omega_grid(Ts) if omega is None else omega
@@ -190,7 +212,7 @@ def loop_margins(loop: LinearLoop, omega: np.ndarray | None = None) -> Margins:
     g_up, g_down = (min(up) if up else None), (max(down) if down else None)
     p_min = min(gains) if gains else None
     poles = np.linalg.eigvals(loop.closed_loop_matrix())
-    return Margins(
+    margins = Margins(
         20.0 * math.log10(g_up[0]) if g_up else None,
         g_up[1] if g_up else None,
         20.0 * math.log10(g_down[0]) if g_down else None,
@@ -200,6 +222,7 @@ def loop_margins(loop: LinearLoop, omega: np.ndarray | None = None) -> Margins:
         min(math.radians(p) / f for p, f in gains) if gains and p_min[0] > 0 else None,
         bool(np.all(np.abs(poles) < 1.0)),
     )
+    return margins, resp
 
 
 def designed_poles(params: RigParams) -> dict[str, list[complex]]:
@@ -270,6 +293,8 @@ class OperatingResult:
     poles: np.ndarray | None
     matched: list[dict] | None
     skipped: str | None = None
+    #: L on :func:`omega_grid` (the margin search's grid), complex
+    response: np.ndarray | None = None
 
 
 def operating_grid(params: RigParams) -> list[tuple[float, float]]:
@@ -329,14 +354,16 @@ def analyze_params(
             out.append(OperatingResult(z, v, None, None, None, None, str(exc)))
             continue
         poles = np.linalg.eigvals(loop.closed_loop_matrix()).astype(complex)
+        margins, resp = margins_and_response(loop)
         out.append(
             OperatingResult(
                 z,
                 v,
                 loop,
-                loop_margins(loop),
+                margins,
                 poles,
                 match_poles(poles, designed, loop.sample_period_s),
+                response=resp,
             )
         )
     return out

@@ -6,7 +6,7 @@ into ``--out``:
 * ``margins.json``: per operating point the margins, crossovers and the closed-loop poles next
   to the designed ones; the worst case of each margin and where; the dead-zone analysis at
   rest; whether the stated bounds (:data:`pamgen.analysis.BOUNDS`) hold;
-* ``bode.png``, ``nyquist.png``, ``poles.png`` (:data:`pamgen.sim_plots.DPI` dots per inch).
+* ``bode.png``, ``nyquist.png``, ``poles.png`` (:data:`pamgen.figure_io.DPI` dots per inch).
 """
 
 from __future__ import annotations
@@ -169,19 +169,23 @@ def _rest_pressure(params: Any, z: float) -> float:
 
 def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path]:
     """Bode, Nyquist and pole-zero PNGs of every analysed point."""
-    # bare Figures on Agg canvases: no pyplot (its backend selection and figure registry cost
-    # import time), fixed margins instead of tight_layout (which lays out every text twice)
+    # bare Figures on Agg canvases with fixed margins (pamgen.figure_io)
     import matplotlib
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter
 
-    from pamgen.sim_plots import DPI
+    from pamgen.figure_io import bare_figure, save_png
 
-    def figure(w: float, h: float, **adjust: float) -> Figure:
-        fig = Figure(figsize=(w, h))
-        FigureCanvasAgg(fig)
-        fig.subplots_adjust(**adjust)
-        return fig
+    def figure(w: float, h: float, **adjust: float) -> Any:
+        # margins given as fractions here: inches for bare_figure
+        return bare_figure(
+            w,
+            h,
+            left=adjust["left"] * w,
+            right=(1.0 - adjust["right"]) * w,
+            top=(1.0 - adjust["top"]) * h,
+            bottom=adjust["bottom"] * h,
+            hspace=adjust.get("hspace"),
+        )
 
     done = [r for r in results if r.loop is not None]
     if not done:
@@ -196,7 +200,11 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     fig_n = figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
     ax_n = fig_n.subplots()
     for r in done:
-        lw = frequency_response(r.loop.open_loop(), Ts, omega)
+        lw = (  # the margin search's response (the same grid), or computed
+            r.response[::4]
+            if r.response is not None and r.response.size == omega_grid(Ts).size
+            else frequency_response(r.loop.open_loop(), Ts, omega)
+        )
         c = colour[r.zdot_m_per_s]
         ax_m.semilogx(omega, 20 * np.log10(np.abs(lw)), color=c, lw=0.7)
         phase = np.degrees(np.unwrap(np.angle(lw)))
@@ -213,6 +221,9 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_p.set_yticks(np.arange(-450, 91, 90))
     ax_p.set_ylabel("phase of L [deg]")
     ax_p.set_xlabel("frequency [rad/s]")
+    # decade labels as plain text (10⁻², 10³): the default mathtext labels build Matplotlib's
+    # TeX parser, 0.3 s
+    ax_p.xaxis.set_major_formatter(FuncFormatter(_decade_label))
     for a in (ax_m, ax_p):
         a.grid(True, which="both", alpha=0.3)
     fig_b.suptitle(f"{title}: loop transfer at the valve command, all operating points", fontsize=9)
@@ -243,8 +254,19 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_z.set_title(f"{title}: closed-loop poles (z plane)", fontsize=9)
     paths = [out / name for name in PLOT_NAMES]
     for fig, path in zip((fig_b, fig_n, fig_p), paths, strict=True):
-        fig.savefig(path, dpi=DPI)
+        save_png(fig, path)
     return paths
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _decade_label(x: float, _pos: Any = None) -> str:
+    """A log axis' tick label: ``10`` and the exponent in superscript digits at a decade."""
+    e = math.log10(x) if x > 0 else math.nan
+    if not math.isfinite(e) or abs(e - round(e)) > 1e-9:
+        return ""
+    return "10" + str(round(e)).translate(_SUPERSCRIPT)
 
 
 def analysis_report(
