@@ -93,17 +93,18 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     r = np.column_stack(
         [zd, rng.uniform(-0.3, 0.3, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)]
     )
-    st = np.array([rc.init_state(y[i], r[i]) for i in range(n)])
+    # one mapped call (the same instructions per point as rc.init_state, bit-identical)
+    st = np.asarray(rc.kernels.init.map(n)(prm, gains, y.T, r.T), float).T
     # perturb the observer and the estimate (not the age counters: their values are discrete)
     spread = {"rho_dis_N": 200.0, "rho_force_N": 400.0, "z_err_hat_m": 1e-5}
     spread |= {"zdot_hat_m_per_s": 1e-2, "zddot_hat_m_per_s2": 0.1, "p_pred_Pa": 500.0}
     sigma = [spread.get(s.name, 0.0) for s in sg.STATE]
     st += rng.normal(0, sigma, st.shape)
     py = rc.kernels.update.map(n)(prm, gains, st.T, y.T, r.T)
-    cu = [cc.update(prm, gains, st[i], y[i], r[i]) for i in range(n)]
+    cu = _c_update_rows(cc, prm, gains, st, y, r)
     names = ("coords", "state", "diag", "status", "direct", "u_direct")
     for k, name in enumerate(f"update.{x}" for x in names):
-        a = np.array([np.atleast_1d(row[k]) for row in cu])
+        a = cu[k]
         b = np.asarray(py[k], float).T
         if k == 0:  # (row, fraction) pairs: compare row + fraction (a fraction may round to 1)
             a, b = a[:, [0, 2]] + a[:, [1, 3]], b[:, [0, 2]] + b[:, [1, 3]]
@@ -120,7 +121,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     ).astype(float)
     out["valve_lookup"] = _compare(
         "valve_lookup",
-        np.array([[cc.lookup(x)] for x in co]),
+        _c_rows(cc, "valve_lookup", co),
         np.array([[table_lookup(tab, x)] for x in co]),
     )
     u = rng.uniform(-8.0, 8.0, n)
@@ -129,7 +130,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     u_p, s_p = rc.kernels.output.map(n)(prm, *(a[None, :] for a in (u, s_in, d_in, ud)))
     out["output"] = _compare(
         "output",
-        np.array([cc.output(prm, *x) for x in zip(u, s_in, d_in, ud, strict=True)]),
+        _c_output_rows(cc, prm, u, s_in, d_in, ud),
         np.column_stack([np.asarray(u_p).ravel(), np.asarray(s_p).ravel()]),
     )
     x = np.column_stack(
@@ -143,10 +144,64 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     f = build_plant_rhs().map(n)
     out["plant_rhs"] = _compare(
         "plant_rhs",
-        np.array([cc.plant(prm, x[i], uu[i]) for i in range(n)]),
+        _c_plant_rows(cc, prm, x, uu),
         np.asarray(f(prm, x.T, uu[None, :]), float).T,
     )
     return out
+
+
+# The C side of the comparison: the compiled functions called once per point on rows of
+# preallocated arrays (what GeneratedController.update/lookup/output/plant do per call, without
+# converting and allocating every argument each time: a tenth of the time).
+
+
+def _rows(cc: Any, a: np.ndarray) -> tuple[np.ndarray, int, int]:
+    """``a`` as a contiguous array of the library's real type, its address and row stride."""
+    b = cc.buf(a)
+    return b, b.ctypes.data, b.strides[0] if b.ndim > 1 else b.itemsize
+
+
+def _c_update_rows(
+    cc: Any, prm: np.ndarray, gains: np.ndarray, st: np.ndarray, y: np.ndarray, r: np.ndarray
+) -> list[np.ndarray]:
+    """``<prefix>_kernel_ctrl_update`` at every row: coords, state, diag, status, direct, u_direct."""
+    n = st.shape[0]
+    p, g = cc.buf(prm), cc.gains_struct(prm, gains)
+    ins = [_rows(cc, a) for a in (st, y, r)]
+    outs = [_rows(cc, np.zeros((n, m))) for m in (4, len(sg.STATE), 1 + len(sg.DIAG), 1, 1, 1)]
+    fn, pp, pg = cc._c_kernel_ctrl_update, p.ctypes.data, g.ctypes.data
+    for i in range(n):
+        fn(pp, pg, *(a + i * k for _, a, k in ins), *(a + i * k for _, a, k in outs))
+    coords, state, out, status, direct, u_direct = (b.astype(float) for b, _, _ in outs)
+    return [coords, state, out[:, 1:], status, direct, u_direct]
+
+
+def _c_rows(cc: Any, name: str, x: np.ndarray) -> np.ndarray:
+    """A C function of one row pointer returning a real, at every row of ``x``: (n, 1)."""
+    b, a, k = _rows(cc, x)
+    fn = getattr(cc, f"_c_{name}")
+    return np.array([[fn(a + i * k)] for i in range(b.shape[0])], float)
+
+
+def _c_output_rows(cc: Any, prm: np.ndarray, *cols: np.ndarray) -> np.ndarray:
+    """``<prefix>_kernel_ctrl_output`` at every point of the columns: (n, 2) (voltage, status)."""
+    n = cols[0].size
+    p = cc.buf(prm)
+    (u, au, ku), (s, as_, ks) = _rows(cc, np.zeros(n)), _rows(cc, np.zeros(n))
+    fn, pp = cc._c_kernel_ctrl_output, p.ctypes.data
+    for i, x in enumerate(zip(*(c.tolist() for c in cols), strict=True)):
+        fn(pp, *x, au + i * ku, as_ + i * ks)
+    return np.column_stack([u.astype(float), s.astype(float)])
+
+
+def _c_plant_rows(cc: Any, prm: np.ndarray, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``<prefix>_plant_rhs`` at every row of ``x`` with input ``u``: (n, 3)."""
+    p = cc.buf(prm)
+    (_, ax, kx), (dx, ad, kd) = _rows(cc, x), _rows(cc, np.zeros((x.shape[0], 3)))
+    fn, pp = cc._c_plant_rhs, p.ctypes.data
+    for i, ui in enumerate(u.tolist()):
+        fn(pp, ax + i * kx, ui, ad + i * kd)
+    return dx.astype(float)
 
 
 def _build_sil(gen: Path, box: dict[str, Any]) -> None:

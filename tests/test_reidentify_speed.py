@@ -1,0 +1,90 @@
+"""What made ``pamgen reidentify`` faster keeps its results (issue 14).
+
+* the SIL check's C side, called on rows of preallocated arrays, equals the per-call
+  :class:`pamgen.cbuild.GeneratedController` methods (an independent path to the same C);
+* the mapped reference ``init`` equals the per-point one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pamgen.model import signals as sg
+from pamgen.model.parameters import flatten
+
+N = 60
+
+
+@pytest.fixture(scope="module")
+def cc():
+    from tests.sil_support import c_controller
+
+    return c_controller("double")
+
+
+@pytest.fixture(scope="module")
+def rc():
+    from tests.sil_support import reference_controller
+
+    return reference_controller()
+
+
+def _points(rc, seed):
+    rng = np.random.default_rng(seed)
+    c = rc.params.controller
+    zd = rng.uniform(c.z_min_m, c.z_max_m, N)
+    y = np.column_stack(
+        [zd + rng.uniform(-1e-3, 1e-3, N), rng.uniform(c.pressure_min_Pa, c.pressure_max_Pa, N)]
+    )
+    r = np.column_stack(
+        [zd, rng.uniform(-0.3, 0.3, N), rng.uniform(-2, 2, N), rng.uniform(-20, 20, N)]
+    )
+    return rng, y, r
+
+
+def test_row_calls_equal_the_per_call_wrappers(cc, rc):
+    from pamgen.reidentify_checks import _c_output_rows, _c_plant_rows, _c_rows, _c_update_rows
+
+    rng, y, r = _points(rc, 11)
+    prm, gains = np.asarray(flatten(rc.params), float), rc.gains
+    st = np.array([rc.init_state(y[i], r[i]) for i in range(N)])
+    st += rng.normal(0, 1.0, st.shape) * (np.arange(len(sg.STATE)) < 3)
+    rows = _c_update_rows(cc, prm, gains, st, y, r)
+    for i in range(N):
+        want = cc.update(prm, gains, st[i], y[i], r[i])
+        for k, w in enumerate(want):
+            np.testing.assert_array_equal(rows[k][i], np.atleast_1d(w))
+    rows_, cols_ = rc.kernels.table.shape
+    co = np.column_stack(
+        [
+            rng.integers(0, rows_ - 1, N),
+            rng.uniform(0, 1, N),
+            rng.integers(0, cols_ - 1, N),
+            rng.uniform(0, 1, N),
+        ]
+    ).astype(float)
+    np.testing.assert_array_equal(_c_rows(cc, "valve_lookup", co)[:, 0], [cc.lookup(x) for x in co])
+    u, s, d, ud = (
+        rng.uniform(-8, 8, N),
+        rng.choice([0.0, 2.0, 64.0], N),
+        rng.choice([0.0, 1.0], N),
+        rng.uniform(-8, 8, N),
+    )
+    np.testing.assert_array_equal(
+        _c_output_rows(cc, prm, u, s, d, ud),
+        [cc.output(prm, *x) for x in zip(u, s, d, ud, strict=True)],
+    )
+    x = np.column_stack(
+        [rng.uniform(1.02e5, 8e5, N), rng.uniform(0.02, 0.3, N), rng.uniform(-0.5, 0.5, N)]
+    )
+    uu = rng.uniform(-5, 5, N)
+    np.testing.assert_array_equal(
+        _c_plant_rows(cc, prm, x, uu), [cc.plant(prm, x[i], uu[i]) for i in range(N)]
+    )
+
+
+def test_mapped_init_equals_the_per_point_init(rc):
+    _, y, r = _points(rc, 12)
+    mapped = np.asarray(rc.kernels.init.map(N)(rc.prm, rc.gains, y.T, r.T), float).T
+    np.testing.assert_array_equal(mapped, [rc.init_state(y[i], r[i]) for i in range(N)])
