@@ -168,15 +168,17 @@ def read_csv(path: str | Path, required: Sequence[str], min_rows: int) -> Table:
     (_, head), rows = body[0], body[1:]
     idx = _header(p, head, required)
     width = len(head.split(","))
-    split = [ln.split(",") for _, ln in rows]
-    for (lineno, _), cells in zip(rows, split, strict=True):
-        if len(cells) != width:
+    for lineno, ln in rows:
+        if ln.count(",") != width - 1:
             raise IdentificationError(
-                p, f"line {lineno} has {len(cells)} fields, the header {width}"
+                p, f"line {lineno} has {ln.count(',') + 1} fields, the header {width}"
             )
-    try:  # fast path: numpy parses the cells; the slow path finds the offending one
-        vals = np.array([[cells[j] for j in idx] for cells in split], dtype=float)
+    try:  # fast path: numpy's C reader parses the cells; the slow path finds the offending one
+        vals = np.loadtxt(
+            [ln for _, ln in rows], delimiter=",", usecols=idx, comments=None, ndmin=2
+        )
     except ValueError:
+        split = [ln.split(",") for _, ln in rows]
         vals = np.array(
             [
                 [_parse(p, lineno, cells[j], c) for j, c in zip(idx, required, strict=True)]
