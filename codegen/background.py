@@ -1,18 +1,24 @@
-"""Run one function in a forked child process while the caller goes on (two cores).
+"""Run functions in forked child processes while the caller goes on (two cores).
 
 ``pamgen reidentify``'s margins stage needs only the identified parameters, yet took a third
 of the command (loop analysis and its plots); :class:`Background` runs such a stage in a
 child forked from the caller, so it shares every module already imported and every object
 already computed, and hands back its return value (pickled over a pipe) or its exception.
+:class:`Worker` is a child forked *before* its inputs exist: it prepares (imports Matplotlib,
+say) while the caller computes them, then runs the tasks the caller sends it, in order.
 Without ``fork`` (not on POSIX), on a single core, or with ``PAMGEN_NO_BACKGROUND`` set,
-the function runs in the caller when :meth:`Background.result` is called: the same result,
-one after the other.
+the functions run in the caller when their result is asked for: the same results, one after
+the other.
 """
 
 from __future__ import annotations
 
+import atexit
 import multiprocessing as mp
 import os
+import signal
+import threading
+from collections import deque
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 from typing import Any
@@ -114,5 +120,180 @@ class Background:
             self._conn = None
         if self._proc is not None and self._proc.is_alive():
             self._proc.kill()
+        if self._proc is not None:
+            self._proc.join()
+
+
+#: what a forked worker stops when it is told to stop (its own Background children)
+_CHILDREN: list[Background] = []
+
+
+def stop_with_worker(bg: Background) -> Background:
+    """Register ``bg`` (started inside a :class:`Worker` task) to be stopped with the worker."""
+    _CHILDREN.append(bg)
+    return bg
+
+
+def _serve(prepare: Callable[[], None], conn: Connection) -> None:
+    def stop(_sig: int, _frame: Any) -> None:
+        for bg in _CHILDREN:
+            bg.cancel()
+        os._exit(1)
+
+    signal.signal(signal.SIGTERM, stop)
+    ready: BaseException | None = None
+    try:
+        prepare()
+    except BaseException as exc:  # noqa: BLE001 - reported with the first task
+        ready = exc
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):  # the caller went away
+            break
+        if task is None:
+            break
+        fn, args = task
+        try:
+            if ready is not None:
+                raise ready
+            out: tuple[str, Any] = ("ok", fn(*args))
+        except BaseException as exc:  # noqa: BLE001 - every failure goes to the caller
+            out = ("error", exc)
+        try:
+            conn.send(out)
+        except Exception as exc:  # noqa: BLE001 - an unpicklable result or exception
+            conn.send(("error", BackgroundError(f"{type(exc).__name__}: {exc}")))
+    for bg in _CHILDREN:
+        bg.cancel()
+    conn.close()
+
+
+def _pickle_dumps(obj: Any) -> bytes:
+    from multiprocessing.reduction import ForkingPickler
+
+    return bytes(ForkingPickler.dumps(obj))
+
+
+class Worker:
+    """A child forked at construction that runs ``prepare()``, then the tasks it is sent.
+
+    Tasks are module-level functions and picklable arguments (both are pickled to the
+    child); their results come back in the order they were submitted.
+
+    Parameters
+    ----------
+    prepare : callable
+        No arguments; run in the child at once (imports, caches), while the caller goes on.
+    """
+
+    def __init__(self, prepare: Callable[[], None]) -> None:
+        self._prepare: Callable[[], None] | None = prepare
+        self._pending: deque[tuple[Callable[..., Any], tuple[Any, ...]]] = deque()
+        self._proc: Any = None
+        self._conn: Connection | None = None
+        self._sender: threading.Thread | None = None
+        if os.environ.get(DISABLE_ENV) or not _two_cores():
+            return
+        try:
+            ctx = mp.get_context("fork")
+        except ValueError:  # no fork on this platform
+            return
+        self._conn, child_end = ctx.Pipe()
+        # not a daemon: its tasks may fork Background children of their own; it ends when
+        # the caller closes the pipe (close, cancel, or the caller's exit)
+        self._proc = ctx.Process(target=_serve, args=(prepare, child_end), daemon=False)
+        self._proc.start()
+        child_end.close()
+        self._prepare = None
+        # before multiprocessing's own exit handler joins the child: tell it to end
+        atexit.register(self.cancel)
+
+    @property
+    def forked(self) -> bool:
+        """True when the tasks run in a child process."""
+        return self._proc is not None
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> None:
+        """Send ``fn(*args)`` to the child (in the caller: keep it for :meth:`result`)."""
+        if self._conn is None:
+            if self._proc is not None:
+                raise BackgroundError("the worker was stopped")
+            self._pending.append((fn, args))
+            return
+        # sent from a thread: a large argument fills the pipe, and the child reads it only
+        # once it has prepared; the caller goes on meanwhile
+        data = _pickle_dumps((fn, args))
+        self._sender = threading.Thread(target=self._send, args=(data, self._sender), daemon=True)
+        self._sender.start()
+
+    def _send(self, data: bytes, before: threading.Thread | None) -> None:
+        if before is not None:  # in the order submitted
+            before.join()
+        conn = self._conn
+        if conn is None:
+            return
+        try:
+            conn.send_bytes(data)
+        except (OSError, ValueError):  # the worker was stopped meanwhile
+            pass
+
+    def result(self) -> Any:
+        """Wait for the oldest submitted task and return its value (or raise its exception).
+
+        Raises
+        ------
+        BaseException
+            What the task raised.
+        BackgroundError
+            If the child died without sending a result.
+        """
+        if self._proc is None:
+            if self._prepare is not None:
+                prep, self._prepare = self._prepare, None
+                prep()
+            fn, args = self._pending.popleft()
+            return fn(*args)
+        if self._conn is None:
+            raise BackgroundError("the worker was stopped")
+        try:
+            kind, value = self._conn.recv()  # (every task was sent before its result arrives)
+        except EOFError:
+            self.close()
+            raise BackgroundError(
+                f"the worker process ended with exit code {self._proc.exitcode}"
+            ) from None
+        if kind == "error":
+            raise value
+        return value
+
+    def close(self) -> None:
+        """Let the child finish its tasks and end (no more tasks are taken)."""
+        atexit.unregister(self.cancel)
+        if self._sender is not None:
+            self._sender.join()
+        if self._conn is not None:
+            try:
+                self._conn.send(None)
+            except OSError:
+                pass
+            self._conn.close()
+            self._conn = None
+        if self._proc is not None:
+            self._proc.join()
+
+    def cancel(self) -> None:
+        """Stop the child and what it started (no results are taken)."""
+        atexit.unregister(self.cancel)
+        self._pending.clear()
+        self._prepare = None
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        if self._proc is not None and self._proc.is_alive():
+            self._proc.terminate()  # SIGTERM: the child stops its own children first
+            self._proc.join(5.0)
+            if self._proc.is_alive():
+                self._proc.kill()
         if self._proc is not None:
             self._proc.join()

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pamgen.background import Background
+from pamgen.background import Background, Worker, stop_with_worker
 from pamgen.model.identify.io import IdentificationError
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
@@ -229,7 +229,6 @@ def reidentify(
     from pamgen.cmd_generate import generate
     from pamgen.cmd_identify import identify_to_file
     from pamgen.model.identify.summary import reidentify_summary
-    from pamgen.sim_report import plot_tracking
 
     data, base_path = Path(data_dir), Path(base_path)
     out = Path(out_dir) if out_dir is not None else Path("out") / "reidentify" / data.resolve().name
@@ -237,23 +236,24 @@ def reidentify(
     check_replaceable(out, (GENERATOR,), "pamgen reidentify")  # fail before the work
     stage = staging_dir(out, GENERATOR)
     timer = _Timer(step)
-    report_bg: Background | None = None
-    margins_bg: Background | None = None
+    # the figures and the loop analysis need only the identification: a worker forked now
+    # imports Matplotlib and the analysis on the other core while this process identifies,
+    # then draws the report (and forks the margins off) while this one validates, generates
+    # and simulates, and draws fig5.png last; forked after the identification's own imports
+    # (SciPy's optimize: 0.6 s), which both need
+    import pamgen.model.identify.pipeline  # noqa: F401
+
+    worker: Worker | None = Worker(_prepare_worker)
     try:
         params = stage / "params.toml"
         ident = timer.run("identify", lambda: identify_to_file(data, params, base_path))
-        # the report and the loop analysis need only the identification: forked children
-        # draw and compute them while this process validates, generates, simulates and plots
-        # (Matplotlib imported first, once for all three)
-        _import_pyplot()
-        report_bg = Background(lambda: _report(ident, stage / "report"))
-        margins_bg = Background(lambda: _margins(ident.params, stage / "analysis"))
+        worker.submit(_report_task, ident, stage)
         held = timer.run("held-out validation", lambda: _holdout(ident))
         gen = stage / "generated"
         timer.run("generate", lambda: generate(params, gen))
         box: dict[str, Any] = {}
-        worker = threading.Thread(target=_build_sil, args=(gen, box))
-        worker.start()  # the compiler runs while the closed loop is built and simulated
+        thread = threading.Thread(target=_build_sil, args=(gen, box))
+        thread.start()  # the compiler runs while the closed loop is built and simulated
         truth_path = data / "true_params.toml"
         truth = truth_path if truth_path.is_file() else None
         effects = _true_effects(data) if truth is not None else None
@@ -261,28 +261,28 @@ def reidentify(
             "fig5 (C loop, new and old)",
             lambda: fig5_check(truth or params, params, gen, base_path, effects),
         )
+        worker.submit(
+            _plot_task,
+            fig5["new_result"],
+            stage / "fig5.png",
+            "fig5 against the true rig, identified controller",
+            ident.params.gas.ambient_pressure_Pa,
+        )
 
         def sil_stage() -> dict[str, float]:
-            worker.join()
+            thread.join()
             if "error" in box:
                 raise box["error"]
             return sil_check(box["cc"], ident.params)
 
         sil = timer.run("SIL (compile overlapped with fig5)", sil_stage)
-        timer.run(
-            "plots",
-            lambda: plot_tracking(
-                fig5["new_result"],
-                stage / "fig5.png",
-                "fig5 against the true rig, identified controller",
-                ident.params.gas.ambient_pressure_Pa,
-            ),
-        )
-        rbg, mbg = report_bg, margins_bg
-        timer.run(_bg_name("identification report", rbg), rbg.result)
-        report_bg = None
-        margins = timer.run(_bg_name("margins (loop analysis)", mbg), mbg.result)
-        margins_bg = None
+        w = worker
+        timer.run(_bg_name("identification report", w, "identify"), w.result)
+        timer.run(_bg_name("plots", w, "fig5"), w.result)
+        w.submit(_margins_task)
+        margins = timer.run(_bg_name("margins (loop analysis)", w, "identify"), w.result)
+        w.close()
+        worker = None
         text = reidentify_summary(
             data,
             out,
@@ -303,9 +303,9 @@ def reidentify(
         write_manifest(stage)
         publish(stage, out, (GENERATOR,), "pamgen reidentify")
     finally:
-        for bg in (report_bg, margins_bg):  # a failed stage: stop the children first
-            if bg is not None:
-                bg.cancel()
+        if worker is not None:  # a failed stage: stop the worker (and its child) first
+            worker.cancel()
+        _WORKER_STATE.clear()
         discard_staging(stage)
     if margins is not None and margins["bounds_broken"]:
         print(
@@ -341,17 +341,59 @@ def _holdout(ident: Any) -> list[Any]:
     return res
 
 
-def _bg_name(name: str, bg: Background) -> str:
+def _bg_name(name: str, bg: Background | Worker, since: str) -> str:
     """A stage's name in the timings: a forked one's time is the wait for it."""
-    return f"{name} (in parallel since identify; wait)" if bg.forked else name
+    return f"{name} (in parallel since {since}; wait)" if bg.forked else name
 
 
-def _import_pyplot() -> None:
-    """Import Matplotlib's pyplot on the Agg backend (before forking: once for every child)."""
+#: the worker's margins child (in the worker process; in this one when nothing is forked)
+_WORKER_STATE: dict[str, Background] = {}
+
+
+def _prepare_worker() -> None:
+    """The worker's imports (Matplotlib, the report, the analysis) and a first drawn text.
+
+    Runs in the forked worker while the caller identifies; the first text drawn loads the
+    font and the first PNG written loads the encoder, once for the worker and its child.
+    """
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot  # noqa: F401
+    import pamgen.model.identify.report  # noqa: F401 - the identification's classes
+    import pamgen.sim_plots  # noqa: F401
+    from pamgen.extras import MissingExtraError, require_installed
+    from pamgen.figure_io import bare_figure
+
+    try:
+        require_installed("control", "analyze", "the margins stage of pamgen reidentify")
+        import pamgen.analysis_report  # noqa: F401
+    except MissingExtraError:
+        pass
+    fig = bare_figure(1.0, 1.0, left=0.3, right=0.1, top=0.1, bottom=0.3)
+    fig.subplots().set_xlabel("z [m]")
+    fig.savefig(io.BytesIO(), format="png", dpi=10)
+
+
+def _report_task(ident: Any, stage: Path) -> None:
+    """The worker's first task: fork the margins off, then draw the identification report."""
+    params = ident.params
+    bg = Background(lambda: _margins(params, stage / "analysis"))
+    _WORKER_STATE["margins"] = stop_with_worker(bg)
+    _report(ident, stage / "report")
+
+
+def _plot_task(result: Any, path: Path, title: str, p0_Pa: float) -> None:
+    """The worker's second task: fig5.png of the new controller's closed loop."""
+    from pamgen.sim_report import plot_tracking
+
+    plot_tracking(result, path, title, p0_Pa)
+
+
+def _margins_task() -> dict[str, Any] | None:
+    """The worker's last task: the margins child's result."""
+    return _WORKER_STATE.pop("margins").result()
 
 
 def _report(ident: Any, out: Path) -> None:

@@ -164,7 +164,7 @@ def _rows(cc: Any, a: np.ndarray) -> tuple[np.ndarray, int, int]:
 def _c_update_rows(
     cc: Any, prm: np.ndarray, gains: np.ndarray, st: np.ndarray, y: np.ndarray, r: np.ndarray
 ) -> list[np.ndarray]:
-    """``<prefix>_kernel_ctrl_update`` at every row: coords, state, diag, status, direct, u_direct."""
+    """``<prefix>_kernel_ctrl_update`` at every row: the six outputs of cc.update, stacked."""
     n = st.shape[0]
     p, g = cc.buf(prm), cc.gains_struct(prm, gains)
     ins = [_rows(cc, a) for a in (st, y, r)]

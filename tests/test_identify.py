@@ -198,6 +198,9 @@ def test_reidentify_failure_overwrites_nothing(tmp_path, monkeypatch):
     assert sorted(p.name for p in out.iterdir()) == ["MANIFEST.json", "summary.md"]
     assert (out / "summary.md").read_text() == "previous result"
     assert not [p for p in tmp_path.iterdir() if p.name != "result"]
+    import multiprocessing
+
+    assert not multiprocessing.active_children()  # the worker and its child were stopped
 
 
 def test_reidentify_refuses_an_out_with_foreign_files(tmp_path, capsys):

@@ -88,3 +88,83 @@ def test_mapped_init_equals_the_per_point_init(rc):
     _, y, r = _points(rc, 12)
     mapped = np.asarray(rc.kernels.init.map(N)(rc.prm, rc.gains, y.T, r.T), float).T
     np.testing.assert_array_equal(mapped, [rc.init_state(y[i], r[i]) for i in range(N)])
+
+
+# --------------------------------------------------------------------------- Worker
+def _pid_and_double(x):
+    import os
+
+    return os.getpid(), x * 2
+
+
+def _raise_key():
+    raise KeyError("from the worker")
+
+
+def _start_sleeper(path):
+    """A task that forks a Background child which outlives the task (stopped with the worker)."""
+    import time
+
+    from pamgen.background import Background, stop_with_worker
+
+    def sleep_then_write():
+        time.sleep(1.0)
+        path.write_text("not stopped")
+
+    bg = stop_with_worker(Background(sleep_then_write))
+    return bg.forked
+
+
+_PREPARED = []
+
+
+def _prepare():
+    _PREPARED.append(True)
+
+
+def _was_prepared():
+    return bool(_PREPARED)
+
+
+def test_worker_runs_tasks_in_order_and_raises_theirs(monkeypatch):
+    import os
+
+    from pamgen.background import DISABLE_ENV, Worker
+
+    w = Worker(_prepare)
+    data = np.arange(4.0)
+    w.submit(_was_prepared)
+    w.submit(_pid_and_double, data)
+    w.submit(_raise_key)
+    w.submit(_pid_and_double, 3)
+    assert w.result() is True  # prepare ran first, in the child
+    pid, doubled = w.result()
+    np.testing.assert_array_equal(doubled, data * 2)
+    assert (pid != os.getpid()) == w.forked
+    with pytest.raises(KeyError, match="from the worker"):
+        w.result()
+    assert w.result()[1] == 6  # the worker goes on after a failed task
+    w.close()
+    assert not _PREPARED  # prepare never ran here
+    monkeypatch.setenv(DISABLE_ENV, "1")
+    inline = Worker(_prepare)
+    inline.submit(_pid_and_double, 1)
+    assert not inline.forked and inline.result() == (os.getpid(), 2) and _PREPARED
+
+
+def test_worker_cancel_stops_its_tasks_children(tmp_path):
+    import multiprocessing as mp
+    import time
+
+    from pamgen.background import Worker
+
+    w = Worker(_prepare)
+    flag = tmp_path / "flag"
+    w.submit(_start_sleeper, flag)
+    forked = w.result()
+    t0 = time.perf_counter()
+    w.cancel()
+    assert time.perf_counter() - t0 < 2.0
+    time.sleep(1.5 if forked else 0.0)
+    assert not flag.exists()  # the grandchild was stopped with the worker
+    assert not mp.active_children()
