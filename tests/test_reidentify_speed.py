@@ -168,3 +168,25 @@ def test_worker_cancel_stops_its_tasks_children(tmp_path):
     time.sleep(1.5 if forked else 0.0)
     assert not flag.exists()  # the grandchild was stopped with the worker
     assert not mp.active_children()
+
+
+def _since_reversal_loop(z, v):
+    """The definition, sample by sample: travel since the last change of direction."""
+    s = np.sign(v)
+    out = np.empty_like(z)
+    z_ref = z[0]
+    for k in range(z.size):
+        if k and s[k] != s[k - 1] and s[k] != 0:
+            z_ref = z[k]
+        out[k] = abs(z[k] - z_ref)
+    return out
+
+
+def test_since_reversal_equals_the_sample_loop():
+    from pamgen.model.identify.fit import since_reversal
+
+    rng = np.random.default_rng(21)
+    for n in (1, 2, 7, 300):
+        z = np.cumsum(rng.normal(0, 1e-3, n))
+        v = rng.choice([-1.0, 0.0, 1.0], n) * rng.uniform(0.5, 2.0, n)  # stops included
+        np.testing.assert_array_equal(since_reversal(z, v), _since_reversal_loop(z, v))

@@ -291,10 +291,8 @@ def since_reversal(z: np.ndarray, v: np.ndarray) -> np.ndarray:
         ``|z - z(last sign change of v)|``; from the run's start before the first change.
     """
     s = np.sign(v)
-    out = np.empty_like(z)
-    z_ref = z[0]
-    for k in range(z.size):
-        if k and s[k] != s[k - 1] and s[k] != 0:
-            z_ref = z[k]
-        out[k] = abs(z[k] - z_ref)
-    return out
+    change = np.zeros(z.size, dtype=bool)  # a new direction of motion starts at sample k
+    change[1:] = (s[1:] != s[:-1]) & (s[1:] != 0)
+    last = np.where(change, np.arange(z.size), 0)  # the latest start at or before each k
+    np.maximum.accumulate(last, out=last)
+    return np.abs(z - z[last])
