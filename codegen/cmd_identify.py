@@ -32,7 +32,10 @@ from pamgen.resources import logical_name, reference_params_file
 from pamgen.toml_out import dump_params
 
 if TYPE_CHECKING:  # the identification imports SciPy: only when it runs
+    from collections.abc import Callable
+
     from pamgen.model.identify import Identification
+    from pamgen.model.identify.pipeline import PlantFits
 
 HELP = "identify A(z), V(z), the valve map and friction from measurement files"
 DEFAULT_BASE = reference_params_file()
@@ -122,6 +125,7 @@ def identify_to_file(
     report_dir: str | Path | None = None,
     step: StepFn = noop,
     strict: bool = False,
+    on_plant_fits: Callable[[PlantFits], None] | None = None,
 ) -> Identification:
     """Identify a data directory and write the parameter file (and the report).
 
@@ -141,6 +145,9 @@ def identify_to_file(
     strict : bool
         Refuse (raise :class:`StrictError`, nothing written but the report) when the
         identification issued any warning.
+    on_plant_fits : callable, optional
+        Given the muscle's and the load's fits before the valve is fitted
+        (:func:`pamgen.model.identify.identify_dir`).
 
     Returns
     -------
@@ -159,7 +166,7 @@ def identify_to_file(
     from pamgen.model.identify import IdentificationError, identify_dir
 
     base_path = Path(base_path)
-    ident = identify_dir(data_dir, load_params(base_path), step)
+    ident = identify_dir(data_dir, load_params(base_path), step, on_plant_fits)
     text = dump_params(ident.params, _header(ident, base_path))
     written = params_from_dict(tomllib.loads(text), str(out))  # the text as it will be read
     if written != ident.params:

@@ -246,7 +246,13 @@ def reidentify(
     worker: Worker | None = Worker(_prepare_worker)
     try:
         params = stage / "params.toml"
-        ident = timer.run("identify", lambda: identify_to_file(data, params, base_path))
+        w = worker
+        ident = timer.run(  # the worker draws the muscle's and the load's fits meanwhile
+            "identify",
+            lambda: identify_to_file(
+                data, params, base_path, on_plant_fits=lambda f: w.submit(_plant_task, f, stage)
+            ),
+        )
         worker.submit(_report_task, ident, stage)
         held = timer.run("held-out validation", lambda: _holdout(ident))
         gen = stage / "generated"
@@ -276,7 +282,7 @@ def reidentify(
             return sil_check(box["cc"], ident.params)
 
         sil = timer.run("SIL (compile overlapped with fig5)", sil_stage)
-        w = worker
+        w.result()  # the plant fits' figures (waited for with the report)
         timer.run(_bg_name("identification report", w, "identify"), w.result)
         timer.run(_bg_name("plots", w, "fig5"), w.result)
         w.submit(_margins_task)
@@ -346,8 +352,9 @@ def _bg_name(name: str, bg: Background | Worker, since: str) -> str:
     return f"{name} (in parallel since {since}; wait)" if bg.forked else name
 
 
-#: the worker's margins child (in the worker process; in this one when nothing is forked)
-_WORKER_STATE: dict[str, Background] = {}
+#: the worker's state: the margins child and the figures drawn so far (in the worker
+#: process; in this one when nothing is forked)
+_WORKER_STATE: dict[str, Any] = {}
 
 
 def _prepare_worker() -> None:
@@ -376,39 +383,61 @@ def _prepare_worker() -> None:
     fig.savefig(io.BytesIO(), format="png", dpi=10)
 
 
+def _plant_task(fits: Any, stage: Path) -> None:
+    """The worker's first task, while the caller fits the valve: area, volume, friction PNGs."""
+    from pamgen.model.identify.report import plot_plant_fits
+    from pamgen.outdir import os_error
+
+    out = stage / "report"
+    try:
+        _WORKER_STATE["drawn"] = plot_plant_fits(fits, out)
+    except OSError as exc:
+        raise os_error(out, exc, "write the report") from exc
+
+
 def _report_task(ident: Any, stage: Path) -> None:
-    """The worker's first task: fork the margins off, then draw the identification report."""
+    """Fork the loop analysis off, then draw the rest of the identification report."""
     params = ident.params
-    bg = Background(lambda: _margins(params, stage / "analysis"))
+    bg = Background(lambda: _margins_analysis(params, stage / "analysis"))
     _WORKER_STATE["margins"] = stop_with_worker(bg)
-    _report(ident, stage / "report")
+    _report(ident, stage / "report", _WORKER_STATE.pop("drawn", None))
 
 
 def _plot_task(result: Any, path: Path, title: str, p0_Pa: float) -> None:
-    """The worker's second task: fig5.png of the new controller's closed loop."""
+    """fig5.png of the new controller's closed loop."""
     from pamgen.sim_report import plot_tracking
 
     plot_tracking(result, path, title, p0_Pa)
 
 
 def _margins_task() -> dict[str, Any] | None:
-    """The worker's last task: the margins child's result."""
-    return _WORKER_STATE.pop("margins").result()
+    """The worker's last task: the analysis child's result, then its plots."""
+    done = _WORKER_STATE.pop("margins").result()
+    if done is None:
+        return None
+    report, results, out = done
+    from pamgen.analysis_report import plot_all
+
+    plot_all(results, out, "identified rig")
+    return report
 
 
-def _report(ident: Any, out: Path) -> None:
+def _report(ident: Any, out: Path, drawn: Any = None) -> None:
     """The identification report (``pamgen identify --report``) into ``out``."""
     from pamgen.model.identify.report import write_report
     from pamgen.outdir import os_error
 
     try:
-        write_report(ident, out)
+        write_report(ident, out, drawn)
     except OSError as exc:
         raise os_error(out, exc, "write the report") from exc
 
 
-def _margins(params: RigParams, out: Path) -> dict[str, Any] | None:
-    """The loop analysis of the identified rig into ``out`` (None without the extra)."""
+def _margins_analysis(params: RigParams, out: Path) -> tuple[dict[str, Any], Any, Path] | None:
+    """The loop analysis of the identified rig: margins.json into ``out``; and what to plot.
+
+    None without the ``analyze`` extra.
+    """
     from pamgen.extras import MissingExtraError, require_installed
 
     try:
@@ -417,13 +446,12 @@ def _margins(params: RigParams, out: Path) -> dict[str, Any] | None:
         return None
     import json
 
-    from pamgen.analysis_report import analysis_report, plot_all
+    from pamgen.analysis_report import analysis_report
 
     out.mkdir(parents=True, exist_ok=True)
     report, results = analysis_report(params, "params.toml (identified)")
     (out / "margins.json").write_text(json.dumps(report, indent=2) + "\n")
-    plot_all(results, out, "identified rig")
-    return report
+    return report, results, out
 
 
 def _margins_section(margins: dict[str, Any] | None) -> str:

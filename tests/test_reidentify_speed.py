@@ -190,3 +190,48 @@ def test_since_reversal_equals_the_sample_loop():
         z = np.cumsum(rng.normal(0, 1e-3, n))
         v = rng.choice([-1.0, 0.0, 1.0], n) * rng.uniform(0.5, 2.0, n)  # stops included
         np.testing.assert_array_equal(since_reversal(z, v), _since_reversal_loop(z, v))
+
+
+# --------------------------------------------------------------------------- early report figures
+def test_plant_fit_figures_drawn_early_are_not_drawn_again(tmp_path, monkeypatch):
+    import dataclasses
+    import pickle
+
+    from pamgen.model.identify import report
+    from pamgen.model.identify.pipeline import PlantFits
+    from tests.test_identify import identified
+
+    ident = identified()
+    fits = PlantFits(
+        ident.area, ident.volume, ident.friction, ident.params.load.friction_tanh_velocity_m_per_s
+    )
+    fits = pickle.loads(pickle.dumps(fits))  # as the worker receives them: other objects
+    early, late = tmp_path / "early", tmp_path / "late"
+    drawn = report.plot_plant_fits(fits, early)
+    names = ("area.png", "volume.png", "friction.png")
+    report.plot_plant_fits(ident, late)
+    for n in names:  # the same figures from the fits as from the identification
+        assert (early / n).read_bytes() == (late / n).read_bytes(), n
+    calls = []
+    real = report.plot_plant_fits
+    monkeypatch.setattr(report, "plot_plant_fits", lambda *a: calls.append(a) or real(*a))
+    report.write_report(ident, early, drawn)
+    assert not calls  # equal fits: not drawn again
+    other = dataclasses.replace(
+        drawn, friction_tanh_velocity_m_per_s=2.0 * ident.params.load.friction_tanh_velocity_m_per_s
+    )
+    report.write_report(ident, early, other)
+    assert len(calls) == 1  # other fits: the identification's own are drawn
+    for n in names:
+        assert (early / n).read_bytes() == (late / n).read_bytes(), n
+
+
+def test_identify_dir_hands_over_the_plant_fits_it_returns():
+    from pamgen.model.identify import identify_dir
+    from tests.test_identify import DATA, base
+
+    got = []
+    ident = identify_dir(DATA, base(), on_plant_fits=got.append)
+    (f,) = got
+    assert f.area is ident.area and f.volume is ident.volume and f.friction is ident.friction
+    assert f.friction_tanh_velocity_m_per_s == ident.params.load.friction_tanh_velocity_m_per_s

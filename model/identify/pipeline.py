@@ -307,8 +307,31 @@ def _noop(label: str) -> None:
     """No progress."""
 
 
+@dataclass(frozen=True)
+class PlantFits:
+    """The fits of the muscle and the load, before the valve's (its fit needs their offset).
+
+    Attributes
+    ----------
+    area, volume : AreaFit, VolumeFit
+        The fits.
+    friction : FrictionFit or None
+        The friction fit, if any.
+    friction_tanh_velocity_m_per_s : float
+        The tanh velocity of the friction curve (a base value, not identified), m/s.
+    """
+
+    area: AreaFit
+    volume: VolumeFit
+    friction: FrictionFit | None
+    friction_tanh_velocity_m_per_s: float
+
+
 def identify_dir(
-    data_dir: str | Path, base: RigParams, step: Callable[[str], None] = _noop
+    data_dir: str | Path,
+    base: RigParams,
+    step: Callable[[str], None] = _noop,
+    on_plant_fits: Callable[[PlantFits], None] | None = None,
 ) -> Identification:
     """Identify every experiment of a data directory.
 
@@ -322,6 +345,9 @@ def identify_dir(
         fits must be valid.
     step : callable, optional
         Progress callback, called :data:`IDENTIFY_STEPS` times.
+    on_plant_fits : callable, optional
+        Called with the :class:`PlantFits` as soon as they exist, before the valve is fitted
+        (``pamgen reidentify`` draws their figures meanwhile).
 
     Returns
     -------
@@ -343,6 +369,8 @@ def identify_dir(
         volume = identify_volume(files["volume"], z_range)
         step("area A(z), offset, hysteresis and friction")
         area, fric, fb, smp = _area_and_friction(files, base, z_range)
+        if on_plant_fits is not None:
+            on_plant_fits(PlantFits(area, volume, fric, base.load.friction_tanh_velocity_m_per_s))
         step("valve flow map and shape")
         valve = identify_valve(files["valve"], base.gas, fb.offset_Pa)
         step("assemble and check")

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from pamgen.model.identify.pipeline import Identification
+from pamgen.model.identify.pipeline import Identification, PlantFits
 from pamgen.model.identify.report_effects import effects_dict, plot_residuals
 from pamgen.model.identify.valve import flow_model
 
@@ -206,7 +206,7 @@ def _save(fig: Any, path: Path) -> None:
     save_png(fig, path)
 
 
-def _plot_area(ident: Identification, path: Path) -> None:
+def _plot_area(ident: Identification | PlantFits, path: Path) -> None:
     a = ident.area
     fig, ax = _figure(f"A(z), eq. 13/14: {a.source.name}")
     s = _thin(a.z_m.size)
@@ -222,7 +222,7 @@ def _plot_area(ident: Identification, path: Path) -> None:
     _save(fig, path)
 
 
-def _plot_volume(ident: Identification, path: Path) -> None:
+def _plot_volume(ident: Identification | PlantFits, path: Path) -> None:
     v = ident.volume
     fig, ax = _figure(f"V(z), eq. 7: {v.source.name}")
     zz = np.linspace(v.z_m.min(), v.z_m.max(), 200)
@@ -277,13 +277,19 @@ def _plot_valve(ident: Identification, path: Path) -> None:
     _save(fig, path)
 
 
-def _plot_friction(ident: Identification, path: Path) -> None:
+def _tanh_velocity(ident: Identification | PlantFits) -> float:
+    if isinstance(ident, PlantFits):
+        return ident.friction_tanh_velocity_m_per_s
+    return ident.params.load.friction_tanh_velocity_m_per_s
+
+
+def _plot_friction(ident: Identification | PlantFits, path: Path) -> None:
     f = ident.friction
     if f is None:
         return
     fig, ax = _figure(f"friction, eq. 9: {f.source.name}")
     s = _thin(f.zdot_m_per_s.size)
-    eps = ident.params.load.friction_tanh_velocity_m_per_s
+    eps = _tanh_velocity(ident)
     vv = np.linspace(f.zdot_m_per_s.min(), f.zdot_m_per_s.max(), 400)
     ax[0].plot(f.zdot_m_per_s[s], f.force_N[s], ".", ms=1, label="cruising samples")
     ax[0].plot(
@@ -301,7 +307,45 @@ def _plot_friction(ident: Identification, path: Path) -> None:
     _save(fig, path)
 
 
-def write_report(ident: Identification, out_dir: str | Path) -> dict[str, Any]:
+def plot_plant_fits(fits: Identification | PlantFits, out_dir: str | Path) -> PlantFits:
+    """Write ``area.png``, ``volume.png`` and ``friction.png`` into ``out_dir`` (created).
+
+    They need only the muscle's and the load's fits: ``pamgen reidentify`` draws them while
+    the valve is fitted.
+
+    Parameters
+    ----------
+    fits : PlantFits or Identification
+        The fits.
+    out_dir : str or Path
+        Report directory.
+
+    Returns
+    -------
+    PlantFits
+        What was drawn (for :func:`write_report`'s ``drawn``).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _plot_area(fits, out / "area.png")
+    _plot_volume(fits, out / "volume.png")
+    _plot_friction(fits, out / "friction.png")
+    if isinstance(fits, PlantFits):
+        return fits
+    return PlantFits(fits.area, fits.volume, fits.friction, _tanh_velocity(fits))
+
+
+def _same_plant_fits(a: PlantFits, ident: Identification) -> bool:
+    """The fits drawn are the identification's own: equal contents (also across processes)."""
+    import pickle
+
+    mine = PlantFits(ident.area, ident.volume, ident.friction, _tanh_velocity(ident))
+    return pickle.dumps(a) == pickle.dumps(mine)
+
+
+def write_report(
+    ident: Identification, out_dir: str | Path, drawn: PlantFits | None = None
+) -> dict[str, Any]:
     """Write ``report.json``, ``report.md`` and the PNGs into ``out_dir`` (created).
 
     Parameters
@@ -310,6 +354,9 @@ def write_report(ident: Identification, out_dir: str | Path) -> dict[str, Any]:
         The identification.
     out_dir : str or Path
         Report directory.
+    drawn : PlantFits, optional
+        Fits whose figures :func:`plot_plant_fits` already drew into ``out_dir``: not drawn
+        again when they are the identification's own (else they are).
 
     Returns
     -------
@@ -321,9 +368,8 @@ def write_report(ident: Identification, out_dir: str | Path) -> dict[str, Any]:
     rep = report_dict(ident)
     (out / "report.json").write_text(json.dumps(rep, indent=2) + "\n")
     (out / "report.md").write_text(_markdown(rep))
-    _plot_area(ident, out / "area.png")
-    _plot_volume(ident, out / "volume.png")
+    if drawn is None or not _same_plant_fits(drawn, ident):
+        plot_plant_fits(ident, out)
     _plot_valve(ident, out / "valve.png")
-    _plot_friction(ident, out / "friction.png")
     plot_residuals(ident, out / "residuals.png")
     return rep
