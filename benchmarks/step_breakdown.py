@@ -1,6 +1,6 @@
 """Where the controller step's operations come from (``python -m benchmarks.step_breakdown``).
 
-Every model function that ``model.controller_step._update`` calls is wrapped for one build of
+Every model function that ``model.controller_step.sample_step`` calls is wrapped for one build of
 the kernels: a call's cost is the number of operations it adds to the graph that depend on the
 sample's inputs (state, measurement, reference), i.e. what stays in the step after hoisting
 (parameter- and gain-only work moves to ``pam_gains_derive``).  Costs are inclusive (a call
@@ -21,7 +21,7 @@ from pamgen.model import controller_step as cs
 from pamgen.model.param_io import load_params
 from pamgen.resources import reference_params_file
 
-#: the model functions of the step, by the module attribute _update reaches them through
+#: the model functions of the step, by the module attribute sample_step reaches them through
 WRAPPED = (
     "initial_state",
     "valve_mass_flow",
@@ -76,7 +76,7 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
     costs: dict[str, list[int]] = collections.defaultdict(list)
     varying: list[Any] = []
     originals: dict[str, Callable[..., Any]] = {}
-    depth = [0, 0]  # [inside _update, nesting of wrapped calls]
+    depth = [0, 0]  # [inside sample_step, nesting of wrapped calls]
 
     def wrap(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def counted(*args: Any, **kw: Any) -> Any:
@@ -98,7 +98,7 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
 
         return counted
 
-    real_update = cs._update
+    real_update = cs.sample_step
 
     def update(*args: Any, **kw: Any) -> Any:
         depth[0] = 1
@@ -119,12 +119,12 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
         originals[name] = getattr(cs, name)
         setattr(cs, name, wrap(name, originals[name]))
     ca.SX.sym = staticmethod(sym)  # type: ignore[method-assign]
-    cs._update = update
+    cs.sample_step = update
     try:
         k = cs.build_kernels(params)
     finally:
         ca.SX.sym = staticmethod(real_sym)  # type: ignore[method-assign]
-        cs._update = real_update
+        cs.sample_step = real_update
         for name, fn in originals.items():
             setattr(cs, name, fn)
     from pamgen.printer_analysis import analyse
