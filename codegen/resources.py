@@ -88,14 +88,27 @@ def cache_dir(sub: str = "") -> Path:
     Path
         The directory (exists on return).
     """
-    base = _CACHE_OVERRIDE.get() or os.environ.get(CACHE_ENV)
-    if base:
-        root = Path(base)
+    override, env = _CACHE_OVERRIDE.get(), os.environ.get(CACHE_ENV)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    if override:
+        root, origin = Path(override), "--build-dir"
+    elif env:
+        root, origin = Path(env), f"${CACHE_ENV}"
+    elif xdg:
+        root, origin = Path(xdg) / "pamgen", "$XDG_CACHE_HOME"
     else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        root = (Path(xdg) if xdg else Path.home() / ".cache") / "pamgen"
+        root, origin = Path.home() / ".cache" / "pamgen", "the home directory"
     out = root / sub if sub else root
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        from pamgen.errors import InputError
+
+        why = exc.strerror or str(exc)
+        raise InputError(
+            f"cache directory {out} (from {origin}) cannot be created: {why}; "
+            f"set {CACHE_ENV} or --build-dir to a writable directory"
+        ) from exc
     return out
 
 

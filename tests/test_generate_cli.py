@@ -190,3 +190,16 @@ def test_an_output_path_below_a_file_is_a_named_error_not_a_traceback(tmp_path, 
     assert res.returncode == 2, res.stderr
     assert str(f) in res.stderr and "Traceback" not in res.stderr
     assert f.read_text() == "user data\n"
+
+
+def test_an_unusable_cache_directory_is_a_named_error(tmp_path, monkeypatch):
+    """$PAMGEN_CACHE_DIR below a file: exit 2, the directory and its origin named, nothing written."""
+    f = tmp_path / "a_file"
+    f.write_text("user data\n")
+    monkeypatch.setenv("PAMGEN_CACHE_DIR", str(f / "cache"))
+    out = tmp_path / "gen"
+    res = run_pamgen("generate", "--out", out)
+    assert res.returncode == 2, res.stderr
+    assert str(f / "cache") in res.stderr and "$PAMGEN_CACHE_DIR" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert not out.exists() and f.read_text() == "user data\n"
