@@ -193,7 +193,7 @@ def test_an_output_path_below_a_file_is_a_named_error_not_a_traceback(tmp_path, 
 
 
 def test_an_unusable_cache_directory_is_a_named_error(tmp_path, monkeypatch):
-    """$PAMGEN_CACHE_DIR below a file: exit 2, the directory and its origin named, nothing written."""
+    """$PAMGEN_CACHE_DIR below a file: exit 2, the directory and its origin named, no output."""
     f = tmp_path / "a_file"
     f.write_text("user data\n")
     monkeypatch.setenv("PAMGEN_CACHE_DIR", str(f / "cache"))
