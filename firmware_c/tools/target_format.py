@@ -84,7 +84,10 @@ def format_report(r: dict) -> str:
     )
     out.append(
         f"  min {ins['min']:.0f}  median {ins['median']:.0f}  max {ins['max']:.0f}  "
-        f"[{_ok(ins['max'], aims['instructions'])} <= {aims['instructions']}]"
+        f"[{_ok(ins['max'], aims['instructions'])} <= {aims['instructions']} (issue 6); "
+        f"issue 14: median {_ok(ins['median'], aims['instructions_median'])} <= "
+        f"{aims['instructions_median']}, max {_ok(ins['max'], aims['instructions_max'])} <= "
+        f"{aims['instructions_max']}; the law's floor: docs/embedded.md]"
     )
     out.append(
         f"  pam_traj_eval (planner, once per tick): min {ins['traj_min']:.0f}  median "

@@ -57,6 +57,8 @@ from .target_measure import (
 __all__ = [
     "AIM_FLASH_B",
     "AIM_INSTR",
+    "AIM_INSTR_MAX",
+    "AIM_INSTR_MEDIAN",
     "AIM_STACK_B",
     "CONTROLLER_OBJS",
     "CPU_HZ",
@@ -78,7 +80,10 @@ __all__ = [
 
 #: the report's JSON besides build/firmware/target_report.json (make target-report)
 REPORT_JSON = ROOT / "out" / "target" / "report.json"
+#: aim of issue 6 (the step's maximum), and issue 14's aims for its median and maximum
 AIM_INSTR = 1000
+AIM_INSTR_MEDIAN = 500
+AIM_INSTR_MAX = 600
 #: aims of issue 12: per pam_traj_eval (every tick) and per pam_traj_replan (per move)
 AIM_TRAJ_INSTR = 250
 AIM_PLAN_INSTR = 3000
@@ -222,7 +227,13 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
             "cpi2_max": 2 * mx / cycles_per_ms,
             "step_plus_traj_cpi1_max": (mx + float(traj.max())) / cycles_per_ms,
         },
-        "aims": {"instructions": AIM_INSTR, "stack_B": AIM_STACK_B, "flash_B": AIM_FLASH_B},
+        "aims": {
+            "instructions": AIM_INSTR,
+            "instructions_median": AIM_INSTR_MEDIAN,
+            "instructions_max": AIM_INSTR_MAX,
+            "stack_B": AIM_STACK_B,
+            "flash_B": AIM_FLASH_B,
+        },
     }
 
 
