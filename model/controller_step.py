@@ -472,7 +472,10 @@ def sample_step(
         ),
     )
     direct = ca.logic_or(fault, range_return)
-    u_direct = nm("u_direct_V", ca.if_else(fault, v.safe_voltage_V, u_ret))
+    # the return voltage only while returning (a fault excludes it), else the safe voltage:
+    # ctrl_output reads u_direct only when direct, and the return path's work (two divisions)
+    # is then computed only while returning (a guarded region, pamgen.printer_regions)
+    u_direct = nm("u_direct_V", ca.if_else(range_return, u_ret, v.safe_voltage_V))
 
     # --- observer update, eq. (31) discretised (model.gains.observer_discretisation)
     tr.section("Observer update, eq. (31), discretised; pressure prediction, eq. (3)")
