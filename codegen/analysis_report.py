@@ -167,51 +167,45 @@ def _rest_pressure(params: Any, z: float) -> float:
     return equilibrium_pressure(params, z)
 
 
-def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path]:
-    """Bode, Nyquist and pole-zero PNGs of every analysed point."""
-    # bare Figures on Agg canvases with fixed margins (pamgen.figure_io)
-    import matplotlib
+def _figure(w: float, h: float, **adjust: float) -> Any:
+    """A bare Agg figure (:mod:`pamgen.figure_io`), margins given as fractions of its size."""
+    from pamgen.figure_io import bare_figure
+
+    return bare_figure(
+        w,
+        h,
+        left=adjust["left"] * w,
+        right=(1.0 - adjust["right"]) * w,
+        top=(1.0 - adjust["top"]) * h,
+        bottom=adjust["bottom"] * h,
+        hspace=adjust.get("hspace"),
+    )
+
+
+def _responses(done: list[OperatingResult], omega: np.ndarray) -> list[np.ndarray]:
+    """L of every point on the plots' grid (every fourth point of the margin search's)."""
+    Ts = done[0].loop.sample_period_s
+    full = omega_grid(Ts).size
+    return [
+        r.response[::4]  # the margin search's response on the same grid
+        if r.response is not None and r.response.size == full
+        else frequency_response(r.loop.open_loop(), Ts, omega)
+        for r in done
+    ]
+
+
+def _bode(done: list[OperatingResult], colour: Any, omega: np.ndarray, title: str) -> Any:
     from matplotlib.ticker import FuncFormatter
 
-    from pamgen.figure_io import bare_figure, save_png
-
-    def figure(w: float, h: float, **adjust: float) -> Any:
-        # margins given as fractions here: inches for bare_figure
-        return bare_figure(
-            w,
-            h,
-            left=adjust["left"] * w,
-            right=(1.0 - adjust["right"]) * w,
-            top=(1.0 - adjust["top"]) * h,
-            bottom=adjust["bottom"] * h,
-            hspace=adjust.get("hspace"),
-        )
-
-    done = [r for r in results if r.loop is not None]
-    if not done:
-        return []
-    Ts = done[0].loop.sample_period_s
-    omega = omega_grid(Ts)[::4]  # 100 points per decade are plenty for a plot
-    vs = sorted({r.zdot_m_per_s for r in done})
-    cmap = matplotlib.colormaps["coolwarm"]
-    colour = {v: cmap(0.5 if len(vs) == 1 else i / (len(vs) - 1)) for i, v in enumerate(vs)}
-    fig_b = figure(7.0, 6.0, left=0.11, right=0.97, bottom=0.09, top=0.92, hspace=0.12)
-    ax_m, ax_p = fig_b.subplots(2, 1, sharex=True)
-    fig_n = figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
-    ax_n = fig_n.subplots()
-    for r in done:
-        lw = (  # the margin search's response (the same grid), or computed
-            r.response[::4]
-            if r.response is not None and r.response.size == omega_grid(Ts).size
-            else frequency_response(r.loop.open_loop(), Ts, omega)
-        )
+    fig = _figure(7.0, 6.0, left=0.11, right=0.97, bottom=0.09, top=0.92, hspace=0.12)
+    ax_m, ax_p = fig.subplots(2, 1, sharex=True)
+    for r, lw in zip(done, _responses(done, omega), strict=True):
         c = colour[r.zdot_m_per_s]
         ax_m.semilogx(omega, 20 * np.log10(np.abs(lw)), color=c, lw=0.7)
         phase = np.degrees(np.unwrap(np.angle(lw)))
         phase -= 360.0 * np.round(phase[np.argmin(np.abs(np.abs(lw) - 1.0))] / 360.0)
         ax_p.semilogx(omega, phase, color=c, lw=0.7)
-        ax_n.plot(lw.real, lw.imag, color=c, lw=0.7)
-    for v in vs:
+    for v in colour:
         ax_m.plot([], [], color=colour[v], label=f"v = {v * 1e3:+.0f} mm/s")
     ax_m.axhline(0.0, color="k", lw=0.6)
     ax_m.set_ylim(-60, 80)
@@ -226,7 +220,15 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_p.xaxis.set_major_formatter(FuncFormatter(_decade_label))
     for a in (ax_m, ax_p):
         a.grid(True, which="both", alpha=0.3)
-    fig_b.suptitle(f"{title}: loop transfer at the valve command, all operating points", fontsize=9)
+    fig.suptitle(f"{title}: loop transfer at the valve command, all operating points", fontsize=9)
+    return fig
+
+
+def _nyquist(done: list[OperatingResult], colour: Any, omega: np.ndarray, title: str) -> Any:
+    fig = _figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
+    ax_n = fig.subplots()
+    for r, lw in zip(done, _responses(done, omega), strict=True):
+        ax_n.plot(lw.real, lw.imag, color=colour[r.zdot_m_per_s], lw=0.7)
     t = np.linspace(0, 2 * np.pi, 400)
     ax_n.plot(np.cos(t), np.sin(t), "k:", lw=0.6)
     ax_n.plot([-1], [0], "r+", ms=12)
@@ -237,8 +239,13 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_n.set_xlabel("Re L")
     ax_n.set_ylabel("Im L")
     ax_n.set_title(f"{title}: Nyquist (near -1), colour = velocity", fontsize=9)
-    fig_p = figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
-    ax_z = fig_p.subplots()
+    return fig
+
+
+def _poles(done: list[OperatingResult], colour: Any, _omega: np.ndarray, title: str) -> Any:
+    fig = _figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
+    ax_z = fig.subplots()
+    t = np.linspace(0, 2 * np.pi, 400)
     ax_z.plot(np.cos(t), np.sin(t), "k:", lw=0.6)
     for r in done:
         ax_z.plot(r.poles.real, r.poles.imag, "x", color=colour[r.zdot_m_per_s], ms=4)
@@ -252,9 +259,53 @@ def plot_all(results: list[OperatingResult], out: Path, title: str) -> list[Path
     ax_z.set_aspect("equal")
     ax_z.grid(True, alpha=0.3)
     ax_z.set_title(f"{title}: closed-loop poles (z plane)", fontsize=9)
-    paths = [out / name for name in PLOT_NAMES]
-    for fig, path in zip((fig_b, fig_n, fig_p), paths, strict=True):
-        save_png(fig, path)
+    return fig
+
+
+#: the figure of each PNG of :func:`plot_all`
+_PLOTS = dict(zip(PLOT_NAMES, (_bode, _nyquist, _poles), strict=True))
+
+
+def plot_all(
+    results: list[OperatingResult],
+    out: Path,
+    title: str,
+    names: tuple[str, ...] = PLOT_NAMES,
+) -> list[Path]:
+    """Bode, Nyquist and pole-zero PNGs of every analysed point.
+
+    Parameters
+    ----------
+    results : list of OperatingResult
+        The analysed points.
+    out : Path
+        Directory of the PNGs.
+    title : str
+        What the figures' titles name.
+    names : tuple of str
+        The PNGs to draw (of :data:`PLOT_NAMES`; two processes may share them).
+
+    Returns
+    -------
+    list of Path
+        The PNGs written.
+    """
+    import matplotlib
+
+    from pamgen.figure_io import save_png
+
+    done = [r for r in results if r.loop is not None]
+    if not done:
+        return []
+    omega = omega_grid(done[0].loop.sample_period_s)[::4]  # 100 points per decade: plenty
+    vs = sorted({r.zdot_m_per_s for r in done})
+    cmap = matplotlib.colormaps["coolwarm"]
+    colour = {v: cmap(0.5 if len(vs) == 1 else i / (len(vs) - 1)) for i, v in enumerate(vs)}
+    paths = []
+    for name in names:
+        fig = _PLOTS[name](done, colour, omega, title)
+        save_png(fig, out / name)
+        paths.append(out / name)
     return paths
 
 

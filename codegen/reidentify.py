@@ -411,14 +411,21 @@ def _plot_task(result: Any, path: Path, title: str, p0_Pa: float) -> None:
 
 
 def _margins_task() -> dict[str, Any] | None:
-    """The worker's last task: the analysis child's result, then its plots."""
+    """The worker's last task: the analysis child's result, then its plots.
+
+    The Bode plot (the costliest) is drawn by a second child beside the other two: nothing
+    else is left to run by then, so both cores draw.
+    """
     done = _WORKER_STATE.pop("margins").result()
     if done is None:
         return None
     report, results, out = done
-    from pamgen.analysis_report import plot_all
+    from pamgen.analysis_report import PLOT_NAMES, plot_all
 
-    plot_all(results, out, "identified rig")
+    title = "identified rig"
+    bode = stop_with_worker(Background(lambda: plot_all(results, out, title, PLOT_NAMES[:1])))
+    plot_all(results, out, title, PLOT_NAMES[1:])
+    bode.result()
     return report
 
 
