@@ -236,29 +236,32 @@ def reidentify(
     check_replaceable(out, (GENERATOR,), "pamgen reidentify")  # fail before the work
     stage = staging_dir(out, GENERATOR)
     timer = _Timer(step)
-    # the figures and the loop analysis need only the identification: a worker forked now
-    # imports Matplotlib and the analysis on the other core while this process identifies,
-    # then draws the report (and forks the margins off) while this one validates, generates
-    # and simulates, and draws fig5.png last; forked after the identification's own imports
-    # (SciPy's optimize: 0.6 s), which both need
-    import pamgen.model.identify.pipeline  # noqa: F401
+    # the figures and the loop analysis need only the identification: a worker forked at the
+    # start of the identify stage imports Matplotlib and the analysis on the other core while
+    # this process identifies, draws the muscle's and the load's fits while the valve is
+    # fitted, then the rest of the report (and forks the margins off) while this process
+    # validates, generates and simulates, and fig5.png last; forked after the
+    # identification's own imports (SciPy's optimize: 0.6 s), which both need
+    box: dict[str, Any] = {}
+    params = stage / "params.toml"
 
-    worker: Worker | None = Worker(_prepare_worker)
-    try:
-        params = stage / "params.toml"
-        w = worker
-        ident = timer.run(  # the worker draws the muscle's and the load's fits meanwhile
-            "identify",
-            lambda: identify_to_file(
-                data, params, base_path, on_plant_fits=lambda f: w.submit(_plant_task, f, stage)
-            ),
+    def identify_stage() -> Any:
+        import pamgen.model.identify.pipeline  # noqa: F401
+
+        w = box["worker"] = Worker(_prepare_worker)
+        return identify_to_file(
+            data, params, base_path, on_plant_fits=lambda f: w.submit(_plant_task, f, stage)
         )
-        worker.submit(_report_task, ident, stage)
+
+    try:
+        ident = timer.run("identify", identify_stage)
+        w: Worker = box["worker"]
+        w.submit(_report_task, ident, stage)
         held = timer.run("held-out validation", lambda: _holdout(ident))
         gen = stage / "generated"
         timer.run("generate", lambda: generate(params, gen))
-        box: dict[str, Any] = {}
-        thread = threading.Thread(target=_build_sil, args=(gen, box))
+        sil_box: dict[str, Any] = {}
+        thread = threading.Thread(target=_build_sil, args=(gen, sil_box))
         thread.start()  # the compiler runs while the closed loop is built and simulated
         truth_path = data / "true_params.toml"
         truth = truth_path if truth_path.is_file() else None
@@ -267,7 +270,7 @@ def reidentify(
             "fig5 (C loop, new and old)",
             lambda: fig5_check(truth or params, params, gen, base_path, effects),
         )
-        worker.submit(
+        w.submit(
             _plot_task,
             fig5["new_result"],
             stage / "fig5.png",
@@ -277,18 +280,21 @@ def reidentify(
 
         def sil_stage() -> dict[str, float]:
             thread.join()
-            if "error" in box:
-                raise box["error"]
-            return sil_check(box["cc"], ident.params)
+            if "error" in sil_box:
+                raise sil_box["error"]
+            return sil_check(sil_box["cc"], ident.params)
 
         sil = timer.run("SIL (compile overlapped with fig5)", sil_stage)
-        w.result()  # the plant fits' figures (waited for with the report)
-        timer.run(_bg_name("identification report", w, "identify"), w.result)
+
+        def report_wait() -> None:
+            w.result()  # the figures of the plant fits, then the rest of the report
+            w.result()
+
+        timer.run(_bg_name("identification report", w, "identify"), report_wait)
         timer.run(_bg_name("plots", w, "fig5"), w.result)
         w.submit(_margins_task)
         margins = timer.run(_bg_name("margins (loop analysis)", w, "identify"), w.result)
-        w.close()
-        worker = None
+        box.pop("worker").close()
         text = reidentify_summary(
             data,
             out,
@@ -309,8 +315,8 @@ def reidentify(
         write_manifest(stage)
         publish(stage, out, (GENERATOR,), "pamgen reidentify")
     finally:
-        if worker is not None:  # a failed stage: stop the worker (and its child) first
-            worker.cancel()
+        if "worker" in box:  # a failed stage: stop the worker (and its children) first
+            box["worker"].cancel()
         _WORKER_STATE.clear()
         discard_staging(stage)
     if margins is not None and margins["bounds_broken"]:
