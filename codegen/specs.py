@@ -53,6 +53,7 @@ from pamgen.model.truth_plant import (
     build_truth_sample_start,
     build_truth_step,
 )
+from pamgen.model.truth_symbolic import DP54_FIXED_INPUTS
 from pamgen.progress import StepFn, noop
 
 #: array sizes of the C API: macro suffix -> number of values (the headers define the macros
@@ -164,7 +165,7 @@ def kernel_specs(
     k = build_kernels(params)
     step("plant and planner kernels")
     # the truth's parameter-only work (prm, mass, tau) runs once, not at every step
-    dp54 = hoist(build_truth_dp54_step(), (0, 4, 5), 1, "truth_dp54_derived")
+    dp54 = hoist(build_truth_dp54_step(), DP54_FIXED_INPUTS, 1, "truth_dp54_derived")
     P = nm.P
     gains_in = gains_arg(
         nm, True, f"gains and derived constants ({nm.p}_gains_compute or {nm.p}_gains_derive)"

@@ -28,11 +28,17 @@ computed once per call.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+from fractions import Fraction
+from typing import Any
+
 import casadi as ca
 
 from pamgen.model.derivation_cache import disk_cached
 from pamgen.model.plant import pressure_rate, trolley_acceleration
 from pamgen.model.symbols import casadi_param_vector
+from pamgen.model.truth_rewrite import reciprocal_divisions
 from pamgen.model.truth_setup import TruthPlantError
 from pamgen.model.valve_flow import valve_mass_flow
 
@@ -114,11 +120,13 @@ def build_truth_rhs() -> ca.Function:
     Returns
     -------
     casadi.Function
-        SX function; ``prm`` in the :func:`pamgen.model.parameters.runtime_fields` layout.
+        SX function; ``prm`` in the :func:`pamgen.model.parameters.runtime_fields` layout;
+        divisions by parameter-only values are multiplications by their reciprocals
+        (:func:`pamgen.model.truth_rewrite.reciprocal_divisions`).
 
     """
     x, u, prm_vec, prm, mass, tau = _symbols()
-    return ca.Function(
+    fn = ca.Function(
         "truth_rhs",
         [x, u, prm_vec, mass, tau],
         [ca.cse(truth_rhs_expr(x, u, prm, mass, tau))],
@@ -126,6 +134,9 @@ def build_truth_rhs() -> ca.Function:
         ["xdot"],
         _OPTS,
     )
+    # the same operations as every stage of truth_dp54_step (its FSAL stage equals this bit
+    # for bit)
+    return reciprocal_divisions(fn, (2, 3, 4))
 
 
 @disk_cached
@@ -174,6 +185,9 @@ DP_E: tuple[float, ...] = (
 )  # fmt: skip
 
 
+#: inputs of truth_dp54_step fixed from call to call (prm, mass, tau_spool): hoisted in C
+DP54_FIXED_INPUTS: tuple[int, ...] = (0, 4, 5)
+
 #: stage times of DP_A as fractions of the step
 DP_C: tuple[float, ...] = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
 
@@ -188,6 +202,67 @@ def spool_exact(u0: ca.SX, u_cmd: ca.SX, prm: object, tau: ca.SX, t: ca.SX) -> c
     return u0 - (spool_target(u_cmd, prm) - u0) * ca.expm1(-t / tau)
 
 
+def expm1_multiples(e1: Any, multiples: Sequence[int]) -> dict[int, Any]:
+    """``expm1(n y)`` for every ``n`` in ``multiples`` from ``e1 = expm1(y)``, without libm.
+
+    ``expm1((m + n) y) = e_m + e_n (1 + e_m)`` (``e_k = expm1(k y)``), doubling for ``m = n``.
+    For ``y <= 0`` every ``e_k`` is in ``(-1, 0]``, so both terms of the sum have the same sign
+    and ``1 + e_m`` is in ``(0, 1]``: no cancellation, each combination adds at most about
+    2 ulp of relative error (measured: ``tests/test_truth_integrator.py``).  The chain: the
+    doublings ``e_1, e_2, e_4, ...`` up to the largest multiple, then each multiple (in
+    increasing order) as the sum of two known ones where such a pair exists, else as the largest
+    known one below it plus the rest (recursively).
+
+    Parameters
+    ----------
+    e1 : casadi.SX or float
+        ``expm1(y)``, ``y <= 0`` (any value works; the error bound needs ``y <= 0``).
+    multiples : sequence of int
+        The ``n >= 1`` wanted.
+
+    Returns
+    -------
+    dict
+        ``n -> expm1(n y)`` for every requested ``n`` (and the intermediate ones).
+    """
+    known: dict[int, Any] = {1: e1}
+    top = max(multiples)
+    k = 1
+    while 2 * k <= top:
+        known[2 * k] = known[k] * (2.0 + known[k])
+        k *= 2
+
+    def get(n: int) -> Any:
+        if n in known:
+            return known[n]
+        pair = next((m for m in sorted(known, reverse=True) if n - m in known), None)
+        if pair is None:
+            pair = max(m for m in known if m < n)
+            get(n - pair)
+        a, b = known[pair], known[n - pair]
+        known[n] = a + b * (1.0 + a)
+        return known[n]
+
+    for n in sorted(set(multiples)):
+        get(n)
+    return known
+
+
+def stage_decays(tau: ca.SX, h: ca.SX) -> dict[Fraction, ca.SX]:
+    """``expm1(-c h / tau)`` at every stage fraction ``c`` of :data:`DP_C` (``c > 0``).
+
+    One ``expm1`` per step: the fractions are multiples of ``1 / d`` (``d`` the least common
+    denominator, 90 for Dormand-Prince), so every stage's decay is built from
+    ``expm1(-h / (d tau))`` by :func:`expm1_multiples` (about 30 flops instead of four more
+    ``expm1`` calls and divisions).
+    """
+    fracs = sorted({Fraction(c).limit_denominator(1000) for c in DP_C if c > 0.0})
+    d = math.lcm(*(f.denominator for f in fracs))
+    e1 = ca.expm1(-h * (1.0 / (d * tau)))
+    chain = expm1_multiples(e1, [int(f * d) for f in fracs])
+    return {f: chain[int(f * d)] for f in fracs}
+
+
 @disk_cached
 def build_truth_dp54_step() -> ca.Function:
     """CasADi function of one Dormand-Prince 5(4) step of the truth plant.
@@ -199,9 +274,12 @@ def build_truth_dp54_step() -> ca.Function:
     solution (the local error estimate of the step-size control).
 
     The spool, linear with its target held (:func:`spool_rate`), takes its exact value
-    (:func:`spool_exact`) at every stage and at the step's end, so its error estimate is 0 and
+    (:func:`spool_exact`, its ``expm1`` at the stage times from one ``expm1`` per step:
+    :func:`stage_decays`) at every stage and at the step's end, so its error estimate is 0 and
     the step size follows the pressure and the motion; the Runge-Kutta stages integrate
-    ``p, z, zdot``.
+    ``p, z, zdot``.  Divisions by parameter-only values are multiplications by their
+    reciprocals (:func:`pamgen.model.truth_rewrite.reciprocal_divisions`, hoisted into the C
+    step's derived constants).
 
     Returns
     -------
@@ -211,16 +289,19 @@ def build_truth_dp54_step() -> ca.Function:
     """
     x, u, prm_vec, prm, mass, tau = _symbols()
     k1, h = ca.SX.sym("k1", len(TRUTH_STATES)), ca.SX.sym("h")
+    decay = stage_decays(tau, h)
+    u0, ut = x[3], spool_target(u, prm)
     ks = [k1]
     for row, c in zip(DP_A[1:], DP_C[1:], strict=True):
         inc = h * sum((a * k for a, k in zip(row, ks, strict=False) if a != 0.0), ca.SX(0))
-        xs = ca.vertcat(x[:3] + inc[:3], spool_exact(x[3], u, prm, tau, c * h))
+        spool = u0 - (ut - u0) * decay[Fraction(c).limit_denominator(1000)]
+        xs = ca.vertcat(x[:3] + inc[:3], spool)
         ks.append(truth_rhs_expr(xs, u, prm, mass, tau))
     x_next = xs  # the last stage is evaluated at the 5th-order solution (FSAL)
     err = h * sum((e * k for e, k in zip(DP_E, ks, strict=True) if e != 0.0), ca.SX(0))
     err = ca.vertcat(err[:3], 0.0)  # the spool is exact
     outs = ca.cse([x_next, ks[-1], err])
-    return ca.Function(
+    fn = ca.Function(
         "truth_dp54_step",
         [prm_vec, x, k1, u, mass, tau, h],
         outs,
@@ -228,6 +309,7 @@ def build_truth_dp54_step() -> ca.Function:
         ["x_next", "k_next", "x_err"],
         _OPTS,
     )
+    return reciprocal_divisions(fn, DP54_FIXED_INPUTS)
 
 
 @disk_cached
@@ -268,7 +350,7 @@ def build_truth_sample_start() -> ca.Function:
         t = tau * ca.log(ratio)
         times.append(ca.if_else(ca.logic_and(crosses, t < dt), t, dt))
     events = ca.vertcat(ca.fmin(times[0], times[1]), ca.fmax(times[0], times[1]))
-    return ca.Function(
+    fn = ca.Function(
         "truth_sample_start",
         [prm_vec, x, u, tau, dt],
         [events, spool_rate(x, u, prm, tau)],
@@ -276,6 +358,7 @@ def build_truth_sample_start() -> ca.Function:
         ["events", "spool_rate"],
         _OPTS,
     )
+    return reciprocal_divisions(fn, (0, 3))  # spool_rate as in build_truth_rhs
 
 
 @disk_cached
