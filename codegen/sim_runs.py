@@ -10,7 +10,8 @@ from __future__ import annotations
 import dataclasses
 
 from pamgen.scenario import Scenario
-from pamgen.simulate import SimResult, run_c
+from pamgen.model.truth_setup import pressure_noise
+from pamgen.simulate import SimInputs, SimResult, run_c, sim_inputs
 
 
 class ScenarioRunner:
@@ -25,6 +26,7 @@ class ScenarioRunner:
     def __init__(self, sc: Scenario) -> None:
         self.sc = sc
         self.independent = sc.truth["model"] == "independent"
+        self._inputs: dict[bool, SimInputs] = {}
         if self.independent:
             from pamgen.rig.loop import LoopRunner, rig_vector
 
@@ -54,8 +56,15 @@ class ScenarioRunner:
         s = tr["seed"] if seed is None else int(seed)
         sigma = tr["pressure_noise_Pa"] if noise else 0.0
         if self.independent:
-            from pamgen.rig.loop import pressure_noise
+            from pamgen.rig.loop import pressure_noise as rig_noise
 
-            return self._loop.run(self._rig, pressure_noise(self.sc.n_steps, sigma, s), control_on)
+            return self._loop.run(self._rig, rig_noise(self.sc.n_steps, sigma, s), control_on)
         truth = {**tr, "seed": s, "pressure_noise_Pa": sigma}
-        return run_c(dataclasses.replace(self.sc, truth=truth), control_on=control_on)
+        sc = dataclasses.replace(self.sc, truth=truth)
+        # the runs differ only in their noise sequence (and the outer loop): the parameters,
+        # the initial state, the configuration and the library are prepared once
+        base = self._inputs.get(control_on)
+        if base is None:
+            base = self._inputs[control_on] = sim_inputs(sc, control_on)
+        si = dataclasses.replace(base, noise=pressure_noise(sc.n_steps, sigma, s))
+        return run_c(sc, control_on=control_on, inputs=si)

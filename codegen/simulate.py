@@ -90,19 +90,40 @@ def generated_dir_for(params: RigParams) -> Path:
     return out
 
 
+#: compile flags of the simulation library beyond -O2: no errno from libm (sqrt inlines to one
+#: instruction; the values are the same), nothing specific to the build machine's CPU
+SIM_FLAGS: tuple[str, ...] = ("-fno-math-errno",)
+#: loaded libraries of this process: (sources' identity) -> library
+_LOADED: dict[tuple[object, ...], ctypes.CDLL] = {}
+
+
 def _library(gen: Path) -> ctypes.CDLL:
-    h = hashlib.sha256(SIM_SOURCE.read_bytes())
-    for f in sorted(gen.glob("*.[ch]")):
+    files = [SIM_SOURCE, *sorted(gen.glob("*.[ch]"))]
+    # a file changed while the process runs (same path, other inode, size or times) is read
+    # again; otherwise the library of this process is reused without hashing its sources
+    ident = tuple((str(f), *_stat_key(f)) for f in files)
+    if ident in _LOADED:
+        return _LOADED[ident]
+    h = hashlib.sha256(" ".join(SIM_FLAGS).encode())
+    for f in files:
         h.update(f.read_bytes())
     lib = cache_dir("sim") / f"libsim-{h.hexdigest()[:16]}.so"
     if not lib.exists():
         # compile_c links under a private name and renames: concurrent runs never load a
         # half-written library
-        compile_c([SIM_SOURCE, *sorted(gen.glob("*.c"))], lib, "double", include=[gen])
+        compile_c(
+            [SIM_SOURCE, *sorted(gen.glob("*.c"))], lib, "double", include=[gen], extra=SIM_FLAGS
+        )
     dll = ctypes.CDLL(str(lib))
     dll.pam_sim_run.restype = ctypes.c_int
     dll.pam_sim_ncol.restype = ctypes.c_int
+    _LOADED[ident] = dll
     return dll
+
+
+def _stat_key(f: Path) -> tuple[int, int, int, int]:
+    st = f.stat()
+    return (st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
 
 
 def _require_consistent(sc: Scenario) -> None:
@@ -203,7 +224,12 @@ def sim_inputs(
     )
 
 
-def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = None) -> SimResult:
+def run_c(
+    sc: Scenario,
+    control_on: bool = True,
+    generated_dir: Path | None = None,
+    inputs: SimInputs | None = None,
+) -> SimResult:
     """Run the scenario with the generated C controller in one C loop.
 
     Parameters
@@ -215,17 +241,20 @@ def run_c(sc: Scenario, control_on: bool = True, generated_dir: Path | None = No
     generated_dir : Path, optional
         Sources already generated from ``sc.controller_params()`` (skips the generation);
         by default they are found or generated as described in the module docstring.
+    inputs : SimInputs, optional
+        ``sim_inputs(sc, control_on, generated_dir)`` computed before (by a caller that runs
+        one scenario many times, :class:`pamgen.sim_runs.ScenarioRunner`); used as given.
 
     Returns
     -------
     SimResult
         Recorded signals, the loop's wall time and the integrator's counters.
     """
-    si = sim_inputs(sc, control_on, generated_dir)
+    si = sim_inputs(sc, control_on, generated_dir) if inputs is None else inputs
     dll = _library(si.generated)
     if dll.pam_sim_ncol() != len(COLUMNS):
         raise RuntimeError("sim_loop.c and codegen.simulate disagree on the columns")
-    cfg = si.config
+    cfg = _Config.from_buffer_copy(si.config)  # the counters are written: a fresh copy
     rec = np.empty((sc.n_steps, len(COLUMNS)))
     rec.fill(0.0)  # its pages mapped here, not inside the timed loop (wall_time_s: the C loop)
 
