@@ -12,13 +12,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pamgen.cli_options import add_build_dir
 from pamgen.plot_worker import PlotWorker
 from pamgen.progress import Progress, StepFn, noop
-from pamgen.scenario import Scenario, load_scenario
+
+if TYPE_CHECKING:
+    from pamgen.scenario import Scenario
 
 HELP = "simulate a scenario (fig5, fig6, fig5_mismatch, realistic) with the generated C in the loop"
 
@@ -49,6 +53,7 @@ def simulate(
     n_seeds: int = DEFAULT_SEEDS,
     step: StepFn = noop,
     plots: bool = True,
+    worker: PlotWorker | None = None,
 ) -> dict[str, object]:
     """Run every run of a scenario and write CSV, PNG and metrics.json.
 
@@ -69,6 +74,11 @@ def simulate(
         Progress callback, called :func:`simulate_steps` times.
     plots : bool
         Write the PNG figures (the slowest part: Matplotlib).
+    worker : PlotWorker, optional
+        The plotting process to draw them, started by the caller (:func:`run` starts it
+        before anything else, so that it imports Matplotlib while the parent imports and
+        simulates); by default one is started here.  ``simulate`` gives it its jobs or
+        stops it.
 
     Returns
     -------
@@ -88,7 +98,9 @@ def simulate(
     if n_seeds < 1:
         raise InputError(f"--seeds must be >= 1, got {n_seeds}")
     # the plotting process imports Matplotlib while the scenario is checked and simulated
-    with PlotWorker(plots) as worker:
+    with worker if worker is not None else PlotWorker(plots) as worker:
+        from pamgen.scenario import load_scenario
+
         sc = load_scenario(scenario)
         from pamgen.scenario import ScenarioError
         from pamgen.scenario_envelope import envelope_violations, simulated_rig
@@ -172,6 +184,8 @@ def _run_and_report(
 
 def simulate_steps(scenario: str, n_seeds: int = DEFAULT_SEEDS) -> int:
     """Progress steps of :func:`simulate`: per run, each seed and the noise-free run; the plots."""
+    from pamgen.scenario import load_scenario
+
     return len(load_scenario(scenario).runs) * (max(n_seeds, 1) + 1) + 1
 
 
@@ -214,8 +228,16 @@ def format_report(rep: dict[str, object]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
-    with Progress("simulate", simulate_steps(args.scenario, args.seeds), args.quiet) as bar:
-        rep = simulate(args.scenario, args.out, args.seeds, bar.step, plots=not args.no_plots)
+    # NumPy is imported below: without BLAS threads (one per core, started at import: 0.1-0.15 s
+    # of CPU that a 2-core machine takes from the plotting process; nothing here is BLAS-sized)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    # first: the plotting process's Python start and Matplotlib import are the command's
+    # critical path; they run while this process imports NumPy, checks and simulates
+    worker = PlotWorker(not args.no_plots)
+    with worker, Progress("simulate", simulate_steps(args.scenario, args.seeds), args.quiet) as bar:
+        rep = simulate(
+            args.scenario, args.out, args.seeds, bar.step, plots=not args.no_plots, worker=worker
+        )
     print(format_report(rep))
     print(f"wrote {args.out}")
     return 0

@@ -20,6 +20,13 @@ from typing import Any
 
 #: set (non-empty) to draw in the calling process
 IN_PROCESS_ENV = "PAMGEN_PLOT_IN_PROCESS"
+#: the child's environment on top of the parent's: NumPy's OpenBLAS starts a thread per core
+#: at import (0.1-0.15 s of CPU on this machine, taken from the parent on a 2-core machine);
+#: drawing does no linear algebra
+WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1"}
+#: modules the child never needs, kept from being imported: Matplotlib's projection registry
+#: imports the 3-D toolkit (70 ms) and warns, harmlessly, when it cannot
+BLOCKED_MODULES = ("mpl_toolkits.mplot3d",)
 #: the drawing functions of :mod:`pamgen.sim_plots` a job may name
 JOBS = ("plot_tracking", "plot_disturbance")
 
@@ -63,6 +70,7 @@ class PlotWorker:
                 stdin=subprocess.PIPE,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE,
+                env={**os.environ, **WORKER_ENV},
             )
 
     def draw(self, jobs: list[tuple[str, tuple[Any, ...]]]) -> None:
@@ -108,6 +116,11 @@ class PlotWorker:
 
 def main() -> int:
     """The child: import Matplotlib at once, then draw the jobs read from stdin."""
+    import warnings
+
+    for name in BLOCKED_MODULES:
+        sys.modules.setdefault(name, None)  # type: ignore[assignment]  # import raises
+    warnings.filterwarnings("ignore", message="Unable to import Axes3D")
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401 - the point
     from matplotlib.figure import Figure  # noqa: F401
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from pamgen.scenario import Scenario
 from pamgen.model.truth_setup import pressure_noise
+from pamgen.scenario import Scenario
 from pamgen.simulate import SimInputs, SimResult, run_c, sim_inputs
 
 

@@ -1,4 +1,4 @@
-"""Rewrites of the truth plant's SX step that shorten its dependency chains (same values to rounding).
+"""Rewrites of the truth plant's SX step that shorten its dependency chains (same values).
 
 :func:`reciprocal_divisions`: every division ``a / b`` whose divisor ``b`` depends only on
 inputs that stay fixed from call to call (the parameters, the mass, the spool time constant)
