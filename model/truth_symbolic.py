@@ -264,7 +264,7 @@ def stage_decays(tau: ca.SX, h: ca.SX) -> dict[Fraction, ca.SX]:
 
 
 @disk_cached
-def build_truth_dp54_step() -> ca.Function:
+def build_truth_dp54_step(fast: bool = True) -> ca.Function:
     """CasADi function of one Dormand-Prince 5(4) step of the truth plant.
 
     ``truth_dp54_step(prm, x, k1, u_cmd, mass, tau_spool, h) -> (x_next, k_next, x_err)``:
@@ -281,6 +281,12 @@ def build_truth_dp54_step() -> ca.Function:
     reciprocals (:func:`pamgen.model.truth_rewrite.reciprocal_divisions`, hoisted into the C
     step's derived constants).
 
+    Parameters
+    ----------
+    fast : bool
+        False: the same step written plainly (an ``expm1`` per stage, every division kept),
+        the form the fast one is tested against.
+
     Returns
     -------
     casadi.Function
@@ -294,7 +300,10 @@ def build_truth_dp54_step() -> ca.Function:
     ks = [k1]
     for row, c in zip(DP_A[1:], DP_C[1:], strict=True):
         inc = h * sum((a * k for a, k in zip(row, ks, strict=False) if a != 0.0), ca.SX(0))
-        spool = u0 - (ut - u0) * decay[Fraction(c).limit_denominator(1000)]
+        if fast:
+            spool = u0 - (ut - u0) * decay[Fraction(c).limit_denominator(1000)]
+        else:
+            spool = spool_exact(u0, u, prm, tau, c * h)
         xs = ca.vertcat(x[:3] + inc[:3], spool)
         ks.append(truth_rhs_expr(xs, u, prm, mass, tau))
     x_next = xs  # the last stage is evaluated at the 5th-order solution (FSAL)
@@ -309,7 +318,7 @@ def build_truth_dp54_step() -> ca.Function:
         ["x_next", "k_next", "x_err"],
         _OPTS,
     )
-    return reciprocal_divisions(fn, DP54_FIXED_INPUTS)
+    return reciprocal_divisions(fn, DP54_FIXED_INPUTS) if fast else fn
 
 
 @disk_cached
