@@ -21,7 +21,7 @@ import numpy as np
 from pamgen.cbuild import compile_c
 from pamgen.model.truth_accuracy import sample_errors
 from pamgen.scenario import Scenario, load_scenario
-from pamgen.simulate import SIM_SOURCE, run_c, sim_inputs
+from pamgen.simulate import SIM_FLAGS, SIM_SOURCE, run_c, sim_inputs
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build" / "bench" / "sim"
@@ -44,9 +44,9 @@ def _input_file(sc: Scenario, path: Path) -> Path:
 
 def _executable(gen: Path) -> Path:
     exe = BUILD / f"bench_sim-{gen.name}"
-    if not exe.exists():
+    if not exe.exists():  # the flags of pamgen simulate's library
         compile_c([HERE / "bench_sim.c", SIM_SOURCE, *sorted(gen.glob("*.c"))], exe, "double",
-                  shared=False, include=[gen])  # fmt: skip
+                  shared=False, include=[gen], extra=SIM_FLAGS)  # fmt: skip
     return exe
 
 
