@@ -21,7 +21,8 @@ import numpy as np
 from pamgen.cbuild import compile_c
 from pamgen.model.truth_accuracy import sample_errors
 from pamgen.scenario import Scenario, load_scenario
-from pamgen.simulate import SIM_FLAGS, SIM_SOURCE, run_c, sim_inputs
+from pamgen.sim_build import sim_flags
+from pamgen.simulate import SIM_SOURCE, run_c, sim_inputs
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build" / "bench" / "sim"
@@ -43,10 +44,11 @@ def _input_file(sc: Scenario, path: Path) -> Path:
 
 
 def _executable(gen: Path) -> Path:
-    exe = BUILD / f"bench_sim-{gen.name}"
-    if not exe.exists():  # the flags of pamgen simulate's library
+    flags = sim_flags()  # those of pamgen simulate's library
+    exe = BUILD / f"bench_sim-{gen.name}-{len(flags)}"
+    if not exe.exists():
         compile_c([HERE / "bench_sim.c", SIM_SOURCE, *sorted(gen.glob("*.c"))], exe, "double",
-                  shared=False, include=[gen], extra=SIM_FLAGS)  # fmt: skip
+                  shared=False, include=[gen], extra=flags)  # fmt: skip
     return exe
 
 

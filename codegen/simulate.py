@@ -19,12 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pamgen.cbuild import compile_c
+from pamgen.cbuild import BuildError, compile_c
 from pamgen.cmd_generate import generate, source_digest
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.truth_setup import equilibrium_state, pressure_noise
 from pamgen.resources import cache_dir, pamgen_dir
 from pamgen.scenario import MAX_RETARGET, Scenario
+from pamgen.sim_build import BASE_FLAGS, sim_flags
 from pamgen.sim_result import COLUMNS, SimResult
 
 SIM_SOURCE = pamgen_dir() / "csim" / "sim_loop.c"
@@ -90,9 +91,6 @@ def generated_dir_for(params: RigParams) -> Path:
     return out
 
 
-#: compile flags of the simulation library beyond -O2: no errno from libm (sqrt inlines to one
-#: instruction; the values are the same), nothing specific to the build machine's CPU
-SIM_FLAGS: tuple[str, ...] = ("-fno-math-errno",)
 #: loaded libraries of this process: (sources' identity) -> library
 _LOADED: dict[tuple[object, ...], ctypes.CDLL] = {}
 
@@ -104,16 +102,23 @@ def _library(gen: Path) -> ctypes.CDLL:
     ident = tuple((str(f), *_stat_key(f)) for f in files)
     if ident in _LOADED:
         return _LOADED[ident]
-    h = hashlib.sha256(" ".join(SIM_FLAGS).encode())
+    h = hashlib.sha256()
     for f in files:
         h.update(f.read_bytes())
-    lib = cache_dir("sim") / f"libsim-{h.hexdigest()[:16]}.so"
-    if not lib.exists():
-        # compile_c links under a private name and renames: concurrent runs never load a
-        # half-written library
-        compile_c(
-            [SIM_SOURCE, *sorted(gen.glob("*.c"))], lib, "double", include=[gen], extra=SIM_FLAGS
-        )
+    for flags in dict.fromkeys((sim_flags(), BASE_FLAGS)):  # the CPU's level, else the baseline
+        # the flags are part of the key: the CPU level is chosen per machine
+        key = hashlib.sha256(h.digest() + " ".join(flags).encode()).hexdigest()[:16]
+        lib = cache_dir("sim") / f"libsim-{key}.so"
+        if lib.exists():
+            break
+        try:  # compile_c links under a private name and renames: never a half-written library
+            compile_c(
+                [SIM_SOURCE, *sorted(gen.glob("*.c"))], lib, "double", include=[gen], extra=flags
+            )
+            break
+        except BuildError:
+            if flags == BASE_FLAGS:
+                raise  # a compiler without -march=x86-64-v3 falls back to the baseline
     dll = ctypes.CDLL(str(lib))
     dll.pam_sim_run.restype = ctypes.c_int
     dll.pam_sim_ncol.restype = ctypes.c_int

@@ -145,3 +145,48 @@ def test_runner_prepared_inputs_give_the_fresh_record():
         want = run_c(dataclasses.replace(sc, truth=truth), control_on=on)
         np.testing.assert_array_equal(got.data, want.data)
         assert got.integrator == want.integrator
+
+
+def test_cpu_level_build_gives_the_baseline_record_bit_for_bit(tmp_path, monkeypatch):
+    import ctypes
+
+    from pamgen import simulate
+    from pamgen.cbuild import compile_c
+    from pamgen.scenario import load_scenario
+    from pamgen.sim_build import BASE_FLAGS, V3_FLAG, sim_flags
+
+    if V3_FLAG not in sim_flags():
+        pytest.skip("this CPU does not implement x86-64-v3")
+    sc = load_scenario("fig5")
+    si = simulate.sim_inputs(sc)
+    sources = [simulate.SIM_SOURCE, *sorted(si.generated.glob("*.c"))]
+    records = []
+    for flags in (BASE_FLAGS, sim_flags()):
+        lib = compile_c(sources, tmp_path / f"sim{len(flags)}.so", "double",
+                        include=[si.generated], extra=flags)  # fmt: skip
+        dll = ctypes.CDLL(str(lib))
+        rec = np.zeros((sc.n_steps, dll.pam_sim_ncol()))
+        cfg = simulate._Config.from_buffer_copy(si.config)
+        args = [ctypes.c_void_p(a.ctypes.data) for a in (si.ctrl_prm, si.truth_prm, si.x0)]
+        dll.pam_sim_run(args[0], None, args[1], ctypes.byref(cfg), args[2],
+                        ctypes.c_void_p(si.noise.ctypes.data), sc.n_steps,
+                        ctypes.c_void_p(rec.ctypes.data))  # fmt: skip
+        records.append(rec)
+    np.testing.assert_array_equal(records[0], records[1])
+
+
+def test_sim_flags_follow_the_cpu(tmp_path, monkeypatch):
+    from pamgen import sim_build
+
+    info = tmp_path / "cpuinfo"
+    info.write_text(
+        "processor\t: 0\nflags\t\t: fpu sse2 " + " ".join(sim_build.V3_CPU_FLAGS) + "\n"
+    )
+    assert sim_build.cpu_flags(info) == {"fpu", "sse2"} | sim_build.V3_CPU_FLAGS
+    info.write_text("processor\t: 0\nflags\t\t: fpu sse2 avx avx2\n")
+    assert not sim_build.V3_CPU_FLAGS <= sim_build.cpu_flags(info)
+    assert sim_build.cpu_flags(tmp_path / "missing") == frozenset()
+    sim_build.sim_flags.cache_clear()
+    monkeypatch.setenv(sim_build.BASELINE_ENV, "1")
+    assert sim_build.sim_flags() == sim_build.BASE_FLAGS
+    sim_build.sim_flags.cache_clear()
