@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import shutil
 import subprocess
 from dataclasses import replace
@@ -45,7 +46,8 @@ def _input_file(sc: Scenario, path: Path) -> Path:
 
 def _executable(gen: Path) -> Path:
     flags = sim_flags()  # those of pamgen simulate's library
-    exe = BUILD / f"bench_sim-{gen.name}-{len(flags)}"
+    tag = hashlib.sha256(" ".join(flags).encode()).hexdigest()[:8]
+    exe = BUILD / f"bench_sim-{gen.name}-{tag}"
     if not exe.exists():
         compile_c([HERE / "bench_sim.c", SIM_SOURCE, *sorted(gen.glob("*.c"))], exe, "double",
                   shared=False, include=[gen], extra=flags)  # fmt: skip
