@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import shutil
 import subprocess
 from dataclasses import replace
@@ -21,6 +22,7 @@ import numpy as np
 from pamgen.cbuild import compile_c
 from pamgen.model.truth_accuracy import sample_errors
 from pamgen.scenario import Scenario, load_scenario
+from pamgen.sim_build import sim_flags
 from pamgen.simulate import SIM_SOURCE, run_c, sim_inputs
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -43,10 +45,12 @@ def _input_file(sc: Scenario, path: Path) -> Path:
 
 
 def _executable(gen: Path) -> Path:
-    exe = BUILD / f"bench_sim-{gen.name}"
+    flags = sim_flags()  # those of pamgen simulate's library
+    tag = hashlib.sha256(" ".join(flags).encode()).hexdigest()[:8]
+    exe = BUILD / f"bench_sim-{gen.name}-{tag}"
     if not exe.exists():
         compile_c([HERE / "bench_sim.c", SIM_SOURCE, *sorted(gen.glob("*.c"))], exe, "double",
-                  shared=False, include=[gen])  # fmt: skip
+                  shared=False, include=[gen], extra=flags)  # fmt: skip
     return exe
 
 
