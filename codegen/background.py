@@ -126,15 +126,25 @@ class Background:
 
 #: what a forked worker stops when it is told to stop (its own Background children)
 _CHILDREN: list[Background] = []
+#: whether this process is a forked :class:`Worker`
+_IN_WORKER = False
 
 
 def stop_with_worker(bg: Background) -> Background:
-    """Register ``bg`` (started inside a :class:`Worker` task) to be stopped with the worker."""
-    _CHILDREN.append(bg)
+    """Register ``bg`` (started inside a :class:`Worker` task) to be stopped with the worker.
+
+    In the caller's process (nothing forked) there is nothing to register.
+    """
+    if _IN_WORKER:
+        _CHILDREN.append(bg)
     return bg
 
 
 def _serve(prepare: Callable[[], None], conn: Connection) -> None:
+    global _IN_WORKER
+    _IN_WORKER = True
+    _CHILDREN.clear()
+
     def stop(_sig: int, _frame: Any) -> None:
         for bg in _CHILDREN:
             bg.cancel()
