@@ -121,7 +121,7 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
     ca.SX.sym = staticmethod(sym)  # type: ignore[method-assign]
     cs.sample_step = update
     try:
-        k = cs.build_kernels(params)
+        k = cs.build_kernels_uncached(params)  # the wrapped functions must run
     finally:
         ca.SX.sym = staticmethod(real_sym)  # type: ignore[method-assign]
         cs.sample_step = real_update

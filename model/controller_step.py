@@ -25,6 +25,7 @@ printed to C (:mod:`pamgen`).  Generation-time data (the table grid) is baked in
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -553,6 +554,11 @@ def _output(prm: Any, u_tab: Any, status: Any, direct: Any, u_direct: Any) -> tu
 def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerKernels:
     """Build all controller kernels for one parameter set (its table and grid).
 
+    The kernels of the last few parameter sets are kept in this process (a command such as
+    ``pamgen reidentify`` builds them for generation, the SIL check and the analysis): the
+    CasADi functions are immutable and the table's array is read-only, so a kept result is
+    the same as a new one.  :func:`build_kernels_uncached` always builds.
+
     Parameters
     ----------
     params : RigParams
@@ -560,6 +566,31 @@ def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerK
     merge_repeated : bool
         Apply ``casadi.cse`` (the same values; ``False`` gives the graphs exactly as the
         equations build them, for the benchmark's CasADi baseline).
+
+    Returns
+    -------
+    ControllerKernels
+        The CasADi functions and the table.
+    """
+    return _kept_kernels(params, merge_repeated)
+
+
+@functools.lru_cache(maxsize=4)
+def _kept_kernels(params: RigParams, merge_repeated: bool) -> ControllerKernels:
+    k = build_kernels_uncached(params, merge_repeated)
+    k.table.voltage_V.setflags(write=False)
+    return k
+
+
+def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> ControllerKernels:
+    """:func:`build_kernels` without the kept results: the graphs built anew (same values).
+
+    Parameters
+    ----------
+    params : RigParams
+        Parameters.
+    merge_repeated : bool
+        Apply ``casadi.cse``.
 
     Returns
     -------
