@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -113,6 +114,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         reports by raising ``SystemExit``).
     """
     argv = list(sys.argv[1:] if argv is None else argv)
+    # before NumPy is imported: one OpenBLAS thread.  No command has BLAS-sized work, the
+    # threads' start-up and spinning cost CPU that reidentify's and simulate's other
+    # processes need (reidentify: 1 s of its 9.5 s), and a sum split over threads rounds by
+    # the machine's core count (the last digit of an identified standard error)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     # the first argument naming a subcommand selects it (options of the top level come first)
     parser = build_parser(argv[0] if argv and argv[0] in SUBCOMMANDS else None)
     try:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -228,9 +227,7 @@ def format_report(rep: dict[str, object]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``pamgen simulate``."""
-    # NumPy is imported below: without BLAS threads (one per core, started at import: 0.1-0.15 s
-    # of CPU that a 2-core machine takes from the plotting process; nothing here is BLAS-sized)
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    # NumPy is imported below, with one OpenBLAS thread (pamgen.cli.main)
     # first: the plotting process's Python start and Matplotlib import are the command's
     # critical path; they run while this process imports NumPy, checks and simulates
     worker = PlotWorker(not args.no_plots)
