@@ -38,15 +38,21 @@ def _two_cores() -> bool:
         return (os.cpu_count() or 1) > 1
 
 
-def _child(fn: Callable[[], Any], conn: Connection) -> None:
+def _run_and_send(conn: Connection, fn: Callable[..., Any], *args: Any) -> None:
+    """Send ``("ok", fn(*args))``, or ``("error", exception)`` when it raises or cannot be sent."""
     try:
-        out: tuple[str, Any] = ("ok", fn())
-    except BaseException as exc:  # noqa: BLE001 - every failure goes to the parent
+        out: tuple[str, Any] = ("ok", fn(*args))
+    except BaseException as exc:  # noqa: BLE001 - every failure goes to the caller
         out = ("error", exc)
     try:
         conn.send(out)
     except Exception as exc:  # noqa: BLE001 - an unpicklable result or exception
         conn.send(("error", BackgroundError(f"{type(exc).__name__}: {exc}")))
+
+
+def _child(fn: Callable[[], Any], conn: Connection) -> None:
+    try:
+        _run_and_send(conn, fn)
     finally:
         conn.close()
 
@@ -164,19 +170,17 @@ def _serve(prepare: Callable[[], None], conn: Connection) -> None:
         if task is None:
             break
         fn, args = task
-        try:
-            if ready is not None:
-                raise ready
-            out: tuple[str, Any] = ("ok", fn(*args))
-        except BaseException as exc:  # noqa: BLE001 - every failure goes to the caller
-            out = ("error", exc)
-        try:
-            conn.send(out)
-        except Exception as exc:  # noqa: BLE001 - an unpicklable result or exception
-            conn.send(("error", BackgroundError(f"{type(exc).__name__}: {exc}")))
+        if ready is not None:  # the preparation failed: every task reports it
+            _run_and_send(conn, _raise, ready)
+        else:
+            _run_and_send(conn, fn, *args)
     for bg in _CHILDREN:
         bg.cancel()
     conn.close()
+
+
+def _raise(exc: BaseException) -> None:
+    raise exc
 
 
 def _pickle_dumps(obj: Any) -> bytes:
