@@ -39,18 +39,29 @@ CASES: dict[str, dict[str, Any]] = {
 
 def datasets() -> dict[str, Path]:
     """Generate (or find) every case's dataset."""
+    from pamgen.model import param_io, parameters
+    from pamgen.model.derivation_cache import sources_digest
     from pamgen.resources import cache_dir, example_data_dir, reference_params_file
     from pamgen.rig.ident_data import Imperfections, write_dataset
 
+    truth, base = example_data_dir() / "true_params.toml", reference_params_file()
+    # a dataset is kept for the sources it was written by: the independent plant, both
+    # parameter files and the parameter schema (a stale one cannot be read back)
+    import pamgen.rig
+
+    rig_dir = Path(pamgen.rig.__file__).parent
+    sources = [truth, base, *sorted(rig_dir.rglob("*.py")), *sorted(rig_dir.rglob("*.c"))]
+    sources += [Path(param_io.__file__), Path(parameters.__file__)]
+    stamp = sources_digest(sources).hex()[:12]
     out = {}
     for name, kw in CASES.items():
         tag = "-".join(f"{k}={v}" for k, v in sorted(kw.items())) or "clean"
-        d = cache_dir("ident_effects") / tag.replace(" ", "")
+        d = cache_dir("ident_effects") / f"{tag.replace(' ', '')}-{stamp}"
         if not (d / "friction.csv").exists():
             write_dataset(
                 d,
-                example_data_dir() / "true_params.toml",
-                reference_params_file(),
+                truth,
+                base,
                 Imperfections(**kw),
             )
         out[name] = d
