@@ -228,28 +228,36 @@ def print_kernel(
     n_ops = 0
     regions = find_regions(an) if guard_regions else []
     in_region = {k for r in regions for k in r.members}
+    in_region |= {k for r in regions for kid in r.children for k in kid.members}
     blocks: dict[int, list[Region]] = {}
     for r in regions:
         blocks.setdefault(r.after, []).append(r)
 
-    def emit_blocks(after: int) -> int:
+    def emit_region(r: Region, pad: str, declared: frozenset[int] = frozenset()) -> int:
         count = 0
-        for r in blocks.get(after, []):
-            for w in r.exports:
-                is_b = an.kind[w] == BOOL
-                lines.append(
-                    f"{'bool' if is_b else real} {ex.v(w)} = {'false' if is_b else ex.zero};"
-                )
-            lines.append(f"if ({ex.cond(r.cond)}) {{")
-            for m in sorted(r.members):
-                section(m, "    ")
-                w = outs[m][0]
-                ctype = "bool" if an.kind[w] == BOOL else real
-                head = f"{ex.v(w)} =" if w in r.exports else f"const {ctype} {ex.v(w)} ="
-                lines.append(f"    {head} {ex.expr(m)};")
-                count += 1
-            lines.append("}")
+        for w in (w for w in r.exports if w not in declared):  # the host's: declared already
+            is_b = an.kind[w] == BOOL
+            lines.append(
+                f"{pad}{'bool' if is_b else real} {ex.v(w)} = {'false' if is_b else ex.zero};"
+            )
+        lines.append(f"{pad}if ({ex.cond(r.cond)}) {{")
+        kids = sorted(r.children, key=lambda kid: kid.after)
+        for m in sorted(r.members):
+            while kids and kids[0].after < m:  # a child before the first member after it
+                count += emit_region(kids.pop(0), pad + "    ", frozenset(r.exports))
+            section(m, pad + "    ")
+            w = outs[m][0]
+            ctype = "bool" if an.kind[w] == BOOL else real
+            head = f"{ex.v(w)} =" if w in r.exports else f"const {ctype} {ex.v(w)} ="
+            lines.append(f"{pad}    {head} {ex.expr(m)};")
+            count += 1
+        if kids:
+            raise PrinterError(f"{fn.name()}: a nested region has no use in its host")
+        lines.append(f"{pad}}}")
         return count
+
+    def emit_blocks(after: int) -> int:
+        return sum(emit_region(r, "") for r in blocks.get(after, []))
 
     n_ops += emit_blocks(-1)
     for k in range(n):

@@ -46,12 +46,16 @@ class Region:
         Slots of the region read outside it (by the selects), declared before the block.
     after : int
         Instruction index after which the block is emitted (its last outside dependency).
+    children : tuple of Region
+        Regions inside this one (one level): their members are not in ``members``, their
+        block goes inside this block before the first member after their ``after``.
     """
 
     cond: int
     members: frozenset[int]
     exports: tuple[int, ...]
     after: int
+    children: tuple[Region, ...] = ()
 
 
 def _operands(an: Analysis, k: int) -> list[int]:
@@ -162,7 +166,44 @@ def find_regions(an: Analysis) -> list[Region]:
         if region is not None:
             regions.append(region)
             taken |= members
-    return regions
+    return _nest(an, producer, users, candidates, regions)
+
+
+def _nest(
+    an: Analysis,
+    producer: dict[int, int],
+    users: dict[int, list[tuple[int, int]]],
+    candidates: list[tuple[int, int, frozenset[int]]],
+    regions: list[Region],
+) -> list[Region]:
+    """One level of nesting: a candidate region wholly inside a taken one becomes its child.
+
+    Its values must be read only inside the host (their variables live in the host's block)
+    or be values the host exports (declared before the host's block, assigned in the child's);
+    the same argument as for a region then holds inside the host's block.
+    """
+    children: dict[int, list[Region]] = {}
+    in_child: set[int] = set()
+    for _size, c, cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
+        if len(cone) < MIN_REGION_OPS or cone & in_child:
+            continue
+        hosts = [i for i, r in enumerate(regions) if cone < r.members]
+        if len(hosts) != 1 or c == regions[hosts[0]].cond:
+            continue
+        host = regions[hosts[0]]
+        child = _place_inside(an, producer, users, c, cone, host)
+        if child is None:
+            continue
+        children.setdefault(hosts[0], []).append(child)
+        in_child |= cone
+    out = []
+    for i, r in enumerate(regions):
+        kids = children.get(i, [])
+        if kids:
+            inner = frozenset().union(*(k.members for k in kids))
+            r = Region(r.cond, r.members - inner, r.exports, r.after, tuple(kids))
+        out.append(r)
+    return out
 
 
 def _true_operand(an: Analysis, k: int) -> int:
@@ -191,6 +232,43 @@ def _place(
         for u, _ in users.get(w, []):
             if u not in members:
                 exports.add(w)
+                first_use = min(first_use, u)
+    after = max(deps) if deps else -1
+    if after >= first_use or not exports:
+        return None
+    return Region(c, members, tuple(sorted(exports)), after)
+
+
+def _place_inside(
+    an: Analysis,
+    producer: dict[int, int],
+    users: dict[int, list[tuple[int, int]]],
+    c: int,
+    members: frozenset[int],
+    host: Region,
+) -> Region | None:
+    """:func:`_place` inside ``host``'s block, whose outside dependencies all come first.
+
+    ``after`` is the last of the host's other members the child depends on (-1: none, the
+    child's block opens the host's); its values must be read only by the host's other members
+    or be exports of the host (whose outside uses follow the host's block).
+    """
+    rest, outer = host.members - members, set(host.exports)
+    deps = [producer[c]] if producer.get(c) in rest else []
+    exports: set[int] = set()
+    first_use = len(an.ops)
+    for k in members:
+        for w in _operands(an, k):
+            if producer.get(w) in rest:
+                deps.append(producer[w])
+        w = an.outs[k][0]
+        for u, _ in users.get(w, []):
+            if u in members:
+                continue
+            if u not in rest and w not in outer:
+                return None
+            exports.add(w)
+            if u in rest:
                 first_use = min(first_use, u)
     after = max(deps) if deps else -1
     if after >= first_use or not exports:

@@ -646,39 +646,42 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     pam_real s_col = PAM_R(0.0);
     pam_real s_frac = PAM_R(0.0);
     if (w337) {
-        /* --- Bounded return into the operating range; flow and direct voltage --- */
-        const pam_real w558 = gains->derived[35] * w294;
-        const pam_real w559 = w558 + gains->derived[36];
-        const pam_real w560 = w559 * w294;
-        const pam_real w561 = w560 + prm->muscle_volume_coeffs[1];
-        const pam_real w562 = p_used_Pa * w561;
-        const bool w564 = prm->controller_z_max_m < z_used_m;
-        const pam_real w568 = PAM_SELECT(w564, (-PAM_R(1.0)), PAM_R(1.0));
-        const pam_real w569 = prm->controller_range_return_speed_m_per_s * w568;
-        const pam_real w570 = w562 * w569;
-        const pam_real w571 = w570 / gains->derived[24];
-        const bool w572 = PAM_R(0.0) < w571;
-        const bool w573 = prm->controller_pressure_max_Pa <= p_used_Pa;
-        const bool w574 = PAM_AND(w572, w573);
-        const bool w575 = w571 < PAM_R(0.0);
-        const bool w576 = p_used_Pa <= prm->controller_pressure_min_Pa;
-        const bool w577 = PAM_AND(w575, w576);
-        const bool w578 = PAM_OR(w574, w577);
-        const bool w579 = !w578;
-        const pam_real w580 = PAM_SELECT(w579, w571, PAM_R(0.0));
+        pam_real w580 = PAM_R(0.0);
+        if (range_return) {
+            /* --- Bounded return into the operating range; flow and direct voltage --- */
+            const pam_real w558 = gains->derived[35] * w294;
+            const pam_real w559 = w558 + gains->derived[36];
+            const pam_real w560 = w559 * w294;
+            const pam_real w561 = w560 + prm->muscle_volume_coeffs[1];
+            const pam_real w562 = p_used_Pa * w561;
+            const bool w564 = prm->controller_z_max_m < z_used_m;
+            const pam_real w568 = PAM_SELECT(w564, (-PAM_R(1.0)), PAM_R(1.0));
+            const pam_real w569 = prm->controller_range_return_speed_m_per_s * w568;
+            const pam_real w570 = w562 * w569;
+            const pam_real w571 = w570 / gains->derived[24];
+            const bool w572 = PAM_R(0.0) < w571;
+            const bool w573 = prm->controller_pressure_max_Pa <= p_used_Pa;
+            const bool w574 = PAM_AND(w572, w573);
+            const bool w575 = w571 < PAM_R(0.0);
+            const bool w576 = p_used_Pa <= prm->controller_pressure_min_Pa;
+            const bool w577 = PAM_AND(w575, w576);
+            const bool w578 = PAM_OR(w574, w577);
+            const bool w579 = !w578;
+            w580 = PAM_SELECT(w579, w571, PAM_R(0.0));
+            const bool w585 = PAM_R(0.0) < w580;
+            const pam_real w588 = w571 * gains->derived[38];
+            const pam_real w589 = PAM_SELECT(w579, w588, PAM_R(0.0));
+            const pam_real w590 = w589 / w411;
+            const pam_real w591 = gains->derived[37] + w590;
+            const bool w594 = w580 < PAM_R(0.0);
+            const pam_real w597 = w571 * gains->derived[40];
+            const pam_real w598 = PAM_SELECT(w579, w597, PAM_R(0.0));
+            const pam_real w599 = w598 / w419;
+            const pam_real w600 = gains->derived[39] + w599;
+            const pam_real w605 = PAM_SELECT(w594, w600, prm->valve_safe_voltage_V);
+            w607 = PAM_SELECT(w585, w591, w605);
+        }
         mdot_kg_per_s = PAM_SELECT(range_return, w580, mdot_ctrl_kg_per_s);
-        const bool w585 = PAM_R(0.0) < w580;
-        const pam_real w588 = w571 * gains->derived[38];
-        const pam_real w589 = PAM_SELECT(w579, w588, PAM_R(0.0));
-        const pam_real w590 = w589 / w411;
-        const pam_real w591 = gains->derived[37] + w590;
-        const bool w594 = w580 < PAM_R(0.0);
-        const pam_real w597 = w571 * gains->derived[40];
-        const pam_real w598 = PAM_SELECT(w579, w597, PAM_R(0.0));
-        const pam_real w599 = w598 / w419;
-        const pam_real w600 = gains->derived[39] + w599;
-        const pam_real w605 = PAM_SELECT(w594, w600, prm->valve_safe_voltage_V);
-        w607 = PAM_SELECT(w585, w591, w605);
         /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
         const pam_real w634 = PAM_FMAX(mdot_kg_per_s, w419);
         const pam_real w635 = PAM_FMIN(w634, w411);

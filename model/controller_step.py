@@ -475,9 +475,8 @@ def sample_step(
     direct = ca.logic_or(fault, range_return)
     # the return voltage only while returning (a fault excludes it), else the safe voltage:
     # ctrl_output reads u_direct only when direct.  The return path's work (two divisions) is
-    # then needed only while returning; the printer's guarded regions do not nest, so it is
-    # printed inside the no-fault block that computes the table coordinates (which runs in
-    # normal operation), not in a block of its own
+    # then needed only while returning: the printer gives it its own block inside the no-fault
+    # block of the table coordinates (a nested guarded region, pamgen.printer_regions)
     u_direct = nm("u_direct_V", ca.if_else(range_return, u_ret, v.safe_voltage_V))
 
     # --- observer update, eq. (31) discretised (model.gains.observer_discretisation)

@@ -306,3 +306,43 @@ def test_binding_errors_name_the_input_and_both_counts():
         PrinterError, match=r"2 inputs and 1 outputs \(x, u_V; dx\), bindings given for 1 and 1"
     ):
         print_kernel(fn, [["a", "b"]], [["y0", "y1"]], "PAM", "double")
+
+
+def test_a_rare_branch_inside_a_guarded_region_gets_its_own_block(tmp_path):
+    """A region wholly inside another (its condition implies the host's) nests; same values."""
+    x = ca.SX.sym("x", 4)
+    c_out = ca.fabs(x[0]) > 1e30
+    c_in = ca.logic_and(x[3] > 0, c_out)  # implies c_out (as returning implies no fault)
+    host_only = _long_branch(x[1])
+    inner = _long_branch(x[2])  # needed only while c_in: inside the host, and exported by it
+    outs = ca.vertcat(
+        ca.if_else(c_out, host_only + ca.if_else(c_in, inner, 0.0), x[2]),
+        ca.if_else(c_in, inner * 2.0, x[3]),
+    )
+    fn = ca.Function("nest", [x], [outs], _LV)
+    src = tmp_path / "nest.c"
+    text, pk = _source(fn, "nest")
+    src.write_text(
+        HEADER.replace("#define PAM_FABS fabs\n", "#define PAM_FABS fabs\n#define PAM_SIN sin\n")
+        + text
+    )
+    lib = ctypes.CDLL(str(compile_c([src], tmp_path / "libnest.so", "double")))
+    f = lib.nest
+    f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    outer = [i for i, ln in enumerate(pk.lines) if ln.startswith("if (")]
+    nested = [i for i, ln in enumerate(pk.lines) if ln.startswith("    if (")]
+    assert len(outer) == 1 and len(nested) == 1 and outer[0] < nested[0]
+    block = pk.lines[nested[0] + 1 :]
+    block = block[: block.index("    }")]
+    assert sum("PAM_SIN" in ln for ln in block) == 20  # the inner branch, and only it
+    assert sum("PAM_SIN" in ln for ln in pk.lines) == 40
+    rng = np.random.default_rng(11)
+    rows = _special_rows(rng, 4, 400)
+    rows[::2, 0] = 1e31  # the host taken in half the rows, the inner branch in a quarter
+    rows[:, 3] = np.where(rng.random(len(rows)) < 0.5, -1.0, 1.0) * np.abs(rows[:, 3])
+    taken = 0
+    for row in rows:
+        want = np.asarray(fn(row)).ravel()
+        assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
+        taken += bool(abs(row[0]) > 1e30 and row[3] > 0)
+    assert taken > 50
