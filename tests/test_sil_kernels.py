@@ -35,11 +35,16 @@ def _update_inputs(rng, n):
     """Random points of the operating envelope with consistent estimator states: the position
     estimate is near the measurement, rho = x_hat - H zdot_hat (eq. 32) for plausible force
     and disturbance estimates, the pressure prediction near the measurement; and a tenth of
-    the samples implausible (position or pressure off its prediction)."""
+    the samples implausible (position or pressure off its prediction); a twentieth of the
+    positions 2-6 mm outside the operating range (the bounded return)."""
     c = reference_params().controller
     h2, h4 = split_gains(reference_controller().gains)["H"]
     zd = rng.uniform(c.z_min_m + 2e-3, c.z_max_m - 2e-3, n)
     e = rng.uniform(-1e-3, 1e-3, n)
+    out = rng.uniform(0, 1, n) < 0.05
+    above = rng.uniform(0, 1, n) < 0.5
+    zd[out] = np.where(above, c.z_max_m - 1e-3, c.z_min_m + 1e-3)[out]
+    e[out] = (np.where(above, 1.0, -1.0) * rng.uniform(3e-3, 7e-3, n))[out]
     y = np.column_stack([zd + e, rng.uniform(1.2e5, 8.0e5, n)])
     r = np.column_stack(
         [zd, rng.uniform(-0.3, 0.3, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)]
@@ -102,7 +107,7 @@ def test_ctrl_update_kernel(precision):
     c_all = np.column_stack([_coord_xy(co_c), s_c, d_c, ud_c])
     p_all = np.column_stack([_coord_xy(co_p), s_p, d_p, ud_p])
     assert np.unique(stat_p).size >= 4, "the sample should exercise limits and plausibility"
-    for bit in ("PRESSURE_LIMITED", "Z_IMPLAUSIBLE", "P_IMPLAUSIBLE"):
+    for bit in ("PRESSURE_LIMITED", "Z_IMPLAUSIBLE", "P_IMPLAUSIBLE", "RANGE_RETURN"):
         assert np.any(stat_p.astype(int) & sg.status_bit(bit)), bit
     if precision == "double":
         assert_double_close(c_all, p_all, names)
