@@ -73,7 +73,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     """
     from pamgen.model.parameters import flatten
     from pamgen.model.plant import build_plant_rhs
-    from pamgen.model.reference import ReferenceController, table_lookup
+    from pamgen.model.reference import ReferenceController, random_table_coords, table_lookup
 
     rng = np.random.default_rng(seed)
     rc = ReferenceController(params)
@@ -110,15 +110,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
             a, b = a[:, [0, 2]] + a[:, [1, 3]], b[:, [0, 2]] + b[:, [1, 3]]
         out[name] = _compare(name, a, b)
     tab = rc.kernels.table
-    rows, cols = tab.shape
-    co = np.column_stack(
-        [
-            rng.integers(0, rows - 1, n),
-            rng.uniform(0, 1, n),
-            rng.integers(0, cols - 1, n),
-            rng.uniform(0, 1, n),
-        ]
-    ).astype(float)
+    co = random_table_coords(tab, rng, n)
     out["valve_lookup"] = _compare(
         "valve_lookup",
         _c_rows(cc, "valve_lookup", co),

@@ -65,6 +65,35 @@ def table_lookup(tab: ValveTable, coords: np.ndarray) -> float:
     return float(top + fi * (bot - top))
 
 
+def random_table_coords(tab: ValveTable, rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` random valid coordinates of the inverse valve table (the checks' inputs).
+
+    Parameters
+    ----------
+    tab : ValveTable
+        The table.
+    rng : numpy.random.Generator
+        Random generator (row indices, row fractions, column indices, column fractions are
+        drawn in that order).
+    n : int
+        Number of points.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 4)``: ``[row index, row fraction, column index, column fraction]`` as floats.
+    """
+    rows, cols = tab.shape
+    return np.column_stack(
+        [
+            rng.integers(0, rows - 1, n),
+            rng.uniform(0, 1, n),
+            rng.integers(0, cols - 1, n),
+            rng.uniform(0, 1, n),
+        ]
+    ).astype(float)
+
+
 class ReferenceController:
     """Reference implementation of the fixed-rate cascaded controller.
 

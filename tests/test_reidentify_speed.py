@@ -44,6 +44,7 @@ def _points(rc, seed):
 
 
 def test_row_calls_equal_the_per_call_wrappers(cc, rc):
+    from pamgen.model.reference import random_table_coords
     from pamgen.reidentify_checks import _c_output_rows, _c_plant_rows, _c_rows, _c_update_rows
 
     rng, y, r = _points(rc, 11)
@@ -55,15 +56,7 @@ def test_row_calls_equal_the_per_call_wrappers(cc, rc):
         want = cc.update(prm, gains, st[i], y[i], r[i])
         for k, w in enumerate(want):
             np.testing.assert_array_equal(rows[k][i], np.atleast_1d(w))
-    rows_, cols_ = rc.kernels.table.shape
-    co = np.column_stack(
-        [
-            rng.integers(0, rows_ - 1, N),
-            rng.uniform(0, 1, N),
-            rng.integers(0, cols_ - 1, N),
-            rng.uniform(0, 1, N),
-        ]
-    ).astype(float)
+    co = random_table_coords(rc.kernels.table, rng, N)
     np.testing.assert_array_equal(_c_rows(cc, "valve_lookup", co)[:, 0], [cc.lookup(x) for x in co])
     u, s, d, ud = (
         rng.uniform(-8, 8, N),

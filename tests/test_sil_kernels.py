@@ -12,7 +12,7 @@ import pytest
 from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
 from pamgen.model.plant import PLANT_STATES
-from pamgen.model.reference import table_lookup
+from pamgen.model.reference import random_table_coords, table_lookup
 from tests.sil_support import (
     PRECISIONS,
     assert_double_close,
@@ -142,15 +142,7 @@ def test_ctrl_update_kernel(precision):
 def test_valve_lookup_and_output_kernel(precision):
     rng = np.random.default_rng(7)
     tab = reference_controller().kernels.table
-    rows, cols = tab.shape
-    co = np.column_stack(
-        [
-            rng.integers(0, rows - 1, N),
-            rng.uniform(0, 1, N),
-            rng.integers(0, cols - 1, N),
-            rng.uniform(0, 1, N),
-        ]
-    ).astype(float)
+    co = random_table_coords(tab, rng, N)
     cc = c_controller(precision)
     u_c = np.array([cc.lookup(x) for x in co])
     u_p = np.array([table_lookup(tab, x) for x in co])

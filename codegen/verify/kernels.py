@@ -17,7 +17,7 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
 from pamgen.model.parameters import runtime_fields
 from pamgen.model.plant import PLANT_STATES
-from pamgen.model.reference import table_lookup
+from pamgen.model.reference import random_table_coords, table_lookup
 from pamgen.verify.golden import Oracle
 from pamgen.verify.report import CheckResult
 from pamgen.verify.tolerances import (
@@ -168,15 +168,7 @@ def check_valve_lookup(
     """``<prefix>_valve_lookup``: bilinear interpolation of the inverse valve table."""
     rng = np.random.default_rng(seed)
     tab = oracle.rc.kernels.table
-    rows, cols = tab.shape
-    co = np.column_stack(
-        [
-            rng.integers(0, rows - 1, n),
-            rng.uniform(0, 1, n),
-            rng.integers(0, cols - 1, n),
-            rng.uniform(0, 1, n),
-        ]
-    ).astype(float)
+    co = random_table_coords(tab, rng, n)
     u_c = np.array([cc.lookup(x) for x in co])
     u_p = np.array([table_lookup(tab, x) for x in co])
     name = f"sil.{precision}.valve_lookup"
