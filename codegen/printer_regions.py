@@ -191,7 +191,7 @@ def _nest(
         if len(hosts) != 1 or c == regions[hosts[0]].cond:
             continue
         host = regions[hosts[0]]
-        child = _place_inside(an, producer, users, c, cone, host)
+        child = _place(an, producer, users, c, cone, host)
         if child is None:
             continue
         children.setdefault(hosts[0], []).append(child)
@@ -219,57 +219,39 @@ def _place(
     users: dict[int, list[tuple[int, int]]],
     c: int,
     members: frozenset[int],
+    host: Region | None = None,
 ) -> Region | None:
-    """Where the block goes: after every outside dependency, before every outside use."""
-    deps = [producer[c]] if c in producer else []
-    exports: set[int] = set()
-    first_use = len(an.ops)
-    for k in members:
-        for w in _operands(an, k):
-            if w in producer and producer[w] not in members and w not in an.const:
-                deps.append(producer[w])
-        w = an.outs[k][0]
-        for u, _ in users.get(w, []):
-            if u not in members:
-                exports.add(w)
-                first_use = min(first_use, u)
-    after = max(deps) if deps else -1
-    if after >= first_use or not exports:
-        return None
-    return Region(c, members, tuple(sorted(exports)), after)
+    """Where the block goes: after every dependency it has, before every outside use.
 
-
-def _place_inside(
-    an: Analysis,
-    producer: dict[int, int],
-    users: dict[int, list[tuple[int, int]]],
-    c: int,
-    members: frozenset[int],
-    host: Region,
-) -> Region | None:
-    """:func:`_place` inside ``host``'s block, whose outside dependencies all come first.
-
-    ``after`` is the last of the host's other members the child depends on (-1: none, the
-    child's block opens the host's); its values must be read only by the host's other members
-    or be exports of the host (whose outside uses follow the host's block).
+    Inside ``host``'s block (a nested region) only the host's other members count: the
+    host's outside dependencies all come before its block, and a value read outside the host
+    must be one the host exports (declared before the host's block, read after it).  ``after``
+    is -1 when no dependency counts (the block opens the function's, or the host's, block).
     """
-    rest, outer = host.members - members, set(host.exports)
-    deps = [producer[c]] if producer.get(c) in rest else []
+    rest = host.members - members if host is not None else None
+    outer = set(host.exports) if host is not None else set()
+
+    def counts(k: int | None) -> bool:
+        return k is not None and k not in members and (rest is None or k in rest)
+
+    deps = [producer[c]] if counts(producer.get(c)) else []
     exports: set[int] = set()
     first_use = len(an.ops)
     for k in members:
         for w in _operands(an, k):
-            if producer.get(w) in rest:
+            if counts(producer.get(w)) and w not in an.const:
                 deps.append(producer[w])
         w = an.outs[k][0]
         for u, _ in users.get(w, []):
             if u in members:
                 continue
-            if u not in rest and w not in outer:
-                return None
+            if rest is not None and u not in rest:
+                if w not in outer:
+                    return None
+                exports.add(w)  # read after the host's block
+                continue
             exports.add(w)
-            if u in rest:
-                first_use = min(first_use, u)
+            first_use = min(first_use, u)
     after = max(deps) if deps else -1
     if after >= first_use or not exports:
         return None
