@@ -259,6 +259,19 @@ def _long_branch(x, n=20):
     return acc
 
 
+def _build_with_sin(tmp_path, fn, name):
+    """:func:`_build` for a kernel of :func:`_long_branch` (the header also maps PAM_SIN)."""
+    text, pk = _source(fn, name)
+    src = tmp_path / f"{name}.c"
+    header = HEADER.replace(
+        "#define PAM_FABS fabs\n", "#define PAM_FABS fabs\n#define PAM_SIN sin\n"
+    )
+    src.write_text(header + text)
+    f = getattr(ctypes.CDLL(str(compile_c([src], tmp_path / f"lib{name}.so", "double"))), name)
+    f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    return f, pk
+
+
 def test_work_of_a_rare_branch_is_guarded(tmp_path):
     """The operations only a select's true branch needs run inside ``if (c)``; same values."""
     x = ca.SX.sym("x", 3)
@@ -272,15 +285,7 @@ def test_work_of_a_rare_branch_is_guarded(tmp_path):
         ca.if_else(c, shared, 0.0) + shared,
     )
     fn = ca.Function("guard", [x], [outs], _LV)
-    src = tmp_path / "guard.c"
-    text, pk = _source(fn, "guard")
-    src.write_text(
-        HEADER.replace("#define PAM_FABS fabs\n", "#define PAM_FABS fabs\n#define PAM_SIN sin\n")
-        + text
-    )
-    lib = ctypes.CDLL(str(compile_c([src], tmp_path / "libguard.so", "double")))
-    f = lib.guard
-    f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    f, pk = _build_with_sin(tmp_path, fn, "guard")
     blocks = [ln for ln in pk.lines if ln.startswith("if (")]
     assert len(blocks) == 1
     inside = pk.lines[pk.lines.index(blocks[0]) + 1 :]
@@ -320,15 +325,7 @@ def test_a_rare_branch_inside_a_guarded_region_gets_its_own_block(tmp_path):
         ca.if_else(c_in, inner * 2.0, x[3]),
     )
     fn = ca.Function("nest", [x], [outs], _LV)
-    src = tmp_path / "nest.c"
-    text, pk = _source(fn, "nest")
-    src.write_text(
-        HEADER.replace("#define PAM_FABS fabs\n", "#define PAM_FABS fabs\n#define PAM_SIN sin\n")
-        + text
-    )
-    lib = ctypes.CDLL(str(compile_c([src], tmp_path / "libnest.so", "double")))
-    f = lib.nest
-    f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    f, pk = _build_with_sin(tmp_path, fn, "nest")
     outer = [i for i, ln in enumerate(pk.lines) if ln.startswith("if (")]
     nested = [i for i, ln in enumerate(pk.lines) if ln.startswith("    if (")]
     assert len(outer) == 1 and len(nested) == 1 and outer[0] < nested[0]
