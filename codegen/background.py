@@ -38,6 +38,19 @@ def _two_cores() -> bool:
         return (os.cpu_count() or 1) > 1
 
 
+def _fork_context() -> Any:
+    """The ``fork`` context when work may go to a child, else None (then it runs in turn).
+
+    None with :data:`DISABLE_ENV` set, on one core, or where the platform cannot fork.
+    """
+    if os.environ.get(DISABLE_ENV) or not _two_cores():
+        return None
+    try:
+        return mp.get_context("fork")
+    except ValueError:  # no fork on this platform
+        return None
+
+
 def _run_and_send(conn: Connection, fn: Callable[..., Any], *args: Any) -> None:
     """Send ``("ok", fn(*args))``, or ``("error", exception)`` when it raises or cannot be sent."""
     try:
@@ -70,11 +83,8 @@ class Background:
         self._fn: Callable[[], Any] | None = fn
         self._proc: Any = None
         self._conn: Connection | None = None
-        if os.environ.get(DISABLE_ENV) or not _two_cores():
-            return
-        try:
-            ctx = mp.get_context("fork")
-        except ValueError:  # no fork on this platform
+        ctx = _fork_context()
+        if ctx is None:
             return
         self._conn, child_end = ctx.Pipe(duplex=False)
         self._proc = ctx.Process(target=_child, args=(fn, child_end), daemon=True)
@@ -207,11 +217,8 @@ class Worker:
         self._proc: Any = None
         self._conn: Connection | None = None
         self._sender: threading.Thread | None = None
-        if os.environ.get(DISABLE_ENV) or not _two_cores():
-            return
-        try:
-            ctx = mp.get_context("fork")
-        except ValueError:  # no fork on this platform
+        ctx = _fork_context()
+        if ctx is None:
             return
         self._conn, child_end = ctx.Pipe()
         # not a daemon: its tasks may fork Background children of their own; it ends when
