@@ -49,7 +49,7 @@ def compile_c(
     opt: str = "-O2",
     prefix: str = "pam",
 ) -> Path:
-    """Compile C sources with the strict warning set and link them.
+    """Compile C sources with the strict warning set, without FMA contraction, and link them.
 
     Objects come from :mod:`pamgen.objcache`: a source compiled before with the same flags,
     compiler and headers is not compiled again.
@@ -87,7 +87,9 @@ def compile_c(
     if precision not in ("double", "float"):
         raise ValueError(f"precision must be 'double' or 'float', got {precision!r}")
     cc = compiler()
-    flags = [*STRICT_FLAGS, opt, "-fPIC", *extra]
+    # no a * b + c contracted into an FMA: the C must round as CasADi's evaluator and the
+    # other builds do (GCC does not contract in ISO C mode; Clang 14 and later do by default)
+    flags = [*STRICT_FLAGS, opt, "-fPIC", "-ffp-contract=off", *extra]
     if precision == "float":
         flags.append(f"-D{prefix.upper()}_USE_FLOAT")
     try:  # every object once per content and flags (pamgen.objcache), then one link

@@ -2,16 +2,14 @@
 
 * ``-fno-math-errno``: libm does not set ``errno`` (``sqrt`` becomes one instruction); the
   values are the same.
-* ``-ffp-contract=off``: no ``a * b + c`` is contracted into an FMA (GCC does not in ISO C
-  mode anyway; Clang 14 and later contract within an expression by default).
 * On an x86-64 CPU that implements the x86-64-v3 level (AVX2, FMA, BMI1/2, F16C, LZCNT,
   MOVBE: every x86 server CPU since about 2015), ``-march=x86-64-v3``: 7.5 % fewer executed
-  instructions and about 5 % less time per fig5 loop, the same results bit for bit (ISO C99
-  with ``-ffp-contract=off``, and no option here reorders arithmetic;
-  ``tests/test_sim_speed.py`` compares the two builds).  The level is part of the flags, so
-  of the library's cache key, and is chosen from the CPU the command runs on: a cache
-  directory shared with an older machine gives it its own baseline build, never this one.
-  ``PAMGEN_SIM_BASELINE`` (non-empty) selects the baseline.
+  instructions and about 5 % less time per fig5 loop, the same results bit for bit (ISO C99,
+  and :func:`pamgen.cbuild.compile_c` passes ``-ffp-contract=off``; no option here reorders
+  arithmetic; ``tests/test_sim_speed.py`` compares the two builds).  The level is part of
+  the flags, so of the library's cache key, and is chosen from the CPU the command runs on:
+  a cache directory shared with an older machine gives it its own baseline build, never this
+  one.  ``PAMGEN_SIM_BASELINE`` (non-empty) selects the baseline.
 """
 
 from __future__ import annotations
@@ -22,7 +20,7 @@ from functools import cache
 from pathlib import Path
 
 #: flags of every build
-BASE_FLAGS: tuple[str, ...] = ("-fno-math-errno", "-ffp-contract=off")
+BASE_FLAGS: tuple[str, ...] = ("-fno-math-errno",)
 #: the x86-64-v3 level and the /proc/cpuinfo flags it needs (lzcnt is reported as abm)
 V3_FLAG = "-march=x86-64-v3"
 V3_CPU_FLAGS = frozenset({"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"})
