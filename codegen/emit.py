@@ -171,6 +171,8 @@ def render_sources(
         "status_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.STATUS_BITS],
         "fault_mask": sg.FAULT_MASK,
         "not_tracking_mask": sg.NOT_TRACKING_MASK,
+        "supervision_mask": sg.SUPERVISION_MASK,
+        "start_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.START_BITS],
         "state_machine": sg.STATE_MACHINE_DOC.splitlines(),
         "plant_states": PLANT_STATES,
         "kernels": SimpleNamespace(**emitted),

@@ -253,23 +253,47 @@ def kernel_specs(
             source=_src(cs._output),
         ),
         "init": KernelSpec(
-            "ctrl_init",
-            "Initialise the state at a hand-over: from the first measurement and reference, "
-            "with the model trusted (disturbance estimate 0, force estimate the measured "
-            "force). Any in-range state converges, at rest with any pressure between ambient "
-            "and supply or moving; a non-finite measurement (or one that would start a state "
-            "beyond the physics bounds) gives a state that the first finite sample "
-            "initialises; a reference outside the range or beyond the rig's kinematic bounds "
-            "counts as rest at the measured position.",
+            "kernel_ctrl_init",
+            "Initialise the state at a hand-over (the kernel of pam_ctrl_init): from the first "
+            "measurement and reference, with the model trusted (disturbance estimate 0, force "
+            "estimate the measured force). Refuses (status non-zero, the not-started state "
+            "written) a reading outside validity and, at rest and unbraked, a pressure that "
+            "does not hold the load (PAM_START_*); a reference outside the range or beyond "
+            "the rig's kinematic bounds counts as rest at the measured position.",
             k.init,
             [
                 params_arg(nm),
                 gains_in,
                 _meas(nm),
                 _ref(nm),
+                scalar_in(nm, "braked", "non-zero: a brake holds the load [1]"),
             ],
-            [_state(nm, "state", False, "the initial state (z_age -1 without finite sensors)")],
-            source=_src(cs.initial_state),
+            [
+                _state(nm, "state", False, "the initial state (not started when refused)"),
+                scalar_out(nm, "status", "the PAM_START_* bits that refused, as a real (0: started)"),
+            ],
+            source=_src(cs.start_state),
+        ),
+        "ack": KernelSpec(
+            "kernel_ctrl_ack",
+            "Acknowledge a latched sensor fault (the kernel of pam_ctrl_ack): with the checks "
+            "of pam_ctrl_init, and an encoder fault refused while the encoder still repeats the "
+            "reading it froze at; acknowledged, the state starts afresh from this sample.",
+            k.ack,
+            [
+                params_arg(nm),
+                gains_in,
+                _state(nm, "state", True, "the current state"),
+                _meas(nm),
+                _ref(nm),
+                scalar_in(nm, "braked", "non-zero: a brake holds the load [1]"),
+            ],
+            [
+                _state(nm, "state_next", False, "the state after the call (may be state)"),
+                scalar_out(nm, "status", "0 or the PAM_START_* bits that refused, as a real"),
+            ],
+            inplace={0: 2},
+            source=_src(cs.ack_state),
         ),
         "equilibrium": KernelSpec(
             "kernel_equilibrium_pressure",
@@ -485,7 +509,57 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
     real = nm.real
     prm = params_arg(nm)
     gains = gains_arg(nm, True, f"gains and derived constants ({nm.p}_gains_compute)")
+    braked = CArg(
+        "unsigned int braked",
+        "braked",
+        ["braked"],
+        "non-zero: a brake holds the load, so a pressure that does not hold it is no fault",
+    )
     return {
+        "ctrl_init": RuntimeFn(
+            "ctrl_init",
+            "unsigned int",
+            [
+                ("in", prm),
+                ("in", gains),
+                ("in", _meas(nm)),
+                ("in", _ref(nm)),
+                ("in", braked),
+                ("out", _state(nm, "state", False, "the initial state")),
+            ],
+            "Initialise the state at a hand-over, from the first measurement and reference, "
+            "with the model trusted (disturbance estimate 0, force estimate the measured "
+            "force). Refuses to start, returning the reasons, when a reading is outside "
+            "validity (non-finite, a pressure outside (0, pressure_valid_max], a position no "
+            "rig can have), or when the trolley is at rest (reference velocity and "
+            "acceleration 0) and unbraked and the measured force (p - p0) A(z) is further than "
+            "supervision.hold_band m g from the weight. A refused start writes the not-started "
+            f"state: {nm.p}_ctrl_step then commands the safe voltage and requests the brake "
+            f"until {nm.p}_ctrl_init or {nm.p}_ctrl_ack succeeds. A reference outside the range "
+            "or beyond the rig's kinematic bounds counts as rest at the measured position. "
+            f"{nm.p}_kernel_ctrl_init.",
+            f"0 when started, else the {nm.P}_START_* bits that refused",
+        ),
+        "ctrl_ack": RuntimeFn(
+            "ctrl_ack",
+            "unsigned int",
+            [
+                ("in", prm),
+                ("in", gains),
+                ("in,out", _state(nm, "state", False, "controller state, re-started when acknowledged")),
+                ("in", _meas(nm)),
+                ("in", _ref(nm)),
+                ("in", braked),
+            ],
+            "Acknowledge a latched sensor fault (P_FAULT, Z_FAULT; supervision.latch 1) or a "
+            f"refused start. Refused while the fault is still present: the checks of {nm.p}_ctrl_init, "
+            "and for an encoder fault an encoder that still repeats the reading it froze at; "
+            "the state is then kept (the safe reaction goes on). Acknowledged, the state starts "
+            "afresh from this sample as in pam_ctrl_init: plan the next move from the measured "
+            "position. Without anything to acknowledge the state is kept and 0 returned. "
+            f"{nm.p}_kernel_ctrl_ack.",
+            f"0 when acknowledged (or nothing was latched), else the {nm.P}_START_* bits that refused",
+        ),
         "ctrl_step": RuntimeFn(
             "ctrl_step",
             "unsigned int",

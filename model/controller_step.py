@@ -32,11 +32,27 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model import signals as sg
-from pamgen.model.envelope import pressure_rate_bound, recovery_speed
-from pamgen.model.fastmath import tanh_rational
+from pamgen.model import supervision as sv
+from pamgen.model.controller_state import (
+    AGE_MAX,
+    IDX,
+    STATE_MARGIN,
+    ack_state,
+    corrected_pressure,
+    compensation_force,
+    initial_state,
+    measured_force,
+    reference_ok,
+    start_state,
+    state_plausible,
+)
+from pamgen.model.controller_state import all_of as _all
+from pamgen.model.controller_state import any_of as _any
+from pamgen.model.controller_state import finite as _finite
+from pamgen.model.envelope import recovery_speed
 from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
 from pamgen.model.gains import gain_size, gains_function, split_gains
-from pamgen.model.hysteresis import direction_next, hysteresis_factor
+from pamgen.model.hysteresis import direction_next
 from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.symbols import build_view, casadi_param_vector, with_constants
@@ -49,26 +65,12 @@ from pamgen.model.valve_inverse import (
     flow_coordinate,
 )
 
-#: |x| above this counts as non-finite (well inside float range, far beyond any physical value)
-FINITE_LIMIT = 1.0e30
 #: table values this close to a voltage limit count as saturated, V
 SATURATION_TOL_V = 1.0e-6
 #: table coordinate outputs of ctrl_update
 COORDS = ("p_row", "p_frac", "s_col", "s_frac")
 #: a position sample may miss its prediction by this many encoder counts beyond the physics
 ENCODER_COUNTS_MARGIN = 2.0
-#: a pressure sample may miss its prediction by this many noise standard deviations beyond it
-PRESSURE_SIGMA_MARGIN = 6.0
-#: the age counters saturate here (samples): the bounds are wide open long before
-AGE_MAX = 1.0e6
-#: ``z_age`` of a state that holds no measurement yet (ctrl_init without finite sensors)
-UNINITIALISED = -1.0
-#: a state this many times beyond what the rig can do (model.envelope) cannot come from the
-#: estimators: it is lost and re-initialised (a finite but corrupted state, e.g. 1e29 m/s)
-STATE_MARGIN = 100.0
-
-
-_IDX = {s.name: i for i, s in enumerate(sg.STATE)}
 
 
 @dataclass(frozen=True)
@@ -77,8 +79,9 @@ class ControllerKernels:
 
     Attributes
     ----------
-    update, output, init, gains : casadi.Function
-        The kernels (see module docstring); ``init(prm, gains, meas, ref) -> state`` and
+    update, output, init, ack, gains : casadi.Function
+        The kernels (see module docstring); ``init(prm, gains, meas, ref, braked) -> (state,
+        status)``, ``ack(prm, gains, state, meas, ref, braked) -> (state_next, status)`` and
         ``gains(prm) -> gains``.
     table : ValveTable
         Inverse valve table built at generation time.
@@ -92,109 +95,11 @@ class ControllerKernels:
     update: ca.Function
     output: ca.Function
     init: ca.Function
+    ack: ca.Function
     gains: ca.Function
     table: ValveTable
     update_traced: ca.Function | None = None
     update_trace: tuple[tuple[str, str], ...] = ()
-
-
-def _finite(x: Any) -> Any:
-    return ca.fabs(x) <= FINITE_LIMIT
-
-
-def _all(flags: list[Any]) -> Any:
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_and(out, f)
-    return out
-
-
-def _any(flags: list[Any]) -> Any:
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_or(out, f)
-    return out
-
-
-def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
-    """Whether every state variable is within :data:`STATE_MARGIN` times the rig's physics.
-
-    The bounds come from the plausibility bounds of :mod:`pamgen.model.envelope` (``g["plaus"]``)
-    and the parameters: forces within ``m a_max`` plus the observer offset ``H v_max``;
-    the position error and the reference within the stroke around the range; velocity and
-    acceleration within ``v_max``, ``a_max``; the pressure within the supply pressure; the ages
-    within ``[0, AGE_MAX]`` (``z_age = -1``: not initialised).  Every bound is multiplied by
-    :data:`STATE_MARGIN`.  NaN fails every comparison.
-
-    Parameters
-    ----------
-    prm : SimpleNamespace
-        Parameter view.
-    g : dict
-        Gains split by :func:`pamgen.model.gains.split_gains`.
-    st : list
-        The state (STATE layout).
-
-    Returns
-    -------
-    casadi.SX
-        1 if the state is plausible, else 0.
-    """
-    a_pl, v_pl = g["plaus"][0], g["plaus"][1]
-    H2, H4 = g["H"]
-    c, M = prm.controller, STATE_MARGIN
-    force = prm.load.mass_kg * a_pl
-    stroke = c.z_max_m - c.z_min_m
-    mid = 0.5 * (c.z_min_m + c.z_max_m)
-    rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age, h = st
-    return _all(
-        [
-            ca.fabs(rho0) <= M * (force + ca.fabs(H2) * v_pl),
-            ca.fabs(rho1) <= M * (force + ca.fabs(H4) * v_pl),
-            ca.fabs(eh) <= M * stroke,
-            ca.fabs(zh1) <= M * v_pl,
-            ca.fabs(zh2) <= M * a_pl,
-            ca.fabs(zd_prev - mid) <= M * stroke,
-            ca.fabs(p_pred) <= M * prm.gas.supply_pressure_Pa,
-            z_age >= UNINITIALISED,
-            z_age <= AGE_MAX,
-            p_age >= 0.0,
-            p_age <= AGE_MAX,
-            ca.fabs(h) <= M,
-        ]
-    )
-
-
-def _compensation_force(prm: Any, zdot_d: Any) -> Any:
-    """F_com = m g + f_c tanh(zdot_d / eps_c): weight and Coulomb friction of the reference.
-
-    tanh is the rational form of :mod:`pamgen.model.fastmath` (relative error <= 2.1e-8:
-    2e-7 N of the 10 N friction), a tenth of ``tanhf``'s cost on the target.
-    """
-    ld = prm.load
-    return ld.mass_kg * ld.gravity_m_per_s2 + ld.coulomb_friction_N * tanh_rational(
-        zdot_d / prm.controller.friction_comp_velocity_m_per_s
-    )
-
-
-def measured_force(p: Any, z: Any, zdot_d: Any, prm: Any, h: Any = 0.0) -> Any:
-    """Muscle force beyond the compensation, measured through eq. (12): (p - p0) A(z) - F_com, N.
-
-    With the hysteresis direction state ``h`` (:mod:`pamgen.model.hysteresis`) the force the
-    muscle delivers, ``(p - p0) A(z) (1 - alpha h)`` (H1).
-    """
-    force = (p - prm.gas.ambient_pressure_Pa) * piston_area(z, prm)
-    if not (isinstance(h, float) and h == 0.0):
-        force = force * hysteresis_factor(h, prm)
-    return force - _compensation_force(prm, zdot_d)
-
-
-def corrected_pressure(p_read: Any, prm: Any) -> Any:
-    """The pressure reading minus the sensor's offset (``sensors.pressure_offset_Pa``), Pa.
-
-    Every later use (plausibility, the force loop, the observer) sees the corrected value.
-    """
-    return p_read - prm.sensors.pressure_offset_Pa
 
 
 def _table_coords(p: Any, mdot: Any, tab: ValveTable) -> list[Any]:
@@ -206,67 +111,6 @@ def _table_coords(p: Any, mdot: Any, tab: ValveTable) -> list[Any]:
     i_p = ca.fmin(ca.floor(x_p), rows - 2.0)
     i_s = ca.fmin(ca.floor(x_s), cols - 2.0)
     return [i_p, x_p - i_p, i_s, x_s - i_s]
-
-
-def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str) -> list[Any]:
-    """State that starts the estimators at a measurement (STATE layout).
-
-    Parameters
-    ----------
-    prm : SimpleNamespace
-        Parameter view.
-    g : dict
-        Gains split by :func:`pamgen.model.gains.split_gains`.
-    y, r : casadi.SX
-        Measurement ``[z, p]`` and reference (its velocity and acceleration start the
-        estimate; a reference outside the range or the rig's kinematic bounds counts as rest
-        at the measured position).
-    prior : {"model", "residual"}
-        ``model``: the disturbance estimate starts at 0 and the force estimate at the
-        measured force (the model is trusted: the hand-over of ``ctrl_init``, where the load
-        may be off its equilibrium); ``residual``: the force estimate starts at the force the
-        reference motion needs and the disturbance at its difference to the measured force
-        (bumpless re-initialisation inside a running loop, whose load was in closed loop until
-        the state was lost: the first command keeps the pressure it measures).
-
-    Returns
-    -------
-    list of casadi.SX
-        The state; with a non-finite measurement, or one that would start a state beyond
-        :func:`state_plausible`, the neutral state marked not initialised
-        (``z_age = -1``), which the first finite sample re-initialises.
-    """
-    z, p = y[0], corrected_pressure(y[1], prm)
-    c = prm.controller
-    a_pl, v_pl, j_pl, _ = g["plaus"]
-    ref_ok = _all(
-        [
-            r[0] >= c.z_min_m,
-            r[0] <= c.z_max_m,
-            ca.fabs(r[1]) <= v_pl,
-            ca.fabs(r[2]) <= a_pl,
-            ca.fabs(r[3]) <= j_pl,
-        ]
-    )
-    v0 = ca.if_else(ref_ok, r[1], 0.0)
-    a0 = ca.if_else(ref_ok, r[2], 0.0)
-    H2, H4 = g["H"]
-    f_meas = measured_force(p, z, v0, prm)
-    if prior == "model":
-        f_dis, f_m = 0.0, f_meas
-    elif prior == "residual":
-        ld = prm.load
-        f_m = ld.mass_kg * a0 + ld.viscous_friction_Ns_per_m * v0
-        f_dis = f_m - f_meas
-    else:
-        raise ValueError(f"prior must be 'model' or 'residual', got {prior!r}")
-    z_ref = ca.if_else(ref_ok, r[0], z)
-    # the hysteresis direction starts unknown (0: the mean of the two branches)
-    state = [f_dis - H2 * v0, f_m - H4 * v0, z - z_ref, v0, a0, z_ref, p, 0.0, 0.0, 0.0]
-    ok = _all([_finite(z), _finite(p), state_plausible(prm, g, state)])
-    neutral = [0.0] * len(state)
-    neutral[_IDX["z_age"]] = UNINITIALISED
-    return [ca.if_else(ok, x, n) for x, n in zip(state, neutral, strict=True)]
 
 
 def sample_step(
@@ -282,31 +126,38 @@ def sample_step(
     g = split_gains(gains)
     c, gas, sen = prm.controller, prm.gas, prm.sensors
     T = c.sample_period_s
-    a_pl, v_pl, j_pl, mdot_pl = g["plaus"]
+    a_pl, v_pl, _, mdot_pl = g["plaus"]
+    th = sv.thresholds(prm, g)
+    latch = prm.supervision.latch > 0.5
     # the pressure reading minus the sensor's identified offset, before any check uses it
     z, p = y[0], corrected_pressure(y[1], prm)
-    zd, zd1, zd2, zd3 = r[0], r[1], r[2], r[3]
 
-    # --- a lost state (non-finite, or never initialised) is re-initialised from this sample
-    state_ok = state_plausible(prm, g, [st_in[i] for i in range(len(sg.STATE))])
-    reset = ca.logic_or(ca.logic_not(state_ok), st_in[_IDX["z_age"]] < 0.0)
+    # --- a lost state (non-finite, or never initialised) is re-initialised from this sample;
+    # a start that pam_ctrl_init refused (sup_mode 3) stays refused until init or ack
+    n_st = len(sg.STATE)
+    state_ok = state_plausible(prm, g, [st_in[i] for i in range(n_st)])
+    not_started = ca.logic_and(state_ok, st_in[IDX["sup_mode"]] == sv.NOT_STARTED)
+    reset = ca.logic_and(
+        ca.logic_or(ca.logic_not(state_ok), st_in[IDX["z_age"]] < 0.0), ca.logic_not(not_started)
+    )
     fresh = initial_state(prm, g, y, r, "residual")
-    st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(len(sg.STATE))]
-    rho0, rho1, eh, zh1, zh2, zd_prev, p_pred, z_age, p_age, h = st
+    st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(n_st)]
+    x = dict(zip((s.name for s in sg.STATE), st, strict=True))
+    rho0, rho1, eh = x["rho_dis_N"], x["rho_force_N"], x["z_err_hat_m"]
+    zh1, zh2, zd_prev = x["zdot_hat_m_per_s"], x["zddot_hat_m_per_s2"], x["z_ref_prev_m"]
+    p_pred, z_age, h = x["p_pred_Pa"], x["z_age"], x["hys_dir"]
+    mode = x["sup_mode"]
+    tr.section("Supervision mode: while stopping, the stop reference replaces the caller's")
+    # --- the controlled stop (sup_mode 1, model.supervision.stop_reference): constant
+    # deceleration from the estimate at detection to rest, then rest
+    stopping = nm("stopping", mode == sv.STOPPING)
+    r_stop = sv.stop_reference(prm, th, zd_prev, x["stop_v_m_per_s"])
+    zd, zd1, zd2, zd3 = (ca.if_else(stopping, a, r[i]) for i, a in enumerate(r_stop))
     tr.section("Checks: measurement and reference (a comparison with NaN is false)")
 
     # --- input checks (comparisons with NaN are false, so NaN fails every test)
-    meas_finite = nm("meas_finite", ca.logic_and(_finite(z), _finite(p)))
-    ref_ok = _all(
-        [
-            zd >= c.z_min_m,
-            zd <= c.z_max_m,
-            ca.fabs(zd1) <= v_pl,
-            ca.fabs(zd2) <= a_pl,
-            ca.fabs(zd3) <= j_pl,
-        ]
-    )
-    ref_ok = nm("ref_ok", ref_ok)
+    z_finite = nm("z_finite", _finite(z))
+    ref_ok = nm("ref_ok", reference_ok(prm, g, [zd, zd1, zd2, zd3]))
     tr.section("Velocity estimate: triple integrator on the reference jerk; z plausibility")
 
     # --- position estimate (model.velocity_estimator): the triple integrator with the
@@ -315,14 +166,15 @@ def sample_step(
     # velocity never enters it, so a reference that jumps does not kick the estimate
     zd_u = ca.if_else(ref_ok, zd, zd_prev)
     jerk = ca.if_else(ref_ok, zd3, 0.0)
-    eb = eh + (zd_prev - zd_u) + T * zh1 + (T * T / 2.0) * zh2 + (T * T * T / 6.0) * jerk
+    motion = T * zh1 + (T * T / 2.0) * zh2 + (T * T * T / 6.0) * jerk
+    eb = eh + (zd_prev - zd_u) + motion
     zb1 = zh1 + T * zh2 + (T * T / 2.0) * jerk
     zb2 = zh2 + T * jerk
     innov = nm("innov_m", (z - zd_u) - eb)
     # plausibility: nothing accelerates faster than the rig can (model.envelope)
     # plus the estimator's own worst-case prediction error for any motion within the jerk
-    # bound (model.velocity_estimator.prediction_error_gain): a sample that the estimator's lag
-    # can explain is never rejected
+    # bound (model.velocity_estimator.prediction_error_gain); once this bound spans the range
+    # the sample is re-acquired
     span_z = T * (z_age + 1.0)
     z_base = g["vel_pred_err"][0] + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
     z_bound = a_pl * span_z * span_z + z_base
@@ -331,18 +183,34 @@ def sample_step(
     z_possible = ca.fabs(z - 0.5 * (c.z_min_m + c.z_max_m)) <= STATE_MARGIN * (
         c.z_max_m - c.z_min_m
     )
-    z_ok = nm("z_ok", _all([meas_finite, z_possible, ca.fabs(innov) <= z_bound]))
-    # once the bound spans the whole operating range, the rig could be anywhere in it: the
-    # prediction no longer constrains the sample, so the estimate re-acquires it (a lasting
-    # glitch that was accepted is left behind, not predicted forever)
-    z_reacq = _all([meas_finite, z_possible, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
+    tr.section("Encoder supervision: frozen reading, innovation gate (model.supervision)")
+    # --- a reading repeated while the estimate moved is frozen; frozen longer than
+    # encoder_bridge_s it is an encoder fault (latched with supervision.latch)
+    frozen = nm(
+        "z_frozen",
+        sv.encoder_frozen(th, z, x["z_meas_prev_m"], motion, x["z_frozen_n"], z_finite),
+    )
+    frozen_n = ca.if_else(frozen, ca.fmin(x["z_frozen_n"] + 1.0, AGE_MAX), 0.0)
+    z_fault = nm(
+        "z_fault",
+        ca.logic_or(ca.logic_and(latch, x["z_fault"] != 0.0), frozen_n >= th.z_bridge_n),
+    )
+    # the innovation gate: what the encoder count and an unmodelled jerk explain, widening with
+    # every rejected sample (spikes below the physics bound never reach the gains)
+    z_gate = sv.encoder_gate(th, z_age)
+    usable = _all([z_finite, z_possible, ca.logic_not(frozen), ca.logic_not(z_fault)])
+    z_ok = nm("z_ok", ca.logic_and(usable, ca.fabs(innov) <= z_gate))
+    # once the physics bound spans the whole operating range, the rig could be anywhere in it:
+    # the prediction no longer constrains the sample, so the estimate re-acquires it (a lasting
+    # glitch that was accepted is left behind, not predicted forever); never a frozen one
+    z_reacq = _all([usable, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
     # a sample accepted after predicted ones moves the position estimate to it; the motion is
-    # corrected by at most what a one-sample innovation within the bound would correct: the
-    # gain, designed for consecutive samples, would turn a jump that the widened bound lets
+    # corrected by at most what a one-sample innovation within the gate would correct: the
+    # gain, designed for consecutive samples, would turn a jump that the widened gate lets
     # through into a velocity kick
     z_jump = ca.logic_and(z_ok, z_age > 0.0)
     L = g["vel_gain"]
-    b1 = a_pl * T * T + z_base
+    b1 = th.z_gate_m
     inn_c = ca.if_else(z_jump, ca.fmin(ca.fmax(innov, -b1), b1), innov)
     gain_on = ca.if_else(z_ok, 1.0, 0.0)
     zh_c = [eb + gain_on * L[0] * inn_c, zb1 + gain_on * L[1] * inn_c, zb2 + gain_on * L[2] * inn_c]
@@ -352,42 +220,47 @@ def sample_step(
     zh_c[1] = ca.fmin(ca.fmax(zh_c[1], -v_pl), v_pl)
     zh_c[2] = ca.fmin(ca.fmax(zh_c[2], -a_pl), a_pl)
     # re-acquired: the motion starts at the reference's, as in a state reset
-    zh_r = [z - zd_u, ca.if_else(ref_ok, zd1, 0.0), ca.if_else(ref_ok, zd2, 0.0)]
+    zd1_u = ca.if_else(ref_ok, zd1, 0.0)
+    zd2_u = ca.if_else(ref_ok, zd2, 0.0)
+    zh_r = [z - zd_u, zd1_u, zd2_u]
     zh_n = [ca.if_else(z_reacq, a, b) for a, b in zip(zh_r, zh_c, strict=True)]
-    z_used = nm("z_used_m", ca.if_else(ca.logic_or(z_ok, z_reacq), z, zd_u + eb))
+    # an encoder fault: dead reckoning, the trolley follows the reference with the error it had
+    # (the acceleration estimate would otherwise be extrapolated into a drift)
+    zh_n = [ca.if_else(z_fault, a, b) for a, b in zip([eh, zd1_u, zd2_u], zh_n, strict=True)]
+    z_pred = ca.if_else(z_fault, zd_u + eh, zd_u + eb)
+    z_used = nm("z_used_m", ca.if_else(ca.logic_or(z_ok, z_reacq), z, z_pred))
     zdot_hat = nm("zdot_hat_m_per_s", zh_n[1])
-    tr.section("Pressure plausibility: bounded by the valve's full flow")
+    tr.section("Pressure supervision: residual against the model (model.supervision)")
 
-    # plausibility of the pressure: nothing changes it faster than the valve's full flow
-    # (the volume at a position inside the range, where V(z) holds)
-    z_vol = ca.fmin(ca.fmax(z_used, c.z_min_m), c.z_max_m)
-    p_bound = (p_age + 1.0) * T * pressure_rate_bound(
-        z_vol, prm, mdot_pl
-    ) + PRESSURE_SIGMA_MARGIN * sen.pressure_noise_Pa
-    p_ok = nm("p_ok", ca.logic_and(meas_finite, ca.fabs(p - p_pred) <= p_bound))
-    # likewise, once the bound spans every valid reading, the sample is re-acquired
-    p_reacq = _all([meas_finite, ca.logic_not(p_ok), p_bound >= c.pressure_valid_max_Pa])
-    p_used = nm("p_used_Pa", ca.if_else(ca.logic_or(p_ok, p_reacq), p, p_pred))
-    tr.section("Checks: operating range of the values used, faults")
+    # --- the reading against the model's prediction: a jump beyond the threshold is bridged by
+    # the prediction, a drift accumulates in the CUSUM; bridged longer than pressure_bridge_s, or
+    # a CUSUM beyond the threshold, is a pressure-sensor fault (latched with supervision.latch)
+    pc = sv.pressure_check(prm, th, p, x, ca.logic_and(latch, x["p_fault"] != 0.0), AGE_MAX)
+    p_fault = nm("p_fault", ca.logic_or(ca.logic_and(latch, x["p_fault"] != 0.0), pc.fault))
+    p_used = nm("p_used_Pa", ca.if_else(pc.accepted, p, p_pred))
+    tr.section("Checks: operating range of the values used, faults, supervision mode")
 
     # --- operating range of the values used
     z_in = ca.logic_and(z_used >= c.z_min_m, z_used <= c.z_max_m)
-    p_valid = ca.logic_and(p_used > 0.0, p_used <= c.pressure_valid_max_Pa)
     returning = c.range_return_speed_m_per_s > 0.0
-    nonfinite = ca.logic_not(meas_finite)
+    nonfinite = ca.logic_not(z_finite)
     range_fault = ca.logic_and(
-        meas_finite,
-        _any(
-            [
-                ca.logic_not(p_valid),
-                ca.logic_not(z_possible),
-                ca.logic_and(ca.logic_not(z_in), ca.logic_not(returning)),
-            ]
+        z_finite,
+        ca.logic_or(
+            ca.logic_not(z_possible), ca.logic_and(ca.logic_not(z_in), ca.logic_not(returning))
         ),
     )
     ref_fault = ca.logic_not(ref_ok)
-    fault = nm("fault", ca.logic_or(ca.logic_or(nonfinite, range_fault), ref_fault))
-    range_return = nm("range_return", _all([ca.logic_not(fault), ca.logic_not(z_in)]))
+    fault = nm("fault", _any([nonfinite, range_fault, ref_fault]))
+    # --- the supervision's mode after this sample (model.supervision.next_mode); a state that
+    # could not be re-initialised (no usable measurement) also holds at the safe voltage
+    mode_n = nm("sup_mode_next", sv.next_mode(prm, mode, p_fault, z_fault))
+    keep = ca.logic_and(reset, fresh[IDX["z_age"]] < 0.0)
+    safe = nm("safe_hold", ca.logic_or(mode_n >= sv.SAFE_HOLD, keep))
+    entering = ca.logic_and(mode == sv.TRACKING, mode_n == sv.STOPPING)
+    range_return = nm(
+        "range_return", _all([ca.logic_not(fault), ca.logic_not(safe), ca.logic_not(z_in)])
+    )
 
     # --- disturbance observer output, eq. (32)
     tr.section("Disturbance observer output, eq. (32)")
@@ -414,14 +287,14 @@ def sample_step(
     F_ff = nm("F_ff_N", V[0] * zd + V[1] * zd1 + V[2] * zd2 + V[3] * zd3)
     F_md = nm("F_md_N", F_ff - (K[0] * F_m + f_pos + K[1] * zd + K[2] * zdot_hat) - F_dis)
     tr.section("Compensation of weight and Coulomb friction: F_d = F_md + F_com")
-    F_com = nm("F_com_N", _compensation_force(prm, zd1))
+    F_com = nm("F_com_N", compensation_force(prm, zd1))
     F_d = nm("F_d_N", F_md + F_com)
     # --- hysteresis direction (model.hysteresis): Dahl's state driven by the reference
     # velocity, exact over the sample (H3); it holds at rest and on a bad reference
     tr.section("Hysteresis direction state, driven by the reference velocity (H3)")
     h_next = nm(
         "hys_dir_next",
-        direction_next(h, ca.if_else(ref_ok, zd1, 0.0), T, prm.muscle.hysteresis_length_m),
+        direction_next(h, zd1_u, T, prm.muscle.hysteresis_length_m),
     )
     hdot = (h_next - h) / T
     # --- inverse force with pressure limits, eq. (21) with the hysteresis (H4)
@@ -472,7 +345,9 @@ def sample_step(
             v.safe_voltage_V,
         ),
     )
-    direct = ca.logic_or(fault, range_return)
+    # the safe voltage on a fault and in the hold at the safe voltage
+    halt = ca.logic_or(fault, safe)
+    direct = ca.logic_or(halt, range_return)
     # the return voltage only while returning (a fault excludes it), else the safe voltage:
     # ctrl_output reads u_direct only when direct.  The return path's work (two divisions) is
     # then needed only while returning: the printer gives it its own block inside the no-fault
@@ -485,54 +360,95 @@ def sample_step(
     rho0_n = nm("rho_dis_next_N", ph[0] * rho0 + ph[1] * rho1 + gm[0] * u_eff + gm[1] * zdot_hat)
     rho1_n = nm("rho_force_next_N", ph[2] * rho0 + ph[3] * rho1 + gm[2] * u_eff + gm[3] * zdot_hat)
     # --- pressure prediction for the next sample: eq. (3) with the flow the valve can pass
-    # (none on a fault: the safe voltage holds the air)
-    flow = ca.if_else(fault, 0.0, ca.fmin(ca.fmax(mdot, mdot_out), mdot_in))
+    # (none at the safe voltage: it holds the air)
+    flow = ca.if_else(halt, 0.0, ca.fmin(ca.fmax(mdot, mdot_out), mdot_in))
     pdot = gas.polytropic_exponent / vol * (rt * flow - p_used * vol_slope * zdot_hat)
-    # the observer models the closed force loop: it holds while that loop is not closed
-    hold_obs = ca.logic_or(fault, range_return)
+    # the observer models the closed force loop: it holds while that loop is not closed, and
+    # while the encoder is dead-reckoned (its velocity is the reference's)
+    hold_obs = _any([halt, range_return, z_fault])
     p_next = ca.fmin(ca.fmax(p_used + T * pdot, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
     p_next = nm("p_next_Pa", p_next)
+    allow_n, env_n = sv.pressure_allowance_next(
+        prm,
+        th,
+        pc.accepted,
+        x["p_allow_Pa"],
+        x["p_rate_env_Pa_per_s"],
+        p_next - p_used,
+        gas.supply_pressure_Pa,
+    )
 
     def age(ok: Any, a: Any) -> Any:
         return ca.if_else(ok, 0.0, ca.fmin(a + 1.0, AGE_MAX))
 
-    new_state = [
-        ca.if_else(hold_obs, rho0, rho0_n),
-        ca.if_else(hold_obs, rho1, rho1_n),
-        *zh_n,
-        zd_u,
-        p_next,
-        age(ca.logic_or(z_ok, z_reacq), z_age),
-        age(ca.logic_or(p_ok, p_reacq), p_age),
-        h_next,
-    ]
+    # --- entering the controlled stop: the stop reference starts at the estimate (the error
+    # state is re-expressed against it); while stopping it carries its own velocity
+    e_n = ca.if_else(entering, zh_n[0] + zd_u - z_used, zh_n[0])
+    v_stop = ca.if_else(entering, ca.fmin(ca.fmax(zdot_hat, -v_pl), v_pl), zd1)
+    v_stop = ca.if_else(mode_n == sv.STOPPING, v_stop, 0.0)
+    next_values = {
+        "rho_dis_N": ca.if_else(hold_obs, rho0, rho0_n),
+        "rho_force_N": ca.if_else(hold_obs, rho1, rho1_n),
+        "z_err_hat_m": e_n,
+        "zdot_hat_m_per_s": zh_n[1],
+        "zddot_hat_m_per_s2": zh_n[2],
+        "z_ref_prev_m": ca.if_else(entering, z_used, zd_u),
+        "p_pred_Pa": p_next,
+        "z_age": age(ca.logic_or(z_ok, z_reacq), z_age),
+        "p_age": pc.age,
+        "hys_dir": h_next,
+        "z_meas_prev_m": ca.if_else(z_finite, z, x["z_meas_prev_m"]),
+        "z_frozen_n": frozen_n,
+        "p_allow_Pa": allow_n,
+        "p_rate_env_Pa_per_s": env_n,
+        # a fault restarts the CUSUM (with latch 0 the reading is tested afresh)
+        "p_cusum_hi_Pa": ca.if_else(p_fault, 0.0, pc.cusum_hi),
+        "p_cusum_lo_Pa": ca.if_else(p_fault, 0.0, pc.cusum_lo),
+        "p_fault": ca.if_else(p_fault, 1.0, 0.0),
+        "z_fault": ca.if_else(z_fault, 1.0, 0.0),
+        "sup_mode": mode_n,
+        "stop_v_m_per_s": v_stop,
+    }
+    new_state = [next_values[s.name] for s in sg.STATE]
     diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]
     tr.section("Coordinates of the inverse valve table")
     coords = [nm(n, x) for n, x in zip(COORDS, _table_coords(p_used, mdot, tab), strict=True)]
 
     def guard(x: Any) -> Any:
-        return ca.if_else(fault, 0.0, x)
+        return ca.if_else(halt, 0.0, x)
 
+    at_rest = ca.logic_and(mode_n == sv.STOPPING, ca.logic_and(stopping, zd1 == 0.0))
     bits = {
-        "PRESSURE_LIMITED": ca.logic_and(limited, ca.logic_not(ca.logic_or(fault, range_return))),
+        "PRESSURE_LIMITED": ca.logic_and(limited, ca.logic_not(ca.logic_or(halt, range_return))),
         "FAULT_MEAS_NONFINITE": nonfinite,
         "FAULT_MEAS_RANGE": range_fault,
         "FAULT_REF": ref_fault,
-        "STATE_RESET": _any([reset, z_reacq, p_reacq]),
-        "Z_IMPLAUSIBLE": _all([meas_finite, ca.logic_not(z_ok), ca.logic_not(z_reacq)]),
-        "P_IMPLAUSIBLE": _all([meas_finite, ca.logic_not(p_ok), ca.logic_not(p_reacq)]),
+        "STATE_RESET": ca.logic_or(reset, z_reacq),
+        "Z_IMPLAUSIBLE": _all([usable, ca.logic_not(z_ok), ca.logic_not(z_reacq)]),
+        "P_IMPLAUSIBLE": _all([pc.valid, ca.logic_not(pc.consistent), ca.logic_not(p_fault)]),
         "RANGE_RETURN": range_return,
+        "P_FAULT": ca.logic_or(p_fault, ca.logic_not(pc.valid)),
+        "Z_FAULT": z_fault,
+        "Z_FROZEN": frozen,
+        "SAFE_STOP": mode_n != sv.TRACKING,
+        "BRAKE_REQUEST": ca.logic_or(mode_n >= sv.SAFE_HOLD, at_rest),
     }
     status = sum(float(sg.status_bit(n)) * flag for n, flag in bits.items())
-    # a state that could not be re-initialised (no finite measurement) stays marked as such
-    keep = ca.logic_and(nonfinite, reset)
+    # a refused start stays refused: the state is kept, the safe voltage commanded
+    waiting = float(sg.status_bit("SAFE_STOP") + sg.status_bit("BRAKE_REQUEST"))
+    waiting = waiting + float(sg.status_bit("P_FAULT")) * x["p_fault"]
+    waiting = waiting + float(sg.status_bit("Z_FAULT")) * x["z_fault"]
+    state_next = [
+        ca.if_else(not_started, st_in[i], ca.if_else(keep, fresh[i], xn))
+        for i, xn in enumerate(new_state)
+    ]
     return {
         "coords": ca.vertcat(*[guard(x) for x in coords]),
-        "state": ca.vertcat(*[ca.if_else(keep, fresh[i], x) for i, x in enumerate(new_state)]),
+        "state": ca.vertcat(*state_next),
         "diag": ca.vertcat(*[guard(x) for x in diag]),
-        "status": status,
-        "direct": direct,
-        "u_direct": u_direct,
+        "status": ca.if_else(not_started, waiting, status),
+        "direct": ca.logic_or(direct, not_started),
+        "u_direct": ca.if_else(not_started, v.safe_voltage_V, u_direct),
     }
 
 
@@ -645,16 +561,28 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
         ["u", "status_out"],
         opts,
     )
+    braked = ca.SX.sym("braked")
+    g_split = split_gains(gains)
+    st_init, init_status = start_state(prm, g_split, y, r, braked)
     init = ca.Function(
         "ctrl_init",
-        [prm_vec, gains, y, r],
-        [merge(ca.vertcat(*initial_state(prm, split_gains(gains), y, r, "model")))],
-        ["prm", "gains", "meas", "ref"],
-        ["state"],
+        [prm_vec, gains, y, r, braked],
+        merge([ca.vertcat(*st_init), init_status]),
+        ["prm", "gains", "meas", "ref", "braked"],
+        ["state", "status"],
+        opts,
+    )
+    st_ack, ack_status = ack_state(prm, g_split, [st[i] for i in range(st.numel())], y, r, braked)
+    ack = ca.Function(
+        "ctrl_ack",
+        [prm_vec, gains, st, y, r, braked],
+        merge([ca.vertcat(*st_ack), ack_status]),
+        ["prm", "gains", "state", "meas", "ref", "braked"],
+        ["state_next", "status"],
         opts,
     )
     gfun = gains_function()
-    return ControllerKernels(update, output, init, gfun, tab, traced, tuple(tr.labels()))
+    return ControllerKernels(update, output, init, ack, gfun, tab, traced, tuple(tr.labels()))
 
 
 def param_view_of(vec: Any) -> Any:

@@ -88,6 +88,9 @@ class Sensors:
     pressure_offset_Pa: float = _p(
         "constant offset of the pressure reading (reading = p + offset), subtracted from it", "Pa"
     )
+    pressure_resolution_Pa: float = _p(
+        "step of the pressure reading (ADC least significant bit; 0: continuous)", "Pa"
+    )
 
 
 @dataclass(frozen=True)
@@ -111,6 +114,58 @@ class Controller:
 
 
 @dataclass(frozen=True)
+class Supervision:
+    """Sensor supervision and the safe reaction to a sensor fault (:mod:`pamgen.model.supervision`)."""
+
+    reaction: float = _p(
+        "reaction to a persistent sensor fault: 0 a controlled stop at stop_deceleration, then "
+        "a hold (on the sensor that still works); 1 a hold at the safe voltage with a brake "
+        "request",
+        "1",
+    )
+    latch: float = _p(
+        "1: a persistent sensor fault latches until pam_ctrl_ack or pam_ctrl_init; 0: it clears "
+        "as soon as its condition does",
+        "1",
+    )
+    stop_deceleration_m_per_s2: float = _p("deceleration of the controlled stop", "m/s^2")
+    pressure_bridge_s: float = _p(
+        "longest pressure-reading fault bridged by the prediction; longer is persistent", "s"
+    )
+    encoder_bridge_s: float = _p(
+        "longest encoder freeze bridged by the prediction; longer is persistent", "s"
+    )
+    flow_uncertainty: float = _p(
+        "relative error of the model's pressure rate (valve flow, volume): allowance of the "
+        "pressure residual",
+        "1",
+    )
+    pressure_drift_Pa_per_s: float = _p(
+        "pressure rate the model may miss at any flow (leakage, dead-zone error): allowance of "
+        "the pressure residual",
+        "Pa/s",
+    )
+    pressure_lag_s: float = _p(
+        "unmodelled lag between the valve command and the pressure reading (spool, sensor, "
+        "computation delay): allowance of the pressure residual",
+        "s",
+    )
+    false_alarms_per_hour: float = _p(
+        "false-alarm rate of the pressure residual's threshold from the sensor noise", "1/h"
+    )
+    jerk_uncertainty_m_per_s3: float = _p(
+        "largest jerk of the trolley the reference does not contain: width of the encoder's "
+        "innovation gate",
+        "m/s^3",
+    )
+    hold_band: float = _p(
+        "pam_ctrl_init at rest and unbraked: the measured force (p - p0) A(z) must be within "
+        "this fraction of m g of the weight",
+        "1",
+    )
+
+
+@dataclass(frozen=True)
 class Table:
     """Resolution of the inverse valve table built at generation time."""
 
@@ -128,6 +183,7 @@ class RigParams:
     valve: Valve
     sensors: Sensors
     controller: Controller
+    supervision: Supervision
     table: Table
 
     def replace(self, **changes: float | tuple[float, ...]) -> RigParams:
@@ -157,6 +213,7 @@ SECTIONS: dict[str, type] = {
     "valve": Valve,
     "sensors": Sensors,
     "controller": Controller,
+    "supervision": Supervision,
     "table": Table,
 }
 

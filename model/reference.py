@@ -122,8 +122,8 @@ class ReferenceController:
             else np.asarray(gains, float)
         )
 
-    def init_state(self, meas: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        """Controller state for the first sample.
+    def init_state(self, meas: np.ndarray, ref: np.ndarray, braked: bool = False) -> np.ndarray:
+        """Controller state for the first sample (``pam_ctrl_init``; the status is dropped).
 
         Parameters
         ----------
@@ -131,13 +131,71 @@ class ReferenceController:
             ``[z (m), p (Pa)]`` of the first sample.
         ref : array_like
             ``[z_d, zdot_d, zddot_d, zdddot_d]`` of the first sample.
+        braked : bool
+            A brake holds the load (the hold band is not checked).
 
         Returns
         -------
         numpy.ndarray
-            State in the :data:`pamgen.model.signals.STATE` layout.
+            State in the :data:`pamgen.model.signals.STATE` layout (a refused start: the
+            not-started state, see :meth:`start`).
         """
-        return np.asarray(self.kernels.init(self.prm, self.gains, meas, ref), float).ravel()
+        return self.start(meas, ref, braked)[0]
+
+    def start(
+        self, meas: np.ndarray, ref: np.ndarray, braked: bool = False
+    ) -> tuple[np.ndarray, int]:
+        """``pam_ctrl_init``: the state and the start-up bits (0: started).
+
+        Parameters
+        ----------
+        meas, ref : array_like
+            Measurement and reference of the first sample.
+        braked : bool
+            A brake holds the load.
+
+        Returns
+        -------
+        state : numpy.ndarray
+            STATE layout.
+        status : int
+            :data:`pamgen.model.signals.START_BITS` that refused (0: started).
+        """
+        st, status = self.kernels.init(
+            self.prm, self.gains, np.asarray(meas, float), np.asarray(ref, float), float(braked)
+        )
+        return np.asarray(st, float).ravel(), int(round(float(status)))
+
+    def ack(
+        self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray, braked: bool = False
+    ) -> tuple[np.ndarray, int]:
+        """``pam_ctrl_ack``: acknowledge a latched fault.
+
+        Parameters
+        ----------
+        state : numpy.ndarray
+            The current state.
+        meas, ref : array_like
+            Measurement and reference of this sample.
+        braked : bool
+            A brake holds the load.
+
+        Returns
+        -------
+        state : numpy.ndarray
+            The state after the call (unchanged when refused).
+        status : int
+            0 (acknowledged, or nothing to acknowledge) or the start-up bits that refused.
+        """
+        st, status = self.kernels.ack(
+            self.prm,
+            self.gains,
+            np.asarray(state, float),
+            np.asarray(meas, float),
+            np.asarray(ref, float),
+            float(braked),
+        )
+        return np.asarray(st, float).ravel(), int(round(float(status)))
 
     def step(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray) -> StepResult:
         """Run one sample.

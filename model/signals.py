@@ -43,6 +43,35 @@ STATE: tuple[Signal, ...] = (
         "direction state h of the muscle-force hysteresis in [-1, 1] (Dahl, driven by the "
         "reference velocity; +1 contracting)",
     ),
+    # --- sensor supervision (model.supervision)
+    Signal("z_meas_prev_m", "m", "encoder reading of the previous sample (frozen-encoder check)"),
+    Signal(
+        "z_frozen_n",
+        "1",
+        "consecutive samples in which the encoder repeated its reading while the estimate moved",
+    ),
+    Signal(
+        "p_allow_Pa",
+        "Pa",
+        "model-uncertainty allowance of p_pred_Pa: summed over the samples predicted since the "
+        "last accepted pressure reading",
+    ),
+    Signal(
+        "p_rate_env_Pa_per_s",
+        "Pa/s",
+        "peak envelope of the predicted pressure rate (the unmodelled-lag part of the threshold)",
+    ),
+    Signal("p_cusum_hi_Pa", "Pa", "CUSUM of the pressure residual, upward"),
+    Signal("p_cusum_lo_Pa", "Pa", "CUSUM of the pressure residual, downward"),
+    Signal("p_fault", "1", "1: pressure-sensor fault (latched, or persisting with latch 0)"),
+    Signal("z_fault", "1", "1: encoder fault (latched, or persisting with latch 0)"),
+    Signal(
+        "sup_mode",
+        "1",
+        "0 tracking; 1 controlled stop, then hold; 2 hold at the safe voltage; 3 not started "
+        "(pam_ctrl_init refused): safe voltage until an init or ack succeeds",
+    ),
+    Signal("stop_v_m_per_s", "m/s", "velocity of the stop reference (sup_mode 1)"),
 )
 
 #: measurements of one sample
@@ -72,7 +101,7 @@ DIAG: tuple[Signal, ...] = (
 )
 
 #: status bits: (name, value, meaning).  A FAULT bit commands the safe voltage for that sample;
-#: no bit latches (see the state machine in the generated controller header)
+#: P_FAULT and Z_FAULT latch when persistent (see the state machine in the generated header)
 STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     ("VALVE_SATURATED", 1, "the valve command is at a voltage limit"),
     ("PRESSURE_LIMITED", 2, "the desired pressure was clipped to [pressure_min, pressure_max]"),
@@ -101,6 +130,37 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
         "RANGE_RETURN",
         256,
         "the position is outside [z_min, z_max]: a bounded flow returns it into the range",
+    ),
+    # --- sensor supervision (issue 25, model.supervision); 32768 belongs to issue 26
+    (
+        "P_FAULT",
+        512,
+        "pressure-sensor fault: the reading is non-finite or outside (0, pressure_valid_max] "
+        "(in that sample), or it does not follow the commanded flow (stuck, frozen, gain): the "
+        "predicted pressure replaces it. Persistent: latched (supervision.latch) and SAFE_STOP",
+    ),
+    (
+        "Z_FAULT",
+        1024,
+        "encoder fault: frozen longer than supervision.encoder_bridge_s while the estimate "
+        "moves. Latched (supervision.latch) and SAFE_STOP",
+    ),
+    (
+        "Z_FROZEN",
+        2048,
+        "the encoder repeated its reading while the estimate moved by more than "
+        "FROZEN_COUNTS counts: its prediction was used",
+    ),
+    (
+        "SAFE_STOP",
+        4096,
+        "the safe reaction to a sensor fault runs (supervision.reaction): a controlled stop, "
+        "then a hold; or the hold at the safe voltage. The caller's reference is ignored",
+    ),
+    (
+        "BRAKE_REQUEST",
+        8192,
+        "engage the holding brake: the hold at the safe voltage, or a controlled stop at rest",
     ),
 )
 
@@ -152,7 +212,48 @@ FAULT_MASK = (
     status_bit("FAULT_MEAS_NONFINITE") | status_bit("FAULT_MEAS_RANGE") | status_bit("FAULT_REF")
 )
 #: any of these bits: the controller is not tracking the reference
-NOT_TRACKING_MASK = FAULT_MASK | status_bit("RANGE_RETURN")
+NOT_TRACKING_MASK = FAULT_MASK | status_bit("RANGE_RETURN") | status_bit("SAFE_STOP")
+#: the supervision's bits (model.supervision)
+SUPERVISION_MASK = (
+    status_bit("P_FAULT")
+    | status_bit("Z_FAULT")
+    | status_bit("Z_FROZEN")
+    | status_bit("SAFE_STOP")
+    | status_bit("BRAKE_REQUEST")
+)
+
+#: bits returned by pam_ctrl_init and pam_ctrl_ack: (name, value, meaning); 0 means started
+START_BITS: tuple[tuple[str, int, str], ...] = (
+    (
+        "P_INVALID",
+        1,
+        "the pressure reading is non-finite or outside (0, pressure_valid_max]",
+    ),
+    (
+        "Z_INVALID",
+        2,
+        "the encoder reading is non-finite or more than 100 strokes from the operating range",
+    ),
+    (
+        "HOLD_BAND",
+        4,
+        "at rest (reference velocity and acceleration 0) and unbraked, the pressure does not "
+        "hold the load: |(p - p0) A(z) - m g| > supervision.hold_band m g",
+    ),
+    (
+        "Z_STILL_FROZEN",
+        8,
+        "pam_ctrl_ack only: the encoder still repeats the reading it froze at",
+    ),
+)
+
+
+def start_bit(name: str) -> int:
+    """Value of the start-up bit ``name`` (one of :data:`START_BITS`)."""
+    for n, bit, _ in START_BITS:
+        if n == name:
+            return bit
+    raise KeyError(name)
 
 
 def index(layout: tuple[Signal, ...], name: str) -> int:

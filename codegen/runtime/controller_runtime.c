@@ -29,6 +29,26 @@ pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS])
     return top + (coords[1] * (bot - top));
 }
 
+unsigned int pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
+                           const pam_meas_t *meas, const pam_ref_t *ref, unsigned int braked,
+                           pam_state_t *state)
+{
+    pam_real status;
+    pam_kernel_ctrl_init(prm, gains, meas, ref, (braked != 0u) ? PAM_R(1.0) : PAM_R(0.0), state,
+                         &status);
+    return (unsigned int)status;
+}
+
+unsigned int pam_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains, pam_state_t *state,
+                          const pam_meas_t *meas, const pam_ref_t *ref, unsigned int braked)
+{
+    pam_real status;
+    /* the state is updated in place: the kernel stores each field after its last read */
+    pam_kernel_ctrl_ack(prm, gains, state, meas, ref, (braked != 0u) ? PAM_R(1.0) : PAM_R(0.0),
+                        state, &status);
+    return (unsigned int)status;
+}
+
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
                            pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                            pam_output_t *out)

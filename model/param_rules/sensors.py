@@ -75,3 +75,14 @@ def _offset_small(p: Any) -> str | None:
     d = abs(p.sensors.pressure_offset_Pa)
     span = p.controller.pressure_max_Pa - p.controller.pressure_min_Pa
     return None if d * 10.0 <= span else f"got {_fmt(d)} Pa for a {_fmt(span)} Pa range"
+
+
+_sign_rule("sensors.pressure_resolution_Pa", "must be >= 0 (0: a continuous reading)", lambda x: x >= 0)
+_magnitude_rule(
+    "sensors.pressure_resolution_Pa",
+    0.0,
+    1.0e5,
+    "Pa",
+    "the step of a pressure reading: a 1 bar step is no sensor (mbar or kPa for Pa?)",
+    applies=lambda x: x >= 0,
+)
