@@ -21,7 +21,7 @@ int main(void) {
     int k; double t, T = 1e-3;
     r.z_m = 0.15; r.zdot_m_per_s = 0; r.zddot_m_per_s2 = 0; r.zdddot_m_per_s3 = 0;
     m.z_m = 0.15; m.p_Pa = 101325.0 + 90*9.81/0.0045;
-    pam_ctrl_init(&pam_default_params, &pam_default_gains, &m, &r, &st);
+    (void)pam_ctrl_init(&pam_default_params, &pam_default_gains, &m, &r, 0u, &st);
     for (k = 0; k < 20000; ++k) {
         t = k * T;
         double w = 2.0, a = 0.08;

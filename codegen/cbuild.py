@@ -138,7 +138,8 @@ class GeneratedController:
         self._fn("gains_compute", ctypes.c_uint, [ptr, ptr])
         self._fn("kernel_gains", None, [ptr, ptr, ptr])
         self._fn("gains_derive", None, [ptr, ptr])
-        self._fn("ctrl_init", None, [ptr, ptr, ptr, ptr, ptr])
+        self._fn("ctrl_init", ctypes.c_uint, [ptr, ptr, ptr, ptr, ctypes.c_uint, ptr])
+        self._fn("ctrl_ack", ctypes.c_uint, [ptr, ptr, ptr, ptr, ptr, ctypes.c_uint])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
         self._fn("kernel_ctrl_update", None, [ptr] * 11)
         r = self.real
@@ -207,11 +208,41 @@ class GeneratedController:
     def init(
         self, prm: np.ndarray, gains: np.ndarray, meas: Sequence[float], ref: Sequence[float]
     ) -> np.ndarray:
-        """``<prefix>_ctrl_init``; returns the state."""
+        """``<prefix>_ctrl_init`` (unbraked); returns the state (:meth:`start`: and the status)."""
+        return self.start(prm, gains, meas, ref)[0]
+
+    def start(
+        self,
+        prm: np.ndarray,
+        gains: np.ndarray,
+        meas: Sequence[float],
+        ref: Sequence[float],
+        braked: bool = False,
+    ) -> tuple[np.ndarray, int]:
+        """``<prefix>_ctrl_init``; returns (state, start-up bits)."""
         st = self.buf(len(sg.STATE))
         p, g, y, r = self.buf(prm), self.gains_struct(prm, gains), self.buf(meas), self.buf(ref)
-        self._c_ctrl_init(self._p(p), self._p(g), self._p(y), self._p(r), self._p(st))
-        return st.astype(float)
+        status = self._c_ctrl_init(
+            self._p(p), self._p(g), self._p(y), self._p(r), int(bool(braked)), self._p(st)
+        )
+        return st.astype(float), int(status)
+
+    def ack(
+        self,
+        prm: np.ndarray,
+        gains: np.ndarray,
+        state: np.ndarray,
+        meas: Sequence[float],
+        ref: Sequence[float],
+        braked: bool = False,
+    ) -> tuple[np.ndarray, int]:
+        """``<prefix>_ctrl_ack``; returns (state after the call, start-up bits that refused)."""
+        st = self.buf(state).copy()
+        p, g, y, r = self.buf(prm), self.gains_struct(prm, gains), self.buf(meas), self.buf(ref)
+        status = self._c_ctrl_ack(
+            self._p(p), self._p(g), self._p(st), self._p(y), self._p(r), int(bool(braked))
+        )
+        return st.astype(float), int(status)
 
     def step(
         self,

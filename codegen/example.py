@@ -49,17 +49,16 @@ REACTIONS: tuple[Reaction, ...] = (
     ),
     Reaction(
         "FAULT_MEAS_NONFINITE",
-        "a sensor reading is NaN or infinite: this sample commanded the safe voltage (the "
+        "the encoder reading is NaN or infinite: this sample commanded the safe voltage (the "
         "muscle holds its air); the controller resumes by itself with the next sane sample. "
         "Count it; stop only when it lasts (a broken sensor).",
         "if (++app->n_sensor_faults > 100u) {{ app->phase = APP_STOPPED; }}",
     ),
     Reaction(
         "FAULT_MEAS_RANGE",
-        "the pressure is outside its valid range (a sensor fault), or the position left the "
-        "operating range with the return disabled (range_return_speed 0: hold): safe voltage. "
-        "Stop and decide; by default the controller returns into the range by itself "
-        "(RANGE_RETURN) and this bit is only a pressure-sensor fault.",
+        "the position is no position of the rig (an encoder fault), or it left the operating "
+        "range with the return disabled (range_return_speed 0: hold): safe voltage. Stop and "
+        "decide; by default the controller returns into the range by itself (RANGE_RETURN).",
         "app->phase = APP_STOPPED;",
     ),
     Reaction(
@@ -95,6 +94,40 @@ REACTIONS: tuple[Reaction, ...] = (
         "the trolley into the range at range_return_speed (vent above, fill below) and then "
         "tracks again. The reference should not ask for anything there meanwhile.",
         "++app->n_other;",
+    ),
+    Reaction(
+        "P_FAULT",
+        "the pressure reading is unusable (non-finite, outside its validity range) or does not "
+        "follow the commanded flow (stuck, frozen, a gain change): the predicted pressure "
+        "replaces it. A short fault is bridged; a persistent one latches and SAFE_STOP stops "
+        "the load on the encoder. Log it; repair, then acknowledge ({p}_ctrl_ack).",
+        "++app->n_sensor_faults;",
+    ),
+    Reaction(
+        "Z_FAULT",
+        "the encoder stayed frozen while the trolley moved: it latches and SAFE_STOP stops the "
+        "load on the pressure loop and the model (dead reckoning). Log it; repair, then "
+        "acknowledge ({p}_ctrl_ack).",
+        "++app->n_sensor_faults;",
+    ),
+    Reaction(
+        "Z_FROZEN",
+        "the encoder repeated its reading while the trolley moved: the prediction bridges it "
+        "(up to supervision.encoder_bridge_s, then Z_FAULT). Count it.",
+        "++app->n_other;",
+    ),
+    Reaction(
+        "SAFE_STOP",
+        "the safe reaction to a sensor fault runs and the reference is ignored: stop the "
+        "planner, tell the operator, and wait for the acknowledgement; after it re-plan from "
+        "the measured position (app_acknowledge).",
+        "app->phase = APP_SAFE;",
+    ),
+    Reaction(
+        "BRAKE_REQUEST",
+        "the controller asks for the holding brake (the hold at the safe voltage, or a "
+        "controlled stop at rest): engage it if the rig has one.",
+        "app->brake_request = 1;",
     ),
 )
 

@@ -14,7 +14,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 10
+#define PAM_N_STATE 20
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -43,10 +43,48 @@ extern "C" {
 #define PAM_STATUS_P_IMPLAUSIBLE 128u
 /** the position is outside [z_min, z_max]: a bounded flow returns it into the range */
 #define PAM_STATUS_RANGE_RETURN 256u
+/**
+ * pressure-sensor fault: the reading is non-finite or outside (0, pressure_valid_max] (in that
+ * sample), or it does not follow the commanded flow (stuck, frozen, gain): the predicted pressure
+ * replaces it. Persistent: latched (supervision.latch) and SAFE_STOP
+ */
+#define PAM_STATUS_P_FAULT 512u
+/**
+ * encoder fault: frozen longer than supervision.encoder_bridge_s while the estimate moves. Latched
+ * (supervision.latch) and SAFE_STOP
+ */
+#define PAM_STATUS_Z_FAULT 1024u
+/**
+ * the encoder repeated its reading while the estimate moved by more than FROZEN_COUNTS counts: its
+ * prediction was used
+ */
+#define PAM_STATUS_Z_FROZEN 2048u
+/**
+ * the safe reaction to a sensor fault runs (supervision.reaction): a controlled stop, then a hold;
+ * or the hold at the safe voltage. The caller's reference is ignored
+ */
+#define PAM_STATUS_SAFE_STOP 4096u
+/** engage the holding brake: the hold at the safe voltage, or a controlled stop at rest */
+#define PAM_STATUS_BRAKE_REQUEST 8192u
 /** Any of these bits: the safe voltage was commanded and the observer held. */
 #define PAM_STATUS_FAULT_MASK 28u
 /** Any of these bits: the controller was not tracking the reference in this sample. */
-#define PAM_STATUS_NOT_TRACKING_MASK 284u
+#define PAM_STATUS_NOT_TRACKING_MASK 4380u
+/** The sensor supervision's bits (P_FAULT ... BRAKE_REQUEST). */
+#define PAM_STATUS_SUPERVISION_MASK 15872u
+
+/* Bits returned by pam_ctrl_init and pam_ctrl_ack (0: started, acknowledged). */
+/** the pressure reading is non-finite or outside (0, pressure_valid_max] */
+#define PAM_START_P_INVALID 1u
+/** the encoder reading is non-finite or more than 100 strokes from the operating range */
+#define PAM_START_Z_INVALID 2u
+/**
+ * at rest (reference velocity and acceleration 0) and unbraked, the pressure does not hold the
+ * load: |(p - p0) A(z) - m g| > supervision.hold_band m g
+ */
+#define PAM_START_HOLD_BAND 4u
+/** pam_ctrl_ack only: the encoder still repeats the reading it froze at */
+#define PAM_START_Z_STILL_FROZEN 8u
 
 /*
  * The controller's states (pam_ctrl_step's status bits).
@@ -99,6 +137,32 @@ typedef struct {
      * velocity; +1 contracting) [1]
      */
     pam_real hys_dir;
+    /** encoder reading of the previous sample (frozen-encoder check) [m] */
+    pam_real z_meas_prev_m;
+    /**
+     * consecutive samples in which the encoder repeated its reading while the estimate moved [1]
+     */
+    pam_real z_frozen_n;
+    /**
+     * model-uncertainty allowance of p_pred_Pa: summed over the samples predicted since the last
+     * accepted pressure reading [Pa]
+     */
+    pam_real p_allow_Pa;
+    /**
+     * peak envelope of the predicted pressure rate (the unmodelled-lag part of the threshold)
+     * [Pa/s]
+     */
+    pam_real p_rate_env_Pa_per_s;
+    pam_real p_cusum_hi_Pa; /**< CUSUM of the pressure residual, upward [Pa] */
+    pam_real p_cusum_lo_Pa; /**< CUSUM of the pressure residual, downward [Pa] */
+    pam_real p_fault; /**< 1: pressure-sensor fault (latched, or persisting with latch 0) [1] */
+    pam_real z_fault; /**< 1: encoder fault (latched, or persisting with latch 0) [1] */
+    /**
+     * 0 tracking; 1 controlled stop, then hold; 2 hold at the safe voltage; 3 not started
+     * (pam_ctrl_init refused): safe voltage until an init or ack succeeds [1]
+     */
+    pam_real sup_mode;
+    pam_real stop_v_m_per_s; /**< velocity of the stop reference (sup_mode 1) [m/s] */
 } pam_state_t;
 
 /** Measurements of one sample. */
@@ -129,25 +193,30 @@ typedef struct {
 } pam_output_t;
 
 /**
- * Initialise the state at a hand-over: from the first measurement and reference, with the model
- * trusted (disturbance estimate 0, force estimate the measured force). Any in-range state
- * converges, at rest with any pressure between ambient and supply or moving; a non-finite
- * measurement (or one that would start a state beyond the physics bounds) gives a state that the
- * first finite sample initialises; a reference outside the range or beyond the rig's kinematic
- * bounds counts as rest at the measured position.
+ * Initialise the state at a hand-over, from the first measurement and reference, with the model
+ * trusted (disturbance estimate 0, force estimate the measured force). Refuses to start, returning
+ * the reasons, when a reading is outside validity (non-finite, a pressure outside (0,
+ * pressure_valid_max], a position no rig can have), or when the trolley is at rest (reference
+ * velocity and acceleration 0) and unbraked and the measured force (p - p0) A(z) is further than
+ * supervision.hold_band m g from the weight. A refused start writes the not-started state:
+ * pam_ctrl_step then commands the safe voltage and requests the brake until pam_ctrl_init or
+ * pam_ctrl_ack succeeds. A reference outside the range or beyond the rig's kinematic bounds counts
+ * as rest at the measured position. pam_kernel_ctrl_init.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
- * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute)
  * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
  * @param[in] ref pam_ref_t: reference of this sample: z_d [m] and its derivatives up to jerk
  *     (planner)
- * @param[out] state pam_state_t: the initial state (z_age -1 without finite sensors)
- *
- * Generated from model.controller_step.initial_state (117 operations).
+ * @param[in] braked scalar: non-zero: a brake holds the load, so a pressure that does not hold it
+ *     is no fault
+ * @param[out] state pam_state_t: the initial state
+ * @return 0 when started, else the PAM_START_* bits that refused
  */
-void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_meas_t *meas,
-                   const pam_ref_t *ref, pam_state_t *state);
+unsigned int pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
+                           const pam_meas_t *meas, const pam_ref_t *ref, unsigned int braked,
+                           pam_state_t *state);
 
 /**
  * One controller sample: call once per sample period (PAM_SAMPLE_PERIOD_US us). Updates *state in
@@ -168,6 +237,28 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains, pa
                            const pam_meas_t *meas, const pam_ref_t *ref, pam_output_t *out);
 
 /**
+ * Acknowledge a latched sensor fault (P_FAULT, Z_FAULT; supervision.latch 1) or a refused start.
+ * Refused while the fault is still present: the checks of pam_ctrl_init, and for an encoder fault
+ * an encoder that still repeats the reading it froze at; the state is then kept (the safe reaction
+ * goes on). Acknowledged, the state starts afresh from this sample as in pam_ctrl_init: plan the
+ * next move from the measured position. Without anything to acknowledge the state is kept and 0
+ * returned. pam_kernel_ctrl_ack.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute)
+ * @param[in,out] state pam_state_t: controller state, re-started when acknowledged
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[in] ref pam_ref_t: reference of this sample: z_d [m] and its derivatives up to jerk
+ *     (planner)
+ * @param[in] braked scalar: non-zero: a brake holds the load, so a pressure that does not hold it
+ *     is no fault
+ * @return 0 when acknowledged (or nothing was latched), else the PAM_START_* bits that refused
+ */
+unsigned int pam_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains, pam_state_t *state,
+                          const pam_meas_t *meas, const pam_ref_t *ref, unsigned int braked);
+
+/**
  * Absolute pressure that holds mass_kg at rest at z_m: p0 + m g / A(z). The target of a start-up
  * ramp before pam_ctrl_init (see examples/main.c). Meaningful on the operating range, where A(z) >
  * 0.
@@ -181,6 +272,51 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains, pa
 pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg);
 
 /* The symbolic kernels the step is made of, exported for verification (SIL tests). */
+/**
+ * Initialise the state at a hand-over (the kernel of pam_ctrl_init): from the first measurement and
+ * reference, with the model trusted (disturbance estimate 0, force estimate the measured force).
+ * Refuses (status non-zero, the not-started state written) a reading outside validity and, at rest
+ * and unbraked, a pressure that does not hold the load (PAM_START_*); a reference outside the range
+ * or beyond the rig's kinematic bounds counts as rest at the measured position.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[in] ref pam_ref_t: reference of this sample: z_d [m] and its derivatives up to jerk
+ *     (planner)
+ * @param[in] braked scalar: non-zero: a brake holds the load [1]
+ * @param[out] state pam_state_t: the initial state (not started when refused)
+ * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
+ *
+ * Generated from model.controller_state.start_state (192 operations).
+ */
+void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
+                          const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
+                          pam_state_t *state, pam_real *status);
+
+/**
+ * Acknowledge a latched sensor fault (the kernel of pam_ctrl_ack): with the checks of
+ * pam_ctrl_init, and an encoder fault refused while the encoder still repeats the reading it froze
+ * at; acknowledged, the state starts afresh from this sample.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] state pam_state_t: the current state
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[in] ref pam_ref_t: reference of this sample: z_d [m] and its derivatives up to jerk
+ *     (planner)
+ * @param[in] braked scalar: non-zero: a brake holds the load [1]
+ * @param[out] state_next pam_state_t: the state after the call (may be state)
+ * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
+ *
+ * Generated from model.controller_state.ack_state (217 operations).
+ */
+void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
+                         const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
+                         pam_real braked, pam_state_t *state_next, pam_real *status);
+
 /**
  * Controller sample up to the inverse valve table (the parameter-only work read from
  * gains->derived): one headed section per equation, named results as in the model.
@@ -200,7 +336,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (561 operations).
+ * Generated from model.controller_step.sample_step (804 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

@@ -38,6 +38,7 @@ const pam_params_t pam_default_params = {
     PAM_R(1e-06), /* sensors_encoder_resolution_m [m] */
     PAM_R(200.0), /* sensors_pressure_noise_Pa [Pa] */
     PAM_R(0.0), /* sensors_pressure_offset_Pa [Pa] */
+    PAM_R(244.14), /* sensors_pressure_resolution_Pa [Pa] */
     PAM_R(0.001), /* controller_sample_period_s [s] */
     PAM_R(150.0), /* controller_force_loop_gain_per_s [1/s] */
     {(-PAM_R(20.0)), (-PAM_R(25.0)), (-PAM_R(30.0))}, /* controller_tracking_poles_per_s [1/s] */
@@ -50,6 +51,17 @@ const pam_params_t pam_default_params = {
     PAM_R(751325.0), /* controller_pressure_max_Pa [Pa] */
     PAM_R(1000000.0), /* controller_pressure_valid_max_Pa [Pa] */
     PAM_R(0.02), /* controller_range_return_speed_m_per_s [m/s] */
+    PAM_R(0.0), /* supervision_reaction [1] */
+    PAM_R(1.0), /* supervision_latch [1] */
+    PAM_R(0.5), /* supervision_stop_deceleration_m_per_s2 [m/s^2] */
+    PAM_R(0.02), /* supervision_pressure_bridge_s [s] */
+    PAM_R(0.1), /* supervision_encoder_bridge_s [s] */
+    PAM_R(0.3), /* supervision_flow_uncertainty [1] */
+    PAM_R(30000.0), /* supervision_pressure_drift_Pa_per_s [Pa/s] */
+    PAM_R(0.008), /* supervision_pressure_lag_s [s] */
+    PAM_R(0.01), /* supervision_false_alarms_per_hour [1/h] */
+    PAM_R(150.0), /* supervision_jerk_uncertainty_m_per_s3 [m/s^3] */
+    PAM_R(0.25), /* supervision_hold_band [1] */
 };
 
 const pam_real pam_valve_table_V[PAM_VALVE_TABLE_ROWS][PAM_VALVE_TABLE_COLS] = {

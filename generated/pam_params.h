@@ -15,7 +15,7 @@ extern "C" {
 #endif
 
 /** Number of real scalars in pam_params_t. */
-#define PAM_N_PARAMS 50
+#define PAM_N_PARAMS 62
 /** Rows (pressure) and columns (flow) of the inverse valve table. */
 #define PAM_VALVE_TABLE_ROWS 17
 #define PAM_VALVE_TABLE_COLS 33
@@ -61,6 +61,8 @@ typedef struct {
     pam_real sensors_pressure_noise_Pa;
     /** constant offset of the pressure reading (reading = p + offset), subtracted from it [Pa] */
     pam_real sensors_pressure_offset_Pa;
+    /** step of the pressure reading (ADC least significant bit; 0: continuous) [Pa] */
+    pam_real sensors_pressure_resolution_Pa;
     pam_real controller_sample_period_s; /**< sample period Ts [s] */
     pam_real controller_force_loop_gain_per_s; /**< force-loop gain Kp (eq. 19) [1/s] */
     pam_real controller_tracking_poles_per_s[3]; /**< poles P0..P2 of the tracking loop [1/s] */
@@ -77,6 +79,49 @@ typedef struct {
     pam_real controller_pressure_valid_max_Pa;
     /** speed of the return into the operating range after leaving it (0: hold) [m/s] */
     pam_real controller_range_return_speed_m_per_s;
+    /**
+     * reaction to a persistent sensor fault: 0 a controlled stop at stop_deceleration, then a hold
+     * (on the sensor that still works); 1 a hold at the safe voltage with a brake request [1]
+     */
+    pam_real supervision_reaction;
+    /**
+     * 1: a persistent sensor fault latches until pam_ctrl_ack or pam_ctrl_init; 0: it clears as
+     * soon as its condition does [1]
+     */
+    pam_real supervision_latch;
+    /** deceleration of the controlled stop [m/s^2] */
+    pam_real supervision_stop_deceleration_m_per_s2;
+    /** longest pressure-reading fault bridged by the prediction; longer is persistent [s] */
+    pam_real supervision_pressure_bridge_s;
+    /** longest encoder freeze bridged by the prediction; longer is persistent [s] */
+    pam_real supervision_encoder_bridge_s;
+    /**
+     * relative error of the model's pressure rate (valve flow, volume): allowance of the pressure
+     * residual [1]
+     */
+    pam_real supervision_flow_uncertainty;
+    /**
+     * pressure rate the model may miss at any flow (leakage, dead-zone error): allowance of the
+     * pressure residual [Pa/s]
+     */
+    pam_real supervision_pressure_drift_Pa_per_s;
+    /**
+     * unmodelled lag between the valve command and the pressure reading (spool, sensor, computation
+     * delay): allowance of the pressure residual [s]
+     */
+    pam_real supervision_pressure_lag_s;
+    /** false-alarm rate of the pressure residual's threshold from the sensor noise [1/h] */
+    pam_real supervision_false_alarms_per_hour;
+    /**
+     * largest jerk of the trolley the reference does not contain: width of the encoder's innovation
+     * gate [m/s^3]
+     */
+    pam_real supervision_jerk_uncertainty_m_per_s3;
+    /**
+     * pam_ctrl_init at rest and unbraked: the measured force (p - p0) A(z) must be within this
+     * fraction of m g of the weight [1]
+     */
+    pam_real supervision_hold_band;
 } pam_params_t;
 
 /** The parameter file this code was generated from. */

@@ -99,7 +99,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
         [zd, rng.uniform(-0.3, 0.3, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)]
     )
     # one mapped call (the same instructions per point as rc.init_state, bit-identical)
-    st = np.asarray(rc.kernels.init.map(n)(prm, gains, y.T, r.T), float).T
+    st = np.asarray(rc.kernels.init.map(n)(prm, gains, y.T, r.T, np.zeros((1, n)))[0], float).T
     # perturb the observer and the estimate (not the age counters: their values are discrete)
     spread = {"rho_dis_N": 200.0, "rho_force_N": 400.0, "z_err_hat_m": 1e-5}
     spread |= {"zdot_hat_m_per_s": 1e-2, "zddot_hat_m_per_s2": 0.1, "p_pred_Pa": 500.0}

@@ -188,7 +188,9 @@ def _start(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str) -> dic
         "zddot_hat_m_per_s2": a0,
         "z_ref_prev_m": z_ref,
         "p_pred_Pa": p,
-        "z_meas_prev_m": z,
+        # the reading one sample earlier at the start's velocity: the step that follows in the
+        # same sample (the same reading) is no frozen encoder
+        "z_meas_prev_m": z - v0 * prm.controller.sample_period_s,
         # the first prediction is one step from this reading
         "p_allow_Pa": th.drift_Pa,
     }

@@ -75,7 +75,7 @@ void pam_fw_init(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains
                   move->j_max_m_per_s3, fw->plan);
     pam_fw_sample(fw);
     pam_traj_eval(fw->plan, pam_fw_time_s(fw, 0u), &fw->ref);
-    pam_ctrl_init(prm, gains, &fw->meas, &fw->ref, &fw->state);
+    fw->start_status = pam_ctrl_init(prm, gains, &fw->meas, &fw->ref, 0u, &fw->state);
     fw->out.valve_V = prm->valve_safe_voltage_V;
     fw->out.force_cmd_N = PAM_R(0.0);
     fw->out.force_des_N = PAM_R(0.0);

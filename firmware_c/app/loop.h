@@ -40,14 +40,16 @@ typedef struct {
     pam_state_t state;    /**< controller state (pam_ctrl_step) */
     pam_output_t out;     /**< valve command and diagnostics of the last sample */
     unsigned int status;  /**< status bits of the last sample (PAM_STATUS_*) */
+    unsigned int start_status; /**< pam_ctrl_init's result (PAM_START_*; 0: started) */
     uint32_t n_faults;    /**< samples with a PAM_STATUS_FAULT_MASK bit */
     uint32_t n_saturated; /**< samples with PAM_STATUS_VALVE_SATURATED */
 } pam_fw_t;
 
 /**
  * Plan the move, read the sensors once and initialise the controller from them (observer at
- * rest). The valve is not written: it keeps its power-on value (the safe voltage) until the
- * first tick.
+ * rest; the load floats on the muscle: not braked). The valve is not written: it keeps its
+ * power-on value (the safe voltage) until the first tick. A refused start (fw->start_status
+ * non-zero) leaves the controller not started: every tick commands the safe voltage.
  */
 void pam_fw_init(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains,
                  const pam_fw_move_t *move);

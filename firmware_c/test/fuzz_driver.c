@@ -149,7 +149,7 @@ static void closed_loop(rng_t *r, fz_stats_t *s, const pam_params_t *prm, const 
         y.z_m = x[1] + uniform(r, -PAM_R(1e-6), PAM_R(1e-6));
         y.p_Pa = x[0] + uniform(r, -PAM_R(200.0), PAM_R(200.0));
         if (t == 0) {
-            pam_ctrl_init(prm, g, &y, &ref, &st);
+            (void)pam_ctrl_init(prm, g, &y, &ref, 0u, &st);
         }
         if (rng_next(r) % 1000u == 0u) { /* a glitch in one signal */
             switch (rng_next(r) % 6u) {
@@ -187,7 +187,7 @@ static void random_inputs(rng_t *r, fz_stats_t *s, const pam_params_t *prm, cons
     pam_meas_t y = {PAM_R(0.1), PAM_R(3e5)};
     pam_ref_t ref = {PAM_R(0.1), PAM_R(0.0), PAM_R(0.0), PAM_R(0.0)};
     long k;
-    pam_ctrl_init(prm, g, &y, &ref, &st);
+    (void)pam_ctrl_init(prm, g, &y, &ref, 0u, &st);
     for (k = 0; k < n; ++k) { /* each signal hostile with probability 1/4, else plausible */
         y.z_m = pick(r, zmin, zmax);
         y.p_Pa = (rng_next(r) % 4u)
@@ -202,7 +202,7 @@ static void random_inputs(rng_t *r, fz_stats_t *s, const pam_params_t *prm, cons
                 special(r, -PAM_R(1e4), PAM_R(1e4));
         }
         if (rng_next(r) % 500u == 0u) {
-            pam_ctrl_init(prm, g, &y, &ref, &st);
+            (void)pam_ctrl_init(prm, g, &y, &ref, 0u, &st);
         }
         (void)fz_step(s, prm, g, &st, &y, &ref, &out);
     }

@@ -66,7 +66,7 @@ static void fuzz_controller(fz_in_t *in)
     pam_state_t st;
     pam_output_t out;
     uint8_t flags;
-    pam_ctrl_init(prm, g, &y, &r, &st);
+    (void)pam_ctrl_init(prm, g, &y, &r, 0u, &st);
     while (take(in, &flags, 1u)) {
         y.z_m = real_from(in, flags & 1u, zmin, zmax);
         y.p_Pa = real_from(in, flags & 2u, prm->gas_ambient_pressure_Pa, prm->gas_supply_pressure_Pa);
@@ -80,7 +80,7 @@ static void fuzz_controller(fz_in_t *in)
             ((pam_real *)&st)[which % (unsigned)FZ_NREAL(pam_state_t)] = real_from(in, 1, PAM_R(0.0), PAM_R(0.0));
         }
         if (flags & 128u) {
-            pam_ctrl_init(prm, g, &y, &r, &st);
+            (void)pam_ctrl_init(prm, g, &y, &r, 0u, &st);
         }
         (void)fz_step(&stats, prm, g, &st, &y, &r, &out);
         fail_if_violated();

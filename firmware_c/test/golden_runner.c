@@ -132,7 +132,7 @@ int main(int argc, char **argv)
         return 2;
     }
     to_inputs(in, &y, &r);
-    pam_ctrl_init(&pam_default_params, &pam_default_gains, &y, &r, &st);
+    (void)pam_ctrl_init(&pam_default_params, &pam_default_gains, &y, &r, 0u, &st);
     state_values(&st, got);
     for (i = 0; i < PAM_N_STATE; ++i) {
         if (!within(got[i], exp_state[i], tol, i + 1)) {

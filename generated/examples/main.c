@@ -13,10 +13,14 @@
  *     large unexplained force and the loop can fall into a limit cycle. So: read the sensors,
  *     compute the equilibrium pressure of the current position (pam_equilibrium_pressure),
  *     ramp the muscle pressure toward it (a pressure loop on the valve, open loop in position)
- *     while the brake holds the trolley, then release the brake and call pam_ctrl_init.
+ *     while the brake holds the trolley, then call pam_ctrl_init (unbraked: it refuses to start
+ *     when the pressure does not hold the load, or a reading is invalid) and release the brake.
  *  2. A move planned with pam_traj_plan, evaluated every period with pam_traj_eval.
  *  3. pam_ctrl_step once per period (PAM_SAMPLE_PERIOD_US us), and a reaction to every
  *     status bit (app_react).
+ *  4. A sensor fault: the controller stops the load by itself (SAFE_STOP) and may ask for the
+ *     brake (BRAKE_REQUEST); after the repair the operator acknowledges (pam_ctrl_ack,
+ *     refused while the fault is still there) and the loop re-plans from where the trolley is.
  *
  * The board is a stub: board_* simulate the rig with the generated plant model
  * (pam_truth_rk4_step with a valve-spool lag, and a holding brake). On a target, replace
@@ -33,8 +37,8 @@
 #include "pam_plant.h"
 #include "pam_traj.h"
 
-#if PAM_API_VERSION_MAJOR != 5
-#error "this example was written for version 5 of the generated controller API"
+#if PAM_API_VERSION_MAJOR != 6
+#error "this example was written for version 6 of the generated controller API"
 #endif
 
 /* ---- the demonstration run (pamgen.codegen.example.DEMO), SI units ---- */
@@ -104,7 +108,7 @@ static void board_advance(board_t *b, const pam_params_t *prm)
 }
 
 /* ---- the application ---- */
-typedef enum { APP_STARTUP, APP_RUN, APP_STOPPED } app_phase_t;
+typedef enum { APP_STARTUP, APP_RUN, APP_SAFE, APP_STOPPED } app_phase_t;
 
 typedef struct {
     const pam_params_t *prm;
@@ -122,6 +126,9 @@ typedef struct {
     pam_output_t out;
     pam_real max_err_m;      /* largest |z - z_d| in the run phase [m] */
     uint32_t n_faults, n_saturated, n_pressure_limited, n_sensor_faults, n_other;
+    int brake_request;        /* the controller asked for the brake in this sample */
+    int ack_request;          /* the operator acknowledged a fault (an input of the HMI) */
+    unsigned int start_status; /* pam_ctrl_init's result (PAM_START_*; 0: started) */
 } app_t;
 
 static pam_real app_clamp(pam_real v, pam_real lo, pam_real hi)
@@ -160,6 +167,9 @@ static void app_init(app_t *app, const pam_params_t *prm, const pam_gains_t *gai
     app->n_pressure_limited = 0u;
     app->n_sensor_faults = 0u;
     app->n_other = 0u;
+    app->brake_request = 0;
+    app->ack_request = 0;
+    app->start_status = 0u;
 }
 
 /* start-up ramp: a proportional pressure loop that steps over the valve's dead zone (at its
@@ -186,8 +196,9 @@ static void app_hand_over(app_t *app, const pam_meas_t *meas)
     app->move_tick = app->tick + app_ticks(EX_HOLD_S, app->prm);
     app->end_tick = app->move_tick + app_ticks(app->plan[PAM_PLAN_T_TOTAL] + EX_SETTLE_S, app->prm);
     pam_traj_eval(app->plan, app_time_s(app, app->tick), &app->ref);
-    pam_ctrl_init(app->prm, app->gains, meas, &app->ref, &app->state);
-    app->phase = APP_RUN;
+    /* unbraked: the load is about to float on the muscle, so its pressure must hold it */
+    app->start_status = pam_ctrl_init(app->prm, app->gains, meas, &app->ref, 0u, &app->state);
+    app->phase = (app->start_status == 0u) ? APP_RUN : APP_STOPPED;
 }
 
 /* a hold at the measured position (the reaction to a bad reference) */
@@ -197,11 +208,28 @@ static void app_hold_here(app_t *app, const pam_meas_t *meas)
     app->move_tick = app->tick;
 }
 
+/* 4. after a sensor fault: the operator's acknowledgement, then a hold where the trolley is */
+static void app_acknowledge(app_t *app, const pam_meas_t *meas)
+{
+    pam_ref_t rest;
+    rest.z_m = meas->z_m;
+    rest.zdot_m_per_s = PAM_R(0.0);
+    rest.zddot_m_per_s2 = PAM_R(0.0);
+    rest.zdddot_m_per_s3 = PAM_R(0.0);
+    /* refused (non-zero) while the fault is still present: the controller keeps holding */
+    if (pam_ctrl_ack(app->prm, app->gains, &app->state, meas, &rest, 0u) == 0u) {
+        app_hold_here(app, meas);
+        app->phase = APP_RUN;
+    }
+    app->ack_request = 0;
+}
+
 /* 3. what to do on each status bit */
 static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
 {
     unsigned int bit;
     (void)meas; /* used by some reactions */
+    app->brake_request = 0;
     if ((status & PAM_STATUS_FAULT_MASK) != 0u) {
         ++app->n_faults;
     }
@@ -228,7 +256,7 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
             break;
         case PAM_STATUS_FAULT_MEAS_NONFINITE: /* a measurement is NaN or infinite */
             /*
-             * a sensor reading is NaN or infinite: this sample commanded the safe voltage (the
+             * the encoder reading is NaN or infinite: this sample commanded the safe voltage (the
              * muscle holds its air); the controller resumes by itself with the next sane sample.
              * Count it; stop only when it lasts (a broken sensor).
              */
@@ -238,10 +266,9 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
             position more than 100 strokes from the range, or outside [z_min, z_max] with the return
             disabled (range_return_speed 0: hold) */
             /*
-             * the pressure is outside its valid range (a sensor fault), or the position left the
-             * operating range with the return disabled (range_return_speed 0: hold): safe voltage.
-             * Stop and decide; by default the controller returns into the range by itself
-             * (RANGE_RETURN) and this bit is only a pressure-sensor fault.
+             * the position is no position of the rig (an encoder fault), or it left the operating
+             * range with the return disabled (range_return_speed 0: hold): safe voltage. Stop and
+             * decide; by default the controller returns into the range by itself (RANGE_RETURN).
              */
             app->phase = APP_STOPPED;
             break;
@@ -289,6 +316,53 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
              */
             ++app->n_other;
             break;
+        case PAM_STATUS_P_FAULT: /* pressure-sensor fault: the reading is non-finite or outside (0,
+            pressure_valid_max] (in that sample), or it does not follow the commanded flow (stuck,
+            frozen, gain): the predicted pressure replaces it. Persistent: latched
+            (supervision.latch) and SAFE_STOP */
+            /*
+             * the pressure reading is unusable (non-finite, outside its validity range) or does not
+             * follow the commanded flow (stuck, frozen, a gain change): the predicted pressure
+             * replaces it. A short fault is bridged; a persistent one latches and SAFE_STOP stops
+             * the load on the encoder. Log it; repair, then acknowledge (pam_ctrl_ack).
+             */
+            ++app->n_sensor_faults;
+            break;
+        case PAM_STATUS_Z_FAULT: /* encoder fault: frozen longer than supervision.encoder_bridge_s
+            while the estimate moves. Latched (supervision.latch) and SAFE_STOP */
+            /*
+             * the encoder stayed frozen while the trolley moved: it latches and SAFE_STOP stops the
+             * load on the pressure loop and the model (dead reckoning). Log it; repair, then
+             * acknowledge (pam_ctrl_ack).
+             */
+            ++app->n_sensor_faults;
+            break;
+        case PAM_STATUS_Z_FROZEN: /* the encoder repeated its reading while the estimate moved by
+            more than FROZEN_COUNTS counts: its prediction was used */
+            /*
+             * the encoder repeated its reading while the trolley moved: the prediction bridges it
+             * (up to supervision.encoder_bridge_s, then Z_FAULT). Count it.
+             */
+            ++app->n_other;
+            break;
+        case PAM_STATUS_SAFE_STOP: /* the safe reaction to a sensor fault runs
+            (supervision.reaction): a controlled stop, then a hold; or the hold at the safe voltage.
+            The caller's reference is ignored */
+            /*
+             * the safe reaction to a sensor fault runs and the reference is ignored: stop the
+             * planner, tell the operator, and wait for the acknowledgement; after it re-plan from
+             * the measured position (app_acknowledge).
+             */
+            app->phase = APP_SAFE;
+            break;
+        case PAM_STATUS_BRAKE_REQUEST: /* engage the holding brake: the hold at the safe voltage, or
+            a controlled stop at rest */
+            /*
+             * the controller asks for the holding brake (the hold at the safe voltage, or a
+             * controlled stop at rest): engage it if the rig has one.
+             */
+            app->brake_request = 1;
+            break;
         default: /* a bit this example does not know: stop on a fault, else count */
             if ((bit & PAM_STATUS_FAULT_MASK) != 0u) {
                 app->phase = APP_STOPPED;
@@ -314,7 +388,10 @@ static pam_real app_tick(app_t *app, const pam_meas_t *meas)
             app->phase = APP_STOPPED; /* the pressure never got there: supply or valve fault */
         }
     }
-    if (app->phase == APP_RUN) {
+    if (app->phase == APP_SAFE && app->ack_request) {
+        app_acknowledge(app, meas);
+    }
+    if (app->phase == APP_RUN || app->phase == APP_SAFE) {
         unsigned int status;
         pam_real err;
         pam_traj_eval(app->plan, app_time_s(app, app->tick), &app->ref);
@@ -322,7 +399,7 @@ static pam_real app_tick(app_t *app, const pam_meas_t *meas)
         app_react(app, status, meas);
         err = PAM_FABS(meas->z_m - app->ref.z_m);
         app->max_err_m = err > app->max_err_m ? err : app->max_err_m;
-        valve_V = app->out.valve_V; /* the safe voltage on a fault */
+        valve_V = app->out.valve_V; /* the safe voltage on a fault; the safe reaction's */
     }
     ++app->tick;
     return valve_V;
@@ -346,11 +423,13 @@ int main(void)
     for (;;) { /* one iteration per sample period: on a target, the timer interrupt */
         board_read(&board, &meas);
         board_write_valve(&board, app_tick(&app, &meas));
-        if (app.phase == APP_RUN && board.brake) {
+        if (app.phase == APP_RUN && board.brake && !app.brake_request) {
             board_set_brake(&board, 0); /* hand-over done: the load floats on the muscle */
             handover_tick = app.tick;
+        } else if (app.brake_request && !board.brake) {
+            board_set_brake(&board, 1); /* the controller asked for the brake */
         }
-        if (app.phase == APP_STOPPED || (app.phase == APP_RUN && app.tick > app.end_tick)) {
+        if (app.phase == APP_STOPPED || (app.phase != APP_STARTUP && app.tick > app.end_tick)) {
             break;
         }
         board_advance(&board, prm); /* simulation only */
@@ -366,7 +445,11 @@ int main(void)
     printf("samples with a fault %lu, valve saturated %lu, pressure limited %lu, other %lu\n",
            (unsigned long)app.n_faults, (unsigned long)app.n_saturated,
            (unsigned long)app.n_pressure_limited, (unsigned long)app.n_other);
-    ok = app.phase == APP_RUN && app.n_faults == 0u && final_err < EX_FINAL_TOL_M;
+    if (app.start_status != 0u) {
+        printf("pam_ctrl_init refused to start: bits %u\n", app.start_status);
+    }
+    ok = app.phase == APP_RUN && app.n_faults == 0u && app.n_sensor_faults == 0u &&
+         final_err < EX_FINAL_TOL_M;
     printf("%s\n", ok ? "converged" : "FAILED");
     return ok ? 0 : 1;
 }

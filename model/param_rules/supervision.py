@@ -116,7 +116,7 @@ _range_rule(
 
 @_rule(
     "supervision.pressure_bridge_s",
-    "should be at most 0.04 s: a stuck reading is then detected within 50 ms of a 10 kPa error",
+    "should be at most 0.04 s: a stuck reading is then detected within 50 ms of a 10 kPa offset",
     WARNING,
 )
 def _p_bridge_fast(p: Any) -> str | None:

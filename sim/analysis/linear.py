@@ -38,7 +38,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from pamgen.model import signals as sg
-from pamgen.model.controller_step import ControllerKernels, build_kernels, measured_force
+from pamgen.model.controller_state import measured_force
+from pamgen.model.controller_step import ControllerKernels, build_kernels
 from pamgen.model.friction import friction_force
 from pamgen.model.gains import split_gains
 from pamgen.model.muscle import piston_area
@@ -221,6 +222,10 @@ class Linearizer:
         state[idx["z_ref_prev_m"]] = z - v * self.Ts
         state[idx["p_pred_Pa"]] = p
         state[idx["hys_dir"]] = h
+        # the supervision's steady state: the previous reading one sample back, the one-step
+        # allowance of the pressure residual (model.supervision), no fault
+        state[idx["z_meas_prev_m"]] = z - v * self.Ts
+        state[idx["p_allow_Pa"]] = prm.supervision.pressure_drift_Pa_per_s * self.Ts
         x, r = np.array([p, z, v, 0.0]), np.array([z, v, 0.0, 0.0])
         if v != 0.0:
             # the table does not invert the valve exactly: in steady motion the observer's

@@ -53,7 +53,7 @@ void pam_bl_run(const pam_params_t *prm, const pam_bl_config_t *cfg,
         r.zddot_m_per_s2 = (pam_real)rk[2];
         r.zdddot_m_per_s3 = (pam_real)rk[3];
         if (k == 0) {
-            pam_ctrl_init(prm, gains, &y, &r, &st);
+            (void)pam_ctrl_init(prm, gains, &y, &r, 0u, &st);
         }
         status_out[k] = (double)pam_ctrl_step(prm, gains, &st, &y, &r, &out);
         if (k == 0) {

@@ -82,7 +82,7 @@ void pam_ev_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
         r.zddot_m_per_s2 = (pam_real)rk[2];
         r.zdddot_m_per_s3 = (pam_real)rk[3];
         if (k == 0) {
-            pam_ctrl_init(ctrl, &g, &y, &r, &st);
+            (void)pam_ctrl_init(ctrl, &g, &y, &r, 0u, &st); /* a refusal shows in the status */
         }
         if (in->poison_state[k] != 0.0) {
             pam_real flat[PAM_N_STATE];

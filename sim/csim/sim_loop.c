@@ -227,7 +227,7 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
             y.z_m = r.z_m; /* the inner loop evaluates the model at the set point */
         }
         if (k == 0) {
-            pam_ctrl_init(ctrl, &g, &y, &r, &st);
+            (void)pam_ctrl_init(ctrl, &g, &y, &r, 0u, &st); /* a refusal shows in the status */
         }
         status = pam_ctrl_step(ctrl, &g, &st, &y, &r, &out);
         if (status & PAM_STATUS_FAULT_MASK) {

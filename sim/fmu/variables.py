@@ -199,8 +199,9 @@ def controller_variables(params: RigParams) -> FmuVariables:
     -------
     FmuVariables
         Parameters (``pam_params_t``, the planner's limits, ``use_planner``), inputs
-        (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``), outputs (``valve_V``,
-        the diagnostics, the reference followed ``ref_used.*``, ``status``).
+        (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``, ``ack``, ``braked``),
+        outputs (``valve_V``, the diagnostics, the reference followed ``ref_used.*``,
+        ``status``, ``start_status``, ``ack_status``).
     """
     values = flatten(params)
     prm = []
@@ -220,6 +221,9 @@ def controller_variables(params: RigParams) -> FmuVariables:
     p0 = equilibrium_pressure(params, z0)
     status_doc = "status bits of pam_ctrl_step: " + ", ".join(
         f"{bit} {name}" for name, bit, _ in sg.STATUS_BITS
+    )
+    start_doc = "result of pam_ctrl_init at the first sample: 0 started, else " + ", ".join(
+        f"{bit} {name}" for name, bit, _ in sg.START_BITS
     )
     return FmuVariables(
         (
@@ -246,6 +250,45 @@ def controller_variables(params: RigParams) -> FmuVariables:
             Block(
                 "status",
                 (Variable("status", "Integer", "output", None, "1", status_doc),),
+            ),
+            Block(
+                "start",
+                (
+                    Variable("start_status", "Integer", "output", None, "1", start_doc),
+                    Variable(
+                        "ack_status",
+                        "Integer",
+                        "output",
+                        None,
+                        "1",
+                        "result of the last acknowledgement (pam_ctrl_ack): 0 acknowledged, "
+                        "else the start-up bits that refused it",
+                    ),
+                ),
+            ),
+            Block(
+                "ack",
+                (
+                    Variable(
+                        "ack",
+                        "Integer",
+                        "input",
+                        0,
+                        "1",
+                        "acknowledge: a change from 0 to non-zero calls pam_ctrl_ack at the next "
+                        "sample (clears a latched sensor fault unless it is still present; "
+                        "ack_status tells)",
+                    ),
+                    Variable(
+                        "braked",
+                        "Integer",
+                        "input",
+                        0,
+                        "1",
+                        "non-zero: a brake holds the load at pam_ctrl_init and pam_ctrl_ack "
+                        "(the pressure is then not checked against the load)",
+                    ),
+                ),
             ),
             Block(
                 "use_planner",

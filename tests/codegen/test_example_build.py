@@ -97,7 +97,7 @@ def test_cmake_add_subdirectory_float_strict(vendor: Path, tmp_path: Path):
         "    pam_ref_t r = {PAM_R(0.15), PAM_R(0.0), PAM_R(0.0), PAM_R(0.0)};\n"
         "    y.p_Pa = pam_equilibrium_pressure(&pam_default_params, y.z_m,"
         " pam_default_params.load_mass_kg);\n"
-        "    pam_ctrl_init(&pam_default_params, &pam_default_gains, &y, &r, &st);\n"
+        "    (void)pam_ctrl_init(&pam_default_params, &pam_default_gains, &y, &r, 0u, &st);\n"
         "    return (sizeof(pam_real) == sizeof(float)\n"
         "            && pam_ctrl_step(&pam_default_params, &pam_default_gains, &st, &y, &r, &out)"
         " == 0u) ? 0 : 1;\n}\n"

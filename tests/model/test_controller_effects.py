@@ -79,15 +79,16 @@ def test_offset_is_subtracted_from_the_reading_before_anything_uses_it():
         for _ in range(30):
             y = np.array([rng.uniform(0.02, 0.3), rng.uniform(1.2e5, 7.5e5)])
             r = np.array([y[0] + rng.normal(0, 1e-3), rng.normal(0, 0.1), rng.normal(0, 0.3), 0.0])
-            st0 = np.asarray(k.init(p_0, g_0, y, r), float).ravel()
+            st0 = np.asarray(k.init(p_0, g_0, y, r, 0.0)[0], float).ravel()
             st0[sg.index(sg.STATE, "hys_dir")] = rng.uniform(-1, 1)
             a = k.update(p_off, g_off, st0, y, r)
             b = k.update(p_0, g_0, st0, np.array([y[0], y[1] - d]), r)
             for x, w in zip(a, b, strict=True):
                 np.testing.assert_array_equal(np.asarray(x), np.asarray(w))
-            ia = np.asarray(k.init(p_off, g_off, y, r))
-            ib = np.asarray(k.init(p_0, g_0, np.array([y[0], y[1] - d]), r))
-            np.testing.assert_array_equal(ia, ib)
+            ia = k.init(p_off, g_off, y, r, 0.0)
+            ib = k.init(p_0, g_0, np.array([y[0], y[1] - d]), r, 0.0)
+            for x, w in zip(ia, ib, strict=True):
+                np.testing.assert_array_equal(np.asarray(x), np.asarray(w))
 
 
 # --- hysteresis -----------------------------------------------------------------------------------

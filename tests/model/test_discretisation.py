@@ -158,15 +158,18 @@ def run_estimator_kernel(params: RigParams, err, n: int, zdot_d: float = 0.0):
     z_d0 = 0.15
     st = None
     out = []
+    p_pred = sg.index(sg.STATE, "p_pred_Pa")
     for k in range(n):
         t = k * Ts
         zd = z_d0 + zdot_d * t
         ref = np.array([zd, zdot_d, 0.0, 0.0])
-        meas = np.array([zd + err(t), 4.0e5])
+        # the pressure reading is the controller's own prediction: the pressure channel sees
+        # the model's pressure exactly (no residual), the position channel the error e(t)
+        meas = np.array([zd + err(t), 4.0e5 if st is None else st[p_pred]])
         if st is None:  # the estimate starts at the first sample, at the reference's rates
-            st = rc.init_state(meas, ref)
+            st = rc.init_state(meas, ref, braked=True)
         r = rc.step(st, meas, ref)
-        assert r.status & sg.FAULT_MASK == 0
+        assert r.status & (sg.FAULT_MASK | sg.SUPERVISION_MASK) == 0
         st = r.state
         out.append((t, r.diagnostic("vel_est_m_per_s") - zdot_d, st[3], st[4]))
     return np.array(out)

@@ -717,6 +717,81 @@ MAGNITUDE_CASES: tuple[tuple[str, str, str, Mutation], ...] = (
         "0 <= x <= 1 m/s",
         setv("controller.range_return_speed_m_per_s", 10.0),
     ),
+    # ---- the pressure reading's step and the supervision (issue 25)
+    (
+        "adc-step-negative",
+        "sensors.pressure_resolution_Pa",
+        "must be >= 0",
+        setv("sensors.pressure_resolution_Pa", -1.0),
+    ),
+    (
+        "adc-step-in-bar",
+        "sensors.pressure_resolution_Pa",
+        "0 <= x <= 100000 Pa",
+        setv("sensors.pressure_resolution_Pa", 2.0e5),
+    ),
+    (
+        "reaction-two",
+        "supervision.reaction",
+        "must lie in [0, 1]",
+        setv("supervision.reaction", 2.0),
+    ),
+    ("reaction-half", "supervision.reaction", "must be 0 or 1", setv("supervision.reaction", 0.5)),
+    ("latch-half", "supervision.latch", "must be 0 or 1", setv("supervision.latch", 0.5)),
+    (
+        "stop-crash",
+        "supervision.stop_deceleration_m_per_s2",
+        "must lie in [0.01, 20] m/s^2",
+        setv("supervision.stop_deceleration_m_per_s2", 50.0),
+    ),
+    (
+        "pressure-bridge-long",
+        "supervision.pressure_bridge_s",
+        "at least one sample period and at most 1 s",
+        setv("supervision.pressure_bridge_s", 2.0),
+    ),
+    (
+        "encoder-bridge-short",
+        "supervision.encoder_bridge_s",
+        "at least one sample period and at most 1 s",
+        setv("supervision.encoder_bridge_s", 1.0e-4),
+    ),
+    (
+        "flow-uncertainty-total",
+        "supervision.flow_uncertainty",
+        "must lie in [0, 0.9]",
+        setv("supervision.flow_uncertainty", 1.5),
+    ),
+    (
+        "drift-huge",
+        "supervision.pressure_drift_Pa_per_s",
+        "must lie in [0, 1e+06] Pa/s",
+        setv("supervision.pressure_drift_Pa_per_s", 5.0e6),
+    ),
+    (
+        "lag-in-ms",
+        "supervision.pressure_lag_s",
+        "must lie in [0, 0.1] s",
+        setv("supervision.pressure_lag_s", 8.0),
+    ),
+    (
+        "false-alarms-zero",
+        "supervision.false_alarms_per_hour",
+        "must lie in [1e-09, 1] 1/h",
+        setv("supervision.false_alarms_per_hour", 0.0),
+    ),
+    (
+        "jerk-gate-tiny",
+        "supervision.jerk_uncertainty_m_per_s3",
+        "must lie in [1, 1e+05] m/s^3",
+        setv("supervision.jerk_uncertainty_m_per_s3", 0.1),
+    ),
+    (
+        "hold-band-zero",
+        "supervision.hold_band",
+        "must lie in [0.01, 1]",
+        setv("supervision.hold_band", 0.0),
+    ),
 )
 
 
@@ -845,6 +920,18 @@ WARN_CASES: tuple[WarnCase, ...] = (
         "sensors.pressure_offset_Pa",
         "should be below 1/10 of the pressure range",
         setv("sensors.pressure_offset_Pa", 7.0e4),
+    ),
+    WarnCase(
+        "pressure-bridge-slow",
+        "supervision.pressure_bridge_s",
+        "should be at most 0.04 s",
+        setv("supervision.pressure_bridge_s", 0.1),
+    ),
+    WarnCase(
+        "stop-beyond-gravity",
+        "supervision.stop_deceleration_m_per_s2",
+        "should be below the deceleration",
+        setv("supervision.stop_deceleration_m_per_s2", 15.0),
     ),
     WarnCase(
         "sample-period-coarse",

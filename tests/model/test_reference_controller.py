@@ -101,9 +101,12 @@ def controller(ref_params):
 
 
 def settled_state(rc, ref):
+    """A few samples at ref: braked start (the pressure need not hold the load), and the
+    pressure reading is the controller's own prediction (a consistent sensor)."""
     meas = np.array([ref[0], 3.0e5])
-    st = rc.init_state(meas, ref)
+    st = rc.init_state(meas, ref, braked=True)
     for _ in range(5):
+        meas[1] = st[sg.index(sg.STATE, "p_pred_Pa")]
         st = rc.step(st, meas, ref).state
     return st
 
@@ -112,9 +115,8 @@ def settled_state(rc, ref):
     ("meas", "ref", "bit"),
     [
         ((np.nan, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
-        ((0.15, np.nan), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
         ((np.inf, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
-        ((0.15, -np.inf), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
+        ((-np.inf, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
         ((0.15, 3.0e5), (0.15, np.nan, 0, 0), "FAULT_REF"),
         ((0.15, 3.0e5), (0.9, 0, 0, 0), "FAULT_REF"),
         ((0.15, 3.0e5), (0.15, 7e27, 0, 0), "FAULT_REF"),
@@ -148,13 +150,14 @@ def test_fault_gives_safe_voltage_and_holds_the_observer(ref_params, controller,
     [
         ((0.5, 3.0e5), "Z_IMPLAUSIBLE"),
         ((0.1505, 3.0e5), "Z_IMPLAUSIBLE"),
-        ((0.15, 2.0e6), "P_IMPLAUSIBLE"),
         ((0.15, 3.5e5), "P_IMPLAUSIBLE"),
+        ((0.15, 2.5e5), "P_IMPLAUSIBLE"),
     ],
 )
 def test_implausible_sample_is_replaced_by_its_prediction(ref_params, controller, meas, bit):
-    """A jump no rig can make (0.1 mm in 1 ms needs > 200 m/s^2; 50 kPa in 1 ms more than the
-    valve's full flow): flagged, predicted, and control goes on without a fault."""
+    """A jump beyond what the encoder count and an unmodelled jerk explain (0.5 um and 0.35 m:
+    the innovation gate) or what the pressure model's noise and uncertainty explain (50 kPa):
+    flagged, predicted, and control goes on without a fault."""
     good_ref = np.array([0.15, 0.0, 0.0, 0.0])
     st = settled_state(controller, good_ref)
     r = controller.step(st, np.array(meas, float), good_ref)
@@ -187,7 +190,7 @@ def _near_top(controller, z):
 def test_leaving_the_range_starts_the_bounded_return(ref_params):
     rc = ReferenceController(ref_params)
     c = ref_params.controller
-    z_in, z_out = c.z_max_m - 5e-5, c.z_max_m + 5e-5
+    z_in, z_out = c.z_max_m - 5e-6, c.z_max_m + 5e-6  # a step within the encoder gate
     ref = np.array([z_in, 0.0, 0.0, 0.0])
     st = _near_top(rc, z_in)
     r = rc.step(st, np.array([z_out, 3.0e5]), ref)
@@ -211,15 +214,30 @@ def test_leaving_the_range_starts_the_bounded_return(ref_params):
     assert r.voltage_V == v.safe_voltage_V
 
 
-def test_pressure_beyond_the_valid_range_is_a_fault(ref_params, controller):
-    st = settled_state(controller, np.array([0.15, 0.0, 0.0, 0.0]))
+@pytest.mark.parametrize("excess", [200.0, 5.0e4, np.inf, -np.inf, np.nan, "zero", "negative"])
+def test_pressure_outside_validity_is_a_fault_in_the_same_sample(ref_params, controller, excess):
+    """Non-finite, at or below 0, or above pressure_valid_max (even 200 Pa beyond, from a
+    prediction just below it): P_FAULT in that sample, and the prediction bridges it (the same
+    command as a reading equal to the prediction); no safe voltage, no latch yet."""
+    ref = np.array([0.15, 0.0, 0.0, 0.0])
+    st = settled_state(controller, ref)
     c = ref_params.controller
-    st[sg.index(sg.STATE, "p_pred_Pa")] = c.pressure_valid_max_Pa - 200.0
-    r = controller.step(
-        st, np.array([0.15, c.pressure_valid_max_Pa + 200.0]), np.array([0.15, 0, 0, 0])
-    )
-    assert r.status & sg.status_bit("FAULT_MEAS_RANGE")
-    assert r.voltage_V == ref_params.valve.safe_voltage_V
+    ip = sg.index(sg.STATE, "p_pred_Pa")
+    if excess == "zero":
+        p = 0.0
+    elif excess == "negative":
+        p = -1.0e4
+    elif isinstance(excess, float) and np.isfinite(excess):
+        st[ip] = c.pressure_valid_max_Pa - 200.0
+        p = c.pressure_valid_max_Pa + excess
+    else:
+        p = excess
+    r = controller.step(st, np.array([0.15, p]), ref)
+    assert r.status & sg.status_bit("P_FAULT")
+    assert not r.status & (sg.FAULT_MASK | sg.status_bit("SAFE_STOP"))
+    assert r.state[sg.index(sg.STATE, "p_fault")] == 0.0
+    r_pred = controller.step(st, np.array([0.15, st[ip]]), ref)
+    assert r.voltage_V == pytest.approx(r_pred.voltage_V, abs=1e-9)
 
 
 @pytest.mark.parametrize(("z", "p", "limit"), [(0.05, 2.0e5, "max"), (0.25, 6.0e5, "min")])
@@ -228,7 +246,7 @@ def test_large_demand_saturates_at_the_voltage_limits(ref_params, controller, z,
     v = ref_params.valve
     ref = np.array([0.15, 0.0, 0.0, 0.0])
     meas = np.array([z, p])
-    st = controller.init_state(meas, ref)  # at rest at the measured position
+    st = controller.init_state(meas, ref, braked=True)  # at rest at the measured position
     r = controller.step(st, meas, ref)
     want = v.voltage_max_V if limit == "max" else v.voltage_min_V
     assert r.voltage_V == pytest.approx(want, abs=1e-9)

@@ -87,7 +87,7 @@ int main(void)
     r.z_m = z;
     y.z_m = x[1];
     y.p_Pa = x[0];
-    pam_ctrl_init(prm, &g, &y, &r, &st);
+    (void)pam_ctrl_init(prm, &g, &y, &r, 0u, &st);
     for (k = 0; k < n; ++k) {
         int i;
         y.z_m = x[1];

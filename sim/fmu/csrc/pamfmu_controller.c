@@ -40,6 +40,8 @@ struct pamfmu_data {
     pam_output_t out;
     pam_ref_t ref_used;
     int status[1];
+    int start[2];      /* pam_ctrl_init's result, the last pam_ctrl_ack's */
+    int ack[2];        /* ack (0 -> non-zero: acknowledge), braked */
     int use_planner[1];
     /* internal */
     pam_gains_t gains;
@@ -52,6 +54,7 @@ struct pamfmu_data {
     long long next; /* index of the next sample */
     long long plan_start; /* sample at which the plan starts */
     int started;
+    int ack_prev; /* the ack input at the previous sample */
     int gains_dirty;
 };
 
@@ -65,6 +68,7 @@ void pamfmu_model_defaults(pamfmu_data_t *d)
     d->out.valve_V = d->prm.valve_safe_voltage_V;
     d->gains_dirty = 1;
     d->started = 0;
+    d->ack_prev = 0;
     d->next = 0;
 }
 
@@ -188,9 +192,16 @@ static void sample(pamfmu_data_t *d)
     unsigned int status;
     reference(d, &r);
     if (!d->started) {
-        pam_ctrl_init(&d->prm, &d->gains, &d->meas, &r, &d->state);
+        d->start[0] = (int)pam_ctrl_init(&d->prm, &d->gains, &d->meas, &r,
+                                         d->ack[1] != 0 ? 1u : 0u, &d->state);
+        d->start[1] = 0;
+        d->ack_prev = d->ack[0];
         d->started = 1;
+    } else if (d->ack[0] != 0 && d->ack_prev == 0) {
+        d->start[1] = (int)pam_ctrl_ack(&d->prm, &d->gains, &d->state, &d->meas, &r,
+                                        d->ack[1] != 0 ? 1u : 0u);
     }
+    d->ack_prev = d->ack[0];
     status = pam_ctrl_step(&d->prm, &d->gains, &d->state, &d->meas, &r, &d->out);
     d->status[0] = (int)status;
     d->ref_used = r;

@@ -106,7 +106,7 @@ int pam_rig_loop_run(const pam_params_t *ctrl, const pam_gains_t *gains,
             y.z_m = r.z_m;
         }
         if (k == 0) {
-            pam_ctrl_init(ctrl, &g, &y, &r, &st);
+            (void)pam_ctrl_init(ctrl, &g, &y, &r, 0u, &st); /* a refusal shows in the status */
         }
         status = pam_ctrl_step(ctrl, &g, &st, &y, &r, &out);
         for (i = RL_MAX_DELAY; i > 0; --i) ubuf[i] = ubuf[i - 1];
