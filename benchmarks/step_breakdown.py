@@ -26,16 +26,14 @@ WRAPPED = (
     "initial_state",
     "valve_mass_flow",
     "recovery_speed",
-    "pressure_rate_bound",
     "desired_pressure",
     "pressure_rate_command",
     "inverse_flow",
     "measured_force",
     "muscle_volume",
     "muscle_volume_slope",
-    "tanh_rational",
     "_table_coords",
-    "_compensation_force",
+    "compensation_force",
 )
 
 

@@ -41,4 +41,12 @@ def run(args: argparse.Namespace) -> int:
         f"{'poles':10s} {rep['poles']}  observer {rep['observer_poles']}  "
         f"velocity {rep['velocity_observer_pole']}  [1/s]"
     )
+    sup = rep["supervision"]
+    print(
+        f"{'supervision':10s} pressure threshold h {sup['h_Pa']:.4g} Pa (residual noise "
+        f"{sup['sigma_d_Pa']:.4g} Pa, false alarm {sup['p_side']:.3g} per sample and side), "
+        f"drift allowance {sup['drift_Pa']:.4g} Pa/sample, bridges {sup['p_bridge_n']:.0f} "
+        f"(pressure) and {sup['z_bridge_n']:.0f} (encoder) samples; encoder gate "
+        f"{sup['z_gate_m'] * 1e6:.4g} um, frozen above {sup['frozen_m'] * 1e6:.4g} um per sample"
+    )
     return 0

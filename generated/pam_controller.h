@@ -158,8 +158,8 @@ typedef struct {
     pam_real p_fault; /**< 1: pressure-sensor fault (latched, or persisting with latch 0) [1] */
     pam_real z_fault; /**< 1: encoder fault (latched, or persisting with latch 0) [1] */
     /**
-     * 0 tracking; 1 controlled stop, then hold; 2 hold at the safe voltage; 3 not started
-     * (pam_ctrl_init refused): safe voltage until an init or ack succeeds [1]
+     * 0 tracking; 1 controlled stop, then hold; 2 hold at the safe voltage; 3 not started (the
+     * start was refused): safe voltage until an init or ack succeeds [1]
      */
     pam_real sup_mode;
     pam_real stop_v_m_per_s; /**< velocity of the stop reference (sup_mode 1) [m/s] */
@@ -289,7 +289,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] state pam_state_t: the initial state (not started when refused)
  * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
  *
- * Generated from model.controller_state.start_state (192 operations).
+ * Generated from model.controller_state.start_state (198 operations).
  */
 void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                           const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
@@ -311,7 +311,7 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] state_next pam_state_t: the state after the call (may be state)
  * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
  *
- * Generated from model.controller_state.ack_state (217 operations).
+ * Generated from model.controller_state.ack_state (223 operations).
  */
 void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -336,7 +336,7 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (804 operations).
+ * Generated from model.controller_step.sample_step (810 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

@@ -85,8 +85,8 @@ typedef struct {
      */
     pam_real supervision_reaction;
     /**
-     * 1: a persistent sensor fault latches until pam_ctrl_ack or pam_ctrl_init; 0: it clears as
-     * soon as its condition does [1]
+     * 1: a persistent sensor fault latches until it is acknowledged (ctrl_ack) or the controller is
+     * initialised again; 0: it clears as soon as its condition does [1]
      */
     pam_real supervision_latch;
     /** deceleration of the controlled stop [m/s^2] */
@@ -118,8 +118,8 @@ typedef struct {
      */
     pam_real supervision_jerk_uncertainty_m_per_s3;
     /**
-     * pam_ctrl_init at rest and unbraked: the measured force (p - p0) A(z) must be within this
-     * fraction of m g of the weight [1]
+     * a start (ctrl_init) at rest and unbraked: the measured force (p - p0) A(z) must be within
+     * this fraction of m g of the weight [1]
      */
     pam_real supervision_hold_band;
 } pam_params_t;

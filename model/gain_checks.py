@@ -24,6 +24,7 @@ from pamgen.model.gains import split_gains as _split
 from pamgen.model.param_io import ParameterError, Violation, load_params
 from pamgen.model.param_rules.precision import FLT_MAX, FLT_MIN, float_normal
 from pamgen.model.parameters import RigParams, runtime_fields
+from pamgen.model.supervision import threshold_report
 
 RULE = (
     f"must be finite and 0 or a normal single-precision number "
@@ -181,7 +182,7 @@ def gains_report(params_path: str, step: StepFn = noop) -> dict[str, object]:
     -------
     dict
         Keys K, V, H, poles, observer_poles, velocity_observer_pole, obs_phi, obs_gamma,
-        vel_gain, sample_period_s.
+        vel_gain, sample_period_s, supervision (:func:`pamgen.model.supervision.threshold_report`).
 
     Raises
     ------
@@ -204,4 +205,5 @@ def gains_report(params_path: str, step: StepFn = noop) -> dict[str, object]:
         "obs_phi": [g["obs_phi"][0:2], g["obs_phi"][2:4]],
         "obs_gamma": [g["obs_gamma"][0:2], g["obs_gamma"][2:4]],
         "vel_gain": g["vel_gain"],
+        "supervision": threshold_report(params),
     }

@@ -124,8 +124,8 @@ class Supervision:
         "1",
     )
     latch: float = _p(
-        "1: a persistent sensor fault latches until pam_ctrl_ack or pam_ctrl_init; 0: it clears "
-        "as soon as its condition does",
+        "1: a persistent sensor fault latches until it is acknowledged (ctrl_ack) or the "
+        "controller is initialised again; 0: it clears as soon as its condition does",
         "1",
     )
     stop_deceleration_m_per_s2: float = _p("deceleration of the controlled stop", "m/s^2")
@@ -159,7 +159,7 @@ class Supervision:
         "m/s^3",
     )
     hold_band: float = _p(
-        "pam_ctrl_init at rest and unbraked: the measured force (p - p0) A(z) must be within "
+        "a start (ctrl_init) at rest and unbraked: the measured force (p - p0) A(z) must be within "
         "this fraction of m g of the weight",
         "1",
     )

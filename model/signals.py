@@ -69,7 +69,7 @@ STATE: tuple[Signal, ...] = (
         "sup_mode",
         "1",
         "0 tracking; 1 controlled stop, then hold; 2 hold at the safe voltage; 3 not started "
-        "(pam_ctrl_init refused): safe voltage until an init or ack succeeds",
+        "(the start was refused): safe voltage until an init or ack succeeds",
     ),
     Signal("stop_v_m_per_s", "m/s", "velocity of the stop reference (sup_mode 1)"),
 )

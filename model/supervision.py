@@ -37,7 +37,10 @@ from typing import Any
 
 import casadi as ca
 
+from pamgen.model.gains import gain_size, gains_function, split_gains
 from pamgen.model.muscle import piston_area
+from pamgen.model.parameters import flatten
+from pamgen.model.symbols import casadi_param_vector
 
 #: a repeated encoder reading is frozen when the estimate moved at least this many counts in
 #: the sample: one count of quantisation plus two of the velocity estimate's error (2 mm/s at
@@ -77,6 +80,10 @@ class Thresholds:
         Predicted motion in one sample above which a repeated reading is frozen, m.
     dv_stop : Any
         Velocity change of the stop reference per sample, m/s.
+    sigma_d_Pa : Any
+        Standard deviation of the one-step residual's noise, sqrt(2 (sigma^2 + q^2/12)), Pa.
+    p_side : Any
+        False-alarm probability per sample and CUSUM side the threshold is set for, 1.
     """
 
     h_Pa: Any
@@ -88,6 +95,8 @@ class Thresholds:
     z_gate_m: Any
     frozen_m: Any
     dv_stop: Any
+    sigma_d_Pa: Any = 0.0
+    p_side: Any = 0.0
 
 
 def gaussian_tail_quantile(p: Any) -> Any:
@@ -145,7 +154,45 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
         z_gate_m=gate,
         frozen_m=FROZEN_COUNTS * q,
         dv_stop=s.stop_deceleration_m_per_s2 * T,
+        sigma_d_Pa=sigma_d,
+        p_side=p_side,
     )
+
+
+#: the numbers :func:`threshold_report` prints, with their units
+REPORT_FIELDS: tuple[tuple[str, str], ...] = (
+    ("h_Pa", "Pa"),
+    ("sigma_d_Pa", "Pa"),
+    ("p_side", "1"),
+    ("drift_Pa", "Pa"),
+    ("p_bridge_n", "samples"),
+    ("z_bridge_n", "samples"),
+    ("z_gate_m", "m"),
+    ("frozen_m", "m"),
+)
+
+
+def threshold_report(params: Any) -> dict[str, float]:
+    """The supervision's thresholds of a parameter set as numbers (``pamgen gains`` prints them).
+
+    Parameters
+    ----------
+    params : RigParams
+        The parameter set.
+
+    Returns
+    -------
+    dict
+        :data:`REPORT_FIELDS` name to value.
+    """
+    vec, prm = casadi_param_vector()
+    gains = ca.SX.sym("gains", gain_size())
+    th = thresholds(prm, split_gains(gains))
+    names = [n for n, _ in REPORT_FIELDS]
+    fn = ca.Function("thresholds", [vec, gains], [getattr(th, n) for n in names])
+    flat = flatten(params)
+    out = fn(flat, gains_function()(flat))
+    return {n: float(v) for n, v in zip(names, out, strict=True)}
 
 
 @dataclass(frozen=True)

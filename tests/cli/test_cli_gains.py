@@ -53,6 +53,8 @@ def test_json_is_one_object_with_the_documented_keys(gains_json):
 def _numbers(x: object) -> list[float]:
     if isinstance(x, list):
         return [v for item in x for v in _numbers(item)]
+    if isinstance(x, dict):
+        return [v for item in x.values() for v in _numbers(item)]
     assert isinstance(x, int | float) and not isinstance(x, bool), x
     return [float(x)]
 

@@ -48,3 +48,30 @@ void pam_kernel_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_
     (void)prm;
     *p_Pa = z_m * PAM_R(1000.0) + mass_kg;
 }
+
+/* the start-up kernels: the status is the braked flag plus 2 (init) or 4 (ack), so the test
+ * sees what the runtime passed and that it returns the kernel's status */
+int stub_ack_aliased = 0;
+
+void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
+                          const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
+                          pam_state_t *state, pam_real *status)
+{
+    (void)prm;
+    (void)gains;
+    (void)ref;
+    state->z_err_hat_m = meas->z_m;
+    *status = braked + PAM_R(2.0);
+}
+
+void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
+                         const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
+                         pam_real braked, pam_state_t *state_next, pam_real *status)
+{
+    (void)prm;
+    (void)gains;
+    (void)meas;
+    (void)ref;
+    stub_ack_aliased = (const void *)state == (const void *)state_next;
+    *status = braked + PAM_R(4.0);
+}

@@ -39,6 +39,10 @@ def lib(request, tmp_path_factory):
     so.pam_valve_lookup.argtypes = [ctypes.c_void_p]
     so.pam_ctrl_step.restype = ctypes.c_uint
     so.pam_ctrl_step.argtypes = [ctypes.c_void_p] * 6
+    vp, ui = ctypes.c_void_p, ctypes.c_uint
+    so.pam_ctrl_init.restype = so.pam_ctrl_ack.restype = ui
+    so.pam_ctrl_init.argtypes = [vp, vp, vp, vp, ui, vp]
+    so.pam_ctrl_ack.argtypes = [vp, vp, vp, vp, vp, ui]
     so.pam_equilibrium_pressure.restype = real
     so.pam_equilibrium_pressure.argtypes = [ctypes.c_void_p, real, real]
     return so, real, np.float32 if request.param == "float" else np.float64
@@ -87,6 +91,29 @@ def test_ctrl_step_sequences_update_lookup_output(lib):
     assert status == 7
     assert out[0] == pytest.approx(u_tab + 9.0, rel=1e-6)
     assert ctypes.c_int.in_dll(so, "stub_calls").value == 2
+
+
+def test_init_and_ack_pass_braked_as_0_or_1_and_return_the_kernel_status(lib):
+    """pam_ctrl_init/pam_ctrl_ack turn any non-zero braked into 1 for the kernel, return its
+    status as unsigned int, and the ack updates the state in place."""
+    so, real, dt = lib
+    state = np.zeros(len(sg.STATE), dtype=dt)
+    meas = np.array([0.125, 3e5], dtype=dt)
+    ref = np.zeros(len(sg.REF), dtype=dt)
+    prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
+    for braked, want in ((0, 2), (1, 3), (7, 3)):
+        got = so.pam_ctrl_init(
+            prm.ctypes.data, gains.ctypes.data, meas.ctypes.data, ref.ctypes.data,
+            braked, state.ctypes.data,
+        )  # fmt: skip
+        assert got == want
+        assert state[sg.index(sg.STATE, "z_err_hat_m")] == dt(0.125)
+        got = so.pam_ctrl_ack(
+            prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
+            ref.ctypes.data, braked,
+        )  # fmt: skip
+        assert got == want + 2
+        assert ctypes.c_int.in_dll(so, "stub_ack_aliased").value == 1
 
 
 def test_equilibrium_pressure_returns_the_kernel_output(lib):

@@ -166,6 +166,7 @@ def test_traced_and_plain_update_agree():
     n_tr = len(k.update_trace)
     for _ in range(5):
         st = [0.0, 10.0, 1e-4, 0.0, 0.0, 0.1, 3e5, 0.0, 0.0, 0.5] + rng.normal(0, 1e-3, 10)
+        st = np.concatenate([st, np.zeros(k.update.size1_in(2) - 10)])  # supervision: at rest
         y = [0.1 + rng.normal(0, 1e-3), 3e5 + rng.normal(0, 1e3)]
         r = [0.1, rng.normal(0, 0.05), 0.0, 0.0]
         plain = k.update(p, g, st, y, r)
