@@ -270,7 +270,9 @@ def kernel_specs(
             ],
             [
                 _state(nm, "state", False, "the initial state (not started when refused)"),
-                scalar_out(nm, "status", "the PAM_START_* bits that refused, as a real (0: started)"),
+                scalar_out(
+                    nm, "status", "the PAM_START_* bits that refused, as a real (0: started)"
+                ),
             ],
             source=_src(cs.start_state),
         ),
@@ -546,19 +548,23 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             [
                 ("in", prm),
                 ("in", gains),
-                ("in,out", _state(nm, "state", False, "controller state, re-started when acknowledged")),
+                (
+                    "in,out",
+                    _state(nm, "state", False, "controller state, re-started when acknowledged"),
+                ),
                 ("in", _meas(nm)),
                 ("in", _ref(nm)),
                 ("in", braked),
             ],
             "Acknowledge a latched sensor fault (P_FAULT, Z_FAULT; supervision.latch 1) or a "
-            f"refused start. Refused while the fault is still present: the checks of {nm.p}_ctrl_init, "
-            "and for an encoder fault an encoder that still repeats the reading it froze at; "
-            "the state is then kept (the safe reaction goes on). Acknowledged, the state starts "
-            "afresh from this sample as in pam_ctrl_init: plan the next move from the measured "
-            "position. Without anything to acknowledge the state is kept and 0 returned. "
-            f"{nm.p}_kernel_ctrl_ack.",
-            f"0 when acknowledged (or nothing was latched), else the {nm.P}_START_* bits that refused",
+            "refused start. Refused while the fault is still present: the checks of "
+            f"{nm.p}_ctrl_init, and for an encoder fault an encoder that still repeats the "
+            "reading it froze at; the state is then kept (the safe reaction goes on). "
+            f"Acknowledged, the state starts afresh from this sample as in {nm.p}_ctrl_init: "
+            "plan the next move from the measured position. Without anything to acknowledge "
+            f"the state is kept and 0 returned. {nm.p}_kernel_ctrl_ack.",
+            f"0 when acknowledged (or nothing was latched), else the {nm.P}_START_* bits that "
+            "refused",
         ),
         "ctrl_step": RuntimeFn(
             "ctrl_step",

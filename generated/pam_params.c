@@ -59,7 +59,7 @@ const pam_params_t pam_default_params = {
     PAM_R(0.3), /* supervision_flow_uncertainty [1] */
     PAM_R(30000.0), /* supervision_pressure_drift_Pa_per_s [Pa/s] */
     PAM_R(0.008), /* supervision_pressure_lag_s [s] */
-    PAM_R(0.01), /* supervision_false_alarms_per_hour [1/h] */
+    PAM_R(360000.0), /* supervision_false_alarm_interval_s [s] */
     PAM_R(150.0), /* supervision_jerk_uncertainty_m_per_s3 [m/s^3] */
     PAM_R(0.25), /* supervision_hold_band [1] */
 };

@@ -110,8 +110,8 @@ typedef struct {
      * delay): allowance of the pressure residual [s]
      */
     pam_real supervision_pressure_lag_s;
-    /** false-alarm rate of the pressure residual's threshold from the sensor noise [1/h] */
-    pam_real supervision_false_alarms_per_hour;
+    /** mean time between false alarms of the pressure residual's noise threshold [s] */
+    pam_real supervision_false_alarm_interval_s;
     /**
      * largest jerk of the trolley the reference does not contain: width of the encoder's innovation
      * gate [m/s^3]

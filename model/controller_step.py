@@ -38,8 +38,8 @@ from pamgen.model.controller_state import (
     IDX,
     STATE_MARGIN,
     ack_state,
-    corrected_pressure,
     compensation_force,
+    corrected_pressure,
     initial_state,
     measured_force,
     reference_ok,
@@ -188,7 +188,7 @@ def sample_step(
     # encoder_bridge_s it is an encoder fault (latched with supervision.latch)
     frozen = nm(
         "z_frozen",
-        sv.encoder_frozen(th, z, x["z_meas_prev_m"], motion, x["z_frozen_n"], z_finite),
+        sv.encoder_frozen(th, z, x["z_meas_prev_m"], motion, zh2, innov, x["z_frozen_n"], z_finite),
     )
     frozen_n = ca.if_else(frozen, ca.fmin(x["z_frozen_n"] + 1.0, AGE_MAX), 0.0)
     z_fault = nm(
@@ -205,12 +205,13 @@ def sample_step(
     # glitch that was accepted is left behind, not predicted forever); never a frozen one
     z_reacq = _all([usable, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
     # a sample accepted after predicted ones moves the position estimate to it; the motion is
-    # corrected by at most what a one-sample innovation within the gate would correct: the
-    # gain, designed for consecutive samples, would turn a jump that the widened gate lets
-    # through into a velocity kick
+    # corrected by at most what a one-sample innovation within the physics bound would
+    # correct: the gain, designed for consecutive samples, would turn a jump that the widened
+    # gate lets through into a velocity kick (a genuine motion the gate rejected, e.g. a
+    # hand-over while moving, is still caught within a few samples)
     z_jump = ca.logic_and(z_ok, z_age > 0.0)
     L = g["vel_gain"]
-    b1 = th.z_gate_m
+    b1 = a_pl * T * T + z_base
     inn_c = ca.if_else(z_jump, ca.fmin(ca.fmax(innov, -b1), b1), innov)
     gain_on = ca.if_else(z_ok, 1.0, 0.0)
     zh_c = [eb + gain_on * L[0] * inn_c, zb1 + gain_on * L[1] * inn_c, zb2 + gain_on * L[2] * inn_c]

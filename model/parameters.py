@@ -115,7 +115,7 @@ class Controller:
 
 @dataclass(frozen=True)
 class Supervision:
-    """Sensor supervision and the safe reaction to a sensor fault (:mod:`pamgen.model.supervision`)."""
+    """Sensor supervision and the safe reaction to a sensor fault (model.supervision)."""
 
     reaction: float = _p(
         "reaction to a persistent sensor fault: 0 a controlled stop at stop_deceleration, then "
@@ -150,8 +150,8 @@ class Supervision:
         "computation delay): allowance of the pressure residual",
         "s",
     )
-    false_alarms_per_hour: float = _p(
-        "false-alarm rate of the pressure residual's threshold from the sensor noise", "1/h"
+    false_alarm_interval_s: float = _p(
+        "mean time between false alarms of the pressure residual's noise threshold", "s"
     )
     jerk_uncertainty_m_per_s3: float = _p(
         "largest jerk of the trolley the reference does not contain: width of the encoder's "

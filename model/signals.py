@@ -74,6 +74,12 @@ STATE: tuple[Signal, ...] = (
     Signal("stop_v_m_per_s", "m/s", "velocity of the stop reference (sup_mode 1)"),
 )
 
+#: the sensor supervision's part of STATE: it decides modes (thresholds, counters, latches) and
+#: feeds nothing back into the loop while no threshold is crossed
+SUPERVISION_STATE: tuple[str, ...] = tuple(
+    s.name for s in STATE[[x.name for x in STATE].index("z_meas_prev_m") :]
+)
+
 #: measurements of one sample
 MEAS: tuple[Signal, ...] = (
     Signal("z_m", "m", "encoder position"),

@@ -52,8 +52,6 @@ GATE_COUNTS = 2.0
 #: the rate envelope of the lag allowance decays over this many lag times (a lagged response
 #: has settled to e^-4 = 2 % by then)
 LAG_ENVELOPE_TIMES = 4.0
-#: seconds per hour (the false-alarm rate is per hour of operation)
-SECONDS_PER_HOUR = 3600.0
 #: ``sup_mode`` values (the state field)
 TRACKING, STOPPING, SAFE_HOLD, NOT_STARTED = 0.0, 1.0, 2.0, 3.0
 
@@ -78,6 +76,9 @@ class Thresholds:
         Innovation gate of the encoder for a sample following an accepted one, m.
     frozen_m : Any
         Predicted motion in one sample above which a repeated reading is frozen, m.
+    frozen_accel_s2 : Any
+        Its part per m/s^2 of estimated acceleration: Ts times the velocity estimate's lag
+        Ts / (1 - zeta) (an acceleration that changed is followed with that lag), s^2.
     dv_stop : Any
         Velocity change of the stop reference per sample, m/s.
     sigma_d_Pa : Any
@@ -94,6 +95,7 @@ class Thresholds:
     z_bridge_n: Any
     z_gate_m: Any
     frozen_m: Any
+    frozen_accel_s2: Any
     dv_stop: Any
     sigma_d_Pa: Any = 0.0
     p_side: Any = 0.0
@@ -136,7 +138,7 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
     drift = s.pressure_drift_Pa_per_s * T
     # false-alarm probability per sample and CUSUM side; the CUSUM looks back over about
     # sigma_d / drift samples (its allowance drains older residuals): Q(h/s)(1 + s/drift)
-    p_alarm = s.false_alarms_per_hour * T / SECONDS_PER_HOUR
+    p_alarm = T / s.false_alarm_interval_s
     p_side = p_alarm / (2.0 * (1.0 + sigma_d / ca.fmax(drift, 1e-3 * sigma_d)))
     h = sigma_d * gaussian_tail_quantile(p_side)
     q = sen.encoder_resolution_m
@@ -153,6 +155,7 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
         z_bridge_n=ca.fmax(ca.floor(s.encoder_bridge_s / T + 0.5), 1.0),
         z_gate_m=gate,
         frozen_m=FROZEN_COUNTS * q,
+        frozen_accel_s2=T * T / (-ca.expm1(c.velocity_observer_pole_per_s * T)),
         dv_stop=s.stop_deceleration_m_per_s2 * T,
         sigma_d_Pa=sigma_d,
         p_side=p_side,
@@ -169,6 +172,7 @@ REPORT_FIELDS: tuple[tuple[str, str], ...] = (
     ("z_bridge_n", "samples"),
     ("z_gate_m", "m"),
     ("frozen_m", "m"),
+    ("frozen_accel_s2", "s^2"),
 )
 
 
@@ -251,9 +255,7 @@ def pressure_check(
         The verdicts and the updated statistics.
     """
     c = prm.controller
-    valid = ca.logic_and(
-        ca.logic_and(ca.fabs(p) <= 1.0e30, p > 0.0), p <= c.pressure_valid_max_Pa
-    )
+    valid = ca.logic_and(ca.logic_and(ca.fabs(p) <= 1.0e30, p > 0.0), p <= c.pressure_valid_max_Pa)
     nu = p - st["p_pred_Pa"]
     allow = st["p_allow_Pa"]
     h = th.h_Pa + th.lag_s * st["p_rate_env_Pa_per_s"]
@@ -303,12 +305,24 @@ def pressure_allowance_next(
 
 
 def encoder_frozen(
-    th: Thresholds, z: Any, z_prev: Any, dz_pred: Any, frozen_n: Any, z_finite: Any
+    th: Thresholds,
+    z: Any,
+    z_prev: Any,
+    dz_pred: Any,
+    accel: Any,
+    innov: Any,
+    frozen_n: Any,
+    z_finite: Any,
 ) -> Any:
     """Whether this encoder sample is frozen: repeated while the estimate moved.
 
-    Once frozen, a reading stays frozen until it changes (the estimate may come to rest on the
-    prediction while the encoder still repeats).
+    The predicted motion must exceed :data:`FROZEN_COUNTS` counts plus what the velocity
+    estimate's lag behind an acceleration change can explain (``frozen_accel_s2`` times the
+    estimated acceleration: a trolley reversing under a hard push repeats its reading while the
+    estimate still moves).  Once frozen, a reading stays frozen while it repeats and lies beyond
+    the innovation gate from the prediction (the estimate may come to rest on the prediction,
+    away from the reading the encoder froze at); a repeated reading the prediction comes back
+    to is the trolley's.
 
     Parameters
     ----------
@@ -318,6 +332,10 @@ def encoder_frozen(
         This and the previous reading, m.
     dz_pred : casadi.SX
         Predicted motion over this sample, m.
+    accel : casadi.SX
+        Estimated acceleration, m/s^2.
+    innov : casadi.SX
+        This sample's innovation (reading minus prediction), m.
     frozen_n : casadi.SX
         Consecutive frozen samples before this one.
     z_finite : casadi.SX
@@ -329,8 +347,9 @@ def encoder_frozen(
         1 if frozen.
     """
     same = ca.logic_and(z_finite, z == z_prev)
-    moving = ca.logic_or(ca.fabs(dz_pred) >= th.frozen_m, frozen_n > 0.5)
-    return ca.logic_and(same, moving)
+    limit = th.frozen_m + th.frozen_accel_s2 * ca.fabs(accel)
+    still_away = ca.logic_and(frozen_n > 0.5, ca.fabs(innov) > th.z_gate_m)
+    return ca.logic_and(same, ca.logic_or(ca.fabs(dz_pred) >= limit, still_away))
 
 
 def encoder_gate(th: Thresholds, z_age: Any) -> Any:

@@ -83,9 +83,48 @@ def update_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.
             p_pred,
             age,
             rng.uniform(-1.0, 1.0, n),  # hys_dir
+            supervision_draws(rng, y[:, 0], v),
         ]
     )
     return st, y, r
+
+
+def supervision_draws(rng: np.random.Generator, z_meas: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Random supervision state (model.supervision) at readings ``z_meas``, velocities ``v``.
+
+    A tenth of the encoder readings repeat the previous one (frozen while moving); some
+    counters, allowances, CUSUM statistics and faults are set; every mode is drawn.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Random generator.
+    z_meas, v : numpy.ndarray
+        The points' encoder readings (m) and estimated velocities (m/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 10)``: the STATE fields from ``z_meas_prev_m`` to ``stop_v_m_per_s``.
+    """
+    n = len(z_meas)
+    z_prev = np.where(rng.uniform(0, 1, n) < 0.1, z_meas, z_meas - v * 1e-3)
+    frozen_n = np.where(rng.uniform(0, 1, n) < 0.05, rng.integers(1, 150, n), 0)
+    mode = rng.choice([0.0, 1.0, 2.0, 3.0], n, p=[0.85, 0.1, 0.03, 0.02])
+    return np.column_stack(
+        [
+            z_prev,
+            frozen_n.astype(float),
+            rng.uniform(30.0, 3000.0, n),  # p_allow
+            rng.uniform(0.0, 2.0e6, n) * (rng.uniform(0, 1, n) < 0.5),  # rate envelope
+            rng.uniform(0.0, 2500.0, n),  # CUSUM up
+            rng.uniform(0.0, 2500.0, n),  # CUSUM down
+            (rng.uniform(0, 1, n) < 0.05).astype(float),  # p_fault
+            (rng.uniform(0, 1, n) < 0.05).astype(float),  # z_fault
+            mode,
+            rng.uniform(-0.2, 0.2, n) * (mode == 1.0),  # stop velocity
+        ]
+    )
 
 
 def _py_update(

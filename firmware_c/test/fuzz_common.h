@@ -8,7 +8,9 @@
  * Invariants (issue 13), checked after every call:
  *   I1 the valve command is finite and within [voltage_min_V, voltage_max_V];
  *   I2 a step with a FAULT bit commands exactly the safe voltage;
- *   I3 a non-finite measurement or reference sets a FAULT bit ("every fault sets a bit");
+ *   I3 a non-finite measurement or reference sets a fault bit ("every fault sets a bit"): a
+ *      FAULT bit, P_FAULT for the pressure (API 6: bridged by the prediction), or SAFE_STOP
+ *      (the safe reaction runs, or the start was refused: the inputs are not used);
  *   I4 a finite state stays finite (no state *becomes* non-finite);
  *   I5 a non-finite state entering a step is reported (some status bit);
  *   I6 pam_gains_compute: status 0 exactly when every gain is 0 or a finite normal number of
@@ -85,6 +87,11 @@ static void fz_check_step(fz_stats_t *s, const pam_params_t *prm, const pam_meas
                           const pam_output_t *out, unsigned int status)
 {
     const int fault = (status & PAM_STATUS_FAULT_MASK) != 0u;
+#ifdef PAM_STATUS_SUPERVISION_MASK
+    const unsigned int reported = PAM_STATUS_FAULT_MASK | PAM_STATUS_P_FAULT | PAM_STATUS_SAFE_STOP;
+#else
+    const unsigned int reported = PAM_STATUS_FAULT_MASK;
+#endif
     const int inputs_finite = fz_all_finite((const pam_real *)meas, FZ_NREAL(pam_meas_t)) &&
                               fz_all_finite((const pam_real *)ref, FZ_NREAL(pam_ref_t));
     s->checks += 1u;
@@ -98,7 +105,7 @@ static void fz_check_step(fz_stats_t *s, const pam_params_t *prm, const pam_meas
         fz_violation(s, 2, "fault without the safe voltage", (double)out->valve_V,
                      (double)status);
     }
-    if (!inputs_finite && !fault) {
+    if (!inputs_finite && (status & reported) == 0u) {
         fz_violation(s, 3, "non-finite input without a fault bit", (double)meas->z_m,
                      (double)meas->p_Pa);
     }

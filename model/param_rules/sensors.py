@@ -77,7 +77,9 @@ def _offset_small(p: Any) -> str | None:
     return None if d * 10.0 <= span else f"got {_fmt(d)} Pa for a {_fmt(span)} Pa range"
 
 
-_sign_rule("sensors.pressure_resolution_Pa", "must be >= 0 (0: a continuous reading)", lambda x: x >= 0)
+_sign_rule(
+    "sensors.pressure_resolution_Pa", "must be >= 0 (0: a continuous reading)", lambda x: x >= 0
+)
 _magnitude_rule(
     "sensors.pressure_resolution_Pa",
     0.0,

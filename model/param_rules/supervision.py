@@ -88,13 +88,12 @@ _range_rule(
     "an unmodelled lag of spool, sensor and delay: 0.1 s or more is no fast pneumatic loop",
 )
 _range_rule(
-    "supervision.false_alarms_per_hour",
-    1.0e-9,
-    1.0,
-    "1/h",
-    "a false-alarm rate: 1 per hour or more is an alarm that is ignored, below 1e-9/h the "
-    "threshold no longer follows the Gaussian tail",
-    lo_open=False,
+    "supervision.false_alarm_interval_s",
+    3600.0,
+    1.0e13,
+    "s",
+    "a mean time between false alarms: less than an hour is an alarm that is ignored, beyond "
+    "3e5 years the threshold no longer follows the Gaussian tail",
 )
 _range_rule(
     "supervision.jerk_uncertainty_m_per_s3",

@@ -329,8 +329,10 @@ class Linearizer:
         x[3] = u0
         # the hysteresis direction state is driven by the reference alone (model.hysteresis):
         # no loop signal reaches it, so it is no mode of the loop (at rest its eigenvalue is
-        # exactly 1: it holds); the loop is analysed without it, the direction held
-        keep = [i for i in range(ns) if i != sg.index(sg.STATE, "hys_dir")]
+        # exactly 1: it holds); the supervision's states feed nothing back while no threshold
+        # is crossed (sg.SUPERVISION_STATE); the loop is analysed without them, held
+        dropped = {"hys_dir", *sg.SUPERVISION_STATE}
+        keep = [i for i, s in enumerate(sg.STATE) if s.name not in dropped]
         J_st = np.vstack([J_st[keep]])
         J_st = np.hstack([J_st[:, keep], J_st[:, ns:]])
         du_dsy = np.concatenate([du_dsy[keep], du_dsy[ns:]])

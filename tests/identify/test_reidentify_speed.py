@@ -84,7 +84,9 @@ def test_row_calls_equal_the_per_call_wrappers(cc, rc):
 
 def test_mapped_init_equals_the_per_point_init(rc):
     _, y, r = _points(rc, 12)
-    mapped = np.asarray(rc.kernels.init.map(N)(rc.prm, rc.gains, y.T, r.T, np.zeros((1, N)))[0], float).T
+    mapped = np.asarray(
+        rc.kernels.init.map(N)(rc.prm, rc.gains, y.T, r.T, np.zeros((1, N)))[0], float
+    ).T
     np.testing.assert_array_equal(mapped, [rc.init_state(y[i], r[i]) for i in range(N)])
 
 

@@ -775,10 +775,10 @@ MAGNITUDE_CASES: tuple[tuple[str, str, str, Mutation], ...] = (
         setv("supervision.pressure_lag_s", 8.0),
     ),
     (
-        "false-alarms-zero",
-        "supervision.false_alarms_per_hour",
-        "must lie in [1e-09, 1] 1/h",
-        setv("supervision.false_alarms_per_hour", 0.0),
+        "false-alarms-every-minute",
+        "supervision.false_alarm_interval_s",
+        "must lie in [3600, 1e+13] s",
+        setv("supervision.false_alarm_interval_s", 60.0),
     ),
     (
         "jerk-gate-tiny",

@@ -72,6 +72,11 @@ def test_closed_loop_jacobian_equals_finite_differences(lin):
     # absolute steps small enough to stay inside one cell of the inverse table (the loop is
     # piecewise smooth), large enough for double round-off; the age counters do not enter
     steps = np.array([0.1, 1e-8, 1e-7, 1e-6, 1e-4, 1e-4, 1e-9, 1e-7, 1e-6, 1e-9, 0.1, 0, 0, 1e-6])
+    # the supervision's states: those with a continuous value at the operating point are
+    # perturbed (the counters, flags and mode are discrete; the CUSUM and the rate envelope sit
+    # at their lower bound 0)
+    sup_steps = {"z_meas_prev_m": 1e-6, "p_allow_Pa": 1.0, "stop_v_m_per_s": 1e-6}
+    steps = np.concatenate([steps, [sup_steps.get(n, 0.0) for n in sg.SUPERVISION_STATE]])
     n = steps.size
     J = np.zeros((n, n))
     for i in np.nonzero(steps)[0]:
@@ -84,7 +89,12 @@ def test_closed_loop_jacobian_equals_finite_differences(lin):
     delta = p.muscle.hysteresis_length_m
     assert J[ih, ih] == pytest.approx(np.exp(-abs(v) * p.controller.sample_period_s / delta))
     assert np.max(np.abs(np.delete(J[ih], ih))) == 0.0
-    keep = [i for i in range(n) if i != ih]
+    sup = [4 + sg.index(sg.STATE, name) for name in sg.SUPERVISION_STATE]
+    loop_rows = [i for i in range(n) if i != ih and i not in sup]
+    # and the loop does not depend on them: their columns are zero in the loop's rows
+    perturbed = [4 + sg.index(sg.STATE, name) for name in sup_steps]
+    assert np.max(np.abs(J[np.ix_(loop_rows, perturbed)])) == 0.0
+    keep = loop_rows
     J = J[np.ix_(keep, keep)]
     fd = np.sort_complex(np.linalg.eigvals(J))
     an = np.sort_complex(np.linalg.eigvals(loop.closed_loop_matrix()))

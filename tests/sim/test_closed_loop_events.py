@@ -118,6 +118,9 @@ def test_reference_steps_of_half_to_fifty_mm(loop):
 
 
 def test_pressure_reading_stuck_10_to_100_ms(loop):
+    """Stuck at 1.2-10 bar while holding: up to supervision.pressure_bridge_s the prediction
+    bridges it, longer it latches (P_FAULT) and the controlled stop holds the position on the
+    encoder with the modelled pressure: either way the hold stays within 50 um."""
     rng, P, zs = _draws(904, 8)
     for i, z in enumerate(zs):
         dur = int(rng.integers(10, 101))
@@ -135,15 +138,27 @@ def test_pressure_reading_stuck_10_to_100_ms(loop):
         _check(r, (k + dur) * 1e-3, f"pressure stuck at {value:.0f} Pa for {dur} ms")
 
 
+def _band_Pa(P, z):
+    """The pressure offset at which the start's hold band ends at z: band m g / A(z), Pa."""
+    return P.supervision.hold_band * (equilibrium_pressure(P, z) - P.gas.ambient_pressure_Pa)
+
+
 def test_hand_over_off_equilibrium_or_moving(loop):
+    """Within the start's hold band (up to 90 % of it) and moving at up to 0.1 m/s: started,
+    and settled within 2.5 s.  A hand-over while moving starts the estimate at the reference's
+    rest: samples its prediction cannot explain may be flagged while it converges
+    (Z_IMPLAUSIBLE, Z_FROZEN), nothing latches."""
     rng, P, zs = _draws(905, 10)
     g = P.gas
     for i, z in enumerate(zs):
         x0 = equilibrium_state(P, z)
-        dp = float(rng.uniform(-2e5, 2e5))
+        dp = float(rng.uniform(-0.9, 0.9)) * _band_Pa(P, z)
         x0[0] = float(np.clip(x0[0] + dp, g.ambient_pressure_Pa, g.supply_pressure_Pa))
         x0[2] = float(rng.uniform(-0.1, 0.1))
         r = loop.run(P, x0, hold(z, N), p_noise_Pa=pressure_noise(N, 200.0, i))
+        latched = sg.SUPERVISION_MASK & ~sg.status_bit("Z_FROZEN")
+        assert not np.any(r.status & latched), (z, dp)
+        assert not np.any(r.status[500:] & sg.SUPERVISION_MASK), (z, dp)
         _check(
             r,
             0.0,
@@ -152,10 +167,31 @@ def test_hand_over_off_equilibrium_or_moving(loop):
         )
 
 
+def test_hand_over_outside_the_hold_band_is_refused(loop):
+    """At rest and unbraked with a pressure beyond the band (1.1-3 times it, either side, up to
+    the supply): the start is refused, the step commands the safe voltage and requests the
+    brake in every sample, and the load (the muscle closed) does not fall."""
+    rng, P, zs = _draws(913, 8)
+    g = P.gas
+    want = sg.status_bit("SAFE_STOP") | sg.status_bit("BRAKE_REQUEST")
+    for i, z in enumerate(zs):
+        x0 = equilibrium_state(P, z)
+        dp = float(rng.choice([-1, 1]) * rng.uniform(1.1, 3.0)) * _band_Pa(P, z)
+        x0[0] = float(np.clip(x0[0] + dp, g.ambient_pressure_Pa + 1e3, g.supply_pressure_Pa))
+        n = 1000
+        r = loop.run(P, x0, hold(z, n), p_noise_Pa=pressure_noise(n, 200.0, i))
+        assert np.all(r.status & want == want), (z, dp)
+        assert np.all(r.col("valve_V") == P.valve.safe_voltage_V)
+
+
 def test_corrupted_state_and_sensor_dropouts_recover_within_0_1_s(loop):
-    """A NaN state, or an infinite pressure reading for 1-50 ms: tracking resumes by itself
-    (no fault, no reset) within 0.1 s of sane inputs, without pam_ctrl_init."""
-    rng, P, zs = _draws(906, 6)
+    """A NaN state, or an infinite pressure reading for 1 ms up to supervision.pressure_bridge_s:
+    tracking resumes by itself (no fault, no reset) within 0.1 s of sane inputs, without
+    pam_ctrl_init; each bad reading is a P_FAULT in its own sample, bridged by the prediction.
+    Longer, the fault latches and the controlled stop holds the position."""
+    rng, P, zs = _draws(906, 8)
+    bridge = int(round(P.supervision.pressure_bridge_s / P.controller.sample_period_s))
+    p_fault, latched = sg.status_bit("P_FAULT"), sg.status_bit("SAFE_STOP")
     for i, z in enumerate(zs):
         k = int(T_EVENT * 1e3)
         poison = np.zeros(N)
@@ -164,7 +200,7 @@ def test_corrupted_state_and_sensor_dropouts_recover_within_0_1_s(loop):
         if i % 2:
             poison[k] = 1.0
         else:
-            dur = int(rng.integers(1, 51))
+            dur = int(rng.integers(1, 2 * bridge + 1))
             pov[k : k + dur] = np.inf
         r = loop.run(
             P,
@@ -176,16 +212,29 @@ def test_corrupted_state_and_sensor_dropouts_recover_within_0_1_s(loop):
         )
         t_end = T_EVENT + dur * 1e-3
         late = r.t > t_end + 0.1
-        assert not np.any(r.status[late] & (sg.FAULT_MASK | sg.status_bit("STATE_RESET")))
-        assert np.any(r.status & (sg.FAULT_MASK | sg.status_bit("STATE_RESET")))
-        _check(r, t_end, f"{'state' if i % 2 else 'sensor'} event at z = {z:.3f}")
+        if i % 2:
+            assert np.any(r.status & sg.status_bit("STATE_RESET"))
+        else:
+            assert np.all(r.status[k : k + dur] & p_fault)
+        if dur < bridge:
+            assert not np.any(r.status[late] & (sg.FAULT_MASK | sg.SUPERVISION_MASK))
+            assert not np.any(r.status[late] & sg.status_bit("STATE_RESET"))
+        else:
+            assert np.all(r.status[late] & (p_fault | latched) == p_fault | latched), dur
+        _check(r, t_end, f"{'state' if i % 2 else 'sensor'} event of {dur} ms at z = {z:.3f}")
 
 
-@pytest.mark.parametrize(
-    "plant", ["valve gain x0.5", "spool lag 15 ms", "50 kg on the 90 kg controller"]
-)
-def test_saturating_plants(loop, plant):
-    rng, P, zs = _draws(907, 5)
+#: the saturating plants are gross model errors: a controller for them is commissioned with the
+#: supervision's allowances widened to them (the valve's flow half the model's, a 15 ms spool,
+#: 44 % less load than the model); with the defaults the supervision stops them (below)
+COARSE = {
+    "supervision__flow_uncertainty": 0.6,
+    "supervision__pressure_lag_s": 0.025,
+    "supervision__hold_band": 0.5,
+}
+
+
+def _saturating_truth(P, plant):
     tau = 3e-3
     truth = P
     if plant == "valve gain x0.5":
@@ -194,13 +243,27 @@ def test_saturating_plants(loop, plant):
         tau = 15e-3
     else:
         truth = P.replace(load__mass_kg=50.0)
+    return truth, tau
+
+
+@pytest.fixture(scope="module")
+def coarse_loop():
+    return EventLoop(reference_params().replace(**COARSE))
+
+
+@pytest.mark.parametrize(
+    "plant", ["valve gain x0.5", "spool lag 15 ms", "50 kg on the 90 kg controller"]
+)
+def test_saturating_plants(coarse_loop, plant):
+    rng, P, zs = _draws(907, 5)
+    truth, tau = _saturating_truth(P, plant)
     for i, z in enumerate(zs):
         # the hand-over onto the wrong plant, then a glitch and a reference step
         zo = np.zeros(N)
         zo[1500] = float(rng.uniform(2e-3, 0.1))
         ref = hold(z, N)
         ref[2500:, 0] += float(np.clip(rng.uniform(-0.03, 0.03), 0.03 - z, 0.29 - z))
-        r0 = loop.run(
+        r0 = coarse_loop.run(
             truth,
             equilibrium_state(truth, z),
             hold(z, 1500),
@@ -208,7 +271,7 @@ def test_saturating_plants(loop, plant):
             p_noise_Pa=pressure_noise(1500, 200.0, i),
         )
         assert np.abs(r0.error).max() <= 5e-3, f"{plant}: excursion {np.abs(r0.error).max():.4f} m"
-        r = loop.run(
+        r = coarse_loop.run(
             truth,
             equilibrium_state(truth, z),
             ref,
@@ -216,15 +279,51 @@ def test_saturating_plants(loop, plant):
             spool_tau_s=tau,
             p_noise_Pa=pressure_noise(N, 200.0, i),
         )
+        assert not np.any(r.status & sg.SUPERVISION_MASK), plant
         _check(r, 2.5, f"{plant} at z = {z:.3f}")
+
+
+@pytest.mark.parametrize(
+    "plant", ["valve gain x0.5", "spool lag 15 ms", "50 kg on the 90 kg controller"]
+)
+def test_default_supervision_keeps_a_gross_model_error_safe(loop, plant):
+    """With the default allowances the same plants are beyond what the supervision assumes:
+    the wrong load is refused at the start (the safe voltage holds it); the half valve and the
+    slow spool track where their error stays within the allowances and else make the pressure
+    miss its prediction (P_FAULT, the controlled stop, a hold). Never a fault of the position
+    or a fall: the position stays within 35 mm of the reference (a 30 mm step at most)."""
+    rng, P, zs = _draws(907, 5)
+    truth, tau = _saturating_truth(P, plant)
+    stopped = 0
+    for i, z in enumerate(zs):
+        ref = hold(z, N)
+        ref[2500:, 0] += float(np.clip(rng.uniform(-0.03, 0.03), 0.03 - z, 0.29 - z))
+        r = loop.run(
+            truth,
+            equilibrium_state(truth, z),
+            ref,
+            spool_tau_s=tau,
+            p_noise_Pa=pressure_noise(N, 200.0, i),
+        )
+        assert not np.any(r.status & sg.FAULT_MASK)
+        assert np.abs(r.error).max() <= 35e-3
+        if np.any(r.status & sg.status_bit("SAFE_STOP")):
+            stopped += 1
+            k = int(np.argmax(r.status & sg.status_bit("SAFE_STOP") != 0))
+            assert np.all(r.status[k:] & sg.status_bit("SAFE_STOP")), plant  # latched
+        else:
+            _check(r, 2.5, f"{plant} at z = {z:.3f} with the default supervision")
+    if plant.startswith("50 kg"):
+        assert stopped == len(zs)
 
 
 @pytest.mark.parametrize("Ts", [0.4e-3, 1.25e-3])
 def test_hand_over_flags_no_sample_of_a_genuine_motion(Ts):
-    """A hand-over far off equilibrium moves the trolley fast, but within the rig's physics:
-    the plausibility bound includes the estimator's own worst-case prediction error, so no
-    genuine sample is rejected, at any sample rate (at 0.4 ms the bound without it was 30 um
-    and the falling trolley's samples were rejected, which left a limit cycle)."""
+    """A hand-over at the edge of the start's hold band moves the trolley fast (up to 2.5 m/s^2),
+    but within what the encoder gate allows (the estimator's own prediction error for the
+    unmodelled jerk, model.supervision): no genuine sample is rejected, at any sample rate (at
+    0.4 ms a bound without the prediction error was 30 um and the falling trolley's samples
+    were rejected, which left a limit cycle)."""
     P = reference_params().replace(controller__sample_period_s=Ts)
     lp = EventLoop(P)
     n = int(3.5 / Ts)
@@ -233,7 +332,8 @@ def test_hand_over_flags_no_sample_of_a_genuine_motion(Ts):
     for i, z in enumerate(rng.uniform(0.08, 0.25, 4)):
         x0 = equilibrium_state(P, float(z))
         sign = 1.0 if i % 2 else -1.0
-        x0[0] = float(np.clip(x0[0] + sign * rng.uniform(1e5, 2e5), g.ambient_pressure_Pa, 7e5))
+        dp = sign * rng.uniform(0.5, 0.95) * _band_Pa(P, float(z))
+        x0[0] = float(np.clip(x0[0] + dp, g.ambient_pressure_Pa, 7e5))
         r = lp.run(P, x0, hold(float(z), n), p_noise_Pa=pressure_noise(n, 200.0, i))
         label = f"Ts {Ts * 1e3:g} ms, hand-over {x0[0] - equilibrium_pressure(P, z):+.0f} Pa"
         assert not np.any(r.status & sg.status_bit("Z_IMPLAUSIBLE")), label

@@ -13,6 +13,7 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
 from pamgen.model.plant import PLANT_STATES
 from pamgen.model.reference import random_table_coords, table_lookup
+from pamgen.verify.kernels import supervision_draws
 from tests.support.sil_support import (
     PRECISIONS,
     assert_double_close,
@@ -67,6 +68,7 @@ def _update_inputs(rng, n):
             p_pred,
             age,
             rng.uniform(-1.0, 1.0, n),  # hys_dir
+            supervision_draws(rng, y[:, 0], v),
         ]
     )
     return st, y, r
@@ -107,7 +109,10 @@ def test_ctrl_update_kernel(precision):
     c_all = np.column_stack([_coord_xy(co_c), s_c, d_c, ud_c])
     p_all = np.column_stack([_coord_xy(co_p), s_p, d_p, ud_p])
     assert np.unique(stat_p).size >= 4, "the sample should exercise limits and plausibility"
-    for bit in ("PRESSURE_LIMITED", "Z_IMPLAUSIBLE", "P_IMPLAUSIBLE", "RANGE_RETURN"):
+    for bit in (
+        "PRESSURE_LIMITED", "Z_IMPLAUSIBLE", "P_IMPLAUSIBLE", "RANGE_RETURN",
+        "P_FAULT", "Z_FAULT", "Z_FROZEN", "SAFE_STOP", "BRAKE_REQUEST",
+    ):  # fmt: skip
         assert np.any(stat_p.astype(int) & sg.status_bit(bit)), bit
     if precision == "double":
         assert_double_close(c_all, p_all, names)

@@ -99,7 +99,8 @@ def test_bad_inputs_give_fault_and_safe_voltage(precision):
     st0 = tr.state[500]
     good_y, good_r = tr.meas[501], tr.ref[501]
     rng = np.random.default_rng(11)
-    n_fault = 0
+    valid_max = reference_params().controller.pressure_valid_max_Pa
+    n_fault = n_p_fault = 0
     for trial in range(600):
         y, r = good_y.copy(), good_r.copy()
         which = rng.integers(0, 6)
@@ -119,28 +120,57 @@ def test_bad_inputs_give_fault_and_safe_voltage(precision):
             assert np.array_equal(st[rho], np.asarray(st0, cc.dtype).astype(float)[rho])
             assert np.all(d == 0)
         else:
-            # only finite references pass; a measurement outside its range passes only as an
-            # implausible sample, replaced by its prediction
-            assert np.all(np.isfinite(r)) and np.all(np.isfinite(y))
+            # only finite references pass; a pressure reading outside (0, pressure_valid_max]
+            # (non-finite too) is a P_FAULT in the same sample, bridged by its prediction; any
+            # other measurement outside its range passes only as an implausible sample
+            assert np.all(np.isfinite(r))
             implausible = sg.status_bit("Z_IMPLAUSIBLE") | sg.status_bit("P_IMPLAUSIBLE")
-            assert (y[0] == good_y[0] and y[1] == good_y[1]) or status & implausible
-    assert n_fault > 200
+            if which == 1 and not 0.0 < y[1] <= valid_max:
+                n_p_fault += 1
+                assert status & sg.status_bit("P_FAULT")
+                assert not status & sg.status_bit("SAFE_STOP")  # a transient: no reaction yet
+            else:
+                assert np.all(np.isfinite(y))
+                assert (y[0] == good_y[0] and y[1] == good_y[1]) or status & implausible
+    assert n_fault > 200 and n_p_fault > 20
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_nan_at_init_does_not_poison_the_state(precision):
-    """A sensor not ready at boot: init with NaN, then valid samples control normally."""
+def test_init_refuses_an_invalid_reading_and_the_step_waits(precision):
+    """A sensor not ready at boot (NaN, infinite, a pressure outside validity): pam_ctrl_init
+    refuses with the bits of the bad reading and writes the not-started state; the step then
+    commands the safe voltage with SAFE_STOP | BRAKE_REQUEST (no NaN, nothing drives the
+    valve) until an init with valid readings, after which the loop controls normally; C and
+    the reference agree on every state."""
     cc = c_controller(precision)
     rc = reference_controller()
     prm, gains = prm_vector(), rc.gains
+    safe = rc.params.valve.safe_voltage_V
     tr = recorded_trajectory()
-    for bad in ([np.nan, tr.meas[0][1]], [tr.meas[0][0], np.nan], [np.inf, np.inf]):
-        st_c = cc.init(prm, gains, bad, tr.ref[0])
-        st_p = rc.init_state(np.asarray(bad), tr.ref[0])
+    p_bad, z_bad = sg.start_bit("P_INVALID"), sg.start_bit("Z_INVALID")
+    cases = (
+        ([np.nan, tr.meas[0][1]], z_bad),
+        ([tr.meas[0][0], np.nan], p_bad),
+        ([np.inf, np.inf], p_bad | z_bad),
+        ([tr.meas[0][0], 0.0], p_bad),
+        ([tr.meas[0][0], 2.0e6], p_bad),
+    )
+    waiting = sg.status_bit("SAFE_STOP") | sg.status_bit("BRAKE_REQUEST")
+    for bad, bits in cases:
+        st_c, got_c = cc.start(prm, gains, bad, tr.ref[0])
+        st_p, got_p = rc.start(np.asarray(bad), tr.ref[0])
+        assert got_c == got_p == bits, (bad, got_c, got_p)
         assert np.all(np.isfinite(st_c)) and np.all(np.isfinite(st_p))
-        for k in range(50):
+        if precision == "double":
+            np.testing.assert_array_equal(st_c, st_p)
+        for k in range(20):
             u, st_c, _, status = cc.step(prm, gains, st_c, tr.meas[k], tr.ref[k])
-            assert status & sg.FAULT_MASK == 0, (bad, k, status)
+            assert status & waiting == waiting and u == pytest.approx(safe, abs=1e-6)
+        st_c, got = cc.start(prm, gains, tr.meas[20], tr.ref[20])
+        assert got == 0
+        for k in range(20, 70):
+            u, st_c, _, status = cc.step(prm, gains, st_c, tr.meas[k], tr.ref[k])
+            assert status & (sg.FAULT_MASK | sg.SUPERVISION_MASK) == 0, (bad, k, status)
         assert np.all(np.isfinite(st_c))
         assert -5.0 < u < 5.0
 
