@@ -75,7 +75,8 @@ def format_summary(s: dict[str, object]) -> str:
         f"  pass: {100 * s['pass_fraction']:.1f} % of all, "  # type: ignore[operator]
         + (f"{100 * pf:.1f} % inside the envelope" if pf is not None else "none inside")
         + f"; outside the envelope {s['infeasible']}; diverged {s['diverged']} "
-        f"(inside {s['diverged_feasible']}; left the domain {s['left_domain']})",
+        f"(inside {s['diverged_feasible']}; left the domain {s['left_domain']}); "
+        f"supervision alarms {s['alarmed']}",
         "  median / p95 / max            all plants                inside the envelope",
     ]
     for key, label, f, unit in (

@@ -57,7 +57,8 @@ def format_report(rep: dict[str, object]) -> str:
         lines.append(
             f"  run {name}: seeds {seeds[0]}..{seeds[-1]} ({len(seeds)}), diverged "
             f"{m['over_seeds']['max']['diverged']}, unsettled (static > 1 mm) "
-            f"{m['over_seeds']['max']['unsettled']}, realtime factor {m['realtime_factor']:.0f}"
+            f"{m['over_seeds']['max']['unsettled']}, supervision alarms "
+            f"{m['over_seeds']['max']['alarmed']}, realtime factor {m['realtime_factor']:.0f}"
         )
         lines.append(
             f"    {'':28s}{'seed ' + str(seeds[0]):>12s}{'median':>12s}{'max':>12s}"

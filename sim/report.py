@@ -7,12 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from pamgen.model.signals import FAULT_MASK, STATUS_BITS
+from pamgen.model.signals import FAULT_MASK, STATUS_BITS, SUPERVISION_MASK, status_bit
 from pamgen.sim.csv_text import format_rows
 from pamgen.sim.plots import DPI, plot_disturbance, plot_tracking  # re-exported: the plots
 from pamgen.sim.result import SimResult
 
 SATURATED_BIT = dict((n, b) for n, b, _ in STATUS_BITS)["VALVE_SATURATED"]
+#: an alarm of the sensor supervision: a supervision bit, or a sample replaced by its prediction
+ALARM_MASK = SUPERVISION_MASK | status_bit("Z_IMPLAUSIBLE") | status_bit("P_IMPLAUSIBLE")
 #: the static error is taken over this final window, s
 STATIC_WINDOW_S = 1.0
 #: a run whose static error exceeds this did not settle, m
@@ -38,6 +40,7 @@ def metrics(res: SimResult, sample_period_s: float, duration_s: float) -> dict[s
         ``max_dynamic_error_m`` (max |e| while the reference moves; the whole run when it
         never moves), ``static_error_m`` (max |e| over the last :data:`STATIC_WINDOW_S`),
         ``rms_error_m``, ``fdis_final_N``, ``valve_saturated_fraction``, ``fault_steps``,
+        ``alarm_steps`` (samples with an :data:`ALARM_MASK` bit),
         ``diverged`` (1 if the plant left its physical domain or a value is not finite, else
         0), ``settled`` (1 if the static error is within :data:`SETTLED_STATIC_M`, else 0),
         ``realtime_factor`` (simulated over wall time of the loop).
@@ -60,6 +63,7 @@ def metrics(res: SimResult, sample_period_s: float, duration_s: float) -> dict[s
         "fdis_final_N": float(res.col("dist_est_N")[-1]) if e.size else math.nan,
         "valve_saturated_fraction": float(np.mean((status & SATURATED_BIT) != 0)),
         "fault_steps": int(np.sum((status & FAULT_MASK) != 0)),
+        "alarm_steps": int(np.sum((status & ALARM_MASK) != 0)),
         "diverged": int(diverged),
         "settled": int(not diverged and static <= SETTLED_STATIC_M),
         "realtime_factor": float(duration_s / max(res.wall_time_s, 1e-9)),
@@ -101,7 +105,8 @@ def seed_summary(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
     -------
     dict
         ``{"median": {...}, "max": {...}}`` (for ``fdis_final_N`` "max" is the largest
-        magnitude, sign kept), plus the counts ``diverged`` and ``unsettled`` in both.
+        magnitude, sign kept), plus the counts ``diverged``, ``unsettled`` and ``alarmed``
+        (runs with a supervision alarm) in both.
     """
     med: dict[str, float] = {}
     mx: dict[str, float] = {}
@@ -111,8 +116,10 @@ def seed_summary(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
         mx[k] = float(v[np.argmax(np.abs(v))]) if k == "fdis_final_N" else float(np.max(v))
     n_div = sum(int(r["diverged"]) for r in runs)
     n_uns = sum(1 - int(r["settled"]) for r in runs)
+    n_alarm = sum(int(r["alarm_steps"] > 0) for r in runs)
     med["diverged"] = mx["diverged"] = n_div
     med["unsettled"] = mx["unsettled"] = n_uns
+    med["alarmed"] = mx["alarmed"] = n_alarm
     return {"median": med, "max": mx}
 
 

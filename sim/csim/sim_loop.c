@@ -167,10 +167,15 @@ typedef char pam_sim_gains_check[(sizeof(pam_gains_t) == (PAM_N_GAINS + PAM_N_DE
 typedef char pam_sim_layout_check[(sizeof(pam_output_t) == (1 + PAM_N_DIAG) * sizeof(pam_real)) ? 1 : -1];
 
 /* returns the number of samples with a FAULT status, or -1 if the truth integration failed */
-int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_params_t *truth,
+int pam_sim_run(const pam_params_t *ctrl_in, const pam_gains_t *gains, const pam_params_t *truth,
                 pam_sim_config_t *cfg, const double x0[4], const double *noise_Pa,
                 int n_steps, double *rec)
 {
+    /* the controller's parameters; with the outer loop off (below) the pressure supervision's
+     * model of the loop does not hold (the encoder reads the set point): its residual gets an
+     * unbounded allowance, so the off run shows the inner loop alone */
+    pam_params_t ctrl_prm = *ctrl_in;
+    const pam_params_t *ctrl = &ctrl_prm;
     pam_real plan[PAM_N_PLAN];
     pam_real x[4], xn[4];
     pam_state_t st;
@@ -188,6 +193,7 @@ int pam_sim_run(const pam_params_t *ctrl, const pam_gains_t *gains, const pam_pa
     if (!cfg->control_on) {
         /* outer loop off: no feedback, feed-forward or observer; only the inner loop with the
          * static compensation remains (gains of the velocity estimator are irrelevant) */
+        ctrl_prm.supervision_pressure_drift_Pa_per_s = (pam_real)1e9;
         for (i = 0; i < 3; ++i) g.K[i] = (pam_real)0;
         for (i = 0; i < 4; ++i) g.V[i] = (pam_real)0;
         for (i = 0; i < 2; ++i) g.H[i] = (pam_real)0;

@@ -46,11 +46,15 @@ typedef char rl_layout_check[(sizeof(pam_output_t) == (1 + PAM_N_DIAG) * sizeof(
 
 /* Returns the number of samples simulated (n_steps unless the plant left its domain);
  * *status_out = PAM_RIG_OK or the pam_rig_advance error. */
-int pam_rig_loop_run(const pam_params_t *ctrl, const pam_gains_t *gains,
+int pam_rig_loop_run(const pam_params_t *ctrl_in, const pam_gains_t *gains,
                      const pam_rig_params_t *truth, const pam_rig_loop_config_t *cfg,
                      const double x0[PAM_RIG_NX], const double *noise_Pa, int n_steps,
                      double *rec, int *status_out)
 {
+    /* the controller's parameters; with the outer loop off the pressure supervision's model of
+     * the loop does not hold (the encoder reads the set point): an unbounded allowance */
+    pam_params_t ctrl_prm = *ctrl_in;
+    const pam_params_t *ctrl = &ctrl_prm;
     pam_rig_t rig;
     pam_rig_integ_t integ;
     pam_real plan[PAM_N_PLAN];
@@ -69,6 +73,7 @@ int pam_rig_loop_run(const pam_params_t *ctrl, const pam_gains_t *gains,
     /* gains: the PAM_N_GAINS gains of the caller; the derived constants are computed here */
     memcpy(&g, gains, PAM_N_GAINS * sizeof(pam_real));
     if (!cfg->control_on) {
+        ctrl_prm.supervision_pressure_drift_Pa_per_s = (pam_real)1e9;
         for (i = 0; i < 3; ++i) g.K[i] = (pam_real)0;
         for (i = 0; i < 4; ++i) g.V[i] = (pam_real)0;
         for (i = 0; i < 2; ++i) g.H[i] = (pam_real)0;
