@@ -76,16 +76,16 @@ REACTIONS: tuple[Reaction, ...] = (
     ),
     Reaction(
         "Z_IMPLAUSIBLE",
-        "the encoder sample jumped further than the rig can move in one period: the "
-        "controller used its prediction instead and keeps tracking. Log it; many in a row "
-        "mean a faulty encoder or cable.",
+        "the encoder sample missed its prediction by more than a healthy sample can (a spike, "
+        "or a jump the rig cannot make): the controller used its prediction instead and keeps "
+        "tracking. Log it; many in a row mean a faulty encoder or cable.",
         "++app->n_other;",
     ),
     Reaction(
         "P_IMPLAUSIBLE",
-        "the pressure sample changed faster than the valve can change it: the controller "
-        "used its prediction instead and keeps tracking. Log it; many in a row mean a faulty "
-        "pressure sensor.",
+        "the pressure sample missed the model's prediction by more than the noise and the "
+        "model's uncertainty explain: the controller used its prediction instead and keeps "
+        "tracking; rejected for longer than supervision.pressure_bridge_s it is a P_FAULT.",
         "++app->n_other;",
     ),
     Reaction(

@@ -24,10 +24,10 @@ extern "C" {
 #define PAM_STATUS_VALVE_SATURATED 1u /**< the valve command is at a voltage limit */
 /** the desired pressure was clipped to [pressure_min, pressure_max] */
 #define PAM_STATUS_PRESSURE_LIMITED 2u
-#define PAM_STATUS_FAULT_MEAS_NONFINITE 4u /**< a measurement is NaN or infinite */
+#define PAM_STATUS_FAULT_MEAS_NONFINITE 4u /**< the position reading is NaN or infinite */
 /**
- * the pressure is outside (0, pressure_valid_max], the position more than 100 strokes from the
- * range, or outside [z_min, z_max] with the return disabled (range_return_speed 0: hold)
+ * the position is more than 100 strokes from the range, or outside [z_min, z_max] with the return
+ * disabled (range_return_speed 0: hold)
  */
 #define PAM_STATUS_FAULT_MEAS_RANGE 8u
 /** the reference is non-finite, outside [z_min, z_max] or beyond the rig's kinematic bounds */
@@ -37,9 +37,15 @@ extern "C" {
  * re-initialised
  */
 #define PAM_STATUS_STATE_RESET 32u
-/** the position sample broke the physics bound: its prediction was used */
+/**
+ * the position sample missed its prediction by more than the innovation gate (or the physics
+ * bound): its prediction was used
+ */
 #define PAM_STATUS_Z_IMPLAUSIBLE 64u
-/** the pressure sample broke the physics bound: its prediction was used */
+/**
+ * the pressure sample missed its prediction by more than the residual's threshold: its prediction
+ * was used
+ */
 #define PAM_STATUS_P_IMPLAUSIBLE 128u
 /** the position is outside [z_min, z_max]: a bounded flow returns it into the range */
 #define PAM_STATUS_RANGE_RETURN 256u
@@ -88,35 +94,52 @@ extern "C" {
 
 /*
  * The controller's states (pam_ctrl_step's status bits).
- * Every sample is one of these; no state latches, no call is needed to leave one:
+ * Every sample is one of these. Only a persistent sensor fault latches (supervision.latch 1:
+ * until pam_ctrl_ack or pam_ctrl_init); everything else is left by the next sane sample:
  *
  * TRACKING        the closed loop (eq. 19-34). PRESSURE_LIMITED and VALVE_SATURATED may be set:
  *                 the observer is then driven by the force the valve and the pressure limits
  *                 let the actuator deliver (back-calculation), so nothing winds up. Errors
  *                 beyond the recovery zone are closed at the recovery speed the valve can stop.
- *   + Z_IMPLAUSIBLE / P_IMPLAUSIBLE
- *                 a sample broke the physics bound (the rig cannot accelerate, or change its
- *                 pressure, that fast): its prediction replaces it and tracking goes on. The
- *                 bound widens with every replaced sample, so a lasting jump is accepted; the
- *                 estimate never leaves the rig's velocity and acceleration bounds.
+ *   + Z_IMPLAUSIBLE / P_IMPLAUSIBLE / Z_FROZEN / P_FAULT (a transient)
+ *                 a sample its prediction cannot explain: an encoder sample beyond the
+ *                 innovation gate (the count and an unmodelled jerk; widening with every
+ *                 replaced sample) or repeated while the estimate moved; a pressure reading
+ *                 beyond the residual's threshold (noise, ADC step, model allowance), or
+ *                 non-finite or outside (0, pressure_valid_max] (P_FAULT in that sample). The
+ *                 prediction replaces it and tracking goes on: the estimate never leaves the
+ *                 rig's velocity and acceleration bounds. A lasting position jump is
+ *                 re-acquired once the physics bound spans the range; a pressure reading
+ *                 rejected longer than supervision.pressure_bridge_s is persistent.
  *   + STATE_RESET the state was non-finite, beyond 100 times what the rig can do, or never
  *                 initialised: it was re-initialised from this sample, bumplessly (the force
  *                 estimate starts at the force the reference needs, the disturbance at its
- *                 difference to the measured force).
- *                 Also set when a bound has widened to the whole range (position: z_max -
- *                 z_min; pressure: pressure_valid_max) without a plausible sample: that
- *                 estimate re-acquires the measurement.
+ *                 difference to the measured force). Also set when the position bound has
+ *                 widened to the whole range without a plausible sample: the estimate
+ *                 re-acquires the measurement.
  * RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the model does not
  *                 hold. The commanded flow moves the trolley back at range_return_speed (vent
  *                 above, fill below, never beyond the pressure limits); the observer holds. Back
  *                 in the range, tracking resumes.
- * FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
- *                 outside (0, pressure_valid_max], a position no rig can have (more than 100
- *                 strokes from the range) or, with range_return_speed 0 ("hold"), a position
- *                 outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
- *                 outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
- *                 voltage is commanded and the observer holds; the estimators keep predicting,
- *                 so the first sane sample resumes tracking.
+ * FAULT           a FAULT bit: a non-finite position (FAULT_MEAS_NONFINITE); a position no rig
+ *                 can have (more than 100 strokes from the range) or, with range_return_speed 0
+ *                 ("hold"), a position outside the range (FAULT_MEAS_RANGE); a reference that is
+ *                 non-finite, outside the range or beyond the rig's kinematic bounds
+ *                 (FAULT_REF). The safe voltage is commanded and the observer holds; the
+ *                 estimators keep predicting, so the first sane sample resumes tracking.
+ * SAFE STOP       SAFE_STOP: a persistent sensor fault, P_FAULT (the reading does not follow the
+ *                 commanded flow: stuck, frozen, a gain change; or bridged longer than allowed)
+ *                 or Z_FAULT (frozen longer than supervision.encoder_bridge_s while the estimate
+ *                 moves). The caller's reference is ignored. supervision.reaction 0: a
+ *                 controlled stop at stop_deceleration from the estimate at detection, then a
+ *                 hold, on the sensor that still works (a pressure fault: position feedback with
+ *                 the modelled pressure; an encoder fault: the pressure loop with dead
+ *                 reckoning); BRAKE_REQUEST once at rest. reaction 1, or both sensors faulty: the
+ *                 safe voltage with BRAKE_REQUEST. Never a vent. pam_ctrl_ack leaves it (refused
+ *                 while the fault is present); with latch 0 it ends with its condition.
+ * NOT STARTED     pam_ctrl_init refused (a reading outside validity; at rest and unbraked a
+ *                 pressure that does not hold the load): SAFE_STOP | BRAKE_REQUEST and the safe
+ *                 voltage until pam_ctrl_init or pam_ctrl_ack succeeds.
  */
 
 /** Controller state, owned by the caller, carried from sample to sample. */

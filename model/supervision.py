@@ -81,6 +81,8 @@ class Thresholds:
         Ts / (1 - zeta) (an acceleration that changed is followed with that lag), s^2.
     dv_stop : Any
         Velocity change of the stop reference per sample, m/s.
+    inv_T : Any
+        1 / Ts (a multiplication per sample instead of a division), 1/s.
     sigma_d_Pa : Any
         Standard deviation of the one-step residual's noise, sqrt(2 (sigma^2 + q^2/12)), Pa.
     p_side : Any
@@ -97,6 +99,7 @@ class Thresholds:
     frozen_m: Any
     frozen_accel_s2: Any
     dv_stop: Any
+    inv_T: Any
     sigma_d_Pa: Any = 0.0
     p_side: Any = 0.0
 
@@ -157,6 +160,7 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
         frozen_m=FROZEN_COUNTS * q,
         frozen_accel_s2=T * T / (-ca.expm1(c.velocity_observer_pole_per_s * T)),
         dv_stop=s.stop_deceleration_m_per_s2 * T,
+        inv_T=1.0 / T,
         sigma_d_Pa=sigma_d,
         p_side=p_side,
     )
@@ -299,7 +303,7 @@ def pressure_allowance_next(
     s = prm.supervision
     grow = s.flow_uncertainty * ca.fabs(step) + th.drift_Pa
     allow_n = ca.fmin(ca.if_else(accepted, 0.0, allow) + grow, cap)
-    rate = ca.fabs(step) / prm.controller.sample_period_s
+    rate = ca.fabs(step) * th.inv_T
     env_n = ca.fmax(rate, th.env_decay * env)
     return allow_n, env_n
 
@@ -382,7 +386,7 @@ def stop_reference(prm: Any, th: Thresholds, z_prev: Any, v_prev: Any) -> list[A
     c = prm.controller
     dv = ca.fmin(ca.fmax(v_prev, -th.dv_stop), th.dv_stop)
     v = v_prev - dv
-    a = -dv / c.sample_period_s
+    a = -dv * th.inv_T
     z = ca.fmin(ca.fmax(z_prev + 0.5 * c.sample_period_s * (v_prev + v), c.z_min_m), c.z_max_m)
     return [z, v, a, 0.0]
 

@@ -175,6 +175,16 @@ SOURCES: dict[str, Source] = {
         ("pamgen", "robustness", "fig5", "--n", "500", "--out", "{out}", "-q"),
         _json("summary.json"),
     ),
+    "gains": Source(
+        "pamgen gains --json",
+        ("pamgen", "gains", "--json", "-q"),
+        lambda out, stdout: json.loads(stdout),
+    ),
+    "supervision": Source(
+        "python -m benchmarks.bench_supervision --out DIR",
+        ("-m", "benchmarks.bench_supervision", "--out", "{out}"),
+        _json("summary.json"),
+    ),
     "architecture": Source(
         "python -m tools.import_graph --picture docs/img/architecture.png",
         ("-c", "pass"),
@@ -221,6 +231,24 @@ NUMBERS: tuple[Number, ...] = (
         1e6,
         "{:.2g}",
         1e-6,
+    ),
+    Number("supervision.sigma_d_Pa", "gains", "supervision/sigma_d_Pa", 1.0, "{:.0f}"),
+    Number("supervision.p_side", "gains", "supervision/p_side", 1.0, "{:.2g}"),
+    Number("supervision.h_Pa", "gains", "supervision/h_Pa", 1.0, "{:.0f}"),
+    Number("supervision.z_gate_um", "gains", "supervision/z_gate_m", 1e6, "{:.3g}"),
+    Number("supervision.frozen_um", "gains", "supervision/frozen_m", 1e6, "{:.2g}"),
+    *(
+        Number(f"bench.{plant}.{key}", "supervision", f"{plant}/{path}", scale, fmt, 0.0, tol)
+        for plant in ("fig5", "realistic")
+        for key, path, scale, fmt, tol in (
+            ("latency_ms", "pressure/latency_max_s", 1e3, "{:.0f}", 1e-3),
+            ("rest_margin_mm", "pressure/rest_margin_min_m", 1e3, "{:.2g}", 5e-4),
+            ("hold_mm", "pressure/hold_max_m", 1e3, "{:.2g}", 2e-4),
+            ("freeze_error_mm", "freeze/max_error_max_m", 1e3, "{:.2g}", 5e-5),
+            ("freeze_flag_ms", "freeze/flag_latency_max_s", 1e3, "{:.0f}", 1e-3),
+            ("spike_static_um", "spikes/static_error_max_m", 1e6, "{:.2g}", 1e-6),
+            ("spike_saturated", "spikes/saturated", 1.0, "{:.0f}", 0.0),
+        )
     ),
     Number("architecture.modules", "architecture", "modules", 1.0, "{:.0f}", 0.0),
     Number("architecture.imports", "architecture", "imports", 1.0, "{:.0f}", 0.0),

@@ -254,7 +254,7 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
              */
             ++app->n_pressure_limited;
             break;
-        case PAM_STATUS_FAULT_MEAS_NONFINITE: /* a measurement is NaN or infinite */
+        case PAM_STATUS_FAULT_MEAS_NONFINITE: /* the position reading is NaN or infinite */
             /*
              * the encoder reading is NaN or infinite: this sample commanded the safe voltage (the
              * muscle holds its air); the controller resumes by itself with the next sane sample.
@@ -262,9 +262,8 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
              */
             if (++app->n_sensor_faults > 100u) { app->phase = APP_STOPPED; }
             break;
-        case PAM_STATUS_FAULT_MEAS_RANGE: /* the pressure is outside (0, pressure_valid_max], the
-            position more than 100 strokes from the range, or outside [z_min, z_max] with the return
-            disabled (range_return_speed 0: hold) */
+        case PAM_STATUS_FAULT_MEAS_RANGE: /* the position is more than 100 strokes from the range,
+            or outside [z_min, z_max] with the return disabled (range_return_speed 0: hold) */
             /*
              * the position is no position of the rig (an encoder fault), or it left the operating
              * range with the return disabled (range_return_speed 0: hold): safe voltage. Stop and
@@ -289,21 +288,21 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
              */
             ++app->n_other;
             break;
-        case PAM_STATUS_Z_IMPLAUSIBLE: /* the position sample broke the physics bound: its
-            prediction was used */
+        case PAM_STATUS_Z_IMPLAUSIBLE: /* the position sample missed its prediction by more than the
+            innovation gate (or the physics bound): its prediction was used */
             /*
-             * the encoder sample jumped further than the rig can move in one period: the controller
-             * used its prediction instead and keeps tracking. Log it; many in a row mean a faulty
-             * encoder or cable.
+             * the encoder sample missed its prediction by more than a healthy sample can (a spike,
+             * or a jump the rig cannot make): the controller used its prediction instead and keeps
+             * tracking. Log it; many in a row mean a faulty encoder or cable.
              */
             ++app->n_other;
             break;
-        case PAM_STATUS_P_IMPLAUSIBLE: /* the pressure sample broke the physics bound: its
-            prediction was used */
+        case PAM_STATUS_P_IMPLAUSIBLE: /* the pressure sample missed its prediction by more than the
+            residual's threshold: its prediction was used */
             /*
-             * the pressure sample changed faster than the valve can change it: the controller used
-             * its prediction instead and keeps tracking. Log it; many in a row mean a faulty
-             * pressure sensor.
+             * the pressure sample missed the model's prediction by more than the noise and the
+             * model's uncertainty explain: the controller used its prediction instead and keeps
+             * tracking; rejected for longer than supervision.pressure_bridge_s it is a P_FAULT.
              */
             ++app->n_other;
             break;

@@ -198,7 +198,7 @@ def test_stop_reference_brakes_at_the_set_deceleration_to_rest(ref_params):
     (within one sample's travel), then rest; never outside the range."""
     import casadi as ca
 
-    from pamgen.model.gains import gains_function, gain_size, split_gains
+    from pamgen.model.gains import gain_size, gains_function, split_gains
     from pamgen.model.parameters import flatten
     from pamgen.model.symbols import casadi_param_vector
 
