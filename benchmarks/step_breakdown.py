@@ -34,6 +34,13 @@ WRAPPED = (
     "muscle_volume_slope",
     "_table_coords",
     "compensation_force",
+    # the sensor supervision (model.supervision)
+    "stop_reference",
+    "encoder_frozen",
+    "encoder_gate",
+    "pressure_check",
+    "next_mode",
+    "pressure_allowance_next",
 )
 
 

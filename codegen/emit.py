@@ -31,6 +31,7 @@ from pamgen.codegen.specs import (
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import cache_dir
 from pamgen.model import signals as sg
+from pamgen.model.supervision import NOT_STARTED
 from pamgen.model.controller_step import COORDS
 from pamgen.model.gain_checks import gain_violations, table_violations
 from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
@@ -172,6 +173,7 @@ def render_sources(
         "fault_mask": sg.FAULT_MASK,
         "not_tracking_mask": sg.NOT_TRACKING_MASK,
         "supervision_mask": sg.SUPERVISION_MASK,
+        "not_started_mode": c_literal(NOT_STARTED, nm.P),
         "start_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.START_BITS],
         "state_machine": sg.STATE_MACHINE_DOC.splitlines(),
         "plant_states": PLANT_STATES,

@@ -226,7 +226,14 @@ def print_kernel(
     }
     deferred: dict[tuple[int, int], list[str]] = {}
     n_ops = 0
-    regions = find_regions(an) if guard_regions else []
+    # an input read at each use is readable anywhere: a guarded block may come before the
+    # instruction CasADi ordered the read at (the read is bound here, not where it stands)
+    free: set[int] = set()
+    for k in range(n):
+        if ops[k] == ca.OP_INPUT and outs[k][0] in an.live and ins[k][0] in inline_inputs:
+            ex.inline[outs[k][0]] = inputs[ins[k][0]][ins[k][1]]
+            free.add(outs[k][0])
+    regions = find_regions(an, frozenset(free)) if guard_regions else []
     in_region = {k for r in regions for k in r.members}
     in_region |= {k for r in regions for kid in r.children for k in kid.members}
     blocks: dict[int, list[Region]] = {}

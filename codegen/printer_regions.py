@@ -80,13 +80,16 @@ def _implies(an: Analysis, producer: dict[int, int], d: int, c: int, depth: int 
     return is_and and any(_implies(an, producer, x, c, depth + 1) for x in an.args[k][:2])
 
 
-def find_regions(an: Analysis) -> list[Region]:
+def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Region]:
     """Disjoint guarded regions of an analysed function (largest first).
 
     Parameters
     ----------
     an : Analysis
         :func:`pamgen.codegen.printer_analysis.analyse` of the function.
+    free : frozenset of int
+        Slots readable anywhere (inputs the printer reads from memory at each use): no
+        dependency of a block's placement.
 
     Returns
     -------
@@ -162,11 +165,11 @@ def find_regions(an: Analysis) -> list[Region]:
         members = cone - taken
         if len(members) < MIN_REGION_OPS or members != cone:
             continue
-        region = _place(an, producer, users, c, members)
+        region = _place(an, producer, users, c, members, free=free)
         if region is not None:
             regions.append(region)
             taken |= members
-    return _nest(an, producer, users, candidates, regions)
+    return _nest(an, producer, users, candidates, regions, free)
 
 
 def _nest(
@@ -175,6 +178,7 @@ def _nest(
     users: dict[int, list[tuple[int, int]]],
     candidates: list[tuple[int, int, frozenset[int]]],
     regions: list[Region],
+    free: frozenset[int] = frozenset(),
 ) -> list[Region]:
     """One level of nesting: a candidate region wholly inside a taken one becomes its child.
 
@@ -191,7 +195,7 @@ def _nest(
         if len(hosts) != 1 or c == regions[hosts[0]].cond:
             continue
         host = regions[hosts[0]]
-        child = _place(an, producer, users, c, cone, host)
+        child = _place(an, producer, users, c, cone, host, free)
         if child is None:
             continue
         children.setdefault(hosts[0], []).append(child)
@@ -220,6 +224,7 @@ def _place(
     c: int,
     members: frozenset[int],
     host: Region | None = None,
+    free: frozenset[int] = frozenset(),
 ) -> Region | None:
     """Where the block goes: after every dependency it has, before every outside use.
 
@@ -239,7 +244,7 @@ def _place(
     first_use = len(an.ops)
     for k in members:
         for w in _operands(an, k):
-            if counts(producer.get(w)) and w not in an.const:
+            if counts(producer.get(w)) and w not in an.const and w not in free:
                 deps.append(producer[w])
         w = an.outs[k][0]
         for u, _ in users.get(w, []):

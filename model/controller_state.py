@@ -57,12 +57,11 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
 
     The bounds come from the plausibility bounds of :mod:`pamgen.model.envelope` (``g["plaus"]``)
     and the parameters: forces within ``m a_max`` plus the observer offset ``H v_max``;
-    the position error, the reference and the last encoder reading within the stroke around the
-    range; velocities and acceleration within ``v_max``, ``a_max``; the pressure, the pressure
-    allowance and the CUSUM statistics within the supply pressure; the pressure-rate envelope
-    within the valve's; the ages and counters within ``[0, AGE_MAX]`` (``z_age = -1``: not
-    initialised); the fault flags 0 or 1 and the mode 0 to 3.  Every bound is multiplied by
-    :data:`STATE_MARGIN`.  NaN fails every comparison.
+    the position error and the reference within the stroke around the range; velocity and
+    acceleration within ``v_max``, ``a_max``; the pressure within the supply pressure; the ages
+    within ``[0, AGE_MAX]`` (``z_age = -1``: not initialised).  Every bound is multiplied by
+    :data:`STATE_MARGIN`.  The supervision's fields need only be finite.  NaN fails every
+    comparison.
 
     Parameters
     ----------
@@ -78,7 +77,7 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
     casadi.SX
         1 if the state is plausible, else 0.
     """
-    a_pl, v_pl, _, mdot_pl = g["plaus"]
+    a_pl, v_pl = g["plaus"][0], g["plaus"][1]
     H2, H4 = g["H"]
     c, M = prm.controller, STATE_MARGIN
     force = prm.load.mass_kg * a_pl
@@ -86,8 +85,6 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
     mid = 0.5 * (c.z_min_m + c.z_max_m)
     ps = prm.gas.supply_pressure_Pa
     x = dict(zip((s.name for s in sg.STATE), st, strict=True))
-    # the largest pressure rate: the valve's full flow into a litre of air (a generous scale)
-    rate = prm.gas.polytropic_exponent * prm.gas.R_J_per_kgK * prm.gas.T_K * mdot_pl / 1.0e-3
     flags = [
         ca.fabs(x["rho_dis_N"]) <= M * (force + ca.fabs(H2) * v_pl),
         ca.fabs(x["rho_force_N"]) <= M * (force + ca.fabs(H4) * v_pl),
@@ -101,18 +98,14 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
         x["p_age"] >= 0.0,
         x["p_age"] <= AGE_MAX,
         ca.fabs(x["hys_dir"]) <= M,
-        ca.fabs(x["z_meas_prev_m"] - mid) <= M * stroke,
-        x["z_frozen_n"] >= 0.0,
-        x["z_frozen_n"] <= AGE_MAX,
-        ca.fabs(x["p_rate_env_Pa_per_s"]) <= M * rate,
-        ca.fabs(x["stop_v_m_per_s"]) <= M * v_pl,
     ]
-    for name in ("p_allow_Pa", "p_cusum_hi_Pa", "p_cusum_lo_Pa"):
-        flags += [x[name] >= 0.0, x[name] <= M * ps]
-    for name in ("p_fault", "z_fault"):
-        flags.append(ca.logic_or(x[name] == 0.0, x[name] == 1.0))
-    modes = (sv.TRACKING, sv.STOPPING, sv.SAFE_HOLD, sv.NOT_STARTED)
-    flags.append(any_of([x["sup_mode"] == m for m in modes]))
+    # the supervision's fields (sg.SUPERVISION_STATE) need only be finite: one sum of them is
+    # (NaN and infinities propagate); a finite value out of its range errs on the safe side (a
+    # counter, a flag or a mode beyond its values reads as a fault, a hold)
+    total = x[sg.SUPERVISION_STATE[0]]
+    for name in sg.SUPERVISION_STATE[1:]:
+        total = total + x[name]
+    flags.append(ca.fabs(total) <= FINITE_LIMIT)
     return all_of(flags)
 
 

@@ -55,6 +55,15 @@ from pamgen.model.gains import gain_size, gains_function, split_gains
 from pamgen.model.hysteresis import direction_next
 from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area
 from pamgen.model.parameters import RigParams, runtime_fields
+from pamgen.model.supervision import (
+    encoder_frozen,
+    encoder_gate,
+    next_mode,
+    pressure_allowance_next,
+    pressure_check,
+    stop_reference,
+    thresholds,
+)
 from pamgen.model.symbols import build_view, casadi_param_vector, with_constants
 from pamgen.model.trace import Trace
 from pamgen.model.valve_flow import valve_mass_flow
@@ -127,19 +136,18 @@ def sample_step(
     c, gas, sen = prm.controller, prm.gas, prm.sensors
     T = c.sample_period_s
     a_pl, v_pl, _, mdot_pl = g["plaus"]
-    th = sv.thresholds(prm, g)
+    th = thresholds(prm, g)
     latch = prm.supervision.latch > 0.5
     # the pressure reading minus the sensor's identified offset, before any check uses it
     z, p = y[0], corrected_pressure(y[1], prm)
 
-    # --- a lost state (non-finite, or never initialised) is re-initialised from this sample;
-    # a start that pam_ctrl_init refused (sup_mode 3) stays refused until init or ack
+    # --- a lost state (non-finite, or never initialised) is re-initialised from this sample
+    # (a start that pam_ctrl_init refused, sup_mode 3, is no lost state: pam_ctrl_step does not
+    # call this kernel then, codegen/runtime/controller_runtime.c; here it holds at the safe
+    # voltage)
     n_st = len(sg.STATE)
     state_ok = state_plausible(prm, g, [st_in[i] for i in range(n_st)])
-    not_started = ca.logic_and(state_ok, st_in[IDX["sup_mode"]] == sv.NOT_STARTED)
-    reset = ca.logic_and(
-        ca.logic_or(ca.logic_not(state_ok), st_in[IDX["z_age"]] < 0.0), ca.logic_not(not_started)
-    )
+    reset = ca.logic_or(ca.logic_not(state_ok), st_in[IDX["z_age"]] < 0.0)
     fresh = initial_state(prm, g, y, r, "residual")
     st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(n_st)]
     x = dict(zip((s.name for s in sg.STATE), st, strict=True))
@@ -149,9 +157,13 @@ def sample_step(
     mode = x["sup_mode"]
     tr.section("Supervision mode: while stopping, the stop reference replaces the caller's")
     # --- the controlled stop (sup_mode 1, model.supervision.stop_reference): constant
-    # deceleration from the estimate at detection to rest, then rest
-    stopping = nm("stopping", mode == sv.STOPPING)
-    r_stop = sv.stop_reference(prm, th, zd_prev, x["stop_v_m_per_s"])
+    # deceleration from the estimate at detection to rest, then rest.  A re-initialised state
+    # tracks, so the stop reads the state as it came in (the re-initialisation's work stays in
+    # its guarded region, computed only when it is needed)
+    stopping = nm(
+        "stopping", ca.logic_and(ca.logic_not(reset), st_in[IDX["sup_mode"]] == sv.STOPPING)
+    )
+    r_stop = stop_reference(prm, th, st_in[IDX["z_ref_prev_m"]], st_in[IDX["stop_v_m_per_s"]])
     zd, zd1, zd2, zd3 = (ca.if_else(stopping, a, r[i]) for i, a in enumerate(r_stop))
     tr.section("Checks: measurement and reference (a comparison with NaN is false)")
 
@@ -188,7 +200,7 @@ def sample_step(
     # encoder_bridge_s it is an encoder fault (latched with supervision.latch)
     frozen = nm(
         "z_frozen",
-        sv.encoder_frozen(th, z, x["z_meas_prev_m"], motion, zh2, innov, x["z_frozen_n"], z_finite),
+        encoder_frozen(th, z, x["z_meas_prev_m"], motion, zh2, innov, x["z_frozen_n"], z_finite),
     )
     frozen_n = ca.if_else(frozen, ca.fmin(x["z_frozen_n"] + 1.0, AGE_MAX), 0.0)
     z_fault = nm(
@@ -197,7 +209,7 @@ def sample_step(
     )
     # the innovation gate: what the encoder count and an unmodelled jerk explain, widening with
     # every rejected sample (spikes below the physics bound never reach the gains)
-    z_gate = sv.encoder_gate(th, z_age)
+    z_gate = encoder_gate(th, z_age)
     usable = _all([z_finite, z_possible, ca.logic_not(frozen), ca.logic_not(z_fault)])
     z_ok = nm("z_ok", ca.logic_and(usable, ca.fabs(innov) <= z_gate))
     # once the physics bound spans the whole operating range, the rig could be anywhere in it:
@@ -236,7 +248,7 @@ def sample_step(
     # --- the reading against the model's prediction: a jump beyond the threshold is bridged by
     # the prediction, a drift accumulates in the CUSUM; bridged longer than pressure_bridge_s, or
     # a CUSUM beyond the threshold, is a pressure-sensor fault (latched with supervision.latch)
-    pc = sv.pressure_check(prm, th, p, x, ca.logic_and(latch, x["p_fault"] != 0.0), AGE_MAX)
+    pc = pressure_check(prm, th, p, x, ca.logic_and(latch, x["p_fault"] != 0.0), AGE_MAX)
     p_fault = nm("p_fault", ca.logic_or(ca.logic_and(latch, x["p_fault"] != 0.0), pc.fault))
     p_used = nm("p_used_Pa", ca.if_else(pc.accepted, p, p_pred))
     tr.section("Checks: operating range of the values used, faults, supervision mode")
@@ -255,13 +267,17 @@ def sample_step(
     fault = nm("fault", _any([nonfinite, range_fault, ref_fault]))
     # --- the supervision's mode after this sample (model.supervision.next_mode); a state that
     # could not be re-initialised (no usable measurement) also holds at the safe voltage
-    mode_n = nm("sup_mode_next", sv.next_mode(prm, mode, p_fault, z_fault))
-    keep = ca.logic_and(reset, fresh[IDX["z_age"]] < 0.0)
+    mode_n = nm("sup_mode_next", next_mode(prm, mode, p_fault, z_fault))
+    # (from the measurement alone: the re-initialisation's work is done only when it is needed,
+    # a guarded region of the printer)
+    keep = ca.logic_and(reset, ca.logic_not(ca.logic_and(z_finite, pc.valid)))
     safe = nm("safe_hold", ca.logic_or(mode_n >= sv.SAFE_HOLD, keep))
     entering = ca.logic_and(mode == sv.TRACKING, mode_n == sv.STOPPING)
-    range_return = nm(
-        "range_return", _all([ca.logic_not(fault), ca.logic_not(safe), ca.logic_not(z_in)])
-    )
+    # the safe voltage on a fault and in the hold at the safe voltage; the return into the range
+    # only without them (its condition has "not halt" as a factor: the printer nests its block
+    # inside the one of the table coordinates)
+    halt = ca.logic_or(fault, safe)
+    range_return = nm("range_return", ca.logic_and(ca.logic_not(halt), ca.logic_not(z_in)))
 
     # --- disturbance observer output, eq. (32)
     tr.section("Disturbance observer output, eq. (32)")
@@ -346,8 +362,6 @@ def sample_step(
             v.safe_voltage_V,
         ),
     )
-    # the safe voltage on a fault and in the hold at the safe voltage
-    halt = ca.logic_or(fault, safe)
     direct = ca.logic_or(halt, range_return)
     # the return voltage only while returning (a fault excludes it), else the safe voltage:
     # ctrl_output reads u_direct only when direct.  The return path's work (two divisions) is
@@ -369,7 +383,7 @@ def sample_step(
     hold_obs = _any([halt, range_return, z_fault])
     p_next = ca.fmin(ca.fmax(p_used + T * pdot, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
     p_next = nm("p_next_Pa", p_next)
-    allow_n, env_n = sv.pressure_allowance_next(
+    allow_n, env_n = pressure_allowance_next(
         prm,
         th,
         pc.accepted,
@@ -435,21 +449,18 @@ def sample_step(
         "BRAKE_REQUEST": ca.logic_or(mode_n >= sv.SAFE_HOLD, at_rest),
     }
     status = sum(float(sg.status_bit(n)) * flag for n, flag in bits.items())
-    # a refused start stays refused: the state is kept, the safe voltage commanded
-    waiting = float(sg.status_bit("SAFE_STOP") + sg.status_bit("BRAKE_REQUEST"))
-    waiting = waiting + float(sg.status_bit("P_FAULT")) * x["p_fault"]
-    waiting = waiting + float(sg.status_bit("Z_FAULT")) * x["z_fault"]
-    state_next = [
-        ca.if_else(not_started, st_in[i], ca.if_else(keep, fresh[i], xn))
-        for i, xn in enumerate(new_state)
-    ]
+    # a state that could not be re-initialised (no usable measurement) stays marked as such:
+    # not initialised (the next sample re-initialises every field)
+    i_age = IDX["z_age"]
+    state_next = list(new_state)
+    state_next[i_age] = ca.if_else(keep, fresh[i_age], new_state[i_age])
     return {
         "coords": ca.vertcat(*[guard(x) for x in coords]),
         "state": ca.vertcat(*state_next),
         "diag": ca.vertcat(*[guard(x) for x in diag]),
-        "status": ca.if_else(not_started, waiting, status),
-        "direct": ca.logic_or(direct, not_started),
-        "u_direct": ca.if_else(not_started, v.safe_voltage_V, u_direct),
+        "status": status,
+        "direct": direct,
+        "u_direct": u_direct,
     }
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import ControllerKernels, build_kernels
 from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.supervision import NOT_STARTED
 from pamgen.model.valve_inverse import ValveTable
 
 
@@ -214,6 +215,18 @@ class ReferenceController:
         StepResult
             Voltage, new state, diagnostics and status.
         """
+        state = np.asarray(state, float)
+        if state[sg.index(sg.STATE, "sup_mode")] == NOT_STARTED:
+            # pam_ctrl_step (codegen/runtime/controller_runtime.c): a refused start holds at the
+            # safe voltage with the brake requested, the state kept, the kernel not called
+            bits = sg.status_bit("SAFE_STOP") | sg.status_bit("BRAKE_REQUEST")
+            if state[sg.index(sg.STATE, "p_fault")] != 0.0:
+                bits |= sg.status_bit("P_FAULT")
+            if state[sg.index(sg.STATE, "z_fault")] != 0.0:
+                bits |= sg.status_bit("Z_FAULT")
+            return StepResult(
+                float(self.params.valve.safe_voltage_V), state.copy(), np.zeros(len(sg.DIAG)), bits
+            )
         coords, st, diag, status, direct, u_direct = self.kernels.update(
             self.prm, self.gains, state, np.asarray(meas, float), np.asarray(ref, float)
         )

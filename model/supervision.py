@@ -160,7 +160,8 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
         frozen_m=FROZEN_COUNTS * q,
         frozen_accel_s2=T * T / (-ca.expm1(c.velocity_observer_pole_per_s * T)),
         dv_stop=s.stop_deceleration_m_per_s2 * T,
-        inv_T=1.0 / T,
+        # fmax (T > 0): CasADi would fold x * (1/T) back into a division per sample
+        inv_T=ca.fmax(1.0 / T, 0.0),
         sigma_d_Pa=sigma_d,
         p_side=p_side,
     )

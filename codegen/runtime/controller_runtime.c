@@ -58,6 +58,23 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
     pam_real direct;
     pam_real u_direct;
     pam_real status_out;
+    if (state->sup_mode == PAM_SUP_MODE_NOT_STARTED) {
+        /* pam_ctrl_init refused: the safe voltage, the brake, the state kept, until an init
+         * or an ack succeeds (the kernel is not called) */
+        unsigned int bits = PAM_STATUS_SAFE_STOP | PAM_STATUS_BRAKE_REQUEST;
+        bits |= (state->p_fault != PAM_R(0.0)) ? PAM_STATUS_P_FAULT : 0u;
+        bits |= (state->z_fault != PAM_R(0.0)) ? PAM_STATUS_Z_FAULT : 0u;
+        out->valve_V = prm->valve_safe_voltage_V;
+        out->force_cmd_N = PAM_R(0.0);
+        out->force_des_N = PAM_R(0.0);
+        out->pressure_des_Pa = PAM_R(0.0);
+        out->pressure_rate_cmd_Pa_per_s = PAM_R(0.0);
+        out->mass_flow_des_kg_per_s = PAM_R(0.0);
+        out->force_est_N = PAM_R(0.0);
+        out->dist_est_N = PAM_R(0.0);
+        out->vel_est_m_per_s = PAM_R(0.0);
+        return bits;
+    }
     /* the state is updated in place: the kernel stores each field after its last read */
     pam_kernel_ctrl_update(prm, gains, state, meas, ref, coords, state, out, &status, &direct,
                            &u_direct);
