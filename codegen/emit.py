@@ -31,7 +31,6 @@ from pamgen.codegen.specs import (
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import cache_dir
 from pamgen.model import signals as sg
-from pamgen.model.supervision import NOT_STARTED
 from pamgen.model.controller_step import COORDS
 from pamgen.model.gain_checks import gain_violations, table_violations
 from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
@@ -39,6 +38,7 @@ from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NE
 from pamgen.model.param_io import ParameterError
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES
+from pamgen.model.supervision import NOT_STARTED
 from pamgen.model.trajectory import PLAN_FIELDS
 from pamgen.model.truth.plant import TRUTH_STATES
 
