@@ -12,6 +12,7 @@ count and its measured M4F cost for scale.  Prints a Markdown table.
 from __future__ import annotations
 
 import collections
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
@@ -91,7 +92,13 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
             finally:
                 depth[1] -= 1
             flat_in = [a for a in args if isinstance(a, ca.SX)]
-            outs = res if isinstance(res, list | tuple) else [res]
+            for a in args:  # a state passed by field name (model.supervision)
+                if isinstance(a, dict):
+                    flat_in += [v for v in a.values() if isinstance(v, ca.SX)]
+            if dataclasses.is_dataclass(res):  # e.g. model.supervision.PressureCheck
+                outs = [getattr(res, f.name) for f in dataclasses.fields(res)]
+            else:
+                outs = res if isinstance(res, list | tuple) else [res]
             flat_out = [o for o in outs if isinstance(o, ca.SX)]
             if depth[0] and varying and flat_out:
                 before = len(_varying_ops(flat_in, varying)) if flat_in else 0

@@ -315,7 +315,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] state pam_state_t: the initial state (not started when refused)
  * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
  *
- * Generated from model.controller_state.start_state (175 operations).
+ * Generated from model.controller_state.start_state (189 operations).
  */
 void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                           const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
@@ -337,7 +337,7 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] state_next pam_state_t: the state after the call (may be state)
  * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
  *
- * Generated from model.controller_state.ack_state (200 operations).
+ * Generated from model.controller_state.ack_state (214 operations).
  */
 void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -362,7 +362,7 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (718 operations).
+ * Generated from model.controller_step.sample_step (732 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

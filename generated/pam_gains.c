@@ -31,18 +31,19 @@ const pam_gains_t pam_default_gains = {
     /* derived */
     {PAM_R(7123922.996598441), PAM_R(4830854.088234624), PAM_R(0.285), PAM_R(28.499999999999996),
         PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(0.1625), PAM_R(80132500.0),
-        PAM_R(0.0005), PAM_R(0.0005), (-PAM_R(0.0005)), PAM_R(1000.0), PAM_R(882.9000000000001),
-        PAM_R(30.0), PAM_R(5e-07), PAM_R(1.6666666666666669e-10), PAM_R(3e-06),
-        (-PAM_R(3.858295913510082e-06)), PAM_R(1.9230895700342787e-05), PAM_R(1.0), PAM_R(100.0),
-        PAM_R(0.0002604305521417578), PAM_R(0.00046961084487775784),
-        (-PAM_R(0.00046961084487775784)), (-PAM_R(10.91937575411342)), PAM_R(1898.086533214103),
-        PAM_R(20.0), PAM_R(0.0), PAM_R(0.0), PAM_R(1095.0666666666666), PAM_R(16.51530825),
-        PAM_R(8.318374845475941e-05), PAM_R(0.5282817877171742), PAM_R(0.633938145260609),
-        PAM_R(0.0), PAM_R(84151.05269999999), PAM_R(8.318374845475941e-05),
-        PAM_R(0.2282998663696635), PAM_R(0.0), (-PAM_R(2.169e-05)), PAM_R(36000.0), (-PAM_R(0.03)),
-        PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)), PAM_R(106030.32640199998),
-        (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(0.42), PAM_R(4.58), (-PAM_R(0.18)),
-        (-PAM_R(4.82)), (-PAM_R(209.180292736)), PAM_R(0.9692332344763441)},
+        PAM_R(652499382.0415752), PAM_R(0.0005), PAM_R(0.0005), (-PAM_R(0.0005)), PAM_R(1000.0),
+        PAM_R(882.9000000000001), PAM_R(1.0), PAM_R(1.0), PAM_R(30.0), PAM_R(1.0), PAM_R(1.0),
+        PAM_R(5e-07), PAM_R(1.6666666666666669e-10), PAM_R(3e-06), (-PAM_R(3.858295913510082e-06)),
+        PAM_R(1.9230895700342787e-05), PAM_R(1.0), PAM_R(100.0), PAM_R(0.0002604305521417578),
+        PAM_R(0.00046961084487775784), (-PAM_R(0.00046961084487775784)),
+        (-PAM_R(10.91937575411342)), PAM_R(1898.086533214103), PAM_R(20.0), PAM_R(0.0), PAM_R(0.0),
+        PAM_R(1095.0666666666666), PAM_R(16.51530825), PAM_R(8.318374845475941e-05),
+        PAM_R(0.5282817877171742), PAM_R(0.633938145260609), PAM_R(0.0), PAM_R(84151.05269999999),
+        PAM_R(8.318374845475941e-05), PAM_R(0.2282998663696635), PAM_R(0.0), (-PAM_R(2.169e-05)),
+        PAM_R(36000.0), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)),
+        PAM_R(106030.32640199998), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(0.42),
+        PAM_R(4.58), (-PAM_R(0.18)), (-PAM_R(4.82)), (-PAM_R(209.180292736)),
+        PAM_R(0.9692332344763441)},
 };
 
 /**
@@ -655,7 +656,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (137 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step (147 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
@@ -683,176 +684,191 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     gains->derived[6] = w23;
     const pam_real w25 = PAM_R(100.0) * prm->gas_supply_pressure_Pa;
     gains->derived[7] = w25;
-    const pam_real w27 = PAM_R(0.5) * prm->controller_sample_period_s;
-    gains->derived[8] = w27;
-    const pam_real w29 = prm->supervision_stop_deceleration_m_per_s2 *
+    const pam_real w28 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
+    const pam_real w30 = w28 * prm->gas_T_K;
+    const pam_real w32 = w30 * gains->plaus[3];
+    const pam_real w34 = w32 / PAM_R(0.001);
+    const pam_real w35 = PAM_R(100.0) * w34;
+    gains->derived[8] = w35;
+    const pam_real w37 = PAM_R(0.5) * prm->controller_sample_period_s;
+    gains->derived[9] = w37;
+    const pam_real w39 = prm->supervision_stop_deceleration_m_per_s2 *
         prm->controller_sample_period_s;
-    gains->derived[9] = w29;
-    const pam_real w30 = -w29;
-    gains->derived[10] = w30;
-    const pam_real w31 = PAM_R(1.0) / prm->controller_sample_period_s;
-    const pam_real w33 = PAM_FMAX(w31, PAM_R(0.0));
-    gains->derived[11] = w33;
-    const pam_real w35 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
-    gains->derived[12] = w35;
-    const pam_real w37 = prm->supervision_pressure_drift_Pa_per_s * prm->controller_sample_period_s;
-    gains->derived[13] = w37;
-    const pam_real w38 = prm->controller_sample_period_s * prm->controller_sample_period_s;
-    const pam_real w40 = w38 / PAM_R(2.0);
-    gains->derived[14] = w40;
-    const pam_real w41 = w38 * prm->controller_sample_period_s;
-    const pam_real w43 = w41 / PAM_R(6.0);
-    gains->derived[15] = w43;
-    const pam_real w46 = PAM_R(3.0) * prm->sensors_encoder_resolution_m;
-    gains->derived[16] = w46;
-    const pam_real w48 = prm->controller_velocity_observer_pole_per_s *
+    gains->derived[10] = w39;
+    const pam_real w40 = -w39;
+    gains->derived[11] = w40;
+    const pam_real w41 = PAM_R(1.0) / prm->controller_sample_period_s;
+    const pam_real w43 = PAM_FMAX(w41, PAM_R(0.0));
+    gains->derived[12] = w43;
+    const pam_real w45 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
+    gains->derived[13] = w45;
+    const bool w46 = PAM_R(0.0) <= w19;
+    gains->derived[14] = PAM_SELECT(w46, PAM_R(1.0), PAM_R(0.0));
+    const bool w47 = PAM_R(0.0) <= w35;
+    gains->derived[15] = PAM_SELECT(w47, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w49 = prm->supervision_pressure_drift_Pa_per_s * prm->controller_sample_period_s;
+    gains->derived[16] = w49;
+    const pam_real w50 = PAM_FABS(w49);
+    const bool w51 = w50 <= w25;
+    gains->derived[17] = PAM_SELECT(w51, PAM_R(1.0), PAM_R(0.0));
+    const bool w52 = PAM_R(0.0) <= w25;
+    gains->derived[18] = PAM_SELECT(w52, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w53 = prm->controller_sample_period_s * prm->controller_sample_period_s;
+    const pam_real w55 = w53 / PAM_R(2.0);
+    gains->derived[19] = w55;
+    const pam_real w56 = w53 * prm->controller_sample_period_s;
+    const pam_real w58 = w56 / PAM_R(6.0);
+    gains->derived[20] = w58;
+    const pam_real w61 = PAM_R(3.0) * prm->sensors_encoder_resolution_m;
+    gains->derived[21] = w61;
+    const pam_real w63 = prm->controller_velocity_observer_pole_per_s *
         prm->controller_sample_period_s;
-    const pam_real w49 = PAM_EXPM1(w48);
-    const pam_real w50 = w38 / w49;
-    gains->derived[17] = w50;
-    const pam_real w51 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
-    const pam_real w54 = gains->vel_pred_err[0] * prm->supervision_jerk_uncertainty_m_per_s3;
-    const pam_real w56 = w54 / gains->plaus[2];
-    const pam_real w57 = w51 + w56;
-    gains->derived[18] = w57;
-    const bool w59 = PAM_R(0.5) < prm->supervision_latch;
-    gains->derived[19] = PAM_SELECT(w59, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w61 = prm->supervision_encoder_bridge_s / prm->controller_sample_period_s;
-    const pam_real w62 = w61 + PAM_R(0.5);
-    const pam_real w63 = PAM_FLOOR(w62);
-    const pam_real w65 = PAM_FMAX(w63, PAM_R(1.0));
-    gains->derived[20] = w65;
-    const pam_real w66 = gains->vel_pred_err[0] + w51;
-    gains->derived[21] = w66;
-    const pam_real w67 = gains->plaus[0] * prm->controller_sample_period_s;
-    const pam_real w68 = w67 * prm->controller_sample_period_s;
-    const pam_real w69 = w68 + w66;
-    gains->derived[22] = w69;
-    const pam_real w70 = -w69;
-    gains->derived[23] = w70;
-    const pam_real w71 = -gains->plaus[1];
-    gains->derived[24] = w71;
-    const pam_real w74 = prm->sensors_pressure_noise_Pa * prm->sensors_pressure_noise_Pa;
-    const pam_real w76 = prm->sensors_pressure_resolution_Pa * prm->sensors_pressure_resolution_Pa;
-    const pam_real w78 = w76 / PAM_R(12.0);
-    const pam_real w79 = w74 + w78;
-    const pam_real w80 = PAM_SQRT(w79);
-    const pam_real w81 = PAM_R(1.4142135623730951) * w80;
-    const pam_real w84 = prm->controller_sample_period_s / prm->supervision_false_alarm_interval_s;
-    const pam_real w86 = PAM_R(0.0014142135623730952) * w80;
-    const pam_real w87 = PAM_FMAX(w37, w86);
-    const pam_real w88 = w81 / w87;
-    const pam_real w89 = PAM_R(1.0) + w88;
-    const pam_real w90 = w89 + w89;
-    const pam_real w91 = w84 / w90;
-    const pam_real w92 = PAM_LOG(w91);
-    const pam_real w93 = (-PAM_R(2.0)) * w92;
-    const pam_real w96 = (-PAM_R(12.566370614359172)) * w92;
-    const pam_real w97 = PAM_LOG(w96);
-    const pam_real w98 = w93 - w97;
-    const pam_real w99 = PAM_R(6.283185307179586) * w98;
-    const pam_real w100 = PAM_LOG(w99);
-    const pam_real w101 = w93 - w100;
-    const pam_real w102 = PAM_SQRT(w101);
-    const pam_real w103 = w81 * w102;
-    gains->derived[25] = w103;
-    const pam_real w105 = prm->supervision_pressure_bridge_s / prm->controller_sample_period_s;
-    const pam_real w106 = w105 + PAM_R(0.5);
-    const pam_real w107 = PAM_FLOOR(w106);
-    const pam_real w108 = PAM_FMAX(w107, PAM_R(1.0));
-    gains->derived[26] = w108;
-    const bool w110 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
-    const bool w111 = !w110;
-    gains->derived[27] = PAM_SELECT(w111, PAM_R(1.0), PAM_R(0.0));
-    const bool w113 = PAM_R(0.5) < prm->supervision_reaction;
-    gains->derived[28] = PAM_SELECT(w113, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w115 = PAM_FABS(gains->K[2]);
-    gains->derived[29] = w115;
-    const pam_real w119 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
-    const pam_real w121 = w119 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w122 = PAM_FMAX(w121, PAM_R(0.0));
-    const pam_real w123 = w119 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w124 = PAM_FMIN(w123, PAM_R(0.0));
-    const pam_real w125 = w122 + w124;
-    const pam_real w126 = prm->valve_area_gain_m2_per_V * w125;
-    const pam_real w127 = PAM_FMAX(w126, PAM_R(0.0));
-    const pam_real w128 = w127 * prm->gas_supply_pressure_Pa;
-    gains->derived[30] = w128;
-    const pam_real w130 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w133 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w134 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w135 = w133 * w134;
-    const pam_real w136 = w130 / w135;
-    gains->derived[31] = w136;
-    const pam_real w137 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w138 = PAM_R(2.0) / w137;
-    const pam_real w139 = prm->gas_heat_capacity_ratio / w134;
-    const pam_real w140 = PAM_POW(w138, w139);
-    gains->derived[32] = w140;
-    const pam_real w141 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
-    const pam_real w142 = PAM_POW(w140, w141);
-    gains->derived[33] = w142;
-    const pam_real w143 = PAM_FMIN(w126, PAM_R(0.0));
-    gains->derived[34] = w143;
-    const pam_real w145 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    gains->derived[35] = w145;
-    const pam_real w146 = w145 * w134;
-    const pam_real w147 = w130 / w146;
-    gains->derived[36] = w147;
-    const pam_real w149 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
-    const pam_real w150 = PAM_POW(w149, w141);
-    gains->derived[37] = w150;
-    const pam_real w152 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
-    const pam_real w153 = w152 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w154 = PAM_FMAX(w153, PAM_R(0.0));
-    const pam_real w155 = w152 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w156 = PAM_FMIN(w155, PAM_R(0.0));
-    const pam_real w157 = w154 + w156;
-    const pam_real w158 = prm->valve_area_gain_m2_per_V * w157;
-    const pam_real w159 = PAM_FMAX(w158, PAM_R(0.0));
-    const pam_real w160 = w159 * prm->gas_supply_pressure_Pa;
-    gains->derived[38] = w160;
-    const pam_real w161 = PAM_FMIN(w158, PAM_R(0.0));
-    gains->derived[39] = w161;
-    const pam_real w163 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
-    const pam_real w165 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
-    const pam_real w166 = PAM_FMIN(w163, w165);
-    const pam_real w168 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
-    const pam_real w169 = PAM_FMIN(w166, w168);
-    const pam_real w170 = prm->load_mass_kg * w169;
-    const pam_real w171 = w170 * w169;
-    gains->derived[40] = w171;
-    const pam_real w174 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[41] = w174;
-    const pam_real w177 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[42] = w177;
-    const pam_real w179 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[43] = w179;
-    const pam_real w181 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
-    gains->derived[44] = w181;
-    const pam_real w183 = prm->gas_polytropic_exponent * w145;
-    gains->derived[45] = w183;
-    const pam_real w185 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
-    gains->derived[46] = w185;
-    const pam_real w187 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[47] = w187;
-    const pam_real w188 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
-    gains->derived[48] = w188;
-    const pam_real w189 = prm->valve_voltage_max_V - w188;
-    gains->derived[49] = w189;
-    const pam_real w190 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
-    gains->derived[50] = w190;
-    const pam_real w191 = prm->valve_voltage_min_V - w190;
-    gains->derived[51] = w191;
-    const pam_real w192 = -gains->plaus[0];
-    gains->derived[52] = w192;
-    const pam_real w194 = PAM_FMAX(prm->supervision_pressure_lag_s,
+    const pam_real w64 = PAM_EXPM1(w63);
+    const pam_real w65 = w53 / w64;
+    gains->derived[22] = w65;
+    const pam_real w66 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
+    const pam_real w69 = gains->vel_pred_err[0] * prm->supervision_jerk_uncertainty_m_per_s3;
+    const pam_real w71 = w69 / gains->plaus[2];
+    const pam_real w72 = w66 + w71;
+    gains->derived[23] = w72;
+    const bool w74 = PAM_R(0.5) < prm->supervision_latch;
+    gains->derived[24] = PAM_SELECT(w74, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w76 = prm->supervision_encoder_bridge_s / prm->controller_sample_period_s;
+    const pam_real w77 = w76 + PAM_R(0.5);
+    const pam_real w78 = PAM_FLOOR(w77);
+    const pam_real w80 = PAM_FMAX(w78, PAM_R(1.0));
+    gains->derived[25] = w80;
+    const pam_real w81 = gains->vel_pred_err[0] + w66;
+    gains->derived[26] = w81;
+    const pam_real w82 = gains->plaus[0] * prm->controller_sample_period_s;
+    const pam_real w83 = w82 * prm->controller_sample_period_s;
+    const pam_real w84 = w83 + w81;
+    gains->derived[27] = w84;
+    const pam_real w85 = -w84;
+    gains->derived[28] = w85;
+    const pam_real w86 = -gains->plaus[1];
+    gains->derived[29] = w86;
+    const pam_real w89 = prm->sensors_pressure_noise_Pa * prm->sensors_pressure_noise_Pa;
+    const pam_real w91 = prm->sensors_pressure_resolution_Pa * prm->sensors_pressure_resolution_Pa;
+    const pam_real w93 = w91 / PAM_R(12.0);
+    const pam_real w94 = w89 + w93;
+    const pam_real w95 = PAM_SQRT(w94);
+    const pam_real w96 = PAM_R(1.4142135623730951) * w95;
+    const pam_real w99 = prm->controller_sample_period_s / prm->supervision_false_alarm_interval_s;
+    const pam_real w101 = PAM_R(0.0014142135623730952) * w95;
+    const pam_real w102 = PAM_FMAX(w49, w101);
+    const pam_real w103 = w96 / w102;
+    const pam_real w104 = PAM_R(1.0) + w103;
+    const pam_real w105 = w104 + w104;
+    const pam_real w106 = w99 / w105;
+    const pam_real w107 = PAM_LOG(w106);
+    const pam_real w108 = (-PAM_R(2.0)) * w107;
+    const pam_real w111 = (-PAM_R(12.566370614359172)) * w107;
+    const pam_real w112 = PAM_LOG(w111);
+    const pam_real w113 = w108 - w112;
+    const pam_real w114 = PAM_R(6.283185307179586) * w113;
+    const pam_real w115 = PAM_LOG(w114);
+    const pam_real w116 = w108 - w115;
+    const pam_real w117 = PAM_SQRT(w116);
+    const pam_real w118 = w96 * w117;
+    gains->derived[30] = w118;
+    const pam_real w120 = prm->supervision_pressure_bridge_s / prm->controller_sample_period_s;
+    const pam_real w121 = w120 + PAM_R(0.5);
+    const pam_real w122 = PAM_FLOOR(w121);
+    const pam_real w123 = PAM_FMAX(w122, PAM_R(1.0));
+    gains->derived[31] = w123;
+    const bool w125 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
+    const bool w126 = !w125;
+    gains->derived[32] = PAM_SELECT(w126, PAM_R(1.0), PAM_R(0.0));
+    const bool w128 = PAM_R(0.5) < prm->supervision_reaction;
+    gains->derived[33] = PAM_SELECT(w128, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w130 = PAM_FABS(gains->K[2]);
+    gains->derived[34] = w130;
+    const pam_real w134 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w136 = w134 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w137 = PAM_FMAX(w136, PAM_R(0.0));
+    const pam_real w138 = w134 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w139 = PAM_FMIN(w138, PAM_R(0.0));
+    const pam_real w140 = w137 + w139;
+    const pam_real w141 = prm->valve_area_gain_m2_per_V * w140;
+    const pam_real w142 = PAM_FMAX(w141, PAM_R(0.0));
+    const pam_real w143 = w142 * prm->gas_supply_pressure_Pa;
+    gains->derived[35] = w143;
+    const pam_real w145 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w147 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w148 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w149 = w147 * w148;
+    const pam_real w150 = w145 / w149;
+    gains->derived[36] = w150;
+    const pam_real w151 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w152 = PAM_R(2.0) / w151;
+    const pam_real w153 = prm->gas_heat_capacity_ratio / w148;
+    const pam_real w154 = PAM_POW(w152, w153);
+    gains->derived[37] = w154;
+    const pam_real w155 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w156 = PAM_POW(w154, w155);
+    gains->derived[38] = w156;
+    const pam_real w157 = PAM_FMIN(w141, PAM_R(0.0));
+    gains->derived[39] = w157;
+    const pam_real w158 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    gains->derived[40] = w158;
+    const pam_real w159 = w158 * w148;
+    const pam_real w160 = w145 / w159;
+    gains->derived[41] = w160;
+    const pam_real w162 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
+    const pam_real w163 = PAM_POW(w162, w155);
+    gains->derived[42] = w163;
+    const pam_real w165 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w166 = w165 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w167 = PAM_FMAX(w166, PAM_R(0.0));
+    const pam_real w168 = w165 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w169 = PAM_FMIN(w168, PAM_R(0.0));
+    const pam_real w170 = w167 + w169;
+    const pam_real w171 = prm->valve_area_gain_m2_per_V * w170;
+    const pam_real w172 = PAM_FMAX(w171, PAM_R(0.0));
+    const pam_real w173 = w172 * prm->gas_supply_pressure_Pa;
+    gains->derived[43] = w173;
+    const pam_real w174 = PAM_FMIN(w171, PAM_R(0.0));
+    gains->derived[44] = w174;
+    const pam_real w176 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
+    const pam_real w178 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
+    const pam_real w179 = PAM_FMIN(w176, w178);
+    const pam_real w181 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const pam_real w182 = PAM_FMIN(w179, w181);
+    const pam_real w183 = prm->load_mass_kg * w182;
+    const pam_real w184 = w183 * w182;
+    gains->derived[45] = w184;
+    const pam_real w187 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[46] = w187;
+    const pam_real w190 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    gains->derived[47] = w190;
+    const pam_real w192 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    gains->derived[48] = w192;
+    const pam_real w194 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    gains->derived[49] = w194;
+    const pam_real w195 = prm->gas_polytropic_exponent * w158;
+    gains->derived[50] = w195;
+    const pam_real w197 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[51] = w197;
+    const pam_real w199 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[52] = w199;
+    const pam_real w200 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
+    gains->derived[53] = w200;
+    const pam_real w201 = prm->valve_voltage_max_V - w200;
+    gains->derived[54] = w201;
+    const pam_real w202 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
+    gains->derived[55] = w202;
+    const pam_real w203 = prm->valve_voltage_min_V - w202;
+    gains->derived[56] = w203;
+    const pam_real w204 = -gains->plaus[0];
+    gains->derived[57] = w204;
+    const pam_real w206 = PAM_FMAX(prm->supervision_pressure_lag_s,
         prm->controller_sample_period_s);
-    const pam_real w195 = PAM_R(4.0) * w194;
-    const pam_real w196 = prm->controller_sample_period_s / w195;
-    const pam_real w197 = -w196;
-    const pam_real w198 = PAM_EXP(w197);
-    gains->derived[53] = w198;
+    const pam_real w207 = PAM_R(4.0) * w206;
+    const pam_real w208 = prm->controller_sample_period_s / w207;
+    const pam_real w209 = -w208;
+    const pam_real w210 = PAM_EXP(w209);
+    gains->derived[58] = w210;
 }
 
 /* Runtime (codegen/runtime/gains_runtime.c, prefix substituted) */

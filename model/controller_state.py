@@ -59,8 +59,10 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
     and the parameters: forces within ``m a_max`` plus the observer offset ``H v_max``;
     the position error and the reference within the stroke around the range; velocity and
     acceleration within ``v_max``, ``a_max``; the pressure within the supply pressure; the ages
-    within ``[0, AGE_MAX]`` (``z_age = -1``: not initialised).  Every bound is multiplied by
-    :data:`STATE_MARGIN`.  The supervision's fields need only be finite.  NaN fails every
+    within ``[0, AGE_MAX]`` (``z_age = -1``: not initialised); the stop velocity within
+    ``v_max``, the pressure allowance and the CUSUM statistics within the supply pressure, the
+    rate envelope within the valve's full flow into a litre.  Every bound is multiplied by
+    :data:`STATE_MARGIN`.  The supervision's other fields need only be finite.  NaN fails every
     comparison.
 
     Parameters
@@ -99,11 +101,19 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
         x["p_age"] <= AGE_MAX,
         ca.fabs(x["hys_dir"]) <= M,
     ]
-    # the supervision's fields (sg.SUPERVISION_STATE) need only be finite: one sum of them is
-    # (NaN and infinities propagate); a finite value out of its range errs on the safe side (a
-    # counter, a flag or a mode beyond its values reads as a fault, a hold)
-    total = x[sg.SUPERVISION_STATE[0]]
-    for name in sg.SUPERVISION_STATE[1:]:
+    # the supervision's fields (sg.SUPERVISION_STATE): those the step computes with within
+    # 100 times their scale (the stop velocity, the pressure allowance, the rate envelope, the
+    # CUSUM statistics); the others (a reading compared for equality, a counter, flags, the
+    # mode) need only be finite, one sum of them (NaN and infinities propagate): a finite value
+    # out of its range errs on the safe side (it reads as a fault, a hold)
+    rate = prm.gas.polytropic_exponent * prm.gas.R_J_per_kgK * prm.gas.T_K * g["plaus"][3] / 1e-3
+    flags += [
+        ca.fabs(x["stop_v_m_per_s"]) <= M * v_pl,
+        ca.fabs(x["p_rate_env_Pa_per_s"]) <= M * rate,
+        *(ca.fabs(x[n]) <= M * ps for n in ("p_allow_Pa", "p_cusum_hi_Pa", "p_cusum_lo_Pa")),
+    ]
+    total = x["z_meas_prev_m"] + x["z_frozen_n"]
+    for name in ("p_fault", "z_fault", "sup_mode"):
         total = total + x[name]
     flags.append(ca.fabs(total) <= FINITE_LIMIT)
     return all_of(flags)

@@ -272,7 +272,7 @@ def sample_step(
     # a guarded region of the printer)
     keep = ca.logic_and(reset, ca.logic_not(ca.logic_and(z_finite, pc.valid)))
     safe = nm("safe_hold", ca.logic_or(mode_n >= sv.SAFE_HOLD, keep))
-    entering = ca.logic_and(mode == sv.TRACKING, mode_n == sv.STOPPING)
+    entering = ca.logic_and(ca.logic_not(stopping), mode_n == sv.STOPPING)
     # the safe voltage on a fault and in the hold at the safe voltage; the return into the range
     # only without them (its condition has "not halt" as a factor: the printer nests its block
     # inside the one of the table coordinates)
@@ -445,7 +445,8 @@ def sample_step(
         "P_FAULT": ca.logic_or(p_fault, ca.logic_not(pc.valid)),
         "Z_FAULT": z_fault,
         "Z_FROZEN": frozen,
-        "SAFE_STOP": mode_n != sv.TRACKING,
+        # the caller's reference was ignored in this sample, or will be
+        "SAFE_STOP": ca.logic_or(stopping, mode_n != sv.TRACKING),
         "BRAKE_REQUEST": ca.logic_or(mode_n >= sv.SAFE_HOLD, at_rest),
     }
     status = sum(float(sg.status_bit(n)) * flag for n, flag in bits.items())
