@@ -97,6 +97,11 @@ def format_report(r: dict) -> str:
         + ", ".join(f"{k} {v:.0f}" for k, v in ins["plan_cases"].items())
         + ")"
     )
+    if ins.get("paths"):
+        out.append(
+            "  pam_ctrl_step per path (from fig5's sample 1500, one thing changed; "
+            "bench.c measure_paths): " + ", ".join(f"{k} {v:.0f}" for k, v in ins["paths"].items())
+        )
     v = ins["validation"]
     if v:
         out.append(

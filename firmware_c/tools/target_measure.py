@@ -63,6 +63,12 @@ def parse_bench(text: str) -> dict[str, object]:
             name = "<empty>" if parts[0] == "plan_empty" else parts[1]
             kv = dict(x.split("=") for x in parts[1 if name == "<empty>" else 2 :])
             plans[name] = (int(kv["reps"]), int(kv["counts"]))
+    paths = {}
+    for ln in lines:
+        if ln.startswith("path "):
+            parts = ln.split()
+            kv = dict(x.split("=") for x in parts[2:])
+            paths[parts[1]] = (int(kv["reps"]), int(kv["counts"]), int(kv["status"]))
     ticks = np.array([[int(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("tick ")])
     summary = next(ln for ln in lines if ln.startswith("summary "))
     return {
@@ -70,6 +76,7 @@ def parse_bench(text: str) -> dict[str, object]:
         "sizes": sizes,
         "micro": micro,
         "plans": plans,
+        "paths": paths,
         "ticks": ticks,
         "summary": summary,
     }
@@ -94,6 +101,16 @@ def instructions(bench: dict, body_step: int, body_traj: int) -> tuple[np.ndarra
     step = (t[:, 1] - h["empty_counts"] * reps / er) * ipc / reps + body_step
     traj = (t[:, 2] - h["empty_traj_counts"] * reps / er) * ipc / reps + body_traj
     return step, traj
+
+
+def path_instructions(bench: dict, body_step: int) -> dict[str, float]:
+    """Instructions of pam_ctrl_step on each bench path (``path`` lines), as for the samples."""
+    h = bench["hdr"]
+    ipc, er = h["instr_per_count"], h["empty_reps"]
+    return {
+        name: (counts - h["empty_counts"] * reps / er) * ipc / reps + body_step
+        for name, (reps, counts, _status) in bench["paths"].items()
+    }
 
 
 _TRACE = re.compile(r"^Trace \d+: 0x[0-9a-f]+ \[[0-9a-f]+/([0-9a-f]+)/")

@@ -57,6 +57,7 @@ from pamgen.firmware_c.tools.target_measure import (
     lib_call_sites,
     object_sizes,
     parse_bench,
+    path_instructions,
     plan_instructions,
     trace_profile,
 )
@@ -136,6 +137,7 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
     body_traj = len(funcs["empty_traj"].insns)
     step, traj = instructions(bench, body_step, body_traj)
     plan_cost = plan_instructions(bench, len(funcs["empty_replan"].insns))
+    path_cost = path_instructions(bench, body_step)
     reps = bench["hdr"]["reps"]
     resolution = bench["hdr"]["instr_per_count"] / reps
 
@@ -213,6 +215,7 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
             "traj_max": float(traj.max()),
             "plan_cases": plan_cost,
             "plan_max": max(plan_cost.values()),
+            "paths": path_cost,
             "library_per_call": per_call,
             "library_call_sites": sites,
             "library_cost": lib_cost,

@@ -17,7 +17,14 @@
  *   sizes state=.. meas=.. ref=.. out=.. fw=..
  *   micro NAME counts            (REPS_MICRO calls of a wrapper, and an empty wrapper "none")
  *   tick K STEP_COUNTS TRAJ_COUNTS STATUS        (one line per sample)
+ *   path NAME reps=R counts=C status=S           (the step on one path, at sample PATH_TICK)
  *   summary ticks=.. faults=..
+ *
+ * The paths start from the fig5 loop's state and measurement at sample PATH_TICK (mid-move) and
+ * change one thing: a pressure reading 50 kPa off its prediction (bridged), the encoder's
+ * reading repeated while moving, a NaN position (a fault: the safe voltage), a NaN state (the
+ * re-initialisation), and with the sensor supervision (C API 6) a controlled stop after a
+ * pressure fault, the hold at the safe voltage, a refused start.
  *
  * `bench --ticks N` measures only the first N samples (quick check in the tests).
  * `bench --trace N` runs only the first N samples through pam_fw_tick() (one plain call of the
@@ -38,6 +45,7 @@
 #define REPS_EMPTY 4000u
 #define REPS_MICRO 4000u
 #define REPS_PLAN 20u
+#define PATH_TICK 1500u
 
 typedef unsigned int (*step_fn)(const pam_params_t *, const pam_gains_t *, pam_state_t *,
                                 const pam_meas_t *, const pam_ref_t *, pam_output_t *);
@@ -130,6 +138,66 @@ __attribute__((noinline)) static uint32_t time_step(step_fn fn, const pam_fw_t *
     }
     t1 = SYST_CVR;
     return (t0 - t1) & SYST_MAX;
+}
+
+__attribute__((noinline)) static uint32_t time_case(step_fn fn, const pam_fw_t *fw,
+                                                    const pam_state_t *st0, const pam_meas_t *y,
+                                                    uint32_t reps, unsigned int *status)
+{
+    pam_state_t st;
+    pam_output_t out;
+    uint32_t r, t0, t1;
+    step_ptr = fn;
+    t0 = SYST_CVR;
+    for (r = 0u; r < reps; ++r) {
+        st = *st0;
+        *status = step_ptr(fw->prm, fw->gains, &st, y, &fw->ref, &out);
+    }
+    t1 = SYST_CVR;
+    return (t0 - t1) & SYST_MAX;
+}
+
+/* the step on each path from the state and measurement of this sample (see the top) */
+static void measure_paths(const pam_fw_t *fw)
+{
+    enum { N_PATHS = 8 };
+    static const char *const names[N_PATHS] = {"tracking", "pressure_bridged", "encoder_repeated",
+                                               "position_fault", "reinitialised", "stopping",
+                                               "safe_hold", "not_started"};
+    int i;
+    for (i = 0; i < N_PATHS; ++i) {
+        pam_state_t st = fw->state;
+        pam_meas_t y = fw->meas;
+        unsigned int status = 0u;
+        uint32_t c;
+        switch (i) {
+        case 1: y.p_Pa = st.p_pred_Pa + PAM_R(5e4); break;
+        case 2:
+#ifdef PAM_STATUS_SUPERVISION_MASK
+            y.z_m = st.z_meas_prev_m;
+#else
+            continue;
+#endif
+            break;
+        case 3: y.z_m = (pam_real)NAN; break;
+        case 4: st.rho_dis_N = (pam_real)NAN; break;
+#ifdef PAM_STATUS_SUPERVISION_MASK
+        case 5:
+            st.sup_mode = PAM_R(1.0);
+            st.p_fault = PAM_R(1.0);
+            st.stop_v_m_per_s = st.zdot_hat_m_per_s;
+            break;
+        case 6: st.sup_mode = PAM_R(2.0); st.p_fault = PAM_R(1.0); break;
+        case 7: st.sup_mode = PAM_SUP_MODE_NOT_STARTED; break;
+#else
+        case 5: case 6: case 7: continue;
+#endif
+        default: break;
+        }
+        c = time_case(pam_ctrl_step, fw, &st, &y, REPS, &status);
+        printf("path %s reps=%u counts=%lu status=%u\n", names[i], REPS, (unsigned long)c,
+               status);
+    }
 }
 
 __attribute__((noinline)) static uint32_t time_traj(traj_fn fn, const pam_fw_t *fw, pam_real t, uint32_t reps)
@@ -243,6 +311,9 @@ int main(int argc, char **argv)
         pam_traj_eval(fw.plan, t, &fw.ref);
         c_step = time_step(pam_ctrl_step, &fw, REPS);
         c_traj = time_traj(pam_traj_eval, &fw, t, REPS);
+        if (k == PATH_TICK) {
+            measure_paths(&fw);
+        }
         (void)pam_fw_compute(&fw);
         pam_fw_actuate(&fw);
         if ((fw.status & PAM_STATUS_FAULT_MASK) != 0u) {
