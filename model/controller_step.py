@@ -238,11 +238,14 @@ def sample_step(
     zh_r = [z - zd_u, zd1_u, zd2_u]
     zh_n = [ca.if_else(z_reacq, a, b) for a, b in zip(zh_r, zh_c, strict=True)]
     # an encoder fault: dead reckoning, the trolley follows the reference with the error it had
-    # (the acceleration estimate would otherwise be extrapolated into a drift)
-    zh_n = [ca.if_else(z_fault, a, b) for a, b in zip([eh, zd1_u, zd2_u], zh_n, strict=True)]
+    # (the acceleration estimate would otherwise be extrapolated into a drift).  The stored
+    # velocity estimate is held, so the observer's outputs (rho + H zdot, held with rho) keep
+    # the disturbance force they had: the law takes the reference's velocity instead
+    zh_n = [ca.if_else(z_fault, a, b) for a, b in zip([eh, zh1, zd2_u], zh_n, strict=True)]
     z_pred = ca.if_else(z_fault, zd_u + eh, zd_u + eb)
     z_used = nm("z_used_m", ca.if_else(ca.logic_or(z_ok, z_reacq), z, z_pred))
-    zdot_hat = nm("zdot_hat_m_per_s", zh_n[1])
+    zdot_obs = zh_n[1]
+    zdot_hat = nm("zdot_hat_m_per_s", ca.if_else(z_fault, zd1_u, zdot_obs))
     tr.section("Pressure supervision: residual against the model (model.supervision)")
 
     # --- the reading against the model's prediction: a jump beyond the threshold is bridged by
@@ -282,8 +285,8 @@ def sample_step(
     # --- disturbance observer output, eq. (32)
     tr.section("Disturbance observer output, eq. (32)")
     H2, H4 = g["H"]
-    F_dis = nm("F_dis_hat_N", rho0 + H2 * zdot_hat)
-    F_m = nm("F_m_hat_N", rho1 + H4 * zdot_hat)
+    F_dis = nm("F_dis_hat_N", rho0 + H2 * zdot_obs)
+    F_m = nm("F_m_hat_N", rho1 + H4 * zdot_obs)
     tr.section("State feedback and feed-forward, eq. (26)-(27), (34)")
     nm("A_m2", piston_area(z_used, prm))  # eq. (12), shared by every later section
     # --- state feedback and feed-forward, eq. (26)-(27), (34); disturbance compensation.
@@ -372,8 +375,8 @@ def sample_step(
     # --- observer update, eq. (31) discretised (model.gains.observer_discretisation)
     tr.section("Observer update, eq. (31), discretised; pressure prediction, eq. (3)")
     ph, gm = g["obs_phi"], g["obs_gamma"]
-    rho0_n = nm("rho_dis_next_N", ph[0] * rho0 + ph[1] * rho1 + gm[0] * u_eff + gm[1] * zdot_hat)
-    rho1_n = nm("rho_force_next_N", ph[2] * rho0 + ph[3] * rho1 + gm[2] * u_eff + gm[3] * zdot_hat)
+    rho0_n = nm("rho_dis_next_N", ph[0] * rho0 + ph[1] * rho1 + gm[0] * u_eff + gm[1] * zdot_obs)
+    rho1_n = nm("rho_force_next_N", ph[2] * rho0 + ph[3] * rho1 + gm[2] * u_eff + gm[3] * zdot_obs)
     # --- pressure prediction for the next sample: eq. (3) with the flow the valve can pass
     # (none at the safe voltage: it holds the air)
     flow = ca.if_else(halt, 0.0, ca.fmin(ca.fmax(mdot, mdot_out), mdot_in))

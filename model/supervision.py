@@ -37,10 +37,9 @@ from typing import Any
 
 import casadi as ca
 
-from pamgen.model.gains import gain_size, gains_function, split_gains
+from pamgen.model.gains import numeric_gains
 from pamgen.model.muscle import piston_area
-from pamgen.model.parameters import flatten
-from pamgen.model.symbols import casadi_param_vector
+from pamgen.model.symbols import numeric_view
 
 #: a repeated encoder reading is frozen when the estimate moved at least this many counts in
 #: the sample: one count of quantisation plus two of the velocity estimate's error (2 mm/s at
@@ -192,16 +191,10 @@ def threshold_report(params: Any) -> dict[str, float]:
     Returns
     -------
     dict
-        :data:`REPORT_FIELDS` name to value.
+        :data:`REPORT_FIELDS` name to value (the same expressions as the step's, on floats).
     """
-    vec, prm = casadi_param_vector()
-    gains = ca.SX.sym("gains", gain_size())
-    th = thresholds(prm, split_gains(gains))
-    names = [n for n, _ in REPORT_FIELDS]
-    fn = ca.Function("thresholds", [vec, gains], [getattr(th, n) for n in names])
-    flat = flatten(params)
-    out = fn(flat, gains_function()(flat))
-    return {n: float(v) for n, v in zip(names, out, strict=True)}
+    th = thresholds(numeric_view(params), numeric_gains(params))
+    return {n: float(getattr(th, n)) for n, _ in REPORT_FIELDS}
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,8 @@ seeded generator; the tests (tests/sim/test_sensor_faults.py) and the benchmark
   point over the 10 s after it, and whether the fault stayed latched;
 * **encoder freeze** for 5-50 ms while moving at 20-150 mm/s: the largest |z - z_d|, the latency
   of Z_FROZEN, whether anything latched;
+* **encoder fault** (frozen for good while cruising): the latency of Z_FAULT, the rest on the
+  dead-reckoned position against v^2/(2 a), the hold after it, the brake request;
 * **spike trains** while holding (0.05-0.45 mm every 50-200 ms): the static error after the
   first second and the samples at a valve limit.
 """
@@ -240,3 +242,47 @@ def run_spike_case(
         "latched": bool(np.any(st & (PF | ZF | STOP))),
         "bits": int(np.bitwise_or.reduce(st)),
     }
+
+
+def run_encoder_fault_case(
+    lr: LoopRunner, rig: RigVector, v: float, up: bool, frac: float, seed: int
+) -> dict[str, Any]:
+    """An encoder frozen for good while cruising at ``v`` (from a fraction ``frac`` in).
+
+    Frozen longer than encoder_bridge_s it is Z_FAULT: the controller stops the load on the
+    dead-reckoned position (the reference's motion with the error it had) and holds it with a
+    brake request.  Returns the latency of Z_FAULT after the freeze, the rest against v^2/(2 a)
+    from the position at detection (``overrun_m``: the signed excess along the motion, rest
+    short of the nominal stop is negative), the largest departure from the rest point over the
+    HOLD_S after it, the brake request, and whether a position or pressure fault was set.
+    """
+    ts = lr.sample_period_s
+    move = cruise_move(v, up)
+    cruise = cruise_samples(lr, move, int(4.0 / ts))
+    k = int(cruise[int(frac * max(1, len(cruise) - 10))])
+    n = int(round((k * ts + 1.0 + HOLD_S + 0.5) / ts))
+    freeze = (np.arange(n) >= k).astype(float)
+    r = _run(lr, rig, move, n, seed, harness.Injections(z_freeze=freeze))
+    st = r.col("status").astype(np.int64)
+    z, zdot = r.col("z_m"), r.col("zdot_m_per_s")
+    det = np.nonzero(st & ZF)[0]
+    out: dict[str, Any] = {"detected": bool(det.size)}
+    if not det.size:
+        return out
+    kd = int(det[0])
+    vd = float(zdot[kd])
+    moving = np.nonzero(np.abs(zdot[kd:]) >= REST_SPEED)[0]
+    kr = kd + (int(moving[-1]) + 1 if moving.size else 0)
+    hold = z[kr : kr + int(round(HOLD_S / ts))]
+    nominal = vd * abs(vd) / (2.0 * A_MAX)
+    out.update(
+        latency_s=(kd - k) * ts,
+        v_detect_m_per_s=vd,
+        overrun_m=(float(z[kr]) - float(z[kd]) - nominal) * (1.0 if vd >= 0.0 else -1.0),
+        hold_s=len(hold) * ts,
+        hold_m=float(np.max(np.abs(hold - hold[0]))) if hold.size else math.inf,
+        latched=bool(np.all(st[kd:] & ZF)),
+        brake=bool(st[-1] & sg.status_bit("BRAKE_REQUEST")),
+        falls=bool(np.any(st & (sg.FAULT_MASK | PF))),
+    )
+    return out

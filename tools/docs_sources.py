@@ -246,6 +246,9 @@ NUMBERS: tuple[Number, ...] = (
             ("hold_mm", "pressure/hold_max_m", 1e3, "{:.2g}", 2e-4),
             ("freeze_error_mm", "freeze/max_error_max_m", 1e3, "{:.2g}", 5e-5),
             ("freeze_flag_ms", "freeze/flag_latency_max_s", 1e3, "{:.0f}", 1e-3),
+            ("zfault_latency_ms", "encoder_fault/latency_max_s", 1e3, "{:.0f}", 1e-3),
+            ("zfault_overrun_mm", "encoder_fault/overrun_max_m", 1e3, "{:.2g}", 5e-4),
+            ("zfault_hold_mm", "encoder_fault/hold_max_m", 1e3, "{:.2g}", 5e-4),
             ("spike_static_um", "spikes/static_error_max_m", 1e6, "{:.2g}", 1e-6),
             ("spike_saturated", "spikes/saturated", 1.0, "{:.0f}", 0.0),
         )

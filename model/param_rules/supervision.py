@@ -45,24 +45,18 @@ _range_rule(
 )
 
 
-@_rule(
-    "supervision.pressure_bridge_s",
-    "must span at least one sample period and at most 1 s (a longer bridge drives the valve "
-    "on the prediction alone)",
-)
-def _p_bridge(p: Any) -> str | None:
-    x, ts = p.supervision.pressure_bridge_s, p.controller.sample_period_s
-    return None if ts <= x <= 1.0 else f"got {_fmt(x)} s with Ts = {_fmt(ts)} s"
+def _bridge_rule(key: str, what: str) -> None:
+    """A persistence time: at least one sample period, at most 1 s."""
+    name = key.split(".")[1]
+
+    @_rule(key, f"must span at least one sample period and at most 1 s (a longer bridge {what})")
+    def check(p: Any) -> str | None:
+        x, ts = getattr(p.supervision, name), p.controller.sample_period_s
+        return None if ts <= x <= 1.0 else f"got {_fmt(x)} s with Ts = {_fmt(ts)} s"
 
 
-@_rule(
-    "supervision.encoder_bridge_s",
-    "must span at least one sample period and at most 1 s (a longer bridge tracks on dead "
-    "reckoning alone)",
-)
-def _z_bridge(p: Any) -> str | None:
-    x, ts = p.supervision.encoder_bridge_s, p.controller.sample_period_s
-    return None if ts <= x <= 1.0 else f"got {_fmt(x)} s with Ts = {_fmt(ts)} s"
+_bridge_rule("supervision.pressure_bridge_s", "drives the valve on the prediction alone")
+_bridge_rule("supervision.encoder_bridge_s", "tracks on dead reckoning alone")
 
 
 _range_rule(

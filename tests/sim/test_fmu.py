@@ -369,3 +369,46 @@ def test_adaptive_plant_state_restores_its_integrator(fmus):
         inst.fmu.freeFMUstate(state)
     finally:
         inst.close()
+
+
+def test_controller_fmu_exposes_the_supervision_bits_and_the_ack_input(fmus):
+    """A pressure reading stuck 2 bar high while holding: the FMU's status shows P_FAULT with the
+    safe reaction, latched, as the Python reference does (the valve command too, at every
+    sample); an ack while the reading is still stuck is refused (ack_status: the hold band), an
+    ack after the sensor recovers clears it (ack_status 0, no supervision bit)."""
+    from pamgen.model.truth.plant import equilibrium_pressure
+
+    p = reference_params()
+    Ts = p.controller.sample_period_s
+    rc = ReferenceController(p)
+    z = 0.15
+    ref = np.array([z, 0.0, 0.0, 0.0])
+    p_hold = float(equilibrium_pressure(p, z))
+    inst = _instance(fmus[0], "ack")
+    st, _ = rc.start([z, p_hold], ref)
+
+    def ints():
+        return inst.fmu.getInteger(inst.refs(["status", "start_status", "ack_status"]))
+
+    try:
+        want = sg.status_bit("P_FAULT") | sg.status_bit("SAFE_STOP")
+        for k in range(120):
+            reading = p_hold if k < 20 else p_hold + 2e5
+            u = _step(inst, k, Ts, [z, reading], ref)[0]
+            res = rc.step(st, [z, reading], ref)
+            st = res.state
+            assert u == pytest.approx(res.voltage_V, abs=1e-9), k
+        status, start, _ = ints()
+        assert start == 0 and status & want == want and status == res.status
+        inst.fmu.setInteger(inst.refs(["ack"]), [1])
+        _step(inst, 120, Ts, [z, p_hold + 2e5], ref)
+        status, _, ack = ints()
+        assert ack == sg.start_bit("HOLD_BAND") and status & want == want
+        inst.fmu.setInteger(inst.refs(["ack"]), [0])
+        _step(inst, 121, Ts, [z, p_hold], ref)
+        inst.fmu.setInteger(inst.refs(["ack"]), [1])
+        _step(inst, 122, Ts, [z, p_hold], ref)
+        status, _, ack = ints()
+        assert ack == 0 and status & sg.SUPERVISION_MASK == 0
+    finally:
+        inst.close()

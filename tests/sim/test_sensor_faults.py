@@ -59,6 +59,24 @@ def test_encoder_frozen_while_moving_is_bridged_and_flagged(loop):
         assert not m["flagged_outside"] and not m["latched"], (label, m)
 
 
+def test_encoder_frozen_for_good_stops_the_load_on_dead_reckoning(loop):
+    """Frozen for good while cruising at 20-150 mm/s: Z_FAULT after encoder_bridge_s (100 ms),
+    latched; the load stopped on the dead-reckoned position within v^2 / (2 a_max) + 15 mm of
+    where it was at detection (measured <= 12.6 mm past it on 60 draws each), then held within
+    5 mm for 10 s (the muscle's creep at constant pressure: measured <= 4.3 mm on fig5's plant,
+    0.2 mm on the realistic one) with the brake request; no position or pressure fault."""
+    name, lr, rig = loop
+    rng = np.random.default_rng(258 if name == "fig5" else 259)
+    for i in range(6):
+        v, up, frac = float(rng.uniform(0.02, 0.15)), bool(rng.uniform() < 0.5), rng.uniform()
+        m = fc.run_encoder_fault_case(lr, rig, v, up, float(frac), 5000 + i)
+        label = f"{name} frozen for good at {v * 1e3:.0f} mm/s"
+        assert m["detected"] and abs(m["latency_s"] - 0.1) <= 0.0015, (label, m)
+        assert m["overrun_m"] <= 15.0e-3, (label, m)
+        assert m["hold_s"] >= fc.HOLD_S - 1e-9 and m["hold_m"] <= 5.0e-3, (label, m)
+        assert m["latched"] and m["brake"] and not m["falls"], (label, m)
+
+
 def test_encoder_spike_trains_reach_neither_the_position_nor_the_valve(loop):
     """One-sample spikes of 0.05-0.45 mm (either sign) every 50-200 ms while holding: static
     error <= 20 um, no sample at a valve limit, nothing latched."""

@@ -125,21 +125,6 @@ static void systick_free_run(void)
     }
 }
 
-__attribute__((noinline)) static uint32_t time_step(step_fn fn, const pam_fw_t *fw, uint32_t reps)
-{
-    pam_state_t st;
-    pam_output_t out;
-    uint32_t r, t0, t1;
-    step_ptr = fn;
-    t0 = SYST_CVR;
-    for (r = 0u; r < reps; ++r) {
-        st = fw->state;
-        (void)step_ptr(fw->prm, fw->gains, &st, &fw->meas, &fw->ref, &out);
-    }
-    t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
-}
-
 __attribute__((noinline)) static uint32_t time_case(step_fn fn, const pam_fw_t *fw,
                                                     const pam_state_t *st0, const pam_meas_t *y,
                                                     uint32_t reps, unsigned int *status)
@@ -155,6 +140,13 @@ __attribute__((noinline)) static uint32_t time_case(step_fn fn, const pam_fw_t *
     }
     t1 = SYST_CVR;
     return (t0 - t1) & SYST_MAX;
+}
+
+/* the step from the loop's state and measurement (one state copy per repetition) */
+__attribute__((noinline)) static uint32_t time_step(step_fn fn, const pam_fw_t *fw, uint32_t reps)
+{
+    unsigned int status;
+    return time_case(fn, fw, &fw->state, &fw->meas, reps, &status);
 }
 
 /* the step on each path from the state and measurement of this sample (see the top) */
