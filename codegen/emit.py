@@ -175,7 +175,7 @@ def render_sources(
         "supervision_mask": sg.SUPERVISION_MASK,
         "not_started_mode": c_literal(NOT_STARTED, nm.P),
         "start_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.START_BITS],
-        "state_machine": sg.STATE_MACHINE_DOC.splitlines(),
+        "state_machine": _prefixed(sg.STATE_MACHINE_DOC, prefix).splitlines(),
         "plant_states": PLANT_STATES,
         "kernels": SimpleNamespace(**emitted),
         "runtime": SimpleNamespace(**runtime),

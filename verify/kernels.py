@@ -31,6 +31,7 @@ from pamgen.verify.tolerances import (
     compare_exact,
     f32,
     float_tolerance,
+    scale_of,
 )
 
 #: seeded random points per kernel
@@ -192,6 +193,12 @@ def check_ctrl_update(
     tab = oracle.rc.kernels.table
     j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
     tol[:, 1] = np.maximum(tol[:, 1], tab.flow_coordinate_slope * tol[:, j_m])
+    # the CUSUMs sum residuals p_meas - p_pred: differences of two pressures, each rounded at
+    # the pressure's scale, not at the CUSUM's (which starts at 0): 64 unit roundoffs of it
+    j_p = 2 + sg.index(sg.STATE, "p_pred_Pa")
+    for cusum in ("p_cusum_hi_Pa", "p_cusum_lo_Pa"):
+        j = 2 + sg.index(sg.STATE, cusum)
+        tol[:, j] = np.maximum(tol[:, j], 64.0 * EPS_F * scale_of(p_all[:, [j_p]])[0])
     props["status_flips_from_input_rounding"] = int(np.sum(~same))
     parts = {
         "outputs": compare(c_all[same], p_all[same], tol[same], names, "C(float)"),

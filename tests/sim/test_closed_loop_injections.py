@@ -169,7 +169,11 @@ def test_poisoned_state_is_reset(kind):
 
 def test_the_library_layout_is_checked(monkeypatch):
     dll = simulate.library(simulate.sim_inputs(load_scenario("fig5")).generated)
-    assert harness.bind(dll, "pam_sim_run", ("a",)) == {"signals": 21, "plant": 24, "state": 34}
+    assert harness.bind(dll, "pam_sim_run", ("a",)) == {
+        "signals": 21,
+        "plant": 24,
+        "state": 24 + len(sg.STATE),  # the controller state after the plant's columns
+    }
     monkeypatch.setattr(harness, "harness_layout", lambda: "t_s,z_m")
     with pytest.raises(LayoutError, match="harness.h spells the record"):
         harness.bind(dll, "pam_sim_run", ())
