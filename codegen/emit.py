@@ -32,6 +32,7 @@ from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import cache_dir
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS
+from pamgen.model.float_checks import float_violations
 from pamgen.model.gain_checks import gain_violations, table_violations
 from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
 from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NEVER, SLOWER
@@ -117,6 +118,10 @@ def render_sources(
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
     tab = k.table
     errs = gain_violations(gains) + table_violations(tab)
+    if not errs:  # the step's derived constants as pam_gains_derive computes them in float
+        derive = specs["derive"].fn
+        names = [f"derived[{i}]" for i in range(derive.nnz_out(0))]
+        errs = float_violations(derive, [prm_vals, gains], names)
     if errs:  # before printing: a non-finite constant must be the user's error, not a crash
         raise ParameterError(params_name, errs)
     step("print the C kernels")

@@ -10,55 +10,24 @@ They run after the parameter rules, in ``pamgen gains`` and ``pamgen generate``.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from pamgen.core.progress import StepFn, noop
-from pamgen.model.gains import GAIN_FIELDS, gains_function, numeric_gains
+from pamgen.model.float_checks import gain_dependencies, gain_names
+from pamgen.model.gains import numeric_gains
 from pamgen.model.gains import split_gains as _split
 from pamgen.model.param_io import ParameterError, Violation, load_params
 from pamgen.model.param_rules.precision import FLT_MAX, FLT_MIN, float_normal
-from pamgen.model.parameters import RigParams, runtime_fields
+from pamgen.model.parameters import RigParams
 
 RULE = (
     f"must be finite and 0 or a normal single-precision number "
     f"({FLT_MIN:.6g} <= |x| <= {FLT_MAX:.6g}) for the float build"
 )
-
-
-def gain_names() -> list[str]:
-    """``K[0]``, ``K[1]``, ... in :data:`pamgen.model.gains.GAIN_FIELDS` order."""
-    return [f"{g.name}[{j}]" for g in GAIN_FIELDS for j in range(g.length)]
-
-
-@functools.lru_cache(maxsize=1)
-def gain_dependencies() -> tuple[tuple[str, ...], ...]:
-    """For every gain, the parameter keys (``section.key``) its expression depends on.
-
-    Returns
-    -------
-    tuple of tuple of str
-        One entry per gain, keys in parameter-file order.
-    """
-    fn = gains_function()  # from the disk cache: no SymPy
-    vec = ca.SX.sym("prm", fn.size1_in(0))
-    fields = runtime_fields()
-    sparsity = ca.jacobian_sparsity(fn(vec), vec)
-    deps: list[tuple[str, ...]] = []
-    for i in range(fn.size1_out(0)):
-        cols = {c for r, c in zip(*sparsity.get_triplet(), strict=True) if r == i}
-        keys: list[str] = []
-        for j, sf in enumerate(fields):
-            k = f"{sf.section}.{sf.key}"
-            if j in cols and k not in keys:
-                keys.append(k)
-        deps.append(tuple(keys))
-    return tuple(deps)
 
 
 def _evidence(x: float) -> str:

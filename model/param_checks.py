@@ -69,7 +69,9 @@ def _sections_of(p: RigParams | Mapping[str, Mapping[str, Any]]) -> Mapping[str,
     return p
 
 
-def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple[list, list]:
+def physical_violations(
+    p: RigParams | Mapping[str, Mapping[str, Any]], structural_errors: bool = False
+) -> tuple[list, list]:
     """Check the physical consistency of a parameter set.
 
     Parameters
@@ -77,6 +79,9 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
     p : RigParams or mapping
         A complete parameter set, or ``{section: {key: value}}`` of the values that passed the
         structural checks (a missing key or a ``None`` value skips every rule that needs it).
+    structural_errors : bool
+        The set already broke a structural rule: the derived rules (``Rule.derived``, which
+        combine many values) are not run, like after any other error.
 
     Returns
     -------
@@ -91,22 +96,28 @@ def physical_violations(p: RigParams | Mapping[str, Mapping[str, Any]]) -> tuple
     warns: list = []
     secondary: list = []
     crashed: list = []
-    for r in RULES:
-        try:
-            with np.errstate(all="ignore"):
-                evidence = r.check(view)
-        except _UnavailableError:
-            continue  # inputs unavailable: the structural violation is reported instead
-        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
-            # a rule that cannot evaluate extreme inputs: never a traceback, never a pass
-            why = f"could not be evaluated ({type(exc).__name__}: {exc})"
-            crashed.append(Violation(r.key, f"{r.text}: {why}"))
-            continue
-        if evidence is not None:
-            out = secondary if r.secondary else errs if r.severity == ERROR else warns
-            out.append(Violation(r.key, f"{r.text} ({evidence})"))
+
+    def run(rules: list[Rule]) -> None:
+        for r in rules:
+            try:
+                with np.errstate(all="ignore"):
+                    evidence = r.check(view)
+            except _UnavailableError:
+                continue  # inputs unavailable: the structural violation is reported instead
+            except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+                # a rule that cannot evaluate extreme inputs: never a traceback, never a pass
+                why = f"could not be evaluated ({type(exc).__name__}: {exc})"
+                crashed.append(Violation(r.key, f"{r.text}: {why}"))
+                continue
+            if evidence is not None:
+                out = secondary if r.secondary else errs if r.severity == ERROR else warns
+                out.append(Violation(r.key, f"{r.text} ({evidence})"))
+
+    run([r for r in RULES if not r.derived])
     blamed = {v.key for v in errs}
     errs += [v for v in secondary if v.key not in blamed]
+    if not errs and not crashed and not structural_errors:
+        run([r for r in RULES if r.derived])  # only on values that break no other rule
     if not errs:  # the values behind a crash are usually reported by a magnitude rule already
         errs += crashed
     return errs, warns

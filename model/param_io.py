@@ -19,6 +19,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pamgen.model.float_checks import float_gain_violations
 from pamgen.model.param_checks import physical_violations
 from pamgen.model.param_errors import ParameterError, ParameterWarning, Violation
 from pamgen.model.parameters import SECTIONS, RigParams
@@ -201,8 +202,11 @@ def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigPara
 
     """
     values, errs = structural_violations(data)
-    phys_errs, warns = physical_violations(values)
+    phys_errs, warns = physical_violations(values, structural_errors=bool(errs))
     errs += phys_errs
+    if not errs:  # what the float build computes from a set that passed every rule
+        params = RigParams(**{sec: cls(**values[sec]) for sec, cls in SECTIONS.items()})
+        errs += float_gain_violations(params)
     broken = {v.key for v in errs}
     for w in warns:
         if w.key not in broken:  # a warning about a key that is already wrong is noise

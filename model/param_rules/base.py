@@ -30,7 +30,10 @@ class Rule:
     """One physical rule: blamed key, rule text, severity and the check itself.
 
     A ``secondary`` rule is reported only when no other error names the same key (the
-    single-precision rule says nothing new about a value that is already out of range).
+    single-precision rule says nothing new about a value that is already out of range).  A
+    ``derived`` rule (feasibility over the operating range, the sampled loop) combines many
+    values: it runs only on a set that breaks no other rule, so that it never reasons about a
+    value that is already wrong.
     """
 
     key: str
@@ -38,14 +41,17 @@ class Rule:
     severity: str
     check: Callable[[Any], str | None]
     secondary: bool = False
+    derived: bool = False
 
 
 RULES: list[Rule] = []
 
 
-def _rule(key: str, text: str, severity: str = ERROR) -> Callable[[Callable], Callable]:
+def _rule(
+    key: str, text: str, severity: str = ERROR, derived: bool = False
+) -> Callable[[Callable], Callable]:
     def register(fn: Callable[[Any], str | None]) -> Callable[[Any], str | None]:
-        RULES.append(Rule(key, text, severity, fn))
+        RULES.append(Rule(key, text, severity, fn, derived=derived))
         return fn
 
     return register

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from pamgen.model.param_rules.base import WARNING, _fmt, _magnitude_rule, _rule, _sign_rule
+from pamgen.model.param_rules.design import observer_gains, state_feedback
 
 #: Kp*Ts above this: the continuous force-loop design no longer describes the sampled loop
 _DESIGN_RATE_TS = 0.2
@@ -306,24 +307,16 @@ _COUNT_FORCE_SHARE = 0.10
     WARNING,
 )
 def _quantisation_noise(p: Any) -> str | None:
-    # the gains in closed form (numpy; the loader must not pull in the SymPy design): K by
-    # coefficient matching of det(sI - A + B K) (affine in K), H of eq. (33) as derived
-    # (H2 = m O1 O2 / Kp, H4 = -m (Kp + O1 + O2)), L2 of the velocity estimator
+    # the gains in closed form (model.param_rules.design), L2 of the velocity estimator
     c, ld = p.controller, p.load
     m, fv, kp = ld.mass_kg, ld.viscous_friction_Ns_per_m, c.force_loop_gain_per_s
     if not (m > 0 and kp > 0 and c.sample_period_s > 0):
         return None  # reported by the sign rules
-    A = np.array([[-kp, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0 / m, 0.0, -fv / m]])
-    B = np.array([[kp], [0.0], [0.0]])
-    base = np.poly(A)
-    cols = [np.poly(A - B @ np.eye(3)[[i]]) - base for i in range(3)]
-    want = np.real(np.poly(np.array(c.tracking_poles_per_s, float)))
     try:
-        K = np.linalg.solve(np.array(cols).T[1:], (want - base)[1:])
+        K = state_feedback(m, fv, kp, c.tracking_poles_per_s)
     except np.linalg.LinAlgError:
         return None
-    o1, o2 = c.observer_poles_per_s
-    h2, h4 = m * o1 * o2 / kp, -m * (kp + o1 + o2)
+    h2, h4 = observer_gains(m, kp, *c.observer_poles_per_s)
     q = -np.expm1(c.velocity_observer_pole_per_s * c.sample_period_s)
     l2 = 3.0 * q * q * (2.0 - q) / (2.0 * c.sample_period_s)
     per_count = abs(h2 + K[2] + K[0] * h4) * l2 * p.sensors.encoder_resolution_m

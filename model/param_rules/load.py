@@ -94,22 +94,6 @@ def _load_liftable(p: Any) -> str | None:
 
 
 @_rule(
-    "controller.z_max_m",
-    "the load should be holdable up to z_max_m at controller.pressure_max_Pa",
-    WARNING,
-)
-def _load_holdable(p: Any) -> str | None:
-    lo, hi = _operating_range(p)
-    w = _weight(p)
-    if _hold_force(p, lo) < w or _hold_force(p, hi) >= w:
-        return None  # nothing holdable at all is the error above; or everything is fine
-    for _ in range(60):  # bisection for the highest holdable z (A decreases there)
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _hold_force(p, mid) >= w else (lo, mid)
-    return f"held only up to z = {lo:.4f} m"
-
-
-@_rule(
     "load.coulomb_friction_N",
     "the muscle must lift the load against the Coulomb friction somewhere in the operating "
     "range: m g + f_c <= (controller.pressure_max_Pa - p0) A(controller.z_min_m)",

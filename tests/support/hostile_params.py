@@ -307,11 +307,56 @@ EDGES: tuple[tuple[tuple[str, str, int | None], float], ...] = (
 )
 
 
+#: a 1/1000 scale of the reference rig (muscle volume and area, load, friction and valve):
+#: the same pressures, speeds and rates, with values at the small ends of their ranges
+MICRO_RIG: dict[tuple[str, str, int | None], float] = {
+    ("load", "mass_kg", None): 0.09,
+    ("load", "coulomb_friction_N", None): 0.01,
+    ("load", "viscous_friction_Ns_per_m", None): 0.03,
+    ("valve", "area_gain_m2_per_V", None): 4.5e-9,
+}
+#: edge values that only a rig of the matching size can use (the feasibility rules): on
+#: MICRO_RIG
+MICRO_EDGES = {(("load", "mass_kg", None), 0.01), (("valve", "area_gain_m2_per_V", None), 1.0e-9)}
+#: the companions of an edge value that makes the reference infeasible otherwise: a viscous
+#: friction of 1e5 N s/m on a rig whose valve is slower than the load falls (and so slower
+#: than any return, and too slow to fight pressure noise: a quiet sensor)
+COMPANIONS: dict[
+    tuple[tuple[str, str, int | None], float], dict[tuple[str, str, int | None], Any]
+] = {
+    (("load", "viscous_friction_Ns_per_m", None), 1.0e5): {
+        ("valve", "area_gain_m2_per_V", None): 1.0e-9,
+        ("controller", "range_return_speed_m_per_s", None): 0.0,
+        ("sensors", "pressure_noise_Pa", None): 0.0,
+    },
+}
+
+
+def _micro(d: dict[str, Any]) -> None:
+    for (sec, key, idx), v in MICRO_RIG.items():
+        set_field(d, sec, key, idx, v)
+    for key in ("area_coeffs", "volume_coeffs"):
+        d["muscle"][key] = [c * 1.0e-3 for c in d["muscle"][key]]
+
+
+def _edge(f: tuple[str, str, int | None], v: float) -> Make:
+    def mutate(d: dict[str, Any]) -> None:
+        if (f, v) in MICRO_EDGES:
+            _micro(d)
+        for (sec, key, idx), w in COMPANIONS.get((f, v), {}).items():
+            set_field(d, sec, key, idx, w)
+        set_field(d, *f, v)
+
+    return _mutated(mutate)
+
+
 def edge_cases() -> list[HostileCase]:
-    """Files with one value at the edge of its documented range (usable: exit 0)."""
-    return [
-        HostileCase(f"{field_name(*f)}=edge:{v:g}", "edges", _setv({f: v})) for f, v in EDGES
-    ] + [
+    """Files with one value at the edge of its documented range (usable: exit 0).
+
+    The rest of the file is the reference rig, or a rig the value fits (:data:`MICRO_RIG`,
+    :data:`COMPANIONS`): the feasibility rules refuse a 10 g load on the reference's muscle.
+    """
+    return [HostileCase(f"{field_name(*f)}=edge:{v:g}", "edges", _edge(f, v)) for f, v in EDGES] + [
         HostileCase(
             "poles-extreme-ok",
             "edges",
@@ -325,13 +370,16 @@ def edge_cases() -> list[HostileCase]:
             "poles-fast-ok",
             "edges",
             _mutated(
-                lambda d: d["controller"].update(
-                    sample_period_s=1.0e-5,
-                    force_loop_gain_per_s=1.0e4,
-                    tracking_poles_per_s=[-1.0e4, -1.0e4, -1.0e4],
-                    observer_poles_per_s=[-1.0e6, -1.0e6],
-                    velocity_observer_pole_per_s=-1.0e6,
-                )
+                lambda d: (
+                    d["controller"].update(
+                        sample_period_s=1.0e-5,
+                        force_loop_gain_per_s=1.0e4,
+                        tracking_poles_per_s=[-1.0e4, -1.0e4, -1.0e4],
+                        observer_poles_per_s=[-1.0e6, -1.0e6],
+                        velocity_observer_pole_per_s=-1.0e6,
+                    )
+                    or d["sensors"].update(pressure_noise_Pa=10.0)
+                )  # a 1e4/s loop: a quiet sensor
             ),
         ),
     ]
