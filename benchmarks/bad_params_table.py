@@ -179,9 +179,10 @@ def poles_study() -> None:
         )
         sim = _closed_loop(p)["max_error_mm"] * 1e-3
         rate = sim * abs(1.0 + k1) * min(abs(x) for x in poles)
+        est = expected_error(p)
         print(
-            f"poles {poles}: fig5 max |e| {1e3 * sim:.3g} mm, estimate {1e3 * expected_error(p):.3g}"
-            f" mm; residual rate |e| |1 + K1| |P| = {1e3 * rate:.3g} mm/s",
+            f"poles {poles}: fig5 max |e| {1e3 * sim:.3g} mm, estimate {1e3 * est:.3g} mm; "
+            f"residual rate |e| |1 + K1| |P| = {1e3 * rate:.3g} mm/s",
             flush=True,
         )
 

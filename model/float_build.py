@@ -85,7 +85,7 @@ _BINARY: dict[int, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
 }
 
 
-class UnsupportedOperation(ValueError):
+class UnsupportedOperationError(ValueError):
     """An SX instruction :func:`evaluate` does not implement."""
 
 
@@ -108,7 +108,7 @@ def evaluate(fn: ca.Function, inputs: Sequence[np.ndarray], dtype: type) -> list
 
     Raises
     ------
-    UnsupportedOperation
+    UnsupportedOperationError
         For an instruction outside the arithmetic the generated C uses.
     """
     cols = [np.asarray(x, float).reshape(np.asarray(x).shape[0], -1) for x in inputs]
@@ -131,7 +131,7 @@ def evaluate(fn: ca.Function, inputs: Sequence[np.ndarray], dtype: type) -> list
             elif op in _BINARY:
                 work[res[0]] = _BINARY[op](work[arg[0]], work[arg[1]]).astype(dtype, copy=False)
             else:
-                raise UnsupportedOperation(f"{fn.name()}: SX operation {op} not evaluated")
+                raise UnsupportedOperationError(f"{fn.name()}: SX operation {op} not evaluated")
     return outs
 
 
