@@ -22,7 +22,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pamgen.identify.savgol import savgol_coeffs
+from pamgen.identify.savgol import savgol_coeffs, window_samples
+
+__all__ = [
+    "Finding",
+    "derivative_gain",
+    "noise_level",
+    "residual_size",
+    "residual_structure",
+    "size_floor",
+    "smoothing_gains",
+    "window_samples",
+]
 
 #: a residual RMS beyond this many times the noise the data show is a misfit
 SIZE_RATIO_MAX = 3.0
@@ -128,18 +139,20 @@ def derivative_gain(window_s: float, dt: float, deriv: int, order: int = 2) -> f
     float
         ``sqrt(sum h_k^2)`` of the filter's coefficients.
     """
-    n = max(order + 2, int(round(window_s / dt)) | 1)
+    n = window_samples(window_s, dt, order)
     h = savgol_coeffs(n, order, deriv=deriv, delta=dt)
     return float(np.sqrt(np.sum(h**2)))
 
 
-def window_samples(window_s: float, dt: float, order: int = 2) -> int:
-    """Samples in a smoothing window (neighbouring smoothed samples share their noise)."""
-    return max(order + 2, int(round(window_s / dt)) | 1)
+def residual_size(name: str, rms: float, noise: float, what: str, floor: float = 0.0) -> Finding:
+    """Residual RMS against the noise level the data show, but never below a relevance floor.
 
-
-def residual_size(name: str, rms: float, noise: float, what: str) -> Finding:
-    """Residual RMS against the noise level the data show.
+    The noise of a smoothed signal falls as the sample rate rises (the window holds more
+    samples), a model's own small errors do not: at 50 times the example's rate the noise of
+    the ramps' force balance is 0.03 N, a residual of 0.4 N is 0.06 % of the force held.  The
+    comparison is with ``max(noise, floor)``, the floor being a residual too small for any
+    structure check to call relevant (a third of its threshold), so that precise data are no
+    misfit.
 
     Parameters
     ----------
@@ -151,18 +164,45 @@ def residual_size(name: str, rms: float, noise: float, what: str) -> Finding:
         RMS the data's noise explains (same unit).
     what : str
         Likely causes, for the message.
+    floor : float
+        Smallest RMS that counts (same unit), see above.
 
     Returns
     -------
     Finding
-        Not ok beyond :data:`SIZE_RATIO_MAX`.
+        Not ok beyond :data:`SIZE_RATIO_MAX` times ``max(noise, floor)``.
     """
-    ratio = rms / noise if noise > 0 else float("inf")
+    ref = max(noise, floor)
+    ratio = rms / ref if ref > 0 else float("inf")
     ok = ratio <= SIZE_RATIO_MAX
-    msg = f"residual RMS {rms:.4g} is {ratio:.1f}x the {noise:.4g} the data's noise explains" + (
+    basis = (
+        f"the {noise:.4g} the data's noise explains"
+        if noise >= floor
+        else f"the relevance floor {floor:.4g} (the data's noise explains {noise:.4g})"
+    )
+    msg = f"residual RMS {rms:.4g} is {ratio:.1f}x {basis}" + (
         "" if ok else f" (limit {SIZE_RATIO_MAX:g}x): the model does not fit; {what}"
     )
     return Finding(name, ok, ratio, SIZE_RATIO_MAX, msg)
+
+
+def size_floor(bias_max: float, scale: np.ndarray) -> float:
+    """The relevance floor of a size check: a third of a structure threshold, as an RMS.
+
+    Parameters
+    ----------
+    bias_max : float
+        The structure checks' threshold, relative to ``scale``.
+    scale : numpy.ndarray
+        What the residuals are relative to (the force held, the flow).
+
+    Returns
+    -------
+    float
+        ``bias_max / SIZE_RATIO_MAX * RMS(scale)``: a residual this small is below what any
+        structure check could call relevant, at any sample rate.
+    """
+    return float(bias_max / SIZE_RATIO_MAX * np.sqrt(np.mean(np.asarray(scale, float) ** 2)))
 
 
 def residual_structure(

@@ -38,6 +38,7 @@ from pamgen.identify.io import (
     IdentificationError,
     Table,
     check_range,
+    check_sampling,
     constant_per_run,
     read_csv,
     runs,
@@ -215,13 +216,15 @@ def check_offset(source: Path, est: tuple[float, float] | None, p0: float, dp_ty
     return ""
 
 
-def read_area(path: str | Path) -> Table:
-    """Read and sanity-check ``area.csv``.
+def read_area(path: str | Path, window_s: float = WINDOW_S) -> Table:
+    """Read and sanity-check ``area.csv`` (and ``friction.csv``, the same columns).
 
     Parameters
     ----------
     path : str or Path
         The file.
+    window_s : float
+        The smoothing window its experiment uses, s (the sampling must resolve it).
 
     Returns
     -------
@@ -234,6 +237,7 @@ def read_area(path: str | Path) -> Table:
         tab, "p_Pa", 1.0e4, 2.0e6, "pressures must be absolute, in Pa (not bar, not relative)"
     )
     check_range(tab, "load_kg", 0.1, 1000.0, "loads are the total moving mass in kg")
+    check_sampling(tab, window_s)
     return tab
 
 

@@ -135,9 +135,14 @@ def identify_area_effects(
                 "and hysteresis cannot be estimated; ramp up and down",
             )
         )
-    dt = float(np.median(np.diff(tab["t_s"][: min(len(tab), 50)])))
     fb = fit_force_balance(
-        smp, g, eps, friction[1], friction[0], tuple(est), window_samples(WINDOW_S, dt)
+        smp,
+        g,
+        eps,
+        friction[1],
+        friction[0],
+        tuple(est),
+        window_samples(WINDOW_S, smp.sample_period_s),
     )
     if "hysteresis" in est and fb.hysteresis < -EFFECT_SIGNIFICANCE * fb.stderr["hysteresis"]:
         notes.append(

@@ -19,6 +19,7 @@ from pamgen.identify.adequacy import (
     noise_level,
     residual_size,
     residual_structure,
+    size_floor,
     window_samples,
 )
 from pamgen.identify.area import WINDOW_S as AREA_WINDOW_S
@@ -85,6 +86,7 @@ def area_findings(fb: ForceBalanceFit, smp: RampSamples, dt: float) -> list[Find
             rms,
             noise,
             f"an effect the force balance lacks (estimated: {effects}); see the structure checks",
+            size_floor(AREA_BIAS_MAX, held),
         ),
         residual_structure(
             "area.position",
@@ -181,6 +183,7 @@ def friction_findings(
             rms,
             noise,
             "friction or dynamics the model lacks (Stribeck, a lagged sensor, spool dynamics)",
+            size_floor(FRICTION_BIAS_MAX, force_scale),
         ),
         residual_structure(
             "friction.direction",
@@ -238,6 +241,7 @@ def valve_findings(vf: ValveFit, gas: Gas, dt: float) -> list[Finding]:
             noise,
             f"the flow law ({vf.flow}) does not describe the valve: another flow shape, "
             "leakage, or a vessel that is not isothermal",
+            size_floor(VALVE_BIAS_MAX, scale),
         ),
         residual_structure(
             "valve.shape",

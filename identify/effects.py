@@ -33,7 +33,14 @@ from scipy.optimize import least_squares
 
 from pamgen.identify.adequacy import noise_level, smoothing_gains
 from pamgen.identify.fit import REVERSAL_TRAVEL_M, edge_mask, since_reversal, smooth
-from pamgen.identify.io import IdentificationError, Table, constant_per_run, runs, warn
+from pamgen.identify.io import (
+    IdentificationError,
+    Table,
+    constant_per_run,
+    runs,
+    sample_period,
+    warn,
+)
 
 #: local fit length for zdot, zddot and the pressure, s (as in :mod:`.area`)
 WINDOW_S = 0.3
@@ -64,6 +71,8 @@ class RampSamples:
         (:func:`pamgen.identify.adequacy.smoothing_gains`).
     n_standstill, n_low : int
         Samples excluded near standstill and with ``p <= p0``.
+    sample_period_s : float
+        Sample period of ``area.csv`` (:func:`pamgen.identify.io.sample_period`), s.
     """
 
     z: np.ndarray
@@ -78,6 +87,7 @@ class RampSamples:
     gain_a: float
     n_standstill: int
     n_low: int
+    sample_period_s: float = 0.0
 
     @property
     def s(self) -> np.ndarray:
@@ -105,7 +115,7 @@ def ramp_samples(tab: Table, p0: float, eps: float) -> RampSamples:
     out: list[list[np.ndarray]] = [[], [], [], [], [], []]
     sig_p, sig_z = [], []
     n_slow = n_low = 0
-    dt = 0.0
+    dt = sample_period(tab)
     for ix in runs(tab):
         m = constant_per_run(tab, ix, "load_kg")
         t, z, p = tab["t_s"][ix], tab["z_m"][ix], tab["p_Pa"][ix]
@@ -117,7 +127,6 @@ def ramp_samples(tab: Table, p0: float, eps: float) -> RampSamples:
                 warn(tab.path, f"{exc}: a piece of run {tab['run'][ix[0]]:g} skipped")
                 continue
             raise IdentificationError(tab.path, f"run {tab['run'][ix[0]]:g}: {exc}") from None
-        dt = float(np.median(np.diff(t)))
         sig_p.append(noise_level(p))
         sig_z.append(noise_level(z))
         keep = edge_mask(t.size, t, SKIP_S, SKIP_S) & (since_reversal(z_s, v) >= REVERSAL_TRAVEL_M)
@@ -135,7 +144,19 @@ def ramp_samples(tab: Table, p0: float, eps: float) -> RampSamples:
     z, P, mm, a, v, rr = (np.concatenate(x) for x in out)
     gp, ga = smoothing_gains(WINDOW_S, dt)
     return RampSamples(
-        z, P, mm, a, v, rr, float(np.median(sig_p)), float(np.median(sig_z)), gp, ga, n_slow, n_low
+        z,
+        P,
+        mm,
+        a,
+        v,
+        rr,
+        float(np.median(sig_p)),
+        float(np.median(sig_z)),
+        gp,
+        ga,
+        n_slow,
+        n_low,
+        dt,
     )
 
 
@@ -158,6 +179,9 @@ class ForceBalanceFit:
         Force residual of every sample, N.
     held_N : numpy.ndarray
         The force each sample holds, ``m (g + zddot) + F_f``, N.
+    area_rel_stderr : float
+        Largest relative standard error of A(z) over the samples' range, 1 (corrected for
+        the correlation like ``stderr``).
     """
 
     coeffs: tuple[float, ...]
@@ -168,6 +192,7 @@ class ForceBalanceFit:
     estimated: tuple[str, ...]
     residual_N: np.ndarray
     held_N: np.ndarray
+    area_rel_stderr: float = 0.0
 
     def area_samples(self, smp: RampSamples) -> np.ndarray:
         """Every sample's area ``F_held / ((P - delta)(1 - alpha s))`` (eq. 13 corrected), m^2."""
@@ -252,6 +277,12 @@ def fit_force_balance(
     se_all = np.sqrt(np.abs(np.diag(cov))) * scale
     key = {"offset": "offset_Pa", "hysteresis": "hysteresis", "coulomb": "coulomb_N"}
     se = {key[n]: float(se_all[6 + i]) for i, n in enumerate(names)}
+    grid = np.vander(np.linspace(-1.0, 1.0, 41), 6, increasing=True)
+    c_cov = cov[:6, :6] * np.outer(scale[:6], scale[:6])
+    a_grid = grid @ c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.sqrt(np.abs(np.einsum("ij,jk,ik->i", grid, c_cov, grid))) / np.abs(a_grid)
+    area_rel = float(np.max(rel)) if np.all(np.isfinite(rel)) else float("inf")
     raw = Polynomial(c, domain=[zc - zh, zc + zh], window=[-1, 1]).convert().coef
     coeffs = np.zeros(6)
     coeffs[: raw.size] = raw
@@ -264,4 +295,5 @@ def fit_force_balance(
         tuple(names),
         r,
         weight + fc * th,
+        area_rel,
     )

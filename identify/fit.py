@@ -14,7 +14,7 @@ from numpy.polynomial import Polynomial
 from numpy.polynomial import polynomial as npoly
 
 from pamgen.identify.io import IdentificationError
-from pamgen.identify.savgol import savgol_filter
+from pamgen.identify.savgol import savgol_filter, window_samples
 
 #: the data may stop this short of either end of the operating range, m
 COVERAGE_TOL_M = 5.0e-3
@@ -210,7 +210,7 @@ def smooth(
     dt = float(np.median(np.diff(t)))
     if np.max(np.abs(np.diff(t) - dt)) > 1e-3 * dt + 1e-9:
         raise ValueError("sampling is not uniform")
-    n = max(order + 2, int(round(window_s / dt)) | 1)
+    n = window_samples(window_s, dt, order)
     if x.size < n:
         raise ValueError(f"{x.size} samples, the window needs {n}")
     # "nearest" edges: the first and last n // 2 samples are not fits (callers cut them)

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
+from pamgen.identify.adequacy import window_samples
 from pamgen.identify.area import read_area
 from pamgen.identify.fit import (
     REVERSAL_TRAVEL_M,
@@ -35,7 +36,14 @@ from pamgen.identify.fit import (
     since_reversal,
     smooth,
 )
-from pamgen.identify.io import IdentificationError, Table, constant_per_run, runs, warn
+from pamgen.identify.io import (
+    IdentificationError,
+    Table,
+    constant_per_run,
+    runs,
+    sample_period,
+    warn,
+)
 from pamgen.model.parameters import Gas, Load
 
 #: local fit length for zdot, zddot and the pressure, s
@@ -48,6 +56,11 @@ MIN_SPEED_EPS = 3.0
 SPEED_RATIO = 1.3
 #: fewest cruising samples
 MIN_POINTS = 50
+#: a run's mean force residual beyond this share of its weight is another load (2 %: 18 N at
+#: 90 kg, beyond the 10 % aim of a bearing's f_c of 14 N by far)
+RUN_OFFSET_MAX = 0.02
+#: ... and beyond this many of its standard errors
+RUN_SIGNIFICANCE = 5.0
 
 
 @dataclass(frozen=True)
@@ -61,7 +74,8 @@ class FrictionFit:
     identified : tuple of str
         Which of ``"coulomb"``, ``"viscous"`` come from the data.
     stderr : dict of str to float
-        Formal standard errors (samples are correlated in time: read as a lower bound).
+        Standard errors, corrected for the correlation of neighbouring smoothed samples
+        (the residual variance times the samples of a smoothing window, as the ramps' fit).
     speeds_m_per_s : tuple of float
         Distinct cruise speeds found (signed).
     stats : FitStats
@@ -70,6 +84,8 @@ class FrictionFit:
         Cruising samples: velocity and friction force ``y - d(z)`` (for plots).
     z_m, load_kg, residual_N : numpy.ndarray
         Their position, load and fit residual (for the adequacy checks).
+    sample_period_s : float
+        Sample period of ``friction.csv``, s.
     source : Path
         The file.
     notes : list of str
@@ -89,6 +105,7 @@ class FrictionFit:
     z_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     load_kg: np.ndarray = field(default_factory=lambda: np.zeros(0))
     residual_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sample_period_s: float = 0.0
 
 
 def read_friction(path: str | Path) -> Table:
@@ -104,7 +121,7 @@ def read_friction(path: str | Path) -> Table:
     Table
         Its columns.
     """
-    return read_area(path)
+    return read_area(path, WINDOW_S)
 
 
 def _cruise_samples(
@@ -114,9 +131,9 @@ def _cruise_samples(
     load: Load,
     offset_Pa: float = 0.0,
     hysteresis: float = 0.0,
-) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
+) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], np.ndarray]:
     p0, g, eps = gas.ambient_pressure_Pa, load.gravity_m_per_s2, load.friction_tanh_velocity_m_per_s
-    out: list[list[np.ndarray]] = [[], [], [], []]
+    out: list[list[np.ndarray]] = [[], [], [], [], []]
     speeds = []
     for ix in runs(tab):
         m = constant_per_run(tab, ix, "load_kg")
@@ -143,7 +160,8 @@ def _cruise_samples(
         # eq. (8) with the sensor offset removed and the hysteresis share (issue 16)
         f_m = (p - offset_Pa - p0) * npoly.polyval(z, area)
         y = f_m * (1.0 - hysteresis * np.sign(v)) - m * (g + a)
-        for lst, arr in zip(out, (z, v, y, np.full(t.size, m)), strict=True):
+        run = np.full(t.size, tab["run"][ix[0]])
+        for lst, arr in zip(out, (z, v, y, np.full(t.size, m), run), strict=True):
             lst.append(arr[keep])
         speeds.append(float(np.median(v[keep])))
     if not speeds:
@@ -152,8 +170,52 @@ def _cruise_samples(
             "no constant-velocity samples found (|zddot| < "
             f"{CRUISE_ACCEL} m/s^2, |zdot| > {MIN_SPEED_EPS} eps)",
         )
-    z, v, y, mm = (np.concatenate(x) for x in out)
-    return tab.path, z, v, y, mm, np.array(speeds), list(tab.notes)
+    z, v, y, mm, rr = (np.concatenate(x) for x in out)
+    return tab.path, z, v, y, mm, np.array(speeds), list(tab.notes), rr
+
+
+def _check_runs_agree(
+    src: Path, res: np.ndarray, run: np.ndarray, mass: np.ndarray, g: float, n_w: int
+) -> None:
+    """Raise if some runs need a different force than the others to move (another load).
+
+    Every run of the moves obeys the same force balance: after the fit its residual averages
+    to zero up to noise.  A run whose mean residual is beyond :data:`RUN_OFFSET_MAX` of its
+    weight and beyond :data:`RUN_SIGNIFICANCE` standard errors holds another force than its
+    ``load_kg`` says: a heavier or lighter load, a run of another rig mixed in, a changed set-up.
+    Checked before the friction's sign, whose error it would otherwise appear as.
+    """
+    sd = float(np.std(res))
+    bad = []
+    for r in np.unique(run):
+        sel = run == r
+        mean = float(np.mean(res[sel]))
+        se = sd / np.sqrt(max(1.0, sel.sum() / n_w))
+        weight = float(np.mean(mass[sel])) * g
+        if abs(mean) > max(RUN_SIGNIFICANCE * se, RUN_OFFSET_MAX * weight):
+            bad.append((r, mean, weight))
+    if not bad:
+        return
+    heavy = sorted(r for r, mean, _ in bad if mean > 0)
+    light = sorted(r for r, mean, _ in bad if mean < 0)
+
+    def runs_text(rs: list[float]) -> str:
+        shown = ", ".join(f"{x:g}" for x in rs[:8]) + (", ..." if len(rs) > 8 else "")
+        return f"run{'s' * (len(rs) > 1)} {shown}"
+
+    parts = []
+    for rs, sign, word in ((heavy, 1.0, "more"), (light, -1.0, "less")):
+        if rs:
+            dF = float(np.median([sign * mean for r, mean, _ in bad if r in rs]))
+            parts.append(f"{runs_text(rs)} need {dF:.3g} N {word} ({dF / g:.3g} kg)")
+    raise IdentificationError(
+        src,
+        "the runs do not share one force balance: "
+        + "; ".join(parts)
+        + f" than the fit of all runs, beyond {100 * RUN_OFFSET_MAX:g} % of their weight: a "
+        "load other than their load_kg, runs of another rig mixed in, or a changed set-up "
+        "(the friction fit would absorb it as a wrong f_c)",
+    )
 
 
 def _distinct(speeds: np.ndarray) -> list[float]:
@@ -203,7 +265,7 @@ def identify_friction(
     IdentificationError
         Bad file, no cruising samples, a clearly negative coefficient.
     """
-    src, z, v, y, mm, run_speeds, notes = _cruise_samples(
+    src, z, v, y, mm, run_speeds, notes, run_ids = _cruise_samples(
         tab, area, gas, load, offset_Pa, hysteresis
     )
     if z.size < MIN_POINTS:
@@ -249,8 +311,11 @@ def identify_friction(
     X = np.column_stack([*cols, nuis])
     sol, *_ = np.linalg.lstsq(X, rhs, rcond=None)
     res = rhs - X @ sol
-    cov = np.linalg.pinv(X.T @ X) * float(res @ res) / max(1, rhs.size - X.shape[1])
+    dt = sample_period(tab)
+    n_w = window_samples(WINDOW_S, dt)  # neighbouring smoothed samples share their noise
+    cov = np.linalg.pinv(X.T @ X) * float(res @ res) / max(1, rhs.size - X.shape[1]) * n_w
     se = np.sqrt(np.abs(np.diag(cov)))
+    _check_runs_agree(src, res, run_ids, mm, load.gravity_m_per_s2, n_w)
     est = dict(zip(names, sol[: len(names)], strict=True))
     err = dict(zip(names, se[: len(names)], strict=True))
     for key, label in (("coulomb", "f_c"), ("viscous", "f_v")):
@@ -280,4 +345,5 @@ def identify_friction(
         z,
         mm,
         rhs - X @ sol,
+        dt,
     )

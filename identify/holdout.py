@@ -29,12 +29,12 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 from scipy.optimize import least_squares
 
-from pamgen.identify.adequacy import SIZE_RATIO_MAX, window_samples
+from pamgen.identify.adequacy import SIZE_RATIO_MAX, size_floor, window_samples
 from pamgen.identify.area import WINDOW_S
 from pamgen.identify.effects import RampSamples, fit_force_balance
 from pamgen.identify.friction import identify_friction, read_friction
 from pamgen.identify.io import IdentificationError, Table
-from pamgen.identify.pipeline import Identification, _period
+from pamgen.identify.pipeline import Identification
 from pamgen.identify.valve import ValveRun, flow_model
 from pamgen.identify.valve_shape import fit_iso, iso_flow
 
@@ -94,7 +94,7 @@ def area_holdout(ident: Identification) -> HoldoutResult | None:
     p = ident.params
     g, eps = p.load.gravity_m_per_s2, p.load.friction_tanh_velocity_m_per_s
     fv = p.load.viscous_friction_Ns_per_m
-    n_w = window_samples(WINDOW_S, _ramp_period(ident))
+    n_w = window_samples(WINDOW_S, smp.sample_period_s)
     fit = fit_force_balance(_subset(smp, ~test), g, eps, fv, e.coulomb_N, e.estimated, n_w)
     s = _subset(smp, test)
     A = npoly.polyval(s.z, fit.coeffs)
@@ -111,7 +111,8 @@ def area_holdout(ident: Identification) -> HoldoutResult | None:
     noise = float(
         np.sqrt(np.mean((A * s.sigma_p_Pa * s.gain_p) ** 2 + (s.m * s.sigma_z_m * s.gain_a) ** 2))
     )
-    ratio = float(np.sqrt(np.mean(r**2))) / noise if noise > 0 else float("inf")
+    ref = max(noise, size_floor(AREA_BIAS_MAX, force))  # the size check's floor (adequacy)
+    ratio = float(np.sqrt(np.mean(r**2))) / ref if ref > 0 else float("inf")
     ok = worst <= AREA_BIAS_MAX and ratio <= SIZE_RATIO_MAX
     return HoldoutResult(
         "area",
@@ -120,13 +121,9 @@ def area_holdout(ident: Identification) -> HoldoutResult | None:
         AREA_BIAS_MAX,
         ok,
         f"force balance predicted with {100 * worst:.3f} % largest bias (position x direction "
-        f"bins; bound {100 * AREA_BIAS_MAX:g} %), RMS {ratio:.2f}x the data's noise "
+        f"bins; bound {100 * AREA_BIAS_MAX:g} %), RMS {ratio:.2f}x the data's noise or its floor "
         f"(bound {SIZE_RATIO_MAX:g}x)",
     )
-
-
-def _ramp_period(ident: Identification) -> float:
-    return _period(ident.area.source)
 
 
 def _valve_predict(ident: Identification, train: list[ValveRun], test: list[ValveRun]) -> list:

@@ -22,8 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
+from pamgen.core.reading import MissingFileError, UnreadableFileError, read_bounded
+
 #: values that stand for "no reading" in a cell
 _MISSING = {"", "nan", "NaN", "NAN", "na", "NA", "null"}
+#: largest measurement file read, bytes: the example's area.csv (100 Hz) is 1.6 MB, the same
+#: experiment logged at 5 kHz about 80 MB; a larger file is refused from its size, unread
+MAX_DATA_BYTES = 256 << 20
 
 
 class IdentificationError(ValueError):
@@ -155,13 +160,20 @@ def read_csv(path: str | Path, required: Sequence[str], min_rows: int) -> Table:
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8-sig")  # a BOM (spreadsheet export) is dropped
-    except FileNotFoundError:
+        raw = read_bounded(p, MAX_DATA_BYTES, "a measurement file")
+    except MissingFileError:
         raise IdentificationError(
             p, f"no such file (expected columns {', '.join(required)})"
         ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise IdentificationError(p, f"cannot be read as UTF-8 text: {exc}") from exc
+    except UnreadableFileError as exc:
+        raise IdentificationError(p, exc.reason) from None
+    try:
+        text = raw.decode("utf-8-sig")  # a BOM (spreadsheet export) is dropped
+    except UnicodeDecodeError as exc:
+        raise IdentificationError(
+            p, f"cannot be read as UTF-8 text (byte {exc.start}: {exc.reason})"
+        ) from None
+    del raw
     lines = text.splitlines()
     body = [(i + 1, ln) for i, ln in enumerate(lines) if ln.strip() and not ln.startswith("#")]
     if not body:
@@ -322,6 +334,80 @@ def runs(table: Table, col: str = "run") -> list[np.ndarray]:
             table.fragments.update(int(p[0]) for p in pieces)
         out += pieces
     return out
+
+
+#: fewest samples a smoothing window must span (a quadratic local fit needs more than 3)
+MIN_WINDOW_SAMPLES = 5
+
+
+def _run_periods(table: Table, col: str = "run") -> list[tuple[float, float, int]]:
+    """``(run, median sample period, first row)`` of every run with at least two rows."""
+    r, t = table[col], table["t_s"]
+    out = []
+    for k in np.unique(r, return_index=True)[1]:
+        ix = np.flatnonzero(r == r[k])
+        if ix.size >= 2:
+            out.append((float(r[k]), float(np.median(np.diff(t[ix]))), int(ix[0])))
+    return out
+
+
+def sample_period(table: Table, col: str = "run") -> float:
+    """Sample period of a measurement file: the median over its runs of each run's, s.
+
+    Runs may be interleaved in the file (rows of several runs alternating): each run's period
+    comes from its own rows.
+
+    Parameters
+    ----------
+    table : Table
+        Columns ``run`` and ``t_s``.
+    col : str
+        The run-number column.
+
+    Returns
+    -------
+    float
+        The period, s.
+
+    Raises
+    ------
+    IdentificationError
+        If no run has two rows.
+    """
+    periods = [dt for _, dt, _ in _run_periods(table, col)]
+    if not periods:
+        raise IdentificationError(table.path, "too few points: no run has two rows")
+    return float(np.median(periods))
+
+
+def check_sampling(table: Table, window_s: float, col: str = "run") -> None:
+    """Raise if a run is sampled too coarsely for the smoothing window (or t_s is not in s).
+
+    Parameters
+    ----------
+    table : Table
+        Columns ``run`` and ``t_s``.
+    window_s : float
+        The experiment's smoothing window, s.
+    col : str
+        The run-number column.
+
+    Raises
+    ------
+    IdentificationError
+        Naming the file, the run, its line and the period: the window must span at least
+        :data:`MIN_WINDOW_SAMPLES` samples (a time in ms instead of s is 1000 times too long).
+    """
+    limit = window_s / MIN_WINDOW_SAMPLES
+    for run, dt, first in _run_periods(table, col):
+        if not dt <= limit:
+            raise IdentificationError(
+                table.path,
+                f"column 't_s': run {run:g} (line {table.line_numbers[first]}) is sampled every "
+                f"{dt:.6g} s, more than {limit:.3g} s, 1/{MIN_WINDOW_SAMPLES} of the {window_s:g} "
+                "s smoothing window: times must be in seconds (a time in ms is 1000 times too "
+                f"large), or log at {1.0 / limit:.3g} Hz or faster",
+            )
 
 
 def _split_at_gaps(table: Table, ix: np.ndarray) -> list[np.ndarray]:

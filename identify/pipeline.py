@@ -39,6 +39,7 @@ from pamgen.identify.checks import (
 from pamgen.identify.effects import ForceBalanceFit, RampSamples
 from pamgen.identify.friction import FrictionFit, identify_friction, read_friction
 from pamgen.identify.io import IdentificationError, warn
+from pamgen.identify.precision import precision_findings
 from pamgen.identify.valve import ValveFit, identify_valve
 from pamgen.identify.volume import VolumeFit, identify_volume
 from pamgen.model.param_io import ParameterError, params_from_dict, params_to_dict
@@ -406,17 +407,18 @@ def _findings(
     valve: ValveFit,
 ) -> list[Finding]:
     """Run every adequacy check and warn (:class:`AdequacyWarning`) for each that fails."""
-    out = area_findings(fb, smp, _period(files["area"]))
+    out = area_findings(fb, smp, smp.sample_period_s)
     if fric is not None:
         out += friction_findings(
             fric,
             fb.coeffs,
             smp.sigma_p_Pa,
             smp.sigma_z_m,
-            _period(files["friction"]),
+            fric.sample_period_s,
             base.load.gravity_m_per_s2,
         )
-    out += valve_findings(valve, base.gas, _period(files["valve"]))
+    out += valve_findings(valve, base.gas, valve.sample_period_s)
+    out += precision_findings(fb, smp, fric, valve)
     for f in out:
         if not f.ok:
             where = {"area": files["area"], "valve": files["valve"]}.get(
@@ -424,21 +426,3 @@ def _findings(
             )
             warnings.warn(f"{where}: [{f.name}] {f.message}", AdequacyWarning, stacklevel=2)
     return out
-
-
-def _period(path: Path) -> float:
-    """Sample period of a measurement file's first run (its t_s column), s."""
-    t = []
-    with path.open(encoding="utf-8-sig") as fh:
-        head: list[str] | None = None
-        for line in fh:
-            if not line.strip() or line.startswith("#"):
-                continue
-            cells = [c.strip() for c in line.split(",")]
-            if head is None:
-                head = cells
-                continue
-            t.append(float(cells[head.index("t_s")]))
-            if len(t) >= 20:
-                break
-    return float(np.median(np.diff(t)))

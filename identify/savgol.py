@@ -15,6 +15,24 @@ import math
 import numpy as np
 
 
+def window_samples(window_s: float, dt: float, order: int = 2) -> int:
+    """Samples in a smoothing window of ``window_s`` at period ``dt``: odd, at least order + 2.
+
+    Parameters
+    ----------
+    window_s, dt : float
+        Window and sample period, s.
+    order : int
+        Local polynomial degree.
+
+    Returns
+    -------
+    int
+        The odd number of samples of the filter.
+    """
+    return max(order + 2, int(round(window_s / dt))) | 1
+
+
 def _check(n: int, order: int, deriv: int) -> None:
     if n < 1 or n % 2 == 0:
         raise ValueError(f"window length must be a positive odd number, got {n}")

@@ -26,16 +26,20 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
+from pamgen.identify.adequacy import noise_level, window_samples
 from pamgen.identify.fit import FitStats, edge_mask, fit_stats, smooth
 from pamgen.identify.io import (
     IdentificationError,
     Table,
     check_range,
+    check_sampling,
     constant_per_run,
     read_csv,
     runs,
+    sample_period,
     warn,
 )
+from pamgen.identify.savgol import savgol_coeffs
 from pamgen.identify.valve_shape import (
     CHOOSE_ISO_RATIO,
     IsoFit,
@@ -56,6 +60,9 @@ SKIP_S = 0.1
 MIN_FLOW_FUNCTION = 0.2
 #: a run "flows" when its mean flow exceeds this many standard errors
 FLOW_SIGNIFICANCE = 8.0
+#: largest plausible set-point voltage: the parameter file's bound (+-10 V, 0..10 V inputs or a
+#: current loop; beyond 100 V it is mV, not V)
+VOLTAGE_MAX_V = 100.0
 
 
 @dataclass(frozen=True)
@@ -113,6 +120,8 @@ class ValveFit:
         Pressure-sensor offset removed from the readings, Pa.
     vessel_m3 : float
         Vessel volume (median over the runs), m^3.
+    sample_period_s : float
+        Sample period of ``valve.csv``, s.
     """
 
     area_gain_m2_per_V: float
@@ -129,6 +138,7 @@ class ValveFit:
     iso: IsoFit | None = None
     offset_Pa: float = 0.0
     vessel_m3: float = 0.0
+    sample_period_s: float = 0.0
 
 
 def _gas_view(gas: Gas) -> SimpleNamespace:
@@ -193,7 +203,13 @@ def _measure_run(tab: Table, ix: np.ndarray, gas: Gas) -> tuple[float, ValveRun,
             tab.path,
             f"run {run:g}: too few points ({m.size} after cutting {SKIP_S} s at either end)",
         )
-    sem = np.std(np.diff(m)) / np.sqrt(2.0 * m.size)  # std error of the mean, noise from diffs
+    # standard error of the mean flow: the mean of the smoothed derivative over the kept
+    # samples is one linear filter of the raw pressure, whose white noise (estimated from the
+    # data) it passes with the filter's norm -- at any sample rate
+    dt = float(np.median(np.diff(t)))
+    h = savgol_coeffs(window_samples(WINDOW_S, dt), 2, deriv=1, delta=dt)
+    mean_filter = np.convolve(keep / max(1, int(keep.sum())), h)
+    sem = vol / (gas.R_J_per_kgK * gas.T_K) * noise_level(p) * float(np.linalg.norm(mean_filter))
     direction = int(np.sign(np.mean(m))) if abs(np.mean(m)) > FLOW_SIGNIFICANCE * sem else 0
     g_in, g_out = _flow_functions(gas, p)
     g = g_in if direction > 0 else g_out
@@ -259,6 +275,14 @@ def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveF
         tab, "p_Pa", 1.0e4, 2.0e6, "pressures must be absolute, in Pa (not bar, not relative)"
     )
     check_range(tab, "V_vessel_m3", 1.0e-5, 1.0, "the vessel volume must be in m^3")
+    check_range(
+        tab,
+        "U_V",
+        -VOLTAGE_MAX_V,
+        VOLTAGE_MAX_V,
+        "set-point voltages must be in V (a value in mV is 1000 times too large)",
+    )
+    check_sampling(tab, WINDOW_S)
     if offset_Pa:
         tab.columns["p_Pa"] = tab["p_Pa"] - offset_Pa
     segments = runs(tab)  # may split runs at dropped rows (a note)
@@ -301,13 +325,15 @@ def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveF
         )
     jac_phys = sol.jac * ys / scale
     dof = max(1, y.size - 3)
-    s2 = float(np.sum((sol.fun * ys) ** 2) / dof)
+    # neighbouring smoothed samples share their noise: the variance times a window's samples
+    n_w = window_samples(WINDOW_S, sample_period(tab))
+    s2 = float(np.sum((sol.fun * ys) ** 2) / dof) * n_w
     cov = np.linalg.pinv(jac_phys.T @ jac_phys) * s2
     se = np.sqrt(np.abs(np.diag(cov)))
     y_fit = np.asarray(f(p[None, :], u[None, :], c, u0, h), float).ravel()
     sv = (float(c), float(u0), float(h))
     sv_rms = float(np.sqrt(np.mean((y - y_fit) ** 2)))
-    iso = fit_iso(gas, p, u, y, sv)
+    iso = fit_iso(gas, p, u, y, sv, n_w)
     flow = "iso6358" if iso.rms_kg_per_s < CHOOSE_ISO_RATIO * sv_rms else "saint-venant"
     if flow == "iso6358":
         u0, h = iso.zero_shift_V, iso.deadzone_halfwidth_V
@@ -360,4 +386,5 @@ def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveF
         iso,
         float(offset_Pa),
         float(np.median(tab["V_vessel_m3"])),
+        sample_period(tab),
     )

@@ -124,7 +124,12 @@ class IsoFit:
 
 
 def fit_iso(
-    gas: Gas, p: np.ndarray, u: np.ndarray, y: np.ndarray, start: tuple[float, float, float]
+    gas: Gas,
+    p: np.ndarray,
+    u: np.ndarray,
+    y: np.ndarray,
+    start: tuple[float, float, float],
+    corr_samples: float = 1.0,
 ) -> IsoFit:
     """Least-squares ISO 6358 fit of measured flows.
 
@@ -136,6 +141,8 @@ def fit_iso(
         Pressure (Pa, offset removed), voltage (V), measured flow (kg/s) of every sample.
     start : tuple of float
         ``(c, u0, h)`` of the Saint-Venant fit (the start).
+    corr_samples : float
+        Samples per independent error (the smoothing window): scales the standard errors.
 
     Returns
     -------
@@ -149,20 +156,25 @@ def fit_iso(
     def resid(x: np.ndarray) -> np.ndarray:
         return (iso_flow(gas, p, u, x * scale) - y) / ys
 
+    # the zero lies between the voltages used, the half-width below their span (the start,
+    # the Saint-Venant fit, is moved inside these bounds: least_squares needs a feasible start)
+    span = max(float(np.ptp(u)), 1e-6)
+    lo = np.array([1e-3, 0.01, float(np.min(u)), 0.0])
+    hi = np.array([1e3, 0.95, float(np.max(u)), span])
+    inset = 1e-9 * (hi - lo)
+
+    def start_at(b0: float) -> np.ndarray:
+        return np.clip(np.array([1.0, b0, start[1], start[2]]), lo + inset, hi - inset)
+
     sols = [
-        least_squares(
-            resid,
-            np.array([1.0, b0, start[1], start[2]]),
-            bounds=([1e-3, 0.01, -10.0, 0.0], [1e3, 0.95, 10.0, 10.0]),
-            x_scale="jac",
-        )
+        least_squares(resid, start_at(b0), bounds=(lo, hi), x_scale="jac")
         for b0 in (0.2, 0.35, 0.5)
     ]
     best = min(sols, key=lambda s: float(s.cost))
     theta = best.x * scale
     r = best.fun * ys
     # covariance in the scaled (well-conditioned) variables, then back to physical units
-    s2 = float(best.fun @ best.fun) / max(1, r.size - 4)
+    s2 = float(best.fun @ best.fun) / max(1, r.size - 4) * corr_samples
     cov = np.linalg.pinv(best.jac.T @ best.jac) * s2
     se = np.sqrt(np.abs(np.diag(cov))) * scale
     names = (

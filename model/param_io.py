@@ -11,14 +11,13 @@ import dataclasses
 import datetime
 import difflib
 import math
-import os
-import stat
 import tomllib
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pamgen.core.reading import UnreadableFileError, read_bounded
 from pamgen.model.float_checks import float_gain_violations
 from pamgen.model.param_checks import physical_violations
 from pamgen.model.param_errors import ParameterError, ParameterWarning, Violation
@@ -282,10 +281,9 @@ def parse_params(raw: bytes, source: str) -> RigParams:
 def read_limited(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
     """Read a regular file of at most ``limit`` bytes, refusing anything else without blocking.
 
-    The file is opened non-blocking (a FIFO without a writer does not hang the open) and checked
-    with ``fstat`` before a byte is read: a FIFO, a device (``/dev/zero``), a socket or a
-    directory is refused, and so is a file larger than ``limit`` (also one that grows while it
-    is read).
+    :func:`pamgen.core.reading.read_bounded` (a FIFO, a device, a socket or a directory is
+    refused from ``fstat`` before a byte is read; so is a file larger than ``limit``, also one
+    that grows while it is read).
 
     Parameters
     ----------
@@ -304,47 +302,10 @@ def read_limited(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
     ParameterError
         Naming ``<file>`` and the reason.
     """
-
-    def fail(rule: str) -> ParameterError:
-        return ParameterError(str(path), [Violation("<file>", rule)])
-
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | getattr(os, "O_CLOEXEC", 0))
-    except OSError as exc:
-        raise fail(f"cannot be read: {exc.strerror or exc}") from exc
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise fail(f"cannot be read: is {_file_kind(st.st_mode)}, not a regular file")
-        if st.st_size > limit:
-            raise fail(
-                f"is {st.st_size} bytes, larger than the {limit} bytes a parameter file may be"
-            )
-        chunks, total = [], 0
-        while total <= limit:
-            chunk = os.read(fd, min(65536, limit + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-        if total > limit:
-            raise fail(f"grew beyond {limit} bytes while it was read")
-        return b"".join(chunks)
-    except OSError as exc:
-        raise fail(f"cannot be read: {exc.strerror or exc}") from exc
-    finally:
-        os.close(fd)
-
-
-def _file_kind(mode: int) -> str:
-    kinds = (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISFIFO, "a FIFO (named pipe)"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISSOCK, "a socket"),
-    )
-    return next((name for test, name in kinds if test(mode)), "not a regular file")
+        return read_bounded(path, limit, "a parameter file")
+    except UnreadableFileError as exc:
+        raise ParameterError(str(path), [Violation("<file>", exc.reason)]) from exc
 
 
 def _too_deep(text: str, limit: int) -> int | None:

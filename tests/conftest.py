@@ -69,7 +69,7 @@ def draw_params(base: RigParams, spec: DrawSpec) -> RigParams:
     from pamgen.model.param_checks import physical_violations
 
     rng = np.random.default_rng(spec.seed)
-    mass = rng.uniform(30.0, 120.0)
+    mass = rng.uniform(30.0, 90.0)  # the reference window holds at most 90.3 kg at z_max
     fv = rng.uniform(0.0, 150.0)
     Ts = rng.uniform(2.0e-4, 2.0e-3)
     Kp = rng.uniform(20.0, min(150.0, 0.2 / Ts))

@@ -154,15 +154,26 @@ def _full_flow(p: Any, pressure: np.ndarray, voltage: float) -> np.ndarray:
     return np.abs(np.asarray(flow, float).ravel())
 
 
+def _held(p: Any, pr: _Profile) -> np.ndarray:
+    """Grid points where the window holds the load (the valve rules look only there)."""
+    c = p.controller
+    return (pr.p_lo >= c.pressure_min_Pa) & (pr.p_hi <= c.pressure_max_Pa)
+
+
 def _valve_speeds(p: Any, pr: _Profile) -> tuple[np.ndarray, np.ndarray]:
-    """Fastest lift and lowering the valve's full flow supports at each z, m/s (inf: V' <= 0)."""
+    """Fastest lift and lowering the valve's full flow supports at each z, m/s.
+
+    ``inf`` where V'(z) <= 0 (a warning of its own) or where the window does not hold the load
+    (the window rules' error).
+    """
     gas, v = p.gas, p.valve
     rt = gas.R_J_per_kgK * gas.T_K
     up = _full_flow(p, pr.p_hi, v.voltage_max_V) * rt
     down = _full_flow(p, pr.p_lo, v.voltage_min_V) * rt
+    use = (pr.dV > 0) & _held(p, pr)
     with np.errstate(divide="ignore", invalid="ignore"):
-        v_up = np.where(pr.dV > 0, up / (pr.p_hi * pr.dV), np.inf)
-        v_down = np.where(pr.dV > 0, down / (pr.p_lo * pr.dV), np.inf)
+        v_up = np.where(use, up / (pr.p_hi * pr.dV), np.inf)
+        v_down = np.where(use, down / (pr.p_lo * pr.dV), np.inf)
     return v_up, v_down
 
 
@@ -229,7 +240,7 @@ def _linear_range(p: Any) -> tuple[float, float]:
     rate = gas.polytropic_exponent * gas.R_J_per_kgK * gas.T_K / pr.V
     fill = _full_flow(p, pr.p_hi, v.voltage_max_V) * rate
     vent = _full_flow(p, pr.p_lo, v.voltage_min_V) * rate
-    lin = np.minimum(fill, vent) / kp
+    lin = np.where(_held(p, pr), np.minimum(fill, vent) / kp, np.inf)
     i = int(np.argmin(lin))
     return float(lin[i]), float(pr.z[i])
 
@@ -246,7 +257,7 @@ def _linear_vs_noise(p: Any) -> str | None:
     if not sigma > 0:
         return None
     lin, z = _linear_range(p)
-    if lin >= sigma:
+    if lin >= sigma:  # also inf: the window holds the load nowhere (its own error)
         return None
     return f"linear up to {lin:.4g} Pa at z = {z:.4f} m < noise {_fmt(sigma)} Pa"
 
@@ -264,7 +275,7 @@ def _linear_margin(p: Any) -> str | None:
     if not sigma > 0:
         return None
     lin, z = _linear_range(p)
-    if lin < sigma or lin >= LINEAR_RANGE_WARN_SIGMAS * sigma:
+    if lin < sigma or not lin < LINEAR_RANGE_WARN_SIGMAS * sigma:
         return None  # below one sigma: the error above
     return f"linear up to {lin:.4g} Pa at z = {z:.4f} m = {lin / sigma:.3g} noise sigmas"
 
