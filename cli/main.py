@@ -15,6 +15,12 @@ import sys
 import warnings
 from collections.abc import Sequence
 
+try:  # POSIX only
+    import resource
+except ImportError:  # pragma: no cover - Windows
+    resource = None  # type: ignore[assignment]
+
+
 from pamgen.cli.options import add_quiet
 from pamgen.core.errors import InputError
 from pamgen.core.extras import MissingExtraError
@@ -128,6 +134,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else EXIT_INVALID
+    too_small = _address_space_too_small()
+    if too_small:  # before the libraries load: below ~230 MiB SciPy's BLAS never finishes
+        print(f"error: {too_small}", file=sys.stderr)
+        return EXIT_FAILURE
     # after parsing, not at the top: the error classes' modules load NumPy, which --help and
     # a usage error do not need
     from pamgen.model.param_io import ParameterError, ParameterWarning
@@ -150,6 +160,39 @@ def main(argv: Sequence[str] | None = None) -> int:
             # be, no permission, a full disk): their input, named, never a traceback
             print(f"error: {_os_error_text(exc)}", file=sys.stderr)
             return EXIT_INVALID
+        except ImportError as exc:
+            # a library that does not load: under a memory limit its shared object cannot be
+            # mapped ("failed to map segment"), else the installation is broken
+            print(
+                f"error: cannot load {exc.name or 'a library'}: {exc} (out of memory, or a "
+                "broken installation: reinstall pamgen)",
+                file=sys.stderr,
+            )
+            return EXIT_FAILURE
+        except MemoryError as exc:
+            # the process's memory or address-space limit (ulimit -v): no traceback
+            why = f" ({exc})" if str(exc) else ""
+            print(f"error: out of memory{why}: the command needs more memory", file=sys.stderr)
+            return EXIT_FAILURE
+
+
+#: smallest address space (``ulimit -v``) a command is started with, MiB: loading NumPy, SciPy,
+#: CasADi and Matplotlib takes 340-400 MiB (a MemoryError below), and below about 230 MiB the
+#: loading of SciPy's BLAS does not return at all (measured on Linux x86_64, Python 3.11)
+MIN_ADDRESS_SPACE_MIB = 384
+
+
+def _address_space_too_small() -> str:
+    """The refusal's text when the process's address-space limit is below the minimum, or ''."""
+    if resource is None:  # not on this platform (Windows)
+        return ""
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY or soft >= MIN_ADDRESS_SPACE_MIB << 20:
+        return ""
+    return (
+        f"the address-space limit (ulimit -v) is {soft >> 20} MiB, below the "
+        f"{MIN_ADDRESS_SPACE_MIB} MiB pamgen's libraries need to load; raise it"
+    )
 
 
 def _os_error_text(exc: OSError) -> str:

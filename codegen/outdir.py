@@ -43,6 +43,7 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 import stat
 import tempfile
 import time
@@ -247,6 +248,31 @@ def staging_dir(out: Path, generator: str) -> Path:
     except OSError as exc:
         raise os_error(out, exc, "create a directory next to it") from exc
     return tmp
+
+
+#: a staging directory's name (:func:`staging_dir`): ``.NAME.new-<pid>-<random>``
+_STAGING_NAME = re.compile(r"\.([^/\\\s]+?)\.new-\d+-[A-Za-z0-9_]+")
+
+
+def user_paths(text: str, stage: Path | None = None, out: Path | None = None) -> str:
+    """``text`` with the paths of staging directories replaced by the outputs they become.
+
+    Parameters
+    ----------
+    text : str
+        A message.
+    stage, out : Path, optional
+        A staging directory and the output it replaces (exact prefix replaced first).
+
+    Returns
+    -------
+    str
+        Every ``.NAME.new-<pid>-<random>`` component as ``NAME``: the path the user gave, or
+        the file inside it that was being written.
+    """
+    if stage is not None and out is not None:
+        text = text.replace(str(stage), str(out))
+    return _STAGING_NAME.sub(r"\1", text)
 
 
 def discard_staging(tmp: Path) -> None:

@@ -255,7 +255,10 @@ class Worker:
             return
         try:
             conn.send_bytes(data)
-        except (OSError, ValueError):  # the worker was stopped meanwhile
+        except (OSError, ValueError, TypeError):
+            # the worker was stopped meanwhile: its end of the pipe is gone (OSError), or
+            # this end was closed under the write (ValueError; TypeError from the closed
+            # handle inside multiprocessing's write); the task is not needed any more
             pass
 
     def result(self) -> Any:
@@ -303,13 +306,14 @@ class Worker:
             self._proc.join()
 
     def cancel(self) -> None:
-        """Stop the child and what it started (no results are taken)."""
+        """Stop the child and what it started (no results are taken).
+
+        The child first: a task still being sent then fails on the closed pipe (and its
+        sending thread ends) before this end of the pipe is closed under it.
+        """
         atexit.unregister(self.cancel)
         self._pending.clear()
         self._prepare = None
-        if self._conn is not None:
-            self._conn.close()
-            self._conn = None
         if self._proc is not None and self._proc.is_alive():
             self._proc.terminate()  # SIGTERM: the child stops its own children first
             self._proc.join(5.0)
@@ -317,3 +321,9 @@ class Worker:
                 self._proc.kill()
         if self._proc is not None:
             self._proc.join()
+        if self._sender is not None:
+            self._sender.join(5.0)  # a write to the dead child's pipe fails at once
+            self._sender = None
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None

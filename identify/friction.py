@@ -185,12 +185,12 @@ def _check_runs_agree(
     ``load_kg`` says: a heavier or lighter load, a run of another rig mixed in, a changed set-up.
     Checked before the friction's sign, whose error it would otherwise appear as.
     """
-    sd = float(np.std(res))
     bad = []
     for r in np.unique(run):
         sel = run == r
         mean = float(np.mean(res[sel]))
-        se = sd / np.sqrt(max(1.0, sel.sum() / n_w))
+        # the run's own noise (its scatter about its mean): the others' offsets do not count
+        se = float(np.std(res[sel])) / np.sqrt(max(1.0, sel.sum() / n_w))
         weight = float(np.mean(mass[sel])) * g
         if abs(mean) > max(RUN_SIGNIFICANCE * se, RUN_OFFSET_MAX * weight):
             bad.append((r, mean, weight))
@@ -203,18 +203,20 @@ def _check_runs_agree(
         shown = ", ".join(f"{x:g}" for x in rs[:8]) + (", ..." if len(rs) > 8 else "")
         return f"run{'s' * (len(rs) > 1)} {shown}"
 
-    parts = []
-    for rs, sign, word in ((heavy, 1.0, "more"), (light, -1.0, "less")):
-        if rs:
-            dF = float(np.median([sign * mean for r, mean, _ in bad if r in rs]))
-            parts.append(f"{runs_text(rs)} need {dF:.3g} N {word} ({dF / g:.3g} kg)")
+    means = {r: mean for r, mean, _ in bad}
+    if heavy and light:  # two groups: the difference between them is the other load
+        dF = float(np.median([means[r] for r in heavy]) - np.median([means[r] for r in light]))
+        what = f"{runs_text(heavy)} need {dF:.3g} N ({dF / g:.3g} kg) more than {runs_text(light)}"
+    else:
+        rs, sign = (heavy, 1.0) if heavy else (light, -1.0)
+        dF = float(np.median([sign * means[r] for r in rs]))
+        word = "more" if sign > 0 else "less"
+        what = f"{runs_text(rs)} need {dF:.3g} N ({dF / g:.3g} kg) {word} than the others"
     raise IdentificationError(
         src,
-        "the runs do not share one force balance: "
-        + "; ".join(parts)
-        + f" than the fit of all runs, beyond {100 * RUN_OFFSET_MAX:g} % of their weight: a "
-        "load other than their load_kg, runs of another rig mixed in, or a changed set-up "
-        "(the friction fit would absorb it as a wrong f_c)",
+        f"the runs do not share one force balance: {what}, beyond {100 * RUN_OFFSET_MAX:g} % "
+        "of their weight: a load other than their load_kg, runs of another rig mixed in, or a "
+        "changed set-up (the friction fit would absorb it as a wrong f_c)",
     )
 
 

@@ -114,14 +114,22 @@ def precision_findings(
         se = fb.stderr["offset_Pa"]
         vals.append(
             _Value(
-                "area.precision.offset", "pressure offset", fb.offset_Pa, se, OFFSET_AIM_PA, "Pa"
+                "area.precision.offset",
+                "pressure offset",
+                fb.offset_Pa,
+                se,
+                OFFSET_AIM_PA,
+                "Pa",
+                ramps,
             )
         )
     if "hysteresis" in fb.estimated:
         aim = HYSTERESIS_AIM * max(abs(fb.hysteresis), HYSTERESIS_FLOOR)
         se = fb.stderr["hysteresis"]
         vals.append(
-            _Value("area.precision.hysteresis", "hysteresis share", fb.hysteresis, se, aim, "")
+            _Value(
+                "area.precision.hysteresis", "hysteresis share", fb.hysteresis, se, aim, "", ramps
+            )
         )
     if fric is not None:
         speed = max((abs(s) for s in fric.speeds_m_per_s), default=0.0)
@@ -135,7 +143,9 @@ def precision_findings(
             aim = max(FRICTION_AIM * abs(value), floor)
             unit = "N" if key == "coulomb" else "N s/m"
             vals.append(
-                _Value(f"friction.precision.{label}", label, value, fric.stderr[key], aim, unit)
+                _Value(
+                    f"friction.precision.{label}", label, value, fric.stderr[key], aim, unit, ramps
+                )
             )
     elif "coulomb" in fb.estimated:
         aim = max(FRICTION_AIM * abs(fb.coulomb_N), FRICTION_FLOOR_N)
@@ -159,6 +169,7 @@ def precision_findings(
             se["zero_shift_V"],
             VOLTAGE_AIM_V,
             "V",
+            vessel,
         ),
         _Value(
             "valve.precision.h",

@@ -57,6 +57,7 @@ from pamgen.codegen.outdir import (
     publish,
     sha256_file,
     staging_dir,
+    user_paths,
 )
 from pamgen.core.background import Background, Worker
 from pamgen.core.progress import StepFn, noop
@@ -84,6 +85,7 @@ from pamgen.identify.reidentify_worker import (
 from pamgen.identify.simulated_data import read_true_effects
 from pamgen.identify.summary import reidentify_summary
 from pamgen.identify.write import identify_to_file
+from pamgen.model.param_errors import Violation
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
 from pamgen.sim.analysis.margins import BOUNDS
@@ -320,9 +322,18 @@ def reidentify(
             ident.findings,
         )
         text += _margins_section(margins)
-        (stage / "summary.md").write_text(text)
+        try:
+            (stage / "summary.md").write_text(text)
+        except OSError as exc:
+            raise os_error(out, exc, "write the summary") from exc
         write_manifest(stage)
         publish(stage, out, (GENERATOR,), "pamgen reidentify")
+    except (IdentificationError, ParameterError, OutputError, ReidentifyError, OSError) as exc:
+        # the work happens in a staging directory beside OUT: name the user's paths
+        new = _in_user_paths(exc, stage, out)
+        if new is None:
+            raise
+        raise new from exc
     finally:
         if "worker" in box:  # a failed stage: stop the worker (and its children) first
             box["worker"].cancel()
@@ -346,6 +357,31 @@ def reidentify(
         held,
         margins,
     )
+
+
+def _in_user_paths(exc: BaseException, stage: Path, out: Path) -> BaseException | None:
+    """The same error with the staging directory's paths replaced by ``out``'s (None: unchanged).
+
+    An :class:`OSError` becomes an :class:`OutputError` naming ``out``.
+    """
+
+    def fix(text: str) -> str:
+        return user_paths(text, stage, out)
+
+    new: BaseException
+    if isinstance(exc, IdentificationError):
+        new = IdentificationError(fix(exc.source), fix(exc.problem))
+    elif isinstance(exc, ParameterError):
+        new = ParameterError(
+            fix(exc.source), [Violation(v.key, fix(v.rule)) for v in exc.violations]
+        )
+    elif isinstance(exc, OutputError | ReidentifyError):
+        new = type(exc)(fix(str(exc)))
+    elif isinstance(exc, OSError):
+        new = OutputError(fix(str(os_error(out, exc, "write the results"))))
+    else:
+        return None
+    return None if str(new) == str(exc) and type(new) is type(exc) else new
 
 
 def _holdout(ident: Any) -> list[Any]:

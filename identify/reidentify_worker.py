@@ -71,7 +71,10 @@ def _report_task(ident: Any, stage: Path) -> None:
 
 def _plot_task(result: Any, path: Path, title: str, p0_Pa: float) -> None:
     """fig5.png of the new controller's closed loop."""
-    plot_tracking(result, path, title, p0_Pa)
+    try:
+        plot_tracking(result, path, title, p0_Pa)
+    except OSError as exc:
+        raise os_error(path.parent, exc, f"write {path.name}") from exc
 
 
 def _margins_task() -> dict[str, Any] | None:
@@ -86,10 +89,18 @@ def _margins_task() -> dict[str, Any] | None:
     report, results, out = done
 
     title = "identified rig"
-    bode = stop_with_worker(Background(lambda: plot_all(results, out, title, PLOT_NAMES[:1])))
-    plot_all(results, out, title, PLOT_NAMES[1:])
+    bode = stop_with_worker(Background(lambda: _plots(results, out, title, PLOT_NAMES[:1])))
+    _plots(results, out, title, PLOT_NAMES[1:])
     bode.result()
     return report
+
+
+def _plots(results: Any, out: Path, title: str, names: Any) -> None:
+    """The margins' plots; an operating-system error (a full disk) names ``out``."""
+    try:
+        plot_all(results, out, title, names)
+    except OSError as exc:
+        raise os_error(out, exc, "write the loop analysis' plots") from exc
 
 
 def _report(ident: Any, out: Path, drawn: Any = None) -> None:
@@ -110,7 +121,10 @@ def _margins_analysis(params: RigParams, out: Path) -> tuple[dict[str, Any], Any
     except MissingExtraError:
         return None
 
-    out.mkdir(parents=True, exist_ok=True)
     report, results = analysis_report(params, "params.toml (identified)")
-    (out / "margins.json").write_text(json.dumps(report, indent=2) + "\n")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "margins.json").write_text(json.dumps(report, indent=2) + "\n")
+    except OSError as exc:
+        raise os_error(out, exc, "write margins.json") from exc
     return report, results, out
