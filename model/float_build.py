@@ -117,22 +117,40 @@ def evaluate(fn: ca.Function, inputs: Sequence[np.ndarray], dtype: type) -> list
     outs = [np.zeros((fn.nnz_out(i), ncol), dtype) for i in range(fn.n_out())]
     work: list[Any] = [None] * fn.sz_w()
     with np.errstate(all="ignore"):
-        for k in range(fn.n_instructions()):
-            op = fn.instruction_id(k)
-            arg, res = fn.instruction_input(k), fn.instruction_output(k)
+        for op, arg, res, const in _program(fn):
             if op == ca.OP_CONST:
-                work[res[0]] = np.full(ncol, fn.instruction_constant(k), dtype)
+                work[res[0]] = np.full(ncol, const, dtype)
             elif op == ca.OP_INPUT:
                 work[res[0]] = ins[arg[0]][arg[1]]
             elif op == ca.OP_OUTPUT:
                 outs[res[0]][res[1]] = work[arg[0]]
             elif op in _UNARY:
                 work[res[0]] = _UNARY[op](work[arg[0]]).astype(dtype, copy=False)
-            elif op in _BINARY:
-                work[res[0]] = _BINARY[op](work[arg[0]], work[arg[1]]).astype(dtype, copy=False)
             else:
-                raise UnsupportedOperationError(f"{fn.name()}: SX operation {op} not evaluated")
+                work[res[0]] = _BINARY[op](work[arg[0]], work[arg[1]]).astype(dtype, copy=False)
     return outs
+
+
+#: the instruction lists of the functions evaluated so far (the function kept alive with it)
+Instruction = tuple[int, tuple[int, ...], tuple[int, ...], float]
+_PROGRAMS: dict[int, tuple[ca.Function, list[Instruction]]] = {}
+_KNOWN = {ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT, *_UNARY, *_BINARY}
+
+
+def _program(fn: ca.Function) -> list[Instruction]:
+    """``(op, inputs, outputs, constant)`` of every instruction, read from CasADi once."""
+    hit = _PROGRAMS.get(id(fn))
+    if hit is not None and hit[0] is fn:
+        return hit[1]
+    prog = []
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        if op not in _KNOWN:
+            raise UnsupportedOperationError(f"{fn.name()}: SX operation {op} not evaluated")
+        const = fn.instruction_constant(k) if op == ca.OP_CONST else 0.0
+        prog.append((op, tuple(fn.instruction_input(k)), tuple(fn.instruction_output(k)), const))
+    _PROGRAMS[id(fn)] = (fn, prog)
+    return prog
 
 
 @dataclass(frozen=True)
@@ -179,7 +197,11 @@ def compare(fn: ca.Function, inputs: Sequence[np.ndarray]) -> list[FloatProblem]
     list of FloatProblem
         One per bad output and column, in output order.
     """
-    dbl = np.concatenate(evaluate(fn, inputs, np.float64), axis=0)
+    arrays = [np.asarray(x, float) for x in inputs]
+    if all(a.ndim == 1 for a in arrays):  # one evaluation: CasADi itself, in double
+        dbl = np.concatenate([np.asarray(o, float).reshape(-1, 1) for o in fn.call(arrays)])
+    else:  # the interpreter in double equals CasADi bit for bit (tests/model/test_float_build.py)
+        dbl = np.concatenate(evaluate(fn, inputs, np.float64), axis=0)
     sgl = np.concatenate(evaluate(fn, inputs, np.float32), axis=0).astype(float)
     out = []
     for i, j in zip(*np.nonzero(np.ones_like(dbl, bool)), strict=True):

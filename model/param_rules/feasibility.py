@@ -25,6 +25,7 @@ The checks evaluate the polynomials on :data:`GRID` points plus the exact extrem
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import casadi as ca
@@ -51,31 +52,57 @@ LINEAR_RANGE_WARN_SIGMAS = 6.0
 
 
 class _Profile:
-    """A(z), V(z), V'(z) and the hold pressures on the operating range (checked values only)."""
+    """A(z), V(z), V'(z) and the hold pressures on the operating range (checked values only).
 
-    def __init__(self, p: Any) -> None:
-        lo, hi = _operating_range(p)
-        mu, ld, gas = p.muscle, p.load, p.gas
-        amin, _, amax, _ = _extrema(mu.area_coeffs, lo, hi)
-        if not amin > 0:
-            raise _UnavailableError("muscle.area_coeffs")  # reported by the positivity rule
-        alpha = mu.hysteresis_fraction
-        m, g = ld.mass_kg, ld.gravity_m_per_s2
-        if not (m > 0 and g > 0 and 0.0 <= alpha < 1.0):
-            raise _UnavailableError("load")  # reported by the sign and range rules
+    Built once per distinct input (:func:`_profile`): the rules of this module share it.
+    """
+
+    def __init__(
+        self,
+        z_range: tuple[float, float],
+        area: tuple[float, ...],
+        volume: tuple[float, ...],
+        m: float,
+        g: float,
+        alpha: float,
+        p0: float,
+    ) -> None:
+        lo, hi = z_range
+        amin, _, amax, _ = _extrema(area, lo, hi)
         self.z = np.linspace(lo, hi, GRID)
-        self.A = npoly.polyval(self.z, mu.area_coeffs)
-        self.V = npoly.polyval(self.z, mu.volume_coeffs)
-        self.dV = npoly.polyval(self.z, npoly.polyder(np.asarray(mu.volume_coeffs, float)))
+        self.A = npoly.polyval(self.z, area)
+        self.V = npoly.polyval(self.z, volume)
+        self.dV = npoly.polyval(self.z, npoly.polyder(np.asarray(volume, float)))
         self.weight = m * g
-        self.p0 = gas.ambient_pressure_Pa
+        self.p0 = p0
         self.alpha = alpha
         self.a_min, self.a_max = amin, amax
         # hold pressure after a move down (the muscle gives 1 + alpha) and up (1 - alpha)
-        self.p_lo = self.p0 + self.weight / (self.A * (1.0 + alpha))
-        self.p_hi = self.p0 + self.weight / (self.A * (1.0 - alpha))
-        self.hold_lo = self.p0 + self.weight / (amax * (1.0 + alpha))
-        self.hold_hi = self.p0 + self.weight / (amin * (1.0 - alpha))
+        with np.errstate(all="ignore"):
+            self.p_lo = p0 + self.weight / (self.A * (1.0 + alpha))
+            self.p_hi = p0 + self.weight / (self.A * (1.0 - alpha))
+        self.hold_lo = p0 + self.weight / (amax * (1.0 + alpha))
+        self.hold_hi = p0 + self.weight / (amin * (1.0 - alpha))
+        self.flows: dict[tuple[object, ...], np.ndarray] = {}
+
+
+@functools.lru_cache(maxsize=8)
+def _profile_of(*key: object) -> _Profile:
+    return _Profile(*key)  # type: ignore[arg-type]
+
+
+def _profile(p: Any) -> _Profile:
+    """The shared profile of a parameter view; skips the rule when its inputs are invalid."""
+    lo, hi = _operating_range(p)
+    mu, ld = p.muscle, p.load
+    amin, _, _, _ = _extrema(mu.area_coeffs, lo, hi)
+    if not amin > 0:
+        raise _UnavailableError("muscle.area_coeffs")  # reported by the positivity rule
+    alpha, m, g = mu.hysteresis_fraction, ld.mass_kg, ld.gravity_m_per_s2
+    if not (m > 0 and g > 0 and 0.0 <= alpha < 1.0):
+        raise _UnavailableError("load")  # reported by the sign and range rules
+    key = (lo, hi), tuple(mu.area_coeffs), tuple(mu.volume_coeffs), m, g, alpha
+    return _profile_of(*key, p.gas.ambient_pressure_Pa)
 
 
 def _spans(z: np.ndarray, ok: np.ndarray) -> str:
@@ -94,7 +121,7 @@ def _spans(z: np.ndarray, ok: np.ndarray) -> str:
     derived=True,
 )
 def _window_top(p: Any) -> str | None:
-    pr = _Profile(p)
+    pr = _profile(p)
     pmax = p.controller.pressure_max_Pa
     if pr.p_hi[0] > pmax:
         return None  # nowhere: load.mass_kg's rule reports the muscle that cannot hold it
@@ -114,7 +141,7 @@ def _window_top(p: Any) -> str | None:
     derived=True,
 )
 def _window_bottom(p: Any) -> str | None:
-    pr = _Profile(p)
+    pr = _profile(p)
     pmin = p.controller.pressure_min_Pa
     if pr.hold_lo >= pmin:
         return None
@@ -131,7 +158,7 @@ def _window_bottom(p: Any) -> str | None:
     derived=True,
 )
 def _lowerable(p: Any) -> str | None:
-    pr = _Profile(p)
+    pr = _profile(p)
     fc, pmin = p.load.coulomb_friction_N, p.controller.pressure_min_Pa
     if not fc >= 0 or pr.hold_lo < pmin:
         return None  # a negative f_c, or a window above the hold pressure: reported above
@@ -148,10 +175,17 @@ def _lowerable(p: Any) -> str | None:
     )
 
 
-def _full_flow(p: Any, pressure: np.ndarray, voltage: float) -> np.ndarray:
-    """|mdot| of the valve fully open at ``voltage`` for the muscle pressures, kg/s."""
-    flow = valve_mass_flow(ca.DM(pressure), voltage, p)
-    return np.abs(np.asarray(flow, float).ravel())
+def _full_flow(p: Any, pr: _Profile, which: str, voltage: float) -> np.ndarray:
+    """|mdot| of the valve fully open at ``voltage`` at the hold pressures ``pr.p_lo/p_hi``."""
+    g, v = p.gas, p.valve
+    key = (which, voltage, v.area_gain_m2_per_V, v.zero_shift_V, v.deadzone_halfwidth_V,
+           v.flow_law, v.critical_ratio, g.heat_capacity_ratio, g.R_J_per_kgK, g.T_K,
+           g.supply_T_K, g.supply_pressure_Pa)  # fmt: skip
+    if key not in pr.flows:
+        pressure = pr.p_hi if which == "hi" else pr.p_lo
+        flow = valve_mass_flow(ca.DM(pressure), voltage, p)
+        pr.flows[key] = np.abs(np.asarray(flow, float).ravel())
+    return pr.flows[key]
 
 
 def _held(p: Any, pr: _Profile) -> np.ndarray:
@@ -168,8 +202,8 @@ def _valve_speeds(p: Any, pr: _Profile) -> tuple[np.ndarray, np.ndarray]:
     """
     gas, v = p.gas, p.valve
     rt = gas.R_J_per_kgK * gas.T_K
-    up = _full_flow(p, pr.p_hi, v.voltage_max_V) * rt
-    down = _full_flow(p, pr.p_lo, v.voltage_min_V) * rt
+    up = _full_flow(p, pr, "hi", v.voltage_max_V) * rt
+    down = _full_flow(p, pr, "lo", v.voltage_min_V) * rt
     use = (pr.dV > 0) & _held(p, pr)
     with np.errstate(divide="ignore", invalid="ignore"):
         v_up = np.where(use, up / (pr.p_hi * pr.dV), np.inf)
@@ -188,7 +222,7 @@ def _valve_speed(p: Any) -> str | None:
     speed = p.controller.range_return_speed_m_per_s
     if not speed > 0:
         return None  # 0 selects hold: no speed is stated
-    pr = _Profile(p)
+    pr = _profile(p)
     v_up, v_down = _valve_speeds(p, pr)
     worst = []
     for name, vs in (("up", v_up), ("down", v_down)):
@@ -209,7 +243,7 @@ def _valve_speed(p: Any) -> str | None:
     derived=True,
 )
 def _viscous_lowerable(p: Any) -> str | None:
-    pr = _Profile(p)
+    pr = _profile(p)
     fc, fv = p.load.coulomb_friction_N, p.load.viscous_friction_Ns_per_m
     pmin = p.controller.pressure_min_Pa
     if not (fv > 0 and fc >= 0) or pr.hold_lo < pmin:
@@ -233,13 +267,13 @@ def _viscous_lowerable(p: Any) -> str | None:
 
 def _linear_range(p: Any) -> tuple[float, float]:
     """Smallest pressure error the valve's full flow corrects at the rate Kp, Pa, and its z."""
-    pr = _Profile(p)
+    pr = _profile(p)
     gas, v, kp = p.gas, p.valve, p.controller.force_loop_gain_per_s
     if not kp > 0:
         raise _UnavailableError("controller.force_loop_gain_per_s")
     rate = gas.polytropic_exponent * gas.R_J_per_kgK * gas.T_K / pr.V
-    fill = _full_flow(p, pr.p_hi, v.voltage_max_V) * rate
-    vent = _full_flow(p, pr.p_lo, v.voltage_min_V) * rate
+    fill = _full_flow(p, pr, "hi", v.voltage_max_V) * rate
+    vent = _full_flow(p, pr, "lo", v.voltage_min_V) * rate
     lin = np.where(_held(p, pr), np.minimum(fill, vent) / kp, np.inf)
     i = int(np.argmin(lin))
     return float(lin[i]), float(pr.z[i])
@@ -289,7 +323,7 @@ def _linear_margin(p: Any) -> str | None:
     derived=True,
 )
 def _mass_resolved(p: Any) -> str | None:
-    pr = _Profile(p)
+    pr = _profile(p)
     sigma = p.sensors.pressure_noise_Pa
     if not sigma >= 0:
         return None
