@@ -99,9 +99,10 @@ def test_window_bottom_fires_iff_pressure_min_exceeds_a_hold_pressure(seed):
     hits = 0
     for _ in range(N_DRAWS):
         d = copy.deepcopy(reference_data())
-        d["controller"]["pressure_min_Pa"] = float(rng.uniform(1.02e5, 3.6e5))
         d["load"]["mass_kg"] = float(rng.uniform(30.0, 90.0))
         low = min(_hold_pressure(d, z, -1.0) for z in _zgrid(d))
+        p0 = d["gas"]["ambient_pressure_Pa"]
+        d["controller"]["pressure_min_Pa"] = max(p0, float(low * rng.uniform(0.7, 1.3)))
         errs, _ = _verdict(d)
         fired = _fires(errs, "controller.pressure_min_Pa", "the pressure window must hold")
         if abs(low / d["controller"]["pressure_min_Pa"] - 1.0) > 1e-3:
