@@ -139,3 +139,26 @@ def test_cancel_while_a_task_is_sent_is_no_thread_traceback():
     finally:
         threading.excepthook = old
     assert caught == []
+
+
+@pytest.mark.parametrize(
+    "exc,text",
+    [
+        (MemoryError("std::bad_alloc"), "out of memory (std::bad_alloc)"),
+        (
+            ImportError("failed to map segment from shared object", name="scipy"),
+            "cannot load scipy",
+        ),
+    ],
+)
+def test_memory_and_import_errors_are_errors_not_tracebacks(monkeypatch, capsys, exc, text):
+    import pamgen.cli.gains as gains_cli
+    from pamgen.cli.main import main
+
+    def boom(args):
+        raise exc
+
+    monkeypatch.setattr(gains_cli, "run", boom)
+    assert main(["gains"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and text in err and "Traceback" not in err
