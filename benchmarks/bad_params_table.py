@@ -108,16 +108,30 @@ def _closed_loop(bad: Any) -> dict[str, float]:
 
 
 def _float_gains(bad: Any) -> str:
-    """How many gains the float build holds as non-finite (float32 of the double gains)."""
+    """How many gains the C float build computes non-finite from the bad parameters.
+
+    ``pam_kernel_gains`` of the checked-in ``generated/`` compiled with ``-DPAM_USE_FLOAT``
+    (the gains are computed at run time from the parameters it is given).
+    """
+    import ctypes
+
     import numpy as np
 
-    from pamgen.model.gains import numeric_gains
+    from pamgen.codegen.cbuild import compile_c
+    from pamgen.core.resources import cache_dir
+    from pamgen.model.parameters import flatten
 
-    g = numeric_gains(bad)
-    flat = np.array([x for v in g.values() for x in v], float)
-    with np.errstate(all="ignore"):
-        f32 = flat.astype(np.float32)
-    return f"{int(np.sum(~np.isfinite(f32)))} of {flat.size} gains non-finite in float"
+    gen = Path(__file__).resolve().parents[1] / "generated"
+    lib = ctypes.CDLL(
+        str(compile_c(sorted(gen.glob("*.c")), cache_dir("bench") / "float_gains.so", "float",
+                      include=[gen]))
+    )  # fmt: skip
+    p = np.asarray(flatten(bad), np.float32)
+    g = np.zeros(128, np.float32)
+    ok = np.zeros(1, np.float32)
+    lib.pam_kernel_gains(*(a.ctypes.data_as(ctypes.c_void_p) for a in (p, g, ok)))
+    n = 25
+    return f"{int(np.sum(~np.isfinite(g[:n])))} of {n} gains non-finite in the C float build"
 
 
 def run_case(case_id: str) -> dict[str, Any]:
