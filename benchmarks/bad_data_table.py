@@ -20,7 +20,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import hashlib
 import os
 import re
 import shutil
@@ -35,7 +34,8 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from pamgen.core.resources import cache_dir, example_data_dir, package_dir, reference_params_file
+from pamgen.core.resources import example_data_dir, reference_params_file
+from pamgen.identify.dataset_cache import cached_dataset
 from pamgen.identify.io import write_csv
 from pamgen.identify.simulated_data import (
     MOTION,
@@ -145,19 +145,7 @@ def _heavier_rig(d: Path) -> Path:
 
 
 def _cached(name: str, build: Callable[[Path], None]) -> Callable[[Path], Path]:
-    def make(d: Path) -> Path:
-        h = hashlib.sha256(name.encode())
-        for f in sorted(package_dir("pamgen.sim.rig").glob("*.py")) + [TRUTH]:
-            h.update(f.read_bytes())
-        out = cache_dir("bench_bad_data") / f"{name}-{h.hexdigest()[:12]}"
-        if not (out / "valve.csv").exists():
-            tmp = out.with_suffix(".tmp")
-            shutil.rmtree(tmp, ignore_errors=True)
-            build(tmp)
-            tmp.rename(out)
-        return out
-
-    return make
+    return lambda _d: cached_dataset("bench_bad_data", name, build, TRUTH)
 
 
 def _noisy(out: Path) -> None:

@@ -9,8 +9,6 @@ defect; the noisy and the fast datasets are simulated on the independent plant (
 
 from __future__ import annotations
 
-import hashlib
-import inspect
 import shutil
 import time
 import tomllib
@@ -22,11 +20,12 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as npoly
 
-from pamgen.core.resources import cache_dir, example_data_dir, package_dir, reference_params_file
+from pamgen.core.resources import example_data_dir, reference_params_file
 from pamgen.identify import IdentificationError, identify_dir
 from pamgen.identify import io as io_mod
 from pamgen.identify.adequacy import residual_size, size_floor
 from pamgen.identify.area import read_area
+from pamgen.identify.dataset_cache import cached_dataset
 from pamgen.identify.friction import identify_friction, read_friction
 from pamgen.identify.io import MAX_DATA_BYTES, read_csv, sample_period, write_csv
 from pamgen.identify.simulated_data import (
@@ -264,17 +263,7 @@ def test_runs_of_the_same_rig_added_twice_are_accepted(tmp_path):
 
 # --------------------------------------------------------------------- simulated datasets
 def _cached(name: str, write) -> Path:
-    h = hashlib.sha256(name.encode())
-    for f in sorted(package_dir("pamgen.sim.rig").glob("*.py")) + [TRUTH]:
-        h.update(f.read_bytes())
-    h.update(inspect.getsource(write).encode())  # the generator's own code
-    d = cache_dir("test_bad_data") / f"{name}-{h.hexdigest()[:12]}"
-    if not (d / "valve.csv").exists():
-        tmp = d.with_suffix(".tmp")
-        shutil.rmtree(tmp, ignore_errors=True)
-        write(tmp)
-        tmp.rename(d)
-    return d
+    return cached_dataset("test_bad_data", name, write, TRUTH)
 
 
 SMALL = Sizes(

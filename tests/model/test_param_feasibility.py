@@ -12,33 +12,20 @@ from __future__ import annotations
 import copy
 import math
 import re
-import warnings
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 from scipy.signal import cont2discrete
 
-from pamgen.model.param_io import ParameterError, ParameterWarning, params_from_dict
 from pamgen.model.param_rules.design import design_matrices, expm, state_feedback
 from pamgen.model.param_rules.sampling import sampled_loop
 from pamgen.sim.rig.params import build_rig
 from pamgen.sim.rig.physics import RigPhysics
 from tests.support.hostile_params import reference_data
+from tests.support.param_cases import violations_of
 
 N_DRAWS = 16
-
-
-def _verdict(data: dict) -> tuple[list[str], list[str]]:
-    """(error keys with rules, warnings) of a parsed parameter mapping."""
-    with warnings.catch_warnings(record=True) as rec:
-        warnings.simplefilter("always")
-        try:
-            params_from_dict(data)
-            errs: list[str] = []
-        except ParameterError as exc:
-            errs = [str(v) for v in exc.violations]
-    return errs, [str(w.message) for w in rec if issubclass(w.category, ParameterWarning)]
 
 
 def _fires(errs: list[str], key: str, text: str) -> bool:
@@ -84,7 +71,7 @@ def test_window_top_fires_iff_the_hold_pressure_exceeds_pressure_max(seed):
         d["controller"]["pressure_max_Pa"] = float(rng.uniform(6.0e5, 7.9e5))
         need = max(_hold_pressure(d, z, 1.0) for z in _zgrid(d))
         holds_bottom = _hold_pressure(d, _zgrid(d)[0], 1.0) <= d["controller"]["pressure_max_Pa"]
-        errs, _ = _verdict(d)
+        errs, _ = violations_of(d)
         expect = holds_bottom and need > d["controller"]["pressure_max_Pa"] * (1 + 1e-9)
         fired = _fires(errs, "controller.pressure_max_Pa", "the pressure window must hold")
         if abs(need / d["controller"]["pressure_max_Pa"] - 1.0) > 1e-3:  # off the boundary
@@ -103,7 +90,7 @@ def test_window_bottom_fires_iff_pressure_min_exceeds_a_hold_pressure(seed):
         low = min(_hold_pressure(d, z, -1.0) for z in _zgrid(d))
         p0 = d["gas"]["ambient_pressure_Pa"]
         d["controller"]["pressure_min_Pa"] = max(p0, float(low * rng.uniform(0.7, 1.3)))
-        errs, _ = _verdict(d)
+        errs, _ = violations_of(d)
         fired = _fires(errs, "controller.pressure_min_Pa", "the pressure window must hold")
         if abs(low / d["controller"]["pressure_min_Pa"] - 1.0) > 1e-3:
             assert fired == (low < d["controller"]["pressure_min_Pa"]), (low, errs)
@@ -114,7 +101,7 @@ def test_window_bottom_fires_iff_pressure_min_exceeds_a_hold_pressure(seed):
 def test_window_nowhere_says_so():
     d = copy.deepcopy(reference_data())
     d["controller"]["pressure_min_Pa"] = 7.5e5
-    errs, _ = _verdict(d)
+    errs, _ = violations_of(d)
     assert any("controller.pressure_min_Pa" in e and "held nowhere" in e for e in errs), errs
 
 
@@ -134,7 +121,7 @@ def test_coulomb_rule_fires_iff_gravity_cannot_lower_the_load(seed):
         # the force the muscle keeps at pressure_min, lowering (h = -1), worst where A is largest
         least = max((pmin - p0) * _area(d, z) for z in _zgrid(d, 401))
         room = m * 9.81 - least
-        errs, _ = _verdict(d)
+        errs, _ = violations_of(d)
         if any("controller.pressure_min_Pa" in e for e in errs):
             continue  # the window rule reports a window above the hold pressure instead
         fired = _fires(errs, "load.coulomb_friction_N", "gravity must lower the load")
@@ -168,7 +155,7 @@ def test_valve_speed_rule_agrees_with_the_independent_plant(seed):
         d["sensors"]["pressure_noise_Pa"] = 0.0  # this rule alone
         up, down = _valve_speeds_independent(d)
         v = d["controller"]["range_return_speed_m_per_s"]
-        errs, _ = _verdict(d)
+        errs, _ = violations_of(d)
         fired = _fires(errs, "valve.area_gain_m2_per_V", "must move the load at")
         if min(abs(up / v - 1.0), abs(down / v - 1.0)) > 0.05:  # the plants differ by < 5 %
             assert fired == (min(up, down) < v), (up, down, v, errs)
@@ -196,7 +183,7 @@ def test_linear_range_rule_agrees_with_the_independent_plant(seed):
             k = g["polytropic_exponent"] * g["R_J_per_kgK"] * g["T_K"] / vol / kp
             rate.append(min(fill, vent) * k)
         lin, sigma = min(rate), d["sensors"]["pressure_noise_Pa"]
-        errs, warns = _verdict(d)
+        errs, warns = violations_of(d)
         fired = _fires(errs, "valve.area_gain_m2_per_V", "must stay linear against the pressure")
         if abs(lin / sigma - 1.0) > 0.05:
             assert fired == (lin < sigma), (lin, sigma, errs)
@@ -218,7 +205,7 @@ def test_mass_rule_fires_iff_the_weight_is_within_the_force_noise(seed):
         d["sensors"]["pressure_noise_Pa"] = float(rng.uniform(0.0, 400.0))
         a_max = max(_area(d, z) for z in _zgrid(d, 401))
         noise = 6.0 * d["sensors"]["pressure_noise_Pa"] * a_max
-        errs, _ = _verdict(d)
+        errs, _ = violations_of(d)
         fired = _fires(errs, "load.mass_kg", "consistent with the muscle's force range")
         if abs(m * 9.81 / max(noise, 1e-9) - 1.0) > 1e-3:
             assert fired == (m * 9.81 <= noise), (m, noise, errs)
@@ -227,7 +214,7 @@ def test_mass_rule_fires_iff_the_weight_is_within_the_force_noise(seed):
 def test_mass_in_tonnes_is_refused_by_name():
     d = copy.deepcopy(reference_data())
     d["load"]["mass_kg"] = 0.09
-    errs, _ = _verdict(d)
+    errs, _ = violations_of(d)
     assert _fires(errs, "load.mass_kg", "consistent with the muscle's force range"), errs
     assert _fires(errs, "load.coulomb_friction_N", "gravity must lower the load"), errs
 
@@ -248,7 +235,7 @@ def test_viscous_rule_agrees_with_the_independent_plant(seed):
             for z in _zgrid(d)
         )
         terminal = room / ld["viscous_friction_Ns_per_m"]
-        errs, _ = _verdict(d)
+        errs, _ = violations_of(d)
         fired = _fires(errs, "load.viscous_friction_Ns_per_m", "the friction at the speed")
         if abs(terminal / down - 1.0) > 0.05:
             assert fired == (terminal < down), (terminal, down, errs)
@@ -306,7 +293,7 @@ def test_sampled_rule_fires_iff_the_sampled_loop_is_unstable(seed):
                 )
             )
         )
-        errs, _ = _verdict(d)
+        errs, _ = violations_of(d)
         fired = _fires(errs, "controller.tracking_poles_per_s", "sampled tracking loop")
         if abs(rho - 1.0) > 1e-3:
             assert fired == (rho >= 1.0), (slow, rho, errs)
@@ -317,12 +304,12 @@ def test_sampled_rule_fires_iff_the_sampled_loop_is_unstable(seed):
 def test_slow_poles_warn_with_the_expected_error():
     d = copy.deepcopy(reference_data())
     d["controller"]["tracking_poles_per_s"] = [-0.01, -0.0101, -0.0102]
-    errs, warns = _verdict(d)
+    errs, warns = violations_of(d)
     assert not errs
     hit = [w for w in warns if w.startswith("controller.tracking_poles_per_s: should give")]
     assert hit and "the loop does not follow the reference" in hit[0], warns
     d["controller"]["tracking_poles_per_s"] = [-3.0, -3.5, -4.0]
-    _, warns = _verdict(d)
+    _, warns = violations_of(d)
     m = [w for w in warns if "expected error" in w]
     assert m and re.search(r"expected error (\d\.\d+) mm", m[0]), warns
 
