@@ -70,7 +70,9 @@ def _sections_of(p: RigParams | Mapping[str, Mapping[str, Any]]) -> Mapping[str,
 
 
 def physical_violations(
-    p: RigParams | Mapping[str, Mapping[str, Any]], structural_errors: bool = False
+    p: RigParams | Mapping[str, Mapping[str, Any]],
+    structural_errors: bool = False,
+    design: bool = True,
 ) -> tuple[list, list]:
     """Check the physical consistency of a parameter set.
 
@@ -82,6 +84,8 @@ def physical_violations(
     structural_errors : bool
         The set already broke a structural rule: the derived rules (``Rule.derived``, which
         combine many values) are not run, like after any other error.
+    design : bool
+        False: the derived rules are not run at all (a simulated rig's file).
 
     Returns
     -------
@@ -116,7 +120,7 @@ def physical_violations(
     run([r for r in RULES if not r.derived])
     blamed = {v.key for v in errs}
     errs += [v for v in secondary if v.key not in blamed]
-    if not errs and not crashed and not structural_errors:
+    if design and not errs and not crashed and not structural_errors:
         run([r for r in RULES if r.derived])  # only on values that break no other rule
     if not errs:  # the values behind a crash are usually reported by a magnitude rule already
         errs += crashed

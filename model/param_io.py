@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 from pamgen.core.reading import UnreadableFileError, read_bounded
-from pamgen.model.float_checks import float_gain_violations
 from pamgen.model.param_checks import physical_violations
 from pamgen.model.param_errors import ParameterError, ParameterWarning, Violation
 from pamgen.model.parameters import SECTIONS, RigParams
@@ -174,7 +173,9 @@ def _schema_order(v: Violation) -> tuple[int, int]:
     return (list(SECTIONS).index(sec), pos)
 
 
-def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigParams:
+def params_from_dict(
+    data: Mapping[str, Any], source: str = "<dict>", design: bool = True
+) -> RigParams:
     """Build and validate a parameter set from a nested mapping (the parsed TOML).
 
     Structural and physical rules are checked in one pass: a physical rule is skipped only
@@ -188,6 +189,11 @@ def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigPara
         ``{section: {key: value}}`` as in ``params/reference_rig.toml``.
     source : str
         Name used in error messages.
+    design : bool
+        Also the rules of a controller design: the derived rules (feasibility over the
+        operating range, the sampled loop) and the float build's gains.  False checks a
+        *simulated* rig's file (the independent plant reads its rig with it: a true rig is
+        what it is, and its validation must not load the controller's model).
 
     Returns
     -------
@@ -201,9 +207,13 @@ def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigPara
 
     """
     values, errs = structural_violations(data)
-    phys_errs, warns = physical_violations(values, structural_errors=bool(errs))
+    phys_errs, warns = physical_violations(values, bool(errs), design)
     errs += phys_errs
-    if not errs:  # what the float build computes from a set that passed every rule
+    if design and not errs:  # what the float build computes from a set that passed every rule
+        # here, not at the top: the float check needs the gain graph (pamgen.model.gains),
+        # which the independent plant's validation (design=False) must not load
+        from pamgen.model.float_checks import float_gain_violations
+
         params = RigParams(**{sec: cls(**values[sec]) for sec, cls in SECTIONS.items()})
         errs += float_gain_violations(params)
     broken = {v.key for v in errs}
@@ -215,13 +225,15 @@ def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigPara
     return RigParams(**{sec: cls(**values[sec]) for sec, cls in SECTIONS.items()})
 
 
-def load_params(path: str | Path) -> RigParams:
+def load_params(path: str | Path, design: bool = True) -> RigParams:
     """Read and validate a TOML parameter file.
 
     Parameters
     ----------
     path : str or Path
         The parameter file.
+    design : bool
+        Also the rules of a controller design (:func:`params_from_dict`).
 
     Returns
     -------
@@ -235,10 +247,10 @@ def load_params(path: str | Path) -> RigParams:
 
     """
     p = Path(path)
-    return parse_params(read_limited(p), str(p))
+    return parse_params(read_limited(p), str(p), design)
 
 
-def parse_params(raw: bytes, source: str) -> RigParams:
+def parse_params(raw: bytes, source: str, design: bool = True) -> RigParams:
     """Validate the bytes of a parameter file (as read by :func:`read_limited`).
 
     Parameters
@@ -247,6 +259,8 @@ def parse_params(raw: bytes, source: str) -> RigParams:
         File contents.
     source : str
         Name used in error messages.
+    design : bool
+        Also the rules of a controller design (:func:`params_from_dict`).
 
     Returns
     -------
@@ -275,7 +289,7 @@ def parse_params(raw: bytes, source: str) -> RigParams:
     except (ValueError, RecursionError, MemoryError) as exc:  # e.g. a 5000-digit integer
         why = str(exc).split(";")[0] or type(exc).__name__
         raise ParameterError(p, [Violation("<file>", f"is not usable TOML: {why}")]) from exc
-    return params_from_dict(data, p)
+    return params_from_dict(data, p, design)
 
 
 def read_limited(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:

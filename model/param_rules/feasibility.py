@@ -6,7 +6,11 @@ pressure dynamics of eq. (1), ``p' = chi / V (R T mdot - p V'(z) z')``, on the w
 range [z_min, z_max], not at one point:
 
 * the **pressure window** [pressure_min, pressure_max] holds the load everywhere: the hold
-  pressures ``p0 + m g / (A(z) (1 +- alpha))`` (after a move down / up) lie inside it;
+  pressures ``p0 + m g / (A(z) (1 +- alpha))`` (after a move down / up) lie inside it.  Below
+  ``pressure_min`` is an error: the muscle pushes the load up at the lowest pressure it may
+  have, an uncontrolled rise.  Above ``pressure_max`` is a warning: the pressure limit lets
+  the load sink to where it is held, the top of the range is lost (and nowhere at all is the
+  error of ``load.mass_kg``);
 * the **load can be lowered**: the muscle only pulls, so gravity alone lowers the load, against
   the Coulomb friction and the least muscle force the window allows;
 * the **valve's full flow** moves the load at the stated speed (the range-return speed, the one
@@ -40,7 +44,6 @@ from pamgen.model.param_rules.base import (
     _rule,
     _UnavailableError,
 )
-from pamgen.model.valve_flow import valve_mass_flow
 
 #: points of the grid over [z_min, z_max]
 GRID = 401
@@ -115,9 +118,11 @@ def _spans(z: np.ndarray, ok: np.ndarray) -> str:
 
 @_rule(
     "controller.pressure_max_Pa",
-    "the pressure window must hold the load everywhere in [z_min_m, z_max_m]: "
+    "the pressure window should hold the load everywhere in [z_min_m, z_max_m]: "
     "p0 + m g / (A(z) (1 - muscle.hysteresis_fraction)) <= pressure_max_Pa (the hold pressure "
-    "after a move up; A(z) falls with z, so the top of the range needs the most)",
+    "after a move up; A(z) falls with z, so the top of the range needs the most; above, the "
+    "pressure limit lets the load sink to where it is held)",
+    WARNING,
     derived=True,
 )
 def _window_top(p: Any) -> str | None:
@@ -182,6 +187,10 @@ def _full_flow(p: Any, pr: _Profile, which: str, voltage: float) -> np.ndarray:
            v.flow_law, v.critical_ratio, g.heat_capacity_ratio, g.R_J_per_kgK, g.T_K,
            g.supply_T_K, g.supply_pressure_Pa)  # fmt: skip
     if key not in pr.flows:
+        # here, not at the top: the independent plant validates its rig with the loader
+        # (design=False, these rules not run) and must not load the controller's valve model
+        from pamgen.model.valve_flow import valve_mass_flow
+
         pressure = pr.p_hi if which == "hi" else pr.p_lo
         flow = valve_mass_flow(ca.DM(pressure), voltage, p)
         pr.flows[key] = np.abs(np.asarray(flow, float).ravel())

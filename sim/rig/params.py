@@ -126,7 +126,7 @@ def read_rig_file(path: str | Path) -> dict[str, Any]:
     dict
         ``{"gas": {...}, "muscle": {...}, "load": {...}, "valve": {...}, "controller": {...}}``.
     """
-    load_params(path)  # validation only
+    load_params(path, design=False)  # validation only; a true rig needs no design rules
     data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     return {sec: dict(data[sec]) for sec in ("gas", "muscle", "load", "valve", "controller")}
 

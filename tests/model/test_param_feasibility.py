@@ -61,7 +61,7 @@ def _rig(d: dict) -> RigPhysics:
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_window_top_fires_iff_the_hold_pressure_exceeds_pressure_max(seed):
+def test_window_top_warns_iff_the_hold_pressure_exceeds_pressure_max(seed):
     rng = np.random.default_rng(seed)
     hits = 0
     for _ in range(N_DRAWS):
@@ -71,9 +71,10 @@ def test_window_top_fires_iff_the_hold_pressure_exceeds_pressure_max(seed):
         d["controller"]["pressure_max_Pa"] = float(rng.uniform(6.0e5, 7.9e5))
         need = max(_hold_pressure(d, z, 1.0) for z in _zgrid(d))
         holds_bottom = _hold_pressure(d, _zgrid(d)[0], 1.0) <= d["controller"]["pressure_max_Pa"]
-        errs, _ = violations_of(d)
+        errs, warns = violations_of(d)
         expect = holds_bottom and need > d["controller"]["pressure_max_Pa"] * (1 + 1e-9)
-        fired = _fires(errs, "controller.pressure_max_Pa", "the pressure window must hold")
+        fired = _fires(warns, "controller.pressure_max_Pa", "the pressure window should hold")
+        assert not _fires(errs, "controller.pressure_max_Pa", "the pressure window")
         if abs(need / d["controller"]["pressure_max_Pa"] - 1.0) > 1e-3:  # off the boundary
             assert fired == expect, (d["load"]["mass_kg"], need, errs)
         hits += fired

@@ -457,12 +457,6 @@ CASES: tuple[Case, ...] = (
     ),
     # ---- feasibility over the operating range and the float build (issue 27)
     Case(
-        "window-top-below-hold",
-        "controller.pressure_max_Pa",
-        "the pressure window must hold the load everywhere",
-        mutate=setv("load.mass_kg", 120.0),
-    ),
-    Case(
         "window-bottom-above-hold",
         "controller.pressure_min_Pa",
         "the pressure window must hold the load everywhere",
@@ -801,6 +795,12 @@ WARN_CASES: tuple[WarnCase, ...] = (
             setv("sensors.pressure_noise_Pa", 3.3e4),
             setv("valve.area_gain_m2_per_V", 4.5e-5),
         ),
+    ),
+    WarnCase(
+        "window-top-below-hold",
+        "controller.pressure_max_Pa",
+        "the pressure window should hold the load everywhere",
+        setv("load.mass_kg", 120.0),
     ),
     WarnCase(
         "valve-linear-range-small",
