@@ -209,7 +209,9 @@ def run_case(cid: str, pythonpath: str | None) -> str:
         out = Path(tmp) / "out.toml"
         cmd = [sys.executable, "-m", "pamgen.cli.main", "identify", str(d), "--out", str(out)]
         t0 = time.perf_counter()
-        res = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+        # from the temporary directory: the repository's own pamgen/ would come first on
+        # sys.path from its root and hide the --pythonpath one
+        res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp, check=False)
         wall = time.perf_counter() - t0
         err = res.stderr
         warns = [ln for ln in err.splitlines() if ln.startswith("warning: ")]

@@ -220,14 +220,17 @@ def main() -> int:
         env = dict(os.environ)
         if args.pythonpath:
             env["PYTHONPATH"] = args.pythonpath
-        res = subprocess.run(
-            [sys.executable, "-m", "benchmarks.bad_params_table", "--case", cid],
-            capture_output=True,
-            text=True,
-            env=env,
-            cwd=Path(__file__).resolve().parents[1],
-            check=False,
-        )
+        # the script by its path, from a neutral directory: the repository's own pamgen/ would
+        # come first on sys.path from its root and hide the --pythonpath one
+        with tempfile.TemporaryDirectory() as cwd:
+            res = subprocess.run(
+                [sys.executable, str(Path(__file__).resolve()), "--case", cid],
+                capture_output=True,
+                text=True,
+                env=env,
+                cwd=cwd,
+                check=False,
+            )
         lines = [ln for ln in res.stdout.splitlines() if ln.startswith("{")]
         row = json.loads(lines[-1]) if lines else {"id": cid, "verdict": res.stderr[-300:]}
         rows.append(row)
