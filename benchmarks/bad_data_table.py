@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -69,7 +70,7 @@ def _empty_rows(d: Path) -> Path:
     for name in ("area.csv", "valve.csv", "friction.csv"):
         ln = _lines(out / name)
         width = ln[2].count(",")
-        for k in (30, 500, 2000):
+        for k in (2000, 500, 5):  # one among the first rows (main's second parser read those)
             ln.insert(k, "," * width + "\n")
         (out / name).write_text("".join(ln), encoding="utf-8")
     return out
@@ -200,6 +201,15 @@ def _errors(out: Path, truth: Path) -> dict[str, float]:
     }
 
 
+#: address-space limit of a child: a pamgen without a size limit reads a 16 GiB sparse file
+#: until memory runs out, which must not take the machine with it
+CHILD_BYTES = 6 << 30
+
+
+def _limit_memory() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (CHILD_BYTES, CHILD_BYTES))
+
+
 def run_case(cid: str, pythonpath: str | None) -> str:
     """One case: its class and the first lines that say why."""
     what, make = CASES[cid]
@@ -211,7 +221,15 @@ def run_case(cid: str, pythonpath: str | None) -> str:
         t0 = time.perf_counter()
         # from the temporary directory: the repository's own pamgen/ would come first on
         # sys.path from its root and hide the --pythonpath one
-        res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp, check=False)
+        res = subprocess.run(
+            cmd,
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=tmp,
+            check=False,
+            preexec_fn=_limit_memory,
+        )
         wall = time.perf_counter() - t0
         err = res.stderr
         warns = [ln for ln in err.splitlines() if ln.startswith("warning: ")]

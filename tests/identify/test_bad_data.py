@@ -87,7 +87,8 @@ def test_rows_of_empty_cells_anywhere_are_dropped_with_a_warning(tmp_path, name)
     head, rows = _rows(DATA / name)
     width = rows[0].count(",")
     kinds = ["," * width, " ," * width + " ", ",".join(["nan"] * (width + 1))]
-    for k in sorted(rng.choice(len(rows), 6, replace=False).tolist(), reverse=True):
+    at = {2, *rng.choice(len(rows), 5, replace=False).tolist()}  # one among the first rows
+    for k in sorted(at, reverse=True):
         rows.insert(k, kinds[int(rng.integers(len(kinds)))] + "\n")
     f = tmp_path / name
     f.write_text("".join(head + rows), encoding="utf-8")
@@ -98,8 +99,9 @@ def test_rows_of_empty_cells_anywhere_are_dropped_with_a_warning(tmp_path, name)
     ref = read_csv(DATA / name, cols, 10)
     for c in cols:
         np.testing.assert_array_equal(tab[c], ref[c])
-    assert tab.n_dropped == 6 and not tab.fragments
-    assert any(str(w.message).startswith(str(f)) and "6 row(s)" in str(w.message) for w in caught)
+    assert tab.n_dropped == len(at) and not tab.fragments
+    text = f"{len(at)} row(s)"
+    assert any(str(w.message).startswith(str(f)) and text in str(w.message) for w in caught)
     assert sample_period(tab) == sample_period(ref)
 
 
