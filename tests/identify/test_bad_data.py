@@ -136,11 +136,14 @@ def test_sample_period_of_interleaved_runs(seed, tmp_path):
 
 
 def test_interleaved_runs_identify_as_the_file_in_order(tmp_path):
+    """Interleaved runs, and a row of empty cells among the first rows: the same rig."""
     rng = np.random.default_rng(2)
     d = _copy(tmp_path)
     for name in TIMED:
         head, rows = _rows(d / name)
-        (d / name).write_text("".join(head + _interleave(rows, rng)), encoding="utf-8")
+        mixed = _interleave(rows, rng)
+        mixed.insert(1, "," * rows[0].count(",") + "\n")
+        (d / name).write_text("".join(head + mixed), encoding="utf-8")
     ident, _ = _identify(d)
     np.testing.assert_allclose(
         ident.params.muscle.area_coeffs, clean()[0].params.muscle.area_coeffs, rtol=1e-9
