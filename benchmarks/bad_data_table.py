@@ -127,7 +127,7 @@ def _sparse(name: str) -> Callable[[Path], Path]:
 
 
 def _heavier_rig(d: Path) -> Path:
-    """friction.csv with the runs of a rig 30 kg heavier than its load_kg says appended."""
+    """friction.csv with a 30 kg heavier rig's moves down appended (load_kg unchanged)."""
     out = _copy(d)
     t = tomllib.loads(TRUTH.read_text(encoding="utf-8"))
     area, p0 = t["muscle"]["area_coeffs"], t["gas"]["ambient_pressure_Pa"]
@@ -136,7 +136,8 @@ def _heavier_rig(d: Path) -> Path:
     rows = [x.rstrip("\n").split(",") for x in ln[start + 1 :]]
     last = max(int(r[0]) for r in rows)
     extra = []
-    for r in rows:
+    down = {r[0] for r in rows if int(r[0]) % 2 == 0}  # the example's even runs move down
+    for r in (r for r in rows if r[0] in down):
         z, p = float(r[2]), float(r[3])
         dp = 30.0 * 9.81 / npoly.polyval(z, area)  # the heavier trolley's extra weight
         extra.append(f"{int(r[0]) + last},{r[1]},{r[2]},{p + dp:.1f},{r[4]}\n")
@@ -180,7 +181,7 @@ CASES: dict[str, tuple[str, Callable[[Path], Path]]] = {
     "sparse_area": ("16 GiB sparse area.csv", _sparse("area.csv")),
     "sparse_volume": ("16 GiB sparse volume.csv", _sparse("volume.csv")),
     "noise_20kPa": ("20 kPa of pressure noise (independent plant)", _cached("noise20k", _noisy)),
-    "heavier_rig": ("friction.csv with a 30 kg heavier rig's runs appended", _heavier_rig),
+    "heavier_rig": ("friction.csv with a 30 kg heavier rig's moves down appended", _heavier_rig),
     "rate_50x": (
         "logged at 50x the example's rates (area 5 kHz, valve 10 kHz)",
         _cached("rate50x", _fast),
