@@ -72,7 +72,10 @@ def _report_task(ident: Any, stage: Path) -> None:
 
 def _plot_task(result: Any, path: Path, title: str, p0_Pa: float) -> None:
     """fig5.png of the new controller's closed loop."""
-    plot_tracking(result, path, title, p0_Pa)
+    try:
+        plot_tracking(result, path, title, p0_Pa)
+    except OSError as exc:
+        raise os_error(path.parent, exc, f"write {path.name}") from exc
 
 
 def _margins_task() -> dict[str, Any] | None:
@@ -86,13 +89,24 @@ def _margins_task() -> dict[str, Any] | None:
         return None
     report, results, out = done
     # deferred: importing it at the top would load CasADi with this module
-    from pamgen.sim.analysis.report import PLOT_NAMES, plot_all
+    from pamgen.sim.analysis.report import PLOT_NAMES
 
     title = "identified rig"
-    bode = stop_with_worker(Background(lambda: plot_all(results, out, title, PLOT_NAMES[:1])))
-    plot_all(results, out, title, PLOT_NAMES[1:])
+    bode = stop_with_worker(Background(lambda: _plots(results, out, title, PLOT_NAMES[:1])))
+    _plots(results, out, title, PLOT_NAMES[1:])
     bode.result()
     return report
+
+
+def _plots(results: Any, out: Path, title: str, names: Any) -> None:
+    """The margins' plots; an operating-system error (a full disk) names ``out``."""
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.sim.analysis.report import plot_all
+
+    try:
+        plot_all(results, out, title, names)
+    except OSError as exc:
+        raise os_error(out, exc, "write the loop analysis' plots") from exc
 
 
 def _report(ident: Any, out: Path, drawn: Any = None) -> None:
@@ -119,7 +133,10 @@ def _margins_analysis(params: RigParams, out: Path) -> tuple[dict[str, Any], Any
     # deferred: importing it at the top would load CasADi with this module
     from pamgen.sim.analysis.report import analysis_report
 
-    out.mkdir(parents=True, exist_ok=True)
     report, results = analysis_report(params, "params.toml (identified)")
-    (out / "margins.json").write_text(json.dumps(report, indent=2) + "\n")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "margins.json").write_text(json.dumps(report, indent=2) + "\n")
+    except OSError as exc:
+        raise os_error(out, exc, "write margins.json") from exc
     return report, results, out

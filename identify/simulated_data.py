@@ -30,6 +30,7 @@ import numpy as np
 
 from pamgen.identify.io import write_csv
 from pamgen.identify.reidentify_scenario import two_rig_scenario
+from pamgen.model.signals import status_bit
 from pamgen.sim.rig.cplant import CPlant
 from pamgen.sim.rig.effects import validate_effects
 from pamgen.sim.rig.params import INDEX, RigVector, build_rig, read_rig_file
@@ -257,6 +258,14 @@ def friction_rows(
                 res = runner.run(plant, pressure_noise(sc.n_steps, noise_Pa, seed + run))
                 if res.plant_status:
                     raise RuntimeError(f"friction move {run} left the plant's domain")
+                stopped = res.col("status").astype(int) & status_bit("SAFE_STOP")
+                if np.any(stopped):
+                    raise RuntimeError(
+                        f"friction move {run}: the controller of {controller_file} stopped on a "
+                        f"sensor fault at t = {res.col('t_s')[np.argmax(stopped != 0)]:.3f} s "
+                        f"(pressure noise {noise_Pa:g} Pa; its supervision expects "
+                        "sensors.pressure_noise_Pa): no constant-velocity move to log"
+                    )
                 t, z, p = res.col("t_s"), res.col("z_meas_m"), res.col("p_meas_Pa")
                 rows += [(run, t[k], z[k], p[k], m) for k in range(0, t.size, sizes.friction_every)]
     return rows

@@ -11,14 +11,13 @@ import dataclasses
 import datetime
 import difflib
 import math
-import os
-import stat
 import tomllib
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pamgen.core.reading import UnreadableFileError, read_bounded
 from pamgen.model.param_checks import physical_violations
 from pamgen.model.param_errors import ParameterError, ParameterWarning, Violation
 from pamgen.model.parameters import SECTIONS, RigParams
@@ -174,7 +173,9 @@ def _schema_order(v: Violation) -> tuple[int, int]:
     return (list(SECTIONS).index(sec), pos)
 
 
-def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigParams:
+def params_from_dict(
+    data: Mapping[str, Any], source: str = "<dict>", design: bool = True
+) -> RigParams:
     """Build and validate a parameter set from a nested mapping (the parsed TOML).
 
     Structural and physical rules are checked in one pass: a physical rule is skipped only
@@ -188,6 +189,11 @@ def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigPara
         ``{section: {key: value}}`` as in ``params/reference_rig.toml``.
     source : str
         Name used in error messages.
+    design : bool
+        Also the rules of a controller design: the derived rules (feasibility over the
+        operating range, the sampled loop) and the float build's gains.  False checks a
+        *simulated* rig's file (the independent plant reads its rig with it: a true rig is
+        what it is, and its validation must not load the controller's model).
 
     Returns
     -------
@@ -201,8 +207,15 @@ def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigPara
 
     """
     values, errs = structural_violations(data)
-    phys_errs, warns = physical_violations(values)
+    phys_errs, warns = physical_violations(values, bool(errs), design)
     errs += phys_errs
+    if design and not errs:  # what the float build computes from a set that passed every rule
+        # here, not at the top: the float check needs the gain graph (pamgen.model.gains),
+        # which the independent plant's validation (design=False) must not load
+        from pamgen.model.float_checks import float_gain_violations
+
+        params = RigParams(**{sec: cls(**values[sec]) for sec, cls in SECTIONS.items()})
+        errs += float_gain_violations(params)
     broken = {v.key for v in errs}
     for w in warns:
         if w.key not in broken:  # a warning about a key that is already wrong is noise
@@ -212,13 +225,15 @@ def params_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RigPara
     return RigParams(**{sec: cls(**values[sec]) for sec, cls in SECTIONS.items()})
 
 
-def load_params(path: str | Path) -> RigParams:
+def load_params(path: str | Path, design: bool = True) -> RigParams:
     """Read and validate a TOML parameter file.
 
     Parameters
     ----------
     path : str or Path
         The parameter file.
+    design : bool
+        Also the rules of a controller design (:func:`params_from_dict`).
 
     Returns
     -------
@@ -232,10 +247,10 @@ def load_params(path: str | Path) -> RigParams:
 
     """
     p = Path(path)
-    return parse_params(read_limited(p), str(p))
+    return parse_params(read_limited(p), str(p), design)
 
 
-def parse_params(raw: bytes, source: str) -> RigParams:
+def parse_params(raw: bytes, source: str, design: bool = True) -> RigParams:
     """Validate the bytes of a parameter file (as read by :func:`read_limited`).
 
     Parameters
@@ -244,6 +259,8 @@ def parse_params(raw: bytes, source: str) -> RigParams:
         File contents.
     source : str
         Name used in error messages.
+    design : bool
+        Also the rules of a controller design (:func:`params_from_dict`).
 
     Returns
     -------
@@ -272,16 +289,15 @@ def parse_params(raw: bytes, source: str) -> RigParams:
     except (ValueError, RecursionError, MemoryError) as exc:  # e.g. a 5000-digit integer
         why = str(exc).split(";")[0] or type(exc).__name__
         raise ParameterError(p, [Violation("<file>", f"is not usable TOML: {why}")]) from exc
-    return params_from_dict(data, p)
+    return params_from_dict(data, p, design)
 
 
 def read_limited(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
     """Read a regular file of at most ``limit`` bytes, refusing anything else without blocking.
 
-    The file is opened non-blocking (a FIFO without a writer does not hang the open) and checked
-    with ``fstat`` before a byte is read: a FIFO, a device (``/dev/zero``), a socket or a
-    directory is refused, and so is a file larger than ``limit`` (also one that grows while it
-    is read).
+    :func:`pamgen.core.reading.read_bounded` (a FIFO, a device, a socket or a directory is
+    refused from ``fstat`` before a byte is read; so is a file larger than ``limit``, also one
+    that grows while it is read).
 
     Parameters
     ----------
@@ -300,47 +316,10 @@ def read_limited(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
     ParameterError
         Naming ``<file>`` and the reason.
     """
-
-    def fail(rule: str) -> ParameterError:
-        return ParameterError(str(path), [Violation("<file>", rule)])
-
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | getattr(os, "O_CLOEXEC", 0))
-    except OSError as exc:
-        raise fail(f"cannot be read: {exc.strerror or exc}") from exc
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise fail(f"cannot be read: is {_file_kind(st.st_mode)}, not a regular file")
-        if st.st_size > limit:
-            raise fail(
-                f"is {st.st_size} bytes, larger than the {limit} bytes a parameter file may be"
-            )
-        chunks, total = [], 0
-        while total <= limit:
-            chunk = os.read(fd, min(65536, limit + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-        if total > limit:
-            raise fail(f"grew beyond {limit} bytes while it was read")
-        return b"".join(chunks)
-    except OSError as exc:
-        raise fail(f"cannot be read: {exc.strerror or exc}") from exc
-    finally:
-        os.close(fd)
-
-
-def _file_kind(mode: int) -> str:
-    kinds = (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISFIFO, "a FIFO (named pipe)"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISSOCK, "a socket"),
-    )
-    return next((name for test, name in kinds if test(mode)), "not a regular file")
+        return read_bounded(path, limit, "a parameter file")
+    except UnreadableFileError as exc:
+        raise ParameterError(str(path), [Violation("<file>", exc.reason)]) from exc
 
 
 def _too_deep(text: str, limit: int) -> int | None:

@@ -24,6 +24,8 @@ SECTION_MODULES = (
     "controller",
     "supervision",
     "table",
+    "feasibility",
+    "sampling",
     "precision",
 )
 
