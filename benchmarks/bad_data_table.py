@@ -153,7 +153,9 @@ def _cached(name: str, build: Callable[[Path], None]) -> Callable[[Path], Path]:
 def _noisy(out: Path) -> None:
     # no friction moves: the supervised controller stops them on a 20 kPa noisy sensor
     no_friction = Sizes(friction_loads_kg=())
-    write_dataset(out, TRUTH, reference_params_file(), Imperfections(pressure_noise_Pa=2.0e4), no_friction)
+    write_dataset(
+        out, TRUTH, reference_params_file(), Imperfections(pressure_noise_Pa=2.0e4), no_friction
+    )
 
 
 def _fast(out: Path) -> None:
