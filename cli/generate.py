@@ -5,6 +5,12 @@ output directory (the files are listed below).  The directory is replaced as one
 (:mod:`pamgen.codegen.outdir`): on any error (an invalid parameter file included) nothing in it
 changes, a file pamgen did not write is never deleted, and the switch to the new output is one
 atomic rename.
+
+Before anything is written the linearised loop's margins are checked against the stated bounds
+(gain margin >= 6 dB, phase margin >= 30 deg, a stable closed loop, at every operating point of
+`pamgen analyze`'s grid; NumPy/SciPy, no python-control needed): a design that breaks one is
+refused with exit code 2, naming the bound and where it breaks; `pamgen tune` chooses poles
+that meet them, and --warn-margins generates anyway with a warning.
 """
 
 from __future__ import annotations
@@ -35,6 +41,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="replace generated files of --out even if they were edited since (or its "
         "MANIFEST.json was merged by git); files it did not write are still never deleted",
     )
+    p.add_argument(
+        "--warn-margins",
+        action="store_true",
+        help="generate a design whose loop breaks the margin bounds, with a warning (default: "
+        "refuse it, exit 2)",
+    )
 
 
 def _prefix(text: str) -> str:
@@ -53,6 +65,13 @@ def run(args: argparse.Namespace) -> int:
     from pamgen.codegen.generate import GENERATE_STEPS, generate
 
     with Progress("generate", GENERATE_STEPS, args.quiet) as bar:
-        digests = generate(args.params, args.out, args.prefix, bar.step, args.force)
+        digests = generate(
+            args.params,
+            args.out,
+            args.prefix,
+            bar.step,
+            args.force,
+            "warn" if args.warn_margins else "error",
+        )
     print(f"wrote {len(digests) + 1} files to {args.out}")
     return 0

@@ -21,13 +21,14 @@ from pamgen.codegen.outdir import check_replaceable, discard_staging, os_error, 
 from pamgen.core.errors import InputError
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import logical_name, package_dir
+from pamgen.model.margin_gate import Policy, check_margins
 from pamgen.model.param_io import parse_params, read_limited
 from pamgen.model.parameters import RigParams
 
 #: packages whose versions can change the generated output
 VERSIONED_PACKAGES = ("pamgen", "casadi", "sympy", "numpy", "jinja2")
 #: progress steps of :func:`generate`
-GENERATE_STEPS = 6
+GENERATE_STEPS = 7
 #: the layers whose sources make the generated files: every file of ``model/`` and ``codegen/``
 GENERATION_LAYERS = ("model", "codegen")
 #: the ``generator`` of MANIFEST.json that marks a directory ``generate`` may replace
@@ -131,7 +132,7 @@ def render_all(
     prefix : str
         C symbol prefix.
     step : callable, optional
-        Progress callback, called ``GENERATE_STEPS - 1`` times.
+        Progress callback, called ``GENERATE_STEPS - 2`` times (no margin check, no write).
     params_name : str, optional
         Name of the parameter file in banners and the manifest; by default its
         :func:`~pamgen.core.resources.logical_name` (``pamgen verify`` passes the manifest's, so a
@@ -160,8 +161,9 @@ def generate(
     prefix: str = "pam",
     step: StepFn = noop,
     force: bool = False,
+    margins: Policy = "error",
 ) -> dict[str, str]:
-    """Validate, render and atomically replace ``out_dir`` with the generated sources.
+    """Validate, check the margins, render and atomically replace ``out_dir``.
 
     Parameters
     ----------
@@ -176,6 +178,10 @@ def generate(
     force : bool
         Replace generated files even if edited since (``--force``); files not listed in the
         output's MANIFEST.json are never deleted.
+    margins : {"error", "warn"}
+        What a design whose linearised loop breaks the margin bounds does
+        (:func:`pamgen.model.margin_gate.check_margins`): ``error`` refuses it (nothing is
+        written), ``warn`` warns and generates (``--warn-margins``).
 
     Returns
     -------
@@ -186,6 +192,8 @@ def generate(
     ------
     ParameterError
         If the parameter file is invalid (nothing is written).
+    MarginError
+        If the design breaks a margin bound and ``margins`` is ``error`` (nothing is written).
     OutputError
         If ``out_dir`` holds files pamgen did not write or edited files, is read-only, or an
         operating-system error prevents writing (nothing is replaced).
@@ -194,6 +202,8 @@ def generate(
     step("read the parameter file")
     raw = read_limited(params_path)  # read once: the digest is of the bytes validated
     params = parse_params(raw, str(params_path))
+    step("check the loop's margins")
+    check_margins(params, str(params_path), margins)
     check_output_dir(out, force)
     files = _render(params, raw, logical_name(params_path), prefix, step)
     manifest_text = files.pop("MANIFEST.json")

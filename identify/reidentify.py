@@ -20,7 +20,7 @@ Stages, each timed:
 6. **margins**: the loop analysis of ``pamgen analyze`` on the identified rig
    (:mod:`pamgen.sim.analysis.report`; skipped with a note without the ``analyze`` extra): the
    margins per operating point into ``analysis/``, and a warning in the summary and on stderr
-   when the worst case breaks the stated bounds (:data:`pamgen.sim.analysis.margins.BOUNDS`: gain
+   when the worst case breaks the stated bounds (:data:`pamgen.model.loop_bounds.BOUNDS`: gain
    margin 6 dB, phase margin 30 deg, a stable closed loop);
 7. **summary**: old vs new parameters and gains, errors against the true rig when known, the
    closed-loop metrics, the margins, the stage timings.
@@ -84,9 +84,9 @@ from pamgen.identify.reidentify_worker import (
 from pamgen.identify.simulated_data import read_true_effects
 from pamgen.identify.summary import reidentify_summary
 from pamgen.identify.write import identify_to_file
+from pamgen.model.loop_bounds import BOUNDS
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
-from pamgen.sim.analysis.margins import BOUNDS
 from pamgen.sim.analysis.report import summary_lines
 
 __all__ = [

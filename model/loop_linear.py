@@ -41,6 +41,13 @@ from pamgen.model import signals as sg
 from pamgen.model.controller_step import ControllerKernels, build_kernels, measured_force
 from pamgen.model.friction import friction_force
 from pamgen.model.gains import split_gains
+from pamgen.model.loop_types import (  # noqa: F401  (re-exported: the analysis' public types)
+    NONLINEAR_BITS,
+    REST_FORCE_OFFSET_N,
+    AnalysisError,
+    LinearLoop,
+    LoopSettings,
+)
 from pamgen.model.muscle import piston_area
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.plant import pressure_rate, trolley_acceleration
@@ -48,13 +55,6 @@ from pamgen.model.reference import table_lookup
 from pamgen.model.symbols import numeric_view
 from pamgen.model.valve_flow import valve_mass_flow
 from pamgen.model.valve_inverse import exact_voltage, forward_flow_function, invert_flow
-from pamgen.sim.analysis.types import (  # noqa: F401  (re-exported: the analysis' public types)
-    NONLINEAR_BITS,
-    REST_FORCE_OFFSET_N,
-    AnalysisError,
-    LinearLoop,
-    LoopSettings,
-)
 
 
 def _plant_rhs(x: Any, u: Any, prm: Any, mass: Any, tau: Any, valve: Any) -> Any:
@@ -84,6 +84,10 @@ def bridge_voltages(params: RigParams) -> tuple[float, float]:
     return v.zero_shift_V - w, v.zero_shift_V + w
 
 
+#: the cached CasADi functions of a :class:`Linearizer` that do not depend on the poles
+_SHARED = ("_controller_jacobian", "_plant_jacobians", "_valve_function", "_valve_slope_function")
+
+
 class Linearizer:
     """Linearises the loop of one parameter set at operating points.
 
@@ -111,20 +115,47 @@ class Linearizer:
         self.view = numeric_view(params)
         self.Ts = params.controller.sample_period_s
 
+    def retuned(self, params: RigParams) -> Linearizer:
+        """A linearizer of ``params``, which differ from this one's in the controller's poles only.
+
+        The CasADi Jacobians (the controller's take the parameters and gains as inputs, the
+        plant's depend on the rig alone) are shared: ``pamgen tune`` linearises many pole sets
+        of one rig.
+
+        Raises
+        ------
+        ValueError
+            When ``params`` differ in anything but the poles.
+        """
+        poles = {
+            "controller__tracking_poles_per_s": params.controller.tracking_poles_per_s,
+            "controller__observer_poles_per_s": params.controller.observer_poles_per_s,
+            "controller__velocity_observer_pole_per_s": (
+                params.controller.velocity_observer_pole_per_s
+            ),
+        }
+        if self.params.replace(**poles) != params:
+            raise ValueError("retuned: the parameters differ in more than the poles")
+        out = Linearizer(params, self.settings, self.kernels)
+        for name in _SHARED:
+            out.__dict__[name] = getattr(self, name)  # built here once, then shared
+        return out
+
     @cached_property
     def _controller_jacobian(self) -> ca.Function:
+        """``(prm, gains, st, y, r, u_tab) -> (coords, st+, u, Jacobians, status)``."""
+        prm = ca.SX.sym("prm", self.prm.size)
+        gains = ca.SX.sym("gains", self.gains.size)
         st = ca.SX.sym("st", len(sg.STATE))
         y = ca.SX.sym("y", len(sg.MEAS))
         r = ca.SX.sym("r", len(sg.REF))
-        coords, st_n, _, status, direct, u_direct = self.kernels.update(
-            self.prm, self.gains, st, y, r
-        )
+        coords, st_n, _, status, direct, u_direct = self.kernels.update(prm, gains, st, y, r)
         u_tab = ca.SX.sym("u_tab")
-        u, _ = self.kernels.output(self.prm, u_tab, status, direct, u_direct)
+        u, _ = self.kernels.output(prm, u_tab, status, direct, u_direct)
         sy = ca.vertcat(st, y)
         return ca.Function(
             "ctrl_jac",
-            [st, y, r, u_tab],
+            [prm, gains, st, y, r, u_tab],
             [
                 coords,
                 st_n,
@@ -281,7 +312,7 @@ class Linearizer:
         y = self.reading(x)
         coords = np.asarray(self.kernels.update(self.prm, self.gains, st, y, ref)[0]).ravel()
         u_tab = table_lookup(self.kernels.table, coords)
-        out = self._controller_jacobian(st, y, ref, u_tab)
+        out = self._controller_jacobian(self.prm, self.gains, st, y, ref, u_tab)
         coords_n, _, u0_a, J_st, J_coords, du_dtab_a, J_u, status_a = (
             np.asarray(o, float) for o in out
         )

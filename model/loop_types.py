@@ -1,7 +1,7 @@
 """The types of the loop analysis: settings, the linearised loop at one point, its error.
 
 :class:`LinearLoop` holds the plant and controller matrices of one operating point
-(:class:`pamgen.sim.analysis.linear.Linearizer` computes them) and builds the loop transfer broken
+(:class:`pamgen.model.loop_linear.Linearizer` computes them) and builds the loop transfer broken
 at the valve command and the closed loop from them.
 """
 
@@ -122,3 +122,33 @@ class LinearLoop:
         """State matrix of the closed loop (the break reconnected)."""
         A, B, C, D = self.open_loop()
         return A - B @ C / (1.0 + D[0, 0])
+
+    def measurement_noise_loop(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The closed loop driven by noise on the measurements: (A, Bw, Cu, Du).
+
+        x+ = A x + Bw w, u = Cu x + Du w, with w = [position, pressure] reading errors added
+        to y = Cp x_plant and u the valve command the controller computes (before the
+        computation delay).  The states are those of :meth:`open_loop` (plant, controller,
+        delay); A equals :meth:`closed_loop_matrix`.
+        """
+        nP, nC, d = self.Ap.shape[0], self.Ac.shape[0], self.delay_samples
+        n = nP + nC + d
+        ny = self.Cp.shape[0]
+        Cu = np.hstack([self.Dc @ self.Cp, self.Cc, np.zeros((1, d))])
+        Du = self.Dc.copy()
+        A = np.zeros((n, n))
+        Bw = np.zeros((n, ny))
+        A[nP : nP + nC, :nP] = self.Bc @ self.Cp
+        A[nP : nP + nC, nP : nP + nC] = self.Ac
+        Bw[nP : nP + nC] = self.Bc
+        A[:nP, :nP] = self.Ap
+        if d == 0:  # the command reaches the plant in the same sample
+            A[:nP] += self.Bp @ Cu
+            Bw[:nP] = self.Bp @ Du
+        else:  # a shift register: the plant sees the command of d samples ago
+            A[:nP, n - 1 : n] = self.Bp
+            A[nP + nC, :] = Cu
+            Bw[nP + nC] = Du
+            for i in range(1, d):
+                A[nP + nC + i, nP + nC + i - 1] = 1.0
+        return A, Bw, Cu, Du

@@ -19,12 +19,14 @@ Numeric helpers (:func:`plan_move`, :func:`replan_move`, :func:`eval_plan`,
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from pamgen.core.resources import scenario_dir
 from pamgen.model import traj_profile as tp
 from pamgen.model.derivation_cache import disk_cached
 
@@ -131,6 +133,12 @@ def as_limits(limits: KinematicLimits | tuple[float, float, float]) -> Kinematic
     except (TypeError, ValueError) as exc:
         raise TrajectoryError("limits must be KinematicLimits or (v_max, a_max, j_max)") from exc
     return KinematicLimits(v, a, j)
+
+
+def planner_defaults() -> tuple[float, float, float]:
+    """Velocity, acceleration and jerk limits of the bundled fig5 move (the paper's)."""
+    move = tomllib.loads((scenario_dir() / "fig5.toml").read_text())["move"]
+    return (move["v_max_m_per_s"], move["a_max_m_per_s2"], move["j_max_m_per_s3"])
 
 
 def _brake(v0: Any, a0: Any, vmax: Any, amax: Any, j: Any) -> tuple[Any, Any, Any]:

@@ -1,11 +1,11 @@
 """``pamgen analyze``: write margins.json, the Bode, Nyquist and pole PNGs, print a summary.
 
-:func:`analyze` runs :func:`pamgen.sim.analysis.margins.analyze_params` on a parameter file and
+:func:`analyze` runs :func:`pamgen.model.loop_margins.analyze_params` on a parameter file and
 writes into ``--out``:
 
 * ``margins.json``: per operating point the margins, crossovers and the closed-loop poles next
   to the designed ones; the worst case of each margin and where; the dead-zone analysis at
-  rest; whether the stated bounds (:data:`pamgen.sim.analysis.margins.BOUNDS`) hold;
+  rest; whether the stated bounds (:data:`pamgen.model.loop_bounds.BOUNDS`) hold;
 * ``bode.png``, ``nyquist.png``, ``poles.png`` (:data:`pamgen.core.figure_io.DPI` dots per inch).
 """
 
@@ -21,19 +21,19 @@ import numpy as np
 from pamgen.core.figure_io import bare_figure, save_png
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import logical_name
-from pamgen.model.param_io import load_params
-from pamgen.model.truth.plant import equilibrium_pressure
-from pamgen.model.valve_inverse import build_valve_table, forward_flow_function
-from pamgen.sim.analysis.margins import (
-    BOUNDS,
+from pamgen.model.loop_bounds import BOUNDS, within_bounds, worst_case
+from pamgen.model.loop_margins import (
     LoopSettings,
     OperatingResult,
     analyze_params,
-    bridge_describing_function,
-    bridge_flow,
     frequency_response,
     omega_grid,
+    point_margins,
 )
+from pamgen.model.param_io import load_params
+from pamgen.model.truth.plant import equilibrium_pressure
+from pamgen.model.valve_inverse import build_valve_table, forward_flow_function
+from pamgen.sim.analysis.margins import bridge_describing_function, bridge_flow
 
 #: the loop break, for margins.json and the docs
 LOOP_BREAK = (
@@ -53,16 +53,14 @@ def _c(z: complex) -> list[float]:
 
 
 def _point_json(r: OperatingResult) -> dict[str, Any]:
-    base: dict[str, Any] = {"z_m": r.z_m, "zdot_m_per_s": r.zdot_m_per_s}
-    if r.skipped is not None or r.loop is None or r.margins is None:
-        return {**base, "skipped": r.skipped}
-    m = r.margins
+    base = point_margins(r)
+    if "skipped" in base or r.loop is None:
+        return base
     return {
         **base,
         "at_rest": r.loop.at_rest,
         "valve_V": r.loop.valve_V,
         "table_valve_gain": r.loop.table_valve_gain,
-        **{k: getattr(m, k) for k in m.__dataclass_fields__},
         "max_pole_abs": float(np.max(np.abs(r.poles))),
         "closed_loop_poles_z": [_c(z) for z in r.poles],
         "designed_vs_closed_loop": [
@@ -77,47 +75,6 @@ def _point_json(r: OperatingResult) -> dict[str, Any]:
             for d in r.matched or []
         ],
     }
-
-
-def worst_case(points: list[dict[str, Any]]) -> dict[str, Any]:
-    """The smallest of each margin over the analysed points and where (None: no such margin)."""
-    out: dict[str, Any] = {}
-    keys = {  # margin: (which is worst, its crossover)
-        "gain_margin_dB": (min, "phase_crossover_rad_per_s"),
-        "phase_margin_deg": (min, "gain_crossover_rad_per_s"),
-        "delay_margin_s": (min, "gain_crossover_rad_per_s"),
-        # closest to 0 dB from below is the worst
-        "gain_reduction_margin_dB": (max, "reduction_crossover_rad_per_s"),
-    }
-    for key, (pick, freq) in keys.items():
-        have = [p for p in points if p.get(key) is not None]
-        if not have:
-            out[key] = None
-            continue
-        best = pick(have, key=lambda p: p[key])
-        out[key] = {
-            "value": best[key],
-            "z_m": best["z_m"],
-            "zdot_m_per_s": best["zdot_m_per_s"],
-            freq: best[freq],
-        }
-    unstable = [p for p in points if "closed_loop_stable" in p and not p["closed_loop_stable"]]
-    out["unstable_points"] = [
-        {"z_m": p["z_m"], "zdot_m_per_s": p["zdot_m_per_s"]} for p in unstable
-    ]
-    return out
-
-
-def within_bounds(worst: dict[str, Any]) -> list[str]:
-    """The stated bounds the worst case breaks (empty: all hold)."""
-    broken = []
-    for key, bound in BOUNDS.items():
-        w = worst.get(key)
-        if w is None or w["value"] < bound:
-            broken.append(f"{key} {'n/a' if w is None else format(w['value'], '.1f')} < {bound:g}")
-    if worst.get("unstable_points"):
-        broken.append(f"closed loop unstable at {len(worst['unstable_points'])} point(s)")
-    return broken
 
 
 def dead_zone(params: Any, results: list[OperatingResult]) -> list[dict[str, Any]]:
@@ -406,7 +363,7 @@ def analyze(
     step : callable, optional
         Progress callback, called :data:`ANALYZE_STEPS` times.
     points : list of (float, float), optional
-        Operating points (z, v); default :func:`pamgen.sim.analysis.margins.operating_grid`.
+        Operating points (z, v); default :func:`pamgen.model.loop_margins.operating_grid`.
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """Frequency sweep of the nonlinear C loop at the valve command.
 
-An independent check of :mod:`pamgen.sim.analysis.margins`.
+An independent check of :mod:`pamgen.model.loop_margins`.
 :func:`sweep_loop_gain` runs the generated controller against the truth plant
 (``csim/break_loop.c``) along a steady motion through an operating point, injects a small
 sine at the loop break (added to the valve command) and estimates L(omega) = -U_ret/U_in
@@ -102,7 +102,7 @@ def run_loop(
     t_mid_s : float
         When the reference passes z, s.
     spool_tau_s, delay_samples, substeps : float, int, int
-        As :class:`pamgen.sim.analysis.linear.LoopSettings`.
+        As :class:`pamgen.model.loop_linear.LoopSettings`.
     generated_dir : Path, optional
         Generated sources of ``params`` (default: generated and cached).
 
@@ -111,7 +111,7 @@ def run_loop(
     LoopRun
         The samples of the run.
     """
-    from pamgen.sim.analysis.linear import Linearizer, LoopSettings
+    from pamgen.model.loop_linear import Linearizer, LoopSettings
     from pamgen.sim.simulate import generated_dir_for
 
     gen = Path(generated_dir) if generated_dir else generated_dir_for(params)
@@ -173,7 +173,7 @@ def sweep_loop_gain(
         Time from the start of the injection to the start of the fit window, s (the
         closed loop's transient after the sine switches on decays).
     spool_tau_s, delay_samples, substeps : float, int, int
-        As :class:`pamgen.sim.analysis.linear.LoopSettings`.
+        As :class:`pamgen.model.loop_linear.LoopSettings`.
     generated_dir : Path, optional
         Generated sources of ``params`` (default: generated and cached).
 

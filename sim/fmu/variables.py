@@ -14,13 +14,12 @@ counting from 0.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from typing import Literal
 
-from pamgen.core.resources import scenario_dir
 from pamgen.model import signals as sg
 from pamgen.model.parameters import RigParams, ScalarField, flatten, runtime_fields
+from pamgen.model.trajectory import planner_defaults
 from pamgen.model.truth.plant import TruthConfig, equilibrium_pressure, equilibrium_state
 from pamgen.model.truth.symbolic import (
     build_truth_dp54_step,
@@ -173,12 +172,6 @@ def _signals(
         )
         for i, s in enumerate(layout)
     )
-
-
-def planner_defaults() -> tuple[float, float, float]:
-    """Velocity, acceleration and jerk limits of the bundled fig5 move (the paper's)."""
-    move = tomllib.loads((scenario_dir() / "fig5.toml").read_text())["move"]
-    return (move["v_max_m_per_s"], move["a_max_m_per_s2"], move["j_max_m_per_s3"])
 
 
 def default_position(params: RigParams) -> float:

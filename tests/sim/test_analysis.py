@@ -26,20 +26,20 @@ import pytest
 
 from pamgen.identify.reidentify import _margins_section
 from pamgen.model import signals as sg
+from pamgen.model.loop_bounds import BOUNDS
+from pamgen.model.loop_linear import Linearizer, LoopSettings, _plant_rhs
+from pamgen.model.loop_margins import (
+    designed_poles,
+    frequency_response,
+    loop_margins,
+    match_poles,
+)
 from pamgen.model.parameters import flatten
 from pamgen.model.reference import ReferenceController
 from pamgen.model.symbols import numeric_view
 from pamgen.model.truth.symbolic import build_truth_rhs, build_truth_step
 from pamgen.model.valve_flow import valve_mass_flow
-from pamgen.sim.analysis.linear import Linearizer, LoopSettings, _plant_rhs
-from pamgen.sim.analysis.margins import (
-    BOUNDS,
-    designed_poles,
-    frequency_response,
-    loop_margins,
-    match_poles,
-    state_space,
-)
+from pamgen.sim.analysis.margins import state_space
 from pamgen.sim.analysis.report import analyze
 from pamgen.sim.analysis.sweep import run_loop, sweep_loop_gain
 from tests.support.sil_support import GENERATED, PARAMS_FILE, reference_params
