@@ -33,6 +33,7 @@ SUBCOMMANDS: dict[str, str] = {
     "vectors": "pamgen.cli.vectors",
     "fmu": "pamgen.cli.fmu",
     "analyze": "pamgen.cli.analyze",
+    "tune": "pamgen.cli.tune",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2

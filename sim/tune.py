@@ -27,24 +27,35 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
+from pamgen.core.files import write_atomic
 from pamgen.core.progress import StepFn, noop
 from pamgen.model.loop_bounds import BOUNDS, within_bounds, worst_case
 from pamgen.model.loop_linear import LoopSettings
 from pamgen.model.loop_margins import analyze_params, point_margins
 from pamgen.model.loop_noise import ValveNoise
-from pamgen.model.param_io import load_params
+from pamgen.model.margin_gate import check_margins
+from pamgen.model.param_io import load_params, parse_params, read_limited
+from pamgen.model.param_write import EditError, dump_params, with_values
 from pamgen.model.parameters import RigParams
 from pamgen.sim.tune_loops import ClosedLoops, LoopError
 from pamgen.sim.tune_search import Design, DesignSpace, TuneError, file_scales
 
-__all__ = ["LADDER_DEG", "Candidate", "TuneError", "TuneResult", "tune"]
+__all__ = [
+    "LADDER_DEG",
+    "Candidate",
+    "TuneError",
+    "TuneResult",
+    "tune",
+    "tuned_text",
+    "write_tuned",
+]
 
 #: the phase-margin rungs, deg: the aim first, the stated bound last
 LADDER_DEG = (45.0, 42.5, 40.0, 37.5, 35.0, 32.5, BOUNDS["phase_margin_deg"])
-#: tracking scales of the front, as powers of 2^(1/4) of the file's slowest tracking pole
-FRONT_STEPS = np.arange(-12, 5) / 4.0
+#: the front's tracking scales: the file's slowest tracking pole times powers of this ratio
+FRONT_RATIO = 2.0**0.25
+#: at most this many ratios either way (a factor 16)
+FRONT_MAX_STEPS = 16
 #: progress steps of :func:`tune`
 TUNE_STEPS = 5
 #: significant digits of a tuned pole
@@ -126,9 +137,16 @@ def rounded(d: Design, digits: int = POLE_DIGITS) -> Design:
 def _rungs(space: DesignSpace, c: float, gm_min: float) -> list[tuple[str, Design]]:
     """One design per rung: the fastest of the front that reaches it (duplicates once)."""
     a0 = file_scales(space.params)[0]
-    a_max = space.scale_limits()[0]
-    scales = [a0 * 2.0**k for k in FRONT_STEPS if a0 * 2.0**k <= a_max]
-    front = space.front(c, np.array(scales))
+    front = space.front(
+        c,
+        a0,
+        FRONT_RATIO,
+        (LADDER_DEG[-1], LADDER_DEG[0] + 1.0),
+        (
+            a0 * FRONT_RATIO**-FRONT_MAX_STEPS,
+            min(a0 * FRONT_RATIO**FRONT_MAX_STEPS, space.scale_limits()[0]),
+        ),
+    )
     out: list[tuple[str, Design]] = []
     seen: set[Design] = set()
     for rung in LADDER_DEG:
@@ -239,3 +257,60 @@ def tune(
     chosen = passing[0]
     aim = chosen.margin("phase_margin_deg") >= LADDER_DEG[0]
     return TuneResult(chosen.design.apply(params), chosen, cands, aim)
+
+
+def tuned_text(params_path: str | Path, result: TuneResult) -> tuple[str, bool]:
+    """The text of the tuned file: the original with the pole values replaced.
+
+    Returns
+    -------
+    str
+        The text.
+    bool
+        True: the original's comments and layout are kept (only the three pole lines changed);
+        False: a pole key is not a one-line assignment, the file is written anew
+        (:func:`pamgen.model.param_write.dump_params`).
+    """
+    d = result.chosen.design
+    changes = {
+        "controller.tracking_poles_per_s": d.tracking,
+        "controller.observer_poles_per_s": d.observer,
+        "controller.velocity_observer_pole_per_s": d.velocity,
+    }
+    text = read_limited(Path(params_path)).decode("utf-8")
+    try:
+        return with_values(text, changes), True
+    except EditError:
+        header = f"{Path(params_path).name} with the poles chosen by pamgen tune"
+        return dump_params(result.params, header), False
+
+
+def write_tuned(params_path: str | Path, out: str | Path, result: TuneResult) -> bool:
+    """Write the tuned file atomically, validated like any other and through the margin gate.
+
+    Parameters
+    ----------
+    params_path : str or Path
+        The parameter file that was tuned.
+    out : str or Path
+        Where to write (may be ``params_path`` itself); replaced only when complete.
+    result : TuneResult
+        :func:`tune`'s result.
+
+    Returns
+    -------
+    bool
+        As :func:`tuned_text`: the original's comments and layout were kept.
+
+    Raises
+    ------
+    ParameterError
+        The written text does not validate (nothing is written).
+    MarginError
+        Its margins break a bound (nothing is written; tune checked them: a defect).
+    """
+    text, kept = tuned_text(params_path, result)
+    params = parse_params(text.encode("utf-8"), str(out))
+    check_margins(params, str(out))
+    write_atomic(out, text)
+    return kept

@@ -56,11 +56,15 @@ class LoopError:
 
     def breaks(self) -> list[str]:
         """The :data:`LOOP_BOUNDS` this run breaks (and faults), as text."""
-        out = [
-            f"{k.removesuffix('_m')} {getattr(self, k) * 1e3:.3g} mm > {b * 1e3:g} mm"
-            for k, b in LOOP_BOUNDS.items()
-            if not getattr(self, k) <= b
-        ]
+        out = []
+        if not self.dynamic_m <= LOOP_BOUNDS["dynamic_m"]:
+            out.append(
+                f"dynamic {self.dynamic_m * 1e3:.3g} mm > {LOOP_BOUNDS['dynamic_m'] * 1e3:g} mm"
+            )
+        if not self.static_m <= LOOP_BOUNDS["static_m"]:
+            out.append(
+                f"static {self.static_m * 1e6:.3g} um > {LOOP_BOUNDS['static_m'] * 1e6:g} um"
+            )
         return out + ([f"{self.faults} fault samples"] if self.faults else [])
 
 

@@ -237,15 +237,34 @@ class DesignSpace:
         x = _golden_max(f, float(left), float(right), GOLDEN_STEPS) if right > left else xs[k]
         return math.exp(x), self.screen(self.design(a, math.exp(x), c))
 
-    def front(self, c: float, scales: np.ndarray) -> list[tuple[float, float, Screen]]:
-        """The best observer of every tracking scale, slowest first: (a, b, Screen)."""
-        out: list[tuple[float, float, Screen]] = []
-        guess: float | None = None
-        for a in sorted(scales):
-            b, s = self.best_observer(float(a), c, guess)
-            guess = b if s.stable else None
-            out.append((float(a), b, s))
-        return out
+    def front(
+        self,
+        c: float,
+        a0: float,
+        ratio: float,
+        pm_range: tuple[float, float],
+        a_range: tuple[float, float],
+    ) -> list[tuple[float, float, Screen]]:
+        """The best observer of tracking scales a0 ratio^k, slowest first: (a, b, Screen).
+
+        From a0 the walk goes slower until the worst phase margin exceeds ``pm_range[1]`` and
+        faster until it falls below ``pm_range[0]`` (or the loop becomes unstable), within
+        ``a_range``: the front covers the margins asked for, no more.
+        """
+        pts: dict[float, tuple[float, Screen]] = {}
+        for direction in (1.0 / ratio, ratio):
+            a, guess = a0, None
+            while a_range[0] <= a <= a_range[1]:
+                if a not in pts:
+                    pts[a] = self.best_observer(a, c, guess)
+                b, s = pts[a]
+                guess = b if s.stable else None
+                if (direction < 1.0 and s.score > pm_range[1]) or (
+                    direction > 1.0 and s.score < pm_range[0]
+                ):
+                    break
+                a *= direction
+        return [(a, *pts[a]) for a in sorted(pts)]
 
 
 def _golden_max(f: Callable[[float], float], lo: float, hi: float, steps: int) -> float:
