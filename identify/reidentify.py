@@ -18,10 +18,13 @@ Stages, each timed:
    <= 1 mm, static <= 10 um, no fault.  The old controller (``--base``) runs the same loop for
    comparison;
 6. **margins**: the loop analysis of ``pamgen analyze`` on the identified rig
-   (:mod:`pamgen.sim.analysis.report`; skipped with a note without the ``analyze`` extra): the
-   margins per operating point into ``analysis/``, and a warning in the summary and on stderr
-   when the worst case breaks the stated bounds (:data:`pamgen.model.loop_bounds.BOUNDS`: gain
-   margin 6 dB, phase margin 30 deg, a stable closed loop);
+   (:mod:`pamgen.sim.analysis.report`): the margins per operating point into ``analysis/``, and
+   a warning in the summary and on stderr when the worst case breaks the stated bounds
+   (:data:`pamgen.model.loop_bounds.BOUNDS`: gain margin 6 dB, phase margin 30 deg, a stable
+   closed loop).  The generate stage then made the C with the bounds only warned about, and a
+   further stage runs ``pamgen tune``'s choice on the identified file
+   (:mod:`pamgen.identify.tune_offer`): the warning names the command and the margins it
+   reaches;
 7. **summary**: old vs new parameters and gains, errors against the true rig when known, the
    closed-loop metrics, the margins, the stage timings.
 
@@ -41,6 +44,7 @@ import json
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -83,8 +87,10 @@ from pamgen.identify.reidentify_worker import (
 )
 from pamgen.identify.simulated_data import read_true_effects
 from pamgen.identify.summary import reidentify_summary
+from pamgen.identify.tune_offer import offer_lines, tune_offer
 from pamgen.identify.write import identify_to_file
 from pamgen.model.loop_bounds import BOUNDS
+from pamgen.model.margin_gate import MarginWarning
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
 from pamgen.sim.analysis.report import summary_lines
@@ -134,7 +140,7 @@ def write_manifest(stage: Path) -> None:
 
 
 #: progress steps of :func:`reidentify` (one per timed stage)
-REIDENTIFY_STEPS = 8
+REIDENTIFY_STEPS = 9
 
 
 @dataclass(frozen=True)
@@ -157,8 +163,11 @@ class ReidentifyResult:
         Where the results are.
     holdout : list of HoldoutResult
         The held-out predictions.
-    margins : dict or None
-        The loop analysis (margins.json content); None without the ``analyze`` extra.
+    margins : dict
+        The loop analysis (margins.json content).
+    tune_offer : dict or None
+        When the margins break a bound: what ``pamgen tune`` reaches
+        (:func:`pamgen.identify.tune_offer.tune_offer`); else None.
     """
 
     summary: str
@@ -169,7 +178,8 @@ class ReidentifyResult:
     stages: list[tuple[str, float]]
     out_dir: Path
     holdout: list[Any] = field(default_factory=list)
-    margins: dict[str, Any] | None = None
+    margins: dict[str, Any] = field(default_factory=dict)
+    tune_offer: dict[str, Any] | None = None
 
 
 class _Timer:
@@ -268,7 +278,7 @@ def reidentify(
         w.submit(_report_task, ident, stage)
         held = timer.run("held-out validation", lambda: _holdout(ident))
         gen = stage / "generated"
-        timer.run("generate", lambda: generate(params, gen))
+        timer.run("generate", lambda: _generate(params, gen))
         sil_box: dict[str, Any] = {}
         thread = threading.Thread(target=_build_sil, args=(gen, sil_box))
         thread.start()  # the compiler runs while the closed loop is built and simulated
@@ -304,6 +314,13 @@ def reidentify(
         w.submit(_margins_task)
         margins = timer.run(_bg_name("margins (loop analysis)", w, "identify"), w.result)
         box.pop("worker").close()
+        # what pamgen tune would reach, named in the summary when a bound breaks (a stage
+        # either way: the progress bar counts its declared steps)
+        broken = bool(margins["bounds_broken"])
+        offer = timer.run(
+            "tune (a bound is broken)" if broken else "tune (not needed: the bounds hold)",
+            lambda: tune_offer(params, gen) if broken else None,
+        )
         text = reidentify_summary(
             data,
             out,
@@ -319,7 +336,7 @@ def reidentify(
             ident.effect_values(),
             ident.findings,
         )
-        text += _margins_section(margins)
+        text += _margins_section(margins, offer, str(out / "params.toml"))
         (stage / "summary.md").write_text(text)
         write_manifest(stage)
         publish(stage, out, (GENERATOR,), "pamgen reidentify")
@@ -328,11 +345,12 @@ def reidentify(
             box["worker"].cancel()
         _WORKER_STATE.clear()
         discard_staging(stage)
-    if margins is not None and margins["bounds_broken"]:
+    if margins["bounds_broken"]:
         print(
             "warning: the identified rig's loop margins break the bounds: "
             + "; ".join(margins["bounds_broken"])
-            + f" (see {out / 'summary.md'})",
+            + f" (see {out / 'summary.md'}); "
+            + " ".join(offer_lines(offer or {}, str(out / "params.toml"))),
             file=sys.stderr,
         )
     return ReidentifyResult(
@@ -345,6 +363,7 @@ def reidentify(
         out,
         held,
         margins,
+        offer,
     )
 
 
@@ -365,21 +384,34 @@ def _bg_name(name: str, bg: Background | Worker, since: str) -> str:
     return f"{name} (in parallel since {since}; wait)" if bg.forked else name
 
 
-def _margins_section(margins: dict[str, Any] | None) -> str:
-    """The summary's section on the loop margins."""
+def _margins_section(
+    margins: dict[str, Any], offer: dict[str, Any] | None = None, params_name: str = "params.toml"
+) -> str:
+    """The summary's section on the loop margins (and, when a bound breaks, tune's offer)."""
     lines = ["", "## Loop margins (pamgen analyze)", ""]
-    if margins is None:
-        lines.append("Not run: the analyze extra is not installed (pip install 'pamgen[analyze]').")
-        return "\n".join(lines) + "\n"
-
     lines += ["```", *summary_lines(margins), "```", ""]
     if margins["bounds_broken"]:
         lines.append(
             "**Warning:** the worst case breaks the bounds (gain margin >= "
             f"{BOUNDS['gain_margin_dB']:g} dB, phase margin >= {BOUNDS['phase_margin_deg']:g} deg, "
             "a stable closed loop): " + "; ".join(margins["bounds_broken"]) + ". "
-            "Details: analysis/margins.json, docs/analysis.md."
+            "Details: analysis/margins.json, docs/analysis.md.  The generated C was made with "
+            "the bounds only warned about (`pamgen generate` refuses this file without "
+            "--warn-margins)."
         )
+        if offer is not None:
+            lines += ["", *offer_lines(offer, params_name)]
     else:
         lines.append("The margins hold the bounds at every analysed operating point.")
     return "\n".join(lines) + "\n"
+
+
+def _generate(params: Path, gen: Path) -> None:
+    """The generate stage, with the margin bounds warned about, the warning not repeated.
+
+    A rig that breaks a bound is generated; the margins stage reports it, and what
+    ``pamgen tune`` reaches.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MarginWarning)
+        generate(params, gen, margins="warn")

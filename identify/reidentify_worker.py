@@ -17,7 +17,6 @@ from typing import Any
 
 from pamgen.codegen.outdir import os_error
 from pamgen.core.background import Background, stop_with_worker
-from pamgen.core.extras import MissingExtraError, require_installed
 from pamgen.core.figure_io import bare_figure
 from pamgen.identify.report import plot_plant_fits, write_report
 from pamgen.model.parameters import RigParams
@@ -42,11 +41,6 @@ def _prepare_worker() -> None:
     import pamgen.identify.report  # noqa: F401 - the identification's classes
     import pamgen.sim.plots  # noqa: F401
 
-    try:
-        require_installed("control", "analyze", "the margins stage of pamgen reidentify")
-        import pamgen.sim.analysis.report  # noqa: F401
-    except MissingExtraError:
-        pass
     fig = bare_figure(1.0, 1.0, left=0.3, right=0.1, top=0.1, bottom=0.3)
     fig.subplots().set_xlabel("z [m]")
     fig.savefig(io.BytesIO(), format="png", dpi=10)
@@ -74,16 +68,13 @@ def _plot_task(result: Any, path: Path, title: str, p0_Pa: float) -> None:
     plot_tracking(result, path, title, p0_Pa)
 
 
-def _margins_task() -> dict[str, Any] | None:
+def _margins_task() -> dict[str, Any]:
     """The worker's last task: the analysis child's result, then its plots.
 
     The Bode plot (the costliest) is drawn by a second child beside the other two: nothing
     else is left to run by then, so both cores draw.
     """
-    done = _WORKER_STATE.pop("margins").result()
-    if done is None:
-        return None
-    report, results, out = done
+    report, results, out = _WORKER_STATE.pop("margins").result()
 
     title = "identified rig"
     bode = stop_with_worker(Background(lambda: plot_all(results, out, title, PLOT_NAMES[:1])))
@@ -100,16 +91,8 @@ def _report(ident: Any, out: Path, drawn: Any = None) -> None:
         raise os_error(out, exc, "write the report") from exc
 
 
-def _margins_analysis(params: RigParams, out: Path) -> tuple[dict[str, Any], Any, Path] | None:
-    """The loop analysis of the identified rig: margins.json into ``out``; and what to plot.
-
-    None without the ``analyze`` extra.
-    """
-    try:
-        require_installed("control", "analyze", "the margins stage of pamgen reidentify")
-    except MissingExtraError:
-        return None
-
+def _margins_analysis(params: RigParams, out: Path) -> tuple[dict[str, Any], Any, Path]:
+    """The loop analysis of the identified rig: margins.json into ``out``; and what to plot."""
     out.mkdir(parents=True, exist_ok=True)
     report, results = analysis_report(params, "params.toml (identified)")
     (out / "margins.json").write_text(json.dumps(report, indent=2) + "\n")

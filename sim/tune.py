@@ -203,6 +203,7 @@ def tune(
     settings: LoopSettings | None = None,
     noise_budget_V: float | None = None,
     step: StepFn = noop,
+    generated: str | Path | None = None,
 ) -> TuneResult:
     """Choose the poles of a rig (module docstring).
 
@@ -217,6 +218,8 @@ def tune(
         exceed the pressure noise's.
     step : callable, optional
         Progress callback, called :data:`TUNE_STEPS` times.
+    generated : str or Path, optional
+        Sources already generated from ``params_path`` (``pamgen reidentify``'s).
 
     Returns
     -------
@@ -235,7 +238,7 @@ def tune(
     step("read the parameter file")
     params = load_params(params_path)
     step("generate and compile the closed loops")
-    loops = ClosedLoops(params_path, params)
+    loops = ClosedLoops(params_path, params, None if generated is None else Path(generated))
     try:
         step("search the poles (velocity estimator, then tracking and observer)")
         space = DesignSpace(params, settings, noise_budget_V)

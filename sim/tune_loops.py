@@ -85,6 +85,8 @@ class ClosedLoops:
         The rig's parameter file (generated once, with its margins only warned about).
     params : RigParams
         Its validated contents.
+    generated : Path, optional
+        Sources already generated from ``params_path`` (default: generated here).
     fig5, fig6 : str or Path
         The scenarios whose move (fig5) and hold with load step (fig6) are run.
     """
@@ -93,16 +95,20 @@ class ClosedLoops:
         self,
         params_path: Path,
         params: RigParams,
+        generated: Path | None = None,
         fig5: str | Path = "fig5",
         fig6: str | Path = "fig6",
     ) -> None:
         self.params, self.params_path = params, Path(params_path)
         self.fig5, self.fig6 = load_scenario(fig5), load_scenario(fig6)
         self._tmp = tempfile.TemporaryDirectory(prefix="pamgen-tune-")
-        self.gen = Path(self._tmp.name) / "generated"
-        with warnings.catch_warnings():  # the file's own margins: what tune is run to fix
-            warnings.simplefilter("ignore", ParameterWarning)
-            generate(params_path, self.gen, margins="warn")
+        if generated is not None:  # the caller's generated sources of params_path
+            self.gen = Path(generated)
+        else:
+            self.gen = Path(self._tmp.name) / "generated"
+            with warnings.catch_warnings():  # the file's own margins: what tune is run to fix
+                warnings.simplefilter("ignore", ParameterWarning)
+                generate(params_path, self.gen, margins="warn")
         self.library = str(loop_library(self.gen))
         self.Ts = params.controller.sample_period_s
         self._gains = gains_function()
