@@ -9,10 +9,25 @@ SciPy (:mod:`pamgen.model.margin_gate`).
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the analysis (SciPy) is not imported to read a verdict
+    from pamgen.model.loop_margins import OperatingResult
 
 #: the stated bounds of an acceptable loop (docs/analysis.md): gain margin, phase margin
 BOUNDS = {"gain_margin_dB": 6.0, "phase_margin_deg": 30.0}
+
+
+def point_margins(r: OperatingResult) -> dict[str, Any]:
+    """One analysed point as a flat dict: ``z_m``, ``zdot_m_per_s`` and the :class:`Margins`.
+
+    A skipped point has ``skipped`` (its reason) instead of the margins.
+    """
+    base: dict[str, Any] = {"z_m": r.z_m, "zdot_m_per_s": r.zdot_m_per_s}
+    if r.margins is None:
+        return {**base, "skipped": r.skipped, **({"failed": True} if r.failed else {})}
+    return {**base, **dataclasses.asdict(r.margins)}
 
 
 def worst_case(points: list[dict[str, Any]]) -> dict[str, Any]:
@@ -28,7 +43,8 @@ def worst_case(points: list[dict[str, Any]]) -> dict[str, Any]:
     -------
     dict
         Per margin ``value``, ``z_m``, ``zdot_m_per_s`` and its crossover frequency (or None);
-        ``unstable_points``: the points whose closed loop is unstable.
+        ``unstable_points``: the points whose closed loop is unstable; ``failed_points``: the
+        points whose margins could not be computed (and why).
     """
     out: dict[str, Any] = {}
     keys = {  # margin: (which is worst, its crossover)
@@ -53,6 +69,11 @@ def worst_case(points: list[dict[str, Any]]) -> dict[str, Any]:
     unstable = [p for p in points if "closed_loop_stable" in p and not p["closed_loop_stable"]]
     out["unstable_points"] = [
         {"z_m": p["z_m"], "zdot_m_per_s": p["zdot_m_per_s"]} for p in unstable
+    ]
+    out["failed_points"] = [
+        {"z_m": p["z_m"], "zdot_m_per_s": p["zdot_m_per_s"], "why": p["skipped"]}
+        for p in points
+        if p.get("failed")
     ]
     return out
 
@@ -84,4 +105,9 @@ def within_bounds(worst: dict[str, Any], bounds: dict[str, float] | None = None)
             )
     if worst.get("unstable_points"):
         broken.append(f"closed loop unstable at {len(worst['unstable_points'])} point(s)")
+    for p in worst.get("failed_points", []):
+        broken.append(
+            f"not verified at z = {p['z_m'] * 1e3:.0f} mm, v = {p['zdot_m_per_s'] * 1e3:+.0f} "
+            f"mm/s: {p['why']}"
+        )
     return broken

@@ -23,11 +23,9 @@ This module is what ``pamgen generate``'s margin gate (:mod:`pamgen.model.margin
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -52,7 +50,6 @@ __all__ = [
     "match_poles",
     "omega_grid",
     "operating_grid",
-    "point_margins",
 ]
 
 #: positions of the grid across [z_min, z_max]
@@ -140,8 +137,18 @@ def _response_at(abcd: Abcd, Ts: float) -> Callable[[float], complex]:
     eye = np.eye(A.shape[0])
 
     def at(x: float) -> complex:
-        z = complex(math.cos(math.exp(x) * Ts), math.sin(math.exp(x) * Ts))
-        return complex((C @ np.linalg.solve(z * eye - A, B.astype(complex)))[0, 0] + D[0, 0])
+        for nudge in (0.0, 1e-9):  # a pole exactly at the frequency: just beside it
+            w = math.exp(x) * (1.0 + nudge) * Ts
+            z = complex(math.cos(w), math.sin(w))
+            try:
+                return complex(
+                    (C @ np.linalg.solve(z * eye - A, B.astype(complex)))[0, 0] + D[0, 0]
+                )
+            except np.linalg.LinAlgError:
+                continue
+        raise np.linalg.LinAlgError(
+            f"the loop has a pole on the unit circle at {math.exp(x):.6g} rad/s"
+        )
 
     return at
 
@@ -312,6 +319,9 @@ class OperatingResult:
     skipped: str | None = None
     #: L on :func:`omega_grid` (the margin search's grid), complex
     response: np.ndarray | None = None
+    #: the point is in the linear region but its margins could not be computed (``skipped``
+    #: says why): a point the bounds cannot be verified at
+    failed: bool = False
 
 
 def operating_grid(params: RigParams) -> list[tuple[float, float]]:
@@ -354,7 +364,8 @@ def analyze_params(
     -------
     list of OperatingResult
         One per point; points outside the rig's envelope or the controller's linear region
-        are returned with ``skipped`` set.
+        are returned with ``skipped`` set, and so are points whose margins could not be
+        computed (``failed``: the bounds are not verified there).
     """
     lin = linearizer or Linearizer(params, settings)
     designed = designed_poles(params)
@@ -368,8 +379,13 @@ def analyze_params(
         except AnalysisError as exc:
             out.append(OperatingResult(z, v, None, None, None, None, str(exc)))
             continue
-        poles = np.linalg.eigvals(loop.closed_loop_matrix()).astype(complex)
-        margins, resp = margins_and_response(loop)
+        try:
+            poles = np.linalg.eigvals(loop.closed_loop_matrix()).astype(complex)
+            margins, resp = margins_and_response(loop)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            why = f"the margins could not be computed: {exc}"
+            out.append(OperatingResult(z, v, None, None, None, None, why, failed=True))
+            continue
         out.append(
             OperatingResult(
                 z,
@@ -382,14 +398,3 @@ def analyze_params(
             )
         )
     return out
-
-
-def point_margins(r: OperatingResult) -> dict[str, Any]:
-    """One analysed point as a flat dict: ``z_m``, ``zdot_m_per_s`` and the :class:`Margins`.
-
-    A skipped point has ``skipped`` (its reason) instead of the margins.
-    """
-    base: dict[str, Any] = {"z_m": r.z_m, "zdot_m_per_s": r.zdot_m_per_s}
-    if r.margins is None:
-        return {**base, "skipped": r.skipped}
-    return {**base, **dataclasses.asdict(r.margins)}

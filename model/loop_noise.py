@@ -78,8 +78,9 @@ def valve_noise(
         X = scipy.linalg.solve_discrete_lyapunov(A, Bw @ W @ Bw.T)
         return math.sqrt(max(float((Cu @ X @ Cu.T + Du @ W @ Du.T)[0, 0]), 0.0))
 
-    var = np.array([encoder_resolution_m**2 / 12.0, pressure_noise_Pa**2])
-    return ValveNoise(rms(var * [1, 0]), rms(var * [0, 1]), rms(var))
+    enc = rms(np.array([encoder_resolution_m**2 / 12.0, 0.0]))
+    prs = rms(np.array([0.0, pressure_noise_Pa**2]))
+    return ValveNoise(enc, prs, math.hypot(enc, prs))  # independent: the variances add
 
 
 def tracking_bandwidth(poles: Sequence[float]) -> float:

@@ -22,14 +22,17 @@ from __future__ import annotations
 import json
 import warnings
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pamgen.model.derivation_cache import cached, model_sources
-from pamgen.model.loop_bounds import BOUNDS, within_bounds, worst_case
+from pamgen.model.loop_bounds import BOUNDS, point_margins, within_bounds, worst_case
 from pamgen.model.loop_types import LoopSettings
 from pamgen.model.param_errors import ParameterError, ParameterWarning, Violation
 from pamgen.model.param_write import dump_params
 from pamgen.model.parameters import RigParams
+
+if TYPE_CHECKING:  # the analysis (SciPy) is imported only where a verdict is computed
+    from pamgen.model.loop_margins import OperatingResult
 
 #: what a broken bound does: ``error`` raises :class:`MarginError`, ``warn`` warns
 Policy = Literal["error", "warn"]
@@ -89,24 +92,34 @@ class LoopVerdict:
         )
 
 
-def _verdict(params: RigParams, settings: LoopSettings) -> dict[str, Any]:
-    # here, not at the top: the analysis imports SciPy (0.3-0.5 s), which a cached verdict
-    # (every generate of an unchanged file) does not need
-    from pamgen.model.loop_margins import analyze_params, point_margins
+def verdict_of(results: list[OperatingResult]) -> dict[str, Any]:
+    """The verdict of analysed operating points (:func:`loop_verdict`'s, as a plain dict).
 
-    results = analyze_params(params, settings)
-    done = [point_margins(r) for r in results if r.margins is not None]
-    worst = worst_case(done)
+    Points outside the envelope or the linear region are left out; a point whose margins could
+    not be computed breaks the bounds (they are not verified there); no analysable point at all
+    breaks them too.
+    """
+    pts = [point_margins(r) for r in results if r.margins is not None or r.failed]
+    worst = worst_case(pts)
     broken = within_bounds(worst)
-    if not done:
+    analysed = sum(r.margins is not None for r in results)
+    if not analysed:
         reasons = sorted({r.skipped for r in results if r.skipped})
         broken = ["the loop could not be linearised at any operating point: " + "; ".join(reasons)]
     return {
         "worst": worst,
         "broken": broken,
-        "analysed": len(done),
-        "skipped": len(results) - len(done),
+        "analysed": analysed,
+        "skipped": len(results) - analysed,
     }
+
+
+def _verdict(params: RigParams, settings: LoopSettings) -> dict[str, Any]:
+    # here, not at the top: the analysis imports SciPy (0.3-0.5 s), which a cached verdict
+    # (every generate of an unchanged file) does not need
+    from pamgen.model.loop_margins import analyze_params
+
+    return verdict_of(analyze_params(params, settings))
 
 
 def loop_verdict(params: RigParams, settings: LoopSettings | None = None) -> LoopVerdict:

@@ -29,11 +29,11 @@ from pathlib import Path
 
 from pamgen.core.files import write_atomic
 from pamgen.core.progress import StepFn, noop
-from pamgen.model.loop_bounds import BOUNDS, within_bounds, worst_case
+from pamgen.model.loop_bounds import BOUNDS
 from pamgen.model.loop_linear import LoopSettings
-from pamgen.model.loop_margins import analyze_params, point_margins
+from pamgen.model.loop_margins import analyze_params
 from pamgen.model.loop_noise import ValveNoise
-from pamgen.model.margin_gate import check_margins
+from pamgen.model.margin_gate import check_margins, verdict_of
 from pamgen.model.param_io import load_params, parse_params, read_limited
 from pamgen.model.param_write import EditError, dump_params, with_values
 from pamgen.model.parameters import RigParams
@@ -60,6 +60,8 @@ FRONT_MAX_STEPS = 16
 TUNE_STEPS = 5
 #: significant digits of a tuned pole
 POLE_DIGITS = 3
+#: alternations of velocity pole and observer that settle a design (:func:`_settle`)
+SETTLE_ROUNDS = 4
 
 
 @dataclass(frozen=True)
@@ -167,15 +169,32 @@ def _rungs(space: DesignSpace, c: float, gm_min: float) -> list[tuple[str, Desig
     return out
 
 
+def _settle(space: DesignSpace, d: Design) -> Design:
+    """The design at d's tracking scale with its own velocity pole and observer, rounded.
+
+    The front uses one velocity pole, set by the noise budget at the file's poles; the budget
+    allows a slightly different one with the candidate's observer, and the best observer
+    depends on the velocity pole: a few alternations settle both (to the rounding), so that
+    tuning a tuned file gives it back.
+    """
+    a, b, c = -d.tracking[0] / space.r_track[0], -d.observer[0] / space.r_obs[0], -d.velocity
+    for _ in range(SETTLE_ROUNDS):
+        c = space.velocity_scale(a, b, guess=c)
+        b = space.best_observer(a, c, guess=b)[0]
+        new = rounded(space.design(a, b, c))
+        if new == d:
+            break
+        d = new
+    return d
+
+
 def _check(
     label: str, d: Design, space: DesignSpace, loops: ClosedLoops, settings: LoopSettings
 ) -> Candidate:
     """Every check of one design (module docstring, step 3)."""
     ctrl = d.apply(space.params)
-    results = analyze_params(ctrl, settings, linearizer=space.linearizer(d))
-    done = [point_margins(r) for r in results if r.margins is not None]
-    worst = worst_case(done)
-    failures = within_bounds(worst) if done else ["no operating point could be linearised"]
+    verdict = verdict_of(analyze_params(ctrl, settings, linearizer=space.linearizer(d)))
+    worst, failures = verdict["worst"], list(verdict["broken"])
     noise, noise_ok = space.noise(d), space.noise_ok(d)
     if not noise_ok:
         failures.append(f"valve noise {noise.total_V * 1e3:.0f} mV RMS over the budget")
@@ -248,16 +267,21 @@ def tune(
         step("check the candidates (whole grid, noise, closed loops)")
         own = _check("file", Design.of(params), space, loops, settings)
         cands = [own] + [_check(label, d, space, loops, settings) for label, d in rungs]
+        step("choose (and settle the chosen design's velocity pole and observer)")
+        passing = [k for k in cands[1:] if not k.failures]
+        if not passing:
+            raise TuneError(
+                f"{params_path}: no pole set meets the bounds and the closed-loop requirements: "
+                + "; ".join(f"{k.label} fails {', '.join(k.failures)}" for k in cands)
+            )
+        chosen = passing[0]
+        settled = _settle(space, chosen.design)
+        if settled != chosen.design:
+            again = _check(chosen.label, settled, space, loops, settings)
+            if not again.failures:  # else the unsettled one, which passes
+                cands[cands.index(chosen)] = chosen = again
     finally:
         loops.close()
-    step("choose")
-    passing = [k for k in cands[1:] if not k.failures]
-    if not passing:
-        raise TuneError(
-            f"{params_path}: no pole set meets the bounds and the closed-loop requirements: "
-            + "; ".join(f"{k.label} fails {', '.join(k.failures)}" for k in cands)
-        )
-    chosen = passing[0]
     aim = chosen.margin("phase_margin_deg") >= LADDER_DEG[0]
     return TuneResult(chosen.design.apply(params), chosen, cands, aim)
 

@@ -198,17 +198,30 @@ class DesignSpace:
             VELOCITY_RATE_TS / self.Ts,
         )
 
-    def velocity_scale(self, a: float, b: float) -> float:
-        """The fastest velocity pole whose noise stays within the budget (bisection in log c)."""
+    def velocity_scale(self, a: float, b: float, guess: float | None = None) -> float:
+        """The fastest velocity pole whose noise stays within the budget (bisection in log c).
+
+        Over a factor 100 below the sampling's limit, or with ``guess`` a factor 1.5 either
+        side of it (widened to the full range when the crossing lies outside).
+        """
         c_max = self.scale_limits()[2]
         lo, hi = math.log(c_max) - math.log(100.0), math.log(c_max)
-        if self.noise_ok(self.design(a, b, math.exp(hi))):
+
+        def ok(x: float) -> bool:
+            return self.noise_ok(self.design(a, b, math.exp(x)))
+
+        if guess is not None:
+            g = min(max(math.log(guess), lo), hi)
+            glo, ghi = max(lo, g - math.log(1.5)), min(hi, g + math.log(1.5))
+            if ok(glo) and not ok(ghi):
+                lo, hi = glo, ghi
+        if ok(hi):
             return c_max
-        if not self.noise_ok(self.design(a, b, math.exp(lo))):
+        if not ok(lo):
             return math.exp(lo)
         for _ in range(BISECTION_STEPS):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if self.noise_ok(self.design(a, b, math.exp(mid))) else (lo, mid)
+            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
         return math.exp(lo)
 
     def best_observer(self, a: float, c: float, guess: float | None = None) -> tuple[float, Screen]:

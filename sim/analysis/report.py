@@ -21,14 +21,13 @@ import numpy as np
 from pamgen.core.figure_io import bare_figure, save_png
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import logical_name
-from pamgen.model.loop_bounds import BOUNDS, within_bounds, worst_case
+from pamgen.model.loop_bounds import BOUNDS, point_margins, within_bounds, worst_case
 from pamgen.model.loop_margins import (
     LoopSettings,
     OperatingResult,
     analyze_params,
     frequency_response,
     omega_grid,
-    point_margins,
 )
 from pamgen.model.param_io import load_params
 from pamgen.model.truth.plant import equilibrium_pressure

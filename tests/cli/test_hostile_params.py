@@ -7,8 +7,9 @@ reference rig, values drawn inside the ranges of several fields at once, truncat
 flips, deep nesting).  ``pamgen gains --json`` runs in-process (``tests/support/hostile_check.py``):
 
 * exit 2: stderr has ``error:`` and ``- key: rule`` lines, no traceback;
-* exit 0: valid JSON (no NaN/Infinity), every gain finite; for a sample also ``generate``,
-  both precisions compiled with the strict flags and a closed-loop hold on the truth plant.
+* exit 0: valid JSON (no NaN/Infinity), every gain finite; for a sample also ``generate``
+  (exit 0, or exit 2 naming the margin bound the design's loop breaks), both precisions
+  compiled with the strict flags and a closed-loop hold on the truth plant.
 
 A FIFO and ``/dev/zero`` run in a subprocess with a timeout and a memory limit, so that a
 regression hangs or exhausts nothing but that child.
@@ -27,7 +28,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.support.hostile_check import check_generation, classify, run_cli
+from tests.support.hostile_check import check_generation, classify, margin_refusal, run_cli
 from tests.support.hostile_params import (
     edge_cases,
     file_cases,
@@ -139,7 +140,9 @@ def test_any_file_is_usable_or_a_clear_error(item):
         assert_property(kind, why, label)
         if kind == "usable" and _generate_budget():  # generate succeeds for a sample
             res = run_cli(["generate", "--params", str(path), "--out", str(d / "gen")])
-            assert res.code == 0 and not res.exception, (label, res.stderr, res.exception)
+            # or refuses a design whose loop breaks a margin bound, cleanly (issue 27)
+            ok = res.code == 0 or margin_refusal(res)
+            assert ok and not res.exception, (label, res.stderr, res.exception)
 
 
 _GENERATED = {"n": 0}

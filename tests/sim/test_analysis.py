@@ -86,9 +86,21 @@ def test_closed_loop_jacobian_equals_finite_differences(lin):
     assert np.max(np.abs(np.delete(J[ih], ih))) == 0.0
     keep = [i for i in range(n) if i != ih]
     J = J[np.ix_(keep, keep)]
+    A = loop.closed_loop_matrix()
+    # element by element, against each column's scale (the states' units differ by 1e8):
+    # central differences' truncation leaves below 1e-6
+    scale = np.max(np.abs(A), axis=0)
+    used = scale > 0.0  # the age counters' columns are zero in both
+    assert np.max(np.abs(J - A)[:, used] / scale[used]) < 1e-5
+    assert np.all(J[:, ~used] == 0.0)
+    # the eigenvalues: the velocity estimator's triple pole, split by the loop, makes three of
+    # them sensitive (a perturbation e of the matrix moves a triple root by ~e^(1/3)); the
+    # differences' 1e-6 leaves them within 1e-4, the others within 1e-5
     fd = np.sort_complex(np.linalg.eigvals(J))
-    an = np.sort_complex(np.linalg.eigvals(loop.closed_loop_matrix()))
-    np.testing.assert_allclose(fd, an, atol=2e-5)
+    an = np.sort_complex(np.linalg.eigvals(A))
+    np.testing.assert_allclose(fd, an, atol=1e-4)
+    near = np.abs(an - np.exp(p.controller.velocity_observer_pole_per_s * 1e-3)) > 0.2
+    np.testing.assert_allclose(fd[near], an[near], atol=1e-5)
 
 
 @pytest.mark.parametrize("point", POINTS, ids=lambda p: f"z{p[0]}-v{p[1]}")
@@ -214,7 +226,19 @@ def test_analyze_writes_margins_and_plots(tmp_path):
     holds = dict(data, bounds_broken=[])
     assert ("**Warning:**" in _margins_section(data)) == bool(got)
     assert "**Warning:**" not in _margins_section(holds)
-    assert _margins_section(None).count("Not run") == 1
+    offer = {
+        "phase_margin_deg": 33.9,
+        "gain_margin_dB": 11.8,
+        "bandwidth_rad_per_s": 12.3,
+        "tracking": [-20.0, -25.0, -30.0],
+        "observer": [-67.9, -84.8],
+        "velocity": -725.0,
+        "aim_reached": False,
+    }
+    broken = dict(data, bounds_broken=["phase_margin_deg 29.45 < 30 at z = 248 mm, v = +150 mm/s"])
+    text = _margins_section(broken, offer, "out/params.toml")
+    assert "`pamgen tune out/params.toml --out TUNED.toml` reaches a phase margin of 33.9" in text
+    assert "pamgen tune" not in _margins_section(holds, offer)
     for name in ("bode.png", "nyquist.png", "poles.png"):
         with Image.open(tmp_path / name) as im:
             assert im.info["dpi"][0] >= 149

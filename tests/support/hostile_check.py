@@ -196,6 +196,16 @@ def classify(res: CliResult) -> tuple[str, str]:
     return "usable", "gains finite"
 
 
+def margin_refusal(res: CliResult) -> bool:
+    """``generate`` refused the file cleanly because its loop breaks a margin bound."""
+    return (
+        res.code == 2
+        and not res.exception
+        and classify(res)[0] == "clean"
+        and "breaks a margin bound" in res.stderr
+    )
+
+
 #: smallest normal single-precision number
 _FLT_MIN = 1.1754943508222875e-38
 
@@ -230,6 +240,10 @@ def check_generation(params: Path, work: Path, timeout: float = 120.0) -> tuple[
     """
     out = work / "gen"
     res = run_cli(["generate", "--params", str(params), "--out", str(out)], timeout)
+    if margin_refusal(res):  # the margin gate (issue 27): this check is about the code itself
+        res = run_cli(
+            ["generate", "--params", str(params), "--out", str(out), "--warn-margins"], timeout
+        )
     kind, why = classify(res) if res.code != 0 else ("ok", "")
     if kind != "ok":
         return kind, f"generate: {why}"
