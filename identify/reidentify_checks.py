@@ -10,22 +10,27 @@ here.
 from __future__ import annotations
 
 import hashlib
+import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from pamgen.codegen.cbuild import build_generated
+from pamgen.codegen.generate import generate
 from pamgen.core.resources import cache_dir
 from pamgen.identify.reidentify_scenario import two_rig_scenario
 from pamgen.identify.simulated_data import truth_vector
 from pamgen.model import signals as sg
+from pamgen.model.margin_gate import MarginError, MarginWarning
+from pamgen.model.param_io import load_params
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.plant import build_plant_rhs
 from pamgen.model.reference import ReferenceController, random_table_coords, table_lookup
 from pamgen.sim.report import metrics
 from pamgen.sim.rig_loop import LoopRunner, pressure_noise
-from pamgen.sim.simulate import run_c
+from pamgen.sim.simulate import generated_dir_for, run_c
 
 #: closed-loop bounds of the fig5 check (those of tests/sim/test_closed_loop.py)
 FIG5_BOUNDS = {"max_dynamic_error_m": 1.0e-3, "static_error_m": 10.0e-6}
@@ -212,6 +217,22 @@ def _build_sil(gen: Path, box: dict[str, Any]) -> None:
         box["error"] = exc
 
 
+def _base_sources(base_path: Path, tmp: Path) -> Path:
+    """Generated sources of the old controller (``--base``), for the comparison.
+
+    The cached ones of the simulations (:func:`pamgen.sim.simulate.generated_dir_for`); a base
+    whose loop breaks a margin bound (the gate refuses it there) is generated into ``tmp`` with
+    the bounds only warned about: it is run for comparison, not shipped.
+    """
+    try:
+        return generated_dir_for(load_params(base_path))
+    except MarginError:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MarginWarning)
+            generate(base_path, tmp / "generated", margins="warn")
+        return tmp / "generated"
+
+
 def fig5_check(
     truth_path: Path,
     params_path: Path,
@@ -250,16 +271,19 @@ def fig5_check(
         If the new controller breaks a bound of :data:`FIG5_BOUNDS` or faults.
     """
     out: dict[str, Any] = {}
-    for tag, ctrl, gen in (("new", params_path, generated), ("old", base_path, None)):
-        sc = two_rig_scenario("fig5", truth_path, ctrl, name=f"fig5_{tag}")
-        if effects is None:
-            res = run_c(sc, generated_dir=gen)
-        else:
-            runner = LoopRunner.for_scenario(sc, generated_dir=gen)
-            noise = pressure_noise(sc.n_steps, effects.pressure_noise_Pa, sc.truth["seed"])
-            res = runner.run(truth_vector(truth_path, effects), noise)
-        out[tag] = metrics(res, sc.controller_params().controller.sample_period_s, sc.duration_s)
-        out[f"{tag}_result"] = res
+    with tempfile.TemporaryDirectory(prefix="pamgen-base-") as tmp:
+        old = _base_sources(base_path, Path(tmp))
+        for tag, ctrl, gen in (("new", params_path, generated), ("old", base_path, old)):
+            sc = two_rig_scenario("fig5", truth_path, ctrl, name=f"fig5_{tag}")
+            if effects is None:
+                res = run_c(sc, generated_dir=gen)
+            else:
+                runner = LoopRunner.for_scenario(sc, generated_dir=gen)
+                noise = pressure_noise(sc.n_steps, effects.pressure_noise_Pa, sc.truth["seed"])
+                res = runner.run(truth_vector(truth_path, effects), noise)
+            ts = sc.controller_params().controller.sample_period_s
+            out[tag] = metrics(res, ts, sc.duration_s)
+            out[f"{tag}_result"] = res
     m = out["new"]
     bad = [f"{k} = {m[k]:.4g} > {b:.4g}" for k, b in FIG5_BOUNDS.items() if not m[k] <= b]
     if m["fault_steps"]:
