@@ -88,9 +88,7 @@ def lines(report: dict[str, Any]) -> list[str]:
         out.append("poles at z = 134 mm, v = 50 mm/s (designed -> closed loop, 1/s):")
         for d in at[0]["designed_vs_closed_loop"]:
             c = complex(*d["closed_loop_per_s"])
-            out.append(
-                f"  {d['group']}: {d['designed_per_s'][0]:g} -> {c.real:.1f}{c.imag:+.1f}j"
-            )
+            out.append(f"  {d['group']}: {d['designed_per_s'][0]:g} -> {c.real:.1f}{c.imag:+.1f}j")
     return out
 
 
