@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
             args.prefix,
             bar.step,
             args.force,
-            "warn" if args.warn_margins else "error",
+            margins="warn" if args.warn_margins else "error",
         )
     print(f"wrote {len(digests) + 1} files to {args.out}")
     return 0

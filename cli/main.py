@@ -34,6 +34,7 @@ SUBCOMMANDS: dict[str, str] = {
     "fmu": "pamgen.cli.fmu",
     "analyze": "pamgen.cli.analyze",
     "tune": "pamgen.cli.tune",
+    "data": "pamgen.cli.data",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2

@@ -161,6 +161,7 @@ def generate(
     prefix: str = "pam",
     step: StepFn = noop,
     force: bool = False,
+    params_name: str | None = None,
     margins: Policy = "error",
 ) -> dict[str, str]:
     """Validate, check the margins, render and atomically replace ``out_dir``.
@@ -178,6 +179,10 @@ def generate(
     force : bool
         Replace generated files even if edited since (``--force``); files not listed in the
         output's MANIFEST.json are never deleted.
+    params_name : str, optional
+        Name of the parameter file in banners and the manifest; by default its
+        :func:`~pamgen.core.resources.logical_name`.  ``pamgen reidentify`` passes the name the
+        file will have once its staging directory is published.
     margins : {"error", "warn"}
         What a design whose linearised loop breaks the margin bounds does
         (:func:`pamgen.model.margin_gate.check_margins`): ``error`` refuses it (nothing is
@@ -205,7 +210,7 @@ def generate(
     step("check the loop's margins")
     check_margins(params, str(params_path), margins)
     check_output_dir(out, force)
-    files = _render(params, raw, logical_name(params_path), prefix, step)
+    files = _render(params, raw, params_name or logical_name(params_path), prefix, step)
     manifest_text = files.pop("MANIFEST.json")
     tmp = staging_dir(out, GENERATOR)
     step("write the files")

@@ -14,6 +14,7 @@ install) or in an installed wheel, and :func:`folder` finds a folder by its name
 from __future__ import annotations
 
 import os
+import tomllib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -77,6 +78,12 @@ def reference_params_file() -> Path:
 def scenario_dir() -> Path:
     """Directory of the bundled closed-loop scenarios (``scenarios/``)."""
     return folder("scenarios")
+
+
+def planner_defaults() -> tuple[float, float, float]:
+    """Velocity, acceleration and jerk limits of the bundled fig5 move (the paper's)."""
+    move = tomllib.loads((scenario_dir() / "fig5.toml").read_text())["move"]
+    return (move["v_max_m_per_s"], move["a_max_m_per_s2"], move["j_max_m_per_s3"])
 
 
 def example_data_dir(name: str = "example_rig") -> Path:

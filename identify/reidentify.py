@@ -40,7 +40,6 @@ the scenario.
 
 from __future__ import annotations
 
-import json
 import sys
 import threading
 import time
@@ -50,22 +49,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pamgen.codegen.generate import generate
 from pamgen.codegen.outdir import (
-    MANIFEST,
-    STAGING_MARK,
     OutputError,
     check_replaceable,
     discard_staging,
-    os_error,
     publish,
-    sha256_file,
     staging_dir,
+    write_manifest,
 )
 from pamgen.core.background import Background, Worker
 from pamgen.core.progress import StepFn, noop
-from pamgen.core.resources import reference_params_file
-from pamgen.identify.holdout import holdout
+from pamgen.core.resources import logical_name, reference_params_file
 from pamgen.identify.io import IdentificationError
 from pamgen.identify.reidentify_checks import (
     FIG5_BOUNDS,
@@ -86,14 +80,9 @@ from pamgen.identify.reidentify_worker import (
     _report_task,
 )
 from pamgen.identify.simulated_data import read_true_effects
-from pamgen.identify.summary import reidentify_summary
-from pamgen.identify.tune_offer import offer_lines, tune_offer
-from pamgen.identify.write import identify_to_file
 from pamgen.model.loop_bounds import BOUNDS
-from pamgen.model.margin_gate import MarginWarning
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
-from pamgen.sim.analysis.report import summary_lines
 
 __all__ = [
     "DEFAULT_BASE",
@@ -112,31 +101,6 @@ __all__ = [
 DEFAULT_BASE = reference_params_file()
 #: the ``generator`` of the result directory's MANIFEST.json (what may be replaced)
 GENERATOR = "pamgen reidentify"
-
-
-def write_manifest(stage: Path) -> None:
-    """List every file of a complete staging directory, with its SHA-256, in MANIFEST.json.
-
-    Parameters
-    ----------
-    stage : Path
-        The staging directory (its staging mark is not listed).
-
-    Raises
-    ------
-    OutputError
-        If the manifest cannot be written.
-    """
-    files = {
-        f.relative_to(stage).as_posix(): sha256_file(f)
-        for f in sorted(stage.rglob("*"))
-        if f.is_file() and f.name != STAGING_MARK and f.relative_to(stage).as_posix() != MANIFEST
-    }
-    man = {"generator": GENERATOR, "files": files}
-    try:
-        (stage / MANIFEST).write_text(json.dumps(man, indent=2, sort_keys=True) + "\n")
-    except OSError as exc:
-        raise os_error(stage, exc, "write its manifest") from exc
 
 
 #: progress steps of :func:`reidentify` (one per timed stage)
@@ -249,6 +213,15 @@ def reidentify(
     ReidentifyError
         A failed stage; ``out_dir`` is left as it was.
     """
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.identify.summary import reidentify_summary
+
+    # deferred: importing it at the top would load SciPy, CasADi with this module
+    from pamgen.identify.tune_offer import offer_lines, tune_offer
+
+    # deferred: importing it at the top would load SciPy, CasADi with this module
+    from pamgen.identify.write import identify_to_file
+
     data, base_path = Path(data_dir), Path(base_path)
     out = Path(out_dir) if out_dir is not None else Path("out") / "reidentify" / data.resolve().name
     out = out.resolve()
@@ -278,7 +251,9 @@ def reidentify(
         w.submit(_report_task, ident, stage)
         held = timer.run("held-out validation", lambda: _holdout(ident))
         gen = stage / "generated"
-        timer.run("generate", lambda: _generate(params, gen))
+        # named as they will be once published, not by the staging directory's name
+        final = logical_name(out / "params.toml")
+        timer.run("generate", lambda: _generate(params, gen, final))
         sil_box: dict[str, Any] = {}
         thread = threading.Thread(target=_build_sil, args=(gen, sil_box))
         thread.start()  # the compiler runs while the closed loop is built and simulated
@@ -338,7 +313,7 @@ def reidentify(
         )
         text += _margins_section(margins, offer, str(out / "params.toml"))
         (stage / "summary.md").write_text(text)
-        write_manifest(stage)
+        write_manifest(stage, GENERATOR)
         publish(stage, out, (GENERATOR,), "pamgen reidentify")
     finally:
         if "worker" in box:  # a failed stage: stop the worker (and its children) first
@@ -369,6 +344,9 @@ def reidentify(
 
 def _holdout(ident: Any) -> list[Any]:
     """Run the held-out predictions; raise :class:`ReidentifyError` beyond their bounds."""
+    # deferred: importing it at the top would load SciPy, CasADi with this module
+    from pamgen.identify.holdout import holdout
+
     res = holdout(ident)
     bad = [r for r in res if not r.ok]
     if bad:
@@ -388,6 +366,9 @@ def _margins_section(
     margins: dict[str, Any], offer: dict[str, Any] | None = None, params_name: str = "params.toml"
 ) -> str:
     """The summary's section on the loop margins (and, when a bound breaks, tune's offer)."""
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.sim.analysis.report import summary_lines
+
     lines = ["", "## Loop margins (pamgen analyze)", ""]
     lines += ["```", *summary_lines(margins), "```", ""]
     if margins["bounds_broken"]:
@@ -400,18 +381,25 @@ def _margins_section(
             "--warn-margins)."
         )
         if offer is not None:
-            lines += ["", *offer_lines(offer, params_name)]
+            # deferred: importing it at the top would load SciPy, CasADi with this module
+            from pamgen.identify.tune_offer import offer_lines as offer_text
+
+            lines += ["", *offer_text(offer, params_name)]
     else:
         lines.append("The margins hold the bounds at every analysed operating point.")
     return "\n".join(lines) + "\n"
 
 
-def _generate(params: Path, gen: Path) -> None:
+def _generate(params: Path, gen: Path, params_name: str) -> None:
     """The generate stage, with the margin bounds warned about, the warning not repeated.
 
     A rig that breaks a bound is generated; the margins stage reports it, and what
     ``pamgen tune`` reaches.
     """
+    # deferred: importing them at the top would load CasADi, Jinja2 with this module
+    from pamgen.codegen.generate import generate
+    from pamgen.model.margin_gate import MarginWarning
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MarginWarning)
-        generate(params, gen, margins="warn")
+        generate(params, gen, params_name=params_name, margins="warn")

@@ -18,19 +18,14 @@ from typing import Any
 import numpy as np
 
 from pamgen.codegen.cbuild import build_generated
-from pamgen.codegen.generate import generate
 from pamgen.core.resources import cache_dir
 from pamgen.identify.reidentify_scenario import two_rig_scenario
 from pamgen.identify.simulated_data import truth_vector
 from pamgen.model import signals as sg
-from pamgen.model.margin_gate import MarginError, MarginWarning
 from pamgen.model.param_io import load_params
 from pamgen.model.parameters import RigParams, flatten
-from pamgen.model.plant import build_plant_rhs
-from pamgen.model.reference import ReferenceController, random_table_coords, table_lookup
 from pamgen.sim.report import metrics
 from pamgen.sim.rig_loop import LoopRunner, pressure_noise
-from pamgen.sim.simulate import generated_dir_for, run_c
 
 #: closed-loop bounds of the fig5 check (those of tests/sim/test_closed_loop.py)
 FIG5_BOUNDS = {"max_dynamic_error_m": 1.0e-3, "static_error_m": 10.0e-6}
@@ -85,6 +80,12 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     ReidentifyError
         At the first value outside the tolerance.
     """
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.model.plant import build_plant_rhs
+
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.model.reference import ReferenceController, random_table_coords, table_lookup
+
     rng = np.random.default_rng(seed)
     rc = ReferenceController(params)
     prm, gains, c = np.asarray(flatten(params), float), rc.gains, params.controller
@@ -224,6 +225,11 @@ def _base_sources(base_path: Path, tmp: Path) -> Path:
     whose loop breaks a margin bound (the gate refuses it there) is generated into ``tmp`` with
     the bounds only warned about: it is run for comparison, not shipped.
     """
+    # deferred: importing them at the top would load CasADi, Jinja2 with this module
+    from pamgen.codegen.generate import generate
+    from pamgen.model.margin_gate import MarginError, MarginWarning
+    from pamgen.sim.simulate import generated_dir_for
+
     try:
         return generated_dir_for(load_params(base_path))
     except MarginError:
@@ -270,6 +276,9 @@ def fig5_check(
     ReidentifyError
         If the new controller breaks a bound of :data:`FIG5_BOUNDS` or faults.
     """
+    # deferred: importing it at the top would load CasADi, Jinja2 with this module
+    from pamgen.sim.simulate import run_c
+
     out: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="pamgen-base-") as tmp:
         old = _base_sources(base_path, Path(tmp))

@@ -31,11 +31,11 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import brentq
 
+from pamgen.core.resources import planner_defaults
 from pamgen.model.envelope import move_margin
 from pamgen.model.loop_linear import AnalysisError, Linearizer, LinearLoop, LoopSettings
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import numeric_view
-from pamgen.model.trajectory import planner_defaults
 
 __all__ = [
     "AnalysisError",

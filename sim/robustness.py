@@ -25,18 +25,16 @@ from typing import Any
 import numpy as np
 
 from pamgen.core.errors import InputError
+from pamgen.core.progress import Progress
 from pamgen.core.resources import cache_dir
 from pamgen.core.toml_values import check_value
-from pamgen.model.move_check import FITS, check_move
 from pamgen.model.parameters import RigParams
-from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
 from pamgen.sim.defaults import DEFAULT_BOUNDS  # re-exported
 from pamgen.sim.report import metrics
 from pamgen.sim.rig.effects import EffectError, validate_effects
 from pamgen.sim.rig.params import build_rig, read_rig_file
 from pamgen.sim.rig_loop import LoopRunner, pressure_noise
 from pamgen.sim.scenario import Scenario, load_scenario
-from pamgen.sim.scenario_envelope import scaled_rig, scenario_plans
 
 #: the drawn factors (keys of ``[truth.scale]``)
 FACTORS: tuple[str, ...] = (
@@ -164,6 +162,9 @@ def plant_effects(effects: dict[str, dict[str, Any]], factors: np.ndarray) -> di
 
 def drawn_params(base: RigParams, factors: np.ndarray) -> RigParams:
     """The drawn plant as a parameter set of the model's structure (for the envelope)."""
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.sim.scenario_envelope import scaled_rig
+
     return scaled_rig(base, dict(zip(FACTORS, (float(x) for x in factors), strict=True)))
 
 
@@ -182,6 +183,9 @@ def plant_envelope(ctx: _Context, factors: np.ndarray) -> tuple[bool, float, flo
     slowdown : float
         The largest time stretch that would fit (inf: none does), 1.
     """
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.model.move_check import FITS, check_move
+
     base = drawn_params(ctx.base_params, factors * ctx.scale)
     scale = base.load.mass_kg / ctx.base_params.load.mass_kg
     results = [
@@ -257,10 +261,11 @@ def _run_chunk_remote(ctx: _Context, jobs: list[tuple[int, np.ndarray, int]]) ->
 
 
 def _run_dask(
-    address: str, ctx: _Context, chunks: list[list[tuple[int, np.ndarray, int]]], bar: Any
+    address: str, ctx: _Context, chunks: list[list[tuple[int, np.ndarray, int]]], bar: Progress
 ) -> list[dict[str, Any]]:
     """Run the chunks on a dask.distributed scheduler (optional extra ``pamgen[dist]``)."""
-    try:  # the optional extra pamgen[dist], imported only when a scheduler is given
+    try:
+        # deferred: importing it at the top would load Jinja2, dask.distributed with this module
         from distributed import Client
         from distributed import as_completed as dask_completed
     except ImportError as exc:
@@ -277,7 +282,7 @@ def _run_dask(
         for fut in dask_completed(futures):
             got = fut.result()
             rows.extend(got)
-            bar.update(len(got))
+            bar.advance(len(got))
     return rows
 
 
@@ -287,6 +292,9 @@ def reference_samples(sc: Scenario, t: np.ndarray) -> np.ndarray:
     The scenario's move, re-planned from the reference's state at every re-target, as in
     ``rig_loop.c`` and :func:`pamgen.sim.simulate.run_python`.
     """
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
+
     mv = sc.move
     lim = KinematicLimits(mv["v_max_m_per_s"], mv["a_max_m_per_s2"], mv["j_max_m_per_s3"])
     plan, t_plan = plan_move(mv["z0_m"], mv["z1_m"], lim), mv["t_start_s"]
@@ -303,6 +311,9 @@ def reference_samples(sc: Scenario, t: np.ndarray) -> np.ndarray:
 
 def make_context(sc: Scenario, spread: Spread, bounds: dict[str, float]) -> _Context:
     """Prepare the loop, the plant file and the envelope plan of a scenario."""
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.sim.scenario_envelope import scenario_plans
+
     runner = LoopRunner.for_scenario(sc)
     base = sc.truth_params()
     masses = [base.load.mass_kg]
@@ -362,7 +373,8 @@ def run_robustness(
     bounds : dict, optional
         ``dynamic_m`` and ``static_m`` pass bounds (default :data:`DEFAULT_BOUNDS`).
     progress : bool
-        Show a progress bar (``tqdm``, on stderr).
+        Show a progress bar (:class:`pamgen.core.progress.Progress`: on stderr, and only when
+        it is a terminal).
     scheduler : str, optional
         Address of a dask.distributed scheduler: run the plants there instead of in a local
         process pool (``workers`` is then ignored).
@@ -377,9 +389,6 @@ def run_robustness(
     InputError
         For ``n`` < 1 or ``workers`` < 1.
     """
-    from tqdm import tqdm  # here: the bar is only drawn for a run with progress on
-
-    tqdm.monitor_interval = 0  # no monitor thread: the pool forks its workers after the bar
     if n < 1:
         raise InputError(f"--n must be >= 1, got {n}")
     w = os.cpu_count() or 1 if workers is None else workers
@@ -392,7 +401,8 @@ def run_robustness(
     jobs = [(i, factors[i], int(sc.truth["seed"]) + i) for i in range(n)]
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
-    bar = tqdm(total=n, unit="plant", disable=not progress, desc=sc.name)
+    # the project's one progress path: on a terminal only, nothing into a redirected stderr
+    bar = Progress(sc.name, n, quiet=not progress, unit="plant")
     if scheduler is not None:
         chunk = max(1, min(25, math.ceil(n / 32)))
         chunks = [jobs[k : k + chunk] for k in range(0, n, chunk)]
@@ -400,7 +410,7 @@ def run_robustness(
     elif w == 1:
         for job in jobs:
             rows.append(run_plant(ctx, *job))
-            bar.update(1)
+            bar.advance(1)
     else:
         chunk = max(1, min(25, math.ceil(n / (8 * w))))
         chunks = [jobs[k : k + chunk] for k in range(0, n, chunk)]
@@ -409,7 +419,7 @@ def run_robustness(
             for fut in as_completed(futures):
                 got = fut.result()
                 rows.extend(got)
-                bar.update(len(got))
+                bar.advance(len(got))
     bar.close()
     wall = time.perf_counter() - t0
     rows.sort(key=lambda r: r["plant"])

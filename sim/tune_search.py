@@ -26,11 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pamgen.core.resources import planner_defaults
 from pamgen.model.loop_linear import AnalysisError, Linearizer, LoopSettings
 from pamgen.model.loop_margins import in_envelope, margins_and_response
 from pamgen.model.loop_noise import ValveNoise, tracking_bandwidth, valve_noise
 from pamgen.model.parameters import RigParams
-from pamgen.model.trajectory import planner_defaults
 
 #: screening points: (fraction of the operating range, fraction of the fig5 move's velocity)
 SCREEN_FRACTIONS = ((0.8, 1.0), (0.0, -1.0), (0.5, 1.0 / 30.0), (0.5, 0.0), (1.0, 0.0))

@@ -145,3 +145,73 @@ def test_every_status_bit_has_a_reaction_in_the_example():
         assert f"case PAM_STATUS_{name}:" in text, name
     assert "pam_equilibrium_pressure(" in text and "pam_ctrl_init(" in text
     assert "pam_traj_plan(" in text and "pam_ctrl_step(" in text
+
+
+def test_readme_make_recipe_keeps_objects_out_of_the_generated_directory(vendor, tmp_path):
+    """The recipe of README builds into PAM_OBJ_DIR; `pamgen generate` then replaces the
+    directory again (objects inside it would make it refuse)."""
+    from pamgen.codegen.generate import generate
+    from tests.support.sil_support import PARAMS_FILE
+
+    make = _need("make")
+    proj = tmp_path / "proj"
+    proj.mkdir()
+    (proj / "Makefile").write_text(
+        "include ../third_party/pamctl/pam_sources.mk\n"
+        "CPPFLAGS += $(PAM_CPPFLAGS)\n"
+        "CFLAGS += -O0\n"
+        "example: $(PAM_EXAMPLE_OBJ) $(PAM_CONTROLLER_OBJ) $(PAM_PLANT_OBJ)\n"
+        "\t$(CC) $^ -o $@ $(PAM_LDLIBS)\n"
+    )
+    _run([make, "-s", "-C", str(proj), "example", "-j", "2"])
+    _check_example_output(_run([str(proj / "example")]))
+    assert not list(vendor.rglob("*.o"))
+    objs = sorted(p.relative_to(proj / "build" / "pam").as_posix() for p in proj.rglob("*.o"))
+    assert objs == sorted(
+        [f.replace(".c", ".o") for f in files_of("library", "pam") + files_of("plant", "pam")]
+        + ["examples/main.o"]
+    )
+    generate(PARAMS_FILE, vendor)  # the generated directory is still pamgen's to replace
+
+
+@pytest.mark.parametrize("use_float", ["OFF", "ON"], ids=["double", "float"])
+def test_installed_package_is_found_by_find_package(vendor: Path, tmp_path: Path, use_float):
+    """`cmake --install` of the generated directory, then find_package(pam_controller) in
+    another project: the example builds against the installed targets and runs."""
+    cmake = _need("cmake")
+    build, prefix = tmp_path / "build", tmp_path / "prefix"
+    flags = [f"-DPAM_USE_FLOAT={use_float}", "-DPAM_BUILD_EXAMPLE=OFF"]
+    _run([cmake, "-S", str(vendor), "-B", str(build), *flags])
+    _run([cmake, "--build", str(build), "-j", "2"])
+    _run([cmake, "--install", str(build), "--prefix", str(prefix)])
+    assert (prefix / "include" / "pam" / "pam_controller.h").is_file()
+    app = tmp_path / "app"
+    app.mkdir()
+    shutil.copy(vendor / "examples" / "main.c", app / "main.c")
+    version = json.loads((vendor / "MANIFEST.json").read_text())["api_version"]
+    (app / "CMakeLists.txt").write_text(
+        "cmake_minimum_required(VERSION 3.13)\n"
+        "project(app LANGUAGES C)\n"
+        f"find_package(pam_controller {version} REQUIRED)\n"
+        "add_executable(app main.c)\n"
+        "target_link_libraries(app PRIVATE pam::plant pam::controller)\n"
+    )
+    app_build = tmp_path / "app-build"
+    _run([cmake, "-S", str(app), "-B", str(app_build), f"-DCMAKE_PREFIX_PATH={prefix}"])
+    _run([cmake, "--build", str(app_build)])
+    _check_example_output(_run([str(app_build / "app")]))
+    # the float build's definition travels with the target: the app was built in float too
+    flags_file = next(app_build.rglob("flags.make")).read_text()
+    assert ("PAM_USE_FLOAT" in flags_file) == (use_float == "ON")
+    # a newer major version is not accepted
+    major = int(version.split(".")[0])
+    (app / "CMakeLists.txt").write_text(
+        (app / "CMakeLists.txt").read_text().replace(version, f"{major + 1}.0")
+    )
+    res = subprocess.run(
+        [cmake, "-S", str(app), "-B", str(tmp_path / "b2"), f"-DCMAKE_PREFIX_PATH={prefix}"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode != 0 and "pam_controller" in res.stderr
