@@ -167,6 +167,31 @@ class ClosedLoops:
         faults = int(np.sum(res.status & FAULT_MASK != 0))
         return _errors(res.error, ref[:, 1] != 0.0, self.Ts, faults)
 
+    def ramp_noise(
+        self, ctrl: RigParams, v: float, pressure: bool = True, encoder: bool = True
+    ) -> float:
+        """RMS change of the valve command when the sensors' errors are added, V.
+
+        A cruise at ``v`` through mid-range (1.4 s, the first 0.6 s left out), the C
+        controller of ``ctrl`` against the model-consistent truth, run with the pressure
+        noise of the rig's ``sensors`` (``pressure``) and its encoder count (``encoder``), and
+        without either: what the noise-driven valve activity of
+        :func:`pamgen.model.loop_noise.valve_noise` predicts.
+        """
+        p, n = self.params, 1400
+        t = np.arange(n) * self.Ts
+        mid = 0.5 * (p.controller.z_min_m + p.controller.z_max_m)
+        ref = np.column_stack([mid + v * (t - t[-1] / 2), np.full(n, v), np.zeros((n, 2))])
+        x0 = equilibrium_state(p, ref[0, 0])
+        x0[2] = v
+        loop = EventLoop(ctrl, self.gen)
+        noise = pressure_noise(n, p.sensors.pressure_noise_Pa, 7) if pressure else None
+        q = p.sensors.encoder_resolution_m if encoder else 1e-12
+        u = loop.run(p, x0, ref, p_noise_Pa=noise, encoder_res_m=q).col("valve_V")
+        clean = loop.run(p, x0, ref, encoder_res_m=1e-12).col("valve_V")
+        settled = t > 0.6  # the start transient gone
+        return float(np.sqrt(np.mean((u - clean)[settled] ** 2)))
+
     def fig5_independent(self, ctrl: RigParams) -> LoopError:
         """The fig5 move against the independent plant of the rig (its effects off)."""
         sc = self.fig5

@@ -17,7 +17,6 @@ from __future__ import annotations
 import difflib
 import re
 
-import numpy as np
 import pytest
 
 from pamgen.model.loop_linear import Linearizer
@@ -25,10 +24,8 @@ from pamgen.model.loop_noise import valve_noise
 from pamgen.model.margin_gate import loop_verdict
 from pamgen.model.param_io import load_params
 from pamgen.model.param_write import dump_params
-from pamgen.model.truth.setup import equilibrium_state
-from pamgen.sim.events import EventLoop
 from pamgen.sim.report import metrics
-from pamgen.sim.rig_loop import pressure_noise, run_closed_loop
+from pamgen.sim.rig_loop import run_closed_loop
 from pamgen.sim.scenario import load_scenario
 from pamgen.sim.simulate import run_c
 from pamgen.sim.tune_loops import LOOP_BOUNDS, ClosedLoops
@@ -84,22 +81,6 @@ def test_the_closed_loops_are_the_scenario_runs(loops):
     assert ind.static_m == pytest.approx(m["static_error_m"], rel=1e-9)
 
 
-def _ramp_noise(loops, p, v, pressure, encoder):
-    """RMS of the valve command's change when the sensors' errors are added, V (C loop)."""
-    Ts, n = p.controller.sample_period_s, 1400
-    t = np.arange(n) * Ts
-    ref = np.column_stack([0.16 + v * (t - t[-1] / 2), np.full(n, v), np.zeros(n), np.zeros(n)])
-    x0 = equilibrium_state(p, ref[0, 0])
-    x0[2] = v
-    loop = EventLoop(p, loops.gen)
-    noise = pressure_noise(n, p.sensors.pressure_noise_Pa, 7) if pressure else None
-    q = p.sensors.encoder_resolution_m if encoder else 1e-12
-    u = loop.run(p, x0, ref, p_noise_Pa=noise, encoder_res_m=q).col("valve_V")
-    clean = loop.run(p, x0, ref, encoder_res_m=1e-12).col("valve_V")
-    settled = t > 0.6  # the start transient gone
-    return float(np.sqrt(np.mean((u - clean)[settled] ** 2)))
-
-
 @pytest.mark.parametrize("v", [-0.1437, 0.1437])
 def test_valve_noise_prediction_is_what_the_c_loop_shows(loops, v):
     """Cruising through mid-range with and without the pressure noise: the Lyapunov prediction
@@ -108,11 +89,12 @@ def test_valve_noise_prediction_is_what_the_c_loop_shows(loops, v):
     limits: slow upward motion near the dead zone adds up to 85 %.)"""
     p = reference_params()
     q, sigma = p.sensors.encoder_resolution_m, p.sensors.pressure_noise_Pa
-    predicted = valve_noise(Linearizer(p).linearize(0.16, v), q, sigma)
-    assert _ramp_noise(loops, p, v, True, False) == pytest.approx(predicted.pressure_V, rel=0.1)
+    mid = 0.5 * (p.controller.z_min_m + p.controller.z_max_m)
+    predicted = valve_noise(Linearizer(p).linearize(mid, v), q, sigma)
+    pressure_only = loops.ramp_noise(p, v, encoder=False)
+    assert pressure_only == pytest.approx(predicted.pressure_V, rel=0.1)
     if v < 0:  # venting: the valve's map is smooth around the command
-        total = _ramp_noise(loops, p, v, True, True)
-        assert total == pytest.approx(predicted.total_V, rel=0.1)
+        assert loops.ramp_noise(p, v) == pytest.approx(predicted.total_V, rel=0.1)
 
 
 @pytest.fixture(scope="module")
