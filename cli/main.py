@@ -39,6 +39,7 @@ SUBCOMMANDS: dict[str, str] = {
     "vectors": "pamgen.cli.vectors",
     "fmu": "pamgen.cli.fmu",
     "analyze": "pamgen.cli.analyze",
+    "tune": "pamgen.cli.tune",
     "data": "pamgen.cli.data",
 }
 

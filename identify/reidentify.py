@@ -18,10 +18,13 @@ Stages, each timed:
    <= 1 mm, static <= 10 um, no fault.  The old controller (``--base``) runs the same loop for
    comparison;
 6. **margins**: the loop analysis of ``pamgen analyze`` on the identified rig
-   (:mod:`pamgen.sim.analysis.report`; skipped with a note without the ``analyze`` extra): the
-   margins per operating point into ``analysis/``, and a warning in the summary and on stderr
-   when the worst case breaks the stated bounds (:data:`pamgen.sim.analysis.margins.BOUNDS`: gain
-   margin 6 dB, phase margin 30 deg, a stable closed loop);
+   (:mod:`pamgen.sim.analysis.report`): the margins per operating point into ``analysis/``, and
+   a warning in the summary and on stderr when the worst case breaks the stated bounds
+   (:data:`pamgen.model.loop_bounds.BOUNDS`: gain margin 6 dB, phase margin 30 deg, a stable
+   closed loop).  The generate stage then made the C with the bounds only warned about, and a
+   further stage runs ``pamgen tune``'s choice on the identified file
+   (:mod:`pamgen.identify.tune_offer`): the warning names the command and the margins it
+   reaches;
 7. **summary**: old vs new parameters and gains, errors against the true rig when known, the
    closed-loop metrics, the margins, the stage timings.
 
@@ -40,6 +43,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -78,6 +82,7 @@ from pamgen.identify.reidentify_worker import (
     _report_task,
 )
 from pamgen.identify.simulated_data import read_true_effects
+from pamgen.model.loop_bounds import BOUNDS
 from pamgen.model.param_errors import Violation
 from pamgen.model.param_io import ParameterError, load_params
 from pamgen.model.parameters import RigParams
@@ -102,7 +107,7 @@ GENERATOR = "pamgen reidentify"
 
 
 #: progress steps of :func:`reidentify` (one per timed stage)
-REIDENTIFY_STEPS = 8
+REIDENTIFY_STEPS = 9
 
 
 @dataclass(frozen=True)
@@ -125,8 +130,11 @@ class ReidentifyResult:
         Where the results are.
     holdout : list of HoldoutResult
         The held-out predictions.
-    margins : dict or None
-        The loop analysis (margins.json content); None without the ``analyze`` extra.
+    margins : dict
+        The loop analysis (margins.json content).
+    tune_offer : dict or None
+        When the margins break a bound: what ``pamgen tune`` reaches
+        (:func:`pamgen.identify.tune_offer.tune_offer`); else None.
     """
 
     summary: str
@@ -137,7 +145,8 @@ class ReidentifyResult:
     stages: list[tuple[str, float]]
     out_dir: Path
     holdout: list[Any] = field(default_factory=list)
-    margins: dict[str, Any] | None = None
+    margins: dict[str, Any] = field(default_factory=dict)
+    tune_offer: dict[str, Any] | None = None
 
 
 class _Timer:
@@ -207,11 +216,11 @@ def reidentify(
     ReidentifyError
         A failed stage; ``out_dir`` is left as it was.
     """
-    # deferred: importing it at the top would load CasADi, Jinja2 with this module
-    from pamgen.codegen.generate import generate
-
     # deferred: importing it at the top would load CasADi with this module
     from pamgen.identify.summary import reidentify_summary
+
+    # deferred: importing it at the top would load SciPy, CasADi with this module
+    from pamgen.identify.tune_offer import offer_lines, tune_offer
 
     # deferred: importing it at the top would load SciPy, CasADi with this module
     from pamgen.identify.write import identify_to_file
@@ -247,7 +256,7 @@ def reidentify(
         gen = stage / "generated"
         # named as they will be once published, not by the staging directory's name
         final = logical_name(out / "params.toml")
-        timer.run("generate", lambda: generate(params, gen, params_name=final))
+        timer.run("generate", lambda: _generate(params, gen, final))
         sil_box: dict[str, Any] = {}
         thread = threading.Thread(target=_build_sil, args=(gen, sil_box))
         thread.start()  # the compiler runs while the closed loop is built and simulated
@@ -283,6 +292,13 @@ def reidentify(
         w.submit(_margins_task)
         margins = timer.run(_bg_name("margins (loop analysis)", w, "identify"), w.result)
         box.pop("worker").close()
+        # what pamgen tune would reach, named in the summary when a bound breaks (a stage
+        # either way: the progress bar counts its declared steps)
+        broken = bool(margins["bounds_broken"])
+        offer = timer.run(
+            "tune (a bound is broken)" if broken else "tune (not needed: the bounds hold)",
+            lambda: tune_offer(params, gen) if broken else None,
+        )
         text = reidentify_summary(
             data,
             out,
@@ -298,7 +314,7 @@ def reidentify(
             ident.effect_values(),
             ident.findings,
         )
-        text += _margins_section(margins)
+        text += _margins_section(margins, offer, str(out / "params.toml"))
         try:
             (stage / "summary.md").write_text(text)
         except OSError as exc:
@@ -316,11 +332,12 @@ def reidentify(
             box["worker"].cancel()
         _WORKER_STATE.clear()
         discard_staging(stage)
-    if margins is not None and margins["bounds_broken"]:
+    if margins["bounds_broken"]:
         print(
             "warning: the identified rig's loop margins break the bounds: "
             + "; ".join(margins["bounds_broken"])
-            + f" (see {out / 'summary.md'})",
+            + f" (see {out / 'summary.md'}); "
+            + " ".join(offer_lines(offer or {}, str(out / "params.toml"))),
             file=sys.stderr,
         )
     return ReidentifyResult(
@@ -333,6 +350,7 @@ def reidentify(
         out,
         held,
         margins,
+        offer,
     )
 
 
@@ -381,26 +399,44 @@ def _bg_name(name: str, bg: Background | Worker, since: str) -> str:
     return f"{name} (in parallel since {since}; wait)" if bg.forked else name
 
 
-def _margins_section(margins: dict[str, Any] | None) -> str:
-    """The summary's section on the loop margins."""
-    # deferred: importing it at the top would load CasADi with this module
-    from pamgen.sim.analysis.margins import BOUNDS
-
-    lines = ["", "## Loop margins (pamgen analyze)", ""]
-    if margins is None:
-        lines.append("Not run: the analyze extra is not installed (pip install 'pamgen[analyze]').")
-        return "\n".join(lines) + "\n"
+def _margins_section(
+    margins: dict[str, Any], offer: dict[str, Any] | None = None, params_name: str = "params.toml"
+) -> str:
+    """The summary's section on the loop margins (and, when a bound breaks, tune's offer)."""
     # deferred: importing it at the top would load CasADi with this module
     from pamgen.sim.analysis.report import summary_lines
 
+    lines = ["", "## Loop margins (pamgen analyze)", ""]
     lines += ["```", *summary_lines(margins), "```", ""]
     if margins["bounds_broken"]:
         lines.append(
             "**Warning:** the worst case breaks the bounds (gain margin >= "
             f"{BOUNDS['gain_margin_dB']:g} dB, phase margin >= {BOUNDS['phase_margin_deg']:g} deg, "
             "a stable closed loop): " + "; ".join(margins["bounds_broken"]) + ". "
-            "Details: analysis/margins.json, docs/analysis.md."
+            "Details: analysis/margins.json, docs/analysis.md.  The generated C was made with "
+            "the bounds only warned about (`pamgen generate` refuses this file without "
+            "--warn-margins)."
         )
+        if offer is not None:
+            # deferred: importing it at the top would load SciPy, CasADi with this module
+            from pamgen.identify.tune_offer import offer_lines as offer_text
+
+            lines += ["", *offer_text(offer, params_name)]
     else:
         lines.append("The margins hold the bounds at every analysed operating point.")
     return "\n".join(lines) + "\n"
+
+
+def _generate(params: Path, gen: Path, params_name: str) -> None:
+    """The generate stage, with the margin bounds warned about, the warning not repeated.
+
+    A rig that breaks a bound is generated; the margins stage reports it, and what
+    ``pamgen tune`` reaches.
+    """
+    # deferred: importing them at the top would load CasADi, Jinja2 with this module
+    from pamgen.codegen.generate import generate
+    from pamgen.model.margin_gate import MarginWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MarginWarning)
+        generate(params, gen, params_name=params_name, margins="warn")
