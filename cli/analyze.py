@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     with Progress("analyze", ANALYZE_STEPS, args.quiet) as bar:
         report = analyze(args.params, args.out, bar.step)
     print("\n".join(summary_lines(report)))
-    print(f"wrote {args.out}/margins.json, bode.png, nyquist.png, poles.png")
+    print(f"wrote {args.out}/margins.json, bode.png (its data: bode.csv), nyquist.png, poles.png")
     if args.strict and report["bounds_broken"]:
         print(
             "error: --strict: the loop breaks a stated bound: "

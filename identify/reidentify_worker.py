@@ -81,7 +81,7 @@ def _margins_task() -> dict[str, Any]:
     """
     report, results, out = _WORKER_STATE.pop("margins").result()
     # deferred: importing it at the top would load CasADi with this module
-    from pamgen.sim.analysis.report import PLOT_NAMES
+    from pamgen.sim.analysis.plots import PLOT_NAMES
 
     title = "identified rig"
     bode = stop_with_worker(Background(lambda: _plots(results, out, title, PLOT_NAMES[:1])))
@@ -93,7 +93,7 @@ def _margins_task() -> dict[str, Any]:
 def _plots(results: Any, out: Path, title: str, names: Any) -> None:
     """The margins' plots; an operating-system error (a full disk) names ``out``."""
     # deferred: importing it at the top would load CasADi with this module
-    from pamgen.sim.analysis.report import plot_all
+    from pamgen.sim.analysis.plots import plot_all
 
     try:
         plot_all(results, out, title, names)

@@ -114,6 +114,10 @@ def _columns(csv_name: str, cols: tuple[str, ...], prefix: str = "") -> Callable
     return get
 
 
+def _table(csv_name: str) -> Callable[[Path], dict[str, np.ndarray]]:
+    return lambda out: read_table(out / csv_name)
+
+
 def _merge(*getters: Callable) -> Callable[[Path], dict[str, np.ndarray]]:
     def get(out: Path) -> dict[str, np.ndarray]:
         data: dict[str, np.ndarray] = {}
@@ -276,6 +280,7 @@ FIGURES: dict[str, Figure] = {
             "histogram.png",
             _columns("plants.csv", ("dynamic_error_m", "static_error_m", "feasible")),
         ),
+        Figure("analyze_bode", "analyze", "bode.png", _table("bode.csv"), rel=1e-4),
         Figure("architecture", "architecture", "architecture.png", _edges, rel=0.0),
     )
 }

@@ -6,7 +6,8 @@ writes into ``--out``:
 * ``margins.json``: per operating point the margins, crossovers and the closed-loop poles next
   to the designed ones; the worst case of each margin and where; the dead-zone analysis at
   rest; whether the stated bounds (:data:`pamgen.model.loop_bounds.BOUNDS`) hold;
-* ``bode.png``, ``nyquist.png``, ``poles.png`` (:data:`pamgen.core.figure_io.DPI` dots per inch).
+* ``bode.png``, ``nyquist.png``, ``poles.png`` (:data:`pamgen.core.figure_io.DPI` dots per inch)
+  and ``bode.csv``, the Bode plot's data (:mod:`pamgen.sim.analysis.plots`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ from typing import Any
 
 import numpy as np
 
-from pamgen.core.figure_io import bare_figure, save_png
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import logical_name
 from pamgen.model.loop_bounds import BOUNDS, point_margins, within_bounds, worst_case
@@ -26,13 +26,12 @@ from pamgen.model.loop_margins import (
     LoopSettings,
     OperatingResult,
     analyze_params,
-    frequency_response,
-    omega_grid,
 )
 from pamgen.model.param_io import load_params
 from pamgen.model.truth.plant import equilibrium_pressure
 from pamgen.model.valve_inverse import build_valve_table, forward_flow_function
 from pamgen.sim.analysis.margins import bridge_describing_function, bridge_flow
+from pamgen.sim.analysis.plots import plot_all
 
 #: the loop break, for margins.json and the docs
 LOOP_BREAK = (
@@ -41,8 +40,6 @@ LOOP_BREAK = (
 )
 #: progress steps of :func:`analyze`
 ANALYZE_STEPS = 3
-#: the PNGs :func:`plot_all` writes
-PLOT_NAMES = ("bode.png", "nyquist.png", "poles.png")
 #: flow amplitudes of the describing function, as multiples of the bridge's end flow
 DF_AMPLITUDES = np.logspace(-2, 2, 41)
 
@@ -122,157 +119,6 @@ def dead_zone(params: Any, results: list[OperatingResult]) -> list[dict[str, Any
 
 def _rest_pressure(params: Any, z: float) -> float:
     return equilibrium_pressure(params, z)
-
-
-def _figure(w: float, h: float, **adjust: float) -> Any:
-    """A bare Agg figure (:mod:`pamgen.core.figure_io`), margins given as fractions of its size."""
-    return bare_figure(
-        w,
-        h,
-        left=adjust["left"] * w,
-        right=(1.0 - adjust["right"]) * w,
-        top=(1.0 - adjust["top"]) * h,
-        bottom=adjust["bottom"] * h,
-        hspace=adjust.get("hspace"),
-    )
-
-
-def _responses(done: list[OperatingResult], omega: np.ndarray) -> list[np.ndarray]:
-    """L of every point on the plots' grid (every fourth point of the margin search's)."""
-    Ts = done[0].loop.sample_period_s
-    full = omega_grid(Ts).size
-    return [
-        r.response[::4]  # the margin search's response on the same grid
-        if r.response is not None and r.response.size == full
-        else frequency_response(r.loop.open_loop(), Ts, omega)
-        for r in done
-    ]
-
-
-def _bode(done: list[OperatingResult], colour: Any, omega: np.ndarray, title: str) -> Any:
-    # deferred: importing it at the top would load Matplotlib with this module
-    from matplotlib.ticker import FuncFormatter
-
-    fig = _figure(7.0, 6.0, left=0.11, right=0.97, bottom=0.09, top=0.92, hspace=0.12)
-    ax_m, ax_p = fig.subplots(2, 1, sharex=True)
-    for r, lw in zip(done, _responses(done, omega), strict=True):
-        c = colour[r.zdot_m_per_s]
-        ax_m.semilogx(omega, 20 * np.log10(np.abs(lw)), color=c, lw=0.7)
-        phase = np.degrees(np.unwrap(np.angle(lw)))
-        phase -= 360.0 * np.round(phase[np.argmin(np.abs(np.abs(lw) - 1.0))] / 360.0)
-        ax_p.semilogx(omega, phase, color=c, lw=0.7)
-    for v in colour:
-        ax_m.plot([], [], color=colour[v], label=f"v = {v * 1e3:+.0f} mm/s")
-    ax_m.axhline(0.0, color="k", lw=0.6)
-    ax_m.set_ylim(-60, 80)
-    ax_m.set_ylabel("|L| [dB]")
-    ax_m.legend(fontsize=7, ncol=3)
-    ax_p.set_ylim(-450, 90)
-    ax_p.set_yticks(np.arange(-450, 91, 90))
-    ax_p.set_ylabel("phase of L [deg]")
-    ax_p.set_xlabel("frequency [rad/s]")
-    # decade labels as plain text (10⁻², 10³): the default mathtext labels build Matplotlib's
-    # TeX parser, 0.3 s
-    ax_p.xaxis.set_major_formatter(FuncFormatter(_decade_label))
-    for a in (ax_m, ax_p):
-        a.grid(True, which="both", alpha=0.3)
-    fig.suptitle(f"{title}: loop transfer at the valve command, all operating points", fontsize=9)
-    return fig
-
-
-def _nyquist(done: list[OperatingResult], colour: Any, omega: np.ndarray, title: str) -> Any:
-    fig = _figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
-    ax_n = fig.subplots()
-    for r, lw in zip(done, _responses(done, omega), strict=True):
-        ax_n.plot(lw.real, lw.imag, color=colour[r.zdot_m_per_s], lw=0.7)
-    t = np.linspace(0, 2 * np.pi, 400)
-    ax_n.plot(np.cos(t), np.sin(t), "k:", lw=0.6)
-    ax_n.plot([-1], [0], "r+", ms=12)
-    ax_n.set_xlim(-3, 1.5)
-    ax_n.set_ylim(-2.25, 2.25)
-    ax_n.set_aspect("equal")
-    ax_n.grid(True, alpha=0.3)
-    ax_n.set_xlabel("Re L")
-    ax_n.set_ylabel("Im L")
-    ax_n.set_title(f"{title}: Nyquist (near -1), colour = velocity", fontsize=9)
-    return fig
-
-
-def _poles(done: list[OperatingResult], colour: Any, _omega: np.ndarray, title: str) -> Any:
-    fig = _figure(6.0, 6.0, left=0.12, right=0.96, bottom=0.09, top=0.93)
-    ax_z = fig.subplots()
-    t = np.linspace(0, 2 * np.pi, 400)
-    ax_z.plot(np.cos(t), np.sin(t), "k:", lw=0.6)
-    for r in done:
-        ax_z.plot(r.poles.real, r.poles.imag, "x", color=colour[r.zdot_m_per_s], ms=4)
-    for d in done[0].matched or []:
-        ax_z.plot(d["designed_z"].real, d["designed_z"].imag, "ko", mfc="none", ms=7)
-    ax_z.plot([], [], "ko", mfc="none", label="designed (e^{p Ts})")
-    ax_z.plot([], [], "kx", label="closed loop")
-    ax_z.legend(fontsize=8)
-    ax_z.set_xlim(0.4, 1.05)
-    ax_z.set_ylim(-0.35, 0.35)
-    ax_z.set_aspect("equal")
-    ax_z.grid(True, alpha=0.3)
-    ax_z.set_title(f"{title}: closed-loop poles (z plane)", fontsize=9)
-    return fig
-
-
-#: the figure of each PNG of :func:`plot_all`
-_PLOTS = dict(zip(PLOT_NAMES, (_bode, _nyquist, _poles), strict=True))
-
-
-def plot_all(
-    results: list[OperatingResult],
-    out: Path,
-    title: str,
-    names: tuple[str, ...] = PLOT_NAMES,
-) -> list[Path]:
-    """Bode, Nyquist and pole-zero PNGs of every analysed point.
-
-    Parameters
-    ----------
-    results : list of OperatingResult
-        The analysed points.
-    out : Path
-        Directory of the PNGs.
-    title : str
-        What the figures' titles name.
-    names : tuple of str
-        The PNGs to draw (of :data:`PLOT_NAMES`; two processes may share them).
-
-    Returns
-    -------
-    list of Path
-        The PNGs written.
-    """
-    # deferred: importing it at the top would load Matplotlib with this module
-    import matplotlib
-
-    done = [r for r in results if r.loop is not None]
-    if not done:
-        return []
-    omega = omega_grid(done[0].loop.sample_period_s)[::4]  # 100 points per decade: plenty
-    vs = sorted({r.zdot_m_per_s for r in done})
-    cmap = matplotlib.colormaps["coolwarm"]
-    colour = {v: cmap(0.5 if len(vs) == 1 else i / (len(vs) - 1)) for i, v in enumerate(vs)}
-    paths = []
-    for name in names:
-        fig = _PLOTS[name](done, colour, omega, title)
-        save_png(fig, out / name)
-        paths.append(out / name)
-    return paths
-
-
-_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
-
-
-def _decade_label(x: float, _pos: Any = None) -> str:
-    """A log axis' tick label: ``10`` and the exponent in superscript digits at a decade."""
-    e = math.log10(x) if x > 0 else math.nan
-    if not math.isfinite(e) or abs(e - round(e)) > 1e-9:
-        return ""
-    return "10" + str(round(e)).translate(_SUPERSCRIPT)
 
 
 def analysis_report(

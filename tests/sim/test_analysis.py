@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import casadi as ca
@@ -271,3 +272,41 @@ def test_slow_motion_is_stable_and_the_nonlinear_c_loop_is_still(lin, z):
         t, u = run.t_s[skip:], run.returned_V[skip:]
         u = u - np.polyval(np.polyfit(t, u, 1), t)  # the slow drift along the motion
         assert np.ptp(u) < 5e-3, (z, v, np.ptp(u))
+
+
+def test_the_bode_data_and_its_margin_marks_are_the_loops_response(lin, tmp_path):
+    """bode.csv beside bode.png: |L| and its phase equal C (zI - A)^-1 B + D of the linearised
+    loop solved directly at every frequency (not the Schur form the analysis uses), and the
+    bars of the worst margins sit where the data cross 0 dB and -180 deg."""
+    pts = [(0.15, 0.05), (0.10, -0.15)]
+    analyze(PARAMS_FILE, tmp_path, points=pts)
+    table = read_table_csv(tmp_path / "bode.csv")
+    w = table["omega_rad_per_s"]
+    data = json.loads((tmp_path / "margins.json").read_text())
+    for (z, v), op in zip(pts, data["operating_points"], strict=True):
+        loop = lin.linearize(z, v)
+        A, B, C, D = loop.open_loop()
+        zs = np.exp(1j * w * loop.sample_period_s)
+        eye = np.eye(A.shape[0])
+        h = np.array([(C @ np.linalg.solve(q * eye - A, B) + D)[0, 0] for q in zs])
+        name = f"z{z * 1e3:.0f}mm_v{v * 1e3:+.0f}mm/s"
+        mag, phase = table[f"mag_dB_{name}"], table[f"phase_deg_{name}"]
+        assert mag == pytest.approx(20 * np.log10(np.abs(h)), abs=1e-6)
+        shift = phase - np.degrees(np.unwrap(np.angle(h)))
+        turns = np.round(shift[0] / 360.0)
+        # whole turns apart, to 1e-3 deg (the two solvers differ by ~1e-4 deg near the
+        # integrators at 0.01 rad/s, where the loop gain is 10^6)
+        assert shift == pytest.approx(np.full(w.size, 360.0 * turns), abs=1e-3)
+        # the gain margin's bar: -|L| at the phase crossover; the phase margin's: the phase
+        # at the gain crossover, above -180 deg
+        w_pc, w_gc = op["phase_crossover_rad_per_s"], op["gain_crossover_rad_per_s"]
+        assert np.interp(w_pc, w, mag) == pytest.approx(-op["gain_margin_dB"], abs=0.05)
+        assert np.interp(w_gc, w, phase) == pytest.approx(-180 + op["phase_margin_deg"], abs=0.2)
+
+
+def read_table_csv(path):
+    """The columns of a CSV with one comment line and a header."""
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(line for line in fh if not line.startswith("#")))
+    vals = np.array(rows[1:], dtype=float)
+    return {h: vals[:, i] for i, h in enumerate(rows[0])}

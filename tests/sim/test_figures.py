@@ -167,7 +167,7 @@ def test_valve_series_have_distinct_colours(monkeypatch, ident, tmp_path):
 def test_doc_images_exist_and_are_named_as_simulate_writes_them():
     """Every docs/img/*.png a page shows is there, and is named as `pamgen simulate` (or
     robustness, analyze) names it."""
-    from pamgen.sim.analysis.report import PLOT_NAMES
+    from pamgen.sim.analysis.plots import PLOT_NAMES
 
     pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
     shown = set()
