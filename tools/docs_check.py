@@ -41,6 +41,8 @@ IMG = ROOT / "docs" / "img"
 WORK = ROOT / "build" / "docs-check"
 #: a number in the docs: <!--n:KEY-->TEXT<!--/n-->
 MARKER = re.compile(r"<!--n:([\w.\-]+)-->(.*?)<!--/n-->", re.S)
+#: the project's history in a user doc (it belongs in CHANGELOG.md)
+HISTORY = re.compile(r"\bissues? #?\d+|\bwhen filed\b|\bbefore \(main\)", re.I)
 
 
 class DocsCheckError(RuntimeError):
@@ -202,7 +204,11 @@ def _compare_figure(fig: src.Figure, data: dict[str, np.ndarray], csv: Path) -> 
 
 
 def static_problems(root: Path = ROOT) -> list[str]:
-    """What needs no measurement: the markers against numbers.json, the figures' sources."""
+    """What needs no measurement: markers, history, the figures' sources and data.
+
+    Every marker's text is its number in numbers.json, no user doc tells the project's
+    history, every PNG of docs/img has a source and its data.
+    """
     numbers_file = root / "docs" / "numbers.json"
     committed = json.loads(numbers_file.read_text()) if numbers_file.is_file() else {}
     problems = []
@@ -215,6 +221,14 @@ def static_problems(root: Path = ROOT) -> list[str]:
                 problems.append(
                     f"{rel}: {key} reads {text!r}, docs/numbers.json {committed[key]['text']!r} "
                     "(python -m tools.docs_check --write)"
+                )
+    for page in pages(root):
+        for n, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1):
+            m = HISTORY.search(line)
+            if m:
+                problems.append(
+                    f"{page.relative_to(root)}:{n}: {m.group(0)!r}: a user doc describes the "
+                    "product; the project's history belongs in CHANGELOG.md"
                 )
     for png in sorted((root / "docs" / "img").glob("*.png")):
         name = png.stem

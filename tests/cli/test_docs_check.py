@@ -91,3 +91,22 @@ def test_a_figure_without_source_or_data_fails(fake, tmp_path):
     problems = dc.static_problems(fake)
     assert "docs/img/other.png: no source makes it (tools/docs_sources.py)" in problems
     assert "docs/img/fig.png: its data fig.csv is missing" in problems
+
+
+@pytest.mark.parametrize(
+    "line", ["fixed in issue 25", "as Issues #31 said", "| when filed | now |", "before (main)"]
+)
+def test_history_in_a_user_doc_fails(fake, tmp_path, line):
+    dc.run(True, root=fake, work=tmp_path / "w")
+    assert dc.static_problems(fake) == []
+    page = fake / "docs" / "page.md"
+    page.write_text(page.read_text() + f"\n{line}\n")
+    problems = dc.static_problems(fake)
+    assert len(problems) == 1 and problems[0].startswith("docs/page.md:3: ")
+    assert "belongs in CHANGELOG.md" in problems[0]
+
+
+def test_the_committed_docs_agree_with_their_numbers():
+    """The repository's own docs: every marker is its number, no history, every figure has its
+    data and its source (the measurements themselves: make docs-check, run by CI)."""
+    assert dc.static_problems() == []
