@@ -64,10 +64,12 @@ class CPlant:
         self.rig = np.zeros(self.dll.pam_rig_sizeof() // 8 + 1)  # pam_rig_t storage
         self.dll.pam_rig_prepare(_ptr(self.prm), _ptr(self.rig))
 
-    def rhs(self, x: np.ndarray, u_cmd: float, mass: float) -> np.ndarray:
-        """``pam_rig_rhs``."""
+    def rhs(self, x: np.ndarray, u_cmd: float, mass: float, braked: bool = False) -> np.ndarray:
+        """``pam_rig_rhs_braked`` (``pam_rig_rhs`` when not braked)."""
         xx, dx = np.ascontiguousarray(x, float), np.zeros(N_STATES)
-        self.dll.pam_rig_rhs(_ptr(self.rig), _ptr(xx), float(u_cmd), float(mass), _ptr(dx))
+        self.dll.pam_rig_rhs_braked(
+            _ptr(self.rig), _ptr(xx), float(u_cmd), float(mass), int(braked), _ptr(dx)
+        )
         return dx
 
     def valve_flow(self, p: float, spool: float) -> float:
@@ -75,9 +77,15 @@ class CPlant:
         return float(self.dll.pam_rig_valve_flow(_ptr(self.rig), float(p), float(spool)))
 
     def advance(
-        self, x: np.ndarray, u_cmd: float, mass: float, dt: float, h0: float | None = None
+        self,
+        x: np.ndarray,
+        u_cmd: float,
+        mass: float,
+        dt: float,
+        h0: float | None = None,
+        braked: bool = False,
     ) -> tuple[np.ndarray, int, dict[str, float]]:
-        """``pam_rig_advance`` over one interval from a fresh integrator memory.
+        """``pam_rig_advance_braked`` over one interval from a fresh integrator memory.
 
         Returns
         -------
@@ -89,8 +97,14 @@ class CPlant:
         self.dll.pam_rig_integ_init(
             ctypes.c_double(0.25 * dt if h0 is None else h0), ctypes.byref(it)
         )
-        rc = self.dll.pam_rig_advance(
-            _ptr(self.rig), _ptr(xx), float(u_cmd), float(mass), float(dt), ctypes.byref(it)
+        rc = self.dll.pam_rig_advance_braked(
+            _ptr(self.rig),
+            _ptr(xx),
+            float(u_cmd),
+            float(mass),
+            int(braked),
+            float(dt),
+            ctypes.byref(it),
         )
         return xx, int(rc), {"n_steps": it.n_steps, "n_reject": it.n_reject, "n_rhs": it.n_rhs}
 
@@ -134,6 +148,10 @@ def plant_dll() -> ctypes.CDLL:
     dll.pam_rig_valve_flow.restype = d
     dll.pam_rig_advance.argtypes = [vp, vp, d, d, d, vp]
     dll.pam_rig_advance.restype = ctypes.c_int
+    dll.pam_rig_advance_braked.argtypes = [vp, vp, d, d, ctypes.c_int, d, vp]
+    dll.pam_rig_advance_braked.restype = ctypes.c_int
+    dll.pam_rig_rhs_braked.argtypes = [vp, vp, d, d, ctypes.c_int, vp]
+    dll.pam_rig_rhs_braked.restype = None
     dll.pam_rig_measure.argtypes = [vp, vp, d, vp, vp]
     dll.pam_rig_rest_state.argtypes = [vp, d, d, vp]
     dll.pam_rig_integ_init.argtypes = [d, vp]

@@ -84,6 +84,7 @@ FIELDS: tuple[tuple[str, str, str], ...] = (
     ("z_hi", "m", "upper end of the physical domain (A(z) reaches 0)"),
     ("rtol", "1", "relative tolerance of the integrator"),
     ("atol_scale", "1", "factor on the absolute tolerances"),
+    ("z_stop", "m", "lower end stop (the fully deflated muscle): the trolley rests on it"),
 )
 NAMES: tuple[str, ...] = tuple(f[0] for f in FIELDS)
 INDEX: dict[str, int] = {n: i for i, n in enumerate(NAMES)}
@@ -266,6 +267,7 @@ def build_rig(
         "z_hi": _poly_root(c, 0.0, 1.0),
         "rtol": e["integrator"]["rtol"],
         "atol_scale": e["integrator"]["atol_scale"],
+        "z_stop": 0.0,  # z = 0 is the fully deflated muscle (params/reference_rig.toml)
     }
     missing = set(NAMES) - set(vals)
     if missing:  # a programming error, not the user's

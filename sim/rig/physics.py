@@ -15,7 +15,9 @@ model; every effect is described in ``docs/simulation.md``.  State (:data:`~.par
   (eq. 12), ``A(z)`` the fifth-order polynomial (eq. 14) times ``1 + a sin(k (z - z0) + phi)``
   (shape error), the Dahl hysteresis state ``dh/dt = (zdot - |zdot| h)/delta`` and
   friction eq. 9 or Stribeck ``(F_c + (F_s - F_c) exp(-(zdot/v_s)^2)) tanh(zdot/eps) + f_v zdot``;
-* pressure sensor: ``dp_s/dt = (p - p_s)/tau_s`` (when ``tau_s > 0``), offset added on reading.
+* pressure sensor: ``dp_s/dt = (p - p_s)/tau_s`` (when ``tau_s > 0``), offset added on reading;
+* end stop and brake: the trolley rests on the end stop ``z_stop`` (the fully deflated muscle)
+  while nothing lifts it, and an engaged holding brake holds it where it is (any force).
 
 Everything is scalar ``math`` code: readable, and fast enough for
 :func:`scipy.integrate.solve_ivp` at tight tolerance (:mod:`pamgen.sim.rig.reference`).
@@ -144,8 +146,15 @@ class RigPhysics:
         fm = (p - self.rig.p0) * self.area(z)
         return fm - self.rig.hys_alpha * max(fm, 0.0) * hys
 
-    def rhs(self, x: np.ndarray | list[float], u_cmd: float, mass: float) -> list[float]:
-        """dx/dt for the held valve command ``u_cmd`` (V) and moving mass ``mass`` (kg)."""
+    def rhs(
+        self, x: np.ndarray | list[float], u_cmd: float, mass: float, braked: bool = False
+    ) -> list[float]:
+        """dx/dt for the held valve command ``u_cmd`` (V) and moving mass ``mass`` (kg).
+
+        ``braked``: a holding brake holds the trolley (z and zdot do not change).  Without it
+        the trolley rests on the end stop ``z_stop`` while nothing lifts it (z <= z_stop,
+        zdot <= 0 and a free acceleration <= 0).
+        """
         r = self.rig
         p, z, zd, xs, vs, h, pm = (float(v) for v in x)
         u = min(max(u_cmd, r.u_min), r.u_max)
@@ -159,7 +168,19 @@ class RigPhysics:
         zdd = (self.muscle_force(p, z, h) - self.friction(zd)) / mass - r.g
         dh = (zd - abs(zd) * h) / r.hys_delta if r.hys_alpha > 0.0 else 0.0
         dpm = (p - pm) / r.sens_tau if r.sens_tau > 0.0 else 0.0
-        return [dp, zd, zdd, dxs, dvs, dh, dpm]
+        dz = zd
+        if braked or (z <= r.z_stop and zd <= 0.0 and zdd <= 0.0):
+            dz, zdd = 0.0, 0.0
+        return [dp, dz, zdd, dxs, dvs, dh, dpm]
+
+    def project(self, x: np.ndarray, braked: bool = False) -> np.ndarray:
+        """The state with its constraints: z >= z_stop (an inelastic impact), braked zdot = 0."""
+        y = np.array(x, float)
+        if y[1] < self.rig.z_stop:
+            y[1], y[2] = self.rig.z_stop, max(y[2], 0.0)
+        if braked:
+            y[2] = 0.0
+        return y
 
     # --- sensors and rest -----------------------------------------------------------------
     def measure(self, x: np.ndarray, noise_Pa: float) -> tuple[float, float]:

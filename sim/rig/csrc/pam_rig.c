@@ -141,6 +141,12 @@ double pam_rig_friction(const pam_rig_t *rig, double zdot)
 void pam_rig_rhs(const pam_rig_t *rig, const double x[PAM_RIG_NX], double u_cmd, double mass,
                  double dx[PAM_RIG_NX])
 {
+    pam_rig_rhs_braked(rig, x, u_cmd, mass, 0, dx);
+}
+
+void pam_rig_rhs_braked(const pam_rig_t *rig, const double x[PAM_RIG_NX], double u_cmd,
+                        double mass, int braked, double dx[PAM_RIG_NX])
+{
     const pam_rig_params_t *q = &rig->p;
     const double p = x[0], z = x[1], zd = x[2], xs = x[3], vs = x[4], h = x[5], pm = x[6];
     const double u = clamp(u_cmd, q->u_min, q->u_max);
@@ -160,6 +166,21 @@ void pam_rig_rhs(const pam_rig_t *rig, const double x[PAM_RIG_NX], double u_cmd,
     dx[2] = (force - pam_rig_friction(rig, zd)) / mass - q->g;
     dx[5] = q->hys_alpha > 0.0 ? (zd - fabs(zd) * h) * rig->inv_delta : 0.0;
     dx[6] = (p - pm) * rig->inv_sens_tau;
+    if (braked || (z <= q->z_stop && zd <= 0.0 && dx[2] <= 0.0)) {
+        dx[1] = 0.0; /* held by the brake, or resting on the end stop */
+        dx[2] = 0.0;
+    }
+}
+
+void pam_rig_project(const pam_rig_t *rig, int braked, double x[PAM_RIG_NX])
+{
+    if (x[1] < rig->p.z_stop) {
+        x[1] = rig->p.z_stop;
+        x[2] = x[2] > 0.0 ? x[2] : 0.0;
+    }
+    if (braked) {
+        x[2] = 0.0;
+    }
 }
 
 void pam_rig_integ_init(double h0, pam_rig_integ_t *it)
@@ -198,33 +219,40 @@ static const double E1 = 71.0 / 57600.0, E3 = -71.0 / 16695.0, E4 = 71.0 / 1920.
 int pam_rig_advance(const pam_rig_t *rig, double x[PAM_RIG_NX], double u_cmd, double mass,
                     double dt, pam_rig_integ_t *it)
 {
+    return pam_rig_advance_braked(rig, x, u_cmd, mass, 0, dt, it);
+}
+
+int pam_rig_advance_braked(const pam_rig_t *rig, double x[PAM_RIG_NX], double u_cmd,
+                           double mass, int braked, double dt, pam_rig_integ_t *it)
+{
     double k1[PAM_RIG_NX], k2[PAM_RIG_NX], k3[PAM_RIG_NX], k4[PAM_RIG_NX], k5[PAM_RIG_NX],
         k6[PAM_RIG_NX], k7[PAM_RIG_NX], y[PAM_RIG_NX], y5[PAM_RIG_NX];
     const double rtol = rig->p.rtol;
     double t = 0.0;
     double h = it->h > dt ? dt : it->h;
     int i, last;
-    pam_rig_rhs(rig, x, u_cmd, mass, k1);
+    pam_rig_project(rig, braked, x);
+    pam_rig_rhs_braked(rig, x, u_cmd, mass, braked, k1);
     ++it->n_rhs;
     while (t < dt) {
         double err = 0.0, fac;
         last = (t + h >= dt * (1.0 - 1e-12)) || (t + 1.01 * h >= dt);
         const double hh = last ? dt - t : h;
         for (i = 0; i < PAM_RIG_NX; ++i) y[i] = x[i] + hh * A21 * k1[i];
-        pam_rig_rhs(rig, y, u_cmd, mass, k2);
+        pam_rig_rhs_braked(rig, y, u_cmd, mass, braked, k2);
         for (i = 0; i < PAM_RIG_NX; ++i) y[i] = x[i] + hh * (A31 * k1[i] + A32 * k2[i]);
-        pam_rig_rhs(rig, y, u_cmd, mass, k3);
+        pam_rig_rhs_braked(rig, y, u_cmd, mass, braked, k3);
         for (i = 0; i < PAM_RIG_NX; ++i) y[i] = x[i] + hh * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
-        pam_rig_rhs(rig, y, u_cmd, mass, k4);
+        pam_rig_rhs_braked(rig, y, u_cmd, mass, braked, k4);
         for (i = 0; i < PAM_RIG_NX; ++i)
             y[i] = x[i] + hh * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
-        pam_rig_rhs(rig, y, u_cmd, mass, k5);
+        pam_rig_rhs_braked(rig, y, u_cmd, mass, braked, k5);
         for (i = 0; i < PAM_RIG_NX; ++i)
             y[i] = x[i] + hh * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
-        pam_rig_rhs(rig, y, u_cmd, mass, k6);
+        pam_rig_rhs_braked(rig, y, u_cmd, mass, braked, k6);
         for (i = 0; i < PAM_RIG_NX; ++i)
             y5[i] = x[i] + hh * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]);
-        pam_rig_rhs(rig, y5, u_cmd, mass, k7);
+        pam_rig_rhs_braked(rig, y5, u_cmd, mass, braked, k7);
         it->n_rhs += 6;
         for (i = 0; i < PAM_RIG_NX; ++i) {
             const double e = hh * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] +
@@ -247,6 +275,11 @@ int pam_rig_advance(const pam_rig_t *rig, double x[PAM_RIG_NX], double u_cmd, do
             for (i = 0; i < PAM_RIG_NX; ++i) {
                 x[i] = y5[i];
                 k1[i] = k7[i];
+            }
+            if (x[1] < rig->p.z_stop) { /* the impact on the end stop: a new start */
+                pam_rig_project(rig, braked, x);
+                pam_rig_rhs_braked(rig, x, u_cmd, mass, braked, k1);
+                ++it->n_rhs;
             }
             ++it->n_steps;
             if (!in_domain(rig, x)) {

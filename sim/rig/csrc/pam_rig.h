@@ -27,7 +27,7 @@
     X(spool_model) X(spool_tau) X(spool_wn) X(spool_zeta) \
     X(hys_alpha) X(hys_delta) X(sens_tau) X(sens_offset) \
     X(enc_res) X(enc_floor) X(delay) X(mass_step_t) X(mass_after) \
-    X(z_lo) X(z_hi) X(rtol) X(atol_scale)
+    X(z_lo) X(z_hi) X(rtol) X(atol_scale) X(z_stop)
 
 #define PAM_RIG_DECLARE_FIELD(name) double name;
 /** Parameters (SI; units in pamgen.sim.rig.params.FIELDS): a struct of doubles only. */
@@ -85,14 +85,27 @@ double pam_rig_valve_flow(const pam_rig_t *rig, double p, double spool);
 double pam_rig_area(const pam_rig_t *rig, double z);
 /** Friction force opposing the motion, N. */
 double pam_rig_friction(const pam_rig_t *rig, double zdot);
-/** dx/dt for the held command u_cmd [V] and moving mass [kg]; dx must not alias x. */
+/** dx/dt for the held command u_cmd [V] and moving mass [kg]; dx must not alias x.  The
+ * trolley rests on the lower end stop z_stop while nothing lifts it (z <= z_stop, zdot <= 0 and
+ * the free acceleration <= 0: z and zdot do not change). */
 void pam_rig_rhs(const pam_rig_t *rig, const double x[PAM_RIG_NX], double u_cmd, double mass,
                  double dx[PAM_RIG_NX]);
+/** pam_rig_rhs with a holding brake: braked != 0 holds the trolley where it is (it takes any
+ * force), z and zdot do not change. */
+void pam_rig_rhs_braked(const pam_rig_t *rig, const double x[PAM_RIG_NX], double u_cmd,
+                        double mass, int braked, double dx[PAM_RIG_NX]);
+/** The constraints on a state: on the end stop z >= z_stop (an impact on it is inelastic:
+ * zdot >= 0 there); braked: zdot = 0 (an ideal brake stops the trolley at once). */
+void pam_rig_project(const pam_rig_t *rig, int braked, double x[PAM_RIG_NX]);
 /** Initialise the integrator memory (first step proposal h0 [s]). */
 void pam_rig_integ_init(double h0, pam_rig_integ_t *it);
 /** Integrate x over dt [s] with u_cmd and mass held; returns PAM_RIG_OK or an error code. */
 int pam_rig_advance(const pam_rig_t *rig, double x[PAM_RIG_NX], double u_cmd, double mass,
                     double dt, pam_rig_integ_t *it);
+/** pam_rig_advance with the brake held engaged (braked != 0) or released over the interval;
+ * the constraints (pam_rig_project) hold at its start and after every accepted step. */
+int pam_rig_advance_braked(const pam_rig_t *rig, double x[PAM_RIG_NX], double u_cmd,
+                           double mass, int braked, double dt, pam_rig_integ_t *it);
 /** Encoder position [m] and pressure reading [Pa] (offset and the caller's noise added). */
 void pam_rig_measure(const pam_rig_t *rig, const double x[PAM_RIG_NX], double noise_Pa,
                      double *z_meas_m, double *p_meas_Pa);
