@@ -28,9 +28,11 @@ from pamgen.codegen.specs import (
     kernel_specs,
     runtime_specs,
 )
+from pamgen.codegen.startup_specs import startup_kernel_specs, startup_runtime_specs
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import cache_dir
 from pamgen.model import signals as sg
+from pamgen.model import startup_signals as ss
 from pamgen.model.controller_step import COORDS
 from pamgen.model.gain_checks import gain_violations, table_violations
 from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
@@ -112,6 +114,7 @@ def render_sources(
     """
     nm = Naming(prefix)
     specs, k = kernel_specs(params, nm, step)
+    specs.update(startup_kernel_specs(params, nm))
     prm_vals = flatten(params)
     pfields = _struct_fields_params()
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
@@ -133,11 +136,12 @@ def render_sources(
     fns = runtime_specs(nm)
     env_fns = envelope_runtime_specs(nm)
     gain_fns = gains_runtime_specs(nm)
+    start_fns = startup_runtime_specs(nm)
     runtime = {
         key: SimpleNamespace(
             signature=fn.signature(nm), doc_lines=[_prefixed(x, prefix) for x in fn.doc_lines()]
         )
-        for key, fn in {**fns, **env_fns, **gain_fns}.items()
+        for key, fn in {**fns, **env_fns, **gain_fns, **start_fns}.items()
     }
     derived_vals = np.asarray(specs["derive"].fn(prm_vals, gains), float).ravel().tolist()
     ctx = {
@@ -178,6 +182,15 @@ def render_sources(
         "runtime_controller": runtime_source("controller_runtime.c", nm, fns),
         "runtime_envelope": runtime_source("envelope_runtime.c", nm, env_fns),
         "runtime_gains": runtime_source("gains_runtime.c", nm, gain_fns),
+        "runtime_startup": runtime_source("startup_runtime.c", nm, start_fns),
+        "startup": {
+            "state": ss.STATE,
+            "output": ss.OUTPUT,
+            "config": ss.CONFIG,
+            "phases": [(n, k_, _prefixed(doc, prefix)) for n, k_, doc in ss.PHASES],
+            "status_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in ss.STATUS_BITS],
+            "fault_mask": ss.FAULT_MASK,
+        },
         "truth_states": TRUTH_STATES,
         "n_spool_events": N_SPOOL_EVENTS,
         "table_rows": tab.shape[0],

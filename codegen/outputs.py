@@ -94,6 +94,19 @@ OUTPUT_FILES: tuple[OutputFile, ...] = (
         "library",
         "{p}_traj_check (does a plan fit the rig's envelope, how much slower would)",
     ),
+    OutputFile(
+        "startup.h.jinja",
+        "{p}_startup.h",
+        "header",
+        "start-up state, output and settings structs, phases, status bits",
+    ),
+    OutputFile(
+        "startup.c.jinja",
+        "{p}_startup.c",
+        "library",
+        "{p}_startup_step (deflated, braked or mid-stroke rig -> {p}_ctrl_init), "
+        "{p}_startup_default_config",
+    ),
     OutputFile("plant.h.jinja", "{p}_plant.h", "header", "simulated plant"),
     OutputFile(
         "plant.c.jinja",
@@ -119,8 +132,8 @@ OUTPUT_FILES: tuple[OutputFile, ...] = (
         "example_main.c.jinja",
         "examples/main.c",
         "example",
-        "fixed-rate loop: start-up hand-over, planned move, a reaction to every status bit, "
-        "against the simulated plant",
+        "fixed-rate loop: {p}_startup_step from a braked rig, planned move, a reaction to "
+        "every status bit, against the simulated plant",
     ),
     OutputFile(
         None,

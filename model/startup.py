@@ -29,7 +29,12 @@ from typing import Any
 
 import casadi as ca
 
-from pamgen.model.controller_step import FINITE_LIMIT, PRESSURE_SIGMA_MARGIN, STATE_MARGIN
+from pamgen.model.controller_step import (
+    FINITE_LIMIT,
+    PRESSURE_SIGMA_MARGIN,
+    STATE_MARGIN,
+    corrected_pressure,
+)
 from pamgen.model.force_control import inverse_flow
 from pamgen.model.muscle import piston_area
 from pamgen.model.plant import equilibrium_pressure_expr
@@ -105,7 +110,7 @@ def hold_band(prm: Any, z: Any) -> Any:
     return HOLD_BAND_SHARE * gauge + friction + noise
 
 
-def start_condition(prm: Any, z: Any, p: Any, braked: Any) -> Any:
+def start_condition(prm: Any, z: Any, p_read: Any, braked: Any) -> Any:
     """The one rule of a start: valid readings and, unbraked at rest, a pressure in the hold band.
 
     Parameters
@@ -114,8 +119,8 @@ def start_condition(prm: Any, z: Any, p: Any, braked: Any) -> Any:
         Parameter view.
     z : casadi.SX
         Encoder position, m.
-    p : casadi.SX
-        Pressure, the sensor's offset removed, Pa (absolute).
+    p_read : casadi.SX
+        Pressure reading, Pa (absolute; the sensor's offset is removed here, as the step does).
     braked : casadi.SX
         1 when the brake holds the trolley (the pressure then need not hold it).
 
@@ -124,6 +129,7 @@ def start_condition(prm: Any, z: Any, p: Any, braked: Any) -> Any:
     casadi.SX
         1 when a start (the hand-over to ``pam_ctrl_init``) may happen, else 0.
     """
+    p = corrected_pressure(p_read, prm)
     in_band = ca.fabs(p - hold_pressure(prm, z)) <= hold_band(prm, z)
     return ca.logic_and(readings_valid(prm, z, p), ca.logic_or(braked > 0.5, in_band))
 

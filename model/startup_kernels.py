@@ -18,7 +18,7 @@ from pamgen.model import signals as sg
 from pamgen.model import startup_signals as ss
 from pamgen.model.gains import gain_size
 from pamgen.model.parameters import RigParams
-from pamgen.model.startup import default_config
+from pamgen.model.startup import default_config, start_condition
 from pamgen.model.startup_step import startup_sample
 from pamgen.model.symbols import casadi_param_vector, with_constants
 
@@ -88,3 +88,26 @@ def build_startup_kernels(params: RigParams) -> StartupKernels:
         opts,
     )
     return StartupKernels(update, init, config)
+
+
+@functools.cache
+def start_condition_function() -> ca.Function:
+    """CasADi function ``startup_start_ok(prm, meas, braked) -> ok`` (:func:`start_condition`).
+
+    Returns
+    -------
+    casadi.Function
+        SX function over the flat parameters, the measurement ``[z, p]`` and the brake flag.
+    """
+    prm_vec, prm = casadi_param_vector()
+    y = ca.SX.sym("meas", len(sg.MEAS))
+    braked = ca.SX.sym("braked")
+    ok = start_condition(prm, y[0], y[1], braked)
+    return ca.Function(
+        "startup_start_ok",
+        [prm_vec, y, braked],
+        [ca.if_else(ok, 1.0, 0.0)],
+        ["prm", "meas", "braked"],
+        ["ok"],
+        {"live_variables": False},
+    )

@@ -273,7 +273,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     near_goal = ca.fabs(z - S["z_goal_m"]) <= SETTLE_COUNTS * enc
     settle_z = ca.if_else(near_goal, S["settle_samples"] + 1.0, 0.0)
     rested = settle_z * T >= SETTLE_S - 0.5 * T
-    ok = start_condition(prm, z, p, 0.0)
+    ok = start_condition(prm, z, y[1], 0.0)
     settle_next = _pick([(ca.logic_and(rested, ok), P["DONE"]), (rested, FAULT)], P["SETTLE"])
     bits["FAULT_PRESSURE_BAND"] = ca.logic_or(
         bits["FAULT_PRESSURE_BAND"], ca.logic_and(_is(ph, P["SETTLE"]), _is(settle_next, FAULT))

@@ -25,7 +25,23 @@ def csrc_dir() -> Path:
     return folder("sim/rig/csrc")
 
 
-def _build(sources: list[Path], include: list[Path], stem: str) -> Path:
+def build_library(sources: list[Path], include: list[Path], stem: str) -> Path:
+    """A shared library of C sources, cached under a digest of them and their headers.
+
+    Parameters
+    ----------
+    sources : list of Path
+        The ``.c`` files.
+    include : list of Path
+        Include directories (their ``.h`` files enter the digest).
+    stem : str
+        Name of the library in the cache.
+
+    Returns
+    -------
+    Path
+        The library.
+    """
     h = hashlib.sha256()
     for f in sources + sorted(p for d in include for p in d.glob("*.h")):
         h.update(f.name.encode())
@@ -139,7 +155,7 @@ class _Integ(ctypes.Structure):
 def plant_dll() -> ctypes.CDLL:
     """The plant alone, built and bound (cached per process)."""
     src = csrc_dir()
-    dll = ctypes.CDLL(str(_build([src / "pam_rig.c"], [src], "libpamrig")))
+    dll = ctypes.CDLL(str(build_library([src / "pam_rig.c"], [src], "libpamrig")))
     _check_layout(dll)
     d, vp = ctypes.c_double, ctypes.c_void_p
     dll.pam_rig_rhs.argtypes = [vp, vp, d, d, vp]
@@ -163,4 +179,4 @@ def loop_library(generated: Path) -> Path:
     """Build (or find) the closed-loop library for a generated controller directory."""
     src = csrc_dir()
     sources = [src / "rig_loop.c", src / "pam_rig.c", *sorted(Path(generated).glob("*.c"))]
-    return _build(sources, [src, Path(generated)], "librigloop")
+    return build_library(sources, [src, Path(generated)], "librigloop")

@@ -1,0 +1,268 @@
+"""The start-up sequence in closed loop: the generated C against the independent plant.
+
+:class:`StartupRunner` runs ``sim/rig/csrc/startup_loop.c``: ``pam_startup_step`` from a start
+state until it hands over, then ``pam_ctrl_step`` holding the hand-over position, against the
+independent plant (:mod:`pamgen.sim.rig`) with its end stop and holding brake.
+:func:`start_state` draws the three classes of start the sequence is made for:
+
+* ``deflated``: the muscle at ambient pressure, the trolley on the end stop z = 0, no brake;
+* ``braked``: a brake holds the trolley anywhere on [0, z_max] where the plant's hold pressure
+  is within pressure_max (elsewhere the load cannot be balanced within the limits and the
+  sequence refuses: FAULT_HOLD), at any pressure in [p0, pressure_max];
+* ``mid_stroke``: no brake, the trolley hangs at rest on the muscle anywhere in the operating
+  range where the plant's hold pressure is within pressure_max.
+
+:func:`startup_metrics` measures a run against issue 30's acceptance: the time to the hand-over,
+the fastest motion, the highest position, the largest deviation from the hold position in the
+first 2 s after the hand-over.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from pamgen.model.gains import gains_function
+from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.startup_kernels import build_startup_kernels
+from pamgen.sim.rig.cplant import build_library, csrc_dir
+from pamgen.sim.rig.params import N_STATES, RigVector
+from pamgen.sim.rig.physics import RigPhysics
+from pamgen.sim.simulate import generated_dir_for
+
+#: the loop's record (startup_loop.c)
+COLUMNS: tuple[str, ...] = (
+    "t_s",
+    "z_m",
+    "zdot_m_per_s",
+    "p_Pa",
+    "z_meas_m",
+    "p_meas_Pa",
+    "valve_V",
+    "brake",
+    "phase",
+    "startup_status",
+    "ctrl_status",
+    "z_hold_m",
+)
+#: the classes of start
+START_KINDS: tuple[str, ...] = ("deflated", "braked", "mid_stroke")
+#: the window after the hand-over in which the hold is judged, s
+HOLD_WINDOW_S = 2.0
+
+
+class _Config(ctypes.Structure):
+    _fields_ = [
+        ("sample_period_s", ctypes.c_double),
+        ("brake_fitted", ctypes.c_double),
+        ("after_s", ctypes.c_double),
+    ]
+
+
+@cache
+def _dll(lib: str) -> ctypes.CDLL:
+    dll = ctypes.CDLL(lib)
+    dll.pam_su_run.restype = ctypes.c_int
+    dll.pam_su_ncol.restype = ctypes.c_int
+    if dll.pam_su_ncol() != len(COLUMNS):
+        raise RuntimeError("startup_loop.c and pamgen.sim.startup_loop disagree on the columns")
+    return dll
+
+
+@dataclass(frozen=True)
+class StartupRun:
+    """Record of one run.
+
+    Attributes
+    ----------
+    data : numpy.ndarray
+        (samples, len(COLUMNS)).
+    handover_k : int or None
+        Sample of the hand-over (None: none happened).
+    plant_status : int
+        0, or the plant's error (it left its domain).
+    sample_period_s : float
+        Ts, s.
+    """
+
+    data: np.ndarray
+    handover_k: int | None
+    plant_status: int
+    sample_period_s: float
+
+    def col(self, name: str) -> np.ndarray:
+        """One signal by its :data:`COLUMNS` name."""
+        return self.data[:, COLUMNS.index(name)]
+
+
+@dataclass
+class StartupRunner:
+    """A built start-up loop: library, controller vectors and start-up settings.
+
+    Attributes
+    ----------
+    library : str
+        Shared library of startup_loop.c, the plant and the generated sources.
+    ctrl_params, gains, config : numpy.ndarray
+        The controller's flat parameters and gains, the start-up's default settings.
+    sample_period_s : float
+        Ts, s.
+    """
+
+    library: str
+    ctrl_params: np.ndarray
+    gains: np.ndarray
+    config: np.ndarray
+    sample_period_s: float
+
+    @classmethod
+    def for_params(cls, params: RigParams, generated_dir: Path | None = None) -> StartupRunner:
+        """Prepare the loop of a controller parameter set (generates its C if needed)."""
+        gen = generated_dir_for(params) if generated_dir is None else Path(generated_dir)
+        src = csrc_dir()
+        sources = [src / "startup_loop.c", src / "pam_rig.c", *sorted(gen.glob("*.c"))]
+        lib = build_library(sources, [src, gen], "libstartuploop")
+        prm = np.asarray(flatten(params), float)
+        gains = np.asarray(gains_function()(prm), float).ravel()
+        cfg = np.asarray(build_startup_kernels(params).config(prm), float).ravel()
+        return cls(str(lib), prm, gains, cfg, params.controller.sample_period_s)
+
+    def run(
+        self,
+        rig: RigVector,
+        x0: np.ndarray,
+        noise_Pa: np.ndarray,
+        brake_fitted: bool,
+        after_s: float = HOLD_WINDOW_S,
+    ) -> StartupRun:
+        """One run: the start-up from ``x0``, then ``after_s`` of holding (or until a fault).
+
+        Parameters
+        ----------
+        rig : RigVector
+            The plant.
+        x0 : numpy.ndarray
+            Its start state (:func:`start_state`).
+        noise_Pa : numpy.ndarray
+            Pressure noise of every sample, Pa; its length is the longest run.
+        brake_fitted : bool
+            The plant has the brake (engaged at the start) and the start-up is told so.
+        after_s : float
+            Samples after the hand-over, s.
+
+        Returns
+        -------
+        StartupRun
+            The record.
+        """
+        dll = _dll(self.library)
+        x = np.ascontiguousarray(x0, float)
+        if x.shape != (N_STATES,):
+            raise ValueError(f"x0 must have {N_STATES} entries")
+        cfg = self.config.copy()
+        cfg[0] = 1.0 if brake_fitted else 0.0
+        noise = np.ascontiguousarray(noise_Pa, float)
+        n = len(noise)
+        rec = np.zeros((n, len(COLUMNS)))
+        k_ho, plant = ctypes.c_int(-1), ctypes.c_int(0)
+        loop_cfg = _Config(self.sample_period_s, float(brake_fitted), float(after_s))
+        vec = [np.ascontiguousarray(a, float) for a in (self.ctrl_params, self.gains, cfg)]
+        prm = np.ascontiguousarray(rig.values, float)
+
+        def p(a: np.ndarray) -> ctypes.c_void_p:
+            return ctypes.c_void_p(a.ctypes.data)
+
+        got = dll.pam_su_run(
+            *(p(a) for a in vec),
+            p(prm),
+            ctypes.byref(loop_cfg),
+            p(x),
+            p(noise),
+            ctypes.c_int(n),
+            p(rec),
+            ctypes.byref(k_ho),
+            ctypes.byref(plant),
+        )
+        k = int(k_ho.value)
+        return StartupRun(rec[:got], None if k < 0 else k, int(plant.value), self.sample_period_s)
+
+
+def start_state(
+    kind: str, rig: RigVector, params: RigParams, rng: np.random.Generator
+) -> tuple[np.ndarray, bool]:
+    """A drawn start state of one class (module docstring) and whether a brake holds it.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`START_KINDS`.
+    rig : RigVector
+        The plant (its true hold pressures decide where a mid-stroke start can rest).
+    params : RigParams
+        The controller's parameters (the operating range and the pressure limits).
+    rng : numpy.random.Generator
+        The draws.
+
+    Returns
+    -------
+    x0 : numpy.ndarray
+        Plant state.
+    braked : bool
+        The brake holds the trolley.
+    """
+    ph, c = RigPhysics(rig), params.controller
+    r = ph.rig
+    if kind == "deflated":
+        x = ph.rest_state(r.z_stop)
+        x[0] = x[6] = r.p0
+        return x, False
+    if kind == "braked":
+        x = _holdable_rest(ph, r.z_stop, c.z_max_m, c.pressure_max_Pa, rng)
+        x[0] = x[6] = float(rng.uniform(r.p0, c.pressure_max_Pa))
+        return x, True
+    if kind == "mid_stroke":
+        return _holdable_rest(ph, c.z_min_m, c.z_max_m, c.pressure_max_Pa, rng), False
+    raise ValueError(f"kind must be one of {START_KINDS}, got {kind!r}")
+
+
+def startup_metrics(run: StartupRun, window_s: float = HOLD_WINDOW_S) -> dict[str, float]:
+    """The acceptance figures of one run.
+
+    Returns
+    -------
+    dict
+        ``t_handover_s`` (inf without a hand-over), ``v_max_m_per_s`` (largest |zdot| of the
+        whole run), ``z_max_m`` (highest position), ``hold_dev_m`` (largest |z - z_hold| in the
+        ``window_s`` after the hand-over; inf without one, or when the run ended earlier).
+    """
+    z, v = run.col("z_m"), run.col("zdot_m_per_s")
+    out = {
+        "t_handover_s": np.inf,
+        "v_max_m_per_s": float(np.max(np.abs(v))),
+        "z_max_m": float(np.max(z)),
+        "hold_dev_m": np.inf,
+    }
+    k = run.handover_k
+    if k is None:
+        return out
+    out["t_handover_s"] = k * run.sample_period_s
+    n = int(round(window_s / run.sample_period_s))
+    after = slice(k, k + n)
+    if len(z) >= k + n:
+        out["hold_dev_m"] = float(np.max(np.abs(z[after] - run.col("z_hold_m")[k])))
+    return out
+
+
+def _holdable_rest(
+    ph: RigPhysics, lo: float, hi: float, p_max: float, rng: np.random.Generator
+) -> np.ndarray:
+    """The plant at rest at a position drawn on [lo, hi] where its hold pressure is <= p_max."""
+    for _ in range(1000):
+        x = ph.rest_state(float(rng.uniform(lo, hi)))
+        if x[0] <= p_max:
+            return x
+    raise ValueError(f"the plant cannot hold its load within {p_max} Pa anywhere on [{lo}, {hi}]")
