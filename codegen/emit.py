@@ -184,9 +184,14 @@ def render_sources(
         "runtime_gains": runtime_source("gains_runtime.c", nm, gain_fns),
         "runtime_startup": runtime_source("startup_runtime.c", nm, start_fns),
         "startup": {
-            "state": ss.STATE,
-            "output": ss.OUTPUT,
-            "config": ss.CONFIG,
+            **{
+                name: [sig._replace(doc=_prefixed(sig.doc, prefix)) for sig in layout]
+                for name, layout in (
+                    ("state", ss.STATE),
+                    ("output", ss.OUTPUT),
+                    ("config", ss.CONFIG),
+                )
+            },
             "phases": [(n, k_, _prefixed(doc, prefix)) for n, k_, doc in ss.PHASES],
             "status_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in ss.STATUS_BITS],
             "fault_mask": ss.FAULT_MASK,

@@ -12,14 +12,14 @@
 # $(PAM_STRICT_CFLAGS) to CFLAGS for the strict warning set the generated code is checked with.
 
 PAM_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
-PAM_API_VERSION := 5.2
+PAM_API_VERSION := 5.3
 
 # the controller: what a firmware links
-PAM_CONTROLLER_SRC := $(PAM_DIR)/pam_params.c $(PAM_DIR)/pam_gains.c $(PAM_DIR)/pam_controller.c $(PAM_DIR)/pam_traj.c $(PAM_DIR)/pam_envelope.c
+PAM_CONTROLLER_SRC := $(PAM_DIR)/pam_params.c $(PAM_DIR)/pam_gains.c $(PAM_DIR)/pam_controller.c $(PAM_DIR)/pam_traj.c $(PAM_DIR)/pam_envelope.c $(PAM_DIR)/pam_startup.c
 # the simulated rig (truth plant): host simulation and the example, not needed on a target
 PAM_PLANT_SRC := $(PAM_DIR)/pam_plant.c
 PAM_EXAMPLE_SRC := $(PAM_DIR)/examples/main.c
-PAM_HEADERS := $(PAM_DIR)/pam_types.h $(PAM_DIR)/pam_params.h $(PAM_DIR)/pam_gains.h $(PAM_DIR)/pam_controller.h $(PAM_DIR)/pam_traj.h $(PAM_DIR)/pam_envelope.h $(PAM_DIR)/pam_plant.h
+PAM_HEADERS := $(PAM_DIR)/pam_types.h $(PAM_DIR)/pam_params.h $(PAM_DIR)/pam_gains.h $(PAM_DIR)/pam_controller.h $(PAM_DIR)/pam_traj.h $(PAM_DIR)/pam_envelope.h $(PAM_DIR)/pam_startup.h $(PAM_DIR)/pam_plant.h
 PAM_INCLUDE_DIRS := $(PAM_DIR)
 
 PAM_USE_FLOAT ?= 0

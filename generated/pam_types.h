@@ -21,8 +21,8 @@
  *   #endif
  */
 #define PAM_API_VERSION_MAJOR 5
-#define PAM_API_VERSION_MINOR 2
-#define PAM_API_VERSION "5.2"
+#define PAM_API_VERSION_MINOR 3
+#define PAM_API_VERSION "5.3"
 
 /*
  * Precision is chosen at compile time: define PAM_USE_FLOAT for single precision

@@ -30,7 +30,8 @@ def test_version_is_printed_from_the_one_source():
 
 def test_changelog_states_the_rule_and_names_the_current_version():
     text = (ROOT / "CHANGELOG.md").read_text()
-    head = text.split("\n## ")[0]
+    # the rule stands before the first version entry (under "The generated C API")
+    head = re.split(r"^## \d+\.\d+\b", text, maxsplit=1, flags=re.M)[0]
     assert "**minor**" in head and "**major**" in head
     versions = re.findall(r"^## (\d+)\.(\d+)\b", text, re.M)
     assert versions, "no version entry"

@@ -27,6 +27,8 @@ EXPECTED = {
     "pam_traj.c",
     "pam_envelope.h",
     "pam_envelope.c",
+    "pam_startup.h",
+    "pam_startup.c",
     "CMakeLists.txt",
     "pam_sources.mk",
     "examples/main.c",
