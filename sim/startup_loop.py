@@ -20,6 +20,7 @@ first 2 s after the hand-over.
 from __future__ import annotations
 
 import ctypes
+import tomllib
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -27,10 +28,12 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.model.gains import gains_function
+from pamgen.model.param_write import dump_params
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.startup_kernels import build_startup_kernels
 from pamgen.sim.rig.cplant import build_library, csrc_dir
-from pamgen.sim.rig.params import N_STATES, RigVector
+from pamgen.sim.rig.effects import validate_effects
+from pamgen.sim.rig.params import N_STATES, RigVector, build_rig
 from pamgen.sim.rig.physics import RigPhysics
 from pamgen.sim.simulate import generated_dir_for
 
@@ -53,6 +56,18 @@ COLUMNS: tuple[str, ...] = (
 START_KINDS: tuple[str, ...] = ("deflated", "braked", "mid_stroke")
 #: the window after the hand-over in which the hold is judged, s
 HOLD_WINDOW_S = 2.0
+#: the factors drawn for a plant (as ``pamgen robustness`` draws them)
+DRAWN_FACTORS: tuple[str, ...] = (
+    "mass",
+    "area",
+    "volume",
+    "valve_gain",
+    "coulomb",
+    "viscous",
+    "deadzone",
+)
+#: the valve spool's time constant of the drawn plants (the scenarios' value), s
+SPOOL_TAU_S = 0.003
 
 
 class _Config(ctypes.Structure):
@@ -266,3 +281,38 @@ def _holdable_rest(
         if x[0] <= p_max:
             return x
     raise ValueError(f"the plant cannot hold its load within {p_max} Pa anywhere on [{lo}, {hi}]")
+
+
+def drawn_rig(
+    params: RigParams,
+    rng: np.random.Generator,
+    spread: float = 0.1,
+    effects: dict | None = None,
+) -> RigVector:
+    """The independent plant of a parameter set with its factors drawn, ``1 + U(-s, s)`` each.
+
+    Parameters
+    ----------
+    params : RigParams
+        The rig's parameters (the plant reads its constants from them, as from the file).
+    rng : numpy.random.Generator
+        One draw per factor of :data:`DRAWN_FACTORS`, in that order.
+    spread : float
+        s.
+    effects : dict, optional
+        Raw ``[truth.<table>]`` tables besides the scale (validated); default none.
+
+    Returns
+    -------
+    RigVector
+        The plant (its encoder the parameters' encoder, its spool lag :data:`SPOOL_TAU_S`).
+    """
+    data = tomllib.loads(dump_params(params))
+    rig_file = {sec: dict(data[sec]) for sec in ("gas", "muscle", "load", "valve", "controller")}
+    scale = {f: 1.0 + float(rng.uniform(-spread, spread)) for f in DRAWN_FACTORS}
+    eff = validate_effects({**(effects or {}), "scale": scale})
+    truth = {
+        "spool_tau_s": SPOOL_TAU_S,
+        "encoder_resolution_m": params.sensors.encoder_resolution_m,
+    }
+    return build_rig(rig_file, truth, eff)

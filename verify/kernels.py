@@ -23,6 +23,7 @@ from pamgen.model.truth.plant import build_truth_step
 from pamgen.model.truth.setup import equilibrium_pressure
 from pamgen.verify.golden import Oracle
 from pamgen.verify.report import CheckResult
+from pamgen.verify.startup import check_startup_update
 from pamgen.verify.tolerances import (
     EPS_F,
     Comparison,
@@ -483,4 +484,5 @@ KERNEL_CHECKS: tuple[Callable[[GeneratedController, Oracle, str], CheckResult], 
     check_traj_plan,
     check_truth_rk4_step,
     check_equilibrium_pressure,
+    check_startup_update,
 )
