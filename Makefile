@@ -60,6 +60,7 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.bench_step
 	$(PY) -m benchmarks.bench_commands
 	$(PY) -m benchmarks.bench_robustness
+	$(PY) -m benchmarks.bench_startup
 	$(PY) -m benchmarks.bench_effects
 	$(PY) -m benchmarks.bench_reidentify
 	$(PY) -m benchmarks.ident_effects_table

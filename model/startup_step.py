@@ -70,8 +70,9 @@ PROBE_COUNTS = 20.0
 PROBE_S = 0.04
 #: at most this many probes
 MAX_PROBES = 6.0
-#: the engaged brake slips when the trolley moves this many counts
-SLIP_COUNTS = 100.0
+#: the engaged brake slips when the trolley moves this many counts (a probe's distance: the
+#: brake is found out before the trolley is faster than a probe lets it be)
+SLIP_COUNTS = 20.0
 #: the lift-off ramp starts at this share of the model's lift-off force ...
 PRELOAD_SHARE = 0.75
 #: ... and rises by this share of the weight per second

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pamgen.model import startup_signals as ss
 from pamgen.model.gains import gains_function
 from pamgen.model.param_write import dump_params
 from pamgen.model.parameters import RigParams, flatten
@@ -73,7 +74,7 @@ SPOOL_TAU_S = 0.003
 class _Config(ctypes.Structure):
     _fields_ = [
         ("sample_period_s", ctypes.c_double),
-        ("brake_fitted", ctypes.c_double),
+        ("plant_brake", ctypes.c_double),
         ("after_s", ctypes.c_double),
     ]
 
@@ -153,6 +154,7 @@ class StartupRunner:
         noise_Pa: np.ndarray,
         brake_fitted: bool,
         after_s: float = HOLD_WINDOW_S,
+        config: dict[str, float] | None = None,
     ) -> StartupRun:
         """One run: the start-up from ``x0``, then ``after_s`` of holding (or until a fault).
 
@@ -165,9 +167,13 @@ class StartupRunner:
         noise_Pa : numpy.ndarray
             Pressure noise of every sample, Pa; its length is the longest run.
         brake_fitted : bool
-            The plant has the brake (engaged at the start) and the start-up is told so.
+            The plant has the brake (engaged at the start) and, unless ``config`` says
+            otherwise, the start-up is told so.
         after_s : float
             Samples after the hand-over, s.
+        config : dict, optional
+            Start-up settings (:data:`pamgen.model.startup_signals.CONFIG` names) that replace
+            the defaults.
 
         Returns
         -------
@@ -179,7 +185,11 @@ class StartupRunner:
         if x.shape != (N_STATES,):
             raise ValueError(f"x0 must have {N_STATES} entries")
         cfg = self.config.copy()
-        cfg[0] = 1.0 if brake_fitted else 0.0
+        names = [sig.name for sig in ss.CONFIG]
+        for key, value in (config or {}).items():
+            cfg[names.index(key)] = float(value)
+        if "brake_fitted" not in (config or {}):
+            cfg[names.index("brake_fitted")] = 1.0 if brake_fitted else 0.0
         noise = np.ascontiguousarray(noise_Pa, float)
         n = len(noise)
         rec = np.zeros((n, len(COLUMNS)))
@@ -207,7 +217,11 @@ class StartupRunner:
 
 
 def start_state(
-    kind: str, rig: RigVector, params: RigParams, rng: np.random.Generator
+    kind: str,
+    rig: RigVector,
+    params: RigParams,
+    rng: np.random.Generator,
+    anywhere: bool = False,
 ) -> tuple[np.ndarray, bool]:
     """A drawn start state of one class (module docstring) and whether a brake holds it.
 
@@ -221,6 +235,9 @@ def start_state(
         The controller's parameters (the operating range and the pressure limits).
     rng : numpy.random.Generator
         The draws.
+    anywhere : bool
+        ``braked``: draw the position on all of [0, z_max], also where pressure_max cannot
+        balance the plant's load (the sequence refuses those: FAULT_HOLD).
 
     Returns
     -------
@@ -236,7 +253,8 @@ def start_state(
         x[0] = x[6] = r.p0
         return x, False
     if kind == "braked":
-        x = _holdable_rest(ph, r.z_stop, c.z_max_m, c.pressure_max_Pa, rng)
+        p_lim = r.ps if anywhere else c.pressure_max_Pa
+        x = _holdable_rest(ph, r.z_stop, c.z_max_m, p_lim, rng)
         x[0] = x[6] = float(rng.uniform(r.p0, c.pressure_max_Pa))
         return x, True
     if kind == "mid_stroke":
@@ -316,3 +334,60 @@ def drawn_rig(
         "encoder_resolution_m": params.sensors.encoder_resolution_m,
     }
     return build_rig(rig_file, truth, eff)
+
+
+def startup_campaign(
+    params: RigParams,
+    kind: str,
+    n: int,
+    seed: int,
+    effects: dict | None = None,
+    runner: StartupRunner | None = None,
+    spread: float = 0.1,
+    anywhere: bool = False,
+) -> list[dict[str, float]]:
+    """Run ``n`` drawn plants from drawn starts of one class; their :func:`startup_metrics`.
+
+    Plant ``i`` and its start come from ``numpy.random.default_rng(seed)`` in order (the
+    factors of :func:`drawn_rig`, the start of :func:`start_state`, then 13 s of pressure noise
+    at the parameters' sigma), so the draws are the same in every process.
+
+    Parameters
+    ----------
+    params : RigParams
+        The controller's parameters (the plants are drawn around them).
+    kind : str
+        One of :data:`START_KINDS`.
+    n : int
+        Plants.
+    seed : int
+        Seed of the draws.
+    effects : dict, optional
+        Structural effects of the plants (``[truth.<table>]`` tables).
+    runner : StartupRunner, optional
+        A built loop (default: built for ``params``).
+    spread : float
+        Half-width of the factors' draws.
+    anywhere : bool
+        Passed to :func:`start_state`.
+
+    Returns
+    -------
+    list of dict
+        Per plant: the metrics, ``plant_status`` and the start-up's last ``status``.
+    """
+    run_ = runner or StartupRunner.for_params(params)
+    rng = np.random.default_rng(seed)
+    sigma = params.sensors.pressure_noise_Pa
+    n_noise = int(round(13.0 / params.controller.sample_period_s))
+    out = []
+    for _ in range(n):
+        rig = drawn_rig(params, rng, spread, effects)
+        x0, braked = start_state(kind, rig, params, rng, anywhere)
+        run = run_.run(rig, x0, rng.normal(0.0, sigma, n_noise), braked)
+        m = startup_metrics(run)
+        m["plant_status"] = float(run.plant_status)
+        m["status"] = float(run.col("startup_status")[-1])
+        m["z0_m"], m["p0_Pa"] = float(x0[1]), float(x0[0])
+        out.append(m)
+    return out

@@ -3,7 +3,7 @@
  * hand-over position, against the independent truth plant with its end stop and brake.
  *
  * Per control sample: measure (pam_rig_measure with the caller's noise), pam_startup_step until
- * it reports PAM_STARTUP_DONE (its brake output drives the plant's brake when cfg->brake_fitted),
+ * it reports PAM_STARTUP_DONE (its brake output drives the plant's brake when cfg->plant_brake),
  * then pam_ctrl_step with a reference at rest at the hand-over position; the plant integrated
  * over the sample (pam_rig_advance_braked) with the command the valve sees (delayed by
  * rig->delay samples).  Hand-written harness, not generated; the pattern of rig_loop.c.
@@ -16,7 +16,7 @@
 /** Settings of one run (SI). */
 typedef struct {
     double sample_period_s;
-    double brake_fitted; /* 1: the plant has the brake, engaged at the start */
+    double plant_brake; /* 1: the plant has the brake, engaged at the start */
     double after_s;      /* run the controller this long after the hand-over, then stop */
 } pam_su_config_t;
 
@@ -52,7 +52,7 @@ int pam_su_run(const pam_params_t *ctrl, const pam_gains_t *gains,
     pam_ref_t hold;
     double x[PAM_RIG_NX], ubuf[SU_MAX_DELAY + 1];
     const double Ts = cfg->sample_period_s;
-    const int fitted = cfg->brake_fitted > 0.5;
+    const int fitted = cfg->plant_brake > 0.5;
     int braked = fitted;
     int k, i, delay, done = 0;
 

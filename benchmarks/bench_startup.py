@@ -1,0 +1,78 @@
+"""The start-up's acceptance (issue 30) over 200 drawn plants per class of start.
+
+For each class (deflated, braked, mid-stroke; pamgen.sim.startup_loop.start_state) 200 plants
+drawn +-10 % on every factor, with and without the `realistic` scenario's structural effects;
+per class the worst of each figure and how many runs meet all four criteria: the hand-over
+(pam_ctrl_init) within 10 s, never faster than range_return_speed_m_per_s, never above z_max
+(or the start, if higher), the first 2 s after the hand-over within 0.5 mm of the hold position.
+
+    .venv/bin/python -m benchmarks.bench_startup [n]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import tomllib
+
+import numpy as np
+
+from pamgen.core.resources import reference_params_file, scenario_dir
+from pamgen.model.param_io import load_params
+from pamgen.model.startup_signals import status_bit
+from pamgen.sim.startup_loop import START_KINDS, StartupRunner, startup_campaign
+
+#: the criteria of issue 30
+T_HANDOVER_S, HOLD_DEV_M = 10.0, 0.5e-3
+
+
+def _effects(name: str) -> dict:
+    data = tomllib.loads((scenario_dir() / f"{name}.toml").read_text(encoding="utf-8"))
+    truth = data.get("truth", {})
+    return {k: v for k, v in truth.items() if isinstance(v, dict)}
+
+
+def main(n: int = 200) -> None:
+    """Print one line per class and effect set."""
+    params = load_params(reference_params_file())
+    c = params.controller
+    runner = StartupRunner.for_params(params)
+    print(
+        f"{'effects':10} {'start':10} {'plants':>6} {'met':>4} {'t_handover max':>14} "
+        f"{'|v| max':>10} {'z - z_max max':>13} {'hold dev max':>12}"
+    )
+    for effects in ("none", "realistic"):
+        eff = None if effects == "none" else _effects(effects)
+        for i, kind in enumerate(START_KINDS):
+            t0 = time.perf_counter()
+            rows = startup_campaign(params, kind, n, 3000 + i, eff, runner)
+            t = np.array([r["t_handover_s"] for r in rows])
+            v = np.array([r["v_max_m_per_s"] for r in rows])
+            top = np.array([r["z_max_m"] - max(c.z_max_m, r["z0_m"]) for r in rows])
+            dev = np.array([r["hold_dev_m"] for r in rows])
+            met = (
+                (t <= T_HANDOVER_S)
+                & (v <= c.range_return_speed_m_per_s)
+                & (top <= 0.0)
+                & (dev <= HOLD_DEV_M)
+            )
+            print(
+                f"{effects:10} {kind:10} {n:6d} {int(met.sum()):4d} {t.max():12.2f} s "
+                f"{v.max() * 1e3:7.2f} mm/s {top.max() * 1e3:10.3f} mm {dev.max() * 1e6:9.1f} um"
+                f"   [{time.perf_counter() - t0:.0f} s]"
+            )
+    # braked anywhere on [0, z_max], also where pressure_max cannot balance the load
+    rows = startup_campaign(params, "braked", n, 3001, None, runner, anywhere=True)
+    refused = [r for r in rows if int(r["status"]) & status_bit("FAULT_HOLD")]
+    others = [r for r in rows if r not in refused]
+    v = max(r["v_max_m_per_s"] for r in rows)
+    ok = sum(r["t_handover_s"] <= T_HANDOVER_S and r["hold_dev_m"] <= HOLD_DEV_M for r in others)
+    print(
+        f"braked anywhere on [0, z_max]: {len(rows)} plants, {len(refused)} refused (FAULT_HOLD: "
+        f"the hold pressure there exceeds pressure_max), {ok} of the other {len(others)} met; "
+        f"|v| max {v * 1e3:.2f} mm/s"
+    )
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
