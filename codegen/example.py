@@ -1,8 +1,8 @@
 """Content of the generated ``examples/main.c``: the demonstration run and the status reactions.
 
 The template (``example_main.c.jinja``) holds the loop's structure; the numbers of the
-demonstration (where the trolley rests, where it moves, how fast the start-up ramp fills the
-muscle) and what the loop does on each status bit are here, so that a new status bit of
+demonstration (where the brake holds the trolley, where it moves) and what the loop does on
+each status bit are here, so that a new status bit of
 :data:`pamgen.model.signals.STATUS_BITS` needs a decision (``tests/codegen/test_example_build.py``
 checks that every bit has one).
 """
@@ -102,22 +102,17 @@ REACTIONS: tuple[Reaction, ...] = (
 DEFAULT_FAULT = "app->phase = APP_STOPPED;"
 DEFAULT_INFO = "++app->n_other;"
 
-#: the demonstration run, SI units: the trolley rests on a support at ``rest_z_m`` with the
-#: muscle vented, the start-up ramp fills it to the equilibrium pressure of that position at
-#: ``ramp_rate_Pa_per_s`` (done within ``ramp_tol_Pa`` for ``ramp_settle_s``), then the
-#: controller holds ``hold_s`` and moves to ``target_z_m``; the run passes when the final
-#: error is below ``final_tol_m`` and no fault bit was set.
+#: the demonstration run, SI units: a brake holds the trolley at ``rest_z_m`` with the muscle
+#: vented; the start-up sequence (``<prefix>_startup_step``, brake fitted) pressurises, probes
+#: the balance through the brake, releases it and hands over; the controller holds ``hold_s``
+#: and moves to ``target_z_m``; the run passes when the final error is below ``final_tol_m``
+#: and no fault bit was set.
 DEMO: dict[str, float | int] = {
     "rest_z_m": 0.10,
     "target_z_m": 0.25,
     "v_max_m_per_s": 0.15,
     "a_max_m_per_s2": 0.5,
     "j_max_m_per_s3": 5.0,
-    "ramp_rate_Pa_per_s": 2.0e5,
-    "ramp_gain_V_per_Pa": 2.0e-5,
-    "ramp_tol_Pa": 2.0e3,
-    "ramp_settle_s": 0.05,
-    "ramp_timeout_s": 10.0,
     "hold_s": 0.5,
     "settle_s": 1.5,
     "final_tol_m": 1.0e-4,

@@ -8,12 +8,11 @@
 /*
  * What a firmware does, in this order:
  *
- *  1. Start-up hand-over. The controller is valid inside its operating range, with the muscle
- *     near the pressure that holds the load; started at a guessed pressure its observer meets a
- *     large unexplained force and the loop can fall into a limit cycle. So: read the sensors,
- *     compute the equilibrium pressure of the current position (pam_equilibrium_pressure),
- *     ramp the muscle pressure toward it (a pressure loop on the valve, open loop in position)
- *     while the brake holds the trolley, then release the brake and call pam_ctrl_init.
+ *  1. The start-up sequence, pam_startup_step, once per period from power-on: the rig may
+ *     be deflated, braked or hanging mid-stroke; the sequence brings it into the operating range
+ *     (pressure to what holds the load while the brake holds, the balance probed through the
+ *     brake, slow moves), releases the brake and hands over to pam_ctrl_init with the load
+ *     at rest (docs/startup.md). Here a brake holds the trolley with the muscle vented.
  *  2. A move planned with pam_traj_plan, evaluated every period with pam_traj_eval.
  *  3. pam_ctrl_step once per period (PAM_SAMPLE_PERIOD_US us), and a reaction to every
  *     status bit (app_react).
@@ -31,6 +30,7 @@
 #include <stdio.h>
 
 #include "pam_plant.h"
+#include "pam_startup.h"
 #include "pam_traj.h"
 
 #if PAM_API_VERSION_MAJOR != 5
@@ -43,11 +43,6 @@
 #define EX_V_MAX PAM_R(0.15)            /* planner limits [m/s] */
 #define EX_A_MAX PAM_R(0.5)           /* [m/s^2] */
 #define EX_J_MAX PAM_R(5.0)           /* [m/s^3] */
-#define EX_RAMP_RATE PAM_R(200000.0)   /* start-up pressure ramp [Pa/s] */
-#define EX_RAMP_GAIN PAM_R(2e-05)   /* start-up pressure loop [V/Pa] */
-#define EX_RAMP_TOL PAM_R(2000.0)           /* ramp done within this [Pa] ... */
-#define EX_RAMP_SETTLE_S PAM_R(0.05)    /* ... for this long [s] */
-#define EX_RAMP_TIMEOUT_S PAM_R(10.0)  /* start-up fails after [s] */
 #define EX_HOLD_S PAM_R(0.5)                  /* hold before the move [s] */
 #define EX_SETTLE_S PAM_R(1.5)              /* run on after the move [s] */
 #define EX_FINAL_TOL_M PAM_R(0.0001)        /* pass: final error below [m] */
@@ -62,7 +57,7 @@ typedef struct {
     int brake;           /* 1: the brake holds the trolley where it is */
 } board_t;
 
-/* the muscle vented, the trolley on the brake at z_m */
+/* the muscle vented, the trolley on the brake at z_m (the power-on state of the example) */
 static void board_init(board_t *b, const pam_params_t *prm, pam_real z_m)
 {
     b->x[0] = prm->gas_ambient_pressure_Pa;
@@ -111,9 +106,10 @@ typedef struct {
     const pam_gains_t *gains;
     app_phase_t phase;
     uint32_t tick;            /* samples since power-on */
-    pam_real p_hold_Pa;      /* equilibrium pressure of the start position [Pa] */
-    pam_real p_ramp_Pa;      /* pressure target of the ramp in this sample [Pa] */
-    uint32_t ramp_ok;         /* consecutive samples within EX_RAMP_TOL */
+    pam_startup_config_t su_cfg; /* settings of the start-up sequence */
+    pam_startup_state_t su;      /* its state */
+    pam_startup_output_t su_out; /* its commands of the last sample */
+    unsigned int su_status;   /* its status bits of the last sample */
     pam_real plan[PAM_N_PLAN];
     uint32_t move_tick;       /* sample at which the planned move starts */
     uint32_t end_tick;        /* sample after which the run is judged */
@@ -123,11 +119,6 @@ typedef struct {
     pam_real max_err_m;      /* largest |z - z_d| in the run phase [m] */
     uint32_t n_faults, n_saturated, n_pressure_limited, n_sensor_faults, n_other;
 } app_t;
-
-static pam_real app_clamp(pam_real v, pam_real lo, pam_real hi)
-{
-    return v < lo ? lo : (v > hi ? hi : v);
-}
 
 static pam_real app_time_s(const app_t *app, uint32_t tick)
 {
@@ -141,17 +132,17 @@ static uint32_t app_ticks(pam_real seconds, const pam_params_t *prm)
     return (uint32_t)(seconds / prm->controller_sample_period_s + PAM_R(0.5));
 }
 
-static void app_init(app_t *app, const pam_params_t *prm, const pam_gains_t *gains,
-                     const pam_meas_t *meas)
+static void app_init(app_t *app, const pam_params_t *prm, const pam_gains_t *gains)
 {
     app->prm = prm;
     app->gains = gains;
     app->phase = APP_STARTUP;
     app->tick = 0u;
-    /* 1. start-up: the pressure that holds the load at rest where the trolley is */
-    app->p_hold_Pa = pam_equilibrium_pressure(prm, meas->z_m, prm->load_mass_kg);
-    app->p_ramp_Pa = meas->p_Pa;
-    app->ramp_ok = 0u;
+    /* 1. start-up: the default settings of this rig, and its brake */
+    pam_startup_default_config(prm, &app->su_cfg);
+    app->su_cfg.brake_fitted = PAM_R(1.0);
+    pam_startup_init(prm, &app->su);
+    app->su_status = 0u;
     app->move_tick = 0u;
     app->end_tick = 0u;
     app->max_err_m = PAM_R(0.0);
@@ -162,32 +153,49 @@ static void app_init(app_t *app, const pam_params_t *prm, const pam_gains_t *gai
     app->n_other = 0u;
 }
 
-/* start-up ramp: a proportional pressure loop that steps over the valve's dead zone (at its
- * edges the valve passes no flow, so the command is continuous in flow) */
-static pam_real app_startup_valve(app_t *app, const pam_meas_t *meas)
+/* the hand-over: pam_startup_step has initialised the controller at out.z_hold_m; plan the
+ * move from there (the plan is at rest at z0 before its start) */
+static void app_hand_over(app_t *app)
 {
-    const pam_params_t *prm = app->prm;
-    const pam_real dp = EX_RAMP_RATE * prm->controller_sample_period_s;
-    const pam_real d = app->p_hold_Pa - app->p_ramp_Pa;
-    pam_real e, edge;
-    app->p_ramp_Pa = (PAM_FABS(d) <= dp) ? app->p_hold_Pa
-                                         : app->p_ramp_Pa + (d > PAM_R(0.0) ? dp : -dp);
-    e = app->p_ramp_Pa - meas->p_Pa;
-    edge = e > PAM_R(0.0) ? prm->valve_deadzone_halfwidth_V : -prm->valve_deadzone_halfwidth_V;
-    return app_clamp(prm->valve_zero_shift_V + edge + EX_RAMP_GAIN * e, prm->valve_voltage_min_V,
-                     prm->valve_voltage_max_V);
-}
-
-/* the hand-over: plan the move from where the trolley is, then initialise the controller */
-static void app_hand_over(app_t *app, const pam_meas_t *meas)
-{
-    /* 2. plan: hold EX_HOLD_S, then move (the plan is at rest at z0 before its start) */
-    pam_traj_plan(meas->z_m, EX_TARGET_Z_M, EX_V_MAX, EX_A_MAX, EX_J_MAX, app->plan);
+    /* 2. plan: hold EX_HOLD_S, then move */
+    pam_traj_plan(app->su_out.z_hold_m, EX_TARGET_Z_M, EX_V_MAX, EX_A_MAX, EX_J_MAX,
+                      app->plan);
     app->move_tick = app->tick + app_ticks(EX_HOLD_S, app->prm);
     app->end_tick = app->move_tick + app_ticks(app->plan[PAM_PLAN_T_TOTAL] + EX_SETTLE_S, app->prm);
-    pam_traj_eval(app->plan, app_time_s(app, app->tick), &app->ref);
-    pam_ctrl_init(app->prm, app->gains, meas, &app->ref, &app->state);
     app->phase = APP_RUN;
+}
+
+/* what to do on each status bit of the start-up sequence: a fault stops the application */
+static void app_startup_react(app_t *app, unsigned int status)
+{
+    if ((status & PAM_STARTUP_FAULT_TIMEOUT) != 0u) { /* no hand-over within timeout_s */
+        printf("start-up stopped: FAULT_TIMEOUT\n");
+        app->phase = APP_STOPPED;
+    }
+    if ((status & PAM_STARTUP_FAULT_HOLD) != 0u) { /* the load cannot be balanced within
+        [pressure_min, pressure_max]: the lift-off force or a
+        probe's correction lies beyond it, or the probes did not converge */
+        printf("start-up stopped: FAULT_HOLD\n");
+        app->phase = APP_STOPPED;
+    }
+    if ((status & PAM_STARTUP_FAULT_PRESSURE_BAND) != 0u) { /* unbraked at rest with a pressure
+        outside the hold band (pam_startup_start_ok): a sensor or the
+        model's load is wrong, and pam_ctrl_init would refuse it */
+        printf("start-up stopped: FAULT_PRESSURE_BAND\n");
+        app->phase = APP_STOPPED;
+    }
+    if ((status & PAM_STARTUP_FAULT_RANGE) != 0u) { /* the trolley rose more than 1 mm above z_max
+        and its start */
+        printf("start-up stopped: FAULT_RANGE\n");
+        app->phase = APP_STOPPED;
+    }
+    if ((status & PAM_STARTUP_FAULT_BRAKE) != 0u) { /* the engaged brake let the trolley move */
+        printf("start-up stopped: FAULT_BRAKE\n");
+        app->phase = APP_STOPPED;
+    }
+    if ((status & PAM_STARTUP_DONE) != 0u && app->phase == APP_STARTUP) {
+        app_hand_over(app);
+    }
 }
 
 /* a hold at the measured position (the reaction to a bad reference) */
@@ -300,23 +308,21 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
     }
 }
 
-/* one sample period: the valve command for this sample */
-static pam_real app_tick(app_t *app, const pam_meas_t *meas)
+/* one sample period: the valve command and the brake for this sample */
+static pam_real app_tick(app_t *app, const pam_meas_t *meas, int *brake)
 {
     pam_real valve_V = app->prm->valve_safe_voltage_V;
     if (app->phase == APP_STARTUP) {
-        valve_V = app_startup_valve(app, meas);
-        app->ramp_ok = (PAM_FABS(app->p_hold_Pa - meas->p_Pa) < EX_RAMP_TOL
-                        && app->p_ramp_Pa == app->p_hold_Pa) ? app->ramp_ok + 1u : 0u;
-        if (app->ramp_ok >= app_ticks(EX_RAMP_SETTLE_S, app->prm)) {
-            app_hand_over(app, meas);
-        } else if (app->tick >= app_ticks(EX_RAMP_TIMEOUT_S, app->prm)) {
-            app->phase = APP_STOPPED; /* the pressure never got there: supply or valve fault */
-        }
+        app->su_status = pam_startup_step(app->prm, app->gains, &app->su_cfg, &app->su, meas,
+                                          &app->state, &app->su_out);
+        valve_V = app->su_out.valve_V;
+        *brake = app->su_out.brake > PAM_R(0.5);
+        app_startup_react(app, app->su_status);
     }
-    if (app->phase == APP_RUN) {
+    if (app->phase == APP_RUN) { /* from the sample of the hand-over on */
         unsigned int status;
         pam_real err;
+        *brake = 0;
         pam_traj_eval(app->plan, app_time_s(app, app->tick), &app->ref);
         status = pam_ctrl_step(app->prm, app->gains, &app->state, meas, &app->ref, &app->out);
         app_react(app, status, meas);
@@ -335,20 +341,24 @@ int main(void)
     app_t app;
     pam_meas_t meas;
     uint32_t handover_tick = 0u;
+    pam_real handover_p = PAM_R(0.0);
     pam_real final_err;
+    int brake = 1;
     int ok;
 
     board_init(&board, prm, EX_REST_Z_M);
     board_read(&board, &meas);
-    app_init(&app, prm, &pam_default_gains, &meas);
-    printf("start-up: z = %.4f m, p = %.0f Pa, equilibrium pressure %.0f Pa\n",
-           (double)meas.z_m, (double)meas.p_Pa, (double)app.p_hold_Pa);
+    app_init(&app, prm, &pam_default_gains);
+    printf("start-up: z = %.4f m, p = %.0f Pa, braked; equilibrium pressure %.0f Pa\n",
+           (double)meas.z_m, (double)meas.p_Pa,
+           (double)pam_equilibrium_pressure(prm, meas.z_m, prm->load_mass_kg));
     for (;;) { /* one iteration per sample period: on a target, the timer interrupt */
         board_read(&board, &meas);
-        board_write_valve(&board, app_tick(&app, &meas));
-        if (app.phase == APP_RUN && board.brake) {
-            board_set_brake(&board, 0); /* hand-over done: the load floats on the muscle */
+        board_write_valve(&board, app_tick(&app, &meas, &brake));
+        board_set_brake(&board, brake);
+        if (app.phase == APP_RUN && handover_tick == 0u) {
             handover_tick = app.tick;
+            handover_p = meas.p_Pa;
         }
         if (app.phase == APP_STOPPED || (app.phase == APP_RUN && app.tick > app.end_tick)) {
             break;
@@ -357,12 +367,13 @@ int main(void)
     }
     board_read(&board, &meas);
     final_err = PAM_FABS(meas.z_m - EX_TARGET_Z_M);
-    printf("hand-over after %.3f s at p = %.0f Pa\n",
+    printf("hand-over after %.3f s at z = %.4f m, p = %.0f Pa (equilibrium pressure %.0f Pa)\n",
            (double)((pam_real)handover_tick * prm->controller_sample_period_s),
-           (double)app.p_ramp_Pa);
-    printf("move %.3f -> %.3f m: max error %.1f um, final error %.2f um\n",
-           (double)EX_REST_Z_M, (double)EX_TARGET_Z_M, (double)(app.max_err_m * PAM_R(1e6)),
-           (double)(final_err * PAM_R(1e6)));
+           (double)app.su_out.z_hold_m, (double)handover_p,
+           (double)pam_equilibrium_pressure(prm, app.su_out.z_hold_m, prm->load_mass_kg));
+    printf("move %.4f -> %.3f m: max error %.1f um, final error %.2f um\n",
+           (double)app.su_out.z_hold_m, (double)EX_TARGET_Z_M,
+           (double)(app.max_err_m * PAM_R(1e6)), (double)(final_err * PAM_R(1e6)));
     printf("samples with a fault %lu, valve saturated %lu, pressure limited %lu, other %lu\n",
            (unsigned long)app.n_faults, (unsigned long)app.n_saturated,
            (unsigned long)app.n_pressure_limited, (unsigned long)app.n_other);

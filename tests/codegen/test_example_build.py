@@ -21,6 +21,7 @@ from pamgen.codegen.cflags import WARNING_FLAGS
 from pamgen.codegen.example import DEMO, REACTIONS
 from pamgen.codegen.outputs import files_of
 from pamgen.model.signals import STATUS_BITS
+from pamgen.model.startup_signals import STATUS_BITS as STARTUP_STATUS_BITS
 from tests.support.sil_support import GENERATED
 
 
@@ -44,9 +45,15 @@ def _check_example_output(out: str) -> None:
     m = re.search(r"final error ([0-9.]+) um", out)
     assert m and float(m.group(1)) * 1e-6 < DEMO["final_tol_m"], out
     assert "samples with a fault 0," in out, out
-    hand = re.search(r"hand-over after ([0-9.]+) s at p = ([0-9]+) Pa", out)
-    eq = re.search(r"equilibrium pressure ([0-9]+) Pa", out)
-    assert hand and eq and abs(float(hand.group(2)) - float(eq.group(1))) < 1.0, out
+    # the start-up hands over at rest on the example's board (the model-consistent plant): at
+    # the equilibrium pressure of the hand-over position, within 10 s
+    hand = re.search(
+        r"hand-over after ([0-9.]+) s at z = [0-9.]+ m, p = ([0-9]+) Pa "
+        r"\(equilibrium pressure ([0-9]+) Pa\)",
+        out,
+    )
+    assert hand and float(hand.group(1)) <= 10.0, out
+    assert abs(float(hand.group(2)) - float(hand.group(3))) < 1e-3 * float(hand.group(3)), out
 
 
 @pytest.fixture
@@ -143,5 +150,7 @@ def test_every_status_bit_has_a_reaction_in_the_example():
     text = (GENERATED / "examples" / "main.c").read_text()
     for name, _, _ in STATUS_BITS:
         assert f"case PAM_STATUS_{name}:" in text, name
-    assert "pam_equilibrium_pressure(" in text and "pam_ctrl_init(" in text
+    assert "pam_startup_step(" in text and "pam_startup_default_config(" in text
     assert "pam_traj_plan(" in text and "pam_ctrl_step(" in text
+    for name, _, _ in STARTUP_STATUS_BITS:  # every fault of the start-up stops the example
+        assert not name.startswith("FAULT_") or f"PAM_STARTUP_{name}" in text, name
