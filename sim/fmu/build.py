@@ -35,7 +35,8 @@ from pamgen.model.param_io import load_params
 from pamgen.model.parameters import RigParams
 from pamgen.model.trajectory import PLAN_SIZE
 from pamgen.sim.fmu.description import render
-from pamgen.sim.fmu.variables import controller_variables, plant_variables
+from pamgen.sim.fmu.plant_variables import plant_variables
+from pamgen.sim.fmu.variables import controller_variables
 from pamgen.sim.simulate import generated_dir_for
 
 Kind = Literal["controller", "plant"]
@@ -43,7 +44,13 @@ Kind = Literal["controller", "plant"]
 MODEL_IDENTIFIERS: dict[str, str] = {"controller": "pamgen_controller", "plant": "pamgen_plant"}
 #: generated sources each FMU compiles
 GENERATED_SOURCES: dict[str, tuple[str, ...]] = {
-    "controller": ("pam_controller.c", "pam_gains.c", "pam_params.c", "pam_traj.c"),
+    "controller": (
+        "pam_controller.c",
+        "pam_gains.c",
+        "pam_params.c",
+        "pam_traj.c",
+        "pam_startup.c",
+    ),
     "plant": ("pam_plant.c", "pam_params.c"),
 }
 #: hand-written wrapper sources of each FMU (package data of pamgen.sim.fmu.csrc)

@@ -1,4 +1,4 @@
-"""The variables of the two FMUs, built from the layouts the generated C uses.
+"""The variables of the controller FMU (the plant's: plant_variables), from the C layouts.
 
 Every FMU variable is one scalar of a C struct of the generated code: the parameters are
 :func:`pamgen.model.parameters.runtime_fields` (``pam_params_t``), the measurements, the
@@ -20,14 +20,10 @@ from typing import Literal
 
 from pamgen.core.resources import scenario_dir
 from pamgen.model import signals as sg
+from pamgen.model import startup_signals as ss
 from pamgen.model.parameters import RigParams, ScalarField, flatten, runtime_fields
-from pamgen.model.truth.plant import TruthConfig, equilibrium_pressure, equilibrium_state
-from pamgen.model.truth.symbolic import (
-    build_truth_dp54_step,
-    build_truth_rhs,
-    build_truth_sample_start,
-)
-from pamgen.sim.scenario_truth import DEFAULT_INTEGRATOR, DEFAULT_RTOL, DEFAULT_SUBSTEPS
+from pamgen.model.startup_kernels import build_startup_kernels
+from pamgen.model.truth.plant import equilibrium_pressure
 
 FmiType = Literal["Real", "Integer", "Boolean"]
 #: what the master may do with a variable (the wrapper's set rules)
@@ -160,13 +156,15 @@ class FmuVariables:
         return [v for t in ("Real", "Integer", "Boolean") for v in self.of_type(t)]  # type: ignore[arg-type]
 
 
-def _param_var(sf: ScalarField, value: float, kind: Kind, note: str = "") -> Variable:
+def param_variable(sf: ScalarField, value: float, kind: Kind, note: str = "") -> Variable:
+    """The FMU parameter of one scalar field of ``pam_params_t`` (``note`` appended to its doc)."""
     return Variable(sf.dotted, "Real", kind, value, sf.unit, sf.doc + note, sf.index)
 
 
-def _signals(
+def signal_variables(
     layout: tuple[sg.Signal, ...], prefix: str, kind: Kind, starts: list[float] | None
 ) -> tuple[Variable, ...]:
+    """One Real variable per signal of ``layout``, named ``prefix + name``."""
     return tuple(
         Variable(
             prefix + s.name, "Real", kind, None if starts is None else starts[i], s.unit, s.doc
@@ -209,7 +207,7 @@ def controller_variables(params: RigParams) -> FmuVariables:
         note = TABLE_NOTE if sf.section in TABLE_SECTIONS else ""
         if kind == "fixed":
             note += " [the FMU's sample period: doStep runs one controller sample per period]"
-        prm.append(_param_var(sf, v, kind, note))
+        prm.append(param_variable(sf, v, kind, note))
     v_max, a_max, j_max = planner_defaults()
     planner = (
         Variable("planner.v_max_m_per_s", "Real", "tunable", v_max, "m/s", "velocity limit"),
@@ -225,8 +223,8 @@ def controller_variables(params: RigParams) -> FmuVariables:
         (
             Block("prm", tuple(prm)),
             Block("planner", planner),
-            Block("meas", _signals(sg.MEAS, "", "input", [z0, p0])),
-            Block("ref_in", _signals(sg.REF, "ref.", "input", [z0, 0.0, 0.0, 0.0])),
+            Block("meas", signal_variables(sg.MEAS, "", "input", [z0, p0])),
+            Block("ref_in", signal_variables(sg.REF, "ref.", "input", [z0, 0.0, 0.0, 0.0])),
             Block(
                 "target",
                 (
@@ -241,8 +239,8 @@ def controller_variables(params: RigParams) -> FmuVariables:
                     ),
                 ),
             ),
-            Block("out", _signals(OUTPUT, "", "output", None)),
-            Block("ref_used", _signals(sg.REF, "ref_used.", "output", None)),
+            Block("out", signal_variables(OUTPUT, "", "output", None)),
+            Block("ref_used", signal_variables(sg.REF, "ref_used.", "output", None)),
             Block(
                 "status",
                 (Variable("status", "Integer", "output", None, "1", status_doc),),
@@ -261,137 +259,72 @@ def controller_variables(params: RigParams) -> FmuVariables:
                     ),
                 ),
             ),
+            *startup_blocks(params),
         )
     )
 
 
-def plant_parameter_fields() -> list[int]:
-    """Indices of the runtime parameters the truth plant's integrators read.
-
-    Structural dependencies on the parameter vector of the CasADi graphs the plant's C is
-    printed from: ``truth_rhs`` (and so ``pam_truth_rk4_step``), ``truth_dp54_step`` and
-    ``truth_sample_start``: exactly the fields the plant reads.
-    """
-    used: set[int] = set()
-    for f in (build_truth_rhs(), build_truth_dp54_step(), build_truth_sample_start()):
-        for k in range(f.n_out()):
-            used |= set(f.sparsity_jac(f.index_in("prm"), k).get_col())
-    return sorted(used)
-
-
-def plant_variables(params: RigParams) -> FmuVariables:
-    """Variables of the truth-plant FMU.
+def startup_blocks(params: RigParams) -> tuple[Block, ...]:
+    """The controller FMU's start-up: its settings, its switch and what it reports.
 
     Parameters
     ----------
     params : RigParams
-        The (true) rig's parameter file (start values).
+        The parameter file (the settings' start values: ``pam_startup_default_config``).
 
     Returns
     -------
-    FmuVariables
-        Parameters (the ``pam_params_t`` fields the plant reads, ``truth.*`` settings, the
-        initial state ``x0.*``), inputs (``valve_V``, ``mass_kg``, ``p_noise_Pa``), outputs
-        (the state, and the measurements ``z_meas_m``, ``p_meas_Pa``).
+    tuple of Block
+        ``startup.*`` settings (``pam_startup_config_t``), ``use_startup``, the outputs
+        ``startup.status``, ``startup.phase`` and ``brake``.
     """
-    fields, values = runtime_fields(), flatten(params)
-    used = plant_parameter_fields()
-    prm = tuple(_param_var(fields[i], values[i], "tunable") for i in used)
-    z0 = default_position(params)
-    x0 = equilibrium_state(params, z0)
-    cfg = TruthConfig()
-    truth = (
-        Variable(
-            "truth.spool_tau_s",
-            "Real",
-            "tunable",
-            cfg.spool_tau_s,
-            "s",
-            "valve spool time constant",
-        ),
-        Variable(
-            "truth.encoder_resolution_m",
-            "Real",
-            "tunable",
-            params.sensors.encoder_resolution_m,
-            "m",
-            "encoder count: z_meas_m is z rounded to it (0: no quantisation)",
-        ),
-        Variable(
-            "truth.max_step_s",
-            "Real",
-            "tunable",
-            params.controller.sample_period_s / DEFAULT_SUBSTEPS,
-            "s",
-            "longest RK4 step (truth.adaptive = false): doStep(h) takes ceil(h / max_step_s) "
-            "equal steps",
-        ),
-        Variable(
-            "truth.rtol",
-            "Real",
-            "tunable",
-            DEFAULT_RTOL,
-            "1",
-            "relative tolerance of the adaptive integrator (truth.adaptive), in [1e-14, 1e-3]",
-        ),
+    cfg = build_startup_kernels(params).config(flatten(params))
+    starts = [float(x) for x in cfg.full().ravel()]
+    settings = tuple(
+        Variable("startup." + s.name, "Real", "tunable", starts[i], s.unit, s.doc)
+        for i, s in enumerate(ss.CONFIG)
     )
-    init = tuple(
-        Variable(
-            "x0." + s.name,
-            "Real",
-            "fixed",
-            float(x0[i]),
-            s.unit,
-            f"initial {s.doc} (default: at rest, holding the load, at the middle of the range)",
-        )
-        for i, s in enumerate(TRUTH_STATE)
+    status_doc = "status bits of pam_startup_step: " + ", ".join(
+        f"{bit} {name}" for name, bit, _ in ss.STATUS_BITS
     )
-    inputs = (
-        Variable("valve_V", "Real", "input", params.valve.safe_voltage_V, "V", "valve command"),
-        Variable("mass_kg", "Real", "input", params.load.mass_kg, "kg", "moving mass"),
-        Variable(
-            "p_noise_Pa",
-            "Real",
-            "input",
-            0.0,
-            "Pa",
-            "added to the pressure reading p_meas_Pa (a noise sample of the master's)",
-        ),
-    )
-    meas = (
-        Variable("z_meas_m", "Real", "output", None, "m", "encoder reading (z rounded to a count)"),
-        Variable(
-            "p_meas_Pa",
-            "Real",
-            "output",
-            None,
-            "Pa",
-            "pressure reading p + p_noise_Pa",
-            depends=("p_noise_Pa",),
-        ),
-    )
-    return FmuVariables(
-        (
-            Block("prm", prm, tuple(used), len(fields)),
-            Block("truth", truth),
-            Block("x0", init),
-            Block("in", inputs),
-            Block("x", _signals(TRUTH_STATE, "", "output", None)),
-            Block("meas", meas),
-            Block(
-                "adaptive",
-                (
-                    Variable(
-                        "truth.adaptive",
-                        "Boolean",
-                        "fixed",
-                        DEFAULT_INTEGRATOR == "dp54",
-                        "1",
-                        "true: each doStep integrates adaptively (Dormand-Prince 5(4), truth.rtol, "
-                        "steps split at the spool's dead-zone crossings: pamgen simulate's "
-                        "default); false: RK4 steps of at most truth.max_step_s",
-                    ),
+    phase_doc = "phase of the start-up: " + ", ".join(f"{k} {n}" for n, k, _ in ss.PHASES)
+    return (
+        Block("startup_cfg", settings),
+        Block(
+            "use_startup",
+            (
+                Variable(
+                    "use_startup",
+                    "Boolean",
+                    "fixed",
+                    False,
+                    "1",
+                    "true: the first samples run the start-up sequence (pam_startup_step) until "
+                    "it hands over to the controller; the internal planner (use_planner) then "
+                    "starts at rest at the hand-over position; false: the first sample "
+                    "initialises the controller (pam_ctrl_init)",
                 ),
             ),
-        )
+        ),
+        Block(
+            "startup_int",
+            (
+                Variable("startup.status", "Integer", "output", None, "1", status_doc),
+                Variable("startup.phase", "Integer", "output", None, "1", phase_doc),
+            ),
+        ),
+        Block(
+            "brake",
+            (
+                Variable(
+                    "brake",
+                    "Boolean",
+                    "output",
+                    None,
+                    "1",
+                    "true: engage the holding brake (the start-up's brake output; false from "
+                    "the hand-over on)",
+                ),
+            ),
+        ),
     )

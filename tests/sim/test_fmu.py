@@ -361,3 +361,68 @@ def test_adaptive_plant_state_restores_its_integrator(fmus):
         inst.fmu.freeFMUstate(state)
     finally:
         inst.close()
+
+
+def test_coupled_fmus_start_up_from_a_braked_rig_then_move(fmus):
+    """use_startup: the controller FMU runs pam_startup_step from a braked, vented rig (the
+    plant FMU's brake input wired to its brake output), hands over, then its planner moves
+    from the hand-over position to z_target_m.  The start-up samples equal the symbolic
+    kernel's, step for step."""
+    from pamgen.model import startup_signals as ss
+    from pamgen.model.startup_kernels import build_startup_kernels
+    from pamgen.model.truth.plant import equilibrium_state
+
+    p = reference_params()
+    Ts, n, z0, z1 = p.controller.sample_period_s, 5000, 0.12, 0.2
+    x0 = equilibrium_state(p, z0)
+    x0[0] = p.gas.ambient_pressure_Pa
+    ctrl, plant = FmuInstance(fmus[0], "ctrl"), FmuInstance(fmus[1], "plant")
+    names = ("p_Pa", "z_m", "zdot_m_per_s", "u_spool_V")
+    rows = []
+    try:
+        ctrl.start(
+            0.0,
+            {"z_target_m": z1, "startup.brake_fitted": 1.0},
+            {"use_planner": True, "use_startup": True},
+        )
+        plant.start(0.0, {f"x0.{k}": float(v) for k, v in zip(names, x0, strict=True)}, {})
+        for k in range(n):
+            zm, pm, z, v = plant.fmu.getReal(
+                plant.refs(["z_meas_m", "p_meas_Pa", "z_m", "zdot_m_per_s"])
+            )
+            ctrl.fmu.setReal(ctrl.refs(["z_m", "p_Pa"]), [zm, pm])
+            ctrl.fmu.doStep(currentCommunicationPoint=k * Ts, communicationStepSize=Ts)
+            (u,) = ctrl.fmu.getReal(ctrl.refs(["valve_V"]))
+            st, ph = ctrl.fmu.getInteger(ctrl.refs(["startup.status", "startup.phase"]))
+            (brake,) = ctrl.fmu.getBoolean(ctrl.refs(["brake"]))
+            (z_ref,) = ctrl.fmu.getReal(ctrl.refs(["ref_used.z_m"]))
+            rows.append((zm, pm, z, v, u, st, ph, brake, z_ref))
+            plant.fmu.setReal(plant.refs(["valve_V"]), [u])
+            plant.fmu.setBoolean(plant.refs(["brake"]), [brake])
+            plant.fmu.doStep(currentCommunicationPoint=k * Ts, communicationStepSize=Ts)
+    finally:
+        ctrl.close()
+        plant.close()
+    a = np.array(rows, float)
+    done = np.nonzero(a[:, 5].astype(int) & ss.status_bit("DONE"))[0]
+    assert done.size, "no hand-over"
+    k_ho = int(done[0])
+    assert k_ho * Ts <= 10.0
+    # the brake engaged at power-on, released by the probes before the hand-over, then off
+    assert a[0, 7] == 1.0 and np.any(a[:k_ho, 7] == 0.0) and a[k_ho:, 7].max() == 0.0
+    assert np.max(np.abs(a[: k_ho + 1, 3])) <= p.controller.range_return_speed_m_per_s
+    # the planner starts at rest at the hand-over position and the controller tracks it
+    assert abs(a[k_ho, 8] - a[k_ho, 2]) <= 20e-6
+    assert np.max(np.abs(a[k_ho:, 2] - a[k_ho:, 8])) <= 2e-3
+    assert abs(a[-1, 2] - z1) < 1e-4
+    # the start-up's samples are the kernel's (CasADi), on the FMU's own measurements
+    k = build_startup_kernels(p)
+    prm, gains = np.asarray(flatten(p), float), ReferenceController(p).gains
+    cfg = np.asarray(k.config(prm), float).ravel()
+    cfg[0] = 1.0
+    st = np.asarray(k.init(prm), float).ravel()
+    for i in range(k_ho):
+        res = k.update(prm, gains, cfg, st, a[i, :2])
+        st, out = np.asarray(res[0], float).ravel(), np.asarray(res[1], float).ravel()
+        assert out[0] == pytest.approx(a[i, 4], rel=1e-12, abs=1e-12), i
+        assert int(float(res[2])) == int(a[i, 5]), i

@@ -11,7 +11,9 @@
  * communication points include the sample instants.
  *
  * The first sample initialises the controller (pam_ctrl_init) from its measurement and
- * reference, as the fixed-rate loop does.  With use_planner the reference is the generated
+ * reference, as the fixed-rate loop does; with use_startup the samples run the start-up
+ * sequence (pam_startup_step: its valve command, the brake output, startup.status and .phase)
+ * until it hands over, and the controller from that sample on.  With use_planner the reference is the generated
  * planner's: it starts at rest at the first measured position (clipped into the operating
  * range) and re-plans from the reference's present state (pam_traj_replan) whenever
  * z_target_m or a planner limit changes.  Changed tunable parameters recompute the gains
@@ -23,6 +25,7 @@
 
 #include "pam_controller.h"
 #include "pam_gains.h"
+#include "pam_startup.h"
 #include "pam_traj.h"
 #include "pamfmu.h"
 
@@ -41,7 +44,13 @@ struct pamfmu_data {
     pam_ref_t ref_used;
     int status[1];
     int use_planner[1];
+    pam_startup_config_t startup_cfg;
+    int use_startup[1];
+    int startup_int[2]; /* startup.status, startup.phase */
+    int brake[1];
     /* internal */
+    pam_startup_state_t startup;
+    int handed_over; /* the start-up has handed over (or is not used) */
     pam_gains_t gains;
     pam_state_t state;
     pam_real plan[PAM_N_PLAN];
@@ -60,12 +69,22 @@ PAMFMU_DEFINE_TABLES
 /* a sample instant this close to a communication point counts as on it [fraction of Ts] */
 #define PAMFMU_TIME_TOL 1e-6
 
+static void startup_reset(pamfmu_data_t *d)
+{
+    pam_startup_init(&d->prm, &d->startup);
+    d->handed_over = 0;
+    d->startup_int[0] = 0;
+    d->startup_int[1] = PAM_STARTUP_PHASE_START;
+    d->brake[0] = d->use_startup[0] && d->startup_cfg.brake_fitted > PAM_R(0.5);
+}
+
 void pamfmu_model_defaults(pamfmu_data_t *d)
 {
     d->out.valve_V = d->prm.valve_safe_voltage_V;
     d->gains_dirty = 1;
     d->started = 0;
     d->next = 0;
+    startup_reset(d);
 }
 
 void pamfmu_model_changed(pamfmu_data_t *d, int kind)
@@ -125,6 +144,7 @@ int pamfmu_model_start(pamfmu_data_t *d, double t0, char msg[PAMFMU_MSG_LEN])
     d->time = t0;
     d->next = 0;
     d->started = 0;
+    startup_reset(d);
     return 0;
 }
 
@@ -182,10 +202,47 @@ static void reference(pamfmu_data_t *d, pam_ref_t *r)
     pam_traj_eval(d->plan, plan_time(d), r);
 }
 
+/* one sample of the start-up sequence; 1 once it has handed over (the controller's state set) */
+static int startup_sample(pamfmu_data_t *d)
+{
+    pam_startup_output_t so;
+    const unsigned int su = pam_startup_step(&d->prm, &d->gains, &d->startup_cfg, &d->startup,
+                                             &d->meas, &d->state, &so);
+    d->startup_int[0] = (int)su;
+    d->startup_int[1] = (int)so.phase;
+    d->brake[0] = so.brake > PAM_R(0.5);
+    if ((su & PAM_STARTUP_DONE) == 0u) {
+        memset(&d->out, 0, sizeof d->out);
+        d->out.valve_V = so.valve_V;
+        d->ref_used.z_m = so.z_hold_m;
+        d->ref_used.zdot_m_per_s = PAM_R(0.0);
+        d->ref_used.zddot_m_per_s2 = PAM_R(0.0);
+        d->ref_used.zdddot_m_per_s3 = PAM_R(0.0);
+        d->status[0] = 0;
+        return 0;
+    }
+    d->handed_over = 1;
+    d->started = 1; /* pam_startup_step has initialised the controller */
+    d->brake[0] = 0;
+    if (d->use_planner[0]) { /* the planner starts at rest at the hand-over position */
+        pam_ref_t now;
+        now.z_m = so.z_hold_m;
+        now.zdot_m_per_s = PAM_R(0.0);
+        now.zddot_m_per_s2 = PAM_R(0.0);
+        now.zdddot_m_per_s3 = PAM_R(0.0);
+        replan(d, &now);
+    }
+    return 1;
+}
+
 static void sample(pamfmu_data_t *d)
 {
     pam_ref_t r;
     unsigned int status;
+    if (d->use_startup[0] && !d->handed_over && !startup_sample(d)) {
+        ++d->next;
+        return;
+    }
     reference(d, &r);
     if (!d->started) {
         pam_ctrl_init(&d->prm, &d->gains, &d->meas, &r, &d->state);

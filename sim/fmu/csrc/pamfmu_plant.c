@@ -13,6 +13,9 @@
  *     right-hand side (first same as last) carried from doStep to doStep;
  *   - otherwise n = ceil(h / truth.max_step_s) classical RK4 steps of h / n
  *     (pam_truth_rk4_step).
+ * With the brake input set, or with the trolley on the deflated end stop z = 0, the RK4 steps
+ * are used and each is constrained: the brake holds z and zdot = 0, the stop keeps z >= 0
+ * (an impact on it is inelastic).
  * The outputs are the state at the end of the step and the measurements: the position rounded
  * to the encoder count and the pressure plus the p_noise_Pa input (read directly: set the
  * noise sample, then read the reading).
@@ -33,6 +36,7 @@ struct pamfmu_data {
     pam_real x[4];     /* state [p, z, zdot, u_spool] */
     pam_real meas[2];  /* z_meas_m [m], p_meas_Pa [Pa] */
     int adaptive[1];   /* truth.adaptive: DP5(4) (1) or RK4 with max_step_s (0) */
+    int brake_in[1];   /* brake: the holding brake holds the trolley */
     /* internal */
     double time; /* the communication point the FMU is at [s] */
     /* the adaptive integrator's state carried from doStep to doStep (sim_loop.c) */
@@ -143,6 +147,20 @@ static void pamfmu_forget(pamfmu_data_t *d)
     d->h_next = 0.0;
 }
 
+/* the constraints after a step: the engaged brake holds the trolley at z_held; the trolley
+ * rests on the deflated end stop z = 0 (an impact there is inelastic) */
+static void pamfmu_constrain(pamfmu_data_t *d, pam_real z_held)
+{
+    if (d->brake_in[0]) {
+        d->x[1] = z_held;
+        d->x[2] = PAM_R(0.0);
+    }
+    if (d->x[1] < PAM_R(0.0)) {
+        d->x[1] = PAM_R(0.0);
+        d->x[2] = d->x[2] > PAM_R(0.0) ? d->x[2] : PAM_R(0.0);
+    }
+}
+
 PAMFMU_DEFINE_TABLES
 
 /* a communication point this close to the FMU's time counts as equal to it [s] */
@@ -216,7 +234,20 @@ int pamfmu_model_step(pamfmu_data_t *d, double t, double h, char msg[PAMFMU_MSG_
                  "truth.spool_tau_s, truth.max_step_s and the input mass_kg must be > 0");
         return 1;
     }
-    if (d->adaptive[0]) {
+    if (d->brake_in[0] || d->x[1] <= PAM_R(0.0)) {
+        /* braked or on the end stop: RK4 steps of at most max_step_s, each constrained */
+        const pam_real z_held = d->x[1];
+        n_real = ceil(h / (double)d->truth[2] - 1e-9);
+        n = n_real < 1.0 ? 1 : (long)n_real;
+        hh = (pam_real)(h / (double)n);
+        pamfmu_constrain(d, z_held);
+        for (s = 0; s < n && h > 0.0; ++s) {
+            pam_truth_rk4_step(&d->prm, d->x, d->in[0], d->in[1], d->truth[0], hh, xn);
+            memcpy(d->x, xn, sizeof xn);
+            pamfmu_constrain(d, z_held);
+        }
+        pamfmu_forget(d); /* the adaptive integrator's carried step does not hold here */
+    } else if (d->adaptive[0]) {
         if (!(d->truth[3] >= PAM_R(1e-14) && d->truth[3] <= PAM_R(1e-3))) {
             snprintf(msg, PAMFMU_MSG_LEN, "truth.rtol must be in [1e-14, 1e-3]");
             return 1;
@@ -235,6 +266,10 @@ int pamfmu_model_step(pamfmu_data_t *d, double t, double h, char msg[PAMFMU_MSG_
             pam_truth_rk4_step(&d->prm, d->x, d->in[0], d->in[1], d->truth[0], hh, xn);
             memcpy(d->x, xn, sizeof xn);
         }
+    }
+    if (d->x[1] < PAM_R(0.0)) { /* fell onto the end stop within the step */
+        pamfmu_constrain(d, PAM_R(0.0));
+        pamfmu_forget(d);
     }
     for (i = 0; i < 4; ++i) {
         if (!isfinite(d->x[i])) {
