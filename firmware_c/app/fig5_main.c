@@ -4,17 +4,22 @@
  * the simulated rig (hal_sim.c) at rest at 300 mm, the loop (loop.c) run by the port's time
  * base at 1 kHz for 6 s, the 300 -> 50 mm move from t = 0.5 s.
  *
- * usage: pamfw [--ticks N] [--free-run] [--csv] [--inject-overrun K]
+ * usage: pamfw [--ticks N] [--free-run] [--csv] [--inject-overrun K] [--startup]
  *   --ticks N            run N ticks (default 6000, the whole scenario)
  *   --free-run           ticks back to back, as fast as possible (no waiting)
  *   --csv                print the trajectory every 10 ms after the run
  *   --inject-overrun K   busy-wait 2.5 periods in tick K (checks the overrun counter)
+ *   --startup            power-on instead: the rig vented on its brake at 300 mm, the start-up
+ *                        sequence (pam_startup_step) until it hands over, then the move 0.5 s
+ *                        after the hand-over
  *
  * Output (after the run, so printing never disturbs the timing):
  *   pamfw: fig5 port=... precision=... mode=...
  *   csv t_s,z_ref_m,z_m,z_meas_m,p_Pa,valve_V,status     (with --csv, then one line per row)
  *   summary ticks=.. overruns=.. faults=.. ...            (always)
- * Exit status 0 when every tick ran without a fault status.
+ *   startup handover_s=.. status=..                      (with --startup)
+ * Exit status 0 when every tick ran without a fault status (and, with --startup, the start-up
+ * handed over without a fault).
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -32,6 +37,7 @@ typedef struct {
     uint32_t n_ticks;
     uint32_t inject_tick; /* UINT32_MAX: none */
     uint32_t move_end_tick;
+    uint32_t move_ticks;
     pam_real max_dyn_err_m;
     pam_real static_err_m;
     pam_real final_err_m;
@@ -55,14 +61,18 @@ static int app_tick(void *ctx)
     const uint64_t k = fw->tick;
     pam_real x[PAM_N_TRUTH_STATES];
     pam_real err;
+    const int was_running = fw->phase == PAM_FW_RUN;
 
     hal_sim_state(x); /* the truth the sensors sample at this tick */
     if (k == a->inject_tick) {
         hal_busy_wait_us(PAM_SAMPLE_PERIOD_US * 5u / 2u);
     }
     (void)pam_fw_tick(fw);
+    if (!was_running && fw->phase == PAM_FW_RUN) { /* the hand-over: the move is planned now */
+        a->move_end_tick = (uint32_t)fw->start_tick + a->move_ticks + 1u;
+    }
 
-    err = absr(x[1] - fw->ref.z_m);
+    err = fw->phase == PAM_FW_RUN ? absr(x[1] - fw->ref.z_m) : PAM_R(0.0);
     if (k >= fw->start_tick && k <= a->move_end_tick && err > a->max_dyn_err_m) {
         a->max_dyn_err_m = err;
     }
@@ -102,7 +112,7 @@ int main(int argc, char **argv)
                                        PAM_FIG5_A_MAX, PAM_FIG5_J_MAX, PAM_FIG5_START_TICK};
     hal_tick_cfg_t cfg;
     hal_tick_stats_t stats;
-    int csv = 0, i, rc;
+    int csv = 0, startup = 0, i, rc;
     uint32_t r;
     pam_real move_s;
 
@@ -115,6 +125,8 @@ int main(int argc, char **argv)
             cfg.free_run = 1;
         } else if (strcmp(argv[i], "--csv") == 0) {
             csv = 1;
+        } else if (strcmp(argv[i], "--startup") == 0) {
+            startup = 1;
         } else if (strcmp(argv[i], "--ticks") == 0 && i + 1 < argc &&
                    parse_u32(argv[i + 1], &cfg.n_ticks) && cfg.n_ticks > 0u &&
                    cfg.n_ticks <= PAM_FIG5_TICKS) {
@@ -123,17 +135,32 @@ int main(int argc, char **argv)
                    parse_u32(argv[i + 1], &app.inject_tick)) {
             ++i;
         } else {
-            fprintf(stderr, "usage: %s [--ticks N<=%u] [--free-run] [--csv] [--inject-overrun K]\n",
+            fprintf(stderr,
+                    "usage: %s [--ticks N<=%u] [--free-run] [--csv] [--inject-overrun K] "
+                    "[--startup]\n",
                     argv[0], PAM_FIG5_TICKS);
             return 2;
         }
     }
     app.n_ticks = cfg.n_ticks;
 
-    hal_sim_reset(&pam_default_params, PAM_FIG5_Z0_M, pam_default_params.load_mass_kg);
-    pam_fw_init(&app.fw, &pam_default_params, &pam_default_gains, &move);
+    if (startup) { /* power-on: vented, on the brake; the move starts after the hand-over */
+        static const pam_fw_move_t after = {PAM_FIG5_Z0_M, PAM_FIG5_Z1_M, PAM_FIG5_V_MAX,
+                                            PAM_FIG5_A_MAX, PAM_FIG5_J_MAX, PAM_FIG5_START_TICK};
+        pam_startup_config_t su_cfg;
+        pam_startup_default_config(&pam_default_params, &su_cfg);
+        su_cfg.brake_fitted = PAM_R(1.0);
+        hal_sim_reset_braked(&pam_default_params, PAM_FIG5_Z0_M, pam_default_params.load_mass_kg);
+        pam_fw_init_startup(&app.fw, &pam_default_params, &pam_default_gains, &after, &su_cfg);
+        pam_traj_plan(PAM_FIG5_Z0_M, PAM_FIG5_Z1_M, PAM_FIG5_V_MAX, PAM_FIG5_A_MAX,
+                      PAM_FIG5_J_MAX, app.fw.plan); /* its duration; replanned at the hand-over */
+    } else {
+        hal_sim_reset(&pam_default_params, PAM_FIG5_Z0_M, pam_default_params.load_mass_kg);
+        pam_fw_init(&app.fw, &pam_default_params, &pam_default_gains, &move);
+    }
     move_s = app.fw.plan[PAM_PLAN_T_TOTAL] / pam_default_params.controller_sample_period_s;
-    app.move_end_tick = PAM_FIG5_START_TICK + (uint32_t)move_s + 1u;
+    app.move_ticks = (uint32_t)move_s;
+    app.move_end_tick = startup ? 0u : PAM_FIG5_START_TICK + app.move_ticks + 1u;
 
     rc = hal_tick_run(&cfg, app_tick, &app, &stats);
 
@@ -159,5 +186,13 @@ int main(int argc, char **argv)
            (double)(stats.ticks > 0u ? PAM_SQRT(app.sum_sq_err / (pam_real)stats.ticks)
                                      : PAM_R(0.0)),
            (double)app.fw.meas.z_m);
-    return (rc == 0 && stats.ticks == cfg.n_ticks && app.fw.n_faults == 0u) ? 0 : 1;
+    if (startup) {
+        printf("startup handover_s=%.3f status=%u z_hold_m=%.9g\n",
+               (double)app.fw.handover_tick * (double)pam_default_params.controller_sample_period_s,
+               app.fw.su_status, (double)app.fw.su_out.z_hold_m);
+    }
+    return (rc == 0 && stats.ticks == cfg.n_ticks && app.fw.n_faults == 0u &&
+            app.fw.phase == PAM_FW_RUN)
+               ? 0
+               : 1;
 }

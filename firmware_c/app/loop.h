@@ -1,9 +1,12 @@
 /*
  * loop.h: the fixed-rate control loop of the firmware, written against hal.h and the generated
- * controller (pam_traj, pam_controller). One call of pam_fw_tick() per sample period:
+ * controller (pam_traj, pam_controller, pam_startup). One call of pam_fw_tick() per sample
+ * period:
  *
- *     read encoder and pressure -> reference at t = (tick - move start) * Ts
- *     -> pam_ctrl_step -> write the valve voltage
+ *     read encoder and pressure
+ *     -> from power-on (pam_fw_init_startup): pam_startup_step until it hands over
+ *     -> then: reference at t = (tick - move start) * Ts -> pam_ctrl_step
+ *     -> write the brake and the valve voltage
  *
  * All state lives in a caller-owned pam_fw_t (no hidden statics): a port may run the tick from
  * an interrupt (cortex_m4) or a thread (posix).
@@ -13,6 +16,7 @@
 
 #include <stdint.h>
 
+#include "pam_startup.h"
 #include "pam_traj.h"
 
 #ifdef __cplusplus
@@ -29,6 +33,11 @@ typedef struct {
     uint32_t start_tick;     /**< sample at which the move starts */
 } pam_fw_move_t;
 
+/** What the loop runs in the present sample (pam_fw_t.phase). */
+#define PAM_FW_RUN 0     /**< the controller (pam_ctrl_step) */
+#define PAM_FW_STARTUP 1 /**< the start-up sequence (pam_startup_step), until it hands over */
+#define PAM_FW_STOPPED 2 /**< the start-up stopped on a fault: safe voltage, brake engaged */
+
 typedef struct {
     const pam_params_t *prm;
     const pam_gains_t *gains;
@@ -42,6 +51,15 @@ typedef struct {
     unsigned int status;  /**< status bits of the last sample (PAM_STATUS_*) */
     uint32_t n_faults;    /**< samples with a PAM_STATUS_FAULT_MASK bit */
     uint32_t n_saturated; /**< samples with PAM_STATUS_VALVE_SATURATED */
+    /* the start-up sequence (pam_fw_init_startup) */
+    int phase;                       /**< PAM_FW_RUN, PAM_FW_STARTUP or PAM_FW_STOPPED */
+    int brake;                       /**< the brake command of the last sample (1: engaged) */
+    pam_fw_move_t move;              /**< the move, planned at the hand-over */
+    pam_startup_config_t su_cfg;     /**< settings of the start-up */
+    pam_startup_state_t su;          /**< its state */
+    pam_startup_output_t su_out;     /**< its commands of the last sample */
+    unsigned int su_status;          /**< its status bits of the last sample (PAM_STARTUP_*) */
+    uint64_t handover_tick;          /**< sample of the hand-over (0 before it) */
 } pam_fw_t;
 
 /**
@@ -52,16 +70,28 @@ typedef struct {
 void pam_fw_init(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains,
                  const pam_fw_move_t *move);
 
+/**
+ * Start from power-on with the start-up sequence (pam_startup_step, settings cfg): the rig may
+ * be deflated, braked or mid-stroke. The ticks run the start-up until it hands over to the
+ * controller; the move is then planned from the hand-over position (move->z0_m is not used)
+ * and starts move->start_tick samples after the hand-over. The brake is written every tick.
+ */
+void pam_fw_init_startup(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains,
+                         const pam_fw_move_t *move, const pam_startup_config_t *cfg);
+
 /** Sensors -> fw->meas (the encoder count is converted to metres). */
 void pam_fw_sample(pam_fw_t *fw);
 
-/** Reference of the current sample and one controller step; no I/O. Returns the status. */
+/**
+ * The start-up sample (while it runs: its status bits, PAM_STARTUP_*), or the reference of the
+ * current sample and one controller step (its status bits, PAM_STATUS_*); no I/O.
+ */
 unsigned int pam_fw_compute(pam_fw_t *fw);
 
-/** fw->out.valve_V -> valve. */
+/** fw->brake -> brake, then fw->out.valve_V -> valve. */
 void pam_fw_actuate(pam_fw_t *fw);
 
-/** One sample: sample, compute, actuate, count. Returns the status bits. */
+/** One sample: sample, compute, actuate, count. Returns the status bits of pam_fw_compute. */
 unsigned int pam_fw_tick(pam_fw_t *fw);
 
 /** Time since the move's start of sample `tick` [s] (negative before the start). */

@@ -10,8 +10,8 @@
  *    clock_nanosleep loop) or port/cortex_m4/systick.c (1 kHz SysTick interrupt).
  *
  * Contract (what the loop relies on):
- *  - all sensor reads of one tick happen before the valve write of that tick; the value written
- *    is held until the next write (zero-order hold);
+ *  - all sensor reads of one tick happen before the brake and valve writes of that tick; the
+ *    values written are held until the next write (zero-order hold);
  *  - hal_encoder_read() returns the absolute position in encoder counts of
  *    PAM_HAL_ENCODER_M_PER_COUNT metres (position z = counts * resolution, 0 at the fully
  *    deflated muscle); hal_pressure_read() returns the absolute muscle pressure in Pa;
@@ -44,6 +44,16 @@ int32_t hal_encoder_read(void);
 pam_real hal_pressure_read(void);
 /** Valve set-point voltage [V], held until the next write. */
 void hal_valve_write(pam_real volts);
+
+/* ---- holding brake (board; the start-up sequence, pam_startup_step) ---- */
+
+/**
+ * Engage (non-zero) or release (0) the trolley's holding brake, held until the next write.
+ * Written every tick before hal_valve_write(). A fail-safe brake engages without power, so at
+ * power-on it holds; a board without a brake does nothing (and the start-up is configured
+ * with brake_fitted = 0).
+ */
+void hal_brake_write(int engage);
 
 /* ---- periodic time base (port) ---- */
 

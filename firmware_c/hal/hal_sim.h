@@ -23,6 +23,13 @@ extern "C" {
  */
 void hal_sim_reset(const pam_params_t *prm, pam_real z0_m, pam_real mass_kg);
 
+/**
+ * Put the simulated rig at power-on at z0_m [m] with mass_kg on it: the muscle vented (ambient
+ * pressure), the holding brake engaged (it holds the trolley where it is, any force), the spool
+ * at the valve's shifted zero. The rig also rests on the deflated end stop z = 0.
+ */
+void hal_sim_reset_braked(const pam_params_t *prm, pam_real z0_m, pam_real mass_kg);
+
 /** True rig state x = [p (Pa), z (m), zdot (m/s), u_spool (V)]. */
 void hal_sim_state(pam_real x[PAM_N_TRUTH_STATES]);
 

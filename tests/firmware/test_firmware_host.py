@@ -13,7 +13,7 @@ import pytest
 from pamgen.codegen.cbuild import STRICT_FLAGS
 from pamgen.firmware_c.tools import fwtools
 from pamgen.verify import pil_loop as pil
-from tests.support.sil_support import PRECISIONS, ROOT
+from tests.support.sil_support import PRECISIONS, ROOT, reference_params
 
 #: one worker: each worker's `built` would run make on the same build/firmware binaries, and
 #: one rebuilding pamfw while another executes it fails (EACCES) after generated/ changed
@@ -68,6 +68,27 @@ def test_fig5_closed_loop_on_the_host(fig5_runs, precision):
     zr = run.col("z_ref_m")
     assert zr[0] == pytest.approx(0.300, abs=1e-7) and zr[-1] == pytest.approx(0.050, abs=1e-7)
     assert np.all(np.abs(run.col("valve_V")) <= 5.0)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_fig5_from_power_on_through_the_start_up_on_the_host(built, precision):
+    """--startup: the simulated rig vented on its brake at 300 mm, pam_startup_step through the
+    loop (brake through the HAL) until it hands over, then the move 0.5 s later."""
+    run = fwtools.run_host(precision, "--free-run", "--csv", "--startup")
+    assert run.returncode == 0, run.text[-2000:]
+    line = next(ln for ln in run.text.splitlines() if ln.startswith("startup "))
+    kv = dict(item.split("=") for item in line.split()[1:])
+    t_ho, z_hold = float(kv["handover_s"]), float(kv["z_hold_m"])
+    assert 0.0 < t_ho <= 10.0 and int(kv["status"]) & 1  # PAM_STARTUP_DONE
+    p = reference_params().controller
+    assert p.z_min_m <= z_hold <= p.z_max_m
+    s = run.summary
+    assert s["faults"] == 0 and abs(s["final_z_meas_m"] - 0.050) < 1e-5
+    t, z = run.col("t_s"), run.col("z_m")
+    early = t <= t_ho + 0.5  # the start-up and the hold before the move: slow, never above z_max
+    speed = np.abs(np.diff(z[early])) / np.diff(t[early])
+    assert np.max(speed) <= p.range_return_speed_m_per_s
+    assert np.max(z) <= p.z_max_m
 
 
 def test_float_and_double_firmware_agree(fig5_runs):
