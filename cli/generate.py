@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from pamgen.cli.options import add_params
+from pamgen.cli.options import add_params, c_prefix
 from pamgen.codegen.outputs import help_listing
 from pamgen.core.progress import Progress
 
@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--prefix",
         default="pam",
-        type=_prefix,
+        type=c_prefix,
         help="prefix of every C symbol and file, a lower-case C identifier (default: pam)",
     )
     p.add_argument(
@@ -35,16 +35,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="replace generated files of --out even if they were edited since (or its "
         "MANIFEST.json was merged by git); files it did not write are still never deleted",
     )
-
-
-def _prefix(text: str) -> str:
-    """Validate --prefix: a lower-case C identifier."""
-    if not (text.isidentifier() and text.isascii() and text == text.lower()):
-        raise argparse.ArgumentTypeError(
-            f"must be a lower-case C identifier (letters, digits, _; not starting with a digit), "
-            f"got {text!r}"
-        )
-    return text
 
 
 def run(args: argparse.Namespace) -> int:

@@ -32,6 +32,7 @@ SUBCOMMANDS: dict[str, str] = {
     "verify": "pamgen.cli.verify",
     "vectors": "pamgen.cli.vectors",
     "fmu": "pamgen.cli.fmu",
+    "firmware": "pamgen.cli.firmware",
     "analyze": "pamgen.cli.analyze",
 }
 

@@ -65,3 +65,13 @@ def add_generated(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="its parameter file (default: the file its MANIFEST.json names)",
     )
+
+
+def c_prefix(text: str) -> str:
+    """Validate ``--prefix``: a lower-case C identifier (the generated C's prefix)."""
+    if not (text.isidentifier() and text.isascii() and text == text.lower()):
+        raise argparse.ArgumentTypeError(
+            f"must be a lower-case C identifier (letters, digits, _; not starting with a digit), "
+            f"got {text!r}"
+        )
+    return text

@@ -135,6 +135,8 @@ def runs(venv: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, obje
         "robustness": ["robustness", "fig5", "--n", "2", "--workers", "1", "--out", "rob"],
         "fmu": ["fmu", "--out", "ctrl.fmu"],
         "analyze": ["analyze", "--out", "an"],
+        "firmware": ["firmware", "--out", "fw"],
+        "generate_fw": ["generate", "--out", "fw/controller"],
     }
 
     def start(args: list[str]) -> subprocess.Popen[str]:
@@ -200,6 +202,8 @@ def test_wheel_has_one_top_level_name_and_the_package_data(wheel: Path):
         "robustness",
         "fmu",
         "analyze",
+        "firmware",
+        "generate_fw",
     ],
 )
 def test_every_subcommand_runs_from_the_wheel(runs, name):
@@ -235,6 +239,7 @@ def test_outputs_of_each_subcommand(runs):
         "rob",
         "ctrl.fmu",
         "an",
+        "fw",
     }
 
 
@@ -256,3 +261,44 @@ def test_caches_go_where_they_are_told_never_into_site_packages(runs):
     assert any(runs["build_dir"].rglob("*.so")), "--build-dir was not used by simulate"
     assert any(runs["cache"].rglob("*.so")), "$PAMGEN_CACHE_DIR was not used by reidentify"
     assert not any(runs["home"].rglob("*")), "something was written below $HOME"
+
+
+def test_the_firmware_skeleton_from_the_wheel_builds_host_and_m4f_and_runs_the_move(runs):
+    """`pamgen firmware --out fw` and `pamgen generate --out fw/controller` from the wheel,
+    outside the repository: the host build runs the example from power-on (start-up, then the
+    move) and the Cortex-M4F image runs it on QEMU, as `make pil` does in the repository."""
+    from pamgen.firmware_c.tools.fwtools import cross_toolchain_missing
+
+    fw = runs["cwd"] / "fw"
+    assert (fw / "controller" / "MANIFEST.json").is_file() and (fw / "FIRMWARE.json").is_file()
+
+    def make(*targets: str) -> str:
+        res = subprocess.run(
+            ["make", "-s", "-j", "2", "-C", str(fw), *targets],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=False,
+        )
+        assert res.returncode == 0, res.stdout + res.stderr
+        return res.stdout
+
+    make("host")
+    for precision in ("double", "float"):
+        res = subprocess.run(
+            [str(fw / "build" / f"host-{precision}" / "pamfw"), "--free-run", "--startup"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        assert res.returncode == 0, res.stdout + res.stderr
+        assert f"precision={precision}" in res.stdout and "faults=0" in res.stdout
+        assert "final_z_meas_m=0.05" in res.stdout  # the move's end, 50 mm
+        assert "startup handover_s=" in res.stdout
+    missing = cross_toolchain_missing()
+    if missing:
+        pytest.skip(missing)
+    out = make("run-m4")
+    assert "port=cortex-m4 precision=float" in out and "faults=0" in out
+    assert "startup handover_s=" in out and "final_z_meas_m=0.05" in out
