@@ -6,6 +6,11 @@ per class the worst of each figure and how many runs meet all four criteria: the
 (pam_ctrl_init) within 10 s, never faster than range_return_speed_m_per_s, never above z_max
 (or the start, if higher), the first 2 s after the hand-over within 0.5 mm of the hold position.
 
+Then why the sequence probes the balance through the brake: a brake released at the model's
+hold pressure, on the corner plants of the draws (mass and area 10 % off in opposite
+directions), with a valve that knows the imbalance at once and opens fully against it every
+0.1 ms (no controller can react sooner or harder): the speed the trolley still reaches.
+
     .venv/bin/python -m benchmarks.bench_startup [n]
 """
 
@@ -19,8 +24,12 @@ import numpy as np
 
 from pamgen.core.resources import reference_params_file, scenario_dir
 from pamgen.model.param_io import load_params
-from pamgen.model.startup_signals import status_bit
-from pamgen.sim.startup_loop import START_KINDS, StartupRunner, startup_campaign
+from pamgen.model.parameters import RigParams
+from pamgen.model.startup_signals import CONFIG, status_bit
+from pamgen.model.truth.setup import equilibrium_pressure
+from pamgen.sim.rig.cplant import CPlant
+from pamgen.sim.rig.physics import RigPhysics
+from pamgen.sim.startup_loop import START_KINDS, StartupRunner, drawn_rig, startup_campaign
 
 #: the criteria of issue 30
 T_HANDOVER_S, HOLD_DEV_M = 10.0, 0.5e-3
@@ -37,6 +46,10 @@ def main(n: int = 200) -> None:
     params = load_params(reference_params_file())
     c = params.controller
     runner = StartupRunner.for_params(params)
+    settings = ", ".join(
+        f"{sig.name} {v:.6g}" for sig, v in zip(CONFIG, runner.config, strict=True)
+    )
+    print(f"default settings (pam_startup_default_config): {settings}")
     print(
         f"{'effects':10} {'start':10} {'plants':>6} {'met':>4} {'t_handover max':>14} "
         f"{'|v| max':>10} {'z - z_max max':>13} {'hold dev max':>12}"
@@ -74,5 +87,32 @@ def main(n: int = 200) -> None:
     )
 
 
+def release_without_probe(params: RigParams) -> None:
+    """Peak speed after releasing the brake at the model's hold pressure (module docstring)."""
+    base = drawn_rig(params, np.random.default_rng(0), spread=0.0)
+    dt = 1.0e-4
+    print("brake released at the model's hold pressure, the valve fully against the imbalance:")
+    for mass, area in ((1.1, 0.9), (0.9, 1.1)):
+        rig = base.replace(
+            mass=mass * base.mass, **{f"c{i}": area * getattr(base, f"c{i}") for i in range(6)}
+        )
+        ph, plant = RigPhysics(rig), CPlant(rig)
+        peaks = []
+        for z in (0.05, 0.15, 0.25, 0.30):
+            x = ph.rest_state(z)
+            x[0] = x[6] = equilibrium_pressure(params, z)
+            v_peak, v_prev = 0.0, 0.0
+            for _ in range(5000):
+                short = ph.muscle_force(x[0], x[1], x[5]) < rig.mass * rig.g
+                x, _, _ = plant.advance(x, rig.u_max if short else rig.u_min, rig.mass, dt)
+                v_peak = max(v_peak, abs(x[2]))
+                if v_prev != 0.0 and x[2] * v_prev < 0.0:
+                    break  # the first stop
+                v_prev = x[2]
+            peaks.append(f"z = {z:.2f} m: {v_peak * 1e3:.1f} mm/s")
+        print(f"  mass x{mass}, area x{area}: " + ", ".join(peaks))
+
+
 if __name__ == "__main__":
     main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
+    release_without_probe(load_params(reference_params_file()))
