@@ -34,6 +34,7 @@ SUBCOMMANDS: dict[str, str] = {
     "fmu": "pamgen.cli.fmu",
     "firmware": "pamgen.cli.firmware",
     "analyze": "pamgen.cli.analyze",
+    "data": "pamgen.cli.data",
 }
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2

@@ -8,12 +8,6 @@ pressure reading and the holding brake; its outputs the state and the measuremen
 from __future__ import annotations
 
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
-from pamgen.model.truth.plant import TruthConfig, equilibrium_state
-from pamgen.model.truth.symbolic import (
-    build_truth_dp54_step,
-    build_truth_rhs,
-    build_truth_sample_start,
-)
 from pamgen.sim.fmu.variables import (
     TRUTH_STATE,
     Block,
@@ -23,7 +17,6 @@ from pamgen.sim.fmu.variables import (
     param_variable,
     signal_variables,
 )
-from pamgen.sim.scenario_truth import DEFAULT_INTEGRATOR, DEFAULT_RTOL, DEFAULT_SUBSTEPS
 
 
 def plant_parameter_fields() -> list[int]:
@@ -33,6 +26,13 @@ def plant_parameter_fields() -> list[int]:
     printed from: ``truth_rhs`` (and so ``pam_truth_rk4_step``), ``truth_dp54_step`` and
     ``truth_sample_start``: exactly the fields the plant reads.
     """
+    # deferred: importing it at the top would load NumPy, CasADi with this module
+    from pamgen.model.truth.symbolic import (
+        build_truth_dp54_step,
+        build_truth_rhs,
+        build_truth_sample_start,
+    )
+
     used: set[int] = set()
     for f in (build_truth_rhs(), build_truth_dp54_step(), build_truth_sample_start()):
         for k in range(f.n_out()):
@@ -55,6 +55,12 @@ def plant_variables(params: RigParams) -> FmuVariables:
         initial state ``x0.*``), inputs (``valve_V``, ``mass_kg``, ``p_noise_Pa``), outputs
         (the state, and the measurements ``z_meas_m``, ``p_meas_Pa``).
     """
+    # deferred: importing it at the top would load NumPy, CasADi with this module
+    from pamgen.model.truth.plant import TruthConfig, equilibrium_state
+
+    # deferred: importing it at the top would load NumPy with this module
+    from pamgen.sim.scenario_truth import DEFAULT_INTEGRATOR, DEFAULT_RTOL, DEFAULT_SUBSTEPS
+
     fields, values = runtime_fields(), flatten(params)
     used = plant_parameter_fields()
     prm = tuple(param_variable(fields[i], values[i], "tunable") for i in used)

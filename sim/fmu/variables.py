@@ -22,8 +22,6 @@ from pamgen.core.resources import scenario_dir
 from pamgen.model import signals as sg
 from pamgen.model import startup_signals as ss
 from pamgen.model.parameters import RigParams, ScalarField, flatten, runtime_fields
-from pamgen.model.startup_kernels import build_startup_kernels
-from pamgen.model.truth.plant import equilibrium_pressure
 
 FmiType = Literal["Real", "Integer", "Boolean"]
 #: what the master may do with a variable (the wrapper's set rules)
@@ -200,6 +198,9 @@ def controller_variables(params: RigParams) -> FmuVariables:
         (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``), outputs (``valve_V``,
         the diagnostics, the reference followed ``ref_used.*``, ``status``).
     """
+    # deferred: importing it at the top would load NumPy, CasADi with this module
+    from pamgen.model.truth.plant import equilibrium_pressure
+
     values = flatten(params)
     prm = []
     for sf, v in zip(runtime_fields(), values, strict=True):
@@ -278,6 +279,9 @@ def startup_blocks(params: RigParams) -> tuple[Block, ...]:
         ``startup.*`` settings (``pam_startup_config_t``), ``use_startup``, the outputs
         ``startup.status``, ``startup.phase`` and ``brake``.
     """
+    # deferred: importing it at the top would load NumPy, CasADi with this module
+    from pamgen.model.startup_kernels import build_startup_kernels
+
     cfg = build_startup_kernels(params).config(flatten(params))
     starts = [float(x) for x in cfg.full().ravel()]
     settings = tuple(

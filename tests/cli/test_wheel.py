@@ -1,4 +1,10 @@
-"""The installed wheel: one import name, bundled data, every subcommand from a foreign directory.
+"""A new user's journey on the installed wheel, from a directory outside the repository.
+
+The journey is the README's: install, ``pamgen data`` (the bundled inputs copied out), gains,
+generate, the CMake and Make builds of the example, simulate fig5, fig6, fig5_mismatch and
+realistic, robustness with a small ``--n``, identify and reidentify on the copied data, verify on
+reidentify's output (without ``--params``), vectors, fmu, analyze.  Also: the wheel has one
+import name and every file of the layout's folders, and nothing of tests/, tools/, benchmarks/.
 
 The wheel is built from a copy of the working tree (``pip wheel --no-deps --no-build-isolation``:
 offline, ~2 s) and installed with ``--no-deps`` into a fresh virtual environment without pip,
@@ -18,28 +24,15 @@ import json
 import os
 import shutil
 import subprocess
-import sys
-import sysconfig
-import tomllib
 import zipfile
 from pathlib import Path
 
 import pytest
 
 from tests.support.sil_support import GENERATED, ROOT
+from tests.support.wheel import SOURCES, build_wheel, install_wheel, make_venv
 
 pytestmark = pytest.mark.xdist_group("wheel")
-
-#: what the wheel is built from: pyproject.toml, README and the folders of the layout's one rule
-#: (``pamgen.X`` lives in ``X/``), read from pyproject.toml's package-dir
-SOURCES = (
-    "pyproject.toml",
-    "README.md",
-    *tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
-        "package-dir"
-    ].values(),
-)
-DATA = ROOT / "data" / "example_rig"
 
 
 def _tree(d: Path, skip_pycache: bool = True) -> dict[str, int]:
@@ -52,47 +45,13 @@ def _tree(d: Path, skip_pycache: bool = True) -> dict[str, int]:
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    work = tmp_path_factory.mktemp("wheel")
-    src = work / "src"
-    src.mkdir()
-    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.so", "*.o")
-    for name in SOURCES:
-        s = ROOT / name
-        if s.is_dir():
-            shutil.copytree(s, src / name, ignore=ignore)
-        else:
-            shutil.copy2(s, src / name)
-    cmd = [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation"]
-    res = subprocess.run(
-        [*cmd, "-w", str(work / "dist"), str(src)], capture_output=True, text=True, check=False
-    )
-    assert res.returncode == 0, res.stdout + res.stderr
-    (whl,) = (work / "dist").glob("pamgen-*.whl")
-    return whl
+    return build_wheel(tmp_path_factory.mktemp("wheel"))
 
 
 @pytest.fixture(scope="module")
 def venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    env_dir = tmp_path_factory.mktemp("venv")
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], check=True)
-    py = env_dir / "bin" / "python"
-    site = Path(
-        subprocess.run(
-            [str(py), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    )
-    (site / "_pamgen_test_deps.pth").write_text(sysconfig.get_path("purelib") + "\n")
-    res = subprocess.run(
-        [sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-deps"]
-        + ["--no-index", str(wheel)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert res.returncode == 0, res.stdout + res.stderr
+    env_dir = make_venv(tmp_path_factory.mktemp("venv"))
+    install_wheel(env_dir, wheel)
     return env_dir
 
 
@@ -126,12 +85,20 @@ def runs(venv: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, obje
     import matplotlib
 
     env["MPLCONFIGDIR"] = matplotlib.get_cachedir()
+    data = "pamgen-data/data/example_rig"  # the copy `pamgen data` makes
     commands = {
+        "data": ["data", "--out", "pamgen-data"],
         "gains": ["gains", "--json"],
         "generate": ["generate", "--out", "gen"],
         "simulate": ["simulate", "fig5", "--out", "sim", "--build-dir", str(build_dir)],
-        "identify": ["identify", str(DATA), "--out", "rig.toml"],
-        "reidentify": ["reidentify", str(DATA), "--out", "reid"],
+        **{
+            f"simulate {sc}": ["simulate", sc, "--seeds", "1", "--out", f"sim-{sc}"]
+            for sc in ("fig6", "fig5_mismatch", "realistic")
+        },
+        "identify": ["identify", data, "--out", "rig.toml"],
+        "reidentify": ["reidentify", data, "--out", "reid"],
+        "verify": ["verify", "--generated", "reid/generated", "--points", "1000"],
+        "vectors": ["vectors", "--generated", "gen", "--out", "vec"],
         "robustness": ["robustness", "fig5", "--n", "2", "--workers", "1", "--out", "rob"],
         "fmu": ["fmu", "--out", "ctrl.fmu"],
         "analyze": ["analyze", "--out", "an"],
@@ -194,11 +161,17 @@ def test_wheel_has_one_top_level_name_and_the_package_data(wheel: Path):
     [
         "version",
         "help",
+        "data",
         "gains",
         "generate",
         "simulate",
+        "simulate fig6",
+        "simulate fig5_mismatch",
+        "simulate realistic",
         "identify",
         "reidentify",
+        "verify",
+        "vectors",
         "robustness",
         "fmu",
         "analyze",
@@ -231,16 +204,57 @@ def test_outputs_of_each_subcommand(runs):
     assert json.loads((cwd / "rob" / "summary.json").read_text())
     assert (cwd / "ctrl.fmu").is_file() and (cwd / "an" / "margins.json").is_file()
     assert (cwd / "reid" / "analysis" / "margins.json").is_file()
+    for sc in ("fig6", "fig5_mismatch", "realistic"):
+        m = json.loads((cwd / f"sim-{sc}" / "metrics.json").read_text())
+        assert m["scenario"] == sc and m["fault_steps"] == 0, sc
+    # reidentify's output verifies without --params (it names its own parameter file)
+    assert "0 failed" in r["verify"][1] and "staleness.regeneration" in r["verify"][1]
+    assert (cwd / "vec" / "pam_golden_vectors.h").is_file()
+    assert (cwd / "vec" / "pam_golden_runner.c").is_file()
     assert {p.name for p in cwd.iterdir()} == {
+        "pamgen-data",
         "gen",
         "sim",
+        "sim-fig6",
+        "sim-fig5_mismatch",
+        "sim-realistic",
         "rig.toml",
         "reid",
+        "vec",
         "rob",
         "ctrl.fmu",
         "an",
         "fw",
     }
+
+
+def test_the_example_builds_with_cmake_and_make_as_the_readme_says(runs, tmp_path):
+    """The README's two builds of the generated example, in the user's directory."""
+    gen = runs["cwd"] / "gen"
+    for tool in ("cmake", "make"):
+        if shutil.which(tool) is None:
+            if os.environ.get("PAMGEN_REQUIRE_CMAKE") == "1":
+                pytest.fail(f"{tool} is required (PAMGEN_REQUIRE_CMAKE=1)")
+            pytest.skip(f"{tool} not installed")
+    build = tmp_path / "build"
+    for cmd in (["cmake", "-S", str(gen), "-B", str(build)], ["cmake", "--build", str(build)]):
+        res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        assert res.returncode == 0, res.stdout + res.stderr
+    out = subprocess.run([str(build / "pam_example")], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip().endswith("converged"), out.stdout
+    proj = tmp_path / "fw"
+    proj.mkdir()
+    (proj / "Makefile").write_text(
+        f"include {gen}/pam_sources.mk\n"
+        "CPPFLAGS += $(PAM_CPPFLAGS)\n"
+        "example: $(PAM_EXAMPLE_OBJ) $(PAM_CONTROLLER_OBJ) $(PAM_PLANT_OBJ)\n"
+        "\t$(CC) $^ -o $@ $(PAM_LDLIBS)\n"
+    )
+    res = subprocess.run(["make", "-s", "-C", str(proj), "example"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+    out = subprocess.run([str(proj / "example")], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip().endswith("converged"), out.stdout
+    assert not list(gen.rglob("*.o"))  # the objects went to build/pam, not into gen/
 
 
 def test_generate_from_the_wheel_is_byte_identical_to_generated(runs):
