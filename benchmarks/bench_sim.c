@@ -28,7 +28,7 @@ int main(int argc, char **argv)
     pam_sim_config_t tc, tc0; /* the truth's settings: as read, and the run's copy */
     pam_hn_config_t cfg;
     pam_hn_inputs_t in = {NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
-    pam_hn_result_t res = {0, 0};
+    pam_hn_result_t res = {0, 0, 0, 0, 0.0};
     if (argc != 3) {
         fprintf(stderr, "usage: %s INPUT REPS\n", argv[0]);
         return 2;

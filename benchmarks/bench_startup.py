@@ -54,6 +54,7 @@ def main(n: int = 200) -> None:
         f"{'effects':10} {'start':10} {'plants':>6} {'met':>4} {'t_handover max':>14} "
         f"{'|v| max':>10} {'z - z_max max':>13} {'hold dev max':>12}"
     )
+    took = 0.0
     for effects in ("none", "realistic"):
         eff = None if effects == "none" else _effects(effects)
         for i, kind in enumerate(START_KINDS):
@@ -72,8 +73,9 @@ def main(n: int = 200) -> None:
             print(
                 f"{effects:10} {kind:10} {n:6d} {int(met.sum()):4d} {t.max():12.2f} s "
                 f"{v.max() * 1e3:7.2f} mm/s {top.max() * 1e3:10.3f} mm {dev.max() * 1e6:9.1f} um"
-                f"   [{time.perf_counter() - t0:.0f} s]"
             )
+            took += time.perf_counter() - t0
+    print(f"({took:.0f} s for the {6 * n} runs, 1 process)", file=sys.stderr)
     # braked anywhere on [0, z_max], also where pressure_max cannot balance the load
     rows = startup_campaign(params, "braked", n, 3001, None, runner, anywhere=True)
     refused = [r for r in rows if int(r["status"]) & status_bit("FAULT_HOLD")]

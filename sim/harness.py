@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pamgen.core.resources import folder
+from pamgen.model.startup_signals import CONFIG as STARTUP_CONFIG
 from pamgen.sim.result import harness_layout, record_columns
 from pamgen.sim.scenario import MAX_RETARGET  # harness.h PAM_HN_MAX_RETARGET
 
@@ -58,13 +59,19 @@ class Config(ctypes.Structure):
         *c_fields(_D, "mass_kg", "mass_step_t_s", "mass_after_kg"),
         *c_fields(_I, "delay_samples"),
         *c_fields(_D, "u_init_V"),
+        *c_fields(_I, "startup", "brake"),
+        *c_fields(_D * len(STARTUP_CONFIG), "startup_cfg"),
+        *c_fields(_D, "stop_after_s"),
     ]
 
 
 class Result(ctypes.Structure):
     """``pam_hn_result_t``."""
 
-    _fields_ = c_fields(_I, "n_faults", "plant_status")
+    _fields_ = [
+        *c_fields(_I, "n_faults", "plant_status", "handover_k", "startup_status"),
+        *c_fields(_D, "z_hold_m"),
+    ]
 
 
 @dataclass(frozen=True)
@@ -121,6 +128,9 @@ def config(
     mass: tuple[float, float, float] = (0.0, -1.0, 0.0),
     delay_samples: int = 0,
     u_init_V: float = math.nan,
+    startup: Sequence[float] | None = None,
+    brake: bool = False,
+    stop_after_s: float = 0.0,
 ) -> Config:
     """The settings of one run.
 
@@ -144,6 +154,15 @@ def config(
         Samples between the controller's command and the plant (0 to 8).
     u_init_V : float
         What the plant receives before the first command arrives (NaN: the first command).
+    startup : sequence of float, optional
+        The start-up's settings (:data:`pamgen.model.startup_signals.CONFIG` order): the run
+        starts with ``pam_startup_step`` until it hands over, and the planner's move (``z1_m``;
+        NaN holds) starts ``t_start_s`` after the hand-over; None: ``pam_ctrl_init`` at k = 0.
+    brake : bool
+        The plant's holding brake, engaged at the start (the independent plant; needs
+        ``startup``).
+    stop_after_s : float
+        With ``startup``: end the run this long after the hand-over (<= 0: ``n_steps``).
 
     Returns
     -------
@@ -165,6 +184,10 @@ def config(
         *mass,
         delay_samples,
         u_init_V,
+        int(startup is not None),
+        int(brake),
+        (ctypes.c_double * len(STARTUP_CONFIG))(*(startup if startup is not None else ())),
+        stop_after_s,
     )
 
 
@@ -224,6 +247,12 @@ class Record:
         Samples with a FAULT status.
     plant_status : int
         0, or the plant's error that ended the run.
+    handover_k : int
+        The start-up's hand-over sample (-1: none; 0 without a start-up).
+    startup_status : int
+        The start-up's last status bits (``PAM_STARTUP_*``; 0 without a start-up).
+    z_hold_m : float
+        The position handed over, m (NaN: none).
     """
 
     data: np.ndarray
@@ -231,6 +260,9 @@ class Record:
     cpu_time_s: float
     n_faults: int
     plant_status: int
+    handover_k: int = 0
+    startup_status: int = 0
+    z_hold_m: float = math.nan
 
 
 def call(
@@ -284,7 +316,16 @@ def call(
     wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
     if got < 0:
         raise LayoutError(f"the harness refused a record of {cfg.n_columns} columns")
-    return Record(rec[:got], wall, cpu, res.n_faults, res.plant_status)
+    return Record(
+        rec[:got],
+        wall,
+        cpu,
+        res.n_faults,
+        res.plant_status,
+        res.handover_k,
+        res.startup_status,
+        res.z_hold_m,
+    )
 
 
 def ptr(a: np.ndarray) -> ctypes.c_void_p:

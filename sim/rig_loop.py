@@ -74,6 +74,11 @@ def pressure_noise(n: int, sigma: float, seed: int) -> np.ndarray:
     return np.random.default_rng(seed).normal(0.0, sigma, n)
 
 
+def loop_dll(lib: str) -> ctypes.CDLL:
+    """The loop library ``lib`` (:func:`pamgen.sim.rig.cplant.loop_library`), loaded and checked."""
+    return _dll(lib)
+
+
 @cache
 def _dll(lib: str) -> ctypes.CDLL:
     dll = ctypes.CDLL(lib)

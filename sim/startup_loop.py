@@ -1,8 +1,9 @@
 """The start-up sequence in closed loop: the generated C against the independent plant.
 
-:class:`StartupRunner` runs ``sim/rig/csrc/startup_loop.c``: ``pam_startup_step`` from a start
-state until it hands over, then ``pam_ctrl_step`` holding the hand-over position, against the
-independent plant (:mod:`pamgen.sim.rig`) with its end stop and holding brake.
+:class:`StartupRunner` runs the closed-loop harness (``sim/csim/harness_loop.h``, its start-up
+phase) with the independent plant (``sim/rig/csrc/rig_loop.c``): ``pam_startup_step`` from a
+start state until it hands over, then ``pam_ctrl_step`` holding the hand-over position, against
+the plant's end stop and holding brake (:mod:`pamgen.sim.rig`).
 :func:`start_state` draws the three classes of start the sequence is made for:
 
 * ``deflated``: the muscle at ambient pressure, the trolley on the end stop z = 0, no brake;
@@ -19,10 +20,9 @@ first 2 s after the hand-over.
 
 from __future__ import annotations
 
-import ctypes
+import math
 import tomllib
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -32,27 +32,14 @@ from pamgen.model.gains import gains_function
 from pamgen.model.param_write import dump_params
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.startup_kernels import build_startup_kernels
-from pamgen.sim.rig.cplant import build_library, csrc_dir
+from pamgen.sim import harness
+from pamgen.sim.rig.cplant import loop_library
 from pamgen.sim.rig.effects import validate_effects
 from pamgen.sim.rig.params import N_STATES, RigVector, build_rig
 from pamgen.sim.rig.physics import RigPhysics
+from pamgen.sim.rig_loop import RIG_COLUMNS, loop_dll
 from pamgen.sim.simulate import generated_dir_for
 
-#: the loop's record (startup_loop.c)
-COLUMNS: tuple[str, ...] = (
-    "t_s",
-    "z_m",
-    "zdot_m_per_s",
-    "p_Pa",
-    "z_meas_m",
-    "p_meas_Pa",
-    "valve_V",
-    "brake",
-    "phase",
-    "startup_status",
-    "ctrl_status",
-    "z_hold_m",
-)
 #: the classes of start
 START_KINDS: tuple[str, ...] = ("deflated", "braked", "mid_stroke")
 #: the window after the hand-over in which the hold is judged, s
@@ -71,24 +58,6 @@ DRAWN_FACTORS: tuple[str, ...] = (
 SPOOL_TAU_S = 0.003
 
 
-class _Config(ctypes.Structure):
-    _fields_ = [
-        ("sample_period_s", ctypes.c_double),
-        ("plant_brake", ctypes.c_double),
-        ("after_s", ctypes.c_double),
-    ]
-
-
-@cache
-def _dll(lib: str) -> ctypes.CDLL:
-    dll = ctypes.CDLL(lib)
-    dll.pam_su_run.restype = ctypes.c_int
-    dll.pam_su_ncol.restype = ctypes.c_int
-    if dll.pam_su_ncol() != len(COLUMNS):
-        raise RuntimeError("startup_loop.c and pamgen.sim.startup_loop disagree on the columns")
-    return dll
-
-
 @dataclass(frozen=True)
 class StartupRun:
     """Record of one run.
@@ -96,33 +65,40 @@ class StartupRun:
     Attributes
     ----------
     data : numpy.ndarray
-        (samples, len(COLUMNS)).
+        (samples, len(:data:`pamgen.sim.rig_loop.RIG_COLUMNS`)) record of the harness.
     handover_k : int or None
         Sample of the hand-over (None: none happened).
     plant_status : int
         0, or the plant's error (it left its domain).
     sample_period_s : float
         Ts, s.
+    startup_status : int
+        The start-up's last status bits (``PAM_STARTUP_*``).
+    z_hold_m : float
+        The position handed over, m (NaN: none).
     """
 
     data: np.ndarray
     handover_k: int | None
     plant_status: int
     sample_period_s: float
+    startup_status: int
+    z_hold_m: float
 
     def col(self, name: str) -> np.ndarray:
-        """One signal by its :data:`COLUMNS` name."""
-        return self.data[:, COLUMNS.index(name)]
+        """One signal by its :data:`pamgen.sim.rig_loop.RIG_COLUMNS` name."""
+        return self.data[:, RIG_COLUMNS.index(name)]
 
 
 @dataclass
 class StartupRunner:
-    """A built start-up loop: library, controller vectors and start-up settings.
+    """A built loop: library, controller vectors and start-up settings.
 
     Attributes
     ----------
     library : str
-        Shared library of startup_loop.c, the plant and the generated sources.
+        The harness's library with the independent plant and the generated sources
+        (:func:`pamgen.sim.rig.cplant.loop_library`).
     ctrl_params, gains, config : numpy.ndarray
         The controller's flat parameters and gains, the start-up's default settings.
     sample_period_s : float
@@ -139,13 +115,10 @@ class StartupRunner:
     def for_params(cls, params: RigParams, generated_dir: Path | None = None) -> StartupRunner:
         """Prepare the loop of a controller parameter set (generates its C if needed)."""
         gen = generated_dir_for(params) if generated_dir is None else Path(generated_dir)
-        src = csrc_dir()
-        sources = [src / "startup_loop.c", src / "pam_rig.c", *sorted(gen.glob("*.c"))]
-        lib = build_library(sources, [src, gen], "libstartuploop")
         prm = np.asarray(flatten(params), float)
         gains = np.asarray(gains_function()(prm), float).ravel()
         cfg = np.asarray(build_startup_kernels(params).config(prm), float).ravel()
-        return cls(str(lib), prm, gains, cfg, params.controller.sample_period_s)
+        return cls(str(loop_library(gen)), prm, gains, cfg, params.controller.sample_period_s)
 
     def run(
         self,
@@ -180,7 +153,6 @@ class StartupRunner:
         StartupRun
             The record.
         """
-        dll = _dll(self.library)
         x = np.ascontiguousarray(x0, float)
         if x.shape != (N_STATES,):
             raise ValueError(f"x0 must have {N_STATES} entries")
@@ -191,29 +163,34 @@ class StartupRunner:
         if "brake_fitted" not in (config or {}):
             cfg[names.index("brake_fitted")] = 1.0 if brake_fitted else 0.0
         noise = np.ascontiguousarray(noise_Pa, float)
-        n = len(noise)
-        rec = np.zeros((n, len(COLUMNS)))
-        k_ho, plant = ctypes.c_int(-1), ctypes.c_int(0)
-        loop_cfg = _Config(self.sample_period_s, float(brake_fitted), float(after_s))
-        vec = [np.ascontiguousarray(a, float) for a in (self.ctrl_params, self.gains, cfg)]
-        prm = np.ascontiguousarray(rig.values, float)
-
-        def p(a: np.ndarray) -> ctypes.c_void_p:
-            return ctypes.c_void_p(a.ctypes.data)
-
-        got = dll.pam_su_run(
-            *(p(a) for a in vec),
-            p(prm),
-            ctypes.byref(loop_cfg),
-            p(x),
-            p(noise),
-            ctypes.c_int(n),
-            p(rec),
-            ctypes.byref(k_ho),
-            ctypes.byref(plant),
+        # after the hand-over the controller holds where it handed over (the move's z1 NaN)
+        hold = {"z0_m": float(x[1]), "z1_m": math.nan, "t_start_s": 0.0}
+        hold.update(v_max_m_per_s=1.0, a_max_m_per_s2=1.0, j_max_m_per_s3=1.0)
+        hc = harness.config(
+            self.sample_period_s,
+            len(noise),
+            len(RIG_COLUMNS),
+            move=hold,
+            mass=(rig.mass, rig.mass_step_t, rig.mass_after),
+            delay_samples=int(rig.delay),
+            u_init_V=rig.u_zero,
+            startup=cfg,
+            brake=brake_fitted,
+            stop_after_s=after_s,
         )
-        k = int(k_ho.value)
-        return StartupRun(rec[:got], None if k < 0 else k, int(plant.value), self.sample_period_s)
+        dll = loop_dll(self.library)
+        prm = np.ascontiguousarray(rig.values, float)
+        head = [harness.ptr(a) for a in (self.ctrl_params, self.gains, prm, x)]
+        rec = harness.call(dll.pam_rig_loop_run, head, hc, noise_Pa=noise)
+        k = rec.handover_k
+        return StartupRun(
+            rec.data,
+            None if k < 0 else k,
+            rec.plant_status,
+            self.sample_period_s,
+            rec.startup_status,
+            rec.z_hold_m,
+        )
 
 
 def start_state(
@@ -286,7 +263,7 @@ def startup_metrics(run: StartupRun, window_s: float = HOLD_WINDOW_S) -> dict[st
     n = int(round(window_s / run.sample_period_s))
     after = slice(k, k + n)
     if len(z) >= k + n:
-        out["hold_dev_m"] = float(np.max(np.abs(z[after] - run.col("z_hold_m")[k])))
+        out["hold_dev_m"] = float(np.max(np.abs(z[after] - run.z_hold_m)))
     return out
 
 
@@ -387,7 +364,7 @@ def startup_campaign(
         run = run_.run(rig, x0, rng.normal(0.0, sigma, n_noise), braked)
         m = startup_metrics(run)
         m["plant_status"] = float(run.plant_status)
-        m["status"] = float(run.col("startup_status")[-1])
+        m["status"] = float(run.startup_status)
         m["z0_m"], m["p0_Pa"] = float(x0[1]), float(x0[0])
         out.append(m)
     return out

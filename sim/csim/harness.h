@@ -25,6 +25,9 @@
  *                                                    mass held: 0, or the plant's error
  *   static double pam_hn_rhs_count(const pam_hn_plant_t *pl);
  *                                                    right-hand-side evaluations so far
+ *   #define PAM_HN_HAS_BRAKE 0 or 1                  whether the plant has a holding brake
+ *   static void pam_hn_set_brake(pam_hn_plant_t *pl, int engaged);
+ *                                                    the brake over the next advance
  *
  * Record row (row-major, cfg->n_columns doubles per sample), in blocks:
  *   PAM_HN_SIGNALS, then PAM_N_DIAG diagnostics                 (pamgen.sim.result.COLUMNS)
@@ -37,7 +40,7 @@
 #ifndef PAM_HARNESS_H
 #define PAM_HARNESS_H
 
-#include "pam_controller.h"
+#include "pam_startup.h"
 
 /** Most re-targets of one run (sim/scenario.py MAX_RETARGET). */
 #define PAM_HN_MAX_RETARGET 8
@@ -77,6 +80,13 @@ typedef struct {
      * arrives the plant receives u_init_V (NaN: the first command) */
     int delay_samples;
     double u_init_V;
+    /* the start-up sequence before the controller (docs/startup.md): 0, pam_ctrl_init at
+     * k = 0; 1, pam_startup_step (settings startup_cfg) until it hands over, then the
+     * controller, and the planner's move from the hand-over position t_move_s later */
+    int startup;
+    int brake; /**< the plant's holding brake, engaged at k = 0, driven by the start-up */
+    double startup_cfg[PAM_N_STARTUP_CONFIG]; /**< pam_startup_config_t's values, in order */
+    double stop_after_s; /**< end the run this long after the hand-over (<= 0: n_steps) */
 } pam_hn_config_t;
 
 /** Per-sample inputs: each NULL, or n_steps values (ref: n_steps x PAM_N_REF). */
@@ -97,6 +107,9 @@ typedef struct {
 typedef struct {
     int n_faults;     /**< samples with a FAULT status */
     int plant_status; /**< 0, or the error of the plant's advance that ended the run */
+    int handover_k;   /**< the start-up's hand-over sample (-1: none; 0 without a start-up) */
+    int startup_status; /**< the start-up's last status bits (PAM_STARTUP_*) */
+    double z_hold_m;  /**< the position handed over (NaN: none) */
 } pam_hn_result_t;
 
 /**

@@ -13,6 +13,9 @@
  *   3. the reference: the caller's row, or the planner (re-planned at each re-target);
  *   4. outer loop off: the position the controller sees is the reference's;
  *   5. pam_ctrl_init at k = 0; a poisoned state is overwritten with NaN; pam_ctrl_step;
+ *      with cfg->startup, pam_startup_step instead until it hands over (its brake output to
+ *      the plant), then the controller with the planner's move from the hand-over position;
+ *      a start-up fault ends the run;
  *   6. the command enters the valve's delay line; the plant receives the delayed command plus
  *      the injected one;
  *   7. the record row (truth at the sample instant), the plant advanced over Ts with the
@@ -23,6 +26,9 @@
 
 #ifndef PAM_HN_N_OWN
 #error "define the plant (harness.h) before including harness_loop.h"
+#endif
+#ifndef PAM_HN_HAS_BRAKE
+#error "define PAM_HN_HAS_BRAKE and pam_hn_set_brake (harness.h) before harness_loop.h"
 #endif
 
 #include <math.h>
@@ -126,6 +132,51 @@ static void pam_hn_record(const pam_hn_plant_t *plant, int ncol, const pam_ref_t
     }
 }
 
+/* the start-up of a run (cfg->startup): its settings, state and last commands */
+typedef struct {
+    pam_startup_config_t cfg;
+    pam_startup_state_t st;
+    pam_startup_output_t out;
+    int done; /* handed over (or no start-up) */
+} pam_hn_startup_t;
+
+static void pam_hn_startup_init(const pam_params_t *ctrl, const pam_hn_config_t *cfg,
+                                pam_hn_startup_t *su)
+{
+    pam_real flat[PAM_N_STARTUP_CONFIG];
+    int i;
+    for (i = 0; i < PAM_N_STARTUP_CONFIG; ++i) flat[i] = (pam_real)cfg->startup_cfg[i];
+    memcpy(&su->cfg, flat, sizeof su->cfg);
+    pam_startup_init(ctrl, &su->st);
+    memset(&su->out, 0, sizeof su->out);
+    su->done = !cfg->startup;
+}
+
+/* One start-up sample: its command in *out (the diagnostics zero), its brake in *braked; at
+ * the hand-over the controller's state is set and the move planned from where it handed over,
+ * starting cfg->t_move_s later. */
+static void pam_hn_startup_step(const pam_params_t *ctrl, const pam_gains_t *g,
+                                const pam_hn_config_t *cfg, pam_hn_startup_t *su,
+                                pam_hn_planner_t *pl, const pam_meas_t *y, int k, double t,
+                                pam_state_t *st, pam_output_t *out, int *braked,
+                                pam_hn_result_t *res)
+{
+    const unsigned int status = pam_startup_step(ctrl, g, &su->cfg, &su->st, y, st, &su->out);
+    res->startup_status = (int)status;
+    memset(out, 0, sizeof *out);
+    out->valve_V = su->out.valve_V;
+    *braked = cfg->brake && su->out.brake > (pam_real)0.5;
+    if ((status & PAM_STARTUP_DONE) != 0u) {
+        su->done = 1;
+        *braked = 0;
+        res->handover_k = k;
+        res->z_hold_m = (double)su->out.z_hold_m;
+        pam_traj_plan(su->out.z_hold_m, (pam_real)cfg->z1_m, (pam_real)cfg->v_max,
+                      (pam_real)cfg->a_max, (pam_real)cfg->j_max, pl->plan);
+        pl->t_plan = t + cfg->t_move_s;
+    }
+}
+
 /*
  * Run the closed loop (harness.h) against plant.  gains: PAM_N_GAINS values (NULL: the
  * generated ones).  Returns the number of samples recorded (cfg->n_steps, or fewer when the
@@ -149,16 +200,24 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
     const double *mass_in = in->mass_kg, *ref = in->ref;
     double ubuf[PAM_HN_MAX_DELAY + 1], prev[2] = {0.0, 0.0};
     pam_hn_planner_t planner;
+    pam_hn_startup_t su;
     pam_state_t st;
     pam_gains_t g;
-    int k, i;
+    int k, i, braked = cfg->brake;
 
     res->n_faults = 0;
     res->plant_status = 0;
+    res->handover_k = cfg->startup ? -1 : 0;
+    res->startup_status = 0;
+    res->z_hold_m = cfg->startup ? (double)NAN : cfg->z0_m;
     if (ncol != PAM_HN_NBASE && ncol != tail + PAM_HN_NTAIL
         && ncol != tail + PAM_HN_NTAIL + PAM_N_STATE) {
         return -1;
     }
+    if (cfg->brake && (!PAM_HN_HAS_BRAKE || !cfg->startup)) {
+        return -1; /* a brake needs a plant that has one, and the start-up to release it */
+    }
+    pam_hn_startup_init(ctrl, cfg, &su);
     pam_hn_gains(ctrl, gains, control_on, &g);
     for (i = 0; i <= PAM_HN_MAX_DELAY; ++i) ubuf[i] = u_init;
     planner.t_plan = cfg->t_move_s;
@@ -183,21 +242,31 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
             prev[0] = zm;
             prev[1] = pm;
         }
-        pam_hn_reference(cfg, ref, &planner, k, t, &r);
         row[PAM_HN_T] = t;
         row[PAM_HN_ZMEAS] = zm;
         row[PAM_HN_PMEAS] = pm;
-        y.z_m = control_on ? (pam_real)zm : r.z_m; /* off: the model at the set point */
-        y.p_Pa = (pam_real)pm;
-        if (k == 0) {
-            pam_ctrl_init(ctrl, &g, &y, &r, &st);
+        status = 0u;
+        if (!su.done) { /* the start-up: its reference is the position it goes to */
+            y.z_m = (pam_real)zm;
+            y.p_Pa = (pam_real)pm;
+            pam_hn_startup_step(ctrl, &g, cfg, &su, &planner, &y, k, t, &st, &out, &braked, res);
+            memset(&r, 0, sizeof r);
+            r.z_m = su.out.z_hold_m;
         }
-        if (poison != NULL && poison[k] != 0.0) {
-            pam_real flat[PAM_N_STATE];
-            for (i = 0; i < PAM_N_STATE; ++i) flat[i] = (pam_real)NAN;
-            memcpy(&st, flat, sizeof st);
+        if (su.done) {
+            pam_hn_reference(cfg, ref, &planner, k, t, &r);
+            y.z_m = control_on ? (pam_real)zm : r.z_m; /* off: the model at the set point */
+            y.p_Pa = (pam_real)pm;
+            if (k == 0 && !cfg->startup) {
+                pam_ctrl_init(ctrl, &g, &y, &r, &st);
+            }
+            if (poison != NULL && poison[k] != 0.0) {
+                pam_real flat[PAM_N_STATE];
+                for (i = 0; i < PAM_N_STATE; ++i) flat[i] = (pam_real)NAN;
+                memcpy(&st, flat, sizeof st);
+            }
+            status = pam_ctrl_step(ctrl, &g, &st, &y, &r, &out);
         }
-        status = pam_ctrl_step(ctrl, &g, &st, &y, &r, &out);
         if (status & PAM_STATUS_FAULT_MASK) {
             ++res->n_faults;
         }
@@ -215,6 +284,7 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
         }
         pam_hn_record(plant, ncol, &r, &out, &st, status, u, row);
         mass = (t_m1 >= 0.0 && t + 0.5 * Ts >= t_m1 - 1e-9) ? m1 : m0;
+        pam_hn_set_brake(plant, braked);
         rc = pam_hn_advance(plant, u, mass_in != NULL ? mass_in[k] : mass, Ts);
         if (ncol > PAM_HN_NBASE) {
             row[tail + PAM_HN_NRHS] = pam_hn_rhs_count(plant);
@@ -222,6 +292,11 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
         if (rc != 0) {
             res->plant_status = rc;
             return k + 1;
+        }
+        if (((unsigned int)res->startup_status & PAM_STARTUP_FAULT_MASK) != 0u
+            || (cfg->startup && su.done && cfg->stop_after_s > 0.0
+                && (double)(k - res->handover_k) * Ts >= cfg->stop_after_s - 0.5 * Ts)) {
+            return k + 1; /* the start-up stopped, or the run after its hand-over is complete */
         }
     }
     return n;

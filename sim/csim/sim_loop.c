@@ -138,6 +138,13 @@ typedef struct {
 } pam_hn_plant_t;
 
 #define PAM_HN_N_OWN 0 /* no columns of its own */
+#define PAM_HN_HAS_BRAKE 0 /* the model-consistent truth has no brake (nor end stop) */
+
+static void pam_hn_set_brake(pam_hn_plant_t *s, int engaged)
+{
+    (void)s;
+    (void)engaged;
+}
 
 static void pam_hn_read(const pam_hn_plant_t *s, double noise_Pa, double *z_m, double *p_Pa)
 {

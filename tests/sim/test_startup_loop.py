@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pamgen.model import signals as sg
 from pamgen.model import startup_signals as ss
 from pamgen.sim.rig.physics import RigPhysics
 from pamgen.sim.startup_loop import (
@@ -58,10 +59,9 @@ def test_every_drawn_start_hands_over_slowly_and_holds(runner, kind):
         assert m["z_max_m"] <= max(c.z_max_m, x0[1]), label
         assert m["hold_dev_m"] <= 0.5e-3, label
         k = run.handover_k
-        hold = run.col("z_hold_m")[k]
-        assert c.z_min_m <= hold <= c.z_max_m, label
+        assert c.z_min_m <= run.z_hold_m <= c.z_max_m, label
         # the controller runs from the hand-over on without a fault
-        assert not np.any(run.col("ctrl_status")[k:].astype(int) & 0b11100), label
+        assert not np.any(run.col("status")[k:].astype(int) & sg.FAULT_MASK), label
 
 
 def test_braked_where_pressure_max_cannot_balance_the_load_is_refused(runner):
@@ -74,11 +74,10 @@ def test_braked_where_pressure_max_cannot_balance_the_load_is_refused(runner):
     assert x0[0] > c.pressure_max_Pa
     x0[0] = x0[6] = P.gas.ambient_pressure_Pa
     run = runner.run(rig, x0, _noise(np.random.default_rng(1)), True)
-    status = int(run.col("startup_status")[-1])
+    status = run.startup_status
     assert status & ss.status_bit("FAULT_HOLD") and status & ss.status_bit("BRAKE_ENGAGED")
     assert run.handover_k is None
     assert np.max(np.abs(run.col("zdot_m_per_s"))) <= c.range_return_speed_m_per_s
-    assert run.col("brake")[-1] == 1.0
 
 
 def test_a_pressure_outside_the_hold_band_at_rest_is_refused_without_acting(runner):
@@ -88,7 +87,7 @@ def test_a_pressure_outside_the_hold_band_at_rest_is_refused_without_acting(runn
     rig = drawn_rig(P, np.random.default_rng(0), spread=0.0).replace(sens_offset=2.5e5)
     x0 = RigPhysics(rig).rest_state(0.15)
     run = runner.run(rig, x0, _noise(np.random.default_rng(2)), False)
-    status = int(run.col("startup_status")[-1])
+    status = run.startup_status
     assert status & ss.status_bit("FAULT_PRESSURE_BAND")
     assert np.all(run.col("valve_V") == P.valve.safe_voltage_V)
     assert run.handover_k is None
@@ -101,11 +100,11 @@ def test_invalid_readings_are_waited_out_at_the_safe_voltage_until_the_time_out(
     x0, _ = start_state("braked", rig, P, np.random.default_rng(3))
     noise = np.full(SAMPLES, reading - x0[0] if np.isfinite(reading) else reading)
     run = runner.run(rig, x0, noise, True)
-    st = run.col("startup_status").astype(int)
-    assert np.all(st[:-1] & ss.status_bit("WAIT_SENSORS"))
+    st = run.startup_status
+    assert st & ss.status_bit("WAIT_SENSORS") and st & ss.status_bit("BRAKE_ENGAGED")
     assert np.all(run.col("valve_V") == P.valve.safe_voltage_V)
-    assert np.all(run.col("brake") == 1.0)
-    assert st[-1] & ss.status_bit("FAULT_TIMEOUT")
+    assert np.all(run.col("z_m") == x0[1])  # the brake held the trolley throughout
+    assert st & ss.status_bit("FAULT_TIMEOUT")
     assert run.col("t_s")[-1] == pytest.approx(P.controller.sample_period_s * (10_000 - 1))
 
 
@@ -117,7 +116,7 @@ def test_a_brake_that_does_not_hold_is_a_fault(runner):
     rig = drawn_rig(P, np.random.default_rng(0), spread=0.0).replace(mass=0.8 * P.load.mass_kg)
     x0, _ = start_state("deflated", rig, P, np.random.default_rng(4))
     run = runner.run(rig, x0, _noise(np.random.default_rng(5)), False, config={"brake_fitted": 1})
-    status = int(run.col("startup_status")[-1])
+    status = run.startup_status
     assert status & ss.status_bit("FAULT_BRAKE")
     assert run.handover_k is None
     assert np.max(np.abs(run.col("zdot_m_per_s"))) <= P.controller.range_return_speed_m_per_s
@@ -131,7 +130,7 @@ def test_a_move_that_cannot_finish_in_time_times_out(runner):
     run = runner.run(
         rig, x0, _noise(np.random.default_rng(7)), False, config={"lift_speed_m_per_s": 1e-3}
     )
-    status = int(run.col("startup_status")[-1])
+    status = run.startup_status
     assert status & ss.status_bit("FAULT_TIMEOUT")
     assert run.col("t_s")[-1] == pytest.approx(9.999)
     # moving at a tenth of the lift speed's default, after a lift-off at the force ramp's pace

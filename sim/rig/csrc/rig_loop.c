@@ -3,8 +3,9 @@
  * (sim/csim/harness.h), and pam_rig_loop_run, the loop against it.
  *
  * Sensors: pam_rig_measure (encoder round or floor, the lagged pressure sensor with its offset,
- * the sample's noise); advance: pam_rig_advance over the sample with the command the valve
- * receives (the harness delays it by the plant's samples of delay).  Its own record columns
+ * the sample's noise); advance: pam_rig_advance_braked over the sample with the command the
+ * valve receives (the harness delays it by the plant's samples of delay) and the brake the
+ * start-up commands (the plant's end stop and holding brake: pam_rig.h).  Its own record columns
  * are PAM_RIG_LOOP_COLUMNS (checked by pamgen.sim.rig_loop).  It instantiates the harness's
  * loop (harness_loop.h) for this plant.  Hand-written harness, not generated.
  */
@@ -25,7 +26,12 @@ typedef struct {
     pam_rig_t rig;
     pam_rig_integ_t integ;
     double x[PAM_RIG_NX];
+    int braked; /* the holding brake over the next advance */
 } pam_hn_plant_t;
+
+#define PAM_HN_HAS_BRAKE 1
+
+static void pam_hn_set_brake(pam_hn_plant_t *r, int engaged) { r->braked = engaged; }
 
 #define PAM_HN_N_OWN (0 PAM_RIG_LOOP_COLUMNS(RL_COUNT))
 
@@ -45,7 +51,7 @@ static void pam_hn_truth(const pam_hn_plant_t *r, double x4[4], double *own)
 
 static int pam_hn_advance(pam_hn_plant_t *r, double u_V, double mass_kg, double dt_s)
 {
-    return pam_rig_advance(&r->rig, r->x, u_V, mass_kg, dt_s, &r->integ);
+    return pam_rig_advance_braked(&r->rig, r->x, u_V, mass_kg, r->braked, dt_s, &r->integ);
 }
 
 static double pam_hn_rhs_count(const pam_hn_plant_t *r) { return (double)r->integ.n_rhs; }
@@ -72,5 +78,6 @@ int pam_rig_loop_run(const pam_params_t *ctrl, const pam_real *gains,
     pam_rig_prepare(truth, &r.rig);
     pam_rig_integ_init(0.25 * cfg->sample_period_s, &r.integ);
     for (i = 0; i < PAM_RIG_NX; ++i) r.x[i] = x0[i];
+    r.braked = 0;
     return pam_hn_run(ctrl, gains, &r, cfg, in, rec, res);
 }
