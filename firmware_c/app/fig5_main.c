@@ -61,14 +61,14 @@ static int app_tick(void *ctx)
     const uint64_t k = fw->tick;
     pam_real x[PAM_N_TRUTH_STATES];
     pam_real err;
-    const int was_running = fw->phase == PAM_FW_RUN;
+    const int was_running = (fw->phase == PAM_FW_RUN) ? 1 : 0;
 
     hal_sim_state(x); /* the truth the sensors sample at this tick */
     if (k == a->inject_tick) {
         hal_busy_wait_us(PAM_SAMPLE_PERIOD_US * 5u / 2u);
     }
     (void)pam_fw_tick(fw);
-    if (!was_running && fw->phase == PAM_FW_RUN) { /* the hand-over: the move is planned now */
+    if ((was_running == 0) && (fw->phase == PAM_FW_RUN)) { /* the hand-over: the move is planned now */
         a->move_end_tick = (uint32_t)fw->start_tick + a->move_ticks + 1u;
     }
 

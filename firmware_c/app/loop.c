@@ -41,7 +41,7 @@ static unsigned int pam_fw_startup(pam_fw_t *fw)
     fw->su_status = pam_startup_step(fw->prm, fw->gains, &fw->su_cfg, &fw->su, &fw->meas,
                                      &fw->state, &fw->su_out);
     fw->out.valve_V = fw->su_out.valve_V;
-    fw->brake = fw->su_out.brake > PAM_R(0.5);
+    fw->brake = (fw->su_out.brake > PAM_R(0.5)) ? 1 : 0;
     if ((fw->su_status & PAM_STARTUP_FAULT_MASK) != 0u) {
         fw->phase = PAM_FW_STOPPED;
     } else if ((fw->su_status & PAM_STARTUP_DONE) != 0u) {
@@ -51,23 +51,31 @@ static unsigned int pam_fw_startup(pam_fw_t *fw)
         fw->handover_tick = fw->tick;
         fw->brake = 0;
         fw->phase = PAM_FW_RUN;
+    } else {
+        /* the start-up goes on */
     }
     return fw->su_status;
 }
 
 unsigned int pam_fw_compute(pam_fw_t *fw)
 {
-    if (fw->phase == PAM_FW_STARTUP && (pam_fw_startup(fw) & PAM_STARTUP_DONE) == 0u) {
-        return fw->su_status;
+    unsigned int status;
+    if (fw->phase == PAM_FW_STARTUP) {
+        (void)pam_fw_startup(fw); /* at the hand-over the controller runs in this sample */
     }
-    if (fw->phase == PAM_FW_STOPPED) {
-        fw->out.valve_V = fw->prm->valve_safe_voltage_V;
-        fw->brake = 1;
-        return fw->su_status;
+    if (fw->phase == PAM_FW_RUN) {
+        pam_traj_eval(fw->plan, pam_fw_time_s(fw, fw->tick), &fw->ref);
+        fw->status = pam_ctrl_step(fw->prm, fw->gains, &fw->state, &fw->meas, &fw->ref,
+                                   &fw->out);
+        status = fw->status;
+    } else {
+        if (fw->phase == PAM_FW_STOPPED) {
+            fw->out.valve_V = fw->prm->valve_safe_voltage_V;
+            fw->brake = 1;
+        }
+        status = fw->su_status;
     }
-    pam_traj_eval(fw->plan, pam_fw_time_s(fw, fw->tick), &fw->ref);
-    fw->status = pam_ctrl_step(fw->prm, fw->gains, &fw->state, &fw->meas, &fw->ref, &fw->out);
-    return fw->status;
+    return status;
 }
 
 void pam_fw_actuate(pam_fw_t *fw)
@@ -83,11 +91,11 @@ unsigned int pam_fw_tick(pam_fw_t *fw)
     pam_fw_sample(fw);
     status = pam_fw_compute(fw);
     pam_fw_actuate(fw);
-    controlled = fw->phase == PAM_FW_RUN; /* the status bits are the controller's */
-    if (controlled && (status & PAM_STATUS_FAULT_MASK) != 0u) {
+    controlled = (fw->phase == PAM_FW_RUN) ? 1 : 0; /* the status bits are the controller's */
+    if ((controlled != 0) && ((status & PAM_STATUS_FAULT_MASK) != 0u)) {
         ++fw->n_faults;
     }
-    if (controlled && (status & PAM_STATUS_VALVE_SATURATED) != 0u) {
+    if ((controlled != 0) && ((status & PAM_STATUS_VALVE_SATURATED) != 0u)) {
         ++fw->n_saturated;
     }
     ++fw->tick;
@@ -138,7 +146,7 @@ void pam_fw_init_startup(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_
     fw->su_cfg = *cfg;
     pam_startup_init(prm, &fw->su);
     fw->phase = PAM_FW_STARTUP;
-    fw->brake = cfg->brake_fitted > PAM_R(0.5); /* held until the first tick */
+    fw->brake = (cfg->brake_fitted > PAM_R(0.5)) ? 1 : 0; /* held until the first tick */
     /* a plan that holds the position until the hand-over replans it */
     pam_traj_plan(move->z0_m, move->z0_m, move->v_max_m_per_s, move->a_max_m_per_s2,
                   move->j_max_m_per_s3, fw->plan);

@@ -46,7 +46,7 @@ void hal_sim_reset_braked(const pam_params_t *prm, pam_real z0_m, pam_real mass_
 
 void hal_brake_write(int engage)
 {
-    sim_brake = engage != 0;
+    sim_brake = (engage != 0) ? 1 : 0;
 }
 
 void hal_sim_state(pam_real x[PAM_N_TRUTH_STATES])
@@ -81,7 +81,7 @@ void hal_valve_write(pam_real volts)
         for (i = 0; i < PAM_N_TRUTH_STATES; ++i) {
             sim_x[i] = next[i];
         }
-        if (sim_brake) { /* the brake takes whatever force: the trolley stays */
+        if (sim_brake != 0) { /* the brake takes whatever force: the trolley stays */
             sim_x[1] = z_held;
             sim_x[2] = PAM_R(0.0);
         }
