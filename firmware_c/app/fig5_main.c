@@ -68,7 +68,7 @@ static int app_tick(void *ctx)
         hal_busy_wait_us(PAM_SAMPLE_PERIOD_US * 5u / 2u);
     }
     (void)pam_fw_tick(fw);
-    if ((was_running == 0) && (fw->phase == PAM_FW_RUN)) { /* the hand-over: the move is planned now */
+    if ((was_running == 0) && (fw->phase == PAM_FW_RUN)) { /* the hand-over: the move planned */
         a->move_end_tick = (uint32_t)fw->start_tick + a->move_ticks + 1u;
     }
 
