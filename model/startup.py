@@ -60,6 +60,22 @@ def finite(x: Any) -> Any:
     return ca.fabs(x) <= FINITE_LIMIT
 
 
+def all_of(flags: list[Any]) -> Any:
+    """The logical and of CasADi flags."""
+    out = flags[0]
+    for f in flags[1:]:
+        out = ca.logic_and(out, f)
+    return out
+
+
+def any_of(flags: list[Any]) -> Any:
+    """The logical or of CasADi flags."""
+    out = flags[0]
+    for f in flags[1:]:
+        out = ca.logic_or(out, f)
+    return out
+
+
 def readings_valid(prm: Any, z: Any, p: Any) -> Any:
     """Whether a measurement is one the controller could use at all (CasADi flag).
 
@@ -80,17 +96,15 @@ def readings_valid(prm: Any, z: Any, p: Any) -> Any:
     """
     c = prm.controller
     mid, stroke = 0.5 * (c.z_min_m + c.z_max_m), c.z_max_m - c.z_min_m
-    flags = [
-        finite(z),
-        finite(p),
-        p > 0.0,
-        p <= c.pressure_valid_max_Pa,
-        ca.fabs(z - mid) <= STATE_MARGIN * stroke,
-    ]
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_and(out, f)
-    return out
+    return all_of(
+        [
+            finite(z),
+            finite(p),
+            p > 0.0,
+            p <= c.pressure_valid_max_Pa,
+            ca.fabs(z - mid) <= STATE_MARGIN * stroke,
+        ]
+    )
 
 
 def hold_pressure(prm: Any, z: Any) -> Any:

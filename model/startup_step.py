@@ -47,6 +47,8 @@ from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_
 from pamgen.model.gains import split_gains
 from pamgen.model.muscle import piston_area
 from pamgen.model.startup import (
+    all_of,
+    any_of,
     flow_voltage,
     hold_band,
     hold_pressure,
@@ -222,7 +224,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     moved = ca.fabs(d) >= PROBE_COUNTS * enc
     p_new = S["p_target_Pa"] - m * (2.0 * d / (t_free * t_free)) / area
     n_probe = S["probes"] + 1.0
-    cant = _any([p_new > c.pressure_max_Pa, p_new < c.pressure_min_Pa, n_probe >= MAX_PROBES])
+    cant = any_of([p_new > c.pressure_max_Pa, p_new < c.pressure_min_Pa, n_probe >= MAX_PROBES])
     below = z < C["z_goal_min_m"]
     probe_next = _pick(
         [
@@ -291,7 +293,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
         (P["MOVE"], move_next, move),
         (P["SETTLE"], settle_next, settle),
     ]
-    active = _any([_is(ph, k) for k, _, _ in table])
+    active = any_of([_is(ph, k) for k, _, _ in table])
     held = ca.logic_and(ca.logic_not(valid), ca.logic_not(_is(ph, P["START"])))
     nxt = _pick([(held, ph), *((_is(ph, k), n) for k, n, _ in table)], ph)
     new = {
@@ -302,10 +304,10 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     samples = ca.if_else(active, ca.fmin(S["samples"] + 1.0, COUNT_MAX), S["samples"])
     bits["FAULT_TIMEOUT"] = ca.logic_and(active, samples * T >= C["timeout_s"] - 0.5 * T)
     above = ca.fmax(c.z_max_m, z_start) + GUARD_M
-    bits["FAULT_RANGE"] = _all([active, valid, z > above])
+    bits["FAULT_RANGE"] = all_of([active, valid, z > above])
     for name in ("FAULT_PRESSURE_BAND", "FAULT_BRAKE", "FAULT_HOLD"):
         bits[name] = ca.logic_and(bits[name], ca.logic_not(held))
-    fault_now = _any(list(bits.values()))
+    fault_now = any_of(list(bits.values()))
     nxt = ca.if_else(ca.logic_and(active, fault_now), FAULT, nxt)
     faults = S["faults"] + sum(float(ss.status_bit(n)) * f for n, f in bits.items())
     faults = ca.if_else(active, faults, S["faults"])
@@ -329,7 +331,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     u_press = pressure_loop_voltage(prm, p, new["p_target"], z)
     safe = prm.valve.safe_voltage_V
     valve = _pick([(looping, u_loop), (pressing, u_press)], safe)
-    engaged = _any([is_nxt[n] for n in ("START", "WAIT_SENSORS", "PRESSURISE", "FAULT")])
+    engaged = any_of([is_nxt[n] for n in ("START", "WAIT_SENSORS", "PRESSURISE", "FAULT")])
     engage = ca.logic_and(braked_rig, ca.logic_or(engaged, ca.logic_not(valid)))
     brake = ca.if_else(engage, 1.0, 0.0)
     p_out = _pick([(looping, p_des), (pressing, new["p_target"])], 0.0)
@@ -378,17 +380,3 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
         "handover": handover,
         "ctrl_state": ca.vertcat(*ctrl),
     }
-
-
-def _any(flags: list[Any]) -> Any:
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_or(out, f)
-    return out
-
-
-def _all(flags: list[Any]) -> Any:
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_and(out, f)
-    return out

@@ -38,22 +38,13 @@ from pamgen.sim.rig.effects import validate_effects
 from pamgen.sim.rig.params import N_STATES, RigVector, build_rig
 from pamgen.sim.rig.physics import RigPhysics
 from pamgen.sim.rig_loop import RIG_COLUMNS, loop_dll
+from pamgen.sim.robustness import FACTORS  # the factors pamgen robustness draws
 from pamgen.sim.simulate import generated_dir_for
 
 #: the classes of start
 START_KINDS: tuple[str, ...] = ("deflated", "braked", "mid_stroke")
 #: the window after the hand-over in which the hold is judged, s
 HOLD_WINDOW_S = 2.0
-#: the factors drawn for a plant (as ``pamgen robustness`` draws them)
-DRAWN_FACTORS: tuple[str, ...] = (
-    "mass",
-    "area",
-    "volume",
-    "valve_gain",
-    "coulomb",
-    "viscous",
-    "deadzone",
-)
 #: the valve spool's time constant of the drawn plants (the scenarios' value), s
 SPOOL_TAU_S = 0.003
 
@@ -291,7 +282,7 @@ def drawn_rig(
     params : RigParams
         The rig's parameters (the plant reads its constants from them, as from the file).
     rng : numpy.random.Generator
-        One draw per factor of :data:`DRAWN_FACTORS`, in that order.
+        One draw per factor of :data:`FACTORS`, in that order.
     spread : float
         s.
     effects : dict, optional
@@ -304,7 +295,7 @@ def drawn_rig(
     """
     data = tomllib.loads(dump_params(params))
     rig_file = {sec: dict(data[sec]) for sec in ("gas", "muscle", "load", "valve", "controller")}
-    scale = {f: 1.0 + float(rng.uniform(-spread, spread)) for f in DRAWN_FACTORS}
+    scale = {f: 1.0 + float(rng.uniform(-spread, spread)) for f in FACTORS}
     eff = validate_effects({**(effects or {}), "scale": scale})
     truth = {
         "spool_tau_s": SPOOL_TAU_S,
