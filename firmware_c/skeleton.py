@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from importlib import resources
+from importlib import metadata, resources
 from pathlib import Path
 
 import jinja2
@@ -99,8 +99,6 @@ def render_skeleton(prefix: str = "pam", controller: str = "controller") -> dict
     dict
         Relative path to contents.
     """
-    from importlib import metadata  # here: 40 ms that only the rendering needs
-
     nm = Naming(prefix)
     src = resources.files("pamgen.firmware_c")
     env = jinja2.Environment(

@@ -14,7 +14,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STARTUP_STATE 16
+#define PAM_N_STARTUP_STATE 17
 #define PAM_N_STARTUP_OUTPUT 7
 #define PAM_N_STARTUP_CONFIG 5
 
@@ -86,6 +86,11 @@ typedef struct {
      */
     pam_real force_int_N;
     pam_real p_target_Pa; /**< pressure target while the brake or a support holds, absolute [Pa] */
+    /**
+     * highest pressure the start-up asks for: pressure_max, or the pressure the muscle held at the
+     * start if higher (never raised beyond what it had), absolute [Pa]
+     */
+    pam_real p_ceiling_Pa;
     pam_real z_anchor_m; /**< position when the present phase began (probe, lift-off) [m] */
     pam_real z_goal_m; /**< position the sequence hands over at [m] */
     pam_real z_start_m; /**< first valid position (the upper guard is above it) [m] */
@@ -207,7 +212,7 @@ void pam_startup_start_ok(const pam_params_t *prm, const pam_meas_t *meas, pam_r
  * @param[out] ctrl_state pam_state_t: the controller's state for the hand-over (prior: the load at
  *     rest under closed loop)
  *
- * Generated from model.startup_step.startup_sample (765 operations).
+ * Generated from model.startup_step.startup_sample (769 operations).
  */
 void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains,
                                const pam_startup_config_t *cfg, const pam_startup_state_t *state,

@@ -28,6 +28,12 @@ STATE: tuple[Signal, ...] = (
         "integral force of the position loop; while lifting off, the force the muscle is ramped to",
     ),
     Signal("p_target_Pa", "Pa", "pressure target while the brake or a support holds, absolute"),
+    Signal(
+        "p_ceiling_Pa",
+        "Pa",
+        "highest pressure the start-up asks for: pressure_max, or the pressure the muscle held "
+        "at the start if higher (never raised beyond what it had), absolute",
+    ),
     Signal("z_anchor_m", "m", "position when the present phase began (probe, lift-off)"),
     Signal("z_goal_m", "m", "position the sequence hands over at"),
     Signal("z_start_m", "m", "first valid position (the upper guard is above it)"),

@@ -136,6 +136,10 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     vh = ca.if_else(fresh, 0.0, _clip(vb + L[1] * inn, -v_pl, v_pl))
     ah = ca.if_else(fresh, 0.0, _clip(S["zddot_hat_m_per_s2"] + L[2] * inn, -a_pl, a_pl))
     z_start = ca.if_else(fresh, z, S["z_start_m"])
+    # never ask for more than pressure_max, or than the muscle held at the start (a load that
+    # hangs above pressure_max is lowered on the air it has, not dropped to the limit)
+    p_top = ca.fmin(ca.fmax(c.pressure_max_Pa, p), gas.supply_pressure_Pa)
+    ceiling = ca.if_else(fresh, ca.if_else(valid, p_top, c.pressure_max_Pa), S["p_ceiling_Pa"])
 
     # --- the quantities the phases decide on
     area = piston_area(z, prm)
@@ -191,7 +195,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
         P["MOVE"],
     )
     bits["FAULT_PRESSURE_BAND"] = ca.logic_and(_is(ph, P["START"]), _is(start_next, FAULT))
-    p_hold = _clip(p_eq, c.pressure_min_Pa, c.pressure_max_Pa)
+    p_hold = _clip(p_eq, c.pressure_min_Pa, ceiling)
     start = {
         **keep,
         "p_target": p_hold,
@@ -224,7 +228,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     moved = ca.fabs(d) >= PROBE_COUNTS * enc
     p_new = S["p_target_Pa"] - m * (2.0 * d / (t_free * t_free)) / area
     n_probe = S["probes"] + 1.0
-    cant = any_of([p_new > c.pressure_max_Pa, p_new < c.pressure_min_Pa, n_probe >= MAX_PROBES])
+    cant = any_of([p_new > ceiling, p_new < c.pressure_min_Pa, n_probe >= MAX_PROBES])
     below = z < C["z_goal_min_m"]
     probe_next = _pick(
         [
@@ -248,7 +252,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     f_ramp = S["force_int_N"] + LIFT_FORCE_RATE_SHARE * m * ld.gravity_m_per_s2 * T
     p_ramp = gas.ambient_pressure_Pa + f_ramp / area
     lifted = z - S["z_anchor_m"] >= LIFTOFF_COUNTS * enc
-    lift_next = _pick([(lifted, P["MOVE"]), (p_ramp > c.pressure_max_Pa, FAULT)], P["LIFTOFF"])
+    lift_next = _pick([(lifted, P["MOVE"]), (p_ramp > ceiling, FAULT)], P["LIFTOFF"])
     bits["FAULT_HOLD"] = ca.logic_or(
         bits["FAULT_HOLD"], ca.logic_and(_is(ph, P["LIFTOFF"]), _is(lift_next, FAULT))
     )
@@ -321,8 +325,8 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     e = new["z_ref"] - zh
     f_des = new["f_int"] + weight(new["v_ref"]) + m * (a_ref + kv * (new["v_ref"] - vh) + kp * e)
     p_raw = desired_pressure(f_des, z, prm)
-    p_des = _clip(p_raw, c.pressure_min_Pa, c.pressure_max_Pa)
-    free = ca.logic_and(p_raw >= c.pressure_min_Pa, p_raw <= c.pressure_max_Pa)
+    p_des = _clip(p_raw, c.pressure_min_Pa, ceiling)
+    free = ca.logic_and(p_raw >= c.pressure_min_Pa, p_raw <= ceiling)
     integrate = ca.logic_and(looping, free)
     new["f_int"] = ca.if_else(integrate, new["f_int"] + T * m * ki * e, new["f_int"])
     nu = pressure_rate_command(p, p_des, z, vh, prm)
@@ -355,6 +359,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
         "zdot_ref_m_per_s": new["v_ref"],
         "force_int_N": new["f_int"],
         "p_target_Pa": new["p_target"],
+        "p_ceiling_Pa": ceiling,
         "z_anchor_m": new["z_anchor"],
         "z_goal_m": new["z_goal"],
         "z_start_m": z_start,

@@ -11,7 +11,8 @@ the plant's end stop and holding brake (:mod:`pamgen.sim.rig`).
   is within pressure_max (elsewhere the load cannot be balanced within the limits and the
   sequence refuses: FAULT_HOLD), at any pressure in [p0, pressure_max];
 * ``mid_stroke``: no brake, the trolley hangs at rest on the muscle anywhere in the operating
-  range where the plant's hold pressure is within pressure_max.
+  range where the plant holds the load (its hold pressure below the supply's; above
+  pressure_max the sequence lowers it on the air it has).
 
 :func:`startup_metrics` measures a run against issue 30's acceptance: the time to the hand-over,
 the fastest motion, the highest position, the largest deviation from the hold position in the
@@ -225,8 +226,8 @@ def start_state(
         x = _holdable_rest(ph, r.z_stop, c.z_max_m, p_lim, rng)
         x[0] = x[6] = float(rng.uniform(r.p0, c.pressure_max_Pa))
         return x, True
-    if kind == "mid_stroke":
-        return _holdable_rest(ph, c.z_min_m, c.z_max_m, c.pressure_max_Pa, rng), False
+    if kind == "mid_stroke":  # hanging at rest: wherever the plant holds the load at all
+        return _holdable_rest(ph, c.z_min_m, c.z_max_m, np.nextafter(r.ps, 0.0), rng), False
     raise ValueError(f"kind must be one of {START_KINDS}, got {kind!r}")
 
 

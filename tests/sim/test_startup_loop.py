@@ -80,6 +80,23 @@ def test_braked_where_pressure_max_cannot_balance_the_load_is_refused(runner):
     assert np.max(np.abs(run.col("zdot_m_per_s"))) <= c.range_return_speed_m_per_s
 
 
+def test_a_load_hanging_above_pressure_max_is_lowered_on_its_own_air(runner):
+    """A heavy plant hanging near the top at a pressure above pressure_max (the supply holds
+    it): the sequence never asks for more than the muscle has, lowers it slowly to where
+    pressure_max holds it, and hands over there."""
+    P = reference_params()
+    c = P.controller
+    rig = drawn_rig(P, np.random.default_rng(0), spread=0.0).replace(mass=1.07 * P.load.mass_kg)
+    x0 = RigPhysics(rig).rest_state(0.302)
+    assert c.pressure_max_Pa < x0[0] < rig.ps
+    run = runner.run(rig, x0, _noise(np.random.default_rng(8)), False)
+    m = startup_metrics(run)
+    assert m["t_handover_s"] <= 10.0 and m["hold_dev_m"] <= 0.5e-3, m
+    assert m["v_max_m_per_s"] <= c.range_return_speed_m_per_s, m
+    assert m["z_max_m"] <= x0[1] + 1e-6 and run.z_hold_m < x0[1], m
+    assert np.max(run.col("p_Pa")) <= x0[0] + 6 * P.sensors.pressure_noise_Pa
+
+
 def test_a_pressure_outside_the_hold_band_at_rest_is_refused_without_acting(runner):
     """A sensor reading 2.5 bar high on a trolley hanging at rest: pam_ctrl_init would refuse
     it, so the sequence never commands anything but the safe voltage."""
