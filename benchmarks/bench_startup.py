@@ -11,14 +11,18 @@ hold pressure, on the corner plants of the draws (mass and area 10 % off in oppo
 directions), with a valve that knows the imbalance at once and opens fully against it every
 0.1 ms (no controller can react sooner or harder): the speed the trolley still reaches.
 
-    .venv/bin/python -m benchmarks.bench_startup [n]
+    .venv/bin/python -m benchmarks.bench_startup [n] [--json FILE]
+
+(``--json``: the summary the docs quote, tools/docs_sources.py source ``startup``.)
 """
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 import tomllib
+from pathlib import Path
 
 import numpy as np
 
@@ -41,14 +45,15 @@ def _effects(name: str) -> dict:
     return {k: v for k, v in truth.items() if isinstance(v, dict)}
 
 
-def main(n: int = 200) -> None:
-    """Print one line per class and effect set."""
+def campaigns(n: int = 200) -> dict:
+    """Every class of start with and without the realistic effects; print and return them."""
     params = load_params(reference_params_file())
     c = params.controller
     runner = StartupRunner.for_params(params)
-    settings = ", ".join(
-        f"{sig.name} {v:.6g}" for sig, v in zip(CONFIG, runner.config, strict=True)
-    )
+    out: dict = {
+        "settings": {sig.name: float(v) for sig, v in zip(CONFIG, runner.config, strict=True)}
+    }
+    settings = ", ".join(f"{k} {v:.6g}" for k, v in out["settings"].items())
     print(f"default settings (pam_startup_default_config): {settings}")
     print(
         f"{'effects':10} {'start':10} {'plants':>6} {'met':>4} {'t_handover max':>14} "
@@ -70,6 +75,14 @@ def main(n: int = 200) -> None:
                 & (top <= 0.0)
                 & (dev <= HOLD_DEV_M)
             )
+            out.setdefault(effects, {})[kind] = {
+                "plants": n,
+                "met": int(met.sum()),
+                "t_handover_max_s": float(t.max()),
+                "v_max_m_per_s": float(v.max()),
+                "above_z_max_max_m": float(top.max()),
+                "hold_dev_max_m": float(dev.max()),
+            }
             print(
                 f"{effects:10} {kind:10} {n:6d} {int(met.sum()):4d} {t.max():12.2f} s "
                 f"{v.max() * 1e3:7.2f} mm/s {top.max() * 1e3:10.3f} mm {dev.max() * 1e6:9.1f} um"
@@ -82,18 +95,28 @@ def main(n: int = 200) -> None:
     others = [r for r in rows if r not in refused]
     v = max(r["v_max_m_per_s"] for r in rows)
     ok = sum(r["t_handover_s"] <= T_HANDOVER_S and r["hold_dev_m"] <= HOLD_DEV_M for r in others)
+    out["braked_anywhere"] = {
+        "plants": len(rows),
+        "refused": len(refused),
+        "others": len(others),
+        "met_others": int(ok),
+        "v_max_m_per_s": float(v),
+    }
     print(
         f"braked anywhere on [0, z_max]: {len(rows)} plants, {len(refused)} refused (FAULT_HOLD: "
         f"the hold pressure there exceeds pressure_max), {ok} of the other {len(others)} met; "
         f"|v| max {v * 1e3:.2f} mm/s"
     )
+    out["release"] = release_without_probe(params)
+    return out
 
 
-def release_without_probe(params: RigParams) -> None:
+def release_without_probe(params: RigParams) -> dict[str, float]:
     """Peak speed after releasing the brake at the model's hold pressure (module docstring)."""
     base = drawn_rig(params, np.random.default_rng(0), spread=0.0)
     dt = 1.0e-4
     print("brake released at the model's hold pressure, the valve fully against the imbalance:")
+    out: dict[str, float] = {}
     for mass, area in ((1.1, 0.9), (0.9, 1.1)):
         rig = base.replace(
             mass=mass * base.mass, **{f"c{i}": area * getattr(base, f"c{i}") for i in range(6)}
@@ -112,9 +135,24 @@ def release_without_probe(params: RigParams) -> None:
                     break  # the first stop
                 v_prev = x[2]
             peaks.append(f"z = {z:.2f} m: {v_peak * 1e3:.1f} mm/s")
+            out[f"{'heavy' if mass > 1.0 else 'light'}_z{round(z * 100):02d}"] = v_peak
         print(f"  mass x{mass}, area x{area}: " + ", ".join(peaks))
+    return out
+
+
+def main(argv: list[str]) -> None:
+    """``[n] [--json FILE]``: the campaigns of n plants per class, their summary into FILE."""
+    args = list(argv)
+    path = None
+    if "--json" in args:
+        k = args.index("--json")
+        path = Path(args[k + 1])
+        del args[k : k + 2]
+    summary = campaigns(int(args[0]) if args else 200)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
-    release_without_probe(load_params(reference_params_file()))
+    main(sys.argv[1:])

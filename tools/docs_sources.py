@@ -175,6 +175,11 @@ SOURCES: dict[str, Source] = {
         ("pamgen", "robustness", "fig5", "--n", "500", "--out", "{out}", "-q"),
         _json("summary.json"),
     ),
+    "startup": Source(
+        "python -m benchmarks.bench_startup 200 --json DIR/startup.json",
+        ("-m", "benchmarks.bench_startup", "200", "--json", "{out}/startup.json"),
+        _json("startup.json"),
+    ),
     "architecture": Source(
         "python -m tools.import_graph --picture docs/img/architecture.png",
         ("-c", "pass"),
@@ -221,6 +226,45 @@ NUMBERS: tuple[Number, ...] = (
         1e6,
         "{:.2g}",
         1e-6,
+    ),
+    *(
+        Number(f"startup.{eff}.{kind}.{name}", "startup", f"{eff}/{kind}/{path}", scale, fmt)
+        for eff in ("none", "realistic")
+        for kind in ("deflated", "braked", "mid_stroke")
+        for name, path, scale, fmt in (
+            ("met", "met", 1.0, "{:.0f}"),
+            ("t_handover_max_s", "t_handover_max_s", 1.0, "{:.2f}"),
+            ("v_max_mm_s", "v_max_m_per_s", 1e3, "{:.1f}"),
+            ("above_z_max_mm", "above_z_max_max_m", 1e3, "{:.1f}"),
+            ("hold_dev_max_um", "hold_dev_max_m", 1e6, "{:.0f}"),
+        )
+    ),
+    *(
+        Number(f"startup.braked_anywhere.{name}", "startup", f"braked_anywhere/{name}", 1.0, fmt)
+        for name, fmt in (("refused", "{:.0f}"), ("others", "{:.0f}"), ("met_others", "{:.0f}"))
+    ),
+    Number(
+        "startup.braked_anywhere.v_max_mm_s",
+        "startup",
+        "braked_anywhere/v_max_m_per_s",
+        1e3,
+        "{:.1f}",
+    ),  # fmt: skip
+    *(
+        Number(
+            f"startup.release.{load}_z{z}_mm_s", "startup", f"release/{load}_z{z}", 1e3, "{:.0f}"
+        )  # fmt: skip
+        for load in ("heavy", "light")
+        for z in ("05", "15", "25", "30")
+    ),
+    *(
+        Number(f"startup.settings.{name}", "startup", f"settings/{name}", scale, fmt, 1e-9)
+        for name, scale, fmt in (
+            ("z_goal_min_m", 1e3, "{:.1f}"),
+            ("z_goal_max_m", 1e3, "{:.1f}"),
+            ("lift_speed_m_per_s", 1e3, "{:.0f}"),
+            ("timeout_s", 1.0, "{:.0f}"),
+        )
     ),
     Number("architecture.modules", "architecture", "modules", 1.0, "{:.0f}", 0.0),
     Number("architecture.imports", "architecture", "imports", 1.0, "{:.0f}", 0.0),
