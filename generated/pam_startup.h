@@ -68,8 +68,13 @@ extern "C" {
 /** the trolley rose more than 1 mm above z_max and its start */
 #define PAM_STARTUP_FAULT_RANGE 64u
 #define PAM_STARTUP_FAULT_BRAKE 128u /**< the engaged brake let the trolley move */
+/**
+ * pam_ctrl_init refused the hand-over, so the start condition and pam_ctrl_init disagree (they are
+ * built not to); the controller's state is its not-started state
+ */
+#define PAM_STARTUP_FAULT_REFUSED 256u
 /** Any of these bits: the sequence stopped (latched). */
-#define PAM_STARTUP_FAULT_MASK 248u
+#define PAM_STARTUP_FAULT_MASK 504u
 
 /** State of the start-up sequence, owned by the caller (pam_startup_init). */
 typedef struct {
@@ -149,7 +154,7 @@ void pam_startup_init(const pam_params_t *prm, pam_startup_state_t *state);
  *     parameter file)
  * @param[out] cfg pam_startup_config_t: the default settings
  *
- * Generated from model.startup.default_config (663 operations).
+ * Generated from model.startup.default_config (664 operations).
  */
 void pam_startup_default_config(const pam_params_t *prm, pam_startup_config_t *cfg);
 
@@ -188,7 +193,7 @@ unsigned int pam_startup_step(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[in] braked scalar: 1 when the brake holds the trolley, else 0 [1]
  * @param[out] ok scalar: 1 when a start may happen, else 0 [1]
  *
- * Generated from model.startup.start_condition (65 operations).
+ * Generated from model.startup.start_condition (48 operations).
  */
 void pam_startup_start_ok(const pam_params_t *prm, const pam_meas_t *meas, pam_real braked,
                           pam_real *ok);
@@ -212,7 +217,7 @@ void pam_startup_start_ok(const pam_params_t *prm, const pam_meas_t *meas, pam_r
  * @param[out] ctrl_state pam_state_t: the controller's state for the hand-over (prior: the load at
  *     rest under closed loop)
  *
- * Generated from model.startup_step.startup_sample (769 operations).
+ * Generated from model.startup_step.startup_sample (796 operations).
  */
 void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains,
                                const pam_startup_config_t *cfg, const pam_startup_state_t *state,

@@ -14,6 +14,7 @@ import numpy as np
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import ControllerKernels, build_kernels
 from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.supervision import NOT_STARTED
 from pamgen.model.valve_inverse import ValveTable
 
 
@@ -122,8 +123,8 @@ class ReferenceController:
             else np.asarray(gains, float)
         )
 
-    def init_state(self, meas: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        """Controller state for the first sample.
+    def init_state(self, meas: np.ndarray, ref: np.ndarray, braked: bool = False) -> np.ndarray:
+        """Controller state for the first sample (``pam_ctrl_init``; the status is dropped).
 
         Parameters
         ----------
@@ -131,13 +132,71 @@ class ReferenceController:
             ``[z (m), p (Pa)]`` of the first sample.
         ref : array_like
             ``[z_d, zdot_d, zddot_d, zdddot_d]`` of the first sample.
+        braked : bool
+            A brake holds the load (the hold band is not checked).
 
         Returns
         -------
         numpy.ndarray
-            State in the :data:`pamgen.model.signals.STATE` layout.
+            State in the :data:`pamgen.model.signals.STATE` layout (a refused start: the
+            not-started state, see :meth:`start`).
         """
-        return np.asarray(self.kernels.init(self.prm, self.gains, meas, ref), float).ravel()
+        return self.start(meas, ref, braked)[0]
+
+    def start(
+        self, meas: np.ndarray, ref: np.ndarray, braked: bool = False
+    ) -> tuple[np.ndarray, int]:
+        """``pam_ctrl_init``: the state and the start-up bits (0: started).
+
+        Parameters
+        ----------
+        meas, ref : array_like
+            Measurement and reference of the first sample.
+        braked : bool
+            A brake holds the load.
+
+        Returns
+        -------
+        state : numpy.ndarray
+            STATE layout.
+        status : int
+            :data:`pamgen.model.signals.START_BITS` that refused (0: started).
+        """
+        st, status = self.kernels.init(
+            self.prm, self.gains, np.asarray(meas, float), np.asarray(ref, float), float(braked)
+        )
+        return np.asarray(st, float).ravel(), int(round(float(status)))
+
+    def ack(
+        self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray, braked: bool = False
+    ) -> tuple[np.ndarray, int]:
+        """``pam_ctrl_ack``: acknowledge a latched fault.
+
+        Parameters
+        ----------
+        state : numpy.ndarray
+            The current state.
+        meas, ref : array_like
+            Measurement and reference of this sample.
+        braked : bool
+            A brake holds the load.
+
+        Returns
+        -------
+        state : numpy.ndarray
+            The state after the call (unchanged when refused).
+        status : int
+            0 (acknowledged, or nothing to acknowledge) or the start-up bits that refused.
+        """
+        st, status = self.kernels.ack(
+            self.prm,
+            self.gains,
+            np.asarray(state, float),
+            np.asarray(meas, float),
+            np.asarray(ref, float),
+            float(braked),
+        )
+        return np.asarray(st, float).ravel(), int(round(float(status)))
 
     def step(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray) -> StepResult:
         """Run one sample.
@@ -156,6 +215,18 @@ class ReferenceController:
         StepResult
             Voltage, new state, diagnostics and status.
         """
+        state = np.asarray(state, float)
+        if state[sg.index(sg.STATE, "sup_mode")] == NOT_STARTED:
+            # pam_ctrl_step (codegen/runtime/controller_runtime.c): a refused start holds at the
+            # safe voltage with the brake requested, the state kept, the kernel not called
+            bits = sg.status_bit("SAFE_STOP") | sg.status_bit("BRAKE_REQUEST")
+            if state[sg.index(sg.STATE, "p_fault")] != 0.0:
+                bits |= sg.status_bit("P_FAULT")
+            if state[sg.index(sg.STATE, "z_fault")] != 0.0:
+                bits |= sg.status_bit("Z_FAULT")
+            return StepResult(
+                float(self.params.valve.safe_voltage_V), state.copy(), np.zeros(len(sg.DIAG)), bits
+            )
         coords, st, diag, status, direct, u_direct = self.kernels.update(
             self.prm, self.gains, state, np.asarray(meas, float), np.asarray(ref, float)
         )

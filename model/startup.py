@@ -4,16 +4,18 @@ The start-up sequence (:mod:`pamgen.model.startup_step`) brings the rig from a d
 or mid-stroke state into the operating range and hands over to ``pam_ctrl_init``.  What it uses
 of the model is here, written once:
 
-* **the start condition** (:func:`start_condition`): the readings are valid (finite, the
-  pressure in (0, pressure_valid_max], a position a rig can have: the checks of the step) and,
-  unless the brake holds the trolley, the pressure lies within the hold band around the
-  equilibrium pressure of eq. (8) at rest, p_eq(z) = p0 + m g / A(z) (:mod:`pamgen.model.plant`).
-  The start-up hands over only when it holds, and never acts on readings that break its first
-  part.  It is the rule by which ``pam_ctrl_init`` refuses a start (issue 25): one predicate.
-* **the hold band** (:func:`hold_band`): :data:`HOLD_BAND_SHARE` of the holding pressure
-  p_eq - p0 (a load or area identified 10 % off moves the true hold pressure by up to 22 %), the
-  pressure the Coulomb friction can hold at rest, f_c / A(z), and the reading's noise
-  (PRESSURE_SIGMA_MARGIN standard deviations, the margin of the step's plausibility check).
+* **the start condition** (:func:`start_condition`): none of the refusals of
+  ``pam_ctrl_init`` (:func:`pamgen.model.supervision.start_checks` at rest): the readings are
+  valid (finite, the pressure in (0, pressure_valid_max], a position a rig can have) and, unless
+  the brake holds the trolley, the measured force (p - p0) A(z) lies within
+  ``supervision.hold_band`` m g of the weight, i.e. the pressure within that share of p_eq - p0
+  of the equilibrium pressure of eq. (8) at rest, p_eq(z) = p0 + m g / A(z)
+  (:mod:`pamgen.model.plant`).  The start-up hands over only when it holds, and never acts on
+  readings that break its first part: one predicate with the controller's.
+* **the rest band** (:func:`rest_band`): the band START sorts a trolley at rest by (on a support
+  below it, hanging on the muscle inside it): the start condition's band widened by the pressure
+  the Coulomb friction can hold at rest, f_c / A(z), and the reading's noise
+  (:data:`NOISE_SIGMA_MARGIN` standard deviations).
 * **the pressure loop** (:func:`pressure_loop_voltage`): eq. (19)-(20) with the force-loop gain
   Kp, and the valve inverted exactly beyond its dead zone (the opening is linear in U there, so
   U_eff = mdot (U_limit - edge) / mdot(U_limit) at the measured pressure, eq. 4-6) and carried
@@ -29,20 +31,16 @@ from typing import Any
 
 import casadi as ca
 
-from pamgen.model.controller_step import (
-    FINITE_LIMIT,
-    PRESSURE_SIGMA_MARGIN,
-    STATE_MARGIN,
-    corrected_pressure,
-)
+from pamgen.model.controller_state import corrected_pressure
 from pamgen.model.force_control import inverse_flow
 from pamgen.model.muscle import piston_area
 from pamgen.model.plant import equilibrium_pressure_expr
+from pamgen.model.supervision import start_checks
 from pamgen.model.valve_flow import valve_mass_flow
 from pamgen.model.valve_inverse import crossing_voltage
 
-#: share of the holding pressure p_eq - p0 by which an unbraked trolley at rest may differ from it
-HOLD_BAND_SHARE = 0.25
+#: noise standard deviations of a pressure reading the start-up's pressure tests allow
+NOISE_SIGMA_MARGIN = 6.0
 #: default lift speed as a share of controller.range_return_speed_m_per_s
 LIFT_SPEED_SHARE = 0.5
 #: hand-over positions keep this share of the stroke from the ends of the operating range
@@ -53,11 +51,6 @@ TIMEOUT_S = 10.0
 GOAL_BISECTION_STEPS = 40
 #: a flow this small counts as none when the valve's full flow is divided by (kg/s)
 _FLOW_FLOOR = 1.0e-12
-
-
-def finite(x: Any) -> Any:
-    """|x| <= FINITE_LIMIT (NaN fails every comparison): the step's test of a finite value."""
-    return ca.fabs(x) <= FINITE_LIMIT
 
 
 def all_of(flags: list[Any]) -> Any:
@@ -91,20 +84,12 @@ def readings_valid(prm: Any, z: Any, p: Any) -> Any:
     Returns
     -------
     casadi.SX
-        1 when both are finite, p lies in (0, pressure_valid_max] and z within STATE_MARGIN
-        strokes of the operating range (the step's FAULT_MEAS_* rules), else 0.
+        1 when ``pam_ctrl_init`` would refuse neither reading
+        (:func:`pamgen.model.supervision.start_checks`: no ``P_INVALID``, no ``Z_INVALID``),
+        else 0.
     """
-    c = prm.controller
-    mid, stroke = 0.5 * (c.z_min_m + c.z_max_m), c.z_max_m - c.z_min_m
-    return all_of(
-        [
-            finite(z),
-            finite(p),
-            p > 0.0,
-            p <= c.pressure_valid_max_Pa,
-            ca.fabs(z - mid) <= STATE_MARGIN * stroke,
-        ]
-    )
+    checks = start_checks(prm, z, p, 0.0, 0.0, 1.0)
+    return ca.logic_not(ca.logic_or(checks["P_INVALID"], checks["Z_INVALID"]))
 
 
 def hold_pressure(prm: Any, z: Any) -> Any:
@@ -112,20 +97,20 @@ def hold_pressure(prm: Any, z: Any) -> Any:
     return equilibrium_pressure_expr(z, prm.load.mass_kg, prm)
 
 
-def hold_band(prm: Any, z: Any) -> Any:
-    """Half-width of the band around :func:`hold_pressure` an unbraked trolley at rest lies in, Pa.
+def rest_band(prm: Any, z: Any) -> Any:
+    """Half-width of the band around :func:`hold_pressure` START sorts a trolley at rest by, Pa.
 
-    ``HOLD_BAND_SHARE (p_eq - p0) + f_c / A(z) + PRESSURE_SIGMA_MARGIN sigma_p`` (module
-    docstring).
+    ``supervision.hold_band (p_eq - p0) + f_c / A(z) + NOISE_SIGMA_MARGIN sigma_p`` (module
+    docstring): below it the trolley rests on a support, inside it hangs on the muscle.
     """
     gauge = hold_pressure(prm, z) - prm.gas.ambient_pressure_Pa
     friction = prm.load.coulomb_friction_N / piston_area(z, prm)
-    noise = PRESSURE_SIGMA_MARGIN * prm.sensors.pressure_noise_Pa
-    return HOLD_BAND_SHARE * gauge + friction + noise
+    noise = NOISE_SIGMA_MARGIN * prm.sensors.pressure_noise_Pa
+    return prm.supervision.hold_band * gauge + friction + noise
 
 
 def start_condition(prm: Any, z: Any, p_read: Any, braked: Any) -> Any:
-    """The one rule of a start: valid readings and, unbraked at rest, a pressure in the hold band.
+    """The one rule of a start: none of ``pam_ctrl_init``'s refusals for a reference at rest.
 
     Parameters
     ----------
@@ -141,11 +126,12 @@ def start_condition(prm: Any, z: Any, p_read: Any, braked: Any) -> Any:
     Returns
     -------
     casadi.SX
-        1 when a start (the hand-over to ``pam_ctrl_init``) may happen, else 0.
+        1 when a start (the hand-over to ``pam_ctrl_init``) may happen, else 0: no bit of
+        :func:`pamgen.model.supervision.start_checks` with the reference at rest.
     """
     p = corrected_pressure(p_read, prm)
-    in_band = ca.fabs(p - hold_pressure(prm, z)) <= hold_band(prm, z)
-    return ca.logic_and(readings_valid(prm, z, p), ca.logic_or(braked > 0.5, in_band))
+    checks = start_checks(prm, z, p, 0.0, 0.0, ca.if_else(braked > 0.5, 1.0, 0.0))
+    return ca.logic_not(any_of(list(checks.values())))
 
 
 def flow_voltage(prm: Any, p: Any, mdot: Any) -> Any:
@@ -192,11 +178,13 @@ def loop_gains(prm: Any) -> tuple[Any, Any, Any]:
 def highest_holdable(prm: Any) -> Any:
     """Highest z in [z_min, z_max] where pressure_max holds the load with the hold band's margin, m.
 
-    (pressure_max - p0) A(z) >= (1 + HOLD_BAND_SHARE) (m g + f_c); A(z) decreases on the range
+    (pressure_max - p0) A(z) >= (1 + supervision.hold_band) (m g + f_c); A(z) decreases on the range
     (a parameter rule), so a bisection finds it (z_min when nowhere, z_max when everywhere).
     """
     c, ld = prm.controller, prm.load
-    need = (1.0 + HOLD_BAND_SHARE) * (ld.mass_kg * ld.gravity_m_per_s2 + ld.coulomb_friction_N)
+    need = (1.0 + prm.supervision.hold_band) * (
+        ld.mass_kg * ld.gravity_m_per_s2 + ld.coulomb_friction_N
+    )
 
     def holds(z: Any) -> Any:
         return (c.pressure_max_Pa - prm.gas.ambient_pressure_Pa) * piston_area(z, prm) >= need

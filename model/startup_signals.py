@@ -119,6 +119,12 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     ),
     ("FAULT_RANGE", 64, "the trolley rose more than 1 mm above z_max and its start"),
     ("FAULT_BRAKE", 128, "the engaged brake let the trolley move"),
+    (
+        "FAULT_REFUSED",
+        256,
+        "pam_ctrl_init refused the hand-over, so the start condition and pam_ctrl_init "
+        "disagree (they are built not to); the controller's state is its not-started state",
+    ),
 )
 
 

@@ -6,8 +6,9 @@ the layouts).  The phases (docs/startup.md):
 
 * **START**: 20 ms at the safe voltage, brake engaged, to start the velocity estimate; then by
   the readings: invalid -> WAIT_SENSORS; a brake fitted -> PRESSURISE; unbraked at rest with a
-  pressure below the hold band -> on a support (the deflated end stop): LIFTOFF; above it ->
-  FAULT (pam_ctrl_init would refuse it); otherwise hanging on the muscle -> MOVE.
+  pressure below the rest band (:func:`pamgen.model.startup.rest_band`) -> on a support (the
+  deflated end stop): LIFTOFF; above it -> FAULT (no load hangs there: pam_ctrl_init would
+  refuse it); otherwise hanging on the muscle -> MOVE.
 * **PRESSURISE** (braked): the pressure loop brings the pressure to the target, first the
   model's hold pressure p_eq(z).  **PROBE**: the brake is released with the valve closed; if the
   trolley moves PROBE_COUNTS encoder counts, the brake is engaged again at once and the
@@ -22,7 +23,8 @@ the layouts).  The phases (docs/startup.md):
   the force loop (eq. 19-21) moves the trolley to the hand-over position at the lift speed and
   holds it; its integral starts at the measured force (bumpless) and absorbs the model's load
   error.  At rest (within SETTLE_COUNTS counts for SETTLE_S) and with the start condition
-  (:func:`pamgen.model.startup.start_condition`) the sequence hands over: DONE.
+  (:func:`pamgen.model.startup.start_condition`, unbraked: the brake is released from MOVE on)
+  the sequence hands over: DONE, ``pam_ctrl_init`` with ``braked`` 0.
 * **DONE**: the controller's state is the step's bumpless initial state
   (:func:`pamgen.model.controller_step.initial_state`, prior "residual"): the load has been at
   rest under closed loop, so the force the model measures beyond the weight is the model's
@@ -41,20 +43,21 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model import startup_signals as ss
-from pamgen.model.controller_step import PRESSURE_SIGMA_MARGIN, corrected_pressure, initial_state
+from pamgen.model.controller_state import corrected_pressure, initial_state
 from pamgen.model.fastmath import tanh_rational
 from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
 from pamgen.model.gains import split_gains
 from pamgen.model.muscle import piston_area
 from pamgen.model.startup import (
+    NOISE_SIGMA_MARGIN,
     all_of,
     any_of,
     flow_voltage,
-    hold_band,
     hold_pressure,
     loop_gains,
     pressure_loop_voltage,
     readings_valid,
+    rest_band,
     start_condition,
 )
 
@@ -62,7 +65,7 @@ from pamgen.model.startup import (
 OBSERVE_S = 0.02
 #: faster than this at the end of START counts as moving (not resting on a support), m/s
 MOVING_SPEED = 2.0e-3
-#: the pressure is at its target within PRESSURE_SIGMA_MARGIN noise sigmas plus this, Pa ...
+#: the pressure is at its target within NOISE_SIGMA_MARGIN noise sigmas plus this, Pa ...
 PRESSURE_TOL_FLOOR_PA = 1000.0
 #: ... for this long, s
 PRESSURE_SETTLE_S = 0.02
@@ -144,13 +147,13 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     # --- the quantities the phases decide on
     area = piston_area(z, prm)
     f_meas = (p - gas.ambient_pressure_Pa) * area
-    p_eq, band = hold_pressure(prm, z), hold_band(prm, z)
+    p_eq, band = hold_pressure(prm, z), rest_band(prm, z)
     v_lift = ca.fmax(ca.fmin(C["lift_speed_m_per_s"], c.range_return_speed_m_per_s), 0.0)
     a_lift = v_lift / LIFT_ACCEL_TIME_S
     goal = _clip(z, C["z_goal_min_m"], ca.fmax(C["z_goal_max_m"], C["z_goal_min_m"]))
     braked_rig = C["brake_fitted"] > 0.5
     moving = ca.fabs(vh) > MOVING_SPEED
-    p_tol = PRESSURE_SIGMA_MARGIN * prm.sensors.pressure_noise_Pa + PRESSURE_TOL_FLOOR_PA
+    p_tol = NOISE_SIGMA_MARGIN * prm.sensors.pressure_noise_Pa + PRESSURE_TOL_FLOOR_PA
 
     def weight(v: Any) -> Any:
         """Weight, Coulomb friction of the reference's direction, viscous friction, N."""

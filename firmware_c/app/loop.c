@@ -43,7 +43,7 @@ static unsigned int pam_fw_startup(pam_fw_t *fw)
     fw->out.valve_V = fw->su_out.valve_V;
     fw->brake = (fw->su_out.brake > PAM_R(0.5)) ? 1 : 0;
     if ((fw->su_status & PAM_STARTUP_FAULT_MASK) != 0u) {
-        fw->phase = PAM_FW_STOPPED;
+        fw->phase = PAM_FW_STOPPED; /* also a hand-over pam_ctrl_init refused: FAULT_REFUSED */
     } else if ((fw->su_status & PAM_STARTUP_DONE) != 0u) {
         pam_traj_plan(fw->su_out.z_hold_m, mv->z1_m, mv->v_max_m_per_s, mv->a_max_m_per_s2,
                       mv->j_max_m_per_s3, fw->plan);
@@ -68,6 +68,9 @@ unsigned int pam_fw_compute(pam_fw_t *fw)
         fw->status = pam_ctrl_step(fw->prm, fw->gains, &fw->state, &fw->meas, &fw->ref,
                                    &fw->out);
         status = fw->status;
+        /* the one brake output: the controller's request from the hand-over on (a safe stop at
+         * rest, a refused start); released otherwise */
+        fw->brake = ((status & PAM_STATUS_BRAKE_REQUEST) != 0u) ? 1 : 0;
     } else {
         if (fw->phase == PAM_FW_STOPPED) {
             fw->out.valve_V = fw->prm->valve_safe_voltage_V;
@@ -117,6 +120,7 @@ static void pam_fw_common(pam_fw_t *fw, const pam_params_t *prm, const pam_gains
     fw->brake = 0;
     fw->su_status = 0u;
     fw->handover_tick = 0u;
+    fw->start_status = 0u;
     fw->out.valve_V = prm->valve_safe_voltage_V;
     fw->out.force_cmd_N = PAM_R(0.0);
     fw->out.force_des_N = PAM_R(0.0);
@@ -136,7 +140,8 @@ void pam_fw_init(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains
                   move->j_max_m_per_s3, fw->plan);
     pam_fw_sample(fw);
     pam_traj_eval(fw->plan, pam_fw_time_s(fw, 0u), &fw->ref);
-    pam_ctrl_init(prm, gains, &fw->meas, &fw->ref, &fw->state);
+    /* unbraked: the load floats on the muscle, so its pressure must hold it */
+    fw->start_status = pam_ctrl_init(prm, gains, &fw->meas, &fw->ref, 0u, &fw->state);
 }
 
 void pam_fw_init_startup(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains,

@@ -6,7 +6,8 @@
  *     read encoder and pressure
  *     -> from power-on (pam_fw_init_startup): pam_startup_step until it hands over
  *     -> then: reference at t = (tick - move start) * Ts -> pam_ctrl_step
- *     -> write the brake and the valve voltage
+ *     -> write the brake (the start-up's command until the hand-over, the controller's
+ *        PAM_STATUS_BRAKE_REQUEST after it) and the valve voltage
  *
  * All state lives in a caller-owned pam_fw_t (no hidden statics): a port may run the tick from
  * an interrupt (cortex_m4) or a thread (posix).
@@ -49,11 +50,12 @@ typedef struct {
     pam_state_t state;    /**< controller state (pam_ctrl_step) */
     pam_output_t out;     /**< valve command and diagnostics of the last sample */
     unsigned int status;  /**< status bits of the last sample (PAM_STATUS_*) */
+    unsigned int start_status; /**< pam_ctrl_init's result (PAM_START_*; 0: started) */
     uint32_t n_faults;    /**< samples with a PAM_STATUS_FAULT_MASK bit */
     uint32_t n_saturated; /**< samples with PAM_STATUS_VALVE_SATURATED */
     /* the start-up sequence (pam_fw_init_startup) */
     int phase;                       /**< PAM_FW_RUN, PAM_FW_STARTUP or PAM_FW_STOPPED */
-    int brake;                       /**< the brake command of the last sample (1: engaged) */
+    int brake; /**< brake command of the last sample (1: engaged; start-up, then BRAKE_REQUEST) */
     pam_fw_move_t move;              /**< the move, planned at the hand-over */
     pam_startup_config_t su_cfg;     /**< settings of the start-up */
     pam_startup_state_t su;          /**< its state */
@@ -64,8 +66,10 @@ typedef struct {
 
 /**
  * Plan the move, read the sensors once and initialise the controller from them (observer at
- * rest). The valve is not written: it keeps its power-on value (the safe voltage) until the
- * first tick.
+ * rest; the load floats on the muscle: not braked). The valve is not written: it keeps its
+ * power-on value (the safe voltage) until the first tick. A refused start (fw->start_status
+ * non-zero) leaves the controller not started: every tick commands the safe voltage and
+ * engages the brake (PAM_STATUS_BRAKE_REQUEST).
  */
 void pam_fw_init(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains,
                  const pam_fw_move_t *move);
@@ -74,7 +78,10 @@ void pam_fw_init(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains
  * Start from power-on with the start-up sequence (pam_startup_step, settings cfg): the rig may
  * be deflated, braked or mid-stroke. The ticks run the start-up until it hands over to the
  * controller; the move is then planned from the hand-over position (move->z0_m is not used)
- * and starts move->start_tick samples after the hand-over. The brake is written every tick.
+ * and starts move->start_tick samples after the hand-over. The brake is written every tick:
+ * the start-up's command until the hand-over (pam_startup_step hands over unbraked, and a
+ * refusal of pam_ctrl_init stops it with PAM_STARTUP_FAULT_REFUSED), then the controller's
+ * PAM_STATUS_BRAKE_REQUEST.
  */
 void pam_fw_init_startup(pam_fw_t *fw, const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_fw_move_t *move, const pam_startup_config_t *cfg);

@@ -45,13 +45,14 @@ pam_real hal_pressure_read(void);
 /** Valve set-point voltage [V], held until the next write. */
 void hal_valve_write(pam_real volts);
 
-/* ---- holding brake (board; the start-up sequence, pam_startup_step) ---- */
+/* ---- holding brake (board; pam_startup_step, then PAM_STATUS_BRAKE_REQUEST) ---- */
 
 /**
  * Engage (non-zero) or release (0) the trolley's holding brake, held until the next write.
- * Written every tick before hal_valve_write(). A fail-safe brake engages without power, so at
- * power-on it holds; a board without a brake does nothing (and the start-up is configured
- * with brake_fitted = 0).
+ * Written every tick before hal_valve_write(): the start-up's command (out.brake) until it hands
+ * over, then the controller's PAM_STATUS_BRAKE_REQUEST (a safe stop at rest, a refused start).
+ * A fail-safe brake engages without power, so at power-on it holds; a board without a brake
+ * does nothing (and the start-up is configured with brake_fitted = 0).
  */
 void hal_brake_write(int engage);
 

@@ -203,6 +203,10 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
     pam_hn_startup_t su;
     pam_state_t st;
     pam_gains_t g;
+    /* the controller's parameters; with the outer loop off the pressure supervision's model of
+     * the loop does not hold (the encoder reads the set point): its residual gets an unbounded
+     * allowance, so an off run shows the inner loop alone (model.supervision) */
+    pam_params_t cprm = *ctrl;
     int k, i, braked = cfg->brake;
 
     res->n_faults = 0;
@@ -217,8 +221,11 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
     if (cfg->brake && (!PAM_HN_HAS_BRAKE || !cfg->startup)) {
         return -1; /* a brake needs a plant that has one, and the start-up to release it */
     }
-    pam_hn_startup_init(ctrl, cfg, &su);
-    pam_hn_gains(ctrl, gains, control_on, &g);
+    if (!control_on) {
+        cprm.supervision_pressure_drift_Pa_per_s = (pam_real)1e9;
+    }
+    pam_hn_startup_init(&cprm, cfg, &su);
+    pam_hn_gains(&cprm, gains, control_on, &g);
     for (i = 0; i <= PAM_HN_MAX_DELAY; ++i) ubuf[i] = u_init;
     planner.t_plan = cfg->t_move_s;
     planner.next_rt = 0;
@@ -249,7 +256,8 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
         if (!su.done) { /* the start-up: its reference is the position it goes to */
             y.z_m = (pam_real)zm;
             y.p_Pa = (pam_real)pm;
-            pam_hn_startup_step(ctrl, &g, cfg, &su, &planner, &y, k, t, &st, &out, &braked, res);
+            pam_hn_startup_step(&cprm, &g, cfg, &su, &planner, &y, k, t, &st, &out, &braked,
+                                res);
             memset(&r, 0, sizeof r);
             r.z_m = su.out.z_hold_m;
         }
@@ -257,15 +265,18 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
             pam_hn_reference(cfg, ref, &planner, k, t, &r);
             y.z_m = control_on ? (pam_real)zm : r.z_m; /* off: the model at the set point */
             y.p_Pa = (pam_real)pm;
-            if (k == 0 && !cfg->startup) {
-                pam_ctrl_init(ctrl, &g, &y, &r, &st);
+            if (k == 0 && !cfg->startup) { /* unbraked: a refused start shows in the status */
+                (void)pam_ctrl_init(&cprm, &g, &y, &r, 0u, &st);
             }
             if (poison != NULL && poison[k] != 0.0) {
                 pam_real flat[PAM_N_STATE];
                 for (i = 0; i < PAM_N_STATE; ++i) flat[i] = (pam_real)NAN;
                 memcpy(&st, flat, sizeof st);
             }
-            status = pam_ctrl_step(ctrl, &g, &st, &y, &r, &out);
+            status = pam_ctrl_step(&cprm, &g, &st, &y, &r, &out);
+            /* the one brake output: after the hand-over the controller's BRAKE_REQUEST
+             * (a safe stop at rest, a refused start) engages a fitted brake */
+            braked = cfg->brake && (status & PAM_STATUS_BRAKE_REQUEST) != 0u;
         }
         if (status & PAM_STATUS_FAULT_MASK) {
             ++res->n_faults;

@@ -16,10 +16,8 @@ import pytest
 from scipy.optimize import brentq
 
 from pamgen.model import startup_signals as ss
-from pamgen.model.controller_step import PRESSURE_SIGMA_MARGIN
 from pamgen.model.parameters import flatten
 from pamgen.model.startup import (
-    HOLD_BAND_SHARE,
     flow_voltage,
     highest_holdable,
     loop_gains,
@@ -40,19 +38,19 @@ def test_start_condition_is_the_hold_band_around_the_equilibrium_pressure():
     P = reference_params()
     fn = start_condition_function()
     prm = np.asarray(flatten(P), float)
-    g, ld, s = P.gas, P.load, P.sensors
+    g, ld = P.gas, P.load
     rng = np.random.default_rng(301)
     n_in = n_out = 0
     for _ in range(400):
         z = float(rng.uniform(0.0, P.controller.z_max_m))
-        p_eq = g.ambient_pressure_Pa + ld.mass_kg * ld.gravity_m_per_s2 / _area(P, z)
-        band = (
-            HOLD_BAND_SHARE * (p_eq - g.ambient_pressure_Pa)
-            + ld.coulomb_friction_N / _area(P, z)
-            + PRESSURE_SIGMA_MARGIN * s.pressure_noise_Pa
-        )
+        weight = ld.mass_kg * ld.gravity_m_per_s2
+        p_eq = g.ambient_pressure_Pa + weight / _area(P, z)
+        band = P.supervision.hold_band * (p_eq - g.ambient_pressure_Pa)
         p = float(p_eq + rng.uniform(-2.0, 2.0) * band)
-        want = abs(p - p_eq) <= band
+        # pam_ctrl_init's rule (docs/supervision.md): |(p - p0) A(z) - m g| <= hold_band m g
+        want = abs((p - g.ambient_pressure_Pa) * _area(P, z) - weight) <= (
+            P.supervision.hold_band * weight
+        )
         got = float(fn(prm, [z, p], 0.0)) == 1.0
         assert got == want, (z, p, p_eq, band)
         assert float(fn(prm, [z, p], 1.0)) == 1.0  # braked: any valid pressure
@@ -89,7 +87,9 @@ def test_the_position_loop_has_a_triple_pole_at_the_slowest_tracking_pole():
 def test_highest_holdable_position_against_scipy():
     P = reference_params()
     ld, c, g = P.load, P.controller, P.gas
-    need = (1 + HOLD_BAND_SHARE) * (ld.mass_kg * ld.gravity_m_per_s2 + ld.coulomb_friction_N)
+    need = (1 + P.supervision.hold_band) * (
+        ld.mass_kg * ld.gravity_m_per_s2 + ld.coulomb_friction_N
+    )
     z_star = brentq(
         lambda z: (c.pressure_max_Pa - g.ambient_pressure_Pa) * _area(P, z) - need,
         c.z_min_m,
