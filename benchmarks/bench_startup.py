@@ -2,9 +2,11 @@
 
 For each class (deflated, braked, mid-stroke; pamgen.sim.startup_loop.start_state) 200 plants
 drawn +-10 % on every factor, with and without the `realistic` scenario's structural effects;
-per class the worst of each figure and how many runs meet all four criteria: the hand-over
-(pam_ctrl_init) within 10 s, never faster than range_return_speed_m_per_s, never above z_max
-(or the start, if higher), the first 2 s after the hand-over within 0.5 mm of the hold position.
+per class how many runs meet all four criteria: the hand-over (pam_ctrl_init) within 10 s,
+never faster than range_return_speed_m_per_s, never above z_max (or the start, if higher), the
+first 2 s after the hand-over within 0.5 mm of the hold position; how many the start condition
+refused at rest (FAULT_PRESSURE_BAND: pam_ctrl_init would refuse them); the worst speed and
+height over all runs, the worst hand-over time and hold deviation over those that handed over.
 
 Then why the sequence probes the balance through the brake: a brake released at the model's
 hold pressure, on the corner plants of the draws (mass and area 10 % off in opposite
@@ -56,7 +58,7 @@ def campaigns(n: int = 200) -> dict:
     settings = ", ".join(f"{k} {v:.6g}" for k, v in out["settings"].items())
     print(f"default settings (pam_startup_default_config): {settings}")
     print(
-        f"{'effects':10} {'start':10} {'plants':>6} {'met':>4} {'t_handover max':>14} "
+        f"{'effects':10} {'start':10} {'plants':>6} {'met':>4} {'band':>4} {'t_handover max':>14} "
         f"{'|v| max':>10} {'z - z_max max':>13} {'hold dev max':>12}"
     )
     took = 0.0
@@ -69,23 +71,31 @@ def campaigns(n: int = 200) -> dict:
             v = np.array([r["v_max_m_per_s"] for r in rows])
             top = np.array([r["z_max_m"] - max(c.z_max_m, r["z0_m"]) for r in rows])
             dev = np.array([r["hold_dev_m"] for r in rows])
+            band = np.array(
+                [int(r["status"]) & status_bit("FAULT_PRESSURE_BAND") != 0 for r in rows]
+            )
             met = (
                 (t <= T_HANDOVER_S)
                 & (v <= c.range_return_speed_m_per_s)
                 & (top <= 0.0)
                 & (dev <= HOLD_DEV_M)
             )
+            handed = np.isfinite(t)
+            t_max = float(t[handed].max()) if handed.any() else float("inf")
+            dev_max = float(dev[handed].max()) if handed.any() else float("inf")
             out.setdefault(effects, {})[kind] = {
                 "plants": n,
                 "met": int(met.sum()),
-                "t_handover_max_s": float(t.max()),
+                "band_refused": int(band.sum()),
+                "t_handover_max_s": t_max,
                 "v_max_m_per_s": float(v.max()),
                 "above_z_max_max_m": float(top.max()),
-                "hold_dev_max_m": float(dev.max()),
+                "hold_dev_max_m": dev_max,
             }
             print(
-                f"{effects:10} {kind:10} {n:6d} {int(met.sum()):4d} {t.max():12.2f} s "
-                f"{v.max() * 1e3:7.2f} mm/s {top.max() * 1e3:10.3f} mm {dev.max() * 1e6:9.1f} um"
+                f"{effects:10} {kind:10} {n:6d} {int(met.sum()):4d} {int(band.sum()):4d} "
+                f"{t_max:12.2f} s {v.max() * 1e3:7.2f} mm/s {top.max() * 1e3:10.3f} mm "
+                f"{dev_max * 1e6:9.1f} um"
             )
             took += time.perf_counter() - t0
     print(f"({took:.0f} s for the {6 * n} runs, 1 process)", file=sys.stderr)

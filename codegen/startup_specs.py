@@ -121,9 +121,11 @@ def startup_kernel_specs(params: RigParams, nm: Naming) -> dict[str, KernelSpec]
         "startup_start_ok": KernelSpec(
             "startup_start_ok",
             "The start condition: the readings are valid (finite, the pressure in (0, "
-            "pressure_valid_max], a position a rig can have) and, unless braked, the pressure "
-            "lies within the hold band around p0 + m g / A(z). The start-up hands over only "
-            f"when it holds; it is the rule by which {p}_ctrl_init refuses a start.",
+            "pressure_valid_max], a position a rig can have) and, unless braked, the measured "
+            "force (p - p0) A(z) lies within supervision.hold_band m g of the weight. It is "
+            f"{p}_ctrl_init's refusal for a reference at rest (the same expression): ok is 1 "
+            f"exactly when {p}_ctrl_init would start. The start-up hands over only when it "
+            "holds, unbraked.",
             start_condition_function(),
             [
                 params_arg(nm),
@@ -177,10 +179,12 @@ def startup_runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             "One sample of the start-up sequence, from power-on until the hand-over: call once "
             f"per sample period before the controller runs, write out->valve_V to the valve and "
             f"out->brake to the brake. In the sample that returns {P}_STARTUP_DONE first it "
-            f"calls {p}_ctrl_init with a reference at rest at out->z_hold_m and sets *ctrl to "
-            "the controller's bumpless initial state; from that sample on run "
-            f"{p}_ctrl_step (its valve command replaces out->valve_V) with a reference that "
-            "starts at rest at out->z_hold_m.",
+            f"calls {p}_ctrl_init (unbraked) with a reference at rest at out->z_hold_m and sets "
+            "*ctrl to the controller's bumpless initial state; from that sample on run "
+            f"{p}_ctrl_step (its valve command replaces out->valve_V, its "
+            f"{P}_STATUS_BRAKE_REQUEST bit out->brake) with a reference that starts at rest at "
+            f"out->z_hold_m. Should {p}_ctrl_init refuse, the sequence stops with "
+            f"{P}_STARTUP_FAULT_REFUSED and *ctrl is its not-started state.",
             f"the status bits ({P}_STARTUP_*)",
         ),
     }

@@ -732,9 +732,10 @@ void pam_startup_default_config(const pam_params_t *prm, pam_startup_config_t *c
 
 /**
  * The start condition: the readings are valid (finite, the pressure in (0, pressure_valid_max], a
- * position a rig can have) and, unless braked, the pressure lies within the hold band around p0 + m
- * g / A(z). The start-up hands over only when it holds; it is the rule by which pam_ctrl_init
- * refuses a start.
+ * position a rig can have) and, unless braked, the measured force (p - p0) A(z) lies within
+ * supervision.hold_band m g of the weight. It is pam_ctrl_init's refusal for a reference at rest
+ * (the same expression): ok is 1 exactly when pam_ctrl_init would start. The start-up hands over
+ * only when it holds, unbraked.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)

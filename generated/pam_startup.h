@@ -61,8 +61,9 @@ extern "C" {
  */
 #define PAM_STARTUP_FAULT_HOLD 16u
 /**
- * unbraked at rest with a pressure outside the hold band (pam_startup_start_ok): a sensor or the
- * model's load is wrong, and pam_ctrl_init would refuse it
+ * unbraked at rest with a pressure above the rest band at the start, or outside the hold band after
+ * settling (pam_startup_start_ok): a sensor or the model's load is wrong, and pam_ctrl_init would
+ * refuse it
  */
 #define PAM_STARTUP_FAULT_PRESSURE_BAND 32u
 /** the trolley rose more than 1 mm above z_max and its start */
@@ -161,10 +162,12 @@ void pam_startup_default_config(const pam_params_t *prm, pam_startup_config_t *c
 /**
  * One sample of the start-up sequence, from power-on until the hand-over: call once per sample
  * period before the controller runs, write out->valve_V to the valve and out->brake to the brake.
- * In the sample that returns PAM_STARTUP_DONE first it calls pam_ctrl_init with a reference at rest
- * at out->z_hold_m and sets *ctrl to the controller's bumpless initial state; from that sample on
- * run pam_ctrl_step (its valve command replaces out->valve_V) with a reference that starts at rest
- * at out->z_hold_m.
+ * In the sample that returns PAM_STARTUP_DONE first it calls pam_ctrl_init (unbraked) with a
+ * reference at rest at out->z_hold_m and sets *ctrl to the controller's bumpless initial state;
+ * from that sample on run pam_ctrl_step (its valve command replaces out->valve_V, its
+ * PAM_STATUS_BRAKE_REQUEST bit out->brake) with a reference that starts at rest at out->z_hold_m.
+ * Should pam_ctrl_init refuse, the sequence stops with PAM_STARTUP_FAULT_REFUSED and *ctrl is its
+ * not-started state.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -183,9 +186,10 @@ unsigned int pam_startup_step(const pam_params_t *prm, const pam_gains_t *gains,
 
 /**
  * The start condition: the readings are valid (finite, the pressure in (0, pressure_valid_max], a
- * position a rig can have) and, unless braked, the pressure lies within the hold band around p0 + m
- * g / A(z). The start-up hands over only when it holds; it is the rule by which pam_ctrl_init
- * refuses a start.
+ * position a rig can have) and, unless braked, the measured force (p - p0) A(z) lies within
+ * supervision.hold_band m g of the weight. It is pam_ctrl_init's refusal for a reference at rest
+ * (the same expression): ok is 1 exactly when pam_ctrl_init would start. The start-up hands over
+ * only when it holds, unbraked.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)

@@ -114,8 +114,9 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     (
         "FAULT_PRESSURE_BAND",
         32,
-        "unbraked at rest with a pressure outside the hold band (pam_startup_start_ok): a "
-        "sensor or the model's load is wrong, and pam_ctrl_init would refuse it",
+        "unbraked at rest with a pressure above the rest band at the start, or outside the "
+        "hold band after settling (pam_startup_start_ok): a sensor or the model's load is "
+        "wrong, and pam_ctrl_init would refuse it",
     ),
     ("FAULT_RANGE", 64, "the trolley rose more than 1 mm above z_max and its start"),
     ("FAULT_BRAKE", 128, "the engaged brake let the trolley move"),

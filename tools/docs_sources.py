@@ -243,6 +243,7 @@ NUMBERS: tuple[Number, ...] = (
         for kind in ("deflated", "braked", "mid_stroke")
         for name, path, scale, fmt in (
             ("met", "met", 1.0, "{:.0f}"),
+            ("band_refused", "band_refused", 1.0, "{:.0f}"),
             ("t_handover_max_s", "t_handover_max_s", 1.0, "{:.2f}"),
             ("v_max_mm_s", "v_max_m_per_s", 1e3, "{:.1f}"),
             ("above_z_max_mm", "above_z_max_max_m", 1e3, "{:.1f}"),

@@ -189,7 +189,8 @@ static void app_startup_react(app_t *app, unsigned int status)
         app->phase = APP_STOPPED;
     }
     if ((status & PAM_STARTUP_FAULT_PRESSURE_BAND) != 0u) { /* unbraked at rest with a pressure
-        outside the hold band (pam_startup_start_ok): a sensor or the
+        above the rest band at the start, or outside the hold band after settling
+        (pam_startup_start_ok): a sensor or the
         model's load is wrong, and pam_ctrl_init would refuse it */
         printf("start-up stopped: FAULT_PRESSURE_BAND\n");
         app->phase = APP_STOPPED;
