@@ -120,6 +120,7 @@ class StartupRunner:
         brake_fitted: bool,
         after_s: float = HOLD_WINDOW_S,
         config: dict[str, float] | None = None,
+        injections: harness.Injections | None = None,
     ) -> StartupRun:
         """One run: the start-up from ``x0``, then ``after_s`` of holding (or until a fault).
 
@@ -139,6 +140,8 @@ class StartupRunner:
         config : dict, optional
             Start-up settings (:data:`pamgen.model.startup_signals.CONFIG` names) that replace
             the defaults.
+        injections : pamgen.sim.harness.Injections, optional
+            Sensor faults (per sample, as long as ``noise_Pa``).
 
         Returns
         -------
@@ -173,7 +176,7 @@ class StartupRunner:
         dll = loop_dll(self.library)
         prm = np.ascontiguousarray(rig.values, float)
         head = [harness.ptr(a) for a in (self.ctrl_params, self.gains, prm, x)]
-        rec = harness.call(dll.pam_rig_loop_run, head, hc, noise_Pa=noise)
+        rec = harness.call(dll.pam_rig_loop_run, head, hc, noise_Pa=noise, injections=injections)
         k = rec.handover_k
         return StartupRun(
             rec.data,

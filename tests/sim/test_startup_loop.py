@@ -152,3 +152,38 @@ def test_a_move_that_cannot_finish_in_time_times_out(runner):
     assert run.col("t_s")[-1] == pytest.approx(9.999)
     # moving at a tenth of the lift speed's default, after a lift-off at the force ramp's pace
     assert np.max(np.abs(run.col("zdot_m_per_s"))) <= 0.25 * P.controller.range_return_speed_m_per_s
+
+
+def test_after_the_hand_over_the_brake_follows_the_controller_s_brake_request(runner):
+    """One brake output: a braked start hands over with the brake released; a pressure reading
+    that then sticks 2 bar high is a sensor fault (SAFE_STOP), the controller asks for the
+    brake once the load is stopped (BRAKE_REQUEST), and the independent plant's ideal brake
+    holds it from the next sample on: its own velocity exactly 0, its position unchanged."""
+    from pamgen.sim.harness import Injections
+
+    P = reference_params()
+    rng = np.random.default_rng(3030)
+    rig = drawn_rig(P, rng, spread=0.0)
+    x0, braked = start_state("braked", rig, P, rng)
+    assert braked
+    noise = np.zeros(SAMPLES)
+    first = runner.run(rig, x0, noise, braked, after_s=4.0)
+    k0 = first.handover_k
+    assert k0 is not None
+    stuck = np.full(SAMPLES, np.nan)
+    k_fault = k0 + 500
+    stuck[k_fault:] = first.col("p_meas_Pa")[k0] + 2e5
+    run = runner.run(
+        rig, x0, noise, braked, after_s=4.0, injections=Injections(p_override_Pa=stuck)
+    )
+    assert run.handover_k == k0
+    status = run.col("status").astype(int)
+    zdot, z = run.col("zdot_m_per_s"), run.col("z_m")
+    req = status & sg.status_bit("BRAKE_REQUEST") != 0
+    assert not req[k0:k_fault].any()  # released at the hand-over, no request while tracking
+    assert np.all(status[k_fault + 50 :] & sg.status_bit("SAFE_STOP"))
+    k_req = int(np.nonzero(req)[0][0])
+    assert k_fault < k_req and req[k_req:].all()
+    assert np.any(zdot[k0:k_req] != 0.0)  # the load floated on the muscle before
+    np.testing.assert_array_equal(zdot[k_req + 1 :], 0.0)
+    np.testing.assert_array_equal(z[k_req + 1 :], z[k_req + 1])
