@@ -39,6 +39,7 @@ set(PAM_CONTROLLER_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_controller.c
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_traj.c
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_envelope.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/pam_startup.c
 )
 set(PAM_PLANT_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_plant.c
@@ -50,6 +51,7 @@ set(PAM_HEADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_controller.h
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_traj.h
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_envelope.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/pam_startup.h
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_plant.h
 )
 set(PAM_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Werror)
