@@ -77,7 +77,7 @@ extern "C" {
  * @param[in] j_max scalar: jerk limit [m/s^3]
  * @param[out] plan [PAM_N_PLAN]: the plan (PAM_PLAN_* indices, model.trajectory.PLAN_FIELDS)
  *
- * Generated from model.trajectory.build_traj_plan (2619 operations).
+ * Generated from model.trajectory.build_traj_plan (2089 operations).
  */
 void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max, pam_real j_max,
                    pam_real plan[PAM_N_PLAN]);
@@ -94,7 +94,7 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
  * @param[in] j_max scalar: jerk limit [m/s^3]
  * @param[out] plan [PAM_N_PLAN]: the plan (PAM_PLAN_* indices)
  *
- * Generated from model.trajectory.build_traj_replan (2683 operations).
+ * Generated from model.trajectory.build_traj_replan (2153 operations).
  */
 void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_real a_max,
                      pam_real j_max, pam_real plan[PAM_N_PLAN]);

@@ -146,11 +146,29 @@ class Main(NamedTuple):
 MAIN_JERK = (1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0)
 
 
+def family_distance_and_slope(v0: Any, a0: Any, lam: Any, j: Any, amax: Any) -> tuple[Any, Any]:
+    """``P(lam)`` and its exact slope ``dP/dlam``, from the stop's own segment times.
+
+    The stop from ``(v, a)`` covers ``S = v a / j + a^3 / 3j^2 + D(w)``, with ``w = v + a^2/2j``
+    its velocity at ``a = 0`` and ``D`` the symmetric deceleration from ``w``: ``w^1.5 / sqrt(j)``
+    without the plateau, ``(w^2 / A + w A / j) / 2`` with it.  Hence ``dD/dw = g = t_flat +
+    1.5 t_up`` in both cases, ``dS/dv = a/j + g`` and ``dS/da = (v + a^2/j + a g) / j``.  Along
+    the arc, ``(x, v, a)' = (v, a, j)`` on its jerk part and ``(v, A, 0)`` on its plateau, so
+    ``dP/dlam = h (2 on the jerk part, 1 on the plateau)`` with ``h = v + a (a/j + g)``: a few
+    operations instead of the derivative of the whole expression (docs/trajectory.md, "Solve").
+    """
+    s = arc(v0, a0, lam, j, amax)
+    stp = stop_down_first(s.v, s.a, j, amax)
+    g = stp.t_flat + 1.5 * stp.t_up
+    h = s.v + s.a * (s.a / j + g)
+    return s.x + stp.dist, _ife(s.t_flat > 0.0, h, 2.0 * h)
+
+
 def _distance_and_slope() -> ca.Function:
     """``(lam, v0, a0, j, A) -> (P, dP/dlam)`` (SX; called on SX it inlines)."""
     lam, v0, a0, j, amax = (ca.SX.sym(n) for n in ("lam", "v0", "a0", "j", "amax"))
-    p = family_distance(v0, a0, lam, j, amax)
-    return ca.Function("dP", [lam, v0, a0, j, amax], [p, ca.gradient(p, lam)])
+    p, dp = family_distance_and_slope(v0, a0, lam, j, amax)
+    return ca.Function("dP", [lam, v0, a0, j, amax], [p, dp])
 
 
 def _bracket(
