@@ -63,7 +63,9 @@ extern "C" {
 #define PAM_PLAN_S8_J 44 /**< segment 8 (main7): jerk [m/s^3] */
 #define PAM_PLAN_Z1 45 /**< end position (the held position when the plan is invalid) [m] */
 #define PAM_PLAN_T_TOTAL 46 /**< duration of the plan; at rest at z1 from then on [s] */
-/** 1 if the inputs were finite and the limits in range, else 0 (hold) [1] */
+/**
+ * 1 if the inputs were finite, the limits in range and the brake ends in range, else 0 (hold) [1]
+ */
 #define PAM_PLAN_VALID 47
 
 /**
@@ -77,7 +79,7 @@ extern "C" {
  * @param[in] j_max scalar: jerk limit [m/s^3]
  * @param[out] plan [PAM_N_PLAN]: the plan (PAM_PLAN_* indices, model.trajectory.PLAN_FIELDS)
  *
- * Generated from model.trajectory.build_traj_plan (2089 operations).
+ * Generated from model.trajectory.build_traj_plan (2152 operations).
  */
 void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max, pam_real j_max,
                    pam_real plan[PAM_N_PLAN]);
@@ -94,7 +96,7 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
  * @param[in] j_max scalar: jerk limit [m/s^3]
  * @param[out] plan [PAM_N_PLAN]: the plan (PAM_PLAN_* indices)
  *
- * Generated from model.trajectory.build_traj_replan (2153 operations).
+ * Generated from model.trajectory.build_traj_replan (2219 operations).
  */
 void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_real a_max,
                      pam_real j_max, pam_real plan[PAM_N_PLAN]);

@@ -43,7 +43,12 @@ PLAN_FIELDS: tuple[tuple[str, str, str], ...] = tuple(
 ) + (
     ("z1", "m", "end position (the held position when the plan is invalid)"),
     ("T_total", "s", "duration of the plan; at rest at z1 from then on"),
-    ("valid", "1", "1 if the inputs were finite and the limits in range, else 0 (hold)"),
+    (
+        "valid",
+        "1",
+        "1 if the inputs were finite, the limits in range and the brake ends in range, "
+        "else 0 (hold)",
+    ),
 )
 PLAN_SIZE = len(PLAN_FIELDS)
 _IDX = {name: i for i, (name, _, _) in enumerate(PLAN_FIELDS)}
@@ -51,8 +56,13 @@ _IDX = {name: i for i, (name, _, _) in enumerate(PLAN_FIELDS)}
 #: |x| above this counts as non-finite (positions, velocities, accelerations)
 FINITE_LIMIT = 1.0e4
 #: accepted range of every limit (m/s, m/s^2, m/s^3): outside it (denormal, absurd) the plan
-#: is invalid and holds; chosen so that no intermediate of a float plan overflows
+#: is invalid and holds; chosen so that no float plan overflows (with BRAKE_LIMIT)
 LIMIT_RANGE = (1.0e-4, 1.0e4)
+#: a start outside the limits is braked first; the brake must end within |z| <= this (m), or
+#: the plan is invalid and holds: beyond it a plan no longer fits a float (a start at 10 km/s
+#: braked at 1e-4 m/s^2 runs 5e11 m).  100 times the position range: brakes of km-scale
+#: (the largest in the planner's test cases: 17 km) stay valid
+BRAKE_LIMIT = 1.0e6
 
 
 class TrajectoryError(ValueError):
@@ -246,6 +256,20 @@ def replan_expressions(
     z_b, v_b, a_b = _advance(z_b1, v_b1, a_b1, 0.0, tb2)
     # the brake's exact end acceleration (+-A when it holds a limit) and the clamp to the limits
     a_b = ca.fmin(ca.fmax(a_b, -am), am)
+    # a brake that ends beyond BRAKE_LIMIT (a start far outside small limits: 10 km/s braked
+    # at 1e-4 m/s^2 runs for 1e8 s over 5e11 m) makes a plan that float cannot hold: invalid,
+    # hold z0 at rest.  Every input in range brakes without overflow (its largest value is
+    # about 1e28; an inf or NaN fails the test too), and with the brake inside the limit no
+    # later value of the plan exceeds about 1e14 (docs/trajectory.md, "Validity")
+    reach = ca.fabs(z_b) <= BRAKE_LIMIT
+    valid = ca.logic_and(valid, reach)
+
+    def hold(x: Any, held: Any) -> Any:
+        return ca.if_else(reach, x, held)
+
+    tb1, tb2, jb = hold(tb1, 0.0), hold(tb2, 0.0), hold(jb, 0.0)
+    z_b, v_b, a_b, z1s = hold(z_b, zs), hold(v_b, 0.0), hold(a_b, 0.0), hold(z1s, zs)
+    vs, as_ = hold(vs, 0.0), hold(as_, 0.0)
     dist = z1s - z_b
     d_stop = tp.signed_stop_distance(v_b, a_b, jm, am)
     sigma = ca.if_else(dist >= d_stop, 1.0, -1.0)
@@ -255,9 +279,14 @@ def replan_expressions(
     jerks = [jb, 0.0, *(sigma * jm * js for js in main.jerk_sign)]
     out: list[Any] = []
     t, z, v, a = 0.0, zs, vs, as_
+    cruise = main.t[3] > 0.0
     for k in range(N_SEG):
         if k == 2:  # the main profile starts from the clamped brake end
             z, v, a = z_b, v_b, a_b
+        if k == 5:  # a cruise runs at exactly +-V with no acceleration: the round-off of the
+            # jerk stretch before it, integrated over a long cruise (1e9 s at V = 1e-4 m/s)
+            # would otherwise move every later segment's start by a * t^2 / 2
+            v, a = ca.if_else(cruise, sigma * vm, v), ca.if_else(cruise, 0.0, a)
         out += [t, z, v, a, jerks[k]]
         z, v, a = _advance(z, v, a, jerks[k], durations[k])
         t = t + durations[k]
