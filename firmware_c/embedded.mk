@@ -4,6 +4,8 @@
 #
 #   make firmware-host    host firmware, double and float     -> build/firmware/host-*/pamfw
 #   make firmware-m4      Cortex-M4F images (float, hard FP)  -> build/firmware/m4/*.elf
+#                         (pil: fig5; bench: per-sample cost; paths: every path of the step,
+#                         forced by injected faults; plans: the planner over a file of cases)
 #   make pil              golden vectors + fig5 closed loop on the emulated M4F vs the host
 #                         (pamgen.verify.pil; it builds the golden-vector runner of
 #                         `pamgen vectors` for the M4F itself, with the flags below)
@@ -82,8 +84,13 @@ M4_GEN_OBJ    := $(call m4obj,$(GEN_SRC))
 M4_PIL_OBJ    := $(call m4obj,$(M4_RT) $(FW_CORE) $(M4_PORT)/systick.c) $(M4_GEN_OBJ)
 M4_BENCH_OBJ  := $(call m4obj,$(M4_RT) $(FW)/app/loop.c $(FW)/hal/hal_sim.c \
                  $(M4_PORT)/bench.c) $(M4_GEN_OBJ)
+M4_PATHS_OBJ  := $(call m4obj,$(M4_RT) $(FW)/app/loop.c $(FW)/hal/hal_sim.c \
+                 $(M4_PORT)/paths.c) $(M4_GEN_OBJ)
+M4_PLANS_OBJ  := $(call m4obj,$(M4_RT) $(M4_PORT)/plans.c) $(M4_GEN_OBJ)
+# paths.elf injects sensor faults between the loop and the simulated rig's reads
+M4_PATHS_WRAP := -Wl,--wrap=hal_encoder_read,--wrap=hal_pressure_read
 
-firmware-m4: $(M4_DIR)/pil.elf $(M4_DIR)/bench.elf
+firmware-m4: $(M4_DIR)/pil.elf $(M4_DIR)/bench.elf $(M4_DIR)/paths.elf $(M4_DIR)/plans.elf
 
 $(M4_OBJDIR)/%.o: %.c
 	@mkdir -p $(@D)
@@ -99,13 +106,19 @@ $(M4_DIR)/pil.elf: $(M4_PIL_OBJ) $(M4_PORT)/mps2_an386.ld
 $(M4_DIR)/bench.elf: $(M4_BENCH_OBJ) $(M4_PORT)/mps2_an386.ld
 	$(M4_CC) $(M4_LDFLAGS) -Wl,-Map=$(@:.elf=.map) $(M4_BENCH_OBJ) -lm -o $@
 
+$(M4_DIR)/paths.elf: $(M4_PATHS_OBJ) $(M4_PORT)/mps2_an386.ld
+	$(M4_CC) $(M4_LDFLAGS) $(M4_PATHS_WRAP) -Wl,-Map=$(@:.elf=.map) $(M4_PATHS_OBJ) -lm -o $@
+
+$(M4_DIR)/plans.elf: $(M4_PLANS_OBJ) $(M4_PORT)/mps2_an386.ld
+	$(M4_CC) $(M4_LDFLAGS) -Wl,-Map=$(@:.elf=.map) $(M4_PLANS_OBJ) -lm -o $@
+
 -include $(wildcard $(M4_OBJDIR)/*/*.d $(M4_OBJDIR)/*/*/*.d $(M4_OBJDIR)/*/*/*/*.d)
 
 # ---------------------------------------------------------------- PIL and report
 pil: $(STAMP) firmware-host firmware-host-ulp firmware-m4
 	$(PY) -m pamgen.verify.pil --build $(FW_BUILD) --generated $(GEN)
 
-# REPORT_ARGS: e.g. --ticks 1500 (measure only the first samples), --no-trace
+# REPORT_ARGS: e.g. --ticks 1500 (measure only the first samples), --no-trace, --plan-cases N
 target-report: $(STAMP) firmware-m4
 	$(PY) -m pamgen.firmware_c.tools.target_report --build $(FW_BUILD) $(REPORT_ARGS)
 

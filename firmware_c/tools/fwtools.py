@@ -28,8 +28,9 @@ from pamgen.core.resources import firmware_dir
 ROOT = Path(__file__).resolve().parents[2]
 FW_BUILD = ROOT / "build" / "firmware"
 M4_DIR = FW_BUILD / "m4"
-#: the images ``make firmware-m4`` builds in :data:`M4_DIR` (fig5 firmware, cost bench)
-M4_IMAGES = ("bench", "pil")
+#: the images ``make firmware-m4`` builds in :data:`M4_DIR` (cost bench, every path of the
+#: step, fig5 firmware, the planner over a file of cases)
+M4_IMAGES = ("bench", "paths", "pil", "plans")
 
 CROSS_TOOLS = (
     "arm-none-eabi-gcc",

@@ -13,9 +13,7 @@ def _ok(value: float, aim: float) -> str:
 
 def format_report(r: dict) -> str:
     """Human-readable report."""
-    f, ram, st, ins, ld, aims = (
-        r[k] for k in ("flash", "ram", "stack", "instructions", "load", "aims")
-    )
+    f, ram, aims = r["flash"], r["ram"], r["aims"]
     out = [
         "pamgen target report: Cortex-M4F (mps2-an386 under QEMU), float, -O2, "
         "-mfpu=fpv4-sp-d16 -mfloat-abi=hard",
@@ -61,10 +59,24 @@ def format_report(r: dict) -> str:
         f"pam_fw_t {s['fw']} B"
     )
     out.append("")
-    out.append(
-        "Worst-case stack including callees (-fstack-usage, -fcallgraph-info=su; "
-        "library frames from disassembly)"
-    )
+    out += _stack(r)
+    out.append("")
+    out += _instructions(r)
+    out.append("")
+    out += _paths(r)
+    out.append("")
+    out += _planner(r)
+    out.append("")
+    out += _load(r)
+    return "\n".join(out)
+
+
+def _stack(r: dict) -> list[str]:
+    st, aims, painted = r["stack"], r["aims"], r["stack_painted"]
+    out = [
+        "Worst-case stack including callees: static (-fstack-usage, -fcallgraph-info=su; library "
+        "frames from disassembly) and painted (every path of the step, see below)"
+    ]
     for root, w in st.items():
         tag = (
             f"  [{_ok(w['total'], aims['stack_B'])} <= {aims['stack_B']} B]"
@@ -73,30 +85,29 @@ def format_report(r: dict) -> str:
         )
         flags = " UNBOUNDED" if w["unbounded"] else ""
         flags += f" unknown: {w['unknown']}" if w["unknown"] else ""
-        out.append(f"  {root}: {w['total']} B{flags}{tag}")
+        out.append(f"  {root}: {w['total']} B static{flags}{tag}")
         out.append("    " + " -> ".join(f"{n} {b}" for n, b, _ in w["path"]))
-    out.append("  (in the SysTick interrupt add the exception frame with FP context: 104 B)")
-    out.append("")
+    pm = painted["pam_ctrl_step"]
     out.append(
+        f"  pam_ctrl_step painted: {pm} B overwritten at most, over every path "
+        f"(min over paths {min(painted['per_path'].values())} B)  "
+        f"[{_ok(pm, aims['stack_B'])} <= {aims['stack_B']} B]"
+    )
+    out.append("  (in the SysTick interrupt add the exception frame with FP context: 104 B)")
+    return out
+
+
+def _instructions(r: dict) -> list[str]:
+    ins, aims = r["instructions"], r["aims"]
+    out = [
         f"Executed instructions per pam_ctrl_step, fig5 closed loop ({ins['samples']} "
         f"samples, QEMU -icount shift=0, {ins['reps']} repetitions per sample, "
-        f"resolution {ins['resolution']:.1f} instruction)"
-    )
-    out.append(
+        f"resolution {ins['resolution']:.1f} instruction)",
         f"  min {ins['min']:.0f}  median {ins['median']:.0f}  max {ins['max']:.0f}  "
-        f"[{_ok(ins['max'], aims['instructions'])} <= {aims['instructions']} (issue 6); "
-        f"issue 14: median {_ok(ins['median'], aims['instructions_median'])} <= "
-        f"{aims['instructions_median']}, max {_ok(ins['max'], aims['instructions_max'])} <= "
-        f"{aims['instructions_max']}; the law's floor: docs/embedded.md]"
-    )
-    out.append(
-        f"  pam_traj_eval (planner, once per tick): min {ins['traj_min']:.0f}  median "
-        f"{ins['traj_median']:.0f}  max {ins['traj_max']:.0f} (aim <= 250)\n"
-        f"  pam_traj_replan (per move or re-target), worst of its bench cases: "
-        f"{ins['plan_max']:.0f} (aim <= 3000; "
-        + ", ".join(f"{k} {v:.0f}" for k, v in ins["plan_cases"].items())
-        + ")"
-    )
+        f"[median {_ok(ins['median'], aims['instructions_median'])} <= "
+        f"{aims['instructions_median']}; every path below: "
+        f"{_ok(ins['every_path_max'], aims['instructions_max'])} <= {aims['instructions_max']}]",
+    ]
     v = ins["validation"]
     if v:
         out.append(
@@ -136,18 +147,100 @@ def format_report(r: dict) -> str:
         f"({ins['vdiv_vsqrt_generated']} in generated code); double-precision "
         f"soft-float calls: {ins['soft_double_calls'] or 'none'}"
     )
-    out.append("")
+    return out
+
+
+def _paths(r: dict) -> list[str]:
+    p, aims = r["paths"], r["aims"]
+    out = [
+        f"Every path of pam_ctrl_step (paths.elf: {len(p['scenarios'])} fig5 runs with an "
+        f"injected fault each, {p['samples']} samples timed, resolution "
+        f"{p['resolution']:.1f}); the worst sample of each path replayed under the exec trace: "
+        "exact instructions and Cortex-M4 cycles (documented counts, pipeline refill 1-3)",
+        f"  {'path':<48}{'kind':<19}{'samples':>7}{'min':>6}{'median':>7}{'max':>6}"
+        f"{'exact':>7}{'cycles':>12}{'VDIV':>5}{'stack':>6}",
+    ]
+    for e in p["paths"]:
+        c = e.get("cycles")
+        cyc = f"{c['min']}-{c['max']}" if c else "-"
+        out.append(
+            f"  {e['path']:<48}{e['category']:<19}{e['samples']:>7}{e['min']:>6.0f}"
+            f"{e['median']:>7.0f}{e['max']:>6.0f}{e.get('exact', '-'):>7}{cyc:>12}"
+            f"{c['vdiv_vsqrt'] if c else '-':>5}{e['stack_painted_max']:>6}"
+        )
+    w = p["worst"]
     out.append(
-        f"CPU load at {ld['rate_hz']:.0f} Hz on a {ld['cpu_hz'] / 1e6:.0f} MHz "
-        "Cortex-M4F (QEMU counts instructions, not cycles)"
+        f"  worst over every path: {w['instructions']:.0f} instructions ({w['path']})  "
+        f"[{_ok(w['instructions'], aims['instructions_max'])} <= {aims['instructions_max']}]"
+    )
+    if "worst_cycles" in p:
+        c = p["worst_cycles"]
+        out.append(
+            f"  worst cycles: {c['min']}-{c['max']} ({c['path']}: {c['instructions']} "
+            f"instructions, {c['vdiv_vsqrt']} VDIV/VSQRT, {c['loads_stores']} loads/stores, "
+            f"{c['taken']} taken branches)"
+        )
+    out.append(
+        "  status bits no scenario produced: "
+        + (", ".join(p["unforced_bits"]) if p["unforced_bits"] else "none")
+    )
+    return out
+
+
+def _planner(r: dict) -> list[str]:
+    ins, pl, aims = r["instructions"], r["replan"], r["aims"]
+    out = [
+        "Planner",
+        f"  pam_traj_eval (once per tick), fig5: min {ins['traj_min']:.0f}  median "
+        f"{ins['traj_median']:.0f}  max {ins['traj_max']:.0f}; static bound (longest path) "
+        f"{ins['traj_static_bound']}  [{_ok(ins['traj_static_bound'], aims['traj_eval'])} <= "
+        f"{aims['traj_eval']}]",
+        f"  pam_traj_replan over {pl['cases']} seeded cases of its documented domain (seed "
+        f"{pl['seed']}; {pl['reps_scan']} repetitions each, the {pl['exact_candidates']} "
+        f"near the top again with {pl['reps_exact']}: exact): median {pl['median']:.0f}, "
+        f"99th percentile {pl['p99']:.0f}, worst {pl['max']:.0f}  "
+        f"[{_ok(pl['max'], aims['replan'])} <= {aims['replan']}]",
+        "    by class: "
+        + ", ".join(
+            f"{k} {v['cases']} (valid {v['valid']}) median {v['median']:.0f} max {v['max']:.0f}"
+            for k, v in pl["by_class"].items()
+        ),
+    ]
+    w = pl["worst"]
+    line = f"    worst case: {w['class']} {[float(f'{x:.6g}') for x in w['inputs']]}"
+    if "exact" in w:
+        c = w["cycles"]
+        line += (
+            f"; exec trace {w['exact']} instructions, cycles {c['min']}-{c['max']} "
+            f"({c['vdiv_vsqrt']} VDIV/VSQRT)"
+        )
+    out.append(line)
+    out.append(
+        f"  pam_traj_replan static bound, every input (longest path of its loop-free code): "
+        f"{pl['static_bound']}  [{_ok(pl['static_bound'], aims['replan'])} <= {aims['replan']}]"
     )
     out.append(
-        f"  1 cycle/instruction: median {100 * ld['cpi1_median']:.2f} %, "
-        f"max {100 * ld['cpi1_max']:.2f} %; with 14-cycle VDIV/VSQRT "
-        f"{100 * ld['cpi1_div_max']:.2f} %; conservative 2 cycles/instruction "
-        f"{100 * ld['cpi2_max']:.2f} %"
+        f"  float plans on the target: {pl['float_plans_finite']} of {pl['cases']} finite, "
+        f"largest |entry| {pl['float_plan_max_abs']:.3g}; valid {pl['valid_float']} "
+        f"(double planner {pl['valid_double']}, {pl['valid_disagree']} disagree)"
     )
     out.append(
-        f"  step + planner, 1 cycle/instruction: {100 * ld['step_plus_traj_cpi1_max']:.2f} %"
+        "  named bench cases: " + ", ".join(f"{k} {v:.0f}" for k, v in ins["plan_cases"].items())
     )
-    return "\n".join(out)
+    return out
+
+
+def _load(r: dict) -> list[str]:
+    ld = r["load"]
+    out = [
+        f"CPU load at {ld['rate_hz']:.0f} Hz on a {ld['cpu_hz'] / 1e6:.0f} MHz Cortex-M4F",
+        f"  1 cycle/instruction: median {100 * ld['instr_median']:.2f} %, worst path "
+        f"{100 * ld['instr_max']:.2f} %; step + pam_traj_eval bound "
+        f"{100 * ld['step_plus_traj_instr_max']:.2f} %",
+    ]
+    if "cycles_worst_high" in ld:
+        out.append(
+            f"  documented cycle counts, worst path: {100 * ld['cycles_worst_low']:.2f} - "
+            f"{100 * ld['cycles_worst_high']:.2f} % (zero wait states)"
+        )
+    return out

@@ -1,19 +1,17 @@
 """Measurement primitives of the target report (``target_report.py``) on the Cortex-M4F.
 
 Object and image sizes (``arm-none-eabi-size``), the raw counts of ``bench.elf`` and the
-instructions per call derived from them, the exact profile from QEMU's exec trace, and static
-counts over the disassembly.  :mod:`target_report` combines them and re-exports them.
+instructions per call derived from them, and static counts over the disassembly (exact traces:
+:mod:`exec_trace`).  :mod:`target_report` combines them and re-exports them.
 """
 
 from __future__ import annotations
 
-import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from pamgen.firmware_c.tools.fwtools import run_qemu, tool_output
+from pamgen.firmware_c.tools.fwtools import M4_IMAGES, Function, closure, tool_output
 
 #: controller objects (generated); pam_plant is the simulated rig, not part of the controller
 CONTROLLER_OBJS = ("pam_controller", "pam_params", "pam_gains", "pam_traj")
@@ -96,70 +94,6 @@ def instructions(bench: dict, body_step: int, body_traj: int) -> tuple[np.ndarra
     return step, traj
 
 
-_TRACE = re.compile(r"^Trace \d+: 0x[0-9a-f]+ \[[0-9a-f]+/([0-9a-f]+)/")
-_REWOUND = re.compile(r"rewound execution of TB to ([0-9a-f]+)")
-
-
-def trace_profile(elf: Path, funcs: dict, root: str, n_ticks: int) -> list[dict]:
-    """Exact profile of every call of ``root`` in the first ``n_ticks`` samples.
-
-    From QEMU's per-instruction exec trace (``-singlestep -d exec,nochain``): total
-    instructions, the instructions executed in each function and the number of entries into
-    each function.
-    """
-    next_addr: dict[int, int] = {}
-    for f in funcs.values():
-        for (a, _, _), (b, _, _) in zip(f.insns, f.insns[1:], strict=False):
-            next_addr[a] = b
-    starts = sorted((f.addr, f.name, f.insns[-1][0] if f.insns else f.addr) for f in funcs.values())
-    addrs = np.array([x[0] for x in starts])
-
-    def owner(pc: int) -> str:
-        i = int(np.searchsorted(addrs, pc, side="right")) - 1
-        return starts[i][1] if i >= 0 and pc <= starts[i][2] else "?"
-
-    entry = funcs[root].addr
-    with tempfile.TemporaryDirectory() as tmp:
-        log = Path(tmp) / "exec.log"
-        res = run_qemu(
-            elf,
-            ("--trace", str(n_ticks)),
-            timeout=120,
-            extra=("-singlestep", "-d", "exec,nochain", "-D", str(log)),
-        )
-        if res.returncode != 0:
-            raise RuntimeError(f"trace run failed ({res.returncode}):\n{res.stdout}{res.stderr}")
-        pcs: list[int] = []
-        with log.open() as fh:
-            for line in fh:
-                m = _TRACE.match(line)
-                if m:
-                    pcs.append(int(m.group(1), 16))
-                    continue
-                m = _REWOUND.search(line)
-                if m and pcs and pcs[-1] == int(m.group(1), 16):
-                    pcs.pop()  # the TB was restarted: its first attempt did not execute
-    entries = {f.addr: f.name for f in funcs.values()}
-    calls = []
-    i = 0
-    while i < len(pcs):
-        if pcs[i] == entry and i > 0:
-            ret = next_addr.get(pcs[i - 1])
-            j = i
-            by_fn: dict[str, int] = {}
-            n_in: dict[str, int] = {}
-            while j < len(pcs) and pcs[j] != ret:
-                o = owner(pcs[j])
-                by_fn[o] = by_fn.get(o, 0) + 1
-                if pcs[j] in entries:
-                    n_in[entries[pcs[j]]] = n_in.get(entries[pcs[j]], 0) + 1
-                j += 1
-            calls.append({"total": j - i, "by_function": by_fn, "entries": n_in})
-            i = j
-        i += 1
-    return calls
-
-
 def lib_call_sites(funcs: dict, names: list[str]) -> dict[str, int]:
     """Static number of direct calls to each library function in ``names``' code."""
     sites = {c: 0 for c in LIB_CALLS}
@@ -175,3 +109,69 @@ def lib_call_sites(funcs: dict, names: list[str]) -> dict[str, int]:
 def count_mnemonics(funcs: dict, names: list[str], prefixes: tuple[str, ...]) -> int:
     """Static count of instructions starting with any of ``prefixes`` in ``names``."""
     return sum(1 for n in names for _, m, _ in funcs[n].insns if m.startswith(prefixes))
+
+
+def sizes(m4: Path, funcs: dict[str, Function], symbols: dict) -> tuple[dict, list[str], list[str]]:
+    """Flash figures of the report, the functions the step reaches and the generated ones.
+
+    ``arm-none-eabi-size`` of the controller objects, the closure of ``pam_ctrl_step`` (and
+    of init + step + planner) in the linked image with the data it reads, the images' sizes.
+    """
+    obj = m4 / "obj"
+    ctrl_objs = object_sizes(obj, CONTROLLER_OBJS)
+    step_funcs, step_data = closure(funcs, symbols, ("pam_ctrl_step",))
+    fw_funcs, fw_data = closure(
+        funcs, symbols, ("pam_ctrl_step", "pam_ctrl_init", "pam_traj_eval", "pam_traj_plan")
+    )
+
+    def fsize(names: list[str]) -> int:
+        return sum(funcs[n].size for n in names)
+
+    def dsize(names: list[str]) -> int:
+        return sum(symbols[n][1] for n in names)
+
+    step_tables = sorted(set(step_data) | set(STEP_DATA))
+    fw_tables = sorted(set(fw_data) | set(STEP_DATA))
+    generated = [n for n in step_funcs if n.startswith("pam_")]
+    library = [n for n in step_funcs if not n.startswith("pam_")]
+    flash = {
+        "objects": ctrl_objs,
+        "objects_total_text_data": sum(r["text"] + r["data"] for r in ctrl_objs),
+        "simulation_objects": object_sizes(obj, SIM_OBJS),
+        "step_code_generated": fsize(generated),
+        "step_code_library": fsize(library),
+        "step_tables": dsize(step_tables),
+        "step_total": fsize(step_funcs) + dsize(step_tables),
+        "step_functions": {n: funcs[n].size for n in step_funcs},
+        "step_table_objects": {n: symbols[n][1] for n in step_tables},
+        "controller_total": fsize(fw_funcs) + dsize(fw_tables),
+        "controller_functions": len(fw_funcs),
+        "images": {e: image_size(m4 / f"{e}.elf") for e in M4_IMAGES},
+    }
+    return flash, step_funcs, generated
+
+
+def code_figures(
+    funcs: dict[str, Function], step_funcs: list[str], generated: list[str], per_call: dict
+) -> dict:
+    """Static figures of the step's code.
+
+    Library call sites and their cost, VDIV/VSQRT, stack loads/stores, double-precision
+    soft-float routines reachable from it.
+    """
+    sites = lib_call_sites(funcs, generated)
+    soft = ("__aeabi_d", "__adddf", "__muldf", "__divdf")
+    return {
+        "library_call_sites": sites,
+        "library_cost": {c: sites[c] * per_call.get(c, 0.0) for c in LIB_CALLS if sites[c]},
+        "vdiv_vsqrt_static": count_mnemonics(funcs, step_funcs, ("vdiv", "vsqrt")),
+        "vdiv_vsqrt_generated": count_mnemonics(funcs, generated, ("vdiv", "vsqrt")),
+        "generated_insns_static": sum(len(funcs[n].insns) for n in generated),
+        "generated_sp_loadstore_static": sum(
+            1
+            for n in generated
+            for _, m, o in funcs[n].insns
+            if m.startswith(("ldr", "str", "vldr", "vstr")) and "[sp" in o
+        ),
+        "soft_double_calls": [n for n in step_funcs if n.startswith(soft)],
+    }

@@ -12,19 +12,30 @@ Prints, for the float, hard-FP build of ``firmware_c/embedded.mk``:
   under QEMU (``-icount shift=0``: 1 instruction = 1 ns, SysTick at 25 MHz = 40 instructions
   per count, each step repeated REPS times from the same state: ``port/cortex_m4/bench.c``),
   validated against an exact count from QEMU's exec trace on the first samples;
+* every path of the step (``target_paths.py``, ``port/cortex_m4/paths.c``): normal, first
+  sample, re-initialisation, range return, each fault, plausibility rejections (and whatever
+  status bits the generated header adds), each forced by injected measurements; per path the
+  instructions, the exact count and the cycles of its worst sample (from the executed trace and
+  the Cortex-M4's documented cycle counts, ``cycles.py``) and the painted stack; the worst
+  case is taken over all of them;
+* ``pam_traj_replan`` over 20,648 seeded cases of its documented input domain
+  (``target_plan.py``) and its static worst case (``static_path.py``: the longest path of its
+  loop-free code, a bound for every input);
 * the CPU load at 1 kHz on a 168 MHz Cortex-M4F, and what the step spends its instructions on.
 
 QEMU counts instructions, not cycles (it models no pipeline, wait states or the 14-cycle
-VDIV/VSQRT): the load is given for 1 cycle per instruction plus 13 extra cycles per
-VDIV/VSQRT, and for a conservative 2 cycles per instruction.
+VDIV/VSQRT): cycles are priced from the executed trace with the documented cycle counts, as a
+range (pipeline refill 1 to 3 cycles, with and without the pairing of neighbouring loads).
 
-Layout: the measurement primitives are in ``target_measure.py``, the text rendering in
-``target_format.py``; this script combines them and re-exports both.
+Layout: the measurement primitives are in ``target_measure.py``, ``target_paths.py``,
+``target_plan.py``, the text rendering in ``target_format.py``; this script combines them and
+re-exports the first and the last.
 
 Figures are written as JSON to ``build/firmware/target_report.json`` and
 ``out/target/report.json`` (or only to ``--json FILE``).
 
 usage: target_report.py [--build build/firmware] [--ticks N] [--json FILE] [--no-trace]
+                        [--plan-cases N]
 """
 
 from __future__ import annotations
@@ -37,20 +48,16 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.firmware_c.tools import stack_usage
-from pamgen.firmware_c.tools.fwtools import (
-    FW_BUILD,
-    M4_IMAGES,
-    ROOT,
-    closure,
-    read_elf,
-    run_qemu,
-)
+from pamgen.firmware_c.tools.exec_trace import trace_profile
+from pamgen.firmware_c.tools.fwtools import FW_BUILD, ROOT, read_elf, run_qemu
+from pamgen.firmware_c.tools.static_path import longest_path
 from pamgen.firmware_c.tools.target_format import format_report
 from pamgen.firmware_c.tools.target_measure import (
     CONTROLLER_OBJS,
     LIB_CALLS,
     SIM_OBJS,
     STEP_DATA,
+    code_figures,
     count_mnemonics,
     image_size,
     instructions,
@@ -58,15 +65,13 @@ from pamgen.firmware_c.tools.target_measure import (
     object_sizes,
     parse_bench,
     plan_instructions,
-    trace_profile,
+    sizes,
 )
+from pamgen.firmware_c.tools.target_paths import measure_paths
+from pamgen.firmware_c.tools.target_plan import measure_plans
 
 __all__ = [
-    "AIM_FLASH_B",
-    "AIM_INSTR",
-    "AIM_INSTR_MAX",
-    "AIM_INSTR_MEDIAN",
-    "AIM_STACK_B",
+    "AIMS",
     "CONTROLLER_OBJS",
     "CPU_HZ",
     "LIB_CALLS",
@@ -87,87 +92,34 @@ __all__ = [
 
 #: the report's JSON besides build/firmware/target_report.json (make target-report)
 REPORT_JSON = ROOT / "out" / "target" / "report.json"
-#: aim of issue 6 (the step's maximum), and issue 14's aims for its median and maximum
-AIM_INSTR = 1000
-AIM_INSTR_MEDIAN = 500
-AIM_INSTR_MAX = 600
-#: aims of issue 12: per pam_traj_eval (every tick) and per pam_traj_replan (per move)
-AIM_TRAJ_INSTR = 250
-AIM_PLAN_INSTR = 3000
-AIM_STACK_B = 256
-AIM_FLASH_B = 16 * 1024
+#: issue 31: the step's median and its maximum on every path, its stack; issue 12: the
+#: planner per tick (pam_traj_eval) and per move (pam_traj_replan, worst case over its
+#: documented domain); the step's flash
+AIMS = {
+    "instructions_median": 900,
+    "instructions_max": 1000,
+    "stack_B": 320,
+    "traj_eval": 250,
+    "replan": 3000,
+    "flash_B": 16 * 1024,
+}
 CPU_HZ = 168e6
 RATE_HZ = 1000.0
 
 
-def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
-    """Measure everything; return the figures."""
-    m4 = build / "m4"
-    obj = m4 / "obj"
-    elf = m4 / "bench.elf"
-    funcs, symbols = read_elf(elf)
-
-    ctrl_objs = object_sizes(obj, CONTROLLER_OBJS)
-    sim_objs = object_sizes(obj, SIM_OBJS)
-    step_funcs, step_data = closure(funcs, symbols, ("pam_ctrl_step",))
-    fw_funcs, fw_data = closure(
-        funcs, symbols, ("pam_ctrl_step", "pam_ctrl_init", "pam_traj_eval", "pam_traj_plan")
-    )
-
-    def fsize(names: list[str]) -> int:
-        return sum(funcs[n].size for n in names)
-
-    def dsize(names: list[str]) -> int:
-        return sum(symbols[n][1] for n in names)
-
-    step_tables = sorted(set(step_data) | set(STEP_DATA))
-    fw_tables = sorted(set(fw_data) | set(STEP_DATA))
-    generated = [n for n in step_funcs if n.startswith("pam_")]
-    library = [n for n in step_funcs if not n.startswith("pam_")]
-
-    worst = stack_usage.analyse(obj, elf, ["pam_ctrl_step", "pam_fw_compute", "pam_ctrl_init"])
-
-    args = ("--ticks", str(ticks)) if ticks else ()
-    res = run_qemu(elf, args, timeout=300)
+def _fig5(elf: Path, funcs: dict, ticks: int | None, trace: bool) -> dict:
+    """The fig5 closed loop of bench.elf: instructions per step and per reference, libm."""
+    res = run_qemu(elf, ("--ticks", str(ticks)) if ticks else (), timeout=300)
     if res.returncode != 0:
         raise RuntimeError(f"bench failed ({res.returncode}):\n{res.stdout[-3000:]}{res.stderr}")
     bench = parse_bench(res.stdout)
-    body_step = len(funcs["empty_step"].insns)
-    body_traj = len(funcs["empty_traj"].insns)
-    step, traj = instructions(bench, body_step, body_traj)
-    plan_cost = plan_instructions(bench, len(funcs["empty_replan"].insns))
-    reps = bench["hdr"]["reps"]
-    resolution = bench["hdr"]["instr_per_count"] / reps
-
+    step, traj = instructions(bench, len(funcs["empty_step"].insns), len(funcs["empty_traj"].insns))
     none_reps, none_counts = bench["micro"]["none"]
     ipc = bench["hdr"]["instr_per_count"]
     per_call = {
         k: (c - none_counts) * ipc / r for k, (r, c) in bench["micro"].items() if k != "none"
     }
-    sites = lib_call_sites(funcs, generated)
-    lib_cost = {c: sites[c] * per_call.get(c, 0.0) for c in LIB_CALLS if sites[c]}
-
-    gen_insns = sum(len(funcs[n].insns) for n in generated)
-    gen_sp = sum(
-        1
-        for n in generated
-        for _, m, o in funcs[n].insns
-        if m.startswith(("ldr", "str", "vldr", "vstr")) and "[sp" in o
-    )
-    ndiv = count_mnemonics(funcs, step_funcs, ("vdiv", "vsqrt"))
-    ndiv_gen = count_mnemonics(funcs, generated, ("vdiv", "vsqrt"))
-    soft_double = [
-        n
-        for n in step_funcs
-        if n.startswith("__aeabi_d")
-        or n.startswith("__adddf")
-        or n.startswith("__muldf")
-        or n.startswith("__divdf")
-    ]
-    cycles_per_ms = CPU_HZ / RATE_HZ
-
-    validation = None
-    profile = None
+    validation = profile = None
     if trace:
         prof = trace_profile(elf, funcs, "pam_ctrl_step", 3)
         validation = {
@@ -175,72 +127,77 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
             "systick": [float(x) for x in step[: len(prof)]],
         }
         profile = prof[0] if prof else None
-
-    med = float(np.median(step))
-    mx = float(step.max())
     return {
-        "flash": {
-            "objects": ctrl_objs,
-            "objects_total_text_data": sum(r["text"] + r["data"] for r in ctrl_objs),
-            "simulation_objects": sim_objs,
-            "step_code_generated": fsize(generated),
-            "step_code_library": fsize(library),
-            "step_tables": dsize(step_tables),
-            "step_total": fsize(step_funcs) + dsize(step_tables),
-            "step_functions": {n: funcs[n].size for n in step_funcs},
-            "step_table_objects": {n: symbols[n][1] for n in step_tables},
-            "controller_total": fsize(fw_funcs) + dsize(fw_tables),
-            "controller_functions": len(fw_funcs),
-            "images": {e: image_size(m4 / f"{e}.elf") for e in M4_IMAGES},
-        },
+        "samples": int(len(step)),
+        "reps": bench["hdr"]["reps"],
+        "resolution": ipc / bench["hdr"]["reps"],
+        "min": float(step.min()),
+        "median": float(np.median(step)),
+        "max": float(step.max()),
+        "traj_min": float(traj.min()),
+        "traj_median": float(np.median(traj)),
+        "traj_max": float(traj.max()),
+        "plan_cases": plan_instructions(bench, len(funcs["empty_replan"].insns)),
+        "library_per_call": per_call,
+        "validation": validation,
+        "profile_sample0": profile,
+        "bench_summary": bench["summary"],
+        "sizes": bench["sizes"],
+    }
+
+
+def build_report(
+    build: Path, ticks: int | None, trace: bool, plan_counts: dict[str, int] | None = None
+) -> dict:
+    """Measure everything; return the figures (``plan_counts``: fewer planner cases)."""
+    m4 = build / "m4"
+    obj = m4 / "obj"
+    elf = m4 / "bench.elf"
+    funcs, symbols = read_elf(elf)
+    flash, step_funcs, generated = sizes(m4, funcs, symbols)
+    worst = stack_usage.analyse(obj, elf, ["pam_ctrl_step", "pam_fw_compute", "pam_ctrl_init"])
+    fig5 = _fig5(elf, funcs, ticks, trace)
+    code = code_figures(funcs, step_funcs, generated, fig5["library_per_call"])
+    paths_elf, plans_elf = m4 / "paths.elf", m4 / "plans.elf"
+    paths_funcs = read_elf(paths_elf)[0]
+    paths = measure_paths(paths_elf, paths_funcs, ROOT / "generated" / "pam_controller.h", trace)
+    plans_funcs = read_elf(plans_elf)[0]
+    plan = measure_plans(plans_elf, plans_funcs, trace, counts=plan_counts)
+    plan["static_bound"] = longest_path(plans_funcs["pam_traj_replan"])
+    traj_bound = longest_path(paths_funcs["pam_traj_eval"])
+    step_max = max(fig5["max"], paths["worst"]["instructions"])
+    per_ms = CPU_HZ / RATE_HZ
+    load = {"cpu_hz": CPU_HZ, "rate_hz": RATE_HZ, "instr_median": fig5["median"] / per_ms,
+            "instr_max": step_max / per_ms}  # fmt: skip
+    load["step_plus_traj_instr_max"] = (step_max + traj_bound) / per_ms
+    if trace:
+        wc = paths["worst_cycles"]
+        load["cycles_worst_low"] = wc["min"] / per_ms
+        load["cycles_worst_high"] = wc["max"] / per_ms
+    return {
+        "flash": flash,
         "ram": {
-            "controller_static_data_bss": sum(r["data"] + r["bss"] for r in ctrl_objs),
-            "sizes": bench["sizes"],
+            "controller_static_data_bss": sum(r["data"] + r["bss"] for r in flash["objects"]),
+            "sizes": fig5.pop("sizes"),
         },
         "stack": {
             r: {"total": w.total, "path": w.path, "unknown": w.unknown, "unbounded": w.unbounded}
             for r, w in worst.items()
         },
+        "stack_painted": {
+            "pam_ctrl_step": paths["stack_painted_max"],
+            "per_path": {p["path"]: p["stack_painted_max"] for p in paths["paths"]},
+        },
         "instructions": {
-            "samples": int(len(step)),
-            "reps": reps,
-            "resolution": resolution,
-            "min": float(step.min()),
-            "median": med,
-            "max": mx,
-            "traj_min": float(traj.min()),
-            "traj_median": float(np.median(traj)),
-            "traj_max": float(traj.max()),
-            "plan_cases": plan_cost,
-            "plan_max": max(plan_cost.values()),
-            "library_per_call": per_call,
-            "library_call_sites": sites,
-            "library_cost": lib_cost,
-            "vdiv_vsqrt_static": ndiv,
-            "vdiv_vsqrt_generated": ndiv_gen,
-            "generated_insns_static": gen_insns,
-            "generated_sp_loadstore_static": gen_sp,
-            "soft_double_calls": soft_double,
-            "validation": validation,
-            "profile_sample0": profile,
-            "bench_summary": bench["summary"],
-        },
-        "load": {
-            "cpu_hz": CPU_HZ,
-            "rate_hz": RATE_HZ,
-            "cpi1_median": med / cycles_per_ms,
-            "cpi1_max": mx / cycles_per_ms,
-            "cpi1_div_max": (mx + 13 * ndiv) / cycles_per_ms,
-            "cpi2_max": 2 * mx / cycles_per_ms,
-            "step_plus_traj_cpi1_max": (mx + float(traj.max())) / cycles_per_ms,
-        },
-        "aims": {
-            "instructions": AIM_INSTR,
-            "instructions_median": AIM_INSTR_MEDIAN,
-            "instructions_max": AIM_INSTR_MAX,
-            "stack_B": AIM_STACK_B,
-            "flash_B": AIM_FLASH_B,
-        },
+            **fig5,
+            **code,
+            "traj_static_bound": traj_bound,
+            "every_path_max": step_max,
+        },  # fmt: skip
+        "paths": paths,
+        "replan": plan,
+        "load": load,
+        "aims": AIMS,
     }
 
 
@@ -250,9 +207,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--build", type=Path, default=FW_BUILD)
     ap.add_argument("--ticks", type=int, default=None, help="measure the first N samples only")
     ap.add_argument("--json", type=Path, default=None, help="write the JSON to FILE only")
-    ap.add_argument("--no-trace", action="store_true", help="skip the exec-trace validation")
+    ap.add_argument("--no-trace", action="store_true", help="skip the exec traces (no cycles)")
+    ap.add_argument(
+        "--plan-cases",
+        type=int,
+        default=None,
+        help="draw N planner cases per class instead of model.traj_domain's default (a check)",
+    )
     a = ap.parse_args(argv)
-    rep = build_report(a.build, a.ticks, not a.no_trace)
+    counts = dict.fromkeys(("uniform", "log", "rig"), a.plan_cases) if a.plan_cases else None
+    rep = build_report(a.build, a.ticks, not a.no_trace, counts)
     print(format_report(rep))
     text = json.dumps(rep, indent=1, default=str) + "\n"
     outs = [a.json] if a.json else [a.build / "target_report.json", REPORT_JSON]

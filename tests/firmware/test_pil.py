@@ -156,25 +156,40 @@ def test_target_counts_an_injected_overrun(built):
     assert run.summary["overruns"] == 1
 
 
-def test_target_report_runs_and_its_figures_are_sane(built):
-    # the first 1500 samples (rest, then the start of the move) keep the test short; the
-    # report itself (make target-report) measures all 6000
+@pytest.fixture(scope="module")
+def report(built):
+    """``make target-report`` on the first 1500 samples of fig5 and 300 planner cases per drawn
+    class (plus the corners), to keep the test short (the report itself measures all of them):
+    its printed text and its JSON."""
     res = subprocess.run(
-        ["make", "-s", "-C", str(ROOT), "target-report", "REPORT_ARGS=--ticks 1500"],
+        [
+            "make",
+            "-s",
+            "-C",
+            str(ROOT),
+            "target-report",
+            "REPORT_ARGS=--ticks 1500 --plan-cases 300",
+        ],
         capture_output=True,
         text=True,
         check=False,
-        timeout=300,
+        timeout=600,
     )
     assert res.returncode == 0, res.stdout + res.stderr
+    return res.stdout, json.loads((fwtools.FW_BUILD / "target_report.json").read_text())
+
+
+def test_target_report_runs_and_its_figures_are_sane(report):
+    text, r = report
     for heading in (
         "Flash / RAM",
         "Worst-case stack",
         "Executed instructions per pam_ctrl_step",
+        "Every path of pam_ctrl_step",
+        "Planner",
         "CPU load at 1000 Hz on a 168 MHz",
     ):
-        assert heading in res.stdout
-    r = json.loads((fwtools.FW_BUILD / "target_report.json").read_text())
+        assert heading in text
     f, st, ins, ld = r["flash"], r["stack"]["pam_ctrl_step"], r["instructions"], r["load"]
     assert 1000 < f["step_total"] < 64 * 1024
     assert f["step_tables"] >= 17 * 33 * 4  # the valve table is in flash
@@ -188,4 +203,34 @@ def test_target_report_runs_and_its_figures_are_sane(built):
         abs(e - s) <= ins["resolution"] + 1e-9 for e, s in zip(exact, systick, strict=True)
     )
     assert ins["soft_double_calls"] == []
-    assert 0 < ld["cpi1_max"] < ld["cpi2_max"] < 0.5
+    assert 0 < ld["instr_median"] <= ld["instr_max"] < ld["cycles_worst_low"]
+    assert ld["cycles_worst_low"] < ld["cycles_worst_high"] < 0.5
+
+
+def test_target_report_forces_every_path(report):
+    """Every kind of path is forced, each path's SysTick worst equals its exec-trace count,
+    its cycles lie above its instructions, and the painted stack stays within the static."""
+    p = report[1]
+    paths, static = p["paths"], p["stack"]["pam_ctrl_step"]["total"]
+    kinds = {e["category"] for e in paths["paths"]}
+    assert {"normal", "first sample", "fault", "re-initialisation", "range return",
+            "implausible sample"} <= kinds  # fmt: skip
+    assert paths["unforced_bits"] == []
+    for e in paths["paths"]:
+        assert abs(e["max"] - e["exact"]) <= paths["resolution"] + 1e-9, e["path"]
+        c = e["cycles"]
+        assert c["instructions"] == e["exact"] < c["min"] < c["max"] < 3 * c["instructions"]
+        assert 0 < e["stack_painted_max"] <= static
+    assert paths["worst"]["instructions"] == max(e["max"] for e in paths["paths"])
+    assert p["instructions"]["every_path_max"] >= paths["worst"]["instructions"]
+
+
+def test_target_report_bounds_the_planner(report):
+    """The measured worst replan is its exec-trace count and below the static bound; the
+    target's float plans are finite and valid exactly where the double planner's are."""
+    pl = report[1]["replan"]
+    assert pl["cases"] == 3 * 300 + 648
+    assert abs(pl["worst"]["exact"] - pl["max"]) <= 1.0
+    assert pl["median"] <= pl["max"] <= pl["static_bound"]
+    assert pl["float_plans_finite"] == pl["cases"] and pl["valid_disagree"] == 0
+    assert pl["worst"]["cycles"]["min"] > pl["worst"]["exact"]

@@ -2,9 +2,8 @@
  * bench.c: executed instructions per controller step on the Cortex-M4F, measured
  * deterministically (used by `make target-report`, firmware_c/tools/target_report.py).
  *
- * Run under `qemu-system-arm -M mps2-an386 -icount shift=0`: every guest instruction advances
- * virtual time by exactly 1 ns and SysTick counts the 25 MHz processor clock, so one SysTick
- * count = 40 instructions, the same on every run. For each of the 6000 samples of the fig5
+ * Run under `qemu-system-arm -M mps2-an386 -icount shift=0` (measure.h): one SysTick count =
+ * 40 instructions, the same on every run. For each of the 6000 samples of the fig5
  * closed loop (the same loop and simulated rig as the PIL run, in thread mode without the
  * interrupt) the step is called REPS times from a copy of the current state, through a volatile
  * function pointer, between two reads of SysTick; the same loop around an empty function of
@@ -29,10 +28,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cm4.h"
 #include "fig5.h"
 #include "hal.h"
 #include "hal_sim.h"
+#include "measure.h"
 
 #define REPS 40u
 #define REPS_EMPTY 4000u
@@ -101,21 +100,11 @@ __attribute__((noinline)) static uint32_t time_replan(replan_fn fn, const plan_c
         replan_ptr(&now, c->z1, c->vmax, c->amax, c->jmax, plan);
     }
     t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
+    return pam_systick_elapsed(t0, t1);
 }
 
 static step_fn volatile step_ptr;
 static traj_fn volatile traj_ptr;
-
-static void systick_free_run(void)
-{
-    SYST_CSR = 0u;
-    SYST_RVR = SYST_MAX;
-    SYST_CVR = 0u;
-    SYST_CSR = SYST_CSR_ENABLE | SYST_CSR_CLKSOURCE;
-    while (SYST_CVR == 0u) { /* wait for the first reload */
-    }
-}
 
 __attribute__((noinline)) static uint32_t time_step(step_fn fn, const pam_fw_t *fw, uint32_t reps)
 {
@@ -129,7 +118,7 @@ __attribute__((noinline)) static uint32_t time_step(step_fn fn, const pam_fw_t *
         (void)step_ptr(fw->prm, fw->gains, &st, &fw->meas, &fw->ref, &out);
     }
     t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
+    return pam_systick_elapsed(t0, t1);
 }
 
 __attribute__((noinline)) static uint32_t time_traj(traj_fn fn, const pam_fw_t *fw, pam_real t, uint32_t reps)
@@ -142,7 +131,7 @@ __attribute__((noinline)) static uint32_t time_traj(traj_fn fn, const pam_fw_t *
         traj_ptr(fw->plan, t, &ref);
     }
     t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
+    return pam_systick_elapsed(t0, t1);
 }
 
 /* micro-benchmarks of the library calls the step makes (argument from a volatile) */
@@ -168,7 +157,7 @@ __attribute__((noinline)) static uint32_t time_micro(micro_fn fn)
         micro_ptr();
     }
     t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
+    return pam_systick_elapsed(t0, t1);
 }
 
 int main(int argc, char **argv)
@@ -184,7 +173,7 @@ int main(int argc, char **argv)
     static pam_fw_t fw;
     uint32_t k, i, n_ticks = PAM_FIG5_TICKS;
 
-    systick_free_run();
+    pam_systick_free_run();
     hal_sim_reset(&pam_default_params, PAM_FIG5_Z0_M, pam_default_params.load_mass_kg);
     pam_fw_init(&fw, &pam_default_params, &pam_default_gains, &move);
 

@@ -1,0 +1,156 @@
+"""The target report's analysis tools on known inputs (no toolchain or QEMU needed).
+
+The cycle model against the examples of the Cortex-M4 TRM's tables and load/store timing
+section, the static longest path on small hand-made graphs, the path names from the status
+bits of the generated header, and the planner's domain cases.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pamgen.firmware_c.tools.cycles import base_mnemonic, price, trace_cycles
+from pamgen.firmware_c.tools.fwtools import Function
+from pamgen.firmware_c.tools.static_path import NotBoundableError, longest_path
+from pamgen.firmware_c.tools.target_paths import category, parse_paths, path_name, status_bits
+from pamgen.model import trajectory as tj
+from pamgen.model.traj_domain import CLASSES, corner_cases, domain_cases
+from tests.support.sil_support import GENERATED
+
+
+@pytest.mark.parametrize(
+    "mnem,expected",
+    [
+        ("vmovhi.f32", ("vmov", True)),
+        ("adds.w", ("add", False)),
+        ("bls.w", ("b", True)),
+        ("bl", ("bl", False)),
+        ("bleq", ("bl", True)),
+        ("vmls.f32", ("vmls", False)),
+        ("teqne", ("teq", True)),
+        ("movseq.w", ("mov", True)),
+        ("ldrsh.w", ("ldrsh", False)),
+        ("ittet", ("it", False)),
+        ("vldrle", ("vldr", True)),
+        ("popgt", ("pop", True)),
+    ],
+)
+def test_base_mnemonic(mnem, expected):
+    assert base_mnemonic(mnem) == expected
+
+
+def _both(mnem, ops, taken=False, prev=None):
+    return price(mnem, ops, taken, prev, 1, True), price(mnem, ops, taken, prev, 3, False)
+
+
+def test_price_follows_the_trm_tables():
+    assert _both("vdiv.f32", "s0, s1, s2") == (14, 14)
+    assert _both("vsqrt.f32", "s0, s1") == (14, 14)
+    assert _both("vmla.f32", "s0, s1, s2") == (3, 3)
+    assert _both("vmul.f32", "s0, s1, s2") == (1, 1)
+    assert _both("mla", "r0, r1, r2, r3") == (1, 1)
+    assert _both("push", "{r4, r5, lr}") == (4, 4)  # 1 + N
+    assert _both("pop", "{r4, pc}", taken=True) == (4, 6)  # 1 + N + P
+    assert _both("vpush", "{d8-d15}") == (17, 17)  # 1 + 2N doubles
+    assert _both("vldr", "s0, [r0, #4]") == (2, 2)
+    assert _both("vldr", "d0, [r0]") == (3, 3)
+    assert _both("b.n", "1234", taken=True) == (2, 4)  # 1 + P
+    assert _both("beq.n", "1234", taken=False) == (1, 1)  # not taken
+    assert _both("it", "hi") == (0, 1)  # folded, or not
+    assert _both("sdiv", "r0, r1, r2") == (2, 12)
+    assert _both("mov", "pc, r0", taken=True) == (2, 4)
+
+
+def test_price_pairs_neighbouring_loads_and_stalls_on_a_computed_address():
+    # TRM 3.3.2: "LDR R0,[R1]; LDR R1,[R2]: normally three cycles total"
+    first = price("ldr", "r0, [r1]", False, None, 1, True)
+    second = price("ldr", "r1, [r2]", False, ("ldr", "r0, [r1]"), 1, True)
+    assert first + second == 3
+    assert price("ldr", "r1, [r2]", False, ("ldr", "r0, [r1]"), 3, False) == 2  # max: no pairing
+    # the address register written by the data-processing instruction before: one more cycle
+    assert price("ldr", "r0, [r3]", False, ("add", "r3, r3, #4"), 1, True) == 3
+    assert price("ldr", "r0, [r3]", False, ("add", "r4, r3, #4"), 1, True) == 2
+
+
+def _func(lines: list[tuple[int, str, str]], name: str = "f") -> Function:
+    size = lines[-1][0] + 2 - lines[0][0]
+    return Function(name, lines[0][0], size, list(lines))
+
+
+def test_trace_cycles_prices_a_taken_branch_and_the_return():
+    f = _func(
+        [
+            (0x100, "cmp", "r0, #0"),
+            (0x102, "beq.n", "108 <f+0x8>"),
+            (0x104, "vdiv.f32", "s0, s0, s1"),
+            (0x108, "bx", "lr"),
+        ]
+    )
+    taken = trace_cycles([0x100, 0x102, 0x108], {"f": f})
+    assert taken["instructions"] == 3 and taken["vdiv_vsqrt"] == 0
+    assert (taken["min"], taken["max"]) == (1 + 2 + 2, 1 + 4 + 4)
+    through = trace_cycles([0x100, 0x102, 0x104, 0x108], {"f": f})
+    assert (through["min"], through["max"]) == (1 + 1 + 14 + 2, 1 + 1 + 14 + 4)
+
+
+def test_longest_path_of_a_diamond_and_the_refusals():
+    diamond = _func(
+        [
+            (0x0, "cmp", "r0, #0"),
+            (0x2, "beq.n", "a <f+0xa>"),
+            (0x4, "adds", "r0, #1"),
+            (0x6, "adds", "r0, #1"),
+            (0x8, "b.n", "c <f+0xc>"),
+            (0xA, "adds", "r0, #2"),
+            (0xC, "bx", "lr"),
+        ]
+    )
+    assert longest_path(diamond) == 6  # cmp, beq, add, add, b, bx
+    loop = _func([(0x0, "subs", "r0, #1"), (0x2, "bne.n", "0 <f>"), (0x4, "bx", "lr")])
+    with pytest.raises(NotBoundableError, match="cycle"):
+        longest_path(loop)
+    call = _func([(0x0, "bl", "100 <g>"), (0x4, "bx", "lr")])
+    with pytest.raises(NotBoundableError, match="call"):
+        longest_path(call)
+
+
+def test_paths_are_named_by_the_generated_status_bits():
+    bits = status_bits(GENERATED / "pam_controller.h")
+    assert bits["VALVE_SATURATED"] == 1 and bits["STATE_RESET"] == 32
+    assert not any(n.endswith("_MASK") for n in bits)
+    reset, sat = bits["STATE_RESET"], bits["VALVE_SATURATED"]
+    assert path_name(0, False, bits) == "TRACKING"
+    assert path_name(reset | sat, True, bits) == "first sample: VALVE_SATURATED+STATE_RESET"
+    assert category(sat, False, bits) == "normal"
+    assert category(reset | sat, False, bits) == "re-initialisation"
+    assert category(bits["FAULT_REF"] | reset, False, bits) == "fault"
+    assert category(bits["RANGE_RETURN"], False, bits) == "range return"
+    assert category(bits["Z_IMPLAUSIBLE"] | sat, False, bits) == "implausible sample"
+    assert category(0, True, bits) == "first sample"
+    # a bit the classification does not know (a later supervision bit) names its own kind
+    assert category(1 << 20, False, {**bits, "NEW_REACTION": 1 << 20}) == "NEW_REACTION"
+
+
+def test_parse_paths():
+    text = (
+        "paths reps=40 instr_per_count=40 empty_reps=4000 empty_counts=1900 words=16\n"
+        "scenario 0 none\nt 0 0 1328 0 424\nt 0 1 1330 1 420\nsummary scenarios=1\n"
+    )
+    hdr, names, rows = parse_paths(text)
+    assert hdr["reps"] == 40 and names == {0: "none"}
+    np.testing.assert_array_equal(rows, [[0, 0, 1328, 0, 424], [0, 1, 1330, 1, 420]])
+
+
+def test_domain_cases_cover_the_documented_domain():
+    rows, labels = domain_cases(5, {"uniform": 50, "log": 50, "rig": 20})
+    assert rows.shape == (50 + 50 + 20 + 648, 7)
+    assert [int((labels == c).sum()) for c in CLASSES] == [50, 50, 20, 648]
+    assert np.all(np.abs(rows[:, :4]) <= tj.FINITE_LIMIT)
+    lo, hi = tj.LIMIT_RANGE
+    assert np.all((rows[:, 4:] >= lo) & (rows[:, 4:] <= hi))
+    again, _ = domain_cases(5, {"uniform": 50, "log": 50, "rig": 20})
+    np.testing.assert_array_equal(rows, again)  # seeded
+    corners = corner_cases()
+    assert len({tuple(r) for r in corners}) == 648
+    assert set(corners[:, 4]) == set(tj.LIMIT_RANGE)
