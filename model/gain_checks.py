@@ -24,6 +24,7 @@ from pamgen.model.gains import split_gains as _split
 from pamgen.model.param_io import ParameterError, Violation, load_params
 from pamgen.model.param_rules.precision import FLT_MAX, FLT_MIN, float_normal
 from pamgen.model.parameters import RigParams, runtime_fields
+from pamgen.model.supervision import threshold_report
 
 RULE = (
     f"must be finite and 0 or a normal single-precision number "
@@ -181,7 +182,8 @@ def gains_report(params_path: str, step: StepFn = noop) -> dict[str, object]:
     -------
     dict
         Every field of :data:`pamgen.model.gains.GAIN_FIELDS` (the 2x2 matrices as rows), and
-        poles, observer_poles, velocity_observer_pole, sample_period_s.
+        poles, observer_poles, velocity_observer_pole, sample_period_s, supervision
+        (:func:`pamgen.model.supervision.threshold_report`).
 
     Raises
     ------
@@ -206,4 +208,5 @@ def gains_report(params_path: str, step: StepFn = noop) -> dict[str, object]:
         "vel_gain": g["vel_gain"],
         "plaus": g["plaus"],
         "vel_pred_err": g["vel_pred_err"],
+        "supervision": threshold_report(params),
     }

@@ -31,6 +31,7 @@ from pamgen.verify.tolerances import (
     compare_exact,
     f32,
     float_tolerance,
+    scale_of,
 )
 
 #: seeded random points per kernel
@@ -83,9 +84,48 @@ def update_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.
             p_pred,
             age,
             rng.uniform(-1.0, 1.0, n),  # hys_dir
+            supervision_draws(rng, y[:, 0], v),
         ]
     )
     return st, y, r
+
+
+def supervision_draws(rng: np.random.Generator, z_meas: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Random supervision state (model.supervision) at readings ``z_meas``, velocities ``v``.
+
+    A tenth of the encoder readings repeat the previous one (frozen while moving); some
+    counters, allowances, CUSUM statistics and faults are set; every mode is drawn.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Random generator.
+    z_meas, v : numpy.ndarray
+        The points' encoder readings (m) and estimated velocities (m/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 10)``: the STATE fields from ``z_meas_prev_m`` to ``stop_v_m_per_s``.
+    """
+    n = len(z_meas)
+    z_prev = np.where(rng.uniform(0, 1, n) < 0.1, z_meas, z_meas - v * 1e-3)
+    frozen_n = np.where(rng.uniform(0, 1, n) < 0.05, rng.integers(1, 150, n), 0)
+    mode = rng.choice([0.0, 1.0, 2.0, 3.0], n, p=[0.85, 0.1, 0.03, 0.02])
+    return np.column_stack(
+        [
+            z_prev,
+            frozen_n.astype(float),
+            rng.uniform(30.0, 3000.0, n),  # p_allow
+            rng.uniform(0.0, 2.0e6, n) * (rng.uniform(0, 1, n) < 0.5),  # rate envelope
+            rng.uniform(0.0, 2500.0, n),  # CUSUM up
+            rng.uniform(0.0, 2500.0, n),  # CUSUM down
+            (rng.uniform(0, 1, n) < 0.05).astype(float),  # p_fault
+            (rng.uniform(0, 1, n) < 0.05).astype(float),  # z_fault
+            mode,
+            rng.uniform(-0.2, 0.2, n) * (mode == 1.0),  # stop velocity
+        ]
+    )
 
 
 def _py_update(
@@ -153,6 +193,12 @@ def check_ctrl_update(
     tab = oracle.rc.kernels.table
     j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
     tol[:, 1] = np.maximum(tol[:, 1], tab.flow_coordinate_slope * tol[:, j_m])
+    # the CUSUMs sum residuals p_meas - p_pred: differences of two pressures, each rounded at
+    # the pressure's scale, not at the CUSUM's (which starts at 0): 64 unit roundoffs of it
+    j_p = 2 + sg.index(sg.STATE, "p_pred_Pa")
+    for cusum in ("p_cusum_hi_Pa", "p_cusum_lo_Pa"):
+        j = 2 + sg.index(sg.STATE, cusum)
+        tol[:, j] = np.maximum(tol[:, j], 64.0 * EPS_F * scale_of(p_all[:, [j_p]])[0])
     props["status_flips_from_input_rounding"] = int(np.sum(~same))
     parts = {
         "outputs": compare(c_all[same], p_all[same], tol[same], names, "C(float)"),

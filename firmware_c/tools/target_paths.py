@@ -41,22 +41,42 @@ def status_bits(header: Path) -> dict[str, int]:
     return bits
 
 
-def path_name(status: int, first: bool, bits: dict[str, int]) -> str:
-    """``first sample: ...`` or the status bits joined by ``+`` (``TRACKING`` for none)."""
+def path_name(status: int, first: bool, bits: dict[str, int], started: bool = True) -> str:
+    """The status bits joined by ``+`` (``TRACKING`` for none).
+
+    Prefixed ``first sample:`` for the first sample after ``pam_ctrl_init``, and ``not
+    started:`` for a sample after ``pam_ctrl_init`` refused the start.
+    """
     names = [n for n, v in bits.items() if status & v]
     label = "+".join(names) if names else "TRACKING"
+    if not started:
+        return f"not started: {label}"
     return f"first sample: {label}" if first else label
 
 
-def category(status: int, first: bool, bits: dict[str, int]) -> str:
-    """The kind of path (issue 31's list).
+def category(status: int, first: bool, bits: dict[str, int], started: bool = True) -> str:
+    """The kind of path.
 
-    First sample, fault, re-initialisation, range return, implausible sample (replaced by its
-    prediction), normal, or the names of the other bits (the supervision's, as they come).
+    Not started, first sample, the supervision's reactions (hold, pressure fault stop, encoder
+    fault stop, frozen encoder, a transient pressure fault), fault, re-initialisation, range
+    return, implausible sample (replaced by its prediction), normal, or the names of the other
+    bits.
     """
     names = {n for n, v in bits.items() if status & v}
+    if not started:
+        return "not started"
     if first:
         return "first sample"
+    if {"SAFE_STOP", "BRAKE_REQUEST"} <= names:
+        return "hold"
+    if "SAFE_STOP" in names and "Z_FAULT" in names:
+        return "encoder fault stop"
+    if "SAFE_STOP" in names:
+        return "pressure fault stop"
+    if "Z_FROZEN" in names and not any(n.startswith("FAULT") for n in names):
+        return "frozen encoder"
+    if "P_FAULT" in names:
+        return "pressure fault bridged"
     if any(n.startswith("FAULT") for n in names):
         return "fault"
     if "STATE_RESET" in names:
@@ -70,7 +90,7 @@ def category(status: int, first: bool, bits: dict[str, int]) -> str:
 
 
 def parse_paths(text: str) -> tuple[dict[str, int], dict[int, str], np.ndarray]:
-    """Header, scenario names and rows ``(scenario, sample, counts, status, stack)``."""
+    """Header, scenario names, rows ``(scenario, sample, counts, status, stack, start)``."""
     lines = text.splitlines()
     head = next(ln for ln in lines if ln.startswith("paths "))
     hdr = {k: int(v) for k, v in (kv.split("=") for kv in head.split()[1:])}
@@ -108,17 +128,19 @@ def measure_paths(elf: Path, funcs: dict[str, Function], header: Path, trace: bo
     hdr, names, rows = parse_paths(res.stdout)
     bits = status_bits(header)
     ins = _instructions(hdr, rows[:, 2], len(funcs["empty_step"].insns))
+    started = rows[:, 5] == 0
     labels = [
-        path_name(int(st), k == 0, bits) for k, st in zip(rows[:, 1], rows[:, 3], strict=True)
+        path_name(int(st), k == 0, bits, bool(ok))
+        for k, st, ok in zip(rows[:, 1], rows[:, 3], started, strict=True)
     ]
     paths = []
-    for label in sorted(set(labels), key=lambda x: (x.startswith("first"), x)):
+    for label in sorted(set(labels), key=lambda x: (x.startswith(("first", "not")), x)):
         idx = np.array([i for i, lab in enumerate(labels) if lab == label])
         w = idx[np.argmax(ins[idx])]
         s, k, st = int(rows[w, 0]), int(rows[w, 1]), int(rows[w, 3])
         entry = {
             "path": label,
-            "category": category(st, k == 0, bits),
+            "category": category(st, k == 0, bits, bool(started[w])),
             "status": st,
             "samples": int(len(idx)),
             "scenarios": sorted({names[int(rows[i, 0])] for i in idx}),

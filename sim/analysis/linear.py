@@ -37,7 +37,8 @@ import casadi as ca
 import numpy as np
 
 from pamgen.model import signals as sg
-from pamgen.model.controller_step import ControllerKernels, build_kernels, measured_force
+from pamgen.model.controller_state import measured_force
+from pamgen.model.controller_step import ControllerKernels, build_kernels
 from pamgen.model.friction import friction_force
 from pamgen.model.gains import split_gains
 from pamgen.model.muscle import piston_area
@@ -220,6 +221,10 @@ class Linearizer:
         state[idx["z_ref_prev_m"]] = z - v * self.Ts
         state[idx["p_pred_Pa"]] = p
         state[idx["hys_dir"]] = h
+        # the supervision's steady state: the previous reading one sample back, the one-step
+        # allowance of the pressure residual (model.supervision), no fault
+        state[idx["z_meas_prev_m"]] = z - v * self.Ts
+        state[idx["p_allow_Pa"]] = prm.supervision.pressure_drift_Pa_per_s * self.Ts
         x, r = np.array([p, z, v, 0.0]), np.array([z, v, 0.0, 0.0])
         if v != 0.0:
             # the table does not invert the valve exactly: in steady motion the observer's
@@ -326,8 +331,10 @@ class Linearizer:
         x[3] = u0
         # the hysteresis direction state is driven by the reference alone (model.hysteresis):
         # no loop signal reaches it, so it is no mode of the loop (at rest its eigenvalue is
-        # exactly 1: it holds); the loop is analysed without it, the direction held
-        keep = [i for i in range(ns) if i != sg.index(sg.STATE, "hys_dir")]
+        # exactly 1: it holds); the supervision's states feed nothing back while no threshold
+        # is crossed (sg.SUPERVISION_STATE); the loop is analysed without them, held
+        dropped = {"hys_dir", *sg.SUPERVISION_STATE}
+        keep = [i for i, s in enumerate(sg.STATE) if s.name not in dropped]
         J_st = np.vstack([J_st[keep]])
         J_st = np.hstack([J_st[:, keep], J_st[:, ns:]])
         du_dsy = np.concatenate([du_dsy[keep], du_dsy[ns:]])

@@ -65,6 +65,8 @@ def test_text_output_prints_every_gain(tmp_path):
 def _numbers(x: object) -> list[float]:
     if isinstance(x, list):
         return [v for item in x for v in _numbers(item)]
+    if isinstance(x, dict):
+        return [v for item in x.values() for v in _numbers(item)]
     assert isinstance(x, int | float) and not isinstance(x, bool), x
     return [float(x)]
 

@@ -214,7 +214,8 @@ def test_target_report_forces_every_path(report):
     paths, static = p["paths"], p["stack"]["pam_ctrl_step"]["total"]
     kinds = {e["category"] for e in paths["paths"]}
     assert {"normal", "first sample", "fault", "re-initialisation", "range return",
-            "implausible sample"} <= kinds  # fmt: skip
+            "implausible sample", "pressure fault stop", "encoder fault stop", "frozen encoder",
+            "hold", "not started", "pressure fault bridged"} <= kinds  # fmt: skip
     assert paths["unforced_bits"] == []
     for e in paths["paths"]:
         assert abs(e["max"] - e["exact"]) <= paths["resolution"] + 1e-9, e["path"]

@@ -128,6 +128,16 @@ def test_paths_are_named_by_the_generated_status_bits():
     assert category(bits["RANGE_RETURN"], False, bits) == "range return"
     assert category(bits["Z_IMPLAUSIBLE"] | sat, False, bits) == "implausible sample"
     assert category(0, True, bits) == "first sample"
+    stop, brake = bits["SAFE_STOP"], bits["BRAKE_REQUEST"]
+    assert category(bits["P_FAULT"] | stop, False, bits) == "pressure fault stop"
+    assert category(bits["Z_FAULT"] | bits["Z_FROZEN"] | stop, False, bits) == "encoder fault stop"
+    assert category(bits["P_FAULT"] | stop | brake, False, bits) == "hold"
+    assert category(bits["Z_FROZEN"] | sat, False, bits) == "frozen encoder"
+    assert category(bits["P_FAULT"], False, bits) == "pressure fault bridged"
+    assert category(stop | brake, True, bits, started=False) == "not started"
+    assert path_name(stop | brake, True, bits, started=False) == (
+        "not started: SAFE_STOP+BRAKE_REQUEST"
+    )
     # a bit the classification does not know (a later supervision bit) names its own kind
     assert category(1 << 20, False, {**bits, "NEW_REACTION": 1 << 20}) == "NEW_REACTION"
 
@@ -135,11 +145,11 @@ def test_paths_are_named_by_the_generated_status_bits():
 def test_parse_paths():
     text = (
         "paths reps=40 instr_per_count=40 empty_reps=4000 empty_counts=1900 words=16\n"
-        "scenario 0 none\nt 0 0 1328 0 424\nt 0 1 1330 1 420\nsummary scenarios=1\n"
+        "scenario 0 none\nt 0 0 1328 0 424 0\nt 0 1 1330 1 420 0\nsummary scenarios=1\n"
     )
     hdr, names, rows = parse_paths(text)
     assert hdr["reps"] == 40 and names == {0: "none"}
-    np.testing.assert_array_equal(rows, [[0, 0, 1328, 0, 424], [0, 1, 1330, 1, 420]])
+    np.testing.assert_array_equal(rows, [[0, 0, 1328, 0, 424, 0], [0, 1, 1330, 1, 420, 0]])
 
 
 def test_domain_cases_cover_the_documented_domain():

@@ -9,7 +9,8 @@
  *    so every read of the loop (the one in pam_fw_init included: read 0; sample k is read k+1)
  *    goes through the fault below (set, add, hold at the last good reading, scale);
  *  - at the step's inputs, for what no sensor of this board can produce (a non-finite position
- *    from an integer encoder, a reference outside the range, a corrupted state): the value is
+ *    from an integer encoder, a reference outside the range, a corrupted state or disturbance
+ *    estimate): the value is
  *    overwritten after the sensors are sampled and the reference is evaluated.
  *
  * In the samples of a scenario's timing windows the step is measured as in bench.c: REPS calls
@@ -21,7 +22,7 @@
  *   paths                     every scenario: one line per timed sample
  *       paths reps=R instr_per_count=40 empty_reps=E empty_counts=C words=W
  *       scenario S NAME
- *       t S K COUNTS STATUS STACK_BYTES
+ *       t S K COUNTS STATUS STACK_BYTES START_STATUS (pam_ctrl_init's result)
  *   paths --dump S K          the inputs of sample K of scenario S: "dump HEX" (state, meas, ref
  *                             as W little-endian 32-bit words, 8 hex digits each)
  *   paths --replay HEX        one call of pam_ctrl_step on those inputs (for QEMU's exec trace)
@@ -47,7 +48,7 @@
 #define K_INJECT 1000u
 #define READ_INIT 0u
 
-enum { SENSOR_Z = 0, SENSOR_P = 1, INPUT_Z = 2, INPUT_REF_Z = 3, INPUT_STATE = 4 };
+enum { SENSOR_Z = 0, SENSOR_P = 1, INPUT_Z = 2, INPUT_REF_Z = 3, INPUT_STATE = 4, INPUT_DIST = 5 };
 enum { FAULT_SET = 0, FAULT_ADD = 1, FAULT_HOLD = 2, FAULT_SCALE = 3 };
 
 typedef struct {
@@ -57,28 +58,40 @@ typedef struct {
     double value;     /* encoder: counts; pressure: Pa; inputs: SI */
     uint32_t start;   /* sensors: first read (0: the read in pam_fw_init); inputs: sample */
     uint32_t length;  /* reads or samples */
+    double z0_m;      /* the rig's start position (0: fig5's) [m] */
+    double mass_kg;   /* the rig's load (0: the parameters') [kg] */
 } scenario_t;
 
 /* The scenarios; the paths they force are named by the status bits they produce. */
 static const scenario_t scenarios[] = {
-    {"none", SENSOR_P, FAULT_ADD, 0.0, 0u, 0u},
-    {"p_nan_at_init", SENSOR_P, FAULT_SET, NAN, READ_INIT, 1u},
-    {"p_nan", SENSOR_P, FAULT_SET, NAN, K_INJECT + 1u, 3u},
-    {"p_spike", SENSOR_P, FAULT_ADD, 5.0e4, K_INJECT + 1u, 1u},
-    {"p_zero", SENSOR_P, FAULT_SET, 0.0, K_INJECT + 1u, 300u},
-    {"p_above_valid", SENSOR_P, FAULT_SET, 2.0e6, K_INJECT + 1u, 300u},
-    {"p_offset", SENSOR_P, FAULT_ADD, -1.5e5, K_INJECT + 1u, 300u},
-    {"p_stuck", SENSOR_P, FAULT_HOLD, 0.0, K_INJECT + 1u, 300u},
-    {"p_gain", SENSOR_P, FAULT_SCALE, 1.1, K_INJECT + 1u, 300u},
-    {"z_spike", SENSOR_Z, FAULT_ADD, 300.0, K_INJECT + 1u, 1u},
-    {"z_jump", SENSOR_Z, FAULT_ADD, 5000.0, K_INJECT + 1u, 300u},
-    {"z_frozen", SENSOR_Z, FAULT_HOLD, 0.0, K_INJECT + 1u, 300u},
-    {"z_above_range", SENSOR_Z, FAULT_SET, 315000.0, K_INJECT + 1u, 300u},
-    {"z_below_range", SENSOR_Z, FAULT_SET, 10000.0, K_INJECT + 1u, 300u},
-    {"z_impossible", SENSOR_Z, FAULT_SET, 1.0e8, K_INJECT + 1u, 3u},
-    {"z_nan_input", INPUT_Z, FAULT_SET, NAN, K_INJECT, 3u},
-    {"ref_outside", INPUT_REF_Z, FAULT_SET, 1.0, K_INJECT, 3u},
-    {"state_nan", INPUT_STATE, FAULT_SET, NAN, K_INJECT, 1u},
+    {"none", SENSOR_P, FAULT_ADD, 0.0, 0u, 0u, 0.0, 0.0},
+    {"p_nan_at_init", SENSOR_P, FAULT_SET, NAN, READ_INIT, 1u, 0.0, 0.0},
+    {"p_nan", SENSOR_P, FAULT_SET, NAN, K_INJECT + 1u, 3u, 0.0, 0.0},
+    {"p_spike", SENSOR_P, FAULT_ADD, 5.0e4, K_INJECT + 1u, 1u, 0.0, 0.0},
+    {"p_zero", SENSOR_P, FAULT_SET, 0.0, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"p_above_valid", SENSOR_P, FAULT_SET, 2.0e6, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"p_offset", SENSOR_P, FAULT_ADD, -1.5e5, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"p_stuck", SENSOR_P, FAULT_HOLD, 0.0, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"p_gain", SENSOR_P, FAULT_SCALE, 1.1, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"z_spike", SENSOR_Z, FAULT_ADD, 300.0, K_INJECT + 1u, 1u, 0.0, 0.0},
+    {"z_jump", SENSOR_Z, FAULT_ADD, 5000.0, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"z_frozen", SENSOR_Z, FAULT_HOLD, 0.0, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"z_above_range", SENSOR_Z, FAULT_SET, 315000.0, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"z_below_range", SENSOR_Z, FAULT_SET, 10000.0, K_INJECT + 1u, 300u, 0.0, 0.0},
+    {"z_impossible", SENSOR_Z, FAULT_SET, 1.0e8, K_INJECT + 1u, 3u, 0.0, 0.0},
+    {"z_nan_input", INPUT_Z, FAULT_SET, NAN, K_INJECT, 3u, 0.0, 0.0},
+    {"ref_outside", INPUT_REF_Z, FAULT_SET, 1.0, K_INJECT, 3u, 0.0, 0.0},
+    {"state_nan", INPUT_STATE, FAULT_SET, NAN, K_INJECT, 1u, 0.0, 0.0},
+    /* the rig placed outside the range before the start: the return into it */
+    {"start_above_range", SENSOR_P, FAULT_ADD, 0.0, 0u, 0u, 0.31, 0.0},
+    /* a load the pressure at rest does not hold: pam_ctrl_init refuses (not started) */
+    {"start_heavy", SENSOR_P, FAULT_ADD, 0.0, 0u, 0u, 0.0, 150.0},
+    /* a reference far from the position */
+    {"ref_far", INPUT_REF_Z, FAULT_SET, 0.021, K_INJECT, 300u, 0.0, 0.0},
+    /* a disturbance estimate far off (a corrupted state within the plausible bounds): the
+       desired pressure beyond its limits */
+    {"dist_estimate_low", INPUT_DIST, FAULT_SET, -3000.0, K_INJECT, 1u, 0.0, 0.0},
+    {"dist_estimate_high", INPUT_DIST, FAULT_SET, 3000.0, K_INJECT, 1u, 0.0, 0.0},
 };
 #define N_SCENARIOS (sizeof scenarios / sizeof scenarios[0])
 
@@ -154,6 +167,8 @@ static void inject_inputs(pam_fw_t *fw, const scenario_t *s, uint32_t k)
         fw->meas.z_m = v;
     } else if (s->target == INPUT_REF_Z) {
         fw->ref.z_m = v;
+    } else if (s->target == INPUT_DIST) {
+        fw->state.rho_dis_N = v;
     } else {
         fw->state.z_err_hat_m = v;
     }
@@ -221,7 +236,8 @@ static void begin(pam_fw_t *fw, const scenario_t *s)
     active = s;
     reads_z = 0u;
     reads_p = 0u;
-    hal_sim_reset(&pam_default_params, PAM_FIG5_Z0_M, pam_default_params.load_mass_kg);
+    hal_sim_reset(&pam_default_params, s->z0_m > 0.0 ? (pam_real)s->z0_m : PAM_FIG5_Z0_M,
+                  s->mass_kg > 0.0 ? (pam_real)s->mass_kg : pam_default_params.load_mass_kg);
     pam_fw_init(fw, &pam_default_params, &pam_default_gains, &move);
 }
 
@@ -321,8 +337,8 @@ int main(int argc, char **argv)
                 const uint32_t c = time_step(pam_ctrl_step, &fw, REPS);
                 const uint32_t stack = stack_of_step(&fw);
                 finish(&fw);
-                printf("t %lu %lu %lu %u %lu\n", (unsigned long)i, (unsigned long)k,
-                       (unsigned long)c, fw.status, (unsigned long)stack);
+                printf("t %lu %lu %lu %u %lu %u\n", (unsigned long)i, (unsigned long)k,
+                       (unsigned long)c, fw.status, (unsigned long)stack, fw.start_status);
             } else {
                 finish(&fw);
             }
