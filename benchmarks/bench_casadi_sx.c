@@ -1,8 +1,9 @@
 /*
- * bench_casadi_sx.c: the fair baseline. casadi.CodeGenerator output for the law's SX kernels
- * exactly as the model writes them (ctrl_init, ctrl_update, ctrl_output: law.c, law.h), joined
- * by the same bilinear lookup as the generated pam_valve_lookup over the same table
- * (law_data.h, written by benchmarks/bench_step.py). What a user gets from CasADi alone.
+ * bench_casadi_sx.c: a CodeGenerator baseline. casadi.CodeGenerator output for the law's SX
+ * kernels (ctrl_init, ctrl_update, ctrl_output: law.c, law.h), joined by the same bilinear
+ * lookup as the generated pam_valve_lookup over the same table (law_data.h, written by
+ * benchmarks/bench_step.py). Compiled once per variant (SX_VARIANT: bench_casadi_sx, the fair
+ * one, and the labelled others; the kernels renamed by -D per copy).
  */
 #include "bench_variants.h"
 #include "law.h"
@@ -26,7 +27,7 @@ static casadi_real lookup(const casadi_real coords[4])
 
 static void init(const double in[6])
 {
-    casadi_real y[2], r[4];
+    casadi_real y[2], r[4], braked = 0.0, status;
     const casadi_real *arg[LAW_SZ_ARG];
     casadi_real *res[LAW_SZ_RES];
     y[0] = in[0];
@@ -37,7 +38,9 @@ static void init(const double in[6])
     arg[1] = law_gains;
     arg[2] = y;
     arg[3] = r;
+    arg[4] = &braked;
     res[0] = st[0];
+    res[1] = &status;
     cur = 0;
     ctrl_init(arg, res, iw, w_up, 0);
 }
@@ -79,4 +82,10 @@ static double step(const double in[6])
     return u;
 }
 
-const bench_variant_t bench_casadi_sx = {"bench_casadi_sx", init, step};
+#ifndef SX_VARIANT
+#define SX_VARIANT bench_casadi_sx
+#endif
+#define SX_STR2(x) #x
+#define SX_STR(x) SX_STR2(x)
+
+const bench_variant_t SX_VARIANT = {SX_STR(SX_VARIANT), init, step};

@@ -4,5 +4,6 @@
 #include "bench_variants.h"
 
 const bench_variant_t *const bench_variants[] = {
-    &bench_pam_double, &bench_casadi_sx, &bench_pam_float, &bench_casadi_mx, NULL,
+    &bench_pam_double, &bench_casadi_sx,       &bench_pam_float,
+    &bench_casadi_sx_cse, &bench_casadi_sx_plain, &bench_casadi_mx, NULL,
 };

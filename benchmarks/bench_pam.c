@@ -31,7 +31,9 @@ static void init(const double in[6])
     BP_CAT(BP, ref_t) r;
     set_inputs(in, &y, &r);
     r.zdot_m_per_s = r.zddot_m_per_s2 = r.zdddot_m_per_s3 = (REAL)0;
-    BP_CAT(BP, ctrl_init)(&BP_CAT(BP, default_params), &BP_CAT(BP, default_gains), &y, &r, &st);
+    /* unbraked; a refused start would leave the step at the safe voltage (the checksum shows it) */
+    (void)BP_CAT(BP, ctrl_init)(&BP_CAT(BP, default_params), &BP_CAT(BP, default_gains), &y, &r,
+                                0u, &st);
 }
 
 static double step(const double in[6])

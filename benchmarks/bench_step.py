@@ -6,10 +6,14 @@ into ONE executable (``bench_step.c``) with the same optimisation flags and time
 
 * ``bench_pam_double`` / ``bench_pam_float``: the generated ``pam_ctrl_step`` (the float one is
   a second copy generated with ``--prefix pamf`` and compiled with ``PAMF_USE_FLOAT``);
-* ``bench_casadi_sx`` (**the fair baseline**): ``casadi.CodeGenerator`` over the law's SX
-  kernels exactly as the model writes them (``ctrl_update``, ``ctrl_output``: the functions
-  pamgen prints) joined by the same bilinear lookup as ``pam_valve_lookup``.  It is what a
-  user gets from CasADi alone, so the ratio measures everything pamgen adds;
+* ``bench_casadi_sx`` (**the fair baseline**): ``casadi.CodeGenerator`` over the same kernels
+  pamgen prints (``ctrl_update``, ``ctrl_output`` after ``casadi.cse``) joined by the same
+  bilinear lookup as ``pam_valve_lookup``, its ``fmin``/``fmax`` compiled as compare-select
+  (CasADi's own pre-C99 branch of ``casadi_fmin``, as pamgen's ``PAM_FMIN``: ``-include
+  cs_minmax.h``).  The ratio measures what pamgen's printer adds to the same graphs;
+* ``bench_casadi_sx_cse``: the same, with libm's ``fmin``/``fmax`` (CasADi's C99 default);
+* ``bench_casadi_sx_plain``: CodeGenerator on the kernels as the equations build them (without
+  ``casadi.cse``) and libm's ``fmin``/``fmax``: the weakest, kept labelled;
 * ``bench_casadi_mx``: the earlier baseline, one MX function with CasADi's default linear
   interpolant (grid scan, its own clamping, argument copies): not like-for-like, kept labelled.
 
@@ -22,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import json
+import re
 import shutil
 import subprocess
 import time
@@ -52,7 +57,9 @@ OPT = ("-O2", "-std=c99")
 VARIANTS = {
     "bench_pam_double": "generated C, double",
     "bench_pam_float": "generated C, float",
-    "bench_casadi_sx": "CasADi CodeGenerator on the law's SX kernels + same lookup (fair)",
+    "bench_casadi_sx": "CasADi CodeGenerator, same cse'd kernels, compare-select (fair)",
+    "bench_casadi_sx_cse": "CasADi CodeGenerator, same cse'd kernels, libm fmin/fmax",
+    "bench_casadi_sx_plain": "CasADi CodeGenerator, kernels without cse, libm fmin/fmax",
     "bench_casadi_mx": "CasADi MX Function, default interpolant (not like-for-like)",
 }
 
@@ -87,18 +94,34 @@ def _first_state(rc: ReferenceController) -> np.ndarray:
     return np.asarray(rc.init_state(tr.meas[0], ref0), float)
 
 
-def casadi_sx_baseline(rc: ReferenceController, out: Path) -> None:
+#: the CodeGenerator baselines: variant -> (casadi.cse applied, fmin/fmax as compare-select)
+SX_BASELINES = {
+    "bench_casadi_sx": (True, True),
+    "bench_casadi_sx_cse": (True, False),
+    "bench_casadi_sx_plain": (False, False),
+}
+
+
+def casadi_sx_baseline(
+    rc: ReferenceController, out: Path, merge_repeated: bool = True, prefix: str = ""
+) -> None:
     """CodeGenerator over the law's SX kernels (``law.c``, ``law.h``) and its data header.
 
-    The kernels exactly as the equations build them: without the ``casadi.cse`` that
-    ``build_kernels`` applies by default (an optimisation pamgen adds).
+    ``merge_repeated``: the kernels pamgen prints (after ``casadi.cse``); ``False``: exactly
+    as the equations build them.  ``prefix`` goes before every exported name of the kernels
+    (``ctrl_update`` -> ``<prefix>ctrl_update``, its ``_n_in`` ... too), so that several
+    copies link into one executable.
     """
-    k = build_kernels(rc.params, merge_repeated=False)
+    out.mkdir(parents=True, exist_ok=True)
+    k = build_kernels(rc.params, merge_repeated=merge_repeated)
     fns = (k.init, k.update, k.output)
-    cg = ca.CodeGenerator("law.c", {"with_header": True})
+    cg = ca.CodeGenerator("law.c", {"with_header": True, "prefix": prefix or "law"})
     for f in fns:
         cg.add(f)
     cg.generate(str(out) + "/")
+    for name in ("law.c", "law.h"):
+        f = out / name
+        f.write_text(re.sub(r"\b(ctrl_(?:init|update|output))", prefix + r"\1", f.read_text()))
     tab = k.table
     rows, cols = tab.shape
     table = ",\n".join("    {" + _c_array(r) + "}" for r in tab.voltage_V)
@@ -154,7 +177,8 @@ def build(rc: ReferenceController) -> Path:
     generate(PARAMS_FILE, gen)
     generate(PARAMS_FILE, genf, prefix="pamf")
     cas.mkdir(exist_ok=True)
-    casadi_sx_baseline(rc, cas)
+    for variant, (merged, _) in SX_BASELINES.items():
+        casadi_sx_baseline(rc, cas / variant, merge_repeated=merged, prefix=f"{variant}_")
     casadi_mx_baseline(rc, cas)
     cc, objs = compiler(), []
 
@@ -174,8 +198,14 @@ def build(rc: ReferenceController) -> Path:
         '-DBP_HEADER="pam_controller.h"')  # fmt: skip
     obj(HERE / "bench_pam.c", "v_pamf", f"-I{genf}", "-DBP=pamf", "-DPAMF_USE_FLOAT",
         "-DBP_VARIANT=bench_pam_float", '-DBP_HEADER="pamf_controller.h"')  # fmt: skip
-    obj(cas / "law.c", "law")
-    obj(HERE / "bench_casadi_sx.c", "v_casadi_sx", f"-I{cas}")
+    for variant, (_, compare_select) in SX_BASELINES.items():
+        # the bench's calls renamed as the copy's kernels (casadi_sx_baseline's prefix)
+        rename = [f"-D{f}={variant}_{f}" for f in ("ctrl_init", "ctrl_update", "ctrl_output")]
+        minmax = ["-include", str(HERE / "cs_minmax.h")] if compare_select else []
+        law = cas / variant
+        obj(law / "law.c", f"law_{variant}", *minmax)
+        obj(HERE / "bench_casadi_sx.c", f"v_{variant}", f"-I{law}", *rename,
+            f"-DSX_VARIANT={variant}")  # fmt: skip
     obj(cas / "baseline.c", "baseline")
     obj(HERE / "bench_casadi_mx.c", "v_casadi_mx", f"-I{cas}")
     obj(HERE / "bench_list.c", "list")

@@ -10,7 +10,8 @@ typedef struct {
     double (*step)(const double in[6]);
 } bench_variant_t;
 
-extern const bench_variant_t bench_pam_double, bench_pam_float, bench_casadi_sx, bench_casadi_mx;
+extern const bench_variant_t bench_pam_double, bench_pam_float, bench_casadi_sx, bench_casadi_sx_cse,
+    bench_casadi_sx_plain, bench_casadi_mx;
 /** NULL-terminated list of every variant (bench_list.c) */
 extern const bench_variant_t *const bench_variants[];
 

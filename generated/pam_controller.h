@@ -94,6 +94,12 @@ extern "C" {
 #define PAM_START_HOLD_BAND 4u
 /** pam_ctrl_ack only: the encoder still repeats the reading it froze at */
 #define PAM_START_Z_STILL_FROZEN 8u
+/**
+ * the parameters contradict what this build fixed at generation time: a non-zero
+ * muscle.hysteresis_fraction in a build without hysteresis, or another gas.heat_capacity_ratio than
+ * the one its valve flow function was fitted for
+ */
+#define PAM_START_PARAMS 16u
 
 /*
  * The controller's states (pam_ctrl_step's status bits).
@@ -315,7 +321,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] state pam_state_t: the initial state (not started when refused)
  * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
  *
- * Generated from model.controller_state.start_state (189 operations).
+ * Generated from model.controller_state.start_state (195 operations).
  */
 void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                           const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
@@ -337,7 +343,7 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] state_next pam_state_t: the state after the call (may be state)
  * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
  *
- * Generated from model.controller_state.ack_state (214 operations).
+ * Generated from model.controller_state.ack_state (220 operations).
  */
 void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -362,7 +368,7 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (733 operations).
+ * Generated from model.controller_step.sample_step (721 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

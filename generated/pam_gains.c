@@ -37,12 +37,10 @@ const pam_gains_t pam_default_gains = {
         PAM_R(1.9230895700342787e-05), PAM_R(1.0), PAM_R(100.0), PAM_R(0.0002604305521417578),
         PAM_R(0.00046961084487775784), (-PAM_R(0.00046961084487775784)),
         (-PAM_R(10.91937575411342)), PAM_R(1898.086533214103), PAM_R(20.0), PAM_R(0.0), PAM_R(0.0),
-        PAM_R(1095.0666666666666), PAM_R(16.51530825), PAM_R(8.318374845475941e-05),
-        PAM_R(0.5282817877171742), PAM_R(0.633938145260609), PAM_R(0.0), PAM_R(84151.05269999999),
-        PAM_R(8.318374845475941e-05), PAM_R(0.2282998663696635), PAM_R(0.0), (-PAM_R(2.169e-05)),
-        PAM_R(36000.0), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)),
-        PAM_R(106030.32640199998), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(0.42),
-        PAM_R(4.58), (-PAM_R(0.18)), (-PAM_R(4.82)), (-PAM_R(209.180292736)),
+        PAM_R(1095.0666666666666), PAM_R(0.038983173166551574), PAM_R(84151.05269999999),
+        (-PAM_R(5.1197653303413434e-08)), PAM_R(36000.0), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0),
+        (-PAM_R(0.0293032)), PAM_R(106030.32640199998), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)),
+        PAM_R(0.42), PAM_R(4.58), (-PAM_R(0.18)), (-PAM_R(4.82)), (-PAM_R(209.180292736)),
         PAM_R(0.9692332344763441)},
 };
 
@@ -656,7 +654,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (147 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step (151 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
@@ -793,31 +791,26 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w141 = prm->valve_area_gain_m2_per_V * w140;
     const pam_real w142 = PAM_FMAX(w141, PAM_R(0.0));
     const pam_real w143 = w142 * prm->gas_supply_pressure_Pa;
-    gains->derived[35] = w143;
     const pam_real w145 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
     const pam_real w147 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
     const pam_real w148 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
     const pam_real w149 = w147 * w148;
     const pam_real w150 = w145 / w149;
-    gains->derived[36] = w150;
     const pam_real w151 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
     const pam_real w152 = PAM_R(2.0) / w151;
     const pam_real w153 = prm->gas_heat_capacity_ratio / w148;
     const pam_real w154 = PAM_POW(w152, w153);
-    gains->derived[37] = w154;
-    const pam_real w155 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w155 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
     const pam_real w156 = PAM_POW(w154, w155);
-    gains->derived[38] = w156;
-    const pam_real w157 = PAM_FMIN(w141, PAM_R(0.0));
-    gains->derived[39] = w157;
-    const pam_real w158 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    gains->derived[40] = w158;
-    const pam_real w159 = w158 * w148;
-    const pam_real w160 = w145 / w159;
-    gains->derived[41] = w160;
-    const pam_real w162 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
-    const pam_real w163 = PAM_POW(w162, w155);
-    gains->derived[42] = w163;
+    const pam_real w157 = w151 / prm->gas_heat_capacity_ratio;
+    const pam_real w158 = PAM_POW(w154, w157);
+    const pam_real w159 = w156 - w158;
+    const pam_real w160 = w150 * w159;
+    const pam_real w161 = PAM_SQRT(w160);
+    const pam_real w162 = w143 * w161;
+    gains->derived[35] = w162;
+    const pam_real w163 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    gains->derived[36] = w163;
     const pam_real w165 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
     const pam_real w166 = w165 - prm->valve_deadzone_halfwidth_V;
     const pam_real w167 = PAM_FMAX(w166, PAM_R(0.0));
@@ -825,50 +818,52 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w169 = PAM_FMIN(w168, PAM_R(0.0));
     const pam_real w170 = w167 + w169;
     const pam_real w171 = prm->valve_area_gain_m2_per_V * w170;
-    const pam_real w172 = PAM_FMAX(w171, PAM_R(0.0));
-    const pam_real w173 = w172 * prm->gas_supply_pressure_Pa;
-    gains->derived[43] = w173;
-    const pam_real w174 = PAM_FMIN(w171, PAM_R(0.0));
-    gains->derived[44] = w174;
-    const pam_real w176 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
-    const pam_real w178 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
-    const pam_real w179 = PAM_FMIN(w176, w178);
-    const pam_real w181 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const pam_real w172 = PAM_FMIN(w171, PAM_R(0.0));
+    const pam_real w173 = w163 * w148;
+    const pam_real w174 = w145 / w173;
+    const pam_real w175 = w174 * w159;
+    const pam_real w176 = PAM_SQRT(w175);
+    const pam_real w177 = w172 * w176;
+    gains->derived[37] = w177;
+    const pam_real w179 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
+    const pam_real w181 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
     const pam_real w182 = PAM_FMIN(w179, w181);
-    const pam_real w183 = prm->load_mass_kg * w182;
-    const pam_real w184 = w183 * w182;
-    gains->derived[45] = w184;
-    const pam_real w187 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[46] = w187;
-    const pam_real w190 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[47] = w190;
-    const pam_real w192 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[48] = w192;
-    const pam_real w194 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
-    gains->derived[49] = w194;
-    const pam_real w195 = prm->gas_polytropic_exponent * w158;
-    gains->derived[50] = w195;
-    const pam_real w197 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
-    gains->derived[51] = w197;
-    const pam_real w199 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[52] = w199;
-    const pam_real w200 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
-    gains->derived[53] = w200;
-    const pam_real w201 = prm->valve_voltage_max_V - w200;
-    gains->derived[54] = w201;
-    const pam_real w202 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
-    gains->derived[55] = w202;
-    const pam_real w203 = prm->valve_voltage_min_V - w202;
-    gains->derived[56] = w203;
-    const pam_real w204 = -gains->plaus[0];
-    gains->derived[57] = w204;
-    const pam_real w206 = PAM_FMAX(prm->supervision_pressure_lag_s,
+    const pam_real w184 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const pam_real w185 = PAM_FMIN(w182, w184);
+    const pam_real w186 = prm->load_mass_kg * w185;
+    const pam_real w187 = w186 * w185;
+    gains->derived[38] = w187;
+    const pam_real w190 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[39] = w190;
+    const pam_real w193 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    gains->derived[40] = w193;
+    const pam_real w195 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    gains->derived[41] = w195;
+    const pam_real w197 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    gains->derived[42] = w197;
+    const pam_real w198 = prm->gas_polytropic_exponent * w163;
+    gains->derived[43] = w198;
+    const pam_real w200 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[44] = w200;
+    const pam_real w202 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[45] = w202;
+    const pam_real w203 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
+    gains->derived[46] = w203;
+    const pam_real w204 = prm->valve_voltage_max_V - w203;
+    gains->derived[47] = w204;
+    const pam_real w205 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
+    gains->derived[48] = w205;
+    const pam_real w206 = prm->valve_voltage_min_V - w205;
+    gains->derived[49] = w206;
+    const pam_real w207 = -gains->plaus[0];
+    gains->derived[50] = w207;
+    const pam_real w209 = PAM_FMAX(prm->supervision_pressure_lag_s,
         prm->controller_sample_period_s);
-    const pam_real w207 = PAM_R(4.0) * w206;
-    const pam_real w208 = prm->controller_sample_period_s / w207;
-    const pam_real w209 = -w208;
-    const pam_real w210 = PAM_EXP(w209);
-    gains->derived[58] = w210;
+    const pam_real w210 = PAM_R(4.0) * w209;
+    const pam_real w211 = prm->controller_sample_period_s / w210;
+    const pam_real w212 = -w211;
+    const pam_real w213 = PAM_EXP(w212);
+    gains->derived[51] = w213;
 }
 
 /* Runtime (codegen/runtime/gains_runtime.c, prefix substituted) */

@@ -247,6 +247,10 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
 
 def _start_bits(prm: Any, s: dict[str, Any], braked: Any) -> tuple[Any, Any, dict[str, Any]]:
     checks = sv.start_checks(prm, s["z"], s["p"], s["v0"], s["a0"], braked)
+    # a parameter set that contradicts the build's generation-time specialisation
+    # (pamgen.model.symbols.specialise): the law would not be the one these parameters need
+    spec = getattr(prm, "specialised", ())
+    checks["PARAMS"] = any_of([sym != value for _, sym, value in spec]) if spec else 0.0
     status = sum(float(sg.start_bit(n)) * flag for n, flag in checks.items())
     refused = any_of(list(checks.values()))
     return status, refused, checks

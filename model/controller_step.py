@@ -64,9 +64,9 @@ from pamgen.model.supervision import (
     stop_reference,
     thresholds,
 )
-from pamgen.model.symbols import build_view, casadi_param_vector, with_constants
+from pamgen.model.symbols import build_view, casadi_param_vector, specialise, with_constants
 from pamgen.model.trace import Trace
-from pamgen.model.valve_flow import valve_mass_flow
+from pamgen.model.valve_flow import valve_flow_limits
 from pamgen.model.valve_inverse import (
     ValveTable,
     build_valve_table,
@@ -296,8 +296,9 @@ def sample_step(
     K, V = g["K"], g["V"]
     rt = gas.R_J_per_kgK * gas.T_K
     p_valve = ca.fmin(ca.fmax(p_used, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
-    mdot_in = valve_mass_flow(p_valve, prm.valve.voltage_max_V, prm)
-    mdot_out = valve_mass_flow(p_valve, prm.valve.voltage_min_V, prm)
+    # the valve's flow at its voltage limits (a fitted flow function when the build fixed the
+    # heat capacity ratio: pamgen.model.symbols.specialise)
+    mdot_in, mdot_out = valve_flow_limits(p_valve, prm, getattr(prm, "flow_shape_eta", None))
     # stopping a return from above (e > 0, moving down) raises the force: the inflow limits
     # it; from below, the outflow
     e_raw = z_used - zd
@@ -312,9 +313,13 @@ def sample_step(
     # --- hysteresis direction (model.hysteresis): Dahl's state driven by the reference
     # velocity, exact over the sample (H3); it holds at rest and on a bad reference
     tr.section("Hysteresis direction state, driven by the reference velocity (H3)")
+    # (a build without hysteresis, muscle.hysteresis_fraction fixed at 0: the state stays 0)
+    no_hysteresis = isinstance(prm.muscle.hysteresis_fraction, float)
     h_next = nm(
         "hys_dir_next",
-        direction_next(h, zd1_u, T, prm.muscle.hysteresis_length_m),
+        ca.SX(0.0)
+        if no_hysteresis and prm.muscle.hysteresis_fraction == 0.0
+        else direction_next(h, zd1_u, T, prm.muscle.hysteresis_length_m),
     )
     hdot = (h_next - h) / T
     # --- inverse force with pressure limits, eq. (21) with the hysteresis (H4)
@@ -533,6 +538,7 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     tab = build_valve_table(params)
     prm_vec, prm = casadi_param_vector()
     with_constants(prm, params)  # the valve's flow law (generation-time)
+    specialise(prm, params)  # what these parameters fix at generation time
     gains = ca.SX.sym("gains", gain_size())
     st = ca.SX.sym("state", len(sg.STATE))
     y = ca.SX.sym("meas", len(sg.MEAS))

@@ -277,6 +277,13 @@ START_BITS: tuple[tuple[str, int, str], ...] = (
         8,
         "pam_ctrl_ack only: the encoder still repeats the reading it froze at",
     ),
+    (
+        "PARAMS",
+        16,
+        "the parameters contradict what this build fixed at generation time: a non-zero "
+        "muscle.hysteresis_fraction in a build without hysteresis, or another "
+        "gas.heat_capacity_ratio than the one its valve flow function was fitted for",
+    ),
 )
 
 

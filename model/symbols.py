@@ -121,6 +121,51 @@ def with_constants(view: Any, params: RigParams) -> Any:
     return view
 
 
+#: runtime parameters a build may fix at generation time: ``name -> (section, field)``
+SPECIALISABLE = {
+    "muscle.hysteresis_fraction": ("muscle", "hysteresis_fraction"),
+    "gas.heat_capacity_ratio": ("gas", "heat_capacity_ratio"),
+}
+
+
+def specialise(view: Any, params: RigParams) -> Any:
+    """Fix, at generation time, what the law of these parameters does not need at run time.
+
+    * ``muscle.hysteresis_fraction`` = 0 (no hysteresis, as on the reference rig): the view's
+      field becomes the constant 0.0, so the direction state's update (an exponential) and
+      every hysteresis term drop out of the kernels;
+    * ``gas.heat_capacity_ratio`` (with the Saint-Venant law): the valve's flow limits use the
+      flow function fitted for it (:func:`pamgen.model.valve_flow.flow_shape_fit`).
+
+    ``view.specialised`` lists ``(name, runtime symbol, value)``: ``pam_ctrl_init`` refuses a
+    parameter set that contradicts one (start bit ``PARAMS``).  Views without it (numeric
+    ones) are general.
+
+    Parameters
+    ----------
+    view : SimpleNamespace
+        A symbolic view from :func:`build_view` (modified in place).
+    params : RigParams
+        The parameter set the build is generated for.
+
+    Returns
+    -------
+    SimpleNamespace
+        The same view.
+    """
+    spec = []
+    alpha = float(params.muscle.hysteresis_fraction)
+    if alpha == 0.0:
+        spec.append(("muscle.hysteresis_fraction", view.muscle.hysteresis_fraction, 0.0))
+        view.muscle.hysteresis_fraction = 0.0
+    if int(params.valve.flow_law) == 0:
+        eta = float(params.gas.heat_capacity_ratio)
+        spec.append(("gas.heat_capacity_ratio", view.gas.heat_capacity_ratio, eta))
+        view.flow_shape_eta = eta
+    view.specialised = tuple(spec)
+    return view
+
+
 def sympy_to_casadi(expr: sp.Expr, symbols: Sequence[sp.Symbol], values: Sequence[ca.SX]) -> ca.SX:
     """Translate a SymPy expression into a CasADi expression by substituting symbols.
 

@@ -16,6 +16,8 @@ identification (:mod:`pamgen.identify.valve_shape`) fits the same function.
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -250,3 +252,139 @@ def valve_mass_flow(p: Any, U: Any, prm: Any) -> Any:
     inflow = ca.fmax(area, 0.0) * g.supply_pressure_Pa * psi_in
     outflow = ca.fmin(area, 0.0) * p * psi_out
     return inflow + outflow
+
+
+#: largest error of the fitted Saint-Venant shape (:func:`flow_shape_fit`), as a share of the
+#: choked flow: below 2 float ulps of 1 (float's resolution 6e-8), far below the valve's own
+#: model error; checked for every parameter set at generation time
+FLOW_SHAPE_TOL = 2.0e-7
+#: dense grid the fitted shape is checked on (every float ulp region of t is within 1e-6 of one)
+_FLOW_SHAPE_CHECK_POINTS = 400_001
+#: highest degree tried for the fitted shape
+_FLOW_SHAPE_MAX_DEGREE = 12
+
+
+@dataclass(frozen=True)
+class FlowShapeFit:
+    """Saint-Venant's psi(r)/psi* as ``sqrt(t) G(t / t_max)``, ``t = 1 - r`` clamped to t_max.
+
+    ``psi(r)`` of eq. (5) with the choked branch depends on the ratio only through the heat
+    capacity ratio eta: ``psi(r) = psi* F(r)``, ``F = 1`` for ``r <= b*``.  ``F`` has a square
+    root singularity at ``r = 1`` and is analytic after dividing it out, so ``G`` is a
+    polynomial fitted at Chebyshev nodes; ``t`` clamped to ``t_max = 1 - b*`` gives the
+    choked branch.
+
+    Attributes
+    ----------
+    eta : float
+        Heat capacity ratio the shape is fitted for, 1.
+    t_max : float
+        ``1 - b*``, 1.
+    coeffs : tuple of float
+        ``G``'s coefficients in ``x = t / t_max``, highest power first (Horner).
+    max_error : float
+        Largest ``|sqrt(t) G - F|`` over the check grid of ``t`` in [0, t_max], 1 (a share
+        of the choked flow).
+    """
+
+    eta: float
+    t_max: float
+    coeffs: tuple[float, ...]
+    max_error: float
+
+
+def _exact_shape(r: np.ndarray, eta: float) -> np.ndarray:
+    b = critical_pressure_ratio(eta)
+    rc = np.clip(r, b, 1.0)
+    u, ub = rc ** (1.0 / eta), b ** (1.0 / eta)
+    return np.sqrt(np.maximum(u * (u - rc), 0.0)) / np.sqrt(ub * (ub - b))
+
+
+@functools.lru_cache(maxsize=8)
+def flow_shape_fit(eta: float) -> FlowShapeFit:
+    """The lowest-degree fit of Saint-Venant's shape within :data:`FLOW_SHAPE_TOL`.
+
+    Parameters
+    ----------
+    eta : float
+        Heat capacity ratio (> 1), 1.
+
+    Returns
+    -------
+    FlowShapeFit
+        Coefficients and the error measured on a dense grid.
+
+    Raises
+    ------
+    ValueError
+        No degree up to 12 meets the tolerance (not for any gas: air needs 6).
+    """
+    t_max = 1.0 - critical_pressure_ratio(eta)
+    xs = np.linspace(0.0, 1.0, _FLOW_SHAPE_CHECK_POINTS)
+    want = _exact_shape(1.0 - xs * t_max, eta)
+    best = np.inf
+    for deg in range(2, _FLOW_SHAPE_MAX_DEGREE + 1):
+        k = np.arange(deg + 1)
+        x = 0.5 * (1.0 - np.cos((2.0 * k + 1.0) * np.pi / (2.0 * (deg + 1))))
+        g = _exact_shape(1.0 - x * t_max, eta) / np.sqrt(x * t_max)
+        c = np.polyfit(x, g, deg)
+        err = float(np.max(np.abs(np.sqrt(xs * t_max) * np.polyval(c, xs) - want)))
+        best = min(best, err)
+        if err <= FLOW_SHAPE_TOL:
+            return FlowShapeFit(float(eta), float(t_max), tuple(float(v) for v in c), err)
+    raise ValueError(
+        f"Saint-Venant shape for eta = {eta}: no polynomial up to degree "
+        f"{_FLOW_SHAPE_MAX_DEGREE} within {FLOW_SHAPE_TOL:g} (best {best:.3g})"
+    )
+
+
+def fitted_shape(ratio: Any, fit: FlowShapeFit) -> Any:
+    """``psi(ratio)/psi*`` by the fit: ``sqrt(t) G(t / t_max)``, ``t = clamp(1 - ratio)``.
+
+    No power, exponential or logarithm (one square root and a Horner polynomial).
+    """
+    t = ca.fmin(ca.fmax(1.0 - ratio, 0.0), fit.t_max)
+    x = t * (1.0 / fit.t_max)
+    g: Any = fit.coeffs[0]
+    for c in fit.coeffs[1:]:
+        g = g * x + c
+    return ca.sqrt(t) * g
+
+
+def valve_flow_limits(p: Any, prm: Any, eta: float | None = None) -> tuple[Any, Any]:
+    """The valve's flow at its two voltage limits at pressure ``p``: (inflow, outflow), kg/s.
+
+    :func:`valve_mass_flow` at ``valve.voltage_max_V`` and ``valve.voltage_min_V``.  For
+    Saint-Venant with ``eta`` (the heat capacity ratio, fixed at generation time) the flow
+    function is the fitted shape (:func:`flow_shape_fit`, within :data:`FLOW_SHAPE_TOL` of the
+    choked flow): the limits then cost one division and two square roots instead of a
+    logarithm, an exponential, two square roots and three divisions.
+
+    Parameters
+    ----------
+    p : casadi.SX
+        Absolute pressure, clamped to [ambient, supply], Pa.
+    prm : SimpleNamespace
+        Parameter view.
+    eta : float, optional
+        The generation-time heat capacity ratio (``None``: the exact law).
+
+    Returns
+    -------
+    tuple of casadi.SX
+        Inflow (>= 0) and outflow (<= 0), kg/s.
+    """
+    v, g = prm.valve, prm.gas
+    if eta is None or flow_law_of(prm) != SAINT_VENANT:
+        return valve_mass_flow(p, v.voltage_max_V, prm), valve_mass_flow(p, v.voltage_min_V, prm)
+    fit = flow_shape_fit(float(eta))
+    ps, p0 = g.supply_pressure_Pa, g.ambient_pressure_Pa
+    ue_in = effective_voltage(v.voltage_max_V, v.zero_shift_V, v.deadzone_halfwidth_V)
+    ue_out = effective_voltage(v.voltage_min_V, v.zero_shift_V, v.deadzone_halfwidth_V)
+    psi_s = choked_psi(g.heat_capacity_ratio, g.R_J_per_kgK, g.supply_T_K)
+    psi_m = choked_psi(g.heat_capacity_ratio, g.R_J_per_kgK, g.T_K)
+    k_in = ca.fmax(v.area_gain_m2_per_V * ue_in, 0.0) * ps * psi_s
+    k_out = ca.fmin(v.area_gain_m2_per_V * ue_out, 0.0) * psi_m
+    inflow = k_in * fitted_shape(p * (1.0 / ps), fit)
+    outflow = k_out * p * fitted_shape(p0 / p, fit)
+    return inflow, outflow
