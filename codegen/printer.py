@@ -239,14 +239,22 @@ def print_kernel(
     blocks: dict[int, list[Region]] = {}
     for r in regions:
         blocks.setdefault(r.after, []).append(r)
+    folded, unexported, dead = _fold_selects(an, regions, in_region, free)
 
     def emit_region(r: Region, pad: str, declared: frozenset[int] = frozenset()) -> int:
         count = 0
-        for w in (w for w in r.exports if w not in declared):  # the host's: declared already
+        mine = [(k, x, b) for k, (x, b, rr) in folded.items() if rr is r]
+        for w in (w for w in r.exports if w not in declared and w not in unexported):
             is_b = an.kind[w] == BOOL
             lines.append(
                 f"{pad}{'bool' if is_b else real} {ex.v(w)} = {'false' if is_b else ex.zero};"
             )
+        # a select on the region's condition whose other value exists before the block: the
+        # variable starts at that value and the block assigns the region's (one branch, no
+        # select: the same value either way)
+        for k, _inner, outer in mine:
+            value = ex.zero if outer is None else ex.real(outer)
+            lines.append(f"{pad}{real} {ex.v(outs[k][0])} = {value};")
         lines.append(f"{pad}if ({ex.cond(r.cond)}) {{")
         kids = sorted(r.children, key=lambda kid: kid.after)
         for m in sorted(r.members):
@@ -255,11 +263,16 @@ def print_kernel(
             section(m, pad + "    ")
             w = outs[m][0]
             ctype = "bool" if an.kind[w] == BOOL else real
-            head = f"{ex.v(w)} =" if w in r.exports else f"const {ctype} {ex.v(w)} ="
+            exported = w in r.exports and w not in unexported
+            head = f"{ex.v(w)} =" if exported else f"const {ctype} {ex.v(w)} ="
             lines.append(f"{pad}    {head} {ex.expr(m)};")
             count += 1
         if kids:
             raise PrinterError(f"{fn.name()}: a nested region has no use in its host")
+        for k, inner, _outer in mine:
+            value = ex.zero if inner is None else ex.real(inner)
+            lines.append(f"{pad}    {ex.v(outs[k][0])} = {value};")
+            count += 1
         lines.append(f"{pad}}}")
         return count
 
@@ -269,7 +282,9 @@ def print_kernel(
     n_ops += emit_blocks(-1)
     for k in range(n):
         op, a, o = ops[k], ins[k], outs[k]
-        if k in in_region:
+        if k in in_region or k in folded or k in dead:
+            if k not in in_region:
+                n_ops += emit_blocks(k)
             continue
         if op == ca.OP_CONST:
             n_ops += emit_blocks(k)
@@ -307,6 +322,106 @@ def print_kernel(
         waiting = ", ".join(f"{fn.name_in(i)}[{j}]" for i, j in sorted(deferred))
         raise PrinterError(f"{fn.name()}: stores wait for reads of {waiting} that never came")
     return PrintedKernel(lines, n_ops, frozenset(used))
+
+
+def _fold_selects(
+    an: Analysis, regions: Sequence[Region], in_region: set[int], free: set[int]
+) -> tuple[dict[int, tuple[int | None, int | None, Region]], set[int], set[int]]:
+    """Selects a top-level region's block can take instead of a select after it.
+
+    ``d ? x : y`` (or ``if_else_zero``) with ``d`` the region's condition ``c`` or its negation:
+    the value when ``c`` holds (*inner*) is a region value, a constant or a value that exists
+    before the block, and the other (*outer*) exists before the block.  The variable is
+    declared with the outer value before the block and assigned the inner one in it: one branch
+    instead of a select, the same value either way.  Returns ``{select instruction: (inner,
+    outer, region)}`` (``None``: zero), the region values read outside only by such selects
+    (no longer declared before the block: a local of the block) and the instructions only such
+    selects read (no longer needed).
+    """
+    n = len(an.ops)
+    producer = {an.outs[k][0]: k for k in range(n) if an.ops[k] != ca.OP_OUTPUT}
+    negation = {an.outs[k][0]: an.args[k][0] for k in range(n) if an.ops[k] == ca.OP_NOT}
+
+    def before(w: int | None, r: Region) -> bool:
+        if w is None or w in an.const or w in free:
+            return True
+        pw = producer.get(w)
+        return pw is not None and pw <= r.after and pw not in in_region
+
+    folded: dict[int, tuple[int | None, int | None, Region]] = {}
+    for k in range(n):
+        w = an.outs[k][0]
+        if k in in_region or an.ops[k] == ca.OP_OUTPUT or w not in an.live:
+            continue
+        if an.kind.get(w) == BOOL:
+            continue
+        if w in an.select:
+            d, x, y = an.select[w]
+        elif an.ops[k] == ca.OP_IF_ELSE_ZERO:
+            d, x, y = an.args[k][0], an.args[k][1], None
+        else:
+            continue
+        for r in regions:
+            if k <= r.after:  # the select comes before the block: nothing to fold into
+                continue
+            if d == r.cond:
+                inner, outer = x, y
+            elif negation.get(d) == r.cond:
+                inner, outer = y, x
+            else:
+                continue
+            if before(outer, r) and (inner in r.exports or before(inner, r)):
+                folded[k] = (inner, outer, r)
+                break
+
+    def operands(k: int) -> list[int]:
+        w = an.outs[k][0]
+        if an.ops[k] == ca.OP_OUTPUT:
+            return [an.args[k][0]]
+        return list(an.select[w]) if w in an.select else an.args[k][: arity(an.ops[k])]
+
+    emitted = [
+        k
+        for k in range(n)
+        if k not in folded
+        and an.ops[k] not in (ca.OP_INPUT, ca.OP_CONST)
+        and (an.ops[k] == ca.OP_OUTPUT or an.outs[k][0] in an.live)
+    ]
+    reads: dict[int, int] = {}  # slot -> reads outside every region, folded selects aside
+    outside: dict[int, int] = {}
+    for k in emitted:
+        for x in operands(k):
+            reads[x] = reads.get(x, 0) + 1
+            if k not in in_region:
+                outside[x] = outside.get(x, 0) + 1
+    for inner, outer, _r in folded.values():
+        for x in (inner, outer):
+            if x is not None:
+                reads[x] = reads.get(x, 0) + 1
+    for r in regions:  # the blocks' conditions
+        for c in (r.cond, *(kid.cond for kid in r.children)):
+            reads[c] = reads.get(c, 0) + 1
+    unexported = {
+        x for x, _, r in folded.values() if x is not None and x in r.exports and not outside.get(x)
+    }
+    # a nested region's exports are the host's: keep them declared
+    for r in regions:
+        for kid in r.children:
+            unexported -= set(kid.exports)
+    # what only folded selects read (a negated condition): no longer computed
+    dead: set[int] = set()
+    changed = True
+    while changed:
+        changed = False
+        for k in emitted:
+            if k in dead or k in in_region or an.ops[k] == ca.OP_OUTPUT:
+                continue
+            if not reads.get(an.outs[k][0]):
+                dead.add(k)
+                changed = True
+                for x in operands(k):
+                    reads[x] -= 1
+    return folded, unexported, dead
 
 
 #: the section of the work after the last traced value (stores of the outputs)

@@ -103,16 +103,16 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w94 = PAM_OR(w90, w93);
     const bool w95 = PAM_OR(w88, w94);
     const bool w96 = !w95;
-    pam_real w220 = PAM_R(0.0);
-    pam_real w222 = PAM_R(0.0);
-    pam_real w224 = PAM_R(0.0);
-    pam_real w226 = PAM_R(0.0);
-    pam_real w228 = PAM_R(0.0);
-    pam_real w230 = PAM_R(0.0);
-    pam_real w232 = PAM_R(0.0);
-    pam_real w236 = PAM_R(0.0);
-    pam_real w238 = PAM_R(0.0);
-    pam_real w240 = PAM_R(0.0);
+    pam_real w221 = PAM_R(0.0);
+    pam_real w223 = PAM_R(0.0);
+    pam_real w225 = PAM_R(0.0);
+    pam_real w227 = PAM_R(0.0);
+    pam_real w229 = PAM_R(0.0);
+    pam_real w231 = PAM_R(0.0);
+    pam_real w233 = PAM_R(0.0);
+    pam_real w237 = PAM_R(0.0);
+    pam_real w239 = PAM_R(0.0);
+    pam_real w241 = PAM_R(0.0);
     if (w96) {
         const bool w97 = PAM_AND(w15, w5);
         const bool w98 = PAM_AND(w7, w10);
@@ -211,40 +211,40 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
         const bool w217 = PAM_AND(w211, w216);
         const bool w218 = PAM_AND(w99, w217);
         const pam_real w219 = -w102;
-        w220 = PAM_SELECT(w218, w219, PAM_R(0.0));
-        w222 = PAM_SELECT(w218, w152, PAM_R(0.0));
-        w224 = PAM_SELECT(w218, w164, PAM_R(0.0));
-        w226 = PAM_SELECT(w218, w49, PAM_R(0.0));
-        w228 = PAM_SELECT(w218, w51, PAM_R(0.0));
-        w230 = PAM_SELECT(w218, w163, PAM_R(0.0));
-        w232 = PAM_SELECT(w218, w2, PAM_R(0.0));
+        const pam_real w220 = PAM_SELECT(w218, w219, PAM_R(0.0));
+        const pam_real w222 = PAM_SELECT(w218, w152, PAM_R(0.0));
+        const pam_real w224 = PAM_SELECT(w218, w164, PAM_R(0.0));
+        const pam_real w226 = PAM_SELECT(w218, w49, PAM_R(0.0));
+        const pam_real w228 = PAM_SELECT(w218, w51, PAM_R(0.0));
+        const pam_real w230 = PAM_SELECT(w218, w163, PAM_R(0.0));
+        const pam_real w232 = PAM_SELECT(w218, w2, PAM_R(0.0));
         const bool w234 = !w218;
-        w236 = PAM_SELECT(w234, (-PAM_R(1.0)), PAM_R(0.0));
-        w238 = PAM_SELECT(w218, w214, PAM_R(0.0));
-        w240 = PAM_SELECT(w218, w205, PAM_R(0.0));
+        const pam_real w236 = PAM_SELECT(w234, (-PAM_R(1.0)), PAM_R(0.0));
+        const pam_real w238 = PAM_SELECT(w218, w214, PAM_R(0.0));
+        const pam_real w240 = PAM_SELECT(w218, w205, PAM_R(0.0));
+        w221 = w220;
+        w223 = w222;
+        w225 = w224;
+        w227 = w226;
+        w229 = w228;
+        w231 = w230;
+        w233 = w232;
+        w237 = w236;
+        w239 = w238;
+        w241 = w240;
     }
-    const pam_real w221 = PAM_SELECT(w96, w220, PAM_R(0.0));
     state->rho_dis_N = w221;
-    const pam_real w223 = PAM_SELECT(w96, w222, PAM_R(0.0));
     state->rho_force_N = w223;
-    const pam_real w225 = PAM_SELECT(w96, w224, PAM_R(0.0));
     state->z_err_hat_m = w225;
-    const pam_real w227 = PAM_SELECT(w96, w226, PAM_R(0.0));
     state->zdot_hat_m_per_s = w227;
-    const pam_real w229 = PAM_SELECT(w96, w228, PAM_R(0.0));
     state->zddot_hat_m_per_s2 = w229;
-    const pam_real w231 = PAM_SELECT(w96, w230, PAM_R(0.0));
     state->z_ref_prev_m = w231;
-    const pam_real w233 = PAM_SELECT(w96, w232, PAM_R(0.0));
     state->p_pred_Pa = w233;
-    const pam_real w237 = PAM_SELECT(w96, w236, PAM_R(0.0));
     state->z_age = w237;
     state->p_age = PAM_R(0.0);
     state->hys_dir = PAM_R(0.0);
-    const pam_real w239 = PAM_SELECT(w96, w238, PAM_R(0.0));
     state->z_meas_prev_m = w239;
     state->z_frozen_n = PAM_R(0.0);
-    const pam_real w241 = PAM_SELECT(w96, w240, PAM_R(0.0));
     state->p_allow_Pa = w241;
     state->p_rate_env_Pa_per_s = PAM_R(0.0);
     state->p_cusum_hi_Pa = PAM_R(0.0);
@@ -663,8 +663,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     pam_real w103 = PAM_R(0.0);
     pam_real w109 = PAM_R(0.0);
     pam_real w128 = PAM_R(0.0);
-    pam_real w432 = PAM_R(0.0);
-    pam_real w928 = PAM_R(0.0);
+    pam_real w433 = PAM_R(0.0);
+    pam_real w929 = PAM_R(0.0);
     if (w90) {
         /* --- Checks: measurement and reference (a comparison with NaN is false) --- */
         const pam_real w100 = PAM_FMAX(w53, gains->derived[11]);
@@ -678,9 +678,11 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w127 = w102 * gains->derived[12];
         w128 = -w127;
         /* --- Pressure supervision: residual against the model (model.supervision) --- */
-        w432 = prm->supervision_pressure_lag_s * w57;
+        const pam_real w432 = prm->supervision_pressure_lag_s * w57;
         /* --- Outputs --- */
-        w928 = gains->derived[51] * w57;
+        const pam_real w928 = gains->derived[51] * w57;
+        w433 = w432;
+        w929 = w928;
     }
     /* --- Supervision mode: while stopping, the stop reference replaces the caller's --- */
     const bool w92 = w81 == PAM_R(1.0);
@@ -712,16 +714,24 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w149 = w148 <= PAM_R(1e+30);
     const bool w151 = PAM_R(0.0) < w147;
     const bool w153 = w147 <= prm->controller_pressure_valid_max_Pa;
-    pam_real w290 = PAM_R(0.0);
-    pam_real w297 = PAM_R(0.0);
-    pam_real w303 = PAM_R(0.0);
-    pam_real w309 = PAM_R(0.0);
-    pam_real w322 = PAM_R(0.0);
     pam_real w363 = PAM_R(0.0);
-    pam_real w437 = PAM_R(0.0);
-    pam_real w444 = PAM_R(0.0);
-    pam_real w528 = PAM_R(0.0);
-    pam_real w534 = PAM_R(0.0);
+    pam_real w293 = w24;
+    pam_real w300 = w9;
+    pam_real w306 = w14;
+    pam_real w312 = w19;
+    pam_real w325 = w74;
+    pam_real w336 = w75;
+    pam_real w345 = w79;
+    pam_real w366 = w36;
+    pam_real w427 = w77;
+    pam_real w440 = w30;
+    pam_real w447 = w62;
+    pam_real w451 = w43;
+    pam_real w454 = w66;
+    pam_real w463 = w70;
+    pam_real w500 = w81;
+    pam_real w531 = w0;
+    pam_real w537 = w4;
     if (w89) {
         const bool w150 = PAM_AND(z_finite, w149);
         const bool w154 = PAM_AND(w151, w153);
@@ -827,31 +837,44 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const bool w287 = w286 <= PAM_R(1e+30);
         const bool w288 = PAM_AND(w281, w287);
         const bool w289 = PAM_AND(w155, w288);
-        w290 = PAM_SELECT(w289, w250, PAM_R(0.0));
-        w297 = PAM_SELECT(w289, w251, PAM_R(0.0));
-        w303 = PAM_SELECT(w289, w195, PAM_R(0.0));
-        w309 = PAM_SELECT(w289, w258, PAM_R(0.0));
+        const pam_real w290 = PAM_SELECT(w289, w250, PAM_R(0.0));
+        const pam_real w297 = PAM_SELECT(w289, w251, PAM_R(0.0));
+        const pam_real w303 = PAM_SELECT(w289, w195, PAM_R(0.0));
+        const pam_real w309 = PAM_SELECT(w289, w258, PAM_R(0.0));
         /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
-        w322 = PAM_SELECT(w289, w285, PAM_R(0.0));
+        const pam_real w322 = PAM_SELECT(w289, w285, PAM_R(0.0));
         const bool w362 = !w289;
         w363 = PAM_SELECT(w362, (-PAM_R(1.0)), PAM_R(0.0));
         /* --- Pressure supervision: residual against the model (model.supervision) --- */
-        w437 = PAM_SELECT(w289, w147, PAM_R(0.0));
-        w444 = PAM_SELECT(w289, gains->derived[16], PAM_R(0.0));
+        const pam_real w437 = PAM_SELECT(w289, w147, PAM_R(0.0));
+        const pam_real w444 = PAM_SELECT(w289, gains->derived[16], PAM_R(0.0));
         /* --- Disturbance observer output, eq. (32) --- */
-        w528 = PAM_SELECT(w289, w237, PAM_R(0.0));
-        w534 = PAM_SELECT(w289, w243, PAM_R(0.0));
+        const pam_real w528 = PAM_SELECT(w289, w237, PAM_R(0.0));
+        const pam_real w534 = PAM_SELECT(w289, w243, PAM_R(0.0));
+        w293 = w290;
+        w300 = w297;
+        w306 = w303;
+        w312 = w309;
+        w325 = w322;
+        w336 = PAM_R(0.0);
+        w345 = PAM_R(0.0);
+        w366 = w363;
+        w427 = PAM_R(0.0);
+        w440 = w437;
+        w447 = w444;
+        w451 = PAM_R(0.0);
+        w454 = PAM_R(0.0);
+        w463 = PAM_R(0.0);
+        w500 = PAM_R(0.0);
+        w531 = w528;
+        w537 = w534;
     }
     /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
-    const pam_real w293 = PAM_SELECT(w89, w290, w24);
     const pam_real w295 = PAM_SELECT(ref_ok, w114, w293);
     const pam_real w296 = meas->z_m - w295;
-    const pam_real w300 = PAM_SELECT(w89, w297, w9);
     const pam_real w301 = w293 - w295;
     const pam_real w302 = w300 + w301;
-    const pam_real w306 = PAM_SELECT(w89, w303, w14);
     const pam_real w307 = prm->controller_sample_period_s * w306;
-    const pam_real w312 = PAM_SELECT(w89, w309, w19);
     const pam_real w313 = gains->derived[19] * w312;
     const pam_real w314 = w307 + w313;
     const pam_real w316 = gains->derived[20] * ref->zdddot_m_per_s3;
@@ -861,7 +884,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w320 = w302 + w319;
     const pam_real innov_m = w296 - w320;
     /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
-    const pam_real w325 = PAM_SELECT(w89, w322, w74);
     const bool w326 = meas->z_m == w325;
     const bool w327 = PAM_AND(z_finite, w326);
     const pam_real w330 = PAM_FABS(w312);
@@ -869,14 +891,12 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w332 = gains->derived[21] - w331;
     const pam_real w333 = PAM_FABS(w319);
     const bool w334 = w332 <= w333;
-    const pam_real w336 = PAM_SELECT(w90, w75, PAM_R(0.0));
     const bool w337 = PAM_R(0.5) < w336;
     const pam_real w339 = PAM_FABS(innov_m);
     const bool w340 = gains->derived[23] < w339;
     const bool w341 = PAM_AND(w337, w340);
     const bool w342 = PAM_OR(w334, w341);
     const bool z_frozen = PAM_AND(w327, w342);
-    const pam_real w345 = PAM_SELECT(w90, w79, PAM_R(0.0));
     const bool w346 = w345 != PAM_R(0.0);
     const bool w347 = PAM_AND((gains->derived[24] != PAM_R(0.0)), w346);
     const pam_real w349 = w336 + PAM_R(1.0);
@@ -892,7 +912,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w359 = PAM_AND(w357, w358);
     const bool w360 = !z_fault;
     const bool w361 = PAM_AND(w359, w360);
-    const pam_real w366 = PAM_SELECT(w89, w363, w36);
     const pam_real w367 = PAM_R(1.0) + w366;
     const pam_real w368 = gains->derived[23] * w367;
     const pam_real w369 = w368 * w367;
@@ -935,30 +954,23 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w424 = PAM_SELECT(z_fault, w306, w422);
     const pam_real zdot_hat_m_per_s = PAM_SELECT(z_fault, w393, w424);
     /* --- Pressure supervision: residual against the model (model.supervision) --- */
-    const pam_real w427 = PAM_SELECT(w90, w77, PAM_R(0.0));
     const bool w428 = w427 != PAM_R(0.0);
     const bool w429 = PAM_AND((gains->derived[24] != PAM_R(0.0)), w428);
-    const pam_real w433 = PAM_SELECT(w90, w432, PAM_R(0.0));
     const pam_real w434 = gains->derived[30] + w433;
     const bool w435 = PAM_AND(w149, w151);
     const bool w436 = PAM_AND(w435, w153);
-    const pam_real w440 = PAM_SELECT(w89, w437, w30);
     const pam_real w441 = w147 - w440;
     const pam_real w442 = PAM_FABS(w441);
-    const pam_real w447 = PAM_SELECT(w89, w444, w62);
     const pam_real w448 = w434 + w447;
     const bool w449 = w442 <= w448;
     const bool w450 = PAM_AND(w436, w449);
-    const pam_real w451 = PAM_SELECT(w90, w43, PAM_R(0.0));
     const bool w452 = w451 < PAM_R(0.5);
     const bool w453 = PAM_AND(w450, w452);
-    const pam_real w454 = PAM_SELECT(w90, w66, PAM_R(0.0));
     const pam_real w455 = w454 + w441;
     const pam_real w456 = w455 - w447;
     const pam_real w457 = PAM_FMAX(w456, PAM_R(0.0));
     const pam_real w461 = PAM_SELECT(w453, w457, w454);
     const bool w462 = w434 < w461;
-    const pam_real w463 = PAM_SELECT(w90, w70, PAM_R(0.0));
     const pam_real w464 = w463 - w441;
     const pam_real w465 = w464 - w447;
     const pam_real w466 = PAM_FMAX(w465, PAM_R(0.0));
@@ -989,7 +1001,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w496 = PAM_AND(z_finite, w495);
     const bool w497 = PAM_OR(w487, w496);
     const bool fault = PAM_OR(w497, w144);
-    const pam_real w500 = PAM_SELECT(w90, w81, PAM_R(0.0));
     const bool w501 = PAM_R(2.5) < w500;
     const bool w505 = PAM_OR(p_fault, z_fault);
     const bool w506 = PAM_AND(p_fault, z_fault);
@@ -1008,10 +1019,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w526 = !w525;
     const bool range_return = PAM_AND(w526, w492);
     /* --- Disturbance observer output, eq. (32) --- */
-    const pam_real w531 = PAM_SELECT(w89, w528, w0);
     const pam_real w532 = gains->H[0] * w424;
     const pam_real F_dis_hat_N = w531 + w532;
-    const pam_real w537 = PAM_SELECT(w89, w534, w4);
     const pam_real w538 = gains->H[1] * w424;
     const pam_real F_m_hat_N = w537 + w538;
     /* --- State feedback and feed-forward, eq. (26)-(27), (34) --- */
@@ -1166,11 +1175,23 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real mdot_ctrl_kg_per_s = w715 + w725;
     pam_real mdot_kg_per_s = PAM_R(0.0);
     pam_real w790 = PAM_R(0.0);
-    pam_real w819 = PAM_R(0.0);
     pam_real p_row = PAM_R(0.0);
     pam_real p_frac = PAM_R(0.0);
     pam_real s_col = PAM_R(0.0);
     pam_real s_frac = PAM_R(0.0);
+    pam_real w820 = PAM_R(0.0);
+    pam_real w854 = PAM_R(0.0);
+    pam_real w855 = PAM_R(0.0);
+    pam_real w856 = PAM_R(0.0);
+    pam_real w857 = PAM_R(0.0);
+    pam_real w942 = PAM_R(0.0);
+    pam_real w943 = PAM_R(0.0);
+    pam_real w944 = PAM_R(0.0);
+    pam_real w945 = PAM_R(0.0);
+    pam_real w946 = PAM_R(0.0);
+    pam_real w947 = PAM_R(0.0);
+    pam_real w948 = PAM_R(0.0);
+    pam_real w949 = PAM_R(0.0);
     if (w526) {
         pam_real w763 = PAM_R(0.0);
         if (range_return) {
@@ -1213,7 +1234,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
         const pam_real w817 = PAM_FMAX(mdot_kg_per_s, w617);
         const pam_real w818 = PAM_FMIN(w817, w593);
-        w819 = gains->derived[36] * w818;
+        const pam_real w819 = gains->derived[36] * w818;
         /* --- Coordinates of the inverse valve table --- */
         const pam_real w830 = p_used_Pa - PAM_R(136325.0);
         const pam_real w832 = w830 / PAM_R(41562.5);
@@ -1232,6 +1253,19 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w850 = (pam_real)(int)w849;
         s_col = PAM_FMIN(w850, PAM_R(31.0));
         s_frac = w849 - s_col;
+        w820 = w819;
+        w854 = p_row;
+        w855 = p_frac;
+        w856 = s_col;
+        w857 = s_frac;
+        w942 = F_md_N;
+        w943 = F_d_N;
+        w944 = p_d_Pa;
+        w945 = nu_Pa_per_s;
+        w946 = mdot_kg_per_s;
+        w947 = F_m_hat_N;
+        w948 = F_dis_hat_N;
+        w949 = zdot_hat_m_per_s;
     }
     /* --- Anti-windup: the force the actuator can deliver (back-calculation) --- */
     const pam_real w727 = PAM_FMAX(mdot_ctrl_kg_per_s, w617);
@@ -1264,7 +1298,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w814 = gains->obs_gamma[3] * w424;
     const pam_real rho_force_next_N = w812 + w814;
     const pam_real w816 = prm->gas_polytropic_exponent / V_m3;
-    const pam_real w820 = PAM_SELECT(w526, w819, PAM_R(0.0));
     const pam_real w821 = p_used_Pa * w721;
     const pam_real w822 = w821 * zdot_hat_m_per_s;
     const pam_real w823 = w820 - w822;
@@ -1273,15 +1306,11 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w826 = p_used_Pa + w825;
     const pam_real w827 = PAM_FMAX(w826, prm->gas_ambient_pressure_Pa);
     const pam_real p_next_Pa = PAM_FMIN(w827, prm->gas_supply_pressure_Pa);
-    /* --- Outputs --- */
-    const pam_real w854 = PAM_SELECT(w526, p_row, PAM_R(0.0));
     coords[0] = w854;
-    const pam_real w855 = PAM_SELECT(w526, p_frac, PAM_R(0.0));
     coords[1] = w855;
-    const pam_real w856 = PAM_SELECT(w526, s_col, PAM_R(0.0));
     coords[2] = w856;
-    const pam_real w857 = PAM_SELECT(w526, s_frac, PAM_R(0.0));
     coords[3] = w857;
+    /* --- Outputs --- */
     const bool w858 = PAM_OR(w525, range_return);
     const bool w859 = PAM_OR(w858, z_fault);
     const pam_real w863 = PAM_SELECT(w859, w531, rho_dis_next_N);
@@ -1335,7 +1364,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w925 = PAM_FMIN(w924, prm->gas_supply_pressure_Pa);
     state_next->p_allow_Pa = w925;
     const pam_real w926 = w921 * gains->derived[12];
-    const pam_real w929 = PAM_SELECT(w90, w928, PAM_R(0.0));
     const pam_real w930 = PAM_FMAX(w926, w929);
     state_next->p_rate_env_Pa_per_s = w930;
     const bool w931 = !p_fault;
@@ -1353,21 +1381,13 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w940 = PAM_SELECT(w868, w937, w121);
     const pam_real w941 = PAM_SELECT(w867, w940, PAM_R(0.0));
     state_next->stop_v_m_per_s = w941;
-    const pam_real w942 = PAM_SELECT(w526, F_md_N, PAM_R(0.0));
     out->force_cmd_N = w942;
-    const pam_real w943 = PAM_SELECT(w526, F_d_N, PAM_R(0.0));
     out->force_des_N = w943;
-    const pam_real w944 = PAM_SELECT(w526, p_d_Pa, PAM_R(0.0));
     out->pressure_des_Pa = w944;
-    const pam_real w945 = PAM_SELECT(w526, nu_Pa_per_s, PAM_R(0.0));
     out->pressure_rate_cmd_Pa_per_s = w945;
-    const pam_real w946 = PAM_SELECT(w526, mdot_kg_per_s, PAM_R(0.0));
     out->mass_flow_des_kg_per_s = w946;
-    const pam_real w947 = PAM_SELECT(w526, F_m_hat_N, PAM_R(0.0));
     out->force_est_N = w947;
-    const pam_real w948 = PAM_SELECT(w526, F_dis_hat_N, PAM_R(0.0));
     out->dist_est_N = w948;
-    const pam_real w949 = PAM_SELECT(w526, zdot_hat_m_per_s, PAM_R(0.0));
     out->vel_est_m_per_s = w949;
     const bool w950 = w688 < prm->controller_pressure_min_Pa;
     const bool w951 = prm->controller_pressure_max_Pa < w688;

@@ -118,7 +118,7 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w87 = w86 / w72;
     const pam_real w88 = PAM_FMIN(w83, w87);
     const bool w89 = w77 < w88;
-    pam_real w140 = PAM_R(0.0);
+    pam_real w141 = PAM_R(0.0);
     if (w89) {
         const pam_real w128 = PAM_R(0.5) * w72;
         const pam_real w129 = w128 * w77;
@@ -132,7 +132,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w137 = w34 / w136;
         const pam_real w138 = w135 - w137;
         const pam_real w139 = PAM_FMIN(w133, w138);
-        w140 = PAM_FMAX(w139, PAM_R(0.0));
+        const pam_real w140 = PAM_FMAX(w139, PAM_R(0.0));
+        w141 = w140;
     }
     const pam_real w92 = PAM_FMAX(w88, PAM_R(0.0));
     const pam_real w94 = PAM_SELECT(w89, w77, w92);
@@ -147,7 +148,6 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w105 = PAM_SELECT(w64, w104, PAM_R(0.0));
     const pam_real w106 = PAM_SELECT(w64, w105, PAM_R(0.0));
     const pam_real w107 = w5 + w106;
-    const pam_real w141 = PAM_SELECT(w89, w140, PAM_R(0.0));
     const pam_real w143 = PAM_SELECT(w68, w125, w141);
     const pam_real w144 = PAM_R(0.5) * w97;
     const pam_real w145 = w144 * w96;
@@ -266,8 +266,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w269 = w222 - w268;
     const pam_real w270 = w243 * w269;
     const pam_real w271 = w247 + w270;
-    pam_real w276 = PAM_R(0.0);
-    pam_real w280 = PAM_R(0.0);
+    pam_real w277 = PAM_R(0.0);
+    pam_real w281 = PAM_R(0.0);
     if (w235) {
         const pam_real w256 = PAM_R(0.5) * w221;
         const pam_real w257 = w256 * w221;
@@ -284,13 +284,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w273 = w272 * w266;
         const pam_real w274 = PAM_SELECT(w235, w273, PAM_R(0.0));
         const pam_real w275 = w271 - w274;
-        w276 = w266 * w275;
-        w280 = w240 * w266;
+        const pam_real w276 = w266 * w275;
+        const pam_real w280 = w240 * w266;
+        w277 = w276;
+        w281 = w280;
     }
-    const pam_real w277 = PAM_SELECT(w235, w276, PAM_R(0.0));
     const pam_real w278 = w255 + w277;
     const pam_real w279 = w240 / w72;
-    const pam_real w281 = PAM_SELECT(w235, w280, PAM_R(0.0));
     const pam_real w282 = w271 - w281;
     const pam_real w284 = (-PAM_R(0.5)) * w240;
     const pam_real w285 = w240 / PAM_R(6.0);
@@ -351,7 +351,7 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w351 = w316 + w350;
     const bool w352 = PAM_R(0.0) <= w351;
     const bool w353 = !w352;
-    pam_real w387 = PAM_R(0.0);
+    pam_real w388 = PAM_R(0.0);
     if (w353) {
         const pam_real w354 = PAM_R(0.5) * w307;
         const pam_real w355 = w354 * w307;
@@ -383,9 +383,9 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w383 = w382 / w34;
         const pam_real w384 = w373 - w383;
         const pam_real w386 = PAM_SELECT(w366, w368, w384);
-        w387 = PAM_FMAX(w386, PAM_R(0.0));
+        const pam_real w387 = PAM_FMAX(w386, PAM_R(0.0));
+        w388 = w387;
     }
-    const pam_real w388 = PAM_SELECT(w353, w387, PAM_R(0.0));
     const pam_real w389 = PAM_FMAX(w345, w388);
     const pam_real w390 = w34 - w323;
     const pam_real w391 = w390 / w72;
@@ -439,8 +439,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w451 = w410 - w450;
     const pam_real w452 = w432 * w451;
     const pam_real w453 = w420 + w452;
-    pam_real w458 = PAM_R(0.0);
-    pam_real w462 = PAM_R(0.0);
+    pam_real w459 = PAM_R(0.0);
+    pam_real w463 = PAM_R(0.0);
     if (w424) {
         const pam_real w440 = PAM_R(0.5) * w410;
         const pam_real w441 = w440 * w410;
@@ -455,13 +455,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w455 = w454 * w448;
         const pam_real w456 = PAM_SELECT(w424, w455, PAM_R(0.0));
         const pam_real w457 = w453 - w456;
-        w458 = w448 * w457;
-        w462 = w429 * w448;
+        const pam_real w458 = w448 * w457;
+        const pam_real w462 = w429 * w448;
+        w459 = w458;
+        w463 = w462;
     }
-    const pam_real w459 = PAM_SELECT(w424, w458, PAM_R(0.0));
     const pam_real w460 = w439 + w459;
     const pam_real w461 = w429 / w72;
-    const pam_real w463 = PAM_SELECT(w424, w462, PAM_R(0.0));
     const pam_real w464 = w453 - w463;
     const pam_real w465 = (-PAM_R(0.5)) * w429;
     const pam_real w466 = w429 / PAM_R(6.0);
@@ -535,8 +535,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w548 = w507 - w547;
     const pam_real w549 = w529 * w548;
     const pam_real w550 = w517 + w549;
-    pam_real w555 = PAM_R(0.0);
-    pam_real w559 = PAM_R(0.0);
+    pam_real w556 = PAM_R(0.0);
+    pam_real w560 = PAM_R(0.0);
     if (w521) {
         const pam_real w537 = PAM_R(0.5) * w507;
         const pam_real w538 = w537 * w507;
@@ -551,13 +551,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w552 = w551 * w545;
         const pam_real w553 = PAM_SELECT(w521, w552, PAM_R(0.0));
         const pam_real w554 = w550 - w553;
-        w555 = w545 * w554;
-        w559 = w526 * w545;
+        const pam_real w555 = w545 * w554;
+        const pam_real w559 = w526 * w545;
+        w556 = w555;
+        w560 = w559;
     }
-    const pam_real w556 = PAM_SELECT(w521, w555, PAM_R(0.0));
     const pam_real w557 = w536 + w556;
     const pam_real w558 = w526 / w72;
-    const pam_real w560 = PAM_SELECT(w521, w559, PAM_R(0.0));
     const pam_real w561 = w550 - w560;
     const pam_real w562 = (-PAM_R(0.5)) * w526;
     const pam_real w563 = w526 / PAM_R(6.0);
@@ -653,8 +653,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w668 = w627 - w667;
     const pam_real w669 = w649 * w668;
     const pam_real w670 = w637 + w669;
-    pam_real w675 = PAM_R(0.0);
-    pam_real w679 = PAM_R(0.0);
+    pam_real w676 = PAM_R(0.0);
+    pam_real w680 = PAM_R(0.0);
     if (w641) {
         const pam_real w657 = PAM_R(0.5) * w627;
         const pam_real w658 = w657 * w627;
@@ -669,13 +669,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w672 = w671 * w665;
         const pam_real w673 = PAM_SELECT(w641, w672, PAM_R(0.0));
         const pam_real w674 = w670 - w673;
-        w675 = w665 * w674;
-        w679 = w646 * w665;
+        const pam_real w675 = w665 * w674;
+        const pam_real w679 = w646 * w665;
+        w676 = w675;
+        w680 = w679;
     }
-    const pam_real w676 = PAM_SELECT(w641, w675, PAM_R(0.0));
     const pam_real w677 = w656 + w676;
     const pam_real w678 = w646 / w72;
-    const pam_real w680 = PAM_SELECT(w641, w679, PAM_R(0.0));
     const pam_real w681 = w670 - w680;
     const pam_real w682 = (-PAM_R(0.5)) * w646;
     const pam_real w683 = w646 / PAM_R(6.0);
@@ -743,8 +743,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w757 = w716 - w756;
     const pam_real w758 = w738 * w757;
     const pam_real w759 = w726 + w758;
-    pam_real w764 = PAM_R(0.0);
-    pam_real w768 = PAM_R(0.0);
+    pam_real w765 = PAM_R(0.0);
+    pam_real w769 = PAM_R(0.0);
     if (w730) {
         const pam_real w746 = PAM_R(0.5) * w716;
         const pam_real w747 = w746 * w716;
@@ -759,13 +759,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w761 = w760 * w754;
         const pam_real w762 = PAM_SELECT(w730, w761, PAM_R(0.0));
         const pam_real w763 = w759 - w762;
-        w764 = w754 * w763;
-        w768 = w735 * w754;
+        const pam_real w764 = w754 * w763;
+        const pam_real w768 = w735 * w754;
+        w765 = w764;
+        w769 = w768;
     }
-    const pam_real w765 = PAM_SELECT(w730, w764, PAM_R(0.0));
     const pam_real w766 = w745 + w765;
     const pam_real w767 = w735 / w72;
-    const pam_real w769 = PAM_SELECT(w730, w768, PAM_R(0.0));
     const pam_real w770 = w759 - w769;
     const pam_real w771 = (-PAM_R(0.5)) * w735;
     const pam_real w772 = w735 / PAM_R(6.0);
@@ -855,8 +855,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w887 = w846 - w886;
     const pam_real w888 = w868 * w887;
     const pam_real w889 = w856 + w888;
-    pam_real w894 = PAM_R(0.0);
-    pam_real w898 = PAM_R(0.0);
+    pam_real w895 = PAM_R(0.0);
+    pam_real w899 = PAM_R(0.0);
     if (w860) {
         const pam_real w876 = PAM_R(0.5) * w846;
         const pam_real w877 = w876 * w846;
@@ -871,13 +871,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w891 = w890 * w884;
         const pam_real w892 = PAM_SELECT(w860, w891, PAM_R(0.0));
         const pam_real w893 = w889 - w892;
-        w894 = w884 * w893;
-        w898 = w865 * w884;
+        const pam_real w894 = w884 * w893;
+        const pam_real w898 = w865 * w884;
+        w895 = w894;
+        w899 = w898;
     }
-    const pam_real w895 = PAM_SELECT(w860, w894, PAM_R(0.0));
     const pam_real w896 = w875 + w895;
     const pam_real w897 = w865 / w72;
-    const pam_real w899 = PAM_SELECT(w860, w898, PAM_R(0.0));
     const pam_real w900 = w889 - w899;
     const pam_real w901 = (-PAM_R(0.5)) * w865;
     const pam_real w902 = w865 / PAM_R(6.0);
@@ -945,8 +945,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w982 = w941 - w981;
     const pam_real w983 = w963 * w982;
     const pam_real w984 = w951 + w983;
-    pam_real w989 = PAM_R(0.0);
-    pam_real w993 = PAM_R(0.0);
+    pam_real w990 = PAM_R(0.0);
+    pam_real w994 = PAM_R(0.0);
     if (w955) {
         const pam_real w971 = PAM_R(0.5) * w941;
         const pam_real w972 = w971 * w941;
@@ -961,13 +961,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w986 = w985 * w979;
         const pam_real w987 = PAM_SELECT(w955, w986, PAM_R(0.0));
         const pam_real w988 = w984 - w987;
-        w989 = w979 * w988;
-        w993 = w960 * w979;
+        const pam_real w989 = w979 * w988;
+        const pam_real w993 = w960 * w979;
+        w990 = w989;
+        w994 = w993;
     }
-    const pam_real w990 = PAM_SELECT(w955, w989, PAM_R(0.0));
     const pam_real w991 = w970 + w990;
     const pam_real w992 = w960 / w72;
-    const pam_real w994 = PAM_SELECT(w955, w993, PAM_R(0.0));
     const pam_real w995 = w984 - w994;
     const pam_real w996 = (-PAM_R(0.5)) * w960;
     const pam_real w997 = w960 / PAM_R(6.0);
@@ -1035,8 +1035,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w1077 = w1036 - w1076;
     const pam_real w1078 = w1058 * w1077;
     const pam_real w1079 = w1046 + w1078;
-    pam_real w1084 = PAM_R(0.0);
-    pam_real w1088 = PAM_R(0.0);
+    pam_real w1085 = PAM_R(0.0);
+    pam_real w1089 = PAM_R(0.0);
     if (w1050) {
         const pam_real w1066 = PAM_R(0.5) * w1036;
         const pam_real w1067 = w1066 * w1036;
@@ -1051,13 +1051,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w1081 = w1080 * w1074;
         const pam_real w1082 = PAM_SELECT(w1050, w1081, PAM_R(0.0));
         const pam_real w1083 = w1079 - w1082;
-        w1084 = w1074 * w1083;
-        w1088 = w1055 * w1074;
+        const pam_real w1084 = w1074 * w1083;
+        const pam_real w1088 = w1055 * w1074;
+        w1085 = w1084;
+        w1089 = w1088;
     }
-    const pam_real w1085 = PAM_SELECT(w1050, w1084, PAM_R(0.0));
     const pam_real w1086 = w1065 + w1085;
     const pam_real w1087 = w1055 / w72;
-    const pam_real w1089 = PAM_SELECT(w1050, w1088, PAM_R(0.0));
     const pam_real w1090 = w1079 - w1089;
     const pam_real w1091 = (-PAM_R(0.5)) * w1055;
     const pam_real w1092 = w1055 / PAM_R(6.0);
@@ -1125,8 +1125,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w1172 = w1131 - w1171;
     const pam_real w1173 = w1153 * w1172;
     const pam_real w1174 = w1141 + w1173;
-    pam_real w1179 = PAM_R(0.0);
-    pam_real w1183 = PAM_R(0.0);
+    pam_real w1180 = PAM_R(0.0);
+    pam_real w1184 = PAM_R(0.0);
     if (w1145) {
         const pam_real w1161 = PAM_R(0.5) * w1131;
         const pam_real w1162 = w1161 * w1131;
@@ -1141,13 +1141,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w1176 = w1175 * w1169;
         const pam_real w1177 = PAM_SELECT(w1145, w1176, PAM_R(0.0));
         const pam_real w1178 = w1174 - w1177;
-        w1179 = w1169 * w1178;
-        w1183 = w1150 * w1169;
+        const pam_real w1179 = w1169 * w1178;
+        const pam_real w1183 = w1150 * w1169;
+        w1180 = w1179;
+        w1184 = w1183;
     }
-    const pam_real w1180 = PAM_SELECT(w1145, w1179, PAM_R(0.0));
     const pam_real w1181 = w1160 + w1180;
     const pam_real w1182 = w1150 / w72;
-    const pam_real w1184 = PAM_SELECT(w1145, w1183, PAM_R(0.0));
     const pam_real w1185 = w1174 - w1184;
     const pam_real w1186 = (-PAM_R(0.5)) * w1150;
     const pam_real w1187 = w1150 / PAM_R(6.0);
@@ -1215,8 +1215,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w1267 = w1226 - w1266;
     const pam_real w1268 = w1248 * w1267;
     const pam_real w1269 = w1236 + w1268;
-    pam_real w1274 = PAM_R(0.0);
-    pam_real w1278 = PAM_R(0.0);
+    pam_real w1275 = PAM_R(0.0);
+    pam_real w1279 = PAM_R(0.0);
     if (w1240) {
         const pam_real w1256 = PAM_R(0.5) * w1226;
         const pam_real w1257 = w1256 * w1226;
@@ -1231,13 +1231,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w1271 = w1270 * w1264;
         const pam_real w1272 = PAM_SELECT(w1240, w1271, PAM_R(0.0));
         const pam_real w1273 = w1269 - w1272;
-        w1274 = w1264 * w1273;
-        w1278 = w1245 * w1264;
+        const pam_real w1274 = w1264 * w1273;
+        const pam_real w1278 = w1245 * w1264;
+        w1275 = w1274;
+        w1279 = w1278;
     }
-    const pam_real w1275 = PAM_SELECT(w1240, w1274, PAM_R(0.0));
     const pam_real w1276 = w1255 + w1275;
     const pam_real w1277 = w1245 / w72;
-    const pam_real w1279 = PAM_SELECT(w1240, w1278, PAM_R(0.0));
     const pam_real w1280 = w1269 - w1279;
     const pam_real w1281 = (-PAM_R(0.5)) * w1245;
     const pam_real w1282 = w1245 / PAM_R(6.0);
@@ -1305,8 +1305,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w1362 = w1321 - w1361;
     const pam_real w1363 = w1343 * w1362;
     const pam_real w1364 = w1331 + w1363;
-    pam_real w1369 = PAM_R(0.0);
-    pam_real w1373 = PAM_R(0.0);
+    pam_real w1370 = PAM_R(0.0);
+    pam_real w1374 = PAM_R(0.0);
     if (w1335) {
         const pam_real w1351 = PAM_R(0.5) * w1321;
         const pam_real w1352 = w1351 * w1321;
@@ -1321,13 +1321,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w1366 = w1365 * w1359;
         const pam_real w1367 = PAM_SELECT(w1335, w1366, PAM_R(0.0));
         const pam_real w1368 = w1364 - w1367;
-        w1369 = w1359 * w1368;
-        w1373 = w1340 * w1359;
+        const pam_real w1369 = w1359 * w1368;
+        const pam_real w1373 = w1340 * w1359;
+        w1370 = w1369;
+        w1374 = w1373;
     }
-    const pam_real w1370 = PAM_SELECT(w1335, w1369, PAM_R(0.0));
     const pam_real w1371 = w1350 + w1370;
     const pam_real w1372 = w1340 / w72;
-    const pam_real w1374 = PAM_SELECT(w1335, w1373, PAM_R(0.0));
     const pam_real w1375 = w1364 - w1374;
     const pam_real w1376 = (-PAM_R(0.5)) * w1340;
     const pam_real w1377 = w1340 / PAM_R(6.0);
@@ -1403,8 +1403,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w1507 = w1466 - w1506;
     const pam_real w1508 = w1488 * w1507;
     const pam_real w1509 = w1476 + w1508;
-    pam_real w1514 = PAM_R(0.0);
-    pam_real w1518 = PAM_R(0.0);
+    pam_real w1515 = PAM_R(0.0);
+    pam_real w1519 = PAM_R(0.0);
     if (w1480) {
         const pam_real w1496 = PAM_R(0.5) * w1466;
         const pam_real w1497 = w1496 * w1466;
@@ -1419,13 +1419,13 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
         const pam_real w1511 = w1510 * w1504;
         const pam_real w1512 = PAM_SELECT(w1480, w1511, PAM_R(0.0));
         const pam_real w1513 = w1509 - w1512;
-        w1514 = w1504 * w1513;
-        w1518 = w1485 * w1504;
+        const pam_real w1514 = w1504 * w1513;
+        const pam_real w1518 = w1485 * w1504;
+        w1515 = w1514;
+        w1519 = w1518;
     }
-    const pam_real w1515 = PAM_SELECT(w1480, w1514, PAM_R(0.0));
     const pam_real w1516 = w1495 + w1515;
     const pam_real w1517 = w1485 / w72;
-    const pam_real w1519 = PAM_SELECT(w1480, w1518, PAM_R(0.0));
     const pam_real w1520 = w1509 - w1519;
     const pam_real w1521 = (-PAM_R(0.5)) * w1485;
     const pam_real w1522 = w1485 / PAM_R(6.0);
@@ -2455,7 +2455,7 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w156 = w147 + w155;
     const pam_real w157 = PAM_FMIN(w146, w156);
     const bool w158 = w136 < w157;
-    pam_real w215 = PAM_R(0.0);
+    pam_real w216 = PAM_R(0.0);
     if (w158) {
         const pam_real w202 = PAM_R(0.5) * w59;
         const pam_real w203 = w202 * w136;
@@ -2470,7 +2470,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w212 = w40 / w211;
         const pam_real w213 = w210 - w212;
         const pam_real w214 = PAM_FMIN(w208, w213);
-        w215 = PAM_FMAX(w214, PAM_R(0.0));
+        const pam_real w215 = PAM_FMAX(w214, PAM_R(0.0));
+        w216 = w215;
     }
     const pam_real w161 = PAM_FMAX(w157, PAM_R(0.0));
     const pam_real w163 = PAM_SELECT(w158, w136, w161);
@@ -2489,7 +2490,6 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w178 = w165 * w177;
     const pam_real w179 = PAM_SELECT(w109, w178, PAM_R(0.0));
     const pam_real w180 = w5 + w179;
-    const pam_real w216 = PAM_SELECT(w158, w215, PAM_R(0.0));
     const pam_real w218 = PAM_SELECT(w130, w199, w216);
     const pam_real w219 = PAM_R(0.5) * w168;
     const pam_real w220 = w219 * w165;
@@ -2616,8 +2616,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w350 = w309 - w349;
     const pam_real w351 = w327 * w350;
     const pam_real w352 = w328 + w351;
-    pam_real w357 = PAM_R(0.0);
-    pam_real w361 = PAM_R(0.0);
+    pam_real w358 = PAM_R(0.0);
+    pam_real w362 = PAM_R(0.0);
     if (w319) {
         const pam_real w337 = PAM_R(0.5) * w308;
         const pam_real w338 = w337 * w308;
@@ -2634,13 +2634,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w354 = w353 * w347;
         const pam_real w355 = PAM_SELECT(w319, w354, PAM_R(0.0));
         const pam_real w356 = w352 - w355;
-        w357 = w347 * w356;
-        w361 = w324 * w347;
+        const pam_real w357 = w347 * w356;
+        const pam_real w361 = w324 * w347;
+        w358 = w357;
+        w362 = w361;
     }
-    const pam_real w358 = PAM_SELECT(w319, w357, PAM_R(0.0));
     const pam_real w359 = w336 + w358;
     const pam_real w360 = w324 / w59;
-    const pam_real w362 = PAM_SELECT(w319, w361, PAM_R(0.0));
     const pam_real w363 = w352 - w362;
     const pam_real w365 = (-PAM_R(0.5)) * w324;
     const pam_real w366 = w324 / PAM_R(6.0);
@@ -2698,7 +2698,7 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w429 = w394 + w428;
     const bool w430 = PAM_R(0.0) <= w429;
     const bool w431 = !w430;
-    pam_real w462 = PAM_R(0.0);
+    pam_real w463 = PAM_R(0.0);
     if (w431) {
         const pam_real w432 = PAM_R(0.5) * w388;
         const pam_real w433 = w432 * w388;
@@ -2727,9 +2727,9 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w458 = w457 / w40;
         const pam_real w459 = w448 - w458;
         const pam_real w461 = PAM_SELECT(w441, w443, w459);
-        w462 = PAM_FMAX(w461, PAM_R(0.0));
+        const pam_real w462 = PAM_FMAX(w461, PAM_R(0.0));
+        w463 = w462;
     }
-    const pam_real w463 = PAM_SELECT(w431, w462, PAM_R(0.0));
     const pam_real w464 = PAM_FMAX(w423, w463);
     const pam_real w465 = w40 - w401;
     const pam_real w466 = w465 / w59;
@@ -2783,8 +2783,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w526 = w485 - w525;
     const pam_real w527 = w507 * w526;
     const pam_real w528 = w495 + w527;
-    pam_real w533 = PAM_R(0.0);
-    pam_real w537 = PAM_R(0.0);
+    pam_real w534 = PAM_R(0.0);
+    pam_real w538 = PAM_R(0.0);
     if (w499) {
         const pam_real w515 = PAM_R(0.5) * w485;
         const pam_real w516 = w515 * w485;
@@ -2799,13 +2799,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w530 = w529 * w523;
         const pam_real w531 = PAM_SELECT(w499, w530, PAM_R(0.0));
         const pam_real w532 = w528 - w531;
-        w533 = w523 * w532;
-        w537 = w504 * w523;
+        const pam_real w533 = w523 * w532;
+        const pam_real w537 = w504 * w523;
+        w534 = w533;
+        w538 = w537;
     }
-    const pam_real w534 = PAM_SELECT(w499, w533, PAM_R(0.0));
     const pam_real w535 = w514 + w534;
     const pam_real w536 = w504 / w59;
-    const pam_real w538 = PAM_SELECT(w499, w537, PAM_R(0.0));
     const pam_real w539 = w528 - w538;
     const pam_real w540 = (-PAM_R(0.5)) * w504;
     const pam_real w541 = w504 / PAM_R(6.0);
@@ -2879,8 +2879,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w623 = w582 - w622;
     const pam_real w624 = w604 * w623;
     const pam_real w625 = w592 + w624;
-    pam_real w630 = PAM_R(0.0);
-    pam_real w634 = PAM_R(0.0);
+    pam_real w631 = PAM_R(0.0);
+    pam_real w635 = PAM_R(0.0);
     if (w596) {
         const pam_real w612 = PAM_R(0.5) * w582;
         const pam_real w613 = w612 * w582;
@@ -2895,13 +2895,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w627 = w626 * w620;
         const pam_real w628 = PAM_SELECT(w596, w627, PAM_R(0.0));
         const pam_real w629 = w625 - w628;
-        w630 = w620 * w629;
-        w634 = w601 * w620;
+        const pam_real w630 = w620 * w629;
+        const pam_real w634 = w601 * w620;
+        w631 = w630;
+        w635 = w634;
     }
-    const pam_real w631 = PAM_SELECT(w596, w630, PAM_R(0.0));
     const pam_real w632 = w611 + w631;
     const pam_real w633 = w601 / w59;
-    const pam_real w635 = PAM_SELECT(w596, w634, PAM_R(0.0));
     const pam_real w636 = w625 - w635;
     const pam_real w637 = (-PAM_R(0.5)) * w601;
     const pam_real w638 = w601 / PAM_R(6.0);
@@ -2997,8 +2997,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w743 = w702 - w742;
     const pam_real w744 = w724 * w743;
     const pam_real w745 = w712 + w744;
-    pam_real w750 = PAM_R(0.0);
-    pam_real w754 = PAM_R(0.0);
+    pam_real w751 = PAM_R(0.0);
+    pam_real w755 = PAM_R(0.0);
     if (w716) {
         const pam_real w732 = PAM_R(0.5) * w702;
         const pam_real w733 = w732 * w702;
@@ -3013,13 +3013,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w747 = w746 * w740;
         const pam_real w748 = PAM_SELECT(w716, w747, PAM_R(0.0));
         const pam_real w749 = w745 - w748;
-        w750 = w740 * w749;
-        w754 = w721 * w740;
+        const pam_real w750 = w740 * w749;
+        const pam_real w754 = w721 * w740;
+        w751 = w750;
+        w755 = w754;
     }
-    const pam_real w751 = PAM_SELECT(w716, w750, PAM_R(0.0));
     const pam_real w752 = w731 + w751;
     const pam_real w753 = w721 / w59;
-    const pam_real w755 = PAM_SELECT(w716, w754, PAM_R(0.0));
     const pam_real w756 = w745 - w755;
     const pam_real w757 = (-PAM_R(0.5)) * w721;
     const pam_real w758 = w721 / PAM_R(6.0);
@@ -3087,8 +3087,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w832 = w791 - w831;
     const pam_real w833 = w813 * w832;
     const pam_real w834 = w801 + w833;
-    pam_real w839 = PAM_R(0.0);
-    pam_real w843 = PAM_R(0.0);
+    pam_real w840 = PAM_R(0.0);
+    pam_real w844 = PAM_R(0.0);
     if (w805) {
         const pam_real w821 = PAM_R(0.5) * w791;
         const pam_real w822 = w821 * w791;
@@ -3103,13 +3103,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w836 = w835 * w829;
         const pam_real w837 = PAM_SELECT(w805, w836, PAM_R(0.0));
         const pam_real w838 = w834 - w837;
-        w839 = w829 * w838;
-        w843 = w810 * w829;
+        const pam_real w839 = w829 * w838;
+        const pam_real w843 = w810 * w829;
+        w840 = w839;
+        w844 = w843;
     }
-    const pam_real w840 = PAM_SELECT(w805, w839, PAM_R(0.0));
     const pam_real w841 = w820 + w840;
     const pam_real w842 = w810 / w59;
-    const pam_real w844 = PAM_SELECT(w805, w843, PAM_R(0.0));
     const pam_real w845 = w834 - w844;
     const pam_real w846 = (-PAM_R(0.5)) * w810;
     const pam_real w847 = w810 / PAM_R(6.0);
@@ -3199,8 +3199,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w962 = w921 - w961;
     const pam_real w963 = w943 * w962;
     const pam_real w964 = w931 + w963;
-    pam_real w969 = PAM_R(0.0);
-    pam_real w973 = PAM_R(0.0);
+    pam_real w970 = PAM_R(0.0);
+    pam_real w974 = PAM_R(0.0);
     if (w935) {
         const pam_real w951 = PAM_R(0.5) * w921;
         const pam_real w952 = w951 * w921;
@@ -3215,13 +3215,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w966 = w965 * w959;
         const pam_real w967 = PAM_SELECT(w935, w966, PAM_R(0.0));
         const pam_real w968 = w964 - w967;
-        w969 = w959 * w968;
-        w973 = w940 * w959;
+        const pam_real w969 = w959 * w968;
+        const pam_real w973 = w940 * w959;
+        w970 = w969;
+        w974 = w973;
     }
-    const pam_real w970 = PAM_SELECT(w935, w969, PAM_R(0.0));
     const pam_real w971 = w950 + w970;
     const pam_real w972 = w940 / w59;
-    const pam_real w974 = PAM_SELECT(w935, w973, PAM_R(0.0));
     const pam_real w975 = w964 - w974;
     const pam_real w976 = (-PAM_R(0.5)) * w940;
     const pam_real w977 = w940 / PAM_R(6.0);
@@ -3289,8 +3289,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w1057 = w1016 - w1056;
     const pam_real w1058 = w1038 * w1057;
     const pam_real w1059 = w1026 + w1058;
-    pam_real w1064 = PAM_R(0.0);
-    pam_real w1068 = PAM_R(0.0);
+    pam_real w1065 = PAM_R(0.0);
+    pam_real w1069 = PAM_R(0.0);
     if (w1030) {
         const pam_real w1046 = PAM_R(0.5) * w1016;
         const pam_real w1047 = w1046 * w1016;
@@ -3305,13 +3305,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w1061 = w1060 * w1054;
         const pam_real w1062 = PAM_SELECT(w1030, w1061, PAM_R(0.0));
         const pam_real w1063 = w1059 - w1062;
-        w1064 = w1054 * w1063;
-        w1068 = w1035 * w1054;
+        const pam_real w1064 = w1054 * w1063;
+        const pam_real w1068 = w1035 * w1054;
+        w1065 = w1064;
+        w1069 = w1068;
     }
-    const pam_real w1065 = PAM_SELECT(w1030, w1064, PAM_R(0.0));
     const pam_real w1066 = w1045 + w1065;
     const pam_real w1067 = w1035 / w59;
-    const pam_real w1069 = PAM_SELECT(w1030, w1068, PAM_R(0.0));
     const pam_real w1070 = w1059 - w1069;
     const pam_real w1071 = (-PAM_R(0.5)) * w1035;
     const pam_real w1072 = w1035 / PAM_R(6.0);
@@ -3379,8 +3379,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w1152 = w1111 - w1151;
     const pam_real w1153 = w1133 * w1152;
     const pam_real w1154 = w1121 + w1153;
-    pam_real w1159 = PAM_R(0.0);
-    pam_real w1163 = PAM_R(0.0);
+    pam_real w1160 = PAM_R(0.0);
+    pam_real w1164 = PAM_R(0.0);
     if (w1125) {
         const pam_real w1141 = PAM_R(0.5) * w1111;
         const pam_real w1142 = w1141 * w1111;
@@ -3395,13 +3395,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w1156 = w1155 * w1149;
         const pam_real w1157 = PAM_SELECT(w1125, w1156, PAM_R(0.0));
         const pam_real w1158 = w1154 - w1157;
-        w1159 = w1149 * w1158;
-        w1163 = w1130 * w1149;
+        const pam_real w1159 = w1149 * w1158;
+        const pam_real w1163 = w1130 * w1149;
+        w1160 = w1159;
+        w1164 = w1163;
     }
-    const pam_real w1160 = PAM_SELECT(w1125, w1159, PAM_R(0.0));
     const pam_real w1161 = w1140 + w1160;
     const pam_real w1162 = w1130 / w59;
-    const pam_real w1164 = PAM_SELECT(w1125, w1163, PAM_R(0.0));
     const pam_real w1165 = w1154 - w1164;
     const pam_real w1166 = (-PAM_R(0.5)) * w1130;
     const pam_real w1167 = w1130 / PAM_R(6.0);
@@ -3469,8 +3469,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w1247 = w1206 - w1246;
     const pam_real w1248 = w1228 * w1247;
     const pam_real w1249 = w1216 + w1248;
-    pam_real w1254 = PAM_R(0.0);
-    pam_real w1258 = PAM_R(0.0);
+    pam_real w1255 = PAM_R(0.0);
+    pam_real w1259 = PAM_R(0.0);
     if (w1220) {
         const pam_real w1236 = PAM_R(0.5) * w1206;
         const pam_real w1237 = w1236 * w1206;
@@ -3485,13 +3485,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w1251 = w1250 * w1244;
         const pam_real w1252 = PAM_SELECT(w1220, w1251, PAM_R(0.0));
         const pam_real w1253 = w1249 - w1252;
-        w1254 = w1244 * w1253;
-        w1258 = w1225 * w1244;
+        const pam_real w1254 = w1244 * w1253;
+        const pam_real w1258 = w1225 * w1244;
+        w1255 = w1254;
+        w1259 = w1258;
     }
-    const pam_real w1255 = PAM_SELECT(w1220, w1254, PAM_R(0.0));
     const pam_real w1256 = w1235 + w1255;
     const pam_real w1257 = w1225 / w59;
-    const pam_real w1259 = PAM_SELECT(w1220, w1258, PAM_R(0.0));
     const pam_real w1260 = w1249 - w1259;
     const pam_real w1261 = (-PAM_R(0.5)) * w1225;
     const pam_real w1262 = w1225 / PAM_R(6.0);
@@ -3559,8 +3559,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w1342 = w1301 - w1341;
     const pam_real w1343 = w1323 * w1342;
     const pam_real w1344 = w1311 + w1343;
-    pam_real w1349 = PAM_R(0.0);
-    pam_real w1353 = PAM_R(0.0);
+    pam_real w1350 = PAM_R(0.0);
+    pam_real w1354 = PAM_R(0.0);
     if (w1315) {
         const pam_real w1331 = PAM_R(0.5) * w1301;
         const pam_real w1332 = w1331 * w1301;
@@ -3575,13 +3575,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w1346 = w1345 * w1339;
         const pam_real w1347 = PAM_SELECT(w1315, w1346, PAM_R(0.0));
         const pam_real w1348 = w1344 - w1347;
-        w1349 = w1339 * w1348;
-        w1353 = w1320 * w1339;
+        const pam_real w1349 = w1339 * w1348;
+        const pam_real w1353 = w1320 * w1339;
+        w1350 = w1349;
+        w1354 = w1353;
     }
-    const pam_real w1350 = PAM_SELECT(w1315, w1349, PAM_R(0.0));
     const pam_real w1351 = w1330 + w1350;
     const pam_real w1352 = w1320 / w59;
-    const pam_real w1354 = PAM_SELECT(w1315, w1353, PAM_R(0.0));
     const pam_real w1355 = w1344 - w1354;
     const pam_real w1356 = (-PAM_R(0.5)) * w1320;
     const pam_real w1357 = w1320 / PAM_R(6.0);
@@ -3649,8 +3649,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w1437 = w1396 - w1436;
     const pam_real w1438 = w1418 * w1437;
     const pam_real w1439 = w1406 + w1438;
-    pam_real w1444 = PAM_R(0.0);
-    pam_real w1448 = PAM_R(0.0);
+    pam_real w1445 = PAM_R(0.0);
+    pam_real w1449 = PAM_R(0.0);
     if (w1410) {
         const pam_real w1426 = PAM_R(0.5) * w1396;
         const pam_real w1427 = w1426 * w1396;
@@ -3665,13 +3665,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w1441 = w1440 * w1434;
         const pam_real w1442 = PAM_SELECT(w1410, w1441, PAM_R(0.0));
         const pam_real w1443 = w1439 - w1442;
-        w1444 = w1434 * w1443;
-        w1448 = w1415 * w1434;
+        const pam_real w1444 = w1434 * w1443;
+        const pam_real w1448 = w1415 * w1434;
+        w1445 = w1444;
+        w1449 = w1448;
     }
-    const pam_real w1445 = PAM_SELECT(w1410, w1444, PAM_R(0.0));
     const pam_real w1446 = w1425 + w1445;
     const pam_real w1447 = w1415 / w59;
-    const pam_real w1449 = PAM_SELECT(w1410, w1448, PAM_R(0.0));
     const pam_real w1450 = w1439 - w1449;
     const pam_real w1451 = (-PAM_R(0.5)) * w1415;
     const pam_real w1452 = w1415 / PAM_R(6.0);
@@ -3747,8 +3747,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w1582 = w1541 - w1581;
     const pam_real w1583 = w1563 * w1582;
     const pam_real w1584 = w1551 + w1583;
-    pam_real w1589 = PAM_R(0.0);
-    pam_real w1593 = PAM_R(0.0);
+    pam_real w1590 = PAM_R(0.0);
+    pam_real w1594 = PAM_R(0.0);
     if (w1555) {
         const pam_real w1571 = PAM_R(0.5) * w1541;
         const pam_real w1572 = w1571 * w1541;
@@ -3763,13 +3763,13 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
         const pam_real w1586 = w1585 * w1579;
         const pam_real w1587 = PAM_SELECT(w1555, w1586, PAM_R(0.0));
         const pam_real w1588 = w1584 - w1587;
-        w1589 = w1579 * w1588;
-        w1593 = w1560 * w1579;
+        const pam_real w1589 = w1579 * w1588;
+        const pam_real w1593 = w1560 * w1579;
+        w1590 = w1589;
+        w1594 = w1593;
     }
-    const pam_real w1590 = PAM_SELECT(w1555, w1589, PAM_R(0.0));
     const pam_real w1591 = w1570 + w1590;
     const pam_real w1592 = w1560 / w59;
-    const pam_real w1594 = PAM_SELECT(w1555, w1593, PAM_R(0.0));
     const pam_real w1595 = w1584 - w1594;
     const pam_real w1596 = (-PAM_R(0.5)) * w1560;
     const pam_real w1597 = w1560 / PAM_R(6.0);
@@ -4700,10 +4700,10 @@ void pam_traj_eval(const pam_real plan[PAM_N_PLAN], pam_real t_s, pam_ref_t *ref
     const pam_real w205 = PAM_R(0.5) * w204;
     const pam_real w206 = PAM_SELECT(w158, w205, PAM_R(0.0));
     const bool w207 = !w2;
-    pam_real w249 = PAM_R(0.0);
-    pam_real w250 = PAM_R(0.0);
-    pam_real w266 = PAM_R(0.0);
-    pam_real w272 = PAM_R(0.0);
+    pam_real w251 = PAM_R(0.0);
+    pam_real w267 = PAM_R(0.0);
+    pam_real w273 = PAM_R(0.0);
+    pam_real w276 = PAM_R(0.0);
     if (w207) {
         const pam_real w233 = PAM_SELECT(w47, plan[4], PAM_R(0.0));
         const pam_real w235 = PAM_SELECT(w42, plan[9], w233);
@@ -4713,13 +4713,16 @@ void pam_traj_eval(const pam_real plan[PAM_N_PLAN], pam_real t_s, pam_ref_t *ref
         const pam_real w243 = PAM_SELECT(w22, plan[29], w241);
         const pam_real w245 = PAM_SELECT(w17, plan[34], w243);
         const pam_real w247 = PAM_SELECT(w12, plan[39], w245);
-        w249 = PAM_SELECT(w7, plan[44], w247);
-        w250 = w110 * w249;
+        const pam_real w249 = PAM_SELECT(w7, plan[44], w247);
+        const pam_real w250 = w110 * w249;
         const pam_real w265 = PAM_R(0.5) * w249;
-        w266 = w265 * w110;
-        w272 = w249 * w110;
+        const pam_real w266 = w265 * w110;
+        const pam_real w272 = w249 * w110;
+        w251 = w250;
+        w267 = w266;
+        w273 = w272;
+        w276 = w249;
     }
-    const pam_real w251 = PAM_SELECT(w207, w250, PAM_R(0.0));
     const pam_real w253 = w251 / PAM_R(6.0);
     const pam_real w254 = w206 + w253;
     const pam_real w255 = w110 * w254;
@@ -4733,17 +4736,14 @@ void pam_traj_eval(const pam_real plan[PAM_N_PLAN], pam_real t_s, pam_ref_t *ref
     const pam_real w263 = w258 + w262;
     ref->z_m = w263;
     const pam_real w264 = PAM_SELECT(w158, w204, PAM_R(0.0));
-    const pam_real w267 = PAM_SELECT(w207, w266, PAM_R(0.0));
     const pam_real w268 = w264 + w267;
     const pam_real w269 = w110 * w268;
     const pam_real w270 = w157 + w269;
     const pam_real w271 = w270 + w262;
     ref->zdot_m_per_s = w271;
-    const pam_real w273 = PAM_SELECT(w207, w272, PAM_R(0.0));
     const pam_real w274 = w264 + w273;
     const pam_real w275 = w274 + w262;
     ref->zddot_m_per_s2 = w275;
-    const pam_real w276 = PAM_SELECT(w207, w249, PAM_R(0.0));
     const pam_real w277 = w276 + w262;
     ref->zdddot_m_per_s3 = w277;
 }

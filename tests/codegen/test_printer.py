@@ -343,3 +343,29 @@ def test_a_rare_branch_inside_a_guarded_region_gets_its_own_block(tmp_path):
         assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
         taken += bool(abs(row[0]) > 1e30 and row[3] > 0)
     assert taken > 50
+
+
+def test_selects_on_a_region_condition_are_taken_by_its_block(tmp_path):
+    """``c ? rare : b`` and ``!c ? a : 0`` become a variable that starts at the common value and
+    is assigned in the ``if (c)`` block (no select left for them, nor the negation); a select
+    whose common value CasADi computes after the block stays; the same values either way."""
+    x = ca.SX.sym("x", 3)
+    c = ca.fabs(x[0]) > 1e30
+    rare = _long_branch(x[1])
+    outs = ca.vertcat(
+        ca.if_else(c, rare, x[2]) * 3.0,
+        ca.if_else(ca.logic_not(c), x[1], 0.0) + 1.0,
+        ca.if_else(c, rare + 1.0, x[1] * x[2]),  # its common value comes after the block
+    )
+    fn = ca.Function("fold", [x], [outs], _LV)
+    f, pk = _build_with_sin(tmp_path, fn, "fold")
+    block = next(i for i, ln in enumerate(pk.lines) if ln.startswith("if ("))
+    assert sum("PAM_SELECT" in ln for ln in pk.lines[block:]) == 1  # the third
+    assert sum(ln.startswith("double w") for ln in pk.lines[:block]) == 3  # 2 folded, 1 export
+    assert not any("!" in ln for ln in pk.lines)
+    rng = np.random.default_rng(10)
+    rows = _special_rows(rng, 3, 200)
+    rows[::3, 0] = -1e31
+    for row in rows:
+        want = np.asarray(fn(row)).ravel()
+        assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row

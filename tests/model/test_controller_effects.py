@@ -255,7 +255,9 @@ def _closed_loop(
 def test_hysteresis_and_offset_compensation_improve_tracking_in_closed_loop():
     """The imperfect dataset's true rig at 50 kg with 3 % hysteresis and a +5 kPa offset in the
     independent plant, fig5: the controller told the effects tracks better than the neutral one
-    (the same generated code: both are runtime parameters).  Measured (seed 1): RMS 50.5 ->
+    (each in the code generated for its parameters: the neutral build has no hysteresis work
+    and refuses a hysteresis at start, test_a_build_without_hysteresis_refuses_one).  Measured
+    (seed 1): RMS 50.5 ->
     27.5 um, max dynamic 243 -> 89 um, static 1.4 -> 2.2 um (the static error is not
     improved: it stays within the noise's 1-5 um, see benchmarks/controller_effects.py)."""
     truth = load_params(TRUE_FILE).replace(load__mass_kg=50.0)
@@ -266,7 +268,7 @@ def test_hysteresis_and_offset_compensation_improve_tracking_in_closed_loop():
         sensors__pressure_offset_Pa=OFFSET_PA,
     )
     n, _, _ = _closed_loop(truth, truth, imp, 1, truth)
-    e, _, _ = _closed_loop(aware, truth, imp, 1, truth)
+    e, _, _ = _closed_loop(aware, truth, imp, 1, aware)
     for m in (n, e):
         assert m["diverged"] == 0 and m["fault_steps"] == 0
     assert e["rms_error_m"] < 0.75 * n["rms_error_m"], (n, e)
@@ -325,3 +327,38 @@ def test_true_effects_file_reads_back_into_the_imperfections_it_was_written_from
     assert again.keys() == want.keys()
     for k, v in want.items():
         assert again[k] == (pytest.approx(v, rel=1e-12) if isinstance(v, float) else v), k
+
+
+def test_a_build_without_hysteresis_refuses_one():
+    """The kernels built for muscle.hysteresis_fraction = 0 have no hysteresis work (no
+    exponential, logarithm or power per sample: the direction state's update is gone, the valve's
+    flow limits are the fitted flow function) and their start refuses a parameter
+    vector with a hysteresis (PARAMS), as it refuses another heat capacity ratio than the one
+    the valve's flow function was fitted for; the kernels built for a hysteresis take it."""
+    from pamgen.codegen.specs import derived_constants
+    from pamgen.model.reference import ReferenceController
+
+    k = ref_kernels()
+    step = derived_constants(k)[0].step  # the per-sample work (parameter-only work hoisted)
+    ops = {step.instruction_id(i) for i in range(step.n_instructions())}
+    assert not ops & {ca.OP_EXP, ca.OP_LOG, ca.OP_POW}
+    rc = ReferenceController(ref(), kernels=k)
+    meas = np.array([0.3, _holding_pressure(ref(), 0.3)])
+    zero_ref = np.array([0.3, 0.0, 0.0, 0.0])
+    assert rc.start(meas, zero_ref)[1] == 0
+    bit = sg.start_bit("PARAMS")
+    for field, value in (("muscle__hysteresis_fraction", ALPHA), ("gas__heat_capacity_ratio", 1.3)):
+        other = ReferenceController(ref(), kernels=k)
+        other.prm = np.asarray(flatten(ref().replace(**{field: value})), float)
+        assert other.start(meas, zero_ref)[1] & bit, field
+    aware = ref().replace(muscle__hysteresis_fraction=ALPHA)
+    assert ReferenceController(aware).start(meas, zero_ref)[1] & bit == 0
+
+
+def _holding_pressure(params: RigParams, z: float) -> float:
+    """Absolute pressure that holds the load at rest at ``z`` (eq. 8 at rest)."""
+    prm = numeric_view(params)
+    area = float(piston_area(z, prm))
+    return (
+        params.gas.ambient_pressure_Pa + params.load.mass_kg * params.load.gravity_m_per_s2 / area
+    )
