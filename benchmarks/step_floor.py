@@ -1,0 +1,226 @@
+"""The floor of the lean law on the Cortex-M4F, from an operation count of the printed step.
+
+``python -m benchmarks.step_floor [--generated DIR]`` reads the generated
+``<prefix>_controller.c`` (``pam_kernel_ctrl_update`` and ``pam_kernel_ctrl_output``: the
+printer writes one operation per statement) and counts, for the code that runs every sample
+(outside the guarded ``if`` blocks of the rare paths) and for the guarded blocks apart:
+
+* the operations by kind, and the distinct values read from memory (parameters, gains and
+  derived constants, state, measurement, reference) and the values stored;
+* a *floor* in instructions: each operation at the fewest Cortex-M4F (FPv4-SP, Thumb-2)
+  instructions that can compute it, whatever the compiler does:
+
+  ========================  ====  ==========================================================
+  kind                      min   why
+  ========================  ====  ==========================================================
+  ``+ - * /``, neg, fabs    1     ``VADD`` ... ``VDIV``, ``VNEG``, ``VABS``; a ``*`` whose
+                                  only use is one ``+``/``-`` fuses into ``VFMA``/``VMLA``: 0
+  ``sqrt``                  1     ``VSQRT``
+  comparison (a flag)       2     ``VCMP`` and ``VMRS``: the FPU's flags reach the core's
+                                  condition flags only through ``VMRS``
+  ``fmin``/``fmax``         3     a comparison and a conditional ``VMOV`` (FPv4 has no
+                                  ``VMINNM``/``VMAXNM``; an ``IT`` may cover four moves: 0)
+  select                    1     one conditional ``VMOV`` (the flag is there already)
+  ``&&``, ``||``, ``!``     0     they can fold into the condition codes of later moves
+  read of a value           1     ``VLDR`` (``VLDM`` may load consecutive fields in one
+                                  instruction: the floor counts each distinct value once)
+  store                     1     ``VSTR``
+  ========================  ====  ==========================================================
+
+  plus the hand-written runtime per sample (``pam_ctrl_step``'s mode test and three calls,
+  ``pam_valve_lookup``'s two conversions, four table reads and three interpolations): its
+  measured count, which is close to its own floor.
+
+The floor is what this law costs at the least; the measured count (``make target-report``)
+adds the compiler's spills, the logic's branches and the ``IT`` blocks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+#: fewest instructions per operation kind (module docstring)
+MIN_INSTRUCTIONS = {
+    "add": 1,
+    "mul": 1,
+    "div": 1,
+    "neg": 1,
+    "fabs": 1,
+    "sqrt": 1,
+    "compare": 2,
+    "minmax": 3,
+    "select": 1,
+    "logic": 0,
+    "convert": 1,
+    "other": 1,
+    "move": 0,
+}
+#: measured instructions of the runtime around the kernels per sample (exec trace of a tracking
+#: sample: pam_ctrl_step 35 with its calls, pam_valve_lookup 34)
+RUNTIME_INSTRUCTIONS = 35 + 34
+KERNELS = ("kernel_ctrl_update", "kernel_ctrl_output")
+
+_READ = re.compile(r"\b(?:prm|gains|state|meas|ref)->\w+(?:\[\d+\])?")
+_STMT = re.compile(r"^\s*(?:const\s+)?(?:\w+\s+)?(\**[\w>\-\[\].]+)\s*=\s*(.+);$")
+_NAME = re.compile(r"\bw\d+\b|\b[a-z][a-z0-9_]*_(?:m|N|Pa|V|s|m2|m3|kg_per_s|Pa_per_s)\b")
+
+
+@dataclass
+class Part:
+    """Counts of one part of the step (every sample, or the guarded blocks)."""
+
+    ops: Counter = field(default_factory=Counter)
+    reads: set = field(default_factory=set)
+    stores: int = 0
+    fused: int = 0
+
+    def floor(self) -> int:
+        """Fewest instructions (module docstring)."""
+        ops = sum(MIN_INSTRUCTIONS[k] * n for k, n in self.ops.items()) - self.fused
+        return ops + len(self.reads) + self.stores
+
+
+def _kind(expr: str) -> str:
+    e = expr.strip()
+    for macro, kind in (
+        ("FMIN(", "minmax"),
+        ("FMAX(", "minmax"),
+        ("SELECT", "select"),
+        ("AND(", "logic"),
+        ("OR(", "logic"),
+        ("FABS(", "fabs"),
+        ("SQRT(", "sqrt"),
+        ("FLOOR(", "convert"),
+    ):
+        if re.match(rf"^\w+_{re.escape(macro)}", e):
+            return kind
+    if e.startswith("!"):
+        return "logic"
+    if re.search(r"\s(<=|<|==|!=|>=|>)\s", e):
+        return "compare"
+    if e.startswith("(") and ")" in e and re.match(r"^\((?:int|\w+_real)\)", e):
+        return "convert"
+    for op, kind in ((" / ", "div"), (" * ", "mul"), (" + ", "add"), (" - ", "add")):
+        if op in e:
+            return kind
+    if e.startswith("-"):
+        return "neg"
+    return "move"
+
+
+def _body(text: str, name: str) -> list[str]:
+    start = re.search(rf"^void \w+_{name}\(", text, re.M)
+    if start is None:
+        raise ValueError(f"no function *_{name} in the generated controller")
+    lines = text[start.start() :].splitlines()
+    open_at = next(i for i, ln in enumerate(lines) if ln == "{")
+    close_at = next(i for i, ln in enumerate(lines) if ln == "}" and i > open_at)
+    return lines[open_at + 1 : close_at]
+
+
+def count(text: str) -> tuple[Part, Part]:
+    """Every-sample and guarded counts of the kernels in a generated ``_controller.c``."""
+    every, guarded = Part(), Part()
+    for name in KERNELS:
+        body = _body(text, name)
+        depth = 0
+        stmts: list[tuple[Part, str, str, str]] = []
+        for ln in body:
+            s = ln.strip()
+            if s.startswith("if (") and s.endswith("{"):
+                depth += 1
+                continue  # the branch on a flag computed before: counted 0
+            if s == "}":
+                depth -= 1
+                continue
+            m = _STMT.match(s)
+            if not m:
+                continue
+            part = every if depth == 0 else guarded
+            lhs, expr = m.group(1), m.group(2)
+            kind = _kind(expr)
+            if s.startswith(("const ", "pam_real ", "bool ")) and " = " in s:
+                declared = s.split("=")[0].split()[-1]
+                if (
+                    not s.startswith("const")
+                    and kind == "move"
+                    and re.fullmatch(r"\w+_R\(0\.0\)|false", expr)
+                ):
+                    continue  # a guarded block's variable, declared before it
+            else:
+                declared = lhs
+            part.reads |= set(_READ.findall(expr))
+            if "->" in lhs or lhs.startswith(("*", "coords")):
+                part.stores += 1
+                if kind != "move":
+                    part.ops[kind] += 1
+            else:
+                part.ops[kind] += 1
+            stmts.append((part, declared, kind, expr))
+        # a product read once, by a sum: fused into a multiply-add
+        uses: Counter = Counter()
+        for _, _, _, expr in stmts:
+            uses.update(_NAME.findall(expr))
+        users = {}
+        for _, _, kind, expr in stmts:
+            for n in _NAME.findall(expr):
+                users.setdefault(n, []).append(kind)
+        for part, declared, kind, _ in stmts:
+            if kind == "mul" and uses[declared] == 1 and users[declared] == ["add"]:
+                part.fused += 1
+    return every, guarded
+
+
+def report(generated: Path) -> dict:
+    """The counts and floors of the generated step (``main`` prints them)."""
+    text = next(generated.glob("*_controller.c")).read_text()
+    every, guarded = count(text)
+    return {
+        "every_sample": {
+            "ops": dict(every.ops),
+            "reads": len(every.reads),
+            "stores": every.stores,
+            "fused": every.fused,
+            "floor": every.floor(),
+        },
+        "guarded": {
+            "ops": dict(guarded.ops),
+            "reads": len(guarded.reads - every.reads),
+            "stores": guarded.stores,
+            "floor": guarded.floor(),
+        },
+        "runtime": RUNTIME_INSTRUCTIONS,
+        "floor_every_sample": every.floor() + RUNTIME_INSTRUCTIONS,
+    }
+
+
+def main() -> None:
+    """Print the table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--generated", type=Path, default=ROOT / "generated")
+    r = report(ap.parse_args().generated)
+    e = r["every_sample"]
+    print("| kind | every sample | min instructions | floor |")
+    print("|---|---|---|---|")
+    for k in sorted(e["ops"], key=lambda k: -e["ops"][k]):
+        n = e["ops"][k]
+        print(f"| {k} | {n} | {MIN_INSTRUCTIONS[k]} | {n * MIN_INSTRUCTIONS[k]} |")
+    print(f"| products fused into a multiply-add | {e['fused']} | -1 | {-e['fused']} |")
+    print(f"| distinct values read | {e['reads']} | 1 | {e['reads']} |")
+    print(f"| values stored | {e['stores']} | 1 | {e['stores']} |")
+    print(f"| runtime (pam_ctrl_step, pam_valve_lookup; measured) | | | {r['runtime']} |")
+    print(f"| **floor, every sample** | | | **{r['floor_every_sample']}** |")
+    g = r["guarded"]
+    print(
+        f"\nguarded blocks (rare paths, not every sample): {sum(g['ops'].values())} operations, "
+        f"{g['reads']} more values read, {g['stores']} stores: floor {g['floor']}"
+    )
+
+
+if __name__ == "__main__":
+    main()

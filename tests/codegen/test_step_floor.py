@@ -1,0 +1,59 @@
+"""The floor count of the printed step (``python -m benchmarks.step_floor``)."""
+
+from __future__ import annotations
+
+from benchmarks.step_floor import MIN_INSTRUCTIONS, ROOT, RUNTIME_INSTRUCTIONS, count, report
+
+SNIPPET = """
+void pam_kernel_ctrl_update(const pam_params_t *prm, pam_real *status)
+{
+    const pam_real w0 = state->a;
+    const pam_real w1 = prm->b * w0;
+    const pam_real w2 = w1 + gains->derived[3];
+    const bool w3 = w2 <= prm->b;
+    const pam_real w4 = PAM_FMIN(w2, PAM_R(1.0));
+    pam_real w7 = PAM_R(0.0);
+    pam_real w8 = w0;
+    if (w3) {
+        const pam_real w5 = w4 / prm->c;
+        const pam_real w6 = PAM_SQRT(w5);
+        w8 = w6;
+    }
+    const pam_real w9 = PAM_SELECT(w3, w8, w4);
+    const bool w10 = PAM_AND(w3, w3);
+    *status = w9;
+}
+void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real *valve_V)
+{
+    *valve_V = prm->d;
+}
+"""
+
+
+def test_counts_every_sample_and_guarded_work_apart():
+    every, guarded = count(SNIPPET)
+    assert dict(every.ops) == {
+        "move": 2,  # the state read, w8's common value
+        "mul": 1,
+        "add": 1,
+        "compare": 1,
+        "minmax": 1,
+        "select": 1,
+        "logic": 1,
+    }
+    assert every.fused == 1  # w1 is read once, by the sum
+    assert every.reads == {"state->a", "prm->b", "gains->derived[3]", "prm->d"}
+    assert every.stores == 2
+    assert every.floor() == 1 + 1 + 2 + 3 + 1 - 1 + 4 + 2
+    assert dict(guarded.ops) == {"div": 1, "sqrt": 1, "move": 1}
+    assert guarded.reads == {"prm->c"}
+
+
+def test_the_generated_steps_floor_is_below_what_it_costs():
+    r = report(ROOT / "generated")
+    e = r["every_sample"]
+    assert e["ops"]["mul"] > 0 and e["ops"]["compare"] > 0 and e["reads"] > 50
+    assert r["floor_every_sample"] == e["floor"] + RUNTIME_INSTRUCTIONS
+    assert set(e["ops"]) <= set(MIN_INSTRUCTIONS)
+    # the measured M4F tracking step (make target-report) is above its floor, far from it
+    assert 400 < r["floor_every_sample"] < 1350
