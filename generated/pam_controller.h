@@ -321,7 +321,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] state pam_state_t: the initial state (not started when refused)
  * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
  *
- * Generated from model.controller_state.start_state (195 operations).
+ * Generated from model.controller_state.start_state (200 operations).
  */
 void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                           const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
@@ -343,7 +343,7 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] state_next pam_state_t: the state after the call (may be state)
  * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
  *
- * Generated from model.controller_state.ack_state (220 operations).
+ * Generated from model.controller_state.ack_state (225 operations).
  */
 void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

@@ -44,6 +44,11 @@ def all_of(flags: list[Any]) -> Any:
     return out
 
 
+#: a runtime parameter equals the value a build fixed within this share of it (float rounding
+#: of the value, 6e-8, passes; a zero must be exactly zero)
+SPECIALISED_REL_TOL = 1.0e-6
+
+
 def any_of(flags: list[Any]) -> Any:
     """Logical or of the flags."""
     out = flags[0]
@@ -248,9 +253,14 @@ def initial_state(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str)
 def _start_bits(prm: Any, s: dict[str, Any], braked: Any) -> tuple[Any, Any, dict[str, Any]]:
     checks = sv.start_checks(prm, s["z"], s["p"], s["v0"], s["a0"], braked)
     # a parameter set that contradicts the build's generation-time specialisation
-    # (pamgen.model.symbols.specialise): the law would not be the one these parameters need
+    # (pamgen.model.symbols.specialise): the law would not be the one these parameters need.
+    # Equal within SPECIALISED_REL_TOL (a value rounded to float is the same value; NaN is not)
     spec = getattr(prm, "specialised", ())
-    checks["PARAMS"] = any_of([sym != value for _, sym, value in spec]) if spec else 0.0
+    differ = [
+        ca.logic_not(ca.fabs(sym - value) <= SPECIALISED_REL_TOL * abs(value))
+        for _, sym, value in spec
+    ]
+    checks["PARAMS"] = any_of(differ) if spec else 0.0
     status = sum(float(sg.start_bit(n)) * flag for n, flag in checks.items())
     refused = any_of(list(checks.values()))
     return status, refused, checks

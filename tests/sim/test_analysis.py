@@ -85,10 +85,12 @@ def test_closed_loop_jacobian_equals_finite_differences(lin):
         d[i] = steps[i]
         J[:, i] = (sample(s0 + d) - sample(s0 - d)) / (2 * d[i])
     # the hysteresis direction state is driven by the reference alone: its row holds only its
-    # own exact Dahl factor, so it is no loop mode and the analysis leaves it out
+    # own exact Dahl factor (0 in a build without hysteresis, which does not compute it), so it
+    # is no loop mode and the analysis leaves it out
     ih = 4 + sg.index(sg.STATE, "hys_dir")
     delta = p.muscle.hysteresis_length_m
-    assert J[ih, ih] == pytest.approx(np.exp(-abs(v) * p.controller.sample_period_s / delta))
+    dahl = np.exp(-abs(v) * p.controller.sample_period_s / delta)
+    assert J[ih, ih] == pytest.approx(dahl if p.muscle.hysteresis_fraction else 0.0)
     assert np.max(np.abs(np.delete(J[ih], ih))) == 0.0
     sup = [4 + sg.index(sg.STATE, name) for name in sg.SUPERVISION_STATE]
     loop_rows = [i for i in range(n) if i != ih and i not in sup]
