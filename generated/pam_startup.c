@@ -973,7 +973,7 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w216 = PAM_FMAX(w213, w215);
     const pam_real w217 = PAM_FMIN(w216, gains->plaus[1]);
     const pam_real w218 = PAM_SELECT(w100, w217, PAM_R(0.0));
-    pam_real w235 = PAM_R(0.0);
+    pam_real w236 = PAM_R(0.0);
     if (w179) {
         const pam_real w189 = prm->supervision_hold_band * w186;
         const pam_real w191 = prm->load_coulomb_friction_N / w127;
@@ -990,9 +990,9 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
         const bool w227 = PAM_AND(w226, w221);
         const pam_real w231 = PAM_SELECT(w227, PAM_R(8.0), PAM_R(5.0));
         const pam_real w233 = PAM_SELECT(w222, PAM_R(4.0), w231);
-        w235 = PAM_SELECT(w181, PAM_R(2.0), w233);
+        const pam_real w235 = PAM_SELECT(w181, PAM_R(2.0), w233);
+        w236 = w235;
     }
-    const pam_real w236 = PAM_SELECT(w179, w235, PAM_R(0.0));
     const pam_real w238 = PAM_SELECT(w90, PAM_R(1.0), w236);
     const bool w239 = PAM_R(7.5) < w238;
     const bool w240 = w238 < PAM_R(8.5);
@@ -1052,8 +1052,8 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const bool w314 = w177 <= w313;
     const pam_real w319 = PAM_SELECT(w314, PAM_R(3.0), PAM_R(2.0));
     const pam_real w321 = PAM_SELECT(w294, PAM_R(8.0), w319);
-    pam_real w802 = PAM_R(0.0);
-    pam_real w820 = PAM_R(0.0);
+    pam_real w803 = PAM_R(0.0);
+    pam_real w821 = PAM_R(0.0);
     if (w170) {
         const bool w305 = !w9;
         pam_real w819 = PAM_R(0.0);
@@ -1079,8 +1079,10 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
         const pam_real w796 = PAM_SELECT(w24, w135, w794);
         const pam_real w798 = PAM_SELECT(w19, w786, w796);
         const pam_real w800 = PAM_SELECT(w14, w135, w798);
-        w802 = PAM_SELECT(w9, w135, w800);
-        w820 = PAM_SELECT(w305, w819, PAM_R(0.0));
+        const pam_real w802 = PAM_SELECT(w9, w135, w800);
+        const pam_real w820 = PAM_SELECT(w305, w819, PAM_R(0.0));
+        w803 = w802;
+        w821 = w820;
     }
     const pam_real w329 = PAM_R(0.04) - w38;
     const bool w330 = w329 <= w108;
@@ -1360,10 +1362,8 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w780 = PAM_SELECT(w171, w245, w778);
     state_next->z_goal_m = w780;
     state_next->z_start_m = w287;
-    const pam_real w803 = PAM_SELECT(w170, w802, PAM_R(0.0));
     const pam_real w805 = PAM_SELECT(w171, w135, w803);
     state_next->probes = w805;
-    const pam_real w821 = PAM_SELECT(w170, w820, PAM_R(0.0));
     const pam_real w822 = PAM_SELECT(w172, w821, PAM_R(0.0));
     const pam_real w824 = PAM_SELECT(w171, w249, w822);
     state_next->settle_samples = w824;
@@ -1534,7 +1534,8 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const bool w1016 = PAM_AND(w1014, w1015);
     const bool w1017 = PAM_OR(w1013, w1016);
     const bool w1018 = PAM_AND(w1017, w91);
-    pam_real w1047 = PAM_R(0.0);
+    pam_real w1052 = prm->valve_safe_voltage_V;
+    pam_real w1071 = PAM_R(0.0);
     if (w1018) {
         const pam_real w1019 = w706 - w65;
         const pam_real w1020 = prm->controller_force_loop_gain_per_s * w1019;
@@ -1561,9 +1562,10 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
         const pam_real w1044 = w1034 - w1040;
         const pam_real w1045 = w1043 + w1044;
         const pam_real w1046 = PAM_FMAX(w1045, prm->valve_voltage_min_V);
-        w1047 = PAM_FMIN(w1046, prm->valve_voltage_max_V);
+        const pam_real w1047 = PAM_FMIN(w1046, prm->valve_voltage_max_V);
+        w1052 = w1047;
+        w1071 = w706;
     }
-    const pam_real w1052 = PAM_SELECT(w1018, w1047, prm->valve_safe_voltage_V);
     const pam_real w1054 = PAM_SELECT(w522, w1008, w1052);
     out->valve_V = w1054;
     const bool w1055 = (-PAM_R(0.5)) < w419;
@@ -1584,7 +1586,6 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     out->brake = w1069;
     out->phase = w419;
     out->z_hold_m = w780;
-    const pam_real w1071 = PAM_SELECT(w1018, w706, PAM_R(0.0));
     const pam_real w1073 = PAM_SELECT(w522, w878, w1071);
     out->pressure_des_Pa = w1073;
     const pam_real w1074 = PAM_SELECT(w522, w661, PAM_R(0.0));
