@@ -302,6 +302,44 @@ NUMBERS: tuple[Number, ...] = (
             ("spike_saturated", "spikes/saturated", 1.0, "{:.0f}", 0.0),
         )
     ),
+    # the scenario table of docs/simulation.md: median / max over the seeds, noise-free run
+    *(
+        Number(f"{sc}.tab.{col}.{stat}", sc, f"{run}{path}", scale, fmt)
+        for sc, run in (
+            ("fig5", ""),
+            ("fig5_mismatch", ""),
+            ("realistic", ""),
+            ("fig6", "runs/on/"),
+        )
+        for col, key, scale, fmt in (
+            ("whole_mm", "max_error_m", 1e3, "{:.3f}"),
+            ("dynamic_mm", "max_dynamic_error_m", 1e3, "{:.3f}"),
+            ("static_um", "static_error_m", 1e6, "{:.1f}"),
+        )
+        for stat, path in (
+            ("median", f"over_seeds/median/{key}"),
+            ("max", f"over_seeds/max/{key}"),
+            ("noise_free", f"noise_free/{key}"),
+        )
+        if not (stat == "noise_free" and col == "dynamic_mm")
+    ),
+    *(
+        Number(f"{sc}.tab.fdis_N", sc, f"{run}over_seeds/median/fdis_final_N", 1.0, "{:.1f}")
+        for sc, run in (
+            ("fig5", ""),
+            ("fig5_mismatch", ""),
+            ("realistic", ""),
+            ("fig6", "runs/on/"),
+        )
+    ),
+    *(
+        Number(f"fig6.tab.off_mm.{stat}", "fig6", f"runs/off/{path}max_error_m", 1e3, "{:.2f}")
+        for stat, path in (
+            ("median", "over_seeds/median/"),
+            ("max", "over_seeds/max/"),
+            ("noise_free", "noise_free/"),
+        )
+    ),
     Number("architecture.modules", "architecture", "modules", 1.0, "{:.0f}", 0.0),
     Number("architecture.imports", "architecture", "imports", 1.0, "{:.0f}", 0.0),
 )
