@@ -221,20 +221,34 @@ def sample_step(
     # correct: the gain, designed for consecutive samples, would turn a jump that the widened
     # gate lets through into a velocity kick (a genuine motion the gate rejected, e.g. a
     # hand-over while moving, is still caught within a few samples)
+    # The innovation of a sample after n = age + 1 predicted ones is what the prediction's
+    # errors accumulated over n samples: its velocity error explains it as innov / (n Ts).  The
+    # gains L2, L3 are for a one-sample innovation: applied to an n-sample one they kick the
+    # velocity by L2 Ts n times and the acceleration by far more (L3 ~ (1 - zeta)^3 / Ts^2: a
+    # fast estimator's kick runs the prediction away faster than the gate widens, and every
+    # later sample is rejected).  So the velocity takes innov / (n Ts) (never more than the
+    # one-sample gain) and the acceleration keeps its prediction
+    zd1_u = ca.if_else(ref_ok, zd1, 0.0)
+    zd2_u = ca.if_else(ref_ok, zd2, 0.0)
     z_jump = ca.logic_and(z_ok, z_age > 0.0)
     L = g["vel_gain"]
     b1 = a_pl * T * T + z_base
     inn_c = ca.if_else(z_jump, ca.fmin(ca.fmax(innov, -b1), b1), innov)
     gain_on = ca.if_else(z_ok, 1.0, 0.0)
-    zh_c = [eb + gain_on * L[0] * inn_c, zb1 + gain_on * L[1] * inn_c, zb2 + gain_on * L[2] * inn_c]
+    l_vel = ca.if_else(z_jump, ca.fmin(L[1], th.inv_T / (z_age + 1.0)), L[1])
+    l_acc = ca.if_else(z_jump, 0.0, L[2])
+    zh_c = [eb + gain_on * L[0] * inn_c, zb1 + gain_on * l_vel * inn_c, zb2 + gain_on * l_acc * inn_c]
     zh_c[0] = ca.if_else(z_jump, z - zd_u, zh_c[0])
+    # a frozen reading is bridged by dead reckoning: the motion the estimate had, on the
+    # reference's acceleration.  Extrapolating the acceleration estimate instead would carry
+    # its quantisation noise (l1 gain ~ L3, growing with the cube of the estimator's bandwidth:
+    # 0.4 m/s^2 per count at -741 1/s) into the bridged position, quadratically in time
+    zh_c[2] = ca.if_else(frozen, zd2_u, zh_c[2])
     # the estimate stays within what the rig can do (projection onto the velocity and
     # acceleration bounds; inactive in any motion the rig performs)
     zh_c[1] = ca.fmin(ca.fmax(zh_c[1], -v_pl), v_pl)
     zh_c[2] = ca.fmin(ca.fmax(zh_c[2], -a_pl), a_pl)
     # re-acquired: the motion starts at the reference's, as in a state reset
-    zd1_u = ca.if_else(ref_ok, zd1, 0.0)
-    zd2_u = ca.if_else(ref_ok, zd2, 0.0)
     zh_r = [z - zd_u, zd1_u, zd2_u]
     zh_n = [ca.if_else(z_reacq, a, b) for a, b in zip(zh_r, zh_c, strict=True)]
     # an encoder fault: dead reckoning, the trolley follows the reference with the error it had

@@ -15,6 +15,7 @@ from pamgen.model import signals as sg
 from pamgen.model.muscle import piston_area
 from pamgen.model.plant import plant_rhs
 from pamgen.model.reference import ReferenceController
+from pamgen.model.supervision import threshold_report
 from pamgen.model.symbols import numeric_view
 
 ENCODER_STEP_M = 1.0e-6  # quantisation of the position measurement
@@ -190,7 +191,9 @@ def _near_top(controller, z):
 def test_leaving_the_range_starts_the_bounded_return(ref_params):
     rc = ReferenceController(ref_params)
     c = ref_params.controller
-    z_in, z_out = c.z_max_m - 5e-6, c.z_max_m + 5e-6  # a step within the encoder gate
+    # a step across z_max within the rig's encoder gate (0.8 of it: the sample is accepted)
+    half = 0.4 * threshold_report(ref_params)["z_gate_m"]
+    z_in, z_out = c.z_max_m - half, c.z_max_m + half
     ref = np.array([z_in, 0.0, 0.0, 0.0])
     st = _near_top(rc, z_in)
     r = rc.step(st, np.array([z_out, 3.0e5]), ref)
