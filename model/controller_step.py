@@ -216,18 +216,15 @@ def sample_step(
     # the prediction no longer constrains the sample, so the estimate re-acquires it (a lasting
     # glitch that was accepted is left behind, not predicted forever); never a frozen one
     z_reacq = _all([usable, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
-    # a sample accepted after predicted ones moves the position estimate to it; the motion is
-    # corrected by at most what a one-sample innovation within the physics bound would
-    # correct: the gain, designed for consecutive samples, would turn a jump that the widened
-    # gate lets through into a velocity kick (a genuine motion the gate rejected, e.g. a
-    # hand-over while moving, is still caught within a few samples)
-    # The innovation of a sample after n = age + 1 predicted ones is what the prediction's
-    # errors accumulated over n samples: its velocity error explains it as innov / (n Ts).  The
-    # gains L2, L3 are for a one-sample innovation: applied to an n-sample one they kick the
-    # velocity by L2 Ts n times and the acceleration by far more (L3 ~ (1 - zeta)^3 / Ts^2: a
-    # fast estimator's kick runs the prediction away faster than the gate widens, and every
-    # later sample is rejected).  So the velocity takes innov / (n Ts) (never more than the
-    # one-sample gain) and the acceleration keeps its prediction
+    # a sample accepted after n = age + 1 predicted ones moves the position estimate to it.
+    # Its innovation is what the prediction missed over n samples (at most the physics bound
+    # of one sample is taken): a velocity error explains it as innov / (n Ts), which the
+    # velocity takes (never more than the one-sample gain L2); the acceleration keeps its
+    # prediction.  The gains are for a one-sample innovation: on an n-sample one they kick
+    # the velocity by L2 Ts n times too much and the acceleration by L3 ~ (1 - zeta)^3 / Ts^2,
+    # so a fast estimator's prediction would run away faster than the gate widens and every
+    # later sample be rejected (a genuine motion the gate rejected, e.g. a hand-over while
+    # moving, is still caught within a few samples)
     zd1_u = ca.if_else(ref_ok, zd1, 0.0)
     zd2_u = ca.if_else(ref_ok, zd2, 0.0)
     z_jump = ca.logic_and(z_ok, z_age > 0.0)
@@ -237,7 +234,11 @@ def sample_step(
     gain_on = ca.if_else(z_ok, 1.0, 0.0)
     l_vel = ca.if_else(z_jump, ca.fmin(L[1], th.inv_T / (z_age + 1.0)), L[1])
     l_acc = ca.if_else(z_jump, 0.0, L[2])
-    zh_c = [eb + gain_on * L[0] * inn_c, zb1 + gain_on * l_vel * inn_c, zb2 + gain_on * l_acc * inn_c]
+    zh_c = [
+        eb + gain_on * L[0] * inn_c,
+        zb1 + gain_on * l_vel * inn_c,
+        zb2 + gain_on * l_acc * inn_c,
+    ]
     zh_c[0] = ca.if_else(z_jump, z - zd_u, zh_c[0])
     # a frozen reading is bridged by dead reckoning: the motion the estimate had, on the
     # reference's acceleration.  Extrapolating the acceleration estimate instead would carry
