@@ -12,13 +12,12 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import sys
 from pathlib import Path
 
 from pamgen.codegen import emit
 from pamgen.codegen.api_version import api_version_string
-from pamgen.codegen.outdir import check_replaceable, discard_staging, os_error, publish, staging_dir
-from pamgen.core.errors import InputError
+from pamgen.codegen.outdir import check_replaceable
+from pamgen.codegen.outdir_write import output_path, write_output
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import logical_name, package_dir
 from pamgen.model.param_io import parse_params, read_limited
@@ -190,37 +189,14 @@ def generate(
         If ``out_dir`` holds files pamgen did not write or edited files, is read-only, or an
         operating-system error prevents writing (nothing is replaced).
     """
-    params_path, out = Path(params_path), _out_path(out_dir)
+    params_path, out = Path(params_path), output_path(out_dir)
     step("read the parameter file")
     raw = read_limited(params_path)  # read once: the digest is of the bytes validated
     params = parse_params(raw, str(params_path))
     check_output_dir(out, force)
     files = _render(params, raw, logical_name(params_path), prefix, step)
     manifest_text = files.pop("MANIFEST.json")
-    tmp = staging_dir(out, GENERATOR)
     step("write the files")
-    try:
-        try:  # the manifest first: after a crash it tells the next run what is pamgen's
-            (tmp / "MANIFEST.json").write_text(manifest_text, encoding="utf-8", newline="\n")
-            for name, text in files.items():
-                dest = tmp / name
-                dest.parent.mkdir(parents=True, exist_ok=True)
-                dest.write_text(text, encoding="utf-8", newline="\n")
-        except OSError as exc:
-            raise os_error(out, exc, "write the new output next to it") from exc
-        for note in publish(tmp, out, (GENERATOR,), "pamgen generate", force):
-            print(f"note: {note}", file=sys.stderr)
-    finally:
-        discard_staging(tmp)
+    write_output(out, manifest_text, files, GENERATOR, "pamgen generate", force)
     return json.loads(manifest_text)["files"]
 
-
-def _out_path(out_dir: str | Path) -> Path:
-    """Absolute --out (symbolic links resolved), refusing names the OS cannot hold."""
-    try:
-        out = Path(out_dir).resolve()
-    except (OSError, RuntimeError) as exc:
-        raise InputError(f"--out {out_dir}: cannot be resolved: {exc}") from exc
-    if not out.name or out == out.parent:
-        raise InputError(f"--out {out_dir}: must name a directory below an existing one")
-    return out

@@ -180,7 +180,7 @@ def c_signature(ret: str, name: str, decls: list[str]) -> str:
         One line, or several: a break after a ``,`` wherever the next declaration would not fit.
     """
     width = C_COLUMNS - 1
-    head = f"{ret} {name}("
+    head = f"{ret}{'' if ret.endswith('*') else ' '}{name}("  # "const char *name("
     pieces = [d + ("," if i < len(decls) - 1 else ")") for i, d in enumerate(decls)] or [")"]
     if len(head) + len(" ".join(pieces)) <= width:
         return head + " ".join(pieces)

@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import csv
 import difflib
+import io
 import math
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
@@ -209,7 +211,7 @@ def read_csv(path: str | Path, required: Sequence[str], min_rows: int) -> Table:
 
 
 def write_csv(
-    path: str | Path,
+    path: str | Path | io.TextIOBase,
     header: Sequence[str],
     rows: Iterable[Sequence[float]],
     comments: Sequence[str] = (),
@@ -219,8 +221,8 @@ def write_csv(
 
     Parameters
     ----------
-    path : str or Path
-        File to write (replaced).
+    path : str, Path or text stream
+        File to write (replaced), or an open text stream (``io.StringIO``) to write into.
     header : sequence of str
         Column names (the header line).
     rows : iterable of sequences of float
@@ -231,13 +233,26 @@ def write_csv(
         ``%``-format of each column (default ``%.9g``).
     """
     fmts = list(fmt) if fmt is not None else ["%.9g"] * len(header)
+    if isinstance(path, io.TextIOBase):  # a stream: the caller writes it out (atomically)
+        _write_rows(path, header, rows, comments, fmts)
+        return
     with Path(path).open("w", newline="", encoding="utf-8") as fh:
-        for c in comments:
-            fh.write(f"# {c}\n")
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(header)
-        for r in rows:
-            w.writerow([f % v for f, v in zip(fmts, r, strict=True)])
+        _write_rows(fh, header, rows, comments, fmts)
+
+
+def _write_rows(
+    fh: TextIO,
+    header: Sequence[str],
+    rows: Iterable[Sequence[float]],
+    comments: Sequence[str],
+    fmts: Sequence[str],
+) -> None:
+    for c in comments:
+        fh.write(f"# {c}\n")
+    w = csv.writer(fh, lineterminator="\n")
+    w.writerow(header)
+    for r in rows:
+        w.writerow([f % v for f, v in zip(fmts, r, strict=True)])
 
 
 def check_range(table: Table, col: str, lo: float, hi: float, hint: str) -> None:

@@ -80,6 +80,33 @@ const char *hal_port_name(void);
 /** Busy-wait about `us` microseconds of the time base's clock (fault injection in tests). */
 void hal_busy_wait_us(uint32_t us);
 
+/* ==== identification experiments (issue 29): log sink and operator steps ====
+ *
+ * Used by app/exp_loop.c around the sequencer of `pamgen experiments`; implemented by the
+ * board (a UART, an SD card, a host file; a button or a host command for the operator) or by
+ * the simulated rig (sim/rig/csrc/hal_rig.c). None of them blocks.
+ */
+
+/**
+ * Hand up to n bytes of the experiment log to the sink (a UART FIFO, an SD-card buffer, a
+ * file). Returns how many it accepted (0..n): the caller keeps the rest and offers them again
+ * in the next period.
+ */
+uint32_t hal_log_write(const uint8_t *bytes, uint32_t n);
+
+/**
+ * Show the operator a step to do (the sequencer's PAM_EXP_ASK_* code, its value: load [kg],
+ * clamp position [m] or vessel volume [m^3], and its text). Called once per step, when the
+ * step begins.
+ */
+void hal_operator_request(uint32_t ask, pam_real value, const char *text);
+
+/**
+ * The operator's answer to the step last requested: 0 not yet, 1 done (acknowledged), -1
+ * abort. Polled once per period while the sequencer waits.
+ */
+int32_t hal_operator_poll(uint32_t ask);
+
 #ifdef __cplusplus
 }
 #endif
