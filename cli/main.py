@@ -25,7 +25,9 @@ from pamgen.core.resources import use_cache_dir
 SUBCOMMANDS: dict[str, str] = {
     "gains": "pamgen.cli.gains",
     "generate": "pamgen.cli.generate",
+    "experiments": "pamgen.cli.experiments",
     "simulate": "pamgen.cli.simulate",
+    "log2data": "pamgen.cli.log2data",
     "identify": "pamgen.cli.identify",
     "reidentify": "pamgen.cli.reidentify",
     "robustness": "pamgen.cli.robustness",
@@ -130,6 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else EXIT_INVALID
     # after parsing, not at the top: the error classes' modules load NumPy, which --help and
     # a usage error do not need
+    from pamgen.model.experiment_file import ExperimentFileError
     from pamgen.model.param_io import ParameterError, ParameterWarning
     from pamgen.sim.scenario import ScenarioError
 
@@ -139,7 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             with use_cache_dir(getattr(args, "build_dir", None)):
                 return int(args._module.run(args))
-        except (ParameterError, InputError, ScenarioError) as exc:
+        except (ParameterError, InputError, ScenarioError, ExperimentFileError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_INVALID
         except MissingExtraError as exc:

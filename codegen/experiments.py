@@ -43,6 +43,8 @@ LOG_MAX = 160
 #: filter settling before a creep's baseline, s; rise that counts as lift-off, m; how long a
 #: vent or charge condition must hold, s
 SETTLE_S, LIFT_DETECT_M, HOLD_S = 0.2, 0.002, 0.3
+#: a creep's flow must persist this long, s
+CONFIRM_S = 0.05
 _INT_FIELDS = {"op", "experiment", "ask", "direction", "run", "log_every", "min_ticks", "max_ticks"}
 
 
@@ -103,6 +105,7 @@ def _config(s: Schedule, params: RigParams, raw: bytes, rig: str, P: str) -> lis
         (t(SETTLE_S), "settle_ticks"),
         (t(c["baseline_s"]), "baseline_ticks"),
         (t(HOLD_S), "hold_ticks"),
+        (t(CONFIRM_S), "confirm_ticks"),
         (t(lim["operator_timeout_s"]), "operator_timeout_ticks"),
         (digest(s.digest()), "schedule_digest"),
         (digest(hashlib.sha256(raw).hexdigest()), "params_digest"),

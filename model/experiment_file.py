@@ -88,7 +88,7 @@ def _beyond(p: RigParams, direction: int, openings: tuple[float, ...]) -> list[f
     edge = v.zero_shift_V + direction * v.deadzone_halfwidth_V
     limit = v.voltage_max_V if direction > 0 else v.voltage_min_V
     out = [round(edge + direction * d, 3) for d in openings if direction * (limit - edge) > d]
-    if abs(limit - out[-1]) > 0.2:
+    if not out or abs(limit - out[-1]) > 0.2:
         out.append(limit)
     return out
 
@@ -161,12 +161,17 @@ KEYS: tuple[Key, ...] = (
     _k("valve", "enabled", "bool", "", "run the closed-vessel valve experiment", "true", True),
     _k("valve", "vessel_volume_m3", ">0", "m^3", "inner volume of the rigid vessel", "10e-3",
        10e-3),
+    _k("valve", "fill_openings_V", "list >0", "V", "filling runs beyond the file's dead-zone "
+       "edge u0 + h (used when fill_voltages_V is not given)", "0.3, 0.5, 0.8, 1.5, 3.0",
+       [0.3, 0.5, 0.8, 1.5, 3.0]),
+    _k("valve", "vent_openings_V", "list >0", "V", "emptying runs beyond u0 - h (used when "
+       "vent_voltages_V is not given)", "0.3, 0.5, 0.8, 1.5, 3.0", [0.3, 0.5, 0.8, 1.5, 3.0]),
     _k("valve", "fill_voltages_V", "list any", "V", "filling runs (from ambient)",
-       "the file's edge u0 + h + 0.3, 0.5, 0.8, 1.5, 3.0 V and voltage_max_V",
-       lambda p, r: _beyond(p, 1, (0.3, 0.5, 0.8, 1.5, 3.0))),
+       "u0 + h + each of fill_openings_V below voltage_max_V, and voltage_max_V",
+       lambda p, r: _beyond(p, 1, tuple(r["valve"]["fill_openings_V"]))),
     _k("valve", "vent_voltages_V", "list any", "V", "emptying runs (from near supply)",
-       "u0 - h - 0.3, 0.5, 0.8, 1.5, 3.0 V and voltage_min_V",
-       lambda p, r: _beyond(p, -1, (0.3, 0.5, 0.8, 1.5, 3.0))),
+       "u0 - h - each of vent_openings_V above voltage_min_V, and voltage_min_V",
+       lambda p, r: _beyond(p, -1, tuple(r["valve"]["vent_openings_V"]))),
     _k("valve", "inside_voltages_V", "list any", "V", "runs inside the dead zone (from ambient): "
        "they check it", "u0", lambda p, r: [p.valve.zero_shift_V]),
     _k("valve", "run_time_s", ">0", "s", "longest run (a run ends earlier within 2 % of supply or "
@@ -345,6 +350,10 @@ def schedule_from_dict(
             except (KeyError, TypeError, ValueError):
                 val = None
         values[k.table][k.key] = val
+    for d in ("fill", "vent"):
+        if {f"valve.{d}_openings_V", f"valve.{d}_voltages_V"} <= explicit:
+            errs.append(Violation(f"valve.{d}_openings_V", f"give valve.{d}_voltages_V or "
+                                  f"valve.{d}_openings_V, not both"))
     errs += schedule_violations(values, params, {v.key.split("[")[0] for v in errs})
     if errs:
         raise ExperimentFileError(source, errs)

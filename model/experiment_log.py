@@ -14,6 +14,7 @@ logging rates of the default schedule at most 8000 B/s, 69 % of a 115,200-baud U
 
 from __future__ import annotations
 
+import binascii
 import math
 import struct
 
@@ -73,6 +74,9 @@ FLAGS = {"creep": 1, "fault": 2, "saturated": 4, "not_tracking": 8}
 def crc16(data: bytes) -> int:
     """CRC-16/CCITT-FALSE of ``data`` (the C ``<prefix>_exp_crc16``).
 
+    ``binascii.crc_hqx`` is this CRC (polynomial 0x1021, no reflection) from the initial value
+    given; the check value of ``b"123456789"`` is 0x29B1.
+
     Parameters
     ----------
     data : bytes
@@ -83,12 +87,7 @@ def crc16(data: bytes) -> int:
     int
         The CRC, 0..65535.
     """
-    crc = 0xFFFF
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-    return crc
+    return binascii.crc_hqx(data, 0xFFFF)
 
 
 def frame(code: int, seq: int, payload: bytes) -> bytes:

@@ -247,6 +247,11 @@ uint32_t pam_exp_init(const pam_params_t *prm, uint32_t first_step, pam_exp_stat
     st->liftoff_Pa = PAM_R(0.0);
     st->giveup_V = PAM_R(0.0);
     st->move_ticks = 0u;
+    st->confirm_ticks = 0u;
+    st->edge_V[0] = PAM_R(0.0);
+    st->edge_V[1] = PAM_R(0.0);
+    st->edge_found[0] = 0u;
+    st->edge_found[1] = 0u;
     if (pam_exp_differs(prm->valve_zero_shift_V, c->u_zero_V) ||
         pam_exp_differs(prm->valve_deadzone_halfwidth_V, c->u_half_V) ||
         pam_exp_differs(prm->gas_ambient_pressure_Pa, c->p0_Pa) ||
@@ -335,6 +340,12 @@ static int pam_exp_ramp(const pam_params_t *prm, pam_exp_state_t *st, const pam_
         st->baseline_Pa_per_s = PAM_R(0.0);
         st->z_start_m = in->z_m;
         st->lifted = 0u;
+        st->confirm_ticks = 0u;
+        if (s->log_every == 0u && st->edge_found[s->direction > 0 ? 0 : 1] != 0u) {
+            /* an unlogged ramp (lift, lower) goes straight to the edge the last creep found */
+            st->u_V = st->edge_V[s->direction > 0 ? 0 : 1] + dir * s->u_V;
+            st->phase = 2u;
+        }
     }
     if (st->phase == 0u) { /* at the shifted zero: the filter settles, then the baseline */
         if (st->step_tick >= c->settle_ticks) {
@@ -346,11 +357,18 @@ static int pam_exp_ramp(const pam_params_t *prm, pam_exp_state_t *st, const pam_
         *flags |= PAM_EXP_FLAG_CREEP;
     } else if (st->phase == 1u) { /* creep until the pressure rate departs from the baseline */
         *flags |= PAM_EXP_FLAG_CREEP;
-        if (dir * (st->filt_rate_Pa_per_s - st->baseline_Pa_per_s) > c->threshold_Pa_per_s) {
+        const int flowing =
+            dir * (st->filt_rate_Pa_per_s - st->baseline_Pa_per_s) > c->threshold_Pa_per_s;
+        st->confirm_ticks = flowing ? st->confirm_ticks + 1u : 0u;
+        if (st->confirm_ticks >= c->confirm_ticks) {
+            const uint32_t k = s->direction > 0 ? 0u : 1u;
             st->u_det_V = st->u_V;
-            /* the detection lags the flow by the filter's delay 2 / w */
-            st->u_V = st->u_V - dir * c->creep_rate_V_per_s * PAM_R(2.0) /
-                                    c->rate_bandwidth_rad_per_s + dir * s->u_V;
+            /* the detection lags the flow by the filter's delay 2 / w and the confirmation */
+            st->edge_V[k] = st->u_V - dir * c->creep_rate_V_per_s *
+                                          (PAM_R(2.0) / c->rate_bandwidth_rad_per_s +
+                                           (pam_real)c->confirm_ticks * c->period_s);
+            st->edge_found[k] = 1u;
+            st->u_V = st->edge_V[k] + dir * s->u_V;
             st->phase = 2u;
             pam_exp_log_event(st, out, PAM_EXP_REC_EDGE, s->direction > 0 ? 1u : 2u,
                               st->u_det_V, st->u_V);
