@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import difflib
 import hashlib
+import math
 import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -111,7 +112,7 @@ def _friction_top(p: RigParams, r: dict[str, dict[str, Any]]) -> float:
     m = max(r["friction"]["loads_kg"])
     p_lim = p.gas.ambient_pressure_Pa + 0.75 * (c.pressure_max_Pa - p.gas.ambient_pressure_Pa)
     top = ex.holdable_top(p, m, p_lim, c.z_min_m, c.z_max_m - 0.02)
-    return round(top, 3)
+    return math.floor(top * 1000.0) / 1000.0  # whole mm, on the holdable side
 
 
 def _ramp_timeout(p: RigParams, r: dict[str, dict[str, Any]]) -> float:

@@ -114,11 +114,16 @@ def _hold_fn() -> ca.Function:
     return ca.Function("hold", [vec, z, m], [equilibrium_pressure_expr(z, m, prm)])
 
 
+@cache
+def _flow_map(flow_law: int, n: int) -> ca.Function:
+    return _flow_fn(flow_law).map(n)
+
+
 def mass_flow(params: RigParams, p: np.ndarray, u: float) -> np.ndarray:
     """Valve mass flow phi(p, U) of the parameter file (eq. 6), kg/s, at the pressures ``p``."""
-    f = _flow_fn(int(params.valve.flow_law))
-    vals = flatten(params)
-    return np.array([float(f(vals, float(pp), u)) for pp in np.atleast_1d(p)])
+    row = np.atleast_1d(np.asarray(p, float))[None, :]
+    f = _flow_map(int(params.valve.flow_law), row.shape[1])
+    return np.asarray(f(np.asarray(flatten(params), float), row, float(u)), float).ravel()
 
 
 def hold_pressure(params: RigParams, z: float, mass: float) -> float:

@@ -1,5 +1,6 @@
 """The generated C contract: strict C99 in both precisions, prefixed symbols, no heap, no
-mutable statics, no double math in the float build."""
+mutable statics, no double math in the float build, no recursion: for the controller of
+``pamgen generate`` and the experiments of ``pamgen experiments``."""
 
 from __future__ import annotations
 
@@ -9,7 +10,14 @@ import subprocess
 import pytest
 
 from pamgen.codegen.cbuild import STRICT_FLAGS, compiler
+from tests.support.experiments_support import experiments_dir
 from tests.support.sil_support import GENERATED, PRECISIONS
+
+OUTPUTS = ("generate", "experiments")
+
+
+def _dir(which):
+    return GENERATED if which == "generate" else experiments_dir()
 
 DOUBLE_MATH = {
     "exp",
@@ -28,9 +36,9 @@ DOUBLE_MATH = {
 }
 
 
-def _objects(tmp_path, precision):
+def _objects(tmp_path, precision, which="generate"):
     objs = []
-    for src in sorted(GENERATED.glob("*.c")):
+    for src in sorted(_dir(which).glob("*.c")):
         obj = tmp_path / f"{src.stem}.{precision}.o"
         cmd = [
             compiler(),
@@ -44,6 +52,7 @@ def _objects(tmp_path, precision):
             "-Wstrict-prototypes",
             "-Wcast-qual",
             "-Wvla",
+            f"-I{GENERATED}",
         ]
         if precision == "float":
             cmd.append("-DPAM_USE_FLOAT")
@@ -58,9 +67,10 @@ def _symbols(obj):
     return [line.split()[:2] for line in out.splitlines() if line.strip()]
 
 
+@pytest.mark.parametrize("which", OUTPUTS)
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_strict_compile_and_symbols(tmp_path, precision):
-    for obj in _objects(tmp_path, precision):
+def test_strict_compile_and_symbols(tmp_path, precision, which):
+    for obj in _objects(tmp_path, precision, which):
         for name, kind in _symbols(obj):
             if kind in "TDRB":  # defined global text / data / read-only / bss
                 assert name.startswith("pam_"), f"{obj.name}: unprefixed symbol {name}"
@@ -72,18 +82,20 @@ def test_strict_compile_and_symbols(tmp_path, precision):
                     assert name not in DOUBLE_MATH, f"{obj.name}: float build calls {name}"
 
 
-def test_sources_have_no_heap_or_mutable_static():
-    for src in GENERATED.glob("*.[ch]"):
+@pytest.mark.parametrize("which", OUTPUTS)
+def test_sources_have_no_heap_or_mutable_static(which):
+    for src in _dir(which).glob("*.[ch]"):
         text = src.read_text()
         assert not re.search(r"\b(malloc|calloc|realloc|free)\s*\(", text), src.name
         for m in re.finditer(r"^\s*static\b(.*)$", text, re.M):
             assert "const" in m.group(1) or "(" in m.group(1), f"{src.name}: {m.group(0)}"
 
 
-def test_call_graph_is_acyclic(tmp_path):
+@pytest.mark.parametrize("which", OUTPUTS)
+def test_call_graph_is_acyclic(tmp_path, which):
     """No recursion, direct or indirect, across every generated file (GCC's call graph)."""
     edges: dict[str, set[str]] = {}
-    for src in sorted(GENERATED.glob("*.c")):
+    for src in sorted({*GENERATED.glob("*.c"), *_dir(which).glob("*.c")}):
         obj = tmp_path / f"{src.stem}.o"
         subprocess.run(
             [
@@ -94,6 +106,7 @@ def test_call_graph_is_acyclic(tmp_path):
                 "-c",
                 str(src),
                 f"-I{GENERATED}",
+                f"-I{_dir(which)}",
                 "-o",
                 str(obj),
             ],
@@ -101,9 +114,13 @@ def test_call_graph_is_acyclic(tmp_path):
             cwd=tmp_path,
         )
         text = (tmp_path / f"{src.stem}.ci").read_text()
-        for a, b in re.findall(r'edge: \{ sourcename: "(\w+)" targetname: "(\w+)"', text):
-            edges.setdefault(a, set()).add(b)
+        # a static function is named "file:function": keep only the file's name
+        for a, b in re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', text):
+            edges.setdefault(a.rsplit("/", 1)[-1], set()).add(b.rsplit("/", 1)[-1])
     assert "pam_ctrl_step" in edges and "pam_kernel_ctrl_update" in edges["pam_ctrl_step"]
+    if which == "experiments":
+        assert "pam_ctrl_step" in edges["pam_experiments.c:pam_exp_move"], "moves use the controller"
+        assert "pam_experiments.c:pam_exp_act" in edges["pam_exp_step"]
     state: dict[str, int] = {}
 
     def visit(node: str, path: list[str]) -> None:
