@@ -26,7 +26,7 @@ from pamgen.identify.effects import ForceBalanceFit, RampSamples
 from pamgen.identify.friction import FrictionFit
 from pamgen.identify.io import IdentificationWarning
 from pamgen.identify.valve import ValveFit
-from pamgen.identify.valve_shape import iso_flow
+from pamgen.identify.valve_shape import iso_flow, iso_leak_flow
 from pamgen.model.parameters import Gas
 
 #: relative bias of the force balance beyond which a structure is a warning (the A(z) aim is
@@ -255,7 +255,7 @@ def valve_findings(vf: ValveFit, gas: Gas, dt: float) -> list[Finding]:
 
 
 def valve_model_flow(vf: ValveFit, gas: Gas, p: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """The chosen valve model's flow, kg/s.
+    """The chosen valve model's flow (its leakage included, if fitted), kg/s.
 
     Parameters
     ----------
@@ -273,15 +273,9 @@ def valve_model_flow(vf: ValveFit, gas: Gas, p: np.ndarray, u: np.ndarray) -> np
     """
     if vf.flow == "iso6358" and vf.iso is not None:
         i = vf.iso
-        theta = np.array(
-            [
-                i.conductance_m3_per_sPa_per_V,
-                i.critical_ratio,
-                i.zero_shift_V,
-                i.deadzone_halfwidth_V,
-            ]
-        )
-        return iso_flow(gas, p, u, theta)
+        leak = iso_leak_flow(gas, p, vf.leak_area_m2, i.critical_ratio) if vf.leak_area_m2 else 0
+        return iso_flow(gas, p, u, i.theta()) + leak
     c, u0, h = vf.area_gain_m2_per_V, vf.zero_shift_V, vf.deadzone_halfwidth_V
     f = valve_mod.flow_model(gas, p.size)
-    return np.asarray(f(p[None, :], u[None, :], c, u0, h), float).ravel()
+    leak = valve_mod.leak_flow(gas, p, vf.leak_area_m2) if vf.leak_area_m2 else 0.0
+    return np.asarray(f(p[None, :], u[None, :], c, u0, h), float).ravel() + leak

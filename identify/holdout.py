@@ -35,8 +35,8 @@ from pamgen.identify.effects import RampSamples, fit_force_balance
 from pamgen.identify.friction import identify_friction, read_friction
 from pamgen.identify.io import IdentificationError, Table
 from pamgen.identify.pipeline import Identification, _period
-from pamgen.identify.valve import ValveRun, flow_model
-from pamgen.identify.valve_shape import fit_iso, iso_flow
+from pamgen.identify.valve import ValveRun, flow_model, leak_flow
+from pamgen.identify.valve_shape import fit_iso, iso_flow, iso_leak_flow
 
 #: bias of the predicted force balance at an unseen load (position bins), share of the force
 AREA_BIAS_MAX = 5.0e-3
@@ -140,17 +140,15 @@ def _valve_predict(ident: Identification, train: list[ValveRun], test: list[Valv
         )
 
     p, u, y = stack(train)
+    a = vv.leak_area_m2  # a fitted leakage is the valve's, not the voltages': held
     if vv.flow == "iso6358":
-        iso = fit_iso(gas, p, u, y, vv.saint_venant)
-        th = np.array(
-            [
-                iso.conductance_m3_per_sPa_per_V,
-                iso.critical_ratio,
-                iso.zero_shift_V,
-                iso.deadzone_halfwidth_V,
-            ]
-        )
-        return [iso_flow(gas, r.p_Pa, np.full(r.p_Pa.size, r.U_V), th) for r in test]
+        b = vv.iso.critical_ratio if vv.iso is not None else 0.3
+        iso = fit_iso(gas, p, u, y - (iso_leak_flow(gas, p, a, b) if a else 0.0), vv.saint_venant)
+        th = iso.theta()
+        return [iso_flow(gas, r.p_Pa, np.full(r.p_Pa.size, r.U_V), th)
+                + (iso_leak_flow(gas, r.p_Pa, a, th[1]) if a else 0.0) for r in test]
+    if a:
+        y = y - leak_flow(gas, p, a)
     f = flow_model(gas, p.size)
     c0 = np.array(vv.saint_venant)
     scale = np.array([c0[0], 1.0, 1.0])
@@ -164,7 +162,8 @@ def _valve_predict(ident: Identification, train: list[ValveRun], test: list[Valv
     out = []
     for r in test:
         fr = flow_model(gas, r.p_Pa.size)
-        out.append(np.asarray(fr(r.p_Pa[None, :], r.U_V, c, u0, h), float).ravel())
+        out.append(np.asarray(fr(r.p_Pa[None, :], r.U_V, c, u0, h), float).ravel()
+                   + (leak_flow(gas, r.p_Pa, a) if a else 0.0))
     return out
 
 

@@ -111,8 +111,9 @@ class Identification:
         -------
         dict
             Pressure offset (Pa), hysteresis share (1), the ramps' own Coulomb friction (N,
-            a cross-check of ``load.coulomb_friction_N``), the valve's flow law and, for ISO
-            6358, its critical ratio and sonic conductance per volt.
+            a cross-check of ``load.coulomb_friction_N``), the valve's flow law, its leakage
+            area (when runs inside the dead zone flow) and, for ISO 6358, its critical ratio
+            and sonic conductance per volt.
         """
         out: dict[str, float | str] = {}
         e = self.effects
@@ -121,6 +122,8 @@ class Identification:
             out["effects.hysteresis_fraction"] = e.hysteresis
             out["effects.ramp_coulomb_friction_N"] = e.coulomb_N
         out["effects.valve_flow"] = self.valve.flow
+        if self.valve.leak_area_m2:
+            out["effects.valve_leak_area_m2"] = self.valve.leak_area_m2
         if self.valve.iso is not None and self.valve.flow == "iso6358":
             out["effects.valve_critical_ratio"] = self.valve.iso.critical_ratio
             out["effects.valve_sonic_conductance_m3_per_sPa_per_V"] = (

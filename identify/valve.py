@@ -18,6 +18,7 @@ fit of ``(c, u_0, h)`` over every sample.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -42,6 +43,7 @@ from pamgen.identify.valve_shape import (
     choked_equivalent_gain,
     fit_iso,
     iso_flow,
+    iso_leak_flow,
 )
 from pamgen.model.parameters import Gas
 from pamgen.model.valve_flow import valve_mass_flow
@@ -113,6 +115,9 @@ class ValveFit:
         Pressure-sensor offset removed from the readings, Pa.
     vessel_m3 : float
         Vessel volume (median over the runs), m^3.
+    leak_area_m2 : float
+        Closed-centre leakage to supply and to exhaust each, m^2: fitted when runs inside the
+        dead zone flow, else 0 (the runs inside then have direction 0).
     """
 
     area_gain_m2_per_V: float
@@ -129,6 +134,7 @@ class ValveFit:
     iso: IsoFit | None = None
     offset_Pa: float = 0.0
     vessel_m3: float = 0.0
+    leak_area_m2: float = 0.0
 
 
 def _gas_view(gas: Gas) -> SimpleNamespace:
@@ -279,38 +285,19 @@ def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveF
     p = np.concatenate([r.p_Pa for r in rv])
     u = np.concatenate([np.full(r.p_Pa.size, r.U_V) for r in rv])
     y = np.concatenate([r.mdot_kg_per_s for r in rv])
-    f = flow_model(gas, p.size)
-    fj = _model(gas, p.size, jacobian=True)
-    scale = np.array([theta0[0], 1.0, 1.0])
-    ys = float(np.std(y))
-
-    def resid(x: np.ndarray) -> np.ndarray:
-        return (np.asarray(f(p[None, :], u[None, :], *(x * scale)), float).ravel() - y) / ys
-
-    def jac(x: np.ndarray) -> np.ndarray:
-        j = np.asarray(fj(p[None, :], u[None, :], *(x * scale))[1], float).reshape(-1, 3)
-        return j * scale / ys
-
-    sol = least_squares(resid, theta0 / scale, jac=jac, method="lm", x_scale="jac")
-    c, u0, h = sol.x * scale
-    if not (c > 0 and h >= 0):
-        raise IdentificationError(
-            tab.path,
-            f"the fitted valve is not physical: area gain "
-            f"{c:.4g} m^2/V, dead-zone half-width {h:.4g} V",
-        )
-    jac_phys = sol.jac * ys / scale
-    dof = max(1, y.size - 3)
-    s2 = float(np.sum((sol.fun * ys) ** 2) / dof)
-    cov = np.linalg.pinv(jac_phys.T @ jac_phys) * s2
-    se = np.sqrt(np.abs(np.diag(cov)))
-    y_fit = np.asarray(f(p[None, :], u[None, :], c, u0, h), float).ravel()
+    c, u0, h, leak, se, y_fit = _fit_sv(tab.path, gas, p, u, y, theta0, None)
+    leaking = [r for r in rv if r.direction and abs(r.U_V - u0) <= h]
+    if leaking:  # runs inside the dead zone flow: a closed-centre valve's leakage, fitted too
+        rv = [dataclasses.replace(r, direction=0) if r in leaking else r for r in rv]
+        theta0 = _linear_estimate(tab.path, rv, [0.0 if r in leaking else k for r, k in
+                                                 zip(rv, ks, strict=True)])
+        c, u0, h, leak, se, y_fit = _fit_sv(tab.path, gas, p, u, y, theta0, 0.0)
     sv = (float(c), float(u0), float(h))
     sv_rms = float(np.sqrt(np.mean((y - y_fit) ** 2)))
-    iso = fit_iso(gas, p, u, y, sv)
+    iso = fit_iso(gas, p, u, y, sv, leak if leaking else None)
     flow = "iso6358" if iso.rms_kg_per_s < CHOOSE_ISO_RATIO * sv_rms else "saint-venant"
     if flow == "iso6358":
-        u0, h = iso.zero_shift_V, iso.deadzone_halfwidth_V
+        u0, h, leak = iso.zero_shift_V, iso.deadzone_halfwidth_V, iso.leak_area_m2
         c = choked_equivalent_gain(gas, iso.conductance_m3_per_sPa_per_V)
         rel = c / iso.conductance_m3_per_sPa_per_V
         se = np.array(
@@ -318,10 +305,21 @@ def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveF
                 iso.stderr["conductance_m3_per_sPa_per_V"] * rel,
                 iso.stderr["zero_shift_V"],
                 iso.stderr["deadzone_halfwidth_V"],
+                iso.stderr.get("leak_area_m2", 0.0),
             ]
         )
-        y_fit = iso_flow(
-            gas, p, u, np.array([iso.conductance_m3_per_sPa_per_V, iso.critical_ratio, u0, h])
+        y_fit = iso_flow(gas, p, u, iso.theta()) + (
+            iso_leak_flow(gas, p, leak, iso.critical_ratio) if leaking else 0.0
+        )
+    if leaking:
+        notes.append(
+            warn(
+                tab.path,
+                f"the valve leaks: run(s) {', '.join(f'{r.run:g}' for r in leaking)} inside the "
+                f"dead zone flow; a closed-centre leakage of {leak:.3g} +- {se[3]:.2g} m^2 to "
+                f"supply and to exhaust each ({1e3 * leak / c:.1f} mV of opening) is fitted with "
+                "the valve (the controller's model has no leakage)",
+            )
         )
     for r in rv:
         inside = abs(r.U_V - u0) <= h
@@ -349,6 +347,7 @@ def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveF
             "area_gain_m2_per_V": float(se[0]),
             "zero_shift_V": float(se[1]),
             "deadzone_halfwidth_V": float(se[2]),
+            **({"leak_area_m2": float(se[3])} if leaking else {}),
         },
         fit_stats(y, y_fit),
         rv,
@@ -360,4 +359,64 @@ def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveF
         iso,
         float(offset_Pa),
         float(np.median(tab["V_vessel_m3"])),
+        float(leak),
     )
+
+
+def leak_flow(gas: Gas, p: np.ndarray, area: float) -> np.ndarray:
+    """Saint-Venant flow of a closed-centre leakage: ``area`` to supply and to exhaust, kg/s."""
+    g_in, g_out = _flow_functions(gas, np.asarray(p, float))
+    return area * (g_in - g_out)
+
+
+def _fit_sv(
+    source: Path,
+    gas: Gas,
+    p: np.ndarray,
+    u: np.ndarray,
+    y: np.ndarray,
+    theta0: np.ndarray,
+    leak0: float | None,
+) -> tuple[float, float, float, float, np.ndarray, np.ndarray]:
+    """Nonlinear least squares of ``(c, u0, h)`` (and the leakage area with ``leak0``).
+
+    Returns ``(c, u0, h, leak, standard errors, fitted flow)``.
+    """
+    f = flow_model(gas, p.size)
+    fj = _model(gas, p.size, jacobian=True)
+    leak_shape = leak_flow(gas, p, 1.0) if leak0 is not None else None
+    n = 3 if leak_shape is None else 4
+    a_scale = max(abs(theta0[0]) * 1e-2, 1e-12)
+    scale = np.array([theta0[0], 1.0, 1.0, a_scale][:n])
+    start = np.concatenate([theta0, [leak0 or 0.0]])[:n] / scale
+    ys = float(np.std(y))
+
+    def model(x: np.ndarray) -> np.ndarray:
+        th = x * scale
+        out = np.asarray(f(p[None, :], u[None, :], *th[:3]), float).ravel()
+        return out if leak_shape is None else out + th[3] * leak_shape
+
+    def resid(x: np.ndarray) -> np.ndarray:
+        return (model(x) - y) / ys
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        th = x * scale
+        j = np.asarray(fj(p[None, :], u[None, :], *th[:3])[1], float).reshape(-1, 3)
+        if leak_shape is not None:
+            j = np.column_stack([j, leak_shape])
+        return j * scale / ys
+
+    sol = least_squares(resid, start, jac=jac, method="lm", x_scale="jac")
+    th = sol.x * scale
+    c, u0, h = th[:3]
+    if not (c > 0 and h >= 0):
+        raise IdentificationError(
+            source,
+            f"the fitted valve is not physical: area gain "
+            f"{c:.4g} m^2/V, dead-zone half-width {h:.4g} V",
+        )
+    jac_phys = sol.jac * ys / scale
+    s2 = float(np.sum((sol.fun * ys) ** 2) / max(1, y.size - n))
+    cov = np.linalg.pinv(jac_phys.T @ jac_phys) * s2
+    se = np.concatenate([np.sqrt(np.abs(np.diag(cov))), [0.0] * (4 - n)])
+    return float(c), float(u0), float(h), float(th[3]) if n == 4 else 0.0, se, model(sol.x)

@@ -121,10 +121,30 @@ class IsoFit:
     stderr: dict[str, float]
     rms_kg_per_s: float
     residual: np.ndarray
+    leak_area_m2: float = 0.0
+
+    def theta(self) -> np.ndarray:
+        """``(G, b, u0, h)`` of :func:`iso_flow`."""
+        return np.array([self.conductance_m3_per_sPa_per_V, self.critical_ratio,
+                         self.zero_shift_V, self.deadzone_halfwidth_V])
+
+
+def iso_leak_flow(gas: Gas, p: np.ndarray, area: float, b: float) -> np.ndarray:
+    """Flow of a closed-centre valve's leakage: an orifice of ``area`` to supply and one to
+    exhaust, always open, with the ISO 6358 shape of critical ratio ``b``, kg/s."""
+    p = np.asarray(p, float)
+    return np.asarray(iso6358_mass_flow(p, 1.0, area, b, gas)) + np.asarray(
+        iso6358_mass_flow(p, -1.0, area, b, gas)
+    )
 
 
 def fit_iso(
-    gas: Gas, p: np.ndarray, u: np.ndarray, y: np.ndarray, start: tuple[float, float, float]
+    gas: Gas,
+    p: np.ndarray,
+    u: np.ndarray,
+    y: np.ndarray,
+    start: tuple[float, float, float],
+    leak_start: float | None = None,
 ) -> IsoFit:
     """Least-squares ISO 6358 fit of measured flows.
 
@@ -136,6 +156,8 @@ def fit_iso(
         Pressure (Pa, offset removed), voltage (V), measured flow (kg/s) of every sample.
     start : tuple of float
         ``(c, u0, h)`` of the Saint-Venant fit (the start).
+    leak_start : float, optional
+        Fit a closed-centre leakage too (:func:`iso_leak_flow`), from this area, m^2.
 
     Returns
     -------
@@ -144,16 +166,23 @@ def fit_iso(
     """
     G0 = conductance_from_gain(gas, start[0])
     ys = float(np.std(y))
-    scale = np.array([G0, 1.0, 1.0, 1.0])
+    leak = leak_start is not None
+    a0 = max(float(leak_start or 0.0), 1e-9)
+    scale = np.array([G0, 1.0, 1.0, 1.0] + ([a0] if leak else []))
 
     def resid(x: np.ndarray) -> np.ndarray:
-        return (iso_flow(gas, p, u, x * scale) - y) / ys
+        th = x * scale
+        flow = iso_flow(gas, p, u, th[:4])
+        if leak:
+            flow = flow + iso_leak_flow(gas, p, th[4], th[1])
+        return (flow - y) / ys
 
+    lo, hi = [1e-3, 0.01, -10.0, 0.0], [1e3, 0.95, 10.0, 10.0]
     sols = [
         least_squares(
             resid,
-            np.array([1.0, b0, start[1], start[2]]),
-            bounds=([1e-3, 0.01, -10.0, 0.0], [1e3, 0.95, 10.0, 10.0]),
+            np.array([1.0, b0, start[1], start[2]] + ([1.0] if leak else [])),
+            bounds=(lo + ([0.0] if leak else []), hi + ([1e4] if leak else [])),
             x_scale="jac",
         )
         for b0 in (0.2, 0.35, 0.5)
@@ -162,7 +191,7 @@ def fit_iso(
     theta = best.x * scale
     r = best.fun * ys
     # covariance in the scaled (well-conditioned) variables, then back to physical units
-    s2 = float(best.fun @ best.fun) / max(1, r.size - 4)
+    s2 = float(best.fun @ best.fun) / max(1, r.size - scale.size)
     cov = np.linalg.pinv(best.jac.T @ best.jac) * s2
     se = np.sqrt(np.abs(np.diag(cov))) * scale
     names = (
@@ -170,7 +199,7 @@ def fit_iso(
         "critical_ratio",
         "zero_shift_V",
         "deadzone_halfwidth_V",
-    )
+    ) + (("leak_area_m2",) if leak else ())
     return IsoFit(
         float(theta[0]),
         float(theta[1]),
@@ -179,4 +208,5 @@ def fit_iso(
         {n: float(s) for n, s in zip(names, se, strict=True)},
         float(np.sqrt(np.mean(r**2))),
         r,
+        float(theta[4]) if leak else 0.0,
     )

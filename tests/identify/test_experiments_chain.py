@@ -1,0 +1,83 @@
+"""The identification chain end to end on a short schedule (issue 29): a parameter file drawn
+10-30 % off the independent plant with the `realistic` effects -> `pamgen experiments` -> the
+experiment C on the host driving the plant through the simulated board -> the log ->
+`pamgen log2data` -> `pamgen identify` -> `pamgen generate` -> fig5 on the same plant.
+
+The identified values are checked against the plant's true ones within the accuracy
+docs/identification.md states; the full schedule over several draws is
+benchmarks/bench_experiments.py."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pamgen.identify.experiments_chain import run_chain
+from pamgen.identify.reidentify_checks import FIG5_BOUNDS
+from pamgen.model.param_io import load_params
+from pamgen.sim.scenario import load_scenario
+from tests.support.sil_support import PARAMS_FILE, ROOT
+
+SHORT = ROOT / "tests" / "identify" / "experiments_short.toml"
+#: the accuracy docs/identification.md states (the effects' aims; the clean data's tolerances)
+AIMS = {
+    "area_rel": 0.005,
+    "volume_rel": 0.005,
+    "area_gain_rel": 0.005,
+    "zero_shift_V": 0.005,
+    "deadzone_halfwidth_V": 0.005,
+    "coulomb_rel": 0.10,
+    "hysteresis_rel": 0.20,
+    "pressure_offset_Pa": 500.0,
+}
+VISCOUS_TOL = 2.0  # N s/m (the clean data's), around the bias the sensor's lag predicts (below)
+pytestmark = pytest.mark.xdist_group("experiments_chain")  # one chain, one worker
+
+
+def lag_bias_Ns_per_m(lag_s: float, loads: list[float], z_lo: float, z_hi: float) -> float:
+    """f_v the friction fit reads too low by when the pressure sensor lags by ``lag_s``.
+
+    In a cruise the pressure follows the hold pressure, dp/dt = -(m g A'/A^2) zdot, and a
+    first-order lag reads p - lag dp/dt: the muscle force looks lower by
+    lag m g (-A'/A) zdot, a viscous term.  Averaged over the moves' range and the loads.
+    """
+    c = load_params(PARAMS_FILE).muscle.area_coeffs
+    z = np.linspace(z_lo, z_hi, 200)
+    poly = np.polynomial.polynomial
+    ratio = -poly.polyval(z, poly.polyder(c)) / poly.polyval(z, c)
+    return float(lag_s * 9.81 * np.mean(loads) * np.mean(ratio))
+
+
+@pytest.fixture(scope="module")
+def chain(tmp_path_factory):
+    return run_chain(tmp_path_factory.mktemp("chain"), PARAMS_FILE, seed=29,
+                     experiments_file=SHORT)
+
+
+def test_the_experiments_ran_through_a_115200_baud_uart(chain):
+    s = chain.run.summary
+    assert chain.run.returncode == 0, chain.run.output
+    assert s["dropped"] == 0 and s["overflow"] == 0 and s["integration_error"] == 0
+    assert s["requests"] == 12  # vessel, muscle, 4 clamps, unclamp, 3 + 2 loads
+    assert 0.1 <= min(abs(f - 1.0) for f in chain.factors.values())
+    assert max(abs(f - 1.0) for f in chain.factors.values()) <= 0.3
+
+
+def test_identified_values_are_within_the_stated_accuracy(chain):
+    e = chain.errors
+    bad = {k: e[k] for k, lim in AIMS.items() if not abs(e[k]) <= lim}
+    assert not bad, f"beyond the stated accuracy: {bad} (all: {e})"
+    sc = load_scenario("realistic")
+    lag = sc.truth["effects"]["pressure_sensor"]["tau_s"]
+    f = chain.identified
+    assert f["valve.flow_law"] == 1 and abs(e["critical_ratio"]) < 0.02
+    bias = lag_bias_Ns_per_m(lag, [60.0, 120.0], 0.04, 0.255)
+    assert abs(e["viscous_Ns_per_m"] + bias) <= VISCOUS_TOL, (e["viscous_Ns_per_m"], bias)
+    assert any("the valve leaks" in n for n in chain.notes)
+
+
+def test_fig5_of_the_identified_controller_on_the_plant(chain):
+    m = chain.fig5
+    assert m["max_dynamic_error_m"] <= FIG5_BOUNDS["max_dynamic_error_m"]
+    assert m["static_error_m"] <= FIG5_BOUNDS["static_error_m"]
+    assert m["fault_steps"] == 0 and m["diverged"] == 0
