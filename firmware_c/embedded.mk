@@ -107,7 +107,7 @@ pil: $(STAMP) firmware-host firmware-host-ulp firmware-m4
 	$(PY) -m pamgen.verify.pil_loop --build $(FW_BUILD)
 
 # REPORT_ARGS: e.g. --ticks 1500 (measure only the first samples), --no-trace
-target-report: $(STAMP) firmware-m4
+target-report: $(STAMP) firmware-m4 experiments-m4
 	$(PY) -m pamgen.firmware_c.tools.target_report --build $(FW_BUILD) $(REPORT_ARGS)
 
 deps-embedded:
@@ -117,3 +117,49 @@ deps-embedded:
 
 firmware-clean:
 	rm -rf $(FW_BUILD)
+
+# ---------------------------------------------------------------- identification experiments
+# (issue 29) `pamgen experiments` of $(PARAMS) (EXP_FILE: an experiment file, default: every
+# key derived) into $(EXP_GEN), with the firmware's experiment loop (app/exp_loop.c) and the
+# simulated board on the independent plant (sim/rig/csrc/hal_rig.c), for the Cortex-M4F:
+#
+#   make experiments-m4 [EXP_FILE=FILE]   -> build/firmware/m4/experiments.elf
+#   (EXP_GEN=DIR M4_DIR=DIR: another output and object directory, e.g. for a test)
+#   qemu ... -semihosting-config enable=on,target=native,arg=experiments,arg=RIG,arg=LOG ...
+#
+# The host build of the same sources is pamgen.sim.experiments_run (the chain's).
+EXP_GEN   := $(BUILD)/experiments
+EXP_FILE  ?=
+EXP_C     := $(EXP_GEN)/pam_experiments.c
+EXP_APP   := sim/rig/csrc/exp_sim_main.c sim/rig/csrc/hal_rig.c sim/rig/csrc/pam_rig.c \
+             $(FW)/app/exp_loop.c
+M4_EXP_OBJ := $(call m4obj,$(M4_RT) $(EXP_APP) $(M4_PORT)/systick.c $(EXP_C)) $(M4_GEN_OBJ)
+
+.PHONY: experiments experiments-m4
+
+experiments: $(EXP_C)
+
+# regenerated when the parameter or experiment file (or the choice of them: EXP_CHOICE) or a
+# generation source changed
+EXP_CHOICE := $(BUILD)/.experiments-choice-$(subst /,_,$(EXP_GEN))
+$(EXP_CHOICE): FORCE
+	@mkdir -p $(@D)
+	@echo "$(PARAMS) $(EXP_FILE)" | cmp -s - $@ || echo "$(PARAMS) $(EXP_FILE)" > $@
+
+$(EXP_C): $(STAMP) $(PARAMS) $(EXP_FILE) $(EXP_CHOICE) $(wildcard model/*.py codegen/*.py \
+          codegen/runtime/*.c codegen/templates/experiments*.jinja)
+	$(PAMGEN) experiments --params $(PARAMS) $(if $(EXP_FILE),--experiments $(EXP_FILE)) \
+		--out $(EXP_GEN) --force
+
+.PHONY: FORCE
+FORCE:
+
+experiments-m4: $(M4_DIR)/experiments.elf
+
+$(M4_OBJDIR)/sim/rig/csrc/%.o $(M4_OBJDIR)/$(EXP_GEN)/%.o $(M4_OBJDIR)/$(FW)/app/exp_loop.o: \
+    M4_CFLAGS += -I$(EXP_GEN) -Isim/rig/csrc
+$(M4_OBJDIR)/$(EXP_GEN)/pam_experiments.o $(M4_OBJDIR)/sim/rig/csrc/exp_sim_main.o \
+    $(M4_OBJDIR)/sim/rig/csrc/hal_rig.o $(M4_OBJDIR)/$(FW)/app/exp_loop.o: $(EXP_C)
+
+$(M4_DIR)/experiments.elf: $(M4_EXP_OBJ) $(M4_PORT)/mps2_an386.ld
+	$(M4_CC) $(M4_LDFLAGS) -Wl,-Map=$(@:.elf=.map) $(M4_EXP_OBJ) -lm -o $@

@@ -38,6 +38,7 @@ import numpy as np
 
 from pamgen.firmware_c.tools import stack_usage
 from pamgen.firmware_c.tools.fwtools import FW_BUILD, ROOT, closure, read_elf, run_qemu
+from pamgen.firmware_c.tools.target_experiments import experiments_report, format_experiments
 from pamgen.firmware_c.tools.target_format import format_report
 from pamgen.firmware_c.tools.target_measure import (
     CONTROLLER_OBJS,
@@ -227,6 +228,7 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
             "cpi2_max": 2 * mx / cycles_per_ms,
             "step_plus_traj_cpi1_max": (mx + float(traj.max())) / cycles_per_ms,
         },
+        "experiments": experiments_report(build),  # issue 29 (make experiments-m4)
         "aims": {
             "instructions": AIM_INSTR,
             "instructions_median": AIM_INSTR_MEDIAN,
@@ -247,6 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     rep = build_report(a.build, a.ticks, not a.no_trace)
     print(format_report(rep))
+    print(format_experiments(rep["experiments"]))
     text = json.dumps(rep, indent=1, default=str) + "\n"
     outs = [a.json] if a.json else [a.build / "target_report.json", REPORT_JSON]
     for out in outs:
