@@ -333,3 +333,37 @@ def check_complete(log: LogFile, partial: bool = False) -> list[str]:
             notes.append(warn(p, f"{r.describe()}: {r.n_lost} of {r.n_expected} samples lost; "
                                  "written as missing cells"))
     return notes
+
+
+def experiment_spans(log: LogFile) -> dict[str, dict[str, float]]:
+    """How long each experiment took on the rig, from its records.
+
+    Returns
+    -------
+    dict
+        Experiment -> ``{"start_s", "end_s", "duration_s", "runs", "operator_steps"}``: from
+        its first record to the first record of the next experiment (or the program's end),
+        operator waits included.
+    """
+    period = log.period_s
+    marks: list[tuple[int, str]] = [(r.start_tick, r.experiment) for r in log.runs]
+    marks += [(int(ev["tick"]), _exp_name(int(ev["experiment"]))) for kind, ev in log.events
+              if kind in ("operator", "operator_ack", "edge")]
+    end = max((int(ev["tick"]) for kind, ev in log.events if kind in ("end", "abort")),
+              default=max((t for t, _ in marks), default=0))
+    out: dict[str, dict[str, float]] = {}
+    for e in EXPERIMENTS:
+        ticks = [t for t, x in marks if x == e]
+        if not ticks:
+            continue
+        later = [t for t, x in marks if t > max(ticks) and x != e]
+        stop = min(later) if later else end
+        out[e] = {
+            "start_s": min(ticks) * period,
+            "end_s": stop * period,
+            "duration_s": (stop - min(ticks)) * period,
+            "runs": float(sum(1 for r in log.runs if r.experiment == e)),
+            "operator_steps": float(sum(1 for k, ev in log.events if k == "operator"
+                                        and _exp_name(int(ev["experiment"])) == e)),
+        }
+    return out

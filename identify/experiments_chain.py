@@ -89,8 +89,9 @@ class ChainResult:
     run : ExperimentRun
         The simulated experiments (log, summary).
     errors : dict
-        Identified against true: relative errors (A, V over the range, c, f_c, alpha) and
-        absolute ones (u_0, h in V, offset in Pa, f_v in N s/m, b).
+        Identified against true: relative errors (A, V over the range, c, f_c, alpha, the
+        valve's leakage) and absolute ones (u_0, h in V, offset in Pa, f_v in N s/m, b, the
+        sensor's lag in s).
     fig5 : dict
         Metrics of the identified controller against the plant (:func:`pamgen.sim.report.metrics`).
     times : dict
@@ -196,7 +197,7 @@ def run_chain(
         ident = identify_to_file(work / "data", work / "identified.toml", start)
         t["identify"] = time.perf_counter() - t0
     res.notes = [str(w.message) for w in caught]
-    res.identified = {k: v for k, v in ident.identified_values().items()}
+    res.identified = {**ident.identified_values(), **ident.effect_values()}
     t0 = time.perf_counter()
     generate(work / "identified.toml", work / "generated", force=True)
     new = two_rig_scenario(scenario, truth_path, work / "identified.toml", name="fig5_identified")
@@ -210,4 +211,10 @@ def run_chain(
         "flow": eff.get("valve", {}).get("flow", "saint-venant"),
         "critical_ratio": eff.get("valve", {}).get("critical_ratio", 0.0),
     })
+    leak = eff.get("valve", {}).get("leak_area_m2", 0.0)
+    if leak:
+        res.errors["leak_rel"] = res.identified.get("effects.valve_leak_area_m2", 0.0) / leak - 1
+    lag = eff.get("pressure_sensor", {}).get("tau_s", 0.0)
+    if lag:
+        res.errors["sensor_lag_s"] = res.identified.get("effects.pressure_sensor_lag_s", 0.0) - lag
     return res

@@ -48,6 +48,9 @@ MIN_SPEED_EPS = 3.0
 SPEED_RATIO = 1.3
 #: fewest cruising samples
 MIN_POINTS = 50
+#: a sensor lag counts beyond this many standard errors (the least-squares ones times the
+#: square root of the smoothing window's sample count: neighbouring samples share their noise)
+LAG_SIGNIFICANCE = 4.0
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,9 @@ class FrictionFit:
         The file.
     notes : list of str
         Warnings issued.
+    sensor_lag_s : float
+        Lag of the pressure reading estimated from the moves, s (0: not significant, or one
+        load only); f_v is fitted with it removed.
     """
 
     coulomb_N: float
@@ -89,6 +95,7 @@ class FrictionFit:
     z_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     load_kg: np.ndarray = field(default_factory=lambda: np.zeros(0))
     residual_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sensor_lag_s: float = 0.0
 
 
 def read_friction(path: str | Path) -> Table:
@@ -116,14 +123,14 @@ def _cruise_samples(
     hysteresis: float = 0.0,
 ) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
     p0, g, eps = gas.ambient_pressure_Pa, load.gravity_m_per_s2, load.friction_tanh_velocity_m_per_s
-    out: list[list[np.ndarray]] = [[], [], [], []]
+    out: list[list[np.ndarray]] = [[], [], [], [], []]
     speeds = []
     for ix in runs(tab):
         m = constant_per_run(tab, ix, "load_kg")
         t = tab["t_s"][ix]
         try:
             z, v, a = smooth(t, tab["z_m"][ix], WINDOW_S)
-            p, _, _ = smooth(t, tab["p_Pa"][ix], WINDOW_S)
+            p, pdot, _ = smooth(t, tab["p_Pa"][ix], WINDOW_S)
         except ValueError as exc:
             if ix[0] in tab.fragments:  # a piece of a run split at a dropped row: too short
                 tab.notes.append(
@@ -141,9 +148,11 @@ def _cruise_samples(
         if keep.sum() < 10:
             continue
         # eq. (8) with the sensor offset removed and the hysteresis share (issue 16)
-        f_m = (p - offset_Pa - p0) * npoly.polyval(z, area)
-        y = f_m * (1.0 - hysteresis * np.sign(v)) - m * (g + a)
-        for lst, arr in zip(out, (z, v, y, np.full(t.size, m)), strict=True):
+        a_z = npoly.polyval(z, area) * (1.0 - hysteresis * np.sign(v))
+        y = (p - offset_Pa - p0) * a_z - m * (g + a)
+        # what a reading that lags by tau hides of the force: tau A(z) (1 - alpha s) dp/dt
+        lag = a_z * pdot
+        for lst, arr in zip(out, (z, v, y, np.full(t.size, m), lag), strict=True):
             lst.append(arr[keep])
         speeds.append(float(np.median(v[keep])))
     if not speeds:
@@ -152,8 +161,8 @@ def _cruise_samples(
             "no constant-velocity samples found (|zddot| < "
             f"{CRUISE_ACCEL} m/s^2, |zdot| > {MIN_SPEED_EPS} eps)",
         )
-    z, v, y, mm = (np.concatenate(x) for x in out)
-    return tab.path, z, v, y, mm, np.array(speeds), list(tab.notes)
+    z, v, y, mm, lag = (np.concatenate(x) for x in out)
+    return tab.path, z, v, y, mm, lag, np.array(speeds), list(tab.notes)
 
 
 def _distinct(speeds: np.ndarray) -> list[float]:
@@ -203,7 +212,7 @@ def identify_friction(
     IdentificationError
         Bad file, no cruising samples, a clearly negative coefficient.
     """
-    src, z, v, y, mm, run_speeds, notes = _cruise_samples(
+    src, z, v, y, mm, lag, run_speeds, notes = _cruise_samples(
         tab, area, gas, load, offset_Pa, hysteresis
     )
     if z.size < MIN_POINTS:
@@ -246,11 +255,24 @@ def identify_friction(
         - (0.0 if "coulomb" in names else fc * np.tanh(v / eps))
         - (0.0 if "viscous" in names else fv * v)
     )
-    X = np.column_stack([*cols, nuis])
-    sol, *_ = np.linalg.lstsq(X, rhs, rcond=None)
-    res = rhs - X @ sol
-    cov = np.linalg.pinv(X.T @ X) * float(res @ res) / max(1, rhs.size - X.shape[1])
-    se = np.sqrt(np.abs(np.diag(cov)))
+    sol, se, X = _lstsq([*cols], nuis, rhs)
+    tau, tau_se = 0.0, 0.0
+    if "viscous" in names and len(np.unique(mm)) >= 2:
+        # a lagging pressure reading looks like viscous friction, growing with the load: with
+        # two loads and two speeds it separates; kept only when significant
+        sol_l, se_l, X_l = _lstsq([*cols, -lag], nuis, rhs)
+        k = len(names)
+        se_tau = float(se_l[k] * np.sqrt(_samples_per_window(tab)))  # correlated samples
+        if abs(sol_l[k]) > LAG_SIGNIFICANCE * se_tau:
+            tau, tau_se = float(sol_l[k]), se_tau
+            rhs = rhs + tau * lag
+            sol, se, X = _lstsq([*cols], nuis, rhs)
+            notes.append(warn(
+                src,
+                f"the pressure reading lags: {1e3 * tau:.3g} +- {1e3 * tau_se:.2g} ms estimated "
+                "from the moves (a lag reads as viscous friction growing with the load); f_v is "
+                "fitted with it removed (the controller's model has no sensor lag)",
+            ))
     est = dict(zip(names, sol[: len(names)], strict=True))
     err = dict(zip(names, se[: len(names)], strict=True))
     for key, label in (("coulomb", "f_c"), ("viscous", "f_v")):
@@ -266,6 +288,9 @@ def identify_friction(
             est[key] = 0.0
     fc, fv = est.get("coulomb", fc), est.get("viscous", fv)
     force = y - nuis @ sol[len(names) :]
+    if tau:
+        err["sensor_lag"] = tau_se
+    res = rhs - X @ sol
     return FrictionFit(
         float(fc),
         float(fv),
@@ -279,5 +304,23 @@ def identify_friction(
         notes,
         z,
         mm,
-        rhs - X @ sol,
+        res,
+        tau,
     )
+
+
+def _lstsq(
+    cols: list[np.ndarray], nuis: np.ndarray, rhs: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Linear least squares of ``rhs`` on the columns and the nuisance d(z): (sol, se, X)."""
+    X = np.column_stack([*cols, nuis])
+    sol, *_ = np.linalg.lstsq(X, rhs, rcond=None)
+    res = rhs - X @ sol
+    cov = np.linalg.pinv(X.T @ X) * float(res @ res) / max(1, rhs.size - X.shape[1])
+    return sol, np.sqrt(np.abs(np.diag(cov))), X
+
+
+def _samples_per_window(tab: Table) -> float:
+    """Samples in one smoothing window: neighbouring smoothed samples share their noise."""
+    dt = float(np.median(np.diff(tab["t_s"][: min(len(tab), 200)])))
+    return max(1.0, WINDOW_S / dt) if dt > 0 else 1.0

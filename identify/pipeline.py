@@ -112,8 +112,8 @@ class Identification:
         dict
             Pressure offset (Pa), hysteresis share (1), the ramps' own Coulomb friction (N,
             a cross-check of ``load.coulomb_friction_N``), the valve's flow law, its leakage
-            area (when runs inside the dead zone flow) and, for ISO 6358, its critical ratio
-            and sonic conductance per volt.
+            area (when runs inside the dead zone flow), the pressure reading's lag (when the
+            moves show it) and, for ISO 6358, its critical ratio and sonic conductance per volt.
         """
         out: dict[str, float | str] = {}
         e = self.effects
@@ -124,6 +124,8 @@ class Identification:
         out["effects.valve_flow"] = self.valve.flow
         if self.valve.leak_area_m2:
             out["effects.valve_leak_area_m2"] = self.valve.leak_area_m2
+        if self.friction is not None and self.friction.sensor_lag_s:
+            out["effects.pressure_sensor_lag_s"] = self.friction.sensor_lag_s
         if self.valve.iso is not None and self.valve.flow == "iso6358":
             out["effects.valve_critical_ratio"] = self.valve.iso.critical_ratio
             out["effects.valve_sonic_conductance_m3_per_sPa_per_V"] = (

@@ -384,3 +384,13 @@ def load_schedule(path: str | Path | None, params: RigParams) -> Schedule:
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise ExperimentFileError(str(p), [Violation("<file>", f"is not TOML: {exc}")]) from exc
     return schedule_from_dict(data, params, str(p))
+
+
+def keys_markdown() -> str:
+    """The schema as a Markdown table (docs/experiments.md shows it; a test keeps it equal)."""
+    rows = ["| key | rule | unit | meaning | default (derived from the parameter file) |",
+            "|---|---|---|---|---|"]
+    for k in KEYS:
+        rule = k.rule.replace("list ", "array, each ")
+        rows.append(f"| `{k.name}` | {rule} | {k.unit} | {k.doc} | {k.derived} |")
+    return "\n".join(rows)

@@ -10,6 +10,7 @@ the worst-case stack of one sample.
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 from pathlib import Path
@@ -80,3 +81,19 @@ def format_experiments(r: dict | None) -> str:
     lines += [f"  stack:  {w['text']}" for w in r["stack"].values()]
     lines.append(f"          the loop (pam_fw_exp_tick) adds {r['loop_frame']} B and the HAL's")
     return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the section (``make experiments-m4`` first)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build", type=Path, default=Path("build/firmware"))
+    rep = experiments_report(ap.parse_args(argv).build)
+    if rep is None:
+        print("no build/firmware/m4/experiments.elf: run `make experiments-m4` first")
+        return 1
+    print(format_experiments(rep).lstrip("\n"))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

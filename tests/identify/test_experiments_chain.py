@@ -9,13 +9,10 @@ benchmarks/bench_experiments.py."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from pamgen.identify.experiments_chain import run_chain
 from pamgen.identify.reidentify_checks import FIG5_BOUNDS
-from pamgen.model.param_io import load_params
-from pamgen.sim.scenario import load_scenario
 from tests.support.sil_support import PARAMS_FILE, ROOT
 
 SHORT = ROOT / "tests" / "identify" / "experiments_short.toml"
@@ -29,23 +26,9 @@ AIMS = {
     "coulomb_rel": 0.10,
     "hysteresis_rel": 0.20,
     "pressure_offset_Pa": 500.0,
+    "viscous_Ns_per_m": 2.0,
 }
-VISCOUS_TOL = 2.0  # N s/m (the clean data's), around the bias the sensor's lag predicts (below)
 pytestmark = pytest.mark.xdist_group("experiments_chain")  # one chain, one worker
-
-
-def lag_bias_Ns_per_m(lag_s: float, loads: list[float], z_lo: float, z_hi: float) -> float:
-    """f_v the friction fit reads too low by when the pressure sensor lags by ``lag_s``.
-
-    In a cruise the pressure follows the hold pressure, dp/dt = -(m g A'/A^2) zdot, and a
-    first-order lag reads p - lag dp/dt: the muscle force looks lower by
-    lag m g (-A'/A) zdot, a viscous term.  Averaged over the moves' range and the loads.
-    """
-    c = load_params(PARAMS_FILE).muscle.area_coeffs
-    z = np.linspace(z_lo, z_hi, 200)
-    poly = np.polynomial.polynomial
-    ratio = -poly.polyval(z, poly.polyder(c)) / poly.polyval(z, c)
-    return float(lag_s * 9.81 * np.mean(loads) * np.mean(ratio))
 
 
 @pytest.fixture(scope="module")
@@ -67,13 +50,11 @@ def test_identified_values_are_within_the_stated_accuracy(chain):
     e = chain.errors
     bad = {k: e[k] for k, lim in AIMS.items() if not abs(e[k]) <= lim}
     assert not bad, f"beyond the stated accuracy: {bad} (all: {e})"
-    sc = load_scenario("realistic")
-    lag = sc.truth["effects"]["pressure_sensor"]["tau_s"]
-    f = chain.identified
-    assert f["valve.flow_law"] == 1 and abs(e["critical_ratio"]) < 0.02
-    bias = lag_bias_Ns_per_m(lag, [60.0, 120.0], 0.04, 0.255)
-    assert abs(e["viscous_Ns_per_m"] + bias) <= VISCOUS_TOL, (e["viscous_Ns_per_m"], bias)
-    assert any("the valve leaks" in n for n in chain.notes)
+    assert chain.identified["valve.flow_law"] == 1 and abs(e["critical_ratio"]) < 0.02
+    # the effects the `realistic` plant has and identify estimates: found, and roughly right
+    assert any("the valve leaks" in n for n in chain.notes) and abs(e["leak_rel"]) < 0.2
+    assert any("the pressure reading lags" in n for n in chain.notes)
+    assert abs(e["sensor_lag_s"]) < 1.0e-3
 
 
 def test_fig5_of_the_identified_controller_on_the_plant(chain):
