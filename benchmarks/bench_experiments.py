@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.core.resources import reference_params_file
-from pamgen.identify.experiments_chain import ChainResult, compare, run_chain
 from pamgen.identify.exp_log import experiment_spans, read_log
 from pamgen.identify.exp_volume import clamped_volume
+from pamgen.identify.experiments_chain import ChainResult, compare, run_chain
 from pamgen.identify.io import IdentificationWarning
 from pamgen.identify.write import identify_to_file
 from pamgen.model.experiment_file import EXPERIMENTS
@@ -59,22 +59,30 @@ DEFAULT_RATES = {"valve": 200.0, "volume": 500.0, "area": 100.0, "friction": 200
 
 
 def _print_chain(seed: int, r: ChainResult) -> None:
-    print(f"\nseed {seed}: start file off by "
-          + ", ".join(f"{k.split('.')[-1]} {100 * (f - 1):+.0f} %" for k, f in r.factors.items()))
+    print(
+        f"\nseed {seed}: start file off by "
+        + ", ".join(f"{k.split('.')[-1]} {100 * (f - 1):+.0f} %" for k, f in r.factors.items())
+    )
     s = r.run.summary
-    print(f"  experiments: {r.run.rig_time_s:.1f} s on the rig ({r.run.wall_s:.1f} s wall), "
-          f"{s['sent']:.0f} log bytes, {s['dropped']:.0f} dropped, most queued {s['max_queued']:.0f}")
+    print(
+        f"  experiments: {r.run.rig_time_s:.1f} s on the rig ({r.run.wall_s:.1f} s wall), "
+        f"{s['sent']:.0f} log bytes, {s['dropped']:.0f} dropped, most queued {s['max_queued']:.0f}"
+    )
     if r.run.returncode:
         print("  FAILED:", r.run.output.strip().splitlines()[-1])
         return
     for e, sp in experiment_spans(read_log(r.run.log)).items():
-        print(f"  {e:9s} {sp['duration_s']:7.1f} s on the rig, {sp['runs']:.0f} runs, "
-              f"{sp['operator_steps']:.0f} operator steps")
+        print(
+            f"  {e:9s} {sp['duration_s']:7.1f} s on the rig, {sp['runs']:.0f} runs, "
+            f"{sp['operator_steps']:.0f} operator steps"
+        )
     print("  errors: " + ", ".join(f"{k} {v:+.4g}" for k, v in r.errors.items()))
     m = r.fig5
-    print(f"  fig5: max dynamic {1e6 * m['max_dynamic_error_m']:.1f} um, static "
-          f"{1e6 * m['static_error_m']:.2f} um, RMS {1e6 * m['rms_error_m']:.1f} um, faults "
-          f"{m['fault_steps']:.0f} -> {'PASS' if r.fig5_ok() else 'FAIL'} (1 mm / 10 um)")
+    print(
+        f"  fig5: max dynamic {1e6 * m['max_dynamic_error_m']:.1f} um, static "
+        f"{1e6 * m['static_error_m']:.2f} um, RMS {1e6 * m['rms_error_m']:.1f} um, faults "
+        f"{m['fault_steps']:.0f} -> {'PASS' if r.fig5_ok() else 'FAIL'} (1 mm / 10 um)"
+    )
     print("  stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in r.times.items()))
 
 
@@ -99,10 +107,12 @@ def _rates(work: Path, seed: int) -> None:
             f = work / f"rate_{e}_{div}.toml"
             f.write_text(f"[{e}]\nlog_rate_Hz = {rate / div:g}\n", encoding="utf-8")
             r = run_chain(work / f"rate_{e}_{div}", reference_params_file(), seed, f)
-            keys = {"valve": ("area_gain_rel", "zero_shift_V", "deadzone_halfwidth_V"),
-                    "volume": ("volume_rel",), "area": ("area_rel", "hysteresis_rel",
-                                                        "pressure_offset_Pa"),
-                    "friction": ("coulomb_rel", "viscous_Ns_per_m")}[e]
+            keys = {
+                "valve": ("area_gain_rel", "zero_shift_V", "deadzone_halfwidth_V"),
+                "volume": ("volume_rel",),
+                "area": ("area_rel", "hysteresis_rel", "pressure_offset_Pa"),
+                "friction": ("coulomb_rel", "viscous_Ns_per_m"),
+            }[e]
             errs = ", ".join(f"{k} {r.errors[k]:+.4g}" for k in keys) if r.errors else "failed"
             print(f"  {e:9s} {rate / div:6g} Hz: {errs}")
             shutil.rmtree(work / f"rate_{e}_{div}", ignore_errors=True)
@@ -127,9 +137,14 @@ def _quantise(src: Path, dst: Path, col: str, lsb: float) -> None:
 def _resolution(work: Path, first: Path) -> None:
     print("\nresolution: the first seed's data rounded, identified again")
     truth = reference_params_file()
-    for col, lsb, what in (("p_Pa", 100.0, "pressure 100 Pa"), ("p_Pa", 1000.0, "pressure 1 kPa"),
-                           ("p_Pa", 5000.0, "pressure 5 kPa"), ("z_m", 1e-5, "position 10 um"),
-                           ("z_m", 1e-4, "position 100 um"), ("z_m", 1e-3, "position 1 mm")):
+    for col, lsb, what in (
+        ("p_Pa", 100.0, "pressure 100 Pa"),
+        ("p_Pa", 1000.0, "pressure 1 kPa"),
+        ("p_Pa", 5000.0, "pressure 5 kPa"),
+        ("z_m", 1e-5, "position 10 um"),
+        ("z_m", 1e-4, "position 100 um"),
+        ("z_m", 1e-3, "position 1 mm"),
+    ):
         d = work / f"res_{col}_{lsb:g}"
         _quantise(first / "data", d, col, lsb)
         out = d / "identified.toml"
@@ -138,8 +153,11 @@ def _resolution(work: Path, first: Path) -> None:
         except Exception as exc:  # noqa: BLE001 - a failed identification is a result here
             print(f"  {what:18s} identification failed: {exc}")
             continue
-        e = compare(out, truth, {"offset_Pa": 2000.0, "hysteresis": 0.03, "flow": "iso6358",
-                                 "critical_ratio": 0.3})
+        e = compare(
+            out,
+            truth,
+            {"offset_Pa": 2000.0, "hysteresis": 0.03, "flow": "iso6358", "critical_ratio": 0.3},
+        )
         print(f"  {what:18s} " + ", ".join(f"{k} {v:+.4g}" for k, v in e.items()))
     log = read_log(first / "log.bin")
     runs = {e: [r for r in log.runs if r.experiment == e and r.complete] for e in EXPERIMENTS}
@@ -166,8 +184,10 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     warnings.simplefilter("ignore", IdentificationWarning)
     warnings.simplefilter("ignore", ParameterWarning)  # the drawn files' own warnings
-    print(f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; experiments of "
-          f"{', '.join(EXPERIMENTS)} (every default), plant: reference rig + `realistic`")
+    print(
+        f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; experiments of "
+        f"{', '.join(EXPERIMENTS)} (every default), plant: reference rig + `realistic`"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         results = []

@@ -27,13 +27,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("logs", nargs="+", metavar="LOG", help="binary log file(s), in order")
     p.add_argument("--out", required=True, metavar="DATA_DIR", help="data directory (replaced)")
     add_params(p, what="the parameter file the experiments were generated from (")
-    p.add_argument("--date", default=None, help="date of the experiments for the comments "
-                   "(default: the log's file time)")
-    p.add_argument("--partial", action="store_true",
-                   help="accept an aborted or truncated log: use its completed runs")
+    p.add_argument(
+        "--date",
+        default=None,
+        help="date of the experiments for the comments (default: the log's file time)",
+    )
+    p.add_argument(
+        "--partial",
+        action="store_true",
+        help="accept an aborted or truncated log: use its completed runs",
+    )
     p.add_argument("--strict", action="store_true", help="exit 2 on any warning")
-    p.add_argument("--force", action="store_true",
-                   help="replace files of --out even if they were edited since")
+    p.add_argument(
+        "--force", action="store_true", help="replace files of --out even if they were edited since"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,13 +50,16 @@ def run(args: argparse.Namespace) -> int:
     from pamgen.identify.log2data import log_to_data
 
     try:
-        data = log_to_data(args.logs, args.out, args.params, args.date, args.partial,
-                           args.strict, args.force)
+        data = log_to_data(
+            args.logs, args.out, args.params, args.date, args.partial, args.strict, args.force
+        )
     except LogError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for name, n in data.rows.items():
         print(f"{name:14s} {n} rows")
-    print(f"wrote {args.out} (rig {data.rig}, schedule {data.schedule})"
-          + (f"; {len(data.notes)} warning(s)" if data.notes else ""))
+    print(
+        f"wrote {args.out} (rig {data.rig}, schedule {data.schedule})"
+        + (f"; {len(data.notes)} warning(s)" if data.notes else "")
+    )
     return 0

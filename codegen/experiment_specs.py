@@ -62,8 +62,14 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             "uint32_t",
             [
                 ("in", prm),
-                ("in", _u32("first_step", "program step to start at (0, or "
-                            f"{nm.p}_exp_first_step(experiment) to resume)")),
+                (
+                    "in",
+                    _u32(
+                        "first_step",
+                        "program step to start at (0, or "
+                        f"{nm.p}_exp_first_step(experiment) to resume)",
+                    ),
+                ),
                 ("out", st_out),
             ],
             "Start the program at first_step. The parameters must be those the experiments "
@@ -76,10 +82,26 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             [
                 ("in", prm),
                 ("in,out", st_out),
-                ("in", _ptr(nm, "exp_input", "in", True, "this sample's sensors and the "
-                            "operator's answer")),
-                ("out", _ptr(nm, "exp_output", "out", False, "valve voltage, log bytes, "
-                             "operator request, result")),
+                (
+                    "in",
+                    _ptr(
+                        nm,
+                        "exp_input",
+                        "in",
+                        True,
+                        "this sample's sensors and the operator's answer",
+                    ),
+                ),
+                (
+                    "out",
+                    _ptr(
+                        nm,
+                        "exp_output",
+                        "out",
+                        False,
+                        "valve voltage, log bytes, operator request, result",
+                    ),
+                ),
             ],
             f"One sample of the program: call once per sample period ({nm.P}_SAMPLE_PERIOD_US "
             "us), write out->valve_V to the valve and send out->log[0 .. n_log) to the log sink.",

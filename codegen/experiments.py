@@ -68,8 +68,11 @@ def _step_init(s: Step, P: str) -> str:
     vals = []
     for name in STEP_FIELDS:
         v = codes.get(name, getattr(s, name))
-        vals.append(f"{int(v)}{'' if name == 'direction' else 'u'}" if name in _INT_FIELDS
-                    else c_literal(float(v), P))
+        vals.append(
+            f"{int(v)}{'' if name == 'direction' else 'u'}"
+            if name in _INT_FIELDS
+            else c_literal(float(v), P)
+        )
     return ", ".join(vals)
 
 
@@ -84,7 +87,7 @@ def _config(s: Schedule, params: RigParams, raw: bytes, rig: str, P: str) -> lis
         return f"{int(round(x / ts))}u"
 
     def digest(h: str) -> str:
-        return "{" + ", ".join(f"0x{h[i:i + 2]}u" for i in range(0, 16, 2)) + "}"
+        return "{" + ", ".join(f"0x{h[i : i + 2]}u" for i in range(0, 16, 2)) + "}"
 
     name = rig.encode("ascii", "replace")[: lg.RIG_NAME_LEN - 1].decode("ascii")
     return [
@@ -163,17 +166,25 @@ def render_experiments(
         "ops": [(n, code, doc) for n, (code, doc) in OPS.items()],
         "asks": list(ASKS.items()),
         "aborts": [(n, code) for n, (code, _) in lg.ABORTS.items()],
-        "records": [(n, code, length) for n, (code, length) in lg.RECORDS.items()
-                    if n in ("session", "run_begin", "run_end", "sample")]
-        + [(n, code, None) for n, (code, _) in lg.RECORDS.items()
-           if n not in ("session", "run_begin", "run_end", "sample")],
+        "records": [
+            (n, code, length)
+            for n, (code, length) in lg.RECORDS.items()
+            if n in ("session", "run_begin", "run_end", "sample")
+        ]
+        + [
+            (n, code, None)
+            for n, (code, _) in lg.RECORDS.items()
+            if n not in ("session", "run_begin", "run_end", "sample")
+        ],
         "event_len": lg.EVENT.size,
         "sample_bytes": lg.SAMPLE_BYTES,
         "z_lsb": repr(lg.Z_LSB_M),
         "p_lsb": repr(lg.P_LSB_PA),
         "u_lsb": repr(lg.U_LSB_V),
-        "runtime": [SimpleFn(fn.signature(nm), [prefixed(x, nm) for x in fn.doc_lines()])
-                    for fn in fns.values()],
+        "runtime": [
+            SimpleFn(fn.signature(nm), [prefixed(x, nm) for x in fn.doc_lines()])
+            for fn in fns.values()
+        ],
         "kernels": {"limits": limits},
         "program": [{"note": s.note, "init": _step_init(s, nm.P)} for s in program],
         "config": _config(sched, params, raw, rig, nm.P),
@@ -183,8 +194,10 @@ def render_experiments(
     }
     env = _env()
     files = {}
-    for tpl, name in (("experiments.h.jinja", f"{prefix}_experiments.h"),
-                      ("experiments.c.jinja", f"{prefix}_experiments.c")):
+    for tpl, name in (
+        ("experiments.h.jinja", f"{prefix}_experiments.h"),
+        ("experiments.c.jinja", f"{prefix}_experiments.c"),
+    ):
         text = env.get_template(tpl).render({**ctx, "template": tpl})
         files[name] = check_columns(name, format_c(text))
     files["schedule.toml"] = sched.to_toml()

@@ -199,4 +199,3 @@ def generate(
     step("write the files")
     write_output(out, manifest_text, files, GENERATOR, "pamgen generate", force)
     return json.loads(manifest_text)["files"]
-

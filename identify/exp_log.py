@@ -79,7 +79,11 @@ class Run:
 
     def columns(self, period_s: float) -> dict[str, np.ndarray]:
         """``t_s``, ``z_m``, ``p_Pa``, ``u_V`` on the full sample grid, NaN where lost."""
-        n = self.n_expected if self.n_expected is not None else (self.index[-1] + 1 if self.index else 0)
+        n = (
+            self.n_expected
+            if self.n_expected is not None
+            else (self.index[-1] + 1 if self.index else 0)
+        )
         out = {k: np.full(n, np.nan) for k in ("z_m", "p_Pa", "u_V")}
         idx = np.array([i for i in self.index if i < n], int)
         keep = len(idx)
@@ -196,16 +200,35 @@ def read_log(path: str | Path) -> LogFile:
         if kind == "session":
             ver, first, nsteps, period, sd, pd, rig = lg.SESSION.unpack(payload)
             log.sessions.append(
-                Session(ver, first, nsteps, period, sd.hex(), pd.hex(),
-                        rig.rstrip(b"\0").decode("ascii", "replace"))
+                Session(
+                    ver,
+                    first,
+                    nsteps,
+                    period,
+                    sd.hex(),
+                    pd.hex(),
+                    rig.rstrip(b"\0").decode("ascii", "replace"),
+                )
             )
             run = None
         elif not log.sessions:
             continue  # before the first session: counted below as a missing start
         elif kind == "run_begin":
             exp, d, r, step, every, tick, u, m, vol, v, z = lg.RUN_BEGIN.unpack(payload)
-            run = Run(_exp_name(exp), r, step, {1: 1, 2: -1}.get(d, 0), every, tick, u, m, vol,
-                      v, z, session=len(log.sessions) - 1)
+            run = Run(
+                _exp_name(exp),
+                r,
+                step,
+                {1: 1, 2: -1}.get(d, 0),
+                every,
+                tick,
+                u,
+                m,
+                vol,
+                v,
+                z,
+                session=len(log.sessions) - 1,
+            )
             log.runs.append(run)
             last_index, lost_since_sample = -1, 0
         elif kind == "sample":
@@ -289,13 +312,19 @@ def check_complete(log: LogFile, partial: bool = False) -> list[str]:
     s0 = log.sessions[0]
     for s in log.sessions:
         if s.format_version != lg.FORMAT_VERSION:
-            raise LogError(p, f"log format version {s.format_version}, this reader knows "
-                              f"{lg.FORMAT_VERSION}")
+            raise LogError(
+                p, f"log format version {s.format_version}, this reader knows {lg.FORMAT_VERSION}"
+            )
         if (s.schedule_digest, s.params_digest, s.period_us) != (
-            s0.schedule_digest, s0.params_digest, s0.period_us
+            s0.schedule_digest,
+            s0.params_digest,
+            s0.period_us,
         ):
-            raise LogError(p, "its sessions come from different schedules or parameter files "
-                              f"(schedule {s0.schedule_digest} / {s.schedule_digest})")
+            raise LogError(
+                p,
+                "its sessions come from different schedules or parameter files "
+                f"(schedule {s0.schedule_digest} / {s.schedule_digest})",
+            )
     open_runs = [r for r in log.runs if not r.complete]
     where = ""
     if open_runs:
@@ -304,34 +333,58 @@ def check_complete(log: LogFile, partial: bool = False) -> list[str]:
     if log.aborted is not None:
         a = log.aborted
         reason = next((t for _, (c, t) in lg.ABORTS.items() if c == a["code"]), "unknown")
-        text = (f"the experiments aborted in step {a['step']:g} ({_exp_name(int(a['experiment']))}"
-                f", run {a['run']:g}): {reason} (value {a['a']:.6g}, limit {a['b']:.6g})")
+        text = (
+            f"the experiments aborted in step {a['step']:g} ({_exp_name(int(a['experiment']))}"
+            f", run {a['run']:g}): {reason} (value {a['a']:.6g}, limit {a['b']:.6g})"
+        )
         if not partial:
             raise LogError(p, text + "; --partial uses the runs completed before it")
         notes.append(warn(p, text + "; the completed runs are used"))
     elif not log.ended:
-        text = (f"truncated: the log ends{where or ' between runs'} before the program's end "
-                f"record ({log.truncated_tail} bytes of a last record)")
+        text = (
+            f"truncated: the log ends{where or ' between runs'} before the program's end "
+            f"record ({log.truncated_tail} bytes of a last record)"
+        )
         if not partial:
             raise LogError(p, text + "; --partial uses the runs completed before it")
         notes.append(warn(p, text + "; the completed runs are used"))
     for r in open_runs:  # the last one of an unfinished log is where it stopped (said above)
         if log.ended or r is not open_runs[-1]:
-            notes.append(warn(p, f"{r.describe()}: no end record (damaged): its "
-                                 f"{len(r.index)} samples are not used"))
+            notes.append(
+                warn(
+                    p,
+                    f"{r.describe()}: no end record (damaged): its "
+                    f"{len(r.index)} samples are not used",
+                )
+            )
     if log.damaged_bytes:
         at = ", ".join(str(x) for x in log.damaged_at[:5])
-        notes.append(warn(p, f"{log.damaged_bytes} damaged byte(s) skipped (CRC or framing) at "
-                             f"offset(s) {at}{', ...' if len(log.damaged_at) > 5 else ''}"))
+        notes.append(
+            warn(
+                p,
+                f"{log.damaged_bytes} damaged byte(s) skipped (CRC or framing) at "
+                f"offset(s) {at}{', ...' if len(log.damaged_at) > 5 else ''}",
+            )
+        )
     if log.lost_records:
         notes.append(warn(p, f"{log.lost_records} record(s) lost (gaps in the sequence numbers)"))
     if log.orphan_samples:
-        notes.append(warn(p, f"{log.orphan_samples} sample(s) outside any run dropped (their "
-                             "run's header was lost)"))
+        notes.append(
+            warn(
+                p,
+                f"{log.orphan_samples} sample(s) outside any run dropped (their "
+                "run's header was lost)",
+            )
+        )
     for r in log.runs:
         if r.complete and r.n_lost:
-            notes.append(warn(p, f"{r.describe()}: {r.n_lost} of {r.n_expected} samples lost; "
-                                 "written as missing cells"))
+            notes.append(
+                warn(
+                    p,
+                    f"{r.describe()}: {r.n_lost} of {r.n_expected} samples lost; "
+                    "written as missing cells",
+                )
+            )
     return notes
 
 
@@ -347,10 +400,15 @@ def experiment_spans(log: LogFile) -> dict[str, dict[str, float]]:
     """
     period = log.period_s
     marks: list[tuple[int, str]] = [(r.start_tick, r.experiment) for r in log.runs]
-    marks += [(int(ev["tick"]), _exp_name(int(ev["experiment"]))) for kind, ev in log.events
-              if kind in ("operator", "operator_ack", "edge")]
-    end = max((int(ev["tick"]) for kind, ev in log.events if kind in ("end", "abort")),
-              default=max((t for t, _ in marks), default=0))
+    marks += [
+        (int(ev["tick"]), _exp_name(int(ev["experiment"])))
+        for kind, ev in log.events
+        if kind in ("operator", "operator_ack", "edge")
+    ]
+    end = max(
+        (int(ev["tick"]) for kind, ev in log.events if kind in ("end", "abort")),
+        default=max((t for t, _ in marks), default=0),
+    )
     out: dict[str, dict[str, float]] = {}
     for e in EXPERIMENTS:
         ticks = [t for t, x in marks if x == e]
@@ -363,7 +421,12 @@ def experiment_spans(log: LogFile) -> dict[str, dict[str, float]]:
             "end_s": stop * period,
             "duration_s": (stop - min(ticks)) * period,
             "runs": float(sum(1 for r in log.runs if r.experiment == e)),
-            "operator_steps": float(sum(1 for k, ev in log.events if k == "operator"
-                                        and _exp_name(int(ev["experiment"])) == e)),
+            "operator_steps": float(
+                sum(
+                    1
+                    for k, ev in log.events
+                    if k == "operator" and _exp_name(int(ev["experiment"])) == e
+                )
+            ),
         }
     return out

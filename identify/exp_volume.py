@@ -1,4 +1,4 @@
-"""The muscle's volume at a clamp position, from a clamped fill and the vessel fill it is compared to.
+"""The muscle's volume at a clamp position: a clamped fill compared with a vessel fill.
 
 With the trolley clamped (zdot = 0) eq. 3 is dp/dt = chi R T mdot / V(z); the rigid isothermal
 vessel of the valve experiment, filled at the same voltage, obeys dp/dt = R T mdot / V_vessel

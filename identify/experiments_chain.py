@@ -52,7 +52,9 @@ DRAWN = (
 )
 
 
-def draw_start_params(truth_path: str | Path, seed: int, lo: float = 0.10, hi: float = 0.30) -> tuple[str, dict[str, float]]:
+def draw_start_params(
+    truth_path: str | Path, seed: int, lo: float = 0.10, hi: float = 0.30
+) -> tuple[str, dict[str, float]]:
     """A parameter file whose identified quantities are 10-30 % off the truth (seeded).
 
     Each quantity of :data:`DRAWN` is multiplied by 1 + s u, u uniform in [lo, hi], s a random
@@ -73,8 +75,11 @@ def draw_start_params(truth_path: str | Path, seed: int, lo: float = 0.10, hi: f
         v = d[sec][key]
         d[sec][key] = [x * f for x in v] if isinstance(v, list | tuple) else v * f
     d["valve"]["safe_voltage_V"] = d["valve"]["zero_shift_V"]
-    text = dump_params(params_from_dict(d, "drawn"), f"start parameter file: {truth_path} with "
-                       f"the identified quantities drawn 10-30 % off (seed {seed})")
+    text = dump_params(
+        params_from_dict(d, "drawn"),
+        f"start parameter file: {truth_path} with "
+        f"the identified quantities drawn 10-30 % off (seed {seed})",
+    )
     return text, factors
 
 
@@ -110,7 +115,9 @@ class ChainResult:
 
     def fig5_ok(self) -> bool:
         """fig5 within the bounds of the re-identification check (1 mm, 10 um, no fault)."""
-        return all(self.fig5[k] <= b for k, b in FIG5_BOUNDS.items()) and not self.fig5["fault_steps"]
+        return (
+            all(self.fig5[k] <= b for k, b in FIG5_BOUNDS.items()) and not self.fig5["fault_steps"]
+        )
 
 
 def _rel_poly(a: list[float], b: list[float], lo: float, hi: float) -> float:
@@ -127,8 +134,9 @@ def compare(identified: Path, truth: Path, effects: dict[str, Any]) -> dict[str,
     lo, hi = c["z_min_m"], c["z_max_m"]
     e = {
         "area_rel": _rel_poly(idf["muscle"]["area_coeffs"], tru["muscle"]["area_coeffs"], lo, hi),
-        "volume_rel": _rel_poly(idf["muscle"]["volume_coeffs"], tru["muscle"]["volume_coeffs"],
-                                lo, hi),
+        "volume_rel": _rel_poly(
+            idf["muscle"]["volume_coeffs"], tru["muscle"]["volume_coeffs"], lo, hi
+        ),
         "zero_shift_V": idf["valve"]["zero_shift_V"] - tru["valve"]["zero_shift_V"],
         "deadzone_halfwidth_V": idf["valve"]["deadzone_halfwidth_V"]
         - tru["valve"]["deadzone_halfwidth_V"],
@@ -139,7 +147,8 @@ def compare(identified: Path, truth: Path, effects: dict[str, Any]) -> dict[str,
         - tru["load"]["viscous_friction_Ns_per_m"],
         "pressure_offset_Pa": idf["sensors"]["pressure_offset_Pa"] - effects["offset_Pa"],
         "hysteresis_rel": (idf["muscle"]["hysteresis_fraction"] / effects["hysteresis"] - 1.0)
-        if effects["hysteresis"] else idf["muscle"]["hysteresis_fraction"],
+        if effects["hysteresis"]
+        else idf["muscle"]["hysteresis_fraction"],
     }
     if effects["flow"] == "iso6358":
         e["critical_ratio"] = idf["valve"]["critical_ratio"] - effects["critical_ratio"]
@@ -182,8 +191,9 @@ def run_chain(
     sc = two_rig_scenario(scenario, truth_path, start)
     rig = rig_vector(sc)
     t0 = time.perf_counter()
-    run = run_experiments(exe, rig, work / "log.bin", seed=seed,
-                          noise_Pa=sc.truth["pressure_noise_Pa"])
+    run = run_experiments(
+        exe, rig, work / "log.bin", seed=seed, noise_Pa=sc.truth["pressure_noise_Pa"]
+    )
     t["experiments (simulated)"] = time.perf_counter() - t0
     res = ChainResult(factors, run, times=t)
     if run.returncode != 0:
@@ -205,12 +215,16 @@ def run_chain(
     res.fig5 = metrics(sim, new.controller_params().controller.sample_period_s, new.duration_s)
     t["generate, fig5"] = time.perf_counter() - t0
     eff = sc.truth.get("effects") or {}
-    res.errors = compare(work / "identified.toml", truth_path, {
-        "offset_Pa": eff.get("pressure_sensor", {}).get("offset_Pa", 0.0),
-        "hysteresis": eff.get("hysteresis", {}).get("fraction", 0.0),
-        "flow": eff.get("valve", {}).get("flow", "saint-venant"),
-        "critical_ratio": eff.get("valve", {}).get("critical_ratio", 0.0),
-    })
+    res.errors = compare(
+        work / "identified.toml",
+        truth_path,
+        {
+            "offset_Pa": eff.get("pressure_sensor", {}).get("offset_Pa", 0.0),
+            "hysteresis": eff.get("hysteresis", {}).get("fraction", 0.0),
+            "flow": eff.get("valve", {}).get("flow", "saint-venant"),
+            "critical_ratio": eff.get("valve", {}).get("critical_ratio", 0.0),
+        },
+    )
     leak = eff.get("valve", {}).get("leak_area_m2", 0.0)
     if leak:
         res.errors["leak_rel"] = res.identified.get("effects.valve_leak_area_m2", 0.0) / leak - 1

@@ -267,12 +267,15 @@ def identify_friction(
             tau, tau_se = float(sol_l[k]), se_tau
             rhs = rhs + tau * lag
             sol, se, X = _lstsq([*cols], nuis, rhs)
-            notes.append(warn(
-                src,
-                f"the pressure reading lags: {1e3 * tau:.3g} +- {1e3 * tau_se:.2g} ms estimated "
-                "from the moves (a lag reads as viscous friction growing with the load); f_v is "
-                "fitted with it removed (the controller's model has no sensor lag)",
-            ))
+            notes.append(
+                warn(
+                    src,
+                    f"the pressure reading lags: {1e3 * tau:.3g} +- {1e3 * tau_se:.2g} ms "
+                    "estimated from the moves (a lag reads as viscous friction growing with the "
+                    "load); f_v is fitted with it removed (the controller's model has no sensor "
+                    "lag)",
+                )
+            )
     est = dict(zip(names, sol[: len(names)], strict=True))
     err = dict(zip(names, se[: len(names)], strict=True))
     for key, label in (("coulomb", "f_c"), ("viscous", "f_v")):

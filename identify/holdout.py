@@ -145,8 +145,11 @@ def _valve_predict(ident: Identification, train: list[ValveRun], test: list[Valv
         b = vv.iso.critical_ratio if vv.iso is not None else 0.3
         iso = fit_iso(gas, p, u, y - (iso_leak_flow(gas, p, a, b) if a else 0.0), vv.saint_venant)
         th = iso.theta()
-        return [iso_flow(gas, r.p_Pa, np.full(r.p_Pa.size, r.U_V), th)
-                + (iso_leak_flow(gas, r.p_Pa, a, th[1]) if a else 0.0) for r in test]
+        return [
+            iso_flow(gas, r.p_Pa, np.full(r.p_Pa.size, r.U_V), th)
+            + (iso_leak_flow(gas, r.p_Pa, a, th[1]) if a else 0.0)
+            for r in test
+        ]
     if a:
         y = y - leak_flow(gas, p, a)
     f = flow_model(gas, p.size)
@@ -162,8 +165,10 @@ def _valve_predict(ident: Identification, train: list[ValveRun], test: list[Valv
     out = []
     for r in test:
         fr = flow_model(gas, r.p_Pa.size)
-        out.append(np.asarray(fr(r.p_Pa[None, :], r.U_V, c, u0, h), float).ravel()
-                   + (leak_flow(gas, r.p_Pa, a) if a else 0.0))
+        out.append(
+            np.asarray(fr(r.p_Pa[None, :], r.U_V, c, u0, h), float).ravel()
+            + (leak_flow(gas, r.p_Pa, a) if a else 0.0)
+        )
     return out
 
 

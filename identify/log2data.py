@@ -82,52 +82,70 @@ def _select(logs: list[LogFile]) -> dict[str, list[Run]]:
 
 def _describe(runs: dict[str, list[Run]]) -> dict[str, str]:
     """One comment line per experiment: the schedule as the log shows it."""
+
     def nums(xs: Sequence[float], fmt: str = "{:g}") -> str:
         return ", ".join(fmt.format(x) for x in dict.fromkeys(xs))
 
     d = {}
     if runs["valve"]:
         r = runs["valve"]
-        d["valve"] = (f"valve: {len(r)} runs into a {r[0].vessel_m3 * 1e3:g} L vessel at "
-                      f"{nums([round(x.u_V, 4) for x in r])} V, logged every {r[0].log_every} "
-                      "samples")
+        d["valve"] = (
+            f"valve: {len(r)} runs into a {r[0].vessel_m3 * 1e3:g} L vessel at "
+            f"{nums([round(x.u_V, 4) for x in r])} V, logged every {r[0].log_every} "
+            "samples"
+        )
     if runs["volume"]:
         r = runs["volume"]
-        d["volume"] = (f"volume: {len(r)} clamped fills at {r[0].u_V:.4g} V, clamp positions "
-                       f"{nums([round(x.z_end_m, 4) for x in r])} m")
+        d["volume"] = (
+            f"volume: {len(r)} clamped fills at {r[0].u_V:.4g} V, clamp positions "
+            f"{nums([round(x.z_end_m, 4) for x in r])} m"
+        )
     if runs["area"]:
         r = runs["area"]
-        d["area"] = (f"area: {len(r)} slow ramps up and down at loads "
-                     f"{nums([x.load_kg for x in r])} kg, {r[0].u_V:g} V beyond the dead-zone "
-                     f"edge found, logged every {r[0].log_every} samples")
+        d["area"] = (
+            f"area: {len(r)} slow ramps up and down at loads "
+            f"{nums([x.load_kg for x in r])} kg, {r[0].u_V:g} V beyond the dead-zone "
+            f"edge found, logged every {r[0].log_every} samples"
+        )
     if runs["friction"]:
         r = runs["friction"]
-        d["friction"] = (f"friction: {len(r)} closed-loop moves at "
-                         f"{nums([round(x.speed_m_per_s, 4) for x in r])} m/s, loads "
-                         f"{nums([x.load_kg for x in r])} kg, logged every {r[0].log_every} "
-                         "samples")
+        d["friction"] = (
+            f"friction: {len(r)} closed-loop moves at "
+            f"{nums([round(x.speed_m_per_s, 4) for x in r])} m/s, loads "
+            f"{nums([x.load_kg for x in r])} kg, logged every {r[0].log_every} "
+            "samples"
+        )
     return d
 
 
-def _csv_text(header: Sequence[str], rows: list[tuple[float, ...]], comments: list[str],
-              fmt: Sequence[str]) -> str:
+def _csv_text(
+    header: Sequence[str], rows: list[tuple[float, ...]], comments: list[str], fmt: Sequence[str]
+) -> str:
     buf = io.StringIO()
     write_csv(buf, header, rows, comments, fmt)
     return buf.getvalue()
 
 
-def _volumes(runs: dict[str, list[Run]], chi: float, period: float, src: Path) -> list[ClampedVolume]:
+def _volumes(
+    runs: dict[str, list[Run]], chi: float, period: float, src: Path
+) -> list[ClampedVolume]:
     refs = [r for r in runs["valve"] if r.direction > 0]
     out = []
     for r in runs["volume"]:
         ref = [v for v in refs if abs(v.u_V - r.u_V) < SAME_VOLTAGE_V]
         if not ref:
-            raise LogError(src, f"{r.describe()}: no vessel fill at {r.u_V:.4g} V in the log: the "
-                                "volume is measured against the valve experiment's run")
+            raise LogError(
+                src,
+                f"{r.describe()}: no vessel fill at {r.u_V:.4g} V in the log: the "
+                "volume is measured against the valve experiment's run",
+            )
         m, v = r.columns(period), ref[-1].columns(period)
         try:
-            out.append(clamped_volume(m["t_s"], m["p_Pa"], m["z_m"], v["t_s"], v["p_Pa"],
-                                      ref[-1].vessel_m3, chi))
+            out.append(
+                clamped_volume(
+                    m["t_s"], m["p_Pa"], m["z_m"], v["t_s"], v["p_Pa"], ref[-1].vessel_m3, chi
+                )
+            )
         except VolumeError as exc:
             raise LogError(src, f"{r.describe()}: {exc}") from None
     return out
@@ -184,17 +202,24 @@ def log_to_data(
     for log in files:
         notes += check_complete(log, partial)
         if log.sessions[0].params_digest != digest[:16]:
-            raise LogError(log.path, f"was made by experiments generated from another parameter "
-                                     f"file (SHA-256 {log.sessions[0].params_digest}..., "
-                                     f"{params_path} is {digest[:16]}...)")
+            raise LogError(
+                log.path,
+                f"was made by experiments generated from another parameter "
+                f"file (SHA-256 {log.sessions[0].params_digest}..., "
+                f"{params_path} is {digest[:16]}...)",
+            )
     s0 = files[0].sessions[0]
     period = files[0].period_s
     runs = _select(files)
     src = files[0].path
-    when = date or datetime.datetime.fromtimestamp(
-        src.stat().st_mtime, datetime.UTC).strftime("%Y-%m-%d %H:%M UTC (the log's file time)")
-    log_lines = [f"{f.path.name}: {f.n_bytes} bytes, SHA-256 "
-                 f"{hashlib.sha256(f.path.read_bytes()).hexdigest()[:16]}" for f in files]
+    when = date or datetime.datetime.fromtimestamp(src.stat().st_mtime, datetime.UTC).strftime(
+        "%Y-%m-%d %H:%M UTC (the log's file time)"
+    )
+    log_lines = [
+        f"{f.path.name}: {f.n_bytes} bytes, SHA-256 "
+        f"{hashlib.sha256(f.path.read_bytes()).hexdigest()[:16]}"
+        for f in files
+    ]
     head = [
         f"rig: {s0.rig} (parameter file SHA-256 {s0.params_digest}...)",
         f"date: {when}",
@@ -206,18 +231,24 @@ def log_to_data(
     desc = _describe(runs)
     texts: dict[str, str] = {}
     data = DataSet(out, rig=s0.rig, schedule=s0.schedule_digest)
-    for exp, name, header, fmt in (("valve", "valve.csv", VALVE, VALVE_FMT),
-                                   ("area", "area.csv", MOTION, MOTION_FMT),
-                                   ("friction", "friction.csv", MOTION, MOTION_FMT)):
+    for exp, name, header, fmt in (
+        ("valve", "valve.csv", VALVE, VALVE_FMT),
+        ("area", "area.csv", MOTION, MOTION_FMT),
+        ("friction", "friction.csv", MOTION, MOTION_FMT),
+    ):
         rows: list[tuple[float, ...]] = []
         for r in runs[exp]:
             c = r.columns(period)
             if exp == "valve":
-                rows += [(r.run, t, r.u_V, p, r.vessel_m3) for t, p in zip(c["t_s"], c["p_Pa"],
-                                                                           strict=True)]
+                rows += [
+                    (r.run, t, r.u_V, p, r.vessel_m3)
+                    for t, p in zip(c["t_s"], c["p_Pa"], strict=True)
+                ]
             else:
-                rows += [(r.run, t, z, p, r.load_kg)
-                         for t, z, p in zip(c["t_s"], c["z_m"], c["p_Pa"], strict=True)]
+                rows += [
+                    (r.run, t, z, p, r.load_kg)
+                    for t, z, p in zip(c["t_s"], c["z_m"], c["p_Pa"], strict=True)
+                ]
         if rows:
             texts[name] = _csv_text(header, rows, head + [desc[exp]], fmt)
             data.rows[name] = len(rows)
@@ -225,22 +256,35 @@ def log_to_data(
         data.volumes = _volumes(runs, params.gas.polytropic_exponent, period, src)
         for r, v in zip(runs["volume"], data.volumes, strict=True):
             if v.spread > MAX_SPREAD:
-                notes.append(warn(src, f"{r.describe()}: the volume ratio varies by "
-                                       f"{100 * v.spread:.1f} % over the pressures compared "
-                                       "(a leaking clamp, heat exchange?)"))
+                notes.append(
+                    warn(
+                        src,
+                        f"{r.describe()}: the volume ratio varies by "
+                        f"{100 * v.spread:.1f} % over the pressures compared "
+                        "(a leaking clamp, heat exchange?)",
+                    )
+                )
         rows = [(v.z_m, v.V_m3) for v in data.volumes]
         texts["volume.csv"] = _csv_text(
-            ("z_m", "V_m3"), rows,
-            head + [desc["volume"], f"V = chi V_vessel (dp/dt)_vessel / (dp/dt)_clamped at equal "
-                                    f"p, chi = {params.gas.polytropic_exponent:g} "
-                                    "(gas.polytropic_exponent)"],
+            ("z_m", "V_m3"),
+            rows,
+            head
+            + [
+                desc["volume"],
+                f"V = chi V_vessel (dp/dt)_vessel / (dp/dt)_clamped at equal "
+                f"p, chi = {params.gas.polytropic_exponent:g} "
+                "(gas.polytropic_exponent)",
+            ],
             ("%.6f", "%.9e"),
         )
         data.rows["volume.csv"] = len(rows)
     missing = [e for e in ("area", "valve", "volume") if not runs[e]]
     if missing:
-        notes.append(warn(src, f"no complete {', '.join(missing)} run in the log: pamgen identify "
-                               "needs them"))
+        notes.append(
+            warn(
+                src, f"no complete {', '.join(missing)} run in the log: pamgen identify needs them"
+            )
+        )
     data.notes = notes
     if strict and notes:
         raise LogError(src, "--strict: " + "; ".join(n.split(": ", 1)[-1] for n in notes))
@@ -252,6 +296,12 @@ def log_to_data(
         "logs": log_lines,
         "files": {n: hashlib.sha256(t.encode()).hexdigest() for n, t in sorted(texts.items())},
     }
-    write_output(out, json.dumps(manifest, indent=2, sort_keys=True) + "\n", texts, GENERATOR,
-                 GENERATOR, force)
+    write_output(
+        out,
+        json.dumps(manifest, indent=2, sort_keys=True) + "\n",
+        texts,
+        GENERATOR,
+        GENERATOR,
+        force,
+    )
     return data

@@ -289,8 +289,9 @@ def identify_valve(path: str | Path, gas: Gas, offset_Pa: float = 0.0) -> ValveF
     leaking = [r for r in rv if r.direction and abs(r.U_V - u0) <= h]
     if leaking:  # runs inside the dead zone flow: a closed-centre valve's leakage, fitted too
         rv = [dataclasses.replace(r, direction=0) if r in leaking else r for r in rv]
-        theta0 = _linear_estimate(tab.path, rv, [0.0 if r in leaking else k for r, k in
-                                                 zip(rv, ks, strict=True)])
+        theta0 = _linear_estimate(
+            tab.path, rv, [0.0 if r in leaking else k for r, k in zip(rv, ks, strict=True)]
+        )
         c, u0, h, leak, se, y_fit = _fit_sv(tab.path, gas, p, u, y, theta0, 0.0)
     sv = (float(c), float(u0), float(h))
     sv_rms = float(np.sqrt(np.mean((y - y_fit) ** 2)))

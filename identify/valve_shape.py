@@ -125,13 +125,22 @@ class IsoFit:
 
     def theta(self) -> np.ndarray:
         """``(G, b, u0, h)`` of :func:`iso_flow`."""
-        return np.array([self.conductance_m3_per_sPa_per_V, self.critical_ratio,
-                         self.zero_shift_V, self.deadzone_halfwidth_V])
+        return np.array(
+            [
+                self.conductance_m3_per_sPa_per_V,
+                self.critical_ratio,
+                self.zero_shift_V,
+                self.deadzone_halfwidth_V,
+            ]
+        )
 
 
 def iso_leak_flow(gas: Gas, p: np.ndarray, area: float, b: float) -> np.ndarray:
-    """Flow of a closed-centre valve's leakage: an orifice of ``area`` to supply and one to
-    exhaust, always open, with the ISO 6358 shape of critical ratio ``b``, kg/s."""
+    """Flow of a closed-centre valve's leakage, kg/s.
+
+    An orifice of ``area`` to supply and one to exhaust, always open, with the ISO 6358 shape
+    of critical ratio ``b``.
+    """
     p = np.asarray(p, float)
     return np.asarray(iso6358_mass_flow(p, 1.0, area, b, gas)) + np.asarray(
         iso6358_mass_flow(p, -1.0, area, b, gas)

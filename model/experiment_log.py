@@ -105,8 +105,11 @@ def sample_payload(index: int, z_m: float, p_pa: float, u_v: float) -> bytes:
     z = q(z_m, Z_LSB_M, -(1 << 23), (1 << 23) - 1) & 0xFFFFFF
     p = q(p_pa, P_LSB_PA, 0, (1 << 24) - 1)
     u = q(u_v, U_LSB_V, -32768, 32767)
-    return bytes([index & 0xFF]) + z.to_bytes(3, "little") + p.to_bytes(3, "little") + struct.pack(
-        "<h", u
+    return (
+        bytes([index & 0xFF])
+        + z.to_bytes(3, "little")
+        + p.to_bytes(3, "little")
+        + struct.pack("<h", u)
     )
 
 

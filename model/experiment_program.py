@@ -25,6 +25,7 @@ description as a comment.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 from pamgen.model import experiments as ex
@@ -39,8 +40,10 @@ OPS: dict[str, tuple[int, str]] = {
     "charge": (3, "full supply until p >= p_end_Pa or the pressure stops rising near supply"),
     "settle": (4, "the safe voltage for min_ticks"),
     "run": (5, "u_V for at least min_ticks, until p passes p_end_Pa or max_ticks (logged)"),
-    "ramp": (6, "creep from u0 until the valve flows, then the edge + u_V, until z_end_m or "
-             "p_end_Pa"),
+    "ramp": (
+        6,
+        "creep from u0 until the valve flows, then the edge + u_V, until z_end_m or p_end_Pa",
+    ),
     "control": (7, "the generated controller with load_kg, handed over at the measured state"),
     "move": (8, "closed-loop move to z_end_m at speed_m_per_s, pre_s before, post_s after"),
     "release": (9, "the controller lets go: safe voltage"),
@@ -141,8 +144,9 @@ def build_program(s: Schedule, params: RigParams) -> list[Step]:
     prog: list[Step] = []
 
     def vent(exp: str, why: str) -> None:
-        prog.append(Step("vent", exp, f"vent {why}", p_end_Pa=vent_to,
-                         max_ticks=ticks(VENT_TIMEOUT_S)))
+        prog.append(
+            Step("vent", exp, f"vent {why}", p_end_Pa=vent_to, max_ticks=ticks(VENT_TIMEOUT_S))
+        )
 
     def ask(exp: str, what: str, value: float = 0.0, note: str = "") -> None:
         prog.append(Step("operator", exp, note or f"operator: {what}", ask=what, load_kg=value))
@@ -151,23 +155,40 @@ def build_program(s: Schedule, params: RigParams) -> list[Step]:
         va = s["valve"]
         vol = va["vessel_volume_m3"]
         ask("valve", "connect_vessel", vol, f"operator: connect the {vol * 1e3:g} L vessel")
-        runs = [(u, 1) for u in sorted(va["inside_voltages_V"])] + [
-            (u, 1) for u in sorted(va["fill_voltages_V"])
-        ] + [(u, -1) for u in sorted(va["vent_voltages_V"], reverse=True)]
+        runs = (
+            [(u, 1) for u in sorted(va["inside_voltages_V"])]
+            + [(u, 1) for u in sorted(va["fill_voltages_V"])]
+            + [(u, -1) for u in sorted(va["vent_voltages_V"], reverse=True)]
+        )
         for k, (u, d) in enumerate(runs, start=1):
             if d > 0:
                 vent("valve", "the vessel")
             else:
-                prog.append(Step("charge", "valve", "charge the vessel from the supply",
-                                 p_end_Pa=0.97 * g.supply_pressure_Pa,
-                                 max_ticks=ticks(CHARGE_TIMEOUT_S)))
+                prog.append(
+                    Step(
+                        "charge",
+                        "valve",
+                        "charge the vessel from the supply",
+                        p_end_Pa=0.97 * g.supply_pressure_Pa,
+                        max_ticks=ticks(CHARGE_TIMEOUT_S),
+                    )
+                )
             prog.append(Step("settle", "valve", "settle", min_ticks=max(1, ticks(va["settle_s"]))))
-            prog.append(Step(
-                "run", "valve", f"valve run {k}: {'fill' if d > 0 else 'empty'} at {u:g} V",
-                direction=d, run=k, log_every=every("valve"), u_V=u, vessel_m3=vol,
-                min_ticks=ticks(va["min_run_time_s"]), max_ticks=ticks(va["run_time_s"]),
-                p_end_Pa=0.98 * g.supply_pressure_Pa if d > 0 else 1.03 * g.ambient_pressure_Pa,
-            ))
+            prog.append(
+                Step(
+                    "run",
+                    "valve",
+                    f"valve run {k}: {'fill' if d > 0 else 'empty'} at {u:g} V",
+                    direction=d,
+                    run=k,
+                    log_every=every("valve"),
+                    u_V=u,
+                    vessel_m3=vol,
+                    min_ticks=ticks(va["min_run_time_s"]),
+                    max_ticks=ticks(va["run_time_s"]),
+                    p_end_Pa=0.98 * g.supply_pressure_Pa if d > 0 else 1.03 * g.ambient_pressure_Pa,
+                )
+            )
         vent("valve", "the vessel")
         ask("valve", "connect_muscle")
     if s["volume"]["enabled"]:
@@ -179,12 +200,20 @@ def build_program(s: Schedule, params: RigParams) -> list[Step]:
                 k += 1
                 vent("volume", "the clamped muscle")
                 prog.append(Step("settle", "volume", "settle", min_ticks=ticks(0.5)))
-                prog.append(Step(
-                    "run", "volume", f"volume run {k}: fill at {vo['voltage_V']:g} V",
-                    direction=1, run=k, log_every=every("volume"), u_V=vo["voltage_V"],
-                    max_ticks=ticks(vo["run_time_s"]), p_end_Pa=vo["pressure_max_Pa"],
-                    z_end_m=z,
-                ))
+                prog.append(
+                    Step(
+                        "run",
+                        "volume",
+                        f"volume run {k}: fill at {vo['voltage_V']:g} V",
+                        direction=1,
+                        run=k,
+                        log_every=every("volume"),
+                        u_V=vo["voltage_V"],
+                        max_ticks=ticks(vo["run_time_s"]),
+                        p_end_Pa=vo["pressure_max_Pa"],
+                        z_end_m=z,
+                    )
+                )
         vent("volume", "the clamped muscle")
         ask("volume", "unclamp")
     if s["area"]["enabled"]:
@@ -192,13 +221,21 @@ def build_program(s: Schedule, params: RigParams) -> list[Step]:
         for k, m in enumerate(ar["loads_kg"]):
             ask("area", "set_load", m, f"operator: set the load to {m:g} kg")
             for d, n in ((1, 2 * k + 1), (-1, 2 * k + 2)):
-                prog.append(Step(
-                    "ramp", "area", f"area run {n}: ramp {'up' if d > 0 else 'down'} at {m:g} kg",
-                    direction=d, run=n, log_every=every("area"), u_V=ar["opening_V"], load_kg=m,
-                    max_ticks=ticks(ar["run_time_s"]),
-                    z_end_m=ar["z_top_m"] if d > 0 else ar["z_bottom_m"],
-                    p_end_Pa=ar["pressure_top_Pa"] if d > 0 else vent_to,
-                ))
+                prog.append(
+                    Step(
+                        "ramp",
+                        "area",
+                        f"area run {n}: ramp {'up' if d > 0 else 'down'} at {m:g} kg",
+                        direction=d,
+                        run=n,
+                        log_every=every("area"),
+                        u_V=ar["opening_V"],
+                        load_kg=m,
+                        max_ticks=ticks(ar["run_time_s"]),
+                        z_end_m=ar["z_top_m"] if d > 0 else ar["z_bottom_m"],
+                        p_end_Pa=ar["pressure_top_Pa"] if d > 0 else vent_to,
+                    )
+                )
             vent("area", "the muscle (trolley on its stop)")
     if s["friction"]["enabled"]:
         _friction(prog, s, params, ticks, every("friction"), vent)
@@ -206,46 +243,95 @@ def build_program(s: Schedule, params: RigParams) -> list[Step]:
     return prog
 
 
-def _friction(prog: list[Step], s: Schedule, params: RigParams, ticks, every: int, vent) -> None:
+def _friction(
+    prog: list[Step],
+    s: Schedule,
+    params: RigParams,
+    ticks: Callable[[float], int],
+    every: int,
+    vent: Callable[[str, str], None],
+) -> None:
     """The friction experiment's steps (see the module docstring)."""
     fr, ar = s["friction"], s["area"]
     opening = ar["opening_V"]
     k = 0
     for m in fr["loads_kg"]:
-        prog.append(Step("operator", "friction", f"operator: set the load to {m:g} kg",
-                         ask="set_load", load_kg=m))
+        prog.append(
+            Step(
+                "operator",
+                "friction",
+                f"operator: set the load to {m:g} kg",
+                ask="set_load",
+                load_kg=m,
+            )
+        )
         t_lift = ex.ramp_time(params, m, opening, fr["z_low_m"], ar["pressure_top_Pa"])
-        prog.append(Step(
-            "ramp", "friction", f"lift {m:g} kg into the range", direction=1, u_V=opening,
-            load_kg=m, z_end_m=fr["z_low_m"] - LIFT_BELOW_M, p_end_Pa=ar["pressure_top_Pa"],
-            max_ticks=ticks(min(max(3.0 * t_lift + 20.0, 60.0), 600.0) if math.isfinite(t_lift)
-                            else 600.0),
-        ))
-        prog.append(Step("control", "friction", f"hand over to the controller at {m:g} kg",
-                         load_kg=m))
-        prog.append(Step(
-            "move", "friction", f"approach {fr['z_low_m']:g} m and hold", z_end_m=fr["z_low_m"],
-            speed_m_per_s=APPROACH_SPEED_M_PER_S, accel_m_per_s2=fr["accel_m_per_s2"],
-            jerk_m_per_s3=fr["jerk_m_per_s3"], post_s=fr["settle_s"], load_kg=m,
-        ))
+        prog.append(
+            Step(
+                "ramp",
+                "friction",
+                f"lift {m:g} kg into the range",
+                direction=1,
+                u_V=opening,
+                load_kg=m,
+                z_end_m=fr["z_low_m"] - LIFT_BELOW_M,
+                p_end_Pa=ar["pressure_top_Pa"],
+                max_ticks=ticks(
+                    min(max(3.0 * t_lift + 20.0, 60.0), 600.0) if math.isfinite(t_lift) else 600.0
+                ),
+            )
+        )
+        prog.append(
+            Step("control", "friction", f"hand over to the controller at {m:g} kg", load_kg=m)
+        )
+        prog.append(
+            Step(
+                "move",
+                "friction",
+                f"approach {fr['z_low_m']:g} m and hold",
+                z_end_m=fr["z_low_m"],
+                speed_m_per_s=APPROACH_SPEED_M_PER_S,
+                accel_m_per_s2=fr["accel_m_per_s2"],
+                jerk_m_per_s3=fr["jerk_m_per_s3"],
+                post_s=fr["settle_s"],
+                load_kg=m,
+            )
+        )
         for v in fr["speeds_m_per_s"]:
             for z_end in (fr["z_high_m"], fr["z_low_m"]):
                 k += 1
                 up = z_end > fr["z_low_m"]
-                prog.append(Step(
-                    "move", "friction",
-                    f"friction run {k}: {'up' if up else 'down'} at {v:g} m/s, {m:g} kg",
-                    direction=1 if up else -1, run=k, log_every=every, load_kg=m,
-                    z_end_m=z_end, speed_m_per_s=v, accel_m_per_s2=fr["accel_m_per_s2"],
-                    jerk_m_per_s3=fr["jerk_m_per_s3"], pre_s=fr["pre_s"], post_s=fr["post_s"],
-                ))
+                prog.append(
+                    Step(
+                        "move",
+                        "friction",
+                        f"friction run {k}: {'up' if up else 'down'} at {v:g} m/s, {m:g} kg",
+                        direction=1 if up else -1,
+                        run=k,
+                        log_every=every,
+                        load_kg=m,
+                        z_end_m=z_end,
+                        speed_m_per_s=v,
+                        accel_m_per_s2=fr["accel_m_per_s2"],
+                        jerk_m_per_s3=fr["jerk_m_per_s3"],
+                        pre_s=fr["pre_s"],
+                        post_s=fr["post_s"],
+                    )
+                )
         prog.append(Step("release", "friction", "the controller lets go"))
-        prog.append(Step(
-            "ramp", "friction", f"lower {m:g} kg onto the stop", direction=-1, u_V=opening,
-            load_kg=m, z_end_m=ar["z_bottom_m"],
-            p_end_Pa=params.gas.ambient_pressure_Pa + s["limits"]["vent_margin_Pa"],
-            max_ticks=ticks(ar["run_time_s"]),
-        ))
+        prog.append(
+            Step(
+                "ramp",
+                "friction",
+                f"lower {m:g} kg onto the stop",
+                direction=-1,
+                u_V=opening,
+                load_kg=m,
+                z_end_m=ar["z_bottom_m"],
+                p_end_Pa=params.gas.ambient_pressure_Pa + s["limits"]["vent_margin_Pa"],
+                max_ticks=ticks(ar["run_time_s"]),
+            )
+        )
         vent("friction", "the muscle (trolley on its stop)")
 
 

@@ -94,7 +94,10 @@ def schedule_violations(
             err(f"valve.{key}", "must not repeat a voltage")
     for key in ("fill_voltages_V", "vent_voltages_V"):
         if ok(f"valve.{key}") and len(set(v["valve"][key])) < MIN_FLOWING_VOLTAGES:
-            err(f"valve.{key}", "needs at least 2 voltages (identify separates c from the dead zone)")
+            err(
+                f"valve.{key}",
+                "needs at least 2 voltages (identify separates c from the dead zone)",
+            )
     if ok("valve.min_run_time_s", "valve.run_time_s") and (
         v["valve"]["min_run_time_s"] > v["valve"]["run_time_s"]
     ):
@@ -104,21 +107,36 @@ def schedule_violations(
         if not v["valve"]["enabled"]:
             err("volume.enabled", "needs the valve experiment: its vessel fill is the reference")
         elif vol["voltage_V"] not in v["valve"]["fill_voltages_V"]:
-            err("volume.voltage_V", f"must be one of valve.fill_voltages_V, got {vol['voltage_V']:g}")
+            err(
+                "volume.voltage_V",
+                f"must be one of valve.fill_voltages_V, got {vol['voltage_V']:g}",
+            )
     if vol["enabled"] and ok("volume.positions_m", "volume.fills_per_position"):
         pos = vol["positions_m"]
         lo, hi = v["limits"]["z_abort_low_m"], v["limits"]["z_abort_high_m"]
         for i, z in enumerate(pos):
             if not lo < z < hi:
-                err(f"volume.positions_m[{i}]", f"must lie inside the abort limits ({lo:g}, {hi:g}) m")
+                err(
+                    f"volume.positions_m[{i}]",
+                    f"must lie inside the abort limits ({lo:g}, {hi:g}) m",
+                )
         if len(set(pos)) < MIN_VOLUME_POSITIONS or len(pos) * vol["fills_per_position"] < (
             MIN_VOLUME_POINTS
         ):
             err("volume.positions_m", "identify needs at least 8 points at 4 distinct positions")
         if min(pos) > c.z_min_m + 0.005 or max(pos) < c.z_max_m - 0.005:
-            err("volume.positions_m", f"must cover the operating range [{c.z_min_m:g}, {c.z_max_m:g}] m")
-    if vol["enabled"] and ok("volume.pressure_max_Pa") and not (
-        params.gas.ambient_pressure_Pa + 2e4 < vol["pressure_max_Pa"] < params.gas.supply_pressure_Pa
+            err(
+                "volume.positions_m",
+                f"must cover the operating range [{c.z_min_m:g}, {c.z_max_m:g}] m",
+            )
+    if (
+        vol["enabled"]
+        and ok("volume.pressure_max_Pa")
+        and not (
+            params.gas.ambient_pressure_Pa + 2e4
+            < vol["pressure_max_Pa"]
+            < params.gas.supply_pressure_Pa
+        )
     ):
         err("volume.pressure_max_Pa", "must lie between ambient + 20 kPa and the supply")
     ar = v["area"]
@@ -128,11 +146,13 @@ def schedule_violations(
             err("area.loads_kg", "identify needs at least 3 distinct loads spanning 30 kg")
     if ar["enabled"] and ok("area.z_top_m", "area.z_bottom_m", "limits.z_abort_high_m"):
         if ar["z_top_m"] < c.z_max_m + 0.005 or ar["z_top_m"] >= v["limits"]["z_abort_high_m"]:
-            err("area.z_top_m", f"must lie above z_max + 5 mm and below limits.z_abort_high_m")
+            err("area.z_top_m", "must lie above z_max + 5 mm and below limits.z_abort_high_m")
         if not 0.0 < ar["z_bottom_m"] <= c.z_min_m - 0.005:
             err("area.z_bottom_m", "must lie in (0, z_min - 5 mm]: the fit must cover the range")
-    if ar["enabled"] and ok("area.pressure_top_Pa", "limits.pressure_abort_Pa") and (
-        ar["pressure_top_Pa"] >= v["limits"]["pressure_abort_Pa"]
+    if (
+        ar["enabled"]
+        and ok("area.pressure_top_Pa", "limits.pressure_abort_Pa")
+        and (ar["pressure_top_Pa"] >= v["limits"]["pressure_abort_Pa"])
     ):
         err("area.pressure_top_Pa", "must lie below limits.pressure_abort_Pa")
     errs += _friction(v, params, ok)
@@ -149,16 +169,22 @@ def _friction(v: dict[str, dict[str, Any]], params: RigParams, ok: Any) -> list[
     out: list[Violation] = []
     if not c.z_min_m <= f["z_low_m"] < f["z_high_m"] <= c.z_max_m:
         out.append(
-            Violation("friction.z_high_m", f"the moves must lie in the operating range "
-                      f"[{c.z_min_m:g}, {c.z_max_m:g}] m with z_low_m < z_high_m")
+            Violation(
+                "friction.z_high_m",
+                f"the moves must lie in the operating range "
+                f"[{c.z_min_m:g}, {c.z_max_m:g}] m with z_low_m < z_high_m",
+            )
         )
         return out
     for m in f["loads_kg"]:
         p_hold = ex.hold_pressure(params, f["z_high_m"], m)
         if p_hold >= c.pressure_max_Pa:
             out.append(
-                Violation("friction.z_high_m", f"{m:g} kg needs {p_hold:.0f} Pa there, above "
-                          f"controller.pressure_max_Pa {c.pressure_max_Pa:g}")
+                Violation(
+                    "friction.z_high_m",
+                    f"{m:g} kg needs {p_hold:.0f} Pa there, above "
+                    f"controller.pressure_max_Pa {c.pressure_max_Pa:g}",
+                )
             )
             continue
         rig = params.replace(load__mass_kg=m)
@@ -168,8 +194,11 @@ def _friction(v: dict[str, dict[str, Any]], params: RigParams, ok: Any) -> list[
                 chk = check_move(rig, plan_move(z0, z1, lim))
                 if chk.verdict != FITS:
                     out.append(
-                        Violation("friction.speeds_m_per_s", f"{speed:g} m/s at {m:g} kg from "
-                                  f"{z0:g} to {z1:g} m: {chk.text} the rig's envelope")
+                        Violation(
+                            "friction.speeds_m_per_s",
+                            f"{speed:g} m/s at {m:g} kg from "
+                            f"{z0:g} to {z1:g} m: {chk.text} the rig's envelope",
+                        )
                     )
                     return out
     return out

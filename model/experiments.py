@@ -163,9 +163,10 @@ def ramp_time(params: RigParams, mass: float, opening: float, z_top: float, p_to
     g = params.gas
     view = with_constants(numeric_view(params), params)
     p_top = min(p_top, hold_pressure(params, z_top, mass))
-    m_air = (p_top * float(muscle_volume(z_top, view)) - g.ambient_pressure_Pa * float(
-        muscle_volume(0.0, view)
-    )) / (g.R_J_per_kgK * g.T_K)
+    m_air = (
+        p_top * float(muscle_volume(z_top, view))
+        - g.ambient_pressure_Pa * float(muscle_volume(0.0, view))
+    ) / (g.R_J_per_kgK * g.T_K)
     u = params.valve.zero_shift_V + params.valve.deadzone_halfwidth_V + opening
     mdot = float(mass_flow(params, np.array([0.5 * (p_top + g.ambient_pressure_Pa)]), u)[0])
     return math.inf if mdot <= 0.0 else m_air / mdot

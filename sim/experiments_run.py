@@ -151,9 +151,21 @@ def run_experiments(
     log.parent.mkdir(parents=True, exist_ok=True)
     rig_file = log.with_suffix(".rig.bin")
     np.ascontiguousarray(rig.values, dtype="=f8").tofile(rig_file)
-    args = [str(exe), str(rig_file), str(log), "--seed", str(seed),
-            "--first-experiment", str(first_experiment), "--max-ticks", str(max_ticks),
-            "--link-bytes-per-s", repr(link_bytes_per_s), "--abort-at-ask", str(abort_at_ask)]
+    args = [
+        str(exe),
+        str(rig_file),
+        str(log),
+        "--seed",
+        str(seed),
+        "--first-experiment",
+        str(first_experiment),
+        "--max-ticks",
+        str(max_ticks),
+        "--link-bytes-per-s",
+        repr(link_bytes_per_s),
+        "--abort-at-ask",
+        str(abort_at_ask),
+    ]
     if noise_Pa is not None:
         args += ["--noise", repr(noise_Pa)]
     t0 = time.perf_counter()

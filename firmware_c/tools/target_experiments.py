@@ -27,8 +27,11 @@ OBJECTS = ("build/experiments/pam_experiments.o", "firmware_c/app/exp_loop.o")
 
 
 def _size(obj: Path) -> dict[str, int | str]:
-    line = subprocess.run(["arm-none-eabi-size", str(obj)], capture_output=True, text=True,
-                          check=True).stdout.splitlines()[1].split()
+    line = (
+        subprocess.run(["arm-none-eabi-size", str(obj)], capture_output=True, text=True, check=True)
+        .stdout.splitlines()[1]
+        .split()
+    )
     return {"object": obj.name, "text": int(line[0]), "data": int(line[1]), "bss": int(line[2])}
 
 
@@ -53,8 +56,15 @@ def experiments_report(build: Path) -> dict | None:
         "tables": {n: symbols[n][1] for n in TABLES if n in symbols},
         "loop_frame": nodes["pam_fw_exp_tick"].frame if "pam_fw_exp_tick" in nodes else None,
         "state_bytes": symbols.get("app", (0, 0, ""))[1],
-        "stack": {r: {"total": w.total, "text": stack_usage.format_worst(r, w),
-                      "unbounded": w.unbounded, "unknown": w.unknown} for r, w in worst.items()},
+        "stack": {
+            r: {
+                "total": w.total,
+                "text": stack_usage.format_worst(r, w),
+                "unbounded": w.unbounded,
+                "unknown": w.unknown,
+            }
+            for r, w in worst.items()
+        },
         "image": image_size(elf),
         "experiments_file": sched.get("experiments_file", "?"),
         "schedule_sha256": sched.get("schedule_sha256", "?")[:16],
@@ -65,8 +75,9 @@ def format_experiments(r: dict | None) -> str:
     """The report's section (empty without the image)."""
     if r is None:
         return ""
-    objs = ", ".join(f"{o['object']} {o['text']} B text / {o['data'] + o['bss']} B RAM"
-                     for o in r["objects"])
+    objs = ", ".join(
+        f"{o['object']} {o['text']} B text / {o['data'] + o['bss']} B RAM" for o in r["objects"]
+    )
     tables = ", ".join(f"{n} {b} B" for n, b in r["tables"].items())
     lines = [
         "",

@@ -19,6 +19,7 @@ OUTPUTS = ("generate", "experiments")
 def _dir(which):
     return GENERATED if which == "generate" else experiments_dir()
 
+
 DOUBLE_MATH = {
     "exp",
     "log",
@@ -119,7 +120,9 @@ def test_call_graph_is_acyclic(tmp_path, which):
             edges.setdefault(a.rsplit("/", 1)[-1], set()).add(b.rsplit("/", 1)[-1])
     assert "pam_ctrl_step" in edges and "pam_kernel_ctrl_update" in edges["pam_ctrl_step"]
     if which == "experiments":
-        assert "pam_ctrl_step" in edges["pam_experiments.c:pam_exp_move"], "moves use the controller"
+        assert "pam_ctrl_step" in edges["pam_experiments.c:pam_exp_move"], (
+            "moves use the controller"
+        )
         assert "pam_experiments.c:pam_exp_act" in edges["pam_exp_step"]
     state: dict[str, int] = {}
 

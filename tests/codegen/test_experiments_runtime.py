@@ -16,23 +16,31 @@ from pamgen.codegen.experiments import write_experiments
 from pamgen.codegen.outdir import OutputError
 from pamgen.model import experiment_log as lg
 from pamgen.model.experiment_file import ExperimentFileError
-from tests.support.experiments_support import experiments_dir
 from pamgen.model.parameters import runtime_fields
+from tests.support.experiments_support import experiments_dir
 from tests.support.sil_support import BUILD, GENERATED, PARAMS_FILE
 
 ABORTS = {name: code for name, (code, _) in lg.ABORTS.items()}
 
 
 class Input(ctypes.Structure):
-    _fields_ = [("z_m", ctypes.c_double), ("p_Pa", ctypes.c_double),
-                ("operator_answer", ctypes.c_int32)]
+    _fields_ = [
+        ("z_m", ctypes.c_double),
+        ("p_Pa", ctypes.c_double),
+        ("operator_answer", ctypes.c_int32),
+    ]
 
 
 class Output(ctypes.Structure):
-    _fields_ = [("valve_V", ctypes.c_double), ("result", ctypes.c_uint32),
-                ("abort_reason", ctypes.c_uint32), ("ask", ctypes.c_uint32),
-                ("ask_value", ctypes.c_double), ("n_log", ctypes.c_uint32),
-                ("log", ctypes.c_uint8 * 160)]
+    _fields_ = [
+        ("valve_V", ctypes.c_double),
+        ("result", ctypes.c_uint32),
+        ("abort_reason", ctypes.c_uint32),
+        ("ask", ctypes.c_uint32),
+        ("ask_value", ctypes.c_double),
+        ("n_log", ctypes.c_uint32),
+        ("log", ctypes.c_uint8 * 160),
+    ]
 
 
 class Sequencer:
@@ -49,8 +57,9 @@ class Sequencer:
         self.rc = lib.pam_exp_init(self.prm, 0, self.state)
 
     def step(self, z: float, p: float, answer: int = 0) -> Output:
-        self.lib.pam_exp_step(self.prm, self.state, ctypes.byref(Input(z, p, answer)),
-                              ctypes.byref(self.out))
+        self.lib.pam_exp_step(
+            self.prm, self.state, ctypes.byref(Input(z, p, answer)), ctypes.byref(self.out)
+        )
         data = bytes(self.out.log[: self.out.n_log])
         i = 0
         while i < len(data):  # every record of a sample is framed and checked
@@ -70,8 +79,9 @@ class Sequencer:
 @pytest.fixture(scope="module")
 def lib():
     srcs = sorted(experiments_dir().glob("*.c")) + sorted(GENERATED.glob("*.c"))
-    so = compile_c(srcs, BUILD / "libpamexp_test.so", "double",
-                   include=[experiments_dir(), GENERATED])
+    so = compile_c(
+        srcs, BUILD / "libpamexp_test.so", "double", include=[experiments_dir(), GENERATED]
+    )
     dll = ctypes.CDLL(str(so))
     vp = ctypes.c_void_p
     dll.pam_exp_init.argtypes = [vp, ctypes.c_uint32, vp]

@@ -14,6 +14,7 @@ import pytest
 
 from pamgen.firmware_c.tools import fwtools
 from pamgen.identify.exp_log import check_complete, read_log
+from pamgen.identify.log2data import log_to_data
 from pamgen.identify.reidentify_scenario import two_rig_scenario
 from pamgen.identify.valve import identify_valve
 from pamgen.model.param_io import load_params
@@ -35,15 +36,17 @@ M4 = ROOT / "build" / "firmware" / "m4-experiments-qemu"
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    fwtools.make("experiments-m4", f"EXP_FILE={SCHEDULE}", f"EXP_GEN={EXP_GEN}",
-                 f"M4_DIR={M4}", timeout=600)
+    fwtools.make(
+        "experiments-m4", f"EXP_FILE={SCHEDULE}", f"EXP_GEN={EXP_GEN}", f"M4_DIR={M4}", timeout=600
+    )
     d = tmp_path_factory.mktemp("qemu")
     sc = two_rig_scenario("realistic", PARAMS_FILE, PARAMS_FILE)
     rig = rig_vector(sc)
     rig_file = d / "rig.bin"
     np.ascontiguousarray(rig.values, dtype="<f8").tofile(rig_file)
-    res = fwtools.run_qemu(M4 / "experiments.elf", (str(rig_file), str(d / "target.bin")),
-                           timeout=900)
+    res = fwtools.run_qemu(
+        M4 / "experiments.elf", (str(rig_file), str(d / "target.bin")), timeout=900
+    )
     host = run_experiments(build_host(GENERATED, EXP_GEN), rig, d / "host.bin", seed=1)
     return res, d / "target.bin", host, sc
 
@@ -63,15 +66,14 @@ def test_its_log_identifies_the_valve(runs):
     _, log, _, sc = runs
     lf = read_log(log)
     assert check_complete(lf) == []
-    from pamgen.identify.log2data import log_to_data  # noqa: PLC0415
-
     with pytest.warns(UserWarning, match="no complete area, volume run"):
         log_to_data([log], log.parent / "data", PARAMS_FILE)
     gas = load_params(PARAMS_FILE).gas
     eff = sc.truth["effects"]
     with pytest.warns(UserWarning, match="the valve leaks"):
-        fit = identify_valve(log.parent / "data" / "valve.csv", gas,
-                             eff["pressure_sensor"]["offset_Pa"])
+        fit = identify_valve(
+            log.parent / "data" / "valve.csv", gas, eff["pressure_sensor"]["offset_Pa"]
+        )
     v = load_params(PARAMS_FILE).valve
     assert fit.flow == "iso6358"
     assert abs(fit.area_gain_m2_per_V / v.area_gain_m2_per_V - 1.0) < 0.005
@@ -87,6 +89,7 @@ def test_target_and_host_run_the_same_program(runs):
     assert host.returncode == 0
     t, h = read_log(log), read_log(host.log)
     assert [(r.experiment, r.run, r.u_V) for r in t.runs] == [
-        (r.experiment, r.run, r.u_V) for r in h.runs]
+        (r.experiment, r.run, r.u_V) for r in h.runs
+    ]
     for a, b in zip(t.runs, h.runs, strict=True):
         assert abs(a.n_expected - b.n_expected) <= 2, a.describe()

@@ -43,8 +43,9 @@ def sim(tmp_path_factory):
     (d / "tiny.toml").write_text(TINY, encoding="utf-8")
     write_experiments(PARAMS_FILE, d / "tiny.toml", d / "exp")
     exe = build_host(GENERATED, d / "exp")
-    rig = build_rig(read_rig_file(PARAMS_FILE), {"spool_tau_s": 0.003,
-                                                 "encoder_resolution_m": 1e-6})
+    rig = build_rig(
+        read_rig_file(PARAMS_FILE), {"spool_tau_s": 0.003, "encoder_resolution_m": 1e-6}
+    )
 
     def run(name: str, **kw):
         res = run_experiments(exe, rig, d / f"{name}.bin", seed=3, **kw)
@@ -84,8 +85,7 @@ def test_an_intact_log_is_a_complete_dataset(intact, tmp_path):
     assert check_complete(log) == []
     assert [r.run for r in log.runs if r.experiment == "valve"] == [1, 2, 3, 4, 5, 6, 7]
     assert all(r.complete and r.n_lost == 0 for r in log.runs)
-    data, notes = _quiet(log_to_data, [intact], tmp_path / "data", PARAMS_FILE,
-                         date="2026-01-02")
+    data, notes = _quiet(log_to_data, [intact], tmp_path / "data", PARAMS_FILE, date="2026-01-02")
     assert notes == [f"{intact}: no complete area run in the log: pamgen identify needs them"]
     valve = read_csv(tmp_path / "data" / "valve.csv", ("run", "t_s", "U_V", "p_Pa"), 10)
     assert sorted(set(valve["run"])) == [1, 2, 3, 4, 5, 6, 7]
@@ -115,8 +115,11 @@ def test_a_damaged_byte_loses_one_sample_at_its_time(intact, tmp_path):
     assert any("1 record(s) lost" in n for n in notes)
     lost = [r for r in log.runs if r.n_lost]
     assert len(lost) == 1 and lost[0].n_lost == 1
-    good = next(r for r in read_log(intact).runs if r.run == lost[0].run
-                and r.experiment == lost[0].experiment)
+    good = next(
+        r
+        for r in read_log(intact).runs
+        if r.run == lost[0].run and r.experiment == lost[0].experiment
+    )
     a, b = lost[0].columns(log.period_s), good.columns(log.period_s)
     gap = np.flatnonzero(np.isnan(a["p_Pa"]))
     assert gap.size == 1
@@ -163,13 +166,17 @@ def test_an_aborted_log_names_the_reason_and_a_resumed_session_completes_it(sim,
     res = run("aborted", abort_at_ask=2)  # the operator aborts when asked to reconnect
     assert res.returncode == 1 and "aborted: the operator aborted" in res.output
     log = read_log(res.log)
-    with pytest.raises(LogError, match=r"aborted in step \d+ \(valve, run 0\): the operator "
-                                       r"aborted.*--partial"):
+    with pytest.raises(
+        LogError,
+        match=r"aborted in step \d+ \(valve, run 0\): the operator "
+        r"aborted.*--partial",
+    ):
         check_complete(log)
     resumed = run("resumed", first_experiment=1)  # the volume experiment on
     assert resumed.returncode == 0
-    data, notes = _quiet(log_to_data, [res.log, resumed.log], tmp_path / "d", PARAMS_FILE,
-                         partial=True)
+    data, notes = _quiet(
+        log_to_data, [res.log, resumed.log], tmp_path / "d", PARAMS_FILE, partial=True
+    )
     assert data.rows["volume.csv"] == 8 and data.rows["valve.csv"] > 1000
     assert any("aborted" in n for n in notes)
 
@@ -201,8 +208,17 @@ def test_strict_turns_gaps_into_errors_and_the_cli_exits_2(intact, tmp_path, cap
         warnings.simplefilter("ignore", LogWarning)
         log_to_data([bad], tmp_path / "d", PARAMS_FILE, strict=True)
     assert not (tmp_path / "d").exists()
-    rc = main(["log2data", str(bad), "--out", str(tmp_path / "d"), "--params",
-               str(PARAMS_FILE), "--strict"])
+    rc = main(
+        [
+            "log2data",
+            str(bad),
+            "--out",
+            str(tmp_path / "d"),
+            "--params",
+            str(PARAMS_FILE),
+            "--strict",
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 2 and "error:" in err and "damaged byte" in err
 

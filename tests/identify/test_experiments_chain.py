@@ -33,8 +33,7 @@ pytestmark = pytest.mark.xdist_group("experiments_chain")  # one chain, one work
 
 @pytest.fixture(scope="module")
 def chain(tmp_path_factory):
-    return run_chain(tmp_path_factory.mktemp("chain"), PARAMS_FILE, seed=29,
-                     experiments_file=SHORT)
+    return run_chain(tmp_path_factory.mktemp("chain"), PARAMS_FILE, seed=29, experiments_file=SHORT)
 
 
 def test_the_experiments_ran_through_a_115200_baud_uart(chain):

@@ -13,14 +13,15 @@ from pamgen.model import experiments as ex
 from pamgen.model.experiment_file import (
     KEYS,
     ExperimentFileError,
+    keys_markdown,
     load_schedule,
     schedule_from_dict,
 )
 from pamgen.model.experiment_program import build_program
 from pamgen.model.experiment_rules import SAMPLE_RECORD_BYTES
 from pamgen.model.param_io import load_params
-from pamgen.model.valve_flow import valve_mass_flow
 from pamgen.model.symbols import numeric_view
+from pamgen.model.valve_flow import valve_mass_flow
 from tests.support.sil_support import ROOT
 
 REF = ROOT / "params" / "reference_rig.toml"
@@ -57,8 +58,9 @@ def test_defaults_follow_the_parameter_file(params):
     assert s["area"]["loads_kg"] == pytest.approx(list(np.linspace(m / 3, 4 * m / 3, 7)))
     assert s["friction"]["loads_kg"] == pytest.approx([2 * m / 3, 4 * m / 3])
     # another rig: its zero, half-width and mass move the defaults with them
-    other = params.replace(valve__zero_shift_V=0.3, valve__deadzone_halfwidth_V=0.5,
-                           load__mass_kg=60.0)
+    other = params.replace(
+        valve__zero_shift_V=0.3, valve__deadzone_halfwidth_V=0.5, load__mass_kg=60.0
+    )
     s2 = load_schedule(None, other)
     assert s2["valve"]["fill_voltages_V"][0] == pytest.approx(0.3 + 0.5 + 0.3)
     assert s2["area"]["loads_kg"][0] == pytest.approx(20.0)
@@ -69,7 +71,9 @@ def test_friction_top_is_where_the_heaviest_load_is_still_held(params):
     s = load_schedule(None, params)
     m = max(s["friction"]["loads_kg"])
     c = params.controller
-    limit = params.gas.ambient_pressure_Pa + 0.75 * (c.pressure_max_Pa - params.gas.ambient_pressure_Pa)
+    limit = params.gas.ambient_pressure_Pa + 0.75 * (
+        c.pressure_max_Pa - params.gas.ambient_pressure_Pa
+    )
     z = s["friction"]["z_high_m"]
     # p0 + m g / A(z), computed here from the polynomial, not from the model's function
     area = np.polynomial.polynomial.polyval(z, params.muscle.area_coeffs)
@@ -111,12 +115,21 @@ def test_every_explicit_value_wins_and_the_rest_stays_derived(params):
         ({"area": {"log_rate_Hz": 300}}, "area.log_rate_Hz", "must divide the loop rate"),
         ({"volume": {"log_rate_Hz": 1000}}, "volume.log_rate_Hz", "more than the 11520 B/s"),
         ({"friction": {"z_high_m": 0.4}}, "friction.z_high_m", "operating range"),
-        ({"friction": {"loads_kg": [200.0], "z_high_m": 0.28}}, "friction.z_high_m",
-         "controller.pressure_max_Pa"),
-        ({"friction": {"speeds_m_per_s": [2.0], "accel_m_per_s2": 30.0, "jerk_m_per_s3": 900.0}},
-         "friction.speeds_m_per_s", "envelope"),
-        ({"valve": {"fill_openings_V": [0.3], "fill_voltages_V": [1.0, 2.0]}},
-         "valve.fill_openings_V", "not both"),
+        (
+            {"friction": {"loads_kg": [200.0], "z_high_m": 0.28}},
+            "friction.z_high_m",
+            "controller.pressure_max_Pa",
+        ),
+        (
+            {"friction": {"speeds_m_per_s": [2.0], "accel_m_per_s2": 30.0, "jerk_m_per_s3": 900.0}},
+            "friction.speeds_m_per_s",
+            "envelope",
+        ),
+        (
+            {"valve": {"fill_openings_V": [0.3], "fill_voltages_V": [1.0, 2.0]}},
+            "valve.fill_openings_V",
+            "not both",
+        ),
     ],
 )
 def test_each_rule_names_its_key(params, data, key, words):
@@ -126,8 +139,10 @@ def test_each_rule_names_its_key(params, data, key, words):
 
 
 def test_every_problem_is_reported_at_once(params):
-    found = problems({"area": {"opening_V": 0.0, "loads_kg": [-1, 50]},
-                      "friction": {"accel_m_per_s2": "fast"}}, params)
+    found = problems(
+        {"area": {"opening_V": 0.0, "loads_kg": [-1, 50]}, "friction": {"accel_m_per_s2": "fast"}},
+        params,
+    )
     assert {"area.opening_V", "area.loads_kg[0]", "friction.accel_m_per_s2"} <= set(found)
 
 
@@ -143,8 +158,9 @@ def test_bad_files_are_named(tmp_path, params):
 def test_link_rule_is_the_record_size_times_the_rate(params):
     # 115200 baud, 8N1: 11520 B/s; 720 Hz of 16-byte records fit, 1000 Hz do not
     assert SAMPLE_RECORD_BYTES == 16
-    ok = schedule_from_dict({"log": {"link_baud": 230400}, "volume": {"log_rate_Hz": 1000}},
-                            params, "f")
+    ok = schedule_from_dict(
+        {"log": {"link_baud": 230400}, "volume": {"log_rate_Hz": 1000}}, params, "f"
+    )
     assert ok["volume"]["log_rate_Hz"] == 1000
 
 
@@ -162,8 +178,9 @@ def test_fill_time_matches_an_ode_solver(params):
     ev.terminal = True
     sol = solve_ivp(rhs, (0, 100), [g.ambient_pressure_Pa], events=ev, rtol=1e-10, atol=1e-6)
     t_ode = float(sol.t_events[0][0])
-    assert ex.fill_time(params, u, vol, g.ambient_pressure_Pa, target) == pytest.approx(t_ode,
-                                                                                         rel=1e-4)
+    assert ex.fill_time(params, u, vol, g.ambient_pressure_Pa, target) == pytest.approx(
+        t_ode, rel=1e-4
+    )
     assert math.isinf(ex.fill_time(params, params.valve.zero_shift_V, vol, 1.1e5, 2e5))
 
 
@@ -188,9 +205,15 @@ def test_program_runs_the_experiments_in_their_order(params):
     assert firsts == sorted(firsts)
     # each experiment is contiguous: the order is the stated one, never interleaved
     assert [e for i, e in enumerate(order) if i == 0 or order[i - 1] != e] == [
-        "valve", "volume", "area", "friction"]
-    runs = {e: [st.run for st in prog if st.experiment == e and st.run] for e in
-            ("valve", "volume", "area", "friction")}
+        "valve",
+        "volume",
+        "area",
+        "friction",
+    ]
+    runs = {
+        e: [st.run for st in prog if st.experiment == e and st.run]
+        for e in ("valve", "volume", "area", "friction")
+    }
     assert runs["valve"] == list(range(1, 14))
     assert runs["area"] == list(range(1, 15))
     assert len(runs["volume"]) == 12 and len(runs["friction"]) == 16
@@ -210,3 +233,4 @@ def test_every_key_is_documented():
     for k in KEYS:
         assert k.doc and k.derived, k.name
         assert k.unit or k.rule in ("bool",), k.name
+    assert keys_markdown() in (ROOT / "docs" / "experiments.md").read_text(encoding="utf-8")
