@@ -106,7 +106,11 @@ def _rates(work: Path, seed: int) -> None:
         for div in (2, 4, 8):
             f = work / f"rate_{e}_{div}.toml"
             f.write_text(f"[{e}]\nlog_rate_Hz = {rate / div:g}\n", encoding="utf-8")
-            r = run_chain(work / f"rate_{e}_{div}", reference_params_file(), seed, f)
+            try:
+                r = run_chain(work / f"rate_{e}_{div}", reference_params_file(), seed, f)
+            except Exception as exc:  # noqa: BLE001 - a refused dataset is a result here
+                print(f"  {e:9s} {rate / div:6g} Hz: identification failed: {exc}")
+                continue
             keys = {
                 "valve": ("area_gain_rel", "zero_shift_V", "deadzone_halfwidth_V"),
                 "volume": ("volume_rel",),
