@@ -159,6 +159,7 @@ def generate(
     prefix: str = "pam",
     step: StepFn = noop,
     force: bool = False,
+    params_name: str | None = None,
 ) -> dict[str, str]:
     """Validate, render and atomically replace ``out_dir`` with the generated sources.
 
@@ -175,6 +176,10 @@ def generate(
     force : bool
         Replace generated files even if edited since (``--force``); files not listed in the
         output's MANIFEST.json are never deleted.
+    params_name : str, optional
+        Name of the parameter file in banners and the manifest; by default its
+        :func:`~pamgen.core.resources.logical_name`.  ``pamgen reidentify`` passes the name the
+        file will have once its staging directory is published.
 
     Returns
     -------
@@ -194,7 +199,7 @@ def generate(
     raw = read_limited(params_path)  # read once: the digest is of the bytes validated
     params = parse_params(raw, str(params_path))
     check_output_dir(out, force)
-    files = _render(params, raw, logical_name(params_path), prefix, step)
+    files = _render(params, raw, params_name or logical_name(params_path), prefix, step)
     manifest_text = files.pop("MANIFEST.json")
     step("write the files")
     write_output(out, manifest_text, files, GENERATOR, "pamgen generate", force)
