@@ -9,7 +9,8 @@
 #include "hal.h"
 #include "pam_experiments.h"
 
-#define HAL_RIG_SUBSTEPS 8 /* RK4 steps per sample of the vessel and clamped fixtures */
+#define HAL_RIG_SUBSTEPS 4 /* RK4 steps per sample of the vessel and clamped fixtures (0.25 ms: the
+                            * 100 Hz spool at w h = 0.16) */
 #define HAL_RIG_MAX_DELAY 8
 
 static pam_rig_t rig;
