@@ -126,6 +126,7 @@ class LogFile:
     lost_records: int = 0
     orphan_samples: int = 0
     truncated_tail: int = 0
+    duplicates: int = 0
     aborted: dict[str, float] | None = None
     ended: bool = False
 
@@ -172,6 +173,7 @@ def read_log(path: str | Path) -> LogFile:
     log = LogFile(p, n_bytes=len(data))
     i, n, seq_next = 0, len(data), None
     run: Run | None = None
+    last_payload = b""
     last_index = -1
     lost_since_sample = 0
     bad_start = None
@@ -190,13 +192,19 @@ def read_log(path: str | Path) -> LogFile:
         bad_start = None
         code, seq, payload = rec
         i += lg.OVERHEAD + len(payload)
+        kind = lg.BY_CODE.get(code & 0xF0 if code >= lg.SAMPLE_TYPE else code)
+        if seq_next is not None and seq == (seq_next - 1) & 0xFFFF and payload == last_payload:
+            log.duplicates += 1  # a record sent twice (a retransmitting link): once is enough
+            continue
         log.n_records += 1
+        last_payload = payload
+        if kind == "session":  # a new session numbers its records from 0
+            seq_next = None
         if seq_next is not None and seq != seq_next:
             gap = (seq - seq_next) & 0xFFFF
             log.lost_records += gap
             lost_since_sample += gap
         seq_next = (seq + 1) & 0xFFFF
-        kind = lg.BY_CODE.get(code & 0xF0 if code >= lg.SAMPLE_TYPE else code)
         if kind == "session":
             ver, first, nsteps, period, sd, pd, rig = lg.SESSION.unpack(payload)
             log.sessions.append(
@@ -368,6 +376,8 @@ def check_complete(log: LogFile, partial: bool = False) -> list[str]:
         )
     if log.lost_records:
         notes.append(warn(p, f"{log.lost_records} record(s) lost (gaps in the sequence numbers)"))
+    if log.duplicates:
+        notes.append(warn(p, f"{log.duplicates} record(s) sent twice: each read once"))
     if log.orphan_samples:
         notes.append(
             warn(

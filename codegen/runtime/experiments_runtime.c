@@ -533,16 +533,21 @@ uint32_t pam_exp_step(const pam_params_t *prm, pam_exp_state_t *st, const pam_ex
     out->n_log = 0u;
     out->ask = PAM_EXP_ASK_NONE;
     out->ask_value = PAM_R(0.0);
+    if (st->tick == 0u) {
+        pam_exp_log_session(st, out);
+        pam_exp_filter(st, in->p_Pa, 1);
+        if (st->result == PAM_EXP_ABORTED) { /* pam_exp_init refused the parameters */
+            pam_exp_log_event(st, out, PAM_EXP_REC_ABORT, st->abort_reason, PAM_R(0.0),
+                              PAM_R(0.0));
+        }
+    }
     if (st->result == PAM_EXP_ABORTED || st->result == PAM_EXP_DONE) {
         out->valve_V = st->result == PAM_EXP_DONE ? prm->valve_voltage_min_V
                                                    : prm->valve_safe_voltage_V;
         out->result = st->result;
         out->abort_reason = st->abort_reason;
+        st->tick += 1u;
         return st->result;
-    }
-    if (st->tick == 0u) {
-        pam_exp_log_session(st, out);
-        pam_exp_filter(st, in->p_Pa, 1);
     }
     s = &pam_exp_program[st->step];
     if (st->step_tick == 0u && (s->op == PAM_EXP_OP_RAMP || s->op == PAM_EXP_OP_VENT ||

@@ -11,6 +11,7 @@ import struct
 import numpy as np
 import pytest
 
+from pamgen.cli.main import main
 from pamgen.codegen.cbuild import compile_c
 from pamgen.codegen.experiments import write_experiments
 from pamgen.codegen.outdir import OutputError
@@ -204,6 +205,23 @@ def test_parameters_of_another_rig_are_refused(lib):
     assert s.rc == ABORTS["params"]
     out = s.step(0.0, P0)
     assert out.result == 3 and out.valve_V == pytest.approx(U_SAFE)
+    # the log says why: the session, then the abort with its reason, once
+    assert s.kinds() == ["session", "abort"]
+    assert lg.EVENT.unpack(s.records[1][1])[0] == ABORTS["params"]
+    s.step(0.0, P0)
+    assert s.kinds() == ["session", "abort"]
+
+
+def test_the_command_exits_2_naming_every_bad_key(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[area]\nloads_kg = [30, -5]\nopnening_V = 3\n[valv]\n", encoding="utf-8")
+    rc = main(["experiments", "--experiments", str(bad), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and not (tmp_path / "o").exists()
+    assert "area.opnening_V: unknown key (did you mean 'opening_V'?)" in err
+    assert "[valv]: unknown table" in err and "area.loads_kg[1]: must be > 0, got -5" in err
+    assert main(["experiments", "--out", str(tmp_path / "o"), "-q"]) == 0
+    assert "145 steps" in capsys.readouterr().out
 
 
 def test_output_is_replaced_as_a_transaction(tmp_path):

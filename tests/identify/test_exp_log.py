@@ -181,6 +181,31 @@ def test_an_aborted_log_names_the_reason_and_a_resumed_session_completes_it(sim,
     assert any("aborted" in n for n in notes)
 
 
+def test_a_record_sent_twice_is_read_once(intact, tmp_path):
+    raw = intact.read_bytes()
+    off, code, n = [r for r in _records(raw) if r[1] >= lg.SAMPLE_TYPE][500]
+    rec = raw[off : off + lg.OVERHEAD + n]
+    dup = tmp_path / "dup.bin"
+    dup.write_bytes(raw[: off + len(rec)] + rec + raw[off + len(rec) :])
+    log = read_log(dup)
+    assert log.duplicates == 1 and log.lost_records == 0
+    _, notes = _quiet(check_complete, log)
+    assert notes == [f"{dup}: 1 record(s) sent twice: each read once"]
+    assert [len(r.index) for r in log.runs] == [len(r.index) for r in read_log(intact).runs]
+
+
+def test_sessions_in_one_file_are_a_resumed_session(sim, tmp_path):
+    d, run = sim
+    first = run("first", abort_at_ask=2)
+    second = run("second", first_experiment=1)
+    both = tmp_path / "both.bin"
+    both.write_bytes(first.log.read_bytes() + second.log.read_bytes())
+    log = read_log(both)
+    assert len(log.sessions) == 2 and log.lost_records == 0 and log.damaged_bytes == 0
+    data, _ = _quiet(log_to_data, [both], tmp_path / "d", PARAMS_FILE, partial=True)
+    assert data.rows["volume.csv"] == 8
+
+
 def test_foreign_and_mismatched_logs_are_refused(intact, tmp_path):
     junk = tmp_path / "junk.bin"
     junk.write_bytes(np.random.default_rng(1).integers(0, 256, 5000, dtype=np.uint8).tobytes())
