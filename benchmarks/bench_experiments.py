@@ -31,12 +31,13 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.core.resources import reference_params_file
-from pamgen.identify.exp_log import experiment_spans, read_log
+from pamgen.identify.exp_log import read_log
+from pamgen.identify.exp_log_check import experiment_spans
 from pamgen.identify.exp_volume import clamped_volume
 from pamgen.identify.experiments_chain import ChainResult, compare, run_chain
 from pamgen.identify.io import IdentificationWarning
 from pamgen.identify.write import identify_to_file
-from pamgen.model.experiment_file import EXPERIMENTS
+from pamgen.model.experiment_log import EXPERIMENTS
 from pamgen.model.param_io import ParameterWarning, load_params
 
 #: the accuracy docs/identification.md states (effects' aims, clean data's tolerances)

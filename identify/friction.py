@@ -123,7 +123,7 @@ def _cruise_samples(
     hysteresis: float = 0.0,
 ) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
     p0, g, eps = gas.ambient_pressure_Pa, load.gravity_m_per_s2, load.friction_tanh_velocity_m_per_s
-    out: list[list[np.ndarray]] = [[], [], [], [], []]
+    out: list[list[np.ndarray]] = [[], [], [], [], [], []]
     speeds = []
     for ix in runs(tab):
         m = constant_per_run(tab, ix, "load_kg")
@@ -152,7 +152,8 @@ def _cruise_samples(
         y = (p - offset_Pa - p0) * a_z - m * (g + a)
         # what a reading that lags by tau hides of the force: tau A(z) (1 - alpha s) dp/dt
         lag = a_z * pdot
-        for lst, arr in zip(out, (z, v, y, np.full(t.size, m), lag), strict=True):
+        hys = np.sign(v) * (p - offset_Pa - p0) * npoly.polyval(z, area)  # -dy/d alpha
+        for lst, arr in zip(out, (z, v, y, np.full(t.size, m), lag, hys), strict=True):
             lst.append(arr[keep])
         speeds.append(float(np.median(v[keep])))
     if not speeds:
@@ -161,8 +162,8 @@ def _cruise_samples(
             "no constant-velocity samples found (|zddot| < "
             f"{CRUISE_ACCEL} m/s^2, |zdot| > {MIN_SPEED_EPS} eps)",
         )
-    z, v, y, mm, lag = (np.concatenate(x) for x in out)
-    return tab.path, z, v, y, mm, lag, np.array(speeds), list(tab.notes)
+    z, v, y, mm, lag, hys = (np.concatenate(x) for x in out)
+    return tab.path, z, v, y, mm, lag, hys, np.array(speeds), list(tab.notes)
 
 
 def _distinct(speeds: np.ndarray) -> list[float]:
@@ -212,7 +213,7 @@ def identify_friction(
     IdentificationError
         Bad file, no cruising samples, a clearly negative coefficient.
     """
-    src, z, v, y, mm, lag, run_speeds, notes = _cruise_samples(
+    src, z, v, y, mm, lag, hys, run_speeds, notes = _cruise_samples(
         tab, area, gas, load, offset_Pa, hysteresis
     )
     if z.size < MIN_POINTS:
@@ -259,13 +260,16 @@ def identify_friction(
     tau, tau_se = 0.0, 0.0
     if "viscous" in names and len(np.unique(mm)) >= 2:
         # a lagging pressure reading looks like viscous friction, growing with the load: with
-        # two loads and two speeds it separates; kept only when significant
-        sol_l, se_l, X_l = _lstsq([*cols, -lag], nuis, rhs)
+        # two loads and two speeds it separates; kept only when significant, and then f_c and
+        # f_v are fitted with it and the hysteresis share's error removed
+        # with the ramps' hysteresis share refined too: its error is, like the lag, a force
+        # growing with the load that changes sign with the motion
+        sol_l, se_l, X_l = _lstsq([*cols, -lag, -hys], nuis, rhs)
         k = len(names)
         se_tau = float(se_l[k] * np.sqrt(_samples_per_window(tab)))  # correlated samples
         if abs(sol_l[k]) > LAG_SIGNIFICANCE * se_tau:
             tau, tau_se = float(sol_l[k]), se_tau
-            rhs = rhs + tau * lag
+            rhs = rhs + tau * lag + float(sol_l[k + 1]) * hys  # both removed: f_c, f_v as fitted
             sol, se, X = _lstsq([*cols], nuis, rhs)
             notes.append(
                 warn(

@@ -25,10 +25,11 @@ from pathlib import Path
 
 from pamgen.codegen.outdir import check_replaceable
 from pamgen.codegen.outdir_write import output_path, write_output
-from pamgen.identify.exp_log import LogError, LogFile, Run, check_complete, read_log, warn
+from pamgen.identify.exp_log import LogError, LogFile, Run, read_log, warn
+from pamgen.identify.exp_log_check import check_complete
 from pamgen.identify.exp_volume import MAX_SPREAD, ClampedVolume, VolumeError, clamped_volume
 from pamgen.identify.io import write_csv
-from pamgen.model.experiment_file import EXPERIMENTS
+from pamgen.model.experiment_log import EXPERIMENTS
 from pamgen.model.param_io import parse_params, read_limited
 
 GENERATOR = "pamgen log2data"

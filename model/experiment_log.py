@@ -18,6 +18,9 @@ import binascii
 import math
 import struct
 
+#: the experiments, in the order they run (stated and enforced by the generated sequencer): the
+#: experiment codes of the records
+EXPERIMENTS = ("valve", "volume", "area", "friction")
 SYNC = 0xA5
 #: header (sync, type, len, seq) and CRC, bytes
 HEADER = struct.Struct("<BBBH")

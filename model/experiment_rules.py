@@ -9,10 +9,11 @@ operating range, its hold pressure (:mod:`pamgen.model.experiments`) and its env
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from pamgen.model import experiments as ex
-from pamgen.model.move_check import FITS, check_move
+from pamgen.model.move_check import FITS, SLOWER, check_move
 from pamgen.model.param_errors import Violation
 from pamgen.model.parameters import RigParams
 from pamgen.model.trajectory import KinematicLimits, plan_move
@@ -202,3 +203,30 @@ def _friction(v: dict[str, dict[str, Any]], params: RigParams, ok: Any) -> list[
                     )
                     return out
     return out
+
+
+def fitting_speed(
+    params: RigParams, loads: list[float], v: float, a: float, j: float, z_lo: float, z_hi: float
+) -> float:
+    """The largest speed up to ``v`` whose moves fit the rig's envelope at every load, m/s.
+
+    The moves go from ``z_lo`` to ``z_hi`` and back with the planner limits ``a``, ``j``;
+    :func:`pamgen.model.move_check.check_move` on the parameter file with each load.  ``v``
+    itself when they fit; else ``v`` divided by the check's slowdown (and 2 % more), in whole
+    mm/s, until they do; 0 when no speed fits.
+    """
+    for _ in range(20):
+        worst = 1.0
+        for m in loads:
+            rig = params.replace(load__mass_kg=m)
+            for z0, z1 in ((z_lo, z_hi), (z_hi, z_lo)):
+                chk = check_move(rig, plan_move(z0, z1, KinematicLimits(v, a, j)))
+                if chk.verdict not in (FITS, SLOWER):
+                    return 0.0
+                worst = max(worst, chk.slowdown)
+        if worst <= 1.0:
+            return v
+        v = math.floor(1000.0 * v / (1.02 * worst)) / 1000.0
+        if v < 0.005:
+            return 0.0
+    return 0.0

@@ -18,7 +18,7 @@ from pathlib import Path
 from pamgen.firmware_c.tools import stack_usage
 from pamgen.firmware_c.tools.fwtools import closure, read_elf
 from pamgen.firmware_c.tools.target_measure import image_size
-from pamgen.model.experiment_file import EXPERIMENTS
+from pamgen.model.experiment_keys import EXPERIMENTS
 
 #: the program and its settings (constant data)
 TABLES = ("pam_exp_program", "pam_exp_config")

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from pamgen.firmware_c.tools import fwtools
-from pamgen.identify.exp_log import check_complete, read_log
+from pamgen.identify.exp_log import read_log
+from pamgen.identify.exp_log_check import check_complete
 from pamgen.identify.log2data import log_to_data
 from pamgen.identify.reidentify_scenario import two_rig_scenario
 from pamgen.identify.valve import identify_valve

@@ -12,7 +12,8 @@ import pytest
 
 from pamgen.cli.main import main
 from pamgen.codegen.experiments import write_experiments
-from pamgen.identify.exp_log import LogError, LogWarning, check_complete, read_log
+from pamgen.identify.exp_log import LogError, LogWarning, read_log
+from pamgen.identify.exp_log_check import check_complete
 from pamgen.identify.io import read_csv
 from pamgen.identify.log2data import log_to_data
 from pamgen.model import experiment_log as lg

@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import pytest
 
+from pamgen.identify.exp_log import read_log
+from pamgen.identify.exp_log_check import check_complete
 from pamgen.identify.experiments_chain import run_chain
 from pamgen.identify.reidentify_checks import FIG5_BOUNDS
+from pamgen.model.experiment_log import EXPERIMENTS
 from tests.support.sil_support import PARAMS_FILE, ROOT
 
 SHORT = ROOT / "tests" / "identify" / "experiments_short.toml"
@@ -43,6 +46,15 @@ def test_the_experiments_ran_through_a_115200_baud_uart(chain):
     assert s["requests"] == 12  # vessel, muscle, 4 clamps, unclamp, 3 + 2 loads
     assert 0.1 <= min(abs(f - 1.0) for f in chain.factors.values())
     assert max(abs(f - 1.0) for f in chain.factors.values()) <= 0.3
+
+
+def test_the_log_shows_the_stated_order(chain):
+    log = read_log(chain.run.log)
+    order = [r.experiment for r in log.runs]
+    assert [e for i, e in enumerate(order) if i == 0 or order[i - 1] != e] == list(EXPERIMENTS)
+    steps = [r.step for r in log.runs]
+    assert steps == sorted(steps)  # never a step skipped back or repeated
+    assert log.ended and check_complete(log) == []
 
 
 def test_identified_values_are_within_the_stated_accuracy(chain):
