@@ -32,12 +32,14 @@ from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import cache_dir
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS
+from pamgen.model.float_checks import float_violations
 from pamgen.model.gain_checks import gain_violations, table_violations
 from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
 from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NEVER, SLOWER
 from pamgen.model.param_io import ParameterError
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES
+from pamgen.model.supervision import NOT_STARTED
 from pamgen.model.trajectory import PLAN_FIELDS
 from pamgen.model.truth.plant import TRUTH_STATES
 
@@ -117,6 +119,10 @@ def render_sources(
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
     tab = k.table
     errs = gain_violations(gains) + table_violations(tab)
+    if not errs:  # the step's derived constants as pam_gains_derive computes them in float
+        derive = specs["derive"].fn
+        names = [f"derived[{i}]" for i in range(derive.nnz_out(0))]
+        errs = float_violations(derive, [prm_vals, gains], names)
     if errs:  # before printing: a non-finite constant must be the user's error, not a crash
         raise ParameterError(params_name, errs)
     step("print the C kernels")
@@ -171,7 +177,10 @@ def render_sources(
         "status_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.STATUS_BITS],
         "fault_mask": sg.FAULT_MASK,
         "not_tracking_mask": sg.NOT_TRACKING_MASK,
-        "state_machine": sg.STATE_MACHINE_DOC.splitlines(),
+        "supervision_mask": sg.SUPERVISION_MASK,
+        "not_started_mode": c_literal(NOT_STARTED, nm.P),
+        "start_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.START_BITS],
+        "state_machine": _prefixed(sg.STATE_MACHINE_DOC, prefix).splitlines(),
         "plant_states": PLANT_STATES,
         "kernels": SimpleNamespace(**emitted),
         "runtime": SimpleNamespace(**runtime),

@@ -73,6 +73,11 @@ class Run:
         return self.n_expected is not None
 
     @property
+    def usable(self) -> bool:
+        """Its end record was read and the run was not aborted (its samples are data)."""
+        return self.complete and self.end_reason != "aborted"
+
+    @property
     def n_lost(self) -> int:
         """Samples missing (the end record's count minus those read)."""
         return (self.n_expected - len(self.index)) if self.n_expected is not None else 0

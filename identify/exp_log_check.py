@@ -11,6 +11,43 @@ from __future__ import annotations
 from pamgen.identify.exp_log import LogError, LogFile, exp_name, warn
 from pamgen.model import experiment_log as lg
 from pamgen.model.experiment_log import EXPERIMENTS
+from pamgen.model.signals import START_BITS, STATUS_BITS
+
+
+def _bit_names(value: float, bits: tuple[tuple[str, int, str], ...]) -> str:
+    """The names of the bits set in ``value`` (a bit field logged as a real), ``|``-joined."""
+    v = int(value) if value == value and 0 <= value < 2**32 else 0
+    names = [n for n, bit, _ in bits if v & bit]
+    return " | ".join(names) if names else "none"
+
+
+def abort_text(code: int, value: float, limit: float) -> str:
+    """What an ABORT record says: its reason, and its value and limit (bit fields by name).
+
+    Parameters
+    ----------
+    code : int
+        The abort reason (:data:`pamgen.model.experiment_log.ABORTS`).
+    value, limit : float
+        The record's two reals: for ``start`` the ``PAM_START_*`` bits and the pressure
+        reading (Pa), for ``supervision`` and ``controller`` the controller's status bits
+        (``supervision``: and the position, m); else the value and the limit it broke.
+
+    Returns
+    -------
+    str
+        One sentence.
+    """
+    name, reason = next(((n, t) for n, (c, t) in lg.ABORTS.items() if c == code), ("", "unknown"))
+    if name == "start":
+        return (
+            f"{reason} (refused: {_bit_names(value, START_BITS)}; pressure reading {limit:.6g} Pa)"
+        )
+    if name == "supervision":
+        return f"{reason} (status {_bit_names(value, STATUS_BITS)}; at z = {limit:.6g} m)"
+    if name == "controller":
+        return f"{reason} (status {_bit_names(value, STATUS_BITS)})"
+    return f"{reason} (value {value:.6g}, limit {limit:.6g})"
 
 
 def check_complete(log: LogFile, partial: bool = False) -> list[str]:
@@ -58,10 +95,9 @@ def check_complete(log: LogFile, partial: bool = False) -> list[str]:
         where = f" in {r.describe()} (step {r.step}) after {len(r.index)} samples"
     if log.aborted is not None:
         a = log.aborted
-        reason = next((t for _, (c, t) in lg.ABORTS.items() if c == a["code"]), "unknown")
         text = (
             f"the experiments aborted in step {a['step']:g} ({exp_name(int(a['experiment']))}"
-            f", run {a['run']:g}): {reason} (value {a['a']:.6g}, limit {a['b']:.6g})"
+            f", run {a['run']:g}): {abort_text(int(a['code']), a['a'], a['b'])}"
         )
         if not partial:
             raise LogError(p, text + "; --partial uses the runs completed before it")

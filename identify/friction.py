@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
+from pamgen.identify.adequacy import window_samples
 from pamgen.identify.area import read_area
 from pamgen.identify.fit import (
     REVERSAL_TRAVEL_M,
@@ -35,7 +36,14 @@ from pamgen.identify.fit import (
     since_reversal,
     smooth,
 )
-from pamgen.identify.io import IdentificationError, Table, constant_per_run, runs, warn
+from pamgen.identify.io import (
+    IdentificationError,
+    Table,
+    constant_per_run,
+    runs,
+    sample_period,
+    warn,
+)
 from pamgen.model.parameters import Gas, Load
 
 #: local fit length for zdot, zddot and the pressure, s
@@ -48,9 +56,14 @@ MIN_SPEED_EPS = 3.0
 SPEED_RATIO = 1.3
 #: fewest cruising samples
 MIN_POINTS = 50
-#: a sensor lag counts beyond this many standard errors (the least-squares ones times the
-#: square root of the smoothing window's sample count: neighbouring samples share their noise)
+#: a sensor lag counts beyond this many standard errors (corrected, as all of them here, for
+#: the correlation of neighbouring smoothed samples)
 LAG_SIGNIFICANCE = 4.0
+#: a run's mean force residual beyond this share of its weight is another load (2 %: 18 N at
+#: 90 kg, beyond the 10 % aim of a bearing's f_c of 14 N by far)
+RUN_OFFSET_MAX = 0.02
+#: ... and beyond this many of its standard errors
+RUN_SIGNIFICANCE = 5.0
 
 
 @dataclass(frozen=True)
@@ -64,7 +77,8 @@ class FrictionFit:
     identified : tuple of str
         Which of ``"coulomb"``, ``"viscous"`` come from the data.
     stderr : dict of str to float
-        Formal standard errors (samples are correlated in time: read as a lower bound).
+        Standard errors, corrected for the correlation of neighbouring smoothed samples
+        (the residual variance times the samples of a smoothing window, as the ramps' fit).
     speeds_m_per_s : tuple of float
         Distinct cruise speeds found (signed).
     stats : FitStats
@@ -73,6 +87,8 @@ class FrictionFit:
         Cruising samples: velocity and friction force ``y - d(z)`` (for plots).
     z_m, load_kg, residual_N : numpy.ndarray
         Their position, load and fit residual (for the adequacy checks).
+    sample_period_s : float
+        Sample period of ``friction.csv``, s.
     source : Path
         The file.
     notes : list of str
@@ -95,6 +111,7 @@ class FrictionFit:
     z_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     load_kg: np.ndarray = field(default_factory=lambda: np.zeros(0))
     residual_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sample_period_s: float = 0.0
     sensor_lag_s: float = 0.0
 
 
@@ -111,7 +128,7 @@ def read_friction(path: str | Path) -> Table:
     Table
         Its columns.
     """
-    return read_area(path)
+    return read_area(path, WINDOW_S)
 
 
 def _cruise_samples(
@@ -121,9 +138,20 @@ def _cruise_samples(
     load: Load,
     offset_Pa: float = 0.0,
     hysteresis: float = 0.0,
-) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
+) -> tuple[
+    Path,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    list[str],
+    np.ndarray,
+]:
     p0, g, eps = gas.ambient_pressure_Pa, load.gravity_m_per_s2, load.friction_tanh_velocity_m_per_s
-    out: list[list[np.ndarray]] = [[], [], [], [], [], []]
+    out: list[list[np.ndarray]] = [[], [], [], [], [], [], []]
     speeds = []
     for ix in runs(tab):
         m = constant_per_run(tab, ix, "load_kg")
@@ -153,7 +181,8 @@ def _cruise_samples(
         # what a reading that lags by tau hides of the force: tau A(z) (1 - alpha s) dp/dt
         lag = a_z * pdot
         hys = np.sign(v) * (p - offset_Pa - p0) * npoly.polyval(z, area)  # -dy/d alpha
-        for lst, arr in zip(out, (z, v, y, np.full(t.size, m), lag, hys), strict=True):
+        run = np.full(t.size, tab["run"][ix[0]])
+        for lst, arr in zip(out, (z, v, y, np.full(t.size, m), lag, hys, run), strict=True):
             lst.append(arr[keep])
         speeds.append(float(np.median(v[keep])))
     if not speeds:
@@ -162,8 +191,54 @@ def _cruise_samples(
             "no constant-velocity samples found (|zddot| < "
             f"{CRUISE_ACCEL} m/s^2, |zdot| > {MIN_SPEED_EPS} eps)",
         )
-    z, v, y, mm, lag, hys = (np.concatenate(x) for x in out)
-    return tab.path, z, v, y, mm, lag, hys, np.array(speeds), list(tab.notes)
+    z, v, y, mm, lag, hys, rr = (np.concatenate(x) for x in out)
+    return tab.path, z, v, y, mm, lag, hys, np.array(speeds), list(tab.notes), rr
+
+
+def _check_runs_agree(
+    src: Path, res: np.ndarray, run: np.ndarray, mass: np.ndarray, g: float, n_w: int
+) -> None:
+    """Raise if some runs need a different force than the others to move (another load).
+
+    Every run of the moves obeys the same force balance: after the fit its residual averages
+    to zero up to noise.  A run whose mean residual is beyond :data:`RUN_OFFSET_MAX` of its
+    weight and beyond :data:`RUN_SIGNIFICANCE` standard errors holds another force than its
+    ``load_kg`` says: a heavier or lighter load, a run of another rig mixed in, a changed set-up.
+    Checked before the friction's sign, whose error it would otherwise appear as.
+    """
+    bad = []
+    for r in np.unique(run):
+        sel = run == r
+        mean = float(np.mean(res[sel]))
+        # the run's own noise (its scatter about its mean): the others' offsets do not count
+        se = float(np.std(res[sel])) / np.sqrt(max(1.0, sel.sum() / n_w))
+        weight = float(np.mean(mass[sel])) * g
+        if abs(mean) > max(RUN_SIGNIFICANCE * se, RUN_OFFSET_MAX * weight):
+            bad.append((r, mean, weight))
+    if not bad:
+        return
+    heavy = sorted(r for r, mean, _ in bad if mean > 0)
+    light = sorted(r for r, mean, _ in bad if mean < 0)
+
+    def runs_text(rs: list[float]) -> str:
+        shown = ", ".join(f"{x:g}" for x in rs[:8]) + (", ..." if len(rs) > 8 else "")
+        return f"run{'s' * (len(rs) > 1)} {shown}"
+
+    means = {r: mean for r, mean, _ in bad}
+    if heavy and light:  # two groups: the difference between them is the other load
+        dF = float(np.median([means[r] for r in heavy]) - np.median([means[r] for r in light]))
+        what = f"{runs_text(heavy)} need {dF:.3g} N ({dF / g:.3g} kg) more than {runs_text(light)}"
+    else:
+        rs, sign = (heavy, 1.0) if heavy else (light, -1.0)
+        dF = float(np.median([sign * means[r] for r in rs]))
+        word = "more" if sign > 0 else "less"
+        what = f"{runs_text(rs)} need {dF:.3g} N ({dF / g:.3g} kg) {word} than the others"
+    raise IdentificationError(
+        src,
+        f"the runs do not share one force balance: {what}, beyond {100 * RUN_OFFSET_MAX:g} % "
+        "of their weight: a load other than their load_kg, runs of another rig mixed in, or a "
+        "changed set-up (the friction fit would absorb it as a wrong f_c)",
+    )
 
 
 def _distinct(speeds: np.ndarray) -> list[float]:
@@ -213,7 +288,7 @@ def identify_friction(
     IdentificationError
         Bad file, no cruising samples, a clearly negative coefficient.
     """
-    src, z, v, y, mm, lag, hys, run_speeds, notes = _cruise_samples(
+    src, z, v, y, mm, lag, hys, run_speeds, notes, run_ids = _cruise_samples(
         tab, area, gas, load, offset_Pa, hysteresis
     )
     if z.size < MIN_POINTS:
@@ -256,7 +331,9 @@ def identify_friction(
         - (0.0 if "coulomb" in names else fc * np.tanh(v / eps))
         - (0.0 if "viscous" in names else fv * v)
     )
-    sol, se, X = _lstsq([*cols], nuis, rhs)
+    dt = sample_period(tab)
+    n_w = window_samples(WINDOW_S, dt)  # neighbouring smoothed samples share their noise
+    sol, se, X = _lstsq([*cols], nuis, rhs, n_w)
     tau, tau_se = 0.0, 0.0
     if "viscous" in names and len(np.unique(mm)) >= 2:
         # a lagging pressure reading looks like viscous friction, growing with the load: with
@@ -264,13 +341,12 @@ def identify_friction(
         # f_v are fitted with it and the hysteresis share's error removed
         # with the ramps' hysteresis share refined too: its error is, like the lag, a force
         # growing with the load that changes sign with the motion
-        sol_l, se_l, X_l = _lstsq([*cols, -lag, -hys], nuis, rhs)
+        sol_l, se_l, _ = _lstsq([*cols, -lag, -hys], nuis, rhs, n_w)
         k = len(names)
-        se_tau = float(se_l[k] * np.sqrt(_samples_per_window(tab)))  # correlated samples
-        if abs(sol_l[k]) > LAG_SIGNIFICANCE * se_tau:
-            tau, tau_se = float(sol_l[k]), se_tau
+        if abs(sol_l[k]) > LAG_SIGNIFICANCE * se_l[k]:
+            tau, tau_se = float(sol_l[k]), float(se_l[k])
             rhs = rhs + tau * lag + float(sol_l[k + 1]) * hys  # both removed: f_c, f_v as fitted
-            sol, se, X = _lstsq([*cols], nuis, rhs)
+            sol, se, X = _lstsq([*cols], nuis, rhs, n_w)
             notes.append(
                 warn(
                     src,
@@ -280,6 +356,7 @@ def identify_friction(
                     "lag)",
                 )
             )
+    _check_runs_agree(src, rhs - X @ sol, run_ids, mm, load.gravity_m_per_s2, n_w)
     est = dict(zip(names, sol[: len(names)], strict=True))
     err = dict(zip(names, se[: len(names)], strict=True))
     for key, label in (("coulomb", "f_c"), ("viscous", "f_v")):
@@ -312,22 +389,21 @@ def identify_friction(
         z,
         mm,
         res,
+        dt,
         tau,
     )
 
 
 def _lstsq(
-    cols: list[np.ndarray], nuis: np.ndarray, rhs: np.ndarray
+    cols: list[np.ndarray], nuis: np.ndarray, rhs: np.ndarray, n_w: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Linear least squares of ``rhs`` on the columns and the nuisance d(z): (sol, se, X)."""
+    """Linear least squares of ``rhs`` on the columns and the nuisance d(z): (sol, se, X).
+
+    The standard errors take the residual variance times ``n_w``, the samples of a smoothing
+    window (neighbouring smoothed samples share their noise).
+    """
     X = np.column_stack([*cols, nuis])
     sol, *_ = np.linalg.lstsq(X, rhs, rcond=None)
     res = rhs - X @ sol
-    cov = np.linalg.pinv(X.T @ X) * float(res @ res) / max(1, rhs.size - X.shape[1])
+    cov = np.linalg.pinv(X.T @ X) * float(res @ res) / max(1, rhs.size - X.shape[1]) * n_w
     return sol, np.sqrt(np.abs(np.diag(cov))), X
-
-
-def _samples_per_window(tab: Table) -> float:
-    """Samples in one smoothing window: neighbouring smoothed samples share their noise."""
-    dt = float(np.median(np.diff(tab["t_s"][: min(len(tab), 200)])))
-    return max(1.0, WINDOW_S / dt) if dt > 0 else 1.0

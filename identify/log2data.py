@@ -68,13 +68,13 @@ class DataSet:
 
 
 def _select(logs: list[LogFile]) -> dict[str, list[Run]]:
-    """Each experiment's complete runs, from the last session that completed any of them."""
+    """Each experiment's complete runs (not aborted), from the last session that completed any."""
     out: dict[str, list[Run]] = {}
     for e in EXPERIMENTS:
         found: list[Run] = []
         for log in logs:
             for s in range(len(log.sessions)):
-                runs = [r for r in log.runs if r.session == s and r.experiment == e and r.complete]
+                runs = [r for r in log.runs if r.session == s and r.experiment == e and r.usable]
                 if runs:
                     found = runs
         out[e] = found

@@ -10,6 +10,8 @@ here.
 from __future__ import annotations
 
 import hashlib
+import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +22,7 @@ from pamgen.core.resources import cache_dir
 from pamgen.identify.reidentify_scenario import two_rig_scenario
 from pamgen.identify.simulated_data import truth_vector
 from pamgen.model import signals as sg
+from pamgen.model.param_io import load_params
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.sim.report import metrics
 from pamgen.sim.rig_loop import LoopRunner, pressure_noise
@@ -102,7 +105,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
         [zd, rng.uniform(-0.3, 0.3, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)]
     )
     # one mapped call (the same instructions per point as rc.init_state, bit-identical)
-    st = np.asarray(rc.kernels.init.map(n)(prm, gains, y.T, r.T), float).T
+    st = np.asarray(rc.kernels.init.map(n)(prm, gains, y.T, r.T, np.zeros((1, n)))[0], float).T
     # perturb the observer and the estimate (not the age counters: their values are discrete)
     spread = {"rho_dis_N": 200.0, "rho_force_N": 400.0, "z_err_hat_m": 1e-5}
     spread |= {"zdot_hat_m_per_s": 1e-2, "zddot_hat_m_per_s2": 0.1, "p_pred_Pa": 500.0}
@@ -215,6 +218,27 @@ def _build_sil(gen: Path, box: dict[str, Any]) -> None:
         box["error"] = exc
 
 
+def _base_sources(base_path: Path, tmp: Path) -> Path:
+    """Generated sources of the old controller (``--base``), for the comparison.
+
+    The cached ones of the simulations (:func:`pamgen.sim.simulate.generated_dir_for`); a base
+    whose loop breaks a margin bound (the gate refuses it there) is generated into ``tmp`` with
+    the bounds only warned about: it is run for comparison, not shipped.
+    """
+    # deferred: importing them at the top would load CasADi, Jinja2 with this module
+    from pamgen.codegen.generate import generate
+    from pamgen.model.margin_gate import MarginError, MarginWarning
+    from pamgen.sim.simulate import generated_dir_for
+
+    try:
+        return generated_dir_for(load_params(base_path))
+    except MarginError:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MarginWarning)
+            generate(base_path, tmp / "generated", margins="warn")
+        return tmp / "generated"
+
+
 def fig5_check(
     truth_path: Path,
     params_path: Path,
@@ -256,16 +280,19 @@ def fig5_check(
     from pamgen.sim.simulate import run_c
 
     out: dict[str, Any] = {}
-    for tag, ctrl, gen in (("new", params_path, generated), ("old", base_path, None)):
-        sc = two_rig_scenario("fig5", truth_path, ctrl, name=f"fig5_{tag}")
-        if effects is None:
-            res = run_c(sc, generated_dir=gen)
-        else:
-            runner = LoopRunner.for_scenario(sc, generated_dir=gen)
-            noise = pressure_noise(sc.n_steps, effects.pressure_noise_Pa, sc.truth["seed"])
-            res = runner.run(truth_vector(truth_path, effects), noise)
-        out[tag] = metrics(res, sc.controller_params().controller.sample_period_s, sc.duration_s)
-        out[f"{tag}_result"] = res
+    with tempfile.TemporaryDirectory(prefix="pamgen-base-") as tmp:
+        old = _base_sources(base_path, Path(tmp))
+        for tag, ctrl, gen in (("new", params_path, generated), ("old", base_path, old)):
+            sc = two_rig_scenario("fig5", truth_path, ctrl, name=f"fig5_{tag}")
+            if effects is None:
+                res = run_c(sc, generated_dir=gen)
+            else:
+                runner = LoopRunner.for_scenario(sc, generated_dir=gen)
+                noise = pressure_noise(sc.n_steps, effects.pressure_noise_Pa, sc.truth["seed"])
+                res = runner.run(truth_vector(truth_path, effects), noise)
+            ts = sc.controller_params().controller.sample_period_s
+            out[tag] = metrics(res, ts, sc.duration_s)
+            out[f"{tag}_result"] = res
     m = out["new"]
     bad = [f"{k} = {m[k]:.4g} > {b:.4g}" for k, b in FIG5_BOUNDS.items() if not m[k] <= b]
     if m["fault_steps"]:

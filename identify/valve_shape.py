@@ -154,6 +154,7 @@ def fit_iso(
     y: np.ndarray,
     start: tuple[float, float, float],
     leak_start: float | None = None,
+    corr_samples: float = 1.0,
 ) -> IsoFit:
     """Least-squares ISO 6358 fit of measured flows.
 
@@ -167,6 +168,8 @@ def fit_iso(
         ``(c, u0, h)`` of the Saint-Venant fit (the start).
     leak_start : float, optional
         Fit a closed-centre leakage too (:func:`iso_leak_flow`), from this area, m^2.
+    corr_samples : float
+        Samples per independent error (the smoothing window): scales the standard errors.
 
     Returns
     -------
@@ -186,21 +189,26 @@ def fit_iso(
             flow = flow + iso_leak_flow(gas, p, th[4], th[1])
         return (flow - y) / ys
 
-    lo, hi = [1e-3, 0.01, -10.0, 0.0], [1e3, 0.95, 10.0, 10.0]
+    # the zero lies between the voltages used, the half-width below their span (the start,
+    # the Saint-Venant fit, is moved inside these bounds: least_squares needs a feasible start)
+    span = max(float(np.ptp(u)), 1e-6)
+    lo = np.array([1e-3, 0.01, float(np.min(u)), 0.0] + ([0.0] if leak else []))
+    hi = np.array([1e3, 0.95, float(np.max(u)), span] + ([1e4] if leak else []))
+    inset = 1e-9 * (hi - lo)
+
+    def start_at(b0: float) -> np.ndarray:
+        x0 = np.array([1.0, b0, start[1], start[2]] + ([1.0] if leak else []))
+        return np.clip(x0, lo + inset, hi - inset)
+
     sols = [
-        least_squares(
-            resid,
-            np.array([1.0, b0, start[1], start[2]] + ([1.0] if leak else [])),
-            bounds=(lo + ([0.0] if leak else []), hi + ([1e4] if leak else [])),
-            x_scale="jac",
-        )
+        least_squares(resid, start_at(b0), bounds=(lo, hi), x_scale="jac")
         for b0 in (0.2, 0.35, 0.5)
     ]
     best = min(sols, key=lambda s: float(s.cost))
     theta = best.x * scale
     r = best.fun * ys
     # covariance in the scaled (well-conditioned) variables, then back to physical units
-    s2 = float(best.fun @ best.fun) / max(1, r.size - scale.size)
+    s2 = float(best.fun @ best.fun) / max(1, r.size - scale.size) * corr_samples
     cov = np.linalg.pinv(best.jac.T @ best.jac) * s2
     se = np.sqrt(np.abs(np.diag(cov))) * scale
     names = (

@@ -207,6 +207,48 @@ KEYS: tuple[Key, ...] = (
     ),
     _k(
         "limits",
+        "start_hold_band",
+        ">0",
+        "1",
+        "the controller's start check at a friction hand-over: the measured force (p - p0) A(z) "
+        "within this share of the load's weight (supervision.hold_band, widened for a first "
+        "guess: a 30 % wrong area, the trolley still rising out of the lift)",
+        "max(0.5, supervision.hold_band)",
+        lambda p, r: max(0.5, p.supervision.hold_band),
+    ),
+    _k(
+        "limits",
+        "flow_uncertainty",
+        ">0",
+        "1",
+        "the controller's supervision.flow_uncertainty during the friction moves (widened for a "
+        "first guess: its valve and volume may be 30 % off)",
+        "max(0.6, supervision.flow_uncertainty)",
+        lambda p, r: max(0.6, p.supervision.flow_uncertainty),
+    ),
+    _k(
+        "limits",
+        "pressure_drift_Pa_per_s",
+        ">0",
+        "Pa/s",
+        "the controller's supervision.pressure_drift_Pa_per_s during the friction moves (widened "
+        "for a first guess: its dead zone may be 30 % off)",
+        "max(6e4, supervision.pressure_drift_Pa_per_s)",
+        lambda p, r: max(6e4, p.supervision.pressure_drift_Pa_per_s),
+    ),
+    _k(
+        "limits",
+        "jerk_uncertainty_m_per_s3",
+        ">0",
+        "m/s^3",
+        "the controller's supervision.jerk_uncertainty_m_per_s3 during the friction moves (the "
+        "encoder's gate, widened for a first guess: a 30 % wrong area or mass is a force the "
+        "prediction misses)",
+        "20 x supervision.jerk_uncertainty_m_per_s3",
+        lambda p, r: 20.0 * p.supervision.jerk_uncertainty_m_per_s3,
+    ),
+    _k(
+        "limits",
         "vent_margin_Pa",
         ">0",
         "Pa",

@@ -67,6 +67,15 @@ ABORTS: dict[str, tuple[int, str]] = {
     "operator": (10, "the operator aborted"),
     "operator_timeout": (11, "an operator step was not acknowledged in time"),
     "params": (12, "the parameters differ from those the experiments were generated from"),
+    "start": (
+        13,
+        "the controller refused to start: a reading outside validity, or a pressure that does "
+        "not hold the load set",
+    ),
+    "supervision": (
+        14,
+        "the controller's sensor supervision stopped the move: a persistent sensor fault",
+    ),
 }
 #: how a run ended (RUN_END)
 END_REASONS = {0: "condition", 1: "time", 2: "aborted"}

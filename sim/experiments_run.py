@@ -115,6 +115,8 @@ def run_experiments(
     max_ticks: int = 0,
     link_bytes_per_s: float = 11520.0,
     abort_at_ask: int = 0,
+    load_factor: float = 1.0,
+    p_stuck_above_m: float | None = None,
     timeout_s: float = 600.0,
 ) -> ExperimentRun:
     """Run the experiments on the independent plant ``rig``; the log goes to ``log``.
@@ -139,6 +141,11 @@ def run_experiments(
         The UART's rate (0: unlimited).
     abort_at_ask : int
         The simulated operator answers "abort" to this request (1-based; 0: never).
+    load_factor : float
+        The simulated operator sets this many times the load asked (1: the right load).
+    p_stuck_above_m : float, optional
+        The pressure reading sticks at its value from the first sample the trolley is above
+        this position, m (a failed sensor; default: never).
     timeout_s : float
         Wall-clock limit.
 
@@ -168,6 +175,10 @@ def run_experiments(
     ]
     if noise_Pa is not None:
         args += ["--noise", repr(noise_Pa)]
+    if load_factor != 1.0:
+        args += ["--load-factor", repr(load_factor)]
+    if p_stuck_above_m is not None:
+        args += ["--p-stuck-above", repr(p_stuck_above_m)]
     t0 = time.perf_counter()
     res = subprocess.run(args, capture_output=True, text=True, check=False, timeout=timeout_s)
     wall = time.perf_counter() - t0

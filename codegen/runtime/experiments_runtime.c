@@ -417,6 +417,16 @@ static int pam_exp_move(pam_exp_state_t *st, const pam_exp_step_t *s, const pam_
         pam_exp_abort(st, out, PAM_EXP_ABORT_CONTROLLER, (pam_real)status, PAM_R(0.0));
         return 0;
     }
+    if ((status & (PAM_STATUS_SAFE_STOP | PAM_STATUS_BRAKE_REQUEST)) != 0u) {
+        /* the supervision's stop (a persistent sensor fault): this run's data are not the
+           rig's, and the program cannot go on without the operator: the safe voltage */
+        *flags |= PAM_EXP_FLAG_FAULT;
+        pam_exp_abort(st, out, PAM_EXP_ABORT_SUPERVISION, (pam_real)status, in->z_m);
+        return 0;
+    }
+    if ((status & (PAM_STATUS_P_FAULT | PAM_STATUS_Z_FAULT | PAM_STATUS_Z_FROZEN)) != 0u) {
+        *flags |= PAM_EXP_FLAG_FAULT; /* a reading the supervision replaced by its prediction */
+    }
     if ((status & PAM_STATUS_VALVE_SATURATED) != 0u) {
         *flags |= PAM_EXP_FLAG_SATURATED;
     }
@@ -440,8 +450,15 @@ static void pam_exp_control(const pam_params_t *prm, pam_exp_state_t *st,
 {
     pam_meas_t meas;
     unsigned int bad;
+    unsigned int refused;
     st->prm_load = *prm;
     st->prm_load.load_mass_kg = s->load_kg;
+    /* the supervision's model allowances of a first guess: its area, valve, volume and dead
+       zone may be 30 % off, and at the hand-over the trolley still rises out of the lift */
+    st->prm_load.supervision_hold_band = pam_exp_config.start_hold_band;
+    st->prm_load.supervision_flow_uncertainty = pam_exp_config.flow_uncertainty;
+    st->prm_load.supervision_pressure_drift_Pa_per_s = pam_exp_config.pressure_drift_Pa_per_s;
+    st->prm_load.supervision_jerk_uncertainty_m_per_s3 = pam_exp_config.jerk_uncertainty_m_per_s3;
     bad = pam_gains_compute(&st->prm_load, &st->gains);
     if (bad != 0u) {
         pam_exp_abort(st, out, PAM_EXP_ABORT_GAINS, (pam_real)bad, PAM_R(0.0));
@@ -451,7 +468,13 @@ static void pam_exp_control(const pam_params_t *prm, pam_exp_state_t *st,
     meas.p_Pa = in->p_Pa;
     pam_traj_plan(in->z_m, in->z_m, PAM_R(1.0), PAM_R(1.0), PAM_R(1.0), st->plan);
     pam_traj_eval(st->plan, PAM_R(0.0), &st->ref);
-    pam_ctrl_init(&st->prm_load, &st->gains, &meas, &st->ref, &st->ctrl);
+    /* the trolley is in the air after the lift (no brake holds it): the start checks that the
+       pressure holds the load the operator set, within limits.start_hold_band */
+    refused = pam_ctrl_init(&st->prm_load, &st->gains, &meas, &st->ref, 0u, &st->ctrl);
+    if (refused != 0u) {
+        pam_exp_abort(st, out, PAM_EXP_ABORT_START, (pam_real)refused, in->p_Pa);
+        return;
+    }
     (void)pam_ctrl_step(&st->prm_load, &st->gains, &st->ctrl, &meas, &st->ref, &st->ctrl_out);
     st->u_V = st->ctrl_out.valve_V;
     st->z_ref_end_m = in->z_m;
@@ -649,6 +672,12 @@ const char *pam_exp_abort_text(uint32_t reason)
         return "an operator step was not acknowledged in time";
     case PAM_EXP_ABORT_PARAMS:
         return "the parameters differ from those the experiments were generated from";
+    case PAM_EXP_ABORT_START:
+        return "the controller refused to start: a reading outside validity, or a pressure that "
+               "does not hold the load set (value: the PAM_START_* bits)";
+    case PAM_EXP_ABORT_SUPERVISION:
+        return "the controller's sensor supervision stopped the move: a persistent sensor fault "
+               "(value: the status bits)";
     default:
         return "unknown";
     }

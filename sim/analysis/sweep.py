@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from pamgen.model.loop_linear import Linearizer, LoopSettings
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.sim import harness
-from pamgen.sim.analysis.linear import Linearizer, LoopSettings
 from pamgen.sim.result import record_columns
 from pamgen.sim.simulate import generated_dir_for, library, run_truth, truth_settings
 
@@ -92,7 +92,7 @@ def run_loop(
     t_mid_s : float
         When the reference passes z, s.
     spool_tau_s, delay_samples, substeps : float, int, int
-        As :class:`pamgen.sim.analysis.linear.LoopSettings`.
+        As :class:`pamgen.model.loop_linear.LoopSettings`.
     generated_dir : Path, optional
         Generated sources of ``params`` (default: generated and cached).
 

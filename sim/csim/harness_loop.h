@@ -151,6 +151,10 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
     pam_hn_planner_t planner;
     pam_state_t st;
     pam_gains_t g;
+    /* the controller's parameters; with the outer loop off the pressure supervision's model of
+     * the loop does not hold (the encoder reads the set point): its residual gets an unbounded
+     * allowance, so an off run shows the inner loop alone (model.supervision) */
+    pam_params_t cprm = *ctrl;
     int k, i;
 
     res->n_faults = 0;
@@ -159,7 +163,10 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
         && ncol != tail + PAM_HN_NTAIL + PAM_N_STATE) {
         return -1;
     }
-    pam_hn_gains(ctrl, gains, control_on, &g);
+    if (!control_on) {
+        cprm.supervision_pressure_drift_Pa_per_s = (pam_real)1e9;
+    }
+    pam_hn_gains(&cprm, gains, control_on, &g);
     for (i = 0; i <= PAM_HN_MAX_DELAY; ++i) ubuf[i] = u_init;
     planner.t_plan = cfg->t_move_s;
     planner.next_rt = 0;
@@ -189,15 +196,15 @@ static int pam_hn_run(const pam_params_t *ctrl, const pam_real *gains, pam_hn_pl
         row[PAM_HN_PMEAS] = pm;
         y.z_m = control_on ? (pam_real)zm : r.z_m; /* off: the model at the set point */
         y.p_Pa = (pam_real)pm;
-        if (k == 0) {
-            pam_ctrl_init(ctrl, &g, &y, &r, &st);
+        if (k == 0) { /* unbraked: a refused start shows in the status (SAFE_STOP) */
+            (void)pam_ctrl_init(&cprm, &g, &y, &r, 0u, &st);
         }
         if (poison != NULL && poison[k] != 0.0) {
             pam_real flat[PAM_N_STATE];
             for (i = 0; i < PAM_N_STATE; ++i) flat[i] = (pam_real)NAN;
             memcpy(&st, flat, sizeof st);
         }
-        status = pam_ctrl_step(ctrl, &g, &st, &y, &r, &out);
+        status = pam_ctrl_step(&cprm, &g, &st, &y, &r, &out);
         if (status & PAM_STATUS_FAULT_MASK) {
             ++res->n_faults;
         }

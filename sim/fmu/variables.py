@@ -14,11 +14,10 @@ counting from 0.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from typing import Literal
 
-from pamgen.core.resources import scenario_dir
+from pamgen.core.resources import planner_defaults
 from pamgen.model import signals as sg
 from pamgen.model.parameters import RigParams, ScalarField, flatten, runtime_fields
 
@@ -168,12 +167,6 @@ def _signals(
     )
 
 
-def planner_defaults() -> tuple[float, float, float]:
-    """Velocity, acceleration and jerk limits of the bundled fig5 move (the paper's)."""
-    move = tomllib.loads((scenario_dir() / "fig5.toml").read_text())["move"]
-    return (move["v_max_m_per_s"], move["a_max_m_per_s2"], move["j_max_m_per_s3"])
-
-
 def default_position(params: RigParams) -> float:
     """Start position of the inputs and the plant: the middle of the operating range, m."""
     c = params.controller
@@ -192,8 +185,9 @@ def controller_variables(params: RigParams) -> FmuVariables:
     -------
     FmuVariables
         Parameters (``pam_params_t``, the planner's limits, ``use_planner``), inputs
-        (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``), outputs (``valve_V``,
-        the diagnostics, the reference followed ``ref_used.*``, ``status``).
+        (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``, ``ack``, ``braked``),
+        outputs (``valve_V``, the diagnostics, the reference followed ``ref_used.*``,
+        ``status``, ``start_status``, ``ack_status``).
     """
     # deferred: importing it at the top would load NumPy, CasADi with this module
     from pamgen.model.truth.plant import equilibrium_pressure
@@ -216,6 +210,9 @@ def controller_variables(params: RigParams) -> FmuVariables:
     p0 = equilibrium_pressure(params, z0)
     status_doc = "status bits of pam_ctrl_step: " + ", ".join(
         f"{bit} {name}" for name, bit, _ in sg.STATUS_BITS
+    )
+    start_doc = "result of pam_ctrl_init at the first sample: 0 started, else " + ", ".join(
+        f"{bit} {name}" for name, bit, _ in sg.START_BITS
     )
     return FmuVariables(
         (
@@ -242,6 +239,45 @@ def controller_variables(params: RigParams) -> FmuVariables:
             Block(
                 "status",
                 (Variable("status", "Integer", "output", None, "1", status_doc),),
+            ),
+            Block(
+                "start",
+                (
+                    Variable("start_status", "Integer", "output", None, "1", start_doc),
+                    Variable(
+                        "ack_status",
+                        "Integer",
+                        "output",
+                        None,
+                        "1",
+                        "result of the last acknowledgement (pam_ctrl_ack): 0 acknowledged, "
+                        "else the start-up bits that refused it",
+                    ),
+                ),
+            ),
+            Block(
+                "ack",
+                (
+                    Variable(
+                        "ack",
+                        "Integer",
+                        "input",
+                        0,
+                        "1",
+                        "acknowledge: a change from 0 to non-zero calls pam_ctrl_ack at the next "
+                        "sample (clears a latched sensor fault unless it is still present; "
+                        "ack_status tells)",
+                    ),
+                    Variable(
+                        "braked",
+                        "Integer",
+                        "input",
+                        0,
+                        "1",
+                        "non-zero: a brake holds the load at pam_ctrl_init and pam_ctrl_ack "
+                        "(the pressure is then not checked against the load)",
+                    ),
+                ),
             ),
             Block(
                 "use_planner",

@@ -14,6 +14,7 @@
  *
  * Prints "pamexp: ..." then one summary line; exit status 0 when the program completed.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -86,6 +87,8 @@ int main(int argc, char **argv)
     cfg.mass_kg = (double)pam_default_params.load_mass_kg;
     cfg.operator_aborts_at = 0;
     cfg.verbose = 0;
+    cfg.load_factor = 1.0;
+    cfg.p_stuck_above_m = HUGE_VAL;
     for (i = 3; i < argc; ++i) {
         if (arg_double(argc, argv, &i, "--first-experiment", &first) ||
             arg_double(argc, argv, &i, "--max-ticks", &max_ticks) ||
@@ -94,7 +97,9 @@ int main(int argc, char **argv)
             arg_double(argc, argv, &i, "--operator-delay", &cfg.operator_delay_s) ||
             arg_double(argc, argv, &i, "--link-bytes-per-s", &cfg.link_bytes_per_s) ||
             arg_double(argc, argv, &i, "--mass", &cfg.mass_kg) ||
-            arg_double(argc, argv, &i, "--abort-at-ask", &abort_at)) {
+            arg_double(argc, argv, &i, "--abort-at-ask", &abort_at) ||
+            arg_double(argc, argv, &i, "--load-factor", &cfg.load_factor) ||
+            arg_double(argc, argv, &i, "--p-stuck-above", &cfg.p_stuck_above_m)) {
             continue;
         }
         if (strcmp(argv[i], "--verbose") == 0) {
@@ -138,13 +143,14 @@ int main(int argc, char **argv)
     printf("pamexp: port=%s precision=%s\n", hal_port_name(),
            sizeof(pam_real) == sizeof(float) ? "float" : "double");
     printf("summary period_us=%lu ticks=%lu result=%lu abort=%lu step=%lu sent=%lu dropped=%lu "
-           "max_queued=%lu overflow=%lu requests=%ld integration_error=%d\n",
+           "max_queued=%lu overflow=%lu requests=%ld integration_error=%d valve_V=%.9g "
+           "p_stuck_tick=%ld\n",
            (unsigned long)PAM_SAMPLE_PERIOD_US, (unsigned long)ts.ticks,
            (unsigned long)app.result,
            (unsigned long)app.fw.st.abort_reason, (unsigned long)app.fw.st.step,
            (unsigned long)app.fw.n_sent, (unsigned long)app.fw.n_dropped,
            (unsigned long)app.fw.max_count, (unsigned long)app.fw.st.n_log_overflow,
-           rs.n_requests, rs.integration_error);
+           rs.n_requests, rs.integration_error, rs.valve_V, rs.p_stuck_tick);
     if (app.result == PAM_EXP_ABORTED) {
         printf("aborted: %s\n", pam_exp_abort_text(app.fw.st.abort_reason));
     }

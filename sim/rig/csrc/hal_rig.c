@@ -62,7 +62,14 @@ static double gauss(void) /* Box-Muller */
 
 static void measure(void)
 {
+    const double p_last = p_meas_Pa;
     pam_rig_measure(&rig, x, cfg.noise_Pa * gauss(), &z_meas_m, &p_meas_Pa);
+    if (stats.p_stuck_tick < 0 && fixture == HAL_RIG_MUSCLE && x[1] > cfg.p_stuck_above_m) {
+        stats.p_stuck_tick = stats.n_ticks; /* a stuck pressure sensor (supervision's case) */
+    }
+    if (stats.p_stuck_tick >= 0) {
+        p_meas_Pa = p_last;
+    }
 }
 
 void hal_rig_setup(const pam_rig_params_t *prm, const hal_rig_config_t *c, FILE *log)
@@ -88,6 +95,9 @@ void hal_rig_setup(const pam_rig_params_t *prm, const hal_rig_config_t *c, FILE 
     asked_value = 0.0;
     ask_tick = 0;
     memset(&stats, 0, sizeof stats);
+    stats.p_stuck_tick = -1;
+    stats.valve_V = prm->u_zero;
+    p_meas_Pa = rig.p.p0;
     measure();
 }
 
@@ -163,7 +173,7 @@ static void operator_act(void)
         x[2] = 0.0;
         break;
     case PAM_EXP_ASK_SET_LOAD:
-        mass_kg = asked_value;
+        mass_kg = cfg.load_factor * asked_value;
         break;
     default:
         break;
@@ -177,6 +187,7 @@ void hal_valve_write(pam_real volts)
         ubuf[i] = ubuf[i - 1];
     }
     ubuf[0] = (double)volts;
+    stats.valve_V = (double)volts;
     if (stats.integration_error == PAM_RIG_OK) {
         if (fixture == HAL_RIG_MUSCLE) {
             rc = pam_rig_advance(&rig, x, ubuf[delay], mass_kg, cfg.period_s, &integ);

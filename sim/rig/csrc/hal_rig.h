@@ -42,6 +42,9 @@ typedef struct {
     double mass_kg;           /**< load at the start [kg] */
     int operator_aborts_at;   /**< the operator answers -1 to this request (1-based; 0 none) */
     int verbose;              /**< print the operator's steps on stderr */
+    double load_factor;       /**< the operator sets this many times the load asked (1: right) */
+    double p_stuck_above_m;   /**< the pressure reading sticks from the first sample the trolley
+                               *   is above this [m] (HUGE_VAL: never) */
 } hal_rig_config_t;
 
 typedef struct {
@@ -50,6 +53,8 @@ typedef struct {
     long n_written;           /**< log bytes written to the file */
     int integration_error;    /**< first pam_rig_advance error (PAM_RIG_OK: none) */
     int fixture;              /**< HAL_RIG_* now */
+    double valve_V;           /**< the last valve command [V] */
+    long p_stuck_tick;        /**< the sample the pressure reading stuck at (-1: never) */
 } hal_rig_stats_t;
 
 /** Start the simulated rig: the muscle vented, the trolley on its stop, the log to `log`. */
