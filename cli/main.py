@@ -40,6 +40,7 @@ SUBCOMMANDS: dict[str, str] = {
     "verify": "pamgen.cli.verify",
     "vectors": "pamgen.cli.vectors",
     "fmu": "pamgen.cli.fmu",
+    "firmware": "pamgen.cli.firmware",
     "analyze": "pamgen.cli.analyze",
     "tune": "pamgen.cli.tune",
     "data": "pamgen.cli.data",

@@ -31,14 +31,21 @@ from pamgen.core.files import atomic_path
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import folder, logical_name
 from pamgen.model.parameters import RigParams
-from pamgen.sim.fmu.variables import controller_variables, plant_variables
+from pamgen.sim.fmu.plant_variables import plant_variables
+from pamgen.sim.fmu.variables import controller_variables
 
 Kind = Literal["controller", "plant"]
 #: FMI model identifiers (the binary's file name)
 MODEL_IDENTIFIERS: dict[str, str] = {"controller": "pamgen_controller", "plant": "pamgen_plant"}
 #: generated sources each FMU compiles
 GENERATED_SOURCES: dict[str, tuple[str, ...]] = {
-    "controller": ("pam_controller.c", "pam_gains.c", "pam_params.c", "pam_traj.c"),
+    "controller": (
+        "pam_controller.c",
+        "pam_gains.c",
+        "pam_params.c",
+        "pam_traj.c",
+        "pam_startup.c",
+    ),
     "plant": ("pam_plant.c", "pam_params.c"),
 }
 #: hand-written wrapper sources of each FMU (package data of pamgen.sim.fmu.csrc)

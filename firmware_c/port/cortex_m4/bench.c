@@ -2,9 +2,8 @@
  * bench.c: executed instructions per controller step on the Cortex-M4F, measured
  * deterministically (used by `make target-report`, firmware_c/tools/target_report.py).
  *
- * Run under `qemu-system-arm -M mps2-an386 -icount shift=0`: every guest instruction advances
- * virtual time by exactly 1 ns and SysTick counts the 25 MHz processor clock, so one SysTick
- * count = 40 instructions, the same on every run. For each of the 6000 samples of the fig5
+ * Run under `qemu-system-arm -M mps2-an386 -icount shift=0` (measure.h): one SysTick count =
+ * 40 instructions, the same on every run. For each of the 6000 samples of the fig5
  * closed loop (the same loop and simulated rig as the PIL run, in thread mode without the
  * interrupt) the step is called REPS times from a copy of the current state, through a volatile
  * function pointer, between two reads of SysTick; the same loop around an empty function of
@@ -17,14 +16,7 @@
  *   sizes state=.. meas=.. ref=.. out=.. fw=..
  *   micro NAME counts            (REPS_MICRO calls of a wrapper, and an empty wrapper "none")
  *   tick K STEP_COUNTS TRAJ_COUNTS STATUS        (one line per sample)
- *   path NAME reps=R counts=C status=S           (the step on one path, at sample PATH_TICK)
  *   summary ticks=.. faults=..
- *
- * The paths start from the fig5 loop's state and measurement at sample PATH_TICK (mid-move) and
- * change one thing: a pressure reading 50 kPa off its prediction (bridged), the encoder's
- * reading repeated while moving, a NaN position (a fault: the safe voltage), a NaN state (the
- * re-initialisation), and with the sensor supervision (C API 6) a controlled stop after a
- * pressure fault, the hold at the safe voltage, a refused start.
  *
  * `bench --ticks N` measures only the first N samples (quick check in the tests).
  * `bench --trace N` runs only the first N samples through pam_fw_tick() (one plain call of the
@@ -36,16 +28,15 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cm4.h"
 #include "fig5.h"
 #include "hal.h"
 #include "hal_sim.h"
+#include "measure.h"
 
 #define REPS 40u
 #define REPS_EMPTY 4000u
 #define REPS_MICRO 4000u
 #define REPS_PLAN 20u
-#define PATH_TICK 1500u
 
 typedef unsigned int (*step_fn)(const pam_params_t *, const pam_gains_t *, pam_state_t *,
                                 const pam_meas_t *, const pam_ref_t *, pam_output_t *);
@@ -109,25 +100,13 @@ __attribute__((noinline)) static uint32_t time_replan(replan_fn fn, const plan_c
         replan_ptr(&now, c->z1, c->vmax, c->amax, c->jmax, plan);
     }
     t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
+    return pam_systick_elapsed(t0, t1);
 }
 
 static step_fn volatile step_ptr;
 static traj_fn volatile traj_ptr;
 
-static void systick_free_run(void)
-{
-    SYST_CSR = 0u;
-    SYST_RVR = SYST_MAX;
-    SYST_CVR = 0u;
-    SYST_CSR = SYST_CSR_ENABLE | SYST_CSR_CLKSOURCE;
-    while (SYST_CVR == 0u) { /* wait for the first reload */
-    }
-}
-
-__attribute__((noinline)) static uint32_t time_case(step_fn fn, const pam_fw_t *fw,
-                                                    const pam_state_t *st0, const pam_meas_t *y,
-                                                    uint32_t reps, unsigned int *status)
+__attribute__((noinline)) static uint32_t time_step(step_fn fn, const pam_fw_t *fw, uint32_t reps)
 {
     pam_state_t st;
     pam_output_t out;
@@ -135,61 +114,11 @@ __attribute__((noinline)) static uint32_t time_case(step_fn fn, const pam_fw_t *
     step_ptr = fn;
     t0 = SYST_CVR;
     for (r = 0u; r < reps; ++r) {
-        st = *st0;
-        *status = step_ptr(fw->prm, fw->gains, &st, y, &fw->ref, &out);
+        st = fw->state;
+        (void)step_ptr(fw->prm, fw->gains, &st, &fw->meas, &fw->ref, &out);
     }
     t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
-}
-
-/* the step from the loop's state and measurement (one state copy per repetition) */
-__attribute__((noinline)) static uint32_t time_step(step_fn fn, const pam_fw_t *fw, uint32_t reps)
-{
-    unsigned int status;
-    return time_case(fn, fw, &fw->state, &fw->meas, reps, &status);
-}
-
-/* the step on each path from the state and measurement of this sample (see the top) */
-static void measure_paths(const pam_fw_t *fw)
-{
-    enum { N_PATHS = 8 };
-    static const char *const names[N_PATHS] = {"tracking", "pressure_bridged", "encoder_repeated",
-                                               "position_fault", "reinitialised", "stopping",
-                                               "safe_hold", "not_started"};
-    int i;
-    for (i = 0; i < N_PATHS; ++i) {
-        pam_state_t st = fw->state;
-        pam_meas_t y = fw->meas;
-        unsigned int status = 0u;
-        uint32_t c;
-        switch (i) {
-        case 1: y.p_Pa = st.p_pred_Pa + PAM_R(5e4); break;
-        case 2:
-#ifdef PAM_STATUS_SUPERVISION_MASK
-            y.z_m = st.z_meas_prev_m;
-#else
-            continue;
-#endif
-            break;
-        case 3: y.z_m = (pam_real)NAN; break;
-        case 4: st.rho_dis_N = (pam_real)NAN; break;
-#ifdef PAM_STATUS_SUPERVISION_MASK
-        case 5:
-            st.sup_mode = PAM_R(1.0);
-            st.p_fault = PAM_R(1.0);
-            st.stop_v_m_per_s = st.zdot_hat_m_per_s;
-            break;
-        case 6: st.sup_mode = PAM_R(2.0); st.p_fault = PAM_R(1.0); break;
-        case 7: st.sup_mode = PAM_SUP_MODE_NOT_STARTED; break;
-#else
-        case 5: case 6: case 7: continue;
-#endif
-        default: break;
-        }
-        c = time_case(pam_ctrl_step, fw, &st, &y, REPS, &status);
-        printf("path %s reps=%u counts=%lu status=%u\n", names[i], REPS, (unsigned long)c,
-               status);
-    }
+    return pam_systick_elapsed(t0, t1);
 }
 
 __attribute__((noinline)) static uint32_t time_traj(traj_fn fn, const pam_fw_t *fw, pam_real t, uint32_t reps)
@@ -202,7 +131,7 @@ __attribute__((noinline)) static uint32_t time_traj(traj_fn fn, const pam_fw_t *
         traj_ptr(fw->plan, t, &ref);
     }
     t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
+    return pam_systick_elapsed(t0, t1);
 }
 
 /* micro-benchmarks of the library calls the step makes (argument from a volatile) */
@@ -228,7 +157,7 @@ __attribute__((noinline)) static uint32_t time_micro(micro_fn fn)
         micro_ptr();
     }
     t1 = SYST_CVR;
-    return (t0 - t1) & SYST_MAX;
+    return pam_systick_elapsed(t0, t1);
 }
 
 int main(int argc, char **argv)
@@ -244,7 +173,7 @@ int main(int argc, char **argv)
     static pam_fw_t fw;
     uint32_t k, i, n_ticks = PAM_FIG5_TICKS;
 
-    systick_free_run();
+    pam_systick_free_run();
     hal_sim_reset(&pam_default_params, PAM_FIG5_Z0_M, pam_default_params.load_mass_kg);
     pam_fw_init(&fw, &pam_default_params, &pam_default_gains, &move);
 
@@ -303,9 +232,6 @@ int main(int argc, char **argv)
         pam_traj_eval(fw.plan, t, &fw.ref);
         c_step = time_step(pam_ctrl_step, &fw, REPS);
         c_traj = time_traj(pam_traj_eval, &fw, t, REPS);
-        if (k == PATH_TICK) {
-            measure_paths(&fw);
-        }
         (void)pam_fw_compute(&fw);
         pam_fw_actuate(&fw);
         if ((fw.status & PAM_STATUS_FAULT_MASK) != 0u) {
