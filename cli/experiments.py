@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import argparse
 
-from pamgen.cli.generate import _prefix
-from pamgen.cli.options import add_params
+from pamgen.cli.options import add_params, c_prefix
 
 HELP = "generate the identification experiments (C99 sequencer, log format) for a parameter file"
 
@@ -33,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--prefix",
         default="pam",
-        type=_prefix,
+        type=c_prefix,
         help="C prefix, the controller's (default: pam)",
     )
     p.add_argument(
