@@ -56,6 +56,9 @@ MIN_SPEED_EPS = 3.0
 SPEED_RATIO = 1.3
 #: fewest cruising samples
 MIN_POINTS = 50
+#: a sensor lag counts beyond this many standard errors (corrected, as all of them here, for
+#: the correlation of neighbouring smoothed samples)
+LAG_SIGNIFICANCE = 4.0
 #: a run's mean force residual beyond this share of its weight is another load (2 %: 18 N at
 #: 90 kg, beyond the 10 % aim of a bearing's f_c of 14 N by far)
 RUN_OFFSET_MAX = 0.02
@@ -90,6 +93,9 @@ class FrictionFit:
         The file.
     notes : list of str
         Warnings issued.
+    sensor_lag_s : float
+        Lag of the pressure reading estimated from the moves, s (0: not significant, or one
+        load only); f_v is fitted with it removed.
     """
 
     coulomb_N: float
@@ -106,6 +112,7 @@ class FrictionFit:
     load_kg: np.ndarray = field(default_factory=lambda: np.zeros(0))
     residual_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
     sample_period_s: float = 0.0
+    sensor_lag_s: float = 0.0
 
 
 def read_friction(path: str | Path) -> Table:
@@ -131,16 +138,27 @@ def _cruise_samples(
     load: Load,
     offset_Pa: float = 0.0,
     hysteresis: float = 0.0,
-) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], np.ndarray]:
+) -> tuple[
+    Path,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    list[str],
+    np.ndarray,
+]:
     p0, g, eps = gas.ambient_pressure_Pa, load.gravity_m_per_s2, load.friction_tanh_velocity_m_per_s
-    out: list[list[np.ndarray]] = [[], [], [], [], []]
+    out: list[list[np.ndarray]] = [[], [], [], [], [], [], []]
     speeds = []
     for ix in runs(tab):
         m = constant_per_run(tab, ix, "load_kg")
         t = tab["t_s"][ix]
         try:
             z, v, a = smooth(t, tab["z_m"][ix], WINDOW_S)
-            p, _, _ = smooth(t, tab["p_Pa"][ix], WINDOW_S)
+            p, pdot, _ = smooth(t, tab["p_Pa"][ix], WINDOW_S)
         except ValueError as exc:
             if ix[0] in tab.fragments:  # a piece of a run split at a dropped row: too short
                 tab.notes.append(
@@ -158,10 +176,13 @@ def _cruise_samples(
         if keep.sum() < 10:
             continue
         # eq. (8) with the sensor offset removed and the hysteresis share (issue 16)
-        f_m = (p - offset_Pa - p0) * npoly.polyval(z, area)
-        y = f_m * (1.0 - hysteresis * np.sign(v)) - m * (g + a)
+        a_z = npoly.polyval(z, area) * (1.0 - hysteresis * np.sign(v))
+        y = (p - offset_Pa - p0) * a_z - m * (g + a)
+        # what a reading that lags by tau hides of the force: tau A(z) (1 - alpha s) dp/dt
+        lag = a_z * pdot
+        hys = np.sign(v) * (p - offset_Pa - p0) * npoly.polyval(z, area)  # -dy/d alpha
         run = np.full(t.size, tab["run"][ix[0]])
-        for lst, arr in zip(out, (z, v, y, np.full(t.size, m), run), strict=True):
+        for lst, arr in zip(out, (z, v, y, np.full(t.size, m), lag, hys, run), strict=True):
             lst.append(arr[keep])
         speeds.append(float(np.median(v[keep])))
     if not speeds:
@@ -170,8 +191,8 @@ def _cruise_samples(
             "no constant-velocity samples found (|zddot| < "
             f"{CRUISE_ACCEL} m/s^2, |zdot| > {MIN_SPEED_EPS} eps)",
         )
-    z, v, y, mm, rr = (np.concatenate(x) for x in out)
-    return tab.path, z, v, y, mm, np.array(speeds), list(tab.notes), rr
+    z, v, y, mm, lag, hys, rr = (np.concatenate(x) for x in out)
+    return tab.path, z, v, y, mm, lag, hys, np.array(speeds), list(tab.notes), rr
 
 
 def _check_runs_agree(
@@ -267,7 +288,7 @@ def identify_friction(
     IdentificationError
         Bad file, no cruising samples, a clearly negative coefficient.
     """
-    src, z, v, y, mm, run_speeds, notes, run_ids = _cruise_samples(
+    src, z, v, y, mm, lag, hys, run_speeds, notes, run_ids = _cruise_samples(
         tab, area, gas, load, offset_Pa, hysteresis
     )
     if z.size < MIN_POINTS:
@@ -310,14 +331,32 @@ def identify_friction(
         - (0.0 if "coulomb" in names else fc * np.tanh(v / eps))
         - (0.0 if "viscous" in names else fv * v)
     )
-    X = np.column_stack([*cols, nuis])
-    sol, *_ = np.linalg.lstsq(X, rhs, rcond=None)
-    res = rhs - X @ sol
     dt = sample_period(tab)
     n_w = window_samples(WINDOW_S, dt)  # neighbouring smoothed samples share their noise
-    cov = np.linalg.pinv(X.T @ X) * float(res @ res) / max(1, rhs.size - X.shape[1]) * n_w
-    se = np.sqrt(np.abs(np.diag(cov)))
-    _check_runs_agree(src, res, run_ids, mm, load.gravity_m_per_s2, n_w)
+    sol, se, X = _lstsq([*cols], nuis, rhs, n_w)
+    tau, tau_se = 0.0, 0.0
+    if "viscous" in names and len(np.unique(mm)) >= 2:
+        # a lagging pressure reading looks like viscous friction, growing with the load: with
+        # two loads and two speeds it separates; kept only when significant, and then f_c and
+        # f_v are fitted with it and the hysteresis share's error removed
+        # with the ramps' hysteresis share refined too: its error is, like the lag, a force
+        # growing with the load that changes sign with the motion
+        sol_l, se_l, _ = _lstsq([*cols, -lag, -hys], nuis, rhs, n_w)
+        k = len(names)
+        if abs(sol_l[k]) > LAG_SIGNIFICANCE * se_l[k]:
+            tau, tau_se = float(sol_l[k]), float(se_l[k])
+            rhs = rhs + tau * lag + float(sol_l[k + 1]) * hys  # both removed: f_c, f_v as fitted
+            sol, se, X = _lstsq([*cols], nuis, rhs, n_w)
+            notes.append(
+                warn(
+                    src,
+                    f"the pressure reading lags: {1e3 * tau:.3g} +- {1e3 * tau_se:.2g} ms "
+                    "estimated from the moves (a lag reads as viscous friction growing with the "
+                    "load); f_v is fitted with it removed (the controller's model has no sensor "
+                    "lag)",
+                )
+            )
+    _check_runs_agree(src, rhs - X @ sol, run_ids, mm, load.gravity_m_per_s2, n_w)
     est = dict(zip(names, sol[: len(names)], strict=True))
     err = dict(zip(names, se[: len(names)], strict=True))
     for key, label in (("coulomb", "f_c"), ("viscous", "f_v")):
@@ -333,6 +372,9 @@ def identify_friction(
             est[key] = 0.0
     fc, fv = est.get("coulomb", fc), est.get("viscous", fv)
     force = y - nuis @ sol[len(names) :]
+    if tau:
+        err["sensor_lag"] = tau_se
+    res = rhs - X @ sol
     return FrictionFit(
         float(fc),
         float(fv),
@@ -346,6 +388,22 @@ def identify_friction(
         notes,
         z,
         mm,
-        rhs - X @ sol,
+        res,
         dt,
+        tau,
     )
+
+
+def _lstsq(
+    cols: list[np.ndarray], nuis: np.ndarray, rhs: np.ndarray, n_w: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Linear least squares of ``rhs`` on the columns and the nuisance d(z): (sol, se, X).
+
+    The standard errors take the residual variance times ``n_w``, the samples of a smoothing
+    window (neighbouring smoothed samples share their noise).
+    """
+    X = np.column_stack([*cols, nuis])
+    sol, *_ = np.linalg.lstsq(X, rhs, rcond=None)
+    res = rhs - X @ sol
+    cov = np.linalg.pinv(X.T @ X) * float(res @ res) / max(1, rhs.size - X.shape[1]) * n_w
+    return sol, np.sqrt(np.abs(np.diag(cov))), X

@@ -121,6 +121,30 @@ class IsoFit:
     stderr: dict[str, float]
     rms_kg_per_s: float
     residual: np.ndarray
+    leak_area_m2: float = 0.0
+
+    def theta(self) -> np.ndarray:
+        """``(G, b, u0, h)`` of :func:`iso_flow`."""
+        return np.array(
+            [
+                self.conductance_m3_per_sPa_per_V,
+                self.critical_ratio,
+                self.zero_shift_V,
+                self.deadzone_halfwidth_V,
+            ]
+        )
+
+
+def iso_leak_flow(gas: Gas, p: np.ndarray, area: float, b: float) -> np.ndarray:
+    """Flow of a closed-centre valve's leakage, kg/s.
+
+    An orifice of ``area`` to supply and one to exhaust, always open, with the ISO 6358 shape
+    of critical ratio ``b``.
+    """
+    p = np.asarray(p, float)
+    return np.asarray(iso6358_mass_flow(p, 1.0, area, b, gas)) + np.asarray(
+        iso6358_mass_flow(p, -1.0, area, b, gas)
+    )
 
 
 def fit_iso(
@@ -129,6 +153,7 @@ def fit_iso(
     u: np.ndarray,
     y: np.ndarray,
     start: tuple[float, float, float],
+    leak_start: float | None = None,
     corr_samples: float = 1.0,
 ) -> IsoFit:
     """Least-squares ISO 6358 fit of measured flows.
@@ -141,6 +166,8 @@ def fit_iso(
         Pressure (Pa, offset removed), voltage (V), measured flow (kg/s) of every sample.
     start : tuple of float
         ``(c, u0, h)`` of the Saint-Venant fit (the start).
+    leak_start : float, optional
+        Fit a closed-centre leakage too (:func:`iso_leak_flow`), from this area, m^2.
     corr_samples : float
         Samples per independent error (the smoothing window): scales the standard errors.
 
@@ -151,20 +178,27 @@ def fit_iso(
     """
     G0 = conductance_from_gain(gas, start[0])
     ys = float(np.std(y))
-    scale = np.array([G0, 1.0, 1.0, 1.0])
+    leak = leak_start is not None
+    a0 = max(float(leak_start or 0.0), 1e-9)
+    scale = np.array([G0, 1.0, 1.0, 1.0] + ([a0] if leak else []))
 
     def resid(x: np.ndarray) -> np.ndarray:
-        return (iso_flow(gas, p, u, x * scale) - y) / ys
+        th = x * scale
+        flow = iso_flow(gas, p, u, th[:4])
+        if leak:
+            flow = flow + iso_leak_flow(gas, p, th[4], th[1])
+        return (flow - y) / ys
 
     # the zero lies between the voltages used, the half-width below their span (the start,
     # the Saint-Venant fit, is moved inside these bounds: least_squares needs a feasible start)
     span = max(float(np.ptp(u)), 1e-6)
-    lo = np.array([1e-3, 0.01, float(np.min(u)), 0.0])
-    hi = np.array([1e3, 0.95, float(np.max(u)), span])
+    lo = np.array([1e-3, 0.01, float(np.min(u)), 0.0] + ([0.0] if leak else []))
+    hi = np.array([1e3, 0.95, float(np.max(u)), span] + ([1e4] if leak else []))
     inset = 1e-9 * (hi - lo)
 
     def start_at(b0: float) -> np.ndarray:
-        return np.clip(np.array([1.0, b0, start[1], start[2]]), lo + inset, hi - inset)
+        x0 = np.array([1.0, b0, start[1], start[2]] + ([1.0] if leak else []))
+        return np.clip(x0, lo + inset, hi - inset)
 
     sols = [
         least_squares(resid, start_at(b0), bounds=(lo, hi), x_scale="jac")
@@ -174,7 +208,7 @@ def fit_iso(
     theta = best.x * scale
     r = best.fun * ys
     # covariance in the scaled (well-conditioned) variables, then back to physical units
-    s2 = float(best.fun @ best.fun) / max(1, r.size - 4) * corr_samples
+    s2 = float(best.fun @ best.fun) / max(1, r.size - scale.size) * corr_samples
     cov = np.linalg.pinv(best.jac.T @ best.jac) * s2
     se = np.sqrt(np.abs(np.diag(cov))) * scale
     names = (
@@ -182,7 +216,7 @@ def fit_iso(
         "critical_ratio",
         "zero_shift_V",
         "deadzone_halfwidth_V",
-    )
+    ) + (("leak_area_m2",) if leak else ())
     return IsoFit(
         float(theta[0]),
         float(theta[1]),
@@ -191,4 +225,5 @@ def fit_iso(
         {n: float(s) for n, s in zip(names, se, strict=True)},
         float(np.sqrt(np.mean(r**2))),
         r,
+        float(theta[4]) if leak else 0.0,
     )

@@ -51,6 +51,7 @@ from pamgen.firmware_c.tools import stack_usage
 from pamgen.firmware_c.tools.exec_trace import trace_profile
 from pamgen.firmware_c.tools.fwtools import FW_BUILD, ROOT, read_elf, run_qemu
 from pamgen.firmware_c.tools.static_path import longest_path
+from pamgen.firmware_c.tools.target_experiments import experiments_report, format_experiments
 from pamgen.firmware_c.tools.target_format import format_report
 from pamgen.firmware_c.tools.target_measure import (
     CONTROLLER_OBJS,
@@ -197,6 +198,7 @@ def build_report(
         "paths": paths,
         "replan": plan,
         "load": load,
+        "experiments": experiments_report(build),  # make experiments-m4
         "aims": AIMS,
     }
 
@@ -218,6 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     counts = dict.fromkeys(("uniform", "log", "rig"), a.plan_cases) if a.plan_cases else None
     rep = build_report(a.build, a.ticks, not a.no_trace, counts)
     print(format_report(rep))
+    print(format_experiments(rep["experiments"]))
     text = json.dumps(rep, indent=1, default=str) + "\n"
     outs = [a.json] if a.json else [a.build / "target_report.json", REPORT_JSON]
     for out in outs:
