@@ -8,9 +8,9 @@ readings, another phase, the brake flag flipped) to reach the branches a healthy
 not.  The C (``<prefix>_kernel_startup_update``, through ctypes) and CasADi's evaluation of the
 same SX graph are compared point by point: in double within the double tolerance, the phase,
 status and hand-over flag exactly; in float within the tolerance derived from rounding the
-inputs to float, and the velocity estimate's predicted position to one ulp of itself
-(:func:`pamgen.verify.tolerances.float_tolerance`), on the points whose decisions do not flip
-under that rounding.
+inputs to float, and the velocity estimate's predicted position by one ulp of itself, of
+either sign (:func:`pamgen.verify.tolerances.float_tolerance`), on the points whose decisions
+do not flip under that rounding.
 """
 
 from __future__ import annotations
@@ -203,15 +203,23 @@ def check_startup_update(
         q_all = np.column_stack([q_st, q_out, q_ctrl])
         same = (q_status.ravel() == p_status.ravel()) & (q_st[:, 0] == p_st[:, 0])
         props["decision_flips_from_input_rounding"] = int(np.sum(~same))
-        # the estimate's prediction zb = z_hat + T zdot_hat + ... is a position the float build
-        # rounds to one ulp of itself before the innovation z - zb: that rounding enters like an
-        # input's (as the controller step's prediction, pamgen.verify.kernels)
-        st_u = f32(st)
+        # the estimate's prediction zb = fl(fl(z_hat + T zdot_hat) + T^2/2 zddot_hat) is a
+        # position the float build rounds twice, by at most half an ulp of itself each time,
+        # before the innovation z - zb: up to one ulp of zb, of EITHER sign, which enters like
+        # an input's (as the controller step's prediction, pamgen.verify.kernels).  Both signs
+        # are evaluated: the command is not monotone across the dead-zone crossing, so one
+        # sign alone can land on the crossing's flat side and see no effect (on the tuned poles
+        # the gain L[1] = 607 1/s turns the ulp, 3e-8 m, into 1.8e-5 m/s of velocity, 0.07 N of
+        # force through k_v m, 10^4 Pa/s of pressure rate: the whole crossing, -0.19 V..0.45 V)
         i_z = sg.index(ss.STATE, "z_hat_m")
-        st_u[:, i_z] += np.spacing(np.abs(st[:, i_z]).astype(np.float32)).astype(float)
-        u_st, u_out, _, _, u_ctrl = _py_update(k, f32(prm), f32(gains), st_u, f32(y), f32(cfg))
-        u_all = np.column_stack([u_st, u_out, u_ctrl])
-        tol = np.maximum(float_tolerance(p_all, q_all), float_tolerance(p_all, u_all))
+        ulp_z = np.spacing(np.abs(st[:, i_z]).astype(np.float32)).astype(float)
+        tol = float_tolerance(p_all, q_all)
+        for sign in (1.0, -1.0):
+            st_u = f32(st)
+            st_u[:, i_z] += sign * ulp_z
+            u_st, u_out, _, _, u_ctrl = _py_update(k, f32(prm), f32(gains), st_u, f32(y), f32(cfg))
+            u_all = np.column_stack([u_st, u_out, u_ctrl])
+            tol = np.maximum(tol, float_tolerance(p_all, u_all))
         j_u = len(ss.STATE) + sg.index(ss.OUTPUT, "valve_V")
         tol[:, j_u] = np.maximum(tol[:, j_u], valve_rounding_tolerance(oracle.params, y))
         parts = {
