@@ -26,6 +26,7 @@ from typing import Any
 
 import casadi as ca
 
+from pamgen.model.fastmath import tanh_rational
 from pamgen.model.muscle import (
     muscle_volume,
     muscle_volume_slope,
@@ -192,15 +193,119 @@ def pressure_rate_bound(z: Any, prm: Any, mdot_bound: Any) -> Any:
     return g.polytropic_exponent * g.R_J_per_kgK * g.T_K * mdot_bound / muscle_volume(z, prm)
 
 
+@dataclass(frozen=True)
+class Requirement:
+    """What a reference motion through (z, z') needs, affine in its acceleration and jerk.
+
+    ``p_req(a) = p_c + p_a a`` (Pa, absolute) and ``mdot_req(a, j) = m_c + m_a a + m_j j``
+    (kg/s): :func:`requirement` derives the coefficients; :func:`move_requirements` and the
+    reference governor (:mod:`pamgen.model.governor`) evaluate them.
+
+    Attributes
+    ----------
+    p_c : Any
+        Pressure that holds the motion without acceleration, Pa.
+    p_a : Any
+        Pressure per acceleration, Pa/(m/s^2).
+    m_c : Any
+        Mass flow without acceleration and jerk, kg/s.
+    m_a : Any
+        Mass flow per acceleration, kg/s per m/s^2.
+    m_j : Any
+        Mass flow per jerk (> 0), kg/s per m/s^3.
+    m_v : Any
+        Mass flow per velocity of a steady motion through z holding the load (no friction,
+        no acceleration), kg/s per m/s: what a velocity costs the valve.
+    """
+
+    p_c: Any
+    p_a: Any
+    m_c: Any
+    m_a: Any
+    m_j: Any
+    m_v: Any
+
+    def pressure(self, a: Any) -> Any:
+        """``p_req`` at acceleration ``a`` (m/s^2), Pa."""
+        return self.p_c + self.p_a * a
+
+    def flow(self, a: Any, j: Any) -> Any:
+        """``mdot_req`` at acceleration ``a`` (m/s^2) and jerk ``j`` (m/s^3), kg/s."""
+        return self.m_c + self.m_a * a + self.m_j * j
+
+
+def requirement(z: Any, zdot: Any, prm: Any, mass: Any = None) -> Requirement:
+    """The pressure and mass flow a reference motion needs at (z, z'), eq. (3), (7)-(9), (12).
+
+    From eq. (8), (9), (12) with the reference as the motion,
+    ``p_req = p0 + (m (g + z'') + F_f(z')) / A(z)``, and from eq. (3) with eq. (7),
+    ``mdot_req = (V p_req' / chi + V' z' p_req) / (R T)``, where ``p_req'`` follows from the
+    jerk by the chain rule through A(z) and the viscous friction.  The Coulomb friction enters
+    the pressure (``f_c tanh(z'/eps)``) but not its rate: its reversal is a step of 2 f_c in the
+    force, a bounded mass of air ``V 2 f_c / (chi R T A)`` that the valve's reserve
+    (1 - :data:`FLOW_USE`) delivers within milliseconds, not a sustained flow (docs/derivations.md,
+    "The rig's envelope").  tanh is :func:`pamgen.model.fastmath.tanh_rational`.
+
+    Parameters
+    ----------
+    z, zdot : casadi.SX or float
+        Reference position (m) and velocity (m/s).
+    prm : SimpleNamespace
+        Parameter view.
+    mass : casadi.SX or float, optional
+        Moving mass, kg; defaults to the parameter.
+
+    Returns
+    -------
+    Requirement
+        The coefficients in the acceleration and the jerk.
+    """
+    g, ld = prm.gas, prm.load
+    m = ld.mass_kg if mass is None else mass
+    th = tanh_rational(zdot / ld.friction_tanh_velocity_m_per_s)
+    f_v = ld.viscous_friction_Ns_per_m
+    force_c = m * ld.gravity_m_per_s2 + ld.coulomb_friction_N * th + f_v * zdot
+    inv_area = 1.0 / piston_area(z, prm)
+    rt = g.R_J_per_kgK * g.T_K
+    k_vol = muscle_volume(z, prm) / (g.polytropic_exponent * rt)
+    vol_slope = muscle_volume_slope(z, prm) / rt
+    flow_slope = vol_slope * zdot
+    # A'(z) / A(z): the relative area change per metre of travel, 1/m
+    area_slope = piston_area_slope(z, prm) * inv_area
+    area_rate = area_slope * zdot
+    p_c = g.ambient_pressure_Pa + force_c * inv_area
+    p_a = m * inv_area
+    weight = m * ld.gravity_m_per_s2
+    return Requirement(
+        p_c=p_c,
+        p_a=p_a,
+        m_c=flow_slope * p_c - k_vol * force_c * area_rate * inv_area,
+        m_a=k_vol * inv_area * (f_v - m * area_rate) + flow_slope * p_a,
+        m_j=k_vol * p_a,
+        m_v=vol_slope * (g.ambient_pressure_Pa + weight * inv_area)
+        - k_vol * weight * area_slope * inv_area,
+    )
+
+
+def flow_capacity(p: Any, prm: Any) -> tuple[Any, Any]:
+    """The valve's full inflow (>= 0) and full outflow (<= 0) at the muscle pressure ``p``, kg/s.
+
+    Eq. (6) at the voltage limits, with ``p`` clamped to [p0, ps] (where the flow law holds).
+    """
+    g, v = prm.gas, prm.valve
+    p_valve = ca.fmin(ca.fmax(p, g.ambient_pressure_Pa), g.supply_pressure_Pa)
+    return valve_mass_flow(p_valve, v.voltage_max_V, prm), valve_mass_flow(
+        p_valve, v.voltage_min_V, prm
+    )
+
+
 def move_requirements(
     z: Any, zdot: Any, zddot: Any, zdddot: Any, prm: Any, mass: Any = None
 ) -> tuple[Any, Any, Any, Any]:
     """Pressure and mass flow a reference sample needs, and the valve's limits there.
 
-    From eq. (8), (9), (12) with the reference as the motion:
-    ``p_req = p0 + (m (g + z'') + F_f(z')) / A(z)``, and from eq. (3) with eq. (7):
-    ``mdot_req = (V p_req' / chi + V' z' p_req) / (R T)``, where ``p_req'`` follows from the
-    jerk (chain rule through A(z) and the friction).
+    :func:`requirement` at the sample's position and velocity, evaluated at its acceleration
+    and jerk; the valve's full flow (:func:`flow_capacity`) at the pressure it needs.
 
     Parameters
     ----------
@@ -220,28 +325,10 @@ def move_requirements(
     mdot_in_max, mdot_out_max : Any
         The valve's full inflow (>= 0) and full outflow (<= 0) at ``p_req``, kg/s.
     """
-    g, ld, v = prm.gas, prm.load, prm.valve
-    m = ld.mass_kg if mass is None else mass
-    eps = ld.friction_tanh_velocity_m_per_s
-    th = ca.tanh(zdot / eps)
-    friction = ld.coulomb_friction_N * th + ld.viscous_friction_Ns_per_m * zdot
-    friction_rate = (
-        ld.coulomb_friction_N * (1.0 - th * th) / eps + ld.viscous_friction_Ns_per_m
-    ) * zddot
-    force = m * (ld.gravity_m_per_s2 + zddot) + friction
-    force_rate = m * zdddot + friction_rate
-    area = piston_area(z, prm)
-    p_req = g.ambient_pressure_Pa + force / area
-    pdot_req = (force_rate * area - force * piston_area_slope(z, prm) * zdot) / (area * area)
-    rt = g.R_J_per_kgK * g.T_K
-    mdot_req = (
-        muscle_volume(z, prm) * pdot_req / g.polytropic_exponent
-        + muscle_volume_slope(z, prm) * zdot * p_req
-    ) / rt
-    p_valve = ca.fmin(ca.fmax(p_req, g.ambient_pressure_Pa), g.supply_pressure_Pa)
-    m_in = valve_mass_flow(p_valve, v.voltage_max_V, prm)
-    m_out = valve_mass_flow(p_valve, v.voltage_min_V, prm)
-    return p_req, mdot_req, m_in, m_out
+    req = requirement(z, zdot, prm, mass)
+    p_req = req.pressure(zddot)
+    m_in, m_out = flow_capacity(p_req, prm)
+    return p_req, req.flow(zddot, zdddot), m_in, m_out
 
 
 def move_margin(ref: Any, speed: Any, prm: Any, mass: Any = None) -> Any:

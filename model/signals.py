@@ -45,6 +45,27 @@ STATE: tuple[Signal, ...] = (
     ),
 )
 
+#: the reference governor's state (:mod:`pamgen.model.governor`): the reference the tracking
+#: law was given in the previous sample, the low-pass of the caller's reference and how long it
+#: has fitted (caller-owned in C, after STATE in the same struct)
+GOVERNOR_STATE: tuple[Signal, ...] = (
+    Signal("z_gov_m", "m", "governed reference position of the previous sample"),
+    Signal("zdot_gov_m_per_s", "m/s", "governed reference velocity of the previous sample"),
+    Signal(
+        "zddot_gov_m_per_s2", "m/s^2", "governed reference acceleration of the previous sample"
+    ),
+    Signal("z_lowpass_m", "m", "the governor's low-pass of the reference position"),
+    Signal("zdot_lowpass_m_per_s", "m/s", "the governor's low-pass of the reference velocity"),
+    Signal(
+        "gov_blend",
+        "1",
+        "the governor's target: 1 the caller's reference, 0 its low-pass, between a blend",
+    ),
+)
+
+#: the whole controller state (the C struct pam_state_t): the tracking law's, the governor's
+CONTROLLER_STATE: tuple[Signal, ...] = STATE + GOVERNOR_STATE
+
 #: measurements of one sample
 MEAS: tuple[Signal, ...] = (
     Signal("z_m", "m", "encoder position"),
@@ -101,6 +122,13 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
         "RANGE_RETURN",
         256,
         "the position is outside [z_min, z_max]: a bounded flow returns it into the range",
+    ),
+    (
+        "REF_LIMITED",
+        32768,
+        "the reference governor acts: the reference is outside the envelope (pressure limits, "
+        "the valve's usable flow at the measured pressure, the operating range, the kinematic "
+        "bounds) or jumps; the law follows a governed reference that rejoins it once it fits",
     ),
 )
 

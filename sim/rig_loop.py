@@ -41,6 +41,7 @@ class _LoopConfig(ctypes.Structure):
         ("n_retarget", ctypes.c_int),
         ("retarget_t_s", ctypes.c_double * MAX_RETARGET),
         ("retarget_z_m", ctypes.c_double * MAX_RETARGET),
+        ("ref", ctypes.c_void_p),
     ]
 
 
@@ -149,6 +150,7 @@ class LoopRunner:
         noise_Pa: np.ndarray,
         control_on: bool = True,
         x0: np.ndarray | None = None,
+        ref: np.ndarray | None = None,
     ) -> SimResult:
         """One closed-loop run.
 
@@ -162,6 +164,10 @@ class LoopRunner:
             False: outer loop off (static compensation only).
         x0 : numpy.ndarray, optional
             Initial plant state; default: at rest at the move's start.
+        ref : numpy.ndarray, optional
+            ``(n_steps, 4)`` reference of every sample (z [m], zdot [m/s], zddot [m/s^2],
+            zdddot [m/s^3]) fed to the controller as it is, as a motion generator of the
+            user's would: it replaces the scenario's planned move (and its re-targets).
 
         Returns
         -------
@@ -171,6 +177,11 @@ class LoopRunner:
         """
         dll = _dll(self.library)
         mv = self.move
+        ref_arr = None
+        if ref is not None:
+            ref_arr = np.ascontiguousarray(ref, float)
+            if ref_arr.shape != (self.n_steps, 4):
+                raise ValueError(f"ref must have shape ({self.n_steps}, 4)")
         cfg = _LoopConfig(
             self.sample_period_s,
             mv["z0_m"],
@@ -183,6 +194,7 @@ class LoopRunner:
             len(mv.get("retarget", ())),
             (ctypes.c_double * MAX_RETARGET)(*[t for t, _ in mv.get("retarget", ())]),
             (ctypes.c_double * MAX_RETARGET)(*[z for _, z in mv.get("retarget", ())]),
+            None if ref_arr is None else ctypes.c_void_p(ref_arr.ctypes.data),
         )
         x = RigPhysics(rig).rest_state(mv["z0_m"]) if x0 is None else np.asarray(x0, float)
         if x.shape != (N_STATES,):

@@ -33,24 +33,57 @@ def test_static_requirement_is_the_equilibrium_pressure():
         assert float(mdot) == 0.0
 
 
-def test_required_flow_is_the_gas_mass_rate_along_a_move():
+def _hand_pressure(P, row, coulomb_tanh):
+    """p0 + (m (g + z'') + f_c th + f_v z') / A(z), eq. (8), (9), (12), by hand (th given)."""
+    ld = P.load
+    area = float(np.polyval(P.muscle.area_coeffs[::-1], row[0]))
+    force = ld.mass_kg * (ld.gravity_m_per_s2 + row[2]) + ld.coulomb_friction_N * coulomb_tanh
+    return P.gas.ambient_pressure_Pa + (force + ld.viscous_friction_Ns_per_m * row[1]) / area
+
+
+@pytest.mark.parametrize("move", [(0.3, 0.05, 0.15, 0.5, 5.0), (0.04, 0.29, 0.4, 3.0, 60.0)])
+def test_required_flow_is_the_gas_mass_rate_along_a_move(move):
     """mdot = d/dt (p V)/(R T) for an isothermal gas; with the polytropic law of eq. (3) the
     pressure term is divided by chi: mdot = (V p'/chi + p V' z')/(R T).  Checked against a
-    central difference of p_req(t) and V(z(t)) along the fig5 move."""
+    central difference of the hand-computed pressure and V(z(t)) along a move, the Coulomb
+    friction held at its value (its reversal is a bounded step, not a flow: docs)."""
     P = reference_params()
     prm = numeric_view(P)
-    plan = plan_move(0.3, 0.05, KinematicLimits(0.15, 0.5, 5.0))
+    plan = plan_move(move[0], move[1], KinematicLimits(*move[2:]))
     h = 1e-5
     rt = P.gas.R_J_per_kgK * P.gas.T_K
     chi = P.gas.polytropic_exponent
-    for t in np.linspace(0.05, 2.0, 17):
+    eps = P.load.friction_tanh_velocity_m_per_s
+    for t in np.linspace(0.01, 1.5, 23):
         rows = eval_plan(plan, [t - h, t, t + h])
-        p = [float(move_requirements(*r, prm)[0]) for r in rows]
-        vol = [float(muscle_volume(r[0], prm)) for r in rows]
+        th = np.tanh(rows[1][1] / eps)
+        p = [_hand_pressure(P, r, th) for r in rows]
+        assert float(move_requirements(*rows[1], prm)[0]) == pytest.approx(p[1], rel=1e-7)
+        vol = [float(np.polyval(P.muscle.volume_coeffs[::-1], r[0])) for r in rows]
         pdot, vdot = (p[2] - p[0]) / (2 * h), (vol[2] - vol[0]) / (2 * h)
         want = (vol[1] * pdot / chi + p[1] * vdot) / rt
         got = float(move_requirements(*rows[1], prm)[1])
         assert got == pytest.approx(want, rel=1e-5, abs=1e-9), t
+
+
+def test_coulomb_reversal_is_a_bounded_mass_of_air():
+    """What the envelope leaves out: the reversal's step of 2 f_c in the force.  Its air,
+    V 2 f_c / (chi R T A), is what the valve's full flow at the holding pressure delivers in
+    at most 25 ms anywhere in the operating range (4-21 ms on the reference rig): a
+    transient of the loop, not a flow a move must be planned for."""
+    P = reference_params()
+    prm = numeric_view(P)
+    g = P.gas
+    rt = g.R_J_per_kgK * g.T_K
+    for z in np.linspace(P.controller.z_min_m, P.controller.z_max_m, 9):
+        area = float(piston_area(z, prm))
+        air = float(muscle_volume(z, prm)) * 2 * P.load.coulomb_friction_N / (
+            g.polytropic_exponent * rt * area
+        )
+        p_hold = float(move_requirements(z, 0.0, 0.0, 0.0, prm)[0])
+        _, _, m_in, m_out = move_requirements(z, 0.0, 0.0, 0.0, prm)
+        assert p_hold < P.controller.pressure_max_Pa
+        assert air / min(float(m_in), -float(m_out)) < 0.025, z
 
 
 def test_plausibility_bounds_exceed_what_the_rig_can_do():

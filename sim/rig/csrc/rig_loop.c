@@ -2,7 +2,8 @@
  * rig_loop.c: the generated controller against the independent truth plant, in one C loop.
  *
  * Per control sample: measure (encoder round/floor, lagged pressure sensor with offset, the
- * caller's noise), reference (pam_traj_eval), pam_ctrl_step, then the plant integrated over
+ * caller's noise), reference (pam_traj_eval, or the caller's per-sample reference cfg->ref),
+ * pam_ctrl_step, then the plant integrated over
  * the sample by pam_rig_advance with the command the valve sees (delayed by rig->delay
  * samples).  The pattern of sim/csim/sim_loop.c; hand-written harness, not generated.
  */
@@ -22,6 +23,9 @@ typedef struct {
     int n_retarget; /* at retarget_t_s[i] re-plan from the reference's state to retarget_z_m[i] */
     double retarget_t_s[RL_MAX_RETARGET];
     double retarget_z_m[RL_MAX_RETARGET];
+    /* NULL: the planner's move above; else n_steps x PAM_N_REF values, the reference of every
+     * sample as a motion generator of the caller's gives it (not planned, not checked) */
+    const double *ref;
 } pam_rig_loop_config_t;
 
 /** Columns of one record row: those of pamgen.sim.simulate.COLUMNS, then the rig's own. */
@@ -99,7 +103,15 @@ int pam_rig_loop_run(const pam_params_t *ctrl, const pam_gains_t *gains,
             t_plan = t;
             ++next_rt;
         }
-        pam_traj_eval(plan, (pam_real)(t - t_plan), &r);
+        if (cfg->ref != NULL) {
+            const double *rk = cfg->ref + (long)k * PAM_N_REF;
+            r.z_m = (pam_real)rk[0];
+            r.zdot_m_per_s = (pam_real)rk[1];
+            r.zddot_m_per_s2 = (pam_real)rk[2];
+            r.zdddot_m_per_s3 = (pam_real)rk[3];
+        } else {
+            pam_traj_eval(plan, (pam_real)(t - t_plan), &r);
+        }
         row[RL_ZMEAS] = zm;
         row[RL_PMEAS] = pmeas;
         if (!cfg->control_on) {

@@ -1,0 +1,361 @@
+"""The reference governor: a stage before the tracking law that keeps the reference feasible.
+
+``pam_ctrl_step`` runs it first, on the caller's reference (a planned move, the FMU's ``ref.*``
+inputs, a user's own generator), and gives the tracking law (:mod:`pamgen.model.controller_step`)
+the *governed* reference.  In the terms of Garone, Di Cairano and Kolmanovsky (2017, "Reference
+and command governors for systems with constraints: a survey") it is a filter-type governor
+with a one-step admissibility test.  Its envelope is the one ``pam_traj_check`` checks plans
+against (:func:`pamgen.model.envelope.requirement`): the pressure limits, and
+:data:`~pamgen.model.envelope.FLOW_USE` of the valve's full flow, here at the *measured*
+pressure.  Each sample (docs/derivations.md, "The reference governor"):
+
+1. **Pass-through.**  The caller's sample is used as it is when it is valid (finite, inside the
+   operating range and the rig's kinematic bounds), *fits* (needs a pressure inside the limits
+   and a mass flow inside the usable flow) and continues the previous governed sample with a
+   motion the rig can make in one sample.  A feasible reference is never altered.
+2. **Otherwise a tracker acts** (REF_LIMITED).  The governed reference (z, z', z'') is a triple
+   integrator of its jerk, driven toward a target by a braking curve (the largest velocity
+   from which the jerk- and acceleration-limited braking stops at the target) and, inside it,
+   the time-optimal discrete filter of Zanasi, Guarino Lo Bianco and Tonielli (2000) on the
+   velocity and the acceleration, with the target's jerk fed forward.  Velocity, acceleration
+   and jerk stay inside the envelope at the governed sample.
+3. **The target** is the caller's sample (clamped into the range; derivatives beyond the
+   kinematic bounds count as zero) once it has fitted for :data:`FIT_SAMPLES` samples in a
+   row, or whenever it is at rest: then steps and jumps are joined as fast as the envelope
+   allows.  A reference that keeps leaving the envelope (a sine too fast or too large for the
+   rig) is instead followed through a low-pass of :data:`LOWPASS_RATE_PER_S`: the rig then
+   moves less, about the same mean (a tracker at its limits would rectify an oscillation, as
+   the rig rises faster than it falls), and never runs away.
+4. Once the caller's reference fits and the governed one has caught up with it within one
+   sample's motion, pass-through resumes.
+
+A non-finite sample is passed on (the law reports FAULT_REF and commands the safe voltage) while
+the governed reference comes to rest.  The state (:data:`pamgen.model.signals.GOVERNOR_STATE`)
+is the previous governed sample, the low-pass and the count of fitting samples; a state that is
+non-finite or beyond :data:`STATE_MARGIN` times the rig's bounds restarts from this sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+from pamgen.model import signals as sg
+from pamgen.model.envelope import FLOW_USE, flow_capacity, requirement
+
+#: a governor state this many times beyond the rig's bounds is lost (as the law's own state)
+STATE_MARGIN = 100.0
+#: fraction of the usable flow a steady velocity of the governed reference may take; the
+#: rest is left for its acceleration and jerk
+VELOCITY_FLOW_SHARE = 1.0
+#: share of the acceleration and jerk limits the braking curve plans with (the rest absorbs the
+#: inner filter's lag: no overshoot)
+BRAKE_SHARE = 0.5
+#: below this speed the braking curve plans with the acceleration reached from it, m/s
+BRAKE_SPEED_FLOOR_M_PER_S = 5.0e-3
+#: the target's blend from the low-pass to the caller's reference falls to 0 in this time while
+#: the reference does not fit or the tracker is at its limits, s
+BLEND_FALL_S = 1.0
+#: and rises back to 1 in this time otherwise, s
+BLEND_RISE_S = 3.0
+#: the tracker is at its limits when it trails its target by more than this, m
+STRAIN_M = 5.0e-3
+#: rate of the critically damped low-pass through which a reference that does not fit is
+#: followed, 1/s
+LOWPASS_RATE_PER_S = 3.0
+#: the inner filter keeps the acceleration within this multiple of the braking curve's of the
+#: target's (its lag then stays inside the braking curve's margin)
+INNER_ACCEL_FACTOR = 2.0
+#: beyond the target's velocity, the tracker may close on it at this speed, m/s
+CATCH_UP_M_PER_S = 0.1
+#: within this distance of its target the tracker feeds the target's jerk forward, m
+NEAR_M = 1.0e-3
+#: the limits never fall below these (a tracker with no authority could not brake)
+LIMIT_FLOORS = {"v": 1.0e-4, "a": 1.0e-3, "j": 1.0e-3}
+
+
+def _finite(x: Any) -> Any:
+    return ca.fabs(x) <= 1.0e30
+
+
+def _clip(x: Any, lo: Any, hi: Any) -> Any:
+    return ca.fmin(ca.fmax(x, lo), hi)
+
+
+def _all(flags: list[Any]) -> Any:
+    out = flags[0]
+    for f in flags[1:]:
+        out = ca.logic_and(out, f)
+    return out
+
+
+def _sign(x: Any) -> Any:
+    return ca.if_else(x > 0.0, 1.0, ca.if_else(x < 0.0, -1.0, 0.0))
+
+
+def reference_valid(prm: Any, plaus: list[Any], r: Any) -> Any:
+    """The sample is finite, inside [z_min, z_max] and inside the rig's kinematic bounds."""
+    c = prm.controller
+    a_pl, v_pl, j_pl = plaus[0], plaus[1], plaus[2]
+    return _all(
+        [
+            r[0] >= c.z_min_m,
+            r[0] <= c.z_max_m,
+            ca.fabs(r[1]) <= v_pl,
+            ca.fabs(r[2]) <= a_pl,
+            ca.fabs(r[3]) <= j_pl,
+        ]
+    )
+
+
+def governor_initial_state(prm: Any, plaus: list[Any], y: Any, r: Any) -> list[Any]:
+    """The governor's state at a hand-over (GOVERNOR_STATE layout).
+
+    The caller's sample when it is valid (:func:`reference_valid`), counted as fitting: the
+    governor starts transparent, as the law's ``ctrl_init`` starts its estimate at the
+    reference.  Otherwise rest at the measured position clamped into the range (the range's
+    middle without a finite measurement).
+    """
+    c = prm.controller
+    ok = reference_valid(prm, plaus, r)
+    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    z_rest = ca.if_else(_finite(y[0]), _clip(y[0], c.z_min_m, c.z_max_m), mid)
+    z0 = ca.if_else(ok, r[0], z_rest)
+    v0 = ca.if_else(ok, r[1], 0.0)
+    return [z0, v0, ca.if_else(ok, r[2], 0.0), z0, v0, 1.0]
+
+
+def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
+    c = prm.controller
+    stroke = c.z_max_m - c.z_min_m
+    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    return _all(
+        [
+            ca.fabs(gs[0] - mid) <= STATE_MARGIN * stroke,
+            ca.fabs(gs[1]) <= STATE_MARGIN * plaus[1],
+            ca.fabs(gs[2]) <= STATE_MARGIN * plaus[0],
+            ca.fabs(gs[3] - mid) <= STATE_MARGIN * stroke,
+            ca.fabs(gs[4]) <= STATE_MARGIN * plaus[1],
+            gs[5] >= 0.0,
+            gs[5] <= 1.0,
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The envelope around one reference sample (symbolic), each in SI units.
+
+    Attributes
+    ----------
+    a_lo, a_hi : Any
+        Accelerations whose pressure is inside [pressure_min, pressure_max], m/s^2.
+    j_lo, j_hi : Any
+        Jerks whose mass flow, at the sample's acceleration, is inside the usable flow, m/s^3.
+    v_lo, v_hi : Any
+        Velocities whose steady flow (the load held) is :data:`VELOCITY_FLOW_SHARE` of the
+        usable flow, m/s.
+    """
+
+    a_lo: Any
+    a_hi: Any
+    j_lo: Any
+    j_hi: Any
+    v_lo: Any
+    v_hi: Any
+
+
+def limits(prm: Any, z: Any, zdot: Any, zddot: Any, use: tuple[Any, Any]) -> Limits:
+    """The envelope around a sample at (z, z', z''), with the usable flow ``use`` (out, in).
+
+    :func:`pamgen.model.envelope.requirement` solved for the acceleration (the pressure limits)
+    and for the jerk (the usable flow).
+    """
+    c = prm.controller
+    req = requirement(z, zdot, prm)
+    inv_pa = 1.0 / req.p_a
+    inv_mj = 1.0 / req.m_j
+    base = req.m_c + req.m_a * zddot
+    per_v = VELOCITY_FLOW_SHARE / ca.fmax(req.m_v, 1.0e-9)
+    return Limits(
+        a_lo=(c.pressure_min_Pa - req.p_c) * inv_pa,
+        a_hi=(c.pressure_max_Pa - req.p_c) * inv_pa,
+        j_lo=(use[0] - base) * inv_mj,
+        j_hi=(use[1] - base) * inv_mj,
+        v_lo=per_v * use[0],
+        v_hi=per_v * use[1],
+    )
+
+
+def _zanasi_jerk(
+    e_v: Any, e_a: Any, a_max: Any, j_max: Any, j_down: Any, j_up: Any, T: float
+) -> Any:
+    """The jerk of the discrete time-optimal filter that brings (e_v, e_a) to rest, m/s^3.
+
+    Zanasi, Guarino Lo Bianco, Tonielli, "Nonlinear filters for the generation of smooth
+    trajectories", Automatica 36 (2000): the second-order filter on the velocity error
+    ``e_v`` (m/s) and the acceleration error ``e_a`` (m/s^2), with |jerk| <= ``j_max`` and
+    |e_a| <= ``a_max`` (no jerk that would push ``e_a`` beyond it).  Its switching curve is
+    planned with ``j_max``; far from it (saturated) the filter uses the authority of the side
+    it pushes to, ``j_down`` (>= j_max, for a negative jerk) or ``j_up``.
+    """
+    tu = T * j_max
+    zz = (e_v / T + 0.5 * e_a) / tu
+    zd = e_a / tu
+    m = ca.floor(0.5 * (1.0 + ca.sqrt(1.0 + 8.0 * ca.fabs(zz))))
+    sigma = zd + zz / m + 0.5 * (m - 1.0) * _sign(zz)
+    push = 0.5 * (1.0 + _sign(e_a * _sign(sigma) + a_max - tu))
+    bound = ca.if_else(
+        sigma >= 1.0, j_down, ca.if_else(sigma <= -1.0, j_up, j_max * ca.fabs(sigma))
+    )
+    return -_sign(sigma) * bound * push
+
+
+def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dict[str, Any]:
+    """Symbolic body of the governor kernel; returns the governed reference and the state.
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view.
+    plaus : list
+        The plausibility bounds ``[a, v, j, mdot]`` (the gains' ``plaus`` block).
+    gs_in : casadi.SX
+        Governor state of the previous sample (GOVERNOR_STATE layout).
+    y : casadi.SX
+        Measurement ``[z, p]`` (the pressure reading, before the offset correction).
+    r : casadi.SX
+        The caller's reference: position, velocity, acceleration, jerk.
+
+    Returns
+    -------
+    dict
+        ``ref`` (the governed reference, REF layout), ``state`` (GOVERNOR_STATE of the next
+        sample), ``limited`` (1 while the tracker acts on a finite sample, else 0).
+    """
+    c = prm.controller
+    T = c.sample_period_s
+    a_pl, v_pl, j_pl = plaus[0], plaus[1], plaus[2]
+    # --- a lost state restarts from this sample (the caller's reference or the measurement)
+    gs = [gs_in[i] for i in range(len(sg.GOVERNOR_STATE))]
+    ok_state = _all([_finite(x) for x in gs] + [_state_plausible(prm, plaus, gs)])
+    fresh = governor_initial_state(prm, plaus, y, r)
+    z_g, v_g, a_g, z_lp, v_lp, blend = (
+        ca.if_else(ok_state, x, f) for x, f in zip(gs, fresh, strict=True)
+    )
+
+    # --- the valve's usable flow at the measured pressure (the reading corrected by the sensor's
+    # offset; a non-finite reading, a fault of the law, counts as pressure_max)
+    p_meas = y[1] - prm.sensors.pressure_offset_Pa
+    m_in, m_out = flow_capacity(ca.if_else(_finite(p_meas), p_meas, c.pressure_max_Pa), prm)
+    use = (FLOW_USE * m_out, FLOW_USE * m_in)
+
+    # --- the caller's sample: valid, fitting, continuing the last sample
+    zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
+    finite_r = _all([_finite(zr), _finite(vr), _finite(ar), _finite(jr)])
+    valid = reference_valid(prm, plaus, r)
+    # the envelope at the caller's sample (its position and velocity clamped to the range and
+    # the bounds, for a sample that is not valid)
+    at_r = limits(prm, _clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -v_pl, v_pl), ar, use)
+    fits = _all([valid, ar >= at_r.a_lo, ar <= at_r.a_hi, jr >= at_r.j_lo, jr <= at_r.j_hi])
+    dz = zr - z_g - 0.5 * T * (v_g + vr)
+    dv = vr - v_g - 0.5 * T * (a_g + ar)
+    da = ar - a_g - T * jr
+    passes = _all(
+        [
+            ok_state,
+            fits,
+            ca.fabs(dz) <= T * ca.fmax(at_r.v_hi, -at_r.v_lo),
+            ca.fabs(dv) <= T * 0.5 * (at_r.a_hi - at_r.a_lo),
+            ca.fabs(da) <= T * 0.5 * (at_r.j_hi - at_r.j_lo),
+        ]
+    )
+    held = passes  # the governed reference is the caller's
+    at_rest = _all([valid, vr == 0.0, ar == 0.0, jr == 0.0])
+
+    # --- the target: the caller's sample, or its low-pass while it does not fit
+    z_c = ca.if_else(finite_r, _clip(zr, c.z_min_m, c.z_max_m), z_g)
+    v_c, a_c, j_c = (ca.if_else(valid, x, 0.0) for x in (vr, ar, jr))
+    w = LOWPASS_RATE_PER_S
+    a_lp = w * w * (z_c - z_lp) - 2.0 * w * v_lp
+    # the blend of the two (1 at rest: a held reference is joined directly)
+    b = ca.if_else(at_rest, 1.0, blend)
+    z_t = b * z_c + (1.0 - b) * z_lp
+    v_t = b * v_c + (1.0 - b) * v_lp
+    a_t = b * a_c + (1.0 - b) * a_lp
+    j_t = b * j_c
+    sync = ca.logic_or(held, at_rest)
+    z_lp_next = ca.if_else(sync, z_c, z_lp + T * v_lp + (0.5 * T * T) * a_lp)
+    v_lp_next = ca.if_else(sync, v_c, v_lp + T * a_lp)
+
+    # --- the tracker: braking curve (position -> velocity), then the inner filter, inside the
+    # envelope at the governed sample
+    at_g = limits(prm, _clip(z_g, c.z_min_m, c.z_max_m), v_g, a_g, use)
+    a_lo, a_hi, j_lo, j_hi, v_lo, v_hi = (
+        at_g.a_lo, at_g.a_hi, at_g.j_lo, at_g.j_hi, at_g.v_lo, at_g.v_hi
+    )
+    # the authority around a jerk: the interval keeps a quarter of its width on either side
+    h_j = 0.25 * ca.fmax(j_hi - j_lo, LIMIT_FLOORS["j"])
+    h_a = 0.25 * ca.fmax(a_hi - a_lo, LIMIT_FLOORS["a"])
+
+    def centre(j: Any) -> Any:
+        return _clip(j, j_lo + h_j, j_hi - h_j)
+
+    j_c0 = centre(0.0)
+    j_b = BRAKE_SHARE * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
+    a_c0 = _clip(0.0, a_lo + h_a, a_hi - h_a)
+    a_b = ca.fmin(
+        BRAKE_SHARE * ca.fmin(a_hi - a_c0, a_c0 - a_lo),
+        ca.sqrt(j_b * ca.fmax(ca.fabs(v_g - v_t), BRAKE_SPEED_FLOOR_M_PER_S)),
+    )
+    e_z = z_t - z_g
+    q = a_b * a_b / (2.0 * j_b)
+    root = ca.sqrt(q * q + 2.0 * a_b * ca.fabs(e_z))
+    v_lin = v_t + _sign(e_z) * (root - q)
+    # a target that fits may move faster than a steady motion could (its jerk can lower the
+    # flow it needs): its own velocity is inside the limits
+    v_min = ca.fmin(ca.fmin(v_lo, -LIMIT_FLOORS["v"]), v_t - CATCH_UP_M_PER_S)
+    v_max = ca.fmax(ca.fmax(v_hi, LIMIT_FLOORS["v"]), v_t + CATCH_UP_M_PER_S)
+    v_des = _clip(v_lin, v_min, v_max)
+    free = v_des == v_lin
+    a_des = _clip(ca.if_else(free, a_t + a_b / root * (v_t - v_g), 0.0), a_lo, a_hi)
+    # the target's jerk is fed forward only once the governed reference has joined it
+    near = ca.logic_and(free, ca.fabs(e_z) <= NEAR_M)
+    j_c = centre(ca.if_else(near, j_t, 0.0))
+    j_u = ca.fmin(j_hi - j_c, j_c - j_lo)
+    # the acceleration relative to the target's stays within what the braking curve planned for
+    e_a = a_g - a_des
+    u = _zanasi_jerk(
+        v_g - v_des, e_a, INNER_ACCEL_FACTOR * a_b, j_u, j_c - j_lo, j_hi - j_c, T
+    )
+    j_ff = j_c
+    j_f = _clip(_clip(j_ff + u, j_lo, j_hi), -j_pl, j_pl)
+    z_f = _clip(z_g + T * v_g + (0.5 * T * T) * a_g + (T * T * T / 6.0) * j_f, c.z_min_m, c.z_max_m)
+    v_f = _clip(v_g + T * a_g + (0.5 * T * T) * j_f, -v_pl, v_pl)
+    a_f = _clip(a_g + T * j_f, -a_pl, a_pl)
+
+    # the tracker's work is needed only when the sample does not pass (a guarded region)
+    act = ca.logic_not(held)
+    limited = ca.logic_and(finite_r, act)
+    raw = [zr, vr, ar, jr]
+    out = [ca.if_else(limited, f, x) for f, x in zip([z_f, v_f, a_f, j_f], raw, strict=True)]
+    state = [ca.if_else(act, f, x) for f, x in zip([z_f, v_f, a_f], raw[:3], strict=True)]
+    # the blend falls while the caller's sample does not fit or the tracker trails its target,
+    # and rises back otherwise; it is 1 while the reference passes
+    strained = ca.logic_or(ca.logic_not(fits), ca.fabs(e_z) > STRAIN_M)
+    blend_f = ca.if_else(
+        strained,
+        ca.fmax(blend - T / BLEND_FALL_S, 0.0),
+        ca.fmin(blend + T / BLEND_RISE_S, 1.0),
+    )
+    state += [z_lp_next, v_lp_next, ca.if_else(act, blend_f, 1.0)]
+    debug = ca.vertcat(v_des, a_des, e_z, a_b, j_u, u, a_lo, a_hi, j_lo, j_hi, v_lo, v_hi)
+
+    return {
+        "ref": ca.vertcat(*out),
+        "state": ca.vertcat(*state),
+        "limited": limited,
+        "debug": debug,
+    }
