@@ -163,7 +163,7 @@ def render_sources(
             for g in GAIN_FIELDS
             for j in range(g.length)
         ],
-        "state": sg.STATE,
+        "state": sg.CONTROLLER_STATE,
         "meas": sg.MEAS,
         "ref": sg.REF,
         "diag": sg.DIAG,

@@ -96,6 +96,15 @@ REACTIONS: tuple[Reaction, ...] = (
         "tracks again. The reference should not ask for anything there meanwhile.",
         "++app->n_other;",
     ),
+    Reaction(
+        "REF_LIMITED",
+        "the reference asks for more than the rig can do (pressure beyond the limits, more "
+        "flow than the valve gives at this pressure, a jump, a position outside the range): "
+        "the controller follows a governed reference that stays inside the envelope and "
+        "rejoins the reference once it fits. The loop keeps running; persistently, plan "
+        "slower moves (check them with {p}_traj_check).",
+        "++app->n_ref_limited;",
+    ),
 )
 
 #: reaction to a bit without an entry above: stop on a fault bit, count otherwise

@@ -38,6 +38,7 @@ from pamgen.model import controller_step as cs
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS, build_kernels
 from pamgen.model.gains import gains_status_function
+from pamgen.model.governor import build_governor, governor_initial_state, governor_step
 from pamgen.model.move_check import build_move_margin
 from pamgen.model.parameters import RigParams
 from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
@@ -66,13 +67,18 @@ def _src(fn: Any) -> str:
     return f"{fn.__module__.removeprefix('pamgen.')}.{fn.__qualname__}"
 
 
-def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
+def derived_constants(
+    k: Any, gov: Any = None
+) -> tuple[Hoisted, ca.Function, ca.Function, Hoisted | None]:
     """The controller step split into derived constants and the per-sample rest.
 
     Parameters
     ----------
     k : ControllerKernels
         The symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
+    gov : GovernorKernels, optional
+        The reference governor (:func:`pamgen.model.governor.build_governor`): its
+        parameter-only work is hoisted too, its derived constants follow the update's.
 
     Returns
     -------
@@ -81,18 +87,28 @@ def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
         ``hoisted.init(prm, gains) -> derived`` (:func:`pamgen.codegen.hoist.hoist`: the same
         operations, so the same values as ``ctrl_update``).
     derive : casadi.Function
-        ``gains_derive(prm, gains) -> derived``.
+        ``gains_derive(prm, gains) -> derived``: the update's derived constants, then the
+        governor's.
     gains_all : casadi.Function
         ``gains_compute(prm) -> (gains, derived)``.
+    governor : Hoisted or None
+        The governor kernel likewise (its derived constants at ``hoisted.n_derived`` on).
     """
     upd = hoist(k.update_traced, (0, 1), 2, "gains_derive")
     prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
-    g = k.gains(prm)
-    gains_all = ca.Function(
-        "gains_compute", [prm], [g, upd.init(prm, g)], ["prm"], ["gains", "derived"],
+    gains = ca.SX.sym("gains", k.gains.sparsity_out(0))
+    gh = None if gov is None else hoist(gov.step, (0, 1), 2, "governor_derive")
+    parts = [upd.init(prm, gains)] + ([] if gh is None else [gh.init(prm, gains)])
+    derive = ca.Function(
+        "gains_derive", [prm, gains], [ca.vertcat(*parts)], ["prm", "gains"], ["derived"],
         {"live_variables": False},
     )  # fmt: skip
-    return upd, upd.init, gains_all
+    g = k.gains(prm)
+    gains_all = ca.Function(
+        "gains_compute", [prm], [g, derive(prm, g)], ["prm"], ["gains", "derived"],
+        {"live_variables": False},
+    )  # fmt: skip
+    return upd, derive, gains_all, gh
 
 
 def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
@@ -110,6 +126,24 @@ def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
 
 def _state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
     return signal_arg(nm, "state", sg.STATE, name, const, doc)
+
+
+def _gov_state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
+    return signal_arg(nm, "state", sg.GOVERNOR_STATE, name, const, doc)
+
+
+def controller_init(k: Any, gov: Any) -> ca.Function:
+    """``ctrl_init(prm, gains, meas, ref) -> state``: the law's init, then the governor's."""
+    fns = [k.init, gov.init]
+    syms = [ca.SX.sym(k.init.name_in(i), k.init.sparsity_in(i)) for i in range(k.init.n_in())]
+    return ca.Function(
+        "ctrl_init",
+        syms,
+        [ca.vertcat(*(f(*syms) for f in fns))],
+        k.init.name_in(),
+        ["state"],
+        {"live_variables": False},
+    )
 
 
 def _meas(nm: Naming) -> CArg:
@@ -171,8 +205,13 @@ def kernel_specs(
         nm, True, f"gains and derived constants ({nm.p}_gains_compute or {nm.p}_gains_derive)"
     )
     gains_io = gains_arg(nm, False, "gains read; derived[] written")
-    upd, derive, _ = derived_constants(k)
+    gov = build_governor(params)
+    upd, derive, _, gh = derived_constants(k, gov)
+    assert gh is not None
     derived = CArg("", "gains", [f"gains->derived[{i}]" for i in range(upd.n_derived)])
+    gov_derived = CArg(
+        "", "gains", [f"gains->derived[{upd.n_derived + i}]" for i in range(gh.n_derived)]
+    )
     sc = _scalars(nm)
     x_in = _truth_x(nm, "x", True, "state of the simulated rig")
     specs = {
@@ -191,13 +230,14 @@ def kernel_specs(
         ),
         "derive": KernelSpec(
             "gains_derive",
-            "The derived constants of pam_kernel_ctrl_update (gains->derived): everything "
-            "the step computes from the parameters and the gains alone. Call after changing "
-            "a gain or a parameter by hand; pam_gains_compute calls it.",
+            "The derived constants of pam_kernel_ctrl_update and pam_kernel_ref_governor "
+            "(gains->derived, in that order): everything the step computes from the parameters "
+            "and the gains alone. Call after changing a gain or a parameter by hand; "
+            "pam_gains_compute calls it.",
             derive,
             [params_arg(nm), gains_io],
-            [derived],
-            source="hoist.hoist of " + _src(cs.sample_step),
+            [CArg("", "gains", derived.bindings + gov_derived.bindings)],
+            source=f"hoist.hoist of {_src(cs.sample_step)} and {_src(governor_step)}",
         ),
         "update": KernelSpec(
             "kernel_ctrl_update",
@@ -234,6 +274,31 @@ def kernel_specs(
             trace=k.update_trace,
             source=_src(cs.sample_step),
         ),  # state_next may be the state itself
+        "governor": KernelSpec(
+            "kernel_ref_governor",
+            "The reference governor (model/governor.py): the caller's reference as it is while "
+            "it fits the rig's envelope (the pressure limits, the valve's usable flow at the "
+            "measured pressure) and continues the last sample; else a governed reference "
+            "inside the envelope that rejoins it once it fits (REF_LIMITED).",
+            gh.step,
+            [
+                params_arg(nm),
+                gains_in,
+                gov_derived,
+                _gov_state(nm, "state", True, "the governor's state of the previous sample"),
+                _meas(nm),
+                _ref(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+            ],
+            [
+                _ref(nm, "ref_gov", False, "the reference the tracking law follows"),
+                _gov_state(nm, "state_next", False, "the governor's state (may be state)"),
+                scalar_out(
+                    nm, "status", f"{nm.P}_STATUS_REF_LIMITED while the governor acts, else 0"
+                ),
+            ],
+            inplace={1: 3},
+            source=_src(governor_step),
+        ),
         "output": KernelSpec(
             "kernel_ctrl_output",
             "The table's effective voltage carried across the dead zone (or the direct voltage), "
@@ -261,15 +326,24 @@ def kernel_specs(
             "beyond the physics bounds) gives a state that the first finite sample "
             "initialises; a reference outside the range or beyond the rig's kinematic bounds "
             "counts as rest at the measured position.",
-            k.init,
+            controller_init(k, gov),
             [
                 params_arg(nm),
                 gains_in,
                 _meas(nm),
                 _ref(nm),
             ],
-            [_state(nm, "state", False, "the initial state (z_age -1 without finite sensors)")],
-            source=_src(cs.initial_state),
+            [
+                signal_arg(
+                    nm,
+                    "state",
+                    sg.CONTROLLER_STATE,
+                    "state",
+                    False,
+                    "the initial state (z_age -1 without finite sensors)",
+                )
+            ],
+            source=f"{_src(cs.initial_state)} and {_src(governor_initial_state)}",
         ),
         "equilibrium": KernelSpec(
             "kernel_equilibrium_pressure",
@@ -500,7 +574,8 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             f"One controller sample: call once per sample period ({nm.P}_SAMPLE_PERIOD_US us). "
             "Updates *state in place, writes *out. No input, however bad, produces a "
             "non-finite or out-of-limit command or a non-finite state. "
-            f"{nm.p}_kernel_ctrl_update, {nm.p}_valve_lookup, {nm.p}_kernel_ctrl_output.",
+            f"{nm.p}_kernel_ref_governor, {nm.p}_kernel_ctrl_update on the governed reference, "
+            f"{nm.p}_valve_lookup, {nm.p}_kernel_ctrl_output.",
             f"the status bits ({nm.P}_STATUS_*, see the states above)",
         ),
         "equilibrium_pressure": RuntimeFn(

@@ -37,6 +37,7 @@ non-finite or beyond :data:`STATE_MARGIN` times the rig's bounds restarts from t
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,6 +45,9 @@ import casadi as ca
 
 from pamgen.model import signals as sg
 from pamgen.model.envelope import FLOW_USE, flow_capacity, requirement
+from pamgen.model.gains import gain_size, split_gains
+from pamgen.model.parameters import RigParams
+from pamgen.model.symbols import casadi_param_vector, with_constants
 
 #: a governor state this many times beyond the rig's bounds is lost (as the law's own state)
 STATE_MARGIN = 100.0
@@ -55,11 +59,15 @@ VELOCITY_FLOW_SHARE = 1.0
 BRAKE_SHARE = 0.5
 #: below this speed the braking curve plans with the acceleration reached from it, m/s
 BRAKE_SPEED_FLOOR_M_PER_S = 5.0e-3
-#: the target's blend from the low-pass to the caller's reference falls to 0 in this time while
-#: the reference does not fit or the tracker is at its limits, s
+#: the target's blend from the low-pass to the caller's reference falls to 0 in this time once
+#: the reference does not fit, s
+BLEND_DROP_S = 0.05
+#: and in this time while the reference fits but the tracker trails it, s
 BLEND_FALL_S = 1.0
-#: and rises back to 1 in this time otherwise, s
+#: it rises back to 1 in this time once the reference has fitted for FIT_HOLD_S, s
 BLEND_RISE_S = 3.0
+#: the blend rises only after the reference fitted this long without a break, s
+FIT_HOLD_S = 0.5
 #: the tracker is at its limits when it trails its target by more than this, m
 STRAIN_M = 5.0e-3
 #: rate of the critically damped low-pass through which a reference that does not fit is
@@ -124,7 +132,7 @@ def governor_initial_state(prm: Any, plaus: list[Any], y: Any, r: Any) -> list[A
     z_rest = ca.if_else(_finite(y[0]), _clip(y[0], c.z_min_m, c.z_max_m), mid)
     z0 = ca.if_else(ok, r[0], z_rest)
     v0 = ca.if_else(ok, r[1], 0.0)
-    return [z0, v0, ca.if_else(ok, r[2], 0.0), z0, v0, 1.0]
+    return [z0, v0, ca.if_else(ok, r[2], 0.0), z0, v0, 1.0, FIT_HOLD_S]
 
 
 def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
@@ -140,6 +148,8 @@ def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
             ca.fabs(gs[4]) <= STATE_MARGIN * plaus[1],
             gs[5] >= 0.0,
             gs[5] <= 1.0,
+            gs[6] >= 0.0,
+            gs[6] <= FIT_HOLD_S,
         ]
     )
 
@@ -242,7 +252,7 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     gs = [gs_in[i] for i in range(len(sg.GOVERNOR_STATE))]
     ok_state = _all([_finite(x) for x in gs] + [_state_plausible(prm, plaus, gs)])
     fresh = governor_initial_state(prm, plaus, y, r)
-    z_g, v_g, a_g, z_lp, v_lp, blend = (
+    z_g, v_g, a_g, z_lp, v_lp, blend, fit_t = (
         ca.if_else(ok_state, x, f) for x, f in zip(gs, fresh, strict=True)
     )
 
@@ -344,18 +354,84 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     state = [ca.if_else(act, f, x) for f, x in zip([z_f, v_f, a_f], raw[:3], strict=True)]
     # the blend falls while the caller's sample does not fit or the tracker trails its target,
     # and rises back otherwise; it is 1 while the reference passes
-    strained = ca.logic_or(ca.logic_not(fits), ca.fabs(e_z) > STRAIN_M)
+    # (a reference that leaves the envelope once per cycle keeps it at 0: no modulation
+    # within a cycle, which would move the mean)
+    fit_t_next = ca.if_else(fits, ca.fmin(fit_t + T, FIT_HOLD_S), 0.0)
     blend_f = ca.if_else(
-        strained,
-        ca.fmax(blend - T / BLEND_FALL_S, 0.0),
-        ca.fmin(blend + T / BLEND_RISE_S, 1.0),
+        ca.logic_not(fits),
+        ca.fmax(blend - T / BLEND_DROP_S, 0.0),
+        ca.if_else(
+            ca.fabs(e_z) > STRAIN_M,
+            ca.fmax(blend - T / BLEND_FALL_S, 0.0),
+            ca.if_else(
+                fit_t_next >= FIT_HOLD_S, ca.fmin(blend + T / BLEND_RISE_S, 1.0), blend
+            ),
+        ),
     )
-    state += [z_lp_next, v_lp_next, ca.if_else(act, blend_f, 1.0)]
-    debug = ca.vertcat(v_des, a_des, e_z, a_b, j_u, u, a_lo, a_hi, j_lo, j_hi, v_lo, v_hi)
+    state += [z_lp_next, v_lp_next, ca.if_else(act, blend_f, 1.0), fit_t_next]
+    return {"ref": ca.vertcat(*out), "state": ca.vertcat(*state), "limited": limited}
 
-    return {
-        "ref": ca.vertcat(*out),
-        "state": ca.vertcat(*state),
-        "limited": limited,
-        "debug": debug,
-    }
+
+@dataclass(frozen=True)
+class GovernorKernels:
+    """The governor's CasADi functions for one parameter set.
+
+    Attributes
+    ----------
+    step : casadi.Function
+        ``ref_governor(prm, gains, gov_state, meas, ref) -> (ref_gov, gov_state_next,
+        status)``; ``status`` is the REF_LIMITED bit's value while the governor acts, else 0.
+    init : casadi.Function
+        ``ref_governor_init(prm, gains, meas, ref) -> gov_state``.
+    """
+
+    step: ca.Function
+    init: ca.Function
+
+
+def build_governor(params: RigParams) -> GovernorKernels:
+    """The governor kernels of a parameter set (kept for the last few, as the law's kernels).
+
+    Parameters
+    ----------
+    params : RigParams
+        Parameters; only the valve's flow law is a generation-time constant, everything else
+        stays a symbolic input.
+
+    Returns
+    -------
+    GovernorKernels
+        The step and the init.
+    """
+    return _kept_governor(params)
+
+
+@functools.lru_cache(maxsize=4)
+def _kept_governor(params: RigParams) -> GovernorKernels:
+    prm_vec, prm = casadi_param_vector()
+    with_constants(prm, params)  # the valve's flow law (generation-time)
+    gains = ca.SX.sym("gains", gain_size())
+    gst = ca.SX.sym("gov_state", len(sg.GOVERNOR_STATE))
+    y = ca.SX.sym("meas", len(sg.MEAS))
+    r = ca.SX.sym("ref", len(sg.REF))
+    plaus = split_gains(gains)["plaus"]
+    out = governor_step(prm, plaus, gst, y, r)
+    bit = float(sg.status_bit("REF_LIMITED"))
+    opts = {"live_variables": False}
+    step = ca.Function(
+        "ref_governor",
+        [prm_vec, gains, gst, y, r],
+        ca.cse([out["ref"], out["state"], bit * out["limited"]]),
+        ["prm", "gains", "gov_state", "meas", "ref"],
+        ["ref_gov", "gov_state_next", "status"],
+        opts,
+    )
+    init = ca.Function(
+        "ref_governor_init",
+        [prm_vec, gains, y, r],
+        [ca.cse(ca.vertcat(*governor_initial_state(prm, plaus, y, r)))],
+        ["prm", "gains", "meas", "ref"],
+        ["gov_state"],
+        opts,
+    )
+    return GovernorKernels(step, init)

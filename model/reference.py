@@ -1,8 +1,9 @@
 """Python reference controller: the oracle the generated C is checked against.
 
-One :meth:`ReferenceController.step` per sample evaluates the symbolic kernels of
-:mod:`pamgen.model.controller_step` (CasADi's own evaluator) and the bilinear lookup of the inverse
-valve table, exactly the sequence the generated ``pam_ctrl_step`` runs.
+One :meth:`ReferenceController.step` per sample evaluates the symbolic kernels (CasADi's own
+evaluator) exactly in the sequence the generated ``pam_ctrl_step`` runs: the reference governor
+(:mod:`pamgen.model.governor`), the tracking law of :mod:`pamgen.model.controller_step` on the
+governed reference, the bilinear lookup of the inverse valve table, the output.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import ControllerKernels, build_kernels
+from pamgen.model.governor import build_governor
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.valve_inverse import ValveTable
 
@@ -26,17 +28,21 @@ class StepResult:
     voltage_V : float
         Valve set-point voltage, V.
     state : numpy.ndarray
-        New controller state (:data:`pamgen.model.signals.STATE` layout).
+        New controller state (:data:`pamgen.model.signals.CONTROLLER_STATE` layout).
     diag : numpy.ndarray
         Diagnostics (:data:`pamgen.model.signals.DIAG` layout).
     status : int
         Status bits (:data:`pamgen.model.signals.STATUS_BITS`).
+    governed_ref : numpy.ndarray
+        The reference the tracking law followed (REF layout): the caller's, or the
+        governor's while REF_LIMITED is set.
     """
 
     voltage_V: float
     state: np.ndarray
     diag: np.ndarray
     status: int
+    governed_ref: np.ndarray
 
     def diagnostic(self, name: str) -> float:
         """Value of the diagnostic signal ``name``."""
@@ -115,6 +121,7 @@ class ReferenceController:
     ) -> None:
         self.params = params
         self.kernels = kernels or build_kernels(params)
+        self.governor = build_governor(params)
         self.prm = np.asarray(flatten(params), float)
         self.gains = (
             np.asarray(self.kernels.gains(self.prm), float).ravel()
@@ -135,9 +142,11 @@ class ReferenceController:
         Returns
         -------
         numpy.ndarray
-            State in the :data:`pamgen.model.signals.STATE` layout.
+            State in the :data:`pamgen.model.signals.CONTROLLER_STATE` layout.
         """
-        return np.asarray(self.kernels.init(self.prm, self.gains, meas, ref), float).ravel()
+        law = self.kernels.init(self.prm, self.gains, meas, ref)
+        gov = self.governor.init(self.prm, self.gains, meas, ref)
+        return np.concatenate([np.asarray(x, float).ravel() for x in (law, gov)])
 
     def step(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray) -> StepResult:
         """Run one sample.
@@ -145,7 +154,8 @@ class ReferenceController:
         Parameters
         ----------
         state : numpy.ndarray
-            Controller state from the previous sample (or :meth:`init_state`).
+            Controller state from the previous sample (or :meth:`init_state`),
+            :data:`pamgen.model.signals.CONTROLLER_STATE` layout.
         meas : array_like
             ``[z (m), p (Pa)]``: encoder position and absolute muscle pressure.
         ref : array_like
@@ -156,17 +166,24 @@ class ReferenceController:
         StepResult
             Voltage, new state, diagnostics and status.
         """
+        state = np.asarray(state, float)
+        meas = np.asarray(meas, float)
+        n = len(sg.STATE)
+        ref_gov, gst, gov_status = self.governor.step(
+            self.prm, self.gains, state[n:], meas, np.asarray(ref, float)
+        )
         coords, st, diag, status, direct, u_direct = self.kernels.update(
-            self.prm, self.gains, state, np.asarray(meas, float), np.asarray(ref, float)
+            self.prm, self.gains, state[:n], meas, ref_gov
         )
         coords = np.asarray(coords, float).ravel()
         u_tab = table_lookup(self.kernels.table, coords)
         u, stat = self.kernels.output(
-            self.prm, u_tab, float(status), float(direct), float(u_direct)
+            self.prm, u_tab, float(status) + float(gov_status), float(direct), float(u_direct)
         )
         return StepResult(
             float(u),
-            np.asarray(st, float).ravel(),
+            np.concatenate([np.asarray(st, float).ravel(), np.asarray(gst, float).ravel()]),
             np.asarray(diag, float).ravel(),
             int(round(float(stat))),
+            np.asarray(ref_gov, float).ravel(),
         )

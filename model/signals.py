@@ -61,6 +61,11 @@ GOVERNOR_STATE: tuple[Signal, ...] = (
         "1",
         "the governor's target: 1 the caller's reference, 0 its low-pass, between a blend",
     ),
+    Signal(
+        "fit_time_s",
+        "s",
+        "how long the caller's reference has fitted the envelope without a break (at most 0.5)",
+    ),
 )
 
 #: the whole controller state (the C struct pam_state_t): the tracking law's, the governor's
@@ -126,9 +131,7 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     (
         "REF_LIMITED",
         32768,
-        "the reference governor acts: the reference is outside the envelope (pressure limits, "
-        "the valve's usable flow at the measured pressure, the operating range, the kinematic "
-        "bounds) or jumps; the law follows a governed reference that rejoins it once it fits",
+        "the reference is outside the rig's envelope or jumps: the law follows a governed one",
     ),
 )
 

@@ -33,15 +33,19 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
                            pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                            pam_output_t *out)
 {
+    pam_ref_t ref_gov;
     pam_real coords[PAM_N_COORDS];
+    pam_real gov_status;
     pam_real status;
     pam_real direct;
     pam_real u_direct;
     pam_real status_out;
-    /* the state is updated in place: the kernel stores each field after its last read */
-    pam_kernel_ctrl_update(prm, gains, state, meas, ref, coords, state, out, &status, &direct,
+    /* the state is updated in place: each kernel stores each of its fields after its last read;
+     * the governor's fields and the law's are apart */
+    pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &gov_status);
+    pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status, &direct,
                            &u_direct);
-    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status, direct, u_direct,
+    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status + gov_status, direct, u_direct,
                            &out->valve_V, &status_out);
     return (unsigned int)status_out;
 }
