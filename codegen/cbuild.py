@@ -141,6 +141,7 @@ class GeneratedController:
         self._fn("ctrl_init", None, [ptr, ptr, ptr, ptr, ptr])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
         self._fn("kernel_ctrl_update", None, [ptr] * 11)
+        self._fn("kernel_ref_governor", None, [ptr] * 8)
         r = self.real
         self._fn("kernel_ctrl_output", None, [ptr, r, r, r, r, ptr, ptr])
         self._fn("valve_lookup", self.real, [ptr])
@@ -207,8 +208,8 @@ class GeneratedController:
     def init(
         self, prm: np.ndarray, gains: np.ndarray, meas: Sequence[float], ref: Sequence[float]
     ) -> np.ndarray:
-        """``<prefix>_ctrl_init``; returns the state."""
-        st = self.buf(len(sg.STATE))
+        """``<prefix>_ctrl_init``; returns the state (CONTROLLER_STATE layout)."""
+        st = self.buf(len(sg.CONTROLLER_STATE))
         p, g, y, r = self.buf(prm), self.gains_struct(prm, gains), self.buf(meas), self.buf(ref)
         self._c_ctrl_init(self._p(p), self._p(g), self._p(y), self._p(r), self._p(st))
         return st.astype(float)
@@ -254,6 +255,23 @@ class GeneratedController:
             float(direct[0]),
             float(u_direct[0]),
         )
+
+    def governor(
+        self,
+        prm: np.ndarray,
+        gains: np.ndarray,
+        gov_state: np.ndarray,
+        meas: Sequence[float],
+        ref: Sequence[float],
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """``<prefix>_kernel_ref_governor``: (governed reference, governor state, status)."""
+        n = len(sg.STATE)
+        st = self.buf(len(sg.CONTROLLER_STATE))
+        st[n:] = self.buf(gov_state)
+        p, y, r, g = self.buf(prm), self.buf(meas), self.buf(ref), self.gains_struct(prm, gains)
+        ref_gov, status = self.buf(len(sg.REF)), self.buf(1)
+        self._c_kernel_ref_governor(*(self._p(a) for a in (p, g, st, y, r, ref_gov, st, status)))
+        return ref_gov.astype(float), st[n:].astype(float), float(status[0])
 
     def output(
         self, prm: np.ndarray, u_table: float, status: float, direct: float, u_direct: float

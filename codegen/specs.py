@@ -293,7 +293,10 @@ def kernel_specs(
                 _ref(nm, "ref_gov", False, "the reference the tracking law follows"),
                 _gov_state(nm, "state_next", False, "the governor's state (may be state)"),
                 scalar_out(
-                    nm, "status", f"{nm.P}_STATUS_REF_LIMITED while the governor acts, else 0"
+                    nm,
+                    "status",
+                    f"{nm.P}_STATUS_REF_LIMITED while the governor acts, {nm.P}_STATUS_STATE_RESET "
+                    "when its state was lost and re-initialised (a real)",
                 ),
             ],
             inplace={1: 3},

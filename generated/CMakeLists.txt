@@ -15,7 +15,7 @@
 #   cmake -S . -B build -DPAM_USE_FLOAT=ON -DPAM_STRICT_WARNINGS=ON && cmake --build build
 #   ./build/pam_example
 cmake_minimum_required(VERSION 3.13)
-project(pam_controller VERSION 5.2 LANGUAGES C)
+project(pam_controller VERSION 6.0 LANGUAGES C)
 
 if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
   set(PAM_TOP_LEVEL ON)
@@ -27,7 +27,7 @@ option(PAM_USE_FLOAT "single-precision pam_real (float) instead of double" OFF)
 option(PAM_STRICT_WARNINGS "strict warning set as errors (GCC, Clang)" OFF)
 option(PAM_BUILD_EXAMPLE "build examples/main.c (pam_example)" ${PAM_TOP_LEVEL})
 
-set(PAM_API_VERSION "5.2")
+set(PAM_API_VERSION "6.0")
 set(PAM_CONTROLLER_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_params.c
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_gains.c

@@ -14,7 +14,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 10
+#define PAM_N_STATE 17
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -43,6 +43,8 @@ extern "C" {
 #define PAM_STATUS_P_IMPLAUSIBLE 128u
 /** the position is outside [z_min, z_max]: a bounded flow returns it into the range */
 #define PAM_STATUS_RANGE_RETURN 256u
+/** the reference is outside the rig's envelope or jumps: the law follows a governed one */
+#define PAM_STATUS_REF_LIMITED 32768u
 /** Any of these bits: the safe voltage was commanded and the observer held. */
 #define PAM_STATUS_FAULT_MASK 28u
 /** Any of these bits: the controller was not tracking the reference in this sample. */
@@ -99,6 +101,16 @@ typedef struct {
      * velocity; +1 contracting) [1]
      */
     pam_real hys_dir;
+    pam_real z_gov_m; /**< governed reference position of the previous sample [m] */
+    pam_real zdot_gov_m_per_s; /**< governed reference velocity of the previous sample [m/s] */
+    /** governed reference acceleration of the previous sample [m/s^2] */
+    pam_real zddot_gov_m_per_s2;
+    pam_real z_lowpass_m; /**< the governor's low-pass of the reference position [m] */
+    pam_real zdot_lowpass_m_per_s; /**< the governor's low-pass of the reference velocity [m/s] */
+    /** the governor's target: 1 the caller's reference, 0 its low-pass, between a blend [1] */
+    pam_real gov_blend;
+    /** how long the caller's reference has fitted the envelope without a break (at most 0.5) [s] */
+    pam_real fit_time_s;
 } pam_state_t;
 
 /** Measurements of one sample. */
@@ -144,7 +156,8 @@ typedef struct {
  *     (planner)
  * @param[out] state pam_state_t: the initial state (z_age -1 without finite sensors)
  *
- * Generated from model.controller_step.initial_state (117 operations).
+ * Generated from model.controller_step.initial_state and model.governor.governor_initial_state (139
+ * operations).
  */
 void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_meas_t *meas,
                    const pam_ref_t *ref, pam_state_t *state);
@@ -152,7 +165,8 @@ void pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains, const pam_
 /**
  * One controller sample: call once per sample period (PAM_SAMPLE_PERIOD_US us). Updates *state in
  * place, writes *out. No input, however bad, produces a non-finite or out-of-limit command or a
- * non-finite state. pam_kernel_ctrl_update, pam_valve_lookup, pam_kernel_ctrl_output.
+ * non-finite state. pam_kernel_ref_governor, pam_kernel_ctrl_update on the governed reference,
+ * pam_valve_lookup, pam_kernel_ctrl_output.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -181,6 +195,30 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains, pa
 pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg);
 
 /* The symbolic kernels the step is made of, exported for verification (SIL tests). */
+/**
+ * The reference governor (model/governor.py): the caller's reference as it is while it fits the
+ * rig's envelope (the pressure limits, the valve's usable flow at the measured pressure) and
+ * continues the last sample; else a governed reference inside the envelope that rejoins it once it
+ * fits (REF_LIMITED).
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] ref_gov pam_ref_t: the reference the tracking law follows
+ * @param[out] state_next pam_state_t: the governor's state (may be state)
+ * @param[out] status scalar: PAM_STATUS_REF_LIMITED while the governor acts, PAM_STATUS_STATE_RESET
+ *     when its state was lost and re-initialised (a real)
+ *
+ * Generated from model.governor.governor_step (547 operations).
+ */
+void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
+                             const pam_state_t *state, const pam_meas_t *meas,
+                             const pam_ref_t *ref, pam_ref_t *ref_gov, pam_state_t *state_next,
+                             pam_real *status);
+
 /**
  * Controller sample up to the inverse valve table (the parameter-only work read from
  * gains->derived): one headed section per equation, named results as in the model.

@@ -6,7 +6,7 @@
  * Template: codegen/templates/gains.c.jinja
  * Model functions:
  *   model.gains.gains_status_function
- *   hoist.hoist of model.controller_step.sample_step
+ *   hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
  *   codegen/runtime/gains_runtime.c (hand-written runtime)
  */
 #include "pam_gains.h"
@@ -40,7 +40,15 @@ const pam_gains_t pam_default_gains = {
         PAM_R(0.2282998663696635), PAM_R(0.0), (-PAM_R(2.169e-05)), PAM_R(36000.0), (-PAM_R(0.03)),
         PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)), PAM_R(106030.32640199998),
         (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(0.42), PAM_R(4.58), (-PAM_R(0.18)),
-        (-PAM_R(4.82)), (-PAM_R(209.180292736))},
+        (-PAM_R(4.82)), (-PAM_R(209.180292736)), PAM_R(0.1625), PAM_R(28.499999999999996),
+        PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(882.9000000000001),
+        (-PAM_R(10.91937575411342)), PAM_R(0.0), PAM_R(8.318374845475941e-05),
+        PAM_R(0.5282817877171742), PAM_R(0.633938145260609), (-PAM_R(2.169e-05)),
+        PAM_R(84151.05269999999), PAM_R(8.318374845475941e-05), PAM_R(0.2282998663696635),
+        (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(106030.32640199998), (-PAM_R(0.03)),
+        PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)), PAM_R(16.51530825), PAM_R(0.0),
+        PAM_R(0.0005), PAM_R(5e-07), PAM_R(1.6666666666666669e-10), (-PAM_R(2249.713740678756)),
+        (-PAM_R(209.180292736)), PAM_R(0.02), PAM_R(0.0003333333333333333)},
 };
 
 /**
@@ -645,15 +653,16 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
 }
 
 /**
- * The derived constants of pam_kernel_ctrl_update (gains->derived): everything the step computes
- * from the parameters and the gains alone. Call after changing a gain or a parameter by hand;
- * pam_gains_compute calls it.
+ * The derived constants of pam_kernel_ctrl_update and pam_kernel_ref_governor (gains->derived, in
+ * that order): everything the step computes from the parameters and the gains alone. Call after
+ * changing a gain or a parameter by hand; pam_gains_compute calls it.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (90 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
+ * (150 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
@@ -789,6 +798,96 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     gains->derived[40] = w133;
     const pam_real w134 = -gains->plaus[0];
     gains->derived[41] = w134;
+    const pam_real w135 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w136 = PAM_R(0.5) * w135;
+    gains->derived[42] = w136;
+    const pam_real w137 = prm->controller_z_max_m - prm->controller_z_min_m;
+    const pam_real w138 = PAM_R(100.0) * w137;
+    gains->derived[43] = w138;
+    const pam_real w139 = PAM_R(100.0) * gains->plaus[1];
+    gains->derived[44] = w139;
+    const pam_real w140 = PAM_R(100.0) * gains->plaus[0];
+    gains->derived[45] = w140;
+    const pam_real w141 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
+    gains->derived[46] = w141;
+    const pam_real w142 = -gains->plaus[1];
+    gains->derived[47] = w142;
+    const pam_real w143 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w144 = w143 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w145 = PAM_FMAX(w144, PAM_R(0.0));
+    const pam_real w146 = w143 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w147 = PAM_FMIN(w146, PAM_R(0.0));
+    const pam_real w148 = w145 + w147;
+    const pam_real w149 = prm->valve_area_gain_m2_per_V * w148;
+    const pam_real w150 = PAM_FMAX(w149, PAM_R(0.0));
+    const pam_real w151 = w150 * prm->gas_supply_pressure_Pa;
+    gains->derived[48] = w151;
+    const pam_real w152 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w153 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w154 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w155 = w153 * w154;
+    const pam_real w156 = w152 / w155;
+    gains->derived[49] = w156;
+    const pam_real w157 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w158 = PAM_R(2.0) / w157;
+    const pam_real w159 = prm->gas_heat_capacity_ratio / w154;
+    const pam_real w160 = PAM_POW(w158, w159);
+    gains->derived[50] = w160;
+    const pam_real w161 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w162 = PAM_POW(w160, w161);
+    gains->derived[51] = w162;
+    const pam_real w163 = PAM_FMIN(w149, PAM_R(0.0));
+    gains->derived[52] = w163;
+    const pam_real w164 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    gains->derived[53] = w164;
+    const pam_real w165 = w164 * w154;
+    const pam_real w166 = w152 / w165;
+    gains->derived[54] = w166;
+    const pam_real w167 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
+    const pam_real w168 = PAM_POW(w167, w161);
+    gains->derived[55] = w168;
+    const pam_real w169 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[56] = w169;
+    const pam_real w170 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[57] = w170;
+    const pam_real w171 = prm->gas_polytropic_exponent * w164;
+    gains->derived[58] = w171;
+    const pam_real w172 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[59] = w172;
+    const pam_real w173 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    gains->derived[60] = w173;
+    const pam_real w174 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    gains->derived[61] = w174;
+    const pam_real w175 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    gains->derived[62] = w175;
+    const pam_real w176 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w177 = w176 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w178 = PAM_FMAX(w177, PAM_R(0.0));
+    const pam_real w179 = w176 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w180 = PAM_FMIN(w179, PAM_R(0.0));
+    const pam_real w181 = w178 + w180;
+    const pam_real w182 = prm->valve_area_gain_m2_per_V * w181;
+    const pam_real w183 = PAM_FMAX(w182, PAM_R(0.0));
+    const pam_real w184 = w183 * prm->gas_supply_pressure_Pa;
+    gains->derived[63] = w184;
+    const pam_real w185 = PAM_FMIN(w182, PAM_R(0.0));
+    gains->derived[64] = w185;
+    const pam_real w186 = PAM_R(0.5) * prm->controller_sample_period_s;
+    gains->derived[65] = w186;
+    const pam_real w187 = w186 * prm->controller_sample_period_s;
+    gains->derived[66] = w187;
+    const pam_real w188 = prm->controller_sample_period_s * prm->controller_sample_period_s;
+    const pam_real w189 = w188 * prm->controller_sample_period_s;
+    const pam_real w190 = w189 / PAM_R(6.0);
+    gains->derived[67] = w190;
+    const pam_real w192 = -gains->plaus[2];
+    gains->derived[68] = w192;
+    const pam_real w193 = -gains->plaus[0];
+    gains->derived[69] = w193;
+    const pam_real w195 = prm->controller_sample_period_s / PAM_R(0.05);
+    gains->derived[70] = w195;
+    const pam_real w196 = prm->controller_sample_period_s / PAM_R(3.0);
+    gains->derived[71] = w196;
 }
 
 /* Runtime (codegen/runtime/gains_runtime.c, prefix substituted) */

@@ -243,7 +243,8 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     -------
     dict
         ``ref`` (the governed reference, REF layout), ``state`` (GOVERNOR_STATE of the next
-        sample), ``limited`` (1 while the tracker acts on a finite sample, else 0).
+        sample), ``limited`` (1 while the tracker acts on a finite sample, else 0), ``lost``
+        (1 when the state was non-finite or implausible and was re-initialised).
     """
     c = prm.controller
     T = c.sample_period_s
@@ -304,7 +305,12 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     # envelope at the governed sample
     at_g = limits(prm, _clip(z_g, c.z_min_m, c.z_max_m), v_g, a_g, use)
     a_lo, a_hi, j_lo, j_hi, v_lo, v_hi = (
-        at_g.a_lo, at_g.a_hi, at_g.j_lo, at_g.j_hi, at_g.v_lo, at_g.v_hi
+        at_g.a_lo,
+        at_g.a_hi,
+        at_g.j_lo,
+        at_g.j_hi,
+        at_g.v_lo,
+        at_g.v_hi,
     )
     # the authority around a jerk: the interval keeps a quarter of its width on either side
     h_j = 0.25 * ca.fmax(j_hi - j_lo, LIMIT_FLOORS["j"])
@@ -337,9 +343,7 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     j_u = ca.fmin(j_hi - j_c, j_c - j_lo)
     # the acceleration relative to the target's stays within what the braking curve planned for
     e_a = a_g - a_des
-    u = _zanasi_jerk(
-        v_g - v_des, e_a, INNER_ACCEL_FACTOR * a_b, j_u, j_c - j_lo, j_hi - j_c, T
-    )
+    u = _zanasi_jerk(v_g - v_des, e_a, INNER_ACCEL_FACTOR * a_b, j_u, j_c - j_lo, j_hi - j_c, T)
     j_ff = j_c
     j_f = _clip(_clip(j_ff + u, j_lo, j_hi), -j_pl, j_pl)
     z_f = _clip(z_g + T * v_g + (0.5 * T * T) * a_g + (T * T * T / 6.0) * j_f, c.z_min_m, c.z_max_m)
@@ -363,13 +367,16 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
         ca.if_else(
             ca.fabs(e_z) > STRAIN_M,
             ca.fmax(blend - T / BLEND_FALL_S, 0.0),
-            ca.if_else(
-                fit_t_next >= FIT_HOLD_S, ca.fmin(blend + T / BLEND_RISE_S, 1.0), blend
-            ),
+            ca.if_else(fit_t_next >= FIT_HOLD_S, ca.fmin(blend + T / BLEND_RISE_S, 1.0), blend),
         ),
     )
     state += [z_lp_next, v_lp_next, ca.if_else(act, blend_f, 1.0), fit_t_next]
-    return {"ref": ca.vertcat(*out), "state": ca.vertcat(*state), "limited": limited}
+    return {
+        "ref": ca.vertcat(*out),
+        "state": ca.vertcat(*state),
+        "limited": limited,
+        "lost": ca.logic_not(ok_state),
+    }
 
 
 @dataclass(frozen=True)
@@ -416,12 +423,15 @@ def _kept_governor(params: RigParams) -> GovernorKernels:
     r = ca.SX.sym("ref", len(sg.REF))
     plaus = split_gains(gains)["plaus"]
     out = governor_step(prm, plaus, gst, y, r)
-    bit = float(sg.status_bit("REF_LIMITED"))
+    status = (
+        float(sg.status_bit("REF_LIMITED")) * out["limited"]
+        + float(sg.status_bit("STATE_RESET")) * out["lost"]
+    )
     opts = {"live_variables": False}
     step = ca.Function(
         "ref_governor",
         [prm_vec, gains, gst, y, r],
-        ca.cse([out["ref"], out["state"], bit * out["limited"]]),
+        ca.cse([out["ref"], out["state"], status]),
         ["prm", "gains", "gov_state", "meas", "ref"],
         ["ref_gov", "gov_state_next", "status"],
         opts,

@@ -178,7 +178,11 @@ class ReferenceController:
         coords = np.asarray(coords, float).ravel()
         u_tab = table_lookup(self.kernels.table, coords)
         u, stat = self.kernels.output(
-            self.prm, u_tab, float(status) + float(gov_status), float(direct), float(u_direct)
+            self.prm,
+            u_tab,
+            float(int(float(status)) | int(float(gov_status))),
+            float(direct),
+            float(u_direct),
         )
         return StepResult(
             float(u),

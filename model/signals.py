@@ -51,9 +51,7 @@ STATE: tuple[Signal, ...] = (
 GOVERNOR_STATE: tuple[Signal, ...] = (
     Signal("z_gov_m", "m", "governed reference position of the previous sample"),
     Signal("zdot_gov_m_per_s", "m/s", "governed reference velocity of the previous sample"),
-    Signal(
-        "zddot_gov_m_per_s2", "m/s^2", "governed reference acceleration of the previous sample"
-    ),
+    Signal("zddot_gov_m_per_s2", "m/s^2", "governed reference acceleration of the previous sample"),
     Signal("z_lowpass_m", "m", "the governor's low-pass of the reference position"),
     Signal("zdot_lowpass_m_per_s", "m/s", "the governor's low-pass of the reference velocity"),
     Signal(

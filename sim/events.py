@@ -27,7 +27,7 @@ COLUMNS: tuple[str, ...] = (
     ("t_s", "z_m", "zdot_m_per_s", "p_Pa", "u_spool_V", "z_meas_m", "p_meas_Pa")
     + ("valve_V", "status")
     + tuple(d.name for d in sg.DIAG)
-    + tuple(f"state_{s.name}" for s in sg.STATE)
+    + tuple(f"state_{s.name}" for s in sg.CONTROLLER_STATE)
 )
 
 

@@ -47,7 +47,7 @@ from pamgen.verify.tolerances import (
 from pamgen.verify.trajectory import RoundedInputs, Trajectory, record, replay
 
 #: output columns of a step record: the valve voltage, then the state fields
-COLUMNS = ("valve_V", *(s.name for s in sg.STATE))
+COLUMNS = ("valve_V", *(s.name for s in sg.CONTROLLER_STATE))
 #: input columns: the measurement, then the reference
 INPUTS = (*(f"meas.{s.name}" for s in sg.MEAS), *(f"ref.{s.name}" for s in sg.REF))
 #: the bad values of the cases (finite in float: 3e38 < FLT_MAX, 1e31 above the 1e30 bound)
@@ -145,7 +145,7 @@ def _case_inputs(tr: Trajectory) -> tuple[np.ndarray, np.ndarray, list[str]]:
     states.append(st0)
     inputs.append(x)
     what.append("every measurement NaN")
-    for i, s in enumerate(sg.STATE):
+    for i, s in enumerate(sg.CONTROLLER_STATE):
         for bad in (np.nan, np.inf):
             st = np.array(st0, float)
             st[i] = bad
@@ -181,7 +181,7 @@ def _init_floor(params: RigParams, n: int) -> np.ndarray:
     ``rho_force`` cancels two ~m g terms at an init (``(p - p0) A(z) - m g - H4 zdot_d``).
     """
     floor = np.zeros(n)
-    floor[sg.index(sg.STATE, "rho_force_N")] = (
+    floor[sg.index(sg.CONTROLLER_STATE, "rho_force_N")] = (
         64 * EPS_F * params.load.mass_kg * params.load.gravity_m_per_s2
     )
     return floor
@@ -231,7 +231,7 @@ def golden_vectors(oracle: Oracle) -> GoldenVectors:
         Trajectory and cases with their tolerances.
     """
     tr = oracle.trajectory
-    n_state = len(sg.STATE)
+    n_state = len(sg.CONTROLLER_STATE)
     expected = np.column_stack([tr.voltage, tr.state])
     uq, sq = oracle.float_replay
     tol_f = float_trajectory_tolerance(expected, np.column_stack([uq, sq]))[0].copy()

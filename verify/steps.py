@@ -103,7 +103,7 @@ def check_golden_nonfinite(
         "cases": compare(got["cases"], v.case_out, tol_c, list(COLUMNS)),
         "case_status": compare_exact(got["case_status"], v.case_status, "status"),
         "init_cases": compare(
-            got["init_cases"], v.init_case_state, tol_i, [s.name for s in sg.STATE]
+            got["init_cases"], v.init_case_state, tol_i, [s.name for s in sg.CONTROLLER_STATE]
         ),
     }
     res = _merge(

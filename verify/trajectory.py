@@ -156,7 +156,7 @@ def record(rc: Controller, params: object, n_steps: int = 1500, seed: int = 5) -
     meas = np.zeros((n_steps, 2))
     out_u, out_s, out_d, out_st = (
         np.zeros(n_steps),
-        np.zeros((n_steps, len(sg.STATE))),
+        np.zeros((n_steps, len(sg.CONTROLLER_STATE))),
         np.zeros((n_steps, len(sg.DIAG))),
         np.zeros(n_steps, int),
     )
@@ -196,7 +196,7 @@ def replay(
     if gains is not None:
         rc.gains = cast(gains)
     st = rc.init_state(cast(traj.meas[0]), cast(traj.ref[0]))
-    u, s = np.zeros(len(traj.meas)), np.zeros((len(traj.meas), len(sg.STATE)))
+    u, s = np.zeros(len(traj.meas)), np.zeros((len(traj.meas), len(sg.CONTROLLER_STATE)))
     for k in range(len(traj.meas)):
         res = rc.step(st, cast(traj.meas[k]), cast(traj.ref[k]))
         st = res.state

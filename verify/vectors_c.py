@@ -50,7 +50,7 @@ def _array(ctype: str, name: str, a: np.ndarray, fmt: object = _num) -> str:
 def header_text(v: GoldenVectors, prefix: str = "pam") -> str:
     """The text of ``<prefix>_golden_vectors.h``."""
     P, PU = prefix, prefix.upper()
-    n_state = len(sg.STATE)
+    n_state = len(sg.CONTROLLER_STATE)
     pad = np.zeros((len(v.init_case_in), 1))
     parts = [
         f"/*\n * {P}_golden_vectors.h: golden vectors of the generated controller step.\n"

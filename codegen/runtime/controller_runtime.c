@@ -45,7 +45,9 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
     pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &gov_status);
     pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status, &direct,
                            &u_direct);
-    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status + gov_status, direct, u_direct,
-                           &out->valve_V, &status_out);
+    /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision) */
+    status = (pam_real)((unsigned int)status | (unsigned int)gov_status);
+    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status, direct, u_direct, &out->valve_V,
+                           &status_out);
     return (unsigned int)status_out;
 }

@@ -33,8 +33,8 @@
 #include "pam_plant.h"
 #include "pam_traj.h"
 
-#if PAM_API_VERSION_MAJOR != 5
-#error "this example was written for version 5 of the generated controller API"
+#if PAM_API_VERSION_MAJOR != 6
+#error "this example was written for version 6 of the generated controller API"
 #endif
 
 /* ---- the demonstration run (pamgen.codegen.example.DEMO), SI units ---- */
@@ -121,7 +121,7 @@ typedef struct {
     pam_ref_t ref;
     pam_output_t out;
     pam_real max_err_m;      /* largest |z - z_d| in the run phase [m] */
-    uint32_t n_faults, n_saturated, n_pressure_limited, n_sensor_faults, n_other;
+    uint32_t n_faults, n_saturated, n_pressure_limited, n_ref_limited, n_sensor_faults, n_other;
 } app_t;
 
 static pam_real app_clamp(pam_real v, pam_real lo, pam_real hi)
@@ -158,6 +158,7 @@ static void app_init(app_t *app, const pam_params_t *prm, const pam_gains_t *gai
     app->n_faults = 0u;
     app->n_saturated = 0u;
     app->n_pressure_limited = 0u;
+    app->n_ref_limited = 0u;
     app->n_sensor_faults = 0u;
     app->n_other = 0u;
 }
@@ -289,6 +290,17 @@ static void app_react(app_t *app, unsigned int status, const pam_meas_t *meas)
              */
             ++app->n_other;
             break;
+        case PAM_STATUS_REF_LIMITED: /* the reference is outside the
+            rig's envelope or jumps: the law follows a governed one */
+            /*
+             * the reference asks for more than the rig can do (pressure beyond the limits, more
+             * flow than the valve gives at this pressure, a jump, a position outside the range):
+             * the controller follows a governed reference that stays inside the envelope and
+             * rejoins the reference once it fits. The loop keeps running; persistently, plan slower
+             * moves (check them with pam_traj_check).
+             */
+            ++app->n_ref_limited;
+            break;
         default: /* a bit this example does not know: stop on a fault, else count */
             if ((bit & PAM_STATUS_FAULT_MASK) != 0u) {
                 app->phase = APP_STOPPED;
@@ -363,9 +375,11 @@ int main(void)
     printf("move %.3f -> %.3f m: max error %.1f um, final error %.2f um\n",
            (double)EX_REST_Z_M, (double)EX_TARGET_Z_M, (double)(app.max_err_m * PAM_R(1e6)),
            (double)(final_err * PAM_R(1e6)));
-    printf("samples with a fault %lu, valve saturated %lu, pressure limited %lu, other %lu\n",
+    printf("samples with a fault %lu, valve saturated %lu, pressure limited %lu, reference "
+           "limited %lu, other %lu\n",
            (unsigned long)app.n_faults, (unsigned long)app.n_saturated,
-           (unsigned long)app.n_pressure_limited, (unsigned long)app.n_other);
+           (unsigned long)app.n_pressure_limited, (unsigned long)app.n_ref_limited,
+           (unsigned long)app.n_other);
     ok = app.phase == APP_RUN && app.n_faults == 0u && final_err < EX_FINAL_TOL_M;
     printf("%s\n", ok ? "converged" : "FAILED");
     return ok ? 0 : 1;

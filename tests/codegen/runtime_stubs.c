@@ -6,8 +6,26 @@
 
 int stub_calls = 0;
 int stub_state_aliased = 0;
+int stub_gov_state_aliased = 0;
+double stub_update_ref_z = 0.0;
 int stub_table_rows = PAM_VALVE_TABLE_ROWS;
 int stub_table_cols = PAM_VALVE_TABLE_COLS;
+
+void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
+                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
+                             pam_ref_t *ref_gov, pam_state_t *state_next, pam_real *status)
+{
+    (void)prm;
+    (void)gains;
+    (void)meas;
+    stub_calls += 1;
+    stub_gov_state_aliased = (const void *)state == (const void *)state_next;
+    ref_gov->z_m = ref->z_m + PAM_R(0.125);
+    ref_gov->zdot_m_per_s = PAM_R(0.0);
+    ref_gov->zddot_m_per_s2 = PAM_R(0.0);
+    ref_gov->zdddot_m_per_s3 = PAM_R(0.0);
+    *status = PAM_R(32768.0);
+}
 
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -18,9 +36,9 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     (void)prm;
     (void)gains;
     (void)meas;
-    (void)ref;
     (void)out;
     stub_calls += 1;
+    stub_update_ref_z = (double)ref->z_m;
     stub_state_aliased = (const void *)state == (const void *)state_next;
     coords[0] = PAM_R(1.0);
     coords[1] = PAM_R(0.25);

@@ -70,7 +70,7 @@ def test_valve_lookup_is_bilinear_interpolation(lib):
 
 def test_ctrl_step_sequences_update_lookup_output(lib):
     so, real, dt = lib
-    state = np.arange(len(sg.STATE), dtype=dt)
+    state = np.arange(len(sg.CONTROLLER_STATE), dtype=dt)
     meas = np.array([0.1, 3e5], dtype=dt)
     ref = np.zeros(len(sg.REF), dtype=dt)
     out = np.zeros(1 + len(sg.DIAG), dtype=dt)
@@ -79,14 +79,17 @@ def test_ctrl_step_sequences_update_lookup_output(lib):
         prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
         ref.ctypes.data, out.ctypes.data,
     )  # fmt: skip
+    # the stub governor: in-place state, the reference moved by 0.125 m, status REF_LIMITED;
     # the stub update: in-place state (state_next == state), coords (1, 0.25, 2, 0.5), status 6,
     # direct 0, u_direct 9; the stub output: valve = u_table + u_direct, status + 1
+    assert ctypes.c_int.in_dll(so, "stub_gov_state_aliased").value == 1
     assert ctypes.c_int.in_dll(so, "stub_state_aliased").value == 1
+    assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == 0.125  # the governed one
     coords = np.array([1, 0.25, 2, 0.5], dtype=dt)
     u_tab = so.pam_valve_lookup(coords.ctypes.data)
-    assert status == 7
+    assert status == 7 + sg.status_bit("REF_LIMITED")
     assert out[0] == pytest.approx(u_tab + 9.0, rel=1e-6)
-    assert ctypes.c_int.in_dll(so, "stub_calls").value == 2
+    assert ctypes.c_int.in_dll(so, "stub_calls").value == 3
 
 
 def test_equilibrium_pressure_returns_the_kernel_output(lib):

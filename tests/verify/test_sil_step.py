@@ -37,7 +37,7 @@ def _c_replay(precision):
     st = cc.init(prm, gains, tr.meas[0], tr.ref[0])
     u, s, d, stat = (
         np.zeros(len(tr.meas)),
-        np.zeros((len(tr.meas), len(sg.STATE))),
+        np.zeros((len(tr.meas), len(sg.CONTROLLER_STATE))),
         np.zeros((len(tr.meas), len(sg.DIAG))),
         np.zeros(len(tr.meas), int),
     )
@@ -51,7 +51,7 @@ def _c_replay(precision):
 def test_step_trajectory_matches_reference(precision):
     tr = recorded_trajectory()
     u, s, d, stat = _c_replay(precision)
-    names = ["valve_V"] + [x.name for x in sg.STATE]
+    names = ["valve_V"] + [x.name for x in sg.CONTROLLER_STATE]
     c_all = np.column_stack([u, s])
     p_all = np.column_stack([tr.voltage, tr.state])
     if precision == "double":
@@ -72,7 +72,7 @@ def test_init_matches_reference(precision):
     cc = c_controller(precision)
     st = cc.init(prm_vector(), reference_controller().gains, tr.meas[0], tr.ref[0])
     if precision == "double":
-        assert_double_close(st[None], tr.state0[None], [x.name for x in sg.STATE])
+        assert_double_close(st[None], tr.state0[None], [x.name for x in sg.CONTROLLER_STATE])
     else:
         # rho_force = (p - p0) A(z) - m g - H4 zdot_d cancels two ~900 N terms: 64 roundings of
         # the weight bound the float error
@@ -239,7 +239,7 @@ def test_non_finite_state_is_reinitialised(precision):
     cc = c_controller(precision)
     prm, gains = prm_vector(), reference_controller().gains
     tr = recorded_trajectory()
-    for i in range(len(sg.STATE)):
+    for i in range(len(sg.CONTROLLER_STATE)):
         st = np.array(tr.state[100], float)
         st[i] = np.nan
         u, st_out, d, status = cc.step(prm, gains, st, tr.meas[101], tr.ref[101])

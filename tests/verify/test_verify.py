@@ -85,7 +85,7 @@ def test_clean_copy_passes(clean_run):
     assert traj.properties["steps.max_err_over_tol"] <= 1.0
     nonfinite = next(r for r in clean_run if r.name == "sil.double.step_nonfinite")
     assert nonfinite.properties["fault_cases"] > 10
-    assert nonfinite.properties["state_reset_cases"] >= len(sg.STATE)
+    assert nonfinite.properties["state_reset_cases"] >= len(sg.CONTROLLER_STATE)
 
 
 def test_junit_file_parses(clean_run, work):
