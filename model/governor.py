@@ -161,7 +161,10 @@ class Limits:
     Attributes
     ----------
     a_lo, a_hi : Any
-        Accelerations whose pressure is inside [pressure_min, pressure_max], m/s^2.
+        Accelerations whose pressure is inside [pressure_min, pressure_max], widened to
+        include 0, m/s^2: holding is never a reason to move the reference (a load the model
+        cannot hold there within the limits is the law's PRESSURE_LIMITED; shaping the
+        reference in time cannot change it).
     j_lo, j_hi : Any
         Jerks whose mass flow, at the sample's acceleration, is inside the usable flow, m/s^3.
     v_lo, v_hi : Any
@@ -190,8 +193,8 @@ def limits(prm: Any, z: Any, zdot: Any, zddot: Any, use: tuple[Any, Any]) -> Lim
     base = req.m_c + req.m_a * zddot
     per_v = VELOCITY_FLOW_SHARE / ca.fmax(req.m_v, 1.0e-9)
     return Limits(
-        a_lo=(c.pressure_min_Pa - req.p_c) * inv_pa,
-        a_hi=(c.pressure_max_Pa - req.p_c) * inv_pa,
+        a_lo=ca.fmin((c.pressure_min_Pa - req.p_c) * inv_pa, 0.0),
+        a_hi=ca.fmax((c.pressure_max_Pa - req.p_c) * inv_pa, 0.0),
         j_lo=(use[0] - base) * inv_mj,
         j_hi=(use[1] - base) * inv_mj,
         v_lo=per_v * use[0],

@@ -33,16 +33,16 @@ class StepResult:
         Diagnostics (:data:`pamgen.model.signals.DIAG` layout).
     status : int
         Status bits (:data:`pamgen.model.signals.STATUS_BITS`).
-    governed_ref : numpy.ndarray
+    governed_ref : numpy.ndarray or None
         The reference the tracking law followed (REF layout): the caller's, or the
-        governor's while REF_LIMITED is set.
+        governor's while REF_LIMITED is set (None where the step does not report it).
     """
 
     voltage_V: float
     state: np.ndarray
     diag: np.ndarray
     status: int
-    governed_ref: np.ndarray
+    governed_ref: np.ndarray | None = None
 
     def diagnostic(self, name: str) -> float:
         """Value of the diagnostic signal ``name``."""

@@ -54,7 +54,8 @@ def test_row_calls_equal_the_per_call_wrappers(cc, rc):
 
     rng, y, r = _points(rc, 11)
     prm, gains = np.asarray(flatten(rc.params), float), rc.gains
-    st = np.array([rc.init_state(y[i], r[i]) for i in range(N)])
+    # the law's part of the state: the update kernel's input
+    st = np.array([rc.init_state(y[i], r[i])[: len(sg.STATE)] for i in range(N)])
     st += rng.normal(0, 1.0, st.shape) * (np.arange(len(sg.STATE)) < 3)
     rows = _c_update_rows(cc, prm, gains, st, y, r)
     for i in range(N):
@@ -85,7 +86,8 @@ def test_row_calls_equal_the_per_call_wrappers(cc, rc):
 def test_mapped_init_equals_the_per_point_init(rc):
     _, y, r = _points(rc, 12)
     mapped = np.asarray(rc.kernels.init.map(N)(rc.prm, rc.gains, y.T, r.T), float).T
-    np.testing.assert_array_equal(mapped, [rc.init_state(y[i], r[i]) for i in range(N)])
+    n = len(sg.STATE)  # the law's init: the first part of the controller's
+    np.testing.assert_array_equal(mapped, [rc.init_state(y[i], r[i])[:n] for i in range(N)])
 
 
 # --------------------------------------------------------------------------- Worker

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from pamgen.model import signals as sg
+from pamgen.model.gains import split_gains
 from pamgen.model.muscle import piston_area
 from pamgen.model.plant import plant_rhs
 from pamgen.model.reference import ReferenceController
@@ -116,10 +117,8 @@ def settled_state(rc, ref):
         ((np.inf, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
         ((0.15, -np.inf), (0.15, 0, 0, 0), "FAULT_MEAS_NONFINITE"),
         ((0.15, 3.0e5), (0.15, np.nan, 0, 0), "FAULT_REF"),
-        ((0.15, 3.0e5), (0.9, 0, 0, 0), "FAULT_REF"),
-        ((0.15, 3.0e5), (0.15, 7e27, 0, 0), "FAULT_REF"),
-        ((0.15, 3.0e5), (0.15, 0, 1e4, 0), "FAULT_REF"),
-        ((0.15, 3.0e5), (0.15, 0, 0, 1e5), "FAULT_REF"),
+        ((0.15, 3.0e5), (np.inf, 0, 0, 0), "FAULT_REF"),
+        ((0.15, 3.0e5), (0.15, 0, 0, -np.inf), "FAULT_REF"),
         # positions no rig can have (more than 100 strokes from the range; issue 13)
         ((1e29, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_RANGE"),
         ((-9.9e29, 3.0e5), (0.15, 0, 0, 0), "FAULT_MEAS_RANGE"),
@@ -141,6 +140,32 @@ def test_fault_gives_safe_voltage_and_holds_the_observer(ref_params, controller,
     r2 = controller.step(r.state, np.array([0.15, 3.0e5]), good_ref)
     assert r2.status & sg.FAULT_MASK == 0
     assert np.all(np.isfinite(r2.state)) and np.isfinite(r2.voltage_V)
+
+
+@pytest.mark.parametrize(
+    "ref",
+    [(0.9, 0, 0, 0), (-0.4, 0, 0, 0), (0.15, 7e27, 0, 0), (0.15, 0, 1e4, 0), (0.15, 0, 0, 1e5)],
+)
+def test_finite_reference_beyond_the_bounds_is_governed_not_faulted(ref_params, controller, ref):
+    """The law's own check (pam_kernel_ctrl_update) faults on a reference outside the range or
+    beyond the rig's kinematic bounds; in the step the governor gives the law one inside both
+    instead (REF_LIMITED, no fault), which stays there sample after sample."""
+    good_ref = np.array([0.15, 0.0, 0.0, 0.0])
+    meas = np.array([0.15, 3.0e5])
+    st = settled_state(controller, good_ref)
+    n = len(sg.STATE)
+    law = controller.kernels.update(controller.prm, controller.gains, st[:n], meas, ref)
+    assert int(float(law[3])) & sg.status_bit("FAULT_REF")
+    c = ref_params.controller
+    a_pl, v_pl, j_pl, _ = split_gains(list(controller.gains))["plaus"]
+    for k in range(300):
+        r = controller.step(st, meas, np.array(ref, float))
+        assert r.status & sg.status_bit("REF_LIMITED") and not r.status & sg.FAULT_MASK, k
+        g = r.governed_ref
+        assert c.z_min_m <= g[0] <= c.z_max_m, k
+        assert abs(g[1]) <= v_pl and abs(g[2]) <= a_pl and abs(g[3]) <= j_pl, k
+        assert np.all(np.isfinite(r.state)), k
+        st = r.state
 
 
 @pytest.mark.parametrize(

@@ -63,10 +63,15 @@ def test_closed_loop_jacobian_equals_finite_differences(lin):
     rc = ReferenceController(p, kernels=lin.kernels)
     step, prm = build_truth_step(10), np.asarray(flatten(p))
 
+    # the governor passes the operating point's reference as it is (its state is a copy of
+    # the reference, no loop mode): held at its init, the law's state is the loop's
+    gov0 = rc.init_state(np.array([x[1], x[0]]), ref)[len(sg.STATE) :]
+
     def sample(s):
-        r = rc.step(s[4:], np.array([s[1], s[0]]), ref)
+        r = rc.step(np.concatenate([s[4:], gov0]), np.array([s[1], s[0]]), ref)
+        assert not r.status & sg.status_bit("REF_LIMITED")
         xn = step(s[:4], r.voltage_V, prm, p.load.mass_kg, 3e-3, p.controller.sample_period_s)
-        return np.concatenate([np.asarray(xn).ravel(), r.state])
+        return np.concatenate([np.asarray(xn).ravel(), r.state[: len(sg.STATE)]])
 
     s0 = np.concatenate([x, st])
     # absolute steps small enough to stay inside one cell of the inverse table (the loop is
