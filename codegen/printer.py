@@ -226,7 +226,7 @@ def print_kernel(
     }
     deferred: dict[tuple[int, int], list[str]] = {}
     n_ops = 0
-    regions = find_regions(an) if guard_regions else []
+    regions = find_regions(an, frozenset(inline_inputs)) if guard_regions else []
     in_region = {k for r in regions for k in r.members}
     in_region |= {k for r in regions for kid in r.children for k in kid.members}
     blocks: dict[int, list[Region]] = {}
@@ -259,6 +259,12 @@ def print_kernel(
     def emit_blocks(after: int) -> int:
         return sum(emit_region(r, "") for r in blocks.get(after, []))
 
+    # inputs read at every use are known before any block: a region may be placed before the
+    # instruction that first reads one (printer_regions: their reads are no dependency)
+    for k in range(n):
+        if ops[k] == ca.OP_INPUT and outs[k][0] in an.live and ins[k][0] in inline_inputs:
+            used.add(ins[k][0])
+            ex.inline[outs[k][0]] = inputs[ins[k][0]][ins[k][1]]
     n_ops += emit_blocks(-1)
     for k in range(n):
         op, a, o = ops[k], ins[k], outs[k]

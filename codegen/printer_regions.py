@@ -80,13 +80,16 @@ def _implies(an: Analysis, producer: dict[int, int], d: int, c: int, depth: int 
     return is_and and any(_implies(an, producer, x, c, depth + 1) for x in an.args[k][:2])
 
 
-def find_regions(an: Analysis) -> list[Region]:
+def find_regions(an: Analysis, free_inputs: frozenset[int] = frozenset()) -> list[Region]:
     """Disjoint guarded regions of an analysed function (largest first).
 
     Parameters
     ----------
     an : Analysis
         :func:`pamgen.codegen.printer_analysis.analyse` of the function.
+    free_inputs : frozenset of int
+        Inputs the printer reads at every use (no local, no order): a region may read them
+        wherever it is placed, so their (lazy) read instructions are no dependency.
 
     Returns
     -------
@@ -99,6 +102,9 @@ def find_regions(an: Analysis) -> list[Region]:
     for k in range(n):
         if an.ops[k] != ca.OP_OUTPUT:
             producer[an.outs[k][0]] = k
+    free = frozenset(
+        k for k in range(n) if an.ops[k] == ca.OP_INPUT and an.args[k][0] in free_inputs
+    )
     live = [
         k
         for k in range(n)
@@ -162,11 +168,11 @@ def find_regions(an: Analysis) -> list[Region]:
         members = cone - taken
         if len(members) < MIN_REGION_OPS or members != cone:
             continue
-        region = _place(an, producer, users, c, members)
+        region = _place(an, producer, users, c, members, free=free)
         if region is not None:
             regions.append(region)
             taken |= members
-    return _nest(an, producer, users, candidates, regions)
+    return _nest(an, producer, users, candidates, regions, free)
 
 
 def _nest(
@@ -175,6 +181,7 @@ def _nest(
     users: dict[int, list[tuple[int, int]]],
     candidates: list[tuple[int, int, frozenset[int]]],
     regions: list[Region],
+    free: frozenset[int] = frozenset(),
 ) -> list[Region]:
     """One level of nesting: a candidate region wholly inside a taken one becomes its child.
 
@@ -191,7 +198,7 @@ def _nest(
         if len(hosts) != 1 or c == regions[hosts[0]].cond:
             continue
         host = regions[hosts[0]]
-        child = _place(an, producer, users, c, cone, host)
+        child = _place(an, producer, users, c, cone, host, free)
         if child is None:
             continue
         children.setdefault(hosts[0], []).append(child)
@@ -220,6 +227,7 @@ def _place(
     c: int,
     members: frozenset[int],
     host: Region | None = None,
+    free: frozenset[int] = frozenset(),
 ) -> Region | None:
     """Where the block goes: after every dependency it has, before every outside use.
 
@@ -232,7 +240,7 @@ def _place(
     outer = set(host.exports) if host is not None else set()
 
     def counts(k: int | None) -> bool:
-        return k is not None and k not in members and (rest is None or k in rest)
+        return k is not None and k not in members and k not in free and (rest is None or k in rest)
 
     deps = [producer[c]] if counts(producer.get(c)) else []
     exports: set[int] = set()

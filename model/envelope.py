@@ -26,6 +26,7 @@ from typing import Any
 
 import casadi as ca
 
+from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.fastmath import tanh_rational
 from pamgen.model.muscle import (
     muscle_volume,
@@ -284,18 +285,6 @@ def requirement(z: Any, zdot: Any, prm: Any, mass: Any = None) -> Requirement:
         m_j=k_vol * p_a,
         m_v=vol_slope * (g.ambient_pressure_Pa + weight * inv_area)
         - k_vol * weight * area_slope * inv_area,
-    )
-
-
-def flow_capacity(p: Any, prm: Any) -> tuple[Any, Any]:
-    """The valve's full inflow (>= 0) and full outflow (<= 0) at the muscle pressure ``p``, kg/s.
-
-    Eq. (6) at the voltage limits, with ``p`` clamped to [p0, ps] (where the flow law holds).
-    """
-    g, v = prm.gas, prm.valve
-    p_valve = ca.fmin(ca.fmax(p, g.ambient_pressure_Pa), g.supply_pressure_Pa)
-    return valve_mass_flow(p_valve, v.voltage_max_V, prm), valve_mass_flow(
-        p_valve, v.voltage_min_V, prm
     )
 
 

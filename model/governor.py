@@ -44,44 +44,29 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model import signals as sg
-from pamgen.model.envelope import FLOW_USE, flow_capacity, requirement
+from pamgen.model.envelope import FLOW_USE, requirement
+from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
 from pamgen.model.gains import gain_size, split_gains
+from pamgen.model.governor_tracker import limits, track
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import casadi_param_vector, with_constants
 
 #: a governor state this many times beyond the rig's bounds is lost (as the law's own state)
 STATE_MARGIN = 100.0
-#: fraction of the usable flow a steady velocity of the governed reference may take; the
-#: rest is left for its acceleration and jerk
-VELOCITY_FLOW_SHARE = 1.0
-#: share of the acceleration and jerk limits the braking curve plans with (the rest absorbs the
-#: inner filter's lag: no overshoot)
-BRAKE_SHARE = 0.5
-#: below this speed the braking curve plans with the acceleration reached from it, m/s
-BRAKE_SPEED_FLOOR_M_PER_S = 5.0e-3
+#: rate of the critically damped low-pass through which a reference that does not fit is
+#: followed, 1/s
+LOWPASS_RATE_PER_S = 3.0
 #: the target's blend from the low-pass to the caller's reference falls to 0 in this time once
 #: the reference does not fit, s
 BLEND_DROP_S = 0.05
-#: and in this time while the reference fits but the tracker trails it, s
+#: and in this time while the reference fits but the tracker trails it by STRAIN_M, s
 BLEND_FALL_S = 1.0
 #: it rises back to 1 in this time once the reference has fitted for FIT_HOLD_S, s
 BLEND_RISE_S = 3.0
 #: the blend rises only after the reference fitted this long without a break, s
 FIT_HOLD_S = 0.5
-#: the tracker is at its limits when it trails its target by more than this, m
+#: the tracker strains when it trails its target by more than this, m
 STRAIN_M = 5.0e-3
-#: rate of the critically damped low-pass through which a reference that does not fit is
-#: followed, 1/s
-LOWPASS_RATE_PER_S = 3.0
-#: the inner filter keeps the acceleration within this multiple of the braking curve's of the
-#: target's (its lag then stays inside the braking curve's margin)
-INNER_ACCEL_FACTOR = 2.0
-#: beyond the target's velocity, the tracker may close on it at this speed, m/s
-CATCH_UP_M_PER_S = 0.1
-#: within this distance of its target the tracker feeds the target's jerk forward, m
-NEAR_M = 1.0e-3
-#: the limits never fall below these (a tracker with no authority could not brake)
-LIMIT_FLOORS = {"v": 1.0e-4, "a": 1.0e-3, "j": 1.0e-3}
 
 
 def _finite(x: Any) -> Any:
@@ -99,8 +84,14 @@ def _all(flags: list[Any]) -> Any:
     return out
 
 
-def _sign(x: Any) -> Any:
-    return ca.if_else(x > 0.0, 1.0, ca.if_else(x < 0.0, -1.0, 0.0))
+def _only_if(c: Any) -> Any:
+    """``c``, written ``c and (c or not c)``: CasADi keeps a select on it as it is.
+
+    A select on ``not x`` is rewritten by CasADi into one on ``x`` with its operands swapped;
+    the printer guards the work of a select's *true* operand (pamgen.codegen.printer_regions),
+    so a condition that is a negation is written this way.
+    """
+    return ca.logic_and(c, ca.logic_or(c, ca.logic_not(c)))
 
 
 def reference_valid(prm: Any, plaus: list[Any], r: Any) -> Any:
@@ -136,6 +127,7 @@ def governor_initial_state(prm: Any, plaus: list[Any], y: Any, r: Any) -> list[A
 
 
 def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
+    """Every governor state within STATE_MARGIN x the rig's bounds (false for NaN and inf)."""
     c = prm.controller
     stroke = c.z_max_m - c.z_min_m
     mid = 0.5 * (c.z_min_m + c.z_max_m)
@@ -154,76 +146,26 @@ def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
     )
 
 
-@dataclass(frozen=True)
-class Limits:
-    """The envelope around one reference sample (symbolic), each in SI units.
+def _fits(prm: Any, plaus: list[Any], r: Any, use: tuple[Any, Any], p_flow: Any) -> Any:
+    """The caller's sample is valid and fits the envelope at its own position and velocity.
 
-    Attributes
-    ----------
-    a_lo, a_hi : Any
-        Accelerations whose pressure is inside [pressure_min, pressure_max], widened to
-        include 0, m/s^2: holding is never a reason to move the reference (a load the model
-        cannot hold there within the limits is the law's PRESSURE_LIMITED; shaping the
-        reference in time cannot change it).
-    j_lo, j_hi : Any
-        Jerks whose mass flow, at the sample's acceleration, is inside the usable flow, m/s^3.
-    v_lo, v_hi : Any
-        Velocities whose steady flow (the load held) is :data:`VELOCITY_FLOW_SHARE` of the
-        usable flow, m/s.
-    """
-
-    a_lo: Any
-    a_hi: Any
-    j_lo: Any
-    j_hi: Any
-    v_lo: Any
-    v_hi: Any
-
-
-def limits(prm: Any, z: Any, zdot: Any, zddot: Any, use: tuple[Any, Any]) -> Limits:
-    """The envelope around a sample at (z, z', z''), with the usable flow ``use`` (out, in).
-
-    :func:`pamgen.model.envelope.requirement` solved for the acceleration (the pressure limits)
-    and for the jerk (the usable flow).
+    The flow test is first taken against the cheap inscribed bound of the valve's usable flow
+    (:func:`pamgen.model.envelope.flow_capacity_bound`); only a sample beyond the bound is
+    tested against the exact flow (in a guarded block), so the decision is the exact one.
+    Returns (fits, the limits at the sample, with the bound's flow).
     """
     c = prm.controller
-    req = requirement(z, zdot, prm)
-    inv_pa = 1.0 / req.p_a
-    inv_mj = 1.0 / req.m_j
-    base = req.m_c + req.m_a * zddot
-    per_v = VELOCITY_FLOW_SHARE / ca.fmax(req.m_v, 1.0e-9)
-    return Limits(
-        a_lo=ca.fmin((c.pressure_min_Pa - req.p_c) * inv_pa, 0.0),
-        a_hi=ca.fmax((c.pressure_max_Pa - req.p_c) * inv_pa, 0.0),
-        j_lo=(use[0] - base) * inv_mj,
-        j_hi=(use[1] - base) * inv_mj,
-        v_lo=per_v * use[0],
-        v_hi=per_v * use[1],
-    )
-
-
-def _zanasi_jerk(
-    e_v: Any, e_a: Any, a_max: Any, j_max: Any, j_down: Any, j_up: Any, T: float
-) -> Any:
-    """The jerk of the discrete time-optimal filter that brings (e_v, e_a) to rest, m/s^3.
-
-    Zanasi, Guarino Lo Bianco, Tonielli, "Nonlinear filters for the generation of smooth
-    trajectories", Automatica 36 (2000): the second-order filter on the velocity error
-    ``e_v`` (m/s) and the acceleration error ``e_a`` (m/s^2), with |jerk| <= ``j_max`` and
-    |e_a| <= ``a_max`` (no jerk that would push ``e_a`` beyond it).  Its switching curve is
-    planned with ``j_max``; far from it (saturated) the filter uses the authority of the side
-    it pushes to, ``j_down`` (>= j_max, for a negative jerk) or ``j_up``.
-    """
-    tu = T * j_max
-    zz = (e_v / T + 0.5 * e_a) / tu
-    zd = e_a / tu
-    m = ca.floor(0.5 * (1.0 + ca.sqrt(1.0 + 8.0 * ca.fabs(zz))))
-    sigma = zd + zz / m + 0.5 * (m - 1.0) * _sign(zz)
-    push = 0.5 * (1.0 + _sign(e_a * _sign(sigma) + a_max - tu))
-    bound = ca.if_else(
-        sigma >= 1.0, j_down, ca.if_else(sigma <= -1.0, j_up, j_max * ca.fabs(sigma))
-    )
-    return -_sign(sigma) * bound * push
+    zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
+    at_r = limits(prm, _clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), ar, use)
+    valid = reference_valid(prm, plaus, r)
+    pressure_ok = ca.logic_and(ar >= at_r.a_lo, ar <= at_r.a_hi)
+    cheap = ca.logic_and(jr >= at_r.j_lo, jr <= at_r.j_hi)
+    m_in, m_out = flow_capacity(p_flow, prm)
+    req = requirement(_clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), prm)
+    flow_r = req.flow(ar, jr)
+    exact = ca.logic_and(flow_r >= FLOW_USE * m_out, flow_r <= FLOW_USE * m_in)
+    flow_ok = ca.if_else(_only_if(ca.logic_not(cheap)), exact, cheap)
+    return _all([valid, pressure_ok, flow_ok]), at_r
 
 
 def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dict[str, Any]:
@@ -254,30 +196,29 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     a_pl, v_pl, j_pl = plaus[0], plaus[1], plaus[2]
     # --- a lost state restarts from this sample (the caller's reference or the measurement)
     gs = [gs_in[i] for i in range(len(sg.GOVERNOR_STATE))]
-    ok_state = _all([_finite(x) for x in gs] + [_state_plausible(prm, plaus, gs)])
+    ok_state = _state_plausible(prm, plaus, gs)
     fresh = governor_initial_state(prm, plaus, y, r)
     z_g, v_g, a_g, z_lp, v_lp, blend, fit_t = (
         ca.if_else(ok_state, x, f) for x, f in zip(gs, fresh, strict=True)
     )
 
-    # --- the valve's usable flow at the measured pressure (the reading corrected by the sensor's
-    # offset; a non-finite reading, a fault of the law, counts as pressure_max)
+    # --- the valve's usable flow at the measured pressure (the reading corrected by the
+    # sensor's offset; a non-finite reading, a fault of the law, counts as pressure_max), as
+    # its inscribed bound
     p_meas = y[1] - prm.sensors.pressure_offset_Pa
-    m_in, m_out = flow_capacity(ca.if_else(_finite(p_meas), p_meas, c.pressure_max_Pa), prm)
-    use = (FLOW_USE * m_out, FLOW_USE * m_in)
+    p_flow = ca.if_else(_finite(p_meas), p_meas, c.pressure_max_Pa)
+    cap_in, cap_out = flow_capacity_bound(p_flow, prm)
+    use = (-FLOW_USE * cap_out, FLOW_USE * cap_in)
 
     # --- the caller's sample: valid, fitting, continuing the last sample
     zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
     finite_r = _all([_finite(zr), _finite(vr), _finite(ar), _finite(jr)])
     valid = reference_valid(prm, plaus, r)
-    # the envelope at the caller's sample (its position and velocity clamped to the range and
-    # the bounds, for a sample that is not valid)
-    at_r = limits(prm, _clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -v_pl, v_pl), ar, use)
-    fits = _all([valid, ar >= at_r.a_lo, ar <= at_r.a_hi, jr >= at_r.j_lo, jr <= at_r.j_hi])
+    fits, at_r = _fits(prm, plaus, r, use, p_flow)
     dz = zr - z_g - 0.5 * T * (v_g + vr)
     dv = vr - v_g - 0.5 * T * (a_g + ar)
     da = ar - a_g - T * jr
-    passes = _all(
+    held = _all(
         [
             ok_state,
             fits,
@@ -286,94 +227,55 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
             ca.fabs(da) <= T * 0.5 * (at_r.j_hi - at_r.j_lo),
         ]
     )
-    held = passes  # the governed reference is the caller's
     at_rest = _all([valid, vr == 0.0, ar == 0.0, jr == 0.0])
 
-    # --- the target: the caller's sample, or its low-pass while it does not fit
+    # --- the target: the caller's sample, or its low-pass while it does not fit (1 at rest:
+    # a held reference is joined directly)
     z_c = ca.if_else(finite_r, _clip(zr, c.z_min_m, c.z_max_m), z_g)
     v_c, a_c, j_c = (ca.if_else(valid, x, 0.0) for x in (vr, ar, jr))
     w = LOWPASS_RATE_PER_S
     a_lp = w * w * (z_c - z_lp) - 2.0 * w * v_lp
-    # the blend of the two (1 at rest: a held reference is joined directly)
     b = ca.if_else(at_rest, 1.0, blend)
-    z_t = b * z_c + (1.0 - b) * z_lp
-    v_t = b * v_c + (1.0 - b) * v_lp
-    a_t = b * a_c + (1.0 - b) * a_lp
-    j_t = b * j_c
+    target = (
+        b * z_c + (1.0 - b) * z_lp,
+        b * v_c + (1.0 - b) * v_lp,
+        b * a_c + (1.0 - b) * a_lp,
+        b * j_c,
+    )
     sync = ca.logic_or(held, at_rest)
     z_lp_next = ca.if_else(sync, z_c, z_lp + T * v_lp + (0.5 * T * T) * a_lp)
     v_lp_next = ca.if_else(sync, v_c, v_lp + T * a_lp)
 
-    # --- the tracker: braking curve (position -> velocity), then the inner filter, inside the
-    # envelope at the governed sample
+    # --- the tracker (model.governor_tracker), inside the envelope at the governed sample
     at_g = limits(prm, _clip(z_g, c.z_min_m, c.z_max_m), v_g, a_g, use)
-    a_lo, a_hi, j_lo, j_hi, v_lo, v_hi = (
-        at_g.a_lo,
-        at_g.a_hi,
-        at_g.j_lo,
-        at_g.j_hi,
-        at_g.v_lo,
-        at_g.v_hi,
-    )
-    # the authority around a jerk: the interval keeps a quarter of its width on either side
-    h_j = 0.25 * ca.fmax(j_hi - j_lo, LIMIT_FLOORS["j"])
-    h_a = 0.25 * ca.fmax(a_hi - a_lo, LIMIT_FLOORS["a"])
-
-    def centre(j: Any) -> Any:
-        return _clip(j, j_lo + h_j, j_hi - h_j)
-
-    j_c0 = centre(0.0)
-    j_b = BRAKE_SHARE * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
-    a_c0 = _clip(0.0, a_lo + h_a, a_hi - h_a)
-    a_b = ca.fmin(
-        BRAKE_SHARE * ca.fmin(a_hi - a_c0, a_c0 - a_lo),
-        ca.sqrt(j_b * ca.fmax(ca.fabs(v_g - v_t), BRAKE_SPEED_FLOOR_M_PER_S)),
-    )
-    e_z = z_t - z_g
-    q = a_b * a_b / (2.0 * j_b)
-    root = ca.sqrt(q * q + 2.0 * a_b * ca.fabs(e_z))
-    v_lin = v_t + _sign(e_z) * (root - q)
-    # a target that fits may move faster than a steady motion could (its jerk can lower the
-    # flow it needs): its own velocity is inside the limits
-    v_min = ca.fmin(ca.fmin(v_lo, -LIMIT_FLOORS["v"]), v_t - CATCH_UP_M_PER_S)
-    v_max = ca.fmax(ca.fmax(v_hi, LIMIT_FLOORS["v"]), v_t + CATCH_UP_M_PER_S)
-    v_des = _clip(v_lin, v_min, v_max)
-    free = v_des == v_lin
-    a_des = _clip(ca.if_else(free, a_t + a_b / root * (v_t - v_g), 0.0), a_lo, a_hi)
-    # the target's jerk is fed forward only once the governed reference has joined it
-    near = ca.logic_and(free, ca.fabs(e_z) <= NEAR_M)
-    j_c = centre(ca.if_else(near, j_t, 0.0))
-    j_u = ca.fmin(j_hi - j_c, j_c - j_lo)
-    # the acceleration relative to the target's stays within what the braking curve planned for
-    e_a = a_g - a_des
-    u = _zanasi_jerk(v_g - v_des, e_a, INNER_ACCEL_FACTOR * a_b, j_u, j_c - j_lo, j_hi - j_c, T)
-    j_ff = j_c
-    j_f = _clip(_clip(j_ff + u, j_lo, j_hi), -j_pl, j_pl)
+    j_f = _clip(track((z_g, v_g, a_g), target, at_g, T), -j_pl, j_pl)
     z_f = _clip(z_g + T * v_g + (0.5 * T * T) * a_g + (T * T * T / 6.0) * j_f, c.z_min_m, c.z_max_m)
     v_f = _clip(v_g + T * a_g + (0.5 * T * T) * j_f, -v_pl, v_pl)
     a_f = _clip(a_g + T * j_f, -a_pl, a_pl)
 
-    # the tracker's work is needed only when the sample does not pass (a guarded region)
-    act = ca.logic_not(held)
-    limited = ca.logic_and(finite_r, act)
+    # the tracker's work is needed only when the sample is not held: every select of its
+    # values has a condition that implies ``acting`` (a guarded block in the C)
+    acting = _only_if(ca.logic_not(held))
+    limited = ca.logic_and(finite_r, acting)
     raw = [zr, vr, ar, jr]
     out = [ca.if_else(limited, f, x) for f, x in zip([z_f, v_f, a_f, j_f], raw, strict=True)]
-    state = [ca.if_else(act, f, x) for f, x in zip([z_f, v_f, a_f], raw[:3], strict=True)]
-    # the blend falls while the caller's sample does not fit or the tracker trails its target,
-    # and rises back otherwise; it is 1 while the reference passes
-    # (a reference that leaves the envelope once per cycle keeps it at 0: no modulation
-    # within a cycle, which would move the mean)
+    state = [ca.if_else(acting, f, x) for f, x in zip([z_f, v_f, a_f], raw[:3], strict=True)]
+    # the blend falls at once while the caller's sample does not fit, slowly while the
+    # tracker trails its target, and rises back after FIT_HOLD_S of fitting: a reference that
+    # leaves the envelope once per cycle keeps it at 0 (no modulation within a cycle, which
+    # would move the mean); it is 1 while the reference is held
     fit_t_next = ca.if_else(fits, ca.fmin(fit_t + T, FIT_HOLD_S), 0.0)
+    trails = ca.fabs(target[0] - z_g) > STRAIN_M
     blend_f = ca.if_else(
         ca.logic_not(fits),
         ca.fmax(blend - T / BLEND_DROP_S, 0.0),
         ca.if_else(
-            ca.fabs(e_z) > STRAIN_M,
+            trails,
             ca.fmax(blend - T / BLEND_FALL_S, 0.0),
-            ca.if_else(fit_t_next >= FIT_HOLD_S, ca.fmin(blend + T / BLEND_RISE_S, 1.0), blend),
+            ca.if_else(fit_t >= FIT_HOLD_S - T, ca.fmin(blend + T / BLEND_RISE_S, 1.0), blend),
         ),
     )
-    state += [z_lp_next, v_lp_next, ca.if_else(act, blend_f, 1.0), fit_t_next]
+    state += [z_lp_next, v_lp_next, ca.if_else(held, 1.0, blend_f), fit_t_next]
     return {
         "ref": ca.vertcat(*out),
         "state": ca.vertcat(*state),

@@ -1,0 +1,183 @@
+"""The reference governor's tracker: a jerk-limited motion toward a target, inside the envelope.
+
+Used by :mod:`pamgen.model.governor` while the caller's reference does not pass.  The governed
+reference (z, z', z'') is a triple integrator of its jerk, driven by
+
+* a **braking curve** on the position error: the largest velocity relative to the target from
+  which a braking at :data:`BRAKE_SHARE` of the acceleration and jerk limits (a trapezoidal
+  acceleration) stops at it, ``v = sqrt(q^2 + 2 a_b |e|) - q`` with ``q = a_b^2 / (2 j_b)``;
+  ``a_b`` is also bounded by ``sqrt(j_b |v_rel|)``, the deceleration a jerk-limited braking
+  from the present relative speed reaches (a triangular acceleration): near the target the
+  curve is as steep as the jerk allows;
+* inside it, the discrete time-optimal filter of Zanasi, Guarino Lo Bianco and Tonielli
+  ("Nonlinear filters for the generation of smooth trajectories", Automatica 36, 2000) on the
+  velocity and acceleration errors, with the target's jerk fed forward once the governed
+  reference has joined it.
+
+Every limit is the envelope at the governed sample (:func:`limits`, from
+:func:`pamgen.model.envelope.requirement`): the pressure limits bound the acceleration, the
+valve's usable flow the jerk (and, for a steady motion, the velocity).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+from pamgen.model.envelope import requirement
+
+#: fraction of the usable flow a steady velocity of the governed reference may take
+VELOCITY_FLOW_SHARE = 1.0
+#: share of the acceleration and jerk limits the braking curve plans with (the rest absorbs the
+#: inner filter's lag: no overshoot)
+BRAKE_SHARE = 0.5
+#: below this relative speed the braking curve plans with the acceleration reached from it, m/s
+BRAKE_SPEED_FLOOR_M_PER_S = 5.0e-3
+#: the inner filter keeps the acceleration within this multiple of the braking curve's of the
+#: target's (its lag then stays inside the braking curve's margin)
+INNER_ACCEL_FACTOR = 2.0
+#: beyond the target's velocity, the tracker may close on it at this speed, m/s
+CATCH_UP_M_PER_S = 0.1
+#: within this distance of its target the tracker feeds the target's jerk forward, m
+NEAR_M = 1.0e-3
+#: the limits never fall below these (a tracker with no authority could not brake), SI
+LIMIT_FLOORS = {"v": 1.0e-4, "a": 1.0e-3, "j": 1.0e-3}
+
+
+def _clip(x: Any, lo: Any, hi: Any) -> Any:
+    return ca.fmin(ca.fmax(x, lo), hi)
+
+
+def sign(x: Any) -> Any:
+    """-1, 0 or 1 (a select: no library call)."""
+    return ca.if_else(x > 0.0, 1.0, ca.if_else(x < 0.0, -1.0, 0.0))
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The envelope around one reference sample (symbolic), each in SI units.
+
+    Attributes
+    ----------
+    a_lo, a_hi : Any
+        Accelerations whose pressure is inside [pressure_min, pressure_max], widened to
+        include 0, m/s^2: holding is never a reason to move the reference (a load the model
+        cannot hold there within the limits is the law's PRESSURE_LIMITED; shaping the
+        reference in time cannot change it).
+    j_lo, j_hi : Any
+        Jerks whose mass flow, at the sample's acceleration, is inside the usable flow, m/s^3.
+    v_lo, v_hi : Any
+        Velocities whose steady flow (the load held) is :data:`VELOCITY_FLOW_SHARE` of the
+        usable flow, m/s.
+    """
+
+    a_lo: Any
+    a_hi: Any
+    j_lo: Any
+    j_hi: Any
+    v_lo: Any
+    v_hi: Any
+
+
+def limits(prm: Any, z: Any, zdot: Any, zddot: Any, use: tuple[Any, Any]) -> Limits:
+    """The envelope around a sample at (z, z', z''), with the usable flow ``use`` (out, in).
+
+    :func:`pamgen.model.envelope.requirement` solved for the acceleration (the pressure limits)
+    and for the jerk (the usable flow), kg/s each for ``use``.
+    """
+    c = prm.controller
+    req = requirement(z, zdot, prm)
+    inv_pa = 1.0 / req.p_a
+    inv_mj = 1.0 / req.m_j
+    base = req.m_c + req.m_a * zddot
+    per_v = VELOCITY_FLOW_SHARE / ca.fmax(req.m_v, 1.0e-9)
+    return Limits(
+        a_lo=ca.fmin((c.pressure_min_Pa - req.p_c) * inv_pa, 0.0),
+        a_hi=ca.fmax((c.pressure_max_Pa - req.p_c) * inv_pa, 0.0),
+        j_lo=(use[0] - base) * inv_mj,
+        j_hi=(use[1] - base) * inv_mj,
+        v_lo=per_v * use[0],
+        v_hi=per_v * use[1],
+    )
+
+
+def zanasi_jerk(
+    e_v: Any, e_a: Any, a_max: Any, j_max: Any, j_down: Any, j_up: Any, T: float
+) -> Any:
+    """The jerk of the discrete time-optimal filter that brings (e_v, e_a) to rest, m/s^3.
+
+    The second-order filter of Zanasi et al. (module docstring) on the velocity error ``e_v``
+    (m/s) and the acceleration error ``e_a`` (m/s^2), with |jerk| <= ``j_max`` and |e_a| <=
+    ``a_max`` (no jerk that would push ``e_a`` beyond it).  Its switching curve is planned with
+    ``j_max``; far from it (saturated) the filter uses the authority of the side it pushes to,
+    ``j_down`` (>= j_max, for a negative jerk) or ``j_up``.
+    """
+    tu = T * j_max
+    zz = (e_v / T + 0.5 * e_a) / tu
+    zd = e_a / tu
+    m = ca.floor(0.5 * (1.0 + ca.sqrt(1.0 + 8.0 * ca.fabs(zz))))
+    sigma = zd + zz / m + 0.5 * (m - 1.0) * sign(zz)
+    push = 0.5 * (1.0 + sign(e_a * sign(sigma) + a_max - tu))
+    bound = ca.if_else(
+        sigma >= 1.0, j_down, ca.if_else(sigma <= -1.0, j_up, j_max * ca.fabs(sigma))
+    )
+    return -sign(sigma) * bound * push
+
+
+def track(
+    now: tuple[Any, Any, Any], target: tuple[Any, Any, Any, Any], lim: Limits, T: float
+) -> Any:
+    """The jerk that moves the governed sample ``now`` toward ``target``, m/s^3.
+
+    Parameters
+    ----------
+    now : tuple
+        The governed sample (z [m], z' [m/s], z'' [m/s^2]).
+    target : tuple
+        The target (z [m], z' [m/s], z'' [m/s^2], z''' [m/s^3]).
+    lim : Limits
+        The envelope at ``now``.
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    casadi.SX
+        The jerk of this sample, inside [lim.j_lo, lim.j_hi].
+    """
+    z_g, v_g, a_g = now
+    z_t, v_t, a_t, j_t = target
+    a_lo, a_hi, j_lo, j_hi = lim.a_lo, lim.a_hi, lim.j_lo, lim.j_hi
+    # the authority around a jerk: the interval keeps a quarter of its width on either side
+    # (when it excludes 0, the motion must change that way: braking is always possible)
+    h_j = 0.25 * ca.fmax(j_hi - j_lo, LIMIT_FLOORS["j"])
+
+    def centre(j: Any) -> Any:
+        return _clip(j, j_lo + h_j, j_hi - h_j)
+
+    j_c0 = centre(0.0)
+    j_b = BRAKE_SHARE * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
+    a_b = ca.fmin(
+        BRAKE_SHARE * ca.fmax(ca.fmin(a_hi, -a_lo), LIMIT_FLOORS["a"]),
+        ca.sqrt(j_b * ca.fmax(ca.fabs(v_g - v_t), BRAKE_SPEED_FLOOR_M_PER_S)),
+    )
+    e_z = z_t - z_g
+    q = a_b * a_b / (2.0 * j_b)
+    root = ca.sqrt(q * q + 2.0 * a_b * ca.fabs(e_z))
+    v_lin = v_t + sign(e_z) * (root - q)
+    # a target that fits may move faster than a steady motion could (its jerk can lower the
+    # flow it needs): its own velocity, and a catch-up speed beyond it, are inside the limits
+    v_min = ca.fmin(ca.fmin(lim.v_lo, -LIMIT_FLOORS["v"]), v_t - CATCH_UP_M_PER_S)
+    v_max = ca.fmax(ca.fmax(lim.v_hi, LIMIT_FLOORS["v"]), v_t + CATCH_UP_M_PER_S)
+    v_des = _clip(v_lin, v_min, v_max)
+    free = v_des == v_lin
+    a_des = _clip(ca.if_else(free, a_t + a_b / root * (v_t - v_g), 0.0), a_lo, a_hi)
+    # the target's jerk is fed forward only once the governed reference has joined it
+    near = ca.logic_and(free, ca.fabs(e_z) <= NEAR_M)
+    j_c = centre(ca.if_else(near, j_t, 0.0))
+    j_u = ca.fmin(j_hi - j_c, j_c - j_lo)
+    e_a = a_g - a_des
+    u = zanasi_jerk(v_g - v_des, e_a, INNER_ACCEL_FACTOR * a_b, j_u, j_c - j_lo, j_hi - j_c, T)
+    return _clip(j_c + u, j_lo, j_hi)
