@@ -17,6 +17,14 @@ def _p(doc: str, unit: str, length: int = 0, integer: bool = False) -> Any:
     return field(metadata={"doc": doc, "unit": unit, "length": length, "integer": integer})
 
 
+#: the stated margin of the highest pressure a move may use below the supply pressure, Pa:
+#: the default ``controller.pressure_max_Pa`` is ``gas.supply_pressure_Pa`` less this, and a
+#: plant is "beyond the supply" when a move needs more (pamgen.sim.robustness).  Near the
+#: supply the valve's inflow falls to zero (eq. 5: like a square root of ps - p); 0.1 bar below
+#: it, the reference rig's full inflow is still about a quarter of its choked inflow
+#: (docs/parameter-file.md, "pressure_max_Pa")
+SUPPLY_MARGIN_PA = 1.0e4
+
 @dataclass(frozen=True)
 class Gas:
     """Thermodynamic constants of the air and the pressures around the muscle."""

@@ -15,7 +15,17 @@ __all__ = ["ERROR", "RULES", "SECTION_MODULES", "WARNING", "Rule"]
 
 #: rule modules in registration order, which is the order of :data:`RULES` (``precision``:
 #: the single-precision rule of every real value)
-SECTION_MODULES = ("gas", "muscle", "load", "valve", "sensors", "controller", "table", "precision")
+SECTION_MODULES = (
+    "gas",
+    "muscle",
+    "load",
+    "valve",
+    "sensors",
+    "controller",
+    "supply",
+    "table",
+    "precision",
+)
 
 for _name in SECTION_MODULES:
     importlib.import_module(f"{__name__}.{_name}")
