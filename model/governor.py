@@ -146,24 +146,29 @@ def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
     )
 
 
-def _fits(prm: Any, plaus: list[Any], r: Any, use: tuple[Any, Any], p_flow: Any) -> Any:
+def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any], p_flow: Any) -> Any:
     """The caller's sample is valid and fits the envelope at its own position and velocity.
 
-    The flow test is first taken against the cheap inscribed bound of the valve's usable flow
-    (:func:`pamgen.model.envelope.flow_capacity_bound`); only a sample beyond the bound is
-    tested against the exact flow (in a guarded block), so the decision is the exact one.
-    Returns (fits, the limits at the sample, with the bound's flow).
+    It fits when its pressure is inside the limits and its mass flow inside the valve's
+    *full* flow at the measured pressure (``full``: out, in): the governor steps in only where
+    the rig cannot follow at all; between FLOW_USE and the full flow the law's own authority
+    is spent, as a planned move inside the envelope never does (its 20 % is for the model's
+    errors: a fig5 plan needs 72 % of the nominal rig's flow, a drawn plant more).  The flow
+    test is first taken against the cheap inscribed bound of the full flow
+    (:func:`pamgen.model.envelope_capacity.flow_capacity_bound`); only a sample beyond the
+    bound is tested against the exact flow (in a guarded block), so the decision is the exact
+    one.  Returns (fits, the limits at the sample with the bound's full flow).
     """
     c = prm.controller
     zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
-    at_r = limits(prm, _clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), ar, use)
+    at_r = limits(prm, _clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), ar, full)
     valid = reference_valid(prm, plaus, r)
     pressure_ok = ca.logic_and(ar >= at_r.a_lo, ar <= at_r.a_hi)
     cheap = ca.logic_and(jr >= at_r.j_lo, jr <= at_r.j_hi)
     m_in, m_out = flow_capacity(p_flow, prm)
     req = requirement(_clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), prm)
     flow_r = req.flow(ar, jr)
-    exact = ca.logic_and(flow_r >= FLOW_USE * m_out, flow_r <= FLOW_USE * m_in)
+    exact = ca.logic_and(flow_r >= m_out, flow_r <= m_in)
     flow_ok = ca.if_else(_only_if(ca.logic_not(cheap)), exact, cheap)
     return _all([valid, pressure_ok, flow_ok]), at_r
 
@@ -208,13 +213,15 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     p_meas = y[1] - prm.sensors.pressure_offset_Pa
     p_flow = ca.if_else(_finite(p_meas), p_meas, c.pressure_max_Pa)
     cap_in, cap_out = flow_capacity_bound(p_flow, prm)
+    # the tracker moves within FLOW_USE of it (the rest is the law's authority); a sample
+    # passes within the full flow
     use = (-FLOW_USE * cap_out, FLOW_USE * cap_in)
 
     # --- the caller's sample: valid, fitting, continuing the last sample
     zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
     finite_r = _all([_finite(zr), _finite(vr), _finite(ar), _finite(jr)])
     valid = reference_valid(prm, plaus, r)
-    fits, at_r = _fits(prm, plaus, r, use, p_flow)
+    fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in), p_flow)
     dz = zr - z_g - 0.5 * T * (v_g + vr)
     dv = vr - v_g - 0.5 * T * (a_g + ar)
     da = ar - a_g - T * jr

@@ -25,6 +25,7 @@ def _p(doc: str, unit: str, length: int = 0, integer: bool = False) -> Any:
 #: (docs/parameter-file.md, "pressure_max_Pa")
 SUPPLY_MARGIN_PA = 1.0e4
 
+
 @dataclass(frozen=True)
 class Gas:
     """Thermodynamic constants of the air and the pressures around the muscle."""
