@@ -76,6 +76,18 @@ def format_summary(s: dict[str, object]) -> str:
         + (f"{100 * pf:.1f} % inside the envelope" if pf is not None else "none inside")
         + f"; outside the envelope {s['infeasible']}; diverged {s['diverged']} "
         f"(inside {s['diverged_feasible']}; left the domain {s['left_domain']})",
+        "  envelope, classed without the runs (plants, pass): "
+        + "; ".join(
+            f"{name} {c['plants']}"  # type: ignore[index]
+            + (f" ({100 * c['pass_fraction']:.1f} %)" if c["pass_fraction"] is not None else "")  # type: ignore[index]
+            for name, c in s["envelope_classes"].items()  # type: ignore[union-attr]
+        ),
+        "  pass where the supply holds (all but beyond the supply): "
+        + (
+            f"{100 * s['pass_fraction_supply_holds']:.1f} %"  # type: ignore[operator]
+            if s["pass_fraction_supply_holds"] is not None
+            else "-"
+        ),
         "  median / p95 / max            all plants                inside the envelope",
     ]
     for key, label, f, unit in (

@@ -320,7 +320,9 @@ def move_requirements(
     return p_req, req.flow(zddot, zdddot), m_in, m_out
 
 
-def move_margin(ref: Any, speed: Any, prm: Any, mass: Any = None) -> Any:
+def move_margin(
+    ref: Any, speed: Any, prm: Any, mass: Any = None, flow_use: float = FLOW_USE
+) -> Any:
     """How far one reference sample, replayed at ``speed``, is outside the envelope (<= 0: in).
 
     The sample's derivatives are scaled as by a time stretch of 1/``speed``: velocity by s,
@@ -329,7 +331,8 @@ def move_margin(ref: Any, speed: Any, prm: Any, mass: Any = None) -> Any:
 
     * the pressure it needs above ``pressure_max`` (per pressure range),
     * below ``pressure_min`` (the muscle cannot push),
-    * the mass flow it needs beyond :data:`FLOW_USE` of the valve's full inflow, or
+    * the mass flow it needs beyond ``flow_use`` (:data:`FLOW_USE`) of the valve's full
+      inflow, or
     * of its full outflow at that pressure (per full flow).
 
     Parameters
@@ -342,6 +345,8 @@ def move_margin(ref: Any, speed: Any, prm: Any, mass: Any = None) -> Any:
         Parameter view.
     mass : casadi.SX or float, optional
         Moving mass, kg; defaults to the parameter.
+    flow_use : float
+        Fraction of the valve's full flow a move may use (1: the valve's whole capacity).
 
     Returns
     -------
@@ -357,5 +362,5 @@ def move_margin(ref: Any, speed: Any, prm: Any, mass: Any = None) -> Any:
     cap = ca.fmax(ca.fmax(m_in, -m_out), 1e-12)
     return ca.fmax(
         ca.fmax((p_req - c.pressure_max_Pa) / span, (c.pressure_min_Pa - p_req) / span),
-        ca.fmax((mdot_req - FLOW_USE * m_in) / cap, (FLOW_USE * m_out - mdot_req) / cap),
+        ca.fmax((mdot_req - flow_use * m_in) / cap, (flow_use * m_out - mdot_req) / cap),
     )

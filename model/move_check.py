@@ -15,8 +15,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from pamgen.model.envelope import move_margin
-from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.envelope import FLOW_USE, move_margin
+from pamgen.model.parameters import SUPPLY_MARGIN_PA, RigParams, flatten
 from pamgen.model.symbols import casadi_param_vector
 from pamgen.model.trajectory import N_SEG, eval_plan, plan_field
 
@@ -57,14 +57,18 @@ class MoveCheck:
 
 
 @cache
-def build_move_margin() -> ca.Function:
-    """CasADi function ``move_margin(prm, ref, speed) -> margin`` (printed to C as well)."""
+def build_move_margin(flow_use: float = FLOW_USE) -> ca.Function:
+    """CasADi function ``move_margin(prm, ref, speed) -> margin`` (printed to C as well).
+
+    ``flow_use`` is the fraction of the valve's full flow a move may use (the printed kernel:
+    :data:`pamgen.model.envelope.FLOW_USE`).
+    """
     vec, prm = casadi_param_vector()
     ref, s = ca.SX.sym("ref", 4), ca.SX.sym("speed")
     return ca.Function(
         "move_margin",
         [vec, ref, s],
-        [move_margin(ref, s, prm)],
+        [move_margin(ref, s, prm, flow_use=flow_use)],
         ["prm", "ref", "speed"],
         ["margin"],
         {"live_variables": False},
@@ -79,7 +83,7 @@ def check_times(plan: np.ndarray) -> np.ndarray:
     return np.sort(t)
 
 
-def check_move(params: RigParams, plan: np.ndarray) -> MoveCheck:
+def check_move(params: RigParams, plan: np.ndarray, flow_use: float = FLOW_USE) -> MoveCheck:
     """Check a plan against the envelope of a parameter set.
 
     Parameters
@@ -88,6 +92,8 @@ def check_move(params: RigParams, plan: np.ndarray) -> MoveCheck:
         The rig (the controller's model, or a truth to classify it).
     plan : numpy.ndarray
         Plan vector (:data:`pamgen.model.trajectory.PLAN_FIELDS`).
+    flow_use : float
+        Fraction of the valve's full flow the move may use.
 
     Returns
     -------
@@ -99,7 +105,7 @@ def check_move(params: RigParams, plan: np.ndarray) -> MoveCheck:
         return MoveCheck(INVALID, float("inf"), float("inf"), 0.0)
     t = check_times(plan)
     refs = eval_plan(plan, t)
-    f = build_move_margin().map(len(t))
+    f = build_move_margin(flow_use).map(len(t))
     prm = np.asarray(flatten(params), float)
 
     def margins(s: float) -> np.ndarray:
@@ -120,3 +126,57 @@ def check_move(params: RigParams, plan: np.ndarray) -> MoveCheck:
             hi = mid
     slowdown = float("inf") if lo == 0.0 else 1.0 / lo
     return MoveCheck(SLOWER, slowdown, float(m1[worst]), float(t[worst]))
+
+
+#: the envelope classes of a rig and a move, most severe first (``pamgen robustness``)
+BEYOND_SUPPLY = "beyond the supply"
+BEYOND_LIMITS = "beyond the controller's limits"
+FLOW_MARGIN = "flow margin"
+INSIDE = "inside"
+ENVELOPE_CLASSES = (INSIDE, FLOW_MARGIN, BEYOND_LIMITS, BEYOND_SUPPLY)
+
+
+def supply_params(params: RigParams) -> RigParams:
+    """The rig with the pressure limits the supply sets: [p0, supply less its margin]."""
+    g = params.gas
+    return params.replace(
+        controller__pressure_min_Pa=g.ambient_pressure_Pa,
+        controller__pressure_max_Pa=g.supply_pressure_Pa - SUPPLY_MARGIN_PA,
+    )
+
+
+def envelope_class(params: RigParams, plans: list[np.ndarray]) -> str:
+    """Which limit a rig meets along plans: the supply's, the controller's, or the flow margin.
+
+    The checks use the rig and the plans only, never a simulation:
+
+    * :data:`BEYOND_SUPPLY`: a plan does not fit with the supply's pressures ([p0, ps less
+      :data:`pamgen.model.parameters.SUPPLY_MARGIN_PA`]) and the valve's whole flow: the plant
+      cannot hold or move the load along it;
+    * :data:`BEYOND_LIMITS`: the supply could, but ``pressure_min_Pa``/``pressure_max_Pa`` forbid
+      it (with the valve's whole flow);
+    * :data:`FLOW_MARGIN`: it fits with the controller's limits but uses more than
+      :data:`pamgen.model.envelope.FLOW_USE` of the valve's flow;
+    * :data:`INSIDE`: it fits as ``pam_traj_check`` checks plans.
+
+    Parameters
+    ----------
+    params : RigParams
+        The rig (a drawn plant in the model's structure).
+    plans : list of numpy.ndarray
+        The plans of the move.
+
+    Returns
+    -------
+    str
+        One of :data:`ENVELOPE_CLASSES`.
+    """
+
+    def fits(rig: RigParams, use: float) -> bool:
+        return all(check_move(rig, plan, use).verdict == FITS for plan in plans)
+
+    if fits(params, FLOW_USE):
+        return INSIDE
+    if not fits(supply_params(params), 1.0):
+        return BEYOND_SUPPLY
+    return FLOW_MARGIN if fits(params, 1.0) else BEYOND_LIMITS

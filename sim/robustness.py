@@ -27,7 +27,7 @@ import numpy as np
 from pamgen.core.errors import InputError
 from pamgen.core.resources import cache_dir
 from pamgen.core.toml_values import check_value
-from pamgen.model.move_check import FITS, check_move
+from pamgen.model.move_check import ENVELOPE_CLASSES, INSIDE, check_move, envelope_class
 from pamgen.model.parameters import RigParams
 from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move, replan_move
 from pamgen.sim.defaults import DEFAULT_BOUNDS  # re-exported
@@ -167,30 +167,29 @@ def drawn_params(base: RigParams, factors: np.ndarray) -> RigParams:
     return scaled_rig(base, dict(zip(FACTORS, (float(x) for x in factors), strict=True)))
 
 
-def plant_envelope(ctx: _Context, factors: np.ndarray) -> tuple[bool, float, float]:
-    """Check the scenario's move against the drawn plant's envelope.
+def plant_envelope(ctx: _Context, factors: np.ndarray) -> tuple[str, float, float]:
+    """Check the scenario's move against the drawn plant's envelope, without simulating it.
 
     Every plan of the move (:func:`pamgen.sim.scenario_envelope.scenario_plans`) is checked with
-    :func:`pamgen.model.move_check.check_move` for every mass the plant carries.
+    :func:`pamgen.model.move_check.check_move` for every mass the plant carries, and classed
+    by :func:`pamgen.model.move_check.envelope_class` (the most severe class over the masses).
 
     Returns
     -------
-    feasible : bool
-        Every plan fits.
+    envelope_class : str
+        One of :data:`pamgen.model.move_check.ENVELOPE_CLASSES`.
     margin : float
-        The largest margin (<= 0 inside), 1.
+        The largest margin with the controller's limits (<= 0 inside), 1.
     slowdown : float
         The largest time stretch that would fit (inf: none does), 1.
     """
     base = drawn_params(ctx.base_params, factors * ctx.scale)
     scale = base.load.mass_kg / ctx.base_params.load.mass_kg
-    results = [
-        check_move(base.replace(load__mass_kg=m * scale), plan)
-        for m in ctx.masses
-        for plan in ctx.plans
-    ]
+    rigs = [base.replace(load__mass_kg=m * scale) for m in ctx.masses]
+    results = [check_move(rig, plan) for rig in rigs for plan in ctx.plans]
+    classes = [envelope_class(rig, ctx.plans) for rig in rigs]
     return (
-        all(r.verdict == FITS for r in results),
+        max(classes, key=ENVELOPE_CLASSES.index),
         max(r.margin for r in results),
         max(r.slowdown for r in results),
     )
@@ -204,7 +203,7 @@ def run_plant(ctx: _Context, i: int, factors: np.ndarray, noise_seed: int) -> di
     sigma = ctx.truth["pressure_noise_Pa"]
     res = ctx.runner.run(rig, pressure_noise(ctx.runner.n_steps, sigma, noise_seed))
     m = metrics(res, ctx.runner.sample_period_s, ctx.duration_s)
-    feasible, margin, slowdown = plant_envelope(ctx, factors)
+    env_class, margin, slowdown = plant_envelope(ctx, factors)
     left = bool(m["diverged"])
     diverged = left or not m["settled"]
     ok = (
@@ -216,7 +215,8 @@ def run_plant(ctx: _Context, i: int, factors: np.ndarray, noise_seed: int) -> di
         "plant": i,
         **{f"f_{n}": float(f) for n, f in zip(FACTORS, factors, strict=True)},
         "noise_seed": noise_seed,
-        "feasible": int(feasible),
+        "feasible": int(env_class == INSIDE),
+        "envelope_class": env_class,
         "envelope_margin": margin,
         "slowdown": slowdown,
         "dynamic_error_m": m["max_dynamic_error_m"],
@@ -430,7 +430,10 @@ def summarise(run: RobustnessRun) -> dict[str, Any]:
     """The ``summary.json`` content.
 
     Error statistics are over the plants whose run completed (``left_domain`` plants are
-    counted, not averaged), for all plants and for those inside the envelope.  ``wall_s`` is
+    counted, not averaged), for all plants and for those inside the envelope.
+    ``envelope_classes`` has the plants and the pass fraction of each class of
+    :data:`pamgen.model.move_check.ENVELOPE_CLASSES` (classed without the run's result);
+    ``pass_fraction_supply_holds`` is over every plant but those beyond the supply.  ``wall_s`` is
     the pool's wall time; ``cpu_s`` the CPU time the plants took in the workers (simulation,
     metrics, envelope), independent of the machine's load.
     """
@@ -451,9 +454,22 @@ def summarise(run: RobustnessRun) -> dict[str, Any]:
                 ("static_m", "static_error_m"),
             )
         }
+    classes = {}
+    for cls in ENVELOPE_CLASSES:
+        sel = [r for r in rows if r["envelope_class"] == cls]
+        classes[cls] = {
+            "plants": len(sel),
+            "passed": sum(r["passed"] for r in sel),
+            "pass_fraction": (sum(r["passed"] for r in sel) / len(sel)) if sel else None,
+        }
+    held = [r for r in rows if r["envelope_class"] != ENVELOPE_CLASSES[-1]]
     return {
         "scenario": run.scenario.name,
         "n": n,
+        "envelope_classes": classes,
+        "pass_fraction_supply_holds": (sum(r["passed"] for r in held) / len(held))
+        if held
+        else None,
         "seed": run.seed,
         "spread": run.spread.half_width,
         "effects": run.context.effects,

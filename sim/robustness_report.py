@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from pamgen.model.move_check import ENVELOPE_CLASSES
 from pamgen.sim.report import plot_tracking
 from pamgen.sim.rig.params import build_rig
 from pamgen.sim.rig_loop import pressure_noise
@@ -110,7 +111,8 @@ def write_failing(run: RobustnessRun, out: Path) -> list[Path]:
         factors = np.array([r[f"f_{k}"] for k in run.context.effects["scale"]])
         eff = plant_effects(run.context.effects, factors)
         name = f"{run.scenario.name}_plant{r['plant']:04d}"
-        why = "infeasible (outside the envelope)" if not r["feasible"] else "inside the envelope"
+        why = r["envelope_class"] if r["feasible"] else "inside the envelope"
+        why = why if r["feasible"] else f"outside the envelope: {why}"
         desc = (
             f"{run.scenario.name} robustness plant {r['plant']} (draw seed {run.seed}), {why}: "
             f"dynamic {r['dynamic_error_m'] * 1e3:.3g} mm, "
@@ -133,7 +135,7 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
 
 
 def plot_histogram(run: RobustnessRun, path: Path) -> None:
-    """Histograms of the dynamic and static error, plants inside / outside the envelope."""
+    """Histograms of the dynamic and static error, stacked by envelope class."""
     # here, not at the top: Matplotlib loads only when a figure is drawn (0.3-0.5 s)
     import matplotlib
 
@@ -147,15 +149,18 @@ def plot_histogram(run: RobustnessRun, path: Path) -> None:
         (ax[0], "dynamic_error_m", 1e3, "mm", b["dynamic_m"]),
         (ax[1], "static_error_m", 1e6, "um", b["static_m"]),
     ):
-        vals = [np.array([r[key] * f for r in rows if r["feasible"] == k]) for k in (1, 0)]
+        vals = [
+            np.array([r[key] * f for r in rows if r["envelope_class"] == cls])
+            for cls in ENVELOPE_CLASSES
+        ]
         hi = max([v.max() for v in vals if v.size] + [bound * f])
         bins = np.linspace(0.0, hi * 1.02, 40)
         a.hist(
             vals,
             bins=bins,
             stacked=True,
-            label=["inside envelope", "outside envelope"],
-            color=["tab:blue", "tab:orange"],
+            label=list(ENVELOPE_CLASSES),
+            color=["tab:blue", "tab:green", "tab:orange", "tab:red"],
         )
         a.axvline(bound * f, color="k", ls="--", lw=1, label=f"bound {bound * f:g} {unit}")
         a.set_xlabel(f"{key.replace('_m', '').replace('_', ' ')} [{unit}]")
@@ -163,9 +168,12 @@ def plot_histogram(run: RobustnessRun, path: Path) -> None:
         a.grid(True, alpha=0.3)
     ax[0].legend(loc="best", fontsize=8)
     s = summarise(run)
+    held = s["pass_fraction_supply_holds"]
     fig.suptitle(
-        f"{run.scenario.name}: {s['n']} plants, {s['infeasible']} outside the envelope, "
-        f"{s['diverged']} diverged, pass {100 * s['pass_fraction']:.1f} %"
+        f"{run.scenario.name}: {s['n']} plants, {s['infeasible']} outside the envelope "
+        f"({s['envelope_classes'][ENVELOPE_CLASSES[-1]]['plants']} beyond the supply), "
+        + (f"pass {100 * held:.1f} % where the supply holds, " if held is not None else "")
+        + f"{s['diverged']} diverged, pass {100 * s['pass_fraction']:.1f} %"
         + (
             f" ({100 * s['pass_fraction_feasible']:.1f} % inside)"
             if s["pass_fraction_feasible"] is not None
