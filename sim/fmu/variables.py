@@ -200,7 +200,7 @@ def controller_variables(params: RigParams) -> FmuVariables:
     FmuVariables
         Parameters (``pam_params_t``, the planner's limits, ``use_planner``), inputs
         (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``), outputs (``valve_V``,
-        the diagnostics, the reference followed ``ref_used.*``, ``status``).
+        the diagnostics, the reference followed ``ref_used.*``, ``status``, ``ref_limited``).
     """
     values = flatten(params)
     prm = []
@@ -246,6 +246,21 @@ def controller_variables(params: RigParams) -> FmuVariables:
             Block(
                 "status",
                 (Variable("status", "Integer", "output", None, "1", status_doc),),
+            ),
+            Block(
+                "ref_limited",
+                (
+                    Variable(
+                        "ref_limited",
+                        "Boolean",
+                        "output",
+                        None,
+                        "1",
+                        "true while the reference governor acts (status bit REF_LIMITED): the "
+                        "law follows ref_used.*, a governed reference inside the rig's envelope, "
+                        "not ref.*",
+                    ),
+                ),
             ),
             Block(
                 "use_planner",

@@ -361,3 +361,37 @@ def test_adaptive_plant_state_restores_its_integrator(fmus):
         inst.fmu.freeFMUstate(state)
     finally:
         inst.close()
+
+
+def test_fmu_exposes_the_governed_reference_and_ref_limited(fmus):
+    """A 60 mm step on ref.* (a jump the rig cannot make): the FMU's ref_limited is the status
+    bit REF_LIMITED, and ref_used.* is the reference the Python reference's law followed
+    (position, velocity, acceleration; the jerk as the change of the acceleration), sample for
+    sample; before the step and once it has been joined, ref_used.* is ref.*."""
+    p = reference_params()
+    Ts = p.controller.sample_period_s
+    rc = ReferenceController(p)
+    n, k_step = 700, 50
+    ref = np.zeros((n, 4))
+    ref[:, 0] = np.where(np.arange(n) < k_step, 0.15, 0.21)
+    meas = np.array([0.15, 3.1e5])
+    inst = _instance(fmus[0], "gov")
+    try:
+        st = rc.init_state(meas, ref[0])
+        bit = sg.status_bit("REF_LIMITED")
+        limited = []
+        for k in range(n):
+            res = rc.step(st, meas, ref[k])
+            a_before, st = st[len(sg.STATE) + 2], res.state
+            _step(inst, k, Ts, meas, ref[k])
+            lim = inst.fmu.getBoolean(inst.refs(["ref_limited"]))[0]
+            used = inst.fmu.getReal(inst.refs(["ref_used." + s.name for s in sg.REF]))
+            assert bool(lim) == bool(res.status & bit), k
+            want = np.array(res.governed_ref, float)
+            if lim:
+                want[3] = (st[len(sg.STATE) + 2] - a_before) / Ts
+            np.testing.assert_allclose(used, want, rtol=1e-9, atol=1e-12, err_msg=str(k))
+            limited.append(bool(lim))
+        assert not any(limited[:k_step]) and any(limited[k_step:]) and not limited[-1]
+    finally:
+        inst.close()

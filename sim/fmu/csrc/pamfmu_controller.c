@@ -40,6 +40,7 @@ struct pamfmu_data {
     pam_output_t out;
     pam_ref_t ref_used;
     int status[1];
+    int ref_limited[1];
     int use_planner[1];
     /* internal */
     pam_gains_t gains;
@@ -191,9 +192,23 @@ static void sample(pamfmu_data_t *d)
         pam_ctrl_init(&d->prm, &d->gains, &d->meas, &r, &d->state);
         d->started = 1;
     }
-    status = pam_ctrl_step(&d->prm, &d->gains, &d->state, &d->meas, &r, &d->out);
+    {
+        /* the governor's state after the step is the reference the law followed; its jerk is
+         * the change of its acceleration over the sample */
+        const pam_real a_before = d->state.zddot_gov_m_per_s2;
+        status = pam_ctrl_step(&d->prm, &d->gains, &d->state, &d->meas, &r, &d->out);
+        d->ref_limited[0] = (status & PAM_STATUS_REF_LIMITED) != 0u;
+        if (d->ref_limited[0]) {
+            d->ref_used.z_m = d->state.z_gov_m;
+            d->ref_used.zdot_m_per_s = d->state.zdot_gov_m_per_s;
+            d->ref_used.zddot_m_per_s2 = d->state.zddot_gov_m_per_s2;
+            d->ref_used.zdddot_m_per_s3 =
+                (d->state.zddot_gov_m_per_s2 - a_before) / d->prm.controller_sample_period_s;
+        } else {
+            d->ref_used = r;
+        }
+    }
     d->status[0] = (int)status;
-    d->ref_used = r;
     ++d->next;
 }
 
