@@ -263,12 +263,17 @@ class GeneratedController:
         gov_state: np.ndarray,
         meas: Sequence[float],
         ref: Sequence[float],
+        struct: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, float]:
-        """``<prefix>_kernel_ref_governor``: (governed reference, governor state, status)."""
+        """``<prefix>_kernel_ref_governor``: (governed reference, governor state, status).
+
+        ``struct``: a :meth:`gains_struct` of ``prm`` and ``gains`` made once for many calls.
+        """
         n = len(sg.STATE)
         st = self.buf(len(sg.CONTROLLER_STATE))
         st[n:] = self.buf(gov_state)
-        p, y, r, g = self.buf(prm), self.buf(meas), self.buf(ref), self.gains_struct(prm, gains)
+        g = self.gains_struct(prm, gains) if struct is None else struct
+        p, y, r = self.buf(prm), self.buf(meas), self.buf(ref)
         ref_gov, status = self.buf(len(sg.REF)), self.buf(1)
         self._c_kernel_ref_governor(*(self._p(a) for a in (p, g, st, y, r, ref_gov, st, status)))
         return ref_gov.astype(float), st[n:].astype(float), float(status[0])

@@ -22,6 +22,7 @@ from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_rep
 from pamgen.model.truth.plant import build_truth_step
 from pamgen.model.truth.setup import equilibrium_pressure
 from pamgen.verify.golden import Oracle
+from pamgen.verify.governor_sil import check_ref_governor
 from pamgen.verify.report import CheckResult
 from pamgen.verify.tolerances import (
     EPS_F,
@@ -473,6 +474,7 @@ def check_equilibrium_pressure(
 
 #: the kernel checks, in report order
 KERNEL_CHECKS: tuple[Callable[[GeneratedController, Oracle, str], CheckResult], ...] = (
+    check_ref_governor,
     check_ctrl_update,
     check_valve_lookup,
     check_ctrl_output,

@@ -1,0 +1,145 @@
+"""The generated reference governor (``<prefix>_kernel_ref_governor``) against its own graph.
+
+Seeded random points of every class the governor meets: a reference continuing the previous
+governed sample (it passes), jumps in position, velocity and acceleration, derivatives beyond the
+rig's kinematic bounds, positions outside the range, non-finite samples, lost governor states, a
+non-finite pressure reading; and governor states anywhere in their ranges (the tracker, the
+low-pass and the blend at work).  The Python side is CasADi's evaluator of the same SX graph
+(:func:`pamgen.model.governor.build_governor`), the C side the compiled code through ctypes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pamgen.codegen.cbuild import GeneratedController
+from pamgen.model import signals as sg
+from pamgen.model.gains import split_gains
+from pamgen.model.governor import FIT_HOLD_S
+from pamgen.verify.golden import Oracle
+from pamgen.verify.report import CheckResult
+from pamgen.verify.tolerances import (
+    Comparison,
+    compare,
+    compare_double,
+    compare_exact,
+    f32,
+    float_tolerance,
+)
+
+#: seeded random points
+N_POINTS = 6_000
+
+
+def governor_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
+    """Random (governor state, measurement, reference) of every class (module docstring)."""
+    p = oracle.params
+    c, T = p.controller, p.controller.sample_period_s
+    a_pl, v_pl, j_pl, _ = split_gains(list(oracle.gains))["plaus"]
+    z = rng.uniform(c.z_min_m, c.z_max_m, n)
+    v = rng.uniform(-0.4, 0.4, n) * (rng.uniform(size=n) < 0.8)
+    a = rng.uniform(-4.0, 4.0, n) * (rng.uniform(size=n) < 0.8)
+    j = rng.uniform(-60.0, 60.0, n) * (rng.uniform(size=n) < 0.7)
+    gov = np.column_stack(
+        [
+            z,
+            v,
+            a,
+            z + rng.normal(0.0, 0.01, n),
+            v * rng.uniform(0.0, 1.0, n),
+            rng.choice([0.0, 1.0, 0.5], n) * (rng.uniform(size=n) < 0.9) + 0.0,
+            rng.uniform(0.0, FIT_HOLD_S, n),
+        ]
+    )
+    gov[:, 5] = np.clip(gov[:, 5] + rng.uniform(0.0, 0.3, n) * (gov[:, 5] < 0.5), 0.0, 1.0)
+    # the reference: the governed sample carried one sample on (it passes) ...
+    ref = np.column_stack(
+        [
+            z + T * v + 0.5 * T * T * a + T**3 / 6 * j,
+            v + T * a + 0.5 * T * T * j,
+            a + T * j,
+            j,
+        ]
+    )
+    kind = rng.integers(0, 10, n)
+    ref[kind == 1, 0] += rng.uniform(-0.1, 0.1, np.sum(kind == 1))  # position jumps
+    ref[kind == 2, 1] += rng.uniform(-0.5, 0.5, np.sum(kind == 2))  # velocity jumps
+    ref[kind == 3, 2] += rng.uniform(-20.0, 20.0, np.sum(kind == 3))  # acceleration jumps
+    ref[kind == 4, 3] = rng.uniform(-3.0, 3.0, np.sum(kind == 4)) * j_pl  # beyond the bounds
+    ref[kind == 4, 1] *= rng.choice([1.0, 40.0], np.sum(kind == 4))
+    ref[kind == 5, 0] = rng.uniform(c.z_min_m - 0.2, c.z_max_m + 0.2, np.sum(kind == 5))
+    bad = kind == 6
+    ref[bad, rng.integers(0, 4, np.sum(bad))] = rng.choice([np.nan, np.inf, -np.inf], np.sum(bad))
+    lost = kind == 7
+    gov[lost, rng.integers(0, 7, np.sum(lost))] = rng.choice([np.nan, 1e29, -5.0], np.sum(lost))
+    p_meas = rng.uniform(p.gas.ambient_pressure_Pa, p.gas.supply_pressure_Pa, n)
+    p_meas[kind == 8] = rng.choice([np.nan, 2e6, 0.0], np.sum(kind == 8))
+    meas = np.column_stack([z + rng.normal(0.0, 1e-3, n), p_meas])
+    del a_pl, v_pl
+    return gov, meas, ref
+
+
+def _py(oracle: Oracle, prm: np.ndarray, gains: np.ndarray, *pts: np.ndarray) -> np.ndarray:
+    gov = oracle.rc.governor.step.map(len(pts[0]))
+    ref_g, st, status = (np.asarray(x, float) for x in gov(prm, gains, *(a.T for a in pts)))
+    return np.column_stack([ref_g.T, st.T, status.T])
+
+
+def _result(name: str, parts: dict[str, Comparison], props: dict) -> CheckResult:
+    out: dict[str, float | int | str] = dict(props)
+    for label, cmp in parts.items():
+        out.update(cmp.properties(f"{label}."))
+    bad = [f"{k}: {c.message}" for k, c in parts.items() if not c.ok]
+    msg = "; ".join(bad) if bad else "; ".join(f"{k}: {c.message}" for k, c in parts.items())
+    return CheckResult(name, not bad, msg, out)
+
+
+def check_ref_governor(
+    cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 26
+) -> CheckResult:
+    """``<prefix>_kernel_ref_governor``: the governed reference, the governor state, the status."""
+    rng = np.random.default_rng(seed)
+    gov, meas, ref = governor_inputs(oracle, rng, n)
+    prm, gains = oracle.prm, oracle.gains
+    g = cc.gains_struct(prm, gains)
+    rows = [cc.governor(prm, gains, gov[i], meas[i], ref[i], g) for i in range(n)]
+    got = np.array([np.concatenate([r[0], r[1], [r[2]]]) for r in rows])
+    want = _py(oracle, prm, gains, gov, meas, ref)
+    names = [f"ref_gov.{s.name}" for s in sg.REF] + [s.name for s in sg.GOVERNOR_STATE]
+    status = want[:, -1].astype(int)
+    props: dict[str, float | int | str] = {
+        "points": n,
+        **{
+            f"exercised.{b}": int(np.sum(status & sg.status_bit(b) != 0))
+            for b in ("REF_LIMITED", "STATE_RESET")
+        },
+        "passed_through": int(np.sum(status == 0)),
+    }
+    name = f"sil.{precision}.ref_governor"
+    # a non-finite sample is passed on as it is: NaN on both sides, compared as equal
+    fin = np.isfinite(want[:, :-1])
+    same_nan = np.array_equal(fin, np.isfinite(got[:, :-1]))
+    g, w = np.where(fin, got[:, :-1], 0.0), np.where(fin, want[:, :-1], 0.0)
+    if precision == "double":
+        parts = {
+            "outputs": compare_double(g, w, names),
+            "status": compare_exact(got[:, -1], want[:, -1], "status"),
+        }
+        res = _result(name, parts, props)
+    else:
+        q = _py(oracle, f32(prm), f32(gains), f32(gov), f32(meas), f32(ref))
+        same = q[:, -1] == want[:, -1]  # points within rounding of a decision may flip it
+        tol = float_tolerance(w, np.where(fin, q[:, :-1], 0.0))
+        props["status_flips_from_input_rounding"] = int(np.sum(~same))
+        parts = {
+            "outputs": compare(g[same], w[same], tol[same], names, "C(float)"),
+            "status": compare_exact(got[same, -1], want[same, -1], "status"),
+        }
+        res = _result(name, parts, props)
+        if same.mean() <= 0.995:
+            res.passed = False
+            res.message = f"{np.sum(~same)} of {n} points flip a decision under input rounding"
+    if not same_nan:
+        res.passed = False
+        res.message = "the C and the Python disagree on which outputs are finite; " + res.message
+    return res
