@@ -159,8 +159,12 @@ def track(
 
     j_c0 = centre(0.0)
     j_b = BRAKE_SHARE * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
+    # likewise the acceleration (at a load the model holds only at pressure_max, a_hi is 0:
+    # the authority is then the quarter of the interval that moves it away from there)
+    h_a = 0.25 * ca.fmax(a_hi - a_lo, LIMIT_FLOORS["a"])
+    a_c0 = _clip(0.0, a_lo + h_a, a_hi - h_a)
     a_b = ca.fmin(
-        BRAKE_SHARE * ca.fmax(ca.fmin(a_hi, -a_lo), LIMIT_FLOORS["a"]),
+        BRAKE_SHARE * ca.fmin(a_hi - a_c0, a_c0 - a_lo),
         ca.sqrt(j_b * ca.fmax(ca.fabs(v_g - v_t), BRAKE_SPEED_FLOOR_M_PER_S)),
     )
     e_z = z_t - z_g
