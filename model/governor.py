@@ -242,14 +242,17 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     v_c, a_c, j_c = (ca.if_else(valid, x, 0.0) for x in (vr, ar, jr))
     w = LOWPASS_RATE_PER_S
     a_lp = w * w * (z_c - z_lp) - 2.0 * w * v_lp
-    b = ca.if_else(at_rest, 1.0, blend)
+    # (a non-finite sample: the target is rest at the governed position, joined at once)
+    b = ca.if_else(ca.logic_or(at_rest, ca.logic_not(finite_r)), 1.0, blend)
     target = (
         b * z_c + (1.0 - b) * z_lp,
         b * v_c + (1.0 - b) * v_lp,
         b * a_c + (1.0 - b) * a_lp,
         b * j_c,
     )
-    sync = ca.logic_or(held, at_rest)
+    # the low-pass restarts from the caller's sample while it is held or at rest, and from
+    # rest at the governed position while the sample is not finite
+    sync = ca.logic_or(ca.logic_or(held, at_rest), ca.logic_not(finite_r))
     z_lp_next = ca.if_else(sync, z_c, z_lp + T * v_lp + (0.5 * T * T) * a_lp)
     v_lp_next = ca.if_else(sync, v_c, v_lp + T * a_lp)
 

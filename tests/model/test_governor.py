@@ -1,0 +1,248 @@
+"""The reference governor's model (model/governor.py, model/governor_tracker.py) on its own.
+
+Evidence that is not the governor's code: the exact valve law against its inscribed bound; the
+planner's plans (a move that ``pam_traj_check`` accepts passes unchanged, bit for bit, and the
+step then equals the law fed directly); the physics by hand (the pressure and, by central
+differences of the gas mass along the governed reference, the mass flow it needs, against the
+valve's full flow); the triple integrator the law's estimator assumes of a reference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pamgen.model import signals as sg
+from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
+from pamgen.model.move_check import FITS, check_move
+from pamgen.model.reference import ReferenceController, table_lookup
+from pamgen.model.symbols import numeric_view, with_constants
+from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
+from pamgen.model.valve_flow import valve_mass_flow
+from tests.support.sil_support import reference_params
+
+TS = 1e-3
+N_LAW = len(sg.STATE)
+BIT = sg.status_bit("REF_LIMITED")
+
+
+@pytest.fixture(scope="module")
+def rc():
+    return ReferenceController(reference_params())
+
+
+def _drawn_rig(rng):
+    p = reference_params()
+    return p.replace(
+        gas__supply_pressure_Pa=rng.uniform(4.0e5, 1.0e6),
+        gas__heat_capacity_ratio=rng.uniform(1.3, 1.42),
+        valve__area_gain_m2_per_V=p.valve.area_gain_m2_per_V * rng.uniform(0.5, 2.0),
+        valve__flow_law=int(rng.integers(0, 2)),
+        valve__critical_ratio=rng.uniform(0.2, 0.6),
+    )
+
+
+def test_capacity_bound_lies_below_the_exact_flow_and_close_to_it():
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        p = _drawn_rig(rng)
+        prm = with_constants(numeric_view(p), p)
+        g, v = p.gas, p.valve
+        ps = np.linspace(g.ambient_pressure_Pa, g.supply_pressure_Pa, 401)
+        m_in = np.array([float(valve_mass_flow(x, v.voltage_max_V, prm)) for x in ps])
+        m_out = -np.array([float(valve_mass_flow(x, v.voltage_min_V, prm)) for x in ps])
+        b_in, b_out = (np.array([float(f) for f in col]) for col in zip(
+            *(flow_capacity_bound(x, prm) for x in ps), strict=True
+        ))  # fmt: skip
+        tol = 1e-12 * m_in.max()
+        assert np.all(b_in <= m_in + tol) and np.all(b_out <= m_out + tol)
+        assert np.max(m_in - b_in) <= 0.08 * m_in.max()
+        assert np.max(m_out - b_out) <= 0.08 * m_out.max()
+        # the exact capacity of the envelope is the valve law at the voltage limits
+        e_in, e_out = flow_capacity(ps[200], prm)
+        assert float(e_in) == m_in[200] and float(e_out) == -m_out[200]
+
+
+def _p_req(p, ref):
+    """The pressure a reference sample needs, by hand: eq. (8), (9), (12)."""
+    ld = p.load
+    area = np.polyval(p.muscle.area_coeffs[::-1], ref[0])
+    force = ld.mass_kg * (ld.gravity_m_per_s2 + ref[2]) + ld.viscous_friction_Ns_per_m * ref[1]
+    force += ld.coulomb_friction_N * np.tanh(ref[1] / ld.friction_tanh_velocity_m_per_s)
+    return p.gas.ambient_pressure_Pa + force / area
+
+
+def _run_governor(rc, refs, p_noise=0.0, seed=0):
+    """The governor alone, its measured pressure the one its own reference needs."""
+    rng = np.random.default_rng(seed)
+    gov = rc.governor
+    st = np.asarray(gov.init(rc.prm, rc.gains, [refs[0, 0], 3e5], refs[0]), float).ravel()
+    out, status = np.zeros_like(refs), np.zeros(len(refs), int)
+    last = refs[0]
+    for k, r in enumerate(refs):
+        meas = [last[0], _p_req(rc.params, last) + p_noise * rng.normal()]
+        g, st, s = gov.step(rc.prm, rc.gains, st, meas, r)
+        st = np.asarray(st, float).ravel()
+        out[k], status[k] = np.asarray(g, float).ravel(), int(round(float(s)))
+        last = out[k]
+    return out, status
+
+
+def _plans(rng, n):
+    p = reference_params()
+    c = p.controller
+    out = []
+    while len(out) < n:
+        z0, z1 = rng.uniform(c.z_min_m + 0.005, c.z_max_m - 0.005, 2)
+        lim = KinematicLimits(rng.uniform(0.02, 0.3), rng.uniform(0.1, 3.0), rng.uniform(1, 40))
+        plan = plan_move(z0, z1, lim)
+        if check_move(p, plan).verdict == FITS:
+            out.append(plan)
+    return out
+
+
+def test_a_move_pam_traj_check_accepts_passes_bit_for_bit(rc):
+    rng = np.random.default_rng(11)
+    for plan in _plans(rng, 12):
+        refs = eval_plan(plan, np.arange(0.0, 4.0, TS))
+        out, status = _run_governor(rc, refs, p_noise=200.0)
+        assert not np.any(status), np.nonzero(status)[0][:5]
+        assert np.array_equal(out, refs)
+
+
+def test_with_a_passing_reference_the_step_is_the_law_fed_directly(rc):
+    """No cost to feasible moves: the step's output is the law's on the caller's reference.
+
+    Every sample is run (the governor tests that a sample continues the previous one: a
+    reference sampled every few samples jumps, and is governed)."""
+    plan = plan_move(0.3, 0.05, KinematicLimits(0.15, 0.5, 5.0))
+    assert check_move(rc.params, plan).verdict == FITS
+    refs = eval_plan(plan, np.arange(0, 3, TS))
+    meas = np.column_stack([refs[:, 0], [_p_req(rc.params, r) for r in refs]])
+    st = rc.init_state(meas[0], refs[0])
+    k = rc.kernels
+    for i in range(len(refs)):
+        res = rc.step(st, meas[i], refs[i])
+        coords, st_law, diag, status, direct, u_direct = k.update(
+            rc.prm, rc.gains, st[:N_LAW], meas[i], refs[i]
+        )
+        u, stat = k.output(
+            rc.prm, table_lookup(k.table, np.asarray(coords).ravel()), status, direct, u_direct
+        )
+        assert res.voltage_V == float(u) and res.status == int(round(float(stat)))
+        assert np.array_equal(res.state[:N_LAW], np.asarray(st_law).ravel())
+        assert np.array_equal(res.diag, np.asarray(diag).ravel())
+        st = res.state
+
+
+def _infeasible_refs():
+    t = np.arange(0.0, 4.0, TS)
+    on = (t >= 0.3).astype(float)
+    w = 2 * np.pi * 3.0
+    sine = np.column_stack(
+        [0.15 + on * 0.05 * np.sin(w * t), on * 0.05 * w * np.cos(w * t),
+         -on * 0.05 * w**2 * np.sin(w * t), -on * 0.05 * w**3 * np.cos(w * t)]
+    )  # fmt: skip
+    up, down = np.zeros_like(sine), np.zeros_like(sine)
+    up[:, 0] = np.where(t < 0.3, 0.05, 0.29)
+    down[:, 0] = np.where(t < 0.3, 0.29, 0.05)
+    return {"sine": sine, "step_up": up, "step_down": down}
+
+
+@pytest.mark.parametrize("case", ["sine", "step_up", "step_down"])
+def test_the_governed_reference_needs_no_more_than_the_valve_gives(rc, case):
+    """By hand along the governed reference: the pressure it needs is within the limits and
+    the mass flow (V p'/chi + p V' z')/(R T), with p' by central differences, is within the
+    valve's full flow at that pressure (the Coulomb friction held at its sign between
+    samples: its reversal is the law's transient, docs/derivations.md)."""
+    p = rc.params
+    prm = with_constants(numeric_view(p), p)
+    out, status = _run_governor(rc, _infeasible_refs()[case])
+    assert status[400:1200].any()
+    g = p.gas
+    rt, chi = g.R_J_per_kgK * g.T_K, g.polytropic_exponent
+    vol = np.polynomial.polynomial.polyval(out[:, 0], p.muscle.volume_coeffs)
+    dvol = np.polynomial.polynomial.polyval(
+        out[:, 0], np.polynomial.polynomial.polyder(p.muscle.volume_coeffs)
+    )
+    pr = np.array([_p_req(p, r) for r in out])
+    assert pr.max() <= p.controller.pressure_max_Pa + 1.0
+    eps = p.load.friction_tanh_velocity_m_per_s
+    for k in range(1, len(out) - 1):
+        if not status[k] & BIT:
+            continue
+        th = np.tanh(out[k, 1] / eps)
+        lo, hi = (
+            _p_req(p, out[k - 1]) + p.load.coulomb_friction_N * (th - np.tanh(out[k - 1, 1] / eps))
+            / np.polyval(p.muscle.area_coeffs[::-1], out[k - 1, 0]),
+            _p_req(p, out[k + 1]) + p.load.coulomb_friction_N * (th - np.tanh(out[k + 1, 1] / eps))
+            / np.polyval(p.muscle.area_coeffs[::-1], out[k + 1, 0]),
+        )
+        mdot = (vol[k] * (hi - lo) / (2 * TS) / chi + pr[k] * dvol[k] * out[k, 1]) / rt
+        m_in, m_out = (float(x) for x in flow_capacity(pr[k], prm))
+        slack = 0.02 * m_in  # the central difference's own error at 1 kHz
+        assert m_out - slack <= mdot <= m_in + slack, (case, k, mdot, m_in, m_out)
+
+
+def test_the_governed_reference_is_the_triple_integrator_the_law_assumes(rc):
+    """z+ = z + T z' + T^2/2 z'' + T^3/6 j+ (the estimator's prediction, model.controller_step)."""
+    for case, refs in _infeasible_refs().items():
+        out, status = _run_governor(rc, refs)
+        both = (status[1:] & BIT).astype(bool) & (status[:-1] & BIT).astype(bool)
+        z, v, a, j = (out[:, i] for i in range(4))
+        pred_z = z[:-1] + TS * v[:-1] + TS**2 / 2 * a[:-1] + TS**3 / 6 * j[1:]
+        pred_v = v[:-1] + TS * a[:-1] + TS**2 / 2 * j[1:]
+        pred_a = a[:-1] + TS * j[1:]
+        inside = both & (z[1:] > 0.0201) & (z[1:] < 0.3049)  # the range clamp is a safety net
+        assert inside.sum() > 300, case
+        np.testing.assert_allclose(z[1:][inside], pred_z[inside], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(v[1:][inside], pred_v[inside], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a[1:][inside], pred_a[inside], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("field", [s.name for s in sg.GOVERNOR_STATE])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 1e29, -7.0])
+def test_a_lost_governor_state_is_reinitialised(rc, field, bad):
+    refs = _infeasible_refs()["sine"]
+    meas = np.array([0.15, 3.1e5])
+    st = rc.init_state(meas, refs[0])
+    for k in range(500):
+        st = rc.step(st, meas, refs[k]).state
+    i = N_LAW + sg.index(sg.GOVERNOR_STATE, field)
+    st = st.copy()
+    st[i] = bad
+    res = rc.step(st, meas, refs[500])
+    c = rc.params.controller
+    if bad == -7.0 and field not in ("gov_blend", "fit_time_s"):
+        # within STATE_MARGIN of the rig's bounds (as the law's own state, -7 m is 25 strokes
+        # from the range): kept, and the governed reference is clamped back into the range
+        assert not res.status & sg.status_bit("STATE_RESET") and not res.status & sg.FAULT_MASK
+        assert c.z_min_m <= res.governed_ref[0] <= c.z_max_m
+    else:
+        assert res.status & sg.status_bit("STATE_RESET") and not res.status & sg.FAULT_MASK
+    assert np.all(np.isfinite(res.state)) and np.isfinite(res.voltage_V)
+    st = res.state
+    for k in range(501, 700):
+        res = rc.step(st, meas, refs[k])
+        assert not res.status & sg.status_bit("STATE_RESET"), k
+        st = res.state
+
+
+def test_a_non_finite_reference_is_passed_on_while_the_governed_one_comes_to_rest(rc):
+    """The law faults on it (FAULT_REF, the safe voltage); the governor brakes its own
+    reference to rest inside the range and rejoins the caller's once it is finite again."""
+    refs = _infeasible_refs()["sine"].copy()
+    refs[1500:1900] = np.nan
+    meas = np.array([0.15, 3.1e5])
+    st = rc.init_state(meas, refs[0])
+    c = rc.params.controller
+    for k in range(len(refs)):
+        res = rc.step(st, meas, refs[k])
+        st = res.state
+        g = st[N_LAW:]
+        assert np.all(np.isfinite(g)) and c.z_min_m <= g[0] <= c.z_max_m, k
+        if 1500 <= k < 1900:
+            assert res.status & sg.status_bit("FAULT_REF") and not res.status & BIT, k
+        if k == 1899:
+            assert abs(g[1]) < 1e-3 and abs(g[2]) < 0.05  # at rest
+    assert res.status & BIT  # the infeasible sine goes on being governed
