@@ -63,10 +63,14 @@ def test_capacity_bound_lies_below_the_exact_flow_and_close_to_it():
         assert float(e_in) == m_in[200] and float(e_out) == -m_out[200]
 
 
+def _area(p, z):
+    return np.polyval(p.muscle.area_coeffs[::-1], z)
+
+
 def _p_req(p, ref):
     """The pressure a reference sample needs, by hand: eq. (8), (9), (12)."""
     ld = p.load
-    area = np.polyval(p.muscle.area_coeffs[::-1], ref[0])
+    area = _area(p, ref[0])
     force = ld.mass_kg * (ld.gravity_m_per_s2 + ref[2]) + ld.viscous_friction_Ns_per_m * ref[1]
     force += ld.coulomb_friction_N * np.tanh(ref[1] / ld.friction_tanh_velocity_m_per_s)
     return p.gas.ambient_pressure_Pa + force / area
@@ -173,10 +177,9 @@ def test_the_governed_reference_needs_no_more_than_the_valve_gives(rc, case):
             continue
         th = np.tanh(out[k, 1] / eps)
         lo, hi = (
-            _p_req(p, out[k - 1]) + p.load.coulomb_friction_N * (th - np.tanh(out[k - 1, 1] / eps))
-            / np.polyval(p.muscle.area_coeffs[::-1], out[k - 1, 0]),
-            _p_req(p, out[k + 1]) + p.load.coulomb_friction_N * (th - np.tanh(out[k + 1, 1] / eps))
-            / np.polyval(p.muscle.area_coeffs[::-1], out[k + 1, 0]),
+            _p_req(p, out[i])
+            + p.load.coulomb_friction_N * (th - np.tanh(out[i, 1] / eps)) / _area(p, out[i, 0])
+            for i in (k - 1, k + 1)
         )
         mdot = (vol[k] * (hi - lo) / (2 * TS) / chi + pr[k] * dvol[k] * out[k, 1]) / rt
         m_in, m_out = (float(x) for x in flow_capacity(pr[k], prm))
