@@ -38,6 +38,7 @@ from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NE
 from pamgen.model.param_io import ParameterError
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES
+from pamgen.model.supervision import NOT_STARTED, TRACKING
 from pamgen.model.trajectory import PLAN_FIELDS
 from pamgen.model.truth.plant import TRUTH_STATES
 
@@ -171,7 +172,11 @@ def render_sources(
         "status_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.STATUS_BITS],
         "fault_mask": sg.FAULT_MASK,
         "not_tracking_mask": sg.NOT_TRACKING_MASK,
-        "state_machine": sg.STATE_MACHINE_DOC.splitlines(),
+        "supervision_mask": sg.SUPERVISION_MASK,
+        "not_started_mode": c_literal(NOT_STARTED, nm.P),
+        "tracking_mode": c_literal(TRACKING, nm.P),
+        "start_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.START_BITS],
+        "state_machine": _prefixed(sg.STATE_MACHINE_DOC, prefix).splitlines(),
         "plant_states": PLANT_STATES,
         "kernels": SimpleNamespace(**emitted),
         "runtime": SimpleNamespace(**runtime),

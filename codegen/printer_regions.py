@@ -80,16 +80,16 @@ def _implies(an: Analysis, producer: dict[int, int], d: int, c: int, depth: int 
     return is_and and any(_implies(an, producer, x, c, depth + 1) for x in an.args[k][:2])
 
 
-def find_regions(an: Analysis, free_inputs: frozenset[int] = frozenset()) -> list[Region]:
+def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Region]:
     """Disjoint guarded regions of an analysed function (largest first).
 
     Parameters
     ----------
     an : Analysis
         :func:`pamgen.codegen.printer_analysis.analyse` of the function.
-    free_inputs : frozenset of int
-        Inputs the printer reads at every use (no local, no order): a region may read them
-        wherever it is placed, so their (lazy) read instructions are no dependency.
+    free : frozenset of int
+        Slots readable anywhere (inputs the printer reads from memory at each use): no
+        dependency of a block's placement.
 
     Returns
     -------
@@ -102,9 +102,6 @@ def find_regions(an: Analysis, free_inputs: frozenset[int] = frozenset()) -> lis
     for k in range(n):
         if an.ops[k] != ca.OP_OUTPUT:
             producer[an.outs[k][0]] = k
-    free = frozenset(
-        k for k in range(n) if an.ops[k] == ca.OP_INPUT and an.args[k][0] in free_inputs
-    )
     live = [
         k
         for k in range(n)
@@ -240,14 +237,14 @@ def _place(
     outer = set(host.exports) if host is not None else set()
 
     def counts(k: int | None) -> bool:
-        return k is not None and k not in members and k not in free and (rest is None or k in rest)
+        return k is not None and k not in members and (rest is None or k in rest)
 
     deps = [producer[c]] if counts(producer.get(c)) else []
     exports: set[int] = set()
     first_use = len(an.ops)
     for k in members:
         for w in _operands(an, k):
-            if counts(producer.get(w)) and w not in an.const:
+            if counts(producer.get(w)) and w not in an.const and w not in free:
                 deps.append(producer[w])
         w = an.outs[k][0]
         for u, _ in users.get(w, []):

@@ -132,18 +132,29 @@ def _gov_state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
     return signal_arg(nm, "state", sg.GOVERNOR_STATE, name, const, doc)
 
 
-def controller_init(k: Any, gov: Any) -> ca.Function:
-    """``ctrl_init(prm, gains, meas, ref) -> state``: the law's init, then the governor's."""
-    fns = [k.init, gov.init]
-    syms = [ca.SX.sym(k.init.name_in(i), k.init.sparsity_in(i)) for i in range(k.init.n_in())]
+def with_governor_init(law: ca.Function, gov: Any, name: str) -> ca.Function:
+    """``law`` (``ctrl_init`` or ``ctrl_ack``) with the governor's init appended to its state.
+
+    The governor starts from the call's measurement and reference (``ref_governor_init``)
+    whatever the law decides: a refused start leaves the state not started, in which
+    ``pam_ctrl_step`` runs neither, and the next successful init or ack starts both again.
+    """
+    syms = [ca.SX.sym(law.name_in(i), law.sparsity_in(i)) for i in range(law.n_in())]
+    outs = law.call(syms)
+    by = dict(zip(law.name_in(), syms, strict=True))
+    gov_state = gov.init(*(by[n] for n in gov.init.name_in()))
     return ca.Function(
-        "ctrl_init",
+        name,
         syms,
-        [ca.vertcat(*(f(*syms) for f in fns))],
-        k.init.name_in(),
-        ["state"],
+        [ca.vertcat(outs[0], gov_state), *outs[1:]],
+        law.name_in(),
+        law.name_out(),
         {"live_variables": False},
     )
+
+
+def _controller_state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
+    return signal_arg(nm, "state", sg.CONTROLLER_STATE, name, const, doc)
 
 
 def _meas(nm: Naming) -> CArg:
@@ -302,6 +313,17 @@ def kernel_specs(
             inplace={1: 3},
             source=_src(governor_step),
         ),
+        "governor_init": KernelSpec(
+            "kernel_ref_governor_init",
+            "The reference governor's state at a hand-over (model/governor.py): transparent at "
+            "the reference when it is valid, else at rest at the measured position clamped into "
+            "the range. pam_ctrl_init and pam_ctrl_ack include it; pam_ctrl_step calls it while "
+            "a safe stop or hold runs, at rest at the stop's reference.",
+            gov.init,
+            [params_arg(nm), gains_in, _meas(nm), _ref(nm)],
+            [_gov_state(nm, "state", False, "the governor's initial state")],
+            source=_src(governor_initial_state),
+        ),
         "output": KernelSpec(
             "kernel_ctrl_output",
             "The table's effective voltage carried across the dead zone (or the direct voltage), "
@@ -321,32 +343,55 @@ def kernel_specs(
             source=_src(cs._output),
         ),
         "init": KernelSpec(
-            "ctrl_init",
-            "Initialise the state at a hand-over: from the first measurement and reference, "
-            "with the model trusted (disturbance estimate 0, force estimate the measured "
-            "force). Any in-range state converges, at rest with any pressure between ambient "
-            "and supply or moving; a non-finite measurement (or one that would start a state "
-            "beyond the physics bounds) gives a state that the first finite sample "
-            "initialises; a reference outside the range or beyond the rig's kinematic bounds "
+            "kernel_ctrl_init",
+            "Initialise the state at a hand-over (the kernel of pam_ctrl_init): from the first "
+            "measurement and reference, with the model trusted (disturbance estimate 0, force "
+            "estimate the measured force), and the reference governor's (transparent: at the "
+            "reference). Refuses (status non-zero, the not-started state written) a reading "
+            "outside validity and, at rest and unbraked, a pressure that does not hold the load "
+            "(PAM_START_*); a reference outside the range or beyond the rig's kinematic bounds "
             "counts as rest at the measured position.",
-            controller_init(k, gov),
+            with_governor_init(k.init, gov, "kernel_ctrl_init"),
             [
                 params_arg(nm),
                 gains_in,
                 _meas(nm),
                 _ref(nm),
+                scalar_in(nm, "braked", "non-zero: a brake holds the load [1]"),
             ],
             [
-                signal_arg(
-                    nm,
-                    "state",
-                    sg.CONTROLLER_STATE,
-                    "state",
-                    False,
-                    "the initial state (z_age -1 without finite sensors)",
-                )
+                _controller_state(
+                    nm, "state", False, "the initial state (not started when refused)"
+                ),
+                scalar_out(
+                    nm, "status", "the PAM_START_* bits that refused, as a real (0: started)"
+                ),
             ],
-            source=f"{_src(cs.initial_state)} and {_src(governor_initial_state)}",
+            source=f"{_src(cs.start_state)} and {_src(governor_initial_state)}",
+        ),
+        "ack": KernelSpec(
+            "kernel_ctrl_ack",
+            "Acknowledge a latched sensor fault (the kernel of pam_ctrl_ack): with the checks "
+            "of pam_ctrl_init, and an encoder fault refused while the encoder still repeats the "
+            "reading it froze at; acknowledged, the state starts afresh from this sample (the "
+            "governor's as at pam_ctrl_init).",
+            with_governor_init(k.ack, gov, "kernel_ctrl_ack"),
+            [
+                params_arg(nm),
+                gains_in,
+                _state(nm, "state", True, "the current state"),
+                _meas(nm),
+                _ref(nm),
+                scalar_in(nm, "braked", "non-zero: a brake holds the load [1]"),
+            ],
+            [
+                _controller_state(
+                    nm, "state_next", False, "the state after the call (may be state)"
+                ),
+                scalar_out(nm, "status", "0 or the PAM_START_* bits that refused, as a real"),
+            ],
+            inplace={0: 2},
+            source=f"{_src(cs.ack_state)} and {_src(governor_initial_state)}",
         ),
         "equilibrium": KernelSpec(
             "kernel_equilibrium_pressure",
@@ -562,7 +607,61 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
     real = nm.real
     prm = params_arg(nm)
     gains = gains_arg(nm, True, f"gains and derived constants ({nm.p}_gains_compute)")
+    braked = CArg(
+        "unsigned int braked",
+        "braked",
+        ["braked"],
+        "non-zero: a brake holds the load, so a pressure that does not hold it is no fault",
+    )
     return {
+        "ctrl_init": RuntimeFn(
+            "ctrl_init",
+            "unsigned int",
+            [
+                ("in", prm),
+                ("in", gains),
+                ("in", _meas(nm)),
+                ("in", _ref(nm)),
+                ("in", braked),
+                ("out", _state(nm, "state", False, "the initial state")),
+            ],
+            "Initialise the state at a hand-over, from the first measurement and reference, "
+            "with the model trusted (disturbance estimate 0, force estimate the measured "
+            "force). Refuses to start, returning the reasons, when a reading is outside "
+            "validity (non-finite, a pressure outside (0, pressure_valid_max], a position no "
+            "rig can have), or when the trolley is at rest (reference velocity and "
+            "acceleration 0) and unbraked and the measured force (p - p0) A(z) is further than "
+            "supervision.hold_band m g from the weight. A refused start writes the not-started "
+            f"state: {nm.p}_ctrl_step then commands the safe voltage and requests the brake "
+            f"until {nm.p}_ctrl_init or {nm.p}_ctrl_ack succeeds. A reference outside the range "
+            "or beyond the rig's kinematic bounds counts as rest at the measured position. "
+            f"{nm.p}_kernel_ctrl_init.",
+            f"0 when started, else the {nm.P}_START_* bits that refused",
+        ),
+        "ctrl_ack": RuntimeFn(
+            "ctrl_ack",
+            "unsigned int",
+            [
+                ("in", prm),
+                ("in", gains),
+                (
+                    "in,out",
+                    _state(nm, "state", False, "controller state, re-started when acknowledged"),
+                ),
+                ("in", _meas(nm)),
+                ("in", _ref(nm)),
+                ("in", braked),
+            ],
+            "Acknowledge a latched sensor fault (P_FAULT, Z_FAULT; supervision.latch 1) or a "
+            "refused start. Refused while the fault is still present: the checks of "
+            f"{nm.p}_ctrl_init, and for an encoder fault an encoder that still repeats the "
+            "reading it froze at; the state is then kept (the safe reaction goes on). "
+            f"Acknowledged, the state starts afresh from this sample as in {nm.p}_ctrl_init: "
+            "plan the next move from the measured position. Without anything to acknowledge "
+            f"the state is kept and 0 returned. {nm.p}_kernel_ctrl_ack.",
+            f"0 when acknowledged (or nothing was latched), else the {nm.P}_START_* bits that "
+            "refused",
+        ),
         "ctrl_step": RuntimeFn(
             "ctrl_step",
             "unsigned int",

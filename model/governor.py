@@ -32,7 +32,8 @@ pressure.  Each sample (docs/derivations.md, "The reference governor"):
 A non-finite sample is passed on (the law reports FAULT_REF and commands the safe voltage) while
 the governed reference comes to rest.  The state (:data:`pamgen.model.signals.GOVERNOR_STATE`)
 is the previous governed sample, the low-pass and the count of fitting samples; a state that is
-non-finite or beyond :data:`STATE_MARGIN` times the rig's bounds restarts from this sample.
+non-finite or beyond :data:`STATE_MARGIN` times the rig's bounds restarts at rest at the
+measured position.
 """
 
 from __future__ import annotations
@@ -109,16 +110,19 @@ def reference_valid(prm: Any, plaus: list[Any], r: Any) -> Any:
     )
 
 
-def governor_initial_state(prm: Any, plaus: list[Any], y: Any, r: Any) -> list[Any]:
+def governor_initial_state(
+    prm: Any, plaus: list[Any], y: Any, r: Any, transparent: bool = True
+) -> list[Any]:
     """The governor's state at a hand-over (GOVERNOR_STATE layout).
 
-    The caller's sample when it is valid (:func:`reference_valid`), counted as fitting: the
-    governor starts transparent, as the law's ``ctrl_init`` starts its estimate at the
-    reference.  Otherwise rest at the measured position clamped into the range (the range's
-    middle without a finite measurement).
+    The caller's sample when it is valid (:func:`reference_valid`) and ``transparent``,
+    counted as fitting: the governor starts transparent, as the law's ``ctrl_init`` starts its
+    estimate at the reference.  Otherwise rest at the measured position clamped into the range
+    (the range's middle without a finite measurement): a lost state mid-run restarts there, so
+    the governed reference does not jump away from the load (it then joins the caller's).
     """
     c = prm.controller
-    ok = reference_valid(prm, plaus, r)
+    ok = reference_valid(prm, plaus, r) if transparent else ca.SX(0.0)
     mid = 0.5 * (c.z_min_m + c.z_max_m)
     z_rest = ca.if_else(_finite(y[0]), _clip(y[0], c.z_min_m, c.z_max_m), mid)
     z0 = ca.if_else(ok, r[0], z_rest)
@@ -202,7 +206,7 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     # --- a lost state restarts from this sample (the caller's reference or the measurement)
     gs = [gs_in[i] for i in range(len(sg.GOVERNOR_STATE))]
     ok_state = _state_plausible(prm, plaus, gs)
-    fresh = governor_initial_state(prm, plaus, y, r)
+    fresh = governor_initial_state(prm, plaus, y, r, transparent=False)
     z_g, v_g, a_g, z_lp, v_lp, blend, fit_t = (
         ca.if_else(ok_state, x, f) for x, f in zip(gs, fresh, strict=True)
     )

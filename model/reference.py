@@ -9,6 +9,7 @@ governed reference, the bilinear lookup of the inverse valve table, the output.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -16,6 +17,7 @@ from pamgen.model import signals as sg
 from pamgen.model.controller_step import ControllerKernels, build_kernels
 from pamgen.model.governor import build_governor
 from pamgen.model.parameters import RigParams, flatten
+from pamgen.model.supervision import NOT_STARTED, TRACKING
 from pamgen.model.valve_inverse import ValveTable
 
 
@@ -129,8 +131,8 @@ class ReferenceController:
             else np.asarray(gains, float)
         )
 
-    def init_state(self, meas: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        """Controller state for the first sample.
+    def init_state(self, meas: np.ndarray, ref: np.ndarray, braked: bool = False) -> np.ndarray:
+        """Controller state for the first sample (``pam_ctrl_init``; the status is dropped).
 
         Parameters
         ----------
@@ -138,15 +140,74 @@ class ReferenceController:
             ``[z (m), p (Pa)]`` of the first sample.
         ref : array_like
             ``[z_d, zdot_d, zddot_d, zdddot_d]`` of the first sample.
+        braked : bool
+            A brake holds the load (the hold band is not checked).
 
         Returns
         -------
         numpy.ndarray
-            State in the :data:`pamgen.model.signals.CONTROLLER_STATE` layout.
+            State in the :data:`pamgen.model.signals.CONTROLLER_STATE` layout (a refused start:
+            the not-started state, see :meth:`start`).
         """
-        law = self.kernels.init(self.prm, self.gains, meas, ref)
+        return self.start(meas, ref, braked)[0]
+
+    def start(
+        self, meas: np.ndarray, ref: np.ndarray, braked: bool = False
+    ) -> tuple[np.ndarray, int]:
+        """``pam_ctrl_init``: the state and the start-up bits (0: started).
+
+        Parameters
+        ----------
+        meas, ref : array_like
+            Measurement and reference of the first sample.
+        braked : bool
+            A brake holds the load.
+
+        Returns
+        -------
+        state : numpy.ndarray
+            CONTROLLER_STATE layout: the law's, then the governor's
+            (``ref_governor_init``).
+        status : int
+            :data:`pamgen.model.signals.START_BITS` that refused (0: started).
+        """
+        meas, ref = np.asarray(meas, float), np.asarray(ref, float)
+        st, status = self.kernels.init(self.prm, self.gains, meas, ref, float(braked))
+        return self._with_governor(st, meas, ref), int(round(float(status)))
+
+    def _with_governor(self, law: Any, meas: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """The law's state followed by the governor's, started from ``meas`` and ``ref``."""
         gov = self.governor.init(self.prm, self.gains, meas, ref)
         return np.concatenate([np.asarray(x, float).ravel() for x in (law, gov)])
+
+    def ack(
+        self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray, braked: bool = False
+    ) -> tuple[np.ndarray, int]:
+        """``pam_ctrl_ack``: acknowledge a latched fault.
+
+        Parameters
+        ----------
+        state : numpy.ndarray
+            The current state.
+        meas, ref : array_like
+            Measurement and reference of this sample.
+        braked : bool
+            A brake holds the load.
+
+        Returns
+        -------
+        state : numpy.ndarray
+            The state after the call (the law's unchanged when refused; the governor's
+            started from this sample either way, as ``pam_ctrl_ack``).
+        status : int
+            0 (acknowledged, or nothing to acknowledge) or the start-up bits that refused.
+        """
+        meas, ref = np.asarray(meas, float), np.asarray(ref, float)
+        n = len(sg.STATE)
+        st, status = self.kernels.ack(
+            self.prm, self.gains, np.asarray(state, float)[:n], meas, ref, float(braked)
+        )
+        return self._with_governor(st, meas, ref), int(round(float(status)))
 
     def step(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray) -> StepResult:
         """Run one sample.
@@ -167,10 +228,27 @@ class ReferenceController:
             Voltage, new state, diagnostics and status.
         """
         state = np.asarray(state, float)
+        if state[sg.index(sg.STATE, "sup_mode")] == NOT_STARTED:
+            # pam_ctrl_step (codegen/runtime/controller_runtime.c): a refused start holds at the
+            # safe voltage with the brake requested, the state kept, the kernel not called
+            bits = sg.status_bit("SAFE_STOP") | sg.status_bit("BRAKE_REQUEST")
+            if state[sg.index(sg.STATE, "p_fault")] != 0.0:
+                bits |= sg.status_bit("P_FAULT")
+            if state[sg.index(sg.STATE, "z_fault")] != 0.0:
+                bits |= sg.status_bit("Z_FAULT")
+            return StepResult(
+                float(self.params.valve.safe_voltage_V), state.copy(), np.zeros(len(sg.DIAG)), bits
+            )
         meas = np.asarray(meas, float)
         n = len(sg.STATE)
+        gov_in = state[n:]
+        if state[sg.index(sg.STATE, "sup_mode")] != TRACKING:
+            # a safe stop or hold runs (the law ignores the caller's reference): the governor
+            # restarts at rest at the stop's reference, and joins the caller's from there
+            rest = np.array([state[sg.index(sg.STATE, "z_ref_prev_m")], 0.0, 0.0, 0.0])
+            gov_in = np.asarray(self.governor.init(self.prm, self.gains, meas, rest), float)
         ref_gov, gst, gov_status = self.governor.step(
-            self.prm, self.gains, state[n:], meas, np.asarray(ref, float)
+            self.prm, self.gains, gov_in, meas, np.asarray(ref, float)
         )
         coords, st, diag, status, direct, u_direct = self.kernels.update(
             self.prm, self.gains, state[:n], meas, ref_gov
@@ -180,7 +258,7 @@ class ReferenceController:
         u, stat = self.kernels.output(
             self.prm,
             u_tab,
-            float(int(float(status)) | int(float(gov_status))),
+            float(_combined_status(int(float(status)), int(float(gov_status)))),
             float(direct),
             float(u_direct),
         )
@@ -191,3 +269,15 @@ class ReferenceController:
             int(round(float(stat))),
             np.asarray(ref_gov, float).ravel(),
         )
+
+
+def _combined_status(law: int, governor: int) -> int:
+    """The law's and the governor's bits or-ed (both may report STATE_RESET).
+
+    REF_LIMITED only while the law tracks: during SAFE_STOP the reference is ignored, and
+    nothing is governed (``pam_ctrl_step``).
+    """
+    bits = law | governor
+    if bits & sg.status_bit("SAFE_STOP"):
+        bits &= ~sg.status_bit("REF_LIMITED")
+    return bits

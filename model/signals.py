@@ -43,6 +43,41 @@ STATE: tuple[Signal, ...] = (
         "direction state h of the muscle-force hysteresis in [-1, 1] (Dahl, driven by the "
         "reference velocity; +1 contracting)",
     ),
+    # --- sensor supervision (model.supervision)
+    Signal("z_meas_prev_m", "m", "encoder reading of the previous sample (frozen-encoder check)"),
+    Signal(
+        "z_frozen_n",
+        "1",
+        "consecutive samples in which the encoder repeated its reading while the estimate moved",
+    ),
+    Signal(
+        "p_allow_Pa",
+        "Pa",
+        "model-uncertainty allowance of p_pred_Pa: summed over the samples predicted since the "
+        "last accepted pressure reading",
+    ),
+    Signal(
+        "p_rate_env_Pa_per_s",
+        "Pa/s",
+        "peak envelope of the predicted pressure rate (the unmodelled-lag part of the threshold)",
+    ),
+    Signal("p_cusum_hi_Pa", "Pa", "CUSUM of the pressure residual, upward"),
+    Signal("p_cusum_lo_Pa", "Pa", "CUSUM of the pressure residual, downward"),
+    Signal("p_fault", "1", "1: pressure-sensor fault (latched, or persisting with latch 0)"),
+    Signal("z_fault", "1", "1: encoder fault (latched, or persisting with latch 0)"),
+    Signal(
+        "sup_mode",
+        "1",
+        "0 tracking; 1 controlled stop, then hold; 2 hold at the safe voltage; 3 not started "
+        "(the start was refused): safe voltage until an init or ack succeeds",
+    ),
+    Signal("stop_v_m_per_s", "m/s", "velocity of the stop reference (sup_mode 1)"),
+)
+
+#: the sensor supervision's part of STATE: it decides modes (thresholds, counters, latches) and
+#: feeds nothing back into the loop while no threshold is crossed
+SUPERVISION_STATE: tuple[str, ...] = tuple(
+    s.name for s in STATE[[x.name for x in STATE].index("z_meas_prev_m") :]
 )
 
 #: the reference governor's state (:mod:`pamgen.model.governor`): the reference the tracking
@@ -96,17 +131,16 @@ DIAG: tuple[Signal, ...] = (
 )
 
 #: status bits: (name, value, meaning).  A FAULT bit commands the safe voltage for that sample;
-#: no bit latches (see the state machine in the generated controller header)
+#: P_FAULT and Z_FAULT latch when persistent (see the state machine in the generated header)
 STATUS_BITS: tuple[tuple[str, int, str], ...] = (
     ("VALVE_SATURATED", 1, "the valve command is at a voltage limit"),
     ("PRESSURE_LIMITED", 2, "the desired pressure was clipped to [pressure_min, pressure_max]"),
-    ("FAULT_MEAS_NONFINITE", 4, "a measurement is NaN or infinite"),
+    ("FAULT_MEAS_NONFINITE", 4, "the position reading is NaN or infinite"),
     (
         "FAULT_MEAS_RANGE",
         8,
-        "the pressure is outside (0, pressure_valid_max], the position more than 100 strokes "
-        "from the range, or outside [z_min, z_max] with the return disabled "
-        "(range_return_speed 0: hold)",
+        "the position is more than 100 strokes from the range, or outside [z_min, z_max] with "
+        "the return disabled (range_return_speed 0: hold)",
     ),
     (
         "FAULT_REF",
@@ -119,13 +153,55 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
         "the state (non-finite or beyond 100 x the rig's bounds), or an estimate that lost its "
         "sensor, was re-initialised",
     ),
-    ("Z_IMPLAUSIBLE", 64, "the position sample broke the physics bound: its prediction was used"),
-    ("P_IMPLAUSIBLE", 128, "the pressure sample broke the physics bound: its prediction was used"),
+    (
+        "Z_IMPLAUSIBLE",
+        64,
+        "the position sample missed its prediction by more than the innovation gate (or the "
+        "physics bound): its prediction was used",
+    ),
+    (
+        "P_IMPLAUSIBLE",
+        128,
+        "the pressure sample missed its prediction by more than the residual's threshold: its "
+        "prediction was used",
+    ),
     (
         "RANGE_RETURN",
         256,
         "the position is outside [z_min, z_max]: a bounded flow returns it into the range",
     ),
+    # --- sensor supervision (model.supervision)
+    (
+        "P_FAULT",
+        512,
+        "pressure-sensor fault: the reading is non-finite or outside (0, pressure_valid_max] "
+        "(in that sample), or it does not follow the commanded flow (stuck, frozen, gain): the "
+        "predicted pressure replaces it. Persistent: latched (supervision.latch) and SAFE_STOP",
+    ),
+    (
+        "Z_FAULT",
+        1024,
+        "encoder fault: frozen longer than supervision.encoder_bridge_s while the estimate "
+        "moves. Latched (supervision.latch) and SAFE_STOP",
+    ),
+    (
+        "Z_FROZEN",
+        2048,
+        "the encoder repeated its reading while the estimate moved by more than "
+        "FROZEN_COUNTS counts: its prediction was used",
+    ),
+    (
+        "SAFE_STOP",
+        4096,
+        "the safe reaction to a sensor fault runs (supervision.reaction): a controlled stop, "
+        "then a hold; or the hold at the safe voltage. The caller's reference is ignored",
+    ),
+    (
+        "BRAKE_REQUEST",
+        8192,
+        "engage the holding brake: the hold at the safe voltage, or a controlled stop at rest",
+    ),
+    # --- the reference governor (model.governor)
     (
         "REF_LIMITED",
         32768,
@@ -136,35 +212,59 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
 
 #: the controller's state machine, for the generated header and the docs (one text)
 STATE_MACHINE_DOC = """\
-Every sample is one of these; no state latches, no call is needed to leave one:
+Every sample is one of these. Only a persistent sensor fault latches (supervision.latch 1:
+until pam_ctrl_ack or pam_ctrl_init); everything else is left by the next sane sample:
 
 TRACKING        the closed loop (eq. 19-34). PRESSURE_LIMITED and VALVE_SATURATED may be set:
                 the observer is then driven by the force the valve and the pressure limits
                 let the actuator deliver (back-calculation), so nothing winds up. Errors
                 beyond the recovery zone are closed at the recovery speed the valve can stop.
-  + Z_IMPLAUSIBLE / P_IMPLAUSIBLE
-                a sample broke the physics bound (the rig cannot accelerate, or change its
-                pressure, that fast): its prediction replaces it and tracking goes on. The
-                bound widens with every replaced sample, so a lasting jump is accepted; the
-                estimate never leaves the rig's velocity and acceleration bounds.
+  + Z_IMPLAUSIBLE / P_IMPLAUSIBLE / Z_FROZEN / P_FAULT (a transient)
+                a sample its prediction cannot explain: an encoder sample beyond the
+                innovation gate (the count and an unmodelled jerk; widening with every
+                replaced sample) or repeated while the estimate moved; a pressure reading
+                beyond the residual's threshold (noise, ADC step, model allowance), or
+                non-finite or outside (0, pressure_valid_max] (P_FAULT in that sample). The
+                prediction replaces it and tracking goes on: the estimate never leaves the
+                rig's velocity and acceleration bounds. A lasting position jump is
+                re-acquired once the physics bound spans the range; a pressure reading
+                rejected longer than supervision.pressure_bridge_s is persistent.
+  + REF_LIMITED the caller's reference does not fit the rig's envelope (a pressure beyond
+                the limits, more flow than the valve gives at the measured pressure, a jump,
+                a position outside the range): the law follows the governor's reference,
+                which stays inside the envelope and rejoins the caller's once it fits.
+                Never with SAFE_STOP (the reference is then ignored; the governor restarts
+                at rest at the stop's reference and joins the caller's once tracking
+                resumes).
   + STATE_RESET the state was non-finite, beyond 100 times what the rig can do, or never
                 initialised: it was re-initialised from this sample, bumplessly (the force
                 estimate starts at the force the reference needs, the disturbance at its
-                difference to the measured force).
-                Also set when a bound has widened to the whole range (position: z_max -
-                z_min; pressure: pressure_valid_max) without a plausible sample: that
-                estimate re-acquires the measurement.
+                difference to the measured force). Also set when the position bound has
+                widened to the whole range without a plausible sample: the estimate
+                re-acquires the measurement.
 RETURNING       RANGE_RETURN: the position is outside [z_min, z_max], where the model does not
                 hold. The commanded flow moves the trolley back at range_return_speed (vent
                 above, fill below, never beyond the pressure limits); the observer holds. Back
                 in the range, tracking resumes.
-FAULT           a FAULT bit: a non-finite measurement (FAULT_MEAS_NONFINITE); a pressure
-                outside (0, pressure_valid_max], a position no rig can have (more than 100
-                strokes from the range) or, with range_return_speed 0 ("hold"), a position
-                outside the range (FAULT_MEAS_RANGE); a reference that is non-finite,
-                outside the range or beyond the rig's kinematic bounds (FAULT_REF). The safe
-                voltage is commanded and the observer holds; the estimators keep predicting,
-                so the first sane sample resumes tracking.\
+FAULT           a FAULT bit: a non-finite position (FAULT_MEAS_NONFINITE); a position no rig
+                can have (more than 100 strokes from the range) or, with range_return_speed 0
+                ("hold"), a position outside the range (FAULT_MEAS_RANGE); a reference that is
+                non-finite, outside the range or beyond the rig's kinematic bounds
+                (FAULT_REF). The safe voltage is commanded and the observer holds; the
+                estimators keep predicting, so the first sane sample resumes tracking.
+SAFE STOP       SAFE_STOP: a persistent sensor fault, P_FAULT (the reading does not follow the
+                commanded flow: stuck, frozen, a gain change; or bridged longer than allowed)
+                or Z_FAULT (frozen longer than supervision.encoder_bridge_s while the estimate
+                moves). The caller's reference is ignored. supervision.reaction 0: a
+                controlled stop at stop_deceleration from the estimate at detection, then a
+                hold, on the sensor that still works (a pressure fault: position feedback with
+                the modelled pressure; an encoder fault: the pressure loop with dead
+                reckoning); BRAKE_REQUEST once at rest. reaction 1, or both sensors faulty: the
+                safe voltage with BRAKE_REQUEST. Never a vent. pam_ctrl_ack leaves it (refused
+                while the fault is present); with latch 0 it ends with its condition.
+NOT STARTED     pam_ctrl_init refused (a reading outside validity; at rest and unbraked a
+                pressure that does not hold the load): SAFE_STOP | BRAKE_REQUEST and the safe
+                voltage until pam_ctrl_init or pam_ctrl_ack succeeds.\
 """
 
 
@@ -181,7 +281,48 @@ FAULT_MASK = (
     status_bit("FAULT_MEAS_NONFINITE") | status_bit("FAULT_MEAS_RANGE") | status_bit("FAULT_REF")
 )
 #: any of these bits: the controller is not tracking the reference
-NOT_TRACKING_MASK = FAULT_MASK | status_bit("RANGE_RETURN")
+NOT_TRACKING_MASK = FAULT_MASK | status_bit("RANGE_RETURN") | status_bit("SAFE_STOP")
+#: the supervision's bits (model.supervision)
+SUPERVISION_MASK = (
+    status_bit("P_FAULT")
+    | status_bit("Z_FAULT")
+    | status_bit("Z_FROZEN")
+    | status_bit("SAFE_STOP")
+    | status_bit("BRAKE_REQUEST")
+)
+
+#: bits returned by pam_ctrl_init and pam_ctrl_ack: (name, value, meaning); 0 means started
+START_BITS: tuple[tuple[str, int, str], ...] = (
+    (
+        "P_INVALID",
+        1,
+        "the pressure reading is non-finite or outside (0, pressure_valid_max]",
+    ),
+    (
+        "Z_INVALID",
+        2,
+        "the encoder reading is non-finite or more than 100 strokes from the operating range",
+    ),
+    (
+        "HOLD_BAND",
+        4,
+        "at rest (reference velocity and acceleration 0) and unbraked, the pressure does not "
+        "hold the load: |(p - p0) A(z) - m g| > supervision.hold_band m g",
+    ),
+    (
+        "Z_STILL_FROZEN",
+        8,
+        "pam_ctrl_ack only: the encoder still repeats the reading it froze at",
+    ),
+)
+
+
+def start_bit(name: str) -> int:
+    """Value of the start-up bit ``name`` (one of :data:`START_BITS`)."""
+    for n, bit, _ in START_BITS:
+        if n == name:
+            return bit
+    raise KeyError(name)
 
 
 def index(layout: tuple[Signal, ...], name: str) -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import sys
 import time
@@ -80,11 +81,19 @@ def sil_checks(
     """
     from pamgen.codegen.cbuild import BuildError
     from pamgen.verify import kernels, steps
-    from pamgen.verify.toolchain import build_sil
+    from pamgen.verify.toolchain import build_sil, value_changing_flags
 
     results: list[CheckResult] = []
 
+    risky = value_changing_flags(tc.cflags)
+
     def add(res: CheckResult) -> None:
+        if risky and not res.passed and not res.skipped:
+            res = dataclasses.replace(
+                res,
+                message=f"{res.message} (likely cause: {' '.join(risky)} lets the compiler "
+                "change the arithmetic the checks compare; build without it, docs/verification.md)",
+            )
         results.append(res)
         report(res)
 
@@ -196,9 +205,12 @@ def verify(opts: VerifyOptions, report: Report = print_result) -> list[CheckResu
         for precision in opts.precisions:
             results += sil_checks(gen, oracle, precision, tc, build_dir, report, points=opts.points)
     if opts.pil:
+        # deferred, like the imports of the SIL checks: pamgen.verify.pil imports the Python
+        # reference (CasADi: 0.25-0.5 s measured), which a bad --generated (exit 2 in 0.3 s)
+        # does not need
         from pamgen.verify.pil import check_pil
 
-        add(run_check("pil.m4f.golden", lambda: check_pil(gen, oracle, build_dir)))
+        add(run_check("pil.m4f.golden", lambda: check_pil(gen, oracle.golden, build_dir)))
     if opts.static:
         from pamgen.verify.static import check_static
 

@@ -29,6 +29,26 @@ pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS])
     return top + (coords[1] * (bot - top));
 }
 
+unsigned int pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
+                           const pam_meas_t *meas, const pam_ref_t *ref, unsigned int braked,
+                           pam_state_t *state)
+{
+    pam_real status;
+    pam_kernel_ctrl_init(prm, gains, meas, ref, (braked != 0u) ? PAM_R(1.0) : PAM_R(0.0), state,
+                         &status);
+    return (unsigned int)status;
+}
+
+unsigned int pam_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains, pam_state_t *state,
+                          const pam_meas_t *meas, const pam_ref_t *ref, unsigned int braked)
+{
+    pam_real status;
+    /* the state is updated in place: the kernel stores each field after its last read */
+    pam_kernel_ctrl_ack(prm, gains, state, meas, ref, (braked != 0u) ? PAM_R(1.0) : PAM_R(0.0),
+                        state, &status);
+    return (unsigned int)status;
+}
+
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
                            pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                            pam_output_t *out)
@@ -40,13 +60,47 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
     pam_real direct;
     pam_real u_direct;
     pam_real status_out;
+    unsigned int bits;
+    if (state->sup_mode == PAM_SUP_MODE_NOT_STARTED) {
+        /* pam_ctrl_init refused: the safe voltage, the brake, the state kept, until an init
+         * or an ack succeeds (neither kernel is called) */
+        bits = PAM_STATUS_SAFE_STOP | PAM_STATUS_BRAKE_REQUEST;
+        bits |= (state->p_fault != PAM_R(0.0)) ? PAM_STATUS_P_FAULT : 0u;
+        bits |= (state->z_fault != PAM_R(0.0)) ? PAM_STATUS_Z_FAULT : 0u;
+        out->valve_V = prm->valve_safe_voltage_V;
+        out->force_cmd_N = PAM_R(0.0);
+        out->force_des_N = PAM_R(0.0);
+        out->pressure_des_Pa = PAM_R(0.0);
+        out->pressure_rate_cmd_Pa_per_s = PAM_R(0.0);
+        out->mass_flow_des_kg_per_s = PAM_R(0.0);
+        out->force_est_N = PAM_R(0.0);
+        out->dist_est_N = PAM_R(0.0);
+        out->vel_est_m_per_s = PAM_R(0.0);
+        return bits;
+    }
+    if (state->sup_mode != PAM_SUP_MODE_TRACKING) {
+        /* a safe stop or hold runs and the law ignores the caller's reference: the governor
+         * restarts at rest at the stop's reference, so that tracking, once resumed, joins the
+         * caller's reference from where the stop left the load, within the envelope */
+        pam_ref_t rest;
+        rest.z_m = state->z_ref_prev_m;
+        rest.zdot_m_per_s = PAM_R(0.0);
+        rest.zddot_m_per_s2 = PAM_R(0.0);
+        rest.zdddot_m_per_s3 = PAM_R(0.0);
+        pam_kernel_ref_governor_init(prm, gains, meas, &rest, state);
+    }
     /* the state is updated in place: each kernel stores each of its fields after its last read;
      * the governor's fields and the law's are apart */
     pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &gov_status);
     pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status, &direct,
                            &u_direct);
-    /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision) */
-    status = (pam_real)((unsigned int)status | (unsigned int)gov_status);
+    /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
+     * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
+    bits = (unsigned int)status | (unsigned int)gov_status;
+    if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
+        bits &= ~PAM_STATUS_REF_LIMITED;
+    }
+    status = (pam_real)bits;
     pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status, direct, u_direct, &out->valve_V,
                            &status_out);
     return (unsigned int)status_out;

@@ -8,13 +8,12 @@ counts over the disassembly.  :mod:`target_report` combines them and re-exports 
 from __future__ import annotations
 
 import re
-import subprocess
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from pamgen.firmware_c.tools.fwtools import run_qemu
+from pamgen.firmware_c.tools.fwtools import run_qemu, tool_output
 
 #: controller objects (generated); pam_plant is the simulated rig, not part of the controller
 CONTROLLER_OBJS = ("pam_controller", "pam_params", "pam_gains", "pam_traj")
@@ -28,9 +27,7 @@ LIB_CALLS = ("tanhf", "fminf", "fmaxf", "floorf", "sqrtf")
 def object_sizes(obj_dir: Path, names: tuple[str, ...]) -> list[dict[str, int | str]]:
     """``arm-none-eabi-size`` (Berkeley: text incl. rodata, data, bss) of generated objects."""
     paths = [obj_dir / "generated" / f"{n}.o" for n in names]
-    out = subprocess.run(
-        ["arm-none-eabi-size", *map(str, paths)], capture_output=True, text=True, check=True
-    ).stdout.splitlines()[1:]
+    out = tool_output("arm-none-eabi-size", *map(str, paths)).splitlines()[1:]
     rows = []
     for line in out:
         text, data, bss, _dec, _hex, fname = line.split()
@@ -42,11 +39,7 @@ def object_sizes(obj_dir: Path, names: tuple[str, ...]) -> list[dict[str, int | 
 
 def image_size(elf: Path) -> dict[str, int]:
     """text/data/bss of a linked image."""
-    line = (
-        subprocess.run(["arm-none-eabi-size", str(elf)], capture_output=True, text=True, check=True)
-        .stdout.splitlines()[1]
-        .split()
-    )
+    line = tool_output("arm-none-eabi-size", str(elf)).splitlines()[1].split()
     return {"text": int(line[0]), "data": int(line[1]), "bss": int(line[2])}
 
 
@@ -70,6 +63,12 @@ def parse_bench(text: str) -> dict[str, object]:
             name = "<empty>" if parts[0] == "plan_empty" else parts[1]
             kv = dict(x.split("=") for x in parts[1 if name == "<empty>" else 2 :])
             plans[name] = (int(kv["reps"]), int(kv["counts"]))
+    paths = {}
+    for ln in lines:
+        if ln.startswith("path "):
+            parts = ln.split()
+            kv = dict(x.split("=") for x in parts[2:])
+            paths[parts[1]] = (int(kv["reps"]), int(kv["counts"]), int(kv["status"]))
     ticks = np.array([[int(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("tick ")])
     summary = next(ln for ln in lines if ln.startswith("summary "))
     return {
@@ -77,6 +76,7 @@ def parse_bench(text: str) -> dict[str, object]:
         "sizes": sizes,
         "micro": micro,
         "plans": plans,
+        "paths": paths,
         "ticks": ticks,
         "summary": summary,
     }
@@ -101,6 +101,16 @@ def instructions(bench: dict, body_step: int, body_traj: int) -> tuple[np.ndarra
     step = (t[:, 1] - h["empty_counts"] * reps / er) * ipc / reps + body_step
     traj = (t[:, 2] - h["empty_traj_counts"] * reps / er) * ipc / reps + body_traj
     return step, traj
+
+
+def path_instructions(bench: dict, body_step: int) -> dict[str, float]:
+    """Instructions of pam_ctrl_step on each bench path (``path`` lines), as for the samples."""
+    h = bench["hdr"]
+    ipc, er = h["instr_per_count"], h["empty_reps"]
+    return {
+        name: (counts - h["empty_counts"] * reps / er) * ipc / reps + body_step
+        for name, (reps, counts, _status) in bench["paths"].items()
+    }
 
 
 _TRACE = re.compile(r"^Trace \d+: 0x[0-9a-f]+ \[[0-9a-f]+/([0-9a-f]+)/")

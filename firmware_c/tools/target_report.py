@@ -37,7 +37,14 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.firmware_c.tools import stack_usage
-from pamgen.firmware_c.tools.fwtools import FW_BUILD, ROOT, closure, read_elf, run_qemu
+from pamgen.firmware_c.tools.fwtools import (
+    FW_BUILD,
+    M4_IMAGES,
+    ROOT,
+    closure,
+    read_elf,
+    run_qemu,
+)
 from pamgen.firmware_c.tools.target_format import format_report
 from pamgen.firmware_c.tools.target_measure import (
     CONTROLLER_OBJS,
@@ -50,6 +57,7 @@ from pamgen.firmware_c.tools.target_measure import (
     lib_call_sites,
     object_sizes,
     parse_bench,
+    path_instructions,
     plan_instructions,
     trace_profile,
 )
@@ -129,6 +137,7 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
     body_traj = len(funcs["empty_traj"].insns)
     step, traj = instructions(bench, body_step, body_traj)
     plan_cost = plan_instructions(bench, len(funcs["empty_replan"].insns))
+    path_cost = path_instructions(bench, body_step)
     reps = bench["hdr"]["reps"]
     resolution = bench["hdr"]["instr_per_count"] / reps
 
@@ -184,7 +193,7 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
             "step_table_objects": {n: symbols[n][1] for n in step_tables},
             "controller_total": fsize(fw_funcs) + dsize(fw_tables),
             "controller_functions": len(fw_funcs),
-            "images": {e.stem: image_size(e) for e in sorted(m4.glob("*.elf"))},
+            "images": {e: image_size(m4 / f"{e}.elf") for e in M4_IMAGES},
         },
         "ram": {
             "controller_static_data_bss": sum(r["data"] + r["bss"] for r in ctrl_objs),
@@ -206,6 +215,7 @@ def build_report(build: Path, ticks: int | None, trace: bool) -> dict:
             "traj_max": float(traj.max()),
             "plan_cases": plan_cost,
             "plan_max": max(plan_cost.values()),
+            "paths": path_cost,
             "library_per_call": per_call,
             "library_call_sites": sites,
             "library_cost": lib_cost,

@@ -22,6 +22,7 @@ SECTION_MODULES = (
     "valve",
     "sensors",
     "controller",
+    "supervision",
     "supply",
     "table",
     "precision",

@@ -21,13 +21,6 @@ from typing import Literal
 from pamgen.core.resources import scenario_dir
 from pamgen.model import signals as sg
 from pamgen.model.parameters import RigParams, ScalarField, flatten, runtime_fields
-from pamgen.model.truth.plant import TruthConfig, equilibrium_pressure, equilibrium_state
-from pamgen.model.truth.symbolic import (
-    build_truth_dp54_step,
-    build_truth_rhs,
-    build_truth_sample_start,
-)
-from pamgen.sim.scenario_truth import DEFAULT_INTEGRATOR, DEFAULT_RTOL, DEFAULT_SUBSTEPS
 
 FmiType = Literal["Real", "Integer", "Boolean"]
 #: what the master may do with a variable (the wrapper's set rules)
@@ -199,9 +192,13 @@ def controller_variables(params: RigParams) -> FmuVariables:
     -------
     FmuVariables
         Parameters (``pam_params_t``, the planner's limits, ``use_planner``), inputs
-        (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``), outputs (``valve_V``,
-        the diagnostics, the reference followed ``ref_used.*``, ``status``, ``ref_limited``).
+        (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``, ``ack``, ``braked``),
+        outputs (``valve_V``, the diagnostics, the reference followed ``ref_used.*``,
+        ``status``, ``ref_limited``, ``start_status``, ``ack_status``).
     """
+    # deferred: importing it at the top would load NumPy, CasADi with this module
+    from pamgen.model.truth.plant import equilibrium_pressure
+
     values = flatten(params)
     prm = []
     for sf, v in zip(runtime_fields(), values, strict=True):
@@ -220,6 +217,9 @@ def controller_variables(params: RigParams) -> FmuVariables:
     p0 = equilibrium_pressure(params, z0)
     status_doc = "status bits of pam_ctrl_step: " + ", ".join(
         f"{bit} {name}" for name, bit, _ in sg.STATUS_BITS
+    )
+    start_doc = "result of pam_ctrl_init at the first sample: 0 started, else " + ", ".join(
+        f"{bit} {name}" for name, bit, _ in sg.START_BITS
     )
     return FmuVariables(
         (
@@ -263,6 +263,45 @@ def controller_variables(params: RigParams) -> FmuVariables:
                 ),
             ),
             Block(
+                "start",
+                (
+                    Variable("start_status", "Integer", "output", None, "1", start_doc),
+                    Variable(
+                        "ack_status",
+                        "Integer",
+                        "output",
+                        None,
+                        "1",
+                        "result of the last acknowledgement (pam_ctrl_ack): 0 acknowledged, "
+                        "else the start-up bits that refused it",
+                    ),
+                ),
+            ),
+            Block(
+                "ack",
+                (
+                    Variable(
+                        "ack",
+                        "Integer",
+                        "input",
+                        0,
+                        "1",
+                        "acknowledge: a change from 0 to non-zero calls pam_ctrl_ack at the next "
+                        "sample (clears a latched sensor fault unless it is still present; "
+                        "ack_status tells)",
+                    ),
+                    Variable(
+                        "braked",
+                        "Integer",
+                        "input",
+                        0,
+                        "1",
+                        "non-zero: a brake holds the load at pam_ctrl_init and pam_ctrl_ack "
+                        "(the pressure is then not checked against the load)",
+                    ),
+                ),
+            ),
+            Block(
                 "use_planner",
                 (
                     Variable(
@@ -287,6 +326,13 @@ def plant_parameter_fields() -> list[int]:
     printed from: ``truth_rhs`` (and so ``pam_truth_rk4_step``), ``truth_dp54_step`` and
     ``truth_sample_start``: exactly the fields the plant reads.
     """
+    # deferred: importing it at the top would load NumPy, CasADi with this module
+    from pamgen.model.truth.symbolic import (
+        build_truth_dp54_step,
+        build_truth_rhs,
+        build_truth_sample_start,
+    )
+
     used: set[int] = set()
     for f in (build_truth_rhs(), build_truth_dp54_step(), build_truth_sample_start()):
         for k in range(f.n_out()):
@@ -309,6 +355,12 @@ def plant_variables(params: RigParams) -> FmuVariables:
         initial state ``x0.*``), inputs (``valve_V``, ``mass_kg``, ``p_noise_Pa``), outputs
         (the state, and the measurements ``z_meas_m``, ``p_meas_Pa``).
     """
+    # deferred: importing it at the top would load NumPy, CasADi with this module
+    from pamgen.model.truth.plant import TruthConfig, equilibrium_state
+
+    # deferred: importing it at the top would load NumPy with this module
+    from pamgen.sim.scenario_truth import DEFAULT_INTEGRATOR, DEFAULT_RTOL, DEFAULT_SUBSTEPS
+
     fields, values = runtime_fields(), flatten(params)
     used = plant_parameter_fields()
     prm = tuple(_param_var(fields[i], values[i], "tunable") for i in used)

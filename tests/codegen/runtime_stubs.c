@@ -8,6 +8,9 @@ int stub_calls = 0;
 int stub_state_aliased = 0;
 int stub_gov_state_aliased = 0;
 double stub_update_ref_z = 0.0;
+double stub_update_status = 6.0;
+double stub_gov_init_ref_z = -1.0;
+int stub_gov_init_calls = 0;
 int stub_table_rows = PAM_VALVE_TABLE_ROWS;
 int stub_table_cols = PAM_VALVE_TABLE_COLS;
 
@@ -27,6 +30,17 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     *status = PAM_R(32768.0);
 }
 
+void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_meas_t *meas, const pam_ref_t *ref, pam_state_t *state)
+{
+    (void)prm;
+    (void)gains;
+    (void)meas;
+    stub_gov_init_calls += 1;
+    stub_gov_init_ref_z = (double)ref->z_m;
+    state->z_gov_m = ref->z_m + ref->zdot_m_per_s + ref->zddot_m_per_s2 + ref->zdddot_m_per_s3;
+}
+
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                             pam_real coords[PAM_N_COORDS], pam_state_t *state_next,
@@ -44,7 +58,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     coords[1] = PAM_R(0.25);
     coords[2] = PAM_R(2.0);
     coords[3] = PAM_R(0.5);
-    *status = PAM_R(6.0);
+    *status = (pam_real)stub_update_status;
     *direct = PAM_R(0.0);
     *u_direct = PAM_R(9.0);
 }
@@ -65,4 +79,31 @@ void pam_kernel_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_
 {
     (void)prm;
     *p_Pa = z_m * PAM_R(1000.0) + mass_kg;
+}
+
+/* the start-up kernels: the status is the braked flag plus 2 (init) or 4 (ack), so the test
+ * sees what the runtime passed and that it returns the kernel's status */
+int stub_ack_aliased = 0;
+
+void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
+                          const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
+                          pam_state_t *state, pam_real *status)
+{
+    (void)prm;
+    (void)gains;
+    (void)ref;
+    state->z_err_hat_m = meas->z_m;
+    *status = braked + PAM_R(2.0);
+}
+
+void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
+                         const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
+                         pam_real braked, pam_state_t *state_next, pam_real *status)
+{
+    (void)prm;
+    (void)gains;
+    (void)meas;
+    (void)ref;
+    stub_ack_aliased = (const void *)state == (const void *)state_next;
+    *status = braked + PAM_R(4.0);
 }

@@ -39,6 +39,10 @@ def lib(request, tmp_path_factory):
     so.pam_valve_lookup.argtypes = [ctypes.c_void_p]
     so.pam_ctrl_step.restype = ctypes.c_uint
     so.pam_ctrl_step.argtypes = [ctypes.c_void_p] * 6
+    vp, ui = ctypes.c_void_p, ctypes.c_uint
+    so.pam_ctrl_init.restype = so.pam_ctrl_ack.restype = ui
+    so.pam_ctrl_init.argtypes = [vp, vp, vp, vp, ui, vp]
+    so.pam_ctrl_ack.argtypes = [vp, vp, vp, vp, vp, ui]
     so.pam_equilibrium_pressure.restype = real
     so.pam_equilibrium_pressure.argtypes = [ctypes.c_void_p, real, real]
     return so, real, np.float32 if request.param == "float" else np.float64
@@ -71,10 +75,14 @@ def test_valve_lookup_is_bilinear_interpolation(lib):
 def test_ctrl_step_sequences_update_lookup_output(lib):
     so, real, dt = lib
     state = np.arange(len(sg.CONTROLLER_STATE), dtype=dt)
+    state[sg.index(sg.STATE, "sup_mode")] = 0.0  # tracking
     meas = np.array([0.1, 3e5], dtype=dt)
     ref = np.zeros(len(sg.REF), dtype=dt)
     out = np.zeros(1 + len(sg.DIAG), dtype=dt)
     prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
+    ctypes.c_double.in_dll(so, "stub_update_status").value = 6.0
+    ctypes.c_int.in_dll(so, "stub_calls").value = 0
+    ctypes.c_int.in_dll(so, "stub_gov_init_calls").value = 0
     status = so.pam_ctrl_step(
         prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
         ref.ctypes.data, out.ctypes.data,
@@ -90,6 +98,58 @@ def test_ctrl_step_sequences_update_lookup_output(lib):
     assert status == 7 + sg.status_bit("REF_LIMITED")
     assert out[0] == pytest.approx(u_tab + 9.0, rel=1e-6)
     assert ctypes.c_int.in_dll(so, "stub_calls").value == 3
+    assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 0  # tracking: no restart
+
+
+@pytest.mark.parametrize("mode", [1.0, 2.0])
+def test_ctrl_step_during_a_safe_stop_restarts_the_governor_and_drops_ref_limited(lib, mode):
+    """sup_mode 1 (stop) or 2 (hold): the governor's state restarts at rest at the stop's
+    reference (z_ref_prev_m, derivatives 0) before the governor runs, and REF_LIMITED is cleared
+    when the law reports SAFE_STOP (the stub governor always reports it)."""
+    so, real, dt = lib
+    state = np.zeros(len(sg.CONTROLLER_STATE), dtype=dt)
+    state[sg.index(sg.STATE, "sup_mode")] = mode
+    state[sg.index(sg.STATE, "z_ref_prev_m")] = 0.25
+    meas = np.array([0.1, 3e5], dtype=dt)
+    ref = np.zeros(len(sg.REF), dtype=dt)
+    out = np.zeros(1 + len(sg.DIAG), dtype=dt)
+    prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
+    safe = sg.status_bit("SAFE_STOP")
+    ctypes.c_int.in_dll(so, "stub_gov_init_calls").value = 0
+    for law_status, want in ((6.0, 7 + sg.status_bit("REF_LIMITED")), (float(safe), safe + 1)):
+        ctypes.c_double.in_dll(so, "stub_update_status").value = law_status
+        status = so.pam_ctrl_step(
+            prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
+            ref.ctypes.data, out.ctypes.data,
+        )  # fmt: skip
+        assert status == want
+    assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 2
+    assert ctypes.c_double.in_dll(so, "stub_gov_init_ref_z").value == 0.25
+    # the rest reference: 0.25 m, derivatives 0 (the stub stores their sum)
+    assert state[len(sg.STATE) + sg.index(sg.GOVERNOR_STATE, "z_gov_m")] == dt(0.25)
+
+
+def test_init_and_ack_pass_braked_as_0_or_1_and_return_the_kernel_status(lib):
+    """pam_ctrl_init/pam_ctrl_ack turn any non-zero braked into 1 for the kernel, return its
+    status as unsigned int, and the ack updates the state in place."""
+    so, real, dt = lib
+    state = np.zeros(len(sg.CONTROLLER_STATE), dtype=dt)
+    meas = np.array([0.125, 3e5], dtype=dt)
+    ref = np.zeros(len(sg.REF), dtype=dt)
+    prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
+    for braked, want in ((0, 2), (1, 3), (7, 3)):
+        got = so.pam_ctrl_init(
+            prm.ctypes.data, gains.ctypes.data, meas.ctypes.data, ref.ctypes.data,
+            braked, state.ctypes.data,
+        )  # fmt: skip
+        assert got == want
+        assert state[sg.index(sg.STATE, "z_err_hat_m")] == dt(0.125)
+        got = so.pam_ctrl_ack(
+            prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
+            ref.ctypes.data, braked,
+        )  # fmt: skip
+        assert got == want + 2
+        assert ctypes.c_int.in_dll(so, "stub_ack_aliased").value == 1
 
 
 def test_equilibrium_pressure_returns_the_kernel_output(lib):

@@ -77,8 +77,11 @@ def test_coulomb_reversal_is_a_bounded_mass_of_air():
     rt = g.R_J_per_kgK * g.T_K
     for z in np.linspace(P.controller.z_min_m, P.controller.z_max_m, 9):
         area = float(piston_area(z, prm))
-        air = float(muscle_volume(z, prm)) * 2 * P.load.coulomb_friction_N / (
-            g.polytropic_exponent * rt * area
+        air = (
+            float(muscle_volume(z, prm))
+            * 2
+            * P.load.coulomb_friction_N
+            / (g.polytropic_exponent * rt * area)
         )
         p_hold = float(move_requirements(z, 0.0, 0.0, 0.0, prm)[0])
         _, _, m_in, m_out = move_requirements(z, 0.0, 0.0, 0.0, prm)

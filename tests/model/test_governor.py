@@ -31,6 +31,13 @@ def rc():
     return ReferenceController(reference_params())
 
 
+def _followed(st):
+    """The reading of a rig that follows the governed reference: the position of the last
+    governed sample, the pressure the law predicted (no residual: the sensor supervision,
+    which would rightly flag a constant reading under a moving reference, stays quiet)."""
+    return np.array([st[N_LAW], st[sg.index(sg.STATE, "p_pred_Pa")]])
+
+
 def _drawn_rig(rng):
     p = reference_params()
     return p.replace(
@@ -207,27 +214,34 @@ def test_the_governed_reference_is_the_triple_integrator_the_law_assumes(rc):
 @pytest.mark.parametrize("bad", [np.nan, np.inf, 1e29, -7.0])
 def test_a_lost_governor_state_is_reinitialised(rc, field, bad):
     refs = _infeasible_refs()["sine"]
-    meas = np.array([0.15, 3.1e5])
-    st = rc.init_state(meas, refs[0])
+    st = rc.init_state(np.array([0.15, _p_req(rc.params, refs[0])]), refs[0])
     for k in range(500):
-        st = rc.step(st, meas, refs[k]).state
+        st = rc.step(st, _followed(st), refs[k]).state
     i = N_LAW + sg.index(sg.GOVERNOR_STATE, field)
+    meas = _followed(st)
     st = st.copy()
     st[i] = bad
     res = rc.step(st, meas, refs[500])
     c = rc.params.controller
-    if bad == -7.0 and field not in ("gov_blend", "fit_time_s"):
+    kept = bad == -7.0 and field not in ("gov_blend", "fit_time_s")
+    if kept:
         # within STATE_MARGIN of the rig's bounds (as the law's own state, -7 m is 25 strokes
         # from the range): kept, and the governed reference is clamped back into the range
         assert not res.status & sg.status_bit("STATE_RESET") and not res.status & sg.FAULT_MASK
-        assert c.z_min_m <= res.governed_ref[0] <= c.z_max_m
     else:
+        # lost: restarted at rest at the measured position (no jump away from the load)
         assert res.status & sg.status_bit("STATE_RESET") and not res.status & sg.FAULT_MASK
+        assert abs(res.governed_ref[0] - meas[0]) <= 1e-3 and abs(res.governed_ref[1]) < 0.05
     assert np.all(np.isfinite(res.state)) and np.isfinite(res.voltage_V)
     st = res.state
     for k in range(501, 700):
-        res = rc.step(st, meas, refs[k])
-        assert not res.status & sg.status_bit("STATE_RESET"), k
+        res = rc.step(st, _followed(st), refs[k])
+        g = res.governed_ref
+        assert np.all(np.isfinite(g)) and c.z_min_m <= g[0] <= c.z_max_m, k
+        if not kept:
+            # (a kept -7 m moves the governed reference to the range's end at once, and the
+            # rig of this test with it: the law re-acquires that reading, by its own reset)
+            assert not res.status & sg.status_bit("STATE_RESET"), k
         st = res.state
 
 
@@ -236,11 +250,10 @@ def test_a_non_finite_reference_is_passed_on_while_the_governed_one_comes_to_res
     reference to rest inside the range and rejoins the caller's once it is finite again."""
     refs = _infeasible_refs()["sine"].copy()
     refs[1500:1900] = np.nan
-    meas = np.array([0.15, 3.1e5])
-    st = rc.init_state(meas, refs[0])
+    st = rc.init_state(np.array([0.15, _p_req(rc.params, refs[0])]), refs[0])
     c = rc.params.controller
     for k in range(len(refs)):
-        res = rc.step(st, meas, refs[k])
+        res = rc.step(st, _followed(st), refs[k])
         st = res.state
         g = st[N_LAW:]
         assert np.all(np.isfinite(g)) and c.z_min_m <= g[0] <= c.z_max_m, k

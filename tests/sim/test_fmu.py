@@ -328,7 +328,15 @@ def test_fmu_builds_from_its_sources(fmus, tmp_path):
 
 
 def test_cli_fmu(tmp_path, capsys):
-    assert main(["fmu", "--plant", "--out", str(tmp_path / "p.fmu"), "-q"]) == 0
+    import os
+    import stat
+
+    old = os.umask(0o027)
+    try:
+        assert main(["fmu", "--plant", "--out", str(tmp_path / "p.fmu"), "-q"]) == 0
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "p.fmu").stat().st_mode) == 0o640  # the umask's, not 0600
     out = capsys.readouterr().out
     assert "plant, FMI 2.0 co-simulation" in out and "fmpy validation: no problems" in out
     assert main(["fmu", "--out", str(tmp_path / "p.zip"), "-q"]) == 2
@@ -380,8 +388,14 @@ def test_fmu_exposes_the_governed_reference_and_ref_limited(fmus):
         st = rc.init_state(meas, ref[0])
         bit = sg.status_bit("REF_LIMITED")
         limited = []
+        n_law, p_pred = len(sg.STATE), sg.index(sg.STATE, "p_pred_Pa")
         for k in range(n):
+            if k:
+                # the reading of a rig that follows the governed reference (the last governed
+                # position, the law's predicted pressure): the supervision stays quiet
+                meas = np.array([st[n_law], st[p_pred]])
             res = rc.step(st, meas, ref[k])
+            assert not res.status & sg.SUPERVISION_MASK, k
             a_before, st = st[len(sg.STATE) + 2], res.state
             _step(inst, k, Ts, meas, ref[k])
             lim = inst.fmu.getBoolean(inst.refs(["ref_limited"]))[0]
@@ -393,5 +407,48 @@ def test_fmu_exposes_the_governed_reference_and_ref_limited(fmus):
             np.testing.assert_allclose(used, want, rtol=1e-9, atol=1e-12, err_msg=str(k))
             limited.append(bool(lim))
         assert not any(limited[:k_step]) and any(limited[k_step:]) and not limited[-1]
+    finally:
+        inst.close()
+
+
+def test_controller_fmu_exposes_the_supervision_bits_and_the_ack_input(fmus):
+    """A pressure reading stuck 2 bar high while holding: the FMU's status shows P_FAULT with the
+    safe reaction, latched, as the Python reference does (the valve command too, at every
+    sample); an ack while the reading is still stuck is refused (ack_status: the hold band), an
+    ack after the sensor recovers clears it (ack_status 0, no supervision bit)."""
+    from pamgen.model.truth.plant import equilibrium_pressure
+
+    p = reference_params()
+    Ts = p.controller.sample_period_s
+    rc = ReferenceController(p)
+    z = 0.15
+    ref = np.array([z, 0.0, 0.0, 0.0])
+    p_hold = float(equilibrium_pressure(p, z))
+    inst = _instance(fmus[0], "ack")
+    st, _ = rc.start([z, p_hold], ref)
+
+    def ints():
+        return inst.fmu.getInteger(inst.refs(["status", "start_status", "ack_status"]))
+
+    try:
+        want = sg.status_bit("P_FAULT") | sg.status_bit("SAFE_STOP")
+        for k in range(120):
+            reading = p_hold if k < 20 else p_hold + 2e5
+            u = _step(inst, k, Ts, [z, reading], ref)[0]
+            res = rc.step(st, [z, reading], ref)
+            st = res.state
+            assert u == pytest.approx(res.voltage_V, abs=1e-9), k
+        status, start, _ = ints()
+        assert start == 0 and status & want == want and status == res.status
+        inst.fmu.setInteger(inst.refs(["ack"]), [1])
+        _step(inst, 120, Ts, [z, p_hold + 2e5], ref)
+        status, _, ack = ints()
+        assert ack == sg.start_bit("HOLD_BAND") and status & want == want
+        inst.fmu.setInteger(inst.refs(["ack"]), [0])
+        _step(inst, 121, Ts, [z, p_hold], ref)
+        inst.fmu.setInteger(inst.refs(["ack"]), [1])
+        _step(inst, 122, Ts, [z, p_hold], ref)
+        status, _, ack = ints()
+        assert ack == 0 and status & sg.SUPERVISION_MASK == 0
     finally:
         inst.close()
