@@ -7,7 +7,7 @@ and command governors for systems with constraints: a survey") it is a filter-ty
 with a one-step admissibility test.  Its envelope is the one ``pam_traj_check`` checks plans
 against (:func:`pamgen.model.envelope.requirement`): the pressure limits, and
 :data:`~pamgen.model.envelope.FLOW_USE` of the valve's full flow, here at the *measured*
-pressure.  Each sample (docs/derivations.md, "The reference governor"):
+pressure.  Each sample (docs/governor.md):
 
 1. **Pass-through.**  The caller's sample is used as it is when it is valid (finite, inside the
    operating range and the rig's kinematic bounds), *fits* (needs a pressure inside the limits

@@ -97,6 +97,7 @@ def test_a_sine_never_diverges_and_keeps_its_mean(plant, center, amp, freq, phas
     z, status = res.col("z_m"), res.col("status").astype(int)
     assert _in_range(sc, z), (z.min(), z.max())
     assert not np.any(status & sg.FAULT_MASK)
+    assert not np.any(status & sg.SUPERVISION_MASK)  # no false alarm under the governor
     # the mean over whole periods of the last 3 s
     per = int(round(1.0 / freq / TS))
     k0 = n - (3000 // per) * per
@@ -116,6 +117,7 @@ def test_two_hertz_fifty_millimetres_holds_the_mean_and_is_limited():
     assert np.mean(status[3000:] & BIT != 0) > 0.95
     assert np.mean(status & sg.status_bit("VALVE_SATURATED") != 0) < 0.05
     assert not np.any(status & sg.status_bit("RANGE_RETURN"))
+    assert not np.any(status & sg.SUPERVISION_MASK)
 
 
 def _step_cases():
@@ -134,6 +136,7 @@ def test_a_step_is_joined_without_divergence(plant, z0, z1):
     z, status = res.col("z_m"), res.col("status").astype(int)
     assert _in_range(sc, z)
     assert not np.any(status & sg.FAULT_MASK)
+    assert not np.any(status & sg.SUPERVISION_MASK)  # no false alarm under the governor
     assert status[501] & BIT  # the jump itself is governed
     c = sc.controller_params().controller
     if c.z_min_m + 2e-3 <= z1 <= c.z_max_m - 2e-3 and c.z_min_m + 2e-3 <= z0 <= c.z_max_m - 2e-3:
@@ -175,6 +178,7 @@ def test_recovery_from_an_infeasible_sine_to_a_hold(
     sc, res = _run(plant, ref, ref[0, 0])
     z, status = res.col("z_m"), res.col("status").astype(int)
     assert np.mean(status[k - 500 : k] & BIT != 0) > 0.5  # the sine was governed
+    assert not np.any(status & sg.SUPERVISION_MASK)  # no false alarm under the governor
     e = np.abs(z[k + 1000 :] - z_hold)
     assert np.all(e <= 0.5e-3), e.max()
 
@@ -190,4 +194,6 @@ def test_planned_moves_are_never_limited(name):
         res = runner.run(rig, pressure_noise(runner.n_steps, 200.0, 1))
     else:
         res = run_c(sc)
-    assert not np.any(res.col("status").astype(int) & BIT)
+    status = res.col("status").astype(int)
+    assert not np.any(status & BIT)
+    assert not np.any(status & sg.SUPERVISION_MASK)
