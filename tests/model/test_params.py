@@ -877,7 +877,7 @@ WARN_CASES: tuple[WarnCase, ...] = (
         "pressure-valid-below-supply",
         "controller.pressure_valid_max_Pa",
         "should be >= gas.supply_pressure_Pa",
-        setv("controller.pressure_valid_max_Pa", 7.8e5),
+        setv("controller.pressure_valid_max_Pa", 7.95e5),
     ),
     WarnCase(
         "velocity-estimator-slower-than-observer",

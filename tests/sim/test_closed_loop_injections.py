@@ -172,7 +172,7 @@ def test_the_library_layout_is_checked(monkeypatch):
     assert harness.bind(dll, "pam_sim_run", ("a",)) == {
         "signals": 21,
         "plant": 24,
-        "state": 24 + len(sg.STATE),  # the controller state after the plant's columns
+        "state": 24 + len(sg.CONTROLLER_STATE),  # the controller state after the plant's columns
     }
     monkeypatch.setattr(harness, "harness_layout", lambda: "t_s,z_m")
     with pytest.raises(LayoutError, match="harness.h spells the record"):
