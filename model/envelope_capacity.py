@@ -15,7 +15,7 @@ from pamgen.model.valve_flow import (
     ISO_6358,
     critical_pressure_ratio,
     flow_law_of,
-    valve_mass_flow,
+    valve_flow_limits,
 )
 
 __all__ = ["flow_capacity", "flow_capacity_bound"]
@@ -24,13 +24,14 @@ __all__ = ["flow_capacity", "flow_capacity_bound"]
 def flow_capacity(p: Any, prm: Any) -> tuple[Any, Any]:
     """The valve's full inflow (>= 0) and full outflow (<= 0) at the muscle pressure ``p``, kg/s.
 
-    Eq. (6) at the voltage limits, with ``p`` clamped to [p0, ps] (where the flow law holds).
+    Eq. (6) at the voltage limits, with ``p`` clamped to [p0, ps] (where the flow law holds);
+    in a view specialised for its heat capacity ratio
+    (:func:`pamgen.model.symbols.specialise`) the fitted flow function the law uses
+    (:func:`pamgen.model.valve_flow.valve_flow_limits`).
     """
-    g, v = prm.gas, prm.valve
+    g = prm.gas
     p_valve = ca.fmin(ca.fmax(p, g.ambient_pressure_Pa), g.supply_pressure_Pa)
-    return valve_mass_flow(p_valve, v.voltage_max_V, prm), valve_mass_flow(
-        p_valve, v.voltage_min_V, prm
-    )
+    return valve_flow_limits(p_valve, prm, getattr(prm, "flow_shape_eta", None))
 
 
 #: segments of the inscribed lower bound of the valve's full inflow, and the ratio by which
@@ -66,26 +67,27 @@ def flow_capacity_bound(p: Any, prm: Any) -> tuple[Any, Any]:
     (:data:`CAPACITY_IN_RATIO`), the outflow's are uniform up to the choked range, above which
     the bound is the choked line itself.  The gap to the exact flows (a few percent of the
     choked flow on the reference rig) is what a decision taken on the bound gives away;
-    ``tests/model/test_envelope.py`` checks the bound below the exact flows.
+    ``tests/model/test_envelope.py`` checks the bound below the exact flows.  The nodes are
+    :func:`flow_capacity`'s (the fitted flow function in a specialised view).
 
     Returns
     -------
     tuple of casadi.SX
         The inflow bound (>= 0) and the magnitude of the outflow bound (>= 0), kg/s.
     """
-    g, v = prm.gas, prm.valve
+    g = prm.gas
     p0, ps = g.ambient_pressure_Pa, g.supply_pressure_Pa
     p_c = ca.fmin(ca.fmax(p, p0), ps)
     b = _critical_ratio(prm)
     gap = (1.0 - b) * ps
     p_in = [ps - gap * CAPACITY_IN_RATIO**k for k in range(CAPACITY_IN_SEGMENTS)] + [ps]
-    m_in = [valve_mass_flow(x, v.voltage_max_V, prm) for x in p_in[:-1]] + [0.0]
+    m_in = [flow_capacity(x, prm)[0] for x in p_in[:-1]] + [0.0]
     inflow = _min_of_lines(p_c, list(zip(p_in, m_in, strict=True)), m_in[0])
     p_top = p0 / b
     p_out = [
         p0 + (p_top - p0) * (k / CAPACITY_OUT_SEGMENTS) for k in range(1, CAPACITY_OUT_SEGMENTS + 1)
     ]
-    m_out = [-valve_mass_flow(x, v.voltage_min_V, prm) for x in p_out]
+    m_out = [-flow_capacity(x, prm)[1] for x in p_out]
     choked = m_out[-1] / p_top * p_c
     outflow = _min_of_lines(p_c, [(p0, 0.0), *zip(p_out, m_out, strict=True)], choked)
     return inflow, outflow

@@ -50,7 +50,7 @@ from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
 from pamgen.model.gains import gain_size, split_gains
 from pamgen.model.governor_tracker import limits, track
 from pamgen.model.parameters import RigParams
-from pamgen.model.symbols import casadi_param_vector, with_constants
+from pamgen.model.symbols import casadi_param_vector, specialise, with_constants
 
 #: a governor state this many times beyond the rig's bounds is lost (as the law's own state)
 STATE_MARGIN = 100.0
@@ -336,6 +336,7 @@ def build_governor(params: RigParams) -> GovernorKernels:
 def _kept_governor(params: RigParams) -> GovernorKernels:
     prm_vec, prm = casadi_param_vector()
     with_constants(prm, params)  # the valve's flow law (generation-time)
+    specialise(prm, params)  # as the law's kernels: pam_ctrl_init refuses what contradicts it
     gains = ca.SX.sym("gains", gain_size())
     gst = ca.SX.sym("gov_state", len(sg.GOVERNOR_STATE))
     y = ca.SX.sym("meas", len(sg.MEAS))

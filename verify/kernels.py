@@ -24,6 +24,7 @@ from pamgen.model.truth.setup import equilibrium_pressure
 from pamgen.verify.golden import Oracle
 from pamgen.verify.governor_sil import check_ref_governor
 from pamgen.verify.report import CheckResult
+from pamgen.verify.startup import check_startup_update
 from pamgen.verify.tolerances import (
     EPS_F,
     Comparison,
@@ -531,4 +532,5 @@ KERNEL_CHECKS: tuple[Callable[[GeneratedController, Oracle, str], CheckResult], 
     check_traj_plan,
     check_truth_rk4_step,
     check_equilibrium_pressure,
+    check_startup_update,
 )

@@ -25,6 +25,8 @@ SECTION_MODULES = (
     "supervision",
     "supply",
     "table",
+    "feasibility",
+    "sampling",
     "precision",
 )
 
