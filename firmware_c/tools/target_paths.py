@@ -59,8 +59,8 @@ def category(status: int, first: bool, bits: dict[str, int], started: bool = Tru
 
     Not started, first sample, the supervision's reactions (hold, pressure fault stop, encoder
     fault stop, frozen encoder, a transient pressure fault), fault, re-initialisation, range
-    return, implausible sample (replaced by its prediction), normal, or the names of the other
-    bits.
+    return, implausible sample (replaced by its prediction), governed reference (the reference
+    governor acts), normal, or the names of the other bits.
     """
     names = {n for n, v in bits.items() if status & v}
     if not started:
@@ -86,6 +86,8 @@ def category(status: int, first: bool, bits: dict[str, int], started: bool = Tru
     rest = names - set(TRACKING_BITS)
     if rest <= {"Z_IMPLAUSIBLE", "P_IMPLAUSIBLE"} and rest:
         return "implausible sample"
+    if "REF_LIMITED" in rest and rest - {"REF_LIMITED"} <= {"Z_IMPLAUSIBLE", "P_IMPLAUSIBLE"}:
+        return "governed reference"
     return "normal" if not rest else "+".join(sorted(rest))
 
 

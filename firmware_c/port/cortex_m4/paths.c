@@ -11,7 +11,9 @@
  *  - at the step's inputs, for what no sensor of this board can produce (a non-finite position
  *    from an integer encoder, a reference outside the range, a corrupted state or disturbance
  *    estimate): the value is
- *    overwritten after the sensors are sampled and the reference is evaluated.
+ *    overwritten after the sensors are sampled and the reference is evaluated; a reference the
+ *    rig cannot follow (a 3 Hz sine added to the planned move) is what the reference governor
+ *    limits (REF_LIMITED).
  *
  * In the samples of a scenario's timing windows the step is measured as in bench.c: REPS calls
  * from a copy of the state between two SysTick reads (-icount shift=0: 40 instructions per
@@ -48,7 +50,18 @@
 #define K_INJECT 1000u
 #define READ_INIT 0u
 
-enum { SENSOR_Z = 0, SENSOR_P = 1, INPUT_Z = 2, INPUT_REF_Z = 3, INPUT_STATE = 4, INPUT_DIST = 5 };
+enum {
+    SENSOR_Z = 0,
+    SENSOR_P = 1,
+    INPUT_Z = 2,
+    INPUT_REF_Z = 3,
+    INPUT_STATE = 4,
+    INPUT_DIST = 5,
+    INPUT_REF_SINE = 6
+};
+/** Frequency of the added reference sine (INPUT_REF_SINE): beyond what the valve's flow follows
+ * at the scenario's amplitude [Hz]. */
+#define REF_SINE_HZ 3.0
 enum { FAULT_SET = 0, FAULT_ADD = 1, FAULT_HOLD = 2, FAULT_SCALE = 3 };
 
 typedef struct {
@@ -81,6 +94,8 @@ static const scenario_t scenarios[] = {
     {"z_impossible", SENSOR_Z, FAULT_SET, 1.0e8, K_INJECT + 1u, 3u, 0.0, 0.0},
     {"z_nan_input", INPUT_Z, FAULT_SET, NAN, K_INJECT, 3u, 0.0, 0.0},
     {"ref_outside", INPUT_REF_Z, FAULT_SET, 1.0, K_INJECT, 3u, 0.0, 0.0},
+    /* a non-finite reference: FAULT_REF (a finite one outside the range is governed) */
+    {"ref_nan", INPUT_REF_Z, FAULT_SET, NAN, K_INJECT, 3u, 0.0, 0.0},
     {"state_nan", INPUT_STATE, FAULT_SET, NAN, K_INJECT, 1u, 0.0, 0.0},
     /* the rig placed outside the range before the start: the return into it */
     {"start_above_range", SENSOR_P, FAULT_ADD, 0.0, 0u, 0u, 0.31, 0.0},
@@ -92,6 +107,8 @@ static const scenario_t scenarios[] = {
        desired pressure beyond its limits */
     {"dist_estimate_low", INPUT_DIST, FAULT_SET, -3000.0, K_INJECT, 1u, 0.0, 0.0},
     {"dist_estimate_high", INPUT_DIST, FAULT_SET, 3000.0, K_INJECT, 1u, 0.0, 0.0},
+    /* a reference the rig cannot follow: +-50 mm at 3 Hz added to the move (the governor) */
+    {"ref_sine_fast", INPUT_REF_SINE, FAULT_ADD, 0.05, K_INJECT, 300u, 0.0, 0.0},
 };
 #define N_SCENARIOS (sizeof scenarios / sizeof scenarios[0])
 
@@ -169,6 +186,15 @@ static void inject_inputs(pam_fw_t *fw, const scenario_t *s, uint32_t k)
         fw->ref.z_m = v;
     } else if (s->target == INPUT_DIST) {
         fw->state.rho_dis_N = v;
+    } else if (s->target == INPUT_REF_SINE) {
+        /* the sine and its derivatives, added to the planned reference */
+        const double w = 2.0 * 3.14159265358979323846 * REF_SINE_HZ;
+        const double t = (double)(k - s->start) * (double)fw->prm->controller_sample_period_s;
+        const double a = s->value;
+        fw->ref.z_m += (pam_real)(a * sin(w * t));
+        fw->ref.zdot_m_per_s += (pam_real)(a * w * cos(w * t));
+        fw->ref.zddot_m_per_s2 += (pam_real)(-a * w * w * sin(w * t));
+        fw->ref.zdddot_m_per_s3 += (pam_real)(-a * w * w * w * cos(w * t));
     } else {
         fw->state.z_err_hat_m = v;
     }
