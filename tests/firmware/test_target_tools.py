@@ -128,7 +128,8 @@ def test_paths_are_named_by_the_generated_status_bits():
     assert category(bits["RANGE_RETURN"], False, bits) == "range return"
     assert category(bits["Z_IMPLAUSIBLE"] | sat, False, bits) == "implausible sample"
     assert category(bits["REF_LIMITED"] | sat, False, bits) == "governed reference"
-    assert category(bits["REF_LIMITED"] | bits["Z_IMPLAUSIBLE"], False, bits) == "governed reference"
+    governed_implausible = bits["REF_LIMITED"] | bits["Z_IMPLAUSIBLE"]
+    assert category(governed_implausible, False, bits) == "governed reference"
     assert category(0, True, bits) == "first sample"
     stop, brake = bits["SAFE_STOP"], bits["BRAKE_REQUEST"]
     assert category(bits["P_FAULT"] | stop, False, bits) == "pressure fault stop"
