@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import zipfile
@@ -277,6 +278,13 @@ def test_caches_go_where_they_are_told_never_into_site_packages(runs):
     assert not any(runs["home"].rglob("*")), "something was written below $HOME"
 
 
+def _final_z(text: str) -> float:
+    """The firmware summary's final encoder reading (as test_firmware_host: within 10 counts)."""
+    m = re.search(r"final_z_meas_m=(\S+)", text)
+    assert m, text
+    return float(m.group(1))
+
+
 def test_the_firmware_skeleton_from_the_wheel_builds_host_and_m4f_and_runs_the_move(runs):
     """`pamgen firmware --out fw` and `pamgen generate --out fw/controller` from the wheel,
     outside the repository: the host build runs the example from power-on (start-up, then the
@@ -308,11 +316,11 @@ def test_the_firmware_skeleton_from_the_wheel_builds_host_and_m4f_and_runs_the_m
         )
         assert res.returncode == 0, res.stdout + res.stderr
         assert f"precision={precision}" in res.stdout and "faults=0" in res.stdout
-        assert "final_z_meas_m=0.05" in res.stdout  # the move's end, 50 mm
+        assert _final_z(res.stdout) == pytest.approx(0.05, abs=1e-5)  # the move's end, 50 mm
         assert "startup handover_s=" in res.stdout
     missing = cross_toolchain_missing()
     if missing:
         pytest.skip(missing)
     out = make("run-m4")
     assert "port=cortex-m4 precision=float" in out and "faults=0" in out
-    assert "startup handover_s=" in out and "final_z_meas_m=0.05" in out
+    assert "startup handover_s=" in out and _final_z(out) == pytest.approx(0.05, abs=1e-5)
