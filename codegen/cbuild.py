@@ -142,6 +142,7 @@ class GeneratedController:
         self._fn("ctrl_ack", ctypes.c_uint, [ptr, ptr, ptr, ptr, ptr, ctypes.c_uint])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
         self._fn("kernel_ctrl_update", None, [ptr] * 11)
+        self._fn("kernel_ref_governor", None, [ptr] * 8)
         r = self.real
         self._fn("kernel_ctrl_output", None, [ptr, r, r, r, r, ptr, ptr])
         self._fn("valve_lookup", self.real, [ptr])
@@ -220,7 +221,7 @@ class GeneratedController:
         braked: bool = False,
     ) -> tuple[np.ndarray, int]:
         """``<prefix>_ctrl_init``; returns (state, start-up bits)."""
-        st = self.buf(len(sg.STATE))
+        st = self.buf(len(sg.CONTROLLER_STATE))
         p, g, y, r = self.buf(prm), self.gains_struct(prm, gains), self.buf(meas), self.buf(ref)
         status = self._c_ctrl_init(
             self._p(p), self._p(g), self._p(y), self._p(r), int(bool(braked)), self._p(st)
@@ -285,6 +286,28 @@ class GeneratedController:
             float(direct[0]),
             float(u_direct[0]),
         )
+
+    def governor(
+        self,
+        prm: np.ndarray,
+        gains: np.ndarray,
+        gov_state: np.ndarray,
+        meas: Sequence[float],
+        ref: Sequence[float],
+        struct: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """``<prefix>_kernel_ref_governor``: (governed reference, governor state, status).
+
+        ``struct``: a :meth:`gains_struct` of ``prm`` and ``gains`` made once for many calls.
+        """
+        n = len(sg.STATE)
+        st = self.buf(len(sg.CONTROLLER_STATE))
+        st[n:] = self.buf(gov_state)
+        g = self.gains_struct(prm, gains) if struct is None else struct
+        p, y, r = self.buf(prm), self.buf(meas), self.buf(ref)
+        ref_gov, status = self.buf(len(sg.REF)), self.buf(1)
+        self._c_kernel_ref_governor(*(self._p(a) for a in (p, g, st, y, r, ref_gov, st, status)))
+        return ref_gov.astype(float), st[n:].astype(float), float(status[0])
 
     def output(
         self, prm: np.ndarray, u_table: float, status: float, direct: float, u_direct: float

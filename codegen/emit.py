@@ -41,7 +41,7 @@ from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NE
 from pamgen.model.param_io import ParameterError
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
 from pamgen.model.plant import PLANT_STATES
-from pamgen.model.supervision import NOT_STARTED
+from pamgen.model.supervision import NOT_STARTED, TRACKING
 from pamgen.model.trajectory import PLAN_FIELDS
 from pamgen.model.truth.plant import TRUTH_STATES
 
@@ -173,7 +173,7 @@ def render_sources(
             for g in GAIN_FIELDS
             for j in range(g.length)
         ],
-        "state": sg.STATE,
+        "state": sg.CONTROLLER_STATE,
         "meas": sg.MEAS,
         "ref": sg.REF,
         "diag": sg.DIAG,
@@ -183,6 +183,7 @@ def render_sources(
         "not_tracking_mask": sg.NOT_TRACKING_MASK,
         "supervision_mask": sg.SUPERVISION_MASK,
         "not_started_mode": c_literal(NOT_STARTED, nm.P),
+        "tracking_mode": c_literal(TRACKING, nm.P),
         "start_bits": [(n, b, _prefixed(doc, prefix)) for n, b, doc in sg.START_BITS],
         "state_machine": _prefixed(sg.STATE_MACHINE_DOC, prefix).splitlines(),
         "plant_states": PLANT_STATES,

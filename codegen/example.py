@@ -129,6 +129,16 @@ REACTIONS: tuple[Reaction, ...] = (
         "controlled stop at rest): engage it if the rig has one.",
         "app->brake_request = 1;",
     ),
+    Reaction(
+        "REF_LIMITED",
+        "the reference asks for more than the rig can do (pressure beyond the limits, more "
+        "flow than the valve gives at this pressure, a jump, a position outside the range): "
+        "the controller follows a governed reference that stays inside the envelope and "
+        "rejoins the reference once it fits (never during SAFE_STOP, which ignores the "
+        "reference). The loop keeps running; persistently, plan slower moves (check them with "
+        "{p}_traj_check).",
+        "++app->n_ref_limited;",
+    ),
 )
 
 #: reaction to a bit without an entry above: stop on a fault bit, count otherwise

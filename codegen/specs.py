@@ -38,6 +38,7 @@ from pamgen.model import controller_step as cs
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import COORDS, build_kernels
 from pamgen.model.gains import gains_status_function
+from pamgen.model.governor import build_governor, governor_initial_state, governor_step
 from pamgen.model.move_check import build_move_margin
 from pamgen.model.parameters import RigParams
 from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
@@ -66,13 +67,18 @@ def _src(fn: Any) -> str:
     return f"{fn.__module__.removeprefix('pamgen.')}.{fn.__qualname__}"
 
 
-def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
+def derived_constants(
+    k: Any, gov: Any = None
+) -> tuple[Hoisted, ca.Function, ca.Function, Hoisted | None]:
     """The controller step split into derived constants and the per-sample rest.
 
     Parameters
     ----------
     k : ControllerKernels
         The symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
+    gov : GovernorKernels, optional
+        The reference governor (:func:`pamgen.model.governor.build_governor`): its
+        parameter-only work is hoisted too, its derived constants follow the update's.
 
     Returns
     -------
@@ -81,18 +87,28 @@ def derived_constants(k: Any) -> tuple[Hoisted, ca.Function, ca.Function]:
         ``hoisted.init(prm, gains) -> derived`` (:func:`pamgen.codegen.hoist.hoist`: the same
         operations, so the same values as ``ctrl_update``).
     derive : casadi.Function
-        ``gains_derive(prm, gains) -> derived``.
+        ``gains_derive(prm, gains) -> derived``: the update's derived constants, then the
+        governor's.
     gains_all : casadi.Function
         ``gains_compute(prm) -> (gains, derived)``.
+    governor : Hoisted or None
+        The governor kernel likewise (its derived constants at ``hoisted.n_derived`` on).
     """
     upd = hoist(k.update_traced, (0, 1), 2, "gains_derive")
     prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
-    g = k.gains(prm)
-    gains_all = ca.Function(
-        "gains_compute", [prm], [g, upd.init(prm, g)], ["prm"], ["gains", "derived"],
+    gains = ca.SX.sym("gains", k.gains.sparsity_out(0))
+    gh = None if gov is None else hoist(gov.step, (0, 1), 2, "governor_derive")
+    parts = [upd.init(prm, gains)] + ([] if gh is None else [gh.init(prm, gains)])
+    derive = ca.Function(
+        "gains_derive", [prm, gains], [ca.vertcat(*parts)], ["prm", "gains"], ["derived"],
         {"live_variables": False},
     )  # fmt: skip
-    return upd, upd.init, gains_all
+    g = k.gains(prm)
+    gains_all = ca.Function(
+        "gains_compute", [prm], [g, derive(prm, g)], ["prm"], ["gains", "derived"],
+        {"live_variables": False},
+    )  # fmt: skip
+    return upd, derive, gains_all, gh
 
 
 def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
@@ -110,6 +126,35 @@ def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
 
 def _state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
     return signal_arg(nm, "state", sg.STATE, name, const, doc)
+
+
+def _gov_state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
+    return signal_arg(nm, "state", sg.GOVERNOR_STATE, name, const, doc)
+
+
+def with_governor_init(law: ca.Function, gov: Any, name: str) -> ca.Function:
+    """``law`` (``ctrl_init`` or ``ctrl_ack``) with the governor's init appended to its state.
+
+    The governor starts from the call's measurement and reference (``ref_governor_init``)
+    whatever the law decides: a refused start leaves the state not started, in which
+    ``pam_ctrl_step`` runs neither, and the next successful init or ack starts both again.
+    """
+    syms = [ca.SX.sym(law.name_in(i), law.sparsity_in(i)) for i in range(law.n_in())]
+    outs = law.call(syms)
+    by = dict(zip(law.name_in(), syms, strict=True))
+    gov_state = gov.init(*(by[n] for n in gov.init.name_in()))
+    return ca.Function(
+        name,
+        syms,
+        [ca.vertcat(outs[0], gov_state), *outs[1:]],
+        law.name_in(),
+        law.name_out(),
+        {"live_variables": False},
+    )
+
+
+def _controller_state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
+    return signal_arg(nm, "state", sg.CONTROLLER_STATE, name, const, doc)
 
 
 def _meas(nm: Naming) -> CArg:
@@ -171,8 +216,13 @@ def kernel_specs(
         nm, True, f"gains and derived constants ({nm.p}_gains_compute or {nm.p}_gains_derive)"
     )
     gains_io = gains_arg(nm, False, "gains read; derived[] written")
-    upd, derive, _ = derived_constants(k)
+    gov = build_governor(params)
+    upd, derive, _, gh = derived_constants(k, gov)
+    assert gh is not None
     derived = CArg("", "gains", [f"gains->derived[{i}]" for i in range(upd.n_derived)])
+    gov_derived = CArg(
+        "", "gains", [f"gains->derived[{upd.n_derived + i}]" for i in range(gh.n_derived)]
+    )
     sc = _scalars(nm)
     x_in = _truth_x(nm, "x", True, "state of the simulated rig")
     specs = {
@@ -191,13 +241,14 @@ def kernel_specs(
         ),
         "derive": KernelSpec(
             "gains_derive",
-            "The derived constants of pam_kernel_ctrl_update (gains->derived): everything "
-            "the step computes from the parameters and the gains alone. Call after changing "
-            "a gain or a parameter by hand; pam_gains_compute calls it.",
+            "The derived constants of pam_kernel_ctrl_update and pam_kernel_ref_governor "
+            "(gains->derived, in that order): everything the step computes from the parameters "
+            "and the gains alone. Call after changing a gain or a parameter by hand; "
+            "pam_gains_compute calls it.",
             derive,
             [params_arg(nm), gains_io],
-            [derived],
-            source="hoist.hoist of " + _src(cs.sample_step),
+            [CArg("", "gains", derived.bindings + gov_derived.bindings)],
+            source=f"hoist.hoist of {_src(cs.sample_step)} and {_src(governor_step)}",
         ),
         "update": KernelSpec(
             "kernel_ctrl_update",
@@ -234,6 +285,45 @@ def kernel_specs(
             trace=k.update_trace,
             source=_src(cs.sample_step),
         ),  # state_next may be the state itself
+        "governor": KernelSpec(
+            "kernel_ref_governor",
+            "The reference governor (model/governor.py): the caller's reference as it is while "
+            "it fits the rig's envelope (the pressure limits, the valve's usable flow at the "
+            "measured pressure) and continues the last sample; else a governed reference "
+            "inside the envelope that rejoins it once it fits (REF_LIMITED).",
+            gh.step,
+            [
+                params_arg(nm),
+                gains_in,
+                gov_derived,
+                _gov_state(nm, "state", True, "the governor's state of the previous sample"),
+                _meas(nm),
+                _ref(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+            ],
+            [
+                _ref(nm, "ref_gov", False, "the reference the tracking law follows"),
+                _gov_state(nm, "state_next", False, "the governor's state (may be state)"),
+                scalar_out(
+                    nm,
+                    "status",
+                    f"{nm.P}_STATUS_REF_LIMITED while the governor acts, {nm.P}_STATUS_STATE_RESET "
+                    "when its state was lost and re-initialised (a real)",
+                ),
+            ],
+            inplace={1: 3},
+            source=_src(governor_step),
+        ),
+        "governor_init": KernelSpec(
+            "kernel_ref_governor_init",
+            "The reference governor's state at a hand-over (model/governor.py): transparent at "
+            "the reference when it is valid, else at rest at the measured position clamped into "
+            "the range. pam_ctrl_init and pam_ctrl_ack include it; pam_ctrl_step calls it while "
+            "a safe stop or hold runs, at rest at the stop's reference.",
+            gov.init,
+            [params_arg(nm), gains_in, _meas(nm), _ref(nm)],
+            [_gov_state(nm, "state", False, "the governor's initial state")],
+            source=_src(governor_initial_state),
+        ),
         "output": KernelSpec(
             "kernel_ctrl_output",
             "The table's effective voltage carried across the dead zone (or the direct voltage), "
@@ -256,11 +346,12 @@ def kernel_specs(
             "kernel_ctrl_init",
             "Initialise the state at a hand-over (the kernel of pam_ctrl_init): from the first "
             "measurement and reference, with the model trusted (disturbance estimate 0, force "
-            "estimate the measured force). Refuses (status non-zero, the not-started state "
-            "written) a reading outside validity and, at rest and unbraked, a pressure that "
-            "does not hold the load (PAM_START_*); a reference outside the range or beyond "
-            "the rig's kinematic bounds counts as rest at the measured position.",
-            k.init,
+            "estimate the measured force), and the reference governor's (transparent: at the "
+            "reference). Refuses (status non-zero, the not-started state written) a reading "
+            "outside validity and, at rest and unbraked, a pressure that does not hold the load "
+            "(PAM_START_*); a reference outside the range or beyond the rig's kinematic bounds "
+            "counts as rest at the measured position.",
+            with_governor_init(k.init, gov, "kernel_ctrl_init"),
             [
                 params_arg(nm),
                 gains_in,
@@ -269,19 +360,22 @@ def kernel_specs(
                 scalar_in(nm, "braked", "non-zero: a brake holds the load [1]"),
             ],
             [
-                _state(nm, "state", False, "the initial state (not started when refused)"),
+                _controller_state(
+                    nm, "state", False, "the initial state (not started when refused)"
+                ),
                 scalar_out(
                     nm, "status", "the PAM_START_* bits that refused, as a real (0: started)"
                 ),
             ],
-            source=_src(cs.start_state),
+            source=f"{_src(cs.start_state)} and {_src(governor_initial_state)}",
         ),
         "ack": KernelSpec(
             "kernel_ctrl_ack",
             "Acknowledge a latched sensor fault (the kernel of pam_ctrl_ack): with the checks "
             "of pam_ctrl_init, and an encoder fault refused while the encoder still repeats the "
-            "reading it froze at; acknowledged, the state starts afresh from this sample.",
-            k.ack,
+            "reading it froze at; acknowledged, the state starts afresh from this sample (the "
+            "governor's as at pam_ctrl_init).",
+            with_governor_init(k.ack, gov, "kernel_ctrl_ack"),
             [
                 params_arg(nm),
                 gains_in,
@@ -291,11 +385,13 @@ def kernel_specs(
                 scalar_in(nm, "braked", "non-zero: a brake holds the load [1]"),
             ],
             [
-                _state(nm, "state_next", False, "the state after the call (may be state)"),
+                _controller_state(
+                    nm, "state_next", False, "the state after the call (may be state)"
+                ),
                 scalar_out(nm, "status", "0 or the PAM_START_* bits that refused, as a real"),
             ],
             inplace={0: 2},
-            source=_src(cs.ack_state),
+            source=f"{_src(cs.ack_state)} and {_src(governor_initial_state)}",
         ),
         "equilibrium": KernelSpec(
             "kernel_equilibrium_pressure",
@@ -580,7 +676,8 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             f"One controller sample: call once per sample period ({nm.P}_SAMPLE_PERIOD_US us). "
             "Updates *state in place, writes *out. No input, however bad, produces a "
             "non-finite or out-of-limit command or a non-finite state. "
-            f"{nm.p}_kernel_ctrl_update, {nm.p}_valve_lookup, {nm.p}_kernel_ctrl_output.",
+            f"{nm.p}_kernel_ref_governor, {nm.p}_kernel_ctrl_update on the governed reference, "
+            f"{nm.p}_valve_lookup, {nm.p}_kernel_ctrl_output.",
             f"the status bits ({nm.P}_STATUS_*, see the states above)",
         ),
         "equilibrium_pressure": RuntimeFn(

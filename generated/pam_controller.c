@@ -5,8 +5,9 @@
  * Generated — do not edit. Regenerate with `make generate` (pamgen generate).
  * Template: codegen/templates/controller.c.jinja
  * Model functions:
- *   model.controller_state.start_state
- *   model.controller_state.ack_state
+ *   model.controller_state.start_state and model.governor.governor_initial_state
+ *   model.controller_state.ack_state and model.governor.governor_initial_state
+ *   model.governor.governor_step
  *   model.controller_step.sample_step
  *   model.controller_step._output
  *   model.plant.build_equilibrium_pressure
@@ -16,10 +17,11 @@
 
 /**
  * Initialise the state at a hand-over (the kernel of pam_ctrl_init): from the first measurement and
- * reference, with the model trusted (disturbance estimate 0, force estimate the measured force).
- * Refuses (status non-zero, the not-started state written) a reading outside validity and, at rest
- * and unbraked, a pressure that does not hold the load (PAM_START_*); a reference outside the range
- * or beyond the rig's kinematic bounds counts as rest at the measured position.
+ * reference, with the model trusted (disturbance estimate 0, force estimate the measured force),
+ * and the reference governor's (transparent: at the reference). Refuses (status non-zero, the
+ * not-started state written) a reading outside validity and, at rest and unbraked, a pressure that
+ * does not hold the load (PAM_START_*); a reference outside the range or beyond the rig's kinematic
+ * bounds counts as rest at the measured position.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -31,7 +33,8 @@
  * @param[out] state pam_state_t: the initial state (not started when refused)
  * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
  *
- * Generated from model.controller_state.start_state (200 operations).
+ * Generated from model.controller_state.start_state and model.governor.governor_initial_state (222
+ * operations).
  */
 void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                           const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
@@ -264,19 +267,756 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w254 = PAM_SELECT(w101, PAM_R(3.0), PAM_R(0.0));
     state->sup_mode = w254;
     state->stop_v_m_per_s = PAM_R(0.0);
-    const pam_real w255 = PAM_SELECT(w28, PAM_R(2.0), PAM_R(0.0));
-    const pam_real w256 = PAM_SELECT(w12, PAM_R(1.0), PAM_R(0.0)) + w255;
-    const pam_real w258 = PAM_SELECT(w87, PAM_R(4.0), PAM_R(0.0));
-    const pam_real w259 = w256 + w258;
-    const pam_real w261 = PAM_SELECT(w100, PAM_R(16.0), PAM_R(0.0));
-    const pam_real w262 = w259 + w261;
-    *status = w262;
+    const bool w255 = prm->controller_z_min_m <= ref->z_m;
+    const bool w256 = ref->z_m <= prm->controller_z_max_m;
+    const bool w257 = PAM_AND(w255, w256);
+    const pam_real w258 = PAM_FABS(ref->zdot_m_per_s);
+    const bool w259 = w258 <= gains->plaus[1];
+    const bool w260 = PAM_AND(w257, w259);
+    const pam_real w261 = PAM_FABS(ref->zddot_m_per_s2);
+    const bool w262 = w261 <= gains->plaus[0];
+    const bool w263 = PAM_AND(w260, w262);
+    const pam_real w264 = PAM_FABS(ref->zdddot_m_per_s3);
+    const bool w265 = w264 <= gains->plaus[2];
+    const bool w266 = PAM_AND(w263, w265);
+    const pam_real w269 = PAM_FABS(meas->z_m);
+    const bool w270 = w269 <= PAM_R(1e+30);
+    const pam_real w271 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+    const pam_real w272 = PAM_FMIN(w271, prm->controller_z_max_m);
+    const pam_real w275 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w276 = PAM_R(0.5) * w275;
+    const pam_real w278 = PAM_SELECT(w270, w272, w276);
+    const pam_real w280 = PAM_SELECT(w266, ref->z_m, w278);
+    state->z_gov_m = w280;
+    const pam_real w281 = PAM_SELECT(w266, ref->zdot_m_per_s, PAM_R(0.0));
+    state->zdot_gov_m_per_s = w281;
+    const pam_real w282 = PAM_SELECT(w266, ref->zddot_m_per_s2, PAM_R(0.0));
+    state->zddot_gov_m_per_s2 = w282;
+    state->z_lowpass_m = w280;
+    state->zdot_lowpass_m_per_s = w281;
+    state->gov_blend = PAM_R(1.0);
+    state->fit_time_s = PAM_R(0.5);
+    const pam_real w283 = PAM_SELECT(w28, PAM_R(2.0), PAM_R(0.0));
+    const pam_real w284 = PAM_SELECT(w12, PAM_R(1.0), PAM_R(0.0)) + w283;
+    const pam_real w286 = PAM_SELECT(w87, PAM_R(4.0), PAM_R(0.0));
+    const pam_real w287 = w284 + w286;
+    const pam_real w289 = PAM_SELECT(w100, PAM_R(16.0), PAM_R(0.0));
+    const pam_real w290 = w287 + w289;
+    *status = w290;
+}
+
+/**
+ * The reference governor (model/governor.py): the caller's reference as it is while it fits the
+ * rig's envelope (the pressure limits, the valve's usable flow at the measured pressure) and
+ * continues the last sample; else a governed reference inside the envelope that rejoins it once it
+ * fits (REF_LIMITED).
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] ref_gov pam_ref_t: the reference the tracking law follows
+ * @param[out] state_next pam_state_t: the governor's state (may be state)
+ * @param[out] status scalar: PAM_STATUS_REF_LIMITED while the governor acts, PAM_STATUS_STATE_RESET
+ *     when its state was lost and re-initialised (a real)
+ *
+ * Generated from model.governor.governor_step (601 operations).
+ */
+void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
+                             const pam_state_t *state, const pam_meas_t *meas,
+                             const pam_ref_t *ref, pam_ref_t *ref_gov, pam_state_t *state_next,
+                             pam_real *status)
+{
+    const pam_real w1 = PAM_FABS(ref->z_m);
+    const bool w3 = w1 <= PAM_R(1e+30);
+    const pam_real w5 = PAM_FABS(ref->zdot_m_per_s);
+    const bool w6 = w5 <= PAM_R(1e+30);
+    const bool w7 = PAM_AND(w3, w6);
+    const pam_real w9 = PAM_FABS(ref->zddot_m_per_s2);
+    const bool w10 = w9 <= PAM_R(1e+30);
+    const bool w11 = PAM_AND(w7, w10);
+    const pam_real w13 = PAM_FABS(ref->zdddot_m_per_s3);
+    const bool w14 = w13 <= PAM_R(1e+30);
+    const bool w15 = PAM_AND(w11, w14);
+    const pam_real w16 = state->z_gov_m;
+    const pam_real w18 = w16 - gains->derived[52];
+    const pam_real w19 = PAM_FABS(w18);
+    const bool w21 = w19 <= gains->derived[53];
+    const pam_real w22 = state->zdot_gov_m_per_s;
+    const pam_real w23 = PAM_FABS(w22);
+    const bool w25 = w23 <= gains->derived[54];
+    const bool w26 = PAM_AND(w21, w25);
+    const pam_real w27 = state->zddot_gov_m_per_s2;
+    const pam_real w28 = PAM_FABS(w27);
+    const bool w30 = w28 <= gains->derived[55];
+    const bool w31 = PAM_AND(w26, w30);
+    const pam_real w32 = state->z_lowpass_m;
+    const pam_real w33 = w32 - gains->derived[52];
+    const pam_real w34 = PAM_FABS(w33);
+    const bool w35 = w34 <= gains->derived[53];
+    const bool w36 = PAM_AND(w31, w35);
+    const pam_real w37 = state->zdot_lowpass_m_per_s;
+    const pam_real w38 = PAM_FABS(w37);
+    const bool w39 = w38 <= gains->derived[54];
+    const bool w40 = PAM_AND(w36, w39);
+    const pam_real w42 = state->gov_blend;
+    const bool w43 = PAM_R(0.0) <= w42;
+    const bool w44 = PAM_AND(w40, w43);
+    const bool w46 = w42 <= PAM_R(1.0);
+    const bool w47 = PAM_AND(w44, w46);
+    const pam_real w48 = state->fit_time_s;
+    const bool w49 = PAM_R(0.0) <= w48;
+    const bool w50 = PAM_AND(w47, w49);
+    const bool w52 = w48 <= PAM_R(0.5);
+    const bool w53 = PAM_AND(w50, w52);
+    const bool w55 = prm->controller_z_min_m <= ref->z_m;
+    const bool w57 = ref->z_m <= prm->controller_z_max_m;
+    const bool w58 = PAM_AND(w55, w57);
+    const bool w60 = w5 <= gains->plaus[1];
+    const bool w61 = PAM_AND(w58, w60);
+    const bool w63 = w9 <= gains->plaus[0];
+    const bool w64 = PAM_AND(w61, w63);
+    const bool w66 = w13 <= gains->plaus[2];
+    const bool w67 = PAM_AND(w64, w66);
+    const pam_real w73 = PAM_FMAX(ref->zdot_m_per_s, gains->derived[57]);
+    const pam_real w74 = PAM_FMIN(w73, gains->plaus[1]);
+    const pam_real w76 = w74 / prm->load_friction_tanh_velocity_m_per_s;
+    const pam_real w78 = PAM_FMAX(w76, (-PAM_R(9.0)));
+    const pam_real w80 = PAM_FMIN(w78, PAM_R(9.0));
+    const pam_real w82 = w80 * w80;
+    const pam_real w83 = PAM_R(1.3354484740268902e-08) * w82;
+    const pam_real w85 = w83 + PAM_R(2.0608964714819832e-05);
+    const pam_real w86 = w85 * w82;
+    const pam_real w88 = w86 + PAM_R(0.003495581660621626);
+    const pam_real w89 = w88 * w82;
+    const pam_real w91 = w89 + PAM_R(0.13381020475075295);
+    const pam_real w92 = w91 * w82;
+    const pam_real w94 = w92 + PAM_R(0.9999999794450839);
+    const pam_real w95 = w80 * w94;
+    const pam_real w97 = PAM_R(7.776488449781627e-07) * w82;
+    const pam_real w99 = w97 + PAM_R(0.00032856237201159657);
+    const pam_real w100 = w99 * w82;
+    const pam_real w102 = w100 + PAM_R(0.025876958452556015);
+    const pam_real w103 = w102 * w82;
+    const pam_real w105 = w103 + PAM_R(0.46714336075339835);
+    const pam_real w106 = w105 * w82;
+    const pam_real w107 = w106 + PAM_R(1.0);
+    const pam_real w108 = w95 / w107;
+    const pam_real w109 = prm->load_coulomb_friction_N * w108;
+    const pam_real w110 = gains->derived[56] + w109;
+    const pam_real w112 = prm->load_viscous_friction_Ns_per_m * w74;
+    const pam_real w113 = w110 + w112;
+    const pam_real w115 = PAM_FMAX(ref->z_m, prm->controller_z_min_m);
+    const pam_real w116 = PAM_FMIN(w115, prm->controller_z_max_m);
+    const pam_real w117 = prm->muscle_area_coeffs[5] * w116;
+    const pam_real w119 = w117 + prm->muscle_area_coeffs[4];
+    const pam_real w120 = w119 * w116;
+    const pam_real w122 = w120 + prm->muscle_area_coeffs[3];
+    const pam_real w123 = w122 * w116;
+    const pam_real w125 = w123 + prm->muscle_area_coeffs[2];
+    const pam_real w126 = w125 * w116;
+    const pam_real w128 = w126 + prm->muscle_area_coeffs[1];
+    const pam_real w129 = w128 * w116;
+    const pam_real w131 = w129 + prm->muscle_area_coeffs[0];
+    const pam_real w132 = w113 / w131;
+    const pam_real w133 = prm->gas_ambient_pressure_Pa + w132;
+    const pam_real w134 = prm->controller_pressure_min_Pa - w133;
+    const pam_real w136 = prm->load_mass_kg / w131;
+    const pam_real w137 = w134 / w136;
+    const pam_real w138 = PAM_FMIN(w137, PAM_R(0.0));
+    const bool w139 = w138 <= ref->zddot_m_per_s2;
+    const pam_real w141 = prm->controller_pressure_max_Pa - w133;
+    const pam_real w142 = w141 / w136;
+    const pam_real w143 = PAM_FMAX(w142, PAM_R(0.0));
+    const bool w144 = ref->zddot_m_per_s2 <= w143;
+    const bool w145 = PAM_AND(w139, w144);
+    const bool w146 = PAM_AND(w67, w145);
+    const pam_real w150 = meas->p_Pa - prm->sensors_pressure_offset_Pa;
+    const pam_real w151 = PAM_FABS(w150);
+    const bool w152 = w151 <= PAM_R(1e+30);
+    const pam_real w156 = PAM_SELECT(w152, w150, prm->controller_pressure_max_Pa);
+    const pam_real w157 = PAM_FMAX(w156, prm->gas_ambient_pressure_Pa);
+    const pam_real w159 = PAM_FMIN(w157, prm->gas_supply_pressure_Pa);
+    const pam_real w160 = gains->derived[60] * w159;
+    const pam_real w161 = -w160;
+    const pam_real w164 = gains->derived[61] * w159;
+    const pam_real w165 = gains->derived[62] - w164;
+    const pam_real w166 = PAM_FMIN(w161, w165);
+    const pam_real w168 = gains->derived[63] * w159;
+    const pam_real w170 = w168 - gains->derived[64];
+    const pam_real w171 = PAM_FMIN(w166, w170);
+    const pam_real w173 = gains->derived[65] * w159;
+    const pam_real w175 = w173 - gains->derived[66];
+    const pam_real w176 = PAM_FMIN(w171, w175);
+    const pam_real w178 = gains->derived[67] * w159;
+    const pam_real w180 = w178 - gains->derived[68];
+    const pam_real w181 = PAM_FMIN(w176, w180);
+    const pam_real w183 = gains->derived[69] * w159;
+    const pam_real w185 = w183 - gains->derived[70];
+    const pam_real w186 = PAM_FMIN(w181, w185);
+    const pam_real w188 = gains->derived[71] * w159;
+    const pam_real w190 = w188 - gains->derived[72];
+    const pam_real w191 = PAM_FMIN(w186, w190);
+    const pam_real w193 = gains->derived[73] * w116;
+    const pam_real w195 = w193 + gains->derived[74];
+    const pam_real w196 = w195 * w116;
+    const pam_real w198 = w196 + prm->muscle_volume_coeffs[1];
+    const pam_real w200 = w198 / gains->derived[58];
+    const pam_real w201 = w200 * w74;
+    const pam_real w202 = w201 * w133;
+    const pam_real w204 = prm->muscle_volume_coeffs[3] * w116;
+    const pam_real w206 = w204 + prm->muscle_volume_coeffs[2];
+    const pam_real w207 = w206 * w116;
+    const pam_real w208 = w207 + prm->muscle_volume_coeffs[1];
+    const pam_real w209 = w208 * w116;
+    const pam_real w211 = w209 + prm->muscle_volume_coeffs[0];
+    const pam_real w213 = w211 / gains->derived[75];
+    const pam_real w214 = w213 * w113;
+    const pam_real w216 = gains->derived[76] * w116;
+    const pam_real w218 = w216 + gains->derived[77];
+    const pam_real w219 = w218 * w116;
+    const pam_real w221 = w219 + gains->derived[78];
+    const pam_real w222 = w221 * w116;
+    const pam_real w224 = w222 + gains->derived[79];
+    const pam_real w225 = w224 * w116;
+    const pam_real w226 = w225 + prm->muscle_area_coeffs[1];
+    const pam_real w227 = w226 / w131;
+    const pam_real w228 = w227 * w74;
+    const pam_real w229 = w214 * w228;
+    const pam_real w230 = w229 / w131;
+    const pam_real w231 = w202 - w230;
+    const pam_real w232 = w213 / w131;
+    const pam_real w233 = prm->load_mass_kg * w228;
+    const pam_real w234 = prm->load_viscous_friction_Ns_per_m - w233;
+    const pam_real w235 = w232 * w234;
+    const pam_real w236 = w201 * w136;
+    const pam_real w237 = w235 + w236;
+    const pam_real w238 = w237 * ref->zddot_m_per_s2;
+    const pam_real w239 = w231 + w238;
+    const pam_real w240 = w191 + w239;
+    const pam_real w241 = w213 * w136;
+    const pam_real w242 = w240 / w241;
+    const pam_real w243 = -w242;
+    const bool w244 = w243 <= ref->zdddot_m_per_s3;
+    const pam_real w248 = gains->derived[82] * w159;
+    const pam_real w249 = gains->derived[83] + w248;
+    const pam_real w250 = PAM_FMIN(gains->derived[81], w249);
+    const pam_real w253 = gains->derived[84] * w159;
+    const pam_real w254 = gains->derived[85] + w253;
+    const pam_real w255 = PAM_FMIN(w250, w254);
+    const pam_real w258 = gains->derived[86] * w159;
+    const pam_real w259 = gains->derived[87] + w258;
+    const pam_real w260 = PAM_FMIN(w255, w259);
+    const pam_real w263 = gains->derived[88] * w159;
+    const pam_real w264 = gains->derived[89] + w263;
+    const pam_real w265 = PAM_FMIN(w260, w264);
+    const pam_real w268 = gains->derived[90] * w159;
+    const pam_real w269 = gains->derived[91] - w268;
+    const pam_real w270 = PAM_FMIN(w265, w269);
+    const pam_real w271 = w270 - w239;
+    const pam_real w272 = w271 / w241;
+    const bool w273 = ref->zdddot_m_per_s3 <= w272;
+    const bool w274 = PAM_AND(w244, w273);
+    const bool w275 = !w274;
+    const bool w276 = PAM_OR(w275, w274);
+    const bool w277 = PAM_AND(w275, w276);
+    bool w334 = false;
+    if (w277) {
+        const pam_real w279 = gains->derived[59] * w159;
+        const pam_real w280 = prm->gas_ambient_pressure_Pa / w159;
+        const pam_real w281 = PAM_R(1.0) - w280;
+        const pam_real w282 = PAM_FMAX(w281, PAM_R(0.0));
+        const pam_real w284 = PAM_FMIN(w282, PAM_R(0.47171821228282584));
+        const pam_real w285 = PAM_SQRT(w284);
+        const pam_real w287 = (-PAM_R(0.0046603349901047884)) * w284;
+        const pam_real w289 = w287 + PAM_R(0.001727695602601893);
+        const pam_real w291 = PAM_R(2.1199096705650082) * w284;
+        const pam_real w292 = w289 * w291;
+        const pam_real w294 = w292 + (-PAM_R(0.006687360389974725));
+        const pam_real w295 = w294 * w291;
+        const pam_real w297 = w295 + (-PAM_R(0.014184088365516523));
+        const pam_real w298 = w297 * w291;
+        const pam_real w300 = w298 + (-PAM_R(0.06610367965365402));
+        const pam_real w301 = w300 * w291;
+        const pam_real w303 = w301 + (-PAM_R(0.5219180095086458));
+        const pam_real w304 = w303 * w291;
+        const pam_real w306 = w304 + PAM_R(2.065354934656013);
+        const pam_real w307 = w285 * w306;
+        const pam_real w308 = w279 * w307;
+        const pam_real w309 = w241 * ref->zdddot_m_per_s3;
+        const pam_real w310 = w239 + w309;
+        const bool w311 = w308 <= w310;
+        const pam_real w313 = w159 / prm->gas_supply_pressure_Pa;
+        const pam_real w314 = PAM_R(1.0) - w313;
+        const pam_real w315 = PAM_FMAX(w314, PAM_R(0.0));
+        const pam_real w316 = PAM_FMIN(w315, PAM_R(0.47171821228282584));
+        const pam_real w317 = PAM_SQRT(w316);
+        const pam_real w318 = (-PAM_R(0.0046603349901047884)) * w316;
+        const pam_real w319 = w318 + PAM_R(0.001727695602601893);
+        const pam_real w320 = PAM_R(2.1199096705650082) * w316;
+        const pam_real w321 = w319 * w320;
+        const pam_real w322 = w321 + (-PAM_R(0.006687360389974725));
+        const pam_real w323 = w322 * w320;
+        const pam_real w324 = w323 + (-PAM_R(0.014184088365516523));
+        const pam_real w325 = w324 * w320;
+        const pam_real w326 = w325 + (-PAM_R(0.06610367965365402));
+        const pam_real w327 = w326 * w320;
+        const pam_real w328 = w327 + (-PAM_R(0.5219180095086458));
+        const pam_real w329 = w328 * w320;
+        const pam_real w330 = w329 + PAM_R(2.065354934656013);
+        const pam_real w331 = w317 * w330;
+        const pam_real w332 = gains->derived[80] * w331;
+        const bool w333 = w310 <= w332;
+        w334 = PAM_AND(w311, w333);
+    }
+    const bool w338 = PAM_SELECT_FLAG(w277, w334, w274);
+    const bool w339 = PAM_AND(w146, w338);
+    const bool w340 = PAM_AND(w53, w339);
+    const bool w342 = !w53;
+    const pam_real w344 = PAM_FABS(meas->z_m);
+    const bool w345 = w344 <= PAM_R(1e+30);
+    const pam_real w346 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+    const pam_real w347 = PAM_FMIN(w346, prm->controller_z_max_m);
+    const pam_real w351 = PAM_SELECT(w345, w347, gains->derived[52]);
+    const pam_real w353 = PAM_SELECT(w53, w16, w351);
+    const pam_real w354 = ref->z_m - w353;
+    const pam_real w356 = PAM_SELECT(w53, w22, PAM_R(0.0));
+    const pam_real w357 = w356 + ref->zdot_m_per_s;
+    const pam_real w358 = gains->derived[92] * w357;
+    const pam_real w359 = w354 - w358;
+    const pam_real w360 = PAM_FABS(w359);
+    const pam_real w362 = gains->derived[56] / w131;
+    const pam_real w363 = prm->gas_ambient_pressure_Pa + w362;
+    const pam_real w364 = w200 * w363;
+    const pam_real w365 = w213 * gains->derived[56];
+    const pam_real w366 = w365 * w227;
+    const pam_real w367 = w366 / w131;
+    const pam_real w368 = w364 - w367;
+    const pam_real w370 = PAM_FMAX(w368, PAM_R(1e-09));
+    const pam_real w371 = w270 / w370;
+    const pam_real w372 = w191 / w370;
+    const pam_real w373 = PAM_FMAX(w371, w372);
+    const pam_real w374 = prm->controller_sample_period_s * w373;
+    const bool w375 = w360 <= w374;
+    const bool w376 = PAM_AND(w340, w375);
+    const pam_real w377 = ref->zdot_m_per_s - w356;
+    const pam_real w378 = PAM_SELECT(w53, w27, PAM_R(0.0));
+    const pam_real w379 = w378 + ref->zddot_m_per_s2;
+    const pam_real w380 = gains->derived[92] * w379;
+    const pam_real w381 = w377 - w380;
+    const pam_real w382 = PAM_FABS(w381);
+    const pam_real w383 = w143 - w138;
+    const pam_real w384 = gains->derived[92] * w383;
+    const bool w385 = w382 <= w384;
+    const bool w386 = PAM_AND(w376, w385);
+    const pam_real w387 = ref->zddot_m_per_s2 - w378;
+    const pam_real w388 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
+    const pam_real w389 = w387 - w388;
+    const pam_real w390 = PAM_FABS(w389);
+    const pam_real w391 = w272 + w242;
+    const pam_real w392 = gains->derived[92] * w391;
+    const bool w393 = w390 <= w392;
+    const bool w394 = PAM_AND(w386, w393);
+    const bool w395 = !w394;
+    const bool w396 = PAM_OR(w395, w394);
+    const bool w397 = PAM_AND(w395, w396);
+    const bool w398 = PAM_AND(w15, w397);
+    const bool w407 = ref->zdot_m_per_s == PAM_R(0.0);
+    const bool w408 = PAM_AND(w67, w407);
+    const bool w409 = ref->zddot_m_per_s2 == PAM_R(0.0);
+    const bool w410 = PAM_AND(w408, w409);
+    const bool w411 = ref->zdddot_m_per_s3 == PAM_R(0.0);
+    const bool w412 = PAM_AND(w410, w411);
+    const bool w413 = !w15;
+    const bool w414 = PAM_OR(w412, w413);
+    const pam_real w419 = PAM_SELECT(w53, w42, PAM_R(1.0));
+    const pam_real w421 = PAM_SELECT(w414, PAM_R(1.0), w419);
+    const pam_real w424 = PAM_R(1.0) - w421;
+    const pam_real w430 = PAM_SELECT(w15, w116, w353);
+    const pam_real w431 = w421 * w430;
+    const pam_real w433 = PAM_SELECT(w53, w32, w351);
+    const pam_real w434 = w424 * w433;
+    const pam_real w435 = w431 + w434;
+    const pam_real w436 = w435 - w353;
+    const pam_real w578 = PAM_FABS(w436);
+    const pam_real w616 = w430 - w433;
+    const pam_real w617 = PAM_R(9.0) * w616;
+    const pam_real w619 = PAM_R(6.0) * w37;
+    const pam_real w620 = PAM_SELECT(w53, w619, PAM_R(0.0));
+    const pam_real w621 = w617 - w620;
+    pam_real w701 = PAM_R(0.0);
+    pam_real w705 = PAM_R(0.0);
+    pam_real w716 = PAM_R(0.0);
+    pam_real w724 = PAM_R(0.0);
+    pam_real w734 = ref->z_m;
+    pam_real w737 = ref->zdot_m_per_s;
+    pam_real w740 = ref->zddot_m_per_s2;
+    if (w397) {
+        const pam_real w399 = prm->controller_sample_period_s * w22;
+        const pam_real w400 = PAM_SELECT(w53, w399, PAM_R(0.0));
+        const pam_real w401 = w353 + w400;
+        const pam_real w403 = gains->derived[93] * w27;
+        const pam_real w404 = PAM_SELECT(w53, w403, PAM_R(0.0));
+        const pam_real w405 = w401 + w404;
+        const pam_real w422 = w421 * ref->zdot_m_per_s;
+        const pam_real w423 = PAM_SELECT(w67, w422, PAM_R(0.0));
+        const pam_real w425 = w424 * w37;
+        const pam_real w426 = PAM_SELECT(w53, w425, PAM_R(0.0));
+        const pam_real w427 = w423 + w426;
+        const bool w437 = PAM_R(0.0) < w436;
+        const bool w440 = w436 < PAM_R(0.0);
+        const pam_real w442 = PAM_SELECT(w440, (-PAM_R(1.0)), PAM_R(0.0));
+        const pam_real w444 = PAM_SELECT(w437, PAM_R(1.0), w442);
+        const pam_real w445 = w356 / prm->load_friction_tanh_velocity_m_per_s;
+        const pam_real w446 = PAM_FMAX(w445, (-PAM_R(9.0)));
+        const pam_real w447 = PAM_FMIN(w446, PAM_R(9.0));
+        const pam_real w448 = w447 * w447;
+        const pam_real w449 = PAM_R(1.3354484740268902e-08) * w448;
+        const pam_real w450 = w449 + PAM_R(2.0608964714819832e-05);
+        const pam_real w451 = w450 * w448;
+        const pam_real w452 = w451 + PAM_R(0.003495581660621626);
+        const pam_real w453 = w452 * w448;
+        const pam_real w454 = w453 + PAM_R(0.13381020475075295);
+        const pam_real w455 = w454 * w448;
+        const pam_real w456 = w455 + PAM_R(0.9999999794450839);
+        const pam_real w457 = w447 * w456;
+        const pam_real w458 = PAM_R(7.776488449781627e-07) * w448;
+        const pam_real w459 = w458 + PAM_R(0.00032856237201159657);
+        const pam_real w460 = w459 * w448;
+        const pam_real w461 = w460 + PAM_R(0.025876958452556015);
+        const pam_real w462 = w461 * w448;
+        const pam_real w463 = w462 + PAM_R(0.46714336075339835);
+        const pam_real w464 = w463 * w448;
+        const pam_real w465 = w464 + PAM_R(1.0);
+        const pam_real w466 = w457 / w465;
+        const pam_real w467 = prm->load_coulomb_friction_N * w466;
+        const pam_real w468 = gains->derived[56] + w467;
+        const pam_real w469 = prm->load_viscous_friction_Ns_per_m * w22;
+        const pam_real w470 = PAM_SELECT(w53, w469, PAM_R(0.0));
+        const pam_real w471 = w468 + w470;
+        const pam_real w472 = PAM_FMAX(w353, prm->controller_z_min_m);
+        const pam_real w473 = PAM_FMIN(w472, prm->controller_z_max_m);
+        const pam_real w474 = prm->muscle_area_coeffs[5] * w473;
+        const pam_real w475 = w474 + prm->muscle_area_coeffs[4];
+        const pam_real w476 = w475 * w473;
+        const pam_real w477 = w476 + prm->muscle_area_coeffs[3];
+        const pam_real w478 = w477 * w473;
+        const pam_real w479 = w478 + prm->muscle_area_coeffs[2];
+        const pam_real w480 = w479 * w473;
+        const pam_real w481 = w480 + prm->muscle_area_coeffs[1];
+        const pam_real w482 = w481 * w473;
+        const pam_real w483 = w482 + prm->muscle_area_coeffs[0];
+        const pam_real w484 = w471 / w483;
+        const pam_real w485 = prm->gas_ambient_pressure_Pa + w484;
+        const pam_real w486 = prm->controller_pressure_max_Pa - w485;
+        const pam_real w487 = prm->load_mass_kg / w483;
+        const pam_real w488 = w486 / w487;
+        const pam_real w489 = PAM_FMAX(w488, PAM_R(0.0));
+        const pam_real w490 = prm->controller_pressure_min_Pa - w485;
+        const pam_real w491 = w490 / w487;
+        const pam_real w492 = PAM_FMIN(w491, PAM_R(0.0));
+        const pam_real w494 = w489 - w492;
+        const pam_real w496 = PAM_FMAX(w494, PAM_R(0.001));
+        const pam_real w497 = PAM_R(0.25) * w496;
+        const pam_real w498 = w492 + w497;
+        const pam_real w499 = PAM_FMAX(PAM_R(0.0), w498);
+        const pam_real w500 = w489 - w497;
+        const pam_real w501 = PAM_FMIN(w499, w500);
+        const pam_real w502 = w489 - w501;
+        const pam_real w503 = w501 - w492;
+        const pam_real w504 = PAM_FMIN(w502, w503);
+        const pam_real w505 = PAM_R(0.5) * w504;
+        const pam_real w507 = PAM_R(0.8) * w270;
+        const pam_real w508 = gains->derived[73] * w473;
+        const pam_real w509 = w508 + gains->derived[74];
+        const pam_real w510 = w509 * w473;
+        const pam_real w511 = w510 + prm->muscle_volume_coeffs[1];
+        const pam_real w512 = w511 / gains->derived[58];
+        const pam_real w513 = w512 * w22;
+        const pam_real w514 = w513 * w485;
+        const pam_real w515 = PAM_SELECT(w53, w514, PAM_R(0.0));
+        const pam_real w516 = prm->muscle_volume_coeffs[3] * w473;
+        const pam_real w517 = w516 + prm->muscle_volume_coeffs[2];
+        const pam_real w518 = w517 * w473;
+        const pam_real w519 = w518 + prm->muscle_volume_coeffs[1];
+        const pam_real w520 = w519 * w473;
+        const pam_real w521 = w520 + prm->muscle_volume_coeffs[0];
+        const pam_real w522 = w521 / gains->derived[75];
+        const pam_real w523 = w522 * w471;
+        const pam_real w524 = gains->derived[76] * w473;
+        const pam_real w525 = w524 + gains->derived[77];
+        const pam_real w526 = w525 * w473;
+        const pam_real w527 = w526 + gains->derived[78];
+        const pam_real w528 = w527 * w473;
+        const pam_real w529 = w528 + gains->derived[79];
+        const pam_real w530 = w529 * w473;
+        const pam_real w531 = w530 + prm->muscle_area_coeffs[1];
+        const pam_real w532 = w531 / w483;
+        const pam_real w533 = w532 * w22;
+        const pam_real w534 = w523 * w533;
+        const pam_real w535 = w534 / w483;
+        const pam_real w536 = PAM_SELECT(w53, w535, PAM_R(0.0));
+        const pam_real w537 = w515 - w536;
+        const pam_real w538 = w522 / w483;
+        const pam_real w539 = prm->load_mass_kg * w533;
+        const pam_real w540 = PAM_SELECT(w53, w539, PAM_R(0.0));
+        const pam_real w541 = prm->load_viscous_friction_Ns_per_m - w540;
+        const pam_real w542 = w538 * w541;
+        const pam_real w543 = w513 * w487;
+        const pam_real w544 = PAM_SELECT(w53, w543, PAM_R(0.0));
+        const pam_real w545 = w542 + w544;
+        const pam_real w546 = w545 * w27;
+        const pam_real w547 = PAM_SELECT(w53, w546, PAM_R(0.0));
+        const pam_real w548 = w537 + w547;
+        const pam_real w549 = w507 - w548;
+        const pam_real w550 = w522 * w487;
+        const pam_real w551 = w549 / w550;
+        const pam_real w553 = (-PAM_R(0.8)) * w191;
+        const pam_real w554 = w553 - w548;
+        const pam_real w555 = w554 / w550;
+        const pam_real w556 = w551 - w555;
+        const pam_real w557 = PAM_FMAX(w556, PAM_R(0.001));
+        const pam_real w558 = PAM_R(0.25) * w557;
+        const pam_real w559 = w555 + w558;
+        const pam_real w560 = PAM_FMAX(PAM_R(0.0), w559);
+        const pam_real w561 = w551 - w558;
+        const pam_real w562 = PAM_FMIN(w560, w561);
+        const pam_real w563 = w551 - w562;
+        const pam_real w564 = w562 - w555;
+        const pam_real w565 = PAM_FMIN(w563, w564);
+        const pam_real w566 = PAM_R(0.5) * w565;
+        const pam_real w567 = w356 - w427;
+        const pam_real w568 = PAM_FABS(w567);
+        const pam_real w570 = PAM_FMAX(w568, PAM_R(0.005));
+        const pam_real w571 = w566 * w570;
+        const pam_real w572 = PAM_SQRT(w571);
+        const pam_real w573 = PAM_FMIN(w505, w572);
+        const pam_real w574 = w573 * w573;
+        const pam_real w575 = w574 / w565;
+        const pam_real w576 = w575 * w575;
+        const pam_real w577 = w573 + w573;
+        const pam_real w579 = w577 * w578;
+        const pam_real w580 = w576 + w579;
+        const pam_real w581 = PAM_SQRT(w580);
+        const pam_real w582 = w581 - w575;
+        const pam_real w583 = w444 * w582;
+        const pam_real w584 = w427 + w583;
+        const pam_real w585 = gains->derived[56] / w483;
+        const pam_real w586 = prm->gas_ambient_pressure_Pa + w585;
+        const pam_real w587 = w512 * w586;
+        const pam_real w588 = w522 * gains->derived[56];
+        const pam_real w589 = w588 * w532;
+        const pam_real w590 = w589 / w483;
+        const pam_real w591 = w587 - w590;
+        const pam_real w592 = PAM_FMAX(w591, PAM_R(1e-09));
+        const pam_real w593 = w553 / w592;
+        const pam_real w595 = PAM_FMIN(w593, (-PAM_R(0.0001)));
+        const pam_real w597 = w427 - PAM_R(0.1);
+        const pam_real w598 = PAM_FMIN(w595, w597);
+        const pam_real w599 = PAM_FMAX(w584, w598);
+        const pam_real w600 = w507 / w592;
+        const pam_real w602 = PAM_FMAX(w600, PAM_R(0.0001));
+        const pam_real w603 = w427 + PAM_R(0.1);
+        const pam_real w604 = PAM_FMAX(w602, w603);
+        const pam_real w605 = PAM_FMIN(w599, w604);
+        const bool w606 = w605 == w584;
+        const bool w607 = w578 <= PAM_R(0.001);
+        const bool w608 = PAM_AND(w606, w607);
+        const pam_real w609 = w421 * ref->zdddot_m_per_s3;
+        const pam_real w610 = PAM_SELECT(w67, w609, PAM_R(0.0));
+        const pam_real w611 = PAM_SELECT(w608, w610, PAM_R(0.0));
+        const pam_real w612 = PAM_FMAX(w611, w559);
+        const pam_real w613 = PAM_FMIN(w612, w561);
+        const pam_real w614 = w421 * ref->zddot_m_per_s2;
+        const pam_real w615 = PAM_SELECT(w67, w614, PAM_R(0.0));
+        const pam_real w622 = w424 * w621;
+        const pam_real w623 = w615 + w622;
+        const pam_real w624 = w573 / w581;
+        const pam_real w625 = w427 - w356;
+        const pam_real w626 = w624 * w625;
+        const pam_real w627 = w623 + w626;
+        const pam_real w628 = PAM_SELECT(w606, w627, PAM_R(0.0));
+        const pam_real w629 = PAM_FMAX(w628, w492);
+        const pam_real w630 = PAM_FMIN(w629, w489);
+        const pam_real w631 = w378 - w630;
+        const pam_real w632 = w551 - w613;
+        const pam_real w633 = w613 - w555;
+        const pam_real w634 = PAM_FMIN(w632, w633);
+        const pam_real w635 = prm->controller_sample_period_s * w634;
+        const pam_real w636 = w631 / w635;
+        const pam_real w637 = w356 - w605;
+        const pam_real w638 = w637 / prm->controller_sample_period_s;
+        const pam_real w639 = PAM_R(0.5) * w631;
+        const pam_real w640 = w638 + w639;
+        const pam_real w641 = w640 / w635;
+        const pam_real w643 = PAM_FABS(w641);
+        const pam_real w644 = PAM_R(8.0) * w643;
+        const pam_real w645 = PAM_R(1.0) + w644;
+        const pam_real w646 = PAM_SQRT(w645);
+        const pam_real w647 = PAM_R(1.0) + w646;
+        const pam_real w648 = PAM_R(0.5) * w647;
+        const pam_real w649 = PAM_FLOOR(w648);
+        const pam_real w650 = w641 / w649;
+        const pam_real w651 = w636 + w650;
+        const pam_real w652 = w649 - PAM_R(1.0);
+        const pam_real w653 = PAM_R(0.5) * w652;
+        const bool w654 = PAM_R(0.0) < w641;
+        const bool w657 = w641 < PAM_R(0.0);
+        const pam_real w658 = PAM_SELECT(w657, (-PAM_R(1.0)), PAM_R(0.0));
+        const pam_real w660 = PAM_SELECT(w654, PAM_R(1.0), w658);
+        const pam_real w661 = w653 * w660;
+        const pam_real w662 = w651 + w661;
+        const bool w663 = PAM_R(0.0) < w662;
+        const bool w666 = w662 < PAM_R(0.0);
+        const pam_real w667 = PAM_SELECT(w666, (-PAM_R(1.0)), PAM_R(0.0));
+        const pam_real w669 = PAM_SELECT(w663, PAM_R(1.0), w667);
+        const bool w670 = PAM_R(1.0) <= w662;
+        const bool w673 = w662 <= (-PAM_R(1.0));
+        const pam_real w676 = PAM_FABS(w662);
+        const pam_real w677 = w634 * w676;
+        const pam_real w679 = PAM_SELECT(w673, w632, w677);
+        const pam_real w681 = PAM_SELECT(w670, w633, w679);
+        const pam_real w682 = w669 * w681;
+        const pam_real w683 = w631 * w669;
+        const pam_real w684 = w683 + w577;
+        const pam_real w685 = w684 - w635;
+        const bool w686 = PAM_R(0.0) < w685;
+        const bool w689 = w685 < PAM_R(0.0);
+        const pam_real w690 = PAM_SELECT(w689, (-PAM_R(1.0)), PAM_R(0.0));
+        const pam_real w692 = PAM_SELECT(w686, PAM_R(1.0), w690);
+        const pam_real w693 = PAM_R(1.0) + w692;
+        const pam_real w694 = PAM_R(0.5) * w693;
+        const pam_real w695 = w682 * w694;
+        const pam_real w696 = w613 - w695;
+        const pam_real w697 = PAM_FMAX(w696, w555);
+        const pam_real w698 = PAM_FMIN(w697, w551);
+        const pam_real w700 = PAM_FMAX(w698, gains->derived[95]);
+        w701 = PAM_FMIN(w700, gains->plaus[2]);
+        const pam_real w702 = gains->derived[94] * w701;
+        const pam_real w703 = w405 + w702;
+        const pam_real w704 = PAM_FMAX(w703, prm->controller_z_min_m);
+        w705 = PAM_FMIN(w704, prm->controller_z_max_m);
+        const pam_real w710 = prm->controller_sample_period_s * w27;
+        const pam_real w711 = w22 + w710;
+        const pam_real w712 = PAM_SELECT(w53, w711, PAM_R(0.0));
+        const pam_real w713 = gains->derived[93] * w701;
+        const pam_real w714 = w712 + w713;
+        const pam_real w715 = PAM_FMAX(w714, gains->derived[57]);
+        w716 = PAM_FMIN(w715, gains->plaus[1]);
+        const pam_real w720 = prm->controller_sample_period_s * w701;
+        const pam_real w721 = w378 + w720;
+        const pam_real w723 = PAM_FMAX(w721, gains->derived[96]);
+        w724 = PAM_FMIN(w723, gains->plaus[0]);
+        w734 = w705;
+        w737 = w716;
+        w740 = w724;
+    }
+    const pam_real w709 = PAM_SELECT(w398, w705, ref->z_m);
+    ref_gov->z_m = w709;
+    const pam_real w719 = PAM_SELECT(w398, w716, ref->zdot_m_per_s);
+    ref_gov->zdot_m_per_s = w719;
+    const pam_real w727 = PAM_SELECT(w398, w724, ref->zddot_m_per_s2);
+    ref_gov->zddot_m_per_s2 = w727;
+    const pam_real w730 = PAM_SELECT(w398, w701, ref->zdddot_m_per_s3);
+    ref_gov->zdddot_m_per_s3 = w730;
+    state_next->z_gov_m = w734;
+    state_next->zdot_gov_m_per_s = w737;
+    state_next->zddot_gov_m_per_s2 = w740;
+    const bool w741 = PAM_OR(w394, w412);
+    const bool w742 = PAM_OR(w741, w413);
+    const pam_real w745 = prm->controller_sample_period_s * w37;
+    const pam_real w746 = PAM_SELECT(w53, w745, PAM_R(0.0));
+    const pam_real w747 = w433 + w746;
+    const pam_real w748 = gains->derived[93] * w621;
+    const pam_real w749 = w747 + w748;
+    const pam_real w751 = PAM_SELECT(w742, w430, w749);
+    state_next->z_lowpass_m = w751;
+    const pam_real w752 = PAM_SELECT(w67, ref->zdot_m_per_s, PAM_R(0.0));
+    const pam_real w754 = PAM_SELECT(w53, w37, PAM_R(0.0));
+    const pam_real w755 = prm->controller_sample_period_s * w621;
+    const pam_real w756 = w754 + w755;
+    const pam_real w758 = PAM_SELECT(w742, w752, w756);
+    state_next->zdot_lowpass_m_per_s = w758;
+    const pam_real w762 = w419 - gains->derived[97];
+    const pam_real w763 = PAM_FMAX(w762, PAM_R(0.0));
+    const bool w765 = PAM_R(0.005) < w578;
+    const pam_real w766 = w419 - prm->controller_sample_period_s;
+    const pam_real w767 = PAM_FMAX(w766, PAM_R(0.0));
+    const pam_real w773 = PAM_SELECT(w53, w48, PAM_R(0.5));
+    const bool w774 = gains->derived[98] <= w773;
+    const pam_real w776 = w419 + gains->derived[99];
+    const pam_real w777 = PAM_FMIN(w776, PAM_R(1.0));
+    const pam_real w781 = PAM_SELECT(w774, w777, w419);
+    const pam_real w783 = PAM_SELECT(w765, w767, w781);
+    const pam_real w785 = PAM_SELECT(w339, w783, w763);
+    const pam_real w787 = PAM_SELECT(w394, PAM_R(1.0), w785);
+    state_next->gov_blend = w787;
+    const pam_real w788 = w773 + prm->controller_sample_period_s;
+    const pam_real w789 = PAM_FMIN(w788, PAM_R(0.5));
+    const pam_real w790 = PAM_SELECT(w339, w789, PAM_R(0.0));
+    state_next->fit_time_s = w790;
+    const pam_real w792 = PAM_SELECT(w398, PAM_R(32768.0), PAM_R(0.0));
+    const pam_real w794 = PAM_SELECT(w342, PAM_R(32.0), PAM_R(0.0));
+    const pam_real w795 = w792 + w794;
+    *status = w795;
+}
+
+/**
+ * The reference governor's state at a hand-over (model/governor.py): transparent at the reference
+ * when it is valid, else at rest at the measured position clamped into the range. pam_ctrl_init and
+ * pam_ctrl_ack include it; pam_ctrl_step calls it while a safe stop or hold runs, at rest at the
+ * stop's reference.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[in] ref pam_ref_t: reference of this sample: z_d [m] and its derivatives up to jerk
+ *     (planner)
+ * @param[out] state pam_state_t: the governor's initial state
+ *
+ * Generated from model.governor.governor_initial_state (22 operations).
+ */
+void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_meas_t *meas, const pam_ref_t *ref, pam_state_t *state)
+{
+    const bool w2 = prm->controller_z_min_m <= ref->z_m;
+    const bool w4 = ref->z_m <= prm->controller_z_max_m;
+    const bool w5 = PAM_AND(w2, w4);
+    const pam_real w7 = PAM_FABS(ref->zdot_m_per_s);
+    const bool w9 = w7 <= gains->plaus[1];
+    const bool w10 = PAM_AND(w5, w9);
+    const pam_real w12 = PAM_FABS(ref->zddot_m_per_s2);
+    const bool w14 = w12 <= gains->plaus[0];
+    const bool w15 = PAM_AND(w10, w14);
+    const pam_real w17 = PAM_FABS(ref->zdddot_m_per_s3);
+    const bool w19 = w17 <= gains->plaus[2];
+    const bool w20 = PAM_AND(w15, w19);
+    const pam_real w24 = PAM_FABS(meas->z_m);
+    const bool w26 = w24 <= PAM_R(1e+30);
+    const pam_real w27 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+    const pam_real w28 = PAM_FMIN(w27, prm->controller_z_max_m);
+    const pam_real w32 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w33 = PAM_R(0.5) * w32;
+    const pam_real w35 = PAM_SELECT(w26, w28, w33);
+    const pam_real w37 = PAM_SELECT(w20, ref->z_m, w35);
+    state->z_gov_m = w37;
+    const pam_real w38 = PAM_SELECT(w20, ref->zdot_m_per_s, PAM_R(0.0));
+    state->zdot_gov_m_per_s = w38;
+    const pam_real w39 = PAM_SELECT(w20, ref->zddot_m_per_s2, PAM_R(0.0));
+    state->zddot_gov_m_per_s2 = w39;
+    state->z_lowpass_m = w37;
+    state->zdot_lowpass_m_per_s = w38;
+    state->gov_blend = PAM_R(1.0);
+    state->fit_time_s = PAM_R(0.5);
 }
 
 /**
  * Acknowledge a latched sensor fault (the kernel of pam_ctrl_ack): with the checks of
  * pam_ctrl_init, and an encoder fault refused while the encoder still repeats the reading it froze
- * at; acknowledged, the state starts afresh from this sample.
+ * at; acknowledged, the state starts afresh from this sample (the governor's as at pam_ctrl_init).
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -289,7 +1029,8 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] state_next pam_state_t: the state after the call (may be state)
  * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
  *
- * Generated from model.controller_state.ack_state (225 operations).
+ * Generated from model.controller_state.ack_state and model.governor.governor_initial_state (247
+ * operations).
  */
 void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -552,16 +1293,45 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w318 = state->stop_v_m_per_s;
     const pam_real w319 = PAM_SELECT(w129, w318, PAM_R(0.0));
     state_next->stop_v_m_per_s = w319;
-    const pam_real w320 = PAM_SELECT(w37, PAM_R(2.0), PAM_R(0.0));
-    const pam_real w321 = PAM_SELECT(w21, PAM_R(1.0), PAM_R(0.0)) + w320;
-    const pam_real w323 = PAM_SELECT(w96, PAM_R(4.0), PAM_R(0.0));
-    const pam_real w324 = w321 + w323;
-    const pam_real w326 = PAM_SELECT(w109, PAM_R(16.0), PAM_R(0.0));
-    const pam_real w327 = w324 + w326;
-    const pam_real w329 = PAM_SELECT(w127, PAM_R(8.0), PAM_R(0.0));
-    const pam_real w330 = w327 + w329;
-    const pam_real w331 = PAM_SELECT(w8, w330, PAM_R(0.0));
-    *status = w331;
+    const bool w320 = prm->controller_z_min_m <= ref->z_m;
+    const bool w321 = ref->z_m <= prm->controller_z_max_m;
+    const bool w322 = PAM_AND(w320, w321);
+    const pam_real w323 = PAM_FABS(ref->zdot_m_per_s);
+    const bool w324 = w323 <= gains->plaus[1];
+    const bool w325 = PAM_AND(w322, w324);
+    const pam_real w326 = PAM_FABS(ref->zddot_m_per_s2);
+    const bool w327 = w326 <= gains->plaus[0];
+    const bool w328 = PAM_AND(w325, w327);
+    const pam_real w329 = PAM_FABS(ref->zdddot_m_per_s3);
+    const bool w330 = w329 <= gains->plaus[2];
+    const bool w331 = PAM_AND(w328, w330);
+    const pam_real w334 = PAM_FABS(meas->z_m);
+    const bool w335 = w334 <= PAM_R(1e+30);
+    const pam_real w336 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+    const pam_real w337 = PAM_FMIN(w336, prm->controller_z_max_m);
+    const pam_real w340 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w341 = PAM_R(0.5) * w340;
+    const pam_real w343 = PAM_SELECT(w335, w337, w341);
+    const pam_real w345 = PAM_SELECT(w331, ref->z_m, w343);
+    state_next->z_gov_m = w345;
+    const pam_real w346 = PAM_SELECT(w331, ref->zdot_m_per_s, PAM_R(0.0));
+    state_next->zdot_gov_m_per_s = w346;
+    const pam_real w347 = PAM_SELECT(w331, ref->zddot_m_per_s2, PAM_R(0.0));
+    state_next->zddot_gov_m_per_s2 = w347;
+    state_next->z_lowpass_m = w345;
+    state_next->zdot_lowpass_m_per_s = w346;
+    state_next->gov_blend = PAM_R(1.0);
+    state_next->fit_time_s = PAM_R(0.5);
+    const pam_real w348 = PAM_SELECT(w37, PAM_R(2.0), PAM_R(0.0));
+    const pam_real w349 = PAM_SELECT(w21, PAM_R(1.0), PAM_R(0.0)) + w348;
+    const pam_real w351 = PAM_SELECT(w96, PAM_R(4.0), PAM_R(0.0));
+    const pam_real w352 = w349 + w351;
+    const pam_real w354 = PAM_SELECT(w109, PAM_R(16.0), PAM_R(0.0));
+    const pam_real w355 = w352 + w354;
+    const pam_real w357 = PAM_SELECT(w127, PAM_R(8.0), PAM_R(0.0));
+    const pam_real w358 = w355 + w357;
+    const pam_real w359 = PAM_SELECT(w8, w358, PAM_R(0.0));
+    *status = w359;
 }
 
 /**
@@ -1582,15 +2352,18 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
                            pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                            pam_output_t *out)
 {
+    pam_ref_t ref_gov;
     pam_real coords[PAM_N_COORDS];
+    pam_real gov_status;
     pam_real status;
     pam_real direct;
     pam_real u_direct;
     pam_real status_out;
+    unsigned int bits;
     if (state->sup_mode == PAM_SUP_MODE_NOT_STARTED) {
         /* pam_ctrl_init refused: the safe voltage, the brake, the state kept, until an init
-         * or an ack succeeds (the kernel is not called) */
-        unsigned int bits = PAM_STATUS_SAFE_STOP | PAM_STATUS_BRAKE_REQUEST;
+         * or an ack succeeds (neither kernel is called) */
+        bits = PAM_STATUS_SAFE_STOP | PAM_STATUS_BRAKE_REQUEST;
         bits |= (state->p_fault != PAM_R(0.0)) ? PAM_STATUS_P_FAULT : 0u;
         bits |= (state->z_fault != PAM_R(0.0)) ? PAM_STATUS_Z_FAULT : 0u;
         out->valve_V = prm->valve_safe_voltage_V;
@@ -1604,11 +2377,31 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         out->vel_est_m_per_s = PAM_R(0.0);
         return bits;
     }
-    /* the state is updated in place: the kernel stores each field after its last read */
-    pam_kernel_ctrl_update(prm, gains, state, meas, ref, coords, state, out, &status, &direct,
+    if (state->sup_mode != PAM_SUP_MODE_TRACKING) {
+        /* a safe stop or hold runs and the law ignores the caller's reference: the governor
+         * restarts at rest at the stop's reference, so that tracking, once resumed, joins the
+         * caller's reference from where the stop left the load, within the envelope */
+        pam_ref_t rest;
+        rest.z_m = state->z_ref_prev_m;
+        rest.zdot_m_per_s = PAM_R(0.0);
+        rest.zddot_m_per_s2 = PAM_R(0.0);
+        rest.zdddot_m_per_s3 = PAM_R(0.0);
+        pam_kernel_ref_governor_init(prm, gains, meas, &rest, state);
+    }
+    /* the state is updated in place: each kernel stores each of its fields after its last read;
+     * the governor's fields and the law's are apart */
+    pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &gov_status);
+    pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status, &direct,
                            &u_direct);
-    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status, direct, u_direct,
-                           &out->valve_V, &status_out);
+    /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
+     * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
+    bits = (unsigned int)status | (unsigned int)gov_status;
+    if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
+        bits &= ~PAM_STATUS_REF_LIMITED;
+    }
+    status = (pam_real)bits;
+    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status, direct, u_direct, &out->valve_V,
+                           &status_out);
     return (unsigned int)status_out;
 }
 

@@ -14,7 +14,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 20
+#define PAM_N_STATE 27
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -72,6 +72,8 @@ extern "C" {
 #define PAM_STATUS_SAFE_STOP 4096u
 /** engage the holding brake: the hold at the safe voltage, or a controlled stop at rest */
 #define PAM_STATUS_BRAKE_REQUEST 8192u
+/** the reference is outside the rig's envelope or jumps: the law follows a governed one */
+#define PAM_STATUS_REF_LIMITED 32768u
 /** Any of these bits: the safe voltage was commanded and the observer held. */
 #define PAM_STATUS_FAULT_MASK 28u
 /** Any of these bits: the controller was not tracking the reference in this sample. */
@@ -81,6 +83,8 @@ extern "C" {
 
 /** sup_mode of a start that pam_ctrl_init refused: pam_ctrl_step holds at the safe voltage. */
 #define PAM_SUP_MODE_NOT_STARTED PAM_R(3.0)
+/** sup_mode while the law tracks the (governed) reference; any other: a safe stop or hold. */
+#define PAM_SUP_MODE_TRACKING PAM_R(0.0)
 
 /* Bits returned by pam_ctrl_init and pam_ctrl_ack (0: started, acknowledged). */
 /** the pressure reading is non-finite or outside (0, pressure_valid_max] */
@@ -120,6 +124,13 @@ extern "C" {
  *                 rig's velocity and acceleration bounds. A lasting position jump is
  *                 re-acquired once the physics bound spans the range; a pressure reading
  *                 rejected longer than supervision.pressure_bridge_s is persistent.
+ *   + REF_LIMITED the caller's reference does not fit the rig's envelope (a pressure beyond
+ *                 the limits, more flow than the valve gives at the measured pressure, a jump,
+ *                 a position outside the range): the law follows the governor's reference,
+ *                 which stays inside the envelope and rejoins the caller's once it fits.
+ *                 Never with SAFE_STOP (the reference is then ignored; the governor restarts
+ *                 at rest at the stop's reference and joins the caller's once tracking
+ *                 resumes).
  *   + STATE_RESET the state was non-finite, beyond 100 times what the rig can do, or never
  *                 initialised: it was re-initialised from this sample, bumplessly (the force
  *                 estimate starts at the force the reference needs, the disturbance at its
@@ -195,6 +206,16 @@ typedef struct {
      */
     pam_real sup_mode;
     pam_real stop_v_m_per_s; /**< velocity of the stop reference (sup_mode 1) [m/s] */
+    pam_real z_gov_m; /**< governed reference position of the previous sample [m] */
+    pam_real zdot_gov_m_per_s; /**< governed reference velocity of the previous sample [m/s] */
+    /** governed reference acceleration of the previous sample [m/s^2] */
+    pam_real zddot_gov_m_per_s2;
+    pam_real z_lowpass_m; /**< the governor's low-pass of the reference position [m] */
+    pam_real zdot_lowpass_m_per_s; /**< the governor's low-pass of the reference velocity [m/s] */
+    /** the governor's target: 1 the caller's reference, 0 its low-pass, between a blend [1] */
+    pam_real gov_blend;
+    /** how long the caller's reference has fitted the envelope without a break (at most 0.5) [s] */
+    pam_real fit_time_s;
 } pam_state_t;
 
 /** Measurements of one sample. */
@@ -253,7 +274,8 @@ unsigned int pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
 /**
  * One controller sample: call once per sample period (PAM_SAMPLE_PERIOD_US us). Updates *state in
  * place, writes *out. No input, however bad, produces a non-finite or out-of-limit command or a
- * non-finite state. pam_kernel_ctrl_update, pam_valve_lookup, pam_kernel_ctrl_output.
+ * non-finite state. pam_kernel_ref_governor, pam_kernel_ctrl_update on the governed reference,
+ * pam_valve_lookup, pam_kernel_ctrl_output.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -305,11 +327,55 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
 
 /* The symbolic kernels the step is made of, exported for verification (SIL tests). */
 /**
+ * The reference governor (model/governor.py): the caller's reference as it is while it fits the
+ * rig's envelope (the pressure limits, the valve's usable flow at the measured pressure) and
+ * continues the last sample; else a governed reference inside the envelope that rejoins it once it
+ * fits (REF_LIMITED).
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] ref_gov pam_ref_t: the reference the tracking law follows
+ * @param[out] state_next pam_state_t: the governor's state (may be state)
+ * @param[out] status scalar: PAM_STATUS_REF_LIMITED while the governor acts, PAM_STATUS_STATE_RESET
+ *     when its state was lost and re-initialised (a real)
+ *
+ * Generated from model.governor.governor_step (601 operations).
+ */
+void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
+                             const pam_state_t *state, const pam_meas_t *meas,
+                             const pam_ref_t *ref, pam_ref_t *ref_gov, pam_state_t *state_next,
+                             pam_real *status);
+
+/**
+ * The reference governor's state at a hand-over (model/governor.py): transparent at the reference
+ * when it is valid, else at rest at the measured position clamped into the range. pam_ctrl_init and
+ * pam_ctrl_ack include it; pam_ctrl_step calls it while a safe stop or hold runs, at rest at the
+ * stop's reference.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[in] ref pam_ref_t: reference of this sample: z_d [m] and its derivatives up to jerk
+ *     (planner)
+ * @param[out] state pam_state_t: the governor's initial state
+ *
+ * Generated from model.governor.governor_initial_state (22 operations).
+ */
+void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_meas_t *meas, const pam_ref_t *ref, pam_state_t *state);
+
+/**
  * Initialise the state at a hand-over (the kernel of pam_ctrl_init): from the first measurement and
- * reference, with the model trusted (disturbance estimate 0, force estimate the measured force).
- * Refuses (status non-zero, the not-started state written) a reading outside validity and, at rest
- * and unbraked, a pressure that does not hold the load (PAM_START_*); a reference outside the range
- * or beyond the rig's kinematic bounds counts as rest at the measured position.
+ * reference, with the model trusted (disturbance estimate 0, force estimate the measured force),
+ * and the reference governor's (transparent: at the reference). Refuses (status non-zero, the
+ * not-started state written) a reading outside validity and, at rest and unbraked, a pressure that
+ * does not hold the load (PAM_START_*); a reference outside the range or beyond the rig's kinematic
+ * bounds counts as rest at the measured position.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -321,7 +387,8 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] state pam_state_t: the initial state (not started when refused)
  * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
  *
- * Generated from model.controller_state.start_state (200 operations).
+ * Generated from model.controller_state.start_state and model.governor.governor_initial_state (222
+ * operations).
  */
 void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                           const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
@@ -330,7 +397,7 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
 /**
  * Acknowledge a latched sensor fault (the kernel of pam_ctrl_ack): with the checks of
  * pam_ctrl_init, and an encoder fault refused while the encoder still repeats the reading it froze
- * at; acknowledged, the state starts afresh from this sample.
+ * at; acknowledged, the state starts afresh from this sample (the governor's as at pam_ctrl_init).
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -343,7 +410,8 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] state_next pam_state_t: the state after the call (may be state)
  * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
  *
- * Generated from model.controller_state.ack_state (225 operations).
+ * Generated from model.controller_state.ack_state and model.governor.governor_initial_state (247
+ * operations).
  */
 void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

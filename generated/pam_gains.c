@@ -6,7 +6,7 @@
  * Template: codegen/templates/gains.c.jinja
  * Model functions:
  *   model.gains.gains_status_function
- *   hoist.hoist of model.controller_step.sample_step
+ *   hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
  *   codegen/runtime/gains_runtime.c (hand-written runtime)
  */
 #include "pam_gains.h"
@@ -41,7 +41,23 @@ const pam_gains_t pam_default_gains = {
         (-PAM_R(5.1197653303413434e-08)), PAM_R(36000.0), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0),
         (-PAM_R(0.0293032)), PAM_R(106030.32640199998), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)),
         PAM_R(0.42), PAM_R(4.58), (-PAM_R(0.18)), (-PAM_R(4.82)), (-PAM_R(209.180292736)),
-        PAM_R(0.9692332344763441)},
+        PAM_R(0.9692332344763441), PAM_R(0.1625), PAM_R(28.499999999999996),
+        PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(882.9000000000001),
+        (-PAM_R(10.91937575411342)), PAM_R(84151.05269999999), (-PAM_R(5.1197653303413434e-08)),
+        (-PAM_R(5.119765925237521e-08)), (-PAM_R(2.7264661393305993e-07)),
+        (-PAM_R(0.027625918156767296)), PAM_R(1.1090331454771978e-07), PAM_R(0.008798295953448193),
+        PAM_R(8.37723258461197e-08), PAM_R(0.0052310136535353375), PAM_R(6.957191451895508e-08),
+        PAM_R(0.0031497584344177387), PAM_R(6.042366414004019e-08), PAM_R(0.0016710136105516273),
+        PAM_R(5.388864477051896e-08), PAM_R(0.000516133839866333), (-PAM_R(0.01639245)),
+        (-PAM_R(0.01500838)), PAM_R(106030.32640199998), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0),
+        (-PAM_R(0.0293032)), PAM_R(0.038983173166551574), PAM_R(0.03898317769623979),
+        (-PAM_R(3.413471138458126e-08)), PAM_R(0.05343326816792321),
+        (-PAM_R(1.106170506267961e-07)), PAM_R(0.1031563613133168),
+        (-PAM_R(2.0516016513367036e-07)), PAM_R(0.1731981610845079),
+        (-PAM_R(3.4247503103451755e-07)), PAM_R(0.2799100783130232), PAM_R(9.083935077639313e-07),
+        PAM_R(0.7279184276089322), PAM_R(0.0005), PAM_R(5e-07), PAM_R(1.6666666666666669e-10),
+        (-PAM_R(2249.713740678756)), (-PAM_R(209.180292736)), PAM_R(0.02), PAM_R(0.499),
+        PAM_R(0.0003333333333333333)},
 };
 
 /**
@@ -646,15 +662,16 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
 }
 
 /**
- * The derived constants of pam_kernel_ctrl_update (gains->derived): everything the step computes
- * from the parameters and the gains alone. Call after changing a gain or a parameter by hand;
- * pam_gains_compute calls it.
+ * The derived constants of pam_kernel_ctrl_update and pam_kernel_ref_governor (gains->derived, in
+ * that order): everything the step computes from the parameters and the gains alone. Call after
+ * changing a gain or a parameter by hand; pam_gains_compute calls it.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step (151 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
+ * (539 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
@@ -864,6 +881,442 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w212 = -w211;
     const pam_real w213 = PAM_EXP(w212);
     gains->derived[51] = w213;
+    const pam_real w214 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w215 = PAM_R(0.5) * w214;
+    gains->derived[52] = w215;
+    const pam_real w216 = prm->controller_z_max_m - prm->controller_z_min_m;
+    const pam_real w217 = PAM_R(100.0) * w216;
+    gains->derived[53] = w217;
+    const pam_real w218 = PAM_R(100.0) * gains->plaus[1];
+    gains->derived[54] = w218;
+    const pam_real w219 = PAM_R(100.0) * gains->plaus[0];
+    gains->derived[55] = w219;
+    const pam_real w220 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
+    gains->derived[56] = w220;
+    const pam_real w221 = -gains->plaus[1];
+    gains->derived[57] = w221;
+    const pam_real w222 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    gains->derived[58] = w222;
+    const pam_real w223 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w224 = w223 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w225 = PAM_FMAX(w224, PAM_R(0.0));
+    const pam_real w226 = w223 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w227 = PAM_FMIN(w226, PAM_R(0.0));
+    const pam_real w228 = w225 + w227;
+    const pam_real w229 = prm->valve_area_gain_m2_per_V * w228;
+    const pam_real w230 = PAM_FMIN(w229, PAM_R(0.0));
+    const pam_real w231 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w232 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w233 = w222 * w232;
+    const pam_real w234 = w231 / w233;
+    const pam_real w235 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w236 = PAM_R(2.0) / w235;
+    const pam_real w237 = prm->gas_heat_capacity_ratio / w232;
+    const pam_real w238 = PAM_POW(w236, w237);
+    const pam_real w239 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w240 = PAM_POW(w238, w239);
+    const pam_real w241 = w235 / prm->gas_heat_capacity_ratio;
+    const pam_real w242 = PAM_POW(w238, w241);
+    const pam_real w243 = w240 - w242;
+    const pam_real w244 = w234 * w243;
+    const pam_real w245 = PAM_SQRT(w244);
+    const pam_real w246 = w230 * w245;
+    gains->derived[59] = w246;
+    const pam_real w248 = prm->gas_ambient_pressure_Pa / w238;
+    const pam_real w249 = PAM_FMAX(w248, prm->gas_ambient_pressure_Pa);
+    const pam_real w250 = PAM_FMIN(w249, prm->gas_supply_pressure_Pa);
+    const pam_real w251 = w246 * w250;
+    const pam_real w252 = prm->gas_ambient_pressure_Pa / w250;
+    const pam_real w253 = PAM_R(1.0) - w252;
+    const pam_real w254 = PAM_FMAX(w253, PAM_R(0.0));
+    const pam_real w256 = PAM_FMIN(w254, PAM_R(0.47171821228282584));
+    const pam_real w257 = PAM_SQRT(w256);
+    const pam_real w259 = (-PAM_R(0.0046603349901047884)) * w256;
+    const pam_real w261 = w259 + PAM_R(0.001727695602601893);
+    const pam_real w263 = PAM_R(2.1199096705650082) * w256;
+    const pam_real w264 = w261 * w263;
+    const pam_real w266 = w264 + (-PAM_R(0.006687360389974725));
+    const pam_real w267 = w266 * w263;
+    const pam_real w269 = w267 + (-PAM_R(0.014184088365516523));
+    const pam_real w270 = w269 * w263;
+    const pam_real w272 = w270 + (-PAM_R(0.06610367965365402));
+    const pam_real w273 = w272 * w263;
+    const pam_real w275 = w273 + (-PAM_R(0.5219180095086458));
+    const pam_real w276 = w275 * w263;
+    const pam_real w278 = w276 + PAM_R(2.065354934656013);
+    const pam_real w279 = w257 * w278;
+    const pam_real w280 = w251 * w279;
+    const pam_real w281 = w280 / w248;
+    gains->derived[60] = w281;
+    const pam_real w283 = w248 - prm->gas_ambient_pressure_Pa;
+    const pam_real w284 = PAM_R(0.16666666666666666) * w283;
+    const pam_real w285 = prm->gas_ambient_pressure_Pa + w284;
+    const pam_real w286 = PAM_FMAX(w285, prm->gas_ambient_pressure_Pa);
+    const pam_real w287 = PAM_FMIN(w286, prm->gas_supply_pressure_Pa);
+    const pam_real w288 = w246 * w287;
+    const pam_real w289 = prm->gas_ambient_pressure_Pa / w287;
+    const pam_real w290 = PAM_R(1.0) - w289;
+    const pam_real w291 = PAM_FMAX(w290, PAM_R(0.0));
+    const pam_real w292 = PAM_FMIN(w291, PAM_R(0.47171821228282584));
+    const pam_real w293 = PAM_SQRT(w292);
+    const pam_real w294 = (-PAM_R(0.0046603349901047884)) * w292;
+    const pam_real w295 = w294 + PAM_R(0.001727695602601893);
+    const pam_real w296 = PAM_R(2.1199096705650082) * w292;
+    const pam_real w297 = w295 * w296;
+    const pam_real w298 = w297 + (-PAM_R(0.006687360389974725));
+    const pam_real w299 = w298 * w296;
+    const pam_real w300 = w299 + (-PAM_R(0.014184088365516523));
+    const pam_real w301 = w300 * w296;
+    const pam_real w302 = w301 + (-PAM_R(0.06610367965365402));
+    const pam_real w303 = w302 * w296;
+    const pam_real w304 = w303 + (-PAM_R(0.5219180095086458));
+    const pam_real w305 = w304 * w296;
+    const pam_real w306 = w305 + PAM_R(2.065354934656013);
+    const pam_real w307 = w293 * w306;
+    const pam_real w308 = w288 * w307;
+    const pam_real w309 = w308 / w284;
+    gains->derived[61] = w309;
+    const pam_real w310 = w309 * prm->gas_ambient_pressure_Pa;
+    gains->derived[62] = w310;
+    const pam_real w312 = PAM_R(0.3333333333333333) * w283;
+    const pam_real w313 = prm->gas_ambient_pressure_Pa + w312;
+    const pam_real w314 = PAM_FMAX(w313, prm->gas_ambient_pressure_Pa);
+    const pam_real w315 = PAM_FMIN(w314, prm->gas_supply_pressure_Pa);
+    const pam_real w316 = w246 * w315;
+    const pam_real w317 = prm->gas_ambient_pressure_Pa / w315;
+    const pam_real w318 = PAM_R(1.0) - w317;
+    const pam_real w319 = PAM_FMAX(w318, PAM_R(0.0));
+    const pam_real w320 = PAM_FMIN(w319, PAM_R(0.47171821228282584));
+    const pam_real w321 = PAM_SQRT(w320);
+    const pam_real w322 = (-PAM_R(0.0046603349901047884)) * w320;
+    const pam_real w323 = w322 + PAM_R(0.001727695602601893);
+    const pam_real w324 = PAM_R(2.1199096705650082) * w320;
+    const pam_real w325 = w323 * w324;
+    const pam_real w326 = w325 + (-PAM_R(0.006687360389974725));
+    const pam_real w327 = w326 * w324;
+    const pam_real w328 = w327 + (-PAM_R(0.014184088365516523));
+    const pam_real w329 = w328 * w324;
+    const pam_real w330 = w329 + (-PAM_R(0.06610367965365402));
+    const pam_real w331 = w330 * w324;
+    const pam_real w332 = w331 + (-PAM_R(0.5219180095086458));
+    const pam_real w333 = w332 * w324;
+    const pam_real w334 = w333 + PAM_R(2.065354934656013);
+    const pam_real w335 = w321 * w334;
+    const pam_real w336 = w316 * w335;
+    const pam_real w337 = w308 - w336;
+    const pam_real w338 = w313 - w285;
+    const pam_real w339 = w337 / w338;
+    gains->derived[63] = w339;
+    const pam_real w340 = w339 * w285;
+    const pam_real w341 = w308 + w340;
+    gains->derived[64] = w341;
+    const pam_real w342 = PAM_R(0.5) * w283;
+    const pam_real w343 = prm->gas_ambient_pressure_Pa + w342;
+    const pam_real w344 = PAM_FMAX(w343, prm->gas_ambient_pressure_Pa);
+    const pam_real w345 = PAM_FMIN(w344, prm->gas_supply_pressure_Pa);
+    const pam_real w346 = w246 * w345;
+    const pam_real w347 = prm->gas_ambient_pressure_Pa / w345;
+    const pam_real w348 = PAM_R(1.0) - w347;
+    const pam_real w349 = PAM_FMAX(w348, PAM_R(0.0));
+    const pam_real w350 = PAM_FMIN(w349, PAM_R(0.47171821228282584));
+    const pam_real w351 = PAM_SQRT(w350);
+    const pam_real w352 = (-PAM_R(0.0046603349901047884)) * w350;
+    const pam_real w353 = w352 + PAM_R(0.001727695602601893);
+    const pam_real w354 = PAM_R(2.1199096705650082) * w350;
+    const pam_real w355 = w353 * w354;
+    const pam_real w356 = w355 + (-PAM_R(0.006687360389974725));
+    const pam_real w357 = w356 * w354;
+    const pam_real w358 = w357 + (-PAM_R(0.014184088365516523));
+    const pam_real w359 = w358 * w354;
+    const pam_real w360 = w359 + (-PAM_R(0.06610367965365402));
+    const pam_real w361 = w360 * w354;
+    const pam_real w362 = w361 + (-PAM_R(0.5219180095086458));
+    const pam_real w363 = w362 * w354;
+    const pam_real w364 = w363 + PAM_R(2.065354934656013);
+    const pam_real w365 = w351 * w364;
+    const pam_real w366 = w346 * w365;
+    const pam_real w367 = w336 - w366;
+    const pam_real w368 = w343 - w313;
+    const pam_real w369 = w367 / w368;
+    gains->derived[65] = w369;
+    const pam_real w370 = w369 * w313;
+    const pam_real w371 = w336 + w370;
+    gains->derived[66] = w371;
+    const pam_real w373 = PAM_R(0.6666666666666666) * w283;
+    const pam_real w374 = prm->gas_ambient_pressure_Pa + w373;
+    const pam_real w375 = PAM_FMAX(w374, prm->gas_ambient_pressure_Pa);
+    const pam_real w376 = PAM_FMIN(w375, prm->gas_supply_pressure_Pa);
+    const pam_real w377 = w246 * w376;
+    const pam_real w378 = prm->gas_ambient_pressure_Pa / w376;
+    const pam_real w379 = PAM_R(1.0) - w378;
+    const pam_real w380 = PAM_FMAX(w379, PAM_R(0.0));
+    const pam_real w381 = PAM_FMIN(w380, PAM_R(0.47171821228282584));
+    const pam_real w382 = PAM_SQRT(w381);
+    const pam_real w383 = (-PAM_R(0.0046603349901047884)) * w381;
+    const pam_real w384 = w383 + PAM_R(0.001727695602601893);
+    const pam_real w385 = PAM_R(2.1199096705650082) * w381;
+    const pam_real w386 = w384 * w385;
+    const pam_real w387 = w386 + (-PAM_R(0.006687360389974725));
+    const pam_real w388 = w387 * w385;
+    const pam_real w389 = w388 + (-PAM_R(0.014184088365516523));
+    const pam_real w390 = w389 * w385;
+    const pam_real w391 = w390 + (-PAM_R(0.06610367965365402));
+    const pam_real w392 = w391 * w385;
+    const pam_real w393 = w392 + (-PAM_R(0.5219180095086458));
+    const pam_real w394 = w393 * w385;
+    const pam_real w395 = w394 + PAM_R(2.065354934656013);
+    const pam_real w396 = w382 * w395;
+    const pam_real w397 = w377 * w396;
+    const pam_real w398 = w366 - w397;
+    const pam_real w399 = w374 - w343;
+    const pam_real w400 = w398 / w399;
+    gains->derived[67] = w400;
+    const pam_real w401 = w400 * w343;
+    const pam_real w402 = w366 + w401;
+    gains->derived[68] = w402;
+    const pam_real w404 = PAM_R(0.8333333333333334) * w283;
+    const pam_real w405 = prm->gas_ambient_pressure_Pa + w404;
+    const pam_real w406 = PAM_FMAX(w405, prm->gas_ambient_pressure_Pa);
+    const pam_real w407 = PAM_FMIN(w406, prm->gas_supply_pressure_Pa);
+    const pam_real w408 = w246 * w407;
+    const pam_real w409 = prm->gas_ambient_pressure_Pa / w407;
+    const pam_real w410 = PAM_R(1.0) - w409;
+    const pam_real w411 = PAM_FMAX(w410, PAM_R(0.0));
+    const pam_real w412 = PAM_FMIN(w411, PAM_R(0.47171821228282584));
+    const pam_real w413 = PAM_SQRT(w412);
+    const pam_real w414 = (-PAM_R(0.0046603349901047884)) * w412;
+    const pam_real w415 = w414 + PAM_R(0.001727695602601893);
+    const pam_real w416 = PAM_R(2.1199096705650082) * w412;
+    const pam_real w417 = w415 * w416;
+    const pam_real w418 = w417 + (-PAM_R(0.006687360389974725));
+    const pam_real w419 = w418 * w416;
+    const pam_real w420 = w419 + (-PAM_R(0.014184088365516523));
+    const pam_real w421 = w420 * w416;
+    const pam_real w422 = w421 + (-PAM_R(0.06610367965365402));
+    const pam_real w423 = w422 * w416;
+    const pam_real w424 = w423 + (-PAM_R(0.5219180095086458));
+    const pam_real w425 = w424 * w416;
+    const pam_real w426 = w425 + PAM_R(2.065354934656013);
+    const pam_real w427 = w413 * w426;
+    const pam_real w428 = w408 * w427;
+    const pam_real w429 = w397 - w428;
+    const pam_real w430 = w405 - w374;
+    const pam_real w431 = w429 / w430;
+    gains->derived[69] = w431;
+    const pam_real w432 = w431 * w374;
+    const pam_real w433 = w397 + w432;
+    gains->derived[70] = w433;
+    const pam_real w434 = w428 - w280;
+    const pam_real w435 = w248 - w405;
+    const pam_real w436 = w434 / w435;
+    gains->derived[71] = w436;
+    const pam_real w437 = w436 * w405;
+    const pam_real w438 = w428 + w437;
+    gains->derived[72] = w438;
+    const pam_real w439 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[73] = w439;
+    const pam_real w440 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[74] = w440;
+    const pam_real w441 = prm->gas_polytropic_exponent * w222;
+    gains->derived[75] = w441;
+    const pam_real w442 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[76] = w442;
+    const pam_real w443 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    gains->derived[77] = w443;
+    const pam_real w444 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    gains->derived[78] = w444;
+    const pam_real w445 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    gains->derived[79] = w445;
+    const pam_real w446 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w447 = w446 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w448 = PAM_FMAX(w447, PAM_R(0.0));
+    const pam_real w449 = w446 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w450 = PAM_FMIN(w449, PAM_R(0.0));
+    const pam_real w451 = w448 + w450;
+    const pam_real w452 = prm->valve_area_gain_m2_per_V * w451;
+    const pam_real w453 = PAM_FMAX(w452, PAM_R(0.0));
+    const pam_real w454 = w453 * prm->gas_supply_pressure_Pa;
+    const pam_real w455 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w456 = w455 * w232;
+    const pam_real w457 = w231 / w456;
+    const pam_real w458 = w457 * w243;
+    const pam_real w459 = PAM_SQRT(w458);
+    const pam_real w460 = w454 * w459;
+    gains->derived[80] = w460;
+    const pam_real w461 = PAM_R(1.0) - w238;
+    const pam_real w462 = w461 * prm->gas_supply_pressure_Pa;
+    const pam_real w463 = prm->gas_supply_pressure_Pa - w462;
+    const pam_real w464 = PAM_FMAX(w463, prm->gas_ambient_pressure_Pa);
+    const pam_real w465 = PAM_FMIN(w464, prm->gas_supply_pressure_Pa);
+    const pam_real w466 = w465 / prm->gas_supply_pressure_Pa;
+    const pam_real w467 = PAM_R(1.0) - w466;
+    const pam_real w468 = PAM_FMAX(w467, PAM_R(0.0));
+    const pam_real w469 = PAM_FMIN(w468, PAM_R(0.47171821228282584));
+    const pam_real w470 = PAM_SQRT(w469);
+    const pam_real w471 = (-PAM_R(0.0046603349901047884)) * w469;
+    const pam_real w472 = w471 + PAM_R(0.001727695602601893);
+    const pam_real w473 = PAM_R(2.1199096705650082) * w469;
+    const pam_real w474 = w472 * w473;
+    const pam_real w475 = w474 + (-PAM_R(0.006687360389974725));
+    const pam_real w476 = w475 * w473;
+    const pam_real w477 = w476 + (-PAM_R(0.014184088365516523));
+    const pam_real w478 = w477 * w473;
+    const pam_real w479 = w478 + (-PAM_R(0.06610367965365402));
+    const pam_real w480 = w479 * w473;
+    const pam_real w481 = w480 + (-PAM_R(0.5219180095086458));
+    const pam_real w482 = w481 * w473;
+    const pam_real w483 = w482 + PAM_R(2.065354934656013);
+    const pam_real w484 = w470 * w483;
+    const pam_real w485 = w460 * w484;
+    gains->derived[81] = w485;
+    const pam_real w487 = PAM_R(0.4) * w462;
+    const pam_real w488 = prm->gas_supply_pressure_Pa - w487;
+    const pam_real w489 = PAM_FMAX(w488, prm->gas_ambient_pressure_Pa);
+    const pam_real w490 = PAM_FMIN(w489, prm->gas_supply_pressure_Pa);
+    const pam_real w491 = w490 / prm->gas_supply_pressure_Pa;
+    const pam_real w492 = PAM_R(1.0) - w491;
+    const pam_real w493 = PAM_FMAX(w492, PAM_R(0.0));
+    const pam_real w494 = PAM_FMIN(w493, PAM_R(0.47171821228282584));
+    const pam_real w495 = PAM_SQRT(w494);
+    const pam_real w496 = (-PAM_R(0.0046603349901047884)) * w494;
+    const pam_real w497 = w496 + PAM_R(0.001727695602601893);
+    const pam_real w498 = PAM_R(2.1199096705650082) * w494;
+    const pam_real w499 = w497 * w498;
+    const pam_real w500 = w499 + (-PAM_R(0.006687360389974725));
+    const pam_real w501 = w500 * w498;
+    const pam_real w502 = w501 + (-PAM_R(0.014184088365516523));
+    const pam_real w503 = w502 * w498;
+    const pam_real w504 = w503 + (-PAM_R(0.06610367965365402));
+    const pam_real w505 = w504 * w498;
+    const pam_real w506 = w505 + (-PAM_R(0.5219180095086458));
+    const pam_real w507 = w506 * w498;
+    const pam_real w508 = w507 + PAM_R(2.065354934656013);
+    const pam_real w509 = w495 * w508;
+    const pam_real w510 = w460 * w509;
+    const pam_real w511 = w510 - w485;
+    const pam_real w512 = w488 - w463;
+    const pam_real w513 = w511 / w512;
+    gains->derived[82] = w513;
+    const pam_real w514 = w513 * w463;
+    const pam_real w515 = w485 - w514;
+    gains->derived[83] = w515;
+    const pam_real w517 = PAM_R(0.16000000000000003) * w462;
+    const pam_real w518 = prm->gas_supply_pressure_Pa - w517;
+    const pam_real w519 = PAM_FMAX(w518, prm->gas_ambient_pressure_Pa);
+    const pam_real w520 = PAM_FMIN(w519, prm->gas_supply_pressure_Pa);
+    const pam_real w521 = w520 / prm->gas_supply_pressure_Pa;
+    const pam_real w522 = PAM_R(1.0) - w521;
+    const pam_real w523 = PAM_FMAX(w522, PAM_R(0.0));
+    const pam_real w524 = PAM_FMIN(w523, PAM_R(0.47171821228282584));
+    const pam_real w525 = PAM_SQRT(w524);
+    const pam_real w526 = (-PAM_R(0.0046603349901047884)) * w524;
+    const pam_real w527 = w526 + PAM_R(0.001727695602601893);
+    const pam_real w528 = PAM_R(2.1199096705650082) * w524;
+    const pam_real w529 = w527 * w528;
+    const pam_real w530 = w529 + (-PAM_R(0.006687360389974725));
+    const pam_real w531 = w530 * w528;
+    const pam_real w532 = w531 + (-PAM_R(0.014184088365516523));
+    const pam_real w533 = w532 * w528;
+    const pam_real w534 = w533 + (-PAM_R(0.06610367965365402));
+    const pam_real w535 = w534 * w528;
+    const pam_real w536 = w535 + (-PAM_R(0.5219180095086458));
+    const pam_real w537 = w536 * w528;
+    const pam_real w538 = w537 + PAM_R(2.065354934656013);
+    const pam_real w539 = w525 * w538;
+    const pam_real w540 = w460 * w539;
+    const pam_real w541 = w540 - w510;
+    const pam_real w542 = w518 - w488;
+    const pam_real w543 = w541 / w542;
+    gains->derived[84] = w543;
+    const pam_real w544 = w543 * w488;
+    const pam_real w545 = w510 - w544;
+    gains->derived[85] = w545;
+    const pam_real w547 = PAM_R(0.06400000000000002) * w462;
+    const pam_real w548 = prm->gas_supply_pressure_Pa - w547;
+    const pam_real w549 = PAM_FMAX(w548, prm->gas_ambient_pressure_Pa);
+    const pam_real w550 = PAM_FMIN(w549, prm->gas_supply_pressure_Pa);
+    const pam_real w551 = w550 / prm->gas_supply_pressure_Pa;
+    const pam_real w552 = PAM_R(1.0) - w551;
+    const pam_real w553 = PAM_FMAX(w552, PAM_R(0.0));
+    const pam_real w554 = PAM_FMIN(w553, PAM_R(0.47171821228282584));
+    const pam_real w555 = PAM_SQRT(w554);
+    const pam_real w556 = (-PAM_R(0.0046603349901047884)) * w554;
+    const pam_real w557 = w556 + PAM_R(0.001727695602601893);
+    const pam_real w558 = PAM_R(2.1199096705650082) * w554;
+    const pam_real w559 = w557 * w558;
+    const pam_real w560 = w559 + (-PAM_R(0.006687360389974725));
+    const pam_real w561 = w560 * w558;
+    const pam_real w562 = w561 + (-PAM_R(0.014184088365516523));
+    const pam_real w563 = w562 * w558;
+    const pam_real w564 = w563 + (-PAM_R(0.06610367965365402));
+    const pam_real w565 = w564 * w558;
+    const pam_real w566 = w565 + (-PAM_R(0.5219180095086458));
+    const pam_real w567 = w566 * w558;
+    const pam_real w568 = w567 + PAM_R(2.065354934656013);
+    const pam_real w569 = w555 * w568;
+    const pam_real w570 = w460 * w569;
+    const pam_real w571 = w570 - w540;
+    const pam_real w572 = w548 - w518;
+    const pam_real w573 = w571 / w572;
+    gains->derived[86] = w573;
+    const pam_real w574 = w573 * w518;
+    const pam_real w575 = w540 - w574;
+    gains->derived[87] = w575;
+    const pam_real w577 = PAM_R(0.025600000000000005) * w462;
+    const pam_real w578 = prm->gas_supply_pressure_Pa - w577;
+    const pam_real w579 = PAM_FMAX(w578, prm->gas_ambient_pressure_Pa);
+    const pam_real w580 = PAM_FMIN(w579, prm->gas_supply_pressure_Pa);
+    const pam_real w581 = w580 / prm->gas_supply_pressure_Pa;
+    const pam_real w582 = PAM_R(1.0) - w581;
+    const pam_real w583 = PAM_FMAX(w582, PAM_R(0.0));
+    const pam_real w584 = PAM_FMIN(w583, PAM_R(0.47171821228282584));
+    const pam_real w585 = PAM_SQRT(w584);
+    const pam_real w586 = (-PAM_R(0.0046603349901047884)) * w584;
+    const pam_real w587 = w586 + PAM_R(0.001727695602601893);
+    const pam_real w588 = PAM_R(2.1199096705650082) * w584;
+    const pam_real w589 = w587 * w588;
+    const pam_real w590 = w589 + (-PAM_R(0.006687360389974725));
+    const pam_real w591 = w590 * w588;
+    const pam_real w592 = w591 + (-PAM_R(0.014184088365516523));
+    const pam_real w593 = w592 * w588;
+    const pam_real w594 = w593 + (-PAM_R(0.06610367965365402));
+    const pam_real w595 = w594 * w588;
+    const pam_real w596 = w595 + (-PAM_R(0.5219180095086458));
+    const pam_real w597 = w596 * w588;
+    const pam_real w598 = w597 + PAM_R(2.065354934656013);
+    const pam_real w599 = w585 * w598;
+    const pam_real w600 = w460 * w599;
+    const pam_real w601 = w600 - w570;
+    const pam_real w602 = w578 - w548;
+    const pam_real w603 = w601 / w602;
+    gains->derived[88] = w603;
+    const pam_real w604 = w603 * w548;
+    const pam_real w605 = w570 - w604;
+    gains->derived[89] = w605;
+    const pam_real w606 = prm->gas_supply_pressure_Pa - w578;
+    const pam_real w607 = w600 / w606;
+    gains->derived[90] = w607;
+    const pam_real w608 = w607 * w578;
+    const pam_real w609 = w600 + w608;
+    gains->derived[91] = w609;
+    const pam_real w610 = PAM_R(0.5) * prm->controller_sample_period_s;
+    gains->derived[92] = w610;
+    const pam_real w611 = w610 * prm->controller_sample_period_s;
+    gains->derived[93] = w611;
+    const pam_real w612 = prm->controller_sample_period_s * prm->controller_sample_period_s;
+    const pam_real w613 = w612 * prm->controller_sample_period_s;
+    const pam_real w614 = w613 / PAM_R(6.0);
+    gains->derived[94] = w614;
+    const pam_real w615 = -gains->plaus[2];
+    gains->derived[95] = w615;
+    const pam_real w616 = -gains->plaus[0];
+    gains->derived[96] = w616;
+    const pam_real w618 = prm->controller_sample_period_s / PAM_R(0.05);
+    gains->derived[97] = w618;
+    const pam_real w619 = PAM_R(0.5) - prm->controller_sample_period_s;
+    gains->derived[98] = w619;
+    const pam_real w620 = prm->controller_sample_period_s / PAM_R(3.0);
+    gains->derived[99] = w620;
 }
 
 /* Runtime (codegen/runtime/gains_runtime.c, prefix substituted) */

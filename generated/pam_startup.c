@@ -1724,9 +1724,12 @@ unsigned int pam_startup_step(const pam_params_t *prm, const pam_gains_t *gains,
         /* the controller's own entry first (its checks of the hand-over: the brake is
          * released from the move on, so unbraked); then, started, the prior of a load that
          * has rested under closed loop: the force the model measures beyond the weight is the
-         * model's error, so the disturbance estimate starts at it (bumpless) */
+         * model's error, so the disturbance estimate starts at it (bumpless); the reference
+         * governor's part of the state starts as pam_ctrl_init starts it, at rest at the hold
+         * position */
         refused = pam_ctrl_init(prm, gains, meas, &hold, 0u, ctrl);
         if (refused == 0u) {
+            pam_kernel_ref_governor_init(prm, gains, meas, &hold, &bumpless);
             *ctrl = bumpless;
         } else {
             /* a refusal stops the sequence (latched); *ctrl keeps the not-started state */

@@ -1,20 +1,23 @@
 """Python reference controller: the oracle the generated C is checked against.
 
-One :meth:`ReferenceController.step` per sample evaluates the symbolic kernels of
-:mod:`pamgen.model.controller_step` (CasADi's own evaluator) and the bilinear lookup of the inverse
-valve table, exactly the sequence the generated ``pam_ctrl_step`` runs.
+One :meth:`ReferenceController.step` per sample evaluates the symbolic kernels (CasADi's own
+evaluator) exactly in the sequence the generated ``pam_ctrl_step`` runs: the reference governor
+(:mod:`pamgen.model.governor`), the tracking law of :mod:`pamgen.model.controller_step` on the
+governed reference, the bilinear lookup of the inverse valve table, the output.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import ControllerKernels, build_kernels
+from pamgen.model.governor import build_governor
 from pamgen.model.parameters import RigParams, flatten
-from pamgen.model.supervision import NOT_STARTED
+from pamgen.model.supervision import NOT_STARTED, TRACKING
 from pamgen.model.valve_inverse import ValveTable
 
 
@@ -27,17 +30,21 @@ class StepResult:
     voltage_V : float
         Valve set-point voltage, V.
     state : numpy.ndarray
-        New controller state (:data:`pamgen.model.signals.STATE` layout).
+        New controller state (:data:`pamgen.model.signals.CONTROLLER_STATE` layout).
     diag : numpy.ndarray
         Diagnostics (:data:`pamgen.model.signals.DIAG` layout).
     status : int
         Status bits (:data:`pamgen.model.signals.STATUS_BITS`).
+    governed_ref : numpy.ndarray or None
+        The reference the tracking law followed (REF layout): the caller's, or the
+        governor's while REF_LIMITED is set (None where the step does not report it).
     """
 
     voltage_V: float
     state: np.ndarray
     diag: np.ndarray
     status: int
+    governed_ref: np.ndarray | None = None
 
     def diagnostic(self, name: str) -> float:
         """Value of the diagnostic signal ``name``."""
@@ -116,6 +123,7 @@ class ReferenceController:
     ) -> None:
         self.params = params
         self.kernels = kernels or build_kernels(params)
+        self.governor = build_governor(params)
         self.prm = np.asarray(flatten(params), float)
         self.gains = (
             np.asarray(self.kernels.gains(self.prm), float).ravel()
@@ -138,8 +146,8 @@ class ReferenceController:
         Returns
         -------
         numpy.ndarray
-            State in the :data:`pamgen.model.signals.STATE` layout (a refused start: the
-            not-started state, see :meth:`start`).
+            State in the :data:`pamgen.model.signals.CONTROLLER_STATE` layout (a refused start:
+            the not-started state, see :meth:`start`).
         """
         return self.start(meas, ref, braked)[0]
 
@@ -158,14 +166,19 @@ class ReferenceController:
         Returns
         -------
         state : numpy.ndarray
-            STATE layout.
+            CONTROLLER_STATE layout: the law's, then the governor's
+            (``ref_governor_init``).
         status : int
             :data:`pamgen.model.signals.START_BITS` that refused (0: started).
         """
-        st, status = self.kernels.init(
-            self.prm, self.gains, np.asarray(meas, float), np.asarray(ref, float), float(braked)
-        )
-        return np.asarray(st, float).ravel(), int(round(float(status)))
+        meas, ref = np.asarray(meas, float), np.asarray(ref, float)
+        st, status = self.kernels.init(self.prm, self.gains, meas, ref, float(braked))
+        return self._with_governor(st, meas, ref), int(round(float(status)))
+
+    def _with_governor(self, law: Any, meas: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """The law's state followed by the governor's, started from ``meas`` and ``ref``."""
+        gov = self.governor.init(self.prm, self.gains, meas, ref)
+        return np.concatenate([np.asarray(x, float).ravel() for x in (law, gov)])
 
     def ack(
         self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray, braked: bool = False
@@ -184,19 +197,17 @@ class ReferenceController:
         Returns
         -------
         state : numpy.ndarray
-            The state after the call (unchanged when refused).
+            The state after the call (the law's unchanged when refused; the governor's
+            started from this sample either way, as ``pam_ctrl_ack``).
         status : int
             0 (acknowledged, or nothing to acknowledge) or the start-up bits that refused.
         """
+        meas, ref = np.asarray(meas, float), np.asarray(ref, float)
+        n = len(sg.STATE)
         st, status = self.kernels.ack(
-            self.prm,
-            self.gains,
-            np.asarray(state, float),
-            np.asarray(meas, float),
-            np.asarray(ref, float),
-            float(braked),
+            self.prm, self.gains, np.asarray(state, float)[:n], meas, ref, float(braked)
         )
-        return np.asarray(st, float).ravel(), int(round(float(status)))
+        return self._with_governor(st, meas, ref), int(round(float(status)))
 
     def step(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray) -> StepResult:
         """Run one sample.
@@ -204,7 +215,8 @@ class ReferenceController:
         Parameters
         ----------
         state : numpy.ndarray
-            Controller state from the previous sample (or :meth:`init_state`).
+            Controller state from the previous sample (or :meth:`init_state`),
+            :data:`pamgen.model.signals.CONTROLLER_STATE` layout.
         meas : array_like
             ``[z (m), p (Pa)]``: encoder position and absolute muscle pressure.
         ref : array_like
@@ -227,17 +239,45 @@ class ReferenceController:
             return StepResult(
                 float(self.params.valve.safe_voltage_V), state.copy(), np.zeros(len(sg.DIAG)), bits
             )
+        meas = np.asarray(meas, float)
+        n = len(sg.STATE)
+        gov_in = state[n:]
+        if state[sg.index(sg.STATE, "sup_mode")] != TRACKING:
+            # a safe stop or hold runs (the law ignores the caller's reference): the governor
+            # restarts at rest at the stop's reference, and joins the caller's from there
+            rest = np.array([state[sg.index(sg.STATE, "z_ref_prev_m")], 0.0, 0.0, 0.0])
+            gov_in = np.asarray(self.governor.init(self.prm, self.gains, meas, rest), float)
+        ref_gov, gst, gov_status = self.governor.step(
+            self.prm, self.gains, gov_in, meas, np.asarray(ref, float)
+        )
         coords, st, diag, status, direct, u_direct = self.kernels.update(
-            self.prm, self.gains, state, np.asarray(meas, float), np.asarray(ref, float)
+            self.prm, self.gains, state[:n], meas, ref_gov
         )
         coords = np.asarray(coords, float).ravel()
         u_tab = table_lookup(self.kernels.table, coords)
         u, stat = self.kernels.output(
-            self.prm, u_tab, float(status), float(direct), float(u_direct)
+            self.prm,
+            u_tab,
+            float(_combined_status(int(float(status)), int(float(gov_status)))),
+            float(direct),
+            float(u_direct),
         )
         return StepResult(
             float(u),
-            np.asarray(st, float).ravel(),
+            np.concatenate([np.asarray(st, float).ravel(), np.asarray(gst, float).ravel()]),
             np.asarray(diag, float).ravel(),
             int(round(float(stat))),
+            np.asarray(ref_gov, float).ravel(),
         )
+
+
+def _combined_status(law: int, governor: int) -> int:
+    """The law's and the governor's bits or-ed (both may report STATE_RESET).
+
+    REF_LIMITED only while the law tracks: during SAFE_STOP the reference is ignored, and
+    nothing is governed (``pam_ctrl_step``).
+    """
+    bits = law | governor
+    if bits & sg.status_bit("SAFE_STOP"):
+        bits &= ~sg.status_bit("REF_LIMITED")
+    return bits

@@ -80,6 +80,30 @@ SUPERVISION_STATE: tuple[str, ...] = tuple(
     s.name for s in STATE[[x.name for x in STATE].index("z_meas_prev_m") :]
 )
 
+#: the reference governor's state (:mod:`pamgen.model.governor`): the reference the tracking
+#: law was given in the previous sample, the low-pass of the caller's reference and how long it
+#: has fitted (caller-owned in C, after STATE in the same struct)
+GOVERNOR_STATE: tuple[Signal, ...] = (
+    Signal("z_gov_m", "m", "governed reference position of the previous sample"),
+    Signal("zdot_gov_m_per_s", "m/s", "governed reference velocity of the previous sample"),
+    Signal("zddot_gov_m_per_s2", "m/s^2", "governed reference acceleration of the previous sample"),
+    Signal("z_lowpass_m", "m", "the governor's low-pass of the reference position"),
+    Signal("zdot_lowpass_m_per_s", "m/s", "the governor's low-pass of the reference velocity"),
+    Signal(
+        "gov_blend",
+        "1",
+        "the governor's target: 1 the caller's reference, 0 its low-pass, between a blend",
+    ),
+    Signal(
+        "fit_time_s",
+        "s",
+        "how long the caller's reference has fitted the envelope without a break (at most 0.5)",
+    ),
+)
+
+#: the whole controller state (the C struct pam_state_t): the tracking law's, the governor's
+CONTROLLER_STATE: tuple[Signal, ...] = STATE + GOVERNOR_STATE
+
 #: measurements of one sample
 MEAS: tuple[Signal, ...] = (
     Signal("z_m", "m", "encoder position"),
@@ -146,7 +170,7 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
         256,
         "the position is outside [z_min, z_max]: a bounded flow returns it into the range",
     ),
-    # --- sensor supervision (issue 25, model.supervision); 32768 belongs to issue 26
+    # --- sensor supervision (model.supervision)
     (
         "P_FAULT",
         512,
@@ -177,6 +201,12 @@ STATUS_BITS: tuple[tuple[str, int, str], ...] = (
         8192,
         "engage the holding brake: the hold at the safe voltage, or a controlled stop at rest",
     ),
+    # --- the reference governor (model.governor)
+    (
+        "REF_LIMITED",
+        32768,
+        "the reference is outside the rig's envelope or jumps: the law follows a governed one",
+    ),
 )
 
 
@@ -199,6 +229,13 @@ TRACKING        the closed loop (eq. 19-34). PRESSURE_LIMITED and VALVE_SATURATE
                 rig's velocity and acceleration bounds. A lasting position jump is
                 re-acquired once the physics bound spans the range; a pressure reading
                 rejected longer than supervision.pressure_bridge_s is persistent.
+  + REF_LIMITED the caller's reference does not fit the rig's envelope (a pressure beyond
+                the limits, more flow than the valve gives at the measured pressure, a jump,
+                a position outside the range): the law follows the governor's reference,
+                which stays inside the envelope and rejoins the caller's once it fits.
+                Never with SAFE_STOP (the reference is then ignored; the governor restarts
+                at rest at the stop's reference and joins the caller's once tracking
+                resumes).
   + STATE_RESET the state was non-finite, beyond 100 times what the rig can do, or never
                 initialised: it was re-initialised from this sample, bumplessly (the force
                 estimate starts at the force the reference needs, the disturbance at its

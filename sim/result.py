@@ -38,7 +38,7 @@ COLUMNS = SIGNALS + tuple(d.name for d in sg.DIAG)
 #: after the plant's own columns: the command the plant received, its right-hand-side count
 TAIL_COLUMNS = ("valve_applied_V", "rhs_evaluations")
 #: last block: the controller state after the step
-STATE_COLUMNS = tuple(f"state_{s.name}" for s in sg.STATE)
+STATE_COLUMNS = tuple(f"state_{s.name}" for s in sg.CONTROLLER_STATE)
 #: record widths: the signals only, with the plant's and the tail columns, with the state
 WIDTHS = ("signals", "plant", "state")
 
@@ -66,7 +66,13 @@ def record_columns(own: tuple[str, ...], width: str) -> tuple[str, ...]:
 def harness_layout() -> str:
     """The layout as ``pam_hn_columns()`` of ``sim/csim/harness.c`` spells it."""
     return ",".join(
-        [*SIGNALS, f"diag[{len(sg.DIAG)}]", "own", *TAIL_COLUMNS, f"state[{len(sg.STATE)}]"]
+        [
+            *SIGNALS,
+            f"diag[{len(sg.DIAG)}]",
+            "own",
+            *TAIL_COLUMNS,
+            f"state[{len(sg.CONTROLLER_STATE)}]",
+        ]
     )
 
 

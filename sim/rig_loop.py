@@ -141,6 +141,7 @@ class LoopRunner:
         control_on: bool = True,
         x0: np.ndarray | None = None,
         injections: harness.Injections | None = None,
+        ref: np.ndarray | None = None,
     ) -> SimResult:
         """One closed-loop run.
 
@@ -156,6 +157,10 @@ class LoopRunner:
             Initial plant state; default: at rest at the move's start.
         injections : pamgen.sim.harness.Injections, optional
             Sensor, state and command faults per sample.
+        ref : numpy.ndarray, optional
+            ``(n_steps, 4)`` reference of every sample (z [m], zdot [m/s], zddot [m/s^2],
+            zdddot [m/s^3]) fed to the controller as it is, as a motion generator of the
+            user's would: it replaces the scenario's planned move (and its re-targets).
 
         Returns
         -------
@@ -186,7 +191,7 @@ class LoopRunner:
         x = np.ascontiguousarray(x, float)
         rec = harness.call(
             dll.pam_rig_loop_run, (*head, harness.ptr(x)), cfg, noise_Pa=noise,
-            injections=injections,
+            injections=injections, ref=ref,
         )  # fmt: skip
         return SimResult(rec.data, rec.wall_time_s, RIG_COLUMNS, rec.plant_status)
 

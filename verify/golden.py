@@ -49,7 +49,7 @@ from pamgen.verify.tolerances import (
 from pamgen.verify.trajectory import RoundedInputs, Trajectory, record, replay
 
 #: output columns of a step record: the valve voltage, then the state fields
-COLUMNS = ("valve_V", *(s.name for s in sg.STATE))
+COLUMNS = ("valve_V", *(s.name for s in sg.CONTROLLER_STATE))
 #: input columns: the measurement, then the reference
 INPUTS = (*(f"meas.{s.name}" for s in sg.MEAS), *(f"ref.{s.name}" for s in sg.REF))
 #: the bad values of the cases (finite in float: 3e38 < FLT_MAX, 1e31 above the 1e30 bound)
@@ -152,7 +152,7 @@ def _case_inputs(tr: Trajectory) -> tuple[np.ndarray, np.ndarray, list[str]]:
     states.append(st0)
     inputs.append(x)
     what.append("every measurement NaN")
-    for i, s in enumerate(sg.STATE):
+    for i, s in enumerate(sg.CONTROLLER_STATE):
         for bad in (np.nan, np.inf):
             st = np.array(st0, float)
             st[i] = bad
@@ -188,7 +188,7 @@ def _init_floor(params: RigParams, n: int) -> np.ndarray:
     ``rho_force`` cancels two ~m g terms at an init (``(p - p0) A(z) - m g - H4 zdot_d``).
     """
     floor = np.zeros(n)
-    floor[sg.index(sg.STATE, "rho_force_N")] = (
+    floor[sg.index(sg.CONTROLLER_STATE, "rho_force_N")] = (
         64 * EPS_F * params.load.mass_kg * params.load.gravity_m_per_s2
     )
     return floor
@@ -230,7 +230,7 @@ def _trajectory_part(oracle: Oracle) -> dict[str, object]:
     expected = np.column_stack([tr.voltage, tr.state])
     uq, sq = oracle.float_replay
     tol_f = float_trajectory_tolerance(expected, np.column_stack([uq, sq]))[0].copy()
-    tol_f[1:] = np.maximum(tol_f[1:], _init_floor(oracle.params, len(sg.STATE)))
+    tol_f[1:] = np.maximum(tol_f[1:], _init_floor(oracle.params, len(sg.CONTROLLER_STATE)))
     valve_tol_f = valve_tolerance_float(oracle.params, expected[:, 0], uq)
     tol_f[0] = float(np.max(valve_tol_f))
     return {
@@ -266,7 +266,7 @@ def _case_part(oracle: Oracle, rq: ReferenceController) -> dict[str, object]:
         with np.errstate(over="ignore", invalid="ignore"):
             pert = _run_cases(rq, st_r, in_r)
         tol_f = np.maximum(tol_f, float_tolerance(case_out, pert[:, :-1]))
-    tol_f[:, 1:] = np.maximum(tol_f[:, 1:], _init_floor(oracle.params, len(sg.STATE)))
+    tol_f[:, 1:] = np.maximum(tol_f[:, 1:], _init_floor(oracle.params, len(sg.CONTROLLER_STATE)))
     return {
         "case_state": states,
         "case_in": inputs,
@@ -284,7 +284,7 @@ def _init_case_part(oracle: Oracle, rq: ReferenceController) -> dict[str, object
     rc = oracle.fresh()
     exact = np.array([rc.init_state(x[:2], x[2:]) for x in init_in])
     pert = np.array([rq.init_state(f32(x[:2]), f32(x[2:])) for x in init_in])
-    floor = _init_floor(oracle.params, len(sg.STATE))
+    floor = _init_floor(oracle.params, len(sg.CONTROLLER_STATE))
     return {
         "init_case_in": init_in,
         "init_case_state": exact,

@@ -58,6 +58,7 @@ def startup_points(
     rig = drawn_rig(params, rng, SPREAD)
     Ts = params.controller.sample_period_s
     rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    ends: list[int] = []  # each start-up's last point (its hand-over or its stop)
     for kind in START_KINDS:
         plant = CPlant(rig)
         x, braked_rig = start_state(kind, rig, params, rng)
@@ -77,11 +78,17 @@ def startup_points(
             x, rc, _ = plant.advance(x, float(out[0]), rig.mass, Ts, braked=braked)
             if rc != 0:
                 break
-    pick = rng.choice(len(rows), size=min(n, len(rows)), replace=False)
+        ends.append(len(rows) - 1)
+    # every start-up's last point is compared undisturbed (the hand-over of each class is
+    # covered whatever the draw), the rest drawn
+    others = np.setdiff1d(np.arange(len(rows)), ends)
+    n_pick = max(min(n, len(rows)) - len(ends), 0)
+    pick = np.concatenate([np.asarray(ends), rng.choice(others, size=n_pick, replace=False)])
     st_a = np.array([rows[i][0] for i in pick])
     y_a = np.array([rows[i][1] for i in pick])
     cfg_a = np.array([rows[i][2] for i in pick])
     bad = rng.uniform(0.0, 1.0, len(pick)) < DISTURBED_SHARE
+    bad[: len(ends)] = False
     kind = rng.integers(0, 3, len(pick))
     c = params.controller
     invalid = np.array([np.nan, 0.0, 2.0 * c.pressure_valid_max_Pa, np.inf])

@@ -23,6 +23,7 @@ SECTION_MODULES = (
     "sensors",
     "controller",
     "supervision",
+    "supply",
     "table",
     "feasibility",
     "sampling",

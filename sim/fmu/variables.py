@@ -190,7 +190,7 @@ def controller_variables(params: RigParams) -> FmuVariables:
         Parameters (``pam_params_t``, the planner's limits, ``use_planner``), inputs
         (``z_m``, ``p_Pa``, the reference ``ref.*``, ``z_target_m``, ``ack``, ``braked``),
         outputs (``valve_V``, the diagnostics, the reference followed ``ref_used.*``,
-        ``status``, ``start_status``, ``ack_status``).
+        ``status``, ``ref_limited``, ``start_status``, ``ack_status``).
     """
     # deferred: importing it at the top would load NumPy, CasADi with this module
     from pamgen.model.truth.plant import equilibrium_pressure
@@ -242,6 +242,21 @@ def controller_variables(params: RigParams) -> FmuVariables:
             Block(
                 "status",
                 (Variable("status", "Integer", "output", None, "1", status_doc),),
+            ),
+            Block(
+                "ref_limited",
+                (
+                    Variable(
+                        "ref_limited",
+                        "Boolean",
+                        "output",
+                        None,
+                        "1",
+                        "true while the reference governor acts (status bit REF_LIMITED): the "
+                        "law follows ref_used.*, a governed reference inside the rig's envelope, "
+                        "not ref.*",
+                    ),
+                ),
             ),
             Block(
                 "start",

@@ -6,8 +6,40 @@
 
 int stub_calls = 0;
 int stub_state_aliased = 0;
+int stub_gov_state_aliased = 0;
+double stub_update_ref_z = 0.0;
+double stub_update_status = 6.0;
+double stub_gov_init_ref_z = -1.0;
+int stub_gov_init_calls = 0;
 int stub_table_rows = PAM_VALVE_TABLE_ROWS;
 int stub_table_cols = PAM_VALVE_TABLE_COLS;
+
+void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
+                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
+                             pam_ref_t *ref_gov, pam_state_t *state_next, pam_real *status)
+{
+    (void)prm;
+    (void)gains;
+    (void)meas;
+    stub_calls += 1;
+    stub_gov_state_aliased = (const void *)state == (const void *)state_next;
+    ref_gov->z_m = ref->z_m + PAM_R(0.125);
+    ref_gov->zdot_m_per_s = PAM_R(0.0);
+    ref_gov->zddot_m_per_s2 = PAM_R(0.0);
+    ref_gov->zdddot_m_per_s3 = PAM_R(0.0);
+    *status = PAM_R(32768.0);
+}
+
+void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_meas_t *meas, const pam_ref_t *ref, pam_state_t *state)
+{
+    (void)prm;
+    (void)gains;
+    (void)meas;
+    stub_gov_init_calls += 1;
+    stub_gov_init_ref_z = (double)ref->z_m;
+    state->z_gov_m = ref->z_m + ref->zdot_m_per_s + ref->zddot_m_per_s2 + ref->zdddot_m_per_s3;
+}
 
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
@@ -18,15 +50,15 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     (void)prm;
     (void)gains;
     (void)meas;
-    (void)ref;
     (void)out;
     stub_calls += 1;
+    stub_update_ref_z = (double)ref->z_m;
     stub_state_aliased = (const void *)state == (const void *)state_next;
     coords[0] = PAM_R(1.0);
     coords[1] = PAM_R(0.25);
     coords[2] = PAM_R(2.0);
     coords[3] = PAM_R(0.5);
-    *status = PAM_R(6.0);
+    *status = (pam_real)stub_update_status;
     *direct = PAM_R(0.0);
     *u_direct = PAM_R(9.0);
 }

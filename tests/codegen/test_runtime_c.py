@@ -74,30 +74,66 @@ def test_valve_lookup_is_bilinear_interpolation(lib):
 
 def test_ctrl_step_sequences_update_lookup_output(lib):
     so, real, dt = lib
-    state = np.arange(len(sg.STATE), dtype=dt)
+    state = np.arange(len(sg.CONTROLLER_STATE), dtype=dt)
+    state[sg.index(sg.STATE, "sup_mode")] = 0.0  # tracking
     meas = np.array([0.1, 3e5], dtype=dt)
     ref = np.zeros(len(sg.REF), dtype=dt)
     out = np.zeros(1 + len(sg.DIAG), dtype=dt)
     prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
+    ctypes.c_double.in_dll(so, "stub_update_status").value = 6.0
+    ctypes.c_int.in_dll(so, "stub_calls").value = 0
+    ctypes.c_int.in_dll(so, "stub_gov_init_calls").value = 0
     status = so.pam_ctrl_step(
         prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
         ref.ctypes.data, out.ctypes.data,
     )  # fmt: skip
+    # the stub governor: in-place state, the reference moved by 0.125 m, status REF_LIMITED;
     # the stub update: in-place state (state_next == state), coords (1, 0.25, 2, 0.5), status 6,
     # direct 0, u_direct 9; the stub output: valve = u_table + u_direct, status + 1
+    assert ctypes.c_int.in_dll(so, "stub_gov_state_aliased").value == 1
     assert ctypes.c_int.in_dll(so, "stub_state_aliased").value == 1
+    assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == 0.125  # the governed one
     coords = np.array([1, 0.25, 2, 0.5], dtype=dt)
     u_tab = so.pam_valve_lookup(coords.ctypes.data)
-    assert status == 7
+    assert status == 7 + sg.status_bit("REF_LIMITED")
     assert out[0] == pytest.approx(u_tab + 9.0, rel=1e-6)
-    assert ctypes.c_int.in_dll(so, "stub_calls").value == 2
+    assert ctypes.c_int.in_dll(so, "stub_calls").value == 3
+    assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 0  # tracking: no restart
+
+
+@pytest.mark.parametrize("mode", [1.0, 2.0])
+def test_ctrl_step_during_a_safe_stop_restarts_the_governor_and_drops_ref_limited(lib, mode):
+    """sup_mode 1 (stop) or 2 (hold): the governor's state restarts at rest at the stop's
+    reference (z_ref_prev_m, derivatives 0) before the governor runs, and REF_LIMITED is cleared
+    when the law reports SAFE_STOP (the stub governor always reports it)."""
+    so, real, dt = lib
+    state = np.zeros(len(sg.CONTROLLER_STATE), dtype=dt)
+    state[sg.index(sg.STATE, "sup_mode")] = mode
+    state[sg.index(sg.STATE, "z_ref_prev_m")] = 0.25
+    meas = np.array([0.1, 3e5], dtype=dt)
+    ref = np.zeros(len(sg.REF), dtype=dt)
+    out = np.zeros(1 + len(sg.DIAG), dtype=dt)
+    prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
+    safe = sg.status_bit("SAFE_STOP")
+    ctypes.c_int.in_dll(so, "stub_gov_init_calls").value = 0
+    for law_status, want in ((6.0, 7 + sg.status_bit("REF_LIMITED")), (float(safe), safe + 1)):
+        ctypes.c_double.in_dll(so, "stub_update_status").value = law_status
+        status = so.pam_ctrl_step(
+            prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
+            ref.ctypes.data, out.ctypes.data,
+        )  # fmt: skip
+        assert status == want
+    assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 2
+    assert ctypes.c_double.in_dll(so, "stub_gov_init_ref_z").value == 0.25
+    # the rest reference: 0.25 m, derivatives 0 (the stub stores their sum)
+    assert state[len(sg.STATE) + sg.index(sg.GOVERNOR_STATE, "z_gov_m")] == dt(0.25)
 
 
 def test_init_and_ack_pass_braked_as_0_or_1_and_return_the_kernel_status(lib):
     """pam_ctrl_init/pam_ctrl_ack turn any non-zero braked into 1 for the kernel, return its
     status as unsigned int, and the ack updates the state in place."""
     so, real, dt = lib
-    state = np.zeros(len(sg.STATE), dtype=dt)
+    state = np.zeros(len(sg.CONTROLLER_STATE), dtype=dt)
     meas = np.array([0.125, 3e5], dtype=dt)
     ref = np.zeros(len(sg.REF), dtype=dt)
     prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)

@@ -43,7 +43,7 @@ def _runtime(precision, tmp_path):
         "cfg": np.zeros(len(ss.CONFIG), dt),
         "state": np.zeros(len(ss.STATE), dt),
         "meas": np.array([0.1, 2e5], dt),
-        "ctrl": np.full(len(sg.STATE), 7.0, dt),
+        "ctrl": np.full(len(sg.CONTROLLER_STATE), 7.0, dt),
         "out": np.zeros(len(ss.OUTPUT), dt),
     }
 
@@ -67,7 +67,13 @@ def test_startup_step_hands_over_through_ctrl_init_then_the_bumpless_state(preci
     assert ctypes.c_uint.in_dll(so, "stub_init_braked").value == 0  # handed over unbraked
     ref = np.ctypeslib.as_array((ctypes.c_double * len(sg.REF)).in_dll(so, "stub_init_ref"))
     np.testing.assert_array_equal(ref, [0.125, 0.0, 0.0, 0.0])  # at rest at the hold position
-    np.testing.assert_array_equal(bufs["ctrl"], 100.0 + np.arange(len(sg.STATE)))
+    # the law's part is the kernel's bumpless state, the governor's its init at the same hold
+    assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 1
+    gov_ref = np.ctypeslib.as_array((ctypes.c_double * len(sg.REF)).in_dll(so, "stub_gov_init_ref"))
+    np.testing.assert_array_equal(gov_ref, [0.125, 0.0, 0.0, 0.0])
+    n_law, n_gov = len(sg.STATE), len(sg.GOVERNOR_STATE)
+    np.testing.assert_array_equal(bufs["ctrl"][:n_law], 100.0 + np.arange(n_law))
+    np.testing.assert_array_equal(bufs["ctrl"][n_law:], 200.0 + np.arange(n_gov))
 
 
 @pytest.mark.parametrize("brake_fitted", [0.0, 1.0])
@@ -83,6 +89,7 @@ def test_a_refused_hand_over_stops_the_sequence_and_keeps_the_not_started_state(
     assert status == ss.status_bit("FAULT_REFUSED") | engaged  # no DONE
     assert status & ss.FAULT_MASK
     np.testing.assert_array_equal(bufs["ctrl"], -1.0)  # init's state, not the bumpless one
+    assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 0
     out, st = bufs["out"], bufs["state"]
     assert out[sg.index(ss.OUTPUT, "valve_V")] == reference_params().valve.safe_voltage_V
     assert out[sg.index(ss.OUTPUT, "brake")] == brake_fitted

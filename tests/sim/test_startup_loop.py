@@ -64,12 +64,21 @@ def test_every_drawn_start_hands_over_slowly_and_holds(runner, kind):
         assert not np.any(run.col("status")[k:].astype(int) & sg.FAULT_MASK), label
 
 
+def _heavy_rig(P, p_hold):
+    """The nominal plant with the load that rests at 0.302 m at ``p_hold``: the force over the
+    ambient pressure holds the weight, so the gauge hold pressure scales with the mass."""
+    rig = drawn_rig(P, np.random.default_rng(0), spread=0.0)
+    p_nom = RigPhysics(rig).rest_state(0.302)[0]
+    p0 = P.gas.ambient_pressure_Pa
+    return rig.replace(mass=rig.mass * (p_hold - p0) / (p_nom - p0))
+
+
 def test_braked_where_pressure_max_cannot_balance_the_load_is_refused(runner):
     """A heavy plant braked near the top: its hold pressure there exceeds pressure_max, so no
     release can be bumpless within the limits; the sequence stops with the brake engaged."""
     P = reference_params()
     c = P.controller
-    rig = drawn_rig(P, np.random.default_rng(0), spread=0.0).replace(mass=1.08 * P.load.mass_kg)
+    rig = _heavy_rig(P, 0.5 * (c.pressure_max_Pa + P.gas.supply_pressure_Pa))
     x0 = RigPhysics(rig).rest_state(0.302)
     assert x0[0] > c.pressure_max_Pa
     x0[0] = x0[6] = P.gas.ambient_pressure_Pa
@@ -86,7 +95,7 @@ def test_a_load_hanging_above_pressure_max_is_lowered_on_its_own_air(runner):
     pressure_max holds it, and hands over there."""
     P = reference_params()
     c = P.controller
-    rig = drawn_rig(P, np.random.default_rng(0), spread=0.0).replace(mass=1.07 * P.load.mass_kg)
+    rig = _heavy_rig(P, 0.5 * (c.pressure_max_Pa + P.gas.supply_pressure_Pa))
     x0 = RigPhysics(rig).rest_state(0.302)
     assert c.pressure_max_Pa < x0[0] < rig.ps
     run = runner.run(rig, x0, _noise(np.random.default_rng(8)), False)

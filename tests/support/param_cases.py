@@ -827,7 +827,7 @@ WARN_CASES: tuple[WarnCase, ...] = (
         "pressure-valid-below-supply",
         "controller.pressure_valid_max_Pa",
         "should be >= gas.supply_pressure_Pa",
-        setv("controller.pressure_valid_max_Pa", 7.8e5),
+        setv("controller.pressure_valid_max_Pa", 7.95e5),
     ),
     WarnCase(
         "velocity-estimator-slower-than-observer",
@@ -863,11 +863,11 @@ WARN_CASES: tuple[WarnCase, ...] = (
         "pressure-noisy",
         "sensors.pressure_noise_Pa",
         "should be below 1/20 of the pressure range",
-        seq(  # a noise that is 1/20 of the window still below the weight as force: a short
-            # stroke (A(z) varies less), a heavy load, and a valve 10x the reference's
+        seq(  # a noise above 1/20 of the window (6.9 bar) still below the weight as force: a
+            # short stroke (A(z) varies less), a heavy load, and a valve 10x the reference's
             setv("controller.z_max_m", 0.2),
             setv("load.mass_kg", 200.0),
-            setv("sensors.pressure_noise_Pa", 3.3e4),
+            setv("sensors.pressure_noise_Pa", 3.5e4),
             setv("valve.area_gain_m2_per_V", 4.5e-5),
         ),
     ),

@@ -43,6 +43,7 @@ struct pamfmu_data {
     pam_output_t out;
     pam_ref_t ref_used;
     int status[1];
+    int ref_limited[1];
     int start[2];      /* pam_ctrl_init's result, the last pam_ctrl_ack's */
     int ack[2];        /* ack (0 -> non-zero: acknowledge), braked */
     int use_planner[1];
@@ -223,6 +224,7 @@ static int startup_sample(pamfmu_data_t *d)
         d->ref_used.zddot_m_per_s2 = PAM_R(0.0);
         d->ref_used.zdddot_m_per_s3 = PAM_R(0.0);
         d->status[0] = 0;
+        d->ref_limited[0] = 0;
         return 0;
     }
     d->handed_over = 1;
@@ -259,12 +261,26 @@ static void sample(pamfmu_data_t *d)
                                         d->ack[1] != 0 ? 1u : 0u);
     }
     d->ack_prev = d->ack[0];
-    status = pam_ctrl_step(&d->prm, &d->gains, &d->state, &d->meas, &r, &d->out);
+    {
+        /* the governor's state after the step is the reference the law followed; its jerk is
+         * the change of its acceleration over the sample */
+        const pam_real a_before = d->state.zddot_gov_m_per_s2;
+        status = pam_ctrl_step(&d->prm, &d->gains, &d->state, &d->meas, &r, &d->out);
+        d->ref_limited[0] = (status & PAM_STATUS_REF_LIMITED) != 0u;
+        if (d->ref_limited[0]) {
+            d->ref_used.z_m = d->state.z_gov_m;
+            d->ref_used.zdot_m_per_s = d->state.zdot_gov_m_per_s;
+            d->ref_used.zddot_m_per_s2 = d->state.zddot_gov_m_per_s2;
+            d->ref_used.zdddot_m_per_s3 =
+                (d->state.zddot_gov_m_per_s2 - a_before) / d->prm.controller_sample_period_s;
+        } else {
+            d->ref_used = r;
+        }
+    }
     d->status[0] = (int)status;
     /* the one brake output: the controller's request once it runs (a safe stop at rest, a
      * refused start) */
     d->brake[0] = (status & PAM_STATUS_BRAKE_REQUEST) != 0u;
-    d->ref_used = r;
     ++d->next;
 }
 

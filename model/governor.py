@@ -1,0 +1,367 @@
+"""The reference governor: a stage before the tracking law that keeps the reference feasible.
+
+``pam_ctrl_step`` runs it first, on the caller's reference (a planned move, the FMU's ``ref.*``
+inputs, a user's own generator), and gives the tracking law (:mod:`pamgen.model.controller_step`)
+the *governed* reference.  In the terms of Garone, Di Cairano and Kolmanovsky (2017, "Reference
+and command governors for systems with constraints: a survey") it is a filter-type governor
+with a one-step admissibility test.  Its envelope is the one ``pam_traj_check`` checks plans
+against (:func:`pamgen.model.envelope.requirement`): the pressure limits, and
+:data:`~pamgen.model.envelope.FLOW_USE` of the valve's full flow, here at the *measured*
+pressure.  Each sample (docs/governor.md):
+
+1. **Pass-through.**  The caller's sample is used as it is when it is valid (finite, inside the
+   operating range and the rig's kinematic bounds), *fits* (needs a pressure inside the limits
+   and a mass flow inside the usable flow) and continues the previous governed sample with a
+   motion the rig can make in one sample.  A feasible reference is never altered.
+2. **Otherwise a tracker acts** (REF_LIMITED).  The governed reference (z, z', z'') is a triple
+   integrator of its jerk, driven toward a target by a braking curve (the largest velocity
+   from which the jerk- and acceleration-limited braking stops at the target) and, inside it,
+   the time-optimal discrete filter of Zanasi, Guarino Lo Bianco and Tonielli (2000) on the
+   velocity and the acceleration, with the target's jerk fed forward.  Velocity, acceleration
+   and jerk stay inside the envelope at the governed sample.
+3. **The target** is the caller's sample (clamped into the range; derivatives beyond the
+   kinematic bounds count as zero) once it has fitted for :data:`FIT_SAMPLES` samples in a
+   row, or whenever it is at rest: then steps and jumps are joined as fast as the envelope
+   allows.  A reference that keeps leaving the envelope (a sine too fast or too large for the
+   rig) is instead followed through a low-pass of :data:`LOWPASS_RATE_PER_S`: the rig then
+   moves less, about the same mean (a tracker at its limits would rectify an oscillation, as
+   the rig rises faster than it falls), and never runs away.
+4. Once the caller's reference fits and the governed one has caught up with it within one
+   sample's motion, pass-through resumes.
+
+A non-finite sample is passed on (the law reports FAULT_REF and commands the safe voltage) while
+the governed reference comes to rest.  The state (:data:`pamgen.model.signals.GOVERNOR_STATE`)
+is the previous governed sample, the low-pass and the count of fitting samples; a state that is
+non-finite or beyond :data:`STATE_MARGIN` times the rig's bounds restarts at rest at the
+measured position.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+from pamgen.model import signals as sg
+from pamgen.model.envelope import FLOW_USE, requirement
+from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
+from pamgen.model.gains import gain_size, split_gains
+from pamgen.model.governor_tracker import limits, track
+from pamgen.model.parameters import RigParams
+from pamgen.model.symbols import casadi_param_vector, specialise, with_constants
+
+#: a governor state this many times beyond the rig's bounds is lost (as the law's own state)
+STATE_MARGIN = 100.0
+#: rate of the critically damped low-pass through which a reference that does not fit is
+#: followed, 1/s
+LOWPASS_RATE_PER_S = 3.0
+#: the target's blend from the low-pass to the caller's reference falls to 0 in this time once
+#: the reference does not fit, s
+BLEND_DROP_S = 0.05
+#: and in this time while the reference fits but the tracker trails it by STRAIN_M, s
+BLEND_FALL_S = 1.0
+#: it rises back to 1 in this time once the reference has fitted for FIT_HOLD_S, s
+BLEND_RISE_S = 3.0
+#: the blend rises only after the reference fitted this long without a break, s
+FIT_HOLD_S = 0.5
+#: the tracker strains when it trails its target by more than this, m
+STRAIN_M = 5.0e-3
+
+
+def _finite(x: Any) -> Any:
+    return ca.fabs(x) <= 1.0e30
+
+
+def _clip(x: Any, lo: Any, hi: Any) -> Any:
+    return ca.fmin(ca.fmax(x, lo), hi)
+
+
+def _all(flags: list[Any]) -> Any:
+    out = flags[0]
+    for f in flags[1:]:
+        out = ca.logic_and(out, f)
+    return out
+
+
+def _only_if(c: Any) -> Any:
+    """``c``, written ``c and (c or not c)``: CasADi keeps a select on it as it is.
+
+    A select on ``not x`` is rewritten by CasADi into one on ``x`` with its operands swapped;
+    the printer guards the work of a select's *true* operand (pamgen.codegen.printer_regions),
+    so a condition that is a negation is written this way.
+    """
+    return ca.logic_and(c, ca.logic_or(c, ca.logic_not(c)))
+
+
+def reference_valid(prm: Any, plaus: list[Any], r: Any) -> Any:
+    """The sample is finite, inside [z_min, z_max] and inside the rig's kinematic bounds."""
+    c = prm.controller
+    a_pl, v_pl, j_pl = plaus[0], plaus[1], plaus[2]
+    return _all(
+        [
+            r[0] >= c.z_min_m,
+            r[0] <= c.z_max_m,
+            ca.fabs(r[1]) <= v_pl,
+            ca.fabs(r[2]) <= a_pl,
+            ca.fabs(r[3]) <= j_pl,
+        ]
+    )
+
+
+def governor_initial_state(
+    prm: Any, plaus: list[Any], y: Any, r: Any, transparent: bool = True
+) -> list[Any]:
+    """The governor's state at a hand-over (GOVERNOR_STATE layout).
+
+    The caller's sample when it is valid (:func:`reference_valid`) and ``transparent``,
+    counted as fitting: the governor starts transparent, as the law's ``ctrl_init`` starts its
+    estimate at the reference.  Otherwise rest at the measured position clamped into the range
+    (the range's middle without a finite measurement): a lost state mid-run restarts there, so
+    the governed reference does not jump away from the load (it then joins the caller's).
+    """
+    c = prm.controller
+    ok = reference_valid(prm, plaus, r) if transparent else ca.SX(0.0)
+    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    z_rest = ca.if_else(_finite(y[0]), _clip(y[0], c.z_min_m, c.z_max_m), mid)
+    z0 = ca.if_else(ok, r[0], z_rest)
+    v0 = ca.if_else(ok, r[1], 0.0)
+    return [z0, v0, ca.if_else(ok, r[2], 0.0), z0, v0, 1.0, FIT_HOLD_S]
+
+
+def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
+    """Every governor state within STATE_MARGIN x the rig's bounds (false for NaN and inf)."""
+    c = prm.controller
+    stroke = c.z_max_m - c.z_min_m
+    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    return _all(
+        [
+            ca.fabs(gs[0] - mid) <= STATE_MARGIN * stroke,
+            ca.fabs(gs[1]) <= STATE_MARGIN * plaus[1],
+            ca.fabs(gs[2]) <= STATE_MARGIN * plaus[0],
+            ca.fabs(gs[3] - mid) <= STATE_MARGIN * stroke,
+            ca.fabs(gs[4]) <= STATE_MARGIN * plaus[1],
+            gs[5] >= 0.0,
+            gs[5] <= 1.0,
+            gs[6] >= 0.0,
+            gs[6] <= FIT_HOLD_S,
+        ]
+    )
+
+
+def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any], p_flow: Any) -> Any:
+    """The caller's sample is valid and fits the envelope at its own position and velocity.
+
+    It fits when its pressure is inside the limits and its mass flow inside the valve's
+    *full* flow at the measured pressure (``full``: out, in): the governor steps in only where
+    the rig cannot follow at all; between FLOW_USE and the full flow the law's own authority
+    is spent, as a planned move inside the envelope never does (its 20 % is for the model's
+    errors: a fig5 plan needs 72 % of the nominal rig's flow, a drawn plant more).  The flow
+    test is first taken against the cheap inscribed bound of the full flow
+    (:func:`pamgen.model.envelope_capacity.flow_capacity_bound`); only a sample beyond the
+    bound is tested against the exact flow (in a guarded block), so the decision is the exact
+    one.  Returns (fits, the limits at the sample with the bound's full flow).
+    """
+    c = prm.controller
+    zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
+    at_r = limits(prm, _clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), ar, full)
+    valid = reference_valid(prm, plaus, r)
+    pressure_ok = ca.logic_and(ar >= at_r.a_lo, ar <= at_r.a_hi)
+    cheap = ca.logic_and(jr >= at_r.j_lo, jr <= at_r.j_hi)
+    m_in, m_out = flow_capacity(p_flow, prm)
+    req = requirement(_clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), prm)
+    flow_r = req.flow(ar, jr)
+    exact = ca.logic_and(flow_r >= m_out, flow_r <= m_in)
+    flow_ok = ca.if_else(_only_if(ca.logic_not(cheap)), exact, cheap)
+    return _all([valid, pressure_ok, flow_ok]), at_r
+
+
+def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dict[str, Any]:
+    """Symbolic body of the governor kernel; returns the governed reference and the state.
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view.
+    plaus : list
+        The plausibility bounds ``[a, v, j, mdot]`` (the gains' ``plaus`` block).
+    gs_in : casadi.SX
+        Governor state of the previous sample (GOVERNOR_STATE layout).
+    y : casadi.SX
+        Measurement ``[z, p]`` (the pressure reading, before the offset correction).
+    r : casadi.SX
+        The caller's reference: position, velocity, acceleration, jerk.
+
+    Returns
+    -------
+    dict
+        ``ref`` (the governed reference, REF layout), ``state`` (GOVERNOR_STATE of the next
+        sample), ``limited`` (1 while the tracker acts on a finite sample, else 0), ``lost``
+        (1 when the state was non-finite or implausible and was re-initialised).
+    """
+    c = prm.controller
+    T = c.sample_period_s
+    a_pl, v_pl, j_pl = plaus[0], plaus[1], plaus[2]
+    # --- a lost state restarts from this sample (the caller's reference or the measurement)
+    gs = [gs_in[i] for i in range(len(sg.GOVERNOR_STATE))]
+    ok_state = _state_plausible(prm, plaus, gs)
+    fresh = governor_initial_state(prm, plaus, y, r, transparent=False)
+    z_g, v_g, a_g, z_lp, v_lp, blend, fit_t = (
+        ca.if_else(ok_state, x, f) for x, f in zip(gs, fresh, strict=True)
+    )
+
+    # --- the valve's usable flow at the measured pressure (the reading corrected by the
+    # sensor's offset; a non-finite reading, a fault of the law, counts as pressure_max), as
+    # its inscribed bound
+    p_meas = y[1] - prm.sensors.pressure_offset_Pa
+    p_flow = ca.if_else(_finite(p_meas), p_meas, c.pressure_max_Pa)
+    cap_in, cap_out = flow_capacity_bound(p_flow, prm)
+    # the tracker moves within FLOW_USE of it (the rest is the law's authority); a sample
+    # passes within the full flow
+    use = (-FLOW_USE * cap_out, FLOW_USE * cap_in)
+
+    # --- the caller's sample: valid, fitting, continuing the last sample
+    zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
+    finite_r = _all([_finite(zr), _finite(vr), _finite(ar), _finite(jr)])
+    valid = reference_valid(prm, plaus, r)
+    fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in), p_flow)
+    dz = zr - z_g - 0.5 * T * (v_g + vr)
+    dv = vr - v_g - 0.5 * T * (a_g + ar)
+    da = ar - a_g - T * jr
+    held = _all(
+        [
+            ok_state,
+            fits,
+            ca.fabs(dz) <= T * ca.fmax(at_r.v_hi, -at_r.v_lo),
+            ca.fabs(dv) <= T * 0.5 * (at_r.a_hi - at_r.a_lo),
+            ca.fabs(da) <= T * 0.5 * (at_r.j_hi - at_r.j_lo),
+        ]
+    )
+    at_rest = _all([valid, vr == 0.0, ar == 0.0, jr == 0.0])
+
+    # --- the target: the caller's sample, or its low-pass while it does not fit (1 at rest:
+    # a held reference is joined directly)
+    z_c = ca.if_else(finite_r, _clip(zr, c.z_min_m, c.z_max_m), z_g)
+    v_c, a_c, j_c = (ca.if_else(valid, x, 0.0) for x in (vr, ar, jr))
+    w = LOWPASS_RATE_PER_S
+    a_lp = w * w * (z_c - z_lp) - 2.0 * w * v_lp
+    # (a non-finite sample: the target is rest at the governed position, joined at once)
+    b = ca.if_else(ca.logic_or(at_rest, ca.logic_not(finite_r)), 1.0, blend)
+    target = (
+        b * z_c + (1.0 - b) * z_lp,
+        b * v_c + (1.0 - b) * v_lp,
+        b * a_c + (1.0 - b) * a_lp,
+        b * j_c,
+    )
+    # the low-pass restarts from the caller's sample while it is held or at rest, and from
+    # rest at the governed position while the sample is not finite
+    sync = ca.logic_or(ca.logic_or(held, at_rest), ca.logic_not(finite_r))
+    z_lp_next = ca.if_else(sync, z_c, z_lp + T * v_lp + (0.5 * T * T) * a_lp)
+    v_lp_next = ca.if_else(sync, v_c, v_lp + T * a_lp)
+
+    # --- the tracker (model.governor_tracker), inside the envelope at the governed sample
+    at_g = limits(prm, _clip(z_g, c.z_min_m, c.z_max_m), v_g, a_g, use)
+    j_f = _clip(track((z_g, v_g, a_g), target, at_g, T), -j_pl, j_pl)
+    z_f = _clip(z_g + T * v_g + (0.5 * T * T) * a_g + (T * T * T / 6.0) * j_f, c.z_min_m, c.z_max_m)
+    v_f = _clip(v_g + T * a_g + (0.5 * T * T) * j_f, -v_pl, v_pl)
+    a_f = _clip(a_g + T * j_f, -a_pl, a_pl)
+
+    # the tracker's work is needed only when the sample is not held: every select of its
+    # values has a condition that implies ``acting`` (a guarded block in the C)
+    acting = _only_if(ca.logic_not(held))
+    limited = ca.logic_and(finite_r, acting)
+    raw = [zr, vr, ar, jr]
+    out = [ca.if_else(limited, f, x) for f, x in zip([z_f, v_f, a_f, j_f], raw, strict=True)]
+    state = [ca.if_else(acting, f, x) for f, x in zip([z_f, v_f, a_f], raw[:3], strict=True)]
+    # the blend falls at once while the caller's sample does not fit, slowly while the
+    # tracker trails its target, and rises back after FIT_HOLD_S of fitting: a reference that
+    # leaves the envelope once per cycle keeps it at 0 (no modulation within a cycle, which
+    # would move the mean); it is 1 while the reference is held
+    fit_t_next = ca.if_else(fits, ca.fmin(fit_t + T, FIT_HOLD_S), 0.0)
+    trails = ca.fabs(target[0] - z_g) > STRAIN_M
+    blend_f = ca.if_else(
+        ca.logic_not(fits),
+        ca.fmax(blend - T / BLEND_DROP_S, 0.0),
+        ca.if_else(
+            trails,
+            ca.fmax(blend - T / BLEND_FALL_S, 0.0),
+            ca.if_else(fit_t >= FIT_HOLD_S - T, ca.fmin(blend + T / BLEND_RISE_S, 1.0), blend),
+        ),
+    )
+    state += [z_lp_next, v_lp_next, ca.if_else(held, 1.0, blend_f), fit_t_next]
+    return {
+        "ref": ca.vertcat(*out),
+        "state": ca.vertcat(*state),
+        "limited": limited,
+        "lost": ca.logic_not(ok_state),
+    }
+
+
+@dataclass(frozen=True)
+class GovernorKernels:
+    """The governor's CasADi functions for one parameter set.
+
+    Attributes
+    ----------
+    step : casadi.Function
+        ``ref_governor(prm, gains, gov_state, meas, ref) -> (ref_gov, gov_state_next,
+        status)``; ``status`` is the REF_LIMITED bit's value while the governor acts, else 0.
+    init : casadi.Function
+        ``ref_governor_init(prm, gains, meas, ref) -> gov_state``.
+    """
+
+    step: ca.Function
+    init: ca.Function
+
+
+def build_governor(params: RigParams) -> GovernorKernels:
+    """The governor kernels of a parameter set (kept for the last few, as the law's kernels).
+
+    Parameters
+    ----------
+    params : RigParams
+        Parameters; only the valve's flow law is a generation-time constant, everything else
+        stays a symbolic input.
+
+    Returns
+    -------
+    GovernorKernels
+        The step and the init.
+    """
+    return _kept_governor(params)
+
+
+@functools.lru_cache(maxsize=4)
+def _kept_governor(params: RigParams) -> GovernorKernels:
+    prm_vec, prm = casadi_param_vector()
+    with_constants(prm, params)  # the valve's flow law (generation-time)
+    specialise(prm, params)  # as the law's kernels: pam_ctrl_init refuses what contradicts it
+    gains = ca.SX.sym("gains", gain_size())
+    gst = ca.SX.sym("gov_state", len(sg.GOVERNOR_STATE))
+    y = ca.SX.sym("meas", len(sg.MEAS))
+    r = ca.SX.sym("ref", len(sg.REF))
+    plaus = split_gains(gains)["plaus"]
+    out = governor_step(prm, plaus, gst, y, r)
+    status = (
+        float(sg.status_bit("REF_LIMITED")) * out["limited"]
+        + float(sg.status_bit("STATE_RESET")) * out["lost"]
+    )
+    opts = {"live_variables": False}
+    step = ca.Function(
+        "ref_governor",
+        [prm_vec, gains, gst, y, r],
+        ca.cse([out["ref"], out["state"], status]),
+        ["prm", "gains", "gov_state", "meas", "ref"],
+        ["ref_gov", "gov_state_next", "status"],
+        opts,
+    )
+    init = ca.Function(
+        "ref_governor_init",
+        [prm_vec, gains, y, r],
+        [ca.cse(ca.vertcat(*governor_initial_state(prm, plaus, y, r)))],
+        ["prm", "gains", "meas", "ref"],
+        ["gov_state"],
+        opts,
+    )
+    return GovernorKernels(step, init)
