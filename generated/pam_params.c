@@ -48,7 +48,7 @@ const pam_params_t pam_default_params = {
     PAM_R(0.02), /* controller_z_min_m [m] */
     PAM_R(0.305), /* controller_z_max_m [m] */
     PAM_R(101325.0), /* controller_pressure_min_Pa [Pa] */
-    PAM_R(791325.0), /* controller_pressure_max_Pa [Pa] */
+    PAM_R(751325.0), /* controller_pressure_max_Pa [Pa] */
     PAM_R(1000000.0), /* controller_pressure_valid_max_Pa [Pa] */
     PAM_R(0.02), /* controller_range_return_speed_m_per_s [m/s] */
     PAM_R(0.0), /* supervision_reaction [1] */

@@ -86,12 +86,17 @@ def _json(name: str) -> Callable[[Path, str], dict[str, Any]]:
 
 
 def read_table(path: Path) -> dict[str, np.ndarray]:
-    """The columns of a CSV written by :func:`write_table` (or by pamgen simulate)."""
+    """The numeric columns of a CSV written by :func:`write_table` (or by pamgen simulate)."""
     with path.open(newline="") as fh:
         rows = list(csv.reader(line for line in fh if not line.startswith("#")))
     head, body = rows[0], rows[1:]
-    vals = np.array([[float(x) for x in r] for r in body]) if body else np.zeros((0, len(head)))
-    return {h: vals[:, i] for i, h in enumerate(head)}
+    out: dict[str, np.ndarray] = {}
+    for i, h in enumerate(head):
+        try:  # a figure's data are its numeric columns (a class label is not drawn)
+            out[h] = np.array([float(r[i]) for r in body])
+        except ValueError:
+            continue
+    return out
 
 
 def write_table(path: Path, data: dict[str, np.ndarray]) -> None:

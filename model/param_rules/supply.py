@@ -1,9 +1,12 @@
-"""Rules that relate the controller's pressure limit to the supply (issue 26).
+"""Rules that relate the controller's pressure limit to the supply.
 
 ``controller.pressure_max_Pa`` below the supply (less its stated margin,
 :data:`pamgen.model.parameters.SUPPLY_MARGIN_PA`) is a limit the controller sets itself: a move
 or a load the supply could hold is then refused by the controller's own setting.  Far below,
-the file gets a warning naming the stroke it gives up.
+and so low that the stated load is no longer held over the whole operating range although the
+supply would hold it, the file gets a warning naming the stroke it gives up.  (A limit kept
+below the supply on purpose, as headroom, costs nothing asked while the load is held up to
+z_max.)
 """
 
 from __future__ import annotations
@@ -46,8 +49,8 @@ def _held_up_to(p: Any, p_abs: float, lo: float, hi: float) -> float | None:
 @_rule(
     "controller.pressure_max_Pa",
     f"should not lie far below the supply: more than {100 * FAR_BELOW_SHARE:g} % of the usable "
-    f"span below gas.supply_pressure_Pa - {SUPPLY_MARGIN_PA:g} Pa (the default) gives up "
-    "stroke and load the supply could hold",
+    f"span below gas.supply_pressure_Pa - {SUPPLY_MARGIN_PA:g} Pa (the default) and not "
+    "holding the load up to controller.z_max_m gives up stroke and load the supply could hold",
     WARNING,
 )
 def _pmax_far_below_supply(p: Any) -> str | None:
@@ -71,6 +74,8 @@ def _pmax_far_below_supply(p: Any) -> str | None:
     )
     if z_top is None:
         return f"{head}; the supply does not hold {p.load.mass_kg:g} kg at z_min either"
+    if z_own is not None and z_own >= hi:
+        return None  # the stated load is held over the whole operating range: nothing asked lost
     stroke = z_top - (z_own if z_own is not None else lo)
     own = f"up to z = {z_own:.4f} m" if z_own is not None else "nowhere"
     return (

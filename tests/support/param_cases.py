@@ -863,13 +863,19 @@ WARN_CASES: tuple[WarnCase, ...] = (
         "pressure-noisy",
         "sensors.pressure_noise_Pa",
         "should be below 1/20 of the pressure range",
-        seq(  # a noise above 1/20 of the window (6.9 bar) still below the weight as force: a
+        seq(  # a noise above 1/20 of the window (6.5 bar) still below the weight as force: a
             # short stroke (A(z) varies less), a heavy load, and a valve 10x the reference's
             setv("controller.z_max_m", 0.2),
             setv("load.mass_kg", 200.0),
             setv("sensors.pressure_noise_Pa", 3.5e4),
             setv("valve.area_gain_m2_per_V", 4.5e-5),
         ),
+    ),
+    WarnCase(
+        "pmax-gives-up-the-top",
+        "controller.pressure_max_Pa",
+        "not holding the load up to controller.z_max_m gives up stroke",
+        setv("controller.pressure_max_Pa", 7.25e5),  # 6.2 bar: 90 kg held below z_max only
     ),
     WarnCase(
         "window-top-below-hold",
