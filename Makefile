@@ -47,11 +47,12 @@ test: $(STAMP)
 
 ## re-make every measured number and figure of README and docs (docs/numbers.json, docs/img)
 ## from the commands (tools/docs_sources.py says which); `make docs-check` compares instead
-docs: $(STAMP)
+## (the target's figures come from make target-report's build: the cross toolchain is needed)
+docs: $(STAMP) firmware-m4 experiments-m4
 	$(PY) -m tools.docs_check --write
 
 ## the docs' numbers and figures' data against a new measurement (CI runs it after make test)
-docs-check: $(STAMP)
+docs-check: $(STAMP) firmware-m4 experiments-m4
 	$(PY) -m tools.docs_check
 
 figures: docs

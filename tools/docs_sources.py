@@ -199,6 +199,18 @@ SOURCES: dict[str, Source] = {
         ("-m", "benchmarks.bench_supervision", "--out", "{out}"),
         _json("summary.json"),
     ),
+    "target": Source(
+        "make target-report",
+        (
+            "-m",
+            "pamgen.firmware_c.tools.target_report",
+            "--build",
+            "build/firmware",
+            "--json",
+            "{out}/report.json",
+        ),
+        _json("report.json"),
+    ),
     "architecture": Source(
         "python -m tools.import_graph --picture docs/img/architecture.png",
         ("-c", "pass"),
@@ -343,6 +355,23 @@ NUMBERS: tuple[Number, ...] = (
             ("median", "over_seeds/median/"),
             ("max", "over_seeds/max/"),
             ("noise_free", "noise_free/"),
+        )
+    ),
+    # the Cortex-M4F under QEMU (instruction counts are exact: -icount shift=0)
+    *(
+        Number(f"target.{key}", "target", path, 1.0, "{:,.0f}", 0.0)
+        for key, path in (
+            ("step_min", "instructions/min"),
+            ("step_median", "instructions/median"),
+            ("step_max", "instructions/max"),
+            ("worst_path", "paths/worst/instructions"),
+            ("stack_painted_B", "paths/stack_painted_max"),
+            ("stack_static_B", "stack/pam_ctrl_step/total"),
+            ("flash_step_B", "flash/step_total"),
+            ("replan_worst", "replan/max"),
+            ("replan_cases", "replan/cases"),
+            ("replan_static", "replan/static_bound"),
+            ("traj_eval_median", "instructions/traj_median"),
         )
     ),
     Number("architecture.modules", "architecture", "modules", 1.0, "{:.0f}", 0.0),
