@@ -105,13 +105,19 @@ def _legend_colours(ax: Any, colour: dict[float, Any], **kw: Any) -> None:
     ax.legend(**kw)
 
 
-def _bode(done: list[OperatingResult], colour: Any, omega: np.ndarray, title: str) -> Any:
+def _bode(
+    done: list[OperatingResult],
+    colour: Any,
+    omega: np.ndarray,
+    title: str,
+    table: dict[str, np.ndarray] | None = None,
+) -> Any:
     # deferred: importing it at the top would load Matplotlib with this module
     from matplotlib.ticker import FuncFormatter
 
     fig = _figure(7.0, 6.0, left=0.11, right=0.97, bottom=0.09, top=0.9, hspace=0.12)
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
-    table = bode_table(done, omega)
+    table = bode_table(done, omega) if table is None else table
     for r in done:
         c = colour[r.zdot_m_per_s]
         ax_m.semilogx(omega, table[f"mag_dB_{_label(r)}"], color=c, lw=0.7)
@@ -274,11 +280,15 @@ def plot_all(
     colour = {v: cmap(0.5 if len(vs) == 1 else i / (len(vs) - 1)) for i, v in enumerate(vs)}
     paths = []
     for name in names:
-        fig = _PLOTS[name](done, colour, omega, title)
+        table = bode_table(done, omega) if name == "bode.png" else None
+        fig = (
+            _bode(done, colour, omega, title, table)
+            if table
+            else _PLOTS[name](done, colour, omega, title)
+        )
         save_png(fig, out / name)
         paths.append(out / name)
-        if name == "bode.png":
-            table = bode_table(done, omega)
+        if table is not None:  # the plot's data, computed once for both
             head = "# the data of bode.png (pamgen analyze)\n" + ",".join(table)
             np.savetxt(
                 out / BODE_TABLE,

@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 
 import casadi as ca
@@ -45,6 +44,7 @@ from pamgen.sim.analysis.margins import state_space
 from pamgen.sim.analysis.report import analyze
 from pamgen.sim.analysis.sweep import run_loop, sweep_loop_gain
 from tests.support.sil_support import GENERATED, PARAMS_FILE, reference_params
+from tools.docs_sources import read_table
 
 #: moving operating points, one per direction, mid-stroke (beyond the table's first cell)
 POINTS = ((0.134, 0.04), (0.2, -0.05))
@@ -287,7 +287,7 @@ def test_the_bode_data_and_its_margin_marks_are_the_loops_response(lin, tmp_path
     bars of the worst margins sit where the data cross 0 dB and -180 deg."""
     pts = [(0.15, 0.05), (0.10, -0.15)]
     analyze(PARAMS_FILE, tmp_path, points=pts)
-    table = read_table_csv(tmp_path / "bode.csv")
+    table = read_table(tmp_path / "bode.csv")
     w = table["omega_rad_per_s"]
     data = json.loads((tmp_path / "margins.json").read_text())
     for (z, v), op in zip(pts, data["operating_points"], strict=True):
@@ -309,11 +309,3 @@ def test_the_bode_data_and_its_margin_marks_are_the_loops_response(lin, tmp_path
         w_pc, w_gc = op["phase_crossover_rad_per_s"], op["gain_crossover_rad_per_s"]
         assert np.interp(w_pc, w, mag) == pytest.approx(-op["gain_margin_dB"], abs=0.05)
         assert np.interp(w_gc, w, phase) == pytest.approx(-180 + op["phase_margin_deg"], abs=0.2)
-
-
-def read_table_csv(path):
-    """The columns of a CSV with one comment line and a header."""
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(line for line in fh if not line.startswith("#")))
-    vals = np.array(rows[1:], dtype=float)
-    return {h: vals[:, i] for i, h in enumerate(rows[0])}
