@@ -14,7 +14,7 @@
 extern "C" {
 #endif
 
-#define PAM_N_STATE 27
+#define PAM_N_STATE 32
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
@@ -206,6 +206,17 @@ typedef struct {
      */
     pam_real sup_mode;
     pam_real stop_v_m_per_s; /**< velocity of the stop reference (sup_mode 1) [m/s] */
+    /** set-point voltage of the previous sample (pam_ctrl_step stores it after the output) [V] */
+    pam_real u_cmd_V;
+    pam_real u_spool_V; /**< the modelled spool position at the previous sample [V] */
+    /**
+     * the part of p_pred_Pa's change that the commanded flow makes (replaced by the flow of the
+     * spool's position) [Pa]
+     */
+    pam_real p_step_flow_Pa;
+    pam_real p_step_in_Pa; /**< pressure change over one sample at the valve's full inflow [Pa] */
+    /** pressure change over one sample at the valve's full outflow (<= 0) [Pa] */
+    pam_real p_step_out_Pa;
     pam_real z_gov_m; /**< governed reference position of the previous sample [m] */
     pam_real zdot_gov_m_per_s; /**< governed reference velocity of the previous sample [m/s] */
     /** governed reference acceleration of the previous sample [m/s^2] */
@@ -387,7 +398,7 @@ void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *ga
  * @param[out] state pam_state_t: the initial state (not started when refused)
  * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
  *
- * Generated from model.controller_state.start_state and model.governor.governor_initial_state (222
+ * Generated from model.controller_state.start_state and model.governor.governor_initial_state (235
  * operations).
  */
 void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
@@ -410,7 +421,7 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] state_next pam_state_t: the state after the call (may be state)
  * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
  *
- * Generated from model.controller_state.ack_state and model.governor.governor_initial_state (247
+ * Generated from model.controller_state.ack_state and model.governor.governor_initial_state (264
  * operations).
  */
 void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
@@ -436,7 +447,7 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (727 operations).
+ * Generated from model.controller_step.sample_step (779 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

@@ -35,6 +35,7 @@ const pam_params_t pam_default_params = {
     PAM_R(0.01), /* valve_blend_width_V [V] */
     PAM_R(0.12), /* valve_safe_voltage_V [V] */
     PAM_R(0.528), /* valve_critical_ratio [1] */
+    PAM_R(0.003), /* valve_spool_time_constant_s [s] */
     PAM_R(1e-06), /* sensors_encoder_resolution_m [m] */
     PAM_R(200.0), /* sensors_pressure_noise_Pa [Pa] */
     PAM_R(0.0), /* sensors_pressure_offset_Pa [Pa] */
@@ -48,7 +49,7 @@ const pam_params_t pam_default_params = {
     PAM_R(0.02), /* controller_z_min_m [m] */
     PAM_R(0.305), /* controller_z_max_m [m] */
     PAM_R(101325.0), /* controller_pressure_min_Pa [Pa] */
-    PAM_R(751325.0), /* controller_pressure_max_Pa [Pa] */
+    PAM_R(791325.0), /* controller_pressure_max_Pa [Pa] */
     PAM_R(1000000.0), /* controller_pressure_valid_max_Pa [Pa] */
     PAM_R(0.02), /* controller_range_return_speed_m_per_s [m/s] */
     PAM_R(0.0), /* supervision_reaction [1] */

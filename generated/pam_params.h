@@ -15,7 +15,7 @@ extern "C" {
 #endif
 
 /** Number of real scalars in pam_params_t. */
-#define PAM_N_PARAMS 62
+#define PAM_N_PARAMS 63
 /** Rows (pressure) and columns (flow) of the inverse valve table. */
 #define PAM_VALVE_TABLE_ROWS 17
 #define PAM_VALVE_TABLE_COLS 33
@@ -56,6 +56,11 @@ typedef struct {
     pam_real valve_safe_voltage_V; /**< voltage commanded on a fault [V] */
     /** ISO 6358 critical pressure ratio b (used with flow_law = 1) [1] */
     pam_real valve_critical_ratio;
+    /**
+     * time constant of the spool's first-order lag behind the set-point voltage (0: a static
+     * valve); the pressure supervision predicts the flow of the spool's position [s]
+     */
+    pam_real valve_spool_time_constant_s;
     pam_real sensors_encoder_resolution_m; /**< position encoder count [m] */
     /** standard deviation of the pressure reading's noise [Pa] */
     pam_real sensors_pressure_noise_Pa;

@@ -817,7 +817,7 @@ void pam_startup_start_ok(const pam_params_t *prm, const pam_meas_t *meas, pam_r
  * @param[out] ctrl_state pam_state_t: the controller's state for the hand-over (prior: the load at
  *     rest under closed loop)
  *
- * Generated from model.startup_step.startup_sample (796 operations).
+ * Generated from model.startup_step.startup_sample (808 operations).
  */
 void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains,
                                const pam_startup_config_t *cfg, const pam_startup_state_t *state,
@@ -1669,30 +1669,41 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const bool w1155 = PAM_R(0.0) <= w1133;
     const bool w1156 = PAM_AND(w1154, w1155);
     const bool w1157 = PAM_AND(w1156, w1155);
-    const bool w1158 = PAM_AND(w1157, w77);
-    const bool w1159 = PAM_AND(w1090, w1158);
-    const pam_real w1160 = -w258;
-    const pam_real w1161 = PAM_SELECT(w1159, w1160, PAM_R(0.0));
-    ctrl_state->rho_dis_N = w1161;
+    const bool w1158 = PAM_AND(w1157, w1155);
+    const bool w1159 = PAM_AND(w1158, w1155);
+    const bool w1160 = PAM_AND(w1159, w1155);
+    const pam_real w1161 = PAM_FABS(prm->valve_safe_voltage_V);
+    const pam_real w1162 = PAM_FABS(prm->valve_voltage_max_V);
+    const pam_real w1163 = PAM_FABS(prm->valve_voltage_min_V);
+    const pam_real w1164 = w1162 + w1163;
+    const pam_real w1165 = PAM_R(100.0) * w1164;
+    const bool w1166 = w1161 <= w1165;
+    const bool w1167 = PAM_AND(w1160, w1166);
+    const bool w1168 = PAM_AND(w1167, w1166);
+    const bool w1169 = PAM_AND(w1168, w77);
+    const bool w1170 = PAM_AND(w1090, w1169);
+    const pam_real w1171 = -w258;
+    const pam_real w1172 = PAM_SELECT(w1170, w1171, PAM_R(0.0));
+    ctrl_state->rho_dis_N = w1172;
     ctrl_state->rho_force_N = PAM_R(0.0);
-    const pam_real w1162 = PAM_SELECT(w1159, w1119, PAM_R(0.0));
-    ctrl_state->z_err_hat_m = w1162;
+    const pam_real w1173 = PAM_SELECT(w1170, w1119, PAM_R(0.0));
+    ctrl_state->z_err_hat_m = w1173;
     ctrl_state->zdot_hat_m_per_s = PAM_R(0.0);
     ctrl_state->zddot_hat_m_per_s2 = PAM_R(0.0);
-    const pam_real w1163 = PAM_SELECT(w1159, w1118, PAM_R(0.0));
-    ctrl_state->z_ref_prev_m = w1163;
-    const pam_real w1164 = PAM_SELECT(w1159, w65, PAM_R(0.0));
-    ctrl_state->p_pred_Pa = w1164;
-    const bool w1165 = !w1159;
-    const pam_real w1167 = PAM_SELECT(w1165, (-PAM_R(1.0)), PAM_R(0.0));
-    ctrl_state->z_age = w1167;
+    const pam_real w1174 = PAM_SELECT(w1170, w1118, PAM_R(0.0));
+    ctrl_state->z_ref_prev_m = w1174;
+    const pam_real w1175 = PAM_SELECT(w1170, w65, PAM_R(0.0));
+    ctrl_state->p_pred_Pa = w1175;
+    const bool w1176 = !w1170;
+    const pam_real w1178 = PAM_SELECT(w1176, (-PAM_R(1.0)), PAM_R(0.0));
+    ctrl_state->z_age = w1178;
     ctrl_state->p_age = PAM_R(0.0);
     ctrl_state->hys_dir = PAM_R(0.0);
-    const pam_real w1168 = PAM_SELECT(w1159, meas->z_m, PAM_R(0.0));
-    ctrl_state->z_meas_prev_m = w1168;
+    const pam_real w1179 = PAM_SELECT(w1170, meas->z_m, PAM_R(0.0));
+    ctrl_state->z_meas_prev_m = w1179;
     ctrl_state->z_frozen_n = PAM_R(0.0);
-    const pam_real w1169 = PAM_SELECT(w1159, w1151, PAM_R(0.0));
-    ctrl_state->p_allow_Pa = w1169;
+    const pam_real w1180 = PAM_SELECT(w1170, w1151, PAM_R(0.0));
+    ctrl_state->p_allow_Pa = w1180;
     ctrl_state->p_rate_env_Pa_per_s = PAM_R(0.0);
     ctrl_state->p_cusum_hi_Pa = PAM_R(0.0);
     ctrl_state->p_cusum_lo_Pa = PAM_R(0.0);
@@ -1700,6 +1711,12 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     ctrl_state->z_fault = PAM_R(0.0);
     ctrl_state->sup_mode = PAM_R(0.0);
     ctrl_state->stop_v_m_per_s = PAM_R(0.0);
+    const pam_real w1181 = PAM_SELECT(w1170, prm->valve_safe_voltage_V, PAM_R(0.0));
+    ctrl_state->u_cmd_V = w1181;
+    ctrl_state->u_spool_V = w1181;
+    ctrl_state->p_step_flow_Pa = PAM_R(0.0);
+    ctrl_state->p_step_in_Pa = PAM_R(0.0);
+    ctrl_state->p_step_out_Pa = PAM_R(0.0);
 }
 
 /* Runtime (codegen/runtime/startup_runtime.c, prefix substituted) */

@@ -112,10 +112,13 @@ def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:
     # mode) need only be finite, one sum of them (NaN and infinities propagate): a finite value
     # out of its range errs on the safe side (it reads as a fault, a hold)
     rate = prm.gas.polytropic_exponent * prm.gas.R_J_per_kgK * prm.gas.T_K * g["plaus"][3] / 1e-3
+    u_span = ca.fabs(prm.valve.voltage_max_V) + ca.fabs(prm.valve.voltage_min_V)
     flags += [
         ca.fabs(x["stop_v_m_per_s"]) <= M * v_pl,
         ca.fabs(x["p_rate_env_Pa_per_s"]) <= M * rate,
         *(ca.fabs(x[n]) <= M * ps for n in ("p_allow_Pa", "p_cusum_hi_Pa", "p_cusum_lo_Pa")),
+        *(ca.fabs(x[n]) <= M * ps for n in ("p_step_flow_Pa", "p_step_in_Pa", "p_step_out_Pa")),
+        *(ca.fabs(x[n]) <= M * u_span for n in ("u_cmd_V", "u_spool_V")),
     ]
     total = x["z_meas_prev_m"] + x["z_frozen_n"]
     for name in ("p_fault", "z_fault", "sup_mode"):
@@ -201,6 +204,9 @@ def _start(prm: Any, g: dict[str, list[Any]], y: Any, r: Any, prior: str) -> dic
         "z_meas_prev_m": z - v0 * prm.controller.sample_period_s,
         # the first prediction is one step from this reading
         "p_allow_Pa": th.drift_Pa,
+        # the valve starts at the safe voltage: no flow, no pressure change predicted
+        "u_cmd_V": prm.valve.safe_voltage_V,
+        "u_spool_V": prm.valve.safe_voltage_V,
     }
     # everything else starts at 0: ages, hysteresis direction (unknown: the mean of the two
     # branches), counters, CUSUM, faults, mode (tracking), stop velocity

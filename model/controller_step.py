@@ -61,6 +61,7 @@ from pamgen.model.supervision import (
     next_mode,
     pressure_allowance_next,
     pressure_check,
+    spool_prediction,
     stop_reference,
     thresholds,
 )
@@ -153,7 +154,7 @@ def sample_step(
     x = dict(zip((s.name for s in sg.STATE), st, strict=True))
     rho0, rho1, eh = x["rho_dis_N"], x["rho_force_N"], x["z_err_hat_m"]
     zh1, zh2, zd_prev = x["zdot_hat_m_per_s"], x["zddot_hat_m_per_s2"], x["z_ref_prev_m"]
-    p_pred, z_age, h = x["p_pred_Pa"], x["z_age"], x["hys_dir"]
+    z_age, h = x["z_age"], x["hys_dir"]
     mode = x["sup_mode"]
     tr.section("Supervision mode: while stopping, the stop reference replaces the caller's")
     # --- the controlled stop (sup_mode 1, model.supervision.stop_reference): constant
@@ -266,7 +267,12 @@ def sample_step(
     # --- the reading against the model's prediction: a jump beyond the threshold is bridged by
     # the prediction, a drift accumulates in the CUSUM; bridged longer than pressure_bridge_s, or
     # a CUSUM beyond the threshold, is a pressure-sensor fault (latched with supervision.latch)
-    pc = pressure_check(prm, th, p, x, ca.logic_and(latch, x["p_fault"] != 0.0), AGE_MAX)
+    # the prediction with the flow the spool passed (model.supervision.spool_prediction)
+    p_pred, u_spool_n = spool_prediction(prm, th, x)
+    p_pred = nm("p_pred_Pa", p_pred)
+    pc = pressure_check(
+        prm, th, p, {**x, "p_pred_Pa": p_pred}, ca.logic_and(latch, x["p_fault"] != 0.0), AGE_MAX
+    )
     p_fault = nm("p_fault", ca.logic_or(ca.logic_and(latch, x["p_fault"] != 0.0), pc.fault))
     p_used = nm("p_used_Pa", ca.if_else(pc.accepted, p, p_pred))
     tr.section("Checks: operating range of the values used, faults, supervision mode")
@@ -400,6 +406,9 @@ def sample_step(
     # --- pressure prediction for the next sample: eq. (3) with the flow the valve can pass
     # (none at the safe voltage: it holds the air)
     flow = ca.if_else(halt, 0.0, ca.fmin(ca.fmax(mdot, mdot_out), mdot_in))
+    # the next sample replaces the commanded flow's part by the flow of the spool's position
+    # (model.supervision.spool_prediction): the change per kg/s of flow, at full in- and outflow
+    step_per_flow = T * gas.polytropic_exponent * rt / vol
     pdot = gas.polytropic_exponent / vol * (rt * flow - p_used * vol_slope * zdot_hat)
     # the observer models the closed force loop: it holds while that loop is not closed, and
     # while the encoder is dead-reckoned (its velocity is the reference's)
@@ -446,6 +455,12 @@ def sample_step(
         "z_fault": ca.if_else(z_fault, 1.0, 0.0),
         "sup_mode": mode_n,
         "stop_v_m_per_s": v_stop,
+        # pam_ctrl_step stores this sample's set-point voltage after the output
+        "u_cmd_V": x["u_cmd_V"],
+        "u_spool_V": u_spool_n,
+        "p_step_flow_Pa": step_per_flow * flow,
+        "p_step_in_Pa": step_per_flow * mdot_in,
+        "p_step_out_Pa": step_per_flow * mdot_out,
     }
     new_state = [next_values[s.name] for s in sg.STATE]
     diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]

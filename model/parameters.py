@@ -86,6 +86,11 @@ class Valve:
         integer=True,
     )
     critical_ratio: float = _p("ISO 6358 critical pressure ratio b (used with flow_law = 1)", "1")
+    spool_time_constant_s: float = _p(
+        "time constant of the spool's first-order lag behind the set-point voltage (0: a "
+        "static valve); the pressure supervision predicts the flow of the spool's position",
+        "s",
+    )
 
 
 @dataclass(frozen=True)

@@ -236,8 +236,10 @@ class ReferenceController:
                 bits |= sg.status_bit("P_FAULT")
             if state[sg.index(sg.STATE, "z_fault")] != 0.0:
                 bits |= sg.status_bit("Z_FAULT")
+            kept = state.copy()
+            kept[sg.index(sg.STATE, "u_cmd_V")] = self.params.valve.safe_voltage_V
             return StepResult(
-                float(self.params.valve.safe_voltage_V), state.copy(), np.zeros(len(sg.DIAG)), bits
+                float(self.params.valve.safe_voltage_V), kept, np.zeros(len(sg.DIAG)), bits
             )
         meas = np.asarray(meas, float)
         n = len(sg.STATE)
@@ -262,9 +264,12 @@ class ReferenceController:
             float(direct),
             float(u_direct),
         )
+        st = np.asarray(st, float).ravel().copy()
+        # pam_ctrl_step stores the set-point voltage for the next sample's pressure prediction
+        st[sg.index(sg.STATE, "u_cmd_V")] = float(u)
         return StepResult(
             float(u),
-            np.concatenate([np.asarray(st, float).ravel(), np.asarray(gst, float).ravel()]),
+            np.concatenate([st, np.asarray(gst, float).ravel()]),
             np.asarray(diag, float).ravel(),
             int(round(float(stat))),
             np.asarray(ref_gov, float).ravel(),

@@ -72,6 +72,22 @@ STATE: tuple[Signal, ...] = (
         "(the start was refused): safe voltage until an init or ack succeeds",
     ),
     Signal("stop_v_m_per_s", "m/s", "velocity of the stop reference (sup_mode 1)"),
+    Signal(
+        "u_cmd_V",
+        "V",
+        "set-point voltage of the previous sample (pam_ctrl_step stores it after the output)",
+    ),
+    Signal("u_spool_V", "V", "the modelled spool position at the previous sample"),
+    Signal(
+        "p_step_flow_Pa",
+        "Pa",
+        "the part of p_pred_Pa's change that the commanded flow makes (replaced by the flow of "
+        "the spool's position)",
+    ),
+    Signal("p_step_in_Pa", "Pa", "pressure change over one sample at the valve's full inflow"),
+    Signal(
+        "p_step_out_Pa", "Pa", "pressure change over one sample at the valve's full outflow (<= 0)"
+    ),
 )
 
 #: the sensor supervision's part of STATE: it decides modes (thresholds, counters, latches) and

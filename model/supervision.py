@@ -82,6 +82,13 @@ class Thresholds:
         Velocity change of the stop reference per sample, m/s.
     inv_T : Any
         1 / Ts (a multiplication per sample instead of a division), 1/s.
+    spool_decay : Any
+        The spool's lag over one sample, exp(-Ts / tau) (0 for a static valve), 1.
+    spool_mean : Any
+        Weight of the spool's start in its mean position over the sample,
+        tau / Ts (1 - exp(-Ts / tau)), 1.
+    inv_open_in, inv_open_out : Any
+        1 / the effective voltage of the full inflow, of the full outflow, 1/V.
     sigma_d_Pa : Any
         Standard deviation of the one-step residual's noise, sqrt(2 (sigma^2 + q^2/12)), Pa.
     p_side : Any
@@ -99,6 +106,10 @@ class Thresholds:
     frozen_accel_s2: Any
     dv_stop: Any
     inv_T: Any
+    spool_decay: Any
+    spool_mean: Any
+    inv_open_in: Any
+    inv_open_out: Any
     sigma_d_Pa: Any = 0.0
     p_side: Any = 0.0
 
@@ -148,6 +159,11 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
     # it for twice the plausibility jerk bound, model.velocity_estimator)
     jerk_pl = g["plaus"][2]
     gate = GATE_COUNTS * q + g["vel_pred_err"][0] * s.jerk_uncertainty_m_per_s3 / jerk_pl
+    # the spool's first-order lag over one sample held command (a static valve, tau = 0: no
+    # lag, the mean position is the command)
+    v = prm.valve
+    tau = ca.fmax(v.spool_time_constant_s, 1.0e-12 * T)
+    decay = ca.exp(-T / tau)
     return Thresholds(
         h_Pa=h,
         drift_Pa=drift,
@@ -161,6 +177,10 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
         dv_stop=s.stop_deceleration_m_per_s2 * T,
         # fmax (T > 0): CasADi would fold x * (1/T) back into a division per sample
         inv_T=ca.fmax(1.0 / T, 0.0),
+        spool_decay=decay,
+        spool_mean=tau / T * (1.0 - decay),
+        inv_open_in=1.0 / (v.voltage_max_V - v.zero_shift_V - v.deadzone_halfwidth_V),
+        inv_open_out=1.0 / (v.zero_shift_V - v.deadzone_halfwidth_V - v.voltage_min_V),
         sigma_d_Pa=sigma_d,
         p_side=p_side,
     )
@@ -267,6 +287,48 @@ def pressure_check(
     age = ca.if_else(accepted, 0.0, ca.fmin(st["p_age"] + 1.0, age_max))
     fault = ca.logic_or(alarm, age >= th.p_bridge_n)
     return PressureCheck(valid, consistent, accepted, fault, hi, lo, age)
+
+
+def spool_prediction(prm: Any, th: Thresholds, st: dict[str, Any]) -> tuple[Any, Any]:
+    """The pressure prediction of this sample with the flow of the spool, and the spool's position.
+
+    The prediction stored in the previous sample (``p_pred_Pa``) assumed the commanded flow
+    (``p_step_flow_Pa`` of its pressure change).  The valve passed the flow of its spool,
+    which lags the set-point voltage (``valve.spool_time_constant_s``): over the sample it
+    moved from ``u_spool_V`` toward the command ``u_cmd_V`` (held), and the flow is linear in
+    the effective voltage beyond the dead zone (eq. 4-6), so its mean position over the sample
+    gives the mean flow: the shares ``o_in``, ``o_out`` of the full inflow and outflow, whose
+    pressure changes the previous sample stored (``p_step_in_Pa``, ``p_step_out_Pa``).  A
+    command that alternates across the dead zone from sample to sample (at rest, the encoder's
+    counts through the velocity estimate) is averaged by the spool: near the supply pressure
+    the valve's inflow per volt is far below its outflow per volt, and the model that counted
+    each command as delivered drifted by tens of kPa over a second (docs/supervision.md).
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view.
+    th : Thresholds
+        :func:`thresholds`.
+    st : dict
+        The state by field name.
+
+    Returns
+    -------
+    p_pred, u_spool_next : casadi.SX
+        The prediction of this sample's pressure (Pa, within [p0, ps]) and the spool's
+        position at this sample (V).
+    """
+    v, g = prm.valve, prm.gas
+    u_cmd, u_sp = st["u_cmd_V"], st["u_spool_V"]
+    u_mean = u_cmd + th.spool_mean * (u_sp - u_cmd)
+    du = u_mean - v.zero_shift_V
+    o_in = ca.fmin(ca.fmax(du - v.deadzone_halfwidth_V, 0.0) * th.inv_open_in, 1.0)
+    o_out = ca.fmin(ca.fmax(-du - v.deadzone_halfwidth_V, 0.0) * th.inv_open_out, 1.0)
+    flow_step = st["p_step_in_Pa"] * o_in + st["p_step_out_Pa"] * o_out
+    p_pred = st["p_pred_Pa"] + (flow_step - st["p_step_flow_Pa"])
+    p_pred = ca.fmin(ca.fmax(p_pred, g.ambient_pressure_Pa), g.supply_pressure_Pa)
+    return p_pred, u_cmd + th.spool_decay * (u_sp - u_cmd)
 
 
 def pressure_allowance_next(

@@ -108,12 +108,14 @@ def supervision_draws(rng: np.random.Generator, z_meas: np.ndarray, v: np.ndarra
     Returns
     -------
     numpy.ndarray
-        ``(n, 10)``: the STATE fields from ``z_meas_prev_m`` to ``stop_v_m_per_s``.
+        ``(n, 15)``: the STATE fields from ``z_meas_prev_m`` to ``p_step_out_Pa``.
     """
     n = len(z_meas)
     z_prev = np.where(rng.uniform(0, 1, n) < 0.1, z_meas, z_meas - v * 1e-3)
     frozen_n = np.where(rng.uniform(0, 1, n) < 0.05, rng.integers(1, 150, n), 0)
     mode = rng.choice([0.0, 1.0, 2.0, 3.0], n, p=[0.85, 0.1, 0.03, 0.02])
+    # set-point voltages over and beyond the valve's range (-5..5 V on the reference rig)
+    u_cmd = rng.uniform(-6.0, 6.0, n)
     return np.column_stack(
         [
             z_prev,
@@ -126,6 +128,11 @@ def supervision_draws(rng: np.random.Generator, z_meas: np.ndarray, v: np.ndarra
             (rng.uniform(0, 1, n) < 0.05).astype(float),  # z_fault
             mode,
             rng.uniform(-0.2, 0.2, n) * (mode == 1.0),  # stop velocity
+            u_cmd,
+            u_cmd + rng.uniform(-2.0, 2.0, n),  # the spool behind it
+            rng.uniform(-3000.0, 2000.0, n),  # the commanded flow's pressure change
+            rng.uniform(0.0, 2000.0, n),  # at full inflow
+            rng.uniform(-3000.0, 0.0, n),  # at full outflow
         ]
     )
 

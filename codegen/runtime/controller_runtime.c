@@ -68,6 +68,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         bits |= (state->p_fault != PAM_R(0.0)) ? PAM_STATUS_P_FAULT : 0u;
         bits |= (state->z_fault != PAM_R(0.0)) ? PAM_STATUS_Z_FAULT : 0u;
         out->valve_V = prm->valve_safe_voltage_V;
+        state->u_cmd_V = out->valve_V;
         out->force_cmd_N = PAM_R(0.0);
         out->force_des_N = PAM_R(0.0);
         out->pressure_des_Pa = PAM_R(0.0);
@@ -103,5 +104,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
     status = (pam_real)bits;
     pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status, direct, u_direct, &out->valve_V,
                            &status_out);
+    /* the next sample's pressure prediction takes the flow of the spool driven by this command */
+    state->u_cmd_V = out->valve_V;
     return (unsigned int)status_out;
 }

@@ -39,6 +39,16 @@ _magnitude_rule(
     "below 0.1 mV (one step of a 16-bit DAC over 10 V) the crossing of the dead zone is a jump",
 )
 
+_sign_rule("valve.spool_time_constant_s", "must be >= 0", lambda x: x >= 0)
+_magnitude_rule(
+    "valve.spool_time_constant_s",
+    1.0e-4,
+    0.1,
+    "s",
+    "proportional valves' spools follow their set-point within 0.1-100 ms (Festo MPYE: about "
+    "3 ms); a larger number is ms, not s",
+)
+
 
 @_rule("valve.voltage_max_V", "must exceed valve.voltage_min_V")
 def _voltage_order(p: Any) -> str | None:

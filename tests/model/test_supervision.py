@@ -226,3 +226,63 @@ def test_stop_reference_brakes_at_the_set_deceleration_to_rest(ref_params):
         assert abs(z - min(max(want, c.z_min_m), c.z_max_m)) <= abs(v0) * T + 1e-12
         moving = np.array(accel) != 0.0
         np.testing.assert_allclose(np.abs(np.array(accel)[moving][:-1]), a, rtol=1e-12)
+
+
+def test_spool_prediction_takes_the_flow_of_the_lagging_spool(ref_params):
+    """Against a quadrature of the spool's first-order response over the held sample.
+
+    The flow is linear in the effective voltage beyond the dead zone (eq. 4-6), so where the
+    spool stays on one side of an edge of the dead zone over the sample the mean flow is the
+    flow of the mean position: equal to rounding.  Where it crosses an edge the flow of the
+    mean position differs from the mean flow by at most the opening's slope times the spool's
+    mean distance from its mean (the opening is Lipschitz): that bound is checked.
+    """
+    from scipy.integrate import quad
+
+    from pamgen.model.gains import numeric_gains
+
+    rng = np.random.default_rng(258)
+    v = ref_params.valve
+    T = ref_params.controller.sample_period_s
+    lo_edge = v.zero_shift_V - v.deadzone_halfwidth_V
+    hi_edge = v.zero_shift_V + v.deadzone_halfwidth_V
+    e_in, e_out = v.voltage_max_V - hi_edge, lo_edge - v.voltage_min_V
+    crossing = inside = 0
+    for _ in range(400):
+        tau = float(rng.choice([0.0, rng.uniform(2e-4, 1e-2)]))
+        P = ref_params.replace(valve__spool_time_constant_s=tau)
+        prm = numeric_view(P)
+        th = sv.thresholds(prm, numeric_gains(P))
+        u, u0 = rng.uniform(v.voltage_min_V, v.voltage_max_V, 2)
+        st = {
+            "u_cmd_V": u,
+            "u_spool_V": u0,
+            "p_pred_Pa": rng.uniform(3e5, 7e5),
+            "p_step_flow_Pa": rng.uniform(-3000.0, 2000.0),
+            "p_step_in_Pa": rng.uniform(0.0, 2000.0),
+            "p_step_out_Pa": rng.uniform(-3000.0, 0.0),
+        }
+        p_pred, u_next = (float(x) for x in sv.spool_prediction(prm, th, st))
+
+        def spool(t, u=u, u0=u0, tau=tau):
+            return u if tau == 0.0 else u + (u0 - u) * np.exp(-t / tau)
+
+        def step(U, st=st):
+            o_in = max(U - hi_edge, 0.0) / e_in
+            o_out = max(lo_edge - U, 0.0) / e_out
+            return st["p_step_in_Pa"] * o_in + st["p_step_out_Pa"] * o_out
+
+        mean_u = quad(spool, 0.0, T, epsabs=1e-13)[0] / T
+        exact = st["p_pred_Pa"] - st["p_step_flow_Pa"]
+        exact += quad(lambda t: step(spool(t)), 0.0, T, epsabs=1e-9, limit=200)[0] / T
+        assert u_next == pytest.approx(spool(T), abs=1e-12)
+        ends = (min(u, u0), max(u, u0))
+        if any(ends[0] < e < ends[1] for e in (lo_edge, hi_edge)):
+            crossing += 1
+            slope = max(st["p_step_in_Pa"] / e_in, -st["p_step_out_Pa"] / e_out)
+            spread = quad(lambda t, m=mean_u: abs(spool(t) - m), 0.0, T, epsabs=1e-13)[0] / T
+            assert abs(p_pred - exact) <= slope * spread + 1e-6
+        else:
+            inside += 1
+            assert p_pred == pytest.approx(exact, abs=1e-6)
+    assert crossing > 20 and inside > 100

@@ -124,18 +124,10 @@ def _step_cases():
     rng = np.random.default_rng(7)
     cases = [(0.02, 0.305), (0.305, 0.02), (0.022, 0.303), (0.303, 0.022), (0.15, 0.16)]
     cases += [tuple(rng.uniform(0.02, 0.305, 2)) for _ in range(5)]
-    out = [(PLANTS[k % 2], a, b) for k, (a, b) in enumerate(cases)]
-    # known defect, kept visible: on the realistic plant (ISO 6358 valve, leakage, hysteresis,
-    # sensor lag) the governed full-stroke step up saturates the valve for ~0.2 s and the
-    # pressure residual exceeds the supervision's model allowance: a false P_FAULT at 0.73 s,
-    # then the controlled stop (docs/supervision.md, "Limits")
-    known = {("realistic", 0.022, 0.303)}
-    return [
-        pytest.param(*c, marks=pytest.mark.xfail(strict=True, reason="false P_FAULT"))
-        if c in known
-        else c
-        for c in out
-    ]
+    # both plants for every case: the full-stroke steps saturate the valve (on the realistic
+    # plant, an ISO 6358 valve the model takes for Saint-Venant's), the pressure supervision
+    # must not take that for a sensor fault
+    return [(plant, a, b) for plant in PLANTS for a, b in cases]
 
 
 @pytest.mark.parametrize(("plant", "z0", "z1"), _step_cases())

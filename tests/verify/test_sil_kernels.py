@@ -15,6 +15,7 @@ from pamgen.model.plant import PLANT_STATES
 from pamgen.model.reference import random_table_coords, table_lookup
 from pamgen.verify.kernels import supervision_draws
 from tests.support.sil_support import (
+    EPS_F,
     PRECISIONS,
     assert_double_close,
     assert_float_close,
@@ -139,6 +140,12 @@ def test_ctrl_update_kernel(precision):
         tab = reference_controller().kernels.table
         j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
         tol[:, 1] = np.maximum(tol[:, 1], tab.flow_coordinate_slope * tol[:, j_m])
+        # the rate envelope takes |p_next - p_used| / Ts: the difference of two pressures is
+        # exact in float (Sterbenz), the rounding of p_next (at most EPS_F ps) is not, and it is
+        # divided by Ts
+        P = reference_params()
+        j_env = 2 + sg.index(sg.STATE, "p_rate_env_Pa_per_s")
+        tol[:, j_env] += EPS_F * P.gas.supply_pressure_Pa / P.controller.sample_period_s
         assert_float_close(c_all[same], p_all[same], tol[same], names)
         assert np.array_equal(stat_c[same], stat_p[same])
 
