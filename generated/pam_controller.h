@@ -206,7 +206,7 @@ typedef struct {
      */
     pam_real sup_mode;
     pam_real stop_v_m_per_s; /**< velocity of the stop reference (sup_mode 1) [m/s] */
-    /** set-point voltage of the previous sample (pam_ctrl_step stores it after the output) [V] */
+    /** set-point voltage of the previous sample (the step stores it after the output) [V] */
     pam_real u_cmd_V;
     pam_real u_spool_V; /**< the modelled spool position at the previous sample [V] */
     /**

@@ -75,7 +75,7 @@ STATE: tuple[Signal, ...] = (
     Signal(
         "u_cmd_V",
         "V",
-        "set-point voltage of the previous sample (pam_ctrl_step stores it after the output)",
+        "set-point voltage of the previous sample (the step stores it after the output)",
     ),
     Signal("u_spool_V", "V", "the modelled spool position at the previous sample"),
     Signal(

@@ -9,13 +9,14 @@ which status bits it exercised) are in its properties for the tests to assert on
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from pamgen.codegen.cbuild import GeneratedController
 from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
-from pamgen.model.parameters import runtime_fields
+from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
 from pamgen.model.reference import random_table_coords, table_lookup
 from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_replan
@@ -196,18 +197,7 @@ def check_ctrl_update(
     co_u, s_u, d_u, _, _, ud_u = _py_update(oracle, qprm, qgains, st_u, f32(y), f32(r))
     u_all = np.column_stack([_coord_xy(co_u), s_u, d_u, ud_u])
     same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
-    tol = np.maximum(float_tolerance(p_all, q_all), float_tolerance(p_all, u_all))
-    # the column coordinate's tolerance is the flow's, carried through the table's columns per
-    # kg/s (model.valve_inverse)
-    tab = oracle.rc.kernels.table
-    j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
-    tol[:, 1] = np.maximum(tol[:, 1], tab.flow_coordinate_slope * tol[:, j_m])
-    # the CUSUMs sum residuals p_meas - p_pred: differences of two pressures, each rounded at
-    # the pressure's scale, not at the CUSUM's (which starts at 0): 64 unit roundoffs of it
-    j_p = 2 + sg.index(sg.STATE, "p_pred_Pa")
-    for cusum in ("p_cusum_hi_Pa", "p_cusum_lo_Pa"):
-        j = 2 + sg.index(sg.STATE, cusum)
-        tol[:, j] = np.maximum(tol[:, j], 64.0 * EPS_F * scale_of(p_all[:, [j_p]])[0])
+    tol = update_tolerance(p_all, q_all, u_all, oracle.rc.kernels.table, oracle.params)
     props["status_flips_from_input_rounding"] = int(np.sum(~same))
     parts = {
         "outputs": compare(c_all[same], p_all[same], tol[same], names, "C(float)"),
@@ -218,6 +208,54 @@ def check_ctrl_update(
         res.passed = False
         res.message = f"{np.sum(~same)} of {n} points flip a status bit under input rounding"
     return res
+
+
+def update_tolerance(
+    p_all: np.ndarray,
+    q_all: np.ndarray,
+    u_all: np.ndarray,
+    table: Any,
+    params: RigParams,
+) -> np.ndarray:
+    """Float tolerance of ``ctrl_update``'s outputs (coordinates, state, diagnostics, u_direct).
+
+    The derived tolerance of :func:`pamgen.verify.tolerances.float_tolerance` at both input
+    roundings, and three outputs whose float error is set by another quantity's scale:
+
+    * the column coordinate: the flow's tolerance carried through the table's columns per
+      kg/s (model.valve_inverse);
+    * the CUSUMs: they sum residuals p_meas - p_pred, differences of two pressures each
+      rounded at the pressure's scale, not at the CUSUM's (which starts at 0): 64 unit
+      roundoffs of it;
+    * the rate envelope: ``|p_next - p_used| / Ts``, a difference of two pressures each within
+      a few roundings at the pressure's scale (p_used a predicted pressure, p_next one more
+      step), divided by Ts: 8 unit roundoffs of the pressure's scale per Ts.
+
+    Parameters
+    ----------
+    p_all, q_all, u_all : numpy.ndarray
+        The outputs at the inputs, at the float-rounded inputs, and at the float-rounded inputs
+        with the predicted position's rounding (points x outputs).
+    table : ValveTable
+        The inverse valve table (its ``flow_coordinate_slope``).
+    params : RigParams
+        The parameters (the sample period).
+
+    Returns
+    -------
+    numpy.ndarray
+        Tolerance per point and output.
+    """
+    tol = np.maximum(float_tolerance(p_all, q_all), float_tolerance(p_all, u_all))
+    j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
+    tol[:, 1] = np.maximum(tol[:, 1], table.flow_coordinate_slope * tol[:, j_m])
+    p_scale = scale_of(p_all[:, [2 + sg.index(sg.STATE, "p_pred_Pa")]])[0]
+    for cusum in ("p_cusum_hi_Pa", "p_cusum_lo_Pa"):
+        j = 2 + sg.index(sg.STATE, cusum)
+        tol[:, j] = np.maximum(tol[:, j], 64.0 * EPS_F * p_scale)
+    j = 2 + sg.index(sg.STATE, "p_rate_env_Pa_per_s")
+    tol[:, j] += 8.0 * EPS_F * p_scale / params.controller.sample_period_s
+    return tol
 
 
 def check_valve_lookup(

@@ -141,7 +141,10 @@ def test_with_a_passing_reference_the_step_is_the_law_fed_directly(rc):
             rc.prm, table_lookup(k.table, np.asarray(coords).ravel()), status, direct, u_direct
         )
         assert res.voltage_V == float(u) and res.status == int(round(float(stat)))
-        assert np.array_equal(res.state[:N_LAW], np.asarray(st_law).ravel())
+        # pam_ctrl_step then stores the command for the next sample's pressure prediction
+        law_next = np.asarray(st_law, float).ravel().copy()
+        law_next[sg.index(sg.STATE, "u_cmd_V")] = float(u)
+        assert np.array_equal(res.state[:N_LAW], law_next)
         assert np.array_equal(res.diag, np.asarray(diag).ravel())
         st = res.state
 

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from pamgen.model import signals as sg
-from pamgen.model.gains import split_gains
+from pamgen.model import supervision as sv
+from pamgen.model.gains import numeric_gains, split_gains
 from pamgen.model.muscle import piston_area
 from pamgen.model.plant import plant_rhs
 from pamgen.model.reference import ReferenceController
@@ -197,13 +198,22 @@ def test_implausible_sample_is_replaced_by_its_prediction(ref_params, controller
     assert not r.status & sg.FAULT_MASK
     # the sample was replaced by its prediction: the same command as a sample that equals it
     if bit == "P_IMPLAUSIBLE":
-        pred = np.array([meas[0], st[sg.index(sg.STATE, "p_pred_Pa")]])
+        pred = np.array([meas[0], used_prediction(ref_params, st)])
     else:
         cs = reference_kernel_prediction(controller, st, good_ref)
         pred = np.array([cs, meas[1]])
     r_pred = controller.step(st, pred, good_ref)
     assert r.voltage_V == pytest.approx(r_pred.voltage_V, abs=1e-9)
     assert r.diag == pytest.approx(r_pred.diag, rel=1e-9, abs=1e-9)
+
+
+def used_prediction(params, st):
+    """The pressure the step predicts for this sample: the stored prediction with the flow of
+    the valve's spool in place of the commanded flow (model.supervision.spool_prediction)."""
+    prm = numeric_view(params)
+    th = sv.thresholds(prm, numeric_gains(params))
+    fields = dict(zip((s.name for s in sg.STATE), st, strict=False))
+    return float(sv.spool_prediction(prm, th, fields)[0])
 
 
 def reference_kernel_prediction(rc, st, ref):
@@ -270,7 +280,7 @@ def test_pressure_outside_validity_is_a_fault_in_the_same_sample(ref_params, con
     assert r.status & sg.status_bit("P_FAULT")
     assert not r.status & (sg.FAULT_MASK | sg.status_bit("SAFE_STOP"))
     assert r.state[sg.index(sg.STATE, "p_fault")] == 0.0
-    r_pred = controller.step(st, np.array([0.15, st[ip]]), ref)
+    r_pred = controller.step(st, np.array([0.15, used_prediction(ref_params, st)]), ref)
     assert r.voltage_V == pytest.approx(r_pred.voltage_V, abs=1e-9)
 
 

@@ -16,11 +16,9 @@ from pamgen.model.truth.plant import equilibrium_pressure, equilibrium_state, pr
 from pamgen.sim.events import COLUMNS, EventLoop, hold
 from tests.support.sil_support import reference_params
 
+#: the hold after an event, bridged or latched: a latched pressure fault's controlled stop holds
+#: on the encoder with the modelled pressure, whose prediction follows the valve's spool
 TOL_M = 50e-6
-#: a latched pressure fault: the controlled stop holds on the encoder with the modelled pressure,
-#: and the requirement of that mode is to stay within 5 mm of the stop for 10 s (the hold's
-#: measured wander, 0.06-0.12 mm, is the modelled pressure's drift: docs/supervision.md)
-LATCHED_HOLD_M = 5e-3
 SETTLE_S = 2.0
 N = 4500  # 4.5 s per run
 T_EVENT = 1.0
@@ -118,8 +116,8 @@ def test_reference_steps_of_half_to_fifty_mm(loop):
 def test_pressure_reading_stuck_10_to_100_ms(loop):
     """Stuck at 1.2-10 bar while holding: up to supervision.pressure_bridge_s the prediction
     bridges it, longer it latches (P_FAULT) and the controlled stop holds the position on the
-    encoder with the modelled pressure: bridged, the hold stays within 50 um; latched, within
-    the stop's 5 mm, and the fault stays latched."""
+    encoder with the modelled pressure: bridged or latched, the hold stays within 50 um, and a
+    latched fault stays latched."""
     rng, P, zs = _draws(904, 8)
     for i, z in enumerate(zs):
         dur = int(rng.integers(10, 101))
@@ -131,8 +129,7 @@ def test_pressure_reading_stuck_10_to_100_ms(loop):
         latched = bool(np.any(r.status & sg.status_bit("SAFE_STOP")))
         if latched:  # and so it stays: latched until pam_ctrl_ack
             assert np.all(r.status[k + dur + 50 :] & sg.status_bit("P_FAULT")), (value, dur)
-        tol = LATCHED_HOLD_M if latched else TOL_M
-        _check(r, (k + dur) * 1e-3, f"pressure stuck at {value:.0f} Pa for {dur} ms", tol_m=tol)
+        _check(r, (k + dur) * 1e-3, f"pressure stuck at {value:.0f} Pa for {dur} ms", tol_m=TOL_M)
 
 
 def _band_Pa(P, z):
@@ -211,12 +208,11 @@ def test_corrupted_state_and_sensor_dropouts_recover_within_0_1_s(loop):
             assert not np.any(r.status[late] & sg.status_bit("STATE_RESET"))
         else:
             assert np.all(r.status[late] & (p_fault | latched) == p_fault | latched), dur
-        tol = TOL_M if dur < bridge else LATCHED_HOLD_M
         _check(
             r,
             t_end,
             f"{'state' if i % 2 else 'sensor'} event of {dur} ms at z = {z:.3f}",
-            tol_m=tol,
+            tol_m=TOL_M,
         )
 
 

@@ -388,6 +388,12 @@ CASES: tuple[Case, ...] = (
         mutate=setv("valve.blend_width_V", 0.0),
     ),
     Case(
+        "spool-negative",
+        "valve.spool_time_constant_s",
+        "must be >= 0",
+        mutate=setv("valve.spool_time_constant_s", -0.003),
+    ),
+    Case(
         "valve-area-gain-zero",
         "valve.area_gain_m2_per_V",
         "must be > 0",
@@ -571,6 +577,12 @@ MAGNITUDE_CASES: tuple[tuple[str, str, str, Mutation], ...] = (
         setv("valve.voltage_max_V", 5000.0),
     ),
     ("blend-tiny", "valve.blend_width_V", "0.0001 <= x <= 10 V", setv("valve.blend_width_V", 1e-6)),
+    (
+        "spool-in-ms",
+        "valve.spool_time_constant_s",
+        "0.0001 <= x <= 0.1 s",
+        setv("valve.spool_time_constant_s", 3.0),
+    ),
     (
         "sample-period-tiny",
         "controller.sample_period_s",

@@ -13,9 +13,8 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
 from pamgen.model.plant import PLANT_STATES
 from pamgen.model.reference import random_table_coords, table_lookup
-from pamgen.verify.kernels import supervision_draws
+from pamgen.verify.kernels import supervision_draws, update_tolerance
 from tests.support.sil_support import (
-    EPS_F,
     PRECISIONS,
     assert_double_close,
     assert_float_close,
@@ -134,18 +133,9 @@ def test_ctrl_update_kernel(precision):
         u_all = np.column_stack([_coord_xy(co_u), s_u, d_u, ud_u])
         same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
         assert same.mean() > 0.999
-        tol = np.maximum(float_tolerance(p_all, q_all), float_tolerance(p_all, u_all))
-        # the column coordinate's tolerance is the flow's, carried through the table's
-        # columns per kg/s (model.valve_inverse)
-        tab = reference_controller().kernels.table
-        j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
-        tol[:, 1] = np.maximum(tol[:, 1], tab.flow_coordinate_slope * tol[:, j_m])
-        # the rate envelope takes |p_next - p_used| / Ts: the difference of two pressures is
-        # exact in float (Sterbenz), the rounding of p_next (at most EPS_F ps) is not, and it is
-        # divided by Ts
-        P = reference_params()
-        j_env = 2 + sg.index(sg.STATE, "p_rate_env_Pa_per_s")
-        tol[:, j_env] += EPS_F * P.gas.supply_pressure_Pa / P.controller.sample_period_s
+        tol = update_tolerance(
+            p_all, q_all, u_all, reference_controller().kernels.table, reference_params()
+        )
         assert_float_close(c_all[same], p_all[same], tol[same], names)
         assert np.array_equal(stat_c[same], stat_p[same])
 
