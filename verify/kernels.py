@@ -229,7 +229,9 @@ def update_tolerance(
       roundoffs of it;
     * the rate envelope: ``|p_next - p_used| / Ts``, a difference of two pressures each within
       a few roundings at the pressure's scale (p_used a predicted pressure, p_next one more
-      step), divided by Ts: 8 unit roundoffs of the pressure's scale per Ts.
+      step), divided by Ts: 8 unit roundoffs of the pressure's scale per Ts;
+    * the commanded flow's pressure change (``p_step_flow_Pa``): the flow's tolerance carried
+      by its pressure change per kg/s.
 
     Parameters
     ----------
@@ -255,6 +257,14 @@ def update_tolerance(
         tol[:, j] = np.maximum(tol[:, j], 64.0 * EPS_F * p_scale)
     j = 2 + sg.index(sg.STATE, "p_rate_env_Pa_per_s")
     tol[:, j] += 8.0 * EPS_F * p_scale / params.controller.sample_period_s
+    # the commanded flow's pressure change is the flow times Ts chi R T / V: the flow's
+    # tolerance carried by that factor (the flow as commanded; at a flow limit the limit, a
+    # smooth function of the pressure, is within the derived tolerance)
+    j = 2 + sg.index(sg.STATE, "p_step_flow_Pa")
+    mdot = p_all[:, j_m]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        per_flow = np.where(mdot != 0.0, np.abs(p_all[:, j] / mdot), 0.0)
+    tol[:, j] = np.maximum(tol[:, j], per_flow * tol[:, j_m])
     return tol
 
 
