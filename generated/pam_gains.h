@@ -143,7 +143,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
  * Generated from hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
- * (556 operations).
+ * (560 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);
 

@@ -352,7 +352,11 @@ def sample_step(
     tr.section("Pressure-rate law, eq. (19)")
     nu = nm("nu_Pa_per_s", pressure_rate_command(p_used, p_d, z_used, zdot_hat, prm, h, hdot))
     tr.section("Inverse flow, eq. (20)")
-    nm("V_m3", muscle_volume(z_used, prm))  # eq. (7), shared by the later sections
+    vol_used = nm("V_m3", muscle_volume(z_used, prm))  # eq. (7), shared by the later sections
+    # the pressure change over one sample per kg/s of flow, eq. (3): computed here, before the
+    # guarded block of the table coordinates that uses it (pamgen.codegen.printer_regions)
+    kv = gas.polytropic_exponent / vol_used
+    step_per_flow = nm("p_step_per_flow_Pa_s_per_kg", (T * gas.R_J_per_kgK * gas.T_K) * kv)
     mdot_ctrl = nm("mdot_ctrl_kg_per_s", inverse_flow(nu, p_used, z_used, zdot_hat, prm))
     tr.section("Anti-windup: the force the actuator can deliver (back-calculation)")
     # --- anti-windup: the force command the actuator can deliver (back-calculation).  The
@@ -405,15 +409,18 @@ def sample_step(
     rho1_n = nm("rho_force_next_N", ph[2] * rho0 + ph[3] * rho1 + gm[2] * u_eff + gm[3] * zdot_obs)
     # --- pressure prediction for the next sample: eq. (3) with the flow the valve can pass
     # (none at the safe voltage: it holds the air)
-    flow = ca.if_else(halt, 0.0, ca.fmin(ca.fmax(mdot, mdot_out), mdot_in))
-    # the next sample replaces the commanded flow's part by the flow of the spool's position
-    # (model.supervision.spool_prediction): the change per kg/s of flow, at full in- and outflow
-    step_per_flow = T * gas.polytropic_exponent * rt / vol
-    pdot = gas.polytropic_exponent / vol * (rt * flow - p_used * vol_slope * zdot_hat)
+    # (the change per kg/s of flow: the next sample replaces the commanded flow's part by the
+    # flow of the spool's position, model.supervision.spool_prediction, from the changes at
+    # full in- and outflow)
+    step_flow = ca.if_else(halt, 0.0, step_per_flow * ca.fmin(ca.fmax(mdot, mdot_out), mdot_in))
+    # eq. (3) over one sample: the flow's change and the compression's
+    step_comp = (T * kv) * (p_used * vol_slope * zdot_hat)
     # the observer models the closed force loop: it holds while that loop is not closed, and
     # while the encoder is dead-reckoned (its velocity is the reference's)
     hold_obs = _any([halt, range_return, z_fault])
-    p_next = ca.fmin(ca.fmax(p_used + T * pdot, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
+    p_next = ca.fmin(
+        ca.fmax(p_used + (step_flow - step_comp), gas.ambient_pressure_Pa), gas.supply_pressure_Pa
+    )
     p_next = nm("p_next_Pa", p_next)
     allow_n, env_n = pressure_allowance_next(
         prm,
@@ -458,7 +465,7 @@ def sample_step(
         # pam_ctrl_step stores this sample's set-point voltage after the output
         "u_cmd_V": x["u_cmd_V"],
         "u_spool_V": u_spool_n,
-        "p_step_flow_Pa": step_per_flow * flow,
+        "p_step_flow_Pa": step_flow,
         "p_step_in_Pa": step_per_flow * mdot_in,
         "p_step_out_Pa": step_per_flow * mdot_out,
     }

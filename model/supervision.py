@@ -164,6 +164,8 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
     v = prm.valve
     tau = ca.fmax(v.spool_time_constant_s, 1.0e-12 * T)
     decay = ca.exp(-T / tau)
+    edge_in = v.zero_shift_V + v.deadzone_halfwidth_V
+    edge_out = v.zero_shift_V - v.deadzone_halfwidth_V
     return Thresholds(
         h_Pa=h,
         drift_Pa=drift,
@@ -179,8 +181,9 @@ def thresholds(prm: Any, g: dict[str, list[Any]]) -> Thresholds:
         inv_T=ca.fmax(1.0 / T, 0.0),
         spool_decay=decay,
         spool_mean=tau / T * (1.0 - decay),
-        inv_open_in=1.0 / (v.voltage_max_V - v.zero_shift_V - v.deadzone_halfwidth_V),
-        inv_open_out=1.0 / (v.zero_shift_V - v.deadzone_halfwidth_V - v.voltage_min_V),
+        # (fmax: CasADi would fold x * (1/e) back into a division per sample; e > 0)
+        inv_open_in=ca.fmax(1.0 / (v.voltage_max_V - edge_in), 0.0),
+        inv_open_out=ca.fmax(1.0 / (edge_out - v.voltage_min_V), 0.0),
         sigma_d_Pa=sigma_d,
         p_side=p_side,
     )
@@ -323,8 +326,10 @@ def spool_prediction(prm: Any, th: Thresholds, st: dict[str, Any]) -> tuple[Any,
     u_cmd, u_sp = st["u_cmd_V"], st["u_spool_V"]
     u_mean = u_cmd + th.spool_mean * (u_sp - u_cmd)
     du = u_mean - v.zero_shift_V
-    o_in = ca.fmin(ca.fmax(du - v.deadzone_halfwidth_V, 0.0) * th.inv_open_in, 1.0)
-    o_out = ca.fmin(ca.fmax(-du - v.deadzone_halfwidth_V, 0.0) * th.inv_open_out, 1.0)
+    # (the command and the spool's start lie within the voltage range, so does their mean: the
+    # shares are at most 1)
+    o_in = ca.fmax(du - v.deadzone_halfwidth_V, 0.0) * th.inv_open_in
+    o_out = ca.fmax(-du - v.deadzone_halfwidth_V, 0.0) * th.inv_open_out
     flow_step = st["p_step_in_Pa"] * o_in + st["p_step_out_Pa"] * o_out
     p_pred = st["p_pred_Pa"] + (flow_step - st["p_step_flow_Pa"])
     p_pred = ca.fmin(ca.fmax(p_pred, g.ambient_pressure_Pa), g.supply_pressure_Pa)
