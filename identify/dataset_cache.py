@@ -3,8 +3,9 @@
 A dataset that the independent plant simulates (:mod:`pamgen.identify.simulated_data`) takes
 seconds to minutes; :func:`cached_dataset` writes it into
 ``pamgen.core.resources.cache_dir(subdir)`` under a key over everything it depends on (its
-name, the source of the function that writes it, the independent plant's sources and the true
-rig's file) and returns the directory; a changed generator or plant writes a new one.
+name, the source of the function that writes it, the experiments' simulation
+(``simulated_data.py``), the independent plant's sources and the true rig's file) and returns
+the directory; a changed generator or plant writes a new one.
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ def cached_dataset(subdir: str, name: str, write: Callable[[Path], None], truth_
     """
     h = hashlib.sha256(name.encode())
     h.update(inspect.getsource(write).encode())
-    for f in sorted(package_dir("pamgen.sim.rig").glob("*.py")) + [Path(truth_file)]:
+    generator = package_dir("pamgen.identify") / "simulated_data.py"
+    for f in [generator, *sorted(package_dir("pamgen.sim.rig").glob("*.py")), Path(truth_file)]:
         h.update(f.read_bytes())
     out = cache_dir(subdir) / f"{name}-{h.hexdigest()[:12]}"
     if not (out / "valve.csv").exists():

@@ -21,6 +21,7 @@ random draw is seeded.  ``tools/make_imperfect_data.py`` is the command line;
 from __future__ import annotations
 
 import math
+import tempfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,9 @@ import numpy as np
 
 from pamgen.identify.io import write_csv
 from pamgen.identify.reidentify_scenario import two_rig_scenario
+from pamgen.model.experiment_keys import KEYS
+from pamgen.model.param_io import load_params
+from pamgen.model.param_write import dump_params
 from pamgen.model.signals import status_bit
 from pamgen.sim.rig.cplant import CPlant
 from pamgen.sim.rig.effects import validate_effects
@@ -215,6 +219,38 @@ def valve_rows(
     return rows
 
 
+#: the supervision's allowances the generated experiments widen for their friction moves
+#: (``[limits]`` of the experiment file, model/experiment_keys.py): limit -> supervision key
+FRICTION_ALLOWANCES = {
+    "start_hold_band": "hold_band",
+    "flow_uncertainty": "flow_uncertainty",
+    "pressure_drift_Pa_per_s": "pressure_drift_Pa_per_s",
+    "jerk_uncertainty_m_per_s3": "jerk_uncertainty_m_per_s3",
+}
+
+
+def friction_controller(controller_file: Path, mass_kg: float, out: Path) -> Path:
+    """The controller file of the moves at one load, as ``pamgen experiments`` runs it.
+
+    The operating load is the load moved (the experiments recompute the gains per load) and the
+    supervision has the experiment file's default allowances for a first guess
+    (:data:`FRICTION_ALLOWANCES`): with the file's own, a controller whose area or valve is a
+    few per cent off the rig's stops the slowest move on a pressure fault, and one whose load
+    is another stops at the start.
+    """
+    p = load_params(controller_file)
+    limits = {k.key: k.default(p, {}) for k in KEYS if k.table == "limits"}
+    changes = {f"supervision__{sup}": limits[lim] for lim, sup in FRICTION_ALLOWANCES.items()}
+    out.write_text(
+        dump_params(
+            p.replace(load__mass_kg=mass_kg, **changes),
+            f"{controller_file} at {mass_kg:g} kg with the experiments' supervision allowances",
+        ),
+        encoding="utf-8",
+    )
+    return out
+
+
 def friction_rows(
     rig: RigVector,
     truth_file: Path,
@@ -223,51 +259,59 @@ def friction_rows(
     seed: int,
     noise_Pa: float,
 ) -> list[tuple[float, ...]]:
-    """Closed-loop constant-velocity moves: the old controller drives the plant (C loop)."""
+    """Closed-loop constant-velocity moves: the old controller drives the plant (C loop).
+
+    At each load the controller is :func:`friction_controller`'s: the load moved, the
+    experiments' supervision allowances.
+    """
     # deferred: importing it at the top would load CasADi with this module
     from pamgen.model.trajectory import KinematicLimits, plan_field, plan_move
 
     rows: list[tuple[float, ...]] = []
     run = 0
-    runner: LoopRunner | None = None
-    for m in sizes.friction_loads_kg:
-        for speed in sizes.friction_speeds_m_per_s:
-            for z0, z1 in (FRICTION_Z, FRICTION_Z[::-1]):
-                run += 1
-                plan = plan_move(z0, z1, KinematicLimits(speed, 0.5, 5.0))
-                dur = 0.3 + plan_field(plan, "T_total") + 0.4
-                sc = two_rig_scenario(
-                    "fig5",
-                    truth_file,
-                    controller_file,
-                    name=f"friction{run}",
-                    duration_s=round(dur, 3),
-                    move={
-                        "z0_m": z0,
-                        "z1_m": z1,
-                        "t_start_s": 0.3,
-                        "v_max_m_per_s": speed,
-                        "a_max_m_per_s2": 0.5,
-                        "j_max_m_per_s3": 5.0,
-                    },
-                )
-                if runner is None:  # one controller build; each move only changes the plan
-                    runner = LoopRunner.for_scenario(sc)
-                runner.move, runner.n_steps = dict(sc.move), sc.n_steps
-                plant = rig.replace(mass=m, mass_after=m)
-                res = runner.run(plant, pressure_noise(sc.n_steps, noise_Pa, seed + run))
-                if res.plant_status:
-                    raise RuntimeError(f"friction move {run} left the plant's domain")
-                stopped = res.col("status").astype(int) & status_bit("SAFE_STOP")
-                if np.any(stopped):
-                    raise RuntimeError(
-                        f"friction move {run}: the controller of {controller_file} stopped on a "
-                        f"sensor fault at t = {res.col('t_s')[np.argmax(stopped != 0)]:.3f} s "
-                        f"(pressure noise {noise_Pa:g} Pa; its supervision expects "
-                        "sensors.pressure_noise_Pa): no constant-velocity move to log"
+    with tempfile.TemporaryDirectory() as tmp:
+        for m in sizes.friction_loads_kg:
+            ctrl = friction_controller(controller_file, m, Path(tmp) / f"controller_{m:g}.toml")
+            runner: LoopRunner | None = None
+            for speed in sizes.friction_speeds_m_per_s:
+                for z0, z1 in (FRICTION_Z, FRICTION_Z[::-1]):
+                    run += 1
+                    plan = plan_move(z0, z1, KinematicLimits(speed, 0.5, 5.0))
+                    dur = 0.3 + plan_field(plan, "T_total") + 0.4
+                    sc = two_rig_scenario(
+                        "fig5",
+                        truth_file,
+                        ctrl,
+                        name=f"friction{run}",
+                        duration_s=round(dur, 3),
+                        move={
+                            "z0_m": z0,
+                            "z1_m": z1,
+                            "t_start_s": 0.3,
+                            "v_max_m_per_s": speed,
+                            "a_max_m_per_s2": 0.5,
+                            "j_max_m_per_s3": 5.0,
+                        },
                     )
-                t, z, p = res.col("t_s"), res.col("z_meas_m"), res.col("p_meas_Pa")
-                rows += [(run, t[k], z[k], p[k], m) for k in range(0, t.size, sizes.friction_every)]
+                    if runner is None:  # one controller build per load; a move changes the plan
+                        runner = LoopRunner.for_scenario(sc)
+                    runner.move, runner.n_steps = dict(sc.move), sc.n_steps
+                    plant = rig.replace(mass=m, mass_after=m)
+                    res = runner.run(plant, pressure_noise(sc.n_steps, noise_Pa, seed + run))
+                    if res.plant_status:
+                        raise RuntimeError(f"friction move {run} left the plant's domain")
+                    stopped = res.col("status").astype(int) & status_bit("SAFE_STOP")
+                    if np.any(stopped):
+                        raise RuntimeError(
+                            f"friction move {run}: the controller of {controller_file} stopped "
+                            f"on a sensor fault at t = "
+                            f"{res.col('t_s')[np.argmax(stopped != 0)]:.3f} s (pressure noise "
+                            f"{noise_Pa:g} Pa; its supervision expects sensors.pressure_noise_Pa):"
+                            " no constant-velocity move to log"
+                        )
+                    t, z, p = res.col("t_s"), res.col("z_meas_m"), res.col("p_meas_Pa")
+                    every = sizes.friction_every
+                    rows += [(run, t[k], z[k], p[k], m) for k in range(0, t.size, every)]
     return rows
 
 
