@@ -3,10 +3,14 @@
  * step (ctrl_update -> bilinear valve lookup -> ctrl_output), in one process.
  *
  * usage: bench_step INPUTS_FILE N_STEPS REPS [VARIANT]
- *   INPUTS_FILE: "n" then n lines "z p zd zd1 zd2 zd3" (replayed cyclically, state carried)
+ *   INPUTS_FILE: "n" then n lines "z p zd zd1 zd2 zd3" (replayed cyclically: the state is
+ *     initialised again at the start of every pass, so that every step is a step of the recorded
+ *     closed loop; carried across the jump back to the start, the generated step's supervision
+ *     would see it as an encoder fault and run its stop instead)
  *   without VARIANT: every variant, interleaved, REPS rounds of N_STEPS steps each; prints
  *     "ns <variant> <round> <ns_per_step> <checksum>" per variant and round
- *   with VARIANT: that variant only, once (for callgrind: instructions by difference of N_STEPS)
+ *   with VARIANT: that variant only, once (for callgrind: instructions by difference of N_STEPS);
+ *     prints "checksum <variant> <checksum>"
  * The variants are defined in their own translation units (bench_variants.h).
  */
 #define _POSIX_C_SOURCE 199309L
@@ -32,9 +36,11 @@ static double run(const bench_variant_t *v, int n, long steps, double *ns_per_st
 {
     long k;
     double t0, t1, checksum = 0.0;
-    v->init(inputs[0]);
     t0 = now_ns();
     for (k = 0; k < steps; ++k) {
+        if (k % n == 0) {
+            v->init(inputs[0]);
+        }
         checksum += v->step(inputs[k % n]);
     }
     t1 = now_ns();
@@ -72,7 +78,9 @@ int main(int argc, char **argv)
         for (i = 0; bench_variants[i] != NULL; ++i) {
             if (strcmp(bench_variants[i]->name, argv[4]) == 0) {
                 cs = run(bench_variants[i], n, steps, &ns);
-                printf("ns %s 0 %.3f %.17g\n", bench_variants[i]->name, ns, cs);
+                /* the checksum only: printing the time would make the instruction count vary
+                   with its digits */
+                printf("checksum %s %.17g\n", bench_variants[i]->name, cs);
                 return 0;
             }
         }

@@ -1,7 +1,8 @@
 """make bench: cost of one controller step: generated C against CasADi's own code generation.
 
 Variants, all the same step (ctrl_update -> bilinear lookup of the inverse valve table ->
-ctrl_output) on the same recorded input sequence with the state carried across steps, built
+ctrl_output) on the same recorded input sequence (the state carried from step to step and set
+again by each variant's init at the start of every pass of the recording), built
 into ONE executable (``bench_step.c``) with the same optimisation flags and timed interleaved:
 
 * ``bench_pam_double`` / ``bench_pam_float``: the generated ``pam_ctrl_step`` (the float one is
@@ -19,11 +20,13 @@ into ONE executable (``bench_step.c``) with the same optimisation flags and time
 
 Figures: ns per step (ROUNDS interleaved rounds of BLOCK steps: min and median) and executed
 x86 instructions per step (callgrind, by difference of two run lengths: the stable figure).
-Writes ``out/bench/bench.json``.
+Writes ``out/bench/bench.json`` (``--json FILE``: there instead; tools/docs_sources.py, source
+``step``).
 """
 
 from __future__ import annotations
 
+import argparse
 import functools
 import json
 import re
@@ -215,10 +218,12 @@ def build(rc: ReferenceController) -> Path:
     return exe
 
 
-def timings(exe: Path, inputs: Path) -> tuple[dict[str, list[float]], dict[str, float]]:
+def timings(
+    exe: Path, inputs: Path, block: int = BLOCK, rounds: int = ROUNDS
+) -> tuple[dict[str, list[float]], dict[str, float]]:
     """ns per step of every variant over the interleaved rounds, and each one's checksum."""
     res = subprocess.run(
-        [str(exe), str(inputs), str(BLOCK), str(ROUNDS)], capture_output=True, text=True, check=True
+        [str(exe), str(inputs), str(block), str(rounds)], capture_output=True, text=True, check=True
     )
     ns: dict[str, list[float]] = {}
     checksum: dict[str, float] = {}
@@ -230,11 +235,16 @@ def timings(exe: Path, inputs: Path) -> tuple[dict[str, list[float]], dict[str, 
 
 
 def instructions_per_step(exe: Path, inputs: Path, variant: str) -> float | None:
-    """Executed x86 instructions per step (callgrind; deterministic, independent of load)."""
+    """Executed x86 instructions per step (callgrind; deterministic, independent of load).
+
+    By the difference of one and two passes of the recording: per step of the recorded closed
+    loop, the variant's init at the start of a pass included.
+    """
     if shutil.which("valgrind") is None:
         return None
+    n = len(recorded_trajectory().meas)
     counts = []
-    for steps in (20_000, 40_000):
+    for steps in (n, 2 * n):
         cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", str(exe)]
         res = subprocess.run(
             [*cmd, str(inputs), str(steps), "1", variant],
@@ -244,7 +254,7 @@ def instructions_per_step(exe: Path, inputs: Path, variant: str) -> float | None
         )
         line = next(ln for ln in res.stderr.splitlines() if "Collected" in ln)
         counts.append(int(line.split()[-1]))
-    return (counts[1] - counts[0]) / 20_000
+    return (counts[1] - counts[0]) / n
 
 
 def python_step_ns(rc: ReferenceController, n: int = 1000) -> float:
@@ -268,12 +278,17 @@ def closed_loop() -> dict[str, float]:
     return {"simulated_s": sc.duration_s, "wall_s": best, "realtime_factor": sc.duration_s / best}
 
 
-def main() -> None:
-    """Build, time, count; print the table and write out/bench/bench.json."""
+def main(argv: list[str] | None = None) -> None:
+    """Build, time, count; print the table and write out/bench/bench.json (or ``--json``)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, default=OUT / "bench.json", help="the figures' file")
+    ap.add_argument("--block", type=int, default=BLOCK, help="steps per timed block")
+    ap.add_argument("--rounds", type=int, default=ROUNDS, help="interleaved rounds")
+    args = ap.parse_args(argv)
     rc = reference_controller()
     exe = build(rc)
     inputs = _inputs_file(BUILD / "inputs.txt")
-    ns, checksum = timings(exe, inputs)
+    ns, checksum = timings(exe, inputs, args.block, args.rounds)
     instr = {v: instructions_per_step(exe, inputs, v) for v in VARIANTS}
     # the baseline must compute the same step: same valve voltages up to rounding
     rel = abs(checksum["bench_casadi_sx"] - checksum["bench_pam_double"]) / abs(
@@ -303,17 +318,17 @@ def main() -> None:
         "instr": instr,
         "labels": VARIANTS,
         "checksum_relative_difference_fair_vs_generated": rel,
-        "block_steps": BLOCK,
-        "rounds": ROUNDS,
+        "block_steps": args.block,
+        "rounds": args.rounds,
         "compiler": compiler(),
         "flags": list(OPT),
         "python_reference_step_ns": py_ns,
         "closed_loop_fig5": loop,
     }
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "bench.json").write_text(json.dumps(report, indent=1) + "\n")
-    print(f"controller step, host {compiler()} {' '.join(OPT)}; {ROUNDS} interleaved rounds of")
-    print(f"{BLOCK} steps (ns: min / median); instructions: callgrind, per step")
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(report, indent=1) + "\n")
+    print(f"controller step, host {compiler()} {' '.join(OPT)}; {args.rounds} interleaved rounds")
+    print(f"of {args.block} steps (ns: min / median); instructions: callgrind, per step")
     for v, label in VARIANTS.items():
         ir = instr[v]
         irs = f"{ir:7.0f} instr" if ir else "   (no valgrind)"
@@ -328,7 +343,7 @@ def main() -> None:
         f"closed loop fig5 ({loop['simulated_s']:g} s simulated, 1 kHz control): "
         f"{loop['wall_s'] * 1e3:.1f} ms wall, real-time factor {loop['realtime_factor']:.0f}"
     )
-    print(f"(figures written to {OUT / 'bench.json'})")
+    print(f"(figures written to {args.json})")
 
 
 if __name__ == "__main__":
