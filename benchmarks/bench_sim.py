@@ -8,11 +8,19 @@
   fixed RK4 with 10 substeps it replaced;
 * accuracy: per-sample error of the truth integration against scipy's DOP853 at rtol 1e-10
   (:mod:`pamgen.model.truth.accuracy`) over every sample of fig5, for both integrators.
+
+``--scenarios``, ``--integrators`` and ``--no-accuracy`` choose what is measured; ``--json
+FILE`` writes the figures (tools/docs_sources.py, source ``sim``: fig5, DP5(4), speed only).
+
+Usage: ``.venv/bin/python -m benchmarks.bench_sim [--scenarios fig5 ...] [--integrators dp54
+...] [--no-accuracy] [--json FILE]``
 """
 
 from __future__ import annotations
 
+import argparse
 import hashlib
+import json
 import shutil
 import subprocess
 from dataclasses import replace
@@ -74,11 +82,11 @@ def _instructions(exe: Path, inp: Path) -> float | None:
     return float(counts[1] - counts[0])
 
 
-def speed(name: str) -> dict[str, dict[str, float]]:
+def speed(name: str, integrators: tuple[str, ...] = ("dp54", "rk4")) -> dict[str, dict[str, float]]:
     """Wall time and instructions of one scenario's C loop, per integrator."""
     out = {}
     BUILD.mkdir(parents=True, exist_ok=True)
-    for integ in ("dp54", "rk4"):
+    for integ in integrators:
         sc = _with(load_scenario(name), integ)
         inp = _input_file(sc, BUILD / f"{name}-{integ}.bin")
         exe = _executable(sim_inputs(sc).generated)
@@ -88,6 +96,7 @@ def speed(name: str) -> dict[str, dict[str, float]]:
             "wall_s": best,
             "realtime_factor": sc.duration_s / best,
             "instructions_per_simulated_s": ins / sc.duration_s if ins else None,
+            "instructions_per_sample": ins / sc.n_steps if ins else None,
         }
     return out
 
@@ -115,26 +124,35 @@ def accuracy(name: str = "fig5", every: int = 1) -> dict[str, dict[str, list[flo
     return out
 
 
-def main() -> dict[str, object]:
-    """Print and return the figures."""
+def main(argv: list[str] | None = None) -> dict[str, object]:
+    """Print and return the figures (module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", nargs="+", default=["fig5", "fig6"])
+    ap.add_argument("--integrators", nargs="+", default=["dp54", "rk4"])
+    ap.add_argument("--no-accuracy", action="store_true", help="speed only")
+    ap.add_argument("--json", type=Path, help="write the figures here")
+    args = ap.parse_args(argv)
     rep: dict[str, object] = {}
     print("closed-loop C simulation (pam_sim_run), best of", REPS)
-    for name in ("fig5", "fig6"):
-        sp = speed(name)
+    for name in args.scenarios:
+        sp = speed(name, tuple(args.integrators))
         rep[f"speed_{name}"] = sp
         for integ, v in sp.items():
             ins = v["instructions_per_simulated_s"]
             ins_s = f", {ins / 1e6:.1f} M instructions per simulated s" if ins else ""
             print(f"  {name} {integ:5s}: {v['wall_s'] * 1e3:6.1f} ms, real-time factor "
                   f"{v['realtime_factor']:6.0f}{ins_s}")  # fmt: skip
-    acc = accuracy("fig5")
-    rep["accuracy_fig5"] = acc
-    print("truth per-sample error vs DOP853 rtol 1e-10, fig5, every sample (max / p99):")
-    for integ, v in acc.items():
-        cells = ", ".join(
-            f"{s} {m:.1e} / {q:.1e}" for s, m, q in zip(STATES, v["max"], v["p99"], strict=True)
-        )
-        print(f"  {integ:5s}: {cells}")
+    if not args.no_accuracy:
+        acc = accuracy("fig5")
+        rep["accuracy_fig5"] = acc
+        print("truth per-sample error vs DOP853 rtol 1e-10, fig5, every sample (max / p99):")
+        for integ, v in acc.items():
+            cells = ", ".join(
+                f"{s} {m:.1e} / {q:.1e}" for s, m, q in zip(STATES, v["max"], v["p99"], strict=True)
+            )
+            print(f"  {integ:5s}: {cells}")
+    if args.json:
+        args.json.write_text(json.dumps(rep, indent=1, sort_keys=True) + "\n")
     return rep
 
 

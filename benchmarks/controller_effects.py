@@ -1,4 +1,4 @@
-"""Issue 16: the controller using the identified effects, in closed loop with the independent plant.
+"""The controller using the identified effects, in closed loop with the independent plant.
 
 The true rig of ``data/imperfect_rig`` (``true_params.toml``) runs the paper's fig5 move in
 the independent plant :mod:`pamgen.sim.rig` with the dataset's effects (3 % hysteresis, +5 kPa
@@ -7,12 +7,18 @@ from the same true rig: *neutral* (offset 0, hysteresis 0, Saint-Venant: what th
 did before it used the effects) and *with effects* (the true effect values in the parameter
 file).  Prints static, RMS and maximum dynamic errors for each load and effect set.
 
-Usage: ``.venv/bin/python -m benchmarks.controller_effects [--mass 50 90] [--seeds 8]``
+``--effects NAME ...`` runs some of :data:`EFFECT_SETS` only; ``--json FILE`` writes, per effect
+set, load and controller, the median, least and largest of each metric over the seeds
+(tools/docs_sources.py, source ``controller_effects``).
+
+Usage: ``.venv/bin/python -m benchmarks.controller_effects [--mass 50 90] [--seeds 8]
+[--effects NAME ...] [--json FILE]``
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -97,22 +103,36 @@ def run_pair(
     return out
 
 
-def main() -> int:
-    """Print the table."""
+def main(argv: list[str] | None = None) -> int:
+    """Print the table (and write it with ``--json``)."""
     ap = argparse.ArgumentParser()
     ap.add_argument("--mass", type=float, nargs="+", default=[50.0, 90.0])
     ap.add_argument("--seeds", type=int, default=8)
-    args = ap.parse_args()
+    ap.add_argument("--effects", nargs="+", choices=list(EFFECT_SETS), default=list(EFFECT_SETS))
+    ap.add_argument("--json", type=Path, help="write the table here")
+    args = ap.parse_args(argv)
     keys = (("static_error_m", 1e6), ("rms_error_m", 1e6), ("max_dynamic_error_m", 1e6))
     print("| effect in the plant | load | controller | static (um) | RMS (um) | max dynamic (um) |")
     print("|---|---|---|---|---|---|")
+    report: dict[str, dict[str, dict[str, dict[str, dict[str, float]]]]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, eff in EFFECT_SETS.items():
+        for name in args.effects:
+            eff = EFFECT_SETS[name]
             for m in args.mass:
                 runs = [run_pair(eff, m, s, Path(tmp)) for s in range(1, args.seeds + 1)]
                 for tag in ("neutral", "effects"):
                     cells = [f"{np.median([r[tag][k] for r in runs]) * f:.3g}" for k, f in keys]
                     print(f"| {name} | {m:g} kg | {tag} | " + " | ".join(cells) + " |")
+                    report.setdefault(name, {}).setdefault(f"{m:g}", {})[tag] = {
+                        k: {
+                            "median": float(np.median([r[tag][k] for r in runs])),
+                            "min": float(np.min([r[tag][k] for r in runs])),
+                            "max": float(np.max([r[tag][k] for r in runs])),
+                        }
+                        for k, _ in keys
+                    }
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=1, sort_keys=True) + "\n")
     return 0
 
 

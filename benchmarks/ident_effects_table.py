@@ -1,16 +1,18 @@
-"""Issue 16's table: what ``identify`` returns on independent-plant data with single effects.
+"""The table of docs/identification.md: what ``identify`` returns with single effects.
 
 Generates (seeded, cached in the cache dir) the datasets of :mod:`pamgen.identify.simulated_data`:
 clean, each effect of the imperfect dataset alone, all together; identifies each and prints the
 errors against the known truth.  ``--pythonpath DIR`` runs the identification with another
-checkout's code (e.g. main's, for the "before" column) in a subprocess.
+checkout's code (e.g. main's, for a "before" column) in a subprocess.  ``--json FILE`` writes
+every case's figures (tools/docs_sources.py, source ``ident_effects``).
 
-Usage: ``.venv/bin/python -m benchmarks.ident_effects_table [--pythonpath DIR]``
+Usage: ``.venv/bin/python -m benchmarks.ident_effects_table [--pythonpath DIR] [--json FILE]``
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import subprocess
@@ -45,14 +47,21 @@ def datasets() -> dict[str, Path]:
     from pamgen.model.derivation_cache import sources_digest
 
     truth, base = example_data_dir() / "true_params.toml", reference_params_file()
-    # a dataset is kept for the sources it was written by: the independent plant, both
-    # parameter files and the parameter schema (a stale one cannot be read back)
+    # a dataset is kept for the sources it was written by: the independent plant, the
+    # experiments' simulation, both parameter files and the parameter schema (a stale one
+    # cannot be read back)
+    import pamgen.identify.simulated_data
     import pamgen.sim.rig
 
     rig_dir = Path(pamgen.sim.rig.__file__).parent
     sources = [truth, base, *sorted(rig_dir.rglob("*.py")), *sorted(rig_dir.rglob("*.c"))]
     sources += [Path(param_io.__file__), Path(parameters.__file__)]
-    stamp = sources_digest(sources).hex()[:12]
+    sources += [Path(pamgen.identify.simulated_data.__file__)]
+    # ... and the controller the friction moves run (the generator's layers)
+    from pamgen.codegen.generate import GENERATION_LAYERS, source_digest
+
+    layers = "".join(source_digest(f) for f in GENERATION_LAYERS).encode()
+    stamp = hashlib.sha256(sources_digest(sources) + layers).hexdigest()[:12]
     out = {}
     for name, kw in CASES.items():
         tag = "-".join(f"{k}={v}" for k, v in sorted(kw.items())) or "clean"
@@ -94,11 +103,13 @@ def identify(d: Path) -> dict[str, Any]:
         "offset_Pa": ev.get("effects.pressure_offset_Pa"),
         "offset_true_Pa": eff["pressure_offset_Pa"],
         "flow": ev.get("effects.valve_flow", "saint-venant (only)"),
+        "critical_ratio": ev.get("effects.valve_critical_ratio"),
         "c_err_pct": 100 * (p.valve.area_gain_m2_per_V / tp.valve.area_gain_m2_per_V - 1),
         "u0_err_mV": 1e3 * (p.valve.zero_shift_V - tp.valve.zero_shift_V),
         "h_err_mV": 1e3 * (p.valve.deadzone_halfwidth_V - tp.valve.deadzone_halfwidth_V),
         "warnings": len(caught),
         "failed_checks": failed,
+        "checks": len(getattr(ident, "findings", [])),
         "area_rms_N_over_noise": next(
             (f.value for f in getattr(ident, "findings", []) if f.name == "area.size"), None
         ),
@@ -122,6 +133,7 @@ def main() -> int:
     """Print the table (see the module docstring)."""
     ap = argparse.ArgumentParser()
     ap.add_argument("--pythonpath", help="identify with this code (a subprocess)")
+    ap.add_argument("--json", type=Path, help="write every case's figures here")
     ap.add_argument("--identify-json", nargs="*", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.identify_json is not None:
@@ -150,6 +162,12 @@ def main() -> int:
         results = {n: identify(d) for n, d in ds.items()}
     for name, r in results.items():
         print(f"| {name:17s} | {_fmt(r)} |")
+    if args.json:
+        for r in results.values():
+            r["fc_err_pct"] = 100 * (r["fc_N"] / r["fc_true_N"] - 1)
+            r["failed"] = len(r["failed_checks"])
+            r["passed"] = r["checks"] - r["failed"]
+        args.json.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
     return 0
 
 

@@ -161,6 +161,7 @@ def run_chain(
     seed: int,
     experiments_file: str | Path | None = None,
     scenario: str = "realistic",
+    log_only: bool = False,
 ) -> ChainResult:
     """The whole chain (module docstring) in ``work``; see :class:`ChainResult`.
 
@@ -176,6 +177,8 @@ def run_chain(
         Experiment file (default: every default).
     scenario : str
         Scenario whose ``[truth]`` effects the plant has.
+    log_only : bool
+        Stop after the experiments (their log and times: no identification, no fig5).
     """
     work, truth_path = Path(work), Path(truth_path)
     work.mkdir(parents=True, exist_ok=True)
@@ -196,7 +199,7 @@ def run_chain(
     )
     t["experiments (simulated)"] = time.perf_counter() - t0
     res = ChainResult(factors, run, times=t)
-    if run.returncode != 0:
+    if run.returncode != 0 or log_only:
         return res
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:

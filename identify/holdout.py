@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
@@ -66,6 +66,9 @@ class HoldoutResult:
         Within the bound.
     detail : str
         The prediction errors in words.
+    values : dict of str to float
+        The figures of ``detail`` (area: ``rms_over_noise``; valve: ``error_<i>`` per run held
+        out; friction: ``coulomb_<i>_N`` per load).
     """
 
     name: str
@@ -74,6 +77,7 @@ class HoldoutResult:
     bound: float
     ok: bool
     detail: str
+    values: dict[str, float] = field(default_factory=dict)
 
 
 def _subset(smp: RampSamples, sel: np.ndarray) -> RampSamples:
@@ -123,6 +127,7 @@ def area_holdout(ident: Identification) -> HoldoutResult | None:
         f"force balance predicted with {100 * worst:.3f} % largest bias (position x direction "
         f"bins; bound {100 * AREA_BIAS_MAX:g} %), RMS {ratio:.2f}x the data's noise or its floor "
         f"(bound {SIZE_RATIO_MAX:g}x)",
+        {"rms_over_noise": ratio},
     )
 
 
@@ -194,6 +199,7 @@ def valve_holdout(ident: Identification) -> HoldoutResult | None:
         "mean flow predicted within "
         + ", ".join(f"{100 * e:.2f} %" for e in errs)
         + f" ({ident.valve.flow}; bound {100 * VALVE_MEAN_MAX:g} %)",
+        {f"error_{i}": float(e) for i, e in enumerate(errs)},
     )
 
 
@@ -239,6 +245,7 @@ def friction_holdout(ident: Identification) -> HoldoutResult | None:
         "f_c per load "
         + ", ".join(f"{x:.3g} N" for x in fcs)
         + f": spread {spread:.3g} N (bound {bound:.3g} N)",
+        {f"coulomb_{i}_N": float(x) for i, x in enumerate(fcs)},
     )
 
 
