@@ -14,7 +14,7 @@ EXTRAS  ?= dev
 CONSTRAINTS := constraints.txt
 
 .PHONY: setup generate test lint bench bench-sim bench-accuracy clean constraints figures misra \
-	docs docs-check
+	docs docs-check docs-slow docs-check-slow
 
 setup: $(STAMP)
 
@@ -54,6 +54,14 @@ docs: $(STAMP) firmware-m4 experiments-m4
 ## the docs' numbers and figures' data against a new measurement (CI runs it after make test)
 docs-check: $(STAMP) firmware-m4 experiments-m4
 	$(PY) -m tools.docs_check
+
+## the same with the slow sources too (minutes: the command times, the step's time, the
+## experiments' times on the rig and the identification chain over its seeds)
+docs-slow: $(STAMP) firmware-m4 experiments-m4
+	$(PY) -m tools.docs_check --write --slow
+
+docs-check-slow: $(STAMP) firmware-m4 experiments-m4
+	$(PY) -m tools.docs_check --slow
 
 figures: docs
 

@@ -16,7 +16,10 @@ stated noise).  Each figure of docs/img has the data it was drawn from beside it
   a marker's text is not its committed number, or when a figure has no data or no source.
   Figures are compared by their data, never by their pixels.
 
-``--only SOURCE`` restricts a run to one source (e.g. ``fig5``); ``--list`` prints the registry.
+Sources that take minutes (the identification chain over its seeds) are ``slow``: the two
+commands above check their numbers' text against docs/numbers.json only, and measure them with
+``--slow`` (``make docs-slow``, ``make docs-check-slow``).  ``--only SOURCE`` restricts a run to
+one source (e.g. ``fig5``); ``--list`` prints the registry.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import math
 import re
 import shutil
 import sys
+import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -74,10 +78,17 @@ def fill(text: str, values: dict[str, str]) -> str:
     return MARKER.sub(sub, text)
 
 
-def agrees(measured: float, committed: float, rel: float, abs_: float) -> bool:
-    """Within the stated noise: |measured - committed| <= abs + rel * |committed|."""
+def agrees(measured: float, committed: float, rel: float, abs_: float, factor: float = 0.0) -> bool:
+    """Within the stated noise: |measured - committed| <= abs + rel * |committed|.
+
+    With ``factor`` > 1 (wall-clock figures): committed / factor - abs <= measured <=
+    committed * factor + abs (for a positive committed value).
+    """
     if math.isnan(measured) or math.isnan(committed):
         return math.isnan(measured) and math.isnan(committed)
+    if factor > 1.0:
+        lo, hi = sorted((committed / factor, committed * factor))
+        return lo - abs_ <= measured <= hi + abs_
     return abs(measured - committed) <= abs_ + rel * abs(committed)
 
 
@@ -97,14 +108,22 @@ def _measure(sources: Iterable[str], work: Path) -> tuple[dict[str, dict], dict[
             shutil.rmtree(out)
         out.mkdir(parents=True)
         print(f"docs-check: {name}: {src.SOURCES[name].command}", flush=True)
+        t0 = time.perf_counter()
         results[name] = src.SOURCES[name].run(out)
+        print(f"docs-check: {name}: {time.perf_counter() - t0:.1f} s", flush=True)
         for fig in src.FIGURES.values():
             if fig.source == name:
                 figures[fig.name] = out
     return results, figures
 
 
-def run(write: bool, only: str | None = None, root: Path = ROOT, work: Path = WORK) -> Outcome:
+def run(
+    write: bool,
+    only: str | None = None,
+    root: Path = ROOT,
+    work: Path = WORK,
+    slow: bool = False,
+) -> Outcome:
     """Measure, then write or check (module docstring).
 
     Parameters
@@ -115,13 +134,15 @@ def run(write: bool, only: str | None = None, root: Path = ROOT, work: Path = WO
         One source; its numbers and figures only.
     root, work : Path
         The repository, and where the commands write.
+    slow : bool
+        Also the slow sources (else their numbers keep their committed values).
 
     Returns
     -------
     Outcome
         The problems found (empty after a write, or when everything agrees).
     """
-    names = [only] if only else list(src.SOURCES)
+    names = [only] if only else [n for n, s in src.SOURCES.items() if slow or not s.slow]
     unknown = [n for n in names if n not in src.SOURCES]
     if unknown:
         raise DocsCheckError(f"unknown source {unknown[0]} (known: {', '.join(src.SOURCES)})")
@@ -130,26 +151,37 @@ def run(write: bool, only: str | None = None, root: Path = ROOT, work: Path = WO
     committed = json.loads(numbers_file.read_text()) if numbers_file.is_file() else {}
     problems: list[str] = []
     measured: dict[str, dict[str, object]] = {}
+    unread: list[str] = []
     for num in src.NUMBERS:
         if num.source not in results:
             continue
-        value = float(num.get(results[num.source]))
+        try:
+            value = float(num.get(results[num.source]))
+        except (KeyError, IndexError, TypeError, ValueError) as exc:
+            unread.append(
+                f"{num.key}: `{src.SOURCES[num.source].command}` gave no {num.path} "
+                f"({type(exc).__name__}: {exc})"
+            )
+            continue
         measured[num.key] = {
             "value": value,
             "text": num.text(value),
             "source": num.source,
             "command": src.SOURCES[num.source].command,
-            "noise": {"rel": num.rel, "abs": num.abs},
+            "noise": num.noise(),
         }
         old = committed.get(num.key)
         if not write:
             if old is None:
                 problems.append(f"{num.key}: measured {value:.6g}, not in docs/numbers.json")
-            elif not agrees(value, float(old["value"]), num.rel, num.abs):
+            elif not agrees(value, float(old["value"]), num.rel, num.abs, num.factor):
                 problems.append(
                     f"{num.key}: measured {value:.6g}, docs/numbers.json {old['value']:.6g} "
-                    f"(noise {num.rel:g} rel + {num.abs:g}; `{src.SOURCES[num.source].command}`)"
+                    f"(noise {num.noise_text()}; `{src.SOURCES[num.source].command}`)"
                 )
+    if write and unread:  # nothing is written from an incomplete measurement
+        raise DocsCheckError("; ".join(unread))
+    problems += unread
     for fig in src.FIGURES.values():
         if fig.name not in drawn:
             continue
@@ -246,13 +278,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", metavar="SOURCE", help="one source of the registry")
     ap.add_argument("--list", action="store_true", help="print the sources, numbers, figures")
     ap.add_argument("--static", action="store_true", help="only the checks that measure nothing")
+    ap.add_argument("--slow", action="store_true", help="also the slow sources (minutes)")
     args = ap.parse_args(argv)
     if args.list:
         for name, s in src.SOURCES.items():
-            print(f"{name}: {s.command}")
+            print(f"{name}: {s.command}" + (" (slow: make docs-slow)" if s.slow else ""))
             for num in src.NUMBERS:
                 if num.source == name:
-                    print(f"  number {num.key} (noise {num.rel:g} rel + {num.abs:g})")
+                    print(f"  number {num.key} (noise {num.noise_text()})")
             for fig in src.FIGURES.values():
                 if fig.source == name:
                     print(f"  figure docs/img/{fig.name}.png (+ .csv)")
@@ -260,7 +293,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.static:
         problems = static_problems()
     else:
-        problems = run(args.write, args.only).problems
+        problems = run(args.write, args.only, slow=args.slow).problems
     for p in problems:
         print(f"docs-check: {p}", file=sys.stderr)
     print(f"docs-check: {'wrote' if args.write else 'checked'}; {len(problems)} disagreement(s)")
