@@ -11,6 +11,7 @@ Each :class:`~tools.docs_registry.Number` reads one value of a source of
   :data:`RATIO_FACTOR`.  Five series of ``bench_commands --reps 3`` over eight minutes spread
   by up to 1.55 (the loop's real-time factor, the single-process commands) and 2.05
   (``reidentify``'s wall time; its CPU time 1.23), five of ``bench_step`` by 1.055 (the ratio).
+  The times of single stages of ``reidentify`` vary by up to 7 between runs: not quoted.
 """
 
 from __future__ import annotations
@@ -131,18 +132,6 @@ TARGET_EXPERIMENTS = (
 )
 EXPERIMENTS = ("valve", "volume", "area", "friction")
 COMMANDS = ("generate", "simulate_no_plots", "simulate", "reidentify")
-#: the stages of a reidentify run docs/performance.md quotes
-STAGES = (
-    ("identify", "identify"),
-    ("holdout", "held-out validation"),
-    ("generate", "generate"),
-    ("fig5", "fig5 (C loop, new and old)"),
-    ("sil", "SIL (compile overlapped with fig5)"),
-    ("report_wait", "identification report (in parallel since identify; wait)"),
-    ("plots_wait", "plots (in parallel since fig5; wait)"),
-    ("margins_wait", "margins (loop analysis) (in parallel since identify; wait)"),
-)
-
 BENCH_NUMBERS: tuple[Number, ...] = (
     # docs/performance.md: command times and the fig5 C loop (wall clock)
     *(
@@ -190,7 +179,7 @@ BENCH_NUMBERS: tuple[Number, ...] = (
         1.0,
         "{:,.0f}",
     ),
-    # ... reidentify in one process, warm (the stage table)
+    # ... reidentify in one process, its best warm run
     _wall(
         "reidentify_warm.wall_s",
         "reidentify_warm",
@@ -199,16 +188,6 @@ BENCH_NUMBERS: tuple[Number, ...] = (
         PARALLEL_FACTOR,
     ),
     _wall("reidentify_warm.cpu_s", "reidentify_warm", "example_rig/best_warm_cpu_s", "{:.1f}"),
-    *(
-        _wall(
-            f"reidentify_warm.stage.{k}",
-            "reidentify_warm",
-            f"example_rig/stages_s/{v}",
-            "{:.2f}",
-            PARALLEL_FACTOR,
-        )
-        for k, v in STAGES
-    ),
     # docs/identification.md: the recovery table of data/example_rig
     *(
         _n(f"ident.example.{which}.{k}", "ident_example", f"{which}/{k}", scale, fmt)
