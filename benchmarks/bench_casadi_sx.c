@@ -78,6 +78,8 @@ static double step(const double in[6])
     res[0] = &u;
     res[1] = &status_out;
     ctrl_output(arg, res, iw, w_out, 0);
+    /* as pam_ctrl_step: the command is stored for the next sample's pressure prediction */
+    st[1 - cur][LAW_I_U_CMD] = u;
     cur = 1 - cur;
     return u;
 }

@@ -17,7 +17,10 @@ user's own motion generator would:
 
 from __future__ import annotations
 
+import argparse
+import json
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,6 +34,8 @@ from pamgen.sim.scenario import load_scenario
 
 TS = 1e-3
 N = 6000
+#: what the figures below print, by part (written by ``--json``)
+RESULTS: dict[str, Any] = {}
 BIT = sg.status_bit("REF_LIMITED")
 PLANTS = ("realistic", "fig5_mismatch")
 
@@ -72,6 +77,7 @@ def _excursion(sc: Any, z: np.ndarray) -> float:
 def sines() -> None:
     """The sine grid: worst excursion, worst mean offset, REF_LIMITED share."""
     worst_exc, worst_mean, sup, n_cases, beyond = 0.0, 0.0, 0, 0, []
+    n_outside, n_offset = 0, 0
     print("sines (plant, f [Hz], amp [mm]): excursion [mm], mean offset [mm], REF_LIMITED [%]")
     for plant in PLANTS:
         for freq in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0):
@@ -89,6 +95,8 @@ def sines() -> None:
                 alarm = bool(np.any(st & sg.SUPERVISION_MASK))
                 sup += int(alarm)
                 n_cases += 1
+                n_outside += int(exc > 5e-3)
+                n_offset += int(off > 5e-3)
                 if exc > 5e-3 or off > 5e-3 or alarm:
                     beyond.append(
                         f"{plant} {freq:g} Hz +-{amp * 1e3:g} mm: excursion {exc * 1e3:.2f} mm, "
@@ -106,6 +114,14 @@ def sines() -> None:
     )
     for line in beyond:
         print(f"  beyond a bound: {line}")
+    RESULTS["sines"] = {
+        "n": n_cases,
+        "excursion_mm": worst_exc * 1e3,
+        "worst_mean_mm": worst_mean * 1e3,
+        "mean_within_5mm": n_cases - n_offset,
+        "within_range": n_cases - n_outside,
+        "supervision_runs": sup,
+    }
 
 
 def steps() -> None:
@@ -138,6 +154,12 @@ def steps() -> None:
     )
     for line in stuck:
         print(f"  not joined after 3 s: {line}")
+    RESULTS["steps"] = {
+        "n": n,
+        "excursion_mm": worst * 1e3,
+        "jump_limited": jump_limited,
+        "supervision_runs": sup,
+    }
 
 
 def two_hertz() -> None:
@@ -152,6 +174,13 @@ def two_hertz() -> None:
         f"REF_LIMITED {100 * np.mean(st[3000:] & BIT != 0):.1f} % of the last 3 s; "
         f"amplitude of the trolley {(np.max(z[3000:]) - np.min(z[3000:])) * 500:.1f} mm"
     )
+    RESULTS["two_hertz"] = {
+        "mean_mm": float(np.mean(z[3000:])) * 1e3,
+        "saturated_percent": 100 * float(np.mean(st & sg.status_bit("VALVE_SATURATED") != 0)),
+        "range_return_samples": int(np.sum(st & sg.status_bit("RANGE_RETURN") != 0)),
+        "ref_limited_percent": 100 * float(np.mean(st[3000:] & BIT != 0)),
+        "amplitude_mm": float(np.max(z[3000:]) - np.min(z[3000:])) * 500,
+    }
 
 
 def recovery() -> None:
@@ -181,6 +210,7 @@ def recovery() -> None:
         f"pam_traj_check accepts: error from 1 s after the switch <= {worst * 1e3:.3f} mm "
         f"(bound 0.5 mm); within 0.5 mm for good after {max(t_within):.3f} s at the latest"
     )
+    RESULTS["recovery"] = {"n": n_cases, "error_mm": worst * 1e3, "within_s": max(t_within)}
 
 
 def planned() -> None:
@@ -202,15 +232,26 @@ def planned() -> None:
             f"{name}: REF_LIMITED in {int(np.sum(st & BIT != 0))} samples; dynamic error "
             f"{m['max_dynamic_error_m'] * 1e3:.4f} mm, static {m['static_error_m'] * 1e6:.3f} um"
         )
+        RESULTS.setdefault("planned", {})[name] = {
+            "ref_limited_samples": int(np.sum(st & BIT != 0)),
+            "dynamic_mm": m["max_dynamic_error_m"] * 1e3,
+            "static_um": m["static_error_m"] * 1e6,
+        }
 
 
-def main() -> None:
-    """Print every figure."""
+def main(argv: list[str] | None = None) -> None:
+    """Print every figure (``--json PATH``: and write them as JSON)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    args = ap.parse_args(argv)
     two_hertz()
     planned()
     steps()
     recovery()
     sines()
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(RESULTS, indent=1, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":

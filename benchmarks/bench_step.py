@@ -131,6 +131,7 @@ def casadi_sx_baseline(
     (out / "law_data.h").write_text(
         "/* law_data.h: parameters, gains and inverse valve table of the fair baseline */\n"
         f"#define LAW_N_STATE {len(sg.STATE)}\n#define LAW_N_DIAG {len(sg.DIAG)}\n"
+        f"#define LAW_I_U_CMD {sg.index(sg.STATE, 'u_cmd_V')}\n"
         f"#define LAW_SZ_ARG {max(f.sz_arg() for f in fns)}\n"
         f"#define LAW_SZ_RES {max(f.sz_res() for f in fns)}\n"
         f"#define LAW_SZ_IW {max(f.sz_iw() for f in fns)}\n"
@@ -156,6 +157,9 @@ def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
     p_c = ca.fmin(ca.fmax(y[1], p_grid[0]), p_grid[-1])
     s_c = ca.fmin(ca.fmax(flow_coordinate(diag[4], tab.mdot_max_kg_per_s), -1), 1)
     u, stat = k.output(prm, lut(ca.vertcat(p_c, s_c)), status, direct, u_direct)
+    # as pam_ctrl_step: the command is stored for the next sample's pressure prediction
+    i_u = sg.index(sg.STATE, "u_cmd_V")
+    st_next = ca.vertcat(st_next[:i_u], u, st_next[i_u + 1 :])
     f = ca.Function("baseline_step", [prm, gains, st, y, r], [u, st_next, stat])
     cg = ca.CodeGenerator("baseline.c")
     cg.add(f)

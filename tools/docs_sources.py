@@ -32,6 +32,7 @@ from tools.docs_registry import (
     table,
     write_table,
 )
+from tools.docs_robustness_numbers import ROBUSTNESS_NUMBERS, ROBUSTNESS_SOURCES
 
 #: what other code takes from here (the registry's classes and readers live in docs_registry)
 __all__ = [
@@ -141,10 +142,16 @@ SOURCES: dict[str, Source] = {
         _graph,
     ),
     **BENCH_SOURCES,
+    **ROBUSTNESS_SOURCES,
 }
 
 #: the numbers the docs quote (key: where it is used, what it is)
-NUMBERS: tuple[Number, ...] = (*SIM_NUMBERS, *BENCH_NUMBERS)
+NUMBERS: tuple[Number, ...] = (
+    *SIM_NUMBERS,
+    *BENCH_NUMBERS,
+    # (the fig5 campaign's pass rate and medians are SIM_NUMBERS' already)
+    *(n for n in ROBUSTNESS_NUMBERS if n.key not in {m.key for m in SIM_NUMBERS}),
+)
 
 FIGURES: dict[str, Figure] = {
     f.name: f
