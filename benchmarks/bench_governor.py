@@ -34,8 +34,6 @@ from pamgen.sim.scenario import load_scenario
 
 TS = 1e-3
 N = 6000
-#: what the figures below print, by part (written by ``--json``)
-RESULTS: dict[str, Any] = {}
 BIT = sg.status_bit("REF_LIMITED")
 PLANTS = ("realistic", "fig5_mismatch")
 
@@ -74,7 +72,7 @@ def _excursion(sc: Any, z: np.ndarray) -> float:
     return float(max(0.0, c.z_min_m - z.min(), z.max() - c.z_max_m))
 
 
-def sines() -> None:
+def sines() -> dict[str, Any]:
     """The sine grid: worst excursion, worst mean offset, REF_LIMITED share."""
     worst_exc, worst_mean, sup, n_cases, beyond = 0.0, 0.0, 0, 0, []
     n_outside, n_offset = 0, 0
@@ -114,7 +112,7 @@ def sines() -> None:
     )
     for line in beyond:
         print(f"  beyond a bound: {line}")
-    RESULTS["sines"] = {
+    return {
         "n": n_cases,
         "excursion_mm": worst_exc * 1e3,
         "worst_mean_mm": worst_mean * 1e3,
@@ -124,7 +122,7 @@ def sines() -> None:
     }
 
 
-def steps() -> None:
+def steps() -> dict[str, Any]:
     """Steps up to the full stroke."""
     rng = np.random.default_rng(7)
     cases = [(0.02, 0.305), (0.305, 0.02), (0.05, 0.29), (0.29, 0.05), (0.15, 0.16)]
@@ -154,7 +152,7 @@ def steps() -> None:
     )
     for line in stuck:
         print(f"  not joined after 3 s: {line}")
-    RESULTS["steps"] = {
+    return {
         "n": n,
         "excursion_mm": worst * 1e3,
         "jump_limited": jump_limited,
@@ -162,7 +160,7 @@ def steps() -> None:
     }
 
 
-def two_hertz() -> None:
+def two_hertz() -> dict[str, Any]:
     """The issue's case: 2 Hz, +-50 mm around 150 mm."""
     sc, res = _run("realistic", sine(N, 0.15, 0.05, 2.0), 0.15)
     z, st = res.col("z_m"), res.col("status").astype(int)
@@ -174,7 +172,7 @@ def two_hertz() -> None:
         f"REF_LIMITED {100 * np.mean(st[3000:] & BIT != 0):.1f} % of the last 3 s; "
         f"amplitude of the trolley {(np.max(z[3000:]) - np.min(z[3000:])) * 500:.1f} mm"
     )
-    RESULTS["two_hertz"] = {
+    return {
         "mean_mm": float(np.mean(z[3000:])) * 1e3,
         "saturated_percent": 100 * float(np.mean(st & sg.status_bit("VALVE_SATURATED") != 0)),
         "range_return_samples": int(np.sum(st & sg.status_bit("RANGE_RETURN") != 0)),
@@ -183,7 +181,7 @@ def two_hertz() -> None:
     }
 
 
-def recovery() -> None:
+def recovery() -> dict[str, Any]:
     """Infeasible sines switched to an accepted hold: the error from 1 s after the switch."""
     rng = np.random.default_rng(31)
     worst, t_within = 0.0, []
@@ -210,14 +208,15 @@ def recovery() -> None:
         f"pam_traj_check accepts: error from 1 s after the switch <= {worst * 1e3:.3f} mm "
         f"(bound 0.5 mm); within 0.5 mm for good after {max(t_within):.3f} s at the latest"
     )
-    RESULTS["recovery"] = {"n": n_cases, "error_mm": worst * 1e3, "within_s": max(t_within)}
+    return {"n": n_cases, "error_mm": worst * 1e3, "within_s": max(t_within)}
 
 
-def planned() -> None:
+def planned() -> dict[str, Any]:
     """The planned scenarios: REF_LIMITED never, the errors."""
     from pamgen.sim.report import metrics
     from pamgen.sim.simulate import run_c
 
+    out: dict[str, Any] = {}
     for name in ("fig5", "fig6", "realistic"):
         sc = load_scenario(name)
         if sc.truth.get("model") == "independent":
@@ -232,11 +231,12 @@ def planned() -> None:
             f"{name}: REF_LIMITED in {int(np.sum(st & BIT != 0))} samples; dynamic error "
             f"{m['max_dynamic_error_m'] * 1e3:.4f} mm, static {m['static_error_m'] * 1e6:.3f} um"
         )
-        RESULTS.setdefault("planned", {})[name] = {
+        out[name] = {
             "ref_limited_samples": int(np.sum(st & BIT != 0)),
             "dynamic_mm": m["max_dynamic_error_m"] * 1e3,
             "static_um": m["static_error_m"] * 1e6,
         }
+    return out
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -244,14 +244,16 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = ap.parse_args(argv)
-    two_hertz()
-    planned()
-    steps()
-    recovery()
-    sines()
+    results = {
+        "two_hertz": two_hertz(),
+        "planned": planned(),
+        "steps": steps(),
+        "recovery": recovery(),
+        "sines": sines(),
+    }
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(RESULTS, indent=1, sort_keys=True) + "\n")
+        args.json.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":

@@ -61,3 +61,47 @@ def two_rig_scenario(
     fields.update(params_path=Path(truth_path).resolve(), mismatch=dict.fromkeys(sc.mismatch, 1.0))
     fields.update(changes)
     return TwoRigScenario(**fields, controller_path=Path(controller_path).resolve())
+
+
+#: the friction moves' settle times before and after the planned move, and their limits
+#: (acceleration m/s^2, jerk m/s^3; the speed is the move's)
+FRICTION_PRE_S, FRICTION_POST_S = 0.3, 0.4
+FRICTION_ACCEL, FRICTION_JERK = 0.5, 5.0
+
+
+def friction_move_scenario(
+    truth_path: str | Path,
+    controller_path: str | Path,
+    run: int,
+    z0: float,
+    z1: float,
+    speed: float,
+    **changes: Any,
+) -> TwoRigScenario:
+    """fig5 as one constant-velocity friction move ``z0 -> z1`` at ``speed`` (m/s), number ``run``.
+
+    The move is planned with :data:`FRICTION_ACCEL` and :data:`FRICTION_JERK` and starts after
+    :data:`FRICTION_PRE_S`; the run ends :data:`FRICTION_POST_S` after it.  ``changes`` go to
+    :func:`two_rig_scenario` (e.g. the truth's seed).
+    """
+    # deferred: importing it at the top would load CasADi with this module
+    from pamgen.model.trajectory import KinematicLimits, plan_field, plan_move
+
+    plan = plan_move(z0, z1, KinematicLimits(speed, FRICTION_ACCEL, FRICTION_JERK))
+    dur = FRICTION_PRE_S + plan_field(plan, "T_total") + FRICTION_POST_S
+    return two_rig_scenario(
+        "fig5",
+        truth_path,
+        controller_path,
+        name=f"friction{run}",
+        duration_s=round(dur, 3),
+        move={
+            "z0_m": z0,
+            "z1_m": z1,
+            "t_start_s": FRICTION_PRE_S,
+            "v_max_m_per_s": speed,
+            "a_max_m_per_s2": FRICTION_ACCEL,
+            "j_max_m_per_s3": FRICTION_JERK,
+        },
+        **changes,
+    )

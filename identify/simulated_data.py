@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from pamgen.identify.io import write_csv
-from pamgen.identify.reidentify_scenario import two_rig_scenario
+from pamgen.identify.reidentify_scenario import friction_move_scenario
 from pamgen.model.experiment_keys import KEYS
 from pamgen.model.param_io import load_params
 from pamgen.model.param_write import dump_params
@@ -264,9 +264,6 @@ def friction_rows(
     At each load the controller is :func:`friction_controller`'s: the load moved, the
     experiments' supervision allowances.
     """
-    # deferred: importing it at the top would load CasADi with this module
-    from pamgen.model.trajectory import KinematicLimits, plan_field, plan_move
-
     rows: list[tuple[float, ...]] = []
     run = 0
     with tempfile.TemporaryDirectory() as tmp:
@@ -276,23 +273,7 @@ def friction_rows(
             for speed in sizes.friction_speeds_m_per_s:
                 for z0, z1 in (FRICTION_Z, FRICTION_Z[::-1]):
                     run += 1
-                    plan = plan_move(z0, z1, KinematicLimits(speed, 0.5, 5.0))
-                    dur = 0.3 + plan_field(plan, "T_total") + 0.4
-                    sc = two_rig_scenario(
-                        "fig5",
-                        truth_file,
-                        ctrl,
-                        name=f"friction{run}",
-                        duration_s=round(dur, 3),
-                        move={
-                            "z0_m": z0,
-                            "z1_m": z1,
-                            "t_start_s": 0.3,
-                            "v_max_m_per_s": speed,
-                            "a_max_m_per_s2": 0.5,
-                            "j_max_m_per_s3": 5.0,
-                        },
-                    )
+                    sc = friction_move_scenario(truth_file, ctrl, run, z0, z1, speed)
                     if runner is None:  # one controller build per load; a move changes the plan
                         runner = LoopRunner.for_scenario(sc)
                     runner.move, runner.n_steps = dict(sc.move), sc.n_steps

@@ -32,23 +32,6 @@ NUMBERS: tuple[Number, ...] = (
         "analyze.phase_margin_deg", "analyze", "worst/phase_margin_deg/value", 1.0, "{:.1f}", 1e-4
     ),
     Number("analyze.delay_margin_ms", "analyze", "worst/delay_margin_s/value", 1e3, "{:.2f}", 1e-4),
-    Number("robustness.pass_percent", "robustness", "pass_fraction", 100.0, "{:.1f}", 0.0, 0.25),
-    Number(
-        "robustness.dynamic_median_mm",
-        "robustness",
-        "errors/all/dynamic_m/median",
-        1e3,
-        "{:.3g}",
-        1e-6,
-    ),
-    Number(
-        "robustness.static_median_um",
-        "robustness",
-        "errors/all/static_m/median",
-        1e6,
-        "{:.2g}",
-        1e-6,
-    ),
     *(
         Number(f"startup.{eff}.{kind}.{name}", "startup", f"{eff}/{kind}/{path}", scale, fmt)
         for eff in ("none", "realistic")

@@ -149,8 +149,7 @@ SOURCES: dict[str, Source] = {
 NUMBERS: tuple[Number, ...] = (
     *SIM_NUMBERS,
     *BENCH_NUMBERS,
-    # (the fig5 campaign's pass rate and medians are SIM_NUMBERS' already)
-    *(n for n in ROBUSTNESS_NUMBERS if n.key not in {m.key for m in SIM_NUMBERS}),
+    *ROBUSTNESS_NUMBERS,
 )
 
 FIGURES: dict[str, Figure] = {

@@ -30,12 +30,11 @@ from numpy.polynomial import polynomial as npoly
 
 from pamgen.core.resources import reference_params_file
 from pamgen.identify.io import write_csv
-from pamgen.identify.reidentify_scenario import two_rig_scenario
+from pamgen.identify.reidentify_scenario import friction_move_scenario
 from pamgen.model.param_io import load_params
 from pamgen.model.param_write import dump_params
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import numeric_view
-from pamgen.model.trajectory import KinematicLimits, plan_field, plan_move
 from pamgen.model.truth.plant import TruthConfig, TruthPlant, equilibrium_state
 from pamgen.model.valve_flow import valve_mass_flow
 from pamgen.sim.simulate import run_c
@@ -164,22 +163,13 @@ def friction_rows(truth_path: Path, seed: int) -> list[tuple[float, ...]]:
     for speed in FRICTION_SPEEDS:
         for z0, z1 in (FRICTION_Z, FRICTION_Z[::-1]):
             run += 1
-            plan = plan_move(z0, z1, KinematicLimits(speed, 0.5, 5.0))
-            dur = 0.3 + plan_field(plan, "T_total") + 0.4
-            sc = two_rig_scenario(
-                "fig5",
+            sc = friction_move_scenario(
                 truth_path,
                 reference_params_file(),
-                name=f"friction{run}",
-                duration_s=round(dur, 3),
-                move={
-                    "z0_m": z0,
-                    "z1_m": z1,
-                    "t_start_s": 0.3,
-                    "v_max_m_per_s": speed,
-                    "a_max_m_per_s2": 0.5,
-                    "j_max_m_per_s3": 5.0,
-                },
+                run,
+                z0,
+                z1,
+                speed,
                 truth={**load_scenario_truth(), "seed": seed + run},
             )
             res = run_c(sc)
