@@ -38,6 +38,7 @@ adds the compiler's spills, the logic's branches and the ``IT`` blocks.
 from __future__ import annotations
 
 import argparse
+import json
 import re
 from collections import Counter
 from dataclasses import dataclass, field
@@ -196,6 +197,32 @@ def report(generated: Path) -> dict:
         },
         "runtime": RUNTIME_INSTRUCTIONS,
         "floor_every_sample": every.floor() + RUNTIME_INSTRUCTIONS,
+        "guarded_ops_total": sum(guarded.ops.values()),
+        "rows": _rows(every),
+    }
+
+
+def _rows(every: Part) -> dict[str, dict[str, int]]:
+    """docs/embedded.md's table: per row the operations and their fewest instructions."""
+    ops = Counter(every.ops)
+
+    def row(*kinds: str) -> dict[str, int]:
+        n = sum(ops[k] for k in kinds)
+        return {"ops": n, "floor": sum(ops[k] * MIN_INSTRUCTIONS[k] for k in kinds)}
+
+    mul = row("mul")
+    return {
+        "add": row("add"),
+        "mul": {"ops": mul["ops"], "fused": every.fused, "floor": mul["floor"] - every.fused},
+        "compare": row("compare"),
+        "minmax": row("minmax"),
+        "select": row("select"),
+        "fabs_neg": row("fabs", "neg"),
+        "div_sqrt": {**row("div", "sqrt"), "div": ops["div"], "sqrt": ops["sqrt"]},
+        "logic": row("logic"),
+        "reads": {"ops": len(every.reads), "floor": len(every.reads)},
+        "stores": {"ops": every.stores, "floor": every.stores},
+        "other": row("convert", "other"),
     }
 
 
@@ -203,7 +230,12 @@ def main() -> None:
     """Print the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--generated", type=Path, default=ROOT / "generated")
-    r = report(ap.parse_args().generated)
+    ap.add_argument("--json", type=Path, help="also write the counts to this JSON file")
+    args = ap.parse_args()
+    r = report(args.generated)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(r, indent=1, sort_keys=True) + "\n")
     e = r["every_sample"]
     print("| kind | every sample | min instructions | floor |")
     print("|---|---|---|---|")

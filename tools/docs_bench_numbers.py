@@ -343,4 +343,25 @@ BENCH_NUMBERS: tuple[Number, ...] = (
     _n("rig.total.max_min", "rig_times", "rig/rig_time_s/max", 1 / 60, "{:.0f}"),
     _n("rig.operator_steps", "rig_times", "rig/operator_steps", 1.0, "{:.0f}"),
     _n("rig_short.total.min", "rig_times_short", "rig/rig_time_s/max", 1 / 60, "{:.0f}"),
+    # docs/embedded.md: the lean law's floor by operation count (benchmarks.step_floor)
+    *(
+        _n(f"floor.{row}.{col}", "step_floor", f"rows/{row}/{col}", 1.0, "{:.0f}")
+        for row, cols in (
+            ("add", ("ops", "floor")),
+            ("mul", ("ops", "fused", "floor")),
+            ("compare", ("ops", "floor")),
+            ("minmax", ("ops", "floor")),
+            ("select", ("ops", "floor")),
+            ("fabs_neg", ("ops", "floor")),
+            ("div_sqrt", ("ops", "div", "sqrt", "floor")),
+            ("logic", ("ops", "floor")),
+            ("other", ("ops", "floor")),
+            ("reads", ("ops", "floor")),
+            ("stores", ("ops", "floor")),
+        )
+        for col in cols
+    ),
+    _n("floor.runtime", "step_floor", "runtime", 1.0, "{:.0f}"),
+    _n("floor.total", "step_floor", "floor_every_sample", 1.0, "{:.0f}"),
+    _n("floor.guarded_ops", "step_floor", "guarded_ops_total", 1.0, "{:.0f}"),
 )

@@ -80,6 +80,7 @@ def _bench(name: str, *args: str, slow: bool = False, reader: Any = None) -> Sou
 BENCH_SOURCES: dict[str, Source] = {
     # deterministic: make docs-check (CI)
     "step": _bench("bench_step", "--rounds", "1", "--block", "1500", reader=_ratios),
+    "step_floor": _bench("step_floor"),
     "sim": _bench("bench_sim", "--scenarios", "fig5", "--integrators", "dp54", "--no-accuracy"),
     "ident_example": _bench("ident_example_table"),
     "ident_effects": _bench("ident_effects_table"),
