@@ -8,7 +8,8 @@ rounded derived value there: ``heat_capacity_ratio = 1 + 5e-8`` is exactly 1 in 
 ``eta / (eta - 1)`` divides by zero.
 
 :func:`evaluate` interprets the instructions of an SX function with numpy in a given precision
-(every input, constant and intermediate rounded to it, vectorised over columns), and
+(every input, constant and intermediate rounded to it, vectorised over columns; the
+transcendental functions are the C math library's, as in the C build: :mod:`pamgen.model.libm`), and
 :func:`compare` runs it in float32 and float64 and names the outputs that the float build gets
 non-finite, subnormal or far from the double result.
 """
@@ -21,6 +22,8 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+
+from pamgen.model.libm import libm_binary, libm_unary
 
 #: relative difference of a float result from the double one beyond which it is "far off": the
 #: identification's accuracy aim for A(z) and the valve's gain (0.5 %); a float build further
@@ -36,30 +39,30 @@ def _if_else_zero(c: np.ndarray, x: np.ndarray) -> np.ndarray:
 _UNARY: dict[int, Callable[[np.ndarray], np.ndarray]] = {
     ca.OP_ASSIGN: lambda x: x,
     ca.OP_NEG: np.negative,
-    ca.OP_EXP: np.exp,
-    ca.OP_LOG: np.log,
+    ca.OP_EXP: libm_unary("exp"),
+    ca.OP_LOG: libm_unary("log"),
     ca.OP_SQRT: np.sqrt,
     ca.OP_SQ: np.square,
     ca.OP_TWICE: lambda x: x + x,
-    ca.OP_SIN: np.sin,
-    ca.OP_COS: np.cos,
-    ca.OP_TAN: np.tan,
-    ca.OP_ASIN: np.arcsin,
-    ca.OP_ACOS: np.arccos,
-    ca.OP_ATAN: np.arctan,
-    ca.OP_SINH: np.sinh,
-    ca.OP_COSH: np.cosh,
-    ca.OP_TANH: np.tanh,
-    ca.OP_ASINH: np.arcsinh,
-    ca.OP_ACOSH: np.arccosh,
-    ca.OP_ATANH: np.arctanh,
+    ca.OP_SIN: libm_unary("sin"),
+    ca.OP_COS: libm_unary("cos"),
+    ca.OP_TAN: libm_unary("tan"),
+    ca.OP_ASIN: libm_unary("asin"),
+    ca.OP_ACOS: libm_unary("acos"),
+    ca.OP_ATAN: libm_unary("atan"),
+    ca.OP_SINH: libm_unary("sinh"),
+    ca.OP_COSH: libm_unary("cosh"),
+    ca.OP_TANH: libm_unary("tanh"),
+    ca.OP_ASINH: libm_unary("asinh"),
+    ca.OP_ACOSH: libm_unary("acosh"),
+    ca.OP_ATANH: libm_unary("atanh"),
     ca.OP_FABS: np.abs,
     ca.OP_SIGN: np.sign,
     ca.OP_FLOOR: np.floor,
     ca.OP_CEIL: np.ceil,
     ca.OP_INV: np.reciprocal,
-    ca.OP_EXPM1: np.expm1,
-    ca.OP_LOG1P: np.log1p,
+    ca.OP_EXPM1: libm_unary("expm1"),
+    ca.OP_LOG1P: libm_unary("log1p"),
     ca.OP_NOT: lambda x: (x == 0).astype(x.dtype),
 }
 _BINARY: dict[int, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
@@ -67,14 +70,14 @@ _BINARY: dict[int, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
     ca.OP_SUB: np.subtract,
     ca.OP_MUL: np.multiply,
     ca.OP_DIV: np.divide,
-    ca.OP_POW: np.power,
-    ca.OP_CONSTPOW: np.power,
+    ca.OP_POW: libm_binary("pow"),
+    ca.OP_CONSTPOW: libm_binary("pow"),
     ca.OP_FMIN: np.fmin,
     ca.OP_FMAX: np.fmax,
-    ca.OP_ATAN2: np.arctan2,
-    ca.OP_FMOD: np.fmod,
+    ca.OP_ATAN2: libm_binary("atan2"),
+    ca.OP_FMOD: libm_binary("fmod"),
     ca.OP_COPYSIGN: np.copysign,
-    ca.OP_HYPOT: np.hypot,
+    ca.OP_HYPOT: libm_binary("hypot"),
     ca.OP_IF_ELSE_ZERO: _if_else_zero,
     ca.OP_LT: lambda a, b: (a < b).astype(a.dtype),
     ca.OP_LE: lambda a, b: (a <= b).astype(a.dtype),
