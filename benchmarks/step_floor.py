@@ -1,7 +1,8 @@
 """The floor of the lean law on the Cortex-M4F, from an operation count of the printed step.
 
 ``python -m benchmarks.step_floor [--generated DIR]`` reads the generated
-``<prefix>_controller.c`` (``pam_kernel_ctrl_update`` and ``pam_kernel_ctrl_output``: the
+``<prefix>_controller.c`` (``pam_kernel_ctrl_update`` and ``pam_kernel_ctrl_output``, the
+law; ``pam_kernel_ref_governor``, the reference governor the step runs first, apart: the
 printer writes one operation per statement) and counts, for the code that runs every sample
 (outside the guarded ``if`` blocks of the rare paths) and for the guarded blocks apart:
 
@@ -65,6 +66,9 @@ MIN_INSTRUCTIONS = {
 #: sample: pam_ctrl_step 35 with its calls, pam_valve_lookup 34)
 RUNTIME_INSTRUCTIONS = 35 + 34
 KERNELS = ("kernel_ctrl_update", "kernel_ctrl_output")
+#: the reference governor's kernel, which pam_ctrl_step runs before the law every sample (a
+#: function of its own: the values it reads are loaded again there)
+GOVERNOR_KERNELS = ("kernel_ref_governor",)
 
 _READ = re.compile(r"\b(?:prm|gains|state|meas|ref)->\w+(?:\[\d+\])?")
 _STMT = re.compile(r"^\s*(?:const\s+)?(?:\w+\s+)?(\**[\w>\-\[\].]+)\s*=\s*(.+);$")
@@ -124,10 +128,10 @@ def _body(text: str, name: str) -> list[str]:
     return lines[open_at + 1 : close_at]
 
 
-def count(text: str) -> tuple[Part, Part]:
-    """Every-sample and guarded counts of the kernels in a generated ``_controller.c``."""
+def count(text: str, kernels: tuple[str, ...] = KERNELS) -> tuple[Part, Part]:
+    """Every-sample and guarded counts of ``kernels`` in a generated ``_controller.c``."""
     every, guarded = Part(), Part()
-    for name in KERNELS:
+    for name in kernels:
         body = _body(text, name)
         depth = 0
         stmts: list[tuple[Part, str, str, str]] = []
@@ -181,6 +185,7 @@ def report(generated: Path) -> dict:
     """The counts and floors of the generated step (``main`` prints them)."""
     text = next(generated.glob("*_controller.c")).read_text()
     every, guarded = count(text)
+    gov, gov_guarded = count(text, GOVERNOR_KERNELS)
     return {
         "every_sample": {
             "ops": dict(every.ops),
@@ -198,6 +203,13 @@ def report(generated: Path) -> dict:
         "runtime": RUNTIME_INSTRUCTIONS,
         "floor_every_sample": every.floor() + RUNTIME_INSTRUCTIONS,
         "guarded_ops_total": sum(guarded.ops.values()),
+        "governor": {
+            "ops": sum(n for k, n in gov.ops.items() if k != "move"),
+            "reads": len(gov.reads),
+            "floor": gov.floor(),
+            "guarded_ops": sum(gov_guarded.ops.values()),
+        },
+        "floor_step": every.floor() + gov.floor() + RUNTIME_INSTRUCTIONS,
         "rows": _rows(every),
     }
 
@@ -247,6 +259,12 @@ def main() -> None:
     print(f"| values stored | {e['stores']} | 1 | {e['stores']} |")
     print(f"| runtime (pam_ctrl_step, pam_valve_lookup; measured) | | | {r['runtime']} |")
     print(f"| **floor, every sample** | | | **{r['floor_every_sample']}** |")
+    v = r["governor"]
+    print(
+        f"| reference governor's kernel: {v['ops']} operations, {v['reads']} values read | | | "
+        f"{v['floor']} |"
+    )
+    print(f"| **floor of the whole step** | | | **{r['floor_step']}** |")
     g = r["guarded"]
     print(
         f"\nguarded blocks (rare paths, not every sample): {sum(g['ops'].values())} operations, "

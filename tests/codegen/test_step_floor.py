@@ -57,3 +57,15 @@ def test_the_generated_steps_floor_is_below_what_it_costs():
     assert set(e["ops"]) <= set(MIN_INSTRUCTIONS)
     # the measured M4F tracking step (make target-report) is above its floor, far from it
     assert 400 < r["floor_every_sample"] < 1350
+
+
+def test_the_whole_steps_floor_counts_the_governor_as_a_function_of_its_own():
+    """The governor's kernel is counted apart: its reads are loaded again in its own function."""
+    r = report(ROOT / "generated")
+    text = next((ROOT / "generated").glob("*_controller.c")).read_text()
+    gov, _ = count(text, ("kernel_ref_governor",))
+    both, _ = count(text, ("kernel_ref_governor", *("kernel_ctrl_update", "kernel_ctrl_output")))
+    assert r["governor"]["floor"] == gov.floor() > 100
+    assert r["floor_step"] == r["floor_every_sample"] + gov.floor()
+    # counted as one function, the shared reads would be loaded once: a lower, wrong floor
+    assert both.floor() < r["floor_step"] - RUNTIME_INSTRUCTIONS
