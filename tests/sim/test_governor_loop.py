@@ -6,8 +6,9 @@ offset, ISO 6358 flow, leakage, Stribeck friction; a controller whose model is w
 references fed sample by sample as a motion generator of a user's would (not planned, not
 checked).  Each class is drawn over its range with a seeded generator:
 
-* sines of 0.5-5 Hz at +-10-+-100 mm, starting with a jump in velocity: the trolley never
-  leaves [z_min - 5 mm, z_max + 5 mm], keeps the reference's mean within 5 mm, and REF_LIMITED
+* sines of 0.5-5 Hz at +-10-+-100 mm, starting with a jump in velocity (some partly outside
+  the range): the trolley never leaves [z_min - 5 mm, z_max + 5 mm], keeps the mean of the
+  reference clamped into the range within 5 mm, and REF_LIMITED
   is set whenever it trails the reference by more than the law's own errors;
 * steps up to the full stroke: no divergence, REF_LIMITED while the step is joined, and the
   hold afterwards reached;
@@ -85,6 +86,9 @@ def _sine_cases():
         ("realistic", 0.15, 0.1, 5.0, 0.0),
         ("fig5_mismatch", 0.15, 0.01, 5.0, 0.0),
         ("realistic", 0.19, 0.1, 0.5, 0.0),
+        # partly outside the range: the phase shifts the sine's mean by -amp sin(phase)
+        ("realistic", 0.135, 0.08, 3.5, 1.13),
+        ("fig5_mismatch", 0.177, 0.099, 1.12, 4.92),
     ]
     return out
 
@@ -98,10 +102,14 @@ def test_a_sine_never_diverges_and_keeps_its_mean(plant, center, amp, freq, phas
     assert _in_range(sc, z), (z.min(), z.max())
     assert not np.any(status & sg.FAULT_MASK)
     assert not np.any(status & sg.SUPERVISION_MASK)  # no false alarm under the governor
-    # the mean over whole periods of the last 3 s
+    # the mean over whole periods of the last 3 s, of the reference the governor can follow:
+    # clamped into [z_min, z_max] (a sine whose phase shifts it partly out of the range is
+    # followed where it is inside)
     per = int(round(1.0 / freq / TS))
     k0 = n - (3000 // per) * per
-    assert abs(np.mean(z[k0:]) - np.mean(ref[k0:, 0])) <= 5e-3
+    c = sc.controller_params().controller
+    z_ref = np.clip(ref[k0:, 0], c.z_min_m, c.z_max_m)
+    assert abs(np.mean(z[k0:]) - np.mean(z_ref)) <= 5e-3, np.mean(z[k0:]) - np.mean(z_ref)
     # while the trolley trails the reference by more than the law's own errors, the
     # governor is acting (a law following the reference itself would be within ~1 mm)
     far = np.abs(z - ref[:, 0]) > 5e-3
@@ -124,6 +132,7 @@ def _step_cases():
     rng = np.random.default_rng(7)
     cases = [(0.02, 0.305), (0.305, 0.02), (0.022, 0.303), (0.303, 0.022), (0.15, 0.16)]
     cases += [tuple(rng.uniform(0.02, 0.305, 2)) for _ in range(5)]
+    cases += [(0.134, 0.1348), (0.25, 0.2494)]  # jumps of less than a millimetre
     # both plants for every case: the full-stroke steps saturate the valve (on the realistic
     # plant, an ISO 6358 valve the model takes for Saint-Venant's), the pressure supervision
     # must not take that for a sensor fault
@@ -131,7 +140,7 @@ def _step_cases():
 
 
 @pytest.mark.parametrize(("plant", "z0", "z1"), _step_cases())
-def test_a_step_is_joined_without_divergence(plant, z0, z1):
+def test_a_step_is_joined_without_divergence(plant, z0, z1, gains_of):
     n = 6000
     ref = np.zeros((n, 4))
     ref[:, 0] = np.where(np.arange(n) * TS < 0.5, z0, z1)
@@ -140,14 +149,33 @@ def test_a_step_is_joined_without_divergence(plant, z0, z1):
     assert _in_range(sc, z)
     assert not np.any(status & sg.FAULT_MASK)
     assert not np.any(status & sg.SUPERVISION_MASK)  # no false alarm under the governor
-    assert status[501] & BIT  # the jump itself is governed
     c = sc.controller_params().controller
+    # the jump itself is governed: a sample passes only as a motion the rig can make in one
+    # sample, which is less than T times the rig's plausible velocity (a jump of about a
+    # millimetre or less may pass, and the law follows it: checked below)
+    v_plausible = gains_of(sc.controller_params())["plaus"][1]
+    if abs(z1 - z0) > c.sample_period_s * v_plausible:
+        assert status[501] & BIT
     if c.z_min_m + 2e-3 <= z1 <= c.z_max_m - 2e-3 and c.z_min_m + 2e-3 <= z0 <= c.z_max_m - 2e-3:
         # (a hold at the range's very end is left to the law's range return when the trolley
         # drifts over it, which on a plant the model cannot hold there it does: not tested)
         e = np.abs(z - z1)
         assert np.all(e[3500:] <= 0.5e-3), e[3500:].max()  # joined within 3 s
         assert not np.any(status[3500:] & BIT)  # and then followed as it is
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known limit (docs/governor.md, Limits): a reference that leaves the range at speed "
+    "is clamped at the end while moving; the trolley's error carries it into the law's range "
+    "return, whose open-loop return flow does not brake a falling load",
+)
+def test_a_sine_swinging_past_z_min_stays_near_the_range():
+    # a 0.53 Hz +-57 mm sine whose phase shifts it to -3 mm at its lowest: 23 mm beyond z_min
+    ref = sine(6000, 0.1094, 0.0571, 0.53, phase=1.319)
+    sc, res = _run("realistic", ref, ref[0, 0])
+    z = res.col("z_m")
+    assert _in_range(sc, z), z.min()
 
 
 def _recovery_cases():
