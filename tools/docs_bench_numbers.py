@@ -132,6 +132,76 @@ TARGET_EXPERIMENTS = (
 )
 EXPERIMENTS = ("valve", "volume", "area", "friction")
 COMMANDS = ("generate", "simulate_no_plots", "simulate", "reidentify")
+#: docs/reference-parameters.md, benchmarks.reference_rig_figures: key, path, scale, format
+REFRIG = (
+    ("hold_bar_rel", "hold_gauge_Pa_at_fig5_start", 1e-5, "{:.2f}"),
+    ("hold_bar_rel_round", "hold_gauge_Pa_at_fig5_start", 1e-5, "{:.0f}"),
+    ("inflow_at_hold_g_per_s", "inflow_at_hold_fig5_start_kg_per_s", 1e3, "{:.1f}"),
+    ("inflow_at_pressure_max_g_per_s", "inflow_at_pressure_max_kg_per_s", 1e3, "{:.1f}"),
+    ("inflow_choked_g_per_s", "inflow_choked_kg_per_s", 1e3, "{:.1f}"),
+    ("inflow_choked_g_per_s_round", "inflow_choked_kg_per_s", 1e3, "{:.0f}"),
+    ("ratio_at_hold", "pressure_ratio_at_hold_fig5_start", 1.0, "{:.3f}"),
+    ("ratio_at_pressure_max", "pressure_ratio_at_pressure_max", 1.0, "{:.3f}"),
+    ("mass_limit_at_z_max_kg", "mass_limit_at_z_max_kg", 1.0, "{:.1f}"),
+    ("held_up_to_m", "held_up_to_at_pressure_max_m", 1.0, "{:.4f}"),
+    ("tracking_margin_mm", "tracking_margin_m", 1e3, "{:.1f}"),
+    ("pressure_reserve_bar", "pressure_reserve_at_fig5_start_Pa", 1e-5, "{:.1f}"),
+    ("force_reserve_N", "force_reserve_at_fig5_start_N", 1.0, "{:.0f}"),
+    ("force_reserve_pct", "force_reserve_share_of_weight", 100.0, "{:.0f}"),
+    ("held_up_to_at_datasheet_max_m", "held_up_to_at_datasheet_max_m", 1.0, "{:.3f}"),
+    ("hold_light_z_min_bar_rel", "hold_gauge_Pa_light_load_at_z_min", 1e-5, "{:.2f}"),
+    ("exhaust_light_z_min_g_per_s", "exhaust_at_hold_light_load_z_min_kg_per_s", 1e3, "{:.1f}"),
+    ("area_root_m", "area_root_m", 1.0, "{:.3f}"),
+    ("area_root_pct", "area_root_share_of_rated_length", 100.0, "{:.0f}"),
+    ("air.fig5_start_g", "air/fig5_start_kg", 1e3, "{:.1f}"),
+    ("air.fig5_end_g", "air/fig5_end_kg", 1e3, "{:.1f}"),
+    ("air.difference_g", "air/difference_kg", 1e3, "{:.1f}"),
+    ("valve.effective_in_V", "valve/effective_voltage_in_V", 1.0, "{:.2f}"),
+    ("valve.effective_out_V", "valve/effective_voltage_out_V", 1.0, "{:.2f}"),
+    ("valve.opening_in_mm2", "valve/opening_in_m2", 1e6, "{:.1f}"),
+    ("valve.opening_out_mm2", "valve/opening_out_m2", 1e6, "{:.1f}"),
+    ("valve.orifice_in_mm", "valve/orifice_diameter_in_m", 1e3, "{:.1f}"),
+    ("valve.orifice_out_mm", "valve/orifice_diameter_out_m", 1e3, "{:.1f}"),
+    ("valve.critical_ratio", "valve/critical_pressure_ratio", 1.0, "{:.3f}"),
+    ("valve.choked_psi_e-3_s_per_m", "valve/choked_psi_s_per_m", 1e3, "{:.2f}"),
+    ("valve.exhaust_choked_above_bar", "valve/exhaust_choked_above_Pa", 1e-5, "{:.2f}"),
+    ("valve.inflow_choked_below_bar", "valve/inflow_choked_below_Pa", 1e-5, "{:.2f}"),
+    ("valve.choked_g_per_s_per_V", "valve/inflow_choked_per_volt_kg_per_s_per_V", 1e3, "{:.1f}"),
+    ("valve.nominal_g_per_s", "valve/nominal_flow_kg_per_s", 1e3, "{:.1f}"),
+    ("valve.nominal_l_per_min", "valve/nominal_flow_normal_l_per_min", 1.0, "{:.0f}"),
+    ("table.full_scale_g_per_s", "table/full_scale_kg_per_s", 1e3, "{:.1f}"),
+    ("table.row_step_kPa", "table/row_step_Pa", 1e-3, "{:.2f}"),
+    ("table.row_step_bar", "table/row_step_Pa", 1e-5, "{:.2f}"),
+    ("table.first_row_bar", "table/first_row_gauge_Pa", 1e-5, "{:.2f}"),
+    *(
+        (f"profile.{z}.{k}", f"profile/{z}/{path}", scale, fmt)
+        for z in ("0", "0_02", "0_05", "0_15", "0_3", "0_305")
+        for k, path, scale, fmt in (
+            ("area_cm2", "area_m2", 1e4, "{:.2f}"),
+            ("pull_N", "pull_at_6bar_N", 1.0, "{:.0f}"),
+            ("volume_L", "volume_m3", 1e3, "{:.3f}"),
+            *(
+                (f"hold_{m}kg_bar_rel", f"hold_gauge_Pa/{m}kg", 1e-5, "{:.2f}")
+                for m in ("30", "90", "120")
+            ),
+        )
+    ),
+    *(
+        (f"profile.{z}.area_slope_m", f"profile/{z}/area_slope_m", 1.0, "{:.4f}")
+        for z in ("0", "0_3", "0_305")
+    ),
+    *(
+        # no exhaust at ambient pressure: "0"
+        (
+            f"capacity.{p}.{k}",
+            f"capacity/{p}/{k}_kg_per_s",
+            1e3,
+            "{:.0f}" if p + k == "0exhaust" else "{:.1f}",
+        )
+        for p in ("0", "1", "fig5_end", "2", "4", "6", "6_5")
+        for k in ("inflow", "exhaust")
+    ),
+)
 BENCH_NUMBERS: tuple[Number, ...] = (
     # docs/performance.md: command times and the fig5 C loop (wall clock)
     *(
@@ -369,4 +439,6 @@ BENCH_NUMBERS: tuple[Number, ...] = (
         _n(f"floor.governor.{k}", "step_floor", f"governor/{k}", 1.0, "{:.0f}")
         for k in ("ops", "reads", "floor", "guarded_ops")
     ),
+    # docs/reference-parameters.md: the figures that follow from params/reference_rig.toml
+    *(_n(f"refrig.{k}", "reference_rig", path, scale, fmt) for k, path, scale, fmt in REFRIG),
 )

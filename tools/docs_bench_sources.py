@@ -81,6 +81,7 @@ BENCH_SOURCES: dict[str, Source] = {
     # deterministic: make docs-check (CI)
     "step": _bench("bench_step", "--rounds", "1", "--block", "1500", reader=_ratios),
     "step_floor": _bench("step_floor"),
+    "reference_rig": _bench("reference_rig_figures"),
     "sim": _bench("bench_sim", "--scenarios", "fig5", "--integrators", "dp54", "--no-accuracy"),
     "ident_example": _bench("ident_example_table"),
     "ident_effects": _bench("ident_effects_table"),
