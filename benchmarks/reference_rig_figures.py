@@ -15,9 +15,9 @@ in each key's name), the source ``reference_rig`` of ``make docs-check``
 * the hold pressures p0 + m g / A(z) (:func:`pamgen.model.experiments.hold_pressure`, eq. 8 at
   rest), the holding force (:func:`pamgen.model.muscle.muscle_force`, eq. 12), A(z), A'(z) and
   V(z) (:mod:`pamgen.model.muscle`);
-* how far up the load is held at a pressure: the loader's own search
-  (``pamgen.model.param_rules.supply._held_up_to``, the bisection behind its warning "holds
-  ... up to z = ..."), over the range it searches (z_max plus half the operating range).
+* how far up the load is held at a pressure (:func:`pamgen.model.experiments.holdable_top`),
+  over the range the loader's warning "holds ... up to z = ..." searches (z_max plus
+  ``BEYOND_RANGE`` of the operating range, :mod:`pamgen.model.param_rules.supply`).
 
 The evaluation points (the paper's loads 30, 90 and 120 kg, its positions 50, 150 and 300 mm,
 the datasheet's 6 bar, the standard nominal flow conditions) are the doc's; everything else
@@ -35,10 +35,10 @@ from typing import Any
 import numpy as np
 
 from pamgen.core.resources import reference_params_file
-from pamgen.model.experiments import hold_pressure, mass_flow
+from pamgen.model.experiments import hold_pressure, holdable_top, mass_flow
 from pamgen.model.muscle import muscle_force, muscle_volume, piston_area, piston_area_slope
 from pamgen.model.param_io import load_params
-from pamgen.model.param_rules.supply import _BEYOND_RANGE, _held_up_to
+from pamgen.model.param_rules.supply import BEYOND_RANGE
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import numeric_view
 from pamgen.model.valve_flow import choked_psi, critical_pressure_ratio
@@ -69,10 +69,12 @@ def _key(x: float) -> str:
 
 
 def _held_up_to_m(params: RigParams, p_abs: float) -> float:
-    """Highest z at which ``p_abs`` holds the file's load (the loader's search), m."""
+    """Highest z at which ``p_abs`` holds the file's load (over the loader's search range), m."""
     lo, hi = params.controller.z_min_m, params.controller.z_max_m
-    z = _held_up_to(params, p_abs, lo, hi + _BEYOND_RANGE * (hi - lo))
-    return math.nan if z is None else float(z)
+    m = params.load.mass_kg
+    if hold_pressure(params, lo, m) > p_abs:
+        return math.nan
+    return holdable_top(params, m, p_abs, lo, hi + BEYOND_RANGE * (hi - lo))
 
 
 def _flows(params: RigParams, p_abs: float) -> tuple[float, float]:

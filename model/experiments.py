@@ -175,17 +175,23 @@ def ramp_time(params: RigParams, mass: float, opening: float, z_top: float, p_to
 def holdable_top(params: RigParams, mass: float, p_limit: float, z_lo: float, z_hi: float) -> float:
     """Highest z in [z_lo, z_hi] at which ``mass`` is held below ``p_limit``, m (bisection).
 
-    The hold pressure p0 + m g / A(z) grows with z (A decreases), so the set is an interval
-    from ``z_lo``; ``z_lo`` itself if even it needs more.
+    The hold pressure p0 + m g / A(z) grows with z while A(z) > 0 (A decreases), so the set is
+    an interval from ``z_lo``; ``z_lo`` itself if even it needs more.  Beyond the root of A
+    (where the formula falls below p0) the load is not held at any pressure.
     """
-    if hold_pressure(params, z_hi, mass) <= p_limit:
+    p0 = params.gas.ambient_pressure_Pa
+
+    def held(z: float) -> bool:
+        return p0 <= hold_pressure(params, z, mass) <= p_limit
+
+    if held(z_hi):
         return z_hi
     lo, hi = z_lo, z_hi
-    if hold_pressure(params, lo, mass) > p_limit:
+    if not held(lo):
         return z_lo
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if hold_pressure(params, mid, mass) <= p_limit else (lo, mid)
+        lo, hi = (mid, hi) if held(mid) else (lo, mid)
     return lo
 
 

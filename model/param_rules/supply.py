@@ -23,7 +23,7 @@ from pamgen.model.parameters import SUPPLY_MARGIN_PA
 FAR_BELOW_SHARE = 0.03
 #: the stroke is searched up to this many operating ranges beyond z_max (A(z) is identified on
 #: the range: a little beyond it, not far)
-_BEYOND_RANGE = 0.5
+BEYOND_RANGE = 0.5
 
 
 def _held_up_to(p: Any, p_abs: float, lo: float, hi: float) -> float | None:
@@ -60,7 +60,7 @@ def _pmax_far_below_supply(p: Any) -> str | None:
     if not (span > 0 and c.pressure_max_Pa < top - FAR_BELOW_SHARE * span):
         return None
     lo, hi = _operating_range(p)
-    far = hi + _BEYOND_RANGE * (hi - lo)
+    far = hi + BEYOND_RANGE * (hi - lo)
     z_own = _held_up_to(p, c.pressure_max_Pa, lo, far)
     z_top = _held_up_to(p, top, lo, far)
     a_hi = float(npoly.polyval(hi, p.muscle.area_coeffs))

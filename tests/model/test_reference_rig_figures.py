@@ -208,3 +208,16 @@ def test_the_command_writes_the_json(tmp_path, monkeypatch, capsys):
     assert data["params"] == "reference_rig.toml"
     assert "inflow_at_pressure_max_kg_per_s" in data
     assert "| full inflow at pressure_max |" in capsys.readouterr().out
+
+
+def test_holdable_top_stops_at_the_root_of_the_area():
+    """Searched past A's root (where p0 + m g / A(z) turns below p0), it is not fooled."""
+    from pamgen.core.resources import reference_params_file
+    from pamgen.model.experiments import holdable_top
+    from pamgen.model.param_io import load_params
+
+    params = load_params(reference_params_file())
+    pmax = params.controller.pressure_max_Pa
+    for z_hi in (0.35, _area_root(params) + 0.05, 0.6):
+        got = holdable_top(params, params.load.mass_kg, pmax, params.controller.z_min_m, z_hi)
+        assert got == pytest.approx(_held_up_to(params, pmax), abs=1e-9)
