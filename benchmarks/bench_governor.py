@@ -8,6 +8,7 @@ user's own motion generator would:
 * sines of 0.5-5 Hz at +-10-+-100 mm (a grid, around 150 mm or as near as the range allows):
   the largest excursion beyond [z_min, z_max], the worst mean offset over the last 3 s, the
   share of samples with REF_LIMITED, any supervision bit;
+* sines that swing 1-30 mm past an end of the range (seeded): the same excursion;
 * steps up to the full stroke: the same, and whether REF_LIMITED is set at the jump;
 * the 2 Hz +-50 mm sine around 150 mm (mean, valve saturation, range-return samples);
 * recovery: an infeasible sine switched to a hold that ``pam_traj_check`` accepts, the largest
@@ -160,6 +161,49 @@ def steps() -> dict[str, Any]:
     }
 
 
+def past_end() -> dict[str, Any]:
+    """Sines swinging 1-30 mm beyond z_min or z_max (some wholly outside), seeded."""
+    rng = np.random.default_rng(555)
+    worst, n_out, sup, n_cases = 0.0, 0, 0, 40
+    for k in range(n_cases):
+        plant = PLANTS[k % 2]
+        freq, amp, over = rng.uniform(0.5, 5.0), rng.uniform(0.01, 0.1), rng.uniform(0.001, 0.03)
+        low = k % 4 < 2
+        # the sine's swing [center - 2 amp, center] passes z_min, or [center, center + 2 amp]
+        # passes z_max, by `over` or more
+        center = 0.02 - over + amp if low else 0.305 + over - amp
+        t = np.maximum(np.arange(N) * TS - 0.5, 0.0)
+        w = 2.0 * np.pi * freq
+        sgn = 1.0 if low else -1.0
+        ph = w * t + sgn * np.pi / 2
+        ref = np.column_stack(
+            [
+                center + amp * (np.sin(ph) - sgn),
+                amp * w * np.cos(ph),
+                -amp * w * w * np.sin(ph),
+                -amp * w**3 * np.cos(ph),
+            ]
+        )
+        ref[: int(0.5 / TS), 1:] = 0.0
+        sc, res = _run(plant, ref, float(np.clip(ref[0, 0], 0.02, 0.305)))
+        z, st = res.col("z_m"), res.col("status").astype(int)
+        exc = _excursion(sc, z)
+        worst = max(worst, exc)
+        n_out += int(exc > 5e-3)
+        sup += int(np.any(st & sg.SUPERVISION_MASK))
+    print(
+        f"sines past an end: {n_cases} (0.5-5 Hz, +-10-100 mm, 1-30 mm beyond z_min or z_max): "
+        f"{n_cases - n_out} within [z_min - 5 mm, z_max + 5 mm], largest excursion beyond the "
+        f"range {worst * 1e3:.2f} mm; runs with a supervision bit: {sup}"
+    )
+    return {
+        "n": n_cases,
+        "within_range": n_cases - n_out,
+        "excursion_mm": worst * 1e3,
+        "supervision_runs": sup,
+    }
+
+
 def two_hertz() -> dict[str, Any]:
     """The issue's case: 2 Hz, +-50 mm around 150 mm."""
     sc, res = _run("realistic", sine(N, 0.15, 0.05, 2.0), 0.15)
@@ -250,6 +294,7 @@ def main(argv: list[str] | None = None) -> None:
         "steps": steps(),
         "recovery": recovery(),
         "sines": sines(),
+        "past_end": past_end(),
     }
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

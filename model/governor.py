@@ -11,14 +11,16 @@ pressure.  Each sample (docs/governor.md):
 
 1. **Pass-through.**  The caller's sample is used as it is when it is valid (finite, inside the
    operating range and the rig's kinematic bounds), *fits* (needs a pressure inside the limits
-   and a mass flow inside the usable flow) and continues the previous governed sample with a
+   and a mass flow inside the usable flow), heads to neither end of the range faster than the
+   tracker's braking could stop it there, and continues the previous governed sample with a
    motion the rig can make in one sample.  A feasible reference is never altered.
 2. **Otherwise a tracker acts** (REF_LIMITED).  The governed reference (z, z', z'') is a triple
    integrator of its jerk, driven toward a target by a braking curve (the largest velocity
    from which the jerk- and acceleration-limited braking stops at the target) and, inside it,
    the time-optimal discrete filter of Zanasi, Guarino Lo Bianco and Tonielli (2000) on the
    velocity and the acceleration, with the target's jerk fed forward.  Velocity, acceleration
-   and jerk stay inside the envelope at the governed sample.
+   and jerk stay inside the envelope at the governed sample, and toward either end of the
+   range the velocity stays inside the same braking curve from that end.
 3. **The target** is the caller's sample (clamped into the range; derivatives beyond the
    kinematic bounds count as zero) once it has fitted for :data:`FIT_SAMPLES` samples in a
    row, or whenever it is at rest: then steps and jumps are joined as fast as the envelope
@@ -48,7 +50,7 @@ from pamgen.model import signals as sg
 from pamgen.model.envelope import FLOW_USE, requirement
 from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
 from pamgen.model.gains import gain_size, split_gains
-from pamgen.model.governor_tracker import limits, track
+from pamgen.model.governor_tracker import limits, stops_in_range, track
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import casadi_param_vector, specialise, with_constants
 
@@ -226,6 +228,11 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     finite_r = _all([_finite(zr), _finite(vr), _finite(ar), _finite(jr)])
     valid = reference_valid(prm, plaus, r)
     fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in), p_flow)
+    # heading to an end of the range no faster than the tracker's braking stops at it (else
+    # the tracker takes over while it still can: model.governor_tracker.range_speeds)
+    ends = (c.z_min_m, c.z_max_m)
+    v_r = _clip(vr, -v_pl, v_pl)
+    stops = stops_in_range(at_r, _clip(zr, c.z_min_m, c.z_max_m), v_r, ar, ends)
     dz = zr - z_g - 0.5 * T * (v_g + vr)
     dv = vr - v_g - 0.5 * T * (a_g + ar)
     da = ar - a_g - T * jr
@@ -233,6 +240,7 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
         [
             ok_state,
             fits,
+            stops,
             ca.fabs(dz) <= T * ca.fmax(at_r.v_hi, -at_r.v_lo),
             ca.fabs(dv) <= T * 0.5 * (at_r.a_hi - at_r.a_lo),
             ca.fabs(da) <= T * 0.5 * (at_r.j_hi - at_r.j_lo),
@@ -262,7 +270,7 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
 
     # --- the tracker (model.governor_tracker), inside the envelope at the governed sample
     at_g = limits(prm, _clip(z_g, c.z_min_m, c.z_max_m), v_g, a_g, use)
-    j_f = _clip(track((z_g, v_g, a_g), target, at_g, T), -j_pl, j_pl)
+    j_f = _clip(track((z_g, v_g, a_g), target, at_g, T, ends), -j_pl, j_pl)
     z_f = _clip(z_g + T * v_g + (0.5 * T * T) * a_g + (T * T * T / 6.0) * j_f, c.z_min_m, c.z_max_m)
     v_f = _clip(v_g + T * a_g + (0.5 * T * T) * j_f, -v_pl, v_pl)
     a_f = _clip(a_g + T * j_f, -a_pl, a_pl)

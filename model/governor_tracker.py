@@ -12,7 +12,9 @@ reference (z, z', z'') is a triple integrator of its jerk, driven by
 * inside it, the discrete time-optimal filter of Zanasi, Guarino Lo Bianco and Tonielli
   ("Nonlinear filters for the generation of smooth trajectories", Automatica 36, 2000) on the
   velocity and acceleration errors, with the target's jerk fed forward once the governed
-  reference has joined it.
+  reference has joined it;
+* the same braking curve toward either end of the operating range bounds the velocity: a
+  target that runs beyond an end (clamped there) is not reached still moving.
 
 Every limit is the envelope at the governed sample (:func:`limits`, from
 :func:`pamgen.model.envelope.requirement`): the pressure limits bound the acceleration, the
@@ -33,6 +35,10 @@ VELOCITY_FLOW_SHARE = 1.0
 #: share of the acceleration and jerk limits the braking curve plans with (the rest absorbs the
 #: inner filter's lag: no overshoot)
 BRAKE_SHARE = 0.5
+#: share of the acceleration and jerk limits the braking toward an end of the range plans with
+#: (more than BRAKE_SHARE: a sine turning before the end is not clipped; at 0.5 a +-100 mm sine
+#: at 1 Hz shifted its mean by 11 mm, at 1.0 the braking overshoots: benchmarks.bench_governor)
+WALL_SHARE = 0.75
 #: below this relative speed the braking curve plans with the acceleration reached from it, m/s
 BRAKE_SPEED_FLOOR_M_PER_S = 5.0e-3
 #: the inner filter keeps the acceleration within this multiple of the braking curve's of the
@@ -126,8 +132,92 @@ def zanasi_jerk(
     return -sign(sigma) * bound * push
 
 
+def _authority(lim: Limits) -> tuple[Any, Any, Any]:
+    """The tracker's authority inside ``lim``: (h_j, j_b, a_share).
+
+    ``h_j`` is a quarter of the jerk interval (the interval keeps it on either side of a jerk:
+    when it excludes 0, the motion must change that way, and braking is always possible);
+    ``j_b`` and ``a_share`` are :data:`BRAKE_SHARE` of the jerk and of the acceleration that
+    remain around the centred 0 (at a load the model holds only at pressure_max, a_hi is 0:
+    the authority is then the quarter of the interval that moves it away from there).
+    """
+    a_lo, a_hi, j_lo, j_hi = lim.a_lo, lim.a_hi, lim.j_lo, lim.j_hi
+    h_j = 0.25 * ca.fmax(j_hi - j_lo, LIMIT_FLOORS["j"])
+    j_c0 = _clip(0.0, j_lo + h_j, j_hi - h_j)
+    j_b = BRAKE_SHARE * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
+    h_a = 0.25 * ca.fmax(a_hi - a_lo, LIMIT_FLOORS["a"])
+    a_c0 = _clip(0.0, a_lo + h_a, a_hi - h_a)
+    return h_j, j_b, BRAKE_SHARE * ca.fmin(a_hi - a_c0, a_c0 - a_lo)
+
+
+@dataclass(frozen=True)
+class RangeSpeeds:
+    """The velocities from which the braking toward an end still stops inside the range.
+
+    Attributes
+    ----------
+    lo, hi : Any
+        Lowest (toward z_lo, <= 0) and highest (toward z_hi, >= 0) velocity, m/s.
+    slope_lo, slope_hi : Any
+        Their braking curves' slope d speed / d distance there, 1/s.
+    """
+
+    lo: Any
+    hi: Any
+    slope_lo: Any
+    slope_hi: Any
+
+
+def range_speeds(lim: Limits, z: Any, v: Any, ends: tuple[Any, Any]) -> RangeSpeeds:
+    """The braking curves of a sample at ``z`` moving at ``v`` toward either end of ``ends``.
+
+    The braking toward an end: :data:`WALL_SHARE` of the authority (:func:`_authority`), its
+    deceleration also bounded by what a jerk-limited braking from the speed ``v`` reaches, as
+    toward a target; the largest speed toward an end from which it stops there is
+    ``sqrt(q^2 + 2 a_w d) - q``.
+    """
+    a_w, q = _end_braking(lim, v)
+    root_lo = ca.sqrt(q * q + 2.0 * a_w * ca.fmax(z - ends[0], 0.0))
+    root_hi = ca.sqrt(q * q + 2.0 * a_w * ca.fmax(ends[1] - z, 0.0))
+    return RangeSpeeds(q - root_lo, root_hi - q, a_w / root_lo, a_w / root_hi)
+
+
+def _end_braking(lim: Limits, v: Any) -> tuple[Any, Any]:
+    """The braking toward an end from the speed ``v``: a_w and q = a_w^2 / (2 j_b)."""
+    _, j_b, a_share = _authority(lim)  # at BRAKE_SHARE: rescaled to WALL_SHARE
+    j_b, a_share = (WALL_SHARE / BRAKE_SHARE * x for x in (j_b, a_share))
+    a_w = ca.fmin(a_share, ca.sqrt(j_b * ca.fmax(ca.fabs(v), BRAKE_SPEED_FLOOR_M_PER_S)))
+    return a_w, a_w * a_w / (2.0 * j_b)
+
+
+def stops_in_range(lim: Limits, z: Any, v: Any, a: Any, ends: tuple[Any, Any]) -> Any:
+    """Whether the rig can still stop a sample (z, v, a) before the end it heads to, a flag.
+
+    Either a braking with the whole envelope toward that end stops it (the acceleration and
+    the jerk of ``lim`` that move away from the end, the deceleration also bounded by what a
+    jerk-limited braking from ``v`` reaches: ``v^2 + 2 q |v| <= 2 a_s d``, the squared form
+    of ``|v| <= sqrt(q^2 + 2 a_s d) - q``), or the sample's own deceleration does, held
+    (``v^2 <= 2 dec d``: a sine near its turning point, a planned move's braking).  ``d`` is
+    the distance to that end.  The pass-through test: the tracker, which brakes within
+    :data:`WALL_SHARE` of the envelope, takes over from a sample that fails it.  No square
+    root but one, one end: cheap enough for every sample.
+    """
+    down = v < 0.0
+    a_s = ca.fmax(ca.if_else(down, lim.a_hi, -lim.a_lo), LIMIT_FLOORS["a"])
+    j_s = ca.fmax(ca.if_else(down, lim.j_hi, -lim.j_lo), LIMIT_FLOORS["j"])
+    a_s = ca.fmin(a_s, ca.sqrt(j_s * ca.fmax(ca.fabs(v), BRAKE_SPEED_FLOOR_M_PER_S)))
+    q = a_s * a_s / (2.0 * j_s)
+    d = ca.fmax(ca.if_else(down, z - ends[0], ends[1] - z), 0.0)
+    dec = ca.if_else(down, a, -a)
+    return ca.logic_or(v * v + 2.0 * q * ca.fabs(v) <= 2.0 * a_s * d, v * v <= 2.0 * dec * d)
+
+
 def track(
-    now: tuple[Any, Any, Any], target: tuple[Any, Any, Any, Any], lim: Limits, T: float
+    now: tuple[Any, Any, Any],
+    target: tuple[Any, Any, Any, Any],
+    lim: Limits,
+    T: float,
+    ends: tuple[Any, Any],
 ) -> Any:
     """The jerk that moves the governed sample ``now`` toward ``target``, m/s^3.
 
@@ -141,6 +231,9 @@ def track(
         The envelope at ``now``.
     T : float
         Sample period, s.
+    ends : tuple
+        The range (z_lo, z_hi), m: the governed sample moves toward an end no faster than its
+        braking curve stops at it.
 
     Returns
     -------
@@ -150,23 +243,12 @@ def track(
     z_g, v_g, a_g = now
     z_t, v_t, a_t, j_t = target
     a_lo, a_hi, j_lo, j_hi = lim.a_lo, lim.a_hi, lim.j_lo, lim.j_hi
-    # the authority around a jerk: the interval keeps a quarter of its width on either side
-    # (when it excludes 0, the motion must change that way: braking is always possible)
-    h_j = 0.25 * ca.fmax(j_hi - j_lo, LIMIT_FLOORS["j"])
+    h_j, j_b, a_share = _authority(lim)
 
     def centre(j: Any) -> Any:
         return _clip(j, j_lo + h_j, j_hi - h_j)
 
-    j_c0 = centre(0.0)
-    j_b = BRAKE_SHARE * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
-    # likewise the acceleration (at a load the model holds only at pressure_max, a_hi is 0:
-    # the authority is then the quarter of the interval that moves it away from there)
-    h_a = 0.25 * ca.fmax(a_hi - a_lo, LIMIT_FLOORS["a"])
-    a_c0 = _clip(0.0, a_lo + h_a, a_hi - h_a)
-    a_b = ca.fmin(
-        BRAKE_SHARE * ca.fmin(a_hi - a_c0, a_c0 - a_lo),
-        ca.sqrt(j_b * ca.fmax(ca.fabs(v_g - v_t), BRAKE_SPEED_FLOOR_M_PER_S)),
-    )
+    a_b = ca.fmin(a_share, ca.sqrt(j_b * ca.fmax(ca.fabs(v_g - v_t), BRAKE_SPEED_FLOOR_M_PER_S)))
     e_z = z_t - z_g
     q = a_b * a_b / (2.0 * j_b)
     root = ca.sqrt(q * q + 2.0 * a_b * ca.fabs(e_z))
@@ -177,7 +259,17 @@ def track(
     v_max = ca.fmax(ca.fmax(lim.v_hi, LIMIT_FLOORS["v"]), v_t + CATCH_UP_M_PER_S)
     v_des = _clip(v_lin, v_min, v_max)
     free = v_des == v_lin
-    a_des = _clip(ca.if_else(free, a_t + a_b / root * (v_t - v_g), 0.0), a_lo, a_hi)
+    a_des = ca.if_else(free, a_t + a_b / root * (v_t - v_g), 0.0)
+    # the range's ends: toward an end no faster than the same braking curve stops at it (a
+    # target that runs beyond an end, clamped there, would otherwise be reached still
+    # moving), followed along the curve as toward the target
+    w = range_speeds(lim, z_g, v_g, ends)
+    at_lo = v_des < w.lo
+    at_hi = v_des > w.hi
+    a_des = ca.if_else(at_lo, -w.slope_lo * v_g, ca.if_else(at_hi, -w.slope_hi * v_g, a_des))
+    v_des = ca.if_else(at_lo, w.lo, ca.if_else(at_hi, w.hi, v_des))
+    a_des = _clip(a_des, a_lo, a_hi)
+    free = ca.logic_and(free, v_des == v_lin)
     # the target's jerk is fed forward only once the governed reference has joined it
     near = ca.logic_and(free, ca.fabs(e_z) <= NEAR_M)
     j_c = centre(ca.if_else(near, j_t, 0.0))

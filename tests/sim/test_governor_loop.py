@@ -164,18 +164,27 @@ def test_a_step_is_joined_without_divergence(plant, z0, z1, gains_of):
         assert not np.any(status[3500:] & BIT)  # and then followed as it is
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known limit (docs/governor.md, Limits): a reference that leaves the range at speed "
-    "is clamped at the end while moving; the trolley's error carries it into the law's range "
-    "return, whose open-loop return flow does not brake a falling load",
-)
-def test_a_sine_swinging_past_z_min_stays_near_the_range():
-    # a 0.53 Hz +-57 mm sine whose phase shifts it to -3 mm at its lowest: 23 mm beyond z_min
-    ref = sine(6000, 0.1094, 0.0571, 0.53, phase=1.319)
-    sc, res = _run("realistic", ref, ref[0, 0])
-    z = res.col("z_m")
-    assert _in_range(sc, z), z.min()
+def _past_the_end_cases():
+    """Sines swinging 1-30 mm beyond z_min or z_max (some wholly outside), both plants."""
+    rng = np.random.default_rng(555)
+    out = [("realistic", 0.1094, 0.0571, 0.53, 1.319)]  # to -3 mm: it fell to the stop before
+    for k in range(7):
+        freq, amp, over = rng.uniform(0.5, 5.0), rng.uniform(0.01, 0.1), rng.uniform(0.001, 0.03)
+        low = k % 2 == 0
+        center = 0.02 - over + amp if low else 0.305 + over - amp
+        out.append((PLANTS[k % 2], center, amp, freq, np.pi / 2 if low else -np.pi / 2))
+    return out
+
+
+@pytest.mark.parametrize(("plant", "center", "amp", "freq", "phase"), _past_the_end_cases())
+def test_a_sine_swinging_past_an_end_stops_at_it(plant, center, amp, freq, phase):
+    """Toward an end the governed reference moves no faster than it can stop there."""
+    ref = sine(6000, center, amp, freq, phase=phase)
+    sc, res = _run(plant, ref, float(np.clip(ref[0, 0], 0.02, 0.305)))
+    z, status = res.col("z_m"), res.col("status").astype(int)
+    assert _in_range(sc, z), (z.min(), z.max())
+    assert not np.any(status & sg.FAULT_MASK)
+    assert not np.any(status & sg.SUPERVISION_MASK)
 
 
 def _recovery_cases():
