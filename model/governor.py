@@ -12,7 +12,7 @@ pressure.  Each sample (docs/governor.md):
 1. **Pass-through.**  The caller's sample is used as it is when it is valid (finite, inside the
    operating range and the rig's kinematic bounds), *fits* (needs a pressure inside the limits
    and a mass flow inside the usable flow), heads to neither end of the range faster than the
-   tracker's braking could stop it there, and continues the previous governed sample with a
+   rig could still stop it there, and continues the previous governed sample with a
    motion the rig can make in one sample.  A feasible reference is never altered.
 2. **Otherwise a tracker acts** (REF_LIMITED).  The governed reference (z, z', z'') is a triple
    integrator of its jerk, driven toward a target by a braking curve (the largest velocity
@@ -228,8 +228,9 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     finite_r = _all([_finite(zr), _finite(vr), _finite(ar), _finite(jr)])
     valid = reference_valid(prm, plaus, r)
     fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in), p_flow)
-    # heading to an end of the range no faster than the tracker's braking stops at it (else
-    # the tracker takes over while it still can: model.governor_tracker.range_speeds)
+    # heading to an end of the range no faster than the rig could still stop it there (the
+    # envelope's braking, or the sample's own deceleration); else the tracker takes over
+    # while it can, braking within WALL_SHARE of its authority (model.governor_tracker)
     ends = (c.z_min_m, c.z_max_m)
     v_r = _clip(vr, -v_pl, v_pl)
     stops = stops_in_range(at_r, _clip(zr, c.z_min_m, c.z_max_m), v_r, ar, ends)
