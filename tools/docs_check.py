@@ -46,7 +46,7 @@ WORK = ROOT / "build" / "docs-check"
 #: a number in the docs: <!--n:KEY-->TEXT<!--/n-->
 MARKER = re.compile(r"<!--n:([\w.\-]+)-->(.*?)<!--/n-->", re.S)
 #: the project's history in a user doc (it belongs in CHANGELOG.md)
-HISTORY = re.compile(r"\bissues? #?\d+|\bwhen filed\b|\bbefore \(main\)", re.I)
+HISTORY = re.compile(r"\bissues?\b|\bwhen filed\b|\bbefore \(main\)", re.I)
 
 
 class DocsCheckError(RuntimeError):
@@ -54,8 +54,13 @@ class DocsCheckError(RuntimeError):
 
 
 def pages(root: Path = ROOT) -> list[Path]:
-    """The user docs: README.md and docs/*.md (CHANGELOG.md is history, not measured again)."""
-    return [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    """The user docs: README.md, docs/*.md and the Markdown that ships with the package.
+
+    The data's READMEs (data/*/README.md) and verify/*.md; CHANGELOG.md is history, not
+    measured again.
+    """
+    extra = [*sorted(root.glob("data/*/README.md")), *sorted(root.glob("verify/*.md"))]
+    return [root / "README.md", *sorted((root / "docs").glob("*.md")), *extra]
 
 
 def markers(text: str) -> Iterator[tuple[str, str]]:

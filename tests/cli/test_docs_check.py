@@ -96,7 +96,15 @@ def test_a_figure_without_source_or_data_fails(fake, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "line", ["fixed in issue 25", "as Issues #31 said", "| when filed | now |", "before (main)"]
+    "line",
+    [
+        "fixed in issue 25",
+        "as Issues #31 said",
+        "as the issue asks",
+        "see [it](x.md#inputs-issue-13)",
+        "| when filed | now |",
+        "before (main)",
+    ],
 )
 def test_history_in_a_user_doc_fails(fake, tmp_path, line):
     dc.run(True, root=fake, work=tmp_path / "w")
