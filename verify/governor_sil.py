@@ -17,9 +17,8 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
 from pamgen.model.governor import FIT_HOLD_S
 from pamgen.verify.golden import Oracle
-from pamgen.verify.report import CheckResult
+from pamgen.verify.report import CheckResult, result_of
 from pamgen.verify.tolerances import (
-    Comparison,
     compare,
     compare_double,
     compare_exact,
@@ -85,15 +84,6 @@ def _py(oracle: Oracle, prm: np.ndarray, gains: np.ndarray, *pts: np.ndarray) ->
     return np.column_stack([ref_g.T, st.T, status.T])
 
 
-def _result(name: str, parts: dict[str, Comparison], props: dict) -> CheckResult:
-    out: dict[str, float | int | str] = dict(props)
-    for label, cmp in parts.items():
-        out.update(cmp.properties(f"{label}."))
-    bad = [f"{k}: {c.message}" for k, c in parts.items() if not c.ok]
-    msg = "; ".join(bad) if bad else "; ".join(f"{k}: {c.message}" for k, c in parts.items())
-    return CheckResult(name, not bad, msg, out)
-
-
 def check_ref_governor(
     cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 26
 ) -> CheckResult:
@@ -125,7 +115,7 @@ def check_ref_governor(
             "outputs": compare_double(g, w, names),
             "status": compare_exact(got[:, -1], want[:, -1], "status"),
         }
-        res = _result(name, parts, props)
+        res = result_of(name, parts, props, label_single=True)
     else:
         q = _py(oracle, f32(prm), f32(gains), f32(gov), f32(meas), f32(ref))
         same = q[:, -1] == want[:, -1]  # points within rounding of a decision may flip it
@@ -135,7 +125,7 @@ def check_ref_governor(
             "outputs": compare(g[same], w[same], tol[same], names, "C(float)"),
             "status": compare_exact(got[same, -1], want[same, -1], "status"),
         }
-        res = _result(name, parts, props)
+        res = result_of(name, parts, props, label_single=True)
         if same.mean() <= 0.995:
             res.passed = False
             res.message = f"{np.sum(~same)} of {n} points flip a decision under input rounding"

@@ -19,16 +19,19 @@ from pamgen.model.gains import split_gains
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
 from pamgen.model.reference import random_table_coords, table_lookup
-from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_replan
-from pamgen.model.truth.plant import build_truth_step
-from pamgen.model.truth.setup import equilibrium_pressure
 from pamgen.verify.golden import Oracle
 from pamgen.verify.governor_sil import check_ref_governor
-from pamgen.verify.report import CheckResult
+from pamgen.verify.kernels_traj import (
+    N_POINTS,
+    check_equilibrium_pressure,
+    check_traj_plan,
+    check_traj_replan_eval,
+    check_truth_rk4_step,
+)
+from pamgen.verify.report import CheckResult, result_of
 from pamgen.verify.startup import check_startup_update
 from pamgen.verify.tolerances import (
     EPS_F,
-    Comparison,
     compare,
     compare_double,
     compare_exact,
@@ -36,22 +39,6 @@ from pamgen.verify.tolerances import (
     float_tolerance,
     scale_of,
 )
-
-#: seeded random points per kernel
-N_POINTS = 10_000
-#: float ulps of a plan's own magnitudes allowed per entry (see :func:`_row_tolerance`)
-ROW_ULPS = 1024.0
-
-
-def _result(name: str, parts: dict[str, Comparison], props: dict | None = None) -> CheckResult:
-    out: dict[str, float | int | str] = dict(props or {})
-    ok = True
-    for label, cmp in parts.items():
-        out.update(cmp.properties(f"{label}." if len(parts) > 1 else ""))
-        ok = ok and cmp.ok
-    msgs = [f"{k}: {c.message}" for k, c in parts.items()]
-    bad = [f"{k}: {c.message}" for k, c in parts.items() if not c.ok]
-    return CheckResult(name, ok, "; ".join(bad) if bad else "; ".join(msgs), out)
 
 
 def update_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
@@ -185,7 +172,7 @@ def check_ctrl_update(
             "direct": compare_exact(dir_c, dir_p, "direct"),
             "row_col": compare_exact(co_c[:, [0, 2]].ravel(), co_p[:, [0, 2]].ravel(), "index"),
         }
-        return _result(name, parts, props)
+        return result_of(name, parts, props)
     qprm, qgains = f32(prm), f32(gains)
     co_q, s_q, d_q, stat_q, _, ud_q = _py_update(oracle, qprm, qgains, f32(st), f32(y), f32(r))
     q_all = np.column_stack([_coord_xy(co_q), s_q, d_q, ud_q])
@@ -203,7 +190,7 @@ def check_ctrl_update(
         "outputs": compare(c_all[same], p_all[same], tol[same], names, "C(float)"),
         "status": compare_exact(stat_c[same], stat_p[same], "status"),
     }
-    res = _result(name, parts, props)
+    res = result_of(name, parts, props)
     if same.mean() <= 0.999:
         res.passed = False
         res.message = f"{np.sum(~same)} of {n} points flip a status bit under input rounding"
@@ -279,11 +266,11 @@ def check_valve_lookup(
     u_p = np.array([table_lookup(tab, x) for x in co])
     name = f"sil.{precision}.valve_lookup"
     if precision == "double":
-        return _result(name, {"valve_V": compare_double(u_c[:, None], u_p[:, None], ["u"])})
+        return result_of(name, {"valve_V": compare_double(u_c[:, None], u_p[:, None], ["u"])})
     # float rounding of the table entries (|U| <= u_max) and of 3 interpolation steps
     u_max = float(np.max(np.abs(tab.voltage_V)))
     tol = np.full((n, 1), 8 * u_max * 2 * EPS_F * 4)
-    return _result(name, {"valve_V": compare(u_c[:, None], u_p[:, None], tol, ["u"])})
+    return result_of(name, {"valve_V": compare(u_c[:, None], u_p[:, None], tol, ["u"])})
 
 
 def check_ctrl_output(
@@ -306,7 +293,7 @@ def check_ctrl_output(
         volt = compare_double(out_c[:, :1], u_p[:, None], ["valve_V"])
     else:  # inputs up to 8 V rounded to float, one rounding in the clamp
         volt = compare(out_c[:, :1], u_p[:, None], np.full((n, 1), 2 * 2 * EPS_F * 8), ["valve_V"])
-    return _result(name, {"valve_V": volt, "status": compare_exact(out_c[:, 1], s_p, "status")})
+    return result_of(name, {"valve_V": volt, "status": compare_exact(out_c[:, 1], s_p, "status")})
 
 
 def random_params(oracle: Oracle, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -346,10 +333,10 @@ def check_gains_compute(
     names = [f"gain[{i}]" for i in range(g_p.shape[1])]
     name = f"sil.{precision}.gains_compute"
     if precision == "double":
-        return _result(name, {"gains": compare_double(g_c, g_p, names)}, {"param_sets": n})
+        return result_of(name, {"gains": compare_double(g_c, g_p, names)}, {"param_sets": n})
     g_q = np.asarray(f(f32(prms).T)).T
     cmp = compare(g_c, g_p, float_tolerance(g_p, g_q), names, "C(float)")
-    return _result(name, {"gains": cmp}, {"param_sets": n})
+    return result_of(name, {"gains": cmp}, {"param_sets": n})
 
 
 def check_default_gains(cc: GeneratedController, oracle: Oracle, precision: str) -> CheckResult:
@@ -373,7 +360,7 @@ def check_default_gains(cc: GeneratedController, oracle: Oracle, precision: str)
             "baked": compare(baked[None], f32(py)[None], np.zeros((1, len(py))), names),
             "computed": compare(computed[None], py[None], tol, names),
         }
-    return _result(name, parts)
+    return result_of(name, parts)
 
 
 def check_plant_rhs(
@@ -397,184 +384,11 @@ def check_plant_rhs(
     names = [f"d{nm}" for nm, _ in PLANT_STATES]
     name = f"sil.{precision}.plant_rhs"
     if precision == "double":
-        return _result(name, {"rhs": compare_double(d_c, d_p, names)})
+        return result_of(name, {"rhs": compare_double(d_c, d_p, names)})
     d_q = np.asarray(f(f32(p), f32(x).T, f32(u)[None, :])).T
-    return _result(name, {"rhs": compare(d_c, d_p, float_tolerance(d_p, d_q), names, "C(float)")})
+    return result_of(name, {"rhs": compare(d_c, d_p, float_tolerance(d_p, d_q), names, "C(float)")})
 
 
-def planner_cases(seed: int, n: int, moving: bool) -> np.ndarray:
-    """Rows ``[z0, v0, a0, z1, v_max, a_max, j_max]`` of seeded planner cases.
-
-    A fifth of the moves are short (|D| < 1 mm, neither v nor a reached); moving states are
-    drawn up to 1.5x the limits, so about half of them start outside (brake first).
-    """
-    rng = np.random.default_rng(seed)
-    z0, z1 = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
-    short = rng.random(n) < 0.2
-    z1[short] = z0[short] + rng.uniform(-1e-3, 1e-3, short.sum())
-    vm, am, jm = (
-        10 ** rng.uniform(-1, 0.5, n),
-        10 ** rng.uniform(-1, 1, n),
-        10 ** rng.uniform(-0.5, 2, n),
-    )
-    if moving:
-        v0, a0 = vm * rng.uniform(-1.5, 1.5, n), am * rng.uniform(-1.5, 1.5, n)
-    else:
-        v0, a0 = np.zeros(n), np.zeros(n)
-    return np.column_stack([z0, v0, a0, z1, vm, am, jm])
-
-
-def _replan_args(n: int) -> np.ndarray:
-    """Half rest-to-rest (zero jerk, a fifth zero-length), half from moving states."""
-    x = np.vstack([planner_cases(123, n // 2, False), planner_cases(124, n - n // 2, True)])
-    x[: n // 20, 3] = x[: n // 20, 0]
-    return x
-
-
-def _row_tolerance(plan: np.ndarray) -> np.ndarray:
-    """ROW_ULPS float unit roundoffs of the largest time, position, velocity... *of each plan*.
-
-    A plan's entries come from sums of terms as large as its own excursion: a start far
-    outside the limits with a small jerk limit brakes for minutes and overshoots by km, and
-    its float plan is then exact only to a few ulps of those magnitudes (docs/trajectory.md).
-    """
-    kinds = [f[0].split("_")[-1] for f in PLAN_FIELDS[:-3]] + ["z", "t", "valid"]
-    out = np.zeros_like(plan)
-    for kind in set(kinds):
-        cols = [i for i, k in enumerate(kinds) if k == kind]
-        if kind == "z":
-            mag = np.max(np.abs(plan[:, cols] - plan[:, [-3]]), axis=1) + np.abs(plan[:, -3])
-        else:
-            mag = np.max(np.abs(plan[:, cols]), axis=1)
-        out[:, cols] = ROW_ULPS * EPS_F * mag[:, None]
-    return out
-
-
-def check_traj_replan_eval(
-    cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS
-) -> CheckResult:
-    """``<prefix>_traj_replan`` and ``_traj_eval`` on rest-to-rest and moving starts."""
-    x = _replan_args(n)
-    now = np.column_stack([x[:, :3], np.zeros(n)])
-    plan_c = np.array([cc.traj_replan(now[i], *x[i, 3:]) for i in range(n)])
-    fp = build_traj_replan().map(n)
-
-    def py(xx: np.ndarray) -> np.ndarray:
-        nw = np.column_stack([xx[:, :3], np.zeros(len(xx))])
-        return np.asarray(fp(nw.T, *(xx[:, i][None, :] for i in range(3, 7)))).T
-
-    plan_p = py(x)
-    names = [f[0] for f in PLAN_FIELDS]
-    t = np.random.default_rng(5).uniform(-0.1, 1.1, n) * plan_p[:, -2]
-    fe = build_traj_eval().map(n)
-    ref_p = np.asarray(fe(plan_p.T, t[None, :])).T
-    ref_c = np.array([cc.traj_eval(plan_p[i], t[i]) for i in range(n)])
-    rnames = ["z", "zdot", "zddot", "zdddot"]
-    name = f"sil.{precision}.traj_replan_eval"
-    if precision == "double":
-        parts = {
-            "plan": compare_double(plan_c, plan_p, names),
-            "eval": compare_double(ref_c, ref_p, rnames),
-        }
-        return _result(name, parts, {"plans": n})
-    plan_q = py(f32(x))
-    tol = float_tolerance(plan_p, plan_q) + _row_tolerance(plan_p)
-    # rows whose excursion dwarfs the workspace (a start far outside the limits braked with a
-    # small jerk limit: tens of metres and minutes) are ill-conditioned in float: only checked
-    # to be finite and valid (docs/trajectory.md, "Precision")
-    wild = _row_tolerance(plan_p)[:, -3] > ROW_ULPS * EPS_F * 10.0
-    ref_q = np.asarray(fe(f32(plan_p).T, f32(t)[None, :])).T
-    parts = {
-        "plan": compare(plan_c[~wild], plan_p[~wild], tol[~wild], names, "C(float)"),
-        "eval": compare(ref_c, ref_p, float_tolerance(ref_p, ref_q), rnames, "C(float)"),
-    }
-    res = _result(name, parts, {"plans": n, "ill_conditioned_plans": int(wild.sum())})
-    if not (np.isfinite(plan_c[wild]).all() and (plan_c[wild, -1] == 1.0).all()):
-        res.passed, res.message = False, "an ill-conditioned float plan is not finite and valid"
-    if wild.mean() >= 0.08:
-        res.passed, res.message = False, f"{wild.sum()} of {n} float plans ill-conditioned"
-    return res
-
-
-def check_traj_plan(cc: GeneratedController, oracle: Oracle, precision: str) -> CheckResult:
-    """``<prefix>_traj_plan``: the replan from rest, invalid limits, a NaN time.
-
-    The plan equals the replan from rest; an invalid limit gives an invalid plan; a NaN time
-    evaluates to NaN.
-    """
-    problems = []
-    for z0, z1, v, a, j in [(0.3, 0.05, 0.15, 0.5, 5.0), (0.1, 0.1003, 1.0, 2.0, 3.0)]:
-        p1, p2 = cc.traj_plan(z0, z1, v, a, j), cc.traj_replan([z0, 0, 0, 0], z1, v, a, j)
-        if not np.array_equal(p1, p2):
-            problems.append(f"plan({z0}, {z1}, ...) != replan from rest")
-    bad = cc.traj_plan(0.3, 0.05, 0.15, 0.5, 1e-310)
-    if not (bad[-1] == 0.0 and bad[-2] == 0.0 and np.isfinite(bad).all()):
-        problems.append("a zero jerk limit does not give a finite invalid plan")
-    if not np.isnan(cc.traj_eval(cc.traj_plan(0.3, 0.05, 0.15, 0.5, 5.0), float("nan"))).all():
-        problems.append("traj_eval at NaN time is not NaN")
-    msg = "; ".join(problems) or "plan = replan from rest; invalid limits and NaN time handled"
-    return CheckResult(f"sil.{precision}.traj_plan", not problems, msg, {"cases": 4})
-
-
-def check_truth_rk4_step(
-    cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 321
-) -> CheckResult:
-    """``<prefix>_truth_rk4_step``: one RK4 step of the truth plant with the spool lag."""
-    rng = np.random.default_rng(seed)
-    x = np.column_stack(
-        [
-            rng.uniform(1.1e5, 7.9e5, n),
-            rng.uniform(0.02, 0.305, n),
-            rng.uniform(-0.4, 0.4, n),
-            rng.uniform(-5, 5, n),
-        ]
-    )
-    u, mass, tau, h = (
-        rng.uniform(-5, 5, n),
-        rng.uniform(30, 120, n),
-        rng.uniform(1e-3, 5e-3, n),
-        1e-4,
-    )
-    prm = oracle.prm
-    x_c = np.array([cc.truth_step(x[i], u[i], prm, mass[i], tau[i], h) for i in range(n)])
-    f = build_truth_step(1).map(n)
-    x_p = np.asarray(f(x.T, u[None, :], prm, mass[None, :], tau[None, :], h)).T
-    names = ["p", "z", "zdot", "u_spool"]
-    name = f"sil.{precision}.truth_rk4_step"
-    if precision == "double":
-        return _result(name, {"state": compare_double(x_c, x_p, names)})
-    x_q = np.asarray(
-        f(
-            f32(x).T,
-            f32(u)[None, :],
-            f32(prm),
-            f32(mass)[None, :],
-            f32(tau)[None, :],
-            float(np.float32(h)),
-        )
-    ).T
-    return _result(name, {"state": compare(x_c, x_p, float_tolerance(x_p, x_q), names, "C(float)")})
-
-
-def check_equilibrium_pressure(
-    cc: GeneratedController, oracle: Oracle, precision: str, n: int = 200, seed: int = 7
-) -> CheckResult:
-    """``<prefix>_equilibrium_pressure`` against the Python reference (model.truth_setup)."""
-    rng = np.random.default_rng(seed)
-    c = oracle.params.controller
-    z, m = rng.uniform(c.z_min_m, c.z_max_m, n), rng.uniform(20.0, 95.0, n)
-    got = np.array(
-        [cc.equilibrium_pressure(oracle.prm, zi, mi) for zi, mi in zip(z, m, strict=True)]
-    )
-    want = np.array(
-        [equilibrium_pressure(oracle.params, zi, mi) for zi, mi in zip(z, m, strict=True)]
-    )
-    rel = 1e-13 if precision == "double" else 16 * EPS_F
-    cmp = compare(got[:, None], want[:, None], rel * np.abs(want)[:, None], ["p_Pa"])
-    return _result(f"sil.{precision}.equilibrium_pressure", {"pressure": cmp})
-
-
-#: the kernel checks, in report order
 KERNEL_CHECKS: tuple[Callable[[GeneratedController, Oracle, str], CheckResult], ...] = (
     check_ref_governor,
     check_ctrl_update,

@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 
 class VerifyInputError(Exception):
@@ -50,6 +51,35 @@ class CheckResult:
         if self.skipped:
             return "SKIP"
         return "PASS" if self.passed else "FAIL"
+
+
+def result_of(
+    name: str, parts: dict[str, Any], props: dict | None = None, label_single: bool = False
+) -> CheckResult:
+    """One check's result from its comparisons (:class:`pamgen.verify.tolerances.Comparison`).
+
+    Parameters
+    ----------
+    name : str
+        Check name.
+    parts : dict
+        A comparison per compared output, by label.
+    props : dict, optional
+        Further properties (what the sample exercised).
+    label_single : bool
+        Prefix the properties with the label also when there is one comparison only.
+
+    Returns
+    -------
+    CheckResult
+        Passed when every comparison is; the message lists the failed ones, or all of them.
+    """
+    out: dict[str, float | int | str] = dict(props or {})
+    for label, cmp in parts.items():
+        out.update(cmp.properties(f"{label}." if label_single or len(parts) > 1 else ""))
+    bad = [f"{k}: {c.message}" for k, c in parts.items() if not c.ok]
+    msg = "; ".join(bad) if bad else "; ".join(f"{k}: {c.message}" for k, c in parts.items())
+    return CheckResult(name, not bad, msg, out)
 
 
 def run_check(name: str, fn: Callable[[], CheckResult]) -> CheckResult:

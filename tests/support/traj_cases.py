@@ -7,31 +7,14 @@ from functools import cache
 import numpy as np
 
 from pamgen.model import trajectory as tj
+from pamgen.verify.kernels_traj import planner_cases
 
 N_CASES = 10_000
 SEG = ["t", "z", "v", "a", "j"]
 
 
-def cases(seed: int, n: int, moving: bool) -> np.ndarray:
-    """Rows ``[z0, v0, a0, z1, v_max, a_max, j_max]``.
-
-    A fifth of the moves are short (|D| < 1 mm, neither v nor a reached); moving states are
-    drawn up to 1.5x the limits, so about half of them start outside (brake first).
-    """
-    rng = np.random.default_rng(seed)
-    z0, z1 = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
-    short = rng.random(n) < 0.2
-    z1[short] = z0[short] + rng.uniform(-1e-3, 1e-3, short.sum())
-    vm, am, jm = (
-        10 ** rng.uniform(-1, 0.5, n),
-        10 ** rng.uniform(-1, 1, n),
-        10 ** rng.uniform(-0.5, 2, n),
-    )
-    if moving:
-        v0, a0 = vm * rng.uniform(-1.5, 1.5, n), am * rng.uniform(-1.5, 1.5, n)
-    else:
-        v0, a0 = np.zeros(n), np.zeros(n)
-    return np.column_stack([z0, v0, a0, z1, vm, am, jm])
+#: the seeded planner cases ``pamgen verify`` checks the C on (one implementation)
+cases = planner_cases
 
 
 def plans(x: np.ndarray) -> np.ndarray:

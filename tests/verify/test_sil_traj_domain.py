@@ -20,6 +20,7 @@ import pytest
 
 from pamgen.model import trajectory as tj
 from pamgen.model.traj_domain import domain_cases
+from pamgen.verify.kernels_traj import ROW_ULPS
 from tests.support import traj_cases as tc
 from tests.support.sil_support import EPS_F, assert_double_close, c_controller
 
@@ -27,8 +28,6 @@ SEED = 2024
 #: no entry of a valid plan exceeds this (docs/trajectory.md "Validity": positions within the
 #: brake limit plus a stop from V = 1e4 at A = 1e-4, 5e11 m; times within 1e6 m / 1e-4 m/s)
 PLAN_BOUND = 1.0e13
-#: float ulps of a plan's own magnitudes (tests/verify/test_sil_traj_truth.py, ROW_ULPS)
-ROW_ULPS = 1024.0
 #: the float plan's duration on the classes beyond a rig's moves: limits apart by up to 8
 #: decades make ``a2^2 = a^2/2 + j v`` cancel (A^2 / (j V) up to 1e12); measured 0.96 %
 FLOAT_T_REL = 2.0e-2

@@ -7,7 +7,7 @@ import pytest
 
 from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_replan
 from pamgen.model.truth.plant import build_truth_step
-from tests.support import traj_cases
+from pamgen.verify.kernels_traj import ROW_ULPS, replan_args, row_tolerance
 from tests.support.sil_support import (
     EPS_F,
     PRECISIONS,
@@ -19,43 +19,15 @@ from tests.support.sil_support import (
 )
 
 N = 10_000
-#: float ulps of a plan's own magnitudes allowed per entry (see _row_tolerance)
-ROW_ULPS = 1024.0
 
 
 def _f32(a):
     return np.asarray(a, np.float32).astype(float)
 
 
-def _replan_args(n):
-    """Half rest-to-rest (zero jerk, a fifth zero-length), half from moving states."""
-    x = np.vstack([traj_cases.cases(123, n // 2, False), traj_cases.cases(124, n - n // 2, True)])
-    x[: n // 20, 3] = x[: n // 20, 0]
-    return x
-
-
-def _row_tolerance(plan):
-    """ROW_ULPS float unit roundoffs of the largest time, position, velocity... *of each plan*.
-
-    A plan's entries come from sums of terms as large as its own excursion: a start far
-    outside the limits with a small jerk limit brakes for minutes and overshoots by km, and
-    its float plan is then exact only to a few ulps of those magnitudes (docs/trajectory.md).
-    """
-    kinds = [f[0].split("_")[-1] for f in PLAN_FIELDS[:-3]] + ["z", "t", "valid"]
-    out = np.zeros_like(plan)
-    for kind in set(kinds):
-        cols = [i for i, k in enumerate(kinds) if k == kind]
-        if kind == "z":
-            mag = np.max(np.abs(plan[:, cols] - plan[:, [-3]]), axis=1) + np.abs(plan[:, -3])
-        else:
-            mag = np.max(np.abs(plan[:, cols]), axis=1)
-        out[:, cols] = ROW_ULPS * EPS_F * mag[:, None]
-    return out
-
-
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_traj_replan_and_eval(precision):
-    x = _replan_args(N)
+    x = replan_args(N)
     cc = c_controller(precision)
     now = np.column_stack([x[:, :3], np.zeros(N)])
     plan_c = np.array([cc.traj_replan(now[i], *x[i, 3:]) for i in range(N)])
@@ -78,11 +50,11 @@ def test_traj_replan_and_eval(precision):
         assert_double_close(ref_c, ref_p, rnames)
     else:
         plan_q = py(_f32(x))
-        tol = float_tolerance(plan_p, plan_q) + _row_tolerance(plan_p)
+        tol = float_tolerance(plan_p, plan_q) + row_tolerance(plan_p)
         # rows whose excursion dwarfs the workspace (a start far outside the limits braked
         # with a small jerk limit: tens of metres and minutes) are ill-conditioned in float:
         # only checked to be finite and valid (docs/trajectory.md, "Precision")
-        wild = _row_tolerance(plan_p)[:, -3] > ROW_ULPS * EPS_F * 10.0
+        wild = row_tolerance(plan_p)[:, -3] > ROW_ULPS * EPS_F * 10.0
         assert wild.mean() < 0.08
         assert np.isfinite(plan_c[wild]).all() and (plan_c[wild, -1] == 1.0).all()
         assert_float_close(plan_c[~wild], plan_p[~wild], tol[~wild], names)
