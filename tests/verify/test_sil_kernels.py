@@ -13,7 +13,7 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
 from pamgen.model.plant import PLANT_STATES
 from pamgen.model.reference import random_table_coords, table_lookup
-from pamgen.verify.kernels import supervision_draws, update_tolerance
+from pamgen.verify.kernels import float_rounding_flips, supervision_draws, update_tolerance
 from tests.support.sil_support import (
     PRECISIONS,
     assert_double_close,
@@ -133,11 +133,40 @@ def test_ctrl_update_kernel(precision):
         u_all = np.column_stack([_coord_xy(co_u), s_u, d_u, ud_u])
         same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
         assert same.mean() > 0.999
+        # a decision within float rounding of its threshold, reproduced by the graph in float
+        same &= ~float_rounding_flips(
+            reference_controller().kernels.update, (prm, gains, st, y, r), stat_c, same
+        )
         tol = update_tolerance(
             p_all, q_all, u_all, reference_controller().kernels.table, reference_params()
         )
         assert_float_close(c_all[same], p_all[same], tol[same], names)
         assert np.array_equal(stat_c[same], stat_p[same])
+
+
+def test_a_status_flip_passes_only_when_float_arithmetic_gives_it():
+    """``pamgen verify``'s seed 9 has one point whose pressure fault the float build raises from
+    the rounding inside the step (the double reference does not): the graph evaluated in
+    float32 gives the C's status there.  A status the float graph does not give is a failure."""
+    from pamgen.verify.golden import Oracle
+    from pamgen.verify.kernels import update_inputs
+
+    oracle = Oracle(reference_params())
+    st, y, r = update_inputs(oracle, np.random.default_rng(9), 10_000)
+    idx = [5167, 0, 1]
+    st, y, r = st[idx], y[idx], r[idx]
+    prm, gains = oracle.prm, oracle.gains
+    cc = c_controller("float")
+    stat_c = np.array([cc.update(prm, gains, st[i], y[i], r[i])[3] for i in range(3)])
+    fn = reference_controller().kernels.update
+    stat_p = np.asarray(fn.map(3)(prm, gains, st.T, y.T, r.T)[3]).ravel()
+    assert stat_c[0] != stat_p[0] and np.array_equal(stat_c[1:], stat_p[1:])
+    flips = float_rounding_flips(fn, (prm, gains, st, y, r), stat_c, np.ones(3, bool))
+    assert flips.tolist() == [True, False, False]
+    # a P_FAULT the C would raise at point 1 where neither arithmetic does: not accepted
+    wrong = stat_c + np.array([0.0, sg.status_bit("P_FAULT"), 0.0])
+    flips = float_rounding_flips(fn, (prm, gains, st, y, r), wrong, np.ones(3, bool))
+    assert flips.tolist() == [True, False, False]
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -250,3 +279,36 @@ def test_plant_rhs_kernel(precision):
     else:
         d_q = np.asarray(f(_f32(p), _f32(x).T, _f32(u)[None, :])).T
         assert_float_close(d_c, d_p, float_tolerance(d_p, d_q), names)
+
+
+class _Tampered:
+    """The float build, with one governed reference's jerk moved (a printer's fault)."""
+
+    def __init__(self, cc, point: int, delta: float) -> None:
+        self.cc, self.point, self.delta, self.calls = cc, point, delta, 0
+
+    def __getattr__(self, name):
+        return getattr(self.cc, name)
+
+    def governor(self, *args):
+        ref_g, st, status = self.cc.governor(*args)
+        if self.calls == self.point:
+            ref_g = np.array(ref_g, float)
+            ref_g[3] += self.delta
+        self.calls += 1
+        return ref_g, st, status
+
+
+def test_a_governor_value_off_passes_only_when_float_arithmetic_gives_it():
+    """Seed 11 has one point where the tracker's jerk switches branch under the rounding inside
+    the step: the governor's graph in float32 gives the C's value, and the check passes it.
+    The same point moved once more, or a point moved that float arithmetic does not move, fail."""
+    from pamgen.verify.golden import Oracle
+    from pamgen.verify.governor_sil import check_ref_governor
+
+    oracle, cc = Oracle(reference_params()), c_controller("float")
+    res = check_ref_governor(cc, oracle, "float", seed=11)
+    assert res.passed and res.properties["flips_from_float_rounding"] == 1
+    for point, delta in ((5299, 0.05), (0, 1.0)):
+        bad = check_ref_governor(_Tampered(cc, point, delta), oracle, "float", seed=11)
+        assert not bad.passed, (point, bad.message)
