@@ -43,8 +43,12 @@ def corner_cases() -> np.ndarray:
     return np.array([[z0, v0, a0, z1, vm, am, jm] for z0, v0, a0, z1, vm, am, jm in rows])
 
 
-def rig_cases(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Moves of a rig (see the module docstring): half from rest, half from moving states."""
+def rig_moves(rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
+    """Start, target and limits of rig-sized moves: ``(z0, z1, v_max, a_max, j_max)``.
+
+    Positions in [-1, 1] m, a fifth of the moves short (|D| < 1 mm, neither v nor a reached),
+    limits log-uniform over v in [0.1, 3.2] m/s, a in [0.1, 10] m/s^2, j in [0.32, 100] m/s^3.
+    """
     z0, z1 = rng.uniform(-1.0, 1.0, n), rng.uniform(-1.0, 1.0, n)
     short = rng.random(n) < 0.2
     z1[short] = z0[short] + rng.uniform(-1e-3, 1e-3, short.sum())
@@ -53,6 +57,12 @@ def rig_cases(rng: np.random.Generator, n: int) -> np.ndarray:
         10 ** rng.uniform(-1, 1, n),
         10 ** rng.uniform(-0.5, 2, n),
     )
+    return z0, z1, vm, am, jm
+
+
+def rig_cases(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Moves of a rig (see the module docstring): half from rest, half from moving states."""
+    z0, z1, vm, am, jm = rig_moves(rng, n)
     moving = rng.random(n) < 0.5
     v0 = np.where(moving, vm * rng.uniform(-1.5, 1.5, n), 0.0)
     a0 = np.where(moving, am * rng.uniform(-1.5, 1.5, n), 0.0)

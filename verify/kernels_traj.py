@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pamgen.codegen.cbuild import GeneratedController
+from pamgen.model.traj_domain import rig_moves
 from pamgen.model.trajectory import PLAN_FIELDS, build_traj_eval, build_traj_replan
 from pamgen.model.truth.plant import build_truth_step
 from pamgen.model.truth.setup import equilibrium_pressure
@@ -38,14 +39,7 @@ def planner_cases(seed: int, n: int, moving: bool) -> np.ndarray:
     drawn up to 1.5x the limits, so about half of them start outside (brake first).
     """
     rng = np.random.default_rng(seed)
-    z0, z1 = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
-    short = rng.random(n) < 0.2
-    z1[short] = z0[short] + rng.uniform(-1e-3, 1e-3, short.sum())
-    vm, am, jm = (
-        10 ** rng.uniform(-1, 0.5, n),
-        10 ** rng.uniform(-1, 1, n),
-        10 ** rng.uniform(-0.5, 2, n),
-    )
+    z0, z1, vm, am, jm = rig_moves(rng, n)
     if moving:
         v0, a0 = vm * rng.uniform(-1.5, 1.5, n), am * rng.uniform(-1.5, 1.5, n)
     else:
