@@ -52,17 +52,23 @@ def _run(name: str, ref: np.ndarray, z0: float, seed: int = 1) -> tuple[Any, Any
     return sc, res
 
 
-def sine(n: int, center: float, amp: float, freq: float, t0: float = 0.5) -> np.ndarray:
-    """A sine from t0 on (its velocity jumps there), its derivatives consistent, (n, 4)."""
+def sine(
+    n: int, center: float, amp: float, freq: float, t0: float = 0.5, phase: float = 0.0
+) -> np.ndarray:
+    """A sine from t0 on, at ``center`` there (its velocity jumps), derivatives consistent, (n, 4).
+
+    ``center + amp (sin(w t + phase) - sin(phase))``: a phase shifts its swing off ``center``.
+    """
     t = np.maximum(np.arange(n) * TS - t0, 0.0)
     on = (np.arange(n) * TS >= t0).astype(float)
     w = 2.0 * np.pi * freq
+    ph = w * t + phase
     return np.column_stack(
         [
-            center + on * amp * np.sin(w * t),
-            on * amp * w * np.cos(w * t),
-            -on * amp * w * w * np.sin(w * t),
-            -on * amp * w**3 * np.cos(w * t),
+            center + on * amp * (np.sin(ph) - np.sin(phase)),
+            on * amp * w * np.cos(ph),
+            -on * amp * w * w * np.sin(ph),
+            -on * amp * w**3 * np.cos(ph),
         ]
     )
 
@@ -172,19 +178,7 @@ def past_end() -> dict[str, Any]:
         # the sine's swing [center - 2 amp, center] passes z_min, or [center, center + 2 amp]
         # passes z_max, by `over` or more
         center = 0.02 - over + amp if low else 0.305 + over - amp
-        t = np.maximum(np.arange(N) * TS - 0.5, 0.0)
-        w = 2.0 * np.pi * freq
-        sgn = 1.0 if low else -1.0
-        ph = w * t + sgn * np.pi / 2
-        ref = np.column_stack(
-            [
-                center + amp * (np.sin(ph) - sgn),
-                amp * w * np.cos(ph),
-                -amp * w * w * np.sin(ph),
-                -amp * w**3 * np.cos(ph),
-            ]
-        )
-        ref[: int(0.5 / TS), 1:] = 0.0
+        ref = sine(N, center, amp, freq, phase=(np.pi / 2 if low else -np.pi / 2))
         sc, res = _run(plant, ref, float(np.clip(ref[0, 0], 0.02, 0.305)))
         z, st = res.col("z_m"), res.col("status").astype(int)
         exc = _excursion(sc, z)
