@@ -36,8 +36,9 @@ VELOCITY_FLOW_SHARE = 1.0
 #: inner filter's lag: no overshoot)
 BRAKE_SHARE = 0.5
 #: share of the acceleration and jerk limits the braking toward an end of the range plans with
-#: (more than BRAKE_SHARE: a sine turning before the end is not clipped; at 0.5 a +-100 mm sine
-#: at 1 Hz shifted its mean by 11 mm, at 1.0 the braking overshoots: benchmarks.bench_governor)
+#: (more than BRAKE_SHARE, so that a sine turning before the end is not clipped; measured with
+#: the pass test braking at the same share, benchmarks.bench_governor: 0.5 shifted a +-100 mm
+#: sine at 1 Hz by 11 mm, 1.0 gave the grid a worst mean offset of 6.24 mm, 0.75 5.59 mm)
 WALL_SHARE = 0.75
 #: below this relative speed the braking curve plans with the acceleration reached from it, m/s
 BRAKE_SPEED_FLOOR_M_PER_S = 5.0e-3
