@@ -14,9 +14,9 @@ import numpy as np
 
 from pamgen.codegen.cbuild import GeneratedController
 from pamgen.model import signals as sg
-from pamgen.model.float_build import evaluate
 from pamgen.model.gains import split_gains
 from pamgen.model.governor import FIT_HOLD_S
+from pamgen.verify.float_flips import float_rounding_flips
 from pamgen.verify.golden import Oracle
 from pamgen.verify.report import CheckResult, result_of
 from pamgen.verify.tolerances import (
@@ -85,42 +85,6 @@ def _py(oracle: Oracle, prm: np.ndarray, gains: np.ndarray, *pts: np.ndarray) ->
     return np.column_stack([ref_g.T, st.T, status.T])
 
 
-def _float_rounding_flips(
-    oracle: Oracle,
-    inputs: tuple[np.ndarray, ...],
-    got: np.ndarray,
-    want: np.ndarray,
-    tol: np.ndarray,
-    candidates: np.ndarray,
-) -> np.ndarray:
-    """Points where the C float leaves the tolerance as the governor's graph does in float.
-
-    The tracker's jerk is discontinuous in its inputs (the time-optimal filter's ``floor`` and
-    signs, the braking curves' selects): within float rounding of a switch the float build may
-    take the other branch, from the rounding of the operations before it.  At a point outside
-    the tolerance (or with another status) the graph is evaluated operation by operation in
-    float32 (:func:`pamgen.model.float_build.evaluate`); when the C agrees with that within
-    the same tolerance, and in its status, the point is float rounding, not a fault of the
-    printed code.
-
-    ``got`` and ``want`` are the C's and the double reference's outputs with the status last
-    (non-finite outputs, the same on both sides, as 0); returns a bool per point.
-    """
-    prm, gains, gov, meas, ref = inputs
-    off = np.any(np.abs(got[:, :-1] - want[:, :-1]) > tol, axis=1) | (got[:, -1] != want[:, -1])
-    idx = np.nonzero(candidates & off)[0]
-    out = np.zeros(len(gov), bool)
-    if idx.size:
-        args = [np.asarray(prm, float), np.asarray(gains, float)]
-        args += [gov[idx].T, meas[idx].T, ref[idx].T]
-        ev = evaluate(oracle.rc.governor.step, args, np.float32)
-        f = np.column_stack([ev[0].T, ev[1].T, ev[2].T]).astype(float)
-        f = np.where(np.isfinite(f), f, 0.0)
-        close = np.all(np.abs(got[idx, :-1] - f[:, :-1]) <= tol[idx], axis=1)
-        out[idx] = close & (got[idx, -1] == f[:, -1])
-    return out
-
-
 def check_ref_governor(
     cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 26
 ) -> CheckResult:
@@ -158,8 +122,9 @@ def check_ref_governor(
         same = q[:, -1] == want[:, -1]  # points within rounding of a decision may flip it
         tol = float_tolerance(w, np.where(fin, q[:, :-1], 0.0))
         props["status_flips_from_input_rounding"] = int(np.sum(~same))
-        both = (np.column_stack([g, got[:, -1]]), np.column_stack([w, want[:, -1]]))
-        flips = _float_rounding_flips(oracle, (prm, gains, gov, meas, ref), *both, tol, same)
+        both = (np.column_stack([g, got[:, -1]]), np.column_stack([w, want[:, -1]]), tol)
+        step = oracle.rc.governor.step
+        flips = float_rounding_flips(step, (prm, gains), (gov, meas, ref), both, same, (0, 1, 2))
         props["flips_from_float_rounding"] = int(np.sum(flips))
         same &= ~flips
         parts = {

@@ -15,11 +15,11 @@ import numpy as np
 
 from pamgen.codegen.cbuild import GeneratedController
 from pamgen.model import signals as sg
-from pamgen.model.float_build import evaluate
 from pamgen.model.gains import split_gains
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
 from pamgen.model.reference import random_table_coords, table_lookup
+from pamgen.verify.float_flips import float_rounding_flips
 from pamgen.verify.golden import Oracle
 from pamgen.verify.governor_sil import check_ref_governor
 from pamgen.verify.kernels_traj import (
@@ -186,7 +186,9 @@ def check_ctrl_update(
     u_all = np.column_stack([_coord_xy(co_u), s_u, d_u, ud_u])
     same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
     props["status_flips_from_input_rounding"] = int(np.sum(~same))
-    flips = float_rounding_flips(oracle.rc.kernels.update, (prm, gains, st, y, r), stat_c, same)
+    compared = (stat_c[:, None], stat_p[:, None], np.zeros((n, 0)))  # the status only
+    fn = oracle.rc.kernels.update
+    flips = float_rounding_flips(fn, (prm, gains), (st, y, r), compared, same, (3,))
     props["status_flips_from_float_rounding"] = int(np.sum(flips))
     same &= ~flips
     tol = update_tolerance(p_all, q_all, u_all, oracle.rc.kernels.table, oracle.params)
@@ -199,47 +201,6 @@ def check_ctrl_update(
         res.passed = False
         res.message = f"{np.sum(~same)} of {n} points flip a status bit under input rounding"
     return res
-
-
-def float_rounding_flips(
-    fn: Any, inputs: tuple[np.ndarray, ...], stat_c: np.ndarray, candidates: np.ndarray
-) -> np.ndarray:
-    """Points whose C float status is the update graph's own, evaluated in float arithmetic.
-
-    A decision within float rounding of its threshold (a residual at its gate, a CUSUM at its
-    limit) can come out either way in the float build, from the rounding of the operations
-    before it rather than of the inputs.  Where the C float's status differs from the double
-    reference's, the graph is evaluated operation by operation in float32
-    (:func:`pamgen.model.float_build.evaluate`, the C math library's transcendentals): when that
-    gives the C's status, the flip is float rounding, not a fault of the printed code.
-
-    Parameters
-    ----------
-    fn : casadi.Function
-        The update kernel's SX function (``status`` is its output 3).
-    inputs : tuple of numpy.ndarray
-        ``(prm, gains, state, meas, ref)``, the last three one row per point.
-    stat_c : numpy.ndarray
-        The C float build's status per point.
-    candidates : numpy.ndarray
-        Points to consider (bool per point): those whose decisions input rounding does not
-        flip.
-
-    Returns
-    -------
-    numpy.ndarray
-        Bool per point: the status differs from the double reference's and the float
-        evaluation reproduces it.
-    """
-    prm, gains, st, y, r = inputs
-    py = np.asarray(fn.map(len(st))(prm, gains, st.T, y.T, r.T)[3]).ravel()
-    idx = np.nonzero(candidates & (stat_c != py))[0]
-    out = np.zeros(len(st), bool)
-    if idx.size:
-        args = [np.asarray(prm, float), np.asarray(gains, float), st[idx].T, y[idx].T, r[idx].T]
-        stat_f = evaluate(fn, args, np.float32)[3].ravel().astype(float)
-        out[idx] = stat_f == stat_c[idx]
-    return out
 
 
 def update_tolerance(

@@ -13,7 +13,8 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
 from pamgen.model.plant import PLANT_STATES
 from pamgen.model.reference import random_table_coords, table_lookup
-from pamgen.verify.kernels import float_rounding_flips, supervision_draws, update_tolerance
+from pamgen.verify.float_flips import float_rounding_flips
+from pamgen.verify.kernels import supervision_draws, update_tolerance
 from tests.support.sil_support import (
     PRECISIONS,
     assert_double_close,
@@ -134,9 +135,9 @@ def test_ctrl_update_kernel(precision):
         same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
         assert same.mean() > 0.999
         # a decision within float rounding of its threshold, reproduced by the graph in float
-        same &= ~float_rounding_flips(
-            reference_controller().kernels.update, (prm, gains, st, y, r), stat_c, same
-        )
+        compared = (stat_c[:, None], stat_p[:, None], np.zeros((N, 0)))
+        fn = reference_controller().kernels.update
+        same &= ~float_rounding_flips(fn, (prm, gains), (st, y, r), compared, same, (3,))
         tol = update_tolerance(
             p_all, q_all, u_all, reference_controller().kernels.table, reference_params()
         )
@@ -161,11 +162,16 @@ def test_a_status_flip_passes_only_when_float_arithmetic_gives_it():
     fn = reference_controller().kernels.update
     stat_p = np.asarray(fn.map(3)(prm, gains, st.T, y.T, r.T)[3]).ravel()
     assert stat_c[0] != stat_p[0] and np.array_equal(stat_c[1:], stat_p[1:])
-    flips = float_rounding_flips(fn, (prm, gains, st, y, r), stat_c, np.ones(3, bool))
+
+    def flips_of(stat):
+        compared = (stat[:, None], stat_p[:, None], np.zeros((3, 0)))
+        return float_rounding_flips(fn, (prm, gains), (st, y, r), compared, np.ones(3, bool), (3,))
+
+    flips = flips_of(stat_c)
     assert flips.tolist() == [True, False, False]
     # a P_FAULT the C would raise at point 1 where neither arithmetic does: not accepted
     wrong = stat_c + np.array([0.0, sg.status_bit("P_FAULT"), 0.0])
-    flips = float_rounding_flips(fn, (prm, gains, st, y, r), wrong, np.ones(3, bool))
+    flips = flips_of(wrong)
     assert flips.tolist() == [True, False, False]
 
 
