@@ -24,14 +24,16 @@ from __future__ import annotations
 
 import argparse
 import sys
+from functools import cache
 from typing import Any
 
 import numpy as np
 
 from benchmarks.bench_governor import BIT, PLANTS, TS, _run, sine
 from pamgen.model import signals as sg
-from pamgen.model.gains import split_gains
+from pamgen.model.gains import gains_function, split_gains
 from pamgen.model.move_check import FITS, check_move
+from pamgen.model.parameters import flatten
 from pamgen.model.trajectory import KinematicLimits, plan_move
 from pamgen.sim.scenario import load_scenario
 
@@ -41,9 +43,21 @@ MEAN_M = 5.0e-3
 HOLD_M = 0.5e-3
 
 
+@cache
+def _params(plant: str) -> Any:
+    return load_scenario(plant).controller_params()
+
+
 def _range(plant: str) -> tuple[float, float]:
-    c = load_scenario(plant).controller_params().controller
+    c = _params(plant).controller
     return c.z_min_m, c.z_max_m
+
+
+@cache
+def _plausible_velocity(plant: str) -> float:
+    """The controller's plausible velocity of the plant's scenario (its gains' ``plaus``), m/s."""
+    flat = np.asarray(gains_function()(flatten(_params(plant))), float).ravel()
+    return float(split_gains(flat)["plaus"][1])
 
 
 def _common(plant: str, z: np.ndarray, st: np.ndarray) -> list[str]:
@@ -86,12 +100,10 @@ def step_case(rng: np.random.Generator, k: int) -> tuple[str, list[str]]:
     z0, z1 = (float(x) for x in rng.uniform(lo, hi, 2))
     ref = np.zeros((N, 4))
     ref[:, 0] = np.where(np.arange(N) * TS < 0.5, z0, z1)
-    sc, res = _run(plant, ref, z0)
+    _, res = _run(plant, ref, z0)
     z, st = res.col("z_m"), res.col("status").astype(int)
     miss = _common(plant, z, st)
-    gains = sc.controller_params()
-    v_pl = _plausible_velocity(gains)
-    if abs(z1 - z0) > TS * v_pl and not st[501] & BIT:
+    if abs(z1 - z0) > TS * _plausible_velocity(plant) and not st[501] & BIT:
         miss.append("jump not governed")
     if lo + 2e-3 <= min(z0, z1) and max(z0, z1) <= hi - 2e-3:
         e = np.abs(z[3500:] - z1)
@@ -100,14 +112,6 @@ def step_case(rng: np.random.Generator, k: int) -> tuple[str, list[str]]:
         if np.any(st[3500:] & BIT):
             miss.append("REF_LIMITED while holding")
     return f"step {plant} {z0 * 1e3:.1f} -> {z1 * 1e3:.1f} mm", miss
-
-
-def _plausible_velocity(params: Any) -> float:
-    from pamgen.model.gains import gains_function
-    from pamgen.model.parameters import flatten
-
-    flat = np.asarray(gains_function()(flatten(params)), float).ravel()
-    return float(split_gains(flat)["plaus"][1])
 
 
 def recovery_case(rng: np.random.Generator, k: int) -> tuple[str, list[str]]:
