@@ -19,6 +19,7 @@ Numeric helpers (:func:`plan_move`, :func:`replan_move`, :func:`eval_plan`,
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -369,9 +370,27 @@ def build_traj_plan() -> ca.Function:
 @disk_cached
 def build_traj_eval() -> ca.Function:
     """CasADi function ``traj_eval(plan, t) -> ref`` with ``ref = [z, zdot, zddot, zdddot]``."""
-    plan = ca.SX.sym("plan", PLAN_SIZE)
+    return traj_eval_function(eval_expressions, PLAN_SIZE)
+
+
+def traj_eval_function(expressions: Callable[[Any, Any], list[Any]], plan_size: int) -> ca.Function:
+    """``traj_eval(plan, t) -> ref`` of a planner's evaluation ``expressions(plan, t)``.
+
+    Parameters
+    ----------
+    expressions : callable
+        ``(plan, t) -> [z, zdot, zddot, zdddot]`` on CasADi SX.
+    plan_size : int
+        Length of the planner's plan vector.
+
+    Returns
+    -------
+    casadi.Function
+        SX function, ``live_variables`` off, valid for any ``t`` (relative to the move start).
+    """
+    plan = ca.SX.sym("plan", plan_size)
     t = ca.SX.sym("t")
-    ref = ca.vertcat(*eval_expressions(plan, t))
+    ref = ca.vertcat(*expressions(plan, t))
     return ca.Function(
         "traj_eval", [plan, t], [ref], ["plan", "t"], ["ref"], {"live_variables": False}
     )
@@ -437,9 +456,25 @@ def plan_move(
         For a non-finite position or a limit outside :data:`LIMIT_RANGE`.
 
     """
+    return plan_with(build_traj_plan(), z0, z1, limits)
+
+
+def plan_with(
+    traj_plan: ca.Function,
+    z0: float,
+    z1: float,
+    limits: KinematicLimits | tuple[float, float, float],
+) -> np.ndarray:
+    """A planner's ``traj_plan(z0, z1, v_max, a_max, j_max)`` on validated numbers.
+
+    Raises
+    ------
+    TrajectoryError
+        For a non-finite position or a limit outside :data:`LIMIT_RANGE`.
+    """
     z0f, z1f = check_finite("z0", z0), check_finite("z1", z1)
     lim = as_limits(limits)
-    out = build_traj_plan()(z0f, z1f, lim.v_max, lim.a_max, lim.j_max)
+    out = traj_plan(z0f, z1f, lim.v_max, lim.a_max, lim.j_max)
     return np.asarray(out, float).ravel()
 
 

@@ -37,7 +37,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pamgen.model.trajectory import KinematicLimits, TrajectoryError, as_limits, check_finite
+from pamgen.model.trajectory import (
+    KinematicLimits,
+    TrajectoryError,
+    plan_with,
+    traj_eval_function,
+)
 
 __all__ = ["PLAN_FIELDS", "TrajectoryError", "build_traj_eval", "build_traj_plan", "plan_move"]
 
@@ -206,46 +211,12 @@ def build_traj_plan() -> ca.Function:
 
 @cache
 def build_traj_eval() -> ca.Function:
-    """CasADi function ``traj_eval(plan, t) -> ref`` with ``ref = [z, zdot, zddot, zdddot]``.
-
-    Returns
-    -------
-    casadi.Function
-        SX function, ``live_variables`` off, valid for any ``t`` (relative to the move start).
-
-    """
-    plan = ca.SX.sym("plan", PLAN_SIZE)
-    t = ca.SX.sym("t")
-    ref = ca.vertcat(*eval_expressions(plan, t))
-    return ca.Function(
-        "traj_eval", [plan, t], [ref], ["plan", "t"], ["ref"], {"live_variables": False}
-    )
+    """CasADi function ``traj_eval(plan, t) -> ref`` of this planner (``traj_eval_function``)."""
+    return traj_eval_function(eval_expressions, PLAN_SIZE)
 
 
 def plan_move(
     z0: float, z1: float, limits: KinematicLimits | tuple[float, float, float]
 ) -> np.ndarray:
-    """Plan one move numerically (validated wrapper of ``traj_plan``).
-
-    Parameters
-    ----------
-    z0, z1 : float
-        Start and end position, m.
-    limits : KinematicLimits or (v_max, a_max, j_max)
-        Kinematic limits.
-
-    Returns
-    -------
-    numpy.ndarray
-        Plan vector, :data:`PLAN_FIELDS` layout.
-
-    Raises
-    ------
-    TrajectoryError
-        For a non-finite position or a limit that is not finite and positive.
-
-    """
-    z0f, z1f = check_finite("z0", z0), check_finite("z1", z1)
-    lim = as_limits(limits)
-    out = build_traj_plan()(z0f, z1f, lim.v_max, lim.a_max, lim.j_max)
-    return np.asarray(out, float).ravel()
+    """Plan one move of this planner, validated as the time-optimal one's (``plan_with``)."""
+    return plan_with(build_traj_plan(), z0, z1, limits)

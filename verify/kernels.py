@@ -42,17 +42,26 @@ from pamgen.verify.tolerances import (
 )
 
 
-def update_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
+def update_inputs(
+    params: RigParams, gains: np.ndarray, rng: np.random.Generator, n: int, outside: float = 0.0
+) -> tuple[np.ndarray, ...]:
     """Random points of the operating envelope with consistent estimator states.
 
     The position estimate is near the measurement, rho = x_hat - H zdot_hat (eq. 32) for
     plausible force and disturbance estimates, the pressure prediction near the measurement;
-    and a tenth of the samples implausible (position or pressure off its prediction).
+    and a tenth of the samples implausible (position or pressure off its prediction).  A share
+    ``outside`` of the positions lies 2-6 mm outside the operating range (the bounded return);
+    with ``outside`` = 0 no draw is spent on it.
     """
-    c = oracle.params.controller
-    h2, h4 = split_gains(oracle.gains)["H"]
+    c = params.controller
+    h2, h4 = split_gains(gains)["H"]
     zd = rng.uniform(c.z_min_m + 2e-3, c.z_max_m - 2e-3, n)
     e = rng.uniform(-1e-3, 1e-3, n)
+    if outside > 0.0:
+        out = rng.uniform(0, 1, n) < outside
+        above = rng.uniform(0, 1, n) < 0.5
+        zd[out] = np.where(above, c.z_max_m - 1e-3, c.z_min_m + 1e-3)[out]
+        e[out] = (np.where(above, 1.0, -1.0) * rng.uniform(3e-3, 7e-3, n))[out]
     y = np.column_stack([zd + e, rng.uniform(1.2e5, 8.0e5, n)])
     r = np.column_stack(
         [zd, rng.uniform(-0.3, 0.3, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)]
@@ -148,7 +157,7 @@ def check_ctrl_update(
 ) -> CheckResult:
     """``<prefix>_kernel_ctrl_update``: table coordinates, state, diagnostics, status, branch."""
     rng = np.random.default_rng(seed)
-    st, y, r = update_inputs(oracle, rng, n)
+    st, y, r = update_inputs(oracle.params, oracle.gains, rng, n)
     prm, gains = oracle.prm, oracle.gains
     rows = [cc.update(prm, gains, st[i], y[i], r[i]) for i in range(n)]
     co_c, s_c, d_c, stat_c, dir_c, ud_c = (np.array([row[k] for row in rows]) for k in range(6))

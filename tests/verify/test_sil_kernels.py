@@ -10,11 +10,10 @@ import numpy as np
 import pytest
 
 from pamgen.model import signals as sg
-from pamgen.model.gains import split_gains
 from pamgen.model.plant import PLANT_STATES
 from pamgen.model.reference import random_table_coords, table_lookup
 from pamgen.verify.float_flips import float_rounding_flips
-from pamgen.verify.kernels import supervision_draws, update_tolerance
+from pamgen.verify.kernels import update_inputs, update_tolerance
 from tests.support.sil_support import (
     PRECISIONS,
     assert_double_close,
@@ -34,45 +33,9 @@ def _f32(a):
 
 
 def _update_inputs(rng, n):
-    """Random points of the operating envelope with consistent estimator states: the position
-    estimate is near the measurement, rho = x_hat - H zdot_hat (eq. 32) for plausible force
-    and disturbance estimates, the pressure prediction near the measurement; and a tenth of
-    the samples implausible (position or pressure off its prediction); a twentieth of the
-    positions 2-6 mm outside the operating range (the bounded return)."""
-    c = reference_params().controller
-    h2, h4 = split_gains(reference_controller().gains)["H"]
-    zd = rng.uniform(c.z_min_m + 2e-3, c.z_max_m - 2e-3, n)
-    e = rng.uniform(-1e-3, 1e-3, n)
-    out = rng.uniform(0, 1, n) < 0.05
-    above = rng.uniform(0, 1, n) < 0.5
-    zd[out] = np.where(above, c.z_max_m - 1e-3, c.z_min_m + 1e-3)[out]
-    e[out] = (np.where(above, 1.0, -1.0) * rng.uniform(3e-3, 7e-3, n))[out]
-    y = np.column_stack([zd + e, rng.uniform(1.2e5, 8.0e5, n)])
-    r = np.column_stack(
-        [zd, rng.uniform(-0.3, 0.3, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)]
-    )
-    v = r[:, 1] + rng.uniform(-1e-2, 1e-2, n)
-    est = np.column_stack([e + rng.normal(0, 2e-5, n), v, r[:, 2] + rng.uniform(-0.1, 0.1, n)])
-    zd_prev = zd - r[:, 1] * 1e-3
-    est[:, 0] += zd - zd_prev  # the error estimate is relative to the previous reference
-    p_pred = y[:, 1] + rng.normal(0, 500.0, n)
-    off = rng.uniform(0, 1, n) < 0.1
-    p_pred[off] += rng.choice([-1, 1], off.sum()) * rng.uniform(1e4, 1e5, off.sum())
-    est[off[::-1], 0] += 5e-3
-    age = rng.integers(0, 3, (n, 2)).astype(float)
-    st = np.column_stack(
-        [
-            rng.uniform(-200, 200, n) - h2 * v,
-            rng.uniform(-400, 400, n) - h4 * v,
-            est,
-            zd_prev,
-            p_pred,
-            age,
-            rng.uniform(-1.0, 1.0, n),  # hys_dir
-            supervision_draws(rng, y[:, 0], v),
-        ]
-    )
-    return st, y, r
+    """verify.kernels.update_inputs, with a twentieth of the positions 2-6 mm outside the
+    operating range (the bounded return)."""
+    return update_inputs(reference_params(), reference_controller().gains, rng, n, outside=0.05)
 
 
 def _py_update(prm, gains, st, y, r):
@@ -150,10 +113,9 @@ def test_a_status_flip_passes_only_when_float_arithmetic_gives_it():
     the rounding inside the step (the double reference does not): the graph evaluated in
     float32 gives the C's status there.  A status the float graph does not give is a failure."""
     from pamgen.verify.golden import Oracle
-    from pamgen.verify.kernels import update_inputs
 
     oracle = Oracle(reference_params())
-    st, y, r = update_inputs(oracle, np.random.default_rng(9), 10_000)
+    st, y, r = update_inputs(oracle.params, oracle.gains, np.random.default_rng(9), 10_000)
     idx = [5167, 0, 1]
     st, y, r = st[idx], y[idx], r[idx]
     prm, gains = oracle.prm, oracle.gains
