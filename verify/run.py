@@ -12,6 +12,7 @@ from pathlib import Path
 
 from pamgen.verify.report import CheckResult, run_check
 from pamgen.verify.staleness import GeneratedDir, check_staleness, params_for, read_generated
+from pamgen.verify.static import check_static
 
 
 @dataclass
@@ -79,6 +80,8 @@ def sil_checks(
     list of CheckResult
         Build, kernels, golden vectors, closed loop.
     """
+    # here, not at the top: the checks and the build load CasADi, NumPy and the Python
+    # reference (160 ms measured), which staleness alone or a bad --generated does not need
     from pamgen.codegen.cbuild import BuildError
     from pamgen.verify import kernels, steps
     from pamgen.verify.toolchain import build_sil, value_changing_flags
@@ -176,6 +179,8 @@ def verify(opts: VerifyOptions, report: Report = print_result) -> list[CheckResu
     VerifyInputError
         Bad input (no generated directory, no parameter file, a cross compiler).
     """
+    # here, not at the top: parameter loading imports NumPy (100 ms measured), which a bad
+    # --generated (exit 2) does not need
     from pamgen.core.resources import cache_dir
     from pamgen.model.param_io import load_params
 
@@ -184,7 +189,7 @@ def verify(opts: VerifyOptions, report: Report = print_result) -> list[CheckResu
     params = load_params(params_path)
     tc = None
     if opts.sil:
-        from pamgen.verify.toolchain import resolve_toolchain
+        from pamgen.verify.toolchain import resolve_toolchain  # (with the SIL checks, above)
 
         tc = resolve_toolchain(opts.cc, opts.cflags)  # a cross compiler is refused up front
     results: list[CheckResult] = []
@@ -197,7 +202,7 @@ def verify(opts: VerifyOptions, report: Report = print_result) -> list[CheckResu
         add(run_check("staleness.regeneration", lambda: check_staleness(gen, params_path)))
     oracle = opts.oracle
     if oracle is None and (opts.sil or opts.pil):
-        from pamgen.verify.golden import Oracle
+        from pamgen.verify.golden import Oracle  # CasADi's reference: 116 ms, only for SIL/PIL
 
         oracle = Oracle(params)
     build_dir = opts.build_dir or cache_dir("verify")
@@ -212,8 +217,6 @@ def verify(opts: VerifyOptions, report: Report = print_result) -> list[CheckResu
 
         add(run_check("pil.m4f.golden", lambda: check_pil(gen, oracle.golden, build_dir)))
     if opts.static:
-        from pamgen.verify.static import check_static
-
         for res in check_static(gen.path, opts.deviations, include_firmware=opts.firmware):
             add(res)
     return results
