@@ -21,13 +21,12 @@ from pamgen.codegen.kernels import Naming, emit_kernel
 from pamgen.codegen.outputs import OUTPUT_FILES, files_of
 from pamgen.codegen.printer import MATH_MACROS, c_literal
 from pamgen.codegen.runtime_c import runtime_source
-from pamgen.codegen.specs import (
-    N_SPOOL_EVENTS,
+from pamgen.codegen.runtime_specs import (
     envelope_runtime_specs,
     gains_runtime_specs,
-    kernel_specs,
     runtime_specs,
 )
+from pamgen.codegen.specs import N_SPOOL_EVENTS, kernel_specs
 from pamgen.codegen.startup_specs import startup_kernel_specs, startup_runtime_specs
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import cache_dir

@@ -2,7 +2,8 @@
 
 One source for every C prototype of the generated API: the kernels' signatures and their
 per-argument documentation come from the :class:`pamgen.codegen.kernels.KernelSpec` built here, and
-the hand-written runtime functions' (``codegen/runtime/``) from :func:`runtime_specs`; the
+the hand-written runtime functions' (``codegen/runtime/``) from
+:func:`pamgen.codegen.runtime_specs.runtime_specs`; the
 headers print them, the runtime C files are checked against them at generation.
 
 **Argument order** (the one convention of the C API; docs/codegen.md, "One source for every
@@ -25,13 +26,23 @@ from pamgen.codegen.kernels import (
     CArg,
     KernelSpec,
     Naming,
-    RuntimeFn,
     array_arg,
     gains_arg,
     params_arg,
     scalar_in,
     scalar_out,
     signal_arg,
+)
+from pamgen.codegen.spec_args import (
+    controller_state_arg,
+    gov_state_arg,
+    meas_arg,
+    plan_arg,
+    ref_arg,
+    scalar_args,
+    source_name,
+    state_arg,
+    truth_x_arg,
 )
 from pamgen.core.progress import StepFn, noop
 from pamgen.model import controller_step as cs
@@ -43,13 +54,11 @@ from pamgen.model.move_check import build_move_margin
 from pamgen.model.parameters import RigParams
 from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
 from pamgen.model.trajectory import (
-    PLAN_FIELDS,
     build_traj_eval,
     build_traj_plan,
     build_traj_replan,
 )
 from pamgen.model.truth.plant import (
-    TRUTH_STATES,
     build_truth_dp54_step,
     build_truth_rhs,
     build_truth_sample_start,
@@ -60,11 +69,6 @@ from pamgen.model.truth.symbolic import DP54_FIXED_INPUTS
 #: array sizes of the C API: macro suffix -> number of values (the headers define the macros
 #: from the same numbers, the signatures declare the arrays with the macros)
 N_SPOOL_EVENTS = 2
-
-
-def _src(fn: Any) -> str:
-    """``module.function`` of a model function, without the package name."""
-    return f"{fn.__module__.removeprefix('pamgen.')}.{fn.__qualname__}"
 
 
 def derived_constants(
@@ -124,14 +128,6 @@ def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
     )
 
 
-def _state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
-    return signal_arg(nm, "state", sg.STATE, name, const, doc)
-
-
-def _gov_state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
-    return signal_arg(nm, "state", sg.GOVERNOR_STATE, name, const, doc)
-
-
 def with_governor_init(law: ca.Function, gov: Any, name: str) -> ca.Function:
     """``law`` (``ctrl_init`` or ``ctrl_ack``) with the governor's init appended to its state.
 
@@ -151,38 +147,6 @@ def with_governor_init(law: ca.Function, gov: Any, name: str) -> ca.Function:
         law.name_out(),
         {"live_variables": False},
     )
-
-
-def _controller_state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
-    return signal_arg(nm, "state", sg.CONTROLLER_STATE, name, const, doc)
-
-
-def _meas(nm: Naming) -> CArg:
-    doc = "measurement of this sample (z [m], p [Pa])"
-    return signal_arg(nm, "meas", sg.MEAS, "meas", True, doc)
-
-
-def _ref(nm: Naming, name: str = "ref", const: bool = True, doc: str = "") -> CArg:
-    text = doc or "reference of this sample: z_d [m] and its derivatives up to jerk (planner)"
-    return signal_arg(nm, "ref", sg.REF, name, const, text)
-
-
-def _truth_x(nm: Naming, name: str, const: bool, what: str) -> CArg:
-    units = ", ".join(f"{n} [{u}]" for n, u in TRUTH_STATES)
-    return array_arg(nm, name, "N_TRUTH_STATES", len(TRUTH_STATES), const, f"{what}: {units}")
-
-
-def _scalars(nm: Naming) -> dict[str, CArg]:
-    return {
-        "u_cmd_V": scalar_in(nm, "u_cmd_V", "valve command held over the step [V]"),
-        "mass_kg": scalar_in(nm, "mass_kg", "moving mass of the simulated rig [kg]"),
-        "tau_spool_s": scalar_in(nm, "tau_spool_s", "time constant of the valve-spool lag [s]"),
-        "h_s": scalar_in(nm, "h_s", "step length [s]"),
-    }
-
-
-def _plan(nm: Naming, const: bool, doc: str) -> CArg:
-    return array_arg(nm, "plan", "N_PLAN", len(PLAN_FIELDS), const, doc)
 
 
 def kernel_specs(
@@ -223,8 +187,8 @@ def kernel_specs(
     gov_derived = CArg(
         "", "gains", [f"gains->derived[{upd.n_derived + i}]" for i in range(gh.n_derived)]
     )
-    sc = _scalars(nm)
-    x_in = _truth_x(nm, "x", True, "state of the simulated rig")
+    sc = scalar_args(nm)
+    x_in = truth_x_arg(nm, "x", True, "state of the simulated rig")
     specs = {
         "gains": KernelSpec(
             "kernel_gains",
@@ -237,7 +201,7 @@ def kernel_specs(
                 gains_arg(nm, False, "gains written (derived[] not: pam_gains_derive)"),
                 scalar_out(nm, "design_ok", "1 when the design parameters obey their rules [1]"),
             ],
-            source=_src(gains_status_function),
+            source=source_name(gains_status_function),
         ),
         "derive": KernelSpec(
             "gains_derive",
@@ -248,7 +212,7 @@ def kernel_specs(
             derive,
             [params_arg(nm), gains_io],
             [CArg("", "gains", derived.bindings + gov_derived.bindings)],
-            source=f"hoist.hoist of {_src(cs.sample_step)} and {_src(governor_step)}",
+            source=f"hoist.hoist of {source_name(cs.sample_step)} and {source_name(governor_step)}",
         ),
         "update": KernelSpec(
             "kernel_ctrl_update",
@@ -260,9 +224,9 @@ def kernel_specs(
                 params_arg(nm),
                 gains_in,
                 derived,
-                _state(nm, "state", True, "controller state of the previous sample"),
-                _meas(nm),
-                _ref(nm),
+                state_arg(nm, "state", True, "controller state of the previous sample"),
+                meas_arg(nm),
+                ref_arg(nm),
             ],
             [
                 array_arg(
@@ -275,7 +239,7 @@ def kernel_specs(
                     + ", ".join(COORDS)
                     + " (row and column index, fractions in [0, 1])",
                 ),
-                _state(nm, "state_next", False, "state of the next sample (may be state)"),
+                state_arg(nm, "state_next", False, "state of the next sample (may be state)"),
                 signal_arg(nm, "output", sg.DIAG, "out", False, "diagnostics (zero on a fault)"),
                 scalar_out(nm, "status", "status bits of the update (PAM_STATUS_*), as a real"),
                 scalar_out(nm, "direct", "1: use u_direct, not the table (fault, range return)"),
@@ -283,7 +247,7 @@ def kernel_specs(
             ],
             inplace={1: 3},
             trace=k.update_trace,
-            source=_src(cs.sample_step),
+            source=source_name(cs.sample_step),
         ),  # state_next may be the state itself
         "governor": KernelSpec(
             "kernel_ref_governor",
@@ -296,13 +260,13 @@ def kernel_specs(
                 params_arg(nm),
                 gains_in,
                 gov_derived,
-                _gov_state(nm, "state", True, "the governor's state of the previous sample"),
-                _meas(nm),
-                _ref(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+                gov_state_arg(nm, "state", True, "the governor's state of the previous sample"),
+                meas_arg(nm),
+                ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
             ],
             [
-                _ref(nm, "ref_gov", False, "the reference the tracking law follows"),
-                _gov_state(nm, "state_next", False, "the governor's state (may be state)"),
+                ref_arg(nm, "ref_gov", False, "the reference the tracking law follows"),
+                gov_state_arg(nm, "state_next", False, "the governor's state (may be state)"),
                 scalar_out(
                     nm,
                     "status",
@@ -311,7 +275,7 @@ def kernel_specs(
                 ),
             ],
             inplace={1: 3},
-            source=_src(governor_step),
+            source=source_name(governor_step),
         ),
         "governor_init": KernelSpec(
             "kernel_ref_governor_init",
@@ -320,9 +284,9 @@ def kernel_specs(
             "the range. pam_ctrl_init and pam_ctrl_ack include it; pam_ctrl_step calls it while "
             "a safe stop or hold runs, at rest at the stop's reference.",
             gov.init,
-            [params_arg(nm), gains_in, _meas(nm), _ref(nm)],
-            [_gov_state(nm, "state", False, "the governor's initial state")],
-            source=_src(governor_initial_state),
+            [params_arg(nm), gains_in, meas_arg(nm), ref_arg(nm)],
+            [gov_state_arg(nm, "state", False, "the governor's initial state")],
+            source=source_name(governor_initial_state),
         ),
         "output": KernelSpec(
             "kernel_ctrl_output",
@@ -340,7 +304,7 @@ def kernel_specs(
                 scalar_out(nm, "valve_V", "valve set-point voltage within its limits [V]"),
                 scalar_out(nm, "status_out", "final status bits, VALVE_SATURATED included"),
             ],
-            source=_src(cs._output),
+            source=source_name(cs._output),
         ),
         "init": KernelSpec(
             "kernel_ctrl_init",
@@ -355,19 +319,19 @@ def kernel_specs(
             [
                 params_arg(nm),
                 gains_in,
-                _meas(nm),
-                _ref(nm),
+                meas_arg(nm),
+                ref_arg(nm),
                 scalar_in(nm, "braked", "non-zero: a brake holds the load [1]"),
             ],
             [
-                _controller_state(
+                controller_state_arg(
                     nm, "state", False, "the initial state (not started when refused)"
                 ),
                 scalar_out(
                     nm, "status", "the PAM_START_* bits that refused, as a real (0: started)"
                 ),
             ],
-            source=f"{_src(cs.start_state)} and {_src(governor_initial_state)}",
+            source=f"{source_name(cs.start_state)} and {source_name(governor_initial_state)}",
         ),
         "ack": KernelSpec(
             "kernel_ctrl_ack",
@@ -379,19 +343,19 @@ def kernel_specs(
             [
                 params_arg(nm),
                 gains_in,
-                _state(nm, "state", True, "the current state"),
-                _meas(nm),
-                _ref(nm),
+                state_arg(nm, "state", True, "the current state"),
+                meas_arg(nm),
+                ref_arg(nm),
                 scalar_in(nm, "braked", "non-zero: a brake holds the load [1]"),
             ],
             [
-                _controller_state(
+                controller_state_arg(
                     nm, "state_next", False, "the state after the call (may be state)"
                 ),
                 scalar_out(nm, "status", "0 or the PAM_START_* bits that refused, as a real"),
             ],
             inplace={0: 2},
-            source=f"{_src(cs.ack_state)} and {_src(governor_initial_state)}",
+            source=f"{source_name(cs.ack_state)} and {source_name(governor_initial_state)}",
         ),
         "equilibrium": KernelSpec(
             "kernel_equilibrium_pressure",
@@ -404,7 +368,7 @@ def kernel_specs(
                 scalar_in(nm, "mass_kg", "load [kg]"),
             ],
             [scalar_out(nm, "p_Pa", "the holding pressure, absolute [Pa]")],
-            source=_src(build_equilibrium_pressure),
+            source=source_name(build_equilibrium_pressure),
         ),
         "plant": KernelSpec(
             "plant_rhs",
@@ -433,7 +397,7 @@ def kernel_specs(
                     "dx/dt, per second of each state",
                 )
             ],
-            source=_src(build_plant_rhs),
+            source=source_name(build_plant_rhs),
         ),
         "truth_step": KernelSpec(
             "truth_rk4_step",
@@ -441,8 +405,8 @@ def kernel_specs(
             "plus a first-order valve-spool lag. x_next must not alias x.",
             _reordered(build_truth_step(1), (2, 0, 1, 3, 4, 5)),
             [params_arg(nm), x_in, sc["u_cmd_V"], sc["mass_kg"], sc["tau_spool_s"], sc["h_s"]],
-            [_truth_x(nm, "x_next", False, "state after the step")],
-            source=_src(build_truth_step),
+            [truth_x_arg(nm, "x_next", False, "state after the step")],
+            source=source_name(build_truth_step),
         ),
         "truth_rhs": KernelSpec(
             "truth_rhs",
@@ -450,8 +414,8 @@ def kernel_specs(
             "first-order spool lag. xdot must not alias x.",
             _reordered(build_truth_rhs(), (2, 0, 1, 3, 4)),
             [params_arg(nm), x_in, sc["u_cmd_V"], sc["mass_kg"], sc["tau_spool_s"]],
-            [_truth_x(nm, "xdot", False, "dx/dt, per second of each state")],
-            source=_src(build_truth_rhs),
+            [truth_x_arg(nm, "xdot", False, "dx/dt, per second of each state")],
+            source=source_name(build_truth_rhs),
         ),
         "truth_dp54_derived": KernelSpec(
             "truth_dp54_derived",
@@ -470,7 +434,7 @@ def kernel_specs(
                     "the derived constants [mixed units]",
                 )
             ],
-            source="hoist.hoist of " + _src(build_truth_dp54_step),
+            source="hoist.hoist of " + source_name(build_truth_dp54_step),
         ),
         "truth_dp54": KernelSpec(
             "truth_dp54_step",
@@ -490,18 +454,18 @@ def kernel_specs(
                     "pam_truth_dp54_derived of prm, mass_kg, tau_spool_s",
                 ),
                 x_in,
-                _truth_x(nm, "k1", True, "dx/dt at x (the k_next of the previous step)"),
+                truth_x_arg(nm, "k1", True, "dx/dt at x (the k_next of the previous step)"),
                 sc["u_cmd_V"],
                 sc["mass_kg"],
                 sc["tau_spool_s"],
                 sc["h_s"],
             ],
             [
-                _truth_x(nm, "x_next", False, "5th-order solution"),
-                _truth_x(nm, "k_next", False, "dx/dt at x_next, per second"),
-                _truth_x(nm, "x_err", False, "embedded error estimate"),
+                truth_x_arg(nm, "x_next", False, "5th-order solution"),
+                truth_x_arg(nm, "k_next", False, "dx/dt at x_next, per second"),
+                truth_x_arg(nm, "x_err", False, "embedded error estimate"),
             ],
-            source=_src(build_truth_dp54_step),
+            source=source_name(build_truth_dp54_step),
         ),
         "truth_sample_start": KernelSpec(
             "truth_sample_start",
@@ -526,7 +490,7 @@ def kernel_specs(
                 ),
                 scalar_out(nm, "spool_rate", "du_spool/dt at x for the new command [V/s]"),
             ],
-            source=_src(build_truth_sample_start),
+            source=source_name(build_truth_sample_start),
         ),
         "traj_plan": KernelSpec(
             "traj_plan",
@@ -540,8 +504,8 @@ def kernel_specs(
                 scalar_in(nm, "a_max", "acceleration limit [m/s^2]"),
                 scalar_in(nm, "j_max", "jerk limit [m/s^3]"),
             ],
-            [_plan(nm, False, f"the plan ({P}_PLAN_* indices, model.trajectory.PLAN_FIELDS)")],
-            source=_src(build_traj_plan),
+            [plan_arg(nm, False, f"the plan ({P}_PLAN_* indices, model.trajectory.PLAN_FIELDS)")],
+            source=source_name(build_traj_plan),
         ),
         "traj_replan": KernelSpec(
             "traj_replan",
@@ -550,14 +514,14 @@ def kernel_specs(
             "limits and validity as traj_plan (an invalid plan holds now->z_m at rest).",
             build_traj_replan(),
             [
-                _ref(nm, "now", True, "the reference sample to start from"),
+                ref_arg(nm, "now", True, "the reference sample to start from"),
                 scalar_in(nm, "z1_m", "end position [m]"),
                 scalar_in(nm, "v_max", "velocity limit [m/s]"),
                 scalar_in(nm, "a_max", "acceleration limit [m/s^2]"),
                 scalar_in(nm, "j_max", "jerk limit [m/s^3]"),
             ],
-            [_plan(nm, False, f"the plan ({P}_PLAN_* indices)")],
-            source=_src(build_traj_replan),
+            [plan_arg(nm, False, f"the plan ({P}_PLAN_* indices)")],
+            source=source_name(build_traj_replan),
         ),
         "traj_eval": KernelSpec(
             "traj_eval",
@@ -567,11 +531,11 @@ def kernel_specs(
             "PAM_STATUS_FAULT_REF).",
             build_traj_eval(),
             [
-                _plan(nm, True, "a plan of pam_traj_plan or pam_traj_replan"),
+                plan_arg(nm, True, "a plan of pam_traj_plan or pam_traj_replan"),
                 scalar_in(nm, "t_s", "time since the plan's start [s]"),
             ],
-            [_ref(nm, "ref", False, "the reference sample at t_s")],
-            source=_src(build_traj_eval),
+            [ref_arg(nm, "ref", False, "the reference sample at t_s")],
+            source=source_name(build_traj_eval),
         ),
         "move_margin": KernelSpec(
             "kernel_move_margin",
@@ -581,212 +545,11 @@ def kernel_specs(
             build_move_margin(),
             [
                 params_arg(nm),
-                _ref(nm, "ref", True, "the reference sample"),
+                ref_arg(nm, "ref", True, "the reference sample"),
                 scalar_in(nm, "speed", "time-scale factor [1]"),
             ],
             [scalar_out(nm, "margin", "distance outside the envelope, <= 0 inside [1]")],
-            source=_src(build_move_margin),
+            source=source_name(build_move_margin),
         ),
     }
     return specs, k
-
-
-def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
-    """The hand-written runtime functions of ``<prefix>_controller.c`` (codegen/runtime/).
-
-    Parameters
-    ----------
-    nm : Naming
-        Prefix-derived names.
-
-    Returns
-    -------
-    dict of str to RuntimeFn
-        C name (without prefix) to its prototype and documentation.
-    """
-    real = nm.real
-    prm = params_arg(nm)
-    gains = gains_arg(nm, True, f"gains and derived constants ({nm.p}_gains_compute)")
-    braked = CArg(
-        "unsigned int braked",
-        "braked",
-        ["braked"],
-        "non-zero: a brake holds the load, so a pressure that does not hold it is no fault",
-    )
-    return {
-        "ctrl_init": RuntimeFn(
-            "ctrl_init",
-            "unsigned int",
-            [
-                ("in", prm),
-                ("in", gains),
-                ("in", _meas(nm)),
-                ("in", _ref(nm)),
-                ("in", braked),
-                ("out", _state(nm, "state", False, "the initial state")),
-            ],
-            "Initialise the state at a hand-over, from the first measurement and reference, "
-            "with the model trusted (disturbance estimate 0, force estimate the measured "
-            "force). Refuses to start, returning the reasons, when a reading is outside "
-            "validity (non-finite, a pressure outside (0, pressure_valid_max], a position no "
-            "rig can have), or when the trolley is at rest (reference velocity and "
-            "acceleration 0) and unbraked and the measured force (p - p0) A(z) is further than "
-            "supervision.hold_band m g from the weight. A refused start writes the not-started "
-            f"state: {nm.p}_ctrl_step then commands the safe voltage and requests the brake "
-            f"until {nm.p}_ctrl_init or {nm.p}_ctrl_ack succeeds. A reference outside the range "
-            "or beyond the rig's kinematic bounds counts as rest at the measured position. "
-            f"{nm.p}_kernel_ctrl_init.",
-            f"0 when started, else the {nm.P}_START_* bits that refused",
-        ),
-        "ctrl_ack": RuntimeFn(
-            "ctrl_ack",
-            "unsigned int",
-            [
-                ("in", prm),
-                ("in", gains),
-                (
-                    "in,out",
-                    _state(nm, "state", False, "controller state, re-started when acknowledged"),
-                ),
-                ("in", _meas(nm)),
-                ("in", _ref(nm)),
-                ("in", braked),
-            ],
-            "Acknowledge a latched sensor fault (P_FAULT, Z_FAULT; supervision.latch 1) or a "
-            "refused start. Refused while the fault is still present: the checks of "
-            f"{nm.p}_ctrl_init, and for an encoder fault an encoder that still repeats the "
-            "reading it froze at; the state is then kept (the safe reaction goes on). "
-            f"Acknowledged, the state starts afresh from this sample as in {nm.p}_ctrl_init: "
-            "plan the next move from the measured position. Without anything to acknowledge "
-            f"the state is kept and 0 returned. {nm.p}_kernel_ctrl_ack.",
-            f"0 when acknowledged (or nothing was latched), else the {nm.P}_START_* bits that "
-            "refused",
-        ),
-        "ctrl_step": RuntimeFn(
-            "ctrl_step",
-            "unsigned int",
-            [
-                ("in", prm),
-                ("in", gains),
-                ("in,out", _state(nm, "state", False, "controller state, updated in place")),
-                ("in", _meas(nm)),
-                ("in", _ref(nm)),
-                ("out", signal_arg(nm, "output", sg.DIAG, "out", False, "valve_V and diagnostics")),
-            ],
-            f"One controller sample: call once per sample period ({nm.P}_SAMPLE_PERIOD_US us). "
-            "Updates *state in place, writes *out. No input, however bad, produces a "
-            "non-finite or out-of-limit command or a non-finite state. "
-            f"{nm.p}_kernel_ref_governor, {nm.p}_kernel_ctrl_update on the governed reference, "
-            f"{nm.p}_valve_lookup, {nm.p}_kernel_ctrl_output.",
-            f"the status bits ({nm.P}_STATUS_*, see the states above)",
-        ),
-        "equilibrium_pressure": RuntimeFn(
-            "equilibrium_pressure",
-            real,
-            [
-                ("in", prm),
-                ("in", scalar_in(nm, "z_m", "position [m]")),
-                ("in", scalar_in(nm, "mass_kg", "load [kg]")),
-            ],
-            "Absolute pressure that holds mass_kg at rest at z_m: p0 + m g / A(z). The target "
-            f"of a start-up ramp before {nm.p}_ctrl_init (see examples/main.c). Meaningful on "
-            "the operating range, where A(z) > 0.",
-            "the pressure [Pa], absolute",
-        ),
-        "valve_lookup": RuntimeFn(
-            "valve_lookup",
-            real,
-            [
-                (
-                    "in",
-                    array_arg(
-                        nm,
-                        "coords",
-                        "N_COORDS",
-                        len(COORDS),
-                        True,
-                        "table coordinates: " + ", ".join(COORDS),
-                    ),
-                ),
-            ],
-            f"Bilinear interpolation of {nm.p}_valve_table_V at coords.",
-            f"the effective voltage beyond the dead zone [V] (input of {nm.p}_kernel_ctrl_output)",
-        ),
-    }
-
-
-def envelope_runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
-    """The hand-written runtime function of ``<prefix>_envelope.c`` (codegen/runtime/).
-
-    Parameters
-    ----------
-    nm : Naming
-        Prefix-derived names.
-
-    Returns
-    -------
-    dict of str to RuntimeFn
-        C name (without prefix) to its prototype and documentation.
-    """
-    result = CArg(
-        f"{nm.t('traj_check')} *result",
-        "result",
-        [],
-        "the verdict: slowdown [1], margin [1], t_worst_s [s]",
-        nm.t("traj_check"),
-    )
-    return {
-        "traj_check": RuntimeFn(
-            "traj_check",
-            "int",
-            [
-                ("in", params_arg(nm)),
-                ("in", _plan(nm, True, f"the plan ({nm.p}_traj_plan or {nm.p}_traj_replan)")),
-                ("out", result),
-            ],
-            "Check a plan against the rig's envelope (docs/derivations.md, \"The rig's "
-            f'envelope"): at {nm.P}_TRAJ_CHECK_POINTS uniform times and the segment starts, '
-            "the pressure that holds and accelerates the load must lie in [pressure_min, "
-            "pressure_max] and the mass flow that pressure history needs within the valve's "
-            "full flow (a fraction of it: the rest is control authority). If it does not, the "
-            f"time-scale factor is bisected {nm.P}_TRAJ_CHECK_STEPS times. Runs once per plan, "
-            f"not per sample: about (1 + {nm.P}_TRAJ_CHECK_STEPS) x ({nm.P}_TRAJ_CHECK_POINTS "
-            f"+ {nm.P}_TRAJ_CHECK_SEGMENTS) evaluations of the plan and the margin "
-            f"({nm.p}_traj_eval, {nm.p}_kernel_move_margin).",
-            f"{nm.P}_TRAJ_FITS, _SLOWER, _NEVER or _INVALID",
-        ),
-    }
-
-
-def gains_runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
-    """The hand-written runtime function of ``<prefix>_gains.c`` (codegen/runtime/).
-
-    Parameters
-    ----------
-    nm : Naming
-        Prefix-derived names.
-
-    Returns
-    -------
-    dict of str to RuntimeFn
-        C name (without prefix) to its prototype and documentation.
-    """
-    return {
-        "gains_compute": RuntimeFn(
-            "gains_compute",
-            "unsigned int",
-            [
-                ("in", params_arg(nm)),
-                ("out", gains_arg(nm, False, "gains written: every field, derived[] included")),
-            ],
-            "Compute the gains from a parameter set (retune for a new mass or new poles without "
-            f"regenerating): {nm.p}_kernel_gains, then {nm.p}_gains_derive. Never use gains "
-            f"with a non-zero status: keep the previous ones (or {nm.p}_default_gains). The "
-            "rules of the parameter file (docs/parameter-file.md) are not all checked here: "
-            "validate a parameter set with `pamgen gains --params FILE` before you rely on it.",
-            f"0 when every gain is usable, else the {nm.P}_GAINS_* bits of what is not: a design "
-            "parameter breaking its sign rule (or NaN), or a block with a gain that is not "
-            "finite or not a normal number in this precision (in the float build a gain beyond "
-            "FLT_MAX or below FLT_MIN counts)",
-        ),
-    }

@@ -8,8 +8,6 @@ constants (``prm``, ``gains``, ``cfg``), then the state, the measurement, then t
 
 from __future__ import annotations
 
-from typing import Any
-
 from pamgen.codegen.kernels import (
     CArg,
     KernelSpec,
@@ -21,17 +19,13 @@ from pamgen.codegen.kernels import (
     scalar_out,
     signal_arg,
 )
+from pamgen.codegen.spec_args import meas_arg, source_name
 from pamgen.model import signals as sg
 from pamgen.model import startup_signals as ss
 from pamgen.model.parameters import RigParams
 from pamgen.model.startup import start_condition
 from pamgen.model.startup_kernels import build_startup_kernels, start_condition_function
 from pamgen.model.startup_step import startup_sample
-
-
-def _src(fn: Any) -> str:
-    """``module.function`` of a model function, without the package name."""
-    return f"{fn.__module__.removeprefix('pamgen.')}.{fn.__qualname__}"
 
 
 def _cfg(nm: Naming, const: bool = True, doc: str = "") -> CArg:
@@ -41,11 +35,6 @@ def _cfg(nm: Naming, const: bool = True, doc: str = "") -> CArg:
 
 def _state(nm: Naming, name: str, const: bool, doc: str) -> CArg:
     return signal_arg(nm, "startup_state", ss.STATE, name, const, doc)
-
-
-def _meas(nm: Naming) -> CArg:
-    doc = "measurement of this sample (z [m], p [Pa])"
-    return signal_arg(nm, "meas", sg.MEAS, "meas", True, doc)
 
 
 def startup_kernel_specs(params: RigParams, nm: Naming) -> dict[str, KernelSpec]:
@@ -78,7 +67,7 @@ def startup_kernel_specs(params: RigParams, nm: Naming) -> dict[str, KernelSpec]
                 gains,
                 _cfg(nm),
                 _state(nm, "state", True, "start-up state of the previous sample"),
-                _meas(nm),
+                meas_arg(nm),
             ],
             [
                 _state(nm, "state_next", False, "state of the next sample (may be state)"),
@@ -96,7 +85,7 @@ def startup_kernel_specs(params: RigParams, nm: Naming) -> dict[str, KernelSpec]
                 ),
             ],
             inplace={0: 3},
-            source=_src(startup_sample),
+            source=source_name(startup_sample),
         ),
         "startup_init": KernelSpec(
             "startup_init",
@@ -129,11 +118,11 @@ def startup_kernel_specs(params: RigParams, nm: Naming) -> dict[str, KernelSpec]
             start_condition_function(),
             [
                 params_arg(nm),
-                _meas(nm),
+                meas_arg(nm),
                 scalar_in(nm, "braked", "1 when the brake holds the trolley, else 0 [1]"),
             ],
             [scalar_out(nm, "ok", "1 when a start may happen, else 0 [1]")],
-            source=_src(start_condition),
+            source=source_name(start_condition),
         ),
     }
 
@@ -161,7 +150,7 @@ def startup_runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
                 ("in", gains_arg(nm, True, f"gains and derived constants ({p}_gains_compute)")),
                 ("in", _cfg(nm)),
                 ("in,out", _state(nm, "state", False, "start-up state, updated in place")),
-                ("in", _meas(nm)),
+                ("in", meas_arg(nm)),
                 (
                     "out",
                     signal_arg(

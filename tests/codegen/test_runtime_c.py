@@ -20,7 +20,7 @@ from scipy.interpolate import RegularGridInterpolator
 from pamgen.codegen.cbuild import compile_c, header_macro
 from pamgen.codegen.kernels import CArg, Naming, RuntimeFn
 from pamgen.codegen.runtime_c import RuntimeSourceError, prefixed, runtime_source
-from pamgen.codegen.specs import runtime_specs
+from pamgen.codegen.runtime_specs import runtime_specs
 from pamgen.model import signals as sg
 
 ROOT = Path(__file__).resolve().parents[2]
