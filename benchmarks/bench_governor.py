@@ -29,6 +29,7 @@ import numpy as np
 from pamgen.model import signals as sg
 from pamgen.model.move_check import FITS, check_move
 from pamgen.model.trajectory import KinematicLimits, plan_move
+from pamgen.sim.references import sine_reference
 from pamgen.sim.rig.physics import RigPhysics
 from pamgen.sim.rig_loop import LoopRunner, pressure_noise, rig_vector
 from pamgen.sim.scenario import load_scenario
@@ -55,22 +56,8 @@ def _run(name: str, ref: np.ndarray, z0: float, seed: int = 1) -> tuple[Any, Any
 def sine(
     n: int, center: float, amp: float, freq: float, t0: float = 0.5, phase: float = 0.0
 ) -> np.ndarray:
-    """A sine from t0 on, at ``center`` there (its velocity jumps), derivatives consistent, (n, 4).
-
-    ``center + amp (sin(w t + phase) - sin(phase))``: a phase shifts its swing off ``center``.
-    """
-    t = np.maximum(np.arange(n) * TS - t0, 0.0)
-    on = (np.arange(n) * TS >= t0).astype(float)
-    w = 2.0 * np.pi * freq
-    ph = w * t + phase
-    return np.column_stack(
-        [
-            center + on * amp * (np.sin(ph) - np.sin(phase)),
-            on * amp * w * np.cos(ph),
-            -on * amp * w * w * np.sin(ph),
-            -on * amp * w**3 * np.cos(ph),
-        ]
-    )
+    """:func:`pamgen.sim.references.sine_reference` at the loop's sample period, (n, 4)."""
+    return sine_reference(n, center, amp, freq, t0, phase, ts=TS)
 
 
 def _excursion(sc: Any, z: np.ndarray) -> float:

@@ -27,6 +27,7 @@ import pytest
 from pamgen.model import signals as sg
 from pamgen.model.move_check import FITS, check_move
 from pamgen.model.trajectory import KinematicLimits, plan_move
+from pamgen.sim.references import sine_reference
 from pamgen.sim.rig.physics import RigPhysics
 from pamgen.sim.rig_loop import LoopRunner, pressure_noise, rig_vector
 from pamgen.sim.scenario import load_scenario
@@ -52,19 +53,8 @@ def _run(name, ref, z0, seed=1):
 
 
 def sine(n, center, amp, freq, t0=0.5, phase=0.0):
-    """A sine from t0 on (its velocity jumps there), its derivatives consistent, (n, 4)."""
-    t = np.maximum(np.arange(n) * TS - t0, 0.0)
-    on = (np.arange(n) * TS >= t0).astype(float)
-    w = 2.0 * np.pi * freq
-    ph = w * t + phase
-    return np.column_stack(
-        [
-            center + on * amp * (np.sin(ph) - np.sin(phase)),
-            on * amp * w * np.cos(ph),
-            -on * amp * w * w * np.sin(ph),
-            -on * amp * w**3 * np.cos(ph),
-        ]
-    )
+    """sine_reference at the loop's sample period, (n, 4)."""
+    return sine_reference(n, center, amp, freq, t0, phase, ts=TS)
 
 
 def _in_range(sc, z):
