@@ -133,22 +133,23 @@ def zanasi_jerk(
     return -sign(sigma) * bound * push
 
 
-def _authority(lim: Limits) -> tuple[Any, Any, Any]:
+def _authority(lim: Limits, share: float) -> tuple[Any, Any, Any]:
     """The tracker's authority inside ``lim``: (h_j, j_b, a_share).
 
     ``h_j`` is a quarter of the jerk interval (the interval keeps it on either side of a jerk:
     when it excludes 0, the motion must change that way, and braking is always possible);
-    ``j_b`` and ``a_share`` are :data:`BRAKE_SHARE` of the jerk and of the acceleration that
-    remain around the centred 0 (at a load the model holds only at pressure_max, a_hi is 0:
+    ``j_b`` and ``a_share`` are ``share`` (:data:`BRAKE_SHARE` toward a target,
+    :data:`WALL_SHARE` toward an end) of the jerk and of the acceleration that remain around
+    the centred 0 (at a load the model holds only at pressure_max, a_hi is 0:
     the authority is then the quarter of the interval that moves it away from there).
     """
     a_lo, a_hi, j_lo, j_hi = lim.a_lo, lim.a_hi, lim.j_lo, lim.j_hi
     h_j = 0.25 * ca.fmax(j_hi - j_lo, LIMIT_FLOORS["j"])
     j_c0 = _clip(0.0, j_lo + h_j, j_hi - h_j)
-    j_b = BRAKE_SHARE * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
+    j_b = share * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
     h_a = 0.25 * ca.fmax(a_hi - a_lo, LIMIT_FLOORS["a"])
     a_c0 = _clip(0.0, a_lo + h_a, a_hi - h_a)
-    return h_j, j_b, BRAKE_SHARE * ca.fmin(a_hi - a_c0, a_c0 - a_lo)
+    return h_j, j_b, share * ca.fmin(a_hi - a_c0, a_c0 - a_lo)
 
 
 @dataclass(frozen=True)
@@ -185,8 +186,7 @@ def range_speeds(lim: Limits, z: Any, v: Any, ends: tuple[Any, Any]) -> RangeSpe
 
 def _end_braking(lim: Limits, v: Any) -> tuple[Any, Any]:
     """The braking toward an end from the speed ``v``: a_w and q = a_w^2 / (2 j_b)."""
-    _, j_b, a_share = _authority(lim)  # at BRAKE_SHARE: rescaled to WALL_SHARE
-    j_b, a_share = (WALL_SHARE / BRAKE_SHARE * x for x in (j_b, a_share))
+    _, j_b, a_share = _authority(lim, WALL_SHARE)
     a_w = ca.fmin(a_share, ca.sqrt(j_b * ca.fmax(ca.fabs(v), BRAKE_SPEED_FLOOR_M_PER_S)))
     return a_w, a_w * a_w / (2.0 * j_b)
 
@@ -244,7 +244,7 @@ def track(
     z_g, v_g, a_g = now
     z_t, v_t, a_t, j_t = target
     a_lo, a_hi, j_lo, j_hi = lim.a_lo, lim.a_hi, lim.j_lo, lim.j_hi
-    h_j, j_b, a_share = _authority(lim)
+    h_j, j_b, a_share = _authority(lim, BRAKE_SHARE)
 
     def centre(j: Any) -> Any:
         return _clip(j, j_lo + h_j, j_hi - h_j)

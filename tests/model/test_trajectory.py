@@ -23,6 +23,7 @@ from pamgen.model.trajectory import (
     sample_move,
     segment_durations,
 )
+from pamgen.verify.kernels_traj import planner_cases
 from tests.support import traj_cases as tc
 
 FIG5 = KinematicLimits(0.15, 0.5, 5.0)
@@ -50,7 +51,7 @@ def _inside(x: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("moving", [False, True], ids=["rest", "moving"])
 def test_duration_against_ruckig(moving: bool) -> None:
     """Never slower than Ruckig (x (1 + 1e-6) or 1 us), and Ruckig is never much slower."""
-    x = tc.cases(7 + moving, HALF, moving)
+    x = planner_cases(7 + moving, HALF, moving)
     p = tc.plans(x)
     rk, _ = tc.ruckig_reference(7 + moving, HALF, moving)
     assert np.isfinite(rk).all()
@@ -65,7 +66,7 @@ def test_duration_against_ruckig(moving: bool) -> None:
 
 @pytest.mark.parametrize("moving", [False, True], ids=["rest", "moving"])
 def test_limits_respected_and_end_state_exact(moving: bool) -> None:
-    x = tc.cases(7 + moving, HALF, moving)
+    x = planner_cases(7 + moving, HALF, moving)
     p = tc.plans(x)
     assert (p[:, -1] == 1.0).all()
     assert (tc.segments(p)["d"] >= 0).all()
@@ -102,7 +103,7 @@ def test_limits_respected_and_end_state_exact(moving: bool) -> None:
 
 def test_brake_matches_ruckig() -> None:
     """States outside the limits are braked exactly as Ruckig brakes them."""
-    x = tc.cases(8, HALF, True)
+    x = planner_cases(8, HALF, True)
     p = tc.plans(x)
     _, rk_brake = tc.ruckig_reference(8, HALF, True)
     d = tc.segments(p)["d"]

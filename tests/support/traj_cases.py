@@ -13,10 +13,6 @@ N_CASES = 10_000
 SEG = ["t", "z", "v", "a", "j"]
 
 
-#: the seeded planner cases ``pamgen verify`` checks the C on (one implementation)
-cases = planner_cases
-
-
 def plans(x: np.ndarray) -> np.ndarray:
     """``traj_replan`` on every row at once (CasADi map), one plan per row."""
     n = len(x)
@@ -63,7 +59,7 @@ def ruckig_reference(seed: int, n: int, moving: bool) -> tuple[np.ndarray, np.nd
     """Ruckig's duration and state after its brake for each case (ruckig: test-only)."""
     from ruckig import InputParameter, Result, Ruckig, Trajectory
 
-    x = cases(seed, n, moving)
+    x = planner_cases(seed, n, moving)
     otg, inp, tr = Ruckig(1), InputParameter(1), Trajectory(1)
     dur = np.full(n, np.nan)
     brake_t = np.zeros(n)
