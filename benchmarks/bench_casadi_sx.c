@@ -1,7 +1,9 @@
 /*
  * bench_casadi_sx.c: a CodeGenerator baseline. casadi.CodeGenerator output for the law's SX
- * kernels (ctrl_init, ctrl_update, ctrl_output: law.c, law.h), joined by the same bilinear
- * lookup as the generated pam_valve_lookup over the same table (law_data.h, written by
+ * kernels (ref_governor, ref_governor_init, ctrl_init, ctrl_update, ctrl_output: law.c, law.h),
+ * called in the sequence of pam_ctrl_step (the governor, the law on the governed reference, the
+ * same bilinear lookup as the generated pam_valve_lookup over the same table, the output;
+ * pam_ctrl_step's mode tests and status bits included) (law_data.h, written by
  * benchmarks/bench_step.py). Compiled once per variant (SX_VARIANT: bench_casadi_sx, the fair
  * one, and the labelled others; the kernels renamed by -D per copy).
  */
@@ -10,6 +12,7 @@
 #include "law_data.h"
 
 static casadi_real st[2][LAW_N_STATE]; /* double buffer: ctrl_update reads one, writes the other */
+static casadi_real gst[2][LAW_N_GOV];  /* the governor's state, the same */
 static int cur;
 static casadi_real w_up[LAW_SZ_W + 1], w_out[LAW_SZ_W + 1];
 static casadi_int iw[LAW_SZ_IW + 1];
@@ -43,25 +46,60 @@ static void init(const double in[6])
     res[1] = &status;
     cur = 0;
     ctrl_init(arg, res, iw, w_up, 0);
+    arg[2] = y;
+    arg[3] = r;
+    res[0] = gst[0];
+    ref_governor_init(arg, res, iw, w_up, 0);
+}
+
+static void governor_restart(const casadi_real y[2])
+{
+    /* as pam_ctrl_step during a safe stop or hold: at rest at the stop's reference */
+    casadi_real rest[4];
+    const casadi_real *arg[LAW_SZ_ARG];
+    casadi_real *res[LAW_SZ_RES];
+    rest[0] = st[cur][LAW_I_Z_REF_PREV];
+    rest[1] = rest[2] = rest[3] = 0.0;
+    arg[0] = law_prm;
+    arg[1] = law_gains;
+    arg[2] = y;
+    arg[3] = rest;
+    res[0] = gst[cur];
+    ref_governor_init(arg, res, iw, w_up, 0);
 }
 
 static double step(const double in[6])
 {
-    casadi_real y[2], r[4], coords[4], diag[LAW_N_DIAG], status, direct, u_direct, u_table, u,
-        status_out;
+    casadi_real y[2], r[4], r_gov[4], coords[4], diag[LAW_N_DIAG], status, gov_status, direct,
+        u_direct, u_table, u, status_out;
     const casadi_real *arg[LAW_SZ_ARG];
     casadi_real *res[LAW_SZ_RES];
+    unsigned int bits;
     y[0] = in[0];
     y[1] = in[1];
     r[0] = in[2];
     r[1] = in[3];
     r[2] = in[4];
     r[3] = in[5];
+    if (st[cur][LAW_I_SUP_MODE] == LAW_MODE_NOT_STARTED) {
+        /* as pam_ctrl_step: refused start, the safe voltage, no kernel runs */
+        st[cur][LAW_I_U_CMD] = LAW_SAFE_VOLTAGE;
+        return LAW_SAFE_VOLTAGE;
+    }
+    if (st[cur][LAW_I_SUP_MODE] != LAW_MODE_TRACKING) {
+        governor_restart(y);
+    }
     arg[0] = law_prm;
     arg[1] = law_gains;
-    arg[2] = st[cur];
+    arg[2] = gst[cur];
     arg[3] = y;
     arg[4] = r;
+    res[0] = r_gov;
+    res[1] = gst[1 - cur];
+    res[2] = &gov_status;
+    ref_governor(arg, res, iw, w_up, 0);
+    arg[2] = st[cur];
+    arg[4] = r_gov;
     res[0] = coords;
     res[1] = st[1 - cur];
     res[2] = diag;
@@ -69,6 +107,11 @@ static double step(const double in[6])
     res[4] = &direct;
     res[5] = &u_direct;
     ctrl_update(arg, res, iw, w_up, 0);
+    bits = (unsigned int)status | (unsigned int)gov_status;
+    if ((bits & LAW_BIT_SAFE_STOP) != 0u) {
+        bits &= ~LAW_BIT_REF_LIMITED;
+    }
+    status = (casadi_real)bits;
     u_table = lookup(coords);
     arg[0] = law_prm;
     arg[1] = &u_table;

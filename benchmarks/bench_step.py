@@ -43,8 +43,10 @@ from pamgen.codegen.generate import generate
 from pamgen.core.resources import reference_params_file
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import build_kernels
+from pamgen.model.governor import build_governor
 from pamgen.model.param_io import load_params
 from pamgen.model.reference import ReferenceController
+from pamgen.model.supervision import NOT_STARTED, TRACKING
 from pamgen.model.valve_inverse import flow_coordinate
 from pamgen.verify.trajectory import record
 
@@ -117,21 +119,31 @@ def casadi_sx_baseline(
     """
     out.mkdir(parents=True, exist_ok=True)
     k = build_kernels(rc.params, merge_repeated=merge_repeated)
-    fns = (k.init, k.update, k.output)
+    # the reference governor runs first in every pam_ctrl_step: the baseline runs it too
+    gov = build_governor(rc.params, merge_repeated=merge_repeated)
+    fns = (k.init, k.update, k.output, gov.step, gov.init)
     cg = ca.CodeGenerator("law.c", {"with_header": True, "prefix": prefix or "law"})
     for f in fns:
         cg.add(f)
     cg.generate(str(out) + "/")
     for name in ("law.c", "law.h"):
         f = out / name
-        f.write_text(re.sub(r"\b(ctrl_(?:init|update|output))", prefix + r"\1", f.read_text()))
+        f.write_text(re.sub(KERNEL_NAMES, prefix + r"\1", f.read_text()))
     tab = k.table
     rows, cols = tab.shape
     table = ",\n".join("    {" + _c_array(r) + "}" for r in tab.voltage_V)
     (out / "law_data.h").write_text(
         "/* law_data.h: parameters, gains and inverse valve table of the fair baseline */\n"
         f"#define LAW_N_STATE {len(sg.STATE)}\n#define LAW_N_DIAG {len(sg.DIAG)}\n"
-        f"#define LAW_I_U_CMD {sg.index(sg.STATE, 'u_cmd_V')}\n"
+        f"#define LAW_I_SUP_MODE {sg.index(sg.STATE, 'sup_mode')}\n"
+        f"#define LAW_I_Z_REF_PREV {sg.index(sg.STATE, 'z_ref_prev_m')}\n"
+        f"#define LAW_N_GOV {len(sg.GOVERNOR_STATE)}\n"
+        f"#define LAW_MODE_TRACKING {TRACKING!r}\n#define LAW_MODE_NOT_STARTED {NOT_STARTED!r}\n"
+        f"#define LAW_SAFE_VOLTAGE {rc.params.valve.safe_voltage_V!r}\n"
+        + "".join(
+            f"#define LAW_BIT_{b} {sg.status_bit(b)}u\n" for b in ("SAFE_STOP", "REF_LIMITED")
+        )
+        + f"#define LAW_I_U_CMD {sg.index(sg.STATE, 'u_cmd_V')}\n"
         f"#define LAW_SZ_ARG {max(f.sz_arg() for f in fns)}\n"
         f"#define LAW_SZ_RES {max(f.sz_res() for f in fns)}\n"
         f"#define LAW_SZ_IW {max(f.sz_iw() for f in fns)}\n"
@@ -140,6 +152,10 @@ def casadi_sx_baseline(
         f"static const casadi_real law_gains[] = {{{_c_array(rc.gains)}}};\n"
         f"static const casadi_real law_table[{rows}][{cols}] = {{\n{table}\n}};\n"
     )
+
+
+#: the kernels of a CodeGenerator baseline, renamed per copy
+KERNEL_NAMES = r"\b(ctrl_(?:init|update|output)|ref_governor)"
 
 
 def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
@@ -151,15 +167,18 @@ def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
     s_grid = -1.0 + tab.s_step * np.arange(cols)
     lut = ca.interpolant("valve_lut", "linear", [p_grid, s_grid], tab.voltage_V.ravel(order="F"))
     prm, gains = ca.MX.sym("prm", len(rc.prm)), ca.MX.sym("gains", len(rc.gains))
-    st = ca.MX.sym("state", len(sg.STATE))
+    n = len(sg.STATE)
+    st = ca.MX.sym("state", len(sg.CONTROLLER_STATE))
     y, r = ca.MX.sym("meas", len(sg.MEAS)), ca.MX.sym("ref", len(sg.REF))
-    _co, st_next, diag, status, direct, u_direct = k.update(prm, gains, st, y, r)
+    # the governor first, as pam_ctrl_step (its restart during a safe stop left out)
+    r_gov, gst_next, gov_status = rc.governor.step(prm, gains, st[n:], y, r)
+    _co, st_next, diag, status, direct, u_direct = k.update(prm, gains, st[:n], y, r_gov)
     p_c = ca.fmin(ca.fmax(y[1], p_grid[0]), p_grid[-1])
     s_c = ca.fmin(ca.fmax(flow_coordinate(diag[4], tab.mdot_max_kg_per_s), -1), 1)
-    u, stat = k.output(prm, lut(ca.vertcat(p_c, s_c)), status, direct, u_direct)
+    u, stat = k.output(prm, lut(ca.vertcat(p_c, s_c)), status + gov_status, direct, u_direct)
     # as pam_ctrl_step: the command is stored for the next sample's pressure prediction
     i_u = sg.index(sg.STATE, "u_cmd_V")
-    st_next = ca.vertcat(st_next[:i_u], u, st_next[i_u + 1 :])
+    st_next = ca.vertcat(st_next[:i_u], u, st_next[i_u + 1 :], gst_next)
     f = ca.Function("baseline_step", [prm, gains, st, y, r], [u, st_next, stat])
     cg = ca.CodeGenerator("baseline.c")
     cg.add(f)
@@ -168,7 +187,7 @@ def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
         "/* baseline_data.h: sizes and data of the MX baseline */\n"
         "#ifndef casadi_real\n#define casadi_real double\n#endif\n"
         "#ifndef casadi_int\n#define casadi_int long long int\n#endif\n"
-        f"#define BASE_N_STATE {len(sg.STATE)}\n"
+        f"#define BASE_N_STATE {len(sg.CONTROLLER_STATE)}\n"
         f"#define BASELINE_SZ_ARG {f.sz_arg()}\n#define BASELINE_SZ_RES {f.sz_res()}\n"
         f"#define BASELINE_SZ_IW {f.sz_iw()}\n#define BASELINE_SZ_W {f.sz_w()}\n"
         f"static const casadi_real base_prm[] = {{{_c_array(rc.prm)}}};\n"
@@ -207,7 +226,8 @@ def build(rc: ReferenceController) -> Path:
         "-DBP_VARIANT=bench_pam_float", '-DBP_HEADER="pamf_controller.h"')  # fmt: skip
     for variant, (_, compare_select) in SX_BASELINES.items():
         # the bench's calls renamed as the copy's kernels (casadi_sx_baseline's prefix)
-        rename = [f"-D{f}={variant}_{f}" for f in ("ctrl_init", "ctrl_update", "ctrl_output")]
+        kernels = ("ctrl_init", "ctrl_update", "ctrl_output", "ref_governor", "ref_governor_init")
+        rename = [f"-D{f}={variant}_{f}" for f in kernels]
         minmax = ["-include", str(HERE / "cs_minmax.h")] if compare_select else []
         law = cas / variant
         obj(law / "law.c", f"law_{variant}", *minmax)

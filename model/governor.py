@@ -324,7 +324,7 @@ class GovernorKernels:
     init: ca.Function
 
 
-def build_governor(params: RigParams) -> GovernorKernels:
+def build_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKernels:
     """The governor kernels of a parameter set (kept for the last few, as the law's kernels).
 
     Parameters
@@ -332,17 +332,21 @@ def build_governor(params: RigParams) -> GovernorKernels:
     params : RigParams
         Parameters; only the valve's flow law is a generation-time constant, everything else
         stays a symbolic input.
+    merge_repeated : bool
+        Merge repeated subexpressions (``casadi.cse``), as the printed kernels are; ``False``
+        keeps the graphs as the equations build them (a benchmark baseline).
 
     Returns
     -------
     GovernorKernels
         The step and the init.
     """
-    return _kept_governor(params)
+    return _kept_governor(params, merge_repeated)
 
 
 @functools.lru_cache(maxsize=4)
-def _kept_governor(params: RigParams) -> GovernorKernels:
+def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKernels:
+    merge = ca.cse if merge_repeated else (lambda x: x)
     prm_vec, prm = casadi_param_vector()
     with_constants(prm, params)  # the valve's flow law (generation-time)
     specialise(prm, params)  # as the law's kernels: pam_ctrl_init refuses what contradicts it
@@ -360,7 +364,7 @@ def _kept_governor(params: RigParams) -> GovernorKernels:
     step = ca.Function(
         "ref_governor",
         [prm_vec, gains, gst, y, r],
-        ca.cse([out["ref"], out["state"], status]),
+        merge([out["ref"], out["state"], status]),
         ["prm", "gains", "gov_state", "meas", "ref"],
         ["ref_gov", "gov_state_next", "status"],
         opts,
@@ -368,7 +372,7 @@ def _kept_governor(params: RigParams) -> GovernorKernels:
     init = ca.Function(
         "ref_governor_init",
         [prm_vec, gains, y, r],
-        [ca.cse(ca.vertcat(*governor_initial_state(prm, plaus, y, r)))],
+        [merge(ca.vertcat(*governor_initial_state(prm, plaus, y, r)))],
         ["prm", "gains", "meas", "ref"],
         ["gov_state"],
         opts,
