@@ -23,6 +23,8 @@ printer writes one operation per statement) and counts, for the code that runs e
                                   ``VMINNM``/``VMAXNM``; an ``IT`` may cover four moves: 0)
   select                    1     one conditional ``VMOV`` (the flag is there already)
   ``&&``, ``||``, ``!``     0     they can fold into the condition codes of later moves
+  status bit / its ``|``    1/0   ``f ? 2^k : 0`` is one ``ORR`` of the flag shifted by k,
+                                  which is also the ``|`` (codegen/printer_bits)
   read of a value           1     ``VLDR`` (``VLDM`` may load consecutive fields in one
                                   instruction: the floor counts each distinct value once)
   store                     1     ``VSTR``
@@ -59,6 +61,8 @@ MIN_INSTRUCTIONS = {
     "select": 1,
     "logic": 0,
     "convert": 1,
+    "bits": 1,
+    "bitor": 0,
     "other": 1,
     "move": 0,
 }
@@ -70,8 +74,11 @@ KERNELS = ("kernel_ctrl_update", "kernel_ctrl_output")
 #: function of its own: the values it reads are loaded again there)
 GOVERNOR_KERNELS = ("kernel_ref_governor",)
 
+#: the most single-precision registers one VLDM/VSTM moves (FPv4-SP: s0-s31)
+BLOCK_MOVE_MAX = 32
+
 _READ = re.compile(r"\b(?:prm|gains|state|meas|ref)->\w+(?:\[\d+\])?")
-_STMT = re.compile(r"^\s*(?:const\s+)?(?:\w+\s+)?(\**[\w>\-\[\].]+)\s*=\s*(.+);$")
+_STMT = re.compile(r"^\s*(?:const\s+)?(?:\w+\s+){0,2}(\**[\w>\-\[\].]+)\s*=\s*(.+);$")
 _NAME = re.compile(r"\bw\d+\b|\b[a-z][a-z0-9_]*_(?:m|N|Pa|V|s|m2|m3|kg_per_s|Pa_per_s)\b")
 
 
@@ -83,11 +90,28 @@ class Part:
     reads: set = field(default_factory=set)
     stores: int = 0
     fused: int = 0
+    #: stores per base (``state_next``, ``out``, ``status`` ...)
+    stored: Counter = field(default_factory=Counter)
+
+    def op_floor(self) -> int:
+        """Fewest instructions of the operations alone (no memory access)."""
+        return sum(MIN_INSTRUCTIONS[k] * n for k, n in self.ops.items()) - self.fused
 
     def floor(self) -> int:
         """Fewest instructions (module docstring)."""
-        ops = sum(MIN_INSTRUCTIONS[k] * n for k, n in self.ops.items()) - self.fused
-        return ops + len(self.reads) + self.stores
+        return self.op_floor() + len(self.reads) + self.stores
+
+    def memory_ideal_floor(self) -> int:
+        """The floor with every read and store of a base grouped into ``VLDM``/``VSTM``.
+
+        One instruction moves at most :data:`BLOCK_MOVE_MAX` consecutive single-precision
+        registers: per base pointer (``prm``, ``gains``, ``state`` ...) the distinct values
+        read, and the values stored, cost at least ``ceil(n / 32)`` instructions whatever the
+        layout of the fields and whatever the register pressure.  A lower bound of the floor.
+        """
+        bases = Counter(r.split("->")[0] for r in self.reads)
+        moves = sum(-(-n // BLOCK_MOVE_MAX) for n in (*bases.values(), *self.stored.values()))
+        return self.op_floor() + moves
 
 
 def _kind(expr: str) -> str:
@@ -106,6 +130,10 @@ def _kind(expr: str) -> str:
             return kind
     if e.startswith("!"):
         return "logic"
+    if re.fullmatch(r"\w+ \? \d+u : 0u", e):
+        return "bits"
+    if re.fullmatch(r"\w+ \| \w+", e):
+        return "bitor"
     if re.search(r"\s(<=|<|==|!=|>=|>)\s", e):
         return "compare"
     if e.startswith("(") and ")" in e and re.match(r"^\((?:int|\w+_real)\)", e):
@@ -162,6 +190,7 @@ def count(text: str, kernels: tuple[str, ...] = KERNELS) -> tuple[Part, Part]:
             part.reads |= set(_READ.findall(expr))
             if "->" in lhs or lhs.startswith(("*", "coords")):
                 part.stores += 1
+                part.stored[re.split(r"->|\[", lhs.lstrip("*"))[0]] += 1
                 if kind != "move":
                     part.ops[kind] += 1
             else:
@@ -210,6 +239,13 @@ def report(generated: Path) -> dict:
             "guarded_ops": sum(gov_guarded.ops.values()),
         },
         "floor_step": every.floor() + gov.floor() + RUNTIME_INSTRUCTIONS,
+        "memory_ideal": {
+            "law": every.memory_ideal_floor() + RUNTIME_INSTRUCTIONS,
+            "governor": gov.memory_ideal_floor(),
+            "step": every.memory_ideal_floor() + gov.memory_ideal_floor() + RUNTIME_INSTRUCTIONS,
+            "governor_tracker": gov_guarded.memory_ideal_floor(),
+            "guarded": guarded.memory_ideal_floor(),
+        },
         "rows": _rows(every),
     }
 
@@ -234,7 +270,7 @@ def _rows(every: Part) -> dict[str, dict[str, int]]:
         "logic": row("logic"),
         "reads": {"ops": len(every.reads), "floor": len(every.reads)},
         "stores": {"ops": every.stores, "floor": every.stores},
-        "other": row("convert", "other"),
+        "other": row("convert", "bits", "bitor", "other"),
     }
 
 
@@ -265,6 +301,13 @@ def main() -> None:
         f"{v['floor']} |"
     )
     print(f"| **floor of the whole step** | | | **{r['floor_step']}** |")
+    m = r["memory_ideal"]
+    print(
+        f"\nwith every read and store grouped into VLDM/VSTM of up to {BLOCK_MOVE_MAX} values: "
+        f"law {m['law']}, governor {m['governor']}, whole step {m['step']} every sample; the "
+        f"governor's tracker adds {m['governor_tracker']} while it acts, the law's guarded "
+        f"blocks {m['guarded']} on their paths"
+    )
     g = r["guarded"]
     print(
         f"\nguarded blocks (rare paths, not every sample): {sum(g['ops'].values())} operations, "

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from pamgen.codegen.printer_analysis import BOOL, Analysis, analyse, arity
+from pamgen.codegen.printer_bits import bit_words
 from pamgen.codegen.printer_regions import Region, find_regions
 
 
@@ -240,6 +241,8 @@ def print_kernel(
     for r in regions:
         blocks.setdefault(r.after, []).append(r)
     folded, unexported, dead = _fold_selects(an, regions, in_region, free)
+    # status words: sums of distinct power-of-two flags, as integers (printer_bits)
+    ex.bits = bit_words(an, in_region | set(folded) | dead)
 
     def emit_region(r: Region, pad: str, declared: frozenset[int] = frozenset()) -> int:
         count = 0
@@ -313,7 +316,7 @@ def print_kernel(
             n_ops += emit_blocks(k)
             continue
         if o[0] in an.live:
-            ctype = "bool" if an.kind[o[0]] == BOOL else real
+            ctype = ex.ctype(o[0])
             section(k)
             lines.append(f"const {ctype} {ex.v(o[0])} = {ex.expr(k)};")
             n_ops += 1
@@ -457,10 +460,17 @@ class _Exprs:
         self.zero, self.one = f"{prefix}_R(0.0)", f"{prefix}_R(1.0)"
         self.inline: dict[int, str] = {}  # input slot -> its C rvalue, read where used
         self.names: dict[int, str] = {}  # work slot -> its name from the model (model.trace)
+        self.bits: dict[int, int] = {}  # work slot -> its mask, printed as unsigned int
 
     def v(self, w: int) -> str:
         """C name of work slot ``w``: the model's name, or ``w<slot>``."""
         return self.names.get(w, f"w{w}")
+
+    def ctype(self, w: int) -> str:
+        """C type of computed slot ``w``: ``bool``, ``unsigned int`` (a status word), real."""
+        if w in self.bits:
+            return "unsigned int"
+        return "bool" if self.an.kind[w] == BOOL else self.real_t
 
     def is_bool(self, w: int) -> bool:
         return w not in self.an.const and self.an.kind.get(w) == BOOL
@@ -471,6 +481,8 @@ class _Exprs:
             return c_literal(self.an.const[w], self.P)
         if self.is_bool(w):
             return self.select(self.v(w), self.one, self.zero)
+        if w in self.bits:
+            return f"({self.real_t}){self.v(w)}"
         return self.inline.get(w, self.v(w))
 
     def select(self, c: str, a: str, b: str) -> str:
@@ -487,6 +499,11 @@ class _Exprs:
         an = self.an
         op, w = an.ops[k], an.outs[k][0]
         args = an.args[k][: arity(op)]
+        if w in self.bits:
+            if op == ca.OP_ADD:  # disjoint bits: | is +
+                return f"{self.v(args[0])} | {self.v(args[1])}"
+            flag = args[0] if op != ca.OP_MUL or args[1] in an.const else args[1]
+            return f"{self.cond(flag)} ? {self.bits[w]}u : 0u"
         if w in an.select:
             c, x, y = an.select[w]
             if an.kind[w] == BOOL:

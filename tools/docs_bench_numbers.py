@@ -439,6 +439,10 @@ BENCH_NUMBERS: tuple[Number, ...] = (
         _n(f"floor.governor.{k}", "step_floor", f"governor/{k}", 1.0, "{:.0f}")
         for k in ("ops", "reads", "floor", "guarded_ops")
     ),
+    *(
+        _n(f"floor.ideal.{k}", "step_floor", f"memory_ideal/{k}", 1.0, "{:.0f}")
+        for k in ("law", "governor", "step", "governor_tracker", "guarded")
+    ),
     # docs/reference-parameters.md: the figures that follow from params/reference_rig.toml
     *(_n(f"refrig.{k}", "reference_rig", path, scale, fmt) for k, path, scale, fmt in REFRIG),
 )

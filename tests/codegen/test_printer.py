@@ -369,3 +369,23 @@ def test_selects_on_a_region_condition_are_taken_by_its_block(tmp_path):
     for row in rows:
         want = np.asarray(fn(row)).ravel()
         assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row
+
+
+def test_status_words_are_integers_and_equal_casadi(tmp_path):
+    """A sum of distinct power-of-two flags is printed as ``unsigned int`` (``?:`` and ``|``)."""
+    x = ca.SX.sym("x", 4)
+    f = [x[0] < x[1], x[1] <= x[2], ca.logic_and(x[2] > 0.0, x[3] != 0.0), x[3] < 0.0]
+    word = 2.0 * f[0] + 4.0 * f[1] + 1024.0 * f[2] + 8192.0 * f[3]
+    same_bit = 2.0 * f[0] + 2.0 * f[1]  # overlapping bits: a real sum (may be 4), not an "or"
+    mixed = x[0] + 8.0 * f[3]  # a term read by a real sum stays a real select
+    fn = ca.Function("words", [x], [ca.vertcat(word, same_bit, mixed, 1.0 * f[2])], _LV)
+    g, pk = _build(tmp_path, fn, name="words")
+    text = "\n".join(pk.lines)
+    words = [ln for ln in pk.lines if ln.startswith("const unsigned int")]
+    ors = [ln for ln in words if " | " in ln]
+    assert len(ors) == 3, text  # the four bits of ``word``, joined three times
+    assert "(double)" in text and "8192u" in text and "1024u" in text
+    assert "PAM_SELECT(" in text  # same_bit and mixed keep their real selects
+    rng = np.random.default_rng(12)
+    for row in _special_rows(rng, 4, 400):
+        assert np.array_equal(_call(g, row, 4), np.asarray(fn(row)).ravel(), equal_nan=True), row

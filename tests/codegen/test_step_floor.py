@@ -69,3 +69,38 @@ def test_the_whole_steps_floor_counts_the_governor_as_a_function_of_its_own():
     assert r["floor_step"] == r["floor_every_sample"] + gov.floor()
     # counted as one function, the shared reads would be loaded once: a lower, wrong floor
     assert both.floor() < r["floor_step"] - RUNTIME_INSTRUCTIONS
+
+
+def test_the_memory_ideal_floor_groups_each_bases_reads_and_stores():
+    """Reads and stores cost ceil(n / 32) per base pointer: a lower bound of the floor."""
+    every, _ = count(SNIPPET)
+    # reads: state 1, prm 2 (b, d), gains 1 -> 3 block moves; stores: *status, *valve_V -> 2
+    assert every.memory_ideal_floor() == every.op_floor() + 3 + 2
+    assert every.memory_ideal_floor() == every.floor() - len(every.reads) - every.stores + 5
+    many = (
+        "void pam_kernel_ctrl_update(void)\n{\n"
+        + "".join(f"    state_next->f{i} = state->f{i};\n" for i in range(40))
+        + "}\nvoid pam_kernel_ctrl_output(void)\n{\n}\n"
+    )
+    e, _ = count(many)
+    assert len(e.reads) == 40 and e.stores == 40
+    assert e.memory_ideal_floor() == 2 + 2  # 40 values per base: two VLDM, two VSTM
+    r = report(ROOT / "generated")
+    m = r["memory_ideal"]
+    assert m["step"] == m["law"] + m["governor"] < r["floor_step"]
+    assert m["governor_tracker"] > 0 and m["guarded"] > 0
+
+
+def test_status_words_cost_one_instruction_per_bit():
+    text = (
+        "void pam_kernel_ctrl_update(pam_real *status)\n{\n"
+        "    const bool w1 = x <= y;\n"
+        "    const unsigned int w2 = w1 ? 4u : 0u;\n"
+        "    const unsigned int w3 = w1 ? 8u : 0u;\n"
+        "    const unsigned int w4 = w2 | w3;\n"
+        "    *status = (pam_real)w4;\n}\n"
+        "void pam_kernel_ctrl_output(void)\n{\n}\n"
+    )
+    every, _ = count(text)
+    assert every.ops["bits"] == 2 and every.ops["bitor"] == 1 and every.ops["convert"] == 1
+    assert every.op_floor() == 2 + 2 + 0 + 1  # the comparison, two bits, the "or", the conversion
