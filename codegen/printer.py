@@ -29,72 +29,20 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from pamgen.codegen.printer_analysis import BOOL, Analysis, analyse, arity
+from pamgen.codegen.printer_analysis import BOOL, Analysis, analyse
 from pamgen.codegen.printer_bits import bit_words
+from pamgen.codegen.printer_exprs import MATH_MACROS, Exprs, PrinterError, c_literal
+from pamgen.codegen.printer_fold import fold_selects
 from pamgen.codegen.printer_regions import Region, find_regions
 
-
-class PrinterError(Exception):
-    """The SX graph contains an operation this printer cannot express in C."""
-
-
-_BINARY_INFIX = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
-_UNARY_MATH = {
-    ca.OP_EXP: "EXP",
-    ca.OP_LOG: "LOG",
-    ca.OP_SQRT: "SQRT",
-    ca.OP_SIN: "SIN",
-    ca.OP_COS: "COS",
-    ca.OP_TAN: "TAN",
-    ca.OP_TANH: "TANH",
-    ca.OP_SINH: "SINH",
-    ca.OP_COSH: "COSH",
-    ca.OP_EXPM1: "EXPM1",
-    ca.OP_LOG1P: "LOG1P",
-    ca.OP_FABS: "FABS",
-    ca.OP_FLOOR: "FLOOR",
-    ca.OP_CEIL: "CEIL",
-    ca.OP_ATAN: "ATAN",
-    ca.OP_ASIN: "ASIN",
-    ca.OP_ACOS: "ACOS",
-    ca.OP_SIGN: "SIGN",
-}
-_BINARY_MATH = {
-    ca.OP_POW: "POW",
-    ca.OP_CONSTPOW: "POW",
-    ca.OP_FMIN: "FMIN",
-    ca.OP_FMAX: "FMAX",
-    ca.OP_ATAN2: "ATAN2",
-    ca.OP_FMOD: "FMOD",
-    ca.OP_HYPOT: "HYPOT",
-    ca.OP_COPYSIGN: "COPYSIGN",
-}
-_COMPARE = {ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!="}
-
-#: math macros the printed code may use; ``<prefix>_types.h`` defines each for both precisions
-MATH_MACROS: tuple[str, ...] = tuple(sorted(set(_UNARY_MATH.values()) | set(_BINARY_MATH.values())))
-
-
-def c_literal(value: float, prefix: str) -> str:
-    """A floating literal of the configured precision, e.g. ``PAM_R(1.26)``.
-
-    Parameters
-    ----------
-    value : float
-        Finite value; ``repr`` round-trips a double exactly.
-    prefix : str
-        Upper-case symbol prefix.
-
-    Returns
-    -------
-    str
-        The literal, negative values parenthesised.
-    """
-    if value != value or value in (float("inf"), float("-inf")):
-        raise PrinterError(f"non-finite constant {value!r} in the graph")
-    text = repr(float(abs(value)))
-    lit = f"{prefix}_R({text})"
-    return f"(-{lit})" if value < 0 or (value == 0 and str(value).startswith("-")) else lit
+__all__ = [
+    "MATH_MACROS",
+    "OUTPUTS_SECTION",
+    "PrintedKernel",
+    "PrinterError",
+    "c_literal",
+    "print_kernel",
+]
 
 
 @dataclass(frozen=True)
@@ -201,7 +149,7 @@ def print_kernel(
             f"{fn.name()}: work slots are reused; build the function with "
             "{'live_variables': False} (one slot per instruction)"
         )
-    ex = _Exprs(an, prefix, real)
+    ex = Exprs(an, prefix, real)
     lines: list[str] = []
     sections = _trace_sections(an, trace, ex)
     heading = [""]
@@ -240,7 +188,7 @@ def print_kernel(
     blocks: dict[int, list[Region]] = {}
     for r in regions:
         blocks.setdefault(r.after, []).append(r)
-    folded, unexported, dead = _fold_selects(an, regions, in_region, free)
+    folded, unexported, dead = fold_selects(an, regions, in_region, free)
     # status words: sums of distinct power-of-two flags, as integers (printer_bits)
     ex.bits = bit_words(an, in_region | set(folded) | dead)
 
@@ -327,111 +275,11 @@ def print_kernel(
     return PrintedKernel(lines, n_ops, frozenset(used))
 
 
-def _fold_selects(
-    an: Analysis, regions: Sequence[Region], in_region: set[int], free: set[int]
-) -> tuple[dict[int, tuple[int | None, int | None, Region]], set[int], set[int]]:
-    """Selects a top-level region's block can take instead of a select after it.
-
-    ``d ? x : y`` (or ``if_else_zero``) with ``d`` the region's condition ``c`` or its negation:
-    the value when ``c`` holds (*inner*) is a region value, a constant or a value that exists
-    before the block, and the other (*outer*) exists before the block.  The variable is
-    declared with the outer value before the block and assigned the inner one in it: one branch
-    instead of a select, the same value either way.  Returns ``{select instruction: (inner,
-    outer, region)}`` (``None``: zero), the region values read outside only by such selects
-    (no longer declared before the block: a local of the block) and the instructions only such
-    selects read (no longer needed).
-    """
-    n = len(an.ops)
-    producer = {an.outs[k][0]: k for k in range(n) if an.ops[k] != ca.OP_OUTPUT}
-    negation = {an.outs[k][0]: an.args[k][0] for k in range(n) if an.ops[k] == ca.OP_NOT}
-
-    def before(w: int | None, r: Region) -> bool:
-        if w is None or w in an.const or w in free:
-            return True
-        pw = producer.get(w)
-        return pw is not None and pw <= r.after and pw not in in_region
-
-    folded: dict[int, tuple[int | None, int | None, Region]] = {}
-    for k in range(n):
-        w = an.outs[k][0]
-        if k in in_region or an.ops[k] == ca.OP_OUTPUT or w not in an.live:
-            continue
-        if an.kind.get(w) == BOOL:
-            continue
-        if w in an.select:
-            d, x, y = an.select[w]
-        elif an.ops[k] == ca.OP_IF_ELSE_ZERO:
-            d, x, y = an.args[k][0], an.args[k][1], None
-        else:
-            continue
-        for r in regions:
-            if k <= r.after:  # the select comes before the block: nothing to fold into
-                continue
-            if d == r.cond:
-                inner, outer = x, y
-            elif negation.get(d) == r.cond:
-                inner, outer = y, x
-            else:
-                continue
-            if before(outer, r) and (inner in r.exports or before(inner, r)):
-                folded[k] = (inner, outer, r)
-                break
-
-    def operands(k: int) -> list[int]:
-        w = an.outs[k][0]
-        if an.ops[k] == ca.OP_OUTPUT:
-            return [an.args[k][0]]
-        return list(an.select[w]) if w in an.select else an.args[k][: arity(an.ops[k])]
-
-    emitted = [
-        k
-        for k in range(n)
-        if k not in folded
-        and an.ops[k] not in (ca.OP_INPUT, ca.OP_CONST)
-        and (an.ops[k] == ca.OP_OUTPUT or an.outs[k][0] in an.live)
-    ]
-    reads: dict[int, int] = {}  # slot -> reads outside every region, folded selects aside
-    outside: dict[int, int] = {}
-    for k in emitted:
-        for x in operands(k):
-            reads[x] = reads.get(x, 0) + 1
-            if k not in in_region:
-                outside[x] = outside.get(x, 0) + 1
-    for inner, outer, _r in folded.values():
-        for x in (inner, outer):
-            if x is not None:
-                reads[x] = reads.get(x, 0) + 1
-    for r in regions:  # the blocks' conditions
-        for c in (r.cond, *(kid.cond for kid in r.children)):
-            reads[c] = reads.get(c, 0) + 1
-    unexported = {
-        x for x, _, r in folded.values() if x is not None and x in r.exports and not outside.get(x)
-    }
-    # a nested region's exports are the host's: keep them declared
-    for r in regions:
-        for kid in r.children:
-            unexported -= set(kid.exports)
-    # what only folded selects read (a negated condition): no longer computed
-    dead: set[int] = set()
-    changed = True
-    while changed:
-        changed = False
-        for k in emitted:
-            if k in dead or k in in_region or an.ops[k] == ca.OP_OUTPUT:
-                continue
-            if not reads.get(an.outs[k][0]):
-                dead.add(k)
-                changed = True
-                for x in operands(k):
-                    reads[x] -= 1
-    return folded, unexported, dead
-
-
 #: the section of the work after the last traced value (stores of the outputs)
 OUTPUTS_SECTION = "Outputs"
 
 
-def _trace_sections(an: Analysis, trace: Sequence[tuple[str, str]], ex: _Exprs) -> dict[int, str]:
+def _trace_sections(an: Analysis, trace: Sequence[tuple[str, str]], ex: Exprs) -> dict[int, str]:
     """Section title per instruction, and the traced names of their slots into ``ex.names``."""
     if not trace:
         return {}
@@ -450,110 +298,3 @@ def _trace_sections(an: Analysis, trace: Sequence[tuple[str, str]], ex: _Exprs) 
                 ex.names[w] = name
             cur = an.outs[k][0] + 1
     return sections
-
-
-class _Exprs:
-    """C text of operands and instructions, given the analysis (types, selects, ranges)."""
-
-    def __init__(self, an: Analysis, prefix: str, real: str) -> None:
-        self.an, self.P, self.real_t = an, prefix, real
-        self.zero, self.one = f"{prefix}_R(0.0)", f"{prefix}_R(1.0)"
-        self.inline: dict[int, str] = {}  # input slot -> its C rvalue, read where used
-        self.names: dict[int, str] = {}  # work slot -> its name from the model (model.trace)
-        self.bits: dict[int, int] = {}  # work slot -> its mask, printed as unsigned int
-
-    def v(self, w: int) -> str:
-        """C name of work slot ``w``: the model's name, or ``w<slot>``."""
-        return self.names.get(w, f"w{w}")
-
-    def ctype(self, w: int) -> str:
-        """C type of computed slot ``w``: ``bool``, ``unsigned int`` (a status word), real."""
-        if w in self.bits:
-            return "unsigned int"
-        return "bool" if self.an.kind[w] == BOOL else self.real_t
-
-    def is_bool(self, w: int) -> bool:
-        return w not in self.an.const and self.an.kind.get(w) == BOOL
-
-    def real(self, w: int) -> str:
-        """Operand ``w`` as a real (a flag becomes 1 or 0)."""
-        if w in self.an.const:
-            return c_literal(self.an.const[w], self.P)
-        if self.is_bool(w):
-            return self.select(self.v(w), self.one, self.zero)
-        if w in self.bits:
-            return f"({self.real_t}){self.v(w)}"
-        return self.inline.get(w, self.v(w))
-
-    def select(self, c: str, a: str, b: str) -> str:
-        """``c ? a : b`` of two computed values, as the call ``<P>_SELECT(c, a, b)``."""
-        return f"{self.P}_SELECT({c}, {a}, {b})"
-
-    def cond(self, w: int) -> str:
-        """Operand ``w`` as a condition (a real is true when non-zero, as in CasADi)."""
-        if self.is_bool(w):
-            return self.v(w)
-        return f"({self.real(w)} != {self.zero})"
-
-    def expr(self, k: int) -> str:
-        an = self.an
-        op, w = an.ops[k], an.outs[k][0]
-        args = an.args[k][: arity(op)]
-        if w in self.bits:
-            if op == ca.OP_ADD:  # disjoint bits: | is +
-                return f"{self.v(args[0])} | {self.v(args[1])}"
-            flag = args[0] if op != ca.OP_MUL or args[1] in an.const else args[1]
-            return f"{self.cond(flag)} ? {self.bits[w]}u : 0u"
-        if w in an.select:
-            c, x, y = an.select[w]
-            if an.kind[w] == BOOL:
-                return f"{self.P}_SELECT_FLAG({self.cond(c)}, {self.v(x)}, {self.v(y)})"
-            return self.select(self.cond(c), self.real(x), self.real(y))
-        if op in _COMPARE:
-            return f"{self.real(args[0])} {_COMPARE[op]} {self.real(args[1])}"
-        if op == ca.OP_NOT:
-            a0 = args[0]
-            return f"!{self.v(a0)}" if self.is_bool(a0) else f"{self.real(a0)} == {self.zero}"
-        if op in (ca.OP_AND, ca.OP_OR) or (op == ca.OP_MUL and an.kind[w] == BOOL):
-            join = "OR" if op == ca.OP_OR else "AND"
-            return f"{self.P}_{join}({self.cond(args[0])}, {self.cond(args[1])})"
-        if op == ca.OP_IF_ELSE_ZERO:
-            if an.kind[w] == BOOL:
-                return f"{self.P}_AND({self.cond(args[0])}, {self.v(args[1])})"
-            return self.select(self.cond(args[0]), self.real(args[1]), self.zero)
-        if op == ca.OP_MUL:
-            flag = [x for x in args if self.is_bool(x)]
-            other = [x for x in args if x in an.const]
-            if len(flag) == 1 and len(other) == 1:  # c * flag: exactly c or a signed zero
-                c = an.const[other[0]]
-                return self.select(
-                    self.v(flag[0]), c_literal(c, self.P), c_literal(0.0 * c, self.P)
-                )
-        if op == ca.OP_TWICE and self.is_bool(args[0]):
-            return self.select(self.v(args[0]), f"{self.P}_R(2.0)", self.zero)
-        if op == ca.OP_ASSIGN and an.kind[w] == BOOL:
-            return self.v(args[0])
-        if op == ca.OP_FLOOR and an.floor_is_cast(args[0]):
-            # value known to lie in [0, 2^24] and not NaN: truncation is floor, exactly
-            return f"({self.real_t})(int){self.real(args[0])}"
-        return _expr(op, [self.real(x) for x in args], self.P)
-
-
-def _expr(op: int, a: list[str], prefix: str) -> str:
-    one = f"{prefix}_R(1.0)"
-    if op in _BINARY_INFIX:
-        return f"{a[0]} {_BINARY_INFIX[op]} {a[1]}"
-    if op in _UNARY_MATH:
-        return f"{prefix}_{_UNARY_MATH[op]}({a[0]})"
-    if op in _BINARY_MATH:
-        return f"{prefix}_{_BINARY_MATH[op]}({a[0]}, {a[1]})"
-    simple = {
-        ca.OP_NEG: f"-{a[0]}",
-        ca.OP_SQ: f"{a[0]} * {a[0]}",
-        ca.OP_TWICE: f"{a[0]} + {a[0]}",
-        ca.OP_INV: f"{one} / {a[0]}",
-        ca.OP_ASSIGN: a[0],
-    }
-    if op in simple:
-        return simple[op]
-    raise PrinterError(f"unsupported CasADi operation code {op}")
