@@ -16,10 +16,9 @@ from pamgen.model import signals as sg
 from pamgen.model import supervision as sv
 from pamgen.model.fastmath import tanh_rational
 from pamgen.model.hysteresis import hysteresis_factor
+from pamgen.model.logic import FINITE_LIMIT, all_of, any_of, finite
 from pamgen.model.muscle import piston_area
 
-#: |x| above this counts as non-finite (well inside float range, far beyond any physical value)
-FINITE_LIMIT = 1.0e30
 #: the age counters saturate here (samples): the bounds are wide open long before
 AGE_MAX = 1.0e6
 #: ``z_age`` of a state that holds no measurement yet (ctrl_init without finite sensors)
@@ -31,30 +30,9 @@ STATE_MARGIN = 100.0
 IDX = {s.name: i for i, s in enumerate(sg.STATE)}
 
 
-def finite(x: Any) -> Any:
-    """1 when ``|x| <=`` :data:`FINITE_LIMIT` (0 for NaN and infinities)."""
-    return ca.fabs(x) <= FINITE_LIMIT
-
-
-def all_of(flags: list[Any]) -> Any:
-    """Logical and of the flags."""
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_and(out, f)
-    return out
-
-
 #: a runtime parameter equals the value a build fixed within this share of it (float rounding
 #: of the value, 6e-8, passes; a zero must be exactly zero)
 SPECIALISED_REL_TOL = 1.0e-6
-
-
-def any_of(flags: list[Any]) -> Any:
-    """Logical or of the flags."""
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_or(out, f)
-    return out
 
 
 def state_plausible(prm: Any, g: dict[str, list[Any]], st: list[Any]) -> Any:

@@ -46,13 +46,13 @@ from pamgen.model.controller_state import (
     start_state,
     state_plausible,
 )
-from pamgen.model.controller_state import all_of as _all
-from pamgen.model.controller_state import any_of as _any
-from pamgen.model.controller_state import finite as _finite
 from pamgen.model.envelope import recovery_speed
 from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
 from pamgen.model.gains import gain_size, gains_function, split_gains
 from pamgen.model.hysteresis import direction_next
+from pamgen.model.logic import all_of as _all
+from pamgen.model.logic import any_of as _any
+from pamgen.model.logic import finite as _finite
 from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.supervision import (

@@ -51,6 +51,7 @@ from pamgen.model.envelope import FLOW_USE, requirement
 from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
 from pamgen.model.gains import gain_size, split_gains
 from pamgen.model.governor_tracker import limits, stops_in_range, track
+from pamgen.model.logic import all_of, clip, finite, only_if
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import casadi_param_vector, specialise, with_constants
 
@@ -72,36 +73,11 @@ FIT_HOLD_S = 0.5
 STRAIN_M = 5.0e-3
 
 
-def _finite(x: Any) -> Any:
-    return ca.fabs(x) <= 1.0e30
-
-
-def _clip(x: Any, lo: Any, hi: Any) -> Any:
-    return ca.fmin(ca.fmax(x, lo), hi)
-
-
-def _all(flags: list[Any]) -> Any:
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_and(out, f)
-    return out
-
-
-def _only_if(c: Any) -> Any:
-    """``c``, written ``c and (c or not c)``: CasADi keeps a select on it as it is.
-
-    A select on ``not x`` is rewritten by CasADi into one on ``x`` with its operands swapped;
-    the printer guards the work of a select's *true* operand (pamgen.codegen.printer_regions),
-    so a condition that is a negation is written this way.
-    """
-    return ca.logic_and(c, ca.logic_or(c, ca.logic_not(c)))
-
-
 def reference_valid(prm: Any, plaus: list[Any], r: Any) -> Any:
     """The sample is finite, inside [z_min, z_max] and inside the rig's kinematic bounds."""
     c = prm.controller
     a_pl, v_pl, j_pl = plaus[0], plaus[1], plaus[2]
-    return _all(
+    return all_of(
         [
             r[0] >= c.z_min_m,
             r[0] <= c.z_max_m,
@@ -126,7 +102,7 @@ def governor_initial_state(
     c = prm.controller
     ok = reference_valid(prm, plaus, r) if transparent else ca.SX(0.0)
     mid = 0.5 * (c.z_min_m + c.z_max_m)
-    z_rest = ca.if_else(_finite(y[0]), _clip(y[0], c.z_min_m, c.z_max_m), mid)
+    z_rest = ca.if_else(finite(y[0]), clip(y[0], c.z_min_m, c.z_max_m), mid)
     z0 = ca.if_else(ok, r[0], z_rest)
     v0 = ca.if_else(ok, r[1], 0.0)
     return [z0, v0, ca.if_else(ok, r[2], 0.0), z0, v0, 1.0, FIT_HOLD_S]
@@ -137,7 +113,7 @@ def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
     c = prm.controller
     stroke = c.z_max_m - c.z_min_m
     mid = 0.5 * (c.z_min_m + c.z_max_m)
-    return _all(
+    return all_of(
         [
             ca.fabs(gs[0] - mid) <= STATE_MARGIN * stroke,
             ca.fabs(gs[1]) <= STATE_MARGIN * plaus[1],
@@ -167,16 +143,16 @@ def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any], p_flow: Any
     """
     c = prm.controller
     zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
-    at_r = limits(prm, _clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), ar, full)
+    at_r = limits(prm, clip(zr, c.z_min_m, c.z_max_m), clip(vr, -plaus[1], plaus[1]), ar, full)
     valid = reference_valid(prm, plaus, r)
     pressure_ok = ca.logic_and(ar >= at_r.a_lo, ar <= at_r.a_hi)
     cheap = ca.logic_and(jr >= at_r.j_lo, jr <= at_r.j_hi)
     m_in, m_out = flow_capacity(p_flow, prm)
-    req = requirement(_clip(zr, c.z_min_m, c.z_max_m), _clip(vr, -plaus[1], plaus[1]), prm)
+    req = requirement(clip(zr, c.z_min_m, c.z_max_m), clip(vr, -plaus[1], plaus[1]), prm)
     flow_r = req.flow(ar, jr)
     exact = ca.logic_and(flow_r >= m_out, flow_r <= m_in)
-    flow_ok = ca.if_else(_only_if(ca.logic_not(cheap)), exact, cheap)
-    return _all([valid, pressure_ok, flow_ok]), at_r
+    flow_ok = ca.if_else(only_if(ca.logic_not(cheap)), exact, cheap)
+    return all_of([valid, pressure_ok, flow_ok]), at_r
 
 
 def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dict[str, Any]:
@@ -217,7 +193,7 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     # sensor's offset; a non-finite reading, a fault of the law, counts as pressure_max), as
     # its inscribed bound
     p_meas = y[1] - prm.sensors.pressure_offset_Pa
-    p_flow = ca.if_else(_finite(p_meas), p_meas, c.pressure_max_Pa)
+    p_flow = ca.if_else(finite(p_meas), p_meas, c.pressure_max_Pa)
     cap_in, cap_out = flow_capacity_bound(p_flow, prm)
     # the tracker moves within FLOW_USE of it (the rest is the law's authority); a sample
     # passes within the full flow
@@ -225,19 +201,19 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
 
     # --- the caller's sample: valid, fitting, continuing the last sample
     zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
-    finite_r = _all([_finite(zr), _finite(vr), _finite(ar), _finite(jr)])
+    finite_r = all_of([finite(zr), finite(vr), finite(ar), finite(jr)])
     valid = reference_valid(prm, plaus, r)
     fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in), p_flow)
     # heading to an end of the range no faster than the rig could still stop it there (the
     # envelope's braking, or the sample's own deceleration); else the tracker takes over
     # while it can, braking within WALL_SHARE of its authority (model.governor_tracker)
     ends = (c.z_min_m, c.z_max_m)
-    v_r = _clip(vr, -v_pl, v_pl)
-    stops = stops_in_range(at_r, _clip(zr, c.z_min_m, c.z_max_m), v_r, ar, ends)
+    v_r = clip(vr, -v_pl, v_pl)
+    stops = stops_in_range(at_r, clip(zr, c.z_min_m, c.z_max_m), v_r, ar, ends)
     dz = zr - z_g - 0.5 * T * (v_g + vr)
     dv = vr - v_g - 0.5 * T * (a_g + ar)
     da = ar - a_g - T * jr
-    held = _all(
+    held = all_of(
         [
             ok_state,
             fits,
@@ -247,11 +223,11 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
             ca.fabs(da) <= T * 0.5 * (at_r.j_hi - at_r.j_lo),
         ]
     )
-    at_rest = _all([valid, vr == 0.0, ar == 0.0, jr == 0.0])
+    at_rest = all_of([valid, vr == 0.0, ar == 0.0, jr == 0.0])
 
     # --- the target: the caller's sample, or its low-pass while it does not fit (1 at rest:
     # a held reference is joined directly)
-    z_c = ca.if_else(finite_r, _clip(zr, c.z_min_m, c.z_max_m), z_g)
+    z_c = ca.if_else(finite_r, clip(zr, c.z_min_m, c.z_max_m), z_g)
     v_c, a_c, j_c = (ca.if_else(valid, x, 0.0) for x in (vr, ar, jr))
     w = LOWPASS_RATE_PER_S
     a_lp = w * w * (z_c - z_lp) - 2.0 * w * v_lp
@@ -270,15 +246,15 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     v_lp_next = ca.if_else(sync, v_c, v_lp + T * a_lp)
 
     # --- the tracker (model.governor_tracker), inside the envelope at the governed sample
-    at_g = limits(prm, _clip(z_g, c.z_min_m, c.z_max_m), v_g, a_g, use)
-    j_f = _clip(track((z_g, v_g, a_g), target, at_g, T, ends), -j_pl, j_pl)
-    z_f = _clip(z_g + T * v_g + (0.5 * T * T) * a_g + (T * T * T / 6.0) * j_f, c.z_min_m, c.z_max_m)
-    v_f = _clip(v_g + T * a_g + (0.5 * T * T) * j_f, -v_pl, v_pl)
-    a_f = _clip(a_g + T * j_f, -a_pl, a_pl)
+    at_g = limits(prm, clip(z_g, c.z_min_m, c.z_max_m), v_g, a_g, use)
+    j_f = clip(track((z_g, v_g, a_g), target, at_g, T, ends), -j_pl, j_pl)
+    z_f = clip(z_g + T * v_g + (0.5 * T * T) * a_g + (T * T * T / 6.0) * j_f, c.z_min_m, c.z_max_m)
+    v_f = clip(v_g + T * a_g + (0.5 * T * T) * j_f, -v_pl, v_pl)
+    a_f = clip(a_g + T * j_f, -a_pl, a_pl)
 
     # the tracker's work is needed only when the sample is not held: every select of its
     # values has a condition that implies ``acting`` (a guarded block in the C)
-    acting = _only_if(ca.logic_not(held))
+    acting = only_if(ca.logic_not(held))
     limited = ca.logic_and(finite_r, acting)
     raw = [zr, vr, ar, jr]
     out = [ca.if_else(limited, f, x) for f, x in zip([z_f, v_f, a_f, j_f], raw, strict=True)]

@@ -29,6 +29,7 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model.envelope import requirement
+from pamgen.model.logic import clip
 
 #: fraction of the usable flow a steady velocity of the governed reference may take
 VELOCITY_FLOW_SHARE = 1.0
@@ -51,10 +52,6 @@ CATCH_UP_M_PER_S = 0.1
 NEAR_M = 1.0e-3
 #: the limits never fall below these (a tracker with no authority could not brake), SI
 LIMIT_FLOORS = {"v": 1.0e-4, "a": 1.0e-3, "j": 1.0e-3}
-
-
-def _clip(x: Any, lo: Any, hi: Any) -> Any:
-    return ca.fmin(ca.fmax(x, lo), hi)
 
 
 def sign(x: Any) -> Any:
@@ -145,10 +142,10 @@ def _authority(lim: Limits, share: float) -> tuple[Any, Any, Any]:
     """
     a_lo, a_hi, j_lo, j_hi = lim.a_lo, lim.a_hi, lim.j_lo, lim.j_hi
     h_j = 0.25 * ca.fmax(j_hi - j_lo, LIMIT_FLOORS["j"])
-    j_c0 = _clip(0.0, j_lo + h_j, j_hi - h_j)
+    j_c0 = clip(0.0, j_lo + h_j, j_hi - h_j)
     j_b = share * ca.fmin(j_hi - j_c0, j_c0 - j_lo)
     h_a = 0.25 * ca.fmax(a_hi - a_lo, LIMIT_FLOORS["a"])
-    a_c0 = _clip(0.0, a_lo + h_a, a_hi - h_a)
+    a_c0 = clip(0.0, a_lo + h_a, a_hi - h_a)
     return h_j, j_b, share * ca.fmin(a_hi - a_c0, a_c0 - a_lo)
 
 
@@ -247,7 +244,7 @@ def track(
     h_j, j_b, a_share = _authority(lim, BRAKE_SHARE)
 
     def centre(j: Any) -> Any:
-        return _clip(j, j_lo + h_j, j_hi - h_j)
+        return clip(j, j_lo + h_j, j_hi - h_j)
 
     a_b = ca.fmin(a_share, ca.sqrt(j_b * ca.fmax(ca.fabs(v_g - v_t), BRAKE_SPEED_FLOOR_M_PER_S)))
     e_z = z_t - z_g
@@ -258,7 +255,7 @@ def track(
     # flow it needs): its own velocity, and a catch-up speed beyond it, are inside the limits
     v_min = ca.fmin(ca.fmin(lim.v_lo, -LIMIT_FLOORS["v"]), v_t - CATCH_UP_M_PER_S)
     v_max = ca.fmax(ca.fmax(lim.v_hi, LIMIT_FLOORS["v"]), v_t + CATCH_UP_M_PER_S)
-    v_des = _clip(v_lin, v_min, v_max)
+    v_des = clip(v_lin, v_min, v_max)
     free = v_des == v_lin
     a_des = ca.if_else(free, a_t + a_b / root * (v_t - v_g), 0.0)
     # the range's ends: toward an end no faster than the same braking curve stops at it (a
@@ -269,7 +266,7 @@ def track(
     at_hi = v_des > w.hi
     a_des = ca.if_else(at_lo, -w.slope_lo * v_g, ca.if_else(at_hi, -w.slope_hi * v_g, a_des))
     v_des = ca.if_else(at_lo, w.lo, ca.if_else(at_hi, w.hi, v_des))
-    a_des = _clip(a_des, a_lo, a_hi)
+    a_des = clip(a_des, a_lo, a_hi)
     free = ca.logic_and(free, v_des == v_lin)
     # the target's jerk is fed forward only once the governed reference has joined it
     near = ca.logic_and(free, ca.fabs(e_z) <= NEAR_M)
@@ -277,4 +274,4 @@ def track(
     j_u = ca.fmin(j_hi - j_c, j_c - j_lo)
     e_a = a_g - a_des
     u = zanasi_jerk(v_g - v_des, e_a, INNER_ACCEL_FACTOR * a_b, j_u, j_c - j_lo, j_hi - j_c, T)
-    return _clip(j_c + u, j_lo, j_hi)
+    return clip(j_c + u, j_lo, j_hi)

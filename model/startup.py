@@ -33,6 +33,7 @@ import casadi as ca
 
 from pamgen.model.controller_state import corrected_pressure
 from pamgen.model.force_control import inverse_flow
+from pamgen.model.logic import any_of
 from pamgen.model.muscle import piston_area
 from pamgen.model.plant import equilibrium_pressure_expr
 from pamgen.model.supervision import start_checks
@@ -51,22 +52,6 @@ TIMEOUT_S = 10.0
 GOAL_BISECTION_STEPS = 40
 #: a flow this small counts as none when the valve's full flow is divided by (kg/s)
 _FLOW_FLOOR = 1.0e-12
-
-
-def all_of(flags: list[Any]) -> Any:
-    """The logical and of CasADi flags."""
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_and(out, f)
-    return out
-
-
-def any_of(flags: list[Any]) -> Any:
-    """The logical or of CasADi flags."""
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_or(out, f)
-    return out
 
 
 def readings_valid(prm: Any, z: Any, p: Any) -> Any:

@@ -47,11 +47,10 @@ from pamgen.model.controller_state import corrected_pressure, initial_state
 from pamgen.model.fastmath import tanh_rational
 from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
 from pamgen.model.gains import split_gains
+from pamgen.model.logic import all_of, any_of, clip
 from pamgen.model.muscle import piston_area
 from pamgen.model.startup import (
     NOISE_SIGMA_MARGIN,
-    all_of,
-    any_of,
     flow_voltage,
     hold_pressure,
     loop_gains,
@@ -111,10 +110,6 @@ def _pick(cases: list[tuple[Any, Any]], default: Any) -> Any:
     return out
 
 
-def _clip(x: Any, lo: Any, hi: Any) -> Any:
-    return ca.fmin(ca.fmax(x, lo), hi)
-
-
 def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str, Any]:
     """Symbolic body of ``startup_update`` (module docstring); returns named outputs."""
     S = {s.name: st[i] for i, s in enumerate(ss.STATE)}
@@ -136,8 +131,8 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     inn = ca.if_else(valid, z - zb, 0.0)
     fresh = ca.logic_and(_is(ph, P["START"]), k_ph < 0.5)
     zh = ca.if_else(fresh, z, zb + L[0] * inn)
-    vh = ca.if_else(fresh, 0.0, _clip(vb + L[1] * inn, -v_pl, v_pl))
-    ah = ca.if_else(fresh, 0.0, _clip(S["zddot_hat_m_per_s2"] + L[2] * inn, -a_pl, a_pl))
+    vh = ca.if_else(fresh, 0.0, clip(vb + L[1] * inn, -v_pl, v_pl))
+    ah = ca.if_else(fresh, 0.0, clip(S["zddot_hat_m_per_s2"] + L[2] * inn, -a_pl, a_pl))
     z_start = ca.if_else(fresh, z, S["z_start_m"])
     # never ask for more than pressure_max, or than the muscle held at the start (a load that
     # hangs above pressure_max is lowered on the air it has, not dropped to the limit)
@@ -150,7 +145,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     p_eq, band = hold_pressure(prm, z), rest_band(prm, z)
     v_lift = ca.fmax(ca.fmin(C["lift_speed_m_per_s"], c.range_return_speed_m_per_s), 0.0)
     a_lift = v_lift / LIFT_ACCEL_TIME_S
-    goal = _clip(z, C["z_goal_min_m"], ca.fmax(C["z_goal_max_m"], C["z_goal_min_m"]))
+    goal = clip(z, C["z_goal_min_m"], ca.fmax(C["z_goal_max_m"], C["z_goal_min_m"]))
     braked_rig = C["brake_fitted"] > 0.5
     moving = ca.fabs(vh) > MOVING_SPEED
     p_tol = NOISE_SIGMA_MARGIN * prm.sensors.pressure_noise_Pa + PRESSURE_TOL_FLOOR_PA
@@ -165,7 +160,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
         )
 
     # entering the position loop: reference at the estimate, integral at the measured force
-    v_in = _clip(vh, -v_lift, v_lift)
+    v_in = clip(vh, -v_lift, v_lift)
     loop_in = {"z_ref": zh, "v_ref": v_in, "f_int": f_meas - weight(v_in), "z_goal": goal}
     lift_force0 = PRELOAD_SHARE * (m * ld.gravity_m_per_s2 + ld.coulomb_friction_N)
 
@@ -198,7 +193,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
         P["MOVE"],
     )
     bits["FAULT_PRESSURE_BAND"] = ca.logic_and(_is(ph, P["START"]), _is(start_next, FAULT))
-    p_hold = _clip(p_eq, c.pressure_min_Pa, ceiling)
+    p_hold = clip(p_eq, c.pressure_min_Pa, ceiling)
     start = {
         **keep,
         "p_target": p_hold,
@@ -267,7 +262,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     dz = S["z_goal_m"] - S["z_ref_m"]
     lag = ca.fabs(S["z_ref_m"] - zh) > MOVE_LAG_M
     v_des = ca.if_else(lag, 0.0, ca.sign(dz) * ca.fmin(v_lift, ca.sqrt(2.0 * a_lift * ca.fabs(dz))))
-    dv = _clip(v_des - S["zdot_ref_m_per_s"], -a_lift * T, a_lift * T)
+    dv = clip(v_des - S["zdot_ref_m_per_s"], -a_lift * T, a_lift * T)
     v_mv = S["zdot_ref_m_per_s"] + dv
     z_mv = S["z_ref_m"] + 0.5 * T * (S["zdot_ref_m_per_s"] + v_mv)
     dz_n = S["z_goal_m"] - z_mv
@@ -328,7 +323,7 @@ def startup_sample(prm: Any, gains: Any, cfg: Any, st: Any, y: Any) -> dict[str,
     e = new["z_ref"] - zh
     f_des = new["f_int"] + weight(new["v_ref"]) + m * (a_ref + kv * (new["v_ref"] - vh) + kp * e)
     p_raw = desired_pressure(f_des, z, prm)
-    p_des = _clip(p_raw, c.pressure_min_Pa, ceiling)
+    p_des = clip(p_raw, c.pressure_min_Pa, ceiling)
     free = ca.logic_and(p_raw >= c.pressure_min_Pa, p_raw <= ceiling)
     integrate = ca.logic_and(looping, free)
     new["f_int"] = ca.if_else(integrate, new["f_int"] + T * m * ki * e, new["f_int"])

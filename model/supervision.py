@@ -38,6 +38,7 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model.gains import numeric_gains
+from pamgen.model.logic import all_of, any_of
 from pamgen.model.muscle import piston_area
 from pamgen.model.symbols import numeric_view
 
@@ -462,17 +463,10 @@ def next_mode(prm: Any, mode: Any, p_fault: Any, z_fault: Any) -> Any:
     """
     s = prm.supervision
     any_fault = ca.logic_or(p_fault, z_fault)
-    hold = _any_of([ca.logic_and(p_fault, z_fault), s.reaction > 0.5, mode > 1.5])
+    hold = any_of([ca.logic_and(p_fault, z_fault), s.reaction > 0.5, mode > 1.5])
     on_fault = ca.if_else(hold, SAFE_HOLD, STOPPING)
     running = ca.if_else(any_fault, on_fault, TRACKING)
     return ca.if_else(mode > 2.5, NOT_STARTED, running)
-
-
-def _any_of(flags: list[Any]) -> Any:
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_or(out, f)
-    return out
 
 
 def start_checks(prm: Any, z: Any, p: Any, v0: Any, a0: Any, braked: Any) -> dict[str, Any]:
@@ -505,16 +499,9 @@ def start_checks(prm: Any, z: Any, p: Any, v0: Any, a0: Any, braked: Any) -> dic
     weight = ld.mass_kg * ld.gravity_m_per_s2
     force = (p - gas.ambient_pressure_Pa) * piston_area(z, prm)
     off_band = ca.logic_not(ca.fabs(force - weight) <= prm.supervision.hold_band * weight)
-    check_band = _all_of([at_rest, braked == 0.0, p_ok, z_ok])
+    check_band = all_of([at_rest, braked == 0.0, p_ok, z_ok])
     return {
         "P_INVALID": ca.logic_not(p_ok),
         "Z_INVALID": ca.logic_not(z_ok),
         "HOLD_BAND": ca.logic_and(check_band, off_band),
     }
-
-
-def _all_of(flags: list[Any]) -> Any:
-    out = flags[0]
-    for f in flags[1:]:
-        out = ca.logic_and(out, f)
-    return out
