@@ -227,9 +227,25 @@ def print_kernel(
         lines.append(f"{pad}}}")
         return count
 
-    def emit_blocks(after: int) -> int:
-        return sum(emit_region(r, "") for r in blocks.get(after, []))
+    def store(k: int) -> None:
+        """The store of output instruction ``k`` (after its aliased input's read, if any)."""
+        o = outs[k]
+        text = f"{outputs[o[0]][o[1]]} = {ex.real(ins[k][0])};"
+        alias = (inplace[o[0]], o[1]) if o[0] in inplace else None
+        if alias in pending_reads:
+            deferred.setdefault(alias, []).append(text)
+        else:
+            lines.append(text)
 
+    early = _early_stores(an, regions, folded, in_region, len(trace))
+
+    def emit_blocks(after: int) -> int:
+        count = sum(emit_region(r, "") for r in blocks.get(after, []))
+        for k in early.get(after, []):
+            store(k)
+        return count
+
+    moved = {k for ks in early.values() for k in ks}
     n_ops += emit_blocks(-1)
     for k in range(n):
         op, a, o = ops[k], ins[k], outs[k]
@@ -237,7 +253,7 @@ def print_kernel(
             if k not in in_region:
                 n_ops += emit_blocks(k)
             continue
-        if op == ca.OP_CONST:
+        if op == ca.OP_CONST or k in moved:
             n_ops += emit_blocks(k)
             continue
         if op == ca.OP_INPUT:
@@ -255,12 +271,7 @@ def print_kernel(
             n_ops += emit_blocks(k)
             continue
         if op == ca.OP_OUTPUT:
-            store = f"{outputs[o[0]][o[1]]} = {ex.real(a[0])};"
-            alias = (inplace[o[0]], o[1]) if o[0] in inplace else None
-            if alias in pending_reads:
-                deferred.setdefault(alias, []).append(store)
-            else:
-                lines.append(store)
+            store(k)
             n_ops += emit_blocks(k)
             continue
         if o[0] in an.live:
@@ -273,6 +284,43 @@ def print_kernel(
         waiting = ", ".join(f"{fn.name_in(i)}[{j}]" for i, j in sorted(deferred))
         raise PrinterError(f"{fn.name()}: stores wait for reads of {waiting} that never came")
     return PrintedKernel(lines, n_ops, frozenset(used))
+
+
+def _early_stores(
+    an: Analysis,
+    regions: Sequence[Region],
+    folded: dict[int, tuple[int | None, int | None, Region]],
+    in_region: set[int],
+    n_trace: int,
+) -> dict[int, list[int]]:
+    """Output stores to emit as soon as their value is final: ``{point: [output instruction]}``.
+
+    CasADi orders an output's store after the work of every earlier output, so a value final
+    early (a diagnostic, a status flag) would stay live across the rest of the step.  Its
+    store moves to just after the instruction that computes it, or after the guarded block
+    that assigns it (a region's export, a folded select); a store of an input or a constant
+    stays where it is.  A store into an in-place field still waits for that field's read.
+    """
+    n = len(an.ops)
+    producer = {an.outs[k][0]: k for k in range(n) if an.ops[k] != ca.OP_OUTPUT}
+    host = {m: r.after for r in regions for m in r.members}
+    host.update({m: r.after for r in regions for kid in r.children for m in kid.members})
+    early: dict[int, list[int]] = {}
+    for k in range(n):
+        if an.ops[k] != ca.OP_OUTPUT or an.outs[k][0] < n_trace:
+            continue
+        m = producer.get(an.args[k][0])
+        if m is None or an.ops[m] in (ca.OP_INPUT, ca.OP_CONST):
+            continue
+        if m in folded:
+            point = folded[m][2].after
+        elif m in in_region:
+            point = host[m]
+        else:
+            point = m
+        if point < k:
+            early.setdefault(point, []).append(k)
+    return early
 
 
 #: the section of the work after the last traced value (stores of the outputs)

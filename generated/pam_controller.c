@@ -263,11 +263,13 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     state->z_ref_prev_m = w251;
     state->p_pred_Pa = w253;
     state->z_age = w257;
+    state->z_meas_prev_m = w259;
+    state->p_allow_Pa = w261;
+    state->u_cmd_V = w270;
+    state->u_spool_V = w270;
     state->p_age = PAM_R(0.0);
     state->hys_dir = PAM_R(0.0);
-    state->z_meas_prev_m = w259;
     state->z_frozen_n = PAM_R(0.0);
-    state->p_allow_Pa = w261;
     state->p_rate_env_Pa_per_s = PAM_R(0.0);
     state->p_cusum_hi_Pa = PAM_R(0.0);
     state->p_cusum_lo_Pa = PAM_R(0.0);
@@ -281,8 +283,6 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w268 = PAM_SELECT(w101, PAM_R(3.0), PAM_R(0.0));
     state->sup_mode = w268;
     state->stop_v_m_per_s = PAM_R(0.0);
-    state->u_cmd_V = w270;
-    state->u_spool_V = w270;
     state->p_step_flow_Pa = PAM_R(0.0);
     state->p_step_in_Pa = PAM_R(0.0);
     state->p_step_out_Pa = PAM_R(0.0);
@@ -307,12 +307,12 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w294 = PAM_SELECT(w286, w288, w292);
     const pam_real w296 = PAM_SELECT(w282, ref->z_m, w294);
     state->z_gov_m = w296;
+    state->z_lowpass_m = w296;
     const pam_real w297 = PAM_SELECT(w282, ref->zdot_m_per_s, PAM_R(0.0));
     state->zdot_gov_m_per_s = w297;
+    state->zdot_lowpass_m_per_s = w297;
     const pam_real w298 = PAM_SELECT(w282, ref->zddot_m_per_s2, PAM_R(0.0));
     state->zddot_gov_m_per_s2 = w298;
-    state->z_lowpass_m = w296;
-    state->zdot_lowpass_m_per_s = w297;
     state->gov_blend = PAM_R(1.0);
     state->fit_time_s = PAM_R(0.5);
     const pam_real w299 = PAM_SELECT(w28, PAM_R(2.0), PAM_R(0.0));
@@ -1004,6 +1004,9 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         w830 = w809;
         w833 = w817;
     }
+    state_next->z_gov_m = w827;
+    state_next->zdot_gov_m_per_s = w830;
+    state_next->zddot_gov_m_per_s2 = w833;
     const pam_real w802 = PAM_SELECT(w441, w798, ref->z_m);
     ref_gov->z_m = w802;
     const pam_real w812 = PAM_SELECT(w441, w809, ref->zdot_m_per_s);
@@ -1012,9 +1015,6 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     ref_gov->zddot_m_per_s2 = w820;
     const pam_real w823 = PAM_SELECT(w441, w794, ref->zdddot_m_per_s3);
     ref_gov->zdddot_m_per_s3 = w823;
-    state_next->z_gov_m = w827;
-    state_next->zdot_gov_m_per_s = w830;
-    state_next->zddot_gov_m_per_s2 = w833;
     const bool w834 = PAM_OR(w437, w455);
     const bool w835 = PAM_OR(w834, w456);
     const pam_real w838 = prm->controller_sample_period_s * w37;
@@ -1094,12 +1094,12 @@ void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *ga
     const pam_real w35 = PAM_SELECT(w26, w28, w33);
     const pam_real w37 = PAM_SELECT(w20, ref->z_m, w35);
     state->z_gov_m = w37;
+    state->z_lowpass_m = w37;
     const pam_real w38 = PAM_SELECT(w20, ref->zdot_m_per_s, PAM_R(0.0));
     state->zdot_gov_m_per_s = w38;
+    state->zdot_lowpass_m_per_s = w38;
     const pam_real w39 = PAM_SELECT(w20, ref->zddot_m_per_s2, PAM_R(0.0));
     state->zddot_gov_m_per_s2 = w39;
-    state->z_lowpass_m = w37;
-    state->zdot_lowpass_m_per_s = w38;
     state->gov_blend = PAM_R(1.0);
     state->fit_time_s = PAM_R(0.5);
 }
@@ -1432,12 +1432,12 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w371 = PAM_SELECT(w363, w365, w369);
     const pam_real w373 = PAM_SELECT(w359, ref->z_m, w371);
     state_next->z_gov_m = w373;
+    state_next->z_lowpass_m = w373;
     const pam_real w374 = PAM_SELECT(w359, ref->zdot_m_per_s, PAM_R(0.0));
     state_next->zdot_gov_m_per_s = w374;
+    state_next->zdot_lowpass_m_per_s = w374;
     const pam_real w375 = PAM_SELECT(w359, ref->zddot_m_per_s2, PAM_R(0.0));
     state_next->zddot_gov_m_per_s2 = w375;
-    state_next->z_lowpass_m = w373;
-    state_next->zdot_lowpass_m_per_s = w374;
     state_next->gov_blend = PAM_R(1.0);
     state_next->fit_time_s = PAM_R(0.5);
     const pam_real w376 = PAM_SELECT(w37, PAM_R(2.0), PAM_R(0.0));
@@ -1784,6 +1784,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w596 = w593;
         w602 = w599;
     }
+    state_next->u_cmd_V = w467;
     /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
     const pam_real w322 = PAM_SELECT(ref_ok, w135, w320);
     const pam_real w323 = meas->z_m - w322;
@@ -1817,6 +1818,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w376 = w363 + PAM_R(1.0);
     const pam_real w377 = PAM_FMIN(w376, PAM_R(1000000.0));
     const pam_real w378 = PAM_SELECT(z_frozen, w377, PAM_R(0.0));
+    state_next->z_frozen_n = w378;
     const bool w379 = gains->derived[27] <= w378;
     const bool z_fault = PAM_OR(w374, w379);
     const pam_real w381 = meas->z_m - gains->derived[6];
@@ -1871,6 +1873,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w452 = PAM_FMIN(w451, gains->plaus[1]);
     const pam_real w454 = PAM_SELECT(w409, w420, w452);
     const pam_real w456 = PAM_SELECT(z_fault, w333, w454);
+    state_next->zdot_hat_m_per_s = w456;
     const pam_real zdot_hat_m_per_s = PAM_SELECT(z_fault, w420, w456);
     /* --- Pressure supervision: residual against the model (model.supervision) --- */
     const pam_real w471 = w470 - w467;
@@ -1925,6 +1928,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w543 = w516 + PAM_R(1.0);
     const pam_real w544 = PAM_FMIN(w543, PAM_R(1000000.0));
     const pam_real w545 = PAM_SELECT(w542, w544, PAM_R(0.0));
+    state_next->p_age = w545;
     const bool w546 = gains->derived[40] <= w545;
     const bool w547 = PAM_OR(w536, w546);
     const bool p_fault = PAM_OR(w498, w547);
@@ -1950,6 +1954,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w581 = PAM_SELECT(w576, PAM_R(2.0), PAM_R(1.0));
     const pam_real w582 = PAM_SELECT(w570, w581, PAM_R(0.0));
     const pam_real sup_mode_next = PAM_SELECT(w566, PAM_R(3.0), w582);
+    state_next->sup_mode = sup_mode_next;
     const bool w585 = PAM_R(2.0) <= sup_mode_next;
     const bool w586 = PAM_AND(z_finite, w505);
     const bool w587 = !w586;
@@ -2209,6 +2214,19 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w1022 = F_dis_hat_N;
         w1023 = zdot_hat_m_per_s;
     }
+    coords[0] = w919;
+    coords[1] = w920;
+    coords[2] = w921;
+    coords[3] = w922;
+    state_next->p_step_flow_Pa = w885;
+    out->force_cmd_N = w1016;
+    out->force_des_N = w1017;
+    out->pressure_des_Pa = w1018;
+    out->pressure_rate_cmd_Pa_per_s = w1019;
+    out->mass_flow_des_kg_per_s = w1020;
+    out->force_est_N = w1021;
+    out->dist_est_N = w1022;
+    out->vel_est_m_per_s = w1023;
     /* --- Anti-windup: the force the actuator can deliver (back-calculation) --- */
     const pam_real w794 = PAM_FMAX(mdot_ctrl_kg_per_s, w681);
     const pam_real w795 = PAM_FMIN(w794, w657);
@@ -2224,6 +2242,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real F_eff_N = w804 - F_com_N;
     /* --- Bounded return into the operating range; flow and direct voltage --- */
     const pam_real u_direct_V = PAM_SELECT(range_return, w856, prm->valve_safe_voltage_V);
+    *u_direct = u_direct_V;
     /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
     const pam_real w861 = gains->obs_phi[0] * w596;
     const pam_real w863 = gains->obs_phi[1] * w602;
@@ -2247,12 +2266,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w891 = p_used_Pa + w890;
     const pam_real w892 = PAM_FMAX(w891, prm->gas_ambient_pressure_Pa);
     const pam_real p_next_Pa = PAM_FMIN(w892, prm->gas_supply_pressure_Pa);
-    coords[0] = w919;
-    coords[1] = w920;
-    coords[2] = w921;
-    coords[3] = w922;
+    state_next->p_pred_Pa = p_next_Pa;
     /* --- Outputs --- */
     const bool w923 = PAM_OR(w590, range_return);
+    *direct = PAM_SELECT(w923, PAM_R(1.0), PAM_R(0.0));
     const bool w924 = PAM_OR(w923, z_fault);
     const pam_real w928 = PAM_SELECT(w924, w596, rho_dis_next_N);
     state_next->rho_dis_N = w928;
@@ -2270,7 +2287,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w948 = w947 - z_used_m;
     const pam_real w952 = PAM_SELECT(w933, w948, w946);
     state_next->z_err_hat_m = w952;
-    state_next->zdot_hat_m_per_s = w456;
     const pam_real w953 = PAM_SELECT(ref_ok, w153, PAM_R(0.0));
     const pam_real w957 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
     const pam_real w958 = PAM_SELECT(w132, w957, PAM_R(0.0));
@@ -2288,16 +2304,13 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     state_next->zddot_hat_m_per_s2 = w974;
     const pam_real w977 = PAM_SELECT(w933, z_used_m, w322);
     state_next->z_ref_prev_m = w977;
-    state_next->p_pred_Pa = p_next_Pa;
     const pam_real w980 = PAM_FMIN(w402, PAM_R(1000000.0));
     const pam_real w981 = PAM_SELECT(w412, w980, PAM_R(0.0));
     const pam_real w983 = PAM_SELECT(w588, w390, w981);
     state_next->z_age = w983;
-    state_next->p_age = w545;
     state_next->hys_dir = PAM_R(0.0);
     const pam_real w986 = PAM_SELECT(z_finite, meas->z_m, w352);
     state_next->z_meas_prev_m = w986;
-    state_next->z_frozen_n = w378;
     const pam_real w987 = PAM_SELECT(w542, w512, PAM_R(0.0));
     const pam_real w989 = p_next_Pa - p_used_Pa;
     const pam_real w990 = PAM_FABS(w989);
@@ -2320,29 +2333,18 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     state_next->p_fault = w1003;
     const pam_real w1004 = PAM_SELECT(z_fault, PAM_R(1.0), PAM_R(0.0));
     state_next->z_fault = w1004;
-    state_next->sup_mode = sup_mode_next;
     const pam_real w1005 = PAM_FMAX(zdot_hat_m_per_s, gains->derived[31]);
     const pam_real w1006 = PAM_FMIN(w1005, gains->plaus[1]);
     const pam_real w1009 = PAM_SELECT(w933, w1006, w142);
     const pam_real w1010 = PAM_SELECT(w932, w1009, PAM_R(0.0));
     state_next->stop_v_m_per_s = w1010;
-    state_next->u_cmd_V = w467;
     const pam_real w1012 = gains->derived[32] * w471;
     const pam_real w1013 = w467 + w1012;
     state_next->u_spool_V = w1013;
-    state_next->p_step_flow_Pa = w885;
     const pam_real w1014 = p_step_per_flow_Pa_s_per_kg * w657;
     state_next->p_step_in_Pa = w1014;
     const pam_real w1015 = p_step_per_flow_Pa_s_per_kg * w681;
     state_next->p_step_out_Pa = w1015;
-    out->force_cmd_N = w1016;
-    out->force_des_N = w1017;
-    out->pressure_des_Pa = w1018;
-    out->pressure_rate_cmd_Pa_per_s = w1019;
-    out->mass_flow_des_kg_per_s = w1020;
-    out->force_est_N = w1021;
-    out->dist_est_N = w1022;
-    out->vel_est_m_per_s = w1023;
     const bool w1024 = w752 < prm->controller_pressure_min_Pa;
     const bool w1025 = prm->controller_pressure_max_Pa < w752;
     const bool w1026 = PAM_OR(w1024, w1025);
@@ -2387,8 +2389,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const unsigned int w1075 = w1074 ? 8192u : 0u;
     const unsigned int w1076 = w1069 | w1075;
     *status = (pam_real)w1076;
-    *direct = PAM_SELECT(w923, PAM_R(1.0), PAM_R(0.0));
-    *u_direct = u_direct_V;
 }
 
 /**

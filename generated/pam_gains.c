@@ -530,6 +530,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
     const pam_real w455 = PAM_FABS(w454);
     const pam_real w456 = PAM_FMAX(w401, w455);
     const pam_real w457 = PAM_R(1.5) * w456;
+    gains->plaus[3] = w457;
     const pam_real w458 = w334 * w457;
     const pam_real w460 = prm->muscle_volume_coeffs[3] * prm->controller_z_min_m;
     const pam_real w462 = w460 + prm->muscle_volume_coeffs[2];
@@ -598,7 +599,6 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
     const pam_real w527 = w526 * w317;
     const pam_real w528 = w527 / w319;
     gains->plaus[2] = w528;
-    gains->plaus[3] = w457;
     const pam_real w529 = w528 + w528;
     const pam_real w530 = prm->controller_sample_period_s * prm->controller_sample_period_s;
     const pam_real w531 = prm->controller_sample_period_s * w530;

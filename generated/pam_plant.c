@@ -1186,6 +1186,7 @@ void pam_truth_dp54_step(const pam_params_t *prm, const pam_real derived[PAM_N_T
     const pam_real w481 = w257 + w480;
     const pam_real w482 = w41 * w481;
     const pam_real w483 = x[3] - w482;
+    x_next[3] = w483;
     const pam_real w484 = w483 - prm->valve_zero_shift_V;
     const pam_real w485 = w484 - prm->valve_deadzone_halfwidth_V;
     const pam_real w486 = PAM_FMAX(w485, PAM_R(0.0));
@@ -1324,7 +1325,7 @@ void pam_truth_dp54_step(const pam_params_t *prm, const pam_real derived[PAM_N_T
     const pam_real w617 = h_s * w616;
     const pam_real w618 = x[2] + w617;
     x_next[2] = w618;
-    x_next[3] = w483;
+    k_next[1] = w618;
     const pam_real w619 = prm->muscle_volume_coeffs[3] * w587;
     const pam_real w620 = w619 + prm->muscle_volume_coeffs[2];
     const pam_real w621 = w620 * w587;
@@ -1370,7 +1371,6 @@ void pam_truth_dp54_step(const pam_params_t *prm, const pam_real derived[PAM_N_T
     const pam_real w661 = w654 - w660;
     const pam_real w662 = w625 * w661;
     k_next[0] = w662;
-    k_next[1] = w618;
     const pam_real w663 = w576 - prm->gas_ambient_pressure_Pa;
     const pam_real w664 = prm->muscle_area_coeffs[5] * w587;
     const pam_real w665 = w664 + prm->muscle_area_coeffs[4];

@@ -859,6 +859,7 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w42 = w40 + PAM_R(1.0);
     const pam_real w44 = PAM_FMIN(w42, PAM_R(10000000.0));
     const pam_real w48 = PAM_SELECT(w35, w44, w40);
+    state_next->samples = w48;
     const pam_real w49 = w48 * prm->controller_sample_period_s;
     const bool w50 = w39 <= w49;
     const bool w51 = PAM_AND(w35, w50);
@@ -897,6 +898,7 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const bool w100 = !w62;
     const pam_real w101 = state->p_ceiling_Pa;
     const pam_real w103 = PAM_SELECT(w62, w98, w101);
+    state_next->p_ceiling_Pa = w103;
     const pam_real w104 = state->p_target_Pa;
     const pam_real w106 = w57 + w57;
     const pam_real w107 = w60 + PAM_R(1.0);
@@ -993,6 +995,8 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
         const pam_real w235 = PAM_SELECT(w181, PAM_R(2.0), w233);
         w236 = w235;
     }
+    state_next->zdot_hat_m_per_s = w218;
+    out->vel_est_m_per_s = w218;
     const pam_real w238 = PAM_SELECT(w90, PAM_R(1.0), w236);
     const bool w239 = PAM_R(7.5) < w238;
     const bool w240 = w238 < PAM_R(8.5);
@@ -1033,6 +1037,7 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const bool w283 = PAM_AND(w35, w91);
     const pam_real w285 = state->z_start_m;
     const pam_real w287 = PAM_SELECT(w62, meas->z_m, w285);
+    state_next->z_start_m = w287;
     const pam_real w288 = PAM_FMAX(prm->controller_z_max_m, w287);
     const pam_real w290 = w288 + PAM_R(0.001);
     const bool w291 = w290 < meas->z_m;
@@ -1099,6 +1104,7 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w356 = PAM_SELECT(w91, w355, PAM_R(0.0));
     const pam_real w357 = w209 + w356;
     const pam_real w359 = PAM_SELECT(w62, meas->z_m, w357);
+    state_next->z_hat_m = w359;
     const pam_real w360 = w350 - w359;
     const pam_real w361 = PAM_FABS(w360);
     const bool w362 = PAM_R(0.0005) < w361;
@@ -1143,7 +1149,7 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w417 = PAM_SELECT(w171, w1, w415);
     const pam_real w419 = PAM_SELECT(w299, PAM_R(8.0), w417);
     state_next->phase = w419;
-    state_next->samples = w48;
+    out->phase = w419;
     const pam_real w420 = w1 - PAM_R(0.5);
     const bool w421 = w420 < w419;
     const pam_real w422 = w1 + PAM_R(0.5);
@@ -1152,8 +1158,6 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w425 = PAM_FMIN(w107, PAM_R(10000000.0));
     const pam_real w426 = PAM_SELECT(w424, w425, PAM_R(0.0));
     state_next->phase_samples = w426;
-    state_next->z_hat_m = w359;
-    state_next->zdot_hat_m_per_s = w218;
     const pam_real w428 = gains->vel_gain[2] * w210;
     const pam_real w429 = PAM_SELECT(w91, w428, PAM_R(0.0));
     const pam_real w430 = w200 + w429;
@@ -1328,7 +1332,6 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w704 = PAM_SELECT(w5, w680, w702);
     const pam_real w706 = PAM_SELECT(w171, w104, w704);
     state_next->p_target_Pa = w706;
-    state_next->p_ceiling_Pa = w103;
     const bool w710 = PAM_R(2.5) < w321;
     const bool w711 = w321 < PAM_R(3.5);
     const bool w712 = PAM_AND(w710, w711);
@@ -1361,7 +1364,7 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w778 = PAM_SELECT(w5, w752, w776);
     const pam_real w780 = PAM_SELECT(w171, w245, w778);
     state_next->z_goal_m = w780;
-    state_next->z_start_m = w287;
+    out->z_hold_m = w780;
     const pam_real w805 = PAM_SELECT(w171, w135, w803);
     state_next->probes = w805;
     const pam_real w822 = PAM_SELECT(w172, w821, PAM_R(0.0));
@@ -1584,13 +1587,10 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const bool w1068 = PAM_AND(w181, w1067);
     const pam_real w1069 = PAM_SELECT(w1068, PAM_R(1.0), PAM_R(0.0));
     out->brake = w1069;
-    out->phase = w419;
-    out->z_hold_m = w780;
     const pam_real w1073 = PAM_SELECT(w522, w878, w1071);
     out->pressure_des_Pa = w1073;
     const pam_real w1074 = PAM_SELECT(w522, w661, PAM_R(0.0));
     out->force_des_N = w1074;
-    out->vel_est_m_per_s = w218;
     const bool w1075 = PAM_R(6.5) < w419;
     const bool w1076 = w419 < PAM_R(7.5);
     const bool w1077 = PAM_AND(w1075, w1076);

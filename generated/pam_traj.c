@@ -302,6 +302,7 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w291 = w220 * w290;
     const pam_real w295 = PAM_SELECT(w30, z1_m, w5);
     const pam_real w299 = PAM_SELECT(w159, w295, w5);
+    plan[45] = w299;
     const pam_real w300 = w299 - w197;
     const bool w301 = w291 <= w300;
     const pam_real w305 = PAM_SELECT(w301, PAM_R(1.0), (-PAM_R(1.0)));
@@ -2083,6 +2084,7 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w2315 = w306 * w2299;
     const pam_real w2316 = w209 + w2315;
     plan[18] = w2316;
+    plan[23] = w2316;
     plan[19] = PAM_R(0.0);
     const pam_real w2317 = w2295 - w2298;
     const pam_real w2318 = PAM_FMAX(w2317, PAM_R(0.0));
@@ -2097,7 +2099,6 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w2325 = w2318 * w2316;
     const pam_real w2326 = w2314 + w2325;
     plan[22] = w2326;
-    plan[23] = w2316;
     const pam_real w2327 = w305 * w72;
     const pam_real w2328 = -w2327;
     plan[24] = w2328;
@@ -2205,6 +2206,7 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w2436 = w2316 - w2435;
     const pam_real w2437 = PAM_SELECT(w2434, w2436, PAM_R(0.0));
     plan[28] = w2437;
+    plan[33] = w2437;
     plan[29] = PAM_R(0.0);
     const pam_real w2438 = w2358 + w2422;
     plan[30] = w2438;
@@ -2222,7 +2224,6 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w2449 = PAM_SELECT(w2434, w2448, PAM_R(0.0));
     const pam_real w2450 = w2433 + w2449;
     plan[32] = w2450;
-    plan[33] = w2437;
     const pam_real w2451 = w305 * w72;
     const pam_real w2452 = -w2451;
     plan[34] = w2452;
@@ -2260,6 +2261,7 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w2481 = PAM_SELECT(w474, w2480, PAM_R(0.0));
     const pam_real w2482 = w2437 + w2481;
     plan[38] = w2482;
+    plan[43] = w2482;
     plan[39] = PAM_R(0.0);
     const pam_real w2483 = PAM_SELECT(w2347, w2395, PAM_R(0.0));
     const pam_real w2484 = w2457 + w2483;
@@ -2276,10 +2278,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w2493 = PAM_SELECT(w2347, w2492, PAM_R(0.0));
     const pam_real w2494 = w2478 + w2493;
     plan[42] = w2494;
-    plan[43] = w2482;
     const pam_real w2495 = w305 * w72;
     plan[44] = w2495;
-    plan[45] = w299;
     const pam_real w2496 = w2484 + w2408;
     plan[46] = w2496;
     const bool w2497 = PAM_AND(w30, w159);
@@ -2652,6 +2652,7 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w372 = w307 * w371;
     const pam_real w376 = PAM_SELECT(w35, z1_m, w5);
     const pam_real w380 = PAM_SELECT(w240, w376, w5);
+    plan[45] = w380;
     const pam_real w381 = w380 - w288;
     const bool w382 = w372 <= w381;
     const pam_real w386 = PAM_SELECT(w382, PAM_R(1.0), (-PAM_R(1.0)));
@@ -4427,6 +4428,7 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w2390 = w387 * w2374;
     const pam_real w2391 = w296 + w2390;
     plan[18] = w2391;
+    plan[23] = w2391;
     plan[19] = PAM_R(0.0);
     const pam_real w2392 = w2370 - w2373;
     const pam_real w2393 = PAM_FMAX(w2392, PAM_R(0.0));
@@ -4441,7 +4443,6 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w2400 = w2393 * w2391;
     const pam_real w2401 = w2389 + w2400;
     plan[22] = w2401;
-    plan[23] = w2391;
     const pam_real w2402 = w386 * w59;
     const pam_real w2403 = -w2402;
     plan[24] = w2403;
@@ -4549,6 +4550,7 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w2511 = w2391 - w2510;
     const pam_real w2512 = PAM_SELECT(w2509, w2511, PAM_R(0.0));
     plan[28] = w2512;
+    plan[33] = w2512;
     plan[29] = PAM_R(0.0);
     const pam_real w2513 = w2433 + w2497;
     plan[30] = w2513;
@@ -4566,7 +4568,6 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w2524 = PAM_SELECT(w2509, w2523, PAM_R(0.0));
     const pam_real w2525 = w2508 + w2524;
     plan[32] = w2525;
-    plan[33] = w2512;
     const pam_real w2526 = w386 * w59;
     const pam_real w2527 = -w2526;
     plan[34] = w2527;
@@ -4604,6 +4605,7 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w2556 = PAM_SELECT(w549, w2555, PAM_R(0.0));
     const pam_real w2557 = w2512 + w2556;
     plan[38] = w2557;
+    plan[43] = w2557;
     plan[39] = PAM_R(0.0);
     const pam_real w2558 = PAM_SELECT(w2422, w2470, PAM_R(0.0));
     const pam_real w2559 = w2532 + w2558;
@@ -4620,10 +4622,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w2568 = PAM_SELECT(w2422, w2567, PAM_R(0.0));
     const pam_real w2569 = w2553 + w2568;
     plan[42] = w2569;
-    plan[43] = w2557;
     const pam_real w2570 = w386 * w59;
     plan[44] = w2570;
-    plan[45] = w380;
     const pam_real w2571 = w2559 + w2483;
     plan[46] = w2571;
     const bool w2572 = PAM_AND(w35, w240);

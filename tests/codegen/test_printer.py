@@ -389,3 +389,23 @@ def test_status_words_are_integers_and_equal_casadi(tmp_path):
     rng = np.random.default_rng(12)
     for row in _special_rows(rng, 4, 400):
         assert np.array_equal(_call(g, row, 4), np.asarray(fn(row)).ravel(), equal_nan=True), row
+
+
+def test_an_output_is_stored_as_soon_as_its_value_is_final(tmp_path):
+    """A value final early is stored there, not after every earlier output's work."""
+    x = ca.SX.sym("x", 3)
+    early = x[1] * x[2]  # computed first: the work of output 0 starts from it
+    late = early
+    for _ in range(6):
+        late = ca.sin(late) * x[1] + x[2]
+    fn = ca.Function("early", [x], [ca.vertcat(late, early)], _LV)
+    text, _ = _source(fn, "early")
+    body = text.splitlines()
+    store_early = next(i for i, ln in enumerate(body) if ln.startswith("y[1] ="))
+    last_sin = max(i for i, ln in enumerate(body) if "PAM_SIN" in ln)
+    assert store_early < last_sin, text
+    f, _ = _build_with_sin(tmp_path, fn, "early")
+    rng = np.random.default_rng(13)
+    for row in _special_rows(rng, 3, 200):
+        got = _call(f, row, 2)
+        assert np.array_equal(got, np.asarray(fn(row)).ravel(), equal_nan=True), row
