@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from pamgen.codegen.printer_analysis import BOOL, Analysis, analyse
-from pamgen.codegen.printer_bits import bit_words
+from pamgen.codegen.printer_bits import bit_words, schedule_words
 from pamgen.codegen.printer_exprs import MATH_MACROS, Exprs, PrinterError, c_literal
 from pamgen.codegen.printer_fold import fold_selects
 from pamgen.codegen.printer_regions import Region, find_regions
@@ -189,8 +189,13 @@ def print_kernel(
     for r in regions:
         blocks.setdefault(r.after, []).append(r)
     folded, unexported, dead = fold_selects(an, regions, in_region, free)
-    # status words: sums of distinct power-of-two flags, as integers (printer_bits)
-    ex.bits = bit_words(an, in_region | set(folded) | dead)
+    skipped = in_region | set(folded) | dead
+    point = _ready_points(an, regions, folded, in_region)
+    # status words: sums of distinct power-of-two flags, as integers, each bit or-ed in where
+    # its flag is final (printer_bits)
+    ex.bits = bit_words(an, skipped)
+    words = schedule_words(an, skipped, point)
+    ex.chain = words.chain
 
     def emit_region(r: Region, pad: str, declared: frozenset[int] = frozenset()) -> int:
         count = 0
@@ -237,15 +242,22 @@ def print_kernel(
         else:
             lines.append(text)
 
-    early = _early_stores(an, regions, folded, in_region, len(trace))
+    early = _early_stores(an, {**point, **words.ready}, len(trace))
+
+    def statement(k: int) -> None:
+        w = outs[k][0]
+        lines.append(f"const {ex.ctype(w)} {ex.v(w)} = {ex.expr(k)};")
 
     def emit_blocks(after: int) -> int:
         count = sum(emit_region(r, "") for r in blocks.get(after, []))
+        for k in words.at.get(after, []):
+            statement(k)
+            count += 1
         for k in early.get(after, []):
             store(k)
         return count
 
-    moved = {k for ks in early.values() for k in ks}
+    moved = {k for ks in early.values() for k in ks} | words.moved
     n_ops += emit_blocks(-1)
     for k in range(n):
         op, a, o = ops[k], ins[k], outs[k]
@@ -275,9 +287,8 @@ def print_kernel(
             n_ops += emit_blocks(k)
             continue
         if o[0] in an.live:
-            ctype = ex.ctype(o[0])
             section(k)
-            lines.append(f"const {ctype} {ex.v(o[0])} = {ex.expr(k)};")
+            statement(k)
             n_ops += 1
         n_ops += emit_blocks(k)
     if deferred:
@@ -286,13 +297,34 @@ def print_kernel(
     return PrintedKernel(lines, n_ops, frozenset(used))
 
 
-def _early_stores(
+def _ready_points(
     an: Analysis,
     regions: Sequence[Region],
     folded: dict[int, tuple[int | None, int | None, Region]],
     in_region: set[int],
-    n_trace: int,
-) -> dict[int, list[int]]:
+) -> dict[int, int]:
+    """Slot -> the top-level point after which its value exists (-1: inputs, constants).
+
+    A top-level instruction's value exists after it; a guarded region's value, or a select
+    its block takes, after the block (emitted after the region's ``after``).
+    """
+    host = {m: r.after for r in regions for m in r.members}
+    host.update({m: r.after for r in regions for kid in r.children for m in kid.members})
+    point: dict[int, int] = {}
+    for k, op in enumerate(an.ops):
+        if op == ca.OP_OUTPUT:
+            continue
+        w = an.outs[k][0]
+        if op in (ca.OP_INPUT, ca.OP_CONST):
+            point[w] = -1
+        elif k in folded:
+            point[w] = folded[k][2].after
+        else:
+            point[w] = host.get(k, k) if k in in_region else k
+    return point
+
+
+def _early_stores(an: Analysis, point: dict[int, int], n_trace: int) -> dict[int, list[int]]:
     """Output stores to emit as soon as their value is final: ``{point: [output instruction]}``.
 
     CasADi orders an output's store after the work of every earlier output, so a value final
@@ -301,25 +333,13 @@ def _early_stores(
     that assigns it (a region's export, a folded select); a store of an input or a constant
     stays where it is.  A store into an in-place field still waits for that field's read.
     """
-    n = len(an.ops)
-    producer = {an.outs[k][0]: k for k in range(n) if an.ops[k] != ca.OP_OUTPUT}
-    host = {m: r.after for r in regions for m in r.members}
-    host.update({m: r.after for r in regions for kid in r.children for m in kid.members})
     early: dict[int, list[int]] = {}
-    for k in range(n):
-        if an.ops[k] != ca.OP_OUTPUT or an.outs[k][0] < n_trace:
+    for k, op in enumerate(an.ops):
+        if op != ca.OP_OUTPUT or an.outs[k][0] < n_trace:
             continue
-        m = producer.get(an.args[k][0])
-        if m is None or an.ops[m] in (ca.OP_INPUT, ca.OP_CONST):
-            continue
-        if m in folded:
-            point = folded[m][2].after
-        elif m in in_region:
-            point = host[m]
-        else:
-            point = m
-        if point < k:
-            early.setdefault(point, []).append(k)
+        p = point.get(an.args[k][0], -1)
+        if 0 <= p < k:
+            early.setdefault(p, []).append(k)
     return early
 
 

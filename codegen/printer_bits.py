@@ -15,7 +15,8 @@ other reader would need a conversion back, which costs more than the select it r
 
 from __future__ import annotations
 
-from collections.abc import Set
+from collections.abc import Mapping, Set
+from dataclasses import dataclass, field
 
 import casadi as ca
 
@@ -53,6 +54,32 @@ def bit_words(a: Analysis, skipped: Set[int]) -> dict[int, int]:
         ``2^k * f`` or ``twice(f)`` read by a sum, or the sum of two such words with disjoint
         masks.
     """
+    return _words(a, skipped)[0]
+
+
+def _readers(a: Analysis, skipped: Set[int]) -> dict[int, list[int]]:
+    """Slot -> the slots of the printed instructions that read it (-1: an output's store)."""
+    readers: dict[int, list[int]] = {}
+    for k in range(len(a.ops)):
+        op = a.ops[k]
+        if op in (ca.OP_INPUT, ca.OP_CONST):
+            continue
+        w = a.outs[k][0]
+        if op != ca.OP_OUTPUT and (w not in a.live or k in skipped):
+            reads = a.args[k][: arity(op)] if k in skipped and w in a.live else []
+        elif op == ca.OP_OUTPUT:
+            reads = [a.args[k][0]] if a.outs[k][0] >= a.n_trace else []
+        else:
+            reads = list(a.select[w]) if w in a.select else a.args[k][: arity(op)]
+        for x in reads:
+            readers.setdefault(x, []).append(-1 if op == ca.OP_OUTPUT else w)
+    return readers
+
+
+def _words(
+    a: Analysis, skipped: Set[int]
+) -> tuple[dict[int, int], dict[int, tuple[int, ...]], dict[int, list[int]]]:
+    """The words (slot -> mask), their parts (a sum's two operands, a term's none), readers."""
     n = len(a.ops)
     words: dict[int, int] = {}
     parts: dict[int, tuple[int, ...]] = {}
@@ -78,20 +105,7 @@ def bit_words(a: Analysis, skipped: Set[int]) -> dict[int, int]:
             if m0 & m1 == 0 and (m0 | m1) < EXACT_MAX:
                 words[w], parts[w] = m0 | m1, tuple(args)
     # keep a word only while every reader is a kept word's sum or an output
-    readers: dict[int, list[int]] = {}
-    for k in range(n):
-        op = a.ops[k]
-        if op in (ca.OP_INPUT, ca.OP_CONST):
-            continue
-        w = a.outs[k][0]
-        if op != ca.OP_OUTPUT and (w not in a.live or k in skipped):
-            reads = a.args[k][: arity(op)] if k in skipped and w in a.live else []
-        elif op == ca.OP_OUTPUT:
-            reads = [a.args[k][0]] if a.outs[k][0] >= a.n_trace else []
-        else:
-            reads = list(a.select[w]) if w in a.select else a.args[k][: arity(op)]
-        for x in reads:
-            readers.setdefault(x, []).append(-1 if op == ca.OP_OUTPUT else w)
+    readers = _readers(a, skipped)
     changed = True
     while changed:
         changed = False
@@ -102,4 +116,110 @@ def bit_words(a: Analysis, skipped: Set[int]) -> dict[int, int]:
                 changed = True
     # a lone term (a flag stored as a real) is no sum: its select stays
     summed = {x for w in words for x in parts[w]}
-    return {w: m for w, m in words.items() if parts[w] or w in summed}
+    words = {w: m for w, m in words.items() if parts[w] or w in summed}
+    return words, {w: parts[w] for w in words}, readers
+
+
+@dataclass
+class WordSchedule:
+    """Where the printer emits each status word's work (:func:`schedule_words`).
+
+    Attributes
+    ----------
+    at : dict of int to list of int
+        Point (the top-level instruction after which, -1: the start) -> instructions emitted
+        there, in order: the flag logic only the word reads, the terms, the running sums.
+    moved : set of int
+        Those instructions (not printed where CasADi put them).
+    chain : dict of int to tuple of int
+        Slot of a sum -> (the sum so far, the term) it is printed as: ``a | b``.
+    ready : dict of int to int
+        Slot -> point after which its value is final, for the moved values.
+    """
+
+    at: dict[int, list[int]] = field(default_factory=dict)
+    moved: set[int] = field(default_factory=set)
+    chain: dict[int, tuple[int, int]] = field(default_factory=dict)
+    ready: dict[int, int] = field(default_factory=dict)
+
+
+def schedule_words(a: Analysis, skipped: Set[int], point: Mapping[int, int]) -> WordSchedule:
+    """Each word's bits or-ed in as soon as each flag is final, not all at the end.
+
+    CasADi computes a status word where its output needs it, after everything else: every
+    flag it reads stays live to the end of the kernel (registers or stack slots).  Here each
+    term, and the flag logic only that term reads, is emitted as soon as its operands exist
+    (``point``: slot -> the top-level point after which it does), and the word is re-associated
+    into a running ``|`` in the order the terms become final (the bits are disjoint: the same
+    value in any order), so each flag dies where its bit is taken.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysis of the kernel.
+    skipped : set of int
+        Instructions not printed at the top level.
+    point : mapping of int to int
+        Slot -> point after which its value exists (inputs and constants: -1).
+
+    Returns
+    -------
+    WordSchedule
+        The placement.
+    """
+    words, parts, readers = _words(a, skipped)
+    producer = {a.outs[k][0]: k for k in range(len(a.ops)) if a.ops[k] != ca.OP_OUTPUT}
+    out = WordSchedule()
+    for root in sorted(w for w in words if parts[w] and set(readers.get(w, [])) == {-1}):
+        sums, terms, stack = [], [], [root]
+        while stack:
+            w = stack.pop()
+            (sums if parts[w] else terms).append(w)
+            stack.extend(parts[w])
+        # the flag logic only this word reads (top-level flags whose every reader is in it)
+        mine = set(sums) | set(terms)
+        changed = True
+        while changed:
+            changed = False
+            for w in list(mine):
+                k = producer[w]
+                for x in a.args[k][: arity(a.ops[k])]:
+                    m = producer.get(x)
+                    if (
+                        x in mine
+                        or m is None
+                        or m in skipped
+                        or a.ops[m] in (ca.OP_INPUT, ca.OP_CONST)
+                        or a.kind.get(x) != BOOL
+                        or x in a.select
+                        or not all(r in mine for r in readers.get(x, []))
+                    ):
+                        continue
+                    mine.add(x)
+                    changed = True
+        logic = sorted((w for w in mine if w not in sums), key=lambda w: producer[w])
+        ready: dict[int, int] = {}
+        for w in logic:  # in CasADi's order: operands first
+            k = producer[w]
+            ops = a.args[k][: arity(a.ops[k])]
+            ready[w] = max([ready.get(x, point.get(x, -1)) for x in ops] + [-1])
+        order = sorted(terms, key=lambda w: (ready[w], producer[w]))
+        chain_slots = sorted((w for w in sums if w != root), key=lambda w: producer[w]) + [root]
+        at: dict[int, list[int]] = {}
+        for w in logic:
+            at.setdefault(ready[w], []).append(producer[w])
+        acc = order[0]
+        for s_w, t in zip(chain_slots, order[1:], strict=True):
+            out.chain[s_w] = (acc, t)
+            ready[s_w] = ready[t] if acc not in ready else max(ready[acc], ready[t])
+            at.setdefault(ready[s_w], []).append(producer[s_w])
+            acc = s_w
+        for p, ks in at.items():
+            out.at.setdefault(p, []).extend(ks)
+        out.moved |= {producer[w] for w in mine}
+        out.ready.update(ready)
+    for p in out.at:  # within a point: CasADi's order for the logic, then the running sums
+        out.at[p].sort(
+            key=lambda k: (a.outs[k][0] in out.chain, k if a.outs[k][0] not in out.chain else 0)
+        )
+    return out

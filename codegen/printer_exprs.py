@@ -95,6 +95,7 @@ class Exprs:
         self.inline: dict[int, str] = {}  # input slot -> its C rvalue, read where used
         self.names: dict[int, str] = {}  # work slot -> its name from the model (model.trace)
         self.bits: dict[int, int] = {}  # work slot -> its mask, printed as unsigned int
+        self.chain: dict[int, tuple[int, int]] = {}  # a word's sum -> (sum so far, term)
 
     def v(self, w: int) -> str:
         """C name of work slot ``w``: the model's name, or ``w<slot>``."""
@@ -135,6 +136,9 @@ class Exprs:
         an = self.an
         op, w = an.ops[k], an.outs[k][0]
         args = an.args[k][: arity(op)]
+        if w in self.chain:  # the word re-associated: the running sum or-ed with a term
+            acc, term = self.chain[w]
+            return f"{self.v(acc)} | {self.v(term)}"
         if w in self.bits:
             if op == ca.OP_ADD:  # disjoint bits: | is +
                 return f"{self.v(args[0])} | {self.v(args[1])}"

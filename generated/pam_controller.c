@@ -390,6 +390,8 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w50 = PAM_AND(w47, w49);
     const bool w52 = w48 <= PAM_R(0.5);
     const bool w53 = PAM_AND(w50, w52);
+    const bool w385 = !w53;
+    const unsigned int w887 = w385 ? 32u : 0u;
     const bool w55 = prm->controller_z_min_m <= ref->z_m;
     const bool w57 = ref->z_m <= prm->controller_z_max_m;
     const bool w58 = PAM_AND(w55, w57);
@@ -625,7 +627,6 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w381 = w341 <= w380;
     const bool w382 = PAM_OR(w374, w381);
     const bool w383 = PAM_AND(w340, w382);
-    const bool w385 = !w53;
     const pam_real w387 = PAM_FABS(meas->z_m);
     const bool w388 = w387 <= PAM_R(1e+30);
     const pam_real w389 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
@@ -674,6 +675,9 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w439 = PAM_OR(w438, w437);
     const bool w440 = PAM_AND(w438, w439);
     const bool w441 = PAM_AND(w15, w440);
+    const unsigned int w885 = w441 ? 32768u : 0u;
+    const unsigned int w888 = w887 | w885;
+    *status = (pam_real)w888;
     const bool w450 = ref->zdot_m_per_s == PAM_R(0.0);
     const bool w451 = PAM_AND(w67, w450);
     const bool w452 = ref->zddot_m_per_s2 == PAM_R(0.0);
@@ -1048,10 +1052,6 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w882 = PAM_FMIN(w881, PAM_R(0.5));
     const pam_real w883 = PAM_SELECT(w339, w882, PAM_R(0.0));
     state_next->fit_time_s = w883;
-    const unsigned int w885 = w441 ? 32768u : 0u;
-    const unsigned int w887 = w385 ? 32u : 0u;
-    const unsigned int w888 = w885 | w887;
-    *status = (pam_real)w888;
 }
 
 /**
@@ -1597,6 +1597,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w137 = w135 <= prm->controller_z_max_m;
     const bool w138 = PAM_AND(w136, w137);
     const pam_real w142 = PAM_SELECT(stopping, w124, ref->zdot_m_per_s);
+    const bool w1071 = w142 == PAM_R(0.0);
+    const bool w1072 = PAM_AND(stopping, w1071);
     const pam_real w143 = PAM_FABS(w142);
     const bool w145 = w143 <= gains->plaus[1];
     const bool w146 = PAM_AND(w138, w145);
@@ -1612,6 +1614,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool ref_ok = PAM_AND(w157, w162);
     /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
     const bool w165 = !ref_ok;
+    const unsigned int w1036 = w165 ? 16u : 0u;
     const pam_real w168 = meas->p_Pa - prm->sensors_pressure_offset_Pa;
     const pam_real w169 = PAM_FABS(w168);
     const bool w170 = w169 <= PAM_R(1e+30);
@@ -1813,6 +1816,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w368 = PAM_AND(w364, w367);
     const bool w369 = PAM_OR(w361, w368);
     const bool z_frozen = PAM_AND(w354, w369);
+    const unsigned int w1063 = z_frozen ? 2048u : 0u;
+    const unsigned int w1032 = w1036 | w1063;
     const bool w373 = w372 != PAM_R(0.0);
     const bool w374 = PAM_AND((gains->derived[26] != PAM_R(0.0)), w373);
     const pam_real w376 = w363 + PAM_R(1.0);
@@ -1821,6 +1826,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     state_next->z_frozen_n = w378;
     const bool w379 = gains->derived[27] <= w378;
     const bool z_fault = PAM_OR(w374, w379);
+    const unsigned int w1060 = z_fault ? 1024u : 0u;
+    const unsigned int w1035 = w1032 | w1060;
     const pam_real w381 = meas->z_m - gains->derived[6];
     const pam_real w382 = PAM_FABS(w381);
     const bool w383 = w382 <= gains->derived[3];
@@ -1843,6 +1850,13 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w407 = w405 + gains->derived[28];
     const bool w408 = gains->derived[2] <= w407;
     const bool w409 = PAM_AND(w400, w408);
+    const bool w424 = !w409;
+    const bool w1038 = PAM_OR(w110, w409);
+    const unsigned int w1039 = w1038 ? 32u : 0u;
+    const bool w1042 = PAM_AND(w400, w424);
+    const unsigned int w1043 = w1042 ? 64u : 0u;
+    const unsigned int w1037 = w1035 | w1039;
+    const unsigned int w1040 = w1037 | w1043;
     const bool w410 = PAM_OR(z_ok, w409);
     const bool w412 = !w410;
     const pam_real w413 = w322 + w327;
@@ -1850,7 +1864,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w417 = PAM_SELECT(z_fault, w413, w415);
     const pam_real z_used_m = PAM_SELECT(w410, meas->z_m, w417);
     const pam_real w420 = PAM_SELECT(ref_ok, w142, PAM_R(0.0));
-    const bool w424 = !w409;
     const pam_real w425 = prm->controller_sample_period_s * w339;
     const pam_real w426 = w333 + w425;
     const pam_real w427 = gains->derived[21] * ref->zdddot_m_per_s3;
@@ -1902,11 +1915,14 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w503 = gains->derived[39] + w502;
     const bool w504 = PAM_AND(w170, w172);
     const bool w505 = PAM_AND(w504, w174);
+    const bool w1055 = !w505;
     const pam_real w506 = w168 - p_pred_Pa;
     const pam_real w507 = PAM_FABS(w506);
     const pam_real w513 = w503 + w512;
     const bool w514 = w507 <= w513;
     const bool w515 = PAM_AND(w505, w514);
+    const bool w1046 = !w515;
+    const bool w1047 = PAM_AND(w505, w1046);
     const bool w517 = w516 < PAM_R(0.5);
     const bool w518 = PAM_AND(w515, w517);
     const pam_real w520 = w519 + w506;
@@ -1932,9 +1948,14 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w546 = gains->derived[40] <= w545;
     const bool w547 = PAM_OR(w536, w546);
     const bool p_fault = PAM_OR(w498, w547);
+    const bool w1056 = PAM_OR(p_fault, w1055);
+    const unsigned int w1057 = w1056 ? 512u : 0u;
+    const unsigned int w1044 = w1040 | w1057;
     const pam_real p_used_Pa = PAM_SELECT(w541, w168, p_pred_Pa);
     /* --- Checks: operating range of the values used, faults, supervision mode --- */
     const bool w552 = !z_finite;
+    const unsigned int w1031 = w552 ? 4u : 0u;
+    const unsigned int w1050 = w1044 | w1031;
     const bool w553 = !w383;
     const bool w554 = prm->controller_z_min_m <= z_used_m;
     const bool w555 = z_used_m <= prm->controller_z_max_m;
@@ -1943,6 +1964,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w559 = PAM_AND(w557, (gains->derived[41] != PAM_R(0.0)));
     const bool w560 = PAM_OR(w553, w559);
     const bool w561 = PAM_AND(z_finite, w560);
+    const unsigned int w1034 = w561 ? 8u : 0u;
+    const unsigned int w1053 = w1050 | w1034;
     const bool w562 = PAM_OR(w552, w561);
     const bool fault = PAM_OR(w562, w165);
     const bool w566 = PAM_R(2.5) < w565;
@@ -1954,6 +1977,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w581 = PAM_SELECT(w576, PAM_R(2.0), PAM_R(1.0));
     const pam_real w582 = PAM_SELECT(w570, w581, PAM_R(0.0));
     const pam_real sup_mode_next = PAM_SELECT(w566, PAM_R(3.0), w582);
+    const bool w1066 = sup_mode_next != PAM_R(0.0);
+    const bool w1067 = PAM_OR(stopping, w1066);
+    const unsigned int w1068 = w1067 ? 4096u : 0u;
+    const unsigned int w1058 = w1053 | w1068;
     state_next->sup_mode = sup_mode_next;
     const bool w585 = PAM_R(2.0) <= sup_mode_next;
     const bool w586 = PAM_AND(z_finite, w505);
@@ -1963,6 +1990,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w590 = PAM_OR(fault, safe_hold);
     const bool w591 = !w590;
     const bool range_return = PAM_AND(w591, w557);
+    const unsigned int w1052 = range_return ? 256u : 0u;
+    const unsigned int w1061 = w1058 | w1052;
     /* --- Disturbance observer output, eq. (32) --- */
     const pam_real w597 = gains->H[0] * w456;
     const pam_real F_dis_hat_N = w596 + w597;
@@ -2089,6 +2118,9 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     /* --- Inverse force with pressure limits, eq. (21) --- */
     const pam_real w751 = F_d_N / A_m2;
     const pam_real w752 = w751 + prm->gas_ambient_pressure_Pa;
+    const bool w1024 = w752 < prm->controller_pressure_min_Pa;
+    const bool w1025 = prm->controller_pressure_max_Pa < w752;
+    const bool w1026 = PAM_OR(w1024, w1025);
     const pam_real w754 = PAM_FMAX(w752, prm->controller_pressure_min_Pa);
     const pam_real p_d_Pa = PAM_FMIN(w754, prm->controller_pressure_max_Pa);
     /* --- Pressure-rate law, eq. (19) --- */
@@ -2269,6 +2301,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     state_next->p_pred_Pa = p_next_Pa;
     /* --- Outputs --- */
     const bool w923 = PAM_OR(w590, range_return);
+    const bool w1027 = !w923;
+    const bool w1028 = PAM_AND(w1026, w1027);
+    const unsigned int w1029 = w1028 ? 2u : 0u;
+    const unsigned int w1064 = w1061 | w1029;
     *direct = PAM_SELECT(w923, PAM_R(1.0), PAM_R(0.0));
     const bool w924 = PAM_OR(w923, z_fault);
     const pam_real w928 = PAM_SELECT(w924, w596, rho_dis_next_N);
@@ -2276,6 +2312,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w931 = PAM_SELECT(w924, w602, rho_force_next_N);
     state_next->rho_force_N = w931;
     const bool w932 = sup_mode_next == PAM_R(1.0);
+    const bool w1073 = PAM_AND(w932, w1072);
+    const bool w1074 = PAM_OR(w585, w1073);
+    const unsigned int w1075 = w1074 ? 8192u : 0u;
+    const unsigned int w1069 = w1064 | w1075;
     const bool w933 = PAM_AND(w132, w932);
     const pam_real w938 = gains->vel_gain[0] * w446;
     const pam_real w939 = PAM_SELECT(z_ok, w938, PAM_R(0.0));
@@ -2325,6 +2365,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w999 = PAM_FMAX(w995, w998);
     state_next->p_rate_env_Pa_per_s = w999;
     const bool w1000 = !p_fault;
+    const bool w1048 = PAM_AND(w1047, w1000);
+    const unsigned int w1049 = w1048 ? 128u : 0u;
+    const unsigned int w1076 = w1069 | w1049;
+    *status = (pam_real)w1076;
     const pam_real w1001 = PAM_SELECT(w1000, w526, PAM_R(0.0));
     state_next->p_cusum_hi_Pa = w1001;
     const pam_real w1002 = PAM_SELECT(w1000, w534, PAM_R(0.0));
@@ -2345,50 +2389,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     state_next->p_step_in_Pa = w1014;
     const pam_real w1015 = p_step_per_flow_Pa_s_per_kg * w681;
     state_next->p_step_out_Pa = w1015;
-    const bool w1024 = w752 < prm->controller_pressure_min_Pa;
-    const bool w1025 = prm->controller_pressure_max_Pa < w752;
-    const bool w1026 = PAM_OR(w1024, w1025);
-    const bool w1027 = !w923;
-    const bool w1028 = PAM_AND(w1026, w1027);
-    const unsigned int w1029 = w1028 ? 2u : 0u;
-    const unsigned int w1031 = w552 ? 4u : 0u;
-    const unsigned int w1032 = w1029 | w1031;
-    const unsigned int w1034 = w561 ? 8u : 0u;
-    const unsigned int w1035 = w1032 | w1034;
-    const unsigned int w1036 = w165 ? 16u : 0u;
-    const unsigned int w1037 = w1035 | w1036;
-    const bool w1038 = PAM_OR(w110, w409);
-    const unsigned int w1039 = w1038 ? 32u : 0u;
-    const unsigned int w1040 = w1037 | w1039;
-    const bool w1042 = PAM_AND(w400, w424);
-    const unsigned int w1043 = w1042 ? 64u : 0u;
-    const unsigned int w1044 = w1040 | w1043;
-    const bool w1046 = !w515;
-    const bool w1047 = PAM_AND(w505, w1046);
-    const bool w1048 = PAM_AND(w1047, w1000);
-    const unsigned int w1049 = w1048 ? 128u : 0u;
-    const unsigned int w1050 = w1044 | w1049;
-    const unsigned int w1052 = range_return ? 256u : 0u;
-    const unsigned int w1053 = w1050 | w1052;
-    const bool w1055 = !w505;
-    const bool w1056 = PAM_OR(p_fault, w1055);
-    const unsigned int w1057 = w1056 ? 512u : 0u;
-    const unsigned int w1058 = w1053 | w1057;
-    const unsigned int w1060 = z_fault ? 1024u : 0u;
-    const unsigned int w1061 = w1058 | w1060;
-    const unsigned int w1063 = z_frozen ? 2048u : 0u;
-    const unsigned int w1064 = w1061 | w1063;
-    const bool w1066 = sup_mode_next != PAM_R(0.0);
-    const bool w1067 = PAM_OR(stopping, w1066);
-    const unsigned int w1068 = w1067 ? 4096u : 0u;
-    const unsigned int w1069 = w1064 | w1068;
-    const bool w1071 = w142 == PAM_R(0.0);
-    const bool w1072 = PAM_AND(stopping, w1071);
-    const bool w1073 = PAM_AND(w932, w1072);
-    const bool w1074 = PAM_OR(w585, w1073);
-    const unsigned int w1075 = w1074 ? 8192u : 0u;
-    const unsigned int w1076 = w1069 | w1075;
-    *status = (pam_real)w1076;
 }
 
 /**

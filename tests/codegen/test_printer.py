@@ -409,3 +409,25 @@ def test_an_output_is_stored_as_soon_as_its_value_is_final(tmp_path):
     for row in _special_rows(rng, 3, 200):
         got = _call(f, row, 2)
         assert np.array_equal(got, np.asarray(fn(row)).ravel(), equal_nan=True), row
+
+
+def test_status_bits_are_taken_where_their_flags_are_final(tmp_path):
+    """Each term of a word is or-ed in as soon as its flag exists, in that order."""
+    x = ca.SX.sym("x", 3)
+    early = [x[0] < x[1], x[1] <= x[2]]
+    late = x[0]
+    for _ in range(6):
+        late = ca.sin(late) * x[1] + x[2]
+    flag_late = late > 0.0
+    # CasADi's sum starts with the late bit: printed literally, both early flags wait for it
+    word = 8.0 * flag_late + 2.0 * early[0] + 4.0 * early[1]
+    fn = ca.Function("word", [x], [ca.vertcat(word, late)], _LV)
+    text, _ = _source(fn, "word")
+    body = text.splitlines()
+    first_sin = min(i for i, ln in enumerate(body) if "PAM_SIN" in ln)
+    ors = [i for i, ln in enumerate(body) if " | " in ln]
+    assert len(ors) == 2 and ors[0] < first_sin < ors[1], text  # the early bits joined early
+    f, _ = _build_with_sin(tmp_path, fn, "word")
+    rng = np.random.default_rng(14)
+    for row in _special_rows(rng, 3, 300):
+        assert np.array_equal(_call(f, row, 2), np.asarray(fn(row)).ravel(), equal_nan=True), row
