@@ -34,6 +34,7 @@ from pamgen.codegen.printer_bits import bit_words, schedule_words
 from pamgen.codegen.printer_exprs import MATH_MACROS, Exprs, PrinterError, c_literal
 from pamgen.codegen.printer_fold import fold_selects
 from pamgen.codegen.printer_regions import Region, find_regions
+from pamgen.codegen.printer_schedule import early_stores, output_work, ready_points
 
 __all__ = [
     "MATH_MACROS",
@@ -190,12 +191,19 @@ def print_kernel(
         blocks.setdefault(r.after, []).append(r)
     folded, unexported, dead = fold_selects(an, regions, in_region, free)
     skipped = in_region | set(folded) | dead
-    point = _ready_points(an, regions, folded, in_region)
+    point = ready_points(an, regions, folded, in_region, free)
     # status words: sums of distinct power-of-two flags, as integers, each bit or-ed in where
-    # its flag is final (printer_bits)
+    # its flag is final (printer_bits); then the work only outputs read, as soon as its
+    # operands exist (printer_schedule)
     ex.bits = bit_words(an, skipped)
     words = schedule_words(an, skipped, point)
     ex.chain = words.chain
+    at, ready = output_work(an, skipped | words.moved, {**point, **words.ready}, set(blocks))
+    for p, ks in words.at.items():
+        at.setdefault(p, []).extend(ks)
+    for ks in at.values():  # CasADi's order, a word's running sums last (in their order)
+        ks.sort(key=lambda k: (outs[k][0] in ex.chain, 0 if outs[k][0] in ex.chain else k))
+    moved_work = words.moved | {k for ks in at.values() for k in ks}
 
     def emit_region(r: Region, pad: str, declared: frozenset[int] = frozenset()) -> int:
         count = 0
@@ -242,22 +250,31 @@ def print_kernel(
         else:
             lines.append(text)
 
-    early = _early_stores(an, {**point, **words.ready}, len(trace))
+    # each output is stored as soon as its value is final (printer_schedule.early_stores)
+    stores_of = early_stores(an, len(trace))
+
+    def stored(slots: list[int]) -> None:
+        for w in slots:
+            for j in stores_of.get(w, []):
+                store(j)
 
     def statement(k: int) -> None:
         w = outs[k][0]
         lines.append(f"const {ex.ctype(w)} {ex.v(w)} = {ex.expr(k)};")
+        stored([w])
 
     def emit_blocks(after: int) -> int:
-        count = sum(emit_region(r, "") for r in blocks.get(after, []))
-        for k in words.at.get(after, []):
+        count = 0
+        for r in blocks.get(after, []):
+            count += emit_region(r, "")
+            taken = [outs[k][0] for k, (_, _, rr) in folded.items() if rr is r]
+            stored([*r.exports, *taken])
+        for k in at.get(after, []):
             statement(k)
             count += 1
-        for k in early.get(after, []):
-            store(k)
         return count
 
-    moved = {k for ks in early.values() for k in ks} | words.moved
+    moved = {j for js in stores_of.values() for j in js} | moved_work
     n_ops += emit_blocks(-1)
     for k in range(n):
         op, a, o = ops[k], ins[k], outs[k]
@@ -295,52 +312,6 @@ def print_kernel(
         waiting = ", ".join(f"{fn.name_in(i)}[{j}]" for i, j in sorted(deferred))
         raise PrinterError(f"{fn.name()}: stores wait for reads of {waiting} that never came")
     return PrintedKernel(lines, n_ops, frozenset(used))
-
-
-def _ready_points(
-    an: Analysis,
-    regions: Sequence[Region],
-    folded: dict[int, tuple[int | None, int | None, Region]],
-    in_region: set[int],
-) -> dict[int, int]:
-    """Slot -> the top-level point after which its value exists (-1: inputs, constants).
-
-    A top-level instruction's value exists after it; a guarded region's value, or a select
-    its block takes, after the block (emitted after the region's ``after``).
-    """
-    host = {m: r.after for r in regions for m in r.members}
-    host.update({m: r.after for r in regions for kid in r.children for m in kid.members})
-    point: dict[int, int] = {}
-    for k, op in enumerate(an.ops):
-        if op == ca.OP_OUTPUT:
-            continue
-        w = an.outs[k][0]
-        if op in (ca.OP_INPUT, ca.OP_CONST):
-            point[w] = -1
-        elif k in folded:
-            point[w] = folded[k][2].after
-        else:
-            point[w] = host.get(k, k) if k in in_region else k
-    return point
-
-
-def _early_stores(an: Analysis, point: dict[int, int], n_trace: int) -> dict[int, list[int]]:
-    """Output stores to emit as soon as their value is final: ``{point: [output instruction]}``.
-
-    CasADi orders an output's store after the work of every earlier output, so a value final
-    early (a diagnostic, a status flag) would stay live across the rest of the step.  Its
-    store moves to just after the instruction that computes it, or after the guarded block
-    that assigns it (a region's export, a folded select); a store of an input or a constant
-    stays where it is.  A store into an in-place field still waits for that field's read.
-    """
-    early: dict[int, list[int]] = {}
-    for k, op in enumerate(an.ops):
-        if op != ca.OP_OUTPUT or an.outs[k][0] < n_trace:
-            continue
-        p = point.get(an.args[k][0], -1)
-        if 0 <= p < k:
-            early.setdefault(p, []).append(k)
-    return early
 
 
 #: the section of the work after the last traced value (stores of the outputs)

@@ -128,7 +128,8 @@ class WordSchedule:
     ----------
     at : dict of int to list of int
         Point (the top-level instruction after which, -1: the start) -> instructions emitted
-        there, in order: the flag logic only the word reads, the terms, the running sums.
+        there: the flag logic only the word reads and the terms (CasADi's order), then the
+        running sums (in the order of the list: each reads the one before).
     moved : set of int
         Those instructions (not printed where CasADi put them).
     chain : dict of int to tuple of int
@@ -211,15 +212,11 @@ def schedule_words(a: Analysis, skipped: Set[int], point: Mapping[int, int]) -> 
         acc = order[0]
         for s_w, t in zip(chain_slots, order[1:], strict=True):
             out.chain[s_w] = (acc, t)
-            ready[s_w] = ready[t] if acc not in ready else max(ready[acc], ready[t])
+            ready[s_w] = max(ready[acc], ready[t])
             at.setdefault(ready[s_w], []).append(producer[s_w])
             acc = s_w
         for p, ks in at.items():
             out.at.setdefault(p, []).extend(ks)
         out.moved |= {producer[w] for w in mine}
         out.ready.update(ready)
-    for p in out.at:  # within a point: CasADi's order for the logic, then the running sums
-        out.at[p].sort(
-            key=lambda k: (a.outs[k][0] in out.chain, k if a.outs[k][0] not in out.chain else 0)
-        )
     return out

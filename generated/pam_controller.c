@@ -40,6 +40,33 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                           const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
                           pam_state_t *state, pam_real *status)
 {
+    const bool w271 = prm->controller_z_min_m <= ref->z_m;
+    const bool w272 = ref->z_m <= prm->controller_z_max_m;
+    const bool w273 = PAM_AND(w271, w272);
+    const pam_real w274 = PAM_FABS(ref->zdot_m_per_s);
+    const bool w275 = w274 <= gains->plaus[1];
+    const bool w276 = PAM_AND(w273, w275);
+    const pam_real w277 = PAM_FABS(ref->zddot_m_per_s2);
+    const bool w278 = w277 <= gains->plaus[0];
+    const bool w279 = PAM_AND(w276, w278);
+    const pam_real w280 = PAM_FABS(ref->zdddot_m_per_s3);
+    const bool w281 = w280 <= gains->plaus[2];
+    const bool w282 = PAM_AND(w279, w281);
+    const pam_real w285 = PAM_FABS(meas->z_m);
+    const bool w286 = w285 <= PAM_R(1e+30);
+    const pam_real w287 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+    const pam_real w288 = PAM_FMIN(w287, prm->controller_z_max_m);
+    const pam_real w291 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w292 = PAM_R(0.5) * w291;
+    const pam_real w294 = PAM_SELECT(w286, w288, w292);
+    const pam_real w296 = PAM_SELECT(w282, ref->z_m, w294);
+    state->z_gov_m = w296;
+    state->z_lowpass_m = w296;
+    const pam_real w297 = PAM_SELECT(w282, ref->zdot_m_per_s, PAM_R(0.0));
+    state->zdot_gov_m_per_s = w297;
+    state->zdot_lowpass_m_per_s = w297;
+    const pam_real w298 = PAM_SELECT(w282, ref->zddot_m_per_s2, PAM_R(0.0));
+    state->zddot_gov_m_per_s2 = w298;
     const pam_real w2 = meas->p_Pa - prm->sensors_pressure_offset_Pa;
     const pam_real w3 = PAM_FABS(w2);
     const bool w5 = w3 <= PAM_R(1e+30);
@@ -109,7 +136,23 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w98 = w96 <= PAM_R(1.4e-06);
     const bool w99 = !w98;
     const bool w100 = PAM_OR(w92, w99);
+    const pam_real w299 = PAM_SELECT(w28, PAM_R(2.0), PAM_R(0.0));
+    const pam_real w300 = PAM_SELECT(w12, PAM_R(1.0), PAM_R(0.0)) + w299;
+    const pam_real w302 = PAM_SELECT(w87, PAM_R(4.0), PAM_R(0.0));
+    const pam_real w303 = w300 + w302;
+    const pam_real w305 = PAM_SELECT(w100, PAM_R(16.0), PAM_R(0.0));
+    const pam_real w306 = w303 + w305;
+    *status = w306;
     const bool w101 = PAM_OR(w88, w100);
+    const bool w262 = PAM_OR(w12, w87);
+    const pam_real w263 = PAM_SELECT(w262, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w264 = PAM_SELECT(w101, w263, PAM_R(0.0));
+    state->p_fault = w264;
+    const pam_real w265 = PAM_SELECT(w28, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w266 = PAM_SELECT(w101, w265, PAM_R(0.0));
+    state->z_fault = w266;
+    const pam_real w268 = PAM_SELECT(w101, PAM_R(3.0), PAM_R(0.0));
+    state->sup_mode = w268;
     const bool w102 = !w101;
     pam_real w241 = PAM_R(0.0);
     pam_real w243 = PAM_R(0.0);
@@ -273,55 +316,12 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     state->p_rate_env_Pa_per_s = PAM_R(0.0);
     state->p_cusum_hi_Pa = PAM_R(0.0);
     state->p_cusum_lo_Pa = PAM_R(0.0);
-    const bool w262 = PAM_OR(w12, w87);
-    const pam_real w263 = PAM_SELECT(w262, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w264 = PAM_SELECT(w101, w263, PAM_R(0.0));
-    state->p_fault = w264;
-    const pam_real w265 = PAM_SELECT(w28, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w266 = PAM_SELECT(w101, w265, PAM_R(0.0));
-    state->z_fault = w266;
-    const pam_real w268 = PAM_SELECT(w101, PAM_R(3.0), PAM_R(0.0));
-    state->sup_mode = w268;
     state->stop_v_m_per_s = PAM_R(0.0);
     state->p_step_flow_Pa = PAM_R(0.0);
     state->p_step_in_Pa = PAM_R(0.0);
     state->p_step_out_Pa = PAM_R(0.0);
-    const bool w271 = prm->controller_z_min_m <= ref->z_m;
-    const bool w272 = ref->z_m <= prm->controller_z_max_m;
-    const bool w273 = PAM_AND(w271, w272);
-    const pam_real w274 = PAM_FABS(ref->zdot_m_per_s);
-    const bool w275 = w274 <= gains->plaus[1];
-    const bool w276 = PAM_AND(w273, w275);
-    const pam_real w277 = PAM_FABS(ref->zddot_m_per_s2);
-    const bool w278 = w277 <= gains->plaus[0];
-    const bool w279 = PAM_AND(w276, w278);
-    const pam_real w280 = PAM_FABS(ref->zdddot_m_per_s3);
-    const bool w281 = w280 <= gains->plaus[2];
-    const bool w282 = PAM_AND(w279, w281);
-    const pam_real w285 = PAM_FABS(meas->z_m);
-    const bool w286 = w285 <= PAM_R(1e+30);
-    const pam_real w287 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
-    const pam_real w288 = PAM_FMIN(w287, prm->controller_z_max_m);
-    const pam_real w291 = prm->controller_z_min_m + prm->controller_z_max_m;
-    const pam_real w292 = PAM_R(0.5) * w291;
-    const pam_real w294 = PAM_SELECT(w286, w288, w292);
-    const pam_real w296 = PAM_SELECT(w282, ref->z_m, w294);
-    state->z_gov_m = w296;
-    state->z_lowpass_m = w296;
-    const pam_real w297 = PAM_SELECT(w282, ref->zdot_m_per_s, PAM_R(0.0));
-    state->zdot_gov_m_per_s = w297;
-    state->zdot_lowpass_m_per_s = w297;
-    const pam_real w298 = PAM_SELECT(w282, ref->zddot_m_per_s2, PAM_R(0.0));
-    state->zddot_gov_m_per_s2 = w298;
     state->gov_blend = PAM_R(1.0);
     state->fit_time_s = PAM_R(0.5);
-    const pam_real w299 = PAM_SELECT(w28, PAM_R(2.0), PAM_R(0.0));
-    const pam_real w300 = PAM_SELECT(w12, PAM_R(1.0), PAM_R(0.0)) + w299;
-    const pam_real w302 = PAM_SELECT(w87, PAM_R(4.0), PAM_R(0.0));
-    const pam_real w303 = w300 + w302;
-    const pam_real w305 = PAM_SELECT(w100, PAM_R(16.0), PAM_R(0.0));
-    const pam_real w306 = w303 + w305;
-    *status = w306;
 }
 
 /**
@@ -696,6 +696,24 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w478 = w474 + w477;
     const pam_real w479 = w478 - w396;
     const pam_real w619 = PAM_FABS(w479);
+    const pam_real w855 = w462 - gains->derived[104];
+    const pam_real w856 = PAM_FMAX(w855, PAM_R(0.0));
+    const bool w858 = PAM_R(0.005) < w619;
+    const pam_real w859 = w462 - prm->controller_sample_period_s;
+    const pam_real w860 = PAM_FMAX(w859, PAM_R(0.0));
+    const pam_real w866 = PAM_SELECT(w53, w48, PAM_R(0.5));
+    const bool w867 = gains->derived[105] <= w866;
+    const pam_real w869 = w462 + gains->derived[106];
+    const pam_real w870 = PAM_FMIN(w869, PAM_R(1.0));
+    const pam_real w874 = PAM_SELECT(w867, w870, w462);
+    const pam_real w876 = PAM_SELECT(w858, w860, w874);
+    const pam_real w878 = PAM_SELECT(w339, w876, w856);
+    const pam_real w880 = PAM_SELECT(w437, PAM_R(1.0), w878);
+    state_next->gov_blend = w880;
+    const pam_real w881 = w866 + prm->controller_sample_period_s;
+    const pam_real w882 = PAM_FMIN(w881, PAM_R(0.5));
+    const pam_real w883 = PAM_SELECT(w339, w882, PAM_R(0.0));
+    state_next->fit_time_s = w883;
     const pam_real w705 = w473 - w476;
     const pam_real w706 = PAM_R(9.0) * w705;
     const pam_real w708 = PAM_R(6.0) * w37;
@@ -1011,8 +1029,6 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     state_next->z_gov_m = w827;
     state_next->zdot_gov_m_per_s = w830;
     state_next->zddot_gov_m_per_s2 = w833;
-    const pam_real w802 = PAM_SELECT(w441, w798, ref->z_m);
-    ref_gov->z_m = w802;
     const pam_real w812 = PAM_SELECT(w441, w809, ref->zdot_m_per_s);
     ref_gov->zdot_m_per_s = w812;
     const pam_real w820 = PAM_SELECT(w441, w817, ref->zddot_m_per_s2);
@@ -1034,24 +1050,8 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w849 = w847 + w848;
     const pam_real w851 = PAM_SELECT(w835, w845, w849);
     state_next->zdot_lowpass_m_per_s = w851;
-    const pam_real w855 = w462 - gains->derived[104];
-    const pam_real w856 = PAM_FMAX(w855, PAM_R(0.0));
-    const bool w858 = PAM_R(0.005) < w619;
-    const pam_real w859 = w462 - prm->controller_sample_period_s;
-    const pam_real w860 = PAM_FMAX(w859, PAM_R(0.0));
-    const pam_real w866 = PAM_SELECT(w53, w48, PAM_R(0.5));
-    const bool w867 = gains->derived[105] <= w866;
-    const pam_real w869 = w462 + gains->derived[106];
-    const pam_real w870 = PAM_FMIN(w869, PAM_R(1.0));
-    const pam_real w874 = PAM_SELECT(w867, w870, w462);
-    const pam_real w876 = PAM_SELECT(w858, w860, w874);
-    const pam_real w878 = PAM_SELECT(w339, w876, w856);
-    const pam_real w880 = PAM_SELECT(w437, PAM_R(1.0), w878);
-    state_next->gov_blend = w880;
-    const pam_real w881 = w866 + prm->controller_sample_period_s;
-    const pam_real w882 = PAM_FMIN(w881, PAM_R(0.5));
-    const pam_real w883 = PAM_SELECT(w339, w882, PAM_R(0.0));
-    state_next->fit_time_s = w883;
+    const pam_real w802 = PAM_SELECT(w441, w798, ref->z_m);
+    ref_gov->z_m = w802;
 }
 
 /**
@@ -1127,6 +1127,33 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                          pam_real braked, pam_state_t *state_next, pam_real *status)
 {
+    const bool w348 = prm->controller_z_min_m <= ref->z_m;
+    const bool w349 = ref->z_m <= prm->controller_z_max_m;
+    const bool w350 = PAM_AND(w348, w349);
+    const pam_real w351 = PAM_FABS(ref->zdot_m_per_s);
+    const bool w352 = w351 <= gains->plaus[1];
+    const bool w353 = PAM_AND(w350, w352);
+    const pam_real w354 = PAM_FABS(ref->zddot_m_per_s2);
+    const bool w355 = w354 <= gains->plaus[0];
+    const bool w356 = PAM_AND(w353, w355);
+    const pam_real w357 = PAM_FABS(ref->zdddot_m_per_s3);
+    const bool w358 = w357 <= gains->plaus[2];
+    const bool w359 = PAM_AND(w356, w358);
+    const pam_real w362 = PAM_FABS(meas->z_m);
+    const bool w363 = w362 <= PAM_R(1e+30);
+    const pam_real w364 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+    const pam_real w365 = PAM_FMIN(w364, prm->controller_z_max_m);
+    const pam_real w368 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w369 = PAM_R(0.5) * w368;
+    const pam_real w371 = PAM_SELECT(w363, w365, w369);
+    const pam_real w373 = PAM_SELECT(w359, ref->z_m, w371);
+    state_next->z_gov_m = w373;
+    state_next->z_lowpass_m = w373;
+    const pam_real w374 = PAM_SELECT(w359, ref->zdot_m_per_s, PAM_R(0.0));
+    state_next->zdot_gov_m_per_s = w374;
+    state_next->zdot_lowpass_m_per_s = w374;
+    const pam_real w375 = PAM_SELECT(w359, ref->zddot_m_per_s2, PAM_R(0.0));
+    state_next->zddot_gov_m_per_s2 = w375;
     const pam_real w0 = state->sup_mode;
     const bool w2 = w0 != PAM_R(0.0);
     const pam_real w3 = state->p_fault;
@@ -1411,33 +1438,6 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w346 = state->p_step_out_Pa;
     const pam_real w347 = PAM_SELECT(w129, w346, PAM_R(0.0));
     state_next->p_step_out_Pa = w347;
-    const bool w348 = prm->controller_z_min_m <= ref->z_m;
-    const bool w349 = ref->z_m <= prm->controller_z_max_m;
-    const bool w350 = PAM_AND(w348, w349);
-    const pam_real w351 = PAM_FABS(ref->zdot_m_per_s);
-    const bool w352 = w351 <= gains->plaus[1];
-    const bool w353 = PAM_AND(w350, w352);
-    const pam_real w354 = PAM_FABS(ref->zddot_m_per_s2);
-    const bool w355 = w354 <= gains->plaus[0];
-    const bool w356 = PAM_AND(w353, w355);
-    const pam_real w357 = PAM_FABS(ref->zdddot_m_per_s3);
-    const bool w358 = w357 <= gains->plaus[2];
-    const bool w359 = PAM_AND(w356, w358);
-    const pam_real w362 = PAM_FABS(meas->z_m);
-    const bool w363 = w362 <= PAM_R(1e+30);
-    const pam_real w364 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
-    const pam_real w365 = PAM_FMIN(w364, prm->controller_z_max_m);
-    const pam_real w368 = prm->controller_z_min_m + prm->controller_z_max_m;
-    const pam_real w369 = PAM_R(0.5) * w368;
-    const pam_real w371 = PAM_SELECT(w363, w365, w369);
-    const pam_real w373 = PAM_SELECT(w359, ref->z_m, w371);
-    state_next->z_gov_m = w373;
-    state_next->z_lowpass_m = w373;
-    const pam_real w374 = PAM_SELECT(w359, ref->zdot_m_per_s, PAM_R(0.0));
-    state_next->zdot_gov_m_per_s = w374;
-    state_next->zdot_lowpass_m_per_s = w374;
-    const pam_real w375 = PAM_SELECT(w359, ref->zddot_m_per_s2, PAM_R(0.0));
-    state_next->zddot_gov_m_per_s2 = w375;
     state_next->gov_blend = PAM_R(1.0);
     state_next->fit_time_s = PAM_R(0.5);
     const pam_real w376 = PAM_SELECT(w37, PAM_R(2.0), PAM_R(0.0));
@@ -1788,6 +1788,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w602 = w599;
     }
     state_next->u_cmd_V = w467;
+    const pam_real w986 = PAM_SELECT(z_finite, meas->z_m, w352);
+    state_next->z_meas_prev_m = w986;
     /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
     const pam_real w322 = PAM_SELECT(ref_ok, w135, w320);
     const pam_real w323 = meas->z_m - w322;
@@ -1826,6 +1828,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     state_next->z_frozen_n = w378;
     const bool w379 = gains->derived[27] <= w378;
     const bool z_fault = PAM_OR(w374, w379);
+    const pam_real w1004 = PAM_SELECT(z_fault, PAM_R(1.0), PAM_R(0.0));
+    state_next->z_fault = w1004;
     const unsigned int w1060 = z_fault ? 1024u : 0u;
     const unsigned int w1035 = w1032 | w1060;
     const pam_real w381 = meas->z_m - gains->derived[6];
@@ -1890,6 +1894,9 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real zdot_hat_m_per_s = PAM_SELECT(z_fault, w420, w456);
     /* --- Pressure supervision: residual against the model (model.supervision) --- */
     const pam_real w471 = w470 - w467;
+    const pam_real w1012 = gains->derived[32] * w471;
+    const pam_real w1013 = w467 + w1012;
+    state_next->u_spool_V = w1013;
     const pam_real w472 = gains->derived[33] * w471;
     const pam_real w473 = w467 + w472;
     const pam_real w475 = w473 - prm->valve_zero_shift_V;
@@ -1948,6 +1955,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w546 = gains->derived[40] <= w545;
     const bool w547 = PAM_OR(w536, w546);
     const bool p_fault = PAM_OR(w498, w547);
+    const pam_real w1003 = PAM_SELECT(p_fault, PAM_R(1.0), PAM_R(0.0));
+    state_next->p_fault = w1003;
     const bool w1056 = PAM_OR(p_fault, w1055);
     const unsigned int w1057 = w1056 ? 512u : 0u;
     const unsigned int w1044 = w1040 | w1057;
@@ -1977,11 +1986,11 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w581 = PAM_SELECT(w576, PAM_R(2.0), PAM_R(1.0));
     const pam_real w582 = PAM_SELECT(w570, w581, PAM_R(0.0));
     const pam_real sup_mode_next = PAM_SELECT(w566, PAM_R(3.0), w582);
+    state_next->sup_mode = sup_mode_next;
     const bool w1066 = sup_mode_next != PAM_R(0.0);
     const bool w1067 = PAM_OR(stopping, w1066);
     const unsigned int w1068 = w1067 ? 4096u : 0u;
     const unsigned int w1058 = w1053 | w1068;
-    state_next->sup_mode = sup_mode_next;
     const bool w585 = PAM_R(2.0) <= sup_mode_next;
     const bool w586 = PAM_AND(z_finite, w505);
     const bool w587 = !w586;
@@ -2142,6 +2151,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     /* --- Inverse flow, eq. (20) --- */
     const pam_real w778 = prm->gas_polytropic_exponent / V_m3;
     const pam_real p_step_per_flow_Pa_s_per_kg = gains->derived[52] * w778;
+    const pam_real w1014 = p_step_per_flow_Pa_s_per_kg * w657;
+    state_next->p_step_in_Pa = w1014;
+    const pam_real w1015 = p_step_per_flow_Pa_s_per_kg * w681;
+    state_next->p_step_out_Pa = w1015;
     const pam_real w780 = V_m3 * nu_Pa_per_s;
     const pam_real w782 = w780 / gains->derived[53];
     const pam_real w784 = gains->derived[54] * z_used_m;
@@ -2246,11 +2259,11 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w1022 = F_dis_hat_N;
         w1023 = zdot_hat_m_per_s;
     }
+    state_next->p_step_flow_Pa = w885;
     coords[0] = w919;
     coords[1] = w920;
     coords[2] = w921;
     coords[3] = w922;
-    state_next->p_step_flow_Pa = w885;
     out->force_cmd_N = w1016;
     out->force_des_N = w1017;
     out->pressure_des_Pa = w1018;
@@ -2259,6 +2272,30 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     out->force_est_N = w1021;
     out->dist_est_N = w1022;
     out->vel_est_m_per_s = w1023;
+    const pam_real u_direct_V = PAM_SELECT(range_return, w856, prm->valve_safe_voltage_V);
+    *u_direct = u_direct_V;
+    const pam_real w886 = prm->controller_sample_period_s * w778;
+    const pam_real w887 = p_used_Pa * w788;
+    const pam_real w888 = w887 * zdot_hat_m_per_s;
+    const pam_real w889 = w886 * w888;
+    const pam_real w890 = w885 - w889;
+    const pam_real w891 = p_used_Pa + w890;
+    const pam_real w892 = PAM_FMAX(w891, prm->gas_ambient_pressure_Pa);
+    const pam_real p_next_Pa = PAM_FMIN(w892, prm->gas_supply_pressure_Pa);
+    state_next->p_pred_Pa = p_next_Pa;
+    const pam_real w987 = PAM_SELECT(w542, w512, PAM_R(0.0));
+    const pam_real w989 = p_next_Pa - p_used_Pa;
+    const pam_real w990 = PAM_FABS(w989);
+    const pam_real w991 = prm->supervision_flow_uncertainty * w990;
+    const pam_real w992 = w991 + gains->derived[17];
+    const pam_real w993 = w987 + w992;
+    const pam_real w994 = PAM_FMIN(w993, prm->gas_supply_pressure_Pa);
+    state_next->p_allow_Pa = w994;
+    const pam_real w995 = w990 * gains->derived[13];
+    const pam_real w997 = gains->derived[58] * w57;
+    const pam_real w998 = PAM_SELECT(w111, w997, PAM_R(0.0));
+    const pam_real w999 = PAM_FMAX(w995, w998);
+    state_next->p_rate_env_Pa_per_s = w999;
     /* --- Anti-windup: the force the actuator can deliver (back-calculation) --- */
     const pam_real w794 = PAM_FMAX(mdot_ctrl_kg_per_s, w681);
     const pam_real w795 = PAM_FMIN(w794, w657);
@@ -2272,9 +2309,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w803 = w802 - prm->gas_ambient_pressure_Pa;
     const pam_real w804 = w803 * A_m2;
     const pam_real F_eff_N = w804 - F_com_N;
-    /* --- Bounded return into the operating range; flow and direct voltage --- */
-    const pam_real u_direct_V = PAM_SELECT(range_return, w856, prm->valve_safe_voltage_V);
-    *u_direct = u_direct_V;
     /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
     const pam_real w861 = gains->obs_phi[0] * w596;
     const pam_real w863 = gains->obs_phi[1] * w602;
@@ -2290,22 +2324,13 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w878 = w875 + w877;
     const pam_real w880 = gains->obs_gamma[3] * w456;
     const pam_real rho_force_next_N = w878 + w880;
-    const pam_real w886 = prm->controller_sample_period_s * w778;
-    const pam_real w887 = p_used_Pa * w788;
-    const pam_real w888 = w887 * zdot_hat_m_per_s;
-    const pam_real w889 = w886 * w888;
-    const pam_real w890 = w885 - w889;
-    const pam_real w891 = p_used_Pa + w890;
-    const pam_real w892 = PAM_FMAX(w891, prm->gas_ambient_pressure_Pa);
-    const pam_real p_next_Pa = PAM_FMIN(w892, prm->gas_supply_pressure_Pa);
-    state_next->p_pred_Pa = p_next_Pa;
     /* --- Outputs --- */
     const bool w923 = PAM_OR(w590, range_return);
+    *direct = PAM_SELECT(w923, PAM_R(1.0), PAM_R(0.0));
     const bool w1027 = !w923;
     const bool w1028 = PAM_AND(w1026, w1027);
     const unsigned int w1029 = w1028 ? 2u : 0u;
     const unsigned int w1064 = w1061 | w1029;
-    *direct = PAM_SELECT(w923, PAM_R(1.0), PAM_R(0.0));
     const bool w924 = PAM_OR(w923, z_fault);
     const pam_real w928 = PAM_SELECT(w924, w596, rho_dis_next_N);
     state_next->rho_dis_N = w928;
@@ -2349,46 +2374,20 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w983 = PAM_SELECT(w588, w390, w981);
     state_next->z_age = w983;
     state_next->hys_dir = PAM_R(0.0);
-    const pam_real w986 = PAM_SELECT(z_finite, meas->z_m, w352);
-    state_next->z_meas_prev_m = w986;
-    const pam_real w987 = PAM_SELECT(w542, w512, PAM_R(0.0));
-    const pam_real w989 = p_next_Pa - p_used_Pa;
-    const pam_real w990 = PAM_FABS(w989);
-    const pam_real w991 = prm->supervision_flow_uncertainty * w990;
-    const pam_real w992 = w991 + gains->derived[17];
-    const pam_real w993 = w987 + w992;
-    const pam_real w994 = PAM_FMIN(w993, prm->gas_supply_pressure_Pa);
-    state_next->p_allow_Pa = w994;
-    const pam_real w995 = w990 * gains->derived[13];
-    const pam_real w997 = gains->derived[58] * w57;
-    const pam_real w998 = PAM_SELECT(w111, w997, PAM_R(0.0));
-    const pam_real w999 = PAM_FMAX(w995, w998);
-    state_next->p_rate_env_Pa_per_s = w999;
     const bool w1000 = !p_fault;
+    const pam_real w1002 = PAM_SELECT(w1000, w534, PAM_R(0.0));
+    state_next->p_cusum_lo_Pa = w1002;
     const bool w1048 = PAM_AND(w1047, w1000);
     const unsigned int w1049 = w1048 ? 128u : 0u;
     const unsigned int w1076 = w1069 | w1049;
     *status = (pam_real)w1076;
     const pam_real w1001 = PAM_SELECT(w1000, w526, PAM_R(0.0));
     state_next->p_cusum_hi_Pa = w1001;
-    const pam_real w1002 = PAM_SELECT(w1000, w534, PAM_R(0.0));
-    state_next->p_cusum_lo_Pa = w1002;
-    const pam_real w1003 = PAM_SELECT(p_fault, PAM_R(1.0), PAM_R(0.0));
-    state_next->p_fault = w1003;
-    const pam_real w1004 = PAM_SELECT(z_fault, PAM_R(1.0), PAM_R(0.0));
-    state_next->z_fault = w1004;
     const pam_real w1005 = PAM_FMAX(zdot_hat_m_per_s, gains->derived[31]);
     const pam_real w1006 = PAM_FMIN(w1005, gains->plaus[1]);
     const pam_real w1009 = PAM_SELECT(w933, w1006, w142);
     const pam_real w1010 = PAM_SELECT(w932, w1009, PAM_R(0.0));
     state_next->stop_v_m_per_s = w1010;
-    const pam_real w1012 = gains->derived[32] * w471;
-    const pam_real w1013 = w467 + w1012;
-    state_next->u_spool_V = w1013;
-    const pam_real w1014 = p_step_per_flow_Pa_s_per_kg * w657;
-    state_next->p_step_in_Pa = w1014;
-    const pam_real w1015 = p_step_per_flow_Pa_s_per_kg * w681;
-    state_next->p_step_out_Pa = w1015;
 }
 
 /**

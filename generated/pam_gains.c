@@ -76,19 +76,6 @@ const pam_gains_t pam_default_gains = {
  */
 void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *design_ok)
 {
-    const pam_real w3 = prm->controller_tracking_poles_per_s[0] /
-        prm->controller_force_loop_gain_per_s;
-    const pam_real w4 = (-PAM_R(1.0)) - w3;
-    const pam_real w6 = prm->controller_tracking_poles_per_s[1] /
-        prm->controller_force_loop_gain_per_s;
-    const pam_real w7 = w4 - w6;
-    const pam_real w9 = prm->controller_tracking_poles_per_s[2] /
-        prm->controller_force_loop_gain_per_s;
-    const pam_real w10 = w7 - w9;
-    const pam_real w13 = prm->controller_force_loop_gain_per_s * prm->load_mass_kg;
-    const pam_real w14 = prm->load_viscous_friction_Ns_per_m / w13;
-    const pam_real w15 = w10 - w14;
-    gains->K[0] = w15;
     const pam_real w16 = prm->controller_tracking_poles_per_s[0] *
         prm->controller_tracking_poles_per_s[1];
     const pam_real w17 = w16 * prm->controller_tracking_poles_per_s[2];
@@ -661,6 +648,19 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
     const bool w588 = prm->controller_velocity_observer_pole_per_s < PAM_R(0.0);
     const bool w589 = PAM_AND(w587, w588);
     *design_ok = PAM_SELECT(w589, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w3 = prm->controller_tracking_poles_per_s[0] /
+        prm->controller_force_loop_gain_per_s;
+    const pam_real w4 = (-PAM_R(1.0)) - w3;
+    const pam_real w6 = prm->controller_tracking_poles_per_s[1] /
+        prm->controller_force_loop_gain_per_s;
+    const pam_real w7 = w4 - w6;
+    const pam_real w9 = prm->controller_tracking_poles_per_s[2] /
+        prm->controller_force_loop_gain_per_s;
+    const pam_real w10 = w7 - w9;
+    const pam_real w13 = prm->controller_force_loop_gain_per_s * prm->load_mass_kg;
+    const pam_real w14 = prm->load_viscous_friction_Ns_per_m / w13;
+    const pam_real w15 = w10 - w14;
+    gains->K[0] = w15;
 }
 
 /**
@@ -677,17 +677,6 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
-    const pam_real w3 = prm->load_mass_kg * gains->plaus[0];
-    const pam_real w5 = PAM_FABS(gains->H[0]);
-    const pam_real w7 = w5 * gains->plaus[1];
-    const pam_real w8 = w3 + w7;
-    const pam_real w9 = PAM_R(100.0) * w8;
-    gains->derived[0] = w9;
-    const pam_real w11 = PAM_FABS(gains->H[1]);
-    const pam_real w12 = w11 * gains->plaus[1];
-    const pam_real w13 = w3 + w12;
-    const pam_real w14 = PAM_R(100.0) * w13;
-    gains->derived[1] = w14;
     const pam_real w17 = prm->controller_z_max_m - prm->controller_z_min_m;
     gains->derived[2] = w17;
     const pam_real w18 = PAM_R(100.0) * w17;
@@ -1347,6 +1336,17 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     gains->derived[105] = w643;
     const pam_real w644 = prm->controller_sample_period_s / PAM_R(3.0);
     gains->derived[106] = w644;
+    const pam_real w3 = prm->load_mass_kg * gains->plaus[0];
+    const pam_real w5 = PAM_FABS(gains->H[0]);
+    const pam_real w7 = w5 * gains->plaus[1];
+    const pam_real w8 = w3 + w7;
+    const pam_real w9 = PAM_R(100.0) * w8;
+    gains->derived[0] = w9;
+    const pam_real w11 = PAM_FABS(gains->H[1]);
+    const pam_real w12 = w11 * gains->plaus[1];
+    const pam_real w13 = w3 + w12;
+    const pam_real w14 = PAM_R(100.0) * w13;
+    gains->derived[1] = w14;
 }
 
 /* Runtime (codegen/runtime/gains_runtime.c, prefix substituted) */

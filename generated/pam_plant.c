@@ -29,6 +29,28 @@
 void pam_plant_rhs(const pam_params_t *prm, const pam_real x[PAM_N_PLANT_STATES], pam_real u_V,
                    pam_real dx[PAM_N_PLANT_STATES])
 {
+    const pam_real w99 = x[0] - prm->gas_ambient_pressure_Pa;
+    const pam_real w101 = prm->muscle_area_coeffs[5] * x[1];
+    const pam_real w103 = w101 + prm->muscle_area_coeffs[4];
+    const pam_real w104 = w103 * x[1];
+    const pam_real w106 = w104 + prm->muscle_area_coeffs[3];
+    const pam_real w107 = w106 * x[1];
+    const pam_real w109 = w107 + prm->muscle_area_coeffs[2];
+    const pam_real w110 = w109 * x[1];
+    const pam_real w112 = w110 + prm->muscle_area_coeffs[1];
+    const pam_real w113 = w112 * x[1];
+    const pam_real w115 = w113 + prm->muscle_area_coeffs[0];
+    const pam_real w116 = w99 * w115;
+    const pam_real w119 = x[2] / prm->load_friction_tanh_velocity_m_per_s;
+    const pam_real w120 = PAM_TANH(w119);
+    const pam_real w121 = prm->load_coulomb_friction_N * w120;
+    const pam_real w123 = prm->load_viscous_friction_Ns_per_m * x[2];
+    const pam_real w124 = w121 + w123;
+    const pam_real w125 = w116 - w124;
+    const pam_real w128 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
+    const pam_real w129 = w125 - w128;
+    const pam_real w130 = w129 / prm->load_mass_kg;
+    dx[2] = w130;
     const pam_real w3 = prm->muscle_volume_coeffs[3] * x[1];
     const pam_real w5 = w3 + prm->muscle_volume_coeffs[2];
     const pam_real w6 = w5 * x[1];
@@ -108,28 +130,6 @@ void pam_plant_rhs(const pam_params_t *prm, const pam_real x[PAM_N_PLANT_STATES]
     const pam_real w98 = w12 * w97;
     dx[0] = w98;
     dx[1] = x[2];
-    const pam_real w99 = x[0] - prm->gas_ambient_pressure_Pa;
-    const pam_real w101 = prm->muscle_area_coeffs[5] * x[1];
-    const pam_real w103 = w101 + prm->muscle_area_coeffs[4];
-    const pam_real w104 = w103 * x[1];
-    const pam_real w106 = w104 + prm->muscle_area_coeffs[3];
-    const pam_real w107 = w106 * x[1];
-    const pam_real w109 = w107 + prm->muscle_area_coeffs[2];
-    const pam_real w110 = w109 * x[1];
-    const pam_real w112 = w110 + prm->muscle_area_coeffs[1];
-    const pam_real w113 = w112 * x[1];
-    const pam_real w115 = w113 + prm->muscle_area_coeffs[0];
-    const pam_real w116 = w99 * w115;
-    const pam_real w119 = x[2] / prm->load_friction_tanh_velocity_m_per_s;
-    const pam_real w120 = PAM_TANH(w119);
-    const pam_real w121 = prm->load_coulomb_friction_N * w120;
-    const pam_real w123 = prm->load_viscous_friction_Ns_per_m * x[2];
-    const pam_real w124 = w121 + w123;
-    const pam_real w125 = w116 - w124;
-    const pam_real w128 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
-    const pam_real w129 = w125 - w128;
-    const pam_real w130 = w129 / prm->load_mass_kg;
-    dx[2] = w130;
 }
 
 /**
@@ -557,6 +557,39 @@ void pam_truth_rk4_step(const pam_params_t *prm, const pam_real x[PAM_N_TRUTH_ST
 void pam_truth_rhs(const pam_params_t *prm, const pam_real x[PAM_N_TRUTH_STATES], pam_real u_cmd_V,
                    pam_real mass_kg, pam_real tau_spool_s, pam_real xdot[PAM_N_TRUTH_STATES])
 {
+    const pam_real w99 = x[0] - prm->gas_ambient_pressure_Pa;
+    const pam_real w101 = prm->muscle_area_coeffs[5] * x[1];
+    const pam_real w103 = w101 + prm->muscle_area_coeffs[4];
+    const pam_real w104 = w103 * x[1];
+    const pam_real w106 = w104 + prm->muscle_area_coeffs[3];
+    const pam_real w107 = w106 * x[1];
+    const pam_real w109 = w107 + prm->muscle_area_coeffs[2];
+    const pam_real w110 = w109 * x[1];
+    const pam_real w112 = w110 + prm->muscle_area_coeffs[1];
+    const pam_real w113 = w112 * x[1];
+    const pam_real w115 = w113 + prm->muscle_area_coeffs[0];
+    const pam_real w116 = w99 * w115;
+    const pam_real w119 = PAM_R(2.0) / prm->load_friction_tanh_velocity_m_per_s;
+    const pam_real w120 = PAM_R(0.5) * w119;
+    const pam_real w121 = x[2] * w120;
+    const pam_real w122 = PAM_TANH(w121);
+    const pam_real w123 = prm->load_coulomb_friction_N * w122;
+    const pam_real w125 = prm->load_viscous_friction_Ns_per_m * x[2];
+    const pam_real w126 = w123 + w125;
+    const pam_real w127 = w116 - w126;
+    const pam_real w130 = mass_kg * prm->load_gravity_m_per_s2;
+    const pam_real w131 = w127 - w130;
+    const pam_real w132 = PAM_R(2.0) / mass_kg;
+    const pam_real w133 = PAM_R(0.5) * w132;
+    const pam_real w134 = w131 * w133;
+    xdot[2] = w134;
+    const pam_real w137 = PAM_FMAX(u_cmd_V, prm->valve_voltage_min_V);
+    const pam_real w139 = PAM_FMIN(w137, prm->valve_voltage_max_V);
+    const pam_real w140 = w139 - x[3];
+    const pam_real w142 = PAM_R(2.0) / tau_spool_s;
+    const pam_real w143 = PAM_R(0.5) * w142;
+    const pam_real w144 = w140 * w143;
+    xdot[3] = w144;
     const pam_real w3 = prm->muscle_volume_coeffs[3] * x[1];
     const pam_real w5 = w3 + prm->muscle_volume_coeffs[2];
     const pam_real w6 = w5 * x[1];
@@ -635,39 +668,6 @@ void pam_truth_rhs(const pam_params_t *prm, const pam_real x[PAM_N_TRUTH_STATES]
     const pam_real w98 = w12 * w97;
     xdot[0] = w98;
     xdot[1] = x[2];
-    const pam_real w99 = x[0] - prm->gas_ambient_pressure_Pa;
-    const pam_real w101 = prm->muscle_area_coeffs[5] * x[1];
-    const pam_real w103 = w101 + prm->muscle_area_coeffs[4];
-    const pam_real w104 = w103 * x[1];
-    const pam_real w106 = w104 + prm->muscle_area_coeffs[3];
-    const pam_real w107 = w106 * x[1];
-    const pam_real w109 = w107 + prm->muscle_area_coeffs[2];
-    const pam_real w110 = w109 * x[1];
-    const pam_real w112 = w110 + prm->muscle_area_coeffs[1];
-    const pam_real w113 = w112 * x[1];
-    const pam_real w115 = w113 + prm->muscle_area_coeffs[0];
-    const pam_real w116 = w99 * w115;
-    const pam_real w119 = PAM_R(2.0) / prm->load_friction_tanh_velocity_m_per_s;
-    const pam_real w120 = PAM_R(0.5) * w119;
-    const pam_real w121 = x[2] * w120;
-    const pam_real w122 = PAM_TANH(w121);
-    const pam_real w123 = prm->load_coulomb_friction_N * w122;
-    const pam_real w125 = prm->load_viscous_friction_Ns_per_m * x[2];
-    const pam_real w126 = w123 + w125;
-    const pam_real w127 = w116 - w126;
-    const pam_real w130 = mass_kg * prm->load_gravity_m_per_s2;
-    const pam_real w131 = w127 - w130;
-    const pam_real w132 = PAM_R(2.0) / mass_kg;
-    const pam_real w133 = PAM_R(0.5) * w132;
-    const pam_real w134 = w131 * w133;
-    xdot[2] = w134;
-    const pam_real w137 = PAM_FMAX(u_cmd_V, prm->valve_voltage_min_V);
-    const pam_real w139 = PAM_FMIN(w137, prm->valve_voltage_max_V);
-    const pam_real w140 = w139 - x[3];
-    const pam_real w142 = PAM_R(2.0) / tau_spool_s;
-    const pam_real w143 = PAM_R(0.5) * w142;
-    const pam_real w144 = w140 * w143;
-    xdot[3] = w144;
 }
 
 /**
@@ -686,38 +686,16 @@ void pam_truth_rhs(const pam_params_t *prm, const pam_real x[PAM_N_TRUTH_STATES]
 void pam_truth_dp54_derived(const pam_params_t *prm, pam_real mass_kg, pam_real tau_spool_s,
                             pam_real derived[PAM_N_TRUTH_DERIVED])
 {
-    const pam_real w2 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    derived[0] = w2;
     const pam_real w7 = PAM_R(90.0) * tau_spool_s;
     const pam_real w8 = PAM_R(2.0) / w7;
     const pam_real w9 = PAM_R(0.5) * w8;
     derived[1] = w9;
-    const pam_real w11 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w13 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w15 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w16 = w13 * w15;
-    const pam_real w17 = w11 / w16;
-    derived[2] = w17;
     const pam_real w19 = PAM_R(2.0) / prm->gas_supply_pressure_Pa;
     const pam_real w20 = PAM_R(0.5) * w19;
     derived[3] = w20;
     const pam_real w21 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
     const pam_real w22 = PAM_R(0.5) * w21;
     derived[4] = w22;
-    const pam_real w23 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w24 = PAM_R(2.0) / w23;
-    const pam_real w25 = prm->gas_heat_capacity_ratio / w15;
-    const pam_real w26 = PAM_POW(w24, w25);
-    derived[5] = w26;
-    const pam_real w27 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
-    const pam_real w28 = PAM_POW(w26, w27);
-    derived[6] = w28;
-    const pam_real w29 = w2 * w15;
-    const pam_real w30 = w11 / w29;
-    derived[7] = w30;
-    const pam_real w32 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
-    const pam_real w33 = PAM_POW(w32, w27);
-    derived[8] = w33;
     const pam_real w36 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
     derived[9] = w36;
     const pam_real w38 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
@@ -733,6 +711,28 @@ void pam_truth_dp54_derived(const pam_params_t *prm, pam_real mass_kg, pam_real 
     const pam_real w47 = PAM_R(2.0) / tau_spool_s;
     const pam_real w48 = PAM_R(0.5) * w47;
     derived[14] = w48;
+    const pam_real w2 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    derived[0] = w2;
+    const pam_real w11 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w13 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w15 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w16 = w13 * w15;
+    const pam_real w17 = w11 / w16;
+    derived[2] = w17;
+    const pam_real w23 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w24 = PAM_R(2.0) / w23;
+    const pam_real w25 = prm->gas_heat_capacity_ratio / w15;
+    const pam_real w26 = PAM_POW(w24, w25);
+    derived[5] = w26;
+    const pam_real w27 = PAM_R(1.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w28 = PAM_POW(w26, w27);
+    derived[6] = w28;
+    const pam_real w29 = w2 * w15;
+    const pam_real w30 = w11 / w29;
+    derived[7] = w30;
+    const pam_real w32 = prm->gas_ambient_pressure_Pa / prm->gas_supply_pressure_Pa;
+    const pam_real w33 = PAM_POW(w32, w27);
+    derived[8] = w33;
 }
 
 /**

@@ -59,6 +59,8 @@ void pam_startup_init(const pam_params_t *prm, pam_startup_state_t *state)
  */
 void pam_startup_default_config(const pam_params_t *prm, pam_startup_config_t *cfg)
 {
+    const pam_real w883 = PAM_R(0.5) * prm->controller_range_return_speed_m_per_s;
+    cfg->lift_speed_m_per_s = w883;
     cfg->brake_fitted = PAM_R(0.0);
     const pam_real w4 = prm->controller_z_max_m - prm->controller_z_min_m;
     const pam_real w5 = PAM_R(0.02) * w4;
@@ -725,8 +727,6 @@ void pam_startup_default_config(const pam_params_t *prm, pam_startup_config_t *c
     const pam_real w880 = PAM_FMIN(w7, w879);
     const pam_real w881 = PAM_FMAX(w880, w6);
     cfg->z_goal_max_m = w881;
-    const pam_real w883 = PAM_R(0.5) * prm->controller_range_return_speed_m_per_s;
-    cfg->lift_speed_m_per_s = w883;
     cfg->timeout_s = PAM_R(10.0);
 }
 
@@ -968,6 +968,14 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w208 = w207 * w200;
     const pam_real w209 = w206 + w208;
     const pam_real w210 = meas->z_m - w209;
+    const pam_real w428 = gains->vel_gain[2] * w210;
+    const pam_real w429 = PAM_SELECT(w91, w428, PAM_R(0.0));
+    const pam_real w430 = w200 + w429;
+    const pam_real w432 = -gains->plaus[0];
+    const pam_real w433 = PAM_FMAX(w430, w432);
+    const pam_real w434 = PAM_FMIN(w433, gains->plaus[0]);
+    const pam_real w435 = PAM_SELECT(w100, w434, PAM_R(0.0));
+    state_next->zddot_hat_m_per_s2 = w435;
     const pam_real w211 = gains->vel_gain[1] * w210;
     const pam_real w212 = PAM_SELECT(w91, w211, PAM_R(0.0));
     const pam_real w213 = w202 + w212;
@@ -975,6 +983,8 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w216 = PAM_FMAX(w213, w215);
     const pam_real w217 = PAM_FMIN(w216, gains->plaus[1]);
     const pam_real w218 = PAM_SELECT(w100, w217, PAM_R(0.0));
+    state_next->zdot_hat_m_per_s = w218;
+    out->vel_est_m_per_s = w218;
     pam_real w236 = PAM_R(0.0);
     if (w179) {
         const pam_real w189 = prm->supervision_hold_band * w186;
@@ -995,8 +1005,6 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
         const pam_real w235 = PAM_SELECT(w181, PAM_R(2.0), w233);
         w236 = w235;
     }
-    state_next->zdot_hat_m_per_s = w218;
-    out->vel_est_m_per_s = w218;
     const pam_real w238 = PAM_SELECT(w90, PAM_R(1.0), w236);
     const bool w239 = PAM_R(7.5) < w238;
     const bool w240 = w238 < PAM_R(8.5);
@@ -1089,6 +1097,11 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
         w803 = w802;
         w821 = w820;
     }
+    const pam_real w805 = PAM_SELECT(w171, w135, w803);
+    state_next->probes = w805;
+    const pam_real w822 = PAM_SELECT(w172, w821, PAM_R(0.0));
+    const pam_real w824 = PAM_SELECT(w171, w249, w822);
+    state_next->settle_samples = w824;
     const pam_real w329 = PAM_R(0.04) - w38;
     const bool w330 = w329 <= w108;
     const bool w332 = meas->z_m < cfg->z_goal_min_m;
@@ -1097,6 +1110,23 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w341 = PAM_SELECT(w333, PAM_R(4.0), w339);
     const pam_real w343 = PAM_SELECT(w59, PAM_R(2.0), w341);
     const pam_real w345 = PAM_SELECT(w139, PAM_R(8.0), w343);
+    const bool w710 = PAM_R(2.5) < w321;
+    const bool w711 = w321 < PAM_R(3.5);
+    const bool w712 = PAM_AND(w710, w711);
+    const pam_real w716 = PAM_SELECT(w712, meas->z_m, w56);
+    const bool w718 = PAM_R(2.5) < w345;
+    const bool w719 = w345 < PAM_R(3.5);
+    const bool w720 = PAM_AND(w718, w719);
+    const pam_real w724 = PAM_SELECT(w720, w56, meas->z_m);
+    const pam_real w730 = PAM_SELECT(w34, w56, w56);
+    const pam_real w732 = PAM_SELECT(w29, w56, w730);
+    const pam_real w734 = PAM_SELECT(w24, w56, w732);
+    const pam_real w736 = PAM_SELECT(w19, w724, w734);
+    const pam_real w738 = PAM_SELECT(w14, w716, w736);
+    const pam_real w740 = PAM_SELECT(w9, w56, w738);
+    const pam_real w742 = PAM_SELECT(w5, meas->z_m, w740);
+    const pam_real w744 = PAM_SELECT(w171, w56, w742);
+    state_next->z_anchor_m = w744;
     const pam_real w350 = state->z_ref_m;
     const pam_real w351 = w245 - w350;
     const pam_real w352 = state->zdot_ref_m_per_s;
@@ -1158,14 +1188,6 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w425 = PAM_FMIN(w107, PAM_R(10000000.0));
     const pam_real w426 = PAM_SELECT(w424, w425, PAM_R(0.0));
     state_next->phase_samples = w426;
-    const pam_real w428 = gains->vel_gain[2] * w210;
-    const pam_real w429 = PAM_SELECT(w91, w428, PAM_R(0.0));
-    const pam_real w430 = w200 + w429;
-    const pam_real w432 = -gains->plaus[0];
-    const pam_real w433 = PAM_FMAX(w430, w432);
-    const pam_real w434 = PAM_FMIN(w433, gains->plaus[0]);
-    const pam_real w435 = PAM_SELECT(w100, w434, PAM_R(0.0));
-    state_next->zddot_hat_m_per_s2 = w435;
     const bool w437 = PAM_R(4.5) < w238;
     const bool w438 = w238 < PAM_R(5.5);
     const bool w439 = PAM_AND(w437, w438);
@@ -1332,23 +1354,6 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w704 = PAM_SELECT(w5, w680, w702);
     const pam_real w706 = PAM_SELECT(w171, w104, w704);
     state_next->p_target_Pa = w706;
-    const bool w710 = PAM_R(2.5) < w321;
-    const bool w711 = w321 < PAM_R(3.5);
-    const bool w712 = PAM_AND(w710, w711);
-    const pam_real w716 = PAM_SELECT(w712, meas->z_m, w56);
-    const bool w718 = PAM_R(2.5) < w345;
-    const bool w719 = w345 < PAM_R(3.5);
-    const bool w720 = PAM_AND(w718, w719);
-    const pam_real w724 = PAM_SELECT(w720, w56, meas->z_m);
-    const pam_real w730 = PAM_SELECT(w34, w56, w56);
-    const pam_real w732 = PAM_SELECT(w29, w56, w730);
-    const pam_real w734 = PAM_SELECT(w24, w56, w732);
-    const pam_real w736 = PAM_SELECT(w19, w724, w734);
-    const pam_real w738 = PAM_SELECT(w14, w716, w736);
-    const pam_real w740 = PAM_SELECT(w9, w56, w738);
-    const pam_real w742 = PAM_SELECT(w5, meas->z_m, w740);
-    const pam_real w744 = PAM_SELECT(w171, w56, w742);
-    state_next->z_anchor_m = w744;
     const pam_real w746 = PAM_FMAX(meas->z_m, cfg->z_goal_min_m);
     const pam_real w748 = PAM_FMAX(cfg->z_goal_max_m, cfg->z_goal_min_m);
     const pam_real w749 = PAM_FMIN(w746, w748);
@@ -1365,11 +1370,6 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     const pam_real w780 = PAM_SELECT(w171, w245, w778);
     state_next->z_goal_m = w780;
     out->z_hold_m = w780;
-    const pam_real w805 = PAM_SELECT(w171, w135, w803);
-    state_next->probes = w805;
-    const pam_real w822 = PAM_SELECT(w172, w821, PAM_R(0.0));
-    const pam_real w824 = PAM_SELECT(w171, w249, w822);
-    state_next->settle_samples = w824;
     const pam_real w825 = state->faults;
     const pam_real w826 = PAM_SELECT(w51, PAM_R(8.0), PAM_R(0.0));
     const pam_real w828 = PAM_SELECT(w173, PAM_R(16.0), PAM_R(0.0));

@@ -164,9 +164,6 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w156 = w107 + w155;
     const pam_real w157 = PAM_FABS(w156);
     const bool w159 = w157 <= PAM_R(1000000.0);
-    const pam_real w160 = -w97;
-    const pam_real w161 = PAM_SELECT(w159, w160, PAM_R(0.0));
-    plan[4] = w161;
     const pam_real w162 = PAM_SELECT(w64, w96, PAM_R(0.0));
     const pam_real w163 = PAM_SELECT(w159, w162, PAM_R(0.0));
     plan[5] = w163;
@@ -200,6 +197,12 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w189 = PAM_SELECT(w64, w188, PAM_R(0.0));
     const pam_real w190 = PAM_SELECT(w159, w189, PAM_R(0.0));
     plan[8] = w190;
+    const bool w2497 = PAM_AND(w30, w159);
+    const pam_real w2498 = PAM_SELECT(w2497, PAM_R(1.0), PAM_R(0.0));
+    plan[47] = w2498;
+    const pam_real w160 = -w97;
+    const pam_real w161 = PAM_SELECT(w159, w160, PAM_R(0.0));
+    plan[4] = w161;
     plan[9] = PAM_R(0.0);
     const pam_real w191 = w96 + w143;
     const pam_real w192 = PAM_SELECT(w64, w191, PAM_R(0.0));
@@ -306,6 +309,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w300 = w299 - w197;
     const bool w301 = w291 <= w300;
     const pam_real w305 = PAM_SELECT(w301, PAM_R(1.0), (-PAM_R(1.0)));
+    const pam_real w2495 = w305 * w72;
+    plan[44] = w2495;
     const pam_real w306 = w305 * w72;
     plan[14] = w306;
     const pam_real w307 = w305 * w208;
@@ -2278,13 +2283,8 @@ void pam_traj_plan(pam_real z0_m, pam_real z1_m, pam_real v_max, pam_real a_max,
     const pam_real w2493 = PAM_SELECT(w2347, w2492, PAM_R(0.0));
     const pam_real w2494 = w2478 + w2493;
     plan[42] = w2494;
-    const pam_real w2495 = w305 * w72;
-    plan[44] = w2495;
     const pam_real w2496 = w2484 + w2408;
     plan[46] = w2496;
-    const bool w2497 = PAM_AND(w30, w159);
-    const pam_real w2498 = PAM_SELECT(w2497, PAM_R(1.0), PAM_R(0.0));
-    plan[47] = w2498;
 }
 
 /**
@@ -2512,8 +2512,6 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w237 = w180 + w236;
     const pam_real w238 = PAM_FABS(w237);
     const bool w240 = w238 <= PAM_R(1000000.0);
-    const pam_real w241 = PAM_SELECT(w240, w50, PAM_R(0.0));
-    plan[2] = w241;
     const pam_real w242 = PAM_SELECT(w240, w41, PAM_R(0.0));
     plan[3] = w242;
     const pam_real w243 = -w168;
@@ -2560,6 +2558,11 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w280 = w41 + w279;
     const pam_real w281 = PAM_SELECT(w240, w280, PAM_R(0.0));
     plan[8] = w281;
+    const bool w2572 = PAM_AND(w35, w240);
+    const pam_real w2573 = PAM_SELECT(w2572, PAM_R(1.0), PAM_R(0.0));
+    plan[47] = w2573;
+    const pam_real w241 = PAM_SELECT(w240, w50, PAM_R(0.0));
+    plan[2] = w241;
     plan[9] = PAM_R(0.0);
     const pam_real w282 = w165 + w218;
     const pam_real w283 = PAM_SELECT(w109, w282, PAM_R(0.0));
@@ -2656,6 +2659,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w381 = w380 - w288;
     const bool w382 = w372 <= w381;
     const pam_real w386 = PAM_SELECT(w382, PAM_R(1.0), (-PAM_R(1.0)));
+    const pam_real w2570 = w386 * w59;
+    plan[44] = w2570;
     const pam_real w387 = w386 * w59;
     plan[14] = w387;
     const pam_real w388 = w386 * w295;
@@ -4622,13 +4627,8 @@ void pam_traj_replan(const pam_ref_t *now, pam_real z1_m, pam_real v_max, pam_re
     const pam_real w2568 = PAM_SELECT(w2422, w2567, PAM_R(0.0));
     const pam_real w2569 = w2553 + w2568;
     plan[42] = w2569;
-    const pam_real w2570 = w386 * w59;
-    plan[44] = w2570;
     const pam_real w2571 = w2559 + w2483;
     plan[46] = w2571;
-    const bool w2572 = PAM_AND(w35, w240);
-    const pam_real w2573 = PAM_SELECT(w2572, PAM_R(1.0), PAM_R(0.0));
-    plan[47] = w2573;
 }
 
 /**

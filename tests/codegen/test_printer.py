@@ -431,3 +431,41 @@ def test_status_bits_are_taken_where_their_flags_are_final(tmp_path):
     rng = np.random.default_rng(14)
     for row in _special_rows(rng, 3, 300):
         assert np.array_equal(_call(f, row, 2), np.asarray(fn(row)).ravel(), equal_nan=True), row
+
+
+def test_work_runs_right_after_the_values_it_reads_exist(tmp_path):
+    """Work CasADi puts after another output's is emitted once what it reads exists.
+
+    With the input updated in place its reads are locals, made where CasADi first needs them
+    (inside the work of output 0); ``side`` reads nothing else, so it follows those reads.
+    """
+    x = ca.SX.sym("x", 4)
+    late = x[0]
+    for _ in range(6):
+        late = ca.sin(late) * x[1] + x[2]
+    side = ca.sqrt(x[1] * x[1] + x[2] * x[2]) * 2.0
+    fn = ca.Function("side", [x], [ca.vertcat(late, side, x[3], x[2])], _LV)
+    text, _ = _source(fn, "side", inplace={0: 0})
+    body = text.splitlines()
+    sqrt_at = next(i for i, ln in enumerate(body) if "PAM_SQRT" in ln)
+    last_sin = max(i for i, ln in enumerate(body) if "PAM_SIN" in ln)
+    assert sqrt_at < last_sin, text
+    f, _ = _build_with_sin_inplace(tmp_path, fn, "side")
+    rng = np.random.default_rng(15)
+    for row in _special_rows(rng, 4, 200):
+        buf = np.ascontiguousarray(row, float).copy()
+        f(buf.ctypes.data, buf.ctypes.data)  # written over its own input
+        assert np.array_equal(buf, np.asarray(fn(row)).ravel(), equal_nan=True), row
+
+
+def _build_with_sin_inplace(tmp_path, fn, name):
+    """:func:`_build_with_sin` with output 0 updated in place over input 0."""
+    text, pk = _source(fn, name, inplace={0: 0})
+    src = tmp_path / f"{name}.c"
+    header = HEADER.replace(
+        "#define PAM_FABS fabs\n", "#define PAM_FABS fabs\n#define PAM_SIN sin\n"
+    )
+    src.write_text(header + text)
+    f = getattr(ctypes.CDLL(str(compile_c([src], tmp_path / f"lib{name}.so", "double"))), name)
+    f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    return f, pk
