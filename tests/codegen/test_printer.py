@@ -259,9 +259,9 @@ def _long_branch(x, n=20):
     return acc
 
 
-def _build_with_sin(tmp_path, fn, name):
+def _build_with_sin(tmp_path, fn, name, inplace=None):
     """:func:`_build` for a kernel of :func:`_long_branch` (the header also maps PAM_SIN)."""
-    text, pk = _source(fn, name)
+    text, pk = _source(fn, name, inplace)
     src = tmp_path / f"{name}.c"
     header = HEADER.replace(
         "#define PAM_FABS fabs\n", "#define PAM_FABS fabs\n#define PAM_SIN sin\n"
@@ -450,22 +450,9 @@ def test_work_runs_right_after_the_values_it_reads_exist(tmp_path):
     sqrt_at = next(i for i, ln in enumerate(body) if "PAM_SQRT" in ln)
     last_sin = max(i for i, ln in enumerate(body) if "PAM_SIN" in ln)
     assert sqrt_at < last_sin, text
-    f, _ = _build_with_sin_inplace(tmp_path, fn, "side")
+    f, _ = _build_with_sin(tmp_path, fn, "side", inplace={0: 0})
     rng = np.random.default_rng(15)
     for row in _special_rows(rng, 4, 200):
         buf = np.ascontiguousarray(row, float).copy()
         f(buf.ctypes.data, buf.ctypes.data)  # written over its own input
         assert np.array_equal(buf, np.asarray(fn(row)).ravel(), equal_nan=True), row
-
-
-def _build_with_sin_inplace(tmp_path, fn, name):
-    """:func:`_build_with_sin` with output 0 updated in place over input 0."""
-    text, pk = _source(fn, name, inplace={0: 0})
-    src = tmp_path / f"{name}.c"
-    header = HEADER.replace(
-        "#define PAM_FABS fabs\n", "#define PAM_FABS fabs\n#define PAM_SIN sin\n"
-    )
-    src.write_text(header + text)
-    f = getattr(ctypes.CDLL(str(compile_c([src], tmp_path / f"lib{name}.so", "double"))), name)
-    f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-    return f, pk
