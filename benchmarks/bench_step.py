@@ -154,8 +154,9 @@ def casadi_sx_baseline(
     )
 
 
-#: the kernels of a CodeGenerator baseline, renamed per copy
-KERNEL_NAMES = r"\b(ctrl_(?:init|update|output)|ref_governor)"
+#: the kernels of a CodeGenerator baseline, renamed per copy (with their ``_n_in`` ... too)
+BASELINE_KERNELS = ("ctrl_init", "ctrl_update", "ctrl_output", "ref_governor", "ref_governor_init")
+KERNEL_NAMES = r"\b(" + "|".join(sorted(BASELINE_KERNELS, key=len, reverse=True)) + ")"
 
 
 def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
@@ -226,8 +227,7 @@ def build(rc: ReferenceController) -> Path:
         "-DBP_VARIANT=bench_pam_float", '-DBP_HEADER="pamf_controller.h"')  # fmt: skip
     for variant, (_, compare_select) in SX_BASELINES.items():
         # the bench's calls renamed as the copy's kernels (casadi_sx_baseline's prefix)
-        kernels = ("ctrl_init", "ctrl_update", "ctrl_output", "ref_governor", "ref_governor_init")
-        rename = [f"-D{f}={variant}_{f}" for f in kernels]
+        rename = [f"-D{f}={variant}_{f}" for f in BASELINE_KERNELS]
         minmax = ["-include", str(HERE / "cs_minmax.h")] if compare_select else []
         law = cas / variant
         obj(law / "law.c", f"law_{variant}", *minmax)

@@ -229,3 +229,30 @@ def analyse(fn: ca.Function, n_trace: int = 0) -> Analysis:
             continue
         a.live.update(a.select.get(o[0], args[: arity(op)]))
     return a
+
+
+def operands(an: Analysis, k: int) -> list[int]:
+    """The slots instruction ``k`` reads as printed: a fused select's parts, else its operands."""
+    w = an.outs[k][0]
+    if an.ops[k] != ca.OP_OUTPUT and w in an.select:
+        return list(an.select[w])
+    return an.args[k][: 1 if an.ops[k] == ca.OP_OUTPUT else arity(an.ops[k])]
+
+
+def readers(an: Analysis) -> dict[int, list[int]]:
+    """Slot -> the instructions that read it: live instructions and the outputs' stores.
+
+    A trace output (a name, :mod:`pamgen.model.trace`) reads nothing.
+    """
+    out: dict[int, list[int]] = {}
+    for k, op in enumerate(an.ops):
+        if op in (ca.OP_INPUT, ca.OP_CONST):
+            continue
+        if op == ca.OP_OUTPUT:
+            if an.outs[k][0] < an.n_trace:
+                continue
+        elif an.outs[k][0] not in an.live:
+            continue
+        for x in operands(an, k):
+            out.setdefault(x, []).append(k)
+    return out

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-from pamgen.codegen.printer_analysis import BOOL, Analysis, arity
+from pamgen.codegen.printer_analysis import BOOL, Analysis, arity, operands
+from pamgen.codegen.printer_analysis import readers as read_by
 
 #: the largest word printed as an integer (an exact integer in float: 2^24)
 EXACT_MAX = 2**24
@@ -57,25 +58,6 @@ def bit_words(a: Analysis, skipped: Set[int]) -> dict[int, int]:
     return _words(a, skipped)[0]
 
 
-def _readers(a: Analysis, skipped: Set[int]) -> dict[int, list[int]]:
-    """Slot -> the slots of the printed instructions that read it (-1: an output's store)."""
-    readers: dict[int, list[int]] = {}
-    for k in range(len(a.ops)):
-        op = a.ops[k]
-        if op in (ca.OP_INPUT, ca.OP_CONST):
-            continue
-        w = a.outs[k][0]
-        if op != ca.OP_OUTPUT and (w not in a.live or k in skipped):
-            reads = a.args[k][: arity(op)] if k in skipped and w in a.live else []
-        elif op == ca.OP_OUTPUT:
-            reads = [a.args[k][0]] if a.outs[k][0] >= a.n_trace else []
-        else:
-            reads = list(a.select[w]) if w in a.select else a.args[k][: arity(op)]
-        for x in reads:
-            readers.setdefault(x, []).append(-1 if op == ca.OP_OUTPUT else w)
-    return readers
-
-
 def _words(
     a: Analysis, skipped: Set[int]
 ) -> tuple[dict[int, int], dict[int, tuple[int, ...]], dict[int, list[int]]]:
@@ -105,7 +87,10 @@ def _words(
             if m0 & m1 == 0 and (m0 | m1) < EXACT_MAX:
                 words[w], parts[w] = m0 | m1, tuple(args)
     # keep a word only while every reader is a kept word's sum or an output
-    readers = _readers(a, skipped)
+    readers = {
+        x: [-1 if a.ops[r] == ca.OP_OUTPUT else a.outs[r][0] for r in rs]
+        for x, rs in read_by(a).items()
+    }
     changed = True
     while changed:
         changed = False
@@ -184,7 +169,7 @@ def schedule_words(a: Analysis, skipped: Set[int], point: Mapping[int, int]) -> 
             changed = False
             for w in list(mine):
                 k = producer[w]
-                for x in a.args[k][: arity(a.ops[k])]:
+                for x in operands(a, k):
                     m = producer.get(x)
                     if (
                         x in mine
@@ -202,7 +187,7 @@ def schedule_words(a: Analysis, skipped: Set[int], point: Mapping[int, int]) -> 
         ready: dict[int, int] = {}
         for w in logic:  # in CasADi's order: operands first
             k = producer[w]
-            ops = a.args[k][: arity(a.ops[k])]
+            ops = operands(a, k)
             ready[w] = max([ready.get(x, point.get(x, -1)) for x in ops] + [-1])
         order = sorted(terms, key=lambda w: (ready[w], producer[w]))
         chain_slots = sorted((w for w in sums if w != root), key=lambda w: producer[w]) + [root]

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import casadi as ca
 
-from pamgen.codegen.printer_analysis import BOOL, Analysis, arity
+from pamgen.codegen.printer_analysis import BOOL, Analysis, operands
 from pamgen.codegen.printer_regions import Region
 
 
@@ -64,12 +64,6 @@ def fold_selects(
                 folded[k] = (inner, outer, r)
                 break
 
-    def operands(k: int) -> list[int]:
-        w = an.outs[k][0]
-        if an.ops[k] == ca.OP_OUTPUT:
-            return [an.args[k][0]]
-        return list(an.select[w]) if w in an.select else an.args[k][: arity(an.ops[k])]
-
     emitted = [
         k
         for k in range(n)
@@ -80,7 +74,7 @@ def fold_selects(
     reads: dict[int, int] = {}  # slot -> reads outside every region, folded selects aside
     outside: dict[int, int] = {}
     for k in emitted:
-        for x in operands(k):
+        for x in operands(an, k):
             reads[x] = reads.get(x, 0) + 1
             if k not in in_region:
                 outside[x] = outside.get(x, 0) + 1
@@ -109,6 +103,6 @@ def fold_selects(
             if not reads.get(an.outs[k][0]):
                 dead.add(k)
                 changed = True
-                for x in operands(k):
+                for x in operands(an, k):
                     reads[x] -= 1
     return folded, unexported, dead

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from pamgen.codegen.printer_analysis import BOOL, Analysis, arity
+from pamgen.codegen.printer_analysis import BOOL, Analysis, operands
 
 #: smallest region worth a branch (operations)
 MIN_REGION_OPS = 12
@@ -56,13 +56,6 @@ class Region:
     exports: tuple[int, ...]
     after: int
     children: tuple[Region, ...] = ()
-
-
-def _operands(an: Analysis, k: int) -> list[int]:
-    w = an.outs[k][0]
-    if w in an.select:
-        return list(an.select[w])
-    return an.args[k][: arity(an.ops[k])]
 
 
 def _implies(an: Analysis, producer: dict[int, int], d: int, c: int, depth: int = 0) -> bool:
@@ -109,7 +102,7 @@ def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Regio
     ]
     users: dict[int, list[tuple[int, int]]] = {}  # slot -> (user instruction, operand position)
     for k in live:
-        for pos, w in enumerate(_operands(an, k)):
+        for pos, w in enumerate(operands(an, k)):
             users.setdefault(w, []).append((k, pos))
     for k in range(n):
         if an.ops[k] == ca.OP_OUTPUT and an.outs[k][0] >= an.n_trace:  # a trace output uses nothing
@@ -129,7 +122,7 @@ def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Regio
     taken: set[int] = set()
     regions: list[Region] = []
     candidates = []
-    operands = {k: _operands(an, k) for k in live}
+    reads_of = {k: operands(an, k) for k in live}
     n_uses = {w: len(us) for w, us in users.items()}
     for c in conditions:
         # a node joins the region when every use of it is by a member or is the true operand
@@ -150,7 +143,7 @@ def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Regio
             if k in cone:
                 continue
             cone.add(k)
-            for w in operands[k]:
+            for w in reads_of[k]:
                 m = producer.get(w)
                 if m is None or m not in live_set:
                     continue
@@ -243,7 +236,7 @@ def _place(
     exports: set[int] = set()
     first_use = len(an.ops)
     for k in members:
-        for w in _operands(an, k):
+        for w in operands(an, k):
             if counts(producer.get(w)) and w not in an.const and w not in free:
                 deps.append(producer[w])
         w = an.outs[k][0]

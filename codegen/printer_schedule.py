@@ -24,7 +24,7 @@ from collections.abc import Mapping, Sequence, Set
 
 import casadi as ca
 
-from pamgen.codegen.printer_analysis import Analysis, arity
+from pamgen.codegen.printer_analysis import Analysis, operands, readers
 from pamgen.codegen.printer_regions import Region
 
 
@@ -106,20 +106,7 @@ def output_work(
         Slot -> its new point, for the moved values.
     """
     n = len(an.ops)
-    readers: dict[int, set[int]] = {}  # slot -> reading instructions (their index)
-    for k in range(n):
-        op = an.ops[k]
-        if op in (ca.OP_INPUT, ca.OP_CONST):
-            continue
-        w = an.outs[k][0]
-        if op == ca.OP_OUTPUT:
-            reads = [an.args[k][0]] if w >= an.n_trace else []
-        elif w not in an.live:
-            continue
-        else:
-            reads = list(an.select[w]) if w in an.select else an.args[k][: arity(op)]
-        for x in reads:
-            readers.setdefault(x, set()).add(k)
+    read_by = readers(an)
     movable = {
         k
         for k in range(n)
@@ -130,7 +117,7 @@ def output_work(
     # backwards: an instruction joins when every reader is an output's store or a member
     work: set[int] = set()
     for k in sorted(movable, reverse=True):
-        rs = readers.get(an.outs[k][0], set())
+        rs = read_by.get(an.outs[k][0], [])
         if rs and all(an.ops[r] == ca.OP_OUTPUT or r in work for r in rs):
             work.add(k)
     # the pieces: instructions joined by what one reads of another
@@ -142,18 +129,14 @@ def output_work(
             k = parent[k]
         return k
 
-    def operands(k: int) -> list[int]:
-        w = an.outs[k][0]
-        return list(an.select[w]) if w in an.select else an.args[k][: arity(an.ops[k])]
-
     producer = {an.outs[k][0]: k for k in work}
     for k in work:
-        for x in operands(k):
+        for x in operands(an, k):
             if x in producer:
                 parent[find(producer[x])] = find(k)
     group_point: dict[int, int] = {}
     for k in work:
-        outside = [point.get(x, -1) for x in operands(k) if x not in producer]
+        outside = [point.get(x, -1) for x in operands(an, k) if x not in producer]
         g = find(k)
         group_point[g] = max([group_point.get(g, -1), *outside])
     first: dict[int, int] = {}
