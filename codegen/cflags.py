@@ -21,3 +21,11 @@ WARNING_FLAGS: tuple[str, ...] = (
 )
 #: the whole strict set: language level and warnings
 STRICT_FLAGS: tuple[str, ...] = (f"-std=c{C_STANDARD}", *WARNING_FLAGS)
+
+#: GCC's code generation of the generated controller (``<prefix>_controller.c``) for a
+#: Cortex-M: its partial redundancy elimination, global common subexpression elimination and
+#: full redundancy elimination merge the reads that the printer places at each use (and the
+#: work it schedules where its operands exist) into values held across the step, which GCC
+#: then spills: with them the step's stack on the Cortex-M4F is 64 B deeper.  They change no
+#: value; the other generated files keep GCC's defaults (docs/embedded.md)
+GCC_CONTROLLER_CODEGEN: tuple[str, ...] = ("-fno-tree-pre", "-fno-gcse", "-fno-tree-fre")

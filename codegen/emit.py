@@ -14,7 +14,12 @@ import jinja2
 import numpy as np
 
 from pamgen.codegen.api_version import API_VERSION, api_version_string
-from pamgen.codegen.cflags import C_STANDARD, STRICT_FLAGS, WARNING_FLAGS
+from pamgen.codegen.cflags import (
+    C_STANDARD,
+    GCC_CONTROLLER_CODEGEN,
+    STRICT_FLAGS,
+    WARNING_FLAGS,
+)
 from pamgen.codegen.cformat import check_columns, format_c
 from pamgen.codegen.example import DEMO, reactions
 from pamgen.codegen.kernels import Naming, emit_kernel
@@ -271,4 +276,5 @@ def _build_context(prefix: str) -> dict[str, object]:
         "c_standard": C_STANDARD,
         "warning_flags": WARNING_FLAGS,
         "strict_flags": STRICT_FLAGS,
+        "controller_codegen": GCC_CONTROLLER_CODEGEN,
     }

@@ -81,6 +81,10 @@ QEMU_M4   := qemu-system-arm -M mps2-an386 -nographic -icount shift=0,sleep=off
 m4obj = $(patsubst %,$(M4_OBJDIR)/%.o,$(basename $(1)))
 
 M4_GEN_OBJ    := $(call m4obj,$(GEN_SRC))
+# the generated controller alone keeps the printer's reads at each use (codegen/cflags.py:
+# GCC_CONTROLLER_CODEGEN, the same values, a 64 B shallower stack)
+M4_CTRL_CFLAGS := -fno-tree-pre -fno-gcse -fno-tree-fre
+$(call m4obj,$(GEN)/pam_controller.c): M4_CFLAGS += $(M4_CTRL_CFLAGS)
 M4_PIL_OBJ    := $(call m4obj,$(M4_RT) $(FW_CORE) $(M4_PORT)/systick.c) $(M4_GEN_OBJ)
 M4_BENCH_OBJ  := $(call m4obj,$(M4_RT) $(FW)/app/loop.c $(FW)/hal/hal_sim.c \
                  $(M4_PORT)/bench.c) $(M4_GEN_OBJ)
@@ -120,7 +124,8 @@ pil: $(STAMP) firmware-host firmware-host-ulp firmware-m4
 
 # REPORT_ARGS: e.g. --ticks 1500 (measure only the first samples), --no-trace, --plan-cases N
 target-report: $(STAMP) firmware-m4 experiments-m4
-	$(PY) -m pamgen.firmware_c.tools.target_report --build $(FW_BUILD) $(REPORT_ARGS)
+	$(PY) -m pamgen.firmware_c.tools.target_report --build $(FW_BUILD) --generated $(GEN) \
+		$(REPORT_ARGS)
 
 deps-embedded:
 	$(SUDO) apt-get update -qq

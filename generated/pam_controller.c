@@ -2521,11 +2521,8 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
 {
     pam_ref_t ref_gov;
     pam_real coords[PAM_N_COORDS];
-    pam_real gov_status;
     pam_real status;
     pam_real direct;
-    pam_real u_direct;
-    pam_real status_out;
     unsigned int bits;
     if (state->sup_mode == PAM_SUP_MODE_NOT_STARTED) {
         /* pam_ctrl_init refused: the safe voltage, the brake, the state kept, until an init
@@ -2558,20 +2555,22 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
     }
     /* the state is updated in place: each kernel stores each of its fields after its last read;
      * the governor's fields and the law's are apart */
-    pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &gov_status);
+    pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &status);
+    bits = (unsigned int)status;
+    /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it
+     * by value, writes the set-point there (one variable less in this frame) */
     pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status, &direct,
-                           &u_direct);
+                           &out->valve_V);
     /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
      * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
-    bits = (unsigned int)status | (unsigned int)gov_status;
+    bits |= (unsigned int)status;
     if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
         bits &= ~PAM_STATUS_REF_LIMITED;
     }
-    status = (pam_real)bits;
-    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), status, direct, u_direct, &out->valve_V,
-                           &status_out);
+    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), (pam_real)bits, direct, out->valve_V,
+                           &out->valve_V, &status);
     /* the next sample's pressure prediction takes the flow of the spool driven by this command */
     state->u_cmd_V = out->valve_V;
-    return (unsigned int)status_out;
+    return (unsigned int)status;
 }
 

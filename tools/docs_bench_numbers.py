@@ -16,6 +16,7 @@ Each :class:`~tools.docs_registry.Number` reads one value of a source of
 
 from __future__ import annotations
 
+from benchmarks.step_ablation import ABLATIONS
 from tools.docs_registry import Number
 
 #: the factor within which two series of a time or a real-time factor agree (docs/performance.md)
@@ -442,6 +443,12 @@ BENCH_NUMBERS: tuple[Number, ...] = (
     *(
         _n(f"floor.ideal.{k}", "step_floor", f"memory_ideal/{k}", 1.0, "{:.0f}")
         for k in ("law", "governor", "step", "governor_tracker", "guarded")
+    ),
+    # docs/embedded.md: what each part of the step costs (benchmarks.step_ablation)
+    *(
+        _n(f"ablation.{v}.{k}", "step_ablation", f"{v}/{k}", 1.0, "{:,.0f}")
+        for v in ABLATIONS
+        for k in ("median", "saves", "every_path_max", "stack_B", "floor_memory_ideal")
     ),
     # docs/reference-parameters.md: the figures that follow from params/reference_rig.toml
     *(_n(f"refrig.{k}", "reference_rig", path, scale, fmt) for k, path, scale, fmt in REFRIG),

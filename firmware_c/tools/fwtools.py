@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from pamgen.codegen.cbuild import BuildError
-from pamgen.codegen.cflags import STRICT_FLAGS
+from pamgen.codegen.cflags import GCC_CONTROLLER_CODEGEN, STRICT_FLAGS
 from pamgen.core.resources import firmware_dir
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -53,6 +53,15 @@ M4_ARCH = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"
 #: code generation of the Cortex-M4F build besides the strict set and the architecture
 #: (embedded.mk: M4_CFLAGS without its analysis outputs -fstack-usage, -fcallgraph-info, -MMD)
 M4_CODEGEN = ("-O2", "-fno-math-errno", "-ffunction-sections", "-fdata-sections")
+
+
+def m4_source_flags(src: Path) -> tuple[str, ...]:
+    """The flags one source adds to the build's.
+
+    The generated controller's own (:data:`pamgen.codegen.cflags.GCC_CONTROLLER_CODEGEN`,
+    embedded.mk: M4_CTRL_CFLAGS); none for any other source.
+    """
+    return GCC_CONTROLLER_CODEGEN if src.name.endswith("_controller.c") else ()
 
 
 def cross_toolchain_missing() -> str | None:
@@ -152,7 +161,7 @@ def build_m4_image(
     objs = []
     for src in [*sources, port / "crt.c", port / "startup.S"]:
         obj = obj_dir / f"{src.stem}.o"
-        flags = M4_ARCH if src.suffix == ".S" else cflags
+        flags = M4_ARCH if src.suffix == ".S" else (*cflags, *m4_source_flags(src))
         _build([M4_CC, *flags, "-c", str(src), "-o", str(obj)])
         objs.append(str(obj))
     _build(

@@ -22,9 +22,15 @@ STEP_DATA = ("pam_valve_table_V", "pam_default_params", "pam_default_gains")
 LIB_CALLS = ("tanhf", "fminf", "fmaxf", "floorf", "sqrtf")
 
 
-def object_sizes(obj_dir: Path, names: tuple[str, ...]) -> list[dict[str, int | str]]:
-    """``arm-none-eabi-size`` (Berkeley: text incl. rodata, data, bss) of generated objects."""
-    paths = [obj_dir / "generated" / f"{n}.o" for n in names]
+def object_sizes(
+    obj_dir: Path, names: tuple[str, ...], generated: str = "generated"
+) -> list[dict[str, int | str]]:
+    """``arm-none-eabi-size`` (Berkeley: text incl. rodata, data, bss) of generated objects.
+
+    ``generated`` is the generated sources' directory as the build was given it (``GEN``):
+    the build puts their objects under the same path inside ``obj_dir``.
+    """
+    paths = [obj_dir / generated.lstrip("/") / f"{n}.o" for n in names]
     out = tool_output("arm-none-eabi-size", *map(str, paths)).splitlines()[1:]
     rows = []
     for line in out:
@@ -111,14 +117,16 @@ def count_mnemonics(funcs: dict, names: list[str], prefixes: tuple[str, ...]) ->
     return sum(1 for n in names for _, m, _ in funcs[n].insns if m.startswith(prefixes))
 
 
-def sizes(m4: Path, funcs: dict[str, Function], symbols: dict) -> tuple[dict, list[str], list[str]]:
+def sizes(
+    m4: Path, funcs: dict[str, Function], symbols: dict, gen_dir: str = "generated"
+) -> tuple[dict, list[str], list[str]]:
     """Flash figures of the report, the functions the step reaches and the generated ones.
 
     ``arm-none-eabi-size`` of the controller objects, the closure of ``pam_ctrl_step`` (and
     of init + step + planner) in the linked image with the data it reads, the images' sizes.
     """
     obj = m4 / "obj"
-    ctrl_objs = object_sizes(obj, CONTROLLER_OBJS)
+    ctrl_objs = object_sizes(obj, CONTROLLER_OBJS, gen_dir)
     step_funcs, step_data = closure(funcs, symbols, ("pam_ctrl_step",))
     fw_funcs, fw_data = closure(
         funcs, symbols, ("pam_ctrl_step", "pam_ctrl_init", "pam_traj_eval", "pam_traj_plan")
@@ -137,7 +145,7 @@ def sizes(m4: Path, funcs: dict[str, Function], symbols: dict) -> tuple[dict, li
     flash = {
         "objects": ctrl_objs,
         "objects_total_text_data": sum(r["text"] + r["data"] for r in ctrl_objs),
-        "simulation_objects": object_sizes(obj, SIM_OBJS),
+        "simulation_objects": object_sizes(obj, SIM_OBJS, gen_dir),
         "step_code_generated": fsize(generated),
         "step_code_library": fsize(library),
         "step_tables": dsize(step_tables),

@@ -148,20 +148,29 @@ def _fig5(elf: Path, funcs: dict, ticks: int | None, trace: bool) -> dict:
 
 
 def build_report(
-    build: Path, ticks: int | None, trace: bool, plan_counts: dict[str, int] | None = None
+    build: Path,
+    ticks: int | None,
+    trace: bool,
+    plan_counts: dict[str, int] | None = None,
+    generated: str = "generated",
 ) -> dict:
-    """Measure everything; return the figures (``plan_counts``: fewer planner cases)."""
+    """Measure everything; return the figures (``plan_counts``: fewer planner cases).
+
+    ``generated`` is the generated sources' directory the build was made from (``make``'s
+    ``GEN``, relative to the project's root or absolute).
+    """
     m4 = build / "m4"
     obj = m4 / "obj"
     elf = m4 / "bench.elf"
     funcs, symbols = read_elf(elf)
-    flash, step_funcs, generated = sizes(m4, funcs, symbols)
+    flash, step_funcs, gen_funcs = sizes(m4, funcs, symbols, generated)
     worst = stack_usage.analyse(obj, elf, ["pam_ctrl_step", "pam_fw_compute", "pam_ctrl_init"])
     fig5 = _fig5(elf, funcs, ticks, trace)
-    code = code_figures(funcs, step_funcs, generated, fig5["library_per_call"])
+    code = code_figures(funcs, step_funcs, gen_funcs, fig5["library_per_call"])
     paths_elf, plans_elf = m4 / "paths.elf", m4 / "plans.elf"
     paths_funcs = read_elf(paths_elf)[0]
-    paths = measure_paths(paths_elf, paths_funcs, ROOT / "generated" / "pam_controller.h", trace)
+    header = ROOT / generated / "pam_controller.h"  # an absolute GEN stays itself
+    paths = measure_paths(paths_elf, paths_funcs, header, trace)
     plans_funcs = read_elf(plans_elf)[0]
     plan = measure_plans(plans_elf, plans_funcs, trace, counts=plan_counts)
     plan["static_bound"] = longest_path(plans_funcs["pam_traj_replan"])
@@ -207,6 +216,9 @@ def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build", type=Path, default=FW_BUILD)
+    ap.add_argument(
+        "--generated", default="generated", help="the generated sources the build used (GEN)"
+    )
     ap.add_argument("--ticks", type=int, default=None, help="measure the first N samples only")
     ap.add_argument("--json", type=Path, default=None, help="write the JSON to FILE only")
     ap.add_argument("--no-trace", action="store_true", help="skip the exec traces (no cycles)")
@@ -218,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     a = ap.parse_args(argv)
     counts = dict.fromkeys(("uniform", "log", "rig"), a.plan_cases) if a.plan_cases else None
-    rep = build_report(a.build, a.ticks, not a.no_trace, counts)
+    rep = build_report(a.build, a.ticks, not a.no_trace, counts, a.generated)
     print(format_report(rep))
     print(format_experiments(rep["experiments"]))
     text = json.dumps(rep, indent=1, default=str) + "\n"

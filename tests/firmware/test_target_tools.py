@@ -7,16 +7,22 @@ bits of the generated header, and the planner's domain cases.
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from pamgen.codegen.cflags import GCC_CONTROLLER_CODEGEN
+from pamgen.firmware_c.tools import target_measure
 from pamgen.firmware_c.tools.cycles import base_mnemonic, price, trace_cycles
-from pamgen.firmware_c.tools.fwtools import Function
+from pamgen.firmware_c.tools.fwtools import Function, m4_source_flags
 from pamgen.firmware_c.tools.static_path import NotBoundableError, longest_path
 from pamgen.firmware_c.tools.target_paths import category, parse_paths, path_name, status_bits
 from pamgen.model import trajectory as tj
 from pamgen.model.traj_domain import CLASSES, corner_cases, domain_cases
-from tests.support.sil_support import GENERATED
+from tests.support.sil_support import GENERATED, ROOT
 
 
 @pytest.mark.parametrize(
@@ -167,3 +173,58 @@ def test_domain_cases_cover_the_documented_domain():
     corners = corner_cases()
     assert len({tuple(r) for r in corners}) == 648
     assert set(corners[:, 4]) == set(tj.LIMIT_RANGE)
+
+
+def test_object_sizes_look_where_the_build_put_the_generated_objects(monkeypatch, tmp_path):
+    """make's M4 objects of GEN's sources lie under obj/<GEN> (an absolute GEN too)."""
+    seen: list[str] = []
+
+    def size(*cmd):
+        seen.extend(cmd[1:])
+        rows = [f"10 2 3 15 f {p}" for p in cmd[1:]]
+        return "\n".join(["text data bss dec hex filename", *rows])
+
+    monkeypatch.setattr(target_measure, "tool_output", size)
+    rows = target_measure.object_sizes(tmp_path, ("pam_controller",))
+    assert seen == [str(tmp_path / "generated" / "pam_controller.o")]
+    assert rows == [{"object": "pam_controller", "text": 10, "data": 2, "bss": 3}]
+    seen.clear()
+    target_measure.object_sizes(tmp_path, ("pam_traj",), "/abs/dir/generated")
+    assert seen == [str(tmp_path / "abs" / "dir" / "generated" / "pam_traj.o")]
+
+
+def test_the_controller_alone_gets_its_codegen_flags():
+    """fwtools' images and the generated build files add GCC_CONTROLLER_CODEGEN to the
+    controller's source only; embedded.mk's copy of the flags is the same."""
+    src = Path("generated")
+    assert m4_source_flags(src / "pam_controller.c") == GCC_CONTROLLER_CODEGEN
+    assert m4_source_flags(src / "pam_traj.c") == () == m4_source_flags(src / "pam_gains.c")
+    mk = (ROOT / "firmware_c" / "embedded.mk").read_text()
+    assert f"M4_CTRL_CFLAGS := {' '.join(GCC_CONTROLLER_CODEGEN)}\n" in mk
+    cmake = (GENERATED / "CMakeLists.txt").read_text()
+    assert f'COMPILE_OPTIONS "{";".join(GCC_CONTROLLER_CODEGEN)}"' in cmake
+    assert "pam_controller.c PROPERTIES" in cmake
+    sources = (GENERATED / "pam_sources.mk").read_text()
+    assert f"PAM_CONTROLLER_GCC_CFLAGS := {' '.join(GCC_CONTROLLER_CODEGEN)}\n" in sources
+
+
+def test_every_ablation_replaces_functions_that_exist():
+    """benchmarks.step_ablation prices a part by replacing its functions: each must exist
+    (an ablation that replaced nothing would price nothing). In a process of its own."""
+    code = (
+        "from benchmarks.step_ablation import ABLATIONS, PATCHES, apply\n"
+        "import importlib\n"
+        "apply('law_only')\n"
+        "for patches in PATCHES.values():\n"
+        "    for module, attr, repl in patches:\n"
+        "        assert getattr(importlib.import_module(module), attr) is repl\n"
+        "assert set(ABLATIONS['law_only']) == set(PATCHES)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)
+    bad = (
+        "import benchmarks.step_ablation as a\n"
+        "a.PATCHES['governor'] = (('pamgen.model.governor', 'no_such', None),)\n"
+        "a.apply('governor')\n"
+    )
+    res = subprocess.run([sys.executable, "-c", bad], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode != 0 and "no_such" in res.stderr
