@@ -64,7 +64,7 @@ static void governor_restart(const casadi_real y[2])
     arg[1] = law_gains;
     arg[2] = y;
     arg[3] = rest;
-    res[0] = gst[cur];
+    res[0] = gst[1 - cur]; /* the next sample's governor state (the step is not run) */
     ref_governor_init(arg, res, iw, w_up, 0);
 }
 
@@ -87,17 +87,27 @@ static double step(const double in[6])
         return LAW_SAFE_VOLTAGE;
     }
     if (st[cur][LAW_I_SUP_MODE] != LAW_MODE_TRACKING) {
+        /* as pam_ctrl_step: the governor rests at the stop's reference, its step not run */
         governor_restart(y);
+        r_gov[0] = gst[1 - cur][0];
+        r_gov[1] = gst[1 - cur][1];
+        r_gov[2] = gst[1 - cur][2];
+        r_gov[3] = 0.0;
+        gov_status = 0.0;
+    } else {
+        arg[0] = law_prm;
+        arg[1] = law_gains;
+        arg[2] = gst[cur];
+        arg[3] = y;
+        arg[4] = r;
+        res[0] = r_gov;
+        res[1] = gst[1 - cur];
+        res[2] = &gov_status;
+        ref_governor(arg, res, iw, w_up, 0);
     }
     arg[0] = law_prm;
     arg[1] = law_gains;
-    arg[2] = gst[cur];
     arg[3] = y;
-    arg[4] = r;
-    res[0] = r_gov;
-    res[1] = gst[1 - cur];
-    res[2] = &gov_status;
-    ref_governor(arg, res, iw, w_up, 0);
     arg[2] = st[cur];
     arg[4] = r_gov;
     res[0] = coords;

@@ -16,6 +16,7 @@ import numpy as np
 from pamgen.model import signals as sg
 from pamgen.model.controller_step import ControllerKernels, build_kernels
 from pamgen.model.governor import build_governor
+from pamgen.model.logic import FINITE_LIMIT
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.supervision import NOT_STARTED, TRACKING
 from pamgen.model.valve_inverse import ValveTable
@@ -243,15 +244,20 @@ class ReferenceController:
             )
         meas = np.asarray(meas, float)
         n = len(sg.STATE)
-        gov_in = state[n:]
         if state[sg.index(sg.STATE, "sup_mode")] != TRACKING:
             # a safe stop or hold runs (the law ignores the caller's reference): the governor
-            # restarts at rest at the stop's reference, and joins the caller's from there
+            # rests at the stop's reference (its init checks it), that rest is the governed
+            # reference, and its step is not run; tracking joins the caller's from there
             rest = np.array([state[sg.index(sg.STATE, "z_ref_prev_m")], 0.0, 0.0, 0.0])
-            gov_in = np.asarray(self.governor.init(self.prm, self.gains, meas, rest), float)
-        ref_gov, gst, gov_status = self.governor.step(
-            self.prm, self.gains, gov_in, meas, np.asarray(ref, float)
-        )
+            gst = np.asarray(self.governor.init(self.prm, self.gains, meas, rest), float).ravel()
+            ref_gov, gov_status = np.array([gst[0], gst[1], gst[2], 0.0]), 0.0
+            r = np.asarray(ref, float)
+            if not np.all(np.abs(r) <= FINITE_LIMIT):
+                ref_gov = r  # a non-finite sample is passed on, as the governor passes it
+        else:
+            ref_gov, gst, gov_status = self.governor.step(
+                self.prm, self.gains, state[n:], meas, np.asarray(ref, float)
+            )
         coords, st, diag, status, direct, u_direct = self.kernels.update(
             self.prm, self.gains, state[:n], meas, ref_gov
         )

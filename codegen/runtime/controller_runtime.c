@@ -78,18 +78,31 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
     }
     if (state->sup_mode != PAM_SUP_MODE_TRACKING) {
         /* a safe stop or hold runs and the law ignores the caller's reference: the governor
-         * restarts at rest at the stop's reference, so that tracking, once resumed, joins the
-         * caller's reference from where the stop left the load, within the envelope */
-        pam_ref_t rest;
-        rest.z_m = state->z_ref_prev_m;
-        rest.zdot_m_per_s = PAM_R(0.0);
-        rest.zddot_m_per_s2 = PAM_R(0.0);
-        rest.zdddot_m_per_s3 = PAM_R(0.0);
-        pam_kernel_ref_governor_init(prm, gains, meas, &rest, state);
+         * rests at the stop's reference (restarted there, its init checks it), and that rest
+         * is the governed reference; its step is not run, its work would be discarded.
+         * Tracking, once resumed, joins the caller's reference from where the stop left the
+         * load, within the envelope */
+        ref_gov.z_m = state->z_ref_prev_m;
+        ref_gov.zdot_m_per_s = PAM_R(0.0);
+        ref_gov.zddot_m_per_s2 = PAM_R(0.0);
+        ref_gov.zdddot_m_per_s3 = PAM_R(0.0);
+        pam_kernel_ref_governor_init(prm, gains, meas, &ref_gov, state);
+        ref_gov.z_m = state->z_gov_m;
+        ref_gov.zdot_m_per_s = state->zdot_gov_m_per_s;
+        ref_gov.zddot_m_per_s2 = state->zddot_gov_m_per_s2;
+        if (!(PAM_FABS(ref->z_m) <= PAM_R(1e30) && PAM_FABS(ref->zdot_m_per_s) <= PAM_R(1e30) &&
+              PAM_FABS(ref->zddot_m_per_s2) <= PAM_R(1e30) &&
+              PAM_FABS(ref->zdddot_m_per_s3) <= PAM_R(1e30))) {
+            /* a non-finite sample is passed on, as the governor passes it: the law reports
+             * FAULT_REF where it reads it (the sample its mode returns to tracking in) */
+            ref_gov = *ref;
+        }
+        status = PAM_R(0.0);
+    } else {
+        /* the state is updated in place: each kernel stores each of its fields after its last
+         * read; the governor's fields and the law's are apart */
+        pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &status);
     }
-    /* the state is updated in place: each kernel stores each of its fields after its last read;
-     * the governor's fields and the law's are apart */
-    pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &status);
     bits = (unsigned int)status;
     /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it
      * by value, writes the set-point there (one variable less in this frame) */

@@ -102,10 +102,11 @@ def test_ctrl_step_sequences_update_lookup_output(lib):
 
 
 @pytest.mark.parametrize("mode", [1.0, 2.0])
-def test_ctrl_step_during_a_safe_stop_restarts_the_governor_and_drops_ref_limited(lib, mode):
+def test_ctrl_step_during_a_safe_stop_rests_the_governor_at_the_stop_reference(lib, mode):
     """sup_mode 1 (stop) or 2 (hold): the governor's state restarts at rest at the stop's
-    reference (z_ref_prev_m, derivatives 0) before the governor runs, and REF_LIMITED is cleared
-    when the law reports SAFE_STOP (the stub governor always reports it)."""
+    reference (z_ref_prev_m, derivatives 0), its step does not run, and the law gets that rest
+    as the governed reference (no REF_LIMITED, which only the governor's step reports); a
+    non-finite caller's sample is passed on instead, as the governor passes one."""
     so, real, dt = lib
     state = np.zeros(len(sg.CONTROLLER_STATE), dtype=dt)
     state[sg.index(sg.STATE, "sup_mode")] = mode
@@ -116,17 +117,28 @@ def test_ctrl_step_during_a_safe_stop_restarts_the_governor_and_drops_ref_limite
     prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
     safe = sg.status_bit("SAFE_STOP")
     ctypes.c_int.in_dll(so, "stub_gov_init_calls").value = 0
-    for law_status, want in ((6.0, 7 + sg.status_bit("REF_LIMITED")), (float(safe), safe + 1)):
+    for law_status, want in ((6.0, 7), (float(safe), safe + 1)):
+        ctypes.c_int.in_dll(so, "stub_calls").value = 0
         ctypes.c_double.in_dll(so, "stub_update_status").value = law_status
+        ctypes.c_double.in_dll(so, "stub_update_ref_z").value = -1.0
         status = so.pam_ctrl_step(
             prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
             ref.ctypes.data, out.ctypes.data,
         )  # fmt: skip
         assert status == want
+        assert ctypes.c_int.in_dll(so, "stub_calls").value == 2  # the update and the output
+        # the stub init stores the rest's position plus its derivatives: 0.25 m
+        assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == 0.25
     assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 2
     assert ctypes.c_double.in_dll(so, "stub_gov_init_ref_z").value == 0.25
-    # the rest reference: 0.25 m, derivatives 0 (the stub stores their sum)
     assert state[len(sg.STATE) + sg.index(sg.GOVERNOR_STATE, "z_gov_m")] == dt(0.25)
+    for bad in (np.nan, np.inf, -np.inf):
+        ref[2] = bad
+        so.pam_ctrl_step(
+            prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
+            ref.ctypes.data, out.ctypes.data,
+        )  # fmt: skip
+        assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == 0.0  # the caller's
 
 
 def test_init_and_ack_pass_braked_as_0_or_1_and_return_the_kernel_status(lib):
