@@ -65,10 +65,9 @@ def _plausible(*_: Any) -> Any:
 def _valid_only(prm: Any, th: Any, p: Any, st: Any, latched: Any, age_max: float) -> Any:
     import casadi as ca
 
-    from pamgen.model.supervision import PressureCheck
+    from pamgen.model.supervision import PressureCheck, pressure_reading_valid
 
-    c = prm.controller
-    ok = ca.logic_and(ca.logic_and(ca.fabs(p) <= 1.0e30, p > 0.0), p <= c.pressure_valid_max_Pa)
+    ok = pressure_reading_valid(prm, p)
     zero = ca.SX(0.0)
     return PressureCheck(ok, ok, ok, zero, zero, zero, zero)
 
@@ -86,7 +85,9 @@ def _never_frozen(*_: Any) -> Any:
 def _open_gate(*_: Any) -> Any:
     import casadi as ca
 
-    return ca.SX(1.0e30)  # what model.logic.finite passes
+    from pamgen.model.logic import FINITE_LIMIT
+
+    return ca.SX(FINITE_LIMIT)  # what model.logic.finite passes
 
 
 #: what each single ablation replaces: (module, function, its replacement)

@@ -38,7 +38,7 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model.gains import numeric_gains
-from pamgen.model.logic import all_of, any_of
+from pamgen.model.logic import all_of, any_of, finite
 from pamgen.model.muscle import piston_area
 from pamgen.model.symbols import numeric_view
 
@@ -250,6 +250,11 @@ class PressureCheck:
     age: Any
 
 
+def pressure_reading_valid(prm: Any, p: Any) -> Any:
+    """The pressure reading ``p`` (Pa) is finite and in ``(0, pressure_valid_max]``, a flag."""
+    return ca.logic_and(ca.logic_and(finite(p), p > 0.0), p <= prm.controller.pressure_valid_max_Pa)
+
+
 def pressure_check(
     prm: Any, th: Thresholds, p: Any, st: dict[str, Any], latched: Any, age_max: float
 ) -> PressureCheck:
@@ -276,8 +281,7 @@ def pressure_check(
     PressureCheck
         The verdicts and the updated statistics.
     """
-    c = prm.controller
-    valid = ca.logic_and(ca.logic_and(ca.fabs(p) <= 1.0e30, p > 0.0), p <= c.pressure_valid_max_Pa)
+    valid = pressure_reading_valid(prm, p)
     nu = p - st["p_pred_Pa"]
     allow = st["p_allow_Pa"]
     h = th.h_Pa + th.lag_s * st["p_rate_env_Pa_per_s"]
@@ -492,9 +496,9 @@ def start_checks(prm: Any, z: Any, p: Any, v0: Any, a0: Any, braked: Any) -> dic
         :data:`pamgen.model.signals.START_BITS` name to its condition (1: refuse).
     """
     c, ld, gas = prm.controller, prm.load, prm.gas
-    p_ok = ca.logic_and(ca.logic_and(ca.fabs(p) <= 1.0e30, p > 0.0), p <= c.pressure_valid_max_Pa)
+    p_ok = pressure_reading_valid(prm, p)
     mid, stroke = 0.5 * (c.z_min_m + c.z_max_m), c.z_max_m - c.z_min_m
-    z_ok = ca.logic_and(ca.fabs(z) <= 1.0e30, ca.fabs(z - mid) <= 100.0 * stroke)
+    z_ok = ca.logic_and(finite(z), ca.fabs(z - mid) <= 100.0 * stroke)
     at_rest = ca.logic_and(v0 == 0.0, a0 == 0.0)
     weight = ld.mass_kg * ld.gravity_m_per_s2
     force = (p - gas.ambient_pressure_Pa) * piston_area(z, prm)
