@@ -219,7 +219,8 @@ def print_kernel(
         for k, _inner, outer in mine:
             value = ex.zero if outer is None else ex.real(outer)
             lines.append(f"{pad}{real} {ex.v(outs[k][0])} = {value};")
-        lines.append(f"{pad}if ({ex.cond(r.cond)}) {{")
+        cond = ex.cond(r.cond)
+        lines.append(f"{pad}if ({'!' + cond if r.negated else cond}) {{")
         kids = sorted(r.children, key=lambda kid: kid.after)
         for m in sorted(r.members):
             while kids and kids[0].after < m:  # a child before the first member after it
@@ -231,8 +232,8 @@ def print_kernel(
             head = f"{ex.v(w)} =" if exported else f"const {ctype} {ex.v(w)} ="
             lines.append(f"{pad}    {head} {ex.expr(m)};")
             count += 1
-        if kids:
-            raise PrinterError(f"{fn.name()}: a nested region has no use in its host")
+        for kid in kids:  # after the host's last member: its values are read after the block
+            count += emit_region(kid, pad + "    ", frozenset(r.exports))
         for k, inner, _outer in mine:
             value = ex.zero if inner is None else ex.real(inner)
             lines.append(f"{pad}    {ex.v(outs[k][0])} = {value};")

@@ -55,11 +55,14 @@ def fold_selects(
             if k <= r.after:  # the select comes before the block: nothing to fold into
                 continue
             if d == r.cond:
-                inner, outer = x, y
+                same = True
             elif negation.get(d) == r.cond:
-                inner, outer = y, x
+                same = False
             else:
                 continue
+            # the operand the block's branch takes (the true one of a select on the block's
+            # condition, the false one for a negated block)
+            inner, outer = (x, y) if same != r.negated else (y, x)
             if before(outer, r) and (inner in r.exports or before(inner, r)):
                 folded[k] = (inner, outer, r)
                 break

@@ -1,10 +1,9 @@
-"""Guarded regions: work that only a rarely taken branch of a select needs, computed only then.
+"""Guarded regions: work that only one branch of a select needs, computed only then.
 
 An SX graph has no branches: ``if_else(c, a, b)`` evaluates ``a`` and ``b`` and selects.  When
-the operations behind ``a`` are many and needed by nothing else (the controller's
-re-initialisation of a lost state: a hundred operations, every sample, for a value used once in
-a million samples), :func:`find_regions` groups them into a *region* guarded by ``c``, which the
-printer emits as
+the operations behind ``a`` are needed by nothing else (the controller's re-initialisation of a
+lost state: a hundred operations, every sample, for a value used once in a million samples),
+:func:`find_regions` groups them into a *region* guarded by ``c``, which the printer emits as
 
     pam_real w57 = PAM_R(0.0);      <- the region's values the selects read, declared first
     if (c) {
@@ -18,6 +17,11 @@ taken-when-true operand of a select (or ``if_else_zero``) whose condition *impli
 (``c`` itself, or an ``&&`` with ``c`` as a factor).  When ``c`` is false no such select takes
 that operand, so the region's values are never read; when ``c`` is true they are computed by the
 same operations as without the region, so every output is the same value either way.
+
+The work only the *false* operands need is a region guarded by ``!c`` (a *negated* region,
+``if (!c)``): a node joins it when every use of it is inside it or is the false operand of a
+select whose condition is implied by ``c`` (``c`` itself, or an ``||`` with such a factor), so
+that the select takes the operand only when ``c`` is false.
 """
 
 from __future__ import annotations
@@ -28,8 +32,10 @@ import casadi as ca
 
 from pamgen.codegen.printer_analysis import BOOL, Analysis, operands
 
-#: smallest region worth a branch (operations)
-MIN_REGION_OPS = 12
+#: smallest region worth a branch (operations): on the Cortex-M4F the branch costs about two
+#: instructions, and every threshold down to 2 lowered the step's count under ``make
+#: target-report`` (the measurements: CHANGELOG.md)
+MIN_REGION_OPS = 2
 
 
 @dataclass(frozen=True)
@@ -49,6 +55,8 @@ class Region:
     children : tuple of Region
         Regions inside this one (one level): their members are not in ``members``, their
         block goes inside this block before the first member after their ``after``.
+    negated : bool
+        The block runs when the condition is false (``if (!c)``).
     """
 
     cond: int
@@ -56,6 +64,7 @@ class Region:
     exports: tuple[int, ...]
     after: int
     children: tuple[Region, ...] = ()
+    negated: bool = False
 
 
 def _implies(an: Analysis, producer: dict[int, int], d: int, c: int, depth: int = 0) -> bool:
@@ -71,6 +80,19 @@ def _implies(an: Analysis, producer: dict[int, int], d: int, c: int, depth: int 
     op = an.ops[k]
     is_and = op == ca.OP_AND or (op == ca.OP_MUL and an.kind.get(d) == BOOL)
     return is_and and any(_implies(an, producer, x, c, depth + 1) for x in an.args[k][:2])
+
+
+def _implied_by(an: Analysis, producer: dict[int, int], d: int, c: int, depth: int = 0) -> bool:
+    """True if the condition slot ``d`` is true whenever ``c`` is (``d`` false implies ``c`` false).
+
+    That is: ``d`` is ``c``, or an ``||`` with such a factor.
+    """
+    if d == c:
+        return True
+    k = producer.get(d)
+    if k is None or depth > 8 or an.ops[k] != ca.OP_OR:
+        return False
+    return any(_implied_by(an, producer, x, c, depth + 1) for x in an.args[k][:2])
 
 
 def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Region]:
@@ -108,32 +130,37 @@ def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Regio
         if an.ops[k] == ca.OP_OUTPUT and an.outs[k][0] >= an.n_trace:  # a trace output uses nothing
             users.setdefault(an.args[k][0], []).append((k, -1))
 
-    # selects and their taken-when-true operand: (instruction, condition slot, operand slot)
-    guarded: list[tuple[int, int, int]] = []
+    # selects and their operands: (condition slot, operand slot, taken when the condition is
+    # false)
+    guarded: list[tuple[int, int, bool]] = []
     for k in live:
         w = an.outs[k][0]
         if w in an.select:
-            c, x, _ = an.select[w]
-            guarded.append((k, c, x))
+            c, x, y = an.select[w]
+            guarded += [(c, x, False), (c, y, True)]
         elif an.ops[k] == ca.OP_IF_ELSE_ZERO:
-            guarded.append((k, an.args[k][0], an.args[k][1]))
-    conditions = sorted({c for _, c, _ in guarded})
+            guarded.append((an.args[k][0], an.args[k][1], False))
+    conditions = sorted({(c, neg) for c, _, neg in guarded})
     live_set = set(live)
     taken: set[int] = set()
     regions: list[Region] = []
     candidates = []
     reads_of = {k: operands(an, k) for k in live}
     n_uses = {w: len(us) for w, us in users.items()}
-    for c in conditions:
+    for c, neg in conditions:
         # a node joins the region when every use of it is by a member or is the true operand
-        # of a select whose condition implies c (counted up from those operands; each node's
-        # count completes once, so this is linear in the region)
+        # of a select whose condition implies c (the false operand of one whose condition c
+        # implies, for a negated region; counted up from those operands; each node's count
+        # completes once, so this is linear in the region)
         joined: dict[int, int] = {}
         cone: set[int] = set()
         stack: list[int] = []
-        for _k, d, x in guarded:
+        taken_when = _implied_by if neg else _implies
+        for d, x, d_neg in guarded:
             m = producer.get(x)
-            if m is None or m not in live_set or not _implies(an, producer, d, c):
+            if d_neg != neg or m is None or m not in live_set:
+                continue
+            if not taken_when(an, producer, d, c):
                 continue
             joined[x] = joined.get(x, 0) + 1
             if joined[x] == n_uses.get(x, 0):
@@ -153,23 +180,52 @@ def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Regio
         # the condition itself must be computed outside
         if c in producer:
             cone.discard(producer[c])
-        candidates.append((len(cone), c, frozenset(cone)))
-    for _size, c, cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
+        candidates.append((len(cone), (c, neg), frozenset(cone)))
+    for _size, (c, neg), cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
         members = cone - taken
         if len(members) < MIN_REGION_OPS or members != cone:
             continue
-        region = _place(an, producer, users, c, members, free=free)
+        if not _apart(an, producer, users, c, members, taken, regions):
+            continue
+        region = _place(an, producer, users, c, members, free=free, negated=neg)
         if region is not None:
             regions.append(region)
             taken |= members
     return _nest(an, producer, users, candidates, regions, free)
 
 
+def _apart(
+    an: Analysis,
+    producer: dict[int, int],
+    users: dict[int, list[tuple[int, int]]],
+    c: int,
+    members: frozenset[int],
+    taken: set[int],
+    regions: list[Region],
+) -> bool:
+    """Whether a candidate neither reads nor feeds a region already taken, nor its condition.
+
+    Blocks are placed by instruction index; a block that read another block's values (or
+    computed another block's condition) could be placed before that block.
+    """
+    if producer.get(c) in taken:
+        return False
+    conds = {producer.get(r.cond) for r in regions}
+    for k in members:
+        if k in conds:
+            return False
+        if any(producer.get(w) in taken for w in operands(an, k)):
+            return False
+        if any(u in taken for u, _ in users.get(an.outs[k][0], [])):
+            return False
+    return True
+
+
 def _nest(
     an: Analysis,
     producer: dict[int, int],
     users: dict[int, list[tuple[int, int]]],
-    candidates: list[tuple[int, int, frozenset[int]]],
+    candidates: list[tuple[int, tuple[int, bool], frozenset[int]]],
     regions: list[Region],
     free: frozenset[int] = frozenset(),
 ) -> list[Region]:
@@ -181,14 +237,14 @@ def _nest(
     """
     children: dict[int, list[Region]] = {}
     in_child: set[int] = set()
-    for _size, c, cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
+    for _size, (c, neg), cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
         if len(cone) < MIN_REGION_OPS or cone & in_child:
             continue
         hosts = [i for i, r in enumerate(regions) if cone < r.members]
         if len(hosts) != 1 or c == regions[hosts[0]].cond:
             continue
         host = regions[hosts[0]]
-        child = _place(an, producer, users, c, cone, host, free)
+        child = _place(an, producer, users, c, cone, host, free, neg)
         if child is None:
             continue
         children.setdefault(hosts[0], []).append(child)
@@ -198,7 +254,7 @@ def _nest(
         kids = children.get(i, [])
         if kids:
             inner = frozenset().union(*(k.members for k in kids))
-            r = Region(r.cond, r.members - inner, r.exports, r.after, tuple(kids))
+            r = Region(r.cond, r.members - inner, r.exports, r.after, tuple(kids), r.negated)
         out.append(r)
     return out
 
@@ -218,6 +274,7 @@ def _place(
     members: frozenset[int],
     host: Region | None = None,
     free: frozenset[int] = frozenset(),
+    negated: bool = False,
 ) -> Region | None:
     """Where the block goes: after every dependency it has, before every outside use.
 
@@ -233,6 +290,9 @@ def _place(
         return k is not None and k not in members and (rest is None or k in rest)
 
     deps = [producer[c]] if counts(producer.get(c)) else []
+    pc = producer.get(c)
+    if host is not None and pc is not None and pc not in host.members and pc > host.after:
+        return None  # the condition is computed after the host's block begins
     exports: set[int] = set()
     first_use = len(an.ops)
     for k in members:
@@ -253,4 +313,4 @@ def _place(
     after = max(deps) if deps else -1
     if after >= first_use or not exports:
         return None
-    return Region(c, members, tuple(sorted(exports)), after)
+    return Region(c, members, tuple(sorted(exports)), after, negated=negated)

@@ -40,33 +40,6 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                           const pam_meas_t *meas, const pam_ref_t *ref, pam_real braked,
                           pam_state_t *state, pam_real *status)
 {
-    const bool w271 = prm->controller_z_min_m <= ref->z_m;
-    const bool w272 = ref->z_m <= prm->controller_z_max_m;
-    const bool w273 = PAM_AND(w271, w272);
-    const pam_real w274 = PAM_FABS(ref->zdot_m_per_s);
-    const bool w275 = w274 <= gains->plaus[1];
-    const bool w276 = PAM_AND(w273, w275);
-    const pam_real w277 = PAM_FABS(ref->zddot_m_per_s2);
-    const bool w278 = w277 <= gains->plaus[0];
-    const bool w279 = PAM_AND(w276, w278);
-    const pam_real w280 = PAM_FABS(ref->zdddot_m_per_s3);
-    const bool w281 = w280 <= gains->plaus[2];
-    const bool w282 = PAM_AND(w279, w281);
-    const pam_real w285 = PAM_FABS(meas->z_m);
-    const bool w286 = w285 <= PAM_R(1e+30);
-    const pam_real w287 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
-    const pam_real w288 = PAM_FMIN(w287, prm->controller_z_max_m);
-    const pam_real w291 = prm->controller_z_min_m + prm->controller_z_max_m;
-    const pam_real w292 = PAM_R(0.5) * w291;
-    const pam_real w294 = PAM_SELECT(w286, w288, w292);
-    const pam_real w296 = PAM_SELECT(w282, ref->z_m, w294);
-    state->z_gov_m = w296;
-    state->z_lowpass_m = w296;
-    const pam_real w297 = PAM_SELECT(w282, ref->zdot_m_per_s, PAM_R(0.0));
-    state->zdot_gov_m_per_s = w297;
-    state->zdot_lowpass_m_per_s = w297;
-    const pam_real w298 = PAM_SELECT(w282, ref->zddot_m_per_s2, PAM_R(0.0));
-    state->zddot_gov_m_per_s2 = w298;
     const pam_real w2 = meas->p_Pa - prm->sensors_pressure_offset_Pa;
     const pam_real w3 = PAM_FABS(w2);
     const bool w5 = w3 <= PAM_R(1e+30);
@@ -144,14 +117,19 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w306 = w303 + w305;
     *status = w306;
     const bool w101 = PAM_OR(w88, w100);
-    const bool w262 = PAM_OR(w12, w87);
-    const pam_real w263 = PAM_SELECT(w262, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w264 = PAM_SELECT(w101, w263, PAM_R(0.0));
+    pam_real w264 = PAM_R(0.0);
+    pam_real w266 = PAM_R(0.0);
+    pam_real w268 = PAM_R(0.0);
+    if (w101) {
+        const bool w262 = PAM_OR(w12, w87);
+        const pam_real w263 = PAM_SELECT(w262, PAM_R(1.0), PAM_R(0.0));
+        const pam_real w265 = PAM_SELECT(w28, PAM_R(1.0), PAM_R(0.0));
+        w264 = w263;
+        w266 = w265;
+        w268 = PAM_R(3.0);
+    }
     state->p_fault = w264;
-    const pam_real w265 = PAM_SELECT(w28, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w266 = PAM_SELECT(w101, w265, PAM_R(0.0));
     state->z_fault = w266;
-    const pam_real w268 = PAM_SELECT(w101, PAM_R(3.0), PAM_R(0.0));
     state->sup_mode = w268;
     const bool w102 = !w101;
     pam_real w241 = PAM_R(0.0);
@@ -166,10 +144,17 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     pam_real w261 = PAM_R(0.0);
     pam_real w270 = PAM_R(0.0);
     if (w102) {
+        pam_real w107 = PAM_R(0.0);
+        pam_real w156 = PAM_R(0.0);
+        pam_real w232 = PAM_R(0.0);
+        if (w48) {
+            w107 = gains->H[0] * ref->zdot_m_per_s;
+            w156 = gains->H[1] * ref->zdot_m_per_s;
+            w232 = ref->zdot_m_per_s * prm->controller_sample_period_s;
+        }
         const bool w103 = PAM_AND(w15, w5);
         const bool w104 = PAM_AND(w7, w10);
         const bool w105 = PAM_AND(w103, w104);
-        const pam_real w107 = gains->H[0] * ref->zdot_m_per_s;
         const pam_real w108 = PAM_SELECT(w48, w107, PAM_R(0.0));
         const pam_real w109 = PAM_FABS(w108);
         const pam_real w110 = prm->load_mass_kg * gains->plaus[0];
@@ -203,7 +188,6 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w152 = prm->load_coulomb_friction_N * w151;
         const pam_real w153 = w80 + w152;
         const pam_real w154 = w77 - w153;
-        const pam_real w156 = gains->H[1] * ref->zdot_m_per_s;
         const pam_real w157 = PAM_SELECT(w48, w156, PAM_R(0.0));
         const pam_real w158 = w154 - w157;
         const pam_real w159 = PAM_FABS(w158);
@@ -266,7 +250,6 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
         const bool w229 = w222 <= w228;
         const bool w230 = PAM_AND(w220, w229);
         const bool w231 = PAM_AND(w230, w229);
-        const pam_real w232 = ref->zdot_m_per_s * prm->controller_sample_period_s;
         const pam_real w233 = PAM_SELECT(w48, w232, PAM_R(0.0));
         const pam_real w234 = meas->z_m - w233;
         const pam_real w235 = PAM_FABS(w234);
@@ -320,6 +303,44 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
     state->p_step_flow_Pa = PAM_R(0.0);
     state->p_step_in_Pa = PAM_R(0.0);
     state->p_step_out_Pa = PAM_R(0.0);
+    const bool w271 = prm->controller_z_min_m <= ref->z_m;
+    const bool w272 = ref->z_m <= prm->controller_z_max_m;
+    const bool w273 = PAM_AND(w271, w272);
+    const pam_real w274 = PAM_FABS(ref->zdot_m_per_s);
+    const bool w275 = w274 <= gains->plaus[1];
+    const bool w276 = PAM_AND(w273, w275);
+    const pam_real w277 = PAM_FABS(ref->zddot_m_per_s2);
+    const bool w278 = w277 <= gains->plaus[0];
+    const bool w279 = PAM_AND(w276, w278);
+    const pam_real w280 = PAM_FABS(ref->zdddot_m_per_s3);
+    const bool w281 = w280 <= gains->plaus[2];
+    const bool w282 = PAM_AND(w279, w281);
+    pam_real w296 = ref->z_m;
+    pam_real w297 = ref->zdot_m_per_s;
+    pam_real w298 = ref->zddot_m_per_s2;
+    if (!w282) {
+        const pam_real w285 = PAM_FABS(meas->z_m);
+        const bool w286 = w285 <= PAM_R(1e+30);
+        pam_real w288 = PAM_R(0.0);
+        if (w286) {
+            const pam_real w287 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+            w288 = PAM_FMIN(w287, prm->controller_z_max_m);
+        }
+        pam_real w292 = PAM_R(0.0);
+        if (!w286) {
+            const pam_real w291 = prm->controller_z_min_m + prm->controller_z_max_m;
+            w292 = PAM_R(0.5) * w291;
+        }
+        const pam_real w294 = PAM_SELECT(w286, w288, w292);
+        w296 = w294;
+        w297 = PAM_R(0.0);
+        w298 = PAM_R(0.0);
+    }
+    state->z_gov_m = w296;
+    state->z_lowpass_m = w296;
+    state->zdot_gov_m_per_s = w297;
+    state->zdot_lowpass_m_per_s = w297;
+    state->zddot_gov_m_per_s2 = w298;
     state->gov_blend = PAM_R(1.0);
     state->fit_time_s = PAM_R(0.5);
 }
@@ -390,6 +411,26 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w50 = PAM_AND(w47, w49);
     const bool w52 = w48 <= PAM_R(0.5);
     const bool w53 = PAM_AND(w50, w52);
+    pam_real w396 = w16;
+    pam_real w399 = w22;
+    pam_real w421 = w27;
+    pam_real w462 = w42;
+    pam_real w476 = w32;
+    if (!w53) {
+        const pam_real w387 = PAM_FABS(meas->z_m);
+        const bool w388 = w387 <= PAM_R(1e+30);
+        pam_real w390 = PAM_R(0.0);
+        if (w388) {
+            const pam_real w389 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+            w390 = PAM_FMIN(w389, prm->controller_z_max_m);
+        }
+        const pam_real w394 = PAM_SELECT(w388, w390, gains->derived[59]);
+        w396 = w394;
+        w399 = PAM_R(0.0);
+        w421 = PAM_R(0.0);
+        w462 = PAM_R(1.0);
+        w476 = w394;
+    }
     const bool w385 = !w53;
     const unsigned int w887 = w385 ? 32u : 0u;
     const bool w55 = prm->controller_z_min_m <= ref->z_m;
@@ -597,10 +638,19 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w340 = PAM_AND(w53, w339);
     const pam_real w341 = w74 * w74;
     const bool w342 = w74 < PAM_R(0.0);
-    const pam_real w345 = -w138;
-    const pam_real w347 = PAM_SELECT(w342, w143, w345);
+    pam_real w369 = PAM_R(0.0);
+    pam_real w347 = w143;
+    pam_real w352 = w272;
+    pam_real w378 = ref->zddot_m_per_s2;
+    if (!w342) {
+        const pam_real w345 = -w138;
+        w369 = prm->controller_z_max_m - w116;
+        const pam_real w376 = -ref->zddot_m_per_s2;
+        w347 = w345;
+        w352 = w242;
+        w378 = w376;
+    }
     const pam_real w349 = PAM_FMAX(w347, PAM_R(0.001));
-    const pam_real w352 = PAM_SELECT(w342, w272, w242);
     const pam_real w353 = PAM_FMAX(w352, PAM_R(0.001));
     const pam_real w354 = PAM_FABS(w74);
     const pam_real w356 = PAM_FMAX(w354, PAM_R(0.005));
@@ -615,26 +665,16 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w365 = w341 + w364;
     const pam_real w366 = w359 + w359;
     const pam_real w367 = w116 - prm->controller_z_min_m;
-    const pam_real w369 = prm->controller_z_max_m - w116;
     const pam_real w371 = PAM_SELECT(w342, w367, w369);
     const pam_real w372 = PAM_FMAX(w371, PAM_R(0.0));
     const pam_real w373 = w366 * w372;
     const bool w374 = w365 <= w373;
-    const pam_real w376 = -ref->zddot_m_per_s2;
-    const pam_real w378 = PAM_SELECT(w342, ref->zddot_m_per_s2, w376);
     const pam_real w379 = w378 + w378;
     const pam_real w380 = w379 * w372;
     const bool w381 = w341 <= w380;
     const bool w382 = PAM_OR(w374, w381);
     const bool w383 = PAM_AND(w340, w382);
-    const pam_real w387 = PAM_FABS(meas->z_m);
-    const bool w388 = w387 <= PAM_R(1e+30);
-    const pam_real w389 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
-    const pam_real w390 = PAM_FMIN(w389, prm->controller_z_max_m);
-    const pam_real w394 = PAM_SELECT(w388, w390, gains->derived[59]);
-    const pam_real w396 = PAM_SELECT(w53, w16, w394);
     const pam_real w397 = ref->z_m - w396;
-    const pam_real w399 = PAM_SELECT(w53, w22, PAM_R(0.0));
     const pam_real w400 = w399 + ref->zdot_m_per_s;
     const pam_real w401 = gains->derived[99] * w400;
     const pam_real w402 = w397 - w401;
@@ -654,7 +694,6 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w418 = w403 <= w417;
     const bool w419 = PAM_AND(w383, w418);
     const pam_real w420 = ref->zdot_m_per_s - w399;
-    const pam_real w421 = PAM_SELECT(w53, w27, PAM_R(0.0));
     const pam_real w422 = w421 + ref->zddot_m_per_s2;
     const pam_real w423 = gains->derived[99] * w422;
     const pam_real w424 = w420 - w423;
@@ -686,34 +725,45 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w455 = PAM_AND(w453, w454);
     const bool w456 = !w15;
     const bool w457 = PAM_OR(w455, w456);
-    const pam_real w462 = PAM_SELECT(w53, w42, PAM_R(1.0));
+    pam_real w856 = PAM_R(0.0);
+    if (!w339) {
+        const pam_real w855 = w462 - gains->derived[104];
+        w856 = PAM_FMAX(w855, PAM_R(0.0));
+    }
     const pam_real w464 = PAM_SELECT(w457, PAM_R(1.0), w462);
     const pam_real w467 = PAM_R(1.0) - w464;
     const pam_real w473 = PAM_SELECT(w15, w116, w396);
     const pam_real w474 = w464 * w473;
-    const pam_real w476 = PAM_SELECT(w53, w32, w394);
     const pam_real w477 = w467 * w476;
     const pam_real w478 = w474 + w477;
     const pam_real w479 = w478 - w396;
     const pam_real w619 = PAM_FABS(w479);
-    const pam_real w855 = w462 - gains->derived[104];
-    const pam_real w856 = PAM_FMAX(w855, PAM_R(0.0));
-    const bool w858 = PAM_R(0.005) < w619;
-    const pam_real w859 = w462 - prm->controller_sample_period_s;
-    const pam_real w860 = PAM_FMAX(w859, PAM_R(0.0));
-    const pam_real w866 = PAM_SELECT(w53, w48, PAM_R(0.5));
-    const bool w867 = gains->derived[105] <= w866;
-    const pam_real w869 = w462 + gains->derived[106];
-    const pam_real w870 = PAM_FMIN(w869, PAM_R(1.0));
-    const pam_real w874 = PAM_SELECT(w867, w870, w462);
-    const pam_real w876 = PAM_SELECT(w858, w860, w874);
+    pam_real w876 = PAM_R(0.0);
+    pam_real w883 = PAM_R(0.0);
+    if (w339) {
+        const bool w858 = PAM_R(0.005) < w619;
+        pam_real w860 = PAM_R(0.0);
+        if (w858) {
+            const pam_real w859 = w462 - prm->controller_sample_period_s;
+            w860 = PAM_FMAX(w859, PAM_R(0.0));
+        }
+        const pam_real w866 = PAM_SELECT(w53, w48, PAM_R(0.5));
+        pam_real w874 = PAM_R(0.0);
+        if (!w858) {
+            const bool w867 = gains->derived[105] <= w866;
+            const pam_real w869 = w462 + gains->derived[106];
+            const pam_real w870 = PAM_FMIN(w869, PAM_R(1.0));
+            w874 = PAM_SELECT(w867, w870, w462);
+        }
+        w876 = PAM_SELECT(w858, w860, w874);
+        const pam_real w881 = w866 + prm->controller_sample_period_s;
+        const pam_real w882 = PAM_FMIN(w881, PAM_R(0.5));
+        w883 = w882;
+    }
+    state_next->fit_time_s = w883;
     const pam_real w878 = PAM_SELECT(w339, w876, w856);
     const pam_real w880 = PAM_SELECT(w437, PAM_R(1.0), w878);
     state_next->gov_blend = w880;
-    const pam_real w881 = w866 + prm->controller_sample_period_s;
-    const pam_real w882 = PAM_FMIN(w881, PAM_R(0.5));
-    const pam_real w883 = PAM_SELECT(w339, w882, PAM_R(0.0));
-    state_next->fit_time_s = w883;
     const pam_real w705 = w473 - w476;
     const pam_real w706 = PAM_R(9.0) * w705;
     const pam_real w708 = PAM_R(6.0) * w37;
@@ -739,8 +789,11 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w469 = PAM_SELECT(w53, w468, PAM_R(0.0));
         const pam_real w470 = w466 + w469;
         const bool w480 = PAM_R(0.0) < w479;
-        const bool w483 = w479 < PAM_R(0.0);
-        const pam_real w485 = PAM_SELECT(w483, (-PAM_R(1.0)), PAM_R(0.0));
+        pam_real w485 = PAM_R(0.0);
+        if (!w480) {
+            const bool w483 = w479 < PAM_R(0.0);
+            w485 = PAM_SELECT(w483, (-PAM_R(1.0)), PAM_R(0.0));
+        }
         const pam_real w487 = PAM_SELECT(w480, PAM_R(1.0), w485);
         const pam_real w488 = w399 / prm->load_friction_tanh_velocity_m_per_s;
         const pam_real w489 = PAM_FMAX(w488, (-PAM_R(9.0)));
@@ -914,42 +967,52 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w666 = PAM_SQRT(w665);
         const pam_real w667 = w659 - w666;
         const bool w668 = w646 < w667;
-        const pam_real w671 = prm->controller_z_max_m - w396;
-        const pam_real w672 = PAM_FMAX(w671, PAM_R(0.0));
-        const pam_real w673 = w661 * w672;
-        const pam_real w674 = w660 + w673;
-        const pam_real w675 = PAM_SQRT(w674);
-        const pam_real w676 = w675 - w659;
-        const bool w677 = w676 < w646;
-        const pam_real w681 = PAM_SELECT(w677, w676, w646);
+        pam_real w681 = PAM_R(0.0);
+        pam_real w719 = PAM_R(0.0);
+        if (!w668) {
+            const pam_real w671 = prm->controller_z_max_m - w396;
+            const pam_real w672 = PAM_FMAX(w671, PAM_R(0.0));
+            const pam_real w673 = w661 * w672;
+            const pam_real w674 = w660 + w673;
+            const pam_real w675 = PAM_SQRT(w674);
+            const pam_real w676 = w675 - w659;
+            const bool w677 = w676 < w646;
+            w681 = PAM_SELECT(w677, w676, w646);
+            const pam_real w698 = w655 / w675;
+            const pam_real w699 = w698 * w22;
+            const pam_real w700 = -w699;
+            const pam_real w701 = PAM_SELECT(w53, w700, PAM_R(0.0));
+            const pam_real w703 = w464 * ref->zddot_m_per_s2;
+            const pam_real w704 = PAM_SELECT(w67, w703, PAM_R(0.0));
+            const pam_real w711 = w467 * w710;
+            const pam_real w712 = w704 + w711;
+            const pam_real w713 = w614 / w622;
+            const pam_real w714 = w470 - w399;
+            const pam_real w715 = w713 * w714;
+            const pam_real w716 = w712 + w715;
+            const pam_real w717 = PAM_SELECT(w647, w716, PAM_R(0.0));
+            w719 = PAM_SELECT(w677, w701, w717);
+        }
+        pam_real w696 = PAM_R(0.0);
+        if (w668) {
+            const pam_real w693 = w655 / w666;
+            const pam_real w694 = w693 * w22;
+            const pam_real w695 = -w694;
+            w696 = PAM_SELECT(w53, w695, PAM_R(0.0));
+        }
         const pam_real w683 = PAM_SELECT(w668, w667, w681);
         const bool w684 = w683 == w625;
         const bool w685 = PAM_AND(w647, w684);
         const bool w686 = w619 <= PAM_R(0.001);
         const bool w687 = PAM_AND(w685, w686);
-        const pam_real w688 = w464 * ref->zdddot_m_per_s3;
-        const pam_real w689 = PAM_SELECT(w67, w688, PAM_R(0.0));
+        pam_real w689 = PAM_R(0.0);
+        if (w687) {
+            const pam_real w688 = w464 * ref->zdddot_m_per_s3;
+            w689 = PAM_SELECT(w67, w688, PAM_R(0.0));
+        }
         const pam_real w690 = PAM_SELECT(w687, w689, PAM_R(0.0));
         const pam_real w691 = PAM_FMAX(w690, w601);
         const pam_real w692 = PAM_FMIN(w691, w603);
-        const pam_real w693 = w655 / w666;
-        const pam_real w694 = w693 * w22;
-        const pam_real w695 = -w694;
-        const pam_real w696 = PAM_SELECT(w53, w695, PAM_R(0.0));
-        const pam_real w698 = w655 / w675;
-        const pam_real w699 = w698 * w22;
-        const pam_real w700 = -w699;
-        const pam_real w701 = PAM_SELECT(w53, w700, PAM_R(0.0));
-        const pam_real w703 = w464 * ref->zddot_m_per_s2;
-        const pam_real w704 = PAM_SELECT(w67, w703, PAM_R(0.0));
-        const pam_real w711 = w467 * w710;
-        const pam_real w712 = w704 + w711;
-        const pam_real w713 = w614 / w622;
-        const pam_real w714 = w470 - w399;
-        const pam_real w715 = w713 * w714;
-        const pam_real w716 = w712 + w715;
-        const pam_real w717 = PAM_SELECT(w647, w716, PAM_R(0.0));
-        const pam_real w719 = PAM_SELECT(w677, w701, w717);
         const pam_real w721 = PAM_SELECT(w668, w696, w719);
         const pam_real w722 = PAM_FMAX(w721, w535);
         const pam_real w723 = PAM_FMIN(w722, w532);
@@ -976,28 +1039,40 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w745 = w742 - PAM_R(1.0);
         const pam_real w746 = PAM_R(0.5) * w745;
         const bool w747 = PAM_R(0.0) < w734;
-        const bool w750 = w734 < PAM_R(0.0);
-        const pam_real w751 = PAM_SELECT(w750, (-PAM_R(1.0)), PAM_R(0.0));
+        pam_real w751 = PAM_R(0.0);
+        if (!w747) {
+            const bool w750 = w734 < PAM_R(0.0);
+            w751 = PAM_SELECT(w750, (-PAM_R(1.0)), PAM_R(0.0));
+        }
         const pam_real w753 = PAM_SELECT(w747, PAM_R(1.0), w751);
         const pam_real w754 = w746 * w753;
         const pam_real w755 = w744 + w754;
         const bool w756 = PAM_R(0.0) < w755;
-        const bool w759 = w755 < PAM_R(0.0);
-        const pam_real w760 = PAM_SELECT(w759, (-PAM_R(1.0)), PAM_R(0.0));
+        pam_real w760 = PAM_R(0.0);
+        if (!w756) {
+            const bool w759 = w755 < PAM_R(0.0);
+            w760 = PAM_SELECT(w759, (-PAM_R(1.0)), PAM_R(0.0));
+        }
         const pam_real w762 = PAM_SELECT(w756, PAM_R(1.0), w760);
         const bool w763 = PAM_R(1.0) <= w755;
-        const bool w766 = w755 <= (-PAM_R(1.0));
-        const pam_real w769 = PAM_FABS(w755);
-        const pam_real w770 = w727 * w769;
-        const pam_real w772 = PAM_SELECT(w766, w725, w770);
+        pam_real w772 = PAM_R(0.0);
+        if (!w763) {
+            const bool w766 = w755 <= (-PAM_R(1.0));
+            const pam_real w769 = PAM_FABS(w755);
+            const pam_real w770 = w727 * w769;
+            w772 = PAM_SELECT(w766, w725, w770);
+        }
         const pam_real w774 = PAM_SELECT(w763, w726, w772);
         const pam_real w775 = w762 * w774;
         const pam_real w776 = w724 * w762;
         const pam_real w777 = w776 + w618;
         const pam_real w778 = w777 - w728;
         const bool w779 = PAM_R(0.0) < w778;
-        const bool w782 = w778 < PAM_R(0.0);
-        const pam_real w783 = PAM_SELECT(w782, (-PAM_R(1.0)), PAM_R(0.0));
+        pam_real w783 = PAM_R(0.0);
+        if (!w779) {
+            const bool w782 = w778 < PAM_R(0.0);
+            w783 = PAM_SELECT(w782, (-PAM_R(1.0)), PAM_R(0.0));
+        }
         const pam_real w785 = PAM_SELECT(w779, PAM_R(1.0), w783);
         const pam_real w786 = PAM_R(1.0) + w785;
         const pam_real w787 = PAM_R(0.5) * w786;
@@ -1035,23 +1110,27 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     ref_gov->zddot_m_per_s2 = w820;
     const pam_real w823 = PAM_SELECT(w441, w794, ref->zdddot_m_per_s3);
     ref_gov->zdddot_m_per_s3 = w823;
-    const bool w834 = PAM_OR(w437, w455);
-    const bool w835 = PAM_OR(w834, w456);
-    const pam_real w838 = prm->controller_sample_period_s * w37;
-    const pam_real w839 = PAM_SELECT(w53, w838, PAM_R(0.0));
-    const pam_real w840 = w476 + w839;
-    const pam_real w841 = gains->derived[100] * w710;
-    const pam_real w842 = w840 + w841;
-    const pam_real w844 = PAM_SELECT(w835, w473, w842);
-    state_next->z_lowpass_m = w844;
-    const pam_real w845 = PAM_SELECT(w67, ref->zdot_m_per_s, PAM_R(0.0));
-    const pam_real w847 = PAM_SELECT(w53, w37, PAM_R(0.0));
-    const pam_real w848 = prm->controller_sample_period_s * w710;
-    const pam_real w849 = w847 + w848;
-    const pam_real w851 = PAM_SELECT(w835, w845, w849);
-    state_next->zdot_lowpass_m_per_s = w851;
     const pam_real w802 = PAM_SELECT(w441, w798, ref->z_m);
     ref_gov->z_m = w802;
+    const bool w834 = PAM_OR(w437, w455);
+    const bool w835 = PAM_OR(w834, w456);
+    pam_real w849 = PAM_R(0.0);
+    pam_real w844 = w473;
+    if (!w835) {
+        const pam_real w838 = prm->controller_sample_period_s * w37;
+        const pam_real w839 = PAM_SELECT(w53, w838, PAM_R(0.0));
+        const pam_real w840 = w476 + w839;
+        const pam_real w841 = gains->derived[100] * w710;
+        const pam_real w842 = w840 + w841;
+        const pam_real w847 = PAM_SELECT(w53, w37, PAM_R(0.0));
+        const pam_real w848 = prm->controller_sample_period_s * w710;
+        w849 = w847 + w848;
+        w844 = w842;
+    }
+    state_next->z_lowpass_m = w844;
+    const pam_real w845 = PAM_SELECT(w67, ref->zdot_m_per_s, PAM_R(0.0));
+    const pam_real w851 = PAM_SELECT(w835, w845, w849);
+    state_next->zdot_lowpass_m_per_s = w851;
 }
 
 /**
@@ -1085,20 +1164,31 @@ void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *ga
     const pam_real w17 = PAM_FABS(ref->zdddot_m_per_s3);
     const bool w19 = w17 <= gains->plaus[2];
     const bool w20 = PAM_AND(w15, w19);
-    const pam_real w24 = PAM_FABS(meas->z_m);
-    const bool w26 = w24 <= PAM_R(1e+30);
-    const pam_real w27 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
-    const pam_real w28 = PAM_FMIN(w27, prm->controller_z_max_m);
-    const pam_real w32 = prm->controller_z_min_m + prm->controller_z_max_m;
-    const pam_real w33 = PAM_R(0.5) * w32;
-    const pam_real w35 = PAM_SELECT(w26, w28, w33);
-    const pam_real w37 = PAM_SELECT(w20, ref->z_m, w35);
+    pam_real w37 = ref->z_m;
+    pam_real w38 = ref->zdot_m_per_s;
+    pam_real w39 = ref->zddot_m_per_s2;
+    if (!w20) {
+        const pam_real w24 = PAM_FABS(meas->z_m);
+        const bool w26 = w24 <= PAM_R(1e+30);
+        pam_real w28 = PAM_R(0.0);
+        if (w26) {
+            const pam_real w27 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+            w28 = PAM_FMIN(w27, prm->controller_z_max_m);
+        }
+        pam_real w33 = PAM_R(0.0);
+        if (!w26) {
+            const pam_real w32 = prm->controller_z_min_m + prm->controller_z_max_m;
+            w33 = PAM_R(0.5) * w32;
+        }
+        const pam_real w35 = PAM_SELECT(w26, w28, w33);
+        w37 = w35;
+        w38 = PAM_R(0.0);
+        w39 = PAM_R(0.0);
+    }
     state->z_gov_m = w37;
     state->z_lowpass_m = w37;
-    const pam_real w38 = PAM_SELECT(w20, ref->zdot_m_per_s, PAM_R(0.0));
     state->zdot_gov_m_per_s = w38;
     state->zdot_lowpass_m_per_s = w38;
-    const pam_real w39 = PAM_SELECT(w20, ref->zddot_m_per_s2, PAM_R(0.0));
     state->zddot_gov_m_per_s2 = w39;
     state->gov_blend = PAM_R(1.0);
     state->fit_time_s = PAM_R(0.5);
@@ -1127,33 +1217,6 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                          pam_real braked, pam_state_t *state_next, pam_real *status)
 {
-    const bool w348 = prm->controller_z_min_m <= ref->z_m;
-    const bool w349 = ref->z_m <= prm->controller_z_max_m;
-    const bool w350 = PAM_AND(w348, w349);
-    const pam_real w351 = PAM_FABS(ref->zdot_m_per_s);
-    const bool w352 = w351 <= gains->plaus[1];
-    const bool w353 = PAM_AND(w350, w352);
-    const pam_real w354 = PAM_FABS(ref->zddot_m_per_s2);
-    const bool w355 = w354 <= gains->plaus[0];
-    const bool w356 = PAM_AND(w353, w355);
-    const pam_real w357 = PAM_FABS(ref->zdddot_m_per_s3);
-    const bool w358 = w357 <= gains->plaus[2];
-    const bool w359 = PAM_AND(w356, w358);
-    const pam_real w362 = PAM_FABS(meas->z_m);
-    const bool w363 = w362 <= PAM_R(1e+30);
-    const pam_real w364 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
-    const pam_real w365 = PAM_FMIN(w364, prm->controller_z_max_m);
-    const pam_real w368 = prm->controller_z_min_m + prm->controller_z_max_m;
-    const pam_real w369 = PAM_R(0.5) * w368;
-    const pam_real w371 = PAM_SELECT(w363, w365, w369);
-    const pam_real w373 = PAM_SELECT(w359, ref->z_m, w371);
-    state_next->z_gov_m = w373;
-    state_next->z_lowpass_m = w373;
-    const pam_real w374 = PAM_SELECT(w359, ref->zdot_m_per_s, PAM_R(0.0));
-    state_next->zdot_gov_m_per_s = w374;
-    state_next->zdot_lowpass_m_per_s = w374;
-    const pam_real w375 = PAM_SELECT(w359, ref->zddot_m_per_s2, PAM_R(0.0));
-    state_next->zddot_gov_m_per_s2 = w375;
     const pam_real w0 = state->sup_mode;
     const bool w2 = w0 != PAM_R(0.0);
     const pam_real w3 = state->p_fault;
@@ -1247,145 +1310,190 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w125 = PAM_FABS(w124);
     const bool w126 = w120 < w125;
     const bool w127 = PAM_AND(w113, w126);
+    pam_real w387 = PAM_R(0.0);
+    if (w8) {
+        const pam_real w376 = PAM_SELECT(w37, PAM_R(2.0), PAM_R(0.0));
+        const pam_real w377 = PAM_SELECT(w21, PAM_R(1.0), PAM_R(0.0)) + w376;
+        const pam_real w379 = PAM_SELECT(w96, PAM_R(4.0), PAM_R(0.0));
+        const pam_real w380 = w377 + w379;
+        const pam_real w382 = PAM_SELECT(w109, PAM_R(16.0), PAM_R(0.0));
+        const pam_real w383 = w380 + w382;
+        const pam_real w385 = PAM_SELECT(w127, PAM_R(8.0), PAM_R(0.0));
+        const pam_real w386 = w383 + w385;
+        w387 = w386;
+    }
+    *status = w387;
     const bool w128 = PAM_OR(w110, w127);
     const bool w129 = PAM_OR(w9, w128);
+    pam_real w270 = PAM_R(0.0);
+    pam_real w275 = PAM_R(0.0);
+    pam_real w284 = PAM_R(0.0);
+    pam_real w289 = PAM_R(0.0);
+    pam_real w298 = PAM_R(0.0);
+    pam_real w305 = PAM_R(0.0);
+    pam_real w320 = PAM_R(0.0);
+    pam_real w336 = PAM_R(0.0);
+    pam_real w281 = w122;
+    pam_real w295 = w121;
+    pam_real w315 = w111;
+    pam_real w329 = w3;
+    pam_real w330 = w6;
+    pam_real w331 = w0;
+    if (!w129) {
+        pam_real w137 = PAM_R(0.0);
+        pam_real w186 = PAM_R(0.0);
+        pam_real w262 = PAM_R(0.0);
+        if (w57) {
+            w137 = gains->H[0] * ref->zdot_m_per_s;
+            w186 = gains->H[1] * ref->zdot_m_per_s;
+            w262 = ref->zdot_m_per_s * prm->controller_sample_period_s;
+        }
+        const bool w133 = PAM_AND(w24, w15);
+        const bool w134 = PAM_AND(w16, w19);
+        const bool w135 = PAM_AND(w133, w134);
+        const pam_real w138 = PAM_SELECT(w57, w137, PAM_R(0.0));
+        const pam_real w139 = PAM_FABS(w138);
+        const pam_real w140 = prm->load_mass_kg * gains->plaus[0];
+        const pam_real w141 = PAM_FABS(gains->H[0]);
+        const pam_real w142 = w141 * gains->plaus[1];
+        const pam_real w143 = w140 + w142;
+        const pam_real w144 = PAM_R(100.0) * w143;
+        const bool w145 = w139 <= w144;
+        const pam_real w148 = w58 / prm->controller_friction_comp_velocity_m_per_s;
+        const pam_real w150 = PAM_FMAX(w148, (-PAM_R(9.0)));
+        const pam_real w152 = PAM_FMIN(w150, PAM_R(9.0));
+        const pam_real w154 = w152 * w152;
+        const pam_real w155 = PAM_R(1.3354484740268902e-08) * w154;
+        const pam_real w157 = w155 + PAM_R(2.0608964714819832e-05);
+        const pam_real w158 = w157 * w154;
+        const pam_real w160 = w158 + PAM_R(0.003495581660621626);
+        const pam_real w161 = w160 * w154;
+        const pam_real w163 = w161 + PAM_R(0.13381020475075295);
+        const pam_real w164 = w163 * w154;
+        const pam_real w166 = w164 + PAM_R(0.9999999794450839);
+        const pam_real w167 = w152 * w166;
+        const pam_real w169 = PAM_R(7.776488449781627e-07) * w154;
+        const pam_real w171 = w169 + PAM_R(0.00032856237201159657);
+        const pam_real w172 = w171 * w154;
+        const pam_real w174 = w172 + PAM_R(0.025876958452556015);
+        const pam_real w175 = w174 * w154;
+        const pam_real w177 = w175 + PAM_R(0.46714336075339835);
+        const pam_real w178 = w177 * w154;
+        const pam_real w180 = w178 + PAM_R(1.0);
+        const pam_real w181 = w167 / w180;
+        const pam_real w182 = prm->load_coulomb_friction_N * w181;
+        const pam_real w183 = w89 + w182;
+        const pam_real w184 = w86 - w183;
+        const pam_real w187 = PAM_SELECT(w57, w186, PAM_R(0.0));
+        const pam_real w188 = w184 - w187;
+        const pam_real w189 = PAM_FABS(w188);
+        const pam_real w190 = PAM_FABS(gains->H[1]);
+        const pam_real w191 = w190 * gains->plaus[1];
+        const pam_real w192 = w140 + w191;
+        const pam_real w193 = PAM_R(100.0) * w192;
+        const bool w194 = w189 <= w193;
+        const bool w195 = PAM_AND(w145, w194);
+        const pam_real w199 = PAM_SELECT(w57, ref->z_m, meas->z_m);
+        const pam_real w200 = meas->z_m - w199;
+        const pam_real w201 = PAM_FABS(w200);
+        const bool w202 = w201 <= w34;
+        const bool w203 = PAM_AND(w195, w202);
+        const pam_real w204 = PAM_FABS(w58);
+        const pam_real w205 = PAM_R(100.0) * gains->plaus[1];
+        const bool w206 = w204 <= w205;
+        const bool w207 = PAM_AND(w203, w206);
+        const pam_real w208 = PAM_FABS(w60);
+        const pam_real w209 = PAM_R(100.0) * gains->plaus[0];
+        const bool w210 = w208 <= w209;
+        const bool w211 = PAM_AND(w207, w210);
+        const pam_real w212 = w199 - w29;
+        const pam_real w213 = PAM_FABS(w212);
+        const bool w214 = w213 <= w34;
+        const bool w215 = PAM_AND(w211, w214);
+        const pam_real w217 = PAM_R(100.0) * prm->gas_supply_pressure_Pa;
+        const bool w218 = w13 <= w217;
+        const bool w219 = PAM_AND(w215, w218);
+        const bool w220 = PAM_AND(w219, (PAM_R(1.0) != PAM_R(0.0)));
+        const bool w221 = PAM_AND(w220, (PAM_R(1.0) != PAM_R(0.0)));
+        const bool w222 = PAM_AND(w221, (PAM_R(1.0) != PAM_R(0.0)));
+        const bool w223 = PAM_AND(w222, (PAM_R(1.0) != PAM_R(0.0)));
+        const bool w224 = PAM_AND(w223, (PAM_R(1.0) != PAM_R(0.0)));
+        const bool w225 = PAM_R(0.0) <= w205;
+        const bool w226 = PAM_AND(w224, w225);
+        const pam_real w229 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
+        const pam_real w231 = w229 * prm->gas_T_K;
+        const pam_real w233 = w231 * gains->plaus[3];
+        const pam_real w235 = w233 / PAM_R(0.001);
+        const pam_real w236 = PAM_R(100.0) * w235;
+        const bool w237 = PAM_R(0.0) <= w236;
+        const bool w238 = PAM_AND(w226, w237);
+        const pam_real w241 = prm->supervision_pressure_drift_Pa_per_s *
+            prm->controller_sample_period_s;
+        const pam_real w242 = PAM_FABS(w241);
+        const bool w243 = w242 <= w217;
+        const bool w244 = PAM_AND(w238, w243);
+        const bool w245 = PAM_R(0.0) <= w217;
+        const bool w246 = PAM_AND(w244, w245);
+        const bool w247 = PAM_AND(w246, w245);
+        const bool w248 = PAM_AND(w247, w245);
+        const bool w249 = PAM_AND(w248, w245);
+        const bool w250 = PAM_AND(w249, w245);
+        const pam_real w252 = PAM_FABS(prm->valve_safe_voltage_V);
+        const pam_real w254 = PAM_FABS(prm->valve_voltage_max_V);
+        const pam_real w256 = PAM_FABS(prm->valve_voltage_min_V);
+        const pam_real w257 = w254 + w256;
+        const pam_real w258 = PAM_R(100.0) * w257;
+        const bool w259 = w252 <= w258;
+        const bool w260 = PAM_AND(w250, w259);
+        const bool w261 = PAM_AND(w260, w259);
+        const pam_real w263 = PAM_SELECT(w57, w262, PAM_R(0.0));
+        const pam_real w264 = meas->z_m - w263;
+        const pam_real w265 = PAM_FABS(w264);
+        const bool w266 = w265 <= PAM_R(1e+30);
+        const bool w267 = PAM_AND(w261, w266);
+        const bool w268 = PAM_AND(w135, w267);
+        const pam_real w269 = -w138;
+        w270 = PAM_SELECT(w268, w269, PAM_R(0.0));
+        w275 = PAM_SELECT(w268, w188, PAM_R(0.0));
+        const pam_real w279 = PAM_SELECT(w268, w200, PAM_R(0.0));
+        w284 = PAM_SELECT(w268, w58, PAM_R(0.0));
+        w289 = PAM_SELECT(w268, w60, PAM_R(0.0));
+        const pam_real w293 = PAM_SELECT(w268, w199, PAM_R(0.0));
+        w298 = PAM_SELECT(w268, w12, PAM_R(0.0));
+        const bool w303 = !w268;
+        w305 = PAM_SELECT(w303, (-PAM_R(1.0)), PAM_R(0.0));
+        const pam_real w313 = PAM_SELECT(w268, w264, PAM_R(0.0));
+        w320 = PAM_SELECT(w268, w241, PAM_R(0.0));
+        w336 = PAM_SELECT(w268, prm->valve_safe_voltage_V, PAM_R(0.0));
+        w281 = w279;
+        w295 = w293;
+        w315 = w313;
+        w329 = PAM_R(0.0);
+        w330 = PAM_R(0.0);
+        w331 = PAM_R(0.0);
+    }
+    state_next->z_err_hat_m = w281;
+    state_next->z_ref_prev_m = w295;
+    state_next->z_meas_prev_m = w315;
+    state_next->p_fault = w329;
+    state_next->z_fault = w330;
+    state_next->sup_mode = w331;
     const pam_real w130 = state->rho_dis_N;
-    const bool w133 = PAM_AND(w24, w15);
-    const bool w134 = PAM_AND(w16, w19);
-    const bool w135 = PAM_AND(w133, w134);
-    const pam_real w137 = gains->H[0] * ref->zdot_m_per_s;
-    const pam_real w138 = PAM_SELECT(w57, w137, PAM_R(0.0));
-    const pam_real w139 = PAM_FABS(w138);
-    const pam_real w140 = prm->load_mass_kg * gains->plaus[0];
-    const pam_real w141 = PAM_FABS(gains->H[0]);
-    const pam_real w142 = w141 * gains->plaus[1];
-    const pam_real w143 = w140 + w142;
-    const pam_real w144 = PAM_R(100.0) * w143;
-    const bool w145 = w139 <= w144;
-    const pam_real w148 = w58 / prm->controller_friction_comp_velocity_m_per_s;
-    const pam_real w150 = PAM_FMAX(w148, (-PAM_R(9.0)));
-    const pam_real w152 = PAM_FMIN(w150, PAM_R(9.0));
-    const pam_real w154 = w152 * w152;
-    const pam_real w155 = PAM_R(1.3354484740268902e-08) * w154;
-    const pam_real w157 = w155 + PAM_R(2.0608964714819832e-05);
-    const pam_real w158 = w157 * w154;
-    const pam_real w160 = w158 + PAM_R(0.003495581660621626);
-    const pam_real w161 = w160 * w154;
-    const pam_real w163 = w161 + PAM_R(0.13381020475075295);
-    const pam_real w164 = w163 * w154;
-    const pam_real w166 = w164 + PAM_R(0.9999999794450839);
-    const pam_real w167 = w152 * w166;
-    const pam_real w169 = PAM_R(7.776488449781627e-07) * w154;
-    const pam_real w171 = w169 + PAM_R(0.00032856237201159657);
-    const pam_real w172 = w171 * w154;
-    const pam_real w174 = w172 + PAM_R(0.025876958452556015);
-    const pam_real w175 = w174 * w154;
-    const pam_real w177 = w175 + PAM_R(0.46714336075339835);
-    const pam_real w178 = w177 * w154;
-    const pam_real w180 = w178 + PAM_R(1.0);
-    const pam_real w181 = w167 / w180;
-    const pam_real w182 = prm->load_coulomb_friction_N * w181;
-    const pam_real w183 = w89 + w182;
-    const pam_real w184 = w86 - w183;
-    const pam_real w186 = gains->H[1] * ref->zdot_m_per_s;
-    const pam_real w187 = PAM_SELECT(w57, w186, PAM_R(0.0));
-    const pam_real w188 = w184 - w187;
-    const pam_real w189 = PAM_FABS(w188);
-    const pam_real w190 = PAM_FABS(gains->H[1]);
-    const pam_real w191 = w190 * gains->plaus[1];
-    const pam_real w192 = w140 + w191;
-    const pam_real w193 = PAM_R(100.0) * w192;
-    const bool w194 = w189 <= w193;
-    const bool w195 = PAM_AND(w145, w194);
-    const pam_real w199 = PAM_SELECT(w57, ref->z_m, meas->z_m);
-    const pam_real w200 = meas->z_m - w199;
-    const pam_real w201 = PAM_FABS(w200);
-    const bool w202 = w201 <= w34;
-    const bool w203 = PAM_AND(w195, w202);
-    const pam_real w204 = PAM_FABS(w58);
-    const pam_real w205 = PAM_R(100.0) * gains->plaus[1];
-    const bool w206 = w204 <= w205;
-    const bool w207 = PAM_AND(w203, w206);
-    const pam_real w208 = PAM_FABS(w60);
-    const pam_real w209 = PAM_R(100.0) * gains->plaus[0];
-    const bool w210 = w208 <= w209;
-    const bool w211 = PAM_AND(w207, w210);
-    const pam_real w212 = w199 - w29;
-    const pam_real w213 = PAM_FABS(w212);
-    const bool w214 = w213 <= w34;
-    const bool w215 = PAM_AND(w211, w214);
-    const pam_real w217 = PAM_R(100.0) * prm->gas_supply_pressure_Pa;
-    const bool w218 = w13 <= w217;
-    const bool w219 = PAM_AND(w215, w218);
-    const bool w220 = PAM_AND(w219, (PAM_R(1.0) != PAM_R(0.0)));
-    const bool w221 = PAM_AND(w220, (PAM_R(1.0) != PAM_R(0.0)));
-    const bool w222 = PAM_AND(w221, (PAM_R(1.0) != PAM_R(0.0)));
-    const bool w223 = PAM_AND(w222, (PAM_R(1.0) != PAM_R(0.0)));
-    const bool w224 = PAM_AND(w223, (PAM_R(1.0) != PAM_R(0.0)));
-    const bool w225 = PAM_R(0.0) <= w205;
-    const bool w226 = PAM_AND(w224, w225);
-    const pam_real w229 = prm->gas_polytropic_exponent * prm->gas_R_J_per_kgK;
-    const pam_real w231 = w229 * prm->gas_T_K;
-    const pam_real w233 = w231 * gains->plaus[3];
-    const pam_real w235 = w233 / PAM_R(0.001);
-    const pam_real w236 = PAM_R(100.0) * w235;
-    const bool w237 = PAM_R(0.0) <= w236;
-    const bool w238 = PAM_AND(w226, w237);
-    const pam_real w241 = prm->supervision_pressure_drift_Pa_per_s *
-        prm->controller_sample_period_s;
-    const pam_real w242 = PAM_FABS(w241);
-    const bool w243 = w242 <= w217;
-    const bool w244 = PAM_AND(w238, w243);
-    const bool w245 = PAM_R(0.0) <= w217;
-    const bool w246 = PAM_AND(w244, w245);
-    const bool w247 = PAM_AND(w246, w245);
-    const bool w248 = PAM_AND(w247, w245);
-    const bool w249 = PAM_AND(w248, w245);
-    const bool w250 = PAM_AND(w249, w245);
-    const pam_real w252 = PAM_FABS(prm->valve_safe_voltage_V);
-    const pam_real w254 = PAM_FABS(prm->valve_voltage_max_V);
-    const pam_real w256 = PAM_FABS(prm->valve_voltage_min_V);
-    const pam_real w257 = w254 + w256;
-    const pam_real w258 = PAM_R(100.0) * w257;
-    const bool w259 = w252 <= w258;
-    const bool w260 = PAM_AND(w250, w259);
-    const bool w261 = PAM_AND(w260, w259);
-    const pam_real w262 = ref->zdot_m_per_s * prm->controller_sample_period_s;
-    const pam_real w263 = PAM_SELECT(w57, w262, PAM_R(0.0));
-    const pam_real w264 = meas->z_m - w263;
-    const pam_real w265 = PAM_FABS(w264);
-    const bool w266 = w265 <= PAM_R(1e+30);
-    const bool w267 = PAM_AND(w261, w266);
-    const bool w268 = PAM_AND(w135, w267);
-    const pam_real w269 = -w138;
-    const pam_real w270 = PAM_SELECT(w268, w269, PAM_R(0.0));
     const pam_real w272 = PAM_SELECT(w129, w130, w270);
     state_next->rho_dis_N = w272;
     const pam_real w273 = state->rho_force_N;
-    const pam_real w275 = PAM_SELECT(w268, w188, PAM_R(0.0));
     const pam_real w277 = PAM_SELECT(w129, w273, w275);
     state_next->rho_force_N = w277;
-    const pam_real w279 = PAM_SELECT(w268, w200, PAM_R(0.0));
-    const pam_real w281 = PAM_SELECT(w129, w122, w279);
-    state_next->z_err_hat_m = w281;
     const pam_real w282 = state->zdot_hat_m_per_s;
-    const pam_real w284 = PAM_SELECT(w268, w58, PAM_R(0.0));
     const pam_real w286 = PAM_SELECT(w129, w282, w284);
     state_next->zdot_hat_m_per_s = w286;
     const pam_real w287 = state->zddot_hat_m_per_s2;
-    const pam_real w289 = PAM_SELECT(w268, w60, PAM_R(0.0));
     const pam_real w291 = PAM_SELECT(w129, w287, w289);
     state_next->zddot_hat_m_per_s2 = w291;
-    const pam_real w293 = PAM_SELECT(w268, w199, PAM_R(0.0));
-    const pam_real w295 = PAM_SELECT(w129, w121, w293);
-    state_next->z_ref_prev_m = w295;
     const pam_real w296 = state->p_pred_Pa;
-    const pam_real w298 = PAM_SELECT(w268, w12, PAM_R(0.0));
     const pam_real w300 = PAM_SELECT(w129, w296, w298);
     state_next->p_pred_Pa = w300;
     const pam_real w301 = state->z_age;
-    const bool w303 = !w268;
-    const pam_real w305 = PAM_SELECT(w303, (-PAM_R(1.0)), PAM_R(0.0));
     const pam_real w307 = PAM_SELECT(w129, w301, w305);
     state_next->z_age = w307;
     const pam_real w308 = state->p_age;
@@ -1394,14 +1502,10 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w310 = state->hys_dir;
     const pam_real w311 = PAM_SELECT(w129, w310, PAM_R(0.0));
     state_next->hys_dir = w311;
-    const pam_real w313 = PAM_SELECT(w268, w264, PAM_R(0.0));
-    const pam_real w315 = PAM_SELECT(w129, w111, w313);
-    state_next->z_meas_prev_m = w315;
     const pam_real w316 = state->z_frozen_n;
     const pam_real w317 = PAM_SELECT(w129, w316, PAM_R(0.0));
     state_next->z_frozen_n = w317;
     const pam_real w318 = state->p_allow_Pa;
-    const pam_real w320 = PAM_SELECT(w268, w241, PAM_R(0.0));
     const pam_real w322 = PAM_SELECT(w129, w318, w320);
     state_next->p_allow_Pa = w322;
     const pam_real w323 = state->p_rate_env_Pa_per_s;
@@ -1413,17 +1517,10 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w327 = state->p_cusum_lo_Pa;
     const pam_real w328 = PAM_SELECT(w129, w327, PAM_R(0.0));
     state_next->p_cusum_lo_Pa = w328;
-    const pam_real w329 = PAM_SELECT(w129, w3, PAM_R(0.0));
-    state_next->p_fault = w329;
-    const pam_real w330 = PAM_SELECT(w129, w6, PAM_R(0.0));
-    state_next->z_fault = w330;
-    const pam_real w331 = PAM_SELECT(w129, w0, PAM_R(0.0));
-    state_next->sup_mode = w331;
     const pam_real w332 = state->stop_v_m_per_s;
     const pam_real w333 = PAM_SELECT(w129, w332, PAM_R(0.0));
     state_next->stop_v_m_per_s = w333;
     const pam_real w334 = state->u_cmd_V;
-    const pam_real w336 = PAM_SELECT(w268, prm->valve_safe_voltage_V, PAM_R(0.0));
     const pam_real w338 = PAM_SELECT(w129, w334, w336);
     state_next->u_cmd_V = w338;
     const pam_real w339 = state->u_spool_V;
@@ -1438,18 +1535,46 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w346 = state->p_step_out_Pa;
     const pam_real w347 = PAM_SELECT(w129, w346, PAM_R(0.0));
     state_next->p_step_out_Pa = w347;
+    const bool w348 = prm->controller_z_min_m <= ref->z_m;
+    const bool w349 = ref->z_m <= prm->controller_z_max_m;
+    const bool w350 = PAM_AND(w348, w349);
+    const pam_real w351 = PAM_FABS(ref->zdot_m_per_s);
+    const bool w352 = w351 <= gains->plaus[1];
+    const bool w353 = PAM_AND(w350, w352);
+    const pam_real w354 = PAM_FABS(ref->zddot_m_per_s2);
+    const bool w355 = w354 <= gains->plaus[0];
+    const bool w356 = PAM_AND(w353, w355);
+    const pam_real w357 = PAM_FABS(ref->zdddot_m_per_s3);
+    const bool w358 = w357 <= gains->plaus[2];
+    const bool w359 = PAM_AND(w356, w358);
+    pam_real w373 = ref->z_m;
+    pam_real w374 = ref->zdot_m_per_s;
+    pam_real w375 = ref->zddot_m_per_s2;
+    if (!w359) {
+        const pam_real w362 = PAM_FABS(meas->z_m);
+        const bool w363 = w362 <= PAM_R(1e+30);
+        pam_real w365 = PAM_R(0.0);
+        if (w363) {
+            const pam_real w364 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+            w365 = PAM_FMIN(w364, prm->controller_z_max_m);
+        }
+        pam_real w369 = PAM_R(0.0);
+        if (!w363) {
+            const pam_real w368 = prm->controller_z_min_m + prm->controller_z_max_m;
+            w369 = PAM_R(0.5) * w368;
+        }
+        const pam_real w371 = PAM_SELECT(w363, w365, w369);
+        w373 = w371;
+        w374 = PAM_R(0.0);
+        w375 = PAM_R(0.0);
+    }
+    state_next->z_gov_m = w373;
+    state_next->z_lowpass_m = w373;
+    state_next->zdot_gov_m_per_s = w374;
+    state_next->zdot_lowpass_m_per_s = w374;
+    state_next->zddot_gov_m_per_s2 = w375;
     state_next->gov_blend = PAM_R(1.0);
     state_next->fit_time_s = PAM_R(0.5);
-    const pam_real w376 = PAM_SELECT(w37, PAM_R(2.0), PAM_R(0.0));
-    const pam_real w377 = PAM_SELECT(w21, PAM_R(1.0), PAM_R(0.0)) + w376;
-    const pam_real w379 = PAM_SELECT(w96, PAM_R(4.0), PAM_R(0.0));
-    const pam_real w380 = w377 + w379;
-    const pam_real w382 = PAM_SELECT(w109, PAM_R(16.0), PAM_R(0.0));
-    const pam_real w383 = w380 + w382;
-    const pam_real w385 = PAM_SELECT(w127, PAM_R(8.0), PAM_R(0.0));
-    const pam_real w386 = w383 + w385;
-    const pam_real w387 = PAM_SELECT(w8, w386, PAM_R(0.0));
-    *status = w387;
 }
 
 /**
@@ -1580,35 +1705,41 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w111 = !w110;
     const bool w113 = w102 == PAM_R(1.0);
     const bool stopping = PAM_AND(w111, w113);
-    /* --- Checks: measurement and reference (a comparison with NaN is false) --- */
+    pam_real w135 = ref->z_m;
+    pam_real w142 = ref->zdot_m_per_s;
+    pam_real w153 = ref->zddot_m_per_s2;
+    pam_real w159 = ref->zdddot_m_per_s3;
+    if (stopping) {
+        /* --- Checks: measurement and reference (a comparison with NaN is false) --- */
+        const pam_real w121 = PAM_FMAX(w53, gains->derived[12]);
+        const pam_real w123 = PAM_FMIN(w121, gains->derived[11]);
+        const pam_real w124 = w53 - w123;
+        const pam_real w125 = w53 + w124;
+        const pam_real w126 = gains->derived[10] * w125;
+        const pam_real w127 = w24 + w126;
+        const pam_real w128 = PAM_FMAX(w127, prm->controller_z_min_m);
+        const pam_real w130 = PAM_FMIN(w128, prm->controller_z_max_m);
+        const pam_real w148 = w123 * gains->derived[13];
+        const pam_real w149 = -w148;
+        w135 = w130;
+        w142 = w124;
+        w153 = w149;
+        w159 = PAM_R(0.0);
+    }
+    const bool w1071 = w142 == PAM_R(0.0);
+    const bool w1072 = PAM_AND(stopping, w1071);
     const pam_real w116 = PAM_FABS(meas->z_m);
     const bool z_finite = w116 <= PAM_R(1e+30);
-    const pam_real w121 = PAM_FMAX(w53, gains->derived[12]);
-    const pam_real w123 = PAM_FMIN(w121, gains->derived[11]);
-    const pam_real w124 = w53 - w123;
-    const pam_real w125 = w53 + w124;
-    const pam_real w126 = gains->derived[10] * w125;
-    const pam_real w127 = w24 + w126;
-    const pam_real w128 = PAM_FMAX(w127, prm->controller_z_min_m);
-    const pam_real w130 = PAM_FMIN(w128, prm->controller_z_max_m);
     const bool w132 = !stopping;
-    const pam_real w135 = PAM_SELECT(stopping, w130, ref->z_m);
     const bool w136 = prm->controller_z_min_m <= w135;
     const bool w137 = w135 <= prm->controller_z_max_m;
     const bool w138 = PAM_AND(w136, w137);
-    const pam_real w142 = PAM_SELECT(stopping, w124, ref->zdot_m_per_s);
-    const bool w1071 = w142 == PAM_R(0.0);
-    const bool w1072 = PAM_AND(stopping, w1071);
     const pam_real w143 = PAM_FABS(w142);
     const bool w145 = w143 <= gains->plaus[1];
     const bool w146 = PAM_AND(w138, w145);
-    const pam_real w148 = w123 * gains->derived[13];
-    const pam_real w149 = -w148;
-    const pam_real w153 = PAM_SELECT(stopping, w149, ref->zddot_m_per_s2);
     const pam_real w154 = PAM_FABS(w153);
     const bool w156 = w154 <= gains->plaus[0];
     const bool w157 = PAM_AND(w146, w156);
-    const pam_real w159 = PAM_SELECT(w132, ref->zdddot_m_per_s3, PAM_R(0.0));
     const pam_real w160 = PAM_FABS(w159);
     const bool w162 = w160 <= gains->plaus[2];
     const bool ref_ok = PAM_AND(w157, w162);
@@ -1657,9 +1788,18 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w186 = PAM_FABS(ref->zdddot_m_per_s3);
         const bool w187 = w186 <= gains->plaus[2];
         const bool w188 = PAM_AND(w185, w187);
-        const pam_real w190 = prm->load_mass_kg * ref->zddot_m_per_s2;
-        const pam_real w192 = prm->load_viscous_friction_Ns_per_m * ref->zdot_m_per_s;
-        const pam_real w193 = w190 + w192;
+        pam_real w193 = PAM_R(0.0);
+        pam_real w256 = PAM_R(0.0);
+        pam_real w262 = PAM_R(0.0);
+        pam_real w310 = PAM_R(0.0);
+        if (w188) {
+            const pam_real w190 = prm->load_mass_kg * ref->zddot_m_per_s2;
+            const pam_real w192 = prm->load_viscous_friction_Ns_per_m * ref->zdot_m_per_s;
+            w193 = w190 + w192;
+            w256 = gains->H[0] * ref->zdot_m_per_s;
+            w262 = gains->H[1] * ref->zdot_m_per_s;
+            w310 = ref->zdot_m_per_s * prm->controller_sample_period_s;
+        }
         const pam_real w194 = PAM_SELECT(w188, w193, PAM_R(0.0));
         const pam_real w196 = w168 - prm->gas_ambient_pressure_Pa;
         const pam_real w198 = prm->muscle_area_coeffs[5] * meas->z_m;
@@ -1700,12 +1840,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w252 = gains->derived[14] + w251;
         const pam_real w253 = w213 - w252;
         const pam_real w254 = w194 - w253;
-        const pam_real w256 = gains->H[0] * ref->zdot_m_per_s;
         const pam_real w257 = PAM_SELECT(w188, w256, PAM_R(0.0));
         const pam_real w258 = w254 - w257;
         const pam_real w259 = PAM_FABS(w258);
         const bool w260 = w259 <= gains->derived[0];
-        const pam_real w262 = gains->H[1] * ref->zdot_m_per_s;
         const pam_real w263 = PAM_SELECT(w188, w262, PAM_R(0.0));
         const pam_real w264 = w194 - w263;
         const pam_real w265 = PAM_FABS(w264);
@@ -1744,7 +1882,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const bool w305 = PAM_AND(w304, (gains->derived[19] != PAM_R(0.0)));
         const bool w307 = PAM_AND(w305, (gains->derived[20] != PAM_R(0.0)));
         const bool w308 = PAM_AND(w307, (gains->derived[20] != PAM_R(0.0)));
-        const pam_real w310 = ref->zdot_m_per_s * prm->controller_sample_period_s;
         const pam_real w311 = PAM_SELECT(w188, w310, PAM_R(0.0));
         const pam_real w312 = meas->z_m - w311;
         const pam_real w313 = PAM_FABS(w312);
@@ -1818,14 +1955,17 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w368 = PAM_AND(w364, w367);
     const bool w369 = PAM_OR(w361, w368);
     const bool z_frozen = PAM_AND(w354, w369);
+    pam_real w378 = PAM_R(0.0);
+    if (z_frozen) {
+        const pam_real w376 = w363 + PAM_R(1.0);
+        const pam_real w377 = PAM_FMIN(w376, PAM_R(1000000.0));
+        w378 = w377;
+    }
+    state_next->z_frozen_n = w378;
     const unsigned int w1063 = z_frozen ? 2048u : 0u;
     const unsigned int w1032 = w1036 | w1063;
     const bool w373 = w372 != PAM_R(0.0);
     const bool w374 = PAM_AND((gains->derived[26] != PAM_R(0.0)), w373);
-    const pam_real w376 = w363 + PAM_R(1.0);
-    const pam_real w377 = PAM_FMIN(w376, PAM_R(1000000.0));
-    const pam_real w378 = PAM_SELECT(z_frozen, w377, PAM_R(0.0));
-    state_next->z_frozen_n = w378;
     const bool w379 = gains->derived[27] <= w378;
     const bool z_fault = PAM_OR(w374, w379);
     const pam_real w1004 = PAM_SELECT(z_fault, PAM_R(1.0), PAM_R(0.0));
@@ -1862,11 +2002,13 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const unsigned int w1037 = w1035 | w1039;
     const unsigned int w1040 = w1037 | w1043;
     const bool w410 = PAM_OR(z_ok, w409);
-    const bool w412 = !w410;
-    const pam_real w413 = w322 + w327;
-    const pam_real w415 = w322 + w347;
-    const pam_real w417 = PAM_SELECT(z_fault, w413, w415);
-    const pam_real z_used_m = PAM_SELECT(w410, meas->z_m, w417);
+    pam_real z_used_m = meas->z_m;
+    if (!w410) {
+        const pam_real w413 = w322 + w327;
+        const pam_real w415 = w322 + w347;
+        const pam_real w417 = PAM_SELECT(z_fault, w413, w415);
+        z_used_m = w417;
+    }
     const pam_real w420 = PAM_SELECT(ref_ok, w142, PAM_R(0.0));
     const pam_real w425 = prm->controller_sample_period_s * w339;
     const pam_real w426 = w333 + w425;
@@ -1876,13 +2018,47 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w430 = w426 + w429;
     const bool w431 = PAM_R(0.0) < w393;
     const bool w432 = PAM_AND(z_ok, w431);
-    const pam_real w434 = gains->derived[13] / w402;
-    const pam_real w435 = PAM_FMIN(gains->vel_gain[1], w434);
-    const bool w437 = !w432;
-    const pam_real w439 = PAM_SELECT(w432, w435, gains->vel_gain[1]);
-    const pam_real w441 = PAM_FMAX(innov_m, gains->derived[30]);
-    const pam_real w443 = PAM_FMIN(w441, gains->derived[29]);
-    const pam_real w446 = PAM_SELECT(w432, w443, innov_m);
+    pam_real w439 = gains->vel_gain[1];
+    pam_real w446 = innov_m;
+    if (w432) {
+        const pam_real w434 = gains->derived[13] / w402;
+        const pam_real w435 = PAM_FMIN(gains->vel_gain[1], w434);
+        const pam_real w441 = PAM_FMAX(innov_m, gains->derived[30]);
+        const pam_real w443 = PAM_FMIN(w441, gains->derived[29]);
+        w439 = w435;
+        w446 = w443;
+    }
+    pam_real w965 = PAM_R(0.0);
+    if (!z_frozen) {
+        const bool w437 = !w432;
+        pam_real w963 = PAM_R(0.0);
+        if (w437) {
+            /* --- Outputs --- */
+            const pam_real w962 = gains->vel_gain[2] * w446;
+            w963 = PAM_SELECT(z_ok, w962, PAM_R(0.0));
+        }
+        const pam_real w957 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
+        const pam_real w958 = PAM_SELECT(w132, w957, PAM_R(0.0));
+        const pam_real w959 = PAM_SELECT(ref_ok, w958, PAM_R(0.0));
+        const pam_real w960 = w339 + w959;
+        const pam_real w964 = PAM_SELECT(w437, w963, PAM_R(0.0));
+        w965 = w960 + w964;
+    }
+    pam_real w942 = w323;
+    if (!w432) {
+        const pam_real w938 = gains->vel_gain[0] * w446;
+        const pam_real w939 = PAM_SELECT(z_ok, w938, PAM_R(0.0));
+        const pam_real w940 = w347 + w939;
+        w942 = w940;
+    }
+    const pam_real w953 = PAM_SELECT(ref_ok, w153, PAM_R(0.0));
+    const pam_real w967 = PAM_SELECT(z_frozen, w953, w965);
+    const pam_real w969 = PAM_FMAX(w967, gains->derived[57]);
+    const pam_real w970 = PAM_FMIN(w969, gains->plaus[0]);
+    const pam_real w972 = PAM_SELECT(w409, w953, w970);
+    const pam_real w974 = PAM_SELECT(z_fault, w953, w972);
+    state_next->zddot_hat_m_per_s2 = w974;
+    /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
     const pam_real w447 = w439 * w446;
     const pam_real w448 = PAM_SELECT(z_ok, w447, PAM_R(0.0));
     const pam_real w449 = w430 + w448;
@@ -1948,9 +2124,14 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w540 = !w498;
     const bool w541 = PAM_AND(w539, w540);
     const bool w542 = !w541;
-    const pam_real w543 = w516 + PAM_R(1.0);
-    const pam_real w544 = PAM_FMIN(w543, PAM_R(1000000.0));
-    const pam_real w545 = PAM_SELECT(w542, w544, PAM_R(0.0));
+    pam_real w545 = PAM_R(0.0);
+    pam_real w987 = PAM_R(0.0);
+    if (w542) {
+        const pam_real w543 = w516 + PAM_R(1.0);
+        const pam_real w544 = PAM_FMIN(w543, PAM_R(1000000.0));
+        w545 = w544;
+        w987 = w512;
+    }
     state_next->p_age = w545;
     const bool w546 = gains->derived[40] <= w545;
     const bool w547 = PAM_OR(w536, w546);
@@ -1978,14 +2159,20 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w562 = PAM_OR(w552, w561);
     const bool fault = PAM_OR(w562, w165);
     const bool w566 = PAM_R(2.5) < w565;
-    const bool w570 = PAM_OR(p_fault, z_fault);
-    const bool w571 = PAM_AND(p_fault, z_fault);
-    const bool w573 = PAM_OR(w571, (gains->derived[42] != PAM_R(0.0)));
-    const bool w575 = PAM_R(1.5) < w565;
-    const bool w576 = PAM_OR(w573, w575);
-    const pam_real w581 = PAM_SELECT(w576, PAM_R(2.0), PAM_R(1.0));
-    const pam_real w582 = PAM_SELECT(w570, w581, PAM_R(0.0));
-    const pam_real sup_mode_next = PAM_SELECT(w566, PAM_R(3.0), w582);
+    pam_real sup_mode_next = PAM_R(3.0);
+    if (!w566) {
+        const bool w570 = PAM_OR(p_fault, z_fault);
+        pam_real w581 = PAM_R(0.0);
+        if (w570) {
+            const bool w571 = PAM_AND(p_fault, z_fault);
+            const bool w573 = PAM_OR(w571, (gains->derived[42] != PAM_R(0.0)));
+            const bool w575 = PAM_R(1.5) < w565;
+            const bool w576 = PAM_OR(w573, w575);
+            w581 = PAM_SELECT(w576, PAM_R(2.0), PAM_R(1.0));
+        }
+        const pam_real w582 = PAM_SELECT(w570, w581, PAM_R(0.0));
+        sup_mode_next = w582;
+    }
     state_next->sup_mode = sup_mode_next;
     const bool w1066 = sup_mode_next != PAM_R(0.0);
     const bool w1067 = PAM_OR(stopping, w1066);
@@ -2272,8 +2459,44 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     out->force_est_N = w1021;
     out->dist_est_N = w1022;
     out->vel_est_m_per_s = w1023;
-    const pam_real u_direct_V = PAM_SELECT(range_return, w856, prm->valve_safe_voltage_V);
-    *u_direct = u_direct_V;
+    pam_real rho_dis_next_N = PAM_R(0.0);
+    pam_real rho_force_next_N = PAM_R(0.0);
+    pam_real w981 = PAM_R(0.0);
+    if (!w588) {
+        /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
+        const bool w412 = !w410;
+        /* --- Anti-windup: the force the actuator can deliver (back-calculation) --- */
+        const pam_real w794 = PAM_FMAX(mdot_ctrl_kg_per_s, w681);
+        const pam_real w795 = PAM_FMIN(w794, w657);
+        const pam_real w796 = w795 - w792;
+        const pam_real w797 = w796 * prm->gas_polytropic_exponent;
+        const pam_real w798 = w797 * gains->derived[45];
+        const pam_real w799 = w798 / V_m3;
+        const pam_real w800 = w799 - nu_Pa_per_s;
+        const pam_real w801 = w800 / prm->controller_force_loop_gain_per_s;
+        const pam_real w802 = p_d_Pa + w801;
+        const pam_real w803 = w802 - prm->gas_ambient_pressure_Pa;
+        const pam_real w804 = w803 * A_m2;
+        const pam_real F_eff_N = w804 - F_com_N;
+        /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
+        const pam_real w861 = gains->obs_phi[0] * w596;
+        const pam_real w863 = gains->obs_phi[1] * w602;
+        const pam_real w864 = w861 + w863;
+        const pam_real w866 = gains->obs_gamma[0] * F_eff_N;
+        const pam_real w867 = w864 + w866;
+        const pam_real w869 = gains->obs_gamma[1] * w456;
+        rho_dis_next_N = w867 + w869;
+        const pam_real w872 = gains->obs_phi[2] * w596;
+        const pam_real w874 = gains->obs_phi[3] * w602;
+        const pam_real w875 = w872 + w874;
+        const pam_real w877 = gains->obs_gamma[2] * F_eff_N;
+        const pam_real w878 = w875 + w877;
+        const pam_real w880 = gains->obs_gamma[3] * w456;
+        rho_force_next_N = w878 + w880;
+        /* --- Outputs --- */
+        const pam_real w980 = PAM_FMIN(w402, PAM_R(1000000.0));
+        w981 = PAM_SELECT(w412, w980, PAM_R(0.0));
+    }
     const pam_real w886 = prm->controller_sample_period_s * w778;
     const pam_real w887 = p_used_Pa * w788;
     const pam_real w888 = w887 * zdot_hat_m_per_s;
@@ -2283,7 +2506,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w892 = PAM_FMAX(w891, prm->gas_ambient_pressure_Pa);
     const pam_real p_next_Pa = PAM_FMIN(w892, prm->gas_supply_pressure_Pa);
     state_next->p_pred_Pa = p_next_Pa;
-    const pam_real w987 = PAM_SELECT(w542, w512, PAM_R(0.0));
+    const pam_real w983 = PAM_SELECT(w588, w390, w981);
+    state_next->z_age = w983;
     const pam_real w989 = p_next_Pa - p_used_Pa;
     const pam_real w990 = PAM_FABS(w989);
     const pam_real w991 = prm->supervision_flow_uncertainty * w990;
@@ -2296,34 +2520,9 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w998 = PAM_SELECT(w111, w997, PAM_R(0.0));
     const pam_real w999 = PAM_FMAX(w995, w998);
     state_next->p_rate_env_Pa_per_s = w999;
-    /* --- Anti-windup: the force the actuator can deliver (back-calculation) --- */
-    const pam_real w794 = PAM_FMAX(mdot_ctrl_kg_per_s, w681);
-    const pam_real w795 = PAM_FMIN(w794, w657);
-    const pam_real w796 = w795 - w792;
-    const pam_real w797 = w796 * prm->gas_polytropic_exponent;
-    const pam_real w798 = w797 * gains->derived[45];
-    const pam_real w799 = w798 / V_m3;
-    const pam_real w800 = w799 - nu_Pa_per_s;
-    const pam_real w801 = w800 / prm->controller_force_loop_gain_per_s;
-    const pam_real w802 = p_d_Pa + w801;
-    const pam_real w803 = w802 - prm->gas_ambient_pressure_Pa;
-    const pam_real w804 = w803 * A_m2;
-    const pam_real F_eff_N = w804 - F_com_N;
-    /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
-    const pam_real w861 = gains->obs_phi[0] * w596;
-    const pam_real w863 = gains->obs_phi[1] * w602;
-    const pam_real w864 = w861 + w863;
-    const pam_real w866 = gains->obs_gamma[0] * F_eff_N;
-    const pam_real w867 = w864 + w866;
-    const pam_real w869 = gains->obs_gamma[1] * w456;
-    const pam_real rho_dis_next_N = w867 + w869;
-    const pam_real w872 = gains->obs_phi[2] * w596;
-    const pam_real w874 = gains->obs_phi[3] * w602;
-    const pam_real w875 = w872 + w874;
-    const pam_real w877 = gains->obs_gamma[2] * F_eff_N;
-    const pam_real w878 = w875 + w877;
-    const pam_real w880 = gains->obs_gamma[3] * w456;
-    const pam_real rho_force_next_N = w878 + w880;
+    /* --- Bounded return into the operating range; flow and direct voltage --- */
+    const pam_real u_direct_V = PAM_SELECT(range_return, w856, prm->valve_safe_voltage_V);
+    *u_direct = u_direct_V;
     /* --- Outputs --- */
     const bool w923 = PAM_OR(w590, range_return);
     *direct = PAM_SELECT(w923, PAM_R(1.0), PAM_R(0.0));
@@ -2342,37 +2541,26 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const unsigned int w1075 = w1074 ? 8192u : 0u;
     const unsigned int w1069 = w1064 | w1075;
     const bool w933 = PAM_AND(w132, w932);
-    const pam_real w938 = gains->vel_gain[0] * w446;
-    const pam_real w939 = PAM_SELECT(z_ok, w938, PAM_R(0.0));
-    const pam_real w940 = w347 + w939;
-    const pam_real w942 = PAM_SELECT(w432, w323, w940);
-    const pam_real w944 = PAM_SELECT(w409, w323, w942);
-    const pam_real w946 = PAM_SELECT(z_fault, w327, w944);
-    const pam_real w947 = w946 + w322;
-    const pam_real w948 = w947 - z_used_m;
-    const pam_real w952 = PAM_SELECT(w933, w948, w946);
-    state_next->z_err_hat_m = w952;
-    const pam_real w953 = PAM_SELECT(ref_ok, w153, PAM_R(0.0));
-    const pam_real w957 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
-    const pam_real w958 = PAM_SELECT(w132, w957, PAM_R(0.0));
-    const pam_real w959 = PAM_SELECT(ref_ok, w958, PAM_R(0.0));
-    const pam_real w960 = w339 + w959;
-    const pam_real w962 = gains->vel_gain[2] * w446;
-    const pam_real w963 = PAM_SELECT(z_ok, w962, PAM_R(0.0));
-    const pam_real w964 = PAM_SELECT(w437, w963, PAM_R(0.0));
-    const pam_real w965 = w960 + w964;
-    const pam_real w967 = PAM_SELECT(z_frozen, w953, w965);
-    const pam_real w969 = PAM_FMAX(w967, gains->derived[57]);
-    const pam_real w970 = PAM_FMIN(w969, gains->plaus[0]);
-    const pam_real w972 = PAM_SELECT(w409, w953, w970);
-    const pam_real w974 = PAM_SELECT(z_fault, w953, w972);
-    state_next->zddot_hat_m_per_s2 = w974;
     const pam_real w977 = PAM_SELECT(w933, z_used_m, w322);
     state_next->z_ref_prev_m = w977;
-    const pam_real w980 = PAM_FMIN(w402, PAM_R(1000000.0));
-    const pam_real w981 = PAM_SELECT(w412, w980, PAM_R(0.0));
-    const pam_real w983 = PAM_SELECT(w588, w390, w981);
-    state_next->z_age = w983;
+    const pam_real w944 = PAM_SELECT(w409, w323, w942);
+    const pam_real w946 = PAM_SELECT(z_fault, w327, w944);
+    pam_real w948 = PAM_R(0.0);
+    pam_real w1010 = PAM_R(0.0);
+    if (w932) {
+        pam_real w1006 = PAM_R(0.0);
+        if (w933) {
+            const pam_real w947 = w946 + w322;
+            w948 = w947 - z_used_m;
+            const pam_real w1005 = PAM_FMAX(zdot_hat_m_per_s, gains->derived[31]);
+            w1006 = PAM_FMIN(w1005, gains->plaus[1]);
+        }
+        const pam_real w1009 = PAM_SELECT(w933, w1006, w142);
+        w1010 = w1009;
+    }
+    state_next->stop_v_m_per_s = w1010;
+    const pam_real w952 = PAM_SELECT(w933, w948, w946);
+    state_next->z_err_hat_m = w952;
     state_next->hys_dir = PAM_R(0.0);
     const bool w1000 = !p_fault;
     const pam_real w1002 = PAM_SELECT(w1000, w534, PAM_R(0.0));
@@ -2383,11 +2571,6 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     *status = (pam_real)w1076;
     const pam_real w1001 = PAM_SELECT(w1000, w526, PAM_R(0.0));
     state_next->p_cusum_hi_Pa = w1001;
-    const pam_real w1005 = PAM_FMAX(zdot_hat_m_per_s, gains->derived[31]);
-    const pam_real w1006 = PAM_FMIN(w1005, gains->plaus[1]);
-    const pam_real w1009 = PAM_SELECT(w933, w1006, w142);
-    const pam_real w1010 = PAM_SELECT(w932, w1009, PAM_R(0.0));
-    state_next->stop_v_m_per_s = w1010;
 }
 
 /**
@@ -2410,27 +2593,30 @@ void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real 
                             pam_real *status_out)
 {
     const bool w2 = direct != PAM_R(0.0);
-    const pam_real w9 = PAM_FMAX(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
-    const pam_real w11 = PAM_R(0.2) * prm->valve_blend_width_V;
-    const pam_real w12 = w9 / w11;
-    const pam_real w14 = PAM_FMIN(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
-    const pam_real w15 = PAM_R(0.2) * w14;
-    const pam_real w16 = -w15;
-    const pam_real w17 = PAM_FMAX(u_table, w16);
-    const pam_real w18 = PAM_FMIN(w17, w15);
-    const pam_real w19 = w12 * w18;
-    const pam_real w20 = prm->valve_zero_shift_V + w19;
-    const pam_real w21 = prm->valve_blend_width_V - w15;
-    const pam_real w22 = prm->valve_blend_width_V / w21;
-    const pam_real w23 = -prm->valve_blend_width_V;
-    const pam_real w24 = PAM_FMAX(u_table, w23);
-    const pam_real w25 = PAM_FMIN(w24, prm->valve_blend_width_V);
-    const pam_real w26 = w25 - w18;
-    const pam_real w27 = w22 * w26;
-    const pam_real w28 = w20 + w27;
-    const pam_real w29 = u_table - w25;
-    const pam_real w30 = w28 + w29;
-    const pam_real w32 = PAM_SELECT(w2, u_direct, w30);
+    pam_real w32 = u_direct;
+    if (!w2) {
+        const pam_real w9 = PAM_FMAX(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
+        const pam_real w11 = PAM_R(0.2) * prm->valve_blend_width_V;
+        const pam_real w12 = w9 / w11;
+        const pam_real w14 = PAM_FMIN(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
+        const pam_real w15 = PAM_R(0.2) * w14;
+        const pam_real w16 = -w15;
+        const pam_real w17 = PAM_FMAX(u_table, w16);
+        const pam_real w18 = PAM_FMIN(w17, w15);
+        const pam_real w19 = w12 * w18;
+        const pam_real w20 = prm->valve_zero_shift_V + w19;
+        const pam_real w21 = prm->valve_blend_width_V - w15;
+        const pam_real w22 = prm->valve_blend_width_V / w21;
+        const pam_real w23 = -prm->valve_blend_width_V;
+        const pam_real w24 = PAM_FMAX(u_table, w23);
+        const pam_real w25 = PAM_FMIN(w24, prm->valve_blend_width_V);
+        const pam_real w26 = w25 - w18;
+        const pam_real w27 = w22 * w26;
+        const pam_real w28 = w20 + w27;
+        const pam_real w29 = u_table - w25;
+        const pam_real w30 = w28 + w29;
+        w32 = w30;
+    }
     const pam_real w34 = PAM_FMAX(w32, prm->valve_voltage_min_V);
     const pam_real w36 = PAM_FMIN(w34, prm->valve_voltage_max_V);
     *valve_V = w36;

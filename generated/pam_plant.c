@@ -1462,13 +1462,21 @@ void pam_truth_sample_start(const pam_params_t *prm, const pam_real x[PAM_N_TRUT
     const pam_real w4 = x[3] - w3;
     const pam_real w7 = PAM_FMAX(u_cmd_V, prm->valve_voltage_min_V);
     const pam_real w9 = PAM_FMIN(w7, prm->valve_voltage_max_V);
+    const pam_real w53 = w9 - x[3];
+    const pam_real w56 = PAM_R(2.0) / tau_spool_s;
+    const pam_real w57 = PAM_R(0.5) * w56;
+    const pam_real w58 = w53 * w57;
+    *spool_rate = w58;
     const pam_real w10 = w9 - w3;
     const pam_real w11 = w4 * w10;
     const bool w13 = w11 < PAM_R(0.0);
     const pam_real w15 = x[3] - w9;
-    const pam_real w16 = w3 - w9;
-    const pam_real w17 = w15 / w16;
-    const pam_real w22 = PAM_SELECT(w13, w17, PAM_R(1.0));
+    pam_real w22 = PAM_R(1.0);
+    if (w13) {
+        const pam_real w16 = w3 - w9;
+        const pam_real w17 = w15 / w16;
+        w22 = w17;
+    }
     const pam_real w23 = PAM_LOG(w22);
     const pam_real w24 = tau_spool_s * w23;
     const bool w26 = w24 < dt_s;
@@ -1479,9 +1487,12 @@ void pam_truth_sample_start(const pam_params_t *prm, const pam_real x[PAM_N_TRUT
     const pam_real w34 = w9 - w32;
     const pam_real w35 = w33 * w34;
     const bool w36 = w35 < PAM_R(0.0);
-    const pam_real w37 = w32 - w9;
-    const pam_real w38 = w15 / w37;
-    const pam_real w42 = PAM_SELECT(w36, w38, PAM_R(1.0));
+    pam_real w42 = PAM_R(1.0);
+    if (w36) {
+        const pam_real w37 = w32 - w9;
+        const pam_real w38 = w15 / w37;
+        w42 = w38;
+    }
     const pam_real w43 = PAM_LOG(w42);
     const pam_real w44 = tau_spool_s * w43;
     const bool w45 = w44 < dt_s;
@@ -1491,9 +1502,4 @@ void pam_truth_sample_start(const pam_params_t *prm, const pam_real x[PAM_N_TRUT
     events[0] = w51;
     const pam_real w52 = PAM_FMAX(w31, w50);
     events[1] = w52;
-    const pam_real w53 = w9 - x[3];
-    const pam_real w56 = PAM_R(2.0) / tau_spool_s;
-    const pam_real w57 = PAM_R(0.5) * w56;
-    const pam_real w58 = w53 * w57;
-    *spool_rate = w58;
 }

@@ -300,6 +300,96 @@ def test_work_of_a_rare_branch_is_guarded(tmp_path):
         assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row
 
 
+def test_work_of_a_false_branch_is_guarded_by_the_negation(tmp_path):
+    """The operations only a select's false branch needs run inside ``if (!c)``; same values."""
+    x = ca.SX.sym("x", 3)
+    c = ca.fabs(x[0]) <= 1e30  # usually true: the false branch is the rare one
+    rare = _long_branch(x[1])
+    either = ca.logic_or(c, x[2] > 0)  # implied by c: its false branch may read it too
+    outs = ca.vertcat(ca.if_else(c, x[2], rare), ca.if_else(either, x[1], rare * 2.0))
+    fn = ca.Function("nguard", [x], [outs], _LV)
+    f, pk = _build_with_sin(tmp_path, fn, "nguard")
+    blocks = [ln for ln in pk.lines if ln.startswith("if (")]
+    assert len(blocks) == 1 and blocks[0].startswith("if (!"), blocks
+    inside = pk.lines[pk.lines.index(blocks[0]) + 1 :]
+    inside = inside[: inside.index("}")]
+    assert sum("PAM_SIN" in ln for ln in inside) == 20
+    assert sum("PAM_SIN" in ln for ln in pk.lines) == 20
+    rng = np.random.default_rng(13)
+    rows = _special_rows(rng, 3, 300)
+    rows[::3, 0] = np.nan  # the branch taken
+    for row in rows:
+        want = np.asarray(fn(row)).ravel()
+        assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
+
+
+def test_random_graphs_with_many_guarded_blocks_match_casadi(tmp_path):
+    """Graphs dense in selects print many small, nested and negated blocks, some reading
+    another select's work; CasADi agrees with every output on ordinary and special rows."""
+    rng = np.random.default_rng(20261224)
+    x = ca.SX.sym("x", 4)
+    fns = []
+    for i in range(30):
+        nodes = [x[j] for j in range(4)]
+        for _ in range(70):
+            if rng.uniform() < 0.4:
+                c, a, b = (nodes[j] for j in rng.integers(0, len(nodes), 3))
+                nodes.append(ca.if_else(c, a, b))
+                continue
+            ar, op = _RANDOM_OPS[rng.integers(0, len(_RANDOM_OPS))]
+            nodes.append(op(*(nodes[j] for j in rng.integers(0, len(nodes), ar))))
+        fns.append(ca.Function(f"h{i}", [x], [ca.vertcat(*nodes[-6:])], _LV))
+    sources = [_source(fn, fn.name()) for fn in fns]
+    lib = _compile(tmp_path, [text for text, _ in sources], "dense")
+    lines = [ln.strip() for _, pk in sources for ln in pk.lines]
+    assert sum(ln.startswith("if (!") for ln in lines) >= 5  # the test exercises them
+    assert sum(ln.startswith("if (") and not ln.startswith("if (!") for ln in lines) >= 5
+    rows = _special_rows(rng, 4, 300)
+    for fn in fns:
+        f = getattr(lib, fn.name())
+        f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        want = np.asarray(fn.map(len(rows))(rows.T)).T
+        got = np.array([_call(f, r, 6) for r in rows])
+        bad = ~((got == want) | (np.isnan(got) & np.isnan(want)))
+        assert not bad.any(), (fn.name(), rows[bad.any(axis=1)][:3])
+
+
+def test_guarded_blocks_are_apart_and_their_conditions_come_first():
+    """Over dense random graphs no block reads a value another top-level block computes, feeds
+    one or computes its condition, and a nested block's condition exists before it opens
+    (blocks are placed by instruction index: either would read a value not yet computed)."""
+    from pamgen.codegen.printer_analysis import analyse, operands
+    from pamgen.codegen.printer_regions import find_regions
+
+    rng = np.random.default_rng(1)
+    x = ca.SX.sym("x", 4)
+    n_regions = n_children = 0
+    for _ in range(200):
+        nodes = [x[j] for j in range(4)]
+        for _ in range(80):  # each node from the 30 before it
+            if rng.uniform() < 0.4:
+                pick = rng.integers(max(0, len(nodes) - 30), len(nodes), 3)
+                nodes.append(ca.if_else(*(nodes[j] for j in pick)))
+                continue
+            ar, op = _RANDOM_OPS[rng.integers(0, len(_RANDOM_OPS))]
+            pick = rng.integers(max(0, len(nodes) - 30), len(nodes), ar)
+            nodes.append(op(*(nodes[j] for j in pick)))
+        an = analyse(ca.Function("h", [x], [ca.vertcat(*nodes[-8:])], _LV))
+        producer = {an.outs[k][0]: k for k in range(len(an.ops)) if an.ops[k] != ca.OP_OUTPUT}
+        regions = find_regions(an)
+        owner = {m: j for j, r in enumerate(regions) for m in r.members}
+        for j, r in enumerate(regions):
+            n_regions += 1
+            assert owner.get(producer.get(r.cond)) is None
+            for m in r.members:
+                assert all(owner.get(producer.get(w), j) == j for w in operands(an, m))
+            for kid in r.children:
+                n_children += 1
+                p = producer.get(kid.cond)
+                assert p is None or p in r.members or p <= r.after
+    assert n_regions > 300 and n_children > 50  # the sweep exercises both
+
+
 def test_binding_errors_name_the_input_and_both_counts():
     x, u = ca.SX.sym("x", 2), ca.SX.sym("u_V")
     fn = ca.Function("f", [x, u], [x * u], ["x", "u_V"], ["dx"], {"live_variables": False})
