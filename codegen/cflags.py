@@ -26,6 +26,13 @@ STRICT_FLAGS: tuple[str, ...] = (f"-std=c{C_STANDARD}", *WARNING_FLAGS)
 #: Cortex-M: its partial redundancy elimination, global common subexpression elimination and
 #: full redundancy elimination merge the reads that the printer places at each use (and the
 #: work it schedules where its operands exist) into values held across the step, which GCC
-#: then spills: with them the step's stack on the Cortex-M4F is 64 B deeper.  They change no
-#: value; the other generated files keep GCC's defaults (docs/embedded.md)
-GCC_CONTROLLER_CODEGEN: tuple[str, ...] = ("-fno-tree-pre", "-fno-gcse", "-fno-tree-fre")
+#: then spills: with them the step's stack on the Cortex-M4F is 64 B deeper.  Its
+#: if-conversion turns the branches around the printer's guarded blocks back into predicated
+#: instructions that run either way.  They change no value; the other generated files keep
+#: GCC's defaults (docs/embedded.md)
+GCC_CONTROLLER_CODEGEN: tuple[str, ...] = (
+    "-fno-tree-pre",
+    "-fno-gcse",
+    "-fno-tree-fre",
+    "-fno-if-conversion",
+)

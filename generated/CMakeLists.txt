@@ -67,7 +67,7 @@ add_library(pam::plant ALIAS pam_plant)
 # (the same values, a shallower stack on the Cortex-M4F: docs/embedded.md)
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "^arm")
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/pam_controller.c PROPERTIES
-    COMPILE_OPTIONS "-fno-tree-pre;-fno-gcse;-fno-tree-fre")
+    COMPILE_OPTIONS "-fno-tree-pre;-fno-gcse;-fno-tree-fre;-fno-if-conversion")
 endif()
 
 include(GNUInstallDirs)

@@ -31,7 +31,7 @@ PAM_CPPFLAGS += -DPAM_USE_FLOAT
 endif
 PAM_STRICT_CFLAGS := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Werror# GCC for a Cortex-M: what pam_controller.c alone adds (the same values, a shallower stack:
 # the kernels keep their reads where the generator put them)
-PAM_CONTROLLER_GCC_CFLAGS := -fno-tree-pre -fno-gcse -fno-tree-fre
+PAM_CONTROLLER_GCC_CFLAGS := -fno-tree-pre -fno-gcse -fno-tree-fre -fno-if-conversion
 PAM_LDLIBS := -lm
 
 # objects of the lists above, in their own directory, and the rule that builds them
