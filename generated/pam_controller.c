@@ -2726,50 +2726,53 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         out->force_est_N = PAM_R(0.0);
         out->dist_est_N = PAM_R(0.0);
         out->vel_est_m_per_s = PAM_R(0.0);
-        return bits;
-    }
-    if (state->sup_mode != PAM_SUP_MODE_TRACKING) {
-        /* a safe stop or hold runs and the law ignores the caller's reference: the governor
-         * rests at the stop's reference (restarted there, its init checks it), and that rest
-         * is the governed reference; its step is not run, its work would be discarded.
-         * Tracking, once resumed, joins the caller's reference from where the stop left the
-         * load, within the envelope */
-        ref_gov.z_m = state->z_ref_prev_m;
-        ref_gov.zdot_m_per_s = PAM_R(0.0);
-        ref_gov.zddot_m_per_s2 = PAM_R(0.0);
-        ref_gov.zdddot_m_per_s3 = PAM_R(0.0);
-        pam_kernel_ref_governor_init(prm, gains, meas, &ref_gov, state);
-        ref_gov.z_m = state->z_gov_m;
-        ref_gov.zdot_m_per_s = state->zdot_gov_m_per_s;
-        ref_gov.zddot_m_per_s2 = state->zddot_gov_m_per_s2;
-        if (!(PAM_FABS(ref->z_m) <= PAM_R(1e30) && PAM_FABS(ref->zdot_m_per_s) <= PAM_R(1e30) &&
-              PAM_FABS(ref->zddot_m_per_s2) <= PAM_R(1e30) &&
-              PAM_FABS(ref->zdddot_m_per_s3) <= PAM_R(1e30))) {
-            /* a non-finite sample is passed on, as the governor passes it: the law reports
-             * FAULT_REF where it reads it (the sample its mode returns to tracking in) */
-            ref_gov = *ref;
-        }
-        status = PAM_R(0.0);
     } else {
-        /* the state is updated in place: each kernel stores each of its fields after its last
-         * read; the governor's fields and the law's are apart */
-        pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &status);
+        if (state->sup_mode != PAM_SUP_MODE_TRACKING) {
+            /* a safe stop or hold runs and the law ignores the caller's reference: the governor
+             * rests at the stop's reference (restarted there, its init checks it), and that rest
+             * is the governed reference; its step is not run, its work would be discarded.
+             * Tracking, once resumed, joins the caller's reference from where the stop left the
+             * load, within the envelope */
+            ref_gov.z_m = state->z_ref_prev_m;
+            ref_gov.zdot_m_per_s = PAM_R(0.0);
+            ref_gov.zddot_m_per_s2 = PAM_R(0.0);
+            ref_gov.zdddot_m_per_s3 = PAM_R(0.0);
+            pam_kernel_ref_governor_init(prm, gains, meas, &ref_gov, state);
+            ref_gov.z_m = state->z_gov_m;
+            ref_gov.zdot_m_per_s = state->zdot_gov_m_per_s;
+            ref_gov.zddot_m_per_s2 = state->zddot_gov_m_per_s2;
+            if (!((PAM_FABS(ref->z_m) <= PAM_R(1e30)) &&
+                  (PAM_FABS(ref->zdot_m_per_s) <= PAM_R(1e30)) &&
+                  (PAM_FABS(ref->zddot_m_per_s2) <= PAM_R(1e30)) &&
+                  (PAM_FABS(ref->zdddot_m_per_s3) <= PAM_R(1e30)))) {
+                /* a non-finite sample is passed on, as the governor passes it: the law reports
+                 * FAULT_REF where it reads it (the sample its mode returns to tracking in) */
+                ref_gov = *ref;
+            }
+            status = PAM_R(0.0);
+        } else {
+            /* the state is updated in place: each kernel stores each of its fields after its last
+             * read; the governor's fields and the law's are apart */
+            pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &status);
+        }
+        bits = (unsigned int)status;
+        /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it
+         * by value, writes the set-point there (one variable less in this frame) */
+        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status,
+                               &direct, &out->valve_V);
+        /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
+         * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
+        bits |= (unsigned int)status;
+        if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
+            bits &= ~PAM_STATUS_REF_LIMITED;
+        }
+        pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), (pam_real)bits, direct, out->valve_V,
+                               &out->valve_V, &status);
+        /* the next sample's pressure prediction takes the flow of the spool driven by this
+         * command */
+        state->u_cmd_V = out->valve_V;
+        bits = (unsigned int)status;
     }
-    bits = (unsigned int)status;
-    /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it
-     * by value, writes the set-point there (one variable less in this frame) */
-    pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status, &direct,
-                           &out->valve_V);
-    /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
-     * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
-    bits |= (unsigned int)status;
-    if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
-        bits &= ~PAM_STATUS_REF_LIMITED;
-    }
-    pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), (pam_real)bits, direct, out->valve_V,
-                           &out->valve_V, &status);
-    /* the next sample's pressure prediction takes the flow of the spool driven by this command */
-    state->u_cmd_V = out->valve_V;
-    return (unsigned int)status;
+    return bits;
 }
 

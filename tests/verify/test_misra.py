@@ -14,12 +14,23 @@ import shutil
 import pytest
 
 from pamgen.core.resources import firmware_dir
-from pamgen.verify.static import check_static, cppcheck_exe, default_deviations, read_deviations
+from pamgen.verify.static import (
+    FIRMWARE_FOLDERS,
+    check_static,
+    cppcheck_exe,
+    default_deviations,
+    read_deviations,
+)
 from tests.support.sil_support import GENERATED
 
 #: small generated files (a few seconds each); the large ones are analysed by ``make misra``
 GENERATED_FILES = ("pam_params.c", "pam_envelope.c", "pam_plant.c", "pam_gains.c")
-FIRMWARE_FILES = ("app/loop.c", "hal/hal_sim.c")
+#: every firmware source the static check analyses (each small: seconds)
+FIRMWARE_FILES = tuple(
+    f"{folder}/{p.name}"
+    for folder in FIRMWARE_FOLDERS
+    for p in sorted((firmware_dir() / folder).glob("*.c"))
+)
 
 pytestmark = pytest.mark.xdist_group("misra")
 
@@ -32,8 +43,9 @@ def _require_cppcheck() -> None:
 
 
 def test_generated_copy_and_firmware_have_no_unlisted_findings(tmp_path):
-    """Every finding on a copy of generated/ (the small files) and on the loop and HAL is
-    listed in pamgen's deviations file, and the report names version and rules."""
+    """Every finding on a copy of generated/ (the small files) and on every firmware source
+    (loop, HAL, ports, harnesses) is listed in pamgen's deviations file, and the report names
+    version and rules."""
     _require_cppcheck()
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED, gen)

@@ -189,7 +189,8 @@ static void inject_inputs(pam_fw_t *fw, const scenario_t *s, uint32_t k)
     } else if (s->target == INPUT_REF_SINE) {
         /* the sine and its derivatives, added to the planned reference */
         const double w = 2.0 * 3.14159265358979323846 * REF_SINE_HZ;
-        const double t = (double)(k - s->start) * (double)fw->prm->controller_sample_period_s;
+        const uint32_t n = k - s->start;
+        const double t = (double)n * (double)fw->prm->controller_sample_period_s;
         const double a = s->value;
         fw->ref.z_m += (pam_real)(a * sin(w * t));
         fw->ref.zdot_m_per_s += (pam_real)(a * w * cos(w * t));
@@ -359,7 +360,7 @@ int main(int argc, char **argv)
         begin(&fw, s);
         for (k = 0u; k <= end; ++k) {
             prepare(&fw, s);
-            if (timed(k, s)) {
+            if (timed(k, s) != 0) {
                 const uint32_t c = time_step(pam_ctrl_step, &fw, REPS);
                 const uint32_t stack = stack_of_step(&fw);
                 finish(&fw);

@@ -65,7 +65,7 @@ int main(int argc, char **argv)
     pam_real plan[PAM_N_PLAN];
     float c[N_IN];
     FILE *in, *out = NULL;
-    unsigned long n = 0u, limit = 0xFFFFFFFFul;
+    unsigned long n = 0u, limit = 0xFFFFFFFFUL;
     uint32_t reps = 0u;
     int trace = 0;
 
@@ -99,7 +99,7 @@ int main(int argc, char **argv)
                (unsigned)PAM_N_PLAN);
     }
     while (n < limit && fread(c, sizeof c, 1u, in) == 1u) {
-        if (trace) {
+        if (trace != 0) {
             pam_ref_t now = {c[0], c[1], c[2], PAM_R(0.0)};
             replan_ptr = pam_traj_replan;
             replan_ptr(&now, c[3], c[4], c[5], c[6], plan);
