@@ -4,7 +4,7 @@
 ``<prefix>_controller.c`` (``pam_kernel_ctrl_update`` and ``pam_kernel_ctrl_output``, the
 law; ``pam_kernel_ref_governor``, the reference governor the step runs first, apart: the
 printer writes one operation per statement) and counts, for the code that runs every sample
-(outside the guarded ``if`` blocks of the rare paths) and for the guarded blocks apart:
+and for the rest (the guarded ``if`` blocks of the rare paths) apart:
 
 * the operations by kind, and the distinct values read from memory (parameters, gains and
   derived constants, state, measurement, reference) and the values stored;
@@ -34,6 +34,11 @@ printer writes one operation per statement) and counts, for the code that runs e
   ``pam_valve_lookup``'s two conversions, four table reads and three interpolations): its
   measured count, which is close to its own floor.
 
+A statement runs *every sample* when it ran in at least half of the fig5 run's samples: the
+host firmware's fig5 loop (``firmware_c/app/fig5_main.c``, float) is compiled with gcov's
+counters and run, and each line's count is taken against its function's calls.  A block's
+syntax does not tell: ``if (c)`` may guard a fault path, ``if (!c)`` the normal one.
+
 The floor is what this law costs at the least; the measured count (``make target-report``)
 adds the compiler's spills, the logic's branches and the ``IT`` blocks.
 """
@@ -43,6 +48,9 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import shutil
+import subprocess
+import tempfile
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -146,24 +154,75 @@ def _kind(expr: str) -> str:
     return "move"
 
 
-def _body(text: str, name: str) -> list[str]:
+def _body(text: str, name: str) -> tuple[int, list[str]]:
+    """The body of ``*_name`` and the 1-based line number of its opening brace."""
     start = re.search(rf"^void \w+_{name}\(", text, re.M)
     if start is None:
         raise ValueError(f"no function *_{name} in the generated controller")
+    first = text.count("\n", 0, start.start())  # 0-based line of the signature
     lines = text[start.start() :].splitlines()
     open_at = next(i for i, ln in enumerate(lines) if ln == "{")
     close_at = next(i for i, ln in enumerate(lines) if ln == "}" and i > open_at)
-    return lines[open_at + 1 : close_at]
+    return first + open_at + 1, lines[open_at + 1 : close_at]
 
 
-def count(text: str, kernels: tuple[str, ...] = KERNELS) -> tuple[Part, Part]:
-    """Every-sample and guarded counts of ``kernels`` in a generated ``_controller.c``."""
+#: the host firmware's sources around the generated C (the fig5 demo loop)
+_FIG5_SOURCES = ("app/loop.c", "hal/hal_sim.c", "app/fig5_main.c", "port/posix/timebase.c")
+
+
+def line_runs(generated: Path) -> dict[int, int]:
+    """How often each line of the generated controller ran over the host fig5 loop (gcov).
+
+    Compiles the host firmware (float, ``-O0 --coverage``: one line, one statement) with
+    ``generated``'s C, runs its fig5 loop free-running and reads gcov's counts of
+    ``<prefix>_controller.c``: ``{line (1-based): executions}``, executable lines only.
+    """
+    cc, gcov = shutil.which("gcc"), shutil.which("gcov")
+    if cc is None or gcov is None:
+        raise RuntimeError("step_floor needs gcc and gcov (the host firmware's line counts)")
+    fw = ROOT / "firmware_c"
+    gen = Path(generated).resolve()
+    src = next(gen.glob("*_controller.c"))
+    with tempfile.TemporaryDirectory(prefix="step_floor_") as tmp:
+        exe = Path(tmp) / "pamfw"
+        cmd = [cc, "-std=c99", "-O0", "--coverage", "-DPAM_USE_FLOAT", f"-I{gen}"]
+        cmd += [f"-I{fw / 'app'}", f"-I{fw / 'hal'}", *(str(fw / f) for f in _FIG5_SOURCES)]
+        cmd += [*(str(p) for p in sorted(gen.glob("*.c"))), "-o", str(exe), "-lm"]
+        subprocess.run(cmd, cwd=tmp, check=True, capture_output=True)
+        subprocess.run([str(exe), "--free-run"], cwd=tmp, check=True, capture_output=True)
+        note = next(Path(tmp).glob(f"*{src.stem}.gcno"))
+        subprocess.run(
+            [gcov, "-o", str(note.parent), str(note)], cwd=tmp, check=True, capture_output=True
+        )
+        report_text = (Path(tmp) / f"{src.name}.gcov").read_text()
+    runs: dict[int, int] = {}
+    for ln in report_text.splitlines():
+        m = re.match(r"^\s*([0-9#=]+)\*?:\s*(\d+):", ln)
+        if m:
+            count = m.group(1)
+            runs[int(m.group(2))] = int(count) if count.isdigit() else 0
+    return runs
+
+
+def count(
+    text: str, kernels: tuple[str, ...] = KERNELS, runs: dict[int, int] | None = None
+) -> tuple[Part, Part]:
+    """Every-sample and guarded counts of ``kernels`` in a generated ``_controller.c``.
+
+    With ``runs`` (:func:`line_runs`) a statement counts every sample when it ran in at least
+    half of its function's calls; without, when it is outside every ``if`` block.
+    """
     every, guarded = Part(), Part()
     for name in kernels:
-        body = _body(text, name)
+        opening, body = _body(text, name)
+        # the calls: the most any line of the body ran (the kernels have no loops)
+        calls = (
+            max((runs.get(opening + i + 1, 0) for i in range(len(body))), default=0) if runs else 0
+        )
         depth = 0
         stmts: list[tuple[Part, str, str, str]] = []
-        for ln in body:
+        for i, ln in enumerate(body):
+            line_no = opening + i + 1
             s = ln.strip()
             if s.startswith("if (") and s.endswith("{"):
                 depth += 1
@@ -174,7 +233,10 @@ def count(text: str, kernels: tuple[str, ...] = KERNELS) -> tuple[Part, Part]:
             m = _STMT.match(s)
             if not m:
                 continue
-            part = every if depth == 0 else guarded
+            if runs is None:
+                part = every if depth == 0 else guarded
+            else:
+                part = every if 2 * runs.get(line_no, 0) >= calls > 0 else guarded
             lhs, expr = m.group(1), m.group(2)
             kind = _kind(expr)
             if s.startswith(("const ", "pam_real ", "bool ")) and " = " in s:
@@ -213,8 +275,9 @@ def count(text: str, kernels: tuple[str, ...] = KERNELS) -> tuple[Part, Part]:
 def report(generated: Path) -> dict:
     """The counts and floors of the generated step (``main`` prints them)."""
     text = next(generated.glob("*_controller.c")).read_text()
-    every, guarded = count(text)
-    gov, gov_guarded = count(text, GOVERNOR_KERNELS)
+    runs = line_runs(generated)
+    every, guarded = count(text, runs=runs)
+    gov, gov_guarded = count(text, GOVERNOR_KERNELS, runs)
     return {
         "every_sample": {
             "ops": dict(every.ops),
@@ -310,7 +373,7 @@ def main() -> None:
     )
     g = r["guarded"]
     print(
-        f"\nguarded blocks (rare paths, not every sample): {sum(g['ops'].values())} operations, "
+        f"\nthe rest (rare paths, not every sample): {sum(g['ops'].values())} operations, "
         f"{g['reads']} more values read, {g['stores']} stores: floor {g['floor']}"
     )
 

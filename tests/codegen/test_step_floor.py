@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-from benchmarks.step_floor import MIN_INSTRUCTIONS, ROOT, RUNTIME_INSTRUCTIONS, count, report
+import re
+
+from benchmarks.step_floor import (
+    MIN_INSTRUCTIONS,
+    ROOT,
+    RUNTIME_INSTRUCTIONS,
+    count,
+    line_runs,
+    report,
+)
 
 SNIPPET = """
 void pam_kernel_ctrl_update(const pam_params_t *prm, pam_real *status)
@@ -63,12 +72,39 @@ def test_the_whole_steps_floor_counts_the_governor_as_a_function_of_its_own():
     """The governor's kernel is counted apart: its reads are loaded again in its own function."""
     r = report(ROOT / "generated")
     text = next((ROOT / "generated").glob("*_controller.c")).read_text()
-    gov, _ = count(text, ("kernel_ref_governor",))
-    both, _ = count(text, ("kernel_ref_governor", *("kernel_ctrl_update", "kernel_ctrl_output")))
+    runs = line_runs(ROOT / "generated")
+    gov, _ = count(text, ("kernel_ref_governor",), runs)
+    both, _ = count(
+        text, ("kernel_ref_governor", *("kernel_ctrl_update", "kernel_ctrl_output")), runs
+    )
     assert r["governor"]["floor"] == gov.floor() > 100
     assert r["floor_step"] == r["floor_every_sample"] + gov.floor()
     # counted as one function, the shared reads would be loaded once: a lower, wrong floor
     assert both.floor() < r["floor_step"] - RUNTIME_INSTRUCTIONS
+
+
+def test_a_block_counts_every_sample_by_how_often_the_fig5_run_ran_it():
+    """gcov's counts of the host fig5 loop decide, not the block's syntax: the update ran once
+    per sample, a block of the normal path (``if (!c)``) every sample, a rare one never."""
+    gen = ROOT / "generated"
+    text = next(gen.glob("*_controller.c")).read_text()
+    runs = line_runs(gen)
+    lines = text.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith("void pam_kernel_ctrl_update("))
+    end = next(i for i in range(start, len(lines)) if lines[i] == "}")
+    assert runs[start + 1] == 6000  # fig5's samples (gcov counts the calls at the signature)
+    blocks = [
+        i + 1
+        for i in range(start, end)
+        if re.match(r"^\s+if \(", lines[i]) and re.match(r"^\s+const ", lines[i + 1])
+    ]
+    normal = [b for b in blocks if lines[b - 1].strip().startswith("if (!") and runs[b + 1] == 6000]
+    rare = [b for b in blocks if runs.get(b + 1, 0) == 0]
+    assert normal and rare
+    every, rest = count(text, ("kernel_ctrl_update",), runs)
+    syntax, _ = count(text, ("kernel_ctrl_update",))
+    assert sum(every.ops.values()) > sum(syntax.ops.values())  # the normal path's blocks
+    assert sum(rest.ops.values()) > 0
 
 
 def test_the_memory_ideal_floor_groups_each_bases_reads_and_stores():
