@@ -121,6 +121,10 @@ class Analysis:
         r = self.range_of(w)
         return not r.nan and r.lo >= 0.0 and r.hi <= FLOOR_AS_CAST_MAX
 
+    def floor_is_nonnegative(self, w: int) -> bool:
+        """True if ``w`` is never negative (it may be NaN or beyond :data:`FLOOR_AS_CAST_MAX`)."""
+        return self.range_of(w).lo >= 0.0
+
 
 def _select_parts(a: Analysis, w1: int, w2: int, producer: dict[int, int]) -> tuple | None:
     """``(c, x, y)`` if ``w1 + w2`` is ``if_else_zero(c, x) + if_else_zero(!c, y)``."""
@@ -142,11 +146,35 @@ def _select_parts(a: Analysis, w1: int, w2: int, producer: dict[int, int]) -> tu
     return None
 
 
-def _range(a: Analysis, op: int, args: list[int]) -> Range:
-    """Range of a result from its operands' ranges (compare-and-select min/max only).
+def _sum_range(rx: Range, ry: Range) -> Range:
+    """Range of ``x + y`` (``inf + -inf`` is NaN)."""
+    clash = (rx.hi == math.inf and ry.lo == -math.inf) or (rx.lo == -math.inf and ry.hi == math.inf)
+    lo = -math.inf if -math.inf in (rx.lo, ry.lo) else rx.lo + ry.lo
+    hi = math.inf if math.inf in (rx.hi, ry.hi) else rx.hi + ry.hi
+    return Range(lo, hi, rx.nan or ry.nan or clash)
 
-    ``<P>_FMAX(x, b)`` is ``x > b ? x : b``: a NaN ``x`` yields ``b``; likewise ``FMIN``.
+
+def _range(a: Analysis, op: int, args: list[int]) -> Range:
+    """Range of a result from its operands' ranges.
+
+    Through compare-and-select min/max (``<P>_FMAX(x, b)`` is ``x > b ? x : b``: a NaN ``x``
+    yields ``b``; likewise ``FMIN``), ``sqrt`` (at least 0, NaN below 0), ``fabs``, sums and
+    products with a positive finite constant: enough to know a value is not negative.
     """
+    if op == ca.OP_SQRT:
+        return Range(0.0, math.inf, True)
+    if op == ca.OP_FABS:
+        rx = a.range_of(args[0])
+        return Range(0.0, max(abs(rx.lo), abs(rx.hi)), rx.nan)
+    if op == ca.OP_ADD:
+        return _sum_range(a.range_of(args[0]), a.range_of(args[1]))
+    if op == ca.OP_MUL:
+        for c, x in ((args[0], args[1]), (args[1], args[0])):
+            k = a.const.get(c)
+            if k is not None and 0.0 < k < math.inf:
+                rx = a.range_of(x)
+                return Range(k * rx.lo, k * rx.hi, rx.nan)
+        return UNKNOWN
     if op not in (ca.OP_FMIN, ca.OP_FMAX):
         return UNKNOWN
     rx, rb = a.range_of(args[0]), a.range_of(args[1])

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from pamgen.codegen.printer_analysis import BOOL, Analysis, arity
+from pamgen.codegen.printer_analysis import BOOL, FLOOR_AS_CAST_MAX, Analysis, arity
 
 
 class PrinterError(Exception):
@@ -176,6 +176,12 @@ class Exprs:
         if op == ca.OP_FLOOR and an.floor_is_cast(args[0]):
             # value known to lie in [0, 2^24] and not NaN: truncation is floor, exactly
             return f"({self.real_t})(int){self.real(args[0])}"
+        if op == ca.OP_FLOOR and an.floor_is_nonnegative(args[0]):
+            # never negative: below 2^24 truncation is floor, exactly; at or above it (an
+            # integer in float already) and for NaN the library's floor
+            x = self.real(args[0])
+            lim = c_literal(FLOOR_AS_CAST_MAX, self.P)
+            return f"({x} < {lim}) ? ({self.real_t})(int){x} : {self.P}_FLOOR({x})"
         return _expr(op, [self.real(x) for x in args], self.P)
 
 

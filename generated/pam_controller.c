@@ -1033,7 +1033,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w739 = PAM_SQRT(w738);
         const pam_real w740 = PAM_R(1.0) + w739;
         const pam_real w741 = PAM_R(0.5) * w740;
-        const pam_real w742 = PAM_FLOOR(w741);
+        const pam_real w742 = (w741 < PAM_R(16777216.0)) ? (pam_real)(int)w741 : PAM_FLOOR(w741);
         const pam_real w743 = w734 / w742;
         const pam_real w744 = w729 + w743;
         const pam_real w745 = w742 - PAM_R(1.0);

@@ -163,7 +163,8 @@ def test_floor_of_a_clamped_value_is_a_conversion(tmp_path):
         ca.floor(ca.fmin(ca.fmax(v, 0.0), 16.0)),
         ca.floor(ca.fmin(ca.fmax(0.0, v), 16.0)),
     ]
-    kept = [  # NaN passes (twice) / no upper bound below 2^24 / no lower bound
+    kept = [  # NaN passes (twice) / no upper bound below 2^24: never negative, the library's
+        # floor at or above 2^24 and for NaN / no lower bound: the library's floor
         ca.floor(ca.fmax(0.0, v)),
         ca.floor(ca.fmin(16.0, ca.fmax(0.0, v))),
         ca.floor(ca.fmin(ca.fmax(v, 0.0), 1e9)),
@@ -172,7 +173,8 @@ def test_floor_of_a_clamped_value_is_a_conversion(tmp_path):
     fn = ca.Function("fl", [x], [ca.vertcat(*cast, *kept)], _LV)
     f, pk = _build(tmp_path, fn, name="fl")
     text = "\n".join(pk.lines)
-    assert text.count("(double)(int)") == 2 and text.count("PAM_FLOOR(") == 4
+    assert text.count("(double)(int)") == 5 and text.count("PAM_FLOOR(") == 4
+    assert text.count("< PAM_R(16777216.0)) ?") == 3
     rng = np.random.default_rng(7)
     vals = np.concatenate(
         [rng.uniform(-5, 25, 400), np.arange(-2, 18, 0.25), [np.nan, np.inf, -np.inf, 1e12]]
@@ -388,6 +390,27 @@ def test_guarded_blocks_are_apart_and_their_conditions_come_first():
                 p = producer.get(kid.cond)
                 assert p is None or p in r.members or p <= r.after
     assert n_regions > 300 and n_children > 50  # the sweep exercises both
+
+
+def test_floor_of_a_value_never_negative_is_a_truncation_below_2_24(tmp_path):
+    """``floor`` of what is never negative (a square root, an absolute value, their sums and
+    positive multiples) truncates below 2^24 and calls the library at or above it and for NaN:
+    the same values as CasADi's floor, huge, infinite and NaN ones included."""
+    x = ca.SX.sym("x", 2)
+    outs = ca.vertcat(
+        ca.floor(0.5 * (1.0 + ca.sqrt(1.0 + 8.0 * ca.fabs(x[0])))),  # the governor's tracker
+        ca.floor(ca.fabs(x[1]) * 3.0 + ca.sqrt(x[0])),
+        ca.floor(x[0] + 1.0),  # may be negative: the library call stays
+    )
+    fn = ca.Function("fl", [x], [outs], _LV)
+    f, pk = _build(tmp_path, fn, name="fl")
+    text = "\n".join(pk.lines)
+    assert text.count("(double)(int)") == 2 and text.count("PAM_FLOOR(") == 3, text
+    big = [2.0**24 - 1.0, 2.0**24, 2.0**24 + 2.0, 2.0**31, 1e20, np.inf, -np.inf, np.nan]
+    rows = [(a, b) for a in [0.0, 0.49, 3.7, -2.5, *big] for b in [0.0, -1.3, 5.6e6, *big]]
+    for row in rows:
+        want = np.asarray(fn(row)).ravel()
+        assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row
 
 
 def test_binding_errors_name_the_input_and_both_counts():
