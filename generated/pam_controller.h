@@ -354,7 +354,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] status scalar: PAM_STATUS_REF_LIMITED while the governor acts, PAM_STATUS_STATE_RESET
  *     when its state was lost and re-initialised (a real)
  *
- * Generated from model.governor.governor_step (673 operations).
+ * Generated from model.governor.governor_step (674 operations).
  */
 void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
                              const pam_state_t *state, const pam_meas_t *meas,
@@ -375,7 +375,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
  *     (planner)
  * @param[out] state pam_state_t: the governor's initial state
  *
- * Generated from model.governor.governor_initial_state (22 operations).
+ * Generated from model.governor.governor_initial_state (25 operations).
  */
 void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *gains,
                                   const pam_meas_t *meas, const pam_ref_t *ref, pam_state_t *state);
@@ -398,7 +398,7 @@ void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *ga
  * @param[out] state pam_state_t: the initial state (not started when refused)
  * @param[out] status scalar: the PAM_START_* bits that refused, as a real (0: started)
  *
- * Generated from model.controller_state.start_state and model.governor.governor_initial_state (235
+ * Generated from model.controller_state.start_state and model.governor.governor_initial_state (238
  * operations).
  */
 void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
@@ -421,7 +421,7 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] state_next pam_state_t: the state after the call (may be state)
  * @param[out] status scalar: 0 or the PAM_START_* bits that refused, as a real
  *
- * Generated from model.controller_state.ack_state and model.governor.governor_initial_state (264
+ * Generated from model.controller_state.ack_state and model.governor.governor_initial_state (267
  * operations).
  */
 void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,

@@ -51,7 +51,7 @@ from pamgen.model.envelope import FLOW_USE, requirement
 from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
 from pamgen.model.gains import gain_size, split_gains
 from pamgen.model.governor_tracker import limits, stops_in_range, track
-from pamgen.model.logic import all_of, clip, finite, only_if
+from pamgen.model.logic import FINITE_LIMIT, all_of, clip, finite, only_if
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import casadi_param_vector, specialise, with_constants
 
@@ -74,9 +74,15 @@ STRAIN_M = 5.0e-3
 
 
 def reference_valid(prm: Any, plaus: list[Any], r: Any) -> Any:
-    """The sample is finite, inside [z_min, z_max] and inside the rig's kinematic bounds."""
+    """The sample is finite, inside [z_min, z_max] and inside the rig's kinematic bounds.
+
+    Valid implies finite: the bounds are taken at most :data:`~pamgen.model.logic.FINITE_LIMIT`
+    (no plausible rig reaches it), and the range's ends are finite parameters.
+    """
     c = prm.controller
-    a_pl, v_pl, j_pl = plaus[0], plaus[1], plaus[2]
+    # each bound at most FINITE_LIMIT (parameter-only: hoisted out of the step): a valid
+    # sample is then finite
+    a_pl, v_pl, j_pl = (ca.fmin(plaus[i], FINITE_LIMIT) for i in range(3))
     return all_of(
         [
             r[0] >= c.z_min_m,
@@ -201,8 +207,10 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
 
     # --- the caller's sample: valid, fitting, continuing the last sample
     zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
-    finite_r = all_of([finite(zr), finite(vr), finite(ar), finite(jr)])
     valid = reference_valid(prm, plaus, r)
+    # a valid sample is finite (reference_valid): the four finiteness tests are needed only
+    # when it is not (a guarded block in the C)
+    finite_r = ca.if_else(valid, 1.0, all_of([finite(zr), finite(vr), finite(ar), finite(jr)]))
     fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in), p_flow)
     # heading to an end of the range no faster than the rig could still stop it there (the
     # envelope's braking, or the sample's own deceleration); else the tracker takes over
