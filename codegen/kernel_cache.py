@@ -42,6 +42,7 @@ def _salt(
     real: str,
     inplace: dict[int, int] | None,
     trace: Sequence[tuple[str, str]],
+    guard_regions: bool = True,
 ) -> bytes:
     h = hashlib.sha256(fn.serialize().encode())
     h.update(
@@ -53,6 +54,7 @@ def _salt(
                 real,
                 sorted((inplace or {}).items()),
                 [tuple(t) for t in trace],
+                guard_regions,
             )
         ).encode()
     )
@@ -67,12 +69,13 @@ def printed(
     real: str,
     inplace: dict[int, int] | None = None,
     trace: Sequence[tuple[str, str]] = (),
+    guard_regions: bool = True,
 ) -> PrintedKernel:
     """:func:`pamgen.codegen.printer.print_kernel` with its default options, through the disk cache.
 
     Parameters
     ----------
-    fn, inputs, outputs, prefix, real, inplace, trace
+    fn, inputs, outputs, prefix, real, inplace, trace, guard_regions
         As for :func:`pamgen.codegen.printer.print_kernel`.
 
     Returns
@@ -88,10 +91,12 @@ def printed(
     return cached(
         f"kernel-{fn.name()}",
         printer_sources(),
-        lambda: print_kernel(fn, inputs, outputs, prefix, real, inplace, trace=trace),
+        lambda: print_kernel(
+            fn, inputs, outputs, prefix, real, inplace, guard_regions=guard_regions, trace=trace
+        ),
         ("casadi",),
         pickle.dumps,
         pickle.loads,
-        salt=_salt(fn, inputs, outputs, prefix, real, inplace, trace),
+        salt=_salt(fn, inputs, outputs, prefix, real, inplace, trace, guard_regions),
         sub=CACHE_SUB,
     )

@@ -64,6 +64,10 @@ class KernelSpec:
     (:func:`pamgen.codegen.printer.print_kernel`)."""
     source: str = ""
     """The model function that builds ``fn`` (``module.function``), named in the C comment."""
+    guard_regions: bool = True
+    """Guarded blocks for the work of a select's one branch (:mod:`pamgen.codegen.printer_regions`):
+    off for a kernel run once, where a branch saves nothing per sample and costs the static
+    analysis its value flow."""
 
 
 @dataclass(frozen=True)
@@ -289,6 +293,7 @@ def emit_kernel(spec: KernelSpec, nm: Naming) -> EmittedKernel:
         nm.real,
         {o + n_tr: i for o, i in (spec.inplace or {}).items()},
         trace=spec.trace,
+        guard_regions=spec.guard_regions,
     )
     args = spec.inputs + spec.outputs
     # an argument without a declaration is bound through another one's pointer (the derived

@@ -202,6 +202,7 @@ def kernel_specs(
                 scalar_out(nm, "design_ok", "1 when the design parameters obey their rules [1]"),
             ],
             source=source_name(gains_status_function),
+            guard_regions=False,  # run once, at init
         ),
         "derive": KernelSpec(
             "gains_derive",
@@ -213,6 +214,7 @@ def kernel_specs(
             [params_arg(nm), gains_io],
             [CArg("", "gains", derived.bindings + gov_derived.bindings)],
             source=f"hoist.hoist of {source_name(cs.sample_step)} and {source_name(governor_step)}",
+            guard_regions=False,  # run once, at init
         ),
         "update": KernelSpec(
             "kernel_ctrl_update",

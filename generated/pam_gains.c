@@ -153,6 +153,92 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
     const pam_real w70 = prm->load_mass_kg * w69;
     const pam_real w71 = -w70;
     gains->H[1] = w71;
+    const pam_real w74 = prm->controller_observer_poles_per_s[0] * prm->controller_sample_period_s;
+    const pam_real w75 = PAM_EXPM1(w74);
+    const pam_real w77 = prm->controller_observer_poles_per_s[0] +
+        prm->controller_observer_poles_per_s[1];
+    const pam_real w78 = PAM_R(0.5) * w77;
+    const pam_real w79 = w78 * prm->controller_sample_period_s;
+    const pam_real w80 = PAM_EXP(w79);
+    const pam_real w81 = prm->controller_sample_period_s * w80;
+    const pam_real w82 = prm->controller_observer_poles_per_s[0] -
+        prm->controller_observer_poles_per_s[1];
+    const pam_real w83 = PAM_R(0.5) * w82;
+    const pam_real w84 = w83 * prm->controller_sample_period_s;
+    const pam_real w85 = PAM_FABS(w84);
+    const bool w87 = w85 < PAM_R(0.0001);
+    const pam_real w88 = w84 * w84;
+    const pam_real w90 = w88 / PAM_R(6.0);
+    const pam_real w91 = PAM_R(1.0) + w90;
+    const pam_real w97 = PAM_SELECT(w87, PAM_R(1.0), w84);
+    const pam_real w98 = PAM_SINH(w97);
+    const pam_real w99 = w98 / w97;
+    const pam_real w101 = PAM_SELECT(w87, w91, w99);
+    const pam_real w102 = w81 * w101;
+    const pam_real w103 = w102 * prm->controller_observer_poles_per_s[0];
+    const pam_real w104 = w75 - w103;
+    const pam_real w105 = PAM_R(1.0) + w104;
+    gains->obs_phi[0] = w105;
+    const pam_real w106 = prm->controller_observer_poles_per_s[0] *
+        prm->controller_observer_poles_per_s[1];
+    const pam_real w107 = w106 / prm->controller_force_loop_gain_per_s;
+    const pam_real w108 = w102 * w107;
+    const pam_real w109 = -w108;
+    gains->obs_phi[1] = w109;
+    const pam_real w110 = w102 * prm->controller_force_loop_gain_per_s;
+    gains->obs_phi[2] = w110;
+    const pam_real w111 = w102 * prm->controller_observer_poles_per_s[1];
+    const pam_real w112 = w75 + w111;
+    const pam_real w113 = PAM_R(1.0) + w112;
+    gains->obs_phi[3] = w113;
+    const pam_real w114 = w112 / prm->controller_force_loop_gain_per_s;
+    const pam_real w115 = prm->controller_observer_poles_per_s[0] +
+        prm->controller_observer_poles_per_s[1];
+    const pam_real w116 = w115 / w106;
+    const pam_real w117 = w116 * w108;
+    const pam_real w118 = w114 - w117;
+    const pam_real w119 = w118 * prm->controller_force_loop_gain_per_s;
+    gains->obs_gamma[0] = w119;
+    const pam_real w120 = w116 * w104;
+    const pam_real w121 = w120 + w102;
+    const pam_real w122 = prm->controller_observer_poles_per_s[0] *
+        prm->controller_observer_poles_per_s[1];
+    const pam_real w123 = prm->controller_force_loop_gain_per_s +
+        prm->controller_observer_poles_per_s[0];
+    const pam_real w124 = w123 + prm->controller_observer_poles_per_s[1];
+    const pam_real w125 = prm->load_mass_kg * w124;
+    const pam_real w126 = prm->load_viscous_friction_Ns_per_m + w125;
+    const pam_real w127 = w122 * w126;
+    const pam_real w128 = w127 / prm->controller_force_loop_gain_per_s;
+    const pam_real w129 = w121 * w128;
+    const pam_real w130 = prm->controller_observer_poles_per_s[0] *
+        prm->controller_observer_poles_per_s[1];
+    const pam_real w131 = w130 * prm->load_mass_kg;
+    const pam_real w132 = prm->controller_force_loop_gain_per_s +
+        prm->controller_observer_poles_per_s[0];
+    const pam_real w133 = w132 + prm->controller_observer_poles_per_s[1];
+    const pam_real w134 = prm->load_viscous_friction_Ns_per_m * w133;
+    const pam_real w135 = w131 - w134;
+    const pam_real w136 = prm->controller_observer_poles_per_s[0] +
+        prm->controller_observer_poles_per_s[1];
+    const pam_real w137 = prm->load_mass_kg * w136;
+    const pam_real w138 = prm->controller_force_loop_gain_per_s +
+        prm->controller_observer_poles_per_s[0];
+    const pam_real w139 = w138 + prm->controller_observer_poles_per_s[1];
+    const pam_real w140 = w137 * w139;
+    const pam_real w141 = w135 - w140;
+    const pam_real w142 = w118 * w141;
+    const pam_real w143 = w129 + w142;
+    gains->obs_gamma[1] = w143;
+    const pam_real w144 = prm->controller_force_loop_gain_per_s / w106;
+    const pam_real w145 = w144 * w108;
+    const pam_real w146 = w145 * prm->controller_force_loop_gain_per_s;
+    gains->obs_gamma[2] = w146;
+    const pam_real w147 = w145 * w141;
+    const pam_real w148 = w144 * w104;
+    const pam_real w149 = w148 * w128;
+    const pam_real w150 = w147 - w149;
+    gains->obs_gamma[3] = w150;
     const pam_real w152 = prm->controller_velocity_observer_pole_per_s *
         prm->controller_sample_period_s;
     const pam_real w153 = PAM_EXPM1(w152);
@@ -576,98 +662,6 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
     const pam_real w14 = prm->load_viscous_friction_Ns_per_m / w13;
     const pam_real w15 = w10 - w14;
     gains->K[0] = w15;
-    const pam_real w74 = prm->controller_observer_poles_per_s[0] * prm->controller_sample_period_s;
-    const pam_real w75 = PAM_EXPM1(w74);
-    const pam_real w77 = prm->controller_observer_poles_per_s[0] +
-        prm->controller_observer_poles_per_s[1];
-    const pam_real w78 = PAM_R(0.5) * w77;
-    const pam_real w79 = w78 * prm->controller_sample_period_s;
-    const pam_real w80 = PAM_EXP(w79);
-    const pam_real w81 = prm->controller_sample_period_s * w80;
-    const pam_real w82 = prm->controller_observer_poles_per_s[0] -
-        prm->controller_observer_poles_per_s[1];
-    const pam_real w83 = PAM_R(0.5) * w82;
-    const pam_real w84 = w83 * prm->controller_sample_period_s;
-    const pam_real w85 = PAM_FABS(w84);
-    const bool w87 = w85 < PAM_R(0.0001);
-    pam_real w91 = PAM_R(0.0);
-    if (w87) {
-        const pam_real w88 = w84 * w84;
-        const pam_real w90 = w88 / PAM_R(6.0);
-        w91 = PAM_R(1.0) + w90;
-    }
-    pam_real w99 = PAM_R(0.0);
-    if (!w87) {
-        const pam_real w97 = PAM_SELECT(w87, PAM_R(1.0), w84);
-        const pam_real w98 = PAM_SINH(w97);
-        w99 = w98 / w97;
-    }
-    const pam_real w101 = PAM_SELECT(w87, w91, w99);
-    const pam_real w102 = w81 * w101;
-    const pam_real w103 = w102 * prm->controller_observer_poles_per_s[0];
-    const pam_real w104 = w75 - w103;
-    const pam_real w105 = PAM_R(1.0) + w104;
-    gains->obs_phi[0] = w105;
-    const pam_real w106 = prm->controller_observer_poles_per_s[0] *
-        prm->controller_observer_poles_per_s[1];
-    const pam_real w107 = w106 / prm->controller_force_loop_gain_per_s;
-    const pam_real w108 = w102 * w107;
-    const pam_real w109 = -w108;
-    gains->obs_phi[1] = w109;
-    const pam_real w110 = w102 * prm->controller_force_loop_gain_per_s;
-    gains->obs_phi[2] = w110;
-    const pam_real w111 = w102 * prm->controller_observer_poles_per_s[1];
-    const pam_real w112 = w75 + w111;
-    const pam_real w113 = PAM_R(1.0) + w112;
-    gains->obs_phi[3] = w113;
-    const pam_real w114 = w112 / prm->controller_force_loop_gain_per_s;
-    const pam_real w115 = prm->controller_observer_poles_per_s[0] +
-        prm->controller_observer_poles_per_s[1];
-    const pam_real w116 = w115 / w106;
-    const pam_real w117 = w116 * w108;
-    const pam_real w118 = w114 - w117;
-    const pam_real w119 = w118 * prm->controller_force_loop_gain_per_s;
-    gains->obs_gamma[0] = w119;
-    const pam_real w120 = w116 * w104;
-    const pam_real w121 = w120 + w102;
-    const pam_real w122 = prm->controller_observer_poles_per_s[0] *
-        prm->controller_observer_poles_per_s[1];
-    const pam_real w123 = prm->controller_force_loop_gain_per_s +
-        prm->controller_observer_poles_per_s[0];
-    const pam_real w124 = w123 + prm->controller_observer_poles_per_s[1];
-    const pam_real w125 = prm->load_mass_kg * w124;
-    const pam_real w126 = prm->load_viscous_friction_Ns_per_m + w125;
-    const pam_real w127 = w122 * w126;
-    const pam_real w128 = w127 / prm->controller_force_loop_gain_per_s;
-    const pam_real w129 = w121 * w128;
-    const pam_real w130 = prm->controller_observer_poles_per_s[0] *
-        prm->controller_observer_poles_per_s[1];
-    const pam_real w131 = w130 * prm->load_mass_kg;
-    const pam_real w132 = prm->controller_force_loop_gain_per_s +
-        prm->controller_observer_poles_per_s[0];
-    const pam_real w133 = w132 + prm->controller_observer_poles_per_s[1];
-    const pam_real w134 = prm->load_viscous_friction_Ns_per_m * w133;
-    const pam_real w135 = w131 - w134;
-    const pam_real w136 = prm->controller_observer_poles_per_s[0] +
-        prm->controller_observer_poles_per_s[1];
-    const pam_real w137 = prm->load_mass_kg * w136;
-    const pam_real w138 = prm->controller_force_loop_gain_per_s +
-        prm->controller_observer_poles_per_s[0];
-    const pam_real w139 = w138 + prm->controller_observer_poles_per_s[1];
-    const pam_real w140 = w137 * w139;
-    const pam_real w141 = w135 - w140;
-    const pam_real w142 = w118 * w141;
-    const pam_real w143 = w129 + w142;
-    gains->obs_gamma[1] = w143;
-    const pam_real w144 = prm->controller_force_loop_gain_per_s / w106;
-    const pam_real w145 = w144 * w108;
-    const pam_real w146 = w145 * prm->controller_force_loop_gain_per_s;
-    gains->obs_gamma[2] = w146;
-    const pam_real w147 = w145 * w141;
-    const pam_real w148 = w144 * w104;
-    const pam_real w149 = w148 * w128;
-    const pam_real w150 = w147 - w149;
-    gains->obs_gamma[3] = w150;
 }
 
 /**

@@ -569,3 +569,16 @@ def test_work_runs_right_after_the_values_it_reads_exist(tmp_path):
         buf = np.ascontiguousarray(row, float).copy()
         f(buf.ctypes.data, buf.ctypes.data)  # written over its own input
         assert np.array_equal(buf, np.asarray(fn(row)).ravel(), equal_nan=True), row
+
+
+def test_kernels_run_once_have_no_guarded_blocks_and_the_step_has_both_kinds():
+    """The gains and their derived constants (run once, at init) are printed straight: a
+    branch saves nothing there and costs cppcheck's value flow (minutes on long functions);
+    the step's kernels guard the work of either branch of a select."""
+    from pathlib import Path
+
+    gen = Path(__file__).resolve().parents[2] / "generated"
+    gains = (gen / "pam_gains.c").read_text()
+    step = (gen / "pam_controller.c").read_text()
+    assert "if (" not in gains
+    assert step.count("    if (!") > 5 and step.count("    if (w") > 5
