@@ -166,7 +166,10 @@ def _body(text: str, name: str) -> tuple[int, list[str]]:
     return first + open_at + 1, lines[open_at + 1 : close_at]
 
 
-#: the host firmware's sources around the generated C (the fig5 demo loop)
+#: the host firmware's sources around the generated C (the fig5 demo loop): embedded.mk's
+#: ``HOST_SRC`` less the generated files.  Built here, not with ``codegen.cbuild.compile_c``:
+#: its object cache would keep the ``.gcda`` counters of every earlier run beside the shared
+#: objects, and gcov would add them up
 _FIG5_SOURCES = ("app/loop.c", "hal/hal_sim.c", "app/fig5_main.c", "port/posix/timebase.c")
 
 
