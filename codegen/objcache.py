@@ -4,7 +4,9 @@ The simulation harness, the SIL bindings and the tests compile the same generate
 again and again (the planner alone is ~6,000 lines); an object is reused when everything that
 can change it is the same: the compiler and its version, the flags, the source and every header
 of the include directories and of the source's own directory.  Writes are atomic (a unique
-temporary file and ``os.replace``), so parallel runs and threads share the cache safely.
+temporary file and ``os.replace``), so parallel runs and threads share the cache safely, and an
+object one of them is compiling is waited for, not compiled again
+(:func:`pamgen.core.cache_lock.entry_lock`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 
+from pamgen.core.cache_lock import entry_lock
 from pamgen.core.resources import cache_dir
 
 
@@ -91,6 +94,15 @@ def cached_object(
     obj = cache_dir("obj") / f"{source.stem}-{_key(cc, flags, source, include)}.o"
     if obj.is_file():
         return obj
+    with entry_lock(obj):  # a parallel run compiling the same object: wait and reuse it
+        if obj.is_file():
+            return obj
+        return _compile(cc, flags, source, include, obj)
+
+
+def _compile(
+    cc: str, flags: Sequence[str], source: Path, include: Sequence[Path], obj: Path
+) -> Path:
     fd, name = tempfile.mkstemp(prefix=f".{obj.stem}.", suffix=".o", dir=obj.parent)
     os.close(fd)  # unique per process and thread: concurrent builds of one source never collide
     tmp = Path(name)

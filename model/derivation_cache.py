@@ -9,8 +9,9 @@ represent it, and the Python version.  A changed source gives a new key (a fresh
 stale entries are never read.
 
 Concurrency: an entry is written to a temporary file in the same directory and renamed into
-place (atomic on POSIX), so a reader sees a whole entry or none; two processes deriving at the
-same time both write complete, identical results.  An unreadable entry (truncated by a crash,
+place (atomic on POSIX), so a reader sees a whole entry or none; a process that misses an entry
+another is deriving waits for it and reads it (:func:`pamgen.core.cache_lock.entry_lock`)
+instead of deriving it too.  An unreadable entry (truncated by a crash,
 another library version's pickle) is derived again and replaced.  ``PAMGEN_NO_DERIVATION_CACHE``
 set to a non-empty value disables the cache (always derive).
 """
@@ -25,8 +26,9 @@ import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
+from pamgen.core.cache_lock import entry_lock
 from pamgen.core.resources import cache_dir
 
 T = TypeVar("T")
@@ -134,12 +136,31 @@ def cached(
 
     folder = cache_dir(sub)
     path = folder / f"{name}-{_key(name, sources, packages, salt)}.bin"
+    found, value = _read(path, load)
+    if found:
+        return cast(T, value)
+    with entry_lock(path):  # a parallel run deriving the same entry: wait and read it
+        found, value = _read(path, load)
+        if found:
+            return cast(T, value)
+        return _derive(path, folder, name, build, dump)
+
+
+def _read(path: Path, load: Callable[[bytes], T]) -> tuple[bool, T | None]:
+    """(True, the entry) when it exists and loads, else (False, None)."""
     try:
-        return load(path.read_bytes())
+        return True, load(path.read_bytes())
     except FileNotFoundError:
         pass
     except Exception:  # noqa: BLE001 - any unreadable entry is derived again and replaced
         pass
+    return False, None
+
+
+def _derive(
+    path: Path, folder: Path, name: str, build: Callable[[], T], dump: Callable[[T], bytes]
+) -> T:
+    """``build()``, written to ``path`` atomically (a read-only cache is not an error)."""
     result = build()
     fd, tmp = tempfile.mkstemp(prefix=f".{name}-", dir=folder)
     try:

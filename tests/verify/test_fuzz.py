@@ -40,6 +40,15 @@ ENV = {
     "ASAN_OPTIONS": "abort_on_error=1:detect_leaks=1",
     "UBSAN_OPTIONS": "halt_on_error=1:print_stacktrace=1",
 }
+#: libFuzzer's link flags, and those of the generated objects both fuzz builds link (the
+#: stress driver too, where the compiler has libFuzzer: one sanitizer build of the generated
+#: sources per precision instead of two; the coverage hooks change no value)
+FUZZ_LINK = ("-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all")
+FUZZ_LIB = (
+    "-fsanitize=fuzzer-no-link,address,undefined",
+    "-fno-sanitize-recover=all",
+    "-fno-omit-frame-pointer",
+)
 #: counts of the stress driver, per precision: closed-loop steps, random steps, gain sets, plans
 STRESS = (600_000, 400_000, 100_000, 100_000)
 #: libFuzzer executions per precision
@@ -145,7 +154,9 @@ def _figures(stdout: str) -> dict[str, int]:
 
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_sanitizer_stress(tmp_path, precision):
-    exe = _build(tmp_path / f"fuzz_{precision}", "fuzz_driver.c", precision, SANITIZE, _compiler())
+    cc = _compiler()
+    lib = FUZZ_LIB if links_with(cc, FUZZ_LINK) else SANITIZE
+    exe = _build(tmp_path / f"fuzz_{precision}", "fuzz_driver.c", precision, SANITIZE, cc, lib)
     t0 = time.perf_counter()
     res = subprocess.run(
         [str(exe), "20260513", *map(str, STRESS)],
@@ -169,10 +180,10 @@ def test_sanitizer_stress(tmp_path, precision):
 
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_libfuzzer(tmp_path, precision):
-    flags = ("-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all")
-    cc = _compiler(flags, ("clang", "clang-14"))
-    lib = ("-fsanitize=fuzzer-no-link,address,undefined", "-fno-sanitize-recover=all")
-    exe = _build(tmp_path / f"libfuzzer_{precision}", "fuzz_target.c", precision, flags, cc, lib)
+    cc = _compiler(FUZZ_LINK, ("clang", "clang-14"))
+    exe = _build(
+        tmp_path / f"libfuzzer_{precision}", "fuzz_target.c", precision, FUZZ_LINK, cc, FUZZ_LIB
+    )
     corpus = tmp_path / "corpus"
     corpus.mkdir()
     t0 = time.perf_counter()
