@@ -6,13 +6,20 @@ at once (the test workers at their start, two ``pamgen`` commands on one cache) 
 it.  :func:`entry_lock` holds an advisory lock (``flock``) on a lock file beside the entry
 while it is computed: the second process waits, then finds the entry written.  Each entry has
 its own lock file, so the build of one entry may use others (a kernel its derivations) without
-waiting on itself; the builds form no cycle, so no two processes wait on each other.  Where
-locking is not possible (no ``fcntl``, a read-only cache) the block runs without it, as before.
+waiting on itself; the builds form no cycle, so no two processes wait on each other.
+
+Each call opens the lock file anew, so threads of one process wait for each other as processes
+do.  A child forked while a lock is held closes its copy at once (``os.register_at_fork``): a
+lock lasts as long as the block that took it, never as long as a child.  Where locking is not
+possible (no ``fcntl``, a lock file that cannot be created, ``flock`` refused, e.g. on an NFS
+mount without locks) the block runs without it, as before; so does a process that has waited
+:data:`WAIT_LIMIT_S` (a holder stopped in a debugger or by Ctrl-Z).
 """
 
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -22,31 +29,74 @@ try:
 except ImportError:  # pragma: no cover - not POSIX: entries may be computed twice, as before
     fcntl = None  # type: ignore[assignment]
 
+#: a process waits at most this long for another to compute an entry, then computes it too, s
+WAIT_LIMIT_S = 600.0
+#: between two tries for a lock another process holds, s
+POLL_S = 0.02
+
+#: lock files this process holds (their descriptors): a forked child closes its copies
+_HELD: set[int] = set()
+
+
+def _close_inherited() -> None:
+    for fd in list(_HELD):
+        _HELD.discard(fd)
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_close_inherited)
+
+
+def _acquire(fd: int, wait_limit_s: float) -> bool:
+    """Take the exclusive lock of ``fd``; False when it cannot be had (refused, or too long)."""
+    deadline = time.monotonic() + wait_limit_s
+    while True:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(POLL_S)
+        except OSError:  # no locks on this file system
+            return False
+
 
 @contextmanager
-def entry_lock(entry: Path) -> Iterator[None]:
+def entry_lock(entry: Path, wait_limit_s: float = WAIT_LIMIT_S) -> Iterator[None]:
     """Hold the exclusive lock of a cache entry for the block.
 
     Parameters
     ----------
     entry : Path
         The entry's file (its lock is ``<entry>.lock`` beside it, an empty file that stays).
+    wait_limit_s : float, optional
+        Longest wait for another holder, s; then the block runs without the lock.
 
     Yields
     ------
     None
-        Inside the block no other process holds the lock; check for the entry again there.
+        Inside the block no other process holds the lock (unless locking was not possible);
+        check for the entry again there.
     """
-    if fcntl is None:
-        yield
-        return
+    fd = -1
+    if fcntl is not None:
+        try:  # read-only suffices for flock: users sharing a cache share its locks
+            fd = os.open(f"{entry}.lock", os.O_RDONLY | os.O_CREAT, 0o666)
+        except OSError:  # a read-only or full cache: compute without the lock
+            fd = -1
+    if fd >= 0 and not _acquire(fd, wait_limit_s):
+        os.close(fd)
+        fd = -1
+    if fd >= 0:
+        _HELD.add(fd)
     try:
-        fd = os.open(f"{entry}.lock", os.O_RDWR | os.O_CREAT, 0o666)
-    except OSError:  # a read-only or full cache: compute without the lock
-        yield
-        return
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
         yield
     finally:
-        os.close(fd)  # releases the lock
+        if fd in _HELD:  # not closed by a fork's child handler (this is the child, then)
+            _HELD.discard(fd)
+            os.close(fd)  # releases the lock

@@ -162,12 +162,15 @@ def _derive(
 ) -> T:
     """``build()``, written to ``path`` atomically (a read-only cache is not an error)."""
     result = build()
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}-", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}-", dir=folder)
+    except OSError:  # a read-only or full cache is not an error: the result is still returned
+        return result
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(dump(result))
         os.replace(tmp, path)
-    except OSError:  # a read-only cache is not an error: the result is still returned
+    except OSError:
         Path(tmp).unlink(missing_ok=True)
     return result
 
