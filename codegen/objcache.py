@@ -6,7 +6,7 @@ can change it is the same: the compiler and its version, the flags, the source a
 of the include directories and of the source's own directory.  Writes are atomic (a unique
 temporary file and ``os.replace``), so parallel runs and threads share the cache safely, and an
 object one of them is compiling is waited for, not compiled again
-(:func:`pamgen.core.cache_lock.entry_lock`).
+(:func:`pamgen.core.cache_lock.once`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 
-from pamgen.core.cache_lock import entry_lock
+from pamgen.core.cache_lock import once
 from pamgen.core.resources import cache_dir
 
 
@@ -92,12 +92,10 @@ def cached_object(
         With the compiler's command line and diagnostics.
     """
     obj = cache_dir("obj") / f"{source.stem}-{_key(cc, flags, source, include)}.o"
-    if obj.is_file():
-        return obj
-    with entry_lock(obj):  # a parallel run compiling the same object: wait and reuse it
-        if obj.is_file():
-            return obj
-        return _compile(cc, flags, source, include, obj)
+    # a parallel run compiling the same object: wait and reuse it
+    return once(
+        obj, lambda: (obj.is_file(), obj), lambda: _compile(cc, flags, source, include, obj)
+    )
 
 
 def _compile(

@@ -20,14 +20,17 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TypeVar
 
 try:
     import fcntl
 except ImportError:  # pragma: no cover - not POSIX: entries may be computed twice, as before
     fcntl = None  # type: ignore[assignment]
+
+T = TypeVar("T")
 
 #: a process waits at most this long for another to compute an entry, then computes it too, s
 WAIT_LIMIT_S = 600.0
@@ -83,15 +86,7 @@ def entry_lock(entry: Path, wait_limit_s: float = WAIT_LIMIT_S) -> Iterator[None
         Inside the block no other process holds the lock (unless locking was not possible);
         check for the entry again there.
     """
-    fd = -1
-    if fcntl is not None:
-        try:  # read-only suffices for flock: users sharing a cache share its locks
-            fd = os.open(f"{entry}.lock", os.O_RDONLY | os.O_CREAT, 0o666)
-        except OSError:  # a read-only or full cache: compute without the lock
-            fd = -1
-    if fd >= 0 and not _acquire(fd, wait_limit_s):
-        os.close(fd)
-        fd = -1
+    fd = _locked_fd(entry, wait_limit_s)
     if fd >= 0:
         _HELD.add(fd)
     try:
@@ -100,3 +95,43 @@ def entry_lock(entry: Path, wait_limit_s: float = WAIT_LIMIT_S) -> Iterator[None
         if fd in _HELD:  # not closed by a fork's child handler (this is the child, then)
             _HELD.discard(fd)
             os.close(fd)  # releases the lock
+
+
+def _locked_fd(entry: Path, wait_limit_s: float) -> int:
+    """The lock file's descriptor, locked; -1 where no lock can be had (module docstring)."""
+    if fcntl is None:
+        return -1
+    try:  # read-only suffices for flock: users sharing a cache share its locks
+        fd = os.open(f"{entry}.lock", os.O_RDONLY | os.O_CREAT, 0o666)
+    except OSError:  # a read-only or full cache: compute without the lock
+        return -1
+    if _acquire(fd, wait_limit_s):
+        return fd
+    os.close(fd)
+    return -1
+
+
+def once(entry: Path, lookup: Callable[[], tuple[bool, T]], build: Callable[[], T]) -> T:
+    """The cache entry from ``lookup``, or ``build()`` under its lock when it is missing.
+
+    Parameters
+    ----------
+    entry : Path
+        The entry's file (see :func:`entry_lock`).
+    lookup : callable
+        ``(found, value)``; asked again once the lock is held (another process may have
+        written the entry meanwhile).
+    build : callable
+        Computes and writes the entry; its result is returned.
+
+    Returns
+    -------
+    object
+        The entry's value.
+    """
+    found, value = lookup()
+    if found:
+        return value
+    with entry_lock(entry):
+        found, value = lookup()
+        return value if found else build()

@@ -10,7 +10,7 @@ stale entries are never read.
 
 Concurrency: an entry is written to a temporary file in the same directory and renamed into
 place (atomic on POSIX), so a reader sees a whole entry or none; a process that misses an entry
-another is deriving waits for it and reads it (:func:`pamgen.core.cache_lock.entry_lock`)
+another is deriving waits for it and reads it (:func:`pamgen.core.cache_lock.once`)
 instead of deriving it too.  An unreadable entry (truncated by a crash,
 another library version's pickle) is derived again and replaced.  ``PAMGEN_NO_DERIVATION_CACHE``
 set to a non-empty value disables the cache (always derive).
@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
-from pamgen.core.cache_lock import entry_lock
+from pamgen.core.cache_lock import once
 from pamgen.core.resources import cache_dir
 
 T = TypeVar("T")
@@ -136,17 +136,11 @@ def cached(
 
     folder = cache_dir(sub)
     path = folder / f"{name}-{_key(name, sources, packages, salt)}.bin"
-    found, value = _read(path, load)
-    if found:
-        return cast(T, value)
-    with entry_lock(path):  # a parallel run deriving the same entry: wait and read it
-        found, value = _read(path, load)
-        if found:
-            return cast(T, value)
-        return _derive(path, folder, name, build, dump)
+    # a parallel run deriving the same entry: wait and read it
+    return once(path, lambda: _read(path, load), lambda: _derive(path, folder, name, build, dump))
 
 
-def _read(path: Path, load: Callable[[bytes], T]) -> tuple[bool, T | None]:
+def _read(path: Path, load: Callable[[bytes], T]) -> tuple[bool, T]:
     """(True, the entry) when it exists and loads, else (False, None)."""
     try:
         return True, load(path.read_bytes())
@@ -154,7 +148,7 @@ def _read(path: Path, load: Callable[[bytes], T]) -> tuple[bool, T | None]:
         pass
     except Exception:  # noqa: BLE001 - any unreadable entry is derived again and replaced
         pass
-    return False, None
+    return False, cast(T, None)
 
 
 def _derive(

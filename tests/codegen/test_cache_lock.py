@@ -46,8 +46,8 @@ DERIVE = textwrap.dedent(
     import contextlib, os, sys, time
     from pathlib import Path
     if sys.argv[2] == "nolock":
-        import pamgen.model.derivation_cache as dc
-        dc.entry_lock = lambda path: contextlib.nullcontext()
+        import pamgen.core.cache_lock as cl
+        cl.entry_lock = lambda path: contextlib.nullcontext()
     from pamgen.model.derivation_cache import cached
     log = Path(sys.argv[1])
 
@@ -67,8 +67,8 @@ COMPILE = textwrap.dedent(
     import contextlib, sys
     from pathlib import Path
     if sys.argv[2] == "nolock":
-        import pamgen.codegen.objcache as oc
-        oc.entry_lock = lambda path: contextlib.nullcontext()
+        import pamgen.core.cache_lock as cl
+        cl.entry_lock = lambda path: contextlib.nullcontext()
     from pamgen.codegen.objcache import cached_object
     exec(sys.argv[5])  # the barrier
     print(cached_object(sys.argv[3], ["-O2"], Path(sys.argv[4])).read_text())
