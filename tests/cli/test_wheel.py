@@ -11,10 +11,11 @@ offline, ~2 s) and installed with ``--no-deps`` into a fresh virtual environment
 whose only other path is the dev environment's site-packages (a plain ``.pth`` line: the
 editable install's finder there is not activated), so ``import pamgen`` can only find the wheel
 while the dependencies are the pinned ones.  From an empty temporary directory, with ``HOME``
-and the cache pointed at temporary directories, the wheel's console script runs ``--version``
-and ``--help``, and one interpreter of the new environment runs every subcommand through the
-installed ``pamgen.cli.main.main`` (sharing the imports between them).  The test checks the
-results, that nothing was written next to the installed package and that ``generate``
+and the cache pointed at temporary directories (their compiled objects are the test session's:
+:func:`tests.support.wheel.fresh_cache_sharing_objects`), the wheel's console script runs
+``--version`` and ``--help``, and one interpreter of the new environment runs every subcommand
+through the installed ``pamgen.cli.main.main`` (sharing the imports between them).  The test
+checks the results, that nothing was written next to the installed package and that ``generate``
 reproduces the repository's ``generated/`` byte for byte.
 """
 
@@ -31,7 +32,13 @@ from pathlib import Path
 import pytest
 
 from tests.support.sil_support import GENERATED, ROOT
-from tests.support.wheel import SOURCES, build_wheel, install_wheel, make_venv
+from tests.support.wheel import (
+    SOURCES,
+    build_wheel,
+    fresh_cache_sharing_objects,
+    install_wheel,
+    make_venv,
+)
 
 pytestmark = pytest.mark.xdist_group("wheel")
 
@@ -76,8 +83,11 @@ print(json.dumps({"pamgen_file": pamgen.__file__, "results": results}))
 def runs(venv: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     """Every subcommand from one empty working directory; the console script for two of them."""
     cwd = tmp_path_factory.mktemp("user")
-    home, cache = tmp_path_factory.mktemp("home"), tmp_path_factory.mktemp("cache")
-    build_dir = tmp_path_factory.mktemp("build-dir")
+    home = tmp_path_factory.mktemp("home")
+    # the compiled objects are the session's (content-addressed: the same compiles); the
+    # derivations, kernels and libraries are made afresh in these directories
+    cache = fresh_cache_sharing_objects(tmp_path_factory.mktemp("cache") / "pamgen")
+    build_dir = fresh_cache_sharing_objects(tmp_path_factory.mktemp("build-dir") / "build")
     site = next((venv / "lib").glob("python*/site-packages"))
     before = _tree(site)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PAMGEN_", "XDG_"))}

@@ -16,6 +16,7 @@ import sysconfig
 import tomllib
 from pathlib import Path
 
+from pamgen.core.resources import cache_dir
 from tests.support.sil_support import ROOT
 
 #: what the wheel is built from: pyproject.toml, README and the folders of the layout's one rule
@@ -76,3 +77,17 @@ def install_wheel(env_dir: Path, wheel: Path) -> None:
         check=False,
     )
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+def fresh_cache_sharing_objects(root: Path) -> Path:
+    """A new cache directory ``root`` whose compiled objects are the test session's.
+
+    Its ``obj/`` is a link to the session's object cache (:mod:`pamgen.codegen.objcache`): an
+    object is named by a hash of the compiler, the flags, the source and its headers, so it is
+    the compile of the same bytes with the same flags wherever it was made, and the lock of an
+    object being compiled is shared too (:mod:`pamgen.core.cache_lock`).  Everything else (the
+    derivations, the printed kernels, the linked libraries) starts empty, as for a new user.
+    """
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "obj").symlink_to(cache_dir("obj"), target_is_directory=True)
+    return root

@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from tests.support.sil_support import GENERATED, PARAMS_FILE, ROOT
-from tests.support.wheel import build_wheel, make_venv
+from tests.support.wheel import build_wheel, fresh_cache_sharing_objects, make_venv
 
 pytestmark = pytest.mark.xdist_group("wheel")
 JOB_FILE = ROOT / "docs" / "ci" / "pamgen-verify.yml"
@@ -46,7 +46,7 @@ def test_the_documented_job_passes_on_a_copy_of_generated(tmp_path):
     env.update(
         PATH=f"{venv / 'bin'}{os.pathsep}{env['PATH']}",
         HOME=str(tmp_path / "home"),
-        PAMGEN_CACHE_DIR=str(tmp_path / "cache"),
+        PAMGEN_CACHE_DIR=str(fresh_cache_sharing_objects(tmp_path / "cache")),
         PIP_NO_INDEX="1",
         PIP_NO_DEPS="1",
         PIP_DISABLE_PIP_VERSION_CHECK="1",
