@@ -444,6 +444,28 @@ BENCH_NUMBERS: tuple[Number, ...] = (
         _n(f"floor.ideal.{k}", "step_floor", f"memory_ideal/{k}", 1.0, "{:.0f}")
         for k in ("law", "governor", "step", "governor_tracker", "guarded")
     ),
+    # docs/embedded.md: the step specialised to its usual decisions (benchmarks.step_fastpath)
+    *(
+        _n(f"fastpath.{k}.{part}", "step_fastpath", f"{k}/{part}", 1.0, "{:,.0f}")
+        for k in ("fixed", "guard_terms")
+        for part in ("law", "governor")
+    ),
+    *(
+        _n(f"fastpath.ops.{part}.{k}", "step_fastpath", f"operations/{part}/{k}", 1.0, "{:,.0f}")
+        for part in ("law", "governor")
+        for k in ("today", "fast", "guard")
+    ),
+    *(
+        _n(f"fastpath.{v}.{fn}", "step_fastpath", f"{v}/parts/pam_kernel_{fn}", 1.0, "{:,.0f}")
+        for v in ("today", "fast")
+        for fn in ("ref_governor", "ctrl_update")
+    ),
+    *(
+        _n(f"fastpath.{v}.median", "step_fastpath", f"{v}/median", 1.0, "{:,.0f}")
+        for v in ("today", "fast")
+    ),
+    _n("fastpath.samples", "step_fastpath", "agreement/law/samples", 1.0, "{:,.0f}"),
+    _n("fastpath.held", "step_fastpath", "agreement/law/held", 1.0, "{:,.0f}"),
     # docs/embedded.md: what each part of the step costs (benchmarks.step_ablation)
     *(
         _n(f"ablation.{v}.{k}", "step_ablation", f"{v}/{k}", 1.0, "{:,.0f}")

@@ -98,6 +98,8 @@ BENCH_SOURCES: dict[str, Source] = {
     # wall clock, and the experiments' simulations over their seeds: make docs-slow
     "commands": _bench("bench_commands", "--reps", "3", slow=True),
     "step_timing": _bench("bench_step", slow=True),
+    # fig5's Python closed loop, a generation and two target builds (about a minute)
+    "step_fastpath": _bench("step_fastpath", slow=True),
     "step_ablation": _bench("step_ablation", slow=True),
     "reidentify_warm": _bench("bench_reidentify", "--runs", "3", slow=True),
     "rig_times": _bench("bench_experiments", "--log-only", slow=True),
