@@ -47,8 +47,8 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model import signals as sg
-from pamgen.model.envelope import FLOW_USE, requirement
-from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
+from pamgen.model.envelope import FLOW_USE
+from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.gains import gain_size, split_gains
 from pamgen.model.governor_tracker import limits, stops_in_range, track
 from pamgen.model.logic import FINITE_LIMIT, all_of, clip, finite, only_if
@@ -134,7 +134,7 @@ def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
     )
 
 
-def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any], p_flow: Any) -> Any:
+def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any]) -> Any:
     """The caller's sample is valid and fits the envelope at its own position and velocity.
 
     It fits when its pressure is inside the limits and its mass flow inside the valve's
@@ -142,22 +142,16 @@ def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any], p_flow: Any
     the rig cannot follow at all; between FLOW_USE and the full flow the law's own authority
     is spent, as a planned move inside the envelope never does (its 20 % is for the model's
     errors: a fig5 plan needs 72 % of the nominal rig's flow, a drawn plant more).  The flow
-    test is first taken against the cheap inscribed bound of the full flow
-    (:func:`pamgen.model.envelope_capacity.flow_capacity_bound`); only a sample beyond the
-    bound is tested against the exact flow (in a guarded block), so the decision is the exact
-    one.  Returns (fits, the limits at the sample with the bound's full flow).
+    test is the jerk's: the sample's jerk inside the interval whose flow, at its acceleration,
+    is inside ``full`` (the flow is affine in the jerk, rising).  Returns (fits, the limits at
+    the sample with the full flow).
     """
     c = prm.controller
     zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
     at_r = limits(prm, clip(zr, c.z_min_m, c.z_max_m), clip(vr, -plaus[1], plaus[1]), ar, full)
     valid = reference_valid(prm, plaus, r)
     pressure_ok = ca.logic_and(ar >= at_r.a_lo, ar <= at_r.a_hi)
-    cheap = ca.logic_and(jr >= at_r.j_lo, jr <= at_r.j_hi)
-    m_in, m_out = flow_capacity(p_flow, prm)
-    req = requirement(clip(zr, c.z_min_m, c.z_max_m), clip(vr, -plaus[1], plaus[1]), prm)
-    flow_r = req.flow(ar, jr)
-    exact = ca.logic_and(flow_r >= m_out, flow_r <= m_in)
-    flow_ok = ca.if_else(only_if(ca.logic_not(cheap)), exact, cheap)
+    flow_ok = ca.logic_and(jr >= at_r.j_lo, jr <= at_r.j_hi)
     return all_of([valid, pressure_ok, flow_ok]), at_r
 
 
@@ -195,12 +189,13 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
         ca.if_else(ok_state, x, f) for x, f in zip(gs, fresh, strict=True)
     )
 
-    # --- the valve's usable flow at the measured pressure (the reading corrected by the
-    # sensor's offset; a non-finite reading, a fault of the law, counts as pressure_max), as
-    # its inscribed bound
+    # --- the valve's full flow at the measured pressure (the reading corrected by the
+    # sensor's offset; a non-finite reading, a fault of the law, counts as pressure_max): the
+    # flow law the law itself uses (a fitted flow function in a specialised build)
     p_meas = y[1] - prm.sensors.pressure_offset_Pa
     p_flow = ca.if_else(finite(p_meas), p_meas, c.pressure_max_Pa)
-    cap_in, cap_out = flow_capacity_bound(p_flow, prm)
+    cap_in, m_out = flow_capacity(p_flow, prm)
+    cap_out = -m_out
     # the tracker moves within FLOW_USE of it (the rest is the law's authority); a sample
     # passes within the full flow
     use = (-FLOW_USE * cap_out, FLOW_USE * cap_in)
@@ -211,7 +206,7 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
     # a valid sample is finite (reference_valid): the four finiteness tests are needed only
     # when it is not (a guarded block in the C)
     finite_r = ca.if_else(valid, 1.0, all_of([finite(zr), finite(vr), finite(ar), finite(jr)]))
-    fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in), p_flow)
+    fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in))
     # heading to an end of the range no faster than the rig could still stop it there (the
     # envelope's braking, or the sample's own deceleration); else the tracker takes over
     # while it can, braking within WALL_SHARE of its authority (model.governor_tracker)

@@ -1,6 +1,6 @@
 """The reference governor's model (model/governor.py, model/governor_tracker.py) on its own.
 
-Evidence that is not the governor's code: the exact valve law against its inscribed bound; the
+Evidence that is not the governor's code: the envelope's full flow against the valve law; the
 planner's plans (a move that ``pam_traj_check`` accepts passes unchanged, bit for bit, and the
 step then equals the law fed directly); the physics by hand (the pressure and, by central
 differences of the gas mass along the governed reference, the mass flow it needs, against the
@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 from pamgen.model import signals as sg
-from pamgen.model.envelope_capacity import flow_capacity, flow_capacity_bound
+from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.move_check import FITS, check_move
 from pamgen.model.reference import ReferenceController, table_lookup
-from pamgen.model.symbols import numeric_view, with_constants
+from pamgen.model.symbols import numeric_view, specialise, with_constants
 from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
-from pamgen.model.valve_flow import valve_mass_flow
+from pamgen.model.valve_flow import FLOW_SHAPE_TOL, valve_mass_flow
 from tests.support.sil_support import reference_params
 
 TS = 1e-3
@@ -49,25 +49,25 @@ def _drawn_rig(rng):
     )
 
 
-def test_capacity_bound_lies_below_the_exact_flow_and_close_to_it():
+def test_full_flow_is_the_valve_law_at_the_voltage_limits():
+    """On drawn rigs (both flow laws): eq. (6) itself, or within the fitted flow function's
+    tolerance of it where the build fixes the heat capacity ratio (Saint-Venant)."""
     rng = np.random.default_rng(5)
     for _ in range(12):
         p = _drawn_rig(rng)
         prm = with_constants(numeric_view(p), p)
+        spec = with_constants(specialise(numeric_view(p), p), p)
         g, v = p.gas, p.valve
         ps = np.linspace(g.ambient_pressure_Pa, g.supply_pressure_Pa, 401)
-        m_in = np.array([float(valve_mass_flow(x, v.voltage_max_V, prm)) for x in ps])
-        m_out = -np.array([float(valve_mass_flow(x, v.voltage_min_V, prm)) for x in ps])
-        b_in, b_out = (np.array([float(f) for f in col]) for col in zip(
-            *(flow_capacity_bound(x, prm) for x in ps), strict=True
-        ))  # fmt: skip
-        tol = 1e-12 * m_in.max()
-        assert np.all(b_in <= m_in + tol) and np.all(b_out <= m_out + tol)
-        assert np.max(m_in - b_in) <= 0.08 * m_in.max()
-        assert np.max(m_out - b_out) <= 0.08 * m_out.max()
-        # the exact capacity of the envelope is the valve law at the voltage limits
-        e_in, e_out = flow_capacity(ps[200], prm)
-        assert float(e_in) == m_in[200] and float(e_out) == -m_out[200]
+        for view, tol in ((prm, 0.0), (spec, FLOW_SHAPE_TOL)):
+            e_in, e_out = (np.array([float(x) for x in col]) for col in zip(
+                *(flow_capacity(x, view) for x in ps), strict=True
+            ))  # fmt: skip
+            m_in = np.array([float(valve_mass_flow(x, v.voltage_max_V, prm)) for x in ps])
+            m_out = np.array([float(valve_mass_flow(x, v.voltage_min_V, prm)) for x in ps])
+            assert np.all(e_in >= 0.0) and np.all(e_out <= 0.0)
+            assert np.max(np.abs(e_in - m_in)) <= tol * m_in.max()
+            assert np.max(np.abs(e_out - m_out)) <= tol * np.abs(m_out).max()
 
 
 def _area(p, z):
