@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 from typing import Any
 
 from pamgen.core.progress import Progress
@@ -157,7 +158,11 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         print("not written (no --out)")
         return 0
+    before = Path(args.params).read_bytes()
     kept = write_tuned(args.params, args.out, result)
-    how = "the pole lines changed" if kept else "written anew (a pole key spans lines)"
+    if kept and Path(args.out).read_bytes() == before:
+        how = "the input's poles: nothing changed"
+    else:
+        how = "the pole lines changed" if kept else "written anew (a pole key spans lines)"
     print(f"wrote {args.out} ({how})")
     return 0

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from pamgen.codegen.printer_analysis import arity
+from pamgen.model.casadi_graph import arity, rebuild
 
 #: the options every printable function is built with (one work slot per instruction)
 _OPTS = {"live_variables": False}
@@ -49,10 +49,6 @@ class Hoisted:
     init: ca.Function
     step: ca.Function
     n_derived: int
-
-
-def _build(op: int, args: list[ca.SX]) -> ca.SX:
-    return ca.SX.binary(op, args[0], args[1]) if arity(op) == 2 else ca.SX.unary(op, args[0])
 
 
 def hoist(
@@ -146,11 +142,11 @@ def hoist(
         elif op == ca.OP_OUTPUT:
             results[o[0]].nz[o[1]] = sval[a[0]]
         elif fixed_only[o[0]]:
-            ival[o[0]] = _build(op, [ival[w] for w in a[: arity(op)]])
+            ival[o[0]] = rebuild(op, [ival[w] for w in a[: arity(op)]])
             if o[0] in index:
                 sval[o[0]] = derived[index[o[0]]]
         else:
-            sval[o[0]] = _build(op, [sval[w] for w in a[: arity(op)]])
+            sval[o[0]] = rebuild(op, [sval[w] for w in a[: arity(op)]])
     fixed_sorted = sorted(fixed_set)
     init = ca.Function(
         init_name,

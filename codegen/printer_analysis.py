@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
+from pamgen.model.casadi_graph import arity
+
 #: slot types
 REAL, BOOL = "real", "bool"
 
@@ -37,32 +39,6 @@ COMPARE_OPS = frozenset({ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE})
 LOGIC_OPS = frozenset({ca.OP_NOT, ca.OP_AND, ca.OP_OR})
 #: largest integer-valued range whose floor is printed as a conversion (exact in float too)
 FLOOR_AS_CAST_MAX = float(2**24)
-
-_BINARY = frozenset(
-    {
-        ca.OP_ADD,
-        ca.OP_SUB,
-        ca.OP_MUL,
-        ca.OP_DIV,
-        ca.OP_POW,
-        ca.OP_CONSTPOW,
-        ca.OP_FMIN,
-        ca.OP_FMAX,
-        ca.OP_ATAN2,
-        ca.OP_FMOD,
-        ca.OP_HYPOT,
-        ca.OP_COPYSIGN,
-        ca.OP_AND,
-        ca.OP_OR,
-        ca.OP_IF_ELSE_ZERO,
-        *COMPARE_OPS,
-    }
-)
-
-
-def arity(op: int) -> int:
-    """Number of work-slot operands of a CasADi operation (1 or 2)."""
-    return 2 if op in _BINARY else 1
 
 
 @dataclass(frozen=True)

@@ -354,7 +354,7 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[out] status scalar: PAM_STATUS_REF_LIMITED while the governor acts, PAM_STATUS_STATE_RESET
  *     when its state was lost and re-initialised (a real)
  *
- * Generated from model.governor.governor_step (633 operations).
+ * Generated from model.governor.governor_step (634 operations).
  */
 void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
                              const pam_state_t *state, const pam_meas_t *meas,
@@ -447,7 +447,7 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (775 operations).
+ * Generated from model.controller_step.sample_step (776 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,

@@ -23,33 +23,35 @@ const pam_gains_t pam_default_gains = {
     {(-PAM_R(0.002771228475247512)), (-PAM_R(20.526187382997243)), PAM_R(0.13890600450679644),
         PAM_R(437.99466751795234)},
     /* vel_gain [1, 1/s, 1/s^2] */
-    {PAM_R(0.8917162302489019), PAM_R(606.6957925336043), PAM_R(143353.7139371558)},
+    {PAM_R(0.8913908911750421), PAM_R(605.786257380166), PAM_R(142962.209763377)},
     /* plaus [m/s^2, m/s, m/s^3, kg/s] */
     {PAM_R(209.180292736), PAM_R(10.91937575411342), PAM_R(2249.713740678756),
         PAM_R(0.06153893930003666)},
-    {PAM_R(3.138689161084447e-05)}, /* vel_pred_err [m] */
+    {PAM_R(3.147284508825592e-05)}, /* vel_pred_err [m] */
     /* derived */
     {PAM_R(5704067.83179047), PAM_R(2246237.847235977), PAM_R(0.285), PAM_R(28.499999999999996),
         PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(0.1625), PAM_R(80132500.0),
         PAM_R(652499382.0415752), PAM_R(1000.0), PAM_R(0.0005), PAM_R(0.0005), (-PAM_R(0.0005)),
-        PAM_R(1000.0), PAM_R(882.9000000000001), PAM_R(1.0), PAM_R(1.0), PAM_R(30.0), PAM_R(1.0),
-        PAM_R(1.0), PAM_R(1.0), PAM_R(5e-07), PAM_R(1.6666666666666669e-10), PAM_R(3e-06),
-        (-PAM_R(1.9107198571303864e-06)), PAM_R(4.092725690605517e-06), PAM_R(1.0), PAM_R(100.0),
-        PAM_R(3.338689161084447e-05), PAM_R(0.00024256718434684452),
-        (-PAM_R(0.00024256718434684452)), (-PAM_R(10.91937575411342)), PAM_R(0.7165313105737893),
+        PAM_R(1000.0), PAM_R(882.9000000000001), PAM_R(200.0), PAM_R(1.0), PAM_R(1.0), PAM_R(30.0),
+        PAM_R(1.0), PAM_R(1.0), PAM_R(1.0), PAM_R(5e-07), PAM_R(1.6666666666666669e-10),
+        PAM_R(3e-06), (-PAM_R(1.912462445804919e-06)), PAM_R(4.098456651562278e-06), PAM_R(1.0),
+        PAM_R(100.0), PAM_R(3.347284508825592e-05), PAM_R(0.00024265313782425598),
+        (-PAM_R(0.00024265313782425598)), (-PAM_R(10.91937575411342)), PAM_R(0.7165313105737893),
         PAM_R(0.8504060682786322), PAM_R(0.42), PAM_R(4.58), PAM_R(0.2183406113537118),
         (-PAM_R(0.18)), PAM_R(0.20746887966804978), PAM_R(1898.086533214103), PAM_R(20.0),
         PAM_R(0.0), PAM_R(0.0), PAM_R(1095.0666666666666), PAM_R(0.038983173166551574),
-        PAM_R(84151.05269999999), (-PAM_R(5.1197653303413434e-08)), PAM_R(36000.0), (-PAM_R(0.03)),
-        PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)), PAM_R(84.1510527), PAM_R(106030.32640199998),
-        (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), (-PAM_R(4.82)), (-PAM_R(209.180292736)),
-        PAM_R(0.9692332344763441), PAM_R(10.91937575411342), PAM_R(209.180292736),
-        PAM_R(2249.713740678756), PAM_R(0.1625), PAM_R(28.499999999999996),
+        PAM_R(1.247933110785262e-06), PAM_R(84151.05269999999), (-PAM_R(5.1197653303413434e-08)),
+        PAM_R(2.777777777777778e-05), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)),
+        PAM_R(84.1510527), PAM_R(9.431263997138254e-06), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)),
+        PAM_R(1.1883392636394199e-05), PAM_R(0.006666666666666667), (-PAM_R(4.82)),
+        (-PAM_R(209.180292736)), PAM_R(0.9692332344763441), PAM_R(10.91937575411342),
+        PAM_R(209.180292736), PAM_R(2249.713740678756), PAM_R(0.1625), PAM_R(28.499999999999996),
         PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(882.9000000000001),
-        (-PAM_R(10.91937575411342)), PAM_R(84151.05269999999), (-PAM_R(5.1197653303413434e-08)),
-        (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(106030.32640199998), (-PAM_R(0.03)),
-        PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)), PAM_R(0.038983173166551574), PAM_R(0.0005),
-        PAM_R(5e-07), PAM_R(1.6666666666666669e-10), (-PAM_R(2249.713740678756)),
+        (-PAM_R(10.91937575411342)), PAM_R(1000.0), (-PAM_R(5.1197653303413434e-08)),
+        (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(1.1883392636394199e-05),
+        PAM_R(9.431263997138254e-06), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)),
+        PAM_R(0.038983173166551574), PAM_R(1.247933110785262e-06), PAM_R(0.0005), PAM_R(5e-07),
+        PAM_R(1.6666666666666669e-10), PAM_R(1000.0), (-PAM_R(2249.713740678756)),
         (-PAM_R(209.180292736)), PAM_R(0.02), PAM_R(0.499), PAM_R(0.0003333333333333333)},
 };
 
@@ -664,7 +666,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
  * Generated from hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
- * (240 operations).
+ * (262 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
@@ -704,288 +706,317 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     gains->derived[13] = w49;
     const pam_real w51 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
     gains->derived[14] = w51;
-    const bool w52 = PAM_R(0.0) <= w19;
-    gains->derived[15] = PAM_SELECT(w52, PAM_R(1.0), PAM_R(0.0));
-    const bool w53 = PAM_R(0.0) <= w35;
-    gains->derived[16] = PAM_SELECT(w53, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w55 = prm->supervision_pressure_drift_Pa_per_s * prm->controller_sample_period_s;
-    gains->derived[17] = w55;
-    const pam_real w56 = PAM_FABS(w55);
-    const bool w57 = w56 <= w25;
-    gains->derived[18] = PAM_SELECT(w57, PAM_R(1.0), PAM_R(0.0));
-    const bool w58 = PAM_R(0.0) <= w25;
-    gains->derived[19] = PAM_SELECT(w58, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w60 = PAM_FABS(prm->valve_safe_voltage_V);
-    const bool w61 = w60 <= w41;
+    const pam_real w53 = PAM_R(1.0) / prm->controller_friction_comp_velocity_m_per_s;
+    const pam_real w54 = PAM_COPYSIGN(w53, prm->controller_friction_comp_velocity_m_per_s);
+    gains->derived[15] = w54;
+    const bool w55 = PAM_R(0.0) <= w19;
+    gains->derived[16] = PAM_SELECT(w55, PAM_R(1.0), PAM_R(0.0));
+    const bool w56 = PAM_R(0.0) <= w35;
+    gains->derived[17] = PAM_SELECT(w56, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w58 = prm->supervision_pressure_drift_Pa_per_s * prm->controller_sample_period_s;
+    gains->derived[18] = w58;
+    const pam_real w59 = PAM_FABS(w58);
+    const bool w60 = w59 <= w25;
+    gains->derived[19] = PAM_SELECT(w60, PAM_R(1.0), PAM_R(0.0));
+    const bool w61 = PAM_R(0.0) <= w25;
     gains->derived[20] = PAM_SELECT(w61, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w62 = prm->controller_sample_period_s * prm->controller_sample_period_s;
-    const pam_real w64 = w62 / PAM_R(2.0);
-    gains->derived[21] = w64;
-    const pam_real w65 = w62 * prm->controller_sample_period_s;
-    const pam_real w67 = w65 / PAM_R(6.0);
+    const pam_real w63 = PAM_FABS(prm->valve_safe_voltage_V);
+    const bool w64 = w63 <= w41;
+    gains->derived[21] = PAM_SELECT(w64, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w65 = prm->controller_sample_period_s * prm->controller_sample_period_s;
+    const pam_real w67 = w65 / PAM_R(2.0);
     gains->derived[22] = w67;
-    const pam_real w70 = PAM_R(3.0) * prm->sensors_encoder_resolution_m;
+    const pam_real w68 = w65 * prm->controller_sample_period_s;
+    const pam_real w70 = w68 / PAM_R(6.0);
     gains->derived[23] = w70;
-    const pam_real w72 = prm->controller_velocity_observer_pole_per_s *
+    const pam_real w73 = PAM_R(3.0) * prm->sensors_encoder_resolution_m;
+    gains->derived[24] = w73;
+    const pam_real w75 = prm->controller_velocity_observer_pole_per_s *
         prm->controller_sample_period_s;
-    const pam_real w73 = PAM_EXPM1(w72);
-    const pam_real w74 = w62 / w73;
-    gains->derived[24] = w74;
-    const pam_real w75 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
-    const pam_real w78 = gains->vel_pred_err[0] * prm->supervision_jerk_uncertainty_m_per_s3;
-    const pam_real w80 = w78 / gains->plaus[2];
-    const pam_real w81 = w75 + w80;
-    gains->derived[25] = w81;
-    const bool w83 = PAM_R(0.5) < prm->supervision_latch;
-    gains->derived[26] = PAM_SELECT(w83, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w85 = prm->supervision_encoder_bridge_s / prm->controller_sample_period_s;
-    const pam_real w86 = w85 + PAM_R(0.5);
-    const pam_real w87 = PAM_FLOOR(w86);
-    const pam_real w89 = PAM_FMAX(w87, PAM_R(1.0));
-    gains->derived[27] = w89;
-    const pam_real w90 = gains->vel_pred_err[0] + w75;
-    gains->derived[28] = w90;
-    const pam_real w91 = gains->plaus[0] * prm->controller_sample_period_s;
-    const pam_real w92 = w91 * prm->controller_sample_period_s;
-    const pam_real w93 = w92 + w90;
+    const pam_real w76 = PAM_EXPM1(w75);
+    const pam_real w77 = w65 / w76;
+    gains->derived[25] = w77;
+    const pam_real w78 = prm->sensors_encoder_resolution_m + prm->sensors_encoder_resolution_m;
+    const pam_real w81 = gains->vel_pred_err[0] * prm->supervision_jerk_uncertainty_m_per_s3;
+    const pam_real w83 = w81 / gains->plaus[2];
+    const pam_real w84 = w78 + w83;
+    gains->derived[26] = w84;
+    const bool w86 = PAM_R(0.5) < prm->supervision_latch;
+    gains->derived[27] = PAM_SELECT(w86, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w88 = prm->supervision_encoder_bridge_s / prm->controller_sample_period_s;
+    const pam_real w89 = w88 + PAM_R(0.5);
+    const pam_real w90 = PAM_FLOOR(w89);
+    const pam_real w92 = PAM_FMAX(w90, PAM_R(1.0));
+    gains->derived[28] = w92;
+    const pam_real w93 = gains->vel_pred_err[0] + w78;
     gains->derived[29] = w93;
-    const pam_real w94 = -w93;
-    gains->derived[30] = w94;
-    const pam_real w95 = -gains->plaus[1];
-    gains->derived[31] = w95;
-    const pam_real w98 = PAM_R(1e-12) * prm->controller_sample_period_s;
-    const pam_real w99 = PAM_FMAX(prm->valve_spool_time_constant_s, w98);
-    const pam_real w100 = prm->controller_sample_period_s / w99;
-    const pam_real w101 = -w100;
-    const pam_real w102 = PAM_EXP(w101);
-    gains->derived[32] = w102;
-    const pam_real w103 = w99 / prm->controller_sample_period_s;
-    const pam_real w104 = PAM_R(1.0) - w102;
-    const pam_real w105 = w103 * w104;
+    const pam_real w94 = gains->plaus[0] * prm->controller_sample_period_s;
+    const pam_real w95 = w94 * prm->controller_sample_period_s;
+    const pam_real w96 = w95 + w93;
+    gains->derived[30] = w96;
+    const pam_real w97 = -w96;
+    gains->derived[31] = w97;
+    const pam_real w98 = -gains->plaus[1];
+    gains->derived[32] = w98;
+    const pam_real w101 = PAM_R(1e-12) * prm->controller_sample_period_s;
+    const pam_real w102 = PAM_FMAX(prm->valve_spool_time_constant_s, w101);
+    const pam_real w103 = prm->controller_sample_period_s / w102;
+    const pam_real w104 = -w103;
+    const pam_real w105 = PAM_EXP(w104);
     gains->derived[33] = w105;
-    const pam_real w108 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
+    const pam_real w106 = w102 / prm->controller_sample_period_s;
+    const pam_real w107 = PAM_R(1.0) - w105;
+    const pam_real w108 = w106 * w107;
     gains->derived[34] = w108;
-    const pam_real w109 = prm->valve_voltage_max_V - w108;
-    gains->derived[35] = w109;
-    const pam_real w110 = PAM_R(1.0) / w109;
-    const pam_real w111 = PAM_FMAX(w110, PAM_R(0.0));
-    gains->derived[36] = w111;
-    const pam_real w112 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
-    gains->derived[37] = w112;
-    const pam_real w113 = w112 - prm->valve_voltage_min_V;
-    const pam_real w114 = PAM_R(1.0) / w113;
-    const pam_real w115 = PAM_FMAX(w114, PAM_R(0.0));
+    const pam_real w111 = prm->valve_zero_shift_V + prm->valve_deadzone_halfwidth_V;
+    gains->derived[35] = w111;
+    const pam_real w112 = prm->valve_voltage_max_V - w111;
+    gains->derived[36] = w112;
+    const pam_real w113 = PAM_R(1.0) / w112;
+    const pam_real w114 = PAM_FMAX(w113, PAM_R(0.0));
+    gains->derived[37] = w114;
+    const pam_real w115 = prm->valve_zero_shift_V - prm->valve_deadzone_halfwidth_V;
     gains->derived[38] = w115;
-    const pam_real w118 = prm->sensors_pressure_noise_Pa * prm->sensors_pressure_noise_Pa;
-    const pam_real w120 = prm->sensors_pressure_resolution_Pa * prm->sensors_pressure_resolution_Pa;
-    const pam_real w122 = w120 / PAM_R(12.0);
-    const pam_real w123 = w118 + w122;
-    const pam_real w124 = PAM_SQRT(w123);
-    const pam_real w125 = PAM_R(1.4142135623730951) * w124;
-    const pam_real w128 = prm->controller_sample_period_s / prm->supervision_false_alarm_interval_s;
-    const pam_real w130 = PAM_R(0.0014142135623730952) * w124;
-    const pam_real w131 = PAM_FMAX(w55, w130);
-    const pam_real w132 = w125 / w131;
-    const pam_real w133 = PAM_R(1.0) + w132;
-    const pam_real w134 = w133 + w133;
+    const pam_real w116 = w115 - prm->valve_voltage_min_V;
+    const pam_real w117 = PAM_R(1.0) / w116;
+    const pam_real w118 = PAM_FMAX(w117, PAM_R(0.0));
+    gains->derived[39] = w118;
+    const pam_real w121 = prm->sensors_pressure_noise_Pa * prm->sensors_pressure_noise_Pa;
+    const pam_real w123 = prm->sensors_pressure_resolution_Pa * prm->sensors_pressure_resolution_Pa;
+    const pam_real w125 = w123 / PAM_R(12.0);
+    const pam_real w126 = w121 + w125;
+    const pam_real w127 = PAM_SQRT(w126);
+    const pam_real w128 = PAM_R(1.4142135623730951) * w127;
+    const pam_real w131 = prm->controller_sample_period_s / prm->supervision_false_alarm_interval_s;
+    const pam_real w133 = PAM_R(0.0014142135623730952) * w127;
+    const pam_real w134 = PAM_FMAX(w58, w133);
     const pam_real w135 = w128 / w134;
-    const pam_real w136 = PAM_LOG(w135);
-    const pam_real w137 = (-PAM_R(2.0)) * w136;
-    const pam_real w140 = (-PAM_R(12.566370614359172)) * w136;
-    const pam_real w141 = PAM_LOG(w140);
-    const pam_real w142 = w137 - w141;
-    const pam_real w143 = PAM_R(6.283185307179586) * w142;
+    const pam_real w136 = PAM_R(1.0) + w135;
+    const pam_real w137 = w136 + w136;
+    const pam_real w138 = w131 / w137;
+    const pam_real w139 = PAM_LOG(w138);
+    const pam_real w140 = (-PAM_R(2.0)) * w139;
+    const pam_real w143 = (-PAM_R(12.566370614359172)) * w139;
     const pam_real w144 = PAM_LOG(w143);
-    const pam_real w145 = w137 - w144;
-    const pam_real w146 = PAM_SQRT(w145);
-    const pam_real w147 = w125 * w146;
-    gains->derived[39] = w147;
-    const pam_real w149 = prm->supervision_pressure_bridge_s / prm->controller_sample_period_s;
-    const pam_real w150 = w149 + PAM_R(0.5);
-    const pam_real w151 = PAM_FLOOR(w150);
-    const pam_real w152 = PAM_FMAX(w151, PAM_R(1.0));
-    gains->derived[40] = w152;
-    const bool w154 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
-    const bool w155 = !w154;
-    gains->derived[41] = PAM_SELECT(w155, PAM_R(1.0), PAM_R(0.0));
-    const bool w157 = PAM_R(0.5) < prm->supervision_reaction;
-    gains->derived[42] = PAM_SELECT(w157, PAM_R(1.0), PAM_R(0.0));
-    const pam_real w159 = PAM_FABS(gains->K[2]);
-    gains->derived[43] = w159;
-    const pam_real w161 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
-    const pam_real w162 = w161 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w163 = PAM_FMAX(w162, PAM_R(0.0));
-    const pam_real w164 = w161 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w165 = PAM_FMIN(w164, PAM_R(0.0));
-    const pam_real w166 = w163 + w165;
-    const pam_real w167 = prm->valve_area_gain_m2_per_V * w166;
-    const pam_real w168 = PAM_FMAX(w167, PAM_R(0.0));
-    const pam_real w169 = w168 * prm->gas_supply_pressure_Pa;
-    const pam_real w171 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w173 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w174 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w175 = w173 * w174;
-    const pam_real w176 = w171 / w175;
-    const pam_real w177 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w178 = PAM_R(2.0) / w177;
-    const pam_real w179 = prm->gas_heat_capacity_ratio / w174;
-    const pam_real w180 = PAM_POW(w178, w179);
-    const pam_real w181 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
-    const pam_real w182 = PAM_POW(w180, w181);
-    const pam_real w183 = w177 / prm->gas_heat_capacity_ratio;
-    const pam_real w184 = PAM_POW(w180, w183);
-    const pam_real w185 = w182 - w184;
-    const pam_real w186 = w176 * w185;
-    const pam_real w187 = PAM_SQRT(w186);
-    const pam_real w188 = w169 * w187;
-    gains->derived[44] = w188;
-    const pam_real w189 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    gains->derived[45] = w189;
-    const pam_real w190 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
-    const pam_real w191 = w190 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w192 = PAM_FMAX(w191, PAM_R(0.0));
-    const pam_real w193 = w190 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w194 = PAM_FMIN(w193, PAM_R(0.0));
-    const pam_real w195 = w192 + w194;
-    const pam_real w196 = prm->valve_area_gain_m2_per_V * w195;
-    const pam_real w197 = PAM_FMIN(w196, PAM_R(0.0));
-    const pam_real w198 = w189 * w174;
-    const pam_real w199 = w171 / w198;
-    const pam_real w200 = w199 * w185;
-    const pam_real w201 = PAM_SQRT(w200);
-    const pam_real w202 = w197 * w201;
-    gains->derived[46] = w202;
-    const pam_real w204 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
-    const pam_real w206 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
-    const pam_real w207 = PAM_FMIN(w204, w206);
-    const pam_real w209 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
-    const pam_real w210 = PAM_FMIN(w207, w209);
-    const pam_real w211 = prm->load_mass_kg * w210;
-    const pam_real w212 = w211 * w210;
-    gains->derived[47] = w212;
-    const pam_real w215 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[48] = w215;
-    const pam_real w218 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[49] = w218;
-    const pam_real w220 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[50] = w220;
-    const pam_real w222 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
-    gains->derived[51] = w222;
-    const pam_real w223 = prm->controller_sample_period_s * prm->gas_R_J_per_kgK;
-    const pam_real w224 = w223 * prm->gas_T_K;
-    gains->derived[52] = w224;
-    const pam_real w225 = prm->gas_polytropic_exponent * w189;
-    gains->derived[53] = w225;
-    const pam_real w227 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
-    gains->derived[54] = w227;
-    const pam_real w229 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[55] = w229;
-    const pam_real w230 = prm->valve_voltage_min_V - w112;
-    gains->derived[56] = w230;
-    const pam_real w231 = -gains->plaus[0];
-    gains->derived[57] = w231;
-    const pam_real w233 = PAM_FMAX(prm->supervision_pressure_lag_s,
+    const pam_real w145 = w140 - w144;
+    const pam_real w146 = PAM_R(6.283185307179586) * w145;
+    const pam_real w147 = PAM_LOG(w146);
+    const pam_real w148 = w140 - w147;
+    const pam_real w149 = PAM_SQRT(w148);
+    const pam_real w150 = w128 * w149;
+    gains->derived[40] = w150;
+    const pam_real w152 = prm->supervision_pressure_bridge_s / prm->controller_sample_period_s;
+    const pam_real w153 = w152 + PAM_R(0.5);
+    const pam_real w154 = PAM_FLOOR(w153);
+    const pam_real w155 = PAM_FMAX(w154, PAM_R(1.0));
+    gains->derived[41] = w155;
+    const bool w157 = PAM_R(0.0) < prm->controller_range_return_speed_m_per_s;
+    const bool w158 = !w157;
+    gains->derived[42] = PAM_SELECT(w158, PAM_R(1.0), PAM_R(0.0));
+    const bool w160 = PAM_R(0.5) < prm->supervision_reaction;
+    gains->derived[43] = PAM_SELECT(w160, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w162 = PAM_FABS(gains->K[2]);
+    gains->derived[44] = w162;
+    const pam_real w164 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w165 = w164 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w166 = PAM_FMAX(w165, PAM_R(0.0));
+    const pam_real w167 = w164 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w168 = PAM_FMIN(w167, PAM_R(0.0));
+    const pam_real w169 = w166 + w168;
+    const pam_real w170 = prm->valve_area_gain_m2_per_V * w169;
+    const pam_real w171 = PAM_FMAX(w170, PAM_R(0.0));
+    const pam_real w172 = w171 * prm->gas_supply_pressure_Pa;
+    const pam_real w174 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w176 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w177 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w178 = w176 * w177;
+    const pam_real w179 = w174 / w178;
+    const pam_real w180 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w181 = PAM_R(2.0) / w180;
+    const pam_real w182 = prm->gas_heat_capacity_ratio / w177;
+    const pam_real w183 = PAM_POW(w181, w182);
+    const pam_real w184 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w185 = PAM_POW(w183, w184);
+    const pam_real w186 = w180 / prm->gas_heat_capacity_ratio;
+    const pam_real w187 = PAM_POW(w183, w186);
+    const pam_real w188 = w185 - w187;
+    const pam_real w189 = w179 * w188;
+    const pam_real w190 = PAM_SQRT(w189);
+    const pam_real w191 = w172 * w190;
+    gains->derived[45] = w191;
+    const pam_real w192 = PAM_R(1.0) / prm->gas_supply_pressure_Pa;
+    const pam_real w193 = PAM_COPYSIGN(w192, prm->gas_supply_pressure_Pa);
+    gains->derived[46] = w193;
+    const pam_real w194 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    gains->derived[47] = w194;
+    const pam_real w195 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w196 = w195 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w197 = PAM_FMAX(w196, PAM_R(0.0));
+    const pam_real w198 = w195 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w199 = PAM_FMIN(w198, PAM_R(0.0));
+    const pam_real w200 = w197 + w199;
+    const pam_real w201 = prm->valve_area_gain_m2_per_V * w200;
+    const pam_real w202 = PAM_FMIN(w201, PAM_R(0.0));
+    const pam_real w203 = w194 * w177;
+    const pam_real w204 = w174 / w203;
+    const pam_real w205 = w204 * w188;
+    const pam_real w206 = PAM_SQRT(w205);
+    const pam_real w207 = w202 * w206;
+    gains->derived[48] = w207;
+    const pam_real w209 = PAM_FABS(prm->controller_tracking_poles_per_s[0]);
+    const pam_real w211 = PAM_FABS(prm->controller_tracking_poles_per_s[1]);
+    const pam_real w212 = PAM_FMIN(w209, w211);
+    const pam_real w214 = PAM_FABS(prm->controller_tracking_poles_per_s[2]);
+    const pam_real w215 = PAM_FMIN(w212, w214);
+    const pam_real w216 = prm->load_mass_kg * w215;
+    const pam_real w217 = w216 * w215;
+    const pam_real w218 = PAM_R(1.0) / w217;
+    const pam_real w219 = PAM_COPYSIGN(w218, w217);
+    gains->derived[49] = w219;
+    const pam_real w222 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[50] = w222;
+    const pam_real w225 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    gains->derived[51] = w225;
+    const pam_real w227 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    gains->derived[52] = w227;
+    const pam_real w229 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    gains->derived[53] = w229;
+    const pam_real w230 = prm->controller_sample_period_s * prm->gas_R_J_per_kgK;
+    const pam_real w231 = w230 * prm->gas_T_K;
+    gains->derived[54] = w231;
+    const pam_real w232 = prm->gas_polytropic_exponent * w194;
+    const pam_real w233 = PAM_R(1.0) / w232;
+    const pam_real w234 = PAM_COPYSIGN(w233, w232);
+    gains->derived[55] = w234;
+    const pam_real w236 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[56] = w236;
+    const pam_real w238 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[57] = w238;
+    const pam_real w239 = PAM_R(1.0) / w194;
+    const pam_real w240 = PAM_COPYSIGN(w239, w194);
+    gains->derived[58] = w240;
+    const pam_real w242 = PAM_R(1.0) / prm->controller_force_loop_gain_per_s;
+    const pam_real w243 = PAM_COPYSIGN(w242, prm->controller_force_loop_gain_per_s);
+    gains->derived[59] = w243;
+    const pam_real w244 = prm->valve_voltage_min_V - w115;
+    gains->derived[60] = w244;
+    const pam_real w245 = -gains->plaus[0];
+    gains->derived[61] = w245;
+    const pam_real w247 = PAM_FMAX(prm->supervision_pressure_lag_s,
         prm->controller_sample_period_s);
-    const pam_real w234 = PAM_R(4.0) * w233;
-    const pam_real w235 = prm->controller_sample_period_s / w234;
-    const pam_real w236 = -w235;
-    const pam_real w237 = PAM_EXP(w236);
-    gains->derived[58] = w237;
-    const pam_real w239 = PAM_FMIN(gains->plaus[1], PAM_R(1e+30));
-    gains->derived[59] = w239;
-    const pam_real w240 = PAM_FMIN(gains->plaus[0], PAM_R(1e+30));
-    gains->derived[60] = w240;
-    const pam_real w241 = PAM_FMIN(gains->plaus[2], PAM_R(1e+30));
-    gains->derived[61] = w241;
-    const pam_real w242 = prm->controller_z_min_m + prm->controller_z_max_m;
-    const pam_real w243 = PAM_R(0.5) * w242;
-    gains->derived[62] = w243;
-    const pam_real w244 = prm->controller_z_max_m - prm->controller_z_min_m;
-    const pam_real w245 = PAM_R(100.0) * w244;
-    gains->derived[63] = w245;
-    const pam_real w246 = PAM_R(100.0) * gains->plaus[1];
-    gains->derived[64] = w246;
-    const pam_real w247 = PAM_R(100.0) * gains->plaus[0];
-    gains->derived[65] = w247;
-    const pam_real w248 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
-    gains->derived[66] = w248;
-    const pam_real w249 = -gains->plaus[1];
-    gains->derived[67] = w249;
-    const pam_real w250 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    gains->derived[68] = w250;
-    const pam_real w251 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
-    const pam_real w252 = w251 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w253 = PAM_FMAX(w252, PAM_R(0.0));
-    const pam_real w254 = w251 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w255 = PAM_FMIN(w254, PAM_R(0.0));
-    const pam_real w256 = w253 + w255;
-    const pam_real w257 = prm->valve_area_gain_m2_per_V * w256;
-    const pam_real w258 = PAM_FMIN(w257, PAM_R(0.0));
-    const pam_real w259 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w260 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w261 = w250 * w260;
-    const pam_real w262 = w259 / w261;
-    const pam_real w263 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w264 = PAM_R(2.0) / w263;
-    const pam_real w265 = prm->gas_heat_capacity_ratio / w260;
-    const pam_real w266 = PAM_POW(w264, w265);
-    const pam_real w267 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
-    const pam_real w268 = PAM_POW(w266, w267);
-    const pam_real w269 = w263 / prm->gas_heat_capacity_ratio;
-    const pam_real w270 = PAM_POW(w266, w269);
-    const pam_real w271 = w268 - w270;
-    const pam_real w272 = w262 * w271;
-    const pam_real w273 = PAM_SQRT(w272);
-    const pam_real w274 = w258 * w273;
-    gains->derived[69] = w274;
-    const pam_real w275 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
-    gains->derived[70] = w275;
-    const pam_real w276 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[71] = w276;
-    const pam_real w277 = prm->gas_polytropic_exponent * w250;
-    gains->derived[72] = w277;
-    const pam_real w278 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[73] = w278;
-    const pam_real w279 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[74] = w279;
-    const pam_real w280 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[75] = w280;
-    const pam_real w281 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
-    gains->derived[76] = w281;
-    const pam_real w282 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
-    const pam_real w283 = w282 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w284 = PAM_FMAX(w283, PAM_R(0.0));
-    const pam_real w285 = w282 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w286 = PAM_FMIN(w285, PAM_R(0.0));
-    const pam_real w287 = w284 + w286;
-    const pam_real w288 = prm->valve_area_gain_m2_per_V * w287;
-    const pam_real w289 = PAM_FMAX(w288, PAM_R(0.0));
-    const pam_real w290 = w289 * prm->gas_supply_pressure_Pa;
-    const pam_real w291 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w292 = w291 * w260;
-    const pam_real w293 = w259 / w292;
-    const pam_real w294 = w293 * w271;
-    const pam_real w295 = PAM_SQRT(w294);
-    const pam_real w296 = w290 * w295;
-    gains->derived[77] = w296;
-    const pam_real w297 = PAM_R(0.5) * prm->controller_sample_period_s;
-    gains->derived[78] = w297;
-    const pam_real w298 = w297 * prm->controller_sample_period_s;
-    gains->derived[79] = w298;
-    const pam_real w299 = prm->controller_sample_period_s * prm->controller_sample_period_s;
-    const pam_real w300 = w299 * prm->controller_sample_period_s;
-    const pam_real w301 = w300 / PAM_R(6.0);
+    const pam_real w248 = PAM_R(4.0) * w247;
+    const pam_real w249 = prm->controller_sample_period_s / w248;
+    const pam_real w250 = -w249;
+    const pam_real w251 = PAM_EXP(w250);
+    gains->derived[62] = w251;
+    const pam_real w253 = PAM_FMIN(gains->plaus[1], PAM_R(1e+30));
+    gains->derived[63] = w253;
+    const pam_real w254 = PAM_FMIN(gains->plaus[0], PAM_R(1e+30));
+    gains->derived[64] = w254;
+    const pam_real w255 = PAM_FMIN(gains->plaus[2], PAM_R(1e+30));
+    gains->derived[65] = w255;
+    const pam_real w256 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w257 = PAM_R(0.5) * w256;
+    gains->derived[66] = w257;
+    const pam_real w258 = prm->controller_z_max_m - prm->controller_z_min_m;
+    const pam_real w259 = PAM_R(100.0) * w258;
+    gains->derived[67] = w259;
+    const pam_real w260 = PAM_R(100.0) * gains->plaus[1];
+    gains->derived[68] = w260;
+    const pam_real w261 = PAM_R(100.0) * gains->plaus[0];
+    gains->derived[69] = w261;
+    const pam_real w262 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
+    gains->derived[70] = w262;
+    const pam_real w263 = -gains->plaus[1];
+    gains->derived[71] = w263;
+    const pam_real w265 = PAM_R(1.0) / prm->load_friction_tanh_velocity_m_per_s;
+    const pam_real w266 = PAM_COPYSIGN(w265, prm->load_friction_tanh_velocity_m_per_s);
+    gains->derived[72] = w266;
+    const pam_real w267 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w268 = w267 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w269 = PAM_FMAX(w268, PAM_R(0.0));
+    const pam_real w270 = w267 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w271 = PAM_FMIN(w270, PAM_R(0.0));
+    const pam_real w272 = w269 + w271;
+    const pam_real w273 = prm->valve_area_gain_m2_per_V * w272;
+    const pam_real w274 = PAM_FMIN(w273, PAM_R(0.0));
+    const pam_real w275 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w276 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    const pam_real w277 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w278 = w276 * w277;
+    const pam_real w279 = w275 / w278;
+    const pam_real w280 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w281 = PAM_R(2.0) / w280;
+    const pam_real w282 = prm->gas_heat_capacity_ratio / w277;
+    const pam_real w283 = PAM_POW(w281, w282);
+    const pam_real w284 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w285 = PAM_POW(w283, w284);
+    const pam_real w286 = w280 / prm->gas_heat_capacity_ratio;
+    const pam_real w287 = PAM_POW(w283, w286);
+    const pam_real w288 = w285 - w287;
+    const pam_real w289 = w279 * w288;
+    const pam_real w290 = PAM_SQRT(w289);
+    const pam_real w291 = w274 * w290;
+    gains->derived[73] = w291;
+    const pam_real w292 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[74] = w292;
+    const pam_real w293 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[75] = w293;
+    const pam_real w294 = PAM_R(1.0) / w276;
+    const pam_real w295 = PAM_COPYSIGN(w294, w276);
+    gains->derived[76] = w295;
+    const pam_real w296 = prm->gas_polytropic_exponent * w276;
+    const pam_real w297 = PAM_R(1.0) / w296;
+    const pam_real w298 = PAM_COPYSIGN(w297, w296);
+    gains->derived[77] = w298;
+    const pam_real w299 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[78] = w299;
+    const pam_real w300 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    gains->derived[79] = w300;
+    const pam_real w301 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
     gains->derived[80] = w301;
-    const pam_real w302 = -gains->plaus[2];
+    const pam_real w302 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
     gains->derived[81] = w302;
-    const pam_real w303 = -gains->plaus[0];
-    gains->derived[82] = w303;
-    const pam_real w305 = prm->controller_sample_period_s / PAM_R(0.05);
-    gains->derived[83] = w305;
-    const pam_real w306 = PAM_R(0.5) - prm->controller_sample_period_s;
-    gains->derived[84] = w306;
-    const pam_real w307 = prm->controller_sample_period_s / PAM_R(3.0);
-    gains->derived[85] = w307;
+    const pam_real w303 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w304 = w303 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w305 = PAM_FMAX(w304, PAM_R(0.0));
+    const pam_real w306 = w303 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w307 = PAM_FMIN(w306, PAM_R(0.0));
+    const pam_real w308 = w305 + w307;
+    const pam_real w309 = prm->valve_area_gain_m2_per_V * w308;
+    const pam_real w310 = PAM_FMAX(w309, PAM_R(0.0));
+    const pam_real w311 = w310 * prm->gas_supply_pressure_Pa;
+    const pam_real w312 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w313 = w312 * w277;
+    const pam_real w314 = w275 / w313;
+    const pam_real w315 = w314 * w288;
+    const pam_real w316 = PAM_SQRT(w315);
+    const pam_real w317 = w311 * w316;
+    gains->derived[82] = w317;
+    const pam_real w318 = PAM_R(1.0) / prm->gas_supply_pressure_Pa;
+    const pam_real w319 = PAM_COPYSIGN(w318, prm->gas_supply_pressure_Pa);
+    gains->derived[83] = w319;
+    const pam_real w320 = PAM_R(0.5) * prm->controller_sample_period_s;
+    gains->derived[84] = w320;
+    const pam_real w321 = w320 * prm->controller_sample_period_s;
+    gains->derived[85] = w321;
+    const pam_real w322 = prm->controller_sample_period_s * prm->controller_sample_period_s;
+    const pam_real w323 = w322 * prm->controller_sample_period_s;
+    const pam_real w324 = w323 / PAM_R(6.0);
+    gains->derived[86] = w324;
+    const pam_real w325 = PAM_R(1.0) / prm->controller_sample_period_s;
+    const pam_real w326 = PAM_COPYSIGN(w325, prm->controller_sample_period_s);
+    gains->derived[87] = w326;
+    const pam_real w327 = -gains->plaus[2];
+    gains->derived[88] = w327;
+    const pam_real w328 = -gains->plaus[0];
+    gains->derived[89] = w328;
+    const pam_real w330 = prm->controller_sample_period_s / PAM_R(0.05);
+    gains->derived[90] = w330;
+    const pam_real w331 = PAM_R(0.5) - prm->controller_sample_period_s;
+    gains->derived[91] = w331;
+    const pam_real w332 = prm->controller_sample_period_s / PAM_R(3.0);
+    gains->derived[92] = w332;
     const pam_real w3 = prm->load_mass_kg * gains->plaus[0];
     const pam_real w5 = PAM_FABS(gains->H[0]);
     const pam_real w7 = w5 * gains->plaus[1];

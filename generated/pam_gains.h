@@ -17,7 +17,7 @@ extern "C" {
 /** Number of gains in pam_gains_t (the fields before derived[]). */
 #define PAM_N_GAINS 25
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 86
+#define PAM_N_DERIVED 93
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
@@ -143,7 +143,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
  * Generated from hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
- * (240 operations).
+ * (262 operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);
 

@@ -44,7 +44,7 @@ const pam_params_t pam_default_params = {
     PAM_R(150.0), /* controller_force_loop_gain_per_s [1/s] */
     {(-PAM_R(20.0)), (-PAM_R(25.0)), (-PAM_R(30.0))}, /* controller_tracking_poles_per_s [1/s] */
     {(-PAM_R(68.3)), (-PAM_R(85.4))}, /* controller_observer_poles_per_s [1/s] */
-    (-PAM_R(741.0)), /* controller_velocity_observer_pole_per_s [1/s] */
+    (-PAM_R(740.0)), /* controller_velocity_observer_pole_per_s [1/s] */
     PAM_R(0.005), /* controller_friction_comp_velocity_m_per_s [m/s] */
     PAM_R(0.02), /* controller_z_min_m [m] */
     PAM_R(0.305), /* controller_z_max_m [m] */

@@ -33,6 +33,7 @@ import casadi as ca
 
 from pamgen.model import signals as sg
 from pamgen.model import supervision as sv
+from pamgen.model.casadi_graph import divisions_as_products
 from pamgen.model.controller_state import (
     AGE_MAX,
     IDX,
@@ -244,7 +245,7 @@ def sample_step(
     # a frozen reading is bridged by dead reckoning: the motion the estimate had, on the
     # reference's acceleration.  Extrapolating the acceleration estimate instead would carry
     # its quantisation noise (l1 gain ~ L3, growing with the cube of the estimator's bandwidth:
-    # 0.4 m/s^2 per count at -741 1/s) into the bridged position, quadratically in time
+    # 0.4 m/s^2 per count at -740 1/s) into the bridged position, quadratically in time
     zh_c[2] = ca.if_else(frozen, zd2_u, zh_c[2])
     # the estimate stays within what the rig can do (projection onto the velocity and
     # acceleration bounds; inactive in any motion the rig performs)
@@ -589,10 +590,17 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     # same values, computed once
     names = ("coords", "state", "diag", "status", "direct", "u_direct")
     merge = ca.cse if merge_repeated else (lambda x: x)
+    # every division by a parameter-only value multiplies by its reciprocal, a derived
+    # constant of the generated code (pamgen.model.casadi_graph)
+    args = [prm_vec, gains, st, y, r]
+
+    def per_sample(outs: list[Any]) -> list[Any]:
+        return merge(divisions_as_products(args, outs, (0, 1)))
+
     update = ca.Function(
         "ctrl_update",
-        [prm_vec, gains, st, y, r],
-        merge([up[n] for n in names]),
+        args,
+        per_sample([up[n] for n in names]),
         ["prm", "gains", "state", "meas", "ref"],
         ["coords", "state_next", "diag", "status", "direct", "u_direct"],
         opts,
@@ -600,11 +608,10 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     # the same expressions with the named intermediates first: CasADi sorts depth-first,
     # output by output, so the instructions come section by section (pamgen.model.trace)
     n_tr = len(tr.items)
-    merged = merge([*tr.outputs(), *(up[n] for n in names)])
     traced = ca.Function(
         "ctrl_update",
-        [prm_vec, gains, st, y, r],
-        merged,
+        args,
+        per_sample([*tr.outputs(), *(up[n] for n in names)]),
         ["prm", "gains", "state", "meas", "ref"],
         [*(f"trace_{i}" for i in range(n_tr)), *update.name_out()],
         opts,
@@ -615,7 +622,7 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     output = ca.Function(
         "ctrl_output",
         [prm_vec, u_tab, status, direct, u_direct],
-        merge([u, st_out]),
+        merge(divisions_as_products([prm_vec, u_tab, status, direct, u_direct], [u, st_out], (0,))),
         ["prm", "u_table", "status", "direct", "u_direct"],
         ["u", "status_out"],
         opts,

@@ -47,6 +47,7 @@ from typing import Any
 import casadi as ca
 
 from pamgen.model import signals as sg
+from pamgen.model.casadi_graph import divisions_as_products
 from pamgen.model.envelope import FLOW_USE
 from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.gains import gain_size, split_gains
@@ -340,10 +341,12 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
         + float(sg.status_bit("STATE_RESET")) * out["lost"]
     )
     opts = {"live_variables": False}
+    args = [prm_vec, gains, gst, y, r]
     step = ca.Function(
         "ref_governor",
-        [prm_vec, gains, gst, y, r],
-        merge([out["ref"], out["state"], status]),
+        args,
+        # a division by a parameter-only value multiplies by its reciprocal (a derived constant)
+        merge(divisions_as_products(args, [out["ref"], out["state"], status], (0, 1))),
         ["prm", "gains", "gov_state", "meas", "ref"],
         ["ref_gov", "gov_state_next", "status"],
         opts,

@@ -24,7 +24,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from scipy.optimize import brentq
 
 from pamgen.model.loop_types import LinearLoop
@@ -43,6 +42,39 @@ class ValveNoise:
     encoder_V: float
     pressure_V: float
     total_V: float
+
+
+#: the doubling stops when a step adds less than this share of the covariance (every entry)
+COVARIANCE_RTOL = 1.0e-15
+#: at most this many doublings: 2^60 samples of a stable loop
+COVARIANCE_MAX_DOUBLINGS = 60
+
+
+def stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """X = sum_k A^k Q (A^k)^T, the solution of X = A X A^T + Q for a stable A, by doubling.
+
+    X_{j+1} = X_j + A_j X_j A_j^T with A_{j+1} = A_j^2 sums 2^j terms after j steps, each a
+    covariance (no term cancels another).  A linear solve of the Lyapunov equation (SciPy's
+    bilinear transform, or the Kronecker form) divides by the loop's badly scaled matrix (its
+    states are pascals, metres and volts: entries from 1e-17 to 1e8): on the reference rig it
+    was off by 6e-4 of the valve noise and moved by 1e-4 under a perturbation of 1e-16 of A,
+    enough to move ``pamgen tune``'s choice across a rounding of the velocity pole.
+
+    Raises
+    ------
+    ValueError
+        When the sum does not converge within :data:`COVARIANCE_MAX_DOUBLINGS` doublings.
+    """
+    X, Aj = np.array(Q, float), np.array(A, float)
+    for _ in range(COVARIANCE_MAX_DOUBLINGS):
+        step = Aj @ X @ Aj.T
+        X = X + step
+        if not np.all(np.isfinite(X)):
+            break
+        if np.all(np.abs(step) <= COVARIANCE_RTOL * np.abs(X)):
+            return 0.5 * (X + X.T)
+        Aj = Aj @ Aj
+    raise ValueError("stationary_covariance: the sum does not converge (the loop is not stable)")
 
 
 def valve_noise(
@@ -75,7 +107,7 @@ def valve_noise(
 
     def rms(w: np.ndarray) -> float:
         W = np.diag(w)
-        X = scipy.linalg.solve_discrete_lyapunov(A, Bw @ W @ Bw.T)
+        X = stationary_covariance(A, Bw @ W @ Bw.T)
         return math.sqrt(max(float((Cu @ X @ Cu.T + Du @ W @ Du.T)[0, 0]), 0.0))
 
     enc = rms(np.array([encoder_resolution_m**2 / 12.0, 0.0]))

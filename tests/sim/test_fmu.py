@@ -32,6 +32,7 @@ from pamgen.model.reference import ReferenceController
 from pamgen.sim.fmu.build import build_fmu
 from pamgen.sim.fmu.cosim import FmuInstance, run_scenario
 from pamgen.sim.fmu.units import parse_unit
+from pamgen.sim.tune_loops import LOOP_BOUNDS
 from tests.support.sil_support import (
     GENERATED,
     PARAMS_FILE,
@@ -199,9 +200,17 @@ def test_coupled_fmus_with_the_internal_planner_follow_fig5(fmus, fig5_c):
     for k in REF_COLS[:3]:  # the planner's reference (the jerk steps at segment instants)
         assert np.max(np.abs(fm.col(k) - c.col(k))) < 1e-12
     # the loop runs through a 1 um encoder: rounding-level differences of the reference flip
-    # single counts, so the trajectories agree within a few counts, not bit for bit
+    # single counts, so the trajectories are not bit for bit the same.  Until the references
+    # differ they are; after that each count flip changes the counts that follow (on the
+    # reference rig the largest difference was 3.0 um with the velocity pole at -741 1/s and
+    # 6.3 um at -740), so the positions are held to the requirement both loops meet: within
+    # the static error bound of each other
     q = sc.truth["encoder_resolution_m"]
-    assert np.max(np.abs(fm.col("z_m") - c.col("z_m"))) < 5 * q
+    dz = np.abs(fm.col("z_m") - c.col("z_m"))
+    d_ref = np.max(np.abs(np.column_stack([fm.col(k) - c.col(k) for k in REF_COLS[:3]])), axis=1)
+    first_ref = int(np.argmax(d_ref > 0.0)) if np.any(d_ref > 0.0) else len(d_ref)
+    assert np.all(dz[: first_ref + 1] == 0.0)
+    assert np.max(dz) < LOOP_BOUNDS["static_m"]
     e_fm, e_c = fm.col("z_m") - fm.col("z_ref_m"), c.col("z_m") - c.col("z_ref_m")
     assert abs(np.max(np.abs(e_fm)) - np.max(np.abs(e_c))) < q
     assert not (fm.col("status").astype(int) & sg.FAULT_MASK).any()

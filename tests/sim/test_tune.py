@@ -141,6 +141,7 @@ def test_the_reference_rig_ships_tunes_own_choice(tmp_path):
     res = run_pamgen("tune", copy, "--out", copy, "-q")
     assert res.returncode == 0, res.stderr
     assert copy.read_bytes() == PARAMS_FILE.read_bytes()
+    assert "nothing changed" in res.stdout
 
 
 def test_tune_exits_1_when_no_design_passes_and_writes_nothing(tmp_path):
