@@ -74,7 +74,7 @@ void pam_truth_rk4_step(const pam_params_t *prm, const pam_real x[PAM_N_TRUTH_ST
  * @param[out] xdot [PAM_N_TRUTH_STATES]: dx/dt, per second of each state: p [Pa], z [m], zdot
  *     [m/s], u_spool [V]
  *
- * Generated from model.truth.symbolic.build_truth_rhs (107 operations).
+ * Generated from model.truth.symbolic.build_truth_rhs (106 operations).
  */
 void pam_truth_rhs(const pam_params_t *prm, const pam_real x[PAM_N_TRUTH_STATES], pam_real u_cmd_V,
                    pam_real mass_kg, pam_real tau_spool_s, pam_real xdot[PAM_N_TRUTH_STATES]);
@@ -90,7 +90,7 @@ void pam_truth_rhs(const pam_params_t *prm, const pam_real x[PAM_N_TRUTH_STATES]
  * @param[in] tau_spool_s scalar: time constant of the valve-spool lag [s]
  * @param[out] derived [PAM_N_TRUTH_DERIVED]: the derived constants [mixed units]
  *
- * Generated from hoist.hoist of model.truth.symbolic.build_truth_dp54_step (32 operations).
+ * Generated from hoist.hoist of model.truth.symbolic.build_truth_dp54_step (31 operations).
  */
 void pam_truth_dp54_derived(const pam_params_t *prm, pam_real mass_kg, pam_real tau_spool_s,
                             pam_real derived[PAM_N_TRUTH_DERIVED]);

@@ -1,5 +1,9 @@
 """CasADi expression graphs, operation by operation: arity, and the reciprocal rewrite.
 
+Used by the controller's per-sample kernels (:mod:`pamgen.model.controller_step`,
+:mod:`pamgen.model.governor`) and by the truth plant's integrator step
+(:mod:`pamgen.model.truth.rewrite`).
+
 A kernel's graph is CasADi's instruction list (``Function.instruction_id`` and its operands).
 :func:`arity` says how many work slots an operation reads; :func:`divisions_as_products`
 rebuilds a graph with every division by a value of the fixed inputs only (the parameters, the
@@ -111,3 +115,37 @@ def divisions_as_products(
             else:
                 val[o[0]] = rebuild(op, [val[w] for w in operands])
     return results
+
+
+def reciprocal_divisions(fn: ca.Function, fixed: Sequence[int]) -> ca.Function:
+    """``fn`` with :func:`divisions_as_products` applied, then ``casadi.cse``.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        SX function.
+    fixed : sequence of int
+        Indices of the inputs that stay fixed between calls.
+
+    Returns
+    -------
+    casadi.Function
+        Same name, inputs and outputs; one reciprocal per divisor.
+
+    Raises
+    ------
+    TypeError
+        For a function that is not an SX function.
+    """
+    if not fn.is_a("SXFunction"):
+        raise TypeError(f"{fn.name()} is not an SX function")
+    ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    outs = fn(*ins) if fn.n_out() > 1 else [fn(*ins)]
+    return ca.Function(
+        fn.name(),
+        ins,
+        ca.cse(divisions_as_products(ins, list(outs), fixed)),
+        [fn.name_in(i) for i in range(fn.n_in())],
+        fn.name_out(),
+        {"live_variables": False},
+    )
