@@ -60,6 +60,18 @@ def stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
     was off by 6e-4 of the valve noise and moved by 1e-4 under a perturbation of 1e-16 of A,
     enough to move ``pamgen tune``'s choice across a rounding of the velocity pole.
 
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The closed loop's state matrix (n x n), stable.
+    Q : numpy.ndarray
+        The covariance the noise adds per sample (n x n, symmetric).
+
+    Returns
+    -------
+    numpy.ndarray
+        X (n x n, symmetric).
+
     Raises
     ------
     ValueError
