@@ -93,6 +93,11 @@ def divisions_as_products(
         The rewritten outputs, of the same shapes, in terms of the same inputs.
     """
     fn = ca.Function("rewrite", list(inputs), list(outputs), {"live_variables": False})
+    return _rewritten(fn, list(inputs), fixed)
+
+
+def _rewritten(fn: ca.Function, inputs: list[ca.SX], fixed: Sequence[int]) -> list[ca.SX]:
+    """``fn``'s outputs rebuilt on ``inputs`` (shaped like its inputs), divisions as products."""
     fixed_set = set(fixed)
     fixed_only: dict[int, bool] = {}
     val: dict[int, ca.SX] = {}
@@ -140,11 +145,10 @@ def reciprocal_divisions(fn: ca.Function, fixed: Sequence[int]) -> ca.Function:
     if not fn.is_a("SXFunction"):
         raise TypeError(f"{fn.name()} is not an SX function")
     ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
-    outs = fn(*ins) if fn.n_out() > 1 else [fn(*ins)]
     return ca.Function(
         fn.name(),
         ins,
-        ca.cse(divisions_as_products(ins, list(outs), fixed)),
+        ca.cse(_rewritten(fn, ins, fixed)),
         [fn.name_in(i) for i in range(fn.n_in())],
         fn.name_out(),
         {"live_variables": False},

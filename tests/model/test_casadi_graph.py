@@ -10,10 +10,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pamgen.model.casadi_graph import arity, divisions_as_products, reciprocal
+from pamgen.model.casadi_graph import divisions_as_products, reciprocal
 from pamgen.model.controller_step import build_kernels
 from pamgen.model.governor import build_governor
 from tests.conftest import DRAW_SPECS, draw_params
+from tests.support.graph_checks import divisions_by_fixed
 
 EPS = np.finfo(float).eps
 
@@ -70,33 +71,15 @@ def test_rewrite_keeps_each_value_within_the_reciprocals_rounding():
         assert got[5] == 16.0 * x and got[6] == x * (1.0 / 3.0)
 
 
-def _fixed_divisions(fn, fixed):
-    """Divisions of ``fn`` whose divisor depends on the inputs ``fixed`` only, numerator not."""
-    only: dict[int, bool] = {}
-    found = 0
-    for k in range(fn.n_instructions()):
-        op = fn.instruction_id(k)
-        a, o = list(fn.instruction_input(k)), list(fn.instruction_output(k))
-        if op == ca.OP_CONST:
-            only[o[0]] = True
-        elif op == ca.OP_INPUT:
-            only[o[0]] = a[0] in fixed
-        elif op != ca.OP_OUTPUT:
-            w = a[: arity(op)]
-            only[o[0]] = all(only[i] for i in w)
-            found += op == ca.OP_DIV and only[w[1]] and not only[w[0]]
-    return found
-
-
 @pytest.mark.parametrize("which", ["reference", DRAW_SPECS[0].id])
 def test_no_per_sample_kernel_divides_by_a_parameter_only_value(ref_params, which):
     params = ref_params if which == "reference" else draw_params(ref_params, DRAW_SPECS[0])
     k, gov = build_kernels(params), build_governor(params)
     plain = build_kernels(params, merge_repeated=False)
     for fn, fixed in ((k.update, {0, 1}), (k.update_traced, {0, 1}), (k.output, {0})):
-        assert _fixed_divisions(fn, fixed) == 0, fn.name()
-    assert _fixed_divisions(gov.step, {0, 1}) == 0
-    assert _fixed_divisions(plain.update, {0, 1}) == 0
+        assert divisions_by_fixed(fn, fixed) == 0, fn.name()
+    assert divisions_by_fixed(gov.step, {0, 1}) == 0
+    assert divisions_by_fixed(plain.update, {0, 1}) == 0
     # the law does divide by parameters (the rewrite had work to do): the start-up kernels,
     # which run once and are not rewritten, still do
-    assert _fixed_divisions(k.init, {0, 1}) > 0
+    assert divisions_by_fixed(k.init, {0, 1}) > 0

@@ -34,6 +34,7 @@ from pamgen.sim.report import write_csv
 from pamgen.sim.runs import ScenarioRunner
 from pamgen.sim.scenario import load_scenario
 from pamgen.sim.simulate import run_c
+from tests.support.graph_checks import divisions_by_fixed
 
 PARAMS_FILE = Path(__file__).resolve().parents[2] / "params" / "reference_rig.toml"
 TAU = 3e-3
@@ -66,28 +67,12 @@ def test_reciprocal_is_one_over_b_bit_for_bit():
         assert float(f(v)) == 1.0 / v
 
 
-def _divides_by_fixed(fn: ca.Function, fixed: tuple[int, ...]) -> int:
-    fixed_only: dict[int, bool] = {}
-    count = 0
-    for k in range(fn.n_instructions()):
-        op, a, o = fn.instruction_id(k), fn.instruction_input(k), fn.instruction_output(k)
-        if op == ca.OP_CONST:
-            fixed_only[o[0]] = True
-        elif op == ca.OP_INPUT:
-            fixed_only[o[0]] = a[0] in fixed
-        elif op != ca.OP_OUTPUT:
-            fixed_only[o[0]] = all(fixed_only[w] for w in a)
-            if op == ca.OP_DIV and fixed_only[a[1]] and not fixed_only[a[0]]:
-                count += 1
-    return count
-
-
 def test_fast_step_equals_plain_step_to_rounding():
     rig = load_params(PARAMS_FILE)
     prm = np.array(flatten(rig))
     fast, plain = build_truth_dp54_step(), build_truth_dp54_step(False)
-    assert _divides_by_fixed(plain, DP54_FIXED_INPUTS) > 20  # the check sees them
-    assert _divides_by_fixed(fast, DP54_FIXED_INPUTS) == 0
+    assert divisions_by_fixed(plain, DP54_FIXED_INPUTS) > 20  # the check sees them
+    assert divisions_by_fixed(fast, DP54_FIXED_INPUTS) == 0
     rhs = build_truth_rhs()
     rng = np.random.default_rng(12)
     for _ in range(200):
