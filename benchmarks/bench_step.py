@@ -42,7 +42,7 @@ from pamgen.codegen.cbuild import STRICT_FLAGS, compiler
 from pamgen.codegen.generate import generate
 from pamgen.core.resources import reference_params_file
 from pamgen.model import signals as sg
-from pamgen.model.controller_step import build_kernels
+from pamgen.model.controller_kernels import build_kernels
 from pamgen.model.governor import build_governor
 from pamgen.model.param_io import load_params
 from pamgen.model.reference import ReferenceController

@@ -19,6 +19,7 @@ from typing import Any
 import casadi as ca
 
 from pamgen.core.resources import reference_params_file
+from pamgen.model import controller_kernels as ck
 from pamgen.model import controller_step as cs
 from pamgen.model.param_io import load_params
 
@@ -133,7 +134,7 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
     ca.SX.sym = staticmethod(sym)  # type: ignore[method-assign]
     cs.sample_step = update
     try:
-        k = cs.build_kernels_uncached(params)  # the wrapped functions must run
+        k = ck.build_kernels_uncached(params)  # the wrapped functions must run
     finally:
         ca.SX.sym = staticmethod(real_sym)  # type: ignore[method-assign]
         cs.sample_step = real_update

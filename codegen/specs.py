@@ -47,7 +47,9 @@ from pamgen.codegen.spec_args import (
 from pamgen.core.progress import StepFn, noop
 from pamgen.model import controller_step as cs
 from pamgen.model import signals as sg
-from pamgen.model.controller_step import COORDS, build_kernels
+from pamgen.model.controller_kernels import build_kernels, output_voltage
+from pamgen.model.controller_state import ack_state, start_state
+from pamgen.model.controller_step import COORDS
 from pamgen.model.gains import gains_status_function
 from pamgen.model.governor import build_governor, governor_initial_state, governor_step
 from pamgen.model.move_check import build_move_margin
@@ -79,7 +81,7 @@ def derived_constants(
     Parameters
     ----------
     k : ControllerKernels
-        The symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
+        The symbolic kernels (:func:`pamgen.model.controller_kernels.build_kernels`).
     gov : GovernorKernels, optional
         The reference governor (:func:`pamgen.model.governor.build_governor`): its
         parameter-only work is hoisted too, its derived constants follow the update's.
@@ -168,7 +170,7 @@ def kernel_specs(
     specs : dict of str to KernelSpec
         Key (the templates' ``kernels.<key>``) to spec.
     kernels : ControllerKernels
-        The controller's symbolic kernels (:func:`pamgen.model.controller_step.build_kernels`).
+        The controller's symbolic kernels (:func:`pamgen.model.controller_kernels.build_kernels`).
     """
     step("derive the controller (SymPy, CasADi)")
     k = build_kernels(params)
@@ -306,7 +308,7 @@ def kernel_specs(
                 scalar_out(nm, "valve_V", "valve set-point voltage within its limits [V]"),
                 scalar_out(nm, "status_out", "final status bits, VALVE_SATURATED included"),
             ],
-            source=source_name(cs._output),
+            source=source_name(output_voltage),
         ),
         "init": KernelSpec(
             "kernel_ctrl_init",
@@ -333,7 +335,7 @@ def kernel_specs(
                     nm, "status", "the PAM_START_* bits that refused, as a real (0: started)"
                 ),
             ],
-            source=f"{source_name(cs.start_state)} and {source_name(governor_initial_state)}",
+            source=f"{source_name(start_state)} and {source_name(governor_initial_state)}",
         ),
         "ack": KernelSpec(
             "kernel_ctrl_ack",
@@ -357,7 +359,7 @@ def kernel_specs(
                 scalar_out(nm, "status", "0 or the PAM_START_* bits that refused, as a real"),
             ],
             inplace={0: 2},
-            source=f"{source_name(cs.ack_state)} and {source_name(governor_initial_state)}",
+            source=f"{source_name(ack_state)} and {source_name(governor_initial_state)}",
         ),
         "equilibrium": KernelSpec(
             "kernel_equilibrium_pressure",

@@ -468,7 +468,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] valve_V scalar: valve set-point voltage within its limits [V]
  * @param[out] status_out scalar: final status bits, VALVE_SATURATED included
  *
- * Generated from model.controller_step._output (30 operations).
+ * Generated from model.controller_kernels.output_voltage (30 operations).
  */
 void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in,
                             pam_real direct, pam_real u_direct, pam_real *valve_V,

@@ -4,7 +4,7 @@ The loop is linearised from the same CasADi graphs the C is printed from:
 
 * the controller: ``ctrl_update`` -> the bilinear lookup of the inverse valve table (its
   slope inside the operating point's cell) -> ``ctrl_output``
-  (:func:`pamgen.model.controller_step.build_kernels`), a discrete-time system from the
+  (:func:`pamgen.model.controller_kernels.build_kernels`), a discrete-time system from the
   measurements ``[z, p]`` to the valve command;
 * the plant: the model-consistent truth, eq. (15) with the 3 ms valve-spool lag
   (:mod:`pamgen.model.truth.symbolic`), integrated over one sample with the command held
@@ -37,8 +37,8 @@ import casadi as ca
 import numpy as np
 
 from pamgen.model import signals as sg
+from pamgen.model.controller_kernels import ControllerKernels, build_kernels
 from pamgen.model.controller_state import measured_force
-from pamgen.model.controller_step import ControllerKernels, build_kernels
 from pamgen.model.friction import friction_force
 from pamgen.model.gains import split_gains
 from pamgen.model.loop_types import (  # noqa: F401  (re-exported: the analysis' public types)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from pamgen.model import signals as sg
-from pamgen.model.controller_step import ControllerKernels, build_kernels
+from pamgen.model.controller_kernels import ControllerKernels, build_kernels
 from pamgen.model.governor import build_governor
 from pamgen.model.logic import FINITE_LIMIT
 from pamgen.model.parameters import RigParams, flatten

@@ -154,7 +154,7 @@ def test_controller_kernel_has_every_section_of_the_paper():
 
 
 def test_traced_and_plain_update_agree():
-    from pamgen.model.controller_step import build_kernels
+    from pamgen.model.controller_kernels import build_kernels
     from pamgen.model.param_io import load_params
     from pamgen.model.parameters import flatten
 

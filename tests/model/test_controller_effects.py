@@ -17,7 +17,7 @@ from scipy.optimize import brentq
 
 from pamgen.core.resources import example_data_dir, package_dir
 from pamgen.model import signals as sg
-from pamgen.model.controller_step import build_kernels
+from pamgen.model.controller_kernels import build_kernels
 from pamgen.model.force_control import desired_pressure, feedforward_pressure_rate
 from pamgen.model.gains import gains_function
 from pamgen.model.hysteresis import direction_next, hysteresis_factor, inverse_force_sympy

@@ -112,13 +112,38 @@ def _plans(rng, n):
     return out
 
 
+def _run_governor_passing(rc, refs, p_noise=0.0, seed=0):
+    """:func:`_run_governor` as long as every sample passes unchanged, in one CasADi call.
+
+    The reading of sample k is the rig's at the last governed sample; while samples 0..k-1
+    passed, that is ``refs[k-1]``: the readings are known beforehand and the governor runs as
+    one accumulated map (the same instructions, so the same values, sample by sample).  Up to
+    the first altered sample both runs are the same; an altered sample fails the caller's
+    check either way.
+    """
+    rng = np.random.default_rng(seed)
+    gov = rc.governor
+    last = np.vstack([refs[:1], refs[:-1]])
+    noise = np.array([p_noise * rng.normal() for _ in range(len(refs))])
+    p_meas = np.array([_p_req(rc.params, r) for r in last]) + noise
+    meas = np.column_stack([last[:, 0], p_meas])
+    st0 = gov.init(rc.prm, rc.gains, [refs[0, 0], 3e5], refs[0])
+    run = gov.step.mapaccum("governed", len(refs), [2], [1])
+    g, _, s = run(rc.prm, rc.gains, st0, meas.T, refs.T)
+    return np.asarray(g, float).T, np.rint(np.asarray(s, float).ravel()).astype(int)
+
+
 def test_a_move_pam_traj_check_accepts_passes_bit_for_bit(rc):
     rng = np.random.default_rng(11)
     for plan in _plans(rng, 12):
         refs = eval_plan(plan, np.arange(0.0, 4.0, TS))
-        out, status = _run_governor(rc, refs, p_noise=200.0)
+        out, status = _run_governor_passing(rc, refs, p_noise=200.0)
         assert not np.any(status), np.nonzero(status)[0][:5]
         assert np.array_equal(out, refs)
+    # the accumulated run is the sample-by-sample one (on the last plan's first samples)
+    loop_out, loop_status = _run_governor(rc, refs[:300], p_noise=200.0)
+    acc_out, acc_status = _run_governor_passing(rc, refs[:300], p_noise=200.0)
+    assert np.array_equal(loop_out, acc_out) and np.array_equal(loop_status, acc_status)
 
 
 def test_with_a_passing_reference_the_step_is_the_law_fed_directly(rc):
@@ -213,13 +238,22 @@ def test_the_governed_reference_is_the_triple_integrator_the_law_assumes(rc):
         np.testing.assert_allclose(a[1:][inside], pred_a[inside], rtol=0, atol=1e-10)
 
 
-@pytest.mark.parametrize("field", [s.name for s in sg.GOVERNOR_STATE])
-@pytest.mark.parametrize("bad", [np.nan, np.inf, 1e29, -7.0])
-def test_a_lost_governor_state_is_reinitialised(rc, field, bad):
+@pytest.fixture(scope="module")
+def governing_a_sine(rc):
+    """The infeasible sine and the state after its first 500 samples (the governor acting):
+    the same for every lost field, so run once (the tests copy the state before changing it)."""
     refs = _infeasible_refs()["sine"]
     st = rc.init_state(np.array([0.15, _p_req(rc.params, refs[0])]), refs[0])
     for k in range(500):
         st = rc.step(st, _followed(st), refs[k]).state
+    st.setflags(write=False)
+    return refs, st
+
+
+@pytest.mark.parametrize("field", [s.name for s in sg.GOVERNOR_STATE])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 1e29, -7.0])
+def test_a_lost_governor_state_is_reinitialised(rc, governing_a_sine, field, bad):
+    refs, st = governing_a_sine
     i = N_LAW + sg.index(sg.GOVERNOR_STATE, field)
     meas = _followed(st)
     st = st.copy()
