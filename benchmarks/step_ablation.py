@@ -99,8 +99,8 @@ PATCHES: dict[str, tuple[tuple[str, str, Callable[..., Any]], ...]] = {
         ("pamgen.model.controller_step", "spool_prediction", _no_prediction),
     ),
     "encoder_check": (
-        ("pamgen.model.controller_step", "encoder_frozen", _never_frozen),
-        ("pamgen.model.controller_step", "encoder_gate", _open_gate),
+        ("pamgen.model.position_estimate", "encoder_frozen", _never_frozen),
+        ("pamgen.model.position_estimate", "encoder_gate", _open_gate),
     ),
 }
 #: the single ablations whose savings the report adds up

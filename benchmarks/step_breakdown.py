@@ -1,6 +1,7 @@
 """Where the controller step's operations come from (``python -m benchmarks.step_breakdown``).
 
-Every model function that ``model.controller_step.sample_step`` calls is wrapped for one build of
+Every model function that ``model.controller_step.sample_step`` calls (directly or through
+``model.position_estimate``) is wrapped for one build of
 the kernels: a call's cost is the number of operations it adds to the graph that depend on the
 sample's inputs (state, measurement, reference), i.e. what stays in the step after hoisting
 (parameter- and gain-only work moves to ``pam_gains_derive``).  Costs are inclusive (a call
@@ -21,6 +22,7 @@ import casadi as ca
 from pamgen.core.resources import reference_params_file
 from pamgen.model import controller_kernels as ck
 from pamgen.model import controller_step as cs
+from pamgen.model import position_estimate as pe
 from pamgen.model.param_io import load_params
 
 #: the model functions of the step, by the module attribute sample_step reaches them through
@@ -128,9 +130,11 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
             varying.extend(s[i] for i in range(s.numel()))
         return s
 
+    # each function where sample_step (or the position estimate it calls) looks it up
+    home = {name: cs if hasattr(cs, name) else pe for name in WRAPPED}
     for name in WRAPPED:
-        originals[name] = getattr(cs, name)
-        setattr(cs, name, wrap(name, originals[name]))
+        originals[name] = getattr(home[name], name)
+        setattr(home[name], name, wrap(name, originals[name]))
     ca.SX.sym = staticmethod(sym)  # type: ignore[method-assign]
     cs.sample_step = update
     try:
@@ -139,7 +143,7 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
         ca.SX.sym = staticmethod(real_sym)  # type: ignore[method-assign]
         cs.sample_step = real_update
         for name, fn in originals.items():
-            setattr(cs, name, fn)
+            setattr(home[name], name, fn)
     from pamgen.codegen.printer_analysis import analyse
     from pamgen.codegen.specs import derived_constants
 

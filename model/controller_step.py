@@ -26,7 +26,6 @@ from pamgen.model import supervision as sv
 from pamgen.model.controller_state import (
     AGE_MAX,
     IDX,
-    STATE_MARGIN,
     compensation_force,
     corrected_pressure,
     initial_state,
@@ -42,9 +41,8 @@ from pamgen.model.logic import all_of as _all
 from pamgen.model.logic import any_of as _any
 from pamgen.model.logic import finite as _finite
 from pamgen.model.muscle import muscle_volume, muscle_volume_slope, piston_area
+from pamgen.model.position_estimate import position_estimate
 from pamgen.model.supervision import (
-    encoder_frozen,
-    encoder_gate,
     next_mode,
     pressure_allowance_next,
     pressure_check,
@@ -61,8 +59,6 @@ from pamgen.model.valve_inverse import (
 
 #: table coordinate outputs of ctrl_update
 COORDS = ("p_row", "p_frac", "s_col", "s_frac")
-#: a position sample may miss its prediction by this many encoder counts beyond the physics
-ENCODER_COUNTS_MARGIN = 2.0
 
 
 def _table_coords(p: Any, mdot: Any, tab: ValveTable) -> list[Any]:
@@ -87,9 +83,9 @@ def sample_step(
     tr = tr if tr is not None else Trace()
     nm = tr.name
     g = split_gains(gains)
-    c, gas, sen = prm.controller, prm.gas, prm.sensors
+    c, gas = prm.controller, prm.gas
     T = c.sample_period_s
-    a_pl, v_pl, _, mdot_pl = g["plaus"]
+    v_pl = g["plaus"][1]
     th = thresholds(prm, g)
     latch = prm.supervision.latch > 0.5
     # the pressure reading minus the sensor's identified offset, before any check uses it
@@ -105,8 +101,7 @@ def sample_step(
     fresh = initial_state(prm, g, y, r, "residual")
     st = [ca.if_else(reset, fresh[i], st_in[i]) for i in range(n_st)]
     x = dict(zip((s.name for s in sg.STATE), st, strict=True))
-    rho0, rho1, eh = x["rho_dis_N"], x["rho_force_N"], x["z_err_hat_m"]
-    zh1, zh2, zd_prev = x["zdot_hat_m_per_s"], x["zddot_hat_m_per_s2"], x["z_ref_prev_m"]
+    rho0, rho1 = x["rho_dis_N"], x["rho_force_N"]
     z_age, h = x["z_age"], x["hys_dir"]
     mode = x["sup_mode"]
     tr.section("Supervision mode: while stopping, the stop reference replaces the caller's")
@@ -124,97 +119,36 @@ def sample_step(
     # --- input checks (comparisons with NaN are false, so NaN fails every test)
     z_finite = nm("z_finite", _finite(z))
     ref_ok = nm("ref_ok", reference_ok(prm, g, [zd, zd1, zd2, zd3]))
-    tr.section("Velocity estimate: triple integrator on the reference jerk; z plausibility")
-
-    # --- position estimate (model.velocity_estimator): the triple integrator with the
-    # reference jerk as input (z''' = zd'''), held relative to the reference position so that
-    # float keeps micrometres (z - zd and zd_prev - zd are exact: Sterbenz); the reference's
-    # velocity never enters it, so a reference that jumps does not kick the estimate
-    zd_u = ca.if_else(ref_ok, zd, zd_prev)
-    jerk = ca.if_else(ref_ok, zd3, 0.0)
-    motion = T * zh1 + (T * T / 2.0) * zh2 + (T * T * T / 6.0) * jerk
-    eb = eh + (zd_prev - zd_u) + motion
-    zb1 = zh1 + T * zh2 + (T * T / 2.0) * jerk
-    zb2 = zh2 + T * jerk
-    innov = nm("innov_m", (z - zd_u) - eb)
-    # plausibility: nothing accelerates faster than the rig can (model.envelope)
-    # plus the estimator's own worst-case prediction error for any motion within the jerk
-    # bound (model.velocity_estimator.prediction_error_gain); once this bound spans the range
-    # the sample is re-acquired
-    span_z = T * (z_age + 1.0)
-    z_base = g["vel_pred_err"][0] + ENCODER_COUNTS_MARGIN * sen.encoder_resolution_m
-    z_bound = a_pl * span_z * span_z + z_base
-    # a position more than STATE_MARGIN strokes from the range is no position of the rig (an
-    # encoder fault, a finite 1e29): never accepted nor re-acquired, a FAULT_MEAS_RANGE
-    z_possible = ca.fabs(z - 0.5 * (c.z_min_m + c.z_max_m)) <= STATE_MARGIN * (
-        c.z_max_m - c.z_min_m
+    est = position_estimate(prm, g, th, x, z, (zd, zd1, zd2, zd3), ref_ok, z_finite, latch, tr)
+    (
+        zd_u,
+        zd1_u,
+        z_possible,
+        frozen,
+        frozen_n,
+        z_fault,
+        usable,
+        z_ok,
+        z_reacq,
+        zh_n,
+        z_used,
+        zdot_obs,
+        zdot_hat,
+    ) = (
+        est.zd_u,
+        est.zd1_u,
+        est.z_possible,
+        est.frozen,
+        est.frozen_n,
+        est.z_fault,
+        est.usable,
+        est.z_ok,
+        est.z_reacq,
+        est.zh_n,
+        est.z_used,
+        est.zdot_obs,
+        est.zdot_hat,
     )
-    tr.section("Encoder supervision: frozen reading, innovation gate (model.supervision)")
-    # --- a reading repeated while the estimate moved is frozen; frozen longer than
-    # encoder_bridge_s it is an encoder fault (latched with supervision.latch)
-    frozen = nm(
-        "z_frozen",
-        encoder_frozen(th, z, x["z_meas_prev_m"], motion, zh2, innov, x["z_frozen_n"], z_finite),
-    )
-    frozen_n = ca.if_else(frozen, ca.fmin(x["z_frozen_n"] + 1.0, AGE_MAX), 0.0)
-    z_fault = nm(
-        "z_fault",
-        ca.logic_or(ca.logic_and(latch, x["z_fault"] != 0.0), frozen_n >= th.z_bridge_n),
-    )
-    # the innovation gate: what the encoder count and an unmodelled jerk explain, widening with
-    # every rejected sample (spikes below the physics bound never reach the gains)
-    z_gate = encoder_gate(th, z_age)
-    usable = _all([z_finite, z_possible, ca.logic_not(frozen), ca.logic_not(z_fault)])
-    z_ok = nm("z_ok", ca.logic_and(usable, ca.fabs(innov) <= z_gate))
-    # once the physics bound spans the whole operating range, the rig could be anywhere in it:
-    # the prediction no longer constrains the sample, so the estimate re-acquires it (a lasting
-    # glitch that was accepted is left behind, not predicted forever); never a frozen one
-    z_reacq = _all([usable, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
-    # a sample accepted after n = age + 1 predicted ones moves the position estimate to it.
-    # Its innovation is what the prediction missed over n samples (at most the physics bound
-    # of one sample is taken): a velocity error explains it as innov / (n Ts), which the
-    # velocity takes (never more than the one-sample gain L2); the acceleration keeps its
-    # prediction.  The gains are for a one-sample innovation: on an n-sample one they kick
-    # the velocity by L2 Ts n times too much and the acceleration by L3 ~ (1 - zeta)^3 / Ts^2,
-    # so a fast estimator's prediction would run away faster than the gate widens and every
-    # later sample be rejected (a genuine motion the gate rejected, e.g. a hand-over while
-    # moving, is still caught within a few samples)
-    zd1_u = ca.if_else(ref_ok, zd1, 0.0)
-    zd2_u = ca.if_else(ref_ok, zd2, 0.0)
-    z_jump = ca.logic_and(z_ok, z_age > 0.0)
-    L = g["vel_gain"]
-    b1 = a_pl * T * T + z_base
-    inn_c = ca.if_else(z_jump, ca.fmin(ca.fmax(innov, -b1), b1), innov)
-    gain_on = ca.if_else(z_ok, 1.0, 0.0)
-    l_vel = ca.if_else(z_jump, ca.fmin(L[1], th.inv_T / (z_age + 1.0)), L[1])
-    l_acc = ca.if_else(z_jump, 0.0, L[2])
-    zh_c = [
-        eb + gain_on * L[0] * inn_c,
-        zb1 + gain_on * l_vel * inn_c,
-        zb2 + gain_on * l_acc * inn_c,
-    ]
-    zh_c[0] = ca.if_else(z_jump, z - zd_u, zh_c[0])
-    # a frozen reading is bridged by dead reckoning: the motion the estimate had, on the
-    # reference's acceleration.  Extrapolating the acceleration estimate instead would carry
-    # its quantisation noise (l1 gain ~ L3, growing with the cube of the estimator's bandwidth:
-    # 0.4 m/s^2 per count at -740 1/s) into the bridged position, quadratically in time
-    zh_c[2] = ca.if_else(frozen, zd2_u, zh_c[2])
-    # the estimate stays within what the rig can do (projection onto the velocity and
-    # acceleration bounds; inactive in any motion the rig performs)
-    zh_c[1] = ca.fmin(ca.fmax(zh_c[1], -v_pl), v_pl)
-    zh_c[2] = ca.fmin(ca.fmax(zh_c[2], -a_pl), a_pl)
-    # re-acquired: the motion starts at the reference's, as in a state reset
-    zh_r = [z - zd_u, zd1_u, zd2_u]
-    zh_n = [ca.if_else(z_reacq, a, b) for a, b in zip(zh_r, zh_c, strict=True)]
-    # an encoder fault: dead reckoning, the trolley follows the reference with the error it had
-    # (the acceleration estimate would otherwise be extrapolated into a drift).  The stored
-    # velocity estimate is held, so the observer's outputs (rho + H zdot, held with rho) keep
-    # the disturbance force they had: the law takes the reference's velocity instead
-    zh_n = [ca.if_else(z_fault, a, b) for a, b in zip([eh, zh1, zd2_u], zh_n, strict=True)]
-    z_pred = ca.if_else(z_fault, zd_u + eh, zd_u + eb)
-    z_used = nm("z_used_m", ca.if_else(ca.logic_or(z_ok, z_reacq), z, z_pred))
-    zdot_obs = zh_n[1]
-    zdot_hat = nm("zdot_hat_m_per_s", ca.if_else(z_fault, zd1_u, zdot_obs))
     tr.section("Pressure supervision: residual against the model (model.supervision)")
 
     # --- the reading against the model's prediction: a jump beyond the threshold is bridged by
