@@ -85,7 +85,13 @@ def bridge_voltages(params: RigParams) -> tuple[float, float]:
 
 
 #: the cached CasADi functions of a :class:`Linearizer` that do not depend on the poles
-_SHARED = ("_controller_jacobian", "_plant_jacobians", "_valve_function", "_valve_slope_function")
+_SHARED = (
+    "_controller_jacobian",
+    "_plant_jacobians",
+    "_plant_steps",
+    "_valve_function",
+    "_valve_slope_function",
+)
 
 
 class Linearizer:
@@ -200,17 +206,36 @@ class Linearizer:
             )
         return out
 
+    @cached_property
+    def _plant_steps(self) -> dict[tuple[bytes, float, bool], tuple[np.ndarray, np.ndarray]]:
+        """:meth:`_plant_step_jacobian`'s results by their exact inputs.
+
+        Shared when retuned: the plant is the rig's alone, and the pole sets of one rig meet
+        at the same points.
+        """
+        return {}
+
     def _plant_step_jacobian(
         self, x: np.ndarray, u: float, at_rest: bool
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Jacobians of the plant over one sample (the substeps chained), command held."""
+        """Jacobians of the plant over one sample (the substeps chained), command held.
+
+        A pure function of its inputs: kept by their exact values (read-only arrays).
+        """
+        xi = np.asarray(x, float)
+        key = (xi.tobytes(), float(u), bool(at_rest))
+        kept = self._plant_steps.get(key)
+        if kept is not None:
+            return kept
         f = self._plant_jacobians[at_rest]
         A, B = np.eye(4), np.zeros((4, 1))
-        xi = np.asarray(x, float)
         for _ in range(self.settings.substeps):
             xn, Ai, Bi = (np.asarray(o, float) for o in f(xi, u, u))
             A, B = Ai @ A, Ai @ B + Bi
             xi = xn.ravel()
+        A.setflags(write=False)
+        B.setflags(write=False)
+        self._plant_steps[key] = (A, B)
         return A, B
 
     def operating_point(self, z: float, v: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
