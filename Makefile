@@ -41,13 +41,13 @@ constraints:
 generate: $(STAMP)
 	$(PAMGEN) generate --params $(PARAMS) --out $(OUT) --force
 
-## the whole test suite (Python, SIL through ctypes, pure-C golden-vector runner). Every Python
-## process of the run (the workers and the hundreds of pamgen subprocesses the tests start) keeps
-## its bytecode in $(BUILD)/pycache, outside the source tree, also where the environment sets
-## PYTHONDONTWRITEBYTECODE: compiled once per run instead of once per process
-TEST_ENV := env -u PYTHONDONTWRITEBYTECODE PYTHONPYCACHEPREFIX=$(abspath $(BUILD))/pycache
+## the whole test suite (Python, SIL through ctypes, pure-C golden-vector runner). Its Python
+## processes (the workers and the pamgen subprocesses the tests start) write their modules'
+## bytecode (__pycache__, ignored by git) also where the environment sets
+## PYTHONDONTWRITEBYTECODE: pamgen's modules and the tests' rewritten asserts are compiled
+## once per checkout instead of once per process
 test: $(STAMP)
-	$(TEST_ENV) $(PY) -m pytest -q -n auto --dist loadgroup
+	env -u PYTHONDONTWRITEBYTECODE $(PY) -m pytest -q -n auto --dist loadgroup
 
 ## re-make every measured number and figure of README and docs (docs/numbers.json, docs/img)
 ## from the commands (tools/docs_sources.py says which); `make docs-check` compares instead
