@@ -74,9 +74,29 @@ class ControllerKernels:
 def output_voltage(
     prm: Any, u_tab: Any, status: Any, direct: Any, u_direct: Any
 ) -> tuple[Any, Any]:
-    """The set-point voltage within the limits, and the saturation bit.
+    """The set-point voltage within the limits, and the status with the saturation bit.
 
-    The table's effective voltage carried across the dead zone, or the directly chosen voltage.
+    The table's effective voltage carried across the dead zone
+    (:func:`pamgen.model.valve_inverse.crossing_voltage`), or the directly chosen voltage.
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view.
+    u_tab : casadi.SX
+        The inverse valve table's effective voltage, V.
+    status : casadi.SX
+        The update's status bits, as a real.
+    direct : casadi.SX
+        Non-zero: use ``u_direct`` instead of the table.
+    u_direct : casadi.SX
+        The voltage the update chose directly, V.
+
+    Returns
+    -------
+    tuple of casadi.SX
+        The valve set-point voltage within its limits (V) and the status with
+        ``VALVE_SATURATED``.
     """
     v = prm.valve
     u_cross = crossing_voltage(u_tab, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)

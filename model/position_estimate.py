@@ -90,9 +90,37 @@ def position_estimate(
     The triple integrator on the reference jerk (:mod:`pamgen.model.velocity_estimator`)
     with its innovation gate, the frozen-reading and fault tests
     (:mod:`pamgen.model.supervision`), the re-acquisition of a lost position and the dead
-    reckoning of an encoder fault; ``x`` is the state (by field name) after a
-    re-initialisation, ``zd_ref`` the reference in force (position, velocity, acceleration,
-    jerk), ``tr`` the trace of :func:`sample_step`.
+    reckoning of an encoder fault.
+
+    Parameters
+    ----------
+    prm : SimpleNamespace
+        Parameter view.
+    g : dict
+        The gains by block (:func:`pamgen.model.gains.split_gains`).
+    th : Any
+        The supervision's thresholds (:func:`pamgen.model.supervision.thresholds`).
+    x : dict
+        The state by field name, after a re-initialisation.
+    z : casadi.SX
+        The position reading, m.
+    zd_ref : tuple of casadi.SX
+        The reference in force: position (m), velocity (m/s), acceleration (m/s^2), jerk
+        (m/s^3).
+    ref_ok : casadi.SX
+        The reference in force is valid.
+    z_finite : casadi.SX
+        The position reading is finite.
+    latch : casadi.SX
+        ``supervision.latch`` is set (a fault stays until acknowledged).
+    tr : Trace
+        The trace of :func:`pamgen.model.controller_step.sample_step` (its named
+        intermediates and sections).
+
+    Returns
+    -------
+    PositionEstimate
+        The estimate and the encoder supervision's verdicts.
     """
     nm = tr.name
     c, sen = prm.controller, prm.sensors
