@@ -50,7 +50,9 @@ ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / "params" / "reference_rig.toml"
 
 
-def _passthrough(prm: Any, plaus: Any, gs_in: Any, y: Any, r: Any) -> dict[str, Any]:
+def _passthrough(
+    prm: Any, plaus: Any, gs_in: Any, y: Any, r: Any, flow: Any = None
+) -> dict[str, Any]:
     import casadi as ca
 
     return {"ref": r, "state": gs_in, "limited": ca.SX(0.0), "lost": ca.SX(0.0)}

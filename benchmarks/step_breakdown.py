@@ -116,7 +116,9 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
     real_update = cs.sample_step
 
     def update(*args: Any, **kw: Any) -> Any:
-        depth[0] = 1
+        # the printed update only (build_kernels also builds the reference one, which computes
+        # the flow limits itself): the call with the valve_flow input
+        depth[0] = 1 if len(args) > 7 or kw.get("valve_flow") is not None else 0
         try:
             return real_update(*args, **kw)
         finally:
@@ -126,7 +128,7 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
 
     def sym(name: str, *a: Any) -> Any:  # the step's varying inputs, as build_kernels makes them
         s = real_sym(name, *a)
-        if name in ("state", "meas", "ref"):
+        if name in ("state", "meas", "ref", "valve_flow"):
             varying.extend(s[i] for i in range(s.numel()))
         return s
 

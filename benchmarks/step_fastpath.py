@@ -52,6 +52,7 @@ GUARD_BIT = float(2**20)
 #: the functions whose executed instructions the report splits the step into
 PARTS = (
     "pam_ctrl_step",
+    "pam_kernel_valve_flow",
     "pam_kernel_ref_governor",
     "pam_kernel_ctrl_update",
     "pam_valve_lookup",
@@ -226,6 +227,17 @@ def fast_path(f: ca.Function, fixed: dict) -> tuple[ca.Function, ca.Function, in
     return fn, alone, len(guard)
 
 
+def printed_update(k: Any) -> ca.Function:
+    """The printed ``ctrl_update`` (``update_traced``, with its ``valve_flow`` input) untraced."""
+    n_tr = len(k.update_trace)
+    f = k.update_traced
+    sx_in = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    outs = f.call(sx_in)[n_tr:]
+    return ca.Function(
+        "ctrl_update", sx_in, outs, f.name_in(), f.name_out()[n_tr:], {"live_variables": False}
+    )
+
+
 @contextlib.contextmanager
 def kernels_swapped(law: Any, governor: Any) -> Iterator[None]:
     """Generation uses these kernels (and computes every derivation afresh)."""
@@ -279,24 +291,29 @@ def main(argv: list[str] | None = None) -> int:
 
     rec = record_fig5()
     rc = rec.controller
+    # the printed kernels (the valve's flow at the measured pressure an input), on the
+    # recorded inputs with that flow
+    upd, gstep, flow = printed_update(rc.kernels), rc.governor.step_with_flow, rc.kernels.valve_flow
+    rec_upd = [(*x, np.asarray(flow(x[0], x[1], x[3]), float)) for x in rec.update]
+    rec_gov = [(*x, np.asarray(flow(x[0], x[1], x[3]), float)) for x in rec.governor]
     # every fifth sample of the 6,000: the decisions' shares, at a fifth of the evaluations
-    fixed_law = usual_decisions(rc.kernels.update, rec.update[::5], args.share)
-    fixed_gov = usual_decisions(rc.governor.step, rec.governor[::5], args.share)
-    law, law_guard, n_law = fast_path(rc.kernels.update, fixed_law)
-    gov, gov_guard, n_gov = fast_path(rc.governor.step, fixed_gov)
+    fixed_law = usual_decisions(upd, rec_upd[::5], args.share)
+    fixed_gov = usual_decisions(gstep, rec_gov[::5], args.share)
+    law, law_guard, n_law = fast_path(upd, fixed_law)
+    gov, gov_guard, n_gov = fast_path(gstep, fixed_gov)
     ops = {
         name: [live_operations(fn, smp) for fn in fns]
         for name, fns, smp in (
-            ("law", (rc.kernels.update, law, law_guard), rec.update[::5]),
-            ("governor", (rc.governor.step, gov, gov_guard), rec.governor[::5]),
+            ("law", (upd, law, law_guard), rec_upd[::5]),
+            ("governor", (gstep, gov, gov_guard), rec_gov[::5]),
         )
     }
     checks = {
-        "law": agreement(rc.kernels.update, law, law_guard, rec.update),
-        "governor": agreement(rc.governor.step, gov, gov_guard, rec.governor),
+        "law": agreement(upd, law, law_guard, rec_upd),
+        "governor": agreement(gstep, gov, gov_guard, rec_gov),
     }
-    kernels = dataclasses.replace(rc.kernels, update=law, update_traced=law, update_trace=())
-    governor = dataclasses.replace(rc.governor, step=gov)
+    kernels = dataclasses.replace(rc.kernels, update_traced=law, update_trace=())
+    governor = dataclasses.replace(rc.governor, step_with_flow=gov)
     with tempfile.TemporaryDirectory() as tmp:
         work = args.work or Path(tmp)
         gen = work / "gen-fast"

@@ -1,8 +1,9 @@
 """The floor of the lean law on the Cortex-M4F, from an operation count of the printed step.
 
 ``python -m benchmarks.step_floor [--generated DIR]`` reads the generated
-``<prefix>_controller.c`` (``pam_kernel_ctrl_update`` and ``pam_kernel_ctrl_output``, the
-law; ``pam_kernel_ref_governor``, the reference governor the step runs first, apart: the
+``<prefix>_controller.c`` (``pam_kernel_valve_flow``, ``pam_kernel_ctrl_update`` and
+``pam_kernel_ctrl_output``, the law; ``pam_kernel_ref_governor``, the reference governor the
+step runs first, apart: the
 printer writes one operation per statement) and counts, for the code that runs every sample
 and for the rest (the guarded ``if`` blocks of the rare paths) apart:
 
@@ -74,10 +75,12 @@ MIN_INSTRUCTIONS = {
     "other": 1,
     "move": 0,
 }
-#: measured instructions of the runtime around the kernels per sample (exec trace of a tracking
-#: sample: pam_ctrl_step 35 with its calls, pam_valve_lookup 34)
-RUNTIME_INSTRUCTIONS = 35 + 34
-KERNELS = ("kernel_ctrl_update", "kernel_ctrl_output")
+#: measured instructions of the runtime around the kernels per sample (``make target-report``'s
+#: exec trace of a tracking sample: pam_ctrl_step 76 with its five calls, pam_valve_lookup 34)
+RUNTIME_INSTRUCTIONS = 76 + 34
+#: the law's kernels: the valve's flow at the measured pressure (which the governor reads too),
+#: the update and the output
+KERNELS = ("kernel_valve_flow", "kernel_ctrl_update", "kernel_ctrl_output")
 #: the reference governor's kernel, which pam_ctrl_step runs before the law every sample (a
 #: function of its own: the values it reads are loaded again there)
 GOVERNOR_KERNELS = ("kernel_ref_governor",)
@@ -85,7 +88,7 @@ GOVERNOR_KERNELS = ("kernel_ref_governor",)
 #: the most single-precision registers one VLDM/VSTM moves (FPv4-SP: s0-s31)
 BLOCK_MOVE_MAX = 32
 
-_READ = re.compile(r"\b(?:prm|gains|state|meas|ref)->\w+(?:\[\d+\])?")
+_READ = re.compile(r"\b(?:prm|gains|state|meas|ref)->\w+(?:\[\d+\])?|\bvalve_flow\[\d+\]")
 _STMT = re.compile(r"^\s*(?:const\s+)?(?:\w+\s+){0,2}(\**[\w>\-\[\].]+)\s*=\s*(.+);$")
 _NAME = re.compile(r"\bw\d+\b|\b[a-z][a-z0-9_]*_(?:m|N|Pa|V|s|m2|m3|kg_per_s|Pa_per_s)\b")
 
@@ -253,7 +256,7 @@ def count(
             else:
                 declared = lhs
             part.reads |= set(_READ.findall(expr))
-            if "->" in lhs or lhs.startswith(("*", "coords")):
+            if "->" in lhs or lhs.startswith(("*", "coords", "valve_flow")):
                 part.stores += 1
                 part.stored[re.split(r"->|\[", lhs.lstrip("*"))[0]] += 1
                 if kind != "move":

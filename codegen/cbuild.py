@@ -14,6 +14,7 @@ import subprocess
 import threading
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -141,10 +142,11 @@ class GeneratedController:
         self._fn("ctrl_init", ctypes.c_uint, [ptr, ptr, ptr, ptr, ctypes.c_uint, ptr])
         self._fn("ctrl_ack", ctypes.c_uint, [ptr, ptr, ptr, ptr, ptr, ctypes.c_uint])
         self._fn("ctrl_step", ctypes.c_uint, [ptr] * 6)
-        self._fn("kernel_ctrl_update", None, [ptr] * 11)
-        self._fn("kernel_ref_governor", None, [ptr] * 8)
+        self._fn("kernel_valve_flow", None, [ptr] * 4)
+        self._fn("kernel_ctrl_update", None, [ptr] * 12)
+        self._fn("kernel_ref_governor", None, [ptr] * 9)
         r = self.real
-        self._fn("kernel_ctrl_output", None, [ptr, r, r, r, r, ptr, ptr])
+        self._fn("kernel_ctrl_output", None, [ptr, ptr, r, r, r, r, ptr, ptr])
         self._fn("valve_lookup", self.real, [ptr])
         self._fn("plant_rhs", None, [ptr, ptr, self.real, ptr])
         r = self.real
@@ -262,6 +264,18 @@ class GeneratedController:
         )
         return float(out[0]), st.astype(float), out[1:].astype(float), int(status)
 
+    def valve_flow(
+        self, prm: np.ndarray, gains: np.ndarray, meas: Sequence[float], struct: Any = None
+    ) -> np.ndarray:
+        """``<prefix>_kernel_valve_flow``: the valve's full (inflow, outflow) at ``meas``, kg/s.
+
+        ``struct``: a :meth:`gains_struct` of ``prm`` and ``gains`` made once for many calls.
+        """
+        g = self.gains_struct(prm, gains) if struct is None else struct
+        p, y, flow = self.buf(prm), self.buf(meas), self.buf(2)
+        self._c_kernel_valve_flow(self._p(p), self._p(g), self._p(y), self._p(flow))
+        return flow
+
     def update(
         self,
         prm: np.ndarray,
@@ -270,13 +284,18 @@ class GeneratedController:
         meas: Sequence[float],
         ref: Sequence[float],
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
-        """``<prefix>_kernel_ctrl_update``: (coords, state, diag, status, direct, u_direct)."""
+        """``<prefix>_kernel_ctrl_update``: (coords, state, diag, status, direct, u_direct).
+
+        Its ``valve_flow`` input is ``<prefix>_kernel_valve_flow`` of ``meas``, as in
+        ``<prefix>_ctrl_step``.
+        """
         p, s, y, r = (self.buf(x) for x in (prm, state, meas, ref))
         g = self.gains_struct(prm, gains)
+        flow = self.valve_flow(prm, gains, meas, g)
         coords, st, out = self.buf(4), self.buf(len(sg.STATE)), self.buf(1 + len(sg.DIAG))
         status, direct, u_direct = self.buf(1), self.buf(1), self.buf(1)
         self._c_kernel_ctrl_update(
-            *(self._p(a) for a in (p, g, s, y, r, coords, st, out, status, direct, u_direct))
+            *(self._p(a) for a in (p, g, s, y, r, flow, coords, st, out, status, direct, u_direct))
         )
         return (
             coords.astype(float),
@@ -299,23 +318,38 @@ class GeneratedController:
         """``<prefix>_kernel_ref_governor``: (governed reference, governor state, status).
 
         ``struct``: a :meth:`gains_struct` of ``prm`` and ``gains`` made once for many calls.
+        Its ``valve_flow`` input is ``<prefix>_kernel_valve_flow`` of ``meas``, as in
+        ``<prefix>_ctrl_step``.
         """
         n = len(sg.STATE)
         st = self.buf(len(sg.CONTROLLER_STATE))
         st[n:] = self.buf(gov_state)
         g = self.gains_struct(prm, gains) if struct is None else struct
         p, y, r = self.buf(prm), self.buf(meas), self.buf(ref)
+        flow = self.valve_flow(prm, gains, meas, g)
         ref_gov, status = self.buf(len(sg.REF)), self.buf(1)
-        self._c_kernel_ref_governor(*(self._p(a) for a in (p, g, st, y, r, ref_gov, st, status)))
+        args = (p, g, st, y, r, flow, ref_gov, st, status)
+        self._c_kernel_ref_governor(*(self._p(a) for a in args))
         return ref_gov.astype(float), st[n:].astype(float), float(status[0])
 
     def output(
-        self, prm: np.ndarray, u_table: float, status: float, direct: float, u_direct: float
+        self,
+        prm: np.ndarray,
+        u_table: float,
+        status: float,
+        direct: float,
+        u_direct: float,
+        struct: np.ndarray | None = None,
     ) -> tuple[float, float]:
-        """``<prefix>_kernel_ctrl_output``; returns (voltage, status)."""
+        """``<prefix>_kernel_ctrl_output``; returns (voltage, status).
+
+        Its derived constants from ``struct`` (a :meth:`gains_struct` of ``prm``), made from
+        ``prm`` when it is omitted.
+        """
+        g = self.gains_struct(prm, self.gains(prm)) if struct is None else struct
         p, u, s = self.buf(prm), self.buf(1), self.buf(1)
         self._c_kernel_ctrl_output(
-            self._p(p), u_table, status, direct, u_direct, self._p(u), self._p(s)
+            self._p(p), self._p(g), u_table, status, direct, u_direct, self._p(u), self._p(s)
         )
         return float(u[0]), float(s[0])
 

@@ -41,6 +41,7 @@ from pamgen.model.controller_step import COORDS
 from pamgen.model.float_checks import float_violations
 from pamgen.model.gain_checks import gain_violations, table_violations
 from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
+from pamgen.model.measured_flow import VALVE_FLOW
 from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NEVER, SLOWER
 from pamgen.model.param_io import ParameterError
 from pamgen.model.parameters import RigParams, flatten, runtime_fields
@@ -221,6 +222,7 @@ def render_sources(
         "sample_period": c_literal(params.controller.sample_period_s, nm.P),
         "sample_period_us": round(params.controller.sample_period_s * 1e6),
         "coords": COORDS,
+        "valve_flow": VALVE_FLOW,
         "plan_fields": PLAN_FIELDS,
         "n_truth_derived": len(specs["truth_dp54_derived"].outputs[0].bindings),
         "check": {

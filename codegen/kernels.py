@@ -298,7 +298,13 @@ def emit_kernel(spec: KernelSpec, nm: Naming) -> EmittedKernel:
     args = spec.inputs + spec.outputs
     # an argument without a declaration is bound through another one's pointer (the derived
     # constants live in the gains struct): no parameter of its own
-    unused = [a.name for i, a in enumerate(spec.inputs) if i not in printed.used_inputs and a.decl]
+    # (a pointer read through such a binding is used, whether or not its own input is)
+    bound = {a.name for i, a in enumerate(spec.inputs) if not a.decl and i in printed.used_inputs}
+    unused = [
+        a.name
+        for i, a in enumerate(spec.inputs)
+        if i not in printed.used_inputs and a.decl and a.name not in bound
+    ]
     sig = c_signature("void", f"{nm.p}_{spec.c_name}", [a.decl for a in args if a.decl])
     source = f"{spec.source} ({printed.n_ops} operations)" if spec.source else ""
     docs = doc_block(spec.doc, directions(spec.inputs, spec.outputs), source)

@@ -108,7 +108,8 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             f"One controller sample: call once per sample period ({nm.P}_SAMPLE_PERIOD_US us). "
             "Updates *state in place, writes *out. No input, however bad, produces a "
             "non-finite or out-of-limit command or a non-finite state. "
-            f"{nm.p}_kernel_ref_governor, {nm.p}_kernel_ctrl_update on the governed reference, "
+            f"{nm.p}_kernel_valve_flow, {nm.p}_kernel_ref_governor, {nm.p}_kernel_ctrl_update "
+            "on the governed reference, "
             f"{nm.p}_valve_lookup, {nm.p}_kernel_ctrl_output.",
             f"the status bits ({nm.P}_STATUS_*, see the states above)",
         ),

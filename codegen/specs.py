@@ -17,7 +17,7 @@ inputs.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 
@@ -50,8 +50,9 @@ from pamgen.model import signals as sg
 from pamgen.model.controller_kernels import build_kernels, output_voltage
 from pamgen.model.controller_state import ack_state, start_state
 from pamgen.model.controller_step import COORDS
-from pamgen.model.gains import gains_status_function
+from pamgen.model.gains import gain_size, gains_status_function
 from pamgen.model.governor import build_governor, governor_initial_state, governor_step
+from pamgen.model.measured_flow import VALVE_FLOW, measured_flow_capacity
 from pamgen.model.move_check import build_move_margin
 from pamgen.model.parameters import RigParams
 from pamgen.model.plant import PLANT_STATES, build_equilibrium_pressure, build_plant_rhs
@@ -73,9 +74,52 @@ from pamgen.model.truth.symbolic import DP54_FIXED_INPUTS
 N_SPOOL_EVENTS = 2
 
 
-def derived_constants(
-    k: Any, gov: Any = None
-) -> tuple[Hoisted, ca.Function, ca.Function, Hoisted | None]:
+class StepConstants(NamedTuple):
+    """The step's kernels with their parameter-only work hoisted (:func:`derived_constants`).
+
+    Attributes
+    ----------
+    update : Hoisted
+        ``ctrl_update`` with the work on ``prm`` and ``gains`` alone moved into
+        ``update.init(prm, gains) -> derived`` (:func:`pamgen.codegen.hoist.hoist`: the same
+        operations, so the same values as ``ctrl_update``).
+    derive : casadi.Function
+        ``gains_derive(prm, gains) -> derived``: the derived constants of every hoisted
+        kernel, in the order of these attributes.
+    gains_all : casadi.Function
+        ``gains_compute(prm) -> (gains, derived)``.
+    governor, valve_flow, output : Hoisted or None
+        The governor's printed kernel (``step_with_flow``), ``valve_flow`` and ``ctrl_output``
+        likewise, each's derived constants after the one before (None without the governor).
+    """
+
+    update: Hoisted
+    derive: ca.Function
+    gains_all: ca.Function
+    governor: Hoisted | None
+    valve_flow: Hoisted | None
+    output: Hoisted | None
+
+
+def with_gains(fn: ca.Function) -> ca.Function:
+    """``fn(prm, ...)`` as ``fn(prm, gains, ...)``, the gains unread.
+
+    A kernel of the parameters alone whose parameter-only work is hoisted into
+    ``gains->derived`` like the others'.
+    """
+    gains = ca.SX.sym("gains", gain_size())
+    syms = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    return ca.Function(
+        fn.name(),
+        [syms[0], gains, *syms[1:]],
+        fn.call(syms),
+        [fn.name_in(0), "gains", *fn.name_in()[1:]],
+        fn.name_out(),
+        {"live_variables": False},
+    )
+
+
+def derived_constants(k: Any, gov: Any = None) -> StepConstants:
     """The controller step split into derived constants and the per-sample rest.
 
     Parameters
@@ -83,28 +127,26 @@ def derived_constants(
     k : ControllerKernels
         The symbolic kernels (:func:`pamgen.model.controller_kernels.build_kernels`).
     gov : GovernorKernels, optional
-        The reference governor (:func:`pamgen.model.governor.build_governor`): its
-        parameter-only work is hoisted too, its derived constants follow the update's.
+        The reference governor (:func:`pamgen.model.governor.build_governor`): with it the
+        governor's printed kernel, ``valve_flow`` and ``ctrl_output`` are hoisted too, their
+        derived constants after the update's.
 
     Returns
     -------
-    hoisted : Hoisted
-        ``ctrl_update`` with the work on ``prm`` and ``gains`` alone moved into
-        ``hoisted.init(prm, gains) -> derived`` (:func:`pamgen.codegen.hoist.hoist`: the same
-        operations, so the same values as ``ctrl_update``).
-    derive : casadi.Function
-        ``gains_derive(prm, gains) -> derived``: the update's derived constants, then the
-        governor's.
-    gains_all : casadi.Function
-        ``gains_compute(prm) -> (gains, derived)``.
-    governor : Hoisted or None
-        The governor kernel likewise (its derived constants at ``hoisted.n_derived`` on).
+    StepConstants
+        The hoisted kernels and the functions of their derived constants.
     """
     upd = hoist(k.update_traced, (0, 1), 2, "gains_derive")
     prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
     gains = ca.SX.sym("gains", k.gains.sparsity_out(0))
-    gh = None if gov is None else hoist(gov.step, (0, 1), 2, "governor_derive")
-    parts = [upd.init(prm, gains)] + ([] if gh is None else [gh.init(prm, gains)])
+    rest: list[Hoisted | None] = [None, None, None]
+    if gov is not None:
+        rest = [
+            hoist(gov.step_with_flow, (0, 1), 2, "governor_derive"),
+            hoist(k.valve_flow, (0, 1), 2, "valve_flow_derive"),
+            hoist(with_gains(k.output), (0, 1), 2, "output_derive"),
+        ]
+    parts = [upd.init(prm, gains)] + [h.init(prm, gains) for h in rest if h is not None]
     derive = ca.Function(
         "gains_derive", [prm, gains], [ca.vertcat(*parts)], ["prm", "gains"], ["derived"],
         {"live_variables": False},
@@ -114,7 +156,7 @@ def derived_constants(
         "gains_compute", [prm], [g, derive(prm, g)], ["prm"], ["gains", "derived"],
         {"live_variables": False},
     )  # fmt: skip
-    return upd, derive, gains_all, gh
+    return StepConstants(upd, derive, gains_all, *rest)
 
 
 def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
@@ -183,11 +225,30 @@ def kernel_specs(
     )
     gains_io = gains_arg(nm, False, "gains read; derived[] written")
     gov = build_governor(params)
-    upd, derive, _, gh = derived_constants(k, gov)
-    assert gh is not None
-    derived = CArg("", "gains", [f"gains->derived[{i}]" for i in range(upd.n_derived)])
-    gov_derived = CArg(
-        "", "gains", [f"gains->derived[{upd.n_derived + i}]" for i in range(gh.n_derived)]
+    sc_all = derived_constants(k, gov)
+    upd, derive, gh, fh, oh = (
+        sc_all.update,
+        sc_all.derive,
+        sc_all.governor,
+        sc_all.valve_flow,
+        sc_all.output,
+    )
+    assert gh is not None and fh is not None and oh is not None
+    # each kernel's derived constants, in StepConstants' order
+    slices, n_before = [], 0
+    for h in (upd, gh, fh, oh):
+        slices.append(
+            CArg("", "gains", [f"gains->derived[{n_before + i}]" for i in range(h.n_derived)])
+        )
+        n_before += h.n_derived
+    derived, gov_derived, flow_derived, out_derived = slices
+
+    def valve_flow(const: bool, doc: str) -> CArg:
+        return array_arg(nm, "valve_flow", "N_VALVE_FLOW", len(VALVE_FLOW), const, doc)
+
+    flow_doc = (
+        f"the valve's full inflow (>= 0) and outflow (<= 0) at the measured pressure "
+        f"({nm.p}_kernel_valve_flow of this sample's measurement): " + ", ".join(VALVE_FLOW)
     )
     sc = scalar_args(nm)
     x_in = truth_x_arg(nm, "x", True, "state of the simulated rig")
@@ -208,14 +269,15 @@ def kernel_specs(
         ),
         "derive": KernelSpec(
             "gains_derive",
-            "The derived constants of pam_kernel_ctrl_update and pam_kernel_ref_governor "
-            "(gains->derived, in that order): everything the step computes from the parameters "
-            "and the gains alone. Call after changing a gain or a parameter by hand; "
-            "pam_gains_compute calls it.",
+            "The derived constants of pam_kernel_ctrl_update, pam_kernel_ref_governor, "
+            "pam_kernel_valve_flow and pam_kernel_ctrl_output (gains->derived, in that order): "
+            "everything the step computes from the parameters and the gains alone. Call after "
+            "changing a gain or a parameter by hand; pam_gains_compute calls it.",
             derive,
             [params_arg(nm), gains_io],
-            [CArg("", "gains", derived.bindings + gov_derived.bindings)],
-            source=f"hoist.hoist of {source_name(cs.sample_step)} and {source_name(governor_step)}",
+            [CArg("", "gains", [b for arg in slices for b in arg.bindings])],
+            source=f"hoist.hoist of {source_name(cs.sample_step)}, {source_name(governor_step)}, "
+            f"{source_name(measured_flow_capacity)} and {source_name(output_voltage)}",
             guard_regions=False,  # run once, at init
         ),
         "update": KernelSpec(
@@ -231,6 +293,9 @@ def kernel_specs(
                 state_arg(nm, "state", True, "controller state of the previous sample"),
                 meas_arg(nm),
                 ref_arg(nm),
+                valve_flow(
+                    True, flow_doc + ": the flow limits while the pressure reading is accepted"
+                ),
             ],
             [
                 array_arg(
@@ -267,6 +332,7 @@ def kernel_specs(
                 gov_state_arg(nm, "state", True, "the governor's state of the previous sample"),
                 meas_arg(nm),
                 ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+                valve_flow(True, flow_doc),
             ],
             [
                 ref_arg(nm, "ref_gov", False, "the reference the tracking law follows"),
@@ -280,6 +346,17 @@ def kernel_specs(
             ],
             inplace={1: 3},
             source=source_name(governor_step),
+        ),
+        "valve_flow": KernelSpec(
+            "kernel_valve_flow",
+            "The valve's full inflow and outflow at the measured pressure (the reading "
+            "corrected by the sensor's offset; a non-finite one counts as pressure_max): "
+            f"{nm.p}_ctrl_step computes it once per sample for {nm.p}_kernel_ref_governor and "
+            f"{nm.p}_kernel_ctrl_update.",
+            fh.step,
+            [params_arg(nm), gains_in, flow_derived, meas_arg(nm)],
+            [valve_flow(False, flow_doc)],
+            source=source_name(measured_flow_capacity),
         ),
         "governor_init": KernelSpec(
             "kernel_ref_governor_init",
@@ -296,9 +373,11 @@ def kernel_specs(
             "kernel_ctrl_output",
             "The table's effective voltage carried across the dead zone (or the direct voltage), "
             "voltage limits and final status.",
-            k.output,
+            oh.step,
             [
                 params_arg(nm),
+                gains_in,
+                out_derived,
                 scalar_in(nm, "u_table", "effective voltage of the inverse valve table [V]"),
                 scalar_in(nm, "status_in", "status bits of pam_kernel_ctrl_update"),
                 scalar_in(nm, "direct", "1: use u_direct (pam_kernel_ctrl_update)"),

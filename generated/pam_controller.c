@@ -7,6 +7,7 @@
  * Model functions:
  *   model.controller_state.start_state and model.governor.governor_initial_state
  *   model.controller_state.ack_state and model.governor.governor_initial_state
+ *   model.measured_flow.measured_flow_capacity
  *   model.governor.governor_step
  *   model.controller_step.sample_step
  *   model.controller_kernels.output_voltage
@@ -349,6 +350,75 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
 }
 
 /**
+ * The valve's full inflow and outflow at the measured pressure (the reading corrected by the
+ * sensor's offset; a non-finite one counts as pressure_max): pam_ctrl_step computes it once per
+ * sample for pam_kernel_ref_governor and pam_kernel_ctrl_update.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[out] valve_flow [PAM_N_VALVE_FLOW]: the valve's full inflow (>= 0) and outflow (<= 0) at
+ *     the measured pressure (pam_kernel_valve_flow of this sample's measurement): inflow_kg_per_s,
+ *     outflow_kg_per_s
+ *
+ * Generated from model.measured_flow.measured_flow_capacity (47 operations).
+ */
+void pam_kernel_valve_flow(const pam_params_t *prm, const pam_gains_t *gains,
+                           const pam_meas_t *meas, pam_real valve_flow[PAM_N_VALVE_FLOW])
+{
+    const pam_real w4 = meas->p_Pa - prm->sensors_pressure_offset_Pa;
+    const pam_real w5 = PAM_FABS(w4);
+    const bool w7 = w5 <= PAM_R(1e+30);
+    const pam_real w12 = PAM_SELECT(w7, w4, prm->controller_pressure_max_Pa);
+    const pam_real w14 = PAM_FMAX(w12, prm->gas_ambient_pressure_Pa);
+    const pam_real w16 = PAM_FMIN(w14, prm->gas_supply_pressure_Pa);
+    const pam_real w18 = w16 * gains->derived[91];
+    const pam_real w19 = PAM_R(1.0) - w18;
+    const pam_real w21 = PAM_FMAX(w19, PAM_R(0.0));
+    const pam_real w23 = PAM_FMIN(w21, PAM_R(0.47171821228282584));
+    const pam_real w24 = PAM_SQRT(w23);
+    const pam_real w26 = (-PAM_R(0.0046603349901047884)) * w23;
+    const pam_real w28 = w26 + PAM_R(0.001727695602601893);
+    const pam_real w30 = PAM_R(2.1199096705650082) * w23;
+    const pam_real w31 = w28 * w30;
+    const pam_real w33 = w31 + (-PAM_R(0.006687360389974725));
+    const pam_real w34 = w33 * w30;
+    const pam_real w36 = w34 + (-PAM_R(0.014184088365516523));
+    const pam_real w37 = w36 * w30;
+    const pam_real w39 = w37 + (-PAM_R(0.06610367965365402));
+    const pam_real w40 = w39 * w30;
+    const pam_real w42 = w40 + (-PAM_R(0.5219180095086458));
+    const pam_real w43 = w42 * w30;
+    const pam_real w45 = w43 + PAM_R(2.065354934656013);
+    const pam_real w46 = w24 * w45;
+    const pam_real w47 = gains->derived[90] * w46;
+    valve_flow[0] = w47;
+    const pam_real w49 = gains->derived[92] * w16;
+    const pam_real w50 = prm->gas_ambient_pressure_Pa / w16;
+    const pam_real w51 = PAM_R(1.0) - w50;
+    const pam_real w52 = PAM_FMAX(w51, PAM_R(0.0));
+    const pam_real w53 = PAM_FMIN(w52, PAM_R(0.47171821228282584));
+    const pam_real w54 = PAM_SQRT(w53);
+    const pam_real w55 = (-PAM_R(0.0046603349901047884)) * w53;
+    const pam_real w56 = w55 + PAM_R(0.001727695602601893);
+    const pam_real w57 = PAM_R(2.1199096705650082) * w53;
+    const pam_real w58 = w56 * w57;
+    const pam_real w59 = w58 + (-PAM_R(0.006687360389974725));
+    const pam_real w60 = w59 * w57;
+    const pam_real w61 = w60 + (-PAM_R(0.014184088365516523));
+    const pam_real w62 = w61 * w57;
+    const pam_real w63 = w62 + (-PAM_R(0.06610367965365402));
+    const pam_real w64 = w63 * w57;
+    const pam_real w65 = w64 + (-PAM_R(0.5219180095086458));
+    const pam_real w66 = w65 * w57;
+    const pam_real w67 = w66 + PAM_R(2.065354934656013);
+    const pam_real w68 = w54 * w67;
+    const pam_real w69 = w49 * w68;
+    valve_flow[1] = w69;
+}
+
+/**
  * The reference governor (model/governor.py): the caller's reference as it is while it fits the
  * rig's envelope (the pressure limits, the valve's usable flow at the measured pressure) and
  * continues the last sample; else a governed reference inside the envelope that rejoins it once it
@@ -360,17 +430,20 @@ void pam_kernel_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[in] state pam_state_t: the governor's state of the previous sample
  * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
  * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[in] valve_flow [PAM_N_VALVE_FLOW]: the valve's full inflow (>= 0) and outflow (<= 0) at
+ *     the measured pressure (pam_kernel_valve_flow of this sample's measurement): inflow_kg_per_s,
+ *     outflow_kg_per_s
  * @param[out] ref_gov pam_ref_t: the reference the tracking law follows
  * @param[out] state_next pam_state_t: the governor's state (may be state)
  * @param[out] status scalar: PAM_STATUS_REF_LIMITED while the governor acts, PAM_STATUS_STATE_RESET
  *     when its state was lost and re-initialised (a real)
  *
- * Generated from model.governor.governor_step (634 operations).
+ * Generated from model.governor.governor_step (587 operations).
  */
 void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
                              const pam_state_t *state, const pam_meas_t *meas,
-                             const pam_ref_t *ref, pam_ref_t *ref_gov, pam_state_t *state_next,
-                             pam_real *status)
+                             const pam_ref_t *ref, const pam_real valve_flow[PAM_N_VALVE_FLOW],
+                             pam_ref_t *ref_gov, pam_state_t *state_next, pam_real *status)
 {
     const bool w2 = prm->controller_z_min_m <= ref->z_m;
     const bool w4 = ref->z_m <= prm->controller_z_max_m;
@@ -385,7 +458,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w19 = w17 <= gains->derived[65];
     const bool w20 = PAM_AND(w15, w19);
     pam_real w34 = PAM_R(1.0);
-    pam_real w787 = ref->zdot_m_per_s;
+    pam_real w724 = ref->zdot_m_per_s;
     if (!w20) {
         const pam_real w24 = PAM_FABS(ref->z_m);
         const bool w26 = w24 <= PAM_R(1e+30);
@@ -396,7 +469,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const bool w31 = w17 <= PAM_R(1e+30);
         const bool w32 = PAM_AND(w30, w31);
         w34 = PAM_SELECT(w32, PAM_R(1.0), PAM_R(0.0));
-        w787 = PAM_R(0.0);
+        w724 = PAM_R(0.0);
     }
     const pam_real w35 = state->z_gov_m;
     const pam_real w37 = w35 - gains->derived[66];
@@ -429,28 +502,28 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w68 = PAM_AND(w65, w67);
     const bool w70 = w66 <= PAM_R(0.5);
     const bool w71 = PAM_AND(w68, w70);
-    pam_real w331 = w35;
-    pam_real w334 = w41;
-    pam_real w357 = w46;
-    pam_real w398 = w61;
-    pam_real w412 = w51;
+    pam_real w268 = w35;
+    pam_real w271 = w41;
+    pam_real w294 = w46;
+    pam_real w335 = w61;
+    pam_real w349 = w51;
     if (!w71) {
-        const pam_real w322 = PAM_FABS(meas->z_m);
-        const bool w323 = w322 <= PAM_R(1e+30);
-        pam_real w325 = PAM_R(0.0);
-        if (w323) {
-            const pam_real w324 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
-            w325 = PAM_FMIN(w324, prm->controller_z_max_m);
+        const pam_real w259 = PAM_FABS(meas->z_m);
+        const bool w260 = w259 <= PAM_R(1e+30);
+        pam_real w262 = PAM_R(0.0);
+        if (w260) {
+            const pam_real w261 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
+            w262 = PAM_FMIN(w261, prm->controller_z_max_m);
         }
-        const pam_real w329 = PAM_SELECT(w323, w325, gains->derived[66]);
-        w331 = w329;
-        w334 = PAM_R(0.0);
-        w357 = PAM_R(0.0);
-        w398 = PAM_R(1.0);
-        w412 = w329;
+        const pam_real w266 = PAM_SELECT(w260, w262, gains->derived[66]);
+        w268 = w266;
+        w271 = PAM_R(0.0);
+        w294 = PAM_R(0.0);
+        w335 = PAM_R(1.0);
+        w349 = w266;
     }
-    const bool w320 = !w71;
-    const unsigned int w829 = w320 ? 32u : 0u;
+    const bool w257 = !w71;
+    const unsigned int w766 = w257 ? 32u : 0u;
     const pam_real w77 = PAM_FMAX(ref->zdot_m_per_s, gains->derived[71]);
     const pam_real w79 = PAM_FMIN(w77, gains->plaus[1]);
     const pam_real w81 = w79 * gains->derived[72];
@@ -504,598 +577,551 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w149 = ref->zddot_m_per_s2 <= w148;
     const bool w150 = PAM_AND(w144, w149);
     const bool w151 = PAM_AND(w20, w150);
-    const pam_real w155 = meas->p_Pa - prm->sensors_pressure_offset_Pa;
-    const pam_real w156 = PAM_FABS(w155);
-    const bool w157 = w156 <= PAM_R(1e+30);
-    const pam_real w161 = PAM_SELECT(w157, w155, prm->controller_pressure_max_Pa);
-    const pam_real w162 = PAM_FMAX(w161, prm->gas_ambient_pressure_Pa);
-    const pam_real w164 = PAM_FMIN(w162, prm->gas_supply_pressure_Pa);
-    const pam_real w165 = gains->derived[73] * w164;
-    const pam_real w166 = prm->gas_ambient_pressure_Pa / w164;
-    const pam_real w167 = PAM_R(1.0) - w166;
-    const pam_real w168 = PAM_FMAX(w167, PAM_R(0.0));
-    const pam_real w170 = PAM_FMIN(w168, PAM_R(0.47171821228282584));
-    const pam_real w171 = PAM_SQRT(w170);
-    const pam_real w173 = (-PAM_R(0.0046603349901047884)) * w170;
-    const pam_real w175 = w173 + PAM_R(0.001727695602601893);
-    const pam_real w177 = PAM_R(2.1199096705650082) * w170;
-    const pam_real w178 = w175 * w177;
-    const pam_real w180 = w178 + (-PAM_R(0.006687360389974725));
-    const pam_real w181 = w180 * w177;
-    const pam_real w183 = w181 + (-PAM_R(0.014184088365516523));
-    const pam_real w184 = w183 * w177;
-    const pam_real w186 = w184 + (-PAM_R(0.06610367965365402));
-    const pam_real w187 = w186 * w177;
-    const pam_real w189 = w187 + (-PAM_R(0.5219180095086458));
-    const pam_real w190 = w189 * w177;
-    const pam_real w192 = w190 + PAM_R(2.065354934656013);
-    const pam_real w193 = w171 * w192;
-    const pam_real w194 = w165 * w193;
-    const pam_real w196 = gains->derived[74] * w121;
-    const pam_real w198 = w196 + gains->derived[75];
-    const pam_real w199 = w198 * w121;
-    const pam_real w201 = w199 + prm->muscle_volume_coeffs[1];
-    const pam_real w203 = w201 * gains->derived[76];
-    const pam_real w204 = w203 * w79;
-    const pam_real w205 = w204 * w138;
-    const pam_real w207 = prm->muscle_volume_coeffs[3] * w121;
-    const pam_real w209 = w207 + prm->muscle_volume_coeffs[2];
-    const pam_real w210 = w209 * w121;
-    const pam_real w211 = w210 + prm->muscle_volume_coeffs[1];
-    const pam_real w212 = w211 * w121;
-    const pam_real w214 = w212 + prm->muscle_volume_coeffs[0];
-    const pam_real w216 = w214 * gains->derived[77];
-    const pam_real w217 = w216 * w118;
-    const pam_real w219 = gains->derived[78] * w121;
-    const pam_real w221 = w219 + gains->derived[79];
-    const pam_real w222 = w221 * w121;
-    const pam_real w224 = w222 + gains->derived[80];
-    const pam_real w225 = w224 * w121;
-    const pam_real w227 = w225 + gains->derived[81];
-    const pam_real w228 = w227 * w121;
-    const pam_real w229 = w228 + prm->muscle_area_coeffs[1];
-    const pam_real w230 = w229 / w136;
-    const pam_real w231 = w230 * w79;
-    const pam_real w232 = w217 * w231;
-    const pam_real w233 = w232 / w136;
-    const pam_real w234 = w205 - w233;
-    const pam_real w235 = w216 / w136;
-    const pam_real w236 = prm->load_mass_kg * w231;
-    const pam_real w237 = prm->load_viscous_friction_Ns_per_m - w236;
-    const pam_real w238 = w235 * w237;
-    const pam_real w239 = w204 * w141;
-    const pam_real w240 = w238 + w239;
-    const pam_real w241 = w240 * ref->zddot_m_per_s2;
-    const pam_real w242 = w234 + w241;
-    const pam_real w243 = w194 - w242;
-    const pam_real w244 = w216 * w141;
-    const pam_real w245 = w243 / w244;
-    const bool w246 = w245 <= ref->zdddot_m_per_s3;
-    const pam_real w249 = w164 * gains->derived[83];
-    const pam_real w250 = PAM_R(1.0) - w249;
-    const pam_real w251 = PAM_FMAX(w250, PAM_R(0.0));
-    const pam_real w252 = PAM_FMIN(w251, PAM_R(0.47171821228282584));
-    const pam_real w253 = PAM_SQRT(w252);
-    const pam_real w254 = (-PAM_R(0.0046603349901047884)) * w252;
-    const pam_real w255 = w254 + PAM_R(0.001727695602601893);
-    const pam_real w256 = PAM_R(2.1199096705650082) * w252;
-    const pam_real w257 = w255 * w256;
-    const pam_real w258 = w257 + (-PAM_R(0.006687360389974725));
-    const pam_real w259 = w258 * w256;
-    const pam_real w260 = w259 + (-PAM_R(0.014184088365516523));
-    const pam_real w261 = w260 * w256;
-    const pam_real w262 = w261 + (-PAM_R(0.06610367965365402));
-    const pam_real w263 = w262 * w256;
-    const pam_real w264 = w263 + (-PAM_R(0.5219180095086458));
-    const pam_real w265 = w264 * w256;
-    const pam_real w266 = w265 + PAM_R(2.065354934656013);
-    const pam_real w267 = w253 * w266;
-    const pam_real w268 = gains->derived[82] * w267;
-    const pam_real w269 = w268 - w242;
-    const pam_real w270 = w269 / w244;
-    const bool w271 = ref->zdddot_m_per_s3 <= w270;
-    const bool w272 = PAM_AND(w246, w271);
-    const bool w273 = PAM_AND(w151, w272);
-    const bool w274 = PAM_AND(w71, w273);
-    const pam_real w275 = w79 * w79;
-    const bool w276 = w79 < PAM_R(0.0);
-    pam_real w304 = PAM_R(0.0);
-    pam_real w281 = w148;
-    pam_real w287 = w270;
-    pam_real w313 = ref->zddot_m_per_s2;
-    if (!w276) {
-        const pam_real w279 = -w143;
-        const pam_real w285 = -w245;
-        w304 = prm->controller_z_max_m - w121;
-        const pam_real w311 = -ref->zddot_m_per_s2;
-        w281 = w279;
-        w287 = w285;
-        w313 = w311;
+    const pam_real w154 = gains->derived[73] * w121;
+    const pam_real w156 = w154 + gains->derived[74];
+    const pam_real w157 = w156 * w121;
+    const pam_real w159 = w157 + prm->muscle_volume_coeffs[1];
+    const pam_real w161 = w159 * gains->derived[75];
+    const pam_real w162 = w161 * w79;
+    const pam_real w163 = w162 * w138;
+    const pam_real w165 = prm->muscle_volume_coeffs[3] * w121;
+    const pam_real w167 = w165 + prm->muscle_volume_coeffs[2];
+    const pam_real w168 = w167 * w121;
+    const pam_real w169 = w168 + prm->muscle_volume_coeffs[1];
+    const pam_real w170 = w169 * w121;
+    const pam_real w172 = w170 + prm->muscle_volume_coeffs[0];
+    const pam_real w174 = w172 * gains->derived[76];
+    const pam_real w175 = w174 * w118;
+    const pam_real w177 = gains->derived[77] * w121;
+    const pam_real w179 = w177 + gains->derived[78];
+    const pam_real w180 = w179 * w121;
+    const pam_real w182 = w180 + gains->derived[79];
+    const pam_real w183 = w182 * w121;
+    const pam_real w185 = w183 + gains->derived[80];
+    const pam_real w186 = w185 * w121;
+    const pam_real w187 = w186 + prm->muscle_area_coeffs[1];
+    const pam_real w188 = w187 / w136;
+    const pam_real w189 = w188 * w79;
+    const pam_real w190 = w175 * w189;
+    const pam_real w191 = w190 / w136;
+    const pam_real w192 = w163 - w191;
+    const pam_real w193 = w174 / w136;
+    const pam_real w194 = prm->load_mass_kg * w189;
+    const pam_real w195 = prm->load_viscous_friction_Ns_per_m - w194;
+    const pam_real w196 = w193 * w195;
+    const pam_real w197 = w162 * w141;
+    const pam_real w198 = w196 + w197;
+    const pam_real w199 = w198 * ref->zddot_m_per_s2;
+    const pam_real w200 = w192 + w199;
+    const pam_real w201 = valve_flow[1] - w200;
+    const pam_real w202 = w174 * w141;
+    const pam_real w203 = w201 / w202;
+    const bool w204 = w203 <= ref->zdddot_m_per_s3;
+    const pam_real w206 = valve_flow[0] - w200;
+    const pam_real w207 = w206 / w202;
+    const bool w208 = ref->zdddot_m_per_s3 <= w207;
+    const bool w209 = PAM_AND(w204, w208);
+    const bool w210 = PAM_AND(w151, w209);
+    const bool w211 = PAM_AND(w71, w210);
+    const pam_real w212 = w79 * w79;
+    const bool w213 = w79 < PAM_R(0.0);
+    pam_real w241 = PAM_R(0.0);
+    pam_real w218 = w148;
+    pam_real w224 = w207;
+    pam_real w250 = ref->zddot_m_per_s2;
+    if (!w213) {
+        const pam_real w216 = -w143;
+        const pam_real w222 = -w203;
+        w241 = prm->controller_z_max_m - w121;
+        const pam_real w248 = -ref->zddot_m_per_s2;
+        w218 = w216;
+        w224 = w222;
+        w250 = w248;
     }
-    const pam_real w283 = PAM_FMAX(w281, PAM_R(0.001));
-    const pam_real w288 = PAM_FMAX(w287, PAM_R(0.001));
-    const pam_real w289 = PAM_FABS(w79);
-    const pam_real w291 = PAM_FMAX(w289, PAM_R(0.005));
-    const pam_real w292 = w288 * w291;
-    const pam_real w293 = PAM_SQRT(w292);
-    const pam_real w294 = PAM_FMIN(w283, w293);
-    const pam_real w295 = w294 * w294;
-    const pam_real w296 = w288 + w288;
-    const pam_real w297 = w295 / w296;
-    const pam_real w298 = w297 + w297;
-    const pam_real w299 = w298 * w289;
-    const pam_real w300 = w275 + w299;
-    const pam_real w301 = w294 + w294;
-    const pam_real w302 = w121 - prm->controller_z_min_m;
-    const pam_real w306 = PAM_SELECT(w276, w302, w304);
-    const pam_real w307 = PAM_FMAX(w306, PAM_R(0.0));
-    const pam_real w308 = w301 * w307;
-    const bool w309 = w300 <= w308;
-    const pam_real w314 = w313 + w313;
-    const pam_real w315 = w314 * w307;
-    const bool w316 = w275 <= w315;
-    const bool w317 = PAM_OR(w309, w316);
-    const bool w318 = PAM_AND(w274, w317);
-    const pam_real w332 = ref->z_m - w331;
-    const pam_real w335 = w334 + ref->zdot_m_per_s;
-    const pam_real w336 = gains->derived[84] * w335;
-    const pam_real w337 = w332 - w336;
-    const pam_real w338 = PAM_FABS(w337);
-    const pam_real w340 = gains->derived[70] / w136;
-    const pam_real w341 = prm->gas_ambient_pressure_Pa + w340;
-    const pam_real w342 = w203 * w341;
-    const pam_real w343 = w216 * gains->derived[70];
-    const pam_real w344 = w343 * w230;
-    const pam_real w345 = w344 / w136;
-    const pam_real w346 = w342 - w345;
-    const pam_real w348 = PAM_FMAX(w346, PAM_R(1e-09));
-    const pam_real w349 = w268 / w348;
-    const pam_real w350 = w194 / w348;
-    const pam_real w351 = -w350;
-    const pam_real w352 = PAM_FMAX(w349, w351);
-    const pam_real w353 = prm->controller_sample_period_s * w352;
-    const bool w354 = w338 <= w353;
-    const bool w355 = PAM_AND(w318, w354);
-    const pam_real w356 = ref->zdot_m_per_s - w334;
-    const pam_real w358 = w357 + ref->zddot_m_per_s2;
-    const pam_real w359 = gains->derived[84] * w358;
-    const pam_real w360 = w356 - w359;
-    const pam_real w361 = PAM_FABS(w360);
-    const pam_real w362 = w148 - w143;
-    const pam_real w363 = gains->derived[84] * w362;
-    const bool w364 = w361 <= w363;
-    const bool w365 = PAM_AND(w355, w364);
-    const pam_real w366 = ref->zddot_m_per_s2 - w357;
-    const pam_real w367 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
-    const pam_real w368 = w366 - w367;
-    const pam_real w369 = PAM_FABS(w368);
-    const pam_real w370 = w270 - w245;
-    const pam_real w371 = gains->derived[84] * w370;
-    const bool w372 = w369 <= w371;
-    const bool w373 = PAM_AND(w365, w372);
-    const bool w374 = !w373;
-    const bool w375 = PAM_OR(w374, w373);
-    const bool w376 = PAM_AND(w374, w375);
-    const bool w377 = PAM_AND((w34 != PAM_R(0.0)), w376);
-    const unsigned int w827 = w377 ? 32768u : 0u;
-    const unsigned int w830 = w829 | w827;
-    *status = (pam_real)w830;
-    const bool w386 = ref->zdot_m_per_s == PAM_R(0.0);
-    const bool w387 = PAM_AND(w20, w386);
-    const bool w388 = ref->zddot_m_per_s2 == PAM_R(0.0);
-    const bool w389 = PAM_AND(w387, w388);
-    const bool w390 = ref->zdddot_m_per_s3 == PAM_R(0.0);
-    const bool w391 = PAM_AND(w389, w390);
-    const bool w392 = w34 == PAM_R(0.0);
-    const bool w393 = PAM_OR(w391, w392);
-    pam_real w798 = PAM_R(0.0);
-    if (!w273) {
-        const pam_real w797 = w398 - gains->derived[90];
-        w798 = PAM_FMAX(w797, PAM_R(0.0));
-    }
-    const pam_real w400 = PAM_SELECT(w393, PAM_R(1.0), w398);
-    const pam_real w403 = PAM_R(1.0) - w400;
-    const pam_real w409 = PAM_SELECT((w34 != PAM_R(0.0)), w121, w331);
-    const pam_real w410 = w400 * w409;
-    const pam_real w413 = w403 * w412;
-    const pam_real w414 = w410 + w413;
-    const pam_real w415 = w414 - w331;
-    const pam_real w556 = PAM_FABS(w415);
-    pam_real w818 = PAM_R(0.0);
-    pam_real w825 = PAM_R(0.0);
-    if (w273) {
-        const bool w800 = PAM_R(0.005) < w556;
-        pam_real w802 = PAM_R(0.0);
-        if (w800) {
-            const pam_real w801 = w398 - prm->controller_sample_period_s;
-            w802 = PAM_FMAX(w801, PAM_R(0.0));
-        }
-        const pam_real w808 = PAM_SELECT(w71, w66, PAM_R(0.5));
-        pam_real w816 = PAM_R(0.0);
-        if (!w800) {
-            const bool w809 = gains->derived[91] <= w808;
-            const pam_real w811 = w398 + gains->derived[92];
-            const pam_real w812 = PAM_FMIN(w811, PAM_R(1.0));
-            w816 = PAM_SELECT(w809, w812, w398);
-        }
-        w818 = PAM_SELECT(w800, w802, w816);
-        const pam_real w823 = w808 + prm->controller_sample_period_s;
-        const pam_real w824 = PAM_FMIN(w823, PAM_R(0.5));
-        w825 = w824;
-    }
-    state_next->fit_time_s = w825;
-    const pam_real w820 = PAM_SELECT(w273, w818, w798);
-    const pam_real w822 = PAM_SELECT(w373, PAM_R(1.0), w820);
-    state_next->gov_blend = w822;
-    const pam_real w643 = w409 - w412;
-    const pam_real w644 = PAM_R(9.0) * w643;
-    const pam_real w646 = PAM_R(6.0) * w56;
-    const pam_real w647 = PAM_SELECT(w71, w646, PAM_R(0.0));
-    const pam_real w648 = w644 - w647;
+    const pam_real w220 = PAM_FMAX(w218, PAM_R(0.001));
+    const pam_real w225 = PAM_FMAX(w224, PAM_R(0.001));
+    const pam_real w226 = PAM_FABS(w79);
+    const pam_real w228 = PAM_FMAX(w226, PAM_R(0.005));
+    const pam_real w229 = w225 * w228;
+    const pam_real w230 = PAM_SQRT(w229);
+    const pam_real w231 = PAM_FMIN(w220, w230);
+    const pam_real w232 = w231 * w231;
+    const pam_real w233 = w225 + w225;
+    const pam_real w234 = w232 / w233;
+    const pam_real w235 = w234 + w234;
+    const pam_real w236 = w235 * w226;
+    const pam_real w237 = w212 + w236;
+    const pam_real w238 = w231 + w231;
+    const pam_real w239 = w121 - prm->controller_z_min_m;
+    const pam_real w243 = PAM_SELECT(w213, w239, w241);
+    const pam_real w244 = PAM_FMAX(w243, PAM_R(0.0));
+    const pam_real w245 = w238 * w244;
+    const bool w246 = w237 <= w245;
+    const pam_real w251 = w250 + w250;
+    const pam_real w252 = w251 * w244;
+    const bool w253 = w212 <= w252;
+    const bool w254 = PAM_OR(w246, w253);
+    const bool w255 = PAM_AND(w211, w254);
+    const pam_real w269 = ref->z_m - w268;
+    const pam_real w272 = w271 + ref->zdot_m_per_s;
+    const pam_real w273 = gains->derived[81] * w272;
+    const pam_real w274 = w269 - w273;
+    const pam_real w275 = PAM_FABS(w274);
+    const pam_real w277 = gains->derived[70] / w136;
+    const pam_real w278 = prm->gas_ambient_pressure_Pa + w277;
+    const pam_real w279 = w161 * w278;
+    const pam_real w280 = w174 * gains->derived[70];
+    const pam_real w281 = w280 * w188;
+    const pam_real w282 = w281 / w136;
+    const pam_real w283 = w279 - w282;
+    const pam_real w285 = PAM_FMAX(w283, PAM_R(1e-09));
+    const pam_real w286 = valve_flow[0] / w285;
+    const pam_real w287 = valve_flow[1] / w285;
+    const pam_real w288 = -w287;
+    const pam_real w289 = PAM_FMAX(w286, w288);
+    const pam_real w290 = prm->controller_sample_period_s * w289;
+    const bool w291 = w275 <= w290;
+    const bool w292 = PAM_AND(w255, w291);
+    const pam_real w293 = ref->zdot_m_per_s - w271;
+    const pam_real w295 = w294 + ref->zddot_m_per_s2;
+    const pam_real w296 = gains->derived[81] * w295;
+    const pam_real w297 = w293 - w296;
+    const pam_real w298 = PAM_FABS(w297);
+    const pam_real w299 = w148 - w143;
+    const pam_real w300 = gains->derived[81] * w299;
+    const bool w301 = w298 <= w300;
+    const bool w302 = PAM_AND(w292, w301);
+    const pam_real w303 = ref->zddot_m_per_s2 - w294;
+    const pam_real w304 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
+    const pam_real w305 = w303 - w304;
+    const pam_real w306 = PAM_FABS(w305);
+    const pam_real w307 = w207 - w203;
+    const pam_real w308 = gains->derived[81] * w307;
+    const bool w309 = w306 <= w308;
+    const bool w310 = PAM_AND(w302, w309);
+    const bool w311 = !w310;
+    const bool w312 = PAM_OR(w311, w310);
+    const bool w313 = PAM_AND(w311, w312);
+    const bool w314 = PAM_AND((w34 != PAM_R(0.0)), w313);
+    const unsigned int w764 = w314 ? 32768u : 0u;
+    const unsigned int w767 = w766 | w764;
+    *status = (pam_real)w767;
+    const bool w323 = ref->zdot_m_per_s == PAM_R(0.0);
+    const bool w324 = PAM_AND(w20, w323);
+    const bool w325 = ref->zddot_m_per_s2 == PAM_R(0.0);
+    const bool w326 = PAM_AND(w324, w325);
+    const bool w327 = ref->zdddot_m_per_s3 == PAM_R(0.0);
+    const bool w328 = PAM_AND(w326, w327);
+    const bool w329 = w34 == PAM_R(0.0);
+    const bool w330 = PAM_OR(w328, w329);
     pam_real w735 = PAM_R(0.0);
-    pam_real w739 = PAM_R(0.0);
-    pam_real w750 = PAM_R(0.0);
-    pam_real w759 = PAM_R(0.0);
-    pam_real w769 = ref->z_m;
-    pam_real w772 = ref->zdot_m_per_s;
-    pam_real w775 = ref->zddot_m_per_s2;
-    if (w376) {
-        const pam_real w378 = prm->controller_sample_period_s * w41;
-        const pam_real w379 = PAM_SELECT(w71, w378, PAM_R(0.0));
-        const pam_real w380 = w331 + w379;
-        const pam_real w382 = gains->derived[85] * w46;
-        const pam_real w383 = PAM_SELECT(w71, w382, PAM_R(0.0));
-        const pam_real w384 = w380 + w383;
-        const pam_real w401 = w400 * ref->zdot_m_per_s;
-        const pam_real w402 = PAM_SELECT(w20, w401, PAM_R(0.0));
-        const pam_real w404 = w403 * w56;
-        const pam_real w405 = PAM_SELECT(w71, w404, PAM_R(0.0));
-        const pam_real w406 = w402 + w405;
-        const bool w416 = PAM_R(0.0) < w415;
-        pam_real w421 = PAM_R(0.0);
-        if (!w416) {
-            const bool w419 = w415 < PAM_R(0.0);
-            w421 = PAM_SELECT(w419, (-PAM_R(1.0)), PAM_R(0.0));
+    if (!w210) {
+        const pam_real w734 = w335 - gains->derived[87];
+        w735 = PAM_FMAX(w734, PAM_R(0.0));
+    }
+    const pam_real w337 = PAM_SELECT(w330, PAM_R(1.0), w335);
+    const pam_real w340 = PAM_R(1.0) - w337;
+    const pam_real w346 = PAM_SELECT((w34 != PAM_R(0.0)), w121, w268);
+    const pam_real w347 = w337 * w346;
+    const pam_real w350 = w340 * w349;
+    const pam_real w351 = w347 + w350;
+    const pam_real w352 = w351 - w268;
+    const pam_real w493 = PAM_FABS(w352);
+    pam_real w755 = PAM_R(0.0);
+    pam_real w762 = PAM_R(0.0);
+    if (w210) {
+        const bool w737 = PAM_R(0.005) < w493;
+        pam_real w739 = PAM_R(0.0);
+        if (w737) {
+            const pam_real w738 = w335 - prm->controller_sample_period_s;
+            w739 = PAM_FMAX(w738, PAM_R(0.0));
         }
-        const pam_real w423 = PAM_SELECT(w416, PAM_R(1.0), w421);
-        const pam_real w424 = w41 * gains->derived[72];
-        const pam_real w425 = PAM_SELECT(w71, w424, PAM_R(0.0));
-        const pam_real w426 = PAM_FMAX(w425, (-PAM_R(9.0)));
-        const pam_real w427 = PAM_FMIN(w426, PAM_R(9.0));
-        const pam_real w428 = w427 * w427;
-        const pam_real w429 = PAM_R(1.3354484740268902e-08) * w428;
-        const pam_real w430 = w429 + PAM_R(2.0608964714819832e-05);
-        const pam_real w431 = w430 * w428;
-        const pam_real w432 = w431 + PAM_R(0.003495581660621626);
-        const pam_real w433 = w432 * w428;
-        const pam_real w434 = w433 + PAM_R(0.13381020475075295);
-        const pam_real w435 = w434 * w428;
-        const pam_real w436 = w435 + PAM_R(0.9999999794450839);
-        const pam_real w437 = w427 * w436;
-        const pam_real w438 = PAM_R(7.776488449781627e-07) * w428;
-        const pam_real w439 = w438 + PAM_R(0.00032856237201159657);
-        const pam_real w440 = w439 * w428;
-        const pam_real w441 = w440 + PAM_R(0.025876958452556015);
-        const pam_real w442 = w441 * w428;
-        const pam_real w443 = w442 + PAM_R(0.46714336075339835);
-        const pam_real w444 = w443 * w428;
-        const pam_real w445 = w444 + PAM_R(1.0);
-        const pam_real w446 = w437 / w445;
-        const pam_real w447 = prm->load_coulomb_friction_N * w446;
-        const pam_real w448 = gains->derived[70] + w447;
-        const pam_real w449 = prm->load_viscous_friction_Ns_per_m * w41;
-        const pam_real w450 = PAM_SELECT(w71, w449, PAM_R(0.0));
-        const pam_real w451 = w448 + w450;
-        const pam_real w452 = PAM_FMAX(w331, prm->controller_z_min_m);
-        const pam_real w453 = PAM_FMIN(w452, prm->controller_z_max_m);
-        const pam_real w454 = prm->muscle_area_coeffs[5] * w453;
-        const pam_real w455 = w454 + prm->muscle_area_coeffs[4];
-        const pam_real w456 = w455 * w453;
-        const pam_real w457 = w456 + prm->muscle_area_coeffs[3];
-        const pam_real w458 = w457 * w453;
-        const pam_real w459 = w458 + prm->muscle_area_coeffs[2];
-        const pam_real w460 = w459 * w453;
-        const pam_real w461 = w460 + prm->muscle_area_coeffs[1];
-        const pam_real w462 = w461 * w453;
-        const pam_real w463 = w462 + prm->muscle_area_coeffs[0];
-        const pam_real w464 = w451 / w463;
-        const pam_real w465 = prm->gas_ambient_pressure_Pa + w464;
-        const pam_real w466 = prm->controller_pressure_max_Pa - w465;
-        const pam_real w467 = prm->load_mass_kg / w463;
-        const pam_real w468 = w466 / w467;
-        const pam_real w469 = PAM_FMAX(w468, PAM_R(0.0));
-        const pam_real w470 = prm->controller_pressure_min_Pa - w465;
-        const pam_real w471 = w470 / w467;
-        const pam_real w472 = PAM_FMIN(w471, PAM_R(0.0));
-        const pam_real w474 = w469 - w472;
-        const pam_real w475 = PAM_FMAX(w474, PAM_R(0.001));
-        const pam_real w476 = PAM_R(0.25) * w475;
-        const pam_real w477 = w472 + w476;
-        const pam_real w478 = PAM_FMAX(PAM_R(0.0), w477);
-        const pam_real w479 = w469 - w476;
-        const pam_real w480 = PAM_FMIN(w478, w479);
-        const pam_real w481 = w469 - w480;
-        const pam_real w482 = w480 - w472;
-        const pam_real w483 = PAM_FMIN(w481, w482);
-        const pam_real w484 = PAM_R(0.5) * w483;
-        const pam_real w486 = PAM_R(0.8) * w268;
-        const pam_real w487 = gains->derived[74] * w453;
-        const pam_real w488 = w487 + gains->derived[75];
-        const pam_real w489 = w488 * w453;
-        const pam_real w490 = w489 + prm->muscle_volume_coeffs[1];
-        const pam_real w491 = w490 * gains->derived[76];
-        const pam_real w492 = w491 * w41;
-        const pam_real w493 = w492 * w465;
-        const pam_real w494 = PAM_SELECT(w71, w493, PAM_R(0.0));
-        const pam_real w495 = prm->muscle_volume_coeffs[3] * w453;
-        const pam_real w496 = w495 + prm->muscle_volume_coeffs[2];
-        const pam_real w497 = w496 * w453;
-        const pam_real w498 = w497 + prm->muscle_volume_coeffs[1];
-        const pam_real w499 = w498 * w453;
-        const pam_real w500 = w499 + prm->muscle_volume_coeffs[0];
-        const pam_real w501 = w500 * gains->derived[77];
-        const pam_real w502 = w501 * w451;
-        const pam_real w503 = gains->derived[78] * w453;
-        const pam_real w504 = w503 + gains->derived[79];
-        const pam_real w505 = w504 * w453;
-        const pam_real w506 = w505 + gains->derived[80];
-        const pam_real w507 = w506 * w453;
-        const pam_real w508 = w507 + gains->derived[81];
-        const pam_real w509 = w508 * w453;
-        const pam_real w510 = w509 + prm->muscle_area_coeffs[1];
-        const pam_real w511 = w510 / w463;
-        const pam_real w512 = w511 * w41;
-        const pam_real w513 = w502 * w512;
-        const pam_real w514 = w513 / w463;
-        const pam_real w515 = PAM_SELECT(w71, w514, PAM_R(0.0));
-        const pam_real w516 = w494 - w515;
-        const pam_real w517 = w501 / w463;
-        const pam_real w518 = prm->load_mass_kg * w512;
-        const pam_real w519 = PAM_SELECT(w71, w518, PAM_R(0.0));
-        const pam_real w520 = prm->load_viscous_friction_Ns_per_m - w519;
-        const pam_real w521 = w517 * w520;
-        const pam_real w522 = w492 * w467;
-        const pam_real w523 = PAM_SELECT(w71, w522, PAM_R(0.0));
-        const pam_real w524 = w521 + w523;
-        const pam_real w525 = w524 * w46;
-        const pam_real w526 = PAM_SELECT(w71, w525, PAM_R(0.0));
-        const pam_real w527 = w516 + w526;
-        const pam_real w528 = w486 - w527;
-        const pam_real w529 = w501 * w467;
-        const pam_real w530 = w528 / w529;
-        const pam_real w532 = (-PAM_R(0.8)) * w194;
-        const pam_real w533 = w532 + w527;
-        const pam_real w534 = w533 / w529;
-        const pam_real w535 = w530 + w534;
-        const pam_real w536 = PAM_FMAX(w535, PAM_R(0.001));
-        const pam_real w537 = PAM_R(0.25) * w536;
-        const pam_real w538 = w537 - w534;
-        const pam_real w539 = PAM_FMAX(PAM_R(0.0), w538);
-        const pam_real w540 = w530 - w537;
-        const pam_real w541 = PAM_FMIN(w539, w540);
-        const pam_real w542 = w530 - w541;
-        const pam_real w543 = w541 + w534;
-        const pam_real w544 = PAM_FMIN(w542, w543);
-        const pam_real w545 = PAM_R(0.5) * w544;
-        const pam_real w546 = w334 - w406;
-        const pam_real w547 = PAM_FABS(w546);
-        const pam_real w548 = PAM_FMAX(w547, PAM_R(0.005));
-        const pam_real w549 = w545 * w548;
-        const pam_real w550 = PAM_SQRT(w549);
-        const pam_real w551 = PAM_FMIN(w484, w550);
-        const pam_real w552 = w551 * w551;
-        const pam_real w553 = w552 / w544;
-        const pam_real w554 = w553 * w553;
-        const pam_real w555 = w551 + w551;
-        const pam_real w557 = w555 * w556;
-        const pam_real w558 = w554 + w557;
-        const pam_real w559 = PAM_SQRT(w558);
-        const pam_real w560 = w559 - w553;
-        const pam_real w561 = w423 * w560;
-        const pam_real w562 = w406 + w561;
-        const pam_real w563 = gains->derived[70] / w463;
-        const pam_real w564 = prm->gas_ambient_pressure_Pa + w563;
-        const pam_real w565 = w491 * w564;
-        const pam_real w566 = w501 * gains->derived[70];
-        const pam_real w567 = w566 * w511;
-        const pam_real w568 = w567 / w463;
-        const pam_real w569 = w565 - w568;
-        const pam_real w570 = PAM_FMAX(w569, PAM_R(1e-09));
-        const pam_real w571 = w532 / w570;
-        const pam_real w572 = -w571;
-        const pam_real w574 = PAM_FMIN(w572, (-PAM_R(0.0001)));
-        const pam_real w576 = w406 - PAM_R(0.1);
-        const pam_real w577 = PAM_FMIN(w574, w576);
-        const pam_real w578 = PAM_FMAX(w562, w577);
-        const pam_real w579 = w486 / w570;
-        const pam_real w581 = PAM_FMAX(w579, PAM_R(0.0001));
-        const pam_real w582 = w406 + PAM_R(0.1);
-        const pam_real w583 = PAM_FMAX(w581, w582);
-        const pam_real w584 = PAM_FMIN(w578, w583);
-        const bool w585 = w584 == w562;
-        const pam_real w587 = PAM_R(0.75) * w483;
-        const pam_real w588 = PAM_R(0.75) * w544;
-        const pam_real w589 = PAM_FABS(w334);
-        const pam_real w590 = PAM_FMAX(w589, PAM_R(0.005));
-        const pam_real w591 = w588 * w590;
-        const pam_real w592 = PAM_SQRT(w591);
-        const pam_real w593 = PAM_FMIN(w587, w592);
-        const pam_real w594 = w593 * w593;
-        const pam_real w596 = PAM_R(1.5) * w544;
-        const pam_real w597 = w594 / w596;
-        const pam_real w598 = w597 * w597;
-        const pam_real w599 = w593 + w593;
-        const pam_real w600 = w331 - prm->controller_z_min_m;
-        const pam_real w601 = PAM_FMAX(w600, PAM_R(0.0));
-        const pam_real w602 = w599 * w601;
-        const pam_real w603 = w598 + w602;
-        const pam_real w604 = PAM_SQRT(w603);
-        const pam_real w605 = w597 - w604;
-        const bool w606 = w584 < w605;
-        pam_real w619 = PAM_R(0.0);
-        pam_real w657 = PAM_R(0.0);
-        if (!w606) {
-            const pam_real w609 = prm->controller_z_max_m - w331;
-            const pam_real w610 = PAM_FMAX(w609, PAM_R(0.0));
-            const pam_real w611 = w599 * w610;
-            const pam_real w612 = w598 + w611;
-            const pam_real w613 = PAM_SQRT(w612);
-            const pam_real w614 = w613 - w597;
-            const bool w615 = w614 < w584;
-            w619 = PAM_SELECT(w615, w614, w584);
-            const pam_real w636 = w593 / w613;
-            const pam_real w637 = w636 * w41;
-            const pam_real w638 = -w637;
-            const pam_real w639 = PAM_SELECT(w71, w638, PAM_R(0.0));
-            const pam_real w641 = w400 * ref->zddot_m_per_s2;
-            const pam_real w642 = PAM_SELECT(w20, w641, PAM_R(0.0));
-            const pam_real w649 = w403 * w648;
-            const pam_real w650 = w642 + w649;
-            const pam_real w651 = w551 / w559;
-            const pam_real w652 = w406 - w334;
-            const pam_real w653 = w651 * w652;
-            const pam_real w654 = w650 + w653;
-            const pam_real w655 = PAM_SELECT(w585, w654, PAM_R(0.0));
-            w657 = PAM_SELECT(w615, w639, w655);
+        const pam_real w745 = PAM_SELECT(w71, w66, PAM_R(0.5));
+        pam_real w753 = PAM_R(0.0);
+        if (!w737) {
+            const bool w746 = gains->derived[88] <= w745;
+            const pam_real w748 = w335 + gains->derived[89];
+            const pam_real w749 = PAM_FMIN(w748, PAM_R(1.0));
+            w753 = PAM_SELECT(w746, w749, w335);
         }
-        pam_real w634 = PAM_R(0.0);
-        if (w606) {
-            const pam_real w631 = w593 / w604;
-            const pam_real w632 = w631 * w41;
-            const pam_real w633 = -w632;
-            w634 = PAM_SELECT(w71, w633, PAM_R(0.0));
+        w755 = PAM_SELECT(w737, w739, w753);
+        const pam_real w760 = w745 + prm->controller_sample_period_s;
+        const pam_real w761 = PAM_FMIN(w760, PAM_R(0.5));
+        w762 = w761;
+    }
+    state_next->fit_time_s = w762;
+    const pam_real w757 = PAM_SELECT(w210, w755, w735);
+    const pam_real w759 = PAM_SELECT(w310, PAM_R(1.0), w757);
+    state_next->gov_blend = w759;
+    const pam_real w580 = w346 - w349;
+    const pam_real w581 = PAM_R(9.0) * w580;
+    const pam_real w583 = PAM_R(6.0) * w56;
+    const pam_real w584 = PAM_SELECT(w71, w583, PAM_R(0.0));
+    const pam_real w585 = w581 - w584;
+    pam_real w672 = PAM_R(0.0);
+    pam_real w676 = PAM_R(0.0);
+    pam_real w687 = PAM_R(0.0);
+    pam_real w696 = PAM_R(0.0);
+    pam_real w706 = ref->z_m;
+    pam_real w709 = ref->zdot_m_per_s;
+    pam_real w712 = ref->zddot_m_per_s2;
+    if (w313) {
+        const pam_real w315 = prm->controller_sample_period_s * w41;
+        const pam_real w316 = PAM_SELECT(w71, w315, PAM_R(0.0));
+        const pam_real w317 = w268 + w316;
+        const pam_real w319 = gains->derived[82] * w46;
+        const pam_real w320 = PAM_SELECT(w71, w319, PAM_R(0.0));
+        const pam_real w321 = w317 + w320;
+        const pam_real w338 = w337 * ref->zdot_m_per_s;
+        const pam_real w339 = PAM_SELECT(w20, w338, PAM_R(0.0));
+        const pam_real w341 = w340 * w56;
+        const pam_real w342 = PAM_SELECT(w71, w341, PAM_R(0.0));
+        const pam_real w343 = w339 + w342;
+        const bool w353 = PAM_R(0.0) < w352;
+        pam_real w358 = PAM_R(0.0);
+        if (!w353) {
+            const bool w356 = w352 < PAM_R(0.0);
+            w358 = PAM_SELECT(w356, (-PAM_R(1.0)), PAM_R(0.0));
         }
-        const pam_real w621 = PAM_SELECT(w606, w605, w619);
-        const bool w622 = w621 == w562;
-        const bool w623 = PAM_AND(w585, w622);
-        const bool w624 = w556 <= PAM_R(0.001);
-        const bool w625 = PAM_AND(w623, w624);
+        const pam_real w360 = PAM_SELECT(w353, PAM_R(1.0), w358);
+        const pam_real w361 = w41 * gains->derived[72];
+        const pam_real w362 = PAM_SELECT(w71, w361, PAM_R(0.0));
+        const pam_real w363 = PAM_FMAX(w362, (-PAM_R(9.0)));
+        const pam_real w364 = PAM_FMIN(w363, PAM_R(9.0));
+        const pam_real w365 = w364 * w364;
+        const pam_real w366 = PAM_R(1.3354484740268902e-08) * w365;
+        const pam_real w367 = w366 + PAM_R(2.0608964714819832e-05);
+        const pam_real w368 = w367 * w365;
+        const pam_real w369 = w368 + PAM_R(0.003495581660621626);
+        const pam_real w370 = w369 * w365;
+        const pam_real w371 = w370 + PAM_R(0.13381020475075295);
+        const pam_real w372 = w371 * w365;
+        const pam_real w373 = w372 + PAM_R(0.9999999794450839);
+        const pam_real w374 = w364 * w373;
+        const pam_real w375 = PAM_R(7.776488449781627e-07) * w365;
+        const pam_real w376 = w375 + PAM_R(0.00032856237201159657);
+        const pam_real w377 = w376 * w365;
+        const pam_real w378 = w377 + PAM_R(0.025876958452556015);
+        const pam_real w379 = w378 * w365;
+        const pam_real w380 = w379 + PAM_R(0.46714336075339835);
+        const pam_real w381 = w380 * w365;
+        const pam_real w382 = w381 + PAM_R(1.0);
+        const pam_real w383 = w374 / w382;
+        const pam_real w384 = prm->load_coulomb_friction_N * w383;
+        const pam_real w385 = gains->derived[70] + w384;
+        const pam_real w386 = prm->load_viscous_friction_Ns_per_m * w41;
+        const pam_real w387 = PAM_SELECT(w71, w386, PAM_R(0.0));
+        const pam_real w388 = w385 + w387;
+        const pam_real w389 = PAM_FMAX(w268, prm->controller_z_min_m);
+        const pam_real w390 = PAM_FMIN(w389, prm->controller_z_max_m);
+        const pam_real w391 = prm->muscle_area_coeffs[5] * w390;
+        const pam_real w392 = w391 + prm->muscle_area_coeffs[4];
+        const pam_real w393 = w392 * w390;
+        const pam_real w394 = w393 + prm->muscle_area_coeffs[3];
+        const pam_real w395 = w394 * w390;
+        const pam_real w396 = w395 + prm->muscle_area_coeffs[2];
+        const pam_real w397 = w396 * w390;
+        const pam_real w398 = w397 + prm->muscle_area_coeffs[1];
+        const pam_real w399 = w398 * w390;
+        const pam_real w400 = w399 + prm->muscle_area_coeffs[0];
+        const pam_real w401 = w388 / w400;
+        const pam_real w402 = prm->gas_ambient_pressure_Pa + w401;
+        const pam_real w403 = prm->controller_pressure_max_Pa - w402;
+        const pam_real w404 = prm->load_mass_kg / w400;
+        const pam_real w405 = w403 / w404;
+        const pam_real w406 = PAM_FMAX(w405, PAM_R(0.0));
+        const pam_real w407 = prm->controller_pressure_min_Pa - w402;
+        const pam_real w408 = w407 / w404;
+        const pam_real w409 = PAM_FMIN(w408, PAM_R(0.0));
+        const pam_real w411 = w406 - w409;
+        const pam_real w412 = PAM_FMAX(w411, PAM_R(0.001));
+        const pam_real w413 = PAM_R(0.25) * w412;
+        const pam_real w414 = w409 + w413;
+        const pam_real w415 = PAM_FMAX(PAM_R(0.0), w414);
+        const pam_real w416 = w406 - w413;
+        const pam_real w417 = PAM_FMIN(w415, w416);
+        const pam_real w418 = w406 - w417;
+        const pam_real w419 = w417 - w409;
+        const pam_real w420 = PAM_FMIN(w418, w419);
+        const pam_real w421 = PAM_R(0.5) * w420;
+        const pam_real w423 = PAM_R(0.8) * valve_flow[0];
+        const pam_real w424 = gains->derived[73] * w390;
+        const pam_real w425 = w424 + gains->derived[74];
+        const pam_real w426 = w425 * w390;
+        const pam_real w427 = w426 + prm->muscle_volume_coeffs[1];
+        const pam_real w428 = w427 * gains->derived[75];
+        const pam_real w429 = w428 * w41;
+        const pam_real w430 = w429 * w402;
+        const pam_real w431 = PAM_SELECT(w71, w430, PAM_R(0.0));
+        const pam_real w432 = prm->muscle_volume_coeffs[3] * w390;
+        const pam_real w433 = w432 + prm->muscle_volume_coeffs[2];
+        const pam_real w434 = w433 * w390;
+        const pam_real w435 = w434 + prm->muscle_volume_coeffs[1];
+        const pam_real w436 = w435 * w390;
+        const pam_real w437 = w436 + prm->muscle_volume_coeffs[0];
+        const pam_real w438 = w437 * gains->derived[76];
+        const pam_real w439 = w438 * w388;
+        const pam_real w440 = gains->derived[77] * w390;
+        const pam_real w441 = w440 + gains->derived[78];
+        const pam_real w442 = w441 * w390;
+        const pam_real w443 = w442 + gains->derived[79];
+        const pam_real w444 = w443 * w390;
+        const pam_real w445 = w444 + gains->derived[80];
+        const pam_real w446 = w445 * w390;
+        const pam_real w447 = w446 + prm->muscle_area_coeffs[1];
+        const pam_real w448 = w447 / w400;
+        const pam_real w449 = w448 * w41;
+        const pam_real w450 = w439 * w449;
+        const pam_real w451 = w450 / w400;
+        const pam_real w452 = PAM_SELECT(w71, w451, PAM_R(0.0));
+        const pam_real w453 = w431 - w452;
+        const pam_real w454 = w438 / w400;
+        const pam_real w455 = prm->load_mass_kg * w449;
+        const pam_real w456 = PAM_SELECT(w71, w455, PAM_R(0.0));
+        const pam_real w457 = prm->load_viscous_friction_Ns_per_m - w456;
+        const pam_real w458 = w454 * w457;
+        const pam_real w459 = w429 * w404;
+        const pam_real w460 = PAM_SELECT(w71, w459, PAM_R(0.0));
+        const pam_real w461 = w458 + w460;
+        const pam_real w462 = w461 * w46;
+        const pam_real w463 = PAM_SELECT(w71, w462, PAM_R(0.0));
+        const pam_real w464 = w453 + w463;
+        const pam_real w465 = w423 - w464;
+        const pam_real w466 = w438 * w404;
+        const pam_real w467 = w465 / w466;
+        const pam_real w469 = (-PAM_R(0.8)) * valve_flow[1];
+        const pam_real w470 = w469 + w464;
+        const pam_real w471 = w470 / w466;
+        const pam_real w472 = w467 + w471;
+        const pam_real w473 = PAM_FMAX(w472, PAM_R(0.001));
+        const pam_real w474 = PAM_R(0.25) * w473;
+        const pam_real w475 = w474 - w471;
+        const pam_real w476 = PAM_FMAX(PAM_R(0.0), w475);
+        const pam_real w477 = w467 - w474;
+        const pam_real w478 = PAM_FMIN(w476, w477);
+        const pam_real w479 = w467 - w478;
+        const pam_real w480 = w478 + w471;
+        const pam_real w481 = PAM_FMIN(w479, w480);
+        const pam_real w482 = PAM_R(0.5) * w481;
+        const pam_real w483 = w271 - w343;
+        const pam_real w484 = PAM_FABS(w483);
+        const pam_real w485 = PAM_FMAX(w484, PAM_R(0.005));
+        const pam_real w486 = w482 * w485;
+        const pam_real w487 = PAM_SQRT(w486);
+        const pam_real w488 = PAM_FMIN(w421, w487);
+        const pam_real w489 = w488 * w488;
+        const pam_real w490 = w489 / w481;
+        const pam_real w491 = w490 * w490;
+        const pam_real w492 = w488 + w488;
+        const pam_real w494 = w492 * w493;
+        const pam_real w495 = w491 + w494;
+        const pam_real w496 = PAM_SQRT(w495);
+        const pam_real w497 = w496 - w490;
+        const pam_real w498 = w360 * w497;
+        const pam_real w499 = w343 + w498;
+        const pam_real w500 = gains->derived[70] / w400;
+        const pam_real w501 = prm->gas_ambient_pressure_Pa + w500;
+        const pam_real w502 = w428 * w501;
+        const pam_real w503 = w438 * gains->derived[70];
+        const pam_real w504 = w503 * w448;
+        const pam_real w505 = w504 / w400;
+        const pam_real w506 = w502 - w505;
+        const pam_real w507 = PAM_FMAX(w506, PAM_R(1e-09));
+        const pam_real w508 = w469 / w507;
+        const pam_real w509 = -w508;
+        const pam_real w511 = PAM_FMIN(w509, (-PAM_R(0.0001)));
+        const pam_real w513 = w343 - PAM_R(0.1);
+        const pam_real w514 = PAM_FMIN(w511, w513);
+        const pam_real w515 = PAM_FMAX(w499, w514);
+        const pam_real w516 = w423 / w507;
+        const pam_real w518 = PAM_FMAX(w516, PAM_R(0.0001));
+        const pam_real w519 = w343 + PAM_R(0.1);
+        const pam_real w520 = PAM_FMAX(w518, w519);
+        const pam_real w521 = PAM_FMIN(w515, w520);
+        const bool w522 = w521 == w499;
+        const pam_real w524 = PAM_R(0.75) * w420;
+        const pam_real w525 = PAM_R(0.75) * w481;
+        const pam_real w526 = PAM_FABS(w271);
+        const pam_real w527 = PAM_FMAX(w526, PAM_R(0.005));
+        const pam_real w528 = w525 * w527;
+        const pam_real w529 = PAM_SQRT(w528);
+        const pam_real w530 = PAM_FMIN(w524, w529);
+        const pam_real w531 = w530 * w530;
+        const pam_real w533 = PAM_R(1.5) * w481;
+        const pam_real w534 = w531 / w533;
+        const pam_real w535 = w534 * w534;
+        const pam_real w536 = w530 + w530;
+        const pam_real w537 = w268 - prm->controller_z_min_m;
+        const pam_real w538 = PAM_FMAX(w537, PAM_R(0.0));
+        const pam_real w539 = w536 * w538;
+        const pam_real w540 = w535 + w539;
+        const pam_real w541 = PAM_SQRT(w540);
+        const pam_real w542 = w534 - w541;
+        const bool w543 = w521 < w542;
+        pam_real w556 = PAM_R(0.0);
+        pam_real w594 = PAM_R(0.0);
+        if (!w543) {
+            const pam_real w546 = prm->controller_z_max_m - w268;
+            const pam_real w547 = PAM_FMAX(w546, PAM_R(0.0));
+            const pam_real w548 = w536 * w547;
+            const pam_real w549 = w535 + w548;
+            const pam_real w550 = PAM_SQRT(w549);
+            const pam_real w551 = w550 - w534;
+            const bool w552 = w551 < w521;
+            w556 = PAM_SELECT(w552, w551, w521);
+            const pam_real w573 = w530 / w550;
+            const pam_real w574 = w573 * w41;
+            const pam_real w575 = -w574;
+            const pam_real w576 = PAM_SELECT(w71, w575, PAM_R(0.0));
+            const pam_real w578 = w337 * ref->zddot_m_per_s2;
+            const pam_real w579 = PAM_SELECT(w20, w578, PAM_R(0.0));
+            const pam_real w586 = w340 * w585;
+            const pam_real w587 = w579 + w586;
+            const pam_real w588 = w488 / w496;
+            const pam_real w589 = w343 - w271;
+            const pam_real w590 = w588 * w589;
+            const pam_real w591 = w587 + w590;
+            const pam_real w592 = PAM_SELECT(w522, w591, PAM_R(0.0));
+            w594 = PAM_SELECT(w552, w576, w592);
+        }
+        pam_real w571 = PAM_R(0.0);
+        if (w543) {
+            const pam_real w568 = w530 / w541;
+            const pam_real w569 = w568 * w41;
+            const pam_real w570 = -w569;
+            w571 = PAM_SELECT(w71, w570, PAM_R(0.0));
+        }
+        const pam_real w558 = PAM_SELECT(w543, w542, w556);
+        const bool w559 = w558 == w499;
+        const bool w560 = PAM_AND(w522, w559);
+        const bool w561 = w493 <= PAM_R(0.001);
+        const bool w562 = PAM_AND(w560, w561);
+        pam_real w564 = PAM_R(0.0);
+        if (w562) {
+            const pam_real w563 = w337 * ref->zdddot_m_per_s3;
+            w564 = PAM_SELECT(w20, w563, PAM_R(0.0));
+        }
+        const pam_real w565 = PAM_SELECT(w562, w564, PAM_R(0.0));
+        const pam_real w566 = PAM_FMAX(w565, w475);
+        const pam_real w567 = PAM_FMIN(w566, w477);
+        const pam_real w596 = PAM_SELECT(w543, w571, w594);
+        const pam_real w597 = PAM_FMAX(w596, w409);
+        const pam_real w598 = PAM_FMIN(w597, w406);
+        const pam_real w599 = w294 - w598;
+        const pam_real w600 = w467 - w567;
+        const pam_real w601 = w567 + w471;
+        const pam_real w602 = PAM_FMIN(w600, w601);
+        const pam_real w603 = prm->controller_sample_period_s * w602;
+        const pam_real w604 = w599 / w603;
+        const pam_real w605 = w271 - w558;
+        const pam_real w607 = w605 * gains->derived[84];
+        const pam_real w608 = PAM_R(0.5) * w599;
+        const pam_real w609 = w607 + w608;
+        const pam_real w610 = w609 / w603;
+        const pam_real w612 = PAM_FABS(w610);
+        const pam_real w613 = PAM_R(8.0) * w612;
+        const pam_real w614 = PAM_R(1.0) + w613;
+        const pam_real w615 = PAM_SQRT(w614);
+        const pam_real w616 = PAM_R(1.0) + w615;
+        const pam_real w617 = PAM_R(0.5) * w616;
+        const pam_real w618 = (w617 < PAM_R(16777216.0)) ? (pam_real)(int)w617 : PAM_FLOOR(w617);
+        const pam_real w619 = w610 / w618;
+        const pam_real w620 = w604 + w619;
+        const pam_real w621 = w618 - PAM_R(1.0);
+        const pam_real w622 = PAM_R(0.5) * w621;
+        const bool w623 = PAM_R(0.0) < w610;
         pam_real w627 = PAM_R(0.0);
-        if (w625) {
-            const pam_real w626 = w400 * ref->zdddot_m_per_s3;
-            w627 = PAM_SELECT(w20, w626, PAM_R(0.0));
+        if (!w623) {
+            const bool w626 = w610 < PAM_R(0.0);
+            w627 = PAM_SELECT(w626, (-PAM_R(1.0)), PAM_R(0.0));
         }
-        const pam_real w628 = PAM_SELECT(w625, w627, PAM_R(0.0));
-        const pam_real w629 = PAM_FMAX(w628, w538);
-        const pam_real w630 = PAM_FMIN(w629, w540);
-        const pam_real w659 = PAM_SELECT(w606, w634, w657);
-        const pam_real w660 = PAM_FMAX(w659, w472);
-        const pam_real w661 = PAM_FMIN(w660, w469);
-        const pam_real w662 = w357 - w661;
-        const pam_real w663 = w530 - w630;
-        const pam_real w664 = w630 + w534;
-        const pam_real w665 = PAM_FMIN(w663, w664);
-        const pam_real w666 = prm->controller_sample_period_s * w665;
-        const pam_real w667 = w662 / w666;
-        const pam_real w668 = w334 - w621;
-        const pam_real w670 = w668 * gains->derived[87];
-        const pam_real w671 = PAM_R(0.5) * w662;
-        const pam_real w672 = w670 + w671;
-        const pam_real w673 = w672 / w666;
-        const pam_real w675 = PAM_FABS(w673);
-        const pam_real w676 = PAM_R(8.0) * w675;
-        const pam_real w677 = PAM_R(1.0) + w676;
-        const pam_real w678 = PAM_SQRT(w677);
-        const pam_real w679 = PAM_R(1.0) + w678;
-        const pam_real w680 = PAM_R(0.5) * w679;
-        const pam_real w681 = (w680 < PAM_R(16777216.0)) ? (pam_real)(int)w680 : PAM_FLOOR(w680);
-        const pam_real w682 = w673 / w681;
-        const pam_real w683 = w667 + w682;
-        const pam_real w684 = w681 - PAM_R(1.0);
-        const pam_real w685 = PAM_R(0.5) * w684;
-        const bool w686 = PAM_R(0.0) < w673;
-        pam_real w690 = PAM_R(0.0);
-        if (!w686) {
-            const bool w689 = w673 < PAM_R(0.0);
-            w690 = PAM_SELECT(w689, (-PAM_R(1.0)), PAM_R(0.0));
+        const pam_real w629 = PAM_SELECT(w623, PAM_R(1.0), w627);
+        const pam_real w630 = w622 * w629;
+        const pam_real w631 = w620 + w630;
+        const bool w632 = PAM_R(0.0) < w631;
+        pam_real w636 = PAM_R(0.0);
+        if (!w632) {
+            const bool w635 = w631 < PAM_R(0.0);
+            w636 = PAM_SELECT(w635, (-PAM_R(1.0)), PAM_R(0.0));
         }
-        const pam_real w692 = PAM_SELECT(w686, PAM_R(1.0), w690);
-        const pam_real w693 = w685 * w692;
-        const pam_real w694 = w683 + w693;
-        const bool w695 = PAM_R(0.0) < w694;
-        pam_real w699 = PAM_R(0.0);
-        if (!w695) {
-            const bool w698 = w694 < PAM_R(0.0);
-            w699 = PAM_SELECT(w698, (-PAM_R(1.0)), PAM_R(0.0));
+        const pam_real w638 = PAM_SELECT(w632, PAM_R(1.0), w636);
+        const bool w639 = PAM_R(1.0) <= w631;
+        pam_real w648 = PAM_R(0.0);
+        if (!w639) {
+            const bool w642 = w631 <= (-PAM_R(1.0));
+            const pam_real w645 = PAM_FABS(w631);
+            const pam_real w646 = w602 * w645;
+            w648 = PAM_SELECT(w642, w600, w646);
         }
-        const pam_real w701 = PAM_SELECT(w695, PAM_R(1.0), w699);
-        const bool w702 = PAM_R(1.0) <= w694;
-        pam_real w711 = PAM_R(0.0);
-        if (!w702) {
-            const bool w705 = w694 <= (-PAM_R(1.0));
-            const pam_real w708 = PAM_FABS(w694);
-            const pam_real w709 = w665 * w708;
-            w711 = PAM_SELECT(w705, w663, w709);
+        const pam_real w650 = PAM_SELECT(w639, w601, w648);
+        const pam_real w651 = w638 * w650;
+        const pam_real w652 = w599 * w638;
+        const pam_real w653 = w652 + w492;
+        const pam_real w654 = w653 - w603;
+        const bool w655 = PAM_R(0.0) < w654;
+        pam_real w659 = PAM_R(0.0);
+        if (!w655) {
+            const bool w658 = w654 < PAM_R(0.0);
+            w659 = PAM_SELECT(w658, (-PAM_R(1.0)), PAM_R(0.0));
         }
-        const pam_real w713 = PAM_SELECT(w702, w664, w711);
-        const pam_real w714 = w701 * w713;
-        const pam_real w715 = w662 * w701;
-        const pam_real w716 = w715 + w555;
-        const pam_real w717 = w716 - w666;
-        const bool w718 = PAM_R(0.0) < w717;
-        pam_real w722 = PAM_R(0.0);
-        if (!w718) {
-            const bool w721 = w717 < PAM_R(0.0);
-            w722 = PAM_SELECT(w721, (-PAM_R(1.0)), PAM_R(0.0));
-        }
-        const pam_real w724 = PAM_SELECT(w718, PAM_R(1.0), w722);
-        const pam_real w725 = PAM_R(1.0) + w724;
-        const pam_real w726 = PAM_R(0.5) * w725;
-        const pam_real w727 = w714 * w726;
-        const pam_real w728 = w630 - w727;
-        const pam_real w729 = -w534;
-        const pam_real w730 = PAM_FMAX(w728, w729);
-        const pam_real w731 = PAM_FMIN(w730, w530);
-        const pam_real w733 = PAM_FMAX(w731, gains->derived[88]);
-        w735 = PAM_FMIN(w733, gains->plaus[2]);
-        const pam_real w736 = gains->derived[86] * w735;
-        const pam_real w737 = w384 + w736;
-        const pam_real w738 = PAM_FMAX(w737, prm->controller_z_min_m);
-        w739 = PAM_FMIN(w738, prm->controller_z_max_m);
-        const pam_real w744 = prm->controller_sample_period_s * w46;
-        const pam_real w745 = w41 + w744;
-        const pam_real w746 = PAM_SELECT(w71, w745, PAM_R(0.0));
-        const pam_real w747 = gains->derived[85] * w735;
-        const pam_real w748 = w746 + w747;
-        const pam_real w749 = PAM_FMAX(w748, gains->derived[71]);
-        w750 = PAM_FMIN(w749, gains->plaus[1]);
-        const pam_real w754 = prm->controller_sample_period_s * w735;
-        const pam_real w755 = w357 + w754;
-        const pam_real w757 = PAM_FMAX(w755, gains->derived[89]);
-        w759 = PAM_FMIN(w757, gains->plaus[0]);
-        w769 = w739;
-        w772 = w750;
-        w775 = w759;
+        const pam_real w661 = PAM_SELECT(w655, PAM_R(1.0), w659);
+        const pam_real w662 = PAM_R(1.0) + w661;
+        const pam_real w663 = PAM_R(0.5) * w662;
+        const pam_real w664 = w651 * w663;
+        const pam_real w665 = w567 - w664;
+        const pam_real w666 = -w471;
+        const pam_real w667 = PAM_FMAX(w665, w666);
+        const pam_real w668 = PAM_FMIN(w667, w467);
+        const pam_real w670 = PAM_FMAX(w668, gains->derived[85]);
+        w672 = PAM_FMIN(w670, gains->plaus[2]);
+        const pam_real w673 = gains->derived[83] * w672;
+        const pam_real w674 = w321 + w673;
+        const pam_real w675 = PAM_FMAX(w674, prm->controller_z_min_m);
+        w676 = PAM_FMIN(w675, prm->controller_z_max_m);
+        const pam_real w681 = prm->controller_sample_period_s * w46;
+        const pam_real w682 = w41 + w681;
+        const pam_real w683 = PAM_SELECT(w71, w682, PAM_R(0.0));
+        const pam_real w684 = gains->derived[82] * w672;
+        const pam_real w685 = w683 + w684;
+        const pam_real w686 = PAM_FMAX(w685, gains->derived[71]);
+        w687 = PAM_FMIN(w686, gains->plaus[1]);
+        const pam_real w691 = prm->controller_sample_period_s * w672;
+        const pam_real w692 = w294 + w691;
+        const pam_real w694 = PAM_FMAX(w692, gains->derived[86]);
+        w696 = PAM_FMIN(w694, gains->plaus[0]);
+        w706 = w676;
+        w709 = w687;
+        w712 = w696;
     }
-    state_next->z_gov_m = w769;
-    state_next->zdot_gov_m_per_s = w772;
-    state_next->zddot_gov_m_per_s2 = w775;
-    const pam_real w753 = PAM_SELECT(w377, w750, ref->zdot_m_per_s);
-    ref_gov->zdot_m_per_s = w753;
-    const pam_real w762 = PAM_SELECT(w377, w759, ref->zddot_m_per_s2);
-    ref_gov->zddot_m_per_s2 = w762;
-    const pam_real w765 = PAM_SELECT(w377, w735, ref->zdddot_m_per_s3);
-    ref_gov->zdddot_m_per_s3 = w765;
-    const pam_real w743 = PAM_SELECT(w377, w739, ref->z_m);
-    ref_gov->z_m = w743;
-    const bool w776 = PAM_OR(w373, w391);
-    const bool w777 = PAM_OR(w776, w392);
-    pam_real w791 = PAM_R(0.0);
-    pam_real w786 = w409;
-    if (!w777) {
-        const pam_real w780 = prm->controller_sample_period_s * w56;
-        const pam_real w781 = PAM_SELECT(w71, w780, PAM_R(0.0));
-        const pam_real w782 = w412 + w781;
-        const pam_real w783 = gains->derived[85] * w648;
-        const pam_real w784 = w782 + w783;
-        const pam_real w789 = PAM_SELECT(w71, w56, PAM_R(0.0));
-        const pam_real w790 = prm->controller_sample_period_s * w648;
-        w791 = w789 + w790;
-        w786 = w784;
+    state_next->z_gov_m = w706;
+    state_next->zdot_gov_m_per_s = w709;
+    state_next->zddot_gov_m_per_s2 = w712;
+    const pam_real w690 = PAM_SELECT(w314, w687, ref->zdot_m_per_s);
+    ref_gov->zdot_m_per_s = w690;
+    const pam_real w699 = PAM_SELECT(w314, w696, ref->zddot_m_per_s2);
+    ref_gov->zddot_m_per_s2 = w699;
+    const pam_real w702 = PAM_SELECT(w314, w672, ref->zdddot_m_per_s3);
+    ref_gov->zdddot_m_per_s3 = w702;
+    const pam_real w680 = PAM_SELECT(w314, w676, ref->z_m);
+    ref_gov->z_m = w680;
+    const bool w713 = PAM_OR(w310, w328);
+    const bool w714 = PAM_OR(w713, w329);
+    pam_real w728 = PAM_R(0.0);
+    pam_real w723 = w346;
+    if (!w714) {
+        const pam_real w717 = prm->controller_sample_period_s * w56;
+        const pam_real w718 = PAM_SELECT(w71, w717, PAM_R(0.0));
+        const pam_real w719 = w349 + w718;
+        const pam_real w720 = gains->derived[82] * w585;
+        const pam_real w721 = w719 + w720;
+        const pam_real w726 = PAM_SELECT(w71, w56, PAM_R(0.0));
+        const pam_real w727 = prm->controller_sample_period_s * w585;
+        w728 = w726 + w727;
+        w723 = w721;
     }
-    state_next->z_lowpass_m = w786;
-    const pam_real w793 = PAM_SELECT(w777, w787, w791);
-    state_next->zdot_lowpass_m_per_s = w793;
+    state_next->z_lowpass_m = w723;
+    const pam_real w730 = PAM_SELECT(w714, w724, w728);
+    state_next->zdot_lowpass_m_per_s = w730;
 }
 
 /**
@@ -1559,6 +1585,9 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
  * @param[in] ref pam_ref_t: reference of this sample: z_d [m] and its derivatives up to jerk
  *     (planner)
+ * @param[in] valve_flow [PAM_N_VALVE_FLOW]: the valve's full inflow (>= 0) and outflow (<= 0) at
+ *     the measured pressure (pam_kernel_valve_flow of this sample's measurement): inflow_kg_per_s,
+ *     outflow_kg_per_s: the flow limits while the pressure reading is accepted
  * @param[out] coords [PAM_N_COORDS]: coordinates of the inverse valve table: p_row, p_frac, s_col,
  *     s_frac (row and column index, fractions in [0, 1])
  * @param[out] state_next pam_state_t: state of the next sample (may be state)
@@ -1567,10 +1596,11 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (776 operations).
+ * Generated from model.controller_step.sample_step (778 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
+                            const pam_real valve_flow[PAM_N_VALVE_FLOW],
                             pam_real coords[PAM_N_COORDS], pam_state_t *state_next,
                             pam_output_t *out, pam_real *status, pam_real *direct,
                             pam_real *u_direct)
@@ -1697,8 +1727,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w153 = w149;
         w159 = PAM_R(0.0);
     }
-    const bool w1074 = w142 == PAM_R(0.0);
-    const bool w1075 = PAM_AND(stopping, w1074);
+    const bool w1082 = w142 == PAM_R(0.0);
+    const bool w1083 = PAM_AND(stopping, w1082);
     const pam_real w116 = PAM_FABS(meas->z_m);
     const bool z_finite = w116 <= PAM_R(1e+30);
     const bool w132 = !stopping;
@@ -1716,7 +1746,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool ref_ok = PAM_AND(w157, w162);
     /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
     const bool w165 = !ref_ok;
-    const unsigned int w1039 = w165 ? 16u : 0u;
+    const unsigned int w1047 = w165 ? 16u : 0u;
     const pam_real w168 = meas->p_Pa - prm->sensors_pressure_offset_Pa;
     const pam_real w169 = PAM_FABS(w168);
     const bool w170 = w169 <= PAM_R(1e+30);
@@ -1898,8 +1928,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w603 = w600;
     }
     state_next->u_cmd_V = w468;
-    const pam_real w989 = PAM_SELECT(z_finite, meas->z_m, w353);
-    state_next->z_meas_prev_m = w989;
+    const pam_real w997 = PAM_SELECT(z_finite, meas->z_m, w353);
+    state_next->z_meas_prev_m = w997;
     /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
     const pam_real w323 = PAM_SELECT(ref_ok, w135, w321);
     const pam_real w324 = meas->z_m - w323;
@@ -1935,16 +1965,16 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w379 = w378;
     }
     state_next->z_frozen_n = w379;
-    const unsigned int w1066 = z_frozen ? 2048u : 0u;
-    const unsigned int w1035 = w1039 | w1066;
+    const unsigned int w1074 = z_frozen ? 2048u : 0u;
+    const unsigned int w1043 = w1047 | w1074;
     const bool w374 = w373 != PAM_R(0.0);
     const bool w375 = PAM_AND((gains->derived[27] != PAM_R(0.0)), w374);
     const bool w380 = gains->derived[28] <= w379;
     const bool z_fault = PAM_OR(w375, w380);
-    const pam_real w1007 = PAM_SELECT(z_fault, PAM_R(1.0), PAM_R(0.0));
-    state_next->z_fault = w1007;
-    const unsigned int w1063 = z_fault ? 1024u : 0u;
-    const unsigned int w1038 = w1035 | w1063;
+    const pam_real w1015 = PAM_SELECT(z_fault, PAM_R(1.0), PAM_R(0.0));
+    state_next->z_fault = w1015;
+    const unsigned int w1071 = z_fault ? 1024u : 0u;
+    const unsigned int w1046 = w1043 | w1071;
     const pam_real w382 = meas->z_m - gains->derived[6];
     const pam_real w383 = PAM_FABS(w382);
     const bool w384 = w383 <= gains->derived[3];
@@ -1968,12 +1998,12 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w409 = gains->derived[2] <= w408;
     const bool w410 = PAM_AND(w401, w409);
     const bool w425 = !w410;
-    const bool w1041 = PAM_OR(w110, w410);
-    const unsigned int w1042 = w1041 ? 32u : 0u;
-    const bool w1045 = PAM_AND(w401, w425);
-    const unsigned int w1046 = w1045 ? 64u : 0u;
-    const unsigned int w1040 = w1038 | w1042;
-    const unsigned int w1043 = w1040 | w1046;
+    const bool w1049 = PAM_OR(w110, w410);
+    const unsigned int w1050 = w1049 ? 32u : 0u;
+    const bool w1053 = PAM_AND(w401, w425);
+    const unsigned int w1054 = w1053 ? 64u : 0u;
+    const unsigned int w1048 = w1046 | w1050;
+    const unsigned int w1051 = w1048 | w1054;
     const bool w411 = PAM_OR(z_ok, w410);
     pam_real z_used_m = meas->z_m;
     if (!w411) {
@@ -2001,36 +2031,36 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w440 = w436;
         w447 = w444;
     }
-    pam_real w968 = PAM_R(0.0);
+    pam_real w976 = PAM_R(0.0);
     if (!z_frozen) {
         const bool w438 = !w433;
-        pam_real w966 = PAM_R(0.0);
+        pam_real w974 = PAM_R(0.0);
         if (w438) {
             /* --- Outputs --- */
-            const pam_real w965 = gains->vel_gain[2] * w447;
-            w966 = PAM_SELECT(z_ok, w965, PAM_R(0.0));
+            const pam_real w973 = gains->vel_gain[2] * w447;
+            w974 = PAM_SELECT(z_ok, w973, PAM_R(0.0));
         }
-        const pam_real w960 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
-        const pam_real w961 = PAM_SELECT(w132, w960, PAM_R(0.0));
-        const pam_real w962 = PAM_SELECT(ref_ok, w961, PAM_R(0.0));
-        const pam_real w963 = w340 + w962;
-        const pam_real w967 = PAM_SELECT(w438, w966, PAM_R(0.0));
-        w968 = w963 + w967;
+        const pam_real w968 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
+        const pam_real w969 = PAM_SELECT(w132, w968, PAM_R(0.0));
+        const pam_real w970 = PAM_SELECT(ref_ok, w969, PAM_R(0.0));
+        const pam_real w971 = w340 + w970;
+        const pam_real w975 = PAM_SELECT(w438, w974, PAM_R(0.0));
+        w976 = w971 + w975;
     }
-    pam_real w945 = w324;
+    pam_real w953 = w324;
     if (!w433) {
-        const pam_real w941 = gains->vel_gain[0] * w447;
-        const pam_real w942 = PAM_SELECT(z_ok, w941, PAM_R(0.0));
-        const pam_real w943 = w348 + w942;
-        w945 = w943;
+        const pam_real w949 = gains->vel_gain[0] * w447;
+        const pam_real w950 = PAM_SELECT(z_ok, w949, PAM_R(0.0));
+        const pam_real w951 = w348 + w950;
+        w953 = w951;
     }
-    const pam_real w956 = PAM_SELECT(ref_ok, w153, PAM_R(0.0));
-    const pam_real w970 = PAM_SELECT(z_frozen, w956, w968);
-    const pam_real w972 = PAM_FMAX(w970, gains->derived[61]);
-    const pam_real w973 = PAM_FMIN(w972, gains->plaus[0]);
-    const pam_real w975 = PAM_SELECT(w410, w956, w973);
-    const pam_real w977 = PAM_SELECT(z_fault, w956, w975);
-    state_next->zddot_hat_m_per_s2 = w977;
+    const pam_real w964 = PAM_SELECT(ref_ok, w153, PAM_R(0.0));
+    const pam_real w978 = PAM_SELECT(z_frozen, w964, w976);
+    const pam_real w980 = PAM_FMAX(w978, gains->derived[61]);
+    const pam_real w981 = PAM_FMIN(w980, gains->plaus[0]);
+    const pam_real w983 = PAM_SELECT(w410, w964, w981);
+    const pam_real w985 = PAM_SELECT(z_fault, w964, w983);
+    state_next->zddot_hat_m_per_s2 = w985;
     /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
     const pam_real w448 = w440 * w447;
     const pam_real w449 = PAM_SELECT(z_ok, w448, PAM_R(0.0));
@@ -2043,9 +2073,9 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real zdot_hat_m_per_s = PAM_SELECT(z_fault, w421, w457);
     /* --- Pressure supervision: residual against the model (model.supervision) --- */
     const pam_real w472 = w471 - w468;
-    const pam_real w1015 = gains->derived[33] * w472;
-    const pam_real w1016 = w468 + w1015;
-    state_next->u_spool_V = w1016;
+    const pam_real w1023 = gains->derived[33] * w472;
+    const pam_real w1024 = w468 + w1023;
+    state_next->u_spool_V = w1024;
     const pam_real w473 = gains->derived[34] * w472;
     const pam_real w474 = w468 + w473;
     const pam_real w476 = w474 - prm->valve_zero_shift_V;
@@ -2071,14 +2101,14 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w504 = gains->derived[40] + w503;
     const bool w505 = PAM_AND(w170, w172);
     const bool w506 = PAM_AND(w505, w174);
-    const bool w1058 = !w506;
+    const bool w1066 = !w506;
     const pam_real w507 = w168 - p_pred_Pa;
     const pam_real w508 = PAM_FABS(w507);
     const pam_real w514 = w504 + w513;
     const bool w515 = w508 <= w514;
     const bool w516 = PAM_AND(w506, w515);
-    const bool w1049 = !w516;
-    const bool w1050 = PAM_AND(w506, w1049);
+    const bool w1057 = !w516;
+    const bool w1058 = PAM_AND(w506, w1057);
     const bool w518 = w517 < PAM_R(0.5);
     const bool w519 = PAM_AND(w516, w518);
     const pam_real w521 = w520 + w507;
@@ -2098,27 +2128,77 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w542 = PAM_AND(w540, w541);
     const bool w543 = !w542;
     pam_real w546 = PAM_R(0.0);
-    pam_real w990 = PAM_R(0.0);
     if (w543) {
         const pam_real w544 = w517 + PAM_R(1.0);
         const pam_real w545 = PAM_FMIN(w544, PAM_R(1000000.0));
         w546 = w545;
-        w990 = w513;
     }
     state_next->p_age = w546;
     const bool w547 = gains->derived[41] <= w546;
     const bool w548 = PAM_OR(w537, w547);
     const bool p_fault = PAM_OR(w499, w548);
-    const pam_real w1006 = PAM_SELECT(p_fault, PAM_R(1.0), PAM_R(0.0));
-    state_next->p_fault = w1006;
-    const bool w1059 = PAM_OR(p_fault, w1058);
-    const unsigned int w1060 = w1059 ? 512u : 0u;
-    const unsigned int w1047 = w1043 | w1060;
+    const pam_real w1014 = PAM_SELECT(p_fault, PAM_R(1.0), PAM_R(0.0));
+    state_next->p_fault = w1014;
+    const bool w1067 = PAM_OR(p_fault, w1066);
+    const unsigned int w1068 = w1067 ? 512u : 0u;
+    const unsigned int w1055 = w1051 | w1068;
     const pam_real p_used_Pa = PAM_SELECT(w542, w168, p_pred_Pa);
+    pam_real w663 = valve_flow[0];
+    pam_real w691 = valve_flow[1];
+    pam_real w998 = PAM_R(0.0);
+    if (!w542) {
+        /* --- State feedback and feed-forward, eq. (26)-(27), (34) --- */
+        const pam_real w630 = PAM_FMAX(p_used_Pa, prm->gas_ambient_pressure_Pa);
+        const pam_real w631 = PAM_FMIN(w630, prm->gas_supply_pressure_Pa);
+        const pam_real w633 = w631 * gains->derived[46];
+        const pam_real w634 = PAM_R(1.0) - w633;
+        const pam_real w635 = PAM_FMAX(w634, PAM_R(0.0));
+        const pam_real w637 = PAM_FMIN(w635, PAM_R(0.47171821228282584));
+        const pam_real w638 = PAM_SQRT(w637);
+        const pam_real w640 = (-PAM_R(0.0046603349901047884)) * w637;
+        const pam_real w642 = w640 + PAM_R(0.001727695602601893);
+        const pam_real w644 = PAM_R(2.1199096705650082) * w637;
+        const pam_real w645 = w642 * w644;
+        const pam_real w647 = w645 + (-PAM_R(0.006687360389974725));
+        const pam_real w648 = w647 * w644;
+        const pam_real w650 = w648 + (-PAM_R(0.014184088365516523));
+        const pam_real w651 = w650 * w644;
+        const pam_real w653 = w651 + (-PAM_R(0.06610367965365402));
+        const pam_real w654 = w653 * w644;
+        const pam_real w656 = w654 + (-PAM_R(0.5219180095086458));
+        const pam_real w657 = w656 * w644;
+        const pam_real w659 = w657 + PAM_R(2.065354934656013);
+        const pam_real w660 = w638 * w659;
+        const pam_real w661 = gains->derived[45] * w660;
+        const pam_real w669 = gains->derived[48] * w631;
+        const pam_real w670 = prm->gas_ambient_pressure_Pa / w631;
+        const pam_real w671 = PAM_R(1.0) - w670;
+        const pam_real w672 = PAM_FMAX(w671, PAM_R(0.0));
+        const pam_real w673 = PAM_FMIN(w672, PAM_R(0.47171821228282584));
+        const pam_real w674 = PAM_SQRT(w673);
+        const pam_real w675 = (-PAM_R(0.0046603349901047884)) * w673;
+        const pam_real w676 = w675 + PAM_R(0.001727695602601893);
+        const pam_real w677 = PAM_R(2.1199096705650082) * w673;
+        const pam_real w678 = w676 * w677;
+        const pam_real w679 = w678 + (-PAM_R(0.006687360389974725));
+        const pam_real w680 = w679 * w677;
+        const pam_real w681 = w680 + (-PAM_R(0.014184088365516523));
+        const pam_real w682 = w681 * w677;
+        const pam_real w683 = w682 + (-PAM_R(0.06610367965365402));
+        const pam_real w684 = w683 * w677;
+        const pam_real w685 = w684 + (-PAM_R(0.5219180095086458));
+        const pam_real w686 = w685 * w677;
+        const pam_real w687 = w686 + PAM_R(2.065354934656013);
+        const pam_real w688 = w674 * w687;
+        const pam_real w689 = w669 * w688;
+        w663 = w661;
+        w691 = w689;
+        w998 = w513;
+    }
     /* --- Checks: operating range of the values used, faults, supervision mode --- */
     const bool w553 = !z_finite;
-    const unsigned int w1034 = w553 ? 4u : 0u;
-    const unsigned int w1053 = w1047 | w1034;
+    const unsigned int w1042 = w553 ? 4u : 0u;
+    const unsigned int w1061 = w1055 | w1042;
     const bool w554 = !w384;
     const bool w555 = prm->controller_z_min_m <= z_used_m;
     const bool w556 = z_used_m <= prm->controller_z_max_m;
@@ -2127,8 +2207,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w560 = PAM_AND(w558, (gains->derived[42] != PAM_R(0.0)));
     const bool w561 = PAM_OR(w554, w560);
     const bool w562 = PAM_AND(z_finite, w561);
-    const unsigned int w1037 = w562 ? 8u : 0u;
-    const unsigned int w1056 = w1053 | w1037;
+    const unsigned int w1045 = w562 ? 8u : 0u;
+    const unsigned int w1064 = w1061 | w1045;
     const bool w563 = PAM_OR(w553, w562);
     const bool fault = PAM_OR(w563, w165);
     const bool w567 = PAM_R(2.5) < w566;
@@ -2147,10 +2227,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         sup_mode_next = w583;
     }
     state_next->sup_mode = sup_mode_next;
-    const bool w1069 = sup_mode_next != PAM_R(0.0);
-    const bool w1070 = PAM_OR(stopping, w1069);
-    const unsigned int w1071 = w1070 ? 4096u : 0u;
-    const unsigned int w1061 = w1056 | w1071;
+    const bool w1077 = sup_mode_next != PAM_R(0.0);
+    const bool w1078 = PAM_OR(stopping, w1077);
+    const unsigned int w1079 = w1078 ? 4096u : 0u;
+    const unsigned int w1069 = w1064 | w1079;
     const bool w586 = PAM_R(2.0) <= sup_mode_next;
     const bool w587 = PAM_AND(z_finite, w506);
     const bool w588 = !w587;
@@ -2159,8 +2239,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w591 = PAM_OR(fault, safe_hold);
     const bool w592 = !w591;
     const bool range_return = PAM_AND(w592, w558);
-    const unsigned int w1055 = range_return ? 256u : 0u;
-    const unsigned int w1064 = w1061 | w1055;
+    const unsigned int w1063 = range_return ? 256u : 0u;
+    const unsigned int w1072 = w1069 | w1063;
     /* --- Disturbance observer output, eq. (32) --- */
     const pam_real w598 = gains->H[0] * w457;
     const pam_real F_dis_hat_N = w597 + w598;
@@ -2183,367 +2263,324 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w623 = w621 * prm->gas_R_J_per_kgK;
     const pam_real w625 = w623 * prm->gas_T_K;
     const bool w626 = PAM_R(0.0) < w617;
-    const pam_real w628 = PAM_FMAX(p_used_Pa, prm->gas_ambient_pressure_Pa);
-    const pam_real w629 = PAM_FMIN(w628, prm->gas_supply_pressure_Pa);
-    const pam_real w631 = w629 * gains->derived[46];
-    const pam_real w632 = PAM_R(1.0) - w631;
-    const pam_real w633 = PAM_FMAX(w632, PAM_R(0.0));
-    const pam_real w635 = PAM_FMIN(w633, PAM_R(0.47171821228282584));
-    const pam_real w636 = PAM_SQRT(w635);
-    const pam_real w638 = (-PAM_R(0.0046603349901047884)) * w635;
-    const pam_real w640 = w638 + PAM_R(0.001727695602601893);
-    const pam_real w642 = PAM_R(2.1199096705650082) * w635;
-    const pam_real w643 = w640 * w642;
-    const pam_real w645 = w643 + (-PAM_R(0.006687360389974725));
-    const pam_real w646 = w645 * w642;
-    const pam_real w648 = w646 + (-PAM_R(0.014184088365516523));
-    const pam_real w649 = w648 * w642;
-    const pam_real w651 = w649 + (-PAM_R(0.06610367965365402));
-    const pam_real w652 = w651 * w642;
-    const pam_real w654 = w652 + (-PAM_R(0.5219180095086458));
-    const pam_real w655 = w654 * w642;
-    const pam_real w657 = w655 + PAM_R(2.065354934656013);
-    const pam_real w658 = w636 * w657;
-    const pam_real w659 = gains->derived[45] * w658;
-    const pam_real w663 = gains->derived[48] * w629;
-    const pam_real w664 = prm->gas_ambient_pressure_Pa / w629;
-    const pam_real w665 = PAM_R(1.0) - w664;
-    const pam_real w666 = PAM_FMAX(w665, PAM_R(0.0));
-    const pam_real w667 = PAM_FMIN(w666, PAM_R(0.47171821228282584));
-    const pam_real w668 = PAM_SQRT(w667);
-    const pam_real w669 = (-PAM_R(0.0046603349901047884)) * w667;
-    const pam_real w670 = w669 + PAM_R(0.001727695602601893);
-    const pam_real w671 = PAM_R(2.1199096705650082) * w667;
-    const pam_real w672 = w670 * w671;
-    const pam_real w673 = w672 + (-PAM_R(0.006687360389974725));
-    const pam_real w674 = w673 * w671;
-    const pam_real w675 = w674 + (-PAM_R(0.014184088365516523));
-    const pam_real w676 = w675 * w671;
-    const pam_real w677 = w676 + (-PAM_R(0.06610367965365402));
-    const pam_real w678 = w677 * w671;
-    const pam_real w679 = w678 + (-PAM_R(0.5219180095086458));
-    const pam_real w680 = w679 * w671;
-    const pam_real w681 = w680 + PAM_R(2.065354934656013);
-    const pam_real w682 = w668 * w681;
-    const pam_real w683 = w663 * w682;
-    const pam_real w684 = -w683;
-    const pam_real w686 = PAM_SELECT(w626, w659, w684);
-    const pam_real w687 = w625 * w686;
-    const pam_real w689 = prm->muscle_volume_coeffs[3] * z_used_m;
-    const pam_real w691 = w689 + prm->muscle_volume_coeffs[2];
-    const pam_real w692 = w691 * z_used_m;
-    const pam_real w694 = w692 + prm->muscle_volume_coeffs[1];
-    const pam_real w695 = w694 * z_used_m;
-    const pam_real V_m3 = w695 + prm->muscle_volume_coeffs[0];
-    const pam_real w698 = w687 / V_m3;
-    const pam_real w699 = PAM_R(0.5) * w698;
-    const pam_real w701 = w699 * gains->derived[49];
-    const pam_real w702 = gains->derived[44] * w701;
-    const pam_real w703 = -w702;
-    const pam_real w704 = PAM_FMAX(w618, w703);
-    const pam_real F_pos_N = PAM_FMIN(w704, w702);
-    const pam_real w707 = gains->V[0] * w135;
-    const pam_real w709 = gains->V[1] * w142;
-    const pam_real w710 = w707 + w709;
-    const pam_real w712 = gains->V[2] * w153;
-    const pam_real w713 = w710 + w712;
-    const pam_real w715 = gains->V[3] * ref->zdddot_m_per_s3;
-    const pam_real w716 = PAM_SELECT(w132, w715, PAM_R(0.0));
-    const pam_real F_ff_N = w713 + w716;
-    const pam_real w719 = gains->K[0] * F_m_hat_N;
-    const pam_real w720 = w719 + F_pos_N;
-    const pam_real w721 = gains->K[1] * w135;
-    const pam_real w722 = w720 + w721;
-    const pam_real w724 = gains->K[2] * zdot_hat_m_per_s;
-    const pam_real w725 = w722 + w724;
-    const pam_real w726 = F_ff_N - w725;
-    const pam_real F_md_N = w726 - F_dis_hat_N;
+    const pam_real w692 = -w691;
+    const pam_real w694 = PAM_SELECT(w626, w663, w692);
+    const pam_real w695 = w625 * w694;
+    const pam_real w697 = prm->muscle_volume_coeffs[3] * z_used_m;
+    const pam_real w699 = w697 + prm->muscle_volume_coeffs[2];
+    const pam_real w700 = w699 * z_used_m;
+    const pam_real w702 = w700 + prm->muscle_volume_coeffs[1];
+    const pam_real w703 = w702 * z_used_m;
+    const pam_real V_m3 = w703 + prm->muscle_volume_coeffs[0];
+    const pam_real w706 = w695 / V_m3;
+    const pam_real w707 = PAM_R(0.5) * w706;
+    const pam_real w709 = w707 * gains->derived[49];
+    const pam_real w710 = gains->derived[44] * w709;
+    const pam_real w711 = -w710;
+    const pam_real w712 = PAM_FMAX(w618, w711);
+    const pam_real F_pos_N = PAM_FMIN(w712, w710);
+    const pam_real w715 = gains->V[0] * w135;
+    const pam_real w717 = gains->V[1] * w142;
+    const pam_real w718 = w715 + w717;
+    const pam_real w720 = gains->V[2] * w153;
+    const pam_real w721 = w718 + w720;
+    const pam_real w723 = gains->V[3] * ref->zdddot_m_per_s3;
+    const pam_real w724 = PAM_SELECT(w132, w723, PAM_R(0.0));
+    const pam_real F_ff_N = w721 + w724;
+    const pam_real w727 = gains->K[0] * F_m_hat_N;
+    const pam_real w728 = w727 + F_pos_N;
+    const pam_real w729 = gains->K[1] * w135;
+    const pam_real w730 = w728 + w729;
+    const pam_real w732 = gains->K[2] * zdot_hat_m_per_s;
+    const pam_real w733 = w730 + w732;
+    const pam_real w734 = F_ff_N - w733;
+    const pam_real F_md_N = w734 - F_dis_hat_N;
     /* --- Compensation of weight and Coulomb friction: F_d = F_md + F_com --- */
-    const pam_real w728 = w142 * gains->derived[15];
-    const pam_real w729 = PAM_FMAX(w728, (-PAM_R(9.0)));
-    const pam_real w730 = PAM_FMIN(w729, PAM_R(9.0));
-    const pam_real w731 = w730 * w730;
-    const pam_real w732 = PAM_R(1.3354484740268902e-08) * w731;
-    const pam_real w733 = w732 + PAM_R(2.0608964714819832e-05);
-    const pam_real w734 = w733 * w731;
-    const pam_real w735 = w734 + PAM_R(0.003495581660621626);
-    const pam_real w736 = w735 * w731;
-    const pam_real w737 = w736 + PAM_R(0.13381020475075295);
-    const pam_real w738 = w737 * w731;
-    const pam_real w739 = w738 + PAM_R(0.9999999794450839);
-    const pam_real w740 = w730 * w739;
-    const pam_real w741 = PAM_R(7.776488449781627e-07) * w731;
-    const pam_real w742 = w741 + PAM_R(0.00032856237201159657);
-    const pam_real w743 = w742 * w731;
-    const pam_real w744 = w743 + PAM_R(0.025876958452556015);
-    const pam_real w745 = w744 * w731;
-    const pam_real w746 = w745 + PAM_R(0.46714336075339835);
-    const pam_real w747 = w746 * w731;
-    const pam_real w748 = w747 + PAM_R(1.0);
-    const pam_real w749 = w740 / w748;
-    const pam_real w750 = prm->load_coulomb_friction_N * w749;
-    const pam_real F_com_N = gains->derived[14] + w750;
+    const pam_real w736 = w142 * gains->derived[15];
+    const pam_real w737 = PAM_FMAX(w736, (-PAM_R(9.0)));
+    const pam_real w738 = PAM_FMIN(w737, PAM_R(9.0));
+    const pam_real w739 = w738 * w738;
+    const pam_real w740 = PAM_R(1.3354484740268902e-08) * w739;
+    const pam_real w741 = w740 + PAM_R(2.0608964714819832e-05);
+    const pam_real w742 = w741 * w739;
+    const pam_real w743 = w742 + PAM_R(0.003495581660621626);
+    const pam_real w744 = w743 * w739;
+    const pam_real w745 = w744 + PAM_R(0.13381020475075295);
+    const pam_real w746 = w745 * w739;
+    const pam_real w747 = w746 + PAM_R(0.9999999794450839);
+    const pam_real w748 = w738 * w747;
+    const pam_real w749 = PAM_R(7.776488449781627e-07) * w739;
+    const pam_real w750 = w749 + PAM_R(0.00032856237201159657);
+    const pam_real w751 = w750 * w739;
+    const pam_real w752 = w751 + PAM_R(0.025876958452556015);
+    const pam_real w753 = w752 * w739;
+    const pam_real w754 = w753 + PAM_R(0.46714336075339835);
+    const pam_real w755 = w754 * w739;
+    const pam_real w756 = w755 + PAM_R(1.0);
+    const pam_real w757 = w748 / w756;
+    const pam_real w758 = prm->load_coulomb_friction_N * w757;
+    const pam_real F_com_N = gains->derived[14] + w758;
     const pam_real F_d_N = F_md_N + F_com_N;
     /* --- Inverse force with pressure limits, eq. (21) --- */
-    const pam_real w753 = F_d_N / A_m2;
-    const pam_real w754 = w753 + prm->gas_ambient_pressure_Pa;
-    const bool w1027 = w754 < prm->controller_pressure_min_Pa;
-    const bool w1028 = prm->controller_pressure_max_Pa < w754;
-    const bool w1029 = PAM_OR(w1027, w1028);
-    const pam_real w756 = PAM_FMAX(w754, prm->controller_pressure_min_Pa);
-    const pam_real p_d_Pa = PAM_FMIN(w756, prm->controller_pressure_max_Pa);
+    const pam_real w761 = F_d_N / A_m2;
+    const pam_real w762 = w761 + prm->gas_ambient_pressure_Pa;
+    const bool w1035 = w762 < prm->controller_pressure_min_Pa;
+    const bool w1036 = prm->controller_pressure_max_Pa < w762;
+    const bool w1037 = PAM_OR(w1035, w1036);
+    const pam_real w764 = PAM_FMAX(w762, prm->controller_pressure_min_Pa);
+    const pam_real p_d_Pa = PAM_FMIN(w764, prm->controller_pressure_max_Pa);
     /* --- Pressure-rate law, eq. (19) --- */
-    const pam_real w760 = p_d_Pa - p_used_Pa;
-    const pam_real w761 = prm->controller_force_loop_gain_per_s * w760;
-    const pam_real w762 = p_used_Pa - prm->gas_ambient_pressure_Pa;
-    const pam_real w764 = gains->derived[50] * z_used_m;
-    const pam_real w766 = w764 + gains->derived[51];
-    const pam_real w767 = w766 * z_used_m;
-    const pam_real w769 = w767 + gains->derived[52];
-    const pam_real w770 = w769 * z_used_m;
-    const pam_real w772 = w770 + gains->derived[53];
-    const pam_real w773 = w772 * z_used_m;
-    const pam_real w774 = w773 + prm->muscle_area_coeffs[1];
-    const pam_real w775 = w762 * w774;
-    const pam_real w776 = w775 * zdot_hat_m_per_s;
-    const pam_real w777 = w776 / A_m2;
-    const pam_real nu_Pa_per_s = w761 - w777;
+    const pam_real w768 = p_d_Pa - p_used_Pa;
+    const pam_real w769 = prm->controller_force_loop_gain_per_s * w768;
+    const pam_real w770 = p_used_Pa - prm->gas_ambient_pressure_Pa;
+    const pam_real w772 = gains->derived[50] * z_used_m;
+    const pam_real w774 = w772 + gains->derived[51];
+    const pam_real w775 = w774 * z_used_m;
+    const pam_real w777 = w775 + gains->derived[52];
+    const pam_real w778 = w777 * z_used_m;
+    const pam_real w780 = w778 + gains->derived[53];
+    const pam_real w781 = w780 * z_used_m;
+    const pam_real w782 = w781 + prm->muscle_area_coeffs[1];
+    const pam_real w783 = w770 * w782;
+    const pam_real w784 = w783 * zdot_hat_m_per_s;
+    const pam_real w785 = w784 / A_m2;
+    const pam_real nu_Pa_per_s = w769 - w785;
     /* --- Inverse flow, eq. (20) --- */
-    const pam_real w780 = prm->gas_polytropic_exponent / V_m3;
-    const pam_real p_step_per_flow_Pa_s_per_kg = gains->derived[54] * w780;
-    const pam_real w1017 = p_step_per_flow_Pa_s_per_kg * w659;
-    state_next->p_step_in_Pa = w1017;
-    const pam_real w1018 = p_step_per_flow_Pa_s_per_kg * w683;
-    state_next->p_step_out_Pa = w1018;
-    const pam_real w782 = V_m3 * nu_Pa_per_s;
-    const pam_real w784 = w782 * gains->derived[55];
-    const pam_real w786 = gains->derived[56] * z_used_m;
-    const pam_real w788 = w786 + gains->derived[57];
-    const pam_real w789 = w788 * z_used_m;
-    const pam_real w790 = w789 + prm->muscle_volume_coeffs[1];
-    const pam_real w791 = w790 * zdot_hat_m_per_s;
-    const pam_real w792 = w791 * p_used_Pa;
-    const pam_real w794 = w792 * gains->derived[58];
-    const pam_real mdot_ctrl_kg_per_s = w784 + w794;
+    const pam_real w788 = prm->gas_polytropic_exponent / V_m3;
+    const pam_real p_step_per_flow_Pa_s_per_kg = gains->derived[54] * w788;
+    const pam_real w1025 = p_step_per_flow_Pa_s_per_kg * w663;
+    state_next->p_step_in_Pa = w1025;
+    const pam_real w1026 = p_step_per_flow_Pa_s_per_kg * w691;
+    state_next->p_step_out_Pa = w1026;
+    const pam_real w790 = V_m3 * nu_Pa_per_s;
+    const pam_real w792 = w790 * gains->derived[55];
+    const pam_real w794 = gains->derived[56] * z_used_m;
+    const pam_real w796 = w794 + gains->derived[57];
+    const pam_real w797 = w796 * z_used_m;
+    const pam_real w798 = w797 + prm->muscle_volume_coeffs[1];
+    const pam_real w799 = w798 * zdot_hat_m_per_s;
+    const pam_real w800 = w799 * p_used_Pa;
+    const pam_real w802 = w800 * gains->derived[58];
+    const pam_real mdot_ctrl_kg_per_s = w792 + w802;
     pam_real mdot_kg_per_s = PAM_R(0.0);
-    pam_real w860 = PAM_R(0.0);
+    pam_real w868 = PAM_R(0.0);
     pam_real p_row = PAM_R(0.0);
     pam_real p_frac = PAM_R(0.0);
     pam_real s_col = PAM_R(0.0);
     pam_real s_frac = PAM_R(0.0);
-    pam_real w889 = PAM_R(0.0);
-    pam_real w922 = PAM_R(0.0);
-    pam_real w923 = PAM_R(0.0);
-    pam_real w924 = PAM_R(0.0);
-    pam_real w925 = PAM_R(0.0);
-    pam_real w1019 = PAM_R(0.0);
-    pam_real w1020 = PAM_R(0.0);
-    pam_real w1021 = PAM_R(0.0);
-    pam_real w1022 = PAM_R(0.0);
-    pam_real w1023 = PAM_R(0.0);
-    pam_real w1024 = PAM_R(0.0);
-    pam_real w1025 = PAM_R(0.0);
-    pam_real w1026 = PAM_R(0.0);
+    pam_real w897 = PAM_R(0.0);
+    pam_real w930 = PAM_R(0.0);
+    pam_real w931 = PAM_R(0.0);
+    pam_real w932 = PAM_R(0.0);
+    pam_real w933 = PAM_R(0.0);
+    pam_real w1027 = PAM_R(0.0);
+    pam_real w1028 = PAM_R(0.0);
+    pam_real w1029 = PAM_R(0.0);
+    pam_real w1030 = PAM_R(0.0);
+    pam_real w1031 = PAM_R(0.0);
+    pam_real w1032 = PAM_R(0.0);
+    pam_real w1033 = PAM_R(0.0);
+    pam_real w1034 = PAM_R(0.0);
     if (w592) {
-        pam_real w834 = PAM_R(0.0);
+        pam_real w842 = PAM_R(0.0);
         if (range_return) {
             /* --- Bounded return into the operating range; flow and direct voltage --- */
-            const pam_real w810 = PAM_FMAX(z_used_m, prm->controller_z_min_m);
-            const pam_real w811 = PAM_FMIN(w810, prm->controller_z_max_m);
-            const pam_real w812 = gains->derived[56] * w811;
-            const pam_real w813 = w812 + gains->derived[57];
-            const pam_real w814 = w813 * w811;
-            const pam_real w815 = w814 + prm->muscle_volume_coeffs[1];
-            const pam_real w816 = p_used_Pa * w815;
-            const bool w818 = prm->controller_z_max_m < z_used_m;
-            const pam_real w822 = PAM_SELECT(w818, (-PAM_R(1.0)), PAM_R(1.0));
-            const pam_real w823 = prm->controller_range_return_speed_m_per_s * w822;
-            const pam_real w824 = w816 * w823;
-            const pam_real w825 = w824 * gains->derived[58];
-            const bool w826 = PAM_R(0.0) < w825;
-            const bool w827 = prm->controller_pressure_max_Pa <= p_used_Pa;
-            const bool w828 = PAM_AND(w826, w827);
-            const bool w829 = w825 < PAM_R(0.0);
-            const bool w830 = p_used_Pa <= prm->controller_pressure_min_Pa;
-            const bool w831 = PAM_AND(w829, w830);
-            const bool w832 = PAM_OR(w828, w831);
-            const bool w833 = !w832;
-            w834 = PAM_SELECT(w833, w825, PAM_R(0.0));
-            const bool w839 = PAM_R(0.0) < w834;
-            const pam_real w842 = w825 * gains->derived[36];
-            const pam_real w843 = PAM_SELECT(w833, w842, PAM_R(0.0));
-            const pam_real w844 = w843 / w659;
-            const pam_real w845 = gains->derived[35] + w844;
-            const bool w848 = w834 < PAM_R(0.0);
-            const pam_real w851 = w825 * gains->derived[60];
-            const pam_real w852 = PAM_SELECT(w833, w851, PAM_R(0.0));
-            const pam_real w853 = w852 / w683;
-            const pam_real w854 = gains->derived[38] + w853;
-            const pam_real w858 = PAM_SELECT(w848, w854, prm->valve_safe_voltage_V);
-            w860 = PAM_SELECT(w839, w845, w858);
+            const pam_real w818 = PAM_FMAX(z_used_m, prm->controller_z_min_m);
+            const pam_real w819 = PAM_FMIN(w818, prm->controller_z_max_m);
+            const pam_real w820 = gains->derived[56] * w819;
+            const pam_real w821 = w820 + gains->derived[57];
+            const pam_real w822 = w821 * w819;
+            const pam_real w823 = w822 + prm->muscle_volume_coeffs[1];
+            const pam_real w824 = p_used_Pa * w823;
+            const bool w826 = prm->controller_z_max_m < z_used_m;
+            const pam_real w830 = PAM_SELECT(w826, (-PAM_R(1.0)), PAM_R(1.0));
+            const pam_real w831 = prm->controller_range_return_speed_m_per_s * w830;
+            const pam_real w832 = w824 * w831;
+            const pam_real w833 = w832 * gains->derived[58];
+            const bool w834 = PAM_R(0.0) < w833;
+            const bool w835 = prm->controller_pressure_max_Pa <= p_used_Pa;
+            const bool w836 = PAM_AND(w834, w835);
+            const bool w837 = w833 < PAM_R(0.0);
+            const bool w838 = p_used_Pa <= prm->controller_pressure_min_Pa;
+            const bool w839 = PAM_AND(w837, w838);
+            const bool w840 = PAM_OR(w836, w839);
+            const bool w841 = !w840;
+            w842 = PAM_SELECT(w841, w833, PAM_R(0.0));
+            const bool w847 = PAM_R(0.0) < w842;
+            const pam_real w850 = w833 * gains->derived[36];
+            const pam_real w851 = PAM_SELECT(w841, w850, PAM_R(0.0));
+            const pam_real w852 = w851 / w663;
+            const pam_real w853 = gains->derived[35] + w852;
+            const bool w856 = w842 < PAM_R(0.0);
+            const pam_real w859 = w833 * gains->derived[60];
+            const pam_real w860 = PAM_SELECT(w841, w859, PAM_R(0.0));
+            const pam_real w861 = w860 / w691;
+            const pam_real w862 = gains->derived[38] + w861;
+            const pam_real w866 = PAM_SELECT(w856, w862, prm->valve_safe_voltage_V);
+            w868 = PAM_SELECT(w847, w853, w866);
         }
-        mdot_kg_per_s = PAM_SELECT(range_return, w834, mdot_ctrl_kg_per_s);
+        mdot_kg_per_s = PAM_SELECT(range_return, w842, mdot_ctrl_kg_per_s);
         /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
-        const pam_real w886 = PAM_FMAX(mdot_kg_per_s, w683);
-        const pam_real w887 = PAM_FMIN(w886, w659);
-        const pam_real w888 = p_step_per_flow_Pa_s_per_kg * w887;
+        const pam_real w894 = PAM_FMAX(mdot_kg_per_s, w691);
+        const pam_real w895 = PAM_FMIN(w894, w663);
+        const pam_real w896 = p_step_per_flow_Pa_s_per_kg * w895;
         /* --- Coordinates of the inverse valve table --- */
-        const pam_real w900 = p_used_Pa - PAM_R(136325.0);
-        const pam_real w901 = PAM_R(2.406015037593985e-05) * w900;
-        const pam_real w902 = PAM_FMAX(w901, PAM_R(0.0));
-        const pam_real w904 = PAM_FMIN(w902, PAM_R(16.0));
-        const pam_real w905 = (pam_real)(int)w904;
-        p_row = PAM_FMIN(w905, PAM_R(15.0));
-        p_frac = w904 - p_row;
-        const pam_real w910 = PAM_R(24.37481076309527) * mdot_kg_per_s;
-        const pam_real w911 = PAM_FMAX(w910, (-PAM_R(1.0)));
-        const pam_real w912 = PAM_FMIN(w911, PAM_R(1.0));
-        const pam_real w913 = w912 + PAM_R(1.0);
-        const pam_real w914 = PAM_R(16.0) * w913;
-        const pam_real w915 = PAM_FMAX(w914, PAM_R(0.0));
-        const pam_real w917 = PAM_FMIN(w915, PAM_R(32.0));
-        const pam_real w918 = (pam_real)(int)w917;
-        s_col = PAM_FMIN(w918, PAM_R(31.0));
-        s_frac = w917 - s_col;
-        w889 = w888;
-        w922 = p_row;
-        w923 = p_frac;
-        w924 = s_col;
-        w925 = s_frac;
-        w1019 = F_md_N;
-        w1020 = F_d_N;
-        w1021 = p_d_Pa;
-        w1022 = nu_Pa_per_s;
-        w1023 = mdot_kg_per_s;
-        w1024 = F_m_hat_N;
-        w1025 = F_dis_hat_N;
-        w1026 = zdot_hat_m_per_s;
+        const pam_real w908 = p_used_Pa - PAM_R(136325.0);
+        const pam_real w909 = PAM_R(2.406015037593985e-05) * w908;
+        const pam_real w910 = PAM_FMAX(w909, PAM_R(0.0));
+        const pam_real w912 = PAM_FMIN(w910, PAM_R(16.0));
+        const pam_real w913 = (pam_real)(int)w912;
+        p_row = PAM_FMIN(w913, PAM_R(15.0));
+        p_frac = w912 - p_row;
+        const pam_real w918 = PAM_R(24.37481076309527) * mdot_kg_per_s;
+        const pam_real w919 = PAM_FMAX(w918, (-PAM_R(1.0)));
+        const pam_real w920 = PAM_FMIN(w919, PAM_R(1.0));
+        const pam_real w921 = w920 + PAM_R(1.0);
+        const pam_real w922 = PAM_R(16.0) * w921;
+        const pam_real w923 = PAM_FMAX(w922, PAM_R(0.0));
+        const pam_real w925 = PAM_FMIN(w923, PAM_R(32.0));
+        const pam_real w926 = (pam_real)(int)w925;
+        s_col = PAM_FMIN(w926, PAM_R(31.0));
+        s_frac = w925 - s_col;
+        w897 = w896;
+        w930 = p_row;
+        w931 = p_frac;
+        w932 = s_col;
+        w933 = s_frac;
+        w1027 = F_md_N;
+        w1028 = F_d_N;
+        w1029 = p_d_Pa;
+        w1030 = nu_Pa_per_s;
+        w1031 = mdot_kg_per_s;
+        w1032 = F_m_hat_N;
+        w1033 = F_dis_hat_N;
+        w1034 = zdot_hat_m_per_s;
     }
-    state_next->p_step_flow_Pa = w889;
-    coords[0] = w922;
-    coords[1] = w923;
-    coords[2] = w924;
-    coords[3] = w925;
-    out->force_cmd_N = w1019;
-    out->force_des_N = w1020;
-    out->pressure_des_Pa = w1021;
-    out->pressure_rate_cmd_Pa_per_s = w1022;
-    out->mass_flow_des_kg_per_s = w1023;
-    out->force_est_N = w1024;
-    out->dist_est_N = w1025;
-    out->vel_est_m_per_s = w1026;
+    state_next->p_step_flow_Pa = w897;
+    coords[0] = w930;
+    coords[1] = w931;
+    coords[2] = w932;
+    coords[3] = w933;
+    out->force_cmd_N = w1027;
+    out->force_des_N = w1028;
+    out->pressure_des_Pa = w1029;
+    out->pressure_rate_cmd_Pa_per_s = w1030;
+    out->mass_flow_des_kg_per_s = w1031;
+    out->force_est_N = w1032;
+    out->dist_est_N = w1033;
+    out->vel_est_m_per_s = w1034;
     pam_real rho_dis_next_N = PAM_R(0.0);
     pam_real rho_force_next_N = PAM_R(0.0);
-    pam_real w984 = PAM_R(0.0);
+    pam_real w992 = PAM_R(0.0);
     if (!w589) {
         /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
         const bool w413 = !w411;
         /* --- Anti-windup: the force the actuator can deliver (back-calculation) --- */
-        const pam_real w796 = PAM_FMAX(mdot_ctrl_kg_per_s, w683);
-        const pam_real w797 = PAM_FMIN(w796, w659);
-        const pam_real w798 = w797 - w794;
-        const pam_real w799 = w798 * prm->gas_polytropic_exponent;
-        const pam_real w801 = w799 * gains->derived[47];
-        const pam_real w802 = w801 / V_m3;
-        const pam_real w803 = w802 - nu_Pa_per_s;
-        const pam_real w805 = w803 * gains->derived[59];
-        const pam_real w806 = p_d_Pa + w805;
-        const pam_real w807 = w806 - prm->gas_ambient_pressure_Pa;
-        const pam_real w808 = w807 * A_m2;
-        const pam_real F_eff_N = w808 - F_com_N;
+        const pam_real w804 = PAM_FMAX(mdot_ctrl_kg_per_s, w691);
+        const pam_real w805 = PAM_FMIN(w804, w663);
+        const pam_real w806 = w805 - w802;
+        const pam_real w807 = w806 * prm->gas_polytropic_exponent;
+        const pam_real w809 = w807 * gains->derived[47];
+        const pam_real w810 = w809 / V_m3;
+        const pam_real w811 = w810 - nu_Pa_per_s;
+        const pam_real w813 = w811 * gains->derived[59];
+        const pam_real w814 = p_d_Pa + w813;
+        const pam_real w815 = w814 - prm->gas_ambient_pressure_Pa;
+        const pam_real w816 = w815 * A_m2;
+        const pam_real F_eff_N = w816 - F_com_N;
         /* --- Observer update, eq. (31), discretised; pressure prediction, eq. (3) --- */
-        const pam_real w865 = gains->obs_phi[0] * w597;
-        const pam_real w867 = gains->obs_phi[1] * w603;
-        const pam_real w868 = w865 + w867;
-        const pam_real w870 = gains->obs_gamma[0] * F_eff_N;
-        const pam_real w871 = w868 + w870;
-        const pam_real w873 = gains->obs_gamma[1] * w457;
-        rho_dis_next_N = w871 + w873;
-        const pam_real w876 = gains->obs_phi[2] * w597;
-        const pam_real w878 = gains->obs_phi[3] * w603;
+        const pam_real w873 = gains->obs_phi[0] * w597;
+        const pam_real w875 = gains->obs_phi[1] * w603;
+        const pam_real w876 = w873 + w875;
+        const pam_real w878 = gains->obs_gamma[0] * F_eff_N;
         const pam_real w879 = w876 + w878;
-        const pam_real w881 = gains->obs_gamma[2] * F_eff_N;
-        const pam_real w882 = w879 + w881;
-        const pam_real w884 = gains->obs_gamma[3] * w457;
-        rho_force_next_N = w882 + w884;
+        const pam_real w881 = gains->obs_gamma[1] * w457;
+        rho_dis_next_N = w879 + w881;
+        const pam_real w884 = gains->obs_phi[2] * w597;
+        const pam_real w886 = gains->obs_phi[3] * w603;
+        const pam_real w887 = w884 + w886;
+        const pam_real w889 = gains->obs_gamma[2] * F_eff_N;
+        const pam_real w890 = w887 + w889;
+        const pam_real w892 = gains->obs_gamma[3] * w457;
+        rho_force_next_N = w890 + w892;
         /* --- Outputs --- */
-        const pam_real w983 = PAM_FMIN(w403, PAM_R(1000000.0));
-        w984 = PAM_SELECT(w413, w983, PAM_R(0.0));
+        const pam_real w991 = PAM_FMIN(w403, PAM_R(1000000.0));
+        w992 = PAM_SELECT(w413, w991, PAM_R(0.0));
     }
-    const pam_real w890 = prm->controller_sample_period_s * w780;
-    const pam_real w891 = p_used_Pa * w790;
-    const pam_real w892 = w891 * zdot_hat_m_per_s;
-    const pam_real w893 = w890 * w892;
-    const pam_real w894 = w889 - w893;
-    const pam_real w895 = p_used_Pa + w894;
-    const pam_real w896 = PAM_FMAX(w895, prm->gas_ambient_pressure_Pa);
-    const pam_real p_next_Pa = PAM_FMIN(w896, prm->gas_supply_pressure_Pa);
+    const pam_real w898 = prm->controller_sample_period_s * w788;
+    const pam_real w899 = p_used_Pa * w798;
+    const pam_real w900 = w899 * zdot_hat_m_per_s;
+    const pam_real w901 = w898 * w900;
+    const pam_real w902 = w897 - w901;
+    const pam_real w903 = p_used_Pa + w902;
+    const pam_real w904 = PAM_FMAX(w903, prm->gas_ambient_pressure_Pa);
+    const pam_real p_next_Pa = PAM_FMIN(w904, prm->gas_supply_pressure_Pa);
     state_next->p_pred_Pa = p_next_Pa;
-    const pam_real w986 = PAM_SELECT(w589, w391, w984);
-    state_next->z_age = w986;
-    const pam_real w992 = p_next_Pa - p_used_Pa;
-    const pam_real w993 = PAM_FABS(w992);
-    const pam_real w994 = prm->supervision_flow_uncertainty * w993;
-    const pam_real w995 = w994 + gains->derived[18];
-    const pam_real w996 = w990 + w995;
-    const pam_real w997 = PAM_FMIN(w996, prm->gas_supply_pressure_Pa);
-    state_next->p_allow_Pa = w997;
-    const pam_real w998 = w993 * gains->derived[13];
-    const pam_real w1000 = gains->derived[62] * w57;
-    const pam_real w1001 = PAM_SELECT(w111, w1000, PAM_R(0.0));
-    const pam_real w1002 = PAM_FMAX(w998, w1001);
-    state_next->p_rate_env_Pa_per_s = w1002;
+    const pam_real w994 = PAM_SELECT(w589, w391, w992);
+    state_next->z_age = w994;
+    const pam_real w1000 = p_next_Pa - p_used_Pa;
+    const pam_real w1001 = PAM_FABS(w1000);
+    const pam_real w1002 = prm->supervision_flow_uncertainty * w1001;
+    const pam_real w1003 = w1002 + gains->derived[18];
+    const pam_real w1004 = w998 + w1003;
+    const pam_real w1005 = PAM_FMIN(w1004, prm->gas_supply_pressure_Pa);
+    state_next->p_allow_Pa = w1005;
+    const pam_real w1006 = w1001 * gains->derived[13];
+    const pam_real w1008 = gains->derived[62] * w57;
+    const pam_real w1009 = PAM_SELECT(w111, w1008, PAM_R(0.0));
+    const pam_real w1010 = PAM_FMAX(w1006, w1009);
+    state_next->p_rate_env_Pa_per_s = w1010;
     /* --- Bounded return into the operating range; flow and direct voltage --- */
-    const pam_real u_direct_V = PAM_SELECT(range_return, w860, prm->valve_safe_voltage_V);
+    const pam_real u_direct_V = PAM_SELECT(range_return, w868, prm->valve_safe_voltage_V);
     *u_direct = u_direct_V;
     /* --- Outputs --- */
-    const bool w926 = PAM_OR(w591, range_return);
-    *direct = PAM_SELECT(w926, PAM_R(1.0), PAM_R(0.0));
-    const bool w1030 = !w926;
-    const bool w1031 = PAM_AND(w1029, w1030);
-    const unsigned int w1032 = w1031 ? 2u : 0u;
-    const unsigned int w1067 = w1064 | w1032;
-    const bool w927 = PAM_OR(w926, z_fault);
-    const pam_real w931 = PAM_SELECT(w927, w597, rho_dis_next_N);
-    state_next->rho_dis_N = w931;
-    const pam_real w934 = PAM_SELECT(w927, w603, rho_force_next_N);
-    state_next->rho_force_N = w934;
-    const bool w935 = sup_mode_next == PAM_R(1.0);
-    const bool w1076 = PAM_AND(w935, w1075);
-    const bool w1077 = PAM_OR(w586, w1076);
-    const unsigned int w1078 = w1077 ? 8192u : 0u;
-    const unsigned int w1072 = w1067 | w1078;
-    const bool w936 = PAM_AND(w132, w935);
-    const pam_real w980 = PAM_SELECT(w936, z_used_m, w323);
-    state_next->z_ref_prev_m = w980;
-    const pam_real w947 = PAM_SELECT(w410, w324, w945);
-    const pam_real w949 = PAM_SELECT(z_fault, w328, w947);
-    pam_real w951 = PAM_R(0.0);
-    pam_real w1013 = PAM_R(0.0);
-    if (w935) {
-        pam_real w1009 = PAM_R(0.0);
-        if (w936) {
-            const pam_real w950 = w949 + w323;
-            w951 = w950 - z_used_m;
-            const pam_real w1008 = PAM_FMAX(zdot_hat_m_per_s, gains->derived[32]);
-            w1009 = PAM_FMIN(w1008, gains->plaus[1]);
+    const bool w934 = PAM_OR(w591, range_return);
+    *direct = PAM_SELECT(w934, PAM_R(1.0), PAM_R(0.0));
+    const bool w1038 = !w934;
+    const bool w1039 = PAM_AND(w1037, w1038);
+    const unsigned int w1040 = w1039 ? 2u : 0u;
+    const unsigned int w1075 = w1072 | w1040;
+    const bool w935 = PAM_OR(w934, z_fault);
+    const pam_real w939 = PAM_SELECT(w935, w597, rho_dis_next_N);
+    state_next->rho_dis_N = w939;
+    const pam_real w942 = PAM_SELECT(w935, w603, rho_force_next_N);
+    state_next->rho_force_N = w942;
+    const bool w943 = sup_mode_next == PAM_R(1.0);
+    const bool w1084 = PAM_AND(w943, w1083);
+    const bool w1085 = PAM_OR(w586, w1084);
+    const unsigned int w1086 = w1085 ? 8192u : 0u;
+    const unsigned int w1080 = w1075 | w1086;
+    const bool w944 = PAM_AND(w132, w943);
+    const pam_real w988 = PAM_SELECT(w944, z_used_m, w323);
+    state_next->z_ref_prev_m = w988;
+    const pam_real w955 = PAM_SELECT(w410, w324, w953);
+    const pam_real w957 = PAM_SELECT(z_fault, w328, w955);
+    pam_real w959 = PAM_R(0.0);
+    pam_real w1021 = PAM_R(0.0);
+    if (w943) {
+        pam_real w1017 = PAM_R(0.0);
+        if (w944) {
+            const pam_real w958 = w957 + w323;
+            w959 = w958 - z_used_m;
+            const pam_real w1016 = PAM_FMAX(zdot_hat_m_per_s, gains->derived[32]);
+            w1017 = PAM_FMIN(w1016, gains->plaus[1]);
         }
-        const pam_real w1012 = PAM_SELECT(w936, w1009, w142);
-        w1013 = w1012;
+        const pam_real w1020 = PAM_SELECT(w944, w1017, w142);
+        w1021 = w1020;
     }
-    state_next->stop_v_m_per_s = w1013;
-    const pam_real w955 = PAM_SELECT(w936, w951, w949);
-    state_next->z_err_hat_m = w955;
+    state_next->stop_v_m_per_s = w1021;
+    const pam_real w963 = PAM_SELECT(w944, w959, w957);
+    state_next->z_err_hat_m = w963;
     state_next->hys_dir = PAM_R(0.0);
-    const bool w1003 = !p_fault;
-    const pam_real w1005 = PAM_SELECT(w1003, w535, PAM_R(0.0));
-    state_next->p_cusum_lo_Pa = w1005;
-    const bool w1051 = PAM_AND(w1050, w1003);
-    const unsigned int w1052 = w1051 ? 128u : 0u;
-    const unsigned int w1079 = w1072 | w1052;
-    *status = (pam_real)w1079;
-    const pam_real w1004 = PAM_SELECT(w1003, w527, PAM_R(0.0));
-    state_next->p_cusum_hi_Pa = w1004;
+    const bool w1011 = !p_fault;
+    const pam_real w1013 = PAM_SELECT(w1011, w535, PAM_R(0.0));
+    state_next->p_cusum_lo_Pa = w1013;
+    const bool w1059 = PAM_AND(w1058, w1011);
+    const unsigned int w1060 = w1059 ? 128u : 0u;
+    const unsigned int w1087 = w1080 | w1060;
+    *status = (pam_real)w1087;
+    const pam_real w1012 = PAM_SELECT(w1011, w527, PAM_R(0.0));
+    state_next->p_cusum_hi_Pa = w1012;
 }
 
 /**
@@ -2552,6 +2589,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
  * @param[in] u_table scalar: effective voltage of the inverse valve table [V]
  * @param[in] status_in scalar: status bits of pam_kernel_ctrl_update
  * @param[in] direct scalar: 1: use u_direct (pam_kernel_ctrl_update)
@@ -2559,47 +2597,36 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] valve_V scalar: valve set-point voltage within its limits [V]
  * @param[out] status_out scalar: final status bits, VALVE_SATURATED included
  *
- * Generated from model.controller_kernels.output_voltage (30 operations).
+ * Generated from model.controller_kernels.output_voltage (19 operations).
  */
-void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in,
-                            pam_real direct, pam_real u_direct, pam_real *valve_V,
-                            pam_real *status_out)
+void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real u_table,
+                            pam_real status_in, pam_real direct, pam_real u_direct,
+                            pam_real *valve_V, pam_real *status_out)
 {
     const bool w2 = direct != PAM_R(0.0);
-    pam_real w32 = u_direct;
+    pam_real w26 = u_direct;
     if (!w2) {
-        const pam_real w9 = PAM_FMAX(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
-        const pam_real w11 = PAM_R(0.2) * prm->valve_blend_width_V;
-        const pam_real w12 = w9 / w11;
-        const pam_real w14 = PAM_FMIN(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
-        const pam_real w15 = PAM_R(0.2) * w14;
-        const pam_real w16 = -w15;
-        const pam_real w17 = PAM_FMAX(u_table, w16);
-        const pam_real w18 = PAM_FMIN(w17, w15);
-        const pam_real w19 = w12 * w18;
-        const pam_real w20 = prm->valve_zero_shift_V + w19;
-        const pam_real w21 = prm->valve_blend_width_V - w15;
-        const pam_real w22 = prm->valve_blend_width_V / w21;
-        const pam_real w23 = -prm->valve_blend_width_V;
-        const pam_real w24 = PAM_FMAX(u_table, w23);
-        const pam_real w25 = PAM_FMIN(w24, prm->valve_blend_width_V);
-        const pam_real w26 = w25 - w18;
-        const pam_real w27 = w22 * w26;
-        const pam_real w28 = w20 + w27;
-        const pam_real w29 = u_table - w25;
-        const pam_real w30 = w28 + w29;
-        w32 = w30;
+        const pam_real w10 = PAM_FMAX(u_table, gains->derived[95]);
+        const pam_real w12 = PAM_FMIN(w10, gains->derived[94]);
+        const pam_real w13 = gains->derived[93] * w12;
+        const pam_real w14 = prm->valve_zero_shift_V + w13;
+        const pam_real w17 = PAM_FMAX(u_table, gains->derived[97]);
+        const pam_real w19 = PAM_FMIN(w17, prm->valve_blend_width_V);
+        const pam_real w20 = w19 - w12;
+        const pam_real w21 = gains->derived[96] * w20;
+        const pam_real w22 = w14 + w21;
+        const pam_real w23 = u_table - w19;
+        const pam_real w24 = w22 + w23;
+        w26 = w24;
     }
-    const pam_real w34 = PAM_FMAX(w32, prm->valve_voltage_min_V);
-    const pam_real w36 = PAM_FMIN(w34, prm->valve_voltage_max_V);
-    *valve_V = w36;
-    const pam_real w39 = prm->valve_voltage_max_V - PAM_R(1e-06);
-    const bool w40 = w39 <= w36;
-    const pam_real w41 = prm->valve_voltage_min_V + PAM_R(1e-06);
-    const bool w42 = w36 <= w41;
-    const bool w43 = PAM_OR(w40, w42);
-    const pam_real w44 = status_in + PAM_SELECT(w43, PAM_R(1.0), PAM_R(0.0));
-    *status_out = w44;
+    const pam_real w28 = PAM_FMAX(w26, prm->valve_voltage_min_V);
+    const pam_real w30 = PAM_FMIN(w28, prm->valve_voltage_max_V);
+    *valve_V = w30;
+    const bool w33 = gains->derived[98] <= w30;
+    const bool w35 = w30 <= gains->derived[99];
+    const bool w36 = PAM_OR(w33, w35);
+    const pam_real w37 = status_in + PAM_SELECT(w36, PAM_R(1.0), PAM_R(0.0));
+    *status_out = w37;
 }
 
 /**
@@ -2679,6 +2706,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
                            pam_output_t *out)
 {
     pam_ref_t ref_gov;
+    pam_real valve_flow[PAM_N_VALVE_FLOW];
     pam_real coords[PAM_N_COORDS];
     pam_real status;
     pam_real direct;
@@ -2700,6 +2728,9 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         out->dist_est_N = PAM_R(0.0);
         out->vel_est_m_per_s = PAM_R(0.0);
     } else {
+        /* the valve's flow at the measured pressure, once: the governor's envelope and the
+         * law's flow limits (while it accepts the reading) */
+        pam_kernel_valve_flow(prm, gains, meas, valve_flow);
         if (state->sup_mode != PAM_SUP_MODE_TRACKING) {
             /* a safe stop or hold runs and the law ignores the caller's reference: the governor
              * rests at the stop's reference (restarted there, its init checks it), and that rest
@@ -2726,21 +2757,22 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         } else {
             /* the state is updated in place: each kernel stores each of its fields after its last
              * read; the governor's fields and the law's are apart */
-            pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &status);
+            pam_kernel_ref_governor(prm, gains, state, meas, ref, valve_flow, &ref_gov, state,
+                                    &status);
         }
         bits = (unsigned int)status;
         /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it
          * by value, writes the set-point there (one variable less in this frame) */
-        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status,
-                               &direct, &out->valve_V);
+        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, valve_flow, coords, state, out,
+                               &status, &direct, &out->valve_V);
         /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
          * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
         bits |= (unsigned int)status;
         if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
             bits &= ~PAM_STATUS_REF_LIMITED;
         }
-        pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), (pam_real)bits, direct, out->valve_V,
-                               &out->valve_V, &status);
+        pam_kernel_ctrl_output(prm, gains, pam_valve_lookup(coords), (pam_real)bits, direct,
+                               out->valve_V, &out->valve_V, &status);
         /* the next sample's pressure prediction takes the flow of the spool driven by this
          * command */
         state->u_cmd_V = out->valve_V;

@@ -19,6 +19,7 @@ extern "C" {
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
 #define PAM_N_COORDS 4
+#define PAM_N_VALVE_FLOW 2
 
 /* Status bits returned by pam_ctrl_step. */
 #define PAM_STATUS_VALVE_SATURATED 1u /**< the valve command is at a voltage limit */
@@ -285,8 +286,8 @@ unsigned int pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
 /**
  * One controller sample: call once per sample period (PAM_SAMPLE_PERIOD_US us). Updates *state in
  * place, writes *out. No input, however bad, produces a non-finite or out-of-limit command or a
- * non-finite state. pam_kernel_ref_governor, pam_kernel_ctrl_update on the governed reference,
- * pam_valve_lookup, pam_kernel_ctrl_output.
+ * non-finite state. pam_kernel_valve_flow, pam_kernel_ref_governor, pam_kernel_ctrl_update on the
+ * governed reference, pam_valve_lookup, pam_kernel_ctrl_output.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -338,6 +339,24 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
 
 /* The symbolic kernels the step is made of, exported for verification (SIL tests). */
 /**
+ * The valve's full inflow and outflow at the measured pressure (the reading corrected by the
+ * sensor's offset; a non-finite one counts as pressure_max): pam_ctrl_step computes it once per
+ * sample for pam_kernel_ref_governor and pam_kernel_ctrl_update.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
+ * @param[out] valve_flow [PAM_N_VALVE_FLOW]: the valve's full inflow (>= 0) and outflow (<= 0) at
+ *     the measured pressure (pam_kernel_valve_flow of this sample's measurement): inflow_kg_per_s,
+ *     outflow_kg_per_s
+ *
+ * Generated from model.measured_flow.measured_flow_capacity (47 operations).
+ */
+void pam_kernel_valve_flow(const pam_params_t *prm, const pam_gains_t *gains,
+                           const pam_meas_t *meas, pam_real valve_flow[PAM_N_VALVE_FLOW]);
+
+/**
  * The reference governor (model/governor.py): the caller's reference as it is while it fits the
  * rig's envelope (the pressure limits, the valve's usable flow at the measured pressure) and
  * continues the last sample; else a governed reference inside the envelope that rejoins it once it
@@ -349,17 +368,20 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
  * @param[in] state pam_state_t: the governor's state of the previous sample
  * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
  * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[in] valve_flow [PAM_N_VALVE_FLOW]: the valve's full inflow (>= 0) and outflow (<= 0) at
+ *     the measured pressure (pam_kernel_valve_flow of this sample's measurement): inflow_kg_per_s,
+ *     outflow_kg_per_s
  * @param[out] ref_gov pam_ref_t: the reference the tracking law follows
  * @param[out] state_next pam_state_t: the governor's state (may be state)
  * @param[out] status scalar: PAM_STATUS_REF_LIMITED while the governor acts, PAM_STATUS_STATE_RESET
  *     when its state was lost and re-initialised (a real)
  *
- * Generated from model.governor.governor_step (634 operations).
+ * Generated from model.governor.governor_step (587 operations).
  */
 void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
                              const pam_state_t *state, const pam_meas_t *meas,
-                             const pam_ref_t *ref, pam_ref_t *ref_gov, pam_state_t *state_next,
-                             pam_real *status);
+                             const pam_ref_t *ref, const pam_real valve_flow[PAM_N_VALVE_FLOW],
+                             pam_ref_t *ref_gov, pam_state_t *state_next, pam_real *status);
 
 /**
  * The reference governor's state at a hand-over (model/governor.py): transparent at the reference
@@ -439,6 +461,9 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[in] meas pam_meas_t: measurement of this sample (z [m], p [Pa])
  * @param[in] ref pam_ref_t: reference of this sample: z_d [m] and its derivatives up to jerk
  *     (planner)
+ * @param[in] valve_flow [PAM_N_VALVE_FLOW]: the valve's full inflow (>= 0) and outflow (<= 0) at
+ *     the measured pressure (pam_kernel_valve_flow of this sample's measurement): inflow_kg_per_s,
+ *     outflow_kg_per_s: the flow limits while the pressure reading is accepted
  * @param[out] coords [PAM_N_COORDS]: coordinates of the inverse valve table: p_row, p_frac, s_col,
  *     s_frac (row and column index, fractions in [0, 1])
  * @param[out] state_next pam_state_t: state of the next sample (may be state)
@@ -447,10 +472,11 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (776 operations).
+ * Generated from model.controller_step.sample_step (778 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
+                            const pam_real valve_flow[PAM_N_VALVE_FLOW],
                             pam_real coords[PAM_N_COORDS], pam_state_t *state_next,
                             pam_output_t *out, pam_real *status, pam_real *direct,
                             pam_real *u_direct);
@@ -461,6 +487,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
  * @param[in] u_table scalar: effective voltage of the inverse valve table [V]
  * @param[in] status_in scalar: status bits of pam_kernel_ctrl_update
  * @param[in] direct scalar: 1: use u_direct (pam_kernel_ctrl_update)
@@ -468,11 +495,11 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] valve_V scalar: valve set-point voltage within its limits [V]
  * @param[out] status_out scalar: final status bits, VALVE_SATURATED included
  *
- * Generated from model.controller_kernels.output_voltage (30 operations).
+ * Generated from model.controller_kernels.output_voltage (19 operations).
  */
-void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in,
-                            pam_real direct, pam_real u_direct, pam_real *valve_V,
-                            pam_real *status_out);
+void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real u_table,
+                            pam_real status_in, pam_real direct, pam_real u_direct,
+                            pam_real *valve_V, pam_real *status_out);
 
 /**
  * Absolute pressure p_Pa [Pa] that holds mass_kg [kg] at rest at z_m [m]: p0 + m g / A(z) (eq. 8 at

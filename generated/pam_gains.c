@@ -6,7 +6,8 @@
  * Template: codegen/templates/gains.c.jinja
  * Model functions:
  *   model.gains.gains_status_function
- *   hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
+ * hoist.hoist of model.controller_step.sample_step, model.governor.governor_step,
+ * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage
  *   codegen/runtime/gains_runtime.c (hand-written runtime)
  */
 #include "pam_gains.h"
@@ -47,12 +48,13 @@ const pam_gains_t pam_default_gains = {
         (-PAM_R(209.180292736)), PAM_R(0.9692332344763441), PAM_R(10.91937575411342),
         PAM_R(209.180292736), PAM_R(2249.713740678756), PAM_R(0.1625), PAM_R(28.499999999999996),
         PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(882.9000000000001),
-        (-PAM_R(10.91937575411342)), PAM_R(1000.0), (-PAM_R(5.1197653303413434e-08)),
-        (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(1.1883392636394199e-05),
-        PAM_R(9.431263997138254e-06), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)),
-        PAM_R(0.038983173166551574), PAM_R(1.247933110785262e-06), PAM_R(0.0005), PAM_R(5e-07),
-        PAM_R(1.6666666666666669e-10), PAM_R(1000.0), (-PAM_R(2249.713740678756)),
-        (-PAM_R(209.180292736)), PAM_R(0.02), PAM_R(0.499), PAM_R(0.0003333333333333333)},
+        (-PAM_R(10.91937575411342)), PAM_R(1000.0), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)),
+        PAM_R(1.1883392636394199e-05), PAM_R(9.431263997138254e-06), (-PAM_R(0.03)), PAM_R(0.016),
+        PAM_R(0.0), (-PAM_R(0.0293032)), PAM_R(0.0005), PAM_R(5e-07), PAM_R(1.6666666666666669e-10),
+        PAM_R(1000.0), (-PAM_R(2249.713740678756)), (-PAM_R(209.180292736)), PAM_R(0.02),
+        PAM_R(0.499), PAM_R(0.0003333333333333333), PAM_R(0.038983173166551574),
+        PAM_R(1.247933110785262e-06), (-PAM_R(5.1197653303413434e-08)), PAM_R(150.0), PAM_R(0.002),
+        (-PAM_R(0.002)), PAM_R(1.25), (-PAM_R(0.01)), PAM_R(4.999999), (-PAM_R(4.999999))},
 };
 
 /**
@@ -657,16 +659,18 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
 }
 
 /**
- * The derived constants of pam_kernel_ctrl_update and pam_kernel_ref_governor (gains->derived, in
- * that order): everything the step computes from the parameters and the gains alone. Call after
- * changing a gain or a parameter by hand; pam_gains_compute calls it.
+ * The derived constants of pam_kernel_ctrl_update, pam_kernel_ref_governor, pam_kernel_valve_flow
+ * and pam_kernel_ctrl_output (gains->derived, in that order): everything the step computes from the
+ * parameters and the gains alone. Call after changing a gain or a parameter by hand;
+ * pam_gains_compute calls it.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
- * (262 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step, model.governor.governor_step,
+ * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (274
+ * operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
 {
@@ -932,91 +936,110 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     const pam_real w265 = PAM_R(1.0) / prm->load_friction_tanh_velocity_m_per_s;
     const pam_real w266 = PAM_COPYSIGN(w265, prm->load_friction_tanh_velocity_m_per_s);
     gains->derived[72] = w266;
-    const pam_real w267 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
-    const pam_real w268 = w267 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w269 = PAM_FMAX(w268, PAM_R(0.0));
-    const pam_real w270 = w267 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w271 = PAM_FMIN(w270, PAM_R(0.0));
-    const pam_real w272 = w269 + w271;
-    const pam_real w273 = prm->valve_area_gain_m2_per_V * w272;
-    const pam_real w274 = PAM_FMIN(w273, PAM_R(0.0));
-    const pam_real w275 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
-    const pam_real w276 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    const pam_real w277 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
-    const pam_real w278 = w276 * w277;
-    const pam_real w279 = w275 / w278;
-    const pam_real w280 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
-    const pam_real w281 = PAM_R(2.0) / w280;
-    const pam_real w282 = prm->gas_heat_capacity_ratio / w277;
-    const pam_real w283 = PAM_POW(w281, w282);
-    const pam_real w284 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
-    const pam_real w285 = PAM_POW(w283, w284);
-    const pam_real w286 = w280 / prm->gas_heat_capacity_ratio;
-    const pam_real w287 = PAM_POW(w283, w286);
-    const pam_real w288 = w285 - w287;
-    const pam_real w289 = w279 * w288;
-    const pam_real w290 = PAM_SQRT(w289);
-    const pam_real w291 = w274 * w290;
-    gains->derived[73] = w291;
-    const pam_real w292 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
-    gains->derived[74] = w292;
-    const pam_real w293 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[75] = w293;
-    const pam_real w294 = PAM_R(1.0) / w276;
-    const pam_real w295 = PAM_COPYSIGN(w294, w276);
-    gains->derived[76] = w295;
-    const pam_real w296 = prm->gas_polytropic_exponent * w276;
-    const pam_real w297 = PAM_R(1.0) / w296;
-    const pam_real w298 = PAM_COPYSIGN(w297, w296);
-    gains->derived[77] = w298;
-    const pam_real w299 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
-    gains->derived[78] = w299;
-    const pam_real w300 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
-    gains->derived[79] = w300;
-    const pam_real w301 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
-    gains->derived[80] = w301;
-    const pam_real w302 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
-    gains->derived[81] = w302;
-    const pam_real w303 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
-    const pam_real w304 = w303 - prm->valve_deadzone_halfwidth_V;
-    const pam_real w305 = PAM_FMAX(w304, PAM_R(0.0));
-    const pam_real w306 = w303 + prm->valve_deadzone_halfwidth_V;
-    const pam_real w307 = PAM_FMIN(w306, PAM_R(0.0));
-    const pam_real w308 = w305 + w307;
-    const pam_real w309 = prm->valve_area_gain_m2_per_V * w308;
-    const pam_real w310 = PAM_FMAX(w309, PAM_R(0.0));
-    const pam_real w311 = w310 * prm->gas_supply_pressure_Pa;
-    const pam_real w312 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
-    const pam_real w313 = w312 * w277;
-    const pam_real w314 = w275 / w313;
-    const pam_real w315 = w314 * w288;
+    const pam_real w267 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    gains->derived[73] = w267;
+    const pam_real w268 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
+    gains->derived[74] = w268;
+    const pam_real w269 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    const pam_real w270 = PAM_R(1.0) / w269;
+    const pam_real w271 = PAM_COPYSIGN(w270, w269);
+    gains->derived[75] = w271;
+    const pam_real w272 = prm->gas_polytropic_exponent * w269;
+    const pam_real w273 = PAM_R(1.0) / w272;
+    const pam_real w274 = PAM_COPYSIGN(w273, w272);
+    gains->derived[76] = w274;
+    const pam_real w275 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    gains->derived[77] = w275;
+    const pam_real w276 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    gains->derived[78] = w276;
+    const pam_real w277 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    gains->derived[79] = w277;
+    const pam_real w278 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    gains->derived[80] = w278;
+    const pam_real w279 = PAM_R(0.5) * prm->controller_sample_period_s;
+    gains->derived[81] = w279;
+    const pam_real w280 = w279 * prm->controller_sample_period_s;
+    gains->derived[82] = w280;
+    const pam_real w281 = prm->controller_sample_period_s * prm->controller_sample_period_s;
+    const pam_real w282 = w281 * prm->controller_sample_period_s;
+    const pam_real w283 = w282 / PAM_R(6.0);
+    gains->derived[83] = w283;
+    const pam_real w284 = PAM_R(1.0) / prm->controller_sample_period_s;
+    const pam_real w285 = PAM_COPYSIGN(w284, prm->controller_sample_period_s);
+    gains->derived[84] = w285;
+    const pam_real w286 = -gains->plaus[2];
+    gains->derived[85] = w286;
+    const pam_real w287 = -gains->plaus[0];
+    gains->derived[86] = w287;
+    const pam_real w289 = prm->controller_sample_period_s / PAM_R(0.05);
+    gains->derived[87] = w289;
+    const pam_real w290 = PAM_R(0.5) - prm->controller_sample_period_s;
+    gains->derived[88] = w290;
+    const pam_real w291 = prm->controller_sample_period_s / PAM_R(3.0);
+    gains->derived[89] = w291;
+    const pam_real w292 = prm->valve_voltage_max_V - prm->valve_zero_shift_V;
+    const pam_real w293 = w292 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w294 = PAM_FMAX(w293, PAM_R(0.0));
+    const pam_real w295 = w292 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w296 = PAM_FMIN(w295, PAM_R(0.0));
+    const pam_real w297 = w294 + w296;
+    const pam_real w298 = prm->valve_area_gain_m2_per_V * w297;
+    const pam_real w299 = PAM_FMAX(w298, PAM_R(0.0));
+    const pam_real w300 = w299 * prm->gas_supply_pressure_Pa;
+    const pam_real w301 = prm->gas_heat_capacity_ratio + prm->gas_heat_capacity_ratio;
+    const pam_real w302 = prm->gas_R_J_per_kgK * prm->gas_supply_T_K;
+    const pam_real w303 = prm->gas_heat_capacity_ratio - PAM_R(1.0);
+    const pam_real w304 = w302 * w303;
+    const pam_real w305 = w301 / w304;
+    const pam_real w306 = prm->gas_heat_capacity_ratio + PAM_R(1.0);
+    const pam_real w307 = PAM_R(2.0) / w306;
+    const pam_real w308 = prm->gas_heat_capacity_ratio / w303;
+    const pam_real w309 = PAM_POW(w307, w308);
+    const pam_real w310 = PAM_R(2.0) / prm->gas_heat_capacity_ratio;
+    const pam_real w311 = PAM_POW(w309, w310);
+    const pam_real w312 = w306 / prm->gas_heat_capacity_ratio;
+    const pam_real w313 = PAM_POW(w309, w312);
+    const pam_real w314 = w311 - w313;
+    const pam_real w315 = w305 * w314;
     const pam_real w316 = PAM_SQRT(w315);
-    const pam_real w317 = w311 * w316;
-    gains->derived[82] = w317;
+    const pam_real w317 = w300 * w316;
+    gains->derived[90] = w317;
     const pam_real w318 = PAM_R(1.0) / prm->gas_supply_pressure_Pa;
     const pam_real w319 = PAM_COPYSIGN(w318, prm->gas_supply_pressure_Pa);
-    gains->derived[83] = w319;
-    const pam_real w320 = PAM_R(0.5) * prm->controller_sample_period_s;
-    gains->derived[84] = w320;
-    const pam_real w321 = w320 * prm->controller_sample_period_s;
-    gains->derived[85] = w321;
-    const pam_real w322 = prm->controller_sample_period_s * prm->controller_sample_period_s;
-    const pam_real w323 = w322 * prm->controller_sample_period_s;
-    const pam_real w324 = w323 / PAM_R(6.0);
-    gains->derived[86] = w324;
-    const pam_real w325 = PAM_R(1.0) / prm->controller_sample_period_s;
-    const pam_real w326 = PAM_COPYSIGN(w325, prm->controller_sample_period_s);
-    gains->derived[87] = w326;
-    const pam_real w327 = -gains->plaus[2];
-    gains->derived[88] = w327;
-    const pam_real w328 = -gains->plaus[0];
-    gains->derived[89] = w328;
-    const pam_real w330 = prm->controller_sample_period_s / PAM_R(0.05);
-    gains->derived[90] = w330;
-    const pam_real w331 = PAM_R(0.5) - prm->controller_sample_period_s;
-    gains->derived[91] = w331;
-    const pam_real w332 = prm->controller_sample_period_s / PAM_R(3.0);
-    gains->derived[92] = w332;
+    gains->derived[91] = w319;
+    const pam_real w320 = prm->valve_voltage_min_V - prm->valve_zero_shift_V;
+    const pam_real w321 = w320 - prm->valve_deadzone_halfwidth_V;
+    const pam_real w322 = PAM_FMAX(w321, PAM_R(0.0));
+    const pam_real w323 = w320 + prm->valve_deadzone_halfwidth_V;
+    const pam_real w324 = PAM_FMIN(w323, PAM_R(0.0));
+    const pam_real w325 = w322 + w324;
+    const pam_real w326 = prm->valve_area_gain_m2_per_V * w325;
+    const pam_real w327 = PAM_FMIN(w326, PAM_R(0.0));
+    const pam_real w328 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    const pam_real w329 = w328 * w303;
+    const pam_real w330 = w301 / w329;
+    const pam_real w331 = w330 * w314;
+    const pam_real w332 = PAM_SQRT(w331);
+    const pam_real w333 = w327 * w332;
+    gains->derived[92] = w333;
+    const pam_real w335 = PAM_FMAX(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
+    const pam_real w337 = PAM_R(0.2) * prm->valve_blend_width_V;
+    const pam_real w338 = w335 / w337;
+    gains->derived[93] = w338;
+    const pam_real w339 = PAM_FMIN(prm->valve_deadzone_halfwidth_V, prm->valve_blend_width_V);
+    const pam_real w340 = PAM_R(0.2) * w339;
+    gains->derived[94] = w340;
+    const pam_real w341 = -w340;
+    gains->derived[95] = w341;
+    const pam_real w342 = prm->valve_blend_width_V - w340;
+    const pam_real w343 = prm->valve_blend_width_V / w342;
+    gains->derived[96] = w343;
+    const pam_real w344 = -prm->valve_blend_width_V;
+    gains->derived[97] = w344;
+    const pam_real w346 = prm->valve_voltage_max_V - PAM_R(1e-06);
+    gains->derived[98] = w346;
+    const pam_real w347 = prm->valve_voltage_min_V + PAM_R(1e-06);
+    gains->derived[99] = w347;
     const pam_real w3 = prm->load_mass_kg * gains->plaus[0];
     const pam_real w5 = PAM_FABS(gains->H[0]);
     const pam_real w7 = w5 * gains->plaus[1];

@@ -17,7 +17,7 @@ extern "C" {
 /** Number of gains in pam_gains_t (the fields before derived[]). */
 #define PAM_N_GAINS 25
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 93
+#define PAM_N_DERIVED 100
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
@@ -134,16 +134,18 @@ unsigned int pam_gains_compute(const pam_params_t *prm, pam_gains_t *gains);
 void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *design_ok);
 
 /**
- * The derived constants of pam_kernel_ctrl_update and pam_kernel_ref_governor (gains->derived, in
- * that order): everything the step computes from the parameters and the gains alone. Call after
- * changing a gain or a parameter by hand; pam_gains_compute calls it.
+ * The derived constants of pam_kernel_ctrl_update, pam_kernel_ref_governor, pam_kernel_valve_flow
+ * and pam_kernel_ctrl_output (gains->derived, in that order): everything the step computes from the
+ * parameters and the gains alone. Call after changing a gain or a parameter by hand;
+ * pam_gains_compute calls it.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
- * Generated from hoist.hoist of model.controller_step.sample_step and model.governor.governor_step
- * (262 operations).
+ * Generated from hoist.hoist of model.controller_step.sample_step, model.governor.governor_step,
+ * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (274
+ * operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);
 

@@ -133,7 +133,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     u_p, s_p = rc.kernels.output.map(n)(prm, *(a[None, :] for a in (u, s_in, d_in, ud)))
     out["output"] = _compare(
         "output",
-        _c_output_rows(cc, prm, u, s_in, d_in, ud),
+        _c_output_rows(cc, prm, gains, u, s_in, d_in, ud),
         np.column_stack([np.asarray(u_p).ravel(), np.asarray(s_p).ravel()]),
     )
     x = np.column_stack(
@@ -170,7 +170,9 @@ def _c_update_rows(
     """``<prefix>_kernel_ctrl_update`` at every row: the six outputs of cc.update, stacked."""
     n = st.shape[0]
     p, g = cc.buf(prm), cc.gains_struct(prm, gains)
-    ins = [_rows(cc, a) for a in (st, y, r)]
+    # the valve's flow at each row's measurement (<prefix>_kernel_valve_flow, as the step)
+    flow = np.array([cc.valve_flow(prm, gains, y[i], g) for i in range(n)])
+    ins = [_rows(cc, a) for a in (st, y, r, flow)]
     outs = [_rows(cc, np.zeros((n, m))) for m in (4, len(sg.STATE), 1 + len(sg.DIAG), 1, 1, 1)]
     fn, pp, pg = cc._c_kernel_ctrl_update, p.ctypes.data, g.ctypes.data
     for i in range(n):
@@ -186,14 +188,14 @@ def _c_rows(cc: Any, name: str, x: np.ndarray) -> np.ndarray:
     return np.array([[fn(a + i * k)] for i in range(b.shape[0])], float)
 
 
-def _c_output_rows(cc: Any, prm: np.ndarray, *cols: np.ndarray) -> np.ndarray:
+def _c_output_rows(cc: Any, prm: np.ndarray, gains: np.ndarray, *cols: np.ndarray) -> np.ndarray:
     """``<prefix>_kernel_ctrl_output`` at every point of the columns: (n, 2) (voltage, status)."""
     n = cols[0].size
-    p = cc.buf(prm)
+    p, g = cc.buf(prm), cc.gains_struct(prm, gains)
     (u, au, ku), (s, as_, ks) = _rows(cc, np.zeros(n)), _rows(cc, np.zeros(n))
-    fn, pp = cc._c_kernel_ctrl_output, p.ctypes.data
+    fn, pp, pg = cc._c_kernel_ctrl_output, p.ctypes.data, g.ctypes.data
     for i, x in enumerate(zip(*(c.tolist() for c in cols), strict=True)):
-        fn(pp, *x, au + i * ku, as_ + i * ks)
+        fn(pp, pg, *x, au + i * ku, as_ + i * ks)
     return np.column_stack([u.astype(float), s.astype(float)])
 
 

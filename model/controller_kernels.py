@@ -33,6 +33,7 @@ from pamgen.model import signals as sg
 from pamgen.model.casadi_graph import divisions_as_products
 from pamgen.model.controller_state import ack_state, start_state
 from pamgen.model.gains import gain_size, gains_function, split_gains
+from pamgen.model.measured_flow import measured_flow_capacity
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.symbols import build_view, casadi_param_vector, specialise, with_constants
 from pamgen.model.trace import Trace
@@ -56,9 +57,15 @@ class ControllerKernels:
         Inverse valve table built at generation time.
     update_traced : casadi.Function
         ``update`` with the named intermediates of :func:`sample_step` as extra outputs
-        *before* its own (the same expressions; what the C is printed from).
+        *before* its own, and with a sixth input, ``valve_flow``: the flow limits of an
+        accepted pressure reading (what the C is printed from; the same values as ``update``
+        when ``valve_flow`` is ``valve_flow(prm, gains, meas)``).
     update_trace : list of (str, str)
         ``(section, name)`` of each extra output of ``update_traced``.
+    valve_flow : casadi.Function
+        ``valve_flow(prm, gains, meas) -> valve_flow``: the valve's full inflow and outflow
+        at the measured pressure, kg/s (:mod:`pamgen.model.measured_flow`), which
+        ``pam_ctrl_step`` computes once per sample for the governor and the law.
     """
 
     update: ca.Function
@@ -69,6 +76,7 @@ class ControllerKernels:
     table: ValveTable
     update_traced: ca.Function | None = None
     update_trace: tuple[tuple[str, str], ...] = ()
+    valve_flow: ca.Function | None = None
 
 
 def output_voltage(
@@ -164,8 +172,11 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     y = ca.SX.sym("meas", len(sg.MEAS))
     r = ca.SX.sym("ref", len(sg.REF))
     opts = {"live_variables": False}
+    vf = ca.SX.sym("valve_flow", 2)
     tr = Trace()
-    up = step.sample_step(prm, gains, st, y, r, tab, tr)
+    up = step.sample_step(prm, gains, st, y, r, tab)
+    # the printed update: the flow limits of an accepted reading from the valve_flow kernel
+    up_tr = step.sample_step(prm, gains, st, y, r, tab, tr, (vf[0], vf[1]))
     # casadi.cse merges the subexpressions the equations build twice (the valve's flow at
     # both voltage limits shares its pressure terms, the compensation force appears in the
     # command and in the back-calculation): the same operations on the same operands, so the
@@ -190,12 +201,25 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     # the same expressions with the named intermediates first: CasADi sorts depth-first,
     # output by output, so the instructions come section by section (pamgen.model.trace)
     n_tr = len(tr.items)
+    args_tr = [*args, vf]
     traced = ca.Function(
         "ctrl_update",
-        args,
-        per_sample([*tr.outputs(), *(up[n] for n in names)]),
-        ["prm", "gains", "state", "meas", "ref"],
+        args_tr,
+        merge(divisions_as_products(args_tr, [*tr.outputs(), *(up_tr[n] for n in names)], (0, 1))),
+        ["prm", "gains", "state", "meas", "ref", "valve_flow"],
         [*(f"trace_{i}" for i in range(n_tr)), *update.name_out()],
+        opts,
+    )
+    flow = ca.Function(
+        "valve_flow",
+        [prm_vec, gains, y],
+        merge(
+            divisions_as_products(
+                [prm_vec, gains, y], [ca.vertcat(*measured_flow_capacity(y, prm))], (0, 1)
+            )
+        ),
+        ["prm", "gains", "meas"],
+        ["valve_flow"],
         opts,
     )
     u_tab, status = ca.SX.sym("u_table"), ca.SX.sym("status")
@@ -230,7 +254,7 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
         opts,
     )
     gfun = gains_function()
-    return ControllerKernels(update, output, init, ack, gfun, tab, traced, tuple(tr.labels()))
+    return ControllerKernels(update, output, init, ack, gfun, tab, traced, tuple(tr.labels()), flow)
 
 
 def param_view_of(vec: Any) -> Any:

@@ -73,12 +73,24 @@ def _table_coords(p: Any, mdot: Any, tab: ValveTable) -> list[Any]:
 
 
 def sample_step(
-    prm: Any, gains: Any, st_in: Any, y: Any, r: Any, tab: ValveTable, tr: Trace | None = None
+    prm: Any,
+    gains: Any,
+    st_in: Any,
+    y: Any,
+    r: Any,
+    tab: ValveTable,
+    tr: Trace | None = None,
+    valve_flow: tuple[Any, Any] | None = None,
 ) -> dict[str, Any]:
     """Symbolic body of ctrl_update, equation by equation; returns named outputs.
 
     ``tr`` records the sections and the named intermediates that the generated C shows
     (:mod:`pamgen.model.trace`); the expressions are the same with or without it.
+    ``valve_flow``, the valve's full inflow and outflow at the measured pressure
+    (:func:`pamgen.model.measured_flow.measured_flow_capacity`, kg/s), is taken for the flow
+    limits whenever the pressure reading is accepted: the law's own flow at the pressure it
+    uses is then that value, so it is computed only when the reading is not (a guarded region
+    of the printer).  Without it the law always computes its own.
     """
     tr = tr if tr is not None else Trace()
     nm = tr.name
@@ -120,35 +132,11 @@ def sample_step(
     z_finite = nm("z_finite", _finite(z))
     ref_ok = nm("ref_ok", reference_ok(prm, g, [zd, zd1, zd2, zd3]))
     est = position_estimate(prm, g, th, x, z, (zd, zd1, zd2, zd3), ref_ok, z_finite, latch, tr)
-    (
-        zd_u,
-        zd1_u,
-        z_possible,
-        frozen,
-        frozen_n,
-        z_fault,
-        usable,
-        z_ok,
-        z_reacq,
-        zh_n,
-        z_used,
-        zdot_obs,
-        zdot_hat,
-    ) = (
-        est.zd_u,
-        est.zd1_u,
-        est.z_possible,
-        est.frozen,
-        est.frozen_n,
-        est.z_fault,
-        est.usable,
-        est.z_ok,
-        est.z_reacq,
-        est.zh_n,
-        est.z_used,
-        est.zdot_obs,
-        est.zdot_hat,
-    )
+    # the estimate's fields under the names the equations below use
+    zd_u, zd1_u, z_possible, frozen = est.zd_u, est.zd1_u, est.z_possible, est.frozen
+    frozen_n, z_fault, usable, z_ok = est.frozen_n, est.z_fault, est.usable, est.z_ok
+    z_reacq, zh_n, z_used = est.z_reacq, est.zh_n, est.z_used
+    zdot_obs, zdot_hat = est.zdot_obs, est.zdot_hat
     tr.section("Pressure supervision: residual against the model (model.supervision)")
 
     # --- the reading against the model's prediction: a jump beyond the threshold is bridged by
@@ -207,6 +195,12 @@ def sample_step(
     # the valve's flow at its voltage limits (a fitted flow function when the build fixed the
     # heat capacity ratio: pamgen.model.symbols.specialise)
     mdot_in, mdot_out = valve_flow_limits(p_valve, prm, getattr(prm, "flow_shape_eta", None))
+    if valve_flow is not None:
+        # an accepted reading is the pressure used, finite: the measured pressure's flow
+        mdot_in, mdot_out = (
+            ca.if_else(pc.accepted, shared, own)
+            for shared, own in zip(valve_flow, (mdot_in, mdot_out), strict=True)
+        )
     # stopping a return from above (e > 0, moving down) raises the force: the inflow limits
     # it; from below, the outflow
     e_raw = z_used - zd

@@ -49,10 +49,10 @@ import casadi as ca
 from pamgen.model import signals as sg
 from pamgen.model.casadi_graph import divisions_as_products
 from pamgen.model.envelope import FLOW_USE
-from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.gains import gain_size, split_gains
 from pamgen.model.governor_tracker import limits, stops_in_range, track
 from pamgen.model.logic import FINITE_LIMIT, all_of, clip, finite, only_if
+from pamgen.model.measured_flow import measured_flow_capacity
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import casadi_param_vector, specialise, with_constants
 
@@ -156,7 +156,14 @@ def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any]) -> Any:
     return all_of([valid, pressure_ok, flow_ok]), at_r
 
 
-def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dict[str, Any]:
+def governor_step(
+    prm: Any,
+    plaus: list[Any],
+    gs_in: Any,
+    y: Any,
+    r: Any,
+    flow: tuple[Any, Any] | None = None,
+) -> dict[str, Any]:
     """Symbolic body of the governor kernel; returns the governed reference and the state.
 
     Parameters
@@ -171,6 +178,10 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
         Measurement ``[z, p]`` (the pressure reading, before the offset correction).
     r : casadi.SX
         The caller's reference: position, velocity, acceleration, jerk.
+    flow : tuple, optional
+        The valve's full inflow and outflow at the measured pressure, kg/s, when the caller
+        computed it (:func:`pamgen.model.measured_flow.measured_flow_capacity`, the printed
+        kernel's ``valve_flow`` input); computed here from ``y`` when omitted.
 
     Returns
     -------
@@ -190,12 +201,10 @@ def governor_step(prm: Any, plaus: list[Any], gs_in: Any, y: Any, r: Any) -> dic
         ca.if_else(ok_state, x, f) for x, f in zip(gs, fresh, strict=True)
     )
 
-    # --- the valve's full flow at the measured pressure (the reading corrected by the
-    # sensor's offset; a non-finite reading, a fault of the law, counts as pressure_max): the
-    # flow law the law itself uses (a fitted flow function in a specialised build)
-    p_meas = y[1] - prm.sensors.pressure_offset_Pa
-    p_flow = ca.if_else(finite(p_meas), p_meas, c.pressure_max_Pa)
-    cap_in, m_out = flow_capacity(p_flow, prm)
+    # --- the valve's full flow at the measured pressure (model.measured_flow: a non-finite
+    # reading, a fault of the law, counts as pressure_max): the flow law the law itself uses (a
+    # fitted flow function in a specialised build)
+    cap_in, m_out = measured_flow_capacity(y, prm) if flow is None else flow
     cap_out = -m_out
     # the tracker moves within FLOW_USE of it (the rest is the law's authority); a sample
     # passes within the full flow
@@ -298,10 +307,16 @@ class GovernorKernels:
         status)``; ``status`` is the REF_LIMITED bit's value while the governor acts, else 0.
     init : casadi.Function
         ``ref_governor_init(prm, gains, meas, ref) -> gov_state``.
+    step_with_flow : casadi.Function
+        ``step`` with the valve's flow at the measured pressure as a sixth input,
+        ``valve_flow`` (in, out; kg/s), which ``step`` computes from ``meas``
+        (:func:`pamgen.model.measured_flow.measured_flow_capacity`): the printed kernel, the
+        same values when that input is the flow of the same measurement.
     """
 
     step: ca.Function
     init: ca.Function
+    step_with_flow: ca.Function
 
 
 def build_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKernels:
@@ -335,22 +350,27 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
     y = ca.SX.sym("meas", len(sg.MEAS))
     r = ca.SX.sym("ref", len(sg.REF))
     plaus = split_gains(gains)["plaus"]
-    out = governor_step(prm, plaus, gst, y, r)
-    status = (
-        float(sg.status_bit("REF_LIMITED")) * out["limited"]
-        + float(sg.status_bit("STATE_RESET")) * out["lost"]
-    )
+    vf = ca.SX.sym("valve_flow", 2)
     opts = {"live_variables": False}
-    args = [prm_vec, gains, gst, y, r]
-    step = ca.Function(
-        "ref_governor",
-        args,
-        # a division by a parameter-only value multiplies by its reciprocal (a derived constant)
-        merge(divisions_as_products(args, [out["ref"], out["state"], status], (0, 1))),
-        ["prm", "gains", "gov_state", "meas", "ref"],
-        ["ref_gov", "gov_state_next", "status"],
-        opts,
-    )
+
+    def function(flow: Any) -> ca.Function:
+        out = governor_step(prm, plaus, gst, y, r, None if flow is None else (vf[0], vf[1]))
+        status = (
+            float(sg.status_bit("REF_LIMITED")) * out["limited"]
+            + float(sg.status_bit("STATE_RESET")) * out["lost"]
+        )
+        args = [prm_vec, gains, gst, y, r] + ([] if flow is None else [flow])
+        return ca.Function(
+            "ref_governor",
+            args,
+            # a division by a parameter-only value multiplies by its reciprocal (a derived
+            # constant)
+            merge(divisions_as_products(args, [out["ref"], out["state"], status], (0, 1))),
+            ["prm", "gains", "gov_state", "meas", "ref"] + ([] if flow is None else ["valve_flow"]),
+            ["ref_gov", "gov_state_next", "status"],
+            opts,
+        )
+
     init = ca.Function(
         "ref_governor_init",
         [prm_vec, gains, y, r],
@@ -359,4 +379,4 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
         ["gov_state"],
         opts,
     )
-    return GovernorKernels(step, init)
+    return GovernorKernels(function(None), init, function(vf))

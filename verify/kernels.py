@@ -40,6 +40,7 @@ from pamgen.verify.tolerances import (
     float_tolerance,
     scale_of,
 )
+from pamgen.verify.valve_flow_sil import check_valve_flow
 
 
 def update_inputs(
@@ -297,7 +298,9 @@ def check_ctrl_output(
     bits = [0.0, 2.0, 4.0, 8.0, 16.0, 18.0, 64.0, 256.0]
     u_in, st_in = rng.uniform(-8, 8, n), rng.choice(bits, n)
     dr_in, ud_in = rng.choice([0.0, 1.0], n), rng.uniform(-8, 8, n)
-    out_c = np.array([cc.output(prm, *x) for x in zip(u_in, st_in, dr_in, ud_in, strict=True)])
+    g = cc.gains_struct(prm, oracle.gains)
+    points = zip(u_in, st_in, dr_in, ud_in, strict=True)
+    out_c = np.array([cc.output(prm, *x, struct=g) for x in points])
     f = oracle.rc.kernels.output.map(n)
     u_p, s_p = (
         np.asarray(x).ravel()
@@ -405,6 +408,7 @@ def check_plant_rhs(
 
 
 KERNEL_CHECKS: tuple[Callable[[GeneratedController, Oracle, str], CheckResult], ...] = (
+    check_valve_flow,
     check_ref_governor,
     check_ctrl_update,
     check_valve_lookup,

@@ -54,6 +54,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
                            pam_output_t *out)
 {
     pam_ref_t ref_gov;
+    pam_real valve_flow[PAM_N_VALVE_FLOW];
     pam_real coords[PAM_N_COORDS];
     pam_real status;
     pam_real direct;
@@ -75,6 +76,9 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         out->dist_est_N = PAM_R(0.0);
         out->vel_est_m_per_s = PAM_R(0.0);
     } else {
+        /* the valve's flow at the measured pressure, once: the governor's envelope and the
+         * law's flow limits (while it accepts the reading) */
+        pam_kernel_valve_flow(prm, gains, meas, valve_flow);
         if (state->sup_mode != PAM_SUP_MODE_TRACKING) {
             /* a safe stop or hold runs and the law ignores the caller's reference: the governor
              * rests at the stop's reference (restarted there, its init checks it), and that rest
@@ -101,21 +105,22 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         } else {
             /* the state is updated in place: each kernel stores each of its fields after its last
              * read; the governor's fields and the law's are apart */
-            pam_kernel_ref_governor(prm, gains, state, meas, ref, &ref_gov, state, &status);
+            pam_kernel_ref_governor(prm, gains, state, meas, ref, valve_flow, &ref_gov, state,
+                                    &status);
         }
         bits = (unsigned int)status;
         /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it
          * by value, writes the set-point there (one variable less in this frame) */
-        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, coords, state, out, &status,
-                               &direct, &out->valve_V);
+        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, valve_flow, coords, state, out,
+                               &status, &direct, &out->valve_V);
         /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
          * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
         bits |= (unsigned int)status;
         if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
             bits &= ~PAM_STATUS_REF_LIMITED;
         }
-        pam_kernel_ctrl_output(prm, pam_valve_lookup(coords), (pam_real)bits, direct, out->valve_V,
-                               &out->valve_V, &status);
+        pam_kernel_ctrl_output(prm, gains, pam_valve_lookup(coords), (pam_real)bits, direct,
+                               out->valve_V, &out->valve_V, &status);
         /* the next sample's pressure prediction takes the flow of the spool driven by this
          * command */
         state->u_cmd_V = out->valve_V;

@@ -13,15 +13,30 @@ double stub_gov_init_ref_z = -1.0;
 int stub_gov_init_calls = 0;
 int stub_table_rows = PAM_VALVE_TABLE_ROWS;
 int stub_table_cols = PAM_VALVE_TABLE_COLS;
+int stub_flow_calls = 0;
+double stub_gov_flow = 0.0;
+double stub_update_flow = 0.0;
+
+void pam_kernel_valve_flow(const pam_params_t *prm, const pam_gains_t *gains,
+                           const pam_meas_t *meas, pam_real valve_flow[PAM_N_VALVE_FLOW])
+{
+    (void)prm;
+    (void)gains;
+    stub_flow_calls += 1;
+    valve_flow[0] = meas->p_Pa + PAM_R(0.5);
+    valve_flow[1] = PAM_R(-0.25);
+}
 
 void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
                              const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
-                             pam_ref_t *ref_gov, pam_state_t *state_next, pam_real *status)
+                             const pam_real valve_flow[PAM_N_VALVE_FLOW], pam_ref_t *ref_gov,
+                             pam_state_t *state_next, pam_real *status)
 {
     (void)prm;
     (void)gains;
     (void)meas;
     stub_calls += 1;
+    stub_gov_flow = (double)valve_flow[0] + (double)valve_flow[1];
     stub_gov_state_aliased = (const void *)state == (const void *)state_next;
     ref_gov->z_m = ref->z_m + PAM_R(0.125);
     ref_gov->zdot_m_per_s = PAM_R(0.0);
@@ -43,6 +58,7 @@ void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *ga
 
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
+                            const pam_real valve_flow[PAM_N_VALVE_FLOW],
                             pam_real coords[PAM_N_COORDS], pam_state_t *state_next,
                             pam_output_t *out, pam_real *status, pam_real *direct,
                             pam_real *u_direct)
@@ -52,6 +68,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     (void)meas;
     (void)out;
     stub_calls += 1;
+    stub_update_flow = (double)valve_flow[0] + (double)valve_flow[1];
     stub_update_ref_z = (double)ref->z_m;
     stub_state_aliased = (const void *)state == (const void *)state_next;
     coords[0] = PAM_R(1.0);
@@ -63,11 +80,12 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     *u_direct = PAM_R(9.0);
 }
 
-void pam_kernel_ctrl_output(const pam_params_t *prm, pam_real u_table, pam_real status_in,
-                            pam_real direct, pam_real u_direct, pam_real *valve_V,
-                            pam_real *status_out)
+void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real u_table,
+                            pam_real status_in, pam_real direct, pam_real u_direct,
+                            pam_real *valve_V, pam_real *status_out)
 {
     (void)prm;
+    (void)gains;
     (void)direct;
     stub_calls += 1;
     *valve_V = u_table + u_direct;

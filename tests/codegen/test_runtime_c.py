@@ -83,6 +83,7 @@ def test_ctrl_step_sequences_update_lookup_output(lib):
     ctypes.c_double.in_dll(so, "stub_update_status").value = 6.0
     ctypes.c_int.in_dll(so, "stub_calls").value = 0
     ctypes.c_int.in_dll(so, "stub_gov_init_calls").value = 0
+    ctypes.c_int.in_dll(so, "stub_flow_calls").value = 0
     status = so.pam_ctrl_step(
         prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
         ref.ctypes.data, out.ctypes.data,
@@ -99,6 +100,10 @@ def test_ctrl_step_sequences_update_lookup_output(lib):
     assert out[0] == pytest.approx(u_tab + 9.0, rel=1e-6)
     assert ctypes.c_int.in_dll(so, "stub_calls").value == 3
     assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 0  # tracking: no restart
+    # the stub valve flow (p + 0.5, -0.25), computed once and read by the governor and the law
+    assert ctypes.c_int.in_dll(so, "stub_flow_calls").value == 1
+    for reader in ("stub_gov_flow", "stub_update_flow"):
+        assert ctypes.c_double.in_dll(so, reader).value == meas[1] + 0.25
 
 
 @pytest.mark.parametrize("mode", [1.0, 2.0])
@@ -119,6 +124,8 @@ def test_ctrl_step_during_a_safe_stop_rests_the_governor_at_the_stop_reference(l
     ctypes.c_int.in_dll(so, "stub_gov_init_calls").value = 0
     for law_status, want in ((6.0, 7), (float(safe), safe + 1)):
         ctypes.c_int.in_dll(so, "stub_calls").value = 0
+        ctypes.c_int.in_dll(so, "stub_flow_calls").value = 0
+        ctypes.c_double.in_dll(so, "stub_update_flow").value = 0.0
         ctypes.c_double.in_dll(so, "stub_update_status").value = law_status
         ctypes.c_double.in_dll(so, "stub_update_ref_z").value = -1.0
         status = so.pam_ctrl_step(
@@ -127,6 +134,9 @@ def test_ctrl_step_during_a_safe_stop_rests_the_governor_at_the_stop_reference(l
         )  # fmt: skip
         assert status == want
         assert ctypes.c_int.in_dll(so, "stub_calls").value == 2  # the update and the output
+        # the law still gets the valve's flow at the measured pressure
+        assert ctypes.c_int.in_dll(so, "stub_flow_calls").value == 1
+        assert ctypes.c_double.in_dll(so, "stub_update_flow").value == meas[1] + 0.25
         # the stub init stores the rest's position plus its derivatives: 0.25 m
         assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == 0.25
     assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 2

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 from benchmarks.step_floor import (
+    KERNELS,
     MIN_INSTRUCTIONS,
     ROOT,
     RUNTIME_INSTRUCTIONS,
@@ -14,6 +15,9 @@ from benchmarks.step_floor import (
 )
 
 SNIPPET = """
+void pam_kernel_valve_flow(void)
+{
+}
 void pam_kernel_ctrl_update(const pam_params_t *prm, pam_real *status)
 {
     const pam_real w0 = state->a;
@@ -74,9 +78,7 @@ def test_the_whole_steps_floor_counts_the_governor_as_a_function_of_its_own():
     text = next((ROOT / "generated").glob("*_controller.c")).read_text()
     runs = line_runs(ROOT / "generated")
     gov, _ = count(text, ("kernel_ref_governor",), runs)
-    both, _ = count(
-        text, ("kernel_ref_governor", *("kernel_ctrl_update", "kernel_ctrl_output")), runs
-    )
+    both, _ = count(text, ("kernel_ref_governor", *KERNELS), runs)
     assert r["governor"]["floor"] == gov.floor() > 100
     assert r["floor_step"] == r["floor_every_sample"] + gov.floor()
     # counted as one function, the shared reads would be loaded once: a lower, wrong floor
@@ -114,6 +116,7 @@ def test_the_memory_ideal_floor_groups_each_bases_reads_and_stores():
     assert every.memory_ideal_floor() == every.op_floor() + 3 + 2
     assert every.memory_ideal_floor() == every.floor() - len(every.reads) - every.stores + 5
     many = (
+        "void pam_kernel_valve_flow(void)\n{\n}\n"
         "void pam_kernel_ctrl_update(void)\n{\n"
         + "".join(f"    state_next->f{i} = state->f{i};\n" for i in range(40))
         + "}\nvoid pam_kernel_ctrl_output(void)\n{\n}\n"
@@ -129,6 +132,7 @@ def test_the_memory_ideal_floor_groups_each_bases_reads_and_stores():
 
 def test_status_words_cost_one_instruction_per_bit():
     text = (
+        "void pam_kernel_valve_flow(void)\n{\n}\n"
         "void pam_kernel_ctrl_update(pam_real *status)\n{\n"
         "    const bool w1 = x <= y;\n"
         "    const unsigned int w2 = w1 ? 4u : 0u;\n"

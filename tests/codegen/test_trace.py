@@ -170,6 +170,6 @@ def test_traced_and_plain_update_agree():
         y = [0.1 + rng.normal(0, 1e-3), 3e5 + rng.normal(0, 1e3)]
         r = [0.1, rng.normal(0, 0.05), 0.0, 0.0]
         plain = k.update(p, g, st, y, r)
-        traced = k.update_traced(p, g, st, y, r)[n_tr:]
+        traced = k.update_traced(p, g, st, y, r, k.valve_flow(p, g, y))[n_tr:]
         for a, b in zip(plain, traced, strict=True):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

@@ -71,7 +71,7 @@ def test_row_calls_equal_the_per_call_wrappers(cc, rc):
         rng.uniform(-8, 8, N),
     )
     np.testing.assert_array_equal(
-        _c_output_rows(cc, prm, u, s, d, ud),
+        _c_output_rows(cc, prm, gains, u, s, d, ud),
         [cc.output(prm, *x) for x in zip(u, s, d, ud, strict=True)],
     )
     x = np.column_stack(

@@ -250,21 +250,34 @@ def test_plant_rhs_kernel(precision):
 
 
 class _Tampered:
-    """The float build, with one governed reference's jerk moved (a printer's fault)."""
+    """A build with one call of one wrapper's result changed (a printer's fault)."""
 
-    def __init__(self, cc, point: int, delta: float) -> None:
-        self.cc, self.point, self.delta, self.calls = cc, point, delta, 0
+    def __init__(self, cc, method: str, point: int, change) -> None:
+        self.cc, self.method, self.point, self.change, self.calls = cc, method, point, change, 0
 
     def __getattr__(self, name):
-        return getattr(self.cc, name)
+        real = getattr(self.cc, name)
+        if name != self.method:
+            return real
 
-    def governor(self, *args):
-        ref_g, st, status = self.cc.governor(*args)
-        if self.calls == self.point:
-            ref_g = np.array(ref_g, float)
-            ref_g[3] += self.delta
-        self.calls += 1
+        def call(*args):
+            res = real(*args)
+            if self.calls == self.point:
+                res = self.change(res)
+            self.calls += 1
+            return res
+
+        return call
+
+
+def _jerk_moved(delta: float):
+    def change(res):
+        ref_g, st, status = res
+        ref_g = np.array(ref_g, float)
+        ref_g[3] += delta
         return ref_g, st, status
+
+    return change
 
 
 def test_a_governor_value_off_passes_only_when_float_arithmetic_gives_it():
@@ -278,5 +291,20 @@ def test_a_governor_value_off_passes_only_when_float_arithmetic_gives_it():
     res = check_ref_governor(cc, oracle, "float", seed=11)
     assert res.passed and res.properties["flips_from_float_rounding"] == 1
     for point, delta in ((5299, 0.05), (0, 1.0)):
-        bad = check_ref_governor(_Tampered(cc, point, delta), oracle, "float", seed=11)
+        tampered = _Tampered(cc, "governor", point, _jerk_moved(delta))
+        bad = check_ref_governor(tampered, oracle, "float", seed=11)
         assert not bad.passed, (point, bad.message)
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_the_valve_flow_kernel_equals_its_graph_and_a_value_off_fails(precision):
+    from pamgen.verify.golden import Oracle
+    from pamgen.verify.valve_flow_sil import check_valve_flow
+
+    oracle, cc = Oracle(reference_params()), c_controller(precision)
+    res = check_valve_flow(cc, oracle, precision, n=600)
+    assert res.passed, res.message
+    assert res.properties["non_finite"] > 0
+    off = _Tampered(cc, "valve_flow", 17, lambda f: np.array(f, float) * [1.0, 1.0 + 1e-4])
+    bad = check_valve_flow(off, oracle, precision, n=600)
+    assert not bad.passed
