@@ -256,11 +256,17 @@ def kernels_swapped(law: Any, governor: Any) -> Iterator[None]:
 
 
 def target_figures(gen: Path, fw: Path) -> dict[str, Any]:
-    """``make target-report`` of ``gen``: fig5's median, the worst path, each part's count."""
+    """``make target-report`` of ``gen``: fig5's median, the worst path, each part's count.
+
+    Built with ``-DPAM_NO_FLATTEN``: the kernels stay calls, so the exec trace splits a sample
+    into them (inlined into ``pam_ctrl_step``, as the shipped build is, they merge).
+    """
+    from pamgen.codegen.cflags import GCC_CONTROLLER_CODEGEN
     from pamgen.firmware_c.tools.exec_trace import calls, exec_trace
     from pamgen.firmware_c.tools.fwtools import read_elf
 
     cmd = ["make", "-s", "target-report", f"GEN={gen}", f"FW_BUILD={fw}"]
+    cmd.append("M4_CTRL_CFLAGS=" + " ".join((*GCC_CONTROLLER_CODEGEN, "-DPAM_NO_FLATTEN")))
     cmd.append("REPORT_ARGS=--no-trace --plan-cases 10")
     subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
     ins = json.loads((fw / "target_report.json").read_text())["instructions"]

@@ -23,16 +23,14 @@ WARNING_FLAGS: tuple[str, ...] = (
 STRICT_FLAGS: tuple[str, ...] = (f"-std=c{C_STANDARD}", *WARNING_FLAGS)
 
 #: GCC's code generation of the generated controller (``<prefix>_controller.c``) for a
-#: Cortex-M: its partial redundancy elimination, global common subexpression elimination and
-#: full redundancy elimination merge the reads that the printer places at each use (and the
-#: work it schedules where its operands exist) into values held across the step, which GCC
-#: then spills: with them the step's stack on the Cortex-M4F is 64 B deeper.  Its
-#: if-conversion turns the branches around the printer's guarded blocks back into predicated
-#: instructions that run either way.  They change no value; the other generated files keep
-#: GCC's defaults (docs/embedded.md)
+#: Cortex-M: its full redundancy elimination merges the reads that the printer places at each
+#: use into values held across the step, which GCC then spills; its if-conversion turns the
+#: branches around the printer's guarded blocks back into predicated instructions that run
+#: either way.  Partial redundancy elimination and global CSE stay on: with the kernels
+#: inlined into ``pam_ctrl_step`` (PAM_FLATTEN) they merge the kernels' common work (fig5
+#: median 1,748 -> 1,721 instructions, worst path 2,338 -> 2,234, for a frame 28 B deeper).
+#: They change no value; the other generated files keep GCC's defaults (docs/embedded.md)
 GCC_CONTROLLER_CODEGEN: tuple[str, ...] = (
-    "-fno-tree-pre",
-    "-fno-gcse",
     "-fno-tree-fre",
     "-fno-if-conversion",
 )

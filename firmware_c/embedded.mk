@@ -81,9 +81,9 @@ QEMU_M4   := qemu-system-arm -M mps2-an386 -nographic -icount shift=0,sleep=off
 m4obj = $(patsubst %,$(M4_OBJDIR)/%.o,$(basename $(1)))
 
 M4_GEN_OBJ    := $(call m4obj,$(GEN_SRC))
-# the generated controller alone keeps the printer's reads at each use (codegen/cflags.py:
-# GCC_CONTROLLER_CODEGEN, the same values, a 64 B shallower stack, no predicated blocks)
-M4_CTRL_CFLAGS := -fno-tree-pre -fno-gcse -fno-tree-fre -fno-if-conversion
+# the generated controller alone keeps the printer's reads at each use and its branches
+# (codegen/cflags.py: GCC_CONTROLLER_CODEGEN, the same values, no predicated blocks)
+M4_CTRL_CFLAGS := -fno-tree-fre -fno-if-conversion
 $(call m4obj,$(GEN)/pam_controller.c): M4_CFLAGS += $(M4_CTRL_CFLAGS)
 M4_PIL_OBJ    := $(call m4obj,$(M4_RT) $(FW_CORE) $(M4_PORT)/systick.c) $(M4_GEN_OBJ)
 M4_BENCH_OBJ  := $(call m4obj,$(M4_RT) $(FW)/app/loop.c $(FW)/hal/hal_sim.c \

@@ -14,7 +14,7 @@
 # $(PAM_STRICT_CFLAGS) to CFLAGS for the strict warning set the generated code is checked with.
 
 PAM_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
-PAM_API_VERSION := 7.0
+PAM_API_VERSION := 7.1
 
 # the controller: what a firmware links
 PAM_CONTROLLER_SRC := $(PAM_DIR)/pam_params.c $(PAM_DIR)/pam_gains.c $(PAM_DIR)/pam_controller.c $(PAM_DIR)/pam_traj.c $(PAM_DIR)/pam_envelope.c $(PAM_DIR)/pam_startup.c
@@ -31,7 +31,7 @@ PAM_CPPFLAGS += -DPAM_USE_FLOAT
 endif
 PAM_STRICT_CFLAGS := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Werror# GCC for a Cortex-M: what pam_controller.c alone adds (the same values, a shallower stack:
 # the kernels keep their reads where the generator put them)
-PAM_CONTROLLER_GCC_CFLAGS := -fno-tree-pre -fno-gcse -fno-tree-fre -fno-if-conversion
+PAM_CONTROLLER_GCC_CFLAGS := -fno-tree-fre -fno-if-conversion
 PAM_LDLIBS := -lm
 
 # objects of the lists above, in their own directory, and the rule that builds them

@@ -21,8 +21,8 @@
  *   #endif
  */
 #define PAM_API_VERSION_MAJOR 7
-#define PAM_API_VERSION_MINOR 0
-#define PAM_API_VERSION "7.0"
+#define PAM_API_VERSION_MINOR 1
+#define PAM_API_VERSION "7.1"
 
 /*
  * Precision is chosen at compile time: define PAM_USE_FLOAT for single precision
@@ -147,5 +147,17 @@ static inline pam_real pam_sign(pam_real x)
 #define PAM_FMIN pam_fmin
 #define PAM_FMAX pam_fmax
 #define PAM_SIGN pam_sign
+
+/*
+ * pam_ctrl_step inlines the kernels it calls where the compiler can be told to (GCC and
+ * Clang: flatten): one frame, no arguments passed through memory, the values the kernels
+ * share kept in registers. The same code, fewer instructions (docs/embedded.md); the kernels
+ * stay exported for verification. Define PAM_NO_FLATTEN to keep the calls.
+ */
+#if defined(__GNUC__) && !defined(PAM_NO_FLATTEN)
+#define PAM_FLATTEN __attribute__((flatten))
+#else
+#define PAM_FLATTEN
+#endif
 
 #endif /* PAM_TYPES_H */

@@ -49,6 +49,8 @@ unsigned int pam_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains, pam
     return (unsigned int)status;
 }
 
+/* the kernels inlined here where the compiler can be told to (PAM_FLATTEN, pam_types.h) */
+PAM_FLATTEN
 unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
                            pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                            pam_output_t *out)

@@ -91,7 +91,8 @@ def test_target_build_is_strict_single_precision_hard_float(built):
             "-mfloat-abi=hard",
         } <= set(words), ln
     funcs, _ = _float_hard_fp(M4 / "pil.elf", ("pam_ctrl_step", "pam_traj_eval"))
-    mnems = {m for _, m, _ in funcs["pam_kernel_ctrl_update"].insns}
+    # the kernels inlined into the step (PAM_FLATTEN): its own code does the FPU's work
+    mnems = {m for _, m, _ in funcs["pam_ctrl_step"].insns}
     assert {"vmul.f32", "vadd.f32", "vdiv.f32"} <= mnems
 
 
@@ -111,7 +112,10 @@ def test_golden_image_is_the_firmware_build(golden):
     for words in _compile_words("firmware-m4"):
         assert python_flags <= set(words), " ".join(words)
     _, step = _float_hard_fp(golden.properties["image"], ("pam_ctrl_step", "pam_ctrl_init"))
-    assert "pam_kernel_ctrl_update" in step
+    assert "pam_kernel_ctrl_init" in step  # init calls its kernel
+    # the step calls none of its kernels: they are inlined (PAM_FLATTEN, pam_types.h)
+    _, alone = _float_hard_fp(golden.properties["image"], ("pam_ctrl_step",))
+    assert alone[0] == "pam_ctrl_step" and not [f for f in alone if f.startswith("pam_kernel_")]
 
 
 def test_golden_runner_on_the_target_detects_a_wrong_vector(vectors, tmp_path):
