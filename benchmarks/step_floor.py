@@ -31,9 +31,11 @@ and for the rest (the guarded ``if`` blocks of the rare paths) apart:
   store                     1     ``VSTR``
   ========================  ====  ==========================================================
 
-  plus the hand-written runtime per sample (``pam_ctrl_step``'s mode test and three calls,
-  ``pam_valve_lookup``'s two conversions, four table reads and three interpolations): its
-  measured count, which is close to its own floor.
+  plus the hand-written runtime per sample (``pam_ctrl_step``'s mode tests and status words,
+  ``pam_valve_lookup``'s two conversions, four table reads and three interpolations) at the
+  same rule, :data:`RUNTIME_FLOOR`: ``pam_ctrl_step`` inlines the kernels (PAM_FLATTEN), so no
+  call is counted, and the governor and the law count as one function (a value both read is
+  read once).
 
 A statement runs *every sample* when it ran in at least half of the fig5 run's samples: the
 host firmware's fig5 loop (``firmware_c/app/fig5_main.c``, float) is compiled with gcov's
@@ -75,14 +77,26 @@ MIN_INSTRUCTIONS = {
     "other": 1,
     "move": 0,
 }
-#: measured instructions of the runtime around the kernels per sample (``make target-report``'s
-#: exec trace of a tracking sample: pam_ctrl_step 76 with its five calls, pam_valve_lookup 34)
-RUNTIME_INSTRUCTIONS = 76 + 34
+#: the hand-written runtime of a tracking sample (codegen/runtime/controller_runtime.c, the
+#: kernels inlined into it: PAM_FLATTEN) at the same rule, by its statements: the mode's read
+#: and its two tests; the status words (the kernels' two real statuses converted, or-ed,
+#: SAFE_STOP tested and REF_LIMITED cleared, converted for ctrl_output and back); the
+#: set-point voltage stored into the state; pam_valve_lookup (two indices converted to
+#: integers and moved to the core, the row's address, four table reads, three linear
+#: interpolations of a difference and a multiply-add)
+RUNTIME_FLOOR = {
+    "mode": 1 + 2 * 2,
+    "status": 2 + 1 + 2 + 2,
+    "u_cmd": 1,
+    "lookup": 2 * 2 + 1 + 4 + 3 * 2,
+}
+RUNTIME_INSTRUCTIONS = sum(RUNTIME_FLOOR.values())
 #: the law's kernels: the valve's flow at the measured pressure (which the governor reads too),
 #: the update and the output
 KERNELS = ("kernel_valve_flow", "kernel_ctrl_update", "kernel_ctrl_output")
-#: the reference governor's kernel, which pam_ctrl_step runs before the law every sample (a
-#: function of its own: the values it reads are loaded again there)
+#: the reference governor's kernel, which pam_ctrl_step runs before the law every sample; the
+#: whole step counts it with the law as one function (PAM_FLATTEN inlines them into
+#: pam_ctrl_step: a value both read is read once)
 GOVERNOR_KERNELS = ("kernel_ref_governor",)
 
 #: the most single-precision registers one VLDM/VSTM moves (FPv4-SP: s0-s31)
@@ -284,6 +298,7 @@ def report(generated: Path) -> dict:
     runs = line_runs(generated)
     every, guarded = count(text, runs=runs)
     gov, gov_guarded = count(text, GOVERNOR_KERNELS, runs)
+    step, _ = count(text, (*GOVERNOR_KERNELS, *KERNELS), runs)
     return {
         "every_sample": {
             "ops": dict(every.ops),
@@ -307,11 +322,12 @@ def report(generated: Path) -> dict:
             "floor": gov.floor(),
             "guarded_ops": sum(gov_guarded.ops.values()),
         },
-        "floor_step": every.floor() + gov.floor() + RUNTIME_INSTRUCTIONS,
+        "floor_step": step.floor() + RUNTIME_INSTRUCTIONS,
+        "shared_reads": len(every.reads & gov.reads),
         "memory_ideal": {
             "law": every.memory_ideal_floor() + RUNTIME_INSTRUCTIONS,
             "governor": gov.memory_ideal_floor(),
-            "step": every.memory_ideal_floor() + gov.memory_ideal_floor() + RUNTIME_INSTRUCTIONS,
+            "step": step.memory_ideal_floor() + RUNTIME_INSTRUCTIONS,
             "governor_tracker": gov_guarded.memory_ideal_floor(),
             "guarded": guarded.memory_ideal_floor(),
         },
@@ -362,14 +378,17 @@ def main() -> None:
     print(f"| products fused into a multiply-add | {e['fused']} | -1 | {-e['fused']} |")
     print(f"| distinct values read | {e['reads']} | 1 | {e['reads']} |")
     print(f"| values stored | {e['stores']} | 1 | {e['stores']} |")
-    print(f"| runtime (pam_ctrl_step, pam_valve_lookup; measured) | | | {r['runtime']} |")
+    print(f"| runtime (pam_ctrl_step, pam_valve_lookup; its statements) | | | {r['runtime']} |")
     print(f"| **floor, every sample** | | | **{r['floor_every_sample']}** |")
     v = r["governor"]
     print(
         f"| reference governor's kernel: {v['ops']} operations, {v['reads']} values read | | | "
         f"{v['floor']} |"
     )
-    print(f"| **floor of the whole step** | | | **{r['floor_step']}** |")
+    print(
+        f"| **floor of the whole step** (one function: {r['shared_reads']} values read by both "
+        f"read once) | | | **{r['floor_step']}** |"
+    )
     m = r["memory_ideal"]
     print(
         f"\nwith every read and store grouped into VLDM/VSTM of up to {BLOCK_MOVE_MAX} values: "

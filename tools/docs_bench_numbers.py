@@ -436,6 +436,7 @@ BENCH_NUMBERS: tuple[Number, ...] = (
     _n("floor.total", "step_floor", "floor_every_sample", 1.0, "{:.0f}"),
     _n("floor.guarded_ops", "step_floor", "guarded_ops_total", 1.0, "{:.0f}"),
     _n("floor.step", "step_floor", "floor_step", 1.0, "{:.0f}"),
+    _n("floor.shared_reads", "step_floor", "shared_reads", 1.0, "{:.0f}"),
     *(
         _n(f"floor.governor.{k}", "step_floor", f"governor/{k}", 1.0, "{:.0f}")
         for k in ("ops", "reads", "floor", "guarded_ops")

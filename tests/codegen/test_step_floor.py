@@ -8,6 +8,7 @@ from benchmarks.step_floor import (
     KERNELS,
     MIN_INSTRUCTIONS,
     ROOT,
+    RUNTIME_FLOOR,
     RUNTIME_INSTRUCTIONS,
     count,
     line_runs,
@@ -72,17 +73,20 @@ def test_the_generated_steps_floor_is_below_what_it_costs():
     assert 400 < r["floor_every_sample"] < 1350
 
 
-def test_the_whole_steps_floor_counts_the_governor_as_a_function_of_its_own():
-    """The governor's kernel is counted apart: its reads are loaded again in its own function."""
+def test_the_whole_steps_floor_counts_the_governor_and_the_law_as_one_function():
+    """PAM_FLATTEN inlines the kernels into pam_ctrl_step: a value both read is read once."""
     r = report(ROOT / "generated")
     text = next((ROOT / "generated").glob("*_controller.c")).read_text()
     runs = line_runs(ROOT / "generated")
     gov, _ = count(text, ("kernel_ref_governor",), runs)
+    law, _ = count(text, KERNELS, runs)
     both, _ = count(text, ("kernel_ref_governor", *KERNELS), runs)
     assert r["governor"]["floor"] == gov.floor() > 100
-    assert r["floor_step"] == r["floor_every_sample"] + gov.floor()
-    # counted as one function, the shared reads would be loaded once: a lower, wrong floor
-    assert both.floor() < r["floor_step"] - RUNTIME_INSTRUCTIONS
+    assert r["floor_step"] == both.floor() + RUNTIME_INSTRUCTIONS
+    shared = law.reads & gov.reads
+    assert r["shared_reads"] == len(shared) > 10  # the rig's parameters, the reference
+    assert both.floor() == law.floor() + gov.floor() - len(shared)
+    assert RUNTIME_INSTRUCTIONS == sum(RUNTIME_FLOOR.values())
 
 
 def test_a_block_counts_every_sample_by_how_often_the_fig5_run_ran_it():
@@ -126,7 +130,7 @@ def test_the_memory_ideal_floor_groups_each_bases_reads_and_stores():
     assert e.memory_ideal_floor() == 2 + 2  # 40 values per base: two VLDM, two VSTM
     r = report(ROOT / "generated")
     m = r["memory_ideal"]
-    assert m["step"] == m["law"] + m["governor"] < r["floor_step"]
+    assert m["step"] <= m["law"] + m["governor"] and m["step"] < r["floor_step"]
     assert m["governor_tracker"] > 0 and m["guarded"] > 0
 
 
