@@ -1,7 +1,8 @@
 /*
  * bench_casadi_sx.c: a CodeGenerator baseline. casadi.CodeGenerator output for the law's SX
- * kernels (ref_governor, ref_governor_init, ctrl_init, ctrl_update, ctrl_output: law.c, law.h),
- * called in the sequence of pam_ctrl_step (the governor, the law on the governed reference, the
+ * kernels (valve_flow, ref_governor, ref_governor_init, ctrl_init, ctrl_update, ctrl_output:
+ * law.c, law.h), called in the sequence of pam_ctrl_step (the valve's flow at the measured
+ * pressure, the governor, the law on the governed reference, the
  * same bilinear lookup as the generated pam_valve_lookup over the same table, the output;
  * pam_ctrl_step's mode tests and status bits included) (law_data.h, written by
  * benchmarks/bench_step.py). Compiled once per variant (SX_VARIANT: bench_casadi_sx, the fair
@@ -71,7 +72,7 @@ static void governor_restart(const casadi_real y[2])
 static double step(const double in[6])
 {
     casadi_real y[2], r[4], r_gov[4], coords[4], diag[LAW_N_DIAG], status, gov_status, direct,
-        u_direct, u_table, u, status_out;
+        u_direct, u_table, u, status_out, flow[2];
     const casadi_real *arg[LAW_SZ_ARG];
     casadi_real *res[LAW_SZ_RES];
     unsigned int bits;
@@ -86,6 +87,12 @@ static double step(const double in[6])
         st[cur][LAW_I_U_CMD] = LAW_SAFE_VOLTAGE;
         return LAW_SAFE_VOLTAGE;
     }
+    /* as pam_ctrl_step: the valve's flow at the measured pressure, once, for both */
+    arg[0] = law_prm;
+    arg[1] = law_gains;
+    arg[2] = y;
+    res[0] = flow;
+    valve_flow(arg, res, iw, w_up, 0);
     if (st[cur][LAW_I_SUP_MODE] != LAW_MODE_TRACKING) {
         /* as pam_ctrl_step: the governor rests at the stop's reference, its step not run */
         governor_restart(y);
@@ -100,6 +107,7 @@ static double step(const double in[6])
         arg[2] = gst[cur];
         arg[3] = y;
         arg[4] = r;
+        arg[5] = flow;
         res[0] = r_gov;
         res[1] = gst[1 - cur];
         res[2] = &gov_status;
@@ -110,6 +118,7 @@ static double step(const double in[6])
     arg[3] = y;
     arg[2] = st[cur];
     arg[4] = r_gov;
+    arg[5] = flow;
     res[0] = coords;
     res[1] = st[1 - cur];
     res[2] = diag;

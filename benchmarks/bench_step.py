@@ -42,7 +42,7 @@ from pamgen.codegen.cbuild import STRICT_FLAGS, compiler
 from pamgen.codegen.generate import generate
 from pamgen.core.resources import reference_params_file
 from pamgen.model import signals as sg
-from pamgen.model.controller_kernels import build_kernels
+from pamgen.model.controller_kernels import build_kernels, printed_update
 from pamgen.model.governor import build_governor
 from pamgen.model.param_io import load_params
 from pamgen.model.reference import ReferenceController
@@ -119,9 +119,10 @@ def casadi_sx_baseline(
     """
     out.mkdir(parents=True, exist_ok=True)
     k = build_kernels(rc.params, merge_repeated=merge_repeated)
-    # the reference governor runs first in every pam_ctrl_step: the baseline runs it too
+    # the kernels pam_ctrl_step calls, as pamgen prints them: the valve's flow at the measured
+    # pressure once, then the reference governor and the update reading it
     gov = build_governor(rc.params, merge_repeated=merge_repeated)
-    fns = (k.init, k.update, k.output, gov.step, gov.init)
+    fns = (k.init, printed_update(k), k.output, gov.step_with_flow, gov.init, k.valve_flow)
     cg = ca.CodeGenerator("law.c", {"with_header": True, "prefix": prefix or "law"})
     for f in fns:
         cg.add(f)
@@ -155,7 +156,14 @@ def casadi_sx_baseline(
 
 
 #: the kernels of a CodeGenerator baseline, renamed per copy (with their ``_n_in`` ... too)
-BASELINE_KERNELS = ("ctrl_init", "ctrl_update", "ctrl_output", "ref_governor", "ref_governor_init")
+BASELINE_KERNELS = (
+    "ctrl_init",
+    "ctrl_update",
+    "ctrl_output",
+    "ref_governor",
+    "ref_governor_init",
+    "valve_flow",
+)
 KERNEL_NAMES = r"\b(" + "|".join(sorted(BASELINE_KERNELS, key=len, reverse=True)) + ")"
 
 

@@ -227,17 +227,6 @@ def fast_path(f: ca.Function, fixed: dict) -> tuple[ca.Function, ca.Function, in
     return fn, alone, len(guard)
 
 
-def printed_update(k: Any) -> ca.Function:
-    """The printed ``ctrl_update`` (``update_traced``, with its ``valve_flow`` input) untraced."""
-    n_tr = len(k.update_trace)
-    f = k.update_traced
-    sx_in = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
-    outs = f.call(sx_in)[n_tr:]
-    return ca.Function(
-        "ctrl_update", sx_in, outs, f.name_in(), f.name_out()[n_tr:], {"live_variables": False}
-    )
-
-
 @contextlib.contextmanager
 def kernels_swapped(law: Any, governor: Any) -> Iterator[None]:
     """Generation uses these kernels (and computes every derivation afresh)."""
@@ -294,6 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     from pamgen.cli.main import main as pamgen_main
     from pamgen.core.resources import reference_params_file
+    from pamgen.model.controller_kernels import printed_update
 
     rec = record_fig5()
     rc = rec.controller

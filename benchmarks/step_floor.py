@@ -3,7 +3,7 @@
 ``python -m benchmarks.step_floor [--generated DIR]`` reads the generated
 ``<prefix>_controller.c`` (``pam_kernel_valve_flow``, ``pam_kernel_ctrl_update`` and
 ``pam_kernel_ctrl_output``, the law; ``pam_kernel_ref_governor``, the reference governor the
-step runs first, apart: the
+step runs before the law, apart: the
 printer writes one operation per statement) and counts, for the code that runs every sample
 and for the rest (the guarded ``if`` blocks of the rare paths) apart:
 
@@ -102,7 +102,7 @@ GOVERNOR_KERNELS = ("kernel_ref_governor",)
 #: the most single-precision registers one VLDM/VSTM moves (FPv4-SP: s0-s31)
 BLOCK_MOVE_MAX = 32
 
-_READ = re.compile(r"\b(?:prm|gains|state|meas|ref)->\w+(?:\[\d+\])?|\bvalve_flow\[\d+\]")
+_READ = re.compile(r"\b(?:prm|gains|state|meas|ref)->\w+(?:\[\d+\])?")
 _STMT = re.compile(r"^\s*(?:const\s+)?(?:\w+\s+){0,2}(\**[\w>\-\[\].]+)\s*=\s*(.+);$")
 _NAME = re.compile(r"\bw\d+\b|\b[a-z][a-z0-9_]*_(?:m|N|Pa|V|s|m2|m3|kg_per_s|Pa_per_s)\b")
 
@@ -269,8 +269,10 @@ def count(
                     continue  # a guarded block's variable, declared before it
             else:
                 declared = lhs
+            if lhs.startswith("valve_flow"):
+                continue  # handed from one inlined kernel to the next in a register
             part.reads |= set(_READ.findall(expr))
-            if "->" in lhs or lhs.startswith(("*", "coords", "valve_flow")):
+            if "->" in lhs or lhs.startswith(("*", "coords")):
                 part.stores += 1
                 part.stored[re.split(r"->|\[", lhs.lstrip("*"))[0]] += 1
                 if kind != "move":

@@ -63,8 +63,9 @@ add_library(pam_plant STATIC ${PAM_PLANT_SOURCES})
 target_link_libraries(pam_plant PUBLIC pam_controller)
 add_library(pam::controller ALIAS pam_controller)
 add_library(pam::plant ALIAS pam_plant)
-# GCC for an ARM target: the controller's kernels keep their reads where the generator put them
-# (the same values, a shallower stack on the Cortex-M4F: docs/embedded.md)
+# GCC for an ARM target: the controller's reads stay where the generator put them and its
+# guarded blocks stay branches (the same values, fewer instructions on the Cortex-M4F:
+# docs/embedded.md)
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "^arm")
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/pam_controller.c PROPERTIES
     COMPILE_OPTIONS "-fno-tree-fre;-fno-if-conversion")

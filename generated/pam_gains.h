@@ -42,7 +42,7 @@ typedef struct {
      * bound: 2 j_max (Ts / (1 - zeta))^3 (model.velocity_estimator) [m]
      */
     pam_real vel_pred_err[1];
-    /** parameter-only work of pam_kernel_ctrl_update [mixed units] */
+    /** parameter-only work of the step's kernels (pam_gains_derive) [mixed units] */
     pam_real derived[PAM_N_DERIVED];
 } pam_gains_t;
 

@@ -29,8 +29,9 @@ PAM_CPPFLAGS := $(addprefix -I,$(PAM_INCLUDE_DIRS))
 ifeq ($(PAM_USE_FLOAT),1)
 PAM_CPPFLAGS += -DPAM_USE_FLOAT
 endif
-PAM_STRICT_CFLAGS := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Werror# GCC for a Cortex-M: what pam_controller.c alone adds (the same values, a shallower stack:
-# the kernels keep their reads where the generator put them)
+PAM_STRICT_CFLAGS := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Werror
+# GCC for a Cortex-M: what pam_controller.c alone adds (the same values, fewer instructions:
+# its reads stay where the generator put them, its guarded blocks stay branches)
 PAM_CONTROLLER_GCC_CFLAGS := -fno-tree-fre -fno-if-conversion
 PAM_LDLIBS := -lm
 

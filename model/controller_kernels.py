@@ -257,6 +257,27 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     return ControllerKernels(update, output, init, ack, gfun, tab, traced, tuple(tr.labels()), flow)
 
 
+def printed_update(k: ControllerKernels) -> ca.Function:
+    """The update as it is printed: ``update_traced`` without its trace outputs.
+
+    ``ctrl_update(prm, gains, state, meas, ref, valve_flow)``, the flow limits of an accepted
+    reading from ``valve_flow`` (the same values as ``k.update`` when ``valve_flow`` is
+    ``k.valve_flow(prm, gains, meas)``).
+    """
+    f = k.update_traced
+    assert f is not None
+    n_tr = len(k.update_trace)
+    sx_in = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    return ca.Function(
+        "ctrl_update",
+        sx_in,
+        f.call(sx_in)[n_tr:],
+        f.name_in(),
+        f.name_out()[n_tr:],
+        {"live_variables": False},
+    )
+
+
 def param_view_of(vec: Any) -> Any:
     """View of a flat parameter vector (numpy or SX) in the :mod:`pamgen.model.symbols` layout."""
     return build_view([vec[i] for i in range(len(runtime_fields()))])

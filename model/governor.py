@@ -1,13 +1,13 @@
 """The reference governor: a stage before the tracking law that keeps the reference feasible.
 
-``pam_ctrl_step`` runs it first, on the caller's reference (a planned move, the FMU's ``ref.*``
-inputs, a user's own generator), and gives the tracking law (:mod:`pamgen.model.controller_step`)
-the *governed* reference.  In the terms of Garone, Di Cairano and Kolmanovsky (2017, "Reference
-and command governors for systems with constraints: a survey") it is a filter-type governor
-with a one-step admissibility test.  Its envelope is the one ``pam_traj_check`` checks plans
-against (:func:`pamgen.model.envelope.requirement`): the pressure limits, and
-:data:`~pamgen.model.envelope.FLOW_USE` of the valve's full flow, here at the *measured*
-pressure.  Each sample (docs/governor.md):
+``pam_ctrl_step`` runs it before the law, on the caller's reference (a planned move, the FMU's
+``ref.*`` inputs, a user's own generator), and gives the tracking law
+(:mod:`pamgen.model.controller_step`) the *governed* reference. In the terms of Garone, Di
+Cairano and Kolmanovsky (2017, "Reference and command governors for systems with constraints: a
+survey") it is a filter-type governor with a one-step admissibility test. Its envelope is the
+one ``pam_traj_check`` checks plans against (:func:`pamgen.model.envelope.requirement`): the
+pressure limits, and :data:`~pamgen.model.envelope.FLOW_USE` of the valve's full flow, here at
+the *measured* pressure. Each sample (docs/governor.md):
 
 1. **Pass-through.**  The caller's sample is used as it is when it is valid (finite, inside the
    operating range and the rig's kinematic bounds), *fits* (needs a pressure inside the limits

@@ -106,6 +106,35 @@ def test_ctrl_step_sequences_update_lookup_output(lib):
         assert ctypes.c_double.in_dll(so, reader).value == meas[1] + 0.25
 
 
+def test_ctrl_step_not_started_runs_no_kernel_and_holds_the_safe_voltage(lib):
+    """sup_mode 3 (a start that pam_ctrl_init refused): no kernel runs, the valve's flow
+    included; the safe voltage is commanded and kept as the last command, with SAFE_STOP and
+    BRAKE_REQUEST (and the latched fault bits)."""
+    from pamgen.model.parameters import runtime_fields
+
+    so, real, dt = lib
+    names = [f.c_name for f in runtime_fields()]
+    prm = np.zeros(len(names), dtype=dt)
+    prm[names.index("valve_safe_voltage_V")] = 0.375
+    state = np.zeros(len(sg.CONTROLLER_STATE), dtype=dt)
+    state[sg.index(sg.STATE, "sup_mode")] = 3.0
+    state[sg.index(sg.STATE, "p_fault")] = 1.0
+    meas, ref = np.array([0.1, 3e5], dtype=dt), np.zeros(len(sg.REF), dtype=dt)
+    out, gains = np.zeros(1 + len(sg.DIAG), dtype=dt), np.zeros(4, dtype=dt)
+    for counter in ("stub_calls", "stub_flow_calls", "stub_gov_init_calls"):
+        ctypes.c_int.in_dll(so, counter).value = 0
+    status = so.pam_ctrl_step(
+        prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
+        ref.ctypes.data, out.ctypes.data,
+    )  # fmt: skip
+    for counter in ("stub_calls", "stub_flow_calls", "stub_gov_init_calls"):
+        assert ctypes.c_int.in_dll(so, counter).value == 0, counter
+    bits = ("SAFE_STOP", "BRAKE_REQUEST", "P_FAULT")
+    assert status == sum(sg.status_bit(b) for b in bits)
+    assert out[0] == dt(0.375) and state[sg.index(sg.STATE, "u_cmd_V")] == dt(0.375)
+    assert not np.any(out[1:])
+
+
 @pytest.mark.parametrize("mode", [1.0, 2.0])
 def test_ctrl_step_during_a_safe_stop_rests_the_governor_at_the_stop_reference(lib, mode):
     """sup_mode 1 (stop) or 2 (hold): the governor's state restarts at rest at the stop's

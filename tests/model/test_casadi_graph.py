@@ -76,7 +76,8 @@ def test_no_per_sample_kernel_divides_by_a_parameter_only_value(ref_params, whic
     params = ref_params if which == "reference" else draw_params(ref_params, DRAW_SPECS[0])
     k, gov = build_kernels(params), build_governor(params)
     plain = build_kernels(params, merge_repeated=False)
-    for fn, fixed in ((k.update, {0, 1}), (k.update_traced, {0, 1}), (k.output, {0})):
+    printed = (k.update_traced, k.valve_flow, gov.step_with_flow)  # the kernels pamgen prints
+    for fn, fixed in ((k.update, {0, 1}), (k.output, {0}), *((f, {0, 1}) for f in printed)):
         assert divisions_by_fixed(fn, fixed) == 0, fn.name()
     assert divisions_by_fixed(gov.step, {0, 1}) == 0
     assert divisions_by_fixed(plain.update, {0, 1}) == 0

@@ -336,12 +336,16 @@ def test_a_build_without_hysteresis_refuses_one():
     vector with a hysteresis (PARAMS), as it refuses another heat capacity ratio than the one
     the valve's flow function was fitted for; the kernels built for a hysteresis take it."""
     from pamgen.codegen.specs import derived_constants
+    from pamgen.model.governor import build_governor
     from pamgen.model.reference import ReferenceController
 
     k = ref_kernels()
-    step = derived_constants(k)[0].step  # the per-sample work (parameter-only work hoisted)
-    ops = {step.instruction_id(i) for i in range(step.n_instructions())}
-    assert not ops & {ca.OP_EXP, ca.OP_LOG, ca.OP_POW}
+    # the per-sample work (parameter-only work hoisted): the update and the valve's flow it reads
+    hoisted = derived_constants(k, build_governor(ref()))
+    assert hoisted.valve_flow is not None
+    for fn in (hoisted.update.step, hoisted.valve_flow.step):
+        ops = {fn.instruction_id(i) for i in range(fn.n_instructions())}
+        assert not ops & {ca.OP_EXP, ca.OP_LOG, ca.OP_POW}, fn.name()
     rc = ReferenceController(ref(), kernels=k)
     meas = np.array([0.3, _holding_pressure(ref(), 0.3)])
     zero_ref = np.array([0.3, 0.0, 0.0, 0.0])

@@ -72,6 +72,8 @@ def test_the_printed_update_equals_the_reference_update_bit_for_bit(oracle):
     rng = np.random.default_rng(2026)
     st, y, r = update_inputs(oracle.params, g, rng, N, outside=0.1)
     y[::7, 1] = rng.uniform(0.2e5, 12e5, y[::7].shape[0])  # readings anywhere
+    y[3::29, 1] = rng.choice([np.nan, np.inf, -np.inf], y[3::29].shape[0])  # non-finite
+    st[5::31, sg.index(sg.STATE, "rho_dis_N")] = np.nan  # lost states: re-initialised
     n = st.shape[0]
     P, G = np.tile(p, (n, 1)).T, np.tile(g, (n, 1)).T
     flow = _rows(k.valve_flow, P, G, y.T)[0]

@@ -302,7 +302,7 @@ def test_the_valve_flow_kernel_equals_its_graph_and_a_value_off_fails(precision)
     from pamgen.verify.valve_flow_sil import check_valve_flow
 
     oracle, cc = Oracle(reference_params()), c_controller(precision)
-    res = check_valve_flow(cc, oracle, precision, n=600)
+    res = check_valve_flow(cc, oracle, precision, n=N)
     assert res.passed, res.message
     assert res.properties["non_finite"] > 0
     off = _Tampered(cc, "valve_flow", 17, lambda f: np.array(f, float) * [1.0, 1.0 + 1e-4])
