@@ -27,9 +27,9 @@ STRICT_FLAGS: tuple[str, ...] = (f"-std=c{C_STANDARD}", *WARNING_FLAGS)
 #: use into values held across the step, which GCC then spills; its if-conversion turns the
 #: branches around the printer's guarded blocks back into predicated instructions that run
 #: either way.  Partial redundancy elimination and global CSE stay on: with the kernels
-#: inlined into ``pam_ctrl_step`` (PAM_FLATTEN) they merge the kernels' common work (fig5
-#: median 1,748 -> 1,721 instructions, worst path 2,338 -> 2,234, for a frame 28 B deeper).
-#: They change no value; the other generated files keep GCC's defaults (docs/embedded.md)
+#: inlined into ``pam_ctrl_step`` (PAM_FLATTEN) they merge the kernels' common work, for a
+#: deeper frame (CHANGELOG.md 7.1 has the measurements of each combination).  They change no
+#: value; the other generated files keep GCC's defaults (docs/embedded.md)
 GCC_CONTROLLER_CODEGEN: tuple[str, ...] = (
     "-fno-tree-fre",
     "-fno-if-conversion",

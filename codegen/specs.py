@@ -225,14 +225,7 @@ def kernel_specs(
     )
     gains_io = gains_arg(nm, False, "gains read; derived[] written")
     gov = build_governor(params)
-    sc_all = derived_constants(k, gov)
-    upd, derive, gh, fh, oh = (
-        sc_all.update,
-        sc_all.derive,
-        sc_all.governor,
-        sc_all.valve_flow,
-        sc_all.output,
-    )
+    upd, derive, _, gh, fh, oh = derived_constants(k, gov)
     assert gh is not None and fh is not None and oh is not None
     # each kernel's derived constants, in StepConstants' order
     slices, n_before = [], 0
