@@ -45,9 +45,12 @@ generate: $(STAMP)
 ## processes (the workers and the pamgen subprocesses the tests start) write their modules'
 ## bytecode (__pycache__, ignored by git) also where the environment sets
 ## PYTHONDONTWRITEBYTECODE: pamgen's modules and the tests' rewritten asserts are compiled
-## once per checkout instead of once per process
+## once per checkout instead of once per process. One BLAS thread per process: the workers
+## already use every core, and OpenBLAS's own threads on top of them oversubscribe it (the
+## tuning and identification tests took several times their single-process time)
 test: $(STAMP)
-	env -u PYTHONDONTWRITEBYTECODE $(PY) -m pytest -q -n auto --dist loadgroup
+	env -u PYTHONDONTWRITEBYTECODE OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+	  $(PY) -m pytest -q -n auto --dist loadgroup
 
 ## re-make every measured number and figure of README and docs (docs/numbers.json, docs/img)
 ## from the commands (tools/docs_sources.py says which); `make docs-check` compares instead

@@ -44,6 +44,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pamgen.model.casadi_graph import input_symbols
+
 ROOT = Path(__file__).resolve().parent.parent
 #: operations whose value is a decision
 DECISIONS = {ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_AND, ca.OP_OR, ca.OP_NOT}
@@ -198,7 +200,7 @@ def fast_path(f: ca.Function, fixed: dict) -> tuple[ca.Function, ca.Function, in
 
     Also returns the guard alone (a function of the same inputs) and its number of terms.
     """
-    sx_in = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    sx_in = input_symbols(f)
     work: dict[int, Any] = {}
     outs: list[list[Any]] = [[None] * f.nnz_out(i) for i in range(f.n_out())]
     guard: list[Any] = []

@@ -26,11 +26,16 @@ STRICT_FLAGS: tuple[str, ...] = (f"-std=c{C_STANDARD}", *WARNING_FLAGS)
 #: Cortex-M: its full redundancy elimination merges the reads that the printer places at each
 #: use into values held across the step, which GCC then spills; its if-conversion turns the
 #: branches around the printer's guarded blocks back into predicated instructions that run
-#: either way.  Partial redundancy elimination and global CSE stay on: with the kernels
-#: inlined into ``pam_ctrl_step`` (PAM_FLATTEN) they merge the kernels' common work, for a
-#: deeper frame (CHANGELOG.md 7.1 has the measurements of each combination).  They change no
-#: value; the other generated files keep GCC's defaults (docs/embedded.md)
+#: either way; and with type-based alias analysis it keeps a value read from the parameters,
+#: the gains or the state across the step's stores (a store to ``pam_state_t`` cannot change
+#: a ``pam_gains_t``), in a register or, the step being larger than the FPU's registers, in a
+#: stack slot: without it (``-fno-strict-aliasing``) each read stays where the printer put it,
+#: and a load is cheaper than a spill and its reload.  Partial redundancy elimination and
+#: global CSE stay on: with the kernels inlined into ``pam_ctrl_step`` (PAM_FLATTEN) they
+#: merge the kernels' common work.  They change no value (CHANGELOG.md, 7.1 and 7.2, has the
+#: measurements); the other generated files keep GCC's defaults (docs/embedded.md)
 GCC_CONTROLLER_CODEGEN: tuple[str, ...] = (
     "-fno-tree-fre",
     "-fno-if-conversion",
+    "-fno-strict-aliasing",
 )

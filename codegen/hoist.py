@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from pamgen.model.casadi_graph import arity, rebuild
+from pamgen.model.casadi_graph import arity, input_symbols, rebuild
 
 #: the options every printable function is built with (one work slot per instruction)
 _OPTS = {"live_variables": False}
@@ -126,8 +126,8 @@ def hoist(
     index = {w: i for i, w in enumerate(frontier)}
 
     # pass 2: rebuild both graphs operation by operation
-    init_in = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
-    step_in = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    init_in = input_symbols(fn)
+    step_in = input_symbols(fn)
     derived = ca.SX.sym(derived_name, len(frontier))
     ival: dict[int, ca.SX] = {}
     sval: dict[int, ca.SX] = {}

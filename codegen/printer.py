@@ -33,7 +33,8 @@ from pamgen.codegen.printer_analysis import BOOL, Analysis, analyse
 from pamgen.codegen.printer_bits import bit_words, schedule_words
 from pamgen.codegen.printer_exprs import MATH_MACROS, Exprs, PrinterError, c_literal
 from pamgen.codegen.printer_fold import fold_selects
-from pamgen.codegen.printer_regions import Region, find_regions
+from pamgen.codegen.printer_hoist import placed_regions
+from pamgen.codegen.printer_regions import Region
 from pamgen.codegen.printer_schedule import early_stores, output_work, ready_points
 
 __all__ = [
@@ -101,8 +102,9 @@ def print_kernel(
         ``(section, name)`` of the first ``len(trace)`` outputs of ``fn``: not stored, but
         the value each one reads is printed as a local of that name, and the instructions
         before it (CasADi's depth-first order: what it needs that no earlier one did) under
-        a ``/* --- section --- */`` header (:mod:`pamgen.model.trace`). Their bindings in
-        ``outputs`` are ignored.
+        a ``/* --- section --- */`` header (:mod:`pamgen.model.trace`); work the printer
+        moves earlier for a guarded block (:mod:`pamgen.codegen.printer_hoist`) stands under
+        the header of the place it moved to. Their bindings in ``outputs`` are ignored.
 
     Returns
     -------
@@ -150,6 +152,27 @@ def print_kernel(
             f"{fn.name()}: work slots are reused; build the function with "
             "{'live_variables': False} (one slot per instruction)"
         )
+    inplace = inplace or {}
+    # inputs read from memory at each use instead of held in a local (the compiler reloads a
+    # value rather than spilling it); never an input an output may alias (its stores wait
+    # for its reads)
+    inline_inputs = (
+        {i for i in range(len(inputs)) if i not in set(inplace.values())} if inline_reads else set()
+    )
+    # an input read at each use is readable anywhere: a guarded block may come before the
+    # instruction CasADi ordered the read at (the read is bound here, not where it stands)
+    free = {
+        outs[k][0]
+        for k in range(n)
+        if ops[k] == ca.OP_INPUT and outs[k][0] in an.live and ins[k][0] in inline_inputs
+    }
+    regions: list[Region] = []
+    if guard_regions:
+        # pure work a region's block reads, moved before the block's first outside use
+        # (printer_hoist): the instruction order the rest of the printer follows, and the
+        # regions placed in it
+        an, regions = placed_regions(an, frozenset(free))
+        ops, ins, outs = an.ops, an.args, an.outs
     ex = Exprs(an, prefix, real)
     lines: list[str] = []
     sections = _trace_sections(an, trace, ex)
@@ -163,27 +186,15 @@ def print_kernel(
             heading[0] = title
 
     used: set[int] = set()
-    inplace = inplace or {}
-    # inputs read from memory at each use instead of held in a local (the compiler reloads a
-    # value rather than spilling it); never an input an output may alias (its stores wait
-    # for its reads)
-    inline_inputs = (
-        {i for i in range(len(inputs)) if i not in set(inplace.values())} if inline_reads else set()
-    )
     # nonzeros of aliased inputs that will be read, and stores waiting for such a read
     pending_reads = {
         (ins[k][0], ins[k][1]) for k in range(n) if ops[k] == ca.OP_INPUT and outs[k][0] in an.live
     }
     deferred: dict[tuple[int, int], list[str]] = {}
     n_ops = 0
-    # an input read at each use is readable anywhere: a guarded block may come before the
-    # instruction CasADi ordered the read at (the read is bound here, not where it stands)
-    free: set[int] = set()
     for k in range(n):
-        if ops[k] == ca.OP_INPUT and outs[k][0] in an.live and ins[k][0] in inline_inputs:
+        if outs[k][0] in free and ops[k] == ca.OP_INPUT:
             ex.inline[outs[k][0]] = inputs[ins[k][0]][ins[k][1]]
-            free.add(outs[k][0])
-    regions = find_regions(an, frozenset(free)) if guard_regions else []
     in_region = {k for r in regions for k in r.members}
     in_region |= {k for r in regions for kid in r.children for k in kid.members}
     blocks: dict[int, list[Region]] = {}

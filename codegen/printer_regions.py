@@ -95,7 +95,16 @@ def _implied_by(an: Analysis, producer: dict[int, int], d: int, c: int, depth: i
     return any(_implied_by(an, producer, x, c, depth + 1) for x in an.args[k][:2])
 
 
-def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Region]:
+#: a candidate region: (its size, (its condition slot, negated), its instructions)
+Candidate = tuple[int, tuple[int, bool], frozenset[int]]
+#: what :func:`region_candidates` finds: ``producer`` (slot -> instruction), ``users`` (slot
+#: -> (instruction, operand position)) and the candidates
+Candidates = tuple[dict[int, int], dict[int, list[tuple[int, int]]], list[Candidate]]
+
+
+def find_regions(
+    an: Analysis, free: frozenset[int] = frozenset(), found: Candidates | None = None
+) -> list[Region]:
     """Disjoint guarded regions of an analysed function (largest first).
 
     Parameters
@@ -105,12 +114,39 @@ def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Regio
     free : frozenset of int
         Slots readable anywhere (inputs the printer reads from memory at each use): no
         dependency of a block's placement.
+    found : tuple, optional
+        :func:`region_candidates` of ``an``, when the caller has them.
 
     Returns
     -------
     list of Region
         Regions of at least MIN_REGION_OPS operations whose block can be placed before the
         first outside use of their values.
+    """
+    producer, users, candidates = region_candidates(an) if found is None else found
+    taken: set[int] = set()
+    regions: list[Region] = []
+    for _size, (c, neg), cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
+        members = cone - taken
+        if len(members) < MIN_REGION_OPS or members != cone:
+            continue
+        if not _apart(an, producer, users, c, members, taken, regions):
+            continue
+        region = _place(an, producer, users, c, members, free=free, negated=neg)
+        if region is not None:
+            regions.append(region)
+            taken |= members
+    return _nest(an, producer, users, candidates, regions, free)
+
+
+def region_candidates(an: Analysis) -> Candidates:
+    """Every condition's candidate region, before placement.
+
+    Returns
+    -------
+    tuple
+        ``producer`` (slot -> the instruction computing it), ``users`` (slot -> (user
+        instruction, operand position)) and the candidates (see :data:`Candidate`).
     """
     n = len(an.ops)
     producer: dict[int, int] = {}
@@ -131,67 +167,62 @@ def find_regions(an: Analysis, free: frozenset[int] = frozenset()) -> list[Regio
             users.setdefault(an.args[k][0], []).append((k, -1))
 
     # selects and their operands: (condition slot, operand slot, taken when the condition is
-    # false)
-    guarded: list[tuple[int, int, bool]] = []
+    # false, the select's instruction, the operand's position among its operands)
+    guarded: list[tuple[int, int, bool, int, int]] = []
     for k in live:
         w = an.outs[k][0]
         if w in an.select:
             c, x, y = an.select[w]
-            guarded += [(c, x, False), (c, y, True)]
+            guarded += [(c, x, False, k, 1), (c, y, True, k, 2)]
         elif an.ops[k] == ca.OP_IF_ELSE_ZERO:
-            guarded.append((an.args[k][0], an.args[k][1], False))
-    conditions = sorted({(c, neg) for c, _, neg in guarded})
+            guarded.append((an.args[k][0], an.args[k][1], False, k, 1))
+    conditions = sorted({(c, neg) for c, _, neg, _, _ in guarded})
     live_set = set(live)
-    taken: set[int] = set()
-    regions: list[Region] = []
-    candidates = []
+    candidates: list[Candidate] = []
     reads_of = {k: operands(an, k) for k in live}
     n_uses = {w: len(us) for w, us in users.items()}
     for c, neg in conditions:
         # a node joins the region when every use of it is by a member or is the true operand
         # of a select whose condition implies c (the false operand of one whose condition c
         # implies, for a negated region; counted up from those operands; each node's count
-        # completes once, so this is linear in the region)
-        joined: dict[int, int] = {}
+        # completes once, so this is linear in the region).  A use is one (reader, operand
+        # position): a select that joins the region reads the operand it took under c again,
+        # and that one use must not count twice
+        joined: dict[int, set[tuple[int, int]]] = {}
         cone: set[int] = set()
         stack: list[int] = []
         taken_when = _implied_by if neg else _implies
-        for d, x, d_neg in guarded:
+        for d, x, d_neg, k, pos in guarded:
             m = producer.get(x)
             if d_neg != neg or m is None or m not in live_set:
                 continue
-            if not taken_when(an, producer, d, c):
-                continue
-            joined[x] = joined.get(x, 0) + 1
-            if joined[x] == n_uses.get(x, 0):
+            if taken_when(an, producer, d, c) and _joins(joined, n_uses, x, (k, pos)):
                 stack.append(m)
         while stack:
             k = stack.pop()
             if k in cone:
                 continue
             cone.add(k)
-            for w in reads_of[k]:
+            for pos, w in enumerate(reads_of[k]):
                 m = producer.get(w)
-                if m is None or m not in live_set:
-                    continue
-                joined[w] = joined.get(w, 0) + 1
-                if joined[w] == n_uses.get(w, 0):
+                if m is not None and m in live_set and _joins(joined, n_uses, w, (k, pos)):
                     stack.append(m)
         # the condition itself must be computed outside
         if c in producer:
             cone.discard(producer[c])
         candidates.append((len(cone), (c, neg), frozenset(cone)))
-    for _size, (c, neg), cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
-        members = cone - taken
-        if len(members) < MIN_REGION_OPS or members != cone:
-            continue
-        if not _apart(an, producer, users, c, members, taken, regions):
-            continue
-        region = _place(an, producer, users, c, members, free=free, negated=neg)
-        if region is not None:
-            regions.append(region)
-            taken |= members
-    return _nest(an, producer, users, candidates, regions, free)
+    return producer, users, candidates
+
+
+def _joins(
+    joined: dict[int, set[tuple[int, int]]], n_uses: dict[int, int], w: int, use: tuple[int, int]
+) -> bool:
+    """Count ``use`` (reader, operand position) of slot ``w``; True when it completes its uses."""
+    seen = joined.setdefault(w, set())
+    if use in seen:
+        return False
+    seen.add(use)
+    return len(seen) == n_uses.get(w, 0)
 
 
 def _apart(
@@ -266,7 +297,7 @@ def _true_operand(an: Analysis, k: int) -> int:
     return an.args[k][1]
 
 
-def _place(
+def region_span(
     an: Analysis,
     producer: dict[int, int],
     users: dict[int, list[tuple[int, int]]],
@@ -274,14 +305,21 @@ def _place(
     members: frozenset[int],
     host: Region | None = None,
     free: frozenset[int] = frozenset(),
-    negated: bool = False,
-) -> Region | None:
-    """Where the block goes: after every dependency it has, before every outside use.
+) -> tuple[list[int], int, set[int]] | None:
+    """What a block's placement depends on: the instructions it reads, its first outside use.
 
     Inside ``host``'s block (a nested region) only the host's other members count: the
     host's outside dependencies all come before its block, and a value read outside the host
-    must be one the host exports (declared before the host's block, read after it).  ``after``
-    is -1 when no dependency counts (the block opens the function's, or the host's, block).
+    must be one the host exports (declared before the host's block, read after it).
+
+    Returns
+    -------
+    tuple or None
+        The instructions the block reads values of (its condition's included), the index of
+        the first statement outside it that reads one of its values (``len(an.ops)`` if
+        none), and the slots read outside it; ``None`` when it cannot be placed in ``host``
+        at all (its condition is computed after the host's block begins, or a value is read
+        outside the host that the host does not export).
     """
     rest = host.members - members if host is not None else None
     outer = set(host.exports) if host is not None else set()
@@ -310,6 +348,28 @@ def _place(
                 continue
             exports.add(w)
             first_use = min(first_use, u)
+    return deps, first_use, exports
+
+
+def _place(
+    an: Analysis,
+    producer: dict[int, int],
+    users: dict[int, list[tuple[int, int]]],
+    c: int,
+    members: frozenset[int],
+    host: Region | None = None,
+    free: frozenset[int] = frozenset(),
+    negated: bool = False,
+) -> Region | None:
+    """Where the block goes: after every dependency it has, before every outside use.
+
+    The dependencies and uses are :func:`region_span`'s.  ``after`` is -1 when no dependency
+    counts (the block opens the function's, or the host's, block).
+    """
+    span = region_span(an, producer, users, c, members, host, free)
+    if span is None:
+        return None
+    deps, first_use, exports = span
     after = max(deps) if deps else -1
     if after >= first_use or not exports:
         return None

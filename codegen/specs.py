@@ -47,6 +47,7 @@ from pamgen.codegen.spec_args import (
 from pamgen.core.progress import StepFn, noop
 from pamgen.model import controller_step as cs
 from pamgen.model import signals as sg
+from pamgen.model.casadi_graph import input_symbols
 from pamgen.model.controller_kernels import build_kernels, output_voltage
 from pamgen.model.controller_state import ack_state, start_state
 from pamgen.model.controller_step import COORDS
@@ -108,7 +109,7 @@ def with_gains(fn: ca.Function) -> ca.Function:
     ``gains->derived`` like the others'.
     """
     gains = ca.SX.sym("gains", gain_size())
-    syms = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    syms = input_symbols(fn)
     return ca.Function(
         fn.name(),
         [syms[0], gains, *syms[1:]],
@@ -161,7 +162,7 @@ def derived_constants(k: Any, gov: Any = None) -> StepConstants:
 
 def _reordered(fn: ca.Function, order: tuple[int, ...]) -> ca.Function:
     """The SX function ``fn`` with its inputs in ``order`` (the C API puts ``prm`` first)."""
-    syms = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    syms = input_symbols(fn)
     return ca.Function(
         fn.name(),
         [syms[i] for i in order],
@@ -179,7 +180,7 @@ def with_governor_init(law: ca.Function, gov: Any, name: str) -> ca.Function:
     whatever the law decides: a refused start leaves the state not started, in which
     ``pam_ctrl_step`` runs neither, and the next successful init or ack starts both again.
     """
-    syms = [ca.SX.sym(law.name_in(i), law.sparsity_in(i)) for i in range(law.n_in())]
+    syms = input_symbols(law)
     outs = law.call(syms)
     by = dict(zip(law.name_in(), syms, strict=True))
     gov_state = gov.init(*(by[n] for n in gov.init.name_in()))

@@ -83,7 +83,7 @@ m4obj = $(patsubst %,$(M4_OBJDIR)/%.o,$(basename $(1)))
 M4_GEN_OBJ    := $(call m4obj,$(GEN_SRC))
 # the generated controller alone keeps the printer's reads at each use and its branches
 # (codegen/cflags.py: GCC_CONTROLLER_CODEGEN, the same values, no predicated blocks)
-M4_CTRL_CFLAGS := -fno-tree-fre -fno-if-conversion
+M4_CTRL_CFLAGS := -fno-tree-fre -fno-if-conversion -fno-strict-aliasing
 $(call m4obj,$(GEN)/pam_controller.c): M4_CFLAGS += $(M4_CTRL_CFLAGS)
 M4_PIL_OBJ    := $(call m4obj,$(M4_RT) $(FW_CORE) $(M4_PORT)/systick.c) $(M4_GEN_OBJ)
 M4_BENCH_OBJ  := $(call m4obj,$(M4_RT) $(FW)/app/loop.c $(FW)/hal/hal_sim.c \

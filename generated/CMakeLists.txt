@@ -68,7 +68,7 @@ add_library(pam::plant ALIAS pam_plant)
 # docs/embedded.md)
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "^arm")
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/pam_controller.c PROPERTIES
-    COMPILE_OPTIONS "-fno-tree-fre;-fno-if-conversion")
+    COMPILE_OPTIONS "-fno-tree-fre;-fno-if-conversion;-fno-strict-aliasing")
 endif()
 
 include(GNUInstallDirs)

@@ -47,12 +47,12 @@ const pam_gains_t pam_default_gains = {
         PAM_R(1.1883392636394199e-05), PAM_R(0.006666666666666667), (-PAM_R(4.82)),
         (-PAM_R(209.180292736)), PAM_R(0.9692332344763441), PAM_R(10.91937575411342),
         PAM_R(209.180292736), PAM_R(2249.713740678756), PAM_R(0.1625), PAM_R(28.499999999999996),
-        PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(882.9000000000001),
-        (-PAM_R(10.91937575411342)), PAM_R(1000.0), (-PAM_R(0.01639245)), (-PAM_R(0.01500838)),
-        PAM_R(1.1883392636394199e-05), PAM_R(9.431263997138254e-06), (-PAM_R(0.03)), PAM_R(0.016),
-        PAM_R(0.0), (-PAM_R(0.0293032)), PAM_R(0.0005), PAM_R(5e-07), PAM_R(1.6666666666666669e-10),
-        PAM_R(1000.0), (-PAM_R(2249.713740678756)), (-PAM_R(209.180292736)), PAM_R(0.02),
-        PAM_R(0.499), PAM_R(0.0003333333333333333), PAM_R(0.038983173166551574),
+        PAM_R(1091.9375754113419), PAM_R(20918.0292736), PAM_R(882.9000000000001), PAM_R(1000.0),
+        (-PAM_R(0.01639245)), (-PAM_R(0.01500838)), PAM_R(1.1883392636394199e-05),
+        PAM_R(9.431263997138254e-06), (-PAM_R(0.03)), PAM_R(0.016), PAM_R(0.0), (-PAM_R(0.0293032)),
+        PAM_R(0.0005), PAM_R(5e-07), PAM_R(1.6666666666666669e-10), PAM_R(1000.0),
+        (-PAM_R(2249.713740678756)), (-PAM_R(10.91937575411342)), (-PAM_R(209.180292736)),
+        PAM_R(0.02), PAM_R(0.499), PAM_R(0.0003333333333333333), PAM_R(0.038983173166551574),
         PAM_R(1.247933110785262e-06), (-PAM_R(5.1197653303413434e-08)), PAM_R(150.0), PAM_R(0.002),
         (-PAM_R(0.002)), PAM_R(1.25), (-PAM_R(0.01)), PAM_R(4.999999), (-PAM_R(4.999999))},
 };
@@ -931,43 +931,43 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     gains->derived[69] = w261;
     const pam_real w262 = prm->load_mass_kg * prm->load_gravity_m_per_s2;
     gains->derived[70] = w262;
-    const pam_real w263 = -gains->plaus[1];
-    gains->derived[71] = w263;
-    const pam_real w265 = PAM_R(1.0) / prm->load_friction_tanh_velocity_m_per_s;
-    const pam_real w266 = PAM_COPYSIGN(w265, prm->load_friction_tanh_velocity_m_per_s);
+    const pam_real w264 = PAM_R(1.0) / prm->load_friction_tanh_velocity_m_per_s;
+    const pam_real w265 = PAM_COPYSIGN(w264, prm->load_friction_tanh_velocity_m_per_s);
+    gains->derived[71] = w265;
+    const pam_real w266 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
     gains->derived[72] = w266;
-    const pam_real w267 = PAM_R(3.0) * prm->muscle_volume_coeffs[3];
+    const pam_real w267 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
     gains->derived[73] = w267;
-    const pam_real w268 = prm->muscle_volume_coeffs[2] + prm->muscle_volume_coeffs[2];
-    gains->derived[74] = w268;
-    const pam_real w269 = prm->gas_R_J_per_kgK * prm->gas_T_K;
-    const pam_real w270 = PAM_R(1.0) / w269;
-    const pam_real w271 = PAM_COPYSIGN(w270, w269);
-    gains->derived[75] = w271;
-    const pam_real w272 = prm->gas_polytropic_exponent * w269;
-    const pam_real w273 = PAM_R(1.0) / w272;
-    const pam_real w274 = PAM_COPYSIGN(w273, w272);
+    const pam_real w268 = prm->gas_R_J_per_kgK * prm->gas_T_K;
+    const pam_real w269 = PAM_R(1.0) / w268;
+    const pam_real w270 = PAM_COPYSIGN(w269, w268);
+    gains->derived[74] = w270;
+    const pam_real w271 = prm->gas_polytropic_exponent * w268;
+    const pam_real w272 = PAM_R(1.0) / w271;
+    const pam_real w273 = PAM_COPYSIGN(w272, w271);
+    gains->derived[75] = w273;
+    const pam_real w274 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
     gains->derived[76] = w274;
-    const pam_real w275 = PAM_R(5.0) * prm->muscle_area_coeffs[5];
+    const pam_real w275 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
     gains->derived[77] = w275;
-    const pam_real w276 = PAM_R(4.0) * prm->muscle_area_coeffs[4];
+    const pam_real w276 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
     gains->derived[78] = w276;
-    const pam_real w277 = PAM_R(3.0) * prm->muscle_area_coeffs[3];
+    const pam_real w277 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
     gains->derived[79] = w277;
-    const pam_real w278 = prm->muscle_area_coeffs[2] + prm->muscle_area_coeffs[2];
+    const pam_real w278 = PAM_R(0.5) * prm->controller_sample_period_s;
     gains->derived[80] = w278;
-    const pam_real w279 = PAM_R(0.5) * prm->controller_sample_period_s;
+    const pam_real w279 = w278 * prm->controller_sample_period_s;
     gains->derived[81] = w279;
-    const pam_real w280 = w279 * prm->controller_sample_period_s;
-    gains->derived[82] = w280;
-    const pam_real w281 = prm->controller_sample_period_s * prm->controller_sample_period_s;
-    const pam_real w282 = w281 * prm->controller_sample_period_s;
-    const pam_real w283 = w282 / PAM_R(6.0);
-    gains->derived[83] = w283;
-    const pam_real w284 = PAM_R(1.0) / prm->controller_sample_period_s;
-    const pam_real w285 = PAM_COPYSIGN(w284, prm->controller_sample_period_s);
+    const pam_real w280 = prm->controller_sample_period_s * prm->controller_sample_period_s;
+    const pam_real w281 = w280 * prm->controller_sample_period_s;
+    const pam_real w282 = w281 / PAM_R(6.0);
+    gains->derived[82] = w282;
+    const pam_real w283 = PAM_R(1.0) / prm->controller_sample_period_s;
+    const pam_real w284 = PAM_COPYSIGN(w283, prm->controller_sample_period_s);
+    gains->derived[83] = w284;
+    const pam_real w285 = -gains->plaus[2];
     gains->derived[84] = w285;
-    const pam_real w286 = -gains->plaus[2];
+    const pam_real w286 = -gains->plaus[1];
     gains->derived[85] = w286;
     const pam_real w287 = -gains->plaus[0];
     gains->derived[86] = w287;

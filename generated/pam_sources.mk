@@ -32,7 +32,7 @@ endif
 PAM_STRICT_CFLAGS := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Werror
 # GCC for a Cortex-M: what pam_controller.c alone adds (the same values, fewer instructions:
 # its reads stay where the generator put them, its guarded blocks stay branches)
-PAM_CONTROLLER_GCC_CFLAGS := -fno-tree-fre -fno-if-conversion
+PAM_CONTROLLER_GCC_CFLAGS := -fno-tree-fre -fno-if-conversion -fno-strict-aliasing
 PAM_LDLIBS := -lm
 
 # objects of the lists above, in their own directory, and the rule that builds them

@@ -53,6 +53,14 @@ def arity(op: int) -> int:
     return 2 if op in BINARY_OPS else 1
 
 
+def input_symbols(fn: ca.Function) -> list[ca.SX]:
+    """Fresh SX symbols with the names and sparsities of ``fn``'s inputs.
+
+    To call ``fn`` on, and build a function of the same inputs around it.
+    """
+    return [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+
+
 def rebuild(op: int, args: list[ca.SX]) -> ca.SX:
     """The operation ``op`` on ``args`` (CasADi's own constructor: the same IEEE operation)."""
     return ca.SX.binary(op, args[0], args[1]) if arity(op) == 2 else ca.SX.unary(op, args[0])
@@ -144,7 +152,7 @@ def reciprocal_divisions(fn: ca.Function, fixed: Sequence[int]) -> ca.Function:
     """
     if not fn.is_a("SXFunction"):
         raise TypeError(f"{fn.name()} is not an SX function")
-    ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    ins = input_symbols(fn)
     return ca.Function(
         fn.name(),
         ins,

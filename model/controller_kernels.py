@@ -30,7 +30,7 @@ import casadi as ca
 
 from pamgen.model import controller_step as step
 from pamgen.model import signals as sg
-from pamgen.model.casadi_graph import divisions_as_products
+from pamgen.model.casadi_graph import divisions_as_products, input_symbols
 from pamgen.model.controller_state import ack_state, start_state
 from pamgen.model.gains import gain_size, gains_function, split_gains
 from pamgen.model.measured_flow import measured_flow_capacity
@@ -267,7 +267,7 @@ def printed_update(k: ControllerKernels) -> ca.Function:
     f = k.update_traced
     assert f is not None
     n_tr = len(k.update_trace)
-    sx_in = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    sx_in = input_symbols(f)
     return ca.Function(
         "ctrl_update",
         sx_in,

@@ -147,9 +147,10 @@ def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any]) -> Any:
     is inside ``full`` (the flow is affine in the jerk, rising).  Returns (fits, the limits at
     the sample with the full flow).
     """
-    c = prm.controller
     zr, vr, ar, jr = (r[i] for i in range(len(sg.REF)))
-    at_r = limits(prm, clip(zr, c.z_min_m, c.z_max_m), clip(vr, -plaus[1], plaus[1]), ar, full)
+    # at the sample itself: the limits matter only for a valid sample (every use is and-ed with
+    # ``valid``), which is inside the range and the velocity bound already
+    at_r = limits(prm, zr, vr, ar, full)
     valid = reference_valid(prm, plaus, r)
     pressure_ok = ca.logic_and(ar >= at_r.a_lo, ar <= at_r.a_hi)
     flow_ok = ca.logic_and(jr >= at_r.j_lo, jr <= at_r.j_hi)
@@ -221,8 +222,8 @@ def governor_step(
     # envelope's braking, or the sample's own deceleration); else the tracker takes over
     # while it can, braking within WALL_SHARE of its authority (model.governor_tracker)
     ends = (c.z_min_m, c.z_max_m)
-    v_r = clip(vr, -v_pl, v_pl)
-    stops = stops_in_range(at_r, clip(zr, c.z_min_m, c.z_max_m), v_r, ar, ends)
+    # (as the limits: only a valid sample's matters, inside the range and the bounds)
+    stops = stops_in_range(at_r, zr, vr, ar, ends)
     dz = zr - z_g - 0.5 * T * (v_g + vr)
     dv = vr - v_g - 0.5 * T * (a_g + ar)
     da = ar - a_g - T * jr
@@ -254,9 +255,7 @@ def governor_step(
     )
     # the low-pass restarts from the caller's sample while it is held or at rest, and from
     # rest at the governed position while the sample is not finite
-    sync = ca.logic_or(ca.logic_or(held, at_rest), ca.logic_not(finite_r))
-    z_lp_next = ca.if_else(sync, z_c, z_lp + T * v_lp + (0.5 * T * T) * a_lp)
-    v_lp_next = ca.if_else(sync, v_c, v_lp + T * a_lp)
+    sync = ca.logic_or(at_rest, ca.logic_not(finite_r))
 
     # --- the tracker (model.governor_tracker), inside the envelope at the governed sample
     at_g = limits(prm, clip(z_g, c.z_min_m, c.z_max_m), v_g, a_g, use)
@@ -268,6 +267,12 @@ def governor_step(
     # the tracker's work is needed only when the sample is not held: every select of its
     # values has a condition that implies ``acting`` (a guarded block in the C)
     acting = only_if(ca.logic_not(held))
+    # (the low-pass and the blend below as well: while the sample is held they restart from
+    # it, so their updates, the target and the test at rest are the tracker's work; the held
+    # sample's restart is the outer condition, so that their work is a block of its own)
+    sync_all = ca.logic_or(held, sync)
+    z_lp_next = ca.if_else(sync_all, z_c, z_lp + T * v_lp + (0.5 * T * T) * a_lp)
+    v_lp_next = ca.if_else(sync_all, v_c, v_lp + T * a_lp)
     limited = ca.logic_and(finite_r, acting)
     raw = [zr, vr, ar, jr]
     out = [ca.if_else(limited, f, x) for f, x in zip([z_f, v_f, a_f, j_f], raw, strict=True)]
@@ -287,7 +292,7 @@ def governor_step(
             ca.if_else(fit_t >= FIT_HOLD_S - T, ca.fmin(blend + T / BLEND_RISE_S, 1.0), blend),
         ),
     )
-    state += [z_lp_next, v_lp_next, ca.if_else(held, 1.0, blend_f), fit_t_next]
+    state += [z_lp_next, v_lp_next, ca.if_else(acting, blend_f, 1.0), fit_t_next]
     return {
         "ref": ca.vertcat(*out),
         "state": ca.vertcat(*state),

@@ -325,22 +325,26 @@ def test_work_of_a_false_branch_is_guarded_by_the_negation(tmp_path):
         assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
 
 
+def _select_graph(rng, x, name, n_out, n_nodes=70):
+    """A random graph on ``x`` dense in selects (40 % of its nodes), its last ``n_out`` nodes
+    the outputs."""
+    nodes = [x[j] for j in range(x.numel())]
+    for _ in range(n_nodes):
+        if rng.uniform() < 0.4:
+            c, a, b = (nodes[j] for j in rng.integers(0, len(nodes), 3))
+            nodes.append(ca.if_else(c, a, b))
+            continue
+        ar, op = _RANDOM_OPS[rng.integers(0, len(_RANDOM_OPS))]
+        nodes.append(op(*(nodes[j] for j in rng.integers(0, len(nodes), ar))))
+    return ca.Function(name, [x], [ca.vertcat(*nodes[-n_out:])], _LV)
+
+
 def test_random_graphs_with_many_guarded_blocks_match_casadi(tmp_path):
     """Graphs dense in selects print many small, nested and negated blocks, some reading
     another select's work; CasADi agrees with every output on ordinary and special rows."""
     rng = np.random.default_rng(20261224)
     x = ca.SX.sym("x", 4)
-    fns = []
-    for i in range(30):
-        nodes = [x[j] for j in range(4)]
-        for _ in range(70):
-            if rng.uniform() < 0.4:
-                c, a, b = (nodes[j] for j in rng.integers(0, len(nodes), 3))
-                nodes.append(ca.if_else(c, a, b))
-                continue
-            ar, op = _RANDOM_OPS[rng.integers(0, len(_RANDOM_OPS))]
-            nodes.append(op(*(nodes[j] for j in rng.integers(0, len(nodes), ar))))
-        fns.append(ca.Function(f"h{i}", [x], [ca.vertcat(*nodes[-6:])], _LV))
+    fns = [_select_graph(rng, x, f"h{i}", 6) for i in range(30)]
     sources = [_source(fn, fn.name()) for fn in fns]
     lib = _compile(tmp_path, [text for text, _ in sources], "dense")
     lines = [ln.strip() for _, pk in sources for ln in pk.lines]
