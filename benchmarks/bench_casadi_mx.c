@@ -1,9 +1,9 @@
 /*
  * bench_casadi_mx.c: the earlier, not like-for-like baseline. The whole step as ONE MX
- * casadi.Function (ctrl_update -> casadi.interpolant('linear') of the same table with its own
- * clamping and flow coordinate -> ctrl_output) exported with Function.generate (baseline.c,
- * baseline_data.h written by benchmarks/bench_step.py). CasADi's default interpolant scans the
- * grid linearly and the MX function copies its arguments: slower than CasADi can be.
+ * casadi.Function (the governor -> ctrl_update -> ctrl_output; the governor's restart during a
+ * safe stop left out, the valve's flow computed inside each kernel) exported with
+ * Function.generate (baseline.c, baseline_data.h written by benchmarks/bench_step.py). The MX
+ * function calls the SX kernels and copies their arguments: slower than CasADi can be.
  */
 #include "bench_variants.h"
 #include "baseline_data.h"

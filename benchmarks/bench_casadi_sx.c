@@ -2,9 +2,8 @@
  * bench_casadi_sx.c: a CodeGenerator baseline. casadi.CodeGenerator output for the law's SX
  * kernels (valve_flow, ref_governor, ref_governor_init, ctrl_init, ctrl_update, ctrl_output:
  * law.c, law.h), called in the sequence of pam_ctrl_step (the valve's flow at the measured
- * pressure, the governor, the law on the governed reference, the
- * same bilinear lookup as the generated pam_valve_lookup over the same table, the output;
- * pam_ctrl_step's mode tests and status bits included) (law_data.h, written by
+ * pressure, the governor, the law on the governed reference, the output on the law's effective
+ * voltage; pam_ctrl_step's mode tests and status bits included) (law_data.h, written by
  * benchmarks/bench_step.py). Compiled once per variant (SX_VARIANT: bench_casadi_sx, the fair
  * one, and the labelled others; the kernels renamed by -D per copy).
  */
@@ -17,17 +16,6 @@ static casadi_real gst[2][LAW_N_GOV];  /* the governor's state, the same */
 static int cur;
 static casadi_real w_up[LAW_SZ_W + 1], w_out[LAW_SZ_W + 1];
 static casadi_int iw[LAW_SZ_IW + 1];
-
-static casadi_real lookup(const casadi_real coords[4])
-{
-    const int i = (int)coords[0];
-    const int j = (int)coords[2];
-    const casadi_real *lo = law_table[i];
-    const casadi_real *hi = law_table[i + 1];
-    const casadi_real top = lo[j] + coords[3] * (lo[j + 1] - lo[j]);
-    const casadi_real bot = hi[j] + coords[3] * (hi[j + 1] - hi[j]);
-    return top + coords[1] * (bot - top);
-}
 
 static void init(const double in[6])
 {
@@ -71,8 +59,8 @@ static void governor_restart(const casadi_real y[2])
 
 static double step(const double in[6])
 {
-    casadi_real y[2], r[4], r_gov[4], coords[4], diag[LAW_N_DIAG], status, gov_status, direct,
-        u_direct, u_table, u, status_out, flow[2];
+    casadi_real y[2], r[4], r_gov[4], e_V, diag[LAW_N_DIAG], status, gov_status, direct,
+        u_direct, u, status_out, flow[2];
     const casadi_real *arg[LAW_SZ_ARG];
     casadi_real *res[LAW_SZ_RES];
     unsigned int bits;
@@ -119,7 +107,7 @@ static double step(const double in[6])
     arg[2] = st[cur];
     arg[4] = r_gov;
     arg[5] = flow;
-    res[0] = coords;
+    res[0] = &e_V;
     res[1] = st[1 - cur];
     res[2] = diag;
     res[3] = &status;
@@ -131,9 +119,8 @@ static double step(const double in[6])
         bits &= ~LAW_BIT_REF_LIMITED;
     }
     status = (casadi_real)bits;
-    u_table = lookup(coords);
     arg[0] = law_prm;
-    arg[1] = &u_table;
+    arg[1] = &e_V;
     arg[2] = &status;
     arg[3] = &direct;
     arg[4] = &u_direct;

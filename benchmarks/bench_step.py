@@ -1,22 +1,23 @@
 """make bench: cost of one controller step: generated C against CasADi's own code generation.
 
-Variants, all the same step (ctrl_update -> bilinear lookup of the inverse valve table ->
-ctrl_output) on the same recorded input sequence (the state carried from step to step and set
+Variants, all the same step (the governor -> ctrl_update -> ctrl_output on the update's
+effective voltage) on the same recorded input sequence (the state carried from step to step and set
 again by each variant's init at the start of every pass of the recording), built
 into ONE executable (``bench_step.c``) with the same optimisation flags and timed interleaved:
 
 * ``bench_pam_double`` / ``bench_pam_float``: the generated ``pam_ctrl_step`` (the float one is
   a second copy generated with ``--prefix pamf`` and compiled with ``PAMF_USE_FLOAT``);
 * ``bench_casadi_sx`` (**the fair baseline**): ``casadi.CodeGenerator`` over the same kernels
-  pamgen prints (``ctrl_update``, ``ctrl_output`` after ``casadi.cse``) joined by the same
-  bilinear lookup as ``pam_valve_lookup``, its ``fmin``/``fmax`` compiled as compare-select
+  pamgen prints (``ctrl_update``, ``ctrl_output`` after ``casadi.cse``) called as
+  ``pam_ctrl_step`` calls them, its ``fmin``/``fmax`` compiled as compare-select
   (CasADi's own pre-C99 branch of ``casadi_fmin``, as pamgen's ``PAM_FMIN``: ``-include
   cs_minmax.h``).  The ratio measures what pamgen's printer adds to the same graphs;
 * ``bench_casadi_sx_cse``: the same, with libm's ``fmin``/``fmax`` (CasADi's C99 default);
 * ``bench_casadi_sx_plain``: CodeGenerator on the kernels as the equations build them (without
   ``casadi.cse``) and libm's ``fmin``/``fmax``: the weakest, kept labelled;
-* ``bench_casadi_mx``: the earlier baseline, one MX function with CasADi's default linear
-  interpolant (grid scan, its own clamping, argument copies): not like-for-like, kept labelled.
+* ``bench_casadi_mx``: the earlier baseline, the whole step as one MX function calling the
+  kernels (argument copies, the valve's flow in each kernel, no governor restart): not
+  like-for-like, kept labelled.
 
 Figures: ns per step (ROUNDS interleaved rounds of BLOCK steps: min and median) and executed
 x86 instructions per step (callgrind, by difference of two run lengths: the stable figure).
@@ -47,7 +48,6 @@ from pamgen.model.governor import build_governor
 from pamgen.model.param_io import load_params
 from pamgen.model.reference import ReferenceController
 from pamgen.model.supervision import NOT_STARTED, TRACKING
-from pamgen.model.valve_inverse import flow_coordinate
 from pamgen.verify.trajectory import record
 
 PARAMS_FILE = reference_params_file()
@@ -65,7 +65,7 @@ VARIANTS = {
     "bench_casadi_sx": "CasADi CodeGenerator, same cse'd kernels, compare-select (fair)",
     "bench_casadi_sx_cse": "CasADi CodeGenerator, same cse'd kernels, libm fmin/fmax",
     "bench_casadi_sx_plain": "CasADi CodeGenerator, kernels without cse, libm fmin/fmax",
-    "bench_casadi_mx": "CasADi MX Function, default interpolant (not like-for-like)",
+    "bench_casadi_mx": "CasADi MX Function of the whole step (not like-for-like)",
 }
 
 
@@ -130,11 +130,8 @@ def casadi_sx_baseline(
     for name in ("law.c", "law.h"):
         f = out / name
         f.write_text(re.sub(KERNEL_NAMES, prefix + r"\1", f.read_text()))
-    tab = k.table
-    rows, cols = tab.shape
-    table = ",\n".join("    {" + _c_array(r) + "}" for r in tab.voltage_V)
     (out / "law_data.h").write_text(
-        "/* law_data.h: parameters, gains and inverse valve table of the fair baseline */\n"
+        "/* law_data.h: sizes, parameters and gains of the fair baseline */\n"
         f"#define LAW_N_STATE {len(sg.STATE)}\n#define LAW_N_DIAG {len(sg.DIAG)}\n"
         f"#define LAW_I_SUP_MODE {sg.index(sg.STATE, 'sup_mode')}\n"
         f"#define LAW_I_Z_REF_PREV {sg.index(sg.STATE, 'z_ref_prev_m')}\n"
@@ -151,7 +148,6 @@ def casadi_sx_baseline(
         f"#define LAW_SZ_W {max(f.sz_w() for f in fns)}\n"
         f"static const casadi_real law_prm[] = {{{_c_array(rc.prm)}}};\n"
         f"static const casadi_real law_gains[] = {{{_c_array(rc.gains)}}};\n"
-        f"static const casadi_real law_table[{rows}][{cols}] = {{\n{table}\n}};\n"
     )
 
 
@@ -168,23 +164,16 @@ KERNEL_NAMES = r"\b(" + "|".join(sorted(BASELINE_KERNELS, key=len, reverse=True)
 
 
 def casadi_mx_baseline(rc: ReferenceController, out: Path) -> None:
-    """The whole step as one MX function with CasADi's linear interpolant (``baseline.c``)."""
+    """The whole step as one MX function calling the kernels (``baseline.c``)."""
     k = rc.kernels
-    tab = k.table
-    rows, cols = tab.shape
-    p_grid = tab.p_min_Pa + tab.p_step_Pa * np.arange(rows)
-    s_grid = -1.0 + tab.s_step * np.arange(cols)
-    lut = ca.interpolant("valve_lut", "linear", [p_grid, s_grid], tab.voltage_V.ravel(order="F"))
     prm, gains = ca.MX.sym("prm", len(rc.prm)), ca.MX.sym("gains", len(rc.gains))
     n = len(sg.STATE)
     st = ca.MX.sym("state", len(sg.CONTROLLER_STATE))
     y, r = ca.MX.sym("meas", len(sg.MEAS)), ca.MX.sym("ref", len(sg.REF))
     # the governor first, as pam_ctrl_step (its restart during a safe stop left out)
     r_gov, gst_next, gov_status = rc.governor.step(prm, gains, st[n:], y, r)
-    _co, st_next, diag, status, direct, u_direct = k.update(prm, gains, st[:n], y, r_gov)
-    p_c = ca.fmin(ca.fmax(y[1], p_grid[0]), p_grid[-1])
-    s_c = ca.fmin(ca.fmax(flow_coordinate(diag[4], tab.mdot_max_kg_per_s), -1), 1)
-    u, stat = k.output(prm, lut(ca.vertcat(p_c, s_c)), status + gov_status, direct, u_direct)
+    e_V, st_next, _diag, status, direct, u_direct = k.update(prm, gains, st[:n], y, r_gov)
+    u, stat = k.output(prm, e_V, status + gov_status, direct, u_direct)
     # as pam_ctrl_step: the command is stored for the next sample's pressure prediction
     i_u = sg.index(sg.STATE, "u_cmd_V")
     st_next = ca.vertcat(st_next[:i_u], u, st_next[i_u + 1 :], gst_next)

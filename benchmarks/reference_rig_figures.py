@@ -8,10 +8,11 @@ in each key's name), the source ``reference_rig`` of ``make docs-check``
 
 * the valve's full-open flows: eq. (6) at the voltage limits
   (:func:`pamgen.model.experiments.mass_flow`, Saint-Venant with the choked branch,
-  :mod:`pamgen.model.valve_flow`), the critical ratio and the choked psi, the effective
-  voltages beyond the dead zone (:func:`pamgen.model.valve_inverse.effective_voltage_range`)
-  and the full scale and rows of the inverse table
-  (:func:`pamgen.model.valve_inverse.build_valve_table`);
+  :mod:`pamgen.model.valve_flow`; the controller's inverse valve map scales the effective
+  voltage at a limit by the commanded flow over these,
+  :func:`pamgen.model.valve_inverse.effective_voltage_for_flow`), the critical ratio and the
+  choked psi, the effective voltages beyond the dead zone
+  (:func:`pamgen.model.valve_inverse.effective_voltage_range`);
 * the hold pressures p0 + m g / A(z) (:func:`pamgen.model.experiments.hold_pressure`, eq. 8 at
   rest), the holding force (:func:`pamgen.model.muscle.muscle_force`, eq. 12), A(z), A'(z) and
   V(z) (:mod:`pamgen.model.muscle`);
@@ -42,7 +43,7 @@ from pamgen.model.param_rules.supply import BEYOND_RANGE
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import numeric_view
 from pamgen.model.valve_flow import choked_psi, critical_pressure_ratio
-from pamgen.model.valve_inverse import build_valve_table, effective_voltage_range
+from pamgen.model.valve_inverse import effective_voltage_range
 
 #: 1 bar, Pa
 BAR = 1.0e5
@@ -147,7 +148,7 @@ def figures(params: RigParams) -> dict[str, Any]:
         ``0_305`` for 0.305 m) A(z), A'(z), V(z), the pull at 6 bar gauge and the hold
         pressures; ``capacity`` per gauge pressure (and ``fig5_end``, the hold of 90 kg at
         50 mm) the full-open flows; ``valve``, ``air`` (the Fig. 5 move's air inventory),
-        ``table`` (the inverse valve table's grid), ``area_root_m``.
+        ``area_root_m``.
     """
     g, c, ld = params.gas, params.controller, params.load
     p0, ps, pmax = g.ambient_pressure_Pa, g.supply_pressure_Pa, c.pressure_max_Pa
@@ -174,7 +175,6 @@ def figures(params: RigParams) -> dict[str, Any]:
         }
     roots = np.roots(list(reversed(params.muscle.area_coeffs)))
     real = sorted(float(r.real) for r in roots if abs(r.imag) < 1e-12 and r.real > 0)
-    table = build_valve_table(params)
     return {
         "hold_gauge_Pa_at_fig5_start": p_top - p0,
         "inflow_at_hold_fig5_start_kg_per_s": _flows(params, p_top)[0],
@@ -200,11 +200,6 @@ def figures(params: RigParams) -> dict[str, Any]:
             "fig5_start_kg": air_top,
             "fig5_end_kg": air_end,
             "difference_kg": air_top - air_end,
-        },
-        "table": {
-            "full_scale_kg_per_s": table.mdot_max_kg_per_s,
-            "row_step_Pa": table.p_step_Pa,
-            "first_row_gauge_Pa": table.p_min_Pa - p0,
         },
     }
 

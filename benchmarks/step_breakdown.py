@@ -36,7 +36,7 @@ WRAPPED = (
     "measured_force",
     "muscle_volume",
     "muscle_volume_slope",
-    "_table_coords",
+    "effective_voltage_for_flow",
     "compensation_force",
     # the sensor supervision (model.supervision)
     "stop_reference",
@@ -118,7 +118,9 @@ def breakdown() -> tuple[dict[str, list[int]], int]:
     def update(*args: Any, **kw: Any) -> Any:
         # the printed update only (build_kernels also builds the reference one, which computes
         # the flow limits itself): the call with the valve_flow input
-        depth[0] = 1 if len(args) > 7 or kw.get("valve_flow") is not None else 0
+        # (prm, gains, state, meas, ref, tr, valve_flow)
+        flow = args[6] if len(args) > 6 else kw.get("valve_flow")
+        depth[0] = 1 if flow is not None else 0
         try:
             return real_update(*args, **kw)
         finally:

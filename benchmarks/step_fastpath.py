@@ -57,7 +57,6 @@ PARTS = (
     "pam_kernel_valve_flow",
     "pam_kernel_ref_governor",
     "pam_kernel_ctrl_update",
-    "pam_valve_lookup",
     "pam_kernel_ctrl_output",
 )
 

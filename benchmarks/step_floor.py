@@ -31,11 +31,11 @@ and for the rest (the guarded ``if`` blocks of the rare paths) apart:
   store                     1     ``VSTR``
   ========================  ====  ==========================================================
 
-  plus the hand-written runtime per sample (``pam_ctrl_step``'s mode tests and status words,
-  ``pam_valve_lookup``'s two conversions, four table reads and three interpolations) at the
-  same rule, :data:`RUNTIME_FLOOR`: ``pam_ctrl_step`` inlines the kernels (PAM_FLATTEN), so no
-  call is counted, and the governor and the law count as one function (a value both read is
-  read once).
+  plus the hand-written runtime per sample (``pam_ctrl_step``'s mode tests, status words and
+  the command kept for the next sample) at the same rule, :data:`RUNTIME_FLOOR`:
+  ``pam_ctrl_step`` inlines the kernels (PAM_FLATTEN), so no call is counted (the update's
+  effective voltage reaches the output by value), and the governor and the law count as one
+  function (a value both read is read once).
 
 A statement runs *every sample* when it ran in at least half of the fig5 run's samples: the
 host firmware's fig5 loop (``firmware_c/app/fig5_main.c``, float) is compiled with gcov's
@@ -81,14 +81,12 @@ MIN_INSTRUCTIONS = {
 #: kernels inlined into it: PAM_FLATTEN) at the same rule, by its statements: the mode's read
 #: and its two tests; the status words (the kernels' two real statuses converted, or-ed,
 #: SAFE_STOP tested and REF_LIMITED cleared, converted for ctrl_output and back); the
-#: set-point voltage stored into the state; pam_valve_lookup (two indices converted to
-#: integers and moved to the core, the row's address, four table reads, three linear
-#: interpolations of a difference and a multiply-add)
+#: set-point voltage stored into the state.  The update's effective voltage ``e_V`` is handed
+#: to ctrl_output by value (its store is counted with the update's)
 RUNTIME_FLOOR = {
     "mode": 1 + 2 * 2,
     "status": 2 + 1 + 2 + 2,
     "u_cmd": 1,
-    "lookup": 2 * 2 + 1 + 4 + 3 * 2,
 }
 RUNTIME_INSTRUCTIONS = sum(RUNTIME_FLOOR.values())
 #: the law's kernels: the valve's flow at the measured pressure (which the governor reads too),
@@ -272,7 +270,7 @@ def count(
             if lhs.startswith("valve_flow"):
                 continue  # handed from one inlined kernel to the next in a register
             part.reads |= set(_READ.findall(expr))
-            if "->" in lhs or lhs.startswith(("*", "coords")):
+            if "->" in lhs or lhs.startswith("*"):  # state_next->..., out->..., *e_V ...
                 part.stores += 1
                 part.stored[re.split(r"->|\[", lhs.lstrip("*"))[0]] += 1
                 if kind != "move":
@@ -380,7 +378,7 @@ def main() -> None:
     print(f"| products fused into a multiply-add | {e['fused']} | -1 | {-e['fused']} |")
     print(f"| distinct values read | {e['reads']} | 1 | {e['reads']} |")
     print(f"| values stored | {e['stores']} | 1 | {e['stores']} |")
-    print(f"| runtime (pam_ctrl_step, pam_valve_lookup; its statements) | | | {r['runtime']} |")
+    print(f"| runtime (pam_ctrl_step; its statements) | | | {r['runtime']} |")
     print(f"| **floor, every sample** | | | **{r['floor_every_sample']}** |")
     v = r["governor"]
     print(

@@ -147,7 +147,6 @@ class GeneratedController:
         self._fn("kernel_ref_governor", None, [ptr] * 9)
         r = self.real
         self._fn("kernel_ctrl_output", None, [ptr, ptr, r, r, r, r, ptr, ptr])
-        self._fn("valve_lookup", self.real, [ptr])
         self._fn("plant_rhs", None, [ptr, ptr, self.real, ptr])
         r = self.real
         self._fn("truth_rk4_step", None, [ptr, ptr, r, r, r, r, ptr])
@@ -284,7 +283,10 @@ class GeneratedController:
         meas: Sequence[float],
         ref: Sequence[float],
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
-        """``<prefix>_kernel_ctrl_update``: (coords, state, diag, status, direct, u_direct).
+        """``<prefix>_kernel_ctrl_update``: (e_V, state, diag, status, direct, u_direct).
+
+        ``e_V`` as a one-element array (the kernel's effective voltage, V), like the
+        reference's ``update`` output.
 
         Its ``valve_flow`` input is ``<prefix>_kernel_valve_flow`` of ``meas``, as in
         ``<prefix>_ctrl_step``.
@@ -292,13 +294,13 @@ class GeneratedController:
         p, s, y, r = (self.buf(x) for x in (prm, state, meas, ref))
         g = self.gains_struct(prm, gains)
         flow = self.valve_flow(prm, gains, meas, g)
-        coords, st, out = self.buf(4), self.buf(len(sg.STATE)), self.buf(1 + len(sg.DIAG))
+        e_v, st, out = self.buf(1), self.buf(len(sg.STATE)), self.buf(1 + len(sg.DIAG))
         status, direct, u_direct = self.buf(1), self.buf(1), self.buf(1)
         self._c_kernel_ctrl_update(
-            *(self._p(a) for a in (p, g, s, y, r, flow, coords, st, out, status, direct, u_direct))
+            *(self._p(a) for a in (p, g, s, y, r, flow, e_v, st, out, status, direct, u_direct))
         )
         return (
-            coords.astype(float),
+            e_v.astype(float),
             st.astype(float),
             out[1:].astype(float),
             float(status[0]),
@@ -335,7 +337,7 @@ class GeneratedController:
     def output(
         self,
         prm: np.ndarray,
-        u_table: float,
+        e_V: float,
         status: float,
         direct: float,
         u_direct: float,
@@ -349,14 +351,9 @@ class GeneratedController:
         g = self.gains_struct(prm, self.gains(prm)) if struct is None else struct
         p, u, s = self.buf(prm), self.buf(1), self.buf(1)
         self._c_kernel_ctrl_output(
-            self._p(p), self._p(g), u_table, status, direct, u_direct, self._p(u), self._p(s)
+            self._p(p), self._p(g), e_V, status, direct, u_direct, self._p(u), self._p(s)
         )
         return float(u[0]), float(s[0])
-
-    def lookup(self, coords: Sequence[float]) -> float:
-        """``<prefix>_valve_lookup``."""
-        c = self.buf(coords)
-        return float(self._c_valve_lookup(self._p(c)))
 
     def plant(self, prm: np.ndarray, x: Sequence[float], u: float) -> np.ndarray:
         """``<prefix>_plant_rhs``; returns dx/dt."""

@@ -37,9 +37,8 @@ from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import cache_dir
 from pamgen.model import signals as sg
 from pamgen.model import startup_signals as ss
-from pamgen.model.controller_step import COORDS
 from pamgen.model.float_checks import float_violations
-from pamgen.model.gain_checks import gain_violations, table_violations
+from pamgen.model.gain_checks import gain_violations
 from pamgen.model.gains import GAIN_FIELDS, GAIN_STATUS_BITS
 from pamgen.model.measured_flow import VALVE_FLOW
 from pamgen.model.move_check import CHECK_POINTS, CHECK_STEPS, FITS, INVALID, NEVER, SLOWER
@@ -116,7 +115,7 @@ def render_sources(
     Raises
     ------
     ParameterError
-        If a gain or a constant of the valve table is not finite or not representable in
+        If a gain or a derived constant is not finite or not representable in
         single precision (:mod:`pamgen.model.gain_checks`), naming the parameters it comes from.
     """
     nm = Naming(prefix)
@@ -125,8 +124,7 @@ def render_sources(
     prm_vals = flatten(params)
     pfields = _struct_fields_params()
     gains = np.asarray(k.gains(prm_vals), float).ravel().tolist()
-    tab = k.table
-    errs = gain_violations(gains) + table_violations(tab)
+    errs = gain_violations(gains)
     if not errs:  # the step's derived constants as pam_gains_derive computes them in float
         derive = specs["derive"].fn
         names = [f"derived[{i}]" for i in range(derive.nnz_out(0))]
@@ -213,15 +211,8 @@ def render_sources(
         },
         "truth_states": TRUTH_STATES,
         "n_spool_events": N_SPOOL_EVENTS,
-        "table_rows": tab.shape[0],
-        "table_cols": tab.shape[1],
-        "table": [[c_literal(v, nm.P) for v in row] for row in tab.voltage_V.tolist()],
-        "table_p_min": c_literal(tab.p_min_Pa, nm.P),
-        "table_p_step": c_literal(tab.p_step_Pa, nm.P),
-        "table_mdot_max": c_literal(tab.mdot_max_kg_per_s, nm.P),
         "sample_period": c_literal(params.controller.sample_period_s, nm.P),
         "sample_period_us": round(params.controller.sample_period_s * 1e6),
-        "coords": COORDS,
         "valve_flow": VALVE_FLOW,
         "plan_fields": PLAN_FIELDS,
         "n_truth_derived": len(specs["truth_dp54_derived"].outputs[0].bindings),

@@ -39,7 +39,7 @@ class CArg:
         What the argument is, with its unit and the equation or field it comes from (the
         generated per-argument documentation).
     shape : str
-        Its shape in C terms: ``scalar``, ``[PAM_N_COORDS]`` or the struct type.
+        Its shape in C terms: ``scalar``, ``[PAM_N_VALVE_FLOW]`` or the struct type.
     """
 
     decl: str

@@ -1,6 +1,6 @@
 """The hand-written runtime functions' prototypes and documentation (codegen/runtime/).
 
-``<prefix>_controller.c``'s ``ctrl_init``, ``ctrl_step``, ``valve_lookup`` and the rest, the
+``<prefix>_controller.c``'s ``ctrl_init``, ``ctrl_step`` and the rest, the
 envelope's and the gains' runtime: one source for their C prototypes, which the headers print
 and the runtime C files are checked against at generation (the kernels' are in
 :mod:`pamgen.codegen.specs`).
@@ -12,7 +12,6 @@ from pamgen.codegen.kernels import (
     CArg,
     Naming,
     RuntimeFn,
-    array_arg,
     gains_arg,
     params_arg,
     scalar_in,
@@ -20,7 +19,6 @@ from pamgen.codegen.kernels import (
 )
 from pamgen.codegen.spec_args import meas_arg, plan_arg, ref_arg, state_arg
 from pamgen.model import signals as sg
-from pamgen.model.controller_step import COORDS
 
 
 def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
@@ -110,7 +108,7 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             "non-finite or out-of-limit command or a non-finite state. "
             f"{nm.p}_kernel_valve_flow, {nm.p}_kernel_ref_governor, {nm.p}_kernel_ctrl_update "
             "on the governed reference, "
-            f"{nm.p}_valve_lookup, {nm.p}_kernel_ctrl_output.",
+            f"{nm.p}_kernel_ctrl_output.",
             f"the status bits ({nm.P}_STATUS_*, see the states above)",
         ),
         "equilibrium_pressure": RuntimeFn(
@@ -125,25 +123,6 @@ def runtime_specs(nm: Naming) -> dict[str, RuntimeFn]:
             f"of a start-up ramp before {nm.p}_ctrl_init (see examples/main.c). Meaningful on "
             "the operating range, where A(z) > 0.",
             "the pressure [Pa], absolute",
-        ),
-        "valve_lookup": RuntimeFn(
-            "valve_lookup",
-            real,
-            [
-                (
-                    "in",
-                    array_arg(
-                        nm,
-                        "coords",
-                        "N_COORDS",
-                        len(COORDS),
-                        True,
-                        "table coordinates: " + ", ".join(COORDS),
-                    ),
-                ),
-            ],
-            f"Bilinear interpolation of {nm.p}_valve_table_V at coords.",
-            f"the effective voltage beyond the dead zone [V] (input of {nm.p}_kernel_ctrl_output)",
         ),
     }
 

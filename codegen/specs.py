@@ -50,7 +50,6 @@ from pamgen.model import signals as sg
 from pamgen.model.casadi_graph import input_symbols
 from pamgen.model.controller_kernels import build_kernels, output_voltage
 from pamgen.model.controller_state import ack_state, start_state
-from pamgen.model.controller_step import COORDS
 from pamgen.model.gains import gain_size, gains_status_function
 from pamgen.model.governor import build_governor, governor_initial_state, governor_step
 from pamgen.model.measured_flow import VALVE_FLOW, measured_flow_capacity
@@ -202,7 +201,7 @@ def kernel_specs(
     Parameters
     ----------
     params : RigParams
-        Validated parameter set (the valve table is baked into the controller's kernels).
+        Validated parameter set (what it fixes at generation time is baked into the kernels).
     nm : Naming
         Prefix-derived names.
     step : callable, optional
@@ -276,7 +275,7 @@ def kernel_specs(
         ),
         "update": KernelSpec(
             "kernel_ctrl_update",
-            "Controller sample up to the inverse valve table (the parameter-only work read "
+            "Controller sample up to the effective valve voltage (the parameter-only work read "
             "from gains->derived): one headed section per equation, named results as in the "
             "model.",
             upd.step,
@@ -292,20 +291,16 @@ def kernel_specs(
                 ),
             ],
             [
-                array_arg(
+                scalar_out(
                     nm,
-                    "coords",
-                    "N_COORDS",
-                    len(COORDS),
-                    False,
-                    "coordinates of the inverse valve table: "
-                    + ", ".join(COORDS)
-                    + " (row and column index, fractions in [0, 1])",
+                    "e_V",
+                    "effective voltage beyond the dead zone that delivers the commanded flow [V] "
+                    "(zero on a fault)",
                 ),
                 state_arg(nm, "state_next", False, "state of the next sample (may be state)"),
                 signal_arg(nm, "output", sg.DIAG, "out", False, "diagnostics (zero on a fault)"),
                 scalar_out(nm, "status", "status bits of the update (PAM_STATUS_*), as a real"),
-                scalar_out(nm, "direct", "1: use u_direct, not the table (fault, range return)"),
+                scalar_out(nm, "direct", "1: use u_direct, not e_V (fault, range return)"),
                 scalar_out(nm, "u_direct", "the directly chosen voltage [V]"),
             ],
             inplace={1: 3},
@@ -365,14 +360,14 @@ def kernel_specs(
         ),
         "output": KernelSpec(
             "kernel_ctrl_output",
-            "The table's effective voltage carried across the dead zone (or the direct voltage), "
+            "The update's effective voltage carried across the dead zone (or the direct voltage), "
             "voltage limits and final status.",
             oh.step,
             [
                 params_arg(nm),
                 gains_in,
                 out_derived,
-                scalar_in(nm, "u_table", "effective voltage of the inverse valve table [V]"),
+                scalar_in(nm, "e_V", "effective voltage of pam_kernel_ctrl_update [V]"),
                 scalar_in(nm, "status_in", "status bits of pam_kernel_ctrl_update"),
                 scalar_in(nm, "direct", "1: use u_direct (pam_kernel_ctrl_update)"),
                 scalar_in(nm, "u_direct", "the directly chosen voltage [V]"),

@@ -373,7 +373,7 @@ void pam_kernel_valve_flow(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w12 = PAM_SELECT(w7, w4, prm->controller_pressure_max_Pa);
     const pam_real w14 = PAM_FMAX(w12, prm->gas_ambient_pressure_Pa);
     const pam_real w16 = PAM_FMIN(w14, prm->gas_supply_pressure_Pa);
-    const pam_real w18 = w16 * gains->derived[91];
+    const pam_real w18 = w16 * gains->derived[93];
     const pam_real w19 = PAM_R(1.0) - w18;
     const pam_real w21 = PAM_FMAX(w19, PAM_R(0.0));
     const pam_real w23 = PAM_FMIN(w21, PAM_R(0.47171821228282584));
@@ -392,9 +392,9 @@ void pam_kernel_valve_flow(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w43 = w42 * w30;
     const pam_real w45 = w43 + PAM_R(2.065354934656013);
     const pam_real w46 = w24 * w45;
-    const pam_real w47 = gains->derived[90] * w46;
+    const pam_real w47 = gains->derived[92] * w46;
     valve_flow[0] = w47;
-    const pam_real w49 = gains->derived[92] * w16;
+    const pam_real w49 = gains->derived[94] * w16;
     const pam_real w50 = prm->gas_ambient_pressure_Pa / w16;
     const pam_real w51 = PAM_R(1.0) - w50;
     const pam_real w52 = PAM_FMAX(w51, PAM_R(0.0));
@@ -449,13 +449,13 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w4 = ref->z_m <= prm->controller_z_max_m;
     const bool w5 = PAM_AND(w2, w4);
     const pam_real w7 = PAM_FABS(ref->zdot_m_per_s);
-    const bool w9 = w7 <= gains->derived[63];
+    const bool w9 = w7 <= gains->derived[65];
     const bool w10 = PAM_AND(w5, w9);
     const pam_real w12 = PAM_FABS(ref->zddot_m_per_s2);
-    const bool w14 = w12 <= gains->derived[64];
+    const bool w14 = w12 <= gains->derived[66];
     const bool w15 = PAM_AND(w10, w14);
     const pam_real w17 = PAM_FABS(ref->zdddot_m_per_s3);
-    const bool w19 = w17 <= gains->derived[65];
+    const bool w19 = w17 <= gains->derived[67];
     const bool w20 = PAM_AND(w15, w19);
     pam_real w34 = PAM_R(1.0);
     pam_real w720 = ref->zdot_m_per_s;
@@ -477,25 +477,25 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         w338 = PAM_FMIN(w337, prm->controller_z_max_m);
     }
     const pam_real w35 = state->z_gov_m;
-    const pam_real w37 = w35 - gains->derived[66];
+    const pam_real w37 = w35 - gains->derived[68];
     const pam_real w38 = PAM_FABS(w37);
-    const bool w40 = w38 <= gains->derived[67];
+    const bool w40 = w38 <= gains->derived[69];
     const pam_real w41 = state->zdot_gov_m_per_s;
     const pam_real w42 = PAM_FABS(w41);
-    const bool w44 = w42 <= gains->derived[68];
+    const bool w44 = w42 <= gains->derived[70];
     const bool w45 = PAM_AND(w40, w44);
     const pam_real w46 = state->zddot_gov_m_per_s2;
     const pam_real w47 = PAM_FABS(w46);
-    const bool w49 = w47 <= gains->derived[69];
+    const bool w49 = w47 <= gains->derived[71];
     const bool w50 = PAM_AND(w45, w49);
     const pam_real w51 = state->z_lowpass_m;
-    const pam_real w52 = w51 - gains->derived[66];
+    const pam_real w52 = w51 - gains->derived[68];
     const pam_real w53 = PAM_FABS(w52);
-    const bool w54 = w53 <= gains->derived[67];
+    const bool w54 = w53 <= gains->derived[69];
     const bool w55 = PAM_AND(w50, w54);
     const pam_real w56 = state->zdot_lowpass_m_per_s;
     const pam_real w57 = PAM_FABS(w56);
-    const bool w58 = w57 <= gains->derived[68];
+    const bool w58 = w57 <= gains->derived[70];
     const bool w59 = PAM_AND(w55, w58);
     const pam_real w61 = state->gov_blend;
     const bool w62 = PAM_R(0.0) <= w61;
@@ -520,7 +520,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
             const pam_real w254 = PAM_FMAX(meas->z_m, prm->controller_z_min_m);
             w255 = PAM_FMIN(w254, prm->controller_z_max_m);
         }
-        const pam_real w259 = PAM_SELECT(w253, w255, gains->derived[66]);
+        const pam_real w259 = PAM_SELECT(w253, w255, gains->derived[68]);
         w261 = w259;
         w264 = PAM_R(0.0);
         w287 = PAM_R(0.0);
@@ -529,7 +529,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     }
     const bool w250 = !w71;
     const unsigned int w762 = w250 ? 32u : 0u;
-    const pam_real w77 = ref->zdot_m_per_s * gains->derived[71];
+    const pam_real w77 = ref->zdot_m_per_s * gains->derived[73];
     const pam_real w79 = PAM_FMAX(w77, (-PAM_R(9.0)));
     const pam_real w81 = PAM_FMIN(w79, PAM_R(9.0));
     const pam_real w83 = w81 * w81;
@@ -552,7 +552,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w108 = w107 + PAM_R(1.0);
     const pam_real w109 = w96 / w108;
     const pam_real w110 = prm->load_coulomb_friction_N * w109;
-    const pam_real w111 = gains->derived[70] + w110;
+    const pam_real w111 = gains->derived[72] + w110;
     const pam_real w113 = prm->load_viscous_friction_Ns_per_m * ref->zdot_m_per_s;
     const pam_real w114 = w111 + w113;
     const pam_real w116 = prm->muscle_area_coeffs[5] * ref->z_m;
@@ -578,11 +578,11 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w143 = ref->zddot_m_per_s2 <= w142;
     const bool w144 = PAM_AND(w138, w143);
     const bool w145 = PAM_AND(w20, w144);
-    const pam_real w148 = gains->derived[72] * ref->z_m;
-    const pam_real w150 = w148 + gains->derived[73];
+    const pam_real w148 = gains->derived[74] * ref->z_m;
+    const pam_real w150 = w148 + gains->derived[75];
     const pam_real w151 = w150 * ref->z_m;
     const pam_real w153 = w151 + prm->muscle_volume_coeffs[1];
-    const pam_real w155 = w153 * gains->derived[74];
+    const pam_real w155 = w153 * gains->derived[76];
     const pam_real w156 = w155 * ref->zdot_m_per_s;
     const pam_real w157 = w156 * w132;
     const pam_real w159 = prm->muscle_volume_coeffs[3] * ref->z_m;
@@ -591,14 +591,14 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w163 = w162 + prm->muscle_volume_coeffs[1];
     const pam_real w164 = w163 * ref->z_m;
     const pam_real w166 = w164 + prm->muscle_volume_coeffs[0];
-    const pam_real w168 = w166 * gains->derived[75];
+    const pam_real w168 = w166 * gains->derived[77];
     const pam_real w169 = w168 * w114;
-    const pam_real w171 = gains->derived[76] * ref->z_m;
-    const pam_real w173 = w171 + gains->derived[77];
+    const pam_real w171 = gains->derived[78] * ref->z_m;
+    const pam_real w173 = w171 + gains->derived[79];
     const pam_real w174 = w173 * ref->z_m;
-    const pam_real w176 = w174 + gains->derived[78];
+    const pam_real w176 = w174 + gains->derived[80];
     const pam_real w177 = w176 * ref->z_m;
-    const pam_real w179 = w177 + gains->derived[79];
+    const pam_real w179 = w177 + gains->derived[81];
     const pam_real w180 = w179 * ref->z_m;
     const pam_real w181 = w180 + prm->muscle_area_coeffs[1];
     const pam_real w182 = w181 / w130;
@@ -668,13 +668,13 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w248 = PAM_AND(w205, w247);
     const pam_real w262 = ref->z_m - w261;
     const pam_real w265 = w264 + ref->zdot_m_per_s;
-    const pam_real w266 = gains->derived[80] * w265;
+    const pam_real w266 = gains->derived[82] * w265;
     const pam_real w267 = w262 - w266;
     const pam_real w268 = PAM_FABS(w267);
-    const pam_real w270 = gains->derived[70] / w130;
+    const pam_real w270 = gains->derived[72] / w130;
     const pam_real w271 = prm->gas_ambient_pressure_Pa + w270;
     const pam_real w272 = w155 * w271;
-    const pam_real w273 = w168 * gains->derived[70];
+    const pam_real w273 = w168 * gains->derived[72];
     const pam_real w274 = w273 * w182;
     const pam_real w275 = w274 / w130;
     const pam_real w276 = w272 - w275;
@@ -688,11 +688,11 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w285 = PAM_AND(w248, w284);
     const pam_real w286 = ref->zdot_m_per_s - w264;
     const pam_real w288 = w287 + ref->zddot_m_per_s2;
-    const pam_real w289 = gains->derived[80] * w288;
+    const pam_real w289 = gains->derived[82] * w288;
     const pam_real w290 = w286 - w289;
     const pam_real w291 = PAM_FABS(w290);
     const pam_real w292 = w142 - w137;
-    const pam_real w293 = gains->derived[80] * w292;
+    const pam_real w293 = gains->derived[82] * w292;
     const bool w294 = w291 <= w293;
     const bool w295 = PAM_AND(w285, w294);
     const pam_real w296 = ref->zddot_m_per_s2 - w287;
@@ -700,7 +700,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w298 = w296 - w297;
     const pam_real w299 = PAM_FABS(w298);
     const pam_real w300 = w201 - w197;
-    const pam_real w301 = gains->derived[80] * w300;
+    const pam_real w301 = gains->derived[82] * w300;
     const bool w302 = w299 <= w301;
     const bool w303 = PAM_AND(w295, w302);
     const bool w304 = !w303;
@@ -730,7 +730,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w713 = prm->controller_sample_period_s * w56;
         const pam_real w714 = PAM_SELECT(w71, w713, PAM_R(0.0));
         const pam_real w715 = w344 + w714;
-        const pam_real w716 = gains->derived[81] * w580;
+        const pam_real w716 = gains->derived[83] * w580;
         w717 = w715 + w716;
         const pam_real w722 = PAM_SELECT(w71, w56, PAM_R(0.0));
         const pam_real w723 = prm->controller_sample_period_s * w580;
@@ -753,13 +753,13 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w308 = prm->controller_sample_period_s * w41;
         const pam_real w309 = PAM_SELECT(w71, w308, PAM_R(0.0));
         const pam_real w310 = w261 + w309;
-        const pam_real w312 = gains->derived[81] * w46;
+        const pam_real w312 = gains->derived[83] * w46;
         const pam_real w313 = PAM_SELECT(w71, w312, PAM_R(0.0));
         const pam_real w314 = w310 + w313;
         const pam_real w328 = PAM_SELECT(w71, w61, PAM_R(1.0));
         pam_real w730 = PAM_R(0.0);
         if (!w204) {
-            const pam_real w729 = w328 - gains->derived[87];
+            const pam_real w729 = w328 - gains->derived[89];
             w730 = PAM_FMAX(w729, PAM_R(0.0));
         }
         const pam_real w330 = PAM_SELECT(w323, PAM_R(1.0), w328);
@@ -780,7 +780,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
             w353 = PAM_SELECT(w351, (-PAM_R(1.0)), PAM_R(0.0));
         }
         const pam_real w355 = PAM_SELECT(w348, PAM_R(1.0), w353);
-        const pam_real w356 = w41 * gains->derived[71];
+        const pam_real w356 = w41 * gains->derived[73];
         const pam_real w357 = PAM_SELECT(w71, w356, PAM_R(0.0));
         const pam_real w358 = PAM_FMAX(w357, (-PAM_R(9.0)));
         const pam_real w359 = PAM_FMIN(w358, PAM_R(9.0));
@@ -804,7 +804,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w377 = w376 + PAM_R(1.0);
         const pam_real w378 = w369 / w377;
         const pam_real w379 = prm->load_coulomb_friction_N * w378;
-        const pam_real w380 = gains->derived[70] + w379;
+        const pam_real w380 = gains->derived[72] + w379;
         const pam_real w381 = prm->load_viscous_friction_Ns_per_m * w41;
         const pam_real w382 = PAM_SELECT(w71, w381, PAM_R(0.0));
         const pam_real w383 = w380 + w382;
@@ -841,11 +841,11 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w415 = PAM_FMIN(w413, w414);
         const pam_real w416 = PAM_R(0.5) * w415;
         const pam_real w418 = PAM_R(0.8) * valve_flow[0];
-        const pam_real w419 = gains->derived[72] * w385;
-        const pam_real w420 = w419 + gains->derived[73];
+        const pam_real w419 = gains->derived[74] * w385;
+        const pam_real w420 = w419 + gains->derived[75];
         const pam_real w421 = w420 * w385;
         const pam_real w422 = w421 + prm->muscle_volume_coeffs[1];
-        const pam_real w423 = w422 * gains->derived[74];
+        const pam_real w423 = w422 * gains->derived[76];
         const pam_real w424 = w423 * w41;
         const pam_real w425 = w424 * w397;
         const pam_real w426 = PAM_SELECT(w71, w425, PAM_R(0.0));
@@ -855,14 +855,14 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w430 = w429 + prm->muscle_volume_coeffs[1];
         const pam_real w431 = w430 * w385;
         const pam_real w432 = w431 + prm->muscle_volume_coeffs[0];
-        const pam_real w433 = w432 * gains->derived[75];
+        const pam_real w433 = w432 * gains->derived[77];
         const pam_real w434 = w433 * w383;
-        const pam_real w435 = gains->derived[76] * w385;
-        const pam_real w436 = w435 + gains->derived[77];
+        const pam_real w435 = gains->derived[78] * w385;
+        const pam_real w436 = w435 + gains->derived[79];
         const pam_real w437 = w436 * w385;
-        const pam_real w438 = w437 + gains->derived[78];
+        const pam_real w438 = w437 + gains->derived[80];
         const pam_real w439 = w438 * w385;
-        const pam_real w440 = w439 + gains->derived[79];
+        const pam_real w440 = w439 + gains->derived[81];
         const pam_real w441 = w440 * w385;
         const pam_real w442 = w441 + prm->muscle_area_coeffs[1];
         const pam_real w443 = w442 / w395;
@@ -916,10 +916,10 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w492 = w491 - w485;
         const pam_real w493 = w355 * w492;
         const pam_real w494 = w336 + w493;
-        const pam_real w495 = gains->derived[70] / w395;
+        const pam_real w495 = gains->derived[72] / w395;
         const pam_real w496 = prm->gas_ambient_pressure_Pa + w495;
         const pam_real w497 = w423 * w496;
-        const pam_real w498 = w433 * gains->derived[70];
+        const pam_real w498 = w433 * gains->derived[72];
         const pam_real w499 = w498 * w443;
         const pam_real w500 = w499 / w395;
         const pam_real w501 = w497 - w500;
@@ -1011,7 +1011,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w598 = prm->controller_sample_period_s * w597;
         const pam_real w599 = w594 / w598;
         const pam_real w600 = w264 - w553;
-        const pam_real w602 = w600 * gains->derived[83];
+        const pam_real w602 = w600 * gains->derived[85];
         const pam_real w603 = PAM_R(0.5) * w594;
         const pam_real w604 = w602 + w603;
         const pam_real w605 = w604 / w598;
@@ -1069,28 +1069,28 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w661 = -w466;
         const pam_real w662 = PAM_FMAX(w660, w661);
         const pam_real w663 = PAM_FMIN(w662, w462);
-        const pam_real w665 = PAM_FMAX(w663, gains->derived[84]);
+        const pam_real w665 = PAM_FMAX(w663, gains->derived[86]);
         w667 = PAM_FMIN(w665, gains->plaus[2]);
-        const pam_real w668 = gains->derived[82] * w667;
+        const pam_real w668 = gains->derived[84] * w667;
         const pam_real w669 = w314 + w668;
         const pam_real w670 = PAM_FMAX(w669, prm->controller_z_min_m);
         w671 = PAM_FMIN(w670, prm->controller_z_max_m);
         const pam_real w676 = prm->controller_sample_period_s * w46;
         const pam_real w677 = w41 + w676;
         const pam_real w678 = PAM_SELECT(w71, w677, PAM_R(0.0));
-        const pam_real w679 = gains->derived[81] * w667;
+        const pam_real w679 = gains->derived[83] * w667;
         const pam_real w680 = w678 + w679;
-        const pam_real w682 = PAM_FMAX(w680, gains->derived[85]);
+        const pam_real w682 = PAM_FMAX(w680, gains->derived[87]);
         w684 = PAM_FMIN(w682, gains->plaus[1]);
         const pam_real w688 = prm->controller_sample_period_s * w667;
         const pam_real w689 = w287 + w688;
-        const pam_real w691 = PAM_FMAX(w689, gains->derived[86]);
+        const pam_real w691 = PAM_FMAX(w689, gains->derived[88]);
         w693 = PAM_FMIN(w691, gains->plaus[0]);
         const bool w732 = PAM_R(0.005) < w488;
         pam_real w748 = PAM_R(0.0);
         if (!w732) {
-            const bool w741 = gains->derived[88] <= w740;
-            const pam_real w743 = w328 + gains->derived[89];
+            const bool w741 = gains->derived[90] <= w740;
+            const pam_real w743 = w328 + gains->derived[91];
             const pam_real w744 = PAM_FMIN(w743, PAM_R(1.0));
             w748 = PAM_SELECT(w741, w744, w328);
         }
@@ -1571,7 +1571,7 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
 }
 
 /**
- * Controller sample up to the inverse valve table (the parameter-only work read from
+ * Controller sample up to the effective valve voltage (the parameter-only work read from
  * gains->derived): one headed section per equation, named results as in the model.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
@@ -1584,22 +1584,21 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[in] valve_flow [PAM_N_VALVE_FLOW]: the valve's full inflow (>= 0) and outflow (<= 0) at
  *     the measured pressure (pam_kernel_valve_flow of this sample's measurement): inflow_kg_per_s,
  *     outflow_kg_per_s: the flow limits while the pressure reading is accepted
- * @param[out] coords [PAM_N_COORDS]: coordinates of the inverse valve table: p_row, p_frac, s_col,
- *     s_frac (row and column index, fractions in [0, 1])
+ * @param[out] e_V scalar: effective voltage beyond the dead zone that delivers the commanded flow
+ *     [V] (zero on a fault)
  * @param[out] state_next pam_state_t: state of the next sample (may be state)
  * @param[out] out pam_output_t: diagnostics (zero on a fault)
  * @param[out] status scalar: status bits of the update (PAM_STATUS_*), as a real
- * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
+ * @param[out] direct scalar: 1: use u_direct, not e_V (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (778 operations).
+ * Generated from model.controller_step.sample_step (764 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
-                            const pam_real valve_flow[PAM_N_VALVE_FLOW],
-                            pam_real coords[PAM_N_COORDS], pam_state_t *state_next,
-                            pam_output_t *out, pam_real *status, pam_real *direct,
-                            pam_real *u_direct)
+                            const pam_real valve_flow[PAM_N_VALVE_FLOW], pam_real *e_V,
+                            pam_state_t *state_next, pam_output_t *out, pam_real *status,
+                            pam_real *direct, pam_real *u_direct)
 {
     const pam_real w0 = state->rho_dis_N;
     /* --- Supervision mode: while stopping, the stop reference replaces the caller's --- */
@@ -1888,8 +1887,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w603 = w600;
     }
     state_next->u_cmd_V = w468;
-    const pam_real w997 = PAM_SELECT(z_finite, meas->z_m, w353);
-    state_next->z_meas_prev_m = w997;
+    const pam_real w984 = PAM_SELECT(z_finite, meas->z_m, w353);
+    state_next->z_meas_prev_m = w984;
     /* --- Checks: measurement and reference (a comparison with NaN is false) --- */
     const pam_real w472 = w471 - w468;
     pam_real w124 = PAM_R(0.0);
@@ -1897,7 +1896,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     pam_real w149 = PAM_R(0.0);
     pam_real w490 = PAM_R(0.0);
     pam_real w503 = PAM_R(0.0);
-    pam_real w1009 = PAM_R(0.0);
+    pam_real w996 = PAM_R(0.0);
     if (w111) {
         if (stopping) {
             const pam_real w121 = PAM_FMAX(w53, gains->derived[12]);
@@ -1927,22 +1926,22 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w489 = w482 + w488;
         const pam_real w502 = prm->supervision_pressure_lag_s * w57;
         /* --- Outputs --- */
-        const pam_real w1008 = gains->derived[62] * w57;
+        const pam_real w995 = gains->derived[64] * w57;
         w490 = w489;
         w503 = w502;
-        w1009 = w1008;
+        w996 = w995;
     }
-    const pam_real w1023 = gains->derived[33] * w472;
-    const pam_real w1024 = w468 + w1023;
-    state_next->u_spool_V = w1024;
+    const pam_real w1010 = gains->derived[33] * w472;
+    const pam_real w1011 = w468 + w1010;
+    state_next->u_spool_V = w1011;
     /* --- Checks: measurement and reference (a comparison with NaN is false) --- */
     const pam_real w135 = PAM_SELECT(stopping, w130, ref->z_m);
     const bool w136 = prm->controller_z_min_m <= w135;
     const bool w137 = w135 <= prm->controller_z_max_m;
     const bool w138 = PAM_AND(w136, w137);
     const pam_real w142 = PAM_SELECT(stopping, w124, ref->zdot_m_per_s);
-    const bool w1082 = w142 == PAM_R(0.0);
-    const bool w1083 = PAM_AND(stopping, w1082);
+    const bool w1071 = w142 == PAM_R(0.0);
+    const bool w1072 = PAM_AND(stopping, w1071);
     const pam_real w143 = PAM_FABS(w142);
     const bool w145 = w143 <= gains->plaus[1];
     const bool w146 = PAM_AND(w138, w145);
@@ -1956,7 +1955,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool ref_ok = PAM_AND(w157, w162);
     /* --- Velocity estimate: triple integrator on the reference jerk; z plausibility --- */
     const bool w165 = !ref_ok;
-    const unsigned int w1047 = w165 ? 16u : 0u;
+    const unsigned int w1035 = w165 ? 16u : 0u;
     const pam_real w323 = PAM_SELECT(ref_ok, w135, w321);
     const pam_real w324 = meas->z_m - w323;
     const pam_real w329 = w321 - w323;
@@ -1991,16 +1990,16 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         w379 = w378;
     }
     state_next->z_frozen_n = w379;
-    const unsigned int w1074 = z_frozen ? 2048u : 0u;
-    const unsigned int w1043 = w1047 | w1074;
+    const unsigned int w1063 = z_frozen ? 2048u : 0u;
+    const unsigned int w1030 = w1035 | w1063;
     const bool w374 = w373 != PAM_R(0.0);
     const bool w375 = PAM_AND((gains->derived[27] != PAM_R(0.0)), w374);
     const bool w380 = gains->derived[28] <= w379;
     const bool z_fault = PAM_OR(w375, w380);
-    const pam_real w1015 = PAM_SELECT(z_fault, PAM_R(1.0), PAM_R(0.0));
-    state_next->z_fault = w1015;
-    const unsigned int w1071 = z_fault ? 1024u : 0u;
-    const unsigned int w1046 = w1043 | w1071;
+    const pam_real w1002 = PAM_SELECT(z_fault, PAM_R(1.0), PAM_R(0.0));
+    state_next->z_fault = w1002;
+    const unsigned int w1060 = z_fault ? 1024u : 0u;
+    const unsigned int w1033 = w1030 | w1060;
     const pam_real w382 = meas->z_m - gains->derived[6];
     const pam_real w383 = PAM_FABS(w382);
     const bool w384 = w383 <= gains->derived[3];
@@ -2024,18 +2023,18 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w409 = gains->derived[2] <= w408;
     const bool w410 = PAM_AND(w401, w409);
     const bool w425 = !w410;
-    const bool w1049 = PAM_OR(w110, w410);
-    const unsigned int w1050 = w1049 ? 32u : 0u;
-    const bool w1053 = PAM_AND(w401, w425);
-    const unsigned int w1054 = w1053 ? 64u : 0u;
-    const unsigned int w1048 = w1046 | w1050;
-    const unsigned int w1051 = w1048 | w1054;
+    const bool w1038 = PAM_OR(w110, w410);
+    const unsigned int w1039 = w1038 ? 32u : 0u;
+    const bool w1042 = PAM_AND(w401, w425);
+    const unsigned int w1043 = w1042 ? 64u : 0u;
+    const unsigned int w1036 = w1033 | w1039;
+    const unsigned int w1040 = w1036 | w1043;
     const bool w411 = PAM_OR(z_ok, w410);
-    const pam_real w964 = PAM_SELECT(ref_ok, w153, PAM_R(0.0));
+    const pam_real w951 = PAM_SELECT(ref_ok, w153, PAM_R(0.0));
     pam_real w418 = PAM_R(0.0);
     pam_real w453 = PAM_R(0.0);
-    pam_real w955 = w324;
-    pam_real w983 = w964;
+    pam_real w942 = w324;
+    pam_real w970 = w951;
     if (!w410) {
         if (!w411) {
             const pam_real w414 = w323 + w328;
@@ -2060,24 +2059,24 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         }
         const pam_real w440 = PAM_SELECT(w433, w436, gains->vel_gain[1]);
         const pam_real w447 = PAM_SELECT(w433, w444, innov_m);
-        pam_real w976 = PAM_R(0.0);
+        pam_real w963 = PAM_R(0.0);
         if (!z_frozen) {
             const bool w438 = !w433;
             /* --- Outputs --- */
-            const pam_real w968 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
-            const pam_real w969 = PAM_SELECT(w132, w968, PAM_R(0.0));
-            const pam_real w970 = PAM_SELECT(ref_ok, w969, PAM_R(0.0));
-            const pam_real w971 = w340 + w970;
-            const pam_real w973 = gains->vel_gain[2] * w447;
-            const pam_real w974 = PAM_SELECT(z_ok, w973, PAM_R(0.0));
-            const pam_real w975 = PAM_SELECT(w438, w974, PAM_R(0.0));
-            w976 = w971 + w975;
+            const pam_real w955 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
+            const pam_real w956 = PAM_SELECT(w132, w955, PAM_R(0.0));
+            const pam_real w957 = PAM_SELECT(ref_ok, w956, PAM_R(0.0));
+            const pam_real w958 = w340 + w957;
+            const pam_real w960 = gains->vel_gain[2] * w447;
+            const pam_real w961 = PAM_SELECT(z_ok, w960, PAM_R(0.0));
+            const pam_real w962 = PAM_SELECT(w438, w961, PAM_R(0.0));
+            w963 = w958 + w962;
         }
-        pam_real w951 = PAM_R(0.0);
+        pam_real w938 = PAM_R(0.0);
         if (!w433) {
-            const pam_real w949 = gains->vel_gain[0] * w447;
-            const pam_real w950 = PAM_SELECT(z_ok, w949, PAM_R(0.0));
-            w951 = w348 + w950;
+            const pam_real w936 = gains->vel_gain[0] * w447;
+            const pam_real w937 = PAM_SELECT(z_ok, w936, PAM_R(0.0));
+            w938 = w348 + w937;
         }
         /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
         const pam_real w448 = w440 * w447;
@@ -2086,15 +2085,15 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w452 = PAM_FMAX(w450, gains->derived[32]);
         w453 = PAM_FMIN(w452, gains->plaus[1]);
         /* --- Outputs --- */
-        const pam_real w953 = PAM_SELECT(w433, w324, w951);
-        const pam_real w978 = PAM_SELECT(z_frozen, w964, w976);
-        const pam_real w980 = PAM_FMAX(w978, gains->derived[61]);
-        const pam_real w981 = PAM_FMIN(w980, gains->plaus[0]);
-        w955 = w953;
-        w983 = w981;
+        const pam_real w940 = PAM_SELECT(w433, w324, w938);
+        const pam_real w965 = PAM_SELECT(z_frozen, w951, w963);
+        const pam_real w967 = PAM_FMAX(w965, gains->derived[63]);
+        const pam_real w968 = PAM_FMIN(w967, gains->plaus[0]);
+        w942 = w940;
+        w970 = w968;
     }
-    const pam_real w985 = PAM_SELECT(z_fault, w964, w983);
-    state_next->zddot_hat_m_per_s2 = w985;
+    const pam_real w972 = PAM_SELECT(z_fault, w951, w970);
+    state_next->zddot_hat_m_per_s2 = w972;
     /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
     const pam_real z_used_m = PAM_SELECT(w411, meas->z_m, w418);
     const pam_real w421 = PAM_SELECT(ref_ok, w142, PAM_R(0.0));
@@ -2112,14 +2111,14 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w504 = gains->derived[40] + w503;
     const bool w505 = PAM_AND(w170, w172);
     const bool w506 = PAM_AND(w505, w174);
-    const bool w1066 = !w506;
+    const bool w1055 = !w506;
     const pam_real w507 = w168 - p_pred_Pa;
     const pam_real w508 = PAM_FABS(w507);
     const pam_real w514 = w504 + w513;
     const bool w515 = w508 <= w514;
     const bool w516 = PAM_AND(w506, w515);
-    const bool w1057 = !w516;
-    const bool w1058 = PAM_AND(w506, w1057);
+    const bool w1046 = !w516;
+    const bool w1047 = PAM_AND(w506, w1046);
     const bool w518 = w517 < PAM_R(0.5);
     const bool w519 = PAM_AND(w516, w518);
     pam_real w527 = w520;
@@ -2152,20 +2151,20 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w547 = gains->derived[41] <= w546;
     const bool w548 = PAM_OR(w537, w547);
     const bool p_fault = PAM_OR(w499, w548);
-    const pam_real w1014 = PAM_SELECT(p_fault, PAM_R(1.0), PAM_R(0.0));
-    state_next->p_fault = w1014;
-    const bool w1067 = PAM_OR(p_fault, w1066);
-    const unsigned int w1068 = w1067 ? 512u : 0u;
-    const unsigned int w1055 = w1051 | w1068;
+    const pam_real w1001 = PAM_SELECT(p_fault, PAM_R(1.0), PAM_R(0.0));
+    state_next->p_fault = w1001;
+    const bool w1056 = PAM_OR(p_fault, w1055);
+    const unsigned int w1057 = w1056 ? 512u : 0u;
+    const unsigned int w1044 = w1040 | w1057;
     const pam_real p_used_Pa = PAM_SELECT(w542, w168, p_pred_Pa);
     pam_real w663 = valve_flow[0];
     pam_real w691 = valve_flow[1];
-    pam_real w998 = PAM_R(0.0);
+    pam_real w985 = PAM_R(0.0);
     if (!w542) {
         /* --- State feedback and feed-forward, eq. (26)-(27), (34) --- */
         const pam_real w630 = PAM_FMAX(p_used_Pa, prm->gas_ambient_pressure_Pa);
         const pam_real w631 = PAM_FMIN(w630, prm->gas_supply_pressure_Pa);
-        const pam_real w633 = w631 * gains->derived[46];
+        const pam_real w633 = w631 * gains->derived[47];
         const pam_real w634 = PAM_R(1.0) - w633;
         const pam_real w635 = PAM_FMAX(w634, PAM_R(0.0));
         const pam_real w637 = PAM_FMIN(w635, PAM_R(0.47171821228282584));
@@ -2184,8 +2183,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w657 = w656 * w644;
         const pam_real w659 = w657 + PAM_R(2.065354934656013);
         const pam_real w660 = w638 * w659;
-        const pam_real w661 = gains->derived[45] * w660;
-        const pam_real w669 = gains->derived[48] * w631;
+        const pam_real w661 = gains->derived[46] * w660;
+        const pam_real w669 = gains->derived[50] * w631;
         const pam_real w670 = prm->gas_ambient_pressure_Pa / w631;
         const pam_real w671 = PAM_R(1.0) - w670;
         const pam_real w672 = PAM_FMAX(w671, PAM_R(0.0));
@@ -2208,12 +2207,12 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w689 = w669 * w688;
         w663 = w661;
         w691 = w689;
-        w998 = w513;
+        w985 = w513;
     }
     /* --- Checks: operating range of the values used, faults, supervision mode --- */
     const bool w553 = !z_finite;
-    const unsigned int w1042 = w553 ? 4u : 0u;
-    const unsigned int w1061 = w1055 | w1042;
+    const unsigned int w1029 = w553 ? 4u : 0u;
+    const unsigned int w1050 = w1044 | w1029;
     const bool w554 = !w384;
     const bool w555 = prm->controller_z_min_m <= z_used_m;
     const bool w556 = z_used_m <= prm->controller_z_max_m;
@@ -2222,8 +2221,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w560 = PAM_AND(w558, (gains->derived[42] != PAM_R(0.0)));
     const bool w561 = PAM_OR(w554, w560);
     const bool w562 = PAM_AND(z_finite, w561);
-    const unsigned int w1045 = w562 ? 8u : 0u;
-    const unsigned int w1064 = w1061 | w1045;
+    const unsigned int w1032 = w562 ? 8u : 0u;
+    const unsigned int w1053 = w1050 | w1032;
     const bool w563 = PAM_OR(w553, w562);
     const bool fault = PAM_OR(w563, w165);
     const bool w567 = PAM_R(2.5) < w566;
@@ -2242,10 +2241,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         sup_mode_next = w583;
     }
     state_next->sup_mode = sup_mode_next;
-    const bool w1077 = sup_mode_next != PAM_R(0.0);
-    const bool w1078 = PAM_OR(stopping, w1077);
-    const unsigned int w1079 = w1078 ? 4096u : 0u;
-    const unsigned int w1069 = w1064 | w1079;
+    const bool w1066 = sup_mode_next != PAM_R(0.0);
+    const bool w1067 = PAM_OR(stopping, w1066);
+    const unsigned int w1068 = w1067 ? 4096u : 0u;
+    const unsigned int w1058 = w1053 | w1068;
     const bool w586 = PAM_R(2.0) <= sup_mode_next;
     const bool w587 = PAM_AND(z_finite, w506);
     const bool w588 = !w587;
@@ -2254,8 +2253,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const bool w591 = PAM_OR(fault, safe_hold);
     const bool w592 = !w591;
     const bool range_return = PAM_AND(w592, w558);
-    const unsigned int w1063 = range_return ? 256u : 0u;
-    const unsigned int w1072 = w1069 | w1063;
+    const unsigned int w1052 = range_return ? 256u : 0u;
+    const unsigned int w1061 = w1058 | w1052;
     /* --- Disturbance observer output, eq. (32) --- */
     const pam_real w598 = gains->H[0] * w457;
     const pam_real F_dis_hat_N = w597 + w598;
@@ -2289,7 +2288,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real V_m3 = w703 + prm->muscle_volume_coeffs[0];
     const pam_real w706 = w695 / V_m3;
     const pam_real w707 = PAM_R(0.5) * w706;
-    const pam_real w709 = w707 * gains->derived[49];
+    const pam_real w709 = w707 * gains->derived[51];
     const pam_real w710 = gains->derived[44] * w709;
     const pam_real w711 = -w710;
     const pam_real w712 = PAM_FMAX(w618, w711);
@@ -2339,21 +2338,21 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     /* --- Inverse force with pressure limits, eq. (21) --- */
     const pam_real w761 = F_d_N / A_m2;
     const pam_real w762 = w761 + prm->gas_ambient_pressure_Pa;
-    const bool w1035 = w762 < prm->controller_pressure_min_Pa;
-    const bool w1036 = prm->controller_pressure_max_Pa < w762;
-    const bool w1037 = PAM_OR(w1035, w1036);
+    const bool w1022 = w762 < prm->controller_pressure_min_Pa;
+    const bool w1023 = prm->controller_pressure_max_Pa < w762;
+    const bool w1024 = PAM_OR(w1022, w1023);
     const pam_real w764 = PAM_FMAX(w762, prm->controller_pressure_min_Pa);
     const pam_real p_d_Pa = PAM_FMIN(w764, prm->controller_pressure_max_Pa);
     /* --- Pressure-rate law, eq. (19) --- */
     const pam_real w768 = p_d_Pa - p_used_Pa;
     const pam_real w769 = prm->controller_force_loop_gain_per_s * w768;
     const pam_real w770 = p_used_Pa - prm->gas_ambient_pressure_Pa;
-    const pam_real w772 = gains->derived[50] * z_used_m;
-    const pam_real w774 = w772 + gains->derived[51];
+    const pam_real w772 = gains->derived[52] * z_used_m;
+    const pam_real w774 = w772 + gains->derived[53];
     const pam_real w775 = w774 * z_used_m;
-    const pam_real w777 = w775 + gains->derived[52];
+    const pam_real w777 = w775 + gains->derived[54];
     const pam_real w778 = w777 * z_used_m;
-    const pam_real w780 = w778 + gains->derived[53];
+    const pam_real w780 = w778 + gains->derived[55];
     const pam_real w781 = w780 * z_used_m;
     const pam_real w782 = w781 + prm->muscle_area_coeffs[1];
     const pam_real w783 = w770 * w782;
@@ -2362,48 +2361,42 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real nu_Pa_per_s = w769 - w785;
     /* --- Inverse flow, eq. (20) --- */
     const pam_real w788 = prm->gas_polytropic_exponent / V_m3;
-    const pam_real p_step_per_flow_Pa_s_per_kg = gains->derived[54] * w788;
-    const pam_real w1025 = p_step_per_flow_Pa_s_per_kg * w663;
-    state_next->p_step_in_Pa = w1025;
-    const pam_real w1026 = p_step_per_flow_Pa_s_per_kg * w691;
-    state_next->p_step_out_Pa = w1026;
+    const pam_real p_step_per_flow_Pa_s_per_kg = gains->derived[56] * w788;
+    const pam_real w1012 = p_step_per_flow_Pa_s_per_kg * w663;
+    state_next->p_step_in_Pa = w1012;
+    const pam_real w1013 = p_step_per_flow_Pa_s_per_kg * w691;
+    state_next->p_step_out_Pa = w1013;
     const pam_real w790 = V_m3 * nu_Pa_per_s;
-    const pam_real w792 = w790 * gains->derived[55];
-    const pam_real w794 = gains->derived[56] * z_used_m;
-    const pam_real w796 = w794 + gains->derived[57];
+    const pam_real w792 = w790 * gains->derived[57];
+    const pam_real w794 = gains->derived[58] * z_used_m;
+    const pam_real w796 = w794 + gains->derived[59];
     const pam_real w797 = w796 * z_used_m;
     const pam_real w798 = w797 + prm->muscle_volume_coeffs[1];
     const pam_real w799 = w798 * zdot_hat_m_per_s;
     const pam_real w800 = w799 * p_used_Pa;
-    const pam_real w802 = w800 * gains->derived[58];
+    const pam_real w802 = w800 * gains->derived[60];
     const pam_real mdot_ctrl_kg_per_s = w792 + w802;
     pam_real mdot_kg_per_s = PAM_R(0.0);
     pam_real w868 = PAM_R(0.0);
-    pam_real p_row = PAM_R(0.0);
-    pam_real p_frac = PAM_R(0.0);
-    pam_real s_col = PAM_R(0.0);
-    pam_real s_frac = PAM_R(0.0);
+    pam_real e_cmd_V = PAM_R(0.0);
     pam_real w897 = PAM_R(0.0);
-    pam_real w930 = PAM_R(0.0);
-    pam_real w931 = PAM_R(0.0);
-    pam_real w932 = PAM_R(0.0);
-    pam_real w933 = PAM_R(0.0);
-    pam_real w1027 = PAM_R(0.0);
-    pam_real w1028 = PAM_R(0.0);
-    pam_real w1029 = PAM_R(0.0);
-    pam_real w1030 = PAM_R(0.0);
-    pam_real w1031 = PAM_R(0.0);
-    pam_real w1032 = PAM_R(0.0);
-    pam_real w1033 = PAM_R(0.0);
-    pam_real w1034 = PAM_R(0.0);
+    pam_real w920 = PAM_R(0.0);
+    pam_real w1014 = PAM_R(0.0);
+    pam_real w1015 = PAM_R(0.0);
+    pam_real w1016 = PAM_R(0.0);
+    pam_real w1017 = PAM_R(0.0);
+    pam_real w1018 = PAM_R(0.0);
+    pam_real w1019 = PAM_R(0.0);
+    pam_real w1020 = PAM_R(0.0);
+    pam_real w1021 = PAM_R(0.0);
     if (w592) {
         pam_real w842 = PAM_R(0.0);
         if (range_return) {
             /* --- Bounded return into the operating range; flow and direct voltage --- */
             const pam_real w818 = PAM_FMAX(z_used_m, prm->controller_z_min_m);
             const pam_real w819 = PAM_FMIN(w818, prm->controller_z_max_m);
-            const pam_real w820 = gains->derived[56] * w819;
-            const pam_real w821 = w820 + gains->derived[57];
+            const pam_real w820 = gains->derived[58] * w819;
+            const pam_real w821 = w820 + gains->derived[59];
             const pam_real w822 = w821 * w819;
             const pam_real w823 = w822 + prm->muscle_volume_coeffs[1];
             const pam_real w824 = p_used_Pa * w823;
@@ -2411,7 +2404,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
             const pam_real w830 = PAM_SELECT(w826, (-PAM_R(1.0)), PAM_R(1.0));
             const pam_real w831 = prm->controller_range_return_speed_m_per_s * w830;
             const pam_real w832 = w824 * w831;
-            const pam_real w833 = w832 * gains->derived[58];
+            const pam_real w833 = w832 * gains->derived[60];
             const bool w834 = PAM_R(0.0) < w833;
             const bool w835 = prm->controller_pressure_max_Pa <= p_used_Pa;
             const bool w836 = PAM_AND(w834, w835);
@@ -2427,7 +2420,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
             const pam_real w852 = w851 / w663;
             const pam_real w853 = gains->derived[35] + w852;
             const bool w856 = w842 < PAM_R(0.0);
-            const pam_real w859 = w833 * gains->derived[60];
+            const pam_real w859 = w833 * gains->derived[62];
             const pam_real w860 = PAM_SELECT(w841, w859, PAM_R(0.0));
             const pam_real w861 = w860 / w691;
             const pam_real w862 = gains->derived[38] + w861;
@@ -2439,54 +2432,37 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w894 = PAM_FMAX(mdot_kg_per_s, w691);
         const pam_real w895 = PAM_FMIN(w894, w663);
         const pam_real w896 = p_step_per_flow_Pa_s_per_kg * w895;
-        /* --- Coordinates of the inverse valve table --- */
-        const pam_real w908 = p_used_Pa - PAM_R(136325.0);
-        const pam_real w909 = PAM_R(2.406015037593985e-05) * w908;
-        const pam_real w910 = PAM_FMAX(w909, PAM_R(0.0));
-        const pam_real w912 = PAM_FMIN(w910, PAM_R(16.0));
-        const pam_real w913 = (pam_real)(int)w912;
-        p_row = PAM_FMIN(w913, PAM_R(15.0));
-        p_frac = w912 - p_row;
-        const pam_real w918 = PAM_R(24.37481076309527) * mdot_kg_per_s;
-        const pam_real w919 = PAM_FMAX(w918, (-PAM_R(1.0)));
-        const pam_real w920 = PAM_FMIN(w919, PAM_R(1.0));
-        const pam_real w921 = w920 + PAM_R(1.0);
-        const pam_real w922 = PAM_R(16.0) * w921;
-        const pam_real w923 = PAM_FMAX(w922, PAM_R(0.0));
-        const pam_real w925 = PAM_FMIN(w923, PAM_R(32.0));
-        const pam_real w926 = (pam_real)(int)w925;
-        s_col = PAM_FMIN(w926, PAM_R(31.0));
-        s_frac = w925 - s_col;
+        /* --- Effective voltage of the commanded flow: the inverse of eq. (4)-(6) --- */
+        const bool w906 = PAM_R(0.0) < w895;
+        const pam_real w912 = PAM_SELECT(w906, gains->derived[45], gains->derived[48]);
+        const pam_real w915 = PAM_FMIN(w691, (-PAM_R(1e-12)));
+        const pam_real w917 = PAM_SELECT(w906, w663, w915);
+        const pam_real w918 = w895 / w917;
+        e_cmd_V = w912 * w918;
         w897 = w896;
-        w930 = p_row;
-        w931 = p_frac;
-        w932 = s_col;
-        w933 = s_frac;
-        w1027 = F_md_N;
-        w1028 = F_d_N;
-        w1029 = p_d_Pa;
-        w1030 = nu_Pa_per_s;
-        w1031 = mdot_kg_per_s;
-        w1032 = F_m_hat_N;
-        w1033 = F_dis_hat_N;
-        w1034 = zdot_hat_m_per_s;
+        w920 = e_cmd_V;
+        w1014 = F_md_N;
+        w1015 = F_d_N;
+        w1016 = p_d_Pa;
+        w1017 = nu_Pa_per_s;
+        w1018 = mdot_kg_per_s;
+        w1019 = F_m_hat_N;
+        w1020 = F_dis_hat_N;
+        w1021 = zdot_hat_m_per_s;
     }
     state_next->p_step_flow_Pa = w897;
-    coords[0] = w930;
-    coords[1] = w931;
-    coords[2] = w932;
-    coords[3] = w933;
-    out->force_cmd_N = w1027;
-    out->force_des_N = w1028;
-    out->pressure_des_Pa = w1029;
-    out->pressure_rate_cmd_Pa_per_s = w1030;
-    out->mass_flow_des_kg_per_s = w1031;
-    out->force_est_N = w1032;
-    out->dist_est_N = w1033;
-    out->vel_est_m_per_s = w1034;
+    *e_V = w920;
+    out->force_cmd_N = w1014;
+    out->force_des_N = w1015;
+    out->pressure_des_Pa = w1016;
+    out->pressure_rate_cmd_Pa_per_s = w1017;
+    out->mass_flow_des_kg_per_s = w1018;
+    out->force_est_N = w1019;
+    out->dist_est_N = w1020;
+    out->vel_est_m_per_s = w1021;
     pam_real rho_dis_next_N = PAM_R(0.0);
     pam_real rho_force_next_N = PAM_R(0.0);
-    pam_real w992 = PAM_R(0.0);
+    pam_real w979 = PAM_R(0.0);
     if (!w589) {
         /* --- Encoder supervision: frozen reading, innovation gate (model.supervision) --- */
         const bool w413 = !w411;
@@ -2495,10 +2471,10 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w805 = PAM_FMIN(w804, w663);
         const pam_real w806 = w805 - w802;
         const pam_real w807 = w806 * prm->gas_polytropic_exponent;
-        const pam_real w809 = w807 * gains->derived[47];
+        const pam_real w809 = w807 * gains->derived[49];
         const pam_real w810 = w809 / V_m3;
         const pam_real w811 = w810 - nu_Pa_per_s;
-        const pam_real w813 = w811 * gains->derived[59];
+        const pam_real w813 = w811 * gains->derived[61];
         const pam_real w814 = p_d_Pa + w813;
         const pam_real w815 = w814 - prm->gas_ambient_pressure_Pa;
         const pam_real w816 = w815 * A_m2;
@@ -2519,8 +2495,8 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         const pam_real w892 = gains->obs_gamma[3] * w457;
         rho_force_next_N = w890 + w892;
         /* --- Outputs --- */
-        const pam_real w991 = PAM_FMIN(w403, PAM_R(1000000.0));
-        w992 = PAM_SELECT(w413, w991, PAM_R(0.0));
+        const pam_real w978 = PAM_FMIN(w403, PAM_R(1000000.0));
+        w979 = PAM_SELECT(w413, w978, PAM_R(0.0));
     }
     const pam_real w898 = prm->controller_sample_period_s * w788;
     const pam_real w899 = p_used_Pa * w798;
@@ -2531,78 +2507,78 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     const pam_real w904 = PAM_FMAX(w903, prm->gas_ambient_pressure_Pa);
     const pam_real p_next_Pa = PAM_FMIN(w904, prm->gas_supply_pressure_Pa);
     state_next->p_pred_Pa = p_next_Pa;
-    const pam_real w994 = PAM_SELECT(w589, w391, w992);
-    state_next->z_age = w994;
-    const pam_real w1000 = p_next_Pa - p_used_Pa;
-    const pam_real w1001 = PAM_FABS(w1000);
-    const pam_real w1002 = prm->supervision_flow_uncertainty * w1001;
-    const pam_real w1003 = w1002 + gains->derived[18];
-    const pam_real w1004 = w998 + w1003;
-    const pam_real w1005 = PAM_FMIN(w1004, prm->gas_supply_pressure_Pa);
-    state_next->p_allow_Pa = w1005;
-    const pam_real w1006 = w1001 * gains->derived[13];
-    const pam_real w1010 = PAM_FMAX(w1006, w1009);
-    state_next->p_rate_env_Pa_per_s = w1010;
+    const pam_real w981 = PAM_SELECT(w589, w391, w979);
+    state_next->z_age = w981;
+    const pam_real w987 = p_next_Pa - p_used_Pa;
+    const pam_real w988 = PAM_FABS(w987);
+    const pam_real w989 = prm->supervision_flow_uncertainty * w988;
+    const pam_real w990 = w989 + gains->derived[18];
+    const pam_real w991 = w985 + w990;
+    const pam_real w992 = PAM_FMIN(w991, prm->gas_supply_pressure_Pa);
+    state_next->p_allow_Pa = w992;
+    const pam_real w993 = w988 * gains->derived[13];
+    const pam_real w997 = PAM_FMAX(w993, w996);
+    state_next->p_rate_env_Pa_per_s = w997;
     /* --- Bounded return into the operating range; flow and direct voltage --- */
     const pam_real u_direct_V = PAM_SELECT(range_return, w868, prm->valve_safe_voltage_V);
     *u_direct = u_direct_V;
     /* --- Outputs --- */
-    const bool w934 = PAM_OR(w591, range_return);
-    *direct = PAM_SELECT(w934, PAM_R(1.0), PAM_R(0.0));
-    const bool w1038 = !w934;
-    const bool w1039 = PAM_AND(w1037, w1038);
-    const unsigned int w1040 = w1039 ? 2u : 0u;
-    const unsigned int w1075 = w1072 | w1040;
-    const bool w935 = PAM_OR(w934, z_fault);
-    const pam_real w939 = PAM_SELECT(w935, w597, rho_dis_next_N);
-    state_next->rho_dis_N = w939;
-    const pam_real w942 = PAM_SELECT(w935, w603, rho_force_next_N);
-    state_next->rho_force_N = w942;
-    const bool w943 = sup_mode_next == PAM_R(1.0);
-    const bool w1084 = PAM_AND(w943, w1083);
-    const bool w1085 = PAM_OR(w586, w1084);
-    const unsigned int w1086 = w1085 ? 8192u : 0u;
-    const unsigned int w1080 = w1075 | w1086;
-    const bool w944 = PAM_AND(w132, w943);
-    const pam_real w988 = PAM_SELECT(w944, z_used_m, w323);
-    state_next->z_ref_prev_m = w988;
-    const pam_real w957 = PAM_SELECT(z_fault, w328, w955);
-    pam_real w959 = PAM_R(0.0);
-    pam_real w1021 = PAM_R(0.0);
-    if (w943) {
-        pam_real w1017 = PAM_R(0.0);
-        if (w944) {
-            const pam_real w958 = w957 + w323;
-            w959 = w958 - z_used_m;
-            const pam_real w1016 = PAM_FMAX(zdot_hat_m_per_s, gains->derived[32]);
-            w1017 = PAM_FMIN(w1016, gains->plaus[1]);
+    const bool w921 = PAM_OR(w591, range_return);
+    *direct = PAM_SELECT(w921, PAM_R(1.0), PAM_R(0.0));
+    const bool w1025 = !w921;
+    const bool w1026 = PAM_AND(w1024, w1025);
+    const unsigned int w1027 = w1026 ? 2u : 0u;
+    const unsigned int w1064 = w1061 | w1027;
+    const bool w922 = PAM_OR(w921, z_fault);
+    const pam_real w926 = PAM_SELECT(w922, w597, rho_dis_next_N);
+    state_next->rho_dis_N = w926;
+    const pam_real w929 = PAM_SELECT(w922, w603, rho_force_next_N);
+    state_next->rho_force_N = w929;
+    const bool w930 = sup_mode_next == PAM_R(1.0);
+    const bool w1073 = PAM_AND(w930, w1072);
+    const bool w1074 = PAM_OR(w586, w1073);
+    const unsigned int w1075 = w1074 ? 8192u : 0u;
+    const unsigned int w1069 = w1064 | w1075;
+    const bool w931 = PAM_AND(w132, w930);
+    const pam_real w975 = PAM_SELECT(w931, z_used_m, w323);
+    state_next->z_ref_prev_m = w975;
+    const pam_real w944 = PAM_SELECT(z_fault, w328, w942);
+    pam_real w946 = PAM_R(0.0);
+    pam_real w1008 = PAM_R(0.0);
+    if (w930) {
+        pam_real w1004 = PAM_R(0.0);
+        if (w931) {
+            const pam_real w945 = w944 + w323;
+            w946 = w945 - z_used_m;
+            const pam_real w1003 = PAM_FMAX(zdot_hat_m_per_s, gains->derived[32]);
+            w1004 = PAM_FMIN(w1003, gains->plaus[1]);
         }
-        const pam_real w1020 = PAM_SELECT(w944, w1017, w142);
-        w1021 = w1020;
+        const pam_real w1007 = PAM_SELECT(w931, w1004, w142);
+        w1008 = w1007;
     }
-    state_next->stop_v_m_per_s = w1021;
-    const pam_real w963 = PAM_SELECT(w944, w959, w957);
-    state_next->z_err_hat_m = w963;
+    state_next->stop_v_m_per_s = w1008;
+    const pam_real w950 = PAM_SELECT(w931, w946, w944);
+    state_next->z_err_hat_m = w950;
     state_next->hys_dir = PAM_R(0.0);
-    const bool w1011 = !p_fault;
-    const pam_real w1013 = PAM_SELECT(w1011, w535, PAM_R(0.0));
-    state_next->p_cusum_lo_Pa = w1013;
-    const bool w1059 = PAM_AND(w1058, w1011);
-    const unsigned int w1060 = w1059 ? 128u : 0u;
-    const unsigned int w1087 = w1080 | w1060;
-    *status = (pam_real)w1087;
-    const pam_real w1012 = PAM_SELECT(w1011, w527, PAM_R(0.0));
-    state_next->p_cusum_hi_Pa = w1012;
+    const bool w998 = !p_fault;
+    const pam_real w1000 = PAM_SELECT(w998, w535, PAM_R(0.0));
+    state_next->p_cusum_lo_Pa = w1000;
+    const bool w1048 = PAM_AND(w1047, w998);
+    const unsigned int w1049 = w1048 ? 128u : 0u;
+    const unsigned int w1076 = w1069 | w1049;
+    *status = (pam_real)w1076;
+    const pam_real w999 = PAM_SELECT(w998, w527, PAM_R(0.0));
+    state_next->p_cusum_hi_Pa = w999;
 }
 
 /**
- * The table's effective voltage carried across the dead zone (or the direct voltage), voltage
+ * The update's effective voltage carried across the dead zone (or the direct voltage), voltage
  * limits and final status.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
  * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
- * @param[in] u_table scalar: effective voltage of the inverse valve table [V]
+ * @param[in] e_V scalar: effective voltage of pam_kernel_ctrl_update [V]
  * @param[in] status_in scalar: status bits of pam_kernel_ctrl_update
  * @param[in] direct scalar: 1: use u_direct (pam_kernel_ctrl_update)
  * @param[in] u_direct scalar: the directly chosen voltage [V]
@@ -2611,31 +2587,31 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
  *
  * Generated from model.controller_kernels.output_voltage (19 operations).
  */
-void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real u_table,
+void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real e_V,
                             pam_real status_in, pam_real direct, pam_real u_direct,
                             pam_real *valve_V, pam_real *status_out)
 {
     const bool w2 = direct != PAM_R(0.0);
     pam_real w26 = u_direct;
     if (!w2) {
-        const pam_real w10 = PAM_FMAX(u_table, gains->derived[95]);
-        const pam_real w12 = PAM_FMIN(w10, gains->derived[94]);
-        const pam_real w13 = gains->derived[93] * w12;
+        const pam_real w10 = PAM_FMAX(e_V, gains->derived[97]);
+        const pam_real w12 = PAM_FMIN(w10, gains->derived[96]);
+        const pam_real w13 = gains->derived[95] * w12;
         const pam_real w14 = prm->valve_zero_shift_V + w13;
-        const pam_real w17 = PAM_FMAX(u_table, gains->derived[97]);
+        const pam_real w17 = PAM_FMAX(e_V, gains->derived[99]);
         const pam_real w19 = PAM_FMIN(w17, prm->valve_blend_width_V);
         const pam_real w20 = w19 - w12;
-        const pam_real w21 = gains->derived[96] * w20;
+        const pam_real w21 = gains->derived[98] * w20;
         const pam_real w22 = w14 + w21;
-        const pam_real w23 = u_table - w19;
+        const pam_real w23 = e_V - w19;
         const pam_real w24 = w22 + w23;
         w26 = w24;
     }
     const pam_real w28 = PAM_FMAX(w26, prm->valve_voltage_min_V);
     const pam_real w30 = PAM_FMIN(w28, prm->valve_voltage_max_V);
     *valve_V = w30;
-    const bool w33 = gains->derived[98] <= w30;
-    const bool w35 = w30 <= gains->derived[99];
+    const bool w33 = gains->derived[100] <= w30;
+    const bool w35 = w30 <= gains->derived[101];
     const bool w36 = PAM_OR(w33, w35);
     const pam_real w37 = status_in + PAM_SELECT(w36, PAM_R(1.0), PAM_R(0.0));
     *status_out = w37;
@@ -2680,19 +2656,6 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
     return p_Pa;
 }
 
-pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS])
-{
-    /* coords = [row, row fraction, column, column fraction]; row and column are integral and
-     * clamped by pam_kernel_ctrl_update, so both neighbours are inside the table */
-    const int i = (int)coords[0];
-    const int j = (int)coords[2];
-    const pam_real *lo = pam_valve_table_V[i];
-    const pam_real *hi = pam_valve_table_V[i + 1];
-    const pam_real top = lo[j] + (coords[3] * (lo[j + 1] - lo[j]));
-    const pam_real bot = hi[j] + (coords[3] * (hi[j + 1] - hi[j]));
-    return top + (coords[1] * (bot - top));
-}
-
 unsigned int pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                            const pam_meas_t *meas, const pam_ref_t *ref, unsigned int braked,
                            pam_state_t *state)
@@ -2721,7 +2684,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
 {
     pam_ref_t ref_gov;
     pam_real valve_flow[PAM_N_VALVE_FLOW];
-    pam_real coords[PAM_N_COORDS];
+    pam_real e_V;
     pam_real status;
     pam_real direct;
     unsigned int bits;
@@ -2777,7 +2740,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         bits = (unsigned int)status;
         /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it
          * by value, writes the set-point there (one variable less in this frame) */
-        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, valve_flow, coords, state, out,
+        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, valve_flow, &e_V, state, out,
                                &status, &direct, &out->valve_V);
         /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
          * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
@@ -2785,7 +2748,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
             bits &= ~PAM_STATUS_REF_LIMITED;
         }
-        pam_kernel_ctrl_output(prm, gains, pam_valve_lookup(coords), (pam_real)bits, direct,
+        pam_kernel_ctrl_output(prm, gains, e_V, (pam_real)bits, direct,
                                out->valve_V, &out->valve_V, &status);
         /* the next sample's pressure prediction takes the flow of the spool driven by this
          * command */

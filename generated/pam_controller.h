@@ -18,7 +18,6 @@ extern "C" {
 #define PAM_N_MEAS 2
 #define PAM_N_REF 4
 #define PAM_N_DIAG 8
-#define PAM_N_COORDS 4
 #define PAM_N_VALVE_FLOW 2
 
 /* Status bits returned by pam_ctrl_step. */
@@ -287,7 +286,7 @@ unsigned int pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
  * One controller sample: call once per sample period (PAM_SAMPLE_PERIOD_US us). Updates *state in
  * place, writes *out. No input, however bad, produces a non-finite or out-of-limit command or a
  * non-finite state. pam_kernel_valve_flow, pam_kernel_ref_governor, pam_kernel_ctrl_update on the
- * governed reference, pam_valve_lookup, pam_kernel_ctrl_output.
+ * governed reference, pam_kernel_ctrl_output.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
@@ -451,7 +450,7 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
                          pam_real braked, pam_state_t *state_next, pam_real *status);
 
 /**
- * Controller sample up to the inverse valve table (the parameter-only work read from
+ * Controller sample up to the effective valve voltage (the parameter-only work read from
  * gains->derived): one headed section per equation, named results as in the model.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
@@ -464,31 +463,30 @@ void pam_kernel_ctrl_ack(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[in] valve_flow [PAM_N_VALVE_FLOW]: the valve's full inflow (>= 0) and outflow (<= 0) at
  *     the measured pressure (pam_kernel_valve_flow of this sample's measurement): inflow_kg_per_s,
  *     outflow_kg_per_s: the flow limits while the pressure reading is accepted
- * @param[out] coords [PAM_N_COORDS]: coordinates of the inverse valve table: p_row, p_frac, s_col,
- *     s_frac (row and column index, fractions in [0, 1])
+ * @param[out] e_V scalar: effective voltage beyond the dead zone that delivers the commanded flow
+ *     [V] (zero on a fault)
  * @param[out] state_next pam_state_t: state of the next sample (may be state)
  * @param[out] out pam_output_t: diagnostics (zero on a fault)
  * @param[out] status scalar: status bits of the update (PAM_STATUS_*), as a real
- * @param[out] direct scalar: 1: use u_direct, not the table (fault, range return)
+ * @param[out] direct scalar: 1: use u_direct, not e_V (fault, range return)
  * @param[out] u_direct scalar: the directly chosen voltage [V]
  *
- * Generated from model.controller_step.sample_step (778 operations).
+ * Generated from model.controller_step.sample_step (764 operations).
  */
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
-                            const pam_real valve_flow[PAM_N_VALVE_FLOW],
-                            pam_real coords[PAM_N_COORDS], pam_state_t *state_next,
-                            pam_output_t *out, pam_real *status, pam_real *direct,
-                            pam_real *u_direct);
+                            const pam_real valve_flow[PAM_N_VALVE_FLOW], pam_real *e_V,
+                            pam_state_t *state_next, pam_output_t *out, pam_real *status,
+                            pam_real *direct, pam_real *u_direct);
 
 /**
- * The table's effective voltage carried across the dead zone (or the direct voltage), voltage
+ * The update's effective voltage carried across the dead zone (or the direct voltage), voltage
  * limits and final status.
  *
  * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
  *     parameter file)
  * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
- * @param[in] u_table scalar: effective voltage of the inverse valve table [V]
+ * @param[in] e_V scalar: effective voltage of pam_kernel_ctrl_update [V]
  * @param[in] status_in scalar: status bits of pam_kernel_ctrl_update
  * @param[in] direct scalar: 1: use u_direct (pam_kernel_ctrl_update)
  * @param[in] u_direct scalar: the directly chosen voltage [V]
@@ -497,7 +495,7 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
  *
  * Generated from model.controller_kernels.output_voltage (19 operations).
  */
-void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real u_table,
+void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real e_V,
                             pam_real status_in, pam_real direct, pam_real u_direct,
                             pam_real *valve_V, pam_real *status_out);
 
@@ -515,14 +513,6 @@ void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, p
  */
 void pam_kernel_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_real mass_kg,
                                      pam_real *p_Pa);
-
-/**
- * Bilinear interpolation of pam_valve_table_V at coords.
- *
- * @param[in] coords [PAM_N_COORDS]: table coordinates: p_row, p_frac, s_col, s_frac
- * @return the effective voltage beyond the dead zone [V] (input of pam_kernel_ctrl_output)
- */
-pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS]);
 
 #ifdef __cplusplus
 }

@@ -17,7 +17,7 @@ extern "C" {
 /** Number of gains in pam_gains_t (the fields before derived[]). */
 #define PAM_N_GAINS 25
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 100
+#define PAM_N_DERIVED 102
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the

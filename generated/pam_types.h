@@ -16,13 +16,13 @@
  * Version of the generated C API (pamgen's CHANGELOG.md names every change): the minor
  * number grows when the API only gains something, the major number when a change can break
  * a caller. Check it at compile time, e.g.
- *   #if PAM_API_VERSION_MAJOR != 7
+ *   #if PAM_API_VERSION_MAJOR != 8
  *   #error "generated controller API changed"
  *   #endif
  */
-#define PAM_API_VERSION_MAJOR 7
-#define PAM_API_VERSION_MINOR 1
-#define PAM_API_VERSION "7.1"
+#define PAM_API_VERSION_MAJOR 8
+#define PAM_API_VERSION_MINOR 0
+#define PAM_API_VERSION "8.0"
 
 /*
  * Precision is chosen at compile time: define PAM_USE_FLOAT for single precision

@@ -84,7 +84,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     from pamgen.model.plant import build_plant_rhs
 
     # deferred: importing it at the top would load CasADi with this module
-    from pamgen.model.reference import ReferenceController, random_table_coords, table_lookup
+    from pamgen.model.reference import ReferenceController
 
     rng = np.random.default_rng(seed)
     rc = ReferenceController(params)
@@ -113,27 +113,18 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
     st += rng.normal(0, sigma, st.shape)
     py = rc.kernels.update.map(n)(prm, gains, st.T, y.T, r.T)
     cu = _c_update_rows(cc, prm, gains, st, y, r)
-    names = ("coords", "state", "diag", "status", "direct", "u_direct")
+    names = ("e_V", "state", "diag", "status", "direct", "u_direct")
     for k, name in enumerate(f"update.{x}" for x in names):
-        a = cu[k]
-        b = np.asarray(py[k], float).T
-        if k == 0:  # (row, fraction) pairs: compare row + fraction (a fraction may round to 1)
-            a, b = a[:, [0, 2]] + a[:, [1, 3]], b[:, [0, 2]] + b[:, [1, 3]]
-        out[name] = _compare(name, a, b)
-    tab = rc.kernels.table
-    co = random_table_coords(tab, rng, n)
-    out["valve_lookup"] = _compare(
-        "valve_lookup",
-        _c_rows(cc, "valve_lookup", co),
-        np.array([[table_lookup(tab, x)] for x in co]),
-    )
-    u = rng.uniform(-8.0, 8.0, n)
+        out[name] = _compare(name, cu[k], np.asarray(py[k], float).T)
+    # the output's effective voltage over and beyond the voltage range (the crossing, the
+    # limits), the status bits, the direct choice
+    e = rng.uniform(-8.0, 8.0, n)
     s_in = rng.choice([0.0, 2.0, 4.0, 8.0, 64.0], n)
     d_in, ud = rng.choice([0.0, 1.0], n), rng.uniform(-8.0, 8.0, n)
-    u_p, s_p = rc.kernels.output.map(n)(prm, *(a[None, :] for a in (u, s_in, d_in, ud)))
+    u_p, s_p = rc.kernels.output.map(n)(prm, *(a[None, :] for a in (e, s_in, d_in, ud)))
     out["output"] = _compare(
         "output",
-        _c_output_rows(cc, prm, gains, u, s_in, d_in, ud),
+        _c_output_rows(cc, prm, gains, e, s_in, d_in, ud),
         np.column_stack([np.asarray(u_p).ravel(), np.asarray(s_p).ravel()]),
     )
     x = np.column_stack(
@@ -154,7 +145,7 @@ def sil_check(cc: Any, params: RigParams, n: int = SIL_POINTS, seed: int = 5) ->
 
 
 # The C side of the comparison: the compiled functions called once per point on rows of
-# preallocated arrays (what GeneratedController.update/lookup/output/plant do per call, without
+# preallocated arrays (what GeneratedController.update/output/plant do per call, without
 # converting and allocating every argument each time: a tenth of the time).
 
 
@@ -173,19 +164,12 @@ def _c_update_rows(
     # the valve's flow at each row's measurement (<prefix>_kernel_valve_flow, as the step)
     flow = np.array([cc.valve_flow(prm, gains, y[i], g) for i in range(n)])
     ins = [_rows(cc, a) for a in (st, y, r, flow)]
-    outs = [_rows(cc, np.zeros((n, m))) for m in (4, len(sg.STATE), 1 + len(sg.DIAG), 1, 1, 1)]
+    outs = [_rows(cc, np.zeros((n, m))) for m in (1, len(sg.STATE), 1 + len(sg.DIAG), 1, 1, 1)]
     fn, pp, pg = cc._c_kernel_ctrl_update, p.ctypes.data, g.ctypes.data
     for i in range(n):
         fn(pp, pg, *(a + i * k for _, a, k in ins), *(a + i * k for _, a, k in outs))
-    coords, state, out, status, direct, u_direct = (b.astype(float) for b, _, _ in outs)
-    return [coords, state, out[:, 1:], status, direct, u_direct]
-
-
-def _c_rows(cc: Any, name: str, x: np.ndarray) -> np.ndarray:
-    """A C function of one row pointer returning a real, at every row of ``x``: (n, 1)."""
-    b, a, k = _rows(cc, x)
-    fn = getattr(cc, f"_c_{name}")
-    return np.array([[fn(a + i * k)] for i in range(b.shape[0])], float)
+    e_v, state, out, status, direct, u_direct = (b.astype(float) for b, _, _ in outs)
+    return [e_v, state, out[:, 1:], status, direct, u_direct]
 
 
 def _c_output_rows(cc: Any, prm: np.ndarray, gains: np.ndarray, *cols: np.ndarray) -> np.ndarray:

@@ -1,14 +1,13 @@
 """The controller's CasADi functions (kernels) for one parameter set, and their cache.
 
-One sample is ``ctrl_update`` -> table lookup -> ``ctrl_output``:
+One sample is ``ctrl_update`` -> ``ctrl_output``:
 
 * ``ctrl_update(prm, gains, state, meas, ref)``: the tracking law of one sample,
   :func:`pamgen.model.controller_step.sample_step` (re-initialisation of a lost state, checks,
   estimate, supervision, observer, feedback and feed-forward, inverse force and flow,
-  anti-windup, observer update, pressure prediction, the coordinates of the inverse valve
-  table);
-* the bilinear lookup of the inverse valve table (data, not an expression: done by the caller);
-* ``ctrl_output(prm, u_table, status, direct, u_direct)`` (:func:`output_voltage`): the table's
+  anti-windup, observer update, pressure prediction, and the effective voltage that delivers
+  the commanded flow, :func:`pamgen.model.valve_inverse.effective_voltage_for_flow`);
+* ``ctrl_output(prm, e_V, status, direct, u_direct)`` (:func:`output_voltage`): that
   effective voltage carried across the dead zone
   (:func:`pamgen.model.valve_inverse.crossing_voltage`), or a voltage the update chose directly
   (the safe voltage on a fault, the return voltage outside the range); voltage limits; final
@@ -16,8 +15,8 @@ One sample is ``ctrl_update`` -> table lookup -> ``ctrl_output``:
 * ``ctrl_init`` and ``ctrl_ack`` (:mod:`pamgen.model.controller_state`) and ``gains``.
 
 The same kernels are evaluated by the Python reference (:mod:`pamgen.model.reference`) and
-printed to C (:mod:`pamgen.codegen`).  Generation-time data (the table grid) is baked in as
-constants.
+printed to C (:mod:`pamgen.codegen`).  What the parameter file fixes at generation time
+(:func:`pamgen.model.symbols.specialise`) is baked in; every other parameter stays an input.
 """
 
 from __future__ import annotations
@@ -37,15 +36,15 @@ from pamgen.model.measured_flow import measured_flow_capacity
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.symbols import build_view, casadi_param_vector, specialise, with_constants
 from pamgen.model.trace import Trace
-from pamgen.model.valve_inverse import ValveTable, build_valve_table, crossing_voltage
+from pamgen.model.valve_inverse import crossing_voltage
 
-#: table values this close to a voltage limit count as saturated, V
+#: set-point voltages this close to a voltage limit count as saturated, V
 SATURATION_TOL_V = 1.0e-6
 
 
 @dataclass(frozen=True)
 class ControllerKernels:
-    """CasADi functions of the controller and the table they index.
+    """CasADi functions of the controller.
 
     Attributes
     ----------
@@ -53,8 +52,6 @@ class ControllerKernels:
         The kernels (see module docstring); ``init(prm, gains, meas, ref, braked) -> (state,
         status)``, ``ack(prm, gains, state, meas, ref, braked) -> (state_next, status)`` and
         ``gains(prm) -> gains``.
-    table : ValveTable
-        Inverse valve table built at generation time.
     update_traced : casadi.Function
         ``update`` with the named intermediates of :func:`sample_step` as extra outputs
         *before* its own, and with a sixth input, ``valve_flow``: the flow limits of an
@@ -73,30 +70,29 @@ class ControllerKernels:
     init: ca.Function
     ack: ca.Function
     gains: ca.Function
-    table: ValveTable
     update_traced: ca.Function | None = None
     update_trace: tuple[tuple[str, str], ...] = ()
     valve_flow: ca.Function | None = None
 
 
 def output_voltage(
-    prm: Any, u_tab: Any, status: Any, direct: Any, u_direct: Any
+    prm: Any, e_V: Any, status: Any, direct: Any, u_direct: Any
 ) -> tuple[Any, Any]:
     """The set-point voltage within the limits, and the status with the saturation bit.
 
-    The table's effective voltage carried across the dead zone
+    The update's effective voltage carried across the dead zone
     (:func:`pamgen.model.valve_inverse.crossing_voltage`), or the directly chosen voltage.
 
     Parameters
     ----------
     prm : SimpleNamespace
         Parameter view.
-    u_tab : casadi.SX
-        The inverse valve table's effective voltage, V.
+    e_V : casadi.SX
+        The effective voltage the update commands (beyond the dead zone), V.
     status : casadi.SX
         The update's status bits, as a real.
     direct : casadi.SX
-        Non-zero: use ``u_direct`` instead of the table.
+        Non-zero: use ``u_direct`` instead of ``e_V``.
     u_direct : casadi.SX
         The voltage the update chose directly, V.
 
@@ -107,7 +103,7 @@ def output_voltage(
         ``VALVE_SATURATED``.
     """
     v = prm.valve
-    u_cross = crossing_voltage(u_tab, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
+    u_cross = crossing_voltage(e_V, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
     u = ca.if_else(direct != 0.0, u_direct, u_cross)
     u = ca.fmin(ca.fmax(u, v.voltage_min_V), v.voltage_max_V)
     sat = ca.logic_or(
@@ -118,17 +114,18 @@ def output_voltage(
 
 
 def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerKernels:
-    """Build all controller kernels for one parameter set (its table and grid).
+    """Build all controller kernels for one parameter set.
 
     The kernels of the last few parameter sets are kept in this process (a command such as
     ``pamgen reidentify`` builds them for generation, the SIL check and the analysis): the
-    CasADi functions are immutable and the table's array is read-only, so a kept result is
-    the same as a new one.  :func:`build_kernels_uncached` always builds.
+    CasADi functions are immutable, so a kept result is the same as a new one.
+    :func:`build_kernels_uncached` always builds.
 
     Parameters
     ----------
     params : RigParams
-        Parameters; only the valve table is baked in, everything else stays a symbolic input.
+        Parameters; what they fix at generation time is baked in
+        (:func:`pamgen.model.symbols.specialise`), everything else stays a symbolic input.
     merge_repeated : bool
         Apply ``casadi.cse`` (the same values; ``False`` gives the graphs exactly as the
         equations build them, for the benchmark's CasADi baseline).
@@ -136,16 +133,14 @@ def build_kernels(params: RigParams, merge_repeated: bool = True) -> ControllerK
     Returns
     -------
     ControllerKernels
-        The CasADi functions and the table.
+        The CasADi functions.
     """
     return _kept_kernels(params, merge_repeated)
 
 
 @functools.lru_cache(maxsize=4)
 def _kept_kernels(params: RigParams, merge_repeated: bool) -> ControllerKernels:
-    k = build_kernels_uncached(params, merge_repeated)
-    k.table.voltage_V.setflags(write=False)
-    return k
+    return build_kernels_uncached(params, merge_repeated)
 
 
 def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> ControllerKernels:
@@ -161,9 +156,8 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     Returns
     -------
     ControllerKernels
-        The CasADi functions and the table.
+        The CasADi functions.
     """
-    tab = build_valve_table(params)
     prm_vec, prm = casadi_param_vector()
     with_constants(prm, params)  # the valve's flow law (generation-time)
     specialise(prm, params)  # what these parameters fix at generation time
@@ -174,14 +168,14 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
     opts = {"live_variables": False}
     vf = ca.SX.sym("valve_flow", 2)
     tr = Trace()
-    up = step.sample_step(prm, gains, st, y, r, tab)
+    up = step.sample_step(prm, gains, st, y, r)
     # the printed update: the flow limits of an accepted reading from the valve_flow kernel
-    up_tr = step.sample_step(prm, gains, st, y, r, tab, tr, (vf[0], vf[1]))
+    up_tr = step.sample_step(prm, gains, st, y, r, tr, (vf[0], vf[1]))
     # casadi.cse merges the subexpressions the equations build twice (the valve's flow at
     # both voltage limits shares its pressure terms, the compensation force appears in the
     # command and in the back-calculation): the same operations on the same operands, so the
     # same values, computed once
-    names = ("coords", "state", "diag", "status", "direct", "u_direct")
+    names = ("e_V", "state", "diag", "status", "direct", "u_direct")
     merge = ca.cse if merge_repeated else (lambda x: x)
     # every division by a parameter-only value multiplies by its reciprocal, a derived
     # constant of the generated code (pamgen.model.casadi_graph)
@@ -195,7 +189,7 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
         args,
         per_sample([up[n] for n in names]),
         ["prm", "gains", "state", "meas", "ref"],
-        ["coords", "state_next", "diag", "status", "direct", "u_direct"],
+        ["e_V", "state_next", "diag", "status", "direct", "u_direct"],
         opts,
     )
     # the same expressions with the named intermediates first: CasADi sorts depth-first,
@@ -222,14 +216,14 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
         ["valve_flow"],
         opts,
     )
-    u_tab, status = ca.SX.sym("u_table"), ca.SX.sym("status")
+    e_in, status = ca.SX.sym("e_V"), ca.SX.sym("status")
     direct, u_direct = ca.SX.sym("direct"), ca.SX.sym("u_direct")
-    u, st_out = output_voltage(prm, u_tab, status, direct, u_direct)
+    u, st_out = output_voltage(prm, e_in, status, direct, u_direct)
     output = ca.Function(
         "ctrl_output",
-        [prm_vec, u_tab, status, direct, u_direct],
-        merge(divisions_as_products([prm_vec, u_tab, status, direct, u_direct], [u, st_out], (0,))),
-        ["prm", "u_table", "status", "direct", "u_direct"],
+        [prm_vec, e_in, status, direct, u_direct],
+        merge(divisions_as_products([prm_vec, e_in, status, direct, u_direct], [u, st_out], (0,))),
+        ["prm", "e_V", "status", "direct", "u_direct"],
         ["u", "status_out"],
         opts,
     )
@@ -254,7 +248,7 @@ def build_kernels_uncached(params: RigParams, merge_repeated: bool = True) -> Co
         opts,
     )
     gfun = gains_function()
-    return ControllerKernels(update, output, init, ack, gfun, tab, traced, tuple(tr.labels()), flow)
+    return ControllerKernels(update, output, init, ack, gfun, traced, tuple(tr.labels()), flow)
 
 
 def printed_update(k: ControllerKernels) -> ca.Function:

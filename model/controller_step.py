@@ -5,9 +5,10 @@ and plausibility checks, position/velocity estimate, the sensor supervision, dis
 observer output (eq. 32, with the muscle force measured), state feedback + feed-forward
 (eq. 26, 34), weight/friction compensation, inverse force (eq. 21) with pressure limits,
 pressure-rate law (eq. 19), inverse flow (eq. 20) or the bounded return into the operating
-range, observer update (eq. 31, discretised), pressure prediction, and the coordinates of the
-inverse valve table.  :mod:`pamgen.model.controller_kernels` makes the CasADi functions of
-it and of the other kernels.
+range, observer update (eq. 31, discretised), pressure prediction, and the effective voltage
+that delivers the commanded flow (the exact inverse of the valve's flow, eq. 4-6).
+:mod:`pamgen.model.controller_kernels` makes the CasADi functions of it and of the other
+kernels.
 
 Anti-windup (docs/derivations.md, "Anti-windup"): the observer is driven by the force command
 the actuator can deliver, back-calculated through the inner loop from the flow the valve can
@@ -52,24 +53,7 @@ from pamgen.model.supervision import (
 )
 from pamgen.model.trace import Trace
 from pamgen.model.valve_flow import valve_flow_limits
-from pamgen.model.valve_inverse import (
-    ValveTable,
-    flow_coordinate,
-)
-
-#: table coordinate outputs of ctrl_update
-COORDS = ("p_row", "p_frac", "s_col", "s_frac")
-
-
-def _table_coords(p: Any, mdot: Any, tab: ValveTable) -> list[Any]:
-    rows, cols = tab.shape
-    x_p = ca.fmin(ca.fmax((p - tab.p_min_Pa) / tab.p_step_Pa, 0.0), rows - 1.0)
-    s = flow_coordinate(mdot, tab.mdot_max_kg_per_s)
-    x_s = (ca.fmin(ca.fmax(s, -1.0), 1.0) + 1.0) / tab.s_step
-    x_s = ca.fmin(ca.fmax(x_s, 0.0), cols - 1.0)
-    i_p = ca.fmin(ca.floor(x_p), rows - 2.0)
-    i_s = ca.fmin(ca.floor(x_s), cols - 2.0)
-    return [i_p, x_p - i_p, i_s, x_s - i_s]
+from pamgen.model.valve_inverse import effective_voltage_for_flow
 
 
 def sample_step(
@@ -78,7 +62,6 @@ def sample_step(
     st_in: Any,
     y: Any,
     r: Any,
-    tab: ValveTable,
     tr: Trace | None = None,
     valve_flow: tuple[Any, Any] | None = None,
 ) -> dict[str, Any]:
@@ -174,7 +157,7 @@ def sample_step(
     entering = ca.logic_and(ca.logic_not(stopping), mode_n == sv.STOPPING)
     # the safe voltage on a fault and in the hold at the safe voltage; the return into the range
     # only without them (its condition has "not halt" as a factor: the printer nests its block
-    # inside the one of the table coordinates)
+    # inside the one of the effective voltage)
     halt = ca.logic_or(fault, safe)
     range_return = nm("range_return", ca.logic_and(ca.logic_not(halt), ca.logic_not(z_in)))
 
@@ -235,7 +218,7 @@ def sample_step(
     tr.section("Inverse flow, eq. (20)")
     vol_used = nm("V_m3", muscle_volume(z_used, prm))  # eq. (7), shared by the later sections
     # the pressure change over one sample per kg/s of flow, eq. (3): computed here, before the
-    # guarded block of the table coordinates that uses it (pamgen.codegen.printer_regions)
+    # guarded block of the effective voltage that uses it (pamgen.codegen.printer_regions)
     kv = gas.polytropic_exponent / vol_used
     step_per_flow = nm("p_step_per_flow_Pa_s_per_kg", (T * gas.R_J_per_kgK * gas.T_K) * kv)
     mdot_ctrl = nm("mdot_ctrl_kg_per_s", inverse_flow(nu, p_used, z_used, zdot_hat, prm))
@@ -280,7 +263,7 @@ def sample_step(
     # the return voltage only while returning (a fault excludes it), else the safe voltage:
     # ctrl_output reads u_direct only when direct.  The return path's work (two divisions) is
     # then needed only while returning: the printer gives it its own block inside the no-fault
-    # block of the table coordinates (a nested guarded region, pamgen.codegen.printer_regions)
+    # block of the effective voltage (a nested guarded region, pamgen.codegen.printer_regions)
     u_direct = nm("u_direct_V", ca.if_else(range_return, u_ret, v.safe_voltage_V))
 
     # --- observer update, eq. (31) discretised (model.gains.observer_discretisation)
@@ -352,8 +335,8 @@ def sample_step(
     }
     new_state = [next_values[s.name] for s in sg.STATE]
     diag = [F_md, F_d, p_d, nu, mdot, F_m, F_dis, zdot_hat]
-    tr.section("Coordinates of the inverse valve table")
-    coords = [nm(n, x) for n, x in zip(COORDS, _table_coords(p_used, mdot, tab), strict=True)]
+    tr.section("Effective voltage of the commanded flow: the inverse of eq. (4)-(6)")
+    e_cmd = nm("e_cmd_V", effective_voltage_for_flow(mdot, mdot_in, mdot_out, prm))
 
     def guard(x: Any) -> Any:
         return ca.if_else(halt, 0.0, x)
@@ -382,7 +365,7 @@ def sample_step(
     state_next = list(new_state)
     state_next[i_age] = ca.if_else(keep, fresh[i_age], new_state[i_age])
     return {
-        "coords": ca.vertcat(*[guard(x) for x in coords]),
+        "e_V": guard(e_cmd),
         "state": ca.vertcat(*state_next),
         "diag": ca.vertcat(*[guard(x) for x in diag]),
         "status": status,

@@ -1,8 +1,8 @@
-"""Checks of what is *computed* from a valid parameter file: the gains and the valve table.
+"""Checks of what is *computed* from a valid parameter file: the gains.
 
 The parameter rules (:mod:`pamgen.model.param_checks`) bound every input; these checks make sure
-that what the generator derives from them is usable in both builds of the C code: every gain and
-every baked-in table constant finite and zero or a normal single-precision number (see
+that what the generator derives from them is usable in both builds of the C code: every gain
+finite and zero or a normal single-precision number (see
 :mod:`pamgen.model.param_rules.precision`).  A violation names the derived quantity and the
 parameters it is computed from (its symbolic dependencies), so the user knows what to change.
 They run after the parameter rules, in ``pamgen gains`` and ``pamgen generate``.
@@ -12,9 +12,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
-
-import numpy as np
 
 from pamgen.core.progress import StepFn, noop
 from pamgen.model.float_checks import gain_dependencies, gain_names
@@ -89,52 +86,6 @@ def checked_gains(params: RigParams, source: str = "<params>") -> dict[str, list
     if errs:
         raise ParameterError(source, errs)
     return _split(flat)
-
-
-#: what the inverse valve table is computed from (model.valve_inverse.build_valve_table)
-TABLE_INPUTS = (
-    "gas.*",
-    "valve.area_gain_m2_per_V",
-    "valve.voltage_min_V",
-    "valve.voltage_max_V",
-    "valve.zero_shift_V",
-    "valve.deadzone_halfwidth_V",
-    "table.*",
-)
-
-
-def table_violations(table: Any) -> list[Violation]:
-    """Violations of the inverse valve table built at generation time.
-
-    Parameters
-    ----------
-    table : ValveTable
-        :func:`pamgen.model.valve_inverse.build_valve_table` of a valid parameter set.
-
-    Returns
-    -------
-    list of Violation
-        Keyed ``table.<quantity>``; the grid steps and the flow scale must also be > 0.
-    """
-    why = f"it is computed from {', '.join(TABLE_INPUTS)}"
-    out = []
-    grid = {
-        "p_min_Pa": table.p_min_Pa,
-        "p_step_Pa": table.p_step_Pa,
-        "mdot_max_kg_per_s": table.mdot_max_kg_per_s,
-        "s_step": table.s_step,
-    }
-    for name, x in grid.items():
-        if not (math.isfinite(x) and float_normal(x) and x > 0):
-            rule = f"must be > 0 and {RULE.removeprefix('must be ')}; {why} ({_evidence(x)})"
-            out.append(Violation(f"table.{name}", rule))
-    v = np.asarray(table.voltage_V, float)
-    bad = ~np.isfinite(v) | ~np.vectorize(float_normal)(v)
-    if bad.any():
-        i, j = (int(k[0]) for k in np.nonzero(bad))
-        rule = f"{RULE}; {why} (got {v[i, j]!r} at row {i}, column {j})"
-        out.append(Violation("table.voltage_V", rule))
-    return out
 
 
 def gains_report(params_path: str, step: StepFn = noop) -> dict[str, object]:

@@ -2,10 +2,9 @@
 
 The loop is linearised from the same CasADi graphs the C is printed from:
 
-* the controller: ``ctrl_update`` -> the bilinear lookup of the inverse valve table (its
-  slope inside the operating point's cell) -> ``ctrl_output``
-  (:func:`pamgen.model.controller_kernels.build_kernels`), a discrete-time system from the
-  measurements ``[z, p]`` to the valve command;
+* the controller: ``ctrl_update`` (its effective voltage, the exact inverse of the valve's
+  flow) -> ``ctrl_output`` (:func:`pamgen.model.controller_kernels.build_kernels`), a
+  discrete-time system from the measurements ``[z, p]`` to the valve command;
 * the plant: the model-consistent truth, eq. (15) with the 3 ms valve-spool lag
   (:mod:`pamgen.model.truth.symbolic`), integrated over one sample with the command held
   (zero-order hold: the sample-and-hold of the fixed-rate loop) by the RK4 substeps of the
@@ -19,8 +18,8 @@ The Jacobians are taken at that instant (frozen coefficients: the motion changes
 V(z) slowly compared with the loop's dynamics).
 
 Dead zone: moving, the valve passes the flow the motion needs, beyond the dead zone and its
-crossing band, where the table and the crossing invert the valve exactly (the composition
-table∘crossing∘valve has slope 1; g = 1.25 on the catch-up, :mod:`pamgen.model.valve_inverse`).
+crossing band, where the inverse and the crossing invert the valve exactly (the composition
+inverse∘crossing∘valve has slope 1; g = 1.25 on the catch-up, :mod:`pamgen.model.valve_inverse`).
 At rest the flow is zero, inside the dead zone, whose local slope is 0; there the valve is
 replaced by the secant over the crossing band, (phi(U_hi) - phi(U_lo)) / (U_hi - U_lo), and the
 crossing by its own secant (U_hi - U_lo) / (2 b) (composition slope ~1);
@@ -51,10 +50,8 @@ from pamgen.model.loop_types import (  # noqa: F401  (re-exported: the analysis'
 from pamgen.model.muscle import piston_area
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.plant import pressure_rate, trolley_acceleration
-from pamgen.model.reference import table_lookup
 from pamgen.model.symbols import numeric_view
 from pamgen.model.valve_flow import valve_mass_flow
-from pamgen.model.valve_inverse import exact_voltage, forward_flow_function, invert_flow
 
 
 def _plant_rhs(x: Any, u: Any, prm: Any, mass: Any, tau: Any, valve: Any) -> Any:
@@ -149,27 +146,35 @@ class Linearizer:
 
     @cached_property
     def _controller_jacobian(self) -> ca.Function:
-        """``(prm, gains, st, y, r, u_tab) -> (coords, st+, u, Jacobians, status)``."""
+        """``(prm, gains, st, y, r) -> (e, st+, u, Jacobians, status)``.
+
+        The Jacobians: of ``st+``, of the effective voltage ``e`` and of the desired flow
+        (the update's ``mass_flow_des_kg_per_s``) in ``(st, y)``, of ``u`` in ``e`` and in
+        ``(st, y)`` (its direct part, with ``e`` held).
+        """
         prm = ca.SX.sym("prm", self.prm.size)
         gains = ca.SX.sym("gains", self.gains.size)
         st = ca.SX.sym("st", len(sg.STATE))
         y = ca.SX.sym("y", len(sg.MEAS))
         r = ca.SX.sym("r", len(sg.REF))
-        coords, st_n, _, status, direct, u_direct = self.kernels.update(prm, gains, st, y, r)
-        u_tab = ca.SX.sym("u_tab")
-        u, _ = self.kernels.output(prm, u_tab, status, direct, u_direct)
+        e, st_n, diag, status, direct, u_direct = self.kernels.update(prm, gains, st, y, r)
+        mdot = diag[sg.index(sg.DIAG, "mass_flow_des_kg_per_s")]
+        e_held = ca.SX.sym("e")
+        u_held, _ = self.kernels.output(prm, e_held, status, direct, u_direct)
+        u = ca.substitute(u_held, e_held, e)
         sy = ca.vertcat(st, y)
         return ca.Function(
             "ctrl_jac",
-            [prm, gains, st, y, r, u_tab],
+            [prm, gains, st, y, r],
             [
-                coords,
+                e,
                 st_n,
                 u,
                 ca.jacobian(st_n, sy),
-                ca.jacobian(coords, sy),
-                ca.jacobian(u, u_tab),
-                ca.jacobian(u, sy),
+                ca.jacobian(e, sy),
+                ca.jacobian(mdot, sy),
+                ca.substitute(ca.jacobian(u_held, e_held), e_held, e),
+                ca.substitute(ca.jacobian(u_held, sy), e_held, e),
                 status,
             ],
         )
@@ -265,9 +270,10 @@ class Linearizer:
         # the force command that holds p_d = p (eq. 21), hence nu = the feed-forward rate
         f_dis = V[0] * z + V[1] * v - K[0] * f_meas - K[1] * z - K[2] * v - f_meas
         if v == 0.0:
-            # at rest the desired flow is exactly 0, where the table's flow coordinate
-            # s = sign(mdot) (...) has a kink of CasADi's making (d|x|/dx = 0 at 0) but equal
-            # one-sided slopes: a force 1e-9 N off the balance (1e-13 kg/s) takes the slope
+            # at rest the desired flow is exactly 0, where the inverse switches between its
+            # filling and venting slopes: a force 1e-9 N off the balance (1e-13 kg/s) keeps the
+            # Jacobians off the switch (the rest linearisation takes the desired flow's slope
+            # through the bridge's secant, not E's)
             f_dis += REST_FORCE_OFFSET_N
         state = np.zeros(len(sg.STATE))
         idx = {s.name: i for i, s in enumerate(sg.STATE)}
@@ -283,10 +289,11 @@ class Linearizer:
         state[idx["p_allow_Pa"]] = prm.supervision.pressure_drift_Pa_per_s * self.Ts
         x, r = np.array([p, z, v, 0.0]), np.array([z, v, 0.0, 0.0])
         if v != 0.0:
-            # the table does not invert the valve exactly: in steady motion the observer's
-            # disturbance estimate makes up for it, so that the valve passes the flow the
-            # motion needs; find that estimate (the loop's own steady state)
-            state[idx["rho_dis_N"]] += self._table_offset(x, state, r)
+            # the inverse is the valve model's to the fitted flow function's error: in steady
+            # motion the observer's disturbance estimate makes up for what is left, so that the
+            # valve passes the flow the motion needs; find that estimate (the loop's own
+            # steady state)
+            state[idx["rho_dis_N"]] += self._flow_offset(x, state, r)
         return x, state, r
 
     def reading(self, x: np.ndarray) -> np.ndarray:
@@ -298,7 +305,7 @@ class Linearizer:
         """
         return np.array([x[1], x[0] + self.params.sensors.pressure_offset_Pa])
 
-    def _table_offset(self, x: np.ndarray, state: np.ndarray, ref: np.ndarray) -> float:
+    def _flow_offset(self, x: np.ndarray, state: np.ndarray, ref: np.ndarray) -> float:
         """Disturbance-estimate offset, N, at which the valve passes the flow the motion needs."""
         # deferred: importing it at the top would load SciPy with this module
         from scipy.optimize import brentq
@@ -311,9 +318,8 @@ class Linearizer:
         def excess(offset: float) -> float:
             st = state.copy()
             st[i_dis] += offset
-            out = self.kernels.update(self.prm, self.gains, st, y, ref)
-            u = table_lookup(self.kernels.table, np.asarray(out[0]).ravel())
-            return float(phi(x[0], u)) - need
+            u = self._controller_jacobian(self.prm, self.gains, st, y, ref)[2]
+            return float(phi(x[0], float(u))) - need
 
         span = 0.05 * self.params.load.mass_kg * self.params.load.gravity_m_per_s2
         lo, hi = -span, span
@@ -342,48 +348,32 @@ class Linearizer:
         """
         x, st, ref = self.operating_point(z, v)
         y = self.reading(x)
-        coords = np.asarray(self.kernels.update(self.prm, self.gains, st, y, ref)[0]).ravel()
-        u_tab = table_lookup(self.kernels.table, coords)
-        out = self._controller_jacobian(self.prm, self.gains, st, y, ref, u_tab)
-        coords_n, _, u0_a, J_st, J_coords, du_dtab_a, J_u, status_a = (
+        out = self._controller_jacobian(self.prm, self.gains, st, y, ref)
+        e_a, _, u0_a, J_st, J_e, J_mdot, du_de_a, J_u, status_a = (
             np.asarray(o, float) for o in out
         )
-        coords_n = coords_n.ravel()
-        u0, du_dtab, status = (a.item() for a in (u0_a, du_dtab_a, status_a))
-        bits = int(round(status)) | (sg.status_bit("VALVE_SATURATED") if du_dtab == 0.0 else 0)
+        e0, u0, du_de, status = (a.item() for a in (e_a, u0_a, du_de_a, status_a))
+        bits = int(round(status)) | (sg.status_bit("VALVE_SATURATED") if du_de == 0.0 else 0)
         if bits & NONLINEAR_BITS:
             raise AnalysisError(
                 f"operating point z = {z} m, v = {v} m/s: the controller is not in its linear "
                 f"region there (status {bits})"
             )
-        # slope of the bilinear table inside the cell of the operating point
-        i, fi, j, fj = int(coords_n[0]), coords_n[1], int(coords_n[2]), coords_n[3]
-        t = self.kernels.table.voltage_V
-        d_fi = (t[i + 1, j] + fj * (t[i + 1, j + 1] - t[i + 1, j])) - (
-            t[i, j] + fj * (t[i, j + 1] - t[i, j])
-        )
-        d_fj = (1.0 - fi) * (t[i, j + 1] - t[i, j]) + fi * (t[i + 1, j + 1] - t[i + 1, j])
-        du_dsy = du_dtab * (d_fi * J_coords[1] + d_fj * J_coords[3]) + J_u.ravel()
         ns = len(sg.STATE)
         at_rest = v == 0.0
-        tab = self.kernels.table
         p_used, mdot = float(x[0]), self._desired_flow(st, y, ref)
-        # the table's slope in the flow, and the valve's at the table's voltage
-        s_slope = tab.flow_coordinate_slope
-        phi_u, phi_p = self._valve_slopes(p_used, u0, at_rest)
-        gain = du_dtab * d_fj * s_slope * phi_u
-        if self.settings.inverse == "exact" or at_rest:
-            # the inverse as exact: moving, at the exact voltage; at rest, across the crossing
-            # band, whose secant table∘crossing∘valve is 1 for an oscillation spanning it (the
-            # table and the crossing invert each flow direction exactly beyond the band; the
-            # describing function gives the gain of smaller oscillations)
-            if not at_rest:
-                u0 = self._exact_voltage(p_used, mdot)
-                phi_u, phi_p = self._valve_slopes(p_used, u0, at_rest)
-            dm = J_coords[3] / s_slope  # d mdot / d (state, meas), from the flow coordinate
-            dp = J_coords[1] * tab.p_step_Pa  # d p_used / d (state, meas)
-            du_dsy = (dm - phi_p * dp) / phi_u + J_u.ravel()
+        phi_u, _ = self._valve_slopes(p_used, u0, at_rest)
+        if at_rest:
+            # across the crossing band, whose secant inverse∘crossing∘valve is 1 for an
+            # oscillation spanning it (the inverse and the crossing invert each flow direction
+            # exactly beyond the band; the describing function gives the gain of smaller
+            # oscillations): the command that passes the desired flow through the secant
+            du_dsy = J_mdot.ravel() / phi_u + J_u.ravel()
             gain = 1.0
+        else:
+            du_dsy = du_de * J_e.ravel() + J_u.ravel()
+            # the inverse's slope in the flow, E / mdot (it is linear in each direction)
+            gain = du_de * (e0 / mdot) * phi_u
         x[3] = u0
         # the hysteresis direction state is driven by the reference alone (model.hysteresis):
         # no loop signal reaches it, so it is no mode of the loop (at rest its eigenvalue is
@@ -434,8 +424,3 @@ class Linearizer:
         """(d phi/dU, d phi/dp) of the valve at (p, U); at rest dU is the bridge's secant."""
         du, dp, sec = (float(o) for o in self._valve_slope_function(p, u))
         return (sec, 0.0) if at_rest else (du, dp)
-
-    def _exact_voltage(self, p: float, mdot: float) -> float:
-        phi = forward_flow_function(self.params)
-        e = invert_flow(phi, self.params, np.array(p), np.array(mdot))
-        return float(exact_voltage(self.params, e))

@@ -45,16 +45,11 @@ class LoopSettings:
         Samples of computation delay between the controller and the valve (0 or 1).
     substeps : int
         RK4 steps per sample of the plant's discretisation.
-    inverse : {"table", "exact"}
-        ``table``: the controller's valve command has the slope of the generated inverse
-        table (what the C does); ``exact``: the slope of the exact inverse of the valve model
-        (the design's assumption: the composition table∘valve has slope 1).
     """
 
     spool_tau_s: float = 3.0e-3
     delay_samples: int = 1
     substeps: int = 10
-    inverse: str = "table"
 
 
 @dataclass(frozen=True)
@@ -79,9 +74,10 @@ class LinearLoop:
         The valve command at the operating point, V.
     at_rest : bool
         True: the valve is the secant of its bridge (see module docstring).
-    table_valve_gain : float
-        Slope of the composition valve(table(mdot)) at the operating point (1: the table
-        inverts the valve exactly there; its local error scales the inner loop's gain).
+    inverse_valve_gain : float
+        Slope of the composition valve(crossing(inverse(mdot))) at the operating point (1:
+        the controller inverts the valve exactly there, beyond the dead zone's crossing band;
+        1.25 on the crossing's catch-up; its local error scales the inner loop's gain).
     """
 
     z_m: float
@@ -97,7 +93,7 @@ class LinearLoop:
     delay_samples: int
     valve_V: float
     at_rest: bool
-    table_valve_gain: float
+    inverse_valve_gain: float
 
     def open_loop(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """State space (A, B, C, D) of the loop transfer L = -(delay · controller · plant).

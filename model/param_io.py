@@ -20,7 +20,7 @@ from typing import Any
 from pamgen.core.reading import UnreadableFileError, read_bounded
 from pamgen.model.param_checks import physical_violations
 from pamgen.model.param_errors import ParameterError, ParameterWarning, Violation
-from pamgen.model.parameters import SECTIONS, RigParams
+from pamgen.model.parameters import OBSOLETE_SECTIONS, SECTIONS, RigParams
 
 __all__ = [
     "ParameterError",
@@ -206,6 +206,10 @@ def params_from_dict(
         With one :class:`Violation` per broken rule.
 
     """
+    for sec, why in OBSOLETE_SECTIONS.items():
+        if sec in data:
+            warnings.warn(f"{sec}: {why}", ParameterWarning, stacklevel=2)
+    data = {sec: raw for sec, raw in data.items() if sec not in OBSOLETE_SECTIONS}
     values, errs = structural_violations(data)
     phys_errs, warns = physical_violations(values, bool(errs), design)
     errs += phys_errs

@@ -180,14 +180,6 @@ class Supervision:
 
 
 @dataclass(frozen=True)
-class Table:
-    """Resolution of the inverse valve table built at generation time."""
-
-    pressure_points: int = _p("rows of the inverse valve table", "1", integer=True)
-    flow_points: int = _p("columns of the inverse valve table", "1", integer=True)
-
-
-@dataclass(frozen=True)
 class RigParams:
     """Complete, validated parameter set of one rig (see ``params/reference_rig.toml``)."""
 
@@ -198,7 +190,6 @@ class RigParams:
     sensors: Sensors
     controller: Controller
     supervision: Supervision
-    table: Table
 
     def replace(self, **changes: float | tuple[float, ...]) -> RigParams:
         """Return a copy with fields changed, keys as ``"section.key"`` with dots as ``__``.
@@ -228,7 +219,16 @@ SECTIONS: dict[str, type] = {
     "sensors": Sensors,
     "controller": Controller,
     "supervision": Supervision,
-    "table": Table,
+}
+
+#: sections an older parameter file may still have, and why they are ignored (a
+#: :class:`pamgen.model.param_errors.ParameterWarning` names them)
+OBSOLETE_SECTIONS: dict[str, str] = {
+    "table": (
+        "obsolete since API 8.0 and ignored: the controller inverts the valve's flow exactly "
+        "(model.valve_inverse.effective_voltage_for_flow), it has no inverse valve table; "
+        "delete the section"
+    ),
 }
 
 
@@ -265,7 +265,7 @@ def runtime_fields() -> list[ScalarField]:
     Returns
     -------
     list of ScalarField
-        The integer fields (table sizes, the valve's flow law) are excluded: they are
+        The integer fields (the valve's flow law) are excluded: they are
         generation-time constants.
     """
     out: list[ScalarField] = []

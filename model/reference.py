@@ -3,7 +3,7 @@
 One :meth:`ReferenceController.step` per sample evaluates the symbolic kernels (CasADi's own
 evaluator) exactly in the sequence the generated ``pam_ctrl_step`` runs: the reference governor
 (:mod:`pamgen.model.governor`), the tracking law of :mod:`pamgen.model.controller_step` on the
-governed reference, the bilinear lookup of the inverse valve table, the output.
+governed reference, the output.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from pamgen.model.governor import build_governor
 from pamgen.model.logic import FINITE_LIMIT
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.supervision import NOT_STARTED, TRACKING
-from pamgen.model.valve_inverse import ValveTable
 
 
 @dataclass(frozen=True)
@@ -50,57 +49,6 @@ class StepResult:
     def diagnostic(self, name: str) -> float:
         """Value of the diagnostic signal ``name``."""
         return float(self.diag[sg.index(sg.DIAG, name)])
-
-
-def table_lookup(tab: ValveTable, coords: np.ndarray) -> float:
-    """Bilinear interpolation of the inverse valve table at (row, frac, col, frac).
-
-    Parameters
-    ----------
-    tab : ValveTable
-        The table.
-    coords : numpy.ndarray
-        ``[row index, row fraction, column index, column fraction]`` from ``ctrl_update``.
-
-    Returns
-    -------
-    float
-        Interpolated effective voltage beyond the dead zone, V.
-    """
-    i, fi, j, fj = int(coords[0]), float(coords[1]), int(coords[2]), float(coords[3])
-    t = tab.voltage_V
-    top = t[i, j] + fj * (t[i, j + 1] - t[i, j])
-    bot = t[i + 1, j] + fj * (t[i + 1, j + 1] - t[i + 1, j])
-    return float(top + fi * (bot - top))
-
-
-def random_table_coords(tab: ValveTable, rng: np.random.Generator, n: int) -> np.ndarray:
-    """``n`` random valid coordinates of the inverse valve table (the checks' inputs).
-
-    Parameters
-    ----------
-    tab : ValveTable
-        The table.
-    rng : numpy.random.Generator
-        Random generator (row indices, row fractions, column indices, column fractions are
-        drawn in that order).
-    n : int
-        Number of points.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(n, 4)``: ``[row index, row fraction, column index, column fraction]`` as floats.
-    """
-    rows, cols = tab.shape
-    return np.column_stack(
-        [
-            rng.integers(0, rows - 1, n),
-            rng.uniform(0, 1, n),
-            rng.integers(0, cols - 1, n),
-            rng.uniform(0, 1, n),
-        ]
-    ).astype(float)
 
 
 class ReferenceController:
@@ -258,14 +206,12 @@ class ReferenceController:
             ref_gov, gst, gov_status = self.governor.step(
                 self.prm, self.gains, state[n:], meas, np.asarray(ref, float)
             )
-        coords, st, diag, status, direct, u_direct = self.kernels.update(
+        e_V, st, diag, status, direct, u_direct = self.kernels.update(
             self.prm, self.gains, state[:n], meas, ref_gov
         )
-        coords = np.asarray(coords, float).ravel()
-        u_tab = table_lookup(self.kernels.table, coords)
         u, stat = self.kernels.output(
             self.prm,
-            u_tab,
+            float(e_V),
             float(_combined_status(int(float(status)), int(float(gov_status)))),
             float(direct),
             float(u_direct),

@@ -1,19 +1,22 @@
-"""Inverse valve map U = phi^-1(p, mdot): an effective-voltage table and the dead-zone crossing.
+"""Inverse valve map U = phi^-1(p, mdot): the exact inverse of the flow and the dead-zone crossing.
 
 The forward map (eq. 4-6) depends on U only through the effective voltage beyond the dead zone,
 U_eff = U - U0 - w for U > U0 + w, U - U0 + w for U < U0 - w and 0 inside (U0 the shifted
 zero, w the half-width).  Its plain inverse jumps at mdot = 0 across the dead zone.  The paper
 bridges it by a straight line (Sec. 4.1); with a narrow bridge that line ends where the real
-valve's flow rises steeply, and the composition table∘valve then has up to 8 times the design's
-loop gain at slow motion: the linearised loop is unstable at +5 mm/s (docs/analysis.md).
+valve's flow rises steeply, and the composition inverse∘valve then has up to 8 times the
+design's loop gain at slow motion: the linearised loop is unstable at +5 mm/s
+(docs/analysis.md).
 
 Here the two parts are separate:
 
-* **Table** (generation time): the effective voltage E(p, mdot) that delivers mdot at p,
-  solved by bisection and clipped to the voltage range.  Flow is proportional to U_eff in each
-  direction (a = c U_eff), so E is exactly linear in mdot on either side of zero: columns
-  uniform in the flow coordinate s = mdot / mdot_max interpolate it exactly, and the
-  composition table∘valve has slope 1 along each row.
+* **Effective voltage** (in the step, :func:`effective_voltage_for_flow`): the E that delivers
+  mdot at p.  Flow is proportional to U_eff in each direction (a = c U_eff, both orifice
+  laws), so E = E_max mdot / mdot_in(p) for a filling flow and E_min mdot / mdot_out(p) for a
+  venting one, from the valve's flow at its voltage limits, which the step computes anyway
+  (its flow limits): one division, no table, exact to the flow limits' own error.
+  :func:`invert_flow` (bisection of the exact model) is the independent reference the tests
+  check it against.
 * **Crossing** (in the step, :func:`crossing_voltage`): U = U0 + X(E) with X odd,
   X(E) = w E / e0 for |E| <= e0 (the dead zone crossed), w + g (|E| - e0) up to |E| = b
   (catching up with slope g), w + |E| beyond (the exact inverse), where b = ``blend_width_V``,
@@ -26,7 +29,6 @@ Here the two parts are separate:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -34,79 +36,20 @@ import numpy as np
 
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import numeric_view
-from pamgen.model.valve_flow import valve_mass_flow
+from pamgen.model.valve_flow import effective_voltage, valve_mass_flow
 
-#: the first table row sits this fraction of (ps - p0) above ambient: at p0 itself no air can
-#: leave, so that row would be saturated at the lowest voltage for every outflow and the
-#: bilinear blend would spread the saturation into the rows above (lower pressures clamp to it)
-LOW_PRESSURE_MARGIN = 0.05
+#: the venting divisor's least magnitude (zero flow at a pressure that can vent nothing), kg/s
+MIN_FLOW_KG_PER_S = 1.0e-12
 #: bisection steps: the bracket shrinks by 2^-60, below double resolution of any voltage range
 _BISECTION_STEPS = 60
 
 
-#: slope g of table∘valve on the crossing's catch-up (module docstring): the loop gain there is at
-#: most g times the design's (the gain margin of the moving loop is 13.5 dB = 4.7x on the
+#: slope g of inverse∘crossing∘valve on the crossing's catch-up (module docstring): the loop
+#: gain there is at most g times the design's (the gain margin of the moving loop is 13.5 dB on the
 #: reference rig, docs/analysis.md), and the dead zone is crossed within +-(1 - 1/g) of the blend
 #: width (0.2 of it for g = 1.25): a larger g crosses it more slowly in flow but brings the
 #: high-gain band back
 CROSSING_CATCH_UP_GAIN = 1.25
-
-
-@dataclass(frozen=True)
-class ValveTable:
-    """Table of the effective voltage E(p, mdot) and its grid.
-
-    Attributes
-    ----------
-    p_min_Pa, p_step_Pa : float
-        First row pressure and row spacing, Pa.
-    mdot_max_kg_per_s : float
-        Flow at s = +-1, kg/s.
-    s_step : float
-        Column spacing in s = mdot / mdot_max, 1.
-    voltage_V : numpy.ndarray
-        (pressure_points, flow_points) effective voltages beyond the dead zone, V
-        (:func:`crossing_voltage` turns one into the set-point voltage).
-    """
-
-    p_min_Pa: float
-    p_step_Pa: float
-    mdot_max_kg_per_s: float
-    s_step: float
-    voltage_V: np.ndarray
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(rows, columns)."""
-        return self.voltage_V.shape  # type: ignore[return-value]
-
-    @property
-    def flow_coordinate_slope(self) -> float:
-        """Columns per kg/s: d(column index)/d mdot, s/kg."""
-        return 1.0 / (self.mdot_max_kg_per_s * self.s_step)
-
-
-def flow_coordinate(mdot: Any, mdot_max: float) -> Any:
-    """Column coordinate s = mdot / mdot_max of the table (CasADi expression or float), 1.
-
-    Parameters
-    ----------
-    mdot : casadi.SX or float
-        Mass flow, kg/s.
-    mdot_max : float
-        Flow at s = 1, kg/s.
-
-    Returns
-    -------
-    casadi.SX or float
-        s in [-1, 1] for |mdot| <= mdot_max.
-    """
-    return mdot * (1.0 / mdot_max)
-
-
-def flow_of_coordinate(s_col: np.ndarray, mdot_max: float) -> np.ndarray:
-    """Inverse of :func:`flow_coordinate` (numpy), kg/s."""
-    return np.asarray(s_col, float) * mdot_max
 
 
 def _crossing_constants(halfwidth_V: Any, blend_V: Any) -> tuple[Any, Any, Any]:
@@ -152,6 +95,46 @@ def crossing_voltage(e_V: Any, zero_shift_V: Any, halfwidth_V: Any, blend_V: Any
 
     inner, band = clip(e_V, e0), clip(e_V, blend_V)
     return zero_shift_V + k_in * inner + k_up * (band - inner) + (e_V - band)
+
+
+def effective_voltage_for_flow(mdot: Any, mdot_in: Any, mdot_out: Any, prm: Any) -> Any:
+    """E(p, mdot): the effective voltage that delivers ``mdot`` at a pressure, exactly, V.
+
+    The valve's flow is proportional to the effective voltage in each direction (eq. 4-6,
+    :func:`pamgen.model.valve_flow.valve_mass_flow`, both orifice laws:
+    ``mdot = max(E, 0) k_in(p) + min(E, 0) k_out(p)``), so the flows at the two voltage
+    limits, ``mdot_in = E_max k_in(p)`` and ``mdot_out = E_min k_out(p)``, give the inverse
+    without a table: ``E = E_max mdot / mdot_in`` for a filling flow, ``E_min mdot / mdot_out``
+    for a venting one, 0 for none.  A flow beyond the valve's is clipped to it (E at the
+    voltage limit).  Its error is the flow limits' own: for Saint-Venant with the fitted flow
+    function, at most ``FLOW_SHAPE_TOL`` of the choked flow
+    (:func:`pamgen.model.valve_flow.valve_flow_limits`); :func:`invert_flow` (bisection of the
+    exact law) checks it (tests/verify/test_valve_inverse_accuracy.py).
+
+    Parameters
+    ----------
+    mdot : casadi.SX
+        Desired mass flow into the muscle, kg/s.
+    mdot_in, mdot_out : casadi.SX
+        The valve's flow at ``voltage_max_V`` (>= 0) and ``voltage_min_V`` (<= 0) at the
+        pressure, kg/s.
+    prm : SimpleNamespace
+        Parameter view (the valve's dead zone and voltage range).
+
+    Returns
+    -------
+    casadi.SX
+        E in [E(U_min), E(U_max)] (:func:`effective_voltage_range`), V.
+    """
+    v = prm.valve
+    e_max = effective_voltage(v.voltage_max_V, v.zero_shift_V, v.deadzone_halfwidth_V)
+    e_min = effective_voltage(v.voltage_min_V, v.zero_shift_V, v.deadzone_halfwidth_V)
+    m = ca.fmin(ca.fmax(mdot, mdot_out), mdot_in)
+    filling = m > 0.0
+    # the divisor is the full flow in the flow's direction: |full| >= |m| > 0 when filling or
+    # venting; at zero flow a valve that can vent nothing (p = p0) divides 0 by -MIN_FLOW
+    full = ca.if_else(filling, mdot_in, ca.fmin(mdot_out, -MIN_FLOW_KG_PER_S))
+    return ca.if_else(filling, e_max, e_min) * (m / full)
 
 
 def crossing_of(e_V: np.ndarray, params: RigParams) -> np.ndarray:
@@ -283,36 +266,3 @@ def invert_flow(
         a = np.where(below, mid, a)
         b = np.where(below, b, mid)
     return np.where(mdot == 0.0, 0.0, 0.5 * (a + b))
-
-
-def build_valve_table(params: RigParams) -> ValveTable:
-    """Tabulate the effective voltage E(p, mdot) on the generation-time grid.
-
-    Parameters
-    ----------
-    params : RigParams
-        Parameter set (valve, pressures, table sizes).
-
-    Returns
-    -------
-    ValveTable
-        The table and its grid.
-    """
-    g, v, tb = params.gas, params.valve, params.table
-    phi = forward_flow_function(params)
-    p_first = g.ambient_pressure_Pa + LOW_PRESSURE_MARGIN * (
-        g.supply_pressure_Pa - g.ambient_pressure_Pa
-    )
-    p_rows = np.linspace(p_first, g.supply_pressure_Pa, tb.pressure_points)
-    m_in = float(phi(np.array(g.ambient_pressure_Pa), np.array(v.voltage_max_V)))
-    m_out = -float(phi(np.array(g.supply_pressure_Pa), np.array(v.voltage_min_V)))
-    mdot_max = max(m_in, m_out)
-    s_cols = np.linspace(-1.0, 1.0, tb.flow_points)
-    pp, mm = np.meshgrid(p_rows, flow_of_coordinate(s_cols, mdot_max), indexing="ij")
-    return ValveTable(
-        float(p_rows[0]),
-        float(p_rows[1] - p_rows[0]),
-        mdot_max,
-        float(s_cols[1] - s_cols[0]),
-        invert_flow(phi, params, pp, mm),
-    )

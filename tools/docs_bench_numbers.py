@@ -170,10 +170,6 @@ REFRIG = (
     ("valve.choked_g_per_s_per_V", "valve/inflow_choked_per_volt_kg_per_s_per_V", 1e3, "{:.1f}"),
     ("valve.nominal_g_per_s", "valve/nominal_flow_kg_per_s", 1e3, "{:.1f}"),
     ("valve.nominal_l_per_min", "valve/nominal_flow_normal_l_per_min", 1.0, "{:.0f}"),
-    ("table.full_scale_g_per_s", "table/full_scale_kg_per_s", 1e3, "{:.1f}"),
-    ("table.row_step_kPa", "table/row_step_Pa", 1e-3, "{:.2f}"),
-    ("table.row_step_bar", "table/row_step_Pa", 1e-5, "{:.2f}"),
-    ("table.first_row_bar", "table/first_row_gauge_Pa", 1e-5, "{:.2f}"),
     *(
         (f"profile.{z}.{k}", f"profile/{z}/{path}", scale, fmt)
         for z in ("0", "0_02", "0_05", "0_15", "0_3", "0_305")

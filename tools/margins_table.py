@@ -6,7 +6,7 @@ Usage::
     .venv/bin/python -m tools.margins_table out/analyze/margins.json
 
 prints the margin table by class of operating point (moving at |v| >= 50 mm/s, at rest, at
--5 and +5 mm/s), the worst cases, the table-valve gain's range, the dead-zone figures at rest
+-5 and +5 mm/s), the worst cases, the range of the inverse∘valve gain, the dead-zone figures at rest
 and the designed poles against the closed-loop ones at z = 134 mm, 50 mm/s.
 """
 
@@ -69,8 +69,8 @@ def lines(report: dict[str, Any]) -> list[str]:
         )
     out.append(f"stable everywhere: {not report['worst']['unstable_points']}")
     out.append(f"bounds broken: {report['bounds_broken'] or 'none'}")
-    moving = [p["table_valve_gain"] for p in pts if p["zdot_m_per_s"] != 0.0]
-    out.append(f"table_valve_gain (moving): {min(moving):.3f}-{max(moving):.3f}")
+    moving = [p["inverse_valve_gain"] for p in pts if p["zdot_m_per_s"] != 0.0]
+    out.append(f"inverse_valve_gain (moving): {min(moving):.3f}-{max(moving):.3f}")
     dz = report["dead_zone"]
     if dz:
         amp = [d["small_limit_cycle_amplitude_kg_per_s"] for d in dz]

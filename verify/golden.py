@@ -183,13 +183,27 @@ def _init_case_inputs(tr: Trajectory) -> tuple[np.ndarray, list[str]]:
 
 
 def _init_floor(params: RigParams, n: int) -> np.ndarray:
-    """Float floor of the state columns: 64 roundings of the weight.
+    """Float floor of the state columns whose error is set by another quantity's scale.
 
-    ``rho_force`` cancels two ~m g terms at an init (``(p - p0) A(z) - m g - H4 zdot_d``).
+    * ``rho_force`` cancels two ~m g terms at an init (``(p - p0) A(z) - m g - H4 zdot_d``):
+      64 roundings of the weight;
+    * the pressure allowance and the rate envelope are made of the predicted step
+      ``|p_next - p_used|``, a difference of two pressures each rounded at the pressure's
+      scale (the supply pressure bounds both), not at the step's: 8 unit roundoffs of it,
+      times ``supervision.flow_uncertainty`` in the allowance and per sample period in the
+      envelope (``model.supervision.pressure_allowance_next``; the SIL's
+      :func:`pamgen.verify.kernels.update_tolerance` has the same rule).
     """
     floor = np.zeros(n)
     floor[sg.index(sg.CONTROLLER_STATE, "rho_force_N")] = (
         64 * EPS_F * params.load.mass_kg * params.load.gravity_m_per_s2
+    )
+    step = 8 * EPS_F * params.gas.supply_pressure_Pa
+    floor[sg.index(sg.CONTROLLER_STATE, "p_allow_Pa")] = (
+        params.supervision.flow_uncertainty * step
+    )
+    floor[sg.index(sg.CONTROLLER_STATE, "p_rate_env_Pa_per_s")] = (
+        step / params.controller.sample_period_s
     )
     return floor
 

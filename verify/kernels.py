@@ -1,6 +1,6 @@
 """Every generated kernel against its symbolic function on seeded random points.
 
-The Python side is CasADi's own evaluator of the same SX graph (and the table lookup in numpy);
+The Python side is CasADi's own evaluator of the same SX graph;
 the C side is the compiled code called through ctypes.  Each check returns a
 :class:`~pamgen.verify.report.CheckResult` with the figures; ``details`` of the sample (e.g.
 which status bits it exercised) are in its properties for the tests to assert on.
@@ -9,7 +9,6 @@ which status bits it exercised) are in its properties for the tests to assert on
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
@@ -18,7 +17,6 @@ from pamgen.model import signals as sg
 from pamgen.model.gains import split_gains
 from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
-from pamgen.model.reference import random_table_coords, table_lookup
 from pamgen.verify.float_flips import float_rounding_flips
 from pamgen.verify.golden import Oracle
 from pamgen.verify.governor_sil import check_ref_governor
@@ -149,24 +147,20 @@ def _py_update(
     return tuple(np.asarray(x).T if k < 3 else np.asarray(x).ravel() for k, x in enumerate(res))
 
 
-def _coord_xy(co: np.ndarray) -> np.ndarray:
-    return np.column_stack([co[:, 0] + co[:, 1], co[:, 2] + co[:, 3]])
-
-
 def check_ctrl_update(
     cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 20261213
 ) -> CheckResult:
-    """``<prefix>_kernel_ctrl_update``: table coordinates, state, diagnostics, status, branch."""
+    """``<prefix>_kernel_ctrl_update``: effective voltage, state, diagnostics, status, branch."""
     rng = np.random.default_rng(seed)
     st, y, r = update_inputs(oracle.params, oracle.gains, rng, n)
     prm, gains = oracle.prm, oracle.gains
     rows = [cc.update(prm, gains, st[i], y[i], r[i]) for i in range(n)]
-    co_c, s_c, d_c, stat_c, dir_c, ud_c = (np.array([row[k] for row in rows]) for k in range(6))
-    co_p, s_p, d_p, stat_p, dir_p, ud_p = _py_update(oracle, prm, gains, st, y, r)
-    names = ["p_coord", "s_coord", *(s.name for s in sg.STATE), *(d.name for d in sg.DIAG)]
+    e_c, s_c, d_c, stat_c, dir_c, ud_c = (np.array([row[k] for row in rows]) for k in range(6))
+    e_p, s_p, d_p, stat_p, dir_p, ud_p = _py_update(oracle, prm, gains, st, y, r)
+    names = ["e_V", *(s.name for s in sg.STATE), *(d.name for d in sg.DIAG)]
     names.append("u_direct")
-    c_all = np.column_stack([_coord_xy(co_c), s_c, d_c, ud_c])
-    p_all = np.column_stack([_coord_xy(co_p), s_p, d_p, ud_p])
+    c_all = np.column_stack([e_c, s_c, d_c, ud_c])
+    p_all = np.column_stack([e_p, s_p, d_p, ud_p])
     props: dict[str, float | int | str] = {
         "points": n,
         "status_values": int(np.unique(stat_p).size),
@@ -181,19 +175,18 @@ def check_ctrl_update(
             "outputs": compare_double(c_all, p_all, names),
             "status": compare_exact(stat_c, stat_p, "status"),
             "direct": compare_exact(dir_c, dir_p, "direct"),
-            "row_col": compare_exact(co_c[:, [0, 2]].ravel(), co_p[:, [0, 2]].ravel(), "index"),
         }
         return result_of(name, parts, props)
     qprm, qgains = f32(prm), f32(gains)
-    co_q, s_q, d_q, stat_q, _, ud_q = _py_update(oracle, qprm, qgains, f32(st), f32(y), f32(r))
-    q_all = np.column_stack([_coord_xy(co_q), s_q, d_q, ud_q])
+    e_q, s_q, d_q, stat_q, _, ud_q = _py_update(oracle, qprm, qgains, f32(st), f32(y), f32(r))
+    q_all = np.column_stack([e_q, s_q, d_q, ud_q])
     # an implausible position is replaced by its prediction zd + e_hat, which the float build
     # rounds to float (one ulp of zd): that rounding enters like an input's
     st_u = f32(st)
     i_e = sg.index(sg.STATE, "z_err_hat_m")
     st_u[:, i_e] += np.spacing(np.abs(r[:, 0]).astype(np.float32)).astype(float)
-    co_u, s_u, d_u, _, _, ud_u = _py_update(oracle, qprm, qgains, st_u, f32(y), f32(r))
-    u_all = np.column_stack([_coord_xy(co_u), s_u, d_u, ud_u])
+    e_u, s_u, d_u, _, _, ud_u = _py_update(oracle, qprm, qgains, st_u, f32(y), f32(r))
+    u_all = np.column_stack([e_u, s_u, d_u, ud_u])
     same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
     props["status_flips_from_input_rounding"] = int(np.sum(~same))
     compared = (stat_c[:, None], stat_p[:, None], np.zeros((n, 0)))  # the status only
@@ -201,7 +194,7 @@ def check_ctrl_update(
     flips = float_rounding_flips(fn, (prm, gains), (st, y, r), compared, same, (3,))
     props["status_flips_from_float_rounding"] = int(np.sum(flips))
     same &= ~flips
-    tol = update_tolerance(p_all, q_all, u_all, oracle.rc.kernels.table, oracle.params)
+    tol = update_tolerance(p_all, q_all, u_all, oracle.params)
     parts = {
         "outputs": compare(c_all[same], p_all[same], tol[same], names, "C(float)"),
         "status": compare_exact(stat_c[same], stat_p[same], "status"),
@@ -217,16 +210,15 @@ def update_tolerance(
     p_all: np.ndarray,
     q_all: np.ndarray,
     u_all: np.ndarray,
-    table: Any,
     params: RigParams,
 ) -> np.ndarray:
-    """Float tolerance of ``ctrl_update``'s outputs (coordinates, state, diagnostics, u_direct).
+    """Float tolerance of ``ctrl_update``'s outputs (E, state, diagnostics, direct voltage).
 
     The derived tolerance of :func:`pamgen.verify.tolerances.float_tolerance` at both input
     roundings, and three outputs whose float error is set by another quantity's scale:
 
-    * the column coordinate: the flow's tolerance carried through the table's columns per
-      kg/s (model.valve_inverse);
+    * the effective voltage: the flow's tolerance carried by the inverse's slope ``E / mdot``
+      (it is linear in the flow in each direction, model.valve_inverse);
     * the CUSUMs: they sum residuals p_meas - p_pred, differences of two pressures each
       rounded at the pressure's scale, not at the CUSUM's (which starts at 0): 64 unit
       roundoffs of it;
@@ -241,8 +233,6 @@ def update_tolerance(
     p_all, q_all, u_all : numpy.ndarray
         The outputs at the inputs, at the float-rounded inputs, and at the float-rounded inputs
         with the predicted position's rounding (points x outputs).
-    table : ValveTable
-        The inverse valve table (its ``flow_coordinate_slope``).
     params : RigParams
         The parameters (the sample period).
 
@@ -252,41 +242,25 @@ def update_tolerance(
         Tolerance per point and output.
     """
     tol = np.maximum(float_tolerance(p_all, q_all), float_tolerance(p_all, u_all))
-    j_m = 2 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
-    tol[:, 1] = np.maximum(tol[:, 1], table.flow_coordinate_slope * tol[:, j_m])
-    p_scale = scale_of(p_all[:, [2 + sg.index(sg.STATE, "p_pred_Pa")]])[0]
+    j_m = 1 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
+    mdot = p_all[:, j_m]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e_per_flow = np.where(mdot != 0.0, np.abs(p_all[:, 0] / mdot), 0.0)
+    tol[:, 0] = np.maximum(tol[:, 0], e_per_flow * tol[:, j_m])
+    p_scale = scale_of(p_all[:, [1 + sg.index(sg.STATE, "p_pred_Pa")]])[0]
     for cusum in ("p_cusum_hi_Pa", "p_cusum_lo_Pa"):
-        j = 2 + sg.index(sg.STATE, cusum)
+        j = 1 + sg.index(sg.STATE, cusum)
         tol[:, j] = np.maximum(tol[:, j], 64.0 * EPS_F * p_scale)
-    j = 2 + sg.index(sg.STATE, "p_rate_env_Pa_per_s")
+    j = 1 + sg.index(sg.STATE, "p_rate_env_Pa_per_s")
     tol[:, j] += 8.0 * EPS_F * p_scale / params.controller.sample_period_s
     # the commanded flow's pressure change is the flow times Ts chi R T / V: the flow's
     # tolerance carried by that factor (the flow as commanded; at a flow limit the limit, a
     # smooth function of the pressure, is within the derived tolerance)
-    j = 2 + sg.index(sg.STATE, "p_step_flow_Pa")
-    mdot = p_all[:, j_m]
+    j = 1 + sg.index(sg.STATE, "p_step_flow_Pa")
     with np.errstate(divide="ignore", invalid="ignore"):
         per_flow = np.where(mdot != 0.0, np.abs(p_all[:, j] / mdot), 0.0)
     tol[:, j] = np.maximum(tol[:, j], per_flow * tol[:, j_m])
     return tol
-
-
-def check_valve_lookup(
-    cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 7
-) -> CheckResult:
-    """``<prefix>_valve_lookup``: bilinear interpolation of the inverse valve table."""
-    rng = np.random.default_rng(seed)
-    tab = oracle.rc.kernels.table
-    co = random_table_coords(tab, rng, n)
-    u_c = np.array([cc.lookup(x) for x in co])
-    u_p = np.array([table_lookup(tab, x) for x in co])
-    name = f"sil.{precision}.valve_lookup"
-    if precision == "double":
-        return result_of(name, {"valve_V": compare_double(u_c[:, None], u_p[:, None], ["u"])})
-    # float rounding of the table entries (|U| <= u_max) and of 3 interpolation steps
-    u_max = float(np.max(np.abs(tab.voltage_V)))
-    tol = np.full((n, 1), 8 * u_max * 2 * EPS_F * 4)
-    return result_of(name, {"valve_V": compare(u_c[:, None], u_p[:, None], tol, ["u"])})
 
 
 def check_ctrl_output(
@@ -411,7 +385,6 @@ KERNEL_CHECKS: tuple[Callable[[GeneratedController, Oracle, str], CheckResult], 
     check_valve_flow,
     check_ref_governor,
     check_ctrl_update,
-    check_valve_lookup,
     check_ctrl_output,
     check_gains_compute,
     check_default_gains,

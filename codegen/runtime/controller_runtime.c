@@ -16,19 +16,6 @@ pam_real pam_equilibrium_pressure(const pam_params_t *prm, pam_real z_m, pam_rea
     return p_Pa;
 }
 
-pam_real pam_valve_lookup(const pam_real coords[PAM_N_COORDS])
-{
-    /* coords = [row, row fraction, column, column fraction]; row and column are integral and
-     * clamped by pam_kernel_ctrl_update, so both neighbours are inside the table */
-    const int i = (int)coords[0];
-    const int j = (int)coords[2];
-    const pam_real *lo = pam_valve_table_V[i];
-    const pam_real *hi = pam_valve_table_V[i + 1];
-    const pam_real top = lo[j] + (coords[3] * (lo[j + 1] - lo[j]));
-    const pam_real bot = hi[j] + (coords[3] * (hi[j + 1] - hi[j]));
-    return top + (coords[1] * (bot - top));
-}
-
 unsigned int pam_ctrl_init(const pam_params_t *prm, const pam_gains_t *gains,
                            const pam_meas_t *meas, const pam_ref_t *ref, unsigned int braked,
                            pam_state_t *state)
@@ -57,7 +44,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
 {
     pam_ref_t ref_gov;
     pam_real valve_flow[PAM_N_VALVE_FLOW];
-    pam_real coords[PAM_N_COORDS];
+    pam_real e_V;
     pam_real status;
     pam_real direct;
     unsigned int bits;
@@ -113,7 +100,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         bits = (unsigned int)status;
         /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it
          * by value, writes the set-point there (one variable less in this frame) */
-        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, valve_flow, coords, state, out,
+        pam_kernel_ctrl_update(prm, gains, state, meas, &ref_gov, valve_flow, &e_V, state, out,
                                &status, &direct, &out->valve_V);
         /* both may report STATE_RESET: the bits are or-ed (exact small integers in any precision);
          * REF_LIMITED only while the law tracks: during SAFE_STOP nothing is governed */
@@ -121,7 +108,7 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
         if ((bits & PAM_STATUS_SAFE_STOP) != 0u) {
             bits &= ~PAM_STATUS_REF_LIMITED;
         }
-        pam_kernel_ctrl_output(prm, gains, pam_valve_lookup(coords), (pam_real)bits, direct,
+        pam_kernel_ctrl_output(prm, gains, e_V, (pam_real)bits, direct,
                                out->valve_V, &out->valve_V, &status);
         /* the next sample's pressure prediction takes the flow of the spool driven by this
          * command */

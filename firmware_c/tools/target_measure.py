@@ -16,8 +16,8 @@ from pamgen.firmware_c.tools.fwtools import M4_IMAGES, Function, closure, tool_o
 #: controller objects (generated); pam_plant is the simulated rig, not part of the controller
 CONTROLLER_OBJS = ("pam_controller", "pam_params", "pam_gains", "pam_traj")
 SIM_OBJS = ("pam_plant",)
-#: what the step reads besides code: the valve table and the default instances passed to it
-STEP_DATA = ("pam_valve_table_V", "pam_default_params", "pam_default_gains")
+#: what the step reads besides code: the default instances passed to it
+STEP_DATA = ("pam_default_params", "pam_default_gains")
 #: library calls whose cost the report breaks out
 LIB_CALLS = ("tanhf", "fminf", "fmaxf", "floorf", "sqrtf")
 

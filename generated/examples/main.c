@@ -39,8 +39,8 @@
 #include "pam_startup.h"
 #include "pam_traj.h"
 
-#if PAM_API_VERSION_MAJOR != 7
-#error "this example was written for version 7 of the generated controller API"
+#if PAM_API_VERSION_MAJOR != 8
+#error "this example was written for version 8 of the generated controller API"
 #endif
 
 /* ---- the demonstration run (pamgen.codegen.example.DEMO), SI units ---- */

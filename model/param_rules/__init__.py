@@ -24,7 +24,6 @@ SECTION_MODULES = (
     "controller",
     "supervision",
     "supply",
-    "table",
     "feasibility",
     "sampling",
     "precision",

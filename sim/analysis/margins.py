@@ -12,7 +12,7 @@ adds what only the analysis report needs:
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -21,14 +21,15 @@ import numpy as np
 from pamgen.core.extras import require
 from pamgen.model.loop_linear import LinearLoop, bridge_voltages
 from pamgen.model.parameters import RigParams
+from pamgen.model.symbols import numeric_view, specialise
+from pamgen.model.valve_flow import valve_flow_limits, valve_mass_flow
 from pamgen.model.valve_inverse import (
-    build_valve_table,
-    crossing_of,
-    flow_coordinate,
+    crossing_voltage,
+    effective_voltage_for_flow,
     forward_flow_function,
 )
 
-__all__ = ["bridge_describing_function", "bridge_flow", "state_space"]
+__all__ = ["bridge_describing_function", "bridge_flow", "inverse_valve_flow", "state_space"]
 
 
 def state_space(loop: LinearLoop) -> Any:
@@ -52,15 +53,56 @@ def state_space(loop: LinearLoop) -> Any:
     return ct.ss(A, B, C, D, loop.sample_period_s)
 
 
+def inverse_valve_flow(params: RigParams) -> Callable[[float, np.ndarray], np.ndarray]:
+    """The composition valve(crossing(inverse(mdot))) at a pressure, as the controller has it.
+
+    The controller's inverse (:func:`pamgen.model.valve_inverse.effective_voltage_for_flow`
+    with its flow limits: the fitted flow function where the build fixes the heat capacity
+    ratio, :func:`pamgen.model.symbols.specialise`), its dead-zone crossing and voltage
+    limits, then the valve model phi of eq. (5-6).
+
+    Parameters
+    ----------
+    params : RigParams
+        The rig.
+
+    Returns
+    -------
+    callable
+        ``f(p_Pa, mdot)``: the flow the valve passes for the desired flows ``mdot`` (an array)
+        at the muscle pressure ``p_Pa``, kg/s.
+    """
+    view = specialise(numeric_view(params), params)  # the controller's generation-time view
+    g, v = view.gas, view.valve
+    p, m = ca.SX.sym("p"), ca.SX.sym("mdot")
+    p_valve = ca.fmin(ca.fmax(p, g.ambient_pressure_Pa), g.supply_pressure_Pa)
+    m_in, m_out = valve_flow_limits(p_valve, view, getattr(view, "flow_shape_eta", None))
+    e = effective_voltage_for_flow(m, m_in, m_out, view)
+    u = crossing_voltage(e, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
+    u = ca.fmin(ca.fmax(u, v.voltage_min_V), v.voltage_max_V)
+    fn = ca.Function("inverse_valve_flow", [p, m], [valve_mass_flow(p, u, view)])
+
+    def f(p_Pa: float, mdot: np.ndarray) -> np.ndarray:
+        mm = np.asarray(mdot, float)
+        out = fn.map(mm.size)(np.full((1, mm.size), float(p_Pa)), mm.reshape(1, -1))
+        return np.asarray(out, float).reshape(mm.shape)
+
+    return f
+
+
 def bridge_describing_function(
-    params: RigParams, p_Pa: float, amplitudes: np.ndarray, n_theta: int = 128, tables: Any = None
+    params: RigParams,
+    p_Pa: float,
+    amplitudes: np.ndarray,
+    n_theta: int = 128,
+    flow: Callable[[float, np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Describing function of the composition valve(crossing(table(mdot))) around zero flow.
+    """Describing function of the composition valve(crossing(inverse(mdot))) around zero flow.
 
     The fundamental's gain N(A) = (1/(pi A)) int_0^{2 pi} f(A sin t) sin t dt of
-    f(mdot) = phi(p, X(E_table(p, mdot))) (the actual table, bilinear, the dead-zone crossing
-    and the valve model): N -> 0 for amplitudes inside the crossing's dead band, N -> 1 far
-    beyond the crossing band.
+    f(mdot) = phi(p, X(E(p, mdot))) (the controller's inverse, the dead-zone crossing and the
+    valve model, :func:`inverse_valve_flow`): N -> 0 for amplitudes inside the crossing's dead
+    band, N -> 1 far beyond the crossing band.
 
     Parameters
     ----------
@@ -72,31 +114,19 @@ def bridge_describing_function(
         Flow amplitudes A, kg/s.
     n_theta : int
         Quadrature points over one period.
-    tables : (ValveTable, callable), optional
-        The table and the forward valve map phi of ``params`` (built when absent).
+    flow : callable, optional
+        :func:`inverse_valve_flow` of ``params`` (built when absent).
 
     Returns
     -------
     numpy.ndarray
         N(A), 1.
     """
-    tab, phi = tables or (build_valve_table(params), forward_flow_function(params))
-    rows, cols = tab.shape
+    f_of = flow or inverse_valve_flow(params)
     theta = (np.arange(n_theta) + 0.5) * 2.0 * np.pi / n_theta
-    m = np.outer(amplitudes, np.sin(theta))
-    x_p = min(max((p_Pa - tab.p_min_Pa) / tab.p_step_Pa, 0.0), rows - 1.0)
-    i = min(math.floor(x_p), rows - 2)
-    fi = x_p - i
-    s = np.asarray(flow_coordinate(ca.DM(m), tab.mdot_max_kg_per_s), float)
-    x_s = np.clip((np.clip(s, -1.0, 1.0) + 1.0) / tab.s_step, 0.0, cols - 1.0)
-    j = np.minimum(np.floor(x_s).astype(int), cols - 2)
-    fj = x_s - j
-    t = tab.voltage_V
-    top = t[i, j] + fj * (t[i, j + 1] - t[i, j])
-    bot = t[i + 1, j] + fj * (t[i + 1, j + 1] - t[i + 1, j])
-    u = crossing_of(top + fi * (bot - top), params)
-    f = phi(np.full(u.shape, p_Pa), u)
-    return (f * np.sin(theta)).sum(axis=1) * (2.0 / n_theta) / amplitudes
+    amps = np.asarray(amplitudes, float)
+    f = f_of(p_Pa, np.outer(amps, np.sin(theta)))
+    return (f * np.sin(theta)).sum(axis=1) * (2.0 / n_theta) / amps
 
 
 def bridge_flow(params: RigParams, p_Pa: float) -> tuple[float, float]:

@@ -29,8 +29,11 @@ from pamgen.model.loop_margins import (
 )
 from pamgen.model.param_io import load_params
 from pamgen.model.truth.plant import equilibrium_pressure
-from pamgen.model.valve_inverse import build_valve_table, forward_flow_function
-from pamgen.sim.analysis.margins import bridge_describing_function, bridge_flow
+from pamgen.sim.analysis.margins import (
+    bridge_describing_function,
+    bridge_flow,
+    inverse_valve_flow,
+)
 from pamgen.sim.analysis.plots import plot_all
 
 #: the loop break, for margins.json and the docs
@@ -56,7 +59,7 @@ def _point_json(r: OperatingResult) -> dict[str, Any]:
         **base,
         "at_rest": r.loop.at_rest,
         "valve_V": r.loop.valve_V,
-        "table_valve_gain": r.loop.table_valve_gain,
+        "inverse_valve_gain": r.loop.inverse_valve_gain,
         "max_pole_abs": float(np.max(np.abs(r.poles))),
         "closed_loop_poles_z": [_c(z) for z in r.poles],
         "designed_vs_closed_loop": [
@@ -79,13 +82,13 @@ def dead_zone(params: Any, results: list[OperatingResult]) -> list[dict[str, Any
     rest = [r for r in results if r.loop is not None and r.loop.at_rest and r.margins is not None]
     if not rest:
         return out
-    tables = (build_valve_table(params), forward_flow_function(params))
+    flow = inverse_valve_flow(params)
     for r in rest:
         x_p = _rest_pressure(params, r.z_m)
         lo, hi = bridge_flow(params, x_p)
         scale = max(hi, -lo)
         amps = DF_AMPLITUDES * scale
-        n = bridge_describing_function(params, x_p, amps, tables=tables)
+        n = bridge_describing_function(params, x_p, amps, flow=flow)
         m = r.margins
         k_up = 10.0 ** (m.gain_margin_dB / 20.0) if m.gain_margin_dB is not None else math.inf
         k_low = (
@@ -158,7 +161,7 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
 
     lines = [
         f"{'z [mm]':>7} {'v [mm/s]':>8} {'GM [dB]':>8} {'GRM [dB]':>8} {'PM [deg]':>8} "
-        f"{'wc [rad/s]':>10} {'DM [ms]':>8} {'g_table':>7} stable"
+        f"{'wc [rad/s]':>10} {'DM [ms]':>8} {'g_inv':>7} stable"
     ]
     for p in report["operating_points"]:
         head = f"{p['z_m'] * 1e3:7.1f} {p['zdot_m_per_s'] * 1e3:8.1f}"
@@ -169,7 +172,7 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
         lines.append(
             f"{head} {f(p['gain_margin_dB'], '8.1f')} {f(p['gain_reduction_margin_dB'], '8.1f')} "
             f"{f(p['phase_margin_deg'], '8.1f')} {f(p['gain_crossover_rad_per_s'], '10.1f')} "
-            f"{f(dm, '8.2f')} {p['table_valve_gain']:7.2f} "
+            f"{f(dm, '8.2f')} {p['inverse_valve_gain']:7.2f} "
             f"{'yes' if p['closed_loop_stable'] else 'NO'}"
         )
     w = report["worst"]

@@ -82,7 +82,8 @@ def fmi_header_dir() -> Path:
 
 
 def _description(kind: Kind, params_name: str, params: RigParams) -> str:
-    # deferred: importing it at the top would load NumPy, CasADi with this module
+    # deferred: importing them at the top would load NumPy, CasADi with this module
+    from pamgen.model.symbols import numeric_view, specialise
     from pamgen.model.trajectory import PLAN_SIZE
 
     if kind == "plant":
@@ -94,16 +95,22 @@ def _description(kind: Kind, params_name: str, params: RigParams) -> str:
             "(pam_truth_rk4_step); inputs valve_V, mass_kg, p_noise_Pa, outputs the state and "
             "the encoder and pressure readings"
         )
-    rows, cols = params.table.pressure_points, params.table.flow_points
+    # what the build fixes for these parameters (pamgen.model.symbols.specialise)
+    fixed = [name for name, _, _ in specialise(numeric_view(params), params).specialised]
+    held = (
+        f"; the build is specialised to the file's {', '.join(fixed)}: the controller refuses "
+        "to start (start bit PARAMS) with another value, regenerate the FMU for it "
+        "(pamgen fmu --params FILE)"
+        if fixed
+        else ""
+    )
     return (
         f"pamgen cascaded tracking controller of {params_name} (generated C API "
         f"{api_version_string()}), sampled every controller.sample_period_s = "
         f"{params.controller.sample_period_s:g} s: each fmi2DoStep runs the samples whose "
         "instants lie in [t, t+h) with the inputs held. Fixed at generation time and not "
-        f"variables: the inverse valve table ({rows} x {cols}, built from the gas and valve "
-        f"parameters of the file) and its grid, and the planner's plan layout ({PLAN_SIZE} "
-        "values); tuning gas.* or valve.* here does not rebuild the table: regenerate the FMU "
-        "(pamgen fmu --params FILE)"
+        f"variables: the valve's orifice law (valve.flow_law = {int(params.valve.flow_law)}) and "
+        f"the planner's plan layout ({PLAN_SIZE} values){held}"
     )
 
 

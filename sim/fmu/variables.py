@@ -26,11 +26,11 @@ FmiType = Literal["Real", "Integer", "Boolean"]
 #: what the master may do with a variable (the wrapper's set rules)
 Kind = Literal["fixed", "tunable", "input", "output"]
 
-#: sections whose values the inverse valve table was built from at generation time
-TABLE_SECTIONS = ("gas", "valve")
-TABLE_NOTE = (
-    " [the inverse valve table was built from the generation-time value: changing it here "
-    "changes the controller's equations, not the table; regenerate the FMU for a new valve]"
+#: the note of a parameter the generated controller is specialised to
+#: (:func:`pamgen.model.symbols.specialise`)
+SPECIALISED_NOTE = (
+    " [the controller is specialised to the generation-time value: with another value it "
+    "refuses to start (start bit PARAMS); regenerate the FMU for a new one]"
 )
 #: the valve command and the diagnostics: the layout of pam_output_t (valve_V, then DIAG)
 OUTPUT: tuple[sg.Signal, ...] = (sg.Signal("valve_V", "V", "valve set-point voltage"), *sg.DIAG)
@@ -193,13 +193,15 @@ def controller_variables(params: RigParams) -> FmuVariables:
         ``status``, ``ref_limited``, ``start_status``, ``ack_status``).
     """
     # deferred: importing it at the top would load NumPy, CasADi with this module
+    from pamgen.model.symbols import numeric_view, specialise
     from pamgen.model.truth.plant import equilibrium_pressure
 
     values = flatten(params)
+    fixed = {name for name, _, _ in specialise(numeric_view(params), params).specialised}
     prm = []
     for sf, v in zip(runtime_fields(), values, strict=True):
         kind: Kind = "fixed" if sf.dotted == "controller.sample_period_s" else "tunable"
-        note = TABLE_NOTE if sf.section in TABLE_SECTIONS else ""
+        note = SPECIALISED_NOTE if sf.dotted in fixed else ""
         if kind == "fixed":
             note += " [the FMU's sample period: doStep runs one controller sample per period]"
         prm.append(param_variable(sf, v, kind, note))

@@ -11,8 +11,6 @@ double stub_update_ref_z = 0.0;
 double stub_update_status = 6.0;
 double stub_gov_init_ref_z = -1.0;
 int stub_gov_init_calls = 0;
-int stub_table_rows = PAM_VALVE_TABLE_ROWS;
-int stub_table_cols = PAM_VALVE_TABLE_COLS;
 int stub_flow_calls = 0;
 double stub_gov_flow = 0.0;
 double stub_update_flow = 0.0;
@@ -59,7 +57,7 @@ void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *ga
 void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
                             const pam_state_t *state, const pam_meas_t *meas, const pam_ref_t *ref,
                             const pam_real valve_flow[PAM_N_VALVE_FLOW],
-                            pam_real coords[PAM_N_COORDS], pam_state_t *state_next,
+                            pam_real *e_V, pam_state_t *state_next,
                             pam_output_t *out, pam_real *status, pam_real *direct,
                             pam_real *u_direct)
 {
@@ -71,16 +69,13 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
     stub_update_flow = (double)valve_flow[0] + (double)valve_flow[1];
     stub_update_ref_z = (double)ref->z_m;
     stub_state_aliased = (const void *)state == (const void *)state_next;
-    coords[0] = PAM_R(1.0);
-    coords[1] = PAM_R(0.25);
-    coords[2] = PAM_R(2.0);
-    coords[3] = PAM_R(0.5);
+    *e_V = PAM_R(1.25);
     *status = (pam_real)stub_update_status;
     *direct = PAM_R(0.0);
     *u_direct = PAM_R(9.0);
 }
 
-void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real u_table,
+void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, pam_real e_V,
                             pam_real status_in, pam_real direct, pam_real u_direct,
                             pam_real *valve_V, pam_real *status_out)
 {
@@ -88,7 +83,7 @@ void pam_kernel_ctrl_output(const pam_params_t *prm, const pam_gains_t *gains, p
     (void)gains;
     (void)direct;
     stub_calls += 1;
-    *valve_V = u_table + u_direct;
+    *valve_V = e_V + u_direct;
     *status_out = status_in + PAM_R(1.0);
 }
 

@@ -147,7 +147,6 @@ def test_sizes_are_defines():
         "PAM_N_REF",
         "PAM_N_DIAG",
         "PAM_N_PARAMS",
-        "PAM_VALVE_TABLE_ROWS",
-        "PAM_VALVE_TABLE_COLS",
+        "PAM_N_VALVE_FLOW",
     ):
         assert re.search(rf"#define {name} \d+", h), name

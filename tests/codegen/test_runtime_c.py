@@ -2,9 +2,9 @@
 
 The runtime file is built against the generated headers with stub kernels
 (tests/codegen/runtime_stubs.c records what pam_ctrl_step passes and returns chosen values), so its
-sequencing is checked independently of the symbolic kernels; the bilinear lookup is checked against
-scipy's RegularGridInterpolator on the generated table.  Generation-side: the prefix is substituted
-at word starts only, and a runtime definition that differs from its spec is refused by name.
+sequencing is checked independently of the symbolic kernels.  Generation-side: the prefix is
+substituted at word starts only, and a runtime definition that differs from its spec is refused by
+name.
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.interpolate import RegularGridInterpolator
 
 from pamgen.codegen.cbuild import compile_c, header_macro
 from pamgen.codegen.kernels import CArg, Naming, RuntimeFn
@@ -35,8 +34,6 @@ def lib(request, tmp_path_factory):
     compile_c([RUNTIME, STUBS, GEN / "pam_params.c"], out, request.param, include=[GEN])
     so = ctypes.CDLL(str(out))
     real = ctypes.c_float if request.param == "float" else ctypes.c_double
-    so.pam_valve_lookup.restype = real
-    so.pam_valve_lookup.argtypes = [ctypes.c_void_p]
     so.pam_ctrl_step.restype = ctypes.c_uint
     so.pam_ctrl_step.argtypes = [ctypes.c_void_p] * 6
     vp, ui = ctypes.c_void_p, ctypes.c_uint
@@ -48,31 +45,7 @@ def lib(request, tmp_path_factory):
     return so, real, np.float32 if request.param == "float" else np.float64
 
 
-def _table(so, real) -> np.ndarray:
-    rows = ctypes.c_int.in_dll(so, "stub_table_rows").value
-    cols = ctypes.c_int.in_dll(so, "stub_table_cols").value
-    arr = (real * (rows * cols)).in_dll(so, "pam_valve_table_V")
-    return np.array(arr, dtype=float).reshape(rows, cols)
-
-
-def test_valve_lookup_is_bilinear_interpolation(lib):
-    so, real, dt = lib
-    tab = _table(so, real)
-    rows, cols = tab.shape
-    interp = RegularGridInterpolator((np.arange(rows), np.arange(cols)), tab)
-    rng = np.random.default_rng(18)
-    tol = 1e-5 if dt is np.float32 else 1e-12
-    span = float(np.max(np.abs(tab)))
-    for _ in range(300):
-        i, j = int(rng.integers(0, rows - 1)), int(rng.integers(0, cols - 1))
-        fr, fc = rng.uniform(0.0, 1.0, 2)
-        coords = np.array([i, fr, j, fc], dtype=dt)
-        got = so.pam_valve_lookup(coords.ctypes.data)
-        want = float(interp([[i + float(coords[1]), j + float(coords[3])]])[0])
-        assert abs(got - want) <= tol * span, (i, j, fr, fc)
-
-
-def test_ctrl_step_sequences_update_lookup_output(lib):
+def test_ctrl_step_sequences_update_output(lib):
     so, real, dt = lib
     state = np.arange(len(sg.CONTROLLER_STATE), dtype=dt)
     state[sg.index(sg.STATE, "sup_mode")] = 0.0  # tracking
@@ -89,15 +62,13 @@ def test_ctrl_step_sequences_update_lookup_output(lib):
         ref.ctypes.data, out.ctypes.data,
     )  # fmt: skip
     # the stub governor: in-place state, the reference moved by 0.125 m, status REF_LIMITED;
-    # the stub update: in-place state (state_next == state), coords (1, 0.25, 2, 0.5), status 6,
-    # direct 0, u_direct 9; the stub output: valve = u_table + u_direct, status + 1
+    # the stub update: in-place state (state_next == state), e_V 1.25, status 6, direct 0,
+    # u_direct 9; the stub output: valve = e_V + u_direct, status + 1
     assert ctypes.c_int.in_dll(so, "stub_gov_state_aliased").value == 1
     assert ctypes.c_int.in_dll(so, "stub_state_aliased").value == 1
     assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == 0.125  # the governed one
-    coords = np.array([1, 0.25, 2, 0.5], dtype=dt)
-    u_tab = so.pam_valve_lookup(coords.ctypes.data)
     assert status == 7 + sg.status_bit("REF_LIMITED")
-    assert out[0] == pytest.approx(u_tab + 9.0, rel=1e-6)
+    assert out[0] == 1.25 + 9.0  # the update's e_V reaches the output as it is
     assert ctypes.c_int.in_dll(so, "stub_calls").value == 3
     assert ctypes.c_int.in_dll(so, "stub_gov_init_calls").value == 0  # tracking: no restart
     # the stub valve flow (p + 0.5, -0.25), computed once and read by the governor and the law
@@ -222,13 +193,16 @@ def test_prefix_is_substituted_at_word_starts_only():
 def test_a_runtime_definition_other_than_its_spec_is_refused_by_name():
     nm = Naming("pam")
     wrong = RuntimeFn(
-        "valve_lookup", "pam_real", [("in", CArg("const pam_real coords[3]", "coords", []))], ""
+        "equilibrium_pressure",
+        "pam_real",
+        [("in", CArg("const pam_params_t *prm", "prm", [])), ("in", CArg("float z_m", "z_m", []))],
+        "",
     )
     with pytest.raises(
         RuntimeSourceError,
-        match=r"valve_lookup must be defined as .*coords\[3\].*found .*PAM_N_COORDS",
+        match=r"equilibrium_pressure must be defined as .*float z_m.*found .*pam_real z_m",
     ):
-        runtime_source("controller_runtime.c", nm, {"valve_lookup": wrong})
+        runtime_source("controller_runtime.c", nm, {"equilibrium_pressure": wrong})
 
 
 ENV_RUNTIME = Path(str(resources.files("pamgen.codegen.runtime").joinpath("envelope_runtime.c")))

@@ -145,7 +145,7 @@ def test_controller_kernel_has_every_section_of_the_paper():
     heads = re.findall(r"/\* --- (.*?) --- \*/", body)
     for want in ("Checks", "Velocity estimate", "eq. (32)", "eq. (26)-(27), (34)",
                  "Compensation", "eq. (21)", "eq. (19)", "eq. (20)", "eq. (31)",
-                 "Coordinates of the inverse valve table"):  # fmt: skip
+                 "Effective voltage of the commanded flow"):  # fmt: skip
         assert any(want in h for h in heads), want
     for name in ("F_ff_N", "F_md_N", "F_d_N", "p_d_Pa", "nu_Pa_per_s", "mdot_kg_per_s",
                  "zdot_hat_m_per_s", "F_dis_hat_N"):  # fmt: skip

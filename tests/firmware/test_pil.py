@@ -15,6 +15,7 @@ import pytest
 
 from pamgen.codegen.cbuild import STRICT_FLAGS
 from pamgen.firmware_c.tools import fwtools
+from pamgen.model.parameters import runtime_fields
 from pamgen.verify import pil
 from pamgen.verify.run import VerifyOptions, verify
 from pamgen.verify.staleness import read_generated
@@ -196,7 +197,11 @@ def test_target_report_runs_and_its_figures_are_sane(report):
         assert heading in text
     f, st, ins, ld = r["flash"], r["stack"]["pam_ctrl_step"], r["instructions"], r["load"]
     assert 1000 < f["step_total"] < 64 * 1024
-    assert f["step_tables"] >= 17 * 33 * 4  # the valve table is in flash
+    # the step's data in flash: the default instances it is passed, no valve table (the
+    # inverse is computed, model.valve_inverse); the parameters one float each
+    assert set(f["step_table_objects"]) == {"pam_default_params", "pam_default_gains"}
+    assert f["step_table_objects"]["pam_default_params"] == 4 * len(runtime_fields())
+    assert f["step_tables"] == sum(f["step_table_objects"].values())
     assert r["ram"]["controller_static_data_bss"] == 0
     assert 0 < st["total"] < 4096 and not st["unbounded"] and not st["unknown"]
     assert st["path"][0][0] == "pam_ctrl_step"

@@ -95,7 +95,7 @@ def test_recovers_true_parameters():
 
 def test_non_identified_values_carried_from_base():
     p, b = identified().params, base()
-    assert p.controller == b.controller and p.gas == b.gas and p.table == b.table
+    assert p.controller == b.controller and p.gas == b.gas
     assert p.load.mass_kg == b.load.mass_kg
     assert p.valve.safe_voltage_V == p.valve.zero_shift_V  # base had it at its zero
     assert identified().area.n_below_p0 == 0

@@ -47,10 +47,8 @@ def test_row_calls_equal_the_per_call_wrappers(cc, rc):
     from pamgen.identify.reidentify_checks import (
         _c_output_rows,
         _c_plant_rows,
-        _c_rows,
         _c_update_rows,
     )
-    from pamgen.model.reference import random_table_coords
 
     rng, y, r = _points(rc, 11)
     prm, gains = np.asarray(flatten(rc.params), float), rc.gains
@@ -62,17 +60,16 @@ def test_row_calls_equal_the_per_call_wrappers(cc, rc):
         want = cc.update(prm, gains, st[i], y[i], r[i])
         for k, w in enumerate(want):
             np.testing.assert_array_equal(rows[k][i], np.atleast_1d(w))
-    co = random_table_coords(rc.kernels.table, rng, N)
-    np.testing.assert_array_equal(_c_rows(cc, "valve_lookup", co)[:, 0], [cc.lookup(x) for x in co])
-    u, s, d, ud = (
+    # the output's effective voltage (e_V), over and beyond the voltage range
+    e, s, d, ud = (
         rng.uniform(-8, 8, N),
         rng.choice([0.0, 2.0, 64.0], N),
         rng.choice([0.0, 1.0], N),
         rng.uniform(-8, 8, N),
     )
     np.testing.assert_array_equal(
-        _c_output_rows(cc, prm, gains, u, s, d, ud),
-        [cc.output(prm, *x) for x in zip(u, s, d, ud, strict=True)],
+        _c_output_rows(cc, prm, gains, e, s, d, ud),
+        [cc.output(prm, *x) for x in zip(e, s, d, ud, strict=True)],
     )
     x = np.column_stack(
         [rng.uniform(1.02e5, 8e5, N), rng.uniform(0.02, 0.3, N), rng.uniform(-0.5, 0.5, N)]

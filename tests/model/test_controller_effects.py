@@ -24,12 +24,11 @@ from pamgen.model.hysteresis import direction_next, hysteresis_factor, inverse_f
 from pamgen.model.muscle import piston_area
 from pamgen.model.param_io import load_params
 from pamgen.model.parameters import RigParams, flatten
-from pamgen.model.symbols import numeric_view
-from pamgen.model.valve_flow import ISO_6358, iso6358_mass_flow
+from pamgen.model.symbols import numeric_view, specialise
+from pamgen.model.valve_flow import ISO_6358, iso6358_mass_flow, valve_flow_limits
 from pamgen.model.valve_inverse import (
-    build_valve_table,
+    effective_voltage_for_flow,
     exact_voltage,
-    flow_of_coordinate,
     forward_flow_function,
 )
 from pamgen.sim.rig.effects import validate_effects
@@ -173,39 +172,39 @@ def test_iso_flow_is_the_independent_plants_iso_flow():
     )
 
 
-def test_iso_table_inverts_the_iso_forward_flow():
-    """Every node of the ISO table with a flow within the valve's capacity: the independent
-    plant's ISO flow at the node's voltage (its effective voltage beyond the dead zone) is the
-    node's flow, and brentq on that flow finds the same voltage."""
+def test_iso_inverse_inverts_the_independent_plants_iso_flow():
+    """The controller's inverse valve map with the ISO law (its flow limits, the ISO flow at
+    the voltage limits, and E = E_lim mdot / mdot_lim: model.valve_inverse), on a grid of
+    pressures and flows within the valve's capacity: the independent plant's ISO flow at the
+    set-point voltage (E beyond the dead zone) is the demanded flow, and brentq on the plant's
+    flow finds the same voltage."""
     params = iso_params()
-    tab = build_valve_table(params)
+    prm = specialise(numeric_view(params), params)
+    p_s, m_s = ca.SX.sym("p"), ca.SX.sym("m")
+    m_in, m_out = valve_flow_limits(p_s, prm, getattr(prm, "flow_shape_eta", None))
+    inverse = ca.Function("e", [p_s, m_s], [effective_voltage_for_flow(m_s, m_in, m_out, prm)])
     plant = independent_plant({"valve": {"flow": "iso6358", "critical_ratio": B_ISO}})
     v, g = params.valve, params.gas
     lo = v.zero_shift_V - v.deadzone_halfwidth_V
     hi = v.zero_shift_V + v.deadzone_halfwidth_V
-    rows, cols = tab.shape
-    s = np.linspace(-1.0, 1.0, cols)
-    mdot = flow_of_coordinate(s, tab.mdot_max_kg_per_s)
     checked = 0
-    for i in range(rows):
-        p = tab.p_min_Pa + i * tab.p_step_Pa
-        if p / g.supply_pressure_Pa > 0.99:  # the plant's laminar patch near r = 1
-            continue
-        for j in range(cols):
-            m = mdot[j]
-            u = float(exact_voltage(params, np.array(tab.voltage_V[i, j])))
+    for p in np.linspace(1.02 * g.ambient_pressure_Pa, 0.99 * g.supply_pressure_Pa, 17):
+        # (the plant's laminar patch near r = 1 is left out: above 0.99 of the supply)
+        cap_in, cap_out = plant.valve_flow(p, v.voltage_max_V), plant.valve_flow(p, v.voltage_min_V)
+        for m in np.linspace(0.98 * cap_out, 0.98 * cap_in, 33):
+            if m == 0.0:
+                continue
+            u = float(exact_voltage(params, np.array(float(inverse(p, m)))))
             edge = hi if m > 0 else lo
             end = v.voltage_max_V if m > 0 else v.voltage_min_V
-            if m == 0.0 or abs(m) >= abs(plant.valve_flow(p, end)):
-                continue  # zero flow, or beyond the capacity (saturated)
             root = brentq(lambda x, p=p, m=m: plant.valve_flow(p, x) - m, *sorted((edge, end)))
             assert u == pytest.approx(root, abs=1e-9)
             assert plant.valve_flow(p, u) == pytest.approx(m, rel=1e-9)
             checked += 1
-    assert checked >= 0.5 * rows * cols
-    # the law matters: the Saint-Venant table differs where the flow is subsonic
-    sv = build_valve_table(ref()).voltage_V
-    assert np.max(np.abs(sv - tab.voltage_V)) > 0.1
+    assert checked >= 17 * 32
+    # the law matters: the Saint-Venant valve differs where the ISO flow is subsonic
+    f_sv = float(forward_flow_function(ref())(np.array(6.0e5), np.array(2.0)))
+    assert abs(f_sv - plant.valve_flow(6.0e5, 2.0)) > 0.01 * abs(f_sv)
 
 
 # --- closed loop against the independent plant with the effects ----------------------------------

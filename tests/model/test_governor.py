@@ -15,7 +15,7 @@ import pytest
 from pamgen.model import signals as sg
 from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.move_check import FITS, check_move
-from pamgen.model.reference import ReferenceController, table_lookup
+from pamgen.model.reference import ReferenceController
 from pamgen.model.symbols import numeric_view, specialise, with_constants
 from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
 from pamgen.model.valve_flow import FLOW_SHAPE_TOL, valve_mass_flow
@@ -159,12 +159,10 @@ def test_with_a_passing_reference_the_step_is_the_law_fed_directly(rc):
     k = rc.kernels
     for i in range(len(refs)):
         res = rc.step(st, meas[i], refs[i])
-        coords, st_law, diag, status, direct, u_direct = k.update(
+        e_v, st_law, diag, status, direct, u_direct = k.update(
             rc.prm, rc.gains, st[:N_LAW], meas[i], refs[i]
         )
-        u, stat = k.output(
-            rc.prm, table_lookup(k.table, np.asarray(coords).ravel()), status, direct, u_direct
-        )
+        u, stat = k.output(rc.prm, e_v, status, direct, u_direct)
         assert res.voltage_V == float(u) and res.status == int(round(float(stat)))
         # pam_ctrl_step then stores the command for the next sample's pressure prediction
         law_next = np.asarray(st_law, float).ravel().copy()

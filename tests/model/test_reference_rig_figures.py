@@ -167,7 +167,7 @@ def test_profile_capacity_and_air(cases):
         assert f["area_root_m"] == pytest.approx(_area_root(params), rel=REL)
 
 
-def test_valve_and_table_figures(cases):
+def test_valve_figures(cases):
     for params, f in cases:
         g, v, vf = params.gas, params.valve, f["valve"]
         p0, ps = g.ambient_pressure_Pa, g.supply_pressure_Pa
@@ -192,12 +192,8 @@ def test_valve_and_table_figures(cases):
         assert vf["nominal_flow_kg_per_s"] == pytest.approx(nominal, rel=REL)
         litres = nominal / (101325.0 / (g.R_J_per_kgK * 273.15)) * 6e4
         assert vf["nominal_flow_normal_l_per_min"] == pytest.approx(litres, rel=REL)
-        tb, n = f["table"], params.table.pressure_points
-        full = max(_inflow(params, p0), _exhaust(params, ps))
-        assert tb["full_scale_kg_per_s"] == pytest.approx(full, rel=REL)
-        first = 0.05 * (ps - p0)
-        assert tb["first_row_gauge_Pa"] == pytest.approx(first, rel=REL)
-        assert tb["row_step_Pa"] == pytest.approx((ps - p0 - first) / (n - 1), rel=REL)
+        # the controller's inverse has no table (its divisors are the capacity rows' flows)
+        assert "table" not in f
 
 
 def test_the_command_writes_the_json(tmp_path, monkeypatch, capsys):

@@ -1,11 +1,10 @@
-"""Inverse valve map (eq. 6, section 4.1): the effective-voltage table and the dead-zone crossing.
+"""Inverse valve map (eq. 6, section 4.1): the bisection of the exact model and the crossing.
 
-The forward map used as evidence is the parametric valve model (eq. 5-6); the table's flow grid
-is reconstructed from its documented column coordinate s = mdot / mdot_max (``flow_coordinate``,
-checked here to be inverted by ``flow_of_coordinate``).  The crossing is checked against its
-definition point by point and, composed with the valve, against the exact inverse: the loop
-gain it adds is at most ``CROSSING_CATCH_UP_GAIN`` (the old straight bridge gave up to 8x,
-docs/analysis.md).
+The forward map used as evidence is the parametric valve model (eq. 5-6).  The crossing is
+checked against its definition point by point and, composed with the valve, against the exact
+inverse: the loop gain it adds is at most ``CROSSING_CATCH_UP_GAIN`` (the old straight bridge
+gave up to 8x, docs/analysis.md).  The controller's own inverse against the bisection and the
+exact model: tests/verify/test_valve_inverse_accuracy.py.
 """
 
 from __future__ import annotations
@@ -17,90 +16,17 @@ import pytest
 
 from pamgen.model.valve_inverse import (
     CROSSING_CATCH_UP_GAIN,
-    LOW_PRESSURE_MARGIN,
-    build_valve_table,
     crossing_inverse,
     crossing_of,
     effective_voltage_range,
     exact_voltage,
-    flow_coordinate,
-    flow_of_coordinate,
     forward_flow_function,
     invert_flow,
 )
 
 
-@pytest.fixture(scope="module")
-def table_setup(ref_params):
-    tab = build_valve_table(ref_params)
-    phi = forward_flow_function(ref_params)
-    rows, cols = tab.shape
-    p = tab.p_min_Pa + tab.p_step_Pa * np.arange(rows)
-    s = -1.0 + tab.s_step * np.arange(cols)
-    mdot = flow_of_coordinate(s, tab.mdot_max_kg_per_s)
-    back = np.array([float(flow_coordinate(x, tab.mdot_max_kg_per_s)) for x in mdot])
-    np.testing.assert_allclose(back, s, rtol=0, atol=1e-12)
-    return tab, phi, p, mdot
-
-
 def cross(params, e):
     return crossing_of(e, params)
-
-
-def test_table_grid(ref_params, table_setup):
-    tab, _, p, mdot = table_setup
-    g, tb = ref_params.gas, ref_params.table
-    assert tab.shape == (tb.pressure_points, tb.flow_points)
-    # the first row sits LOW_PRESSURE_MARGIN of the range above ambient (no outflow at p0)
-    p_first = g.ambient_pressure_Pa + LOW_PRESSURE_MARGIN * (
-        g.supply_pressure_Pa - g.ambient_pressure_Pa
-    )
-    assert p[0] == pytest.approx(p_first) and p[-1] == pytest.approx(g.supply_pressure_Pa)
-    assert mdot[tb.flow_points // 2] == 0.0  # zero flow is a grid column (odd column count)
-    assert np.all(tab.voltage_V[:, tb.flow_points // 2] == 0.0)
-    assert np.all(np.isfinite(tab.voltage_V))
-    assert tab.flow_coordinate_slope == pytest.approx(1.0 / (tab.mdot_max_kg_per_s * tab.s_step))
-
-
-def test_table_reproduces_forward_flow_at_every_feasible_node(ref_params, table_setup):
-    tab, phi, p, mdot = table_setup
-    v = ref_params.valve
-    e_min, e_max = effective_voltage_range(ref_params)
-    n_checked = 0
-    for i, pk in enumerate(p):
-        cap_in = float(phi(np.array(pk), np.array(v.voltage_max_V)))
-        cap_out = float(phi(np.array(pk), np.array(v.voltage_min_V)))
-        for j, mj in enumerate(mdot):
-            e = tab.voltage_V[i, j]
-            if mj != 0.0 and not cap_out < mj < cap_in:
-                # saturated exactly where the demand exceeds what the valve can deliver
-                assert e == pytest.approx(e_max if mj > 0 else e_min, abs=1e-12)
-                continue
-            achieved = float(phi(np.array(pk), exact_voltage(ref_params, np.array(e))))
-            # bisection to 2^-60 of the voltage range: flow matches to rounding
-            assert abs(achieved - mj) <= 1e-10 * tab.mdot_max_kg_per_s, (i, j, achieved, mj)
-            n_checked += 1
-    assert n_checked > 0.5 * tab.voltage_V.size
-
-
-def test_table_is_linear_in_flow_on_either_side(table_setup):
-    """a = c U_eff: per row, E / mdot is one constant per direction until the row saturates, so
-    interpolation along a row is exact (the composition table∘valve has slope 1)."""
-    tab, phi, p, mdot = table_setup
-    mid = mdot.size // 2
-    e = tab.voltage_V
-    for i in range(len(p)):
-        for side in (slice(mid + 1, None), slice(None, mid)):
-            ratio = e[i, side] / mdot[side]
-            lim = np.max(np.abs(e[i, side]))
-            free = np.abs(e[i, side]) < lim * (1 - 1e-9)  # before the row's saturation
-            if free.sum() >= 2:
-                np.testing.assert_allclose(ratio[free], ratio[free][0], rtol=1e-9)
-
-
-def test_table_monotone_along_rows(table_setup):
-    tab, *_ = table_setup
-    assert np.all(np.diff(tab.voltage_V, axis=1) >= 0.0)
 
 
 @pytest.mark.parametrize("halfwidth", [None, 0.004, 0.0])

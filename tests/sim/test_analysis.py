@@ -6,9 +6,9 @@
   truth plant, computation delay) with a small sine injected at the valve command, at the
   gain and phase crossovers of the analysis: so do the margins derived from it;
 * the margins equal python-control's own ``stability_margins`` of the same StateSpace;
-* with the design's assumptions made true (exact valve inverse, a fast velocity estimator, no
-  spool lag or delay, Coulomb friction off its kink), the closed-loop poles converge to the
-  designed ones (eq. 27, 33: model/outer_loop.py, model/gains.py) as Ts -> 0;
+* with the design's assumptions made true (the controller's exact valve inverse, a fast
+  velocity estimator, no spool lag or delay, Coulomb friction off its kink), the closed-loop
+  poles converge to the designed ones (eq. 27, 33: model/outer_loop.py, model/gains.py) as Ts -> 0;
 * the plant model with a valve hook is the truth's right-hand side;
 * ``analyze`` writes margins.json and the PNGs.
 """
@@ -39,14 +39,15 @@ from pamgen.model.parameters import flatten
 from pamgen.model.reference import ReferenceController
 from pamgen.model.symbols import numeric_view
 from pamgen.model.truth.symbolic import build_truth_rhs, build_truth_step
-from pamgen.model.valve_flow import valve_mass_flow
+from pamgen.model.valve_flow import FLOW_SHAPE_TOL, valve_mass_flow
+from pamgen.model.valve_inverse import CROSSING_CATCH_UP_GAIN, crossing_inverse
 from pamgen.sim.analysis.margins import state_space
 from pamgen.sim.analysis.report import analyze
 from pamgen.sim.analysis.sweep import run_loop, sweep_loop_gain
 from tests.support.sil_support import GENERATED, PARAMS_FILE, reference_params
 from tools.docs_sources import read_table
 
-#: moving operating points, one per direction, mid-stroke (beyond the table's first cell)
+#: moving operating points, one per direction, mid-stroke
 POINTS = ((0.134, 0.04), (0.2, -0.05))
 
 
@@ -76,8 +77,9 @@ def test_closed_loop_jacobian_equals_finite_differences(lin):
         return np.concatenate([np.asarray(xn).ravel(), r.state[: len(sg.STATE)]])
 
     s0 = np.concatenate([x, st])
-    # absolute steps small enough to stay inside one cell of the inverse table (the loop is
-    # piecewise smooth), large enough for double round-off; the age counters do not enter
+    # absolute steps small enough to stay on one piece of the inverse and the crossing (the
+    # loop is piecewise smooth), large enough for double round-off; the age counters do not
+    # enter
     steps = np.array([0.1, 1e-8, 1e-7, 1e-6, 1e-4, 1e-4, 1e-9, 1e-7, 1e-6, 1e-9, 0.1, 0, 0, 1e-6])
     # the supervision's states: those with a continuous value at the operating point are
     # perturbed (the counters, flags and mode are discrete; the CUSUM and the rate envelope sit
@@ -132,7 +134,8 @@ def test_loop_gain_equals_a_sweep_of_the_nonlinear_c_loop(lin, point):
         reference_params(), z, v, ws, amplitude_V=1e-3, periods=3, generated_dir=GENERATED
     )
     linear = frequency_response(loop.open_loop(), loop.sample_period_s, ws)
-    # the sweep drifts through the table along the motion (a few mm): 1 % and 0.5 deg
+    # the sweep drifts along the motion (a few mm), with the loop's coefficients: 1 % and
+    # 0.5 deg
     np.testing.assert_allclose(np.abs(measured), np.abs(linear), rtol=1e-2)
     dphase = np.degrees(np.angle(measured / linear))
     assert np.all(np.abs(dphase) < 0.5), dphase
@@ -162,6 +165,12 @@ def test_margins_equal_python_control(lin):
     )
 
 
+#: largest |slope - 1| of valve∘crossing∘inverse beyond the crossing band: the inverse uses the
+#: valve's flow limits by the fitted flow function, within FLOW_SHAPE_TOL of the choked flow,
+#: and at the analysed pressures the limit flows are over half the choked one
+_FIT_SLOPE_TOL = 2.0 * FLOW_SHAPE_TOL
+
+
 def _ideal_pole_error(T):
     """Largest relative distance of the tracking and observer poles from the design."""
     base = reference_params()
@@ -174,12 +183,11 @@ def _ideal_pole_error(T):
         controller__observer_poles_per_s=(-70.0, -140.0),
     )
     sub = 200
-    lz = Linearizer(
-        p, LoopSettings(spool_tau_s=T / sub, delay_samples=0, substeps=sub, inverse="exact")
-    )
+    lz = Linearizer(p, LoopSettings(spool_tau_s=T / sub, delay_samples=0, substeps=sub))
     # 10 mm/s: beyond the valve's bridge, Coulomb friction at 10 epsilon (off its kink)
     loop = lz.linearize(0.134, 10 * base.load.friction_tanh_velocity_m_per_s)
-    assert loop.table_valve_gain == 1.0
+    # the controller's inverse is exact there, to its fitted flow function's error
+    assert loop.inverse_valve_gain == pytest.approx(1.0, abs=_FIT_SLOPE_TOL)
     poles = np.linalg.eigvals(loop.closed_loop_matrix())
     m = match_poles(poles, designed_poles(p), T)
     slow = [d for d in m if d["group"] in ("tracking", "observer")]
@@ -264,16 +272,22 @@ def test_analyze_writes_margins_and_plots(tmp_path):
 @pytest.mark.parametrize("z", [0.05, 0.25])
 def test_slow_motion_is_stable_and_the_nonlinear_c_loop_is_still(lin, z):
     """Slow motion in either direction, where the flow lies just beyond the dead zone: the
-    linearised loop is stable with table∘crossing∘valve = 1 (the old straight bridge put up to
-    8x the loop gain there: unstable at +0.5..+10 mm/s, a 20-97 mV limit cycle in the C loop),
-    and the nonlinear C loop, without any injection, keeps its command still: what remains is
-    the encoder's quantisation through the feedback (below 2.2 mV peak to peak)."""
+    linearised loop is stable with valve∘crossing∘inverse = 1 beyond the crossing band and
+    g = 1.25 on its catch-up (the old straight bridge put up to 8x the loop gain there: unstable
+    at +0.5..+10 mm/s, a 20-97 mV limit cycle in the C loop), and the nonlinear C loop,
+    without any injection, keeps its command still: what remains is the encoder's quantisation
+    through the feedback (below 2.2 mV peak to peak)."""
     p = reference_params()
     n, skip = 1200, 400  # 1.2 s; the first 0.4 s (initial transient) are not used
     for v in (-0.005, -0.001, 0.0005, 0.002, 0.005):
         loop = lin.linearize(z, v)
         m = loop_margins(loop)
-        assert m.closed_loop_stable and loop.table_valve_gain == pytest.approx(1.0, abs=0.02)
+        # the crossing's piece at the command: beyond the band (|E| >= b) the inverse is
+        # exact, on the catch-up its slope is g
+        e = float(crossing_inverse(np.array(loop.valve_V), p))
+        want = 1.0 if abs(e) >= p.valve.blend_width_V else CROSSING_CATCH_UP_GAIN
+        assert m.closed_loop_stable
+        assert loop.inverse_valve_gain == pytest.approx(want, rel=_FIT_SLOPE_TOL), (v, e)
         assert m.gain_margin_dB > BOUNDS["gain_margin_dB"]
         run = run_loop(p, z, v, np.zeros(n), 0.8, generated_dir=GENERATED)
         t, u = run.t_s[skip:], run.returned_V[skip:]

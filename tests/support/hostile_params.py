@@ -189,12 +189,12 @@ def file_cases() -> list[HostileCase]:
         HostileCase("int-5001-digits", g, _replace("mass_kg = 90.0", "mass_kg = " + "9" * 5001)),
         HostileCase("int-4000-digits", g, _replace("mass_kg = 90.0", "mass_kg = " + "9" * 4000)),
         HostileCase(
-            "int-400-digits-table",
+            "int-400-digits-integer-key",
             g,
-            _replace("pressure_points = 17", "pressure_points = " + "9" * 400),
+            _replace("flow_law = 0 ", "flow_law = " + "9" * 400 + " "),
         ),
         HostileCase(
-            "int-2e63-table", g, _replace("flow_points = 33", "flow_points = " + str(2**63))
+            "int-2e63-integer-key", g, _replace("flow_law = 0 ", "flow_law = " + str(2**63) + " ")
         ),
         HostileCase("float-overflow-literal", g, _replace("mass_kg = 90.0", "mass_kg = 1e400")),
         HostileCase(

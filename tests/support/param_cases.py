@@ -125,9 +125,9 @@ CASES: tuple[Case, ...] = (
     ),
     Case(
         "type-float-for-integer",
-        "table.pressure_points",
+        "valve.flow_law",
         "must be an integer, got a float",
-        mutate=setv("table.pressure_points", 17.5),
+        mutate=setv("valve.flow_law", 0.5),
     ),
     Case(
         "type-array-for-scalar",
@@ -448,18 +448,6 @@ CASES: tuple[Case, ...] = (
         "controller.friction_comp_velocity_m_per_s",
         "must be > 0",
         mutate=setv("controller.friction_comp_velocity_m_per_s", 0.0),
-    ),
-    Case(
-        "table-flow-points-even",
-        "table.flow_points",
-        "must be odd",
-        mutate=setv("table.flow_points", 32),
-    ),
-    Case(
-        "table-too-small",
-        "table.pressure_points",
-        "must lie in [4, 257]",
-        mutate=setv("table.pressure_points", 2),
     ),
     # ---- feasibility over the operating range and the float build (issue 27)
     Case(
@@ -822,7 +810,17 @@ class WarnCase:
     mutate: Mutation
 
 
+def _old_table_section(d: dict[str, Any]) -> None:
+    d["table"] = {"pressure_points": 17, "flow_points": 33}
+
+
 WARN_CASES: tuple[WarnCase, ...] = (
+    WarnCase(
+        "obsolete-table-section",
+        "table",
+        "obsolete since API 8.0 and ignored",
+        _old_table_section,
+    ),
     WarnCase(
         "observer-slower-than-tracking",
         "controller.observer_poles_per_s",
@@ -951,7 +949,7 @@ MULTI: tuple[tuple[str, str], ...] = (
     ("gas.T_K", "must be a number, got a string"),
     ("load.mass_kg", "must be > 0"),
     ("controller.tracking_poles_per_s", "every pole must have a negative real part"),
-    ("table.flow_points", "must be odd"),
+    ("controller.friction_comp_velocity_m_per_s", "must be > 0"),
     ("valve.safe_voltage_V", "must lie within"),
 )
 MULTI_MUTATION = seq(
@@ -959,7 +957,7 @@ MULTI_MUTATION = seq(
     setv("gas.T_K", "293 K"),
     setv("load.mass_kg", -1.0),
     setv("controller.tracking_poles_per_s[0]", 20.0),
-    setv("table.flow_points", 16),
+    setv("controller.friction_comp_velocity_m_per_s", 0.0),
     setv("valve.safe_voltage_V", -9.0),
 )
 

@@ -11,7 +11,6 @@ import pytest
 
 from pamgen.model import signals as sg
 from pamgen.model.plant import PLANT_STATES
-from pamgen.model.reference import random_table_coords, table_lookup
 from pamgen.verify.float_flips import float_rounding_flips
 from pamgen.verify.kernels import update_inputs, update_tolerance
 from tests.support.sil_support import (
@@ -40,9 +39,9 @@ def _update_inputs(rng, n):
 
 def _py_update(prm, gains, st, y, r):
     f = reference_controller().kernels.update.map(len(st))
-    co, s, d, stat, direct, u_direct = f(prm, gains, st.T, y.T, r.T)
+    e, s, d, stat, direct, u_direct = f(prm, gains, st.T, y.T, r.T)
     return (
-        np.asarray(co).T,
+        np.asarray(e).T,
         np.asarray(s).T,
         np.asarray(d).T,
         np.asarray(stat).ravel(),
@@ -56,22 +55,18 @@ def _c_update(cc, prm, gains, st, y, r):
     return tuple(np.array([row[k] for row in rows]) for k in range(6))
 
 
-def _coord_xy(co):
-    return np.column_stack([co[:, 0] + co[:, 1], co[:, 2] + co[:, 3]])
-
-
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_ctrl_update_kernel(precision):
     rng = np.random.default_rng(20261213)
     st, y, r = _update_inputs(rng, N)
     prm, gains = prm_vector(), reference_controller().gains
     cc = c_controller(precision)
-    co_c, s_c, d_c, stat_c, dir_c, ud_c = _c_update(cc, prm, gains, st, y, r)
-    co_p, s_p, d_p, stat_p, dir_p, ud_p = _py_update(prm, gains, st, y, r)
-    names = ["p_coord", "s_coord"] + [s.name for s in sg.STATE] + [d.name for d in sg.DIAG]
+    e_c, s_c, d_c, stat_c, dir_c, ud_c = _c_update(cc, prm, gains, st, y, r)
+    e_p, s_p, d_p, stat_p, dir_p, ud_p = _py_update(prm, gains, st, y, r)
+    names = ["e_V"] + [s.name for s in sg.STATE] + [d.name for d in sg.DIAG]
     names += ["u_direct"]
-    c_all = np.column_stack([_coord_xy(co_c), s_c, d_c, ud_c])
-    p_all = np.column_stack([_coord_xy(co_p), s_p, d_p, ud_p])
+    c_all = np.column_stack([e_c, s_c, d_c, ud_c])
+    p_all = np.column_stack([e_p, s_p, d_p, ud_p])
     assert np.unique(stat_p).size >= 4, "the sample should exercise limits and plausibility"
     for bit in (
         "PRESSURE_LIMITED", "Z_IMPLAUSIBLE", "P_IMPLAUSIBLE", "RANGE_RETURN",
@@ -82,28 +77,25 @@ def test_ctrl_update_kernel(precision):
         assert_double_close(c_all, p_all, names)
         assert np.array_equal(stat_c, stat_p)
         assert np.array_equal(dir_c, dir_p)
-        assert np.array_equal(co_c[:, [0, 2]], co_p[:, [0, 2]])
     else:
-        co_q, s_q, d_q, stat_q, _, ud_q = _py_update(
+        e_q, s_q, d_q, stat_q, _, ud_q = _py_update(
             _f32(prm), _f32(gains), _f32(st), _f32(y), _f32(r)
         )
-        q_all = np.column_stack([_coord_xy(co_q), s_q, d_q, ud_q])
+        q_all = np.column_stack([e_q, s_q, d_q, ud_q])
         # an implausible position is replaced by its prediction zd + e_hat, which the float
         # build rounds to float (one ulp of zd): that rounding enters like an input's
         st_u = _f32(st)
         i_e = sg.index(sg.STATE, "z_err_hat_m")
         st_u[:, i_e] += np.spacing(np.abs(r[:, 0]).astype(np.float32)).astype(float)
-        co_u, s_u, d_u, _, _, ud_u = _py_update(_f32(prm), _f32(gains), st_u, _f32(y), _f32(r))
-        u_all = np.column_stack([_coord_xy(co_u), s_u, d_u, ud_u])
+        e_u, s_u, d_u, _, _, ud_u = _py_update(_f32(prm), _f32(gains), st_u, _f32(y), _f32(r))
+        u_all = np.column_stack([e_u, s_u, d_u, ud_u])
         same = stat_q == stat_p  # points within rounding of a limit may flip a clamp
         assert same.mean() > 0.999
         # a decision within float rounding of its threshold, reproduced by the graph in float
         compared = (stat_c[:, None], stat_p[:, None], np.zeros((N, 0)))
         fn = reference_controller().kernels.update
         same &= ~float_rounding_flips(fn, (prm, gains), (st, y, r), compared, same, (3,))
-        tol = update_tolerance(
-            p_all, q_all, u_all, reference_controller().kernels.table, reference_params()
-        )
+        tol = update_tolerance(p_all, q_all, u_all, reference_params())
         assert_float_close(c_all[same], p_all[same], tol[same], names)
         assert np.array_equal(stat_c[same], stat_p[same])
 
@@ -138,18 +130,9 @@ def test_a_status_flip_passes_only_when_float_arithmetic_gives_it():
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_valve_lookup_and_output_kernel(precision):
+def test_output_kernel(precision):
     rng = np.random.default_rng(7)
-    tab = reference_controller().kernels.table
-    co = random_table_coords(tab, rng, N)
     cc = c_controller(precision)
-    u_c = np.array([cc.lookup(x) for x in co])
-    u_p = np.array([table_lookup(tab, x) for x in co])
-    if precision == "double":
-        assert_double_close(u_c[:, None], u_p[:, None], ["valve_lookup"])
-    else:
-        # float rounding of the table entries (|U| <= 5 V) and of 3 interpolation steps
-        assert np.max(np.abs(u_c - u_p)) <= 8 * 5.0 * 6e-8 * 4
     prm = prm_vector()
     u_in = rng.uniform(-8, 8, N)
     st_in = rng.choice([0.0, 2.0, 4.0, 8.0, 16.0, 18.0, 64.0, 256.0], N)

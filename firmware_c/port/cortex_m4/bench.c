@@ -137,14 +137,12 @@ __attribute__((noinline)) static uint32_t time_traj(traj_fn fn, const pam_fw_t *
 /* micro-benchmarks of the library calls the step makes (argument from a volatile) */
 static volatile float mb_in = 0.37f;
 static volatile float mb_out;
-static pam_real mb_coords[PAM_N_COORDS] = {PAM_R(7.0), PAM_R(0.25), PAM_R(20.0), PAM_R(0.5)};
 static void mb_none(void) { mb_out = mb_in; }
 static void mb_tanhf(void) { mb_out = tanhf(mb_in); }
 static void mb_fminf(void) { mb_out = fminf(mb_in, 0.5f); }
 static void mb_fmaxf(void) { mb_out = fmaxf(mb_in, 0.5f); }
 static void mb_floorf(void) { mb_out = floorf(mb_in * 40.0f); }
 static void mb_sqrtf(void) { mb_out = sqrtf(mb_in); }
-static void mb_lookup(void) { mb_out = pam_valve_lookup(mb_coords); }
 
 static micro_fn volatile micro_ptr;
 
@@ -168,8 +166,7 @@ int main(int argc, char **argv)
         const char *name;
         micro_fn fn;
     } micro[] = {{"none", mb_none},     {"tanhf", mb_tanhf}, {"fminf", mb_fminf},
-                 {"fmaxf", mb_fmaxf},   {"floorf", mb_floorf}, {"sqrtf", mb_sqrtf},
-                 {"pam_valve_lookup", mb_lookup}};
+                 {"fmaxf", mb_fmaxf},   {"floorf", mb_floorf}, {"sqrtf", mb_sqrtf}};
     static pam_fw_t fw;
     uint32_t k, i, n_ticks = PAM_FIG5_TICKS;
 
