@@ -49,7 +49,7 @@ typedef struct {
  * @param[in] speed scalar: time-scale factor [1]
  * @param[out] margin scalar: distance outside the envelope, <= 0 inside [1]
  *
- * Generated from model.move_check.build_move_margin (230 operations).
+ * Generated from model.move_check.build_move_margin (232 operations).
  */
 void pam_kernel_move_margin(const pam_params_t *prm, const pam_ref_t *ref, pam_real speed,
                             pam_real *margin);

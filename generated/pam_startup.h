@@ -221,7 +221,7 @@ void pam_startup_start_ok(const pam_params_t *prm, const pam_meas_t *meas, pam_r
  * @param[out] ctrl_state pam_state_t: the controller's state for the hand-over (prior: the load at
  *     rest under closed loop)
  *
- * Generated from model.startup_step.startup_sample (808 operations).
+ * Generated from model.startup_step.startup_sample (812 operations).
  */
 void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains,
                                const pam_startup_config_t *cfg, const pam_startup_state_t *state,

@@ -21,7 +21,8 @@ Stated accuracy (``tests/model/test_fastmath.py`` checks both on 2 million point
 Q has no zero on [0, 81] (it increases from 1).  A NaN argument gives ``r(-9)``, not NaN, as
 the compare-and-select clamp returns its bound (the controller masks every output of a
 non-finite reference with its fault flag).  Cost on the M4F: two compare-selects, 9 FMA-class
-operations and one VDIV.
+operations and one VDIV, and none of them at zero: ``r(0) = 0`` is taken without them (a
+reference at rest, the usual sample of a positioning move, needs no compensation slope).
 """
 
 from __future__ import annotations
@@ -75,4 +76,8 @@ def tanh_rational(x: Any) -> Any:
     """
     xc = ca.fmin(ca.fmax(x, -TANH_CLAMP), TANH_CLAMP)
     s = xc * xc
-    return xc * _horner(TANH_P, s) / _horner(TANH_Q, s)
+    r = xc * _horner(TANH_P, s) / _horner(TANH_Q, s)
+    # the same values, the rational only off zero: at zero (of either sign) it is 0, and a
+    # reference at rest needs none of its work (the printer guards it by the condition,
+    # pamgen.codegen.printer_regions)
+    return ca.if_else(x != 0.0, r, 0.0)

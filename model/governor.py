@@ -189,7 +189,9 @@ def governor_step(
     dict
         ``ref`` (the governed reference, REF layout), ``state`` (GOVERNOR_STATE of the next
         sample), ``limited`` (1 while the tracker acts on a finite sample, else 0), ``lost``
-        (1 when the state was non-finite or implausible and was re-initialised).
+        (1 when the state was non-finite or implausible and was re-initialised); ``still``
+        (the sample and the governed sample at rest at the same position, which passes
+        without the envelope's tests) and ``held_full`` (those tests) for the tests.
     """
     c = prm.controller
     T = c.sample_period_s
@@ -217,7 +219,7 @@ def governor_step(
     # a valid sample is finite (reference_valid): the four finiteness tests are needed only
     # when it is not (a guarded block in the C)
     finite_r = ca.if_else(valid, 1.0, all_of([finite(zr), finite(vr), finite(ar), finite(jr)]))
-    fits, at_r = _fits(prm, plaus, r, (-cap_out, cap_in))
+    fits_full, at_r = _fits(prm, plaus, r, (-cap_out, cap_in))
     # heading to an end of the range no faster than the rig could still stop it there (the
     # envelope's braking, or the sample's own deceleration); else the tracker takes over
     # while it can, braking within WALL_SHARE of its authority (model.governor_tracker)
@@ -227,10 +229,10 @@ def governor_step(
     dz = zr - z_g - 0.5 * T * (v_g + vr)
     dv = vr - v_g - 0.5 * T * (a_g + ar)
     da = ar - a_g - T * jr
-    held = all_of(
+    held_full = all_of(
         [
             ok_state,
-            fits,
+            fits_full,
             stops,
             ca.fabs(dz) <= T * ca.fmax(at_r.v_hi, -at_r.v_lo),
             ca.fabs(dv) <= T * 0.5 * (at_r.a_hi - at_r.a_lo),
@@ -238,6 +240,15 @@ def governor_step(
         ]
     )
     at_rest = all_of([valid, vr == 0.0, ar == 0.0, jr == 0.0])
+    # a sample at rest where the governed sample rests (the usual sample before and after a
+    # move) passes every test without the envelope: at zero velocity, acceleration and jerk
+    # its pressure and flow tests hold by construction (the acceleration limits bracket 0, the
+    # flow it needs is 0, inside the valve's [out, in]), the rig can stop it (it is stopped),
+    # and it continues the governed sample (dz = dv = da = 0 against limits >= 0).  The
+    # envelope's work is then not needed (the printer guards it by the condition)
+    still = all_of([at_rest, ok_state, zr == z_g, v_g == 0.0, a_g == 0.0])
+    fits = ca.if_else(still, 1.0, fits_full)
+    held = ca.if_else(still, 1.0, held_full)
 
     # --- the target: the caller's sample, or its low-pass while it does not fit (1 at rest:
     # a held reference is joined directly)
@@ -298,6 +309,9 @@ def governor_step(
         "state": ca.vertcat(*state),
         "limited": limited,
         "lost": ca.logic_not(ok_state),
+        # the tests without the shortcut at rest (not printed: its soundness is tested)
+        "held_full": held_full,
+        "still": still,
     }
 
 

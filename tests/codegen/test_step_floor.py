@@ -14,6 +14,7 @@ from benchmarks.step_floor import (
     line_runs,
     report,
 )
+from pamgen.model import signals as sg
 
 SNIPPET = """
 void pam_kernel_valve_flow(void)
@@ -84,7 +85,11 @@ def test_the_whole_steps_floor_counts_the_governor_and_the_law_as_one_function()
     assert r["governor"]["floor"] == gov.floor() > 100
     assert r["floor_step"] == both.floor() + RUNTIME_INSTRUCTIONS
     shared = law.reads & gov.reads
-    assert r["shared_reads"] == len(shared) > 10  # the rig's parameters, the reference
+    assert r["shared_reads"] == len(shared)
+    # both read the caller's reference (the governor to test it, the law the governed one,
+    # which is the caller's while it passes) and the operating range
+    ref = {f"ref->{f.name}" for f in sg.REF}
+    assert ref | {"prm->controller_z_min_m", "prm->controller_z_max_m"} <= shared
     assert both.floor() == law.floor() + gov.floor() - len(shared)
     assert RUNTIME_INSTRUCTIONS == sum(RUNTIME_FLOOR.values())
 

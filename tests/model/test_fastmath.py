@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 
@@ -65,3 +67,35 @@ def test_denominator_has_no_zero():
     s = np.linspace(0.0, TANH_CLAMP**2, 100_001)
     q = np.polyval(np.asarray(TANH_Q)[::-1], s)
     assert np.all(q >= 1.0) and np.all(np.diff(q) > 0)
+
+
+def test_the_rational_off_zero_is_the_plain_rational_everywhere():
+    """``r(0) = 0`` is taken without the rational's work; everywhere else (NaN included) the
+    value is the plain clamped rational's, bit for bit in double precision, and the printed
+    kernels guard the rational's work (the law's compensation, the envelope's friction)."""
+    x = np.concatenate([_points(), [np.nan, -0.0, 5e-324, -5e-324]])
+    s = ca.SX.sym("x")
+    xc = ca.fmin(ca.fmax(s, -TANH_CLAMP), TANH_CLAMP)
+    q = xc * xc
+
+    def horner(c):
+        acc = c[-1]
+        for k in reversed(c[:-1]):
+            acc = acc * q + k
+        return acc
+
+    plain = ca.Function("p", [s], [xc * horner(TANH_P) / horner(TANH_Q)]).map(x.size)
+    guarded = ca.Function("g", [s], [tanh_rational(s)]).map(x.size)
+    want = np.asarray(plain(x[None, :])).ravel()
+    got = np.asarray(guarded(x[None, :])).ravel()
+    assert np.array_equal(got, want, equal_nan=True)
+    # the printed law and governor compute the rational only in a guarded block (indented
+    # beyond the kernel's own statements), not at every sample
+    text = (Path(__file__).resolve().parents[2] / "generated" / "pam_controller.c").read_text()
+    lead = f"{TANH_P[-1]!r}"
+    for kernel in ("pam_kernel_ctrl_update(", "pam_kernel_ref_governor("):
+        body = text[text.index(f"void {kernel}") :]
+        body = body[: body.index("\n}\n")]
+        lines = [ln for ln in body.splitlines() if lead in ln]
+        assert lines, kernel
+        assert all(ln.startswith(" " * 8) for ln in lines), (kernel, lines)

@@ -19,7 +19,7 @@ from pamgen.model.reference import ReferenceController
 from pamgen.model.symbols import numeric_view, specialise, with_constants
 from pamgen.model.trajectory import KinematicLimits, eval_plan, plan_move
 from pamgen.model.valve_flow import FLOW_SHAPE_TOL, valve_mass_flow
-from tests.support.sil_support import reference_params
+from tests.support.sil_support import GENERATED, reference_params
 
 TS = 1e-3
 N_LAW = len(sg.STATE)
@@ -297,3 +297,55 @@ def test_a_non_finite_reference_is_passed_on_while_the_governed_one_comes_to_res
         if k == 1899:
             assert abs(g[1]) < 1e-3 and abs(g[2]) < 0.05  # at rest
     assert res.status & BIT  # the infeasible sine goes on being governed
+
+
+def test_a_sample_at_rest_where_the_governed_one_rests_passes_every_test(rc):
+    """The shortcut at rest (model.governor: ``still``) changes no decision: at 20,000 such
+    samples over the range, every pressure reading (non-finite ones included) and every
+    governor state of that kind, the full pass test (the envelope at the sample, the stop,
+    the continuation) holds, so the step's outputs are those the full test gives.  The
+    printed kernel computes the envelope only off rest (a guarded block)."""
+    import casadi as ca
+
+    from pamgen.model.gains import gain_size, split_gains
+    from pamgen.model.governor import governor_step
+    from pamgen.model.symbols import casadi_param_vector
+
+    params = rc.params
+    prm_vec, prm = casadi_param_vector()
+    with_constants(prm, params)
+    specialise(prm, params)
+    gains = ca.SX.sym("g", gain_size())
+    gst = ca.SX.sym("s", len(sg.GOVERNOR_STATE))
+    y, r = ca.SX.sym("y", len(sg.MEAS)), ca.SX.sym("r", len(sg.REF))
+    out = governor_step(prm, split_gains(gains)["plaus"], gst, y, r)
+    f = ca.Function("t", [prm_vec, gains, gst, y, r], [out["still"], out["held_full"]])
+    n = 20_000
+    rng = np.random.default_rng(41)
+    c = params.controller
+    z = rng.uniform(c.z_min_m, c.z_max_m, n)
+    z[:2] = c.z_min_m, c.z_max_m
+    lp = rng.uniform(-0.05, 0.05, n)
+    g = np.column_stack(
+        [z, 0 * z, 0 * z, z + lp, rng.uniform(-0.2, 0.2, n), rng.choice([0, 0.5, 1], n),
+         rng.uniform(0, 0.5, n)]
+    )  # fmt: skip
+    p = rng.uniform(0.0, 2.0e6, n)
+    p[rng.uniform(size=n) < 0.03] = np.nan
+    y_v = np.column_stack([z + rng.normal(0.0, 1e-3, n), p])
+    r_v = np.column_stack([z, 0 * z, 0 * z, 0 * z])
+    still, held = (
+        np.asarray(x).ravel() for x in f.map(n)(rc.prm, rc.gains, g.T, y_v.T, r_v.T)
+    )
+    assert still.all()
+    assert held.all()
+    # off rest the shortcut does not apply: a sample moving at 1 mm/s is not still
+    r_v[:, 1] = 1e-3
+    still, _ = (np.asarray(x).ravel() for x in f.map(n)(rc.prm, rc.gains, g.T, y_v.T, r_v.T))
+    assert not still.any()
+    # the printed governor computes the muscle area at the sample only off rest
+    text = (GENERATED / "pam_controller.c").read_text()
+    body = text[text.index("void pam_kernel_ref_governor(") :]
+    body = body[: body.index("\n}\n")]
+    area = [ln for ln in body.splitlines() if "muscle_area_coeffs[5] * ref->z_m" in ln]
+    assert area and all(ln.startswith(" " * 8) for ln in area), area
