@@ -1,6 +1,6 @@
 /*
  * bench_step.c: ns and instructions per controller step of several implementations of the same
- * step (ctrl_update -> bilinear valve lookup -> ctrl_output), in one process.
+ * step (ref_governor -> ctrl_update -> ctrl_output), in one process.
  *
  * usage: bench_step INPUTS_FILE N_STEPS REPS [VARIANT]
  *   INPUTS_FILE: "n" then n lines "z p zd zd1 zd2 zd3" (replayed cyclically: the state is

@@ -57,7 +57,7 @@ OUTPUT_FILES: tuple[OutputFile, ...] = (
         "params.c.jinja",
         "{p}_params.c",
         "library",
-        "default parameters of the rig, inverse valve table",
+        "default parameters of the rig",
     ),
     OutputFile("gains.h.jinja", "{p}_gains.h", "header", "gain struct"),
     OutputFile(

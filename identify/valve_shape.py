@@ -13,7 +13,7 @@ valve model is Saint-Venant: with an ISO valve its area gain is the **effective*
 choked-equivalent ``c = G rho0 sqrt(T0) / (sqrt(2 eta / (R (eta - 1))) psi*)``, the area whose
 choked Saint-Venant flow equals the valve's at every opening (:func:`choked_equivalent_gain`).
 The parameter file then says ``valve.flow_law = 1`` and ``valve.critical_ratio = b``, and the
-controller builds its inverse valve table from the same ISO function
+controller's flow limits and its inverse valve map use the same ISO function
 (:func:`pamgen.model.valve_flow.iso6358_mass_flow`, which :func:`iso_flow` calls).
 """
 
@@ -68,7 +68,7 @@ def iso_flow(gas: Gas, p: np.ndarray, u: np.ndarray, theta: np.ndarray) -> np.nd
     """
     G, b, u0, h = (float(x) for x in theta)
     ue = effective_voltage(u, u0, h)
-    # the controller's ISO flow (one function for the fit and the inverse valve table): the
+    # the controller's ISO flow (one function for the fit and the controller's flow): the
     # choked-equivalent opening c carries the conductance, c psi*(T) = G rho0 sqrt(T0 / T)
     c = choked_equivalent_gain(gas, G)
     return np.asarray(iso6358_mass_flow(np.asarray(p, float), ue, c, b, gas))

@@ -1,8 +1,8 @@
 """The closed-loop checks of ``pamgen tune``: each pole set in the generated C loop.
 
 A pole set changes nothing in the generated C but the default parameter and gain values
-(the inverse valve table, the only rig data baked into the code, does not depend on the
-poles: ``tests/sim/test_tune.py`` compares two generated directories).  The sources are
+(what the parameter file fixes at generation time does not depend on the poles:
+``tests/sim/test_tune.py`` compares two generated directories).  The sources are
 therefore generated and compiled once, from the parameter file, and every pole set runs in
 them with its own parameter and gain vectors:
 
