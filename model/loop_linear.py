@@ -318,7 +318,10 @@ class Linearizer:
         def excess(offset: float) -> float:
             st = state.copy()
             st[i_dis] += offset
-            u = self._controller_jacobian(self.prm, self.gains, st, y, ref)[2]
+            e, _, _, status, direct, u_direct = self.kernels.update(
+                self.prm, self.gains, st, y, ref
+            )
+            u, _ = self.kernels.output(self.prm, e, status, direct, u_direct)
             return float(phi(x[0], float(u))) - need
 
         span = 0.05 * self.params.load.mass_kg * self.params.load.gravity_m_per_s2

@@ -166,6 +166,22 @@ def specialise(view: Any, params: RigParams) -> Any:
     return view
 
 
+def specialised_names(params: RigParams) -> tuple[str, ...]:
+    """The parameters a build generated for ``params`` is specialised to (:func:`specialise`).
+
+    Parameters
+    ----------
+    params : RigParams
+        The parameter set the build is generated for.
+
+    Returns
+    -------
+    tuple of str
+        Their dotted names (``muscle.hysteresis_fraction``, ...), in :func:`specialise`'s order.
+    """
+    return tuple(name for name, _, _ in specialise(numeric_view(params), params).specialised)
+
+
 def sympy_to_casadi(expr: sp.Expr, symbols: Sequence[sp.Symbol], values: Sequence[ca.SX]) -> ca.SX:
     """Translate a SymPy expression into a CasADi expression by substituting symbols.
 

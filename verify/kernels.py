@@ -244,9 +244,14 @@ def update_tolerance(
     tol = np.maximum(float_tolerance(p_all, q_all), float_tolerance(p_all, u_all))
     j_m = 1 + len(sg.STATE) + sg.index(sg.DIAG, "mass_flow_des_kg_per_s")
     mdot = p_all[:, j_m]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        e_per_flow = np.where(mdot != 0.0, np.abs(p_all[:, 0] / mdot), 0.0)
-    tol[:, 0] = np.maximum(tol[:, 0], e_per_flow * tol[:, j_m])
+
+    def carry_flow_tolerance(j: int) -> None:
+        # an output proportional to the commanded flow: the flow's tolerance times |out / mdot|
+        with np.errstate(divide="ignore", invalid="ignore"):
+            per_flow = np.where(mdot != 0.0, np.abs(p_all[:, j] / mdot), 0.0)
+        tol[:, j] = np.maximum(tol[:, j], per_flow * tol[:, j_m])
+
+    carry_flow_tolerance(0)
     p_scale = scale_of(p_all[:, [1 + sg.index(sg.STATE, "p_pred_Pa")]])[0]
     for cusum in ("p_cusum_hi_Pa", "p_cusum_lo_Pa"):
         j = 1 + sg.index(sg.STATE, cusum)
@@ -256,10 +261,7 @@ def update_tolerance(
     # the commanded flow's pressure change is the flow times Ts chi R T / V: the flow's
     # tolerance carried by that factor (the flow as commanded; at a flow limit the limit, a
     # smooth function of the pressure, is within the derived tolerance)
-    j = 1 + sg.index(sg.STATE, "p_step_flow_Pa")
-    with np.errstate(divide="ignore", invalid="ignore"):
-        per_flow = np.where(mdot != 0.0, np.abs(p_all[:, j] / mdot), 0.0)
-    tol[:, j] = np.maximum(tol[:, j], per_flow * tol[:, j_m])
+    carry_flow_tolerance(1 + sg.index(sg.STATE, "p_step_flow_Pa"))
     return tol
 
 

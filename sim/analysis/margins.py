@@ -19,15 +19,13 @@ import casadi as ca
 import numpy as np
 
 from pamgen.core.extras import require
+from pamgen.model.controller_kernels import output_voltage
+from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.loop_linear import LinearLoop, bridge_voltages
 from pamgen.model.parameters import RigParams
 from pamgen.model.symbols import numeric_view, specialise
-from pamgen.model.valve_flow import valve_flow_limits, valve_mass_flow
-from pamgen.model.valve_inverse import (
-    crossing_voltage,
-    effective_voltage_for_flow,
-    forward_flow_function,
-)
+from pamgen.model.valve_flow import valve_mass_flow
+from pamgen.model.valve_inverse import effective_voltage_for_flow, forward_flow_function
 
 __all__ = ["bridge_describing_function", "bridge_flow", "inverse_valve_flow", "state_space"]
 
@@ -73,13 +71,9 @@ def inverse_valve_flow(params: RigParams) -> Callable[[float, np.ndarray], np.nd
         at the muscle pressure ``p_Pa``, kg/s.
     """
     view = specialise(numeric_view(params), params)  # the controller's generation-time view
-    g, v = view.gas, view.valve
     p, m = ca.SX.sym("p"), ca.SX.sym("mdot")
-    p_valve = ca.fmin(ca.fmax(p, g.ambient_pressure_Pa), g.supply_pressure_Pa)
-    m_in, m_out = valve_flow_limits(p_valve, view, getattr(view, "flow_shape_eta", None))
-    e = effective_voltage_for_flow(m, m_in, m_out, view)
-    u = crossing_voltage(e, v.zero_shift_V, v.deadzone_halfwidth_V, v.blend_width_V)
-    u = ca.fmin(ca.fmax(u, v.voltage_min_V), v.voltage_max_V)
+    e = effective_voltage_for_flow(m, *flow_capacity(p, view), view)
+    u, _ = output_voltage(view, e, 0.0, 0.0, 0.0)  # the crossing and the voltage limits
     fn = ca.Function("inverse_valve_flow", [p, m], [valve_mass_flow(p, u, view)])
 
     def f(p_Pa: float, mdot: np.ndarray) -> np.ndarray:

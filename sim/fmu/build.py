@@ -83,7 +83,7 @@ def fmi_header_dir() -> Path:
 
 def _description(kind: Kind, params_name: str, params: RigParams) -> str:
     # deferred: importing them at the top would load NumPy, CasADi with this module
-    from pamgen.model.symbols import numeric_view, specialise
+    from pamgen.model.symbols import specialised_names
     from pamgen.model.trajectory import PLAN_SIZE
 
     if kind == "plant":
@@ -96,7 +96,7 @@ def _description(kind: Kind, params_name: str, params: RigParams) -> str:
             "the encoder and pressure readings"
         )
     # what the build fixes for these parameters (pamgen.model.symbols.specialise)
-    fixed = [name for name, _, _ in specialise(numeric_view(params), params).specialised]
+    fixed = specialised_names(params)
     held = (
         f"; the build is specialised to the file's {', '.join(fixed)}: the controller refuses "
         "to start (start bit PARAMS) with another value, regenerate the FMU for it "

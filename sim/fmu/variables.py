@@ -193,11 +193,11 @@ def controller_variables(params: RigParams) -> FmuVariables:
         ``status``, ``ref_limited``, ``start_status``, ``ack_status``).
     """
     # deferred: importing it at the top would load NumPy, CasADi with this module
-    from pamgen.model.symbols import numeric_view, specialise
+    from pamgen.model.symbols import specialised_names
     from pamgen.model.truth.plant import equilibrium_pressure
 
     values = flatten(params)
-    fixed = {name for name, _, _ in specialise(numeric_view(params), params).specialised}
+    fixed = set(specialised_names(params))
     prm = []
     for sf, v in zip(runtime_fields(), values, strict=True):
         kind: Kind = "fixed" if sf.dotted == "controller.sample_period_s" else "tunable"

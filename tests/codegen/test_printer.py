@@ -290,16 +290,13 @@ def test_work_of_a_rare_branch_is_guarded(tmp_path):
     f, pk = _build_with_sin(tmp_path, fn, "guard")
     blocks = [ln for ln in pk.lines if ln.startswith("if (")]
     assert len(blocks) == 1
-    inside = pk.lines[pk.lines.index(blocks[0]) + 1 :]
-    inside = inside[: inside.index("}")]
+    inside = _block_lines(pk, blocks[0])
     assert sum("PAM_SIN" in ln for ln in inside) == 20  # the rare branch, and only it
     assert sum("PAM_SIN" in ln for ln in pk.lines) == 40
     rng = np.random.default_rng(9)
     rows = _special_rows(rng, 3, 200)
     rows[::3, 0] = 1e31  # the branch taken
-    for row in rows:
-        want = np.asarray(fn(row)).ravel()
-        assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row
+    _assert_values(f, fn, rows, 3)
 
 
 def test_work_of_a_false_branch_is_guarded_by_the_negation(tmp_path):
@@ -313,16 +310,26 @@ def test_work_of_a_false_branch_is_guarded_by_the_negation(tmp_path):
     f, pk = _build_with_sin(tmp_path, fn, "nguard")
     blocks = [ln for ln in pk.lines if ln.startswith("if (")]
     assert len(blocks) == 1 and blocks[0].startswith("if (!"), blocks
-    inside = pk.lines[pk.lines.index(blocks[0]) + 1 :]
-    inside = inside[: inside.index("}")]
+    inside = _block_lines(pk, blocks[0])
     assert sum("PAM_SIN" in ln for ln in inside) == 20
     assert sum("PAM_SIN" in ln for ln in pk.lines) == 20
     rng = np.random.default_rng(13)
     rows = _special_rows(rng, 3, 300)
     rows[::3, 0] = np.nan  # the branch taken
+    _assert_values(f, fn, rows, 2)
+
+
+def _block_lines(pk, opener):
+    """The lines of the printed block that ``opener`` (its ``if`` line) starts, to its ``}``."""
+    inside = pk.lines[pk.lines.index(opener) + 1 :]
+    return inside[: inside.index("}")]
+
+
+def _assert_values(f, fn, rows, n_out):
+    """The compiled kernel ``f`` gives CasADi's values of ``fn`` at every row (NaN for NaN)."""
     for row in rows:
         want = np.asarray(fn(row)).ravel()
-        assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
+        assert np.array_equal(_call(f, row, n_out), want, equal_nan=True), row
 
 
 def _select_graph(rng, x, name, n_out, n_nodes=70):
@@ -412,9 +419,7 @@ def test_floor_of_a_value_never_negative_is_a_truncation_below_2_24(tmp_path):
     assert text.count("(double)(int)") == 2 and text.count("PAM_FLOOR(") == 3, text
     big = [2.0**24 - 1.0, 2.0**24, 2.0**24 + 2.0, 2.0**31, 1e20, np.inf, -np.inf, np.nan]
     rows = [(a, b) for a in [0.0, 0.49, 3.7, -2.5, *big] for b in [0.0, -1.3, 5.6e6, *big]]
-    for row in rows:
-        want = np.asarray(fn(row)).ravel()
-        assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row
+    _assert_values(f, fn, rows, 3)
 
 
 def test_binding_errors_name_the_input_and_both_counts():
@@ -483,9 +488,7 @@ def test_selects_on_a_region_condition_are_taken_by_its_block(tmp_path):
     rng = np.random.default_rng(10)
     rows = _special_rows(rng, 3, 200)
     rows[::3, 0] = -1e31
-    for row in rows:
-        want = np.asarray(fn(row)).ravel()
-        assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row
+    _assert_values(f, fn, rows, 3)
 
 
 def test_status_words_are_integers_and_equal_casadi(tmp_path):

@@ -13,6 +13,8 @@ from pamgen.codegen.printer_regions import find_regions
 from pamgen.model.casadi_graph import arity
 from tests.codegen.test_printer import (
     _LV,
+    _assert_values,
+    _block_lines,
     _build_with_sin,
     _call,
     _compile,
@@ -46,16 +48,13 @@ def test_a_late_dependency_is_moved_and_the_rare_branch_guarded(tmp_path):
     f, pk = _build_with_sin(tmp_path, fn, "late")
     blocks = [ln for ln in pk.lines if ln.startswith("if (")]
     assert len(blocks) == 1, blocks
-    inside = pk.lines[pk.lines.index(blocks[0]) + 1 :]
-    inside = inside[: inside.index("}")]
+    inside = _block_lines(pk, blocks[0])
     assert sum("PAM_SIN" in ln for ln in inside) == 40  # both branches, and only they
     assert sum("PAM_SIN" in ln for ln in pk.lines) == 41
     rng = np.random.default_rng(31)
     rows = _special_rows(rng, 4, 300)
     rows[::3, 0] = 1e31  # the branch taken
-    for row in rows:
-        want = np.asarray(fn(row)).ravel()
-        assert np.array_equal(_call(f, row, 3), want, equal_nan=True), row
+    _assert_values(f, fn, rows, 3)
 
 
 def _is_topological(an):
@@ -139,6 +138,4 @@ def test_a_use_a_joining_select_reads_again_is_counted_once(tmp_path):
     for late in (False, True):
         fn = _counted_twice(late)
         f, _ = _build_with_sin(tmp_path, fn, fn.name())
-        for row in rows:
-            want = np.asarray(fn(row)).ravel()
-            assert np.array_equal(_call(f, row, fn.nnz_out(0)), want, equal_nan=True), row
+        _assert_values(f, fn, rows, fn.nnz_out(0))

@@ -18,6 +18,7 @@ from scipy.optimize import brentq
 from pamgen.core.resources import example_data_dir, package_dir
 from pamgen.model import signals as sg
 from pamgen.model.controller_kernels import build_kernels
+from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.force_control import desired_pressure, feedforward_pressure_rate
 from pamgen.model.gains import gains_function
 from pamgen.model.hysteresis import direction_next, hysteresis_factor, inverse_force_sympy
@@ -25,7 +26,7 @@ from pamgen.model.muscle import piston_area
 from pamgen.model.param_io import load_params
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.symbols import numeric_view, specialise
-from pamgen.model.valve_flow import ISO_6358, iso6358_mass_flow, valve_flow_limits
+from pamgen.model.valve_flow import ISO_6358, iso6358_mass_flow
 from pamgen.model.valve_inverse import (
     effective_voltage_for_flow,
     exact_voltage,
@@ -181,8 +182,9 @@ def test_iso_inverse_inverts_the_independent_plants_iso_flow():
     params = iso_params()
     prm = specialise(numeric_view(params), params)
     p_s, m_s = ca.SX.sym("p"), ca.SX.sym("m")
-    m_in, m_out = valve_flow_limits(p_s, prm, getattr(prm, "flow_shape_eta", None))
-    inverse = ca.Function("e", [p_s, m_s], [effective_voltage_for_flow(m_s, m_in, m_out, prm)])
+    inverse = ca.Function(
+        "e", [p_s, m_s], [effective_voltage_for_flow(m_s, *flow_capacity(p_s, prm), prm)]
+    )
     plant = independent_plant({"valve": {"flow": "iso6358", "critical_ratio": B_ISO}})
     v, g = params.valve, params.gas
     lo = v.zero_shift_V - v.deadzone_halfwidth_V

@@ -17,8 +17,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.symbols import numeric_view, specialise
-from pamgen.model.valve_flow import FLOW_SHAPE_TOL, valve_flow_limits
+from pamgen.model.valve_flow import FLOW_SHAPE_TOL
 from pamgen.model.valve_inverse import (
     crossing_of,
     effective_voltage_for_flow,
@@ -39,7 +40,7 @@ def _controller_inverse(params):
     """E(p, mdot) as the update computes it (the specialised view: the fitted flow function)."""
     prm = specialise(numeric_view(params), params)
     p, m = ca.SX.sym("p"), ca.SX.sym("m")
-    m_in, m_out = valve_flow_limits(p, prm, getattr(prm, "flow_shape_eta", None))
+    m_in, m_out = flow_capacity(p, prm)
     e = effective_voltage_for_flow(m, m_in, m_out, prm)
     f = ca.Function("e", [p, m], [e, m_in, m_out]).map(N)
     return lambda pp, mm: tuple(np.asarray(x).ravel() for x in f(pp[None, :], mm[None, :]))
