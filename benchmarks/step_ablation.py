@@ -55,7 +55,16 @@ def _passthrough(
 ) -> dict[str, Any]:
     import casadi as ca
 
-    return {"ref": r, "state": gs_in, "limited": ca.SX(0.0), "lost": ca.SX(0.0)}
+    # every sample "at rest": pam_ctrl_step takes the pass-through from the at-rest kernel
+    return {
+        "ref": r,
+        "state": gs_in,
+        "limited": ca.SX(0.0),
+        "lost": ca.SX(0.0),
+        "rest": ca.SX(1.0),
+        "at_rest_ref": r,
+        "at_rest_state": gs_in,
+    }
 
 
 def _plausible(*_: Any) -> Any:

@@ -55,6 +55,8 @@ GUARD_BIT = float(2**20)
 PARTS = (
     "pam_ctrl_step",
     "pam_kernel_valve_flow",
+    "pam_kernel_ref_governor_rest",
+    "pam_kernel_ref_governor_at_rest",
     "pam_kernel_ref_governor",
     "pam_kernel_ctrl_update",
     "pam_kernel_ctrl_output",
@@ -84,7 +86,10 @@ def record_fig5() -> Recording:
     def step(self: Any, state: Any, meas: Any, ref: Any) -> Any:
         st, y, r = (np.asarray(v, float).copy() for v in (state, meas, ref))
         res = original(self, state, meas, ref)
-        if st[sg.index(sg.STATE, "sup_mode")] == 0.0:  # tracking: the governor's step ran
+        # tracking off rest: the governor's step ran (at rest its at-rest kernel did)
+        if st[sg.index(sg.STATE, "sup_mode")] == 0.0 and not float(
+            self.governor.rest(self.prm, self.gains, st[n:], r)
+        ):
             rec.governor.append((self.prm, self.gains, st[n:], y, r))
         rec.update.append((self.prm, self.gains, st[:n], y, np.asarray(res.governed_ref, float)))
         rec.controller = self
@@ -268,11 +273,10 @@ def target_figures(gen: Path, fw: Path) -> dict[str, Any]:
         name = next((n for n, fn in funcs.items() if fn.addr <= pc < fn.addr + fn.size), "?")
         owner[name] += 1
     flash = json.loads((fw / "target_report.json").read_text())["flash"]
-    return {
-        "median": ins["median"],
-        "parts": {p: owner[p] for p in PARTS},
-        "flash_B": flash["step_total"],
-    }
+    parts = {p: owner[p] for p in PARTS}
+    # the governor's kernels together: its test at rest, then its at-rest outputs or its step
+    parts["governor"] = sum(n for p, n in parts.items() if p.startswith("pam_kernel_ref_governor"))
+    return {"median": ins["median"], "parts": parts, "flash_B": flash["step_total"]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -337,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {name:10s} {full:7d} {fast_ops:10d} {guard_ops:10d}")
     print("instructions of one fig5 sample (make target-report's exec trace, Cortex-M4F):")
     print(f"  {'':28s} {'today':>7s} {'fast path':>10s}")
-    for p in PARTS:
+    for p in (*PARTS, "governor"):
         print(f"  {p:28s} {today['parts'][p]:7d} {fast['parts'][p]:10d}")
     print(f"  {'fig5 median, pam_ctrl_step':28s} {today['median']:7.0f} {fast['median']:10.0f}")
     print(f"  {'flash of pam_ctrl_step, B':28s} {today['flash_B']:7d} {fast['flash_B']:10d}")

@@ -81,21 +81,27 @@ MIN_INSTRUCTIONS = {
 #: kernels inlined into it: PAM_FLATTEN) at the same rule, by its statements: the mode's read
 #: and its two tests; the status words (the kernels' two real statuses converted, or-ed,
 #: SAFE_STOP tested and REF_LIMITED cleared, converted for ctrl_output and back); the
-#: set-point voltage stored into the state.  The update's effective voltage ``e_V`` is handed
-#: to ctrl_output by value (its store is counted with the update's)
+#: set-point voltage stored into the state; the test of the governor's flag at rest (a
+#: comparison).  The update's effective voltage ``e_V`` is handed to ctrl_output by value (its
+#: store is counted with the update's)
 RUNTIME_FLOOR = {
     "mode": 1 + 2 * 2,
     "status": 2 + 1 + 2 + 2,
     "u_cmd": 1,
+    "governor_rest": 2,
 }
 RUNTIME_INSTRUCTIONS = sum(RUNTIME_FLOOR.values())
 #: the law's kernels: the valve's flow at the measured pressure (which the governor reads too),
 #: the update and the output
 KERNELS = ("kernel_valve_flow", "kernel_ctrl_update", "kernel_ctrl_output")
-#: the reference governor's kernel, which pam_ctrl_step runs before the law every sample; the
-#: whole step counts it with the law as one function (PAM_FLATTEN inlines them into
-#: pam_ctrl_step: a value both read is read once)
-GOVERNOR_KERNELS = ("kernel_ref_governor",)
+#: the reference governor's kernels, which pam_ctrl_step runs before the law every sample: its
+#: test at rest, then its outputs at rest or its step; the whole step counts them with the law
+#: as one function (PAM_FLATTEN inlines them into pam_ctrl_step: a value both read is read once)
+GOVERNOR_KERNELS = (
+    "kernel_ref_governor_rest",
+    "kernel_ref_governor_at_rest",
+    "kernel_ref_governor",
+)
 
 #: the most single-precision registers one VLDM/VSTM moves (FPv4-SP: s0-s31)
 BLOCK_MOVE_MAX = 32
@@ -228,15 +234,27 @@ def count(
     """Every-sample and guarded counts of ``kernels`` in a generated ``_controller.c``.
 
     With ``runs`` (:func:`line_runs`) a statement counts every sample when it ran in at least
-    half of its function's calls; without, when it is outside every ``if`` block.
+    half of the samples (the most calls of any of ``kernels``: pam_ctrl_step runs the
+    governor's step only off rest, its at-rest outputs only at rest); without, when it is
+    outside every ``if`` block.
     """
     every, guarded = Part(), Part()
-    for name in kernels:
-        opening, body = _body(text, name)
-        # the calls: the most any line of the body ran (the kernels have no loops)
-        calls = (
-            max((runs.get(opening + i + 1, 0) for i in range(len(body))), default=0) if runs else 0
+    bodies = {name: _body(text, name) for name in kernels}
+    # the calls: the most any line of a body ran (the kernels have no loops)
+    calls = (
+        max(
+            (
+                runs.get(opening + i + 1, 0)
+                for opening, body in bodies.values()
+                for i in range(len(body))
+            ),
+            default=0,
         )
+        if runs
+        else 0
+    )
+    for name in kernels:
+        opening, body = bodies[name]
         depth = 0
         stmts: list[tuple[Part, str, str, str]] = []
         for i, ln in enumerate(body):

@@ -145,6 +145,8 @@ class GeneratedController:
         self._fn("kernel_valve_flow", None, [ptr] * 4)
         self._fn("kernel_ctrl_update", None, [ptr] * 12)
         self._fn("kernel_ref_governor", None, [ptr] * 9)
+        self._fn("kernel_ref_governor_rest", None, [ptr] * 5)
+        self._fn("kernel_ref_governor_at_rest", None, [ptr] * 6)
         r = self.real
         self._fn("kernel_ctrl_output", None, [ptr, ptr, r, r, r, r, ptr, ptr])
         self._fn("plant_rhs", None, [ptr, ptr, self.real, ptr])
@@ -332,6 +334,39 @@ class GeneratedController:
         ref_gov, status = self.buf(len(sg.REF)), self.buf(1)
         args = (p, g, st, y, r, flow, ref_gov, st, status)
         self._c_kernel_ref_governor(*(self._p(a) for a in args))
+        return ref_gov.astype(float), st[n:].astype(float), float(status[0])
+
+    def governor_rest(
+        self,
+        prm: np.ndarray,
+        gains: np.ndarray,
+        gov_state: np.ndarray,
+        ref: Sequence[float],
+        struct: np.ndarray | None = None,
+    ) -> float:
+        """``<prefix>_kernel_ref_governor_rest``: 1 at a sample at rest, else 0."""
+        n = len(sg.STATE)
+        st = self.buf(len(sg.CONTROLLER_STATE))
+        st[n:] = self.buf(gov_state)
+        g = self.gains_struct(prm, gains) if struct is None else struct
+        rest = self.buf(1)
+        args = (self.buf(prm), g, st, self.buf(ref), rest)
+        self._c_kernel_ref_governor_rest(*(self._p(a) for a in args))
+        return float(rest[0])
+
+    def governor_at_rest(
+        self, prm: np.ndarray, gov_state: np.ndarray, ref: Sequence[float]
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """``<prefix>_kernel_ref_governor_at_rest``: (governed reference, governor state, status).
+
+        The state is updated in place, as ``<prefix>_ctrl_step`` does.
+        """
+        n = len(sg.STATE)
+        st = self.buf(len(sg.CONTROLLER_STATE))
+        st[n:] = self.buf(gov_state)
+        ref_gov, status = self.buf(len(sg.REF)), self.buf(1)
+        args = (self.buf(prm), st, self.buf(ref), ref_gov, st, status)
+        self._c_kernel_ref_governor_at_rest(*(self._p(a) for a in args))
         return ref_gov.astype(float), st[n:].astype(float), float(status[0])
 
     def output(

@@ -34,7 +34,7 @@ from pamgen.codegen.printer_bits import bit_words, schedule_words
 from pamgen.codegen.printer_exprs import MATH_MACROS, Exprs, PrinterError, c_literal
 from pamgen.codegen.printer_fold import fold_selects
 from pamgen.codegen.printer_hoist import placed_regions
-from pamgen.codegen.printer_regions import Region
+from pamgen.codegen.printer_regions import Region, walk
 from pamgen.codegen.printer_schedule import early_stores, output_work, ready_points
 
 __all__ = [
@@ -195,8 +195,7 @@ def print_kernel(
     for k in range(n):
         if outs[k][0] in free and ops[k] == ca.OP_INPUT:
             ex.inline[outs[k][0]] = inputs[ins[k][0]][ins[k][1]]
-    in_region = {k for r in regions for k in r.members}
-    in_region |= {k for r in regions for kid in r.children for k in kid.members}
+    in_region = {k for r in walk(regions) for k in r.members}
     blocks: dict[int, list[Region]] = {}
     for r in regions:
         blocks.setdefault(r.after, []).append(r)

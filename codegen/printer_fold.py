@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import casadi as ca
 
 from pamgen.codegen.printer_analysis import BOOL, Analysis, operands
-from pamgen.codegen.printer_regions import Region
+from pamgen.codegen.printer_regions import Region, walk
 
 
 def fold_selects(
@@ -85,14 +85,13 @@ def fold_selects(
         for x in (inner, outer):
             if x is not None:
                 reads[x] = reads.get(x, 0) + 1
-    for r in regions:  # the blocks' conditions
-        for c in (r.cond, *(kid.cond for kid in r.children)):
-            reads[c] = reads.get(c, 0) + 1
+    for r in walk(regions):  # the blocks' conditions
+        reads[r.cond] = reads.get(r.cond, 0) + 1
     unexported = {
         x for x, _, r in folded.values() if x is not None and x in r.exports and not outside.get(x)
     }
     # a nested region's exports are the host's: keep them declared
-    for r in regions:
+    for r in walk(regions):
         for kid in r.children:
             unexported -= set(kid.exports)
     # what only folded selects read (a negated condition): no longer computed

@@ -18,6 +18,7 @@ read), and it still comes after every operand it reads, so the printed values ar
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 
 import casadi as ca
@@ -27,9 +28,11 @@ from pamgen.codegen.printer_regions import (
     MIN_REGION_OPS,
     Candidates,
     Region,
+    all_members,
     find_regions,
     region_candidates,
     region_span,
+    walk,
 )
 from pamgen.model.casadi_graph import arity
 
@@ -37,9 +40,13 @@ from pamgen.model.casadi_graph import arity
 MAX_HOISTS = 32
 
 
-def guarded_ops(regions: list[Region]) -> int:
-    """Instructions inside guarded blocks, nested ones included."""
-    return sum(len(r.members) + sum(len(k.members) for k in r.children) for r in regions)
+def guarded_ops(regions: Sequence[Region], depth: int = 1) -> int:
+    """Instructions inside guarded blocks, each counted once per block around it.
+
+    A nested block's work is skipped when its own condition is false as well as its host's:
+    a move that nests a block (the tracker's work inside the test off rest) counts.
+    """
+    return sum(depth * len(r.members) + guarded_ops(r.children, depth + 1) for r in regions)
 
 
 def late_dependencies(
@@ -150,12 +157,14 @@ def placed_regions(
     placed = find_regions(an, free, found)
     best = guarded_ops(placed)
     for _ in range(MAX_HOISTS):
-        inside = {k for r in placed for k in r.members}
-        inside |= {k for r in placed for kid in r.children for k in kid.members}
+        # a candidate a block of its condition already holds (at any depth) is placed
+        held: dict[tuple[int, bool], set[int]] = {}
+        for r in walk(placed):
+            held.setdefault((r.cond, r.negated), set()).update(all_members(r))
         producer, users, candidates = found
         better = None
-        for size, (c, _neg), cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
-            if size < MIN_REGION_OPS or cone <= inside:
+        for size, (c, neg), cone in sorted(candidates, key=lambda t: (-t[0], t[1])):
+            if size < MIN_REGION_OPS or cone <= held.get((c, neg), set()):
                 continue
             why = late_dependencies(an, producer, users, c, cone, free)
             if why is None:

@@ -26,6 +26,7 @@ that the select takes the operand only when ``c`` is false.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -53,8 +54,9 @@ class Region:
     after : int
         Instruction index after which the block is emitted (its last outside dependency).
     children : tuple of Region
-        Regions inside this one (one level): their members are not in ``members``, their
-        block goes inside this block before the first member after their ``after``.
+        Regions inside this one (each with its own children): their members are not in
+        ``members``, their block goes inside this block before the first member after their
+        ``after``.
     negated : bool
         The block runs when the condition is false (``if (!c)``).
     """
@@ -260,11 +262,13 @@ def _nest(
     regions: list[Region],
     free: frozenset[int] = frozenset(),
 ) -> list[Region]:
-    """One level of nesting: a candidate region wholly inside a taken one becomes its child.
+    """Nesting: a candidate region wholly inside a taken one becomes its child, at any depth.
 
     Its values must be read only inside the host (their variables live in the host's block)
     or be values the host exports (declared before the host's block, assigned in the child's);
-    the same argument as for a region then holds inside the host's block.
+    the same argument as for a region then holds inside the host's block.  The children of
+    each region are nested in turn, inside it (a guarded block's own rare work, a tracker's
+    inside a test's).
     """
     children: dict[int, list[Region]] = {}
     in_child: set[int] = set()
@@ -285,9 +289,22 @@ def _nest(
         kids = children.get(i, [])
         if kids:
             inner = frozenset().union(*(k.members for k in kids))
+            kids = _nest(an, producer, users, candidates, kids, free)
             r = Region(r.cond, r.members - inner, r.exports, r.after, tuple(kids), r.negated)
         out.append(r)
     return out
+
+
+def walk(regions: Sequence[Region]) -> Iterator[Region]:
+    """Every region and, after each, its children at every depth (a block before its own)."""
+    for r in regions:
+        yield r
+        yield from walk(r.children)
+
+
+def all_members(r: Region) -> frozenset[int]:
+    """The instructions of ``r``'s block: its own members and its children's at every depth."""
+    return frozenset().union(*(x.members for x in walk([r])))
 
 
 def _true_operand(an: Analysis, k: int) -> int:

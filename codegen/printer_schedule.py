@@ -25,7 +25,7 @@ from collections.abc import Mapping, Sequence, Set
 import casadi as ca
 
 from pamgen.codegen.printer_analysis import Analysis, operands, readers
-from pamgen.codegen.printer_regions import Region
+from pamgen.codegen.printer_regions import Region, all_members
 
 
 def ready_points(
@@ -42,8 +42,7 @@ def ready_points(
     value after it; a guarded region's value, or a select its block takes, after the block
     (emitted after the region's ``after``).
     """
-    host = {m: r.after for r in regions for m in r.members}
-    host.update({m: r.after for r in regions for kid in r.children for m in kid.members})
+    host = {m: r.after for r in regions for m in all_members(r)}
     point: dict[int, int] = {}
     for k, op in enumerate(an.ops):
         if op == ca.OP_OUTPUT:

@@ -88,9 +88,10 @@ class StepConstants(NamedTuple):
         kernel, in the order of these attributes.
     gains_all : casadi.Function
         ``gains_compute(prm) -> (gains, derived)``.
-    governor, valve_flow, output : Hoisted or None
-        The governor's printed kernel (``step_with_flow``), ``valve_flow`` and ``ctrl_output``
-        likewise, each's derived constants after the one before (None without the governor).
+    governor, valve_flow, output, governor_rest : Hoisted or None
+        The governor's printed kernel (``step_with_flow``), ``valve_flow``, ``ctrl_output``
+        and the governor's test at rest likewise, each's derived constants after the one
+        before (None without the governor).
     """
 
     update: Hoisted
@@ -99,6 +100,7 @@ class StepConstants(NamedTuple):
     governor: Hoisted | None
     valve_flow: Hoisted | None
     output: Hoisted | None
+    governor_rest: Hoisted | None
 
 
 def with_gains(fn: ca.Function) -> ca.Function:
@@ -139,12 +141,13 @@ def derived_constants(k: Any, gov: Any = None) -> StepConstants:
     upd = hoist(k.update_traced, (0, 1), 2, "gains_derive")
     prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
     gains = ca.SX.sym("gains", k.gains.sparsity_out(0))
-    rest: list[Hoisted | None] = [None, None, None]
+    rest: list[Hoisted | None] = [None, None, None, None]
     if gov is not None:
         rest = [
             hoist(gov.step_with_flow, (0, 1), 2, "governor_derive"),
             hoist(k.valve_flow, (0, 1), 2, "valve_flow_derive"),
             hoist(with_gains(k.output), (0, 1), 2, "output_derive"),
+            hoist(gov.rest, (0, 1), 2, "governor_rest_derive"),
         ]
     parts = [upd.init(prm, gains)] + [h.init(prm, gains) for h in rest if h is not None]
     derive = ca.Function(
@@ -225,16 +228,16 @@ def kernel_specs(
     )
     gains_io = gains_arg(nm, False, "gains read; derived[] written")
     gov = build_governor(params)
-    upd, derive, _, gh, fh, oh = derived_constants(k, gov)
-    assert gh is not None and fh is not None and oh is not None
+    upd, derive, _, gh, fh, oh, rh = derived_constants(k, gov)
+    assert gh is not None and fh is not None and oh is not None and rh is not None
     # each kernel's derived constants, in StepConstants' order
     slices, n_before = [], 0
-    for h in (upd, gh, fh, oh):
+    for h in (upd, gh, fh, oh, rh):
         slices.append(
             CArg("", "gains", [f"gains->derived[{n_before + i}]" for i in range(h.n_derived)])
         )
         n_before += h.n_derived
-    derived, gov_derived, flow_derived, out_derived = slices
+    derived, gov_derived, flow_derived, out_derived, rest_derived = slices
 
     def valve_flow(const: bool, doc: str) -> CArg:
         return array_arg(nm, "valve_flow", "N_VALVE_FLOW", len(VALVE_FLOW), const, doc)
@@ -334,6 +337,42 @@ def kernel_specs(
                 ),
             ],
             inplace={1: 3},
+            source=source_name(governor_step),
+        ),
+        "governor_rest": KernelSpec(
+            "kernel_ref_governor_rest",
+            f"Whether the caller's sample and the governed sample rest at the same position with "
+            f"a plausible governor state (model/governor.py: the sample at rest): then "
+            f"{nm.p}_kernel_ref_governor's outputs are {nm.p}_kernel_ref_governor_at_rest's, "
+            f"which {nm.p}_ctrl_step runs instead.",
+            rh.step,
+            [
+                params_arg(nm),
+                gains_in,
+                rest_derived,
+                gov_state_arg(nm, "state", True, "the governor's state of the previous sample"),
+                ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+            ],
+            [scalar_out(nm, "rest", "1 at such a sample, else 0")],
+            source=source_name(governor_step),
+        ),
+        "governor_at_rest": KernelSpec(
+            "kernel_ref_governor_at_rest",
+            f"{nm.p}_kernel_ref_governor's outputs where {nm.p}_kernel_ref_governor_rest is 1: "
+            "the caller's sample passes, the low-pass restarts from it, the blend is 1 and the "
+            "fit time runs on.",
+            gov.at_rest,
+            [
+                params_arg(nm),
+                gov_state_arg(nm, "state", True, "the governor's state of the previous sample"),
+                ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+            ],
+            [
+                ref_arg(nm, "ref_gov", False, "the reference the tracking law follows"),
+                gov_state_arg(nm, "state_next", False, "the governor's state (may be state)"),
+                scalar_out(nm, "status", "no status bit (0, a real)"),
+            ],
+            inplace={1: 1},
             source=source_name(governor_step),
         ),
         "valve_flow": KernelSpec(

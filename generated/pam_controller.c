@@ -985,20 +985,26 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
             const pam_real w561 = PAM_SQRT(w560);
             const pam_real w562 = w561 - w545;
             const bool w563 = w562 < w532;
+            pam_real w603 = PAM_R(0.0);
+            if (!w563) {
+                const pam_real w589 = w344 * ref->zddot_m_per_s2;
+                const pam_real w590 = PAM_SELECT(w20, w589, PAM_R(0.0));
+                const pam_real w597 = w347 * w596;
+                const pam_real w598 = w590 + w597;
+                const pam_real w599 = w499 / w507;
+                const pam_real w600 = w350 - w94;
+                const pam_real w601 = w599 * w600;
+                const pam_real w602 = w598 + w601;
+                w603 = PAM_SELECT(w533, w602, PAM_R(0.0));
+            }
+            pam_real w587 = PAM_R(0.0);
+            if (w563) {
+                const pam_real w584 = w541 / w561;
+                const pam_real w585 = w584 * w48;
+                const pam_real w586 = -w585;
+                w587 = PAM_SELECT(w77, w586, PAM_R(0.0));
+            }
             w567 = PAM_SELECT(w563, w562, w532);
-            const pam_real w584 = w541 / w561;
-            const pam_real w585 = w584 * w48;
-            const pam_real w586 = -w585;
-            const pam_real w587 = PAM_SELECT(w77, w586, PAM_R(0.0));
-            const pam_real w589 = w344 * ref->zddot_m_per_s2;
-            const pam_real w590 = PAM_SELECT(w20, w589, PAM_R(0.0));
-            const pam_real w597 = w347 * w596;
-            const pam_real w598 = w590 + w597;
-            const pam_real w599 = w499 / w507;
-            const pam_real w600 = w350 - w94;
-            const pam_real w601 = w599 * w600;
-            const pam_real w602 = w598 + w601;
-            const pam_real w603 = PAM_SELECT(w533, w602, PAM_R(0.0));
             w605 = PAM_SELECT(w563, w587, w603);
         }
         pam_real w582 = PAM_R(0.0);
@@ -1066,8 +1072,11 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         pam_real w659 = PAM_R(0.0);
         if (!w650) {
             const bool w653 = w642 <= (-PAM_R(1.0));
-            const pam_real w656 = PAM_FABS(w642);
-            const pam_real w657 = w613 * w656;
+            pam_real w657 = PAM_R(0.0);
+            if (!w653) {
+                const pam_real w656 = PAM_FABS(w642);
+                w657 = w613 * w656;
+            }
             w659 = PAM_SELECT(w653, w611, w657);
         }
         const pam_real w661 = PAM_SELECT(w650, w612, w659);
@@ -1110,12 +1119,21 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
         pam_real w769 = PAM_R(0.0);
         if (!w745) {
             const bool w751 = PAM_R(0.005) < w504;
-            const pam_real w752 = w342 - prm->controller_sample_period_s;
-            const pam_real w753 = PAM_FMAX(w752, PAM_R(0.0));
-            const bool w760 = gains->derived[90] <= w759;
-            const pam_real w762 = w342 + gains->derived[91];
-            const pam_real w763 = PAM_FMIN(w762, PAM_R(1.0));
-            const pam_real w767 = PAM_SELECT(w760, w763, w342);
+            pam_real w767 = PAM_R(0.0);
+            if (!w751) {
+                const bool w760 = gains->derived[90] <= w759;
+                pam_real w763 = PAM_R(0.0);
+                if (w760) {
+                    const pam_real w762 = w342 + gains->derived[91];
+                    w763 = PAM_FMIN(w762, PAM_R(1.0));
+                }
+                w767 = PAM_SELECT(w760, w763, w342);
+            }
+            pam_real w753 = PAM_R(0.0);
+            if (w751) {
+                const pam_real w752 = w342 - prm->controller_sample_period_s;
+                w753 = PAM_FMAX(w752, PAM_R(0.0));
+            }
             w769 = PAM_SELECT(w751, w753, w767);
         }
         pam_real w748 = PAM_R(0.0);
@@ -1148,6 +1166,93 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     ref_gov->zdddot_m_per_s3 = w715;
     const pam_real w691 = PAM_SELECT(w327, w687, ref->z_m);
     ref_gov->z_m = w691;
+}
+
+/**
+ * Whether the caller's sample and the governed sample rest at the same position with a plausible
+ * governor state (model/governor.py: the sample at rest): then pam_kernel_ref_governor's outputs
+ * are pam_kernel_ref_governor_at_rest's, which pam_ctrl_step runs instead.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] rest scalar: 1 at such a sample, else 0
+ *
+ * Generated from model.governor.governor_step (30 operations).
+ */
+void pam_kernel_ref_governor_rest(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_state_t *state, const pam_ref_t *ref, pam_real *rest)
+{
+    const bool w2 = ref->zdot_m_per_s == PAM_R(0.0);
+    const bool w4 = ref->zddot_m_per_s2 == PAM_R(0.0);
+    const bool w5 = PAM_AND(w2, w4);
+    const bool w7 = ref->zdddot_m_per_s3 == PAM_R(0.0);
+    const bool w8 = PAM_AND(w5, w7);
+    const bool w11 = prm->controller_z_min_m <= ref->z_m;
+    const bool w12 = PAM_AND(w8, w11);
+    const bool w14 = ref->z_m <= prm->controller_z_max_m;
+    const bool w15 = PAM_AND(w12, w14);
+    const bool w17 = ref->z_m == state->z_gov_m;
+    const bool w18 = PAM_AND(w15, w17);
+    const bool w20 = state->zdot_gov_m_per_s == PAM_R(0.0);
+    const bool w21 = PAM_AND(w18, w20);
+    const bool w23 = state->zddot_gov_m_per_s2 == PAM_R(0.0);
+    const bool w24 = PAM_AND(w21, w23);
+    const pam_real w27 = state->z_lowpass_m - gains->derived[102];
+    const pam_real w28 = PAM_FABS(w27);
+    const bool w30 = w28 <= gains->derived[103];
+    const bool w31 = PAM_AND(w24, w30);
+    const pam_real w33 = PAM_FABS(state->zdot_lowpass_m_per_s);
+    const bool w35 = w33 <= gains->derived[104];
+    const bool w36 = PAM_AND(w31, w35);
+    const bool w38 = PAM_R(0.0) <= state->gov_blend;
+    const bool w39 = PAM_AND(w36, w38);
+    const bool w41 = state->gov_blend <= PAM_R(1.0);
+    const bool w42 = PAM_AND(w39, w41);
+    const bool w44 = PAM_R(0.0) <= state->fit_time_s;
+    const bool w45 = PAM_AND(w42, w44);
+    const bool w47 = state->fit_time_s <= PAM_R(0.5);
+    const bool w48 = PAM_AND(w45, w47);
+    *rest = PAM_SELECT(w48, PAM_R(1.0), PAM_R(0.0));
+}
+
+/**
+ * pam_kernel_ref_governor's outputs where pam_kernel_ref_governor_rest is 1: the caller's sample
+ * passes, the low-pass restarts from it, the blend is 1 and the fit time runs on.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] ref_gov pam_ref_t: the reference the tracking law follows
+ * @param[out] state_next pam_state_t: the governor's state (may be state)
+ * @param[out] status scalar: no status bit (0, a real)
+ *
+ * Generated from model.governor.governor_step (4 operations).
+ */
+void pam_kernel_ref_governor_at_rest(const pam_params_t *prm, const pam_state_t *state,
+                                     const pam_ref_t *ref, pam_ref_t *ref_gov,
+                                     pam_state_t *state_next, pam_real *status)
+{
+    ref_gov->z_m = ref->z_m;
+    ref_gov->zdot_m_per_s = ref->zdot_m_per_s;
+    ref_gov->zddot_m_per_s2 = ref->zddot_m_per_s2;
+    ref_gov->zdddot_m_per_s3 = ref->zdddot_m_per_s3;
+    state_next->z_gov_m = ref->z_m;
+    state_next->zdot_gov_m_per_s = ref->zdot_m_per_s;
+    state_next->zddot_gov_m_per_s2 = ref->zddot_m_per_s2;
+    const pam_real w5 = PAM_FMAX(ref->z_m, prm->controller_z_min_m);
+    const pam_real w7 = PAM_FMIN(w5, prm->controller_z_max_m);
+    state_next->z_lowpass_m = w7;
+    state_next->zdot_lowpass_m_per_s = ref->zdot_m_per_s;
+    state_next->gov_blend = PAM_R(1.0);
+    const pam_real w9 = state->fit_time_s;
+    const pam_real w11 = w9 + prm->controller_sample_period_s;
+    const pam_real w13 = PAM_FMIN(w11, PAM_R(0.5));
+    state_next->fit_time_s = w13;
+    *status = PAM_R(0.0);
 }
 
 /**
@@ -2102,13 +2207,16 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
         pam_real w967 = PAM_R(0.0);
         if (!z_frozen) {
             const bool w440 = !w435;
-            /* --- Outputs --- */
+            pam_real w965 = PAM_R(0.0);
+            if (w440) {
+                /* --- Outputs --- */
+                const pam_real w964 = gains->vel_gain[2] * w449;
+                w965 = PAM_SELECT(z_ok, w964, PAM_R(0.0));
+            }
             const pam_real w959 = prm->controller_sample_period_s * ref->zdddot_m_per_s3;
             const pam_real w960 = PAM_SELECT(w132, w959, PAM_R(0.0));
             const pam_real w961 = PAM_SELECT(ref_ok, w960, PAM_R(0.0));
             const pam_real w962 = w342 + w961;
-            const pam_real w964 = gains->vel_gain[2] * w449;
-            const pam_real w965 = PAM_SELECT(z_ok, w964, PAM_R(0.0));
             const pam_real w966 = PAM_SELECT(w440, w965, PAM_R(0.0));
             w967 = w962 + w966;
         }
@@ -2460,16 +2568,25 @@ void pam_kernel_ctrl_update(const pam_params_t *prm, const pam_gains_t *gains,
             const bool w845 = !w844;
             w846 = PAM_SELECT(w845, w837, PAM_R(0.0));
             const bool w851 = PAM_R(0.0) < w846;
-            const pam_real w854 = w837 * gains->derived[36];
-            const pam_real w855 = PAM_SELECT(w845, w854, PAM_R(0.0));
-            const pam_real w856 = w855 / w665;
-            const pam_real w857 = gains->derived[35] + w856;
-            const bool w860 = w846 < PAM_R(0.0);
-            const pam_real w863 = w837 * gains->derived[62];
-            const pam_real w864 = PAM_SELECT(w845, w863, PAM_R(0.0));
-            const pam_real w865 = w864 / w693;
-            const pam_real w866 = gains->derived[38] + w865;
-            const pam_real w870 = PAM_SELECT(w860, w866, prm->valve_safe_voltage_V);
+            pam_real w870 = PAM_R(0.0);
+            if (!w851) {
+                const bool w860 = w846 < PAM_R(0.0);
+                pam_real w866 = PAM_R(0.0);
+                if (w860) {
+                    const pam_real w863 = w837 * gains->derived[62];
+                    const pam_real w864 = PAM_SELECT(w845, w863, PAM_R(0.0));
+                    const pam_real w865 = w864 / w693;
+                    w866 = gains->derived[38] + w865;
+                }
+                w870 = PAM_SELECT(w860, w866, prm->valve_safe_voltage_V);
+            }
+            pam_real w857 = PAM_R(0.0);
+            if (w851) {
+                const pam_real w854 = w837 * gains->derived[36];
+                const pam_real w855 = PAM_SELECT(w845, w854, PAM_R(0.0));
+                const pam_real w856 = w855 / w665;
+                w857 = gains->derived[35] + w856;
+            }
             w872 = PAM_SELECT(w851, w857, w870);
         }
         mdot_kg_per_s = PAM_SELECT(range_return, w846, mdot_ctrl_kg_per_s);
@@ -2778,9 +2895,17 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
             status = PAM_R(0.0);
         } else {
             /* the state is updated in place: each kernel stores each of its fields after its last
-             * read; the governor's fields and the law's are apart */
-            pam_kernel_ref_governor(prm, gains, state, meas, ref, valve_flow, &ref_gov, state,
-                                    &status);
+             * read; the governor's fields and the law's are apart.  At a sample at rest where the
+             * governed sample rests the governor's outputs are its at-rest kernel's (the same
+             * values), without its envelope, its tests or its tracker */
+            pam_real rest;
+            pam_kernel_ref_governor_rest(prm, gains, state, ref, &rest);
+            if (rest != PAM_R(0.0)) {
+                pam_kernel_ref_governor_at_rest(prm, state, ref, &ref_gov, state, &status);
+            } else {
+                pam_kernel_ref_governor(prm, gains, state, meas, ref, valve_flow, &ref_gov, state,
+                                        &status);
+            }
         }
         bits = (unsigned int)status;
         /* out->valve_V holds the law's direct voltage until pam_kernel_ctrl_output, which takes it

@@ -383,6 +383,41 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
                              pam_ref_t *ref_gov, pam_state_t *state_next, pam_real *status);
 
 /**
+ * Whether the caller's sample and the governed sample rest at the same position with a plausible
+ * governor state (model/governor.py: the sample at rest): then pam_kernel_ref_governor's outputs
+ * are pam_kernel_ref_governor_at_rest's, which pam_ctrl_step runs instead.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] rest scalar: 1 at such a sample, else 0
+ *
+ * Generated from model.governor.governor_step (30 operations).
+ */
+void pam_kernel_ref_governor_rest(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_state_t *state, const pam_ref_t *ref, pam_real *rest);
+
+/**
+ * pam_kernel_ref_governor's outputs where pam_kernel_ref_governor_rest is 1: the caller's sample
+ * passes, the low-pass restarts from it, the blend is 1 and the fit time runs on.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] ref_gov pam_ref_t: the reference the tracking law follows
+ * @param[out] state_next pam_state_t: the governor's state (may be state)
+ * @param[out] status scalar: no status bit (0, a real)
+ *
+ * Generated from model.governor.governor_step (4 operations).
+ */
+void pam_kernel_ref_governor_at_rest(const pam_params_t *prm, const pam_state_t *state,
+                                     const pam_ref_t *ref, pam_ref_t *ref_gov,
+                                     pam_state_t *state_next, pam_real *status);
+
+/**
  * The reference governor's state at a hand-over (model/governor.py): transparent at the reference
  * when it is valid, else at rest at the measured position clamped into the range. pam_ctrl_init and
  * pam_ctrl_ack include it; pam_ctrl_step calls it while a safe stop or hold runs, at rest at the

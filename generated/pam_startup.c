@@ -957,21 +957,27 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
         const bool w179 = w177 <= w178;
         pam_real w235 = PAM_R(0.0);
         if (w179) {
-            const pam_real w189 = prm->supervision_hold_band * w186;
-            const pam_real w191 = prm->load_coulomb_friction_N / w127;
-            const pam_real w192 = w189 + w191;
-            const pam_real w195 = w192 + w194;
-            const pam_real w196 = w187 - w195;
-            const bool w197 = w65 < w196;
-            const pam_real w219 = PAM_FABS(w218);
-            const bool w220 = PAM_R(0.002) < w219;
-            const bool w221 = !w220;
-            const bool w222 = PAM_AND(w197, w221);
-            const pam_real w225 = w187 + w195;
-            const bool w226 = w225 < w65;
-            const bool w227 = PAM_AND(w226, w221);
-            const pam_real w231 = PAM_SELECT(w227, PAM_R(8.0), PAM_R(5.0));
-            const pam_real w233 = PAM_SELECT(w222, PAM_R(4.0), w231);
+            pam_real w233 = PAM_R(0.0);
+            if (!w181) {
+                const pam_real w189 = prm->supervision_hold_band * w186;
+                const pam_real w191 = prm->load_coulomb_friction_N / w127;
+                const pam_real w192 = w189 + w191;
+                const pam_real w195 = w192 + w194;
+                const pam_real w196 = w187 - w195;
+                const bool w197 = w65 < w196;
+                const pam_real w219 = PAM_FABS(w218);
+                const bool w220 = PAM_R(0.002) < w219;
+                const bool w221 = !w220;
+                const bool w222 = PAM_AND(w197, w221);
+                pam_real w231 = PAM_R(0.0);
+                if (!w222) {
+                    const pam_real w225 = w187 + w195;
+                    const bool w226 = w225 < w65;
+                    const bool w227 = PAM_AND(w226, w221);
+                    w231 = PAM_SELECT(w227, PAM_R(8.0), PAM_R(5.0));
+                }
+                w233 = PAM_SELECT(w222, PAM_R(4.0), w231);
+            }
             w235 = PAM_SELECT(w181, PAM_R(2.0), w233);
         }
         const pam_real w236 = PAM_SELECT(w179, w235, PAM_R(0.0));
@@ -1086,161 +1092,62 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
     pam_real w809 = w135;
     pam_real w828 = w249;
     if (!w171) {
-        pam_real w321 = PAM_R(0.0);
-        pam_real w720 = PAM_R(0.0);
-        pam_real w815 = PAM_R(0.0);
-        if (w14) {
-            const pam_real w308 = w65 - w104;
-            const pam_real w309 = PAM_FABS(w308);
-            const pam_real w311 = w194 + PAM_R(1000.0);
-            const bool w312 = w309 <= w311;
+        const pam_real w308 = w65 - w104;
+        const pam_real w309 = PAM_FABS(w308);
+        const pam_real w311 = w194 + PAM_R(1000.0);
+        const bool w312 = w309 <= w311;
+        pam_real w319 = PAM_R(0.0);
+        if (!w294) {
             const pam_real w313 = PAM_SELECT(w312, w251, PAM_R(0.0));
             const bool w314 = w177 <= w313;
-            const pam_real w319 = PAM_SELECT(w314, PAM_R(3.0), PAM_R(2.0));
-            w321 = PAM_SELECT(w294, PAM_R(8.0), w319);
-            const bool w714 = PAM_R(2.5) < w321;
-            const bool w715 = w321 < PAM_R(3.5);
-            const bool w716 = PAM_AND(w714, w715);
-            w720 = PAM_SELECT(w716, meas->z_m, w56);
-            const bool w811 = PAM_R(1.5) < w321;
-            const bool w812 = w321 < PAM_R(2.5);
-            const bool w813 = PAM_AND(w811, w812);
-            const pam_real w814 = PAM_SELECT(w312, w250, PAM_R(0.0));
-            w815 = PAM_SELECT(w813, w814, PAM_R(0.0));
+            w319 = PAM_SELECT(w314, PAM_R(3.0), PAM_R(2.0));
         }
-        pam_real w343 = PAM_R(0.0);
-        if (!w139) {
-            const pam_real w329 = PAM_R(0.04) - w38;
-            const bool w330 = w329 <= w108;
-            const bool w332 = meas->z_m < cfg->z_goal_min_m;
-            const bool w333 = PAM_AND(w330, w332);
-            const pam_real w339 = PAM_SELECT(w330, PAM_R(5.0), PAM_R(3.0));
-            const pam_real w341 = PAM_SELECT(w333, PAM_R(4.0), w339);
-            w343 = PAM_SELECT(w59, PAM_R(2.0), w341);
-        }
-        const pam_real w175 = PAM_SELECT(w90, PAM_R(1.0), PAM_R(0.0));
-        const bool w305 = !w9;
-        const pam_real w345 = PAM_SELECT(w139, PAM_R(8.0), w343);
-        const bool w347 = !w19;
-        pam_real w820 = PAM_R(0.0);
-        if (w347) {
-            const bool w349 = !w24;
-            const bool w399 = !w29;
-            const pam_real w817 = PAM_SELECT(w248, w250, PAM_R(0.0));
-            const pam_real w818 = PAM_SELECT(w34, w817, PAM_R(0.0));
-            const pam_real w819 = PAM_SELECT(w399, w818, PAM_R(0.0));
-            w820 = PAM_SELECT(w349, w819, PAM_R(0.0));
+        const pam_real w321 = PAM_SELECT(w294, PAM_R(8.0), w319);
+        pam_real w806 = PAM_R(0.0);
+        pam_real w824 = PAM_R(0.0);
+        if (w170) {
+            const bool w305 = !w9;
+            pam_real w823 = PAM_R(0.0);
+            if (w305) {
+                const bool w347 = !w19;
+                pam_real w820 = PAM_R(0.0);
+                if (w347) {
+                    const bool w349 = !w24;
+                    pam_real w819 = PAM_R(0.0);
+                    if (w349) {
+                        const bool w399 = !w29;
+                        pam_real w818 = PAM_R(0.0);
+                        if (w399) {
+                            const pam_real w817 = PAM_SELECT(w248, w250, PAM_R(0.0));
+                            w818 = PAM_SELECT(w34, w817, PAM_R(0.0));
+                        }
+                        w819 = PAM_SELECT(w399, w818, PAM_R(0.0));
+                    }
+                    w820 = PAM_SELECT(w349, w819, PAM_R(0.0));
+                }
+                const bool w811 = PAM_R(1.5) < w321;
+                const bool w812 = w321 < PAM_R(2.5);
+                const bool w813 = PAM_AND(w811, w812);
+                const pam_real w814 = PAM_SELECT(w312, w250, PAM_R(0.0));
+                const pam_real w815 = PAM_SELECT(w813, w814, PAM_R(0.0));
+                const pam_real w821 = PAM_SELECT(w347, w820, PAM_R(0.0));
+                w823 = PAM_SELECT(w14, w815, w821);
+            }
+            const pam_real w790 = PAM_SELECT(w59, w136, w135);
+            const pam_real w796 = PAM_SELECT(w34, w135, w135);
+            const pam_real w798 = PAM_SELECT(w29, w135, w796);
+            const pam_real w800 = PAM_SELECT(w24, w135, w798);
+            const pam_real w802 = PAM_SELECT(w19, w790, w800);
+            const pam_real w804 = PAM_SELECT(w14, w135, w802);
+            w806 = PAM_SELECT(w9, w135, w804);
+            w824 = PAM_SELECT(w305, w823, PAM_R(0.0));
         }
         const pam_real w367 = PAM_FMIN(cfg->lift_speed_m_per_s,
             prm->controller_range_return_speed_m_per_s);
         const pam_real w368 = PAM_FMAX(w367, PAM_R(0.0));
-        pam_real w405 = PAM_R(0.0);
-        pam_real w467 = PAM_R(0.0);
-        pam_real w502 = PAM_R(0.0);
-        pam_real w600 = PAM_R(0.0);
-        pam_real w698 = PAM_R(0.0);
-        pam_real w736 = PAM_R(0.0);
-        pam_real w772 = PAM_R(0.0);
-        pam_real w798 = PAM_R(0.0);
-        if (!w24) {
-            const pam_real w351 = w245 - w350;
-            const pam_real w360 = w350 - w359;
-            const pam_real w361 = PAM_FABS(w360);
-            const bool w362 = PAM_R(0.0005) < w361;
-            const bool w363 = !w362;
-            const pam_real w364 = PAM_SIGN(w351);
-            const pam_real w370 = w368 / PAM_R(0.2);
-            const pam_real w371 = w370 + w370;
-            const pam_real w372 = PAM_FABS(w351);
-            const pam_real w373 = w371 * w372;
-            const pam_real w374 = PAM_SQRT(w373);
-            const pam_real w375 = PAM_FMIN(w368, w374);
-            const pam_real w376 = w364 * w375;
-            const pam_real w377 = PAM_SELECT(w363, w376, PAM_R(0.0));
-            const pam_real w378 = w377 - w352;
-            const pam_real w379 = w370 * prm->controller_sample_period_s;
-            const pam_real w380 = -w379;
-            const pam_real w381 = PAM_FMAX(w378, w380);
-            const pam_real w382 = PAM_FMIN(w381, w379);
-            const pam_real w383 = w352 + w382;
-            const pam_real w384 = w352 + w383;
-            const pam_real w385 = w38 * w384;
-            const pam_real w386 = w350 + w385;
-            const pam_real w387 = w245 - w386;
-            const pam_real w388 = w351 * w387;
-            const bool w389 = w388 <= PAM_R(0.0);
-            const pam_real w390 = PAM_FABS(w387);
-            const bool w392 = w390 <= PAM_R(1e-07);
-            const bool w393 = PAM_OR(w389, w392);
-            const bool w395 = !w393;
-            const pam_real w397 = PAM_SELECT(w393, PAM_R(6.0), PAM_R(5.0));
-            const bool w401 = !w34;
-            const pam_real w403 = PAM_SELECT(w34, w275, w1);
-            w405 = PAM_SELECT(w29, w397, w403);
-            const pam_real w461 = PAM_SELECT(w393, w245, w386);
-            const pam_real w465 = PAM_SELECT(w34, w245, w350);
-            w467 = PAM_SELECT(w29, w461, w465);
-            const pam_real w498 = PAM_SELECT(w395, w383, PAM_R(0.0));
-            const pam_real w500 = PAM_SELECT(w401, w352, PAM_R(0.0));
-            w502 = PAM_SELECT(w29, w498, w500);
-            const pam_real w598 = PAM_SELECT(w34, w147, w147);
-            w600 = PAM_SELECT(w29, w147, w598);
-            const pam_real w696 = PAM_SELECT(w34, w104, w104);
-            w698 = PAM_SELECT(w29, w104, w696);
-            const pam_real w734 = PAM_SELECT(w34, w56, w56);
-            w736 = PAM_SELECT(w29, w56, w734);
-            const pam_real w770 = PAM_SELECT(w34, w245, w245);
-            w772 = PAM_SELECT(w29, w245, w770);
-            const pam_real w796 = PAM_SELECT(w34, w135, w135);
-            w798 = PAM_SELECT(w29, w135, w796);
-        }
-        const pam_real w407 = PAM_SELECT(w24, w163, w405);
-        const pam_real w409 = PAM_SELECT(w19, w345, w407);
-        const pam_real w411 = PAM_SELECT(w14, w321, w409);
-        const pam_real w413 = PAM_SELECT(w9, w175, w411);
-        const pam_real w415 = PAM_SELECT(w5, w238, w413);
-        const bool w437 = PAM_R(4.5) < w238;
-        const bool w438 = w238 < PAM_R(5.5);
-        const bool w439 = PAM_AND(w437, w438);
-        pam_real w574 = PAM_R(0.0);
-        if (!w439) {
-            const bool w567 = PAM_R(3.5) < w238;
-            const bool w568 = w238 < PAM_R(4.5);
-            const bool w569 = PAM_AND(w567, w568);
-            const pam_real w571 = w185 + prm->load_coulomb_friction_N;
-            const pam_real w572 = PAM_R(0.75) * w571;
-            const pam_real w573 = PAM_FMAX(w257, w572);
-            w574 = PAM_SELECT(w569, w573, PAM_R(0.0));
-        }
-        const pam_real w443 = PAM_SELECT(w439, w359, w350);
-        const bool w447 = PAM_R(4.5) < w345;
-        const bool w448 = w345 < PAM_R(5.5);
-        const bool w449 = PAM_AND(w447, w448);
-        pam_real w587 = PAM_R(0.0);
-        if (!w449) {
-            const bool w581 = PAM_R(3.5) < w345;
-            const bool w582 = w345 < PAM_R(4.5);
-            const bool w583 = PAM_AND(w581, w582);
-            w587 = PAM_SELECT(w583, w257, w147);
-        }
-        const pam_real w453 = PAM_SELECT(w449, w359, w350);
-        const pam_real w457 = PAM_SELECT(w142, w359, w350);
-        const pam_real w469 = PAM_SELECT(w24, w457, w467);
-        const pam_real w471 = PAM_SELECT(w19, w453, w469);
-        const pam_real w473 = PAM_SELECT(w14, w350, w471);
-        const pam_real w475 = PAM_SELECT(w9, w350, w473);
-        const pam_real w477 = PAM_SELECT(w5, w443, w475);
         const pam_real w481 = -w368;
         const pam_real w482 = PAM_FMAX(w218, w481);
         const pam_real w483 = PAM_FMIN(w482, w368);
-        const pam_real w486 = PAM_SELECT(w439, w483, w352);
-        const pam_real w492 = PAM_SELECT(w449, w483, w352);
-        const pam_real w496 = PAM_SELECT(w142, w483, w352);
-        const pam_real w504 = PAM_SELECT(w24, w496, w502);
-        const pam_real w506 = PAM_SELECT(w19, w492, w504);
-        const pam_real w508 = PAM_SELECT(w14, w352, w506);
-        const pam_real w510 = PAM_SELECT(w9, w352, w508);
-        const pam_real w512 = PAM_SELECT(w5, w486, w510);
         const pam_real w525 = w483 / prm->controller_friction_comp_velocity_m_per_s;
         const bool w526 = w525 != PAM_R(0.0);
         pam_real w559 = PAM_R(0.0);
@@ -1273,51 +1180,172 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
         const pam_real w563 = prm->load_viscous_friction_Ns_per_m * w483;
         const pam_real w564 = w561 + w563;
         const pam_real w565 = w257 - w564;
-        const pam_real w576 = PAM_SELECT(w439, w565, w574);
-        const pam_real w589 = PAM_SELECT(w449, w565, w587);
-        const pam_real w593 = PAM_SELECT(w142, w565, w152);
-        const pam_real w602 = PAM_SELECT(w24, w593, w600);
-        const pam_real w604 = PAM_SELECT(w19, w589, w602);
-        const pam_real w606 = PAM_SELECT(w14, w147, w604);
-        const pam_real w608 = PAM_SELECT(w9, w147, w606);
-        const pam_real w610 = PAM_SELECT(w5, w576, w608);
-        const pam_real w683 = PAM_FMAX(w187, prm->controller_pressure_min_Pa);
-        const pam_real w684 = PAM_FMIN(w683, w103);
-        const pam_real w690 = PAM_SELECT(w59, w129, w104);
-        const pam_real w700 = PAM_SELECT(w24, w154, w698);
-        const pam_real w702 = PAM_SELECT(w19, w690, w700);
-        const pam_real w704 = PAM_SELECT(w14, w104, w702);
-        const pam_real w706 = PAM_SELECT(w9, w104, w704);
-        const pam_real w708 = PAM_SELECT(w5, w684, w706);
-        const bool w722 = PAM_R(2.5) < w345;
-        const bool w723 = w345 < PAM_R(3.5);
-        const bool w724 = PAM_AND(w722, w723);
-        const pam_real w728 = PAM_SELECT(w724, w56, meas->z_m);
-        const pam_real w738 = PAM_SELECT(w24, w56, w736);
-        const pam_real w740 = PAM_SELECT(w19, w728, w738);
-        const pam_real w742 = PAM_SELECT(w14, w720, w740);
-        const pam_real w744 = PAM_SELECT(w9, w56, w742);
-        const pam_real w746 = PAM_SELECT(w5, meas->z_m, w744);
         const pam_real w750 = PAM_FMAX(meas->z_m, cfg->z_goal_min_m);
         const pam_real w752 = PAM_FMAX(cfg->z_goal_max_m, cfg->z_goal_min_m);
         const pam_real w753 = PAM_FMIN(w750, w752);
+        pam_real w413 = PAM_R(0.0);
+        pam_real w475 = PAM_R(0.0);
+        pam_real w510 = PAM_R(0.0);
+        pam_real w608 = PAM_R(0.0);
+        pam_real w706 = PAM_R(0.0);
+        pam_real w744 = PAM_R(0.0);
+        pam_real w780 = PAM_R(0.0);
+        if (!w5) {
+            pam_real w343 = PAM_R(0.0);
+            if (!w139) {
+                const pam_real w329 = PAM_R(0.04) - w38;
+                const bool w330 = w329 <= w108;
+                const bool w332 = meas->z_m < cfg->z_goal_min_m;
+                const bool w333 = PAM_AND(w330, w332);
+                const pam_real w339 = PAM_SELECT(w330, PAM_R(5.0), PAM_R(3.0));
+                const pam_real w341 = PAM_SELECT(w333, PAM_R(4.0), w339);
+                w343 = PAM_SELECT(w59, PAM_R(2.0), w341);
+            }
+            pam_real w457 = PAM_R(0.0);
+            pam_real w496 = PAM_R(0.0);
+            pam_real w593 = PAM_R(0.0);
+            pam_real w766 = PAM_R(0.0);
+            if (w24) {
+                w457 = PAM_SELECT(w142, w359, w350);
+                w496 = PAM_SELECT(w142, w483, w352);
+                w593 = PAM_SELECT(w142, w565, w152);
+                w766 = PAM_SELECT(w142, w753, w245);
+            }
+            const pam_real w175 = PAM_SELECT(w90, PAM_R(1.0), PAM_R(0.0));
+            const pam_real w345 = PAM_SELECT(w139, PAM_R(8.0), w343);
+            const pam_real w351 = w245 - w350;
+            const pam_real w360 = w350 - w359;
+            const pam_real w361 = PAM_FABS(w360);
+            const bool w362 = PAM_R(0.0005) < w361;
+            const bool w363 = !w362;
+            const pam_real w370 = w368 / PAM_R(0.2);
+            pam_real w376 = PAM_R(0.0);
+            if (w363) {
+                const pam_real w364 = PAM_SIGN(w351);
+                const pam_real w371 = w370 + w370;
+                const pam_real w372 = PAM_FABS(w351);
+                const pam_real w373 = w371 * w372;
+                const pam_real w374 = PAM_SQRT(w373);
+                const pam_real w375 = PAM_FMIN(w368, w374);
+                w376 = w364 * w375;
+            }
+            const pam_real w377 = PAM_SELECT(w363, w376, PAM_R(0.0));
+            const pam_real w378 = w377 - w352;
+            const pam_real w379 = w370 * prm->controller_sample_period_s;
+            const pam_real w380 = -w379;
+            const pam_real w381 = PAM_FMAX(w378, w380);
+            const pam_real w382 = PAM_FMIN(w381, w379);
+            const pam_real w383 = w352 + w382;
+            const pam_real w384 = w352 + w383;
+            const pam_real w385 = w38 * w384;
+            const pam_real w386 = w350 + w385;
+            const pam_real w387 = w245 - w386;
+            const pam_real w388 = w351 * w387;
+            const bool w389 = w388 <= PAM_R(0.0);
+            const pam_real w390 = PAM_FABS(w387);
+            const bool w392 = w390 <= PAM_R(1e-07);
+            const bool w393 = PAM_OR(w389, w392);
+            const bool w395 = !w393;
+            const pam_real w397 = PAM_SELECT(w393, PAM_R(6.0), PAM_R(5.0));
+            const bool w401 = !w34;
+            const pam_real w403 = PAM_SELECT(w34, w275, w1);
+            const pam_real w405 = PAM_SELECT(w29, w397, w403);
+            const pam_real w407 = PAM_SELECT(w24, w163, w405);
+            const pam_real w409 = PAM_SELECT(w19, w345, w407);
+            const pam_real w411 = PAM_SELECT(w14, w321, w409);
+            w413 = PAM_SELECT(w9, w175, w411);
+            const bool w447 = PAM_R(4.5) < w345;
+            const bool w448 = w345 < PAM_R(5.5);
+            const bool w449 = PAM_AND(w447, w448);
+            pam_real w587 = PAM_R(0.0);
+            if (!w449) {
+                const bool w581 = PAM_R(3.5) < w345;
+                const bool w582 = w345 < PAM_R(4.5);
+                const bool w583 = PAM_AND(w581, w582);
+                w587 = PAM_SELECT(w583, w257, w147);
+            }
+            const pam_real w453 = PAM_SELECT(w449, w359, w350);
+            const pam_real w461 = PAM_SELECT(w393, w245, w386);
+            const pam_real w465 = PAM_SELECT(w34, w245, w350);
+            const pam_real w467 = PAM_SELECT(w29, w461, w465);
+            const pam_real w469 = PAM_SELECT(w24, w457, w467);
+            const pam_real w471 = PAM_SELECT(w19, w453, w469);
+            const pam_real w473 = PAM_SELECT(w14, w350, w471);
+            w475 = PAM_SELECT(w9, w350, w473);
+            const pam_real w492 = PAM_SELECT(w449, w483, w352);
+            const pam_real w498 = PAM_SELECT(w395, w383, PAM_R(0.0));
+            const pam_real w500 = PAM_SELECT(w401, w352, PAM_R(0.0));
+            const pam_real w502 = PAM_SELECT(w29, w498, w500);
+            const pam_real w504 = PAM_SELECT(w24, w496, w502);
+            const pam_real w506 = PAM_SELECT(w19, w492, w504);
+            const pam_real w508 = PAM_SELECT(w14, w352, w506);
+            w510 = PAM_SELECT(w9, w352, w508);
+            const pam_real w589 = PAM_SELECT(w449, w565, w587);
+            const pam_real w598 = PAM_SELECT(w34, w147, w147);
+            const pam_real w600 = PAM_SELECT(w29, w147, w598);
+            const pam_real w602 = PAM_SELECT(w24, w593, w600);
+            const pam_real w604 = PAM_SELECT(w19, w589, w602);
+            const pam_real w606 = PAM_SELECT(w14, w147, w604);
+            w608 = PAM_SELECT(w9, w147, w606);
+            const pam_real w690 = PAM_SELECT(w59, w129, w104);
+            const pam_real w696 = PAM_SELECT(w34, w104, w104);
+            const pam_real w698 = PAM_SELECT(w29, w104, w696);
+            const pam_real w700 = PAM_SELECT(w24, w154, w698);
+            const pam_real w702 = PAM_SELECT(w19, w690, w700);
+            const pam_real w704 = PAM_SELECT(w14, w104, w702);
+            w706 = PAM_SELECT(w9, w104, w704);
+            const bool w714 = PAM_R(2.5) < w321;
+            const bool w715 = w321 < PAM_R(3.5);
+            const bool w716 = PAM_AND(w714, w715);
+            const pam_real w720 = PAM_SELECT(w716, meas->z_m, w56);
+            const bool w722 = PAM_R(2.5) < w345;
+            const bool w723 = w345 < PAM_R(3.5);
+            const bool w724 = PAM_AND(w722, w723);
+            const pam_real w728 = PAM_SELECT(w724, w56, meas->z_m);
+            const pam_real w734 = PAM_SELECT(w34, w56, w56);
+            const pam_real w736 = PAM_SELECT(w29, w56, w734);
+            const pam_real w738 = PAM_SELECT(w24, w56, w736);
+            const pam_real w740 = PAM_SELECT(w19, w728, w738);
+            const pam_real w742 = PAM_SELECT(w14, w720, w740);
+            w744 = PAM_SELECT(w9, w56, w742);
+            const pam_real w762 = PAM_SELECT(w449, w753, w245);
+            const pam_real w770 = PAM_SELECT(w34, w245, w245);
+            const pam_real w772 = PAM_SELECT(w29, w245, w770);
+            const pam_real w774 = PAM_SELECT(w24, w766, w772);
+            const pam_real w776 = PAM_SELECT(w19, w762, w774);
+            const pam_real w778 = PAM_SELECT(w14, w245, w776);
+            w780 = PAM_SELECT(w9, w245, w778);
+        }
+        const pam_real w415 = PAM_SELECT(w5, w238, w413);
+        const bool w437 = PAM_R(4.5) < w238;
+        const bool w438 = w238 < PAM_R(5.5);
+        const bool w439 = PAM_AND(w437, w438);
+        pam_real w574 = PAM_R(0.0);
+        if (!w439) {
+            const bool w567 = PAM_R(3.5) < w238;
+            const bool w568 = w238 < PAM_R(4.5);
+            const bool w569 = PAM_AND(w567, w568);
+            pam_real w573 = PAM_R(0.0);
+            if (w569) {
+                const pam_real w571 = w185 + prm->load_coulomb_friction_N;
+                const pam_real w572 = PAM_R(0.75) * w571;
+                w573 = PAM_FMAX(w257, w572);
+            }
+            w574 = PAM_SELECT(w569, w573, PAM_R(0.0));
+        }
+        const pam_real w443 = PAM_SELECT(w439, w359, w350);
+        const pam_real w477 = PAM_SELECT(w5, w443, w475);
+        const pam_real w486 = PAM_SELECT(w439, w483, w352);
+        const pam_real w512 = PAM_SELECT(w5, w486, w510);
+        const pam_real w576 = PAM_SELECT(w439, w565, w574);
+        const pam_real w610 = PAM_SELECT(w5, w576, w608);
+        const pam_real w683 = PAM_FMAX(w187, prm->controller_pressure_min_Pa);
+        const pam_real w684 = PAM_FMIN(w683, w103);
+        const pam_real w708 = PAM_SELECT(w5, w684, w706);
+        const pam_real w746 = PAM_SELECT(w5, meas->z_m, w744);
         const pam_real w756 = PAM_SELECT(w439, w753, w753);
-        const pam_real w762 = PAM_SELECT(w449, w753, w245);
-        const pam_real w766 = PAM_SELECT(w142, w753, w245);
-        const pam_real w774 = PAM_SELECT(w24, w766, w772);
-        const pam_real w776 = PAM_SELECT(w19, w762, w774);
-        const pam_real w778 = PAM_SELECT(w14, w245, w776);
-        const pam_real w780 = PAM_SELECT(w9, w245, w778);
         const pam_real w782 = PAM_SELECT(w5, w756, w780);
-        const pam_real w790 = PAM_SELECT(w59, w136, w135);
-        const pam_real w800 = PAM_SELECT(w24, w135, w798);
-        const pam_real w802 = PAM_SELECT(w19, w790, w800);
-        const pam_real w804 = PAM_SELECT(w14, w135, w802);
-        const pam_real w806 = PAM_SELECT(w9, w135, w804);
         const pam_real w807 = PAM_SELECT(w170, w806, PAM_R(0.0));
-        const pam_real w821 = PAM_SELECT(w347, w820, PAM_R(0.0));
-        const pam_real w823 = PAM_SELECT(w14, w815, w821);
-        const pam_real w824 = PAM_SELECT(w305, w823, PAM_R(0.0));
         const pam_real w825 = PAM_SELECT(w170, w824, PAM_R(0.0));
         const pam_real w826 = PAM_SELECT(w172, w825, PAM_R(0.0));
         w417 = w415;
@@ -1715,11 +1743,17 @@ void pam_kernel_startup_update(const pam_params_t *prm, const pam_gains_t *gains
             const pam_real w1025 = w862 * w1024;
             const pam_real w1026 = w1025 / w891;
             const bool w1027 = PAM_R(0.0) <= w1026;
-            const pam_real w1028 = w1026 / w965;
-            const pam_real w1029 = w1028 * w908;
-            const pam_real w1032 = w1026 / w986;
-            const pam_real w1033 = w1032 * w974;
-            const pam_real w1034 = -w1033;
+            pam_real w1034 = PAM_R(0.0);
+            if (!w1027) {
+                const pam_real w1032 = w1026 / w986;
+                const pam_real w1033 = w1032 * w974;
+                w1034 = -w1033;
+            }
+            pam_real w1029 = PAM_R(0.0);
+            if (w1027) {
+                const pam_real w1028 = w1026 / w965;
+                w1029 = w1028 * w908;
+            }
             const pam_real w1036 = PAM_SELECT(w1027, w1029, w1034);
             const pam_real w1037 = PAM_FMAX(w1036, w974);
             const pam_real w1038 = PAM_FMIN(w1037, w908);

@@ -75,9 +75,7 @@ class ControllerKernels:
     valve_flow: ca.Function | None = None
 
 
-def output_voltage(
-    prm: Any, e_V: Any, status: Any, direct: Any, u_direct: Any
-) -> tuple[Any, Any]:
+def output_voltage(prm: Any, e_V: Any, status: Any, direct: Any, u_direct: Any) -> tuple[Any, Any]:
     """The set-point voltage within the limits, and the status with the saturation bit.
 
     The update's effective voltage carried across the dead zone

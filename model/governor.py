@@ -115,24 +115,27 @@ def governor_initial_state(
     return [z0, v0, ca.if_else(ok, r[2], 0.0), z0, v0, 1.0, FIT_HOLD_S]
 
 
-def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> Any:
-    """Every governor state within STATE_MARGIN x the rig's bounds (false for NaN and inf)."""
+def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> list[Any]:
+    """The tests that every governor state is within STATE_MARGIN x the rig's bounds.
+
+    One flag per test (false for NaN and inf), in the state's order: the governed sample's
+    three first, then the low-pass, the blend and the fit time (:func:`governor_step`'s test
+    at rest takes the last six).
+    """
     c = prm.controller
     stroke = c.z_max_m - c.z_min_m
     mid = 0.5 * (c.z_min_m + c.z_max_m)
-    return all_of(
-        [
-            ca.fabs(gs[0] - mid) <= STATE_MARGIN * stroke,
-            ca.fabs(gs[1]) <= STATE_MARGIN * plaus[1],
-            ca.fabs(gs[2]) <= STATE_MARGIN * plaus[0],
-            ca.fabs(gs[3] - mid) <= STATE_MARGIN * stroke,
-            ca.fabs(gs[4]) <= STATE_MARGIN * plaus[1],
-            gs[5] >= 0.0,
-            gs[5] <= 1.0,
-            gs[6] >= 0.0,
-            gs[6] <= FIT_HOLD_S,
-        ]
-    )
+    return [
+        ca.fabs(gs[0] - mid) <= STATE_MARGIN * stroke,
+        ca.fabs(gs[1]) <= STATE_MARGIN * plaus[1],
+        ca.fabs(gs[2]) <= STATE_MARGIN * plaus[0],
+        ca.fabs(gs[3] - mid) <= STATE_MARGIN * stroke,
+        ca.fabs(gs[4]) <= STATE_MARGIN * plaus[1],
+        gs[5] >= 0.0,
+        gs[5] <= 1.0,
+        gs[6] >= 0.0,
+        gs[6] <= FIT_HOLD_S,
+    ]
 
 
 def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any]) -> Any:
@@ -189,16 +192,20 @@ def governor_step(
     dict
         ``ref`` (the governed reference, REF layout), ``state`` (GOVERNOR_STATE of the next
         sample), ``limited`` (1 while the tracker acts on a finite sample, else 0), ``lost``
-        (1 when the state was non-finite or implausible and was re-initialised); ``still``
-        (the sample and the governed sample at rest at the same position, which passes
-        without the envelope's tests) and ``held_full`` (those tests) for the tests.
+        (1 when the state was non-finite or implausible and was re-initialised); ``rest``
+        (the same condition as ``still`` from the raw state and the sample alone) with
+        ``at_rest_ref`` and ``at_rest_state``, the outputs there (``limited`` and ``lost``
+        are 0); for the tests ``still`` (the sample and the governed sample at rest at the
+        same position, which passes without the envelope's tests) and ``held_full`` (those
+        tests).
     """
     c = prm.controller
     T = c.sample_period_s
     a_pl, v_pl, j_pl = plaus[0], plaus[1], plaus[2]
     # --- a lost state restarts from this sample (the caller's reference or the measurement)
     gs = [gs_in[i] for i in range(len(sg.GOVERNOR_STATE))]
-    ok_state = _state_plausible(prm, plaus, gs)
+    state_tests = _state_plausible(prm, plaus, gs)
+    ok_state = all_of(state_tests)
     fresh = governor_initial_state(prm, plaus, y, r, transparent=False)
     z_g, v_g, a_g, z_lp, v_lp, blend, fit_t = (
         ca.if_else(ok_state, x, f) for x, f in zip(gs, fresh, strict=True)
@@ -304,14 +311,32 @@ def governor_step(
         ),
     )
     state += [z_lp_next, v_lp_next, ca.if_else(acting, blend_f, 1.0), fit_t_next]
+    lost = ca.logic_not(ok_state)
+
+    # --- the sample at rest where the governed sample rests (``still``), tested on the raw
+    # state: ``rest`` equals ``still`` (it implies the sample valid and the governor state
+    # plausible: zero velocity, acceleration and jerk inside bounds >= 0, a governed position
+    # inside the range; the six state tests it does not imply are its own), and there the
+    # outputs above are ``at_rest_*``: the caller's sample passes, the low-pass restarts from
+    # it, the blend is 1, the fit time runs on, no status.  pam_ctrl_step tests ``rest`` first
+    # and then needs none of the work above (GovernorKernels.rest, .at_rest)
+    rest = all_of(
+        [vr == 0.0, ar == 0.0, jr == 0.0, zr >= c.z_min_m, zr <= c.z_max_m]
+        + [zr == gs[0], gs[1] == 0.0, gs[2] == 0.0, *state_tests[3:]]
+    )
+    at_rest_state = [zr, vr, ar, clip(zr, c.z_min_m, c.z_max_m), vr, 1.0]
+    at_rest_state.append(ca.fmin(gs[6] + T, FIT_HOLD_S))
     return {
         "ref": ca.vertcat(*out),
         "state": ca.vertcat(*state),
         "limited": limited,
-        "lost": ca.logic_not(ok_state),
+        "lost": lost,
         # the tests without the shortcut at rest (not printed: its soundness is tested)
         "held_full": held_full,
         "still": still,
+        "rest": rest,
+        "at_rest_ref": ca.vertcat(*raw),
+        "at_rest_state": ca.vertcat(*at_rest_state),
     }
 
 
@@ -331,11 +356,21 @@ class GovernorKernels:
         ``valve_flow`` (in, out; kg/s), which ``step`` computes from ``meas``
         (:func:`pamgen.model.measured_flow.measured_flow_capacity`): the printed kernel, the
         same values when that input is the flow of the same measurement.
+    rest : casadi.Function
+        ``ref_governor_rest(prm, gains, gov_state, ref) -> rest``: 1 when the caller's sample
+        and the governed sample rest at the same position and the state is plausible
+        (``governor_step``'s ``still``, from the raw state), else 0.
+    at_rest : casadi.Function
+        ``ref_governor_at_rest(prm, gov_state, ref) -> (ref_gov, gov_state_next, status)``:
+        ``step``'s outputs where ``rest`` is 1 (``pam_ctrl_step`` runs it instead of
+        ``step`` there).
     """
 
     step: ca.Function
     init: ca.Function
     step_with_flow: ca.Function
+    rest: ca.Function
+    at_rest: ca.Function
 
 
 def build_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKernels:
@@ -390,6 +425,23 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
             opts,
         )
 
+    body = governor_step(prm, plaus, gst, y, r)
+    rest = ca.Function(
+        "ref_governor_rest",
+        [prm_vec, gains, gst, r],
+        [merge(body["rest"])],
+        ["prm", "gains", "gov_state", "ref"],
+        ["rest"],
+        opts,
+    )
+    at_rest = ca.Function(
+        "ref_governor_at_rest",
+        [prm_vec, gst, r],
+        [merge(body["at_rest_ref"]), merge(body["at_rest_state"]), ca.SX(0.0)],
+        ["prm", "gov_state", "ref"],
+        ["ref_gov", "gov_state_next", "status"],
+        opts,
+    )
     init = ca.Function(
         "ref_governor_init",
         [prm_vec, gains, y, r],
@@ -398,4 +450,4 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
         ["gov_state"],
         opts,
     )
-    return GovernorKernels(function(None), init, function(vf))
+    return GovernorKernels(function(None), init, function(vf), rest, at_rest)

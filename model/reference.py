@@ -202,6 +202,12 @@ class ReferenceController:
             r = np.asarray(ref, float)
             if not np.all(np.abs(r) <= FINITE_LIMIT):
                 ref_gov = r  # a non-finite sample is passed on, as the governor passes it
+        elif float(self.governor.rest(self.prm, self.gains, state[n:], np.asarray(ref, float))):
+            # the sample at rest where the governed sample rests: the governor's outputs there
+            # (GovernorKernels.at_rest: the same values as its step's)
+            ref_gov, gst, gov_status = self.governor.at_rest(
+                self.prm, state[n:], np.asarray(ref, float)
+            )
         else:
             ref_gov, gst, gov_status = self.governor.step(
                 self.prm, self.gains, state[n:], meas, np.asarray(ref, float)

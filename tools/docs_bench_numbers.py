@@ -453,9 +453,9 @@ BENCH_NUMBERS: tuple[Number, ...] = (
         for k in ("today", "fast", "guard")
     ),
     *(
-        _n(f"fastpath.{v}.{fn}", "step_fastpath", f"{v}/parts/pam_kernel_{fn}", 1.0, "{:,.0f}")
+        _n(f"fastpath.{v}.{fn}", "step_fastpath", f"{v}/parts/{part}", 1.0, "{:,.0f}")
         for v in ("today", "fast")
-        for fn in ("ref_governor", "ctrl_update")
+        for fn, part in (("ref_governor", "governor"), ("ctrl_update", "pam_kernel_ctrl_update"))
     ),
     *(
         _n(f"fastpath.{v}.median", "step_fastpath", f"{v}/median", 1.0, "{:,.0f}")

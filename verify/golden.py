@@ -199,9 +199,7 @@ def _init_floor(params: RigParams, n: int) -> np.ndarray:
         64 * EPS_F * params.load.mass_kg * params.load.gravity_m_per_s2
     )
     step = 8 * EPS_F * params.gas.supply_pressure_Pa
-    floor[sg.index(sg.CONTROLLER_STATE, "p_allow_Pa")] = (
-        params.supervision.flow_uncertainty * step
-    )
+    floor[sg.index(sg.CONTROLLER_STATE, "p_allow_Pa")] = params.supervision.flow_uncertainty * step
     floor[sg.index(sg.CONTROLLER_STATE, "p_rate_env_Pa_per_s")] = (
         step / params.controller.sample_period_s
     )

@@ -139,3 +139,92 @@ def check_ref_governor(
         res.passed = False
         res.message = "the C and the Python disagree on which outputs are finite; " + res.message
     return res
+
+
+def rest_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
+    """Samples at rest where the governed sample rests, and each with one field moved off it.
+
+    Half are at rest (every governor state of that kind), the other half moved in one field:
+    a derivative of the sample, its position beyond an end, the governed sample's position,
+    velocity or acceleration, the low-pass, the blend or the fit time out of its range, by a
+    small amount, a signed zero or a non-finite value.
+    """
+    c = oracle.params.controller
+    z = rng.uniform(c.z_min_m, c.z_max_m, n)
+    z[:2] = c.z_min_m, c.z_max_m
+    gov = np.column_stack(
+        [
+            z,
+            0 * z,
+            0 * z,
+            z + rng.uniform(-0.05, 0.05, n),
+            rng.uniform(-0.2, 0.2, n),
+            rng.choice([0.0, 0.5, 1.0], n),
+            rng.uniform(0.0, FIT_HOLD_S, n),
+        ]
+    )
+    ref = np.column_stack([z, 0 * z, 0 * z, 0 * z])
+    off = [
+        (ref, 1, [1e-6, -1e-3, -0.0, np.nan]),
+        (ref, 2, [1e-6, -0.0, np.inf]),
+        (ref, 3, [-1e-6, -0.0, np.nan]),
+        (ref, 0, [c.z_min_m - 1e-3, c.z_max_m + 1e-3, np.nan]),
+        (gov, 1, [1e-7, -0.0, np.nan]),
+        (gov, 2, [1e-7, -0.0, np.nan]),
+        (gov, 3, [c.z_max_m + 1e3, np.nan]),
+        (gov, 4, [1e3, np.inf]),
+        (gov, 5, [-0.1, 1.1, np.nan]),
+        (gov, 6, [-0.1, 2.0 * FIT_HOLD_S, np.nan]),
+    ]
+    for i in np.flatnonzero(rng.uniform(size=n) < 0.5):
+        arr, col, values = off[rng.integers(0, len(off))]
+        arr[i, col] = rng.choice(values)
+    moved = np.flatnonzero(rng.uniform(size=n) < 0.05)
+    gov[moved, 0] = np.nextafter(z[moved], np.inf)  # the governed sample one ulp away
+    return gov, ref
+
+
+def check_ref_governor_rest(
+    cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 27
+) -> CheckResult:
+    """``<prefix>_kernel_ref_governor_rest`` and ``_at_rest`` against the governor's step.
+
+    The test at rest equals its graph at every point (:func:`rest_inputs` and
+    :func:`governor_inputs`); where it holds, the at-rest kernel's outputs equal those of the
+    governor's whole step (``pam_ctrl_step`` runs the one instead of the other there).
+    """
+    rng = np.random.default_rng(seed)
+    gov_r, ref_r = rest_inputs(oracle, rng, n)
+    gov_m, meas_m, ref_m = governor_inputs(oracle, rng, n)
+    gov, ref = np.vstack([gov_r, gov_m]), np.vstack([ref_r, ref_m])
+    meas = np.vstack([np.column_stack([ref_r[:, 0], meas_m[:n, 1]]), meas_m])
+    prm, gains = oracle.prm, oracle.gains
+    g = cc.gains_struct(prm, gains)
+    m = len(gov)
+    rest_c = np.array([cc.governor_rest(prm, gains, gov[i], ref[i], g) for i in range(m)])
+    cast = f32 if precision == "float" else (lambda x: x)
+    rest_py = np.asarray(
+        oracle.rc.governor.rest.map(m)(cast(prm), cast(gains), cast(gov).T, cast(ref).T), float
+    ).ravel()
+    at = np.flatnonzero(rest_py != 0.0)
+    rows = [cc.governor_at_rest(prm, gov[i], ref[i]) for i in at]
+    got = np.array([np.concatenate([r[0], r[1], [r[2]]]) for r in rows])
+    want = _py(oracle, prm, gains, gov[at], meas[at], ref[at])
+    names = [f"ref_gov.{s.name}" for s in sg.REF] + [s.name for s in sg.GOVERNOR_STATE]
+    props: dict[str, float | int | str] = {"points": m, "at_rest": len(at)}
+    if precision == "double":
+        outputs = compare_double(got[:, :-1], want[:, :-1], names)
+    else:
+        q = _py(oracle, f32(prm), f32(gains), f32(gov[at]), f32(meas[at]), f32(ref[at]))
+        tol = float_tolerance(want[:, :-1], q[:, :-1])
+        outputs = compare(got[:, :-1], want[:, :-1], tol, names, "C(float)")
+    parts = {
+        "rest": compare_exact(rest_c, rest_py, "rest"),
+        "outputs at rest": outputs,
+        "status at rest": compare_exact(got[:, -1], want[:, -1], "status"),
+    }
+    res = result_of(f"sil.{precision}.ref_governor_rest", parts, props)
+    if not 0.2 * m < len(at) < 0.5 * m:  # the points exercise both outcomes
+        res.passed = False
+        res.message = f"{len(at)} of {m} points at rest: the sweep misses a class; " + res.message
+    return res

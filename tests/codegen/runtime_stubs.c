@@ -14,6 +14,10 @@ int stub_gov_init_calls = 0;
 int stub_flow_calls = 0;
 double stub_gov_flow = 0.0;
 double stub_update_flow = 0.0;
+double stub_gov_rest = 0.0;
+int stub_rest_calls = 0;
+int stub_at_rest_calls = 0;
+int stub_at_rest_aliased = 0;
 
 void pam_kernel_valve_flow(const pam_params_t *prm, const pam_gains_t *gains,
                            const pam_meas_t *meas, pam_real valve_flow[PAM_N_VALVE_FLOW])
@@ -41,6 +45,31 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
     ref_gov->zddot_m_per_s2 = PAM_R(0.0);
     ref_gov->zdddot_m_per_s3 = PAM_R(0.0);
     *status = PAM_R(32768.0);
+}
+
+void pam_kernel_ref_governor_rest(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_state_t *state, const pam_ref_t *ref, pam_real *rest)
+{
+    (void)prm;
+    (void)gains;
+    (void)state;
+    (void)ref;
+    stub_rest_calls += 1;
+    *rest = (pam_real)stub_gov_rest;
+}
+
+void pam_kernel_ref_governor_at_rest(const pam_params_t *prm, const pam_state_t *state,
+                                     const pam_ref_t *ref, pam_ref_t *ref_gov,
+                                     pam_state_t *state_next, pam_real *status)
+{
+    (void)prm;
+    stub_at_rest_calls += 1;
+    stub_at_rest_aliased = (const void *)state == (const void *)state_next;
+    ref_gov->z_m = ref->z_m + PAM_R(0.5);
+    ref_gov->zdot_m_per_s = PAM_R(0.0);
+    ref_gov->zddot_m_per_s2 = PAM_R(0.0);
+    ref_gov->zdddot_m_per_s3 = PAM_R(0.0);
+    *status = PAM_R(0.0);
 }
 
 void pam_kernel_ref_governor_init(const pam_params_t *prm, const pam_gains_t *gains,

@@ -376,7 +376,7 @@ def test_guarded_blocks_are_apart_and_their_conditions_come_first():
 
     rng = np.random.default_rng(1)
     x = ca.SX.sym("x", 4)
-    n_regions = n_children = 0
+    n_regions = n_children = n_deeper = 0
     for _ in range(200):
         nodes = [x[j] for j in range(4)]
         for _ in range(80):  # each node from the 30 before it
@@ -396,11 +396,15 @@ def test_guarded_blocks_are_apart_and_their_conditions_come_first():
             assert owner.get(producer.get(r.cond)) is None
             for m in r.members:
                 assert all(owner.get(producer.get(w), j) == j for w in operands(an, m))
-            for kid in r.children:
+            hosts = [(r, kid) for kid in r.children]
+            while hosts:  # every depth: a block's condition exists before the block opens
+                host, kid = hosts.pop()
                 n_children += 1
+                n_deeper += host is not r
                 p = producer.get(kid.cond)
-                assert p is None or p in r.members or p <= r.after
-    assert n_regions > 300 and n_children > 50  # the sweep exercises both
+                assert p is None or p in host.members or p <= host.after
+                hosts += [(kid, k) for k in kid.children]
+    assert n_regions > 300 and n_children > 50 and n_deeper > 2  # the sweep exercises all
 
 
 def test_floor_of_a_value_never_negative_is_a_truncation_below_2_24(tmp_path):
@@ -465,6 +469,42 @@ def test_a_rare_branch_inside_a_guarded_region_gets_its_own_block(tmp_path):
         assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
         taken += bool(abs(row[0]) > 1e30 and row[3] > 0)
     assert taken > 50
+
+
+def test_a_rare_branch_inside_a_nested_block_nests_again(tmp_path):
+    """Three conditions, each implying the one before: three blocks, one inside the other (a
+    tracker's work inside a test's inside the step's), each with only its own branch's work;
+    the same values as CasADi's on rows that take each depth."""
+    x = ca.SX.sym("x", 4)
+    c1 = ca.fabs(x[0]) > 1e30
+    c2 = ca.logic_and(x[3] > 0, c1)
+    c3 = ca.logic_and(x[1] > 0, c2)
+    b1, b2, b3 = _long_branch(x[1]), _long_branch(x[2]), _long_branch(x[3])
+    outs = ca.vertcat(
+        ca.if_else(c1, b1 + ca.if_else(c2, b2 + ca.if_else(c3, b3, 0.0), 0.0), x[2]),
+        ca.if_else(c2, b2 * 2.0 + ca.if_else(c3, b3, 1.0), x[3]),
+    )
+    fn = ca.Function("nest3", [x], [outs], _LV)
+    f, pk = _build_with_sin(tmp_path, fn, "nest3")
+    opens = [(len(ln) - len(ln.lstrip()), i) for i, ln in enumerate(pk.lines) if "if (" in ln]
+    assert sorted(d for d, _ in opens) == [0, 4, 8], pk.lines
+    (_, i1), (_, i2), (_, i3) = sorted(opens)
+    assert i1 < i2 < i3
+    inner = pk.lines[i3 + 1 :]
+    inner = inner[: inner.index("        }")]
+    assert sum("PAM_SIN" in ln for ln in inner) == 20  # the third branch, and only it
+    assert sum("PAM_SIN" in ln for ln in pk.lines) == 60
+    rng = np.random.default_rng(12)
+    rows = _special_rows(rng, 4, 600)
+    rows[::2, 0] = 1e31
+    for col in (1, 3):
+        rows[:, col] = np.where(rng.random(len(rows)) < 0.5, -1.0, 1.0) * np.abs(rows[:, col])
+    depth3 = 0
+    for row in rows:
+        want = np.asarray(fn(row)).ravel()
+        assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
+        depth3 += bool(abs(row[0]) > 1e30 and row[3] > 0 and row[1] > 0)
+    assert depth3 > 30
 
 
 def test_selects_on_a_region_condition_are_taken_by_its_block(tmp_path):

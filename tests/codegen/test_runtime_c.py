@@ -77,6 +77,36 @@ def test_ctrl_step_sequences_update_output(lib):
         assert ctypes.c_double.in_dll(so, reader).value == meas[1] + 0.25
 
 
+def test_ctrl_step_takes_the_governor_s_outputs_at_rest_from_its_at_rest_kernel(lib):
+    """The governor's test at rest runs every tracking sample; where it holds, the at-rest
+    kernel (in place) gives the governed reference and no governor status, and the governor's
+    step does not run; where it does not, the step runs and the at-rest kernel does not."""
+    so, real, dt = lib
+    prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
+    meas = np.array([0.1, 3e5], dtype=dt)
+    ref = np.zeros(len(sg.REF), dtype=dt)
+    for rest, ref_z, gov_bits, steps in ((1.0, 0.5, 0, 0), (0.0, 0.125, 32768, 1)):
+        state = np.arange(len(sg.CONTROLLER_STATE), dtype=dt)
+        state[sg.index(sg.STATE, "sup_mode")] = 0.0  # tracking
+        out = np.zeros(1 + len(sg.DIAG), dtype=dt)
+        ctypes.c_double.in_dll(so, "stub_gov_rest").value = rest
+        ctypes.c_double.in_dll(so, "stub_update_status").value = 6.0
+        for counter in ("stub_calls", "stub_rest_calls", "stub_at_rest_calls"):
+            ctypes.c_int.in_dll(so, counter).value = 0
+        status = so.pam_ctrl_step(
+            prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
+            ref.ctypes.data, out.ctypes.data,
+        )  # fmt: skip
+        assert ctypes.c_int.in_dll(so, "stub_rest_calls").value == 1
+        assert ctypes.c_int.in_dll(so, "stub_at_rest_calls").value == 1 - steps
+        assert ctypes.c_int.in_dll(so, "stub_calls").value == 2 + steps  # + update, output
+        assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == ref_z
+        assert status == 7 + gov_bits
+        if rest:
+            assert ctypes.c_int.in_dll(so, "stub_at_rest_aliased").value == 1
+    ctypes.c_double.in_dll(so, "stub_gov_rest").value = 0.0
+
+
 def test_ctrl_step_not_started_runs_no_kernel_and_holds_the_safe_voltage(lib):
     """sup_mode 3 (a start that pam_ctrl_init refused): no kernel runs, the valve's flow
     included; the safe voltage is commanded and kept as the last command, with SAFE_STOP and

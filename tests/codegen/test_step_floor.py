@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 from benchmarks.step_floor import (
+    GOVERNOR_KERNELS,
     KERNELS,
     MIN_INSTRUCTIONS,
     ROOT,
@@ -79,10 +80,11 @@ def test_the_whole_steps_floor_counts_the_governor_and_the_law_as_one_function()
     r = report(ROOT / "generated")
     text = next((ROOT / "generated").glob("*_controller.c")).read_text()
     runs = line_runs(ROOT / "generated")
-    gov, _ = count(text, ("kernel_ref_governor",), runs)
+    gov, _ = count(text, GOVERNOR_KERNELS, runs)
     law, _ = count(text, KERNELS, runs)
-    both, _ = count(text, ("kernel_ref_governor", *KERNELS), runs)
-    assert r["governor"]["floor"] == gov.floor() > 100
+    both, _ = count(text, (*GOVERNOR_KERNELS, *KERNELS), runs)
+    # the governor's test at rest and its outputs there, every sample (fig5 mostly rests)
+    assert r["governor"]["floor"] == gov.floor() > 50
     assert r["floor_step"] == both.floor() + RUNTIME_INSTRUCTIONS
     shared = law.reads & gov.reads
     assert r["shared_reads"] == len(shared)

@@ -299,19 +299,14 @@ def test_a_non_finite_reference_is_passed_on_while_the_governed_one_comes_to_res
     assert res.status & BIT  # the infeasible sine goes on being governed
 
 
-def test_a_sample_at_rest_where_the_governed_one_rests_passes_every_test(rc):
-    """The shortcut at rest (model.governor: ``still``) changes no decision: at 20,000 such
-    samples over the range, every pressure reading (non-finite ones included) and every
-    governor state of that kind, the full pass test (the envelope at the sample, the stop,
-    the continuation) holds, so the step's outputs are those the full test gives.  The
-    printed kernel computes the envelope only off rest (a guarded block)."""
+def _governor_function(params, *names):
+    """``governor_step``'s named outputs as a function of (prm, gains, state, meas, ref)."""
     import casadi as ca
 
     from pamgen.model.gains import gain_size, split_gains
     from pamgen.model.governor import governor_step
     from pamgen.model.symbols import casadi_param_vector
 
-    params = rc.params
     prm_vec, prm = casadi_param_vector()
     with_constants(prm, params)
     specialise(prm, params)
@@ -319,7 +314,17 @@ def test_a_sample_at_rest_where_the_governed_one_rests_passes_every_test(rc):
     gst = ca.SX.sym("s", len(sg.GOVERNOR_STATE))
     y, r = ca.SX.sym("y", len(sg.MEAS)), ca.SX.sym("r", len(sg.REF))
     out = governor_step(prm, split_gains(gains)["plaus"], gst, y, r)
-    f = ca.Function("t", [prm_vec, gains, gst, y, r], [out["still"], out["held_full"]])
+    return ca.Function("t", [prm_vec, gains, gst, y, r], [out[n] for n in names])
+
+
+def test_a_sample_at_rest_where_the_governed_one_rests_passes_every_test(rc):
+    """The shortcut at rest (model.governor: ``still``) changes no decision: at 20,000 such
+    samples over the range, every pressure reading (non-finite ones included) and every
+    governor state of that kind, the full pass test (the envelope at the sample, the stop,
+    the continuation) holds, so the step's outputs are those the full test gives.  The
+    printed kernel computes the envelope only off rest (a guarded block)."""
+    params = rc.params
+    f = _governor_function(params, "still", "held_full")
     n = 20_000
     rng = np.random.default_rng(41)
     c = params.controller
@@ -334,9 +339,7 @@ def test_a_sample_at_rest_where_the_governed_one_rests_passes_every_test(rc):
     p[rng.uniform(size=n) < 0.03] = np.nan
     y_v = np.column_stack([z + rng.normal(0.0, 1e-3, n), p])
     r_v = np.column_stack([z, 0 * z, 0 * z, 0 * z])
-    still, held = (
-        np.asarray(x).ravel() for x in f.map(n)(rc.prm, rc.gains, g.T, y_v.T, r_v.T)
-    )
+    still, held = (np.asarray(x).ravel() for x in f.map(n)(rc.prm, rc.gains, g.T, y_v.T, r_v.T))
     assert still.all()
     assert held.all()
     # off rest the shortcut does not apply: a sample moving at 1 mm/s is not still
@@ -349,3 +352,33 @@ def test_a_sample_at_rest_where_the_governed_one_rests_passes_every_test(rc):
     body = body[: body.index("\n}\n")]
     area = [ln for ln in body.splitlines() if "muscle_area_coeffs[5] * ref->z_m" in ln]
     assert area and all(ln.startswith(" " * 8) for ln in area), area
+
+
+def test_the_step_takes_a_sample_at_rest_by_its_own_test_and_outputs(rc):
+    """``rest`` (GovernorKernels.rest: the raw state and the sample alone) is the governor's
+    ``still`` at 20,000 samples at rest and moved off it in one field each (a derivative, the
+    position beyond an end, the governed sample one ulp away, the low-pass, the blend or the
+    fit time out of range, signed zeros, non-finite values); where it holds, the at-rest
+    outputs equal the whole step's, which pam_ctrl_step and the reference then skip."""
+    from pamgen.verify.golden import Oracle
+    from pamgen.verify.governor_sil import rest_inputs
+
+    params = rc.params
+    still_fn = _governor_function(params, "still")
+    n = 20_000
+    rng = np.random.default_rng(43)
+    g, r_v = rest_inputs(Oracle(params), rng, n)
+    y_v = np.column_stack([r_v[:, 0] + rng.normal(0.0, 1e-3, n), rng.uniform(0.0, 2e6, n)])
+    y_v[rng.uniform(size=n) < 0.03, 1] = np.nan
+    gov = rc.governor
+    rest = np.asarray(gov.rest.map(n)(rc.prm, rc.gains, g.T, r_v.T)).ravel()
+    still = np.asarray(still_fn.map(n)(rc.prm, rc.gains, g.T, y_v.T, r_v.T)).ravel()
+    assert np.array_equal(rest, still)
+    assert 0.3 * n < rest.sum() < 0.6 * n  # both outcomes, each field's moves among them
+    at = rest != 0.0
+    whole = [np.asarray(x) for x in gov.step.map(n)(rc.prm, rc.gains, g.T, y_v.T, r_v.T)]
+    short = [np.asarray(x) for x in gov.at_rest.map(n)(rc.prm, g.T, r_v.T)]
+    for a, b in zip(whole, short, strict=True):
+        assert np.array_equal(a[:, at], b[:, at])  # values (a signed zero equals zero)
+    # off rest the whole step differs from the at-rest outputs somewhere: the test matters
+    assert any(not np.array_equal(a[:, ~at], b[:, ~at]) for a, b in zip(whole, short, strict=True))

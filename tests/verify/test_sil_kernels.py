@@ -280,6 +280,30 @@ def test_a_governor_value_off_passes_only_when_float_arithmetic_gives_it():
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
+def test_the_governor_at_rest_equals_its_step_and_a_value_off_fails(precision):
+    """The test at rest equals its graph, and where it holds the at-rest kernel gives the
+    governor's whole step's outputs (pam_ctrl_step runs it instead there); one fit time off
+    by 0.1 ms, or a test at rest flipped, fails the check."""
+    from pamgen.verify.golden import Oracle
+    from pamgen.verify.governor_sil import check_ref_governor_rest
+
+    oracle, cc = Oracle(reference_params()), c_controller(precision)
+    res = check_ref_governor_rest(cc, oracle, precision, n=N)
+    assert res.passed, res.message
+    assert 0.2 * 2 * N < res.properties["at_rest"] < 0.5 * 2 * N
+
+    def fit_off(res):
+        ref_g, st, status = res
+        st = np.array(st, float)
+        st[6] += 1e-4
+        return ref_g, st, status
+
+    for method, change in (("governor_at_rest", fit_off), ("governor_rest", lambda r: 1.0 - r)):
+        bad = check_ref_governor_rest(_Tampered(cc, method, 3, change), oracle, precision, n=N)
+        assert not bad.passed, method
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
 def test_the_valve_flow_kernel_equals_its_graph_and_a_value_off_fails(precision):
     from pamgen.verify.golden import Oracle
     from pamgen.verify.valve_flow_sil import check_valve_flow
