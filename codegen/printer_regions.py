@@ -261,6 +261,7 @@ def _nest(
     candidates: list[tuple[int, tuple[int, bool], frozenset[int]]],
     regions: list[Region],
     free: frozenset[int] = frozenset(),
+    chain: tuple[Region, ...] = (),
 ) -> list[Region]:
     """Nesting: a candidate region wholly inside a taken one becomes its child, at any depth.
 
@@ -268,7 +269,8 @@ def _nest(
     or be values the host exports (declared before the host's block, assigned in the child's);
     the same argument as for a region then holds inside the host's block.  The children of
     each region are nested in turn, inside it (a guarded block's own rare work, a tracker's
-    inside a test's).
+    inside a test's); ``chain`` holds the blocks around ``regions`` (outermost first), whose
+    openings a child's condition must precede as well.
     """
     children: dict[int, list[Region]] = {}
     in_child: set[int] = set()
@@ -279,7 +281,7 @@ def _nest(
         if len(hosts) != 1 or c == regions[hosts[0]].cond:
             continue
         host = regions[hosts[0]]
-        child = _place(an, producer, users, c, cone, host, free, neg)
+        child = _place(an, producer, users, c, cone, host, free, neg, chain)
         if child is None:
             continue
         children.setdefault(hosts[0], []).append(child)
@@ -289,7 +291,7 @@ def _nest(
         kids = children.get(i, [])
         if kids:
             inner = frozenset().union(*(k.members for k in kids))
-            kids = _nest(an, producer, users, candidates, kids, free)
+            kids = _nest(an, producer, users, candidates, kids, free, (*chain, r))
             r = Region(r.cond, r.members - inner, r.exports, r.after, tuple(kids), r.negated)
         out.append(r)
     return out
@@ -322,12 +324,15 @@ def region_span(
     members: frozenset[int],
     host: Region | None = None,
     free: frozenset[int] = frozenset(),
+    chain: tuple[Region, ...] = (),
 ) -> tuple[list[int], int, set[int]] | None:
     """What a block's placement depends on: the instructions it reads, its first outside use.
 
     Inside ``host``'s block (a nested region) only the host's other members count: the
     host's outside dependencies all come before its block, and a value read outside the host
-    must be one the host exports (declared before the host's block, read after it).
+    must be one the host exports (declared before the host's block, read after it).  The
+    condition must exist before the host's block and every block of ``chain`` (the blocks
+    around the host, outermost first) opens, unless computed inside it.
 
     Returns
     -------
@@ -335,8 +340,8 @@ def region_span(
         The instructions the block reads values of (its condition's included), the index of
         the first statement outside it that reads one of its values (``len(an.ops)`` if
         none), and the slots read outside it; ``None`` when it cannot be placed in ``host``
-        at all (its condition is computed after the host's block begins, or a value is read
-        outside the host that the host does not export).
+        at all (its condition is computed after the host's block, or one around it, begins,
+        or a value is read outside the host that the host does not export).
     """
     rest = host.members - members if host is not None else None
     outer = set(host.exports) if host is not None else set()
@@ -346,8 +351,9 @@ def region_span(
 
     deps = [producer[c]] if counts(producer.get(c)) else []
     pc = producer.get(c)
-    if host is not None and pc is not None and pc not in host.members and pc > host.after:
-        return None  # the condition is computed after the host's block begins
+    for around in (*chain, host) if host is not None else ():
+        if pc is not None and pc not in around.members and pc > around.after:
+            return None  # the condition is computed after a block around this one begins
     exports: set[int] = set()
     first_use = len(an.ops)
     for k in members:
@@ -377,13 +383,14 @@ def _place(
     host: Region | None = None,
     free: frozenset[int] = frozenset(),
     negated: bool = False,
+    chain: tuple[Region, ...] = (),
 ) -> Region | None:
     """Where the block goes: after every dependency it has, before every outside use.
 
     The dependencies and uses are :func:`region_span`'s.  ``after`` is -1 when no dependency
     counts (the block opens the function's, or the host's, block).
     """
-    span = region_span(an, producer, users, c, members, host, free)
+    span = region_span(an, producer, users, c, members, host, free, chain)
     if span is None:
         return None
     deps, first_use, exports = span

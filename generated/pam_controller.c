@@ -1180,7 +1180,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
  * @param[out] rest scalar: 1 at such a sample, else 0
  *
- * Generated from model.governor.governor_step (30 operations).
+ * Generated from model.governor.governor_step (31 operations).
  */
 void pam_kernel_ref_governor_rest(const pam_params_t *prm, const pam_gains_t *gains,
                                   const pam_state_t *state, const pam_ref_t *ref, pam_real *rest)
@@ -1215,7 +1215,8 @@ void pam_kernel_ref_governor_rest(const pam_params_t *prm, const pam_gains_t *ga
     const bool w45 = PAM_AND(w42, w44);
     const bool w47 = state->fit_time_s <= PAM_R(0.5);
     const bool w48 = PAM_AND(w45, w47);
-    *rest = PAM_SELECT(w48, PAM_R(1.0), PAM_R(0.0));
+    const bool w50 = PAM_AND(w48, (gains->derived[105] != PAM_R(0.0)));
+    *rest = PAM_SELECT(w50, PAM_R(1.0), PAM_R(0.0));
 }
 
 /**

@@ -394,7 +394,7 @@ void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
  * @param[out] rest scalar: 1 at such a sample, else 0
  *
- * Generated from model.governor.governor_step (30 operations).
+ * Generated from model.governor.governor_step (31 operations).
  */
 void pam_kernel_ref_governor_rest(const pam_params_t *prm, const pam_gains_t *gains,
                                   const pam_state_t *state, const pam_ref_t *ref, pam_real *rest);

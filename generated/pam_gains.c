@@ -56,7 +56,7 @@ const pam_gains_t pam_default_gains = {
         PAM_R(0.02), PAM_R(0.499), PAM_R(0.0003333333333333333), PAM_R(0.038983173166551574),
         PAM_R(1.247933110785262e-06), (-PAM_R(5.1197653303413434e-08)), PAM_R(150.0), PAM_R(0.002),
         (-PAM_R(0.002)), PAM_R(1.25), (-PAM_R(0.01)), PAM_R(4.999999), (-PAM_R(4.999999)),
-        PAM_R(0.1625), PAM_R(28.499999999999996), PAM_R(1091.9375754113419)},
+        PAM_R(0.1625), PAM_R(28.499999999999996), PAM_R(1091.9375754113419), PAM_R(1.0)},
 };
 
 /**
@@ -671,7 +671,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
  * Generated from hoist.hoist of model.controller_step.sample_step, model.governor.governor_step,
- * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (279
+ * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (284
  * operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
@@ -1052,6 +1052,12 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     gains->derived[103] = w351;
     const pam_real w352 = PAM_R(100.0) * gains->plaus[1];
     gains->derived[104] = w352;
+    const bool w353 = PAM_R(0.0) <= gains->plaus[0];
+    const bool w354 = PAM_R(0.0) <= gains->plaus[1];
+    const bool w355 = PAM_AND(w353, w354);
+    const bool w356 = PAM_R(0.0) <= gains->plaus[2];
+    const bool w357 = PAM_AND(w355, w356);
+    gains->derived[105] = PAM_SELECT(w357, PAM_R(1.0), PAM_R(0.0));
     const pam_real w3 = prm->load_mass_kg * gains->plaus[0];
     const pam_real w5 = PAM_FABS(gains->H[0]);
     const pam_real w7 = w5 * gains->plaus[1];

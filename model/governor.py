@@ -314,15 +314,20 @@ def governor_step(
     lost = ca.logic_not(ok_state)
 
     # --- the sample at rest where the governed sample rests (``still``), tested on the raw
-    # state: ``rest`` equals ``still`` (it implies the sample valid and the governor state
-    # plausible: zero velocity, acceleration and jerk inside bounds >= 0, a governed position
-    # inside the range; the six state tests it does not imply are its own), and there the
+    # state: ``rest`` implies ``still`` and equals it unless a bound is NaN (it implies the
+    # sample valid and the governor state plausible: zero velocity, acceleration and jerk
+    # inside bounds it checks are >= 0, a governed position inside the range; the six state
+    # tests it does not imply are its own), and there the
     # outputs above are ``at_rest_*``: the caller's sample passes, the low-pass restarts from
     # it, the blend is 1, the fit time runs on, no status.  pam_ctrl_step tests ``rest`` first
     # and then needs none of the work above (GovernorKernels.rest, .at_rest)
     rest = all_of(
         [vr == 0.0, ar == 0.0, jr == 0.0, zr >= c.z_min_m, zr <= c.z_max_m]
         + [zr == gs[0], gs[1] == 0.0, gs[2] == 0.0, *state_tests[3:]]
+        # the bounds the implications above rest on (pam_gains_compute's are positive; a
+        # hand-set NaN or negative one leaves the sample to the step, which then loses the
+        # state as before)
+        + [all_of([a_pl >= 0.0, v_pl >= 0.0, j_pl >= 0.0])]
     )
     at_rest_state = [zr, vr, ar, clip(zr, c.z_min_m, c.z_max_m), vr, 1.0]
     at_rest_state.append(ca.fmin(gs[6] + T, FIT_HOLD_S))

@@ -144,10 +144,11 @@ def check_ref_governor(
 def rest_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
     """Samples at rest where the governed sample rests, and each with one field moved off it.
 
-    Half are at rest (every governor state of that kind), the other half moved in one field:
-    a derivative of the sample, its position beyond an end, the governed sample's position,
-    velocity or acceleration, the low-pass, the blend or the fit time out of its range, by a
-    small amount, a signed zero or a non-finite value.
+    Half are at rest (every governor state of that kind, the fit time at its hold in a third),
+    the other half moved in one field: a derivative of the sample, its position beyond an end,
+    the governed sample's position, velocity or acceleration, the low-pass, the blend or the
+    fit time out of its range, by a small amount or a non-finite value; or set to a signed
+    zero, which is still at rest.
     """
     c = oracle.params.controller
     z = rng.uniform(c.z_min_m, c.z_max_m, n)
@@ -163,6 +164,8 @@ def rest_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.nd
             rng.uniform(0.0, FIT_HOLD_S, n),
         ]
     )
+    # the fit time at its hold, the steady value at rest (the test's closed end)
+    gov[rng.uniform(size=n) < 0.3, 6] = FIT_HOLD_S
     ref = np.column_stack([z, 0 * z, 0 * z, 0 * z])
     off = [
         (ref, 1, [1e-6, -1e-3, -0.0, np.nan]),

@@ -65,6 +65,7 @@ void pam_kernel_ref_governor_at_rest(const pam_params_t *prm, const pam_state_t 
     (void)prm;
     stub_at_rest_calls += 1;
     stub_at_rest_aliased = (const void *)state == (const void *)state_next;
+    state_next->fit_time_s = state->fit_time_s + PAM_R(0.25);
     ref_gov->z_m = ref->z_m + PAM_R(0.5);
     ref_gov->zdot_m_per_s = PAM_R(0.0);
     ref_gov->zddot_m_per_s2 = PAM_R(0.0);

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import re
 
 import casadi as ca
 import numpy as np
@@ -372,7 +373,7 @@ def test_guarded_blocks_are_apart_and_their_conditions_come_first():
     one or computes its condition, and a nested block's condition exists before it opens
     (blocks are placed by instruction index: either would read a value not yet computed)."""
     from pamgen.codegen.printer_analysis import analyse, operands
-    from pamgen.codegen.printer_regions import find_regions
+    from pamgen.codegen.printer_regions import all_members, find_regions
 
     rng = np.random.default_rng(1)
     x = ca.SX.sym("x", 4)
@@ -396,14 +397,15 @@ def test_guarded_blocks_are_apart_and_their_conditions_come_first():
             assert owner.get(producer.get(r.cond)) is None
             for m in r.members:
                 assert all(owner.get(producer.get(w), j) == j for w in operands(an, m))
-            hosts = [(r, kid) for kid in r.children]
-            while hosts:  # every depth: a block's condition exists before the block opens
-                host, kid = hosts.pop()
+            hosts = [((r,), kid) for kid in r.children]
+            while hosts:  # every depth: a block's condition exists before each block around
+                chain, kid = hosts.pop()  # it opens (or is computed inside that block)
                 n_children += 1
-                n_deeper += host is not r
+                n_deeper += len(chain) > 1
                 p = producer.get(kid.cond)
-                assert p is None or p in host.members or p <= host.after
-                hosts += [(kid, k) for k in kid.children]
+                for around in chain:
+                    assert p is None or p in all_members(around) or p <= around.after
+                hosts += [((*chain, kid), k) for k in kid.children]
     assert n_regions > 300 and n_children > 50 and n_deeper > 2  # the sweep exercises all
 
 
@@ -505,6 +507,38 @@ def test_a_rare_branch_inside_a_nested_block_nests_again(tmp_path):
         assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
         depth3 += bool(abs(row[0]) > 1e30 and row[3] > 0 and row[1] > 0)
     assert depth3 > 30
+
+
+def test_a_nested_block_waits_for_its_condition_behind_every_block_around_it(tmp_path):
+    """A third-level block whose condition is computed at top level after the outer block's
+    dependencies (but before the middle block's) cannot open inside the outer block, where its
+    condition does not exist yet: it stays a part of the middle block; the C compiles and
+    gives CasADi's values (a review's counterexample to a check against the host alone)."""
+    x = ca.SX.sym("x", 4)
+    c_r, c_k = x[0] > 0, x[1] > 0
+    c = (x[3] * 2.0) > 1.0
+    d = ca.logic_and(c_r, ca.logic_and(c_k, c))
+    r_v = _long_branch(x[0], 6)
+    k_v = _long_branch(r_v, 6)
+    g_v = _long_branch(k_v + x[3], 6)
+    s_r = ca.if_else(c_r, r_v + ca.if_else(c_k, k_v, 0.0), 0.0)
+    outs = ca.vertcat(ca.if_else(d, g_v, 0.0), s_r)
+    fn = ca.Function("late", [x], [outs], _LV)
+    f, pk = _build_with_sin(tmp_path, fn, "late")
+    declared: set[str] = set()
+    for ln in pk.lines:  # every block's condition is declared before the block opens
+        m = re.match(r"\s*if \(!?(w\d+)\)", ln)
+        if m:
+            assert m.group(1) in declared, (m.group(1), pk.lines)
+        m = re.match(r"\s*(?:const )?(?:bool|pam_real|double) (w\d+) =", ln)
+        if m:
+            declared.add(m.group(1))
+    rng = np.random.default_rng(13)
+    rows = _special_rows(rng, 4, 300)
+    rows[:, :2] = np.where(rng.random((len(rows), 2)) < 0.5, -1.0, 1.0) * np.abs(rows[:, :2])
+    for row in rows:
+        want = np.asarray(fn(row)).ravel()
+        assert np.array_equal(_call(f, row, 2), want, equal_nan=True), row
 
 
 def test_selects_on_a_region_condition_are_taken_by_its_block(tmp_path):

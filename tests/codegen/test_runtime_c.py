@@ -102,8 +102,12 @@ def test_ctrl_step_takes_the_governor_s_outputs_at_rest_from_its_at_rest_kernel(
         assert ctypes.c_int.in_dll(so, "stub_calls").value == 2 + steps  # + update, output
         assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == ref_z
         assert status == 7 + gov_bits
-        if rest:
+        i_fit = sg.index(sg.CONTROLLER_STATE, "fit_time_s")
+        if rest:  # the at-rest kernel updated the caller's state in place
             assert ctypes.c_int.in_dll(so, "stub_at_rest_aliased").value == 1
+            assert state[i_fit] == i_fit + 0.25
+        else:
+            assert state[i_fit] == i_fit
     ctypes.c_double.in_dll(so, "stub_gov_rest").value = 0.0
 
 

@@ -382,3 +382,18 @@ def test_the_step_takes_a_sample_at_rest_by_its_own_test_and_outputs(rc):
         assert np.array_equal(a[:, at], b[:, at])  # values (a signed zero equals zero)
     # off rest the whole step differs from the at-rest outputs somewhere: the test matters
     assert any(not np.array_equal(a[:, ~at], b[:, ~at]) for a, b in zip(whole, short, strict=True))
+    # hand-set plausibility bounds that are NaN or negative: rest is false (the implications
+    # it rests on need bounds >= 0), so the step decides; still may hold there (a NaN jerk
+    # bound counts as the finite limit in the sample's validity), where the step's own
+    # shortcut gives the outputs at rest
+    from pamgen.model.gains import split_gains
+
+    plaus_at = split_gains(list(range(len(rc.gains))))["plaus"]  # [a, v, j, mdot]
+    for bad in (np.nan, -1.0):
+        for i in plaus_at[:3]:
+            gains = np.array(rc.gains, float)
+            gains[i] = bad
+            rest_bad = np.asarray(gov.rest.map(n)(rc.prm, gains, g.T, r_v.T)).ravel()
+            still_bad = np.asarray(still_fn.map(n)(rc.prm, gains, g.T, y_v.T, r_v.T)).ravel()
+            assert not rest_bad.any(), (i, bad)
+            assert still_bad.any() == (i == plaus_at[2] and np.isnan(bad)), (i, bad)
