@@ -44,7 +44,7 @@ from pamgen.codegen.generate import generate
 from pamgen.core.resources import reference_params_file
 from pamgen.model import signals as sg
 from pamgen.model.controller_kernels import build_kernels, printed_update
-from pamgen.model.governor import build_governor
+from pamgen.model.governor_kernels import build_governor
 from pamgen.model.param_io import load_params
 from pamgen.model.reference import ReferenceController
 from pamgen.model.supervision import NOT_STARTED, TRACKING

@@ -51,7 +51,8 @@ from pamgen.model.casadi_graph import input_symbols
 from pamgen.model.controller_kernels import build_kernels, output_voltage
 from pamgen.model.controller_state import ack_state, start_state
 from pamgen.model.gains import gain_size, gains_status_function
-from pamgen.model.governor import build_governor, governor_initial_state, governor_step
+from pamgen.model.governor import governor_initial_state, governor_step
+from pamgen.model.governor_kernels import build_governor
 from pamgen.model.measured_flow import VALVE_FLOW, measured_flow_capacity
 from pamgen.model.move_check import build_move_margin
 from pamgen.model.parameters import RigParams
@@ -129,7 +130,7 @@ def derived_constants(k: Any, gov: Any = None) -> StepConstants:
     k : ControllerKernels
         The symbolic kernels (:func:`pamgen.model.controller_kernels.build_kernels`).
     gov : GovernorKernels, optional
-        The reference governor (:func:`pamgen.model.governor.build_governor`): with it the
+        The reference governor (:func:`pamgen.model.governor_kernels.build_governor`): with it the
         governor's printed kernel, ``valve_flow`` and ``ctrl_output`` are hoisted too, their
         derived constants after the update's.
 

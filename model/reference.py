@@ -15,7 +15,7 @@ import numpy as np
 
 from pamgen.model import signals as sg
 from pamgen.model.controller_kernels import ControllerKernels, build_kernels
-from pamgen.model.governor import build_governor
+from pamgen.model.governor_kernels import build_governor
 from pamgen.model.logic import FINITE_LIMIT
 from pamgen.model.parameters import RigParams, flatten
 from pamgen.model.supervision import NOT_STARTED, TRACKING

@@ -5,7 +5,7 @@ governed sample (it passes), jumps in position, velocity and acceleration, deriv
 rig's kinematic bounds, positions outside the range, non-finite samples, lost governor states, a
 non-finite pressure reading; and governor states anywhere in their ranges (the tracker, the
 low-pass and the blend at work).  The Python side is CasADi's evaluator of the same SX graph
-(:func:`pamgen.model.governor.build_governor`), the C side the compiled code through ctypes.
+(:func:`pamgen.model.governor_kernels.build_governor`), the C side the compiled code through ctypes.
 """
 
 from __future__ import annotations

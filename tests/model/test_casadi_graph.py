@@ -12,7 +12,7 @@ import pytest
 
 from pamgen.model.casadi_graph import divisions_as_products, reciprocal
 from pamgen.model.controller_kernels import build_kernels
-from pamgen.model.governor import build_governor
+from pamgen.model.governor_kernels import build_governor
 from tests.conftest import DRAW_SPECS, draw_params
 from tests.support.graph_checks import divisions_by_fixed
 

@@ -337,7 +337,7 @@ def test_a_build_without_hysteresis_refuses_one():
     vector with a hysteresis (PARAMS), as it refuses another heat capacity ratio than the one
     the valve's flow function was fitted for; the kernels built for a hysteresis take it."""
     from pamgen.codegen.specs import derived_constants
-    from pamgen.model.governor import build_governor
+    from pamgen.model.governor_kernels import build_governor
     from pamgen.model.reference import ReferenceController
 
     k = ref_kernels()
