@@ -155,3 +155,25 @@ def test_status_words_cost_one_instruction_per_bit():
     every, _ = count(text)
     assert every.ops["bits"] == 2 and every.ops["bitor"] == 1 and every.ops["convert"] == 1
     assert every.op_floor() == 2 + 2 + 0 + 1  # the comparison, two bits, the "or", the conversion
+
+
+def test_the_runtime_floor_is_the_count_of_the_runtime_s_tracking_path():
+    """RUNTIME_FLOOR counted from the hand-written runtime's C at the floor's rule: its tracking
+    path (the safe stop's branch and the not-started one left out) reads the mode once, makes
+    three comparisons of reals (2 each: the two mode tests, the governor's flag at rest), four
+    conversions between the status words and reals, one or, the SAFE_STOP test and the
+    REF_LIMITED clearing, and one store into the state."""
+    src = (ROOT / "codegen" / "runtime" / "controller_runtime.c").read_text()
+    body = src[src.index("unsigned int pam_ctrl_step(") :]
+    body = body[: body.index("\n}\n")]
+    stop = body.index("if (state->sup_mode != PAM_SUP_MODE_TRACKING)")
+    track = body.index("} else {", stop)  # the tracking branch after the safe stop's
+    path = body[body.index("} else {") : stop] + body[track:]
+    compares = body.count("state->sup_mode == PAM_SUP_MODE_NOT_STARTED")  # the two mode tests
+    compares += body.count("state->sup_mode != PAM_SUP_MODE_TRACKING")
+    compares += path.count("rest != PAM_R(0.0)")
+    converts = path.count("(unsigned int)status") + path.count("(pam_real)bits")
+    bit_ops = path.count("bits |=") + path.count("& PAM_STATUS_SAFE_STOP") + path.count("&= ~")
+    stores = len(re.findall(r"\bstate->\w+ =", path))
+    assert (compares, converts, bit_ops, stores) == (3, 4, 3, 1)
+    assert 1 + 2 * compares + converts + bit_ops + stores == RUNTIME_INSTRUCTIONS
