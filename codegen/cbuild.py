@@ -310,6 +310,15 @@ class GeneratedController:
             float(u_direct[0]),
         )
 
+    def _with_governor_state(self, gov_state: np.ndarray) -> np.ndarray:
+        """A CONTROLLER_STATE buffer with ``gov_state`` in its governor fields, zeros elsewhere.
+
+        The governor's kernels read and write only those fields.
+        """
+        st = self.buf(len(sg.CONTROLLER_STATE))
+        st[len(sg.STATE) :] = self.buf(gov_state)
+        return st
+
     def governor(
         self,
         prm: np.ndarray,
@@ -325,16 +334,14 @@ class GeneratedController:
         Its ``valve_flow`` input is ``<prefix>_kernel_valve_flow`` of ``meas``, as in
         ``<prefix>_ctrl_step``.
         """
-        n = len(sg.STATE)
-        st = self.buf(len(sg.CONTROLLER_STATE))
-        st[n:] = self.buf(gov_state)
+        st = self._with_governor_state(gov_state)
         g = self.gains_struct(prm, gains) if struct is None else struct
         p, y, r = self.buf(prm), self.buf(meas), self.buf(ref)
         flow = self.valve_flow(prm, gains, meas, g)
         ref_gov, status = self.buf(len(sg.REF)), self.buf(1)
         args = (p, g, st, y, r, flow, ref_gov, st, status)
         self._c_kernel_ref_governor(*(self._p(a) for a in args))
-        return ref_gov.astype(float), st[n:].astype(float), float(status[0])
+        return ref_gov.astype(float), st[len(sg.STATE) :].astype(float), float(status[0])
 
     def governor_rest(
         self,
@@ -345,9 +352,7 @@ class GeneratedController:
         struct: np.ndarray | None = None,
     ) -> float:
         """``<prefix>_kernel_ref_governor_rest``: 1 at a sample at rest, else 0."""
-        n = len(sg.STATE)
-        st = self.buf(len(sg.CONTROLLER_STATE))
-        st[n:] = self.buf(gov_state)
+        st = self._with_governor_state(gov_state)
         g = self.gains_struct(prm, gains) if struct is None else struct
         rest = self.buf(1)
         args = (self.buf(prm), g, st, self.buf(ref), rest)
@@ -361,13 +366,11 @@ class GeneratedController:
 
         The state is updated in place, as ``<prefix>_ctrl_step`` does.
         """
-        n = len(sg.STATE)
-        st = self.buf(len(sg.CONTROLLER_STATE))
-        st[n:] = self.buf(gov_state)
+        st = self._with_governor_state(gov_state)
         ref_gov, status = self.buf(len(sg.REF)), self.buf(1)
         args = (self.buf(prm), st, self.buf(ref), ref_gov, st, status)
         self._c_kernel_ref_governor_at_rest(*(self._p(a) for a in args))
-        return ref_gov.astype(float), st[n:].astype(float), float(status[0])
+        return ref_gov.astype(float), st[len(sg.STATE) :].astype(float), float(status[0])
 
     def output(
         self,

@@ -228,6 +228,9 @@ def kernel_specs(
         nm, True, f"gains and derived constants ({nm.p}_gains_compute or {nm.p}_gains_derive)"
     )
     gains_io = gains_arg(nm, False, "gains read; derived[] written")
+    # the governor's kernels read its state and the caller's sample alike
+    gov_state_in = gov_state_arg(nm, "state", True, "the governor's state of the previous sample")
+    caller_ref = ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]")
     gov = build_governor(params)
     upd, derive, _, gh, fh, oh, rh = derived_constants(k, gov)
     assert gh is not None and fh is not None and oh is not None and rh is not None
@@ -322,9 +325,9 @@ def kernel_specs(
                 params_arg(nm),
                 gains_in,
                 gov_derived,
-                gov_state_arg(nm, "state", True, "the governor's state of the previous sample"),
+                gov_state_in,
                 meas_arg(nm),
-                ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+                caller_ref,
                 valve_flow(True, flow_doc),
             ],
             [
@@ -351,8 +354,8 @@ def kernel_specs(
                 params_arg(nm),
                 gains_in,
                 rest_derived,
-                gov_state_arg(nm, "state", True, "the governor's state of the previous sample"),
-                ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+                gov_state_in,
+                caller_ref,
             ],
             [scalar_out(nm, "rest", "1 at such a sample, else 0")],
             source=source_name(governor_step),
@@ -365,8 +368,8 @@ def kernel_specs(
             gov.at_rest,
             [
                 params_arg(nm),
-                gov_state_arg(nm, "state", True, "the governor's state of the previous sample"),
-                ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]"),
+                gov_state_in,
+                caller_ref,
             ],
             [
                 ref_arg(nm, "ref_gov", False, "the reference the tracking law follows"),

@@ -90,14 +90,14 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
     vf = ca.SX.sym("valve_flow", 2)
     opts = {"live_variables": False}
 
-    def function(flow: Any) -> ca.Function:
+    def function(flow: Any) -> tuple[ca.Function, dict[str, Any]]:
         out = gv.governor_step(prm, plaus, gst, y, r, None if flow is None else (vf[0], vf[1]))
         status = (
             float(sg.status_bit("REF_LIMITED")) * out["limited"]
             + float(sg.status_bit("STATE_RESET")) * out["lost"]
         )
         args = [prm_vec, gains, gst, y, r] + ([] if flow is None else [flow])
-        return ca.Function(
+        step = ca.Function(
             "ref_governor",
             args,
             # a division by a parameter-only value multiplies by its reciprocal (a derived
@@ -107,8 +107,12 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
             ["ref_gov", "gov_state_next", "status"],
             opts,
         )
+        return step, out
 
-    body = gv.governor_step(prm, plaus, gst, y, r)
+    step, _ = function(None)
+    # the test at rest and its outputs read neither the measurement nor the valve's flow: the
+    # printed step's graph serves them
+    step_with_flow, body = function(vf)
     rest = ca.Function(
         "ref_governor_rest",
         [prm_vec, gains, gst, r],
@@ -133,4 +137,4 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
         ["gov_state"],
         opts,
     )
-    return GovernorKernels(function(None), init, function(vf), rest, at_rest)
+    return GovernorKernels(step, init, step_with_flow, rest, at_rest)

@@ -190,7 +190,7 @@ class ReferenceController:
             return StepResult(
                 float(self.params.valve.safe_voltage_V), kept, np.zeros(len(sg.DIAG)), bits
             )
-        meas = np.asarray(meas, float)
+        meas, r = np.asarray(meas, float), np.asarray(ref, float)
         n = len(sg.STATE)
         if state[sg.index(sg.STATE, "sup_mode")] != TRACKING:
             # a safe stop or hold runs (the law ignores the caller's reference): the governor
@@ -199,19 +199,14 @@ class ReferenceController:
             rest = np.array([state[sg.index(sg.STATE, "z_ref_prev_m")], 0.0, 0.0, 0.0])
             gst = np.asarray(self.governor.init(self.prm, self.gains, meas, rest), float).ravel()
             ref_gov, gov_status = np.array([gst[0], gst[1], gst[2], 0.0]), 0.0
-            r = np.asarray(ref, float)
             if not np.all(np.abs(r) <= FINITE_LIMIT):
                 ref_gov = r  # a non-finite sample is passed on, as the governor passes it
-        elif float(self.governor.rest(self.prm, self.gains, state[n:], np.asarray(ref, float))):
+        elif float(self.governor.rest(self.prm, self.gains, state[n:], r)):
             # the sample at rest where the governed sample rests: the governor's outputs there
             # (GovernorKernels.at_rest: the same values as its step's)
-            ref_gov, gst, gov_status = self.governor.at_rest(
-                self.prm, state[n:], np.asarray(ref, float)
-            )
+            ref_gov, gst, gov_status = self.governor.at_rest(self.prm, state[n:], r)
         else:
-            ref_gov, gst, gov_status = self.governor.step(
-                self.prm, self.gains, state[n:], meas, np.asarray(ref, float)
-            )
+            ref_gov, gst, gov_status = self.governor.step(self.prm, self.gains, state[n:], meas, r)
         e_V, st, diag, status, direct, u_direct = self.kernels.update(
             self.prm, self.gains, state[:n], meas, ref_gov
         )
