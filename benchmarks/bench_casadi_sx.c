@@ -1,9 +1,10 @@
 /*
  * bench_casadi_sx.c: a CodeGenerator baseline. casadi.CodeGenerator output for the law's SX
- * kernels (valve_flow, ref_governor, ref_governor_rest, ref_governor_at_rest, ref_governor_init,
- * ctrl_init, ctrl_update, ctrl_output: law.c, law.h), called in the sequence of pam_ctrl_step
- * (the valve's flow at the measured pressure, the governor's test at rest and its at-rest
- * outputs or its step, the law on the governed reference, the output on the law's effective
+ * kernels (valve_flow, ref_governor, ref_governor_idle, ref_governor_rest, ref_governor_at_rest,
+ * ref_governor_init, ctrl_init, ctrl_update, ctrl_output: law.c, law.h), called in the sequence
+ * of pam_ctrl_step (the valve's flow at the measured pressure, the governor's test of being idle
+ * (then the sample and its state pass) or its test at rest and its at-rest outputs or its step,
+ * the law on the governed reference, the output on the law's effective
  * voltage; pam_ctrl_step's mode tests and status bits included) (law_data.h, written by
  * benchmarks/bench_step.py). Compiled once per variant (SX_VARIANT: bench_casadi_sx, the fair
  * one, and the labelled others; the kernels renamed by -D per copy).
@@ -61,7 +62,7 @@ static void governor_restart(const casadi_real y[2])
 static double step(const double in[6])
 {
     casadi_real y[2], r[4], r_gov[4], e_V, diag[LAW_N_DIAG], status, gov_status, direct,
-        u_direct, u, status_out, flow[2], rest;
+        u_direct, u, status_out, flow[2], rest, idle;
     const casadi_real *arg[LAW_SZ_ARG];
     casadi_real *res[LAW_SZ_RES];
     unsigned int bits;
@@ -91,15 +92,31 @@ static double step(const double in[6])
         r_gov[3] = 0.0;
         gov_status = 0.0;
     } else {
-        /* as pam_ctrl_step: a sample at rest where the governed sample rests takes the
-         * governor's at-rest outputs */
+        /* as pam_ctrl_step: where the governor is idle it passes the sample and keeps its
+         * state; another sample at rest where the governed sample rests takes the governor's
+         * at-rest outputs */
         arg[0] = law_prm;
         arg[1] = law_gains;
         arg[2] = gst[cur];
         arg[3] = r;
-        res[0] = &rest;
-        ref_governor_rest(arg, res, iw, w_up, 0);
-        if (rest != 0.0) {
+        res[0] = &idle;
+        ref_governor_idle(arg, res, iw, w_up, 0);
+        if (idle != 0.0) {
+            rest = 1.0;
+        } else {
+            res[0] = &rest;
+            ref_governor_rest(arg, res, iw, w_up, 0);
+        }
+        if (idle != 0.0) {
+            int i;
+            for (i = 0; i < 4; ++i) {
+                r_gov[i] = r[i];
+            }
+            for (i = 0; i < LAW_N_GOV; ++i) {
+                gst[1 - cur][i] = gst[cur][i];
+            }
+            gov_status = 0.0;
+        } else if (rest != 0.0) {
             arg[0] = law_prm;
             arg[1] = gst[cur];
             arg[2] = r;

@@ -120,11 +120,11 @@ def casadi_sx_baseline(
     out.mkdir(parents=True, exist_ok=True)
     k = build_kernels(rc.params, merge_repeated=merge_repeated)
     # the kernels pam_ctrl_step calls, as pamgen prints them: the valve's flow at the measured
-    # pressure once, then the reference governor (its test at rest and its outputs there, or
-    # its step) and the update reading it
+    # pressure once, then the reference governor (its test of being idle; its test at rest and
+    # its outputs there, or its step) and the update reading it
     gov = build_governor(rc.params, merge_repeated=merge_repeated)
     fns = (k.init, printed_update(k), k.output, gov.step_with_flow, gov.init, k.valve_flow)
-    fns += (gov.rest, gov.at_rest)
+    fns += (gov.idle, gov.rest, gov.at_rest)
     cg = ca.CodeGenerator("law.c", {"with_header": True, "prefix": prefix or "law"})
     for f in fns:
         cg.add(f)
@@ -160,6 +160,7 @@ BASELINE_KERNELS = (
     "ctrl_output",
     "ref_governor",
     "ref_governor_init",
+    "ref_governor_idle",
     "ref_governor_rest",
     "ref_governor_at_rest",
     "valve_flow",

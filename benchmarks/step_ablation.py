@@ -55,13 +55,14 @@ def _passthrough(
 ) -> dict[str, Any]:
     import casadi as ca
 
-    # every sample "at rest": pam_ctrl_step takes the pass-through from the at-rest kernel
+    # every sample idle: pam_ctrl_step passes the sample and keeps the state
     return {
         "ref": r,
         "state": gs_in,
         "limited": ca.SX(0.0),
         "lost": ca.SX(0.0),
         "rest": ca.SX(1.0),
+        "idle": ca.SX(1.0),
         "at_rest_ref": r,
         "at_rest_state": gs_in,
     }

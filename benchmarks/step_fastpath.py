@@ -55,6 +55,7 @@ GUARD_BIT = float(2**20)
 PARTS = (
     "pam_ctrl_step",
     "pam_kernel_valve_flow",
+    "pam_kernel_ref_governor_idle",
     "pam_kernel_ref_governor_rest",
     "pam_kernel_ref_governor_at_rest",
     "pam_kernel_ref_governor",
@@ -86,9 +87,11 @@ def record_fig5() -> Recording:
     def step(self: Any, state: Any, meas: Any, ref: Any) -> Any:
         st, y, r = (np.asarray(v, float).copy() for v in (state, meas, ref))
         res = original(self, state, meas, ref)
-        # tracking off rest: the governor's step ran (at rest its at-rest kernel did)
-        if st[sg.index(sg.STATE, "sup_mode")] == 0.0 and not float(
-            self.governor.rest(self.prm, self.gains, st[n:], r)
+        # tracking off rest: the governor's step ran (idle none, at rest its at-rest kernel)
+        g = self.governor
+        if st[sg.index(sg.STATE, "sup_mode")] == 0.0 and not (
+            float(g.idle(self.prm, self.gains, st[n:], r))
+            or float(g.rest(self.prm, self.gains, st[n:], r))
         ):
             rec.governor.append((self.prm, self.gains, st[n:], y, r))
         rec.update.append((self.prm, self.gains, st[:n], y, np.asarray(res.governed_ref, float)))
@@ -274,7 +277,8 @@ def target_figures(gen: Path, fw: Path) -> dict[str, Any]:
         owner[name] += 1
     flash = json.loads((fw / "target_report.json").read_text())["flash"]
     parts = {p: owner[p] for p in PARTS}
-    # the governor's kernels together: its test at rest, then its at-rest outputs or its step
+    # the governor's kernels together: its test of being idle, its test at rest, then its
+    # at-rest outputs or its step
     parts["governor"] = sum(n for p, n in parts.items() if p.startswith("pam_kernel_ref_governor"))
     return {"median": ins["median"], "parts": parts, "flash_B": flash["step_total"]}
 

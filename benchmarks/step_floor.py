@@ -81,23 +81,27 @@ MIN_INSTRUCTIONS = {
 #: kernels inlined into it: PAM_FLATTEN) at the same rule, by its statements: the mode's read
 #: and its two tests; the status words (the kernels' two real statuses converted, or-ed,
 #: SAFE_STOP tested and REF_LIMITED cleared, converted for ctrl_output and back); the
-#: set-point voltage stored into the state; the test of the governor's flag at rest (a
-#: comparison).  The update's effective voltage ``e_V`` is handed to ctrl_output by value (its
-#: store is counted with the update's)
+#: set-point voltage stored into the state; the test of the governor's idle flag (a
+#: comparison: where it holds, the caller's sample is the governed one, its values the law's
+#: reads of it, and the governor's status a constant 0; elsewhere the test of its flag at rest
+#: follows, off the usual sample).  The update's effective voltage ``e_V`` is handed to
+#: ctrl_output by value (its store is counted with the update's)
 RUNTIME_FLOOR = {
     "mode": 1 + 2 * 2,
     "status": 2 + 1 + 2 + 2,
     "u_cmd": 1,
-    "governor_rest": 2,
+    "governor_idle": 2,
 }
 RUNTIME_INSTRUCTIONS = sum(RUNTIME_FLOOR.values())
 #: the law's kernels: the valve's flow at the measured pressure (which the governor reads too),
 #: the update and the output
 KERNELS = ("kernel_valve_flow", "kernel_ctrl_update", "kernel_ctrl_output")
 #: the reference governor's kernels, which pam_ctrl_step runs before the law every sample: its
-#: test at rest, then its outputs at rest or its step; the whole step counts them with the law
-#: as one function (PAM_FLATTEN inlines them into pam_ctrl_step: a value both read is read once)
+#: test of being idle, else its test at rest, then its outputs at rest or its step; the whole
+#: step counts them with the law as one function (PAM_FLATTEN inlines them into pam_ctrl_step:
+#: a value both read is read once)
 GOVERNOR_KERNELS = (
+    "kernel_ref_governor_idle",
     "kernel_ref_governor_rest",
     "kernel_ref_governor_at_rest",
     "kernel_ref_governor",

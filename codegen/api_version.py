@@ -11,7 +11,7 @@ bumps the major version and resets the minor.  Every bump gets a CHANGELOG entry
 from __future__ import annotations
 
 #: (major, minor) of the generated C API
-API_VERSION: tuple[int, int] = (8, 1)
+API_VERSION: tuple[int, int] = (8, 2)
 
 
 def api_version_string() -> str:

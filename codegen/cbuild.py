@@ -146,6 +146,7 @@ class GeneratedController:
         self._fn("kernel_ctrl_update", None, [ptr] * 12)
         self._fn("kernel_ref_governor", None, [ptr] * 9)
         self._fn("kernel_ref_governor_rest", None, [ptr] * 5)
+        self._fn("kernel_ref_governor_idle", None, [ptr] * 5)
         self._fn("kernel_ref_governor_at_rest", None, [ptr] * 6)
         r = self.real
         self._fn("kernel_ctrl_output", None, [ptr, ptr, r, r, r, r, ptr, ptr])
@@ -352,12 +353,38 @@ class GeneratedController:
         struct: np.ndarray | None = None,
     ) -> float:
         """``<prefix>_kernel_ref_governor_rest``: 1 at a sample at rest, else 0."""
+        return self._governor_flag(
+            self._c_kernel_ref_governor_rest, prm, gains, gov_state, ref, struct
+        )
+
+    def governor_idle(
+        self,
+        prm: np.ndarray,
+        gains: np.ndarray,
+        gov_state: np.ndarray,
+        ref: Sequence[float],
+        struct: np.ndarray | None = None,
+    ) -> float:
+        """``<prefix>_kernel_ref_governor_idle``: 1 where the governor is idle, else 0."""
+        return self._governor_flag(
+            self._c_kernel_ref_governor_idle, prm, gains, gov_state, ref, struct
+        )
+
+    def _governor_flag(
+        self,
+        fn: Any,
+        prm: np.ndarray,
+        gains: np.ndarray,
+        gov_state: np.ndarray,
+        ref: Sequence[float],
+        struct: np.ndarray | None,
+    ) -> float:
+        """A governor test of (prm, gains, state, ref) -> flag: its flag."""
         st = self._with_governor_state(gov_state)
         g = self.gains_struct(prm, gains) if struct is None else struct
-        rest = self.buf(1)
-        args = (self.buf(prm), g, st, self.buf(ref), rest)
-        self._c_kernel_ref_governor_rest(*(self._p(a) for a in args))
-        return float(rest[0])
+        flag = self.buf(1)
+        fn(*(self._p(a) for a in (self.buf(prm), g, st, self.buf(ref), flag)))
+        return float(flag[0])
 
     def governor_at_rest(
         self, prm: np.ndarray, gov_state: np.ndarray, ref: Sequence[float]

@@ -89,10 +89,10 @@ class StepConstants(NamedTuple):
         kernel, in the order of these attributes.
     gains_all : casadi.Function
         ``gains_compute(prm) -> (gains, derived)``.
-    governor, valve_flow, output, governor_rest : Hoisted or None
+    governor, valve_flow, output, governor_rest, governor_idle : Hoisted or None
         The governor's printed kernel (``step_with_flow``), ``valve_flow``, ``ctrl_output``
-        and the governor's test at rest likewise, each's derived constants after the one
-        before (None without the governor).
+        and the governor's tests at rest and idle likewise, each's derived constants after
+        the one before (None without the governor).
     """
 
     update: Hoisted
@@ -102,6 +102,7 @@ class StepConstants(NamedTuple):
     valve_flow: Hoisted | None
     output: Hoisted | None
     governor_rest: Hoisted | None
+    governor_idle: Hoisted | None
 
 
 def with_gains(fn: ca.Function) -> ca.Function:
@@ -142,13 +143,14 @@ def derived_constants(k: Any, gov: Any = None) -> StepConstants:
     upd = hoist(k.update_traced, (0, 1), 2, "gains_derive")
     prm = ca.SX.sym("prm", k.gains.sparsity_in(0))
     gains = ca.SX.sym("gains", k.gains.sparsity_out(0))
-    rest: list[Hoisted | None] = [None, None, None, None]
+    rest: list[Hoisted | None] = [None, None, None, None, None]
     if gov is not None:
         rest = [
             hoist(gov.step_with_flow, (0, 1), 2, "governor_derive"),
             hoist(k.valve_flow, (0, 1), 2, "valve_flow_derive"),
             hoist(with_gains(k.output), (0, 1), 2, "output_derive"),
             hoist(gov.rest, (0, 1), 2, "governor_rest_derive"),
+            hoist(gov.idle, (0, 1), 2, "governor_idle_derive"),
         ]
     parts = [upd.init(prm, gains)] + [h.init(prm, gains) for h in rest if h is not None]
     derive = ca.Function(
@@ -232,16 +234,17 @@ def kernel_specs(
     gov_state_in = gov_state_arg(nm, "state", True, "the governor's state of the previous sample")
     caller_ref = ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]")
     gov = build_governor(params)
-    upd, derive, _, gh, fh, oh, rh = derived_constants(k, gov)
+    upd, derive, _, gh, fh, oh, rh, ih = derived_constants(k, gov)
     assert gh is not None and fh is not None and oh is not None and rh is not None
+    assert ih is not None
     # each kernel's derived constants, in StepConstants' order
     slices, n_before = [], 0
-    for h in (upd, gh, fh, oh, rh):
+    for h in (upd, gh, fh, oh, rh, ih):
         slices.append(
             CArg("", "gains", [f"gains->derived[{n_before + i}]" for i in range(h.n_derived)])
         )
         n_before += h.n_derived
-    derived, gov_derived, flow_derived, out_derived, rest_derived = slices
+    derived, gov_derived, flow_derived, out_derived, rest_derived, idle_derived = slices
 
     def valve_flow(const: bool, doc: str) -> CArg:
         return array_arg(nm, "valve_flow", "N_VALVE_FLOW", len(VALVE_FLOW), const, doc)
@@ -358,6 +361,24 @@ def kernel_specs(
                 caller_ref,
             ],
             [scalar_out(nm, "rest", "1 at such a sample, else 0")],
+            source=source_name(governor_step),
+        ),
+        "governor_idle": KernelSpec(
+            "kernel_ref_governor_idle",
+            f"Whether the governor is idle (model/governor.py): the caller's sample and the "
+            f"governed sample rest at the same position, the low-pass rests there, the blend is "
+            f"1 and the fit time at its hold. Then {nm.p}_kernel_ref_governor passes the sample "
+            f"and keeps its state (its outputs equal them as numbers), and {nm.p}_ctrl_step "
+            f"runs neither it nor {nm.p}_kernel_ref_governor_at_rest.",
+            ih.step,
+            [
+                params_arg(nm),
+                gains_in,
+                idle_derived,
+                gov_state_in,
+                caller_ref,
+            ],
+            [scalar_out(nm, "idle", "1 where the governor is idle, else 0")],
             source=source_name(governor_step),
         ),
         "governor_at_rest": KernelSpec(

@@ -9,7 +9,7 @@
 # or install it and find it as a package:
 #   cmake -S path/to/generated -B build && cmake --build build
 #   cmake --install build --prefix /opt/pam
-#   find_package(pam_controller 8.1 REQUIRED)   # CMAKE_PREFIX_PATH=/opt/pam
+#   find_package(pam_controller 8.2 REQUIRED)   # CMAKE_PREFIX_PATH=/opt/pam
 #   target_link_libraries(your_firmware PRIVATE pam::controller)
 # Options (cache variables):
 #   PAM_USE_FLOAT=ON          single-precision pam_real (float) instead of double
@@ -20,7 +20,7 @@
 #   cmake -S . -B build -DPAM_USE_FLOAT=ON -DPAM_STRICT_WARNINGS=ON && cmake --build build
 #   ./build/pam_example
 cmake_minimum_required(VERSION 3.13)
-project(pam_controller VERSION 8.1 LANGUAGES C)
+project(pam_controller VERSION 8.2 LANGUAGES C)
 
 if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
   set(PAM_TOP_LEVEL ON)
@@ -32,7 +32,7 @@ option(PAM_USE_FLOAT "single-precision pam_real (float) instead of double" OFF)
 option(PAM_STRICT_WARNINGS "strict warning set as errors (GCC, Clang)" OFF)
 option(PAM_BUILD_EXAMPLE "build examples/main.c (pam_example)" ${PAM_TOP_LEVEL})
 
-set(PAM_API_VERSION "8.1")
+set(PAM_API_VERSION "8.2")
 set(PAM_CONTROLLER_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_params.c
   ${CMAKE_CURRENT_SOURCE_DIR}/pam_gains.c

@@ -1257,6 +1257,51 @@ void pam_kernel_ref_governor_at_rest(const pam_params_t *prm, const pam_state_t 
 }
 
 /**
+ * Whether the governor is idle (model/governor.py): the caller's sample and the governed sample
+ * rest at the same position, the low-pass rests there, the blend is 1 and the fit time at its hold.
+ * Then pam_kernel_ref_governor passes the sample and keeps its state (its outputs equal them as
+ * numbers), and pam_ctrl_step runs neither it nor pam_kernel_ref_governor_at_rest.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] idle scalar: 1 where the governor is idle, else 0
+ *
+ * Generated from model.governor.governor_step (24 operations).
+ */
+void pam_kernel_ref_governor_idle(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_state_t *state, const pam_ref_t *ref, pam_real *idle)
+{
+    const bool w2 = ref->zdot_m_per_s == PAM_R(0.0);
+    const bool w4 = ref->zddot_m_per_s2 == PAM_R(0.0);
+    const bool w5 = PAM_AND(w2, w4);
+    const bool w7 = ref->zdddot_m_per_s3 == PAM_R(0.0);
+    const bool w8 = PAM_AND(w5, w7);
+    const bool w11 = prm->controller_z_min_m <= ref->z_m;
+    const bool w12 = PAM_AND(w8, w11);
+    const bool w14 = ref->z_m <= prm->controller_z_max_m;
+    const bool w15 = PAM_AND(w12, w14);
+    const bool w17 = ref->z_m == state->z_gov_m;
+    const bool w18 = PAM_AND(w15, w17);
+    const bool w20 = state->zdot_gov_m_per_s == PAM_R(0.0);
+    const bool w21 = PAM_AND(w18, w20);
+    const bool w23 = state->zddot_gov_m_per_s2 == PAM_R(0.0);
+    const bool w24 = PAM_AND(w21, w23);
+    const bool w26 = state->z_lowpass_m == state->z_gov_m;
+    const bool w27 = PAM_AND(w24, w26);
+    const bool w29 = state->zdot_lowpass_m_per_s == PAM_R(0.0);
+    const bool w30 = PAM_AND(w27, w29);
+    const bool w33 = state->gov_blend == PAM_R(1.0);
+    const bool w34 = PAM_AND(w30, w33);
+    const bool w37 = state->fit_time_s == PAM_R(0.5);
+    const bool w38 = PAM_AND(w34, w37);
+    const bool w40 = PAM_AND(w38, (gains->derived[106] != PAM_R(0.0)));
+    *idle = PAM_SELECT(w40, PAM_R(1.0), PAM_R(0.0));
+}
+
+/**
  * The reference governor's state at a hand-over (model/governor.py): transparent at the reference
  * when it is valid, else at rest at the measured position clamped into the range. pam_ctrl_init and
  * pam_ctrl_ack include it; pam_ctrl_step calls it while a safe stop or hold runs, at rest at the
@@ -2896,16 +2941,25 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
             status = PAM_R(0.0);
         } else {
             /* the state is updated in place: each kernel stores each of its fields after its last
-             * read; the governor's fields and the law's are apart.  At a sample at rest where the
-             * governed sample rests the governor's outputs are its at-rest kernel's (the same
-             * values), without its envelope, its tests or its tracker */
-            pam_real rest;
-            pam_kernel_ref_governor_rest(prm, gains, state, ref, &rest);
-            if (rest != PAM_R(0.0)) {
-                pam_kernel_ref_governor_at_rest(prm, state, ref, &ref_gov, state, &status);
+             * read; the governor's fields and the law's are apart.  Where the governor is idle
+             * it passes the caller's sample and keeps its state (its step's outputs there, as
+             * numbers); at another sample at rest where the governed sample rests its outputs
+             * are its at-rest kernel's (the same values): neither needs its envelope, its tests
+             * or its tracker */
+            pam_real idle;
+            pam_kernel_ref_governor_idle(prm, gains, state, ref, &idle);
+            if (idle != PAM_R(0.0)) {
+                ref_gov = *ref;
+                status = PAM_R(0.0);
             } else {
-                pam_kernel_ref_governor(prm, gains, state, meas, ref, valve_flow, &ref_gov, state,
-                                        &status);
+                pam_real rest;
+                pam_kernel_ref_governor_rest(prm, gains, state, ref, &rest);
+                if (rest != PAM_R(0.0)) {
+                    pam_kernel_ref_governor_at_rest(prm, state, ref, &ref_gov, state, &status);
+                } else {
+                    pam_kernel_ref_governor(prm, gains, state, meas, ref, valve_flow, &ref_gov,
+                                            state, &status);
+                }
             }
         }
         bits = (unsigned int)status;

@@ -418,6 +418,24 @@ void pam_kernel_ref_governor_at_rest(const pam_params_t *prm, const pam_state_t 
                                      pam_state_t *state_next, pam_real *status);
 
 /**
+ * Whether the governor is idle (model/governor.py): the caller's sample and the governed sample
+ * rest at the same position, the low-pass rests there, the blend is 1 and the fit time at its hold.
+ * Then pam_kernel_ref_governor passes the sample and keeps its state (its outputs equal them as
+ * numbers), and pam_ctrl_step runs neither it nor pam_kernel_ref_governor_at_rest.
+ *
+ * @param[in] prm pam_params_t: rig parameters (PAM_N_PARAMS values, SI units per field; the
+ *     parameter file)
+ * @param[in] gains pam_gains_t: gains and derived constants (pam_gains_compute or pam_gains_derive)
+ * @param[in] state pam_state_t: the governor's state of the previous sample
+ * @param[in] ref pam_ref_t: the caller's reference of this sample [m, m/s, m/s^2, m/s^3]
+ * @param[out] idle scalar: 1 where the governor is idle, else 0
+ *
+ * Generated from model.governor.governor_step (24 operations).
+ */
+void pam_kernel_ref_governor_idle(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_state_t *state, const pam_ref_t *ref, pam_real *idle);
+
+/**
  * The reference governor's state at a hand-over (model/governor.py): transparent at the reference
  * when it is valid, else at rest at the measured position clamped into the range. pam_ctrl_init and
  * pam_ctrl_ack include it; pam_ctrl_step calls it while a safe stop or hold runs, at rest at the

@@ -56,7 +56,8 @@ const pam_gains_t pam_default_gains = {
         PAM_R(0.02), PAM_R(0.499), PAM_R(0.0003333333333333333), PAM_R(0.038983173166551574),
         PAM_R(1.247933110785262e-06), (-PAM_R(5.1197653303413434e-08)), PAM_R(150.0), PAM_R(0.002),
         (-PAM_R(0.002)), PAM_R(1.25), (-PAM_R(0.01)), PAM_R(4.999999), (-PAM_R(4.999999)),
-        PAM_R(0.1625), PAM_R(28.499999999999996), PAM_R(1091.9375754113419), PAM_R(1.0)},
+        PAM_R(0.1625), PAM_R(28.499999999999996), PAM_R(1091.9375754113419), PAM_R(1.0),
+        PAM_R(1.0)},
 };
 
 /**
@@ -671,7 +672,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
  * Generated from hoist.hoist of model.controller_step.sample_step, model.governor.governor_step,
- * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (284
+ * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (289
  * operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
@@ -1058,6 +1059,12 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     const bool w356 = PAM_R(0.0) <= gains->plaus[2];
     const bool w357 = PAM_AND(w355, w356);
     gains->derived[105] = PAM_SELECT(w357, PAM_R(1.0), PAM_R(0.0));
+    const bool w358 = PAM_R(0.0) <= gains->plaus[0];
+    const bool w359 = PAM_R(0.0) <= gains->plaus[1];
+    const bool w360 = PAM_AND(w358, w359);
+    const bool w361 = PAM_R(0.0) <= gains->plaus[2];
+    const bool w362 = PAM_AND(w360, w361);
+    gains->derived[106] = PAM_SELECT(w362, PAM_R(1.0), PAM_R(0.0));
     const pam_real w3 = prm->load_mass_kg * gains->plaus[0];
     const pam_real w5 = PAM_FABS(gains->H[0]);
     const pam_real w7 = w5 * gains->plaus[1];

@@ -17,7 +17,7 @@ extern "C" {
 /** Number of gains in pam_gains_t (the fields before derived[]). */
 #define PAM_N_GAINS 25
 /** Number of derived constants in pam_gains_t.derived. */
-#define PAM_N_DERIVED 106
+#define PAM_N_DERIVED 107
 
 /**
  * Gains of the cascaded controller (derived analytically, model/outer_loop.py), and the
@@ -144,7 +144,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
  * Generated from hoist.hoist of model.controller_step.sample_step, model.governor.governor_step,
- * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (284
+ * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (289
  * operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);

@@ -14,7 +14,7 @@
 # $(PAM_STRICT_CFLAGS) to CFLAGS for the strict warning set the generated code is checked with.
 
 PAM_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
-PAM_API_VERSION := 8.1
+PAM_API_VERSION := 8.2
 
 # the controller: what a firmware links
 PAM_CONTROLLER_SRC := $(PAM_DIR)/pam_params.c $(PAM_DIR)/pam_gains.c $(PAM_DIR)/pam_controller.c $(PAM_DIR)/pam_traj.c $(PAM_DIR)/pam_envelope.c $(PAM_DIR)/pam_startup.c

@@ -21,8 +21,8 @@
  *   #endif
  */
 #define PAM_API_VERSION_MAJOR 8
-#define PAM_API_VERSION_MINOR 1
-#define PAM_API_VERSION "8.1"
+#define PAM_API_VERSION_MINOR 2
+#define PAM_API_VERSION "8.2"
 
 /*
  * Precision is chosen at compile time: define PAM_USE_FLOAT for single precision

@@ -189,7 +189,9 @@ def governor_step(
         (1 when the state was non-finite or implausible and was re-initialised); ``rest``
         (the same condition as ``still`` from the raw state and the sample alone) with
         ``at_rest_ref`` and ``at_rest_state``, the outputs there (``limited`` and ``lost``
-        are 0); for the tests ``still`` (the sample and the governed sample at rest at the
+        are 0); ``idle`` (``rest`` with the low-pass at the governed sample, the blend 1 and
+        the fit time at its hold: the outputs at rest are then the sample and the state
+        itself); for the tests ``still`` (the sample and the governed sample at rest at the
         same position, which passes without the envelope's tests) and ``held_full`` (those
         tests).
     """
@@ -325,6 +327,17 @@ def governor_step(
     )
     at_rest_state = [zr, vr, ar, clip(zr, c.z_min_m, c.z_max_m), vr, 1.0]
     at_rest_state.append(ca.fmin(gs[6] + T, FIT_HOLD_S))
+    # --- the governor idle: at rest (``rest``'s tests on the sample and the governed sample)
+    # with the low-pass resting there too, the blend 1 and the fit time at its hold.  That
+    # implies ``rest`` (the six state tests hold for these values when the bounds are >= 0,
+    # T > 0), and the outputs at rest then equal the state as numbers (a zero's sign may be the
+    # sample's there): the governor passes the sample and keeps its state (GovernorKernels.idle)
+    idle = all_of(
+        [vr == 0.0, ar == 0.0, jr == 0.0, zr >= c.z_min_m, zr <= c.z_max_m]
+        + [zr == gs[0], gs[1] == 0.0, gs[2] == 0.0]
+        + [gs[3] == gs[0], gs[4] == 0.0, gs[5] == 1.0, gs[6] == FIT_HOLD_S]
+        + [all_of([a_pl >= 0.0, v_pl >= 0.0, j_pl >= 0.0])]
+    )
     return {
         "ref": ca.vertcat(*out),
         "state": ca.vertcat(*state),
@@ -334,6 +347,7 @@ def governor_step(
         "held_full": held_full,
         "still": still,
         "rest": rest,
+        "idle": idle,
         "at_rest_ref": ca.vertcat(*raw),
         "at_rest_state": ca.vertcat(*at_rest_state),
     }

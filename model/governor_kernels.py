@@ -3,8 +3,9 @@
 The symbolic body is :mod:`pamgen.model.governor` (``governor_step``, called through that
 module, so that a benchmark's stand-in for it is the one built); here it becomes the functions
 the printer and the reference evaluate: the step (with the valve's flow as an input or
-computed from the measurement), the init, and the test at rest with its outputs
-(``pam_ctrl_step`` runs those at a sample at rest instead of the step).
+computed from the measurement), the init, the test at rest with its outputs (``pam_ctrl_step``
+runs those at a sample at rest instead of the step) and the test of the governor idle (where it
+runs neither).
 """
 
 from __future__ import annotations
@@ -47,6 +48,12 @@ class GovernorKernels:
         ``ref_governor_at_rest(prm, gov_state, ref) -> (ref_gov, gov_state_next, status)``:
         ``step``'s outputs where ``rest`` is 1 (``pam_ctrl_step`` runs it instead of
         ``step`` there).
+    idle : casadi.Function
+        ``ref_governor_idle(prm, gains, gov_state, ref) -> idle``: 1 where ``rest`` is 1 with
+        the low-pass resting at the governed sample, the blend 1 and the fit time at its hold
+        (``governor_step``'s ``idle``), else 0.  There ``step``'s outputs are the caller's
+        sample, the state itself and no status: ``pam_ctrl_step`` runs neither ``at_rest``
+        nor ``step``.
     """
 
     step: ca.Function
@@ -54,6 +61,7 @@ class GovernorKernels:
     step_with_flow: ca.Function
     rest: ca.Function
     at_rest: ca.Function
+    idle: ca.Function
 
 
 def build_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKernels:
@@ -129,6 +137,14 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
         ["ref_gov", "gov_state_next", "status"],
         opts,
     )
+    idle = ca.Function(
+        "ref_governor_idle",
+        [prm_vec, gains, gst, r],
+        [merge(body["idle"])],
+        ["prm", "gains", "gov_state", "ref"],
+        ["idle"],
+        opts,
+    )
     init = ca.Function(
         "ref_governor_init",
         [prm_vec, gains, y, r],
@@ -137,4 +153,4 @@ def _kept_governor(params: RigParams, merge_repeated: bool = True) -> GovernorKe
         ["gov_state"],
         opts,
     )
-    return GovernorKernels(step, init, step_with_flow, rest, at_rest)
+    return GovernorKernels(step, init, step_with_flow, rest, at_rest, idle)

@@ -201,6 +201,10 @@ class ReferenceController:
             ref_gov, gov_status = np.array([gst[0], gst[1], gst[2], 0.0]), 0.0
             if not np.all(np.abs(r) <= FINITE_LIMIT):
                 ref_gov = r  # a non-finite sample is passed on, as the governor passes it
+        elif float(self.governor.idle(self.prm, self.gains, state[n:], r)):
+            # the governor idle: it passes the sample and keeps its state (GovernorKernels.idle:
+            # its step's outputs as numbers)
+            ref_gov, gst, gov_status = r, state[n:], 0.0
         elif float(self.governor.rest(self.prm, self.gains, state[n:], r)):
             # the sample at rest where the governed sample rests: the governor's outputs there
             # (GovernorKernels.at_rest: the same values as its step's)

@@ -10,6 +10,9 @@ low-pass and the blend at work).  The Python side is CasADi's evaluator of the s
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from pamgen.codegen.cbuild import GeneratedController
@@ -187,6 +190,51 @@ def rest_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.nd
     return gov, ref
 
 
+def _flags(
+    cc_flag: Callable[..., float],
+    graph: Any,
+    oracle: Oracle,
+    precision: str,
+    gov: np.ndarray,
+    ref: np.ndarray,
+    struct: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A governor test's flag at every point, the C's and its graph's.
+
+    In float the graph is evaluated at the float-rounded inputs.
+    """
+    prm, gains = oracle.prm, oracle.gains
+    m = len(gov)
+    c = np.array([cc_flag(prm, gains, gov[i], ref[i], struct) for i in range(m)])
+    cast = f32 if precision == "float" else (lambda x: x)
+    py = np.asarray(graph.map(m)(cast(prm), cast(gains), cast(gov).T, cast(ref).T), float)
+    return c, py.ravel()
+
+
+def _against_step(
+    oracle: Oracle, precision: str, got: np.ndarray, pts: tuple[np.ndarray, ...], where: str
+) -> dict[str, CheckResult | Any]:
+    """Outputs against the graph of the governor's whole step.
+
+    ``got`` holds the governed reference, the governor state and the status at the points
+    ``pts`` (state, measurement, reference): compared exactly in double, within the float
+    rounding of the inputs in float.
+    """
+    prm, gains = oracle.prm, oracle.gains
+    want = _py(oracle, prm, gains, *pts)
+    names = [f"ref_gov.{s.name}" for s in sg.REF] + [s.name for s in sg.GOVERNOR_STATE]
+    if precision == "double":
+        outputs = compare_double(got[:, :-1], want[:, :-1], names)
+    else:
+        q = _py(oracle, f32(prm), f32(gains), *(f32(a) for a in pts))
+        tol = float_tolerance(want[:, :-1], q[:, :-1])
+        outputs = compare(got[:, :-1], want[:, :-1], tol, names, "C(float)")
+    return {
+        f"outputs {where}": outputs,
+        f"status {where}": compare_exact(got[:, -1], want[:, -1], "status"),
+    }
+
+
 def check_ref_governor_rest(
     cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 27
 ) -> CheckResult:
@@ -201,33 +249,97 @@ def check_ref_governor_rest(
     gov_m, meas_m, ref_m = governor_inputs(oracle, rng, n)
     gov, ref = np.vstack([gov_r, gov_m]), np.vstack([ref_r, ref_m])
     meas = np.vstack([np.column_stack([ref_r[:, 0], meas_m[:n, 1]]), meas_m])
-    prm, gains = oracle.prm, oracle.gains
-    g = cc.gains_struct(prm, gains)
-    m = len(gov)
-    rest_c = np.array([cc.governor_rest(prm, gains, gov[i], ref[i], g) for i in range(m)])
-    cast = f32 if precision == "float" else (lambda x: x)
-    rest_py = np.asarray(
-        oracle.rc.governor.rest.map(m)(cast(prm), cast(gains), cast(gov).T, cast(ref).T), float
-    ).ravel()
+    g = cc.gains_struct(oracle.prm, oracle.gains)
+    rest_c, rest_py = _flags(
+        cc.governor_rest, oracle.rc.governor.rest, oracle, precision, gov, ref, g
+    )
     at = np.flatnonzero(rest_py != 0.0)
-    rows = [cc.governor_at_rest(prm, gov[i], ref[i]) for i in at]
+    rows = [cc.governor_at_rest(oracle.prm, gov[i], ref[i]) for i in at]
     got = np.array([np.concatenate([r[0], r[1], [r[2]]]) for r in rows])
-    want = _py(oracle, prm, gains, gov[at], meas[at], ref[at])
-    names = [f"ref_gov.{s.name}" for s in sg.REF] + [s.name for s in sg.GOVERNOR_STATE]
+    m = len(gov)
     props: dict[str, float | int | str] = {"points": m, "at_rest": len(at)}
-    if precision == "double":
-        outputs = compare_double(got[:, :-1], want[:, :-1], names)
-    else:
-        q = _py(oracle, f32(prm), f32(gains), f32(gov[at]), f32(meas[at]), f32(ref[at]))
-        tol = float_tolerance(want[:, :-1], q[:, :-1])
-        outputs = compare(got[:, :-1], want[:, :-1], tol, names, "C(float)")
     parts = {
         "rest": compare_exact(rest_c, rest_py, "rest"),
-        "outputs at rest": outputs,
-        "status at rest": compare_exact(got[:, -1], want[:, -1], "status"),
+        **_against_step(oracle, precision, got, (gov[at], meas[at], ref[at]), "at rest"),
     }
     res = result_of(f"sil.{precision}.ref_governor_rest", parts, props)
     if not 0.2 * m < len(at) < 0.5 * m:  # the points exercise both outcomes
         res.passed = False
         res.message = f"{len(at)} of {m} points at rest: the sweep misses a class; " + res.message
+    return res
+
+
+def idle_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
+    """Samples where the governor is idle, and each with one field moved off it.
+
+    Idle: the sample and the governed sample at rest at one position anywhere in the range
+    (its ends included), the low-pass resting there, the blend 1, the fit time at its hold.
+    Half are moved in one field: a derivative of the sample, its position beyond an end, the
+    governed sample's velocity or acceleration, the low-pass's position one ulp or 1 mm away
+    or its velocity, the blend or the fit time one ulp or more below their steady values, or
+    a non-finite value; or set to a signed zero, which is still idle.  A twentieth has the
+    governed sample one ulp away from the caller's.
+    """
+    c = oracle.params.controller
+    z = rng.uniform(c.z_min_m, c.z_max_m, n)
+    z[:2] = c.z_min_m, c.z_max_m
+    gov = np.column_stack([z, 0 * z, 0 * z, z, 0 * z, 1.0 + 0 * z, FIT_HOLD_S + 0 * z])
+    ref = np.column_stack([z, 0 * z, 0 * z, 0 * z])
+    below_hold = float(np.nextafter(FIT_HOLD_S, 0.0))
+    off = [
+        (ref, 1, [1e-6, -1e-3, -0.0, np.nan]),
+        (ref, 2, [1e-6, -0.0, np.inf]),
+        (ref, 3, [-1e-6, -0.0, np.nan]),
+        (ref, 0, [c.z_min_m - 1e-3, c.z_max_m + 1e-3, np.nan]),
+        (gov, 1, [1e-7, -0.0, np.nan]),
+        (gov, 2, [1e-7, -0.0, np.nan]),
+        (gov, 4, [1e-7, -1e-3, -0.0, np.nan]),
+        (gov, 5, [float(np.nextafter(1.0, 0.0)), 0.5, 0.0, np.nan]),
+        (gov, 6, [below_hold, 0.0, 2.0 * FIT_HOLD_S, np.nan]),
+    ]
+    for i in np.flatnonzero(rng.uniform(size=n) < 0.5):
+        arr, col, values = off[rng.integers(0, len(off))]
+        arr[i, col] = rng.choice(values)
+    lp = np.flatnonzero(rng.uniform(size=n) < 0.1)
+    gov[lp, 3] = np.where(
+        rng.uniform(size=len(lp)) < 0.5, np.nextafter(z[lp], -np.inf), z[lp] + 1e-3
+    )
+    moved = np.flatnonzero(rng.uniform(size=n) < 0.05)
+    gov[moved, 0] = np.nextafter(z[moved], np.inf)  # the governed sample one ulp away
+    return gov, ref
+
+
+def check_ref_governor_idle(
+    cc: GeneratedController, oracle: Oracle, precision: str, n: int = N_POINTS, seed: int = 29
+) -> CheckResult:
+    """``<prefix>_kernel_ref_governor_idle`` against its graph and the governor's step.
+
+    The test equals its graph at every point (:func:`idle_inputs`, :func:`rest_inputs` and
+    :func:`governor_inputs`); where it holds, the governor's whole step gives the caller's
+    sample, the state itself and no status (``pam_ctrl_step`` then runs no governor kernel
+    but the test): exactly in double, within the float rounding of the step's inputs in float.
+    """
+    rng = np.random.default_rng(seed)
+    gov_i, ref_i = idle_inputs(oracle, rng, n)
+    gov_r, ref_r = rest_inputs(oracle, rng, n // 2)
+    gov_m, meas_m, ref_m = governor_inputs(oracle, rng, n // 2)
+    gov, ref = np.vstack([gov_i, gov_r, gov_m]), np.vstack([ref_i, ref_r, ref_m])
+    p_meas = rng.uniform(0.0, 2.0e6, n + n // 2)
+    meas = np.vstack([np.column_stack([np.vstack([ref_i, ref_r])[:, 0], p_meas]), meas_m])
+    g = cc.gains_struct(oracle.prm, oracle.gains)
+    idle_c, idle_py = _flags(
+        cc.governor_idle, oracle.rc.governor.idle, oracle, precision, gov, ref, g
+    )
+    at = np.flatnonzero(idle_py != 0.0)
+    kept = np.column_stack([ref[at], gov[at], np.zeros(len(at))])
+    m = len(gov)
+    props: dict[str, float | int | str] = {"points": m, "idle": len(at)}
+    parts = {
+        "idle": compare_exact(idle_c, idle_py, "idle"),
+        **_against_step(oracle, precision, kept, (gov[at], meas[at], ref[at]), "where idle"),
+    }
+    res = result_of(f"sil.{precision}.ref_governor_idle", parts, props)
+    if not 0.15 * m < len(at) < 0.5 * m:  # the points exercise both outcomes
+        res.passed = False
+        res.message = f"{len(at)} of {m} points idle: the sweep misses a class; " + res.message
     return res

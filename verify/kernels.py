@@ -19,7 +19,11 @@ from pamgen.model.parameters import RigParams, runtime_fields
 from pamgen.model.plant import PLANT_STATES, build_plant_rhs
 from pamgen.verify.float_flips import float_rounding_flips
 from pamgen.verify.golden import Oracle
-from pamgen.verify.governor_sil import check_ref_governor, check_ref_governor_rest
+from pamgen.verify.governor_sil import (
+    check_ref_governor,
+    check_ref_governor_idle,
+    check_ref_governor_rest,
+)
 from pamgen.verify.kernels_traj import (
     N_POINTS,
     check_equilibrium_pressure,
@@ -387,6 +391,7 @@ KERNEL_CHECKS: tuple[Callable[[GeneratedController, Oracle, str], CheckResult], 
     check_valve_flow,
     check_ref_governor,
     check_ref_governor_rest,
+    check_ref_governor_idle,
     check_ctrl_update,
     check_ctrl_output,
     check_gains_compute,

@@ -93,16 +93,25 @@ unsigned int pam_ctrl_step(const pam_params_t *prm, const pam_gains_t *gains,
             status = PAM_R(0.0);
         } else {
             /* the state is updated in place: each kernel stores each of its fields after its last
-             * read; the governor's fields and the law's are apart.  At a sample at rest where the
-             * governed sample rests the governor's outputs are its at-rest kernel's (the same
-             * values), without its envelope, its tests or its tracker */
-            pam_real rest;
-            pam_kernel_ref_governor_rest(prm, gains, state, ref, &rest);
-            if (rest != PAM_R(0.0)) {
-                pam_kernel_ref_governor_at_rest(prm, state, ref, &ref_gov, state, &status);
+             * read; the governor's fields and the law's are apart.  Where the governor is idle
+             * it passes the caller's sample and keeps its state (its step's outputs there, as
+             * numbers); at another sample at rest where the governed sample rests its outputs
+             * are its at-rest kernel's (the same values): neither needs its envelope, its tests
+             * or its tracker */
+            pam_real idle;
+            pam_kernel_ref_governor_idle(prm, gains, state, ref, &idle);
+            if (idle != PAM_R(0.0)) {
+                ref_gov = *ref;
+                status = PAM_R(0.0);
             } else {
-                pam_kernel_ref_governor(prm, gains, state, meas, ref, valve_flow, &ref_gov, state,
-                                        &status);
+                pam_real rest;
+                pam_kernel_ref_governor_rest(prm, gains, state, ref, &rest);
+                if (rest != PAM_R(0.0)) {
+                    pam_kernel_ref_governor_at_rest(prm, state, ref, &ref_gov, state, &status);
+                } else {
+                    pam_kernel_ref_governor(prm, gains, state, meas, ref, valve_flow, &ref_gov,
+                                            state, &status);
+                }
             }
         }
         bits = (unsigned int)status;

@@ -15,6 +15,8 @@ int stub_flow_calls = 0;
 double stub_gov_flow = 0.0;
 double stub_update_flow = 0.0;
 double stub_gov_rest = 0.0;
+double stub_gov_idle = 0.0;
+int stub_idle_calls = 0;
 int stub_rest_calls = 0;
 int stub_at_rest_calls = 0;
 int stub_at_rest_aliased = 0;
@@ -56,6 +58,17 @@ void pam_kernel_ref_governor_rest(const pam_params_t *prm, const pam_gains_t *ga
     (void)ref;
     stub_rest_calls += 1;
     *rest = (pam_real)stub_gov_rest;
+}
+
+void pam_kernel_ref_governor_idle(const pam_params_t *prm, const pam_gains_t *gains,
+                                  const pam_state_t *state, const pam_ref_t *ref, pam_real *idle)
+{
+    (void)prm;
+    (void)gains;
+    (void)state;
+    (void)ref;
+    stub_idle_calls += 1;
+    *idle = (pam_real)stub_gov_idle;
 }
 
 void pam_kernel_ref_governor_at_rest(const pam_params_t *prm, const pam_state_t *state,

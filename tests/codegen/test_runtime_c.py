@@ -77,37 +77,50 @@ def test_ctrl_step_sequences_update_output(lib):
         assert ctypes.c_double.in_dll(so, reader).value == meas[1] + 0.25
 
 
-def test_ctrl_step_takes_the_governor_s_outputs_at_rest_from_its_at_rest_kernel(lib):
-    """The governor's test at rest runs every tracking sample; where it holds, the at-rest
-    kernel (in place) gives the governed reference and no governor status, and the governor's
-    step does not run; where it does not, the step runs and the at-rest kernel does not."""
+def test_ctrl_step_takes_the_governor_s_outputs_idle_or_at_rest_from_their_own_tests(lib):
+    """The governor's idle test runs every tracking sample: where it holds, the caller's sample
+    is the governed one, the state is kept and no other governor kernel runs.  Else its test at
+    rest runs: where that holds, the at-rest kernel (in place) gives the governed reference and
+    no governor status; where neither does, the step runs and the at-rest kernel does not."""
     so, real, dt = lib
     prm, gains = np.zeros(4, dtype=dt), np.zeros(4, dtype=dt)
     meas = np.array([0.1, 3e5], dtype=dt)
-    ref = np.zeros(len(sg.REF), dtype=dt)
-    for rest, ref_z, gov_bits, steps in ((1.0, 0.5, 0, 0), (0.0, 0.125, 32768, 1)):
+    ref = np.array([0.375, 0.0, 0.0, 0.0], dtype=dt)
+    cases = (
+        # idle, rest, governed z, governor status, calls of the test at rest, at rest, step
+        (1.0, 1.0, 0.375, 0, 0, 0, 0),
+        (0.0, 1.0, 0.875, 0, 1, 1, 0),
+        (0.0, 0.0, 0.5, 32768, 1, 0, 1),
+    )
+    for idle, rest, ref_z, gov_bits, rests, at_rests, steps in cases:
         state = np.arange(len(sg.CONTROLLER_STATE), dtype=dt)
         state[sg.index(sg.STATE, "sup_mode")] = 0.0  # tracking
+        before = state.copy()
         out = np.zeros(1 + len(sg.DIAG), dtype=dt)
+        ctypes.c_double.in_dll(so, "stub_gov_idle").value = idle
         ctypes.c_double.in_dll(so, "stub_gov_rest").value = rest
         ctypes.c_double.in_dll(so, "stub_update_status").value = 6.0
-        for counter in ("stub_calls", "stub_rest_calls", "stub_at_rest_calls"):
+        counters = ("stub_calls", "stub_idle_calls", "stub_rest_calls", "stub_at_rest_calls")
+        for counter in counters:
             ctypes.c_int.in_dll(so, counter).value = 0
         status = so.pam_ctrl_step(
             prm.ctypes.data, gains.ctypes.data, state.ctypes.data, meas.ctypes.data,
             ref.ctypes.data, out.ctypes.data,
         )  # fmt: skip
-        assert ctypes.c_int.in_dll(so, "stub_rest_calls").value == 1
-        assert ctypes.c_int.in_dll(so, "stub_at_rest_calls").value == 1 - steps
+        assert ctypes.c_int.in_dll(so, "stub_idle_calls").value == 1
+        assert ctypes.c_int.in_dll(so, "stub_rest_calls").value == rests
+        assert ctypes.c_int.in_dll(so, "stub_at_rest_calls").value == at_rests
         assert ctypes.c_int.in_dll(so, "stub_calls").value == 2 + steps  # + update, output
         assert ctypes.c_double.in_dll(so, "stub_update_ref_z").value == ref_z
         assert status == 7 + gov_bits
+        gov = slice(len(sg.STATE), None)
         i_fit = sg.index(sg.CONTROLLER_STATE, "fit_time_s")
-        if rest:  # the at-rest kernel updated the caller's state in place
+        if at_rests:  # the at-rest kernel updated the caller's state in place
             assert ctypes.c_int.in_dll(so, "stub_at_rest_aliased").value == 1
             assert state[i_fit] == i_fit + 0.25
-        else:
-            assert state[i_fit] == i_fit
+        else:  # idle: the governor's state kept; the stub step writes none of it
+            assert np.array_equal(state[gov], before[gov])
+    ctypes.c_double.in_dll(so, "stub_gov_idle").value = 0.0
     ctypes.c_double.in_dll(so, "stub_gov_rest").value = 0.0
 
 

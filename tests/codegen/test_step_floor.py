@@ -83,8 +83,11 @@ def test_the_whole_steps_floor_counts_the_governor_and_the_law_as_one_function()
     gov, _ = count(text, GOVERNOR_KERNELS, runs)
     law, _ = count(text, KERNELS, runs)
     both, _ = count(text, (*GOVERNOR_KERNELS, *KERNELS), runs)
-    # the governor's test at rest and its outputs there, every sample (fig5 mostly rests)
-    assert r["governor"]["floor"] == gov.floor() > 50
+    # the governor's idle test every sample (fig5 mostly rests, the governor idle): its 12
+    # comparisons of the sample, the governed sample, the low-pass, the blend and the fit time,
+    # 2 instructions each, their reads, and the bounds' flag (a derived constant)
+    assert gov.ops["compare"] == 12
+    assert r["governor"]["floor"] == gov.floor() > 2 * 12
     assert r["floor_step"] == both.floor() + RUNTIME_INSTRUCTIONS
     shared = law.reads & gov.reads
     assert r["shared_reads"] == len(shared)
@@ -159,19 +162,25 @@ def test_status_words_cost_one_instruction_per_bit():
 
 def test_the_runtime_floor_is_the_count_of_the_runtime_s_tracking_path():
     """RUNTIME_FLOOR counted from the hand-written runtime's C at the floor's rule: its tracking
-    path (the safe stop's branch and the not-started one left out) reads the mode once, makes
-    three comparisons of reals (2 each: the two mode tests, the governor's flag at rest), four
-    conversions between the status words and reals, one or, the SAFE_STOP test and the
-    REF_LIMITED clearing, and one store into the state."""
+    path where the governor is idle (the safe stop's branch, the not-started one and the
+    governor's other kernels left out) reads the mode once, makes three comparisons of reals
+    (2 each: the two mode tests, the governor's idle flag), four conversions between the status
+    words and reals, one or, the SAFE_STOP test and the REF_LIMITED clearing, and one store
+    into the state."""
     src = (ROOT / "codegen" / "runtime" / "controller_runtime.c").read_text()
     body = src[src.index("unsigned int pam_ctrl_step(") :]
     body = body[: body.index("\n}\n")]
     stop = body.index("if (state->sup_mode != PAM_SUP_MODE_TRACKING)")
     track = body.index("} else {", stop)  # the tracking branch after the safe stop's
     path = body[body.index("} else {") : stop] + body[track:]
+    # the idle branch: the governor's other kernels run in the branch after it
+    idle = path.index("if (idle != PAM_R(0.0)) {")
+    other = path.index("} else {", idle)
+    path = path[:other] + path[path.index("bits = (unsigned int)status;", other) :]
+    assert "ref_gov = *ref;" in path and "pam_kernel_ref_governor(" not in path
     compares = body.count("state->sup_mode == PAM_SUP_MODE_NOT_STARTED")  # the two mode tests
     compares += body.count("state->sup_mode != PAM_SUP_MODE_TRACKING")
-    compares += path.count("rest != PAM_R(0.0)")
+    compares += path.count("idle != PAM_R(0.0)")
     converts = path.count("(unsigned int)status") + path.count("(pam_real)bits")
     bit_ops = path.count("bits |=") + path.count("& PAM_STATUS_SAFE_STOP") + path.count("&= ~")
     stores = len(re.findall(r"\bstate->\w+ =", path))

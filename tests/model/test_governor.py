@@ -397,3 +397,49 @@ def test_the_step_takes_a_sample_at_rest_by_its_own_test_and_outputs(rc):
             still_bad = np.asarray(still_fn.map(n)(rc.prm, gains, g.T, y_v.T, r_v.T)).ravel()
             assert not rest_bad.any(), (i, bad)
             assert still_bad.any() == (i == plaus_at[2] and np.isnan(bad)), (i, bad)
+
+
+def test_the_governor_idle_passes_the_sample_and_keeps_its_state(rc):
+    """``idle`` (GovernorKernels.idle) implies ``rest`` at 20,000 samples idle and moved off it
+    in one field each (a derivative, the position beyond an end, the governed sample or the
+    low-pass one ulp away, the low-pass moving, the blend or the fit time one ulp below their
+    steady values, signed zeros, non-finite values), and where it holds the whole step gives
+    the caller's sample, the state itself and no status: pam_ctrl_step and the reference then
+    run no governor kernel but the test.  Where the sample rests but the governor is not idle
+    the step changes its state: the extra tests matter."""
+    from pamgen.model.gains import split_gains
+    from pamgen.verify.golden import Oracle
+    from pamgen.verify.governor_sil import idle_inputs, rest_inputs
+
+    n = 20_000
+    rng = np.random.default_rng(47)
+    oracle = Oracle(rc.params)
+    g_i, r_i = idle_inputs(oracle, rng, n)
+    g_r, r_r = rest_inputs(oracle, rng, n)
+    g, r_v = np.vstack([g_i, g_r]), np.vstack([r_i, r_r])
+    m = len(g)
+    y_v = np.column_stack([r_v[:, 0] + rng.normal(0.0, 1e-3, m), rng.uniform(0.0, 2e6, m)])
+    y_v[rng.uniform(size=m) < 0.03, 1] = np.nan
+    gov = rc.governor
+    idle = np.asarray(gov.idle.map(m)(rc.prm, rc.gains, g.T, r_v.T)).ravel() != 0.0
+    rest = np.asarray(gov.rest.map(m)(rc.prm, rc.gains, g.T, r_v.T)).ravel() != 0.0
+    assert np.all(rest[idle])
+    assert 0.2 * n < idle[:n].sum() < 0.7 * n  # both outcomes among the idle class
+    ref_g, st, status = (
+        np.asarray(x) for x in gov.step.map(m)(rc.prm, rc.gains, g.T, y_v.T, r_v.T)
+    )
+    assert np.array_equal(ref_g[:, idle], r_v[idle].T)  # values (a signed zero equals zero)
+    assert np.array_equal(st[:, idle], g[idle].T)
+    assert not status[:, idle].any()
+    # at rest but not idle the step moves the state somewhere (the low-pass, the blend, the
+    # fit time), so idle's own tests are needed
+    not_idle = rest & ~idle
+    assert not_idle.sum() > 0.1 * n
+    assert not np.array_equal(st[:, not_idle], g[not_idle].T)
+    # hand-set plausibility bounds that are NaN or negative: never idle
+    plaus_at = split_gains(list(range(len(rc.gains))))["plaus"]
+    for bad in (np.nan, -1.0):
+        for i in plaus_at[:3]:
+            gains = np.array(rc.gains, float)
+            gains[i] = bad
+            assert not np.asarray(gov.idle.map(m)(rc.prm, gains, g.T, r_v.T)).any(), (i, bad)

@@ -315,3 +315,20 @@ def test_the_valve_flow_kernel_equals_its_graph_and_a_value_off_fails(precision)
     off = _Tampered(cc, "valve_flow", 17, lambda f: np.array(f, float) * [1.0, 1.0 + 1e-4])
     bad = check_valve_flow(off, oracle, precision, n=600)
     assert not bad.passed
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_the_governor_idle_test_equals_its_graph_and_a_flip_fails(precision):
+    """The idle test equals its graph at the idle, at-rest and moving points, and where it
+    holds the governor's step passes the sample and keeps its state; one flipped test fails."""
+    from pamgen.verify.golden import Oracle
+    from pamgen.verify.governor_sil import check_ref_governor_idle
+
+    oracle, cc = Oracle(reference_params()), c_controller(precision)
+    res = check_ref_governor_idle(cc, oracle, precision, n=N)
+    assert res.passed, res.message
+    assert 0.15 * 2 * N < res.properties["idle"] < 0.5 * 2 * N
+    bad = check_ref_governor_idle(
+        _Tampered(cc, "governor_idle", 3, lambda r: 1.0 - r), oracle, precision, n=N
+    )
+    assert not bad.passed
