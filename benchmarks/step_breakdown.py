@@ -28,7 +28,7 @@ from pamgen.model.param_io import load_params
 #: the model functions of the step, by the module attribute sample_step reaches them through
 WRAPPED = (
     "initial_state",
-    "valve_flow_limits",
+    "flow_capacity",
     "recovery_speed",
     "desired_pressure",
     "pressure_rate_command",

@@ -31,7 +31,8 @@ from pamgen.codegen.runtime_specs import (
     gains_runtime_specs,
     runtime_specs,
 )
-from pamgen.codegen.specs import N_SPOOL_EVENTS, kernel_specs
+from pamgen.codegen.specs import kernel_specs
+from pamgen.codegen.specs_plant import N_SPOOL_EVENTS
 from pamgen.codegen.startup_specs import startup_kernel_specs, startup_runtime_specs
 from pamgen.core.progress import StepFn, noop
 from pamgen.core.resources import cache_dir

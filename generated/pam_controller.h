@@ -375,7 +375,7 @@ void pam_kernel_valve_flow(const pam_params_t *prm, const pam_gains_t *gains,
  * @param[out] status scalar: PAM_STATUS_REF_LIMITED while the governor acts, PAM_STATUS_STATE_RESET
  *     when its state was lost and re-initialised (a real)
  *
- * Generated from model.governor.governor_step (598 operations).
+ * Generated from model.governor.governor_step (607 operations).
  */
 void pam_kernel_ref_governor(const pam_params_t *prm, const pam_gains_t *gains,
                              const pam_state_t *state, const pam_meas_t *meas,

@@ -672,7 +672,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
  * Generated from hoist.hoist of model.controller_step.sample_step, model.governor.governor_step,
- * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (289
+ * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (313
  * operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
@@ -1058,13 +1058,37 @@ void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains)
     const bool w355 = PAM_AND(w353, w354);
     const bool w356 = PAM_R(0.0) <= gains->plaus[2];
     const bool w357 = PAM_AND(w355, w356);
-    gains->derived[105] = PAM_SELECT(w357, PAM_R(1.0), PAM_R(0.0));
-    const bool w358 = PAM_R(0.0) <= gains->plaus[0];
-    const bool w359 = PAM_R(0.0) <= gains->plaus[1];
-    const bool w360 = PAM_AND(w358, w359);
-    const bool w361 = PAM_R(0.0) <= gains->plaus[2];
-    const bool w362 = PAM_AND(w360, w361);
-    gains->derived[106] = PAM_SELECT(w362, PAM_R(1.0), PAM_R(0.0));
+    const pam_real w358 = prm->controller_z_min_m - w349;
+    const pam_real w359 = PAM_FABS(w358);
+    const bool w360 = w359 <= w351;
+    const bool w361 = PAM_AND(w357, w360);
+    const pam_real w362 = prm->controller_z_max_m - w349;
+    const pam_real w363 = PAM_FABS(w362);
+    const bool w364 = w363 <= w351;
+    const bool w365 = PAM_AND(w361, w364);
+    gains->derived[105] = PAM_SELECT(w365, PAM_R(1.0), PAM_R(0.0));
+    const bool w366 = PAM_R(0.0) <= gains->plaus[0];
+    const bool w367 = PAM_R(0.0) <= gains->plaus[1];
+    const bool w368 = PAM_AND(w366, w367);
+    const bool w369 = PAM_R(0.0) <= gains->plaus[2];
+    const bool w370 = PAM_AND(w368, w369);
+    const pam_real w371 = prm->controller_z_min_m + prm->controller_z_max_m;
+    const pam_real w372 = PAM_R(0.5) * w371;
+    const pam_real w373 = prm->controller_z_min_m - w372;
+    const pam_real w374 = PAM_FABS(w373);
+    const pam_real w375 = prm->controller_z_max_m - prm->controller_z_min_m;
+    const pam_real w376 = PAM_R(100.0) * w375;
+    const bool w377 = w374 <= w376;
+    const bool w378 = PAM_AND(w370, w377);
+    const pam_real w379 = prm->controller_z_max_m - w372;
+    const pam_real w380 = PAM_FABS(w379);
+    const bool w381 = w380 <= w376;
+    const bool w382 = PAM_AND(w378, w381);
+    const pam_real w383 = PAM_R(0.5) + prm->controller_sample_period_s;
+    const pam_real w384 = PAM_FMIN(w383, PAM_R(0.5));
+    const bool w385 = w384 == PAM_R(0.5);
+    const bool w386 = PAM_AND(w382, w385);
+    gains->derived[106] = PAM_SELECT(w386, PAM_R(1.0), PAM_R(0.0));
     const pam_real w3 = prm->load_mass_kg * gains->plaus[0];
     const pam_real w5 = PAM_FABS(gains->H[0]);
     const pam_real w7 = w5 * gains->plaus[1];

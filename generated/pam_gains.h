@@ -144,7 +144,7 @@ void pam_kernel_gains(const pam_params_t *prm, pam_gains_t *gains, pam_real *des
  * @param[in] gains pam_gains_t: gains read; derived[] written
  *
  * Generated from hoist.hoist of model.controller_step.sample_step, model.governor.governor_step,
- * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (289
+ * model.measured_flow.measured_flow_capacity and model.controller_kernels.output_voltage (313
  * operations).
  */
 void pam_gains_derive(const pam_params_t *prm, pam_gains_t *gains);

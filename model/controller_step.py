@@ -35,6 +35,7 @@ from pamgen.model.controller_state import (
     state_plausible,
 )
 from pamgen.model.envelope import recovery_speed
+from pamgen.model.envelope_capacity import flow_capacity
 from pamgen.model.force_control import desired_pressure, inverse_flow, pressure_rate_command
 from pamgen.model.gains import split_gains
 from pamgen.model.hysteresis import direction_next
@@ -52,7 +53,6 @@ from pamgen.model.supervision import (
     thresholds,
 )
 from pamgen.model.trace import Trace
-from pamgen.model.valve_flow import valve_flow_limits
 from pamgen.model.valve_inverse import effective_voltage_for_flow
 
 
@@ -174,10 +174,9 @@ def sample_step(
     # can stop; below that the law is the linear one
     K, V = g["K"], g["V"]
     rt = gas.R_J_per_kgK * gas.T_K
-    p_valve = ca.fmin(ca.fmax(p_used, gas.ambient_pressure_Pa), gas.supply_pressure_Pa)
-    # the valve's flow at its voltage limits (a fitted flow function when the build fixed the
-    # heat capacity ratio: pamgen.model.symbols.specialise)
-    mdot_in, mdot_out = valve_flow_limits(p_valve, prm, getattr(prm, "flow_shape_eta", None))
+    # the valve's flow at its voltage limits at the pressure used (a fitted flow function when
+    # the build fixed the heat capacity ratio: pamgen.model.symbols.specialise)
+    mdot_in, mdot_out = flow_capacity(p_used, prm)
     if valve_flow is not None:
         # an accepted reading is the pressure used, finite: the measured pressure's flow
         mdot_in, mdot_out = (

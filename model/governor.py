@@ -132,6 +132,32 @@ def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> list[Any]:
     ]
 
 
+def _rest_preconditions(prm: Any, plaus: list[Any]) -> Any:
+    """The parameter-only flag the tests at rest and idle rest on (hoisted: no per-sample cost).
+
+    The plausibility bounds ``[a, v, j]`` are >= 0 (a zero velocity, acceleration or jerk is
+    then inside them), and both ends of the range pass the state test of a governed position
+    (``|z - mid| <= STATE_MARGIN * stroke``), so every position inside the range does: the
+    rounded ``z - mid`` is monotonic in ``z``.  A hand-set NaN or negative bound, or a range
+    whose middle or length is not finite, leaves the sample to the step.
+    """
+    c = prm.controller
+    stroke = c.z_max_m - c.z_min_m
+    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    return all_of(
+        [plaus[0] >= 0.0, plaus[1] >= 0.0, plaus[2] >= 0.0]
+        + [ca.fabs(end - mid) <= STATE_MARGIN * stroke for end in (c.z_min_m, c.z_max_m)]
+    )
+
+
+def _and_then(cond: Any, rest: Any) -> Any:
+    """``cond and rest`` as a select on ``cond``, the same flag when ``rest`` is a flag (0 or 1).
+
+    The printer computes ``rest`` only where ``cond`` holds (a guarded block).
+    """
+    return ca.if_else(only_if(cond), rest, 0.0)
+
+
 def _fits(prm: Any, plaus: list[Any], r: Any, full: tuple[Any, Any]) -> Any:
     """The caller's sample is valid and fits the envelope at its own position and velocity.
 
@@ -232,15 +258,21 @@ def governor_step(
     dz = zr - z_g - 0.5 * T * (v_g + vr)
     dv = vr - v_g - 0.5 * T * (a_g + ar)
     da = ar - a_g - T * jr
-    held_full = all_of(
-        [
-            ok_state,
-            fits_full,
-            stops,
-            ca.fabs(dz) <= T * ca.fmax(at_r.v_hi, -at_r.v_lo),
-            ca.fabs(dv) <= T * 0.5 * (at_r.a_hi - at_r.a_lo),
-            ca.fabs(da) <= T * 0.5 * (at_r.j_hi - at_r.j_lo),
-        ]
+    # the pass test, the and of its parts, as nested selects (guarded blocks in the C, each
+    # computed only where the parts before it hold): the state and the fit first, then the
+    # continuation of the velocity and the acceleration (the fit's limits), of the position
+    # (the velocity limits), and last the stop before the range's end (its square root)
+    held_full = _and_then(
+        ca.logic_and(ok_state, fits_full),
+        _and_then(
+            all_of(
+                [
+                    ca.fabs(dv) <= T * 0.5 * (at_r.a_hi - at_r.a_lo),
+                    ca.fabs(da) <= T * 0.5 * (at_r.j_hi - at_r.j_lo),
+                ]
+            ),
+            _and_then(ca.fabs(dz) <= T * ca.fmax(at_r.v_hi, -at_r.v_lo), stops),
+        ),
     )
     at_rest = all_of([valid, vr == 0.0, ar == 0.0, jr == 0.0])
     # a sample at rest where the governed sample rests (the usual sample before and after a
@@ -320,23 +352,26 @@ def governor_step(
     rest = all_of(
         [vr == 0.0, ar == 0.0, jr == 0.0, zr >= c.z_min_m, zr <= c.z_max_m]
         + [zr == gs[0], gs[1] == 0.0, gs[2] == 0.0, *state_tests[3:]]
-        # the bounds the implications above rest on (pam_gains_compute's are positive; a
-        # hand-set NaN or negative one leaves the sample to the step, which then loses the
-        # state as before)
-        + [all_of([a_pl >= 0.0, v_pl >= 0.0, j_pl >= 0.0])]
+        # the bounds and the range the implications above rest on (pam_gains_compute's
+        # bounds are positive; a hand-set NaN or negative one, or a range without a finite
+        # middle, leaves the sample to the step, which then loses the state as before)
+        + [_rest_preconditions(prm, plaus)]
     )
     at_rest_state = [zr, vr, ar, clip(zr, c.z_min_m, c.z_max_m), vr, 1.0]
     at_rest_state.append(ca.fmin(gs[6] + T, FIT_HOLD_S))
     # --- the governor idle: at rest (``rest``'s tests on the sample and the governed sample)
     # with the low-pass resting there too, the blend 1 and the fit time at its hold.  That
-    # implies ``rest`` (the six state tests hold for these values when the bounds are >= 0,
-    # T > 0), and the outputs at rest then equal the state as numbers (a zero's sign may be the
-    # sample's there): the governor passes the sample and keeps its state (GovernorKernels.idle)
+    # implies ``rest`` (the six state tests that idle leaves out hold for these values under
+    # the same preconditions), and the outputs at rest then equal the state as numbers (a
+    # zero's sign may be the sample's there) when the fit time's sum stays at its hold (T >= 0
+    # or NaN: one more parameter-only flag): the governor passes the sample and keeps its state
+    # (GovernorKernels.idle)
+    hold_kept = ca.fmin(FIT_HOLD_S + T, FIT_HOLD_S) == FIT_HOLD_S
     idle = all_of(
         [vr == 0.0, ar == 0.0, jr == 0.0, zr >= c.z_min_m, zr <= c.z_max_m]
         + [zr == gs[0], gs[1] == 0.0, gs[2] == 0.0]
         + [gs[3] == gs[0], gs[4] == 0.0, gs[5] == 1.0, gs[6] == FIT_HOLD_S]
-        + [all_of([a_pl >= 0.0, v_pl >= 0.0, j_pl >= 0.0])]
+        + [ca.logic_and(_rest_preconditions(prm, plaus), hold_kept)]
     )
     return {
         "ref": ca.vertcat(*out),

@@ -204,7 +204,7 @@ class ReferenceController:
         elif float(self.governor.idle(self.prm, self.gains, state[n:], r)):
             # the governor idle: it passes the sample and keeps its state (GovernorKernels.idle:
             # its step's outputs as numbers)
-            ref_gov, gst, gov_status = r, state[n:], 0.0
+            ref_gov, gst, gov_status = r.copy(), state[n:], 0.0
         elif float(self.governor.rest(self.prm, self.gains, state[n:], r)):
             # the sample at rest where the governed sample rests: the governor's outputs there
             # (GovernorKernels.at_rest: the same values as its step's)

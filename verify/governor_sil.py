@@ -34,6 +34,16 @@ from pamgen.verify.tolerances import (
 N_POINTS = 6_000
 
 
+def _ulp_moved(x: np.ndarray | float, toward: float) -> np.ndarray:
+    """``x`` moved by one float32 ulp toward ``toward``, from its float32 rounding.
+
+    The moved value is apart from ``x`` in either precision (a double ulp would round back
+    onto ``x`` in the float build).
+    """
+    x32 = np.asarray(x, np.float32)
+    return np.nextafter(x32, np.float32(toward)).astype(float)
+
+
 def governor_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
     """Random (governor state, measurement, reference) of every class (module docstring)."""
     p = oracle.params
@@ -186,7 +196,7 @@ def rest_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.nd
         arr, col, values = off[rng.integers(0, len(off))]
         arr[i, col] = rng.choice(values)
     moved = np.flatnonzero(rng.uniform(size=n) < 0.05)
-    gov[moved, 0] = np.nextafter(z[moved], np.inf)  # the governed sample one ulp away
+    gov[moved, 0] = _ulp_moved(z[moved], np.inf)  # the governed sample one ulp away
     return gov, ref
 
 
@@ -285,7 +295,7 @@ def idle_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.nd
     z[:2] = c.z_min_m, c.z_max_m
     gov = np.column_stack([z, 0 * z, 0 * z, z, 0 * z, 1.0 + 0 * z, FIT_HOLD_S + 0 * z])
     ref = np.column_stack([z, 0 * z, 0 * z, 0 * z])
-    below_hold = float(np.nextafter(FIT_HOLD_S, 0.0))
+    below_hold = float(_ulp_moved(FIT_HOLD_S, 0.0))
     off = [
         (ref, 1, [1e-6, -1e-3, -0.0, np.nan]),
         (ref, 2, [1e-6, -0.0, np.inf]),
@@ -294,18 +304,16 @@ def idle_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.nd
         (gov, 1, [1e-7, -0.0, np.nan]),
         (gov, 2, [1e-7, -0.0, np.nan]),
         (gov, 4, [1e-7, -1e-3, -0.0, np.nan]),
-        (gov, 5, [float(np.nextafter(1.0, 0.0)), 0.5, 0.0, np.nan]),
+        (gov, 5, [float(_ulp_moved(1.0, 0.0)), 0.5, 0.0, np.nan]),
         (gov, 6, [below_hold, 0.0, 2.0 * FIT_HOLD_S, np.nan]),
     ]
     for i in np.flatnonzero(rng.uniform(size=n) < 0.5):
         arr, col, values = off[rng.integers(0, len(off))]
         arr[i, col] = rng.choice(values)
     lp = np.flatnonzero(rng.uniform(size=n) < 0.1)
-    gov[lp, 3] = np.where(
-        rng.uniform(size=len(lp)) < 0.5, np.nextafter(z[lp], -np.inf), z[lp] + 1e-3
-    )
+    gov[lp, 3] = np.where(rng.uniform(size=len(lp)) < 0.5, _ulp_moved(z[lp], -np.inf), z[lp] + 1e-3)
     moved = np.flatnonzero(rng.uniform(size=n) < 0.05)
-    gov[moved, 0] = np.nextafter(z[moved], np.inf)  # the governed sample one ulp away
+    gov[moved, 0] = _ulp_moved(z[moved], np.inf)  # the governed sample one ulp away
     return gov, ref
 
 
@@ -334,9 +342,14 @@ def check_ref_governor_idle(
     kept = np.column_stack([ref[at], gov[at], np.zeros(len(at))])
     m = len(gov)
     props: dict[str, float | int | str] = {"points": m, "idle": len(at)}
+    # and the C step itself there: exactly the sample, the state and no status
+    rows = [cc.governor(oracle.prm, oracle.gains, gov[i], meas[i], ref[i], g) for i in at]
+    c_step = np.array([np.concatenate([r[0], r[1], [r[2]]]) for r in rows]).reshape(len(at), -1)
+    kept_c = f32(kept) if precision == "float" else kept
     parts = {
         "idle": compare_exact(idle_c, idle_py, "idle"),
         **_against_step(oracle, precision, kept, (gov[at], meas[at], ref[at]), "where idle"),
+        "C step where idle": compare_exact(c_step.ravel(), kept_c.ravel(), "C step"),
     }
     res = result_of(f"sil.{precision}.ref_governor_idle", parts, props)
     if not 0.15 * m < len(at) < 0.5 * m:  # the points exercise both outcomes

@@ -17,7 +17,7 @@ def test_every_wrapped_model_function_is_reached_and_costs_operations() -> None:
     assert all(c > 0 for calls in costs.values() for c in calls)
     # the flows at both voltage limits (one call); the force in the back-calculation (the
     # reset's is inside initial_state, model.controller_state)
-    assert len(costs["valve_flow_limits"]) == 1
+    assert len(costs["flow_capacity"]) == 1
     assert len(costs["measured_force"]) == 1
     # the printed step holds every function's operations and the step's own expressions
     assert max(sum(c) for c in costs.values()) < total

@@ -443,3 +443,65 @@ def test_the_governor_idle_passes_the_sample_and_keeps_its_state(rc):
             gains = np.array(rc.gains, float)
             gains[i] = bad
             assert not np.asarray(gov.idle.map(m)(rc.prm, gains, g.T, r_v.T)).any(), (i, bad)
+
+
+def test_the_tests_at_rest_and_idle_need_their_parameter_preconditions(rc):
+    """A parameter set the shortcuts' implications do not hold for leaves every sample to the
+    step: a negative sample period (the fit time's sum would leave its hold: idle false, rest
+    still exact), a range without a finite middle or length (the state test of the governed
+    position fails: both false, where the step resets the state)."""
+    from pamgen.model.parameters import runtime_fields
+
+    names = [f.c_name for f in runtime_fields()]
+    z = 0.15
+    g = np.array([z, 0.0, 0.0, z, 0.0, 1.0, 0.5])
+    r_v = np.array([z, 0.0, 0.0, 0.0])
+    y_v = np.array([z, 3e5])
+    gov = rc.governor
+
+    def flags(prm):
+        idle = float(gov.idle(prm, rc.gains, g, r_v))
+        rest = float(gov.rest(prm, rc.gains, g, r_v))
+        _, st, status = (np.asarray(x, float).ravel() for x in gov.step(prm, rc.gains, g, y_v, r_v))
+        return idle, rest, st, status
+
+    idle, rest, st, status = flags(rc.prm)
+    assert idle == rest == 1.0 and np.array_equal(st, g) and status[0] == 0.0
+    prm = np.array(rc.prm, float)
+    prm[names.index("controller_sample_period_s")] = -1e-3
+    idle, rest, st, _ = flags(prm)
+    assert idle == 0.0 and rest == 1.0 and st[6] < 0.5  # the step moves the fit time
+    reset = float(sg.status_bit("STATE_RESET"))
+    for lo, hi, broken in (
+        (-np.inf, np.inf, True),  # no finite middle
+        (1e308, 1.0000001e308, True),  # the middle overflows, the stroke does not
+        (1e308, 1.7e308, False),  # both overflow: every state test passes, nothing to refuse
+    ):
+        prm = np.array(rc.prm, float)
+        prm[names.index("controller_z_min_m")], prm[names.index("controller_z_max_m")] = lo, hi
+        g_at, r_at = g.copy(), r_v.copy()
+        if np.isfinite(lo):
+            g_at[[0, 3]] = r_at[0] = lo
+        idle = float(gov.idle(prm, rc.gains, g_at, r_at))
+        rest = float(gov.rest(prm, rc.gains, g_at, r_at))
+        step = [np.asarray(x, float).ravel() for x in gov.step(prm, rc.gains, g_at, y_v, r_at)]
+        if broken:  # the step resets the state: neither shortcut may take the sample
+            assert idle == rest == 0.0 and int(step[2][0]) & int(reset), (lo, hi)
+        else:  # the shortcuts hold, and so do their outputs
+            assert idle == rest == 1.0, (lo, hi)
+            assert np.array_equal(step[0], r_at) and np.array_equal(step[1], g_at)
+
+
+def test_and_then_is_the_and_of_two_flags():
+    """model.governor's nested pass test: a select on the first flag equals their and, for
+    flags from comparisons with NaN and infinities too."""
+    import casadi as ca
+
+    from pamgen.model.governor import _and_then
+
+    a, b = ca.SX.sym("a"), ca.SX.sym("b")
+    f = ca.Function("f", [a, b], [_and_then(a > 0.0, b <= 1.0), ca.logic_and(a > 0.0, b <= 1.0)])
+    for x in (np.nan, -np.inf, -1.0, 0.0, 2.0, np.inf):
+        for w in (np.nan, -np.inf, 0.5, 1.0, 3.0, np.inf):
+            nested, plain = (float(v) for v in f(x, w))
+            assert nested == plain, (x, w)

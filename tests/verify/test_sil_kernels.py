@@ -320,7 +320,8 @@ def test_the_valve_flow_kernel_equals_its_graph_and_a_value_off_fails(precision)
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_the_governor_idle_test_equals_its_graph_and_a_flip_fails(precision):
     """The idle test equals its graph at the idle, at-rest and moving points, and where it
-    holds the governor's step passes the sample and keeps its state; one flipped test fails."""
+    holds the governor's step (its graph and its C) passes the sample and keeps its state;
+    one flipped test, or the C step moving the fit time at one idle point, fails."""
     from pamgen.verify.golden import Oracle
     from pamgen.verify.governor_sil import check_ref_governor_idle
 
@@ -332,3 +333,12 @@ def test_the_governor_idle_test_equals_its_graph_and_a_flip_fails(precision):
         _Tampered(cc, "governor_idle", 3, lambda r: 1.0 - r), oracle, precision, n=N
     )
     assert not bad.passed
+
+    def fit_off(res):  # the C step moving the fit time at an idle point
+        ref_g, st, status = res
+        st = np.array(st, float)
+        st[6] -= 1e-4
+        return ref_g, st, status
+
+    bad = check_ref_governor_idle(_Tampered(cc, "governor", 3, fit_off), oracle, precision, n=N)
+    assert not bad.passed and "C step" in bad.message

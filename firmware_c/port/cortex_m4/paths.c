@@ -13,7 +13,7 @@
  *    estimate): the value is
  *    overwritten after the sensors are sampled and the reference is evaluated; a reference the
  *    rig cannot follow (a 3 Hz sine added to the planned move) is what the reference governor
- *    limits (REF_LIMITED).
+ *    limits (REF_LIMITED), as one that runs into an end of the range (a ramp added to it).
  *
  * In the samples of a scenario's timing windows the step is measured as in bench.c: REPS calls
  * from a copy of the state between two SysTick reads (-icount shift=0: 40 instructions per
@@ -57,7 +57,8 @@ enum {
     INPUT_REF_Z = 3,
     INPUT_STATE = 4,
     INPUT_DIST = 5,
-    INPUT_REF_SINE = 6
+    INPUT_REF_SINE = 6,
+    INPUT_REF_RAMP = 7
 };
 /** Frequency of the added reference sine (INPUT_REF_SINE): beyond what the valve's flow follows
  * at the scenario's amplitude [Hz]. */
@@ -109,6 +110,10 @@ static const scenario_t scenarios[] = {
     {"dist_estimate_high", INPUT_DIST, FAULT_SET, 3000.0, K_INJECT, 1u, 0.0, 0.0},
     /* a reference the rig cannot follow: +-50 mm at 3 Hz added to the move (the governor) */
     {"ref_sine_fast", INPUT_REF_SINE, FAULT_ADD, 0.05, K_INJECT, 300u, 0.0, 0.0},
+    /* a reference that runs into the range's lower end: -20 mm/s added to the move (the
+       governor passes it until it could no longer stop before the end: a sample
+       that fits and continues the governed one and fails only the stop there) */
+    {"ref_into_end", INPUT_REF_RAMP, FAULT_ADD, -0.02, K_INJECT, 1600u, 0.0, 0.0},
 };
 #define N_SCENARIOS (sizeof scenarios / sizeof scenarios[0])
 
@@ -186,6 +191,13 @@ static void inject_inputs(pam_fw_t *fw, const scenario_t *s, uint32_t k)
         fw->ref.z_m = v;
     } else if (s->target == INPUT_DIST) {
         fw->state.rho_dis_N = v;
+    } else if (s->target == INPUT_REF_RAMP) {
+        /* a constant velocity added to the planned reference from the injection on */
+        const uint32_t n = k - s->start;
+        const double t = (double)n * (double)fw->prm->controller_sample_period_s;
+        const double dz = s->value * t;
+        fw->ref.z_m += (pam_real)dz;
+        fw->ref.zdot_m_per_s += (pam_real)s->value;
     } else if (s->target == INPUT_REF_SINE) {
         /* the sine and its derivatives, added to the planned reference */
         const double w = 2.0 * 3.14159265358979323846 * REF_SINE_HZ;
