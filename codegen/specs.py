@@ -35,12 +35,12 @@ from pamgen.codegen.kernels import (
 )
 from pamgen.codegen.spec_args import (
     controller_state_arg,
-    gov_state_arg,
     meas_arg,
     ref_arg,
     source_name,
     state_arg,
 )
+from pamgen.codegen.specs_governor import GOVERNOR_STEP_SPECS, GovernorHoisted, governor_specs
 from pamgen.codegen.specs_plant import plant_specs
 from pamgen.core.progress import StepFn, noop
 from pamgen.model import controller_step as cs
@@ -194,9 +194,6 @@ def kernel_specs(
         nm, True, f"gains and derived constants ({nm.p}_gains_compute or {nm.p}_gains_derive)"
     )
     gains_io = gains_arg(nm, False, "gains read; derived[] written")
-    # the governor's kernels read its state and the caller's sample alike
-    gov_state_in = gov_state_arg(nm, "state", True, "the governor's state of the previous sample")
-    caller_ref = ref_arg(nm, doc="the caller's reference of this sample [m, m/s, m/s^2, m/s^3]")
     gov = build_governor(params)
     upd, derive, _, gh, fh, oh, rh, ih = derived_constants(k, gov)
     assert gh is not None and fh is not None and oh is not None and rh is not None
@@ -216,6 +213,13 @@ def kernel_specs(
     flow_doc = (
         f"the valve's full inflow (>= 0) and outflow (<= 0) at the measured pressure "
         f"({nm.p}_kernel_valve_flow of this sample's measurement): " + ", ".join(VALVE_FLOW)
+    )
+    gov_specs = governor_specs(
+        nm,
+        gov,
+        GovernorHoisted(gh, rh, ih, gov_derived, rest_derived, idle_derived),
+        gains_in,
+        valve_flow(True, flow_doc),
     )
     specs = {
         "gains": KernelSpec(
@@ -279,89 +283,7 @@ def kernel_specs(
             trace=k.update_trace,
             source=source_name(cs.sample_step),
         ),  # state_next may be the state itself
-        "governor": KernelSpec(
-            "kernel_ref_governor",
-            "The reference governor (model/governor.py): the caller's reference as it is while "
-            "it fits the rig's envelope (the pressure limits, the valve's usable flow at the "
-            "measured pressure) and continues the last sample; else a governed reference "
-            "inside the envelope that rejoins it once it fits (REF_LIMITED).",
-            gh.step,
-            [
-                params_arg(nm),
-                gains_in,
-                gov_derived,
-                gov_state_in,
-                meas_arg(nm),
-                caller_ref,
-                valve_flow(True, flow_doc),
-            ],
-            [
-                ref_arg(nm, "ref_gov", False, "the reference the tracking law follows"),
-                gov_state_arg(nm, "state_next", False, "the governor's state (may be state)"),
-                scalar_out(
-                    nm,
-                    "status",
-                    f"{nm.P}_STATUS_REF_LIMITED while the governor acts, {nm.P}_STATUS_STATE_RESET "
-                    "when its state was lost and re-initialised (a real)",
-                ),
-            ],
-            inplace={1: 3},
-            source=source_name(governor_step),
-        ),
-        "governor_rest": KernelSpec(
-            "kernel_ref_governor_rest",
-            f"Whether the caller's sample and the governed sample rest at the same position with "
-            f"a plausible governor state (model/governor.py: the sample at rest): then "
-            f"{nm.p}_kernel_ref_governor's outputs are {nm.p}_kernel_ref_governor_at_rest's, "
-            f"which {nm.p}_ctrl_step runs instead.",
-            rh.step,
-            [
-                params_arg(nm),
-                gains_in,
-                rest_derived,
-                gov_state_in,
-                caller_ref,
-            ],
-            [scalar_out(nm, "rest", "1 at such a sample, else 0")],
-            source=source_name(governor_step),
-        ),
-        "governor_idle": KernelSpec(
-            "kernel_ref_governor_idle",
-            f"Whether the governor is idle (model/governor.py): the caller's sample and the "
-            f"governed sample rest at the same position, the low-pass rests there, the blend is "
-            f"1 and the fit time at its hold. Then {nm.p}_kernel_ref_governor passes the sample "
-            f"and keeps its state (its outputs equal them as numbers), and {nm.p}_ctrl_step "
-            f"runs neither it nor {nm.p}_kernel_ref_governor_at_rest.",
-            ih.step,
-            [
-                params_arg(nm),
-                gains_in,
-                idle_derived,
-                gov_state_in,
-                caller_ref,
-            ],
-            [scalar_out(nm, "idle", "1 where the governor is idle, else 0")],
-            source=source_name(governor_step),
-        ),
-        "governor_at_rest": KernelSpec(
-            "kernel_ref_governor_at_rest",
-            f"{nm.p}_kernel_ref_governor's outputs where {nm.p}_kernel_ref_governor_rest is 1: "
-            "the caller's sample passes, the low-pass restarts from it, the blend is 1 and the "
-            "fit time runs on.",
-            gov.at_rest,
-            [
-                params_arg(nm),
-                gov_state_in,
-                caller_ref,
-            ],
-            [
-                ref_arg(nm, "ref_gov", False, "the reference the tracking law follows"),
-                gov_state_arg(nm, "state_next", False, "the governor's state (may be state)"),
-                scalar_out(nm, "status", "no status bit (0, a real)"),
-            ],
-            inplace={1: 1},
-            source=source_name(governor_step),
-        ),
+        **{k: gov_specs[k] for k in GOVERNOR_STEP_SPECS},
         "valve_flow": KernelSpec(
             "kernel_valve_flow",
             "The valve's full inflow and outflow at the measured pressure (the reading "
@@ -373,17 +295,7 @@ def kernel_specs(
             [valve_flow(False, flow_doc)],
             source=source_name(measured_flow_capacity),
         ),
-        "governor_init": KernelSpec(
-            "kernel_ref_governor_init",
-            "The reference governor's state at a hand-over (model/governor.py): transparent at "
-            "the reference when it is valid, else at rest at the measured position clamped into "
-            "the range. pam_ctrl_init and pam_ctrl_ack include it; pam_ctrl_step calls it while "
-            "a safe stop or hold runs, at rest at the stop's reference.",
-            gov.init,
-            [params_arg(nm), gains_in, meas_arg(nm), ref_arg(nm)],
-            [gov_state_arg(nm, "state", False, "the governor's initial state")],
-            source=source_name(governor_initial_state),
-        ),
+        "governor_init": gov_specs["governor_init"],
         "output": KernelSpec(
             "kernel_ctrl_output",
             "The update's effective voltage carried across the dead zone (or the direct voltage), "
