@@ -174,7 +174,11 @@ def position_estimate(
     # once the physics bound spans the whole operating range, the rig could be anywhere in it:
     # the prediction no longer constrains the sample, so the estimate re-acquires it (a lasting
     # glitch that was accepted is left behind, not predicted forever); never a frozen one
-    z_reacq = _all([usable, ca.logic_not(z_ok), z_bound >= c.z_max_m - c.z_min_m])
+    # (the physics bound only where it decides: a sample the gate rejected; a select on that
+    # known-early condition lets the printer guard the bound's work, the same flag)
+    z_reacq = ca.if_else(
+        ca.logic_and(usable, ca.logic_not(z_ok)), z_bound >= c.z_max_m - c.z_min_m, 0.0
+    )
     # a sample accepted after n = age + 1 predicted ones moves the position estimate to it.
     # Its innovation is what the prediction missed over n samples (at most the physics bound
     # of one sample is taken): a velocity error explains it as innov / (n Ts), which the

@@ -428,7 +428,7 @@ def encoder_gate(th: Thresholds, z_age: Any) -> Any:
     ``gate (1 + age)^2``: the prediction's error from a constant acceleration error grows with
     the square of the samples predicted.
     """
-    n = 1.0 + z_age
+    n = z_age + 1.0  # (the sum the age counter and the physics bound take: computed once)
     return th.z_gate_m * n * n
 
 
