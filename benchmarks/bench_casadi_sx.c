@@ -102,12 +102,6 @@ static double step(const double in[6])
         res[0] = &idle;
         ref_governor_idle(arg, res, iw, w_up, 0);
         if (idle != 0.0) {
-            rest = 1.0;
-        } else {
-            res[0] = &rest;
-            ref_governor_rest(arg, res, iw, w_up, 0);
-        }
-        if (idle != 0.0) {
             int i;
             for (i = 0; i < 4; ++i) {
                 r_gov[i] = r[i];
@@ -116,25 +110,29 @@ static double step(const double in[6])
                 gst[1 - cur][i] = gst[cur][i];
             }
             gov_status = 0.0;
-        } else if (rest != 0.0) {
-            arg[0] = law_prm;
-            arg[1] = gst[cur];
-            arg[2] = r;
-            res[0] = r_gov;
-            res[1] = gst[1 - cur];
-            res[2] = &gov_status;
-            ref_governor_at_rest(arg, res, iw, w_up, 0);
         } else {
-            arg[0] = law_prm;
-            arg[1] = law_gains;
-            arg[2] = gst[cur];
-            arg[3] = y;
-            arg[4] = r;
-            arg[5] = flow;
-            res[0] = r_gov;
-            res[1] = gst[1 - cur];
-            res[2] = &gov_status;
-            ref_governor(arg, res, iw, w_up, 0);
+            res[0] = &rest;
+            ref_governor_rest(arg, res, iw, w_up, 0);
+            if (rest != 0.0) {
+                arg[0] = law_prm;
+                arg[1] = gst[cur];
+                arg[2] = r;
+                res[0] = r_gov;
+                res[1] = gst[1 - cur];
+                res[2] = &gov_status;
+                ref_governor_at_rest(arg, res, iw, w_up, 0);
+            } else {
+                arg[0] = law_prm;
+                arg[1] = law_gains;
+                arg[2] = gst[cur];
+                arg[3] = y;
+                arg[4] = r;
+                arg[5] = flow;
+                res[0] = r_gov;
+                res[1] = gst[1 - cur];
+                res[2] = &gov_status;
+                ref_governor(arg, res, iw, w_up, 0);
+            }
         }
     }
     arg[0] = law_prm;

@@ -68,6 +68,12 @@ FIT_HOLD_S = 0.5
 STRAIN_M = 5.0e-3
 
 
+def _range_mid_stroke(prm: Any) -> tuple[Any, Any]:
+    """The operating range's middle and length, m."""
+    c = prm.controller
+    return 0.5 * (c.z_min_m + c.z_max_m), c.z_max_m - c.z_min_m
+
+
 def reference_valid(prm: Any, plaus: list[Any], r: Any) -> Any:
     """The sample is finite, inside [z_min, z_max] and inside the rig's kinematic bounds.
 
@@ -102,7 +108,7 @@ def governor_initial_state(
     """
     c = prm.controller
     ok = reference_valid(prm, plaus, r) if transparent else ca.SX(0.0)
-    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    mid, _ = _range_mid_stroke(prm)
     z_rest = ca.if_else(finite(y[0]), clip(y[0], c.z_min_m, c.z_max_m), mid)
     z0 = ca.if_else(ok, r[0], z_rest)
     v0 = ca.if_else(ok, r[1], 0.0)
@@ -116,9 +122,7 @@ def _state_plausible(prm: Any, plaus: list[Any], gs: list[Any]) -> list[Any]:
     three first, then the low-pass, the blend and the fit time (:func:`governor_step`'s test
     at rest takes the last six).
     """
-    c = prm.controller
-    stroke = c.z_max_m - c.z_min_m
-    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    mid, stroke = _range_mid_stroke(prm)
     return [
         ca.fabs(gs[0] - mid) <= STATE_MARGIN * stroke,
         ca.fabs(gs[1]) <= STATE_MARGIN * plaus[1],
@@ -142,8 +146,7 @@ def _rest_preconditions(prm: Any, plaus: list[Any]) -> Any:
     whose middle or length is not finite, leaves the sample to the step.
     """
     c = prm.controller
-    stroke = c.z_max_m - c.z_min_m
-    mid = 0.5 * (c.z_min_m + c.z_max_m)
+    mid, stroke = _range_mid_stroke(prm)
     return all_of(
         [plaus[0] >= 0.0, plaus[1] >= 0.0, plaus[2] >= 0.0]
         + [ca.fabs(end - mid) <= STATE_MARGIN * stroke for end in (c.z_min_m, c.z_max_m)]
@@ -342,21 +345,22 @@ def governor_step(
     lost = ca.logic_not(ok_state)
 
     # --- the sample at rest where the governed sample rests (``still``), tested on the raw
-    # state: ``rest`` implies ``still`` and equals it unless a bound is NaN (it implies the
+    # state: ``rest`` implies ``still`` and equals it unless a precondition fails (it implies the
     # sample valid and the governor state plausible: zero velocity, acceleration and jerk
     # inside bounds it checks are >= 0, a governed position inside the range; the six state
     # tests it does not imply are its own), and there the
     # outputs above are ``at_rest_*``: the caller's sample passes, the low-pass restarts from
     # it, the blend is 1, the fit time runs on, no status.  pam_ctrl_step tests ``rest`` first
     # and then needs none of the work above (GovernorKernels.rest, .at_rest)
-    rest = all_of(
-        [vr == 0.0, ar == 0.0, jr == 0.0, zr >= c.z_min_m, zr <= c.z_max_m]
-        + [zr == gs[0], gs[1] == 0.0, gs[2] == 0.0, *state_tests[3:]]
-        # the bounds and the range the implications above rest on (pam_gains_compute's
-        # bounds are positive; a hand-set NaN or negative one, or a range without a finite
-        # middle, leaves the sample to the step, which then loses the state as before)
-        + [_rest_preconditions(prm, plaus)]
-    )
+    # (the sample and the governed sample at rest at one position inside the range: the
+    # tests the one below shares with idle's)
+    resting = [vr == 0.0, ar == 0.0, jr == 0.0, zr >= c.z_min_m, zr <= c.z_max_m]
+    resting += [zr == gs[0], gs[1] == 0.0, gs[2] == 0.0]
+    # the bounds and the range the implications above rest on (pam_gains_compute's bounds are
+    # positive; a hand-set NaN or negative one, or a range without a finite middle, leaves the
+    # sample to the step, which then loses the state as before)
+    pre = _rest_preconditions(prm, plaus)
+    rest = all_of(resting + state_tests[3:] + [pre])
     at_rest_state = [zr, vr, ar, clip(zr, c.z_min_m, c.z_max_m), vr, 1.0]
     at_rest_state.append(ca.fmin(gs[6] + T, FIT_HOLD_S))
     # --- the governor idle: at rest (``rest``'s tests on the sample and the governed sample)
@@ -368,10 +372,9 @@ def governor_step(
     # (GovernorKernels.idle)
     hold_kept = ca.fmin(FIT_HOLD_S + T, FIT_HOLD_S) == FIT_HOLD_S
     idle = all_of(
-        [vr == 0.0, ar == 0.0, jr == 0.0, zr >= c.z_min_m, zr <= c.z_max_m]
-        + [zr == gs[0], gs[1] == 0.0, gs[2] == 0.0]
+        resting
         + [gs[3] == gs[0], gs[4] == 0.0, gs[5] == 1.0, gs[6] == FIT_HOLD_S]
-        + [ca.logic_and(_rest_preconditions(prm, plaus), hold_kept)]
+        + [ca.logic_and(pre, hold_kept)]
     )
     return {
         "ref": ca.vertcat(*out),

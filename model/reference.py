@@ -190,7 +190,8 @@ class ReferenceController:
             return StepResult(
                 float(self.params.valve.safe_voltage_V), kept, np.zeros(len(sg.DIAG)), bits
             )
-        meas, r = np.asarray(meas, float), np.asarray(ref, float)
+        # (a copy of the caller's sample: the governed reference may be it, returned)
+        meas, r = np.asarray(meas, float), np.array(ref, float)
         n = len(sg.STATE)
         if state[sg.index(sg.STATE, "sup_mode")] != TRACKING:
             # a safe stop or hold runs (the law ignores the caller's reference): the governor
@@ -204,7 +205,7 @@ class ReferenceController:
         elif float(self.governor.idle(self.prm, self.gains, state[n:], r)):
             # the governor idle: it passes the sample and keeps its state (GovernorKernels.idle:
             # its step's outputs as numbers)
-            ref_gov, gst, gov_status = r.copy(), state[n:], 0.0
+            ref_gov, gst, gov_status = r, state[n:], 0.0
         elif float(self.governor.rest(self.prm, self.gains, state[n:], r)):
             # the sample at rest where the governed sample rests: the governor's outputs there
             # (GovernorKernels.at_rest: the same values as its step's)

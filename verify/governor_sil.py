@@ -154,6 +154,35 @@ def check_ref_governor(
     return res
 
 
+def _moved_in_one_field(
+    rng: np.random.Generator, c: Any, gov: np.ndarray, ref: np.ndarray, own: list[Any]
+) -> None:
+    """Half the points moved in one field each, in place.
+
+    The field is one of the sample's derivatives or its position beyond an end, the governed
+    velocity or acceleration (small, signed zero, non-finite), or one of ``own`` (a class's
+    own fields: ``(array, column, values)``).
+    """
+    off = [
+        (ref, 1, [1e-6, -1e-3, -0.0, np.nan]),
+        (ref, 2, [1e-6, -0.0, np.inf]),
+        (ref, 3, [-1e-6, -0.0, np.nan]),
+        (ref, 0, [c.z_min_m - 1e-3, c.z_max_m + 1e-3, np.nan]),
+        (gov, 1, [1e-7, -0.0, np.nan]),
+        (gov, 2, [1e-7, -0.0, np.nan]),
+        *own,
+    ]
+    for i in np.flatnonzero(rng.uniform(size=len(gov)) < 0.5):
+        arr, col, values = off[rng.integers(0, len(off))]
+        arr[i, col] = rng.choice(values)
+
+
+def _governed_one_ulp_away(rng: np.random.Generator, gov: np.ndarray, z: np.ndarray) -> None:
+    """A twentieth of the points with the governed position one ulp from the sample's."""
+    moved = np.flatnonzero(rng.uniform(size=len(gov)) < 0.05)
+    gov[moved, 0] = _ulp_moved(z[moved], np.inf)
+
+
 def rest_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
     """Samples at rest where the governed sample rests, and each with one field moved off it.
 
@@ -180,23 +209,14 @@ def rest_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.nd
     # the fit time at its hold, the steady value at rest (the test's closed end)
     gov[rng.uniform(size=n) < 0.3, 6] = FIT_HOLD_S
     ref = np.column_stack([z, 0 * z, 0 * z, 0 * z])
-    off = [
-        (ref, 1, [1e-6, -1e-3, -0.0, np.nan]),
-        (ref, 2, [1e-6, -0.0, np.inf]),
-        (ref, 3, [-1e-6, -0.0, np.nan]),
-        (ref, 0, [c.z_min_m - 1e-3, c.z_max_m + 1e-3, np.nan]),
-        (gov, 1, [1e-7, -0.0, np.nan]),
-        (gov, 2, [1e-7, -0.0, np.nan]),
+    own = [
         (gov, 3, [c.z_max_m + 1e3, np.nan]),
         (gov, 4, [1e3, np.inf]),
         (gov, 5, [-0.1, 1.1, np.nan]),
         (gov, 6, [-0.1, 2.0 * FIT_HOLD_S, np.nan]),
     ]
-    for i in np.flatnonzero(rng.uniform(size=n) < 0.5):
-        arr, col, values = off[rng.integers(0, len(off))]
-        arr[i, col] = rng.choice(values)
-    moved = np.flatnonzero(rng.uniform(size=n) < 0.05)
-    gov[moved, 0] = _ulp_moved(z[moved], np.inf)  # the governed sample one ulp away
+    _moved_in_one_field(rng, c, gov, ref, own)
+    _governed_one_ulp_away(rng, gov, z)
     return gov, ref
 
 
@@ -296,24 +316,15 @@ def idle_inputs(oracle: Oracle, rng: np.random.Generator, n: int) -> tuple[np.nd
     gov = np.column_stack([z, 0 * z, 0 * z, z, 0 * z, 1.0 + 0 * z, FIT_HOLD_S + 0 * z])
     ref = np.column_stack([z, 0 * z, 0 * z, 0 * z])
     below_hold = float(_ulp_moved(FIT_HOLD_S, 0.0))
-    off = [
-        (ref, 1, [1e-6, -1e-3, -0.0, np.nan]),
-        (ref, 2, [1e-6, -0.0, np.inf]),
-        (ref, 3, [-1e-6, -0.0, np.nan]),
-        (ref, 0, [c.z_min_m - 1e-3, c.z_max_m + 1e-3, np.nan]),
-        (gov, 1, [1e-7, -0.0, np.nan]),
-        (gov, 2, [1e-7, -0.0, np.nan]),
+    own = [
         (gov, 4, [1e-7, -1e-3, -0.0, np.nan]),
         (gov, 5, [float(_ulp_moved(1.0, 0.0)), 0.5, 0.0, np.nan]),
         (gov, 6, [below_hold, 0.0, 2.0 * FIT_HOLD_S, np.nan]),
     ]
-    for i in np.flatnonzero(rng.uniform(size=n) < 0.5):
-        arr, col, values = off[rng.integers(0, len(off))]
-        arr[i, col] = rng.choice(values)
+    _moved_in_one_field(rng, c, gov, ref, own)
     lp = np.flatnonzero(rng.uniform(size=n) < 0.1)
     gov[lp, 3] = np.where(rng.uniform(size=len(lp)) < 0.5, _ulp_moved(z[lp], -np.inf), z[lp] + 1e-3)
-    moved = np.flatnonzero(rng.uniform(size=n) < 0.05)
-    gov[moved, 0] = _ulp_moved(z[moved], np.inf)  # the governed sample one ulp away
+    _governed_one_ulp_away(rng, gov, z)
     return gov, ref
 
 
